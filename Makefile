@@ -1,0 +1,39 @@
+# Two entry points (README quick start): `make paper` and `make test`.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+CORES  ?= 2
+RUN    ?= default
+
+.PHONY: paper test smoke lint lock bench clean
+
+# The environment is rebuilt when the lock or the package metadata changes.
+$(VENV)/.installed: requirements.lock pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -r requirements.lock
+	$(BIN)/python -m pip install --quiet --no-deps -e .
+	touch $@
+
+paper: $(VENV)/.installed
+	$(BIN)/snakemake --cores $(CORES) --configfile config.yaml --config run=$(RUN) --printshellcmds
+
+test: $(VENV)/.installed
+	$(BIN)/python -m pytest
+
+lint: $(VENV)/.installed
+	$(BIN)/snakemake --lint
+	$(BIN)/snakefmt --check Snakefile workflow/rules
+
+bench: $(VENV)/.installed
+	$(BIN)/python benchmarks/bench_map.py
+
+# Re-pin after changing dependencies in pyproject.toml.
+lock:
+	rm -rf /tmp/bbstudy-lock && $(PYTHON) -m venv /tmp/bbstudy-lock
+	/tmp/bbstudy-lock/bin/pip install --quiet --upgrade pip
+	/tmp/bbstudy-lock/bin/pip install --quiet -e ".[test,cluster,dev]"
+	/tmp/bbstudy-lock/bin/pip freeze --exclude-editable | sed '1i # Pinned versions of every package in .venv. Regenerate with `make lock`.' > requirements.lock
+
+clean:
+	rm -rf results/*/ .snakemake
