@@ -1,0 +1,14 @@
+"""Shared fixtures: the default config and its parameters."""
+
+from pathlib import Path
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="session")
+def default_config():
+    with open(ROOT / "config.yaml") as fh:
+        return yaml.safe_load(fh)
