@@ -49,3 +49,15 @@ fig3:                   # Fig. 3: racket amplitude A_k, continuous (lines) again
   starts:               # end-of-contact starting states: amplitude [m], phase [rad], ball velocity [m/s]
     - {amplitude: 0.03, phase: 0.20, ball_velocity: 2.6}
     - {amplitude: 0.07, phase: 0.40, ball_velocity: 3.4}
+
+eigen_sweep:            # Fig. 5 and the eigenvalue tables: fixed points and Jacobian eigenvalues on a grid
+  ball_mass: {start: 0.005, stop: 0.3, num: 60}   # [kg] linear grid; the continuation axis
+  gains: [0.02, 0.05, 0.1, 0.2]   # [-] lambda values (the fixed point does not depend on lambda)
+  target_heights: [0.5]           # [m] h_p values
+  # stiffnesses: study.stiffness_low and study.stiffness_high
+
+phase_plane:            # Fig. 4: map trajectories in (A_k, v_b(k)) converging to the fixed points
+  bounces: 40           # [-]
+  starts:               # end-of-contact starts: amplitude [m], phase [rad], ball velocity [m/s]
+    - {amplitude: 0.04, phase: 0.10, ball_velocity: 2.8}
+    - {amplitude: 0.08, phase: 0.30, ball_velocity: 3.3}

@@ -7,10 +7,26 @@ description: >
   bbstudy.config.
 type: object
 additionalProperties: false
-required: [run, seed, gravity, ball, racket, arm, impact, control, study, restitution, simulation, fig3]
+required: [run, seed, gravity, ball, racket, arm, impact, control, study, restitution, simulation, fig3, eigen_sweep, phase_plane]
 $defs:
   positive: {type: number, exclusiveMinimum: 0}
   nonnegative: {type: number, minimum: 0}
+  start:
+    type: object
+    additionalProperties: false
+    required: [amplitude, phase, ball_velocity]
+    properties:
+      amplitude: {type: number, exclusiveMinimum: 0, description: "A_0 [m]"}
+      phase: {type: number, minimum: -1.5707963267948966, maximum: 1.5707963267948966, description: "phi_0 [rad]"}
+      ball_velocity: {type: number, exclusiveMinimum: 0, description: "v_b0 [m/s]"}
+  linear_grid:
+    type: object
+    additionalProperties: false
+    required: [start, stop, num]
+    properties:
+      start: {type: number, exclusiveMinimum: 0}
+      stop: {type: number, exclusiveMinimum: 0}
+      num: {type: integer, minimum: 1, maximum: 100000}
 properties:
   run:
     type: string
@@ -89,11 +105,19 @@ properties:
       starts:
         type: array
         minItems: 1
-        items:
-          type: object
-          additionalProperties: false
-          required: [amplitude, phase, ball_velocity]
-          properties:
-            amplitude: {$ref: "#/$defs/positive", description: "A_0 [m]"}
-            phase: {type: number, minimum: -1.5707963267948966, maximum: 1.5707963267948966, description: "phi_0 [rad]"}
-            ball_velocity: {$ref: "#/$defs/positive", description: "v_b0 [m/s]"}
+        items: {$ref: "#/$defs/start"}
+  eigen_sweep:
+    type: object
+    additionalProperties: false
+    required: [ball_mass, gains, target_heights]
+    properties:
+      ball_mass: {$ref: "#/$defs/linear_grid", description: "ball masses [kg] (continuation axis)"}
+      gains: {type: array, minItems: 1, items: {$ref: "#/$defs/nonnegative"}, description: "lambda values [-]"}
+      target_heights: {type: array, minItems: 1, items: {$ref: "#/$defs/positive"}, description: "h_p values [m]"}
+  phase_plane:
+    type: object
+    additionalProperties: false
+    required: [bounces, starts]
+    properties:
+      bounces: {type: integer, minimum: 1, maximum: 100000, description: "bounces per run [-]"}
+      starts: {type: array, minItems: 1, items: {$ref: "#/$defs/start"}}

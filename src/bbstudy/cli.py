@@ -1,0 +1,468 @@
+"""The ``bbstudy`` command line.
+
+Subcommands are small functions registered in :data:`COMMANDS`: each has an
+``add_arguments(parser)`` and a ``run(args) -> int``. To add one (``fixed-point``,
+``eigen-sweep``, ``perturb``, ``stability-region``, ``sensitivity``, ``claims``), write
+those two functions, call :func:`add_config_options` in the first if it computes, and
+add a :class:`Command` to :data:`COMMANDS`.
+
+Bad input never produces a traceback: every problem with the command line, the
+configuration files or the ``--set`` overrides is reported as ONE line on stderr,
+
+    bbstudy: error: <key or option> = <value>: <what is allowed>
+
+with exit code 2, before anything is computed, so no output file is created (outputs
+are also written atomically). Internal errors (a numerical failure) are not bad input
+and raise as usual.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import os
+import re
+import sys
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, NoReturn
+
+import yaml
+
+from bbstudy import __version__
+from bbstudy.config import DEFAULT_CONFIG_PATH, MISSING, ConfigError, load_config, load_schema, validate_config
+
+__all__ = ["Command", "COMMANDS", "UsageError", "build_parser", "main", "add_config_options", "parse_starts"]
+
+PROG = "bbstudy"
+#: Models ``simulate`` accepts now (``matsuoka`` comes with the CPG model).
+MODELS = ("sinus",)
+ENGINES = ("map", "ode")
+CONTACT_ENDS = ("separation", "fixed")
+START_FIELDS = ("amplitude", "phase", "ball_velocity")
+
+
+class UsageError(ConfigError):
+    """Bad command-line input: the same three parts as a :class:`ConfigError`."""
+
+
+def _one_line(text: str) -> str:
+    return text.replace("\r", "\\r").replace("\n", "\\n")
+
+
+def _report(error: ConfigError) -> None:
+    print(_one_line(f"{PROG}: error: {error.detail()}"), file=sys.stderr)
+
+
+# ------------------------------------------------------------- argparse's own errors
+
+_RE_ARGUMENT = re.compile(r"^argument (?P<name>[^:]+): (?P<rest>.*)$", re.S)
+_RE_CHOICE = re.compile(r"^invalid choice: (?P<value>.*?) \(choose from (?P<choices>.*)\)$", re.S)
+_RE_BADVALUE = re.compile(r"^invalid (?P<type>\S+) value: (?P<value>.*)$", re.S)
+_RE_UNKNOWN_PARSER = re.compile(r"^unknown parser (?P<value>.*?) \(choices: (?P<choices>.*)\)$", re.S)
+
+
+class _Raw(str):
+    """A value already in printable form (argparse quotes it itself)."""
+
+    def __repr__(self) -> str:
+        return str(self)
+
+
+def usage_error_from_argparse(message: str) -> UsageError:
+    """Turn one of argparse's error messages into ``key = value: allowed``.
+
+    Parameters
+    ----------
+    message : str
+        What argparse passes to ``ArgumentParser.error``.
+
+    Returns
+    -------
+    error : UsageError
+    """
+    message = " ".join(message.split())
+    if message.startswith("the following arguments are required: "):
+        names = [n.strip() for n in message.split(": ", 1)[1].split(",")]
+        also = f" (missing: {', '.join(names)})" if len(names) > 1 else ""
+        return UsageError(names[0], MISSING, f"required{also}; see '{PROG} --help'")
+    if message.startswith("unrecognized arguments: "):
+        rest = message.split(": ", 1)[1]
+        return UsageError(rest.split()[0], _Raw(repr(rest)), f"unrecognized argument; see '{PROG} --help'")
+    m = re.match(r"^ambiguous option: (?P<opt>\S+?) could match (?P<matches>.*)$", message)
+    if m:
+        return UsageError(m["opt"], _Raw(repr(m["opt"])), f"ambiguous; could match {m['matches']}")
+    m = _RE_ARGUMENT.match(message)
+    if m:
+        name, rest = m["name"], m["rest"]
+        if name in ("command", "COMMAND"):
+            name = "COMMAND"
+        c = _RE_CHOICE.match(rest) or _RE_UNKNOWN_PARSER.match(rest)
+        if c:
+            return UsageError(name, _Raw(c["value"]), f"must be one of {c['choices']}")
+        b = _RE_BADVALUE.match(rest)
+        if b:
+            return UsageError(name, _Raw(b["value"]), f"must be a valid {b['type']}")
+        if rest.startswith("expected"):
+            return UsageError(name, MISSING, rest.replace("argument", "value"))
+        return UsageError(name, _Raw("?"), rest)
+    return UsageError("arguments", _Raw("?"), message)
+
+
+class _Parser(argparse.ArgumentParser):
+    """ArgumentParser whose errors are one line: ``bbstudy: error: key = value: allowed``."""
+
+    def error(self, message: str) -> NoReturn:  # noqa: D102 - argparse's hook
+        _report(usage_error_from_argparse(message))
+        self.exit(2)
+
+
+# ------------------------------------------------------------------ shared options
+
+
+def add_config_options(parser: argparse.ArgumentParser) -> None:
+    """Add ``--config`` and ``--set`` (every subcommand that computes has them).
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+    """
+    parser.add_argument(
+        "--config",
+        action="append",
+        metavar="PATH",
+        default=None,
+        help=f"configuration YAML (default {DEFAULT_CONFIG_PATH}); repeat to layer partial files in order",
+    )
+    parser.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        default=[],
+        dest="overrides",
+        help="override a configuration value, e.g. --set ball.mass=0.1 (repeatable)",
+    )
+
+
+def resolve_config(args: argparse.Namespace) -> dict:
+    """The validated configuration from ``--config`` and ``--set``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        With ``config`` (list of paths or None) and ``overrides`` (list of str).
+
+    Returns
+    -------
+    cfg : dict
+
+    Raises
+    ------
+    ConfigError
+        A missing file or any invalid value.
+    """
+    paths = [Path(p) for p in (args.config or [DEFAULT_CONFIG_PATH])]
+    for p in paths:
+        if not p.is_file():
+            raise UsageError("--config", str(p), "no such file" if not p.exists() else "not a file")
+    return load_config(paths, args.overrides)
+
+
+def _choice(option: str, value: str, allowed: Sequence[str], note: str = "") -> str:
+    if value not in allowed:
+        raise UsageError(option, value, "must be one of " + ", ".join(map(repr, allowed)) + note)
+    return value
+
+
+def _int_option(option: str, text: str, minimum: int, maximum: int | None = None) -> int:
+    bound = f">= {minimum}" + ("" if maximum is None else f" and <= {maximum}")
+    try:
+        value = int(text.strip(), 10)
+    except ValueError:
+        raise UsageError(option, text, f"must be an integer {bound}") from None
+    if value < minimum or (maximum is not None and value > maximum):
+        raise UsageError(option, value, f"must be an integer {bound}")
+    return value
+
+
+def output_path(option: str, text: str, suffix: str) -> Path:
+    """Check an output path before anything is computed.
+
+    Parameters
+    ----------
+    option : str
+        Option name, for the error.
+    text : str
+        The path as given.
+    suffix : str
+        Required suffix (``.parquet``, ``.mcap``).
+
+    Returns
+    -------
+    path : Path
+
+    Raises
+    ------
+    UsageError
+        Wrong suffix, missing or unwritable directory, or a directory at the path.
+    """
+    path = Path(text)
+    if path.suffix != suffix or path.name == suffix:
+        raise UsageError(option, text, f"must be a file name ending in {suffix}")
+    parent = path.parent
+    if not parent.is_dir():
+        raise UsageError(option, text, f"directory {str(parent)!r} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise UsageError(option, text, f"directory {str(parent)!r} is not writable")
+    if path.is_dir():
+        raise UsageError(option, text, "is a directory")
+    return path
+
+
+def parse_starts(text: str, cfg: Mapping, option: str = "--starts") -> list[dict[str, float]]:
+    """Parse ``"A,phi,vb;A,phi,vb"`` into starting states.
+
+    Parameters
+    ----------
+    text : str
+        Semicolon-separated starts, each ``amplitude,phase,ball_velocity`` (m, rad,
+        m/s).
+    cfg : mapping
+        Valid configuration; the starts are checked against the same schema as
+        ``fig3.starts`` (amplitude > 0, ``|phase| <= pi/2``, ball velocity > 0,
+        finite).
+    option : str
+        Option name, for errors.
+
+    Returns
+    -------
+    starts : list of dict
+        ``{"amplitude", "phase", "ball_velocity"}`` each.
+
+    Raises
+    ------
+    UsageError
+        Named ``--starts[i]`` or ``--starts[i].<field>`` (0-based ``i``).
+    """
+    entries = text.split(";")
+    starts: list[dict[str, float]] = []
+    for i, entry in enumerate(entries):
+        fields = entry.split(",")
+        if not entry.strip() or len(fields) != len(START_FIELDS):
+            raise UsageError(f"{option}[{i}]", entry, "must be three comma-separated numbers amplitude,phase,ball_velocity")
+        start: dict[str, float] = {}
+        for name, raw in zip(START_FIELDS, fields):
+            try:
+                start[name] = float(raw)
+            except ValueError:
+                raise UsageError(f"{option}[{i}].{name}", raw.strip(), "must be a number") from None
+        starts.append(start)
+    # Same bounds and wording as fig3.starts in the schema: one source of truth.
+    trial = copy.deepcopy(dict(cfg))
+    trial["fig3"]["starts"] = starts
+    try:
+        validate_config(trial)
+    except ConfigError as exc:
+        m = re.match(r"^fig3\.starts\.(\d+)(\.(\w+))?$", exc.key)
+        if not m:
+            raise
+        key = f"{option}[{m[1]}]" + (f".{m[3]}" if m[3] else "")
+        raise UsageError(key, exc.value, exc.allowed) from None
+    return starts
+
+
+# ----------------------------------------------------------------------- simulate
+
+
+def _add_simulate(p: argparse.ArgumentParser) -> None:
+    add_config_options(p)
+    p.add_argument("--model", required=True, metavar="{" + ",".join(MODELS) + "}", help="racket reference model")
+    p.add_argument("--engine", required=True, metavar="{" + ",".join(ENGINES) + "}",
+                   help="map: the discretized map (MODEL 5); ode: the continuous simulator (DOP853)")
+    p.add_argument("--bounces", required=True, metavar="N", help="bounces per run (>= 1)")
+    p.add_argument("--starts", metavar="A,PHI,VB;...", default=None,
+                   help="starting states amplitude [m], phase [rad], ball velocity [m/s]; default fig3.starts")
+    p.add_argument("--contact-end", metavar="{" + ",".join(CONTACT_ENDS) + "}", default=None,
+                   help="end of contact in the ode engine; default simulation.contact_end")
+    p.add_argument("--out", required=True, metavar="FILE.parquet", help="result table")
+    p.add_argument("--mcap", metavar="FILE.mcap", default=None, help="also log the trajectories to MCAP")
+
+
+def _run_simulate(args: argparse.Namespace) -> int:
+    # Every input is checked here, before anything is computed or written.
+    cfg = resolve_config(args)
+    model = _choice("--model", args.model, MODELS, " (matsuoka is not available yet)" if args.model == "matsuoka" else "")
+    engine = _choice("--engine", args.engine, ENGINES)
+    bounces_max = load_schema()["properties"]["fig3"]["properties"]["bounces"].get("maximum")
+    bounces = _int_option("--bounces", args.bounces, 1, bounces_max)
+    if args.contact_end is not None:
+        _choice("--contact-end", args.contact_end, CONTACT_ENDS)
+        cfg = copy.deepcopy(cfg)
+        cfg["simulation"]["contact_end"] = args.contact_end  # recorded in the provenance
+    contact_end = cfg["simulation"]["contact_end"]
+    starts = copy.deepcopy(cfg["fig3"]["starts"]) if args.starts is None else parse_starts(args.starts, cfg)
+    out = output_path("--out", args.out, ".parquet")
+    mcap = None if args.mcap is None else output_path("--mcap", args.mcap, ".mcap")
+    if mcap is not None and mcap.resolve() == out.resolve():
+        raise UsageError("--mcap", args.mcap, "must differ from --out")
+
+    from bbstudy.experiments import simulate  # lazy: the CLI works before the physics does
+
+    result = simulate(cfg, model=model, engine=engine, bounces=bounces, starts=starts,
+                      contact_end=contact_end, log=mcap is not None)
+    extra = {"command": "simulate", "model": model, "engine": engine, "bounces": bounces,
+             "starts": starts, "contact_end": contact_end}
+
+    from bbstudy.io.atomic import atomic_output
+    from bbstudy.io.tables import write_table
+
+    # Both files or neither: each is written to its temp, and renamed only when both are
+    # complete.
+    with atomic_output(out) as out_tmp:
+        write_table(result.table, out_tmp, cfg, seed=None, extra=extra)
+        if mcap is not None:
+            from bbstudy.io.mcap_log import write_trajectories_mcap
+
+            with atomic_output(mcap) as mcap_tmp:
+                write_trajectories_mcap(mcap_tmp, result.trajectories, cfg, seed=None, extra=extra)
+    return 0
+
+
+# ------------------------------------------------------------------------ inspect
+
+
+def _add_inspect(p: argparse.ArgumentParser) -> None:
+    p.add_argument("file", metavar="FILE", help="a .parquet table or .mcap log written by bbstudy")
+
+
+def _print_provenance(prov: Mapping[str, Any]) -> None:
+    if not prov:
+        print("provenance: none")
+        return
+    standard = ("config_hash", "version", "git_commit", "git_dirty", "seed")
+    for key in standard:
+        print(f"{key}: {prov.get('bbstudy.' + key, 'none')}")
+    versions = prov.get("bbstudy.versions") or {}
+    print("versions: " + " ".join(f"{k}={v}" for k, v in sorted(versions.items())))
+    for key in sorted(prov):
+        name = key[len("bbstudy."):]
+        if name not in (*standard, "config", "versions"):
+            print(f"{name}: {prov[key]}")
+    config = prov.get("bbstudy.config")
+    if config is not None:
+        print("config:")
+        text = yaml.safe_dump(config, sort_keys=True, default_flow_style=False, allow_unicode=False)
+        for line in text.splitlines():
+            print("  " + line)
+
+
+def _run_inspect(args: argparse.Namespace) -> int:
+    path = Path(args.file)
+    if not path.exists():
+        raise UsageError("FILE", args.file, "no such file")
+    if not path.is_file():
+        raise UsageError("FILE", args.file, "not a file")
+    if path.suffix not in (".parquet", ".mcap"):
+        raise UsageError("FILE", args.file, "must be a .parquet or .mcap file")
+    if path.suffix == ".parquet":
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        from bbstudy.provenance import decode_provenance
+
+        try:
+            pf = pq.ParquetFile(str(path))
+            rows, names = pf.metadata.num_rows, pf.schema_arrow.names
+            prov = decode_provenance(pf.schema_arrow.metadata or {})
+        except (pa.ArrowException, OSError, ValueError) as exc:
+            raise UsageError("FILE", args.file, f"not a readable Parquet file ({type(exc).__name__})") from None
+        print(f"file: {path}")
+        print("format: parquet")
+        print(f"rows: {rows}")
+        print(f"columns: {', '.join(names)}")
+    else:
+        import struct
+
+        from mcap.exceptions import McapError
+
+        from bbstudy.io.mcap_log import read_mcap_summary
+
+        try:
+            summary = read_mcap_summary(path)
+        except (McapError, OSError, ValueError, struct.error, KeyError, EOFError) as exc:
+            raise UsageError("FILE", args.file, f"not a readable MCAP file ({type(exc).__name__})") from None
+        prov = summary["provenance"]
+        print(f"file: {path}")
+        print("format: mcap")
+        print(f"messages: {summary['message_count']}")
+        print("topics:")
+        for topic, count in summary["message_counts"].items():
+            print(f"  {topic}: {count}")
+    _print_provenance(prov)
+    return 0
+
+
+# ----------------------------------------------------------------------- registry
+
+
+@dataclass(frozen=True)
+class Command:
+    """A subcommand: its name, one-line help, arguments and body."""
+
+    name: str
+    help: str
+    add_arguments: Callable[[argparse.ArgumentParser], None]
+    run: Callable[[argparse.Namespace], int]
+
+
+#: The subcommands, in the order ``--help`` lists them.
+COMMANDS: tuple[Command, ...] = (
+    Command("simulate", "simulate bounce sequences (map or continuous) to a table and optional MCAP log",
+            _add_simulate, _run_simulate),
+    Command("inspect", "print the provenance and size of a .parquet or .mcap output", _add_inspect, _run_inspect),
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``bbstudy`` argument parser, with one subparser per :data:`COMMANDS` entry.
+
+    Returns
+    -------
+    parser : argparse.ArgumentParser
+    """
+    parser = _Parser(prog=PROG, description="Arm stiffness and stability in the ball-bouncing task.",
+                     allow_abbrev=False)
+    parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=_Parser)
+    for command in COMMANDS:
+        p = sub.add_parser(command.name, help=command.help, description=command.help, allow_abbrev=False)
+        command.add_arguments(p)
+        p.set_defaults(_run=command.run)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        Arguments without the program name; default ``sys.argv[1:]``.
+
+    Returns
+    -------
+    code : int
+        0 on success, 2 on bad input (after one line on stderr).
+    """
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args._run(args))
+    except ConfigError as exc:
+        _report(exc)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,32 @@
+# Fig. 3: the discretized map against the continuous DOP853 simulator.
+
+FIG3_FIGURES = [f"{OUT}/figures/fig3.png", f"{OUT}/figures/fig3.pdf"]
+
+
+rule fig3_data:
+    output:
+        bounces=f"{OUT}/fig3/bounces.parquet",
+        differences=f"{OUT}/fig3/differences.parquet",
+        mcap=f"{OUT}/fig3/trajectories.mcap",
+    params:
+        stage=stage_config(*PHYSICS_KEYS, "simulation", "fig3"),
+    log:
+        f"{OUT}/logs/fig3_data.log",
+    benchmark:
+        f"{OUT}/benchmarks/fig3_data.tsv"
+    script:
+        "../scripts/fig3_data.py"
+
+
+rule fig3_figure:
+    input:
+        bounces=rules.fig3_data.output.bounces,
+    output:
+        png=f"{OUT}/figures/fig3.png",
+        pdf=f"{OUT}/figures/fig3.pdf",
+    log:
+        f"{OUT}/logs/fig3_figure.log",
+    benchmark:
+        f"{OUT}/benchmarks/fig3_figure.tsv"
+    script:
+        "../scripts/fig3_figure.py"
