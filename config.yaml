@@ -61,3 +61,41 @@ phase_plane:            # Fig. 4: map trajectories in (A_k, v_b(k)) converging t
   starts:               # end-of-contact starts: amplitude [m], phase [rad], ball velocity [m/s]
     - {amplitude: 0.04, phase: 0.10, ball_velocity: 2.8}
     - {amplitude: 0.08, phase: 0.30, ball_velocity: 3.3}
+
+sensitivity:            # Optuna study (paper IV.A.2): which parameters move the largest eigenvalue
+  trials: 300           # [-] sequential TPE trials of the default study
+  startup_trials: 30    # [-] random trials before TPE takes over
+  direction: minimize   # minimise the spectral radius at the fixed point
+  search_space:         # uniform unless log: true; units as in the sections above
+    gain: {low: 0.0, high: 0.3}                   # [-] lambda
+    arm_stiffness: {low: 25.0, high: 2000.0}      # [N/m] (issue 6: 25 to 2000)
+    ball_mass: {low: 0.01, high: 0.2}             # [kg]
+    contact_time: {low: 0.02, high: 0.03}         # [s] paper: 20-30 ms
+    quality_factor: {low: 2.0, high: 20.0}        # [-]
+    target_height: {low: 0.3, high: 1.5}          # [m]
+    arm_damping: {low: 1.0, high: 20.0}           # [N s/m]
+
+success:                # MODEL 7: a run succeeds when, after its transient, every apex is near the target
+  bounces: 60           # [-] bounces simulated
+  judged: 10            # [-] the last bounces judged
+  tolerance: 0.02       # [m] paper IV.B (the 2 cm criterion of ref. [3])
+
+starts:                 # random starts of the discretized model (MODEL 7: phi_0 around nominal)
+  count: 20             # [-] N starts per (ball mass, stiffness, target height)
+  amplitude: 0.06       # [m] nominal A_0 (near the default fixed point, 61.8 mm)
+  phase: 0.17           # [rad] nominal phi_0 (near the default fixed point, 0.175 rad)
+  phase_spread: 0.3     # [rad] phi_0 uniform in nominal +- spread (clipped to |phi| < pi/2)
+  velocity_factor: 1.0  # [-] v_b0 = factor * sqrt(2 g (h_p - r - A_0 sin phi_0)), the speed that reaches h_p
+
+perturbation:           # Fig. 6 (MODEL 7): ball mass times factor from an impact on; k_b and c_b follow
+  factor: 1.25          # [-]
+  impact: 25            # [-] first perturbed impact
+  bounces: 60           # [-]
+  gains: [0.05, 0.1, 0.15, 0.2, 0.25]     # [-] limit-case search grid: lambda
+  target_heights: [0.3, 0.5, 0.8, 1.2]    # [m] h_p
+  ball_mass: {start: 0.01, stop: 0.3, num: 30}   # [kg]
+
+stability_region:       # Fig. 8: highest target height reached by at least one start
+  ball_mass: {start: 0.01, stop: 0.3, num: 30}   # [kg] one shard per group of masses
+  target_height: {start: 0.1, stop: 3.0, num: 59}  # [m] heights tried
+  shards: 4             # [-] Snakemake jobs the masses are split into (results do not depend on it)

@@ -12,3 +12,11 @@ ROOT = Path(__file__).resolve().parents[1]
 def default_config():
     with open(ROOT / "config.yaml") as fh:
         return yaml.safe_load(fh)
+
+
+@pytest.fixture(scope="session")
+def symbolic_map(tmp_path_factory):
+    """The generated symbolic map, once per test session (a fresh cache)."""
+    from bbstudy.symbolic import generate
+
+    return generate(tmp_path_factory.mktemp("symbolic-cache"))

@@ -403,6 +403,143 @@ def _run_inspect(args: argparse.Namespace) -> int:
     return 0
 
 
+# ------------------------------------------------------------ fixed-point, eigen-sweep
+
+#: where the symbolic Jacobian is cached by default (shared by every run)
+SYMBOLIC_CACHE = Path("results") / "symbolic"
+
+
+def _add_cache_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--cache", metavar="DIR", default=str(SYMBOLIC_CACHE),
+                   help=f"symbolic Jacobian cache directory (default {SYMBOLIC_CACHE})")
+
+
+def _add_fixed_point(p: argparse.ArgumentParser) -> None:
+    add_config_options(p)
+    _add_cache_option(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object (the only format for now)")
+
+
+def _run_fixed_point(args: argparse.Namespace) -> int:
+    import json
+
+    import numpy as np
+
+    cfg = resolve_config(args)
+    from bbstudy.eigen import analyse
+    from bbstudy.fixed_point import solve_fixed_points
+    from bbstudy.parameters import control_parameters, impact_parameters
+    from bbstudy.symbolic import generate
+
+    p, c = impact_parameters(cfg), control_parameters(cfg)
+    fp = solve_fixed_points(p, c)
+    out = {
+        "arm_stiffness": cfg["arm"]["stiffness"], "ball_mass": cfg["ball"]["mass"],
+        "gain": cfg["control"]["gain"], "target_height": cfg["control"]["target_height"],
+        "found": bool(fp.converged[0]), "reason": str(fp.reason[0]),
+        "residual": None if not np.isfinite(fp.residual[0]) else float(fp.residual[0]),
+    }
+    if fp.converged[0]:
+        A, phi, dt, V = (float(x) for x in fp.state[0])
+        a = analyse(generate(args.cache).jacobian(fp.state, p, c))
+        out.update({
+            "A": A, "phi": phi, "dt": dt, "v_b": V,
+            "eigenvalues": [{"re": float(e.real), "im": float(e.imag), "abs": float(abs(e)), "label": str(lab),
+                             "dominant_state": str(d)}
+                            for e, lab, d in zip(a["eigenvalues"][0], a["labels"][0], a["dominant_state"][0])],
+            "spectral_radius": float(a["spectral_radius"][0]), "stable": bool(a["stable"][0]),
+        })
+    print(json.dumps(out, sort_keys=True))
+    return 0 if fp.converged[0] else 1
+
+
+def _add_eigen_sweep(p: argparse.ArgumentParser) -> None:
+    add_config_options(p)
+    _add_cache_option(p)
+    p.add_argument("--out", required=True, metavar="FILE.parquet", help="sweep table (grid of config eigen_sweep)")
+
+
+def _run_eigen_sweep(args: argparse.Namespace) -> int:
+    cfg = resolve_config(args)
+    out = output_path("--out", args.out, ".parquet")
+    from bbstudy.io.tables import write_table
+    from bbstudy.sweeps import eigen_sweep_table
+    from bbstudy.symbolic import generate
+
+    sym = generate(args.cache)
+    table = eigen_sweep_table(cfg, jacobian=sym.jacobian)
+    write_table(table, out, cfg, extra={"command": "eigen-sweep", "jacobian": "symbolic",
+                                        "symbolic_structure_hash": sym.structure_hash})
+    n_ok = int(table.converged.sum())
+    print(f"{len(table)} grid points, {n_ok} fixed points found, {len(table) - n_ok} without (reasons in the table)",
+          file=sys.stderr)
+    return 0
+
+
+# ------------------------------------------------------------ perturb, stability-region
+
+
+def _float_option(option: str, text: str, minimum: float, exclusive: bool = True) -> float:
+    import math
+
+    allowed = f"must be a finite number {'>' if exclusive else '>='} {minimum:g}"
+    try:
+        value = float(text)
+    except ValueError:
+        raise UsageError(option, text, allowed) from None
+    if not math.isfinite(value) or value < minimum or (exclusive and value == minimum):
+        raise UsageError(option, text, allowed)
+    return value
+
+
+def _add_perturb(p: argparse.ArgumentParser) -> None:
+    add_config_options(p)
+    p.add_argument("--out", required=True, metavar="FILE.parquet",
+                   help="limit-case table over the config's perturbation grid (lambda, h_p, m_b)")
+
+
+def _run_perturb(args: argparse.Namespace) -> int:
+    cfg = resolve_config(args)
+    out = output_path("--out", args.out, ".parquet")
+    from bbstudy.io.tables import write_table
+    from bbstudy.montecarlo import limit_cases
+
+    cases = limit_cases(cfg)
+    n = int((cases.case == "high_returns_low_diverges").sum())
+    write_table(cases, out, cfg, extra={"command": "perturb", "limit_cases": n})
+    counts = ", ".join(f"{k}: {v}" for k, v in cases.case.value_counts().sort_index().items())
+    print(f"{len(cases)} grid points; {n} limit cases (K_high returns, K_low diverges); {counts}", file=sys.stderr)
+    return 0
+
+
+def _add_stability_region(p: argparse.ArgumentParser) -> None:
+    add_config_options(p)
+    p.add_argument("--model", default="sinus", metavar="{sinus}", help="racket model (sinus; matsuoka later)")
+    p.add_argument("--ball-mass", required=True, metavar="M", help="ball mass [kg] (> 0)")
+    p.add_argument("--out", required=True, metavar="FILE.parquet", help="region table (per height and model)")
+
+
+def _run_stability_region(args: argparse.Namespace) -> int:
+    cfg = resolve_config(args)
+    _choice("--model", args.model, MODELS, " (matsuoka is not available yet)" if args.model == "matsuoka" else "")
+    mass = _float_option("--ball-mass", args.ball_mass, 0.0)
+    if cfg["impact"]["ball_stiffness_rule"] == "modal":
+        validate_config({**cfg, "ball": {**cfg["ball"], "mass": mass}})  # the modal window moves with m_b
+    out = output_path("--out", args.out, ".parquet")
+    from bbstudy.io.tables import write_table
+    from bbstudy.montecarlo import stability_region
+
+    def progress(done, total):
+        print(f"stability region: {done}/{total} ball masses", file=sys.stderr, flush=True)
+
+    region, highest = stability_region(cfg, [mass], progress=progress)
+    write_table(region, out, cfg, extra={"command": "stability-region", "ball_mass": mass})
+    for _, row in highest.iterrows():
+        top = " (top of the height grid)" if row.reached_grid_top else ""
+        print(f"{row.model}: highest target height {row.highest_height:g} m{top}", file=sys.stderr)
+    return 0
+
+
 # ----------------------------------------------------------------------- registry
 
 
@@ -420,6 +557,13 @@ class Command:
 COMMANDS: tuple[Command, ...] = (
     Command("simulate", "simulate bounce sequences (map or continuous) to a table and optional MCAP log",
             _add_simulate, _run_simulate),
+    Command("fixed-point", "fixed point of the reduced map, its residual and eigenvalues, as JSON",
+            _add_fixed_point, _run_fixed_point),
+    Command("eigen-sweep", "fixed points and eigenvalues on the config's eigen_sweep grid", _add_eigen_sweep,
+            _run_eigen_sweep),
+    Command("perturb", "search the perturbation grid for Fig. 6 limit cases", _add_perturb, _run_perturb),
+    Command("stability-region", "Monte Carlo stability region of one ball mass (Fig. 8)", _add_stability_region,
+            _run_stability_region),
     Command("inspect", "print the provenance and size of a .parquet or .mcap output", _add_inspect, _run_inspect),
 )
 

@@ -528,6 +528,24 @@ def _check_cross_fields(cfg: Mapping, schema: dict) -> None:
             low,
             _with_description(schema, ["study", "stiffness_low"], f"must be < study.stiffness_high = {_fmt_bound(high)}"),
         )
+    orderings = [
+        (["success", "judged"], ["success", "bounces"], "<="),
+        (["perturbation", "impact"], ["perturbation", "bounces"], "<"),
+        (["sensitivity", "startup_trials"], ["sensitivity", "trials"], "<="),
+    ]
+    for section in ("eigen_sweep", "stability_region", "perturbation"):
+        for key, spec in cfg.get(section, {}).items():
+            if isinstance(spec, Mapping) and {"start", "stop"} <= set(spec):
+                orderings.append(([section, key, "start"], [section, key, "stop"], "<="))
+    for name, spec in cfg.get("sensitivity", {}).get("search_space", {}).items():
+        orderings.append((["sensitivity", "search_space", name, "low"], ["sensitivity", "search_space", name, "high"], "<"))
+    for path, other, op in orderings:
+        try:
+            a, b = _value_at(cfg, path), _value_at(cfg, other)
+        except (KeyError, IndexError, TypeError):
+            continue
+        if not (a < b if op == "<" else a <= b):
+            raise ConfigError(_dotted(path), a, _with_description(schema, path, f"must be {op} {_dotted(other)} = {_fmt_bound(b)}"))
     if cfg["impact"]["ball_stiffness_rule"] == "modal":
         # Imported here: the physics package must not be needed to read a config file.
         from bbstudy.ball import modal_forbidden_window

@@ -40,3 +40,171 @@ def fig3_figure(bounces_path, out_png, out_pdf):
     bounces, prov = read_table(bounces_path)
     fig = draw_fig3(bounces, contact_end=prov["bbstudy.config"]["simulation"]["contact_end"])
     save_figure(fig, [out_png, out_pdf])
+
+
+def symbolic_jacobian(cache_dir, out_pointer):
+    """Generate (or verify and reuse) the symbolic map and Jacobian; write a pointer.
+
+    The pointer (JSON) names the artifact's directory, structure hash and generation
+    time; it depends on no config value, so what-if runs reuse it.
+    """
+    import json
+
+    from .io.atomic import atomic_output
+    from .symbolic import generate
+
+    sym = generate(cache_dir)
+    info = {"path": str(sym.path), "structure_hash": sym.structure_hash,
+            "generation_seconds": sym.generation_seconds, "regenerated": sym.regenerated}
+    with atomic_output(out_pointer) as tmp:
+        tmp.write_text(json.dumps(info, indent=2, sort_keys=True) + "\n")
+    return info
+
+
+def load_symbolic(pointer_path):
+    """The symbolic map named by a pointer file (verified, regenerated if invalid)."""
+    import json
+    from pathlib import Path
+
+    from .symbolic import generate
+
+    info = json.loads(Path(pointer_path).read_text())
+    return generate(Path(info["path"]).parent)
+
+
+def eigen_sweep(stage_cfg, full_cfg, pointer_path, out_sweep, out_attribution):
+    """Fixed points and eigen-analysis on the eigen_sweep grid (Fig. 5 data)."""
+    from .sweeps import eigen_attribution_table, eigen_sweep_table
+
+    cfg = resolved(full_cfg, stage_cfg)
+    sym = load_symbolic(pointer_path)
+    table = eigen_sweep_table(cfg, jacobian=sym.jacobian)
+    extra = {"stage": "eigen_sweep", "jacobian": "symbolic", "symbolic_structure_hash": sym.structure_hash}
+    write_table(table, out_sweep, cfg, extra=extra)
+    write_table(eigen_attribution_table(table), out_attribution, cfg, extra=extra)
+
+
+def phase_plane(stage_cfg, full_cfg, out_trajectories, out_fixed_points):
+    """Fig. 4 data: map trajectories and fixed points at K_low and K_high."""
+    from .sweeps import phase_plane_tables
+
+    cfg = resolved(full_cfg, stage_cfg)
+    traj, fixed = phase_plane_tables(cfg)
+    write_table(traj, out_trajectories, cfg, extra={"stage": "phase_plane"})
+    write_table(fixed, out_fixed_points, cfg, extra={"stage": "phase_plane"})
+
+
+def fig4_figure(trajectories_path, fixed_points_path, out_png, out_pdf):
+    """Fig. 4 figure from its cached tables."""
+    from .figures import save_figure
+    from .figures.fig4 import draw_fig4
+
+    save_figure(draw_fig4(read_table(trajectories_path)[0], read_table(fixed_points_path)[0]), [out_png, out_pdf])
+
+
+def fig5_figure(sweep_path, out_png, out_pdf):
+    """Fig. 5 figure from the cached eigen sweep."""
+    from .figures import save_figure
+    from .figures.fig5 import draw_fig5
+
+    save_figure(draw_fig5(read_table(sweep_path)[0]), [out_png, out_pdf])
+
+
+def _progress_logger(label):
+    import logging
+    import sys
+
+    log = logging.getLogger("bbstudy.progress")
+
+    def progress(done, total):
+        msg = f"{label}: {done}/{total}"
+        log.info(msg)
+        print(msg, file=sys.stderr, flush=True)
+
+    return progress
+
+
+def shard_masses(cfg, shard, shards):
+    """The ball masses of shard ``shard`` of ``shards`` (round robin over the grid)."""
+    from .sweeps import linear_grid
+
+    return linear_grid(cfg["stability_region"]["ball_mass"])[shard::shards]
+
+
+def stability_region_shard(stage_cfg, full_cfg, shard, shards, out_region):
+    """One shard of the Fig. 8 Monte Carlo sweep (a subset of ball masses)."""
+    from .montecarlo import stability_region
+
+    cfg = resolved(full_cfg, stage_cfg)
+    masses = shard_masses(cfg, int(shard), int(shards))
+    region, _ = stability_region(cfg, masses, progress=_progress_logger(f"stability region shard {shard}"))
+    write_table(region, out_region, cfg, extra={"stage": "stability_region", "shard": f"{shard}/{shards}"})
+
+
+def stability_region_merge(stage_cfg, full_cfg, shard_paths, out_region, out_highest):
+    """Merge the shards; the result does not depend on the number of shards."""
+    import pandas as pd
+
+    from .montecarlo import highest_heights
+
+    cfg = resolved(full_cfg, stage_cfg)
+    region = pd.concat([read_table(p)[0] for p in shard_paths], ignore_index=True)
+    region = region.sort_values(["ball_mass", "model", "target_height"], kind="stable").reset_index(drop=True)
+    write_table(region, out_region, cfg, extra={"stage": "stability_region"})
+    write_table(highest_heights(region), out_highest, cfg, extra={"stage": "stability_region"})
+
+
+def theory_vs_simulation(stage_cfg, full_cfg, pointer_path, region_path, out_table, out_summary):
+    """Fixed-point spectral radius next to the Monte Carlo verdict on the same grid."""
+    from .montecarlo import theory_against_simulation, theory_grid
+
+    cfg = resolved(full_cfg, stage_cfg)
+    sym = load_symbolic(pointer_path)
+    table = theory_against_simulation(cfg, read_table(region_path)[0], theory_grid(cfg, sym.jacobian))
+    summary = table.groupby(["stiffness_level", "agreement"], as_index=False).size().rename(columns={"size": "points"})
+    write_table(table, out_table, cfg, extra={"stage": "theory_vs_simulation"})
+    write_table(summary, out_summary, cfg, extra={"stage": "theory_vs_simulation"})
+
+
+def perturbation_study(stage_cfg, full_cfg, out_cases, out_runs):
+    """Fig. 6 data: the limit-case search and the runs of the representative case."""
+    import pandas as pd
+
+    from .montecarlo import limit_cases, perturbed_runs
+
+    cfg = resolved(full_cfg, stage_cfg)
+    cases = limit_cases(cfg)
+    found = cases[cases.case == "high_returns_low_diverges"]
+    # representative: the paper's case with the largest margin, else the closest point
+    pick = (found if len(found) else cases).sort_values(["closeness", "gain", "target_height", "ball_mass"],
+                                                        ascending=[False, True, True, True], kind="stable").iloc[0]
+    runs = perturbed_runs(cfg, pick.gain, pick.target_height, pick.ball_mass)
+    for key in ("gain", "target_height", "ball_mass", "case"):
+        runs[key] = pick[key]
+    runs["is_limit_case"] = bool(len(found))
+    runs["limit_cases_in_grid"] = int(len(found))
+    extra = {"stage": "perturbation", "limit_cases": int(len(found)), "grid_points": int(len(cases))}
+    write_table(cases, out_cases, cfg, extra=extra)
+    write_table(pd.DataFrame(runs), out_runs, cfg, extra=extra)
+
+
+def fig6_figure(runs_path, out_png, out_pdf):
+    """Fig. 6 figure from the cached representative runs."""
+    from .figures import save_figure
+    from .figures.fig6 import draw_fig6
+
+    runs, prov = read_table(runs_path)
+    cfg = prov["bbstudy.config"]
+    case = runs.iloc[0][["gain", "target_height", "ball_mass", "case", "is_limit_case"]].to_dict()
+    fig = draw_fig6(runs, case, cfg["success"]["tolerance"], cfg["perturbation"]["impact"])
+    save_figure(fig, [out_png, out_pdf])
+
+
+def fig8_figure(highest_path, out_png, out_pdf):
+    """Fig. 8 figure from the merged stability region."""
+    from .figures import save_figure
+    from .figures.fig8 import draw_stability_region
+
+    fig = draw_stability_region(read_table(highest_path)[0],
+                                "Fig. 8: stability region of the simplified (sinusoidal) model")
+    save_figure(fig, [out_png, out_pdf])

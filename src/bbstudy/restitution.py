@@ -146,3 +146,46 @@ def period_one_jacobian(racket_acceleration, alpha, gravity):
 def period_one_stability_bounds(alpha, gravity):
     """``(a_low, a_high) = (-2 g (1 + alpha^2)/(1 + alpha)^2, 0)`` [m/s^2]."""
     return -2.0 * gravity * (1.0 + alpha**2) / (1.0 + alpha) ** 2, 0.0
+
+
+def simulate_closed_loop(amplitude, phase, ball_velocity, n_bounces, alpha, control, gravity, ball_radius):
+    """Iterate the controlled restitution model from an end-of-contact start, batched.
+
+    The first flight starts from ``x_b = A_0 sin(phi_0) + r`` with ``phi_0`` (as the
+    compliant model's starts); every later impact is at phase ``2 pi`` with the racket at
+    0 (eqs. 7-9 with an instantaneous impact).
+
+    Returns
+    -------
+    apex : ndarray, (N, K)
+        ``h_a(k)`` [m] (NaN after a failure).
+    status : ndarray of int8, (N, K)
+        :mod:`bbstudy.status` codes, sticky.
+    """
+    from . import status as st
+    from .control import flight_time, period_law
+
+    A = np.array(amplitude, float, ndmin=1)
+    phi = np.broadcast_to(np.asarray(phase, float), A.shape).copy()
+    v = np.broadcast_to(np.asarray(ball_velocity, float), A.shape).copy()
+    height = A * np.sin(phi)  # ball bottom above the racket's mean position
+    N, K = A.shape[0], int(n_bounces)
+    apex = np.full((N, K), np.nan)
+    status = np.zeros((N, K), dtype=np.int8)
+    code = np.zeros(N, dtype=np.int8)
+    for k in range(K):
+        with np.errstate(invalid="ignore", over="ignore"):
+            dt = flight_time(height, v, gravity)
+            omega = period_law(phi, dt)
+            h = height + ball_radius + v * v / (2.0 * gravity)
+            A_next = amplitude_law(A, h, control.gain, control.target_height)
+            v_next = -alpha * (v - gravity * dt) + (1.0 + alpha) * A * omega
+        new = np.where(~np.isfinite(A) | (A <= 0), st.DIVERGED,
+                       np.where(v <= 0, st.NOT_RISING, np.where(~(dt > 0), st.FLIGHT, st.OK)))
+        code = np.where(code != st.OK, code, new).astype(np.int8)
+        alive = code == st.OK
+        apex[:, k] = np.where(alive, h, np.nan)
+        status[:, k] = code
+        A, v = np.where(alive, A_next, np.nan), np.where(alive, v_next, np.nan)
+        height, phi = np.zeros(N), np.zeros(N)
+    return apex, status

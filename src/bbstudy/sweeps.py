@@ -138,3 +138,37 @@ def phase_plane_tables(cfg):
             "dt": fp.state[:, 2], "V": fp.state[:, 3], "residual": fp.residual, "reason": fp.reason.astype(str),
         }))
     return pd.concat(traj, ignore_index=True), pd.concat(fixed, ignore_index=True)
+
+
+def eigen_attribution_table(sweep):
+    """Which state variable each eigenvalue belongs to, over the converged grid.
+
+    Answers the question the paper left open (Section IV.A.1) with participation
+    factors: for each eigenvalue class (``zero``, ``complex``, ``real``) and stiffness,
+    the mean and range of each state's participation, how often the class occurs, and the
+    state that dominates most often.
+
+    Returns
+    -------
+    DataFrame
+        One row per (stiffness_level, label, state).
+    """
+    ok = sweep[sweep.converged]
+    parts = []
+    for i in range(4):
+        for s in STATE_NAMES:
+            parts.append(pd.DataFrame({
+                "stiffness_level": ok.stiffness_level.to_numpy(), "label": ok[f"ev{i}_label"].to_numpy(),
+                "dominant": ok[f"ev{i}_dominant"].to_numpy(), "state": s,
+                "participation": ok[f"p{i}_{s}"].to_numpy(),
+            }))
+    long = pd.concat(parts, ignore_index=True)
+    grouped = long.groupby(["stiffness_level", "label", "state"], as_index=False).agg(
+        mean_participation=("participation", "mean"),
+        min_participation=("participation", "min"),
+        max_participation=("participation", "max"),
+        eigenvalues=("participation", "size"),
+    )
+    dom = (long[long.state == STATE_NAMES[0]].groupby(["stiffness_level", "label"])["dominant"]
+           .agg(lambda d: d.value_counts().sort_index().idxmax()).rename("most_often_dominant"))
+    return grouped.join(dom, on=["stiffness_level", "label"])

@@ -1,6 +1,12 @@
 # Fig. 3: the discretized map against the continuous DOP853 simulator.
 
-FIG3_FIGURES = [f"{OUT}/figures/fig3.png", f"{OUT}/figures/fig3.pdf"]
+FIGURES.append(
+    (
+        f"{OUT}/figures/fig3.png",
+        "Fig. 3: racket amplitude A_k, continuous DOP853 simulation against the discretized map",
+    )
+)
+TABLES += [f"{OUT}/fig3/bounces.parquet", f"{OUT}/fig3/differences.parquet"]
 
 
 rule fig3_data:

@@ -7,7 +7,7 @@ description: >
   bbstudy.config.
 type: object
 additionalProperties: false
-required: [run, seed, gravity, ball, racket, arm, impact, control, study, restitution, simulation, fig3, eigen_sweep, phase_plane]
+required: [run, seed, gravity, ball, racket, arm, impact, control, study, restitution, simulation, fig3, eigen_sweep, phase_plane, sensitivity, success, starts, perturbation, stability_region]
 $defs:
   positive: {type: number, exclusiveMinimum: 0}
   nonnegative: {type: number, minimum: 0}
@@ -19,6 +19,14 @@ $defs:
       amplitude: {type: number, exclusiveMinimum: 0, description: "A_0 [m]"}
       phase: {type: number, minimum: -1.5707963267948966, maximum: 1.5707963267948966, description: "phi_0 [rad]"}
       ball_velocity: {type: number, exclusiveMinimum: 0, description: "v_b0 [m/s]"}
+  interval:
+    type: object
+    additionalProperties: false
+    required: [low, high]
+    properties:
+      low: {type: number, minimum: 0}
+      high: {type: number, exclusiveMinimum: 0}
+      log: {type: boolean}
   linear_grid:
     type: object
     additionalProperties: false
@@ -121,3 +129,60 @@ properties:
     properties:
       bounces: {type: integer, minimum: 1, maximum: 100000, description: "bounces per run [-]"}
       starts: {type: array, minItems: 1, items: {$ref: "#/$defs/start"}}
+  sensitivity:
+    type: object
+    additionalProperties: false
+    required: [trials, startup_trials, direction, search_space]
+    properties:
+      trials: {type: integer, minimum: 1, maximum: 1000000, description: "Optuna trials [-]"}
+      startup_trials: {type: integer, minimum: 0, maximum: 1000000, description: "random trials before TPE [-]"}
+      direction: {enum: [minimize], description: "optimisation direction of the spectral radius"}
+      search_space:
+        type: object
+        additionalProperties: false
+        required: [gain, arm_stiffness, ball_mass, contact_time, quality_factor, target_height, arm_damping]
+        properties:
+          gain: {$ref: "#/$defs/interval", description: "lambda range [-]"}
+          arm_stiffness: {$ref: "#/$defs/interval", description: "k_r range [N/m]"}
+          ball_mass: {$ref: "#/$defs/interval", description: "m_b range [kg]"}
+          contact_time: {$ref: "#/$defs/interval", description: "T_c range [s]"}
+          quality_factor: {$ref: "#/$defs/interval", description: "Q range [-]"}
+          target_height: {$ref: "#/$defs/interval", description: "h_p range [m]"}
+          arm_damping: {$ref: "#/$defs/interval", description: "c_r range [N s/m]"}
+  success:
+    type: object
+    additionalProperties: false
+    required: [bounces, judged, tolerance]
+    properties:
+      bounces: {type: integer, minimum: 1, maximum: 100000, description: "bounces simulated [-]"}
+      judged: {type: integer, minimum: 1, maximum: 100000, description: "last bounces judged [-]"}
+      tolerance: {$ref: "#/$defs/positive", description: "apex tolerance [m]"}
+  starts:
+    type: object
+    additionalProperties: false
+    required: [count, amplitude, phase, phase_spread, velocity_factor]
+    properties:
+      count: {type: integer, minimum: 1, maximum: 100000, description: "random starts N [-]"}
+      amplitude: {$ref: "#/$defs/positive", description: "nominal A_0 [m]"}
+      phase: {type: number, minimum: -1.5707963267948966, maximum: 1.5707963267948966, description: "nominal phi_0 [rad]"}
+      phase_spread: {$ref: "#/$defs/nonnegative", description: "half-width of the phi_0 draw [rad]"}
+      velocity_factor: {$ref: "#/$defs/positive", description: "v_b0 over the speed that reaches h_p [-]"}
+  perturbation:
+    type: object
+    additionalProperties: false
+    required: [factor, impact, bounces, gains, target_heights, ball_mass]
+    properties:
+      factor: {$ref: "#/$defs/positive", description: "ball mass factor [-]"}
+      impact: {type: integer, minimum: 1, maximum: 100000, description: "first perturbed impact [-]"}
+      bounces: {type: integer, minimum: 1, maximum: 100000, description: "bounces simulated [-]"}
+      gains: {type: array, minItems: 1, items: {$ref: "#/$defs/nonnegative"}, description: "lambda values [-]"}
+      target_heights: {type: array, minItems: 1, items: {$ref: "#/$defs/positive"}, description: "h_p values [m]"}
+      ball_mass: {$ref: "#/$defs/linear_grid", description: "ball masses [kg]"}
+  stability_region:
+    type: object
+    additionalProperties: false
+    required: [ball_mass, target_height, shards]
+    properties:
+      ball_mass: {$ref: "#/$defs/linear_grid", description: "ball masses [kg]"}
+      target_height: {$ref: "#/$defs/linear_grid", description: "target heights tried [m]"}
+      shards: {type: integer, minimum: 1, maximum: 10000, description: "Snakemake shards by ball mass [-]"}
