@@ -157,7 +157,10 @@ def test_option_without_its_value(tmp_path):
 
 def test_unknown_subcommand(tmp_path):
     proc = run(["simulat"], cwd=tmp_path)
-    assert_one_line_error(proc, "COMMAND", "'simulat'", "must be one of 'simulate', 'inspect'")
+    from bbstudy.cli import COMMANDS
+
+    allowed = "must be one of " + ", ".join(repr(c.name) for c in COMMANDS)
+    assert_one_line_error(proc, "COMMAND", "'simulat'", allowed)
 
 
 def test_no_subcommand(tmp_path):
@@ -290,4 +293,22 @@ def test_internal_errors_are_not_swallowed(tmp_path, monkeypatch):
     with pytest.raises(FloatingPointError):
         cli.main(["simulate", "--model", "sinus", "--engine", "map", "--bounces", "2",
                   "--out", str(tmp_path / "out.parquet"), "--mcap", str(tmp_path / "out.mcap")])
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("argv,key,value", [
+    (["fixed-point", "--json", "--set", "ball.mass=0"], "ball.mass", "0"),
+    (["fixed-point", "--json", "--set", "control.gain=-0.1"], "control.gain", "-0.1"),
+    (["eigen-sweep", "--out", "OUT/sweep.csv"], "--out", "'OUT/sweep.csv'"),
+    (["eigen-sweep", "--out", "OUT/sweep.parquet", "--set", "eigen_sweep.ball_mass.num=0"], "eigen_sweep.ball_mass.num", "0"),
+    (["perturb", "--out", "OUT/p.parquet", "--set", "perturbation.impact=100"], "perturbation.impact", "100"),
+    (["stability-region", "--ball-mass", "-3", "--out", "OUT/r.parquet"], "--ball-mass", "'-3'"),
+    (["stability-region", "--ball-mass", "nan", "--out", "OUT/r.parquet"], "--ball-mass", "'nan'"),
+    (["stability-region", "--ball-mass", "0.05", "--model", "cpg", "--out", "OUT/r.parquet"], "--model", "'cpg'"),
+    (["stability-region", "--ball-mass", "0.05", "--out", "OUT/r.parquet", "--set", "success.judged=0"], "success.judged", "0"),
+])
+def test_bad_input_of_the_study_commands(tmp_path, argv, key, value):
+    argv = [a.replace("OUT", str(tmp_path)) for a in argv]
+    proc = run(argv, cwd=tmp_path)
+    assert_one_line_error(proc, key, value.replace("OUT", str(tmp_path)), "")
     assert list(tmp_path.iterdir()) == []
