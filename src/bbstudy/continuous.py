@@ -136,6 +136,9 @@ def simulate_continuous(
     x_b, v_b = map(float, ball)
     x_r, v_r = map(float, racket)
     solver = dict(method="DOP853", rtol=rtol, atol=atol)
+    # In flight the racket is on its reference (MODEL 3) unless the generator models the
+    # arm's deviation there too (the Matsuoka arm: x_r = x_u + e).
+    racket_in_flight = getattr(generator, "racket_in_flight", None) or (lambda tt, ss: generator.kinematics(tt, ss)[:2])
 
     for k in range(int(n_bounces)):
         s, code = generator.on_contact_end(t, (x_b, v_b), (x_r, v_r), s)
@@ -152,10 +155,10 @@ def simulate_continuous(
 
         # ---- flight: ball ballistic, racket on its reference
         def flight_rhs(tt, y):
-            return np.concatenate(([y[1], -g], generator.derivatives(tt, y[2:])))
+            return np.concatenate(([y[1], -g], generator.derivatives(tt, y[2:], (y[0], y[1]))))
 
         def contact_start(tt, y):
-            return y[0] - r - generator.kinematics(tt, y[2:])[0]
+            return y[0] - r - racket_in_flight(tt, y[2:])[0]
 
         def apex_event(tt, y):
             return y[1]
@@ -182,7 +185,8 @@ def simulate_continuous(
                 if ts.size:
                     Y = sol.sol(ts)
                     kin = np.array([generator.kinematics(tt, Y[2:, i]) for i, tt in enumerate(ts)]).T
-                    rec.add(ts, Y[0], Y[1], kin[0], kin[1], kin[0], kin[1], np.zeros(ts.size))
+                    rac = np.array([racket_in_flight(tt, Y[2:, i]) for i, tt in enumerate(ts)]).T
+                    rec.add(ts, Y[0], Y[1], rac[0], rac[1], kin[0], kin[1], np.zeros(ts.size))
             if not touched:
                 row["apex"] = float(y[0])
                 y[2:] = generator.on_apex(t_hit, row["apex"], y[2:])
@@ -198,15 +202,15 @@ def simulate_continuous(
         row["flight"] = t_c - t
         s = y[2:]
         x_b, v_b = float(y[0]), float(y[1])
-        x_u, v_u, _ = generator.kinematics(t_c, s)
-        x_r, v_r = float(x_u), float(v_u)
+        x_r, v_r = map(float, racket_in_flight(t_c, s))
         if rec is not None:
             rec.event(t_c, "contact_start", k + 1, x_b=x_b, v_b=v_b, x_r=x_r, v_r=v_r)
 
         # ---- contact: coupled spring-dampers about the reference
         def contact_ode(tt, y):
             x_u, v_u, a_u = generator.kinematics(tt, y[4:])
-            return np.concatenate((contact_rhs(params, y[:4], x_u, v_u, a_u), generator.derivatives(tt, y[4:])))
+            return np.concatenate((contact_rhs(params, y[:4], x_u, v_u, a_u),
+                                   generator.derivatives(tt, y[4:], (y[0], y[2]))))
 
         def separation(tt, y):
             return y[0] - y[1] - r

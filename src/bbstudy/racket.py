@@ -9,8 +9,8 @@ the end of each contact and at each apex. A generator implements:
     arm filter later bring theirs);
 ``initial_states()``
     their initial values;
-``derivatives(t, s)``
-    their time derivatives;
+``derivatives(t, s, ball)``
+    their time derivatives (``ball = (x_b, v_b)``, for a continuous visual coupling);
 ``kinematics(t, s)``
     the reference position, velocity and acceleration ``(x_u, v_u, a_u)``;
 ``on_contact_end(t, ball, racket, s) -> (s, status)``
@@ -19,7 +19,10 @@ the end of each contact and at each apex. A generator implements:
     the update at the ball's apex;
 ``log()``
     a dict of the command in force (amplitude, phase, omega, planned flight) for the
-    bounce table.
+    bounce table;
+``racket_in_flight(t, s) -> (x_r, v_r)`` (optional)
+    the racket in flight when it is not on its reference (an arm whose deviation from
+    the reference decays in flight); without it the racket is on the reference.
 
 The impact and the cycle code never look inside a generator, so a new racket model
 plugs in without touching them.
@@ -42,7 +45,7 @@ class RacketReference(Protocol):
 
     def initial_states(self) -> np.ndarray: ...
 
-    def derivatives(self, t: float, s: np.ndarray) -> np.ndarray: ...
+    def derivatives(self, t: float, s: np.ndarray, ball: tuple[float, float]) -> np.ndarray: ...
 
     def kinematics(self, t: float, s: np.ndarray) -> tuple[float, float, float]: ...
 
@@ -86,7 +89,7 @@ class SinusoidRacket:
     def initial_states(self):
         return np.zeros(0)
 
-    def derivatives(self, t, s):
+    def derivatives(self, t, s, ball=None):
         return np.zeros(0)
 
     def kinematics(self, t, s):
