@@ -27,6 +27,7 @@ lint: $(VENV)/.installed
 
 bench: $(VENV)/.installed
 	$(BIN)/python benchmarks/bench_map.py
+	$(BIN)/python benchmarks/bench_jacobian.py
 
 # Re-pin after changing dependencies in pyproject.toml.
 lock:

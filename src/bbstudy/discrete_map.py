@@ -89,7 +89,7 @@ def contact_cycle(amplitude, phase, flight, x_b, v_b, params, control, modes=Non
     )
 
 
-def _classify(phase, flight, amplitude, v_b):
+def classify_cycle(phase, flight, amplitude, v_b):
     """Status of a cycle's inputs, first failure wins (eqs. 7-8)."""
     code = np.full(np.shape(phase), st.OK, dtype=np.int8)
     finite = np.isfinite(amplitude) & np.isfinite(v_b)
@@ -150,7 +150,7 @@ def map_step(amplitude, x_b, v_b, x_r, params, control, modes=None):
     """
     phase = racket_phase(x_r, amplitude)
     flight = flight_time(x_b - params.ball_radius, v_b, params.gravity)
-    code = _classify(phase, flight, amplitude, v_b)
+    code = classify_cycle(phase, flight, amplitude, v_b)
     with np.errstate(invalid="ignore", over="ignore"):
         cycle = contact_cycle(amplitude, phase, flight, x_b, v_b, params, control, modes)
     return phase, flight, cycle, code
@@ -243,8 +243,8 @@ def reduced_map(state, params, control, modes=None):
         phi_next = racket_phase(cycle.x_r, cycle.amplitude_next)
         # reduced coordinates: the ball leaves at its radius, x_b - r = x_r (eq. 12)
         dt_next = flight_time(cycle.x_r, cycle.v_b, params.gravity)
-    code = _classify(phi, dt, A, v)
-    next_code = _classify(phi_next, dt_next, cycle.amplitude_next, cycle.v_b)
+    code = classify_cycle(phi, dt, A, v)
+    next_code = classify_cycle(phi_next, dt_next, cycle.amplitude_next, cycle.v_b)
     code = np.where(code != st.OK, code, next_code).astype(np.int8)
     nxt = np.stack([cycle.amplitude_next, phi_next, dt_next, cycle.v_b], axis=-1)
     nxt[code != st.OK] = np.nan
