@@ -99,3 +99,20 @@ stability_region:       # Fig. 8: highest target height reached by at least one 
   ball_mass: {start: 0.01, stop: 0.3, num: 30}   # [kg] one shard per group of masses
   target_height: {start: 0.1, stop: 3.0, num: 59}  # [m] heights tried
   shards: 4             # [-] Snakemake jobs the masses are split into (results do not depend on it)
+
+claims:                 # thresholds that turn each claim's metric into a verdict (issue 8);
+                        # fixed before the numbers were computed, never tuned to make a claim pass
+  c1_fixed_tolerance: 1.0e-7          # [m] map vs fixed-contact simulator, amplitude (issue 2's check)
+  c1_separation_apex_tolerance: 0.02  # [m] "minor differences": within the study's own 2 cm success band
+  c2_min_share: 0.9                   # [-] share of grid points with A(K_high) < A(K_low)
+  c3_zero_tolerance: 1.0e-12          # [-] |zero eigenvalue| (issue 3's check; the paper prints 1e-15)
+  c3_min_complex_share: 0.5           # [-] share of fixed points with a complex-conjugate pair
+  c4_min_ratio: 10.0                  # [-] "far more": importance(lambda) / importance(stiffness), every evaluator
+  c4_partial_ratio: 2.0               # [-] partly reproduced above this ratio
+  c5_band: [-0.15, -0.05]             # [-] (rho_high - rho_low) / rho_low, the paper's 5-15 % smaller
+  c5_min_share: 0.5                   # [-] share of grid points inside the band
+  c6_mass_limit: 0.02                 # [kg] "ball masses below about 20 g"
+  c6_min_share: 0.5                   # [-] share of light-ball points where rho_high > rho_low
+  c8_simplified_gain: 0.30            # [m] "more than 30 cm" (simplified model)
+  c8_matsuoka_gain: 0.05              # [m] "about 10 cm" (Matsuoka), at least half of it
+  what_if: true                       # run the what-if checks of the disagreeing claims

@@ -540,6 +540,149 @@ def _run_stability_region(args: argparse.Namespace) -> int:
     return 0
 
 
+# ------------------------------------------------------------------------- claims
+
+
+def _add_claims(p: argparse.ArgumentParser) -> None:
+    add_config_options(p)  # the thresholds (section claims) and what-if base config
+    p.add_argument("--run", required=True, metavar="NAME", help="run whose tables are read (results/NAME/)")
+    p.add_argument("--results", metavar="DIR", default="results", help="results folder (default results)")
+    p.add_argument("--readme", metavar="README.md", default=None,
+                   help="also regenerate the README's claims section (between its markers)")
+
+
+def _run_claims(args: argparse.Namespace) -> int:
+    from bbstudy.claims import README_END, README_START, TABLE_PATHS, update_readme
+
+    if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", args.run):
+        raise UsageError("--run", args.run, "must be a run name (letters, digits, _ . -)")
+    run_dir = Path(args.results) / args.run
+    if not run_dir.is_dir():
+        raise UsageError("--run", args.run, f"no run folder {run_dir}")
+    readme = None
+    if args.readme is not None:
+        readme = Path(args.readme)
+        if not readme.is_file():
+            raise UsageError("--readme", args.readme, "no such file")
+        text = readme.read_text()
+        if README_START not in text or README_END not in text:
+            raise UsageError("--readme", args.readme, "has no claims markers")
+    paths = {name: run_dir / rel for name, rel in TABLE_PATHS.items() if (run_dir / rel).is_file()}
+    if not paths:
+        raise UsageError("--run", args.run, f"no tables under {run_dir}")
+    cfg = resolve_config(args)
+    cfg = {**cfg, "run": args.run}
+    pointer = Path(args.results) / "symbolic" / "current.json"
+    from bbstudy.pipeline import claims
+
+    _, markdown = claims({}, cfg, paths, str(pointer) if pointer.is_file() else None,
+                         run_dir / "claims" / "claims.parquet", run_dir / "claims" / "claims.md")
+    print(markdown)
+    if readme is not None:
+        from bbstudy.io.atomic import atomic_output
+
+        new_text = update_readme(readme.read_text(), markdown)
+        with atomic_output(readme) as tmp:
+            tmp.write_text(new_text)
+    return 0
+
+
+# ------------------------------------------------------------------------ sensitivity
+
+
+def _add_sensitivity(p: argparse.ArgumentParser) -> None:
+    add_config_options(p)
+    _add_cache_option(p)
+    p.add_argument("--trials", metavar="N", default=None,
+                   help="the study's total number of trials (default sensitivity.trials); workers stop creating "
+                        "trials once the study has N, so rerunning a finished study runs none and only exports")
+    p.add_argument("--storage", metavar="URL", default=None,
+                   help="RDB storage postgresql://user:password@host[:port]/database shared by workers on several "
+                        "machines (default: Optuna's journal file DIR/journal.log); the password is masked wherever "
+                        "the URL is printed or recorded")
+    p.add_argument("--workers", metavar="K", default="1",
+                   help="worker processes on this machine, all on the same storage (default 1: sequential, "
+                        "reproducible; K > 1 is not bitwise reproducible)")
+    p.add_argument("--worker-index", metavar="I", default="0",
+                   help="index of this machine's first worker, which seeds its sampler (default 0; on several "
+                        "machines give each its own range, e.g. 0 and 2 with --workers 2)")
+    p.add_argument("--out-dir", metavar="DIR", default=None,
+                   help="the tables, and the default journal, go here (default results/<run>/sensitivity)")
+
+
+def _run_sensitivity(args: argparse.Namespace) -> int:
+    # Every input is checked here, before anything is computed or written.
+    cfg = resolve_config(args)
+    from bbstudy import sensitivity as sens
+    from bbstudy.provenance import mask_url_password
+
+    sens.search_space(cfg)  # ConfigError for a range the schema cannot reject
+    trials_max = load_schema()["properties"]["sensitivity"]["properties"]["trials"].get("maximum")
+    n_trials = int(cfg["sensitivity"]["trials"]) if args.trials is None else _int_option("--trials", args.trials, 1,
+                                                                                          trials_max)
+    workers = _int_option("--workers", args.workers, 1, 256)
+    worker_index = _int_option("--worker-index", args.worker_index, 0, 2**31 - 1)
+    out_dir = Path(args.out_dir) if args.out_dir is not None else Path("results") / cfg["run"] / "sensitivity"
+    if out_dir.exists() and not out_dir.is_dir():
+        raise UsageError("--out-dir", str(out_dir), "is not a directory")
+    existing = out_dir.absolute()
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
+        raise UsageError("--out-dir", str(out_dir), f"directory {str(existing)!r} is not writable")
+    try:
+        spec = sens.parse_storage(args.storage, out_dir)
+        if spec.kind == "rdb":  # connect (and create Optuna's tables) before computing anything
+            sens.open_backend(spec, sens.study_name(cfg)).close()
+    except sens.StorageError as exc:
+        raise UsageError("--storage", mask_url_password(str(args.storage)), str(exc)) from None
+    out_dir.mkdir(parents=True, exist_ok=True)
+
+    def progress(line: str) -> None:
+        print(mask_url_password(line), file=sys.stderr, flush=True)
+
+    report = sens.run_study(cfg, spec, n_trials, workers=workers, worker_index=worker_index, cache_dir=args.cache,
+                            progress=progress)
+    print(f"study: {report.study_name} in {report.storage}")
+    print(f"trials: {report.total} of {n_trials} ({report.complete} complete, {report.failed} failed, "
+          f"{report.running} running)")
+    print(f"this run: {report.evaluated} trials in {report.seconds:.2f} s = {report.trials_per_second:.1f} trials/s "
+          f"with {workers} worker(s); objective {report.objective_ms:.2f} ms/trial (fixed point + Jacobian)")
+    if not report.finished:
+        print(f"not exported: {report.running} trial(s) still running in other workers; rerun this command when they "
+              "are done (it runs no new trial) to export the tables")
+        return 0
+    from bbstudy.io.tables import read_table
+    from bbstudy.symbolic import generate
+
+    progress("sensitivity: exporting the tables (importances, partial dependence)")
+    paths = sens.export_tables(cfg, sens.load_study(cfg, spec), out_dir, generate(args.cache), spec=spec,
+                               extra={"command": "sensitivity", "n_trials": n_trials, "workers": workers})
+    trials = read_table(paths["trials"])[0]
+    done = trials[trials.state == "COMPLETE"]
+    if len(done):
+        best = done.loc[done.spectral_radius.idxmin()]
+        values = ", ".join(f"{p}={best[p]:.4g}" for p in sens.PARAMETERS)
+        print(f"best: spectral radius {best.spectral_radius:.4f} (trial {int(best.number)}) at {values}")
+    importances = read_table(paths["importances"])[0]
+    for name in sens.EVALUATORS:
+        sub = importances[importances.evaluator == name].sort_values("rank")
+        if len(sub):
+            print(f"importance {name}: " + ", ".join(f"{r.parameter} {r.importance:.3f}" for r in sub.itertuples()))
+    ratio = read_table(paths["ratio"])[0]
+    if len(ratio):
+        print("importance(gain) / importance(arm_stiffness): "
+              + ", ".join(f"{r.evaluator} {r.ratio:.3g}" for r in ratio.itertuples()))
+    ranges = sens.dependence_ranges(read_table(paths["partial_dependence"])[0])
+    for method in ("uniform_average", "sweep_at_defaults", "trial_bins"):
+        sub = ranges[ranges.method == method]
+        if len(sub):
+            print(f"spectral radius range along each parameter ({method}): "
+                  + ", ".join(f"{r.parameter} {r.range:.4f}" for r in sub.itertuples()))
+    print("tables: " + ", ".join(str(p) for p in paths.values()))
+    return 0
+
+
 # ----------------------------------------------------------------------- registry
 
 
@@ -564,6 +707,10 @@ COMMANDS: tuple[Command, ...] = (
     Command("perturb", "search the perturbation grid for Fig. 6 limit cases", _add_perturb, _run_perturb),
     Command("stability-region", "Monte Carlo stability region of one ball mass (Fig. 8)", _add_stability_region,
             _run_stability_region),
+    Command("claims", "check every claim of the paper on a run's tables (and update the README)", _add_claims,
+            _run_claims),
+    Command("sensitivity", "Optuna study: which parameters move the largest eigenvalue (paper IV.A.2)",
+            _add_sensitivity, _run_sensitivity),
     Command("inspect", "print the provenance and size of a .parquet or .mcap output", _add_inspect, _run_inspect),
 )
 

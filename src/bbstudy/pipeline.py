@@ -208,3 +208,127 @@ def fig8_figure(highest_path, out_png, out_pdf):
     fig = draw_stability_region(read_table(highest_path)[0],
                                 "Fig. 8: stability region of the simplified (sinusoidal) model")
     save_figure(fig, [out_png, out_pdf])
+
+
+def claims(stage_cfg, full_cfg, table_paths, pointer_path, out_table, out_markdown):
+    """The claims stage: every claim's verdict from the run's tables (issue 8).
+
+    Parameters
+    ----------
+    table_paths : mapping
+        Table name (:data:`bbstudy.claims.TABLE_PATHS`) to path, for the tables this run has.
+    """
+    from .claims import claims_markdown, evaluate_claims
+    from .config import config_hash
+    from .io.atomic import atomic_output
+    from .provenance import git_info
+
+    cfg = resolved(full_cfg, stage_cfg)
+    tables = {name: read_table(path)[0] for name, path in table_paths.items()}
+    sym = load_symbolic(pointer_path) if pointer_path else None
+    table = evaluate_claims(tables, cfg, jacobian=None if sym is None else sym.jacobian)
+    write_table(table, out_table, cfg, extra={"stage": "claims"})
+    text = claims_markdown(table, cfg["run"], config_hash(full_cfg), git_info()[0])
+    with atomic_output(out_markdown) as tmp:
+        tmp.write_text(text)
+    return table, text
+
+
+# ------------------------------------------------------------------ sensitivity study
+
+
+def _symbolic_cache_dir(pointer_path):
+    """The cache root of the symbolic artifact a pointer file names."""
+    import json
+    from pathlib import Path
+
+    return Path(json.loads(Path(pointer_path).read_text())["path"]).parent
+
+
+def sensitivity_study(stage_cfg, full_cfg, pointer_path, out_journal, out_trials, out_timing):
+    """The Optuna study (one worker, seeded TPE: reproducible), its journal and trials.
+
+    ``out_trials`` holds the values (the same bytes on every rerun); ``out_timing`` the
+    start, end and duration of each trial, which no rerun reproduces.
+    """
+    import logging
+
+    from . import sensitivity as sens
+
+    cfg = resolved(full_cfg, stage_cfg)
+    n_trials = int(cfg["sensitivity"]["trials"])
+    spec = sens.StorageSpec("journal", str(out_journal))
+    logger = logging.getLogger("bbstudy.sensitivity")
+    report = sens.run_study(cfg, spec, n_trials, cache_dir=_symbolic_cache_dir(pointer_path), progress=logger.info)
+    if not report.finished:
+        raise RuntimeError(f"sensitivity study {report.study_name}: {report.total} of {n_trials} trials, "
+                           f"{report.running} running")
+    logger.info("%d trials in %.2f s = %.1f trials/s; objective %.2f ms/trial; %d complete, %d failed",
+                report.evaluated, report.seconds, report.trials_per_second, report.objective_ms, report.complete,
+                report.failed)
+    trials, timing = sens.trials_tables(sens.load_study(cfg, spec))
+    extra = sens.provenance_extra(cfg, "sensitivity_study", spec, n_trials=n_trials, workers=1)
+    write_table(trials, out_trials, cfg, seed=sens.sampler_seed(cfg), extra=extra)
+    write_table(timing, out_timing, cfg, seed=sens.sampler_seed(cfg), extra={**extra, "deterministic": False})
+
+
+def sensitivity_importances(stage_cfg, full_cfg, trials_path, out_importances, out_ratio):
+    """fANOVA and PED-ANOVA importances from the cached trials, and the lambda/stiffness ratio."""
+    from . import sensitivity as sens
+
+    cfg = resolved(full_cfg, stage_cfg)
+    imp = sens.importance_table(read_table(trials_path)[0], cfg)
+    extra = sens.provenance_extra(cfg, "sensitivity_importances", evaluators=sens.evaluator_settings(cfg))
+    write_table(imp, out_importances, cfg, seed=sens.fanova_seed(cfg), extra=extra)
+    write_table(sens.importance_ratio_table(imp), out_ratio, cfg, seed=sens.fanova_seed(cfg), extra=extra)
+
+
+def sensitivity_partial_dependence(stage_cfg, full_cfg, pointer_path, trials_path, out_dependence, out_grid):
+    """Spectral radius along lambda and along the stiffness, and on a lambda x stiffness grid."""
+    from . import sensitivity as sens
+    from .config import derived_seed
+
+    cfg = resolved(full_cfg, stage_cfg)
+    sym = load_symbolic(pointer_path)
+    table = sens.partial_dependence_table(cfg, sym, read_table(trials_path)[0])
+    extra = sens.provenance_extra(cfg, "sensitivity_partial_dependence", points=sens.PD_POINTS,
+                                  samples=sens.PD_SAMPLES, bins=sens.PD_BINS,
+                                  symbolic_structure_hash=sym.structure_hash)
+    write_table(table, out_dependence, cfg, seed=derived_seed(cfg, "sensitivity", "partial_dependence"), extra=extra)
+    write_table(sens.grid_table(cfg, sym), out_grid, cfg,
+                extra={**extra, "stage": "sensitivity_grid", "points": sens.GRID_POINTS})
+
+
+def sensitivity_importances_figure(importances_path, ratio_path, out_png, out_pdf):
+    """Bar chart of both evaluators' importances, from the cached tables."""
+    from .figures import save_figure
+    from .figures.sensitivity import draw_importances
+
+    save_figure(draw_importances(read_table(importances_path)[0], read_table(ratio_path)[0]), [out_png, out_pdf])
+
+
+def sensitivity_slices_figure(trials_path, out_png, out_pdf):
+    """Spectral radius against each searched parameter, from the cached trials."""
+    from .figures import save_figure
+    from .figures.sensitivity import draw_slices
+
+    trials, prov = read_table(trials_path)
+    save_figure(draw_slices(trials, prov["bbstudy.config"]), [out_png, out_pdf])
+
+
+def sensitivity_contour_figure(trials_path, grid_path, out_png, out_pdf):
+    """lambda against stiffness, from the cached trials and grid."""
+    from .figures import save_figure
+    from .figures.sensitivity import draw_contour
+
+    trials, prov = read_table(trials_path)
+    save_figure(draw_contour(trials, read_table(grid_path)[0], prov["bbstudy.config"]), [out_png, out_pdf])
+
+
+def sensitivity_partial_dependence_figure(dependence_path, out_png, out_pdf):
+    """The spectral radius along lambda and along the stiffness, from the cached table."""
+    from .figures import save_figure
+    from .figures.sensitivity import draw_partial_dependence
+
+    table, prov = read_table(dependence_path)
+    save_figure(draw_partial_dependence(table, prov["bbstudy.config"]), [out_png, out_pdf])

@@ -7,7 +7,7 @@ description: >
   bbstudy.config.
 type: object
 additionalProperties: false
-required: [run, seed, gravity, ball, racket, arm, impact, control, study, restitution, simulation, fig3, eigen_sweep, phase_plane, sensitivity, success, starts, perturbation, stability_region]
+required: [run, seed, gravity, ball, racket, arm, impact, control, study, restitution, simulation, fig3, eigen_sweep, phase_plane, sensitivity, success, starts, perturbation, stability_region, claims]
 $defs:
   positive: {type: number, exclusiveMinimum: 0}
   nonnegative: {type: number, minimum: 0}
@@ -186,3 +186,24 @@ properties:
       ball_mass: {$ref: "#/$defs/linear_grid", description: "ball masses [kg]"}
       target_height: {$ref: "#/$defs/linear_grid", description: "target heights tried [m]"}
       shards: {type: integer, minimum: 1, maximum: 10000, description: "Snakemake shards by ball mass [-]"}
+  claims:
+    type: object
+    additionalProperties: false
+    required: [c1_fixed_tolerance, c1_separation_apex_tolerance, c2_min_share, c3_zero_tolerance,
+               c3_min_complex_share, c4_min_ratio, c4_partial_ratio, c5_band, c5_min_share, c6_mass_limit,
+               c6_min_share, c8_simplified_gain, c8_matsuoka_gain, what_if]
+    properties:
+      c1_fixed_tolerance: {$ref: "#/$defs/positive", description: "map vs fixed-contact simulator [m]"}
+      c1_separation_apex_tolerance: {$ref: "#/$defs/positive", description: "map vs separation simulator, apex [m]"}
+      c2_min_share: {type: number, minimum: 0, maximum: 1, description: "share of points [-]"}
+      c3_zero_tolerance: {$ref: "#/$defs/positive", description: "zero eigenvalue modulus [-]"}
+      c3_min_complex_share: {type: number, minimum: 0, maximum: 1, description: "share of points [-]"}
+      c4_min_ratio: {$ref: "#/$defs/positive", description: "importance ratio [-]"}
+      c4_partial_ratio: {$ref: "#/$defs/positive", description: "importance ratio [-]"}
+      c5_band: {type: array, minItems: 2, maxItems: 2, items: {type: number}, description: "relative change band [-]"}
+      c5_min_share: {type: number, minimum: 0, maximum: 1, description: "share of points [-]"}
+      c6_mass_limit: {$ref: "#/$defs/positive", description: "light ball limit [kg]"}
+      c6_min_share: {type: number, minimum: 0, maximum: 1, description: "share of points [-]"}
+      c8_simplified_gain: {type: number, description: "height gain [m]"}
+      c8_matsuoka_gain: {type: number, description: "height gain [m]"}
+      what_if: {type: boolean, description: "run the what-if checks"}

@@ -1,0 +1,87 @@
+"""The claims report: verdicts are computed from the tables and the config's thresholds."""
+
+import pandas as pd
+import pytest
+
+from bbstudy.claims import (
+    NOT_REPRODUCED, NOT_TESTABLE, PARTLY, README_END, README_START, REPRODUCED, claims_markdown, evaluate_claims,
+    update_readme,
+)
+from bbstudy.config import merge_config
+from bbstudy.sweeps import eigen_sweep_table
+
+
+@pytest.fixture(scope="module")
+def small_cfg(default_config):
+    return merge_config(default_config, {"eigen_sweep": {"ball_mass": {"start": 0.01, "stop": 0.1, "num": 4},
+                                                          "gains": [0.05, 0.1]}})
+
+
+@pytest.fixture(scope="module")
+def sweep(small_cfg, symbolic_map):
+    return eigen_sweep_table(small_cfg, jacobian=symbolic_map.jacobian)
+
+
+def _verdict(table, claim):
+    return table.set_index("claim").loc[claim, "verdict"]
+
+
+def test_missing_stages_make_their_claims_not_testable(default_config):
+    table = evaluate_claims({}, default_config)
+    assert list(table.claim) == [f"C{i}" for i in range(1, 10)]
+    assert (table.verdict == NOT_TESTABLE).all()
+    assert (table.reason != "").all()
+
+
+def test_c7_verdict_follows_the_limit_case_table(default_config):
+    cases = pd.DataFrame({"case": ["both_return", "both_fail", "low_returns_high_diverges"]})
+    assert _verdict(evaluate_claims({"limit_cases": cases}, default_config), "C7") == NOT_REPRODUCED
+    cases.loc[1, "case"] = "high_returns_low_diverges"
+    assert _verdict(evaluate_claims({"limit_cases": cases}, default_config), "C7") == REPRODUCED
+
+
+def test_c5_verdict_crosses_its_threshold_when_the_table_does(small_cfg, sweep):
+    before = _verdict(evaluate_claims({"eigen_sweep": sweep}, small_cfg), "C5")
+    assert before != REPRODUCED
+    # make K_high's spectral radius 10 % smaller everywhere: inside the paper's band
+    edited = sweep.copy()
+    high = edited.stiffness_level == "high"
+    low = edited[~high].set_index(["ball_mass", "gain", "target_height"]).spectral_radius
+    keys = list(zip(edited.loc[high, "ball_mass"], edited.loc[high, "gain"], edited.loc[high, "target_height"]))
+    edited.loc[high, "spectral_radius"] = 0.9 * low.loc[keys].to_numpy()
+    assert _verdict(evaluate_claims({"eigen_sweep": edited}, small_cfg), "C5") == REPRODUCED
+    # 2 % smaller: high stiffness helps, but less than the paper says
+    edited.loc[high, "spectral_radius"] = 0.98 * low.loc[keys].to_numpy()
+    assert _verdict(evaluate_claims({"eigen_sweep": edited}, small_cfg), "C5") == PARTLY
+
+
+def test_c4_uses_every_evaluator(default_config):
+    imp = pd.DataFrame({"evaluator": ["fanova", "fanova", "ped_anova", "ped_anova"],
+                        "parameter": ["gain", "arm_stiffness"] * 2, "importance": [0.5, 0.01, 0.4, 0.1]})
+    assert _verdict(evaluate_claims({"sensitivity_importances": imp}, default_config), "C4") == PARTLY
+    imp.loc[3, "importance"] = 0.02
+    assert _verdict(evaluate_claims({"sensitivity_importances": imp}, default_config), "C4") == REPRODUCED
+
+
+def test_thresholds_come_from_the_config(default_config):
+    diffs = pd.DataFrame({"contact_end": ["fixed", "separation"], "max_amplitude_difference": [1e-13, 3e-3],
+                          "max_apex_difference": [1e-13, 0.012]})
+    assert _verdict(evaluate_claims({"fig3_differences": diffs}, default_config), "C1") == REPRODUCED
+    strict = merge_config(default_config, {"claims": {"c1_separation_apex_tolerance": 0.01}})
+    assert _verdict(evaluate_claims({"fig3_differences": diffs}, strict), "C1") == PARTLY
+
+
+def test_what_if_checks_run_for_disagreeing_claims(small_cfg, sweep, symbolic_map):
+    table = evaluate_claims({"eigen_sweep": sweep}, small_cfg, jacobian=symbolic_map.jacobian)
+    c5 = table.set_index("claim").loc["C5"]
+    assert c5.verdict != REPRODUCED and "modal" in c5.what_if and "arm.damping" in c5.what_if
+    md = claims_markdown(table, "test", "0" * 64, "none")
+    assert "| C5 " in md and "what-if" in md
+
+
+def test_readme_section_is_replaced_between_markers():
+    text = f"intro\n{README_START}\nold\n{README_END}\nrest\n"
+    new = update_readme(text, "new table\n")
+    assert new == f"intro\n{README_START}\nnew table\n{README_END}\nrest\n"
+    with pytest.raises(ValueError):
+        update_readme("no markers", "x")
