@@ -129,7 +129,7 @@ def replace_option(args, option, value):
 @pytest.mark.parametrize(
     "option,value,printed,allowed",
     [
-        ("--model", "matsuoka", "'matsuoka'", "must be one of 'sinus'"),
+        ("--model", "cpg", "'cpg'", "must be one of"),
         ("--model", "spline", "'spline'", "must be one of 'sinus'"),
         ("--engine", "rk4", "'rk4'", "must be one of 'map', 'ode'"),
         ("--bounces", "0", "0", "must be an integer >= 1"),

@@ -52,7 +52,10 @@ def _one_line(text: str) -> str:
 
 
 def _report(error: ConfigError) -> None:
-    print(_one_line(f"{PROG}: error: {error.detail()}"), file=sys.stderr)
+    from bbstudy.provenance import mask_url_password
+
+    # a storage URL typed in the wrong place must not print its password
+    print(mask_url_password(_one_line(f"{PROG}: error: {error.detail()}")), file=sys.stderr)
 
 
 # ------------------------------------------------------------- argparse's own errors
@@ -292,7 +295,11 @@ def _add_simulate(p: argparse.ArgumentParser) -> None:
 def _run_simulate(args: argparse.Namespace) -> int:
     # Every input is checked here, before anything is computed or written.
     cfg = resolve_config(args)
-    model = _choice("--model", args.model, MODELS, " (matsuoka is not available yet)" if args.model == "matsuoka" else "")
+    # -- matsuoka model (bbstudy.matsuoka): its own engines (ode, fast) and starts (x_b0,v_b0)
+    if args.model == "matsuoka":
+        return _run_simulate_matsuoka(args, cfg)
+    # -- end matsuoka
+    model = _choice("--model", args.model, MODELS)
     engine = _choice("--engine", args.engine, ENGINES)
     bounces_max = load_schema()["properties"]["fig3"]["properties"]["bounces"].get("maximum")
     bounces = _int_option("--bounces", args.bounces, 1, bounces_max)
@@ -521,11 +528,15 @@ def _add_stability_region(p: argparse.ArgumentParser) -> None:
 
 def _run_stability_region(args: argparse.Namespace) -> int:
     cfg = resolve_config(args)
-    _choice("--model", args.model, MODELS, " (matsuoka is not available yet)" if args.model == "matsuoka" else "")
+    _choice("--model", args.model, MODELS + ("matsuoka",))
     mass = _float_option("--ball-mass", args.ball_mass, 0.0)
     if cfg["impact"]["ball_stiffness_rule"] == "modal":
         validate_config({**cfg, "ball": {**cfg["ball"], "mass": mass}})  # the modal window moves with m_b
     out = output_path("--out", args.out, ".parquet")
+    # -- matsuoka model (bbstudy.calibration.stability_region)
+    if args.model == "matsuoka":
+        return _run_stability_region_matsuoka(args, cfg, mass, out)
+    # -- end matsuoka
     from bbstudy.io.tables import write_table
     from bbstudy.montecarlo import stability_region
 
@@ -656,7 +667,7 @@ def _run_sensitivity(args: argparse.Namespace) -> int:
     from bbstudy.symbolic import generate
 
     progress("sensitivity: exporting the tables (importances, partial dependence)")
-    paths = sens.export_tables(cfg, sens.load_study(cfg, spec), out_dir, generate(args.cache), spec=spec,
+    paths = sens.export_tables(cfg, sens.load_trials(cfg, spec), out_dir, generate(args.cache), spec=spec,
                                extra={"command": "sensitivity", "n_trials": n_trials, "workers": workers})
     trials = read_table(paths["trials"])[0]
     done = trials[trials.state == "COMPLETE"]
@@ -713,6 +724,171 @@ COMMANDS: tuple[Command, ...] = (
             _add_sensitivity, _run_sensitivity),
     Command("inspect", "print the provenance and size of a .parquet or .mcap output", _add_inspect, _run_inspect),
 )
+
+
+# ----------------------------------------------------------- matsuoka (Fig. 1, 7)
+# The Matsuoka closed loop: calibrate, floquet, and the matsuoka model of simulate and
+# stability-region (bbstudy.matsuoka, .matsuoka_fast, .calibration, .floquet).
+
+MATSUOKA_ENGINES = ("ode", "fast")
+
+
+def _need_matsuoka(cfg: Mapping) -> None:
+    if "matsuoka" not in cfg:
+        raise UsageError("matsuoka", MISSING, "the config has no matsuoka section (workflow/matsuoka_config_fragment.yaml)")
+
+
+def _parse_releases(text: str, option: str = "--starts") -> list[tuple[float, float]]:
+    import math
+
+    out = []
+    for i, entry in enumerate(text.split(";")):
+        fields = entry.split(",")
+        if len(fields) != 2:
+            raise UsageError(f"{option}[{i}]", entry, "must be two comma-separated numbers x_b0,v_b0 (matsuoka model)")
+        try:
+            x0, v0 = float(fields[0]), float(fields[1])
+        except ValueError:
+            raise UsageError(f"{option}[{i}]", entry, "must be two numbers x_b0 [m],v_b0 [m/s]") from None
+        if not (math.isfinite(x0) and math.isfinite(v0)) or x0 <= 0:
+            raise UsageError(f"{option}[{i}]", entry, "x_b0 must be finite and > 0 m, v_b0 finite")
+        out.append((x0, v0))
+    return out
+
+
+def _progress(label: str) -> Callable[[int, int], None]:
+    def progress(done: int, total: int) -> None:
+        print(f"{label}: {done}/{total}", file=sys.stderr, flush=True)
+
+    return progress
+
+
+def _run_simulate_matsuoka(args: argparse.Namespace, cfg: dict) -> int:
+    _need_matsuoka(cfg)
+    engine = _choice("--engine", args.engine, MATSUOKA_ENGINES, " (matsuoka model)")
+    bounces = _int_option("--bounces", args.bounces, 1, 100000)
+    if args.contact_end is not None:
+        _choice("--contact-end", args.contact_end, CONTACT_ENDS)
+        cfg = copy.deepcopy(cfg)
+        cfg["simulation"]["contact_end"] = args.contact_end
+    releases = None if args.starts is None else _parse_releases(args.starts)
+    out = output_path("--out", args.out, ".parquet")
+    mcap = None if args.mcap is None else output_path("--mcap", args.mcap, ".mcap")
+    if mcap is not None and engine != "ode":
+        raise UsageError("--mcap", args.mcap, "needs --engine ode (the fast engine keeps no trajectory)")
+    if mcap is not None and mcap.resolve() == out.resolve():
+        raise UsageError("--mcap", args.mcap, "must differ from --out")
+    from bbstudy.io.atomic import atomic_output
+    from bbstudy.io.tables import write_table
+    from bbstudy.matsuoka import matsuoka_runs
+
+    print(f"simulate matsuoka: {engine} engine, {bounces} bounces, K_low and K_high", file=sys.stderr, flush=True)
+    table, trajectories = matsuoka_runs(cfg, bounces=bounces, releases=releases, log=mcap is not None, engine=engine)
+    extra = {"command": "simulate", "model": "matsuoka", "engine": engine, "bounces": bounces,
+             "releases": releases, "contact_end": cfg["simulation"]["contact_end"]}
+    with atomic_output(out) as out_tmp:
+        write_table(table, out_tmp, cfg, seed=None, extra=extra)
+        if mcap is not None:
+            from bbstudy.io.mcap_log import write_trajectories_mcap
+
+            with atomic_output(mcap) as mcap_tmp:
+                write_trajectories_mcap(mcap_tmp, trajectories, cfg, seed=None, extra=extra)
+    return 0
+
+
+def _run_stability_region_matsuoka(args: argparse.Namespace, cfg: dict, mass: float, out: Path) -> int:
+    _need_matsuoka(cfg)
+    from bbstudy.calibration import stability_region
+    from bbstudy.config import derived_seed
+    from bbstudy.io.tables import write_table
+
+    region, highest = stability_region(cfg, [mass], progress=_progress("matsuoka stability region"))
+    write_table(region, out, cfg, seed=derived_seed(cfg, "matsuoka_starts", mass),
+                extra={"command": "stability-region", "model": "matsuoka", "ball_mass": mass})
+    for _, row in highest.iterrows():
+        top = " (top of the height grid)" if row.reached_grid_top else ""
+        print(f"matsuoka {row.model}: highest target height {row.highest_height:g} m{top}", file=sys.stderr)
+    return 0
+
+
+def _add_calibrate(p: argparse.ArgumentParser) -> None:
+    add_config_options(p)
+    p.add_argument("--out", required=True, metavar="FILE.parquet", help="calibration report (success before/after)")
+    p.add_argument("--trials", metavar="FILE.parquet", default=None, help="also write every trial")
+    p.add_argument("--values", metavar="FILE.yaml", default=None, help="also write the calibrated values (YAML)")
+
+
+def _run_calibrate(args: argparse.Namespace) -> int:
+    cfg = resolve_config(args)
+    _need_matsuoka(cfg)
+    out = output_path("--out", args.out, ".parquet")
+    trials_path = None if args.trials is None else output_path("--trials", args.trials, ".parquet")
+    values_path = None if args.values is None else output_path("--values", args.values, ".yaml")
+    from bbstudy.calibration import calibrate, calibrated_fragment
+    from bbstudy.config import derived_seed
+    from bbstudy.io.atomic import atomic_output
+    from bbstudy.io.tables import write_table
+
+    best, report, trials = calibrate(cfg, progress=_progress("calibration trials"))
+    seed = derived_seed(cfg, "matsuoka_calibration", "optuna")
+    extra = {"command": "calibrate", "calibrated": best}
+    write_table(report, out, cfg, seed=seed, extra=extra)
+    if trials_path is not None:
+        write_table(trials, trials_path, cfg, seed=seed, extra=extra)
+    text = yaml.safe_dump(calibrated_fragment(best), sort_keys=True)
+    if values_path is not None:
+        with atomic_output(values_path) as tmp:
+            tmp.write_text(text)
+    print(text, end="")
+    before = float((report.success_rate_before * report.starts).sum() / report.starts.sum())
+    after = float((report.success_rate_after * report.starts).sum() / report.starts.sum())
+    print(f"success rate over the calibration heights: {before:.3f} before, {after:.3f} after", file=sys.stderr)
+    return 0
+
+
+def _add_floquet(p: argparse.ArgumentParser) -> None:
+    add_config_options(p)
+    p.add_argument("--out", default=None, metavar="FILE.parquet", help="summary table (one row per stiffness)")
+    p.add_argument("--eigen", default=None, metavar="FILE.parquet", help="multipliers table")
+
+
+def _run_floquet(args: argparse.Namespace) -> int:
+    import json
+
+    import numpy as np
+
+    cfg = resolve_config(args)
+    _need_matsuoka(cfg)
+    out = None if args.out is None else output_path("--out", args.out, ".parquet")
+    eigen_path = None if args.eigen is None else output_path("--eigen", args.eigen, ".parquet")
+    from bbstudy.floquet import floquet_table
+    from bbstudy.io.tables import write_table
+
+    summary, eigen = floquet_table(cfg, progress=_progress("floquet stiffness levels"))
+    if out is not None:
+        write_table(summary, out, cfg, extra={"command": "floquet"})
+    if eigen_path is not None:
+        write_table(eigen, eigen_path, cfg, extra={"command": "floquet"})
+    rows = []
+    for _, r in summary.iterrows():
+        ev = eigen[(eigen.model == "matsuoka") & (eigen.level == r.model)]
+        rows.append({"level": r.model, "stiffness": float(r.stiffness), "found": bool(r.found), "reason": r.reason,
+                     "residual": None if not np.isfinite(r.residual) else float(r.residual),
+                     "spectral_radius": None if not np.isfinite(r.spectral_radius) else float(r.spectral_radius),
+                     "stable": bool(r.stable), "simplified_spectral_radius": float(r.simplified_spectral_radius),
+                     "multipliers": [{"re": float(a), "im": float(b)} for a, b in zip(ev.re, ev.im)]})
+    print(json.dumps(rows, sort_keys=True))
+    return 0 if summary.found.all() else 1
+
+
+MATSUOKA_COMMANDS: tuple[Command, ...] = (
+    Command("calibrate", "calibrate the Matsuoka loop (seeded Optuna TPE) and report success before/after",
+            _add_calibrate, _run_calibrate),
+    Command("floquet", "Floquet multipliers of the Matsuoka loop's orbit beside the simplified map's eigenvalues",
+            _add_floquet, _run_floquet),
+)
+COMMANDS = COMMANDS + MATSUOKA_COMMANDS
+# ------------------------------------------------------- end matsuoka (Fig. 1, 7)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -245,11 +245,12 @@ def _symbolic_cache_dir(pointer_path):
     return Path(json.loads(Path(pointer_path).read_text())["path"]).parent
 
 
-def sensitivity_study(stage_cfg, full_cfg, pointer_path, out_journal, out_trials, out_timing):
+def sensitivity_study(stage_cfg, full_cfg, pointer_path, out_journal, out_trials):
     """The Optuna study (one worker, seeded TPE: reproducible), its journal and trials.
 
-    ``out_trials`` holds the values (the same bytes on every rerun); ``out_timing`` the
-    start, end and duration of each trial, which no rerun reproduces.
+    ``out_trials`` holds the values, the same bytes on every rerun; the start and end
+    time of each trial, which no rerun reproduces, stay in the journal only (the CLI
+    also exports them, to ``trials_timing.parquet``).
     """
     import logging
 
@@ -266,10 +267,9 @@ def sensitivity_study(stage_cfg, full_cfg, pointer_path, out_journal, out_trials
     logger.info("%d trials in %.2f s = %.1f trials/s; objective %.2f ms/trial; %d complete, %d failed",
                 report.evaluated, report.seconds, report.trials_per_second, report.objective_ms, report.complete,
                 report.failed)
-    trials, timing = sens.trials_tables(sens.load_study(cfg, spec))
+    trials, _ = sens.trials_tables(sens.load_trials(cfg, spec))
     extra = sens.provenance_extra(cfg, "sensitivity_study", spec, n_trials=n_trials, workers=1)
     write_table(trials, out_trials, cfg, seed=sens.sampler_seed(cfg), extra=extra)
-    write_table(timing, out_timing, cfg, seed=sens.sampler_seed(cfg), extra={**extra, "deterministic": False})
 
 
 def sensitivity_importances(stage_cfg, full_cfg, trials_path, out_importances, out_ratio):
@@ -296,7 +296,7 @@ def sensitivity_partial_dependence(stage_cfg, full_cfg, pointer_path, trials_pat
                                   symbolic_structure_hash=sym.structure_hash)
     write_table(table, out_dependence, cfg, seed=derived_seed(cfg, "sensitivity", "partial_dependence"), extra=extra)
     write_table(sens.grid_table(cfg, sym), out_grid, cfg,
-                extra={**extra, "stage": "sensitivity_grid", "points": sens.GRID_POINTS})
+                extra={**extra, "points": sens.GRID_POINTS})
 
 
 def sensitivity_importances_figure(importances_path, ratio_path, out_png, out_pdf):
@@ -332,3 +332,94 @@ def sensitivity_partial_dependence_figure(dependence_path, out_png, out_pdf):
 
     table, prov = read_table(dependence_path)
     save_figure(draw_partial_dependence(table, prov["bbstudy.config"]), [out_png, out_pdf])
+
+
+# ---------------------------------------------------------------- Matsuoka loop (Fig. 7)
+# Stages of the Matsuoka closed loop (bbstudy.matsuoka, .matsuoka_fast, .calibration,
+# .floquet). Each takes the config slice its rule passes and writes tables / figures.
+
+
+def matsuoka_calibration(stage_cfg, full_cfg, out_report, out_trials, out_values):
+    """Calibrate the Matsuoka loop (seeded TPE); report table, trials and the values (YAML)."""
+    import yaml
+
+    from .calibration import calibrate, calibrated_fragment
+    from .io.atomic import atomic_output
+
+    cfg = resolved(full_cfg, stage_cfg)
+    best, report, trials = calibrate(cfg, progress=_progress_logger("matsuoka calibration trials"))
+    extra = {"stage": "matsuoka_calibration", "calibrated": best}
+    write_table(report, out_report, cfg, extra=extra)
+    write_table(trials, out_trials, cfg, extra=extra)
+    with atomic_output(out_values) as tmp:
+        tmp.write_text(yaml.safe_dump(calibrated_fragment(best), sort_keys=True))
+    return best, report
+
+
+def matsuoka_shard_masses(cfg, shard, shards):
+    """Ball masses of one Matsuoka stability-region shard (round robin)."""
+    from .sweeps import linear_grid
+
+    return linear_grid(cfg["matsuoka"]["stability_region"]["ball_mass"])[shard::shards]
+
+
+def matsuoka_stability_shard(stage_cfg, full_cfg, shard, shards, out_region):
+    """One shard of the Fig. 7 Monte Carlo sweep."""
+    from .calibration import stability_region
+
+    cfg = resolved(full_cfg, stage_cfg)
+    masses = matsuoka_shard_masses(cfg, int(shard), int(shards))
+    region, _ = stability_region(cfg, masses, progress=_progress_logger(f"matsuoka stability shard {shard}"))
+    write_table(region, out_region, cfg, extra={"stage": "matsuoka_stability", "shard": f"{shard}/{shards}"})
+
+
+def matsuoka_stability_merge(stage_cfg, full_cfg, shard_paths, out_region, out_highest):
+    """Merge the Fig. 7 shards (the result does not depend on the number of shards)."""
+    import pandas as pd
+
+    from .montecarlo import highest_heights
+
+    cfg = resolved(full_cfg, stage_cfg)
+    region = pd.concat([read_table(p)[0] for p in shard_paths], ignore_index=True)
+    region = region.sort_values(["ball_mass", "model", "target_height"], kind="stable").reset_index(drop=True)
+    write_table(region, out_region, cfg, extra={"stage": "matsuoka_stability"})
+    write_table(highest_heights(region), out_highest, cfg, extra={"stage": "matsuoka_stability"})
+
+
+def fig7_figure(highest_path, simplified_highest_path, out_png, out_pdf, out_cmp_png, out_cmp_pdf,
+                out_comparison, out_summary):
+    """Fig. 7 and its comparison with Fig. 8, from the cached highest-height tables."""
+    from .figures import save_figure
+    from .figures.fig7 import comparison_table, draw_comparison, draw_fig7
+
+    highest, prov = read_table(highest_path)
+    simplified, _ = read_table(simplified_highest_path)
+    save_figure(draw_fig7(highest), [out_png, out_pdf])
+    joined, summary = comparison_table(highest, simplified)
+    save_figure(draw_comparison(joined), [out_cmp_png, out_cmp_pdf])
+    cfg = prov["bbstudy.config"]
+    write_table(joined, out_comparison, cfg, extra={"stage": "fig7_figure"})
+    write_table(summary, out_summary, cfg, extra={"stage": "fig7_figure"})
+
+
+def matsuoka_floquet(stage_cfg, full_cfg, out_summary, out_eigen, out_png, out_pdf):
+    """Floquet multipliers at K_low and K_high beside the simplified map's eigenvalues."""
+    from .figures import save_figure
+    from .figures.fig7 import draw_floquet
+    from .floquet import floquet_table
+
+    cfg = resolved(full_cfg, stage_cfg)
+    summary, eigen = floquet_table(cfg, progress=_progress_logger("matsuoka floquet"))
+    write_table(summary, out_summary, cfg, extra={"stage": "matsuoka_floquet"})
+    write_table(eigen, out_eigen, cfg, extra={"stage": "matsuoka_floquet"})
+    save_figure(draw_floquet(eigen), [out_png, out_pdf])
+
+
+def matsuoka_trajectories(stage_cfg, full_cfg, out_bounces, out_mcap):
+    """Reference (DOP853) runs of the Matsuoka loop at K_low and K_high with a CPG channel."""
+    from .matsuoka import matsuoka_runs
+
+    cfg = resolved(full_cfg, stage_cfg)
+    table, trajectories = matsuoka_runs(cfg, log=True)
+    write_table(table, out_bounces, cfg, extra={"stage": "matsuoka_trajectories"})
+    write_trajectories_mcap(out_mcap, trajectories, cfg, extra={"stage": "matsuoka_trajectories"})

@@ -1,0 +1,451 @@
+"""The Optuna sensitivity study (paper IV.A.2): objective, failed trials, storage,
+workers, reproducibility, importances, partial dependence, figures and the CLI.
+
+The PostgreSQL test starts a real server (Debian's ``postgresql`` package, installed by
+the fixture if missing) and runs two worker processes against one study.
+"""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import optuna
+import pytest
+from optuna.trial import TrialState
+
+from bbstudy import sensitivity as sens
+from bbstudy.cli import main
+from bbstudy.config import ConfigError, load_config
+from bbstudy.io.tables import read_table, write_table
+from bbstudy.provenance import mask_url_password
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from postgres import PostgresServer  # noqa: E402
+
+# A small study: 10 random trials, then TPE.
+SMALL = ["sensitivity.startup_trials=10"]
+# The modal rule with a stiffness range straddling its forbidden window (k_r between
+# w^2 m_r and w^2 (m_r + m_b), w = pi / T_c, about 15.8 to 16.6 kN/m here): trials in the
+# window are invalid and must be recorded as FAIL with the reason.
+MODAL = [
+    "impact.ball_stiffness_rule=modal",
+    "sensitivity.search_space.arm_stiffness={low: 15000.0, high: 17500.0}",
+    "sensitivity.search_space.contact_time={low: 0.0249, high: 0.0251}",
+    "sensitivity.search_space.ball_mass={low: 0.04, high: 0.06}",
+    "sensitivity.startup_trials=30",
+]
+
+
+def config(*overrides):
+    return load_config(overrides=list(overrides))
+
+
+@pytest.fixture(scope="session")
+def cache_dir(symbolic_map):
+    return symbolic_map.path.parent
+
+
+@pytest.fixture(scope="module")
+def small_study(tmp_path_factory, cache_dir, symbolic_map):
+    """One sequential 40-trial study in a journal file, exported (module-wide)."""
+    cfg = config(*SMALL)
+    out = tmp_path_factory.mktemp("small-study")
+    spec = sens.parse_storage(None, out)
+    report = sens.run_study(cfg, spec, 40, cache_dir=cache_dir)
+    paths = sens.export_tables(cfg, sens.load_trials(cfg, spec), out, symbolic_map, spec=spec, points=9, samples=20,
+                               grid_points=9)
+    return cfg, spec, report, paths
+
+
+@pytest.fixture(scope="module")
+def postgres():
+    server = PostgresServer()
+    try:
+        yield server
+    finally:
+        server.stop()
+
+
+def cli(args, cwd, timeout=240):
+    return subprocess.run([sys.executable, "-m", "bbstudy", "sensitivity", *args], cwd=cwd, capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def progress_lines(stderr):
+    return [line for line in stderr.splitlines() if line.startswith("sensitivity: ") and "/" in line]
+
+
+# ------------------------------------------------------------------- config slices
+
+
+def test_search_space_comes_from_the_config():
+    cfg = config()
+    space = sens.search_space(cfg)
+    assert tuple(space) == sens.PARAMETERS
+    for name, d in space.items():
+        spec = cfg["sensitivity"]["search_space"][name]
+        assert (d.low, d.high, d.log) == (spec["low"], spec["high"], bool(spec.get("log", False)))
+
+
+@pytest.mark.parametrize("override, key", [
+    ("sensitivity.search_space.gain={low: 0.3, high: 0.1}", "sensitivity.search_space.gain.low"),
+    ("sensitivity.search_space.ball_mass.low=0.0", "sensitivity.search_space.ball_mass.low"),
+    ("sensitivity.search_space.arm_damping={low: 0.0, high: 5.0, log: true}", "sensitivity.search_space.arm_damping.low"),
+])
+def test_bad_search_space_is_a_config_error(override, key):
+    with pytest.raises(ConfigError) as err:  # from load_config or, for what it cannot say, search_space
+        sens.search_space(config(override))
+    assert err.value.key == key
+    assert "\n" not in str(err.value)
+
+
+def test_study_name_follows_the_relevant_config_slice():
+    base = sens.study_name(config())
+    assert base.startswith("bbstudy-sensitivity-")
+    # the budget and the defaults of searched parameters do not change the trials
+    assert sens.study_name(config("sensitivity.trials=50")) == base
+    assert sens.study_name(config("control.gain=0.2", "arm.stiffness=30.0")) == base
+    # everything the trials depend on does
+    for change in ("seed=7", "ball.radius=0.03", "racket.mass=1.5", "sensitivity.startup_trials=5",
+                   "sensitivity.search_space.gain.high=0.2", "impact.ball_stiffness_rule=modal"):
+        assert sens.study_name(config(change)) != base, change
+
+
+def test_worker_seeds_derive_from_the_config():
+    cfg = config()
+    from bbstudy.config import derived_seed
+
+    assert sens.sampler_seed(cfg) == derived_seed(cfg, "sensitivity")
+    seeds = {sens.sampler_seed(cfg, i) for i in range(4)}
+    assert len(seeds) == 4
+
+
+# ---------------------------------------------------------------------- objective
+
+
+def test_objective_matches_the_batched_solver_and_finite_differences(symbolic_map):
+    from bbstudy.eigen import analyse, reduced_jacobian_fd
+
+    cfg = config()
+    space = sens.search_space(cfg)
+    draws = sens._uniform_samples(cfg, space, 25, np.random.default_rng(3))
+    batch = sens.evaluate_batch(cfg, draws, symbolic_map)
+    assert (batch.reason == "ok").all()
+    for i in range(25):
+        values = {k: float(v[i]) for k, v in draws.items()}
+        one = sens.evaluate_parameters(cfg, values, symbolic_map)
+        assert one["residual"] <= 1e-12
+        assert one["spectral_radius"] == pytest.approx(batch.spectral_radius[i], abs=1e-12)
+        p, c = sens.physical_parameters(cfg, values)
+        fd = analyse(reduced_jacobian_fd(one["state"][None], p, c))["spectral_radius"][0]
+        assert one["spectral_radius"] == pytest.approx(fd, abs=1e-5)
+
+
+def test_objective_at_the_defaults_is_the_fixed_point_commands(symbolic_map):
+    from bbstudy.eigen import analyse
+    from bbstudy.fixed_point import solve_fixed_points
+    from bbstudy.parameters import control_parameters, impact_parameters
+
+    cfg = config()
+    p, c = impact_parameters(cfg), control_parameters(cfg)
+    fp = solve_fixed_points(p, c)
+    expected = analyse(symbolic_map.jacobian(fp.state, p, c))["spectral_radius"][0]
+    got = sens.evaluate_parameters(cfg, sens.default_values(cfg), symbolic_map)
+    assert got["spectral_radius"] == pytest.approx(expected, abs=1e-13)
+    np.testing.assert_allclose(got["state"], fp.state[0], atol=1e-12)
+
+
+def test_invalid_parameters_and_missing_fixed_points_fail_with_a_reason(symbolic_map):
+    cfg = config(*MODAL)
+    from bbstudy.ball import modal_forbidden_window
+
+    low, high = modal_forbidden_window(0.05, 1.0, 0.025)
+    inside = {**sens.default_values(cfg), "arm_stiffness": 0.5 * (low + high), "ball_mass": 0.05, "contact_time": 0.025}
+    with pytest.raises(sens.TrialFailed, match=r"^invalid_parameters: arm_stiffness .* forbidden window"):
+        sens.evaluate_parameters(cfg, inside, symbolic_map)
+    # a target below the ball's radius: no fixed point exists
+    below = {**sens.default_values(cfg), "target_height": 0.01}
+    with pytest.raises(sens.TrialFailed, match=r"^no_fixed_point: "):
+        sens.evaluate_parameters(config(), below, symbolic_map)
+    batch = sens.evaluate_batch(config(), {"target_height": np.array([0.01, 0.5])}, symbolic_map)
+    assert batch.reason[0].startswith("no_fixed_point: ") and math.isnan(batch.spectral_radius[0])
+    assert batch.reason[1] == "ok" and np.isfinite(batch.spectral_radius[1])
+
+
+def test_failed_trials_are_recorded_as_fail_never_with_a_value(tmp_path, cache_dir, symbolic_map):
+    cfg = config(*MODAL)
+    spec = sens.parse_storage(None, tmp_path)
+    report = sens.run_study(cfg, spec, 30, cache_dir=cache_dir)
+    trials = sens.load_trials(cfg, spec)
+    assert report.total == 30 and report.complete + report.failed == 30
+    failed = [t for t in trials if t.state == TrialState.FAIL]
+    complete = [t for t in trials if t.state == TrialState.COMPLETE]
+    assert failed and complete  # seeded: the same trials every run
+    reasons = [t.user_attrs[sens.FAILURE_ATTR] for t in failed]
+    assert all(t.value is None for t in failed)
+    # in the window: invalid; just above it k_b grows without bound and the map fails
+    assert all(r.startswith(("invalid_parameters: ", "no_fixed_point: ")) for r in reasons), reasons
+    assert any(r.startswith("invalid_parameters: arm_stiffness") for r in reasons), reasons
+    for t in complete:
+        assert math.isfinite(t.value) and sens.FAILURE_ATTR not in t.user_attrs
+    table, _ = sens.trials_tables(trials)
+    assert table.loc[table.state == "FAIL", "spectral_radius"].isna().all()
+    assert table.loc[table.state == "FAIL", "failure_reason"].tolist() == reasons
+    assert table.loc[table.state == "COMPLETE", "failure_reason"].isna().all()
+    # the importances skip the failed trials
+    imp = sens.importance_table(table, cfg)
+    assert (imp.n_complete == len(complete)).all()
+
+
+def test_objective_works_with_study_optimize_and_catch(symbolic_map):
+    cfg = config(*MODAL)
+    study = optuna.create_study(sampler=sens.make_sampler(cfg))
+    study.optimize(sens.make_objective(cfg, symbolic_map), n_trials=30, catch=(sens.TrialFailed,))
+    states = {t.state for t in study.trials}
+    assert states == {TrialState.COMPLETE, TrialState.FAIL}
+    assert all(t.user_attrs[sens.FAILURE_ATTR] for t in study.trials if t.state == TrialState.FAIL)
+
+
+# ------------------------------------------------------------------ reproducibility
+
+
+def test_sequential_runs_are_reproducible(tmp_path, cache_dir, small_study):
+    cfg, _, _, paths = small_study
+    runs = []
+    for name in ("a", "b"):
+        spec = sens.parse_storage(None, tmp_path / name)
+        sens.run_worker(cfg, spec, 40, cache_dir=cache_dir)
+        trials = sens.load_trials(cfg, spec)
+        assert [t.number for t in trials] == list(range(40))
+        runs.append(trials)
+        table, _ = sens.trials_tables(trials)
+        write_table(table, tmp_path / f"{name}.parquet", cfg, seed=sens.sampler_seed(cfg), extra={"stage": "test"})
+    a, b = runs
+    assert [t.params for t in a] == [t.params for t in b]
+    assert [t.value for t in a] == [t.value for t in b]
+    assert [t.state for t in a] == [t.state for t in b]
+    assert (tmp_path / "a.parquet").read_bytes() == (tmp_path / "b.parquet").read_bytes()
+    # the exported table of the module's study (same config, same 40 trials) too
+    exported = read_table(paths["trials"])[0]
+    assert exported.spectral_radius.tolist() == [t.value for t in a]
+    # another seed, other trials
+    other = config(*SMALL, "seed=7")
+    spec = sens.parse_storage(None, tmp_path / "c")
+    sens.run_worker(other, spec, 12, cache_dir=cache_dir)
+    assert [t.params for t in sens.load_trials(other, spec)] != [t.params for t in a[:12]]
+
+
+def test_a_finished_study_runs_no_more_trials(small_study, cache_dir):
+    cfg, spec, report, _ = small_study
+    assert report.finished and report.total == 40
+    again = sens.run_study(cfg, spec, 40, cache_dir=cache_dir)
+    assert again.evaluated == 0 and again.total == 40
+    # a larger budget extends the same study
+    assert sens.study_name(config(*SMALL, "sensitivity.trials=50")) == report.study_name
+
+
+# -------------------------------------------------------------- importances, figures
+
+
+def test_importances_both_evaluators(small_study):
+    cfg, _, _, paths = small_study
+    imp, prov = read_table(paths["importances"])
+    assert set(imp.evaluator) == set(sens.EVALUATORS)
+    for name, grp in imp.groupby("evaluator"):
+        assert sorted(grp.parameter) == sorted(sens.PARAMETERS)
+        assert grp.importance.sum() == pytest.approx(1.0)
+        assert (grp.importance >= 0).all()
+        assert sorted(grp["rank"]) == list(range(1, 8))
+    settings = prov["bbstudy.evaluators"]
+    assert "FanovaImportanceEvaluator" in settings and "PedAnovaImportanceEvaluator" in settings
+    assert prov["bbstudy.seed"] == str(sens.fanova_seed(cfg))
+    # seeded: the same importances again, from the cached trials alone
+    again = sens.importance_table(read_table(paths["trials"])[0], cfg)
+    assert again.importance.tolist() == imp.importance.tolist()
+    ratio = read_table(paths["ratio"])[0]
+    assert list(ratio.evaluator) == list(sens.EVALUATORS)
+    for r in ratio.itertuples():
+        sub = imp[imp.evaluator == r.evaluator].set_index("parameter").importance
+        assert r.ratio == pytest.approx(sub["gain"] / sub["arm_stiffness"])
+
+
+def test_partial_dependence_and_grid(small_study, symbolic_map):
+    cfg, _, _, paths = small_study
+    pd_table = read_table(paths["partial_dependence"])[0]
+    assert set(pd_table.method) == {"sweep_at_defaults", "uniform_average", "trial_bins"}
+    assert set(pd_table.parameter) == set(sens.PD_PARAMETERS)
+    sweep = pd_table[(pd_table.method == "sweep_at_defaults") & (pd_table.parameter == "gain")]
+    # the sweep at the defaults passes through the objective at the defaults
+    d = sens.default_values(cfg)
+    at = sens.evaluate_batch(cfg, {"gain": sweep.x.to_numpy()}, symbolic_map).spectral_radius.to_numpy()
+    np.testing.assert_allclose(sweep.spectral_radius, at, rtol=0, atol=0)
+    assert sens.search_space(cfg)["gain"].low <= d["gain"] <= sens.search_space(cfg)["gain"].high
+    uniform = pd_table[pd_table.method == "uniform_average"]
+    assert (uniform["count"] + uniform.failed == 20).all()
+    bins = pd_table[pd_table.method == "trial_bins"]
+    assert bins.groupby("parameter")["count"].sum().eq(40).all()
+    grid = read_table(paths["grid"])[0]
+    assert len(grid) == 81 and (grid.reason == "ok").all()
+    ranges = sens.dependence_ranges(pd_table)
+    assert set(ranges.method) == set(pd_table.method)
+
+
+def test_figures_from_the_cached_tables(small_study, tmp_path):
+    from bbstudy import pipeline
+
+    _, _, _, paths = small_study
+    figs = {
+        "importances": lambda png, pdf: pipeline.sensitivity_importances_figure(paths["importances"], paths["ratio"],
+                                                                                png, pdf),
+        "slices": lambda png, pdf: pipeline.sensitivity_slices_figure(paths["trials"], png, pdf),
+        "contour": lambda png, pdf: pipeline.sensitivity_contour_figure(paths["trials"], paths["grid"], png, pdf),
+        "dependence": lambda png, pdf: pipeline.sensitivity_partial_dependence_figure(paths["partial_dependence"],
+                                                                                      png, pdf),
+    }
+    for name, draw in figs.items():
+        png, pdf = tmp_path / f"{name}.png", tmp_path / f"{name}.pdf"
+        draw(png, pdf)
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+        assert pdf.read_bytes()[:5] == b"%PDF-", name
+
+
+def test_pipeline_stages_write_reproducible_tables(tmp_path, symbolic_map, monkeypatch):
+    from bbstudy import pipeline
+
+    full = config()
+    stage = {"seed": full["seed"], "sensitivity": {**full["sensitivity"], "trials": 15, "startup_trials": 5}}
+    pointer = tmp_path / "pointer.json"
+    pipeline.symbolic_jacobian(symbolic_map.path.parent, pointer)
+    outs = []
+    for name in ("a", "b"):
+        d = tmp_path / name
+        d.mkdir()
+        monkeypatch.chdir(d)  # relative paths, as Snakemake gives them (the journal's is in the provenance)
+        pipeline.sensitivity_study(stage, full, pointer, "journal.log", "trials.parquet")
+        pipeline.sensitivity_importances(stage, full, "trials.parquet", "importances.parquet", "ratio.parquet")
+        outs.append(d)
+    for f in ("trials.parquet", "importances.parquet", "ratio.parquet"):
+        assert (outs[0] / f).read_bytes() == (outs[1] / f).read_bytes(), f
+    trials, prov = read_table(outs[0] / "trials.parquet")
+    assert len(trials) == 15 and prov["bbstudy.stage"] == "sensitivity_study"
+    assert not {"datetime_start", "datetime_complete", "duration"} & set(trials.columns)
+    assert all(isinstance(c, str) for c in trials.columns)
+
+
+# ------------------------------------------------------------------ CLI and workers
+
+
+def test_cli_two_workers_on_the_journal(tmp_path, cache_dir):
+    out = tmp_path / "out"
+    done = cli(["--trials", "40", "--workers", "2", "--out-dir", str(out), "--cache", str(cache_dir),
+                "--set", SMALL[0]], cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    lines = progress_lines(done.stderr)
+    assert 1 <= len(lines) <= 10 and lines[-1].startswith("sensitivity: 40/40 trials (100%)")
+    assert "trials/s" in done.stdout and "importance(gain) / importance(arm_stiffness)" in done.stdout
+    trials = read_table(out / "trials.parquet")[0]
+    assert sorted(trials.number) == list(range(40))
+    assert set(trials.state) <= {"COMPLETE", "FAIL"}
+    assert set(trials.worker) == {0, 1}
+    timing = read_table(out / "trials_timing.parquet")[0]
+    assert len(timing) == 40 and timing.datetime_start.notna().all()
+    for name in sens.TABLE_FILES.values():
+        assert (out / name).is_file(), name
+    # the journal holds one study with exactly 40 trials
+    storage = optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(str(out / "journal.log")))
+    studies = optuna.get_all_study_summaries(storage)
+    assert [s.n_trials for s in studies] == [40]
+
+
+def test_postgres_two_worker_processes_one_study(postgres, tmp_path, cache_dir):
+    n = 60
+    url = postgres.url
+    overrides = ["--set", SMALL[0], "--set", "run=pgtest"]
+    procs = [
+        subprocess.Popen([sys.executable, "-m", "bbstudy", "sensitivity", "--storage", url, "--trials", str(n),
+                          "--worker-index", str(i), "--out-dir", str(tmp_path / f"worker{i}"), "--cache",
+                          str(cache_dir), *overrides], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True)
+        for i in (0, 1)
+    ]
+    outputs = [p.communicate(timeout=240) for p in procs]
+    for p, (stdout, stderr) in zip(procs, outputs):
+        assert p.returncode == 0, stderr
+    cfg = config(SMALL[0], "run=pgtest")
+    study = optuna.load_study(study_name=sens.study_name(cfg), storage=url)
+    trials = study.get_trials(deepcopy=False)
+    numbers = [t.number for t in trials]
+    assert len(numbers) == n and sorted(numbers) == list(range(n))  # every trial exactly once
+    assert {t.state for t in trials} <= {TrialState.COMPLETE, TrialState.FAIL}  # the study completed
+    assert {t.user_attrs[sens.WORKER_ATTR] for t in trials} == {0, 1}  # both workers took part
+    # the tables were exported by the worker that finished last (or by both)
+    exported = [tmp_path / f"worker{i}" / "trials.parquet" for i in (0, 1)]
+    assert any(p.is_file() for p in exported)
+    for path in filter(Path.is_file, exported):
+        table, prov = read_table(path)
+        assert sorted(table.number) == list(range(n))
+        assert prov["bbstudy.storage"] == mask_url_password(url)
+    # the password is in no output file, no captured stdout or stderr
+    secret = postgres.password
+    for stdout, stderr in outputs:
+        assert secret not in stdout and secret not in stderr
+        assert "***@127.0.0.1" in stdout  # the masked storage is what is printed
+    for path in tmp_path.rglob("*"):
+        if path.is_file():
+            assert secret.encode() not in path.read_bytes(), path
+
+
+def test_postgres_bad_password_is_one_line_without_the_password(postgres, tmp_path, capsys):
+    bad = postgres.url.replace(postgres.password, "wrong" + postgres.password[::-1])
+    out = tmp_path / "out"
+    assert main(["sensitivity", "--storage", bad, "--trials", "3", "--out-dir", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("bbstudy: error: --storage = 'postgresql://bbstudy:***@")
+    assert postgres.password[::-1] not in err and not out.exists()
+
+
+@pytest.mark.parametrize("args, key", [
+    (["--trials", "0"], "--trials"),
+    (["--workers", "x"], "--workers"),
+    (["--storage", "mysql://u:s3cretpw@db/optuna"], "--storage"),
+    (["--storage", "postgresql://u:s3cretpw@127.0.0.1:1/optuna"], "--storage"),
+    (["--set", "sensitivity.search_space.gain.low=0.5"], "sensitivity.search_space.gain.low"),
+    (["--set", "sensitivity.search_space.ball_mass.low=0.0"], "sensitivity.search_space.ball_mass.low"),
+])
+def test_cli_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys, args, key):
+    out = tmp_path / "out"
+    assert main(["sensitivity", "--out-dir", str(out), *args]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(f"bbstudy: error: {key} = ")
+    assert "s3cretpw" not in err
+    assert not out.exists()
+
+
+def test_storage_spec_never_shows_the_password():
+    spec = sens.parse_storage("postgresql://u:s3cretpw@host:5432/db", ".")
+    assert "s3cretpw" not in repr(spec) and "s3cretpw" not in str(spec)
+    assert str(spec) == "postgresql://u:***@host:5432/db"
+
+
+def test_an_error_in_a_trial_fails_it_and_stops_the_worker(tmp_path, cache_dir, monkeypatch):
+    cfg = config(*SMALL)
+    calls = {"n": 0}
+    real = sens.evaluate_parameters
+
+    def flaky(*args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 4:  # the warm-up is call 1: the third trial
+            raise RuntimeError("boom")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(sens, "evaluate_parameters", flaky)
+    spec = sens.parse_storage(None, tmp_path)
+    with pytest.raises(RuntimeError, match="boom"):
+        sens.run_worker(cfg, spec, 10, cache_dir=cache_dir)
+    trials = sens.load_trials(cfg, spec)
+    assert [t.state for t in trials] == [TrialState.COMPLETE, TrialState.COMPLETE, TrialState.FAIL]
+    assert trials[-1].user_attrs[sens.FAILURE_ATTR] == "worker_error: RuntimeError"
