@@ -143,7 +143,18 @@ def claim_c4(t, th):
               "; ".join(f"{k}: {_fmt(v)}" for k, v in sorted(ratios.items())), verdict,
               "sensitivity/importances.parquet, sensitivity figures")
     if verdict != REPRODUCED:
-        c.reason = "importances depend on the search space's ranges (config sensitivity.search_space)"
+        top = imp.sort_values("importance", ascending=False).groupby("evaluator").parameter.first()
+        c.reason = ("the evaluators disagree on what matters: PED-ANOVA asks what sets the best trials apart, fANOVA "
+                    "what explains the variance; the most important parameter is "
+                    + ", ".join(f"{p} ({ev})" for ev, p in sorted(top.items()))
+                    + ", and importances depend on the search ranges (config sensitivity.search_space; Q is assumed, "
+                    "MODEL 1)")
+        pd_table = t.get("sensitivity_partial_dependence")
+        if pd_table is not None:
+            sw = pd_table[pd_table.method == "sweep_at_defaults"]
+            rng = sw.groupby("parameter").spectral_radius.agg(lambda x: float(x.max() - x.min()))
+            c.what_if = ("what-if (sweeps at the defaults): the spectral radius spans "
+                         + ", ".join(f"{_fmt(v)} along {k}" for k, v in sorted(rng.items())))
     return c
 
 
@@ -461,6 +472,7 @@ TABLE_PATHS = {
     "limit_cases": "perturbation/limit_cases.parquet",
     "stability_highest": "stability/highest.parquet",
     "sensitivity_importances": "sensitivity/importances.parquet",
+    "sensitivity_partial_dependence": "sensitivity/partial_dependence.parquet",
     "matsuoka_highest": "matsuoka/highest.parquet",
 }
 
