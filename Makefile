@@ -15,11 +15,20 @@ $(VENV)/.installed: requirements.lock pyproject.toml
 	$(BIN)/python -m pip install --quiet --no-deps -e .
 	touch $@
 
+# The DAG (workflow/profiles/default: cores, per-rule resources, progress), then
+# Snakemake's HTML report beside results/$(RUN)/report.md.
+SNAKEMAKE := $(BIN)/snakemake --configfile config.yaml --config run=$(RUN)
+
 paper: $(VENV)/.installed
-	$(BIN)/snakemake --cores $(CORES) --configfile config.yaml --config run=$(RUN) --printshellcmds
+	$(SNAKEMAKE) --workflow-profile workflow/profiles/default --cores $(CORES)
+	$(SNAKEMAKE) --report results/$(RUN)/report.html
 
 test: $(VENV)/.installed
 	$(BIN)/python -m pytest
+
+# The small config of the tests (results/smoke/), in well under a minute.
+smoke: $(VENV)/.installed
+	$(BIN)/snakemake --configfile config.yaml tests/smoke.yaml --workflow-profile workflow/profiles/default --cores $(CORES)
 
 lint: $(VENV)/.installed
 	$(BIN)/snakemake --lint

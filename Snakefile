@@ -10,14 +10,15 @@ min_version("9.0")
 configfile: "config.yaml"
 
 
+# Shared definitions; also reads nested `--config key='{a: 0.1}'` values as YAML.
+include: "workflow/rules/common.smk"
+
+
 validate(config, "workflow/schemas/config.schema.yaml")
 
 
 # The HTML report: `snakemake --report results/<run>/report.html` after a run.
 report: "workflow/report/workflow.rst"
-
-
-include: "workflow/rules/common.smk"
 
 
 # Every stage file, in sorted (fixed) order: a new stage is a new file, no edit here.

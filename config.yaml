@@ -100,6 +100,77 @@ stability_region:       # Fig. 8: highest target height reached by at least one 
   target_height: {start: 0.1, stop: 3.0, num: 59}  # [m] heights tried
   shards: 4             # [-] Snakemake jobs the masses are split into (results do not depend on it)
 
+# Matsuoka closed loop (paper Fig. 1, 7; MODEL 8). zeta (the CPG output) and the tonic
+# input c are dimensionless; G converts zeta to metres.
+matsuoka:
+  cpg:                    # Matsuoka's two neurons with adaptation (MODEL 8)
+    tau_ratio: 2.187646591532477  # [-] tau'/tau; calibrated (MODEL 8 prototype 2.5); period/tau re-measured for it
+    beta: 2.5             # [-] adaptation strength; MODEL 8
+    w: 2.5                # [-] mutual inhibition; MODEL 8 (oscillates for 1 + tau/tau' < w < 1 + beta)
+    # period / tau and amplitude / c are measured numerically by bbstudy.matsuoka.cpg_constants
+    # (10.03 and 0.501 at 2.5, 2.5, 2.5; MODEL 8), never taken from the closed-form formula.
+    initial_states: [0.1, 0.0, 0.0, 0.0]   # [-] u1, u2, v1, v2 at the start of the warm-up; assumed (any asymmetric start)
+    warmup: 5.0           # [s] CPG and arm run alone before the ball is released; MODEL 8 prototype
+  arm:
+    gain: 1.230367854490883  # [m] G, rest position of the arm spring = G zeta; calibrated (prototype 1.0)
+    filter_stiffness: 25.0  # [N/m] spring of the reference filter x_u; K_low (paper ref. [9]); damper = arm.damping
+    stiffness_schedule: contact   # contact: k_r during contact, K_low in flight | always: k_r throughout (MODEL 8)
+  laws:
+    tonic_input: 0.6502986968431468  # [-] c_0, initial tonic input; calibrated (MODEL 8 prototype 0.7)
+    gain: 0.2769110631987745  # [1/m] lambda of the amplitude law on c: c_{k+1} = c_k + lambda (h_p - h_a); calibrated (prototype 0.2)
+    period_law: fixed     # calibrated (chosen over filtered by the search). fixed: tau stays at the target's cycle period / period_ratio |
+                          # filtered: tau <- tau + filter (T_b/period_ratio - tau), relative step limited by rate_limit |
+                          # naive: tau = T_b / period_ratio at every apex (MODEL 8: feeds the collapse; for reference)
+    period_filter: 0.2770468094453496  # [-] filter weight in [0, 1] of the filtered law; calibrated value, unused with fixed
+    period_rate_limit: 0.05  # [-] largest relative change of tau per apex (filtered law); assumed
+  coupling:
+    gain: 0.0021510830737771773  # [-] visual coupling s_1 = -s_2 = gain * v_b / sqrt(2 g h_p); 0 = off; calibrated (~off)
+  start:                  # random starts (MODEL 7: x_b0, v_b0 around nominal), released after the warm-up
+    ball_height: 0.5      # [m] nominal x_b0; MODEL 8 prototype
+    ball_velocity: 0.0    # [m/s] nominal v_b0; MODEL 8 prototype
+    height_spread: 0.1    # [m] x_b0 uniform in nominal +- spread; assumed
+    velocity_spread: 0.5  # [m/s] v_b0 uniform in nominal +- spread; assumed
+    count: 10             # [-] N starts per (ball mass, stiffness, target height)
+  calibration:            # Optuna TPE over the free parameters (bbstudy calibrate; Snakemake rule matsuoka_calibration)
+    # How the values above were obtained (2026-12-13, this procedure, seed 20240613):
+    #  1. a wide search (arm_gain 0.3-3, tonic_input 0.2-1.5, law_gain 0.02-1, period_filter 0-1,
+    #     tau_ratio 1.5-4, coupling_gain 0-1, period_law fixed|filtered; 80 trials) found nothing
+    #     better than the prototype below (36 of 40 training starts);
+    #  2. this focused search (the ranges below, 80 trials) found the values above: success over
+    #     the 40 training starts 0.900 -> 0.975, over 40 fresh validation starts 0.800 -> 0.900
+    #     (report table results/<run>/matsuoka/calibration_report.parquet).
+    # Rerunning this stage reproduces them; to adopt a new result, copy calibrated_values.yaml here.
+    trials: 80            # [-]
+    startup_trials: 15    # [-] random trials before TPE
+    target_heights: [0.3, 0.4, 0.5, 0.6, 0.7]   # [m] the default height range the loop must serve
+    starts: 8             # [-] random starts per height (seeded by derived_seed(cfg, 'matsuoka_calibration', h_p))
+    initial:              # the uncalibrated start and the report's "before": MODEL 8's prototype values
+      arm_gain: 1.0
+      tonic_input: 0.7
+      law_gain: 0.2
+      period_filter: 0.2
+      tau_ratio: 2.5
+      coupling_gain: 0.0
+      period_law: fixed
+    search_space:         # uniform ranges; units as above
+      arm_gain: {low: 0.6, high: 1.6}            # [m] G
+      tonic_input: {low: 0.4, high: 1.1}         # [-] c_0
+      law_gain: {low: 0.05, high: 0.5}           # [1/m] lambda on c
+      period_filter: {low: 0.0, high: 0.3}       # [-]
+      tau_ratio: {low: 2.0, high: 3.0}           # [-] tau'/tau (period/tau and amplitude/c are re-measured)
+      coupling_gain: {low: 0.0, high: 0.3}       # [-]
+      period_law: {choices: [fixed, filtered]}   # the period law itself (naive is known to fail, MODEL 8)
+  stability_region:       # Fig. 7: highest target height reached by at least one start
+    ball_mass: {start: 0.01, stop: 0.3, num: 30}   # [kg] the grid of Fig. 8 (stability_region), for the comparison
+    target_height: {start: 0.1, stop: 3.0, num: 59}  # [m] the heights of Fig. 8
+    shards: 2             # [-] Snakemake jobs (results do not depend on it)
+  floquet:
+    fd_step: 1.0e-5       # [-] relative FD step (scale floor 0.1): noise ~1e-12/1e-6, checked by halving (bbstudy.floquet)
+    newton_tol: 1.0e-9    # [-] Newton residual bound on the apex-to-apex map
+    warmup_bounces: 60    # [-] bounces before Newton starts (the orbit's basin)
+    target_heights: [0.3, 1.0, 1.5, 2.0, 2.5]  # [m] besides control.target_height: where the
+                          # multipliers are set against the Monte Carlo region (Fig. 7)
+
 claims:                 # thresholds that turn each claim's metric into a verdict (issue 8);
                         # fixed before the numbers were computed, never tuned to make a claim pass
   c1_fixed_tolerance: 1.0e-7          # [m] map vs fixed-contact simulator, amplitude (issue 2's check)

@@ -36,8 +36,8 @@ from bbstudy.config import DEFAULT_CONFIG_PATH, MISSING, ConfigError, load_confi
 __all__ = ["Command", "COMMANDS", "UsageError", "build_parser", "main", "add_config_options", "parse_starts"]
 
 PROG = "bbstudy"
-#: Models ``simulate`` accepts now (``matsuoka`` comes with the CPG model).
-MODELS = ("sinus",)
+#: Racket reference models: the sinusoid of the simplified model and the Matsuoka loop.
+MODELS = ("sinus", "matsuoka")
 ENGINES = ("map", "ode")
 CONTACT_ENDS = ("separation", "fixed")
 START_FIELDS = ("amplitude", "phase", "ball_velocity")
@@ -282,7 +282,7 @@ def _add_simulate(p: argparse.ArgumentParser) -> None:
     add_config_options(p)
     p.add_argument("--model", required=True, metavar="{" + ",".join(MODELS) + "}", help="racket reference model")
     p.add_argument("--engine", required=True, metavar="{" + ",".join(ENGINES) + "}",
-                   help="map: the discretized map (MODEL 5); ode: the continuous simulator (DOP853)")
+                   help="sinus: map (MODEL 5) or ode (DOP853); matsuoka: ode (DOP853 reference) or fast (numba)")
     p.add_argument("--bounces", required=True, metavar="N", help="bounces per run (>= 1)")
     p.add_argument("--starts", metavar="A,PHI,VB;...", default=None,
                    help="starting states amplitude [m], phase [rad], ball velocity [m/s]; default fig3.starts")
@@ -295,11 +295,9 @@ def _add_simulate(p: argparse.ArgumentParser) -> None:
 def _run_simulate(args: argparse.Namespace) -> int:
     # Every input is checked here, before anything is computed or written.
     cfg = resolve_config(args)
-    # -- matsuoka model (bbstudy.matsuoka): its own engines (ode, fast) and starts (x_b0,v_b0)
-    if args.model == "matsuoka":
-        return _run_simulate_matsuoka(args, cfg)
-    # -- end matsuoka
     model = _choice("--model", args.model, MODELS)
+    if model == "matsuoka":  # its own engines (ode, fast) and starts (x_b0,v_b0)
+        return _run_simulate_matsuoka(args, cfg)
     engine = _choice("--engine", args.engine, ENGINES)
     bounces_max = load_schema()["properties"]["fig3"]["properties"]["bounces"].get("maximum")
     bounces = _int_option("--bounces", args.bounces, 1, bounces_max)
@@ -521,22 +519,21 @@ def _run_perturb(args: argparse.Namespace) -> int:
 
 def _add_stability_region(p: argparse.ArgumentParser) -> None:
     add_config_options(p)
-    p.add_argument("--model", default="sinus", metavar="{sinus}", help="racket model (sinus; matsuoka later)")
+    p.add_argument("--model", default="sinus", metavar="{" + ",".join(MODELS) + "}",
+                   help="sinus: the simplified model (MODEL 7); matsuoka: the closed loop (MODEL 8)")
     p.add_argument("--ball-mass", required=True, metavar="M", help="ball mass [kg] (> 0)")
     p.add_argument("--out", required=True, metavar="FILE.parquet", help="region table (per height and model)")
 
 
 def _run_stability_region(args: argparse.Namespace) -> int:
     cfg = resolve_config(args)
-    _choice("--model", args.model, MODELS + ("matsuoka",))
+    model = _choice("--model", args.model, MODELS)
     mass = _float_option("--ball-mass", args.ball_mass, 0.0)
     if cfg["impact"]["ball_stiffness_rule"] == "modal":
         validate_config({**cfg, "ball": {**cfg["ball"], "mass": mass}})  # the modal window moves with m_b
     out = output_path("--out", args.out, ".parquet")
-    # -- matsuoka model (bbstudy.calibration.stability_region)
-    if args.model == "matsuoka":
+    if model == "matsuoka":
         return _run_stability_region_matsuoka(args, cfg, mass, out)
-    # -- end matsuoka
     from bbstudy.io.tables import write_table
     from bbstudy.montecarlo import stability_region
 
@@ -733,10 +730,6 @@ COMMANDS: tuple[Command, ...] = (
 MATSUOKA_ENGINES = ("ode", "fast")
 
 
-def _need_matsuoka(cfg: Mapping) -> None:
-    if "matsuoka" not in cfg:
-        raise UsageError("matsuoka", MISSING, "the config has no matsuoka section (workflow/matsuoka_config_fragment.yaml)")
-
 
 def _parse_releases(text: str, option: str = "--starts") -> list[tuple[float, float]]:
     import math
@@ -764,7 +757,6 @@ def _progress(label: str) -> Callable[[int, int], None]:
 
 
 def _run_simulate_matsuoka(args: argparse.Namespace, cfg: dict) -> int:
-    _need_matsuoka(cfg)
     engine = _choice("--engine", args.engine, MATSUOKA_ENGINES, " (matsuoka model)")
     bounces = _int_option("--bounces", args.bounces, 1, 100000)
     if args.contact_end is not None:
@@ -797,7 +789,6 @@ def _run_simulate_matsuoka(args: argparse.Namespace, cfg: dict) -> int:
 
 
 def _run_stability_region_matsuoka(args: argparse.Namespace, cfg: dict, mass: float, out: Path) -> int:
-    _need_matsuoka(cfg)
     from bbstudy.calibration import stability_region
     from bbstudy.config import derived_seed
     from bbstudy.io.tables import write_table
@@ -820,7 +811,6 @@ def _add_calibrate(p: argparse.ArgumentParser) -> None:
 
 def _run_calibrate(args: argparse.Namespace) -> int:
     cfg = resolve_config(args)
-    _need_matsuoka(cfg)
     out = output_path("--out", args.out, ".parquet")
     trials_path = None if args.trials is None else output_path("--trials", args.trials, ".parquet")
     values_path = None if args.values is None else output_path("--values", args.values, ".yaml")
@@ -848,7 +838,8 @@ def _run_calibrate(args: argparse.Namespace) -> int:
 
 def _add_floquet(p: argparse.ArgumentParser) -> None:
     add_config_options(p)
-    p.add_argument("--out", default=None, metavar="FILE.parquet", help="summary table (one row per stiffness)")
+    p.add_argument("--out", default=None, metavar="FILE.parquet",
+                   help="summary table (one row per stiffness level and target height)")
     p.add_argument("--eigen", default=None, metavar="FILE.parquet", help="multipliers table")
 
 
@@ -858,21 +849,21 @@ def _run_floquet(args: argparse.Namespace) -> int:
     import numpy as np
 
     cfg = resolve_config(args)
-    _need_matsuoka(cfg)
     out = None if args.out is None else output_path("--out", args.out, ".parquet")
     eigen_path = None if args.eigen is None else output_path("--eigen", args.eigen, ".parquet")
     from bbstudy.floquet import floquet_table
     from bbstudy.io.tables import write_table
 
-    summary, eigen = floquet_table(cfg, progress=_progress("floquet stiffness levels"))
+    summary, eigen = floquet_table(cfg, progress=_progress("floquet orbits (stiffness level x target height)"))
     if out is not None:
         write_table(summary, out, cfg, extra={"command": "floquet"})
     if eigen_path is not None:
         write_table(eigen, eigen_path, cfg, extra={"command": "floquet"})
     rows = []
     for _, r in summary.iterrows():
-        ev = eigen[(eigen.model == "matsuoka") & (eigen.level == r.model)]
-        rows.append({"level": r.model, "stiffness": float(r.stiffness), "found": bool(r.found), "reason": r.reason,
+        ev = eigen[(eigen.model == "matsuoka") & (eigen.level == r.model) & (eigen.target_height == r.target_height)]
+        rows.append({"level": r.model, "stiffness": float(r.stiffness), "target_height": float(r.target_height),
+                     "found": bool(r.found), "reason": r.reason,
                      "residual": None if not np.isfinite(r.residual) else float(r.residual),
                      "spectral_radius": None if not np.isfinite(r.spectral_radius) else float(r.spectral_radius),
                      "stable": bool(r.stable), "simplified_spectral_radius": float(r.simplified_spectral_radius),
@@ -888,7 +879,6 @@ MATSUOKA_COMMANDS: tuple[Command, ...] = (
             _add_floquet, _run_floquet),
 )
 COMMANDS = COMMANDS + MATSUOKA_COMMANDS
-# ------------------------------------------------------- end matsuoka (Fig. 1, 7)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -124,34 +124,57 @@ def _progress_logger(label):
     return progress
 
 
-def shard_masses(cfg, shard, shards):
+# The two racket models' Monte Carlo stability regions (Fig. 8 and Fig. 7): the config
+# section of the grid, the sweep function and the stage name in the provenance.
+REGION_MODELS = {
+    "sinus": (("stability_region",), "montecarlo", "stability_region"),
+    "matsuoka": (("matsuoka", "stability_region"), "calibration", "matsuoka_stability"),
+}
+
+
+def _region_model(model):
+    import importlib
+
+    section, module, stage = REGION_MODELS[model]
+    return section, importlib.import_module(f".{module}", __package__).stability_region, stage
+
+
+def shard_masses(cfg, shard, shards, model="sinus"):
     """The ball masses of shard ``shard`` of ``shards`` (round robin over the grid)."""
     from .sweeps import linear_grid
 
-    return linear_grid(cfg["stability_region"]["ball_mass"])[shard::shards]
+    section, _, _ = _region_model(model)
+    grid = cfg
+    for key in section:
+        grid = grid[key]
+    return linear_grid(grid["ball_mass"])[shard::shards]
 
 
-def stability_region_shard(stage_cfg, full_cfg, shard, shards, out_region):
-    """One shard of the Fig. 8 Monte Carlo sweep (a subset of ball masses)."""
-    from .montecarlo import stability_region
+def stability_region_shard(stage_cfg, full_cfg, shard, shards, out_region, model="sinus"):
+    """One shard of a Monte Carlo stability-region sweep (a subset of ball masses).
 
+    ``model`` is ``sinus`` (Fig. 8, :func:`bbstudy.montecarlo.stability_region`) or
+    ``matsuoka`` (Fig. 7, :func:`bbstudy.calibration.stability_region`)."""
+    _, sweep, stage = _region_model(model)
     cfg = resolved(full_cfg, stage_cfg)
-    masses = shard_masses(cfg, int(shard), int(shards))
-    region, _ = stability_region(cfg, masses, progress=_progress_logger(f"stability region shard {shard}"))
-    write_table(region, out_region, cfg, extra={"stage": "stability_region", "shard": f"{shard}/{shards}"})
+    masses = shard_masses(cfg, int(shard), int(shards), model)
+    region, _ = sweep(cfg, masses, progress=_progress_logger(f"{stage} shard {shard}"))
+    # the root seed; each ball mass's starts derive from it and the mass (shard-independent)
+    write_table(region, out_region, cfg, seed=cfg["seed"], extra={"stage": stage, "shard": f"{shard}/{shards}"})
 
 
-def stability_region_merge(stage_cfg, full_cfg, shard_paths, out_region, out_highest):
+def stability_region_merge(stage_cfg, full_cfg, shard_paths, out_region, out_highest, model="sinus"):
     """Merge the shards; the result does not depend on the number of shards."""
     import pandas as pd
 
     from .montecarlo import highest_heights
 
+    _, _, stage = _region_model(model)
     cfg = resolved(full_cfg, stage_cfg)
     region = pd.concat([read_table(p)[0] for p in shard_paths], ignore_index=True)
     region = region.sort_values(["ball_mass", "model", "target_height"], kind="stable").reset_index(drop=True)
-    write_table(region, out_region, cfg, extra={"stage": "stability_region"})
-    write_table(highest_heights(region), out_highest, cfg, extra={"stage": "stability_region"})
+    write_table(region, out_region, cfg, seed=cfg["seed"], extra={"stage": stage})
+    write_table(highest_heights(region), out_highest, cfg, seed=cfg["seed"], extra={"stage": stage})
 
 
 def theory_vs_simulation(stage_cfg, full_cfg, pointer_path, region_path, out_table, out_summary):
@@ -348,71 +371,76 @@ def matsuoka_calibration(stage_cfg, full_cfg, out_report, out_trials, out_values
 
     cfg = resolved(full_cfg, stage_cfg)
     best, report, trials = calibrate(cfg, progress=_progress_logger("matsuoka calibration trials"))
+    from .config import derived_seed
+
     extra = {"stage": "matsuoka_calibration", "calibrated": best}
-    write_table(report, out_report, cfg, extra=extra)
-    write_table(trials, out_trials, cfg, extra=extra)
+    seed = derived_seed(cfg, "matsuoka_calibration", "optuna")  # the sampler's
+    write_table(report, out_report, cfg, seed=seed, extra=extra)
+    write_table(trials, out_trials, cfg, seed=seed, extra=extra)
     with atomic_output(out_values) as tmp:
         tmp.write_text(yaml.safe_dump(calibrated_fragment(best), sort_keys=True))
     return best, report
 
 
-def matsuoka_shard_masses(cfg, shard, shards):
-    """Ball masses of one Matsuoka stability-region shard (round robin)."""
-    from .sweeps import linear_grid
-
-    return linear_grid(cfg["matsuoka"]["stability_region"]["ball_mass"])[shard::shards]
-
-
-def matsuoka_stability_shard(stage_cfg, full_cfg, shard, shards, out_region):
-    """One shard of the Fig. 7 Monte Carlo sweep."""
-    from .calibration import stability_region
-
-    cfg = resolved(full_cfg, stage_cfg)
-    masses = matsuoka_shard_masses(cfg, int(shard), int(shards))
-    region, _ = stability_region(cfg, masses, progress=_progress_logger(f"matsuoka stability shard {shard}"))
-    write_table(region, out_region, cfg, extra={"stage": "matsuoka_stability", "shard": f"{shard}/{shards}"})
-
-
-def matsuoka_stability_merge(stage_cfg, full_cfg, shard_paths, out_region, out_highest):
-    """Merge the Fig. 7 shards (the result does not depend on the number of shards)."""
-    import pandas as pd
-
-    from .montecarlo import highest_heights
-
-    cfg = resolved(full_cfg, stage_cfg)
-    region = pd.concat([read_table(p)[0] for p in shard_paths], ignore_index=True)
-    region = region.sort_values(["ball_mass", "model", "target_height"], kind="stable").reset_index(drop=True)
-    write_table(region, out_region, cfg, extra={"stage": "matsuoka_stability"})
-    write_table(highest_heights(region), out_highest, cfg, extra={"stage": "matsuoka_stability"})
-
-
-def fig7_figure(highest_path, simplified_highest_path, out_png, out_pdf, out_cmp_png, out_cmp_pdf,
-                out_comparison, out_summary):
-    """Fig. 7 and its comparison with Fig. 8, from the cached highest-height tables."""
-    from .figures import save_figure
-    from .figures.fig7 import comparison_table, draw_comparison, draw_fig7
+def matsuoka_vs_simplified(highest_path, simplified_highest_path, out_comparison, out_summary):
+    """Fig. 7 against Fig. 8: highest heights of both models side by side, and per model
+    the K_high minus K_low gain (claims C8, C9)."""
+    from .calibration import compare_regions
 
     highest, prov = read_table(highest_path)
     simplified, _ = read_table(simplified_highest_path)
-    save_figure(draw_fig7(highest), [out_png, out_pdf])
-    joined, summary = comparison_table(highest, simplified)
-    save_figure(draw_comparison(joined), [out_cmp_png, out_cmp_pdf])
+    joined, summary = compare_regions(highest, simplified)
     cfg = prov["bbstudy.config"]
-    write_table(joined, out_comparison, cfg, extra={"stage": "fig7_figure"})
-    write_table(summary, out_summary, cfg, extra={"stage": "fig7_figure"})
+    write_table(joined, out_comparison, cfg, extra={"stage": "matsuoka_vs_simplified"})
+    write_table(summary, out_summary, cfg, extra={"stage": "matsuoka_vs_simplified"})
 
 
-def matsuoka_floquet(stage_cfg, full_cfg, out_summary, out_eigen, out_png, out_pdf):
-    """Floquet multipliers at K_low and K_high beside the simplified map's eigenvalues."""
+def fig7_figure(highest_path, out_png, out_pdf):
+    """Fig. 7 from the cached Matsuoka highest-height table."""
     from .figures import save_figure
-    from .figures.fig7 import draw_floquet
+    from .figures.fig7 import draw_fig7
+
+    highest, _ = read_table(highest_path)
+    save_figure(draw_fig7(highest), [out_png, out_pdf])
+
+
+def fig7_vs_fig8_figure(comparison_path, out_png, out_pdf):
+    """Fig. 7 beside Fig. 8 from the cached comparison table."""
+    from .figures import save_figure
+    from .figures.fig7 import draw_comparison
+
+    joined, _ = read_table(comparison_path)
+    save_figure(draw_comparison(joined), [out_png, out_pdf])
+
+
+def matsuoka_floquet(stage_cfg, full_cfg, out_summary, out_eigen):
+    """Floquet multipliers at K_low and K_high beside the simplified map's eigenvalues."""
     from .floquet import floquet_table
 
     cfg = resolved(full_cfg, stage_cfg)
     summary, eigen = floquet_table(cfg, progress=_progress_logger("matsuoka floquet"))
     write_table(summary, out_summary, cfg, extra={"stage": "matsuoka_floquet"})
     write_table(eigen, out_eigen, cfg, extra={"stage": "matsuoka_floquet"})
-    save_figure(draw_floquet(eigen), [out_png, out_pdf])
+
+
+def floquet_vs_monte_carlo(summary_path, region_path, out_table):
+    """Whether the Floquet multipliers predict the Monte Carlo region of Fig. 7."""
+    from .floquet import floquet_against_monte_carlo
+
+    summary, prov = read_table(summary_path)
+    region, _ = read_table(region_path)
+    write_table(floquet_against_monte_carlo(summary, region), out_table, prov["bbstudy.config"],
+                extra={"stage": "floquet_vs_monte_carlo"})
+
+
+def floquet_figure(eigen_path, summary_path, out_png, out_pdf):
+    """The multipliers figure from the cached tables of :func:`matsuoka_floquet`."""
+    from .figures import save_figure
+    from .figures.fig7 import draw_floquet
+
+    eigen, _ = read_table(eigen_path)
+    summary, _ = read_table(summary_path)
+    save_figure(draw_floquet(eigen, summary), [out_png, out_pdf])
 
 
 def matsuoka_trajectories(stage_cfg, full_cfg, out_bounces, out_mcap):

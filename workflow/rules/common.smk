@@ -1,5 +1,41 @@
 # Shared definitions: the run folder, the config slices each stage depends on and the
 # lists of final products that `rule all` and the reports take.
+import os
+import re
+
+import yaml
+
+_NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?")
+
+
+def _typed(value):
+    """A command-line config value read as YAML (numbers, booleans, null)."""
+    if isinstance(value, dict):
+        return {k: _typed(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_typed(v) for v in value]
+    if isinstance(value, str):
+        parsed = yaml.safe_load(value)
+        if isinstance(parsed, str) and _NUMBER.fullmatch(parsed.strip()):
+            return float(parsed)  # 1e-3: a string to YAML 1.1, a number to anyone
+        return parsed
+    return value
+
+
+def _retype(cli, cfg):
+    for key, value in cli.items():
+        if isinstance(value, dict) and isinstance(cfg.get(key), dict):
+            _retype(value, cfg[key])
+        else:
+            cfg[key] = _typed(value)
+
+
+# Snakemake reads `--config impact='{contact_time: 0.02}'` with YAML's BaseLoader, so
+# nested values arrive as strings ('0.02') and fail validation; read the ones given on
+# the command line as YAML, as Snakemake does with plain top-level values.
+_CLI = workflow.config_settings.config
+_retype({k: v for k, v in _CLI.items() if isinstance(v, (dict, list))}, config)
+
 RUN = config["run"]
 OUT = f"results/{RUN}"
 
@@ -13,7 +49,8 @@ TABLES = []  # Parquet tables that are final products
 
 def stage_config(*keys):
     """The config values a stage depends on, passed through `params:` so that changing
-    one of them (and only those) reruns the stage."""
+    one of them (and only those) reruns the stage. A stage that draws random numbers
+    names "seed" (the root seed its seeds derive from)."""
     return {key: config[key] for key in keys}
 
 
@@ -23,3 +60,20 @@ def figure_report(path, caption_file, category="Figures"):
     `caption_file` is the name of a reStructuredText caption in workflow/report/; the
     path is relative to workflow/rules/, where every stage file lives."""
     return report(path, caption=f"../report/{caption_file}", category=category)
+
+
+def produced_tables(relative_paths):
+    """An input function: of `{name: path relative to the run folder}`, the tables this
+    DAG produces (in TABLES once every stage file is included), as named inputs; for a
+    stage that reads whatever the other stages made (`unpack(produced_tables(...))`)."""
+
+    def inputs(wildcards):
+        paths = {name: f"{OUT}/{rel}" for name, rel in relative_paths.items()}
+        return {name: path for name, path in paths.items() if path in TABLES}
+
+    return inputs
+
+
+def output_folder(name):
+    """A params function: the folder of the output `name` (a cache next to it)."""
+    return lambda wildcards, output: os.path.dirname(output[name])

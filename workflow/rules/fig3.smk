@@ -14,12 +14,14 @@ rule fig3_data:
         bounces=f"{OUT}/fig3/bounces.parquet",
         differences=f"{OUT}/fig3/differences.parquet",
         mcap=f"{OUT}/fig3/trajectories.mcap",
-    params:
-        stage=stage_config(*PHYSICS_KEYS, "simulation", "fig3"),
     log:
         f"{OUT}/logs/fig3_data.log",
     benchmark:
         f"{OUT}/benchmarks/fig3_data.tsv"
+    conda:
+        "../envs/bbstudy.yaml"
+    params:
+        stage=stage_config(*PHYSICS_KEYS, "simulation", "fig3"),
     script:
         "../scripts/fig3_data.py"
 
@@ -28,11 +30,13 @@ rule fig3_figure:
     input:
         bounces=rules.fig3_data.output.bounces,
     output:
-        png=f"{OUT}/figures/fig3.png",
+        png=figure_report(f"{OUT}/figures/fig3.png", "fig3.rst"),
         pdf=f"{OUT}/figures/fig3.pdf",
     log:
         f"{OUT}/logs/fig3_figure.log",
     benchmark:
         f"{OUT}/benchmarks/fig3_figure.tsv"
+    conda:
+        "../envs/bbstudy.yaml"
     script:
         "../scripts/fig3_figure.py"

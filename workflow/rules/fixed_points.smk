@@ -23,12 +23,14 @@ TABLES += [
 rule symbolic_jacobian:
     output:
         pointer="results/symbolic/current.json",
-    params:
-        cache="results/symbolic",
     log:
         "results/symbolic/symbolic_jacobian.log",
     benchmark:
         "results/symbolic/symbolic_jacobian.tsv"
+    conda:
+        "../envs/bbstudy.yaml"
+    params:
+        cache=output_folder("pointer"),
     script:
         "../scripts/symbolic_jacobian.py"
 
@@ -39,12 +41,14 @@ rule eigen_sweep:
     output:
         sweep=f"{OUT}/eigen/sweep.parquet",
         attribution=f"{OUT}/eigen/attribution.parquet",
-    params:
-        stage=stage_config(*PHYSICS_KEYS, "eigen_sweep"),
     log:
         f"{OUT}/logs/eigen_sweep.log",
     benchmark:
         f"{OUT}/benchmarks/eigen_sweep.tsv"
+    conda:
+        "../envs/bbstudy.yaml"
+    params:
+        stage=stage_config(*PHYSICS_KEYS, "eigen_sweep"),
     script:
         "../scripts/eigen_sweep.py"
 
@@ -53,12 +57,14 @@ rule phase_plane:
     output:
         trajectories=f"{OUT}/phase_plane/trajectories.parquet",
         fixed_points=f"{OUT}/phase_plane/fixed_points.parquet",
-    params:
-        stage=stage_config(*PHYSICS_KEYS, "phase_plane"),
     log:
         f"{OUT}/logs/phase_plane.log",
     benchmark:
         f"{OUT}/benchmarks/phase_plane.tsv"
+    conda:
+        "../envs/bbstudy.yaml"
+    params:
+        stage=stage_config(*PHYSICS_KEYS, "phase_plane"),
     script:
         "../scripts/phase_plane.py"
 
@@ -68,12 +74,14 @@ rule fig4_figure:
         trajectories=rules.phase_plane.output.trajectories,
         fixed_points=rules.phase_plane.output.fixed_points,
     output:
-        png=f"{OUT}/figures/fig4.png",
+        png=figure_report(f"{OUT}/figures/fig4.png", "fig4.rst"),
         pdf=f"{OUT}/figures/fig4.pdf",
     log:
         f"{OUT}/logs/fig4_figure.log",
     benchmark:
         f"{OUT}/benchmarks/fig4_figure.tsv"
+    conda:
+        "../envs/bbstudy.yaml"
     script:
         "../scripts/fig4_figure.py"
 
@@ -82,11 +90,13 @@ rule fig5_figure:
     input:
         sweep=rules.eigen_sweep.output.sweep,
     output:
-        png=f"{OUT}/figures/fig5.png",
+        png=figure_report(f"{OUT}/figures/fig5.png", "fig5.rst"),
         pdf=f"{OUT}/figures/fig5.pdf",
     log:
         f"{OUT}/logs/fig5_figure.log",
     benchmark:
         f"{OUT}/benchmarks/fig5_figure.tsv"
+    conda:
+        "../envs/bbstudy.yaml"
     script:
         "../scripts/fig5_figure.py"

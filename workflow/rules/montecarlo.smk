@@ -28,12 +28,14 @@ rule perturbation_study:
     output:
         cases=f"{OUT}/perturbation/limit_cases.parquet",
         runs=f"{OUT}/perturbation/representative_runs.parquet",
-    params:
-        stage=stage_config(*MC_KEYS),
     log:
         f"{OUT}/logs/perturbation_study.log",
     benchmark:
         f"{OUT}/benchmarks/perturbation_study.tsv"
+    conda:
+        "../envs/bbstudy.yaml"
+    params:
+        stage=stage_config(*MC_KEYS),
     script:
         "../scripts/perturbation_study.py"
 
@@ -42,12 +44,14 @@ rule fig6_figure:
     input:
         runs=rules.perturbation_study.output.runs,
     output:
-        png=f"{OUT}/figures/fig6.png",
+        png=figure_report(f"{OUT}/figures/fig6.png", "fig6.rst"),
         pdf=f"{OUT}/figures/fig6.pdf",
     log:
         f"{OUT}/logs/fig6_figure.log",
     benchmark:
         f"{OUT}/benchmarks/fig6_figure.tsv"
+    conda:
+        "../envs/bbstudy.yaml"
     script:
         "../scripts/fig6_figure.py"
 
@@ -56,13 +60,15 @@ rule fig6_figure:
 rule stability_region_shard:
     output:
         region=f"{OUT}/stability/shards/region_{{shard}}.parquet",
-    params:
-        stage=stage_config(*MC_KEYS, "stability_region"),
-        shards=config["stability_region"]["shards"],
     log:
         f"{OUT}/logs/stability_region_shard_{{shard}}.log",
     benchmark:
         f"{OUT}/benchmarks/stability_region_shard_{{shard}}.tsv"
+    conda:
+        "../envs/bbstudy.yaml"
+    params:
+        stage=stage_config("seed", *MC_KEYS, "stability_region"),
+        shards=config["stability_region"]["shards"],
     script:
         "../scripts/stability_region_shard.py"
 
@@ -73,12 +79,14 @@ rule stability_region_merge:
     output:
         region=f"{OUT}/stability/region.parquet",
         highest=f"{OUT}/stability/highest.parquet",
-    params:
-        stage=stage_config(*MC_KEYS, "stability_region"),
     log:
         f"{OUT}/logs/stability_region_merge.log",
     benchmark:
         f"{OUT}/benchmarks/stability_region_merge.tsv"
+    conda:
+        "../envs/bbstudy.yaml"
+    params:
+        stage=stage_config(*MC_KEYS, "stability_region"),
     script:
         "../scripts/stability_region_merge.py"
 
@@ -90,12 +98,14 @@ rule theory_vs_simulation:
     output:
         table=f"{OUT}/stability/theory_vs_simulation.parquet",
         summary=f"{OUT}/stability/theory_vs_simulation_summary.parquet",
-    params:
-        stage=stage_config(*MC_KEYS, "stability_region"),
     log:
         f"{OUT}/logs/theory_vs_simulation.log",
     benchmark:
         f"{OUT}/benchmarks/theory_vs_simulation.tsv"
+    conda:
+        "../envs/bbstudy.yaml"
+    params:
+        stage=stage_config(*MC_KEYS, "stability_region"),
     script:
         "../scripts/theory_vs_simulation.py"
 
@@ -104,11 +114,13 @@ rule fig8_figure:
     input:
         highest=rules.stability_region_merge.output.highest,
     output:
-        png=f"{OUT}/figures/fig8.png",
+        png=figure_report(f"{OUT}/figures/fig8.png", "fig8.rst"),
         pdf=f"{OUT}/figures/fig8.pdf",
     log:
         f"{OUT}/logs/fig8_figure.log",
     benchmark:
         f"{OUT}/benchmarks/fig8_figure.tsv"
+    conda:
+        "../envs/bbstudy.yaml"
     script:
         "../scripts/fig8_figure.py"

@@ -43,6 +43,8 @@ rule sensitivity_study:
         f"{OUT}/logs/sensitivity_study.log",
     benchmark:
         f"{OUT}/benchmarks/sensitivity_study.tsv"
+    conda:
+        "../envs/bbstudy.yaml"
     params:
         stage=stage_config(*SENSITIVITY_KEYS),
     script:
@@ -59,6 +61,8 @@ rule sensitivity_importances:
         f"{OUT}/logs/sensitivity_importances.log",
     benchmark:
         f"{OUT}/benchmarks/sensitivity_importances.tsv"
+    conda:
+        "../envs/bbstudy.yaml"
     params:
         stage=stage_config(*SENSITIVITY_KEYS),
     script:
@@ -76,6 +80,8 @@ rule sensitivity_partial_dependence:
         f"{OUT}/logs/sensitivity_partial_dependence.log",
     benchmark:
         f"{OUT}/benchmarks/sensitivity_partial_dependence.tsv"
+    conda:
+        "../envs/bbstudy.yaml"
     params:
         stage=stage_config(*SENSITIVITY_KEYS),
     script:
@@ -87,12 +93,16 @@ rule sensitivity_importances_figure:
         importances=rules.sensitivity_importances.output.importances,
         ratio=rules.sensitivity_importances.output.ratio,
     output:
-        png=f"{OUT}/figures/sensitivity_importances.png",
+        png=figure_report(
+            f"{OUT}/figures/sensitivity_importances.png", "sensitivity_importances.rst"
+        ),
         pdf=f"{OUT}/figures/sensitivity_importances.pdf",
     log:
         f"{OUT}/logs/sensitivity_importances_figure.log",
     benchmark:
         f"{OUT}/benchmarks/sensitivity_importances_figure.tsv"
+    conda:
+        "../envs/bbstudy.yaml"
     script:
         "../scripts/sensitivity_importances_figure.py"
 
@@ -101,12 +111,16 @@ rule sensitivity_slices_figure:
     input:
         trials=rules.sensitivity_study.output.trials,
     output:
-        png=f"{OUT}/figures/sensitivity_slices.png",
+        png=figure_report(
+            f"{OUT}/figures/sensitivity_slices.png", "sensitivity_slices.rst"
+        ),
         pdf=f"{OUT}/figures/sensitivity_slices.pdf",
     log:
         f"{OUT}/logs/sensitivity_slices_figure.log",
     benchmark:
         f"{OUT}/benchmarks/sensitivity_slices_figure.tsv"
+    conda:
+        "../envs/bbstudy.yaml"
     script:
         "../scripts/sensitivity_slices_figure.py"
 
@@ -116,12 +130,16 @@ rule sensitivity_contour_figure:
         trials=rules.sensitivity_study.output.trials,
         grid=rules.sensitivity_partial_dependence.output.grid,
     output:
-        png=f"{OUT}/figures/sensitivity_contour.png",
+        png=figure_report(
+            f"{OUT}/figures/sensitivity_contour.png", "sensitivity_contour.rst"
+        ),
         pdf=f"{OUT}/figures/sensitivity_contour.pdf",
     log:
         f"{OUT}/logs/sensitivity_contour_figure.log",
     benchmark:
         f"{OUT}/benchmarks/sensitivity_contour_figure.tsv"
+    conda:
+        "../envs/bbstudy.yaml"
     script:
         "../scripts/sensitivity_contour_figure.py"
 
@@ -130,11 +148,16 @@ rule sensitivity_partial_dependence_figure:
     input:
         dependence=rules.sensitivity_partial_dependence.output.dependence,
     output:
-        png=f"{OUT}/figures/sensitivity_partial_dependence.png",
+        png=figure_report(
+            f"{OUT}/figures/sensitivity_partial_dependence.png",
+            "sensitivity_partial_dependence.rst",
+        ),
         pdf=f"{OUT}/figures/sensitivity_partial_dependence.pdf",
     log:
         f"{OUT}/logs/sensitivity_partial_dependence_figure.log",
     benchmark:
         f"{OUT}/benchmarks/sensitivity_partial_dependence_figure.tsv"
+    conda:
+        "../envs/bbstudy.yaml"
     script:
         "../scripts/sensitivity_partial_dependence_figure.py"

@@ -7,7 +7,7 @@ description: >
   bbstudy.config.
 type: object
 additionalProperties: false
-required: [run, seed, gravity, ball, racket, arm, impact, control, study, restitution, simulation, fig3, eigen_sweep, phase_plane, sensitivity, success, starts, perturbation, stability_region, claims]
+required: [run, seed, gravity, ball, racket, arm, impact, control, study, restitution, simulation, fig3, eigen_sweep, phase_plane, sensitivity, success, starts, perturbation, stability_region, matsuoka, claims]
 $defs:
   positive: {type: number, exclusiveMinimum: 0}
   nonnegative: {type: number, minimum: 0}
@@ -186,6 +186,110 @@ properties:
       ball_mass: {$ref: "#/$defs/linear_grid", description: "ball masses [kg]"}
       target_height: {$ref: "#/$defs/linear_grid", description: "target heights tried [m]"}
       shards: {type: integer, minimum: 1, maximum: 10000, description: "Snakemake shards by ball mass [-]"}
+  matsuoka:
+    type: object
+    additionalProperties: false
+    description: Matsuoka closed loop (paper Fig. 1, 7; MODEL 8)
+    required: [cpg, arm, laws, coupling, start, calibration, stability_region, floquet]
+    properties:
+      cpg:
+        type: object
+        additionalProperties: false
+        required: [tau_ratio, beta, w, initial_states, warmup]
+        properties:
+          tau_ratio: {$ref: "#/$defs/positive", description: "tau'/tau of the Matsuoka neurons [-]"}
+          beta: {$ref: "#/$defs/positive", description: "adaptation strength beta [-]"}
+          w: {$ref: "#/$defs/positive", description: "mutual inhibition w [-]; oscillation needs 1 + tau/tau' < w < 1 + beta"}
+          initial_states: {type: array, minItems: 4, maxItems: 4, items: {type: number}, description: "u1, u2, v1, v2 at the warm-up start, in units of c_0 [-]"}
+          warmup: {$ref: "#/$defs/nonnegative", description: "CPG and arm alone before the release [s]"}
+      arm:
+        type: object
+        additionalProperties: false
+        required: [gain, filter_stiffness, stiffness_schedule]
+        properties:
+          gain: {$ref: "#/$defs/positive", description: "G: arm rest position = G zeta [m]"}
+          filter_stiffness: {$ref: "#/$defs/positive", description: "spring of the reference filter (K_low) [N/m]"}
+          stiffness_schedule: {enum: [contact, always], description: "k_r during contact only, or throughout"}
+      laws:
+        type: object
+        additionalProperties: false
+        required: [tonic_input, gain, period_law, period_filter, period_rate_limit]
+        properties:
+          tonic_input: {$ref: "#/$defs/positive", description: "c_0, initial tonic input [-]"}
+          gain: {$ref: "#/$defs/nonnegative", description: "lambda of the amplitude law on c [1/m]"}
+          period_law: {enum: [fixed, filtered, naive], description: "period law on tau"}
+          period_filter: {type: number, minimum: 0, maximum: 1, description: "filter weight of the filtered period law [-]"}
+          period_rate_limit: {$ref: "#/$defs/nonnegative", description: "largest relative change of tau per apex [-]"}
+      coupling:
+        type: object
+        additionalProperties: false
+        required: [gain]
+        properties:
+          gain: {type: number, description: "visual coupling gain kappa, s_1 = -s_2 = kappa v_b / sqrt(2 g h_p) [-]; 0 = off"}
+      start:
+        type: object
+        additionalProperties: false
+        required: [ball_height, ball_velocity, height_spread, velocity_spread, count]
+        properties:
+          ball_height: {$ref: "#/$defs/positive", description: "nominal release height x_b0 [m]"}
+          ball_velocity: {type: number, description: "nominal release velocity v_b0 [m/s]"}
+          height_spread: {$ref: "#/$defs/nonnegative", description: "x_b0 uniform in nominal +- spread [m]"}
+          velocity_spread: {$ref: "#/$defs/nonnegative", description: "v_b0 uniform in nominal +- spread [m/s]"}
+          count: {type: integer, minimum: 1, maximum: 100000, description: "random starts per grid point [-]"}
+      calibration:
+        type: object
+        additionalProperties: false
+        required: [trials, startup_trials, target_heights, starts, search_space]
+        properties:
+          trials: {type: integer, minimum: 1, maximum: 100000, description: "Optuna trials [-]"}
+          startup_trials: {type: integer, minimum: 0, maximum: 100000, description: "random trials before TPE [-]"}
+          target_heights: {type: array, minItems: 1, items: {$ref: "#/$defs/positive"}, description: "heights the loop must serve [m]"}
+          starts: {type: integer, minimum: 1, maximum: 100000, description: "random starts per height [-]"}
+          initial:
+            type: object
+            additionalProperties: false
+            description: uncalibrated starting values (the report's before)
+            properties:
+              arm_gain: {$ref: "#/$defs/positive"}
+              tonic_input: {$ref: "#/$defs/positive"}
+              law_gain: {$ref: "#/$defs/nonnegative"}
+              period_filter: {type: number, minimum: 0, maximum: 1}
+              tau_ratio: {$ref: "#/$defs/positive"}
+              coupling_gain: {type: number}
+              period_law: {enum: [fixed, filtered, naive]}
+          search_space:
+            type: object
+            additionalProperties: false
+            properties:
+              arm_gain: {$ref: "#/$defs/interval", description: "G [m]"}
+              tonic_input: {$ref: "#/$defs/interval", description: "c_0 [-]"}
+              law_gain: {$ref: "#/$defs/interval", description: "lambda on c [1/m]"}
+              period_filter: {$ref: "#/$defs/interval", description: "period filter [-]"}
+              tau_ratio: {$ref: "#/$defs/interval", description: "tau'/tau [-]"}
+              coupling_gain: {$ref: "#/$defs/interval", description: "visual coupling gain [-]"}
+              period_law:
+                type: object
+                additionalProperties: false
+                required: [choices]
+                properties:
+                  choices: {type: array, minItems: 1, items: {enum: [fixed, filtered, naive]}}
+      stability_region:
+        type: object
+        additionalProperties: false
+        required: [ball_mass, target_height, shards]
+        properties:
+          ball_mass: {$ref: "#/$defs/linear_grid", description: "ball masses [kg]"}
+          target_height: {$ref: "#/$defs/linear_grid", description: "target heights tried [m]"}
+          shards: {type: integer, minimum: 1, maximum: 10000, description: "Snakemake shards by ball mass [-]"}
+      floquet:
+        type: object
+        additionalProperties: false
+        required: [fd_step, newton_tol, warmup_bounces, target_heights]
+        properties:
+          fd_step: {$ref: "#/$defs/positive", description: "relative finite-difference step [-]"}
+          newton_tol: {$ref: "#/$defs/positive", description: "Newton residual bound [-]"}
+          warmup_bounces: {type: integer, minimum: 1, maximum: 100000, description: "bounces before Newton [-]"}
+          target_heights: {type: array, items: {$ref: "#/$defs/positive"}, description: "target heights of the Floquet analysis besides control.target_height [m]"}
   claims:
     type: object
     additionalProperties: false

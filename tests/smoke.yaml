@@ -1,0 +1,56 @@
+# Smoke run: a small config layered on config.yaml (later files override; mappings merge
+# key by key, lists replace), so the whole DAG runs in under a minute on 2 cores:
+#   snakemake --configfile config.yaml tests/smoke.yaml --workflow-profile workflow/profiles/default
+# Used by tests/test_workflow.py; every other value is the default run's.
+run: smoke
+
+fig3:
+  gains: [0.02, 0.1]
+  bounces: 8
+  starts:
+    - {amplitude: 0.03, phase: 0.20, ball_velocity: 2.6}
+
+eigen_sweep:
+  ball_mass: {start: 0.02, stop: 0.1, num: 5}
+  gains: [0.05, 0.1]
+  target_heights: [0.5]
+
+phase_plane:
+  bounces: 8
+  starts:
+    - {amplitude: 0.04, phase: 0.10, ball_velocity: 2.8}
+
+starts:
+  count: 4
+
+perturbation:
+  gains: [0.05, 0.2]
+  target_heights: [0.5, 1.2]
+  ball_mass: {start: 0.02, stop: 0.2, num: 4}
+
+stability_region:
+  ball_mass: {start: 0.02, stop: 0.2, num: 4}
+  target_height: {start: 0.2, stop: 2.0, num: 7}
+  shards: 2
+
+sensitivity:
+  trials: 12
+  startup_trials: 4
+
+claims:
+  what_if: false  # the what-if checks rerun stages in-process (8 s); the verdicts stay
+
+matsuoka:
+  start:
+    count: 3
+  calibration:
+    trials: 3
+    startup_trials: 2
+    target_heights: [0.5]
+    starts: 3
+  stability_region:
+    ball_mass: {start: 0.02, stop: 0.2, num: 4}
+    target_height: {start: 0.2, stop: 2.0, num: 7}
+    shards: 2
+  floquet:
+    target_heights: [1.7]

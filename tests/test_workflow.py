@@ -1,0 +1,629 @@
+"""The Snakemake DAG end to end: smoke run, determinism, what-if planning, run names,
+cluster-style execution, the SLURM profile, interrupted runs, lint and format.
+
+Every test works in a copy of the repository's files (tracked and untracked-but-not-
+ignored, as ``git ls-files`` lists them: on a fresh clone, the commit) in a temporary
+folder, so nothing here touches the checkout's ``results/``. All copies come from one
+snapshot taken when the module starts, and Snakemake runs the snapshot's own package
+(``PYTHONPATH=<copy>/src``, ahead of the editable install), so runs compared with each
+other ran the same code even while the checkout is being edited. A copy is not a git
+checkout: its provenance records git commit and dirty as ``"none"``.
+
+One smoke run (``tests/smoke.yaml`` on ``config.yaml``) is shared by the tests that
+only read or plan (module-scoped fixture); the others run their own.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from bbstudy.config import config_hash, load_schema, merge_config, validate_config
+from bbstudy.io.mcap_log import read_mcap_summary
+from bbstudy.io.tables import read_table
+from bbstudy.provenance import VERSIONED_PACKAGES
+
+ROOT = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).parent
+SNAKEMAKE = str(BIN / "snakemake")
+SNAKEFMT = str(BIN / "snakefmt")
+
+SMOKE = ["--configfile", "config.yaml", "tests/smoke.yaml"]
+LOCAL = ["--workflow-profile", "workflow/profiles/default"]
+RUN_TIMEOUT = 300  # [s] one smoke DAG takes under a minute on 2 cores
+
+# Files of the fig3 stage and the report, which must be among the products of any run.
+CORE_PRODUCTS = [
+    "fig3/bounces.parquet",
+    "fig3/differences.parquet",
+    "fig3/trajectories.mcap",
+    "figures/fig3.png",
+    "figures/fig3.pdf",
+    "report.md",
+]
+
+PROVENANCE_KEYS = {
+    "bbstudy.config",
+    "bbstudy.config_hash",
+    "bbstudy.version",
+    "bbstudy.git_commit",
+    "bbstudy.git_dirty",
+    "bbstudy.seed",
+    "bbstudy.versions",
+    "bbstudy.stage",
+}
+
+# What-if planning: the rules a dry run must plan after a completed smoke run when one
+# config key changes (params of the rules, workflow/rules/*.smk), and their downstream
+# rules. `report` depends on the whole config and `all` on everything. Extend these
+# sets with each new stage (test_what_if_table_knows_every_rule says when).
+FIG3 = {"fig3_data", "fig3_figure"}
+EIGEN = {"eigen_sweep", "fig5_figure"}
+PHASE_PLANE = {"phase_plane", "fig4_figure"}
+PERTURBATION = {"perturbation_study", "fig6_figure"}
+STABILITY = {"stability_region_shard", "stability_region_merge", "theory_vs_simulation", "fig8_figure"}
+SENSITIVITY = {
+    "sensitivity_study",
+    "sensitivity_importances",
+    "sensitivity_partial_dependence",
+    "sensitivity_importances_figure",
+    "sensitivity_slices_figure",
+    "sensitivity_contour_figure",
+    "sensitivity_partial_dependence_figure",
+}
+# The Matsuoka loop: its stages (physics, success, simulation, matsuoka keys) and the
+# comparison with the simplified model's region, downstream of both.
+MATSUOKA = {
+    "matsuoka_calibration",
+    "matsuoka_stability_shard",
+    "matsuoka_stability_merge",
+    "matsuoka_floquet",
+    "matsuoka_trajectories",
+    "fig7_figure",
+    "floquet_figure",
+    "floquet_vs_monte_carlo",
+}
+VERSUS = {"matsuoka_vs_simplified", "fig7_vs_fig8_figure"}
+MATSUOKA_RANDOM = {
+    "matsuoka_calibration",
+    "matsuoka_stability_shard",
+    "matsuoka_stability_merge",
+    "fig7_figure",
+    "floquet_vs_monte_carlo",
+}
+CLAIMS = {"claims"}  # reads a table of every stage: downstream of each of them
+ALWAYS = {"report", "all"}
+NOT_PLANNED = {"symbolic_jacobian"}  # depends on no config value
+WHAT_IF = {
+    # a physics constant: every stage, never the symbolic Jacobian
+    "impact={contact_time: 0.02}": FIG3
+    | EIGEN
+    | PHASE_PLANE
+    | PERTURBATION
+    | STABILITY
+    | SENSITIVITY
+    | MATSUOKA
+    | VERSUS
+    | CLAIMS
+    | ALWAYS,
+    "fig3={bounces: 7}": FIG3 | CLAIMS | ALWAYS,
+    "simulation={rtol: 1.0e-11}": FIG3 | MATSUOKA | VERSUS | CLAIMS | ALWAYS,
+    "eigen_sweep={gains: [0.05, 0.3]}": EIGEN | CLAIMS | ALWAYS,
+    "phase_plane={bounces: 9}": PHASE_PLANE | CLAIMS | ALWAYS,
+    "restitution={coefficient: 0.7}": PERTURBATION | STABILITY | VERSUS | CLAIMS | ALWAYS,
+    "stability_region={target_height: {num: 5}}": STABILITY | VERSUS | CLAIMS | ALWAYS,
+    "matsuoka={laws: {gain: 0.25}}": MATSUOKA | VERSUS | CLAIMS | ALWAYS,
+    "sensitivity={trials: 11}": SENSITIVITY | CLAIMS | ALWAYS,
+    # the root seed: the stages that draw random numbers (the stability region's random
+    # starts, bbstudy.montecarlo.random_phases; Optuna); the perturbation study runs
+    # from the nominal start only, as do the Floquet analysis and the logged Matsuoka runs
+    "seed=7": STABILITY | SENSITIVITY | MATSUOKA_RANDOM | VERSUS | CLAIMS | ALWAYS,
+    # thresholds of the verdicts only
+    "claims={c1_fixed_tolerance: 2.0e-7}": CLAIMS | ALWAYS,
+}
+
+
+# ------------------------------------------------------------------------- helpers
+
+
+def repo_files() -> list[str]:
+    """The repository's files: tracked and untracked-but-not-ignored (what a commit
+    of the working tree would hold); on a fresh clone, exactly the committed ones."""
+    out = subprocess.run(
+        ["git", "-C", str(ROOT), "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
+        check=True,
+        capture_output=True,
+    ).stdout.decode()
+    return sorted({f for f in out.split("\0") if f and (ROOT / f).is_file()})
+
+
+def copy_files(source: Path, names: list[str], dest: Path) -> Path:
+    """Copy files (with their modes: the submit scripts stay executable)."""
+    for name in names:
+        target = dest / name
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(source / name, target)
+    return dest
+
+
+@pytest.fixture(scope="module")
+def snapshot(tmp_path_factory):
+    """One copy of the repository's files, taken once: every run of this module starts
+    from it, so runs compared with each other ran the same code and config even while
+    the checkout is being edited. No results, no .snakemake, no .git."""
+    names = repo_files()
+    return copy_files(ROOT, names, tmp_path_factory.mktemp("snapshot")), names
+
+
+@pytest.fixture
+def fresh_copy(snapshot, tmp_path):
+    """A new working folder holding the snapshot."""
+    source, names = snapshot
+
+    def make(name: str) -> Path:
+        return copy_files(source, names, tmp_path / name)
+
+    return make
+
+
+def _env(workdir: Path | None = None) -> dict:
+    env = dict(os.environ)
+    env.pop("SNAKEMAKE_PROFILE", None)  # a user's default profile must not leak in
+    if workdir is not None:
+        # The copy's own package (ahead of the editable install from the checkout), so
+        # code, config and schema of a run are one snapshot while the checkout is being
+        # edited; outside a git checkout its provenance says git commit "none".
+        env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(workdir / "src"), env.get("PYTHONPATH")]))
+    return env
+
+
+def snakemake(workdir: Path, *args: str, check: bool = True, timeout: float = RUN_TIMEOUT):
+    """Run Snakemake in ``workdir``; on an unexpected exit code, fail with its output."""
+    done = subprocess.run(
+        [SNAKEMAKE, *args], cwd=workdir, capture_output=True, text=True, timeout=timeout, env=_env(workdir)
+    )
+    if check and done.returncode != 0:
+        pytest.fail(
+            f"snakemake {' '.join(args)} exited {done.returncode}\n"
+            f"--- stdout (tail)\n{done.stdout[-4000:]}\n--- stderr (tail)\n{done.stderr[-6000:]}"
+        )
+    return done
+
+
+def smoke_config(workdir: Path, run: str = "smoke") -> dict:
+    """The resolved smoke config, as the package layers and validates it."""
+    cfg = {}
+    for name in ("config.yaml", "tests/smoke.yaml"):
+        cfg = merge_config(cfg, yaml.safe_load((workdir / name).read_text()))
+    cfg["run"] = run
+    return validate_config(cfg, load_schema(workdir / "workflow" / "schemas" / "config.schema.yaml"))
+
+
+def summary(workdir: Path, *args: str) -> list[dict]:
+    """``snakemake --summary``: one row per output file of the DAG."""
+    done = snakemake(workdir, *SMOKE, "--summary", *args)
+    lines = [line for line in done.stdout.splitlines() if line.strip()]
+    header = lines[0].split("\t")
+    assert header[:6] == ["output_file", "date", "rule", "log-file(s)", "status", "plan"], header
+    return [dict(zip(header, line.split("\t"))) for line in lines[1:]]
+
+
+def planned_rules(output: str) -> set[str]:
+    """The rules of the job table a dry run prints ("Job stats:"); empty if nothing to do."""
+    if "Nothing to be done" in output:
+        return set()
+    match = re.search(r"^Job stats:\njob +count\n[- ]+\n(.*?)^total +\d+$", output, re.M | re.S)
+    assert match, f"no job table in the dry run's output:\n{output[-3000:]}"
+    return {line.split()[0] for line in match.group(1).splitlines() if line.strip()}
+
+
+def file_digests(folder: Path, suffixes=(".parquet", ".mcap", ".md")) -> dict[str, str]:
+    """SHA-256 of every non-hidden file with one of ``suffixes`` under ``folder``."""
+    return {
+        p.relative_to(folder).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file() and p.suffix in suffixes and not p.name.startswith(".")
+    }
+
+
+def tree_state(folder: Path) -> dict[str, tuple[int, str]]:
+    """(mtime_ns, sha256) of every file under ``folder``."""
+    return {
+        p.relative_to(folder).as_posix(): (p.stat().st_mtime_ns, hashlib.sha256(p.read_bytes()).hexdigest())
+        for p in sorted(folder.rglob("*"))
+        if p.is_file()
+    }
+
+
+def check_fig3(out: Path, cfg: dict) -> None:
+    """Contents of the fig3 stage: sizes from the config, finite values, map = fixed ODE."""
+    f3 = cfg["fig3"]
+    gains, starts, bounces = f3["gains"], f3["starts"], f3["bounces"]
+    ends = sorted({"fixed", cfg["simulation"]["contact_end"]})
+    engine_runs = 1 + len(ends)  # the map, and the simulator once per contact end
+
+    df, _ = read_table(out / "fig3" / "bounces.parquet")
+    assert len(df) == len(gains) * len(starts) * engine_runs * bounces
+    groups = df.groupby(["engine", "contact_end"]).size().to_dict()
+    assert set(groups) == {("map", "fixed"), *(("ode", end) for end in ends)}
+    assert all(n == len(gains) * len(starts) * bounces for n in groups.values()), groups
+    assert sorted(df.gain.unique()) == sorted(gains)
+    assert sorted(df.start.unique()) == list(range(len(starts)))
+    assert sorted(df.k.unique()) == list(range(bounces))
+    ok = df[df.status == 0]
+    assert len(ok) > 0
+    for column in ("amplitude", "apex", "phase", "flight", "t"):
+        assert np.isfinite(ok[column].to_numpy()).all(), column
+
+    diff, _ = read_table(out / "fig3" / "differences.parquet")
+    assert len(diff) == len(gains) * len(starts) * len(ends)
+    fixed = diff[diff.contact_end == "fixed"]
+    assert len(fixed) == len(gains) * len(starts)
+    assert (fixed.failed_bounces == 0).all()  # so the maxima below are over every bounce
+    assert fixed.max_amplitude_difference.max() < 1e-7
+    assert fixed.max_apex_difference.max() < 1e-7
+
+
+def check_provenance(prov: dict, cfg: dict, where: str) -> None:
+    assert PROVENANCE_KEYS <= set(prov), f"{where}: missing {PROVENANCE_KEYS - set(prov)}"
+    # The hash is of the config stored beside it, and that is the run's resolved config.
+    assert config_hash(prov["bbstudy.config"]) == prov["bbstudy.config_hash"], where
+    assert prov["bbstudy.config"] == cfg, where
+    assert prov["bbstudy.config_hash"] == config_hash(cfg), where
+    assert prov["bbstudy.seed"] == "none" or prov["bbstudy.seed"].isdigit(), where
+    assert {"python", *VERSIONED_PACKAGES} <= set(prov["bbstudy.versions"]), where
+
+
+def check_outputs(workdir: Path, run: str = "smoke") -> list[dict]:
+    """Every output of the DAG exists and is up to date; every Parquet and MCAP file is
+    complete and carries the run's provenance; fig3 and the report say what they should."""
+    cfg = smoke_config(workdir, run)
+    out = workdir / "results" / run
+    rows = summary(workdir, "--config", f"run={run}")
+    files = {r["output_file"] for r in rows}
+    for rel in CORE_PRODUCTS:
+        assert f"results/{run}/{rel}" in files, rel
+    for r in rows:
+        assert (workdir / r["output_file"]).is_file(), r["output_file"]
+        assert (r["status"], r["plan"]) == ("ok", "no update"), r
+    for name in sorted(files):
+        path = workdir / name
+        if path.suffix == ".parquet":
+            _, prov = read_table(path)
+            check_provenance(prov, cfg, name)
+        elif path.suffix == ".mcap":
+            check_provenance(read_mcap_summary(path)["provenance"], cfg, name)
+    check_fig3(out, cfg)
+    check_report(out, cfg, files)
+    return rows
+
+
+def check_report(out: Path, cfg: dict, files: set[str]) -> None:
+    text = (out / "report.md").read_text()
+    run = cfg["run"]
+    assert text.startswith(f"# bbstudy report: run `{run}`\n")
+    assert f"Config hash: `{config_hash(cfg)}`" in text
+    assert "(differs)" not in text  # every table is from the run's config
+    pngs = sorted(f for f in files if f.startswith(f"results/{run}/figures/") and f.endswith(".png"))
+    assert pngs, "no figures"
+    for png in pngs:
+        rel = png.removeprefix(f"results/{run}/")
+        # a caption heading, then the image
+        assert re.search(rf"^### \S.*\n\n!\[[^\]]+\]\({re.escape(rel)}\)$", text, re.M), rel
+        assert f"[`{rel[:-4]}.pdf`]({rel[:-4]}.pdf)" in text
+    assert text.count("\n### ") == len(pngs)
+    # every table it lists exists and was made by a known stage
+    listed = re.findall(r"^\| \[`([^`]+\.parquet)`\]\(\1\) \| (\w+) \| (\d+) \|", text, re.M)
+    assert listed
+    for rel, stage, nrows in listed:
+        df, prov = read_table(out / rel)
+        assert prov["bbstudy.stage"] == stage
+        assert len(df) == int(nrows)
+
+
+@pytest.fixture(scope="module")
+def smoke_run(snapshot, tmp_path_factory):
+    """One completed smoke run, shared by the tests that only read or plan."""
+    workdir = copy_files(*snapshot, tmp_path_factory.mktemp("smoke"))
+    start = time.monotonic()
+    done = snakemake(workdir, *SMOKE, *LOCAL)
+    seconds = time.monotonic() - start
+    print(f"smoke DAG: {seconds:.1f} s wall time")
+    return workdir, done, seconds
+
+
+# --------------------------------------------------------------------------- tests
+
+
+@pytest.mark.slow
+def test_smoke_run_end_to_end(smoke_run):
+    workdir, done, seconds = smoke_run
+    check_outputs(workdir)
+    assert seconds < 180, f"the smoke DAG took {seconds:.0f} s"
+    # Snakemake's own progress is printed, job by job
+    log = done.stdout + done.stderr
+    steps = re.findall(r"^(\d+) of (\d+) steps \(\d+%\) done$", log, re.M)
+    assert steps and steps[-1][0] == steps[-1][1], log[-2000:]
+    assert len(steps) == int(steps[-1][1])
+    # the report lists every final figure and table (the inputs of `rule all`)
+    final = re.search(r"^localrule all:\n    input: (.*)$", log, re.M).group(1).split(", ")
+    text = (workdir / "results" / "smoke" / "report.md").read_text()
+    figures = re.findall(r"^!\[[^\]]+\]\(([^)]+)\)$", text, re.M)
+    tables = re.findall(r"^\| \[`([^`]+\.parquet)`\]", text, re.M)
+    assert sorted(f"results/smoke/{f}" for f in figures) == sorted(f for f in final if f.endswith(".png"))
+    assert sorted(f"results/smoke/{t}" for t in tables) == sorted(f for f in final if f.endswith(".parquet"))
+    assert {f[: -len(".png")] for f in final if f.endswith(".png")} == {
+        f[: -len(".pdf")] for f in final if f.endswith(".pdf")
+    }
+    # atomic writes leave no temporaries behind
+    assert not [p for p in (workdir / "results").rglob(".*tmp-*")]
+    # and a second invocation has nothing to do
+    again = snakemake(workdir, *SMOKE, *LOCAL, "-n")
+    assert planned_rules(again.stdout + again.stderr) == set()
+
+
+@pytest.mark.slow
+def test_html_report(smoke_run):
+    """`snakemake --report` (as `make paper` runs it) after a completed run."""
+    workdir, _, _ = smoke_run
+    snakemake(workdir, *SMOKE, "--report", "results/smoke/report.html")
+    html = (workdir / "results" / "smoke" / "report.html").read_text(errors="replace")
+    assert "bbstudy" in html and "report.md" in html
+
+
+@pytest.mark.slow
+def test_determinism(smoke_run, fresh_copy):
+    """Two runs in two folders write the same bytes (tables, MCAP logs, report)."""
+    first, _, _ = smoke_run
+    second = fresh_copy("second")
+    snakemake(second, *SMOKE, *LOCAL)
+    a = file_digests(first / "results" / "smoke")
+    b = file_digests(second / "results" / "smoke")
+    assert any(name.endswith(".parquet") for name in a)
+    assert a == b
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("change", sorted(WHAT_IF))
+def test_what_if_plans_exactly_the_dependent_stages(smoke_run, change):
+    workdir, _, _ = smoke_run
+    done = snakemake(workdir, *SMOKE, *LOCAL, "-n", "--config", change)
+    planned = planned_rules(done.stdout + done.stderr)
+    assert planned == WHAT_IF[change]
+    assert not planned & NOT_PLANNED
+
+
+def test_what_if_table_knows_every_rule(smoke_run):
+    """A new stage must be added to the expected sets of WHAT_IF."""
+    workdir, _, _ = smoke_run
+    rules = set(snakemake(workdir, *SMOKE, "--list-rules").stdout.split())
+    known = set().union(*WHAT_IF.values()) | NOT_PLANNED
+    assert rules == known, f"unknown: {sorted(rules - known)}, gone: {sorted(known - rules)}"
+
+
+@pytest.mark.slow
+def test_run_name_selects_the_output_folder(smoke_run):
+    """`--config run=NAME`: every output of the run goes under results/NAME (only the
+    config-free symbolic Jacobian is shared), and results/smoke is left as it was."""
+    workdir, _, _ = smoke_run
+    before = tree_state(workdir / "results" / "smoke")
+    plan = snakemake(workdir, *SMOKE, *LOCAL, "-n", "--config", "run=other")
+    log = plan.stdout + plan.stderr
+    outputs = {f for line in re.findall(r"^    output: (.*)$", log, re.M) for f in line.split(", ")}
+    assert outputs and planned_rules(log) == set().union(*WHAT_IF.values())
+    assert all(f.startswith("results/other/") for f in outputs), sorted(outputs)
+    # the fig3 stage for real (the whole DAG is test_smoke_run_end_to_end's)
+    targets = [f"results/other/{rel}" for rel in CORE_PRODUCTS if not rel.endswith(".md")]
+    snakemake(workdir, *targets, *SMOKE, *LOCAL, "--config", "run=other")
+    cfg = smoke_config(workdir, run="other")
+    check_fig3(workdir / "results" / "other", cfg)
+    _, prov = read_table(workdir / "results" / "other" / "fig3" / "bounces.parquet")
+    check_provenance(prov, cfg, "results/other/fig3/bounces.parquet")
+    assert tree_state(workdir / "results" / "smoke") == before
+
+
+@pytest.mark.slow
+def test_cluster_generic_executor(smoke_run, fresh_copy):
+    """The fig3 stage through --executor cluster-generic with the local submit script."""
+    workdir = fresh_copy("cluster")
+    targets = [f"results/smoke/{rel}" for rel in CORE_PRODUCTS if not rel.endswith(".md")]
+    done = snakemake(workdir, *SMOKE, "--profile", "workflow/profiles/cluster-generic", *targets)
+    log = done.stdout + done.stderr
+    ids = re.findall(r"Submitted job \d+ with external jobid '([^']+)'", log)
+    assert len(ids) == 2, log[-3000:]  # fig3_data and fig3_figure
+    jobs = workdir / ".snakemake" / "local-jobs"
+    for job in ids:
+        assert (jobs / job / "exitcode").read_text().strip() == "0"
+        status = subprocess.run(
+            [str(workdir / "workflow/profiles/cluster-generic/status.sh"), job],
+            cwd=workdir, capture_output=True, text=True, check=True,
+        )
+        assert status.stdout == "success\n"
+    cfg = smoke_config(workdir)
+    check_fig3(workdir / "results" / "smoke", cfg)
+    _, prov = read_table(workdir / "results" / "smoke" / "fig3" / "bounces.parquet")
+    check_provenance(prov, cfg, "bounces.parquet")
+    # the same bytes as the local run
+    reference = file_digests(smoke_run[0] / "results" / "smoke" / "fig3")
+    assert file_digests(workdir / "results" / "smoke" / "fig3") == reference
+
+
+def test_cluster_generic_scripts_failed_and_cancelled_jobs(tmp_path):
+    """status.sh says running while a job runs and failed when it exits non-zero or is
+    cancelled (cancel.sh)."""
+    scripts = ROOT / "workflow" / "profiles" / "cluster-generic"
+    env = {**_env(), "BBSTUDY_JOBS_DIR": str(tmp_path / "jobs")}
+    gate = tmp_path / "gate"
+
+    def call(script, *args):
+        done = subprocess.run([str(scripts / script), *args], env=env, capture_output=True, text=True,
+                              check=True, timeout=10)
+        return done.stdout.strip()
+
+    def wait_while_running(job):
+        deadline = time.monotonic() + 10
+        while call("status.sh", job) == "running" and time.monotonic() < deadline:
+            time.sleep(0.05)
+        return call("status.sh", job)
+
+    failing, endless = tmp_path / "failing.sh", tmp_path / "endless.sh"
+    failing.write_text(f"while [ ! -e {gate} ]; do sleep 0.05; done\nexit 3\n")
+    endless.write_text("sleep 600\n")
+    try:
+        job = call("submit.sh", str(failing))
+        assert call("status.sh", job) == "running"
+        gate.touch()
+        assert wait_while_running(job) == "failed"
+        assert (tmp_path / "jobs" / job / "exitcode").read_text().strip() == "3"
+
+        job = call("submit.sh", str(endless))
+        assert call("status.sh", job) == "running"
+        call("cancel.sh", job)
+        assert wait_while_running(job) == "failed"
+        assert not (tmp_path / "jobs" / job / "exitcode").exists()
+    finally:
+        gate.touch()
+        for pid_file in (tmp_path / "jobs").glob("*/pid"):  # our own jobs, if still running
+            if call("status.sh", pid_file.parent.name) == "running":
+                os.killpg(int(pid_file.read_text()), signal.SIGKILL)
+    assert call("status.sh", "job.nosuchjob") == "failed"
+
+
+@pytest.mark.slow
+def test_slurm_profile_dry_run(fresh_copy):
+    """The SLURM profile plans the whole DAG with its resources (no sbatch needed for -n:
+    the dry run does not call the scheduler)."""
+    workdir = fresh_copy("slurm")
+    done = snakemake(workdir, *SMOKE, "-n", "--profile", "workflow/profiles/slurm")
+    log = done.stdout + done.stderr
+    rules = set(snakemake(workdir, *SMOKE, "--list-rules").stdout.split())
+    assert planned_rules(log) == rules
+    assert "slurm_partition=standard" in log
+    # per-rule resources of the profile reach the jobs
+    block = re.search(r"^rule eigen_sweep:\n(?:    .*\n)*", log, re.M)
+    assert block and "mem_mb=4000" in block.group(0) and "runtime=60" in block.group(0), log[-3000:]
+
+
+def _group_alive(pgid: int) -> bool:
+    try:
+        os.killpg(pgid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL], ids=["SIGTERM", "SIGKILL"])
+def test_interrupted_run_resumes(smoke_run, fresh_copy, sig):
+    """Kill the smoke DAG while fig3_data runs: no half-written target, and a rerun
+    with --rerun-incomplete completes it, with the bytes of an uninterrupted run.
+
+    SIGTERM to the process group (a scheduler's or a shell's kill): Snakemake stops its
+    jobs and releases its lock. SIGKILL (power loss): nothing can clean up, so the lock
+    stays and must be released with --unlock, as Snakemake's own message says. Only the
+    fig3 stage's targets are built (time: the whole DAG is test_determinism's); the
+    mechanics (incomplete markers, atomic outputs, the lock) are those of any job."""
+    workdir = fresh_copy("interrupted")
+    out = workdir / "results" / "smoke"
+    targets = [f"results/smoke/{rel}" for rel in CORE_PRODUCTS if not rel.endswith(".md")]
+    proc = subprocess.Popen(
+        [SNAKEMAKE, *SMOKE, *LOCAL, *targets],
+        cwd=workdir, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=_env(workdir),
+        start_new_session=True,
+    )
+    try:
+        # wait until fig3_data computes (its script has opened its log), then kill
+        deadline = time.monotonic() + 120
+        while not (out / "logs" / "fig3_data.log").exists():
+            assert proc.poll() is None, "the run ended before fig3_data started"
+            assert time.monotonic() < deadline, "fig3_data did not start"
+            time.sleep(0.02)
+        os.killpg(proc.pid, sig)
+        proc.wait(timeout=60)
+        deadline = time.monotonic() + 30
+        while _group_alive(proc.pid):  # jobs of the run still writing?
+            assert time.monotonic() < deadline, "processes of the killed run are still alive"
+            time.sleep(0.05)
+    finally:
+        if _group_alive(proc.pid):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+
+    # fig3_data writes its MCAP log last: killed mid-stage
+    assert not (out / "fig3" / "trajectories.mcap").exists(), "fig3_data was not interrupted"
+    written = [p for p in out.rglob("*.parquet") if not p.name.startswith(".")]
+    for path in written:  # hidden ".<name>.tmp-<pid>" files are atomic writers' temporaries
+        read_table(path)  # complete: a truncated Parquet file fails here
+
+    if sig == signal.SIGKILL:
+        assert (workdir / ".snakemake" / "locks").is_dir() and any((workdir / ".snakemake" / "locks").iterdir())
+        assert snakemake(workdir, *SMOKE, *LOCAL, check=False).returncode != 0  # locked
+        snakemake(workdir, *SMOKE, "--unlock")
+    done = snakemake(workdir, *SMOKE, *LOCAL, "--rerun-incomplete", *targets)
+    assert "fig3_data" in planned_rules(done.stdout + done.stderr)
+    assert not [p for p in out.rglob(".*tmp-*")]  # the next writers removed stale temporaries
+    cfg = smoke_config(workdir)
+    check_fig3(out, cfg)
+    for rel in targets:
+        assert (workdir / rel).is_file(), rel
+    _, prov = read_table(out / "fig3" / "bounces.parquet")
+    check_provenance(prov, cfg, "bounces.parquet")
+    # the resumed run has the bytes of the uninterrupted one
+    assert file_digests(out / "fig3") == file_digests(smoke_run[0] / "results" / "smoke" / "fig3")
+    again = snakemake(workdir, *SMOKE, *LOCAL, "-n", *targets)
+    assert planned_rules(again.stdout + again.stderr) == set()
+
+
+# ------------------------------------------------------------------- lint, format
+
+WORKFLOW_FILES = ["Snakefile", *sorted(p.relative_to(ROOT).as_posix() for p in (ROOT / "workflow" / "rules").glob("*.smk"))]
+
+
+@pytest.fixture(scope="module")
+def lint_output(snapshot, tmp_path_factory):
+    workdir = copy_files(*snapshot, tmp_path_factory.mktemp("lint"))
+    done = snakemake(workdir, *SMOKE, "--lint", check=False)
+    return workdir, done
+
+
+def _lints_by_file(workdir: Path, text: str) -> dict[str, list[str]]:
+    found: dict[str, list[str]] = {}
+    for match in re.finditer(r"^Lints for (?:rule (\S+) \(line \d+, (.+?)\)|snakefile (.+?)):$", text, re.M):
+        path = Path(match.group(2) or match.group(3))
+        rel = path.relative_to(workdir).as_posix() if path.is_absolute() else path.as_posix()
+        found.setdefault(rel, []).append(match.group(0))
+    return found
+
+
+@pytest.mark.parametrize("name", WORKFLOW_FILES)
+def test_lint(lint_output, name):
+    """`snakemake --lint` has nothing to say about this file."""
+    workdir, done = lint_output
+    text = done.stdout + done.stderr
+    assert "Lints for" in text or done.returncode == 0, text[-3000:]
+    lints = _lints_by_file(workdir, text)
+    assert name not in lints, "\n".join(lints[name]) + "\n\n" + text[-3000:]
+
+
+def test_lint_exit_code(lint_output):
+    workdir, done = lint_output
+    text = done.stdout + done.stderr
+    assert done.returncode == 0, text[-5000:]
+    assert "Lints for" not in text
+
+
+@pytest.mark.parametrize("name", WORKFLOW_FILES)
+def test_snakefmt(name):
+    done = subprocess.run([SNAKEFMT, "--check", name], cwd=ROOT, capture_output=True, text=True)
+    assert done.returncode == 0, done.stdout + done.stderr

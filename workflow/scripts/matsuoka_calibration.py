@@ -1,0 +1,8 @@
+"""Snakemake script of rule matsuoka_calibration (see bbstudy.pipeline.matsuoka_calibration)."""
+
+from bbstudy.pipeline import matsuoka_calibration
+from bbstudy.workflow_support import logged
+
+with logged(snakemake.log[0]):  # noqa: F821 - injected by Snakemake
+    matsuoka_calibration(snakemake.params.stage, snakemake.config, snakemake.output.report,  # noqa: F821
+                         snakemake.output.trials, snakemake.output.values)  # noqa: F821

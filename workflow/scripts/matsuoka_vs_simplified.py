@@ -1,0 +1,8 @@
+"""Snakemake script of rule matsuoka_vs_simplified (see bbstudy.pipeline.matsuoka_vs_simplified)."""
+
+from bbstudy.pipeline import matsuoka_vs_simplified
+from bbstudy.workflow_support import logged
+
+with logged(snakemake.log[0]):  # noqa: F821 - injected by Snakemake
+    i, o = snakemake.input, snakemake.output  # noqa: F821
+    matsuoka_vs_simplified(i.highest, i.simplified, o.comparison, o.summary)
