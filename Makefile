@@ -38,6 +38,8 @@ bench: $(VENV)/.installed
 	$(BIN)/python benchmarks/bench_map.py
 	$(BIN)/python benchmarks/bench_jacobian.py
 	$(BIN)/python benchmarks/bench_fixed_point.py
+	$(BIN)/python benchmarks/bench_sensitivity.py
+	$(BIN)/python benchmarks/bench_matsuoka.py
 
 # Re-pin after changing dependencies in pyproject.toml.
 lock:

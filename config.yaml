@@ -186,4 +186,5 @@ claims:                 # thresholds that turn each claim's metric into a verdic
   c6_min_share: 0.5                   # [-] share of light-ball points where rho_high > rho_low
   c8_simplified_gain: 0.30            # [m] "more than 30 cm" (simplified model)
   c8_matsuoka_gain: 0.05              # [m] "about 10 cm" (Matsuoka), at least half of it
+  c9_min_difference: 0.0             # [m] simplified minus Matsuoka mean highest height, per stiffness: "lower" is > 0
   what_if: true                       # run the what-if checks of the disagreeing claims

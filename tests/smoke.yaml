@@ -34,8 +34,8 @@ stability_region:
   shards: 2
 
 sensitivity:
-  trials: 12
-  startup_trials: 4
+  trials: 30
+  startup_trials: 8
 
 claims:
   what_if: false  # the what-if checks rerun stages in-process (8 s); the verdicts stay

@@ -85,3 +85,32 @@ def test_readme_section_is_replaced_between_markers():
     assert new == f"intro\n{README_START}\nnew table\n{README_END}\nrest\n"
     with pytest.raises(ValueError):
         update_readme("no markers", "x")
+
+
+def test_findings_are_generated_from_the_run_tables(tmp_path, default_config):
+    from bbstudy.findings import FINDINGS_END, FINDINGS_START, findings_markdown, replace_block
+    from bbstudy.io.tables import write_table
+
+    run = tmp_path / "run"
+    (run / "sensitivity").mkdir(parents=True)
+    (run / "matsuoka").mkdir()
+    imp = pd.DataFrame({"evaluator": ["fanova"] * 2 + ["ped_anova"] * 2, "parameter": ["gain", "arm_stiffness"] * 2,
+                        "importance": [0.9, 0.1, 0.3, 0.7], "importance_raw": [0.9, 0.1, 0.3, 0.7],
+                        "rank": [1, 2, 2, 1], "n_complete": [40] * 4})
+    ratio = pd.DataFrame({"evaluator": ["fanova", "ped_anova"], "importance_gain": [0.9, 0.3],
+                          "importance_arm_stiffness": [0.1, 0.7], "ratio": [9.0, 0.3 / 0.7],
+                          "rank_gain": [1, 2], "rank_arm_stiffness": [2, 1], "n_complete": [40, 40]})
+    cal = pd.DataFrame({"target_height": [0.3, 0.5], "starts": [4, 4], "success_rate_before": [0.5, 0.25],
+                        "success_rate_after": [1.0, 0.75], "validation_success_rate_before": [0.5, 0.5],
+                        "validation_success_rate_after": [0.75, 0.75]})
+    write_table(imp, run / "sensitivity" / "importances.parquet", default_config)
+    write_table(ratio, run / "sensitivity" / "importance_ratio.parquet", default_config)
+    write_table(cal, run / "matsuoka" / "calibration_report.parquet", default_config)
+    text = findings_markdown(run)
+    assert "| gain | 0.900 (1) | 0.300 (2) |" in text
+    assert "fanova 9, ped_anova 0.429" in text
+    assert "lambda outranks the arm stiffness in fanova (" in text  # not in ped_anova
+    assert "Over all heights: 0.375 -> 0.875 (validation 0.500 -> 0.750)" in text
+    assert "Floquet" not in text  # no such table in this run: its part is left out
+    readme = f"head\n{FINDINGS_START}\nold\n{FINDINGS_END}\ntail\n"
+    assert replace_block(readme, FINDINGS_START, FINDINGS_END, text) == f"head\n{FINDINGS_START}\n{text}{FINDINGS_END}\ntail\n"

@@ -312,3 +312,38 @@ def test_bad_input_of_the_study_commands(tmp_path, argv, key, value):
     proc = run(argv, cwd=tmp_path)
     assert_one_line_error(proc, key, value.replace("OUT", str(tmp_path)), "")
     assert list(tmp_path.iterdir()) == []
+
+
+# The Matsuoka loop's commands (MODEL 8): the same standard. A CPG that cannot oscillate
+# is refused up front (it used to spin: no period, no rhythm to follow).
+@pytest.mark.parametrize("argv,key,value,allowed", [
+    (["simulate", "--model", "matsuoka", "--engine", "fast", "--bounces", "3", "--out", "OUT/m.parquet",
+      "--set", "matsuoka.cpg.w=0.5"], "matsuoka.cpg.w", "0.5", "oscillation condition"),
+    (["floquet", "--out", "OUT/f.parquet", "--set", "matsuoka.cpg.beta=0.1"], "matsuoka.cpg.w", "2.5",
+     "1 + beta = 1.1"),
+    (["simulate", "--model", "matsuoka", "--engine", "map", "--bounces", "3", "--out", "OUT/m.parquet"],
+     "--engine", "'map'", "must be one of 'ode', 'fast'"),
+    (["simulate", "--model", "matsuoka", "--engine", "fast", "--bounces", "0", "--out", "OUT/m.parquet"],
+     "--bounces", "0", "integer >= 1"),
+    (["simulate", "--model", "matsuoka", "--engine", "fast", "--bounces", "3", "--starts", "0.5", "--out",
+      "OUT/m.parquet"], "--starts[0]", "'0.5'", "x_b0,v_b0"),
+    (["simulate", "--model", "matsuoka", "--engine", "fast", "--bounces", "3", "--out", "OUT/m.parquet",
+      "--mcap", "OUT/m.mcap"], "--mcap", "", "--engine ode"),
+    (["calibrate", "--out", "OUT/c.parquet", "--set", "matsuoka.calibration.search_space.arm_gain.low=5"],
+     "matsuoka.calibration.search_space.arm_gain.low", "5", "must be < matsuoka.calibration.search_space.arm_gain.high"),
+    (["calibrate", "--out", "OUT/c.parquet", "--set", "matsuoka.calibration.startup_trials=500"],
+     "matsuoka.calibration.startup_trials", "500", "<= matsuoka.calibration.trials"),
+    (["calibrate", "--out", "OUT/c.parquet", "--trials", "OUT/c.parquet"], "--trials", "", "must differ from --out"),
+    (["floquet", "--out", "OUT/f.parquet", "--eigen", "OUT/f.parquet"], "--eigen", "", "must differ from --out"),
+    (["floquet", "--set", "matsuoka.laws.gain=-1"], "matsuoka.laws.gain", "-1", ""),
+    (["stability-region", "--model", "matsuoka", "--ball-mass", "0.05", "--out", "OUT/r.parquet",
+      "--set", "matsuoka.stability_region.target_height.start=5"],
+     "matsuoka.stability_region.target_height.start", "5", "<= matsuoka.stability_region.target_height.stop"),
+])
+def test_bad_input_of_the_matsuoka_commands(tmp_path, argv, key, value, allowed):
+    argv = [a.replace("OUT", str(tmp_path)) for a in argv]
+    proc = run(argv, cwd=tmp_path)
+    if value == "":  # a path: printed quoted
+        value = proc.stderr.split(" = ", 1)[1].split(":", 1)[0] if " = " in proc.stderr else "?"
+    assert_one_line_error(proc, key, value, allowed)
+    assert list(tmp_path.iterdir()) == []

@@ -136,50 +136,52 @@ def test_racket_is_reference_plus_deviation_against_undecomposed_arm():
 
 
 def _reference_apex(args):
-    cfg, x0, v0 = args
+    cfg, x0, v0, tol = args
     mp, impact = params_from_config(cfg)
-    run, _ = simulate_matsuoka(mp, impact, x0, v0, cfg["success"]["bounces"])
+    run, _ = simulate_matsuoka(mp, impact, x0, v0, cfg["success"]["bounces"], rtol=tol, atol=tol)
     return apex_series(run, cfg["success"]["bounces"])
 
 
-def test_fast_integrator_matches_dop853_reference_on_20_random_starts():
+def _both_engines(cfg, x0, v0, tol):
     from bbstudy.matsuoka_fast import run_starts
 
+    mp, impact = params_from_config(cfg)
+    fast = run_starts(mp, impact, x0, v0, cfg["success"]["bounces"], rtol=tol, atol=tol)
+    with ProcessPoolExecutor(2) as pool:
+        ref = list(pool.map(_reference_apex, [(cfg, a, b, tol) for a, b in zip(x0, v0)]))
+    apex = np.array([r[0] for r in ref])
+    status = np.array([r[1] for r in ref])
+    succ, h = cfg["success"], cfg["control"]["target_height"]
+    o_ref, _ = judge(apex, status, h, succ["judged"], succ["tolerance"])
+    o_fast, _ = judge(fast.apex, fast.status, h, succ["judged"], succ["tolerance"])
+    return apex, fast.apex, o_ref, o_fast
+
+
+def test_fast_integrator_matches_dop853_reference_on_20_random_starts():
     cfg = _cfg()
     st = cfg["matsuoka"]["start"]
     rng = np.random.default_rng(12345)
     x0 = st["ball_height"] + rng.uniform(-st["height_spread"], st["height_spread"], 20)
     v0 = st["ball_velocity"] + rng.uniform(-st["velocity_spread"], st["velocity_spread"], 20)
-    n, succ = cfg["success"]["bounces"], cfg["success"]
-    mp, impact = params_from_config(cfg)
-    fast = run_starts(mp, impact, x0, v0, n)
-    with ProcessPoolExecutor(2) as pool:
-        ref = list(pool.map(_reference_apex, [(cfg, a, b) for a, b in zip(x0, v0)]))
-    apex = np.array([r[0] for r in ref])
-    status = np.array([r[1] for r in ref])
-    h = cfg["control"]["target_height"]
-    o_ref, _ = judge(apex, status, h, succ["judged"], succ["tolerance"])
-    o_fast, _ = judge(fast.apex, fast.status, h, succ["judged"], succ["tolerance"])
+    # At the sweeps' tolerance (simulation.rtol, atol): the same verdict for every start.
+    sim = cfg["simulation"]
+    _, _, o_ref, o_fast = _both_engines(cfg, x0, v0, sim["rtol"])
+    assert sim["rtol"] == sim["atol"]
+    assert list(o_ref) == list(o_fast)
+    # The apex heights to 1e-6 m over every bounce of every succeeding start, both at
+    # 1e-13: at 1e-12 one start's transient amplifies round-off ~5x per bounce before
+    # the orbit contracts, and there the reference itself moves by more than 1e-6 m
+    # when its own tolerance is tightened, so it is not a 1e-6 m reference.
+    apex, fast, o_ref, o_fast = _both_engines(cfg, x0, v0, 1e-13)
     assert list(o_ref) == list(o_fast)
     ok = o_ref == "success"
     assert ok.sum() >= 10  # the calibrated loop succeeds from most starts
     # a flight without an apex (a release moving down; a ball hit again while still
     # rising) has NaN: the same flights in both
-    assert np.array_equal(np.isnan(apex[ok]), np.isnan(fast.apex[ok]))
-    assert np.isfinite(apex[ok][:, -succ["judged"]:]).all()
-    diff = np.nanmax(np.abs(apex - fast.apex), axis=1)
-    for i in np.nonzero(ok & (diff >= 1e-6))[0]:
-        # A start whose transient amplifies round-off (errors grow ~5x per bounce before
-        # the orbit contracts): there the reference itself is not converged to 1e-6 --
-        # rerun at a 10x tighter tolerance, it moves by as much. Both integrators then
-        # agree as well as the reference agrees with itself, and no better can be asked.
-        mp_, impact_ = params_from_config(cfg)
-        tight, _ = apex_series(simulate_matsuoka(mp_, impact_, x0[i], v0[i], n, rtol=1e-13, atol=1e-13)[0], n)
-        self_change = np.nanmax(np.abs(tight - apex[i]))
-        assert self_change >= 1e-6, f"start {i}: fast differs by {diff[i]:.2e} m, reference is converged"
-        assert diff[i] <= 2 * self_change, f"start {i}: {diff[i]:.2e} m against the reference's own {self_change:.2e}"
-    # the 1e-6 m agreement holds on (almost) every succeeding start
-    assert (diff[ok] < 1e-6).sum() >= ok.sum() - 1
+    assert np.array_equal(np.isnan(apex[ok]), np.isnan(fast[ok]))
+    assert np.isfinite(apex[ok][:, -cfg["success"]["judged"]:]).all()
+    diff = np.nanmax(np.abs(apex[ok] - fast[ok]), axis=1)
+    assert diff.max() < 1e-6, diff
 
 
 # ------------------------------------------------------------- stability region
@@ -266,3 +268,59 @@ def test_floquet_against_monte_carlo_takes_the_nearest_grid_point():
     # stable orbit and success; stable orbit but no start succeeds; no orbit but success
     assert list(out.mc_success) == [True, False, True]
     assert list(out.agree) == [True, False, False]
+
+
+# ------------------------------------------------------------------ calibration
+
+
+def _small_calibration_cfg(**space):
+    cfg = _cfg()
+    cal = cfg["matsuoka"]["calibration"]
+    cal.update(trials=3, startup_trials=2, target_heights=[0.5], starts=2)
+    if space:
+        cal["search_space"] = space
+    return cfg
+
+
+def test_calibration_is_seeded_and_reports_before_and_after():
+    from bbstudy.calibration import calibrate
+
+    space = {"law_gain": {"low": 0.1, "high": 0.4}, "tonic_input": {"low": 0.5, "high": 0.9}}
+    cfg = _small_calibration_cfg(**space)
+    best, report, trials = calibrate(cfg)
+    best2, report2, trials2 = calibrate(cfg)
+    assert best == best2  # same config and seed, same search
+    import pandas.testing as pd_testing
+
+    drop = ["datetime_start", "datetime_complete", "duration"]
+    pd_testing.assert_frame_equal(trials.drop(columns=drop, errors="ignore"), trials2.drop(columns=drop, errors="ignore"))
+    pd_testing.assert_frame_equal(report, report2)
+    assert len(trials) == 3 and set(best) == set(space)
+    for k, b in space.items():
+        assert b["low"] <= best[k] <= b["high"]
+    # the first trial is the uncalibrated start (the report's "before")
+    first = trials.iloc[0]
+    assert first["params_law_gain"] == cfg["matsuoka"]["calibration"]["initial"]["law_gain"]
+    assert list(report.target_height) == [0.5] and (report.starts == 2).all()
+    for col in ("success_rate_before", "success_rate_after"):
+        assert report[col].between(0, 1).all()
+    # another seed, another search
+    cfg["seed"] += 1
+    assert calibrate(cfg)[0] != best
+
+
+def test_a_cpg_that_cannot_oscillate_fails_its_trial_not_the_study():
+    from bbstudy.calibration import calibrate
+    from bbstudy.matsuoka import matsuoka_parameters
+
+    cfg = _cfg()
+    with pytest.raises(ValueError, match="does not oscillate"):
+        matsuoka_parameters(cfg, tau_ratio=0.2)  # 1 + tau/tau' = 6 > w
+    # a search range that reaches outside the oscillation condition (w = 2.5 needs
+    # tau'/tau > 2/3): the start, clipped to 0.7, oscillates; searched values below fail
+    cfg = _small_calibration_cfg(tau_ratio={"low": 0.2, "high": 0.7})
+    best, report, trials = calibrate(cfg)
+    failed = trials[trials.state == "FAIL"]
+    assert len(failed) >= 1 and (trials.state == "COMPLETE").sum() >= 1
+    assert failed.user_attrs_failure_reason.str.contains("does not oscillate").all()
+    assert best["tau_ratio"] > 2 / 3

@@ -85,6 +85,11 @@ def test_failed_starts_are_counted_with_their_reason_and_do_not_stop_the_sweep(s
 def test_start_at_a_stable_fixed_point_succeeds(default_config):
     p, c = impact_parameters(default_config), control_parameters(default_config)
     fp = solve_fixed_points(p, c)
+    # the premise: a fixed point stable with a margin
+    from bbstudy.eigen import analyse, reduced_jacobian_fd
+
+    assert fp.converged[0]
+    assert analyse(reduced_jacobian_fd(fp.state, p, c))["spectral_radius"][0] < 0.9
     A, phi, dt, V = fp.state[0]
     A0, xb, vb, xr = start_state([A], [phi], [V], p.ball_radius)
     run = simulate_map(A0, xb, vb, xr, 60, p, c)

@@ -100,6 +100,8 @@ MATSUOKA_RANDOM = {
     "matsuoka_stability_shard",
     "matsuoka_stability_merge",
     "fig7_figure",
+    "matsuoka_floquet",
+    "floquet_figure",
     "floquet_vs_monte_carlo",
 }
 CLAIMS = {"claims"}  # reads a table of every stage: downstream of each of them
@@ -127,7 +129,7 @@ WHAT_IF = {
     "sensitivity={trials: 11}": SENSITIVITY | CLAIMS | ALWAYS,
     # the root seed: the stages that draw random numbers (the stability region's random
     # starts, bbstudy.montecarlo.random_phases; Optuna); the perturbation study runs
-    # from the nominal start only, as do the Floquet analysis and the logged Matsuoka runs
+    # from the nominal start only, as do the logged Matsuoka runs
     "seed=7": STABILITY | SENSITIVITY | MATSUOKA_RANDOM | VERSUS | CLAIMS | ALWAYS,
     # thresholds of the verdicts only
     "claims={c1_fixed_tolerance: 2.0e-7}": CLAIMS | ALWAYS,
@@ -275,6 +277,94 @@ def check_fig3(out: Path, cfg: dict) -> None:
     assert fixed.max_apex_difference.max() < 1e-7
 
 
+def grid_size(spec: dict) -> int:
+    return int(spec["num"])
+
+
+def check_region(region, highest, masses: int, heights: int, starts: int, models: set[str]) -> None:
+    """A Monte Carlo stability region: every (mass, model, height) once, every start
+    counted in exactly one outcome, the highest heights consistent with the rows."""
+    assert set(region.model) == models
+    assert len(region) == masses * heights * len(models)
+    assert not region.duplicated(["ball_mass", "model", "target_height"]).any()
+    outcomes = region[[c for c in region.columns if c.startswith("n_")]].sum(axis=1)
+    assert (region.starts == starts).all() and (outcomes == starts).all()
+    assert (region.successes == region.n_success).all()
+    assert len(highest) == masses * len(models)
+    for _, h in highest.iterrows():
+        rows = region[(region.ball_mass == h.ball_mass) & (region.model == h.model)]
+        ok = rows[rows.successes > 0]
+        expected = ok.target_height.max() if len(ok) else np.nan
+        assert (np.isnan(expected) and np.isnan(h.highest_height)) or h.highest_height == expected, h
+        assert h.heights_succeeded == len(ok) and h.heights_tried == len(rows)
+
+
+def check_stages(out: Path, cfg: dict) -> None:
+    """Contents of the study stages: sizes from the config, finite values, residuals."""
+    es = cfg["eigen_sweep"]
+    sweep, _ = read_table(out / "eigen" / "sweep.parquet")
+    assert len(sweep) == grid_size(es["ball_mass"]) * len(es["gains"]) * len(es["target_heights"]) * 2
+    conv = sweep[sweep.converged]
+    assert len(conv) > 0.9 * len(sweep)
+    assert (conv.residual <= 1e-10).all()  # f(C) = C
+    assert np.isfinite(conv.spectral_radius).all() and (conv.spectral_radius > 0).all()
+    assert (sweep[~sweep.converged].reason != "").all()  # a failure carries its reason
+    fp, _ = read_table(out / "phase_plane" / "fixed_points.parquet")
+    assert len(fp) == 2 and (fp.residual <= 1e-10).all()
+
+    pert = cfg["perturbation"]
+    cases, _ = read_table(out / "perturbation" / "limit_cases.parquet")
+    assert len(cases) == len(pert["gains"]) * len(pert["target_heights"]) * grid_size(pert["ball_mass"])
+
+    sr = cfg["stability_region"]
+    region, _ = read_table(out / "stability" / "region.parquet")
+    highest, _ = read_table(out / "stability" / "highest.parquet")
+    check_region(region, highest, grid_size(sr["ball_mass"]), grid_size(sr["target_height"]),
+                 cfg["starts"]["count"], set(region.model))
+    assert {"low", "high"} <= set(region.model)
+
+    trials, _ = read_table(out / "sensitivity" / "trials.parquet")
+    assert len(trials) == cfg["sensitivity"]["trials"]
+    done = trials[trials.state == "COMPLETE"]
+    assert len(done) > 0 and np.isfinite(done.spectral_radius).all()
+    assert (trials[trials.state != "COMPLETE"].failure_reason.astype(str) != "").all()
+    ratio, _ = read_table(out / "sensitivity" / "importance_ratio.parquet")
+    assert set(ratio.evaluator) == {"fanova", "ped_anova"}
+
+    ms = cfg["matsuoka"]
+    region, _ = read_table(out / "matsuoka" / "stability_region.parquet")
+    highest, _ = read_table(out / "matsuoka" / "highest.parquet")
+    check_region(region, highest, grid_size(ms["stability_region"]["ball_mass"]),
+                 grid_size(ms["stability_region"]["target_height"]), ms["start"]["count"], {"low", "high"})
+    report, _ = read_table(out / "matsuoka" / "calibration_report.parquet")
+    assert len(report) == len(ms["calibration"]["target_heights"])
+    assert report.filter(like="success_rate").apply(lambda c: c.between(0, 1)).all().all()
+    floquet, _ = read_table(out / "matsuoka" / "floquet.parquet")
+    heights = {cfg["control"]["target_height"], *ms["floquet"]["target_heights"]}
+    assert len(floquet) == 2 * len(heights)
+    found = floquet[floquet.found]
+    assert (found.residual <= ms["floquet"]["newton_tol"]).all()
+    assert (floquet[~floquet.found].reason != "").all()
+    at_default = floquet[floquet.default_target]
+    assert at_default.found.all() and at_default.stable.all()  # the calibrated orbit
+    against, _ = read_table(out / "matsuoka" / "floquet_vs_monte_carlo.parquet")
+    assert len(against) == len(floquet)
+    bounces, _ = read_table(out / "matsuoka" / "bounces.parquet")
+    assert set(bounces.arm_stiffness) == {cfg["study"]["stiffness_low"], cfg["study"]["stiffness_high"]}
+    counts = read_mcap_summary(out / "matsuoka" / "trajectories.mcap")["message_counts"]
+    kinds = {topic.rsplit("/", 1)[1] for topic in counts}
+    assert kinds == {"ball", "racket", "events", "cpg"}, counts
+    for topic, n in counts.items():  # one CPG sample beside every ball sample
+        if topic.endswith("/cpg"):
+            assert n == counts[topic.replace("/cpg", "/ball")] > 0
+
+    claims, _ = read_table(out / "claims" / "claims.parquet")
+    assert list(claims.claim) == [f"C{i}" for i in range(1, 10)]
+    assert set(claims.verdict) <= {"reproduced", "partly", "not_reproduced", "not_testable"}
+    # every verdict other than reproduced says why (at the smoke run's size too)
+    assert (claims[claims.verdict != "reproduced"].reason.str.len() > 20).all()
+
+
 def check_provenance(prov: dict, cfg: dict, where: str) -> None:
     assert PROVENANCE_KEYS <= set(prov), f"{where}: missing {PROVENANCE_KEYS - set(prov)}"
     # The hash is of the config stored beside it, and that is the run's resolved config.
@@ -287,7 +377,8 @@ def check_provenance(prov: dict, cfg: dict, where: str) -> None:
 
 def check_outputs(workdir: Path, run: str = "smoke") -> list[dict]:
     """Every output of the DAG exists and is up to date; every Parquet and MCAP file is
-    complete and carries the run's provenance; fig3 and the report say what they should."""
+    complete and carries the run's provenance; every stage's tables hold what the config
+    asks for (sizes, finite values, residuals, verdicts) and the report what it should."""
     cfg = smoke_config(workdir, run)
     out = workdir / "results" / run
     rows = summary(workdir, "--config", f"run={run}")
@@ -305,6 +396,7 @@ def check_outputs(workdir: Path, run: str = "smoke") -> list[dict]:
         elif path.suffix == ".mcap":
             check_provenance(read_mcap_summary(path)["provenance"], cfg, name)
     check_fig3(out, cfg)
+    check_stages(out, cfg)
     check_report(out, cfg, files)
     return rows
 
@@ -510,9 +602,14 @@ def test_slurm_profile_dry_run(fresh_copy):
     rules = set(snakemake(workdir, *SMOKE, "--list-rules").stdout.split())
     assert planned_rules(log) == rules
     assert "slurm_partition=standard" in log
-    # per-rule resources of the profile reach the jobs
-    block = re.search(r"^rule eigen_sweep:\n(?:    .*\n)*", log, re.M)
-    assert block and "mem_mb=4000" in block.group(0) and "runtime=60" in block.group(0), log[-3000:]
+    # per-rule resources of the profile reach the jobs (values differing from the defaults)
+    profile = yaml.safe_load((workdir / "workflow" / "profiles" / "slurm" / "config.yaml").read_text())
+    want = profile["set-resources"]["matsuoka_calibration"]
+    assert (want["mem_mb"], want["runtime"]) != (profile["default-resources"]["mem_mb"],
+                                                 profile["default-resources"]["runtime"])
+    block = re.search(r"^rule matsuoka_calibration:\n(?:    .*\n)*", log, re.M)
+    assert block, log[-3000:]
+    assert f"mem_mb={want['mem_mb']}," in block.group(0) and f"runtime={want['runtime']}" in block.group(0)
 
 
 def _group_alive(pgid: int) -> bool:

@@ -99,7 +99,7 @@ def _score(table):
 
 
 def calibrate(cfg, progress=None):
-    """Run the calibration study.
+    """Run the calibration study (Optuna's per-trial log lines off; progress reports).
 
     Returns
     -------
@@ -110,9 +110,15 @@ def calibrate(cfg, progress=None):
     trials : DataFrame
         Every trial: parameters, score.
     """
+    from .sensitivity import optuna_quiet
+
+    with optuna_quiet():
+        return _calibrate(cfg, progress)
+
+
+def _calibrate(cfg, progress):
     import optuna
 
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
     cal = cfg["matsuoka"]["calibration"]
     heights = [float(h) for h in cal["target_heights"]]
     space = cal["search_space"]
@@ -131,7 +137,12 @@ def calibrate(cfg, progress=None):
 
     def objective(trial):
         values = {k: suggest(trial, k, b) for k, b in space.items()}
-        table = success_table(cfg, params_of(values), heights, int(cal["starts"]))
+        try:
+            mp = params_of(values)
+        except ValueError as exc:  # e.g. a CPG that cannot oscillate: the trial fails, with why
+            trial.set_user_attr("failure_reason", str(exc))
+            raise
+        table = success_table(cfg, mp, heights, int(cal["starts"]))
         trial.set_user_attr("success_rate", float(table.successes.sum() / table.starts.sum()))
         return _score(table)
 
@@ -150,9 +161,14 @@ def calibrate(cfg, progress=None):
     study.enqueue_trial(start)
     n = int(cal["trials"])
     for i in range(n):
-        study.optimize(objective, n_trials=1)
+        # a parameter set whose CPG does not oscillate fails its trial (state FAIL, reason
+        # in the trial's fail_reason); the study goes on
+        study.optimize(objective, n_trials=1, catch=(ValueError,))
         if progress:
             progress(i + 1, n)
+    if not any(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials):
+        reasons = sorted({t.user_attrs.get("failure_reason", "error") for t in study.trials})
+        raise ValueError(f"no calibration trial completed: {'; '.join(reasons)}")
     best = dict(study.best_params)
     before = success_table(cfg, base, heights, int(cal["starts"]))
     after = success_table(cfg, params_of(best), heights, int(cal["starts"]))
@@ -167,7 +183,7 @@ def calibrate(cfg, progress=None):
         "validation_success_rate_before": before_v.success_rate,
         "validation_success_rate_after": after_v.success_rate,
     })
-    trials = study.trials_dataframe(attrs=("number", "value", "params", "user_attrs"))
+    trials = study.trials_dataframe(attrs=("number", "state", "value", "params", "user_attrs"))
     return best, report, trials
 
 

@@ -589,7 +589,11 @@ def _run_claims(args: argparse.Namespace) -> int:
     if readme is not None:
         from bbstudy.io.atomic import atomic_output
 
+        from bbstudy.findings import FINDINGS_END, FINDINGS_START, findings_markdown, replace_block
+
         new_text = update_readme(readme.read_text(), markdown)
+        if FINDINGS_START in new_text and FINDINGS_END in new_text:
+            new_text = replace_block(new_text, FINDINGS_START, FINDINGS_END, findings_markdown(run_dir))
         with atomic_output(readme) as tmp:
             tmp.write_text(new_text)
     return 0
@@ -809,11 +813,26 @@ def _add_calibrate(p: argparse.ArgumentParser) -> None:
     p.add_argument("--values", metavar="FILE.yaml", default=None, help="also write the calibrated values (YAML)")
 
 
+def _distinct_outputs(options: Sequence[tuple[str, Path | None]]) -> None:
+    """Two output options naming one file would overwrite each other: refuse."""
+    seen: dict[Path, str] = {}
+    for option, path in options:
+        if path is None:
+            continue
+        key = path.resolve()
+        if key in seen:
+            raise UsageError(option, str(path), f"must differ from {seen[key]}")
+        seen[key] = option
+
+
 def _run_calibrate(args: argparse.Namespace) -> int:
     cfg = resolve_config(args)
     out = output_path("--out", args.out, ".parquet")
     trials_path = None if args.trials is None else output_path("--trials", args.trials, ".parquet")
     values_path = None if args.values is None else output_path("--values", args.values, ".yaml")
+    _distinct_outputs([("--out", out), ("--trials", trials_path), ("--values", values_path)])
+    from contextlib import ExitStack
+
     from bbstudy.calibration import calibrate, calibrated_fragment
     from bbstudy.config import derived_seed
     from bbstudy.io.atomic import atomic_output
@@ -822,13 +841,13 @@ def _run_calibrate(args: argparse.Namespace) -> int:
     best, report, trials = calibrate(cfg, progress=_progress("calibration trials"))
     seed = derived_seed(cfg, "matsuoka_calibration", "optuna")
     extra = {"command": "calibrate", "calibrated": best}
-    write_table(report, out, cfg, seed=seed, extra=extra)
-    if trials_path is not None:
-        write_table(trials, trials_path, cfg, seed=seed, extra=extra)
     text = yaml.safe_dump(calibrated_fragment(best), sort_keys=True)
-    if values_path is not None:
-        with atomic_output(values_path) as tmp:
-            tmp.write_text(text)
+    with ExitStack() as stack:  # all files or none
+        write_table(report, stack.enter_context(atomic_output(out)), cfg, seed=seed, extra=extra)
+        if trials_path is not None:
+            write_table(trials, stack.enter_context(atomic_output(trials_path)), cfg, seed=seed, extra=extra)
+        if values_path is not None:
+            stack.enter_context(atomic_output(values_path)).write_text(text)
     print(text, end="")
     before = float((report.success_rate_before * report.starts).sum() / report.starts.sum())
     after = float((report.success_rate_after * report.starts).sum() / report.starts.sum())
@@ -851,14 +870,19 @@ def _run_floquet(args: argparse.Namespace) -> int:
     cfg = resolve_config(args)
     out = None if args.out is None else output_path("--out", args.out, ".parquet")
     eigen_path = None if args.eigen is None else output_path("--eigen", args.eigen, ".parquet")
+    _distinct_outputs([("--out", out), ("--eigen", eigen_path)])
+    from contextlib import ExitStack
+
     from bbstudy.floquet import floquet_table
+    from bbstudy.io.atomic import atomic_output
     from bbstudy.io.tables import write_table
 
     summary, eigen = floquet_table(cfg, progress=_progress("floquet orbits (stiffness level x target height)"))
-    if out is not None:
-        write_table(summary, out, cfg, extra={"command": "floquet"})
-    if eigen_path is not None:
-        write_table(eigen, eigen_path, cfg, extra={"command": "floquet"})
+    with ExitStack() as stack:  # both files or none
+        if out is not None:
+            write_table(summary, stack.enter_context(atomic_output(out)), cfg, extra={"command": "floquet"})
+        if eigen_path is not None:
+            write_table(eigen, stack.enter_context(atomic_output(eigen_path)), cfg, extra={"command": "floquet"})
     rows = []
     for _, r in summary.iterrows():
         ev = eigen[(eigen.model == "matsuoka") & (eigen.level == r.model) & (eigen.target_height == r.target_height)]

@@ -10,7 +10,9 @@ Rules that a JSON Schema cannot say are checked here, after the schema:
 - every number must be finite (JSON Schema lets ``nan`` through every bound);
 - with ``impact.ball_stiffness_rule: modal`` every arm stiffness must lie outside the
   modal rule's forbidden window (MODEL.md section 2);
-- ``study.stiffness_low < study.stiffness_high``.
+- ``study.stiffness_low < study.stiffness_high``; startup trials at most the trials;
+  every grid's ``start <= stop`` and every search range's ``low < high``;
+- the Matsuoka CPG must oscillate: ``1 + tau/tau' < w < 1 + beta`` (MODEL.md section 8).
 
 Every error is a :class:`ConfigError` whose message is one line naming the dotted key,
 the offending value and what is allowed.
@@ -532,13 +534,24 @@ def _check_cross_fields(cfg: Mapping, schema: dict) -> None:
         (["success", "judged"], ["success", "bounces"], "<="),
         (["perturbation", "impact"], ["perturbation", "bounces"], "<"),
         (["sensitivity", "startup_trials"], ["sensitivity", "trials"], "<="),
+        (["matsuoka", "calibration", "startup_trials"], ["matsuoka", "calibration", "trials"], "<="),
     ]
-    for section in ("eigen_sweep", "stability_region", "perturbation"):
-        for key, spec in cfg.get(section, {}).items():
+    for section in (["eigen_sweep"], ["stability_region"], ["perturbation"], ["matsuoka", "stability_region"]):
+        try:
+            specs = _value_at(cfg, section)
+        except (KeyError, IndexError, TypeError):
+            continue
+        for key, spec in specs.items():
             if isinstance(spec, Mapping) and {"start", "stop"} <= set(spec):
-                orderings.append(([section, key, "start"], [section, key, "stop"], "<="))
-    for name, spec in cfg.get("sensitivity", {}).get("search_space", {}).items():
-        orderings.append((["sensitivity", "search_space", name, "low"], ["sensitivity", "search_space", name, "high"], "<"))
+                orderings.append(([*section, key, "start"], [*section, key, "stop"], "<="))
+    for section in (["sensitivity", "search_space"], ["matsuoka", "calibration", "search_space"]):
+        try:
+            specs = _value_at(cfg, section)
+        except (KeyError, IndexError, TypeError):
+            continue
+        for name, spec in specs.items():
+            if isinstance(spec, Mapping) and {"low", "high"} <= set(spec):
+                orderings.append(([*section, name, "low"], [*section, name, "high"], "<"))
     for path, other, op in orderings:
         try:
             a, b = _value_at(cfg, path), _value_at(cfg, other)
@@ -546,6 +559,15 @@ def _check_cross_fields(cfg: Mapping, schema: dict) -> None:
             continue
         if not (a < b if op == "<" else a <= b):
             raise ConfigError(_dotted(path), a, _with_description(schema, path, f"must be {op} {_dotted(other)} = {_fmt_bound(b)}"))
+    cpg = cfg.get("matsuoka", {}).get("cpg")
+    if cpg is not None:
+        # Matsuoka's oscillation condition (MODEL 8): outside it the CPG settles to rest,
+        # its period is undefined and the loop has no rhythm to follow.
+        w_low, w_high = 1.0 + 1.0 / cpg["tau_ratio"], 1.0 + cpg["beta"]
+        if not w_low < cpg["w"] < w_high:
+            allowed = (f"must lie strictly between 1 + tau/tau' = {w_low:.6g} and 1 + beta = "
+                       f"{w_high:.6g} (Matsuoka's oscillation condition, MODEL 8)")
+            raise ConfigError("matsuoka.cpg.w", cpg["w"], _with_description(schema, ["matsuoka", "cpg", "w"], allowed))
     if cfg["impact"]["ball_stiffness_rule"] == "modal":
         # Imported here: the physics package must not be needed to read a config file.
         from bbstudy.ball import modal_forbidden_window

@@ -188,8 +188,10 @@ def floquet_table(cfg, progress=None):
 
     Returns ``(summary, eigen)``: one summary row per (stiffness level, target height),
     and one row per eigenvalue (model ``matsuoka`` or ``simplified``, index, re, im, abs).
-    An orbit that is not found (warm-up fails, Newton does not converge) is a row with
-    ``found`` False and its ``reason``, never dropped.
+    The orbit is sought from the nominal release, then from the Monte Carlo's random
+    releases of the default ball (``derived_seed(cfg, 'matsuoka_starts', m_b)``), the first
+    that warms up onto an orbit Newton closes (``releases_tried``). One not found from any
+    of them is a row with ``found`` False and the last ``reason``, never dropped.
     """
     from .matsuoka import matsuoka_parameters
     from .parameters import impact_parameters
@@ -201,15 +203,25 @@ def floquet_table(cfg, progress=None):
     heights = sorted({default_target, *map(float, fq["target_heights"])})
     summary, eig = [], []
     cases = [(level, k, h) for level, k in stiffness_levels(cfg).items() for h in heights]
+    # The orbit's basin: the nominal release first, then the Monte Carlo's own random
+    # releases of this ball mass (Fig. 7), until one warms up onto an orbit Newton closes.
+    from .calibration import random_releases
+
+    x_r, v_r = random_releases(cfg, "matsuoka_starts", cfg["ball"]["mass"], int(start["count"]))
+    releases = [(start["ball_height"], start["ball_velocity"]), *zip(x_r, v_r)]
     for i, (level, k, h) in enumerate(cases):
         mp = matsuoka_parameters(cfg, target_height=h)
         impact = impact_parameters(cfg, arm_stiffness=k)
-        r = floquet_analysis(mp, impact, start["ball_height"], start["ball_velocity"], fq["fd_step"],
-                             fq["newton_tol"], fq["warmup_bounces"], cfg["simulation"]["contact_end"])
+        for tried, (x0, v0) in enumerate(releases, start=1):
+            r = floquet_analysis(mp, impact, float(x0), float(v0), fq["fd_step"], fq["newton_tol"],
+                                 fq["warmup_bounces"], cfg["simulation"]["contact_end"])
+            if r["found"]:
+                break
         simp = simplified_eigenvalues(cfg, k, cfg["ball"]["mass"], h)
         row = {"model": level, "stiffness": k, "ball_mass": cfg["ball"]["mass"],
                "target_height": h, "default_target": h == default_target, "found": r["found"],
-               "reason": r["reason"],
+               "reason": r["reason"] if r["found"] else f"{r['reason']} (all {tried} releases)",
+               "releases_tried": tried,
                "residual": r.get("residual", np.nan), "newton_iterations": r.get("iterations", -1),
                "spectral_radius": r.get("spectral_radius", np.nan), "stable": r.get("stable", False),
                "fd_step": fq["fd_step"], "step_halving_difference": r.get("step_difference", np.nan),

@@ -207,6 +207,10 @@ def matsuoka_parameters(cfg, **replacements):
         coupling_gain=float(m["coupling"]["gain"]), target_height=float(cfg["control"]["target_height"]),
     )
     fields.update(replacements)
+    if not oscillates(fields["tau_ratio"], fields["beta"], fields["w"]):
+        # no rhythm: the period (and with it tau_0) is undefined and the loop cannot run
+        raise ValueError(f"the CPG does not oscillate: w = {fields['w']:g} is outside "
+                         f"(1 + tau/tau', 1 + beta) = ({1 + 1 / fields['tau_ratio']:g}, {1 + fields['beta']:g})")
     P, a = cpg_constants(fields["tau_ratio"], fields["beta"], fields["w"])
     fields.setdefault("period_ratio", P)
     fields.setdefault("amplitude_ratio", a)

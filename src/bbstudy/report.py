@@ -156,6 +156,12 @@ def render_report(
         lines += Path(claims_markdown).read_text(encoding="utf-8").rstrip("\n").split("\n")
         lines.append("")
 
+    from bbstudy.findings import findings_markdown
+
+    lines += ["## Beyond the claims", ""]
+    lines += findings_markdown(base).rstrip("\n").split("\n")
+    lines.append("")
+
     lines += ["## Figures", ""]
     for png, caption in figures:
         png_rel = _relative(png, base)

@@ -730,7 +730,7 @@ def open_backend(spec: StorageSpec, name: str) -> _Backend:
 
 
 @contextlib.contextmanager
-def _optuna_quiet():
+def optuna_quiet():
     """Optuna's per-trial INFO lines off (our own progress replaces them)."""
     import optuna
 
@@ -747,7 +747,7 @@ def open_study(cfg: Mapping, backend: _Backend, worker_index: int = 0):
     import optuna
 
     name = study_name(cfg)
-    with _optuna_quiet():
+    with optuna_quiet():
         study = optuna.create_study(study_name=name, storage=backend.storage,
                                     sampler=make_sampler(cfg, worker_index),
                                     direction=cfg["sensitivity"]["direction"], load_if_exists=True)
@@ -831,7 +831,7 @@ def run_worker(cfg: Mapping, spec: StorageSpec, n_trials: int, *, worker_index: 
     backend = open_backend(spec, name)
     t0 = time.perf_counter()
     try:
-        with _optuna_quiet():
+        with optuna_quiet():
             study = open_study(cfg, backend, worker_index)
             sid = backend.study_id()
             objective = make_objective(cfg, sym)
@@ -1011,7 +1011,7 @@ def trials_tables(trials) -> tuple[pd.DataFrame, pd.DataFrame]:
         df = trials.trials_dataframe(attrs=("number", "value", "datetime_start", "datetime_complete", "duration",
                                             "params", "user_attrs", "state"), multi_index=False)
     else:  # the same columns as Study.trials_dataframe, from a list
-        with _optuna_quiet():
+        with optuna_quiet():
             study = optuna.create_study(storage=optuna.storages.InMemoryStorage())
             study.add_trials(trials)
         return trials_tables(study)
@@ -1055,7 +1055,7 @@ def study_from_trials(trials: pd.DataFrame, cfg: Mapping):
     from optuna.trial import TrialState, create_trial
 
     dists = search_space(cfg)
-    with _optuna_quiet():
+    with optuna_quiet():
         study = optuna.create_study(storage=optuna.storages.InMemoryStorage(), direction=cfg["sensitivity"]["direction"],
                                     sampler=optuna.samplers.RandomSampler(seed=0))
         frozen = []
@@ -1115,7 +1115,7 @@ def importance_table(trials: pd.DataFrame, cfg: Mapping) -> pd.DataFrame:
     study = study_from_trials(trials, cfg)
     rows = []
     for name, evaluator in evaluators(cfg).items():
-        with warnings.catch_warnings(), _optuna_quiet():
+        with warnings.catch_warnings(), optuna_quiet():
             warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
             raw = optuna.importance.get_param_importances(study, evaluator=evaluator, params=list(PARAMETERS),
                                                           normalize=False)

@@ -26,3 +26,14 @@ def logged(path):
     finally:
         root.removeHandler(handler)
         handler.close()
+
+
+def use_threads(threads):
+    """Run numba's parallel loops (the Matsuoka integrator) on the rule's ``threads``.
+
+    Without it numba takes every core of the machine, so two shards on two cores, or a
+    cluster job given one core on a large node, would oversubscribe.
+    """
+    import numba
+
+    numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))

@@ -149,7 +149,7 @@ rule matsuoka_floquet:
     conda:
         "../envs/bbstudy.yaml"
     params:
-        stage=stage_config(*MATSUOKA_KEYS),
+        stage=stage_config("seed", *MATSUOKA_KEYS),
     script:
         "../scripts/matsuoka_floquet.py"
 

@@ -295,7 +295,7 @@ properties:
     additionalProperties: false
     required: [c1_fixed_tolerance, c1_separation_apex_tolerance, c2_min_share, c3_zero_tolerance,
                c3_min_complex_share, c4_min_ratio, c4_partial_ratio, c5_band, c5_min_share, c6_mass_limit,
-               c6_min_share, c8_simplified_gain, c8_matsuoka_gain, what_if]
+               c6_min_share, c8_simplified_gain, c8_matsuoka_gain, c9_min_difference, what_if]
     properties:
       c1_fixed_tolerance: {$ref: "#/$defs/positive", description: "map vs fixed-contact simulator [m]"}
       c1_separation_apex_tolerance: {$ref: "#/$defs/positive", description: "map vs separation simulator, apex [m]"}
@@ -310,4 +310,5 @@ properties:
       c6_min_share: {type: number, minimum: 0, maximum: 1, description: "share of points [-]"}
       c8_simplified_gain: {type: number, description: "height gain [m]"}
       c8_matsuoka_gain: {type: number, description: "height gain [m]"}
+      c9_min_difference: {$ref: "#/$defs/nonnegative", description: "height difference [m]"}
       what_if: {type: boolean, description: "run the what-if checks"}

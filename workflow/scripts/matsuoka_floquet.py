@@ -1,8 +1,9 @@
 """Snakemake script of rule matsuoka_floquet (see bbstudy.pipeline.matsuoka_floquet)."""
 
 from bbstudy.pipeline import matsuoka_floquet
-from bbstudy.workflow_support import logged
+from bbstudy.workflow_support import logged, use_threads
 
-with logged(snakemake.log[0]):  # noqa: F821 - injected by Snakemake
+use_threads(snakemake.threads)  # noqa: F821 - injected by Snakemake
+with logged(snakemake.log[0]):  # noqa: F821
     o = snakemake.output  # noqa: F821
     matsuoka_floquet(snakemake.params.stage, snakemake.config, o.summary, o.eigen)  # noqa: F821

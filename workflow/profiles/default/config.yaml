@@ -14,64 +14,135 @@ show-failed-logs: true
 default-resources:
   mem_mb: 1000
   runtime: 10  # [min]
+# measured on run 'default': wall s and max RSS per rule; headroom x2 memory,
+# x3 runtime (benchmarks/profile_resources.py)
 set-threads:
-  fig3_data: 1  # one DOP853 integration after the other
-  fig3_figure: 1
   symbolic_jacobian: 1
+  claims: 1
   eigen_sweep: 1
-  phase_plane: 1
+  fig3_data: 1
+  fig3_figure: 1
   fig4_figure: 1
   fig5_figure: 1
-  perturbation_study: 1
   fig6_figure: 1
-  stability_region_shard: 1
-  stability_region_merge: 1
-  theory_vs_simulation: 1
+  fig7_figure: 1
+  fig7_vs_fig8_figure: 1
   fig8_figure: 1
+  floquet_figure: 1
+  floquet_vs_monte_carlo: 1
+  matsuoka_calibration: 1
+  matsuoka_floquet: 1
+  matsuoka_stability_merge: 1
+  matsuoka_stability_shard: 1
+  matsuoka_trajectories: 1
+  matsuoka_vs_simplified: 1
+  perturbation_study: 1
+  phase_plane: 1
+  report: 1
+  sensitivity_contour_figure: 1
+  sensitivity_importances: 1
+  sensitivity_importances_figure: 1
+  sensitivity_partial_dependence: 1
+  sensitivity_partial_dependence_figure: 1
+  sensitivity_slices_figure: 1
+  sensitivity_study: 1
+  stability_region_merge: 1
+  stability_region_shard: 1
+  theory_vs_simulation: 1
 set-resources:
-  fig3_data:
-    mem_mb: 1000  # measured 240 MB, 7 s on the default config
-    runtime: 20
-  fig3_figure:
-    mem_mb: 1000  # measured 190 MB, 3 s
-    runtime: 5
-  symbolic_jacobian:
+  symbolic_jacobian:  # 1-2 s, sympy (results/symbolic/symbolic_jacobian.tsv)
     mem_mb: 1000
     runtime: 10
-  eigen_sweep:
-    mem_mb: 2000
-    runtime: 30
-  phase_plane:
-    mem_mb: 1000
-    runtime: 10
-  fig4_figure:
-    mem_mb: 1000
+  claims:  # 7 s, 239 MB
+    mem_mb: 500
     runtime: 5
-  fig5_figure:
-    mem_mb: 1000
+  eigen_sweep:  # 8 s, 232 MB
+    mem_mb: 500
     runtime: 5
-  perturbation_study:
-    mem_mb: 1000  # measured 175 MB, 3.5 s
-    runtime: 20
-  fig6_figure:
-    mem_mb: 1000
+  fig3_data:  # 5 s, 253 MB
+    mem_mb: 600
     runtime: 5
-  stability_region_shard:  # one job (one core) per shard of ball masses
-    mem_mb: 1000  # measured 185 MB, 6.5 s per shard of 4
-    runtime: 30
-  stability_region_merge:
-    mem_mb: 1000
+  fig3_figure:  # 2 s, 205 MB
+    mem_mb: 500
     runtime: 5
-  theory_vs_simulation:
-    mem_mb: 1000  # measured 225 MB, 6 s
-    runtime: 20
-  fig8_figure:
-    mem_mb: 1000
+  fig4_figure:  # 3 s, 201 MB
+    mem_mb: 500
     runtime: 5
-  # Future stages: uncomment and adjust when their rules exist.
-  # sensitivity:
-  #   mem_mb: 2000
-  #   runtime: 60
-  # claims:
-  #   mem_mb: 1000
-  #   runtime: 10
+  fig5_figure:  # 3 s, 201 MB
+    mem_mb: 500
+    runtime: 5
+  fig6_figure:  # 3 s, 198 MB
+    mem_mb: 500
+    runtime: 5
+  fig7_figure:  # 3 s, 197 MB
+    mem_mb: 500
+    runtime: 5
+  fig7_vs_fig8_figure:  # 3 s, 197 MB
+    mem_mb: 500
+    runtime: 5
+  fig8_figure:  # 3 s, 199 MB
+    mem_mb: 500
+    runtime: 5
+  floquet_figure:  # 2 s, 198 MB
+    mem_mb: 500
+    runtime: 5
+  floquet_vs_monte_carlo:  # 3 s, 256 MB
+    mem_mb: 600
+    runtime: 5
+  matsuoka_calibration:  # 326 s, 308 MB
+    mem_mb: 700
+    runtime: 17
+  matsuoka_floquet:  # 7 s, 298 MB
+    mem_mb: 600
+    runtime: 5
+  matsuoka_stability_merge:  # 3 s, 257 MB
+    mem_mb: 600
+    runtime: 5
+  matsuoka_stability_shard:  # 112 s, 303 MB
+    mem_mb: 700
+    runtime: 6
+  matsuoka_trajectories:  # 9 s, 257 MB
+    mem_mb: 600
+    runtime: 5
+  matsuoka_vs_simplified:  # 3 s, 253 MB
+    mem_mb: 600
+    runtime: 5
+  perturbation_study:  # 3 s, 185 MB
+    mem_mb: 500
+    runtime: 5
+  phase_plane:  # 1 s, 177 MB
+    mem_mb: 500
+    runtime: 5
+  report:  # 1 s, 136 MB
+    mem_mb: 500
+    runtime: 5
+  sensitivity_contour_figure:  # 4 s, 212 MB
+    mem_mb: 500
+    runtime: 5
+  sensitivity_importances:  # 5 s, 245 MB
+    mem_mb: 500
+    runtime: 5
+  sensitivity_importances_figure:  # 2 s, 196 MB
+    mem_mb: 500
+    runtime: 5
+  sensitivity_partial_dependence:  # 3 s, 247 MB
+    mem_mb: 500
+    runtime: 5
+  sensitivity_partial_dependence_figure:  # 2 s, 206 MB
+    mem_mb: 500
+    runtime: 5
+  sensitivity_slices_figure:  # 3 s, 226 MB
+    mem_mb: 500
+    runtime: 5
+  sensitivity_study:  # 11 s, 232 MB
+    mem_mb: 500
+    runtime: 5
+  stability_region_merge:  # 2 s, 199 MB
+    mem_mb: 500
+    runtime: 5
+  stability_region_shard:  # 4 s, 202 MB
+    mem_mb: 500
+    runtime: 5
+  theory_vs_simulation:  # 4 s, 238 MB
+    mem_mb: 500
+    runtime: 5

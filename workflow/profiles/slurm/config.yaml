@@ -16,64 +16,135 @@ default-resources:
   slurm_partition: standard
   runtime: 30  # [min]
   mem_mb: 2000
+# measured on run 'default': wall s and max RSS per rule; headroom x3 memory,
+# x5 runtime (benchmarks/profile_resources.py --cluster)
 set-threads:
+  symbolic_jacobian: 1
+  claims: 1
+  eigen_sweep: 1
   fig3_data: 1
   fig3_figure: 1
-  symbolic_jacobian: 1
-  eigen_sweep: 1
-  phase_plane: 1
   fig4_figure: 1
   fig5_figure: 1
-  perturbation_study: 1
   fig6_figure: 1
-  stability_region_shard: 1
-  stability_region_merge: 1
-  theory_vs_simulation: 1
+  fig7_figure: 1
+  fig7_vs_fig8_figure: 1
   fig8_figure: 1
+  floquet_figure: 1
+  floquet_vs_monte_carlo: 1
+  matsuoka_calibration: 1
+  matsuoka_floquet: 1
+  matsuoka_stability_merge: 1
+  matsuoka_stability_shard: 1
+  matsuoka_trajectories: 1
+  matsuoka_vs_simplified: 1
+  perturbation_study: 1
+  phase_plane: 1
+  report: 1
+  sensitivity_contour_figure: 1
+  sensitivity_importances: 1
+  sensitivity_importances_figure: 1
+  sensitivity_partial_dependence: 1
+  sensitivity_partial_dependence_figure: 1
+  sensitivity_slices_figure: 1
+  sensitivity_study: 1
+  stability_region_merge: 1
+  stability_region_shard: 1
+  theory_vs_simulation: 1
 set-resources:
-  fig3_data:
-    mem_mb: 2000
-    runtime: 30
-  fig3_figure:
-    mem_mb: 2000
-    runtime: 10
-  symbolic_jacobian:
+  symbolic_jacobian:  # 1-2 s, sympy (results/symbolic/symbolic_jacobian.tsv)
     mem_mb: 2000
     runtime: 15
-  eigen_sweep:
-    mem_mb: 4000
-    runtime: 60
-  phase_plane:
-    mem_mb: 2000
-    runtime: 15
-  fig4_figure:
-    mem_mb: 2000
+  claims:  # 7 s, 239 MB
+    mem_mb: 1000
     runtime: 10
-  fig5_figure:
-    mem_mb: 2000
+  eigen_sweep:  # 8 s, 232 MB
+    mem_mb: 1000
     runtime: 10
-  perturbation_study:
-    mem_mb: 2000
-    runtime: 30
-  fig6_figure:
-    mem_mb: 2000
+  fig3_data:  # 5 s, 253 MB
+    mem_mb: 1000
     runtime: 10
-  stability_region_shard:  # one job per shard of ball masses
-    mem_mb: 2000
-    runtime: 60
-  stability_region_merge:
-    mem_mb: 2000
+  fig3_figure:  # 2 s, 205 MB
+    mem_mb: 1000
     runtime: 10
-  theory_vs_simulation:
-    mem_mb: 2000
-    runtime: 30
-  fig8_figure:
-    mem_mb: 2000
+  fig4_figure:  # 3 s, 201 MB
+    mem_mb: 1000
     runtime: 10
-  # Future stages: uncomment and adjust when their rules exist.
-  # sensitivity:
-  #   mem_mb: 4000
-  #   runtime: 120
-  # claims:
-  #   mem_mb: 2000
-  #   runtime: 15
+  fig5_figure:  # 3 s, 201 MB
+    mem_mb: 1000
+    runtime: 10
+  fig6_figure:  # 3 s, 198 MB
+    mem_mb: 1000
+    runtime: 10
+  fig7_figure:  # 3 s, 197 MB
+    mem_mb: 1000
+    runtime: 10
+  fig7_vs_fig8_figure:  # 3 s, 197 MB
+    mem_mb: 1000
+    runtime: 10
+  fig8_figure:  # 3 s, 199 MB
+    mem_mb: 1000
+    runtime: 10
+  floquet_figure:  # 2 s, 198 MB
+    mem_mb: 1000
+    runtime: 10
+  floquet_vs_monte_carlo:  # 3 s, 256 MB
+    mem_mb: 1000
+    runtime: 10
+  matsuoka_calibration:  # 326 s, 308 MB
+    mem_mb: 1000
+    runtime: 28
+  matsuoka_floquet:  # 7 s, 298 MB
+    mem_mb: 1000
+    runtime: 10
+  matsuoka_stability_merge:  # 3 s, 257 MB
+    mem_mb: 1000
+    runtime: 10
+  matsuoka_stability_shard:  # 112 s, 303 MB
+    mem_mb: 1000
+    runtime: 10
+  matsuoka_trajectories:  # 9 s, 257 MB
+    mem_mb: 1000
+    runtime: 10
+  matsuoka_vs_simplified:  # 3 s, 253 MB
+    mem_mb: 1000
+    runtime: 10
+  perturbation_study:  # 3 s, 185 MB
+    mem_mb: 1000
+    runtime: 10
+  phase_plane:  # 1 s, 177 MB
+    mem_mb: 1000
+    runtime: 10
+  report:  # 1 s, 136 MB
+    mem_mb: 1000
+    runtime: 10
+  sensitivity_contour_figure:  # 4 s, 212 MB
+    mem_mb: 1000
+    runtime: 10
+  sensitivity_importances:  # 5 s, 245 MB
+    mem_mb: 1000
+    runtime: 10
+  sensitivity_importances_figure:  # 2 s, 196 MB
+    mem_mb: 1000
+    runtime: 10
+  sensitivity_partial_dependence:  # 3 s, 247 MB
+    mem_mb: 1000
+    runtime: 10
+  sensitivity_partial_dependence_figure:  # 2 s, 206 MB
+    mem_mb: 1000
+    runtime: 10
+  sensitivity_slices_figure:  # 3 s, 226 MB
+    mem_mb: 1000
+    runtime: 10
+  sensitivity_study:  # 11 s, 232 MB
+    mem_mb: 1000
+    runtime: 10
+  stability_region_merge:  # 2 s, 199 MB
+    mem_mb: 1000
+    runtime: 10
+  stability_region_shard:  # 4 s, 202 MB
+    mem_mb: 1000
+    runtime: 10
+  theory_vs_simulation:  # 4 s, 238 MB
+    mem_mb: 1000
+    runtime: 10
