@@ -189,7 +189,8 @@ def floquet_table(cfg, progress=None):
     Returns ``(summary, eigen)``: one summary row per (stiffness level, target height),
     and one row per eigenvalue (model ``matsuoka`` or ``simplified``, index, re, im, abs).
     The orbit is sought from the nominal release, then from the Monte Carlo's random
-    releases of the default ball (``derived_seed(cfg, 'matsuoka_starts', m_b)``), the first
+    releases of the Fig. 7 grid mass nearest the default ball (``derived_seed(cfg,
+    'matsuoka_starts', m)``), the first
     that warms up onto an orbit Newton closes (``releases_tried``). One not found from any
     of them is a row with ``found`` False and the last ``reason``, never dropped.
     """
@@ -206,8 +207,12 @@ def floquet_table(cfg, progress=None):
     # The orbit's basin: the nominal release first, then the Monte Carlo's own random
     # releases of this ball mass (Fig. 7), until one warms up onto an orbit Newton closes.
     from .calibration import random_releases
+    from .sweeps import linear_grid
 
-    x_r, v_r = random_releases(cfg, "matsuoka_starts", cfg["ball"]["mass"], int(start["count"]))
+    # the releases of the Fig. 7 grid mass nearest the default ball (seeded by that mass)
+    grid = linear_grid(cfg["matsuoka"]["stability_region"]["ball_mass"])
+    m_grid = float(grid[np.argmin(np.abs(grid - cfg["ball"]["mass"]))])
+    x_r, v_r = random_releases(cfg, "matsuoka_starts", m_grid, int(start["count"]))
     releases = [(start["ball_height"], start["ball_velocity"]), *zip(x_r, v_r)]
     for i, (level, k, h) in enumerate(cases):
         mp = matsuoka_parameters(cfg, target_height=h)
