@@ -114,3 +114,33 @@ def test_findings_are_generated_from_the_run_tables(tmp_path, default_config):
     assert "Floquet" not in text  # no such table in this run: its part is left out
     readme = f"head\n{FINDINGS_START}\nold\n{FINDINGS_END}\ntail\n"
     assert replace_block(readme, FINDINGS_START, FINDINGS_END, text) == f"head\n{FINDINGS_START}\n{text}{FINDINGS_END}\ntail\n"
+
+
+def test_c4_what_if_reruns_the_study_with_q_pinned(default_config, symbolic_map):
+    from bbstudy.claims import what_if_checks
+
+    cfg = merge_config(default_config, {"sensitivity": {"trials": 24, "startup_trials": 8}})
+    cache = symbolic_map.path.parent
+    text = what_if_checks(cfg, symbolic_map.jacobian, cache)("c4")
+    assert "24-trial study with Q pinned to 5.48 +- 1%" in text
+    assert "fanova" in text and "ped_anova" in text
+    assert text == what_if_checks(cfg, symbolic_map.jacobian, cache)("c4")  # seeded: the same study
+
+
+def test_compare_runs_side_by_side(tmp_path, default_config):
+    from bbstudy.claims import evaluate_claims
+    from bbstudy.findings import compare_runs
+    from bbstudy.io.tables import write_table
+
+    base = evaluate_claims({}, default_config)  # every claim not testable, each with its reason
+    variant_cfg = merge_config(default_config, {"run": "tc20", "impact": {"contact_time": 0.02}})
+    variant = base.copy()
+    variant.loc[variant.claim == "C5", ["value", "verdict"]] = ["0.07; 0.6; 0.9", "reproduced"]
+    for name, table, cfg in (("default", base, default_config), ("tc20", variant, variant_cfg)):
+        (tmp_path / name / "claims").mkdir(parents=True)
+        write_table(table, tmp_path / name / "claims" / "claims.parquet", cfg)
+    text = compare_runs({"default": tmp_path / "default", "tc20": tmp_path / "tc20"})
+    assert "- `tc20` differs from `default` in `impact.contact_time`\n" in text
+    c5 = next(line for line in text.splitlines() if line.startswith("| C5 "))
+    assert c5.endswith("(**not_testable**) | 0.07; 0.6; 0.9 (**reproduced**) |"), c5
+    assert sum(line.startswith("| C") for line in text.splitlines()) == 9

@@ -347,3 +347,14 @@ def test_bad_input_of_the_matsuoka_commands(tmp_path, argv, key, value, allowed)
         value = proc.stderr.split(" = ", 1)[1].split(":", 1)[0] if " = " in proc.stderr else "?"
     assert_one_line_error(proc, key, value, allowed)
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("argv,value,allowed", [
+    (["compare", "default"], "'default'", "at least two run names"),
+    (["compare", "a", "../b"], "'../b'", "must be a run name"),
+    (["compare", "a", "b"], "'a'", "has no claims table"),
+])
+def test_bad_input_of_compare(tmp_path, argv, value, allowed):
+    proc = run([*argv, "--results", str(tmp_path)], cwd=tmp_path)
+    assert_one_line_error(proc, "RUN", value, allowed)
+    assert list(tmp_path.iterdir()) == []

@@ -126,7 +126,7 @@ def claim_c3(t, th):
     return c
 
 
-def claim_c4(t, th):
+def claim_c4(t, th, what_if=None):
     imp = t.get("sensitivity_importances")
     if imp is None:
         return Claim("C4", "IV.A.2 (Optuna)", "lambda matters far more than stiffness for the largest eigenvalue", "",
@@ -149,12 +149,17 @@ def claim_c4(t, th):
                     + ", ".join(f"{p} ({ev})" for ev, p in sorted(top.items()))
                     + ", and importances depend on the search ranges (config sensitivity.search_space; Q is assumed, "
                     "MODEL 1)")
+        parts = []
         pd_table = t.get("sensitivity_partial_dependence")
         if pd_table is not None:
             sw = pd_table[pd_table.method == "sweep_at_defaults"]
             rng = sw.groupby("parameter").spectral_radius.agg(lambda x: float(x.max() - x.min()))
-            c.what_if = ("what-if (sweeps at the defaults): the spectral radius spans "
-                         + ", ".join(f"{_fmt(v)} along {k}" for k, v in sorted(rng.items())))
+            parts.append("sweeps at the defaults (sensitivity/partial_dependence.parquet): the spectral radius "
+                         "spans " + ", ".join(f"{_fmt(v)} along {k}" for k, v in sorted(rng.items())))
+        if what_if is not None:
+            parts.append(what_if("c4"))
+        if parts:
+            c.what_if = "what-if: " + "; ".join(parts)
     return c
 
 
@@ -309,9 +314,10 @@ def claim_c9(t, th):
 # ---------------------------------------------------------------------- what-ifs
 
 
-def what_if_checks(cfg, jacobian):
+def what_if_checks(cfg, jacobian, cache_dir=None):
     """The what-if computations behind the disagreeing claims, by name.
 
+    ``cache_dir`` is the symbolic artifact's cache root (for the C4 study rerun).
     Returns a function ``check(name) -> str`` (a one-sentence result), evaluated lazily.
     """
     from .config import merge_config, validate_config
@@ -375,7 +381,27 @@ def what_if_checks(cfg, jacobian):
                          f"{', '.join(_fmt(x) for x in fp.state[:, 0])} m at h_p = 0.3, 1, 3, 10 m")
         return "what-if: the fixed point's stability across target heights, " + "; ".join(parts)
 
-    table = {"c5": c5_variants, "c6": c6_variants, "c7": c7_band, "c8": c8_scale}
+    def c4_fixed_q(spread=0.01):
+        """The same Optuna study with the assumed Q (MODEL 1) pinned to +-1 %."""
+        import tempfile
+        from pathlib import Path
+
+        from . import sensitivity as sens
+
+        q = float(cfg["ball"]["quality_factor"])
+        band = {"low": q * (1 - spread), "high": q * (1 + spread), "log": False}
+        variant = validate_config(merge_config(cfg, {"sensitivity": {"search_space": {"quality_factor": band}}}))
+        n = int(variant["sensitivity"]["trials"])
+        with tempfile.TemporaryDirectory() as tmp, sens.optuna_quiet():
+            spec = sens.StorageSpec("journal", str(Path(tmp) / sens.JOURNAL_FILE))
+            sens.run_study(variant, spec, n, cache_dir=cache_dir)
+            trials, _ = sens.trials_tables(sens.load_trials(variant, spec))
+        ratio = sens.importance_ratio_table(sens.importance_table(trials, variant))
+        return (f"the same {n}-trial study with Q pinned to {_fmt(q)} +- {spread:.0%}: importance ratio "
+                + ", ".join(f"{r.evaluator} {_fmt(r.ratio)} (lambda rank {int(r.rank_gain)}, stiffness rank "
+                            f"{int(r.rank_arm_stiffness)})" for r in ratio.itertuples()))
+
+    table = {"c4": c4_fixed_q, "c5": c5_variants, "c6": c6_variants, "c7": c7_band, "c8": c8_scale}
 
     def check(name):
         return table[name]()
@@ -431,7 +457,7 @@ def limit_case_band_summary(cfg, jacobian, n_masses=12):
 # ------------------------------------------------------------------------- table
 
 
-def evaluate_claims(tables, cfg, jacobian=None):
+def evaluate_claims(tables, cfg, jacobian=None, cache_dir=None):
     """Every claim's row, from a run's tables.
 
     Parameters
@@ -445,14 +471,16 @@ def evaluate_claims(tables, cfg, jacobian=None):
         The run's config (thresholds in ``claims``).
     jacobian : callable, optional
         For the what-if checks (``claims.what_if``).
+    cache_dir : path-like, optional
+        The symbolic artifact's cache root, for the what-if rerun of the Optuna study.
 
     Returns
     -------
     DataFrame
     """
     th = cfg["claims"]
-    wi = what_if_checks(cfg, jacobian) if (th["what_if"] and jacobian is not None) else None
-    rows = [claim_c1(tables, th), claim_c2(tables, th), claim_c3(tables, th), claim_c4(tables, th),
+    wi = what_if_checks(cfg, jacobian, cache_dir) if (th["what_if"] and jacobian is not None) else None
+    rows = [claim_c1(tables, th), claim_c2(tables, th), claim_c3(tables, th), claim_c4(tables, th, wi),
             claim_c5(tables, th, wi), claim_c6(tables, th, wi), claim_c7(tables, th, wi), claim_c8(tables, th, wi),
             claim_c9(tables, th)]
     return pd.DataFrame([asdict(r) for r in rows])

@@ -599,6 +599,29 @@ def _run_claims(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_compare(p: argparse.ArgumentParser) -> None:
+    p.add_argument("runs", nargs="+", metavar="RUN", help="run names (results/RUN/), at least two; the first is the base")
+    p.add_argument("--results", metavar="DIR", default="results", help="results folder (default results)")
+
+
+def _run_compare(args: argparse.Namespace) -> int:
+    if len(args.runs) < 2:
+        raise UsageError("RUN", " ".join(args.runs), "give at least two run names to compare")
+    for name in args.runs:
+        if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", name):
+            raise UsageError("RUN", name, "must be a run name (letters, digits, _ . -)")
+    run_dirs = {}
+    for name in args.runs:
+        table = Path(args.results) / name / "claims" / "claims.parquet"
+        if not table.is_file():
+            raise UsageError("RUN", name, f"has no claims table {table} (run its DAG first)")
+        run_dirs[name] = Path(args.results) / name
+    from bbstudy.findings import compare_runs
+
+    print(compare_runs(run_dirs), end="")
+    return 0
+
+
 # ------------------------------------------------------------------------ sensitivity
 
 
@@ -721,6 +744,8 @@ COMMANDS: tuple[Command, ...] = (
             _run_stability_region),
     Command("claims", "check every claim of the paper on a run's tables (and update the README)", _add_claims,
             _run_claims),
+    Command("compare", "what-if runs side by side: each claim's metric and verdict per run", _add_compare,
+            _run_compare),
     Command("sensitivity", "Optuna study: which parameters move the largest eigenvalue (paper IV.A.2)",
             _add_sensitivity, _run_sensitivity),
     Command("inspect", "print the provenance and size of a .parquet or .mcap output", _add_inspect, _run_inspect),

@@ -159,3 +159,45 @@ def replace_block(text: str, start: str, end: str, block: str) -> str:
     head, rest = text.split(start, 1)
     _, tail = rest.split(end, 1)
     return head + start + "\n" + block + end + tail
+
+
+def compare_runs(run_dirs: dict[str, str | os.PathLike]) -> str:
+    """What-if runs side by side: each claim's metric value and verdict per run.
+
+    Parameters
+    ----------
+    run_dirs : dict of str to path-like
+        Run name to run folder (``results/<name>``); each must hold
+        ``claims/claims.parquet`` (the claims stage's table).
+
+    Returns
+    -------
+    str
+        A Markdown table, one row per claim, one column per run, and the keys in which
+        each run's config differs from the first's.
+    """
+    from bbstudy.report import config_differences
+
+    tables, configs = {}, {}
+    for name, folder in run_dirs.items():
+        table, prov = read_table(Path(folder) / "claims" / "claims.parquet")
+        tables[name], configs[name] = table.set_index("claim"), prov["bbstudy.config"]
+    names = list(run_dirs)
+    first = names[0]
+    lines = []
+    for name in names[1:]:
+        keys = config_differences(configs[first], configs[name])
+        changed = ", ".join(f"`{k}`" for k in keys if k != "run") or "nothing but the run name"
+        lines.append(f"- `{name}` differs from `{first}` in {changed}")
+    lines.append("")
+    claims = list(tables[first].index)
+    rows = []
+    for claim in claims:
+        metric = tables[first].loc[claim, "metric"]
+        cells = []
+        for name in names:
+            t = tables[name]
+            cells.append(f"{t.loc[claim, 'value']} (**{t.loc[claim, 'verdict']}**)" if claim in t.index else "")
+        rows.append([claim, str(metric).replace("|", "\\|"), *(c.replace("|", "\\|") for c in cells)])
+    lines += _md_table(["claim", "metric", *(f"`{n}`" for n in names)], rows)
+    return "\n".join(lines) + "\n"

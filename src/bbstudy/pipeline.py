@@ -249,7 +249,8 @@ def claims(stage_cfg, full_cfg, table_paths, pointer_path, out_table, out_markdo
     cfg = resolved(full_cfg, stage_cfg)
     tables = {name: read_table(path)[0] for name, path in table_paths.items()}
     sym = load_symbolic(pointer_path) if pointer_path else None
-    table = evaluate_claims(tables, cfg, jacobian=None if sym is None else sym.jacobian)
+    table = evaluate_claims(tables, cfg, jacobian=None if sym is None else sym.jacobian,
+                            cache_dir=_symbolic_cache_dir(pointer_path) if pointer_path else None)
     write_table(table, out_table, cfg, extra={"stage": "claims"})
     text = claims_markdown(table, cfg["run"], config_hash(full_cfg), git_info()[0])
     with atomic_output(out_markdown) as tmp:

@@ -21,6 +21,8 @@ rule claims:
     conda:
         "../envs/bbstudy.yaml"
     params:
-        stage=stage_config(*PHYSICS_KEYS, "claims", "success", "starts", "perturbation"),
+        stage=stage_config(
+            *PHYSICS_KEYS, "claims", "success", "starts", "perturbation", "sensitivity"
+        ),
     script:
         "../scripts/claims.py"
