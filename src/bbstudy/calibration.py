@@ -211,27 +211,24 @@ def stability_region(cfg, ball_masses, progress=None):
 
     Returns ``(region, highest)`` with the columns of the simplified model's tables.
     """
-    from .montecarlo import _count, highest_heights
+    from .montecarlo import region_tables
     from .sweeps import linear_grid, stiffness_levels
 
     heights = linear_grid(cfg["matsuoka"]["stability_region"]["target_height"])
     count = int(cfg["matsuoka"]["start"]["count"])
     succ = cfg["success"]
     base = matsuoka_parameters(cfg)
-    rows = []
-    for i, m in enumerate(ball_masses):
+
+    def outcomes(m):
         x0, v0 = random_releases(cfg, "matsuoka_starts", m, count)
         for level, k in stiffness_levels(cfg).items():
             impact = impact_parameters(cfg, arm_stiffness=k, ball_mass=float(m))
             cases = [(replace(base, target_height=float(h)), impact, x0, v0) for h in heights]
             runs, idx = batch_runs(cfg, cases)
             hh = heights[idx]
-            outcome, _ = judge(runs.apex, runs.status, hh, succ["judged"], succ["tolerance"])
-            rows.append(_count(m, level, k, hh, outcome))
-        if progress:
-            progress(i + 1, len(ball_masses))
-    region = pd.concat(rows, ignore_index=True)
-    return region, highest_heights(region)
+            yield level, k, hh, judge(runs.apex, runs.status, hh, succ["judged"], succ["tolerance"])[0]
+
+    return region_tables(ball_masses, outcomes, progress)
 
 
 def compare_regions(matsuoka, simplified):

@@ -301,16 +301,10 @@ def _run_simulate(args: argparse.Namespace) -> int:
     engine = _choice("--engine", args.engine, ENGINES)
     bounces_max = load_schema()["properties"]["fig3"]["properties"]["bounces"].get("maximum")
     bounces = _int_option("--bounces", args.bounces, 1, bounces_max)
-    if args.contact_end is not None:
-        _choice("--contact-end", args.contact_end, CONTACT_ENDS)
-        cfg = copy.deepcopy(cfg)
-        cfg["simulation"]["contact_end"] = args.contact_end  # recorded in the provenance
+    cfg = _with_contact_end(args, cfg)
     contact_end = cfg["simulation"]["contact_end"]
     starts = copy.deepcopy(cfg["fig3"]["starts"]) if args.starts is None else parse_starts(args.starts, cfg)
-    out = output_path("--out", args.out, ".parquet")
-    mcap = None if args.mcap is None else output_path("--mcap", args.mcap, ".mcap")
-    if mcap is not None and mcap.resolve() == out.resolve():
-        raise UsageError("--mcap", args.mcap, "must differ from --out")
+    out, mcap = _simulation_outputs(args)
 
     from bbstudy.experiments import simulate  # lazy: the CLI works before the physics does
 
@@ -318,20 +312,41 @@ def _run_simulate(args: argparse.Namespace) -> int:
                       contact_end=contact_end, log=mcap is not None)
     extra = {"command": "simulate", "model": model, "engine": engine, "bounces": bounces,
              "starts": starts, "contact_end": contact_end}
+    _write_simulation(out, mcap, result.table, result.trajectories, cfg, extra)
+    return 0
 
+
+def _with_contact_end(args: argparse.Namespace, cfg: dict) -> dict:
+    """The config with ``--contact-end`` applied (recorded in the provenance)."""
+    if args.contact_end is None:
+        return cfg
+    _choice("--contact-end", args.contact_end, CONTACT_ENDS)
+    cfg = copy.deepcopy(cfg)
+    cfg["simulation"]["contact_end"] = args.contact_end
+    return cfg
+
+
+def _simulation_outputs(args: argparse.Namespace) -> tuple[Path, Path | None]:
+    out = output_path("--out", args.out, ".parquet")
+    mcap = None if args.mcap is None else output_path("--mcap", args.mcap, ".mcap")
+    if mcap is not None and mcap.resolve() == out.resolve():
+        raise UsageError("--mcap", args.mcap, "must differ from --out")
+    return out, mcap
+
+
+def _write_simulation(out: Path, mcap: Path | None, table, trajectories, cfg: dict, extra: dict) -> None:
+    """The table and the optional MCAP log: both files or neither (each is written to its
+    temp and renamed only when both are complete)."""
     from bbstudy.io.atomic import atomic_output
     from bbstudy.io.tables import write_table
 
-    # Both files or neither: each is written to its temp, and renamed only when both are
-    # complete.
     with atomic_output(out) as out_tmp:
-        write_table(result.table, out_tmp, cfg, seed=None, extra=extra)
+        write_table(table, out_tmp, cfg, seed=None, extra=extra)
         if mcap is not None:
             from bbstudy.io.mcap_log import write_trajectories_mcap
 
             with atomic_output(mcap) as mcap_tmp:
-                write_trajectories_mcap(mcap_tmp, result.trajectories, cfg, seed=None, extra=extra)
-    return 0
+                write_trajectories_mcap(mcap_tmp, trajectories, cfg, seed=None, extra=extra)
 
 
 # ------------------------------------------------------------------------ inspect
@@ -788,32 +803,18 @@ def _progress(label: str) -> Callable[[int, int], None]:
 def _run_simulate_matsuoka(args: argparse.Namespace, cfg: dict) -> int:
     engine = _choice("--engine", args.engine, MATSUOKA_ENGINES, " (matsuoka model)")
     bounces = _int_option("--bounces", args.bounces, 1, 100000)
-    if args.contact_end is not None:
-        _choice("--contact-end", args.contact_end, CONTACT_ENDS)
-        cfg = copy.deepcopy(cfg)
-        cfg["simulation"]["contact_end"] = args.contact_end
+    cfg = _with_contact_end(args, cfg)
     releases = None if args.starts is None else _parse_releases(args.starts)
-    out = output_path("--out", args.out, ".parquet")
-    mcap = None if args.mcap is None else output_path("--mcap", args.mcap, ".mcap")
+    out, mcap = _simulation_outputs(args)
     if mcap is not None and engine != "ode":
         raise UsageError("--mcap", args.mcap, "needs --engine ode (the fast engine keeps no trajectory)")
-    if mcap is not None and mcap.resolve() == out.resolve():
-        raise UsageError("--mcap", args.mcap, "must differ from --out")
-    from bbstudy.io.atomic import atomic_output
-    from bbstudy.io.tables import write_table
     from bbstudy.matsuoka import matsuoka_runs
 
     print(f"simulate matsuoka: {engine} engine, {bounces} bounces, K_low and K_high", file=sys.stderr, flush=True)
     table, trajectories = matsuoka_runs(cfg, bounces=bounces, releases=releases, log=mcap is not None, engine=engine)
     extra = {"command": "simulate", "model": "matsuoka", "engine": engine, "bounces": bounces,
              "releases": releases, "contact_end": cfg["simulation"]["contact_end"]}
-    with atomic_output(out) as out_tmp:
-        write_table(table, out_tmp, cfg, seed=None, extra=extra)
-        if mcap is not None:
-            from bbstudy.io.mcap_log import write_trajectories_mcap
-
-            with atomic_output(mcap) as mcap_tmp:
-                write_trajectories_mcap(mcap_tmp, trajectories, cfg, seed=None, extra=extra)
+    _write_simulation(out, mcap, table, trajectories, cfg, extra)
     return 0
 
 
@@ -968,6 +969,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ConfigError as exc:
         _report(exc)
         return 2
+    except BrokenPipeError:  # `bbstudy inspect FILE | head`: the reader left, not an error of ours
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit
+        return 0
 
 
 if __name__ == "__main__":

@@ -131,13 +131,12 @@ def stability_region(cfg, ball_masses, include_baseline=True, progress=None):
     """
     heights = linear_grid(cfg["stability_region"]["target_height"])
     succ = cfg["success"]
-    rows = []
     models = list(stiffness_levels(cfg).items())
-    for i, m in enumerate(ball_masses):
+
+    def outcomes(m):
         for level, k in models:
             hh, _, run = _runs_for_mass(cfg, m, heights, k)
-            outcome, _ = judge(run.apex, run.status, hh, succ["judged"], succ["tolerance"])
-            rows.append(_count(m, level, k, hh, outcome))
+            yield level, k, hh, judge(run.apex, run.status, hh, succ["judged"], succ["tolerance"])[0]
         if include_baseline:
             phi = random_phases(cfg, m)
             hh = np.repeat(heights, phi.size)
@@ -146,8 +145,36 @@ def stability_region(cfg, ball_masses, include_baseline=True, progress=None):
             c = control_parameters(cfg, target_height=hh)
             apex, status = simulate_closed_loop(A0, pp, nominal_velocity(cfg, hh, A0, pp), succ["bounces"],
                                                 cfg["restitution"]["coefficient"], c, cfg["gravity"], cfg["ball"]["radius"])
-            outcome, _ = judge(apex, status, hh, succ["judged"], succ["tolerance"])
-            rows.append(_count(m, "restitution", np.nan, hh, outcome))
+            yield "restitution", np.nan, hh, judge(apex, status, hh, succ["judged"], succ["tolerance"])[0]
+
+    return region_tables(ball_masses, outcomes, progress)
+
+
+def region_tables(ball_masses, outcomes, progress=None):
+    """The region and highest-height tables of a stability-region sweep.
+
+    Shared by the simplified model (:func:`stability_region`) and the Matsuoka loop
+    (:func:`bbstudy.calibration.stability_region`), which differ only in how they
+    simulate.
+
+    Parameters
+    ----------
+    ball_masses : sequence of float
+        [kg].
+    outcomes : callable
+        ``outcomes(ball_mass)`` yields ``(level, stiffness, heights, outcome)`` per
+        stiffness level: the target height [m] and outcome name of every run.
+    progress : callable, optional
+        ``progress(done, total)`` after each mass.
+
+    Returns
+    -------
+    region, highest : DataFrame
+        As :func:`stability_region` returns them.
+    """
+    rows = []
+    for i, m in enumerate(ball_masses):
+        rows += [_count(m, level, k, hh, outcome) for level, k, hh, outcome in outcomes(m)]
         if progress:
             progress(i + 1, len(ball_masses))
     region = pd.concat(rows, ignore_index=True)
