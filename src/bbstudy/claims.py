@@ -527,8 +527,6 @@ README_END = "<!-- claims:end -->"
 
 def update_readme(readme_text, section):
     """Replace the generated claims section of the README (between the markers)."""
-    if README_START not in readme_text or README_END not in readme_text:
-        raise ValueError("the README has no claims markers")
-    head, rest = readme_text.split(README_START, 1)
-    _, tail = rest.split(README_END, 1)
-    return head + README_START + "\n" + section + README_END + tail
+    from .findings import replace_block
+
+    return replace_block(readme_text, README_START, README_END, section)

@@ -329,8 +329,7 @@ def _with_contact_end(args: argparse.Namespace, cfg: dict) -> dict:
 def _simulation_outputs(args: argparse.Namespace) -> tuple[Path, Path | None]:
     out = output_path("--out", args.out, ".parquet")
     mcap = None if args.mcap is None else output_path("--mcap", args.mcap, ".mcap")
-    if mcap is not None and mcap.resolve() == out.resolve():
-        raise UsageError("--mcap", args.mcap, "must differ from --out")
+    _distinct_outputs([("--out", out), ("--mcap", mcap)])
     return out, mcap
 
 
@@ -552,10 +551,7 @@ def _run_stability_region(args: argparse.Namespace) -> int:
     from bbstudy.io.tables import write_table
     from bbstudy.montecarlo import stability_region
 
-    def progress(done, total):
-        print(f"stability region: {done}/{total} ball masses", file=sys.stderr, flush=True)
-
-    region, highest = stability_region(cfg, [mass], progress=progress)
+    region, highest = stability_region(cfg, [mass], progress=_progress("stability region (ball masses)"))
     write_table(region, out, cfg, extra={"command": "stability-region", "ball_mass": mass})
     for _, row in highest.iterrows():
         top = " (top of the height grid)" if row.reached_grid_top else ""
@@ -574,11 +570,17 @@ def _add_claims(p: argparse.ArgumentParser) -> None:
                    help="also regenerate the README's claims section (between its markers)")
 
 
+def _run_name(option: str, name: str) -> str:
+    """A run name (the folder under results/), as the schema's ``run`` allows."""
+    if not re.fullmatch(load_schema()["properties"]["run"]["pattern"], name):
+        raise UsageError(option, name, "must be a run name (letters, digits, _ . -)")
+    return name
+
+
 def _run_claims(args: argparse.Namespace) -> int:
     from bbstudy.claims import README_END, README_START, TABLE_PATHS, update_readme
 
-    if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", args.run):
-        raise UsageError("--run", args.run, "must be a run name (letters, digits, _ . -)")
+    _run_name("--run", args.run)
     run_dir = Path(args.results) / args.run
     if not run_dir.is_dir():
         raise UsageError("--run", args.run, f"no run folder {run_dir}")
@@ -606,7 +608,7 @@ def _run_claims(args: argparse.Namespace) -> int:
 
         from bbstudy.findings import FINDINGS_END, FINDINGS_START, findings_markdown, replace_block
 
-        new_text = update_readme(readme.read_text(), markdown)
+        new_text = update_readme(text, markdown)
         if FINDINGS_START in new_text and FINDINGS_END in new_text:
             new_text = replace_block(new_text, FINDINGS_START, FINDINGS_END, findings_markdown(run_dir))
         with atomic_output(readme) as tmp:
@@ -623,8 +625,7 @@ def _run_compare(args: argparse.Namespace) -> int:
     if len(args.runs) < 2:
         raise UsageError("RUN", " ".join(args.runs), "give at least two run names to compare")
     for name in args.runs:
-        if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", name):
-            raise UsageError("RUN", name, "must be a run name (letters, digits, _ . -)")
+        _run_name("RUN", name)
     run_dirs = {}
     for name in args.runs:
         table = Path(args.results) / name / "claims" / "claims.parquet"

@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from .contact import contact_modes
 from .discrete_map import reduced_map
 
 STATE_NAMES = ("A", "phi", "dt", "v_b")
@@ -41,6 +42,8 @@ def reduced_jacobian_fd(state, params, control, modes=None, rel_step=1e-6):
     J : ndarray, shape (N, 4, 4)
     """
     state = np.atleast_2d(np.asarray(state, float))
+    if modes is None:  # once, not in each of the 8 map calls
+        modes = contact_modes(params)
     J = np.empty(state.shape + (4,))
     for j in range(4):
         h = rel_step * np.maximum(np.abs(state[:, j]), 1e-2)

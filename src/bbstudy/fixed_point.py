@@ -30,8 +30,6 @@ from .discrete_map import reduced_map
 #: the residual every fixed point must reach, in every map coordinate
 RESIDUAL_TOLERANCE = 1e-12
 
-REASONS = {0: "ok", 1: "no_convergence", 2: "map_failed", 3: "outside_domain"}
-
 
 def state_from_unknowns(phi, V, params, control):
     """Reduced state ``(A, phi, dt, V)`` from the unknowns, eq. (14) corrected.

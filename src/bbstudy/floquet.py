@@ -23,7 +23,6 @@ eigenvalues at the same ball, target and stiffness.
 
 from __future__ import annotations
 
-from dataclasses import replace
 
 import numpy as np
 import pandas as pd
@@ -96,7 +95,7 @@ def jacobian_fd(pmap, z, fd_step, scale):
     return ((out[:n] - out[n:]) / (2 * h)[:, None]).T
 
 
-def _scales(mp, n):
+def _scales(n):
     """Floor of each coordinate's FD scale: 0.1 (CPG states ~c ~1, x_u and e' ~0.1 m, m/s).
 
     A floor well above a coordinate's round-off keeps the FD noise (the map is exact to
@@ -108,7 +107,7 @@ def _scales(mp, n):
 def periodic_point(pmap, z0, fd_step=1e-5, tol=1e-9, max_iter=20):
     """Newton on ``P(z) = z``. Returns ``(z, residual, iterations, converged)``."""
     z = np.array(z0, float)
-    scale = _scales(pmap.mp, z.size)
+    scale = _scales(z.size)
     res = np.inf
     for it in range(max_iter):
         Pz, ok = pmap(z)
@@ -133,7 +132,7 @@ def periodic_point(pmap, z0, fd_step=1e-5, tol=1e-9, max_iter=20):
 
 def multipliers(pmap, z, fd_step):
     """Eigenvalues of the FD Jacobian at ``z`` (sorted by decreasing modulus)."""
-    J = jacobian_fd(pmap, z, fd_step, _scales(pmap.mp, z.size))
+    J = jacobian_fd(pmap, z, fd_step, _scales(z.size))
     ev = np.linalg.eigvals(J)
     return ev[np.argsort(-np.abs(ev), kind="stable")], J
 
@@ -283,6 +282,3 @@ def floquet_against_monte_carlo(summary, region):
                      "mc_success": bool(near.successes > 0), "agree": stable == bool(near.successes > 0)})
     return pd.DataFrame(rows)
 
-
-def with_period_law(mp, law):
-    return replace(mp, period_law=law)

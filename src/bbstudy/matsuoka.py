@@ -44,7 +44,7 @@ sustained change of the target's period is still followed; ``filter = 0`` is ``f
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -193,7 +193,7 @@ def matsuoka_parameters(cfg, **replacements):
     """:class:`MatsuokaParameters` from a config with a ``matsuoka`` section.
 
     ``replacements`` override fields (``target_height``, ``law_gain``, ``tau_ratio``, ...);
-    ``period_ratio`` and ``amplitude_ratio`` are re-measured when the CPG constants change.
+    ``period_ratio`` and ``amplitude_ratio`` are measured for the CPG constants in force.
     """
     m = cfg["matsuoka"]
     cp, arm, laws = m["cpg"], m["arm"], m["laws"]
@@ -211,11 +211,7 @@ def matsuoka_parameters(cfg, **replacements):
         # no rhythm: the period (and with it tau_0) is undefined and the loop cannot run
         raise ValueError(f"the CPG does not oscillate: w = {fields['w']:g} is outside "
                          f"(1 + tau/tau', 1 + beta) = ({1 + 1 / fields['tau_ratio']:g}, {1 + fields['beta']:g})")
-    P, a = cpg_constants(fields["tau_ratio"], fields["beta"], fields["w"])
-    fields.setdefault("period_ratio", P)
-    fields.setdefault("amplitude_ratio", a)
-    if "period_ratio" not in replacements:
-        fields["period_ratio"], fields["amplitude_ratio"] = P, a
+    fields["period_ratio"], fields["amplitude_ratio"] = cpg_constants(fields["tau_ratio"], fields["beta"], fields["w"])
     if fields["period_law"] not in PERIOD_LAWS:
         raise ValueError(f"period_law {fields['period_law']!r} is not one of {PERIOD_LAWS}")
     if fields["schedule"] not in SCHEDULES:
@@ -373,13 +369,6 @@ class MatsuokaRacket:
 # ----------------------------------------------------------------------- one run
 
 
-def start_racket(mp, impact):
-    """A fresh generator after the warm-up, and the racket state at the ball's release."""
-    gen = MatsuokaRacket(mp, impact)
-    s = gen.initial_states()
-    return gen, (float(s[4] + s[6]), float(s[5] + s[7]))
-
-
 def simulate_matsuoka(mp, impact, x_b0, v_b0, n_bounces, *, contact_end="separation", rtol=1e-12, atol=1e-12,
                       sample_rate=None):
     """One run of the closed loop with the DOP853 simulator (the reference).
@@ -416,10 +405,6 @@ def params_from_config(cfg, arm_stiffness=None, ball_mass=None, **replacements):
     """``(MatsuokaParameters, ImpactParameters)`` for a config with a ``matsuoka`` section."""
     return matsuoka_parameters(cfg, **replacements), impact_parameters(cfg, arm_stiffness=arm_stiffness,
                                                                        ball_mass=ball_mass)
-
-
-def with_target(mp, target_height):
-    return replace(mp, target_height=float(target_height))
 
 
 # ------------------------------------------------------------------ bounce tables

@@ -30,12 +30,11 @@ import numba as nb
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
 from . import status as st
+from .continuous import MAX_CONTACT_FACTOR
 from .matsuoka import N_STATES, MatsuokaParameters
 
 _NS = _dop.N_STAGES
-_A = np.ascontiguousarray(_dop.A[:_NS, :_NS])
 _B = np.ascontiguousarray(_dop.B)
-_C = np.ascontiguousarray(_dop.C[:_NS])
 _E3 = np.ascontiguousarray(_dop.E3)
 _E5 = np.ascontiguousarray(_dop.E5)
 
@@ -52,8 +51,6 @@ _LAW_CODES = {"fixed": 0, "filtered": 1, "naive": 2}
 
 OK, NOT_RISING, DIVERGED, FLIGHT, NO_SEP, SOLVER = st.OK, st.NOT_RISING, st.DIVERGED, st.FLIGHT, st.NO_SEPARATION, st.SOLVER
 MAX_FLIGHT = 4.0  # [s] the reference's t_stop without a planned flight: 3 * 1 + 1
-MAX_CONTACT_FACTOR = 20.0
-MAX_STEPS = 2_000_000
 
 
 def param_row(mp: MatsuokaParameters, impact, contact_end="separation"):
@@ -74,7 +71,6 @@ def param_row(mp: MatsuokaParameters, impact, contact_end="separation"):
 _EPS = float(np.finfo(float).eps)
 _NSE = _dop.N_STAGES_EXTENDED
 _AF = np.ascontiguousarray(_dop.A)  # 16 x 16, rows 13..15 are the dense-output stages
-_CF = np.ascontiguousarray(_dop.C)
 _D = np.ascontiguousarray(_dop.D)  # 4 x 16
 _NF = _dop.INTERPOLATOR_POWER  # 7
 
@@ -311,7 +307,7 @@ def _brentq(kind, xa, xb, t_old, h, y_old, F, n, P, tmp):
 
 
 @nb.njit(cache=True)
-def _segment(t0, y0, n, phase, c, tau, P, t_bound, ev0, ev1, rtol, atol, yout, work):
+def _segment(t0, y0, n, phase, c, tau, P, t_bound, ev0, ev1, rtol, atol, yout):
     """One solve_ivp(DOP853) call of the reference with up to two terminal events.
 
     ``ev0``/``ev1``: event kinds in the reference's order (-1 = none). Returns
@@ -319,7 +315,7 @@ def _segment(t0, y0, n, phase, c, tau, P, t_bound, ev0, ev1, rtol, atol, yout, w
     interpolated, as scipy does), 1 = reached ``t_bound`` (state of the last step),
     2 = step size too small / non-finite.
     """
-    y = work[0, :n].copy()
+    y = np.empty(n)
     for j in range(n):
         y[j] = y0[j]
     f = np.empty(n)
@@ -432,7 +428,6 @@ def _tau_law(tau, apex, P):
 def _run_one(y0, c0, tau0, P, n_bounces, t0, rtol, atol, start_at_apex, apex, status, tonic, taus, t_end,
              apex_state):
     """One run, step for step the reference (simulate_continuous + MatsuokaRacket)."""
-    work = np.zeros((1, 12))
     yf = np.empty(10)
     yc = np.empty(12)
     out = np.empty(12)
@@ -467,7 +462,7 @@ def _run_one(y0, c0, tau0, P, n_bounces, t0, rtol, atol, start_at_apex, apex, st
                 status[q] = code
             return
         # ---- flight: to the apex (laws there), then to the contact start
-        t_stop = t + 3.0 * 1.0 + 1.0
+        t_stop = t + MAX_FLIGHT
         yf[0] = x_b
         yf[1] = v_b
         for j in range(8):
@@ -476,7 +471,7 @@ def _run_one(y0, c0, tau0, P, n_bounces, t0, rtol, atol, start_at_apex, apex, st
         touched = False
         while not touched:
             res, t_hit, kind = _segment(t, yf, 10, FLIGHT_PHASE, c, tau, P, t_stop, EV_CONTACT, ev1, rtol, atol,
-                                        out, work)
+                                        out)
             if res != 0:
                 for q in range(k, n_bounces):
                     status[q] = SOLVER if res == 2 else FLIGHT
@@ -505,12 +500,11 @@ def _run_one(y0, c0, tau0, P, n_bounces, t0, rtol, atol, start_at_apex, apex, st
         for j in range(8):
             yc[4 + j] = s[j]
         if P[FIX] > 0.5:
-            res, t_hit, kind = _segment(t, yc, 12, CONTACT_PHASE, c, tau, P, t + P[TC], -1, -1, rtol, atol, out,
-                                        work)
+            res, t_hit, kind = _segment(t, yc, 12, CONTACT_PHASE, c, tau, P, t + P[TC], -1, -1, rtol, atol, out)
             ok = res == 1
         else:
             res, t_hit, kind = _segment(t, yc, 12, CONTACT_PHASE, c, tau, P, t + MAX_CONTACT_FACTOR * P[TC],
-                                        EV_SEPARATION, -1, rtol, atol, out, work)
+                                        EV_SEPARATION, -1, rtol, atol, out)
             ok = res == 0
         if not ok:
             for q in range(k, n_bounces):

@@ -8,7 +8,7 @@ parameter sweeps are vectorised.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -79,10 +79,6 @@ class ImpactParameters:
             contact_time=contact_time,
             gravity=gravity,
         )
-
-    def as_arrays(self):
-        """Return a copy whose fields are float ndarrays (for broadcasting)."""
-        return replace(self, **{f.name: np.asarray(getattr(self, f.name), dtype=float) for f in fields(self)})
 
 
 @dataclass(frozen=True)

@@ -65,8 +65,9 @@ rule matsuoka_stability_shard:
     params:
         stage=stage_config("seed", *MATSUOKA_KEYS),
         shards=config["matsuoka"]["stability_region"]["shards"],
+        model="matsuoka",
     script:
-        "../scripts/matsuoka_stability_shard.py"
+        "../scripts/stability_region_shard.py"
 
 
 rule matsuoka_stability_merge:
@@ -85,8 +86,9 @@ rule matsuoka_stability_merge:
         "../envs/bbstudy.yaml"
     params:
         stage=stage_config(*MATSUOKA_KEYS),
+        model="matsuoka",
     script:
-        "../scripts/matsuoka_stability_merge.py"
+        "../scripts/stability_region_merge.py"
 
 
 rule matsuoka_vs_simplified:

@@ -69,6 +69,7 @@ rule stability_region_shard:
     params:
         stage=stage_config("seed", *MC_KEYS, "stability_region"),
         shards=config["stability_region"]["shards"],
+        model="sinus",
     script:
         "../scripts/stability_region_shard.py"
 
@@ -87,6 +88,7 @@ rule stability_region_merge:
         "../envs/bbstudy.yaml"
     params:
         stage=stage_config(*MC_KEYS, "stability_region"),
+        model="sinus",
     script:
         "../scripts/stability_region_merge.py"
 

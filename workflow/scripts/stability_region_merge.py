@@ -1,7 +1,10 @@
-"""Snakemake script of rule stability_region_merge (see bbstudy.pipeline.stability_region_merge)."""
+"""Snakemake script of rules stability_region_merge and matsuoka_stability_merge
+(see bbstudy.pipeline.stability_region_merge; params.model picks the racket model)."""
 
 from bbstudy.pipeline import stability_region_merge
 from bbstudy.workflow_support import logged
 
 with logged(snakemake.log[0]):  # noqa: F821 - injected by Snakemake
-    stability_region_merge(snakemake.params.stage, snakemake.config, snakemake.input.shards, *snakemake.output)  # noqa: F821
+    o = snakemake.output  # noqa: F821
+    stability_region_merge(snakemake.params.stage, snakemake.config, list(snakemake.input.shards),  # noqa: F821
+                           o.region, o.highest, model=snakemake.params.model)  # noqa: F821

@@ -1,7 +1,11 @@
-"""Snakemake script of rule stability_region_shard (see bbstudy.pipeline.stability_region_shard)."""
+"""Snakemake script of rules stability_region_shard and matsuoka_stability_shard
+(see bbstudy.pipeline.stability_region_shard; params.model picks the racket model)."""
 
 from bbstudy.pipeline import stability_region_shard
-from bbstudy.workflow_support import logged
+from bbstudy.workflow_support import logged, use_threads
 
-with logged(snakemake.log[0]):  # noqa: F821 - injected by Snakemake
-    stability_region_shard(snakemake.params.stage, snakemake.config, snakemake.wildcards.shard, snakemake.params.shards, snakemake.output.region)  # noqa: F821
+use_threads(snakemake.threads)  # noqa: F821 - injected by Snakemake (numba: the Matsuoka loop)
+with logged(snakemake.log[0]):  # noqa: F821
+    p = snakemake.params  # noqa: F821
+    stability_region_shard(p.stage, snakemake.config, snakemake.wildcards.shard, p.shards,  # noqa: F821
+                           snakemake.output.region, model=p.model)  # noqa: F821
