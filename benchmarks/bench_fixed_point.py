@@ -13,8 +13,8 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 
 from bbstudy.config import load_config  # noqa: E402
-from bbstudy.fixed_point import solve_along, solve_fixed_points  # noqa: E402
-from bbstudy.parameters import control_parameters, impact_parameters  # noqa: E402
+from bbstudy.analysis.fixed_point import solve_along, solve_fixed_points  # noqa: E402
+from bbstudy.model.parameters import control_parameters, impact_parameters  # noqa: E402
 
 
 def main():

@@ -18,11 +18,11 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 
-from bbstudy import symbolic  # noqa: E402
-from bbstudy.contact import contact_modes  # noqa: E402
-from bbstudy.control import flight_time  # noqa: E402
-from bbstudy.discrete_map import reduced_map  # noqa: E402
-from bbstudy.parameters import control_parameters, impact_parameters  # noqa: E402
+from bbstudy.analysis import symbolic  # noqa: E402
+from bbstudy.model.contact import contact_modes  # noqa: E402
+from bbstudy.model.control import flight_time  # noqa: E402
+from bbstudy.engines.map import reduced_map  # noqa: E402
+from bbstudy.model.parameters import control_parameters, impact_parameters  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 N = 10**5

@@ -16,10 +16,10 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 
-from bbstudy.continuous import simulate_continuous  # noqa: E402
-from bbstudy.discrete_map import simulate_map, start_state  # noqa: E402
-from bbstudy.parameters import control_parameters, impact_parameters  # noqa: E402
-from bbstudy.racket import SinusoidRacket  # noqa: E402
+from bbstudy.engines.ode import simulate_continuous  # noqa: E402
+from bbstudy.engines.map import simulate_map, start_state  # noqa: E402
+from bbstudy.model.parameters import control_parameters, impact_parameters  # noqa: E402
+from bbstudy.model.racket import SinusoidRacket  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -24,11 +24,11 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from bbstudy import status as st  # noqa: E402
+from bbstudy.model import status as st  # noqa: E402
 from bbstudy.config import load_config  # noqa: E402
-from bbstudy.matsuoka import apex_series, params_from_config, simulate_matsuoka  # noqa: E402
-from bbstudy.matsuoka_fast import param_row, release_states, simulate_fast  # noqa: E402
-from bbstudy.montecarlo import judge  # noqa: E402
+from bbstudy.model.matsuoka import apex_series, params_from_config, simulate_matsuoka  # noqa: E402
+from bbstudy.engines.fast import param_row, release_states, simulate_fast  # noqa: E402
+from bbstudy.studies.montecarlo import judge  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 

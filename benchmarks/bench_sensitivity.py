@@ -3,7 +3,7 @@
 Run by hand: ``.venv/bin/python benchmarks/bench_sensitivity.py``. Prints
 
 * the objective (one fixed point + one symbolic Jacobian) per parameter set, single and
-  batched (:func:`bbstudy.sensitivity.evaluate_batch`, the sweeps' path);
+  batched (:func:`bbstudy.studies.sensitivity.evaluate_batch`, the sweeps' path);
 * a sequential study of the config's ``sensitivity.trials`` in a journal file: trials
   per second (sampler, storage and objective together) and the objective's share.
 
@@ -21,9 +21,9 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from bbstudy import sensitivity as sens  # noqa: E402
+from bbstudy.studies import sensitivity as sens  # noqa: E402
 from bbstudy.config import load_config  # noqa: E402
-from bbstudy.symbolic import generate  # noqa: E402
+from bbstudy.analysis.symbolic import generate  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 

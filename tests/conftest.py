@@ -17,6 +17,6 @@ def default_config():
 @pytest.fixture(scope="session")
 def symbolic_map(tmp_path_factory):
     """The generated symbolic map, once per test session (a fresh cache)."""
-    from bbstudy.symbolic import generate
+    from bbstudy.analysis.symbolic import generate
 
     return generate(tmp_path_factory.mktemp("symbolic-cache"))

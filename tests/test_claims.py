@@ -3,12 +3,12 @@
 import pandas as pd
 import pytest
 
-from bbstudy.claims import (
+from bbstudy.claims.verdicts import (
     NOT_REPRODUCED, NOT_TESTABLE, PARTLY, README_END, README_START, REPRODUCED, claims_markdown, evaluate_claims,
     update_readme,
 )
 from bbstudy.config import merge_config
-from bbstudy.sweeps import eigen_sweep_table
+from bbstudy.studies.sweeps import eigen_sweep_table
 
 
 @pytest.fixture(scope="module")
@@ -88,7 +88,7 @@ def test_readme_section_is_replaced_between_markers():
 
 
 def test_findings_are_generated_from_the_run_tables(tmp_path, default_config):
-    from bbstudy.findings import FINDINGS_END, FINDINGS_START, findings_markdown, replace_block
+    from bbstudy.claims.findings import FINDINGS_END, FINDINGS_START, findings_markdown, replace_block
     from bbstudy.io.tables import write_table
 
     run = tmp_path / "run"
@@ -117,7 +117,7 @@ def test_findings_are_generated_from_the_run_tables(tmp_path, default_config):
 
 
 def test_c4_what_if_reruns_the_study_with_q_pinned(default_config, symbolic_map):
-    from bbstudy.claims import what_if_checks
+    from bbstudy.claims.verdicts import what_if_checks
 
     cfg = merge_config(default_config, {"sensitivity": {"trials": 24, "startup_trials": 8}})
     cache = symbolic_map.path.parent
@@ -128,8 +128,8 @@ def test_c4_what_if_reruns_the_study_with_q_pinned(default_config, symbolic_map)
 
 
 def test_compare_runs_side_by_side(tmp_path, default_config):
-    from bbstudy.claims import evaluate_claims
-    from bbstudy.findings import compare_runs
+    from bbstudy.claims.verdicts import evaluate_claims
+    from bbstudy.claims.findings import compare_runs
     from bbstudy.io.tables import write_table
 
     base = evaluate_claims({}, default_config)  # every claim not testable, each with its reason

@@ -1,7 +1,7 @@
 """The command line: every bad input is one line on stderr, exit code 2, no output file.
 
 The error cases run the real console script in a subprocess; the success path runs
-``bbstudy.cli.main`` in-process with a stand-in for ``bbstudy.experiments.simulate``,
+``bbstudy.cli.main`` in-process with a stand-in for ``bbstudy.studies.experiments.simulate``,
 so these tests do not depend on the physics.
 """
 
@@ -17,7 +17,7 @@ import pandas as pd
 import pytest
 
 from bbstudy import cli
-from bbstudy.ball import modal_forbidden_window
+from bbstudy.model.ball import modal_forbidden_window
 from bbstudy.config import config_hash, load_config
 from bbstudy.io.mcap_log import read_mcap_summary
 from bbstudy.io.tables import read_table
@@ -199,7 +199,7 @@ class FakeResult:
 
 @pytest.fixture
 def fake_simulate(monkeypatch):
-    """Stand-in for bbstudy.experiments.simulate; records its calls."""
+    """Stand-in for bbstudy.studies.experiments.simulate; records its calls."""
     calls = []
 
     def simulate(cfg, model, engine, bounces, starts, contact_end, log):
@@ -219,9 +219,9 @@ def fake_simulate(monkeypatch):
                 })
         return FakeResult(pd.DataFrame(rows), trajectories)
 
-    module = types.ModuleType("bbstudy.experiments")
+    module = types.ModuleType("bbstudy.studies.experiments")
     module.simulate = simulate
-    monkeypatch.setitem(sys.modules, "bbstudy.experiments", module)
+    monkeypatch.setitem(sys.modules, "bbstudy.studies.experiments", module)
     return calls
 
 
@@ -287,9 +287,9 @@ def test_internal_errors_are_not_swallowed(tmp_path, monkeypatch):
     def simulate(*args, **kwargs):
         raise FloatingPointError("overflow in the contact propagator")
 
-    module = types.ModuleType("bbstudy.experiments")
+    module = types.ModuleType("bbstudy.studies.experiments")
     module.simulate = simulate
-    monkeypatch.setitem(sys.modules, "bbstudy.experiments", module)
+    monkeypatch.setitem(sys.modules, "bbstudy.studies.experiments", module)
     with pytest.raises(FloatingPointError):
         cli.main(["simulate", "--model", "sinus", "--engine", "map", "--bounces", "2",
                   "--out", str(tmp_path / "out.parquet"), "--mcap", str(tmp_path / "out.mcap")])

@@ -15,7 +15,7 @@ import pytest
 import yaml
 
 from bbstudy import config as config_module
-from bbstudy.ball import modal_forbidden_window
+from bbstudy.model.ball import modal_forbidden_window
 from bbstudy.config import (
     DEFAULT_CONFIG_PATH,
     MISSING,

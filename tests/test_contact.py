@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from bbstudy.ball import rigid_floor_restitution
-from bbstudy.contact import contact_modes, contact_propagator, contact_propagator_expm, contact_rhs
-from bbstudy.parameters import ImpactParameters
+from bbstudy.model.ball import rigid_floor_restitution
+from bbstudy.model.contact import contact_modes, contact_propagator, contact_propagator_expm, contact_rhs
+from bbstudy.model.parameters import ImpactParameters
 
 
 def _params(rng):

@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from bbstudy import status as st
-from bbstudy.discrete_map import reduced_map
-from bbstudy.eigen import analyse, follow_branches, participation_factors, eigen_decomposition
-from bbstudy.fixed_point import RESIDUAL_TOLERANCE, solve_along, solve_fixed_points
-from bbstudy.parameters import control_parameters, impact_parameters
-from bbstudy.sweeps import eigen_attribution_table, eigen_sweep_table
+from bbstudy.model import status as st
+from bbstudy.engines.map import reduced_map
+from bbstudy.analysis.eigen import analyse, follow_branches, participation_factors, eigen_decomposition
+from bbstudy.analysis.fixed_point import RESIDUAL_TOLERANCE, solve_along, solve_fixed_points
+from bbstudy.model.parameters import control_parameters, impact_parameters
+from bbstudy.studies.sweeps import eigen_attribution_table, eigen_sweep_table
 
 
 @pytest.mark.parametrize("k_r", [25.0, 1025.0])
@@ -79,7 +79,7 @@ def test_zero_eigenvalue_on_the_default_grid(default_config, symbolic_map):
 
 
 def test_symbolic_and_finite_difference_jacobians_give_the_same_eigenvalues(default_config, symbolic_map):
-    from bbstudy.eigen import reduced_jacobian_fd
+    from bbstudy.analysis.eigen import reduced_jacobian_fd
 
     p = impact_parameters(default_config)
     c = control_parameters(default_config)

@@ -28,7 +28,7 @@ from bbstudy.io.mcap_log import (
     write_trajectories_mcap,
 )
 from bbstudy.io.tables import read_table, write_table
-from bbstudy.provenance import VERSIONED_PACKAGES, mask_url_password, provenance_metadata
+from bbstudy.io.provenance import VERSIONED_PACKAGES, mask_url_password, provenance_metadata
 
 STANDARD_KEYS = {
     "bbstudy.config",
@@ -172,7 +172,7 @@ def test_provenance_is_reproducible(cfg):
     assert provenance_metadata(cfg)["bbstudy.seed"] == "none"
     code = (
         "import json; from bbstudy.config import load_config; "
-        "from bbstudy.provenance import provenance_metadata; "
+        "from bbstudy.io.provenance import provenance_metadata; "
         "print(json.dumps(provenance_metadata(load_config())))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout

@@ -12,7 +12,7 @@ import yaml
 from scipy.integrate import solve_ivp
 
 from bbstudy.config import load_config
-from bbstudy.matsuoka import (
+from bbstudy.model.matsuoka import (
     apex_series,
     cpg_constants,
     cpg_rhs,
@@ -21,7 +21,7 @@ from bbstudy.matsuoka import (
     params_from_config,
     simulate_matsuoka,
 )
-from bbstudy.montecarlo import judge
+from bbstudy.studies.montecarlo import judge
 
 def _cfg():
     return load_config()
@@ -143,7 +143,7 @@ def _reference_apex(args):
 
 
 def _both_engines(cfg, x0, v0, tol):
-    from bbstudy.matsuoka_fast import run_starts
+    from bbstudy.engines.fast import run_starts
 
     mp, impact = params_from_config(cfg)
     fast = run_starts(mp, impact, x0, v0, cfg["success"]["bounces"], rtol=tol, atol=tol)
@@ -188,7 +188,7 @@ def test_fast_integrator_matches_dop853_reference_on_20_random_starts():
 
 
 def test_matsuoka_stability_region_does_not_depend_on_the_shards():
-    from bbstudy.calibration import stability_region
+    from bbstudy.studies.calibration import stability_region
 
     cfg = _cfg()
     cfg["matsuoka"]["stability_region"]["target_height"] = {"start": 0.3, "stop": 0.9, "num": 3}
@@ -208,8 +208,8 @@ def test_matsuoka_stability_region_does_not_depend_on_the_shards():
 
 
 def test_floquet_multipliers_inside_unit_circle_where_the_simulation_succeeds():
-    from bbstudy.floquet import floquet_analysis
-    from bbstudy.matsuoka_fast import run_starts
+    from bbstudy.analysis.floquet import floquet_analysis
+    from bbstudy.engines.fast import run_starts
 
     cfg = _cfg()
     fq, start = cfg["matsuoka"]["floquet"], cfg["matsuoka"]["start"]
@@ -235,7 +235,7 @@ def test_floquet_multipliers_inside_unit_circle_where_the_simulation_succeeds():
 
 def test_mcap_log_has_cpg_channel(tmp_path):
     from bbstudy.io.mcap_log import read_mcap_summary, write_trajectories_mcap
-    from bbstudy.matsuoka import matsuoka_runs
+    from bbstudy.model.matsuoka import matsuoka_runs
 
     cfg = _cfg()
     table, traj = matsuoka_runs(cfg, bounces=3, levels={"low": cfg["study"]["stiffness_low"]}, log=True)
@@ -253,7 +253,7 @@ def test_mcap_log_has_cpg_channel(tmp_path):
 def test_floquet_against_monte_carlo_takes_the_nearest_grid_point():
     import pandas as pd
 
-    from bbstudy.floquet import floquet_against_monte_carlo
+    from bbstudy.analysis.floquet import floquet_against_monte_carlo
 
     summary = pd.DataFrame({"model": ["low", "low", "high"], "stiffness": [25.0, 25.0, 1025.0],
                             "ball_mass": [0.05] * 3, "target_height": [0.5, 2.0, 0.5],
@@ -283,7 +283,7 @@ def _small_calibration_cfg(**space):
 
 
 def test_calibration_is_seeded_and_reports_before_and_after():
-    from bbstudy.calibration import calibrate
+    from bbstudy.studies.calibration import calibrate
 
     space = {"law_gain": {"low": 0.1, "high": 0.4}, "tonic_input": {"low": 0.5, "high": 0.9}}
     cfg = _small_calibration_cfg(**space)
@@ -310,8 +310,8 @@ def test_calibration_is_seeded_and_reports_before_and_after():
 
 
 def test_a_cpg_that_cannot_oscillate_fails_its_trial_not_the_study():
-    from bbstudy.calibration import calibrate
-    from bbstudy.matsuoka import matsuoka_parameters
+    from bbstudy.studies.calibration import calibrate
+    from bbstudy.model.matsuoka import matsuoka_parameters
 
     cfg = _cfg()
     with pytest.raises(ValueError, match="does not oscillate"):

@@ -3,16 +3,16 @@
 import numpy as np
 import pytest
 
-from bbstudy import status as st
+from bbstudy.model import status as st
 from bbstudy.config import merge_config, validate_config
-from bbstudy.discrete_map import simulate_map, start_state
-from bbstudy.fixed_point import solve_fixed_points
-from bbstudy.montecarlo import (
+from bbstudy.engines.map import simulate_map, start_state
+from bbstudy.analysis.fixed_point import solve_fixed_points
+from bbstudy.studies.montecarlo import (
     OUTCOMES, judge, limit_cases, perturbation_schedule, stability_region, theory_against_simulation,
     theory_grid,
 )
-from bbstudy.parameters import control_parameters, impact_parameters
-from bbstudy.sweeps import linear_grid
+from bbstudy.model.parameters import control_parameters, impact_parameters
+from bbstudy.studies.sweeps import linear_grid
 
 
 @pytest.fixture(scope="module")
@@ -86,7 +86,7 @@ def test_start_at_a_stable_fixed_point_succeeds(default_config):
     p, c = impact_parameters(default_config), control_parameters(default_config)
     fp = solve_fixed_points(p, c)
     # the premise: a fixed point stable with a margin
-    from bbstudy.eigen import analyse, reduced_jacobian_fd
+    from bbstudy.analysis.eigen import analyse, reduced_jacobian_fd
 
     assert fp.converged[0]
     assert analyse(reduced_jacobian_fd(fp.state, p, c))["spectral_radius"][0] < 0.9

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from bbstudy.parameters import ControlParameters
-from bbstudy.restitution import (
+from bbstudy.model.parameters import ControlParameters
+from bbstudy.model.restitution import (
     closed_loop_fixed_point, closed_loop_jacobian, closed_loop_map, open_loop_map,
     period_one_jacobian, period_one_orbit, period_one_stability_bounds,
 )

@@ -17,11 +17,11 @@ import optuna
 import pytest
 from optuna.trial import TrialState
 
-from bbstudy import sensitivity as sens
+from bbstudy.studies import sensitivity as sens
 from bbstudy.cli import main
 from bbstudy.config import ConfigError, load_config
 from bbstudy.io.tables import read_table, write_table
-from bbstudy.provenance import mask_url_password
+from bbstudy.io.provenance import mask_url_password
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from postgres import PostgresServer  # noqa: E402
@@ -128,7 +128,7 @@ def test_worker_seeds_derive_from_the_config():
 
 
 def test_objective_matches_the_batched_solver_and_finite_differences(symbolic_map):
-    from bbstudy.eigen import analyse, reduced_jacobian_fd
+    from bbstudy.analysis.eigen import analyse, reduced_jacobian_fd
 
     cfg = config()
     space = sens.search_space(cfg)
@@ -146,9 +146,9 @@ def test_objective_matches_the_batched_solver_and_finite_differences(symbolic_ma
 
 
 def test_objective_at_the_defaults_is_the_fixed_point_commands(symbolic_map):
-    from bbstudy.eigen import analyse
-    from bbstudy.fixed_point import solve_fixed_points
-    from bbstudy.parameters import control_parameters, impact_parameters
+    from bbstudy.analysis.eigen import analyse
+    from bbstudy.analysis.fixed_point import solve_fixed_points
+    from bbstudy.model.parameters import control_parameters, impact_parameters
 
     cfg = config()
     p, c = impact_parameters(cfg), control_parameters(cfg)
@@ -161,7 +161,7 @@ def test_objective_at_the_defaults_is_the_fixed_point_commands(symbolic_map):
 
 def test_invalid_parameters_and_missing_fixed_points_fail_with_a_reason(symbolic_map):
     cfg = config(*MODAL)
-    from bbstudy.ball import modal_forbidden_window
+    from bbstudy.model.ball import modal_forbidden_window
 
     low, high = modal_forbidden_window(0.05, 1.0, 0.025)
     inside = {**sens.default_values(cfg), "arm_stiffness": 0.5 * (low + high), "ball_mass": 0.05, "contact_time": 0.025}
@@ -295,7 +295,7 @@ def test_partial_dependence_and_grid(small_study, symbolic_map):
 
 
 def test_figures_from_the_cached_tables(small_study, tmp_path):
-    from bbstudy import pipeline
+    from bbstudy import stages as pipeline
 
     _, _, _, paths = small_study
     figs = {
@@ -314,7 +314,7 @@ def test_figures_from_the_cached_tables(small_study, tmp_path):
 
 
 def test_pipeline_stages_write_reproducible_tables(tmp_path, symbolic_map, monkeypatch):
-    from bbstudy import pipeline
+    from bbstudy import stages as pipeline
 
     full = config()
     stage = {"seed": full["seed"], "sensitivity": {**full["sensitivity"], "trials": 15, "startup_trials": 5}}

@@ -7,12 +7,12 @@ import shutil
 import numpy as np
 import pytest
 
-from bbstudy import status as st
-from bbstudy import symbolic
-from bbstudy.contact import contact_modes
-from bbstudy.control import flight_time
-from bbstudy.discrete_map import reduced_map
-from bbstudy.parameters import ControlParameters, ImpactParameters
+from bbstudy.model import status as st
+from bbstudy.analysis import symbolic
+from bbstudy.model.contact import contact_modes
+from bbstudy.model.control import flight_time
+from bbstudy.engines.map import reduced_map
+from bbstudy.model.parameters import ControlParameters, ImpactParameters
 
 G = 9.81
 

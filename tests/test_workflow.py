@@ -32,7 +32,7 @@ import yaml
 from bbstudy.config import config_hash, load_schema, merge_config, validate_config
 from bbstudy.io.mcap_log import read_mcap_summary
 from bbstudy.io.tables import read_table
-from bbstudy.provenance import VERSIONED_PACKAGES
+from bbstudy.io.provenance import VERSIONED_PACKAGES
 
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
@@ -128,7 +128,7 @@ WHAT_IF = {
     "matsuoka={laws: {gain: 0.25}}": MATSUOKA | VERSUS | CLAIMS | ALWAYS,
     "sensitivity={trials: 11}": SENSITIVITY | CLAIMS | ALWAYS,
     # the root seed: the stages that draw random numbers (the stability region's random
-    # starts, bbstudy.montecarlo.random_phases; Optuna); the perturbation study runs
+    # starts, bbstudy.studies.montecarlo.random_phases; Optuna); the perturbation study runs
     # from the nominal start only, as do the logged Matsuoka runs
     "seed=7": STABILITY | SENSITIVITY | MATSUOKA_RANDOM | VERSUS | CLAIMS | ALWAYS,
     # thresholds of the verdicts only

@@ -570,7 +570,7 @@ def _check_cross_fields(cfg: Mapping, schema: dict) -> None:
             raise ConfigError("matsuoka.cpg.w", cpg["w"], _with_description(schema, ["matsuoka", "cpg", "w"], allowed))
     if cfg["impact"]["ball_stiffness_rule"] == "modal":
         # Imported here: the physics package must not be needed to read a config file.
-        from bbstudy.ball import modal_forbidden_window
+        from bbstudy.model.ball import modal_forbidden_window
 
         w_low, w_high = modal_forbidden_window(
             cfg["ball"]["mass"], cfg["racket"]["mass"], cfg["impact"]["contact_time"]

@@ -1,6 +1,6 @@
 # The claims report (issue 8): every claim of the paper, its metric and verdict.
 # Reads the run's cached tables; its input list is built once all stages are included.
-from bbstudy.claims import TABLE_PATHS as CLAIMS_INPUTS
+from bbstudy.claims.verdicts import TABLE_PATHS as CLAIMS_INPUTS
 
 CLAIMS_TABLE = f"{OUT}/claims/claims.parquet"
 CLAIMS_MD = f"{OUT}/claims/claims.md"

@@ -1,7 +1,7 @@
-"""Snakemake script of rule claims (see bbstudy.pipeline.claims)."""
+"""Snakemake script of rule claims (see bbstudy.stages.claims)."""
 
-from bbstudy.pipeline import claims
-from bbstudy.workflow_support import logged
+from bbstudy.stages import claims
+from bbstudy.io.rule_log import logged
 
 with logged(snakemake.log[0]):  # noqa: F821 - injected by Snakemake
     tables = {k: v for k, v in snakemake.input.items() if k != "pointer"}  # noqa: F821

@@ -1,7 +1,7 @@
-"""Snakemake script of rule fig3_data (see bbstudy.pipeline.fig3_data)."""
+"""Snakemake script of rule fig3_data (see bbstudy.stages.fig3_data)."""
 
-from bbstudy.pipeline import fig3_data
-from bbstudy.workflow_support import logged
+from bbstudy.stages import fig3_data
+from bbstudy.io.rule_log import logged
 
 with logged(snakemake.log[0]):  # noqa: F821 - injected by Snakemake
     fig3_data(snakemake.params.stage, snakemake.config, *snakemake.output)  # noqa: F821

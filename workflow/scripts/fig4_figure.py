@@ -1,7 +1,7 @@
-"""Snakemake script of rule fig4_figure (see bbstudy.pipeline.fig4_figure)."""
+"""Snakemake script of rule fig4_figure (see bbstudy.stages.fig4_figure)."""
 
-from bbstudy.pipeline import fig4_figure
-from bbstudy.workflow_support import logged
+from bbstudy.stages import fig4_figure
+from bbstudy.io.rule_log import logged
 
 with logged(snakemake.log[0]):  # noqa: F821 - injected by Snakemake
     fig4_figure(snakemake.input.trajectories, snakemake.input.fixed_points, *snakemake.output)  # noqa: F821

@@ -1,7 +1,7 @@
-"""Snakemake script of rule floquet_figure (see bbstudy.pipeline.floquet_figure)."""
+"""Snakemake script of rule floquet_figure (see bbstudy.stages.floquet_figure)."""
 
-from bbstudy.pipeline import floquet_figure
-from bbstudy.workflow_support import logged
+from bbstudy.stages import floquet_figure
+from bbstudy.io.rule_log import logged
 
 with logged(snakemake.log[0]):  # noqa: F821 - injected by Snakemake
     i = snakemake.input  # noqa: F821

@@ -1,7 +1,7 @@
-"""Snakemake script of rule floquet_vs_monte_carlo (see bbstudy.pipeline.floquet_vs_monte_carlo)."""
+"""Snakemake script of rule floquet_vs_monte_carlo (see bbstudy.stages.floquet_vs_monte_carlo)."""
 
-from bbstudy.pipeline import floquet_vs_monte_carlo
-from bbstudy.workflow_support import logged
+from bbstudy.stages import floquet_vs_monte_carlo
+from bbstudy.io.rule_log import logged
 
 with logged(snakemake.log[0]):  # noqa: F821 - injected by Snakemake
     i = snakemake.input  # noqa: F821

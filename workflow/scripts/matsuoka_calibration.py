@@ -1,7 +1,7 @@
-"""Snakemake script of rule matsuoka_calibration (see bbstudy.pipeline.matsuoka_calibration)."""
+"""Snakemake script of rule matsuoka_calibration (see bbstudy.stages.matsuoka_calibration)."""
 
-from bbstudy.pipeline import matsuoka_calibration
-from bbstudy.workflow_support import logged, use_threads
+from bbstudy.stages import matsuoka_calibration
+from bbstudy.io.rule_log import logged, use_threads
 
 use_threads(snakemake.threads)  # noqa: F821 - injected by Snakemake
 with logged(snakemake.log[0]):  # noqa: F821

@@ -1,7 +1,7 @@
-"""Snakemake script of rule matsuoka_floquet (see bbstudy.pipeline.matsuoka_floquet)."""
+"""Snakemake script of rule matsuoka_floquet (see bbstudy.stages.matsuoka_floquet)."""
 
-from bbstudy.pipeline import matsuoka_floquet
-from bbstudy.workflow_support import logged, use_threads
+from bbstudy.stages import matsuoka_floquet
+from bbstudy.io.rule_log import logged, use_threads
 
 use_threads(snakemake.threads)  # noqa: F821 - injected by Snakemake
 with logged(snakemake.log[0]):  # noqa: F821

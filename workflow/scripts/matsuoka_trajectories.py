@@ -1,7 +1,7 @@
-"""Snakemake script of rule matsuoka_trajectories (see bbstudy.pipeline.matsuoka_trajectories)."""
+"""Snakemake script of rule matsuoka_trajectories (see bbstudy.stages.matsuoka_trajectories)."""
 
-from bbstudy.pipeline import matsuoka_trajectories
-from bbstudy.workflow_support import logged, use_threads
+from bbstudy.stages import matsuoka_trajectories
+from bbstudy.io.rule_log import logged, use_threads
 
 use_threads(snakemake.threads)  # noqa: F821 - injected by Snakemake
 with logged(snakemake.log[0]):  # noqa: F821

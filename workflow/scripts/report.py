@@ -1,7 +1,7 @@
-"""Snakemake script of rule report (see bbstudy.report.write_report)."""
+"""Snakemake script of rule report (see bbstudy.report.markdown.write_report)."""
 
-from bbstudy.report import write_report
-from bbstudy.workflow_support import logged
+from bbstudy.report.markdown import write_report
+from bbstudy.io.rule_log import logged
 
 with logged(snakemake.log[0]):  # noqa: F821 - injected by Snakemake
     write_report(

@@ -1,7 +1,7 @@
-"""Snakemake script of rule sensitivity_contour_figure (see bbstudy.pipeline.sensitivity_contour_figure)."""
+"""Snakemake script of rule sensitivity_contour_figure (see bbstudy.stages.sensitivity_contour_figure)."""
 
-from bbstudy.pipeline import sensitivity_contour_figure
-from bbstudy.workflow_support import logged
+from bbstudy.stages import sensitivity_contour_figure
+from bbstudy.io.rule_log import logged
 
 with logged(snakemake.log[0]):  # noqa: F821 - injected by Snakemake
     sensitivity_contour_figure(snakemake.input.trials, snakemake.input.grid, *snakemake.output)  # noqa: F821

@@ -1,7 +1,7 @@
-"""Snakemake script of rule sensitivity_importances (see bbstudy.pipeline.sensitivity_importances)."""
+"""Snakemake script of rule sensitivity_importances (see bbstudy.stages.sensitivity_importances)."""
 
-from bbstudy.pipeline import sensitivity_importances
-from bbstudy.workflow_support import logged
+from bbstudy.stages import sensitivity_importances
+from bbstudy.io.rule_log import logged
 
 with logged(snakemake.log[0]):  # noqa: F821 - injected by Snakemake
     sensitivity_importances(snakemake.params.stage, snakemake.config, snakemake.input.trials, *snakemake.output)  # noqa: F821

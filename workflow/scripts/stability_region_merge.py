@@ -1,8 +1,8 @@
 """Snakemake script of rules stability_region_merge and matsuoka_stability_merge
-(see bbstudy.pipeline.stability_region_merge; params.model picks the racket model)."""
+(see bbstudy.stages.stability_region_merge; params.model picks the racket model)."""
 
-from bbstudy.pipeline import stability_region_merge
-from bbstudy.workflow_support import logged
+from bbstudy.stages import stability_region_merge
+from bbstudy.io.rule_log import logged
 
 with logged(snakemake.log[0]):  # noqa: F821 - injected by Snakemake
     o = snakemake.output  # noqa: F821

@@ -1,8 +1,8 @@
 """Snakemake script of rules stability_region_shard and matsuoka_stability_shard
-(see bbstudy.pipeline.stability_region_shard; params.model picks the racket model)."""
+(see bbstudy.stages.stability_region_shard; params.model picks the racket model)."""
 
-from bbstudy.pipeline import stability_region_shard
-from bbstudy.workflow_support import logged, use_threads
+from bbstudy.stages import stability_region_shard
+from bbstudy.io.rule_log import logged, use_threads
 
 use_threads(snakemake.threads)  # noqa: F821 - injected by Snakemake (numba: the Matsuoka loop)
 with logged(snakemake.log[0]):  # noqa: F821

@@ -1,7 +1,7 @@
-"""Snakemake script of rule symbolic_jacobian (see bbstudy.pipeline.symbolic_jacobian)."""
+"""Snakemake script of rule symbolic_jacobian (see bbstudy.stages.symbolic_jacobian)."""
 
-from bbstudy.pipeline import symbolic_jacobian
-from bbstudy.workflow_support import logged
+from bbstudy.stages import symbolic_jacobian
+from bbstudy.io.rule_log import logged
 
 with logged(snakemake.log[0]):  # noqa: F821 - injected by Snakemake
     symbolic_jacobian(snakemake.params.cache, snakemake.output.pointer)  # noqa: F821

@@ -15,7 +15,7 @@ Messages are JSON (``message_encoding="json"``) with a JSON Schema per channel
 (``encoding="jsonschema"``), so Foxglove can list and plot every field. ``log_time`` and
 ``publish_time`` are the simulation time in integer nanoseconds. Messages are written
 in nondecreasing log time across the whole file (ties keep their input order), the
-provenance is a metadata record named ``bbstudy.provenance``, and the same input gives
+provenance is a metadata record named ``bbstudy.io.provenance``, and the same input gives
 the same bytes.
 """
 
@@ -34,7 +34,7 @@ from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
 
 from bbstudy import __version__
 from bbstudy.io.atomic import atomic_output
-from bbstudy.provenance import decode_provenance, provenance_metadata
+from bbstudy.io.provenance import decode_provenance, provenance_metadata
 
 __all__ = [
     "PROVENANCE_RECORD",
@@ -46,7 +46,7 @@ __all__ = [
 ]
 
 #: Name of the metadata record that holds the provenance.
-PROVENANCE_RECORD = "bbstudy.provenance"
+PROVENANCE_RECORD = "bbstudy.io.provenance"
 #: Kinds of event a trajectory may log.
 EVENT_KINDS = ("contact_start", "contact_end", "apex", "failure")
 
@@ -367,8 +367,8 @@ def read_mcap_summary(path: str | os.PathLike) -> dict[str, Any]:
         ``message_counts`` (topic -> count, every channel, sorted by topic),
         ``message_count``, ``start_time_ns``, ``end_time_ns``, ``library``,
         ``metadata`` (record name -> string map) and ``provenance`` (the
-        ``bbstudy.provenance`` record decoded by
-        :func:`bbstudy.provenance.decode_provenance`, empty if absent).
+        ``bbstudy.io.provenance`` record decoded by
+        :func:`bbstudy.io.provenance.decode_provenance`, empty if absent).
     """
     with open(path, "rb") as fh:
         reader = make_reader(fh)

@@ -11,7 +11,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from bbstudy.io.atomic import atomic_output
-from bbstudy.provenance import decode_provenance, provenance_metadata
+from bbstudy.io.provenance import decode_provenance, provenance_metadata
 
 __all__ = ["PARQUET_OPTIONS", "write_table", "read_table"]
 
@@ -50,7 +50,7 @@ def write_table(
     cfg : mapping
         The resolved configuration the table was computed from.
     seed : int, optional
-        Seed of the stage (see :func:`bbstudy.provenance.provenance_metadata`).
+        Seed of the stage (see :func:`bbstudy.io.provenance.provenance_metadata`).
     extra : mapping, optional
         More provenance entries (``bbstudy.<key>``).
 
@@ -82,7 +82,7 @@ def read_table(path: str | os.PathLike) -> tuple[pd.DataFrame, dict[str, Any]]:
         The table.
     provenance : dict
         ``bbstudy.*`` entries, with ``bbstudy.config`` and ``bbstudy.versions``
-        JSON-decoded (:func:`bbstudy.provenance.decode_provenance`).
+        JSON-decoded (:func:`bbstudy.io.provenance.decode_provenance`).
     """
     table = pq.read_table(str(path))
     return table.to_pandas(), decode_provenance(table.schema.metadata or {})

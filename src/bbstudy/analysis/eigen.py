@@ -1,0 +1,171 @@
+"""Eigen-analysis of the reduced map's Jacobian at its fixed points (paper IV.A.1).
+
+Beyond the paper, which could not tell which eigenvalue belongs to which variable:
+
+* :func:`classify_eigenvalues` names the structurally zero eigenvalue (``dt`` is
+  redundant, MODEL.md 5), the complex-conjugate pair and the real one;
+* :func:`participation_factors` attributes each eigenvalue to the state variables
+  ``(A, phi, dt, v_b)`` (``p_ki = |l_ki r_ki|`` with left and right eigenvectors,
+  normalised per eigenvalue);
+* :func:`follow_branches` orders the eigenvalues along a sweep by eigenvector
+  continuity (an assignment problem between neighbours), not by modulus.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from bbstudy.model.contact import contact_modes
+from bbstudy.engines.map import reduced_map
+
+STATE_NAMES = ("A", "phi", "dt", "v_b")
+
+#: eigenvalues with modulus below this are the structural zero
+ZERO_TOLERANCE = 1e-12
+
+
+def reduced_jacobian_fd(state, params, control, modes=None, rel_step=1e-6):
+    """Jacobian of :func:`bbstudy.engines.map.reduced_map` by central differences.
+
+    The independent numeric check of the symbolic Jacobian (:mod:`bbstudy.analysis.symbolic`).
+
+    Parameters
+    ----------
+    state : ndarray, shape (N, 4)
+    rel_step : float
+        Step relative to ``max(|x_j|, 1e-2)``; 1e-6 balances truncation (``h^2``) and
+        round-off (``eps / h``) errors for this map's scales.
+
+    Returns
+    -------
+    J : ndarray, shape (N, 4, 4)
+    """
+    state = np.atleast_2d(np.asarray(state, float))
+    if modes is None:  # once, not in each of the 8 map calls
+        modes = contact_modes(params)
+    J = np.empty(state.shape + (4,))
+    for j in range(4):
+        h = rel_step * np.maximum(np.abs(state[:, j]), 1e-2)
+        xp, xm = state.copy(), state.copy()
+        xp[:, j] += h
+        xm[:, j] -= h
+        J[:, :, j] = (reduced_map(xp, params, control, modes)[0] - reduced_map(xm, params, control, modes)[0]) / (2 * h[:, None])
+    return J
+
+
+def eigen_decomposition(J):
+    """Eigenvalues with right and left eigenvectors (``L @ R = I``).
+
+    Returns
+    -------
+    eigenvalues : ndarray, (N, 4) complex
+    right : ndarray, (N, 4, 4) complex, columns are eigenvectors
+    left : ndarray, (N, 4, 4) complex, rows are left eigenvectors
+    """
+    J = np.asarray(J, float)
+    bad = ~np.isfinite(J).all(axis=(-2, -1))
+    Jsafe = np.where(bad[..., None, None], np.eye(4), J)
+    ev, R = np.linalg.eig(Jsafe)
+    L = np.linalg.inv(R)
+    ev[bad] = np.nan
+    return ev, R, L
+
+
+def participation_factors(right, left):
+    """Share of each state variable in each eigenvalue, ``|l_ki r_ik|`` normalised.
+
+    Returns
+    -------
+    P : ndarray, (N, 4 eigenvalues, 4 states)
+        Rows sum to 1.
+    """
+    P = np.abs(np.swapaxes(right, -1, -2) * left)  # P[k, i] = |r_ik l_ki|
+    return P / P.sum(axis=-1, keepdims=True)
+
+
+def classify_eigenvalues(ev, imag_tol=1e-9):
+    """Label each eigenvalue: ``zero``, ``complex``, ``real``.
+
+    The smallest in modulus is ``zero`` (checked against :data:`ZERO_TOLERANCE` by the
+    caller); of the others, those with an imaginary part are ``complex``.
+
+    Returns
+    -------
+    labels : ndarray of str, (N, 4)
+    """
+    ev = np.atleast_2d(ev)
+    labels = np.where(np.abs(ev.imag) > imag_tol * np.maximum(np.abs(ev), 1e-300), "complex", "real").astype(object)
+    idx = np.nanargmin(np.where(np.isfinite(ev), np.abs(ev), np.inf), axis=-1)
+    labels[np.arange(ev.shape[0]), idx] = "zero"
+    return labels
+
+
+def follow_branches(eigenvalues, right):
+    """Order eigenvalues along a sweep by eigenvector continuity.
+
+    Parameters
+    ----------
+    eigenvalues : ndarray, (S, 4) complex
+        Along the sweep (S steps).
+    right : ndarray, (S, 4, 4)
+        Right eigenvectors (columns).
+
+    Returns
+    -------
+    order : ndarray of int, (S, 4)
+        ``eigenvalues[s, order[s, b]]`` is branch ``b`` at step ``s``. Branch ``b`` at the
+        first step is the ``b``-th eigenvalue by decreasing modulus; later steps assign
+        each eigenvector to the branch whose previous eigenvector it is most parallel to
+        (largest ``|cos|``, solved as an assignment problem).
+    """
+    S = eigenvalues.shape[0]
+    order = np.zeros((S, 4), dtype=int)
+    prev = None
+    for s in range(S):
+        ev, R = eigenvalues[s], right[s]
+        if not np.isfinite(ev).all():
+            order[s] = order[s - 1] if s else np.arange(4)
+            continue
+        Rn = R / np.linalg.norm(R, axis=0, keepdims=True)
+        if prev is None:
+            order[s] = np.argsort(-np.abs(ev), kind="stable")
+        else:
+            cos = np.abs(prev.conj().T @ Rn)  # [branch, candidate]
+            # ties (a conjugate pair shares |cos|) are broken by eigenvalue closeness
+            closeness = -np.abs(prev_ev[:, None] - ev[None, :]) * 1e-6
+            rows, cols = linear_sum_assignment(-(cos + closeness))
+            order[s, rows] = cols
+        prev = Rn[:, order[s]]
+        prev_ev = ev[order[s]]
+    return order
+
+
+def analyse(J):
+    """Everything the eigen tables need, for a batch of Jacobians.
+
+    Returns
+    -------
+    dict
+        ``eigenvalues`` (N, 4) complex sorted by decreasing modulus, ``right``, ``left``,
+        ``spectral_radius`` (N,), ``stable`` (N,) bool, ``labels`` (N, 4),
+        ``participation`` (N, 4, 4), ``dominant_state`` (N, 4) name of the state with the
+        largest participation in each eigenvalue.
+    """
+    ev, R, L = eigen_decomposition(J)
+    order = np.argsort(-np.where(np.isfinite(ev), np.abs(ev), -1.0), axis=-1, kind="stable")
+    ev = np.take_along_axis(ev, order, axis=-1)
+    R = np.take_along_axis(R, order[:, None, :], axis=-1)
+    L = np.take_along_axis(L, order[:, :, None], axis=-2)
+    P = participation_factors(R, L)
+    radius = np.abs(ev).max(axis=-1)
+    return {
+        "eigenvalues": ev,
+        "right": R,
+        "left": L,
+        "spectral_radius": radius,
+        "stable": radius < 1.0,
+        "labels": classify_eigenvalues(ev),
+        "participation": P,
+        "dominant_state": np.array(STATE_NAMES, dtype=object)[np.nanargmax(np.nan_to_num(P, nan=-1.0), axis=-1)],
+    }

@@ -1,0 +1,284 @@
+"""Floquet multipliers of the Matsuoka loop's bouncing orbit (MODEL.md 8, paper III).
+
+Poincaré section: the ball's apex (``v_b = 0`` going down), just after the sensorimotor
+laws ran there. Section state ``z = (x_b, u1, u2, v1, v2, x_u, v_u, e, e', c[, tau])``:
+ball height, CPG, arm, deviation and the controller state (``tau`` only when the period
+law makes it dynamic: with the ``fixed`` law it is a constant parameter and would add a
+trivial multiplier 1). The map ``z -> P(z)`` is one bounce of the continuous simulation
+(the fast DOP853 integrator, checked against the reference in the tests).
+
+* periodic point: Newton on ``P(z) - z = 0`` from the state after ``warmup_bounces``;
+* Jacobian: central finite differences, step ``h_j = fd_step * max(|z_j|, scale_j)``.
+  The map is exact to ~1e-12 (integration tolerance 1e-13, adaptive steps that change
+  with the perturbation), so with ``scale_j = 0.1`` and ``fd_step = 1e-5`` (h >= 1e-6)
+  the noise is ~1e-12/1e-6 = 1e-6 and the truncation error ~h^2 (the map is only
+  piecewise smooth where a neuron's kink or a contact event is crossed, which a
+  central difference of a C^1 map still resolves to O(h)); the multipliers are
+  recomputed with the step halved and the difference reported (tests bound it);
+* multipliers: eigenvalues of ``DP``; stable when all are inside the unit circle.
+
+:func:`compare_with_simplified` puts them beside the simplified model's reduced-map
+eigenvalues at the same ball, target and stiffness.
+"""
+
+from __future__ import annotations
+
+
+import numpy as np
+import pandas as pd
+
+from bbstudy.model import status as st
+from bbstudy.engines.fast import NY, param_row, release_states, simulate_fast
+
+#: section coordinates (tau appended when dynamic)
+SECTION_NAMES = ("x_b", "u1", "u2", "v1", "v2", "x_u", "v_u", "e", "e_dot", "c")
+
+
+def _dynamic_tau(mp):
+    return mp.period_law != "fixed"
+
+
+def section_names(mp):
+    return SECTION_NAMES + (("tau",) if _dynamic_tau(mp) else ())
+
+
+def to_section(apex_state, mp):
+    """Full apex state (NY + 2: x_b, v_b, 8 generator states, c, tau) -> section vector."""
+    a = np.asarray(apex_state, float)
+    z = np.concatenate(([a[0]], a[2:NY], [a[NY]]))
+    return np.append(z, a[NY + 1]) if _dynamic_tau(mp) else z
+
+
+class ApexMap:
+    """The apex-to-apex map of one parameter set, batched over section states."""
+
+    def __init__(self, mp, impact, contact_end="separation", rtol=1e-13, atol=1e-13, tau=None):
+        self.mp, self.impact = mp, impact
+        self.P = param_row(mp, impact, contact_end)
+        self.rtol, self.atol = rtol, atol
+        self.tau_fixed = tau
+
+    def __call__(self, Z):
+        Z = np.atleast_2d(Z)
+        N = Z.shape[0]
+        Y = np.zeros((N, NY))
+        Y[:, 0] = Z[:, 0]
+        Y[:, 2:] = Z[:, 1:NY - 1]
+        c = Z[:, NY - 1]
+        tau = Z[:, NY] if _dynamic_tau(self.mp) else np.full(N, self.tau_fixed)
+        runs = simulate_fast(Y, c, tau, self.P, 2, rtol=self.rtol, atol=self.atol, start_at_apex=True)
+        out = np.array([to_section(runs.apex_state[i, 1], self.mp) for i in range(N)])
+        ok = (runs.status[:, -1] == st.OK) & np.isfinite(out).all(axis=1)
+        return out, ok
+
+
+def orbit_guess(mp, impact, x_b0, v_b0, bounces, contact_end="separation"):
+    """Section state at the last apex after ``bounces`` bounces from a release, and tau."""
+    Y0, c0, tau0 = release_states(mp, impact, [x_b0], [v_b0])
+    runs = simulate_fast(Y0, c0, tau0, param_row(mp, impact, contact_end), bounces, t0=mp.warmup)
+    if runs.status[0, -1] != st.OK:
+        return None, np.nan, runs
+    a = runs.apex_state[0, -1]
+    return to_section(a, mp), float(a[NY + 1]), runs
+
+
+def jacobian_fd(pmap, z, fd_step, scale):
+    """Central-difference Jacobian of ``pmap`` at ``z`` (one batch of 2n maps)."""
+    n = z.size
+    h = fd_step * np.maximum(np.abs(z), scale)
+    Z = np.repeat(z[None, :], 2 * n, axis=0)
+    Z[np.arange(n), np.arange(n)] += h
+    Z[n + np.arange(n), np.arange(n)] -= h
+    out, ok = pmap(Z)
+    if not ok.all():
+        return np.full((n, n), np.nan)
+    return ((out[:n] - out[n:]) / (2 * h)[:, None]).T
+
+
+def _scales(n):
+    """Floor of each coordinate's FD scale: 0.1 (CPG states ~c ~1, x_u and e' ~0.1 m, m/s).
+
+    A floor well above a coordinate's round-off keeps the FD noise (the map is exact to
+    ~1e-12, the integration tolerance) at ~1e-12 / (fd_step * 0.1).
+    """
+    return np.full(n, 0.1)
+
+
+def periodic_point(pmap, z0, fd_step=1e-5, tol=1e-9, max_iter=20):
+    """Newton on ``P(z) = z``. Returns ``(z, residual, iterations, converged)``."""
+    z = np.array(z0, float)
+    scale = _scales(z.size)
+    res = np.inf
+    for it in range(max_iter):
+        Pz, ok = pmap(z)
+        if not ok[0]:
+            return z, np.inf, it, False
+        F = Pz[0] - z
+        res = float(np.max(np.abs(F)))
+        if res <= tol:
+            return z, res, it, True
+        J = jacobian_fd(pmap, z, fd_step, scale)
+        if not np.isfinite(J).all():
+            return z, res, it, False
+        dz = np.linalg.solve(J - np.eye(z.size), -F)
+        # damped: never move more than 10 % of the state's scale at once
+        lim = 0.1 * np.maximum(np.abs(z), 0.05)
+        f = min(1.0, float(np.min(lim / np.maximum(np.abs(dz), 1e-300))))
+        z = z + f * dz
+    Pz, ok = pmap(z)
+    res = float(np.max(np.abs(Pz[0] - z))) if ok[0] else np.inf
+    return z, res, max_iter, res <= tol
+
+
+def multipliers(pmap, z, fd_step):
+    """Eigenvalues of the FD Jacobian at ``z`` (sorted by decreasing modulus)."""
+    J = jacobian_fd(pmap, z, fd_step, _scales(z.size))
+    ev = np.linalg.eigvals(J)
+    return ev[np.argsort(-np.abs(ev), kind="stable")], J
+
+
+def floquet_analysis(mp, impact, x_b0, v_b0, fd_step=1e-5, tol=1e-9, warmup_bounces=60,
+                     contact_end="separation"):
+    """Periodic orbit and multipliers of one parameter set.
+
+    Returns a dict: ``found``, ``reason``, ``z`` (section state), ``names``, ``residual``,
+    ``iterations``, ``multipliers``, ``multipliers_half`` (step halved), ``step_difference``
+    (max |difference| of the sorted multipliers), ``spectral_radius``, ``stable``,
+    ``period`` [s] (the orbit's apex-to-apex time).
+    """
+    z0, tau, runs = orbit_guess(mp, impact, x_b0, v_b0, warmup_bounces, contact_end)
+    out = {"found": False, "reason": "", "names": section_names(mp)}
+    if z0 is None:
+        out["reason"] = "warmup_failed:" + st.name(runs.status[0, -1])
+        return out
+    pmap = ApexMap(mp, impact, contact_end, tau=tau)
+    z, res, it, conv = periodic_point(pmap, z0, fd_step, tol)
+    out.update(z=z, residual=res, iterations=it)
+    if not conv:
+        out["reason"] = "newton_not_converged"
+        return out
+    ev, J = multipliers(pmap, z, fd_step)
+    ev2, _ = multipliers(pmap, z, fd_step / 2)
+    out.update(found=True, reason="ok", multipliers=ev, multipliers_half=ev2, jacobian=J,
+               step_difference=float(np.max(np.abs(ev - ev2))),
+               spectral_radius=float(np.abs(ev).max()), stable=bool(np.abs(ev).max() < 1.0),
+               tau=tau if not _dynamic_tau(mp) else float(z[-1]))
+    return out
+
+
+def simplified_eigenvalues(cfg, arm_stiffness, ball_mass, target_height, gain=None):
+    """Reduced-map eigenvalues of the simplified model (MODEL 5) at the same point."""
+    from bbstudy.analysis.eigen import analyse, reduced_jacobian_fd
+    from bbstudy.analysis.fixed_point import solve_fixed_points
+    from bbstudy.model.parameters import control_parameters, impact_parameters
+
+    p = impact_parameters(cfg, arm_stiffness=arm_stiffness, ball_mass=ball_mass)
+    c = control_parameters(cfg, gain=gain, target_height=target_height)
+    fp = solve_fixed_points(p, c)
+    if not fp.converged[0]:
+        return None
+    a = analyse(reduced_jacobian_fd(fp.state, p, c))
+    return a["eigenvalues"][0]
+
+
+def floquet_table(cfg, progress=None):
+    """Multipliers at K_low and K_high, default ball, along ``matsuoka.floquet.target_heights``
+    (the default target included), beside the simplified map's eigenvalues.
+
+    Returns ``(summary, eigen)``: one summary row per (stiffness level, target height),
+    and one row per eigenvalue (model ``matsuoka`` or ``simplified``, index, re, im, abs).
+    The orbit is sought from the nominal release, then from the Monte Carlo's random
+    releases of the Fig. 7 grid mass nearest the default ball (``derived_seed(cfg,
+    'matsuoka_starts', m)``), the first
+    that warms up onto an orbit Newton closes (``releases_tried``). One not found from any
+    of them is a row with ``found`` False and the last ``reason``, never dropped.
+    """
+    from bbstudy.model.matsuoka import matsuoka_parameters
+    from bbstudy.model.parameters import impact_parameters
+    from bbstudy.studies.sweeps import stiffness_levels
+
+    fq = cfg["matsuoka"]["floquet"]
+    start = cfg["matsuoka"]["start"]
+    default_target = float(cfg["control"]["target_height"])
+    heights = sorted({default_target, *map(float, fq["target_heights"])})
+    summary, eig = [], []
+    cases = [(level, k, h) for level, k in stiffness_levels(cfg).items() for h in heights]
+    # The orbit's basin: the nominal release first, then the Monte Carlo's own random
+    # releases of this ball mass (Fig. 7), until one warms up onto an orbit Newton closes.
+    from bbstudy.studies.calibration import random_releases
+    from bbstudy.studies.sweeps import linear_grid
+
+    # the releases of the Fig. 7 grid mass nearest the default ball (seeded by that mass)
+    grid = linear_grid(cfg["matsuoka"]["stability_region"]["ball_mass"])
+    m_grid = float(grid[np.argmin(np.abs(grid - cfg["ball"]["mass"]))])
+    x_r, v_r = random_releases(cfg, "matsuoka_starts", m_grid, int(start["count"]))
+    releases = [(start["ball_height"], start["ball_velocity"]), *zip(x_r, v_r)]
+    for i, (level, k, h) in enumerate(cases):
+        mp = matsuoka_parameters(cfg, target_height=h)
+        impact = impact_parameters(cfg, arm_stiffness=k)
+        for tried, (x0, v0) in enumerate(releases, start=1):
+            r = floquet_analysis(mp, impact, float(x0), float(v0), fq["fd_step"], fq["newton_tol"],
+                                 fq["warmup_bounces"], cfg["simulation"]["contact_end"])
+            if r["found"]:
+                break
+        simp = simplified_eigenvalues(cfg, k, cfg["ball"]["mass"], h)
+        row = {"model": level, "stiffness": k, "ball_mass": cfg["ball"]["mass"],
+               "target_height": h, "default_target": h == default_target, "found": r["found"],
+               "reason": r["reason"] if r["found"] else f"{r['reason']} (all {tried} releases)",
+               "releases_tried": tried,
+               "residual": r.get("residual", np.nan), "newton_iterations": r.get("iterations", -1),
+               "spectral_radius": r.get("spectral_radius", np.nan), "stable": r.get("stable", False),
+               "fd_step": fq["fd_step"], "step_halving_difference": r.get("step_difference", np.nan),
+               "simplified_spectral_radius": np.nan if simp is None else float(np.abs(simp).max()),
+               "apex": float(r["z"][0]) if "z" in r else np.nan,
+               "tonic": float(r["z"][NY - 1]) if "z" in r else np.nan}
+        summary.append(row)
+        for j, e in enumerate(r.get("multipliers", [])):
+            eig.append({"model": "matsuoka", "level": level, "stiffness": k, "target_height": h, "index": j,
+                        "re": e.real, "im": e.imag, "abs": abs(e)})
+        if simp is not None:
+            for j, e in enumerate(simp):
+                eig.append({"model": "simplified", "level": level, "stiffness": k, "target_height": h, "index": j,
+                            "re": e.real, "im": e.imag, "abs": abs(e)})
+        if progress:
+            progress(i + 1, len(cases))
+    return pd.DataFrame(summary), pd.DataFrame(eig)
+
+
+def floquet_against_monte_carlo(summary, region):
+    """Do the multipliers predict the Monte Carlo region (Fig. 7)?
+
+    For each Floquet row (stiffness level, target height), the Monte Carlo result of the
+    Matsuoka region at the grid ball mass nearest the Floquet ball mass and the grid
+    target height nearest the Floquet one: ``mc_success`` is True when at least one
+    random start succeeded there. The orbit "predicts" the region when it exists and is
+    stable exactly where the Monte Carlo finds success (``agree``).
+
+    Parameters
+    ----------
+    summary : DataFrame
+        :func:`floquet_table`'s summary.
+    region : DataFrame
+        :func:`bbstudy.studies.calibration.stability_region`'s region table.
+
+    Returns
+    -------
+    DataFrame
+        One row per Floquet row, with ``mc_ball_mass``, ``mc_target_height``,
+        ``mc_successes``, ``mc_starts``, ``mc_success``, ``floquet_stable`` and ``agree``.
+    """
+    rows = []
+    masses = np.unique(region.ball_mass.to_numpy(float))
+    for _, r in summary.iterrows():
+        m = masses[np.argmin(np.abs(masses - r.ball_mass))]
+        g = region[(region.ball_mass == m) & (region.model == r.model)]
+        hs = g.target_height.to_numpy(float)
+        near = g.iloc[int(np.argmin(np.abs(hs - r.target_height)))]
+        stable = bool(r.found and r.stable)
+        rows.append({"model": r.model, "stiffness": r.stiffness, "target_height": r.target_height,
+                     "found": bool(r.found), "spectral_radius": r.spectral_radius, "floquet_stable": stable,
+                     "mc_ball_mass": float(m), "mc_target_height": float(near.target_height),
+                     "mc_successes": int(near.successes), "mc_starts": int(near.starts),
+                     "mc_success": bool(near.successes > 0), "agree": stable == bool(near.successes > 0)})
+    return pd.DataFrame(rows)
+

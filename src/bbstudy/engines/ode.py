@@ -1,0 +1,249 @@
+"""Continuous reference simulator: DOP853 with event location (paper III.A.2, MODEL.md 4-5).
+
+The hybrid system is integrated phase by phase with :func:`scipy.integrate.solve_ivp`
+(``DOP853``, the paper's explicit Runge-Kutta of order 8):
+
+* **flight**: the ball is ballistic, the racket is on its reference (``x_r = x_u``);
+  events: apex (``v_b = 0`` going down; the generator's apex law runs there) and contact
+  start (``x_b - r - x_u = 0`` approaching, terminal);
+* **contact**: the coupled spring-dampers of :func:`bbstudy.model.contact.contact_rhs` about
+  the reference; it ends at separation (``x_b - x_r - r`` back to 0 from below, the
+  default) or after exactly ``T_c`` (``fixed``, for checking against the map).
+
+At each end of contact the generator's sensorimotor hook runs (MODEL.md 5). The result is
+a per-bounce table with the same columns as the map's and, on request, the dense
+trajectory sampled at a fixed rate plus the exact event points.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from bbstudy.model import status as st
+from bbstudy.model.contact import contact_rhs
+
+CONTACT_ENDS = ("separation", "fixed")
+
+#: a contact longer than this many T_c without separating fails (reason no_separation)
+MAX_CONTACT_FACTOR = 20.0
+
+
+@dataclass
+class ContinuousRun:
+    """Output of :func:`simulate_continuous`.
+
+    Attributes
+    ----------
+    bounces : list of dict
+        One row per end of contact ``k``: ``k``, ``t`` [s], ``amplitude`` A_k [m],
+        ``phase`` phi_k [rad], ``omega`` [rad/s], ``flight_planned`` dt_k [s] (period
+        law), ``flight`` [s] (measured time to the next contact), ``apex`` h_a(k) [m]
+        (measured), ``x_b, x_r`` [m], ``v_b, v_r`` [m/s] at the end of contact ``k``,
+        ``contact_duration`` [s] of contact ``k + 1``, ``status`` code.
+    trajectory : dict of ndarray or None
+        ``t, x_b, v_b, x_r, v_r, x_u, v_u, in_contact`` and ``events`` (list of dicts).
+    """
+
+    bounces: list = field(default_factory=list)
+    trajectory: dict | None = None
+
+
+class _Recorder:
+    """Collects dense samples on a fixed time grid and the events."""
+
+    def __init__(self, sample_rate):
+        self.dt = None if not sample_rate else 1.0 / float(sample_rate)
+        self.next_index = 0
+        self.columns = {k: [] for k in ("t", "x_b", "v_b", "x_r", "v_r", "x_u", "v_u", "in_contact")}
+        self.events = []
+
+    def add(self, t, x_b, v_b, x_r, v_r, x_u, v_u, contact):
+        for key, val in zip(self.columns, (t, x_b, v_b, x_r, v_r, x_u, v_u, contact)):
+            self.columns[key].append(np.atleast_1d(val))
+
+    def grid(self, t_start, t_end):
+        """Grid times in [t_start, t_end) not yet recorded."""
+        if self.dt is None:
+            return np.zeros(0)
+        i_end = int(np.ceil(t_end / self.dt - 1e-9))
+        i0 = max(self.next_index, int(np.ceil(t_start / self.dt - 1e-9)))
+        self.next_index = max(self.next_index, i_end)
+        return np.arange(i0, i_end) * self.dt
+
+    def event(self, t, kind, bounce, **fields):
+        self.events.append({"t": float(t), "kind": kind, "bounce": int(bounce), **fields})
+
+    def result(self):
+        out = {k: (np.concatenate(v) if v else np.zeros(0)) for k, v in self.columns.items()}
+        out["in_contact"] = out["in_contact"].astype(bool)
+        order = np.argsort(out["t"], kind="stable")
+        out = {k: v[order] for k, v in out.items()}
+        out["events"] = self.events
+        return out
+
+
+def simulate_continuous(
+    params,
+    generator,
+    ball,
+    racket,
+    n_bounces,
+    *,
+    contact_end="separation",
+    rtol=1e-12,
+    atol=1e-12,
+    sample_rate=None,
+    t0=0.0,
+):
+    """Simulate ``n_bounces`` cycles of the hybrid system from an end of contact.
+
+    Parameters
+    ----------
+    params : ImpactParameters
+        Scalar fields.
+    generator : bbstudy.model.racket.RacketReference
+        Racket reference and its sensorimotor laws (e.g. :class:`~bbstudy.model.racket.SinusoidRacket`).
+    ball : (x_b, v_b)
+        Ball state at the end of contact 0 [m, m/s].
+    racket : (x_r, v_r)
+        Racket state at the end of contact 0 [m, m/s].
+    n_bounces : int
+        Number of bounce rows.
+    contact_end : {'separation', 'fixed'}
+        How a contact ends (MODEL.md 4).
+    rtol, atol : float
+        DOP853 tolerances.
+    sample_rate : float, optional
+        Dense trajectory sampling [Hz]; no trajectory when omitted.
+    t0 : float
+        Time of the end of contact 0 [s].
+
+    Returns
+    -------
+    ContinuousRun
+    """
+    if contact_end not in CONTACT_ENDS:
+        raise ValueError(f"contact_end {contact_end!r} is not one of {CONTACT_ENDS}")
+    g, r, T_c = params.gravity, params.ball_radius, params.contact_time
+    n_s = generator.n_states
+    s = np.asarray(generator.initial_states(), float)
+    rec = _Recorder(sample_rate) if sample_rate else None
+    run = ContinuousRun()
+    t = float(t0)
+    x_b, v_b = map(float, ball)
+    x_r, v_r = map(float, racket)
+    solver = dict(method="DOP853", rtol=rtol, atol=atol)
+    # In flight the racket is on its reference (MODEL 3) unless the generator models the
+    # arm's deviation there too (the Matsuoka arm: x_r = x_u + e).
+    racket_in_flight = getattr(generator, "racket_in_flight", None) or (lambda tt, ss: generator.kinematics(tt, ss)[:2])
+
+    for k in range(int(n_bounces)):
+        s, code = generator.on_contact_end(t, (x_b, v_b), (x_r, v_r), s)
+        row = {"k": k, "t": t, **generator.log(), "flight": np.nan, "apex": np.nan,
+               "x_b": x_b, "x_r": x_r, "v_b": v_b, "v_r": v_r,
+               "contact_duration": np.nan, "status": code}
+        run.bounces.append(row)
+        if rec is not None:
+            rec.event(t, "contact_end", k, x_b=x_b, v_b=v_b, x_r=x_r, v_r=v_r)
+        if code != st.OK:
+            if rec is not None:
+                rec.event(t, "failure", k, reason=st.name(code))
+            break
+
+        # ---- flight: ball ballistic, racket on its reference
+        def flight_rhs(tt, y):
+            return np.concatenate(([y[1], -g], generator.derivatives(tt, y[2:], (y[0], y[1]))))
+
+        def contact_start(tt, y):
+            return y[0] - r - racket_in_flight(tt, y[2:])[0]
+
+        def apex_event(tt, y):
+            return y[1]
+
+        contact_start.terminal, contact_start.direction = True, -1
+        apex_event.terminal, apex_event.direction = True, -1
+        planned = row.get("flight_planned", np.nan)
+        t_stop = t + 3.0 * (planned if np.isfinite(planned) else 1.0) + 1.0
+        # Integrate to the apex (the generator's law may change its states there), then
+        # on to the contact start.
+        y = np.concatenate(([x_b, v_b], s))
+        t_seg, events, touched = t, (contact_start, apex_event), False
+        while not touched:
+            sol = solve_ivp(flight_rhs, (t_seg, t_stop), y, events=events,
+                            dense_output=rec is not None, **solver)
+            if sol.status != 1:
+                row["status"] = st.SOLVER if sol.status == -1 else st.FLIGHT
+                break
+            touched = sol.t_events[0].size > 0
+            t_hit = float(sol.t_events[0][0] if touched else sol.t_events[1][0])
+            y = (sol.y_events[0][0] if touched else sol.y_events[1][0]).copy()
+            if rec is not None:
+                ts = rec.grid(t_seg, t_hit)
+                if ts.size:
+                    Y = sol.sol(ts)
+                    kin = np.array([generator.kinematics(tt, Y[2:, i]) for i, tt in enumerate(ts)]).T
+                    rac = np.array([racket_in_flight(tt, Y[2:, i]) for i, tt in enumerate(ts)]).T
+                    rec.add(ts, Y[0], Y[1], rac[0], rac[1], kin[0], kin[1], np.zeros(ts.size))
+            if not touched:
+                row["apex"] = float(y[0])
+                y[2:] = generator.on_apex(t_hit, row["apex"], y[2:])
+                if rec is not None:
+                    rec.event(t_hit, "apex", k, height=row["apex"])
+                events = (contact_start,)
+            t_seg = t_hit
+        if row["status"] != st.OK:
+            if rec is not None:
+                rec.event(t_seg, "failure", k, reason=st.name(row["status"]))
+            break
+        t_c = t_hit
+        row["flight"] = t_c - t
+        s = y[2:]
+        x_b, v_b = float(y[0]), float(y[1])
+        x_r, v_r = map(float, racket_in_flight(t_c, s))
+        if rec is not None:
+            rec.event(t_c, "contact_start", k + 1, x_b=x_b, v_b=v_b, x_r=x_r, v_r=v_r)
+
+        # ---- contact: coupled spring-dampers about the reference
+        def contact_ode(tt, y):
+            x_u, v_u, a_u = generator.kinematics(tt, y[4:])
+            return np.concatenate((contact_rhs(params, y[:4], x_u, v_u, a_u),
+                                   generator.derivatives(tt, y[4:], (y[0], y[2]))))
+
+        def separation(tt, y):
+            return y[0] - y[1] - r
+
+        separation.terminal, separation.direction = True, 1
+        y0 = np.concatenate(([x_b, x_r, v_b, v_r], s))
+        if contact_end == "fixed":
+            sol = solve_ivp(contact_ode, (t_c, t_c + T_c), y0, dense_output=rec is not None, **solver)
+            ok = sol.status == 0
+            t_end, y_end = float(sol.t[-1]), sol.y[:, -1]
+        else:
+            sol = solve_ivp(contact_ode, (t_c, t_c + MAX_CONTACT_FACTOR * T_c), y0, events=separation,
+                            dense_output=rec is not None, **solver)
+            ok = sol.status == 1 and sol.t_events[0].size > 0
+            if ok:
+                t_end, y_end = float(sol.t_events[0][0]), sol.y_events[0][0]
+        if not ok:
+            row["status"] = st.SOLVER if sol.status == -1 else st.NO_SEPARATION
+            if rec is not None:
+                rec.event(sol.t[-1], "failure", k, reason=st.name(row["status"]))
+            break
+        row["contact_duration"] = t_end - t_c
+        if rec is not None:
+            ts = rec.grid(t_c, t_end)
+            if ts.size:
+                Y = sol.sol(ts)
+                kin = np.array([generator.kinematics(tt, Y[4:, i]) for i, tt in enumerate(ts)]).T
+                rec.add(ts, Y[0], Y[2], Y[1], Y[3], kin[0], kin[1], np.ones(ts.size))
+        t = t_end
+        x_b, x_r, v_b, v_r = map(float, y_end[:4])
+        s = y_end[4:]
+
+    if rec is not None:
+        run.trajectory = rec.result()
+    return run
+

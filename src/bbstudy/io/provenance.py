@@ -1,0 +1,217 @@
+"""Provenance metadata written into every output file.
+
+Each Parquet table and MCAP log carries the resolved configuration, its hash, the
+package version, the git commit and the versions of the numerical libraries, as a flat
+``str -> str`` map under the ``bbstudy.`` prefix. There is deliberately no timestamp:
+the same configuration and code give the same bytes, so outputs can be compared by
+checksum. Passwords inside URLs (an Optuna storage such as
+``postgresql://user:secret@host/db``) are masked in everything written.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import platform
+import re
+import subprocess
+from collections.abc import Mapping
+from importlib import metadata as importlib_metadata
+from pathlib import Path
+from typing import Any
+
+from bbstudy import __version__
+from bbstudy.config import canonical_json, config_hash
+
+__all__ = [
+    "PREFIX",
+    "VERSIONED_PACKAGES",
+    "mask_url_password",
+    "git_info",
+    "package_versions",
+    "provenance_metadata",
+    "decode_provenance",
+]
+
+#: Prefix of every provenance key.
+PREFIX = "bbstudy."
+
+#: Distributions whose versions are recorded (besides Python itself).
+VERSIONED_PACKAGES = ("numpy", "scipy", "sympy", "pandas", "pyarrow", "optuna", "mcap", "matplotlib")
+
+_REPO_ROOT = Path(__file__).resolve().parents[3]
+
+# scheme://user:password@host — userinfo cannot contain / ? # @ (RFC 3986), so the
+# password ends at the first of those; a port ("host:8080/") has no "@" and is kept.
+_URL_PASSWORD_RE = re.compile(r"(?P<head>[A-Za-z][A-Za-z0-9+.\-]*://[^\s/?#@:]*:)(?P<password>[^\s/?#@]+)(?P<at>@)")
+
+
+def mask_url_password(text: str) -> str:
+    """Replace the password of every ``scheme://user:password@host`` in a string.
+
+    Parameters
+    ----------
+    text : str
+        Any string.
+
+    Returns
+    -------
+    masked : str
+        ``text`` with each such password replaced by ``***``; everything else intact.
+
+    Examples
+    --------
+    >>> mask_url_password("postgresql://optuna:s3cret@db:5432/study")
+    'postgresql://optuna:***@db:5432/study'
+    """
+    return _URL_PASSWORD_RE.sub(lambda m: f"{m['head']}***{m['at']}", text)
+
+
+def _mask_tree(value: Any) -> Any:
+    # Mask before encoding: JSON may escape characters, so a password inside an
+    # encoded string need not match the pattern any more.
+    if isinstance(value, str):
+        return mask_url_password(value)
+    if isinstance(value, Mapping):
+        return {_mask_tree(k) if isinstance(k, str) else k: _mask_tree(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_mask_tree(v) for v in value]
+    return value
+
+
+def _run_git(*args: str) -> str | None:
+    try:
+        done = subprocess.run(
+            ["git", "-C", str(_REPO_ROOT), *args],
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=False,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return done.stdout.strip() if done.returncode == 0 else None
+
+
+@functools.lru_cache(maxsize=1)
+def git_info() -> tuple[str, str]:
+    """Commit and dirtiness of the checkout the package runs from.
+
+    Returns
+    -------
+    (commit, dirty) : tuple of str
+        ``git rev-parse HEAD`` and ``"true"``/``"false"`` (uncommitted changes to
+        tracked or untracked, not ignored, files); ``("none", "none")`` when the
+        package is not in a git checkout (e.g. installed from a wheel).
+
+    Notes
+    -----
+    Cached for the process: the code that runs does not change while it runs, and two
+    files written by one process must not differ because someone edited the tree
+    between them.
+    """
+    top = _run_git("rev-parse", "--show-toplevel")
+    # Only the package's own checkout counts, not some repository that happens to
+    # contain the site-packages directory.
+    if top is None or Path(top).resolve() != _REPO_ROOT:
+        return "none", "none"
+    commit = _run_git("rev-parse", "HEAD")
+    status = _run_git("status", "--porcelain")
+    if commit is None:  # a repository without commits yet
+        return "none", "none"
+    dirty = "none" if status is None else ("true" if status else "false")
+    return commit, dirty
+
+
+@functools.lru_cache(maxsize=1)
+def package_versions() -> dict[str, str]:
+    """Versions of Python and of :data:`VERSIONED_PACKAGES`.
+
+    Returns
+    -------
+    versions : dict of str to str
+        ``{"python": "3.11.9", "numpy": "2.1.0", ...}``; ``"none"`` for a package
+        that is not installed.
+    """
+    versions = {"python": platform.python_version()}
+    for name in VERSIONED_PACKAGES:
+        try:
+            versions[name] = importlib_metadata.version(name)
+        except importlib_metadata.PackageNotFoundError:
+            versions[name] = "none"
+    return versions
+
+
+def provenance_metadata(
+    cfg: Mapping, seed: int | None = None, extra: Mapping[str, Any] | None = None
+) -> dict[str, str]:
+    """Provenance of an output file as a flat string map.
+
+    Parameters
+    ----------
+    cfg : mapping
+        The resolved configuration.
+    seed : int, optional
+        The seed the stage that writes the file drew its random numbers from;
+        ``None`` (recorded as ``"none"``) for a stage that draws none.
+    extra : mapping, optional
+        More entries (command, model, engine, ...), stored as ``bbstudy.<key>``; values
+        that are not strings are JSON-encoded (canonical form). They cannot replace
+        the standard keys.
+
+    Returns
+    -------
+    metadata : dict of str to str
+        Keys ``bbstudy.config`` (canonical JSON of ``cfg``), ``bbstudy.config_hash``
+        (:func:`bbstudy.config.config_hash` of ``cfg``), ``bbstudy.version``,
+        ``bbstudy.git_commit``, ``bbstudy.git_dirty``, ``bbstudy.seed``,
+        ``bbstudy.versions`` (JSON) and the extras, in sorted key order. No timestamp.
+        URL passwords are masked everywhere (the hash is of the unmasked config, so it
+        still tells two configurations apart).
+    """
+    commit, dirty = git_info()
+    meta = {
+        "config": canonical_json(_mask_tree(cfg)),
+        "config_hash": config_hash(cfg),
+        "version": __version__,
+        "git_commit": commit,
+        "git_dirty": dirty,
+        "seed": "none" if seed is None else str(int(seed)),
+        "versions": canonical_json(package_versions()),
+    }
+    for key, value in (extra or {}).items():
+        key = str(key)
+        if key.startswith(PREFIX):
+            key = key[len(PREFIX):]
+        if key in meta:
+            raise ValueError(f"extra provenance key {key!r} would replace a standard key")
+        value = _mask_tree(value)
+        meta[key] = value if isinstance(value, str) else canonical_json(value)
+    return {mask_url_password(PREFIX + k): mask_url_password(meta[k]) for k in sorted(meta)}
+
+
+def decode_provenance(metadata: Mapping[Any, Any]) -> dict[str, Any]:
+    """Read provenance back from a file's metadata.
+
+    Parameters
+    ----------
+    metadata : mapping
+        Keys and values as ``str`` or ``bytes`` (Parquet schema metadata is bytes);
+        keys without the ``bbstudy.`` prefix are ignored.
+
+    Returns
+    -------
+    provenance : dict
+        Same keys; ``bbstudy.config`` and ``bbstudy.versions`` JSON-decoded, every
+        other value the stored string.
+    """
+    out: dict[str, Any] = {}
+    for key, value in metadata.items():
+        key = key.decode("utf-8") if isinstance(key, bytes) else str(key)
+        if not key.startswith(PREFIX):
+            continue
+        value = value.decode("utf-8") if isinstance(value, bytes) else str(value)
+        if key in (PREFIX + "config", PREFIX + "versions"):
+            value = json.loads(value)
+        out[key] = value
+    return dict(sorted(out.items()))

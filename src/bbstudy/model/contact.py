@@ -1,0 +1,258 @@
+"""The compliant ball-racket contact: two coupled spring-dampers (paper eqs. 4-5, 10).
+
+During contact the arm is an impedance controller about its reference ``x_u(t)``
+(MODEL.md 3)::
+
+    F       = k_b (x_b - x_r - r) + c_b (v_b - v_r)
+    m_b a_b = -m_b g - F                                  (eq. 4)
+    m_r a_r = m_r a_u + k_r (x_u - x_r) + c_r (v_u - v_r) + F   (eq. 5)
+
+In coordinates relative to the reference, ``y = x_b - x_u`` and ``e = x_r - x_u``, the
+state ``z = (y, e, y', e')`` obeys ``z' = M z + b - a_u(t) e_3`` with a constant matrix
+``M`` (:func:`contact_matrix`) and constant ``b`` (:func:`contact_constant_forcing`). For a
+sinusoidal reference ``x_u = A sin(omega t + theta)``, ``-a_u = omega^2 x_u``, and the
+response over a contact of length ``T`` is exact:
+
+* :func:`contact_propagator` -- through the eigen-decomposition of ``M``; each mode ``mu``
+  contributes closed-form integrals of ``e^{mu (T - s)} sin(omega s)`` (fast, batched;
+  the form the symbolic Jacobian uses);
+* :func:`contact_propagator_expm` -- through the matrix exponential of the augmented
+  7x7 matrix (state, 1, sin, cos); no inversion needed (the reference method);
+* :func:`contact_rhs` -- the absolute-coordinate right-hand side, for direct DOP853
+  integration (the continuous simulator and the tests).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+#: index of the ball's velocity in the relative state (where the reference forcing enters)
+_YDOT = 2
+
+
+def contact_matrix(p):
+    """Contact matrix ``M`` in relative coordinates ``(y, e, y', e')`` (MODEL.md 3).
+
+    Parameters
+    ----------
+    p : bbstudy.model.parameters.ImpactParameters
+        Fields may be arrays of a common shape ``S``.
+
+    Returns
+    -------
+    M : ndarray, shape S + (4, 4)
+        [1/s^2 and 1/s entries].
+    """
+    m_b, m_r = np.asarray(p.ball_mass, float), np.asarray(p.racket_mass, float)
+    k_b, c_b = np.asarray(p.ball_stiffness, float), np.asarray(p.ball_damping, float)
+    k_r, c_r = np.asarray(p.arm_stiffness, float), np.asarray(p.arm_damping, float)
+    shape = np.broadcast(m_b, m_r, k_b, c_b, k_r, c_r).shape
+    M = np.zeros(shape + (4, 4))
+    M[..., 0, 2] = 1.0
+    M[..., 1, 3] = 1.0
+    M[..., 2, 0] = -k_b / m_b
+    M[..., 2, 1] = k_b / m_b
+    M[..., 2, 2] = -c_b / m_b
+    M[..., 2, 3] = c_b / m_b
+    M[..., 3, 0] = k_b / m_r
+    M[..., 3, 1] = -(k_r + k_b) / m_r
+    M[..., 3, 2] = c_b / m_r
+    M[..., 3, 3] = -(c_r + c_b) / m_r
+    return M
+
+
+def contact_constant_forcing(p):
+    """Constant forcing ``b = (0, 0, -g + k_b r / m_b, -k_b r / m_r)`` (paper's ``U``).
+
+    Returns
+    -------
+    b : ndarray, shape S + (4,)
+        [m/s^2].
+    """
+    m_b, m_r = np.asarray(p.ball_mass, float), np.asarray(p.racket_mass, float)
+    k_b, r = np.asarray(p.ball_stiffness, float), np.asarray(p.ball_radius, float)
+    g = np.asarray(p.gravity, float)
+    shape = np.broadcast(m_b, m_r, k_b, r, g).shape
+    b = np.zeros(shape + (4,))
+    b[..., 2] = -g + k_b * r / m_b
+    b[..., 3] = -k_b * r / m_r
+    return b
+
+
+@dataclass(frozen=True)
+class ContactModes:
+    """Eigen-decomposition ``M = V diag(mu) V^-1`` of the contact matrix.
+
+    Parameter-only: computed once per parameter set and reused for every bounce.
+
+    Attributes
+    ----------
+    eigenvalues : ndarray, shape S + (4,), complex
+        ``mu`` [1/s].
+    constant_weights : ndarray, shape S + (4,), complex
+        ``V^-1 b`` (modal coordinates of the constant forcing).
+    forcing_weights : ndarray, shape S + (4,), complex
+        ``V^-1 e_3`` (modal coordinates of the reference forcing direction).
+    eigenvectors, inverse : ndarray, shape S + (4, 4), complex
+        ``V`` and ``V^-1``.
+    """
+
+    eigenvalues: np.ndarray
+    eigenvectors: np.ndarray
+    inverse: np.ndarray
+    constant_weights: np.ndarray
+    forcing_weights: np.ndarray
+
+
+def contact_modes(p):
+    """Eigen-decomposition of the contact matrix of :func:`contact_matrix`.
+
+    Parameters
+    ----------
+    p : bbstudy.model.parameters.ImpactParameters
+
+    Returns
+    -------
+    ContactModes
+    """
+    M = contact_matrix(p)
+    mu, V = np.linalg.eig(M)
+    W = np.linalg.inv(V)
+    b = contact_constant_forcing(p).astype(complex)
+    return ContactModes(
+        eigenvalues=mu,
+        eigenvectors=V,
+        inverse=W,
+        constant_weights=np.einsum("...ij,...j->...i", W, b),
+        forcing_weights=W[..., :, _YDOT],
+    )
+
+
+def _expm1_over_x(x):
+    """``(e^x - 1) / x``, continuous at 0."""
+    x = np.asarray(x)
+    small = np.abs(x) < 1e-8
+    safe = np.where(small, 1.0, x)
+    return np.where(small, 1.0 + x / 2.0, np.expm1(safe) / safe)
+
+
+def sinusoid_mode_integrals(mu, omega, duration):
+    """Closed-form ``int_0^T e^{mu (T - s)} (sin, cos)(omega s) ds``.
+
+    Parameters
+    ----------
+    mu : complex ndarray
+        Mode eigenvalue [1/s].
+    omega : ndarray
+        Reference angular frequency [rad/s].
+    duration : ndarray
+        ``T`` [s].
+
+    Returns
+    -------
+    (I_sin, I_cos) : complex ndarray
+        ``(omega e^{mu T} - mu sin wT - omega cos wT) / (mu^2 + omega^2)`` and
+        ``(mu e^{mu T} - mu cos wT + omega sin wT) / (mu^2 + omega^2)`` [s].
+    """
+    eT = np.exp(mu * duration)
+    s, c = np.sin(omega * duration), np.cos(omega * duration)
+    den = mu * mu + omega * omega
+    return (omega * eT - mu * s - omega * c) / den, (mu * eT - mu * c + omega * s) / den
+
+
+def contact_propagator(modes, z0, amplitude, omega, duration, phase=0.0):
+    """Exact relative state after a contact of length ``T`` (modal closed form).
+
+    The reference is ``x_u(t) = A sin(omega t + phase)`` with ``t = 0`` at contact start.
+
+    Parameters
+    ----------
+    modes : ContactModes
+        From :func:`contact_modes`; shape ``S`` broadcastable against the batch.
+    z0 : ndarray, shape (..., 4)
+        Relative state ``(y, e, y', e')`` at contact start [m, m, m/s, m/s].
+    amplitude, omega, duration, phase : ndarray, shape (...)
+        ``A`` [m], ``omega`` [rad/s], ``T`` [s], ``theta`` [rad].
+
+    Returns
+    -------
+    z : ndarray, shape (..., 4)
+        Relative state at ``t = T``.
+    """
+    mu = modes.eigenvalues
+    A = np.asarray(amplitude, float)[..., None]
+    w = np.asarray(omega, float)[..., None]
+    T = np.asarray(duration, float)[..., None]
+    th = np.asarray(phase, float)[..., None]
+    q0 = np.einsum("...ij,...j->...i", modes.inverse, np.asarray(z0, float))
+    i_sin, i_cos = sinusoid_mode_integrals(mu, w, T)
+    q = (
+        np.exp(mu * T) * q0
+        + modes.constant_weights * T * _expm1_over_x(mu * T)
+        + modes.forcing_weights * (w * w * A) * (np.cos(th) * i_sin + np.sin(th) * i_cos)
+    )
+    return np.einsum("...ij,...j->...i", modes.eigenvectors, q).real
+
+
+def contact_propagator_expm(p, z0, amplitude, omega, duration, phase=0.0):
+    """Exact relative state after a contact, by the augmented matrix exponential.
+
+    The augmented state ``(z, 1, sin(omega t + theta), cos(omega t + theta))`` is linear
+    time-invariant with matrix ``[[M, b, omega^2 A e_3, 0], [0], [0, 0, 0, omega],
+    [0, 0, -omega, 0]]``; its exponential gives the state at ``T`` (MODEL.md 3). Slower
+    than :func:`contact_propagator`; kept as the independent reference.
+
+    Parameters and returns as :func:`contact_propagator`, with ``p`` the
+    :class:`~bbstudy.model.parameters.ImpactParameters`.
+    """
+    z0 = np.asarray(z0, float)
+    A = np.asarray(amplitude, float)
+    w = np.asarray(omega, float)
+    T = np.asarray(duration, float)
+    th = np.asarray(phase, float)
+    M = contact_matrix(p)
+    b = contact_constant_forcing(p)
+    shape = np.broadcast_shapes(z0.shape[:-1], A.shape, w.shape, T.shape, th.shape, M.shape[:-2])
+    G = np.zeros(shape + (7, 7))
+    G[..., :4, :4] = M
+    G[..., :4, 4] = b
+    G[..., _YDOT, 5] = w * w * A
+    G[..., 5, 6] = w
+    G[..., 6, 5] = -w
+    xi0 = np.zeros(shape + (7,))
+    xi0[..., :4] = z0
+    xi0[..., 4] = 1.0
+    xi0[..., 5] = np.sin(th)
+    xi0[..., 6] = np.cos(th)
+    E = scipy.linalg.expm(G * T[..., None, None])
+    return np.einsum("...ij,...j->...i", E, xi0)[..., :4]
+
+
+def contact_force(p, x_b, x_r, v_b, v_r):
+    """Spring-damper tension ``F = k_b (x_b - x_r - r) + c_b (v_b - v_r)`` [N]."""
+    return p.ball_stiffness * (x_b - x_r - p.ball_radius) + p.ball_damping * (v_b - v_r)
+
+
+def contact_rhs(p, X, x_u, v_u, a_u):
+    """Absolute-coordinate contact dynamics, eqs. (4)-(5) as read in MODEL.md 3.
+
+    Parameters
+    ----------
+    p : ImpactParameters
+    X : ndarray, shape (4, ...)
+        ``(x_b, x_r, v_b, v_r)`` [m, m, m/s, m/s].
+    x_u, v_u, a_u : float or ndarray
+        Reference position [m], velocity [m/s], acceleration [m/s^2] at this time.
+
+    Returns
+    -------
+    dX : ndarray, shape (4, ...)
+    """
+    x_b, x_r, v_b, v_r = X
+    F = contact_force(p, x_b, x_r, v_b, v_r)
+    a_b = -p.gravity - F / p.ball_mass
+    a_r = a_u + (p.arm_stiffness * (x_u - x_r) + p.arm_damping * (v_u - v_r) + F) / p.racket_mass
+    return np.array([v_b, v_r, a_b, a_r])

@@ -1,0 +1,475 @@
+"""The Matsuoka closed loop of paper Fig. 1 as a racket reference generator (MODEL.md 8).
+
+Blocks, all pure physics (no I/O):
+
+* **CPG** -- Matsuoka's two mutually inhibiting neurons with adaptation::
+
+      tau  u_i' = c - u_i - beta v_i - w y_j + s_i(t)
+      tau' v_i' = -v_i + y_i,          y_i = max(0, u_i),     zeta = y_1 - y_2
+
+  (:func:`cpg_rhs`). Its period is ``P tau`` and the amplitude of ``zeta`` is ``a c``,
+  with ``P`` and ``a`` depending on ``tau'/tau, beta, w`` only; both are measured
+  numerically (:func:`cpg_constants`), never taken from the approximate formula.
+* **Arm filter** -- the reference ``x_u`` is the response without the ball of ``m_r`` on a
+  spring ``K_low`` and a damper ``c_r`` whose rest position is ``G zeta``::
+
+      m_r x_u'' = -K_low (x_u - G zeta) - c_r x_u'
+
+* **Deviation** -- the racket is ``x_r = x_u + e``. In flight
+  ``m_r e'' = -k e - c_r e'`` with ``k = K_low`` (schedule ``contact``) or ``k_r``
+  (``always``); in contact the simulator integrates ``x_r`` absolutely with
+  :func:`bbstudy.model.contact.contact_rhs` (stiffness ``k_r`` about ``x_u``), and at the end of
+  contact ``e, e'`` are re-initialised from the racket. Undecomposed, the arm is::
+
+      m_r x_r'' = -K_low (x_u - G zeta) - k(t) (x_r - x_u) - c_r x_r' + F [in contact]
+
+  which for ``k = K_low`` is the plain arm ``m_r x_r'' = -K_low (x_r - G zeta) - c_r x_r' + F``.
+* **Sensorimotor laws** at each apex ``h_a``: the amplitude law on the tonic input
+  ``c <- c + lambda (h_p - h_a)``, and a period law on ``tau`` (``fixed``, ``filtered`` or
+  ``naive``; see :class:`MatsuokaParameters`). Optional continuous visual coupling
+  ``s_1 = -s_2 = kappa v_b / sqrt(2 g h_p)``.
+
+The ball's flight period used by the period law is ``T_b = 2 sqrt(2 (h_a - r) / g) + T_c``:
+the cycle period of a ball whose apex is ``h_a`` and that is hit at the racket's mean
+position (the origin), known at the apex itself.
+
+Why not the naive law: MODEL.md 8 measured that ``tau = T_b / P`` at every apex drops
+the ball -- a low bounce shortens the period, the arm (resonance 0.8 Hz, below the
+~1.6 Hz bouncing) then moves less, the next bounce is lower still. The ``filtered`` law
+moves ``tau`` only a fraction ``filter`` of the way to ``T_b / P`` per apex and at most
+``rate_limit`` (relative) per apex, so one low bounce cannot start that spiral, while a
+sustained change of the target's period is still followed; ``filter = 0`` is ``fixed``.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from bbstudy.model import status as st
+from bbstudy.engines.ode import simulate_continuous
+from bbstudy.model.parameters import impact_parameters
+
+PERIOD_LAWS = ("fixed", "filtered", "naive")
+SCHEDULES = ("contact", "always")
+
+#: generator state layout
+STATE_NAMES = ("u1", "u2", "v1", "v2", "x_u", "v_u", "e", "e_dot")
+N_STATES = len(STATE_NAMES)
+
+
+# ----------------------------------------------------------------------------- CPG
+
+
+def cpg_rhs(u1, u2, v1, v2, c, tau, tau_ratio, beta, w, s1=0.0, s2=0.0):
+    """Time derivatives of the Matsuoka neurons (works on scalars and arrays).
+
+    Returns
+    -------
+    (du1, du2, dv1, dv2), zeta
+    """
+    y1, y2 = np.maximum(u1, 0.0), np.maximum(u2, 0.0)
+    taup = tau_ratio * tau
+    du1 = (c - u1 - beta * v1 - w * y2 + s1) / tau
+    du2 = (c - u2 - beta * v2 - w * y1 + s2) / tau
+    dv1 = (-v1 + y1) / taup
+    dv2 = (-v2 + y2) / taup
+    return (du1, du2, dv1, dv2), y1 - y2
+
+
+def oscillates(tau_ratio, beta, w):
+    """Matsuoka's oscillation condition ``1 + tau/tau' < w < 1 + beta`` (MODEL 8)."""
+    return 1.0 + 1.0 / tau_ratio < w < 1.0 + beta
+
+
+def cpg_alone(tau, c, tau_ratio, beta, w, duration, initial=(0.1, 0.0, 0.0, 0.0), rtol=1e-11, atol=1e-12):
+    """Integrate the CPG alone (DOP853); returns the dense solution."""
+    def rhs(t, y):
+        d, _ = cpg_rhs(*y, c, tau, tau_ratio, beta, w)
+        return d
+
+    return solve_ivp(rhs, (0.0, duration), np.asarray(initial, float) * c, method="DOP853",
+                     rtol=rtol, atol=atol, dense_output=True)
+
+
+def measure_cpg(tau, c, tau_ratio, beta, w, periods=40, settle=40):
+    """Period [s] and amplitude of ``zeta`` of the CPG alone; (nan, 0) without oscillation.
+
+    The period is the mean spacing of the upward zero crossings of ``zeta`` over the last
+    ``periods`` nominal periods (after ``settle``); the amplitude half the peak-to-peak.
+    """
+    nominal = 12.0 * tau
+    T = (settle + periods) * nominal
+    sol = cpg_alone(tau, c, tau_ratio, beta, w, T)
+    t = np.linspace(settle * nominal, T, 200 * periods + 1)
+    Y = sol.sol(t)
+    zeta = np.maximum(Y[0], 0) - np.maximum(Y[1], 0)
+    amp = 0.5 * (zeta.max() - zeta.min())
+    if amp < 1e-6 * max(abs(c), 1e-300):
+        return np.nan, 0.0
+    # refine each upward crossing of zeta on the dense solution
+    idx = np.nonzero((zeta[:-1] < 0) & (zeta[1:] >= 0))[0]
+    if idx.size < 3:
+        return np.nan, amp
+    from scipy.optimize import brentq
+
+    def z(tt):
+        y = sol.sol(tt)
+        return max(y[0], 0) - max(y[1], 0)
+
+    tc = np.array([brentq(z, t[i], t[i + 1], xtol=1e-14 * T) for i in idx])
+    # fine amplitude: maximum of zeta over one period on a dense grid
+    tt = np.linspace(tc[-2], tc[-1], 20001)
+    Z = sol.sol(tt)
+    zz = np.maximum(Z[0], 0) - np.maximum(Z[1], 0)
+    return float(np.mean(np.diff(tc))), float(0.5 * (zz.max() - zz.min()))
+
+
+@functools.lru_cache(maxsize=256)
+def cpg_constants(tau_ratio, beta, w):
+    """``(P, a)``: CPG period / tau and amplitude of zeta / c (measured at tau = c = 1)."""
+    period, amp = measure_cpg(1.0, 1.0, float(tau_ratio), float(beta), float(w))
+    return period, amp
+
+
+# --------------------------------------------------------------------- parameters
+
+
+@dataclass(frozen=True)
+class MatsuokaParameters:
+    """Everything the closed loop needs besides the impact (MODEL.md 8).
+
+    Attributes
+    ----------
+    tau_ratio, beta, w : float
+        CPG constants ``tau'/tau``, adaptation, inhibition [-].
+    period_ratio, amplitude_ratio : float
+        Measured ``P`` and ``a`` (:func:`cpg_constants`) [-].
+    initial_cpg : tuple of 4 float
+        ``u1, u2, v1, v2`` at the start of the warm-up, in units of ``c_0`` [-].
+    warmup : float
+        [s].
+    arm_gain : float
+        ``G`` [m].
+    filter_stiffness : float
+        ``K_low`` of the reference filter [N/m].
+    schedule : {'contact', 'always'}
+    tonic_input : float
+        ``c_0`` [-].
+    law_gain : float
+        ``lambda`` on ``c`` [1/m].
+    period_law : {'fixed', 'filtered', 'naive'}
+    period_filter, period_rate_limit : float
+        [-].
+    coupling_gain : float
+        ``kappa`` [-].
+    target_height : float
+        ``h_p`` [m].
+    """
+
+    tau_ratio: float
+    beta: float
+    w: float
+    period_ratio: float
+    amplitude_ratio: float
+    initial_cpg: tuple
+    warmup: float
+    arm_gain: float
+    filter_stiffness: float
+    schedule: str
+    tonic_input: float
+    law_gain: float
+    period_law: str
+    period_filter: float
+    period_rate_limit: float
+    coupling_gain: float
+    target_height: float
+
+
+def matsuoka_parameters(cfg, **replacements):
+    """:class:`MatsuokaParameters` from a config with a ``matsuoka`` section.
+
+    ``replacements`` override fields (``target_height``, ``law_gain``, ``tau_ratio``, ...);
+    ``period_ratio`` and ``amplitude_ratio`` are measured for the CPG constants in force.
+    """
+    m = cfg["matsuoka"]
+    cp, arm, laws = m["cpg"], m["arm"], m["laws"]
+    fields = dict(
+        tau_ratio=float(cp["tau_ratio"]), beta=float(cp["beta"]), w=float(cp["w"]),
+        initial_cpg=tuple(float(x) for x in cp["initial_states"]), warmup=float(cp["warmup"]),
+        arm_gain=float(arm["gain"]), filter_stiffness=float(arm["filter_stiffness"]),
+        schedule=str(arm["stiffness_schedule"]), tonic_input=float(laws["tonic_input"]),
+        law_gain=float(laws["gain"]), period_law=str(laws["period_law"]),
+        period_filter=float(laws["period_filter"]), period_rate_limit=float(laws["period_rate_limit"]),
+        coupling_gain=float(m["coupling"]["gain"]), target_height=float(cfg["control"]["target_height"]),
+    )
+    fields.update(replacements)
+    if not oscillates(fields["tau_ratio"], fields["beta"], fields["w"]):
+        # no rhythm: the period (and with it tau_0) is undefined and the loop cannot run
+        raise ValueError(f"the CPG does not oscillate: w = {fields['w']:g} is outside "
+                         f"(1 + tau/tau', 1 + beta) = ({1 + 1 / fields['tau_ratio']:g}, {1 + fields['beta']:g})")
+    fields["period_ratio"], fields["amplitude_ratio"] = cpg_constants(fields["tau_ratio"], fields["beta"], fields["w"])
+    if fields["period_law"] not in PERIOD_LAWS:
+        raise ValueError(f"period_law {fields['period_law']!r} is not one of {PERIOD_LAWS}")
+    if fields["schedule"] not in SCHEDULES:
+        raise ValueError(f"stiffness_schedule {fields['schedule']!r} is not one of {SCHEDULES}")
+    return MatsuokaParameters(**fields)
+
+
+def cycle_period(height, impact):
+    """``T_b = 2 sqrt(2 (h - r) / g) + T_c`` [s]: the cycle of a ball with apex ``h``."""
+    rise = np.maximum(np.asarray(height, float) - impact.ball_radius, 0.0)
+    return 2.0 * np.sqrt(2.0 * rise / impact.gravity) + impact.contact_time
+
+
+def initial_tau(mp, impact):
+    """``tau_0``: the CPG period equals the target's cycle period [s]."""
+    return float(cycle_period(mp.target_height, impact)) / mp.period_ratio
+
+
+def tau_update(tau, apex, mp, impact):
+    """The period law at an apex (works on arrays): the new ``tau`` [s]."""
+    if mp.period_law == "fixed":
+        return tau
+    goal = cycle_period(apex, impact) / mp.period_ratio
+    if mp.period_law == "naive":
+        return goal
+    step = mp.period_filter * (goal - tau)
+    lim = mp.period_rate_limit * tau
+    return tau + np.clip(step, -lim, lim)
+
+
+def coupling_input(v_b, mp, impact):
+    """Visual coupling ``s_1 = -s_2`` [-] from the ball's velocity."""
+    return mp.coupling_gain * v_b / np.sqrt(2.0 * impact.gravity * mp.target_height)
+
+
+def generator_rhs(s, c, tau, v_b, mp, impact):
+    """Derivatives of the generator states ``(u1, u2, v1, v2, x_u, v_u, e, e')``.
+
+    ``s`` has shape (8, ...) (arrays vectorise). The deviation follows the flight law
+    (in contact the simulator uses the absolute racket and re-initialises ``e``).
+    Returns ``(ds, x_u, v_u, a_u)``.
+    """
+    u1, u2, v1, v2, x_u, v_u, e, ed = s
+    s1 = coupling_input(v_b, mp, impact)
+    (du1, du2, dv1, dv2), zeta = cpg_rhs(u1, u2, v1, v2, c, tau, mp.tau_ratio, mp.beta, mp.w, s1, -s1)
+    m_r, c_r = impact.racket_mass, impact.arm_damping
+    a_u = (mp.filter_stiffness * (mp.arm_gain * zeta - x_u) - c_r * v_u) / m_r
+    k = mp.filter_stiffness if mp.schedule == "contact" else impact.arm_stiffness
+    a_e = (-k * e - c_r * ed) / m_r
+    return np.array([du1, du2, dv1, dv2, v_u, a_u, ed, a_e]), x_u, v_u, a_u
+
+
+# ---------------------------------------------------------------------- generator
+
+
+class MatsuokaRacket:
+    """The Fig. 1 loop as a :class:`bbstudy.model.racket.RacketReference`.
+
+    Parameters
+    ----------
+    mp : MatsuokaParameters
+    impact : ImpactParameters
+        Scalar fields; ``arm_stiffness`` is the studied ``k_r``.
+    states : array (8,), optional
+        Generator states at the start (default: after :meth:`warmup`).
+    tonic, tau : float, optional
+        Controller state at the start (default ``c_0``, :func:`initial_tau`).
+    record_rate : float, optional
+        When given, the CPG signals are recorded on this sample grid [Hz] (MCAP).
+    """
+
+    n_states = N_STATES
+
+    def __init__(self, mp, impact, states=None, tonic=None, tau=None, record_rate=None):
+        self.mp, self.impact = mp, impact
+        self.tonic = float(mp.tonic_input if tonic is None else tonic)
+        self.tau = float(initial_tau(mp, impact) if tau is None else tau)
+        self.started = False
+        self.t_contact_end = np.nan
+        self.record_rate = record_rate
+        self.samples = {}
+        self._s0 = np.asarray(self.warmup_states() if states is None else states, float)
+
+    # -- start
+    def warmup_states(self):
+        """CPG and arm run alone for ``warmup`` seconds from ``initial_cpg * c_0``."""
+        s0 = np.zeros(N_STATES)
+        s0[:4] = np.asarray(self.mp.initial_cpg) * self.tonic
+        if self.mp.warmup <= 0:
+            return s0
+        sol = solve_ivp(lambda t, s: generator_rhs(s, self.tonic, self.tau, 0.0, self.mp, self.impact)[0],
+                        (0.0, self.mp.warmup), s0, method="DOP853", rtol=1e-12, atol=1e-12)
+        return sol.y[:, -1]
+
+    def initial_states(self):
+        return self._s0.copy()
+
+    # -- continuous part
+    def derivatives(self, t, s, ball):
+        return generator_rhs(s, self.tonic, self.tau, ball[1], self.mp, self.impact)[0]
+
+    def kinematics(self, t, s):
+        _, x_u, v_u, a_u = generator_rhs(s, self.tonic, self.tau, 0.0, self.mp, self.impact)
+        if self.record_rate:
+            i = round(t * self.record_rate)
+            if abs(t * self.record_rate - i) < 1e-6:
+                self.samples[i] = (np.array(s, float), self.tonic, self.tau)
+        return float(x_u), float(v_u), float(a_u)
+
+    def racket_in_flight(self, t, s):
+        return float(s[4] + s[6]), float(s[5] + s[7])
+
+    # -- hybrid hooks
+    def on_contact_end(self, t, ball, racket, s):
+        s = np.array(s, float)
+        s[6] = racket[0] - s[4]
+        s[7] = racket[1] - s[5]
+        self.t_contact_end = t
+        first, self.started = not self.started, True
+        if not (np.all(np.isfinite(s)) and np.isfinite(self.tonic) and np.isfinite(self.tau)):
+            return s, st.DIVERGED
+        if self.tonic <= 0 or self.tau <= 0:
+            return s, st.DIVERGED
+        if not first and ball[1] <= 0:
+            return s, st.NOT_RISING
+        return s, st.OK
+
+    def on_apex(self, t, apex, s):
+        self.tonic = float(self.tonic + self.mp.law_gain * (self.mp.target_height - apex))
+        self.tau = float(tau_update(self.tau, apex, self.mp, self.impact))
+        return s
+
+    def log(self):
+        return {"amplitude": self.tonic, "phase": np.nan,
+                "omega": 2 * np.pi / (self.mp.period_ratio * self.tau), "flight_planned": np.nan,
+                "tonic": self.tonic, "tau": self.tau}
+
+    def cpg_signals(self, t):
+        """CPG channel for the MCAP log on the recorded sample times ``t``."""
+        keys = np.round(np.asarray(t) * self.record_rate).astype(int)
+        out = {k: np.full(len(keys), np.nan) for k in
+               ("u1", "u2", "v1", "v2", "y1", "y2", "zeta", "tonic", "tau", "period", "deviation")}
+        for j, key in enumerate(keys):
+            if key in self.samples:
+                s, c, tau = self.samples[key]
+                out["u1"][j], out["u2"][j], out["v1"][j], out["v2"][j] = s[:4]
+                out["y1"][j], out["y2"][j] = max(s[0], 0), max(s[1], 0)
+                out["zeta"][j] = out["y1"][j] - out["y2"][j]
+                out["tonic"][j], out["tau"][j] = c, tau
+                out["period"][j] = self.mp.period_ratio * tau
+                out["deviation"][j] = s[6]
+        return out
+
+
+# ----------------------------------------------------------------------- one run
+
+
+def simulate_matsuoka(mp, impact, x_b0, v_b0, n_bounces, *, contact_end="separation", rtol=1e-12, atol=1e-12,
+                      sample_rate=None):
+    """One run of the closed loop with the DOP853 simulator (the reference).
+
+    The ball is released at ``(x_b0, v_b0)`` at ``t = warmup``, CPG and arm having run
+    alone before. Returns ``(ContinuousRun, generator)``; the run's trajectory (when
+    ``sample_rate``) carries a ``cpg`` dict.
+    """
+    gen = MatsuokaRacket(mp, impact, record_rate=sample_rate)
+    s = gen.initial_states()
+    run = simulate_continuous(impact, gen, (x_b0, v_b0), (s[4] + s[6], s[5] + s[7]), n_bounces,
+                              contact_end=contact_end, rtol=rtol, atol=atol, sample_rate=sample_rate,
+                              t0=mp.warmup)
+    if run.trajectory is not None:
+        run.trajectory["cpg"] = gen.cpg_signals(run.trajectory["t"])
+    return run, gen
+
+
+def apex_series(run, n_bounces):
+    """``(apex, status)`` arrays of length ``n_bounces`` from a run (failure code carried on)."""
+    apex = np.full(n_bounces, np.nan)
+    status = np.full(n_bounces, st.OK, dtype=np.int16)
+    rows = run.bounces
+    for i, row in enumerate(rows):
+        apex[i] = row["apex"]
+        status[i] = row["status"]
+    if len(rows) < n_bounces or (rows and rows[-1]["status"] != st.OK):
+        last = rows[-1]["status"] if rows else st.SOLVER
+        status[len(rows) - 1 if rows else 0:] = last if last != st.OK else st.SOLVER
+    return apex, status
+
+
+def params_from_config(cfg, arm_stiffness=None, ball_mass=None, **replacements):
+    """``(MatsuokaParameters, ImpactParameters)`` for a config with a ``matsuoka`` section."""
+    return matsuoka_parameters(cfg, **replacements), impact_parameters(cfg, arm_stiffness=arm_stiffness,
+                                                                       ball_mass=ball_mass)
+
+
+# ------------------------------------------------------------------ bounce tables
+
+#: columns of a Matsuoka bounce table, in order
+BOUNCE_COLUMNS = ["run_id", "engine", "model", "arm_stiffness", "start", "x_b0", "v_b0", "k", "t", "tonic", "tau",
+                  "omega", "flight", "apex", "x_b", "x_r", "v_b", "v_r", "contact_duration", "status", "reason"]
+
+
+def matsuoka_runs(cfg, bounces=None, releases=None, levels=None, log=False, engine="ode"):
+    """Bounce table (and trajectories with a ``cpg`` channel) of the Matsuoka loop.
+
+    Parameters
+    ----------
+    cfg : dict
+        Config with a ``matsuoka`` section.
+    bounces : int, optional
+        Default ``success.bounces``.
+    releases : list of (x_b0, v_b0), optional
+        Default the nominal release ``matsuoka.start``.
+    levels : dict name -> k_r, optional
+        Default ``{'low': K_low, 'high': K_high}``.
+    log : bool
+        Dense trajectories at ``simulation.sample_rate`` (engine ``ode`` only).
+    engine : {'ode', 'fast'}
+        The DOP853 reference simulator or the fast integrator.
+    """
+    import pandas as pd
+
+    from bbstudy.studies.sweeps import stiffness_levels
+
+    n = int(bounces or cfg["success"]["bounces"])
+    start = cfg["matsuoka"]["start"]
+    releases = releases or [(start["ball_height"], start["ball_velocity"])]
+    levels = levels or stiffness_levels(cfg)
+    sim = cfg["simulation"]
+    frames, trajectories = [], []
+    for level, k in levels.items():
+        mp, impact = params_from_config(cfg, arm_stiffness=k)
+        for i, (x0, v0) in enumerate(releases):
+            run_id = f"matsuoka_{engine}_{level}_start{i}"
+            if engine == "ode":
+                run, _ = simulate_matsuoka(mp, impact, float(x0), float(v0), n, contact_end=sim["contact_end"],
+                                           rtol=sim["rtol"], atol=sim["atol"],
+                                           sample_rate=sim["sample_rate"] if log else None)
+                rows = pd.DataFrame(run.bounces)
+                missing = n - len(rows)
+                if missing:
+                    tail = pd.DataFrame({"k": np.arange(len(rows), n), "status": int(rows["status"].iloc[-1])})
+                    rows = pd.concat([rows, tail], ignore_index=True)
+                if log:
+                    trajectories.append({"run_id": run_id, **run.trajectory})
+            elif engine == "fast":
+                from bbstudy.engines.fast import run_starts
+
+                r = run_starts(mp, impact, [x0], [v0], n, contact_end=sim["contact_end"], rtol=sim["rtol"],
+                               atol=sim["atol"])
+                rows = pd.DataFrame({"k": np.arange(n), "t": r.t[0], "tonic": r.tonic[0],
+                                     "tau": r.tau[0], "apex": r.apex[0], "status": r.status[0]})
+                rows["omega"] = 2 * np.pi / (mp.period_ratio * rows["tau"])
+            else:
+                raise ValueError(f"engine {engine!r} is not one of ('ode', 'fast')")
+            rows["run_id"], rows["engine"], rows["model"] = run_id, engine, level
+            rows["arm_stiffness"], rows["start"], rows["x_b0"], rows["v_b0"] = float(k), i, float(x0), float(v0)
+            rows["status"] = rows["status"].astype(np.int16)
+            rows["reason"] = rows["status"].map(st.NAMES)
+            frames.append(rows.reindex(columns=BOUNCE_COLUMNS))
+    return pd.concat(frames, ignore_index=True), trajectories

@@ -1,0 +1,131 @@
+"""Model parameters as plain numbers, resolved from the config.
+
+The physics modules take a :class:`ImpactParameters` (and the control gains) instead of
+the config dict, so they stay free of I/O and of config layout. Every field may be a
+float or an array broadcastable against a batch (one parameter set per row), which is how
+parameter sweeps are vectorised.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from bbstudy.model.ball import ball_damping, ball_stiffness
+
+
+@dataclass(frozen=True)
+class ImpactParameters:
+    """Parameters of the ball-racket contact and the flight (MODEL.md 1-3).
+
+    Attributes
+    ----------
+    ball_mass : float or ndarray
+        ``m_b`` [kg].
+    ball_radius : float or ndarray
+        ``r`` [m].
+    ball_stiffness : float or ndarray
+        ``k_b`` [N/m], from :func:`bbstudy.model.ball.ball_stiffness`.
+    ball_damping : float or ndarray
+        ``c_b`` [N s/m], from :func:`bbstudy.model.ball.ball_damping`.
+    racket_mass : float or ndarray
+        ``m_r`` [kg].
+    arm_stiffness : float or ndarray
+        ``k_r`` [N/m], impedance stiffness during contact.
+    arm_damping : float or ndarray
+        ``c_r`` [N s/m].
+    contact_time : float or ndarray
+        ``T_c`` [s], the map's contact duration (MODEL.md 4).
+    gravity : float
+        ``g`` [m/s^2].
+    """
+
+    ball_mass: float
+    ball_radius: float
+    ball_stiffness: float
+    ball_damping: float
+    racket_mass: float
+    arm_stiffness: float
+    arm_damping: float
+    contact_time: float
+    gravity: float
+
+    @classmethod
+    def from_physical(
+        cls,
+        *,
+        ball_mass,
+        ball_radius,
+        quality_factor,
+        racket_mass,
+        arm_stiffness,
+        arm_damping,
+        contact_time,
+        gravity,
+        rule="paper",
+    ):
+        """Build the parameters, deriving ``k_b`` and ``c_b`` from ``m_b`` (MODEL.md 2)."""
+        k_b = ball_stiffness(ball_mass, arm_stiffness, racket_mass, contact_time, rule)
+        c_b = ball_damping(k_b, ball_mass, quality_factor)
+        return cls(
+            ball_mass=ball_mass,
+            ball_radius=ball_radius,
+            ball_stiffness=k_b,
+            ball_damping=c_b,
+            racket_mass=racket_mass,
+            arm_stiffness=arm_stiffness,
+            arm_damping=arm_damping,
+            contact_time=contact_time,
+            gravity=gravity,
+        )
+
+
+@dataclass(frozen=True)
+class ControlParameters:
+    """The amplitude law, eq. (1): ``A_{k+1} = A_k + gain (target_height - h_a(k))``.
+
+    Attributes
+    ----------
+    gain : float or ndarray
+        ``lambda`` [-].
+    target_height : float or ndarray
+        ``h_p`` [m], apex height of the ball's centre.
+    """
+
+    gain: float
+    target_height: float
+
+
+def impact_parameters(cfg, *, arm_stiffness=None, ball_mass=None, contact_time=None, rule=None):
+    """:class:`ImpactParameters` from a validated config, with optional replacements.
+
+    Parameters
+    ----------
+    cfg : dict
+        Resolved config (see ``config.yaml``).
+    arm_stiffness, ball_mass, contact_time : float or ndarray, optional
+        Replace ``arm.stiffness`` [N/m], ``ball.mass`` [kg], ``impact.contact_time`` [s]
+        (sweeps pass arrays here); ``k_b`` and ``c_b`` follow.
+    rule : str, optional
+        Replace ``impact.ball_stiffness_rule``.
+    """
+    return ImpactParameters.from_physical(
+        ball_mass=cfg["ball"]["mass"] if ball_mass is None else ball_mass,
+        ball_radius=cfg["ball"]["radius"],
+        quality_factor=cfg["ball"]["quality_factor"],
+        racket_mass=cfg["racket"]["mass"],
+        arm_stiffness=cfg["arm"]["stiffness"] if arm_stiffness is None else arm_stiffness,
+        arm_damping=cfg["arm"]["damping"],
+        contact_time=cfg["impact"]["contact_time"] if contact_time is None else contact_time,
+        gravity=cfg["gravity"],
+        rule=cfg["impact"]["ball_stiffness_rule"] if rule is None else rule,
+    )
+
+
+def control_parameters(cfg, *, gain=None, target_height=None):
+    """:class:`ControlParameters` from a validated config, with optional replacements."""
+    return ControlParameters(
+        gain=cfg["control"]["gain"] if gain is None else gain,
+        target_height=cfg["control"]["target_height"] if target_height is None else target_height,
+    )

@@ -1,0 +1,227 @@
+"""The Markdown report of a run: every figure with its caption, and what was computed.
+
+The report is written by the Snakemake rule ``report`` (``workflow/rules/report.smk``)
+as ``results/<run>/report.md``. What it says about the computation is read back from
+the provenance of the tables (:func:`bbstudy.io.tables.read_table`), not from the
+workflow, so it describes the files as they are: a table that was not recomputed after
+a change of a key its stage does not depend on shows the configuration it was computed
+with, and the keys in which that differs from the run's configuration.
+
+The report has no timestamp: the same tables, figures and configuration give the same
+bytes.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from bbstudy.config import config_hash
+from bbstudy.io.atomic import atomic_output
+from bbstudy.io.tables import read_table
+
+__all__ = ["summarize_table", "config_differences", "render_report", "write_report"]
+
+_log = logging.getLogger(__name__)
+
+#: Number of hex digits of a config hash shown in the table of computed outputs.
+SHORT_HASH = 12
+
+
+def summarize_table(path: str | os.PathLike) -> dict[str, Any]:
+    """Read a table and its provenance.
+
+    Parameters
+    ----------
+    path : path-like
+        A ``.parquet`` file written by :func:`bbstudy.io.tables.write_table`.
+
+    Returns
+    -------
+    summary : dict
+        ``path``, ``rows``, ``columns`` (names), ``stage``, ``seed``, ``config``,
+        ``config_hash``, ``version``, ``git_commit``, ``git_dirty`` and ``versions``;
+        ``"none"`` (or ``{}``) for an entry the file does not have.
+    """
+    df, prov = read_table(path)
+    return dict(
+        path=str(path),
+        rows=len(df),
+        columns=[str(c) for c in df.columns],
+        stage=prov.get("bbstudy.stage", "none"),
+        seed=prov.get("bbstudy.seed", "none"),
+        config=prov.get("bbstudy.config", {}),
+        config_hash=prov.get("bbstudy.config_hash", "none"),
+        version=prov.get("bbstudy.version", "none"),
+        git_commit=prov.get("bbstudy.git_commit", "none"),
+        git_dirty=prov.get("bbstudy.git_dirty", "none"),
+        versions=prov.get("bbstudy.versions", {}),
+    )
+
+
+def config_differences(a: Any, b: Any, prefix: str = "") -> list[str]:
+    """Dotted keys at which two configurations differ.
+
+    Parameters
+    ----------
+    a, b : object
+        Configurations (nested mappings, lists and scalars).
+    prefix : str
+        Dotted key of ``a`` and ``b`` themselves.
+
+    Returns
+    -------
+    keys : list of str
+        Sorted; a key present on one side only counts, a list that differs is one key.
+    """
+    if isinstance(a, Mapping) and isinstance(b, Mapping):
+        out: list[str] = []
+        for key in sorted(set(a) | set(b), key=str):
+            dotted = f"{prefix}.{key}" if prefix else str(key)
+            if key not in a or key not in b:
+                out.append(dotted)
+            else:
+                out.extend(config_differences(a[key], b[key], dotted))
+        return out
+    return [] if a == b else [prefix or "(config)"]
+
+
+def _md_escape(text: str) -> str:
+    # Inside a Markdown table cell: pipes and line breaks would end the cell.
+    return str(text).replace("|", "\\|").replace("\n", " ")
+
+
+def _relative(path: str | os.PathLike, start: str | os.PathLike) -> str:
+    return Path(os.path.relpath(Path(path), Path(start))).as_posix()
+
+
+def render_report(
+    report_path: str | os.PathLike,
+    figures: Sequence[Sequence[str]],
+    tables: Sequence[str | os.PathLike],
+    run: str,
+    cfg: Mapping,
+    claims_markdown: str | os.PathLike | None = None,
+) -> str:
+    """The Markdown text of a run's report.
+
+    Parameters
+    ----------
+    report_path : path-like
+        Where the report goes; figure and table links are relative to its folder.
+    figures : sequence of (png_path, caption)
+        Every figure of the run (``FIGURES`` of the workflow); the PDF sits beside the
+        PNG.
+    tables : sequence of path-like
+        Every final table of the run (``TABLES`` of the workflow).
+    run : str
+        Run name.
+    cfg : mapping
+        The run's resolved configuration; its :func:`bbstudy.config.config_hash` is
+        the run's config hash, against which each table's own is compared.
+
+    Returns
+    -------
+    text : str
+        Markdown, ending in a newline.
+    """
+    base = Path(report_path).parent
+    run_hash = config_hash(cfg)
+    summaries = [summarize_table(t) for t in tables]
+
+    lines = [f"# bbstudy report: run `{run}`", ""]
+    lines += [
+        f"- Run name: `{run}` (outputs in `results/{run}/`)",
+        f"- Config hash: `{run_hash}` (SHA-256 of the canonical JSON of the resolved config)",
+    ]
+    if summaries:
+        first = summaries[0]
+        lines.append(
+            f"- Code: bbstudy {first['version']}, git commit `{first['git_commit']}`"
+            f" (uncommitted changes: {first['git_dirty']})"
+        )
+        versions = ", ".join(f"{k} {v}" for k, v in sorted(first["versions"].items()))
+        if versions:
+            lines.append(f"- Libraries: {versions}")
+    lines.append(f"- {len(figures)} figure(s), {len(summaries)} table(s)")
+    lines.append("")
+
+    if claims_markdown is not None:
+        lines += ["## Claims of the paper", ""]
+        lines += Path(claims_markdown).read_text(encoding="utf-8").rstrip("\n").split("\n")
+        lines.append("")
+
+    from bbstudy.claims.findings import findings_markdown
+
+    lines += ["## Beyond the claims", ""]
+    lines += findings_markdown(base).rstrip("\n").split("\n")
+    lines.append("")
+
+    lines += ["## Figures", ""]
+    for png, caption in figures:
+        png_rel = _relative(png, base)
+        pdf_rel = _relative(str(png)[: -len(".png")] + ".pdf", base) if str(png).endswith(".png") else None
+        lines += [f"### {caption}", "", f"![{_md_escape(caption)}]({png_rel})", ""]
+        lines.append(f"Files: [`{png_rel}`]({png_rel})" + (f", [`{pdf_rel}`]({pdf_rel})" if pdf_rel else ""))
+        lines.append("")
+
+    lines += ["## What was computed", ""]
+    if summaries:
+        lines += [
+            "| table | stage | rows | columns | seed | config hash |",
+            "|---|---|---:|---:|---|---|",
+        ]
+        for s in summaries:
+            rel = _relative(s["path"], base)
+            mark = "" if s["config_hash"] == run_hash else " (differs)"
+            lines.append(
+                f"| [`{rel}`]({rel}) | {_md_escape(s['stage'])} | {s['rows']} | {len(s['columns'])} "
+                f"| {_md_escape(s['seed'])} | `{s['config_hash'][:SHORT_HASH]}`{mark} |"
+            )
+        lines.append("")
+        stale = [s for s in summaries if s["config_hash"] != run_hash]
+        if stale:
+            lines += [
+                "Tables marked *differs* were computed with a config other than the run's: their",
+                "stage depends on none of the keys that changed since, so they were not recomputed.",
+                "",
+            ]
+            for s in stale:
+                keys = ", ".join(f"`{k}`" for k in config_differences(s["config"], cfg)) or "(none)"
+                lines.append(f"- `{_relative(s['path'], base)}`: differs in {keys}")
+            lines.append("")
+        lines += ["Columns:", ""]
+        for s in summaries:
+            cols = ", ".join(f"`{c}`" for c in s["columns"])
+            lines.append(f"- `{_relative(s['path'], base)}`: {cols}")
+        lines.append("")
+    else:
+        lines += ["No tables.", ""]
+
+    lines += ["## Configuration", "", "```yaml"]
+    lines += yaml.safe_dump(dict(cfg), sort_keys=False, default_flow_style=None, width=100).rstrip("\n").split("\n")
+    lines += ["```", ""]
+    return "\n".join(lines)
+
+
+def write_report(
+    report_path: str | os.PathLike,
+    figures: Sequence[Sequence[str]],
+    tables: Sequence[str | os.PathLike],
+    run: str,
+    cfg: Mapping,
+    claims_markdown: str | os.PathLike | None = None,
+) -> None:
+    """Write :func:`render_report` to ``report_path`` atomically.
+
+    Parameters are those of :func:`render_report`.
+    """
+    text = render_report(report_path, figures, tables, run, cfg, claims_markdown)
+    with atomic_output(report_path) as tmp:
+        Path(tmp).write_text(text, encoding="utf-8")
+    _log.info("wrote %s: %d figure(s), %d table(s)", report_path, len(figures), len(tables))

@@ -1,0 +1,260 @@
+"""Calibration of the Matsuoka loop (MODEL.md 8: "calibration is part of the model").
+
+A seeded Optuna TPE search over the free CPG / coupling parameters (``G``, ``c_0``,
+``lambda`` on ``c``, the period-law filter, ``tau'/tau``, the visual coupling gain) that
+maximises the success rate (MODEL 7) at the default ball and arm stiffness over the
+default height range, from random releases ``(x_b0, v_b0)`` around nominal. Runs use the
+fast integrator (:mod:`bbstudy.engines.fast`, checked against DOP853 in the tests).
+
+Reproducible: the starts come from ``derived_seed(cfg, 'matsuoka_calibration', h_p)``,
+the sampler from ``derived_seed(cfg, 'matsuoka_calibration', 'optuna')``; the starting
+values ``matsuoka.calibration.initial`` (MODEL 8's prototype) are the first trial (so the
+result is never worse than the start) and the "before" of the report; trials run
+sequentially. The report's validation columns use other starts
+(``derived_seed(cfg, 'matsuoka_validation', h_p)``) than the optimiser saw.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import replace
+
+import numpy as np
+import pandas as pd
+
+from bbstudy.config import derived_seed
+from bbstudy.model.matsuoka import matsuoka_parameters
+from bbstudy.engines.fast import param_row, release_states, simulate_fast
+from bbstudy.studies.montecarlo import judge
+from bbstudy.model.parameters import impact_parameters
+
+log = logging.getLogger(__name__)
+
+#: search-space names -> MatsuokaParameters fields
+FIELDS = {"arm_gain": "arm_gain", "tonic_input": "tonic_input", "law_gain": "law_gain",
+          "period_filter": "period_filter", "tau_ratio": "tau_ratio", "coupling_gain": "coupling_gain",
+          "period_law": "period_law"}
+#: config keys of each calibrated field (matsuoka section)
+CONFIG_KEYS = {"arm_gain": ("arm", "gain"), "tonic_input": ("laws", "tonic_input"), "law_gain": ("laws", "gain"),
+               "period_filter": ("laws", "period_filter"), "tau_ratio": ("cpg", "tau_ratio"),
+               "coupling_gain": ("coupling", "gain"), "period_law": ("laws", "period_law")}
+
+
+def random_releases(cfg, label, value, count):
+    """``count`` releases ``(x_b0, v_b0)`` around nominal, seeded by ``derived_seed(cfg, label, value)``."""
+    s = cfg["matsuoka"]["start"]
+    rng = np.random.default_rng(derived_seed(cfg, label, float(value)))
+    x0 = s["ball_height"] + rng.uniform(-s["height_spread"], s["height_spread"], count)
+    v0 = s["ball_velocity"] + rng.uniform(-s["velocity_spread"], s["velocity_spread"], count)
+    return x0, v0
+
+
+def batch_runs(cfg, cases, n_bounces=None):
+    """Fast runs of several ``(mp, impact, x_b0 array, v_b0 array)`` cases in one batch.
+
+    Returns ``(runs, case_index)`` with one row per start.
+    """
+    n = int(n_bounces or cfg["success"]["bounces"])
+    contact_end = cfg["simulation"]["contact_end"]
+    Y, C, T, P, idx, W = [], [], [], [], [], []
+    for i, (mp, impact, x0, v0) in enumerate(cases):
+        y0, c0, t0 = release_states(mp, impact, x0, v0)
+        W.append(np.full(len(y0), mp.warmup))
+        Y.append(y0)
+        C.append(np.full(len(y0), c0))
+        T.append(np.full(len(y0), t0))
+        P.append(np.tile(param_row(mp, impact, contact_end), (len(y0), 1)))
+        idx.append(np.full(len(y0), i))
+    runs = simulate_fast(np.vstack(Y), np.concatenate(C), np.concatenate(T), np.vstack(P), n,
+                         rtol=cfg["simulation"]["rtol"], atol=cfg["simulation"]["atol"], t0=np.concatenate(W))
+    return runs, np.concatenate(idx)
+
+
+def success_table(cfg, mp, heights, count, arm_stiffness=None, label="matsuoka_calibration"):
+    """Per target height: starts, successes, success rate, outcome counts."""
+    impact = impact_parameters(cfg, arm_stiffness=arm_stiffness)
+    cases = []
+    for h in heights:
+        x0, v0 = random_releases(cfg, label, h, count)
+        cases.append((replace(mp, target_height=float(h)), impact, x0, v0))
+    runs, idx = batch_runs(cfg, cases)
+    succ = cfg["success"]
+    target = np.asarray(heights, float)[idx]
+    outcome, worst = judge(runs.apex, runs.status, target, succ["judged"], succ["tolerance"])
+    rows = []
+    for i, h in enumerate(heights):
+        m = idx == i
+        o = outcome[m]
+        rows.append({"target_height": float(h), "starts": int(m.sum()), "successes": int((o == "success").sum()),
+                     "success_rate": float((o == "success").mean()),
+                     "median_worst_error": float(np.nanmedian(worst[m])) if np.isfinite(worst[m]).any() else np.nan,
+                     **{f"n_{k}": int((o == k).sum()) for k in sorted(set(o))}})
+    return pd.DataFrame(rows).fillna({c: 0 for c in set().union(*[r.keys() for r in rows]) if c.startswith("n_")})
+
+
+def _score(table):
+    """Success rate, ties broken by the typical remaining error (smaller is better)."""
+    err = np.nan_to_num(table.median_worst_error.to_numpy(), nan=1.0)
+    return float(table.successes.sum() / table.starts.sum() - 1e-3 * np.mean(np.minimum(err, 1.0)))
+
+
+def calibrate(cfg, progress=None):
+    """Run the calibration study (Optuna's per-trial log lines off; progress reports).
+
+    Returns
+    -------
+    best : dict
+        Calibrated values by search-space name.
+    report : DataFrame
+        Per target height: success rate ``before`` (config values) and ``after``.
+    trials : DataFrame
+        Every trial: parameters, score.
+    """
+    from bbstudy.studies.sensitivity import optuna_quiet
+
+    with optuna_quiet():
+        return _calibrate(cfg, progress)
+
+
+def _calibrate(cfg, progress):
+    import optuna
+
+    cal = cfg["matsuoka"]["calibration"]
+    heights = [float(h) for h in cal["target_heights"]]
+    space = cal["search_space"]
+
+    def params_of(values):
+        mp = matsuoka_parameters(cfg)
+        if "tau_ratio" in values:
+            mp = matsuoka_parameters(cfg, tau_ratio=float(values["tau_ratio"]))
+        return replace(mp, **{FIELDS[k]: (v if isinstance(v, str) else float(v))
+                              for k, v in values.items() if k != "tau_ratio"})
+
+    def suggest(trial, k, b):
+        if "choices" in b:
+            return trial.suggest_categorical(k, list(b["choices"]))
+        return trial.suggest_float(k, float(b["low"]), float(b["high"]))
+
+    def objective(trial):
+        values = {k: suggest(trial, k, b) for k, b in space.items()}
+        try:
+            mp = params_of(values)
+        except ValueError as exc:  # e.g. a CPG that cannot oscillate: the trial fails, with why
+            trial.set_user_attr("failure_reason", str(exc))
+            raise
+        table = success_table(cfg, mp, heights, int(cal["starts"]))
+        trial.set_user_attr("success_rate", float(table.successes.sum() / table.starts.sum()))
+        return _score(table)
+
+    sampler = optuna.samplers.TPESampler(seed=derived_seed(cfg, "matsuoka_calibration", "optuna"),
+                                         n_startup_trials=int(cal["startup_trials"]))
+    study = optuna.create_study(direction="maximize", sampler=sampler)
+    # the uncalibrated starting point (MODEL 8's prototype values), not the config's values
+    # in force (which hold the previous calibration's result): "before" stays "before"
+    initial = dict(cal.get("initial") or {})
+    current = matsuoka_parameters(cfg)
+    for k in space:
+        initial.setdefault(k, getattr(current, FIELDS[k]))
+    base = params_of(initial)
+    start = {k: (initial[k] if "choices" in space[k]
+                 else float(np.clip(initial[k], space[k]["low"], space[k]["high"]))) for k in space}
+    study.enqueue_trial(start)
+    n = int(cal["trials"])
+    for i in range(n):
+        # a parameter set whose CPG does not oscillate fails its trial (state FAIL, reason
+        # in the trial's fail_reason); the study goes on
+        study.optimize(objective, n_trials=1, catch=(ValueError,))
+        if progress:
+            progress(i + 1, n)
+    if not any(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials):
+        reasons = sorted({t.user_attrs.get("failure_reason", "error") for t in study.trials})
+        raise ValueError(f"no calibration trial completed: {'; '.join(reasons)}")
+    best = dict(study.best_params)
+    before = success_table(cfg, base, heights, int(cal["starts"]))
+    after = success_table(cfg, params_of(best), heights, int(cal["starts"]))
+    # validation on fresh starts (another seed label): not the starts the optimiser saw
+    before_v = success_table(cfg, base, heights, int(cal["starts"]), label="matsuoka_validation")
+    after_v = success_table(cfg, params_of(best), heights, int(cal["starts"]), label="matsuoka_validation")
+    report = pd.DataFrame({
+        "target_height": before.target_height,
+        "starts": before.starts,
+        "success_rate_before": before.success_rate,
+        "success_rate_after": after.success_rate,
+        "validation_success_rate_before": before_v.success_rate,
+        "validation_success_rate_after": after_v.success_rate,
+    })
+    trials = study.trials_dataframe(attrs=("number", "state", "value", "params", "user_attrs"))
+    return best, report, trials
+
+
+def calibrated_fragment(best):
+    """The calibrated values as a nested ``matsuoka`` dict (to merge into the config)."""
+    out = {}
+    for k, v in best.items():
+        sec, key = CONFIG_KEYS[k]
+        out.setdefault(sec, {})[key] = v if isinstance(v, str) else float(v)
+    return {"matsuoka": out}
+
+
+# ------------------------------------------------------------ stability region (Fig. 7)
+
+
+def stability_region(cfg, ball_masses, progress=None):
+    """Monte Carlo stability region of the Matsuoka loop for some ball masses (one shard).
+
+    Mirrors :func:`bbstudy.studies.montecarlo.stability_region`: per ball mass and stiffness
+    level, every target height of ``matsuoka.stability_region.target_height`` is tried from
+    the same ``matsuoka.start.count`` random releases ``(x_b0, v_b0)``, drawn from
+    ``derived_seed(cfg, 'matsuoka_starts', mass)`` -- so any split of the masses into
+    shards gives the same rows. The CPG parameters are the calibrated ones of the config;
+    only ``h_p`` (and with it ``tau_0``), ``m_b`` (``k_b``, ``c_b`` follow) and ``k_r`` change.
+
+    Returns ``(region, highest)`` with the columns of the simplified model's tables.
+    """
+    from bbstudy.studies.montecarlo import region_tables
+    from bbstudy.studies.sweeps import linear_grid, stiffness_levels
+
+    heights = linear_grid(cfg["matsuoka"]["stability_region"]["target_height"])
+    count = int(cfg["matsuoka"]["start"]["count"])
+    succ = cfg["success"]
+    base = matsuoka_parameters(cfg)
+
+    def outcomes(m):
+        x0, v0 = random_releases(cfg, "matsuoka_starts", m, count)
+        for level, k in stiffness_levels(cfg).items():
+            impact = impact_parameters(cfg, arm_stiffness=k, ball_mass=float(m))
+            cases = [(replace(base, target_height=float(h)), impact, x0, v0) for h in heights]
+            runs, idx = batch_runs(cfg, cases)
+            hh = heights[idx]
+            yield level, k, hh, judge(runs.apex, runs.status, hh, succ["judged"], succ["tolerance"])[0]
+
+    return region_tables(ball_masses, outcomes, progress)
+
+
+def compare_regions(matsuoka, simplified):
+    """Per ball mass and stiffness level: highest height of both models and the K_high gain.
+
+    Returns one row per (ball_mass, model) with ``highest_matsuoka``, ``highest_simplified``
+    [m], and a summary DataFrame with the mean high-minus-low difference of each model
+    (the paper: about +10 cm Matsuoka, more than +30 cm simplified).
+    """
+    keys = ["ball_mass", "model"]
+    a = matsuoka[keys + ["highest_height", "reached_grid_top"]].rename(
+        columns={"highest_height": "highest_matsuoka", "reached_grid_top": "top_matsuoka"})
+    b = simplified[simplified.model.isin(["low", "high"])][keys + ["highest_height", "reached_grid_top"]].rename(
+        columns={"highest_height": "highest_simplified", "reached_grid_top": "top_simplified"})
+    for df in (a, b):
+        df["ball_mass"] = df["ball_mass"].round(12)
+    joined = a.merge(b, on=keys, how="outer").sort_values(keys, kind="stable").reset_index(drop=True)
+    rows = []
+    for name, col in (("matsuoka", "highest_matsuoka"), ("simplified", "highest_simplified")):
+        piv = joined.pivot(index="ball_mass", columns="model", values=col)
+        if {"low", "high"} <= set(piv.columns):
+            d = (piv["high"] - piv["low"]).to_numpy(float)
+            rows.append({"system": name, "masses": int(np.isfinite(d).sum()),
+                         "mean_high_minus_low": float(np.nanmean(d)) if np.isfinite(d).any() else np.nan,
+                         "masses_high_higher": int((d > 0).sum()), "masses_equal": int((d == 0).sum()),
+                         "masses_low_higher": int((d < 0).sum()),
+                         "mean_highest_low": float(np.nanmean(piv["low"])),
+                         "mean_highest_high": float(np.nanmean(piv["high"]))})
+    return joined, pd.DataFrame(rows)

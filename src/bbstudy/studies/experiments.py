@@ -1,0 +1,186 @@
+"""Experiments: turn a validated config into tables (no file I/O here).
+
+Each function returns pandas DataFrames (and trajectories for the MCAP logs); the CLI
+and the Snakemake scripts write them with :mod:`bbstudy.io`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from bbstudy.model import status as st
+from bbstudy.engines.ode import simulate_continuous
+from bbstudy.engines.map import simulate_map, start_state
+from bbstudy.model.parameters import control_parameters, impact_parameters
+from bbstudy.model.racket import SinusoidRacket
+
+MODELS = ("sinus",)
+ENGINES = ("map", "ode")
+
+#: columns of a bounce table, in order
+BOUNCE_COLUMNS = [
+    "run_id", "engine", "contact_end", "gain", "start", "k", "t", "amplitude", "phase", "omega",
+    "flight", "apex", "x_b", "x_r", "v_b", "v_r", "contact_duration", "status", "reason",
+]
+
+
+@dataclass
+class SimulationResult:
+    """A bounce table and, when logged, the continuous trajectories."""
+
+    table: pd.DataFrame
+    trajectories: list = field(default_factory=list)
+
+
+def _run_id(gain, start_index, engine):
+    return f"{engine}_lambda{gain:g}_start{start_index}"
+
+
+def map_bounce_table(cfg, starts, bounces, gain=None, arm_stiffness=None):
+    """Bounce table of the full discretized map for several starts (batched).
+
+    Parameters
+    ----------
+    cfg : dict
+        Validated config.
+    starts : list of dict
+        ``amplitude`` [m], ``phase`` [rad], ``ball_velocity`` [m/s] at the end of contact 0.
+    bounces : int
+    gain, arm_stiffness : float, optional
+        Replace ``control.gain`` and ``arm.stiffness``.
+    """
+    p = impact_parameters(cfg, arm_stiffness=arm_stiffness)
+    c = control_parameters(cfg, gain=gain)
+    A, xb, vb, xr = start_state(
+        [s["amplitude"] for s in starts], [s["phase"] for s in starts],
+        [s["ball_velocity"] for s in starts], p.ball_radius,
+    )
+    run = simulate_map(A, xb, vb, xr, bounces, p, c)
+    n, K = run.amplitude.shape
+    # time of each end of contact: cumulative flight + contact
+    t = np.concatenate([np.zeros((n, 1)), np.cumsum(run.flight + p.contact_time, axis=1)[:, :-1]], axis=1)
+    frame = pd.DataFrame({
+        "run_id": np.repeat([_run_id(c.gain, i, "map") for i in range(n)], K),
+        "engine": "map",
+        "contact_end": "fixed",
+        "gain": float(c.gain),
+        "start": np.repeat(np.arange(n), K),
+        "k": np.tile(np.arange(K), n),
+        "t": t.ravel(),
+        "amplitude": run.amplitude.ravel(),
+        "phase": run.phase.ravel(),
+        "omega": run.omega.ravel(),
+        "flight": run.flight.ravel(),
+        "apex": run.apex.ravel(),
+        "x_b": run.x_b.ravel(),
+        "x_r": run.x_r.ravel(),
+        "v_b": run.v_b.ravel(),
+        "v_r": run.v_r.ravel(),
+        "contact_duration": np.where(np.isfinite(run.flight.ravel()), p.contact_time, np.nan),
+        "status": run.status.ravel().astype(np.int16),
+    })
+    frame["reason"] = frame["status"].map(st.NAMES)
+    return frame[BOUNCE_COLUMNS]
+
+
+def ode_bounce_table(cfg, starts, bounces, gain=None, arm_stiffness=None, contact_end=None, log=False):
+    """Bounce table of the continuous DOP853 simulator, one run per start.
+
+    Returns
+    -------
+    table : DataFrame
+    trajectories : list of dict
+        Dense trajectories (empty unless ``log``), each with its ``run_id``.
+    """
+    p = impact_parameters(cfg, arm_stiffness=arm_stiffness)
+    c = control_parameters(cfg, gain=gain)
+    sim = cfg["simulation"]
+    contact_end = contact_end or sim["contact_end"]
+    frames, trajectories = [], []
+    for i, s in enumerate(starts):
+        A, xb, vb, xr = start_state(s["amplitude"], s["phase"], s["ball_velocity"], p.ball_radius)
+        gen = SinusoidRacket(float(A), c, p.gravity, p.ball_radius)
+        run = simulate_continuous(
+            p, gen, (float(xb), float(vb)), (float(xr), float("nan")), bounces,
+            contact_end=contact_end, rtol=sim["rtol"], atol=sim["atol"],
+            sample_rate=sim["sample_rate"] if log else None,
+        )
+        rows = pd.DataFrame(run.bounces)
+        # a run that stopped early keeps its failure code in the rows it did not reach
+        missing = bounces - len(rows)
+        if missing:
+            tail = pd.DataFrame({"k": np.arange(len(rows), bounces), "status": int(rows["status"].iloc[-1])})
+            rows = pd.concat([rows, tail], ignore_index=True)
+        run_id = _run_id(c.gain, i, "ode")
+        rows["run_id"], rows["engine"], rows["contact_end"] = run_id, "ode", contact_end
+        rows["gain"], rows["start"] = float(c.gain), i
+        rows["status"] = rows["status"].astype(np.int16)
+        rows["reason"] = rows["status"].map(st.NAMES)
+        frames.append(rows.reindex(columns=BOUNCE_COLUMNS))
+        if log:
+            trajectories.append({"run_id": run_id, **run.trajectory})
+    return pd.concat(frames, ignore_index=True), trajectories
+
+
+def simulate(cfg, model="sinus", engine="map", bounces=50, starts=None, contact_end=None, log=False):
+    """The ``bbstudy simulate`` command: one engine, the config's gain, several starts."""
+    if model not in MODELS:
+        raise ValueError(f"model {model!r} is not one of {MODELS}")
+    starts = starts or cfg["fig3"]["starts"]
+    if engine == "map":
+        return SimulationResult(map_bounce_table(cfg, starts, bounces))
+    if engine == "ode":
+        table, traj = ode_bounce_table(cfg, starts, bounces, contact_end=contact_end, log=log)
+        return SimulationResult(table, traj)
+    raise ValueError(f"engine {engine!r} is not one of {ENGINES}")
+
+
+def fig3_tables(cfg, log=True):
+    """Fig. 3 data: map against continuous, for every gain and start of ``fig3``.
+
+    The continuous simulator runs twice: with ``contact_end: fixed`` (must agree with the
+    map to round-off) and with the config's ``simulation.contact_end`` (the physical
+    separation rule; the difference to the map is the modelling error of the map's fixed
+    contact time).
+
+    Returns
+    -------
+    bounces : DataFrame
+        All bounce rows, with ``amplitude_difference`` and ``apex_difference`` (this row
+        minus the map's at the same gain, start and ``k``; NaN on map rows).
+    differences : DataFrame
+        Per gain, start and contact end: the largest absolute differences to the map.
+    trajectories : list of dict
+        Continuous trajectories for the MCAP log (the config's contact end).
+    """
+    f3 = cfg["fig3"]
+    starts, K = f3["starts"], f3["bounces"]
+    frames, trajectories = [], []
+    ends = ["fixed"] + ([cfg["simulation"]["contact_end"]] if cfg["simulation"]["contact_end"] != "fixed" else [])
+    for gain in f3["gains"]:
+        frames.append(map_bounce_table(cfg, starts, K, gain=gain))
+        for end in ends:
+            table, traj = ode_bounce_table(cfg, starts, K, gain=gain, contact_end=end,
+                                           log=log and end == cfg["simulation"]["contact_end"])
+            table["run_id"] = table["run_id"] + f"_{end}"
+            for tr in traj:
+                tr["run_id"] = tr["run_id"] + f"_{end}"
+            frames.append(table)
+            trajectories.extend(traj)
+    bounces = pd.concat(frames, ignore_index=True)
+    ref = bounces[bounces.engine == "map"].set_index(["gain", "start", "k"])[["amplitude", "apex"]]
+    joined = bounces.join(ref, on=["gain", "start", "k"], rsuffix="_map")
+    is_ode = joined.engine == "ode"
+    bounces["amplitude_difference"] = np.where(is_ode, joined.amplitude - joined.amplitude_map, np.nan)
+    bounces["apex_difference"] = np.where(is_ode, joined.apex - joined.apex_map, np.nan)
+    ode = bounces[is_ode]
+    differences = (
+        ode.assign(abs_amp=ode.amplitude_difference.abs(), abs_apex=ode.apex_difference.abs())
+        .groupby(["gain", "start", "contact_end"], as_index=False)
+        .agg(max_amplitude_difference=("abs_amp", "max"), max_apex_difference=("abs_apex", "max"),
+             failed_bounces=("status", lambda s: int((s != st.OK).sum())))
+    )
+    return bounces, differences, trajectories

@@ -1,0 +1,174 @@
+"""Fixed-point and eigenvalue sweeps over parameter grids (paper Fig. 4, 5; IV.A.1).
+
+Tables only (no I/O): :func:`eigen_sweep_table` and :func:`phase_plane_tables`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from bbstudy.engines.map import simulate_map, start_state
+from bbstudy.analysis.eigen import STATE_NAMES, analyse, follow_branches, reduced_jacobian_fd
+from bbstudy.analysis.fixed_point import solve_along, solve_fixed_points
+from bbstudy.model.parameters import ControlParameters, control_parameters, impact_parameters
+
+
+def linear_grid(spec):
+    """``{start, stop, num}`` -> ndarray (``numpy.linspace``)."""
+    return np.linspace(spec["start"], spec["stop"], int(spec["num"]))
+
+
+def stiffness_levels(cfg):
+    """``{'low': K_low, 'high': K_high}`` [N/m]."""
+    return {"low": cfg["study"]["stiffness_low"], "high": cfg["study"]["stiffness_high"]}
+
+
+def eigen_sweep_table(cfg, jacobian=None):
+    """Fixed points and eigen-analysis on the ``eigen_sweep`` grid.
+
+    The grid is ball mass x stiffness (K_low, K_high) x target height x gain. Fixed points
+    are found by continuation along ball mass (all stiffnesses and heights at once; the
+    fixed point does not depend on the gain), then the Jacobian is evaluated for every
+    gain.
+
+    Parameters
+    ----------
+    cfg : dict
+    jacobian : callable, optional
+        ``jacobian(state, params, control) -> (N, 4, 4)``; the symbolic Jacobian
+        (:mod:`bbstudy.analysis.symbolic`) in the pipeline, central differences when omitted.
+
+    Returns
+    -------
+    DataFrame
+        One row per grid point; eigenvalues sorted by modulus (``ev{i}_re/im``) and by
+        branch (``branch{b}_re/im``, followed along ball mass by eigenvector
+        continuity), their labels, participation factors ``p{i}_{state}`` and the
+        dominant state of each eigenvalue. Points without a fixed point keep their row,
+        with the reason.
+    """
+    jacobian = jacobian or reduced_jacobian_fd
+    es = cfg["eigen_sweep"]
+    masses = linear_grid(es["ball_mass"])
+    levels = stiffness_levels(cfg)
+    heights = np.asarray(es["target_heights"], float)
+    gains = np.asarray(es["gains"], float)
+    # batch over (stiffness, height), continuation over mass
+    K_lab, K_val, H = [], [], []
+    for label, k in levels.items():
+        for h in heights:
+            K_lab.append(label)
+            K_val.append(k)
+            H.append(h)
+    K_val, H = np.array(K_val), np.array(H)
+    steps_p = [impact_parameters(cfg, ball_mass=np.full(K_val.shape, m), arm_stiffness=K_val) for m in masses]
+    steps_c = [control_parameters(cfg, target_height=H) for _ in masses]
+    fps = solve_along(steps_p, steps_c)
+    frames = []
+    for gain in gains:
+        rows = []
+        for m, p, fp in zip(masses, steps_p, fps):
+            c = ControlParameters(gain=np.full(H.shape, gain), target_height=H)
+            J = jacobian(fp.state, p, c)
+            a = analyse(J)
+            row = pd.DataFrame({
+                "ball_mass": m, "stiffness_level": K_lab, "stiffness": K_val, "target_height": H, "gain": gain,
+                "A": fp.state[:, 0], "phi": fp.state[:, 1], "dt": fp.state[:, 2], "V": fp.state[:, 3],
+                "residual": fp.residual, "converged": fp.converged, "reason": fp.reason.astype(str),
+                "spectral_radius": a["spectral_radius"], "stable": a["stable"] & fp.converged,
+            })
+            for i in range(4):
+                row[f"ev{i}_re"] = a["eigenvalues"][:, i].real
+                row[f"ev{i}_im"] = a["eigenvalues"][:, i].imag
+                row[f"ev{i}_abs"] = np.abs(a["eigenvalues"][:, i])
+                row[f"ev{i}_label"] = a["labels"][:, i].astype(str)
+                row[f"ev{i}_dominant"] = a["dominant_state"][:, i].astype(str)
+                for j, s in enumerate(STATE_NAMES):
+                    row[f"p{i}_{s}"] = a["participation"][:, i, j]
+            rows.append((row, a))
+        # follow branches along mass for each (stiffness, height) column of the batch
+        table = pd.concat([r for r, _ in rows], ignore_index=True)
+        for b in range(4):
+            table[f"branch{b}_re"] = np.nan
+            table[f"branch{b}_im"] = np.nan
+        n = len(H)
+        for j in range(n):
+            ev = np.array([a["eigenvalues"][j] for _, a in rows])
+            R = np.array([a["right"][j] for _, a in rows])
+            order = follow_branches(ev, R)
+            idx = np.arange(len(masses)) * n + j
+            for b in range(4):
+                vals = ev[np.arange(len(masses)), order[:, b]]
+                table.loc[idx, f"branch{b}_re"] = vals.real
+                table.loc[idx, f"branch{b}_im"] = vals.imag
+        frames.append(table)
+    out = pd.concat(frames, ignore_index=True)
+    return out.sort_values(["gain", "stiffness_level", "target_height", "ball_mass"], kind="stable").reset_index(drop=True)
+
+
+def phase_plane_tables(cfg):
+    """Fig. 4 data: full-map trajectories at K_low and K_high and their fixed points.
+
+    Returns
+    -------
+    trajectories : DataFrame
+        ``stiffness_level, stiffness, start, k, amplitude, v_b, apex, status``.
+    fixed_points : DataFrame
+        ``stiffness_level, stiffness, A, phi, dt, V, residual, reason``.
+    """
+    pp = cfg["phase_plane"]
+    c = control_parameters(cfg)
+    traj, fixed = [], []
+    for label, k in stiffness_levels(cfg).items():
+        p = impact_parameters(cfg, arm_stiffness=k)
+        s = pp["starts"]
+        A, xb, vb, xr = start_state([x["amplitude"] for x in s], [x["phase"] for x in s],
+                                    [x["ball_velocity"] for x in s], p.ball_radius)
+        run = simulate_map(A, xb, vb, xr, pp["bounces"], p, c)
+        n, K = run.amplitude.shape
+        traj.append(pd.DataFrame({
+            "stiffness_level": label, "stiffness": k, "start": np.repeat(np.arange(n), K),
+            "k": np.tile(np.arange(K), n), "amplitude": run.amplitude.ravel(), "v_b": run.v_b.ravel(),
+            "apex": run.apex.ravel(), "status": run.status.ravel().astype(np.int16),
+        }))
+        fp = solve_fixed_points(p, c)
+        fixed.append(pd.DataFrame({
+            "stiffness_level": [label], "stiffness": [k], "A": fp.state[:, 0], "phi": fp.state[:, 1],
+            "dt": fp.state[:, 2], "V": fp.state[:, 3], "residual": fp.residual, "reason": fp.reason.astype(str),
+        }))
+    return pd.concat(traj, ignore_index=True), pd.concat(fixed, ignore_index=True)
+
+
+def eigen_attribution_table(sweep):
+    """Which state variable each eigenvalue belongs to, over the converged grid.
+
+    Answers the question the paper left open (Section IV.A.1) with participation
+    factors: for each eigenvalue class (``zero``, ``complex``, ``real``) and stiffness,
+    the mean and range of each state's participation, how often the class occurs, and the
+    state that dominates most often.
+
+    Returns
+    -------
+    DataFrame
+        One row per (stiffness_level, label, state).
+    """
+    ok = sweep[sweep.converged]
+    parts = []
+    for i in range(4):
+        for s in STATE_NAMES:
+            parts.append(pd.DataFrame({
+                "stiffness_level": ok.stiffness_level.to_numpy(), "label": ok[f"ev{i}_label"].to_numpy(),
+                "dominant": ok[f"ev{i}_dominant"].to_numpy(), "state": s,
+                "participation": ok[f"p{i}_{s}"].to_numpy(),
+            }))
+    long = pd.concat(parts, ignore_index=True)
+    grouped = long.groupby(["stiffness_level", "label", "state"], as_index=False).agg(
+        mean_participation=("participation", "mean"),
+        min_participation=("participation", "min"),
+        max_participation=("participation", "max"),
+        eigenvalues=("participation", "size"),
+    )
+    dom = (long[long.state == STATE_NAMES[0]].groupby(["stiffness_level", "label"])["dominant"]
+           .agg(lambda d: d.value_counts().sort_index().idxmax()).rename("most_often_dominant"))
+    return grouped.join(dom, on=["stiffness_level", "label"])
