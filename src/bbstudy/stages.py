@@ -14,6 +14,7 @@ from __future__ import annotations
 from bbstudy.config import merge_config, validate_config
 from bbstudy.io.mcap_log import write_trajectories_mcap
 from bbstudy.io.tables import read_table, write_table
+from bbstudy.studies import montecarlo
 
 
 def resolved(full_cfg, stage_cfg):
@@ -127,21 +128,18 @@ def _progress_logger(label):
 # The two racket models' Monte Carlo stability regions (Fig. 8 and Fig. 7): the config
 # section of the grid, the sweep function and the stage name in the provenance.
 REGION_MODELS = {
-    "sinus": (("stability_region",), "montecarlo", "stability_region"),
-    "matsuoka": (("matsuoka", "stability_region"), "calibration", "matsuoka_stability"),
+    "sinus": (("stability_region",), montecarlo.stability_region, "stability_region"),
+    "matsuoka": (("matsuoka", "stability_region"), montecarlo.matsuoka_stability_region, "matsuoka_stability"),
 }
 
 
 def _region_model(model):
-    import importlib
-
-    section, module, stage = REGION_MODELS[model]
-    return section, importlib.import_module(f"bbstudy.studies.{module}").stability_region, stage
+    return REGION_MODELS[model]
 
 
 def shard_masses(cfg, shard, shards, model="sinus"):
     """The ball masses of shard ``shard`` of ``shards`` (round robin over the grid)."""
-    from bbstudy.studies.sweeps import linear_grid
+    from bbstudy.studies.grids import linear_grid
 
     section, _, _ = _region_model(model)
     grid = cfg
@@ -154,7 +152,7 @@ def stability_region_shard(stage_cfg, full_cfg, shard, shards, out_region, model
     """One shard of a Monte Carlo stability-region sweep (a subset of ball masses).
 
     ``model`` is ``sinus`` (Fig. 8, :func:`bbstudy.studies.montecarlo.stability_region`) or
-    ``matsuoka`` (Fig. 7, :func:`bbstudy.studies.calibration.stability_region`)."""
+    ``matsuoka`` (Fig. 7, :func:`bbstudy.studies.montecarlo.matsuoka_stability_region`)."""
     _, sweep, stage = _region_model(model)
     cfg = resolved(full_cfg, stage_cfg)
     masses = shard_masses(cfg, int(shard), int(shards), model)
@@ -172,7 +170,7 @@ def stability_region_merge(stage_cfg, full_cfg, shard_paths, out_region, out_hig
     _, _, stage = _region_model(model)
     cfg = resolved(full_cfg, stage_cfg)
     region = pd.concat([read_table(p)[0] for p in shard_paths], ignore_index=True)
-    region = region.sort_values(["ball_mass", "model", "target_height"], kind="stable").reset_index(drop=True)
+    region = region.sort_values(["ball_mass", "stiffness_level", "target_height"], kind="stable").reset_index(drop=True)
     write_table(region, out_region, cfg, seed=cfg["seed"], extra={"stage": stage})
     write_table(highest_heights(region), out_highest, cfg, seed=cfg["seed"], extra={"stage": stage})
 
@@ -193,7 +191,7 @@ def perturbation_study(stage_cfg, full_cfg, out_cases, out_runs):
     """Fig. 6 data: the limit-case search and the runs of the representative case."""
     import pandas as pd
 
-    from bbstudy.studies.montecarlo import limit_cases, perturbed_runs
+    from bbstudy.studies.perturbation import limit_cases, perturbed_runs
 
     cfg = resolved(full_cfg, stage_cfg)
     cases = limit_cases(cfg)
@@ -241,7 +239,8 @@ def claims(stage_cfg, full_cfg, table_paths, pointer_path, out_table, out_markdo
     table_paths : mapping
         Table name (:data:`bbstudy.claims.verdicts.TABLE_PATHS`) to path, for the tables this run has.
     """
-    from bbstudy.claims.verdicts import claims_markdown, evaluate_claims
+    from bbstudy.claims.verdicts import claims_markdown
+    from bbstudy.claims.evaluate import evaluate_claims
     from bbstudy.config import config_hash
     from bbstudy.io.atomic import atomic_output
     from bbstudy.io.provenance import git_info
@@ -386,7 +385,7 @@ def matsuoka_calibration(stage_cfg, full_cfg, out_report, out_trials, out_values
 def matsuoka_vs_simplified(highest_path, simplified_highest_path, out_comparison, out_summary):
     """Fig. 7 against Fig. 8: highest heights of both models side by side, and per model
     the K_high minus K_low gain (claims C8, C9)."""
-    from bbstudy.studies.calibration import compare_regions
+    from bbstudy.studies.montecarlo import compare_regions
 
     highest, prov = read_table(highest_path)
     simplified, _ = read_table(simplified_highest_path)
@@ -416,7 +415,7 @@ def fig7_vs_fig8_figure(comparison_path, out_png, out_pdf):
 
 def matsuoka_floquet(stage_cfg, full_cfg, out_summary, out_eigen):
     """Floquet multipliers at K_low and K_high beside the simplified map's eigenvalues."""
-    from bbstudy.analysis.floquet import floquet_table
+    from bbstudy.studies.floquet import floquet_table
 
     cfg = resolved(full_cfg, stage_cfg)
     summary, eigen = floquet_table(cfg, progress=_progress_logger("matsuoka floquet"))
@@ -426,7 +425,7 @@ def matsuoka_floquet(stage_cfg, full_cfg, out_summary, out_eigen):
 
 def floquet_vs_monte_carlo(summary_path, region_path, out_table):
     """Whether the Floquet multipliers predict the Monte Carlo region of Fig. 7."""
-    from bbstudy.analysis.floquet import floquet_against_monte_carlo
+    from bbstudy.studies.floquet import floquet_against_monte_carlo
 
     summary, prov = read_table(summary_path)
     region, _ = read_table(region_path)
@@ -446,7 +445,7 @@ def floquet_figure(eigen_path, summary_path, out_png, out_pdf):
 
 def matsuoka_trajectories(stage_cfg, full_cfg, out_bounces, out_mcap):
     """Reference (DOP853) runs of the Matsuoka loop at K_low and K_high with a CPG channel."""
-    from bbstudy.model.matsuoka import matsuoka_runs
+    from bbstudy.studies.experiments import matsuoka_runs
 
     cfg = resolved(full_cfg, stage_cfg)
     table, trajectories = matsuoka_runs(cfg, log=True)

@@ -121,7 +121,7 @@ def follow_branches(eigenvalues, right):
     """
     S = eigenvalues.shape[0]
     order = np.zeros((S, 4), dtype=int)
-    prev = None
+    prev = prev_ev = None
     for s in range(S):
         ev, R = eigenvalues[s], right[s]
         if not np.isfinite(ev).all():

@@ -521,7 +521,7 @@ def _run_perturb(args: argparse.Namespace) -> int:
     cfg = resolve_config(args)
     out = output_path("--out", args.out, ".parquet")
     from bbstudy.io.tables import write_table
-    from bbstudy.studies.montecarlo import limit_cases
+    from bbstudy.studies.perturbation import limit_cases
 
     cases = limit_cases(cfg)
     n = int((cases.case == "high_returns_low_diverges").sum())
@@ -555,7 +555,7 @@ def _run_stability_region(args: argparse.Namespace) -> int:
     write_table(region, out, cfg, extra={"command": "stability-region", "ball_mass": mass})
     for _, row in highest.iterrows():
         top = " (top of the height grid)" if row.reached_grid_top else ""
-        print(f"{row.model}: highest target height {row.highest_height:g} m{top}", file=sys.stderr)
+        print(f"{row.stiffness_level}: highest target height {row.highest_height:g} m{top}", file=sys.stderr)
     return 0
 
 
@@ -809,7 +809,7 @@ def _run_simulate_matsuoka(args: argparse.Namespace, cfg: dict) -> int:
     out, mcap = _simulation_outputs(args)
     if mcap is not None and engine != "ode":
         raise UsageError("--mcap", args.mcap, "needs --engine ode (the fast engine keeps no trajectory)")
-    from bbstudy.model.matsuoka import matsuoka_runs
+    from bbstudy.studies.experiments import matsuoka_runs
 
     print(f"simulate matsuoka: {engine} engine, {bounces} bounces, K_low and K_high", file=sys.stderr, flush=True)
     table, trajectories = matsuoka_runs(cfg, bounces=bounces, releases=releases, log=mcap is not None, engine=engine)
@@ -820,16 +820,16 @@ def _run_simulate_matsuoka(args: argparse.Namespace, cfg: dict) -> int:
 
 
 def _run_stability_region_matsuoka(args: argparse.Namespace, cfg: dict, mass: float, out: Path) -> int:
-    from bbstudy.studies.calibration import stability_region
+    from bbstudy.studies.montecarlo import matsuoka_stability_region
     from bbstudy.config import derived_seed
     from bbstudy.io.tables import write_table
 
-    region, highest = stability_region(cfg, [mass], progress=_progress("matsuoka stability region"))
+    region, highest = matsuoka_stability_region(cfg, [mass], progress=_progress("matsuoka stability region"))
     write_table(region, out, cfg, seed=derived_seed(cfg, "matsuoka_starts", mass),
                 extra={"command": "stability-region", "model": "matsuoka", "ball_mass": mass})
     for _, row in highest.iterrows():
         top = " (top of the height grid)" if row.reached_grid_top else ""
-        print(f"matsuoka {row.model}: highest target height {row.highest_height:g} m{top}", file=sys.stderr)
+        print(f"matsuoka {row.stiffness_level}: highest target height {row.highest_height:g} m{top}", file=sys.stderr)
     return 0
 
 
@@ -900,7 +900,7 @@ def _run_floquet(args: argparse.Namespace) -> int:
     _distinct_outputs([("--out", out), ("--eigen", eigen_path)])
     from contextlib import ExitStack
 
-    from bbstudy.analysis.floquet import floquet_table
+    from bbstudy.studies.floquet import floquet_table
     from bbstudy.io.atomic import atomic_output
     from bbstudy.io.tables import write_table
 
@@ -912,8 +912,8 @@ def _run_floquet(args: argparse.Namespace) -> int:
             write_table(eigen, stack.enter_context(atomic_output(eigen_path)), cfg, extra={"command": "floquet"})
     rows = []
     for _, r in summary.iterrows():
-        ev = eigen[(eigen.model == "matsuoka") & (eigen.level == r.model) & (eigen.target_height == r.target_height)]
-        rows.append({"level": r.model, "stiffness": float(r.stiffness), "target_height": float(r.target_height),
+        ev = eigen[(eigen.model == "matsuoka") & (eigen.stiffness_level == r.stiffness_level) & (eigen.target_height == r.target_height)]
+        rows.append({"level": r.stiffness_level, "stiffness": float(r.stiffness), "target_height": float(r.target_height),
                      "found": bool(r.found), "reason": r.reason,
                      "residual": None if not np.isfinite(r.residual) else float(r.residual),
                      "spectral_radius": None if not np.isfinite(r.spectral_radius) else float(r.spectral_radius),

@@ -25,6 +25,8 @@ from scipy.integrate import solve_ivp
 from bbstudy.model import status as st
 from bbstudy.model.contact import contact_rhs
 
+from bbstudy.model.matsuoka import MatsuokaRacket
+
 CONTACT_ENDS = ("separation", "fixed")
 
 #: a contact longer than this many T_c without separating fails (reason no_separation)
@@ -128,7 +130,6 @@ def simulate_continuous(
     if contact_end not in CONTACT_ENDS:
         raise ValueError(f"contact_end {contact_end!r} is not one of {CONTACT_ENDS}")
     g, r, T_c = params.gravity, params.ball_radius, params.contact_time
-    n_s = generator.n_states
     s = np.asarray(generator.initial_states(), float)
     rec = _Recorder(sample_rate) if sample_rate else None
     run = ContinuousRun()
@@ -247,3 +248,34 @@ def simulate_continuous(
         run.trajectory = rec.result()
     return run
 
+
+def simulate_matsuoka(mp, impact, x_b0, v_b0, n_bounces, *, contact_end="separation", rtol=1e-12, atol=1e-12,
+                      sample_rate=None):
+    """One run of the closed loop with the DOP853 simulator (the reference).
+
+    The ball is released at ``(x_b0, v_b0)`` at ``t = warmup``, CPG and arm having run
+    alone before. Returns ``(ContinuousRun, generator)``; the run's trajectory (when
+    ``sample_rate``) carries a ``cpg`` dict.
+    """
+    gen = MatsuokaRacket(mp, impact, record_rate=sample_rate)
+    s = gen.initial_states()
+    run = simulate_continuous(impact, gen, (x_b0, v_b0), (s[4] + s[6], s[5] + s[7]), n_bounces,
+                              contact_end=contact_end, rtol=rtol, atol=atol, sample_rate=sample_rate,
+                              t0=mp.warmup)
+    if run.trajectory is not None:
+        run.trajectory["cpg"] = gen.cpg_signals(run.trajectory["t"])
+    return run, gen
+
+
+def apex_series(run, n_bounces):
+    """``(apex, status)`` arrays of length ``n_bounces`` from a run (failure code carried on)."""
+    apex = np.full(n_bounces, np.nan)
+    status = np.full(n_bounces, st.OK, dtype=np.int16)
+    rows = run.bounces
+    for i, row in enumerate(rows):
+        apex[i] = row["apex"]
+        status[i] = row["status"]
+    if len(rows) < n_bounces or (rows and rows[-1]["status"] != st.OK):
+        last = rows[-1]["status"] if rows else st.SOLVER
+        status[len(rows) - 1 if rows else 0:] = last if last != st.OK else st.SOLVER
+    return apex, status

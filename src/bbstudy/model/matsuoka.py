@@ -50,7 +50,6 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from bbstudy.model import status as st
-from bbstudy.engines.ode import simulate_continuous
 from bbstudy.model.parameters import impact_parameters
 
 PERIOD_LAWS = ("fixed", "filtered", "naive")
@@ -369,38 +368,6 @@ class MatsuokaRacket:
 # ----------------------------------------------------------------------- one run
 
 
-def simulate_matsuoka(mp, impact, x_b0, v_b0, n_bounces, *, contact_end="separation", rtol=1e-12, atol=1e-12,
-                      sample_rate=None):
-    """One run of the closed loop with the DOP853 simulator (the reference).
-
-    The ball is released at ``(x_b0, v_b0)`` at ``t = warmup``, CPG and arm having run
-    alone before. Returns ``(ContinuousRun, generator)``; the run's trajectory (when
-    ``sample_rate``) carries a ``cpg`` dict.
-    """
-    gen = MatsuokaRacket(mp, impact, record_rate=sample_rate)
-    s = gen.initial_states()
-    run = simulate_continuous(impact, gen, (x_b0, v_b0), (s[4] + s[6], s[5] + s[7]), n_bounces,
-                              contact_end=contact_end, rtol=rtol, atol=atol, sample_rate=sample_rate,
-                              t0=mp.warmup)
-    if run.trajectory is not None:
-        run.trajectory["cpg"] = gen.cpg_signals(run.trajectory["t"])
-    return run, gen
-
-
-def apex_series(run, n_bounces):
-    """``(apex, status)`` arrays of length ``n_bounces`` from a run (failure code carried on)."""
-    apex = np.full(n_bounces, np.nan)
-    status = np.full(n_bounces, st.OK, dtype=np.int16)
-    rows = run.bounces
-    for i, row in enumerate(rows):
-        apex[i] = row["apex"]
-        status[i] = row["status"]
-    if len(rows) < n_bounces or (rows and rows[-1]["status"] != st.OK):
-        last = rows[-1]["status"] if rows else st.SOLVER
-        status[len(rows) - 1 if rows else 0:] = last if last != st.OK else st.SOLVER
-    return apex, status
-
-
 def params_from_config(cfg, arm_stiffness=None, ball_mass=None, **replacements):
     """``(MatsuokaParameters, ImpactParameters)`` for a config with a ``matsuoka`` section."""
     return matsuoka_parameters(cfg, **replacements), impact_parameters(cfg, arm_stiffness=arm_stiffness,
@@ -409,67 +376,4 @@ def params_from_config(cfg, arm_stiffness=None, ball_mass=None, **replacements):
 
 # ------------------------------------------------------------------ bounce tables
 
-#: columns of a Matsuoka bounce table, in order
-BOUNCE_COLUMNS = ["run_id", "engine", "model", "arm_stiffness", "start", "x_b0", "v_b0", "k", "t", "tonic", "tau",
-                  "omega", "flight", "apex", "x_b", "x_r", "v_b", "v_r", "contact_duration", "status", "reason"]
 
-
-def matsuoka_runs(cfg, bounces=None, releases=None, levels=None, log=False, engine="ode"):
-    """Bounce table (and trajectories with a ``cpg`` channel) of the Matsuoka loop.
-
-    Parameters
-    ----------
-    cfg : dict
-        Config with a ``matsuoka`` section.
-    bounces : int, optional
-        Default ``success.bounces``.
-    releases : list of (x_b0, v_b0), optional
-        Default the nominal release ``matsuoka.start``.
-    levels : dict name -> k_r, optional
-        Default ``{'low': K_low, 'high': K_high}``.
-    log : bool
-        Dense trajectories at ``simulation.sample_rate`` (engine ``ode`` only).
-    engine : {'ode', 'fast'}
-        The DOP853 reference simulator or the fast integrator.
-    """
-    import pandas as pd
-
-    from bbstudy.studies.sweeps import stiffness_levels
-
-    n = int(bounces or cfg["success"]["bounces"])
-    start = cfg["matsuoka"]["start"]
-    releases = releases or [(start["ball_height"], start["ball_velocity"])]
-    levels = levels or stiffness_levels(cfg)
-    sim = cfg["simulation"]
-    frames, trajectories = [], []
-    for level, k in levels.items():
-        mp, impact = params_from_config(cfg, arm_stiffness=k)
-        for i, (x0, v0) in enumerate(releases):
-            run_id = f"matsuoka_{engine}_{level}_start{i}"
-            if engine == "ode":
-                run, _ = simulate_matsuoka(mp, impact, float(x0), float(v0), n, contact_end=sim["contact_end"],
-                                           rtol=sim["rtol"], atol=sim["atol"],
-                                           sample_rate=sim["sample_rate"] if log else None)
-                rows = pd.DataFrame(run.bounces)
-                missing = n - len(rows)
-                if missing:
-                    tail = pd.DataFrame({"k": np.arange(len(rows), n), "status": int(rows["status"].iloc[-1])})
-                    rows = pd.concat([rows, tail], ignore_index=True)
-                if log:
-                    trajectories.append({"run_id": run_id, **run.trajectory})
-            elif engine == "fast":
-                from bbstudy.engines.fast import run_starts
-
-                r = run_starts(mp, impact, [x0], [v0], n, contact_end=sim["contact_end"], rtol=sim["rtol"],
-                               atol=sim["atol"])
-                rows = pd.DataFrame({"k": np.arange(n), "t": r.t[0], "tonic": r.tonic[0],
-                                     "tau": r.tau[0], "apex": r.apex[0], "status": r.status[0]})
-                rows["omega"] = 2 * np.pi / (mp.period_ratio * rows["tau"])
-            else:
-                raise ValueError(f"engine {engine!r} is not one of ('ode', 'fast')")
-            rows["run_id"], rows["engine"], rows["model"] = run_id, engine, level
-            rows["arm_stiffness"], rows["start"], rows["x_b0"], rows["v_b0"] = float(k), i, float(x0), float(v0)
-            rows["status"] = rows["status"].astype(np.int16)
-            rows["reason"] = rows["status"].map(st.NAMES)
-            frames.append(rows.reindex(columns=BOUNCE_COLUMNS))
-    return pd.concat(frames, ignore_index=True), trajectories

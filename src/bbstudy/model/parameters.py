@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
 
 from bbstudy.model.ball import ball_damping, ball_stiffness
 

@@ -25,8 +25,10 @@ import pandas as pd
 from bbstudy.config import derived_seed
 from bbstudy.model.matsuoka import matsuoka_parameters
 from bbstudy.engines.fast import param_row, release_states, simulate_fast
-from bbstudy.studies.montecarlo import judge
+from bbstudy.analysis.success import judge
 from bbstudy.model.parameters import impact_parameters
+
+from bbstudy.studies.grids import random_releases
 
 log = logging.getLogger(__name__)
 
@@ -38,15 +40,6 @@ FIELDS = {"arm_gain": "arm_gain", "tonic_input": "tonic_input", "law_gain": "law
 CONFIG_KEYS = {"arm_gain": ("arm", "gain"), "tonic_input": ("laws", "tonic_input"), "law_gain": ("laws", "gain"),
                "period_filter": ("laws", "period_filter"), "tau_ratio": ("cpg", "tau_ratio"),
                "coupling_gain": ("coupling", "gain"), "period_law": ("laws", "period_law")}
-
-
-def random_releases(cfg, label, value, count):
-    """``count`` releases ``(x_b0, v_b0)`` around nominal, seeded by ``derived_seed(cfg, label, value)``."""
-    s = cfg["matsuoka"]["start"]
-    rng = np.random.default_rng(derived_seed(cfg, label, float(value)))
-    x0 = s["ball_height"] + rng.uniform(-s["height_spread"], s["height_spread"], count)
-    v0 = s["ball_velocity"] + rng.uniform(-s["velocity_spread"], s["velocity_spread"], count)
-    return x0, v0
 
 
 def batch_runs(cfg, cases, n_bounces=None):
@@ -199,62 +192,3 @@ def calibrated_fragment(best):
 # ------------------------------------------------------------ stability region (Fig. 7)
 
 
-def stability_region(cfg, ball_masses, progress=None):
-    """Monte Carlo stability region of the Matsuoka loop for some ball masses (one shard).
-
-    Mirrors :func:`bbstudy.studies.montecarlo.stability_region`: per ball mass and stiffness
-    level, every target height of ``matsuoka.stability_region.target_height`` is tried from
-    the same ``matsuoka.start.count`` random releases ``(x_b0, v_b0)``, drawn from
-    ``derived_seed(cfg, 'matsuoka_starts', mass)`` -- so any split of the masses into
-    shards gives the same rows. The CPG parameters are the calibrated ones of the config;
-    only ``h_p`` (and with it ``tau_0``), ``m_b`` (``k_b``, ``c_b`` follow) and ``k_r`` change.
-
-    Returns ``(region, highest)`` with the columns of the simplified model's tables.
-    """
-    from bbstudy.studies.montecarlo import region_tables
-    from bbstudy.studies.sweeps import linear_grid, stiffness_levels
-
-    heights = linear_grid(cfg["matsuoka"]["stability_region"]["target_height"])
-    count = int(cfg["matsuoka"]["start"]["count"])
-    succ = cfg["success"]
-    base = matsuoka_parameters(cfg)
-
-    def outcomes(m):
-        x0, v0 = random_releases(cfg, "matsuoka_starts", m, count)
-        for level, k in stiffness_levels(cfg).items():
-            impact = impact_parameters(cfg, arm_stiffness=k, ball_mass=float(m))
-            cases = [(replace(base, target_height=float(h)), impact, x0, v0) for h in heights]
-            runs, idx = batch_runs(cfg, cases)
-            hh = heights[idx]
-            yield level, k, hh, judge(runs.apex, runs.status, hh, succ["judged"], succ["tolerance"])[0]
-
-    return region_tables(ball_masses, outcomes, progress)
-
-
-def compare_regions(matsuoka, simplified):
-    """Per ball mass and stiffness level: highest height of both models and the K_high gain.
-
-    Returns one row per (ball_mass, model) with ``highest_matsuoka``, ``highest_simplified``
-    [m], and a summary DataFrame with the mean high-minus-low difference of each model
-    (the paper: about +10 cm Matsuoka, more than +30 cm simplified).
-    """
-    keys = ["ball_mass", "model"]
-    a = matsuoka[keys + ["highest_height", "reached_grid_top"]].rename(
-        columns={"highest_height": "highest_matsuoka", "reached_grid_top": "top_matsuoka"})
-    b = simplified[simplified.model.isin(["low", "high"])][keys + ["highest_height", "reached_grid_top"]].rename(
-        columns={"highest_height": "highest_simplified", "reached_grid_top": "top_simplified"})
-    for df in (a, b):
-        df["ball_mass"] = df["ball_mass"].round(12)
-    joined = a.merge(b, on=keys, how="outer").sort_values(keys, kind="stable").reset_index(drop=True)
-    rows = []
-    for name, col in (("matsuoka", "highest_matsuoka"), ("simplified", "highest_simplified")):
-        piv = joined.pivot(index="ball_mass", columns="model", values=col)
-        if {"low", "high"} <= set(piv.columns):
-            d = (piv["high"] - piv["low"]).to_numpy(float)
-            rows.append({"system": name, "masses": int(np.isfinite(d).sum()),
-                         "mean_high_minus_low": float(np.nanmean(d)) if np.isfinite(d).any() else np.nan,
-                         "masses_high_higher": int((d > 0).sum()), "masses_equal": int((d == 0).sum()),
-                         "masses_low_higher": int((d < 0).sum()),
-                         "mean_highest_low": float(np.nanmean(piv["low"])),
-                         "mean_highest_high": float(np.nanmean(piv["high"]))})
-    return joined, pd.DataFrame(rows)

@@ -17,6 +17,9 @@ from bbstudy.engines.map import simulate_map, start_state
 from bbstudy.model.parameters import control_parameters, impact_parameters
 from bbstudy.model.racket import SinusoidRacket
 
+from bbstudy.engines.ode import simulate_matsuoka
+from bbstudy.model.matsuoka import params_from_config
+
 MODELS = ("sinus",)
 ENGINES = ("map", "ode")
 
@@ -184,3 +187,69 @@ def fig3_tables(cfg, log=True):
              failed_bounces=("status", lambda s: int((s != st.OK).sum())))
     )
     return bounces, differences, trajectories
+
+
+#: columns of a Matsuoka bounce table, in order
+MATSUOKA_BOUNCE_COLUMNS = ["run_id", "engine", "stiffness_level", "arm_stiffness", "start", "x_b0", "v_b0", "k", "t", "tonic", "tau",
+                  "omega", "flight", "apex", "x_b", "x_r", "v_b", "v_r", "contact_duration", "status", "reason"]
+
+
+def matsuoka_runs(cfg, bounces=None, releases=None, levels=None, log=False, engine="ode"):
+    """Bounce table (and trajectories with a ``cpg`` channel) of the Matsuoka loop.
+
+    Parameters
+    ----------
+    cfg : dict
+        Config with a ``matsuoka`` section.
+    bounces : int, optional
+        Default ``success.bounces``.
+    releases : list of (x_b0, v_b0), optional
+        Default the nominal release ``matsuoka.start``.
+    levels : dict name -> k_r, optional
+        Default ``{'low': K_low, 'high': K_high}``.
+    log : bool
+        Dense trajectories at ``simulation.sample_rate`` (engine ``ode`` only).
+    engine : {'ode', 'fast'}
+        The DOP853 reference simulator or the fast integrator.
+    """
+    import pandas as pd
+
+    from bbstudy.studies.grids import stiffness_levels
+
+    n = int(bounces or cfg["success"]["bounces"])
+    start = cfg["matsuoka"]["start"]
+    releases = releases or [(start["ball_height"], start["ball_velocity"])]
+    levels = levels or stiffness_levels(cfg)
+    sim = cfg["simulation"]
+    frames, trajectories = [], []
+    for level, k in levels.items():
+        mp, impact = params_from_config(cfg, arm_stiffness=k)
+        for i, (x0, v0) in enumerate(releases):
+            run_id = f"matsuoka_{engine}_{level}_start{i}"
+            if engine == "ode":
+                run, _ = simulate_matsuoka(mp, impact, float(x0), float(v0), n, contact_end=sim["contact_end"],
+                                           rtol=sim["rtol"], atol=sim["atol"],
+                                           sample_rate=sim["sample_rate"] if log else None)
+                rows = pd.DataFrame(run.bounces)
+                missing = n - len(rows)
+                if missing:
+                    tail = pd.DataFrame({"k": np.arange(len(rows), n), "status": int(rows["status"].iloc[-1])})
+                    rows = pd.concat([rows, tail], ignore_index=True)
+                if log:
+                    trajectories.append({"run_id": run_id, **run.trajectory})
+            elif engine == "fast":
+                from bbstudy.engines.fast import run_starts
+
+                r = run_starts(mp, impact, [x0], [v0], n, contact_end=sim["contact_end"], rtol=sim["rtol"],
+                               atol=sim["atol"])
+                rows = pd.DataFrame({"k": np.arange(n), "t": r.t[0], "tonic": r.tonic[0],
+                                     "tau": r.tau[0], "apex": r.apex[0], "status": r.status[0]})
+                rows["omega"] = 2 * np.pi / (mp.period_ratio * rows["tau"])
+            else:
+                raise ValueError(f"engine {engine!r} is not one of ('ode', 'fast')")
+            rows["run_id"], rows["engine"], rows["stiffness_level"] = run_id, engine, level
+            rows["arm_stiffness"], rows["start"], rows["x_b0"], rows["v_b0"] = float(k), i, float(x0), float(v0)
+            rows["status"] = rows["status"].astype(np.int16)
+            rows["reason"] = rows["status"].map(st.NAMES)
+            frames.append(rows.reindex(columns=MATSUOKA_BOUNCE_COLUMNS))
+    return pd.concat(frames, ignore_index=True), trajectories

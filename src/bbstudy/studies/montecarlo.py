@@ -21,75 +21,20 @@ import logging
 import numpy as np
 import pandas as pd
 
-from bbstudy.model import status as st
-from bbstudy.config import derived_seed
 from bbstudy.engines.map import simulate_map, start_state
 from bbstudy.model.parameters import control_parameters, impact_parameters
 from bbstudy.model.restitution import simulate_closed_loop
-from bbstudy.studies.sweeps import linear_grid, stiffness_levels
+from bbstudy.studies.grids import linear_grid, stiffness_levels
+
+from dataclasses import replace
+
+from bbstudy.analysis.success import OUTCOMES, judge
+from bbstudy.model.matsuoka import matsuoka_parameters
+from bbstudy.studies.calibration import batch_runs
+from bbstudy.studies.grids import nominal_velocity, random_phases, random_releases
+from bbstudy.studies.perturbation import perturbation_schedule
 
 log = logging.getLogger(__name__)
-
-#: outcome of a run that did not fail numerically but missed the target band
-OFF_TARGET = "off_target"
-OUTCOMES = ("success", OFF_TARGET) + tuple(st.NAMES[c] for c in sorted(st.NAMES) if c != st.OK)
-
-
-def perturbation_schedule(cfg, arm_stiffness, ball_mass, factor, first_impact):
-    """Parameters per cycle: nominal, then ``m_b * factor`` from impact ``first_impact`` on.
-
-    ``schedule(k)`` gives the parameters of the flight after contact ``k`` and of contact
-    ``k + 1`` (impact number ``k + 1``). A ``factor`` of 1 returns the very same object
-    throughout, so a zero-size perturbation leaves trajectories bit-identical.
-    """
-    nominal = impact_parameters(cfg, arm_stiffness=arm_stiffness, ball_mass=ball_mass)
-    if factor == 1.0:
-        return lambda k: nominal
-    perturbed = impact_parameters(cfg, arm_stiffness=arm_stiffness, ball_mass=np.asarray(ball_mass) * factor)
-    return lambda k: perturbed if k + 1 >= first_impact else nominal
-
-
-def judge(apex, status, target_height, judged, tolerance):
-    """Outcome of each run (MODEL.md 7).
-
-    Parameters
-    ----------
-    apex, status : ndarray, (N, K)
-        Per-bounce apex [m] and status codes.
-    target_height : float or ndarray (N,)
-    judged : int
-        Number of final bounces judged.
-    tolerance : float
-        [m].
-
-    Returns
-    -------
-    outcome : ndarray of str, (N,)
-        ``success``, ``off_target`` or the status name of the numerical failure.
-    worst_error : ndarray, (N,)
-        Largest ``|h_a - h_p|`` over the judged bounces [m] (NaN if failed).
-    """
-    final = status[:, -1]
-    err = np.abs(apex[:, -judged:] - np.asarray(target_height, float).reshape(-1, 1))
-    worst = err.max(axis=1)
-    outcome = np.where(final != st.OK, np.vectorize(st.name, otypes=[object])(final),
-                       np.where(worst <= tolerance, "success", OFF_TARGET))
-    return outcome.astype(object), np.where(final == st.OK, worst, np.nan)
-
-
-def random_phases(cfg, ball_mass):
-    """The N start phases of one ball mass (seeded by the config seed and the mass)."""
-    s = cfg["starts"]
-    rng = np.random.default_rng(derived_seed(cfg, "starts", float(ball_mass)))
-    phi = s["phase"] + rng.uniform(-s["phase_spread"], s["phase_spread"], s["count"])
-    return np.clip(phi, -np.pi / 2 + 1e-9, np.pi / 2 - 1e-9)
-
-
-def nominal_velocity(cfg, target_height, amplitude, phase):
-    """``v_b0 = factor sqrt(2 g (h_p - r - A_0 sin phi_0))`` [m/s] (at least 0.1 m/s)."""
-    g, r = cfg["gravity"], cfg["ball"]["radius"]
-    rise = np.maximum(np.asarray(target_height) - r - amplitude * np.sin(phase), 0.0)
-    return np.maximum(cfg["starts"]["velocity_factor"] * np.sqrt(2 * g * rise), 0.1)
 
 
 def _runs_for_mass(cfg, ball_mass, heights, arm_stiffness, schedule_factor=1.0, gain=None):
@@ -154,7 +99,7 @@ def region_tables(ball_masses, outcomes, progress=None):
     """The region and highest-height tables of a stability-region sweep.
 
     Shared by the simplified model (:func:`stability_region`) and the Matsuoka loop
-    (:func:`bbstudy.studies.calibration.stability_region`), which differ only in how they
+    (:func:`matsuoka_stability_region`), which differ only in how they
     simulate.
 
     Parameters
@@ -187,7 +132,7 @@ def _count(mass, level, stiffness, heights, outcome):
     counts.columns = [f"n_{c}" for c in counts.columns]
     counts = counts.reset_index()
     counts.insert(0, "stiffness", stiffness)
-    counts.insert(0, "model", level)
+    counts.insert(0, "stiffness_level", level)
     counts.insert(0, "ball_mass", float(mass))
     counts["starts"] = counts[[c for c in counts.columns if c.startswith("n_")]].sum(axis=1)
     counts["successes"] = counts["n_success"]
@@ -196,7 +141,7 @@ def _count(mass, level, stiffness, heights, outcome):
 
 
 def highest_heights(region):
-    """Highest target height with at least one success, per ball mass and model."""
+    """Highest target height with at least one success, per ball mass and stiffness level."""
     def summary(g):
         ok = g[g.success]
         return pd.Series({
@@ -207,7 +152,7 @@ def highest_heights(region):
             # the region reaches the top of the grid: the true limit is higher (censored)
             "reached_grid_top": bool(len(ok) and ok.target_height.max() >= g.target_height.max()),
         })
-    out = region.groupby(["ball_mass", "model"], sort=True).apply(summary, include_groups=False)
+    out = region.groupby(["ball_mass", "stiffness_level"], sort=True).apply(summary, include_groups=False)
     return out.reset_index()
 
 
@@ -229,7 +174,7 @@ def theory_against_simulation(cfg, region, eigen_table):
         ``both_unstable``, ``stable_but_basin_missed``, ``unstable_but_succeeded``,
         ``no_fixed_point_but_succeeded``, ``no_fixed_point_and_failed``}.
     """
-    mc = region[region.model != "restitution"].rename(columns={"model": "stiffness_level"})
+    mc = region[region.stiffness_level != "restitution"]
     keys = ["ball_mass", "stiffness_level", "target_height"]
     theory = eigen_table[keys + ["spectral_radius", "converged", "reason"]].copy()
     for df in (mc, theory):
@@ -270,69 +215,62 @@ def theory_grid(cfg, jacobian):
     return pd.concat(frames, ignore_index=True)
 
 
-def perturbed_runs(cfg, gain, target_height, ball_mass, factor=None):
-    """Apex sequences of both stiffnesses with the perturbation, from the nominal start.
+def matsuoka_stability_region(cfg, ball_masses, progress=None):
+    """Monte Carlo stability region of the Matsuoka loop for some ball masses (one shard).
 
-    Returns
-    -------
-    DataFrame
-        ``stiffness_level, stiffness, k, apex, status`` for one grid point.
+    Mirrors :func:`stability_region`: per ball mass and stiffness
+    level, every target height of ``matsuoka.stability_region.target_height`` is tried from
+    the same ``matsuoka.start.count`` random releases ``(x_b0, v_b0)``, drawn from
+    ``derived_seed(cfg, 'matsuoka_starts', mass)`` -- so any split of the masses into
+    shards gives the same rows. The CPG parameters are the calibrated ones of the config;
+    only ``h_p`` (and with it ``tau_0``), ``m_b`` (``k_b``, ``c_b`` follow) and ``k_r`` change.
+
+    Returns ``(region, highest)`` with the columns of the simplified model's tables.
     """
-    per = cfg["perturbation"]
-    factor = per["factor"] if factor is None else factor
-    s = cfg["starts"]
-    frames = []
-    for level, k in stiffness_levels(cfg).items():
-        v0 = nominal_velocity(cfg, target_height, s["amplitude"], s["phase"])
-        A, xb, vb, xr = start_state([s["amplitude"]], [s["phase"]], [v0], cfg["ball"]["radius"])
-        sched = perturbation_schedule(cfg, k, ball_mass, factor, per["impact"])
-        c = control_parameters(cfg, gain=gain, target_height=target_height)
-        run = simulate_map(A, xb, vb, xr, per["bounces"], sched(0), c, schedule=sched)
-        frames.append(pd.DataFrame({"stiffness_level": level, "stiffness": k, "k": np.arange(per["bounces"]),
-                                    "apex": run.apex[0], "status": run.status[0].astype(np.int16)}))
-    return pd.concat(frames, ignore_index=True)
+    from bbstudy.studies.montecarlo import region_tables
+    from bbstudy.studies.grids import linear_grid, stiffness_levels
+
+    heights = linear_grid(cfg["matsuoka"]["stability_region"]["target_height"])
+    count = int(cfg["matsuoka"]["start"]["count"])
+    succ = cfg["success"]
+    base = matsuoka_parameters(cfg)
+
+    def outcomes(m):
+        x0, v0 = random_releases(cfg, "matsuoka_starts", m, count)
+        for level, k in stiffness_levels(cfg).items():
+            impact = impact_parameters(cfg, arm_stiffness=k, ball_mass=float(m))
+            cases = [(replace(base, target_height=float(h)), impact, x0, v0) for h in heights]
+            runs, idx = batch_runs(cfg, cases)
+            hh = heights[idx]
+            yield level, k, hh, judge(runs.apex, runs.status, hh, succ["judged"], succ["tolerance"])[0]
+
+    return region_tables(ball_masses, outcomes, progress)
 
 
-def limit_cases(cfg):
-    """Search the perturbation grid (lambda, h_p, m_b) for the cases of Fig. 6.
+def compare_regions(matsuoka, simplified):
+    """Per ball mass and stiffness level: highest height of both models and the K_high gain.
 
-    Every grid point runs both stiffnesses from the nominal start, with the mass
-    perturbation, judged as in MODEL.md 7 over the last bounces.
-
-    Returns
-    -------
-    DataFrame
-        Per grid point: outcome and worst judged error of each stiffness, the maximum
-        apex error before the perturbation, and ``case`` in {``high_returns_low_diverges``
-        (the paper's limit case), ``low_returns_high_diverges``, ``both_return``,
-        ``both_fail``}, plus ``closeness``: how near the point is to being a paper limit case
-        (the low run's judged error minus the high run's, larger is closer).
+    Returns one row per (ball_mass, model) with ``highest_matsuoka``, ``highest_simplified``
+    [m], and a summary DataFrame with the mean high-minus-low difference of each model
+    (the paper: about +10 cm Matsuoka, more than +30 cm simplified).
     """
-    per, succ = cfg["perturbation"], cfg["success"]
-    gains = np.asarray(per["gains"], float)
-    heights = np.asarray(per["target_heights"], float)
-    masses = linear_grid(per["ball_mass"])
-    G, H, M = (a.ravel() for a in np.meshgrid(gains, heights, masses, indexing="ij"))
-    s = cfg["starts"]
-    out = {"gain": G, "target_height": H, "ball_mass": M}
-    for level, k in stiffness_levels(cfg).items():
-        sched = perturbation_schedule(cfg, k, M, per["factor"], per["impact"])
-        v0 = nominal_velocity(cfg, H, s["amplitude"], s["phase"])
-        A, xb, vb, xr = start_state(np.full(G.shape, s["amplitude"]), np.full(G.shape, s["phase"]), v0,
-                                    cfg["ball"]["radius"])
-        c = control_parameters(cfg, gain=G, target_height=H)
-        run = simulate_map(A, xb, vb, xr, per["bounces"], sched(0), c, schedule=sched)
-        outcome, worst = judge(run.apex, run.status, H, succ["judged"], succ["tolerance"])
-        before = run.apex[:, per["impact"] - succ["judged"]:per["impact"]]
-        out[f"outcome_{level}"] = outcome
-        out[f"worst_error_{level}"] = worst
-        # a diverged run has no judged error: count it as infinitely far
-        out[f"judged_error_{level}"] = np.where(np.isfinite(worst), worst, np.inf)
-        out[f"settled_before_{level}"] = np.abs(before - H[:, None]).max(axis=1) <= succ["tolerance"]  # NaN: False
-    df = pd.DataFrame(out)
-    hi_ok, lo_ok = df.outcome_high == "success", df.outcome_low == "success"
-    df["case"] = np.select([hi_ok & ~lo_ok, lo_ok & ~hi_ok, hi_ok & lo_ok],
-                           ["high_returns_low_diverges", "low_returns_high_diverges", "both_return"], "both_fail")
-    with np.errstate(invalid="ignore"):
-        df["closeness"] = np.minimum(df.judged_error_low, 1e3) - np.minimum(df.judged_error_high, 1e3)
-    return df
+    keys = ["ball_mass", "stiffness_level"]
+    a = matsuoka[keys + ["highest_height", "reached_grid_top"]].rename(
+        columns={"highest_height": "highest_matsuoka", "reached_grid_top": "top_matsuoka"})
+    b = simplified[simplified.stiffness_level.isin(["low", "high"])][keys + ["highest_height", "reached_grid_top"]].rename(
+        columns={"highest_height": "highest_simplified", "reached_grid_top": "top_simplified"})
+    for df in (a, b):
+        df["ball_mass"] = df["ball_mass"].round(12)
+    joined = a.merge(b, on=keys, how="outer").sort_values(keys, kind="stable").reset_index(drop=True)
+    rows = []
+    for name, col in (("matsuoka", "highest_matsuoka"), ("simplified", "highest_simplified")):
+        piv = joined.pivot(index="ball_mass", columns="stiffness_level", values=col)
+        if {"low", "high"} <= set(piv.columns):
+            d = (piv["high"] - piv["low"]).to_numpy(float)
+            rows.append({"system": name, "masses": int(np.isfinite(d).sum()),
+                         "mean_high_minus_low": float(np.nanmean(d)) if np.isfinite(d).any() else np.nan,
+                         "masses_high_higher": int((d > 0).sum()), "masses_equal": int((d == 0).sum()),
+                         "masses_low_higher": int((d < 0).sum()),
+                         "mean_highest_low": float(np.nanmean(piv["low"])),
+                         "mean_highest_high": float(np.nanmean(piv["high"]))})
+    return joined, pd.DataFrame(rows)

@@ -13,15 +13,7 @@ from bbstudy.analysis.eigen import STATE_NAMES, analyse, follow_branches, reduce
 from bbstudy.analysis.fixed_point import solve_along, solve_fixed_points
 from bbstudy.model.parameters import ControlParameters, control_parameters, impact_parameters
 
-
-def linear_grid(spec):
-    """``{start, stop, num}`` -> ndarray (``numpy.linspace``)."""
-    return np.linspace(spec["start"], spec["stop"], int(spec["num"]))
-
-
-def stiffness_levels(cfg):
-    """``{'low': K_low, 'high': K_high}`` [N/m]."""
-    return {"low": cfg["study"]["stiffness_low"], "high": cfg["study"]["stiffness_high"]}
+from bbstudy.studies.grids import linear_grid, stiffness_levels
 
 
 def eigen_sweep_table(cfg, jacobian=None):

@@ -11,7 +11,7 @@ def draw_fig6(runs, case, tolerance, perturbed_impact):
     Parameters
     ----------
     runs : DataFrame
-        ``stiffness_level, stiffness, k, apex`` (:func:`bbstudy.studies.montecarlo.perturbed_runs`).
+        ``stiffness_level, stiffness, k, apex`` (:func:`bbstudy.studies.perturbation.perturbed_runs`).
     case : mapping
         The grid point: ``gain``, ``target_height``, ``ball_mass``, ``case``, ``is_limit_case``.
     tolerance : float

@@ -1,9 +1,9 @@
 """Fig. 7: stability region of the Matsuoka loop, and its comparison with Fig. 8.
 
 Drawn from cached tables only: the Matsuoka ``highest`` table
-(:func:`bbstudy.studies.calibration.stability_region`), its comparison with the simplified
-model's (:func:`bbstudy.studies.calibration.compare_regions`) and the Floquet multipliers
-(:func:`bbstudy.analysis.floquet.floquet_table`).
+(:func:`bbstudy.studies.montecarlo.stability_region`), its comparison with the simplified
+model's (:func:`bbstudy.studies.montecarlo.compare_regions`) and the Floquet multipliers
+(:func:`bbstudy.studies.floquet.floquet_table`).
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ def draw_comparison(joined):
     """Fig. 7 beside Fig. 8: both models, both stiffnesses, on one axis."""
     fig, ax = new_figure()
     for model, mk in (("low", "o"), ("high", "D")):
-        g = joined[joined.model == model]
+        g = joined[joined.stiffness_level == model]
         col = STIFFNESS_COLOURS[model]
         ax.plot(g.ball_mass, g.highest_matsuoka, mk, color=col, mfc="none", label=f"Matsuoka, {model} stiffness")
         ax.plot(g.ball_mass, g.highest_simplified, "-" if model == "low" else "--", color=col,
@@ -43,7 +43,7 @@ def draw_floquet(eigen, summary):
     spectral radius against target height, Matsuoka (markers; orbits not found are not
     drawn, they are rows with a reason in the table) and simplified (lines).
 
-    ``eigen``, ``summary``: the tables of :func:`bbstudy.analysis.floquet.floquet_table`.
+    ``eigen``, ``summary``: the tables of :func:`bbstudy.studies.floquet.floquet_table`.
     """
     import matplotlib.pyplot as plt
 
@@ -53,7 +53,7 @@ def draw_floquet(eigen, summary):
     th = np.linspace(0, 2 * np.pi, 400)
     ax.plot(np.cos(th), np.sin(th), "k-", lw=0.8, label="unit circle")
     at_default = eigen[np.isclose(eigen.target_height, h0)]
-    for (model, level), g in at_default.groupby(["model", "level"]):
+    for (model, level), g in at_default.groupby(["model", "stiffness_level"]):
         col = STIFFNESS_COLOURS.get(level, "grey")
         mk = "o" if model == "matsuoka" else "x"
         ax.plot(g.re, g.im, mk, color=col, mfc="none" if mk == "o" else None, ls="none",
@@ -63,7 +63,7 @@ def draw_floquet(eigen, summary):
     ax.set_ylabel("Im [-]")
     ax.set_title(f"multipliers at $h_p$ = {h0:g} m")
     ax.legend(fontsize=7)
-    for level, g in summary.groupby("model"):
+    for level, g in summary.groupby("stiffness_level"):
         col = STIFFNESS_COLOURS.get(level, "grey")
         g = g.sort_values("target_height")
         ok = g[g.found]

@@ -13,12 +13,12 @@ def draw_stability_region(highest, title):
     Parameters
     ----------
     highest : DataFrame
-        ``ball_mass, model, stiffness, highest_height, reached_grid_top``
+        ``ball_mass, stiffness_level, stiffness, highest_height, reached_grid_top``
         (:func:`bbstudy.studies.montecarlo.highest_heights`).
     """
     fig, ax = new_figure()
     style = {"low": ("o", STIFFNESS_COLOURS["low"]), "high": ("D", STIFFNESS_COLOURS["high"])}
-    for model, grp in highest.groupby("model"):
+    for model, grp in highest.groupby("stiffness_level"):
         if model in style:
             mk, col = style[model]
             ax.plot(grp.ball_mass, grp.highest_height, mk, color=col, mfc="none",

@@ -7,12 +7,11 @@ from bbstudy.model import status as st
 from bbstudy.config import merge_config, validate_config
 from bbstudy.engines.map import simulate_map, start_state
 from bbstudy.analysis.fixed_point import solve_fixed_points
-from bbstudy.studies.montecarlo import (
-    OUTCOMES, judge, limit_cases, perturbation_schedule, stability_region, theory_against_simulation,
-    theory_grid,
-)
+from bbstudy.analysis.success import OUTCOMES, judge
+from bbstudy.studies.montecarlo import stability_region, theory_against_simulation, theory_grid
+from bbstudy.studies.perturbation import limit_cases, perturbation_schedule
 from bbstudy.model.parameters import control_parameters, impact_parameters
-from bbstudy.studies.sweeps import linear_grid
+from bbstudy.studies.grids import linear_grid
 
 
 @pytest.fixture(scope="module")
@@ -65,10 +64,10 @@ def test_region_is_the_same_in_one_shard_or_four(small_config):
     parts = [stability_region(small_config, masses[i::4])[0] for i in range(4)]
     import pandas as pd
 
-    merged = pd.concat(parts).sort_values(["ball_mass", "model", "target_height"]).reset_index(drop=True)
-    whole = whole.sort_values(["ball_mass", "model", "target_height"]).reset_index(drop=True)
+    merged = pd.concat(parts).sort_values(["ball_mass", "stiffness_level", "target_height"]).reset_index(drop=True)
+    whole = whole.sort_values(["ball_mass", "stiffness_level", "target_height"]).reset_index(drop=True)
     pd.testing.assert_frame_equal(whole, merged)
-    assert set(hi_whole.model) == {"low", "high", "restitution"}
+    assert set(hi_whole.stiffness_level) == {"low", "high", "restitution"}
 
 
 def test_failed_starts_are_counted_with_their_reason_and_do_not_stop_the_sweep(small_config):

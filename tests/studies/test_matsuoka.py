@@ -3,25 +3,16 @@
 from __future__ import annotations
 
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
 from scipy.integrate import solve_ivp
 
 from bbstudy.config import load_config
-from bbstudy.model.matsuoka import (
-    apex_series,
-    cpg_constants,
-    cpg_rhs,
-    measure_cpg,
-    oscillates,
-    params_from_config,
-    simulate_matsuoka,
-)
-from bbstudy.studies.montecarlo import judge
+from bbstudy.analysis.success import judge
+from bbstudy.engines.ode import apex_series, simulate_matsuoka
+from bbstudy.model.matsuoka import cpg_constants, cpg_rhs, measure_cpg, oscillates, params_from_config
+
 
 def _cfg():
     return load_config()
@@ -188,7 +179,7 @@ def test_fast_integrator_matches_dop853_reference_on_20_random_starts():
 
 
 def test_matsuoka_stability_region_does_not_depend_on_the_shards():
-    from bbstudy.studies.calibration import stability_region
+    from bbstudy.studies.montecarlo import matsuoka_stability_region as stability_region
 
     cfg = _cfg()
     cfg["matsuoka"]["stability_region"]["target_height"] = {"start": 0.3, "stop": 0.9, "num": 3}
@@ -200,7 +191,7 @@ def test_matsuoka_stability_region_does_not_depend_on_the_shards():
 
     split = pd.concat(parts, ignore_index=True)
     pd.testing.assert_frame_equal(whole.reset_index(drop=True), split)
-    assert set(high.model) == {"low", "high"} and len(high) == 6
+    assert set(high.stiffness_level) == {"low", "high"} and len(high) == 6
     assert (whole.starts == 3).all()
 
 
@@ -235,7 +226,7 @@ def test_floquet_multipliers_inside_unit_circle_where_the_simulation_succeeds():
 
 def test_mcap_log_has_cpg_channel(tmp_path):
     from bbstudy.io.mcap_log import read_mcap_summary, write_trajectories_mcap
-    from bbstudy.model.matsuoka import matsuoka_runs
+    from bbstudy.studies.experiments import matsuoka_runs
 
     cfg = _cfg()
     table, traj = matsuoka_runs(cfg, bounces=3, levels={"low": cfg["study"]["stiffness_low"]}, log=True)
@@ -253,13 +244,13 @@ def test_mcap_log_has_cpg_channel(tmp_path):
 def test_floquet_against_monte_carlo_takes_the_nearest_grid_point():
     import pandas as pd
 
-    from bbstudy.analysis.floquet import floquet_against_monte_carlo
+    from bbstudy.studies.floquet import floquet_against_monte_carlo
 
-    summary = pd.DataFrame({"model": ["low", "low", "high"], "stiffness": [25.0, 25.0, 1025.0],
+    summary = pd.DataFrame({"stiffness_level": ["low", "low", "high"], "stiffness": [25.0, 25.0, 1025.0],
                             "ball_mass": [0.05] * 3, "target_height": [0.5, 2.0, 0.5],
                             "found": [True, True, False], "stable": [True, True, False],
                             "spectral_radius": [0.9, 0.95, np.nan]})
-    region = pd.DataFrame({"ball_mass": [0.04, 0.04, 0.07, 0.04, 0.04], "model": ["low", "low", "low", "high", "high"],
+    region = pd.DataFrame({"ball_mass": [0.04, 0.04, 0.07, 0.04, 0.04], "stiffness_level": ["low", "low", "low", "high", "high"],
                            "target_height": [0.5, 2.1, 0.5, 0.5, 2.1], "successes": [3, 0, 0, 2, 0],
                            "starts": [3, 3, 3, 3, 3]})
     out = floquet_against_monte_carlo(summary, region)

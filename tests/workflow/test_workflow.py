@@ -34,7 +34,7 @@ from bbstudy.io.mcap_log import read_mcap_summary
 from bbstudy.io.tables import read_table
 from bbstudy.io.provenance import VERSIONED_PACKAGES
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
 SNAKEMAKE = str(BIN / "snakemake")
 SNAKEFMT = str(BIN / "snakefmt")
@@ -128,7 +128,7 @@ WHAT_IF = {
     "matsuoka={laws: {gain: 0.25}}": MATSUOKA | VERSUS | CLAIMS | ALWAYS,
     "sensitivity={trials: 11}": SENSITIVITY | CLAIMS | ALWAYS,
     # the root seed: the stages that draw random numbers (the stability region's random
-    # starts, bbstudy.studies.montecarlo.random_phases; Optuna); the perturbation study runs
+    # starts, bbstudy.studies.grids.random_phases; Optuna); the perturbation study runs
     # from the nominal start only, as do the logged Matsuoka runs
     "seed=7": STABILITY | SENSITIVITY | MATSUOKA_RANDOM | VERSUS | CLAIMS | ALWAYS,
     # thresholds of the verdicts only
@@ -284,15 +284,15 @@ def grid_size(spec: dict) -> int:
 def check_region(region, highest, masses: int, heights: int, starts: int, models: set[str]) -> None:
     """A Monte Carlo stability region: every (mass, model, height) once, every start
     counted in exactly one outcome, the highest heights consistent with the rows."""
-    assert set(region.model) == models
+    assert set(region.stiffness_level) == models
     assert len(region) == masses * heights * len(models)
-    assert not region.duplicated(["ball_mass", "model", "target_height"]).any()
+    assert not region.duplicated(["ball_mass", "stiffness_level", "target_height"]).any()
     outcomes = region[[c for c in region.columns if c.startswith("n_")]].sum(axis=1)
     assert (region.starts == starts).all() and (outcomes == starts).all()
     assert (region.successes == region.n_success).all()
     assert len(highest) == masses * len(models)
     for _, h in highest.iterrows():
-        rows = region[(region.ball_mass == h.ball_mass) & (region.model == h.model)]
+        rows = region[(region.ball_mass == h.ball_mass) & (region.stiffness_level == h.stiffness_level)]
         ok = rows[rows.successes > 0]
         expected = ok.target_height.max() if len(ok) else np.nan
         assert (np.isnan(expected) and np.isnan(h.highest_height)) or h.highest_height == expected, h
@@ -320,8 +320,8 @@ def check_stages(out: Path, cfg: dict) -> None:
     region, _ = read_table(out / "stability" / "region.parquet")
     highest, _ = read_table(out / "stability" / "highest.parquet")
     check_region(region, highest, grid_size(sr["ball_mass"]), grid_size(sr["target_height"]),
-                 cfg["starts"]["count"], set(region.model))
-    assert {"low", "high"} <= set(region.model)
+                 cfg["starts"]["count"], set(region.stiffness_level))
+    assert {"low", "high"} <= set(region.stiffness_level)
 
     trials, _ = read_table(out / "sensitivity" / "trials.parquet")
     assert len(trials) == cfg["sensitivity"]["trials"]

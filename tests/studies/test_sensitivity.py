@@ -23,7 +23,7 @@ from bbstudy.config import ConfigError, load_config
 from bbstudy.io.tables import read_table, write_table
 from bbstudy.io.provenance import mask_url_password
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from postgres import PostgresServer  # noqa: E402
 
 # A small study: 10 random trials, then TPE.

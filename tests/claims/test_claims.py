@@ -3,9 +3,9 @@
 import pandas as pd
 import pytest
 
+from bbstudy.claims.evaluate import evaluate_claims
 from bbstudy.claims.verdicts import (
-    NOT_REPRODUCED, NOT_TESTABLE, PARTLY, README_END, README_START, REPRODUCED, claims_markdown, evaluate_claims,
-    update_readme,
+    NOT_REPRODUCED, NOT_TESTABLE, PARTLY, README_END, README_START, REPRODUCED, claims_markdown, update_readme,
 )
 from bbstudy.config import merge_config
 from bbstudy.studies.sweeps import eigen_sweep_table
@@ -117,7 +117,7 @@ def test_findings_are_generated_from_the_run_tables(tmp_path, default_config):
 
 
 def test_c4_what_if_reruns_the_study_with_q_pinned(default_config, symbolic_map):
-    from bbstudy.claims.verdicts import what_if_checks
+    from bbstudy.claims.whatifs import what_if_checks
 
     cfg = merge_config(default_config, {"sensitivity": {"trials": 24, "startup_trials": 8}})
     cache = symbolic_map.path.parent
@@ -128,7 +128,7 @@ def test_c4_what_if_reruns_the_study_with_q_pinned(default_config, symbolic_map)
 
 
 def test_compare_runs_side_by_side(tmp_path, default_config):
-    from bbstudy.claims.verdicts import evaluate_claims
+    from bbstudy.claims.evaluate import evaluate_claims
     from bbstudy.claims.findings import compare_runs
     from bbstudy.io.tables import write_table
 

@@ -6,7 +6,7 @@ import pytest
 from bbstudy.model import status as st
 from bbstudy.engines.ode import simulate_continuous
 from bbstudy.engines.map import reduced_map, simulate_map, start_state
-from bbstudy.model.parameters import ControlParameters, ImpactParameters, control_parameters, impact_parameters
+from bbstudy.model.parameters import ControlParameters, control_parameters, impact_parameters
 from bbstudy.model.racket import SinusoidRacket
 
 COLUMNS = ["amplitude", "phase", "omega", "apex", "x_b", "x_r", "v_b"]

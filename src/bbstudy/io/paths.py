@@ -1,0 +1,83 @@
+"""Every output path of a run, once: the rules, the stages, the claims and the findings
+take their paths from here (relative to the run folder ``results/<run>/``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+#: the results root (relative to where Snakemake or the CLI runs)
+RESULTS = Path("results")
+#: the symbolic Jacobian's cache, shared by every run (it depends on no config value)
+SYMBOLIC_DIR = RESULTS / "symbolic"
+SYMBOLIC_POINTER = SYMBOLIC_DIR / "current.json"
+
+#: table or log name -> path relative to the run folder
+OUTPUTS: dict[str, str] = {
+    "fig3_bounces": "fig3/bounces.parquet",
+    "fig3_differences": "fig3/differences.parquet",
+    "fig3_trajectories": "fig3/trajectories.mcap",
+    "phase_plane_trajectories": "phase_plane/trajectories.parquet",
+    "phase_plane_fixed_points": "phase_plane/fixed_points.parquet",
+    "eigen_sweep": "eigen/sweep.parquet",
+    "eigen_attribution": "eigen/attribution.parquet",
+    "limit_cases": "perturbation/limit_cases.parquet",
+    "representative_runs": "perturbation/representative_runs.parquet",
+    "stability_shard": "stability/shards/region_{shard}.parquet",
+    "stability_region": "stability/region.parquet",
+    "stability_highest": "stability/highest.parquet",
+    "theory_vs_simulation": "stability/theory_vs_simulation.parquet",
+    "theory_vs_simulation_summary": "stability/theory_vs_simulation_summary.parquet",
+    "sensitivity_journal": "sensitivity/journal.log",
+    "sensitivity_trials": "sensitivity/trials.parquet",
+    "sensitivity_timing": "sensitivity/trials_timing.parquet",
+    "sensitivity_importances": "sensitivity/importances.parquet",
+    "sensitivity_ratio": "sensitivity/importance_ratio.parquet",
+    "sensitivity_partial_dependence": "sensitivity/partial_dependence.parquet",
+    "sensitivity_grid": "sensitivity/grid.parquet",
+    "matsuoka_calibration_report": "matsuoka/calibration_report.parquet",
+    "matsuoka_calibration_trials": "matsuoka/calibration_trials.parquet",
+    "matsuoka_calibrated_values": "matsuoka/calibrated_values.yaml",
+    "matsuoka_shard": "matsuoka/shards/region_{shard}.parquet",
+    "matsuoka_region": "matsuoka/stability_region.parquet",
+    "matsuoka_highest": "matsuoka/highest.parquet",
+    "matsuoka_vs_simplified": "matsuoka/fig7_vs_fig8.parquet",
+    "matsuoka_vs_simplified_summary": "matsuoka/fig7_vs_fig8_summary.parquet",
+    "matsuoka_floquet": "matsuoka/floquet.parquet",
+    "matsuoka_floquet_multipliers": "matsuoka/floquet_multipliers.parquet",
+    "floquet_vs_monte_carlo": "matsuoka/floquet_vs_monte_carlo.parquet",
+    "matsuoka_bounces": "matsuoka/bounces.parquet",
+    "matsuoka_trajectories": "matsuoka/trajectories.mcap",
+    "claims_table": "claims/claims.parquet",
+    "claims_markdown": "claims/claims.md",
+    "report": "report.md",
+}
+
+#: figure name -> PNG path relative to the run folder (the PDF sits beside it)
+FIGURES: dict[str, str] = {
+    name: f"figures/{name}.png"
+    for name in ("fig3", "fig4", "fig5", "fig6", "fig7", "fig8", "fig7_vs_fig8", "matsuoka_floquet",
+                 "sensitivity_importances", "sensitivity_slices", "sensitivity_contour",
+                 "sensitivity_partial_dependence")
+}
+
+
+def run_dir(run: str, results: str | Path = RESULTS) -> Path:
+    """The folder of run ``run``."""
+    return Path(results) / run
+
+
+def output(name: str, run: str | None = None, results: str | Path = RESULTS, **wildcards) -> Path:
+    """Path of output ``name`` (relative to the run folder, or under ``results/<run>/``).
+
+    Raises ``KeyError`` naming the known outputs for an unknown ``name``.
+    """
+    if name not in OUTPUTS:
+        raise KeyError(f"unknown output {name!r}; known: {', '.join(sorted(OUTPUTS))}")
+    rel = Path(OUTPUTS[name].format(**wildcards))
+    return rel if run is None else run_dir(run, results) / rel
+
+
+def figure(name: str, run: str | None = None, results: str | Path = RESULTS, suffix: str = ".png") -> Path:
+    """Path of figure ``name`` (``.png`` or ``.pdf``)."""
+    rel = Path(FIGURES[name]).with_suffix(suffix)
+    return rel if run is None else run_dir(run, results) / rel

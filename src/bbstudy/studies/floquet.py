@@ -1,0 +1,126 @@
+"""Floquet multipliers of the Matsuoka loop along target heights, against the simplified map and the Monte Carlo region."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from bbstudy.analysis.floquet import floquet_analysis
+from bbstudy.engines.fast import NY
+
+
+def simplified_eigenvalues(cfg, arm_stiffness, ball_mass, target_height, gain=None):
+    """Reduced-map eigenvalues of the simplified model (MODEL 5) at the same point."""
+    from bbstudy.analysis.eigen import analyse, reduced_jacobian_fd
+    from bbstudy.analysis.fixed_point import solve_fixed_points
+    from bbstudy.model.parameters import control_parameters, impact_parameters
+
+    p = impact_parameters(cfg, arm_stiffness=arm_stiffness, ball_mass=ball_mass)
+    c = control_parameters(cfg, gain=gain, target_height=target_height)
+    fp = solve_fixed_points(p, c)
+    if not fp.converged[0]:
+        return None
+    a = analyse(reduced_jacobian_fd(fp.state, p, c))
+    return a["eigenvalues"][0]
+
+
+def floquet_table(cfg, progress=None):
+    """Multipliers at K_low and K_high, default ball, along ``matsuoka.floquet.target_heights``
+    (the default target included), beside the simplified map's eigenvalues.
+
+    Returns ``(summary, eigen)``: one summary row per (stiffness level, target height),
+    and one row per eigenvalue (model ``matsuoka`` or ``simplified``, index, re, im, abs).
+    The orbit is sought from the nominal release, then from the Monte Carlo's random
+    releases of the Fig. 7 grid mass nearest the default ball (``derived_seed(cfg,
+    'matsuoka_starts', m)``), the first
+    that warms up onto an orbit Newton closes (``releases_tried``). One not found from any
+    of them is a row with ``found`` False and the last ``reason``, never dropped.
+    """
+    from bbstudy.model.matsuoka import matsuoka_parameters
+    from bbstudy.model.parameters import impact_parameters
+    from bbstudy.studies.grids import stiffness_levels
+
+    fq = cfg["matsuoka"]["floquet"]
+    start = cfg["matsuoka"]["start"]
+    default_target = float(cfg["control"]["target_height"])
+    heights = sorted({default_target, *map(float, fq["target_heights"])})
+    summary, eig = [], []
+    cases = [(level, k, h) for level, k in stiffness_levels(cfg).items() for h in heights]
+    # The orbit's basin: the nominal release first, then the Monte Carlo's own random
+    # releases of this ball mass (Fig. 7), until one warms up onto an orbit Newton closes.
+    from bbstudy.studies.grids import random_releases
+    from bbstudy.studies.grids import linear_grid
+
+    # the releases of the Fig. 7 grid mass nearest the default ball (seeded by that mass)
+    grid = linear_grid(cfg["matsuoka"]["stability_region"]["ball_mass"])
+    m_grid = float(grid[np.argmin(np.abs(grid - cfg["ball"]["mass"]))])
+    x_r, v_r = random_releases(cfg, "matsuoka_starts", m_grid, int(start["count"]))
+    releases = [(start["ball_height"], start["ball_velocity"]), *zip(x_r, v_r)]
+    for i, (level, k, h) in enumerate(cases):
+        mp = matsuoka_parameters(cfg, target_height=h)
+        impact = impact_parameters(cfg, arm_stiffness=k)
+        for tried, (x0, v0) in enumerate(releases, start=1):
+            r = floquet_analysis(mp, impact, float(x0), float(v0), fq["fd_step"], fq["newton_tol"],
+                                 fq["warmup_bounces"], cfg["simulation"]["contact_end"])
+            if r["found"]:
+                break
+        simp = simplified_eigenvalues(cfg, k, cfg["ball"]["mass"], h)
+        row = {"stiffness_level": level, "stiffness": k, "ball_mass": cfg["ball"]["mass"],
+               "target_height": h, "default_target": h == default_target, "found": r["found"],
+               "reason": r["reason"] if r["found"] else f"{r['reason']} (all {tried} releases)",
+               "releases_tried": tried,
+               "residual": r.get("residual", np.nan), "newton_iterations": r.get("iterations", -1),
+               "spectral_radius": r.get("spectral_radius", np.nan), "stable": r.get("stable", False),
+               "fd_step": fq["fd_step"], "step_halving_difference": r.get("step_difference", np.nan),
+               "simplified_spectral_radius": np.nan if simp is None else float(np.abs(simp).max()),
+               "apex": float(r["z"][0]) if "z" in r else np.nan,
+               "tonic": float(r["z"][NY - 1]) if "z" in r else np.nan}
+        summary.append(row)
+        for j, e in enumerate(r.get("multipliers", [])):
+            eig.append({"model": "matsuoka", "stiffness_level": level, "stiffness": k, "target_height": h, "index": j,
+                        "re": e.real, "im": e.imag, "abs": abs(e)})
+        if simp is not None:
+            for j, e in enumerate(simp):
+                eig.append({"model": "simplified", "stiffness_level": level, "stiffness": k, "target_height": h, "index": j,
+                            "re": e.real, "im": e.imag, "abs": abs(e)})
+        if progress:
+            progress(i + 1, len(cases))
+    return pd.DataFrame(summary), pd.DataFrame(eig)
+
+
+def floquet_against_monte_carlo(summary, region):
+    """Do the multipliers predict the Monte Carlo region (Fig. 7)?
+
+    For each Floquet row (stiffness level, target height), the Monte Carlo result of the
+    Matsuoka region at the grid ball mass nearest the Floquet ball mass and the grid
+    target height nearest the Floquet one: ``mc_success`` is True when at least one
+    random start succeeded there. The orbit "predicts" the region when it exists and is
+    stable exactly where the Monte Carlo finds success (``agree``).
+
+    Parameters
+    ----------
+    summary : DataFrame
+        :func:`floquet_table`'s summary.
+    region : DataFrame
+        :func:`bbstudy.studies.montecarlo.stability_region`'s region table.
+
+    Returns
+    -------
+    DataFrame
+        One row per Floquet row, with ``mc_ball_mass``, ``mc_target_height``,
+        ``mc_successes``, ``mc_starts``, ``mc_success``, ``floquet_stable`` and ``agree``.
+    """
+    rows = []
+    masses = np.unique(region.ball_mass.to_numpy(float))
+    for _, r in summary.iterrows():
+        m = masses[np.argmin(np.abs(masses - r.ball_mass))]
+        g = region[(region.ball_mass == m) & (region.stiffness_level == r.stiffness_level)]
+        hs = g.target_height.to_numpy(float)
+        near = g.iloc[int(np.argmin(np.abs(hs - r.target_height)))]
+        stable = bool(r.found and r.stable)
+        rows.append({"stiffness_level": r.stiffness_level, "stiffness": r.stiffness, "target_height": r.target_height,
+                     "found": bool(r.found), "spectral_radius": r.spectral_radius, "floquet_stable": stable,
+                     "mc_ball_mass": float(m), "mc_target_height": float(near.target_height),
+                     "mc_successes": int(near.successes), "mc_starts": int(near.starts),
+                     "mc_success": bool(near.successes > 0), "agree": stable == bool(near.successes > 0)})
+    return pd.DataFrame(rows)
