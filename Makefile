@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 CORES  ?= 2
 RUN    ?= default
 
-.PHONY: paper test smoke lint lock bench clean
+.PHONY: paper test test-fast smoke lint lock bench clean
 
 # The environment is rebuilt when the lock or the package metadata changes.
 $(VENV)/.installed: requirements.lock pyproject.toml
@@ -25,6 +25,11 @@ paper: $(VENV)/.installed
 
 test: $(VENV)/.installed
 	$(BIN)/python -m pytest
+
+# The quick suite: no Snakemake, PostgreSQL, numba kernels, console-script subprocesses
+# or slow tests (under a minute). `make test` runs them all.
+test-fast: $(VENV)/.installed
+	$(BIN)/python -m pytest -m "not dag and not postgres and not numba and not cli and not slow"
 
 # The small config of the tests (results/smoke/), in well under a minute.
 smoke: $(VENV)/.installed

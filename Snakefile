@@ -1,7 +1,5 @@
 # bbstudy: the full-paper rebuild. `make paper` runs this DAG on config.yaml.
 # One rule file per stage in workflow/rules/; rules are thin and call the package.
-from pathlib import Path
-
 from snakemake.utils import min_version, validate
 
 min_version("9.0")
@@ -21,27 +19,23 @@ validate(config, "workflow/schemas/config.schema.yaml")
 report: "workflow/report/workflow.rst"
 
 
-# Every stage file, in sorted (fixed) order: a new stage is a new file, no edit here.
-# A stage may use `rules.<name>` of stages in files that sort before it only.
-STAGE_FILES = sorted(
-    path.name
-    for path in Path(workflow.basedir, "workflow", "rules").glob("*.smk")
-    if path.name not in ("common.smk", "report.smk")
-)
-
-
-for stage_file in STAGE_FILES:
-
-    include: f"workflow/rules/{stage_file}"
-
-
+# One file per stage. No file depends on another being included before it: a rule names
+# another file's outputs by path (bbstudy.io.paths, through out() and fig() of
+# common.smk), never by rules.<name>, and the lists of final products are read by input
+# functions. The order of these lines is the order of the report's figures and tables.
+include: "workflow/rules/claims.smk"
+include: "workflow/rules/fig3.smk"
+include: "workflow/rules/fixed_points.smk"
+include: "workflow/rules/matsuoka.smk"
+include: "workflow/rules/montecarlo.smk"
+include: "workflow/rules/sensitivity.smk"
 include: "workflow/rules/report.smk"
 
 
 rule all:
     default_target: True
     input:
-        [png for png, _ in FIGURES],
-        [png.replace(".png", ".pdf") for png, _ in FIGURES],
-        TABLES,
-        REPORT,
+        [png for png, _ in FINAL_FIGURES],
+        [png.replace(".png", ".pdf") for png, _ in FINAL_FIGURES],
+        FINAL_TABLES,
+        out("report"),

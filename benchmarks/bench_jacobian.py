@@ -19,9 +19,9 @@ import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 
 from bbstudy.analysis import symbolic  # noqa: E402
+from bbstudy.engines.map import reduced_map  # noqa: E402
 from bbstudy.model.contact import contact_modes  # noqa: E402
 from bbstudy.model.control import flight_time  # noqa: E402
-from bbstudy.engines.map import reduced_map  # noqa: E402
 from bbstudy.model.parameters import control_parameters, impact_parameters  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -68,7 +68,7 @@ def main(cache_dir):
     A, phi, v = rng.uniform(0.02, 0.15, N), rng.uniform(0.05, 0.6, N), rng.uniform(2.0, 5.0, N)
     X = np.column_stack([A, phi, flight_time(A * np.sin(phi), v, p.gravity), v])
     modes, modesN = contact_modes(p), contact_modes(pN)
-    args = symbolic._arguments(X, p, c, modes)[1]
+    args = symbolic.cache._arguments(X, p, c, modes)[1]
 
     rows = [
         ("symbolic `jacobian`, one parameter set, modes given", lambda: sym.jacobian(X, p, c, modes)),

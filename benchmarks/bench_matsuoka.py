@@ -24,12 +24,12 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from bbstudy.model import status as st  # noqa: E402
-from bbstudy.config import load_config  # noqa: E402
-from bbstudy.model.matsuoka import params_from_config
-from bbstudy.engines.ode import apex_series, simulate_matsuoka
-from bbstudy.engines.fast import param_row, release_states, simulate_fast  # noqa: E402
 from bbstudy.analysis.success import judge
+from bbstudy.config import load_config  # noqa: E402
+from bbstudy.engines.fast import param_row, release_states, simulate_fast  # noqa: E402
+from bbstudy.engines.ode import apex_series, simulate_matsuoka
+from bbstudy.model import status as st  # noqa: E402
+from bbstudy.model.matsuoka import params_from_config
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -21,9 +21,9 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from bbstudy.studies import sensitivity as sens  # noqa: E402
-from bbstudy.config import load_config  # noqa: E402
 from bbstudy.analysis.symbolic import generate  # noqa: E402
+from bbstudy.config import load_config  # noqa: E402
+from bbstudy.studies import sensitivity as sens  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -33,7 +33,7 @@ def main():
     cache = Path(tempfile.mkdtemp(prefix="bbstudy-bench-"))
     sym = generate(cache)
     space = sens.search_space(cfg)
-    draws = sens._uniform_samples(cfg, space, 400, np.random.default_rng(0))
+    draws = sens.uniform_samples(cfg, space, 400, np.random.default_rng(0))
     sets = [{k: float(v[i]) for k, v in draws.items()} for i in range(400)]
     sens.evaluate_parameters(cfg, sets[0], sym)  # warm-up
     t0 = time.perf_counter()

@@ -15,7 +15,6 @@ import pytest
 import yaml
 
 from bbstudy import config as config_module
-from bbstudy.model.ball import modal_forbidden_window
 from bbstudy.config import (
     DEFAULT_CONFIG_PATH,
     MISSING,
@@ -28,6 +27,7 @@ from bbstudy.config import (
     merge_config,
     validate_config,
 )
+from bbstudy.model.ball import modal_forbidden_window
 
 REPO = Path(__file__).resolve().parents[1]
 

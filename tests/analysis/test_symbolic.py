@@ -1,17 +1,19 @@
 """The generated symbolic reduced map and Jacobian (eqs. 12-13) and their cache."""
 
+import hashlib
 import json
 import pickle
 import shutil
 
 import numpy as np
 import pytest
+import sympy
 
-from bbstudy.model import status as st
 from bbstudy.analysis import symbolic
+from bbstudy.engines.map import reduced_map
+from bbstudy.model import status as st
 from bbstudy.model.contact import contact_modes
 from bbstudy.model.control import flight_time
-from bbstudy.engines.map import reduced_map
 from bbstudy.model.parameters import ControlParameters, ImpactParameters
 
 G = 9.81
@@ -70,8 +72,6 @@ def test_generation_is_fast_and_recorded(sym):
     manifest = json.loads((sym.path / symbolic.MANIFEST_FILE).read_text())
     assert manifest["generation_seconds"] == pytest.approx(sym.generation_seconds)
     assert manifest["structure_hash"] == sym.structure_hash == sym.path.name
-    import sympy
-
     assert manifest["sympy_version"] == sympy.__version__
     assert set(manifest["files"]) == {symbolic.MODULE_FILE, symbolic.EXPRESSIONS_FILE}
 
@@ -226,7 +226,7 @@ def test_second_generate_and_new_parameters_do_not_regenerate(sym, tmp_path):
 
 def test_structure_hash_ignores_numbers_but_follows_the_version(sym, monkeypatch):
     assert symbolic.structure_hash() == sym.structure_hash
-    monkeypatch.setattr(symbolic, "STRUCTURE_VERSION", "test-bump")
+    monkeypatch.setattr(symbolic.derive, "STRUCTURE_VERSION", "test-bump")
     assert symbolic.structure_hash() != sym.structure_hash
 
 
@@ -262,8 +262,6 @@ def test_a_changed_digit_in_the_module_is_detected(sym, tmp_path):
 
 
 def test_a_module_that_fails_to_import_is_detected_even_with_a_matching_manifest(sym, tmp_path):
-    import hashlib
-
     root, directory = _copy_cache(sym, tmp_path)
     path = directory / symbolic.MODULE_FILE
     path.write_text(path.read_text() + "\nraise RuntimeError('broken')\n")

@@ -1,15 +1,14 @@
 """The command line: every bad input is one line on stderr, exit code 2, no output file.
 
 The error cases run the real console script in a subprocess; the success path runs
-``bbstudy.cli.main`` in-process with a stand-in for ``bbstudy.studies.experiments.simulate``,
-so these tests do not depend on the physics.
+``bbstudy.cli.main`` in-process with a stand-in for ``bbstudy.studies.experiments.simulate``
+(which the ``simulate`` stage calls), so these tests do not depend on the physics.
 """
 
 from __future__ import annotations
 
 import subprocess
 import sys
-import types
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +20,7 @@ from bbstudy.model.ball import modal_forbidden_window
 from bbstudy.config import config_hash, load_config
 from bbstudy.io.mcap_log import read_mcap_summary
 from bbstudy.io.tables import read_table
+from bbstudy.studies import experiments
 
 BBSTUDY = Path(sys.executable).with_name("bbstudy")
 
@@ -88,6 +88,7 @@ CASES = [
 ]
 
 
+@pytest.mark.cli
 @pytest.mark.parametrize("extra,key,value,allowed", [c[1:] for c in CASES], ids=[c[0] for c in CASES])
 def test_bad_input_is_one_line_and_creates_nothing(tmp_path, extra, key, value, allowed):
     proc = run(simulate_args(tmp_path, *extra), cwd=tmp_path)
@@ -95,6 +96,7 @@ def test_bad_input_is_one_line_and_creates_nothing(tmp_path, extra, key, value, 
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.cli
 def test_modal_window_message_names_the_interval(tmp_path):
     cfg = load_config()
     low, high = modal_forbidden_window(cfg["ball"]["mass"], cfg["racket"]["mass"], cfg["impact"]["contact_time"])
@@ -112,6 +114,7 @@ OPTION_CASES = [
 ]
 
 
+@pytest.mark.cli
 @pytest.mark.parametrize("paths,key,value,allowed", [c[1:] for c in OPTION_CASES], ids=[c[0] for c in OPTION_CASES])
 def test_bad_output_paths(tmp_path, paths, key, value, allowed):
     proc = run(simulate_args(tmp_path, **paths), cwd=tmp_path)
@@ -126,6 +129,7 @@ def replace_option(args, option, value):
     return args
 
 
+@pytest.mark.cli
 @pytest.mark.parametrize(
     "option,value,printed,allowed",
     [
@@ -143,18 +147,21 @@ def test_bad_option_values(tmp_path, option, value, printed, allowed):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.cli
 def test_missing_required_option(tmp_path):
     proc = run(["simulate", "--model", "sinus", "--engine", "map", "--bounces", "3"], cwd=tmp_path)
     assert_one_line_error(proc, "--out", "<missing>", "required")
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.cli
 def test_option_without_its_value(tmp_path):
     proc = run(simulate_args(tmp_path, mcap=None) + ["--mcap"], cwd=tmp_path)
-    assert_one_line_error(proc, "--mcap", "<missing>", "expected one value")
+    assert_one_line_error(proc, "--mcap", "<missing>", "expected one argument")
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.cli
 def test_unknown_subcommand(tmp_path):
     proc = run(["simulat"], cwd=tmp_path)
     from bbstudy.cli import COMMANDS
@@ -163,10 +170,12 @@ def test_unknown_subcommand(tmp_path):
     assert_one_line_error(proc, "COMMAND", "'simulat'", allowed)
 
 
+@pytest.mark.cli
 def test_no_subcommand(tmp_path):
     assert_one_line_error(run([], cwd=tmp_path), "COMMAND", "<missing>", "required")
 
 
+@pytest.mark.cli
 def test_python_dash_m_bbstudy(tmp_path):
     proc = run(simulate_args(tmp_path, "--set", "ball.mass=0"), cwd=tmp_path, module=True)
     assert_one_line_error(proc, "ball.mass", "0", "must be > 0")
@@ -174,11 +183,13 @@ def test_python_dash_m_bbstudy(tmp_path):
     assert run(["--version"], cwd=tmp_path, module=True).stdout.strip() == f"bbstudy {cli.__version__}"
 
 
+@pytest.mark.cli
 def test_help_is_not_an_error(tmp_path):
     proc = run(["simulate", "--help"], cwd=tmp_path)
     assert proc.returncode == 0 and "--bounces" in proc.stdout and proc.stderr == ""
 
 
+@pytest.mark.cli
 @pytest.mark.parametrize("name,content", [("missing.parquet", None), ("notes.txt", b"x"), ("broken.parquet", b"PAR1"),
                                           ("broken.mcap", b"\x89MCAP0\r\n")])
 def test_inspect_bad_file(tmp_path, name, content):
@@ -219,12 +230,11 @@ def fake_simulate(monkeypatch):
                 })
         return FakeResult(pd.DataFrame(rows), trajectories)
 
-    module = types.ModuleType("bbstudy.studies.experiments")
-    module.simulate = simulate
-    monkeypatch.setitem(sys.modules, "bbstudy.studies.experiments", module)
+    monkeypatch.setattr(experiments, "simulate", simulate)
     return calls
 
 
+@pytest.mark.cli
 def test_simulate_success_writes_table_and_mcap(tmp_path, fake_simulate, capsys):
     out, mcap = tmp_path / "out.parquet", tmp_path / "out.mcap"
     argv = ["simulate", "--model", "sinus", "--engine", "ode", "--bounces", "4", "--starts", "0.03,0.2,2.6;0.05,-0.1,3",
@@ -287,15 +297,14 @@ def test_internal_errors_are_not_swallowed(tmp_path, monkeypatch):
     def simulate(*args, **kwargs):
         raise FloatingPointError("overflow in the contact propagator")
 
-    module = types.ModuleType("bbstudy.studies.experiments")
-    module.simulate = simulate
-    monkeypatch.setitem(sys.modules, "bbstudy.studies.experiments", module)
+    monkeypatch.setattr(experiments, "simulate", simulate)
     with pytest.raises(FloatingPointError):
         cli.main(["simulate", "--model", "sinus", "--engine", "map", "--bounces", "2",
                   "--out", str(tmp_path / "out.parquet"), "--mcap", str(tmp_path / "out.mcap")])
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.cli
 @pytest.mark.parametrize("argv,key,value", [
     (["fixed-point", "--json", "--set", "ball.mass=0"], "ball.mass", "0"),
     (["fixed-point", "--json", "--set", "control.gain=-0.1"], "control.gain", "-0.1"),
@@ -316,6 +325,7 @@ def test_bad_input_of_the_study_commands(tmp_path, argv, key, value):
 
 # The Matsuoka loop's commands (MODEL 8): the same standard. A CPG that cannot oscillate
 # is refused up front (it used to spin: no period, no rhythm to follow).
+@pytest.mark.cli
 @pytest.mark.parametrize("argv,key,value,allowed", [
     (["simulate", "--model", "matsuoka", "--engine", "fast", "--bounces", "3", "--out", "OUT/m.parquet",
       "--set", "matsuoka.cpg.w=0.5"], "matsuoka.cpg.w", "0.5", "oscillation condition"),
@@ -349,6 +359,7 @@ def test_bad_input_of_the_matsuoka_commands(tmp_path, argv, key, value, allowed)
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.cli
 @pytest.mark.parametrize("argv,value,allowed", [
     (["compare", "default"], "'default'", "at least two run names"),
     (["compare", "a", "../b"], "'../b'", "must be a run name"),

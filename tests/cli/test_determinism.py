@@ -6,6 +6,9 @@ from pathlib import Path
 
 import pytest
 
+# each test runs a computing command twice in subprocesses (2 to 4 s)
+pytestmark = [pytest.mark.cli, pytest.mark.slow]
+
 
 def _bbstudy(*args, cwd):
     return subprocess.run([sys.executable, "-m", "bbstudy", *args], cwd=cwd, capture_output=True, text=True, check=True)

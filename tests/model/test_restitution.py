@@ -46,6 +46,7 @@ def test_period_one_orbit_and_jacobian_match_closed_form(A):
     assert np.linalg.det(J_cf) == pytest.approx(ALPHA**2, rel=1e-12)
 
 
+@pytest.mark.slow
 def test_stability_switches_where_the_closed_form_says():
     lo, hi = period_one_stability_bounds(ALPHA, G)
     T = 2 * np.pi / OMEGA

@@ -1,8 +1,8 @@
 """The Optuna sensitivity study (paper IV.A.2): objective, failed trials, storage,
 workers, reproducibility, importances, partial dependence, figures and the CLI.
 
-The PostgreSQL test starts a real server (Debian's ``postgresql`` package, installed by
-the fixture if missing) and runs two worker processes against one study.
+The PostgreSQL tests (marked ``slow``) start a real server (Debian's ``postgresql``
+package, installed by the fixture if missing) and run two worker processes against one study.
 """
 
 from __future__ import annotations
@@ -17,11 +17,16 @@ import optuna
 import pytest
 from optuna.trial import TrialState
 
-from bbstudy.studies import sensitivity as sens
+from bbstudy import stages as pipeline
+from bbstudy.analysis.eigen import analyse, reduced_jacobian_fd
+from bbstudy.analysis.fixed_point import solve_fixed_points
 from bbstudy.cli import main
-from bbstudy.config import ConfigError, load_config
-from bbstudy.io.tables import read_table, write_table
+from bbstudy.config import ConfigError, derived_seed, load_config
 from bbstudy.io.provenance import mask_url_password
+from bbstudy.io.tables import read_table, write_table
+from bbstudy.model.ball import modal_forbidden_window
+from bbstudy.model.parameters import control_parameters, impact_parameters
+from bbstudy.studies import sensitivity as sens
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from postgres import PostgresServer  # noqa: E402
@@ -117,8 +122,6 @@ def test_study_name_follows_the_relevant_config_slice():
 
 def test_worker_seeds_derive_from_the_config():
     cfg = config()
-    from bbstudy.config import derived_seed
-
     assert sens.sampler_seed(cfg) == derived_seed(cfg, "sensitivity")
     seeds = {sens.sampler_seed(cfg, i) for i in range(4)}
     assert len(seeds) == 4
@@ -128,11 +131,9 @@ def test_worker_seeds_derive_from_the_config():
 
 
 def test_objective_matches_the_batched_solver_and_finite_differences(symbolic_map):
-    from bbstudy.analysis.eigen import analyse, reduced_jacobian_fd
-
     cfg = config()
     space = sens.search_space(cfg)
-    draws = sens._uniform_samples(cfg, space, 25, np.random.default_rng(3))
+    draws = sens.uniform_samples(cfg, space, 25, np.random.default_rng(3))
     batch = sens.evaluate_batch(cfg, draws, symbolic_map)
     assert (batch.reason == "ok").all()
     for i in range(25):
@@ -146,10 +147,6 @@ def test_objective_matches_the_batched_solver_and_finite_differences(symbolic_ma
 
 
 def test_objective_at_the_defaults_is_the_fixed_point_commands(symbolic_map):
-    from bbstudy.analysis.eigen import analyse
-    from bbstudy.analysis.fixed_point import solve_fixed_points
-    from bbstudy.model.parameters import control_parameters, impact_parameters
-
     cfg = config()
     p, c = impact_parameters(cfg), control_parameters(cfg)
     fp = solve_fixed_points(p, c)
@@ -161,8 +158,6 @@ def test_objective_at_the_defaults_is_the_fixed_point_commands(symbolic_map):
 
 def test_invalid_parameters_and_missing_fixed_points_fail_with_a_reason(symbolic_map):
     cfg = config(*MODAL)
-    from bbstudy.model.ball import modal_forbidden_window
-
     low, high = modal_forbidden_window(0.05, 1.0, 0.025)
     inside = {**sens.default_values(cfg), "arm_stiffness": 0.5 * (low + high), "ball_mass": 0.05, "contact_time": 0.025}
     with pytest.raises(sens.TrialFailed, match=r"^invalid_parameters: arm_stiffness .* forbidden window"):
@@ -294,9 +289,8 @@ def test_partial_dependence_and_grid(small_study, symbolic_map):
     assert set(ranges.method) == set(pd_table.method)
 
 
+@pytest.mark.slow
 def test_figures_from_the_cached_tables(small_study, tmp_path):
-    from bbstudy import stages as pipeline
-
     _, _, _, paths = small_study
     figs = {
         "importances": lambda png, pdf: pipeline.sensitivity_importances_figure(paths["importances"], paths["ratio"],
@@ -314,8 +308,6 @@ def test_figures_from_the_cached_tables(small_study, tmp_path):
 
 
 def test_pipeline_stages_write_reproducible_tables(tmp_path, symbolic_map, monkeypatch):
-    from bbstudy import stages as pipeline
-
     full = config()
     stage = {"seed": full["seed"], "sensitivity": {**full["sensitivity"], "trials": 15, "startup_trials": 5}}
     pointer = tmp_path / "pointer.json"
@@ -339,6 +331,8 @@ def test_pipeline_stages_write_reproducible_tables(tmp_path, symbolic_map, monke
 # ------------------------------------------------------------------ CLI and workers
 
 
+@pytest.mark.cli
+@pytest.mark.slow  # two worker processes, each importing the package and the symbolic map
 def test_cli_two_workers_on_the_journal(tmp_path, cache_dir):
     out = tmp_path / "out"
     done = cli(["--trials", "40", "--workers", "2", "--out-dir", str(out), "--cache", str(cache_dir),
@@ -361,6 +355,8 @@ def test_cli_two_workers_on_the_journal(tmp_path, cache_dir):
     assert [s.n_trials for s in studies] == [40]
 
 
+@pytest.mark.postgres
+@pytest.mark.slow
 def test_postgres_two_worker_processes_one_study(postgres, tmp_path, cache_dir):
     n = 60
     url = postgres.url
@@ -399,6 +395,8 @@ def test_postgres_two_worker_processes_one_study(postgres, tmp_path, cache_dir):
             assert secret.encode() not in path.read_bytes(), path
 
 
+@pytest.mark.postgres
+@pytest.mark.slow
 def test_postgres_bad_password_is_one_line_without_the_password(postgres, tmp_path, capsys):
     bad = postgres.url.replace(postgres.password, "wrong" + postgres.password[::-1])
     out = tmp_path / "out"
@@ -442,7 +440,9 @@ def test_an_error_in_a_trial_fails_it_and_stops_the_worker(tmp_path, cache_dir, 
             raise RuntimeError("boom")
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(sens, "evaluate_parameters", flaky)
+    # the worker's warm-up and the objective each call it from their own module
+    monkeypatch.setattr(sens.workers, "evaluate_parameters", flaky)
+    monkeypatch.setattr(sens.objective, "evaluate_parameters", flaky)
     spec = sens.parse_storage(None, tmp_path)
     with pytest.raises(RuntimeError, match="boom"):
         sens.run_worker(cfg, spec, 10, cache_dir=cache_dir)

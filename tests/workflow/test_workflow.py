@@ -438,7 +438,7 @@ def smoke_run(snapshot, tmp_path_factory):
 # --------------------------------------------------------------------------- tests
 
 
-@pytest.mark.slow
+@pytest.mark.dag
 def test_smoke_run_end_to_end(smoke_run):
     workdir, done, seconds = smoke_run
     check_outputs(workdir)
@@ -465,7 +465,7 @@ def test_smoke_run_end_to_end(smoke_run):
     assert planned_rules(again.stdout + again.stderr) == set()
 
 
-@pytest.mark.slow
+@pytest.mark.dag
 def test_html_report(smoke_run):
     """`snakemake --report` (as `make paper` runs it) after a completed run."""
     workdir, _, _ = smoke_run
@@ -474,7 +474,7 @@ def test_html_report(smoke_run):
     assert "bbstudy" in html and "report.md" in html
 
 
-@pytest.mark.slow
+@pytest.mark.dag
 def test_determinism(smoke_run, fresh_copy):
     """Two runs in two folders write the same bytes (tables, MCAP logs, report)."""
     first, _, _ = smoke_run
@@ -486,7 +486,7 @@ def test_determinism(smoke_run, fresh_copy):
     assert a == b
 
 
-@pytest.mark.slow
+@pytest.mark.dag
 @pytest.mark.parametrize("change", sorted(WHAT_IF))
 def test_what_if_plans_exactly_the_dependent_stages(smoke_run, change):
     workdir, _, _ = smoke_run
@@ -496,6 +496,7 @@ def test_what_if_plans_exactly_the_dependent_stages(smoke_run, change):
     assert not planned & NOT_PLANNED
 
 
+@pytest.mark.dag
 def test_what_if_table_knows_every_rule(smoke_run):
     """A new stage must be added to the expected sets of WHAT_IF."""
     workdir, _, _ = smoke_run
@@ -504,7 +505,7 @@ def test_what_if_table_knows_every_rule(smoke_run):
     assert rules == known, f"unknown: {sorted(rules - known)}, gone: {sorted(known - rules)}"
 
 
-@pytest.mark.slow
+@pytest.mark.dag
 def test_run_name_selects_the_output_folder(smoke_run):
     """`--config run=NAME`: every output of the run goes under results/NAME (only the
     config-free symbolic Jacobian is shared), and results/smoke is left as it was."""
@@ -525,7 +526,7 @@ def test_run_name_selects_the_output_folder(smoke_run):
     assert tree_state(workdir / "results" / "smoke") == before
 
 
-@pytest.mark.slow
+@pytest.mark.dag
 def test_cluster_generic_executor(smoke_run, fresh_copy):
     """The fig3 stage through --executor cluster-generic with the local submit script."""
     workdir = fresh_copy("cluster")
@@ -592,7 +593,7 @@ def test_cluster_generic_scripts_failed_and_cancelled_jobs(tmp_path):
     assert call("status.sh", "job.nosuchjob") == "failed"
 
 
-@pytest.mark.slow
+@pytest.mark.dag
 def test_slurm_profile_dry_run(fresh_copy):
     """The SLURM profile plans the whole DAG with its resources (no sbatch needed for -n:
     the dry run does not call the scheduler)."""
@@ -620,7 +621,7 @@ def _group_alive(pgid: int) -> bool:
     return True
 
 
-@pytest.mark.slow
+@pytest.mark.dag
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL], ids=["SIGTERM", "SIGKILL"])
 def test_interrupted_run_resumes(smoke_run, fresh_copy, sig):
     """Kill the smoke DAG while fig3_data runs: no half-written target, and a rerun
@@ -703,6 +704,7 @@ def _lints_by_file(workdir: Path, text: str) -> dict[str, list[str]]:
     return found
 
 
+@pytest.mark.dag
 @pytest.mark.parametrize("name", WORKFLOW_FILES)
 def test_lint(lint_output, name):
     """`snakemake --lint` has nothing to say about this file."""
@@ -713,6 +715,7 @@ def test_lint(lint_output, name):
     assert name not in lints, "\n".join(lints[name]) + "\n\n" + text[-3000:]
 
 
+@pytest.mark.dag
 def test_lint_exit_code(lint_output):
     workdir, done = lint_output
     text = done.stdout + done.stderr

@@ -1,19 +1,20 @@
 # The claims report (issue 8): every claim of the paper, its metric and verdict.
-# Reads the run's cached tables; its input list is built once all stages are included.
+# Reads the run's cached tables: those of TABLE_PATHS this DAG produces (an input
+# function, evaluated once every stage file is included).
 from bbstudy.claims.verdicts import TABLE_PATHS as CLAIMS_INPUTS
 
-CLAIMS_TABLE = f"{OUT}/claims/claims.parquet"
-CLAIMS_MD = f"{OUT}/claims/claims.md"
-TABLES.append(CLAIMS_TABLE)
+FINAL_TABLES.append(out("claims_table"))
 
 
 rule claims:
     input:
         unpack(produced_tables(CLAIMS_INPUTS)),
-        pointer="results/symbolic/current.json",
+        pointer=POINTER,
     output:
-        table=CLAIMS_TABLE,
-        markdown=report(CLAIMS_MD, caption="../report/claims.rst", category="Claims"),
+        table=out("claims_table"),
+        markdown=report(
+            out("claims_markdown"), caption="../report/claims.rst", category="Claims"
+        ),
     log:
         f"{OUT}/logs/claims.log",
     benchmark:
@@ -25,4 +26,4 @@ rule claims:
             *PHYSICS_KEYS, "claims", "success", "starts", "perturbation", "sensitivity"
         ),
     script:
-        "../scripts/claims.py"
+        STAGE_SCRIPT

@@ -1,9 +1,13 @@
-# Shared definitions: the run folder, the config slices each stage depends on and the
-# lists of final products that `rule all` and the reports take.
+# Shared definitions: the run folder, its output paths (bbstudy.io.paths, the one
+# registry the claims and findings use too), the config slices each stage depends on,
+# the lists of final products that `rule all` and the reports take, and the one script
+# of every rule.
 import os
 import re
 
 import yaml
+
+from bbstudy.io.paths import FIGURES, OUTPUTS, SYMBOLIC_DIR, SYMBOLIC_POINTER, run_dir
 
 _NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?")
 
@@ -37,14 +41,34 @@ _CLI = workflow.config_settings.config
 _retype({k: v for k, v in _CLI.items() if isinstance(v, (dict, list))}, config)
 
 RUN = config["run"]
-OUT = f"results/{RUN}"
+OUT = run_dir(RUN).as_posix()
+SYMBOLIC = SYMBOLIC_DIR.as_posix()  # the symbolic Jacobian's cache, shared by every run
+POINTER = (
+    SYMBOLIC_POINTER.as_posix()
+)  # its pointer file, output of rule symbolic_jacobian
+
+# The one script of every rule. It calls bbstudy.stages.<rule name> with the named
+# params, inputs, outputs and wildcards of the rule (workflow/scripts/stage.py).
+STAGE_SCRIPT = "../scripts/stage.py"
 
 # Config sections every physics stage depends on.
 PHYSICS_KEYS = ("gravity", "ball", "racket", "arm", "impact", "control", "study")
 
-# Every stage file appends its final products here; `rule all` and the report take them.
-FIGURES = []  # (path, caption) of each PNG figure; the PDF sits beside it
-TABLES = []  # Parquet tables that are final products
+# Every stage file appends its final products here; `rule all` and the report take them
+# (the report through input functions, so that no file depends on the include order).
+FINAL_FIGURES = []  # (path, caption) of each PNG figure; the PDF sits beside it
+FINAL_TABLES = []  # Parquet tables that are final products
+
+
+def out(name):
+    """Path of output `name` of this run (bbstudy.io.paths.OUTPUTS); wildcards such as
+    {shard} stay in it."""
+    return f"{OUT}/{OUTPUTS[name]}"
+
+
+def fig(name, suffix=".png"):
+    """Path of figure `name` of this run (bbstudy.io.paths.FIGURES), PNG or PDF."""
+    return f"{OUT}/{FIGURES[name][: -len('.png')]}{suffix}"
 
 
 def stage_config(*keys):
@@ -64,12 +88,13 @@ def figure_report(path, caption_file, category="Figures"):
 
 def produced_tables(relative_paths):
     """An input function: of `{name: path relative to the run folder}`, the tables this
-    DAG produces (in TABLES once every stage file is included), as named inputs; for a
-    stage that reads whatever the other stages made (`unpack(produced_tables(...))`)."""
+    DAG produces (in FINAL_TABLES once every stage file is included), as named inputs;
+    for a stage that reads whatever the other stages made
+    (`unpack(produced_tables(...))`)."""
 
     def inputs(wildcards):
         paths = {name: f"{OUT}/{rel}" for name, rel in relative_paths.items()}
-        return {name: path for name, path in paths.items() if path in TABLES}
+        return {name: path for name, path in paths.items() if path in FINAL_TABLES}
 
     return inputs
 

@@ -1,19 +1,19 @@
 # Fig. 3: the discretized map against the continuous DOP853 simulator.
 
-FIGURES.append(
+FINAL_FIGURES.append(
     (
-        f"{OUT}/figures/fig3.png",
+        fig("fig3"),
         "Fig. 3: racket amplitude A_k, continuous DOP853 simulation against the discretized map",
     )
 )
-TABLES += [f"{OUT}/fig3/bounces.parquet", f"{OUT}/fig3/differences.parquet"]
+FINAL_TABLES += [out("fig3_bounces"), out("fig3_differences")]
 
 
 rule fig3_data:
     output:
-        bounces=f"{OUT}/fig3/bounces.parquet",
-        differences=f"{OUT}/fig3/differences.parquet",
-        mcap=f"{OUT}/fig3/trajectories.mcap",
+        bounces=out("fig3_bounces"),
+        differences=out("fig3_differences"),
+        mcap=out("fig3_trajectories"),
     log:
         f"{OUT}/logs/fig3_data.log",
     benchmark:
@@ -23,15 +23,15 @@ rule fig3_data:
     params:
         stage=stage_config(*PHYSICS_KEYS, "simulation", "fig3"),
     script:
-        "../scripts/fig3_data.py"
+        STAGE_SCRIPT
 
 
 rule fig3_figure:
     input:
         bounces=rules.fig3_data.output.bounces,
     output:
-        png=figure_report(f"{OUT}/figures/fig3.png", "fig3.rst"),
-        pdf=f"{OUT}/figures/fig3.pdf",
+        png=figure_report(fig("fig3"), "fig3.rst"),
+        pdf=fig("fig3", ".pdf"),
     log:
         f"{OUT}/logs/fig3_figure.log",
     benchmark:
@@ -39,4 +39,4 @@ rule fig3_figure:
     conda:
         "../envs/bbstudy.yaml"
     script:
-        "../scripts/fig3_figure.py"
+        STAGE_SCRIPT

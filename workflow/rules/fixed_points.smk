@@ -1,46 +1,46 @@
 # Symbolic Jacobian, fixed points and eigen-analysis (paper Fig. 4 and 5, Section IV.A.1).
 
-FIGURES.append(
+FINAL_FIGURES.append(
     (
-        f"{OUT}/figures/fig4.png",
+        fig("fig4"),
         "Fig. 4: phase plane (A_k, v_b(k)) of map trajectories at K_low and K_high, fixed points marked",
     )
 )
-FIGURES.append(
+FINAL_FIGURES.append(
     (
-        f"{OUT}/figures/fig5.png",
+        fig("fig5"),
         "Fig. 5: largest eigenvalue modulus of the reduced map's Jacobian against ball mass",
     )
 )
-TABLES += [
-    f"{OUT}/eigen/sweep.parquet",
-    f"{OUT}/eigen/attribution.parquet",
-    f"{OUT}/phase_plane/fixed_points.parquet",
+FINAL_TABLES += [
+    out("eigen_sweep"),
+    out("eigen_attribution"),
+    out("phase_plane_fixed_points"),
 ]
 
 
 # Depends on no config value: one artifact, keyed by the model structure, serves every run.
 rule symbolic_jacobian:
     output:
-        pointer="results/symbolic/current.json",
+        pointer=POINTER,
     log:
-        "results/symbolic/symbolic_jacobian.log",
+        f"{SYMBOLIC}/symbolic_jacobian.log",
     benchmark:
-        "results/symbolic/symbolic_jacobian.tsv"
+        f"{SYMBOLIC}/symbolic_jacobian.tsv"
     conda:
         "../envs/bbstudy.yaml"
     params:
         cache=output_folder("pointer"),
     script:
-        "../scripts/symbolic_jacobian.py"
+        STAGE_SCRIPT
 
 
 rule eigen_sweep:
     input:
         pointer=rules.symbolic_jacobian.output.pointer,
     output:
-        sweep=f"{OUT}/eigen/sweep.parquet",
-        attribution=f"{OUT}/eigen/attribution.parquet",
+        sweep=out("eigen_sweep"),
+        attribution=out("eigen_attribution"),
     log:
         f"{OUT}/logs/eigen_sweep.log",
     benchmark:
@@ -50,13 +50,13 @@ rule eigen_sweep:
     params:
         stage=stage_config(*PHYSICS_KEYS, "eigen_sweep"),
     script:
-        "../scripts/eigen_sweep.py"
+        STAGE_SCRIPT
 
 
 rule phase_plane:
     output:
-        trajectories=f"{OUT}/phase_plane/trajectories.parquet",
-        fixed_points=f"{OUT}/phase_plane/fixed_points.parquet",
+        trajectories=out("phase_plane_trajectories"),
+        fixed_points=out("phase_plane_fixed_points"),
     log:
         f"{OUT}/logs/phase_plane.log",
     benchmark:
@@ -66,7 +66,7 @@ rule phase_plane:
     params:
         stage=stage_config(*PHYSICS_KEYS, "phase_plane"),
     script:
-        "../scripts/phase_plane.py"
+        STAGE_SCRIPT
 
 
 rule fig4_figure:
@@ -74,8 +74,8 @@ rule fig4_figure:
         trajectories=rules.phase_plane.output.trajectories,
         fixed_points=rules.phase_plane.output.fixed_points,
     output:
-        png=figure_report(f"{OUT}/figures/fig4.png", "fig4.rst"),
-        pdf=f"{OUT}/figures/fig4.pdf",
+        png=figure_report(fig("fig4"), "fig4.rst"),
+        pdf=fig("fig4", ".pdf"),
     log:
         f"{OUT}/logs/fig4_figure.log",
     benchmark:
@@ -83,15 +83,15 @@ rule fig4_figure:
     conda:
         "../envs/bbstudy.yaml"
     script:
-        "../scripts/fig4_figure.py"
+        STAGE_SCRIPT
 
 
 rule fig5_figure:
     input:
         sweep=rules.eigen_sweep.output.sweep,
     output:
-        png=figure_report(f"{OUT}/figures/fig5.png", "fig5.rst"),
-        pdf=f"{OUT}/figures/fig5.pdf",
+        png=figure_report(fig("fig5"), "fig5.rst"),
+        pdf=fig("fig5", ".pdf"),
     log:
         f"{OUT}/logs/fig5_figure.log",
     benchmark:
@@ -99,4 +99,4 @@ rule fig5_figure:
     conda:
         "../envs/bbstudy.yaml"
     script:
-        "../scripts/fig5_figure.py"
+        STAGE_SCRIPT

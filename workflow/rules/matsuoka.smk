@@ -1,46 +1,45 @@
 # The Matsuoka closed loop (paper Fig. 1, 7; MODEL 8): calibration report, stability
 # region (Fig. 7) and its comparison with Fig. 8, Floquet multipliers, MCAP trajectories.
-# Sorted before montecarlo.smk: its tables are named by path here, not by rules.<name>.
 
 MATSUOKA_KEYS = (*PHYSICS_KEYS, "success", "simulation", "matsuoka")
 MATSUOKA_SHARDS = range(config["matsuoka"]["stability_region"]["shards"])
 
-FIGURES.append(
+FINAL_FIGURES.append(
     (
-        f"{OUT}/figures/fig7.png",
+        fig("fig7"),
         "Fig. 7: highest target height reached by at least one random start, Matsuoka loop",
     )
 )
-FIGURES.append(
+FINAL_FIGURES.append(
     (
-        f"{OUT}/figures/fig7_vs_fig8.png",
+        fig("fig7_vs_fig8"),
         "Fig. 7 against Fig. 8: Matsuoka loop and simplified model",
     )
 )
-FIGURES.append(
+FINAL_FIGURES.append(
     (
-        f"{OUT}/figures/matsuoka_floquet.png",
+        fig("matsuoka_floquet"),
         "Floquet multipliers of the Matsuoka loop and the simplified map's eigenvalues",
     )
 )
-TABLES += [
-    f"{OUT}/matsuoka/calibration_report.parquet",
-    f"{OUT}/matsuoka/stability_region.parquet",
-    f"{OUT}/matsuoka/highest.parquet",
-    f"{OUT}/matsuoka/fig7_vs_fig8.parquet",
-    f"{OUT}/matsuoka/fig7_vs_fig8_summary.parquet",
-    f"{OUT}/matsuoka/floquet.parquet",
-    f"{OUT}/matsuoka/floquet_multipliers.parquet",
-    f"{OUT}/matsuoka/floquet_vs_monte_carlo.parquet",
-    f"{OUT}/matsuoka/bounces.parquet",
+FINAL_TABLES += [
+    out("matsuoka_calibration_report"),
+    out("matsuoka_region"),
+    out("matsuoka_highest"),
+    out("matsuoka_vs_simplified"),
+    out("matsuoka_vs_simplified_summary"),
+    out("matsuoka_floquet"),
+    out("matsuoka_floquet_multipliers"),
+    out("floquet_vs_monte_carlo"),
+    out("matsuoka_bounces"),
 ]
 
 
 rule matsuoka_calibration:
     output:
-        report=f"{OUT}/matsuoka/calibration_report.parquet",
-        trials=f"{OUT}/matsuoka/calibration_trials.parquet",
-        values=f"{OUT}/matsuoka/calibrated_values.yaml",
+        report=out("matsuoka_calibration_report"),
+        trials=out("matsuoka_calibration_trials"),
+        values=out("matsuoka_calibrated_values"),
     log:
         f"{OUT}/logs/matsuoka_calibration.log",
     benchmark:
@@ -50,12 +49,12 @@ rule matsuoka_calibration:
     params:
         stage=stage_config("seed", *MATSUOKA_KEYS),
     script:
-        "../scripts/matsuoka_calibration.py"
+        STAGE_SCRIPT
 
 
 rule matsuoka_stability_shard:
     output:
-        region=f"{OUT}/matsuoka/shards/region_{{shard}}.parquet",
+        region=out("matsuoka_shard"),
     log:
         f"{OUT}/logs/matsuoka_stability_shard_{{shard}}.log",
     benchmark:
@@ -65,19 +64,16 @@ rule matsuoka_stability_shard:
     params:
         stage=stage_config("seed", *MATSUOKA_KEYS),
         shards=config["matsuoka"]["stability_region"]["shards"],
-        model="matsuoka",
     script:
-        "../scripts/stability_region_shard.py"
+        STAGE_SCRIPT
 
 
 rule matsuoka_stability_merge:
     input:
-        shards=expand(
-            f"{OUT}/matsuoka/shards/region_{{shard}}.parquet", shard=MATSUOKA_SHARDS
-        ),
+        shards=expand(out("matsuoka_shard"), shard=MATSUOKA_SHARDS),
     output:
-        region=f"{OUT}/matsuoka/stability_region.parquet",
-        highest=f"{OUT}/matsuoka/highest.parquet",
+        region=out("matsuoka_region"),
+        highest=out("matsuoka_highest"),
     log:
         f"{OUT}/logs/matsuoka_stability_merge.log",
     benchmark:
@@ -86,18 +82,17 @@ rule matsuoka_stability_merge:
         "../envs/bbstudy.yaml"
     params:
         stage=stage_config(*MATSUOKA_KEYS),
-        model="matsuoka",
     script:
-        "../scripts/stability_region_merge.py"
+        STAGE_SCRIPT
 
 
 rule matsuoka_vs_simplified:
     input:
         highest=rules.matsuoka_stability_merge.output.highest,
-        simplified=f"{OUT}/stability/highest.parquet",  # montecarlo.smk sorts after this file
+        simplified=out("stability_highest"),
     output:
-        comparison=f"{OUT}/matsuoka/fig7_vs_fig8.parquet",
-        summary=f"{OUT}/matsuoka/fig7_vs_fig8_summary.parquet",
+        comparison=out("matsuoka_vs_simplified"),
+        summary=out("matsuoka_vs_simplified_summary"),
     log:
         f"{OUT}/logs/matsuoka_vs_simplified.log",
     benchmark:
@@ -105,15 +100,15 @@ rule matsuoka_vs_simplified:
     conda:
         "../envs/bbstudy.yaml"
     script:
-        "../scripts/matsuoka_vs_simplified.py"
+        STAGE_SCRIPT
 
 
 rule fig7_figure:
     input:
         highest=rules.matsuoka_stability_merge.output.highest,
     output:
-        png=figure_report(f"{OUT}/figures/fig7.png", "fig7.rst"),
-        pdf=f"{OUT}/figures/fig7.pdf",
+        png=figure_report(fig("fig7"), "fig7.rst"),
+        pdf=fig("fig7", ".pdf"),
     log:
         f"{OUT}/logs/fig7_figure.log",
     benchmark:
@@ -121,15 +116,15 @@ rule fig7_figure:
     conda:
         "../envs/bbstudy.yaml"
     script:
-        "../scripts/fig7_figure.py"
+        STAGE_SCRIPT
 
 
 rule fig7_vs_fig8_figure:
     input:
         comparison=rules.matsuoka_vs_simplified.output.comparison,
     output:
-        png=figure_report(f"{OUT}/figures/fig7_vs_fig8.png", "fig7_vs_fig8.rst"),
-        pdf=f"{OUT}/figures/fig7_vs_fig8.pdf",
+        png=figure_report(fig("fig7_vs_fig8"), "fig7_vs_fig8.rst"),
+        pdf=fig("fig7_vs_fig8", ".pdf"),
     log:
         f"{OUT}/logs/fig7_vs_fig8_figure.log",
     benchmark:
@@ -137,13 +132,13 @@ rule fig7_vs_fig8_figure:
     conda:
         "../envs/bbstudy.yaml"
     script:
-        "../scripts/fig7_vs_fig8_figure.py"
+        STAGE_SCRIPT
 
 
 rule matsuoka_floquet:
     output:
-        summary=f"{OUT}/matsuoka/floquet.parquet",
-        eigen=f"{OUT}/matsuoka/floquet_multipliers.parquet",
+        summary=out("matsuoka_floquet"),
+        eigen=out("matsuoka_floquet_multipliers"),
     log:
         f"{OUT}/logs/matsuoka_floquet.log",
     benchmark:
@@ -153,7 +148,7 @@ rule matsuoka_floquet:
     params:
         stage=stage_config("seed", *MATSUOKA_KEYS),
     script:
-        "../scripts/matsuoka_floquet.py"
+        STAGE_SCRIPT
 
 
 rule floquet_vs_monte_carlo:
@@ -161,7 +156,7 @@ rule floquet_vs_monte_carlo:
         summary=rules.matsuoka_floquet.output.summary,
         region=rules.matsuoka_stability_merge.output.region,
     output:
-        table=f"{OUT}/matsuoka/floquet_vs_monte_carlo.parquet",
+        table=out("floquet_vs_monte_carlo"),
     log:
         f"{OUT}/logs/floquet_vs_monte_carlo.log",
     benchmark:
@@ -169,7 +164,7 @@ rule floquet_vs_monte_carlo:
     conda:
         "../envs/bbstudy.yaml"
     script:
-        "../scripts/floquet_vs_monte_carlo.py"
+        STAGE_SCRIPT
 
 
 rule floquet_figure:
@@ -177,8 +172,8 @@ rule floquet_figure:
         eigen=rules.matsuoka_floquet.output.eigen,
         summary=rules.matsuoka_floquet.output.summary,
     output:
-        png=figure_report(f"{OUT}/figures/matsuoka_floquet.png", "matsuoka_floquet.rst"),
-        pdf=f"{OUT}/figures/matsuoka_floquet.pdf",
+        png=figure_report(fig("matsuoka_floquet"), "matsuoka_floquet.rst"),
+        pdf=fig("matsuoka_floquet", ".pdf"),
     log:
         f"{OUT}/logs/floquet_figure.log",
     benchmark:
@@ -186,13 +181,13 @@ rule floquet_figure:
     conda:
         "../envs/bbstudy.yaml"
     script:
-        "../scripts/floquet_figure.py"
+        STAGE_SCRIPT
 
 
 rule matsuoka_trajectories:
     output:
-        bounces=f"{OUT}/matsuoka/bounces.parquet",
-        mcap=f"{OUT}/matsuoka/trajectories.mcap",
+        bounces=out("matsuoka_bounces"),
+        mcap=out("matsuoka_trajectories"),
     log:
         f"{OUT}/logs/matsuoka_trajectories.log",
     benchmark:
@@ -202,4 +197,4 @@ rule matsuoka_trajectories:
     params:
         stage=stage_config(*MATSUOKA_KEYS),
     script:
-        "../scripts/matsuoka_trajectories.py"
+        STAGE_SCRIPT

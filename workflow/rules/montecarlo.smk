@@ -3,31 +3,31 @@
 MC_KEYS = (*PHYSICS_KEYS, "restitution", "success", "starts", "perturbation")
 SHARDS = range(config["stability_region"]["shards"])
 
-FIGURES.append(
+FINAL_FIGURES.append(
     (
-        f"{OUT}/figures/fig6.png",
+        fig("fig6"),
         "Fig. 6: apex against impact number after a ball-mass perturbation, K_low against K_high",
     )
 )
-FIGURES.append(
+FINAL_FIGURES.append(
     (
-        f"{OUT}/figures/fig8.png",
+        fig("fig8"),
         "Fig. 8: highest target height reached by at least one random start, simplified model",
     )
 )
-TABLES += [
-    f"{OUT}/perturbation/limit_cases.parquet",
-    f"{OUT}/stability/region.parquet",
-    f"{OUT}/stability/highest.parquet",
-    f"{OUT}/stability/theory_vs_simulation.parquet",
-    f"{OUT}/stability/theory_vs_simulation_summary.parquet",
+FINAL_TABLES += [
+    out("limit_cases"),
+    out("stability_region"),
+    out("stability_highest"),
+    out("theory_vs_simulation"),
+    out("theory_vs_simulation_summary"),
 ]
 
 
 rule perturbation_study:
     output:
-        cases=f"{OUT}/perturbation/limit_cases.parquet",
-        runs=f"{OUT}/perturbation/representative_runs.parquet",
+        cases=out("limit_cases"),
+        runs=out("representative_runs"),
     log:
         f"{OUT}/logs/perturbation_study.log",
     benchmark:
@@ -37,15 +37,15 @@ rule perturbation_study:
     params:
         stage=stage_config(*MC_KEYS),
     script:
-        "../scripts/perturbation_study.py"
+        STAGE_SCRIPT
 
 
 rule fig6_figure:
     input:
         runs=rules.perturbation_study.output.runs,
     output:
-        png=figure_report(f"{OUT}/figures/fig6.png", "fig6.rst"),
-        pdf=f"{OUT}/figures/fig6.pdf",
+        png=figure_report(fig("fig6"), "fig6.rst"),
+        pdf=fig("fig6", ".pdf"),
     log:
         f"{OUT}/logs/fig6_figure.log",
     benchmark:
@@ -53,13 +53,13 @@ rule fig6_figure:
     conda:
         "../envs/bbstudy.yaml"
     script:
-        "../scripts/fig6_figure.py"
+        STAGE_SCRIPT
 
 
 # Scattered by ball mass: each shard is one job (one core locally, one node on a cluster).
 rule stability_region_shard:
     output:
-        region=f"{OUT}/stability/shards/region_{{shard}}.parquet",
+        region=out("stability_shard"),
     log:
         f"{OUT}/logs/stability_region_shard_{{shard}}.log",
     benchmark:
@@ -69,17 +69,16 @@ rule stability_region_shard:
     params:
         stage=stage_config("seed", *MC_KEYS, "stability_region"),
         shards=config["stability_region"]["shards"],
-        model="sinus",
     script:
-        "../scripts/stability_region_shard.py"
+        STAGE_SCRIPT
 
 
 rule stability_region_merge:
     input:
-        shards=expand(f"{OUT}/stability/shards/region_{{shard}}.parquet", shard=SHARDS),
+        shards=expand(out("stability_shard"), shard=SHARDS),
     output:
-        region=f"{OUT}/stability/region.parquet",
-        highest=f"{OUT}/stability/highest.parquet",
+        region=out("stability_region"),
+        highest=out("stability_highest"),
     log:
         f"{OUT}/logs/stability_region_merge.log",
     benchmark:
@@ -88,18 +87,17 @@ rule stability_region_merge:
         "../envs/bbstudy.yaml"
     params:
         stage=stage_config(*MC_KEYS, "stability_region"),
-        model="sinus",
     script:
-        "../scripts/stability_region_merge.py"
+        STAGE_SCRIPT
 
 
 rule theory_vs_simulation:
     input:
-        pointer=rules.symbolic_jacobian.output.pointer,
+        pointer=POINTER,
         region=rules.stability_region_merge.output.region,
     output:
-        table=f"{OUT}/stability/theory_vs_simulation.parquet",
-        summary=f"{OUT}/stability/theory_vs_simulation_summary.parquet",
+        table=out("theory_vs_simulation"),
+        summary=out("theory_vs_simulation_summary"),
     log:
         f"{OUT}/logs/theory_vs_simulation.log",
     benchmark:
@@ -109,15 +107,15 @@ rule theory_vs_simulation:
     params:
         stage=stage_config(*MC_KEYS, "stability_region"),
     script:
-        "../scripts/theory_vs_simulation.py"
+        STAGE_SCRIPT
 
 
 rule fig8_figure:
     input:
         highest=rules.stability_region_merge.output.highest,
     output:
-        png=figure_report(f"{OUT}/figures/fig8.png", "fig8.rst"),
-        pdf=f"{OUT}/figures/fig8.pdf",
+        png=figure_report(fig("fig8"), "fig8.rst"),
+        pdf=fig("fig8", ".pdf"),
     log:
         f"{OUT}/logs/fig8_figure.log",
     benchmark:
@@ -125,4 +123,4 @@ rule fig8_figure:
     conda:
         "../envs/bbstudy.yaml"
     script:
-        "../scripts/fig8_figure.py"
+        STAGE_SCRIPT

@@ -1,7 +1,7 @@
 # The run's Markdown report: every figure with its caption and, read back from the
 # provenance of the tables, what was computed with which config. Depends on the whole
 # config (its hash is the run's), so any what-if change rewrites it; it takes a second.
-REPORT = f"{OUT}/report.md"
+# Its inputs and captions are read by functions once every stage file is included.
 
 
 localrules:
@@ -11,11 +11,13 @@ localrules:
 
 rule report:
     input:
-        figures=[png for png, _ in FIGURES],
-        tables=TABLES,
-        claims=CLAIMS_MD,
+        figures=lambda wildcards: [png for png, _ in FINAL_FIGURES],
+        tables=lambda wildcards: FINAL_TABLES,
+        claims=out("claims_markdown"),
     output:
-        report(REPORT, caption="../report/report_md.rst", category="Summary"),
+        markdown=report(
+            out("report"), caption="../report/report_md.rst", category="Summary"
+        ),
     log:
         f"{OUT}/logs/report.log",
     benchmark:
@@ -23,8 +25,7 @@ rule report:
     conda:
         "../envs/bbstudy.yaml"
     params:
-        figures=FIGURES,
-        run=RUN,
-        config=config,
+        stage=config,
+        captions=lambda wildcards: FINAL_FIGURES,
     script:
-        "../scripts/report.py"
+        STAGE_SCRIPT

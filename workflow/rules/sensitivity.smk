@@ -3,30 +3,30 @@
 # trials' timing (not reproducible) stays in the journal, so every Parquet file here is
 # the same bytes on every rerun.
 
-FIGURES += [
+FINAL_FIGURES += [
     (
-        f"{OUT}/figures/sensitivity_importances.png",
+        fig("sensitivity_importances"),
         "Sensitivity: importance of each parameter for the spectral radius at the fixed point, fANOVA and PED-ANOVA",
     ),
     (
-        f"{OUT}/figures/sensitivity_slices.png",
+        fig("sensitivity_slices"),
         "Sensitivity: spectral radius of every Optuna trial against each searched parameter",
     ),
     (
-        f"{OUT}/figures/sensitivity_contour.png",
+        fig("sensitivity_contour"),
         "Sensitivity: spectral radius over lambda and arm stiffness, from the trials and on a grid at the defaults",
     ),
     (
-        f"{OUT}/figures/sensitivity_partial_dependence.png",
+        fig("sensitivity_partial_dependence"),
         "Sensitivity: dependence of the spectral radius on lambda and on the arm stiffness",
     ),
 ]
-TABLES += [
-    f"{OUT}/sensitivity/trials.parquet",
-    f"{OUT}/sensitivity/importances.parquet",
-    f"{OUT}/sensitivity/importance_ratio.parquet",
-    f"{OUT}/sensitivity/partial_dependence.parquet",
-    f"{OUT}/sensitivity/grid.parquet",
+FINAL_TABLES += [
+    out("sensitivity_trials"),
+    out("sensitivity_importances"),
+    out("sensitivity_ratio"),
+    out("sensitivity_partial_dependence"),
+    out("sensitivity_grid"),
 ]
 
 # The trials depend on the root seed, the physics and the sensitivity section.
@@ -35,10 +35,10 @@ SENSITIVITY_KEYS = ("seed", *PHYSICS_KEYS, "sensitivity")
 
 rule sensitivity_study:
     input:
-        pointer=rules.symbolic_jacobian.output.pointer,
+        pointer=POINTER,
     output:
-        journal=f"{OUT}/sensitivity/journal.log",
-        trials=f"{OUT}/sensitivity/trials.parquet",
+        journal=out("sensitivity_journal"),
+        trials=out("sensitivity_trials"),
     log:
         f"{OUT}/logs/sensitivity_study.log",
     benchmark:
@@ -48,15 +48,15 @@ rule sensitivity_study:
     params:
         stage=stage_config(*SENSITIVITY_KEYS),
     script:
-        "../scripts/sensitivity_study.py"
+        STAGE_SCRIPT
 
 
 rule sensitivity_importances:
     input:
         trials=rules.sensitivity_study.output.trials,
     output:
-        importances=f"{OUT}/sensitivity/importances.parquet",
-        ratio=f"{OUT}/sensitivity/importance_ratio.parquet",
+        importances=out("sensitivity_importances"),
+        ratio=out("sensitivity_ratio"),
     log:
         f"{OUT}/logs/sensitivity_importances.log",
     benchmark:
@@ -66,16 +66,16 @@ rule sensitivity_importances:
     params:
         stage=stage_config(*SENSITIVITY_KEYS),
     script:
-        "../scripts/sensitivity_importances.py"
+        STAGE_SCRIPT
 
 
 rule sensitivity_partial_dependence:
     input:
-        pointer=rules.symbolic_jacobian.output.pointer,
+        pointer=POINTER,
         trials=rules.sensitivity_study.output.trials,
     output:
-        dependence=f"{OUT}/sensitivity/partial_dependence.parquet",
-        grid=f"{OUT}/sensitivity/grid.parquet",
+        dependence=out("sensitivity_partial_dependence"),
+        grid=out("sensitivity_grid"),
     log:
         f"{OUT}/logs/sensitivity_partial_dependence.log",
     benchmark:
@@ -85,7 +85,7 @@ rule sensitivity_partial_dependence:
     params:
         stage=stage_config(*SENSITIVITY_KEYS),
     script:
-        "../scripts/sensitivity_partial_dependence.py"
+        STAGE_SCRIPT
 
 
 rule sensitivity_importances_figure:
@@ -93,10 +93,8 @@ rule sensitivity_importances_figure:
         importances=rules.sensitivity_importances.output.importances,
         ratio=rules.sensitivity_importances.output.ratio,
     output:
-        png=figure_report(
-            f"{OUT}/figures/sensitivity_importances.png", "sensitivity_importances.rst"
-        ),
-        pdf=f"{OUT}/figures/sensitivity_importances.pdf",
+        png=figure_report(fig("sensitivity_importances"), "sensitivity_importances.rst"),
+        pdf=fig("sensitivity_importances", ".pdf"),
     log:
         f"{OUT}/logs/sensitivity_importances_figure.log",
     benchmark:
@@ -104,17 +102,15 @@ rule sensitivity_importances_figure:
     conda:
         "../envs/bbstudy.yaml"
     script:
-        "../scripts/sensitivity_importances_figure.py"
+        STAGE_SCRIPT
 
 
 rule sensitivity_slices_figure:
     input:
         trials=rules.sensitivity_study.output.trials,
     output:
-        png=figure_report(
-            f"{OUT}/figures/sensitivity_slices.png", "sensitivity_slices.rst"
-        ),
-        pdf=f"{OUT}/figures/sensitivity_slices.pdf",
+        png=figure_report(fig("sensitivity_slices"), "sensitivity_slices.rst"),
+        pdf=fig("sensitivity_slices", ".pdf"),
     log:
         f"{OUT}/logs/sensitivity_slices_figure.log",
     benchmark:
@@ -122,7 +118,7 @@ rule sensitivity_slices_figure:
     conda:
         "../envs/bbstudy.yaml"
     script:
-        "../scripts/sensitivity_slices_figure.py"
+        STAGE_SCRIPT
 
 
 rule sensitivity_contour_figure:
@@ -130,10 +126,8 @@ rule sensitivity_contour_figure:
         trials=rules.sensitivity_study.output.trials,
         grid=rules.sensitivity_partial_dependence.output.grid,
     output:
-        png=figure_report(
-            f"{OUT}/figures/sensitivity_contour.png", "sensitivity_contour.rst"
-        ),
-        pdf=f"{OUT}/figures/sensitivity_contour.pdf",
+        png=figure_report(fig("sensitivity_contour"), "sensitivity_contour.rst"),
+        pdf=fig("sensitivity_contour", ".pdf"),
     log:
         f"{OUT}/logs/sensitivity_contour_figure.log",
     benchmark:
@@ -141,7 +135,7 @@ rule sensitivity_contour_figure:
     conda:
         "../envs/bbstudy.yaml"
     script:
-        "../scripts/sensitivity_contour_figure.py"
+        STAGE_SCRIPT
 
 
 rule sensitivity_partial_dependence_figure:
@@ -149,10 +143,9 @@ rule sensitivity_partial_dependence_figure:
         dependence=rules.sensitivity_partial_dependence.output.dependence,
     output:
         png=figure_report(
-            f"{OUT}/figures/sensitivity_partial_dependence.png",
-            "sensitivity_partial_dependence.rst",
+            fig("sensitivity_partial_dependence"), "sensitivity_partial_dependence.rst"
         ),
-        pdf=f"{OUT}/figures/sensitivity_partial_dependence.pdf",
+        pdf=fig("sensitivity_partial_dependence", ".pdf"),
     log:
         f"{OUT}/logs/sensitivity_partial_dependence_figure.log",
     benchmark:
@@ -160,4 +153,4 @@ rule sensitivity_partial_dependence_figure:
     conda:
         "../envs/bbstudy.yaml"
     script:
-        "../scripts/sensitivity_partial_dependence_figure.py"
+        STAGE_SCRIPT

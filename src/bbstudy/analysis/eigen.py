@@ -1,14 +1,6 @@
 """Eigen-analysis of the reduced map's Jacobian at its fixed points (paper IV.A.1).
 
-Beyond the paper, which could not tell which eigenvalue belongs to which variable:
-
-* :func:`classify_eigenvalues` names the structurally zero eigenvalue (``dt`` is
-  redundant, MODEL.md 5), the complex-conjugate pair and the real one;
-* :func:`participation_factors` attributes each eigenvalue to the state variables
-  ``(A, phi, dt, v_b)`` (``p_ki = |l_ki r_ki|`` with left and right eigenvectors,
-  normalised per eigenvalue);
-* :func:`follow_branches` orders the eigenvalues along a sweep by eigenvector
-  continuity (an assignment problem between neighbours), not by modulus.
+Design notes: ``docs/design.md``, section ``bbstudy.analysis.eigen``.
 """
 
 from __future__ import annotations
@@ -16,8 +8,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from bbstudy.model.contact import contact_modes
 from bbstudy.engines.map import reduced_map
+from bbstudy.model.contact import contact_modes
 
 STATE_NAMES = ("A", "phi", "dt", "v_b")
 

@@ -1,31 +1,19 @@
 """Fixed points of the reduced map (paper eq. 14 corrected, MODEL.md 5), batched.
 
-At a fixed point the apex is the target, so eq. (14) fixes ``A`` and ``dt`` from
-``(phi, V)``::
-
-    A  = (h_p - V^2/(2 g) - r) / sin(phi)
-    dt = (V + sqrt(V^2 + 2 g A sin(phi))) / g
-
-and the search is two equations in two unknowns: ``phi_{k+1} = phi``,
-``v_b(k+1) = V``. (``A_{k+1} = A`` then holds by construction, and ``dt_{k+1} = dt``
-follows from the other three.) Note the fixed point does not depend on the gain
-``lambda``: only its stability does.
-
-The solver is a damped Newton iteration vectorised over many parameter sets, with
-continuation: :func:`solve_along` walks a grid axis and starts each point from its
-neighbour's solution, so whole grids solve without hand-tuned guesses. A point where
-Newton fails is returned with a reason, never dropped.
+Design notes: ``docs/design.md``, section ``bbstudy.analysis.fixed_point``.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from bbstudy.engines.map import reduced_map
 from bbstudy.model import status as st
 from bbstudy.model.contact import contact_modes
-from bbstudy.engines.map import reduced_map
 
 #: the residual every fixed point must reach, in every map coordinate
 RESIDUAL_TOLERANCE = 1e-12
@@ -200,3 +188,121 @@ def solve_along(params_list, control_list, guess=None):
         x_new = fp.state[:, [1, 3]]
         last = x_new if last is None else np.where(fp.converged[:, None], x_new, last)
     return out
+
+
+def symbolic_newton(sym, params, control, modes, max_iter=30):
+    """``(phi, V)`` of one fixed point by Newton with the exact symbolic Jacobian.
+
+    Parameters
+    ----------
+    sym : bbstudy.analysis.symbolic.SymbolicMap
+    params : ImpactParameters
+        Scalar fields (one parameter set).
+    control : ControlParameters
+    modes : ContactModes
+        :func:`bbstudy.model.contact.contact_modes` of ``params``.
+    max_iter : int
+
+    Returns
+    -------
+    ndarray, shape (2,), or None
+        ``(phi, V)`` with a residual of at most :data:`RESIDUAL_TOLERANCE`, or None.
+
+    Notes
+    -----
+    ``state = (A, phi, dt, V)(phi, V)`` by eq. (14); ``A sin(phi) = h_p - r - V^2/(2g)``
+    does not depend on ``phi`` and ``V^2 + 2 g A sin(phi) = 2 g (h_p - r)`` is constant,
+    so ``dA/dphi = -A cot(phi)``, ``dA/dV = -V / (g sin(phi))``, ``d dt/dphi = 0`` and
+    ``d dt/dV = 1/g``. The result is only a starting point: :func:`solve_fixed_points`
+    certifies it (or finds the fixed point itself).
+    """
+    g = float(params.gravity)
+    x = np.asarray(initial_guess(params, control, (1,))[0], dtype=float)
+
+    def evaluate(x):
+        state = state_from_unknowns(x[0], x[1], params, control)
+        with np.errstate(all="ignore"):
+            nxt, J, code = sym.map_and_jacobian(state, params, control, modes=modes)
+            if int(code) != 0 or not (np.isfinite(nxt).all() and np.isfinite(J).all()):
+                return math.inf, None, None
+            G = np.array([nxt[1] - x[0], nxt[3] - x[1]])
+            A = state[0]
+            dS = np.array([[-A / math.tan(x[0]), -x[1] / (g * math.sin(x[0]))], [1.0, 0.0], [0.0, 1.0 / g], [0.0, 1.0]])
+            DG = J[[1, 3], :] @ dS - np.eye(2)
+        r = float(np.abs(G).max())
+        return (r, G, DG) if math.isfinite(r) and np.isfinite(DG).all() else (math.inf, None, None)
+
+    r, G, DG = evaluate(x)
+    for _ in range(max_iter):
+        if r <= 0.1 * RESIDUAL_TOLERANCE:
+            return x
+        if G is None:
+            return None
+        try:
+            step = np.linalg.solve(DG, -G)
+        except np.linalg.LinAlgError:
+            return None
+        t = 1.0
+        for _ in range(8):
+            xn = x + t * step
+            rn, Gn, DGn = evaluate(xn)
+            if rn < r:
+                break
+            t /= 2
+        else:  # no decrease: at the round-off floor, or stuck
+            return x if r <= RESIDUAL_TOLERANCE else None
+        x, r, G, DG = xn, rn, Gn, DGn
+    return x if r <= RESIDUAL_TOLERANCE else None
+
+
+def subset_rows(params, mask):
+    """The rows ``mask`` of a batch of parameters.
+
+    Parameters
+    ----------
+    params : ImpactParameters or ControlParameters
+        Fields scalar or of shape ``(N,)``.
+    mask : ndarray of bool, shape (N,)
+
+    Returns
+    -------
+    The same dataclass, its ``(N,)`` fields reduced to the selected rows (scalars kept).
+    """
+    return dataclasses.replace(params, **{f.name: (np.asarray(getattr(params, f.name))[mask]
+                                                   if np.ndim(getattr(params, f.name)) == 1 else getattr(params, f.name))
+                                          for f in dataclasses.fields(params)})
+
+
+def solve_fixed_points_two_pass(params, control, first_pass: int = 10):
+    """:func:`solve_fixed_points` in two passes, with the same result, faster on large batches.
+
+    Parameters
+    ----------
+    params : ImpactParameters
+        Fields scalar or of shape ``(N,)``.
+    control : ControlParameters
+    first_pass : int
+        Newton iterations of the first pass, for every row.
+
+    Returns
+    -------
+    FixedPoints
+
+    Notes
+    -----
+    The batched Newton iterates every row until the slowest converges, and its rows are
+    independent (each row's iterates depend on that row only), so ``first_pass``
+    iterations for all rows and then the full solve, from the default guess again, for
+    the few rows not converged yet give exactly the rows of one full solve.
+    """
+    fp = solve_fixed_points(params, control, max_iter=first_pass)
+    bad = ~fp.converged
+    if not bad.any():
+        return fp
+    again = solve_fixed_points(subset_rows(params, bad), subset_rows(control, bad))
+    fields = {}
+    for f in dataclasses.fields(FixedPoints):
+        a = np.array(getattr(fp, f.name), copy=True)
+        a[bad] = getattr(again, f.name)
+        fields[f.name] = a
+    return FixedPoints(**fields)

@@ -1,33 +1,14 @@
 """Floquet multipliers of the Matsuoka loop's bouncing orbit (MODEL.md 8, paper III).
 
-Poincaré section: the ball's apex (``v_b = 0`` going down), just after the sensorimotor
-laws ran there. Section state ``z = (x_b, u1, u2, v1, v2, x_u, v_u, e, e', c[, tau])``:
-ball height, CPG, arm, deviation and the controller state (``tau`` only when the period
-law makes it dynamic: with the ``fixed`` law it is a constant parameter and would add a
-trivial multiplier 1). The map ``z -> P(z)`` is one bounce of the continuous simulation
-(the fast DOP853 integrator, checked against the reference in the tests).
-
-* periodic point: Newton on ``P(z) - z = 0`` from the state after ``warmup_bounces``;
-* Jacobian: central finite differences, step ``h_j = fd_step * max(|z_j|, scale_j)``.
-  The map is exact to ~1e-12 (integration tolerance 1e-13, adaptive steps that change
-  with the perturbation), so with ``scale_j = 0.1`` and ``fd_step = 1e-5`` (h >= 1e-6)
-  the noise is ~1e-12/1e-6 = 1e-6 and the truncation error ~h^2 (the map is only
-  piecewise smooth where a neuron's kink or a contact event is crossed, which a
-  central difference of a C^1 map still resolves to O(h)); the multipliers are
-  recomputed with the step halved and the difference reported (tests bound it);
-* multipliers: eigenvalues of ``DP``; stable when all are inside the unit circle.
-
-:func:`compare_with_simplified` puts them beside the simplified model's reduced-map
-eigenvalues at the same ball, target and stiffness.
+Design notes: ``docs/design.md``, section ``bbstudy.analysis.floquet``.
 """
 
 from __future__ import annotations
 
-
 import numpy as np
 
-from bbstudy.model import status as st
 from bbstudy.engines.fast import NY, param_row, release_states, simulate_fast
+from bbstudy.model import status as st
 
 #: section coordinates (tau appended when dynamic)
 SECTION_NAMES = ("x_b", "u1", "u2", "v1", "v2", "x_u", "v_u", "e", "e_dot", "c")

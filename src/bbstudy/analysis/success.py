@@ -6,7 +6,6 @@ import numpy as np
 
 from bbstudy.model import status as st
 
-
 #: outcome of a run that did not fail numerically but missed the target band
 OFF_TARGET = "off_target"
 

@@ -6,8 +6,17 @@ from dataclasses import asdict
 
 import pandas as pd
 
-from bbstudy.claims.verdicts import (claim_c1, claim_c2, claim_c3, claim_c4, claim_c5, claim_c6, claim_c7,
-                                     claim_c8, claim_c9)
+from bbstudy.claims.verdicts import (
+    claim_c1,
+    claim_c2,
+    claim_c3,
+    claim_c4,
+    claim_c5,
+    claim_c6,
+    claim_c7,
+    claim_c8,
+    claim_c9,
+)
 from bbstudy.claims.whatifs import what_if_checks
 
 

@@ -1,16 +1,6 @@
 """The claims report: every quantitative claim of the paper checked with numbers (issue 8).
 
-Each claim has a metric computed from a run's cached tables, the paper's statement, a
-verdict computed from thresholds fixed in ``config.yaml`` (section ``claims``) before the
-numbers were seen, and the table or figure it comes from. A claim the run cannot test
-(its stage is not in the DAG, or the grid is too small) says why.
-
-Verdicts: ``reproduced``, ``partly``, ``not_reproduced``, ``not_testable``.
-
-Where the verdict disagrees with the paper, the row names the most likely reason (a
-model choice of MODEL.md or an assumed parameter) and the result of a small what-if
-computation that tests it, run here (cheap: fixed points and Jacobians, or a few map
-runs; nothing heavy is recomputed).
+Design notes: ``docs/design.md``, section ``bbstudy.claims.verdicts``.
 """
 
 from __future__ import annotations
@@ -19,6 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bbstudy.claims.findings import replace_block
 from bbstudy.io.paths import OUTPUTS
 
 REPRODUCED, PARTLY, NOT_REPRODUCED, NOT_TESTABLE = "reproduced", "partly", "not_reproduced", "not_testable"
@@ -359,6 +350,5 @@ README_END = "<!-- claims:end -->"
 
 def update_readme(readme_text, section):
     """Replace the generated claims section of the README (between the markers)."""
-    from bbstudy.claims.findings import replace_block
 
     return replace_block(readme_text, README_START, README_END, section)

@@ -2,9 +2,25 @@
 
 from __future__ import annotations
 
+import tempfile
+from pathlib import Path
+
 import numpy as np
 
+from bbstudy.analysis.eigen import analyse
+from bbstudy.analysis.fixed_point import solve_fixed_points
+from bbstudy.analysis.success import judge
 from bbstudy.claims.verdicts import _fmt, stiffness_ratio
+from bbstudy.config import merge_config, validate_config
+from bbstudy.model.parameters import (
+    ControlParameters,
+    control_parameters,
+    impact_parameters,
+)
+from bbstudy.studies import sensitivity as sens
+from bbstudy.studies.grids import linear_grid
+from bbstudy.studies.perturbation import perturbed_runs
+from bbstudy.studies.sweeps import eigen_sweep_table
 
 
 def what_if_checks(cfg, jacobian, cache_dir=None):
@@ -13,8 +29,6 @@ def what_if_checks(cfg, jacobian, cache_dir=None):
     ``cache_dir`` is the symbolic artifact's cache root (for the C4 study rerun).
     Returns a function ``check(name) -> str`` (a one-sentence result), evaluated lazily.
     """
-    from bbstudy.config import merge_config, validate_config
-    from bbstudy.studies.sweeps import eigen_sweep_table
 
     variants = {}
 
@@ -59,9 +73,6 @@ def what_if_checks(cfg, jacobian, cache_dir=None):
         return limit_case_band_summary(cfg, jacobian)
 
     def c8_scale():
-        from bbstudy.analysis.eigen import analyse
-        from bbstudy.analysis.fixed_point import solve_fixed_points
-        from bbstudy.model.parameters import control_parameters, impact_parameters
 
         heights = np.array([0.3, 1.0, 3.0, 10.0])
         parts = []
@@ -76,10 +87,7 @@ def what_if_checks(cfg, jacobian, cache_dir=None):
 
     def c4_fixed_q(spread=0.01):
         """The same Optuna study with the assumed Q (MODEL 1) pinned to +-1 %."""
-        import tempfile
-        from pathlib import Path
 
-        from bbstudy.studies import sensitivity as sens
 
         q = float(cfg["ball"]["quality_factor"])
         band = {"low": q * (1 - spread), "high": q * (1 + spread), "log": False}
@@ -110,12 +118,6 @@ def limit_case_band_summary(cfg, jacobian, n_masses=12):
     stays stable to a higher gain than K_low, simulate the perturbation at the middle of
     that band and count the paper's limit cases.
     """
-    from bbstudy.analysis.eigen import analyse
-    from bbstudy.analysis.fixed_point import solve_fixed_points
-    from bbstudy.studies.perturbation import perturbed_runs
-    from bbstudy.analysis.success import judge
-    from bbstudy.model.parameters import ControlParameters, impact_parameters
-    from bbstudy.studies.grids import linear_grid
 
     per = cfg["perturbation"]
     masses = np.linspace(linear_grid(per["ball_mass"]).min(), linear_grid(per["ball_mass"]).max(), n_masses)

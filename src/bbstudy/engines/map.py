@@ -1,15 +1,6 @@
 """The discretized cycle of the simplified (sinusoidal-racket) model, batched.
 
-One call advances ``N`` independent states at once (MODEL.md 5). Two forms:
-
-* the **full map** (:func:`map_step`, :func:`simulate_map`) carries the actual
-  end-of-contact state ``(A_k, x_b, v_b, x_r, v_r)``, as the continuous simulator does;
-* the **reduced map** (:func:`reduced_map`), eq. (12), ``f(A, phi, dt, v_b)`` with
-  ``x_r = A sin(phi)`` and ``x_b = x_r + r``: the map whose Jacobian, eq. (13), decides
-  stability.
-
-A row that fails (status codes in :mod:`bbstudy.model.status`) becomes NaN from then on and
-keeps the code of its first failure; the batch never raises for one bad row.
+Design notes: ``docs/design.md``, section ``bbstudy.engines.map``.
 """
 
 from __future__ import annotations
@@ -20,7 +11,13 @@ import numpy as np
 
 from bbstudy.model import status as st
 from bbstudy.model.contact import contact_modes, contact_propagator
-from bbstudy.model.control import amplitude_law, apex_height, flight_time, period_law, racket_phase
+from bbstudy.model.control import (
+    amplitude_law,
+    apex_height,
+    flight_time,
+    period_law,
+    racket_phase,
+)
 
 #: above this size [m or m/s] a state is taken as diverged
 DIVERGENCE_BOUND = 1.0e3

@@ -1,18 +1,6 @@
 """Continuous reference simulator: DOP853 with event location (paper III.A.2, MODEL.md 4-5).
 
-The hybrid system is integrated phase by phase with :func:`scipy.integrate.solve_ivp`
-(``DOP853``, the paper's explicit Runge-Kutta of order 8):
-
-* **flight**: the ball is ballistic, the racket is on its reference (``x_r = x_u``);
-  events: apex (``v_b = 0`` going down; the generator's apex law runs there) and contact
-  start (``x_b - r - x_u = 0`` approaching, terminal);
-* **contact**: the coupled spring-dampers of :func:`bbstudy.model.contact.contact_rhs` about
-  the reference; it ends at separation (``x_b - x_r - r`` back to 0 from below, the
-  default) or after exactly ``T_c`` (``fixed``, for checking against the map).
-
-At each end of contact the generator's sensorimotor hook runs (MODEL.md 5). The result is
-a per-bounce table with the same columns as the map's and, on request, the dense
-trajectory sampled at a fixed rate plus the exact event points.
+Design notes: ``docs/design.md``, section ``bbstudy.engines.ode``.
 """
 
 from __future__ import annotations
@@ -24,10 +12,8 @@ from scipy.integrate import solve_ivp
 
 from bbstudy.model import status as st
 from bbstudy.model.contact import contact_rhs
-
 from bbstudy.model.matsuoka import MatsuokaRacket
-
-CONTACT_ENDS = ("separation", "fixed")
+from bbstudy.model.registry import CONTACT_ENDS
 
 #: a contact longer than this many T_c without separating fails (reason no_separation)
 MAX_CONTACT_FACTOR = 20.0

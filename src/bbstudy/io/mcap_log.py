@@ -1,22 +1,6 @@
 """MCAP logs of simulation trajectories, readable in Foxglove.
 
-One file holds any number of runs. Each run ``<run_id>`` has the topics
-
-``/<run_id>/ball``
-    ``timestamp``, ``t``, ``x``, ``v`` (ball centre height and velocity);
-``/<run_id>/racket``
-    ``timestamp``, ``t``, ``x``, ``v``, ``x_ref``, ``v_ref``, ``in_contact``;
-``/<run_id>/events``
-    ``timestamp``, ``t``, ``kind``, ``bounce`` and the event's other fields;
-``/<run_id>/cpg``
-    ``timestamp``, ``t`` and one field per CPG signal, only when the run has one.
-
-Messages are JSON (``message_encoding="json"``) with a JSON Schema per channel
-(``encoding="jsonschema"``), so Foxglove can list and plot every field. ``log_time`` and
-``publish_time`` are the simulation time in integer nanoseconds. Messages are written
-in nondecreasing log time across the whole file (ties keep their input order), the
-provenance is a metadata record named ``bbstudy.io.provenance``, and the same input gives
-the same bytes.
+Design notes: ``docs/design.md``, section ``bbstudy.io.mcap_log``.
 """
 
 from __future__ import annotations

@@ -1,15 +1,68 @@
-"""Helpers for the Snakemake scripts: logging to the rule's log file."""
+"""The Snakemake side of a stage: its keyword arguments, its log file, its threads.
+
+``workflow/scripts/stage.py``, the one script of every rule, uses these three to call
+``bbstudy.stages.<rule name>``.
+"""
 
 from __future__ import annotations
 
 import contextlib
 import logging
+import os
 import sys
 import traceback
+from collections.abc import Iterator
+from typing import Any
+
+__all__ = ["logged", "stage_arguments", "use_threads"]
+
+
+def _is_range(value: Any) -> bool:
+    # a name for several entries (`shards=expand(...)`) gives a Namedlist, which has keys()
+    return isinstance(value, list) and hasattr(value, "keys")
+
+
+def _named(items: Any, what: str, rule: str, paths: bool) -> dict[str, Any]:
+    """The named entries of a Snakemake ``Namedlist`` (paths as plain ``str``); every
+    entry must have a name, or its stage would not receive it."""
+    named = dict(items.items())
+    if sum(len(v) if _is_range(v) else 1 for v in named.values()) != len(items):
+        raise TypeError(f"rule {rule}: every {what} entry needs a name (its stage takes it by keyword)")
+    if not paths:
+        return named
+    return {name: [str(p) for p in v] if _is_range(v) else str(v) for name, v in named.items()}
+
+
+def stage_arguments(smk: Any) -> dict[str, Any]:
+    """The keyword arguments of the rule's stage: the named ``params``, ``input``,
+    ``output`` and ``wildcards`` of the rule, and, when the params name a ``stage`` slice
+    of the config, the whole config as ``config`` (the convention of :mod:`bbstudy.stages`).
+
+    Parameters
+    ----------
+    smk : snakemake.script.Snakemake
+        The ``snakemake`` object of a rule's script.
+
+    Raises
+    ------
+    TypeError
+        An unnamed entry, or one name used twice (say an input and an output).
+    """
+    kwargs: dict[str, Any] = {}
+    parts = [("params", smk.params, False), ("input", smk.input, True), ("output", smk.output, True),
+             ("wildcards", smk.wildcards, True)]
+    for what, items, paths in parts:
+        for name, value in _named(items, what, smk.rule, paths).items():
+            if name in kwargs or name == "config":
+                raise TypeError(f"rule {smk.rule}: {what} {name!r} is named like another argument of its stage")
+            kwargs[name] = value
+    if "stage" in kwargs:
+        kwargs["config"] = smk.config
+    return kwargs
 
 
 @contextlib.contextmanager
-def logged(path):
+def logged(path: str) -> Iterator[None]:
     """Send this stage's logging and any traceback to the rule's ``log:`` file."""
     handler = logging.FileHandler(path, mode="w")
     handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
@@ -28,12 +81,17 @@ def logged(path):
         handler.close()
 
 
-def use_threads(threads):
+def use_threads(threads: int) -> None:
     """Run numba's parallel loops (the Matsuoka integrator) on the rule's ``threads``.
 
     Without it numba takes every core of the machine, so two shards on two cores, or a
-    cluster job given one core on a large node, would oversubscribe.
+    cluster job given one core on a large node, would oversubscribe. Call it before the
+    stage runs: numba, if not loaded yet, reads ``NUMBA_NUM_THREADS`` when it is (so a
+    stage without numba does not pay for importing it here).
     """
-    import numba
-
-    numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
+    n = max(1, min(int(threads), os.cpu_count() or 1))
+    numba = sys.modules.get("numba")
+    if numba is None:
+        os.environ["NUMBA_NUM_THREADS"] = str(n)
+    else:
+        numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))

@@ -1,17 +1,6 @@
 """Ball stiffness and damping of the compliant impact (paper eq. 3, MODEL.md section 2).
 
-The ball is a linear spring-damper ``(k_b, c_b)`` between its centre and the racket
-face. Its stiffness is chosen from the contact time ``T_c`` by one of two rules, selected
-by name (``impact.ball_stiffness_rule``):
-
-``paper``
-    eq. (3) as printed in the paper.
-``modal``
-    the stiffness for which ``omega_c = pi / T_c`` is exactly a natural frequency of the
-    undamped two-mass system (``det(K - omega_c^2 M) = 0``).
-
-Both tend to ``omega_c^2 m_b`` for a rigid arm (``k_r -> inf``) and to
-``omega_c^2 m_b m_r / (m_b + m_r)`` for a free racket (``k_r = 0``).
+Design notes: ``docs/design.md``, section ``bbstudy.model.ball``.
 """
 
 from __future__ import annotations

@@ -1,25 +1,6 @@
 """The compliant ball-racket contact: two coupled spring-dampers (paper eqs. 4-5, 10).
 
-During contact the arm is an impedance controller about its reference ``x_u(t)``
-(MODEL.md 3)::
-
-    F       = k_b (x_b - x_r - r) + c_b (v_b - v_r)
-    m_b a_b = -m_b g - F                                  (eq. 4)
-    m_r a_r = m_r a_u + k_r (x_u - x_r) + c_r (v_u - v_r) + F   (eq. 5)
-
-In coordinates relative to the reference, ``y = x_b - x_u`` and ``e = x_r - x_u``, the
-state ``z = (y, e, y', e')`` obeys ``z' = M z + b - a_u(t) e_3`` with a constant matrix
-``M`` (:func:`contact_matrix`) and constant ``b`` (:func:`contact_constant_forcing`). For a
-sinusoidal reference ``x_u = A sin(omega t + theta)``, ``-a_u = omega^2 x_u``, and the
-response over a contact of length ``T`` is exact:
-
-* :func:`contact_propagator` -- through the eigen-decomposition of ``M``; each mode ``mu``
-  contributes closed-form integrals of ``e^{mu (T - s)} sin(omega s)`` (fast, batched;
-  the form the symbolic Jacobian uses);
-* :func:`contact_propagator_expm` -- through the matrix exponential of the augmented
-  7x7 matrix (state, 1, sin, cos); no inversion needed (the reference method);
-* :func:`contact_rhs` -- the absolute-coordinate right-hand side, for direct DOP853
-  integration (the continuous simulator and the tests).
+Design notes: ``docs/design.md``, section ``bbstudy.model.contact``.
 """
 
 from __future__ import annotations

@@ -1,44 +1,6 @@
 """The Matsuoka closed loop of paper Fig. 1 as a racket reference generator (MODEL.md 8).
 
-Blocks, all pure physics (no I/O):
-
-* **CPG** -- Matsuoka's two mutually inhibiting neurons with adaptation::
-
-      tau  u_i' = c - u_i - beta v_i - w y_j + s_i(t)
-      tau' v_i' = -v_i + y_i,          y_i = max(0, u_i),     zeta = y_1 - y_2
-
-  (:func:`cpg_rhs`). Its period is ``P tau`` and the amplitude of ``zeta`` is ``a c``,
-  with ``P`` and ``a`` depending on ``tau'/tau, beta, w`` only; both are measured
-  numerically (:func:`cpg_constants`), never taken from the approximate formula.
-* **Arm filter** -- the reference ``x_u`` is the response without the ball of ``m_r`` on a
-  spring ``K_low`` and a damper ``c_r`` whose rest position is ``G zeta``::
-
-      m_r x_u'' = -K_low (x_u - G zeta) - c_r x_u'
-
-* **Deviation** -- the racket is ``x_r = x_u + e``. In flight
-  ``m_r e'' = -k e - c_r e'`` with ``k = K_low`` (schedule ``contact``) or ``k_r``
-  (``always``); in contact the simulator integrates ``x_r`` absolutely with
-  :func:`bbstudy.model.contact.contact_rhs` (stiffness ``k_r`` about ``x_u``), and at the end of
-  contact ``e, e'`` are re-initialised from the racket. Undecomposed, the arm is::
-
-      m_r x_r'' = -K_low (x_u - G zeta) - k(t) (x_r - x_u) - c_r x_r' + F [in contact]
-
-  which for ``k = K_low`` is the plain arm ``m_r x_r'' = -K_low (x_r - G zeta) - c_r x_r' + F``.
-* **Sensorimotor laws** at each apex ``h_a``: the amplitude law on the tonic input
-  ``c <- c + lambda (h_p - h_a)``, and a period law on ``tau`` (``fixed``, ``filtered`` or
-  ``naive``; see :class:`MatsuokaParameters`). Optional continuous visual coupling
-  ``s_1 = -s_2 = kappa v_b / sqrt(2 g h_p)``.
-
-The ball's flight period used by the period law is ``T_b = 2 sqrt(2 (h_a - r) / g) + T_c``:
-the cycle period of a ball whose apex is ``h_a`` and that is hit at the racket's mean
-position (the origin), known at the apex itself.
-
-Why not the naive law: MODEL.md 8 measured that ``tau = T_b / P`` at every apex drops
-the ball -- a low bounce shortens the period, the arm (resonance 0.8 Hz, below the
-~1.6 Hz bouncing) then moves less, the next bounce is lower still. The ``filtered`` law
-moves ``tau`` only a fraction ``filter`` of the way to ``T_b / P`` per apex and at most
-``rate_limit`` (relative) per apex, so one low bounce cannot start that spiral, while a
-sustained change of the target's period is still followed; ``filter = 0`` is ``fixed``.
+Design notes: ``docs/design.md``, section ``bbstudy.model.matsuoka``.
 """
 
 from __future__ import annotations
@@ -48,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
 
 from bbstudy.model import status as st
 from bbstudy.model.parameters import impact_parameters
@@ -113,7 +76,6 @@ def measure_cpg(tau, c, tau_ratio, beta, w, periods=40, settle=40):
     idx = np.nonzero((zeta[:-1] < 0) & (zeta[1:] >= 0))[0]
     if idx.size < 3:
         return np.nan, amp
-    from scipy.optimize import brentq
 
     def z(tt):
         y = sol.sol(tt)

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-
 from bbstudy.model.ball import ball_damping, ball_stiffness
 
 

@@ -1,31 +1,6 @@
 """Racket reference generators: what the arm would do without the ball (MODEL.md 3, 5).
 
-The continuous simulator (:mod:`bbstudy.engines.ode`) integrates the ball, the racket and
-the generator's own internal states together, and calls the generator's control hooks at
-the end of each contact and at each apex. A generator implements:
-
-``n_states``
-    number of internal states it integrates (0 for the sinusoid; the Matsuoka CPG and
-    arm filter later bring theirs);
-``initial_states()``
-    their initial values;
-``derivatives(t, s, ball)``
-    their time derivatives (``ball = (x_b, v_b)``, for a continuous visual coupling);
-``kinematics(t, s)``
-    the reference position, velocity and acceleration ``(x_u, v_u, a_u)``;
-``on_contact_end(t, ball, racket, s) -> (s, status)``
-    the sensorimotor update at the end of a contact;
-``on_apex(t, apex, s) -> s``
-    the update at the ball's apex;
-``log()``
-    a dict of the command in force (amplitude, phase, omega, planned flight) for the
-    bounce table;
-``racket_in_flight(t, s) -> (x_r, v_r)`` (optional)
-    the racket in flight when it is not on its reference (an arm whose deviation from
-    the reference decays in flight); without it the racket is on the reference.
-
-The impact and the cycle code never look inside a generator, so a new racket model
-plugs in without touching them.
+Design notes: ``docs/design.md``, section ``bbstudy.model.racket``.
 """
 
 from __future__ import annotations

@@ -1,14 +1,6 @@
 """Instantaneous-impact baseline: the restitution model of [1] (MODEL.md 6).
 
-The impact is instantaneous with restitution ``alpha`` and the racket is unaffected:
-``v_b+ = -alpha v_b- + (1 + alpha) v_r``. Heights here are of the ball's bottom above the
-racket's mean position.
-
-* :func:`closed_loop_map` -- the same control laws as the compliant model: the impact
-  happens at phase ``2 pi`` (``x_r = 0``), so ``phi_k = 0`` and ``omega_k = 2 pi / dt_k``;
-* :func:`open_loop_map` -- fixed ``A`` and ``omega``, no control: the classical
-  bouncing-ball map (Holmes 1982, paper ref. [17]), with its period-1 orbit
-  (:func:`period_one_orbit`) and closed-form Jacobian (:func:`period_one_jacobian`).
+Design notes: ``docs/design.md``, section ``bbstudy.model.restitution``.
 """
 
 from __future__ import annotations
@@ -16,7 +8,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import brentq
 
-from bbstudy.model.control import amplitude_law
+from bbstudy.model import status as st
+from bbstudy.model.control import amplitude_law, flight_time, period_law
 
 
 def closed_loop_map(amplitude, ball_velocity, alpha, control, gravity, ball_radius):
@@ -162,8 +155,6 @@ def simulate_closed_loop(amplitude, phase, ball_velocity, n_bounces, alpha, cont
     status : ndarray of int8, (N, K)
         :mod:`bbstudy.model.status` codes, sticky.
     """
-    from bbstudy.model import status as st
-    from bbstudy.model.control import flight_time, period_law
 
     A = np.array(amplitude, float, ndmin=1)
     phi = np.broadcast_to(np.asarray(phase, float), A.shape).copy()

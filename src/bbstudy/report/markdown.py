@@ -1,14 +1,6 @@
 """The Markdown report of a run: every figure with its caption, and what was computed.
 
-The report is written by the Snakemake rule ``report`` (``workflow/rules/report.smk``)
-as ``results/<run>/report.md``. What it says about the computation is read back from
-the provenance of the tables (:func:`bbstudy.io.tables.read_table`), not from the
-workflow, so it describes the files as they are: a table that was not recomputed after
-a change of a key its stage does not depend on shows the configuration it was computed
-with, and the keys in which that differs from the run's configuration.
-
-The report has no timestamp: the same tables, figures and configuration give the same
-bytes.
+Design notes: ``docs/design.md``, section ``bbstudy.report.markdown``.
 """
 
 from __future__ import annotations
@@ -21,7 +13,8 @@ from typing import Any
 
 import yaml
 
-from bbstudy.config import config_hash
+from bbstudy.claims.findings import findings_markdown
+from bbstudy.config import config_differences, config_hash
 from bbstudy.io.atomic import atomic_output
 from bbstudy.io.tables import read_table
 
@@ -62,33 +55,6 @@ def summarize_table(path: str | os.PathLike) -> dict[str, Any]:
         git_dirty=prov.get("bbstudy.git_dirty", "none"),
         versions=prov.get("bbstudy.versions", {}),
     )
-
-
-def config_differences(a: Any, b: Any, prefix: str = "") -> list[str]:
-    """Dotted keys at which two configurations differ.
-
-    Parameters
-    ----------
-    a, b : object
-        Configurations (nested mappings, lists and scalars).
-    prefix : str
-        Dotted key of ``a`` and ``b`` themselves.
-
-    Returns
-    -------
-    keys : list of str
-        Sorted; a key present on one side only counts, a list that differs is one key.
-    """
-    if isinstance(a, Mapping) and isinstance(b, Mapping):
-        out: list[str] = []
-        for key in sorted(set(a) | set(b), key=str):
-            dotted = f"{prefix}.{key}" if prefix else str(key)
-            if key not in a or key not in b:
-                out.append(dotted)
-            else:
-                out.extend(config_differences(a[key], b[key], dotted))
-        return out
-    return [] if a == b else [prefix or "(config)"]
 
 
 def _md_escape(text: str) -> str:
@@ -156,7 +122,6 @@ def render_report(
         lines += Path(claims_markdown).read_text(encoding="utf-8").rstrip("\n").split("\n")
         lines.append("")
 
-    from bbstudy.claims.findings import findings_markdown
 
     lines += ["## Beyond the claims", ""]
     lines += findings_markdown(base).rstrip("\n").split("\n")

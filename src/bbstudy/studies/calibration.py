@@ -1,17 +1,6 @@
 """Calibration of the Matsuoka loop (MODEL.md 8: "calibration is part of the model").
 
-A seeded Optuna TPE search over the free CPG / coupling parameters (``G``, ``c_0``,
-``lambda`` on ``c``, the period-law filter, ``tau'/tau``, the visual coupling gain) that
-maximises the success rate (MODEL 7) at the default ball and arm stiffness over the
-default height range, from random releases ``(x_b0, v_b0)`` around nominal. Runs use the
-fast integrator (:mod:`bbstudy.engines.fast`, checked against DOP853 in the tests).
-
-Reproducible: the starts come from ``derived_seed(cfg, 'matsuoka_calibration', h_p)``,
-the sampler from ``derived_seed(cfg, 'matsuoka_calibration', 'optuna')``; the starting
-values ``matsuoka.calibration.initial`` (MODEL 8's prototype) are the first trial (so the
-result is never worse than the start) and the "before" of the report; trials run
-sequentially. The report's validation columns use other starts
-(``derived_seed(cfg, 'matsuoka_validation', h_p)``) than the optimiser saw.
+Design notes: ``docs/design.md``, section ``bbstudy.studies.calibration``.
 """
 
 from __future__ import annotations
@@ -20,15 +9,16 @@ import logging
 from dataclasses import replace
 
 import numpy as np
+import optuna
 import pandas as pd
 
-from bbstudy.config import derived_seed
-from bbstudy.model.matsuoka import matsuoka_parameters
-from bbstudy.engines.fast import param_row, release_states, simulate_fast
 from bbstudy.analysis.success import judge
+from bbstudy.config import derived_seed
+from bbstudy.engines.fast import param_row, release_states, simulate_fast
+from bbstudy.model.matsuoka import matsuoka_parameters
 from bbstudy.model.parameters import impact_parameters
-
 from bbstudy.studies.grids import random_releases
+from bbstudy.studies.sensitivity import optuna_quiet
 
 log = logging.getLogger(__name__)
 
@@ -103,14 +93,12 @@ def calibrate(cfg, progress=None):
     trials : DataFrame
         Every trial: parameters, score.
     """
-    from bbstudy.studies.sensitivity import optuna_quiet
 
     with optuna_quiet():
         return _calibrate(cfg, progress)
 
 
 def _calibrate(cfg, progress):
-    import optuna
 
     cal = cfg["matsuoka"]["calibration"]
     heights = [float(h) for h in cal["target_heights"]]

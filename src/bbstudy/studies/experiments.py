@@ -11,17 +11,15 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from bbstudy.model import status as st
-from bbstudy.engines.ode import simulate_continuous
 from bbstudy.engines.map import simulate_map, start_state
+from bbstudy.engines.ode import simulate_continuous, simulate_matsuoka
+from bbstudy.model import status as st
+from bbstudy.model.matsuoka import params_from_config
 from bbstudy.model.parameters import control_parameters, impact_parameters
 from bbstudy.model.racket import SinusoidRacket
+from bbstudy.model.registry import ENGINES
+from bbstudy.studies.grids import stiffness_levels
 
-from bbstudy.engines.ode import simulate_matsuoka
-from bbstudy.model.matsuoka import params_from_config
-
-MODELS = ("sinus",)
-ENGINES = ("map", "ode")
 
 #: columns of a bounce table, in order
 BOUNCE_COLUMNS = [
@@ -130,15 +128,15 @@ def ode_bounce_table(cfg, starts, bounces, gain=None, arm_stiffness=None, contac
 
 def simulate(cfg, model="sinus", engine="map", bounces=50, starts=None, contact_end=None, log=False):
     """The ``bbstudy simulate`` command: one engine, the config's gain, several starts."""
-    if model not in MODELS:
-        raise ValueError(f"model {model!r} is not one of {MODELS}")
+    if model != "sinus":  # the matsuoka model: matsuoka_runs
+        raise ValueError(f"model {model!r}: simulate runs the 'sinus' model (the matsuoka model: matsuoka_runs)")
     starts = starts or cfg["fig3"]["starts"]
     if engine == "map":
         return SimulationResult(map_bounce_table(cfg, starts, bounces))
     if engine == "ode":
         table, traj = ode_bounce_table(cfg, starts, bounces, contact_end=contact_end, log=log)
         return SimulationResult(table, traj)
-    raise ValueError(f"engine {engine!r} is not one of {ENGINES}")
+    raise ValueError(f"engine {engine!r} is not one of {ENGINES['sinus']}")
 
 
 def fig3_tables(cfg, log=True):
@@ -212,9 +210,7 @@ def matsuoka_runs(cfg, bounces=None, releases=None, levels=None, log=False, engi
     engine : {'ode', 'fast'}
         The DOP853 reference simulator or the fast integrator.
     """
-    import pandas as pd
 
-    from bbstudy.studies.grids import stiffness_levels
 
     n = int(bounces or cfg["success"]["bounces"])
     start = cfg["matsuoka"]["start"]
@@ -238,7 +234,7 @@ def matsuoka_runs(cfg, bounces=None, releases=None, levels=None, log=False, engi
                 if log:
                     trajectories.append({"run_id": run_id, **run.trajectory})
             elif engine == "fast":
-                from bbstudy.engines.fast import run_starts
+                from bbstudy.engines.fast import run_starts  # lazy: numba is slow to import; only this engine needs it
 
                 r = run_starts(mp, impact, [x0], [v0], n, contact_end=sim["contact_end"], rtol=sim["rtol"],
                                atol=sim["atol"])
@@ -246,7 +242,7 @@ def matsuoka_runs(cfg, bounces=None, releases=None, levels=None, log=False, engi
                                      "tau": r.tau[0], "apex": r.apex[0], "status": r.status[0]})
                 rows["omega"] = 2 * np.pi / (mp.period_ratio * rows["tau"])
             else:
-                raise ValueError(f"engine {engine!r} is not one of ('ode', 'fast')")
+                raise ValueError(f"engine {engine!r} is not one of {ENGINES['matsuoka']}")
             rows["run_id"], rows["engine"], rows["stiffness_level"] = run_id, engine, level
             rows["arm_stiffness"], rows["start"], rows["x_b0"], rows["v_b0"] = float(k), i, float(x0), float(v0)
             rows["status"] = rows["status"].astype(np.int16)

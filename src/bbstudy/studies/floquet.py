@@ -5,15 +5,17 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from bbstudy.analysis.eigen import analyse, reduced_jacobian_fd
+from bbstudy.analysis.fixed_point import solve_fixed_points
 from bbstudy.analysis.floquet import floquet_analysis
 from bbstudy.engines.fast import NY
+from bbstudy.model.matsuoka import matsuoka_parameters
+from bbstudy.model.parameters import control_parameters, impact_parameters
+from bbstudy.studies.grids import linear_grid, random_releases, stiffness_levels
 
 
 def simplified_eigenvalues(cfg, arm_stiffness, ball_mass, target_height, gain=None):
     """Reduced-map eigenvalues of the simplified model (MODEL 5) at the same point."""
-    from bbstudy.analysis.eigen import analyse, reduced_jacobian_fd
-    from bbstudy.analysis.fixed_point import solve_fixed_points
-    from bbstudy.model.parameters import control_parameters, impact_parameters
 
     p = impact_parameters(cfg, arm_stiffness=arm_stiffness, ball_mass=ball_mass)
     c = control_parameters(cfg, gain=gain, target_height=target_height)
@@ -36,9 +38,6 @@ def floquet_table(cfg, progress=None):
     that warms up onto an orbit Newton closes (``releases_tried``). One not found from any
     of them is a row with ``found`` False and the last ``reason``, never dropped.
     """
-    from bbstudy.model.matsuoka import matsuoka_parameters
-    from bbstudy.model.parameters import impact_parameters
-    from bbstudy.studies.grids import stiffness_levels
 
     fq = cfg["matsuoka"]["floquet"]
     start = cfg["matsuoka"]["start"]
@@ -48,8 +47,6 @@ def floquet_table(cfg, progress=None):
     cases = [(level, k, h) for level, k in stiffness_levels(cfg).items() for h in heights]
     # The orbit's basin: the nominal release first, then the Monte Carlo's own random
     # releases of this ball mass (Fig. 7), until one warms up onto an orbit Newton closes.
-    from bbstudy.studies.grids import random_releases
-    from bbstudy.studies.grids import linear_grid
 
     # the releases of the Fig. 7 grid mass nearest the default ball (seeded by that mass)
     grid = linear_grid(cfg["matsuoka"]["stability_region"]["ball_mass"])

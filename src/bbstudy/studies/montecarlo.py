@@ -1,37 +1,35 @@
 """Perturbations, success, and Monte Carlo stability regions (paper IV.A.2, IV.B; MODEL.md 7).
 
-Everything runs on the batched full map (:func:`bbstudy.engines.map.simulate_map`),
-vectorised across random starts, target heights and ball masses at once.
-
-* :func:`perturbation_schedule` -- ball mass times a factor from an impact on, with
-  ``k_b`` and ``c_b`` recomputed (MODEL.md 2);
-* :func:`judge` -- the success criterion: every apex of the last ``judged`` bounces within
-  ``tolerance`` of the target; failures keep their reason;
-* :func:`stability_region` -- per ball mass and stiffness, the highest target height for
-  which at least one of N random starts succeeds; seeds derive from the config seed and
-  the ball mass only, so any split into shards gives the same result;
-* :func:`limit_cases` -- the Fig. 6 search for cases where, after the perturbation,
-  K_high returns and K_low diverges.
+Design notes: ``docs/design.md``, section ``bbstudy.studies.montecarlo``.
 """
 
 from __future__ import annotations
 
 import logging
+from dataclasses import replace
 
 import numpy as np
 import pandas as pd
 
-from bbstudy.engines.map import simulate_map, start_state
-from bbstudy.model.parameters import control_parameters, impact_parameters
-from bbstudy.model.restitution import simulate_closed_loop
-from bbstudy.studies.grids import linear_grid, stiffness_levels
-
-from dataclasses import replace
-
+from bbstudy.analysis.eigen import analyse
+from bbstudy.analysis.fixed_point import solve_along
 from bbstudy.analysis.success import OUTCOMES, judge
+from bbstudy.engines.map import simulate_map, start_state
 from bbstudy.model.matsuoka import matsuoka_parameters
+from bbstudy.model.parameters import (
+    ControlParameters,
+    control_parameters,
+    impact_parameters,
+)
+from bbstudy.model.restitution import simulate_closed_loop
 from bbstudy.studies.calibration import batch_runs
-from bbstudy.studies.grids import nominal_velocity, random_phases, random_releases
+from bbstudy.studies.grids import (
+    linear_grid,
+    nominal_velocity,
+    random_phases,
+    random_releases,
+    stiffness_levels,
+)
 from bbstudy.studies.perturbation import perturbation_schedule
 
 log = logging.getLogger(__name__)
@@ -197,9 +195,6 @@ def theory_against_simulation(cfg, region, eigen_table):
 
 def theory_grid(cfg, jacobian):
     """Spectral radius at the fixed point on the stability-region grid (config gain)."""
-    from bbstudy.analysis.eigen import analyse
-    from bbstudy.analysis.fixed_point import solve_along
-    from bbstudy.model.parameters import ControlParameters
 
     masses = linear_grid(cfg["stability_region"]["ball_mass"])
     heights = linear_grid(cfg["stability_region"]["target_height"])
@@ -227,8 +222,6 @@ def matsuoka_stability_region(cfg, ball_masses, progress=None):
 
     Returns ``(region, highest)`` with the columns of the simplified model's tables.
     """
-    from bbstudy.studies.montecarlo import region_tables
-    from bbstudy.studies.grids import linear_grid, stiffness_levels
 
     heights = linear_grid(cfg["matsuoka"]["stability_region"]["target_height"])
     count = int(cfg["matsuoka"]["start"]["count"])

@@ -8,11 +8,19 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from bbstudy.engines.map import simulate_map, start_state
-from bbstudy.analysis.eigen import STATE_NAMES, analyse, follow_branches, reduced_jacobian_fd
+from bbstudy.analysis.eigen import (
+    STATE_NAMES,
+    analyse,
+    follow_branches,
+    reduced_jacobian_fd,
+)
 from bbstudy.analysis.fixed_point import solve_along, solve_fixed_points
-from bbstudy.model.parameters import ControlParameters, control_parameters, impact_parameters
-
+from bbstudy.engines.map import simulate_map, start_state
+from bbstudy.model.parameters import (
+    ControlParameters,
+    control_parameters,
+    impact_parameters,
+)
 from bbstudy.studies.grids import linear_grid, stiffness_levels
 
 

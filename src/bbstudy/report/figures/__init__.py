@@ -13,6 +13,8 @@ matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt  # noqa: E402
 
+from bbstudy.io.atomic import atomic_output
+
 #: one consistent style for every figure
 STYLE = {
     "figure.figsize": (6.4, 4.2),
@@ -49,7 +51,6 @@ def save_figure(fig, stem_or_paths):
     stem_or_paths : str or list of str
         ``"results/x/fig3"`` (writes ``.png`` and ``.pdf``) or explicit paths.
     """
-    from bbstudy.io.atomic import atomic_output
 
     paths = [f"{stem_or_paths}.png", f"{stem_or_paths}.pdf"] if isinstance(stem_or_paths, str) else list(stem_or_paths)
     for path in paths:

@@ -8,6 +8,7 @@ model's (:func:`bbstudy.studies.montecarlo.compare_regions`) and the Floquet mul
 
 from __future__ import annotations
 
+import matplotlib.pyplot as plt
 import numpy as np
 
 from bbstudy.report.figures import STIFFNESS_COLOURS, new_figure
@@ -45,7 +46,6 @@ def draw_floquet(eigen, summary):
 
     ``eigen``, ``summary``: the tables of :func:`bbstudy.studies.floquet.floquet_table`.
     """
-    import matplotlib.pyplot as plt
 
     fig, (ax, ax_r) = plt.subplots(1, 2, figsize=(10, 4.5), layout="constrained")
     default = summary.loc[summary.default_target, "target_height"]

@@ -10,8 +10,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from bbstudy.studies.sensitivity import EVALUATORS, LABELS, PARAMETERS, PD_PARAMETERS, search_space
 from bbstudy.report.figures import new_figure
+from bbstudy.studies.sensitivity import (
+    EVALUATORS,
+    LABELS,
+    PARAMETERS,
+    PD_PARAMETERS,
+    search_space,
+)
 
 EVALUATOR_LABELS = {"fanova": "fANOVA", "ped_anova": "PED-ANOVA"}
 EVALUATOR_COLOURS = {"fanova": "tab:purple", "ped_anova": "tab:orange"}

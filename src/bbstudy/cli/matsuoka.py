@@ -1,0 +1,72 @@
+"""Commands of the Matsuoka closed loop (Fig. 1, 7; MODEL 8): ``calibrate`` and ``floquet``.
+(Its ``simulate`` and ``stability-region``: :mod:`bbstudy.cli.simulation`, ``--model matsuoka``.)"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+from bbstudy import stages
+from bbstudy.cli.options import Command, add_config_options, distinct_outputs, output_file, resolve_config
+
+__all__ = ["COMMANDS"]
+
+
+def _add_calibrate(p: argparse.ArgumentParser) -> None:
+    add_config_options(p)
+    p.add_argument("--out", required=True, metavar="FILE.parquet", type=output_file(".parquet"),
+                   help="calibration report (success before/after)")
+    p.add_argument("--trials", metavar="FILE.parquet", default=None, type=output_file(".parquet"),
+                   help="also write every trial")
+    p.add_argument("--values", metavar="FILE.yaml", default=None, type=output_file(".yaml"),
+                   help="also write the calibrated values (YAML)")
+
+
+def _run_calibrate(args: argparse.Namespace) -> int:
+    cfg = resolve_config(args)
+    distinct_outputs([("--out", args.out), ("--trials", args.trials), ("--values", args.values)])
+    _, report, text = stages.matsuoka_calibration(None, cfg, args.out, args.trials, args.values, command="calibrate")
+    print(text, end="")
+    before = float((report.success_rate_before * report.starts).sum() / report.starts.sum())
+    after = float((report.success_rate_after * report.starts).sum() / report.starts.sum())
+    print(f"success rate over the calibration heights: {before:.3f} before, {after:.3f} after", file=sys.stderr)
+    return 0
+
+
+def _add_floquet(p: argparse.ArgumentParser) -> None:
+    add_config_options(p)
+    p.add_argument("--out", default=None, metavar="FILE.parquet", type=output_file(".parquet"),
+                   help="summary table (one row per stiffness level and target height)")
+    p.add_argument("--eigen", default=None, metavar="FILE.parquet", type=output_file(".parquet"),
+                   help="multipliers table")
+
+
+def _finite_or_none(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+def _run_floquet(args: argparse.Namespace) -> int:
+    cfg = resolve_config(args)
+    distinct_outputs([("--out", args.out), ("--eigen", args.eigen)])
+    summary, eigen = stages.matsuoka_floquet(None, cfg, args.out, args.eigen, command="floquet")
+    rows = []
+    for r in summary.itertuples():
+        ev = eigen[(eigen.model == "matsuoka") & (eigen.stiffness_level == r.stiffness_level)
+                   & (eigen.target_height == r.target_height)]
+        rows.append({"level": r.stiffness_level, "stiffness": float(r.stiffness), "target_height": float(r.target_height),
+                     "found": bool(r.found), "reason": r.reason, "residual": _finite_or_none(r.residual),
+                     "spectral_radius": _finite_or_none(r.spectral_radius), "stable": bool(r.stable),
+                     "simplified_spectral_radius": float(r.simplified_spectral_radius),
+                     "multipliers": [{"re": float(a), "im": float(b)} for a, b in zip(ev.re, ev.im)]})
+    print(json.dumps(rows, sort_keys=True))
+    return 0 if summary.found.all() else 1
+
+
+COMMANDS: tuple[Command, ...] = (
+    Command("calibrate", "calibrate the Matsuoka loop (seeded Optuna TPE) and report success before/after",
+            _add_calibrate, _run_calibrate),
+    Command("floquet", "Floquet multipliers of the Matsuoka loop's orbit beside the simplified map's eigenvalues",
+            _add_floquet, _run_floquet),
+)

@@ -1,0 +1,323 @@
+"""What every ``bbstudy`` command shares: the one-line error, the argument parser that
+produces it, the argument types and the config options.
+
+Every problem with the command line is a :class:`UsageError` (a
+:class:`~bbstudy.config.ConfigError`: key, value, what is allowed), reported by
+:func:`report` as one line ``bbstudy: error: <key> = <value>: <what is allowed>``.
+Argument types and choices are checked by argparse itself, through the ``type=``
+callables below: each raises :class:`BadValue` (the value and what is allowed), which
+:class:`Parser` turns into a :class:`UsageError` named after the argument -- no
+message of argparse's is parsed for them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import math
+import os
+import re
+import sys
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, NoReturn
+
+from bbstudy.config import DEFAULT_CONFIG_PATH, MISSING, ConfigError, load_config, load_schema, validate_config
+from bbstudy.io.paths import SYMBOLIC_DIR
+from bbstudy.io.provenance import mask_url_password
+
+__all__ = [
+    "PROG",
+    "BadValue",
+    "Command",
+    "Parser",
+    "UsageError",
+    "add_cache_option",
+    "add_config_options",
+    "choice",
+    "distinct_outputs",
+    "existing_file",
+    "integer",
+    "output_file",
+    "parse_releases",
+    "parse_starts",
+    "positive_number",
+    "report",
+    "resolve_config",
+    "run_name",
+    "schema_maximum",
+]
+
+PROG = "bbstudy"
+START_FIELDS = ("amplitude", "phase", "ball_velocity")
+
+
+class UsageError(ConfigError):
+    """Bad command-line input: the same three parts as a :class:`ConfigError`."""
+
+
+@dataclass(frozen=True)
+class Command:
+    """A subcommand: its name, one-line help, arguments and body (``run(args) -> exit code``)."""
+
+    name: str
+    help: str
+    add_arguments: Callable[[argparse.ArgumentParser], None]
+    run: Callable[[argparse.Namespace], int]
+
+
+def report(error: ConfigError) -> None:
+    """Print ``error`` as the one line on stderr (a storage URL's password masked)."""
+    line = f"{PROG}: error: {error.detail()}".replace("\r", "\\r").replace("\n", "\\n")
+    print(mask_url_password(line), file=sys.stderr)
+
+
+# ------------------------------------------------------------------------- parser
+
+
+class BadValue(argparse.ArgumentTypeError):
+    """What an argument type raises: the value (as given, or as parsed) and what is allowed."""
+
+    def __init__(self, value: Any, allowed: str):
+        super().__init__(allowed)
+        self.value = value
+        self.allowed = allowed
+
+
+class Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose every error is a :class:`UsageError` (raised, not printed:
+    :func:`bbstudy.cli.main` reports it and exits 2).
+
+    A bad value comes from a ``type=`` callable as :class:`BadValue`; argparse wraps it
+    in an ``ArgumentError`` naming the argument (``exit_on_error=False`` lets that
+    through), from which the error takes key, value and allowed. An unknown command is
+    the one choice argparse checks by itself; :attr:`commands` names the allowed ones.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any):
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, exit_on_error=False, **kwargs)
+        self.commands: tuple[str, ...] = ()
+        self._argv: list[str] = []
+
+    def parse_known_args(self, args: Sequence[str] | None = None, namespace: Any = None) -> Any:  # noqa: D102
+        self._argv = list(sys.argv[1:] if args is None else args)
+        try:
+            return super().parse_known_args(self._argv, namespace)
+        except argparse.ArgumentError as err:
+            raise self._usage_error(err) from None
+
+    def _usage_error(self, err: argparse.ArgumentError) -> UsageError:
+        bad = err.__context__
+        if isinstance(bad, BadValue):
+            return UsageError(err.argument_name, bad.value, bad.allowed)
+        if err.argument_name is None:  # not about one argument (Python 3.12+: a missing one)
+            return self._message_error(err.message)
+        if self.commands and err.argument_name == "COMMAND":  # the subcommand, not one of self.commands
+            given = next((a for a in self._argv if not a.startswith("-")), MISSING)
+            return UsageError("COMMAND", given, "must be one of " + ", ".join(map(repr, self.commands)))
+        # the rest concern the shape of the command line (an option without its value):
+        # argparse's own words
+        return UsageError(err.argument_name, MISSING, err.message)
+
+    def _message_error(self, message: str) -> UsageError:
+        # argparse reports a missing required argument as text only (3.11: through
+        # error(); 3.12+: an ArgumentError naming no argument)
+        required = "the following arguments are required: "
+        if message.startswith(required):
+            names = message[len(required):].split(", ")
+            also = f" (missing: {', '.join(names)})" if len(names) > 1 else ""
+            return UsageError(names[0], MISSING, f"required{also}; see '{PROG} --help'")
+        return UsageError("arguments", " ".join(self._argv), message)
+
+    def error(self, message: str) -> NoReturn:  # noqa: D102 - argparse's hook
+        raise self._message_error(message)
+
+
+# ------------------------------------------------------------------ argument types
+
+
+def _named(function: Callable, name: str) -> Callable:
+    function.__name__ = name  # argparse names the type in its usage messages
+    return function
+
+
+def choice(names: Sequence[str], allowed: str | None = None) -> Callable[[str], str]:
+    """Type: one of ``names`` (pass the same ``names`` as ``choices=`` for the help)."""
+    allowed = allowed or "must be one of " + ", ".join(map(repr, names))
+
+    def parse(text: str) -> str:
+        if text not in names:
+            raise BadValue(text, allowed)
+        return text
+
+    return _named(parse, "choice")
+
+
+def integer(minimum: int, maximum: int | None = None) -> Callable[[str], int]:
+    """Type: a decimal integer in ``[minimum, maximum]``."""
+    allowed = f"must be an integer >= {minimum}" + ("" if maximum is None else f" and <= {maximum}")
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text.strip(), 10)
+        except ValueError:
+            raise BadValue(text, allowed) from None
+        if value < minimum or (maximum is not None and value > maximum):
+            raise BadValue(value, allowed)
+        return value
+
+    return _named(parse, "integer")
+
+
+def positive_number(text: str) -> float:
+    """Type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise BadValue(text, "must be a finite number > 0") from None
+    if not math.isfinite(value) or value <= 0:
+        raise BadValue(text, "must be a finite number > 0")
+    return value
+
+
+def output_file(suffix: str) -> Callable[[str], Path]:
+    """Type: a file to write, checked before anything is computed (its suffix, an existing
+    writable directory, not a directory itself)."""
+
+    def parse(text: str) -> Path:
+        path = Path(text)
+        if path.suffix != suffix or path.name == suffix:
+            raise BadValue(text, f"must be a file name ending in {suffix}")
+        parent = path.parent
+        if not parent.is_dir():
+            raise BadValue(text, f"directory {str(parent)!r} does not exist")
+        if not os.access(parent, os.W_OK | os.X_OK):
+            raise BadValue(text, f"directory {str(parent)!r} is not writable")
+        if path.is_dir():
+            raise BadValue(text, "is a directory")
+        return path
+
+    return _named(parse, "output_file")
+
+
+def existing_file(suffixes: Sequence[str] = ()) -> Callable[[str], Path]:
+    """Type: an existing file (with one of ``suffixes``, if given)."""
+
+    def parse(text: str) -> Path:
+        path = Path(text)
+        if not path.exists():
+            raise BadValue(text, "no such file")
+        if not path.is_file():
+            raise BadValue(text, "not a file")
+        if suffixes and path.suffix not in suffixes:
+            raise BadValue(text, "must be a " + " or ".join(suffixes) + " file")
+        return path
+
+    return _named(parse, "existing_file")
+
+
+def run_name(text: str) -> str:
+    """Type: a run name (the folder under ``results/``), as the schema's ``run`` allows."""
+    if not re.fullmatch(load_schema()["properties"]["run"]["pattern"], text):
+        raise BadValue(text, "must be a run name (letters, digits, _ . -)")
+    return text
+
+
+def schema_maximum(*keys: str) -> int | None:
+    """The schema's ``maximum`` of the config value at ``keys`` (the CLI allows no more)."""
+    node = load_schema()
+    for key in keys:
+        node = node["properties"][key]
+    return node.get("maximum")
+
+
+# ------------------------------------------------------------------ shared options
+
+
+def add_config_options(parser: argparse.ArgumentParser) -> None:
+    """Add ``--config`` and ``--set`` (every subcommand that computes has them)."""
+    parser.add_argument(
+        "--config", action="append", metavar="PATH", default=None, type=existing_file(),
+        help=f"configuration YAML (default {DEFAULT_CONFIG_PATH}); repeat to layer partial files in order",
+    )
+    parser.add_argument(
+        "--set", action="append", metavar="KEY=VALUE", default=[], dest="overrides",
+        help="override a configuration value, e.g. --set ball.mass=0.1 (repeatable)",
+    )
+
+
+def add_cache_option(parser: argparse.ArgumentParser) -> None:
+    """Add ``--cache``: the symbolic Jacobian's cache directory (the pipeline's by default)."""
+    parser.add_argument("--cache", metavar="DIR", type=Path, default=SYMBOLIC_DIR,
+                        help=f"symbolic Jacobian cache directory (default {SYMBOLIC_DIR})")
+
+
+def resolve_config(args: argparse.Namespace) -> dict:
+    """The validated configuration from ``--config`` (default :data:`DEFAULT_CONFIG_PATH`)
+    and ``--set``; :class:`ConfigError` for any invalid value."""
+    if args.config is None and not Path(DEFAULT_CONFIG_PATH).is_file():
+        raise UsageError("--config", str(DEFAULT_CONFIG_PATH), "no such file (the default); give --config PATH")
+    return load_config(args.config or [DEFAULT_CONFIG_PATH], args.overrides)
+
+
+def distinct_outputs(options: Iterable[tuple[str, Path | None]]) -> None:
+    """Two output options naming one file would overwrite each other: refuse."""
+    seen: dict[Path, str] = {}
+    for option, path in options:
+        if path is None:
+            continue
+        key = path.resolve()
+        if key in seen:
+            raise UsageError(option, str(path), f"must differ from {seen[key]}")
+        seen[key] = option
+
+
+def parse_starts(text: str, cfg: Mapping, option: str = "--starts") -> list[dict[str, float]]:
+    """Parse ``"A,phi,vb;A,phi,vb"`` into the sinus model's starting states.
+
+    Each is ``amplitude,phase,ball_velocity`` (m, rad, m/s), checked against the same
+    schema as ``fig3.starts`` (amplitude > 0, ``|phase| <= pi/2``, ball velocity > 0,
+    finite); errors are named ``--starts[i]`` or ``--starts[i].<field>`` (0-based ``i``).
+    """
+    starts: list[dict[str, float]] = []
+    for i, entry in enumerate(text.split(";")):
+        fields = entry.split(",")
+        if not entry.strip() or len(fields) != len(START_FIELDS):
+            raise UsageError(f"{option}[{i}]", entry, "must be three comma-separated numbers amplitude,phase,ball_velocity")
+        start: dict[str, float] = {}
+        for name, raw in zip(START_FIELDS, fields):
+            try:
+                start[name] = float(raw)
+            except ValueError:
+                raise UsageError(f"{option}[{i}].{name}", raw.strip(), "must be a number") from None
+        starts.append(start)
+    # Same bounds and wording as fig3.starts in the schema: one source of truth.
+    trial = copy.deepcopy(dict(cfg))
+    trial["fig3"]["starts"] = starts
+    try:
+        validate_config(trial)
+    except ConfigError as exc:
+        m = re.fullmatch(r"fig3\.starts\.(\d+)(\.(\w+))?", exc.key)
+        if not m:
+            raise
+        raise UsageError(f"{option}[{m[1]}]" + (f".{m[3]}" if m[3] else ""), exc.value, exc.allowed) from None
+    return starts
+
+
+def parse_releases(text: str, option: str = "--starts") -> list[tuple[float, float]]:
+    """Parse ``"x_b0,v_b0;..."`` into the Matsuoka model's ball releases (m, m/s)."""
+    out = []
+    for i, entry in enumerate(text.split(";")):
+        fields = entry.split(",")
+        if len(fields) != 2:
+            raise UsageError(f"{option}[{i}]", entry, "must be two comma-separated numbers x_b0,v_b0 (matsuoka model)")
+        try:
+            x0, v0 = float(fields[0]), float(fields[1])
+        except ValueError:
+            raise UsageError(f"{option}[{i}]", entry, "must be two numbers x_b0 [m],v_b0 [m/s]") from None
+        if not (math.isfinite(x0) and math.isfinite(v0)) or x0 <= 0:
+            raise UsageError(f"{option}[{i}]", entry, "x_b0 must be finite and > 0 m, v_b0 finite")
+        out.append((x0, v0))
+    return out

@@ -1,0 +1,131 @@
+"""Commands on a run's outputs: ``claims`` (and the README), ``compare``, ``inspect``."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from bbstudy import stages
+from bbstudy.cli.options import Command, UsageError, add_config_options, existing_file, resolve_config, run_name
+from bbstudy.io import paths
+from bbstudy.io.paths import RESULTS, SYMBOLIC_POINTER
+
+__all__ = ["COMMANDS"]
+
+
+def _add_results_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--results", metavar="DIR", type=Path, default=RESULTS, help=f"results folder (default {RESULTS})")
+
+
+# ------------------------------------------------------------------------- claims
+
+
+def _add_claims(p: argparse.ArgumentParser) -> None:
+    add_config_options(p)  # the thresholds (section claims) and what-if base config
+    p.add_argument("--run", required=True, metavar="NAME", type=run_name, help="run whose tables are read (results/NAME/)")
+    _add_results_option(p)
+    p.add_argument("--readme", metavar="README.md", default=None, type=existing_file(),
+                   help="also regenerate the README's claims section (between its markers)")
+
+
+def _run_claims(args: argparse.Namespace) -> int:
+    # slow import (pandas, numpy: ~0.4 s), which --help and a usage error of another command do not need
+    from bbstudy.claims.verdicts import README_END, README_START, TABLE_PATHS
+
+    run_dir = paths.run_dir(args.run, args.results)
+    if not run_dir.is_dir():
+        raise UsageError("--run", args.run, f"no run folder {run_dir}")
+    if args.readme is not None:
+        text = args.readme.read_text()
+        if README_START not in text or README_END not in text:
+            raise UsageError("--readme", str(args.readme), "has no claims markers")
+    tables = {name: run_dir / rel for name, rel in TABLE_PATHS.items() if (run_dir / rel).is_file()}
+    if not tables:
+        raise UsageError("--run", args.run, f"no tables under {run_dir}")
+    cfg = {**resolve_config(args), "run": args.run}
+    pointer = args.results / SYMBOLIC_POINTER.relative_to(RESULTS)
+    table, markdown = (paths.output(name, args.run, args.results) for name in ("claims_table", "claims_markdown"))
+    table.parent.mkdir(exist_ok=True)
+    _, text = stages.claims(None, cfg, pointer if pointer.is_file() else None, table, markdown, command="claims",
+                            **tables)
+    print(text)
+    if args.readme is not None:
+        stages.claims_readme(markdown, run_dir, args.readme)
+    return 0
+
+
+def _add_compare(p: argparse.ArgumentParser) -> None:
+    p.add_argument("runs", nargs="+", metavar="RUN", type=run_name,
+                   help="run names (results/RUN/), at least two; the first is the base")
+    _add_results_option(p)
+
+
+def _run_compare(args: argparse.Namespace) -> int:
+    if len(args.runs) < 2:
+        raise UsageError("RUN", " ".join(args.runs), "give at least two run names to compare")
+    for name in args.runs:
+        table = paths.output("claims_table", name, args.results)
+        if not table.is_file():
+            raise UsageError("RUN", name, f"has no claims table {table} (run its DAG first)")
+    print(stages.compare({name: paths.run_dir(name, args.results) for name in args.runs}), end="")
+    return 0
+
+
+# ------------------------------------------------------------------------ inspect
+
+
+def _add_inspect(p: argparse.ArgumentParser) -> None:
+    p.add_argument("file", metavar="FILE", type=existing_file(), help="a .parquet table or .mcap log written by bbstudy")
+
+
+def _print_provenance(prov: Mapping[str, Any]) -> None:
+    if not prov:
+        print("provenance: none")
+        return
+    standard = ("config_hash", "version", "git_commit", "git_dirty", "seed")
+    for key in standard:
+        print(f"{key}: {prov.get('bbstudy.' + key, 'none')}")
+    versions = prov.get("bbstudy.versions") or {}
+    print("versions: " + " ".join(f"{k}={v}" for k, v in sorted(versions.items())))
+    for key in sorted(prov):
+        name = key[len("bbstudy."):]
+        if name not in (*standard, "config", "versions"):
+            print(f"{name}: {prov[key]}")
+    config = prov.get("bbstudy.config")
+    if config is not None:
+        print("config:")
+        text = yaml.safe_dump(config, sort_keys=True, default_flow_style=False, allow_unicode=False)
+        for line in text.splitlines():
+            print("  " + line)
+
+
+def _run_inspect(args: argparse.Namespace) -> int:
+    try:
+        info = stages.inspect(args.file)
+    except stages.UnreadableFile as exc:
+        raise UsageError("FILE", str(args.file), str(exc)) from None
+    print(f"file: {info['path']}")
+    print(f"format: {info['format']}")
+    if info["format"] == "parquet":
+        print(f"rows: {info['rows']}")
+        print(f"columns: {', '.join(info['columns'])}")
+    else:
+        print(f"messages: {info['messages']}")
+        print("topics:")
+        for topic, count in info["topics"].items():
+            print(f"  {topic}: {count}")
+    _print_provenance(info["provenance"])
+    return 0
+
+
+COMMANDS: tuple[Command, ...] = (
+    Command("claims", "check every claim of the paper on a run's tables (and update the README)", _add_claims,
+            _run_claims),
+    Command("compare", "what-if runs side by side: each claim's metric and verdict per run", _add_compare,
+            _run_compare),
+    Command("inspect", "print the provenance and size of a .parquet or .mcap output", _add_inspect, _run_inspect),
+)

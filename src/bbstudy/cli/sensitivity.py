@@ -1,0 +1,119 @@
+"""The ``sensitivity`` command: the Optuna study (paper IV.A.2) on a journal file or a
+PostgreSQL storage shared by workers on several machines, and its tables."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from bbstudy import stages
+from bbstudy.cli.options import (
+    Command,
+    UsageError,
+    add_cache_option,
+    add_config_options,
+    integer,
+    resolve_config,
+    schema_maximum,
+)
+from bbstudy.io.paths import output
+from bbstudy.io.provenance import mask_url_password
+
+__all__ = ["COMMANDS"]
+
+
+def _add_sensitivity(p: argparse.ArgumentParser) -> None:
+    add_config_options(p)
+    add_cache_option(p)
+    p.add_argument("--trials", metavar="N", default=None, type=integer(1, schema_maximum("sensitivity", "trials")),
+                   help="the study's total number of trials (default sensitivity.trials); workers stop creating "
+                        "trials once the study has N, so rerunning a finished study runs none and only exports")
+    p.add_argument("--storage", metavar="URL", default=None,
+                   help="RDB storage postgresql://user:password@host[:port]/database shared by workers on several "
+                        "machines (default: Optuna's journal file DIR/journal.log); the password is masked wherever "
+                        "the URL is printed or recorded")
+    p.add_argument("--workers", metavar="K", default=1, type=integer(1, 256),
+                   help="worker processes on this machine, all on the same storage (default 1: sequential, "
+                        "reproducible; K > 1 is not bitwise reproducible)")
+    p.add_argument("--worker-index", metavar="I", default=0, type=integer(0, 2**31 - 1),
+                   help="index of this machine's first worker, which seeds its sampler (default 0; on several "
+                        "machines give each its own range, e.g. 0 and 2 with --workers 2)")
+    p.add_argument("--out-dir", metavar="DIR", default=None, type=Path,
+                   help="the tables, and the default journal, go here (default results/<run>/sensitivity)")
+
+
+def _writable_out_dir(out_dir: Path) -> Path:
+    if out_dir.exists() and not out_dir.is_dir():
+        raise UsageError("--out-dir", str(out_dir), "is not a directory")
+    existing = out_dir.absolute()
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
+        raise UsageError("--out-dir", str(out_dir), f"directory {str(existing)!r} is not writable")
+    return out_dir
+
+
+def _progress(line: str) -> None:
+    print(mask_url_password(line), file=sys.stderr, flush=True)
+
+
+def _run_sensitivity(args: argparse.Namespace) -> int:
+    # slow imports (optuna, pandas: ~0.7 s), which --help and a usage error of another command do not need
+    from bbstudy.io.tables import read_table
+    from bbstudy.studies import sensitivity as sens
+
+    # Every input is checked here, before anything is computed or written.
+    cfg = resolve_config(args)
+    sens.search_space(cfg)  # ConfigError for a range the schema cannot reject
+    n_trials = int(cfg["sensitivity"]["trials"]) if args.trials is None else args.trials
+    out_dir = _writable_out_dir(args.out_dir or output("sensitivity_trials", cfg["run"]).parent)
+    try:
+        spec = sens.parse_storage(args.storage, out_dir)
+        if spec.kind == "rdb":  # connect (and create Optuna's tables) before computing anything
+            sens.open_backend(spec, sens.study_name(cfg)).close()
+    except sens.StorageError as exc:
+        raise UsageError("--storage", mask_url_password(str(args.storage)), str(exc)) from None
+
+    report, paths = stages.sensitivity(cfg, out_dir, storage=spec, trials=n_trials, workers=args.workers,
+                                       worker_index=args.worker_index, cache=args.cache, progress=_progress,
+                                       command="sensitivity")
+    print(f"study: {report.study_name} in {report.storage}")
+    print(f"trials: {report.total} of {n_trials} ({report.complete} complete, {report.failed} failed, "
+          f"{report.running} running)")
+    print(f"this run: {report.evaluated} trials in {report.seconds:.2f} s = {report.trials_per_second:.1f} trials/s "
+          f"with {args.workers} worker(s); objective {report.objective_ms:.2f} ms/trial (fixed point + Jacobian)")
+    if paths is None:
+        print(f"not exported: {report.running} trial(s) still running in other workers; rerun this command when they "
+              "are done (it runs no new trial) to export the tables")
+        return 0
+    trials = read_table(paths["trials"])[0]
+    done = trials[trials.state == "COMPLETE"]
+    if len(done):
+        best = done.loc[done.spectral_radius.idxmin()]
+        values = ", ".join(f"{p}={best[p]:.4g}" for p in sens.PARAMETERS)
+        print(f"best: spectral radius {best.spectral_radius:.4f} (trial {int(best.number)}) at {values}")
+    importances = read_table(paths["importances"])[0]
+    for name in sens.EVALUATORS:
+        sub = importances[importances.evaluator == name].sort_values("rank")
+        if len(sub):
+            print(f"importance {name}: " + ", ".join(f"{r.parameter} {r.importance:.3f}" for r in sub.itertuples()))
+    ratio = read_table(paths["ratio"])[0]
+    if len(ratio):
+        print("importance(gain) / importance(arm_stiffness): "
+              + ", ".join(f"{r.evaluator} {r.ratio:.3g}" for r in ratio.itertuples()))
+    ranges = sens.dependence_ranges(read_table(paths["partial_dependence"])[0])
+    for method in ("uniform_average", "sweep_at_defaults", "trial_bins"):
+        sub = ranges[ranges.method == method]
+        if len(sub):
+            print(f"spectral radius range along each parameter ({method}): "
+                  + ", ".join(f"{r.parameter} {r.range:.4f}" for r in sub.itertuples()))
+    print("tables: " + ", ".join(str(p) for p in paths.values()))
+    return 0
+
+
+COMMANDS: tuple[Command, ...] = (
+    Command("sensitivity", "Optuna study: which parameters move the largest eigenvalue (paper IV.A.2)",
+            _add_sensitivity, _run_sensitivity),
+)

@@ -1,0 +1,107 @@
+"""Batched runs of the Matsuoka closed loop on the compiled kernels (:mod:`.kernels`):
+parameter rows, release states after the warm-up, and the per-bounce results.
+"""
+
+from __future__ import annotations
+
+import functools
+from types import SimpleNamespace
+
+import numpy as np
+
+from bbstudy.engines.fast.kernels import _EPS, _LAW_CODES, _P, NY, PARAM_NAMES, _run_batch
+from bbstudy.model.matsuoka import MatsuokaParameters, MatsuokaRacket
+
+
+def param_row(mp: MatsuokaParameters, impact, contact_end="separation"):
+    """Parameter vector of one run."""
+    p = np.zeros(len(PARAM_NAMES))
+    vals = dict(g=impact.gravity, r=impact.ball_radius, m_b=impact.ball_mass, k_b=impact.ball_stiffness,
+                c_b=impact.ball_damping, m_r=impact.racket_mass, k_r=impact.arm_stiffness, c_r=impact.arm_damping,
+                T_c=impact.contact_time, tau_ratio=mp.tau_ratio, beta=mp.beta, w=mp.w, period_ratio=mp.period_ratio,
+                G=mp.arm_gain, K_filter=mp.filter_stiffness, schedule_always=float(mp.schedule == "always"),
+                law_gain=mp.law_gain, period_law=_LAW_CODES[mp.period_law], period_filter=mp.period_filter,
+                rate_limit=mp.period_rate_limit, coupling_gain=mp.coupling_gain, target=mp.target_height,
+                contact_fixed=float(contact_end == "fixed"))
+    for k, v in vals.items():
+        p[_P[k]] = float(v)
+    return p
+
+
+class FastRuns:
+    """Per-run, per-bounce arrays from :func:`simulate_fast` (shape ``(N, n_bounces)``).
+
+    ``apex`` [m], ``status`` codes, ``tonic`` and ``tau`` [s] in force from each end of
+    contact, ``t`` [s] of each end of contact (from the release), ``apex_state``
+    ``(N, n, NY + 2)``: the state at each apex after the laws, then ``c`` and ``tau``.
+    """
+
+    def __init__(self, **arrays):
+        self.__dict__.update(arrays)
+
+
+def simulate_fast(states, tonic, tau, params, n_bounces, *, rtol=1e-12, atol=1e-12, start_at_apex=False, t0=0.0):
+    """Integrate a batch of runs.
+
+    Parameters
+    ----------
+    states : (N, NY)
+        ``x_b, v_b`` and the 8 generator states at the release (or at an apex).
+    tonic, tau : (N,)
+        Controller state at the start.
+    params : (N, len(PARAM_NAMES))
+        From :func:`param_row`.
+    n_bounces : int
+    start_at_apex : bool
+        The start is an apex whose law already ran (no apex event in the first flight).
+    t0 : float or (N,)
+        Time of the start [s] (the reference releases at ``t = warmup``; the step-size
+        control sees absolute times, so the same ``t0`` gives the same steps).
+    """
+    Y0 = np.ascontiguousarray(np.atleast_2d(states), float)
+    N = Y0.shape[0]
+    C0 = np.ascontiguousarray(np.broadcast_to(np.asarray(tonic, float), (N,)))
+    T0 = np.ascontiguousarray(np.broadcast_to(np.asarray(tau, float), (N,)))
+    P = np.ascontiguousarray(np.broadcast_to(np.atleast_2d(params), (N, len(PARAM_NAMES))), float)
+    n = int(n_bounces)
+    apex = np.full((N, n), np.nan)
+    status = np.zeros((N, n), dtype=np.int64)
+    tonic_o, tau_o, t_end = np.full((N, n), np.nan), np.full((N, n), np.nan), np.full((N, n), np.nan)
+    apex_state = np.full((N, n, NY + 2), np.nan)
+    t_start = np.ascontiguousarray(np.broadcast_to(np.asarray(t0, float), (N,)))
+    rtol = max(float(rtol), 100 * _EPS)  # as scipy's validate_tol
+    _run_batch(Y0, C0, T0, P, n, t_start, rtol, float(atol), bool(start_at_apex), apex, status, tonic_o, tau_o,
+               t_end, apex_state)
+    return FastRuns(apex=apex, status=status.astype(np.int16), tonic=tonic_o, tau=tau_o, t=t_end,
+                    apex_state=apex_state)
+
+
+def release_states(mp, impact, x_b0, v_b0):
+    """Start states of runs released at ``(x_b0, v_b0)`` after the warm-up: ``(Y0, c0, tau0)``.
+
+    The warm-up (ball-free, deterministic) is integrated once with DOP853 (as the
+    reference does) and shared by every start of the same parameters.
+    """
+    s, c0, tau0 = _warm(mp, float(impact.racket_mass), float(impact.arm_damping), float(impact.arm_stiffness),
+                        float(impact.gravity), float(impact.ball_radius), float(impact.contact_time))
+    x_b0 = np.atleast_1d(np.asarray(x_b0, float))
+    v_b0 = np.broadcast_to(np.asarray(v_b0, float), x_b0.shape)
+    Y0 = np.zeros((x_b0.size, NY))
+    Y0[:, 0], Y0[:, 1], Y0[:, 2:] = x_b0, v_b0, s
+    return Y0, c0, tau0
+
+
+@functools.lru_cache(maxsize=4096)
+def _warm(mp, m_r, c_r, k_r, g, r, T_c):
+    """The ball-free warm-up depends on these only (cached across ball masses)."""
+    impact = SimpleNamespace(racket_mass=m_r, arm_damping=c_r, arm_stiffness=k_r, gravity=g, ball_radius=r,
+                             contact_time=T_c)
+    gen = MatsuokaRacket(mp, impact)
+    return gen.initial_states(), gen.tonic, gen.tau
+
+
+def run_starts(mp, impact, x_b0, v_b0, n_bounces, contact_end="separation", rtol=1e-12, atol=1e-12):
+    """Fast runs of one parameter set from several releases ``(x_b0[i], v_b0[i])``."""
+    Y0, c0, tau0 = release_states(mp, impact, x_b0, v_b0)
+    return simulate_fast(Y0, c0, tau0, param_row(mp, impact, contact_end), n_bounces, rtol=rtol, atol=atol,
+                         t0=mp.warmup)

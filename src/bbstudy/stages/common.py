@@ -1,0 +1,51 @@
+"""What every stage module shares: the resolved config, progress lines, provenance
+entries and all-or-none output."""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import sys
+from collections.abc import Callable, Iterator, Mapping
+from pathlib import Path
+from typing import Any
+
+from bbstudy.config import merge_config, validate_config
+from bbstudy.io.atomic import atomic_output
+
+__all__ = ["PathLike", "atomic_outputs", "progress_logger", "provenance", "resolved"]
+
+PathLike = str | os.PathLike
+
+
+def resolved(config: Mapping, stage: Mapping | None) -> Mapping:
+    """The config a stage computes with: the whole ``config`` with the ``stage`` slice
+    (the rule's ``params: stage=``; ``{}`` or None from the CLI) on top, validated."""
+    return validate_config(merge_config(config, stage or {}))
+
+
+def progress_logger(label: str) -> Callable[[int, int], None]:
+    """A ``progress(done, total)`` callback: one line on stderr and in the stage's log."""
+    log = logging.getLogger("bbstudy.progress")
+
+    def progress(done: int, total: int) -> None:
+        msg = f"{label}: {done}/{total}"
+        log.info(msg)
+        print(msg, file=sys.stderr, flush=True)
+
+    return progress
+
+
+def provenance(stage: str, command: str | None = None, **more: Any) -> dict[str, Any]:
+    """The stage's own provenance entries: ``stage`` (its name), ``command`` when the CLI
+    ran it (``bbstudy <command>``), and ``more``."""
+    return {"stage": stage, **({} if command is None else {"command": command}), **more}
+
+
+@contextlib.contextmanager
+def atomic_outputs(*paths: PathLike | None) -> Iterator[list[Path | None]]:
+    """Write several files all or none: yields a temporary path for each target (None for
+    a None target); every target appears, complete, only when the block succeeds."""
+    with contextlib.ExitStack() as stack:
+        yield [None if p is None else stack.enter_context(atomic_output(p)) for p in paths]

@@ -1,0 +1,99 @@
+"""Every figure, drawn from the cached tables of its data stage (the config they were
+computed with comes from the tables' provenance): the only stage module that imports
+matplotlib (through :mod:`bbstudy.report.figures`)."""
+
+from __future__ import annotations
+
+from bbstudy.io.tables import read_table
+from bbstudy.report.figures import save_figure
+from bbstudy.report.figures.fig3 import draw_fig3
+from bbstudy.report.figures.fig4 import draw_fig4
+from bbstudy.report.figures.fig5 import draw_fig5
+from bbstudy.report.figures.fig6 import draw_fig6
+from bbstudy.report.figures.fig7 import draw_comparison, draw_fig7, draw_floquet
+from bbstudy.report.figures.fig8 import draw_stability_region
+from bbstudy.report.figures.sensitivity import draw_contour, draw_importances, draw_partial_dependence, draw_slices
+from bbstudy.stages.common import PathLike
+
+__all__ = [
+    "fig3_figure",
+    "fig4_figure",
+    "fig5_figure",
+    "fig6_figure",
+    "fig7_figure",
+    "fig7_vs_fig8_figure",
+    "fig8_figure",
+    "floquet_figure",
+    "sensitivity_contour_figure",
+    "sensitivity_importances_figure",
+    "sensitivity_partial_dependence_figure",
+    "sensitivity_slices_figure",
+]
+
+
+def fig3_figure(bounces: PathLike, png: PathLike, pdf: PathLike) -> None:
+    """Fig. 3 figure from its cached table."""
+    table, prov = read_table(bounces)
+    save_figure(draw_fig3(table, contact_end=prov["bbstudy.config"]["simulation"]["contact_end"]), [png, pdf])
+
+
+def fig4_figure(trajectories: PathLike, fixed_points: PathLike, png: PathLike, pdf: PathLike) -> None:
+    """Fig. 4 figure from its cached tables."""
+    save_figure(draw_fig4(read_table(trajectories)[0], read_table(fixed_points)[0]), [png, pdf])
+
+
+def fig5_figure(sweep: PathLike, png: PathLike, pdf: PathLike) -> None:
+    """Fig. 5 figure from the cached eigen sweep."""
+    save_figure(draw_fig5(read_table(sweep)[0]), [png, pdf])
+
+
+def fig6_figure(runs: PathLike, png: PathLike, pdf: PathLike) -> None:
+    """Fig. 6 figure from the cached representative runs."""
+    table, prov = read_table(runs)
+    cfg = prov["bbstudy.config"]
+    case = table.iloc[0][["gain", "target_height", "ball_mass", "case", "is_limit_case"]].to_dict()
+    save_figure(draw_fig6(table, case, cfg["success"]["tolerance"], cfg["perturbation"]["impact"]), [png, pdf])
+
+
+def fig8_figure(highest: PathLike, png: PathLike, pdf: PathLike) -> None:
+    """Fig. 8 figure from the merged stability region."""
+    fig = draw_stability_region(read_table(highest)[0], "Fig. 8: stability region of the simplified (sinusoidal) model")
+    save_figure(fig, [png, pdf])
+
+
+def sensitivity_importances_figure(importances: PathLike, ratio: PathLike, png: PathLike, pdf: PathLike) -> None:
+    """Bar chart of both evaluators' importances, from the cached tables."""
+    save_figure(draw_importances(read_table(importances)[0], read_table(ratio)[0]), [png, pdf])
+
+
+def sensitivity_slices_figure(trials: PathLike, png: PathLike, pdf: PathLike) -> None:
+    """Spectral radius against each searched parameter, from the cached trials."""
+    table, prov = read_table(trials)
+    save_figure(draw_slices(table, prov["bbstudy.config"]), [png, pdf])
+
+
+def sensitivity_contour_figure(trials: PathLike, grid: PathLike, png: PathLike, pdf: PathLike) -> None:
+    """lambda against stiffness, from the cached trials and grid."""
+    table, prov = read_table(trials)
+    save_figure(draw_contour(table, read_table(grid)[0], prov["bbstudy.config"]), [png, pdf])
+
+
+def sensitivity_partial_dependence_figure(dependence: PathLike, png: PathLike, pdf: PathLike) -> None:
+    """The spectral radius along lambda and along the stiffness, from the cached table."""
+    table, prov = read_table(dependence)
+    save_figure(draw_partial_dependence(table, prov["bbstudy.config"]), [png, pdf])
+
+
+def fig7_figure(highest: PathLike, png: PathLike, pdf: PathLike) -> None:
+    """Fig. 7 from the cached Matsuoka highest-height table."""
+    save_figure(draw_fig7(read_table(highest)[0]), [png, pdf])
+
+
+def fig7_vs_fig8_figure(comparison: PathLike, png: PathLike, pdf: PathLike) -> None:
+    """Fig. 7 beside Fig. 8 from the cached comparison table."""
+    save_figure(draw_comparison(read_table(comparison)[0]), [png, pdf])
+
+
+def floquet_figure(eigen: PathLike, summary: PathLike, png: PathLike, pdf: PathLike) -> None:
+    """The multipliers figure from the cached tables of :func:`matsuoka_floquet`."""
+    save_figure(draw_floquet(read_table(eigen)[0], read_table(summary)[0]), [png, pdf])

@@ -1,0 +1,57 @@
+"""What an output file holds: its size and provenance (``bbstudy inspect``)."""
+
+from __future__ import annotations
+
+import struct
+from pathlib import Path
+from typing import Any
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+from mcap.exceptions import McapError
+
+from bbstudy.io.mcap_log import read_mcap_summary
+from bbstudy.io.provenance import decode_provenance
+from bbstudy.stages.common import PathLike
+
+__all__ = ["INSPECTABLE", "UnreadableFile", "inspect"]
+
+#: the suffixes of the files bbstudy writes and inspect reads
+INSPECTABLE = (".parquet", ".mcap")
+
+
+class UnreadableFile(ValueError):
+    """Not a readable Parquet or MCAP file; the message says which and why, in one line."""
+
+
+def inspect(file: PathLike) -> dict[str, Any]:
+    """Read the size and provenance of a ``.parquet`` table or ``.mcap`` log (reads only).
+
+    Returns
+    -------
+    summary : dict
+        ``path``, ``format`` and ``provenance`` (``bbstudy.*`` keys); for Parquet ``rows``
+        and ``columns``, for MCAP ``messages`` and ``topics`` (topic to message count).
+
+    Raises
+    ------
+    UnreadableFile
+        The file is not one of :data:`INSPECTABLE` or cannot be read as one.
+    """
+    path = Path(file)
+    if path.suffix == ".parquet":
+        try:
+            pf = pq.ParquetFile(str(path))
+            rows, names = pf.metadata.num_rows, pf.schema_arrow.names
+            prov = decode_provenance(pf.schema_arrow.metadata or {})
+        except (pa.ArrowException, OSError, ValueError) as exc:
+            raise UnreadableFile(f"not a readable Parquet file ({type(exc).__name__})") from None
+        return {"path": str(path), "format": "parquet", "rows": rows, "columns": list(names), "provenance": prov}
+    if path.suffix == ".mcap":
+        try:
+            summary = read_mcap_summary(path)
+        except (McapError, OSError, ValueError, struct.error, KeyError, EOFError) as exc:
+            raise UnreadableFile(f"not a readable MCAP file ({type(exc).__name__})") from None
+        return {"path": str(path), "format": "mcap", "messages": summary["message_count"],
+                "topics": dict(summary["message_counts"]), "provenance": summary["provenance"]}
+    raise UnreadableFile("must be a " + " or ".join(INSPECTABLE) + " file")

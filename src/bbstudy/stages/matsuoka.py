@@ -1,0 +1,101 @@
+"""The Matsuoka closed loop (paper Fig. 1, 7; MODEL 8): calibration, Floquet multipliers,
+logged runs and the comparison of its stability region with the simplified model's.
+(The region itself: :mod:`bbstudy.stages.regions`.)"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+import yaml
+
+from bbstudy.config import derived_seed
+from bbstudy.io.mcap_log import write_trajectories_mcap
+from bbstudy.io.tables import read_table, write_table
+from bbstudy.stages.common import PathLike, atomic_outputs, progress_logger, provenance, resolved
+from bbstudy.studies.calibration import calibrate, calibrated_fragment
+from bbstudy.studies.experiments import matsuoka_runs
+from bbstudy.studies.floquet import floquet_against_monte_carlo, floquet_table
+from bbstudy.studies.montecarlo import compare_regions
+
+__all__ = [
+    "floquet_vs_monte_carlo",
+    "matsuoka_calibration",
+    "matsuoka_floquet",
+    "matsuoka_trajectories",
+    "matsuoka_vs_simplified",
+]
+
+
+def matsuoka_calibration(stage: Mapping | None, config: Mapping, report: PathLike, trials: PathLike | None = None,
+                         values: PathLike | None = None, *,
+                         command: str | None = None) -> tuple[dict[str, Any], pd.DataFrame, str]:
+    """Calibrate the Matsuoka loop (seeded TPE): the report table (success before and
+    after), and optionally every trial and the calibrated values (YAML); all files or none.
+
+    Returns
+    -------
+    best : dict
+        The calibrated values.
+    report : pandas.DataFrame
+    values : str
+        The YAML fragment written to ``values``.
+    """
+    cfg = resolved(config, stage)
+    best, table, trial_table = calibrate(cfg, progress=progress_logger("matsuoka calibration trials"))
+    extra = provenance("matsuoka_calibration", command, calibrated=best)
+    seed = derived_seed(cfg, "matsuoka_calibration", "optuna")  # the sampler's
+    text = yaml.safe_dump(calibrated_fragment(best), sort_keys=True)
+    with atomic_outputs(report, trials, values) as (report_tmp, trials_tmp, values_tmp):
+        write_table(table, report_tmp, cfg, seed=seed, extra=extra)
+        if trials_tmp is not None:
+            write_table(trial_table, trials_tmp, cfg, seed=seed, extra=extra)
+        if values_tmp is not None:
+            Path(values_tmp).write_text(text)
+    return best, table, text
+
+
+def matsuoka_vs_simplified(highest: PathLike, simplified: PathLike, comparison: PathLike, summary: PathLike) -> None:
+    """Fig. 7 against Fig. 8: highest heights of both models side by side, and per model
+    the K_high minus K_low gain (claims C8, C9)."""
+    matsuoka, prov = read_table(highest)
+    joined, gains = compare_regions(matsuoka, read_table(simplified)[0])
+    cfg = prov["bbstudy.config"]
+    write_table(joined, comparison, cfg, extra=provenance("matsuoka_vs_simplified"))
+    write_table(gains, summary, cfg, extra=provenance("matsuoka_vs_simplified"))
+
+
+def matsuoka_floquet(stage: Mapping | None, config: Mapping, summary: PathLike | None = None,
+                     eigen: PathLike | None = None, *,
+                     command: str | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Floquet multipliers at K_low and K_high beside the simplified map's eigenvalues.
+
+    Both tables are optional (the CLI may only print them); both files or neither.
+    Returns the summary and the multipliers tables.
+    """
+    cfg = resolved(config, stage)
+    summary_table, eigen_table = floquet_table(cfg, progress=progress_logger("matsuoka floquet"))
+    extra = provenance("matsuoka_floquet", command)
+    with atomic_outputs(summary, eigen) as (summary_tmp, eigen_tmp):
+        if summary_tmp is not None:
+            write_table(summary_table, summary_tmp, cfg, extra=extra)
+        if eigen_tmp is not None:
+            write_table(eigen_table, eigen_tmp, cfg, extra=extra)
+    return summary_table, eigen_table
+
+
+def floquet_vs_monte_carlo(summary: PathLike, region: PathLike, table: PathLike) -> None:
+    """Whether the Floquet multipliers predict the Monte Carlo region of Fig. 7."""
+    floquet, prov = read_table(summary)
+    write_table(floquet_against_monte_carlo(floquet, read_table(region)[0]), table, prov["bbstudy.config"],
+                extra=provenance("floquet_vs_monte_carlo"))
+
+
+def matsuoka_trajectories(stage: Mapping, config: Mapping, bounces: PathLike, mcap: PathLike) -> None:
+    """Reference (DOP853) runs of the Matsuoka loop at K_low and K_high with a CPG channel."""
+    cfg = resolved(config, stage)
+    table, trajectories = matsuoka_runs(cfg, log=True)
+    write_table(table, bounces, cfg, extra=provenance("matsuoka_trajectories"))
+    write_trajectories_mcap(mcap, trajectories, cfg, extra=provenance("matsuoka_trajectories"))

@@ -1,0 +1,84 @@
+"""The claims of the paper (issue 8), the README's generated sections, what-if runs side by
+side, and the run's Markdown report."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import pandas as pd
+
+from bbstudy.claims.evaluate import evaluate_claims
+from bbstudy.claims.findings import FINDINGS_END, FINDINGS_START, compare_runs, findings_markdown, replace_block
+from bbstudy.claims.verdicts import claims_markdown, update_readme
+from bbstudy.config import config_hash
+from bbstudy.io.atomic import atomic_output
+from bbstudy.io.provenance import git_info
+from bbstudy.io.tables import read_table, write_table
+from bbstudy.report.markdown import write_report
+from bbstudy.stages.common import PathLike, provenance, resolved
+from bbstudy.stages.symbolic import symbolic_cache_dir, symbolic_map
+
+__all__ = ["claims", "claims_readme", "compare", "report"]
+
+
+def claims(stage: Mapping | None, config: Mapping, pointer: PathLike | None, table: PathLike, markdown: PathLike, *,
+           command: str | None = None, **tables: PathLike) -> tuple[pd.DataFrame, str]:
+    """Every claim's verdict from the run's tables: the claims table and its Markdown.
+
+    Parameters
+    ----------
+    pointer : path-like or None
+        The symbolic Jacobian's pointer file, for the what-if checks (None: without).
+    table, markdown : path-like
+        The outputs.
+    **tables : path-like
+        The run's tables, by their name in :data:`bbstudy.claims.verdicts.TABLE_PATHS`
+        (those the run has; the rule's named inputs).
+
+    Returns
+    -------
+    table : pandas.DataFrame
+    markdown : str
+    """
+    cfg = resolved(config, stage)
+    frames = {name: read_table(path)[0] for name, path in tables.items()}
+    sym = None if pointer is None else symbolic_map(pointer)
+    verdicts = evaluate_claims(frames, cfg, jacobian=None if sym is None else sym.jacobian,
+                               cache_dir=None if pointer is None else symbolic_cache_dir(pointer))
+    write_table(verdicts, table, cfg, extra=provenance("claims", command))
+    text = claims_markdown(verdicts, cfg["run"], config_hash(config), git_info()[0])
+    with atomic_output(markdown) as tmp:
+        Path(tmp).write_text(text)
+    return verdicts, text
+
+
+def claims_readme(claims: PathLike, run: PathLike, readme: PathLike) -> None:
+    """Rewrite the README's generated sections: the claims (from the ``claims`` Markdown
+    of :func:`claims`) and, when the README has its markers, the findings of the run
+    folder ``run``."""
+    text = update_readme(Path(readme).read_text(), Path(claims).read_text())
+    if FINDINGS_START in text and FINDINGS_END in text:
+        text = replace_block(text, FINDINGS_START, FINDINGS_END, findings_markdown(run))
+    with atomic_output(readme) as tmp:
+        Path(tmp).write_text(text)
+
+
+def compare(runs: Mapping[str, PathLike]) -> str:
+    """What-if runs side by side (run name to run folder, the first the base): each
+    claim's metric and verdict per run, as Markdown (writes nothing)."""
+    return compare_runs({name: Path(folder) for name, folder in runs.items()})
+
+
+def report(stage: Mapping, config: Mapping, captions: Sequence[Sequence[str]], figures: Sequence[PathLike],
+           tables: Sequence[PathLike], claims: PathLike, markdown: PathLike) -> None:
+    """The run's Markdown report (:func:`bbstudy.report.markdown.write_report`).
+
+    ``stage`` is the whole config (the report's hash is the run's); ``figures`` the PNGs
+    (inputs), ``captions`` their ``(png, caption)`` pairs in report order.
+    """
+    missing = {os.fspath(p) for p in figures} - {os.fspath(png) for png, _ in captions}
+    if missing:
+        raise ValueError(f"figures without a caption: {sorted(missing)}")
+    write_report(markdown, captions, tables, stage["run"], stage, claims)

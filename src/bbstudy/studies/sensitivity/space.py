@@ -1,0 +1,196 @@
+"""The search space of the sensitivity study (paper IV.A.2) and the config slices it uses.
+
+The searched parameters, their defaults and labels, the study name (a hash of the
+config slice the trials depend on), the seeded TPE sampler, and the physical parameter
+objects of a parameter set with the reasons a set is invalid.
+"""
+
+from __future__ import annotations
+
+import copy
+import warnings
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+import optuna
+from optuna.distributions import FloatDistribution
+
+from bbstudy.config import ConfigError, config_hash, derived_seed
+from bbstudy.model.ball import modal_forbidden_window
+from bbstudy.model.parameters import ControlParameters, ImpactParameters
+
+#: the searched parameters, in the order they are suggested (the order is part of the
+#: sampler's random stream: do not reorder)
+PARAMETERS = ("gain", "arm_stiffness", "ball_mass", "contact_time", "quality_factor", "target_height", "arm_damping")
+
+#: where each searched parameter's default lives in the config
+CONFIG_KEYS = {
+    "gain": ("control", "gain"),
+    "arm_stiffness": ("arm", "stiffness"),
+    "ball_mass": ("ball", "mass"),
+    "contact_time": ("impact", "contact_time"),
+    "quality_factor": ("ball", "quality_factor"),
+    "target_height": ("control", "target_height"),
+    "arm_damping": ("arm", "damping"),
+}
+
+#: parameters that must be > 0 (the others, gain and arm damping, may be 0)
+_POSITIVE = ("arm_stiffness", "ball_mass", "contact_time", "quality_factor", "target_height")
+
+#: axis labels with units
+LABELS = {
+    "gain": r"$\lambda$ [-]",
+    "arm_stiffness": r"arm stiffness $k_r$ [N/m]",
+    "ball_mass": r"ball mass $m_b$ [kg]",
+    "contact_time": r"contact time $T_c$ [s]",
+    "quality_factor": r"quality factor $Q$ [-]",
+    "target_height": r"target height $h_p$ [m]",
+    "arm_damping": r"arm damping $c_r$ [N s/m]",
+}
+
+#: bump when the objective's meaning changes (a new study name, old studies untouched)
+OBJECTIVE_VERSION = 1
+
+STUDY_PREFIX = "bbstudy-sensitivity-"
+
+
+def search_space(cfg: Mapping) -> dict:
+    """The Optuna distributions of ``sensitivity.search_space``.
+
+    Returns
+    -------
+    dict of str to optuna.distributions.FloatDistribution
+        In :data:`PARAMETERS` order.
+
+    Raises
+    ------
+    ConfigError
+        ``low >= high``, a non-positive ``low`` for a positive parameter, or
+        ``log: true`` with ``low <= 0`` (the schema cannot say these).
+    """
+    space = cfg["sensitivity"]["search_space"]
+    out = {}
+    for name in PARAMETERS:
+        spec = space[name]
+        key = f"sensitivity.search_space.{name}"
+        low, high, log_scale = float(spec["low"]), float(spec["high"]), bool(spec.get("log", False))
+        if not low < high:
+            raise ConfigError(key, dict(spec), "must have low < high (a range to search)")
+        if name in _POSITIVE and low <= 0:
+            raise ConfigError(f"{key}.low", spec["low"], f"must be > 0 ({name} is a positive quantity)")
+        if log_scale and low <= 0:
+            raise ConfigError(f"{key}.low", spec["low"], "must be > 0 with log: true")
+        out[name] = FloatDistribution(low, high, log=log_scale)
+    return out
+
+
+def study_slice(cfg: Mapping) -> dict:
+    """The config values the trials depend on (hashed into the study name).
+
+    The physics sections without the searched parameters (their values come from the
+    sampler), the root seed, and the sensitivity settings without ``trials`` (the
+    budget does not change trial ``k``; a larger budget extends the same study).
+    """
+    out: dict[str, Any] = {"objective_version": OBJECTIVE_VERSION, "seed": cfg["seed"], "gravity": cfg["gravity"]}
+    for section in ("ball", "racket", "arm", "impact", "control"):
+        out[section] = copy.deepcopy(dict(cfg[section]))
+    for section, key in CONFIG_KEYS.values():
+        out[section].pop(key, None)
+    out["sensitivity"] = {k: copy.deepcopy(v) for k, v in cfg["sensitivity"].items() if k != "trials"}
+    return out
+
+
+def study_name(cfg: Mapping) -> str:
+    """``bbstudy-sensitivity-<first 16 hex digits of the hash of study_slice(cfg)>``."""
+    return STUDY_PREFIX + config_hash(study_slice(cfg))[:16]
+
+
+def sampler_seed(cfg: Mapping, worker_index: int = 0) -> int:
+    """Seed of a worker's TPE sampler: ``derived_seed(cfg, "sensitivity")`` for worker 0.
+
+    Worker ``i > 0`` gets ``derived_seed(cfg, "sensitivity", "worker", i)``, so parallel
+    workers do not draw the same random start-up trials.
+    """
+    if worker_index == 0:
+        return derived_seed(cfg, "sensitivity")
+    return derived_seed(cfg, "sensitivity", "worker", int(worker_index))
+
+
+def sampler_settings(cfg: Mapping, worker_index: int = 0) -> dict:
+    """The TPE sampler's settings, all explicit (recorded in the provenance)."""
+    return {
+        "name": "TPESampler",
+        "seed": sampler_seed(cfg, worker_index),
+        "n_startup_trials": int(cfg["sensitivity"]["startup_trials"]),
+        "multivariate": True,
+        "constant_liar": True,
+    }
+
+
+def make_sampler(cfg: Mapping, worker_index: int = 0):
+    """The seeded TPE sampler of a worker (:func:`sampler_settings`)."""
+    s = sampler_settings(cfg, worker_index)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        return optuna.samplers.TPESampler(seed=s["seed"], n_startup_trials=s["n_startup_trials"],
+                                          multivariate=s["multivariate"], constant_liar=s["constant_liar"])
+
+
+def default_values(cfg: Mapping) -> dict[str, float]:
+    """The config's value of every searched parameter."""
+    return {name: float(cfg[section][key]) for name, (section, key) in CONFIG_KEYS.items()}
+
+
+def physical_parameters(cfg: Mapping, values: Mapping[str, Any]):
+    """``(ImpactParameters, ControlParameters)`` for searched values (defaults elsewhere).
+
+    Parameters
+    ----------
+    values : mapping
+        Some or all of :data:`PARAMETERS`; scalars, or arrays of one shape ``(N,)``
+        (every field is then broadcast to ``(N,)``, which the batched solver needs).
+    """
+    v = {**default_values(cfg), **{k: values[k] for k in values}}
+    unknown = set(v) - set(PARAMETERS)
+    if unknown:
+        raise KeyError(f"not searched parameters: {sorted(unknown)}")
+    arrays = [np.asarray(v[name], dtype=float) for name in PARAMETERS]
+    if any(a.ndim for a in arrays):
+        arrays = [np.ascontiguousarray(a) for a in np.broadcast_arrays(*arrays)]
+        v = dict(zip(PARAMETERS, arrays))
+    else:
+        v = {name: float(a) for name, a in zip(PARAMETERS, arrays)}
+    with np.errstate(invalid="ignore", divide="ignore"):  # invalid sets are reported by parameter_problems
+        p = ImpactParameters.from_physical(
+            ball_mass=v["ball_mass"], ball_radius=cfg["ball"]["radius"], quality_factor=v["quality_factor"],
+            racket_mass=cfg["racket"]["mass"], arm_stiffness=v["arm_stiffness"], arm_damping=v["arm_damping"],
+            contact_time=v["contact_time"], gravity=cfg["gravity"], rule=cfg["impact"]["ball_stiffness_rule"],
+        )
+    return p, ControlParameters(gain=v["gain"], target_height=v["target_height"])
+
+
+def parameter_problems(cfg: Mapping, p) -> np.ndarray:
+    """Why each parameter set is invalid (``""`` when it is valid), shape ``(N,)``."""
+    k_r = np.atleast_1d(np.asarray(p.arm_stiffness, float))
+    n = k_r.shape[0]
+    m_b = np.broadcast_to(np.asarray(p.ball_mass, float), (n,))
+    T_c = np.broadcast_to(np.asarray(p.contact_time, float), (n,))
+    m_r = np.broadcast_to(np.asarray(p.racket_mass, float), (n,))
+    k_b = np.broadcast_to(np.asarray(p.ball_stiffness, float), (n,))
+    c_b = np.broadcast_to(np.asarray(p.ball_damping, float), (n,))
+    out = np.full(n, "", dtype=object)
+    modal = cfg["impact"]["ball_stiffness_rule"] == "modal"
+    for i in range(n):
+        if modal:
+            low, high = modal_forbidden_window(float(m_b[i]), float(m_r[i]), float(T_c[i]))
+            if low <= k_r[i] <= high:
+                out[i] = (f"invalid_parameters: arm_stiffness = {k_r[i]:.6g} N/m lies in the modal rule's "
+                          f"forbidden window [{low:.6g}, {high:.6g}] N/m (MODEL 2)")
+                continue
+        with np.errstate(invalid="ignore"):
+            if not (np.isfinite(k_b[i]) and k_b[i] > 0):
+                out[i] = f"invalid_parameters: ball stiffness k_b = {k_b[i]:.6g} N/m is not positive"
+            elif not np.isfinite(c_b[i]):
+                out[i] = f"invalid_parameters: ball damping c_b = {c_b[i]:.6g} N s/m is not finite"
+    return out

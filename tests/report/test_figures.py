@@ -1,0 +1,544 @@
+"""Every ``draw_*`` function of bbstudy.report.figures, from small synthetic tables with the
+columns the stages write: labels and units, the series and legend entries, the data inside
+the axes, and figures that render (mathtext included) and save reproducibly."""
+
+from __future__ import annotations
+
+import copy
+import re
+
+import numpy as np
+import pandas as pd
+import pytest
+from matplotlib.collections import PathCollection
+from matplotlib.colors import to_rgba
+from matplotlib.contour import ContourSet
+
+from bbstudy.config import load_config
+from bbstudy.report.figures import STIFFNESS_COLOURS, save_figure
+from bbstudy.report.figures.fig3 import draw_fig3
+from bbstudy.report.figures.fig4 import draw_fig4
+from bbstudy.report.figures.fig5 import draw_fig5
+from bbstudy.report.figures.fig6 import draw_fig6
+from bbstudy.report.figures.fig7 import draw_comparison, draw_fig7, draw_floquet
+from bbstudy.report.figures.fig8 import draw_stability_region
+from bbstudy.report.figures.sensitivity import (
+    METHOD_STYLES,
+    draw_contour,
+    draw_importances,
+    draw_partial_dependence,
+    draw_slices,
+)
+from bbstudy.studies.montecarlo import compare_regions, highest_heights
+from bbstudy.studies.sensitivity import (
+    EVALUATORS,
+    LABELS,
+    PARAMETERS,
+    PD_PARAMETERS,
+    importance_ratio_table,
+    search_space,
+)
+
+LEVELS = {"low": 25.0, "high": 1025.0}
+UNIT = re.compile(r"\[[^\]]+\]")
+
+
+# ----------------------------------------------------------------------- helpers
+
+
+def rendered(fig):
+    """Draw the figure (mathtext and layout errors only show when it is drawn)."""
+    fig.canvas.draw()
+    return fig
+
+
+def data_lines(ax):
+    """The lines drawn in data coordinates (not axhline/axvline)."""
+    return [ln for ln in ax.get_lines() if ln.get_transform() is ax.transData]
+
+
+def legend(ax):
+    leg = ax.get_legend()
+    return [t.get_text() for t in leg.get_texts()] if leg is not None else []
+
+
+def assert_units(*labels):
+    for label in labels:
+        assert UNIT.search(label), f"no unit in {label!r}"
+
+
+def assert_inside(ax, lines=None):
+    """Every finite point of ``lines`` (default: all data lines and scatters) lies within the limits."""
+    x0, x1 = sorted(ax.get_xlim())
+    y0, y1 = sorted(ax.get_ylim())
+    if lines is None:
+        pts = [ln.get_xydata() for ln in data_lines(ax)]
+        pts += [c.get_offsets() for c in ax.collections if isinstance(c, PathCollection)]
+    else:
+        pts = [ln.get_xydata() for ln in lines]
+    n = 0
+    for xy in pts:
+        p = np.asarray(xy, float).reshape(-1, 2)
+        p = p[np.isfinite(p).all(axis=1)]
+        n += len(p)
+        assert ((p[:, 0] >= x0) & (p[:, 0] <= x1)).all(), (p[:, 0], (x0, x1))
+        assert ((p[:, 1] >= y0) & (p[:, 1] <= y1)).all(), (p[:, 1], (y0, y1))
+    assert n > 0
+
+
+def colour(line):
+    return to_rgba(line.get_color())
+
+
+# ------------------------------------------------------------------------- Fig. 3
+
+
+def _difference(engine, end, k):
+    if engine == "map":
+        return np.nan
+    return 1e-15 * k if end == "fixed" else 1e-4 * (k + 1)  # 0 at k = 0: drawn at the floor
+
+
+def fig3_bounces(gains=(0.05, 0.1), starts=(0, 1), bounces=6):
+    """The Fig. 3 bounce table (fig3_tables): the map, and the continuous simulator with
+    both contact ends; ``amplitude_difference`` is NaN on map rows."""
+    rows = []
+    for gain in gains:
+        for start in starts:
+            for engine, end in (("map", "fixed"), ("ode", "fixed"), ("ode", "separation")):
+                for k in range(bounces):
+                    amp = 0.05 + 0.01 * start - 0.002 * gain * k
+                    diff = _difference(engine, end, k)
+                    rows.append({"run_id": f"g{gain}_s{start}_{engine}_{end}", "engine": engine, "contact_end": end,
+                                 "gain": gain, "start": start, "k": k, "t": 0.6 * k,
+                                 "amplitude": amp + (0.0 if engine == "map" else diff), "apex": 0.5,
+                                 "amplitude_difference": diff, "apex_difference": diff})
+    return pd.DataFrame(rows)
+
+
+def test_fig3_lines_points_and_differences():
+    fig = rendered(draw_fig3(fig3_bounces(), contact_end="separation"))
+    ax, ax_d = fig.axes
+    # per gain and start: the continuous line and the map's points; two contact ends below
+    assert len(data_lines(ax)) == 2 * 2 * 2 and len(data_lines(ax_d)) == 2 * 2 * 2
+    assert all(len(ln.get_xdata()) == 6 for ln in data_lines(ax) + data_lines(ax_d))
+    assert sorted(legend(ax)) == ["continuous, $\\lambda$ = 0.05", "continuous, $\\lambda$ = 0.1",
+                                  "map, start 0", "map, start 1"]
+    assert legend(ax_d) == ["fixed contact end", "separation contact end"]
+    assert ax_d.get_yscale() == "log"
+    # a zero difference (the fixed contact end at k = 0) is drawn at the floor, not dropped
+    assert min(ln.get_ydata().min() for ln in data_lines(ax_d)) == pytest.approx(1e-17)
+    # one colour per gain
+    by_gain = {ln.get_label(): colour(ln) for ln in data_lines(ax) if ln.get_label().startswith("continuous")}
+    assert len(set(by_gain.values())) == 2
+    assert_units(ax.get_ylabel(), ax_d.get_xlabel(), ax_d.get_ylabel())
+    assert_inside(ax)
+    assert_inside(ax_d)
+
+
+# ------------------------------------------------------------------------- Fig. 4
+
+
+def phase_plane(starts=3, bounces=10):
+    """The tables of phase_plane_tables: trajectories converging to the fixed points."""
+    traj, fixed = [], []
+    for level, k in LEVELS.items():
+        A, V = (0.012, 2.9) if level == "low" else (0.010, 3.1)
+        for s in range(starts):
+            decay = 0.5 ** np.arange(bounces)
+            traj.append(pd.DataFrame({"stiffness_level": level, "stiffness": k, "start": s, "k": np.arange(bounces),
+                                      "amplitude": A + 0.004 * (s - 1) * decay, "v_b": V + 0.2 * (1 - s) * decay,
+                                      "apex": 0.5, "status": np.zeros(bounces, np.int16)}))
+        fixed.append({"stiffness_level": level, "stiffness": k, "A": A, "phi": 0.3, "dt": 0.6, "V": V,
+                      "residual": 1e-14, "reason": "ok"})
+    return pd.concat(traj, ignore_index=True), pd.DataFrame(fixed)
+
+
+def test_fig4_trajectories_and_fixed_points():
+    traj, fixed = phase_plane()
+    fig = rendered(draw_fig4(traj, fixed))
+    ax = fig.axes[0]
+    lines = data_lines(ax)
+    assert len(lines) == 2 * 3 + 2
+    assert sorted(legend(ax)) == ["K = 1025 N/m (high)", "K = 25 N/m (low)",
+                                  "fixed point, high: A = 10.00 mm", "fixed point, low: A = 12.00 mm"]
+    stars = [ln for ln in lines if ln.get_marker() == "*"]
+    assert [(float(ln.get_xdata()[0]), float(ln.get_ydata()[0])) for ln in stars] == [(0.012, 2.9), (0.010, 3.1)]
+    assert [colour(ln) for ln in stars] == [to_rgba(STIFFNESS_COLOURS["low"]), to_rgba(STIFFNESS_COLOURS["high"])]
+    assert_units(ax.get_xlabel(), ax.get_ylabel())
+    assert_inside(ax)
+
+
+# ------------------------------------------------------------------------- Fig. 5
+
+
+def eigen_sweep(heights=(0.5, 0.8), gains=(0.05, 0.1), masses=(0.01, 0.03, 0.05, 0.08, 0.1)):
+    """The columns of eigen_sweep_table that Fig. 5 reads."""
+    rows = []
+    for h in heights:
+        for gain in gains:
+            for level, k in LEVELS.items():
+                for m in masses:
+                    radius = 0.5 + 2 * gain + m + (0.1 if level == "high" else 0.0) + 0.1 * h
+                    rows.append({"target_height": h, "gain": gain, "stiffness_level": level, "stiffness": k,
+                                 "ball_mass": m, "spectral_radius": radius, "converged": True})
+    return pd.DataFrame(rows)
+
+
+@pytest.mark.parametrize("height", [None, 0.8])
+def test_fig5_radius_per_gain_and_stiffness_and_their_difference(height):
+    sweep = eigen_sweep()
+    fig = rendered(draw_fig5(sweep, target_height=height))
+    ax, ax_r = fig.axes
+    h = 0.5 if height is None else height  # the first of the grid by default
+    assert f"$h_p$ = {h:g} m" in ax.get_title()
+    data = sweep[sweep.target_height == h]
+    lines = data_lines(ax)
+    assert len(lines) == 2 * 2 and all(len(ln.get_xdata()) == 5 for ln in lines)
+    assert legend(ax) == ["$\\lambda$ = 0.05, K = 25 N/m", "$\\lambda$ = 0.05, K = 1025 N/m",
+                          "$\\lambda$ = 0.1, K = 25 N/m", "$\\lambda$ = 0.1, K = 1025 N/m"]
+    first = data[(data.gain == 0.05) & (data.stiffness_level == "low")]
+    np.testing.assert_array_equal(lines[0].get_ydata(), first.spectral_radius)
+    # below: high against low in per cent
+    for ln, gain in zip(data_lines(ax_r), (0.05, 0.1), strict=True):
+        lo = data[(data.gain == gain) & (data.stiffness_level == "low")].spectral_radius.to_numpy()
+        hi = data[(data.gain == gain) & (data.stiffness_level == "high")].spectral_radius.to_numpy()
+        np.testing.assert_allclose(ln.get_ydata(), 100 * (hi - lo) / lo)
+    assert legend(ax_r) == ["$\\lambda$ = 0.05", "$\\lambda$ = 0.1"]
+    assert_units(ax.get_ylabel(), ax_r.get_xlabel(), ax_r.get_ylabel())
+    assert_inside(ax)
+    assert_inside(ax_r)
+
+
+# ------------------------------------------------------------------------- Fig. 6
+
+
+def representative_runs(impact=25, n=40, h=0.5):
+    """perturbed_runs with the case columns perturbation_study adds: K_high returns to the
+    target after the heavier ball, K_low diverges (to far above the target)."""
+    k = np.arange(n)
+    after = np.clip(k - impact + 1, 0, None)
+    frames = [
+        pd.DataFrame({"stiffness_level": "low", "stiffness": LEVELS["low"], "k": k, "apex": h + 0.05 * after**1.5}),
+        pd.DataFrame({"stiffness_level": "high", "stiffness": LEVELS["high"], "k": k,
+                      "apex": h + 0.03 * (after > 0) * 0.7**after}),
+    ]
+    runs = pd.concat(frames, ignore_index=True)
+    for key, value in {"gain": 0.1, "target_height": h, "ball_mass": 0.05, "case": "high_returns_low_diverges",
+                       "is_limit_case": True, "limit_cases_in_grid": 3}.items():
+        runs[key] = value
+    return runs
+
+
+@pytest.mark.parametrize("limit_case", [True, False])
+def test_fig6_apex_band_and_perturbation(limit_case):
+    runs = representative_runs()
+    case = runs.iloc[0][["gain", "target_height", "ball_mass", "case", "is_limit_case"]].to_dict()
+    case["is_limit_case"] = limit_case
+    fig = rendered(draw_fig6(runs, case, 0.02, 25))
+    ax = fig.axes[0]
+    assert sorted(legend(ax)) == ["K = 1025 N/m (high)", "K = 25 N/m (low)", "mass perturbation", "target $\\pm$ 2 cm"]
+    title = ax.get_title()
+    assert ("NO limit case" in title) is (not limit_case)
+    assert "$m_b$ = 50 g" in title and "(high returns low diverges)" in title
+    vertical = [ln for ln in ax.get_lines() if ln not in data_lines(ax)]
+    assert [float(ln.get_xdata()[0]) for ln in vertical] == [24.5]  # between the last light and first heavy ball
+    band = ax.patches[0].get_extents().transformed(ax.transData.inverted())
+    assert (band.y0, band.y1) == pytest.approx((0.48, 0.52))
+    # the diverging run is cut at 0.5 m above the target; the band and the returning run are in view
+    lo, hi = ax.get_ylim()
+    assert lo <= 0.5 - 0.04 and 0.5 + 0.04 <= hi <= 0.5 + 0.5 + 0.02 + 1e-12
+    high = [ln for ln in data_lines(ax) if ln.get_label().endswith("(high)")]
+    assert_inside(ax, high)
+    assert_units(ax.get_xlabel(), ax.get_ylabel())
+
+
+# ---------------------------------------------------------------- Figs. 7 and 8
+
+
+def region(levels=(("low", 25.0), ("high", 1025.0), ("restitution", np.nan)), heights=(0.2, 0.6, 1.0),
+           masses=(0.02, 0.05, 0.1)):
+    """A region table (stability_region): success up to a height per model; none for the
+    heaviest ball at K_low; K_high reaches the top of the grid."""
+    reach = {"low": 0.6, "high": 1.0, "restitution": 0.2}
+    rows = []
+    for m in masses:
+        for level, k in levels:
+            for h in heights:
+                ok = h <= reach[level] and not (level == "low" and m == 0.1)
+                rows.append({"ball_mass": m, "stiffness_level": level, "stiffness": k, "target_height": h,
+                             "n_success": 3 * ok, "starts": 3, "successes": 3 * ok, "success": ok})
+    return pd.DataFrame(rows)
+
+
+def test_fig8_highest_height_per_stiffness_and_baseline():
+    highest = highest_heights(region())
+    fig = rendered(draw_stability_region(highest, "Fig. 8: stability region of the simplified (sinusoidal) model"))
+    ax = fig.axes[0]
+    assert ax.get_title().startswith("Fig. 8")
+    assert sorted(legend(ax)) == sorted(["K = 25 N/m (low)", "K = 1025 N/m (high)", "instantaneous restitution",
+                                         "reached the top of the height grid (limit is higher)"])
+    lines = {ln.get_label(): ln for ln in data_lines(ax)}
+    low = lines["K = 25 N/m (low)"]
+    np.testing.assert_array_equal(low.get_ydata(), [0.6, 0.6, np.nan])  # no success: not drawn
+    assert colour(low) == to_rgba(STIFFNESS_COLOURS["low"])
+    top = lines["reached the top of the height grid (limit is higher)"]
+    assert len(top.get_xdata()) == int(highest.reached_grid_top.sum()) == 3
+    assert ax.get_ylim() == pytest.approx((0.0, 1.1))
+    assert_units(ax.get_xlabel(), ax.get_ylabel())
+    assert_inside(ax)
+
+
+def test_fig7_has_no_baseline():
+    highest = highest_heights(region(levels=(("low", 25.0), ("high", 1025.0))))
+    ax = rendered(draw_fig7(highest)).axes[0]
+    assert ax.get_title() == "Fig. 7: stability region of the Matsuoka loop"
+    assert "instantaneous restitution" not in legend(ax)
+    assert len(data_lines(ax)) == 3  # low, high and the grid-top markers
+    assert_inside(ax)
+
+
+def test_fig7_against_fig8_both_models_both_stiffnesses():
+    matsuoka = highest_heights(region(levels=(("low", 25.0), ("high", 1025.0)), heights=(0.2, 0.4, 0.6)))
+    simplified = highest_heights(region())
+    joined, _ = compare_regions(matsuoka, simplified)
+    ax = rendered(draw_comparison(joined)).axes[0]
+    assert legend(ax) == ["Matsuoka, low stiffness", "simplified, low stiffness", "Matsuoka, high stiffness",
+                          "simplified, high stiffness"]
+    styles = {ln.get_label(): ln.get_linestyle() for ln in data_lines(ax)}
+    assert styles["simplified, low stiffness"] == "-" and styles["simplified, high stiffness"] == "--"
+    assert ax.get_ylim()[0] == 0
+    assert_units(ax.get_xlabel(), ax.get_ylabel())
+    assert_inside(ax)
+
+
+def floquet_tables(heights=(0.5, 1.0, 1.5), default=0.5):
+    """floquet_table's summary and eigen tables: K_high's orbit is not found at 1.5 m."""
+    summary, eigen = [], []
+    for level, k in LEVELS.items():
+        for h in heights:
+            found = not (level == "high" and h == 1.5)
+            radius = 0.6 + 0.2 * h if found else np.nan
+            summary.append({"stiffness_level": level, "stiffness": k, "ball_mass": 0.05, "target_height": h,
+                            "default_target": h == default, "found": found,
+                            "reason": "ok" if found else "no periodic orbit (all 4 releases)", "releases_tried": 1,
+                            "residual": 1e-12 if found else np.nan, "newton_iterations": 4 if found else -1,
+                            "spectral_radius": radius, "stable": bool(found and radius < 1), "fd_step": 1e-6,
+                            "step_halving_difference": 1e-9, "simplified_spectral_radius": 0.5 + 0.1 * h,
+                            "apex": h, "tonic": 0.7})
+            multipliers = [radius * np.exp(0.7j), radius * np.exp(-0.7j), 0.3 * radius] if found else []
+            simplified = [0.5 * np.exp(0.4j), 0.5 * np.exp(-0.4j), 0.2, 0.0]
+            for model, values in (("matsuoka", multipliers), ("simplified", simplified)):
+                for j, e in enumerate(values):
+                    eigen.append({"model": model, "stiffness_level": level, "stiffness": k, "target_height": h,
+                                  "index": j, "re": e.real, "im": e.imag, "abs": abs(e)})
+    return pd.DataFrame(summary), pd.DataFrame(eigen)
+
+
+def test_floquet_multipliers_and_spectral_radius():
+    summary, eigen = floquet_tables()
+    fig = rendered(draw_floquet(eigen, summary))
+    ax, ax_r = fig.axes
+    assert ax.get_title() == "multipliers at $h_p$ = 0.5 m"
+    assert ax.get_aspect() == 1.0
+    assert legend(ax) == ["unit circle", "matsuoka, high stiffness", "matsuoka, low stiffness",
+                          "simplified, high stiffness", "simplified, low stiffness"]
+    points = {ln.get_label(): ln for ln in data_lines(ax)}
+    assert len(points["matsuoka, low stiffness"].get_xdata()) == 3
+    assert len(points["simplified, high stiffness"].get_xdata()) == 4
+    # right: orbits that were not found are not drawn
+    right = {ln.get_label(): ln for ln in data_lines(ax_r)}
+    assert len(right) == 4
+    np.testing.assert_array_equal(right["Matsuoka (Floquet), high"].get_xdata(), [0.5, 1.0])
+    np.testing.assert_array_equal(right["simplified map, high"].get_xdata(), [0.5, 1.0, 1.5])
+    assert fig.get_suptitle()
+    assert_units(ax.get_xlabel(), ax.get_ylabel(), ax_r.get_xlabel(), ax_r.get_ylabel())
+    assert_inside(ax)
+    assert_inside(ax_r)
+
+
+# ------------------------------------------------------------------- sensitivity
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return load_config()
+
+
+def importances(n_complete=40):
+    """importance_table: normalised importances and ranks per evaluator."""
+    raw = {"fanova": dict(zip(PARAMETERS, [0.5, 0.2, 0.1, 0.08, 0.06, 0.04, 0.02], strict=True)),
+           "ped_anova": dict(zip(PARAMETERS, [0.3, 0.35, 0.1, 0.1, 0.05, 0.05, 0.05], strict=True))}
+    rows = []
+    for name in EVALUATORS:
+        order = sorted(PARAMETERS, key=lambda p: -raw[name][p])
+        rows += [{"evaluator": name, "parameter": p, "importance": raw[name][p], "importance_raw": 3 * raw[name][p],
+                  "rank": order.index(p) + 1, "n_complete": n_complete} for p in PARAMETERS]
+    return pd.DataFrame(rows)
+
+
+def test_importances_bars_per_evaluator_in_order_of_importance():
+    imp = importances()
+    fig = rendered(draw_importances(imp, importance_ratio_table(imp)))
+    ax = fig.axes[0]
+    assert len(ax.patches) == len(EVALUATORS) * len(PARAMETERS)
+    assert legend(ax) == ["fANOVA", "PED-ANOVA"]
+    fanova = imp[imp.evaluator == "fanova"].sort_values("importance", ascending=False)
+    assert [t.get_text() for t in ax.get_yticklabels()] == [LABELS[p] for p in fanova.parameter]
+    widths = sorted((p.get_width() for p in ax.patches[: len(PARAMETERS)]), reverse=True)
+    np.testing.assert_allclose(widths, fanova.importance)
+    text = " ".join(t.get_text() for t in ax.texts)
+    assert "fANOVA: 2.5" in text and "PED-ANOVA: 0.857" in text
+    assert "(40 completed trials)" in ax.get_title()
+    assert_units(ax.get_xlabel())
+
+
+def test_importances_without_completed_trials_says_so():
+    empty = importances().iloc[0:0]
+    ax = rendered(draw_importances(empty, importance_ratio_table(empty))).axes[0]
+    assert not ax.axison
+    assert "fewer than 2 completed trials" in ax.texts[0].get_text()
+
+
+def trials(cfg, n=30, failed=(3, 11, 17), seed=0):
+    """trials_tables' first table: parameters inside the search space, some FAIL trials."""
+    rng = np.random.default_rng(seed)
+    space = search_space(cfg)
+    df = pd.DataFrame({"number": np.arange(n), "state": ["FAIL" if i in failed else "COMPLETE" for i in range(n)]})
+    for name in PARAMETERS:
+        d = space[name]
+        u = rng.random(n)
+        df[name] = np.exp(np.log(d.low) + u * np.log(d.high / d.low)) if d.log else d.low + u * (d.high - d.low)
+    g = (df.gain - space["gain"].low) / (space["gain"].high - space["gain"].low)
+    df["spectral_radius"] = np.where(df.state == "COMPLETE", 0.6 + 0.8 * g, np.nan)
+    df["stable"] = (df.state == "COMPLETE") & (df.spectral_radius < 1)
+    df["failure_reason"] = [("no fixed point: x" if s == "FAIL" else None) for s in df.state]
+    df["worker"] = pd.array([0] * n, dtype="Int64")
+    return df
+
+
+@pytest.mark.parametrize("log_stiffness", [False, True])
+def test_slices_one_panel_per_parameter_within_its_range(cfg, log_stiffness):
+    cfg = copy.deepcopy(cfg)
+    cfg["sensitivity"]["search_space"]["arm_stiffness"]["log"] = log_stiffness
+    space = search_space(cfg)
+    tr = trials(cfg)
+    fig = rendered(draw_slices(tr, cfg))
+    panels = fig.axes[:8]
+    assert len(fig.axes) == 8 + 1  # and the colour bar
+    assert fig.axes[-1].get_ylabel() == "trial number"
+    for ax, name in zip(panels[:-1], PARAMETERS, strict=True):
+        assert ax.get_xlabel() == LABELS[name]
+        assert ax.get_xlim() == pytest.approx((space[name].low, space[name].high))
+        assert ax.get_xscale() == ("log" if space[name].log else "linear")
+        (scatter,) = [c for c in ax.collections if isinstance(c, PathCollection)]
+        assert len(scatter.get_offsets()) == 27
+        (fails,) = data_lines(ax)
+        assert len(fails.get_xdata()) == 3
+        assert_inside(ax)
+        assert_units(ax.get_xlabel())
+    assert legend(panels[0]) == ["failed (3)"]
+    assert panels[0].get_ylabel() == "spectral radius [-]"
+    assert panels[-1].get_xlabel() == "completed trials" and len(panels[-1].patches) == 30
+    assert "27 completed, 3 failed trials" in fig.get_suptitle()
+
+
+def grid(cfg, n_gain=5, n_stiffness=6):
+    """grid_table: the lambda x stiffness grid (ij order), radius rising with lambda through 1."""
+    space = search_space(cfg)
+    g = np.linspace(space["gain"].low, space["gain"].high, n_gain)
+    k = np.linspace(space["arm_stiffness"].low, space["arm_stiffness"].high, n_stiffness)
+    G, K = np.meshgrid(g, k, indexing="ij")
+    radius = 0.6 + 0.8 * (G - g[0]) / (g[-1] - g[0]) + 1e-5 * K
+    return pd.DataFrame({"gain": G.ravel(), "arm_stiffness": K.ravel(), "spectral_radius": radius.ravel(),
+                         "reason": "ok"})
+
+
+@pytest.mark.parametrize("n_trials", [30, 2])
+def test_contour_trials_and_grid_with_the_stability_boundary(cfg, n_trials):
+    space = search_space(cfg)
+    tr = trials(cfg, n=n_trials, failed=())
+    fig = rendered(draw_contour(tr, grid(cfg), cfg))
+    ax_t, ax_g = fig.axes[:2]
+    assert fig.axes[-1].get_ylabel() == "spectral radius [-] (white line: 1)"
+    for ax in (ax_t, ax_g):
+        assert ax.get_xlabel() == LABELS["arm_stiffness"]
+        assert ax.get_xlim() == pytest.approx((space["arm_stiffness"].low, space["arm_stiffness"].high))
+        assert ax.get_ylim() == pytest.approx((space["gain"].low, space["gain"].high))
+    assert ax_t.get_ylabel() == LABELS["gain"]
+    # the grid straddles radius 1: its boundary is drawn
+    assert any(isinstance(c, ContourSet) and list(c.levels) == [1.0] for c in ax_g.collections)
+    # the trials: a projection when there are enough of them to triangulate, dots always
+    assert any(isinstance(c, ContourSet) for c in ax_t.collections) is (n_trials >= 3)
+    (dots,) = data_lines(ax_t)
+    assert len(dots.get_xdata()) == n_trials
+    assert_inside(ax_t)
+
+
+def dependence(cfg, parameters=PD_PARAMETERS, points=5):
+    """partial_dependence_table: three methods along each parameter."""
+    space = search_space(cfg)
+    rows = []
+    for param in parameters:
+        d = space[param]
+        for i, x in enumerate(np.linspace(d.low, d.high, points)):
+            r = 0.7 + 0.05 * i
+            rows.append({"method": "sweep_at_defaults", "parameter": param, "x": x, "spectral_radius": r,
+                         "std": np.nan, "q10": r, "q90": r, "count": 1, "failed": 0})
+            rows.append({"method": "uniform_average", "parameter": param, "x": x, "spectral_radius": r + 0.02,
+                         "std": 0.1, "q10": r - 0.1, "q90": r + 0.15, "count": 200, "failed": 0})
+            rows.append({"method": "trial_bins", "parameter": param, "x": x, "spectral_radius": r - 0.02,
+                         "std": 0.03, "q10": r - 0.05, "q90": r + 0.05, "count": 4, "failed": 0})
+    return pd.DataFrame(rows)
+
+
+@pytest.mark.parametrize("parameters", [PD_PARAMETERS, ("gain",)])
+def test_partial_dependence_one_panel_per_parameter(cfg, parameters):
+    space = search_space(cfg)
+    fig = rendered(draw_partial_dependence(dependence(cfg, parameters), cfg))
+    assert len(fig.axes) == len(parameters)
+    for ax, param in zip(fig.axes, parameters, strict=True):
+        assert ax.get_xlabel() == LABELS[param]
+        assert ax.get_xlim() == pytest.approx((space[param].low, space[param].high))
+        assert_inside(ax)
+    first = fig.axes[0]
+    assert sorted(legend(first)) == sorted([s["label"] for s in METHOD_STYLES.values()]
+                                           + ["10-90 % of the uniform draws"])
+    assert first.get_ylabel() == "spectral radius at the fixed point [-]"
+
+
+# -------------------------------------------------------------------------- saving
+
+
+def test_save_figure_writes_png_and_pdf_reproducibly(tmp_path):
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    for folder in ("a", "b"):
+        traj, fixed = phase_plane()
+        save_figure(draw_fig4(traj, fixed), str(tmp_path / folder / "fig4"))
+    for folder in ("a", "b"):
+        names = sorted(p.name for p in (tmp_path / folder).iterdir())
+        assert names == ["fig4.pdf", "fig4.png"]  # no temporary left
+    assert (tmp_path / "a" / "fig4.png").read_bytes().startswith(b"\x89PNG")
+    assert (tmp_path / "a" / "fig4.pdf").read_bytes().startswith(b"%PDF")
+    for name in ("fig4.png", "fig4.pdf"):  # no date in the metadata: the same bytes
+        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
+
+
+def test_save_figure_closes_the_figure(tmp_path):
+    import matplotlib.pyplot as plt
+
+    traj, fixed = phase_plane()
+    fig = draw_fig4(traj, fixed)
+    save_figure(fig, [tmp_path / "x.png"])
+    assert not plt.fignum_exists(fig.number)
+    assert [p.name for p in tmp_path.iterdir()] == ["x.png"]
+
+
+@pytest.mark.xfail(reason="draw_fig3 draws the fixed contact end twice (dotted and solid) when the run's contact "
+                          "end is fixed itself: duplicate lines and legend entries", strict=True)
+def test_fig3_with_the_fixed_contact_end_draws_each_difference_once():
+    bounces = fig3_bounces()
+    ax_d = rendered(draw_fig3(bounces[bounces.contact_end == "fixed"], contact_end="fixed")).axes[1]
+    assert legend(ax_d) == ["fixed contact end"]
+    assert len(data_lines(ax_d)) == 2 * 2

@@ -1,0 +1,155 @@
+"""Studies of the Matsuoka closed loop (MODEL.md 8): its stability region, Floquet
+multipliers, MCAP log and calibration."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from bbstudy.analysis.success import judge
+from bbstudy.config import load_config
+from bbstudy.model.matsuoka import params_from_config
+
+
+def _cfg():
+    return load_config()
+
+
+# ------------------------------------------------------------- stability region
+
+
+@pytest.mark.numba
+def test_matsuoka_stability_region_does_not_depend_on_the_shards():
+    from bbstudy.studies.montecarlo import matsuoka_stability_region as stability_region
+
+    cfg = _cfg()
+    cfg["matsuoka"]["stability_region"]["target_height"] = {"start": 0.3, "stop": 0.9, "num": 3}
+    cfg["matsuoka"]["start"]["count"] = 3
+    masses = [0.02, 0.05, 0.1]
+    whole, high = stability_region(cfg, masses)
+    parts = [stability_region(cfg, [m])[0] for m in masses]
+    split = pd.concat(parts, ignore_index=True)
+    pd.testing.assert_frame_equal(whole.reset_index(drop=True), split)
+    assert set(high.stiffness_level) == {"low", "high"} and len(high) == 6
+    assert (whole.starts == 3).all()
+
+
+# ---------------------------------------------------------------------- Floquet
+
+
+@pytest.mark.numba
+def test_floquet_multipliers_inside_unit_circle_where_the_simulation_succeeds():
+    from bbstudy.analysis.floquet import floquet_analysis
+    from bbstudy.engines.fast import run_starts
+
+    cfg = _cfg()
+    fq, start = cfg["matsuoka"]["floquet"], cfg["matsuoka"]["start"]
+    mp, impact = params_from_config(cfg)
+    runs = run_starts(mp, impact, [start["ball_height"]], [start["ball_velocity"]], cfg["success"]["bounces"])
+    succ = cfg["success"]
+    outcome, _ = judge(runs.apex, runs.status, cfg["control"]["target_height"], succ["judged"], succ["tolerance"])
+    assert outcome[0] == "success"
+    r = floquet_analysis(mp, impact, start["ball_height"], start["ball_velocity"], fq["fd_step"], fq["newton_tol"],
+                         fq["warmup_bounces"])
+    assert r["found"], r["reason"]
+    assert r["residual"] <= 1e-9
+    assert np.all(np.abs(r["multipliers"]) < 1.0)
+    # the periodic orbit's apex is the target (the amplitude law's fixed point)
+    assert abs(r["z"][0] - cfg["control"]["target_height"]) < 1e-9
+    # the FD step is resolved: halving it moves the multipliers by far less than their
+    # distance to the unit circle, so the verdict does not depend on the step
+    assert r["step_difference"] < 0.1 * (1.0 - r["spectral_radius"])
+
+
+def test_floquet_against_monte_carlo_takes_the_nearest_grid_point():
+    from bbstudy.studies.floquet import floquet_against_monte_carlo
+
+    summary = pd.DataFrame({"stiffness_level": ["low", "low", "high"], "stiffness": [25.0, 25.0, 1025.0],
+                            "ball_mass": [0.05] * 3, "target_height": [0.5, 2.0, 0.5],
+                            "found": [True, True, False], "stable": [True, True, False],
+                            "spectral_radius": [0.9, 0.95, np.nan]})
+    region = pd.DataFrame({"ball_mass": [0.04, 0.04, 0.07, 0.04, 0.04],
+                           "stiffness_level": ["low", "low", "low", "high", "high"],
+                           "target_height": [0.5, 2.1, 0.5, 0.5, 2.1], "successes": [3, 0, 0, 2, 0],
+                           "starts": [3, 3, 3, 3, 3]})
+    out = floquet_against_monte_carlo(summary, region)
+    assert list(out.mc_ball_mass) == [0.04] * 3
+    assert list(out.mc_target_height) == [0.5, 2.1, 0.5]
+    # stable orbit and success; stable orbit but no start succeeds; no orbit but success
+    assert list(out.mc_success) == [True, False, True]
+    assert list(out.agree) == [True, False, False]
+
+
+# -------------------------------------------------------------------------- MCAP
+
+
+def test_mcap_log_has_cpg_channel(tmp_path):
+    from bbstudy.io.mcap_log import read_mcap_summary, write_trajectories_mcap
+    from bbstudy.studies.experiments import matsuoka_runs
+
+    cfg = _cfg()
+    table, traj = matsuoka_runs(cfg, bounces=3, levels={"low": cfg["study"]["stiffness_low"]}, log=True)
+    assert len(traj) == 1 and len(table) == 3
+    cpg = traj[0]["cpg"]
+    for key in ("u1", "u2", "v1", "v2", "zeta", "tonic", "tau", "period"):
+        assert np.isfinite(cpg[key]).all(), key
+    np.testing.assert_allclose(cpg["zeta"], np.maximum(cpg["u1"], 0) - np.maximum(cpg["u2"], 0))
+    path = tmp_path / "m.mcap"
+    write_trajectories_mcap(path, traj, cfg)
+    topics = read_mcap_summary(path)["message_counts"]
+    assert topics[f"/{traj[0]['run_id']}/cpg"] == len(traj[0]["t"])
+
+
+# ------------------------------------------------------------------ calibration
+
+
+def _small_calibration_cfg(**space):
+    cfg = _cfg()
+    cal = cfg["matsuoka"]["calibration"]
+    cal.update(trials=3, startup_trials=2, target_heights=[0.5], starts=2)
+    if space:
+        cal["search_space"] = space
+    return cfg
+
+
+@pytest.mark.numba
+def test_calibration_is_seeded_and_reports_before_and_after():
+    from bbstudy.studies.calibration import calibrate
+
+    space = {"law_gain": {"low": 0.1, "high": 0.4}, "tonic_input": {"low": 0.5, "high": 0.9}}
+    cfg = _small_calibration_cfg(**space)
+    best, report, trials = calibrate(cfg)
+    best2, report2, trials2 = calibrate(cfg)
+    assert best == best2  # same config and seed, same search
+    drop = ["datetime_start", "datetime_complete", "duration"]
+    pd.testing.assert_frame_equal(trials.drop(columns=drop, errors="ignore"),
+                                  trials2.drop(columns=drop, errors="ignore"))
+    pd.testing.assert_frame_equal(report, report2)
+    assert len(trials) == 3 and set(best) == set(space)
+    for k, b in space.items():
+        assert b["low"] <= best[k] <= b["high"]
+    # the first trial is the uncalibrated start (the report's "before")
+    first = trials.iloc[0]
+    assert first["params_law_gain"] == cfg["matsuoka"]["calibration"]["initial"]["law_gain"]
+    assert list(report.target_height) == [0.5] and (report.starts == 2).all()
+    for col in ("success_rate_before", "success_rate_after"):
+        assert report[col].between(0, 1).all()
+    # another seed, another search
+    cfg["seed"] += 1
+    assert calibrate(cfg)[0] != best
+
+
+@pytest.mark.numba
+def test_a_cpg_that_cannot_oscillate_fails_its_trial_not_the_study():
+    from bbstudy.studies.calibration import calibrate
+
+    # a search range that reaches outside the oscillation condition (w = 2.5 needs
+    # tau'/tau > 2/3): the start, clipped to 0.7, oscillates; searched values below fail
+    # (bbstudy.model.matsuoka refuses them: tests/model/test_matsuoka.py)
+    cfg = _small_calibration_cfg(tau_ratio={"low": 0.2, "high": 0.7})
+    best, _, trials = calibrate(cfg)
+    failed = trials[trials.state == "FAIL"]
+    assert len(failed) >= 1 and (trials.state == "COMPLETE").sum() >= 1
+    assert failed.user_attrs_failure_reason.str.contains("does not oscillate").all()
+    assert best["tau_ratio"] > 2 / 3

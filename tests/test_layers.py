@@ -1,0 +1,62 @@
+"""The package's layers hold: ``lint-imports`` keeps the contracts of ``pyproject.toml``.
+
+``[tool.importlinter]``: cli > stages > report > claims > studies > analysis > engines >
+io > config > model, the physics (model) free of I/O, plotting and compilation, and
+matplotlib only in the report. A second test shows that the contracts can fail: in a copy
+of the package with one forbidden import added, ``lint-imports`` reports exactly it.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+LINT_IMPORTS = Path(sys.executable).with_name("lint-imports")
+
+
+def lint_imports(cwd: Path, env: dict | None = None) -> subprocess.CompletedProcess:
+    if not LINT_IMPORTS.exists():
+        pytest.fail(f"{LINT_IMPORTS} not found: install the dev extra (import-linter is pinned in requirements.lock)")
+    env = {**(os.environ if env is None else env), "COLUMNS": "250"}  # one contract per line, unwrapped
+    return subprocess.run(
+        [str(LINT_IMPORTS), "--no-cache", "--no-logo", "pyproject.toml"],
+        cwd=cwd, env=env, capture_output=True, text=True, timeout=300, check=False,
+    )
+
+
+def test_import_contracts_are_kept():
+    done = lint_imports(ROOT)
+    assert done.returncode == 0, f"lint-imports exited {done.returncode}:\n{done.stdout}\n{done.stderr}"
+
+
+@pytest.mark.parametrize(
+    ("module", "line", "contract", "report"),
+    [
+        ("model/ball.py", "import bbstudy.cli", "Layers", "bbstudy.model.ball -> bbstudy.cli"),
+        ("model/ball.py", "from bbstudy.io import atomic", "Layers", "bbstudy.model.ball -> bbstudy.io"),
+        ("io/paths.py", "from bbstudy.engines import map", "Layers", "bbstudy.io.paths -> bbstudy.engines"),
+        ("model/contact.py", "import pandas", "physics (model)", "bbstudy.model.contact -> pandas"),
+        ("analysis/success.py", "import matplotlib", "Only the report draws", "bbstudy.analysis.success -> matplotlib"),
+    ],
+    ids=["model-imports-cli", "model-imports-io", "io-imports-engines", "model-imports-pandas", "analysis-plots"],
+)
+def test_a_forbidden_import_breaks_a_contract(tmp_path, module, line, contract, report):
+    src = tmp_path / "src"
+    shutil.copytree(ROOT / "src" / "bbstudy", src / "bbstudy", ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copy(ROOT / "pyproject.toml", tmp_path / "pyproject.toml")
+    target = src / "bbstudy" / module
+    target.write_text(target.read_text(encoding="utf-8") + f"\n{line}  # added by the test\n", encoding="utf-8")
+    # the copy ahead of the editable install
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(src), os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep)}
+    done = lint_imports(tmp_path, env)
+    out = done.stdout + done.stderr
+    assert done.returncode != 0, out
+    broken = out.split("Broken contracts", 1)[-1]
+    assert report in broken, out
+    assert any(contract in ln and "BROKEN" in ln for ln in out.splitlines()), out

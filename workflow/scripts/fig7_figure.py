@@ -1,7 +1,0 @@
-"""Snakemake script of rule fig7_figure (see bbstudy.stages.fig7_figure)."""
-
-from bbstudy.stages import fig7_figure
-from bbstudy.io.rule_log import logged
-
-with logged(snakemake.log[0]):  # noqa: F821 - injected by Snakemake
-    fig7_figure(snakemake.input.highest, *snakemake.output)  # noqa: F821
