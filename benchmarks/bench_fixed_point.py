@@ -8,13 +8,13 @@ import os
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-import time  # noqa: E402
+import time
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-from bbstudy.config import load_config  # noqa: E402
-from bbstudy.analysis.fixed_point import solve_along, solve_fixed_points  # noqa: E402
-from bbstudy.model.parameters import control_parameters, impact_parameters  # noqa: E402
+from bbstudy.analysis.fixed_point import solve_along, solve_fixed_points
+from bbstudy.config import load_config
+from bbstudy.model.parameters import control_parameters, impact_parameters
 
 
 def main():

@@ -10,19 +10,19 @@ import os
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-import sys  # noqa: E402
-import tempfile  # noqa: E402
-import time  # noqa: E402
-from pathlib import Path  # noqa: E402
+import sys
+import tempfile
+import time
+from pathlib import Path
 
-import numpy as np  # noqa: E402
-import yaml  # noqa: E402
+import numpy as np
+import yaml
 
-from bbstudy.analysis import symbolic  # noqa: E402
-from bbstudy.engines.map import reduced_map  # noqa: E402
-from bbstudy.model.contact import contact_modes  # noqa: E402
-from bbstudy.model.control import flight_time  # noqa: E402
-from bbstudy.model.parameters import control_parameters, impact_parameters  # noqa: E402
+from bbstudy.analysis import symbolic
+from bbstudy.engines.map import reduced_map
+from bbstudy.model.contact import contact_modes
+from bbstudy.model.control import flight_time
+from bbstudy.model.parameters import control_parameters, impact_parameters
 
 ROOT = Path(__file__).resolve().parents[1]
 N = 10**5
@@ -63,8 +63,7 @@ def main(cache_dir):
     cfg = yaml.safe_load(open(ROOT / "config.yaml"))
     rng = np.random.default_rng(0)
     p, c = impact_parameters(cfg), control_parameters(cfg)
-    pN = impact_parameters(cfg, arm_stiffness=rng.uniform(25.0, 2000.0, N),
-                           ball_mass=rng.uniform(0.01, 0.2, N))
+    pN = impact_parameters(cfg, arm_stiffness=rng.uniform(25.0, 2000.0, N), ball_mass=rng.uniform(0.01, 0.2, N))
     A, phi, v = rng.uniform(0.02, 0.15, N), rng.uniform(0.05, 0.6, N), rng.uniform(2.0, 5.0, N)
     X = np.column_stack([A, phi, flight_time(A * np.sin(phi), v, p.gravity), v])
     modes, modesN = contact_modes(p), contact_modes(pN)
@@ -81,8 +80,9 @@ def main(cache_dir):
     ]
     print(f"symbolic artifact: {sym.path}")
     origin = "this run" if sym.regenerated else "from the manifest"
-    print(f"generation {sym.generation_seconds:.2f} s ({origin}); "
-          f"generate() call {load:.2f} s; points per call N = {N:,}")
+    print(
+        f"generation {sym.generation_seconds:.2f} s ({origin}); generate() call {load:.2f} s; points per call N = {N:,}"
+    )
     print()
     print("| evaluation | Jacobians / s | s per call |")
     print("|---|---:|---:|")

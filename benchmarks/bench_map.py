@@ -10,16 +10,16 @@ import os
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-import time  # noqa: E402
-from pathlib import Path  # noqa: E402
+import time
+from pathlib import Path
 
-import numpy as np  # noqa: E402
-import yaml  # noqa: E402
+import numpy as np
+import yaml
 
-from bbstudy.engines.ode import simulate_continuous  # noqa: E402
-from bbstudy.engines.map import simulate_map, start_state  # noqa: E402
-from bbstudy.model.parameters import control_parameters, impact_parameters  # noqa: E402
-from bbstudy.model.racket import SinusoidRacket  # noqa: E402
+from bbstudy.engines.map import simulate_map, start_state
+from bbstudy.engines.ode import simulate_continuous
+from bbstudy.model.parameters import control_parameters, impact_parameters
+from bbstudy.model.racket import SinusoidRacket
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -49,15 +49,16 @@ def main():
     def ode():
         A, xb, vb, xr = start_state(0.05, 0.2, 3.0, p.ball_radius)
         gen = SinusoidRacket(float(A), c, p.gravity, p.ball_radius)
-        simulate_continuous(p, gen, (float(xb), float(vb)), (float(xr), 0.0), K,
-                            contact_end="fixed", rtol=sim["rtol"], atol=sim["atol"])
+        simulate_continuous(
+            p, gen, (float(xb), float(vb)), (float(xr), 0.0), K, contact_end="fixed", rtol=sim["rtol"], atol=sim["atol"]
+        )
 
     rows = [("continuous DOP853 (reference)", 1, best_rate(ode, K, repeats=2))]
     for N in (1, 10**3, 10**5):
-        A, xb, vb, xr = start_state(rng.uniform(0.03, 0.07, N), rng.uniform(0.1, 0.3, N),
-                                    rng.uniform(2.8, 3.3, N), p.ball_radius)
-        rows.append((f"batched map, N = {N}", N,
-                     best_rate(lambda: simulate_map(A, xb, vb, xr, K, p, c), N * K)))
+        A, xb, vb, xr = start_state(
+            rng.uniform(0.03, 0.07, N), rng.uniform(0.1, 0.3, N), rng.uniform(2.8, 3.3, N), p.ball_radius
+        )
+        rows.append((f"batched map, N = {N}", N, best_rate(lambda: simulate_map(A, xb, vb, xr, K, p, c), N * K)))
     ref = rows[0][2]
     print("| engine | runs per call | bounce evaluations / s | ratio to DOP853 |")
     print("|---|---:|---:|---:|")

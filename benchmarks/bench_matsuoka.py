@@ -59,8 +59,10 @@ def main():
     b_fast = bounces_done(fast.status).sum()
 
     t = time.perf_counter()
-    ref = [apex_series(simulate_matsuoka(mp, impact, a, b, n)[0], n) for a, b in
-           zip(x0[:args.reference_runs], v0[:args.reference_runs])]
+    ref = [
+        apex_series(simulate_matsuoka(mp, impact, a, b, n)[0], n)
+        for a, b in zip(x0[: args.reference_runs], v0[: args.reference_runs])
+    ]
     t_ref = time.perf_counter() - t
     apex = np.array([r[0] for r in ref])
     status = np.array([r[1] for r in ref])
@@ -75,11 +77,14 @@ def main():
     per_ref, per_fast = t_ref / b_ref, t_fast / b_fast
     print(f"{'engine':<28}{'runs':>6}{'bounces':>9}{'seconds':>10}{'s/bounce':>12}")
     print(f"{'DOP853 reference (scipy)':<28}{k:>6}{b_ref:>9}{t_ref:>10.2f}{per_ref:>12.3e}")
-    print(f"{'fast (numba DOP853, ' + str(args.threads) + ' thr)':<28}{M:>6}{b_fast:>9}{t_fast:>10.2f}"
-          f"{per_fast:>12.3e}")
+    print(
+        f"{'fast (numba DOP853, ' + str(args.threads) + ' thr)':<28}{M:>6}{b_fast:>9}{t_fast:>10.2f}{per_fast:>12.3e}"
+    )
     print(f"speedup per simulated bounce: {per_ref / per_fast:.0f}x")
-    print(f"same verdict on the {k} compared starts: {bool(np.all(o_ref == o_fast))}; "
-          f"max |apex difference| on {int(ok.sum())} succeeding: {diff:.2e} m")
+    print(
+        f"same verdict on the {k} compared starts: {bool(np.all(o_ref == o_fast))}; "
+        f"max |apex difference| on {int(ok.sum())} succeeding: {diff:.2e} m"
+    )
     return 0
 
 

@@ -15,15 +15,15 @@ import os
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-import tempfile  # noqa: E402
-import time  # noqa: E402
-from pathlib import Path  # noqa: E402
+import tempfile
+import time
+from pathlib import Path
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-from bbstudy.analysis.symbolic import generate  # noqa: E402
-from bbstudy.config import load_config  # noqa: E402
-from bbstudy.studies import sensitivity as sens  # noqa: E402
+from bbstudy.analysis.symbolic import generate
+from bbstudy.config import load_config
+from bbstudy.studies import sensitivity as sens
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -48,9 +48,11 @@ def main():
     n = int(cfg["sensitivity"]["trials"])
     with tempfile.TemporaryDirectory() as tmp:
         report = sens.run_study(cfg, sens.parse_storage(None, tmp), n, cache_dir=cache)
-    print(f"sequential study, journal file, {n} trials: {report.seconds:.2f} s = {report.trials_per_second:.1f} "
-          f"trials/s; objective {report.objective_ms:.2f} ms/trial "
-          f"({100 * report.objective_seconds / report.seconds:.0f} % of the time; the rest is TPE and the storage)")
+    print(
+        f"sequential study, journal file, {n} trials: {report.seconds:.2f} s = {report.trials_per_second:.1f} "
+        f"trials/s; objective {report.objective_ms:.2f} ms/trial "
+        f"({100 * report.objective_seconds / report.seconds:.0f} % of the time; the rest is TPE and the storage)"
+    )
 
 
 if __name__ == "__main__":

@@ -34,8 +34,10 @@ def main():
     args = parser.parse_args()
     totals = dict(t.split("=", 1) for t in args.total)
     data = {run: stage_seconds(run) for run in args.runs}
-    rules = sorted({r for times, _ in data.values() for r in times},
-                   key=lambda r: -max(data[run][0].get(r, 0.0) for run in args.runs))
+    rules = sorted(
+        {r for times, _ in data.values() for r in times},
+        key=lambda r: -max(data[run][0].get(r, 0.0) for run in args.runs),
+    )
     print("| stage (rule) | " + " | ".join(f"`{run}` [s]" for run in args.runs) + " |")
     print("|---|" + "---:|" * len(args.runs))
     for rule in rules:

@@ -76,8 +76,11 @@ def _server_user() -> str | None:
         pwd.getpwnam("postgres")  # created by the Debian package
         return "postgres"
     except KeyError:
-        subprocess.run(["useradd", "--system", "--no-create-home", "--shell", "/usr/sbin/nologin", "bbstudy-pg"],
-                       check=True, capture_output=True)
+        subprocess.run(
+            ["useradd", "--system", "--no-create-home", "--shell", "/usr/sbin/nologin", "bbstudy-pg"],
+            check=True,
+            capture_output=True,
+        )
         return "bbstudy-pg"
 
 
@@ -121,22 +124,47 @@ class PostgresServer:
         done = subprocess.run(argv, capture_output=True, text=True, timeout=timeout, cwd=self.root)
         if done.returncode != 0:
             log = self.logfile.read_text()[-3000:] if self.logfile.exists() else ""
-            raise RuntimeError(f"{' '.join(map(str, cmd))} failed ({done.returncode}):\n{done.stdout}\n{done.stderr}\n"
-                               f"{log}")
+            raise RuntimeError(
+                f"{' '.join(map(str, cmd))} failed ({done.returncode}):\n{done.stdout}\n{done.stderr}\n{log}"
+            )
         return done
 
     def _initdb(self) -> None:
-        self._run(self.bindir / "initdb", "-D", self.data, "-U", "admin", "--auth-local=trust",
-                  "--auth-host=scram-sha-256", "-E", "UTF8", "--no-sync")
+        self._run(
+            self.bindir / "initdb",
+            "-D",
+            self.data,
+            "-U",
+            "admin",
+            "--auth-local=trust",
+            "--auth-host=scram-sha-256",
+            "-E",
+            "UTF8",
+            "--no-sync",
+        )
 
     def _start(self) -> None:
         for attempt in range(3):  # the free port may be taken between the check and the start
             self.port = free_port()
-            opts = (f"-p {self.port} -k {self.root} -c listen_addresses=127.0.0.1 -c fsync=off "
-                    "-c synchronous_commit=off -c full_page_writes=off")
+            opts = (
+                f"-p {self.port} -k {self.root} -c listen_addresses=127.0.0.1 -c fsync=off "
+                "-c synchronous_commit=off -c full_page_writes=off"
+            )
             try:
-                self._run(self.bindir / "pg_ctl", "-D", self.data, "-l", self.logfile, "-o", opts, "-w",
-                          "-t", str(START_TIMEOUT), "start", timeout=START_TIMEOUT + 10)
+                self._run(
+                    self.bindir / "pg_ctl",
+                    "-D",
+                    self.data,
+                    "-l",
+                    self.logfile,
+                    "-o",
+                    opts,
+                    "-w",
+                    "-t",
+                    str(START_TIMEOUT),
+                    "start",
+                    timeout=START_TIMEOUT + 10,
+                )
                 self.started = True
                 return
             except RuntimeError:
@@ -152,10 +180,14 @@ class PostgresServer:
         conn.autocommit = True
         try:
             with conn.cursor() as cur:
-                cur.execute(sql.SQL("CREATE ROLE {} LOGIN PASSWORD %s").format(sql.Identifier(self.user)),
-                            [self.password])
-                cur.execute(sql.SQL("CREATE DATABASE {} OWNER {}").format(sql.Identifier(self.database),
-                                                                          sql.Identifier(self.user)))
+                cur.execute(
+                    sql.SQL("CREATE ROLE {} LOGIN PASSWORD %s").format(sql.Identifier(self.user)), [self.password]
+                )
+                cur.execute(
+                    sql.SQL("CREATE DATABASE {} OWNER {}").format(
+                        sql.Identifier(self.database), sql.Identifier(self.user)
+                    )
+                )
         finally:
             conn.close()
 

@@ -26,7 +26,12 @@ def lint_imports(cwd: Path, env: dict | None = None) -> subprocess.CompletedProc
     env = {**(os.environ if env is None else env), "COLUMNS": "250"}  # one contract per line, unwrapped
     return subprocess.run(
         [str(LINT_IMPORTS), "--no-cache", "--no-logo", "pyproject.toml"],
-        cwd=cwd, env=env, capture_output=True, text=True, timeout=300, check=False,
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
     )
 
 

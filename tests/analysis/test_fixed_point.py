@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from bbstudy.model import status as st
-from bbstudy.engines.map import reduced_map
-from bbstudy.analysis.eigen import analyse, follow_branches, participation_factors, eigen_decomposition
+from bbstudy.analysis.eigen import analyse, eigen_decomposition, follow_branches, participation_factors
 from bbstudy.analysis.fixed_point import RESIDUAL_TOLERANCE, solve_along, solve_fixed_points
+from bbstudy.engines.map import reduced_map
+from bbstudy.model import status as st
 from bbstudy.model.parameters import control_parameters, impact_parameters
 from bbstudy.studies.sweeps import eigen_attribution_table, eigen_sweep_table
 

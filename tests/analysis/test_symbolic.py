@@ -28,9 +28,14 @@ def sym(tmp_path_factory):
 def _params(rng, n=None):
     """Random parameter sets (arrays of shape (n,), or scalars when n is None)."""
     impact = ImpactParameters.from_physical(
-        ball_mass=rng.uniform(0.01, 0.2, n), ball_radius=0.02, quality_factor=5.48,
-        racket_mass=1.0, arm_stiffness=rng.uniform(25.0, 2000.0, n), arm_damping=5.0,
-        contact_time=rng.uniform(0.02, 0.03, n), gravity=G,
+        ball_mass=rng.uniform(0.01, 0.2, n),
+        ball_radius=0.02,
+        quality_factor=5.48,
+        racket_mass=1.0,
+        arm_stiffness=rng.uniform(25.0, 2000.0, n),
+        arm_damping=5.0,
+        contact_time=rng.uniform(0.02, 0.03, n),
+        gravity=G,
     )
     control = ControlParameters(gain=rng.uniform(0.0, 0.3, n), target_height=rng.uniform(0.3, 1.0, n))
     return impact, control

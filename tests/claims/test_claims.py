@@ -5,7 +5,14 @@ import pytest
 
 from bbstudy.claims.evaluate import evaluate_claims
 from bbstudy.claims.verdicts import (
-    NOT_REPRODUCED, NOT_TESTABLE, PARTLY, README_END, README_START, REPRODUCED, claims_markdown, update_readme,
+    NOT_REPRODUCED,
+    NOT_TESTABLE,
+    PARTLY,
+    README_END,
+    README_START,
+    REPRODUCED,
+    claims_markdown,
+    update_readme,
 )
 from bbstudy.config import merge_config
 from bbstudy.studies.sweeps import eigen_sweep_table
@@ -13,8 +20,9 @@ from bbstudy.studies.sweeps import eigen_sweep_table
 
 @pytest.fixture(scope="module")
 def small_cfg(default_config):
-    return merge_config(default_config, {"eigen_sweep": {"ball_mass": {"start": 0.01, "stop": 0.1, "num": 4},
-                                                          "gains": [0.05, 0.1]}})
+    return merge_config(
+        default_config, {"eigen_sweep": {"ball_mass": {"start": 0.01, "stop": 0.1, "num": 4}, "gains": [0.05, 0.1]}}
+    )
 
 
 @pytest.fixture(scope="module")
@@ -56,16 +64,26 @@ def test_c5_verdict_crosses_its_threshold_when_the_table_does(small_cfg, sweep):
 
 
 def test_c4_uses_every_evaluator(default_config):
-    imp = pd.DataFrame({"evaluator": ["fanova", "fanova", "ped_anova", "ped_anova"],
-                        "parameter": ["gain", "arm_stiffness"] * 2, "importance": [0.5, 0.01, 0.4, 0.1]})
+    imp = pd.DataFrame(
+        {
+            "evaluator": ["fanova", "fanova", "ped_anova", "ped_anova"],
+            "parameter": ["gain", "arm_stiffness"] * 2,
+            "importance": [0.5, 0.01, 0.4, 0.1],
+        }
+    )
     assert _verdict(evaluate_claims({"sensitivity_importances": imp}, default_config), "C4") == PARTLY
     imp.loc[3, "importance"] = 0.02
     assert _verdict(evaluate_claims({"sensitivity_importances": imp}, default_config), "C4") == REPRODUCED
 
 
 def test_thresholds_come_from_the_config(default_config):
-    diffs = pd.DataFrame({"contact_end": ["fixed", "separation"], "max_amplitude_difference": [1e-13, 3e-3],
-                          "max_apex_difference": [1e-13, 0.012]})
+    diffs = pd.DataFrame(
+        {
+            "contact_end": ["fixed", "separation"],
+            "max_amplitude_difference": [1e-13, 3e-3],
+            "max_apex_difference": [1e-13, 0.012],
+        }
+    )
     assert _verdict(evaluate_claims({"fig3_differences": diffs}, default_config), "C1") == REPRODUCED
     strict = merge_config(default_config, {"claims": {"c1_separation_apex_tolerance": 0.01}})
     assert _verdict(evaluate_claims({"fig3_differences": diffs}, strict), "C1") == PARTLY
@@ -94,15 +112,37 @@ def test_findings_are_generated_from_the_run_tables(tmp_path, default_config):
     run = tmp_path / "run"
     (run / "sensitivity").mkdir(parents=True)
     (run / "matsuoka").mkdir()
-    imp = pd.DataFrame({"evaluator": ["fanova"] * 2 + ["ped_anova"] * 2, "parameter": ["gain", "arm_stiffness"] * 2,
-                        "importance": [0.9, 0.1, 0.3, 0.7], "importance_raw": [0.9, 0.1, 0.3, 0.7],
-                        "rank": [1, 2, 2, 1], "n_complete": [40] * 4})
-    ratio = pd.DataFrame({"evaluator": ["fanova", "ped_anova"], "importance_gain": [0.9, 0.3],
-                          "importance_arm_stiffness": [0.1, 0.7], "ratio": [9.0, 0.3 / 0.7],
-                          "rank_gain": [1, 2], "rank_arm_stiffness": [2, 1], "n_complete": [40, 40]})
-    cal = pd.DataFrame({"target_height": [0.3, 0.5], "starts": [4, 4], "success_rate_before": [0.5, 0.25],
-                        "success_rate_after": [1.0, 0.75], "validation_success_rate_before": [0.5, 0.5],
-                        "validation_success_rate_after": [0.75, 0.75]})
+    imp = pd.DataFrame(
+        {
+            "evaluator": ["fanova"] * 2 + ["ped_anova"] * 2,
+            "parameter": ["gain", "arm_stiffness"] * 2,
+            "importance": [0.9, 0.1, 0.3, 0.7],
+            "importance_raw": [0.9, 0.1, 0.3, 0.7],
+            "rank": [1, 2, 2, 1],
+            "n_complete": [40] * 4,
+        }
+    )
+    ratio = pd.DataFrame(
+        {
+            "evaluator": ["fanova", "ped_anova"],
+            "importance_gain": [0.9, 0.3],
+            "importance_arm_stiffness": [0.1, 0.7],
+            "ratio": [9.0, 0.3 / 0.7],
+            "rank_gain": [1, 2],
+            "rank_arm_stiffness": [2, 1],
+            "n_complete": [40, 40],
+        }
+    )
+    cal = pd.DataFrame(
+        {
+            "target_height": [0.3, 0.5],
+            "starts": [4, 4],
+            "success_rate_before": [0.5, 0.25],
+            "success_rate_after": [1.0, 0.75],
+            "validation_success_rate_before": [0.5, 0.5],
+            "validation_success_rate_after": [0.75, 0.75],
+        }
+    )
     write_table(imp, run / "sensitivity" / "importances.parquet", default_config)
     write_table(ratio, run / "sensitivity" / "importance_ratio.parquet", default_config)
     write_table(cal, run / "matsuoka" / "calibration_report.parquet", default_config)
@@ -113,7 +153,10 @@ def test_findings_are_generated_from_the_run_tables(tmp_path, default_config):
     assert "Over all heights: 0.375 -> 0.875 (validation 0.500 -> 0.750)" in text
     assert "Floquet" not in text  # no such table in this run: its part is left out
     readme = f"head\n{FINDINGS_START}\nold\n{FINDINGS_END}\ntail\n"
-    assert replace_block(readme, FINDINGS_START, FINDINGS_END, text) == f"head\n{FINDINGS_START}\n{text}{FINDINGS_END}\ntail\n"
+    assert (
+        replace_block(readme, FINDINGS_START, FINDINGS_END, text)
+        == f"head\n{FINDINGS_START}\n{text}{FINDINGS_END}\ntail\n"
+    )
 
 
 def test_c4_what_if_reruns_the_study_with_q_pinned(default_config, symbolic_map):

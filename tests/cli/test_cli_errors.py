@@ -16,10 +16,10 @@ import pandas as pd
 import pytest
 
 from bbstudy import cli
-from bbstudy.model.ball import modal_forbidden_window
 from bbstudy.config import config_hash, load_config
 from bbstudy.io.mcap_log import read_mcap_summary
 from bbstudy.io.tables import read_table
+from bbstudy.model.ball import modal_forbidden_window
 from bbstudy.studies import experiments
 
 BBSTUDY = Path(sys.executable).with_name("bbstudy")
@@ -65,26 +65,57 @@ CASES = [
     ("mass-nan", ["--set", "ball.mass=.nan"], "ball.mass", "nan", "must be finite"),
     ("mass-inf", ["--set", "ball.mass=.inf"], "ball.mass", "inf", "must be finite"),
     ("mass-text", ["--set", "ball.mass=abc"], "ball.mass", "'abc'", "must be a number"),
-    ("unknown-key", ["--set", "ball.colour=1"], "ball.colour", "1", "allowed keys at ball: mass, quality_factor, radius"),
-    ("modal-window", ["--set", "impact.ball_stiffness_rule=modal", "--set", f"arm.stiffness={K_INSIDE}"],
-     "arm.stiffness", repr(K_INSIDE), "must lie outside"),
-    ("contact-end-config", ["--set", "simulation.contact_end=sideways"], "simulation.contact_end", "'sideways'",
-     "must be one of 'separation', 'fixed'"),
+    (
+        "unknown-key",
+        ["--set", "ball.colour=1"],
+        "ball.colour",
+        "1",
+        "allowed keys at ball: mass, quality_factor, radius",
+    ),
+    (
+        "modal-window",
+        ["--set", "impact.ball_stiffness_rule=modal", "--set", f"arm.stiffness={K_INSIDE}"],
+        "arm.stiffness",
+        repr(K_INSIDE),
+        "must lie outside",
+    ),
+    (
+        "contact-end-config",
+        ["--set", "simulation.contact_end=sideways"],
+        "simulation.contact_end",
+        "'sideways'",
+        "must be one of 'separation', 'fixed'",
+    ),
     ("bounces-config-float", ["--set", "fig3.bounces=2.5"], "fig3.bounces", "2.5", "must be an integer"),
     ("set-without-equals", ["--set", "ballmass"], "--set", "'ballmass'", "KEY=VALUE"),
     ("starts-two-fields", ["--starts", "0.03,0.2"], "--starts[0]", "'0.03,0.2'", "three comma-separated numbers"),
-    ("starts-negative-amplitude", ["--starts", "0.03,0.2,2.6;-0.03,0.2,2.6"], "--starts[1].amplitude", "-0.03",
-     "must be > 0"),
+    (
+        "starts-negative-amplitude",
+        ["--starts", "0.03,0.2,2.6;-0.03,0.2,2.6"],
+        "--starts[1].amplitude",
+        "-0.03",
+        "must be > 0",
+    ),
     ("starts-phase", ["--starts", "0.03,2.0,2.6"], "--starts[0].phase", "2.0", "must be <= 1.5707963267948966"),
     ("starts-velocity", ["--starts", "0.03,0.2,0"], "--starts[0].ball_velocity", "0.0", "must be > 0"),
     ("starts-nan", ["--starts", "0.03,nan,2.6"], "--starts[0].phase", "nan", "must be finite"),
     ("starts-text", ["--starts", "0.03,abc,2.6"], "--starts[0].phase", "'abc'", "must be a number"),
     ("starts-empty-entry", ["--starts", "0.03,0.2,2.6;"], "--starts[1]", "''", "three comma-separated numbers"),
-    ("contact-end-option", ["--contact-end", "sideways"], "--contact-end", "'sideways'",
-     "must be one of 'separation', 'fixed'"),
+    (
+        "contact-end-option",
+        ["--contact-end", "sideways"],
+        "--contact-end",
+        "'sideways'",
+        "must be one of 'separation', 'fixed'",
+    ),
     ("unknown-option", ["--colour", "red"], "--colour", "'--colour red'", "unrecognized"),
-    ("missing-config", ["--config", "/nonexistent/bbstudy.yaml"], "--config", "'/nonexistent/bbstudy.yaml'",
-     "no such file"),
+    (
+        "missing-config",
+        ["--config", "/nonexistent/bbstudy.yaml"],
+        "--config",
+        "'/nonexistent/bbstudy.yaml'",
+        "no such file",
+    ),
 ]
 
 
@@ -101,8 +132,10 @@ def test_modal_window_message_names_the_interval(tmp_path):
     cfg = load_config()
     low, high = modal_forbidden_window(cfg["ball"]["mass"], cfg["racket"]["mass"], cfg["impact"]["contact_time"])
     assert low < K_INSIDE < high
-    proc = run(simulate_args(tmp_path, "--set", "impact.ball_stiffness_rule=modal", "--set", f"arm.stiffness={K_INSIDE}"),
-               cwd=tmp_path)
+    proc = run(
+        simulate_args(tmp_path, "--set", "impact.ball_stiffness_rule=modal", "--set", f"arm.stiffness={K_INSIDE}"),
+        cwd=tmp_path,
+    )
     line = assert_one_line_error(proc, "arm.stiffness", repr(K_INSIDE))
     assert f"[{low:.10g}, {high:.10g}]" in line
 
@@ -190,8 +223,10 @@ def test_help_is_not_an_error(tmp_path):
 
 
 @pytest.mark.cli
-@pytest.mark.parametrize("name,content", [("missing.parquet", None), ("notes.txt", b"x"), ("broken.parquet", b"PAR1"),
-                                          ("broken.mcap", b"\x89MCAP0\r\n")])
+@pytest.mark.parametrize(
+    "name,content",
+    [("missing.parquet", None), ("notes.txt", b"x"), ("broken.parquet", b"PAR1"), ("broken.mcap", b"\x89MCAP0\r\n")],
+)
 def test_inspect_bad_file(tmp_path, name, content):
     if content is not None:
         (tmp_path / name).write_bytes(content)
@@ -214,20 +249,35 @@ def fake_simulate(monkeypatch):
     calls = []
 
     def simulate(cfg, model, engine, bounces, starts, contact_end, log):
-        calls.append(dict(cfg=cfg, model=model, engine=engine, bounces=bounces, starts=starts,
-                          contact_end=contact_end, log=log))
-        rows = [{"run_id": f"{engine}_start{i}", "k": k, "amplitude": s["amplitude"] + 1e-3 * k}
-                for i, s in enumerate(starts) for k in range(bounces)]
+        calls.append(
+            dict(cfg=cfg, model=model, engine=engine, bounces=bounces, starts=starts, contact_end=contact_end, log=log)
+        )
+        rows = [
+            {"run_id": f"{engine}_start{i}", "k": k, "amplitude": s["amplitude"] + 1e-3 * k}
+            for i, s in enumerate(starts)
+            for k in range(bounces)
+        ]
         trajectories = []
         if log:
             for i, s in enumerate(starts):
                 t = np.linspace(0.0, 0.5, 26)
-                trajectories.append({
-                    "run_id": f"{engine}_start{i}", "t": t, "x_b": s["amplitude"] + t, "v_b": -t, "x_r": 0 * t,
-                    "v_r": 0 * t, "x_u": 0 * t, "v_u": 0 * t, "in_contact": t < 0.025,
-                    "events": [{"t": 0.0, "kind": "contact_end", "bounce": 0}, {"t": 0.3, "kind": "apex", "bounce": 0,
-                                                                                "height": 0.5}],
-                })
+                trajectories.append(
+                    {
+                        "run_id": f"{engine}_start{i}",
+                        "t": t,
+                        "x_b": s["amplitude"] + t,
+                        "v_b": -t,
+                        "x_r": 0 * t,
+                        "v_r": 0 * t,
+                        "x_u": 0 * t,
+                        "v_u": 0 * t,
+                        "in_contact": t < 0.025,
+                        "events": [
+                            {"t": 0.0, "kind": "contact_end", "bounce": 0},
+                            {"t": 0.3, "kind": "apex", "bounce": 0, "height": 0.5},
+                        ],
+                    }
+                )
         return FakeResult(pd.DataFrame(rows), trajectories)
 
     monkeypatch.setattr(experiments, "simulate", simulate)
@@ -237,13 +287,32 @@ def fake_simulate(monkeypatch):
 @pytest.mark.cli
 def test_simulate_success_writes_table_and_mcap(tmp_path, fake_simulate, capsys):
     out, mcap = tmp_path / "out.parquet", tmp_path / "out.mcap"
-    argv = ["simulate", "--model", "sinus", "--engine", "ode", "--bounces", "4", "--starts", "0.03,0.2,2.6;0.05,-0.1,3",
-            "--contact-end", "fixed", "--set", "control.gain=0.1", "--out", str(out), "--mcap", str(mcap)]
+    argv = [
+        "simulate",
+        "--model",
+        "sinus",
+        "--engine",
+        "ode",
+        "--bounces",
+        "4",
+        "--starts",
+        "0.03,0.2,2.6;0.05,-0.1,3",
+        "--contact-end",
+        "fixed",
+        "--set",
+        "control.gain=0.1",
+        "--out",
+        str(out),
+        "--mcap",
+        str(mcap),
+    ]
     assert cli.main(argv) == 0
     (call,) = fake_simulate
     assert call["model"] == "sinus" and call["engine"] == "ode" and call["bounces"] == 4
-    assert call["starts"] == [{"amplitude": 0.03, "phase": 0.2, "ball_velocity": 2.6},
-                              {"amplitude": 0.05, "phase": -0.1, "ball_velocity": 3.0}]
+    assert call["starts"] == [
+        {"amplitude": 0.03, "phase": 0.2, "ball_velocity": 2.6},
+        {"amplitude": 0.05, "phase": -0.1, "ball_velocity": 3.0},
+    ]
     assert call["contact_end"] == "fixed" and call["log"] is True
     assert call["cfg"]["control"]["gain"] == 0.1 and call["cfg"]["simulation"]["contact_end"] == "fixed"
 
@@ -285,8 +354,21 @@ def test_simulate_defaults_to_the_config_starts_and_no_log(tmp_path, fake_simula
 
 
 def test_bad_input_in_process_is_checked_before_simulating(tmp_path, fake_simulate, capsys):
-    code = cli.main(["simulate", "--model", "sinus", "--engine", "map", "--bounces", "2", "--set", "ball.mass=-1",
-                     "--out", str(tmp_path / "out.parquet")])
+    code = cli.main(
+        [
+            "simulate",
+            "--model",
+            "sinus",
+            "--engine",
+            "map",
+            "--bounces",
+            "2",
+            "--set",
+            "ball.mass=-1",
+            "--out",
+            str(tmp_path / "out.parquet"),
+        ]
+    )
     assert code == 2 and fake_simulate == []
     err = capsys.readouterr().err
     assert err == "bbstudy: error: ball.mass = -1: must be > 0 (ball mass m_b [kg])\n"
@@ -299,23 +381,47 @@ def test_internal_errors_are_not_swallowed(tmp_path, monkeypatch):
 
     monkeypatch.setattr(experiments, "simulate", simulate)
     with pytest.raises(FloatingPointError):
-        cli.main(["simulate", "--model", "sinus", "--engine", "map", "--bounces", "2",
-                  "--out", str(tmp_path / "out.parquet"), "--mcap", str(tmp_path / "out.mcap")])
+        cli.main(
+            [
+                "simulate",
+                "--model",
+                "sinus",
+                "--engine",
+                "map",
+                "--bounces",
+                "2",
+                "--out",
+                str(tmp_path / "out.parquet"),
+                "--mcap",
+                str(tmp_path / "out.mcap"),
+            ]
+        )
     assert list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.cli
-@pytest.mark.parametrize("argv,key,value", [
-    (["fixed-point", "--json", "--set", "ball.mass=0"], "ball.mass", "0"),
-    (["fixed-point", "--json", "--set", "control.gain=-0.1"], "control.gain", "-0.1"),
-    (["eigen-sweep", "--out", "OUT/sweep.csv"], "--out", "'OUT/sweep.csv'"),
-    (["eigen-sweep", "--out", "OUT/sweep.parquet", "--set", "eigen_sweep.ball_mass.num=0"], "eigen_sweep.ball_mass.num", "0"),
-    (["perturb", "--out", "OUT/p.parquet", "--set", "perturbation.impact=100"], "perturbation.impact", "100"),
-    (["stability-region", "--ball-mass", "-3", "--out", "OUT/r.parquet"], "--ball-mass", "'-3'"),
-    (["stability-region", "--ball-mass", "nan", "--out", "OUT/r.parquet"], "--ball-mass", "'nan'"),
-    (["stability-region", "--ball-mass", "0.05", "--model", "cpg", "--out", "OUT/r.parquet"], "--model", "'cpg'"),
-    (["stability-region", "--ball-mass", "0.05", "--out", "OUT/r.parquet", "--set", "success.judged=0"], "success.judged", "0"),
-])
+@pytest.mark.parametrize(
+    "argv,key,value",
+    [
+        (["fixed-point", "--json", "--set", "ball.mass=0"], "ball.mass", "0"),
+        (["fixed-point", "--json", "--set", "control.gain=-0.1"], "control.gain", "-0.1"),
+        (["eigen-sweep", "--out", "OUT/sweep.csv"], "--out", "'OUT/sweep.csv'"),
+        (
+            ["eigen-sweep", "--out", "OUT/sweep.parquet", "--set", "eigen_sweep.ball_mass.num=0"],
+            "eigen_sweep.ball_mass.num",
+            "0",
+        ),
+        (["perturb", "--out", "OUT/p.parquet", "--set", "perturbation.impact=100"], "perturbation.impact", "100"),
+        (["stability-region", "--ball-mass", "-3", "--out", "OUT/r.parquet"], "--ball-mass", "'-3'"),
+        (["stability-region", "--ball-mass", "nan", "--out", "OUT/r.parquet"], "--ball-mass", "'nan'"),
+        (["stability-region", "--ball-mass", "0.05", "--model", "cpg", "--out", "OUT/r.parquet"], "--model", "'cpg'"),
+        (
+            ["stability-region", "--ball-mass", "0.05", "--out", "OUT/r.parquet", "--set", "success.judged=0"],
+            "success.judged",
+            "0",
+        ),
+    ],
+)
 def test_bad_input_of_the_study_commands(tmp_path, argv, key, value):
     argv = [a.replace("OUT", str(tmp_path)) for a in argv]
     proc = run(argv, cwd=tmp_path)
@@ -326,30 +432,119 @@ def test_bad_input_of_the_study_commands(tmp_path, argv, key, value):
 # The Matsuoka loop's commands (MODEL 8): the same standard. A CPG that cannot oscillate
 # is refused up front (it used to spin: no period, no rhythm to follow).
 @pytest.mark.cli
-@pytest.mark.parametrize("argv,key,value,allowed", [
-    (["simulate", "--model", "matsuoka", "--engine", "fast", "--bounces", "3", "--out", "OUT/m.parquet",
-      "--set", "matsuoka.cpg.w=0.5"], "matsuoka.cpg.w", "0.5", "oscillation condition"),
-    (["floquet", "--out", "OUT/f.parquet", "--set", "matsuoka.cpg.beta=0.1"], "matsuoka.cpg.w", "2.5",
-     "1 + beta = 1.1"),
-    (["simulate", "--model", "matsuoka", "--engine", "map", "--bounces", "3", "--out", "OUT/m.parquet"],
-     "--engine", "'map'", "must be one of 'ode', 'fast'"),
-    (["simulate", "--model", "matsuoka", "--engine", "fast", "--bounces", "0", "--out", "OUT/m.parquet"],
-     "--bounces", "0", "integer >= 1"),
-    (["simulate", "--model", "matsuoka", "--engine", "fast", "--bounces", "3", "--starts", "0.5", "--out",
-      "OUT/m.parquet"], "--starts[0]", "'0.5'", "x_b0,v_b0"),
-    (["simulate", "--model", "matsuoka", "--engine", "fast", "--bounces", "3", "--out", "OUT/m.parquet",
-      "--mcap", "OUT/m.mcap"], "--mcap", "", "--engine ode"),
-    (["calibrate", "--out", "OUT/c.parquet", "--set", "matsuoka.calibration.search_space.arm_gain.low=5"],
-     "matsuoka.calibration.search_space.arm_gain.low", "5", "must be < matsuoka.calibration.search_space.arm_gain.high"),
-    (["calibrate", "--out", "OUT/c.parquet", "--set", "matsuoka.calibration.startup_trials=500"],
-     "matsuoka.calibration.startup_trials", "500", "<= matsuoka.calibration.trials"),
-    (["calibrate", "--out", "OUT/c.parquet", "--trials", "OUT/c.parquet"], "--trials", "", "must differ from --out"),
-    (["floquet", "--out", "OUT/f.parquet", "--eigen", "OUT/f.parquet"], "--eigen", "", "must differ from --out"),
-    (["floquet", "--set", "matsuoka.laws.gain=-1"], "matsuoka.laws.gain", "-1", ""),
-    (["stability-region", "--model", "matsuoka", "--ball-mass", "0.05", "--out", "OUT/r.parquet",
-      "--set", "matsuoka.stability_region.target_height.start=5"],
-     "matsuoka.stability_region.target_height.start", "5", "<= matsuoka.stability_region.target_height.stop"),
-])
+@pytest.mark.parametrize(
+    "argv,key,value,allowed",
+    [
+        (
+            [
+                "simulate",
+                "--model",
+                "matsuoka",
+                "--engine",
+                "fast",
+                "--bounces",
+                "3",
+                "--out",
+                "OUT/m.parquet",
+                "--set",
+                "matsuoka.cpg.w=0.5",
+            ],
+            "matsuoka.cpg.w",
+            "0.5",
+            "oscillation condition",
+        ),
+        (
+            ["floquet", "--out", "OUT/f.parquet", "--set", "matsuoka.cpg.beta=0.1"],
+            "matsuoka.cpg.w",
+            "2.5",
+            "1 + beta = 1.1",
+        ),
+        (
+            ["simulate", "--model", "matsuoka", "--engine", "map", "--bounces", "3", "--out", "OUT/m.parquet"],
+            "--engine",
+            "'map'",
+            "must be one of 'ode', 'fast'",
+        ),
+        (
+            ["simulate", "--model", "matsuoka", "--engine", "fast", "--bounces", "0", "--out", "OUT/m.parquet"],
+            "--bounces",
+            "0",
+            "integer >= 1",
+        ),
+        (
+            [
+                "simulate",
+                "--model",
+                "matsuoka",
+                "--engine",
+                "fast",
+                "--bounces",
+                "3",
+                "--starts",
+                "0.5",
+                "--out",
+                "OUT/m.parquet",
+            ],
+            "--starts[0]",
+            "'0.5'",
+            "x_b0,v_b0",
+        ),
+        (
+            [
+                "simulate",
+                "--model",
+                "matsuoka",
+                "--engine",
+                "fast",
+                "--bounces",
+                "3",
+                "--out",
+                "OUT/m.parquet",
+                "--mcap",
+                "OUT/m.mcap",
+            ],
+            "--mcap",
+            "",
+            "--engine ode",
+        ),
+        (
+            ["calibrate", "--out", "OUT/c.parquet", "--set", "matsuoka.calibration.search_space.arm_gain.low=5"],
+            "matsuoka.calibration.search_space.arm_gain.low",
+            "5",
+            "must be < matsuoka.calibration.search_space.arm_gain.high",
+        ),
+        (
+            ["calibrate", "--out", "OUT/c.parquet", "--set", "matsuoka.calibration.startup_trials=500"],
+            "matsuoka.calibration.startup_trials",
+            "500",
+            "<= matsuoka.calibration.trials",
+        ),
+        (
+            ["calibrate", "--out", "OUT/c.parquet", "--trials", "OUT/c.parquet"],
+            "--trials",
+            "",
+            "must differ from --out",
+        ),
+        (["floquet", "--out", "OUT/f.parquet", "--eigen", "OUT/f.parquet"], "--eigen", "", "must differ from --out"),
+        (["floquet", "--set", "matsuoka.laws.gain=-1"], "matsuoka.laws.gain", "-1", ""),
+        (
+            [
+                "stability-region",
+                "--model",
+                "matsuoka",
+                "--ball-mass",
+                "0.05",
+                "--out",
+                "OUT/r.parquet",
+                "--set",
+                "matsuoka.stability_region.target_height.start=5",
+            ],
+            "matsuoka.stability_region.target_height.start",
+            "5",
+            "<= matsuoka.stability_region.target_height.stop",
+        ),
+    ],
+)
 def test_bad_input_of_the_matsuoka_commands(tmp_path, argv, key, value, allowed):
     argv = [a.replace("OUT", str(tmp_path)) for a in argv]
     proc = run(argv, cwd=tmp_path)
@@ -360,11 +555,14 @@ def test_bad_input_of_the_matsuoka_commands(tmp_path, argv, key, value, allowed)
 
 
 @pytest.mark.cli
-@pytest.mark.parametrize("argv,value,allowed", [
-    (["compare", "default"], "'default'", "at least two run names"),
-    (["compare", "a", "../b"], "'../b'", "must be a run name"),
-    (["compare", "a", "b"], "'a'", "has no claims table"),
-])
+@pytest.mark.parametrize(
+    "argv,value,allowed",
+    [
+        (["compare", "default"], "'default'", "at least two run names"),
+        (["compare", "a", "../b"], "'../b'", "must be a run name"),
+        (["compare", "a", "b"], "'a'", "has no claims table"),
+    ],
+)
 def test_bad_input_of_compare(tmp_path, argv, value, allowed):
     proc = run([*argv, "--results", str(tmp_path)], cwd=tmp_path)
     assert_one_line_error(proc, "RUN", value, allowed)

@@ -21,8 +21,19 @@ def test_simulate_writes_identical_bytes(tmp_path, engine):
         d = tmp_path / str(i)
         d.mkdir()
         extra = ["--mcap", str(d / "log.mcap")] if engine == "ode" else []
-        _bbstudy("simulate", "--model", "sinus", "--engine", engine, "--bounces", "12", "--out", str(d / "t.parquet"),
-                 *extra, cwd=d)
+        _bbstudy(
+            "simulate",
+            "--model",
+            "sinus",
+            "--engine",
+            engine,
+            "--bounces",
+            "12",
+            "--out",
+            str(d / "t.parquet"),
+            *extra,
+            cwd=d,
+        )
         outs.append(d)
     for name in ["t.parquet"] + (["log.mcap"] if engine == "ode" else []):
         assert (outs[0] / name).read_bytes() == (outs[1] / name).read_bytes(), name
@@ -32,7 +43,17 @@ def test_stability_region_writes_identical_bytes(tmp_path):
     paths = []
     for i in range(2):
         out = tmp_path / f"r{i}.parquet"
-        _bbstudy("stability-region", "--ball-mass", "0.05", "--out", str(out),
-                 "--set", "stability_region.target_height.num=4", "--set", "starts.count=5", cwd=tmp_path)
+        _bbstudy(
+            "stability-region",
+            "--ball-mass",
+            "0.05",
+            "--out",
+            str(out),
+            "--set",
+            "stability_region.target_height.num=4",
+            "--set",
+            "starts.count=5",
+            cwd=tmp_path,
+        )
         paths.append(out)
     assert Path(paths[0]).read_bytes() == Path(paths[1]).read_bytes()

@@ -33,8 +33,21 @@ def test_every_engine_of_the_registry_is_an_engine_of_the_cli(tmp_path):
     for model in registry.MODELS:
         for engine in registry.engines_of(model):
             for end in registry.CONTACT_ENDS:
-                args = parser.parse_args(["simulate", "--model", model, "--engine", engine, "--bounces", "1",
-                                          "--contact-end", end, "--out", out])
+                args = parser.parse_args(
+                    [
+                        "simulate",
+                        "--model",
+                        model,
+                        "--engine",
+                        engine,
+                        "--bounces",
+                        "1",
+                        "--contact-end",
+                        end,
+                        "--out",
+                        out,
+                    ]
+                )
                 assert (args.model, args.engine, args.contact_end) == (model, engine, end)
     assert registry.ALL_ENGINES == ("map", "ode", "fast")
 
@@ -48,16 +61,22 @@ def test_every_stage_is_exported_by_name():
 
 SMALL = {
     "sinus": ["stability_region.ball_mass.num=3", "stability_region.target_height.num=4", "starts.count=3"],
-    "matsuoka": ["matsuoka.stability_region.ball_mass.num=3", "matsuoka.stability_region.target_height.num=2",
-                 "matsuoka.start.count=2"],
+    "matsuoka": [
+        "matsuoka.stability_region.ball_mass.num=3",
+        "matsuoka.stability_region.target_height.num=2",
+        "matsuoka.start.count=2",
+    ],
 }
 
 
 @pytest.mark.cli
-@pytest.mark.parametrize("model, shard_stage, section", [
-    ("sinus", "stability_region_shard", ("stability_region",)),
-    pytest.param("matsuoka", "matsuoka_stability_shard", ("matsuoka", "stability_region"), marks=pytest.mark.numba),
-])
+@pytest.mark.parametrize(
+    "model, shard_stage, section",
+    [
+        ("sinus", "stability_region_shard", ("stability_region",)),
+        pytest.param("matsuoka", "matsuoka_stability_shard", ("matsuoka", "stability_region"), marks=pytest.mark.numba),
+    ],
+)
 def test_stability_region_command_is_the_shard_stage(tmp_path, model, shard_stage, section):
     sets = [a for s in SMALL[model] for a in ("--set", s)]
     cfg = load_config(overrides=SMALL[model])
@@ -66,8 +85,24 @@ def test_stability_region_command_is_the_shard_stage(tmp_path, model, shard_stag
         grid = grid[key]
     masses = linear_grid(grid["ball_mass"])
     cli_out, shard_out = tmp_path / "cli.parquet", tmp_path / "shard.parquet"
-    subprocess.run([sys.executable, "-m", "bbstudy", "stability-region", "--model", model, "--ball-mass",
-                    repr(float(masses[1])), "--out", str(cli_out), *sets], check=True, capture_output=True, text=True)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "bbstudy",
+            "stability-region",
+            "--model",
+            model,
+            "--ball-mass",
+            repr(float(masses[1])),
+            "--out",
+            str(cli_out),
+            *sets,
+        ],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
     # shard 1 of as many shards as masses: the second mass alone
     getattr(stages, shard_stage)(stage={}, config=cfg, shards=len(masses), shard="1", region=shard_out)
     cli, cli_prov = read_table(cli_out)

@@ -64,6 +64,6 @@ def test_fast_integrator_matches_dop853_reference_on_20_random_starts():
     # a flight without an apex (a release moving down; a ball hit again while still
     # rising) has NaN: the same flights in both
     assert np.array_equal(np.isnan(apex[ok]), np.isnan(fast[ok]))
-    assert np.isfinite(apex[ok][:, -cfg["success"]["judged"]:]).all()
+    assert np.isfinite(apex[ok][:, -cfg["success"]["judged"] :]).all()
     diff = np.nanmax(np.abs(apex[ok] - fast[ok]), axis=1)
     assert diff.max() < 1e-6, diff

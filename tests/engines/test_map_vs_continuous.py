@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from bbstudy.model import status as st
-from bbstudy.engines.ode import simulate_continuous
 from bbstudy.engines.map import reduced_map, simulate_map, start_state
+from bbstudy.engines.ode import simulate_continuous
+from bbstudy.model import status as st
 from bbstudy.model.parameters import ControlParameters, control_parameters, impact_parameters
 from bbstudy.model.racket import SinusoidRacket
 
@@ -20,11 +20,14 @@ def _both(p, c, start, K, contact_end):
     return run, cont
 
 
-@pytest.mark.parametrize("k_r,gain,start", [
-    (25.0, 0.05, ([0.03], [0.2], [2.6])),
-    (1025.0, 0.1, ([0.07], [0.4], [3.4])),
-    (25.0, 0.02, ([0.05], [0.1], [3.0])),
-])
+@pytest.mark.parametrize(
+    "k_r,gain,start",
+    [
+        (25.0, 0.05, ([0.03], [0.2], [2.6])),
+        (1025.0, 0.1, ([0.07], [0.4], [3.4])),
+        (25.0, 0.02, ([0.05], [0.1], [3.0])),
+    ],
+)
 def test_map_and_fixed_contact_simulator_agree_over_50_bounces(default_config, k_r, gain, start):
     p = impact_parameters(default_config, arm_stiffness=k_r)
     c = control_parameters(default_config, gain=gain)
@@ -93,6 +96,13 @@ def test_scalar_and_batched_parameters_agree(default_config):
     A, xb, vb, xr = start_state(np.full(3, 0.05), np.full(3, 0.2), np.full(3, 3.0), 0.02)
     batch = simulate_map(A, xb, vb, xr, 20, p_batch, c)
     for i, m in enumerate(masses):
-        single = simulate_map(A[i:i + 1], xb[i:i + 1], vb[i:i + 1], xr[i:i + 1], 20,
-                              impact_parameters(default_config, ball_mass=m), c)
+        single = simulate_map(
+            A[i : i + 1],
+            xb[i : i + 1],
+            vb[i : i + 1],
+            xr[i : i + 1],
+            20,
+            impact_parameters(default_config, ball_mass=m),
+            c,
+        )
         np.testing.assert_allclose(batch.apex[i], single.apex[0], rtol=1e-13)

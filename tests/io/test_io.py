@@ -27,8 +27,8 @@ from bbstudy.io.mcap_log import (
     read_mcap_summary,
     write_trajectories_mcap,
 )
-from bbstudy.io.tables import read_table, write_table
 from bbstudy.io.provenance import VERSIONED_PACKAGES, mask_url_password, provenance_metadata
+from bbstudy.io.tables import read_table, write_table
 
 STANDARD_KEYS = {
     "bbstudy.config",
@@ -75,28 +75,25 @@ def test_atomic_output_success(tmp_path):
 
 def test_atomic_output_leaves_nothing_on_exception(tmp_path):
     target = tmp_path / "out.txt"
-    with pytest.raises(RuntimeError):
-        with atomic_output(target) as tmp:
-            tmp.write_text("half")
-            raise RuntimeError("interrupted")
+    with pytest.raises(RuntimeError), atomic_output(target) as tmp:
+        tmp.write_text("half")
+        raise RuntimeError("interrupted")
     assert list(tmp_path.iterdir()) == []
 
 
 def test_atomic_output_keeps_the_old_file_on_exception(tmp_path):
     target = tmp_path / "out.txt"
     target.write_text("old")
-    with pytest.raises(KeyboardInterrupt):
-        with atomic_output(target) as tmp:
-            tmp.write_text("new, half")
-            raise KeyboardInterrupt
+    with pytest.raises(KeyboardInterrupt), atomic_output(target) as tmp:
+        tmp.write_text("new, half")
+        raise KeyboardInterrupt
     assert target.read_text() == "old"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out.txt"]
 
 
 def test_atomic_output_requires_something_written(tmp_path):
-    with pytest.raises(FileNotFoundError):
-        with atomic_output(tmp_path / "out.txt"):
-            pass
+    with pytest.raises(FileNotFoundError), atomic_output(tmp_path / "out.txt"):
+        pass
     assert list(tmp_path.iterdir()) == []
 
 
@@ -122,9 +119,8 @@ def test_atomic_output_keeps_temps_of_live_processes(tmp_path):
 
 
 def test_atomic_output_needs_the_directory(tmp_path):
-    with pytest.raises(FileNotFoundError):
-        with atomic_output(tmp_path / "missing" / "out.txt"):
-            pass
+    with pytest.raises(FileNotFoundError), atomic_output(tmp_path / "missing" / "out.txt"):
+        pass
 
 
 # ------------------------------------------------------------------ provenance
@@ -187,7 +183,9 @@ def test_provenance_is_reproducible(cfg):
 def test_provenance_masks_passwords(cfg):
     with_url = copy.deepcopy(cfg)
     with_url["storage"] = "postgresql://optuna:hunter2@db:5432/study"
-    meta = provenance_metadata(with_url, extra={"storage": "postgresql://optuna:hunter2@db/s", "urls": ["ftp://a:hunter2@b"]})
+    meta = provenance_metadata(
+        with_url, extra={"storage": "postgresql://optuna:hunter2@db/s", "urls": ["ftp://a:hunter2@b"]}
+    )
     assert not any("hunter2" in k or "hunter2" in v for k, v in meta.items())
     assert json.loads(meta["bbstudy.config"])["storage"] == "postgresql://optuna:***@db:5432/study"
     assert meta["bbstudy.storage"] == "postgresql://optuna:***@db/s"

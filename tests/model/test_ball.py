@@ -3,7 +3,13 @@
 import numpy as np
 import pytest
 
-from bbstudy.model.ball import ball_damping, ball_stiffness, contact_frequency, modal_forbidden_window, rigid_floor_restitution
+from bbstudy.model.ball import (
+    ball_damping,
+    ball_stiffness,
+    contact_frequency,
+    modal_forbidden_window,
+    rigid_floor_restitution,
+)
 
 M_B, M_R, T_C = 0.05, 1.0, 0.025
 

@@ -11,10 +11,15 @@ from bbstudy.model.parameters import ImpactParameters
 
 def _params(rng):
     return ImpactParameters.from_physical(
-        ball_mass=rng.uniform(0.01, 0.2), ball_radius=rng.uniform(0.01, 0.05),
-        quality_factor=rng.uniform(2.0, 20.0), racket_mass=rng.uniform(0.5, 2.0),
-        arm_stiffness=rng.uniform(10.0, 2000.0), arm_damping=rng.uniform(0.5, 20.0),
-        contact_time=rng.uniform(0.02, 0.03), gravity=9.81, rule=rng.choice(["paper", "modal"]),
+        ball_mass=rng.uniform(0.01, 0.2),
+        ball_radius=rng.uniform(0.01, 0.05),
+        quality_factor=rng.uniform(2.0, 20.0),
+        racket_mass=rng.uniform(0.5, 2.0),
+        arm_stiffness=rng.uniform(10.0, 2000.0),
+        arm_damping=rng.uniform(0.5, 20.0),
+        contact_time=rng.uniform(0.02, 0.03),
+        gravity=9.81,
+        rule=rng.choice(["paper", "modal"]),
     )
 
 
@@ -23,8 +28,9 @@ def _dop853(p, z0, A, w, T, th):
     vu = lambda t: A * w * np.cos(w * t + th)  # noqa: E731
     au = lambda t: -A * w * w * np.sin(w * t + th)  # noqa: E731
     X0 = np.array([z0[0] + xu(0), z0[1] + xu(0), z0[2] + vu(0), z0[3] + vu(0)])
-    sol = solve_ivp(lambda t, X: contact_rhs(p, X, xu(t), vu(t), au(t)), (0, T), X0,
-                    method="DOP853", rtol=1e-13, atol=1e-15)
+    sol = solve_ivp(
+        lambda t, X: contact_rhs(p, X, xu(t), vu(t), au(t)), (0, T), X0, method="DOP853", rtol=1e-13, atol=1e-15
+    )
     X = sol.y[:, -1]
     return np.array([X[0] - xu(T), X[1] - xu(T), X[2] - vu(T), X[3] - vu(T)])
 
@@ -60,9 +66,17 @@ def test_rigid_racket_limit_gives_the_floor_restitution():
     # A racket that cannot move (huge mass and stiffness), no gravity: the ball's spring
     # returns to rest length after half a damped period with e = exp(-zeta pi / sqrt(1-zeta^2)).
     Q, m_b, k_b = 5.48, 0.05, 800.0
-    p = ImpactParameters(ball_mass=m_b, ball_radius=0.02, ball_stiffness=k_b,
-                         ball_damping=np.sqrt(k_b * m_b) / Q, racket_mass=1e12,
-                         arm_stiffness=1e14, arm_damping=0.0, contact_time=0.0, gravity=0.0)
+    p = ImpactParameters(
+        ball_mass=m_b,
+        ball_radius=0.02,
+        ball_stiffness=k_b,
+        ball_damping=np.sqrt(k_b * m_b) / Q,
+        racket_mass=1e12,
+        arm_stiffness=1e14,
+        arm_damping=0.0,
+        contact_time=0.0,
+        gravity=0.0,
+    )
     zeta = 1 / (2 * Q)
     half_period = np.pi / (np.sqrt(k_b / m_b) * np.sqrt(1 - zeta**2))
     z = contact_propagator(contact_modes(p), np.array([0.02, 0.0, -3.0, 0.0]), 0.0, 1.0, half_period)
@@ -72,7 +86,16 @@ def test_rigid_racket_limit_gives_the_floor_restitution():
 
 def test_no_ball_means_the_racket_tracks_its_reference():
     # With k_b = c_b = 0 the impedance law keeps e = 0: the racket follows x_u exactly.
-    p = ImpactParameters(ball_mass=0.05, ball_radius=0.02, ball_stiffness=0.0, ball_damping=0.0,
-                         racket_mass=1.0, arm_stiffness=25.0, arm_damping=5.0, contact_time=0.025, gravity=9.81)
+    p = ImpactParameters(
+        ball_mass=0.05,
+        ball_radius=0.02,
+        ball_stiffness=0.0,
+        ball_damping=0.0,
+        racket_mass=1.0,
+        arm_stiffness=25.0,
+        arm_damping=5.0,
+        contact_time=0.025,
+        gravity=9.81,
+    )
     z = contact_propagator_expm(p, np.array([0.5, 0.0, 1.0, 0.0]), 0.05, 10.0, 0.3)
     assert abs(z[1]) < 1e-15 and abs(z[3]) < 1e-15

@@ -84,12 +84,14 @@ def _undecomposed(mp, impact, s0, x_b0, v_b0, t0, t_end, c, tau):
     y = np.array([x_b0, v_b0, *s0[:6], s0[4] + s0[6], s0[5] + s0[7]], float)
     t, contact, pieces = t0, False, []
     while t < t_end:
+
         def ev(tt, yy, contact):
             return gap(tt, yy, contact)
 
         ev.terminal, ev.direction = True, (1 if contact else -1)
-        sol = solve_ivp(rhs, (t, t_end), y, method="DOP853", rtol=1e-12, atol=1e-12, events=ev,
-                        dense_output=True, args=(contact,))
+        sol = solve_ivp(
+            rhs, (t, t_end), y, method="DOP853", rtol=1e-12, atol=1e-12, events=ev, dense_output=True, args=(contact,)
+        )
         pieces.append((t, sol.t[-1], sol.sol))
         if sol.status == 1:
             t, y, contact = float(sol.t_events[0][0]), sol.y_events[0][0].copy(), not contact
@@ -101,8 +103,9 @@ def _undecomposed(mp, impact, s0, x_b0, v_b0, t0, t_end, c, tau):
 @pytest.mark.slow
 def test_racket_is_reference_plus_deviation_against_undecomposed_arm():
     cfg = _cfg()
-    mp, impact = params_from_config(cfg, arm_stiffness=cfg["study"]["stiffness_high"], law_gain=0.0,
-                                    period_law="fixed", coupling_gain=0.3)
+    mp, impact = params_from_config(
+        cfg, arm_stiffness=cfg["study"]["stiffness_high"], law_gain=0.0, period_law="fixed", coupling_gain=0.3
+    )
     rate = 1000.0
     run, gen = simulate_matsuoka(mp, impact, 0.5, 0.2, 4, sample_rate=rate)
     tr = run.trajectory

@@ -5,8 +5,13 @@ import pytest
 
 from bbstudy.model.parameters import ControlParameters
 from bbstudy.model.restitution import (
-    closed_loop_fixed_point, closed_loop_jacobian, closed_loop_map, open_loop_map,
-    period_one_jacobian, period_one_orbit, period_one_stability_bounds,
+    closed_loop_fixed_point,
+    closed_loop_jacobian,
+    closed_loop_map,
+    open_loop_map,
+    period_one_jacobian,
+    period_one_orbit,
+    period_one_stability_bounds,
 )
 
 G, ALPHA = 9.81, 0.75
@@ -30,7 +35,10 @@ def _fd_jacobian(x, A, h=1e-6):
     for j in range(2):
         d = np.zeros(2)
         d[j] = h
-        J[:, j] = (np.array(open_loop_map(*(x + d), A, OMEGA, ALPHA, G)) - np.array(open_loop_map(*(x - d), A, OMEGA, ALPHA, G))) / (2 * h)
+        J[:, j] = (
+            np.array(open_loop_map(*(x + d), A, OMEGA, ALPHA, G))
+            - np.array(open_loop_map(*(x - d), A, OMEGA, ALPHA, G))
+        ) / (2 * h)
     return J
 
 
@@ -73,11 +81,21 @@ def test_closed_loop_fixed_point_and_jacobian():
     c = ControlParameters(gain=0.05, target_height=0.5)
     A, V = closed_loop_fixed_point(ALPHA, c, G, 0.02)
     A1, V1, apex = closed_loop_map(A, V, ALPHA, c, G, 0.02)
-    assert A1 == pytest.approx(A, rel=1e-14) and V1 == pytest.approx(V, rel=1e-14)
+    assert pytest.approx(A, rel=1e-14) == A1 and pytest.approx(V, rel=1e-14) == V1
     assert apex == pytest.approx(0.5, rel=1e-14)
     h = 1e-7
-    J = np.column_stack([
-        (np.array(closed_loop_map(A + h, V, ALPHA, c, G, 0.02)[:2]) - np.array(closed_loop_map(A - h, V, ALPHA, c, G, 0.02)[:2])) / (2 * h),
-        (np.array(closed_loop_map(A, V + h, ALPHA, c, G, 0.02)[:2]) - np.array(closed_loop_map(A, V - h, ALPHA, c, G, 0.02)[:2])) / (2 * h),
-    ])
+    J = np.column_stack(
+        [
+            (
+                np.array(closed_loop_map(A + h, V, ALPHA, c, G, 0.02)[:2])
+                - np.array(closed_loop_map(A - h, V, ALPHA, c, G, 0.02)[:2])
+            )
+            / (2 * h),
+            (
+                np.array(closed_loop_map(A, V + h, ALPHA, c, G, 0.02)[:2])
+                - np.array(closed_loop_map(A, V - h, ALPHA, c, G, 0.02)[:2])
+            )
+            / (2 * h),
+        ]
+    )
     np.testing.assert_allclose(J, closed_loop_jacobian(A, V, ALPHA, c, G), rtol=1e-6, atol=1e-9)

@@ -109,10 +109,21 @@ def fig3_bounces(gains=(0.05, 0.1), starts=(0, 1), bounces=6):
                 for k in range(bounces):
                     amp = 0.05 + 0.01 * start - 0.002 * gain * k
                     diff = _difference(engine, end, k)
-                    rows.append({"run_id": f"g{gain}_s{start}_{engine}_{end}", "engine": engine, "contact_end": end,
-                                 "gain": gain, "start": start, "k": k, "t": 0.6 * k,
-                                 "amplitude": amp + (0.0 if engine == "map" else diff), "apex": 0.5,
-                                 "amplitude_difference": diff, "apex_difference": diff})
+                    rows.append(
+                        {
+                            "run_id": f"g{gain}_s{start}_{engine}_{end}",
+                            "engine": engine,
+                            "contact_end": end,
+                            "gain": gain,
+                            "start": start,
+                            "k": k,
+                            "t": 0.6 * k,
+                            "amplitude": amp + (0.0 if engine == "map" else diff),
+                            "apex": 0.5,
+                            "amplitude_difference": diff,
+                            "apex_difference": diff,
+                        }
+                    )
     return pd.DataFrame(rows)
 
 
@@ -122,8 +133,12 @@ def test_fig3_lines_points_and_differences():
     # per gain and start: the continuous line and the map's points; two contact ends below
     assert len(data_lines(ax)) == 2 * 2 * 2 and len(data_lines(ax_d)) == 2 * 2 * 2
     assert all(len(ln.get_xdata()) == 6 for ln in data_lines(ax) + data_lines(ax_d))
-    assert sorted(legend(ax)) == ["continuous, $\\lambda$ = 0.05", "continuous, $\\lambda$ = 0.1",
-                                  "map, start 0", "map, start 1"]
+    assert sorted(legend(ax)) == [
+        "continuous, $\\lambda$ = 0.05",
+        "continuous, $\\lambda$ = 0.1",
+        "map, start 0",
+        "map, start 1",
+    ]
     assert legend(ax_d) == ["fixed contact end", "separation contact end"]
     assert ax_d.get_yscale() == "log"
     # a zero difference (the fixed contact end at k = 0) is drawn at the floor, not dropped
@@ -146,11 +161,32 @@ def phase_plane(starts=3, bounces=10):
         A, V = (0.012, 2.9) if level == "low" else (0.010, 3.1)
         for s in range(starts):
             decay = 0.5 ** np.arange(bounces)
-            traj.append(pd.DataFrame({"stiffness_level": level, "stiffness": k, "start": s, "k": np.arange(bounces),
-                                      "amplitude": A + 0.004 * (s - 1) * decay, "v_b": V + 0.2 * (1 - s) * decay,
-                                      "apex": 0.5, "status": np.zeros(bounces, np.int16)}))
-        fixed.append({"stiffness_level": level, "stiffness": k, "A": A, "phi": 0.3, "dt": 0.6, "V": V,
-                      "residual": 1e-14, "reason": "ok"})
+            traj.append(
+                pd.DataFrame(
+                    {
+                        "stiffness_level": level,
+                        "stiffness": k,
+                        "start": s,
+                        "k": np.arange(bounces),
+                        "amplitude": A + 0.004 * (s - 1) * decay,
+                        "v_b": V + 0.2 * (1 - s) * decay,
+                        "apex": 0.5,
+                        "status": np.zeros(bounces, np.int16),
+                    }
+                )
+            )
+        fixed.append(
+            {
+                "stiffness_level": level,
+                "stiffness": k,
+                "A": A,
+                "phi": 0.3,
+                "dt": 0.6,
+                "V": V,
+                "residual": 1e-14,
+                "reason": "ok",
+            }
+        )
     return pd.concat(traj, ignore_index=True), pd.DataFrame(fixed)
 
 
@@ -160,8 +196,12 @@ def test_fig4_trajectories_and_fixed_points():
     ax = fig.axes[0]
     lines = data_lines(ax)
     assert len(lines) == 2 * 3 + 2
-    assert sorted(legend(ax)) == ["K = 1025 N/m (high)", "K = 25 N/m (low)",
-                                  "fixed point, high: A = 10.00 mm", "fixed point, low: A = 12.00 mm"]
+    assert sorted(legend(ax)) == [
+        "K = 1025 N/m (high)",
+        "K = 25 N/m (low)",
+        "fixed point, high: A = 10.00 mm",
+        "fixed point, low: A = 12.00 mm",
+    ]
     stars = [ln for ln in lines if ln.get_marker() == "*"]
     assert [(float(ln.get_xdata()[0]), float(ln.get_ydata()[0])) for ln in stars] == [(0.012, 2.9), (0.010, 3.1)]
     assert [colour(ln) for ln in stars] == [to_rgba(STIFFNESS_COLOURS["low"]), to_rgba(STIFFNESS_COLOURS["high"])]
@@ -180,8 +220,17 @@ def eigen_sweep(heights=(0.5, 0.8), gains=(0.05, 0.1), masses=(0.01, 0.03, 0.05,
             for level, k in LEVELS.items():
                 for m in masses:
                     radius = 0.5 + 2 * gain + m + (0.1 if level == "high" else 0.0) + 0.1 * h
-                    rows.append({"target_height": h, "gain": gain, "stiffness_level": level, "stiffness": k,
-                                 "ball_mass": m, "spectral_radius": radius, "converged": True})
+                    rows.append(
+                        {
+                            "target_height": h,
+                            "gain": gain,
+                            "stiffness_level": level,
+                            "stiffness": k,
+                            "ball_mass": m,
+                            "spectral_radius": radius,
+                            "converged": True,
+                        }
+                    )
     return pd.DataFrame(rows)
 
 
@@ -195,8 +244,12 @@ def test_fig5_radius_per_gain_and_stiffness_and_their_difference(height):
     data = sweep[sweep.target_height == h]
     lines = data_lines(ax)
     assert len(lines) == 2 * 2 and all(len(ln.get_xdata()) == 5 for ln in lines)
-    assert legend(ax) == ["$\\lambda$ = 0.05, K = 25 N/m", "$\\lambda$ = 0.05, K = 1025 N/m",
-                          "$\\lambda$ = 0.1, K = 25 N/m", "$\\lambda$ = 0.1, K = 1025 N/m"]
+    assert legend(ax) == [
+        "$\\lambda$ = 0.05, K = 25 N/m",
+        "$\\lambda$ = 0.05, K = 1025 N/m",
+        "$\\lambda$ = 0.1, K = 25 N/m",
+        "$\\lambda$ = 0.1, K = 1025 N/m",
+    ]
     first = data[(data.gain == 0.05) & (data.stiffness_level == "low")]
     np.testing.assert_array_equal(lines[0].get_ydata(), first.spectral_radius)
     # below: high against low in per cent
@@ -220,12 +273,24 @@ def representative_runs(impact=25, n=40, h=0.5):
     after = np.clip(k - impact + 1, 0, None)
     frames = [
         pd.DataFrame({"stiffness_level": "low", "stiffness": LEVELS["low"], "k": k, "apex": h + 0.05 * after**1.5}),
-        pd.DataFrame({"stiffness_level": "high", "stiffness": LEVELS["high"], "k": k,
-                      "apex": h + 0.03 * (after > 0) * 0.7**after}),
+        pd.DataFrame(
+            {
+                "stiffness_level": "high",
+                "stiffness": LEVELS["high"],
+                "k": k,
+                "apex": h + 0.03 * (after > 0) * 0.7**after,
+            }
+        ),
     ]
     runs = pd.concat(frames, ignore_index=True)
-    for key, value in {"gain": 0.1, "target_height": h, "ball_mass": 0.05, "case": "high_returns_low_diverges",
-                       "is_limit_case": True, "limit_cases_in_grid": 3}.items():
+    for key, value in {
+        "gain": 0.1,
+        "target_height": h,
+        "ball_mass": 0.05,
+        "case": "high_returns_low_diverges",
+        "is_limit_case": True,
+        "limit_cases_in_grid": 3,
+    }.items():
         runs[key] = value
     return runs
 
@@ -256,8 +321,9 @@ def test_fig6_apex_band_and_perturbation(limit_case):
 # ---------------------------------------------------------------- Figs. 7 and 8
 
 
-def region(levels=(("low", 25.0), ("high", 1025.0), ("restitution", np.nan)), heights=(0.2, 0.6, 1.0),
-           masses=(0.02, 0.05, 0.1)):
+def region(
+    levels=(("low", 25.0), ("high", 1025.0), ("restitution", np.nan)), heights=(0.2, 0.6, 1.0), masses=(0.02, 0.05, 0.1)
+):
     """A region table (stability_region): success up to a height per model; none for the
     heaviest ball at K_low; K_high reaches the top of the grid."""
     reach = {"low": 0.6, "high": 1.0, "restitution": 0.2}
@@ -266,8 +332,18 @@ def region(levels=(("low", 25.0), ("high", 1025.0), ("restitution", np.nan)), he
         for level, k in levels:
             for h in heights:
                 ok = h <= reach[level] and not (level == "low" and m == 0.1)
-                rows.append({"ball_mass": m, "stiffness_level": level, "stiffness": k, "target_height": h,
-                             "n_success": 3 * ok, "starts": 3, "successes": 3 * ok, "success": ok})
+                rows.append(
+                    {
+                        "ball_mass": m,
+                        "stiffness_level": level,
+                        "stiffness": k,
+                        "target_height": h,
+                        "n_success": 3 * ok,
+                        "starts": 3,
+                        "successes": 3 * ok,
+                        "success": ok,
+                    }
+                )
     return pd.DataFrame(rows)
 
 
@@ -276,8 +352,14 @@ def test_fig8_highest_height_per_stiffness_and_baseline():
     fig = rendered(draw_stability_region(highest, "Fig. 8: stability region of the simplified (sinusoidal) model"))
     ax = fig.axes[0]
     assert ax.get_title().startswith("Fig. 8")
-    assert sorted(legend(ax)) == sorted(["K = 25 N/m (low)", "K = 1025 N/m (high)", "instantaneous restitution",
-                                         "reached the top of the height grid (limit is higher)"])
+    assert sorted(legend(ax)) == sorted(
+        [
+            "K = 25 N/m (low)",
+            "K = 1025 N/m (high)",
+            "instantaneous restitution",
+            "reached the top of the height grid (limit is higher)",
+        ]
+    )
     lines = {ln.get_label(): ln for ln in data_lines(ax)}
     low = lines["K = 25 N/m (low)"]
     np.testing.assert_array_equal(low.get_ydata(), [0.6, 0.6, np.nan])  # no success: not drawn
@@ -303,8 +385,12 @@ def test_fig7_against_fig8_both_models_both_stiffnesses():
     simplified = highest_heights(region())
     joined, _ = compare_regions(matsuoka, simplified)
     ax = rendered(draw_comparison(joined)).axes[0]
-    assert legend(ax) == ["Matsuoka, low stiffness", "simplified, low stiffness", "Matsuoka, high stiffness",
-                          "simplified, high stiffness"]
+    assert legend(ax) == [
+        "Matsuoka, low stiffness",
+        "simplified, low stiffness",
+        "Matsuoka, high stiffness",
+        "simplified, high stiffness",
+    ]
     styles = {ln.get_label(): ln.get_linestyle() for ln in data_lines(ax)}
     assert styles["simplified, low stiffness"] == "-" and styles["simplified, high stiffness"] == "--"
     assert ax.get_ylim()[0] == 0
@@ -319,19 +405,43 @@ def floquet_tables(heights=(0.5, 1.0, 1.5), default=0.5):
         for h in heights:
             found = not (level == "high" and h == 1.5)
             radius = 0.6 + 0.2 * h if found else np.nan
-            summary.append({"stiffness_level": level, "stiffness": k, "ball_mass": 0.05, "target_height": h,
-                            "default_target": h == default, "found": found,
-                            "reason": "ok" if found else "no periodic orbit (all 4 releases)", "releases_tried": 1,
-                            "residual": 1e-12 if found else np.nan, "newton_iterations": 4 if found else -1,
-                            "spectral_radius": radius, "stable": bool(found and radius < 1), "fd_step": 1e-6,
-                            "step_halving_difference": 1e-9, "simplified_spectral_radius": 0.5 + 0.1 * h,
-                            "apex": h, "tonic": 0.7})
+            summary.append(
+                {
+                    "stiffness_level": level,
+                    "stiffness": k,
+                    "ball_mass": 0.05,
+                    "target_height": h,
+                    "default_target": h == default,
+                    "found": found,
+                    "reason": "ok" if found else "no periodic orbit (all 4 releases)",
+                    "releases_tried": 1,
+                    "residual": 1e-12 if found else np.nan,
+                    "newton_iterations": 4 if found else -1,
+                    "spectral_radius": radius,
+                    "stable": bool(found and radius < 1),
+                    "fd_step": 1e-6,
+                    "step_halving_difference": 1e-9,
+                    "simplified_spectral_radius": 0.5 + 0.1 * h,
+                    "apex": h,
+                    "tonic": 0.7,
+                }
+            )
             multipliers = [radius * np.exp(0.7j), radius * np.exp(-0.7j), 0.3 * radius] if found else []
             simplified = [0.5 * np.exp(0.4j), 0.5 * np.exp(-0.4j), 0.2, 0.0]
             for model, values in (("matsuoka", multipliers), ("simplified", simplified)):
                 for j, e in enumerate(values):
-                    eigen.append({"model": model, "stiffness_level": level, "stiffness": k, "target_height": h,
-                                  "index": j, "re": e.real, "im": e.imag, "abs": abs(e)})
+                    eigen.append(
+                        {
+                            "model": model,
+                            "stiffness_level": level,
+                            "stiffness": k,
+                            "target_height": h,
+                            "index": j,
+                            "re": e.real,
+                            "im": e.imag,
+                            "abs": abs(e),
+                        }
+                    )
     return pd.DataFrame(summary), pd.DataFrame(eigen)
 
 
@@ -341,8 +451,13 @@ def test_floquet_multipliers_and_spectral_radius():
     ax, ax_r = fig.axes
     assert ax.get_title() == "multipliers at $h_p$ = 0.5 m"
     assert ax.get_aspect() == 1.0
-    assert legend(ax) == ["unit circle", "matsuoka, high stiffness", "matsuoka, low stiffness",
-                          "simplified, high stiffness", "simplified, low stiffness"]
+    assert legend(ax) == [
+        "unit circle",
+        "matsuoka, high stiffness",
+        "matsuoka, low stiffness",
+        "simplified, high stiffness",
+        "simplified, low stiffness",
+    ]
     points = {ln.get_label(): ln for ln in data_lines(ax)}
     assert len(points["matsuoka, low stiffness"].get_xdata()) == 3
     assert len(points["simplified, high stiffness"].get_xdata()) == 4
@@ -367,13 +482,24 @@ def cfg():
 
 def importances(n_complete=40):
     """importance_table: normalised importances and ranks per evaluator."""
-    raw = {"fanova": dict(zip(PARAMETERS, [0.5, 0.2, 0.1, 0.08, 0.06, 0.04, 0.02], strict=True)),
-           "ped_anova": dict(zip(PARAMETERS, [0.3, 0.35, 0.1, 0.1, 0.05, 0.05, 0.05], strict=True))}
+    raw = {
+        "fanova": dict(zip(PARAMETERS, [0.5, 0.2, 0.1, 0.08, 0.06, 0.04, 0.02], strict=True)),
+        "ped_anova": dict(zip(PARAMETERS, [0.3, 0.35, 0.1, 0.1, 0.05, 0.05, 0.05], strict=True)),
+    }
     rows = []
     for name in EVALUATORS:
         order = sorted(PARAMETERS, key=lambda p: -raw[name][p])
-        rows += [{"evaluator": name, "parameter": p, "importance": raw[name][p], "importance_raw": 3 * raw[name][p],
-                  "rank": order.index(p) + 1, "n_complete": n_complete} for p in PARAMETERS]
+        rows += [
+            {
+                "evaluator": name,
+                "parameter": p,
+                "importance": raw[name][p],
+                "importance_raw": 3 * raw[name][p],
+                "rank": order.index(p) + 1,
+                "n_complete": n_complete,
+            }
+            for p in PARAMETERS
+        ]
     return pd.DataFrame(rows)
 
 
@@ -450,8 +576,9 @@ def grid(cfg, n_gain=5, n_stiffness=6):
     k = np.linspace(space["arm_stiffness"].low, space["arm_stiffness"].high, n_stiffness)
     G, K = np.meshgrid(g, k, indexing="ij")
     radius = 0.6 + 0.8 * (G - g[0]) / (g[-1] - g[0]) + 1e-5 * K
-    return pd.DataFrame({"gain": G.ravel(), "arm_stiffness": K.ravel(), "spectral_radius": radius.ravel(),
-                         "reason": "ok"})
+    return pd.DataFrame(
+        {"gain": G.ravel(), "arm_stiffness": K.ravel(), "spectral_radius": radius.ravel(), "reason": "ok"}
+    )
 
 
 @pytest.mark.parametrize("n_trials", [30, 2])
@@ -483,12 +610,45 @@ def dependence(cfg, parameters=PD_PARAMETERS, points=5):
         d = space[param]
         for i, x in enumerate(np.linspace(d.low, d.high, points)):
             r = 0.7 + 0.05 * i
-            rows.append({"method": "sweep_at_defaults", "parameter": param, "x": x, "spectral_radius": r,
-                         "std": np.nan, "q10": r, "q90": r, "count": 1, "failed": 0})
-            rows.append({"method": "uniform_average", "parameter": param, "x": x, "spectral_radius": r + 0.02,
-                         "std": 0.1, "q10": r - 0.1, "q90": r + 0.15, "count": 200, "failed": 0})
-            rows.append({"method": "trial_bins", "parameter": param, "x": x, "spectral_radius": r - 0.02,
-                         "std": 0.03, "q10": r - 0.05, "q90": r + 0.05, "count": 4, "failed": 0})
+            rows.append(
+                {
+                    "method": "sweep_at_defaults",
+                    "parameter": param,
+                    "x": x,
+                    "spectral_radius": r,
+                    "std": np.nan,
+                    "q10": r,
+                    "q90": r,
+                    "count": 1,
+                    "failed": 0,
+                }
+            )
+            rows.append(
+                {
+                    "method": "uniform_average",
+                    "parameter": param,
+                    "x": x,
+                    "spectral_radius": r + 0.02,
+                    "std": 0.1,
+                    "q10": r - 0.1,
+                    "q90": r + 0.15,
+                    "count": 200,
+                    "failed": 0,
+                }
+            )
+            rows.append(
+                {
+                    "method": "trial_bins",
+                    "parameter": param,
+                    "x": x,
+                    "spectral_radius": r - 0.02,
+                    "std": 0.03,
+                    "q10": r - 0.05,
+                    "q90": r + 0.05,
+                    "count": 4,
+                    "failed": 0,
+                }
+            )
     return pd.DataFrame(rows)
 
 
@@ -502,8 +662,9 @@ def test_partial_dependence_one_panel_per_parameter(cfg, parameters):
         assert ax.get_xlim() == pytest.approx((space[param].low, space[param].high))
         assert_inside(ax)
     first = fig.axes[0]
-    assert sorted(legend(first)) == sorted([s["label"] for s in METHOD_STYLES.values()]
-                                           + ["10-90 % of the uniform draws"])
+    assert sorted(legend(first)) == sorted(
+        [s["label"] for s in METHOD_STYLES.values()] + ["10-90 % of the uniform draws"]
+    )
     assert first.get_ylabel() == "spectral radius at the fixed point [-]"
 
 
@@ -535,8 +696,11 @@ def test_save_figure_closes_the_figure(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["x.png"]
 
 
-@pytest.mark.xfail(reason="draw_fig3 draws the fixed contact end twice (dotted and solid) when the run's contact "
-                          "end is fixed itself: duplicate lines and legend entries", strict=True)
+@pytest.mark.xfail(
+    reason="draw_fig3 draws the fixed contact end twice (dotted and solid) when the run's contact "
+    "end is fixed itself: duplicate lines and legend entries",
+    strict=True,
+)
 def test_fig3_with_the_fixed_contact_end_draws_each_difference_once():
     bounces = fig3_bounces()
     ax_d = rendered(draw_fig3(bounces[bounces.contact_end == "fixed"], contact_end="fixed")).axes[1]

@@ -26,14 +26,25 @@ def run(tmp_path):
     (out / "eigen").mkdir()
     highest = out / OUTPUTS["stability_highest"]
     sweep = out / OUTPUTS["eigen_sweep"]
-    write_table(pd.DataFrame({"ball_mass": [0.02, 0.05, 0.1], "stiffness_level": ["low", "high", "low"],
-                              "highest_height": [0.6, 1.0, float("nan")]}),
-                highest, CFG, seed=11, extra={"stage": "stability_region"})
+    write_table(
+        pd.DataFrame(
+            {
+                "ball_mass": [0.02, 0.05, 0.1],
+                "stiffness_level": ["low", "high", "low"],
+                "highest_height": [0.6, 1.0, float("nan")],
+            }
+        ),
+        highest,
+        CFG,
+        seed=11,
+        extra={"stage": "stability_region"},
+    )
     other = {**CFG, "ball": {"mass": 0.07}}
-    write_table(pd.DataFrame({"gain": [0.1], "spectral_radius": [0.8]}), sweep, other,
-                extra={"stage": "eigen|sweep"})
-    figures = [(str(out / "figures" / "fig8.png"), "Fig. 8: stability region | simplified model"),
-               (str(out / "figures" / "fig5.png"), "Fig. 5: largest eigenvalue modulus")]
+    write_table(pd.DataFrame({"gain": [0.1], "spectral_radius": [0.8]}), sweep, other, extra={"stage": "eigen|sweep"})
+    figures = [
+        (str(out / "figures" / "fig8.png"), "Fig. 8: stability region | simplified model"),
+        (str(out / "figures" / "fig5.png"), "Fig. 5: largest eigenvalue modulus"),
+    ]
     return out, figures, [highest, sweep]
 
 
@@ -85,8 +96,9 @@ def test_report_table_rows_hold_stage_rows_seed_and_hash(run):
     text = render_report(out / "report.md", figures, tables, "tiny", CFG)
     computed = _section(text, "What was computed")
     short = config_hash(CFG)[:SHORT_HASH]
-    assert (f"| [`stability/highest.parquet`](stability/highest.parquet) | stability_region | 3 | 3 | 11 "
-            f"| `{short}` |") in computed
+    assert (
+        f"| [`stability/highest.parquet`](stability/highest.parquet) | stability_region | 3 | 3 | 11 | `{short}` |"
+    ) in computed
     # the other table: computed with another ball mass, marked and explained
     sweep_row = next(ln for ln in computed if "eigen/sweep.parquet" in ln and ln.startswith("|"))
     assert sweep_row.endswith(" (differs) |") and "| 1 | 2 | none |" in sweep_row
@@ -108,12 +120,16 @@ def test_report_escapes_markdown_in_table_cells_and_alt_text(run):
         assert ln.replace("\\|", "").count("|") == 7, ln
 
 
-@pytest.mark.xfail(reason="render_report writes the raw caption into the '### ' heading (only the alt text is "
-                          "escaped): a caption with a line break splits the heading", strict=True)
+@pytest.mark.xfail(
+    reason="render_report writes the raw caption into the '### ' heading (only the alt text is "
+    "escaped): a caption with a line break splits the heading",
+    strict=True,
+)
 def test_a_caption_with_a_line_break_stays_one_heading(run):
     out, _, _ = run
-    text = render_report(out / "report.md", [(str(out / "figures" / "fig3.png"), "Fig. 3:\nsecond line")], [],
-                         "tiny", CFG)
+    text = render_report(
+        out / "report.md", [(str(out / "figures" / "fig3.png"), "Fig. 3:\nsecond line")], [], "tiny", CFG
+    )
     headings = [ln for ln in text.split("\n") if ln.startswith("### ")]
     assert headings == ["### Fig. 3: second line"]
 
@@ -130,14 +146,20 @@ def test_report_has_the_config_claims_and_findings(run, tmp_path):
     assert yaml.safe_load("\n".join(config[1:-1])) == CFG
     # the section order of the report
     heads = [ln for ln in text.split("\n") if ln.startswith("## ")]
-    assert heads == ["## Claims of the paper", "## Beyond the claims", "## Figures", "## What was computed",
-                     "## Configuration"]
+    assert heads == [
+        "## Claims of the paper",
+        "## Beyond the claims",
+        "## Figures",
+        "## What was computed",
+        "## Configuration",
+    ]
 
 
 def test_findings_come_from_the_run_folder(run):
     out, figures, tables = run
-    summary = pd.DataFrame({"stiffness_level": ["low", "low"], "agreement": ["both_stable", "stable_but_basin_missed"],
-                            "points": [5, 2]})
+    summary = pd.DataFrame(
+        {"stiffness_level": ["low", "low"], "agreement": ["both_stable", "stable_but_basin_missed"], "points": [5, 2]}
+    )
     write_table(summary, out / OUTPUTS["theory_vs_simulation_summary"], CFG)
     findings = " ".join(_section(render_report(out / "report.md", figures, tables, "tiny", CFG), "Beyond the claims"))
     assert "Theory against simulation" in findings

@@ -50,8 +50,9 @@ def test_floquet_multipliers_inside_unit_circle_where_the_simulation_succeeds():
     succ = cfg["success"]
     outcome, _ = judge(runs.apex, runs.status, cfg["control"]["target_height"], succ["judged"], succ["tolerance"])
     assert outcome[0] == "success"
-    r = floquet_analysis(mp, impact, start["ball_height"], start["ball_velocity"], fq["fd_step"], fq["newton_tol"],
-                         fq["warmup_bounces"])
+    r = floquet_analysis(
+        mp, impact, start["ball_height"], start["ball_velocity"], fq["fd_step"], fq["newton_tol"], fq["warmup_bounces"]
+    )
     assert r["found"], r["reason"]
     assert r["residual"] <= 1e-9
     assert np.all(np.abs(r["multipliers"]) < 1.0)
@@ -65,14 +66,26 @@ def test_floquet_multipliers_inside_unit_circle_where_the_simulation_succeeds():
 def test_floquet_against_monte_carlo_takes_the_nearest_grid_point():
     from bbstudy.studies.floquet import floquet_against_monte_carlo
 
-    summary = pd.DataFrame({"stiffness_level": ["low", "low", "high"], "stiffness": [25.0, 25.0, 1025.0],
-                            "ball_mass": [0.05] * 3, "target_height": [0.5, 2.0, 0.5],
-                            "found": [True, True, False], "stable": [True, True, False],
-                            "spectral_radius": [0.9, 0.95, np.nan]})
-    region = pd.DataFrame({"ball_mass": [0.04, 0.04, 0.07, 0.04, 0.04],
-                           "stiffness_level": ["low", "low", "low", "high", "high"],
-                           "target_height": [0.5, 2.1, 0.5, 0.5, 2.1], "successes": [3, 0, 0, 2, 0],
-                           "starts": [3, 3, 3, 3, 3]})
+    summary = pd.DataFrame(
+        {
+            "stiffness_level": ["low", "low", "high"],
+            "stiffness": [25.0, 25.0, 1025.0],
+            "ball_mass": [0.05] * 3,
+            "target_height": [0.5, 2.0, 0.5],
+            "found": [True, True, False],
+            "stable": [True, True, False],
+            "spectral_radius": [0.9, 0.95, np.nan],
+        }
+    )
+    region = pd.DataFrame(
+        {
+            "ball_mass": [0.04, 0.04, 0.07, 0.04, 0.04],
+            "stiffness_level": ["low", "low", "low", "high", "high"],
+            "target_height": [0.5, 2.1, 0.5, 0.5, 2.1],
+            "successes": [3, 0, 0, 2, 0],
+            "starts": [3, 3, 3, 3, 3],
+        }
+    )
     out = floquet_against_monte_carlo(summary, region)
     assert list(out.mc_ball_mass) == [0.04] * 3
     assert list(out.mc_target_height) == [0.5, 2.1, 0.5]
@@ -123,8 +136,9 @@ def test_calibration_is_seeded_and_reports_before_and_after():
     best2, report2, trials2 = calibrate(cfg)
     assert best == best2  # same config and seed, same search
     drop = ["datetime_start", "datetime_complete", "duration"]
-    pd.testing.assert_frame_equal(trials.drop(columns=drop, errors="ignore"),
-                                  trials2.drop(columns=drop, errors="ignore"))
+    pd.testing.assert_frame_equal(
+        trials.drop(columns=drop, errors="ignore"), trials2.drop(columns=drop, errors="ignore")
+    )
     pd.testing.assert_frame_equal(report, report2)
     assert len(trials) == 3 and set(best) == set(space)
     for k, b in space.items():

@@ -3,25 +3,36 @@
 import numpy as np
 import pytest
 
-from bbstudy.model import status as st
-from bbstudy.config import merge_config, validate_config
-from bbstudy.engines.map import simulate_map, start_state
 from bbstudy.analysis.fixed_point import solve_fixed_points
 from bbstudy.analysis.success import OUTCOMES, judge
-from bbstudy.studies.montecarlo import stability_region, theory_against_simulation, theory_grid
-from bbstudy.studies.perturbation import limit_cases, perturbation_schedule
+from bbstudy.config import merge_config, validate_config
+from bbstudy.engines.map import simulate_map, start_state
+from bbstudy.model import status as st
 from bbstudy.model.parameters import control_parameters, impact_parameters
 from bbstudy.studies.grids import linear_grid
+from bbstudy.studies.montecarlo import stability_region, theory_against_simulation, theory_grid
+from bbstudy.studies.perturbation import limit_cases, perturbation_schedule
 
 
 @pytest.fixture(scope="module")
 def small_config(default_config):
-    return validate_config(merge_config(default_config, {
-        "starts": {"count": 6},
-        "stability_region": {"ball_mass": {"start": 0.01, "stop": 0.2, "num": 8},
-                             "target_height": {"start": 0.2, "stop": 1.0, "num": 5}},
-        "perturbation": {"gains": [0.1, 0.2], "target_heights": [0.5], "ball_mass": {"start": 0.02, "stop": 0.2, "num": 4}},
-    }))
+    return validate_config(
+        merge_config(
+            default_config,
+            {
+                "starts": {"count": 6},
+                "stability_region": {
+                    "ball_mass": {"start": 0.01, "stop": 0.2, "num": 8},
+                    "target_height": {"start": 0.2, "stop": 1.0, "num": 5},
+                },
+                "perturbation": {
+                    "gains": [0.1, 0.2],
+                    "target_heights": [0.5],
+                    "ball_mass": {"start": 0.02, "stop": 0.2, "num": 4},
+                },
+            },
+        )
+    )
 
 
 def test_zero_perturbation_leaves_trajectories_identical(default_config):

@@ -29,7 +29,7 @@ from bbstudy.model.parameters import control_parameters, impact_parameters
 from bbstudy.studies import sensitivity as sens
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from postgres import PostgresServer  # noqa: E402
+from postgres import PostgresServer
 
 # A small study: 10 random trials, then TPE.
 SMALL = ["sensitivity.startup_trials=10"]
@@ -61,8 +61,9 @@ def small_study(tmp_path_factory, cache_dir, symbolic_map):
     out = tmp_path_factory.mktemp("small-study")
     spec = sens.parse_storage(None, out)
     report = sens.run_study(cfg, spec, 40, cache_dir=cache_dir)
-    paths = sens.export_tables(cfg, sens.load_trials(cfg, spec), out, symbolic_map, spec=spec, points=9, samples=20,
-                               grid_points=9)
+    paths = sens.export_tables(
+        cfg, sens.load_trials(cfg, spec), out, symbolic_map, spec=spec, points=9, samples=20, grid_points=9
+    )
     return cfg, spec, report, paths
 
 
@@ -76,8 +77,13 @@ def postgres():
 
 
 def cli(args, cwd, timeout=240):
-    return subprocess.run([sys.executable, "-m", "bbstudy", "sensitivity", *args], cwd=cwd, capture_output=True,
-                          text=True, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "bbstudy", "sensitivity", *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
 
 
 def progress_lines(stderr):
@@ -96,11 +102,17 @@ def test_search_space_comes_from_the_config():
         assert (d.low, d.high, d.log) == (spec["low"], spec["high"], bool(spec.get("log", False)))
 
 
-@pytest.mark.parametrize("override, key", [
-    ("sensitivity.search_space.gain={low: 0.3, high: 0.1}", "sensitivity.search_space.gain.low"),
-    ("sensitivity.search_space.ball_mass.low=0.0", "sensitivity.search_space.ball_mass.low"),
-    ("sensitivity.search_space.arm_damping={low: 0.0, high: 5.0, log: true}", "sensitivity.search_space.arm_damping.low"),
-])
+@pytest.mark.parametrize(
+    "override, key",
+    [
+        ("sensitivity.search_space.gain={low: 0.3, high: 0.1}", "sensitivity.search_space.gain.low"),
+        ("sensitivity.search_space.ball_mass.low=0.0", "sensitivity.search_space.ball_mass.low"),
+        (
+            "sensitivity.search_space.arm_damping={low: 0.0, high: 5.0, log: true}",
+            "sensitivity.search_space.arm_damping.low",
+        ),
+    ],
+)
 def test_bad_search_space_is_a_config_error(override, key):
     with pytest.raises(ConfigError) as err:  # from load_config or, for what it cannot say, search_space
         sens.search_space(config(override))
@@ -115,8 +127,14 @@ def test_study_name_follows_the_relevant_config_slice():
     assert sens.study_name(config("sensitivity.trials=50")) == base
     assert sens.study_name(config("control.gain=0.2", "arm.stiffness=30.0")) == base
     # everything the trials depend on does
-    for change in ("seed=7", "ball.radius=0.03", "racket.mass=1.5", "sensitivity.startup_trials=5",
-                   "sensitivity.search_space.gain.high=0.2", "impact.ball_stiffness_rule=modal"):
+    for change in (
+        "seed=7",
+        "ball.radius=0.03",
+        "racket.mass=1.5",
+        "sensitivity.startup_trials=5",
+        "sensitivity.search_space.gain.high=0.2",
+        "impact.ball_stiffness_rule=modal",
+    ):
         assert sens.study_name(config(change)) != base, change
 
 
@@ -293,12 +311,14 @@ def test_partial_dependence_and_grid(small_study, symbolic_map):
 def test_figures_from_the_cached_tables(small_study, tmp_path):
     _, _, _, paths = small_study
     figs = {
-        "importances": lambda png, pdf: pipeline.sensitivity_importances_figure(paths["importances"], paths["ratio"],
-                                                                                png, pdf),
+        "importances": lambda png, pdf: pipeline.sensitivity_importances_figure(
+            paths["importances"], paths["ratio"], png, pdf
+        ),
         "slices": lambda png, pdf: pipeline.sensitivity_slices_figure(paths["trials"], png, pdf),
         "contour": lambda png, pdf: pipeline.sensitivity_contour_figure(paths["trials"], paths["grid"], png, pdf),
-        "dependence": lambda png, pdf: pipeline.sensitivity_partial_dependence_figure(paths["partial_dependence"],
-                                                                                      png, pdf),
+        "dependence": lambda png, pdf: pipeline.sensitivity_partial_dependence_figure(
+            paths["partial_dependence"], png, pdf
+        ),
     }
     for name, draw in figs.items():
         png, pdf = tmp_path / f"{name}.png", tmp_path / f"{name}.pdf"
@@ -335,8 +355,10 @@ def test_pipeline_stages_write_reproducible_tables(tmp_path, symbolic_map, monke
 @pytest.mark.slow  # two worker processes, each importing the package and the symbolic map
 def test_cli_two_workers_on_the_journal(tmp_path, cache_dir):
     out = tmp_path / "out"
-    done = cli(["--trials", "40", "--workers", "2", "--out-dir", str(out), "--cache", str(cache_dir),
-                "--set", SMALL[0]], cwd=tmp_path)
+    done = cli(
+        ["--trials", "40", "--workers", "2", "--out-dir", str(out), "--cache", str(cache_dir), "--set", SMALL[0]],
+        cwd=tmp_path,
+    )
     assert done.returncode == 0, done.stderr
     lines = progress_lines(done.stderr)
     assert 1 <= len(lines) <= 10 and lines[-1].startswith("sensitivity: 40/40 trials (100%)")
@@ -362,10 +384,29 @@ def test_postgres_two_worker_processes_one_study(postgres, tmp_path, cache_dir):
     url = postgres.url
     overrides = ["--set", SMALL[0], "--set", "run=pgtest"]
     procs = [
-        subprocess.Popen([sys.executable, "-m", "bbstudy", "sensitivity", "--storage", url, "--trials", str(n),
-                          "--worker-index", str(i), "--out-dir", str(tmp_path / f"worker{i}"), "--cache",
-                          str(cache_dir), *overrides], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                         text=True)
+        subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "bbstudy",
+                "sensitivity",
+                "--storage",
+                url,
+                "--trials",
+                str(n),
+                "--worker-index",
+                str(i),
+                "--out-dir",
+                str(tmp_path / f"worker{i}"),
+                "--cache",
+                str(cache_dir),
+                *overrides,
+            ],
+            cwd=tmp_path,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         for i in (0, 1)
     ]
     outputs = [p.communicate(timeout=240) for p in procs]
@@ -406,14 +447,17 @@ def test_postgres_bad_password_is_one_line_without_the_password(postgres, tmp_pa
     assert postgres.password[::-1] not in err and not out.exists()
 
 
-@pytest.mark.parametrize("args, key", [
-    (["--trials", "0"], "--trials"),
-    (["--workers", "x"], "--workers"),
-    (["--storage", "mysql://u:s3cretpw@db/optuna"], "--storage"),
-    (["--storage", "postgresql://u:s3cretpw@127.0.0.1:1/optuna"], "--storage"),
-    (["--set", "sensitivity.search_space.gain.low=0.5"], "sensitivity.search_space.gain.low"),
-    (["--set", "sensitivity.search_space.ball_mass.low=0.0"], "sensitivity.search_space.ball_mass.low"),
-])
+@pytest.mark.parametrize(
+    "args, key",
+    [
+        (["--trials", "0"], "--trials"),
+        (["--workers", "x"], "--workers"),
+        (["--storage", "mysql://u:s3cretpw@db/optuna"], "--storage"),
+        (["--storage", "postgresql://u:s3cretpw@127.0.0.1:1/optuna"], "--storage"),
+        (["--set", "sensitivity.search_space.gain.low=0.5"], "sensitivity.search_space.gain.low"),
+        (["--set", "sensitivity.search_space.ball_mass.low=0.0"], "sensitivity.search_space.ball_mass.low"),
+    ],
+)
 def test_cli_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys, args, key):
     out = tmp_path / "out"
     assert main(["sensitivity", "--out-dir", str(out), *args]) == 2

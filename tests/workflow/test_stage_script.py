@@ -42,25 +42,42 @@ def job(rule, params=(), inputs=(), outputs=(), wildcards=(), config=None):
                 items.append(value)
         return items, names
 
-    return SimpleNamespace(rule=rule, config=config or {"run": "x"},
-                           params=namedlist(Params, *split(params)), input=namedlist(InputFiles, *split(inputs)),
-                           output=namedlist(OutputFiles, *split(outputs)),
-                           wildcards=namedlist(Wildcards, *split(wildcards)))
+    return SimpleNamespace(
+        rule=rule,
+        config=config or {"run": "x"},
+        params=namedlist(Params, *split(params)),
+        input=namedlist(InputFiles, *split(inputs)),
+        output=namedlist(OutputFiles, *split(outputs)),
+        wildcards=namedlist(Wildcards, *split(wildcards)),
+    )
 
 
 def test_named_params_inputs_outputs_wildcards_and_the_config():
-    smk = job("stability_region_merge", params=[("stage", {"seed": 1}), ("levels", 2)],
-              inputs=[("shards", ["a.parquet", "b.parquet"])], outputs=[("region", "r.parquet"), ("highest", "h.parquet")],
-              wildcards=[("shard", "0")], config={"run": "x", "seed": 1})
+    smk = job(
+        "stability_region_merge",
+        params=[("stage", {"seed": 1}), ("levels", 2)],
+        inputs=[("shards", ["a.parquet", "b.parquet"])],
+        outputs=[("region", "r.parquet"), ("highest", "h.parquet")],
+        wildcards=[("shard", "0")],
+        config={"run": "x", "seed": 1},
+    )
     kwargs = stage_arguments(smk)
-    assert kwargs == {"stage": {"seed": 1}, "levels": 2, "shards": ["a.parquet", "b.parquet"], "region": "r.parquet",
-                      "highest": "h.parquet", "shard": "0", "config": {"run": "x", "seed": 1}}
+    assert kwargs == {
+        "stage": {"seed": 1},
+        "levels": 2,
+        "shards": ["a.parquet", "b.parquet"],
+        "region": "r.parquet",
+        "highest": "h.parquet",
+        "shard": "0",
+        "config": {"run": "x", "seed": 1},
+    }
     assert type(kwargs["region"]) is str and type(kwargs["shards"]) is list
 
 
 def test_the_config_only_with_a_stage_slice():
-    kwargs = stage_arguments(job("fig8_figure", inputs=[("highest", "h.parquet")],
-                                 outputs=[("png", "f.png"), ("pdf", "f.pdf")]))
+    kwargs = stage_arguments(
+        job("fig8_figure", inputs=[("highest", "h.parquet")], outputs=[("png", "f.png"), ("pdf", "f.pdf")])
+    )
     assert kwargs == {"highest": "h.parquet", "png": "f.png", "pdf": "f.pdf"}
     inspect.signature(stages.fig8_figure).bind(**kwargs)
 
@@ -80,12 +97,20 @@ def test_an_unnamed_entry_is_refused():
 @pytest.mark.dag  # snakemake --list-rules
 @pytest.mark.dag  # snakemake --list-rules
 def test_every_rule_has_its_stage_and_the_one_script():
-    rules = subprocess.run([str(Path(sys.executable).with_name("snakemake")), "--list-rules"], cwd=ROOT,
-                           capture_output=True, text=True, check=True).stdout.split()
+    rules = subprocess.run(
+        [str(Path(sys.executable).with_name("snakemake")), "--list-rules"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.split()
     assert "all" in rules
     for rule in set(rules) - {"all"}:
         assert callable(getattr(stages, rule)), rule
-    scripts = {m for f in (ROOT / "workflow" / "rules").glob("*.smk")
-               for m in re.findall(r"script:\s*\n\s*(\S+)", f.read_text())}
+    scripts = {
+        m
+        for f in (ROOT / "workflow" / "rules").glob("*.smk")
+        for m in re.findall(r"script:\s*\n\s*(\S+)", f.read_text())
+    }
     assert scripts == {"STAGE_SCRIPT"}
     assert sorted(p.name for p in (ROOT / "workflow" / "scripts").iterdir() if p.suffix == ".py") == ["stage.py"]

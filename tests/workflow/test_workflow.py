@@ -31,8 +31,8 @@ import yaml
 
 from bbstudy.config import config_hash, load_schema, merge_config, validate_config
 from bbstudy.io.mcap_log import read_mcap_summary
-from bbstudy.io.tables import read_table
 from bbstudy.io.provenance import VERSIONED_PACKAGES
+from bbstudy.io.tables import read_table
 
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
@@ -225,7 +225,7 @@ def planned_rules(output: str) -> set[str]:
     """The rules of the job table a dry run prints ("Job stats:"); empty if nothing to do."""
     if "Nothing to be done" in output:
         return set()
-    match = re.search(r"^Job stats:\njob +count\n[- ]+\n(.*?)^total +\d+$", output, re.M | re.S)
+    match = re.search(r"^Job stats:\njob +count\n[- ]+\n(.*?)^total +\d+$", output, re.MULTILINE | re.DOTALL)
     assert match, f"no job table in the dry run's output:\n{output[-3000:]}"
     return {line.split()[0] for line in match.group(1).splitlines() if line.strip()}
 
@@ -319,8 +319,14 @@ def check_stages(out: Path, cfg: dict) -> None:
     sr = cfg["stability_region"]
     region, _ = read_table(out / "stability" / "region.parquet")
     highest, _ = read_table(out / "stability" / "highest.parquet")
-    check_region(region, highest, grid_size(sr["ball_mass"]), grid_size(sr["target_height"]),
-                 cfg["starts"]["count"], set(region.stiffness_level))
+    check_region(
+        region,
+        highest,
+        grid_size(sr["ball_mass"]),
+        grid_size(sr["target_height"]),
+        cfg["starts"]["count"],
+        set(region.stiffness_level),
+    )
     assert {"low", "high"} <= set(region.stiffness_level)
 
     trials, _ = read_table(out / "sensitivity" / "trials.parquet")
@@ -334,8 +340,14 @@ def check_stages(out: Path, cfg: dict) -> None:
     ms = cfg["matsuoka"]
     region, _ = read_table(out / "matsuoka" / "stability_region.parquet")
     highest, _ = read_table(out / "matsuoka" / "highest.parquet")
-    check_region(region, highest, grid_size(ms["stability_region"]["ball_mass"]),
-                 grid_size(ms["stability_region"]["target_height"]), ms["start"]["count"], {"low", "high"})
+    check_region(
+        region,
+        highest,
+        grid_size(ms["stability_region"]["ball_mass"]),
+        grid_size(ms["stability_region"]["target_height"]),
+        ms["start"]["count"],
+        {"low", "high"},
+    )
     report, _ = read_table(out / "matsuoka" / "calibration_report.parquet")
     assert len(report) == len(ms["calibration"]["target_heights"])
     assert report.filter(like="success_rate").apply(lambda c: c.between(0, 1)).all().all()
@@ -366,7 +378,7 @@ def check_stages(out: Path, cfg: dict) -> None:
 
 
 def check_provenance(prov: dict, cfg: dict, where: str) -> None:
-    assert PROVENANCE_KEYS <= set(prov), f"{where}: missing {PROVENANCE_KEYS - set(prov)}"
+    assert set(prov) >= PROVENANCE_KEYS, f"{where}: missing {PROVENANCE_KEYS - set(prov)}"
     # The hash is of the config stored beside it, and that is the run's resolved config.
     assert config_hash(prov["bbstudy.config"]) == prov["bbstudy.config_hash"], where
     assert prov["bbstudy.config"] == cfg, where
@@ -412,11 +424,11 @@ def check_report(out: Path, cfg: dict, files: set[str]) -> None:
     for png in pngs:
         rel = png.removeprefix(f"results/{run}/")
         # a caption heading, then the image
-        assert re.search(rf"^### \S.*\n\n!\[[^\]]+\]\({re.escape(rel)}\)$", text, re.M), rel
+        assert re.search(rf"^### \S.*\n\n!\[[^\]]+\]\({re.escape(rel)}\)$", text, re.MULTILINE), rel
         assert f"[`{rel[:-4]}.pdf`]({rel[:-4]}.pdf)" in text
     assert text.count("\n### ") == len(pngs)
     # every table it lists exists and was made by a known stage
-    listed = re.findall(r"^\| \[`([^`]+\.parquet)`\]\(\1\) \| (\w+) \| (\d+) \|", text, re.M)
+    listed = re.findall(r"^\| \[`([^`]+\.parquet)`\]\(\1\) \| (\w+) \| (\d+) \|", text, re.MULTILINE)
     assert listed
     for rel, stage, nrows in listed:
         df, prov = read_table(out / rel)
@@ -445,14 +457,14 @@ def test_smoke_run_end_to_end(smoke_run):
     assert seconds < 180, f"the smoke DAG took {seconds:.0f} s"
     # Snakemake's own progress is printed, job by job
     log = done.stdout + done.stderr
-    steps = re.findall(r"^(\d+) of (\d+) steps \(\d+%\) done$", log, re.M)
+    steps = re.findall(r"^(\d+) of (\d+) steps \(\d+%\) done$", log, re.MULTILINE)
     assert steps and steps[-1][0] == steps[-1][1], log[-2000:]
     assert len(steps) == int(steps[-1][1])
     # the report lists every final figure and table (the inputs of `rule all`)
-    final = re.search(r"^localrule all:\n    input: (.*)$", log, re.M).group(1).split(", ")
+    final = re.search(r"^localrule all:\n    input: (.*)$", log, re.MULTILINE).group(1).split(", ")
     text = (workdir / "results" / "smoke" / "report.md").read_text()
-    figures = re.findall(r"^!\[[^\]]+\]\(([^)]+)\)$", text, re.M)
-    tables = re.findall(r"^\| \[`([^`]+\.parquet)`\]", text, re.M)
+    figures = re.findall(r"^!\[[^\]]+\]\(([^)]+)\)$", text, re.MULTILINE)
+    tables = re.findall(r"^\| \[`([^`]+\.parquet)`\]", text, re.MULTILINE)
     assert sorted(f"results/smoke/{f}" for f in figures) == sorted(f for f in final if f.endswith(".png"))
     assert sorted(f"results/smoke/{t}" for t in tables) == sorted(f for f in final if f.endswith(".parquet"))
     assert {f[: -len(".png")] for f in final if f.endswith(".png")} == {
@@ -513,7 +525,7 @@ def test_run_name_selects_the_output_folder(smoke_run):
     before = tree_state(workdir / "results" / "smoke")
     plan = snakemake(workdir, *SMOKE, *LOCAL, "-n", "--config", "run=other")
     log = plan.stdout + plan.stderr
-    outputs = {f for line in re.findall(r"^    output: (.*)$", log, re.M) for f in line.split(", ")}
+    outputs = {f for line in re.findall(r"^    output: (.*)$", log, re.MULTILINE) for f in line.split(", ")}
     assert outputs and planned_rules(log) == set().union(*WHAT_IF.values())
     assert all(f.startswith("results/other/") for f in outputs), sorted(outputs)
     # the fig3 stage for real (the whole DAG is test_smoke_run_end_to_end's)
@@ -540,7 +552,10 @@ def test_cluster_generic_executor(smoke_run, fresh_copy):
         assert (jobs / job / "exitcode").read_text().strip() == "0"
         status = subprocess.run(
             [str(workdir / "workflow/profiles/cluster-generic/status.sh"), job],
-            cwd=workdir, capture_output=True, text=True, check=True,
+            cwd=workdir,
+            capture_output=True,
+            text=True,
+            check=True,
         )
         assert status.stdout == "success\n"
     cfg = smoke_config(workdir)
@@ -560,8 +575,9 @@ def test_cluster_generic_scripts_failed_and_cancelled_jobs(tmp_path):
     gate = tmp_path / "gate"
 
     def call(script, *args):
-        done = subprocess.run([str(scripts / script), *args], env=env, capture_output=True, text=True,
-                              check=True, timeout=10)
+        done = subprocess.run(
+            [str(scripts / script), *args], env=env, capture_output=True, text=True, check=True, timeout=10
+        )
         return done.stdout.strip()
 
     def wait_while_running(job):
@@ -606,9 +622,11 @@ def test_slurm_profile_dry_run(fresh_copy):
     # per-rule resources of the profile reach the jobs (values differing from the defaults)
     profile = yaml.safe_load((workdir / "workflow" / "profiles" / "slurm" / "config.yaml").read_text())
     want = profile["set-resources"]["matsuoka_calibration"]
-    assert (want["mem_mb"], want["runtime"]) != (profile["default-resources"]["mem_mb"],
-                                                 profile["default-resources"]["runtime"])
-    block = re.search(r"^rule matsuoka_calibration:\n(?:    .*\n)*", log, re.M)
+    assert (want["mem_mb"], want["runtime"]) != (
+        profile["default-resources"]["mem_mb"],
+        profile["default-resources"]["runtime"],
+    )
+    block = re.search(r"^rule matsuoka_calibration:\n(?:    .*\n)*", log, re.MULTILINE)
     assert block, log[-3000:]
     assert f"mem_mb={want['mem_mb']}," in block.group(0) and f"runtime={want['runtime']}" in block.group(0)
 
@@ -637,7 +655,10 @@ def test_interrupted_run_resumes(smoke_run, fresh_copy, sig):
     targets = [f"results/smoke/{rel}" for rel in CORE_PRODUCTS if not rel.endswith(".md")]
     proc = subprocess.Popen(
         [SNAKEMAKE, *SMOKE, *LOCAL, *targets],
-        cwd=workdir, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=_env(workdir),
+        cwd=workdir,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        env=_env(workdir),
         start_new_session=True,
     )
     try:
@@ -685,7 +706,10 @@ def test_interrupted_run_resumes(smoke_run, fresh_copy, sig):
 
 # ------------------------------------------------------------------- lint, format
 
-WORKFLOW_FILES = ["Snakefile", *sorted(p.relative_to(ROOT).as_posix() for p in (ROOT / "workflow" / "rules").glob("*.smk"))]
+WORKFLOW_FILES = [
+    "Snakefile",
+    *sorted(p.relative_to(ROOT).as_posix() for p in (ROOT / "workflow" / "rules").glob("*.smk")),
+]
 
 
 @pytest.fixture(scope="module")
@@ -697,7 +721,7 @@ def lint_output(snapshot, tmp_path_factory):
 
 def _lints_by_file(workdir: Path, text: str) -> dict[str, list[str]]:
     found: dict[str, list[str]] = {}
-    for match in re.finditer(r"^Lints for (?:rule (\S+) \(line \d+, (.+?)\)|snakefile (.+?)):$", text, re.M):
+    for match in re.finditer(r"^Lints for (?:rule (\S+) \(line \d+, (.+?)\)|snakefile (.+?)):$", text, re.MULTILINE):
         path = Path(match.group(2) or match.group(3))
         rel = path.relative_to(workdir).as_posix() if path.is_absolute() else path.as_posix()
         found.setdefault(rel, []).append(match.group(0))

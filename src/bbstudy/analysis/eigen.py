@@ -42,7 +42,9 @@ def reduced_jacobian_fd(state, params, control, modes=None, rel_step=1e-6):
         xp, xm = state.copy(), state.copy()
         xp[:, j] += h
         xm[:, j] -= h
-        J[:, :, j] = (reduced_map(xp, params, control, modes)[0] - reduced_map(xm, params, control, modes)[0]) / (2 * h[:, None])
+        J[:, :, j] = (reduced_map(xp, params, control, modes)[0] - reduced_map(xm, params, control, modes)[0]) / (
+            2 * h[:, None]
+        )
     return J
 
 

@@ -101,8 +101,12 @@ def solve_fixed_points(params, control, guess=None, max_iter=60, modes=None):
     -------
     FixedPoints
     """
-    shape = np.broadcast(*(np.asarray(v) for v in (params.ball_mass, params.arm_stiffness, params.contact_time,
-                                                     control.gain, control.target_height))).shape
+    shape = np.broadcast(
+        *(
+            np.asarray(v)
+            for v in (params.ball_mass, params.arm_stiffness, params.contact_time, control.gain, control.target_height)
+        )
+    ).shape
     N = int(np.prod(shape)) if shape else 1
     if guess is None:
         guess = initial_guess(params, control, shape or (1,))
@@ -130,7 +134,12 @@ def solve_fixed_points(params, control, guess=None, max_iter=60, modes=None):
             J[:, :, j] = (Fp - Fm) / (2 * h[:, None])
         rhs = F[:, [1, 3]]
         with np.errstate(all="ignore"):
-            ok = active & np.isfinite(J).all(axis=(1, 2)) & np.isfinite(rhs).all(axis=1) & (np.abs(np.linalg.det(np.where(np.isfinite(J), J, 0.0))) > 0)
+            ok = (
+                active
+                & np.isfinite(J).all(axis=(1, 2))
+                & np.isfinite(rhs).all(axis=1)
+                & (np.abs(np.linalg.det(np.where(np.isfinite(J), J, 0.0))) > 0)
+            )
             step = np.zeros_like(x)
             if ok.any():
                 step[ok] = np.linalg.solve(J[ok], -rhs[ok][..., None])[..., 0]
@@ -181,9 +190,15 @@ def solve_along(params_list, control_list, guess=None):
             retry = solve_fixed_points(p, c, guess=None)
             take = ~fp.converged & retry.converged
             if take.any():
-                fp = FixedPoints(*(np.where(take[:, None] if a.ndim == 2 else take, b, a)
-                                   for a, b in zip((fp.state, fp.residual, fp.converged, fp.reason, fp.iterations),
-                                                   (retry.state, retry.residual, retry.converged, retry.reason, retry.iterations))))
+                fp = FixedPoints(
+                    *(
+                        np.where(take[:, None] if a.ndim == 2 else take, b, a)
+                        for a, b in zip(
+                            (fp.state, fp.residual, fp.converged, fp.reason, fp.iterations),
+                            (retry.state, retry.residual, retry.converged, retry.reason, retry.iterations),
+                        )
+                    )
+                )
         out.append(fp)
         x_new = fp.state[:, [1, 3]]
         last = x_new if last is None else np.where(fp.converged[:, None], x_new, last)
@@ -268,9 +283,17 @@ def subset_rows(params, mask):
     -------
     The same dataclass, its ``(N,)`` fields reduced to the selected rows (scalars kept).
     """
-    return dataclasses.replace(params, **{f.name: (np.asarray(getattr(params, f.name))[mask]
-                                                   if np.ndim(getattr(params, f.name)) == 1 else getattr(params, f.name))
-                                          for f in dataclasses.fields(params)})
+    return dataclasses.replace(
+        params,
+        **{
+            f.name: (
+                np.asarray(getattr(params, f.name))[mask]
+                if np.ndim(getattr(params, f.name)) == 1
+                else getattr(params, f.name)
+            )
+            for f in dataclasses.fields(params)
+        },
+    )
 
 
 def solve_fixed_points_two_pass(params, control, first_pass: int = 10):

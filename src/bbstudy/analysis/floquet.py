@@ -43,7 +43,7 @@ class ApexMap:
         N = Z.shape[0]
         Y = np.zeros((N, NY))
         Y[:, 0] = Z[:, 0]
-        Y[:, 2:] = Z[:, 1:NY - 1]
+        Y[:, 2:] = Z[:, 1 : NY - 1]
         c = Z[:, NY - 1]
         tau = Z[:, NY] if _dynamic_tau(self.mp) else np.full(N, self.tau_fixed)
         runs = simulate_fast(Y, c, tau, self.P, 2, rtol=self.rtol, atol=self.atol, start_at_apex=True)
@@ -117,8 +117,7 @@ def multipliers(pmap, z, fd_step):
     return ev[np.argsort(-np.abs(ev), kind="stable")], J
 
 
-def floquet_analysis(mp, impact, x_b0, v_b0, fd_step=1e-5, tol=1e-9, warmup_bounces=60,
-                     contact_end="separation"):
+def floquet_analysis(mp, impact, x_b0, v_b0, fd_step=1e-5, tol=1e-9, warmup_bounces=60, contact_end="separation"):
     """Periodic orbit and multipliers of one parameter set.
 
     Returns a dict: ``found``, ``reason``, ``z`` (section state), ``names``, ``residual``,
@@ -139,10 +138,15 @@ def floquet_analysis(mp, impact, x_b0, v_b0, fd_step=1e-5, tol=1e-9, warmup_boun
         return out
     ev, J = multipliers(pmap, z, fd_step)
     ev2, _ = multipliers(pmap, z, fd_step / 2)
-    out.update(found=True, reason="ok", multipliers=ev, multipliers_half=ev2, jacobian=J,
-               step_difference=float(np.max(np.abs(ev - ev2))),
-               spectral_radius=float(np.abs(ev).max()), stable=bool(np.abs(ev).max() < 1.0),
-               tau=tau if not _dynamic_tau(mp) else float(z[-1]))
+    out.update(
+        found=True,
+        reason="ok",
+        multipliers=ev,
+        multipliers_half=ev2,
+        jacobian=J,
+        step_difference=float(np.max(np.abs(ev - ev2))),
+        spectral_radius=float(np.abs(ev).max()),
+        stable=bool(np.abs(ev).max() < 1.0),
+        tau=tau if not _dynamic_tau(mp) else float(z[-1]),
+    )
     return out
-
-

@@ -36,6 +36,9 @@ def judge(apex, status, target_height, judged, tolerance):
     final = status[:, -1]
     err = np.abs(apex[:, -judged:] - np.asarray(target_height, float).reshape(-1, 1))
     worst = err.max(axis=1)
-    outcome = np.where(final != st.OK, np.vectorize(st.name, otypes=[object])(final),
-                       np.where(worst <= tolerance, "success", OFF_TARGET))
+    outcome = np.where(
+        final != st.OK,
+        np.vectorize(st.name, otypes=[object])(final),
+        np.where(worst <= tolerance, "success", OFF_TARGET),
+    )
     return outcome.astype(object), np.where(final == st.OK, worst, np.nan)

@@ -43,7 +43,15 @@ def evaluate_claims(tables, cfg, jacobian=None, cache_dir=None):
     """
     th = cfg["claims"]
     wi = what_if_checks(cfg, jacobian, cache_dir) if (th["what_if"] and jacobian is not None) else None
-    rows = [claim_c1(tables, th), claim_c2(tables, th), claim_c3(tables, th), claim_c4(tables, th, wi),
-            claim_c5(tables, th, wi), claim_c6(tables, th, wi), claim_c7(tables, th, wi), claim_c8(tables, th, wi),
-            claim_c9(tables, th)]
+    rows = [
+        claim_c1(tables, th),
+        claim_c2(tables, th),
+        claim_c3(tables, th),
+        claim_c4(tables, th, wi),
+        claim_c5(tables, th, wi),
+        claim_c6(tables, th, wi),
+        claim_c7(tables, th, wi),
+        claim_c8(tables, th, wi),
+        claim_c9(tables, th),
+    ]
     return pd.DataFrame([asdict(r) for r in rows])

@@ -41,20 +41,34 @@ def sensitivity_section(importances, ratio):
     ranks = importances.pivot(index="parameter", columns="evaluator", values="rank")
     order = piv.mean(axis=1).sort_values(ascending=False).index
     n = int(importances.n_complete.max())
-    lines = [f"**Which parameters move the largest eigenvalue** (Optuna, {n} complete trials; "
-             "`sensitivity/importances.parquet`, normalised importances, rank in brackets):", ""]
+    lines = [
+        f"**Which parameters move the largest eigenvalue** (Optuna, {n} complete trials; "
+        "`sensitivity/importances.parquet`, normalised importances, rank in brackets):",
+        "",
+    ]
     evals = list(piv.columns)
-    lines += _md_table(["parameter", *evals],
-                       [[p, *(f"{piv.loc[p, e]:.3f} ({int(ranks.loc[p, e])})" for e in evals)] for p in order])
+    lines += _md_table(
+        ["parameter", *evals], [[p, *(f"{piv.loc[p, e]:.3f} ({int(ranks.loc[p, e])})" for e in evals)] for p in order]
+    )
     parts = [f"{r.evaluator} {r.ratio:.3g}" for r in ratio.itertuples()]
     top = ", ".join(f"{e}: {ranks[e].idxmin()}" for e in evals)
     above = [r.evaluator for r in ratio.itertuples() if r.rank_gain < r.rank_arm_stiffness]
-    lines += ["", "Importance of lambda over that of the arm stiffness: " + ", ".join(parts) + f". Ranked first: {top}. "
-              + (f"lambda outranks the arm stiffness in {', '.join(above)}" if above
-                 else "lambda does not outrank the arm stiffness") + " (claim C4 for the verdict). "
-              "The study runs sequentially with a seeded TPE sampler and is bitwise reproducible; "
-              "with several workers (`--workers`, or machines sharing PostgreSQL) it is not: which "
-              "trials a worker's sampler has seen depends on the order in which the others finish.", ""]
+    lines += [
+        "",
+        "Importance of lambda over that of the arm stiffness: "
+        + ", ".join(parts)
+        + f". Ranked first: {top}. "
+        + (
+            f"lambda outranks the arm stiffness in {', '.join(above)}"
+            if above
+            else "lambda does not outrank the arm stiffness"
+        )
+        + " (claim C4 for the verdict). "
+        "The study runs sequentially with a seeded TPE sampler and is bitwise reproducible; "
+        "with several workers (`--workers`, or machines sharing PostgreSQL) it is not: which "
+        "trials a worker's sampler has seen depends on the order in which the others finish.",
+        "",
+    ]
     return lines
 
 
@@ -64,68 +78,127 @@ def theory_section(summary):
         total = int(g.points.sum())
         missed = int(g.loc[g.agreement == "stable_but_basin_missed", "points"].sum())
         kinds = ", ".join(f"{r.agreement} {int(r.points)}" for r in g.itertuples())
-        lines.append(f"{level} stiffness: {kinds} of {total}" + (f" ({missed} where no start found the basin)"
-                                                                  if missed else ""))
-    return ["**Theory against simulation, simplified model** (fixed-point spectral radius against the "
-            "Monte Carlo verdict on the Fig. 8 grid, `stability/theory_vs_simulation_summary.parquet`): "
-            + "; ".join(lines) + ".", ""]
+        lines.append(
+            f"{level} stiffness: {kinds} of {total}" + (f" ({missed} where no start found the basin)" if missed else "")
+        )
+    return [
+        "**Theory against simulation, simplified model** (fixed-point spectral radius against the "
+        "Monte Carlo verdict on the Fig. 8 grid, `stability/theory_vs_simulation_summary.parquet`): "
+        + "; ".join(lines)
+        + ".",
+        "",
+    ]
 
 
 def calibration_section(report):
     w = report.starts
     tot = lambda c: float((report[c] * w).sum() / w.sum())  # noqa: E731
-    lines = ["**Calibration of the Matsuoka loop** (`matsuoka/calibration_report.parquet`): success rate "
-             "from random starts at the default ball and K_low, the MODEL 8 prototype values (before) "
-             "against the calibrated ones in `config.yaml` (after), on the starts the optimiser saw and on "
-             "fresh validation starts:", ""]
-    lines += _md_table(["target height [m]", "starts", "before", "after", "validation before", "validation after"],
-                       [[f"{r.target_height:g}", int(r.starts), f"{r.success_rate_before:.3f}",
-                         f"{r.success_rate_after:.3f}", f"{r.validation_success_rate_before:.3f}",
-                         f"{r.validation_success_rate_after:.3f}"] for r in report.itertuples()])
-    lines += ["", f"Over all heights: {tot('success_rate_before'):.3f} -> {tot('success_rate_after'):.3f} "
-              f"(validation {tot('validation_success_rate_before'):.3f} -> "
-              f"{tot('validation_success_rate_after'):.3f}).", ""]
+    lines = [
+        "**Calibration of the Matsuoka loop** (`matsuoka/calibration_report.parquet`): success rate "
+        "from random starts at the default ball and K_low, the MODEL 8 prototype values (before) "
+        "against the calibrated ones in `config.yaml` (after), on the starts the optimiser saw and on "
+        "fresh validation starts:",
+        "",
+    ]
+    lines += _md_table(
+        ["target height [m]", "starts", "before", "after", "validation before", "validation after"],
+        [
+            [
+                f"{r.target_height:g}",
+                int(r.starts),
+                f"{r.success_rate_before:.3f}",
+                f"{r.success_rate_after:.3f}",
+                f"{r.validation_success_rate_before:.3f}",
+                f"{r.validation_success_rate_after:.3f}",
+            ]
+            for r in report.itertuples()
+        ],
+    )
+    lines += [
+        "",
+        f"Over all heights: {tot('success_rate_before'):.3f} -> {tot('success_rate_after'):.3f} "
+        f"(validation {tot('validation_success_rate_before'):.3f} -> "
+        f"{tot('validation_success_rate_after'):.3f}).",
+        "",
+    ]
     return lines
 
 
 def regions_section(summary):
-    rows = [[r.system, int(r.masses), _g(r.mean_highest_low), _g(r.mean_highest_high),
-             f"{r.mean_high_minus_low:+.3g}", int(r.masses_high_higher), int(r.masses_equal),
-             int(r.masses_low_higher)] for r in summary.itertuples()]
-    lines = ["**Fig. 7 against Fig. 8** (`matsuoka/fig7_vs_fig8_summary.parquet`): mean highest reachable "
-             "target height over the ball masses [m] and where K_high reaches higher:", ""]
-    lines += _md_table(["model", "masses", "K_low", "K_high", "K_high - K_low", "K_high higher", "equal",
-                        "K_low higher"], rows)
+    rows = [
+        [
+            r.system,
+            int(r.masses),
+            _g(r.mean_highest_low),
+            _g(r.mean_highest_high),
+            f"{r.mean_high_minus_low:+.3g}",
+            int(r.masses_high_higher),
+            int(r.masses_equal),
+            int(r.masses_low_higher),
+        ]
+        for r in summary.itertuples()
+    ]
+    lines = [
+        "**Fig. 7 against Fig. 8** (`matsuoka/fig7_vs_fig8_summary.parquet`): mean highest reachable "
+        "target height over the ball masses [m] and where K_high reaches higher:",
+        "",
+    ]
+    lines += _md_table(
+        ["model", "masses", "K_low", "K_high", "K_high - K_low", "K_high higher", "equal", "K_low higher"], rows
+    )
     return lines + [""]
 
 
 def floquet_section(floquet, against):
-    merged = floquet.merge(against[["stiffness_level", "target_height", "mc_successes", "mc_starts", "mc_ball_mass",
-                                    "agree"]], on=["stiffness_level", "target_height"], how="left")
+    merged = floquet.merge(
+        against[["stiffness_level", "target_height", "mc_successes", "mc_starts", "mc_ball_mass", "agree"]],
+        on=["stiffness_level", "target_height"],
+        how="left",
+    )
     rows = []
     for r in merged.sort_values(["stiffness_level", "target_height"], ascending=[False, True]).itertuples():
-        orbit = (f"{r.spectral_radius:.3f} ({'stable' if r.stable else 'unstable'})" if r.found
-                 else f"not found: {r.reason}")
-        rows.append([r.stiffness_level, f"{r.target_height:g}", orbit, _g(r.simplified_spectral_radius),
-                     f"{int(r.mc_successes)}/{int(r.mc_starts)}", "yes" if r.agree else "no"])
+        orbit = (
+            f"{r.spectral_radius:.3f} ({'stable' if r.stable else 'unstable'})" if r.found else f"not found: {r.reason}"
+        )
+        rows.append(
+            [
+                r.stiffness_level,
+                f"{r.target_height:g}",
+                orbit,
+                _g(r.simplified_spectral_radius),
+                f"{int(r.mc_successes)}/{int(r.mc_starts)}",
+                "yes" if r.agree else "no",
+            ]
+        )
     n, agree = len(against), int(against.agree.sum())
     wrong_stable = int(((against.floquet_stable) & (~against.mc_success)).sum())
     wrong_unstable = int(((~against.floquet_stable) & (against.mc_success)).sum())
     found = floquet[floquet.found]
-    unstable = [f"{r.stiffness_level} at {r.target_height:g} m (modulus {r.spectral_radius:.3f})"
-                for r in found[~found.stable].itertuples()]
-    lines = ["**Floquet multipliers of the Matsuoka loop** (beyond the paper; `matsuoka/floquet.parquet`, "
-             "`matsuoka/floquet_vs_monte_carlo.parquet`): the largest multiplier modulus of the periodic "
-             f"orbit at the default ball ({float(merged.ball_mass.iloc[0]):g} kg), the simplified map's at the "
-             "same point, and the Monte Carlo successes of Fig. 7 at the nearest grid point:", ""]
-    lines += _md_table(["stiffness", "target [m]", "Floquet spectral radius", "simplified map", "Monte Carlo",
-                        "agree"], rows)
-    lines += ["", f"The multipliers predict the Monte Carlo verdict at {agree} of {n} points: a stable orbit "
-              f"where no start succeeded at {wrong_stable}, no stable orbit found where some start succeeded "
-              f"at {wrong_unstable}. Orbits found but unstable: " + ("; ".join(unstable) if unstable else "none")
-              + ". Mean spectral radius where an orbit was found: "
-              f"{_g(found.spectral_radius.mean())} (Matsuoka) against "
-              f"{_g(found.simplified_spectral_radius.mean())} (simplified map at the same points).", ""]
+    unstable = [
+        f"{r.stiffness_level} at {r.target_height:g} m (modulus {r.spectral_radius:.3f})"
+        for r in found[~found.stable].itertuples()
+    ]
+    lines = [
+        "**Floquet multipliers of the Matsuoka loop** (beyond the paper; `matsuoka/floquet.parquet`, "
+        "`matsuoka/floquet_vs_monte_carlo.parquet`): the largest multiplier modulus of the periodic "
+        f"orbit at the default ball ({float(merged.ball_mass.iloc[0]):g} kg), the simplified map's at the "
+        "same point, and the Monte Carlo successes of Fig. 7 at the nearest grid point:",
+        "",
+    ]
+    lines += _md_table(
+        ["stiffness", "target [m]", "Floquet spectral radius", "simplified map", "Monte Carlo", "agree"], rows
+    )
+    lines += [
+        "",
+        f"The multipliers predict the Monte Carlo verdict at {agree} of {n} points: a stable orbit "
+        f"where no start succeeded at {wrong_stable}, no stable orbit found where some start succeeded "
+        f"at {wrong_unstable}. Orbits found but unstable: "
+        + ("; ".join(unstable) if unstable else "none")
+        + ". Mean spectral radius where an orbit was found: "
+        f"{_g(found.spectral_radius.mean())} (Matsuoka) against "
+        f"{_g(found.simplified_spectral_radius.mean())} (simplified map at the same points).",
+        "",
+    ]
     return lines
 
 

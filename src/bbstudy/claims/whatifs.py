@@ -35,8 +35,10 @@ def what_if_checks(cfg, jacobian, cache_dir=None):
     def variant_ratios():
         """Stiffness ratios of the eigen sweep under the what-if variants (computed once)."""
         if not variants:
-            for label, change in (("ball_stiffness_rule: modal", {"impact": {"ball_stiffness_rule": "modal"}}),
-                                  ("arm.damping = 1 N s/m", {"arm": {"damping": 1.0}})):
+            for label, change in (
+                ("ball_stiffness_rule: modal", {"impact": {"ball_stiffness_rule": "modal"}}),
+                ("arm.damping = 1 N s/m", {"arm": {"damping": 1.0}}),
+            ):
                 try:
                     variant = validate_config(merge_config(cfg, change))
                 except Exception as exc:  # noqa: BLE001 - an invalid variant is reported, not raised
@@ -53,8 +55,10 @@ def what_if_checks(cfg, jacobian, cache_dir=None):
                 out.append(f"{label}: not run ({r})")
                 continue
             x = r.ratio
-            out.append(f"{label}: median {_fmt(float(x.median()))}, share in the band "
-                       f"{_fmt(float(((x >= lo_b) & (x <= hi_b)).mean()))}, share smaller {_fmt(float((x < 0).mean()))}")
+            out.append(
+                f"{label}: median {_fmt(float(x.median()))}, share in the band "
+                f"{_fmt(float(((x >= lo_b) & (x <= hi_b)).mean()))}, share smaller {_fmt(float((x < 0).mean()))}"
+            )
         return "what-if eigen sweeps: " + "; ".join(out)
 
     def c6_variants():
@@ -65,8 +69,10 @@ def what_if_checks(cfg, jacobian, cache_dir=None):
                 out.append(f"{label}: not run ({r})")
                 continue
             light, heavy = r[r.ball_mass < limit], r[r.ball_mass >= limit]
-            out.append(f"{label}: share destabilised {_fmt(float((light.ratio > 0).mean()))} (light) against "
-                       f"{_fmt(float((heavy.ratio > 0).mean()))} (heavier)")
+            out.append(
+                f"{label}: share destabilised {_fmt(float((light.ratio > 0).mean()))} (light) against "
+                f"{_fmt(float((heavy.ratio > 0).mean()))} (heavier)"
+            )
         return "what-if eigen sweeps: " + "; ".join(out)
 
     def c7_band():
@@ -81,13 +87,14 @@ def what_if_checks(cfg, jacobian, cache_dir=None):
             c = control_parameters(cfg, target_height=heights)
             fp = solve_fixed_points(p, c)
             rho = analyse(jacobian(fp.state, p, c))["spectral_radius"]
-            parts.append(f"{level}: rho = {', '.join(_fmt(x) for x in rho)} and A* = "
-                         f"{', '.join(_fmt(x) for x in fp.state[:, 0])} m at h_p = 0.3, 1, 3, 10 m")
+            parts.append(
+                f"{level}: rho = {', '.join(_fmt(x) for x in rho)} and A* = "
+                f"{', '.join(_fmt(x) for x in fp.state[:, 0])} m at h_p = 0.3, 1, 3, 10 m"
+            )
         return "what-if: the fixed point's stability across target heights, " + "; ".join(parts)
 
     def c4_fixed_q(spread=0.01):
         """The same Optuna study with the assumed Q (MODEL 1) pinned to +-1 %."""
-
 
         q = float(cfg["ball"]["quality_factor"])
         band = {"low": q * (1 - spread), "high": q * (1 + spread), "log": False}
@@ -98,9 +105,11 @@ def what_if_checks(cfg, jacobian, cache_dir=None):
             sens.run_study(variant, spec, n, cache_dir=cache_dir)
             trials, _ = sens.trials_tables(sens.load_trials(variant, spec))
         ratio = sens.importance_ratio_table(sens.importance_table(trials, variant))
-        return (f"the same {n}-trial study with Q pinned to {_fmt(q)} +- {spread:.0%}: importance ratio "
-                + ", ".join(f"{r.evaluator} {_fmt(r.ratio)} (lambda rank {int(r.rank_gain)}, stiffness rank "
-                            f"{int(r.rank_arm_stiffness)})" for r in ratio.itertuples()))
+        return f"the same {n}-trial study with Q pinned to {_fmt(q)} +- {spread:.0%}: importance ratio " + ", ".join(
+            f"{r.evaluator} {_fmt(r.ratio)} (lambda rank {int(r.rank_gain)}, stiffness rank "
+            f"{int(r.rank_arm_stiffness)})"
+            for r in ratio.itertuples()
+        )
 
     table = {"c4": c4_fixed_q, "c5": c5_variants, "c6": c6_variants, "c7": c7_band, "c8": c8_scale}
 
@@ -125,11 +134,15 @@ def limit_case_band_summary(cfg, jacobian, n_masses=12):
     crit = {}
     for level, k in (("low", cfg["study"]["stiffness_low"]), ("high", cfg["study"]["stiffness_high"])):
         p = impact_parameters(cfg, arm_stiffness=np.full(masses.shape, k), ball_mass=masses * per["factor"])
-        fp = solve_fixed_points(p, ControlParameters(gain=cfg["control"]["gain"], target_height=np.full(masses.shape, h)))
+        fp = solve_fixed_points(
+            p, ControlParameters(gain=cfg["control"]["gain"], target_height=np.full(masses.shape, h))
+        )
         lo, hi = np.zeros_like(masses), np.full_like(masses, 2.0)
         for _ in range(40):
             mid = (lo + hi) / 2
-            rho = analyse(jacobian(fp.state, p, ControlParameters(gain=mid, target_height=np.full(masses.shape, h))))["spectral_radius"]
+            rho = analyse(jacobian(fp.state, p, ControlParameters(gain=mid, target_height=np.full(masses.shape, h))))[
+                "spectral_radius"
+            ]
             stable = rho < 1
             lo, hi = np.where(stable, mid, lo), np.where(stable, hi, mid)
         crit[level] = np.where(fp.converged, lo, np.nan)
@@ -145,6 +158,8 @@ def limit_case_band_summary(cfg, jacobian, n_masses=12):
                 status = grp.status.to_numpy()[None]
                 verdicts[level] = judge(apex, status, h, cfg["success"]["judged"], cfg["success"]["tolerance"])[0][0]
             found += verdicts.get("high") == "success" and verdicts.get("low") != "success"
-    return (f"what-if: critical gain of the perturbed system, K_high minus K_low, over {n_masses} masses: "
-            f"{_fmt(float(np.nanmin(band)))} to {_fmt(float(np.nanmax(band)))}; K_high stays stable longer at "
-            f"{tried} masses; simulating the middle of that band gives {found} limit case(s)")
+    return (
+        f"what-if: critical gain of the perturbed system, K_high minus K_low, over {n_masses} masses: "
+        f"{_fmt(float(np.nanmin(band)))} to {_fmt(float(np.nanmax(band)))}; K_high stays stable longer at "
+        f"{tried} masses; simulating the middle of that band gives {found} limit case(s)"
+    )

@@ -16,12 +16,23 @@ __all__ = ["COMMANDS"]
 
 def _add_calibrate(p: argparse.ArgumentParser) -> None:
     add_config_options(p)
-    p.add_argument("--out", required=True, metavar="FILE.parquet", type=output_file(".parquet"),
-                   help="calibration report (success before/after)")
-    p.add_argument("--trials", metavar="FILE.parquet", default=None, type=output_file(".parquet"),
-                   help="also write every trial")
-    p.add_argument("--values", metavar="FILE.yaml", default=None, type=output_file(".yaml"),
-                   help="also write the calibrated values (YAML)")
+    p.add_argument(
+        "--out",
+        required=True,
+        metavar="FILE.parquet",
+        type=output_file(".parquet"),
+        help="calibration report (success before/after)",
+    )
+    p.add_argument(
+        "--trials", metavar="FILE.parquet", default=None, type=output_file(".parquet"), help="also write every trial"
+    )
+    p.add_argument(
+        "--values",
+        metavar="FILE.yaml",
+        default=None,
+        type=output_file(".yaml"),
+        help="also write the calibrated values (YAML)",
+    )
 
 
 def _run_calibrate(args: argparse.Namespace) -> int:
@@ -37,10 +48,16 @@ def _run_calibrate(args: argparse.Namespace) -> int:
 
 def _add_floquet(p: argparse.ArgumentParser) -> None:
     add_config_options(p)
-    p.add_argument("--out", default=None, metavar="FILE.parquet", type=output_file(".parquet"),
-                   help="summary table (one row per stiffness level and target height)")
-    p.add_argument("--eigen", default=None, metavar="FILE.parquet", type=output_file(".parquet"),
-                   help="multipliers table")
+    p.add_argument(
+        "--out",
+        default=None,
+        metavar="FILE.parquet",
+        type=output_file(".parquet"),
+        help="summary table (one row per stiffness level and target height)",
+    )
+    p.add_argument(
+        "--eigen", default=None, metavar="FILE.parquet", type=output_file(".parquet"), help="multipliers table"
+    )
 
 
 def _finite_or_none(x: float) -> float | None:
@@ -53,20 +70,40 @@ def _run_floquet(args: argparse.Namespace) -> int:
     summary, eigen = stages.matsuoka_floquet(None, cfg, args.out, args.eigen, command="floquet")
     rows = []
     for r in summary.itertuples():
-        ev = eigen[(eigen.model == "matsuoka") & (eigen.stiffness_level == r.stiffness_level)
-                   & (eigen.target_height == r.target_height)]
-        rows.append({"level": r.stiffness_level, "stiffness": float(r.stiffness), "target_height": float(r.target_height),
-                     "found": bool(r.found), "reason": r.reason, "residual": _finite_or_none(r.residual),
-                     "spectral_radius": _finite_or_none(r.spectral_radius), "stable": bool(r.stable),
-                     "simplified_spectral_radius": float(r.simplified_spectral_radius),
-                     "multipliers": [{"re": float(a), "im": float(b)} for a, b in zip(ev.re, ev.im)]})
+        ev = eigen[
+            (eigen.model == "matsuoka")
+            & (eigen.stiffness_level == r.stiffness_level)
+            & (eigen.target_height == r.target_height)
+        ]
+        rows.append(
+            {
+                "level": r.stiffness_level,
+                "stiffness": float(r.stiffness),
+                "target_height": float(r.target_height),
+                "found": bool(r.found),
+                "reason": r.reason,
+                "residual": _finite_or_none(r.residual),
+                "spectral_radius": _finite_or_none(r.spectral_radius),
+                "stable": bool(r.stable),
+                "simplified_spectral_radius": float(r.simplified_spectral_radius),
+                "multipliers": [{"re": float(a), "im": float(b)} for a, b in zip(ev.re, ev.im)],
+            }
+        )
     print(json.dumps(rows, sort_keys=True))
     return 0 if summary.found.all() else 1
 
 
 COMMANDS: tuple[Command, ...] = (
-    Command("calibrate", "calibrate the Matsuoka loop (seeded Optuna TPE) and report success before/after",
-            _add_calibrate, _run_calibrate),
-    Command("floquet", "Floquet multipliers of the Matsuoka loop's orbit beside the simplified map's eigenvalues",
-            _add_floquet, _run_floquet),
+    Command(
+        "calibrate",
+        "calibrate the Matsuoka loop (seeded Optuna TPE) and report success before/after",
+        _add_calibrate,
+        _run_calibrate,
+    ),
+    Command(
+        "floquet",
+        "Floquet multipliers of the Matsuoka loop's orbit beside the simplified map's eigenvalues",
+        _add_floquet,
+        _run_floquet,
+    ),
 )

@@ -101,7 +101,7 @@ class Parser(argparse.ArgumentParser):
         self.commands: tuple[str, ...] = ()
         self._argv: list[str] = []
 
-    def parse_known_args(self, args: Sequence[str] | None = None, namespace: Any = None) -> Any:  # noqa: D102
+    def parse_known_args(self, args: Sequence[str] | None = None, namespace: Any = None) -> Any:
         self._argv = list(sys.argv[1:] if args is None else args)
         try:
             return super().parse_known_args(self._argv, namespace)
@@ -126,12 +126,12 @@ class Parser(argparse.ArgumentParser):
         # error(); 3.12+: an ArgumentError naming no argument)
         required = "the following arguments are required: "
         if message.startswith(required):
-            names = message[len(required):].split(", ")
+            names = message[len(required) :].split(", ")
             also = f" (missing: {', '.join(names)})" if len(names) > 1 else ""
             return UsageError(names[0], MISSING, f"required{also}; see '{PROG} --help'")
         return UsageError("arguments", " ".join(self._argv), message)
 
-    def error(self, message: str) -> NoReturn:  # noqa: D102 - argparse's hook
+    def error(self, message: str) -> NoReturn:
         raise self._message_error(message)
 
 
@@ -239,19 +239,32 @@ def schema_maximum(*keys: str) -> int | None:
 def add_config_options(parser: argparse.ArgumentParser) -> None:
     """Add ``--config`` and ``--set`` (every subcommand that computes has them)."""
     parser.add_argument(
-        "--config", action="append", metavar="PATH", default=None, type=existing_file(),
+        "--config",
+        action="append",
+        metavar="PATH",
+        default=None,
+        type=existing_file(),
         help=f"configuration YAML (default {DEFAULT_CONFIG_PATH}); repeat to layer partial files in order",
     )
     parser.add_argument(
-        "--set", action="append", metavar="KEY=VALUE", default=[], dest="overrides",
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        default=[],
+        dest="overrides",
         help="override a configuration value, e.g. --set ball.mass=0.1 (repeatable)",
     )
 
 
 def add_cache_option(parser: argparse.ArgumentParser) -> None:
     """Add ``--cache``: the symbolic Jacobian's cache directory (the pipeline's by default)."""
-    parser.add_argument("--cache", metavar="DIR", type=Path, default=SYMBOLIC_DIR,
-                        help=f"symbolic Jacobian cache directory (default {SYMBOLIC_DIR})")
+    parser.add_argument(
+        "--cache",
+        metavar="DIR",
+        type=Path,
+        default=SYMBOLIC_DIR,
+        help=f"symbolic Jacobian cache directory (default {SYMBOLIC_DIR})",
+    )
 
 
 def resolve_config(args: argparse.Namespace) -> dict:
@@ -285,7 +298,9 @@ def parse_starts(text: str, cfg: Mapping, option: str = "--starts") -> list[dict
     for i, entry in enumerate(text.split(";")):
         fields = entry.split(",")
         if not entry.strip() or len(fields) != len(START_FIELDS):
-            raise UsageError(f"{option}[{i}]", entry, "must be three comma-separated numbers amplitude,phase,ball_velocity")
+            raise UsageError(
+                f"{option}[{i}]", entry, "must be three comma-separated numbers amplitude,phase,ball_velocity"
+            )
         start: dict[str, float] = {}
         for name, raw in zip(START_FIELDS, fields):
             try:

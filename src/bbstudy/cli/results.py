@@ -26,10 +26,17 @@ def _add_results_option(p: argparse.ArgumentParser) -> None:
 
 def _add_claims(p: argparse.ArgumentParser) -> None:
     add_config_options(p)  # the thresholds (section claims) and what-if base config
-    p.add_argument("--run", required=True, metavar="NAME", type=run_name, help="run whose tables are read (results/NAME/)")
+    p.add_argument(
+        "--run", required=True, metavar="NAME", type=run_name, help="run whose tables are read (results/NAME/)"
+    )
     _add_results_option(p)
-    p.add_argument("--readme", metavar="README.md", default=None, type=existing_file(),
-                   help="also regenerate the README's claims section (between its markers)")
+    p.add_argument(
+        "--readme",
+        metavar="README.md",
+        default=None,
+        type=existing_file(),
+        help="also regenerate the README's claims section (between its markers)",
+    )
 
 
 def _run_claims(args: argparse.Namespace) -> int:
@@ -50,8 +57,9 @@ def _run_claims(args: argparse.Namespace) -> int:
     pointer = args.results / SYMBOLIC_POINTER.relative_to(RESULTS)
     table, markdown = (paths.output(name, args.run, args.results) for name in ("claims_table", "claims_markdown"))
     table.parent.mkdir(exist_ok=True)
-    _, text = stages.claims(None, cfg, pointer if pointer.is_file() else None, table, markdown, command="claims",
-                            **tables)
+    _, text = stages.claims(
+        None, cfg, pointer if pointer.is_file() else None, table, markdown, command="claims", **tables
+    )
     print(text)
     if args.readme is not None:
         stages.claims_readme(markdown, run_dir, args.readme)
@@ -59,8 +67,13 @@ def _run_claims(args: argparse.Namespace) -> int:
 
 
 def _add_compare(p: argparse.ArgumentParser) -> None:
-    p.add_argument("runs", nargs="+", metavar="RUN", type=run_name,
-                   help="run names (results/RUN/), at least two; the first is the base")
+    p.add_argument(
+        "runs",
+        nargs="+",
+        metavar="RUN",
+        type=run_name,
+        help="run names (results/RUN/), at least two; the first is the base",
+    )
     _add_results_option(p)
 
 
@@ -79,7 +92,9 @@ def _run_compare(args: argparse.Namespace) -> int:
 
 
 def _add_inspect(p: argparse.ArgumentParser) -> None:
-    p.add_argument("file", metavar="FILE", type=existing_file(), help="a .parquet table or .mcap log written by bbstudy")
+    p.add_argument(
+        "file", metavar="FILE", type=existing_file(), help="a .parquet table or .mcap log written by bbstudy"
+    )
 
 
 def _print_provenance(prov: Mapping[str, Any]) -> None:
@@ -92,7 +107,7 @@ def _print_provenance(prov: Mapping[str, Any]) -> None:
     versions = prov.get("bbstudy.versions") or {}
     print("versions: " + " ".join(f"{k}={v}" for k, v in sorted(versions.items())))
     for key in sorted(prov):
-        name = key[len("bbstudy."):]
+        name = key[len("bbstudy.") :]
         if name not in (*standard, "config", "versions"):
             print(f"{name}: {prov[key]}")
     config = prov.get("bbstudy.config")
@@ -123,9 +138,11 @@ def _run_inspect(args: argparse.Namespace) -> int:
 
 
 COMMANDS: tuple[Command, ...] = (
-    Command("claims", "check every claim of the paper on a run's tables (and update the README)", _add_claims,
-            _run_claims),
-    Command("compare", "what-if runs side by side: each claim's metric and verdict per run", _add_compare,
-            _run_compare),
+    Command(
+        "claims", "check every claim of the paper on a run's tables (and update the README)", _add_claims, _run_claims
+    ),
+    Command(
+        "compare", "what-if runs side by side: each claim's metric and verdict per run", _add_compare, _run_compare
+    ),
     Command("inspect", "print the provenance and size of a .parquet or .mcap output", _add_inspect, _run_inspect),
 )

@@ -27,21 +27,45 @@ __all__ = ["COMMANDS"]
 def _add_sensitivity(p: argparse.ArgumentParser) -> None:
     add_config_options(p)
     add_cache_option(p)
-    p.add_argument("--trials", metavar="N", default=None, type=integer(1, schema_maximum("sensitivity", "trials")),
-                   help="the study's total number of trials (default sensitivity.trials); workers stop creating "
-                        "trials once the study has N, so rerunning a finished study runs none and only exports")
-    p.add_argument("--storage", metavar="URL", default=None,
-                   help="RDB storage postgresql://user:password@host[:port]/database shared by workers on several "
-                        "machines (default: Optuna's journal file DIR/journal.log); the password is masked wherever "
-                        "the URL is printed or recorded")
-    p.add_argument("--workers", metavar="K", default=1, type=integer(1, 256),
-                   help="worker processes on this machine, all on the same storage (default 1: sequential, "
-                        "reproducible; K > 1 is not bitwise reproducible)")
-    p.add_argument("--worker-index", metavar="I", default=0, type=integer(0, 2**31 - 1),
-                   help="index of this machine's first worker, which seeds its sampler (default 0; on several "
-                        "machines give each its own range, e.g. 0 and 2 with --workers 2)")
-    p.add_argument("--out-dir", metavar="DIR", default=None, type=Path,
-                   help="the tables, and the default journal, go here (default results/<run>/sensitivity)")
+    p.add_argument(
+        "--trials",
+        metavar="N",
+        default=None,
+        type=integer(1, schema_maximum("sensitivity", "trials")),
+        help="the study's total number of trials (default sensitivity.trials); workers stop creating "
+        "trials once the study has N, so rerunning a finished study runs none and only exports",
+    )
+    p.add_argument(
+        "--storage",
+        metavar="URL",
+        default=None,
+        help="RDB storage postgresql://user:password@host[:port]/database shared by workers on several "
+        "machines (default: Optuna's journal file DIR/journal.log); the password is masked wherever "
+        "the URL is printed or recorded",
+    )
+    p.add_argument(
+        "--workers",
+        metavar="K",
+        default=1,
+        type=integer(1, 256),
+        help="worker processes on this machine, all on the same storage (default 1: sequential, "
+        "reproducible; K > 1 is not bitwise reproducible)",
+    )
+    p.add_argument(
+        "--worker-index",
+        metavar="I",
+        default=0,
+        type=integer(0, 2**31 - 1),
+        help="index of this machine's first worker, which seeds its sampler (default 0; on several "
+        "machines give each its own range, e.g. 0 and 2 with --workers 2)",
+    )
+    p.add_argument(
+        "--out-dir",
+        metavar="DIR",
+        default=None,
+        type=Path,
+        help="the tables, and the default journal, go here (default results/<run>/sensitivity)",
+    )
 
 
 def _writable_out_dir(out_dir: Path) -> Path:
@@ -76,17 +100,31 @@ def _run_sensitivity(args: argparse.Namespace) -> int:
     except sens.StorageError as exc:
         raise UsageError("--storage", mask_url_password(str(args.storage)), str(exc)) from None
 
-    report, paths = stages.sensitivity(cfg, out_dir, storage=spec, trials=n_trials, workers=args.workers,
-                                       worker_index=args.worker_index, cache=args.cache, progress=_progress,
-                                       command="sensitivity")
+    report, paths = stages.sensitivity(
+        cfg,
+        out_dir,
+        storage=spec,
+        trials=n_trials,
+        workers=args.workers,
+        worker_index=args.worker_index,
+        cache=args.cache,
+        progress=_progress,
+        command="sensitivity",
+    )
     print(f"study: {report.study_name} in {report.storage}")
-    print(f"trials: {report.total} of {n_trials} ({report.complete} complete, {report.failed} failed, "
-          f"{report.running} running)")
-    print(f"this run: {report.evaluated} trials in {report.seconds:.2f} s = {report.trials_per_second:.1f} trials/s "
-          f"with {args.workers} worker(s); objective {report.objective_ms:.2f} ms/trial (fixed point + Jacobian)")
+    print(
+        f"trials: {report.total} of {n_trials} ({report.complete} complete, {report.failed} failed, "
+        f"{report.running} running)"
+    )
+    print(
+        f"this run: {report.evaluated} trials in {report.seconds:.2f} s = {report.trials_per_second:.1f} trials/s "
+        f"with {args.workers} worker(s); objective {report.objective_ms:.2f} ms/trial (fixed point + Jacobian)"
+    )
     if paths is None:
-        print(f"not exported: {report.running} trial(s) still running in other workers; rerun this command when they "
-              "are done (it runs no new trial) to export the tables")
+        print(
+            f"not exported: {report.running} trial(s) still running in other workers; rerun this command when they "
+            "are done (it runs no new trial) to export the tables"
+        )
         return 0
     trials = read_table(paths["trials"])[0]
     done = trials[trials.state == "COMPLETE"]
@@ -101,19 +139,27 @@ def _run_sensitivity(args: argparse.Namespace) -> int:
             print(f"importance {name}: " + ", ".join(f"{r.parameter} {r.importance:.3f}" for r in sub.itertuples()))
     ratio = read_table(paths["ratio"])[0]
     if len(ratio):
-        print("importance(gain) / importance(arm_stiffness): "
-              + ", ".join(f"{r.evaluator} {r.ratio:.3g}" for r in ratio.itertuples()))
+        print(
+            "importance(gain) / importance(arm_stiffness): "
+            + ", ".join(f"{r.evaluator} {r.ratio:.3g}" for r in ratio.itertuples())
+        )
     ranges = sens.dependence_ranges(read_table(paths["partial_dependence"])[0])
     for method in ("uniform_average", "sweep_at_defaults", "trial_bins"):
         sub = ranges[ranges.method == method]
         if len(sub):
-            print(f"spectral radius range along each parameter ({method}): "
-                  + ", ".join(f"{r.parameter} {r.range:.4f}" for r in sub.itertuples()))
+            print(
+                f"spectral radius range along each parameter ({method}): "
+                + ", ".join(f"{r.parameter} {r.range:.4f}" for r in sub.itertuples())
+            )
     print("tables: " + ", ".join(str(p) for p in paths.values()))
     return 0
 
 
 COMMANDS: tuple[Command, ...] = (
-    Command("sensitivity", "Optuna study: which parameters move the largest eigenvalue (paper IV.A.2)",
-            _add_sensitivity, _run_sensitivity),
+    Command(
+        "sensitivity",
+        "Optuna study: which parameters move the largest eigenvalue (paper IV.A.2)",
+        _add_sensitivity,
+        _run_sensitivity,
+    ),
 )

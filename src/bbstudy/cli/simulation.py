@@ -45,18 +45,42 @@ ENGINE_CHOICES = "must be one of " + " or ".join(_engines(m) for m in MODELS)
 def _add_simulate(p: argparse.ArgumentParser) -> None:
     add_config_options(p)
     p.add_argument("--model", required=True, type=choice(MODELS), choices=MODELS, help="racket reference model")
-    p.add_argument("--engine", required=True, type=choice(ALL_ENGINES, ENGINE_CHOICES), choices=ALL_ENGINES,
-                   help="sinus: map (MODEL 5) or ode (DOP853); matsuoka: ode (DOP853 reference) or fast (numba)")
-    p.add_argument("--bounces", required=True, metavar="N", type=integer(1, schema_maximum("fig3", "bounces")),
-                   help="bounces per run (>= 1)")
-    p.add_argument("--starts", metavar="A,PHI,VB;...", default=None,
-                   help="sinus: starting states amplitude [m], phase [rad], ball velocity [m/s] (default "
-                        "fig3.starts); matsuoka: releases X_B0,V_B0;... [m, m/s] (default matsuoka.start)")
-    p.add_argument("--contact-end", type=choice(CONTACT_ENDS), choices=CONTACT_ENDS, default=None,
-                   help="end of contact in the ode engine; default simulation.contact_end")
+    p.add_argument(
+        "--engine",
+        required=True,
+        type=choice(ALL_ENGINES, ENGINE_CHOICES),
+        choices=ALL_ENGINES,
+        help="sinus: map (MODEL 5) or ode (DOP853); matsuoka: ode (DOP853 reference) or fast (numba)",
+    )
+    p.add_argument(
+        "--bounces",
+        required=True,
+        metavar="N",
+        type=integer(1, schema_maximum("fig3", "bounces")),
+        help="bounces per run (>= 1)",
+    )
+    p.add_argument(
+        "--starts",
+        metavar="A,PHI,VB;...",
+        default=None,
+        help="sinus: starting states amplitude [m], phase [rad], ball velocity [m/s] (default "
+        "fig3.starts); matsuoka: releases X_B0,V_B0;... [m, m/s] (default matsuoka.start)",
+    )
+    p.add_argument(
+        "--contact-end",
+        type=choice(CONTACT_ENDS),
+        choices=CONTACT_ENDS,
+        default=None,
+        help="end of contact in the ode engine; default simulation.contact_end",
+    )
     p.add_argument("--out", required=True, metavar="FILE.parquet", type=output_file(".parquet"), help="result table")
-    p.add_argument("--mcap", metavar="FILE.mcap", default=None, type=output_file(".mcap"),
-                   help="also log the trajectories to MCAP (engine ode)")
+    p.add_argument(
+        "--mcap",
+        metavar="FILE.mcap",
+        default=None,
+        type=output_file(".mcap"),
+        help="also log the trajectories to MCAP (engine ode)",
+    )
 
 
 def _run_simulate(args: argparse.Namespace) -> int:
@@ -75,10 +99,12 @@ def _run_simulate(args: argparse.Namespace) -> int:
     if args.mcap is not None and engine == "fast":
         raise UsageError("--mcap", str(args.mcap), "needs --engine ode (the fast engine keeps no trajectory)")
     if model == "matsuoka":
-        print(f"simulate matsuoka: {engine} engine, {args.bounces} bounces, K_low and K_high", file=sys.stderr,
-              flush=True)
-    stages.simulate(cfg, args.out, args.mcap, model=model, engine=engine, bounces=args.bounces, starts=starts,
-                    command="simulate")
+        print(
+            f"simulate matsuoka: {engine} engine, {args.bounces} bounces, K_low and K_high", file=sys.stderr, flush=True
+        )
+    stages.simulate(
+        cfg, args.out, args.mcap, model=model, engine=engine, bounces=args.bounces, starts=starts, command="simulate"
+    )
     return 0
 
 
@@ -100,15 +126,22 @@ def _run_fixed_point(args: argparse.Namespace) -> int:
 def _add_eigen_sweep(p: argparse.ArgumentParser) -> None:
     add_config_options(p)
     add_cache_option(p)
-    p.add_argument("--out", required=True, metavar="FILE.parquet", type=output_file(".parquet"),
-                   help="sweep table (grid of config eigen_sweep)")
+    p.add_argument(
+        "--out",
+        required=True,
+        metavar="FILE.parquet",
+        type=output_file(".parquet"),
+        help="sweep table (grid of config eigen_sweep)",
+    )
 
 
 def _run_eigen_sweep(args: argparse.Namespace) -> int:
     table = stages.eigen_sweep(None, resolve_config(args), None, args.out, cache=args.cache, command="eigen-sweep")
     n_ok = int(table.converged.sum())
-    print(f"{len(table)} grid points, {n_ok} fixed points found, {len(table) - n_ok} without (reasons in the table)",
-          file=sys.stderr)
+    print(
+        f"{len(table)} grid points, {n_ok} fixed points found, {len(table) - n_ok} without (reasons in the table)",
+        file=sys.stderr,
+    )
     return 0
 
 
@@ -117,8 +150,13 @@ def _run_eigen_sweep(args: argparse.Namespace) -> int:
 
 def _add_perturb(p: argparse.ArgumentParser) -> None:
     add_config_options(p)
-    p.add_argument("--out", required=True, metavar="FILE.parquet", type=output_file(".parquet"),
-                   help="limit-case table over the config's perturbation grid (lambda, h_p, m_b)")
+    p.add_argument(
+        "--out",
+        required=True,
+        metavar="FILE.parquet",
+        type=output_file(".parquet"),
+        help="limit-case table over the config's perturbation grid (lambda, h_p, m_b)",
+    )
 
 
 def _run_perturb(args: argparse.Namespace) -> int:
@@ -131,19 +169,30 @@ def _run_perturb(args: argparse.Namespace) -> int:
 
 def _add_stability_region(p: argparse.ArgumentParser) -> None:
     add_config_options(p)
-    p.add_argument("--model", default="sinus", type=choice(MODELS), choices=MODELS,
-                   help="sinus: the simplified model (MODEL 7, Fig. 8); matsuoka: the closed loop (MODEL 8, Fig. 7)")
+    p.add_argument(
+        "--model",
+        default="sinus",
+        type=choice(MODELS),
+        choices=MODELS,
+        help="sinus: the simplified model (MODEL 7, Fig. 8); matsuoka: the closed loop (MODEL 8, Fig. 7)",
+    )
     p.add_argument("--ball-mass", required=True, metavar="M", type=positive_number, help="ball mass [kg] (> 0)")
-    p.add_argument("--out", required=True, metavar="FILE.parquet", type=output_file(".parquet"),
-                   help="region table (per height and stiffness level); its seed is the config's root seed")
+    p.add_argument(
+        "--out",
+        required=True,
+        metavar="FILE.parquet",
+        type=output_file(".parquet"),
+        help="region table (per height and stiffness level); its seed is the config's root seed",
+    )
 
 
 def _run_stability_region(args: argparse.Namespace) -> int:
     cfg = resolve_config(args)
     if cfg["impact"]["ball_stiffness_rule"] == "modal":
         validate_config({**cfg, "ball": {**cfg["ball"], "mass": args.ball_mass}})  # the modal window moves with m_b
-    highest = stages.stability_region(cfg, args.out, model=args.model, ball_mass=args.ball_mass,
-                                      command="stability-region")
+    highest = stages.stability_region(
+        cfg, args.out, model=args.model, ball_mass=args.ball_mass, command="stability-region"
+    )
     prefix = "" if args.model == "sinus" else f"{args.model} "
     for row in highest.itertuples():
         top = " (top of the height grid)" if row.reached_grid_top else ""
@@ -152,13 +201,29 @@ def _run_stability_region(args: argparse.Namespace) -> int:
 
 
 COMMANDS: tuple[Command, ...] = (
-    Command("simulate", "simulate bounce sequences (map or continuous) to a table and optional MCAP log",
-            _add_simulate, _run_simulate),
-    Command("fixed-point", "fixed point of the reduced map, its residual and eigenvalues, as JSON",
-            _add_fixed_point, _run_fixed_point),
-    Command("eigen-sweep", "fixed points and eigenvalues on the config's eigen_sweep grid", _add_eigen_sweep,
-            _run_eigen_sweep),
+    Command(
+        "simulate",
+        "simulate bounce sequences (map or continuous) to a table and optional MCAP log",
+        _add_simulate,
+        _run_simulate,
+    ),
+    Command(
+        "fixed-point",
+        "fixed point of the reduced map, its residual and eigenvalues, as JSON",
+        _add_fixed_point,
+        _run_fixed_point,
+    ),
+    Command(
+        "eigen-sweep",
+        "fixed points and eigenvalues on the config's eigen_sweep grid",
+        _add_eigen_sweep,
+        _run_eigen_sweep,
+    ),
     Command("perturb", "search the perturbation grid for Fig. 6 limit cases", _add_perturb, _run_perturb),
-    Command("stability-region", "Monte Carlo stability region of one ball mass (Fig. 8, or Fig. 7 with the matsuoka "
-            "model)", _add_stability_region, _run_stability_region),
+    Command(
+        "stability-region",
+        "Monte Carlo stability region of one ball mass (Fig. 8, or Fig. 7 with the matsuoka model)",
+        _add_stability_region,
+        _run_stability_region,
+    ),
 )

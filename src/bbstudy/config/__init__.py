@@ -29,9 +29,7 @@ from bbstudy.config.validation import check_config
 _REPO_ROOT = Path(__file__).resolve().parents[3]
 
 #: The canonical schema (repo root, src layout); ``BBSTUDY_SCHEMA`` overrides it.
-SCHEMA_PATH = Path(
-    os.environ.get("BBSTUDY_SCHEMA") or _REPO_ROOT / "workflow" / "schemas" / "config.schema.yaml"
-)
+SCHEMA_PATH = Path(os.environ.get("BBSTUDY_SCHEMA") or _REPO_ROOT / "workflow" / "schemas" / "config.schema.yaml")
 #: The default configuration (repo root); ``BBSTUDY_CONFIG`` overrides it.
 DEFAULT_CONFIG_PATH = Path(os.environ.get("BBSTUDY_CONFIG") or _REPO_ROOT / "config.yaml")
 
@@ -182,7 +180,6 @@ def _parse_override_value(key: str, text: str, current: Any) -> Any:
     return value
 
 
-
 def apply_overrides(cfg: Mapping, overrides: Iterable[str]) -> dict:
     """Apply dotted ``KEY=VALUE`` overrides to a configuration.
 
@@ -249,6 +246,7 @@ def apply_overrides(cfg: Mapping, overrides: Iterable[str]) -> dict:
                 value = _parse_override_value(key, raw, None)
                 raise ConfigError(key, value, f"unknown key; {where} is a value, not a mapping")
     return out
+
 
 def validate_config(cfg: Mapping, schema: dict | None = None) -> Mapping:
     """Validate a configuration against the schema and the cross-field rules.

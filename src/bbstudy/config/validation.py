@@ -114,7 +114,13 @@ def _candidates(error: jsonschema.ValidationError, root: dict) -> list[tuple[lis
     if kw == "required" and isinstance(error.instance, dict):
         missing = [k for k in val if k not in error.instance]
         return [
-            (path + [k], kw, ConfigError(_dotted(path + [k]), MISSING, _with_description(root, path + [k], "required key is missing")))
+            (
+                path + [k],
+                kw,
+                ConfigError(
+                    _dotted(path + [k]), MISSING, _with_description(root, path + [k], "required key is missing")
+                ),
+            )
             for k in missing
         ]
     if kw == "type":
@@ -211,7 +217,9 @@ def _check_cross_fields(cfg: Mapping, schema: dict) -> None:
         raise ConfigError(
             "study.stiffness_low",
             low,
-            _with_description(schema, ["study", "stiffness_low"], f"must be < study.stiffness_high = {_fmt_bound(high)}"),
+            _with_description(
+                schema, ["study", "stiffness_low"], f"must be < study.stiffness_high = {_fmt_bound(high)}"
+            ),
         )
     orderings = [
         (["success", "judged"], ["success", "bounces"], "<="),
@@ -241,15 +249,19 @@ def _check_cross_fields(cfg: Mapping, schema: dict) -> None:
         except (KeyError, IndexError, TypeError):
             continue
         if not (a < b if op == "<" else a <= b):
-            raise ConfigError(_dotted(path), a, _with_description(schema, path, f"must be {op} {_dotted(other)} = {_fmt_bound(b)}"))
+            raise ConfigError(
+                _dotted(path), a, _with_description(schema, path, f"must be {op} {_dotted(other)} = {_fmt_bound(b)}")
+            )
     cpg = cfg.get("matsuoka", {}).get("cpg")
     if cpg is not None:
         # Matsuoka's oscillation condition (MODEL 8): outside it the CPG settles to rest,
         # its period is undefined and the loop has no rhythm to follow.
         w_low, w_high = 1.0 + 1.0 / cpg["tau_ratio"], 1.0 + cpg["beta"]
         if not w_low < cpg["w"] < w_high:
-            allowed = (f"must lie strictly between 1 + tau/tau' = {w_low:.6g} and 1 + beta = "
-                       f"{w_high:.6g} (Matsuoka's oscillation condition, MODEL 8)")
+            allowed = (
+                f"must lie strictly between 1 + tau/tau' = {w_low:.6g} and 1 + beta = "
+                f"{w_high:.6g} (Matsuoka's oscillation condition, MODEL 8)"
+            )
             raise ConfigError("matsuoka.cpg.w", cpg["w"], _with_description(schema, ["matsuoka", "cpg", "w"], allowed))
     if cfg["impact"]["ball_stiffness_rule"] == "modal":
         # Imported here: reading a config file needs neither the physics nor numpy (the

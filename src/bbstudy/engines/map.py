@@ -201,8 +201,15 @@ def simulate_map(amplitude, x_b, v_b, x_r, n_bounces, params, control, schedule=
         code_now = np.where(code_now != st.OK, code_now, code)
         alive = code_now == st.OK
         for name, value in (
-            ("amplitude", A), ("phase", phase), ("flight", flight), ("omega", cycle.omega),
-            ("apex", cycle.apex), ("x_b", xb), ("x_r", xr), ("v_b", vb), ("v_r", vr),
+            ("amplitude", A),
+            ("phase", phase),
+            ("flight", flight),
+            ("omega", cycle.omega),
+            ("apex", cycle.apex),
+            ("x_b", xb),
+            ("x_r", xr),
+            ("v_b", vb),
+            ("v_r", vr),
         ):
             out[name][:, k] = np.where(alive, value, np.nan)
         status[:, k] = code_now

@@ -129,9 +129,19 @@ def simulate_continuous(
 
     for k in range(int(n_bounces)):
         s, code = generator.on_contact_end(t, (x_b, v_b), (x_r, v_r), s)
-        row = {"k": k, "t": t, **generator.log(), "flight": np.nan, "apex": np.nan,
-               "x_b": x_b, "x_r": x_r, "v_b": v_b, "v_r": v_r,
-               "contact_duration": np.nan, "status": code}
+        row = {
+            "k": k,
+            "t": t,
+            **generator.log(),
+            "flight": np.nan,
+            "apex": np.nan,
+            "x_b": x_b,
+            "x_r": x_r,
+            "v_b": v_b,
+            "v_r": v_r,
+            "contact_duration": np.nan,
+            "status": code,
+        }
         run.bounces.append(row)
         if rec is not None:
             rec.event(t, "contact_end", k, x_b=x_b, v_b=v_b, x_r=x_r, v_r=v_r)
@@ -159,8 +169,7 @@ def simulate_continuous(
         y = np.concatenate(([x_b, v_b], s))
         t_seg, events, touched = t, (contact_start, apex_event), False
         while not touched:
-            sol = solve_ivp(flight_rhs, (t_seg, t_stop), y, events=events,
-                            dense_output=rec is not None, **solver)
+            sol = solve_ivp(flight_rhs, (t_seg, t_stop), y, events=events, dense_output=rec is not None, **solver)
             if sol.status != 1:
                 row["status"] = st.SOLVER if sol.status == -1 else st.FLIGHT
                 break
@@ -196,8 +205,9 @@ def simulate_continuous(
         # ---- contact: coupled spring-dampers about the reference
         def contact_ode(tt, y):
             x_u, v_u, a_u = generator.kinematics(tt, y[4:])
-            return np.concatenate((contact_rhs(params, y[:4], x_u, v_u, a_u),
-                                   generator.derivatives(tt, y[4:], (y[0], y[2]))))
+            return np.concatenate(
+                (contact_rhs(params, y[:4], x_u, v_u, a_u), generator.derivatives(tt, y[4:], (y[0], y[2])))
+            )
 
         def separation(tt, y):
             return y[0] - y[1] - r
@@ -209,8 +219,14 @@ def simulate_continuous(
             ok = sol.status == 0
             t_end, y_end = float(sol.t[-1]), sol.y[:, -1]
         else:
-            sol = solve_ivp(contact_ode, (t_c, t_c + MAX_CONTACT_FACTOR * T_c), y0, events=separation,
-                            dense_output=rec is not None, **solver)
+            sol = solve_ivp(
+                contact_ode,
+                (t_c, t_c + MAX_CONTACT_FACTOR * T_c),
+                y0,
+                events=separation,
+                dense_output=rec is not None,
+                **solver,
+            )
             ok = sol.status == 1 and sol.t_events[0].size > 0
             if ok:
                 t_end, y_end = float(sol.t_events[0][0]), sol.y_events[0][0]
@@ -235,8 +251,9 @@ def simulate_continuous(
     return run
 
 
-def simulate_matsuoka(mp, impact, x_b0, v_b0, n_bounces, *, contact_end="separation", rtol=1e-12, atol=1e-12,
-                      sample_rate=None):
+def simulate_matsuoka(
+    mp, impact, x_b0, v_b0, n_bounces, *, contact_end="separation", rtol=1e-12, atol=1e-12, sample_rate=None
+):
     """One run of the closed loop with the DOP853 simulator (the reference).
 
     The ball is released at ``(x_b0, v_b0)`` at ``t = warmup``, CPG and arm having run
@@ -245,9 +262,18 @@ def simulate_matsuoka(mp, impact, x_b0, v_b0, n_bounces, *, contact_end="separat
     """
     gen = MatsuokaRacket(mp, impact, record_rate=sample_rate)
     s = gen.initial_states()
-    run = simulate_continuous(impact, gen, (x_b0, v_b0), (s[4] + s[6], s[5] + s[7]), n_bounces,
-                              contact_end=contact_end, rtol=rtol, atol=atol, sample_rate=sample_rate,
-                              t0=mp.warmup)
+    run = simulate_continuous(
+        impact,
+        gen,
+        (x_b0, v_b0),
+        (s[4] + s[6], s[5] + s[7]),
+        n_bounces,
+        contact_end=contact_end,
+        rtol=rtol,
+        atol=atol,
+        sample_rate=sample_rate,
+        t0=mp.warmup,
+    )
     if run.trajectory is not None:
         run.trajectory["cpg"] = gen.cpg_signals(run.trajectory["t"])
     return run, gen
@@ -263,5 +289,5 @@ def apex_series(run, n_bounces):
         status[i] = row["status"]
     if len(rows) < n_bounces or (rows and rows[-1]["status"] != st.OK):
         last = rows[-1]["status"] if rows else st.SOLVER
-        status[len(rows) - 1 if rows else 0:] = last if last != st.OK else st.SOLVER
+        status[len(rows) - 1 if rows else 0 :] = last if last != st.OK else st.SOLVER
     return apex, status

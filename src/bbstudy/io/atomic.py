@@ -55,7 +55,7 @@ def _remove_stale_temps(path: Path) -> None:
         name = entry.name
         if not name.startswith(prefix):
             continue
-        suffix = name[len(prefix):]
+        suffix = name[len(prefix) :]
         if not suffix.isdigit() or int(suffix) == os.getpid() or _pid_alive(int(suffix)):
             continue
         with contextlib.suppress(OSError):

@@ -21,12 +21,12 @@ from bbstudy.io.atomic import atomic_output
 from bbstudy.io.provenance import decode_provenance, provenance_metadata
 
 __all__ = [
-    "PROVENANCE_RECORD",
     "EVENT_KINDS",
+    "PROVENANCE_RECORD",
     "McapMessage",
-    "write_trajectories_mcap",
-    "read_mcap_summary",
     "read_mcap_messages",
+    "read_mcap_summary",
+    "write_trajectories_mcap",
 ]
 
 #: Name of the metadata record that holds the provenance.
@@ -408,6 +408,8 @@ def read_mcap_messages(
         reader = make_reader(fh)
         topics = None if topic is None else [topic]
         return [
-            McapMessage(channel.topic, message.log_time, message.publish_time, message.sequence, json.loads(message.data))
+            McapMessage(
+                channel.topic, message.log_time, message.publish_time, message.sequence, json.loads(message.data)
+            )
             for _, channel, message in reader.iter_messages(topics=topics, log_time_order=log_time_order)
         ]

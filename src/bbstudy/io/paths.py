@@ -55,9 +55,20 @@ OUTPUTS: dict[str, str] = {
 #: figure name -> PNG path relative to the run folder (the PDF sits beside it)
 FIGURES: dict[str, str] = {
     name: f"figures/{name}.png"
-    for name in ("fig3", "fig4", "fig5", "fig6", "fig7", "fig8", "fig7_vs_fig8", "matsuoka_floquet",
-                 "sensitivity_importances", "sensitivity_slices", "sensitivity_contour",
-                 "sensitivity_partial_dependence")
+    for name in (
+        "fig3",
+        "fig4",
+        "fig5",
+        "fig6",
+        "fig7",
+        "fig8",
+        "fig7_vs_fig8",
+        "matsuoka_floquet",
+        "sensitivity_importances",
+        "sensitivity_slices",
+        "sensitivity_contour",
+        "sensitivity_partial_dependence",
+    )
 }
 
 

@@ -26,11 +26,11 @@ from bbstudy.config import canonical_json, config_hash
 __all__ = [
     "PREFIX",
     "VERSIONED_PACKAGES",
-    "mask_url_password",
+    "decode_provenance",
     "git_info",
+    "mask_url_password",
     "package_versions",
     "provenance_metadata",
-    "decode_provenance",
 ]
 
 #: Prefix of every provenance key.
@@ -181,8 +181,7 @@ def provenance_metadata(
     }
     for key, value in (extra or {}).items():
         key = str(key)
-        if key.startswith(PREFIX):
-            key = key[len(PREFIX):]
+        key = key.removeprefix(PREFIX)
         if key in meta:
             raise ValueError(f"extra provenance key {key!r} would replace a standard key")
         value = _mask_tree(value)

@@ -49,8 +49,12 @@ def stage_arguments(smk: Any) -> dict[str, Any]:
         An unnamed entry, or one name used twice (say an input and an output).
     """
     kwargs: dict[str, Any] = {}
-    parts = [("params", smk.params, False), ("input", smk.input, True), ("output", smk.output, True),
-             ("wildcards", smk.wildcards, True)]
+    parts = [
+        ("params", smk.params, False),
+        ("input", smk.input, True),
+        ("output", smk.output, True),
+        ("wildcards", smk.wildcards, True),
+    ]
     for what, items, paths in parts:
         for name, value in _named(items, what, smk.rule, paths).items():
             if name in kwargs or name == "config":

@@ -13,7 +13,7 @@ import pyarrow.parquet as pq
 from bbstudy.io.atomic import atomic_output
 from bbstudy.io.provenance import decode_provenance, provenance_metadata
 
-__all__ = ["PARQUET_OPTIONS", "write_table", "read_table"]
+__all__ = ["PARQUET_OPTIONS", "read_table", "write_table"]
 
 #: Fixed writer settings: the defaults of pyarrow may change between versions, and a
 #: changed default would change the bytes of every output.

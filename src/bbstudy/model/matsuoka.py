@@ -49,12 +49,14 @@ def oscillates(tau_ratio, beta, w):
 
 def cpg_alone(tau, c, tau_ratio, beta, w, duration, initial=(0.1, 0.0, 0.0, 0.0), rtol=1e-11, atol=1e-12):
     """Integrate the CPG alone (DOP853); returns the dense solution."""
+
     def rhs(t, y):
         d, _ = cpg_rhs(*y, c, tau, tau_ratio, beta, w)
         return d
 
-    return solve_ivp(rhs, (0.0, duration), np.asarray(initial, float) * c, method="DOP853",
-                     rtol=rtol, atol=atol, dense_output=True)
+    return solve_ivp(
+        rhs, (0.0, duration), np.asarray(initial, float) * c, method="DOP853", rtol=rtol, atol=atol, dense_output=True
+    )
 
 
 def measure_cpg(tau, c, tau_ratio, beta, w, periods=40, settle=40):
@@ -159,19 +161,29 @@ def matsuoka_parameters(cfg, **replacements):
     m = cfg["matsuoka"]
     cp, arm, laws = m["cpg"], m["arm"], m["laws"]
     fields = dict(
-        tau_ratio=float(cp["tau_ratio"]), beta=float(cp["beta"]), w=float(cp["w"]),
-        initial_cpg=tuple(float(x) for x in cp["initial_states"]), warmup=float(cp["warmup"]),
-        arm_gain=float(arm["gain"]), filter_stiffness=float(arm["filter_stiffness"]),
-        schedule=str(arm["stiffness_schedule"]), tonic_input=float(laws["tonic_input"]),
-        law_gain=float(laws["gain"]), period_law=str(laws["period_law"]),
-        period_filter=float(laws["period_filter"]), period_rate_limit=float(laws["period_rate_limit"]),
-        coupling_gain=float(m["coupling"]["gain"]), target_height=float(cfg["control"]["target_height"]),
+        tau_ratio=float(cp["tau_ratio"]),
+        beta=float(cp["beta"]),
+        w=float(cp["w"]),
+        initial_cpg=tuple(float(x) for x in cp["initial_states"]),
+        warmup=float(cp["warmup"]),
+        arm_gain=float(arm["gain"]),
+        filter_stiffness=float(arm["filter_stiffness"]),
+        schedule=str(arm["stiffness_schedule"]),
+        tonic_input=float(laws["tonic_input"]),
+        law_gain=float(laws["gain"]),
+        period_law=str(laws["period_law"]),
+        period_filter=float(laws["period_filter"]),
+        period_rate_limit=float(laws["period_rate_limit"]),
+        coupling_gain=float(m["coupling"]["gain"]),
+        target_height=float(cfg["control"]["target_height"]),
     )
     fields.update(replacements)
     if not oscillates(fields["tau_ratio"], fields["beta"], fields["w"]):
         # no rhythm: the period (and with it tau_0) is undefined and the loop cannot run
-        raise ValueError(f"the CPG does not oscillate: w = {fields['w']:g} is outside "
-                         f"(1 + tau/tau', 1 + beta) = ({1 + 1 / fields['tau_ratio']:g}, {1 + fields['beta']:g})")
+        raise ValueError(
+            f"the CPG does not oscillate: w = {fields['w']:g} is outside "
+            f"(1 + tau/tau', 1 + beta) = ({1 + 1 / fields['tau_ratio']:g}, {1 + fields['beta']:g})"
+        )
     fields["period_ratio"], fields["amplitude_ratio"] = cpg_constants(fields["tau_ratio"], fields["beta"], fields["w"])
     if fields["period_law"] not in PERIOD_LAWS:
         raise ValueError(f"period_law {fields['period_law']!r} is not one of {PERIOD_LAWS}")
@@ -263,8 +275,14 @@ class MatsuokaRacket:
         s0[:4] = np.asarray(self.mp.initial_cpg) * self.tonic
         if self.mp.warmup <= 0:
             return s0
-        sol = solve_ivp(lambda t, s: generator_rhs(s, self.tonic, self.tau, 0.0, self.mp, self.impact)[0],
-                        (0.0, self.mp.warmup), s0, method="DOP853", rtol=1e-12, atol=1e-12)
+        sol = solve_ivp(
+            lambda t, s: generator_rhs(s, self.tonic, self.tau, 0.0, self.mp, self.impact)[0],
+            (0.0, self.mp.warmup),
+            s0,
+            method="DOP853",
+            rtol=1e-12,
+            atol=1e-12,
+        )
         return sol.y[:, -1]
 
     def initial_states(self):
@@ -306,15 +324,22 @@ class MatsuokaRacket:
         return s
 
     def log(self):
-        return {"amplitude": self.tonic, "phase": np.nan,
-                "omega": 2 * np.pi / (self.mp.period_ratio * self.tau), "flight_planned": np.nan,
-                "tonic": self.tonic, "tau": self.tau}
+        return {
+            "amplitude": self.tonic,
+            "phase": np.nan,
+            "omega": 2 * np.pi / (self.mp.period_ratio * self.tau),
+            "flight_planned": np.nan,
+            "tonic": self.tonic,
+            "tau": self.tau,
+        }
 
     def cpg_signals(self, t):
         """CPG channel for the MCAP log on the recorded sample times ``t``."""
         keys = np.round(np.asarray(t) * self.record_rate).astype(int)
-        out = {k: np.full(len(keys), np.nan) for k in
-               ("u1", "u2", "v1", "v2", "y1", "y2", "zeta", "tonic", "tau", "period", "deviation")}
+        out = {
+            k: np.full(len(keys), np.nan)
+            for k in ("u1", "u2", "v1", "v2", "y1", "y2", "zeta", "tonic", "tau", "period", "deviation")
+        }
         for j, key in enumerate(keys):
             if key in self.samples:
                 s, c, tau = self.samples[key]
@@ -332,10 +357,9 @@ class MatsuokaRacket:
 
 def params_from_config(cfg, arm_stiffness=None, ball_mass=None, **replacements):
     """``(MatsuokaParameters, ImpactParameters)`` for a config with a ``matsuoka`` section."""
-    return matsuoka_parameters(cfg, **replacements), impact_parameters(cfg, arm_stiffness=arm_stiffness,
-                                                                       ball_mass=ball_mass)
+    return matsuoka_parameters(cfg, **replacements), impact_parameters(
+        cfg, arm_stiffness=arm_stiffness, ball_mass=ball_mass
+    )
 
 
 # ------------------------------------------------------------------ bounce tables
-
-

@@ -132,8 +132,7 @@ def period_one_jacobian(racket_acceleration, alpha, gravity):
     ``alpha^2``; stable iff ``-2 g (1 + alpha^2)/(1 + alpha)^2 < a* < 0``.
     """
     a = racket_acceleration
-    return np.array([[1.0, (1.0 + alpha) / gravity],
-                     [(1.0 + alpha) * a, alpha**2 + (1.0 + alpha) ** 2 * a / gravity]])
+    return np.array([[1.0, (1.0 + alpha) / gravity], [(1.0 + alpha) * a, alpha**2 + (1.0 + alpha) ** 2 * a / gravity]])
 
 
 def period_one_stability_bounds(alpha, gravity):
@@ -171,8 +170,11 @@ def simulate_closed_loop(amplitude, phase, ball_velocity, n_bounces, alpha, cont
             h = height + ball_radius + v * v / (2.0 * gravity)
             A_next = amplitude_law(A, h, control.gain, control.target_height)
             v_next = -alpha * (v - gravity * dt) + (1.0 + alpha) * A * omega
-        new = np.where(~np.isfinite(A) | (A <= 0), st.DIVERGED,
-                       np.where(v <= 0, st.NOT_RISING, np.where(~(dt > 0), st.FLIGHT, st.OK)))
+        new = np.where(
+            ~np.isfinite(A) | (A <= 0),
+            st.DIVERGED,
+            np.where(v <= 0, st.NOT_RISING, np.where(~(dt > 0), st.FLIGHT, st.OK)),
+        )
         code = np.where(code != st.OK, code, new).astype(np.int8)
         alive = code == st.OK
         apex[:, k] = np.where(alive, h, np.nan)

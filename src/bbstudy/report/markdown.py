@@ -18,7 +18,7 @@ from bbstudy.config import config_differences, config_hash
 from bbstudy.io.atomic import atomic_output
 from bbstudy.io.tables import read_table
 
-__all__ = ["summarize_table", "config_differences", "render_report", "write_report"]
+__all__ = ["config_differences", "render_report", "summarize_table", "write_report"]
 
 _log = logging.getLogger(__name__)
 
@@ -121,7 +121,6 @@ def render_report(
         lines += ["## Claims of the paper", ""]
         lines += Path(claims_markdown).read_text(encoding="utf-8").rstrip("\n").split("\n")
         lines.append("")
-
 
     lines += ["## Beyond the claims", ""]
     lines += findings_markdown(base).rstrip("\n").split("\n")

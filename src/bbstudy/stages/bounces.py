@@ -26,8 +26,17 @@ def fig3_data(stage: Mapping, config: Mapping, bounces: PathLike, differences: P
     write_trajectories_mcap(mcap, trajectories, cfg, extra=extra)
 
 
-def simulate(config: Mapping, table: PathLike, mcap: PathLike | None = None, *, model: str, engine: str, bounces: int,
-             starts: Sequence | None = None, command: str | None = None) -> pd.DataFrame:
+def simulate(
+    config: Mapping,
+    table: PathLike,
+    mcap: PathLike | None = None,
+    *,
+    model: str,
+    engine: str,
+    bounces: int,
+    starts: Sequence | None = None,
+    command: str | None = None,
+) -> pd.DataFrame:
     """Bounce sequences of one racket model and engine (``bbstudy simulate``).
 
     Parameters
@@ -57,17 +66,18 @@ def simulate(config: Mapping, table: PathLike, mcap: PathLike | None = None, *, 
     log = mcap is not None
     if model == "sinus":
         starts = copy.deepcopy(list(config["fig3"]["starts"])) if starts is None else list(starts)
-        result = experiments.simulate(config, model=model, engine=engine, bounces=bounces, starts=starts,
-                                      contact_end=contact_end, log=log)
+        result = experiments.simulate(
+            config, model=model, engine=engine, bounces=bounces, starts=starts, contact_end=contact_end, log=log
+        )
         bounce_table, trajectories = result.table, result.trajectories
         run = {"starts": starts}
     else:
         releases = None if starts is None else [tuple(s) for s in starts]
-        bounce_table, trajectories = experiments.matsuoka_runs(config, bounces=bounces, releases=releases, log=log,
-                                                               engine=engine)
+        bounce_table, trajectories = experiments.matsuoka_runs(
+            config, bounces=bounces, releases=releases, log=log, engine=engine
+        )
         run = {"releases": releases}
-    extra = provenance("simulate", command, model=model, engine=engine, bounces=bounces, **run,
-                       contact_end=contact_end)
+    extra = provenance("simulate", command, model=model, engine=engine, bounces=bounces, **run, contact_end=contact_end)
     with atomic_outputs(table, mcap) as (table_tmp, mcap_tmp):
         write_table(bounce_table, table_tmp, config, seed=None, extra=extra)
         if mcap_tmp is not None:

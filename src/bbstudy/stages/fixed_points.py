@@ -30,16 +30,27 @@ def symbolic_jacobian(cache: PathLike, pointer: PathLike) -> dict[str, Any]:
     time; it depends on no config value, so what-if runs reuse it.
     """
     sym = generate(cache)
-    info = {"path": str(sym.path), "structure_hash": sym.structure_hash,
-            "generation_seconds": sym.generation_seconds, "regenerated": sym.regenerated}
+    info = {
+        "path": str(sym.path),
+        "structure_hash": sym.structure_hash,
+        "generation_seconds": sym.generation_seconds,
+        "regenerated": sym.regenerated,
+    }
     with atomic_output(pointer) as tmp:
         Path(tmp).write_text(json.dumps(info, indent=2, sort_keys=True) + "\n")
     return info
 
 
-def eigen_sweep(stage: Mapping | None, config: Mapping, pointer: PathLike | None, sweep: PathLike,
-                attribution: PathLike | None = None, *, cache: PathLike | None = None,
-                command: str | None = None) -> pd.DataFrame:
+def eigen_sweep(
+    stage: Mapping | None,
+    config: Mapping,
+    pointer: PathLike | None,
+    sweep: PathLike,
+    attribution: PathLike | None = None,
+    *,
+    cache: PathLike | None = None,
+    command: str | None = None,
+) -> pd.DataFrame:
     """Fixed points and eigen-analysis on the ``eigen_sweep`` grid (Fig. 5 data).
 
     The symbolic Jacobian comes from ``pointer`` (the rules) or ``cache`` (the CLI); the
@@ -80,18 +91,35 @@ def fixed_point(config: Mapping, *, pointer: PathLike | None = None, cache: Path
     p, c = impact_parameters(config), control_parameters(config)
     fp = solve_fixed_points(p, c)
     out: dict[str, Any] = {
-        "arm_stiffness": config["arm"]["stiffness"], "ball_mass": config["ball"]["mass"],
-        "gain": config["control"]["gain"], "target_height": config["control"]["target_height"],
-        "found": bool(fp.converged[0]), "reason": str(fp.reason[0]), "residual": _finite_or_none(fp.residual[0]),
+        "arm_stiffness": config["arm"]["stiffness"],
+        "ball_mass": config["ball"]["mass"],
+        "gain": config["control"]["gain"],
+        "target_height": config["control"]["target_height"],
+        "found": bool(fp.converged[0]),
+        "reason": str(fp.reason[0]),
+        "residual": _finite_or_none(fp.residual[0]),
     }
     if fp.converged[0]:
         A, phi, dt, V = (float(x) for x in fp.state[0])
         a = analyse(symbolic_map(pointer, cache).jacobian(fp.state, p, c))
-        out.update({
-            "A": A, "phi": phi, "dt": dt, "v_b": V,
-            "eigenvalues": [{"re": float(e.real), "im": float(e.imag), "abs": float(abs(e)), "label": str(lab),
-                             "dominant_state": str(d)}
-                            for e, lab, d in zip(a["eigenvalues"][0], a["labels"][0], a["dominant_state"][0])],
-            "spectral_radius": float(a["spectral_radius"][0]), "stable": bool(a["stable"][0]),
-        })
+        out.update(
+            {
+                "A": A,
+                "phi": phi,
+                "dt": dt,
+                "v_b": V,
+                "eigenvalues": [
+                    {
+                        "re": float(e.real),
+                        "im": float(e.imag),
+                        "abs": float(abs(e)),
+                        "label": str(lab),
+                        "dominant_state": str(d),
+                    }
+                    for e, lab, d in zip(a["eigenvalues"][0], a["labels"][0], a["dominant_state"][0])
+                ],
+                "spectral_radius": float(a["spectral_radius"][0]),
+                "stable": bool(a["stable"][0]),
+            }
+        )
     return out

@@ -52,6 +52,11 @@ def inspect(file: PathLike) -> dict[str, Any]:
             summary = read_mcap_summary(path)
         except (McapError, OSError, ValueError, struct.error, KeyError, EOFError) as exc:
             raise UnreadableFile(f"not a readable MCAP file ({type(exc).__name__})") from None
-        return {"path": str(path), "format": "mcap", "messages": summary["message_count"],
-                "topics": dict(summary["message_counts"]), "provenance": summary["provenance"]}
+        return {
+            "path": str(path),
+            "format": "mcap",
+            "messages": summary["message_count"],
+            "topics": dict(summary["message_counts"]),
+            "provenance": summary["provenance"],
+        }
     raise UnreadableFile("must be a " + " or ".join(INSPECTABLE) + " file")

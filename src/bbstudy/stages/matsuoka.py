@@ -29,9 +29,15 @@ __all__ = [
 ]
 
 
-def matsuoka_calibration(stage: Mapping | None, config: Mapping, report: PathLike, trials: PathLike | None = None,
-                         values: PathLike | None = None, *,
-                         command: str | None = None) -> tuple[dict[str, Any], pd.DataFrame, str]:
+def matsuoka_calibration(
+    stage: Mapping | None,
+    config: Mapping,
+    report: PathLike,
+    trials: PathLike | None = None,
+    values: PathLike | None = None,
+    *,
+    command: str | None = None,
+) -> tuple[dict[str, Any], pd.DataFrame, str]:
     """Calibrate the Matsuoka loop (seeded TPE): the report table (success before and
     after), and optionally every trial and the calibrated values (YAML); all files or none.
 
@@ -67,9 +73,14 @@ def matsuoka_vs_simplified(highest: PathLike, simplified: PathLike, comparison: 
     write_table(gains, summary, cfg, extra=provenance("matsuoka_vs_simplified"))
 
 
-def matsuoka_floquet(stage: Mapping | None, config: Mapping, summary: PathLike | None = None,
-                     eigen: PathLike | None = None, *,
-                     command: str | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
+def matsuoka_floquet(
+    stage: Mapping | None,
+    config: Mapping,
+    summary: PathLike | None = None,
+    eigen: PathLike | None = None,
+    *,
+    command: str | None = None,
+) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Floquet multipliers at K_low and K_high beside the simplified map's eigenvalues.
 
     Both tables are optional (the CLI may only print them); both files or neither.
@@ -89,8 +100,12 @@ def matsuoka_floquet(stage: Mapping | None, config: Mapping, summary: PathLike |
 def floquet_vs_monte_carlo(summary: PathLike, region: PathLike, table: PathLike) -> None:
     """Whether the Floquet multipliers predict the Monte Carlo region of Fig. 7."""
     floquet, prov = read_table(summary)
-    write_table(floquet_against_monte_carlo(floquet, read_table(region)[0]), table, prov["bbstudy.config"],
-                extra=provenance("floquet_vs_monte_carlo"))
+    write_table(
+        floquet_against_monte_carlo(floquet, read_table(region)[0]),
+        table,
+        prov["bbstudy.config"],
+        extra=provenance("floquet_vs_monte_carlo"),
+    )
 
 
 def matsuoka_trajectories(stage: Mapping, config: Mapping, bounces: PathLike, mcap: PathLike) -> None:

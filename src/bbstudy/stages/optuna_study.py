@@ -35,18 +35,26 @@ def sensitivity_study(stage: Mapping, config: Mapping, pointer: PathLike, journa
     spec = sens.StorageSpec("journal", str(journal))
     report = sens.run_study(cfg, spec, n_trials, cache_dir=symbolic_cache_dir(pointer), progress=_log.info)
     if not report.finished:
-        raise RuntimeError(f"sensitivity study {report.study_name}: {report.total} of {n_trials} trials, "
-                           f"{report.running} running")
-    _log.info("%d trials in %.2f s = %.1f trials/s; objective %.2f ms/trial; %d complete, %d failed",
-              report.evaluated, report.seconds, report.trials_per_second, report.objective_ms, report.complete,
-              report.failed)
+        raise RuntimeError(
+            f"sensitivity study {report.study_name}: {report.total} of {n_trials} trials, {report.running} running"
+        )
+    _log.info(
+        "%d trials in %.2f s = %.1f trials/s; objective %.2f ms/trial; %d complete, %d failed",
+        report.evaluated,
+        report.seconds,
+        report.trials_per_second,
+        report.objective_ms,
+        report.complete,
+        report.failed,
+    )
     table, _ = sens.trials_tables(sens.load_trials(cfg, spec))
     extra = sens.provenance_extra(cfg, "sensitivity_study", spec, n_trials=n_trials, workers=1)
     write_table(table, trials, cfg, seed=sens.sampler_seed(cfg), extra=extra)
 
 
-def sensitivity_importances(stage: Mapping, config: Mapping, trials: PathLike, importances: PathLike,
-                            ratio: PathLike) -> None:
+def sensitivity_importances(
+    stage: Mapping, config: Mapping, trials: PathLike, importances: PathLike, ratio: PathLike
+) -> None:
     """fANOVA and PED-ANOVA importances from the cached trials, and the lambda/stiffness ratio."""
     cfg = resolved(config, stage)
     imp = sens.importance_table(read_table(trials)[0], cfg)
@@ -55,22 +63,37 @@ def sensitivity_importances(stage: Mapping, config: Mapping, trials: PathLike, i
     write_table(sens.importance_ratio_table(imp), ratio, cfg, seed=sens.fanova_seed(cfg), extra=extra)
 
 
-def sensitivity_partial_dependence(stage: Mapping, config: Mapping, pointer: PathLike, trials: PathLike,
-                                   dependence: PathLike, grid: PathLike) -> None:
+def sensitivity_partial_dependence(
+    stage: Mapping, config: Mapping, pointer: PathLike, trials: PathLike, dependence: PathLike, grid: PathLike
+) -> None:
     """Spectral radius along lambda and along the stiffness, and on a lambda x stiffness grid."""
     cfg = resolved(config, stage)
     sym = symbolic_map(pointer)
     table = sens.partial_dependence_table(cfg, sym, read_table(trials)[0])
-    extra = sens.provenance_extra(cfg, "sensitivity_partial_dependence", points=sens.PD_POINTS,
-                                  samples=sens.PD_SAMPLES, bins=sens.PD_BINS,
-                                  symbolic_structure_hash=sym.structure_hash)
+    extra = sens.provenance_extra(
+        cfg,
+        "sensitivity_partial_dependence",
+        points=sens.PD_POINTS,
+        samples=sens.PD_SAMPLES,
+        bins=sens.PD_BINS,
+        symbolic_structure_hash=sym.structure_hash,
+    )
     write_table(table, dependence, cfg, seed=derived_seed(cfg, "sensitivity", "partial_dependence"), extra=extra)
     write_table(sens.grid_table(cfg, sym), grid, cfg, extra={**extra, "points": sens.GRID_POINTS})
 
 
-def sensitivity(config: Mapping, out_dir: PathLike, *, storage: sens.StorageSpec, trials: int, cache: PathLike,
-                workers: int = 1, worker_index: int = 0, progress: Callable[[str], None] | None = None,
-                command: str | None = None) -> tuple[Any, dict[str, Path] | None]:
+def sensitivity(
+    config: Mapping,
+    out_dir: PathLike,
+    *,
+    storage: sens.StorageSpec,
+    trials: int,
+    cache: PathLike,
+    workers: int = 1,
+    worker_index: int = 0,
+    progress: Callable[[str], None] | None = None,
+    command: str | None = None,
+) -> tuple[Any, dict[str, Path] | None]:
     """A study of ``trials`` trials on ``storage`` by ``workers`` processes, and, once it
     has them all, every table of :data:`bbstudy.studies.sensitivity.TABLE_FILES` in
     ``out_dir`` (``bbstudy sensitivity``; the storage is checked and connected by then).
@@ -84,13 +107,15 @@ def sensitivity(config: Mapping, out_dir: PathLike, *, storage: sens.StorageSpec
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    report = sens.run_study(config, storage, trials, workers=workers, worker_index=worker_index, cache_dir=cache,
-                            progress=progress)
+    report = sens.run_study(
+        config, storage, trials, workers=workers, worker_index=worker_index, cache_dir=cache, progress=progress
+    )
     if not report.finished:
         return report, None
     if progress is not None:
         progress("sensitivity: exporting the tables (importances, partial dependence)")
     extra = {**({} if command is None else {"command": command}), "n_trials": trials, "workers": workers}
-    paths = sens.export_tables(config, sens.load_trials(config, storage), out_dir, symbolic_map(cache=cache),
-                               spec=storage, extra=extra)
+    paths = sens.export_tables(
+        config, sens.load_trials(config, storage), out_dir, symbolic_map(cache=cache), spec=storage, extra=extra
+    )
     return report, paths

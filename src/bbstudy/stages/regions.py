@@ -43,8 +43,9 @@ _REGIONS: dict[str, tuple[tuple[str, ...], Callable, str]] = {
 assert tuple(_REGIONS) == MODELS, "a stability region for every racket model of bbstudy.model.registry"
 
 
-def perturbation_study(stage: Mapping | None, config: Mapping, cases: PathLike, runs: PathLike | None = None, *,
-                       command: str | None = None) -> pd.DataFrame:
+def perturbation_study(
+    stage: Mapping | None, config: Mapping, cases: PathLike, runs: PathLike | None = None, *, command: str | None = None
+) -> pd.DataFrame:
     """Fig. 6 data: the limit-case search and the runs of the representative case.
 
     ``runs`` is optional (``bbstudy perturb`` writes the search only). Returns the cases.
@@ -52,18 +53,23 @@ def perturbation_study(stage: Mapping | None, config: Mapping, cases: PathLike, 
     cfg = resolved(config, stage)
     table = limit_cases(cfg)
     found = table[table.case == "high_returns_low_diverges"]
-    extra = provenance("perturbation", command, limit_cases=int(len(found)), grid_points=int(len(table)))
+    extra = provenance("perturbation", command, limit_cases=len(found), grid_points=len(table))
     if runs is None:
         write_table(table, cases, cfg, extra=extra)
         return table
     # representative: the paper's case with the largest margin, else the closest point
-    pick = (found if len(found) else table).sort_values(["closeness", "gain", "target_height", "ball_mass"],
-                                                        ascending=[False, True, True, True], kind="stable").iloc[0]
+    pick = (
+        (found if len(found) else table)
+        .sort_values(
+            ["closeness", "gain", "target_height", "ball_mass"], ascending=[False, True, True, True], kind="stable"
+        )
+        .iloc[0]
+    )
     rows = perturbed_runs(cfg, pick.gain, pick.target_height, pick.ball_mass)
     for key in ("gain", "target_height", "ball_mass", "case"):
         rows[key] = pick[key]
     rows["is_limit_case"] = bool(len(found))
-    rows["limit_cases_in_grid"] = int(len(found))
+    rows["limit_cases_in_grid"] = len(found)
     write_table(table, cases, cfg, extra=extra)
     write_table(pd.DataFrame(rows), runs, cfg, extra=extra)
     return table
@@ -89,8 +95,9 @@ def _shard(model: str, stage: Mapping, config: Mapping, shards: int, shard: str 
     write_table(table, region, cfg, seed=cfg["seed"], extra=provenance(name, shard=f"{shard}/{shards}"))
 
 
-def _merge(model: str, stage: Mapping, config: Mapping, shards: Sequence[PathLike], region: PathLike,
-           highest: PathLike) -> None:
+def _merge(
+    model: str, stage: Mapping, config: Mapping, shards: Sequence[PathLike], region: PathLike, highest: PathLike
+) -> None:
     name = _REGIONS[model][2]
     cfg = resolved(config, stage)
     table = pd.concat([read_table(p)[0] for p in shards], ignore_index=True)
@@ -109,20 +116,23 @@ def matsuoka_stability_shard(stage: Mapping, config: Mapping, shards: int, shard
     _shard("matsuoka", stage, config, shards, shard, region)
 
 
-def stability_region_merge(stage: Mapping, config: Mapping, shards: Sequence[PathLike], region: PathLike,
-                           highest: PathLike) -> None:
+def stability_region_merge(
+    stage: Mapping, config: Mapping, shards: Sequence[PathLike], region: PathLike, highest: PathLike
+) -> None:
     """Merge the Fig. 8 shards; the result does not depend on the number of shards."""
     _merge("sinus", stage, config, shards, region, highest)
 
 
-def matsuoka_stability_merge(stage: Mapping, config: Mapping, shards: Sequence[PathLike], region: PathLike,
-                             highest: PathLike) -> None:
+def matsuoka_stability_merge(
+    stage: Mapping, config: Mapping, shards: Sequence[PathLike], region: PathLike, highest: PathLike
+) -> None:
     """Merge the Fig. 7 shards; the result does not depend on the number of shards."""
     _merge("matsuoka", stage, config, shards, region, highest)
 
 
-def stability_region(config: Mapping, region: PathLike, *, model: str, ball_mass: float,
-                     command: str | None = None) -> pd.DataFrame:
+def stability_region(
+    config: Mapping, region: PathLike, *, model: str, ball_mass: float, command: str | None = None
+) -> pd.DataFrame:
     """The Monte Carlo region of one ball mass, either racket model (``bbstudy stability-region``).
 
     The rows are those of ``ball_mass`` in the sharded stages' tables (same seeds, see
@@ -130,13 +140,15 @@ def stability_region(config: Mapping, region: PathLike, *, model: str, ball_mass
     """
     name = _REGIONS[model][2]
     table, highest = _sweep(config, model, [ball_mass], f"{name} (ball masses)")
-    write_table(table, region, config, seed=config["seed"],
-                extra=provenance(name, command, model=model, ball_mass=ball_mass))
+    write_table(
+        table, region, config, seed=config["seed"], extra=provenance(name, command, model=model, ball_mass=ball_mass)
+    )
     return highest
 
 
-def theory_vs_simulation(stage: Mapping, config: Mapping, pointer: PathLike, region: PathLike, table: PathLike,
-                         summary: PathLike) -> None:
+def theory_vs_simulation(
+    stage: Mapping, config: Mapping, pointer: PathLike, region: PathLike, table: PathLike, summary: PathLike
+) -> None:
     """Fixed-point spectral radius next to the Monte Carlo verdict on the same grid."""
     cfg = resolved(config, stage)
     sym = symbolic_map(pointer)
@@ -144,5 +156,3 @@ def theory_vs_simulation(stage: Mapping, config: Mapping, pointer: PathLike, reg
     counts = joined.groupby(["stiffness_level", "agreement"], as_index=False).size().rename(columns={"size": "points"})
     write_table(joined, table, cfg, extra=provenance("theory_vs_simulation"))
     write_table(counts, summary, cfg, extra=provenance("theory_vs_simulation"))
-
-

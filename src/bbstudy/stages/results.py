@@ -23,8 +23,16 @@ from bbstudy.stages.symbolic import symbolic_cache_dir, symbolic_map
 __all__ = ["claims", "claims_readme", "compare", "report"]
 
 
-def claims(stage: Mapping | None, config: Mapping, pointer: PathLike | None, table: PathLike, markdown: PathLike, *,
-           command: str | None = None, **tables: PathLike) -> tuple[pd.DataFrame, str]:
+def claims(
+    stage: Mapping | None,
+    config: Mapping,
+    pointer: PathLike | None,
+    table: PathLike,
+    markdown: PathLike,
+    *,
+    command: str | None = None,
+    **tables: PathLike,
+) -> tuple[pd.DataFrame, str]:
     """Every claim's verdict from the run's tables: the claims table and its Markdown.
 
     Parameters
@@ -45,8 +53,12 @@ def claims(stage: Mapping | None, config: Mapping, pointer: PathLike | None, tab
     cfg = resolved(config, stage)
     frames = {name: read_table(path)[0] for name, path in tables.items()}
     sym = None if pointer is None else symbolic_map(pointer)
-    verdicts = evaluate_claims(frames, cfg, jacobian=None if sym is None else sym.jacobian,
-                               cache_dir=None if pointer is None else symbolic_cache_dir(pointer))
+    verdicts = evaluate_claims(
+        frames,
+        cfg,
+        jacobian=None if sym is None else sym.jacobian,
+        cache_dir=None if pointer is None else symbolic_cache_dir(pointer),
+    )
     write_table(verdicts, table, cfg, extra=provenance("claims", command))
     text = claims_markdown(verdicts, cfg["run"], config_hash(config), git_info()[0])
     with atomic_output(markdown) as tmp:
@@ -71,8 +83,15 @@ def compare(runs: Mapping[str, PathLike]) -> str:
     return compare_runs({name: Path(folder) for name, folder in runs.items()})
 
 
-def report(stage: Mapping, config: Mapping, captions: Sequence[Sequence[str]], figures: Sequence[PathLike],
-           tables: Sequence[PathLike], claims: PathLike, markdown: PathLike) -> None:
+def report(
+    stage: Mapping,
+    config: Mapping,
+    captions: Sequence[Sequence[str]],
+    figures: Sequence[PathLike],
+    tables: Sequence[PathLike],
+    claims: PathLike,
+    markdown: PathLike,
+) -> None:
     """The run's Markdown report (:func:`bbstudy.report.markdown.write_report`).
 
     ``stage`` is the whole config (the report's hash is the run's); ``figures`` the PNGs

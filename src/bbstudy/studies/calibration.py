@@ -23,13 +23,25 @@ from bbstudy.studies.sensitivity import optuna_quiet
 log = logging.getLogger(__name__)
 
 #: search-space names -> MatsuokaParameters fields
-FIELDS = {"arm_gain": "arm_gain", "tonic_input": "tonic_input", "law_gain": "law_gain",
-          "period_filter": "period_filter", "tau_ratio": "tau_ratio", "coupling_gain": "coupling_gain",
-          "period_law": "period_law"}
+FIELDS = {
+    "arm_gain": "arm_gain",
+    "tonic_input": "tonic_input",
+    "law_gain": "law_gain",
+    "period_filter": "period_filter",
+    "tau_ratio": "tau_ratio",
+    "coupling_gain": "coupling_gain",
+    "period_law": "period_law",
+}
 #: config keys of each calibrated field (matsuoka section)
-CONFIG_KEYS = {"arm_gain": ("arm", "gain"), "tonic_input": ("laws", "tonic_input"), "law_gain": ("laws", "gain"),
-               "period_filter": ("laws", "period_filter"), "tau_ratio": ("cpg", "tau_ratio"),
-               "coupling_gain": ("coupling", "gain"), "period_law": ("laws", "period_law")}
+CONFIG_KEYS = {
+    "arm_gain": ("arm", "gain"),
+    "tonic_input": ("laws", "tonic_input"),
+    "law_gain": ("laws", "gain"),
+    "period_filter": ("laws", "period_filter"),
+    "tau_ratio": ("cpg", "tau_ratio"),
+    "coupling_gain": ("coupling", "gain"),
+    "period_law": ("laws", "period_law"),
+}
 
 
 def batch_runs(cfg, cases, n_bounces=None):
@@ -48,8 +60,16 @@ def batch_runs(cfg, cases, n_bounces=None):
         T.append(np.full(len(y0), t0))
         P.append(np.tile(param_row(mp, impact, contact_end), (len(y0), 1)))
         idx.append(np.full(len(y0), i))
-    runs = simulate_fast(np.vstack(Y), np.concatenate(C), np.concatenate(T), np.vstack(P), n,
-                         rtol=cfg["simulation"]["rtol"], atol=cfg["simulation"]["atol"], t0=np.concatenate(W))
+    runs = simulate_fast(
+        np.vstack(Y),
+        np.concatenate(C),
+        np.concatenate(T),
+        np.vstack(P),
+        n,
+        rtol=cfg["simulation"]["rtol"],
+        atol=cfg["simulation"]["atol"],
+        t0=np.concatenate(W),
+    )
     return runs, np.concatenate(idx)
 
 
@@ -68,10 +88,16 @@ def success_table(cfg, mp, heights, count, arm_stiffness=None, label="matsuoka_c
     for i, h in enumerate(heights):
         m = idx == i
         o = outcome[m]
-        rows.append({"target_height": float(h), "starts": int(m.sum()), "successes": int((o == "success").sum()),
-                     "success_rate": float((o == "success").mean()),
-                     "median_worst_error": float(np.nanmedian(worst[m])) if np.isfinite(worst[m]).any() else np.nan,
-                     **{f"n_{k}": int((o == k).sum()) for k in sorted(set(o))}})
+        rows.append(
+            {
+                "target_height": float(h),
+                "starts": int(m.sum()),
+                "successes": int((o == "success").sum()),
+                "success_rate": float((o == "success").mean()),
+                "median_worst_error": float(np.nanmedian(worst[m])) if np.isfinite(worst[m]).any() else np.nan,
+                **{f"n_{k}": int((o == k).sum()) for k in sorted(set(o))},
+            }
+        )
     return pd.DataFrame(rows).fillna({c: 0 for c in set().union(*[r.keys() for r in rows]) if c.startswith("n_")})
 
 
@@ -108,8 +134,9 @@ def _calibrate(cfg, progress):
         mp = matsuoka_parameters(cfg)
         if "tau_ratio" in values:
             mp = matsuoka_parameters(cfg, tau_ratio=float(values["tau_ratio"]))
-        return replace(mp, **{FIELDS[k]: (v if isinstance(v, str) else float(v))
-                              for k, v in values.items() if k != "tau_ratio"})
+        return replace(
+            mp, **{FIELDS[k]: (v if isinstance(v, str) else float(v)) for k, v in values.items() if k != "tau_ratio"}
+        )
 
     def suggest(trial, k, b):
         if "choices" in b:
@@ -127,8 +154,9 @@ def _calibrate(cfg, progress):
         trial.set_user_attr("success_rate", float(table.successes.sum() / table.starts.sum()))
         return _score(table)
 
-    sampler = optuna.samplers.TPESampler(seed=derived_seed(cfg, "matsuoka_calibration", "optuna"),
-                                         n_startup_trials=int(cal["startup_trials"]))
+    sampler = optuna.samplers.TPESampler(
+        seed=derived_seed(cfg, "matsuoka_calibration", "optuna"), n_startup_trials=int(cal["startup_trials"])
+    )
     study = optuna.create_study(direction="maximize", sampler=sampler)
     # the uncalibrated starting point (MODEL 8's prototype values), not the config's values
     # in force (which hold the previous calibration's result): "before" stays "before"
@@ -137,8 +165,10 @@ def _calibrate(cfg, progress):
     for k in space:
         initial.setdefault(k, getattr(current, FIELDS[k]))
     base = params_of(initial)
-    start = {k: (initial[k] if "choices" in space[k]
-                 else float(np.clip(initial[k], space[k]["low"], space[k]["high"]))) for k in space}
+    start = {
+        k: (initial[k] if "choices" in space[k] else float(np.clip(initial[k], space[k]["low"], space[k]["high"])))
+        for k in space
+    }
     study.enqueue_trial(start)
     n = int(cal["trials"])
     for i in range(n):
@@ -156,14 +186,16 @@ def _calibrate(cfg, progress):
     # validation on fresh starts (another seed label): not the starts the optimiser saw
     before_v = success_table(cfg, base, heights, int(cal["starts"]), label="matsuoka_validation")
     after_v = success_table(cfg, params_of(best), heights, int(cal["starts"]), label="matsuoka_validation")
-    report = pd.DataFrame({
-        "target_height": before.target_height,
-        "starts": before.starts,
-        "success_rate_before": before.success_rate,
-        "success_rate_after": after.success_rate,
-        "validation_success_rate_before": before_v.success_rate,
-        "validation_success_rate_after": after_v.success_rate,
-    })
+    report = pd.DataFrame(
+        {
+            "target_height": before.target_height,
+            "starts": before.starts,
+            "success_rate_before": before.success_rate,
+            "success_rate_after": after.success_rate,
+            "validation_success_rate_before": before_v.success_rate,
+            "validation_success_rate_after": after_v.success_rate,
+        }
+    )
     trials = study.trials_dataframe(attrs=("number", "state", "value", "params", "user_attrs"))
     return best, report, trials
 
@@ -178,5 +210,3 @@ def calibrated_fragment(best):
 
 
 # ------------------------------------------------------------ stability region (Fig. 7)
-
-

@@ -20,11 +20,27 @@ from bbstudy.model.racket import SinusoidRacket
 from bbstudy.model.registry import ENGINES
 from bbstudy.studies.grids import stiffness_levels
 
-
 #: columns of a bounce table, in order
 BOUNCE_COLUMNS = [
-    "run_id", "engine", "contact_end", "gain", "start", "k", "t", "amplitude", "phase", "omega",
-    "flight", "apex", "x_b", "x_r", "v_b", "v_r", "contact_duration", "status", "reason",
+    "run_id",
+    "engine",
+    "contact_end",
+    "gain",
+    "start",
+    "k",
+    "t",
+    "amplitude",
+    "phase",
+    "omega",
+    "flight",
+    "apex",
+    "x_b",
+    "x_r",
+    "v_b",
+    "v_r",
+    "contact_duration",
+    "status",
+    "reason",
 ]
 
 
@@ -56,33 +72,37 @@ def map_bounce_table(cfg, starts, bounces, gain=None, arm_stiffness=None):
     p = impact_parameters(cfg, arm_stiffness=arm_stiffness)
     c = control_parameters(cfg, gain=gain)
     A, xb, vb, xr = start_state(
-        [s["amplitude"] for s in starts], [s["phase"] for s in starts],
-        [s["ball_velocity"] for s in starts], p.ball_radius,
+        [s["amplitude"] for s in starts],
+        [s["phase"] for s in starts],
+        [s["ball_velocity"] for s in starts],
+        p.ball_radius,
     )
     run = simulate_map(A, xb, vb, xr, bounces, p, c)
     n, K = run.amplitude.shape
     # time of each end of contact: cumulative flight + contact
     t = np.concatenate([np.zeros((n, 1)), np.cumsum(run.flight + p.contact_time, axis=1)[:, :-1]], axis=1)
-    frame = pd.DataFrame({
-        "run_id": np.repeat([_run_id(c.gain, i, "map") for i in range(n)], K),
-        "engine": "map",
-        "contact_end": "fixed",
-        "gain": float(c.gain),
-        "start": np.repeat(np.arange(n), K),
-        "k": np.tile(np.arange(K), n),
-        "t": t.ravel(),
-        "amplitude": run.amplitude.ravel(),
-        "phase": run.phase.ravel(),
-        "omega": run.omega.ravel(),
-        "flight": run.flight.ravel(),
-        "apex": run.apex.ravel(),
-        "x_b": run.x_b.ravel(),
-        "x_r": run.x_r.ravel(),
-        "v_b": run.v_b.ravel(),
-        "v_r": run.v_r.ravel(),
-        "contact_duration": np.where(np.isfinite(run.flight.ravel()), p.contact_time, np.nan),
-        "status": run.status.ravel().astype(np.int16),
-    })
+    frame = pd.DataFrame(
+        {
+            "run_id": np.repeat([_run_id(c.gain, i, "map") for i in range(n)], K),
+            "engine": "map",
+            "contact_end": "fixed",
+            "gain": float(c.gain),
+            "start": np.repeat(np.arange(n), K),
+            "k": np.tile(np.arange(K), n),
+            "t": t.ravel(),
+            "amplitude": run.amplitude.ravel(),
+            "phase": run.phase.ravel(),
+            "omega": run.omega.ravel(),
+            "flight": run.flight.ravel(),
+            "apex": run.apex.ravel(),
+            "x_b": run.x_b.ravel(),
+            "x_r": run.x_r.ravel(),
+            "v_b": run.v_b.ravel(),
+            "v_r": run.v_r.ravel(),
+            "contact_duration": np.where(np.isfinite(run.flight.ravel()), p.contact_time, np.nan),
+            "status": run.status.ravel().astype(np.int16),
+        }
+    )
     frame["reason"] = frame["status"].map(st.NAMES)
     return frame[BOUNCE_COLUMNS]
 
@@ -105,8 +125,14 @@ def ode_bounce_table(cfg, starts, bounces, gain=None, arm_stiffness=None, contac
         A, xb, vb, xr = start_state(s["amplitude"], s["phase"], s["ball_velocity"], p.ball_radius)
         gen = SinusoidRacket(float(A), c, p.gravity, p.ball_radius)
         run = simulate_continuous(
-            p, gen, (float(xb), float(vb)), (float(xr), float("nan")), bounces,
-            contact_end=contact_end, rtol=sim["rtol"], atol=sim["atol"],
+            p,
+            gen,
+            (float(xb), float(vb)),
+            (float(xr), float("nan")),
+            bounces,
+            contact_end=contact_end,
+            rtol=sim["rtol"],
+            atol=sim["atol"],
             sample_rate=sim["sample_rate"] if log else None,
         )
         rows = pd.DataFrame(run.bounces)
@@ -164,8 +190,9 @@ def fig3_tables(cfg, log=True):
     for gain in f3["gains"]:
         frames.append(map_bounce_table(cfg, starts, K, gain=gain))
         for end in ends:
-            table, traj = ode_bounce_table(cfg, starts, K, gain=gain, contact_end=end,
-                                           log=log and end == cfg["simulation"]["contact_end"])
+            table, traj = ode_bounce_table(
+                cfg, starts, K, gain=gain, contact_end=end, log=log and end == cfg["simulation"]["contact_end"]
+            )
             table["run_id"] = table["run_id"] + f"_{end}"
             for tr in traj:
                 tr["run_id"] = tr["run_id"] + f"_{end}"
@@ -181,15 +208,39 @@ def fig3_tables(cfg, log=True):
     differences = (
         ode.assign(abs_amp=ode.amplitude_difference.abs(), abs_apex=ode.apex_difference.abs())
         .groupby(["gain", "start", "contact_end"], as_index=False)
-        .agg(max_amplitude_difference=("abs_amp", "max"), max_apex_difference=("abs_apex", "max"),
-             failed_bounces=("status", lambda s: int((s != st.OK).sum())))
+        .agg(
+            max_amplitude_difference=("abs_amp", "max"),
+            max_apex_difference=("abs_apex", "max"),
+            failed_bounces=("status", lambda s: int((s != st.OK).sum())),
+        )
     )
     return bounces, differences, trajectories
 
 
 #: columns of a Matsuoka bounce table, in order
-MATSUOKA_BOUNCE_COLUMNS = ["run_id", "engine", "stiffness_level", "arm_stiffness", "start", "x_b0", "v_b0", "k", "t", "tonic", "tau",
-                  "omega", "flight", "apex", "x_b", "x_r", "v_b", "v_r", "contact_duration", "status", "reason"]
+MATSUOKA_BOUNCE_COLUMNS = [
+    "run_id",
+    "engine",
+    "stiffness_level",
+    "arm_stiffness",
+    "start",
+    "x_b0",
+    "v_b0",
+    "k",
+    "t",
+    "tonic",
+    "tau",
+    "omega",
+    "flight",
+    "apex",
+    "x_b",
+    "x_r",
+    "v_b",
+    "v_r",
+    "contact_duration",
+    "status",
+    "reason",
+]
 
 
 def matsuoka_runs(cfg, bounces=None, releases=None, levels=None, log=False, engine="ode"):
@@ -211,7 +262,6 @@ def matsuoka_runs(cfg, bounces=None, releases=None, levels=None, log=False, engi
         The DOP853 reference simulator or the fast integrator.
     """
 
-
     n = int(bounces or cfg["success"]["bounces"])
     start = cfg["matsuoka"]["start"]
     releases = releases or [(start["ball_height"], start["ball_velocity"])]
@@ -223,9 +273,17 @@ def matsuoka_runs(cfg, bounces=None, releases=None, levels=None, log=False, engi
         for i, (x0, v0) in enumerate(releases):
             run_id = f"matsuoka_{engine}_{level}_start{i}"
             if engine == "ode":
-                run, _ = simulate_matsuoka(mp, impact, float(x0), float(v0), n, contact_end=sim["contact_end"],
-                                           rtol=sim["rtol"], atol=sim["atol"],
-                                           sample_rate=sim["sample_rate"] if log else None)
+                run, _ = simulate_matsuoka(
+                    mp,
+                    impact,
+                    float(x0),
+                    float(v0),
+                    n,
+                    contact_end=sim["contact_end"],
+                    rtol=sim["rtol"],
+                    atol=sim["atol"],
+                    sample_rate=sim["sample_rate"] if log else None,
+                )
                 rows = pd.DataFrame(run.bounces)
                 missing = n - len(rows)
                 if missing:
@@ -236,10 +294,19 @@ def matsuoka_runs(cfg, bounces=None, releases=None, levels=None, log=False, engi
             elif engine == "fast":
                 from bbstudy.engines.fast import run_starts  # lazy: numba is slow to import; only this engine needs it
 
-                r = run_starts(mp, impact, [x0], [v0], n, contact_end=sim["contact_end"], rtol=sim["rtol"],
-                               atol=sim["atol"])
-                rows = pd.DataFrame({"k": np.arange(n), "t": r.t[0], "tonic": r.tonic[0],
-                                     "tau": r.tau[0], "apex": r.apex[0], "status": r.status[0]})
+                r = run_starts(
+                    mp, impact, [x0], [v0], n, contact_end=sim["contact_end"], rtol=sim["rtol"], atol=sim["atol"]
+                )
+                rows = pd.DataFrame(
+                    {
+                        "k": np.arange(n),
+                        "t": r.t[0],
+                        "tonic": r.tonic[0],
+                        "tau": r.tau[0],
+                        "apex": r.apex[0],
+                        "status": r.status[0],
+                    }
+                )
                 rows["omega"] = 2 * np.pi / (mp.period_ratio * rows["tau"])
             else:
                 raise ValueError(f"engine {engine!r} is not one of {ENGINES['matsuoka']}")

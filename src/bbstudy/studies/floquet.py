@@ -57,29 +57,66 @@ def floquet_table(cfg, progress=None):
         mp = matsuoka_parameters(cfg, target_height=h)
         impact = impact_parameters(cfg, arm_stiffness=k)
         for tried, (x0, v0) in enumerate(releases, start=1):
-            r = floquet_analysis(mp, impact, float(x0), float(v0), fq["fd_step"], fq["newton_tol"],
-                                 fq["warmup_bounces"], cfg["simulation"]["contact_end"])
+            r = floquet_analysis(
+                mp,
+                impact,
+                float(x0),
+                float(v0),
+                fq["fd_step"],
+                fq["newton_tol"],
+                fq["warmup_bounces"],
+                cfg["simulation"]["contact_end"],
+            )
             if r["found"]:
                 break
         simp = simplified_eigenvalues(cfg, k, cfg["ball"]["mass"], h)
-        row = {"stiffness_level": level, "stiffness": k, "ball_mass": cfg["ball"]["mass"],
-               "target_height": h, "default_target": h == default_target, "found": r["found"],
-               "reason": r["reason"] if r["found"] else f"{r['reason']} (all {tried} releases)",
-               "releases_tried": tried,
-               "residual": r.get("residual", np.nan), "newton_iterations": r.get("iterations", -1),
-               "spectral_radius": r.get("spectral_radius", np.nan), "stable": r.get("stable", False),
-               "fd_step": fq["fd_step"], "step_halving_difference": r.get("step_difference", np.nan),
-               "simplified_spectral_radius": np.nan if simp is None else float(np.abs(simp).max()),
-               "apex": float(r["z"][0]) if "z" in r else np.nan,
-               "tonic": float(r["z"][NY - 1]) if "z" in r else np.nan}
+        row = {
+            "stiffness_level": level,
+            "stiffness": k,
+            "ball_mass": cfg["ball"]["mass"],
+            "target_height": h,
+            "default_target": h == default_target,
+            "found": r["found"],
+            "reason": r["reason"] if r["found"] else f"{r['reason']} (all {tried} releases)",
+            "releases_tried": tried,
+            "residual": r.get("residual", np.nan),
+            "newton_iterations": r.get("iterations", -1),
+            "spectral_radius": r.get("spectral_radius", np.nan),
+            "stable": r.get("stable", False),
+            "fd_step": fq["fd_step"],
+            "step_halving_difference": r.get("step_difference", np.nan),
+            "simplified_spectral_radius": np.nan if simp is None else float(np.abs(simp).max()),
+            "apex": float(r["z"][0]) if "z" in r else np.nan,
+            "tonic": float(r["z"][NY - 1]) if "z" in r else np.nan,
+        }
         summary.append(row)
         for j, e in enumerate(r.get("multipliers", [])):
-            eig.append({"model": "matsuoka", "stiffness_level": level, "stiffness": k, "target_height": h, "index": j,
-                        "re": e.real, "im": e.imag, "abs": abs(e)})
+            eig.append(
+                {
+                    "model": "matsuoka",
+                    "stiffness_level": level,
+                    "stiffness": k,
+                    "target_height": h,
+                    "index": j,
+                    "re": e.real,
+                    "im": e.imag,
+                    "abs": abs(e),
+                }
+            )
         if simp is not None:
             for j, e in enumerate(simp):
-                eig.append({"model": "simplified", "stiffness_level": level, "stiffness": k, "target_height": h, "index": j,
-                            "re": e.real, "im": e.imag, "abs": abs(e)})
+                eig.append(
+                    {
+                        "model": "simplified",
+                        "stiffness_level": level,
+                        "stiffness": k,
+                        "target_height": h,
+                        "index": j,
+                        "re": e.real,
+                        "im": e.imag,
+                        "abs": abs(e),
+                    }
+                )
         if progress:
             progress(i + 1, len(cases))
     return pd.DataFrame(summary), pd.DataFrame(eig)
@@ -115,9 +152,20 @@ def floquet_against_monte_carlo(summary, region):
         hs = g.target_height.to_numpy(float)
         near = g.iloc[int(np.argmin(np.abs(hs - r.target_height)))]
         stable = bool(r.found and r.stable)
-        rows.append({"stiffness_level": r.stiffness_level, "stiffness": r.stiffness, "target_height": r.target_height,
-                     "found": bool(r.found), "spectral_radius": r.spectral_radius, "floquet_stable": stable,
-                     "mc_ball_mass": float(m), "mc_target_height": float(near.target_height),
-                     "mc_successes": int(near.successes), "mc_starts": int(near.starts),
-                     "mc_success": bool(near.successes > 0), "agree": stable == bool(near.successes > 0)})
+        rows.append(
+            {
+                "stiffness_level": r.stiffness_level,
+                "stiffness": r.stiffness,
+                "target_height": r.target_height,
+                "found": bool(r.found),
+                "spectral_radius": r.spectral_radius,
+                "floquet_stable": stable,
+                "mc_ball_mass": float(m),
+                "mc_target_height": float(near.target_height),
+                "mc_successes": int(near.successes),
+                "mc_starts": int(near.starts),
+                "mc_success": bool(near.successes > 0),
+                "agree": stable == bool(near.successes > 0),
+            }
+        )
     return pd.DataFrame(rows)

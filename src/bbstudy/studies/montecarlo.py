@@ -86,8 +86,16 @@ def stability_region(cfg, ball_masses, include_baseline=True, progress=None):
             pp = np.tile(phi, heights.size)
             A0 = np.full(hh.shape, cfg["starts"]["amplitude"])
             c = control_parameters(cfg, target_height=hh)
-            apex, status = simulate_closed_loop(A0, pp, nominal_velocity(cfg, hh, A0, pp), succ["bounces"],
-                                                cfg["restitution"]["coefficient"], c, cfg["gravity"], cfg["ball"]["radius"])
+            apex, status = simulate_closed_loop(
+                A0,
+                pp,
+                nominal_velocity(cfg, hh, A0, pp),
+                succ["bounces"],
+                cfg["restitution"]["coefficient"],
+                c,
+                cfg["gravity"],
+                cfg["ball"]["radius"],
+            )
             yield "restitution", np.nan, hh, judge(apex, status, hh, succ["judged"], succ["tolerance"])[0]
 
     return region_tables(ball_masses, outcomes, progress)
@@ -140,16 +148,20 @@ def _count(mass, level, stiffness, heights, outcome):
 
 def highest_heights(region):
     """Highest target height with at least one success, per ball mass and stiffness level."""
+
     def summary(g):
         ok = g[g.success]
-        return pd.Series({
-            "stiffness": g.stiffness.iloc[0],
-            "highest_height": ok.target_height.max() if len(ok) else np.nan,
-            "heights_succeeded": int(len(ok)),
-            "heights_tried": int(len(g)),
-            # the region reaches the top of the grid: the true limit is higher (censored)
-            "reached_grid_top": bool(len(ok) and ok.target_height.max() >= g.target_height.max()),
-        })
+        return pd.Series(
+            {
+                "stiffness": g.stiffness.iloc[0],
+                "highest_height": ok.target_height.max() if len(ok) else np.nan,
+                "heights_succeeded": len(ok),
+                "heights_tried": len(g),
+                # the region reaches the top of the grid: the true limit is higher (censored)
+                "reached_grid_top": bool(len(ok) and ok.target_height.max() >= g.target_height.max()),
+            }
+        )
+
     out = region.groupby(["ball_mass", "stiffness_level"], sort=True).apply(summary, include_groups=False)
     return out.reset_index()
 
@@ -183,14 +195,36 @@ def theory_against_simulation(cfg, region, eigen_table):
     succ = joined.success
     joined["theory_stable"] = stable
     joined["agreement"] = np.select(
-        [joined.converged & stable & succ, joined.converged & ~stable & ~succ,
-         joined.converged & stable & ~succ, joined.converged & ~stable & succ, ~joined.converged & succ],
-        ["both_stable", "both_unstable", "stable_but_basin_missed", "unstable_but_succeeded",
-         "no_fixed_point_but_succeeded"],
+        [
+            joined.converged & stable & succ,
+            joined.converged & ~stable & ~succ,
+            joined.converged & stable & ~succ,
+            joined.converged & ~stable & succ,
+            ~joined.converged & succ,
+        ],
+        [
+            "both_stable",
+            "both_unstable",
+            "stable_but_basin_missed",
+            "unstable_but_succeeded",
+            "no_fixed_point_but_succeeded",
+        ],
         default="no_fixed_point_and_failed",
     )
-    return joined[keys + ["stiffness", "spectral_radius", "converged", "reason", "theory_stable",
-                          "successes", "starts", "success", "agreement"]]
+    return joined[
+        keys
+        + [
+            "stiffness",
+            "spectral_radius",
+            "converged",
+            "reason",
+            "theory_stable",
+            "successes",
+            "starts",
+            "success",
+            "agreement",
+        ]
+    ]
 
 
 def theory_grid(cfg, jacobian):
@@ -204,9 +238,18 @@ def theory_grid(cfg, jacobian):
         cs = [ControlParameters(gain=cfg["control"]["gain"], target_height=heights) for _ in masses]
         for m, p, c, fp in zip(masses, ps, cs, solve_along(ps, cs)):
             radius = analyse(jacobian(fp.state, p, c))["spectral_radius"]
-            frames.append(pd.DataFrame({"ball_mass": m, "stiffness_level": level, "target_height": heights,
-                                        "spectral_radius": np.where(fp.converged, radius, np.nan),
-                                        "converged": fp.converged, "reason": fp.reason.astype(str)}))
+            frames.append(
+                pd.DataFrame(
+                    {
+                        "ball_mass": m,
+                        "stiffness_level": level,
+                        "target_height": heights,
+                        "spectral_radius": np.where(fp.converged, radius, np.nan),
+                        "converged": fp.converged,
+                        "reason": fp.reason.astype(str),
+                    }
+                )
+            )
     return pd.concat(frames, ignore_index=True)
 
 
@@ -249,9 +292,11 @@ def compare_regions(matsuoka, simplified):
     """
     keys = ["ball_mass", "stiffness_level"]
     a = matsuoka[keys + ["highest_height", "reached_grid_top"]].rename(
-        columns={"highest_height": "highest_matsuoka", "reached_grid_top": "top_matsuoka"})
-    b = simplified[simplified.stiffness_level.isin(["low", "high"])][keys + ["highest_height", "reached_grid_top"]].rename(
-        columns={"highest_height": "highest_simplified", "reached_grid_top": "top_simplified"})
+        columns={"highest_height": "highest_matsuoka", "reached_grid_top": "top_matsuoka"}
+    )
+    b = simplified[simplified.stiffness_level.isin(["low", "high"])][
+        keys + ["highest_height", "reached_grid_top"]
+    ].rename(columns={"highest_height": "highest_simplified", "reached_grid_top": "top_simplified"})
     for df in (a, b):
         df["ball_mass"] = df["ball_mass"].round(12)
     joined = a.merge(b, on=keys, how="outer").sort_values(keys, kind="stable").reset_index(drop=True)
@@ -260,10 +305,16 @@ def compare_regions(matsuoka, simplified):
         piv = joined.pivot(index="ball_mass", columns="stiffness_level", values=col)
         if {"low", "high"} <= set(piv.columns):
             d = (piv["high"] - piv["low"]).to_numpy(float)
-            rows.append({"system": name, "masses": int(np.isfinite(d).sum()),
-                         "mean_high_minus_low": float(np.nanmean(d)) if np.isfinite(d).any() else np.nan,
-                         "masses_high_higher": int((d > 0).sum()), "masses_equal": int((d == 0).sum()),
-                         "masses_low_higher": int((d < 0).sum()),
-                         "mean_highest_low": float(np.nanmean(piv["low"])),
-                         "mean_highest_high": float(np.nanmean(piv["high"]))})
+            rows.append(
+                {
+                    "system": name,
+                    "masses": int(np.isfinite(d).sum()),
+                    "mean_high_minus_low": float(np.nanmean(d)) if np.isfinite(d).any() else np.nan,
+                    "masses_high_higher": int((d > 0).sum()),
+                    "masses_equal": int((d == 0).sum()),
+                    "masses_low_higher": int((d < 0).sum()),
+                    "mean_highest_low": float(np.nanmean(piv["low"])),
+                    "mean_highest_high": float(np.nanmean(piv["high"])),
+                }
+            )
     return joined, pd.DataFrame(rows)

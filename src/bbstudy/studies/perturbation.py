@@ -43,8 +43,17 @@ def perturbed_runs(cfg, gain, target_height, ball_mass, factor=None):
         sched = perturbation_schedule(cfg, k, ball_mass, factor, per["impact"])
         c = control_parameters(cfg, gain=gain, target_height=target_height)
         run = simulate_map(A, xb, vb, xr, per["bounces"], sched(0), c, schedule=sched)
-        frames.append(pd.DataFrame({"stiffness_level": level, "stiffness": k, "k": np.arange(per["bounces"]),
-                                    "apex": run.apex[0], "status": run.status[0].astype(np.int16)}))
+        frames.append(
+            pd.DataFrame(
+                {
+                    "stiffness_level": level,
+                    "stiffness": k,
+                    "k": np.arange(per["bounces"]),
+                    "apex": run.apex[0],
+                    "status": run.status[0].astype(np.int16),
+                }
+            )
+        )
     return pd.concat(frames, ignore_index=True)
 
 
@@ -73,12 +82,13 @@ def limit_cases(cfg):
     for level, k in stiffness_levels(cfg).items():
         sched = perturbation_schedule(cfg, k, M, per["factor"], per["impact"])
         v0 = nominal_velocity(cfg, H, s["amplitude"], s["phase"])
-        A, xb, vb, xr = start_state(np.full(G.shape, s["amplitude"]), np.full(G.shape, s["phase"]), v0,
-                                    cfg["ball"]["radius"])
+        A, xb, vb, xr = start_state(
+            np.full(G.shape, s["amplitude"]), np.full(G.shape, s["phase"]), v0, cfg["ball"]["radius"]
+        )
         c = control_parameters(cfg, gain=G, target_height=H)
         run = simulate_map(A, xb, vb, xr, per["bounces"], sched(0), c, schedule=sched)
         outcome, worst = judge(run.apex, run.status, H, succ["judged"], succ["tolerance"])
-        before = run.apex[:, per["impact"] - succ["judged"]:per["impact"]]
+        before = run.apex[:, per["impact"] - succ["judged"] : per["impact"]]
         out[f"outcome_{level}"] = outcome
         out[f"worst_error_{level}"] = worst
         # a diverged run has no judged error: count it as infinitely far
@@ -86,8 +96,11 @@ def limit_cases(cfg):
         out[f"settled_before_{level}"] = np.abs(before - H[:, None]).max(axis=1) <= succ["tolerance"]  # NaN: False
     df = pd.DataFrame(out)
     hi_ok, lo_ok = df.outcome_high == "success", df.outcome_low == "success"
-    df["case"] = np.select([hi_ok & ~lo_ok, lo_ok & ~hi_ok, hi_ok & lo_ok],
-                           ["high_returns_low_diverges", "low_returns_high_diverges", "both_return"], "both_fail")
+    df["case"] = np.select(
+        [hi_ok & ~lo_ok, lo_ok & ~hi_ok, hi_ok & lo_ok],
+        ["high_returns_low_diverges", "low_returns_high_diverges", "both_return"],
+        "both_fail",
+    )
     with np.errstate(invalid="ignore"):
         df["closeness"] = np.minimum(df.judged_error_low, 1e3) - np.minimum(df.judged_error_high, 1e3)
     return df

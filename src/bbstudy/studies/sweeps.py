@@ -72,12 +72,24 @@ def eigen_sweep_table(cfg, jacobian=None):
             c = ControlParameters(gain=np.full(H.shape, gain), target_height=H)
             J = jacobian(fp.state, p, c)
             a = analyse(J)
-            row = pd.DataFrame({
-                "ball_mass": m, "stiffness_level": K_lab, "stiffness": K_val, "target_height": H, "gain": gain,
-                "A": fp.state[:, 0], "phi": fp.state[:, 1], "dt": fp.state[:, 2], "V": fp.state[:, 3],
-                "residual": fp.residual, "converged": fp.converged, "reason": fp.reason.astype(str),
-                "spectral_radius": a["spectral_radius"], "stable": a["stable"] & fp.converged,
-            })
+            row = pd.DataFrame(
+                {
+                    "ball_mass": m,
+                    "stiffness_level": K_lab,
+                    "stiffness": K_val,
+                    "target_height": H,
+                    "gain": gain,
+                    "A": fp.state[:, 0],
+                    "phi": fp.state[:, 1],
+                    "dt": fp.state[:, 2],
+                    "V": fp.state[:, 3],
+                    "residual": fp.residual,
+                    "converged": fp.converged,
+                    "reason": fp.reason.astype(str),
+                    "spectral_radius": a["spectral_radius"],
+                    "stable": a["stable"] & fp.converged,
+                }
+            )
             for i in range(4):
                 row[f"ev{i}_re"] = a["eigenvalues"][:, i].real
                 row[f"ev{i}_im"] = a["eigenvalues"][:, i].imag
@@ -104,7 +116,9 @@ def eigen_sweep_table(cfg, jacobian=None):
                 table.loc[idx, f"branch{b}_im"] = vals.imag
         frames.append(table)
     out = pd.concat(frames, ignore_index=True)
-    return out.sort_values(["gain", "stiffness_level", "target_height", "ball_mass"], kind="stable").reset_index(drop=True)
+    return out.sort_values(["gain", "stiffness_level", "target_height", "ball_mass"], kind="stable").reset_index(
+        drop=True
+    )
 
 
 def phase_plane_tables(cfg):
@@ -123,20 +137,40 @@ def phase_plane_tables(cfg):
     for label, k in stiffness_levels(cfg).items():
         p = impact_parameters(cfg, arm_stiffness=k)
         s = pp["starts"]
-        A, xb, vb, xr = start_state([x["amplitude"] for x in s], [x["phase"] for x in s],
-                                    [x["ball_velocity"] for x in s], p.ball_radius)
+        A, xb, vb, xr = start_state(
+            [x["amplitude"] for x in s], [x["phase"] for x in s], [x["ball_velocity"] for x in s], p.ball_radius
+        )
         run = simulate_map(A, xb, vb, xr, pp["bounces"], p, c)
         n, K = run.amplitude.shape
-        traj.append(pd.DataFrame({
-            "stiffness_level": label, "stiffness": k, "start": np.repeat(np.arange(n), K),
-            "k": np.tile(np.arange(K), n), "amplitude": run.amplitude.ravel(), "v_b": run.v_b.ravel(),
-            "apex": run.apex.ravel(), "status": run.status.ravel().astype(np.int16),
-        }))
+        traj.append(
+            pd.DataFrame(
+                {
+                    "stiffness_level": label,
+                    "stiffness": k,
+                    "start": np.repeat(np.arange(n), K),
+                    "k": np.tile(np.arange(K), n),
+                    "amplitude": run.amplitude.ravel(),
+                    "v_b": run.v_b.ravel(),
+                    "apex": run.apex.ravel(),
+                    "status": run.status.ravel().astype(np.int16),
+                }
+            )
+        )
         fp = solve_fixed_points(p, c)
-        fixed.append(pd.DataFrame({
-            "stiffness_level": [label], "stiffness": [k], "A": fp.state[:, 0], "phi": fp.state[:, 1],
-            "dt": fp.state[:, 2], "V": fp.state[:, 3], "residual": fp.residual, "reason": fp.reason.astype(str),
-        }))
+        fixed.append(
+            pd.DataFrame(
+                {
+                    "stiffness_level": [label],
+                    "stiffness": [k],
+                    "A": fp.state[:, 0],
+                    "phi": fp.state[:, 1],
+                    "dt": fp.state[:, 2],
+                    "V": fp.state[:, 3],
+                    "residual": fp.residual,
+                    "reason": fp.reason.astype(str),
+                }
+            )
+        )
     return pd.concat(traj, ignore_index=True), pd.concat(fixed, ignore_index=True)
 
 
@@ -157,11 +191,17 @@ def eigen_attribution_table(sweep):
     parts = []
     for i in range(4):
         for s in STATE_NAMES:
-            parts.append(pd.DataFrame({
-                "stiffness_level": ok.stiffness_level.to_numpy(), "label": ok[f"ev{i}_label"].to_numpy(),
-                "dominant": ok[f"ev{i}_dominant"].to_numpy(), "state": s,
-                "participation": ok[f"p{i}_{s}"].to_numpy(),
-            }))
+            parts.append(
+                pd.DataFrame(
+                    {
+                        "stiffness_level": ok.stiffness_level.to_numpy(),
+                        "label": ok[f"ev{i}_label"].to_numpy(),
+                        "dominant": ok[f"ev{i}_dominant"].to_numpy(),
+                        "state": s,
+                        "participation": ok[f"p{i}_{s}"].to_numpy(),
+                    }
+                )
+            )
     long = pd.concat(parts, ignore_index=True)
     grouped = long.groupby(["stiffness_level", "label", "state"], as_index=False).agg(
         mean_participation=("participation", "mean"),
@@ -169,6 +209,10 @@ def eigen_attribution_table(sweep):
         max_participation=("participation", "max"),
         eigenvalues=("participation", "size"),
     )
-    dom = (long[long.state == STATE_NAMES[0]].groupby(["stiffness_level", "label"])["dominant"]
-           .agg(lambda d: d.value_counts().sort_index().idxmax()).rename("most_often_dominant"))
+    dom = (
+        long[long.state == STATE_NAMES[0]]
+        .groupby(["stiffness_level", "label"])["dominant"]
+        .agg(lambda d: d.value_counts().sort_index().idxmax())
+        .rename("most_often_dominant")
+    )
     return grouped.join(dom, on=["stiffness_level", "label"])

@@ -124,8 +124,7 @@ def _read_manifest(directory, expected_hash):
 
 def _load(directory, expected_hash):
     manifest = _read_manifest(directory, expected_hash)
-    module = _import_module(directory / MODULE_FILE, manifest["files"][MODULE_FILE]["sha256"],
-                            expected_hash)
+    module = _import_module(directory / MODULE_FILE, manifest["files"][MODULE_FILE]["sha256"], expected_hash)
     return module, manifest
 
 
@@ -151,9 +150,8 @@ def _locked(directory):
 
 
 def _write_text(path, text):
-    with atomic_output(path) as tmp:
-        with open(tmp, "w", encoding="utf-8", newline="\n") as fh:
-            fh.write(text)
+    with atomic_output(path) as tmp, open(tmp, "w", encoding="utf-8", newline="\n") as fh:
+        fh.write(text)
 
 
 def _regenerate(directory, h):
@@ -235,11 +233,20 @@ def _arguments(state, params, control, modes):
         return np.asarray(x, float)
 
     return state, (
-        state[..., 0], state[..., 1], state[..., 2], state[..., 3],
-        real(params.gravity), real(params.ball_radius), real(params.contact_time),
-        real(control.gain), real(control.target_height),
-        modes.eigenvalues, modes.eigenvectors, modes.inverse,
-        modes.constant_weights, modes.forcing_weights,
+        state[..., 0],
+        state[..., 1],
+        state[..., 2],
+        state[..., 3],
+        real(params.gravity),
+        real(params.ball_radius),
+        real(params.contact_time),
+        real(control.gain),
+        real(control.target_height),
+        modes.eigenvalues,
+        modes.eigenvectors,
+        modes.inverse,
+        modes.constant_weights,
+        modes.forcing_weights,
     )
 
 
@@ -269,8 +276,10 @@ class SymbolicMap:
         self.generation_seconds = float(manifest["generation_seconds"])
 
     def __repr__(self):
-        return (f"SymbolicMap(path={str(self.path)!r}, regenerated={self.regenerated}, "
-                f"generation_seconds={self.generation_seconds:.3f})")
+        return (
+            f"SymbolicMap(path={str(self.path)!r}, regenerated={self.regenerated}, "
+            f"generation_seconds={self.generation_seconds:.3f})"
+        )
 
     def __reduce__(self):  # for multiprocessing: reload (and re-verify) in the worker
         return (_reload, (str(self.path.parent),))

@@ -192,15 +192,38 @@ def _pack(outs, shape):
     m, J, eoc = ex["map"], ex["jacobian"], ex["end_of_contact"]
     jac_flat = [J[i, j] for i in range(4) for j in range(4)]
     blocks = [
-        _emit_function("reduced_map", list(m), (4,), ex["reads"], printer,
-                       "(A', phi', dt', v') of the reduced map, shape (N, 4). " + args_doc),
-        _emit_function("jacobian", jac_flat, (4, 4), ex["reads"], printer,
-                       "Jacobian d(A', phi', dt', v')/d(A, phi, dt, v), shape (N, 4, 4). " + args_doc),
-        _emit_function("map_and_jacobian", list(m) + jac_flat, (20,), ex["reads"], printer,
-                       "Map (first 4) and row-major Jacobian (last 16), shape (N, 20). "
-                       + args_doc),
-        _emit_function("end_of_contact", list(eoc), (3,), ex["reads"], printer,
-                       "(A', x_r', v_b') at the end of the next contact, shape (N, 3). " + args_doc),
+        _emit_function(
+            "reduced_map",
+            list(m),
+            (4,),
+            ex["reads"],
+            printer,
+            "(A', phi', dt', v') of the reduced map, shape (N, 4). " + args_doc,
+        ),
+        _emit_function(
+            "jacobian",
+            jac_flat,
+            (4, 4),
+            ex["reads"],
+            printer,
+            "Jacobian d(A', phi', dt', v')/d(A, phi, dt, v), shape (N, 4, 4). " + args_doc,
+        ),
+        _emit_function(
+            "map_and_jacobian",
+            list(m) + jac_flat,
+            (20,),
+            ex["reads"],
+            printer,
+            "Map (first 4) and row-major Jacobian (last 16), shape (N, 20). " + args_doc,
+        ),
+        _emit_function(
+            "end_of_contact",
+            list(eoc),
+            (3,),
+            ex["reads"],
+            printer,
+            "(A', x_r', v_b') at the end of the next contact, shape (N, 3). " + args_doc,
+        ),
     ]
     module_text = header + "\n\n".join(blocks)
     compile(module_text, MODULE_FILE, "exec")  # fail here, not at import, on a printer bug

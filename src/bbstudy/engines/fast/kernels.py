@@ -25,14 +25,45 @@ _E5 = np.ascontiguousarray(_dop.E5)
 NY = 2 + N_STATES
 
 # parameter vector layout (one row per run)
-PARAM_NAMES = ("g", "r", "m_b", "k_b", "c_b", "m_r", "k_r", "c_r", "T_c", "tau_ratio", "beta", "w",
-               "period_ratio", "G", "K_filter", "schedule_always", "law_gain", "period_law", "period_filter",
-               "rate_limit", "coupling_gain", "target", "contact_fixed")
+PARAM_NAMES = (
+    "g",
+    "r",
+    "m_b",
+    "k_b",
+    "c_b",
+    "m_r",
+    "k_r",
+    "c_r",
+    "T_c",
+    "tau_ratio",
+    "beta",
+    "w",
+    "period_ratio",
+    "G",
+    "K_filter",
+    "schedule_always",
+    "law_gain",
+    "period_law",
+    "period_filter",
+    "rate_limit",
+    "coupling_gain",
+    "target",
+    "contact_fixed",
+)
 _P = {n: i for i, n in enumerate(PARAM_NAMES)}
-(G_, R_, MB, KB, CB, MR, KR, CR, TC, TR, BETA, W_, PR, GAIN, KF, ALW, LG, PL, PF, RL, KAP, HP, FIX) = range(len(PARAM_NAMES))
+(G_, R_, MB, KB, CB, MR, KR, CR, TC, TR, BETA, W_, PR, GAIN, KF, ALW, LG, PL, PF, RL, KAP, HP, FIX) = range(
+    len(PARAM_NAMES)
+)
 _LAW_CODES = {"fixed": 0, "filtered": 1, "naive": 2}
 
-OK, NOT_RISING, DIVERGED, FLIGHT, NO_SEP, SOLVER = st.OK, st.NOT_RISING, st.DIVERGED, st.FLIGHT, st.NO_SEPARATION, st.SOLVER
+OK, NOT_RISING, DIVERGED, FLIGHT, NO_SEP, SOLVER = (
+    st.OK,
+    st.NOT_RISING,
+    st.DIVERGED,
+    st.FLIGHT,
+    st.NO_SEPARATION,
+    st.SOLVER,
+)
 MAX_FLIGHT = 4.0  # [s] the reference's t_stop without a planned flight: 3 * 1 + 1
 
 _EPS = float(np.finfo(float).eps)
@@ -52,8 +83,8 @@ def _gen(s, o, c, tau, v_b, P, out, q):
     """Generator derivatives (bbstudy.model.matsuoka.generator_rhs) of s = y[o:o+8] into out[q:q+8]."""
     u1, u2, v1, v2, x_u, v_u, e, ed = s[o], s[o + 1], s[o + 2], s[o + 3], s[o + 4], s[o + 5], s[o + 6], s[o + 7]
     s1 = P[KAP] * v_b / np.sqrt(2.0 * P[G_] * P[HP])
-    y1 = u1 if u1 > 0.0 else 0.0
-    y2 = u2 if u2 > 0.0 else 0.0
+    y1 = max(0.0, u1)
+    y2 = max(0.0, u2)
     taup = P[TR] * tau
     out[q] = (c - u1 - P[BETA] * v1 - P[W_] * y2 + s1) / tau
     out[q + 1] = (c - u2 - P[BETA] * v2 - P[W_] * y1 - s1) / tau
@@ -302,8 +333,7 @@ def _segment(t0, y0, n, phase, c, tau, P, t_bound, ev0, ev1, rtol, atol, yout):
     g1 = _event(ev1, y, P) if ev1 >= 0 else 0.0
     while True:
         min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
-        if h_abs < min_step:
-            h_abs = min_step
+        h_abs = max(h_abs, min_step)
         rejected = False
         while True:
             if h_abs < min_step:
@@ -377,8 +407,7 @@ def _tau_law(tau, apex, P):
     if law == 0:
         return tau
     rise = apex - P[R_]
-    if rise < 0.0:
-        rise = 0.0
+    rise = max(rise, 0.0)
     goal = (2.0 * np.sqrt(2.0 * rise / P[G_]) + P[TC]) / P[PR]
     if law == 2:
         return goal
@@ -392,8 +421,7 @@ def _tau_law(tau, apex, P):
 
 
 @nb.njit(cache=True)
-def _run_one(y0, c0, tau0, P, n_bounces, t0, rtol, atol, start_at_apex, apex, status, tonic, taus, t_end,
-             apex_state):
+def _run_one(y0, c0, tau0, P, n_bounces, t0, rtol, atol, start_at_apex, apex, status, tonic, taus, t_end, apex_state):
     """One run, step for step the reference (simulate_continuous + MatsuokaRacket)."""
     yf = np.empty(10)
     yc = np.empty(12)
@@ -437,8 +465,7 @@ def _run_one(y0, c0, tau0, P, n_bounces, t0, rtol, atol, start_at_apex, apex, st
         ev1 = -1 if (start_at_apex and k == 0) else EV_APEX
         touched = False
         while not touched:
-            res, t_hit, kind = _segment(t, yf, 10, FLIGHT_PHASE, c, tau, P, t_stop, EV_CONTACT, ev1, rtol, atol,
-                                        out)
+            res, t_hit, kind = _segment(t, yf, 10, FLIGHT_PHASE, c, tau, P, t_stop, EV_CONTACT, ev1, rtol, atol, out)
             if res != 0:
                 for q in range(k, n_bounces):
                     status[q] = SOLVER if res == 2 else FLIGHT
@@ -470,8 +497,9 @@ def _run_one(y0, c0, tau0, P, n_bounces, t0, rtol, atol, start_at_apex, apex, st
             res, t_hit, kind = _segment(t, yc, 12, CONTACT_PHASE, c, tau, P, t + P[TC], -1, -1, rtol, atol, out)
             ok = res == 1
         else:
-            res, t_hit, kind = _segment(t, yc, 12, CONTACT_PHASE, c, tau, P, t + MAX_CONTACT_FACTOR * P[TC],
-                                        EV_SEPARATION, -1, rtol, atol, out)
+            res, t_hit, kind = _segment(
+                t, yc, 12, CONTACT_PHASE, c, tau, P, t + MAX_CONTACT_FACTOR * P[TC], EV_SEPARATION, -1, rtol, atol, out
+            )
             ok = res == 0
         if not ok:
             for q in range(k, n_bounces):
@@ -484,9 +512,23 @@ def _run_one(y0, c0, tau0, P, n_bounces, t0, rtol, atol, start_at_apex, apex, st
 
 
 @nb.njit(cache=True, parallel=True)
-def _run_batch(Y0, C0, T0, P, n_bounces, t0, rtol, atol, start_at_apex, apex, status, tonic, taus, t_end,
-               apex_state):
+def _run_batch(Y0, C0, T0, P, n_bounces, t0, rtol, atol, start_at_apex, apex, status, tonic, taus, t_end, apex_state):
     N = Y0.shape[0]
     for i in nb.prange(N):
-        _run_one(Y0[i], C0[i], T0[i], P[i], n_bounces, t0[i], rtol, atol, start_at_apex,
-                 apex[i], status[i], tonic[i], taus[i], t_end[i], apex_state[i])
+        _run_one(
+            Y0[i],
+            C0[i],
+            T0[i],
+            P[i],
+            n_bounces,
+            t0[i],
+            rtol,
+            atol,
+            start_at_apex,
+            apex[i],
+            status[i],
+            tonic[i],
+            taus[i],
+            t_end[i],
+            apex_state[i],
+        )

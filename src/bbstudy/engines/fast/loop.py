@@ -16,13 +16,31 @@ from bbstudy.model.matsuoka import MatsuokaParameters, MatsuokaRacket
 def param_row(mp: MatsuokaParameters, impact, contact_end="separation"):
     """Parameter vector of one run."""
     p = np.zeros(len(PARAM_NAMES))
-    vals = dict(g=impact.gravity, r=impact.ball_radius, m_b=impact.ball_mass, k_b=impact.ball_stiffness,
-                c_b=impact.ball_damping, m_r=impact.racket_mass, k_r=impact.arm_stiffness, c_r=impact.arm_damping,
-                T_c=impact.contact_time, tau_ratio=mp.tau_ratio, beta=mp.beta, w=mp.w, period_ratio=mp.period_ratio,
-                G=mp.arm_gain, K_filter=mp.filter_stiffness, schedule_always=float(mp.schedule == "always"),
-                law_gain=mp.law_gain, period_law=_LAW_CODES[mp.period_law], period_filter=mp.period_filter,
-                rate_limit=mp.period_rate_limit, coupling_gain=mp.coupling_gain, target=mp.target_height,
-                contact_fixed=float(contact_end == "fixed"))
+    vals = dict(
+        g=impact.gravity,
+        r=impact.ball_radius,
+        m_b=impact.ball_mass,
+        k_b=impact.ball_stiffness,
+        c_b=impact.ball_damping,
+        m_r=impact.racket_mass,
+        k_r=impact.arm_stiffness,
+        c_r=impact.arm_damping,
+        T_c=impact.contact_time,
+        tau_ratio=mp.tau_ratio,
+        beta=mp.beta,
+        w=mp.w,
+        period_ratio=mp.period_ratio,
+        G=mp.arm_gain,
+        K_filter=mp.filter_stiffness,
+        schedule_always=float(mp.schedule == "always"),
+        law_gain=mp.law_gain,
+        period_law=_LAW_CODES[mp.period_law],
+        period_filter=mp.period_filter,
+        rate_limit=mp.period_rate_limit,
+        coupling_gain=mp.coupling_gain,
+        target=mp.target_height,
+        contact_fixed=float(contact_end == "fixed"),
+    )
     for k, v in vals.items():
         p[_P[k]] = float(v)
     return p
@@ -70,10 +88,24 @@ def simulate_fast(states, tonic, tau, params, n_bounces, *, rtol=1e-12, atol=1e-
     apex_state = np.full((N, n, NY + 2), np.nan)
     t_start = np.ascontiguousarray(np.broadcast_to(np.asarray(t0, float), (N,)))
     rtol = max(float(rtol), 100 * _EPS)  # as scipy's validate_tol
-    _run_batch(Y0, C0, T0, P, n, t_start, rtol, float(atol), bool(start_at_apex), apex, status, tonic_o, tau_o,
-               t_end, apex_state)
-    return FastRuns(apex=apex, status=status.astype(np.int16), tonic=tonic_o, tau=tau_o, t=t_end,
-                    apex_state=apex_state)
+    _run_batch(
+        Y0,
+        C0,
+        T0,
+        P,
+        n,
+        t_start,
+        rtol,
+        float(atol),
+        bool(start_at_apex),
+        apex,
+        status,
+        tonic_o,
+        tau_o,
+        t_end,
+        apex_state,
+    )
+    return FastRuns(apex=apex, status=status.astype(np.int16), tonic=tonic_o, tau=tau_o, t=t_end, apex_state=apex_state)
 
 
 def release_states(mp, impact, x_b0, v_b0):
@@ -82,8 +114,15 @@ def release_states(mp, impact, x_b0, v_b0):
     The warm-up (ball-free, deterministic) is integrated once with DOP853 (as the
     reference does) and shared by every start of the same parameters.
     """
-    s, c0, tau0 = _warm(mp, float(impact.racket_mass), float(impact.arm_damping), float(impact.arm_stiffness),
-                        float(impact.gravity), float(impact.ball_radius), float(impact.contact_time))
+    s, c0, tau0 = _warm(
+        mp,
+        float(impact.racket_mass),
+        float(impact.arm_damping),
+        float(impact.arm_stiffness),
+        float(impact.gravity),
+        float(impact.ball_radius),
+        float(impact.contact_time),
+    )
     x_b0 = np.atleast_1d(np.asarray(x_b0, float))
     v_b0 = np.broadcast_to(np.asarray(v_b0, float), x_b0.shape)
     Y0 = np.zeros((x_b0.size, NY))
@@ -94,8 +133,9 @@ def release_states(mp, impact, x_b0, v_b0):
 @functools.lru_cache(maxsize=4096)
 def _warm(mp, m_r, c_r, k_r, g, r, T_c):
     """The ball-free warm-up depends on these only (cached across ball masses)."""
-    impact = SimpleNamespace(racket_mass=m_r, arm_damping=c_r, arm_stiffness=k_r, gravity=g, ball_radius=r,
-                             contact_time=T_c)
+    impact = SimpleNamespace(
+        racket_mass=m_r, arm_damping=c_r, arm_stiffness=k_r, gravity=g, ball_radius=r, contact_time=T_c
+    )
     gen = MatsuokaRacket(mp, impact)
     return gen.initial_states(), gen.tonic, gen.tau
 
@@ -103,5 +143,6 @@ def _warm(mp, m_r, c_r, k_r, g, r, T_c):
 def run_starts(mp, impact, x_b0, v_b0, n_bounces, contact_end="separation", rtol=1e-12, atol=1e-12):
     """Fast runs of one parameter set from several releases ``(x_b0[i], v_b0[i])``."""
     Y0, c0, tau0 = release_states(mp, impact, x_b0, v_b0)
-    return simulate_fast(Y0, c0, tau0, param_row(mp, impact, contact_end), n_bounces, rtol=rtol, atol=atol,
-                         t0=mp.warmup)
+    return simulate_fast(
+        Y0, c0, tau0, param_row(mp, impact, contact_end), n_bounces, rtol=rtol, atol=atol, t0=mp.warmup
+    )

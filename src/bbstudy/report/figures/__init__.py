@@ -11,7 +11,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
 from bbstudy.io.atomic import atomic_output
 
@@ -56,7 +56,6 @@ def save_figure(fig, stem_or_paths):
     for path in paths:
         fmt = str(path).rsplit(".", 1)[-1]
         meta = {"CreationDate": None} if fmt == "pdf" else {"Software": None}
-        with atomic_output(path) as tmp:
-            with plt.style.context(STYLE):
-                fig.savefig(tmp, format=fmt, metadata=meta, bbox_inches="tight")
+        with atomic_output(path) as tmp, plt.style.context(STYLE):
+            fig.savefig(tmp, format=fmt, metadata=meta, bbox_inches="tight")
     plt.close(fig)

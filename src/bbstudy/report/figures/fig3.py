@@ -22,14 +22,23 @@ def draw_fig3(bounces, contact_end="separation"):
         col, mk = colours[gain], markers[int(start) % len(markers)]
         mp = grp[grp.engine == "map"]
         ode = grp[(grp.engine == "ode") & (grp.contact_end == contact_end)]
-        ax.plot(ode.k, ode.amplitude, "-", color=col, label=f"continuous, $\\lambda$ = {gain:g}" if start == 0 else None)
-        ax.plot(mp.k, mp.amplitude, mk, color=col, mfc="none", label=f"map, start {start}" if gain == gains[0] else None)
+        ax.plot(
+            ode.k, ode.amplitude, "-", color=col, label=f"continuous, $\\lambda$ = {gain:g}" if start == 0 else None
+        )
+        ax.plot(
+            mp.k, mp.amplitude, mk, color=col, mfc="none", label=f"map, start {start}" if gain == gains[0] else None
+        )
         for end, ls in (("fixed", ":"), (contact_end, "-")):
             sub = grp[(grp.engine == "ode") & (grp.contact_end == end)]
             if len(sub):
                 diff = np.abs(sub.amplitude_difference.to_numpy())
-                ax_d.semilogy(sub.k, np.maximum(diff, 1e-17), ls, color=col,
-                              label=f"{end} contact end" if (gain == gains[0] and start == 0) else None)
+                ax_d.semilogy(
+                    sub.k,
+                    np.maximum(diff, 1e-17),
+                    ls,
+                    color=col,
+                    label=f"{end} contact end" if (gain == gains[0] and start == 0) else None,
+                )
     ax.set_ylabel("racket amplitude $A_k$ [m]")
     ax.set_title("Fig. 3: map (points) against continuous DOP853 simulation (lines)")
     ax.legend(ncol=2, fontsize=8)

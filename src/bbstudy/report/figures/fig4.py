@@ -17,11 +17,25 @@ def draw_fig4(trajectories, fixed_points):
     for (level, start), grp in trajectories.groupby(["stiffness_level", "start"]):
         col = STIFFNESS_COLOURS[level]
         k = grp.stiffness.iloc[0]
-        ax.plot(grp.amplitude, grp.v_b, "-o", color=col, alpha=0.7, mfc="none",
-                label=f"K = {k:g} N/m ({level})" if start == 0 else None)
+        ax.plot(
+            grp.amplitude,
+            grp.v_b,
+            "-o",
+            color=col,
+            alpha=0.7,
+            mfc="none",
+            label=f"K = {k:g} N/m ({level})" if start == 0 else None,
+        )
     for _, fp in fixed_points.iterrows():
-        ax.plot(fp.A, fp.V, "*", ms=14, color=STIFFNESS_COLOURS[fp.stiffness_level], mec="k",
-                label=f"fixed point, {fp.stiffness_level}: A = {fp.A * 1000:.2f} mm")
+        ax.plot(
+            fp.A,
+            fp.V,
+            "*",
+            ms=14,
+            color=STIFFNESS_COLOURS[fp.stiffness_level],
+            mec="k",
+            label=f"fixed point, {fp.stiffness_level}: A = {fp.A * 1000:.2f} mm",
+        )
     ax.set_xlabel("racket amplitude $A_k$ [m]")
     ax.set_ylabel("ball velocity after contact $v_b(k)$ [m/s]")
     ax.set_title("Fig. 4: phase plane of the discretized map")

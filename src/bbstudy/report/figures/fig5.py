@@ -22,11 +22,19 @@ def draw_fig5(sweep, target_height=None):
     for i, (gain, grp) in enumerate(data.groupby("gain")):
         for level in ("low", "high"):
             sub = grp[grp.stiffness_level == level]
-            ax.plot(sub.ball_mass, sub.spectral_radius, "-" + markers[i % 6], color=STIFFNESS_COLOURS[level],
-                    mfc="none", label=f"$\\lambda$ = {gain:g}, K = {sub.stiffness.iloc[0]:g} N/m")
+            ax.plot(
+                sub.ball_mass,
+                sub.spectral_radius,
+                "-" + markers[i % 6],
+                color=STIFFNESS_COLOURS[level],
+                mfc="none",
+                label=f"$\\lambda$ = {gain:g}, K = {sub.stiffness.iloc[0]:g} N/m",
+            )
         lo = grp[grp.stiffness_level == "low"].set_index("ball_mass").spectral_radius
         hi = grp[grp.stiffness_level == "high"].set_index("ball_mass").spectral_radius
-        ax_r.plot(lo.index, 100 * (hi - lo) / lo, "-" + markers[i % 6], color="k", mfc="none", label=f"$\\lambda$ = {gain:g}")
+        ax_r.plot(
+            lo.index, 100 * (hi - lo) / lo, "-" + markers[i % 6], color="k", mfc="none", label=f"$\\lambda$ = {gain:g}"
+        )
     ax.axhline(1.0, color="grey", lw=0.8, ls="--")
     ax.set_ylabel("largest eigenvalue modulus [-]")
     ax.set_title(f"Fig. 5: stability of the fixed point ($h_p$ = {h:g} m)")

@@ -27,8 +27,13 @@ def draw_comparison(joined):
         g = joined[joined.stiffness_level == model]
         col = STIFFNESS_COLOURS[model]
         ax.plot(g.ball_mass, g.highest_matsuoka, mk, color=col, mfc="none", label=f"Matsuoka, {model} stiffness")
-        ax.plot(g.ball_mass, g.highest_simplified, "-" if model == "low" else "--", color=col,
-                label=f"simplified, {model} stiffness")
+        ax.plot(
+            g.ball_mass,
+            g.highest_simplified,
+            "-" if model == "low" else "--",
+            color=col,
+            label=f"simplified, {model} stiffness",
+        )
     ax.set_xlabel("ball mass $m_b$ [kg]")
     ax.set_ylabel("highest reachable target height $h_p$ [m]")
     ax.set_title("Fig. 7 against Fig. 8: Matsuoka loop (markers), simplified model (lines)")
@@ -56,8 +61,9 @@ def draw_floquet(eigen, summary):
     for (model, level), g in at_default.groupby(["model", "stiffness_level"]):
         col = STIFFNESS_COLOURS.get(level, "grey")
         mk = "o" if model == "matsuoka" else "x"
-        ax.plot(g.re, g.im, mk, color=col, mfc="none" if mk == "o" else None, ls="none",
-                label=f"{model}, {level} stiffness")
+        ax.plot(
+            g.re, g.im, mk, color=col, mfc="none" if mk == "o" else None, ls="none", label=f"{model}, {level} stiffness"
+        )
     ax.set_aspect("equal")
     ax.set_xlabel("Re [-]")
     ax.set_ylabel("Im [-]")
@@ -67,8 +73,9 @@ def draw_floquet(eigen, summary):
         col = STIFFNESS_COLOURS.get(level, "grey")
         g = g.sort_values("target_height")
         ok = g[g.found]
-        ax_r.plot(ok.target_height, ok.spectral_radius, "o", color=col, mfc="none",
-                  label=f"Matsuoka (Floquet), {level}")
+        ax_r.plot(
+            ok.target_height, ok.spectral_radius, "o", color=col, mfc="none", label=f"Matsuoka (Floquet), {level}"
+        )
         ax_r.plot(g.target_height, g.simplified_spectral_radius, "-", color=col, label=f"simplified map, {level}")
     ax_r.axhline(1.0, color="k", lw=0.8, ls=":")
     ax_r.set_xlabel("target height $h_p$ [m]")

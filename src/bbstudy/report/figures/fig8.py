@@ -21,14 +21,27 @@ def draw_stability_region(highest, title):
     for model, grp in highest.groupby("stiffness_level"):
         if model in style:
             mk, col = style[model]
-            ax.plot(grp.ball_mass, grp.highest_height, mk, color=col, mfc="none",
-                    label=f"K = {grp.stiffness.iloc[0]:g} N/m ({model})")
+            ax.plot(
+                grp.ball_mass,
+                grp.highest_height,
+                mk,
+                color=col,
+                mfc="none",
+                label=f"K = {grp.stiffness.iloc[0]:g} N/m ({model})",
+            )
         else:
             ax.plot(grp.ball_mass, grp.highest_height, "-", color="grey", label="instantaneous restitution")
     top = highest[highest.reached_grid_top]
     if len(top):
-        ax.plot(top.ball_mass, top.highest_height, "^", color="k", ms=3, ls="none",
-                label="reached the top of the height grid (limit is higher)")
+        ax.plot(
+            top.ball_mass,
+            top.highest_height,
+            "^",
+            color="k",
+            ms=3,
+            ls="none",
+            label="reached the top of the height grid (limit is higher)",
+        )
     ax.set_xlabel("ball mass $m_b$ [kg]")
     ax.set_ylabel("highest reachable target height $h_p$ [m]")
     ax.set_title(title)

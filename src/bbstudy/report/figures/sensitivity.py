@@ -44,8 +44,9 @@ def draw_importances(importances, ratio):
     """
     fig, ax = new_figure(figsize=(6.4, 4.4))
     if importances.empty:
-        ax.text(0.5, 0.5, "no importances: fewer than 2 completed trials", ha="center", va="center",
-                transform=ax.transAxes)
+        ax.text(
+            0.5, 0.5, "no importances: fewer than 2 completed trials", ha="center", va="center", transform=ax.transAxes
+        )
         ax.set_axis_off()
         return fig
     first = importances[importances.evaluator == EVALUATORS[0]].set_index("parameter").importance
@@ -57,8 +58,13 @@ def draw_importances(importances, ratio):
         if sub.empty:
             continue
         vals = [float(sub.importance.get(p, np.nan)) for p in order]
-        ax.barh(y + (i - (len(EVALUATORS) - 1) / 2) * h, vals, height=h, color=EVALUATOR_COLOURS[name],
-                label=EVALUATOR_LABELS[name])
+        ax.barh(
+            y + (i - (len(EVALUATORS) - 1) / 2) * h,
+            vals,
+            height=h,
+            color=EVALUATOR_COLOURS[name],
+            label=EVALUATOR_LABELS[name],
+        )
     ax.set_yticks(y, [LABELS[p] for p in order])
     ax.invert_yaxis()
     ax.set_xlabel("importance for the spectral radius (normalised per evaluator) [-]")
@@ -66,9 +72,18 @@ def draw_importances(importances, ratio):
     ax.set_title(f"Which parameters move the largest eigenvalue ({n} completed trials)")
     if len(ratio):
         text = "importance($\\lambda$) / importance($k_r$):\n" + "\n".join(
-            f"{EVALUATOR_LABELS[r.evaluator]}: {_fmt_ratio(r.ratio)}" for r in ratio.itertuples())
-        ax.text(0.98, 0.04, text, transform=ax.transAxes, ha="right", va="bottom", fontsize=8,
-                bbox={"boxstyle": "round", "fc": "white", "ec": "0.7"})
+            f"{EVALUATOR_LABELS[r.evaluator]}: {_fmt_ratio(r.ratio)}" for r in ratio.itertuples()
+        )
+        ax.text(
+            0.98,
+            0.04,
+            text,
+            transform=ax.transAxes,
+            ha="right",
+            va="bottom",
+            fontsize=8,
+            bbox={"boxstyle": "round", "fc": "white", "ec": "0.7"},
+        )
     ax.legend(loc="center right")
     return fig
 
@@ -91,8 +106,7 @@ def draw_slices(trials, cfg):
     for ax, name in zip(axes.flat, PARAMETERS):
         sc = ax.scatter(done[name], done.spectral_radius, c=done.number, cmap="viridis", s=9, lw=0)
         if len(failed):
-            ax.plot(failed[name], np.zeros(len(failed)), "|", color="tab:red", ms=8,
-                    label=f"failed ({len(failed)})")
+            ax.plot(failed[name], np.zeros(len(failed)), "|", color="tab:red", ms=8, label=f"failed ({len(failed)})")
         ax.axhline(1.0, color="grey", lw=0.8, ls="--")
         d = space[name]
         if d.log:
@@ -110,8 +124,10 @@ def draw_slices(trials, cfg):
         fig.colorbar(sc, ax=axes, label="trial number", shrink=0.8)
     if len(failed):
         axes.flat[0].legend(loc="upper left", fontsize=7)
-    fig.suptitle(f"Spectral radius at the fixed point against each parameter ({len(done)} completed, "
-                 f"{len(failed)} failed trials)")
+    fig.suptitle(
+        f"Spectral radius at the fixed point against each parameter ({len(done)} completed, "
+        f"{len(failed)} failed trials)"
+    )
     return fig
 
 
@@ -134,8 +150,9 @@ def draw_contour(trials, grid, cfg):
         try:
             cs = ax_t.tricontourf(done.arm_stiffness, done.gain, done.spectral_radius, levels=levels, cmap="viridis")
             if lo < 1.0 < hi:
-                ax_t.tricontour(done.arm_stiffness, done.gain, done.spectral_radius, levels=[1.0], colors="w",
-                                linewidths=1.6)
+                ax_t.tricontour(
+                    done.arm_stiffness, done.gain, done.spectral_radius, levels=[1.0], colors="w", linewidths=1.6
+                )
         except (ValueError, RuntimeError):  # degenerate triangulation (few or collinear trials)
             cs = None
     ax_t.plot(done.arm_stiffness, done.gain, ".", color="k", ms=2, alpha=0.5)
@@ -155,8 +172,9 @@ def draw_contour(trials, grid, cfg):
         ax.grid(False)
     ax_t.set_ylabel(LABELS["gain"])
     ax_t.set_ylim(space["gain"].low, space["gain"].high)
-    fig.colorbar(cs if cs is not None else cg, ax=(ax_t, ax_g), label="spectral radius [-] (white line: 1)",
-                 format="%.2f")
+    fig.colorbar(
+        cs if cs is not None else cg, ax=(ax_t, ax_g), label="spectral radius [-] (white line: 1)", format="%.2f"
+    )
     fig.suptitle("Spectral radius at the fixed point over $\\lambda$ and the arm stiffness")
     return fig
 
@@ -173,8 +191,9 @@ def draw_partial_dependence(pd_table, cfg):
     """
     space = search_space(cfg)
     params = [p for p in PD_PARAMETERS if (pd_table.parameter == p).any()]
-    fig, axes = new_figure(1, max(len(params), 1), figsize=(11.0, 4.6), sharey=True, squeeze=False,
-                           layout="constrained")
+    fig, axes = new_figure(
+        1, max(len(params), 1), figsize=(11.0, 4.6), sharey=True, squeeze=False, layout="constrained"
+    )
     for ax, param in zip(axes.flat, params):
         sub = pd_table[pd_table.parameter == param]
         for method, style in METHOD_STYLES.items():
@@ -182,8 +201,17 @@ def draw_partial_dependence(pd_table, cfg):
             if m.empty:
                 continue
             if method == "trial_bins":
-                ax.errorbar(m.x, m.spectral_radius, yerr=m["std"], color=style["color"], ls="none",
-                            marker=style["marker"], ms=4, capsize=2, label=style["label"])
+                ax.errorbar(
+                    m.x,
+                    m.spectral_radius,
+                    yerr=m["std"],
+                    color=style["color"],
+                    ls="none",
+                    marker=style["marker"],
+                    ms=4,
+                    capsize=2,
+                    label=style["label"],
+                )
             else:
                 ax.plot(m.x, m.spectral_radius, color=style["color"], ls=style["ls"], label=style["label"])
             if method == "uniform_average":

@@ -37,24 +37,38 @@ def uniform_samples(cfg, space, n, rng):
     for name in PARAMETERS:  # fixed order: the random stream depends on it
         d = space[name]
         u = rng.random(n)
-        out[name] = np.exp(np.log(d.low) + u * (np.log(d.high) - np.log(d.low))) if d.log else d.low + u * (d.high - d.low)
+        out[name] = (
+            np.exp(np.log(d.low) + u * (np.log(d.high) - np.log(d.low))) if d.log else d.low + u * (d.high - d.low)
+        )
     return out
 
 
 def _summary(x, values, method, parameter):
     ok = np.isfinite(values)
     v = values[ok]
-    return {"method": method, "parameter": parameter, "x": float(x),
-            "spectral_radius": float(v.mean()) if v.size else float("nan"),
-            "std": float(v.std(ddof=1)) if v.size > 1 else float("nan"),
-            "q10": float(np.quantile(v, 0.1)) if v.size else float("nan"),
-            "q90": float(np.quantile(v, 0.9)) if v.size else float("nan"),
-            "count": int(v.size), "failed": int((~ok).sum())}
+    return {
+        "method": method,
+        "parameter": parameter,
+        "x": float(x),
+        "spectral_radius": float(v.mean()) if v.size else float("nan"),
+        "std": float(v.std(ddof=1)) if v.size > 1 else float("nan"),
+        "q10": float(np.quantile(v, 0.1)) if v.size else float("nan"),
+        "q90": float(np.quantile(v, 0.9)) if v.size else float("nan"),
+        "count": int(v.size),
+        "failed": int((~ok).sum()),
+    }
 
 
-def partial_dependence_table(cfg: Mapping, sym, trials: pd.DataFrame | None = None, *, points: int = PD_POINTS,
-                             samples: int = PD_SAMPLES, bins: int = PD_BINS,
-                             parameters=PD_PARAMETERS) -> pd.DataFrame:
+def partial_dependence_table(
+    cfg: Mapping,
+    sym,
+    trials: pd.DataFrame | None = None,
+    *,
+    points: int = PD_POINTS,
+    samples: int = PD_SAMPLES,
+    bins: int = PD_BINS,
+    parameters=PD_PARAMETERS,
+) -> pd.DataFrame:
     """Dependence of the spectral radius on lambda and on the stiffness, three ways.
 
     ``sweep_at_defaults``
@@ -98,8 +112,9 @@ def partial_dependence_table(cfg: Mapping, sym, trials: pd.DataFrame | None = No
             val = np.where(trials["state"].to_numpy() == "COMPLETE", trials["spectral_radius"].to_numpy(float), np.nan)
             for b in range(bins):
                 rows.append(_summary(centres[b], val[idx == b], "trial_bins", param))
-    return pd.DataFrame(rows, columns=["method", "parameter", "x", "spectral_radius", "std", "q10", "q90", "count",
-                                       "failed"])
+    return pd.DataFrame(
+        rows, columns=["method", "parameter", "x", "spectral_radius", "std", "q10", "q90", "count", "failed"]
+    )
 
 
 def dependence_ranges(pd_table: pd.DataFrame) -> pd.DataFrame:
@@ -108,8 +123,15 @@ def dependence_ranges(pd_table: pd.DataFrame) -> pd.DataFrame:
     for (method, param), grp in pd_table.groupby(["method", "parameter"], sort=False):
         v = grp.spectral_radius.to_numpy(float)
         v = v[np.isfinite(v)]
-        rows.append({"method": method, "parameter": param, "range": float(v.max() - v.min()) if v.size else float("nan"),
-                     "min": float(v.min()) if v.size else float("nan"), "max": float(v.max()) if v.size else float("nan")})
+        rows.append(
+            {
+                "method": method,
+                "parameter": param,
+                "range": float(v.max() - v.min()) if v.size else float("nan"),
+                "min": float(v.min()) if v.size else float("nan"),
+                "max": float(v.max()) if v.size else float("nan"),
+            }
+        )
     return pd.DataFrame(rows, columns=["method", "parameter", "range", "min", "max"])
 
 

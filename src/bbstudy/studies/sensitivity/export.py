@@ -28,23 +28,38 @@ from bbstudy.studies.sensitivity.workers import trials_tables
 
 #: the files an export writes into the output directory
 #: (file names from :data:`bbstudy.io.paths.OUTPUTS`, key ``sensitivity_<key>``)
-TABLE_FILES = {key: Path(OUTPUTS[f"sensitivity_{key}"]).name
-               for key in ("trials", "timing", "importances", "ratio", "partial_dependence", "grid")}
+TABLE_FILES = {
+    key: Path(OUTPUTS[f"sensitivity_{key}"]).name
+    for key in ("trials", "timing", "importances", "ratio", "partial_dependence", "grid")
+}
 
 
 def provenance_extra(cfg: Mapping, stage: str, spec: StorageSpec | None = None, **more) -> dict:
     """Provenance entries of a sensitivity table (the storage masked)."""
-    extra = {"stage": stage, "study_name": study_name(cfg), "sampler": sampler_settings(cfg),
-             "objective_version": OBJECTIVE_VERSION}
+    extra = {
+        "stage": stage,
+        "study_name": study_name(cfg),
+        "sampler": sampler_settings(cfg),
+        "objective_version": OBJECTIVE_VERSION,
+    }
     if spec is not None:
         extra["storage"] = spec.describe()
     extra.update(more)
     return extra
 
 
-def export_tables(cfg: Mapping, trials_list, out_dir, sym, *, spec: StorageSpec | None = None,
-                  extra: Mapping | None = None, points: int = PD_POINTS, samples: int = PD_SAMPLES,
-                  grid_points: int = GRID_POINTS) -> dict[str, Path]:
+def export_tables(
+    cfg: Mapping,
+    trials_list,
+    out_dir,
+    sym,
+    *,
+    spec: StorageSpec | None = None,
+    extra: Mapping | None = None,
+    points: int = PD_POINTS,
+    samples: int = PD_SAMPLES,
+    grid_points: int = GRID_POINTS,
+) -> dict[str, Path]:
     """Write every table of :data:`TABLE_FILES` for a finished study into ``out_dir``."""
     out_dir = Path(out_dir)
     paths = {k: out_dir / v for k, v in TABLE_FILES.items()}
@@ -58,7 +73,12 @@ def export_tables(cfg: Mapping, trials_list, out_dir, sym, *, spec: StorageSpec 
     write_table(imp, paths["importances"], cfg, seed=fanova_seed(cfg), extra=ev)
     write_table(importance_ratio_table(imp), paths["ratio"], cfg, seed=fanova_seed(cfg), extra=ev)
     pd_seed = derived_seed(cfg, "sensitivity", "partial_dependence")
-    write_table(partial_dependence_table(cfg, sym, trials, points=points, samples=samples), paths["partial_dependence"],
-                cfg, seed=pd_seed, extra={**base, "points": points, "samples": samples, "bins": PD_BINS})
+    write_table(
+        partial_dependence_table(cfg, sym, trials, points=points, samples=samples),
+        paths["partial_dependence"],
+        cfg,
+        seed=pd_seed,
+        extra={**base, "points": points, "samples": samples, "bins": PD_BINS},
+    )
     write_table(grid_table(cfg, sym, grid_points), paths["grid"], cfg, extra={**base, "points": grid_points})
     return paths

@@ -38,8 +38,10 @@ def fanova_seed(cfg: Mapping) -> int:
 
 def evaluator_settings(cfg: Mapping) -> dict:
     """What :func:`evaluators` uses (recorded in the provenance)."""
-    return {"fanova": {"class": "FanovaImportanceEvaluator", "seed": fanova_seed(cfg), **FANOVA_SETTINGS},
-            "ped_anova": {"class": "PedAnovaImportanceEvaluator", **PED_ANOVA_SETTINGS}}
+    return {
+        "fanova": {"class": "FanovaImportanceEvaluator", "seed": fanova_seed(cfg), **FANOVA_SETTINGS},
+        "ped_anova": {"class": "PedAnovaImportanceEvaluator", **PED_ANOVA_SETTINGS},
+    }
 
 
 def importance_table(trials: pd.DataFrame, cfg: Mapping) -> pd.DataFrame:
@@ -56,21 +58,30 @@ def importance_table(trials: pd.DataFrame, cfg: Mapping) -> pd.DataFrame:
     columns = ["evaluator", "parameter", "importance", "importance_raw", "rank", "n_complete"]
     n_complete = int((trials["state"] == "COMPLETE").sum())
     if n_complete < 2:
-        return pd.DataFrame({c: pd.Series(dtype=t) for c, t in zip(columns, [str, str, float, float, "int64", "int64"])})
+        return pd.DataFrame(
+            {c: pd.Series(dtype=t) for c, t in zip(columns, [str, str, float, float, "int64", "int64"])}
+        )
     study = study_from_trials(trials, cfg)
     rows = []
     for name, evaluator in evaluators(cfg).items():
         with warnings.catch_warnings(), optuna_quiet():
             warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-            raw = optuna.importance.get_param_importances(study, evaluator=evaluator, params=list(PARAMETERS),
-                                                          normalize=False)
+            raw = optuna.importance.get_param_importances(
+                study, evaluator=evaluator, params=list(PARAMETERS), normalize=False
+            )
         total = float(sum(raw.values()))
         order = sorted(PARAMETERS, key=lambda p: (-raw[p], PARAMETERS.index(p)))
         for param in PARAMETERS:
-            rows.append({"evaluator": name, "parameter": param,
-                         "importance": float(raw[param]) / total if total > 0 else float("nan"),
-                         "importance_raw": float(raw[param]), "rank": order.index(param) + 1,
-                         "n_complete": n_complete})
+            rows.append(
+                {
+                    "evaluator": name,
+                    "parameter": param,
+                    "importance": float(raw[param]) / total if total > 0 else float("nan"),
+                    "importance_raw": float(raw[param]),
+                    "rank": order.index(param) + 1,
+                    "n_complete": n_complete,
+                }
+            )
     return pd.DataFrame(rows, columns=columns)
 
 
@@ -91,8 +102,26 @@ def importance_ratio_table(importances: pd.DataFrame) -> pd.DataFrame:
             continue
         g, k = float(sub.loc["gain", "importance"]), float(sub.loc["arm_stiffness", "importance"])
         ratio = g / k if k > 0 else (float("inf") if g > 0 else float("nan"))
-        rows.append({"evaluator": name, "importance_gain": g, "importance_arm_stiffness": k, "ratio": ratio,
-                     "rank_gain": int(sub.loc["gain", "rank"]), "rank_arm_stiffness": int(sub.loc["arm_stiffness", "rank"]),
-                     "n_complete": int(sub["n_complete"].iloc[0])})
-    return pd.DataFrame(rows, columns=["evaluator", "importance_gain", "importance_arm_stiffness", "ratio",
-                                       "rank_gain", "rank_arm_stiffness", "n_complete"])
+        rows.append(
+            {
+                "evaluator": name,
+                "importance_gain": g,
+                "importance_arm_stiffness": k,
+                "ratio": ratio,
+                "rank_gain": int(sub.loc["gain", "rank"]),
+                "rank_arm_stiffness": int(sub.loc["arm_stiffness", "rank"]),
+                "n_complete": int(sub["n_complete"].iloc[0]),
+            }
+        )
+    return pd.DataFrame(
+        rows,
+        columns=[
+            "evaluator",
+            "importance_gain",
+            "importance_arm_stiffness",
+            "ratio",
+            "rank_gain",
+            "rank_arm_stiffness",
+            "n_complete",
+        ],
+    )

@@ -76,8 +76,12 @@ def evaluate_parameters(cfg: Mapping, values: Mapping[str, float], sym) -> dict:
     radius = float(a["spectral_radius"][0])
     if not math.isfinite(radius):
         raise TrialFailed("jacobian_failed: the Jacobian at the fixed point is not finite")
-    return {"spectral_radius": radius, "state": fp.state[0].copy(), "eigenvalues": a["eigenvalues"][0].copy(),
-            "residual": float(fp.residual[0])}
+    return {
+        "spectral_radius": radius,
+        "state": fp.state[0].copy(),
+        "eigenvalues": a["eigenvalues"][0].copy(),
+        "residual": float(fp.residual[0]),
+    }
 
 
 def evaluate_batch(cfg: Mapping, values: Mapping[str, Any], sym) -> pd.DataFrame:
@@ -96,7 +100,10 @@ def evaluate_batch(cfg: Mapping, values: Mapping[str, Any], sym) -> pd.DataFrame
     """
     shape = np.broadcast(*[np.asarray(v) for v in values.values()]).shape if values else ()
     n = int(np.prod(shape)) if shape else 1
-    merged = {**default_values(cfg), **{k: np.broadcast_to(np.asarray(v, float), shape).reshape(n) for k, v in values.items()}}
+    merged = {
+        **default_values(cfg),
+        **{k: np.broadcast_to(np.asarray(v, float), shape).reshape(n) for k, v in values.items()},
+    }
     table = pd.DataFrame({name: np.broadcast_to(np.asarray(merged[name], float), (n,)).copy() for name in PARAMETERS})
     p, c = physical_parameters(cfg, {name: table[name].to_numpy() for name in PARAMETERS})
     problems = parameter_problems(cfg, p)
@@ -110,8 +117,11 @@ def evaluate_batch(cfg: Mapping, values: Mapping[str, Any], sym) -> pd.DataFrame
             fp = solve_fixed_points_two_pass(ps, cs)
             a = analyse(sym.jacobian(fp.state, ps, cs))
         r = np.where(fp.converged, a["spectral_radius"], np.nan)
-        why = np.where(fp.converged, np.where(np.isfinite(r), "ok", "jacobian_failed"),
-                       np.char.add("no_fixed_point: ", fp.reason.astype(str))).astype(object)
+        why = np.where(
+            fp.converged,
+            np.where(np.isfinite(r), "ok", "jacobian_failed"),
+            np.char.add("no_fixed_point: ", fp.reason.astype(str)),
+        ).astype(object)
         radius[ok] = np.where(np.isfinite(r), r, np.nan)
         reason[ok] = why
     table["spectral_radius"] = radius

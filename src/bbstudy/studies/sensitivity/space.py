@@ -133,8 +133,12 @@ def make_sampler(cfg: Mapping, worker_index: int = 0):
     s = sampler_settings(cfg, worker_index)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-        return optuna.samplers.TPESampler(seed=s["seed"], n_startup_trials=s["n_startup_trials"],
-                                          multivariate=s["multivariate"], constant_liar=s["constant_liar"])
+        return optuna.samplers.TPESampler(
+            seed=s["seed"],
+            n_startup_trials=s["n_startup_trials"],
+            multivariate=s["multivariate"],
+            constant_liar=s["constant_liar"],
+        )
 
 
 def default_values(cfg: Mapping) -> dict[str, float]:
@@ -163,9 +167,15 @@ def physical_parameters(cfg: Mapping, values: Mapping[str, Any]):
         v = {name: float(a) for name, a in zip(PARAMETERS, arrays)}
     with np.errstate(invalid="ignore", divide="ignore"):  # invalid sets are reported by parameter_problems
         p = ImpactParameters.from_physical(
-            ball_mass=v["ball_mass"], ball_radius=cfg["ball"]["radius"], quality_factor=v["quality_factor"],
-            racket_mass=cfg["racket"]["mass"], arm_stiffness=v["arm_stiffness"], arm_damping=v["arm_damping"],
-            contact_time=v["contact_time"], gravity=cfg["gravity"], rule=cfg["impact"]["ball_stiffness_rule"],
+            ball_mass=v["ball_mass"],
+            ball_radius=cfg["ball"]["radius"],
+            quality_factor=v["quality_factor"],
+            racket_mass=cfg["racket"]["mass"],
+            arm_stiffness=v["arm_stiffness"],
+            arm_damping=v["arm_damping"],
+            contact_time=v["contact_time"],
+            gravity=cfg["gravity"],
+            rule=cfg["impact"]["ball_stiffness_rule"],
         )
     return p, ControlParameters(gain=v["gain"], target_height=v["target_height"])
 
@@ -185,8 +195,10 @@ def parameter_problems(cfg: Mapping, p) -> np.ndarray:
         if modal:
             low, high = modal_forbidden_window(float(m_b[i]), float(m_r[i]), float(T_c[i]))
             if low <= k_r[i] <= high:
-                out[i] = (f"invalid_parameters: arm_stiffness = {k_r[i]:.6g} N/m lies in the modal rule's "
-                          f"forbidden window [{low:.6g}, {high:.6g}] N/m (MODEL 2)")
+                out[i] = (
+                    f"invalid_parameters: arm_stiffness = {k_r[i]:.6g} N/m lies in the modal rule's "
+                    f"forbidden window [{low:.6g}, {high:.6g}] N/m (MODEL 2)"
+                )
                 continue
         with np.errstate(invalid="ignore"):
             if not (np.isfinite(k_b[i]) and k_b[i] > 0):

@@ -73,8 +73,10 @@ def parse_storage(url: str | None, out_dir) -> StorageSpec:
     except Exception:  # noqa: BLE001 - any parse failure is the same bad input
         raise StorageError("is not a database URL; expected postgresql://user:password@host[:port]/database") from None
     if parsed.drivername not in _RDB_SCHEMES:
-        raise StorageError(f"unsupported scheme {parsed.drivername!r}; expected postgresql://user:password@host[:port]/"
-                           "database (without --storage, the journal file in --out-dir)")
+        raise StorageError(
+            f"unsupported scheme {parsed.drivername!r}; expected postgresql://user:password@host[:port]/"
+            "database (without --storage, the journal file in --out-dir)"
+        )
     if not parsed.database:
         raise StorageError("names no database; expected postgresql://user:password@host[:port]/database")
     return StorageSpec("rdb", url)
@@ -102,8 +104,9 @@ class _Backend:
                 self.storage = self._open_rdb(spec.location)
             except Exception as exc:  # noqa: BLE001 - connection, authentication, permissions
                 raise StorageError(f"cannot open the storage ({_one_line(exc)})") from None
-            self._lock_key = int.from_bytes(hashlib.sha256(f"bbstudy-claim:{name}".encode()).digest()[:8],
-                                            "big", signed=True)
+            self._lock_key = int.from_bytes(
+                hashlib.sha256(f"bbstudy-claim:{name}".encode()).digest()[:8], "big", signed=True
+            )
             self._conn = None
         else:
             raise ValueError(f"storage kind {spec.kind!r}")
@@ -209,15 +212,21 @@ def open_study(cfg: Mapping, backend: _Backend, worker_index: int = 0):
     """Create or load the config's study in a storage, with a worker's sampler."""
     name = study_name(cfg)
     with optuna_quiet():
-        study = optuna.create_study(study_name=name, storage=backend.storage,
-                                    sampler=make_sampler(cfg, worker_index),
-                                    direction=cfg["sensitivity"]["direction"], load_if_exists=True)
+        study = optuna.create_study(
+            study_name=name,
+            storage=backend.storage,
+            sampler=make_sampler(cfg, worker_index),
+            direction=cfg["sensitivity"]["direction"],
+            load_if_exists=True,
+        )
     recorded = study.user_attrs.get("bbstudy_study_slice")
     current = study_slice(cfg)
     if recorded is None:
         study.set_user_attr("bbstudy_study_slice", current)
-        study.set_user_attr("bbstudy_objective", "spectral radius of the reduced map's symbolic Jacobian at its "
-                                                 "fixed point (paper eqs. 13-14, MODEL.md 5)")
+        study.set_user_attr(
+            "bbstudy_objective",
+            "spectral radius of the reduced map's symbolic Jacobian at its fixed point (paper eqs. 13-14, MODEL.md 5)",
+        )
     elif recorded != current:
         raise RuntimeError(f"study {name} in {backend.spec} was created for another config slice")
     return study

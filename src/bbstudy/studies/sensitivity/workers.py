@@ -63,8 +63,15 @@ class _Progress:
         self.emit(f"sensitivity: {done}/{self.n} trials ({100 * done // self.n}%), {rate:.1f} trials/s{extra}")
 
 
-def run_worker(cfg: Mapping, spec: StorageSpec, n_trials: int, *, worker_index: int = 0,
-               cache_dir=None, progress: Callable[[str], None] | None = None) -> WorkerReport:
+def run_worker(
+    cfg: Mapping,
+    spec: StorageSpec,
+    n_trials: int,
+    *,
+    worker_index: int = 0,
+    cache_dir=None,
+    progress: Callable[[str], None] | None = None,
+) -> WorkerReport:
     """Run trials until the study has ``n_trials`` (claimed under the storage's lock).
 
     Parameters
@@ -162,8 +169,16 @@ class StudyReport:
         return 1e3 * self.objective_seconds / self.evaluated if self.evaluated else float("nan")
 
 
-def run_study(cfg: Mapping, spec: StorageSpec, n_trials: int, *, workers: int = 1, worker_index: int = 0,
-              cache_dir=None, progress: Callable[[str], None] | None = None) -> StudyReport:
+def run_study(
+    cfg: Mapping,
+    spec: StorageSpec,
+    n_trials: int,
+    *,
+    workers: int = 1,
+    worker_index: int = 0,
+    cache_dir=None,
+    progress: Callable[[str], None] | None = None,
+) -> StudyReport:
     """Run the study with ``workers`` local processes (1: in this process).
 
     With several workers each is a separate process (``spawn``; the storage URL goes to
@@ -180,14 +195,20 @@ def run_study(cfg: Mapping, spec: StorageSpec, n_trials: int, *, workers: int = 
         open_study(cfg, backend, worker_index)  # created once, before any worker
         sid = backend.study_id()
         if workers == 1:
-            reports.append(run_worker(cfg, spec, n_trials, worker_index=worker_index, cache_dir=cache_dir,
-                                      progress=progress))
+            reports.append(
+                run_worker(cfg, spec, n_trials, worker_index=worker_index, cache_dir=cache_dir, progress=progress)
+            )
         else:
             ctx = multiprocessing.get_context("spawn")
             queue = ctx.Queue()
-            procs = [ctx.Process(target=_worker_main, name=f"bbstudy-sensitivity-worker-{worker_index + i}",
-                                 args=(dict(cfg), spec, n_trials, worker_index + i, str(cache_dir), queue))
-                     for i in range(workers)]
+            procs = [
+                ctx.Process(
+                    target=_worker_main,
+                    name=f"bbstudy-sensitivity-worker-{worker_index + i}",
+                    args=(dict(cfg), spec, n_trials, worker_index + i, str(cache_dir), queue),
+                )
+                for i in range(workers)
+            ]
             reporter = _Progress(n_trials, progress)
             try:
                 for proc in procs:
@@ -218,10 +239,17 @@ def run_study(cfg: Mapping, spec: StorageSpec, n_trials: int, *, workers: int = 
         backend.close()
     states = [t.state for t in trials]
     return StudyReport(
-        study_name=name, storage=spec.describe(), n_trials=n_trials, workers=workers, total=len(trials),
-        complete=states.count(TrialState.COMPLETE), failed=states.count(TrialState.FAIL),
-        running=states.count(TrialState.RUNNING), evaluated=sum(r.evaluated for r in reports),
-        seconds=time.perf_counter() - t0, objective_seconds=sum(r.objective_seconds for r in reports),
+        study_name=name,
+        storage=spec.describe(),
+        n_trials=n_trials,
+        workers=workers,
+        total=len(trials),
+        complete=states.count(TrialState.COMPLETE),
+        failed=states.count(TrialState.FAIL),
+        running=states.count(TrialState.RUNNING),
+        evaluated=sum(r.evaluated for r in reports),
+        seconds=time.perf_counter() - t0,
+        objective_seconds=sum(r.objective_seconds for r in reports),
         worker_reports=reports,
     )
 
@@ -258,8 +286,19 @@ def trials_tables(trials) -> tuple[pd.DataFrame, pd.DataFrame]:
         strings), ``duration_seconds``: not reproducible, kept apart.
     """
     if isinstance(trials, optuna.Study):
-        df = trials.trials_dataframe(attrs=("number", "value", "datetime_start", "datetime_complete", "duration",
-                                            "params", "user_attrs", "state"), multi_index=False)
+        df = trials.trials_dataframe(
+            attrs=(
+                "number",
+                "value",
+                "datetime_start",
+                "datetime_complete",
+                "duration",
+                "params",
+                "user_attrs",
+                "state",
+            ),
+            multi_index=False,
+        )
     else:  # the same columns as Study.trials_dataframe, from a list
         with optuna_quiet():
             study = optuna.create_study(storage=optuna.storages.InMemoryStorage())
@@ -276,7 +315,9 @@ def trials_tables(trials) -> tuple[pd.DataFrame, pd.DataFrame]:
         out[name] = pd.to_numeric(col(f"params_{name}", np.nan), errors="coerce").astype("float64")
     out["stable"] = (out["state"] == "COMPLETE") & (out["spectral_radius"] < 1.0)
     reasons = col(f"user_attrs_{FAILURE_ATTR}")
-    out["failure_reason"] = [None if (r is None or (isinstance(r, float) and math.isnan(r))) else str(r) for r in reasons]
+    out["failure_reason"] = [
+        None if (r is None or (isinstance(r, float) and math.isnan(r))) else str(r) for r in reasons
+    ]
     workers = pd.to_numeric(col(f"user_attrs_{WORKER_ATTR}", np.nan), errors="coerce")
     out["worker"] = workers.astype("Int64")
     out = out.sort_values("number", kind="stable").reset_index(drop=True)
@@ -284,13 +325,19 @@ def trials_tables(trials) -> tuple[pd.DataFrame, pd.DataFrame]:
     def iso(series):
         return [None if pd.isna(v) else pd.Timestamp(v).isoformat() for v in series]
 
-    timing = pd.DataFrame({
-        "number": col("number").astype("int64"),
-        "worker": workers.astype("Int64"),
-        "datetime_start": iso(col("datetime_start")),
-        "datetime_complete": iso(col("datetime_complete")),
-        "duration_seconds": [None if pd.isna(v) else pd.Timedelta(v).total_seconds() for v in col("duration")],
-    }).sort_values("number", kind="stable").reset_index(drop=True)
+    timing = (
+        pd.DataFrame(
+            {
+                "number": col("number").astype("int64"),
+                "worker": workers.astype("Int64"),
+                "datetime_start": iso(col("datetime_start")),
+                "datetime_complete": iso(col("datetime_complete")),
+                "duration_seconds": [None if pd.isna(v) else pd.Timedelta(v).total_seconds() for v in col("duration")],
+            }
+        )
+        .sort_values("number", kind="stable")
+        .reset_index(drop=True)
+    )
     timing["duration_seconds"] = timing["duration_seconds"].astype("float64")
     return out, timing
 
@@ -303,16 +350,25 @@ def study_from_trials(trials: pd.DataFrame, cfg: Mapping):
     """
     dists = search_space(cfg)
     with optuna_quiet():
-        study = optuna.create_study(storage=optuna.storages.InMemoryStorage(), direction=cfg["sensitivity"]["direction"],
-                                    sampler=optuna.samplers.RandomSampler(seed=0))
+        study = optuna.create_study(
+            storage=optuna.storages.InMemoryStorage(),
+            direction=cfg["sensitivity"]["direction"],
+            sampler=optuna.samplers.RandomSampler(seed=0),
+        )
         frozen = []
         for row in trials.sort_values("number").itertuples(index=False):
             params = {name: float(getattr(row, name)) for name in PARAMETERS}
             if row.state == "COMPLETE":
                 frozen.append(create_trial(params=params, distributions=dists, value=float(row.spectral_radius)))
             elif row.state == "FAIL":
-                frozen.append(create_trial(params=params, distributions=dists, state=TrialState.FAIL,
-                                           user_attrs={FAILURE_ATTR: row.failure_reason}))
+                frozen.append(
+                    create_trial(
+                        params=params,
+                        distributions=dists,
+                        state=TrialState.FAIL,
+                        user_attrs={FAILURE_ATTR: row.failure_reason},
+                    )
+                )
             else:
                 raise ValueError(f"trial {row.number} is {row.state}: export only a finished study")
         study.add_trials(frozen)
