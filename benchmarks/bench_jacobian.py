@@ -45,7 +45,7 @@ def best_rate(fn, points, repeats=3, min_time=0.5):
 
 def central_differences(X, p, c, modes):
     """Reference: the Jacobian by central differences of the numeric map (8 map calls)."""
-    J = np.empty(X.shape + (4,))
+    J = np.empty((*X.shape, 4))
     for j in range(4):
         h = 1e-6 * np.abs(X[:, j])
         plus, minus = X.copy(), X.copy()
@@ -60,7 +60,8 @@ def main(cache_dir):
     t0 = time.perf_counter()
     sym = symbolic.generate(cache_dir)
     load = time.perf_counter() - t0
-    cfg = yaml.safe_load(open(ROOT / "config.yaml"))
+    with (ROOT / "config.yaml").open() as f:
+        cfg = yaml.safe_load(f)
     rng = np.random.default_rng(0)
     p, c = impact_parameters(cfg), control_parameters(cfg)
     pN = impact_parameters(cfg, arm_stiffness=rng.uniform(25.0, 2000.0, N), ball_mass=rng.uniform(0.01, 0.2, N))

@@ -40,7 +40,8 @@ def best_rate(fn, bounces, repeats=3, min_time=0.5):
 
 
 def main():
-    cfg = yaml.safe_load(open(ROOT / "config.yaml"))
+    with (ROOT / "config.yaml").open() as f:
+        cfg = yaml.safe_load(f)
     p, c = impact_parameters(cfg), control_parameters(cfg)
     sim = cfg["simulation"]
     K = 50
@@ -58,7 +59,9 @@ def main():
         A, xb, vb, xr = start_state(
             rng.uniform(0.03, 0.07, N), rng.uniform(0.1, 0.3, N), rng.uniform(2.8, 3.3, N), p.ball_radius
         )
-        rows.append((f"batched map, N = {N}", N, best_rate(lambda: simulate_map(A, xb, vb, xr, K, p, c), N * K)))
+        # best_rate calls the lambda within this iteration; the defaults only pin the state for ruff (B023)
+        rate = best_rate(lambda A=A, xb=xb, vb=vb, xr=xr: simulate_map(A, xb, vb, xr, K, p, c), N * K)
+        rows.append((f"batched map, N = {N}", N, rate))
     ref = rows[0][2]
     print("| engine | runs per call | bounce evaluations / s | ratio to DOP853 |")
     print("|---|---:|---:|---:|")

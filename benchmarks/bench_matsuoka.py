@@ -22,14 +22,15 @@ args = parser.parse_args()
 os.environ["NUMBA_NUM_THREADS"] = str(args.threads)
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-import numpy as np  # noqa: E402
+# numba reads NUMBA_NUM_THREADS when it is first imported: these imports must follow the setting above
+import numpy as np  # noqa: E402  # after NUMBA_NUM_THREADS is set
 
-from bbstudy.analysis.success import judge
-from bbstudy.config import load_config  # noqa: E402
-from bbstudy.engines.fast import param_row, release_states, simulate_fast  # noqa: E402
-from bbstudy.engines.ode import apex_series, simulate_matsuoka
-from bbstudy.model import status as st  # noqa: E402
-from bbstudy.model.matsuoka import params_from_config
+from bbstudy.analysis.success import judge  # noqa: E402  # after NUMBA_NUM_THREADS is set
+from bbstudy.config import load_config  # noqa: E402  # after NUMBA_NUM_THREADS is set
+from bbstudy.engines.fast import param_row, release_states, simulate_fast  # noqa: E402  # after NUMBA_NUM_THREADS is set
+from bbstudy.engines.ode import apex_series, simulate_matsuoka  # noqa: E402  # after NUMBA_NUM_THREADS is set
+from bbstudy.model import status as st  # noqa: E402  # after NUMBA_NUM_THREADS is set
+from bbstudy.model.matsuoka import params_from_config  # noqa: E402  # after NUMBA_NUM_THREADS is set
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -61,7 +62,7 @@ def main():
     t = time.perf_counter()
     ref = [
         apex_series(simulate_matsuoka(mp, impact, a, b, n)[0], n)
-        for a, b in zip(x0[: args.reference_runs], v0[: args.reference_runs])
+        for a, b in zip(x0[: args.reference_runs], v0[: args.reference_runs], strict=True)
     ]
     t_ref = time.perf_counter() - t
     apex = np.array([r[0] for r in ref])

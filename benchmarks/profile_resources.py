@@ -21,7 +21,7 @@ def measured(run):
     rules = {}
     for tsv in sorted((ROOT / "results" / run / "benchmarks").glob("*.tsv")):
         rule = re.sub(r"_\d+$", "", tsv.stem)  # shards: one rule
-        with open(tsv) as fh:
+        with tsv.open() as fh:
             row = next(csv.DictReader(fh, delimiter="\t"))
         s, rss = float(row["s"]), float(row["max_rss"]) if row["max_rss"] != "NA" else 0.0
         old = rules.get(rule, (0.0, 0.0))
@@ -43,8 +43,8 @@ def main():
         print(f"  {rule}: 1")
     print("set-resources:")
     for rule, (s, rss) in rules.items():
-        mem = max(floor_mem, int(math.ceil(mem_factor * rss / 100.0)) * 100)
-        minutes = max(floor_min, int(math.ceil(time_factor * s / 60.0)))
+        mem = max(floor_mem, math.ceil(mem_factor * rss / 100.0) * 100)
+        minutes = max(floor_min, math.ceil(time_factor * s / 60.0))
         print(f"  {rule}:  # {s:.0f} s, {rss:.0f} MB")
         print(f"    mem_mb: {mem}")
         print(f"    runtime: {minutes}")

@@ -21,7 +21,7 @@ def stage_seconds(run):
     times, jobs = defaultdict(float), defaultdict(int)
     for tsv in sorted((ROOT / "results" / run / "benchmarks").glob("*.tsv")):
         rule = re.sub(r"_\d+$", "", tsv.stem)
-        with open(tsv) as fh:
+        with tsv.open() as fh:
             times[rule] += float(next(csv.DictReader(fh, delimiter="\t"))["s"])
         jobs[rule] += 1
     return times, jobs

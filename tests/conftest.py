@@ -10,7 +10,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 @pytest.fixture(scope="session")
 def default_config():
-    with open(ROOT / "config.yaml") as fh:
+    with (ROOT / "config.yaml").open() as fh:
         return yaml.safe_load(fh)
 
 

@@ -12,7 +12,6 @@ installation when it was missing.
 
 from __future__ import annotations
 
-import glob
 import os
 import pwd
 import re
@@ -28,15 +27,15 @@ INSTALL_TIMEOUT = 900  # [s] apt-get update + install on a fresh machine (about 
 START_TIMEOUT = 60  # [s]
 
 
-def _version_key(path: str) -> tuple:
+def _version_key(path: Path) -> tuple:
     return tuple(int(x) for x in re.findall(r"\d+", Path(path).parent.name) or [0])
 
 
 def find_bindir() -> Path | None:
     """The directory of ``initdb`` and ``pg_ctl``: the newest /usr/lib/postgresql/*/bin, else PATH."""
-    for bindir in sorted(glob.glob("/usr/lib/postgresql/*/bin"), key=_version_key, reverse=True):
-        if all(os.access(Path(bindir) / exe, os.X_OK) for exe in ("initdb", "pg_ctl", "postgres")):
-            return Path(bindir)
+    for bindir in sorted(Path("/usr/lib/postgresql").glob("*/bin"), key=_version_key, reverse=True):
+        if all(os.access(bindir / exe, os.X_OK) for exe in ("initdb", "pg_ctl", "postgres")):
+            return bindir
     initdb, pg_ctl = shutil.which("initdb"), shutil.which("pg_ctl")
     if initdb and pg_ctl:
         return Path(os.path.realpath(initdb)).parent
@@ -52,7 +51,7 @@ def ensure_installed() -> Path:
         raise RuntimeError("PostgreSQL is not installed and installing it needs root: apt-get install -y postgresql")
     env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
     for cmd in (["apt-get", "update"], ["apt-get", "install", "-y", "--no-install-recommends", "postgresql"]):
-        done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=INSTALL_TIMEOUT)
+        done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=INSTALL_TIMEOUT, check=False)
         if done.returncode != 0:
             raise RuntimeError(f"{' '.join(cmd)} failed ({done.returncode}): {done.stderr[-2000:]}")
     bindir = find_bindir()
@@ -104,7 +103,7 @@ class PostgresServer:
         if self.os_user is not None:
             info = pwd.getpwnam(self.os_user)
             os.chown(self.root, info.pw_uid, info.pw_gid)
-        os.chmod(self.root, 0o700)
+        self.root.chmod(0o700)
         self.user, self.database = user, database
         self.password = "pw" + secrets.token_hex(16)
         self.started = False
@@ -121,7 +120,7 @@ class PostgresServer:
         argv = [str(c) for c in cmd]
         if self.os_user is not None:
             argv = ["runuser", "-u", self.os_user, "--", *argv]
-        done = subprocess.run(argv, capture_output=True, text=True, timeout=timeout, cwd=self.root)
+        done = subprocess.run(argv, capture_output=True, text=True, timeout=timeout, cwd=self.root, check=False)
         if done.returncode != 0:
             log = self.logfile.read_text()[-3000:] if self.logfile.exists() else ""
             raise RuntimeError(

@@ -63,7 +63,7 @@ def test_env_vars_override_the_paths(tmp_path):
 
 
 def test_default_config_loads_and_is_valid(cfg):
-    with open(DEFAULT_CONFIG_PATH) as fh:
+    with DEFAULT_CONFIG_PATH.open() as fh:
         assert cfg == yaml.safe_load(fh)
     assert validate_config(cfg) is cfg
 
@@ -220,7 +220,7 @@ BAD = [
 ]
 
 
-@pytest.mark.parametrize("override,key,value,allowed", BAD, ids=[b[0] for b in BAD])
+@pytest.mark.parametrize(("override", "key", "value", "allowed"), BAD, ids=[b[0] for b in BAD])
 def test_bad_value_message(override, key, value, allowed):
     err = error_for(override)
     assert (err.key, err.value, err.allowed) == (key, value, allowed)
@@ -346,7 +346,7 @@ def test_derived_seed_is_pinned(cfg):
 def test_derived_seed_rejects_other_labels(cfg):
     with pytest.raises(TypeError):
         derived_seed(cfg, [1, 2])
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="is not finite"):
         derived_seed(cfg, float("nan"))
 
 

@@ -22,7 +22,7 @@ def test_fixed_point_is_a_fixed_point_of_the_map(default_config, k_r, h_p):
     assert code[0] == st.OK
     assert np.abs(nxt - fp.state).max() <= RESIDUAL_TOLERANCE
     # the apex of the fixed point is the target
-    A, phi, dt, V = fp.state[0]
+    A, phi, _dt, V = fp.state[0]
     assert A * np.sin(phi) + p.ball_radius + V**2 / (2 * p.gravity) == pytest.approx(h_p, abs=1e-13)
 
 

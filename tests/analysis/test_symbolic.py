@@ -251,7 +251,7 @@ def _check_regenerated(root, directory, sym, match):
 
 def test_garbage_appended_to_the_module_is_detected(sym, tmp_path):
     root, directory = _copy_cache(sym, tmp_path)
-    with open(directory / symbolic.MODULE_FILE, "a") as fh:
+    with (directory / symbolic.MODULE_FILE).open("a") as fh:
         fh.write("\nthis is not python ][\n")
     _check_regenerated(root, directory, sym, "sha256")
 

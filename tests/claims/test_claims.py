@@ -55,7 +55,9 @@ def test_c5_verdict_crosses_its_threshold_when_the_table_does(small_cfg, sweep):
     edited = sweep.copy()
     high = edited.stiffness_level == "high"
     low = edited[~high].set_index(["ball_mass", "gain", "target_height"]).spectral_radius
-    keys = list(zip(edited.loc[high, "ball_mass"], edited.loc[high, "gain"], edited.loc[high, "target_height"]))
+    keys = list(
+        zip(edited.loc[high, "ball_mass"], edited.loc[high, "gain"], edited.loc[high, "target_height"], strict=True)
+    )
     edited.loc[high, "spectral_radius"] = 0.9 * low.loc[keys].to_numpy()
     assert _verdict(evaluate_claims({"eigen_sweep": edited}, small_cfg), "C5") == REPRODUCED
     # 2 % smaller: high stiffness helps, but less than the paper says
@@ -101,7 +103,7 @@ def test_readme_section_is_replaced_between_markers():
     text = f"intro\n{README_START}\nold\n{README_END}\nrest\n"
     new = update_readme(text, "new table\n")
     assert new == f"intro\n{README_START}\nnew table\n{README_END}\nrest\n"
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="no markers"):
         update_readme("no markers", "x")
 
 

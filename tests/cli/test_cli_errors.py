@@ -27,7 +27,7 @@ BBSTUDY = Path(sys.executable).with_name("bbstudy")
 
 def run(args, cwd, module=False):
     cmd = [sys.executable, "-m", "bbstudy"] if module else [str(BBSTUDY)]
-    return subprocess.run(cmd + list(args), cwd=cwd, capture_output=True, text=True, timeout=120)
+    return subprocess.run(cmd + list(args), cwd=cwd, capture_output=True, text=True, timeout=120, check=False)
 
 
 def assert_one_line_error(proc, key, value, allowed=""):
@@ -120,7 +120,7 @@ CASES = [
 
 
 @pytest.mark.cli
-@pytest.mark.parametrize("extra,key,value,allowed", [c[1:] for c in CASES], ids=[c[0] for c in CASES])
+@pytest.mark.parametrize(("extra", "key", "value", "allowed"), [c[1:] for c in CASES], ids=[c[0] for c in CASES])
 def test_bad_input_is_one_line_and_creates_nothing(tmp_path, extra, key, value, allowed):
     proc = run(simulate_args(tmp_path, *extra), cwd=tmp_path)
     assert_one_line_error(proc, key, value, allowed)
@@ -141,14 +141,16 @@ def test_modal_window_message_names_the_interval(tmp_path):
 
 
 OPTION_CASES = [
-    ("out-suffix", dict(out="out.csv"), "--out", "out.csv'", "must be a file name ending in .parquet"),
-    ("mcap-suffix", dict(mcap="out.json"), "--mcap", "out.json'", "must be a file name ending in .mcap"),
-    ("out-no-dir", dict(out="missing/out.parquet"), "--out", "missing/out.parquet'", "does not exist"),
+    ("out-suffix", {"out": "out.csv"}, "--out", "out.csv'", "must be a file name ending in .parquet"),
+    ("mcap-suffix", {"mcap": "out.json"}, "--mcap", "out.json'", "must be a file name ending in .mcap"),
+    ("out-no-dir", {"out": "missing/out.parquet"}, "--out", "missing/out.parquet'", "does not exist"),
 ]
 
 
 @pytest.mark.cli
-@pytest.mark.parametrize("paths,key,value,allowed", [c[1:] for c in OPTION_CASES], ids=[c[0] for c in OPTION_CASES])
+@pytest.mark.parametrize(
+    ("paths", "key", "value", "allowed"), [c[1:] for c in OPTION_CASES], ids=[c[0] for c in OPTION_CASES]
+)
 def test_bad_output_paths(tmp_path, paths, key, value, allowed):
     proc = run(simulate_args(tmp_path, **paths), cwd=tmp_path)
     line = assert_one_line_error(proc, key, "'" + str(tmp_path), allowed)
@@ -164,7 +166,7 @@ def replace_option(args, option, value):
 
 @pytest.mark.cli
 @pytest.mark.parametrize(
-    "option,value,printed,allowed",
+    ("option", "value", "printed", "allowed"),
     [
         ("--model", "cpg", "'cpg'", "must be one of"),
         ("--model", "spline", "'spline'", "must be one of 'sinus'"),
@@ -189,7 +191,7 @@ def test_missing_required_option(tmp_path):
 
 @pytest.mark.cli
 def test_option_without_its_value(tmp_path):
-    proc = run(simulate_args(tmp_path, mcap=None) + ["--mcap"], cwd=tmp_path)
+    proc = run([*simulate_args(tmp_path, mcap=None), "--mcap"], cwd=tmp_path)
     assert_one_line_error(proc, "--mcap", "<missing>", "expected one argument")
     assert list(tmp_path.iterdir()) == []
 
@@ -224,7 +226,7 @@ def test_help_is_not_an_error(tmp_path):
 
 @pytest.mark.cli
 @pytest.mark.parametrize(
-    "name,content",
+    ("name", "content"),
     [("missing.parquet", None), ("notes.txt", b"x"), ("broken.parquet", b"PAR1"), ("broken.mcap", b"\x89MCAP0\r\n")],
 )
 def test_inspect_bad_file(tmp_path, name, content):
@@ -250,7 +252,15 @@ def fake_simulate(monkeypatch):
 
     def simulate(cfg, model, engine, bounces, starts, contact_end, log):
         calls.append(
-            dict(cfg=cfg, model=model, engine=engine, bounces=bounces, starts=starts, contact_end=contact_end, log=log)
+            {
+                "cfg": cfg,
+                "model": model,
+                "engine": engine,
+                "bounces": bounces,
+                "starts": starts,
+                "contact_end": contact_end,
+                "log": log,
+            }
         )
         rows = [
             {"run_id": f"{engine}_start{i}", "k": k, "amplitude": s["amplitude"] + 1e-3 * k}
@@ -401,7 +411,7 @@ def test_internal_errors_are_not_swallowed(tmp_path, monkeypatch):
 
 @pytest.mark.cli
 @pytest.mark.parametrize(
-    "argv,key,value",
+    ("argv", "key", "value"),
     [
         (["fixed-point", "--json", "--set", "ball.mass=0"], "ball.mass", "0"),
         (["fixed-point", "--json", "--set", "control.gain=-0.1"], "control.gain", "-0.1"),
@@ -433,7 +443,7 @@ def test_bad_input_of_the_study_commands(tmp_path, argv, key, value):
 # is refused up front (it used to spin: no period, no rhythm to follow).
 @pytest.mark.cli
 @pytest.mark.parametrize(
-    "argv,key,value,allowed",
+    ("argv", "key", "value", "allowed"),
     [
         (
             [
@@ -556,7 +566,7 @@ def test_bad_input_of_the_matsuoka_commands(tmp_path, argv, key, value, allowed)
 
 @pytest.mark.cli
 @pytest.mark.parametrize(
-    "argv,value,allowed",
+    ("argv", "value", "allowed"),
     [
         (["compare", "default"], "'default'", "at least two run names"),
         (["compare", "a", "../b"], "'../b'", "must be a run name"),

@@ -71,7 +71,7 @@ SMALL = {
 
 @pytest.mark.cli
 @pytest.mark.parametrize(
-    "model, shard_stage, section",
+    ("model", "shard_stage", "section"),
     [
         ("sinus", "stability_region_shard", ("stability_region",)),
         pytest.param("matsuoka", "matsuoka_stability_shard", ("matsuoka", "stability_region"), marks=pytest.mark.numba),

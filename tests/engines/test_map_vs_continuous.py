@@ -21,7 +21,7 @@ def _both(p, c, start, K, contact_end):
 
 
 @pytest.mark.parametrize(
-    "k_r,gain,start",
+    ("k_r", "gain", "start"),
     [
         (25.0, 0.05, ([0.03], [0.2], [2.6])),
         (1025.0, 0.1, ([0.07], [0.4], [3.4])),
@@ -43,7 +43,7 @@ def test_map_and_fixed_contact_simulator_agree_over_50_bounces(default_config, k
 def test_separation_contact_differs_from_the_map_but_converges_to_target(default_config):
     p = impact_parameters(default_config)
     c = control_parameters(default_config)
-    run, cont = _both(p, c, ([0.03], [0.2], [2.6]), 60, "separation")
+    _run, cont = _both(p, c, ([0.03], [0.2], [2.6]), 60, "separation")
     durations = np.array([b["contact_duration"] for b in cont.bounces[:-1]])
     assert np.all(np.abs(durations - p.contact_time) > 1e-6)  # a real, different contact end
     apex = np.array([b["apex"] for b in cont.bounces])

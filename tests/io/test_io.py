@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import copy
+import itertools
 import json
 import os
 import re
 import subprocess
 import sys
+from pathlib import Path
 
 import jsonschema
 import numpy as np
@@ -73,20 +75,25 @@ def test_atomic_output_success(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out.txt"]
 
 
+def _write_then_raise(target, text, exc):
+    """Write ``text`` through ``atomic_output(target)``, then raise ``exc`` inside its block."""
+    with atomic_output(target) as tmp:
+        tmp.write_text(text)
+        raise exc
+
+
 def test_atomic_output_leaves_nothing_on_exception(tmp_path):
     target = tmp_path / "out.txt"
-    with pytest.raises(RuntimeError), atomic_output(target) as tmp:
-        tmp.write_text("half")
-        raise RuntimeError("interrupted")
+    with pytest.raises(RuntimeError, match="interrupted"):
+        _write_then_raise(target, "half", RuntimeError("interrupted"))
     assert list(tmp_path.iterdir()) == []
 
 
 def test_atomic_output_keeps_the_old_file_on_exception(tmp_path):
     target = tmp_path / "out.txt"
     target.write_text("old")
-    with pytest.raises(KeyboardInterrupt), atomic_output(target) as tmp:
-        tmp.write_text("new, half")
-        raise KeyboardInterrupt
+    with pytest.raises(KeyboardInterrupt):
+        _write_then_raise(target, "new, half", KeyboardInterrupt)
     assert target.read_text() == "old"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out.txt"]
 
@@ -127,7 +134,7 @@ def test_atomic_output_needs_the_directory(tmp_path):
 
 
 @pytest.mark.parametrize(
-    "text,expected",
+    ("text", "expected"),
     [
         ("postgresql://optuna:s3cret@db:5432/study", "postgresql://optuna:***@db:5432/study"),
         ("postgresql+psycopg2://u:p%40ss;w0rd@h/db", "postgresql+psycopg2://u:***@h/db"),
@@ -193,7 +200,7 @@ def test_provenance_masks_passwords(cfg):
 
 
 def test_provenance_extra_cannot_replace_standard_keys(cfg):
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="would replace a standard key"):
         provenance_metadata(cfg, extra={"config_hash": "forged"})
 
 
@@ -250,7 +257,7 @@ def test_table_masks_passwords_in_the_file(cfg, tmp_path):
 
 def test_failed_table_write_leaves_no_file(cfg, tmp_path, monkeypatch):
     def broken(table, where, **kwargs):
-        with open(where, "wb") as fh:
+        with Path(where).open("wb") as fh:
             fh.write(b"PAR1 half a file")
         raise OSError("disk full")
 
@@ -317,17 +324,17 @@ def test_mcap_round_trip(cfg, tmp_path, trajectories):
     stored = read_mcap_messages(path)
     times = [m.log_time for m in stored]
     assert times == sorted(times)
-    for topic in expected:
+    for topic, count in expected.items():
         msgs = read_mcap_messages(path, topic)
-        assert len(msgs) == expected[topic]
+        assert len(msgs) == count
         lt = [m.log_time for m in msgs]
-        assert all(a <= b for a, b in zip(lt, lt[1:]))
+        assert all(a <= b for a, b in itertools.pairwise(lt))
         assert [m.sequence for m in msgs] == list(range(len(msgs)))
         assert all(m.publish_time == m.log_time for m in msgs)
 
     tr = trajectories[1]
     ball = read_mcap_messages(path, "/ode_start1/ball")
-    assert [m.log_time for m in ball] == [int(round(t * 1e9)) for t in tr["t"]]
+    assert [m.log_time for m in ball] == [round(t * 1e9) for t in tr["t"]]
     assert np.array_equal([m.data["x"] for m in ball], tr["x_b"])  # JSON floats are exact
     assert np.array_equal([m.data["t"] for m in ball], tr["t"])
     first = ball[0].data["timestamp"]
@@ -345,14 +352,14 @@ def test_mcap_round_trip(cfg, tmp_path, trajectories):
 def test_mcap_channels_have_json_schemas_that_the_messages_satisfy(cfg, tmp_path, trajectories):
     path = tmp_path / "log.mcap"
     write_trajectories_mcap(path, trajectories, cfg)
-    with open(path, "rb") as fh:
+    with path.open("rb") as fh:
         reader = make_reader(fh)
         summary = reader.get_summary()
         for channel in summary.channels.values():
             assert channel.message_encoding == "json"
             assert summary.schemas[channel.schema_id].encoding == "jsonschema"
         count = 0
-        for schema, channel, message in reader.iter_messages():
+        for schema, _channel, message in reader.iter_messages():
             spec = json.loads(schema.data)
             jsonschema.Draft202012Validator.check_schema(spec)
             jsonschema.validate(json.loads(message.data), spec)
@@ -383,20 +390,20 @@ def test_mcap_non_finite_samples_are_null(cfg, tmp_path):
 
 
 @pytest.mark.parametrize(
-    "mutate",
+    ("mutate", "message"),
     [
-        lambda tr: tr.update(x_b=tr["x_b"][:-1]),
-        lambda tr: tr.update(t=tr["t"] - 1.0),
-        lambda tr: tr["events"].append({"t": 0.1, "kind": "bounce", "bounce": 0}),
-        lambda tr: tr["events"].append({"t": 0.1, "kind": "apex", "bounce": 1.5}),
-        lambda tr: tr.update(run_id=""),
+        (lambda tr: tr.update(x_b=tr["x_b"][:-1]), "x_b has shape"),
+        (lambda tr: tr.update(t=tr["t"] - 1.0), "must be finite and >= 0"),
+        (lambda tr: tr["events"].append({"t": 0.1, "kind": "bounce", "bounce": 0}), "is not one of"),
+        (lambda tr: tr["events"].append({"t": 0.1, "kind": "apex", "bounce": 1.5}), "must be an integer"),
+        (lambda tr: tr.update(run_id=""), "must be a non-empty string"),
     ],
     ids=["shape", "negative-time", "event-kind", "event-bounce", "run-id"],
 )
-def test_mcap_rejects_malformed_trajectories_and_writes_nothing(cfg, tmp_path, mutate):
+def test_mcap_rejects_malformed_trajectories_and_writes_nothing(cfg, tmp_path, mutate, message):
     tr = trajectory("r", 10)
     mutate(tr)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match=message):
         write_trajectories_mcap(tmp_path / "log.mcap", [tr], cfg)
     assert list(tmp_path.iterdir()) == []
 

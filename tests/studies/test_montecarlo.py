@@ -100,7 +100,7 @@ def test_start_at_a_stable_fixed_point_succeeds(default_config):
 
     assert fp.converged[0]
     assert analyse(reduced_jacobian_fd(fp.state, p, c))["spectral_radius"][0] < 0.9
-    A, phi, dt, V = fp.state[0]
+    A, phi, _dt, V = fp.state[0]
     A0, xb, vb, xr = start_state([A], [phi], [V], p.ball_radius)
     run = simulate_map(A0, xb, vb, xr, 60, p, c)
     outcome, worst = judge(run.apex, run.status, c.target_height, 10, 0.02)

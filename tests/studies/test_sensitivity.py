@@ -83,6 +83,7 @@ def cli(args, cwd, timeout=240):
         capture_output=True,
         text=True,
         timeout=timeout,
+        check=False,
     )
 
 
@@ -103,7 +104,7 @@ def test_search_space_comes_from_the_config():
 
 
 @pytest.mark.parametrize(
-    "override, key",
+    ("override", "key"),
     [
         ("sensitivity.search_space.gain={low: 0.3, high: 0.1}", "sensitivity.search_space.gain.low"),
         ("sensitivity.search_space.ball_mass.low=0.0", "sensitivity.search_space.ball_mass.low"),
@@ -268,7 +269,7 @@ def test_importances_both_evaluators(small_study):
     cfg, _, _, paths = small_study
     imp, prov = read_table(paths["importances"])
     assert set(imp.evaluator) == set(sens.EVALUATORS)
-    for name, grp in imp.groupby("evaluator"):
+    for _name, grp in imp.groupby("evaluator"):
         assert sorted(grp.parameter) == sorted(sens.PARAMETERS)
         assert grp.importance.sum() == pytest.approx(1.0)
         assert (grp.importance >= 0).all()
@@ -410,7 +411,7 @@ def test_postgres_two_worker_processes_one_study(postgres, tmp_path, cache_dir):
         for i in (0, 1)
     ]
     outputs = [p.communicate(timeout=240) for p in procs]
-    for p, (stdout, stderr) in zip(procs, outputs):
+    for p, (_stdout, stderr) in zip(procs, outputs, strict=True):
         assert p.returncode == 0, stderr
     cfg = config(SMALL[0], "run=pgtest")
     study = optuna.load_study(study_name=sens.study_name(cfg), storage=url)
@@ -448,7 +449,7 @@ def test_postgres_bad_password_is_one_line_without_the_password(postgres, tmp_pa
 
 
 @pytest.mark.parametrize(
-    "args, key",
+    ("args", "key"),
     [
         (["--trials", "0"], "--trials"),
         (["--workers", "x"], "--workers"),

@@ -193,7 +193,7 @@ def _env(workdir: Path | None = None) -> dict:
 def snakemake(workdir: Path, *args: str, check: bool = True, timeout: float = RUN_TIMEOUT):
     """Run Snakemake in ``workdir``; on an unexpected exit code, fail with its output."""
     done = subprocess.run(
-        [SNAKEMAKE, *args], cwd=workdir, capture_output=True, text=True, timeout=timeout, env=_env(workdir)
+        [SNAKEMAKE, *args], cwd=workdir, capture_output=True, text=True, timeout=timeout, env=_env(workdir), check=False
     )
     if check and done.returncode != 0:
         pytest.fail(
@@ -218,7 +218,7 @@ def summary(workdir: Path, *args: str) -> list[dict]:
     lines = [line for line in done.stdout.splitlines() if line.strip()]
     header = lines[0].split("\t")
     assert header[:6] == ["output_file", "date", "rule", "log-file(s)", "status", "plan"], header
-    return [dict(zip(header, line.split("\t"))) for line in lines[1:]]
+    return [dict(zip(header, line.split("\t"), strict=False)) for line in lines[1:]]
 
 
 def planned_rules(output: str) -> set[str]:
@@ -443,7 +443,7 @@ def smoke_run(snapshot, tmp_path_factory):
     start = time.monotonic()
     done = snakemake(workdir, *SMOKE, *LOCAL)
     seconds = time.monotonic() - start
-    print(f"smoke DAG: {seconds:.1f} s wall time")
+    print(f"smoke DAG: {seconds:.1f} s wall time")  # noqa: T201  # the DAG's wall time in the test output (-s)
     return workdir, done, seconds
 
 
@@ -471,7 +471,7 @@ def test_smoke_run_end_to_end(smoke_run):
         f[: -len(".pdf")] for f in final if f.endswith(".pdf")
     }
     # atomic writes leave no temporaries behind
-    assert not [p for p in (workdir / "results").rglob(".*tmp-*")]
+    assert not list((workdir / "results").rglob(".*tmp-*"))
     # and a second invocation has nothing to do
     again = snakemake(workdir, *SMOKE, *LOCAL, "-n")
     assert planned_rules(again.stdout + again.stderr) == set()
@@ -691,7 +691,7 @@ def test_interrupted_run_resumes(smoke_run, fresh_copy, sig):
         snakemake(workdir, *SMOKE, "--unlock")
     done = snakemake(workdir, *SMOKE, *LOCAL, "--rerun-incomplete", *targets)
     assert "fig3_data" in planned_rules(done.stdout + done.stderr)
-    assert not [p for p in out.rglob(".*tmp-*")]  # the next writers removed stale temporaries
+    assert not list(out.rglob(".*tmp-*"))  # the next writers removed stale temporaries
     cfg = smoke_config(workdir)
     check_fig3(out, cfg)
     for rel in targets:
@@ -741,7 +741,7 @@ def test_lint(lint_output, name):
 
 @pytest.mark.dag
 def test_lint_exit_code(lint_output):
-    workdir, done = lint_output
+    _workdir, done = lint_output
     text = done.stdout + done.stderr
     assert done.returncode == 0, text[-5000:]
     assert "Lints for" not in text
@@ -749,5 +749,5 @@ def test_lint_exit_code(lint_output):
 
 @pytest.mark.parametrize("name", WORKFLOW_FILES)
 def test_snakefmt(name):
-    done = subprocess.run([SNAKEFMT, "--check", name], cwd=ROOT, capture_output=True, text=True)
+    done = subprocess.run([SNAKEFMT, "--check", name], cwd=ROOT, capture_output=True, text=True, check=False)
     assert done.returncode == 0, done.stdout + done.stderr

@@ -36,7 +36,7 @@ def reduced_jacobian_fd(state, params, control, modes=None, rel_step=1e-6):
     state = np.atleast_2d(np.asarray(state, float))
     if modes is None:  # once, not in each of the 8 map calls
         modes = contact_modes(params)
-    J = np.empty(state.shape + (4,))
+    J = np.empty((*state.shape, 4))
     for j in range(4):
         h = rel_step * np.maximum(np.abs(state[:, j]), 1e-2)
         xp, xm = state.copy(), state.copy()

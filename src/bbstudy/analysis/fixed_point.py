@@ -183,7 +183,7 @@ def solve_along(params_list, control_list, guess=None):
         row (and from the default guess if there is none).
     """
     out, last = [], guess
-    for p, c in zip(params_list, control_list):
+    for p, c in zip(params_list, control_list, strict=True):
         fp = solve_fixed_points(p, c, guess=last)
         if not fp.converged.all():
             # a fresh start for the rows that failed from their neighbour's solution
@@ -196,6 +196,7 @@ def solve_along(params_list, control_list, guess=None):
                         for a, b in zip(
                             (fp.state, fp.residual, fp.converged, fp.reason, fp.iterations),
                             (retry.state, retry.residual, retry.converged, retry.reason, retry.iterations),
+                            strict=True,
                         )
                     )
                 )

@@ -10,7 +10,7 @@ from bbstudy.model import status as st
 OFF_TARGET = "off_target"
 
 
-OUTCOMES = ("success", OFF_TARGET) + tuple(st.NAMES[c] for c in sorted(st.NAMES) if c != st.OK)
+OUTCOMES = ("success", OFF_TARGET, *(st.NAMES[c] for c in sorted(st.NAMES) if c != st.OK))
 
 
 def judge(apex, status, target_height, judged, tolerance):

@@ -42,8 +42,10 @@ def sensitivity_section(importances, ratio):
     order = piv.mean(axis=1).sort_values(ascending=False).index
     n = int(importances.n_complete.max())
     lines = [
-        f"**Which parameters move the largest eigenvalue** (Optuna, {n} complete trials; "
-        "`sensitivity/importances.parquet`, normalised importances, rank in brackets):",
+        (
+            f"**Which parameters move the largest eigenvalue** (Optuna, {n} complete trials; "
+            "`sensitivity/importances.parquet`, normalised importances, rank in brackets):"
+        ),
         "",
     ]
     evals = list(piv.columns)
@@ -94,10 +96,12 @@ def calibration_section(report):
     w = report.starts
     tot = lambda c: float((report[c] * w).sum() / w.sum())  # noqa: E731
     lines = [
-        "**Calibration of the Matsuoka loop** (`matsuoka/calibration_report.parquet`): success rate "
-        "from random starts at the default ball and K_low, the MODEL 8 prototype values (before) "
-        "against the calibrated ones in `config.yaml` (after), on the starts the optimiser saw and on "
-        "fresh validation starts:",
+        (
+            "**Calibration of the Matsuoka loop** (`matsuoka/calibration_report.parquet`): success rate "
+            "from random starts at the default ball and K_low, the MODEL 8 prototype values (before) "
+            "against the calibrated ones in `config.yaml` (after), on the starts the optimiser saw and on "
+            "fresh validation starts:"
+        ),
         "",
     ]
     lines += _md_table(
@@ -116,9 +120,11 @@ def calibration_section(report):
     )
     lines += [
         "",
-        f"Over all heights: {tot('success_rate_before'):.3f} -> {tot('success_rate_after'):.3f} "
-        f"(validation {tot('validation_success_rate_before'):.3f} -> "
-        f"{tot('validation_success_rate_after'):.3f}).",
+        (
+            f"Over all heights: {tot('success_rate_before'):.3f} -> {tot('success_rate_after'):.3f} "
+            f"(validation {tot('validation_success_rate_before'):.3f} -> "
+            f"{tot('validation_success_rate_after'):.3f})."
+        ),
         "",
     ]
     return lines
@@ -139,14 +145,16 @@ def regions_section(summary):
         for r in summary.itertuples()
     ]
     lines = [
-        "**Fig. 7 against Fig. 8** (`matsuoka/fig7_vs_fig8_summary.parquet`): mean highest reachable "
-        "target height over the ball masses [m] and where K_high reaches higher:",
+        (
+            "**Fig. 7 against Fig. 8** (`matsuoka/fig7_vs_fig8_summary.parquet`): mean highest reachable "
+            "target height over the ball masses [m] and where K_high reaches higher:"
+        ),
         "",
     ]
     lines += _md_table(
         ["model", "masses", "K_low", "K_high", "K_high - K_low", "K_high higher", "equal", "K_low higher"], rows
     )
-    return lines + [""]
+    return [*lines, ""]
 
 
 def floquet_section(floquet, against):
@@ -179,10 +187,12 @@ def floquet_section(floquet, against):
         for r in found[~found.stable].itertuples()
     ]
     lines = [
-        "**Floquet multipliers of the Matsuoka loop** (beyond the paper; `matsuoka/floquet.parquet`, "
-        "`matsuoka/floquet_vs_monte_carlo.parquet`): the largest multiplier modulus of the periodic "
-        f"orbit at the default ball ({float(merged.ball_mass.iloc[0]):g} kg), the simplified map's at the "
-        "same point, and the Monte Carlo successes of Fig. 7 at the nearest grid point:",
+        (
+            "**Floquet multipliers of the Matsuoka loop** (beyond the paper; `matsuoka/floquet.parquet`, "
+            "`matsuoka/floquet_vs_monte_carlo.parquet`): the largest multiplier modulus of the periodic "
+            f"orbit at the default ball ({float(merged.ball_mass.iloc[0]):g} kg), the simplified map's at the "
+            "same point, and the Monte Carlo successes of Fig. 7 at the nearest grid point:"
+        ),
         "",
     ]
     lines += _md_table(

@@ -330,7 +330,10 @@ def claim_c7(t, th, what_if=None):
     c = Claim(
         "C7",
         "IV.A.2, Fig. 6",
-        "limit cases exist where, after a mass perturbation at the 25th impact, K_high converges back and K_low diverges",
+        (
+            "limit cases exist where, after a mass perturbation at the 25th impact, "
+            "K_high converges back and K_low diverges"
+        ),
         "grid points where K_high returns and K_low diverges; the opposite; grid size",
         f"{n}; {rev}; {len(lc)}",
         verdict,

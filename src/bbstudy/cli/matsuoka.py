@@ -86,7 +86,7 @@ def _run_floquet(args: argparse.Namespace) -> int:
                 "spectral_radius": _finite_or_none(r.spectral_radius),
                 "stable": bool(r.stable),
                 "simplified_spectral_radius": float(r.simplified_spectral_radius),
-                "multipliers": [{"re": float(a), "im": float(b)} for a, b in zip(ev.re, ev.im)],
+                "multipliers": [{"re": float(a), "im": float(b)} for a, b in zip(ev.re, ev.im, strict=True)],
             }
         )
     print(json.dumps(rows, sort_keys=True))

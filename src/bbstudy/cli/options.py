@@ -302,7 +302,7 @@ def parse_starts(text: str, cfg: Mapping, option: str = "--starts") -> list[dict
                 f"{option}[{i}]", entry, "must be three comma-separated numbers amplitude,phase,ball_velocity"
             )
         start: dict[str, float] = {}
-        for name, raw in zip(START_FIELDS, fields):
+        for name, raw in zip(START_FIELDS, fields, strict=True):
             try:
                 start[name] = float(raw)
             except ValueError:

@@ -55,7 +55,7 @@ __all__ = [
 
 @functools.lru_cache(maxsize=8)
 def _load_schema_cached(path: str) -> dict:
-    with open(path, encoding="utf-8") as fh:
+    with Path(path).open(encoding="utf-8") as fh:
         schema = yaml.safe_load(fh)
     jsonschema.Draft202012Validator.check_schema(schema)
     return schema
@@ -79,7 +79,7 @@ def load_schema(path: str | os.PathLike | None = None) -> dict:
 
 def _read_yaml_mapping(path: Path) -> dict:
     try:
-        with open(path, encoding="utf-8") as fh:
+        with Path(path).open(encoding="utf-8") as fh:
             data = yaml.safe_load(fh)
     except FileNotFoundError:
         raise ConfigError("config", str(path), "no such file") from None

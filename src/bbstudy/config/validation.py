@@ -69,10 +69,7 @@ def _subschema(root: dict, path: Sequence[Any]) -> dict | None:
         node = _resolve_ref(root, node)
         if not isinstance(node, dict):
             return None
-        if isinstance(part, int):
-            node = node.get("items")
-        else:
-            node = node.get("properties", {}).get(part)
+        node = node.get("items") if isinstance(part, int) else node.get("properties", {}).get(part)
         if node is None:
             return None
     return node if isinstance(node, dict) else None
@@ -82,9 +79,12 @@ def _description(root: dict, path: Sequence[Any]) -> str:
     node = _subschema(root, path)
     if node is None:
         return ""
-    if not (node.get("description") or _resolve_ref(root, node).get("description")):
-        if path and isinstance(path[-1], int):  # a list item: say what the list is
-            return _description(root, path[:-1])
+    if (
+        not (node.get("description") or _resolve_ref(root, node).get("description"))
+        and path
+        and isinstance(path[-1], int)
+    ):  # a list item without its own description: say what the list is
+        return _description(root, path[:-1])
     # The description sits beside the $ref at the property, so read it before resolving.
     desc = node.get("description") or _resolve_ref(root, node).get("description", "")
     return " ".join(str(desc).split())
@@ -110,15 +110,15 @@ def _candidates(error: jsonschema.ValidationError, root: dict) -> list[tuple[lis
         extras = sorted((k for k in error.instance if k not in known), key=str)
         where = _dotted(path) if path else "top level"
         allowed = _allowed_keys(known, where)
-        return [(path + [k], kw, ConfigError(_dotted(path + [k]), error.instance[k], allowed)) for k in extras]
+        return [([*path, k], kw, ConfigError(_dotted([*path, k]), error.instance[k], allowed)) for k in extras]
     if kw == "required" and isinstance(error.instance, dict):
         missing = [k for k in val if k not in error.instance]
         return [
             (
-                path + [k],
+                [*path, k],
                 kw,
                 ConfigError(
-                    _dotted(path + [k]), MISSING, _with_description(root, path + [k], "required key is missing")
+                    _dotted([*path, k]), MISSING, _with_description(root, [*path, k], "required key is missing")
                 ),
             )
             for k in missing
@@ -160,10 +160,10 @@ def _non_finite(node: Any, path: list) -> Iterable[list]:
         yield path
     elif isinstance(node, dict):
         for k in node:
-            yield from _non_finite(node[k], path + [k])
+            yield from _non_finite(node[k], [*path, k])
     elif isinstance(node, list):
         for i, v in enumerate(node):
-            yield from _non_finite(v, path + [i])
+            yield from _non_finite(v, [*path, i])
 
 
 def _is_strict_integer(checker: Any, instance: Any) -> bool:

@@ -49,7 +49,7 @@ class _Recorder:
         self.events = []
 
     def add(self, t, x_b, v_b, x_r, v_r, x_u, v_u, contact):
-        for key, val in zip(self.columns, (t, x_b, v_b, x_r, v_r, x_u, v_u, contact)):
+        for key, val in zip(self.columns, (t, x_b, v_b, x_r, v_r, x_u, v_u, contact), strict=True):
             self.columns[key].append(np.atleast_1d(val))
 
     def grid(self, t_start, t_end):
@@ -122,7 +122,7 @@ def simulate_continuous(
     t = float(t0)
     x_b, v_b = map(float, ball)
     x_r, v_r = map(float, racket)
-    solver = dict(method="DOP853", rtol=rtol, atol=atol)
+    solver = {"method": "DOP853", "rtol": rtol, "atol": atol}
     # In flight the racket is on its reference (MODEL 3) unless the generator models the
     # arm's deviation there too (the Matsuoka arm: x_r = x_u + e).
     racket_in_flight = getattr(generator, "racket_in_flight", None) or (lambda tt, ss: generator.kinematics(tt, ss)[:2])

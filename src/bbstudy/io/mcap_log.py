@@ -10,6 +10,7 @@ import json
 import math
 import os
 from collections.abc import Iterator, Mapping, Sequence
+from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -138,7 +139,7 @@ def _time_ns(t: float, where: str) -> int:
     t = float(t)
     if not math.isfinite(t) or t < 0:
         raise ValueError(f"{where}: time {t!r} must be finite and >= 0 (MCAP log times are unsigned)")
-    return int(round(t * 1e9))
+    return round(t * 1e9)
 
 
 def _stamp(ns: int) -> dict:
@@ -234,7 +235,7 @@ def _event_messages(run_id: str, events: Sequence[Mapping[str, Any]]) -> tuple[l
             raise ValueError(f"{where}: kind {kind!r} is not one of {EVENT_KINDS}")
         bounce = event.get("bounce")
         if isinstance(bounce, bool) or not isinstance(bounce, (int, np.integer)):
-            raise ValueError(f"{where}: bounce {bounce!r} must be an integer")
+            raise ValueError(f"{where}: bounce {bounce!r} must be an integer")  # noqa: TRY004  # every malformed event is a ValueError
         n = _time_ns(event["t"], where)
         msg: dict[str, Any] = {"timestamp": _stamp(n), "t": _num(event["t"]), "kind": kind, "bounce": int(bounce)}
         for name in sorted(k for k in event if k not in ("t", "kind", "bounce")):
@@ -319,7 +320,7 @@ def write_trajectories_mcap(
             streams.append(cpg)
     provenance = provenance_metadata(cfg, seed, extra)
 
-    with atomic_output(path) as tmp, open(tmp, "wb") as fh:
+    with atomic_output(path) as tmp, tmp.open("wb") as fh:
         writer = Writer(fh, chunk_size=_CHUNK_SIZE, compression=CompressionType.ZSTD)
         writer.start(profile="", library=_LIBRARY)
         writer.add_metadata(PROVENANCE_RECORD, provenance)
@@ -354,7 +355,7 @@ def read_mcap_summary(path: str | os.PathLike) -> dict[str, Any]:
         ``bbstudy.io.provenance`` record decoded by
         :func:`bbstudy.io.provenance.decode_provenance`, empty if absent).
     """
-    with open(path, "rb") as fh:
+    with Path(path).open("rb") as fh:
         reader = make_reader(fh)
         header = reader.get_header()
         summary = reader.get_summary()
@@ -404,7 +405,7 @@ def read_mcap_messages(
     messages : list of McapMessage
         ``(topic, log_time, publish_time, sequence, data)``, ``data`` JSON-decoded.
     """
-    with open(path, "rb") as fh:
+    with Path(path).open("rb") as fh:
         reader = make_reader(fh)
         topics = None if topic is None else [topic]
         return [

@@ -179,12 +179,11 @@ def provenance_metadata(
         "seed": "none" if seed is None else str(int(seed)),
         "versions": canonical_json(package_versions()),
     }
-    for key, value in (extra or {}).items():
-        key = str(key)
-        key = key.removeprefix(PREFIX)
+    for raw_key, raw_value in (extra or {}).items():
+        key = str(raw_key).removeprefix(PREFIX)
         if key in meta:
             raise ValueError(f"extra provenance key {key!r} would replace a standard key")
-        value = _mask_tree(value)
+        value = _mask_tree(raw_value)
         meta[key] = value if isinstance(value, str) else canonical_json(value)
     return {mask_url_password(PREFIX + k): mask_url_password(meta[k]) for k in sorted(meta)}
 
@@ -205,12 +204,10 @@ def decode_provenance(metadata: Mapping[Any, Any]) -> dict[str, Any]:
         other value the stored string.
     """
     out: dict[str, Any] = {}
-    for key, value in metadata.items():
-        key = key.decode("utf-8") if isinstance(key, bytes) else str(key)
+    for raw_key, raw_value in metadata.items():
+        key = raw_key.decode("utf-8") if isinstance(raw_key, bytes) else str(raw_key)
         if not key.startswith(PREFIX):
             continue
-        value = value.decode("utf-8") if isinstance(value, bytes) else str(value)
-        if key in (PREFIX + "config", PREFIX + "versions"):
-            value = json.loads(value)
-        out[key] = value
+        text = raw_value.decode("utf-8") if isinstance(raw_value, bytes) else str(raw_value)
+        out[key] = json.loads(text) if key in (PREFIX + "config", PREFIX + "versions") else text
     return dict(sorted(out.items()))

@@ -12,6 +12,7 @@ import os
 import sys
 import traceback
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 __all__ = ["logged", "stage_arguments", "use_threads"]
@@ -76,7 +77,7 @@ def logged(path: str) -> Iterator[None]:
     try:
         yield
     except BaseException:
-        with open(path, "a") as fh:
+        with Path(path).open("a") as fh:
             traceback.print_exc(file=fh)
         traceback.print_exc(file=sys.stderr)
         raise

@@ -31,7 +31,7 @@ def contact_matrix(p):
     k_b, c_b = np.asarray(p.ball_stiffness, float), np.asarray(p.ball_damping, float)
     k_r, c_r = np.asarray(p.arm_stiffness, float), np.asarray(p.arm_damping, float)
     shape = np.broadcast(m_b, m_r, k_b, c_b, k_r, c_r).shape
-    M = np.zeros(shape + (4, 4))
+    M = np.zeros((*shape, 4, 4))
     M[..., 0, 2] = 1.0
     M[..., 1, 3] = 1.0
     M[..., 2, 0] = -k_b / m_b
@@ -57,7 +57,7 @@ def contact_constant_forcing(p):
     k_b, r = np.asarray(p.ball_stiffness, float), np.asarray(p.ball_radius, float)
     g = np.asarray(p.gravity, float)
     shape = np.broadcast(m_b, m_r, k_b, r, g).shape
-    b = np.zeros(shape + (4,))
+    b = np.zeros((*shape, 4))
     b[..., 2] = -g + k_b * r / m_b
     b[..., 3] = -k_b * r / m_r
     return b
@@ -197,13 +197,13 @@ def contact_propagator_expm(p, z0, amplitude, omega, duration, phase=0.0):
     M = contact_matrix(p)
     b = contact_constant_forcing(p)
     shape = np.broadcast_shapes(z0.shape[:-1], A.shape, w.shape, T.shape, th.shape, M.shape[:-2])
-    G = np.zeros(shape + (7, 7))
+    G = np.zeros((*shape, 7, 7))
     G[..., :4, :4] = M
     G[..., :4, 4] = b
     G[..., _YDOT, 5] = w * w * A
     G[..., 5, 6] = w
     G[..., 6, 5] = -w
-    xi0 = np.zeros(shape + (7,))
+    xi0 = np.zeros((*shape, 7))
     xi0[..., :4] = z0
     xi0[..., 4] = 1.0
     xi0[..., 5] = np.sin(th)

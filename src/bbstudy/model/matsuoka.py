@@ -160,23 +160,23 @@ def matsuoka_parameters(cfg, **replacements):
     """
     m = cfg["matsuoka"]
     cp, arm, laws = m["cpg"], m["arm"], m["laws"]
-    fields = dict(
-        tau_ratio=float(cp["tau_ratio"]),
-        beta=float(cp["beta"]),
-        w=float(cp["w"]),
-        initial_cpg=tuple(float(x) for x in cp["initial_states"]),
-        warmup=float(cp["warmup"]),
-        arm_gain=float(arm["gain"]),
-        filter_stiffness=float(arm["filter_stiffness"]),
-        schedule=str(arm["stiffness_schedule"]),
-        tonic_input=float(laws["tonic_input"]),
-        law_gain=float(laws["gain"]),
-        period_law=str(laws["period_law"]),
-        period_filter=float(laws["period_filter"]),
-        period_rate_limit=float(laws["period_rate_limit"]),
-        coupling_gain=float(m["coupling"]["gain"]),
-        target_height=float(cfg["control"]["target_height"]),
-    )
+    fields = {
+        "tau_ratio": float(cp["tau_ratio"]),
+        "beta": float(cp["beta"]),
+        "w": float(cp["w"]),
+        "initial_cpg": tuple(float(x) for x in cp["initial_states"]),
+        "warmup": float(cp["warmup"]),
+        "arm_gain": float(arm["gain"]),
+        "filter_stiffness": float(arm["filter_stiffness"]),
+        "schedule": str(arm["stiffness_schedule"]),
+        "tonic_input": float(laws["tonic_input"]),
+        "law_gain": float(laws["gain"]),
+        "period_law": str(laws["period_law"]),
+        "period_filter": float(laws["period_filter"]),
+        "period_rate_limit": float(laws["period_rate_limit"]),
+        "coupling_gain": float(m["coupling"]["gain"]),
+        "target_height": float(cfg["control"]["target_height"]),
+    }
     fields.update(replacements)
     if not oscillates(fields["tau_ratio"], fields["beta"], fields["w"]):
         # no rhythm: the period (and with it tau_0) is undefined and the loop cannot run

@@ -59,7 +59,7 @@ def closed_loop_jacobian(amplitude, ball_velocity, alpha, control, gravity):
     ``v' = alpha v + (1 + alpha) pi g A / v`` and ``A' = A + lambda (h_p - r - v^2 / 2g)``.
     """
     A, v, lam = np.asarray(amplitude, float), np.asarray(ball_velocity, float), control.gain
-    J = np.empty(np.broadcast(A, v).shape + (2, 2))
+    J = np.empty((*np.broadcast(A, v).shape, 2, 2))
     J[..., 0, 0] = 1.0
     J[..., 0, 1] = -lam * v / gravity
     J[..., 1, 0] = (1.0 + alpha) * np.pi * gravity / v

@@ -42,19 +42,19 @@ def summarize_table(path: str | os.PathLike) -> dict[str, Any]:
         ``"none"`` (or ``{}``) for an entry the file does not have.
     """
     df, prov = read_table(path)
-    return dict(
-        path=str(path),
-        rows=len(df),
-        columns=[str(c) for c in df.columns],
-        stage=prov.get("bbstudy.stage", "none"),
-        seed=prov.get("bbstudy.seed", "none"),
-        config=prov.get("bbstudy.config", {}),
-        config_hash=prov.get("bbstudy.config_hash", "none"),
-        version=prov.get("bbstudy.version", "none"),
-        git_commit=prov.get("bbstudy.git_commit", "none"),
-        git_dirty=prov.get("bbstudy.git_dirty", "none"),
-        versions=prov.get("bbstudy.versions", {}),
-    )
+    return {
+        "path": str(path),
+        "rows": len(df),
+        "columns": [str(c) for c in df.columns],
+        "stage": prov.get("bbstudy.stage", "none"),
+        "seed": prov.get("bbstudy.seed", "none"),
+        "config": prov.get("bbstudy.config", {}),
+        "config_hash": prov.get("bbstudy.config_hash", "none"),
+        "version": prov.get("bbstudy.version", "none"),
+        "git_commit": prov.get("bbstudy.git_commit", "none"),
+        "git_dirty": prov.get("bbstudy.git_dirty", "none"),
+        "versions": prov.get("bbstudy.versions", {}),
+    }
 
 
 def _md_escape(text: str) -> str:

@@ -95,7 +95,7 @@ STAGES: dict[str, str] = {
     for name in names
 }
 
-__all__ = sorted(STAGES)
+__all__ = tuple(sorted(STAGES))  # the same names in the same order, in a form ruff reads (PLE0605)
 
 
 def __getattr__(name: str) -> Any:

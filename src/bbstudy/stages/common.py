@@ -32,7 +32,7 @@ def progress_logger(label: str) -> Callable[[int, int], None]:
     def progress(done: int, total: int) -> None:
         msg = f"{label}: {done}/{total}"
         log.info(msg)
-        print(msg, file=sys.stderr, flush=True)
+        print(msg, file=sys.stderr, flush=True)  # noqa: T201  # the progress line on stderr is the stage's UX
 
     return progress
 

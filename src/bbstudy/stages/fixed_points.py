@@ -116,7 +116,7 @@ def fixed_point(config: Mapping, *, pointer: PathLike | None = None, cache: Path
                         "label": str(lab),
                         "dominant_state": str(d),
                     }
-                    for e, lab, d in zip(a["eigenvalues"][0], a["labels"][0], a["dominant_state"][0])
+                    for e, lab, d in zip(a["eigenvalues"][0], a["labels"][0], a["dominant_state"][0], strict=True)
                 ],
                 "spectral_radius": float(a["spectral_radius"][0]),
                 "stable": bool(a["stable"][0]),

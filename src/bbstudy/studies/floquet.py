@@ -1,4 +1,5 @@
-"""Floquet multipliers of the Matsuoka loop along target heights, against the simplified map and the Monte Carlo region."""
+"""Floquet multipliers of the Matsuoka loop along target heights, against the simplified map and the
+Monte Carlo region."""
 
 from __future__ import annotations
 
@@ -52,11 +53,11 @@ def floquet_table(cfg, progress=None):
     grid = linear_grid(cfg["matsuoka"]["stability_region"]["ball_mass"])
     m_grid = float(grid[np.argmin(np.abs(grid - cfg["ball"]["mass"]))])
     x_r, v_r = random_releases(cfg, "matsuoka_starts", m_grid, int(start["count"]))
-    releases = [(start["ball_height"], start["ball_velocity"]), *zip(x_r, v_r)]
+    releases = [(start["ball_height"], start["ball_velocity"]), *zip(x_r, v_r, strict=True)]
     for i, (level, k, h) in enumerate(cases):
         mp = matsuoka_parameters(cfg, target_height=h)
         impact = impact_parameters(cfg, arm_stiffness=k)
-        for tried, (x0, v0) in enumerate(releases, start=1):
+        for tried, (x0, v0) in enumerate(releases, start=1):  # noqa: B007  # `tried` is read after the loop
             r = floquet_analysis(
                 mp,
                 impact,

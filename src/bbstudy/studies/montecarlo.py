@@ -186,7 +186,7 @@ def theory_against_simulation(cfg, region, eigen_table):
     """
     mc = region[region.stiffness_level != "restitution"]
     keys = ["ball_mass", "stiffness_level", "target_height"]
-    theory = eigen_table[keys + ["spectral_radius", "converged", "reason"]].copy()
+    theory = eigen_table[[*keys, "spectral_radius", "converged", "reason"]].copy()
     for df in (mc, theory):
         df["ball_mass"] = df["ball_mass"].round(12)
         df["target_height"] = df["target_height"].round(12)
@@ -212,8 +212,8 @@ def theory_against_simulation(cfg, region, eigen_table):
         default="no_fixed_point_and_failed",
     )
     return joined[
-        keys
-        + [
+        [
+            *keys,
             "stiffness",
             "spectral_radius",
             "converged",
@@ -236,7 +236,7 @@ def theory_grid(cfg, jacobian):
     for level, k in stiffness_levels(cfg).items():
         ps = [impact_parameters(cfg, arm_stiffness=k, ball_mass=np.full(heights.shape, m)) for m in masses]
         cs = [ControlParameters(gain=cfg["control"]["gain"], target_height=heights) for _ in masses]
-        for m, p, c, fp in zip(masses, ps, cs, solve_along(ps, cs)):
+        for m, p, c, fp in zip(masses, ps, cs, solve_along(ps, cs), strict=True):
             radius = analyse(jacobian(fp.state, p, c))["spectral_radius"]
             frames.append(
                 pd.DataFrame(
@@ -291,18 +291,19 @@ def compare_regions(matsuoka, simplified):
     (the paper: about +10 cm Matsuoka, more than +30 cm simplified).
     """
     keys = ["ball_mass", "stiffness_level"]
-    a = matsuoka[keys + ["highest_height", "reached_grid_top"]].rename(
+    a = matsuoka[[*keys, "highest_height", "reached_grid_top"]].rename(
         columns={"highest_height": "highest_matsuoka", "reached_grid_top": "top_matsuoka"}
     )
     b = simplified[simplified.stiffness_level.isin(["low", "high"])][
-        keys + ["highest_height", "reached_grid_top"]
+        [*keys, "highest_height", "reached_grid_top"]
     ].rename(columns={"highest_height": "highest_simplified", "reached_grid_top": "top_simplified"})
     for df in (a, b):
         df["ball_mass"] = df["ball_mass"].round(12)
     joined = a.merge(b, on=keys, how="outer").sort_values(keys, kind="stable").reset_index(drop=True)
     rows = []
     for name, col in (("matsuoka", "highest_matsuoka"), ("simplified", "highest_simplified")):
-        piv = joined.pivot(index="ball_mass", columns="stiffness_level", values=col)
+        # pivot, not pivot_table: a reshape that keeps the NaN masses and fails on duplicates, no aggregation
+        piv = joined.pivot(index="ball_mass", columns="stiffness_level", values=col)  # noqa: PD010  # see above
         if {"low", "high"} <= set(piv.columns):
             d = (piv["high"] - piv["low"]).to_numpy(float)
             rows.append(

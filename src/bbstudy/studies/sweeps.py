@@ -68,7 +68,7 @@ def eigen_sweep_table(cfg, jacobian=None):
     frames = []
     for gain in gains:
         rows = []
-        for m, p, fp in zip(masses, steps_p, fps):
+        for m, p, fp in zip(masses, steps_p, fps, strict=True):
             c = ControlParameters(gain=np.full(H.shape, gain), target_height=H)
             J = jacobian(fp.state, p, c)
             a = analyse(J)

@@ -137,7 +137,8 @@ def _locked(directory):
         yield
         return
     try:
-        fh = open(directory / _LOCK_FILE, "a")
+        # opened outside the `with` so that only this open, not the body, is caught as a read-only cache
+        fh = (directory / _LOCK_FILE).open("a")  # closed by `with fh:` below
     except OSError:  # read-only cache: nobody can be writing it, verification suffices
         yield
         return
@@ -150,7 +151,7 @@ def _locked(directory):
 
 
 def _write_text(path, text):
-    with atomic_output(path) as tmp, open(tmp, "w", encoding="utf-8", newline="\n") as fh:
+    with atomic_output(path) as tmp, tmp.open("w", encoding="utf-8", newline="\n") as fh:
         fh.write(text)
 
 
@@ -358,7 +359,7 @@ class SymbolicMap:
         out, code = self._evaluate(self.module.map_and_jacobian, state, params, control, modes)
         out = out.real.copy()
         out[code != st.OK] = np.nan
-        return out[..., :4], out[..., 4:].reshape(out.shape[:-1] + (4, 4)), code
+        return out[..., :4], out[..., 4:].reshape((*out.shape[:-1], 4, 4)), code
 
     def expressions(self):
         """The sympy expressions, parsed back from the srepr file (sha256 re-checked).

@@ -146,7 +146,7 @@ def _initial_step(y0, f0, n, phase, c, tau, P, interval, rtol, atol, tmp, f1):
     for j in range(n):
         tmp[j] = f0[j] / sc[j]
     d1 = _rms(tmp, n)
-    if d0 < 1e-5 or d1 < 1e-5:
+    if d0 < 1e-5 or d1 < 1e-5:  # noqa: SIM108  # numba kernel: kept statement for statement with scipy's
         h0 = 1e-6
     else:
         h0 = 0.01 * d0 / d1
@@ -157,7 +157,7 @@ def _initial_step(y0, f0, n, phase, c, tau, P, interval, rtol, atol, tmp, f1):
     for j in range(n):
         tmp[j] = (f1[j] - f0[j]) / sc[j]
     d2 = _rms(tmp, n) / h0
-    if d1 <= 1e-15 and d2 <= 1e-15:
+    if d1 <= 1e-15 and d2 <= 1e-15:  # noqa: SIM108  # numba kernel: kept statement for statement with scipy's
         h1 = max(1e-6, h0 * 1e-3)
     else:
         h1 = (0.01 / max(d1, d2)) ** (1.0 / 8.0)
@@ -349,7 +349,7 @@ def _segment(t0, y0, n, phase, c, tau, P, t_bound, ev0, ev1, rtol, atol, yout):
             if not np.isfinite(err):
                 return 2, t, -1
             if err < 1.0:
-                if err == 0.0:
+                if err == 0.0:  # noqa: SIM108  # numba kernel: kept statement for statement with scipy's
                     factor = 10.0
                 else:
                     factor = min(10.0, 0.9 * err ** (-1.0 / 8.0))

@@ -16,31 +16,31 @@ from bbstudy.model.matsuoka import MatsuokaParameters, MatsuokaRacket
 def param_row(mp: MatsuokaParameters, impact, contact_end="separation"):
     """Parameter vector of one run."""
     p = np.zeros(len(PARAM_NAMES))
-    vals = dict(
-        g=impact.gravity,
-        r=impact.ball_radius,
-        m_b=impact.ball_mass,
-        k_b=impact.ball_stiffness,
-        c_b=impact.ball_damping,
-        m_r=impact.racket_mass,
-        k_r=impact.arm_stiffness,
-        c_r=impact.arm_damping,
-        T_c=impact.contact_time,
-        tau_ratio=mp.tau_ratio,
-        beta=mp.beta,
-        w=mp.w,
-        period_ratio=mp.period_ratio,
-        G=mp.arm_gain,
-        K_filter=mp.filter_stiffness,
-        schedule_always=float(mp.schedule == "always"),
-        law_gain=mp.law_gain,
-        period_law=_LAW_CODES[mp.period_law],
-        period_filter=mp.period_filter,
-        rate_limit=mp.period_rate_limit,
-        coupling_gain=mp.coupling_gain,
-        target=mp.target_height,
-        contact_fixed=float(contact_end == "fixed"),
-    )
+    vals = {
+        "g": impact.gravity,
+        "r": impact.ball_radius,
+        "m_b": impact.ball_mass,
+        "k_b": impact.ball_stiffness,
+        "c_b": impact.ball_damping,
+        "m_r": impact.racket_mass,
+        "k_r": impact.arm_stiffness,
+        "c_r": impact.arm_damping,
+        "T_c": impact.contact_time,
+        "tau_ratio": mp.tau_ratio,
+        "beta": mp.beta,
+        "w": mp.w,
+        "period_ratio": mp.period_ratio,
+        "G": mp.arm_gain,
+        "K_filter": mp.filter_stiffness,
+        "schedule_always": float(mp.schedule == "always"),
+        "law_gain": mp.law_gain,
+        "period_law": _LAW_CODES[mp.period_law],
+        "period_filter": mp.period_filter,
+        "rate_limit": mp.period_rate_limit,
+        "coupling_gain": mp.coupling_gain,
+        "target": mp.target_height,
+        "contact_fixed": float(contact_end == "fixed"),
+    }
     for k, v in vals.items():
         p[_P[k]] = float(v)
     return p

@@ -16,7 +16,9 @@ def draw_fig3(bounces, contact_end="separation"):
     """
     fig, (ax, ax_d) = new_figure(2, 1, figsize=(6.4, 6.4), sharex=True, height_ratios=[2, 1])
     gains = sorted(bounces.gain.unique())
-    colours = dict(zip(gains, ["tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink"] * 3))
+    colours = dict(
+        zip(gains, ["tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink"] * 3, strict=False)
+    )
     markers = ["o", "s", "^", "D", "v", "P"]
     for (gain, start), grp in bounces.groupby(["gain", "start"]):
         col, mk = colours[gain], markers[int(start) % len(markers)]

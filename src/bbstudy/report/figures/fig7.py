@@ -69,9 +69,9 @@ def draw_floquet(eigen, summary):
     ax.set_ylabel("Im [-]")
     ax.set_title(f"multipliers at $h_p$ = {h0:g} m")
     ax.legend(fontsize=7)
-    for level, g in summary.groupby("stiffness_level"):
+    for level, grp in summary.groupby("stiffness_level"):
         col = STIFFNESS_COLOURS.get(level, "grey")
-        g = g.sort_values("target_height")
+        g = grp.sort_values("target_height")
         ok = g[g.found]
         ax_r.plot(
             ok.target_height, ok.spectral_radius, "o", color=col, mfc="none", label=f"Matsuoka (Floquet), {level}"

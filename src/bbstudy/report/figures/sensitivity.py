@@ -103,7 +103,7 @@ def draw_slices(trials, cfg):
     done = trials[trials.state == "COMPLETE"]
     failed = trials[trials.state == "FAIL"]
     sc = None
-    for ax, name in zip(axes.flat, PARAMETERS):
+    for ax, name in zip(axes.flat, PARAMETERS, strict=False):  # 8 axes, 7 parameters: the last is the histogram
         sc = ax.scatter(done[name], done.spectral_radius, c=done.number, cmap="viridis", s=9, lw=0)
         if len(failed):
             ax.plot(failed[name], np.zeros(len(failed)), "|", color="tab:red", ms=8, label=f"failed ({len(failed)})")
@@ -194,7 +194,7 @@ def draw_partial_dependence(pd_table, cfg):
     fig, axes = new_figure(
         1, max(len(params), 1), figsize=(11.0, 4.6), sharey=True, squeeze=False, layout="constrained"
     )
-    for ax, param in zip(axes.flat, params):
+    for ax, param in zip(axes.flat, params, strict=False):  # one empty axis when there is no parameter
         sub = pd_table[pd_table.parameter == param]
         for method, style in METHOD_STYLES.items():
             m = sub[sub.method == method].sort_values("x")

@@ -96,12 +96,12 @@ def partial_dependence_table(
     for param in parameters:
         xs = _axis(space[param], points)
         sweep = evaluate_batch(cfg, {param: xs}, sym)
-        for x, r in zip(xs, sweep.spectral_radius.to_numpy()):
+        for x, r in zip(xs, sweep.spectral_radius.to_numpy(), strict=True):
             rows.append(_summary(x, np.array([r]), "sweep_at_defaults", param))
         batch = {k: np.tile(v, points) for k, v in draws.items()}
         batch[param] = np.repeat(xs, samples)
         radius = evaluate_batch(cfg, batch, sym).spectral_radius.to_numpy().reshape(points, samples)
-        for x, r in zip(xs, radius):
+        for x, r in zip(xs, radius, strict=True):
             rows.append(_summary(x, r, "uniform_average", param))
         if trials is not None and len(trials):
             d = space[param]

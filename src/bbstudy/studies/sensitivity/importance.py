@@ -59,7 +59,7 @@ def importance_table(trials: pd.DataFrame, cfg: Mapping) -> pd.DataFrame:
     n_complete = int((trials["state"] == "COMPLETE").sum())
     if n_complete < 2:
         return pd.DataFrame(
-            {c: pd.Series(dtype=t) for c, t in zip(columns, [str, str, float, float, "int64", "int64"])}
+            {c: pd.Series(dtype=t) for c, t in zip(columns, [str, str, float, float, "int64", "int64"], strict=True)}
         )
     study = study_from_trials(trials, cfg)
     rows = []

@@ -105,7 +105,7 @@ def evaluate_batch(cfg: Mapping, values: Mapping[str, Any], sym) -> pd.DataFrame
         **{k: np.broadcast_to(np.asarray(v, float), shape).reshape(n) for k, v in values.items()},
     }
     table = pd.DataFrame({name: np.broadcast_to(np.asarray(merged[name], float), (n,)).copy() for name in PARAMETERS})
-    p, c = physical_parameters(cfg, {name: table[name].to_numpy() for name in PARAMETERS})
+    p, _c = physical_parameters(cfg, {name: table[name].to_numpy() for name in PARAMETERS})
     problems = parameter_problems(cfg, p)
     radius = np.full(n, np.nan)
     reason = np.where(problems != "", problems, "ok").astype(object)

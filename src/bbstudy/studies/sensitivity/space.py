@@ -162,9 +162,9 @@ def physical_parameters(cfg: Mapping, values: Mapping[str, Any]):
     arrays = [np.asarray(v[name], dtype=float) for name in PARAMETERS]
     if any(a.ndim for a in arrays):
         arrays = [np.ascontiguousarray(a) for a in np.broadcast_arrays(*arrays)]
-        v = dict(zip(PARAMETERS, arrays))
+        v = dict(zip(PARAMETERS, arrays, strict=True))
     else:
-        v = {name: float(a) for name, a in zip(PARAMETERS, arrays)}
+        v = {name: float(a) for name, a in zip(PARAMETERS, arrays, strict=True)}
     with np.errstate(invalid="ignore", divide="ignore"):  # invalid sets are reported by parameter_problems
         p = ImpactParameters.from_physical(
             ball_mass=v["ball_mass"],

@@ -139,7 +139,7 @@ class _Backend:
     def claim(self):
         """Exclusive, across processes and machines, for counting and creating a trial."""
         if self.spec.kind == "journal":
-            with open(self.path, "ab") as fh:
+            with self.path.open("ab") as fh:
                 fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
                 try:
                     yield
