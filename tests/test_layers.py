@@ -14,6 +14,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import grimp  # import-linter's graph builder (pinned with it)
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -65,3 +66,29 @@ def test_a_forbidden_import_breaks_a_contract(tmp_path, module, line, contract, 
     broken = out.split("Broken contracts", 1)[-1]
     assert report in broken, out
     assert any(contract in ln and "BROKEN" in ln for ln in out.splitlines()), out
+
+
+def _import_cycles(package: str) -> list[tuple[str, str]]:
+    """Direct imports ``a -> b`` of the package for which ``b`` also leads back to ``a``."""
+    graph = grimp.build_graph(package, cache_dir=None)
+    return sorted(
+        (a, b)
+        for a in graph.modules
+        for b in graph.find_modules_directly_imported_by(a)
+        if b.startswith(package) and graph.chain_exists(importer=b, imported=a)
+    )
+
+
+def test_no_import_cycles():
+    # also within one layer, which the layers contract does not look at
+    assert _import_cycles("bbstudy") == []
+
+
+def test_an_import_cycle_is_found(tmp_path, monkeypatch):
+    pkg = tmp_path / "cyclepkg"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "a.py").write_text("from cyclepkg import b\n")
+    (pkg / "b.py").write_text("def f():\n    from cyclepkg import a  # inside a function: still a cycle\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    assert _import_cycles("cyclepkg") == [("cyclepkg.a", "cyclepkg.b"), ("cyclepkg.b", "cyclepkg.a")]

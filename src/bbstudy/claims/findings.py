@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bbstudy.config import config_differences
 from bbstudy.io.paths import OUTPUTS
 from bbstudy.io.tables import read_table
 
@@ -259,8 +260,6 @@ def compare_runs(run_dirs: dict[str, str | os.PathLike]) -> str:
         A Markdown table, one row per claim, one column per run, and the keys in which
         each run's config differs from the first's.
     """
-    from bbstudy.config import config_differences
-
     tables, configs = {}, {}
     for name, folder in run_dirs.items():
         table, prov = read_table(Path(folder) / "claims" / "claims.parquet")

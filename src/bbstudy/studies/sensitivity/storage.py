@@ -66,6 +66,7 @@ def parse_storage(url: str | None, out_dir) -> StorageSpec:
     """
     if url is None:
         return StorageSpec("journal", str(Path(out_dir) / JOURNAL_FILE))
+    # sqlalchemy (here and below) only on the PostgreSQL path: optional for journal users, ~0.2 s to import
     from sqlalchemy.engine import make_url
 
     try:
