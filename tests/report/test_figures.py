@@ -696,11 +696,6 @@ def test_save_figure_closes_the_figure(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["x.png"]
 
 
-@pytest.mark.xfail(
-    reason="draw_fig3 draws the fixed contact end twice (dotted and solid) when the run's contact "
-    "end is fixed itself: duplicate lines and legend entries",
-    strict=True,
-)
 def test_fig3_with_the_fixed_contact_end_draws_each_difference_once():
     bounces = fig3_bounces()
     ax_d = rendered(draw_fig3(bounces[bounces.contact_end == "fixed"], contact_end="fixed")).axes[1]

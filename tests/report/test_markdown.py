@@ -120,11 +120,6 @@ def test_report_escapes_markdown_in_table_cells_and_alt_text(run):
         assert ln.replace("\\|", "").count("|") == 7, ln
 
 
-@pytest.mark.xfail(
-    reason="render_report writes the raw caption into the '### ' heading (only the alt text is "
-    "escaped): a caption with a line break splits the heading",
-    strict=True,
-)
 def test_a_caption_with_a_line_break_stays_one_heading(run):
     out, _, _ = run
     text = render_report(

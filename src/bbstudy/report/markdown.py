@@ -57,6 +57,11 @@ def summarize_table(path: str | os.PathLike) -> dict[str, Any]:
     }
 
 
+def _one_line(text: str) -> str:
+    # a heading ends at a line break
+    return " ".join(str(text).splitlines())
+
+
 def _md_escape(text: str) -> str:
     # Inside a Markdown table cell: pipes and line breaks would end the cell.
     return str(text).replace("|", "\\|").replace("\n", " ")
@@ -130,7 +135,7 @@ def render_report(
     for png, caption in figures:
         png_rel = _relative(png, base)
         pdf_rel = _relative(str(png)[: -len(".png")] + ".pdf", base) if str(png).endswith(".png") else None
-        lines += [f"### {caption}", "", f"![{_md_escape(caption)}]({png_rel})", ""]
+        lines += [f"### {_one_line(caption)}", "", f"![{_md_escape(caption)}]({png_rel})", ""]
         lines.append(f"Files: [`{png_rel}`]({png_rel})" + (f", [`{pdf_rel}`]({pdf_rel})" if pdf_rel else ""))
         lines.append("")
 

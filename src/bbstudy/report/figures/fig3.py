@@ -30,7 +30,9 @@ def draw_fig3(bounces, contact_end="separation"):
         ax.plot(
             mp.k, mp.amplitude, mk, color=col, mfc="none", label=f"map, start {start}" if gain == gains[0] else None
         )
-        for end, ls in (("fixed", ":"), (contact_end, "-")):
+        # the fixed contact end (dotted) for comparison, unless it is the run's own end
+        ends = [("fixed", ":")] * (contact_end != "fixed") + [(contact_end, "-")]
+        for end, ls in ends:
             sub = grp[(grp.engine == "ode") & (grp.contact_end == end)]
             if len(sub):
                 diff = np.abs(sub.amplitude_difference.to_numpy())
