@@ -1,22 +1,6 @@
 """The ``bbstudy`` command line: the second front end of the stages (the first is Snakemake).
 
-Each subcommand parses its arguments, calls the stage function of :mod:`bbstudy.stages`
-that its rule calls (or, for a command without a rule, its own stage there) and prints a
-summary; no command computes or writes an output itself. Commands live in
-:mod:`.simulation` (simulate, fixed-point, eigen-sweep, perturb, stability-region),
-:mod:`.results` (claims, compare, inspect), :mod:`.sensitivity` and :mod:`.matsuoka`
-(calibrate, floquet); what they share (errors, parser, argument types) in
-:mod:`.options`. To add one, write its ``add_arguments(parser)`` and ``run(args) -> int``
-and list a :class:`~bbstudy.cli.options.Command` in its module's ``COMMANDS``.
-
-Bad input never produces a traceback: every problem with the command line, the
-configuration files or the ``--set`` overrides is reported as ONE line on stderr,
-
-    bbstudy: error: <key or option> = <value>: <what is allowed>
-
-with exit code 2, before anything is computed, so no output file is created (outputs
-are also written atomically). Internal errors (a numerical failure) are not bad input
-and raise as usual.
+Conventions: ``docs/design.md``, section ``bbstudy.cli``.
 """
 
 from __future__ import annotations
