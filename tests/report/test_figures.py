@@ -7,15 +7,17 @@ from __future__ import annotations
 import copy
 import re
 
+import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 import pytest
 from matplotlib.collections import PathCollection
 from matplotlib.colors import to_rgba
 from matplotlib.contour import ContourSet
+from matplotlib.patches import Rectangle
 
 from bbstudy.config import load_config
-from bbstudy.report.figures import STIFFNESS_COLOURS, save_figure
+from bbstudy.report.figures import STIFFNESS_COLOURS, new_figure, save_figure
 from bbstudy.report.figures.fig3 import draw_fig3
 from bbstudy.report.figures.fig4 import draw_fig4
 from bbstudy.report.figures.fig5 import draw_fig5
@@ -57,9 +59,10 @@ def data_lines(ax):
     return [ln for ln in ax.get_lines() if ln.get_transform() is ax.transData]
 
 
-def legend(ax):
-    leg = ax.get_legend()
-    return [t.get_text() for t in leg.get_texts()] if leg is not None else []
+def legend(ax_or_fig):
+    """The entries of an axes' legend, or of a figure's legends."""
+    legs = ax_or_fig.legends if hasattr(ax_or_fig, "legends") else [ax_or_fig.get_legend()]
+    return [t.get_text() for leg in legs if leg is not None for t in leg.get_texts()]
 
 
 def assert_units(*labels):
@@ -199,8 +202,8 @@ def test_fig4_trajectories_and_fixed_points():
     assert sorted(legend(ax)) == [
         "K = 1025 N/m (high)",
         "K = 25 N/m (low)",
-        "fixed point, high: A = 10.00 mm",
-        "fixed point, low: A = 12.00 mm",
+        "fixed point, high: A = 0.01000 m",
+        "fixed point, low: A = 0.01200 m",
     ]
     stars = [ln for ln in lines if ln.get_marker() == "*"]
     assert [(float(ln.get_xdata()[0]), float(ln.get_ydata()[0])) for ln in stars] == [(0.012, 2.9), (0.010, 3.1)]
@@ -310,11 +313,10 @@ def test_fig6_apex_band_and_perturbation(limit_case):
     assert [float(ln.get_xdata()[0]) for ln in vertical] == [24.5]  # between the last light and first heavy ball
     band = ax.patches[0].get_extents().transformed(ax.transData.inverted())
     assert (band.y0, band.y1) == pytest.approx((0.48, 0.52))
-    # the diverging run is cut at 0.5 m above the target; the band and the returning run are in view
+    # every apex in view, the diverging run's included (issue 12: impacts 1-4 were cut), and the band
     lo, hi = ax.get_ylim()
-    assert lo <= 0.5 - 0.04 and 0.5 + 0.04 <= hi <= 0.5 + 0.5 + 0.02 + 1e-12
-    high = [ln for ln in data_lines(ax) if ln.get_label().endswith("(high)")]
-    assert_inside(ax, high)
+    assert lo <= 0.5 - 0.04 and hi >= max(0.5 + 0.04, runs.apex.max())
+    assert_inside(ax)
     assert_units(ax.get_xlabel(), ax.get_ylabel())
 
 
@@ -563,7 +565,7 @@ def test_slices_one_panel_per_parameter_within_its_range(cfg, log_stiffness):
         assert len(fails.get_xdata()) == 3
         assert_inside(ax)
         assert_units(ax.get_xlabel())
-    assert legend(panels[0]) == ["failed (3)"]
+    assert legend(fig) == ["failed (3)"]  # a figure legend, beside the panels
     assert panels[0].get_ylabel() == "spectral radius [-]"
     assert panels[-1].get_xlabel() == "completed trials" and len(panels[-1].patches) == 30
     assert "27 completed, 3 failed trials" in fig.get_suptitle()
@@ -662,7 +664,7 @@ def test_partial_dependence_one_panel_per_parameter(cfg, parameters):
         assert ax.get_xlim() == pytest.approx((space[param].low, space[param].high))
         assert_inside(ax)
     first = fig.axes[0]
-    assert sorted(legend(first)) == sorted(
+    assert sorted(legend(fig)) == sorted(  # a figure legend, beside the panels
         [s["label"] for s in METHOD_STYLES.values()] + ["10-90 % of the uniform draws"]
     )
     assert first.get_ylabel() == "spectral radius at the fixed point [-]"
@@ -701,3 +703,95 @@ def test_fig3_with_the_fixed_contact_end_draws_each_difference_once():
     ax_d = rendered(draw_fig3(bounces[bounces.contact_end == "fixed"], contact_end="fixed")).axes[1]
     assert legend(ax_d) == ["fixed contact end"]
     assert len(data_lines(ax_d)) == 2 * 2
+
+
+# ----------------------------------------------- every figure: data in view, legends clear
+
+
+def _all_figures():
+    """Every draw_* function on the synthetic tables above, by name."""
+    cfg = load_config()
+    summary, eigen = floquet_tables()
+    imp = importances()
+    tr = trials(cfg)
+    runs = representative_runs()
+    case = runs.iloc[0][["gain", "target_height", "ball_mass", "case", "is_limit_case"]].to_dict()
+    matsuoka = highest_heights(region(levels=(("low", 25.0), ("high", 1025.0)), heights=(0.2, 0.4, 0.6)))
+    joined, _ = compare_regions(matsuoka, highest_heights(region()))
+    return {
+        "fig3": lambda: draw_fig3(fig3_bounces()),
+        "fig4": lambda: draw_fig4(*phase_plane()),
+        "fig5": lambda: draw_fig5(eigen_sweep()),
+        "fig6": lambda: draw_fig6(runs, case, 0.02, 25),
+        "fig7": lambda: draw_fig7(matsuoka),
+        "fig7_vs_fig8": lambda: draw_comparison(joined),
+        "fig8": lambda: draw_stability_region(highest_heights(region()), "Fig. 8"),
+        "floquet": lambda: draw_floquet(eigen, summary),
+        "importances": lambda: draw_importances(imp, importance_ratio_table(imp)),
+        "slices": lambda: draw_slices(tr, cfg),
+        "contour": lambda: draw_contour(tr, grid(cfg), cfg),
+        "partial_dependence": lambda: draw_partial_dependence(dependence(cfg, PD_PARAMETERS), cfg),
+    }
+
+
+FIGURE_NAMES = list(_all_figures())
+
+
+def _data_points(ax):
+    """Display coordinates of every finite data point of the axes (lines and scatters)."""
+    pts = [ln.get_xydata() for ln in data_lines(ax)]
+    pts += [c.get_offsets() for c in ax.collections if isinstance(c, PathCollection)]
+    xy = np.concatenate([np.asarray(p, float).reshape(-1, 2) for p in pts]) if pts else np.empty((0, 2))
+    xy = xy[np.isfinite(xy).all(axis=1)]
+    return ax.transData.transform(xy) if len(xy) else xy
+
+
+@pytest.mark.parametrize("name", FIGURE_NAMES)
+def test_no_data_point_falls_outside_its_axes(name):
+    fig = rendered(_all_figures()[name]())
+    drawn = [ax for ax in fig.axes if data_lines(ax) or any(isinstance(c, PathCollection) for c in ax.collections)]
+    bars = [ax for ax in fig.axes if any(isinstance(b, Rectangle) for b in ax.patches)]
+    assert drawn or bars, "a figure without data"
+    for ax in drawn:
+        assert_inside(ax)
+    for ax in bars:  # every bar's corners within the limits
+        (x0, x1), (y0, y1) = sorted(ax.get_xlim()), sorted(ax.get_ylim())
+        for b in (b for b in ax.patches if isinstance(b, Rectangle)):
+            bx, by = b.get_x(), b.get_y()
+            for x, y in ((bx, by), (bx + b.get_width(), by + b.get_height())):
+                assert x0 - 1e-12 <= x <= x1 + 1e-12 and y0 - 1e-12 <= y <= y1 + 1e-12, (name, x, y)
+
+
+@pytest.mark.parametrize("name", FIGURE_NAMES)
+def test_no_legend_hides_a_data_point(name):
+    fig = rendered(_all_figures()[name]())
+    legends = [ax.get_legend() for ax in fig.axes if ax.get_legend() is not None] + list(fig.legends)
+    renderer = fig.canvas.get_renderer()
+    for leg in legends:
+        box = leg.get_window_extent(renderer)
+        for ax in fig.axes:
+            pts = _data_points(ax)
+            inside = (pts[:, 0] > box.x0) & (pts[:, 0] < box.x1) & (pts[:, 1] > box.y0) & (pts[:, 1] < box.y1)
+            assert not inside.any(), f"{name}: the legend covers {int(inside.sum())} point(s) of {ax.get_title()!r}"
+
+
+def test_a_legend_on_the_data_is_caught():
+    # the check of the test above fails where it should: a legend drawn over the points
+    fig, ax = new_figure()
+    ax.plot(np.linspace(0, 1, 50), np.linspace(0, 1, 50), "o", label="data")
+    leg = ax.legend(loc="center")
+    rendered(fig)
+    box = leg.get_window_extent(fig.canvas.get_renderer())
+    pts = _data_points(ax)
+    assert ((pts[:, 0] > box.x0) & (pts[:, 0] < box.x1) & (pts[:, 1] > box.y0) & (pts[:, 1] < box.y1)).any()
+
+
+def test_the_style_sheet_is_in_force_at_import():
+    import matplotlib as mpl
+
+    from bbstudy.report.figures import STYLE_SHEET
+
+    assert STYLE_SHEET.is_file()
+    assert mpl.rcParams["axes.spines.top"] is False and mpl.rcParams["savefig.bbox"] == "tight"
+    _, ax = plt.subplots()  # also for a figure made without new_figure
+    assert not ax.spines["top"].get_visible()

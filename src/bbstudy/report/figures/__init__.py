@@ -7,6 +7,8 @@ on machines without a display (CI, cluster nodes).
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import matplotlib as mpl
 
 mpl.use("Agg")
@@ -15,31 +17,23 @@ import matplotlib.pyplot as plt
 
 from bbstudy.io.atomic import atomic_output
 
-#: one consistent style for every figure
-STYLE = {
-    "figure.figsize": (6.4, 4.2),
-    "figure.dpi": 100,
-    "savefig.dpi": 150,
-    "font.size": 10,
-    "axes.grid": True,
-    "grid.alpha": 0.3,
-    "axes.spines.top": False,
-    "axes.spines.right": False,
-    "legend.frameon": False,
-    "lines.linewidth": 1.4,
-    "lines.markersize": 4,
-    # fixed metadata so PDF/PNG bytes do not depend on the date
-    "pdf.compression": 6,
-}
+#: the style sheet of every figure (matplotlibrc syntax), applied here, at import, so
+#: that every part of every figure (created, drawn or saved) is in it
+STYLE_SHEET = Path(__file__).with_name("bbstudy.mplstyle")
+plt.style.use(STYLE_SHEET)
 
 #: colours of the two stiffnesses, as in the paper (red high, blue low)
 STIFFNESS_COLOURS = {"low": "tab:blue", "high": "tab:red"}
 
 
 def new_figure(nrows=1, ncols=1, **kwargs):
-    """A figure and axes in the project's style."""
-    with plt.style.context(STYLE):
-        return plt.subplots(nrows, ncols, **kwargs)
+    """A figure and axes (the style sheet is in force since import)."""
+    return plt.subplots(nrows, ncols, **kwargs)
+
+
+def outside_legend(ax, **kwargs):
+    """The legend to the right of the axes, where it cannot hide data."""
+    return ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, **kwargs)
 
 
 def save_figure(fig, stem_or_paths):
@@ -56,6 +50,6 @@ def save_figure(fig, stem_or_paths):
     for path in paths:
         fmt = str(path).rsplit(".", 1)[-1]
         meta = {"CreationDate": None} if fmt == "pdf" else {"Software": None}
-        with atomic_output(path) as tmp, plt.style.context(STYLE):
-            fig.savefig(tmp, format=fmt, metadata=meta, bbox_inches="tight")
+        with atomic_output(path) as tmp:
+            fig.savefig(tmp, format=fmt, metadata=meta)
     plt.close(fig)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bbstudy.report.figures import new_figure
+from bbstudy.report.figures import new_figure, outside_legend
 
 
 def draw_fig3(bounces, contact_end="separation"):
@@ -45,8 +45,8 @@ def draw_fig3(bounces, contact_end="separation"):
                 )
     ax.set_ylabel("racket amplitude $A_k$ [m]")
     ax.set_title("Fig. 3: map (points) against continuous DOP853 simulation (lines)")
-    ax.legend(ncol=2, fontsize=8)
+    outside_legend(ax)
     ax_d.set_xlabel("bounce $k$ [-]")
     ax_d.set_ylabel("$|A_k^{cont} - A_k^{map}|$ [m]")
-    ax_d.legend(fontsize=8)
+    outside_legend(ax_d)
     return fig

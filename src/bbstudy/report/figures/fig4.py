@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from bbstudy.report.figures import STIFFNESS_COLOURS, new_figure
+from bbstudy.report.figures import STIFFNESS_COLOURS, new_figure, outside_legend
 
 
 def draw_fig4(trajectories, fixed_points):
@@ -34,10 +34,10 @@ def draw_fig4(trajectories, fixed_points):
             ms=14,
             color=STIFFNESS_COLOURS[fp.stiffness_level],
             mec="k",
-            label=f"fixed point, {fp.stiffness_level}: A = {fp.A * 1000:.2f} mm",
+            label=f"fixed point, {fp.stiffness_level}: A = {fp.A:.5f} m",
         )
     ax.set_xlabel("racket amplitude $A_k$ [m]")
     ax.set_ylabel("ball velocity after contact $v_b(k)$ [m/s]")
     ax.set_title("Fig. 4: phase plane of the discretized map")
-    ax.legend(fontsize=8)
+    outside_legend(ax)
     return fig

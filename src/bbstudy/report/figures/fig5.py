@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from bbstudy.report.figures import STIFFNESS_COLOURS, new_figure
+from bbstudy.report.figures import STIFFNESS_COLOURS, new_figure, outside_legend
 
 
 def draw_fig5(sweep, target_height=None):
@@ -38,9 +38,9 @@ def draw_fig5(sweep, target_height=None):
     ax.axhline(1.0, color="grey", lw=0.8, ls="--")
     ax.set_ylabel("largest eigenvalue modulus [-]")
     ax.set_title(f"Fig. 5: stability of the fixed point ($h_p$ = {h:g} m)")
-    ax.legend(fontsize=7, ncol=2)
+    outside_legend(ax, fontsize=7)
     ax_r.axhline(0.0, color="grey", lw=0.8)
     ax_r.set_xlabel("ball mass $m_b$ [kg]")
     ax_r.set_ylabel("high vs low [%]")
-    ax_r.legend(fontsize=7, ncol=2)
+    outside_legend(ax_r, fontsize=7)
     return fig

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from bbstudy.report.figures import STIFFNESS_COLOURS, new_figure
+import numpy as np
+
+from bbstudy.report.figures import STIFFNESS_COLOURS, new_figure, outside_legend
 
 
 def draw_fig6(runs, case, tolerance, perturbed_impact):
@@ -41,9 +43,11 @@ def draw_fig6(runs, case, tolerance, perturbed_impact):
     )
     ax.set_xlabel("impact number $k$ [-]")
     ax.set_ylabel("ball apex $h_a(k)$ [m]")
-    finite = runs.apex.dropna()
-    if len(finite):
-        lo, hi = max(finite.min(), h - 0.5), min(finite.max(), h + 0.5)
-        ax.set_ylim(min(lo, h - 2 * tolerance) - 0.02, max(hi, h + 2 * tolerance) + 0.02)
-    ax.legend(fontsize=8)
+    # every finite apex in view (a diverging run included), and the target band
+    finite = runs.apex[np.isfinite(runs.apex)]
+    lo = min([h - 2 * tolerance, *finite.nsmallest(1)])
+    hi = max([h + 2 * tolerance, *finite.nlargest(1)])
+    pad = 0.05 * (hi - lo)
+    ax.set_ylim(lo - pad, hi + pad)
+    outside_legend(ax)
     return fig

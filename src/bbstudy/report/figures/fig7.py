@@ -11,7 +11,7 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
-from bbstudy.report.figures import STIFFNESS_COLOURS, new_figure
+from bbstudy.report.figures import STIFFNESS_COLOURS, new_figure, outside_legend
 from bbstudy.report.figures.fig8 import draw_stability_region
 
 
@@ -38,7 +38,7 @@ def draw_comparison(joined):
     ax.set_ylabel("highest reachable target height $h_p$ [m]")
     ax.set_title("Fig. 7 against Fig. 8: Matsuoka loop (markers), simplified model (lines)")
     ax.set_ylim(bottom=0)
-    ax.legend(fontsize=7)
+    outside_legend(ax, fontsize=7)
     return fig
 
 
@@ -68,7 +68,7 @@ def draw_floquet(eigen, summary):
     ax.set_xlabel("Re [-]")
     ax.set_ylabel("Im [-]")
     ax.set_title(f"multipliers at $h_p$ = {h0:g} m")
-    ax.legend(fontsize=7)
+    outside_legend(ax, fontsize=7)
     for level, grp in summary.groupby("stiffness_level"):
         col = STIFFNESS_COLOURS.get(level, "grey")
         g = grp.sort_values("target_height")
@@ -81,6 +81,6 @@ def draw_floquet(eigen, summary):
     ax_r.set_xlabel("target height $h_p$ [m]")
     ax_r.set_ylabel("spectral radius [-]")
     ax_r.set_title("largest multiplier modulus against target height")
-    ax_r.legend(fontsize=7)
+    outside_legend(ax_r, fontsize=7)
     fig.suptitle("Floquet multipliers (Matsuoka, apex section) and simplified-map eigenvalues")
     return fig

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bbstudy.report.figures import STIFFNESS_COLOURS, new_figure
+from bbstudy.report.figures import STIFFNESS_COLOURS, new_figure, outside_legend
 
 
 def draw_stability_region(highest, title):
@@ -46,5 +46,5 @@ def draw_stability_region(highest, title):
     ax.set_ylabel("highest reachable target height $h_p$ [m]")
     ax.set_title(title)
     ax.set_ylim(bottom=0, top=np.nanmax(highest.highest_height.to_numpy(dtype=float), initial=1.0) * 1.1)
-    ax.legend(fontsize=8)
+    outside_legend(ax)
     return fig

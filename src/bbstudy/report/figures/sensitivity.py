@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bbstudy.report.figures import new_figure
+from bbstudy.report.figures import new_figure, outside_legend
 from bbstudy.studies.sensitivity import (
     EVALUATORS,
     LABELS,
@@ -75,16 +75,16 @@ def draw_importances(importances, ratio):
             f"{EVALUATOR_LABELS[r.evaluator]}: {_fmt_ratio(r.ratio)}" for r in ratio.itertuples()
         )
         ax.text(
-            0.98,
-            0.04,
+            1.02,
+            0.0,
             text,
             transform=ax.transAxes,
-            ha="right",
+            ha="left",
             va="bottom",
             fontsize=8,
             bbox={"boxstyle": "round", "fc": "white", "ec": "0.7"},
         )
-    ax.legend(loc="center right")
+    outside_legend(ax)
     return fig
 
 
@@ -123,7 +123,7 @@ def draw_slices(trials, cfg):
     if sc is not None and len(done):
         fig.colorbar(sc, ax=axes, label="trial number", shrink=0.8)
     if len(failed):
-        axes.flat[0].legend(loc="upper left", fontsize=7)
+        fig.legend(*axes.flat[0].get_legend_handles_labels(), loc="outside right upper", fontsize=7)
     fig.suptitle(
         f"Spectral radius at the fixed point against each parameter ({len(done)} completed, "
         f"{len(failed)} failed trials)"
@@ -223,6 +223,6 @@ def draw_partial_dependence(pd_table, cfg):
         ax.set_xlim(d.low, d.high)
         ax.set_xlabel(LABELS[param])
     axes.flat[0].set_ylabel("spectral radius at the fixed point [-]")
-    axes.flat[0].legend(fontsize=7, loc="upper left")
+    fig.legend(*axes.flat[0].get_legend_handles_labels(), loc="outside right upper", fontsize=7)
     fig.suptitle("Dependence of the largest eigenvalue on $\\lambda$ and on the arm stiffness")
     return fig
