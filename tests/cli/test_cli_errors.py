@@ -570,7 +570,7 @@ def test_bad_input_of_the_matsuoka_commands(tmp_path, argv, key, value, allowed)
     [
         (["compare", "default"], "'default'", "at least two run names"),
         (["compare", "a", "../b"], "'../b'", "must be a run name"),
-        (["compare", "a", "b"], "'a'", "has no claims table"),
+        (["compare", "a", "b"], "'a'", "is not a run under"),
     ],
 )
 def test_bad_input_of_compare(tmp_path, argv, value, allowed):

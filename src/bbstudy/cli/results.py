@@ -1,8 +1,9 @@
-"""Commands on a run's outputs: ``claims`` (and the README), ``compare``, ``inspect``."""
+"""Commands on runs' outputs: ``claims`` (and the README), ``runs``, ``compare``, ``inspect``."""
 
 from __future__ import annotations
 
 import argparse
+import json
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -13,6 +14,7 @@ from bbstudy import stages
 from bbstudy.cli.options import Command, UsageError, add_config_options, existing_file, resolve_config, run_name
 from bbstudy.io import paths
 from bbstudy.io.paths import RESULTS, SYMBOLIC_POINTER
+from bbstudy.report.runs import RUN_COLUMNS, VERDICT_MARKS
 
 __all__ = ["COMMANDS"]
 
@@ -80,11 +82,55 @@ def _add_compare(p: argparse.ArgumentParser) -> None:
 def _run_compare(args: argparse.Namespace) -> int:
     if len(args.runs) < 2:
         raise UsageError("RUN", " ".join(args.runs), "give at least two run names to compare")
+    index = stages.runs(None, args.results)  # the same index as `bbstudy runs`
+    known = set(index.run)
     for name in args.runs:
-        table = paths.output("claims_table", name, args.results)
-        if not table.is_file():
-            raise UsageError("RUN", name, f"has no claims table {table} (run its DAG first)")
+        if name not in known:
+            listed = ", ".join(sorted(known)) or "none"
+            raise UsageError("RUN", name, f"is not a run under {args.results} (runs: {listed}; see 'bbstudy runs')")
+        if not paths.output("claims_table", name, args.results).is_file():
+            raise UsageError("RUN", name, "has no claims table (run its DAG first; 'bbstudy runs' shows its state)")
     print(stages.compare({name: paths.run_dir(name, args.results) for name in args.runs}), end="")
+    return 0
+
+
+# --------------------------------------------------------------------------- runs
+
+
+def _add_runs(p: argparse.ArgumentParser) -> None:
+    add_config_options(p)  # the base config the runs are compared with (default config.yaml)
+    _add_results_option(p)
+    p.add_argument("--json", action="store_true", help="one JSON object per run, in a list, for scripts")
+
+
+def _differences_summary(keys: list[str] | None) -> str:
+    """The config sections a run changed, and how many keys (the whole list: --json)."""
+    if keys is None:
+        return "(no provenance)"
+    if not keys:
+        return "-"
+    sections = sorted({k.split(".")[0] for k in keys})
+    text = ", ".join(sections) if len(sections) <= 4 else ", ".join(sections[:4]) + ", ..."
+    return (
+        f"{text} ({len(keys)} key{'s' if len(keys) > 1 else ''})" if len(keys) > 1 or keys[0] != sections[0] else text
+    )
+
+
+def _run_runs(args: argparse.Namespace) -> int:
+    index = stages.runs(resolve_config(args), args.results)
+    if args.json:
+        print(json.dumps(index.to_dict(orient="records"), sort_keys=True))
+        return 0
+    if index.empty:
+        print(f"no runs under {args.results}")
+        return 0
+    shown = index.copy()
+    shown["complete"] = shown.complete.map({True: "yes", False: "no"})
+    claims = [c for c in shown.columns if c not in RUN_COLUMNS]
+    for c in claims:
+        shown[c] = shown[c].map(lambda v: VERDICT_MARKS.get(v, v or "-"))
+    shown["differs_from_base"] = shown.differs_from_base.map(_differences_summary)
+    print(shown.to_string(index=False))
     return 0
 
 
@@ -145,4 +191,10 @@ COMMANDS: tuple[Command, ...] = (
         "compare", "what-if runs side by side: each claim's metric and verdict per run", _add_compare, _run_compare
     ),
     Command("inspect", "print the provenance and size of a .parquet or .mcap output", _add_inspect, _run_inspect),
+    Command(
+        "runs",
+        "every run under results/: config hash, commit, when, complete, what differs, verdicts",
+        _add_runs,
+        _run_runs,
+    ),
 )

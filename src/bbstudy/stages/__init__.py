@@ -53,7 +53,7 @@ STAGES: dict[str, str] = {
             "sensitivity_contour_figure",
             "sensitivity_partial_dependence_figure",
         ),
-        "results": ("claims", "claims_readme", "compare", "report"),
+        "results": ("claims", "claims_readme", "compare", "report", "runs"),
         "inspection": ("inspect", "UnreadableFile"),
     }.items()
     for name in names

@@ -17,10 +17,11 @@ from bbstudy.io.atomic import atomic_output
 from bbstudy.io.provenance import git_info
 from bbstudy.io.tables import read_table, write_table
 from bbstudy.report.markdown import write_report
+from bbstudy.report.runs import run_index
 from bbstudy.stages.common import PathLike, provenance, resolved
 from bbstudy.stages.symbolic import symbolic_cache_dir, symbolic_map
 
-__all__ = ["claims", "claims_readme", "compare", "report"]
+__all__ = ["claims", "claims_readme", "compare", "report", "runs"]
 
 
 def claims(
@@ -101,3 +102,9 @@ def report(
     if missing:
         raise ValueError(f"figures without a caption: {sorted(missing)}")
     write_report(markdown, captions, tables, stage["run"], stage, claims)
+
+
+def runs(config: Mapping | None, results: PathLike) -> pd.DataFrame:
+    """The index of the runs under ``results`` (:func:`bbstudy.report.runs.run_index`),
+    their configs compared with ``config`` (writes nothing)."""
+    return run_index(results, config)
