@@ -46,10 +46,18 @@ def error_for(*overrides):
 # ------------------------------------------------------------------------ paths
 
 
-def test_default_paths_are_the_repo_files():
-    assert SCHEMA_PATH == REPO / "workflow" / "schemas" / "config.schema.yaml"
-    assert DEFAULT_CONFIG_PATH == REPO / "config.yaml"
+def test_default_paths_are_the_packaged_files_the_repo_links_to():
+    package = REPO / "src" / "bbstudy" / "config"
+    assert package / "schema.yaml" == SCHEMA_PATH
+    assert package / "default.yaml" == DEFAULT_CONFIG_PATH
     assert SCHEMA_PATH.is_file() and DEFAULT_CONFIG_PATH.is_file()
+    # one copy each: the repository's config.yaml and the workflow's schema are (relative) links
+    for link, target in (
+        (REPO / "config.yaml", DEFAULT_CONFIG_PATH),
+        (REPO / "workflow" / "schemas" / "config.schema.yaml", SCHEMA_PATH),
+    ):
+        assert link.is_symlink() and not link.readlink().is_absolute()
+        assert link.resolve() == target.resolve()
 
 
 def test_env_vars_override_the_paths(tmp_path):

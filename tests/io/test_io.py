@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import copy
+import hashlib
 import itertools
 import json
 import os
 import re
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import jsonschema
@@ -21,10 +23,12 @@ from mcap.reader import make_reader
 from bbstudy import __version__
 from bbstudy.config import config_hash, load_config
 from bbstudy.io import atomic_output
+from bbstudy.io import provenance as provenance_module
 from bbstudy.io import tables as tables_module
 from bbstudy.io.atomic import temp_path_for
 from bbstudy.io.mcap_log import (
     PROVENANCE_RECORD,
+    RUN_GAP_NS,
     read_mcap_messages,
     read_mcap_summary,
     write_trajectories_mcap,
@@ -32,12 +36,15 @@ from bbstudy.io.mcap_log import (
 from bbstudy.io.provenance import VERSIONED_PACKAGES, mask_url_password, provenance_metadata
 from bbstudy.io.tables import read_table, write_table
 
+ROOT = Path(__file__).resolve().parents[2]
+
 STANDARD_KEYS = {
     "bbstudy.config",
     "bbstudy.config_hash",
     "bbstudy.version",
     "bbstudy.git_commit",
     "bbstudy.git_dirty",
+    "bbstudy.lock_sha256",
     "bbstudy.seed",
     "bbstudy.versions",
 }
@@ -162,9 +169,13 @@ def test_provenance_keys_and_values(cfg):
     assert meta["bbstudy.seed"] == "7"
     assert re.fullmatch(r"[0-9a-f]{40}|none", meta["bbstudy.git_commit"])
     assert meta["bbstudy.git_dirty"] in ("true", "false", "none")
+    assert re.fullmatch(r"[0-9a-f]{64}|none", meta["bbstudy.lock_sha256"])
     versions = json.loads(meta["bbstudy.versions"])
     assert set(versions) == {"python", *VERSIONED_PACKAGES}
     assert versions["python"] == ".".join(map(str, sys.version_info[:3]))
+    # the Matsuoka integrator's compiler and the fANOVA evaluator's library are recorded
+    assert {"numba", "llvmlite", "scikit-learn"} <= set(versions)
+    assert all(v != "none" for v in versions.values()), versions
     assert meta["bbstudy.stage"] == "fig3"
     assert json.loads(meta["bbstudy.gains"]) == [0.05, 0.1]
 
@@ -202,6 +213,51 @@ def test_provenance_masks_passwords(cfg):
 def test_provenance_extra_cannot_replace_standard_keys(cfg):
     with pytest.raises(ValueError, match="would replace a standard key"):
         provenance_metadata(cfg, extra={"config_hash": "forged"})
+
+
+def _name(requirement):
+    return re.sub(r"[-_.]+", "-", re.match(r"[A-Za-z0-9][A-Za-z0-9._-]*", requirement)[0]).lower()
+
+
+def test_versioned_packages_are_every_runtime_requirement():
+    # Read from pyproject.toml itself, not from the installed metadata the module reads.
+    with (ROOT / "pyproject.toml").open("rb") as fh:
+        project = tomllib.load(fh)["project"]
+    runtime = {_name(r) for r in project["dependencies"]}
+    assert runtime <= set(VERSIONED_PACKAGES)
+    assert {"numba", "scikit-learn", "llvmlite", "joblib", "threadpoolctl"} <= set(VERSIONED_PACKAGES)
+    extras_only = {_name(r) for rs in project["optional-dependencies"].values() for r in rs} - runtime
+    assert not extras_only & set(VERSIONED_PACKAGES)  # pytest, ruff, ... are not what computes
+    assert list(VERSIONED_PACKAGES) == sorted(set(VERSIONED_PACKAGES))  # a fixed, ordered list
+
+
+def test_lock_hash_is_the_sha256_of_the_checkout_lock():
+    digest = provenance_module.lock_hash()
+    if provenance_module.checkout_root() is None:
+        assert digest == "none"
+    else:
+        assert provenance_module.checkout_root() == ROOT
+        assert digest == hashlib.sha256((ROOT / "requirements.lock").read_bytes()).hexdigest()
+
+
+@pytest.fixture
+def uncached_provenance():
+    cached = (provenance_module.checkout_root, provenance_module.git_info, provenance_module.lock_hash)
+    for f in cached:
+        f.cache_clear()
+    yield
+    for f in cached:
+        f.cache_clear()
+
+
+@pytest.mark.parametrize("root", [None, "missing"], ids=["shallow-install", "no-such-folder"])
+def test_provenance_of_an_installed_package_has_no_git_and_no_lock(
+    cfg, tmp_path, monkeypatch, uncached_provenance, root
+):
+    monkeypatch.setattr(provenance_module, "_REPO_ROOT", None if root is None else tmp_path / root)
+    assert provenance_module.checkout_root() is None
+    meta = provenance_metadata(cfg)
+    assert (meta["bbstudy.git_commit"], meta["bbstudy.git_dirty"], meta["bbstudy.lock_sha256"]) == ("none",) * 3
 
 
 # ---------------------------------------------------------------------- tables
@@ -304,11 +360,12 @@ def test_mcap_round_trip(cfg, tmp_path, trajectories):
     write_trajectories_mcap(path, trajectories, cfg, seed=5, extra={"engine": "ode"})
     summary = read_mcap_summary(path)
     expected = {}
-    for tr in trajectories:
+    for j, tr in enumerate(trajectories):
         n = len(tr["t"])
         expected[f"/{tr['run_id']}/ball"] = n
         expected[f"/{tr['run_id']}/racket"] = n
         expected[f"/{tr['run_id']}/events"] = len(tr["events"])
+        expected[f"/{tr['run_id']}/scene"] = n + (j < len(trajectories) - 1)  # + the clearing at the next run
         if "cpg" in tr:
             expected[f"/{tr['run_id']}/cpg"] = n
     assert summary["message_counts"] == dict(sorted(expected.items()))
@@ -332,13 +389,17 @@ def test_mcap_round_trip(cfg, tmp_path, trajectories):
         assert [m.sequence for m in msgs] == list(range(len(msgs)))
         assert all(m.publish_time == m.log_time for m in msgs)
 
+    # Own time base per run: the first at 0, the second 2 s later (whole seconds, at
+    # least 1 s after the first ends at 1 s); the simulation time stays in t.
+    offset = 2_000_000_000
+    assert summary["time_offsets"] == {"map_start0": 0, "ode_start1": offset}
     tr = trajectories[1]
     ball = read_mcap_messages(path, "/ode_start1/ball")
-    assert [m.log_time for m in ball] == [round(t * 1e9) for t in tr["t"]]
+    assert [m.log_time for m in ball] == [offset + round(t * 1e9) for t in tr["t"]]
     assert np.array_equal([m.data["x"] for m in ball], tr["x_b"])  # JSON floats are exact
     assert np.array_equal([m.data["t"] for m in ball], tr["t"])
     first = ball[0].data["timestamp"]
-    assert first == {"sec": 0, "nsec": 13_000_000}
+    assert first == {"sec": 2, "nsec": 13_000_000}
     racket = read_mcap_messages(path, "/ode_start1/racket")
     assert [m.data["in_contact"] for m in racket] == [bool(b) for b in tr["in_contact"]]
     assert np.array_equal([m.data["v_ref"] for m in racket], tr["v_u"])
@@ -350,20 +411,23 @@ def test_mcap_round_trip(cfg, tmp_path, trajectories):
 
 
 def test_mcap_channels_have_json_schemas_that_the_messages_satisfy(cfg, tmp_path, trajectories):
+    # (the viewers' stricter rules: test_mcap_viewers.py)
     path = tmp_path / "log.mcap"
     write_trajectories_mcap(path, trajectories, cfg)
     with path.open("rb") as fh:
         reader = make_reader(fh)
         summary = reader.get_summary()
         for channel in summary.channels.values():
-            assert channel.message_encoding == "json"
-            assert summary.schemas[channel.schema_id].encoding == "jsonschema"
+            encodings = (channel.message_encoding, summary.schemas[channel.schema_id].encoding)
+            assert encodings == (("protobuf",) * 2 if channel.topic.endswith("/scene") else ("json", "jsonschema"))
         count = 0
-        for schema, _channel, message in reader.iter_messages():
+        for schema, channel, message in reader.iter_messages():
+            count += 1
+            if channel.message_encoding != "json":
+                continue
             spec = json.loads(schema.data)
             jsonschema.Draft202012Validator.check_schema(spec)
             jsonschema.validate(json.loads(message.data), spec)
-            count += 1
         assert count == summary.statistics.message_count
         assert summary.chunk_indexes and all(c.compression == "zstd" for c in summary.chunk_indexes)
 
@@ -378,15 +442,51 @@ def test_mcap_is_byte_identical(cfg, tmp_path, trajectories):
 def test_mcap_without_cpg_has_no_cpg_topic(cfg, tmp_path):
     path = tmp_path / "log.mcap"
     write_trajectories_mcap(path, [trajectory("r", 10)], cfg)
-    assert sorted(read_mcap_summary(path)["message_counts"]) == ["/r/ball", "/r/events", "/r/racket"]
+    assert sorted(read_mcap_summary(path)["message_counts"]) == ["/r/ball", "/r/events", "/r/racket", "/r/scene"]
 
 
-def test_mcap_non_finite_samples_are_null(cfg, tmp_path):
+def test_mcap_non_finite_values_are_left_out(cfg, tmp_path):
     tr = trajectory("r", 5)
     tr["x_b"][2] = np.nan
+    tr["v_u"][3] = np.inf
+    tr["events"][0]["v_rel"] = np.nan
     path = tmp_path / "log.mcap"
     write_trajectories_mcap(path, [tr], cfg)
-    assert read_mcap_messages(path, "/r/ball")[2].data["x"] is None
+    ball = [m.data for m in read_mcap_messages(path, "/r/ball")]
+    assert "x" not in ball[2] and ball[2]["v"] == tr["v_b"][2] and all("x" in b for i, b in enumerate(ball) if i != 2)
+    assert "v_ref" not in read_mcap_messages(path, "/r/racket")[3].data
+    events = {m.data["kind"]: m.data for m in read_mcap_messages(path, "/r/events")}
+    assert "v_rel" not in events["contact_start"] and events["contact_end"]["v_rel"] == 1.9
+    assert b"null" not in path.read_bytes()  # nowhere, schemas included
+    scene = read_mcap_messages(path, "/r/scene")[2].data  # the ball is deleted, not drawn
+    assert [e["id"] for e in scene["entities"]] == ["racket", "reference"]
+    assert scene["deletions"] == [{"timestamp": scene["entities"][0]["timestamp"], "id": "ball"}]  # MATCHING_ID: 0
+
+
+def test_mcap_runs_follow_one_another(cfg, tmp_path):
+    trs = [trajectory("a", 20), trajectory("b", 30, t0=0.4), trajectory("c", 5, t0=3.2)]
+    trs[1]["events"].append({"t": 3.7, "kind": "failure", "bounce": 2, "reason": "diverged"})  # ends the run
+    path = tmp_path / "log.mcap"
+    write_trajectories_mcap(path, trs, cfg)
+    offsets = read_mcap_summary(path)["time_offsets"]
+    assert offsets == {"a": 0, "b": 2_000_000_000, "c": 7_000_000_000}  # ends 1.0 s and 2 + 3.7 s
+    spans = {}
+    for m in read_mcap_messages(path):
+        run = m.topic.split("/")[1]
+        lo, hi = spans.get(run, (m.log_time, m.log_time))
+        spans[run] = (min(lo, m.log_time), max(hi, m.log_time))
+        if "t" in m.data:
+            assert m.log_time == offsets[run] + round(m.data["t"] * 1e9)
+    # each run's messages end at least RUN_GAP_NS before the next run starts (the clearing
+    # SceneUpdate of a run is logged at the next run's start)
+    assert spans["a"][1] == offsets["b"] and spans["b"][1] == offsets["c"]
+    for run, nxt in (("a", "b"), ("b", "c")):
+        last_data = max(m.log_time for m in read_mcap_messages(path, f"/{run}/ball"))
+        assert last_data + RUN_GAP_NS <= offsets[nxt]
+    clear = read_mcap_messages(path, "/a/scene")[-1]
+    assert clear.log_time == offsets["b"] and clear.data == {
+        "deletions": [{"timestamp": "1970-01-01T00:00:02Z", "type": "ALL"}]
+    }
 
 
 @pytest.mark.parametrize(

@@ -1,15 +1,21 @@
 """The Optuna sensitivity study (paper IV.A.2): objective, failed trials, storage,
-workers, reproducibility, importances, partial dependence, figures and the CLI.
+workers, the trial budget, killed workers, reproducibility, importances, partial
+dependence, figures and the CLI.
 
-The PostgreSQL tests (marked ``slow``) start a real server (Debian's ``postgresql``
-package, installed by the fixture if missing) and run two worker processes against one study.
+The PostgreSQL tests (marked ``postgres``) start a real server (Debian's ``postgresql``
+package, installed by the fixture if missing), run two worker processes against one
+study and kill a worker in the middle of a trial.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import math
 import subprocess
 import sys
+import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +27,8 @@ from bbstudy import stages as pipeline
 from bbstudy.analysis.eigen import analyse, reduced_jacobian_fd
 from bbstudy.analysis.fixed_point import solve_fixed_points
 from bbstudy.cli import main
-from bbstudy.config import ConfigError, derived_seed, load_config
+from bbstudy.config import ConfigError, config_hash, derived_seed, load_config
+from bbstudy.io import progress
 from bbstudy.io.provenance import mask_url_password
 from bbstudy.io.tables import read_table, write_table
 from bbstudy.model.ball import modal_forbidden_window
@@ -91,6 +98,55 @@ def progress_lines(stderr):
     return [line for line in stderr.splitlines() if line.startswith("sensitivity: ") and "/" in line]
 
 
+# A worker that hangs in its n-th trial, to be killed there: its trial stays RUNNING. The
+# storage (with the URL's password) comes on stdin, never on the command line.
+HANGING_WORKER = r"""
+import json, sys, time
+from bbstudy.config import load_config
+from bbstudy.studies import sensitivity as sens
+
+args = json.loads(sys.stdin.readline())
+cfg = load_config(overrides=args["overrides"])
+real, calls = sens.evaluate_parameters, {"n": 0}
+
+def hang(*a, **k):
+    calls["n"] += 1
+    if calls["n"] == args["hang_in"] + 1:  # call 1 is the warm-up
+        print("hanging", flush=True)
+        time.sleep(3600)
+    return real(*a, **k)
+
+sens.objective.evaluate_parameters = sens.workers.evaluate_parameters = hang
+sens.run_worker(cfg, sens.StorageSpec(**args["spec"]), args["n"], cache_dir=args["cache"])
+"""
+
+
+def kill_in_trial(spec, overrides, n, hang_in, cache_dir):
+    """Run a worker that hangs in trial ``hang_in`` (1-based) and kill it (SIGKILL) there."""
+    proc = subprocess.Popen(
+        [sys.executable, "-c", HANGING_WORKER],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    args = {"overrides": list(overrides), "spec": dataclasses.asdict(spec), "n": n, "hang_in": hang_in}
+    proc.stdin.write(json.dumps({**args, "cache": str(cache_dir)}) + "\n")
+    proc.stdin.flush()
+    try:
+        line = proc.stdout.readline()
+        assert line.strip() == "hanging", proc.stderr.read()
+    finally:
+        proc.kill()
+        proc.communicate(timeout=30)
+
+
+def retried_trial_number(trial):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        return optuna.storages.RetryHeartbeatStaleTrialCallback.retried_trial_number(trial)
+
+
 # ------------------------------------------------------------------- config slices
 
 
@@ -123,7 +179,10 @@ def test_bad_search_space_is_a_config_error(override, key):
 
 def test_study_name_follows_the_relevant_config_slice():
     base = sens.study_name(config())
-    assert base.startswith("bbstudy-sensitivity-")
+    # readable: what, which run, and the hash of what the trials depend on
+    assert base == f"bbstudy-sensitivity default {config_hash(sens.study_slice(config()))[:16]}"
+    other_run = sens.study_name(config("run=tc20"))
+    assert other_run != base and other_run.split()[-1] == base.split()[-1]
     # the budget and the defaults of searched parameters do not change the trials
     assert sens.study_name(config("sensitivity.trials=50")) == base
     assert sens.study_name(config("control.gain=0.2", "arm.stiffness=30.0")) == base
@@ -253,6 +312,46 @@ def test_sequential_runs_are_reproducible(tmp_path, cache_dir, small_study):
     assert [t.params for t in sens.load_trials(other, spec)] != [t.params for t in a[:12]]
 
 
+def test_the_study_names_its_metric_for_optuna_users(small_study):
+    cfg, spec, report, _ = small_study
+    storage = optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(spec.location))
+    (summary,) = optuna.get_all_study_summaries(storage)
+    assert summary.study_name == report.study_name == sens.study_name(cfg)
+    study = optuna.load_study(study_name=summary.study_name, storage=storage)
+    # optuna-dashboard and trials_dataframe show "spectral_radius", not "Objective 0"
+    assert study.metric_names == [sens.METRIC_NAME] == ["spectral_radius"]
+    assert "value_spectral_radius" in study.trials_dataframe().columns
+    attrs = study.user_attrs
+    assert attrs["bbstudy_run"] == "default" and attrs["bbstudy_study_slice"] == sens.study_slice(cfg)
+    assert attrs["bbstudy_metric"].startswith("spectral_radius: largest eigenvalue modulus [-]")
+    # the exported table is unaffected by the metric name
+    assert "spectral_radius" in sens.trials_tables(study)[0].columns
+
+
+def test_the_budget_counts_retries_instead_of_lost_trials():
+    dists = {"x": optuna.distributions.FloatDistribution(0.0, 1.0)}
+    done = [optuna.trial.create_trial(params={"x": 0.1 * i}, distributions=dists, value=float(i)) for i in range(3)]
+    lost = optuna.trial.create_trial(params={"x": 0.5}, distributions=dists, state=TrialState.FAIL)
+    retry = optuna.trial.create_trial(
+        params={"x": 0.5},
+        distributions=dists,
+        state=TrialState.WAITING,
+        system_attrs={"failed_trial": 3, "retry_history": [3]},
+    )
+    study = optuna.create_study()
+    study.add_trials([*done, lost, retry])
+    trials = study.get_trials()
+    b = sens.budget(trials, 4)
+    assert [t.number for t in b.first] == [0, 1, 2, 4] and b.retried == 1
+    assert b.open_work and not b.finished and b.done == 3  # the queued retry is still to run
+    assert sens.budget(trials, 3).first == b.first[:3] and sens.budget(trials, 3).finished
+    assert sens.budget(trials, 5).open_work  # one trial short
+    # a failed trial nobody retried counts, with the reason that says why it has no value
+    table, _ = sens.trials_tables([*done, lost])
+    assert table.failure_reason.isna().tolist() == [True, True, True, False]
+    assert table.failure_reason.iloc[-1] == sens.LOST_REASON
+
+
 def test_a_finished_study_runs_no_more_trials(small_study, cache_dir):
     cfg, spec, report, _ = small_study
     assert report.finished and report.total == 40
@@ -361,21 +460,26 @@ def test_cli_two_workers_on_the_journal(tmp_path, cache_dir):
         cwd=tmp_path,
     )
     assert done.returncode == 0, done.stderr
+    # stderr is not a terminal: the first and the last progress line (with the ETA), a few between
     lines = progress_lines(done.stderr)
-    assert 1 <= len(lines) <= 10 and lines[-1].startswith("sensitivity: 40/40 trials (100%)")
+    assert 2 <= len(lines) <= 10, lines
+    assert lines[0].startswith("sensitivity: 0/40 (0%) [00:00<") and lines[-1].startswith("sensitivity: 40/40 (100%) [")
     assert "trials/s" in done.stdout and "importance(gain) / importance(arm_stiffness)" in done.stdout
+    # exactly the budget in the tables: the first 40 trials by number
     trials = read_table(out / "trials.parquet")[0]
     assert sorted(trials.number) == list(range(40))
     assert set(trials.state) <= {"COMPLETE", "FAIL"}
-    assert set(trials.worker) == {0, 1}
+    assert set(trials.worker) <= {0, 1}  # which worker ran which trial is the scheduler's business
     timing = read_table(out / "trials_timing.parquet")[0]
     assert len(timing) == 40 and timing.datetime_start.notna().all()
     for name in sens.TABLE_FILES.values():
         assert (out / name).is_file(), name
-    # the journal holds one study with exactly 40 trials
+    # both workers shared one study; a worker that had started a trial as the other
+    # filled the budget finished it (at most workers - 1 = 1 past the budget)
     storage = optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(str(out / "journal.log")))
-    studies = optuna.get_all_study_summaries(storage)
-    assert [s.n_trials for s in studies] == [40]
+    (study,) = optuna.get_all_study_summaries(storage)
+    assert 40 <= study.n_trials <= 41
+    assert "study: bbstudy-sensitivity default " in done.stdout
 
 
 @pytest.mark.postgres
@@ -417,9 +521,11 @@ def test_postgres_two_worker_processes_one_study(postgres, tmp_path, cache_dir):
     study = optuna.load_study(study_name=sens.study_name(cfg), storage=url)
     trials = study.get_trials(deepcopy=False)
     numbers = [t.number for t in trials]
-    assert len(numbers) == n and sorted(numbers) == list(range(n))  # every trial exactly once
+    assert sorted(numbers) == list(range(len(numbers)))  # every trial once
+    assert n <= len(numbers) <= n + 1  # the budget, and at most workers - 1 more
     assert {t.state for t in trials} <= {TrialState.COMPLETE, TrialState.FAIL}  # the study completed
-    assert {t.user_attrs[sens.WORKER_ATTR] for t in trials} == {0, 1}  # both workers took part
+    assert {t.user_attrs[sens.WORKER_ATTR] for t in trials} <= {0, 1}
+    assert study.metric_names == ["spectral_radius"]
     # the tables were exported by the worker that finished last (or by both)
     exported = [tmp_path / f"worker{i}" / "trials.parquet" for i in (0, 1)]
     assert any(p.is_file() for p in exported)
@@ -432,9 +538,81 @@ def test_postgres_two_worker_processes_one_study(postgres, tmp_path, cache_dir):
     for stdout, stderr in outputs:
         assert secret not in stdout and secret not in stderr
         assert "***@127.0.0.1" in stdout  # the masked storage is what is printed
+        assert f"study: {study.study_name} in " in stdout  # both workers on the one study
     for path in tmp_path.rglob("*"):
         if path.is_file():
             assert secret.encode() not in path.read_bytes(), path
+
+
+@pytest.mark.postgres
+@pytest.mark.slow
+def test_postgres_a_killed_workers_trial_fails_by_heartbeat_and_runs_again(postgres, tmp_path, cache_dir):
+    n, overrides = 12, [SMALL[0], "run=pgkill"]
+    cfg = config(*overrides)
+    spec = dataclasses.replace(sens.parse_storage(postgres.url, tmp_path), heartbeat_interval=1, grace_period=2)
+    kill_in_trial(spec, overrides, n, hang_in=3, cache_dir=cache_dir)
+    study = optuna.load_study(study_name=sens.study_name(cfg), storage=postgres.url)
+    assert [t.state for t in study.get_trials()] == [TrialState.COMPLETE] * 2 + [TrialState.RUNNING]
+    time.sleep(spec.grace_period + 1)  # no heartbeat since the kill: stale
+    report = sens.run_study(cfg, spec, n, cache_dir=cache_dir)
+    assert report.finished and report.total == n and report.retried == 1 and report.evaluated == n - 2
+    trials = study.get_trials()
+    lost, retry = trials[2], trials[3]
+    assert lost.state == TrialState.FAIL  # failed by the heartbeat check, not left RUNNING
+    assert retried_trial_number(retry) == 2 and retry.params == lost.params and retry.state == TrialState.COMPLETE
+    assert len(trials) == n + 1
+    # the tables hold the budget: the lost trial's retry stands in for it
+    table, _ = sens.trials_tables(sens.load_trials(cfg, spec, n))
+    assert table.number.tolist() == [0, 1, *range(3, n + 1)]
+    assert set(table.state) == {"COMPLETE"}
+
+
+def test_journal_rerun_fails_a_killed_workers_trial_and_completes(tmp_path, cache_dir, symbolic_map, capsys):
+    """The journal has no heartbeat: the trial of a killed worker stays RUNNING. The CLI
+    says so and exports nothing; the stage (the journal's only process) fails it, runs its
+    parameters again and exports the budget."""
+    n, overrides = 15, ["sensitivity.trials=15", "sensitivity.startup_trials=5"]
+    full = config()
+    stage = {"seed": full["seed"], "sensitivity": {**full["sensitivity"], "trials": n, "startup_trials": 5}}
+    cfg = config(*overrides)
+    spec = sens.parse_storage(None, tmp_path)
+    kill_in_trial(spec, overrides, n, hang_in=3, cache_dir=cache_dir)
+    # the CLI, without --fail-running: the other trials run, the tables wait
+    args = ["sensitivity", "--out-dir", str(tmp_path), "--cache", str(cache_dir), *(f"--set={o}" for o in overrides)]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert f"trials: {n} of {n} ({n - 1} complete, 0 failed, 1 running)" in out
+    assert "not exported: 1 trial(s) still running" in out and "--fail-running" in out
+    assert not (tmp_path / "trials.parquet").exists()
+    # the stage
+    pointer = tmp_path / "pointer.json"
+    pipeline.symbolic_jacobian(symbolic_map.path.parent, pointer)
+    pipeline.sensitivity_study(stage, full, pointer, spec.location, tmp_path / "trials.parquet")
+    table = read_table(tmp_path / "trials.parquet")[0]
+    assert table.number.tolist() == [0, 1, *range(3, n + 1)] and set(table.state) == {"COMPLETE"}
+    trials = sens.load_trials(cfg, spec, n)
+    assert retried_trial_number(trials[-1]) == 2
+    storage = optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(spec.location))
+    everything = optuna.load_study(study_name=sens.study_name(cfg), storage=storage).get_trials()
+    assert everything[2].state == TrialState.FAIL and everything[-1].params == everything[2].params
+    # a rerun of the stage finds the study complete: no trial, the same table
+    before = (tmp_path / "trials.parquet").read_bytes()
+    pipeline.sensitivity_study(stage, full, pointer, spec.location, tmp_path / "trials.parquet")
+    assert (tmp_path / "trials.parquet").read_bytes() == before
+    assert len(everything) == n + 1
+
+
+def test_cli_quiet_silences_progress_only(tmp_path, cache_dir, capsys, monkeypatch):
+    monkeypatch.setattr(progress._sink, "enabled", True)  # restored after the test
+    args = ["sensitivity", "--trials", "4", "--out-dir", str(tmp_path), "--cache", str(cache_dir), "--set", SMALL[0]]
+    assert main([*args, "--quiet"]) == 0
+    quiet = capsys.readouterr()
+    assert quiet.err == "" and "trials: 4 of 4" in quiet.out
+    assert main(args) == 0  # the finished study: no trial runs, the progress says so and the tables are exported
+    loud = capsys.readouterr()
+    lines = progress_lines(loud.err)
+    assert len(lines) == 1 and lines[0].startswith("sensitivity: 4/4 (100%) [00:00<"), loud.err
+    assert "sensitivity: exporting the tables" in loud.err and loud.out.count("\n") == quiet.out.count("\n")
 
 
 @pytest.mark.postgres

@@ -15,7 +15,7 @@ import pytest
 from snakemake.iocontainers import InputFiles, OutputFiles, Params, Wildcards
 
 from bbstudy import stages
-from bbstudy.io.rule_log import stage_arguments
+from bbstudy.io.rule_log import stage_arguments, stage_name
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -80,6 +80,38 @@ def test_the_config_only_with_a_stage_slice():
     )
     assert kwargs == {"highest": "h.parquet", "png": "f.png", "pdf": "f.pdf"}
     inspect.signature(stages.fig8_figure).bind(**kwargs)
+
+
+def test_an_ordering_input_is_not_passed_to_the_stage():
+    """The numba warm-up's stamp orders the numba jobs; their stages do not take it."""
+    smk = job(
+        "matsuoka_floquet",
+        params=[("stage", {"seed": 1})],
+        inputs=[("numba_warmup", "results/cache/numba_warmup.json")],
+        outputs=[("summary", "s.parquet"), ("eigen", "e.parquet")],
+    )
+    kwargs = stage_arguments(smk)
+    assert "numba_warmup" not in kwargs
+    inspect.signature(stages.matsuoka_floquet).bind(**kwargs)
+
+
+@pytest.mark.parametrize(
+    ("rule", "stage"),
+    [
+        ("fig3_figure", "fig3_figure"),
+        ("bbstudy_fig3_figure", "fig3_figure"),
+        ("bbstudy_sensitivity_importances_figure", "sensitivity_importances_figure"),
+        ("bb_claims", "claims"),
+        ("xmatsuoka_stability_merge", "matsuoka_stability_merge"),
+    ],
+)
+def test_a_rule_under_a_module_prefix_finds_its_stage(rule, stage):
+    assert stage_name(rule, stages.__all__) == stage
+
+
+def test_a_rule_without_a_stage_is_refused():
+    with pytest.raises(LookupError, match="no stage"):
+        stage_name("bbstudy_all", stages.__all__)
 
 
 def test_a_name_twice_is_refused():

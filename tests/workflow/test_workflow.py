@@ -106,7 +106,7 @@ MATSUOKA_RANDOM = {
 }
 CLAIMS = {"claims"}  # reads a table of every stage: downstream of each of them
 ALWAYS = {"report", "all"}
-NOT_PLANNED = {"symbolic_jacobian"}  # depends on no config value
+NOT_PLANNED = {"symbolic_jacobian", "numba_warmup"}  # depend on no config value (shared by every run)
 WHAT_IF = {
     # a physics constant: every stage, never the symbolic Jacobian
     "impact={contact_time: 0.02}": FIG3
@@ -365,10 +365,12 @@ def check_stages(out: Path, cfg: dict) -> None:
     assert set(bounces.arm_stiffness) == {cfg["study"]["stiffness_low"], cfg["study"]["stiffness_high"]}
     counts = read_mcap_summary(out / "matsuoka" / "trajectories.mcap")["message_counts"]
     kinds = {topic.rsplit("/", 1)[1] for topic in counts}
-    assert kinds == {"ball", "racket", "events", "cpg"}, counts
-    for topic, n in counts.items():  # one CPG sample beside every ball sample
+    assert kinds == {"ball", "racket", "events", "cpg", "scene"}, counts  # scene: foxglove.SceneUpdate (3D)
+    for topic, n in counts.items():  # one CPG sample beside every ball sample; a 3D scene for every run
         if topic.endswith("/cpg"):
             assert n == counts[topic.replace("/cpg", "/ball")] > 0
+        if topic.endswith("/ball"):
+            assert counts[topic.replace("/ball", "/scene")] > 0
 
     claims, _ = read_table(out / "claims" / "claims.parquet")
     assert list(claims.claim) == [f"C{i}" for i in range(1, 10)]

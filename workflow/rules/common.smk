@@ -1,13 +1,40 @@
-# Shared definitions: the run folder, its output paths (bbstudy.io.paths, the one
-# registry the claims and findings use too), the config slices each stage depends on,
-# the lists of final products that `rule all` and the reports take, and the one script
-# of every rule.
+# Shared definitions: the package the rules run, the run folder, its output paths
+# (bbstudy.io.paths, the one registry the claims and findings use too), the caches, the
+# config slices each stage depends on, the lists of final products that `rule all` and
+# the reports take, and the one script of every rule.
+import hashlib
+import importlib.metadata
 import os
 import re
+import sys
+from pathlib import Path
 
 import yaml
 
-from bbstudy.io.paths import FIGURES, OUTPUTS, SYMBOLIC_DIR, SYMBOLIC_POINTER, run_dir
+# The rules run the package of this workflow's own source tree (src/ beside workflow/),
+# wherever it lives: a checkout, or a module used from another folder. It goes first on
+# the path of Snakemake (which imports it just below) and of every job (PYTHONPATH, also
+# inside a conda environment, which then needs only the pinned dependencies). A workflow
+# read from a remote source has no such folder and needs bbstudy installed.
+_BASE = workflow.current_basedir.get_path_or_uri(secret_free=True)  # workflow/rules
+SOURCE = os.path.normpath(os.path.join(_BASE, "..", "..", "src"))
+if os.path.isfile(os.path.join(SOURCE, "bbstudy", "__init__.py")):
+    if SOURCE not in sys.path:
+        sys.path.insert(0, SOURCE)
+    _paths = os.environ.get("PYTHONPATH", "").split(os.pathsep)
+    if SOURCE not in _paths:
+        os.environ.update(PYTHONPATH=os.pathsep.join(filter(None, [SOURCE, *_paths])))
+
+import bbstudy
+from bbstudy.io.paths import (
+    CACHE_DIR,
+    FIGURES,
+    NUMBA_WARMUP,
+    OUTPUTS,
+    SYMBOLIC_DIR,
+    SYMBOLIC_POINTER,
+    run_dir,
+)
 
 _NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?")
 
@@ -46,6 +73,25 @@ SYMBOLIC = SYMBOLIC_DIR.as_posix()  # the symbolic Jacobian's cache, shared by e
 POINTER = (
     SYMBOLIC_POINTER.as_posix()
 )  # its pointer file, output of rule symbolic_jacobian
+
+# Caches of the jobs (bbstudy.io.paths): $BBSTUDY_CACHE_DIR if set, else results/cache/
+# (shared by every run). numba compiles the fast engine's kernels into numba/ there
+# (the jobs' NUMBA_CACHE_DIR) once, in rule numba_warmup; every rule that runs them waits
+# for its stamp (an ordering input, bbstudy.io.rule_log), so jobs starting together load
+# the machine code instead of each compiling it.
+CACHE = os.path.abspath(os.environ.get("BBSTUDY_CACHE_DIR") or CACHE_DIR)
+NUMBA_CACHE = os.path.join(CACHE, "numba")
+# set for the jobs, not read from them (so no `envvars:`)
+os.environ.update(BBSTUDY_CACHE_DIR=CACHE, NUMBA_CACHE_DIR=NUMBA_CACHE)
+NUMBA_STAMP = NUMBA_WARMUP.as_posix()
+# What the numba cache depends on (bbstudy.engines.fast.warmup.kernels_fingerprint, read
+# here without importing numba): the rule reruns when the kernels or numba change.
+_KERNELS = Path(bbstudy.__file__).resolve().parent / "engines" / "fast" / "kernels.py"
+KERNELS = {
+    "numba": importlib.metadata.version("numba"),
+    "source": str(_KERNELS),
+    "sha256": hashlib.sha256(_KERNELS.read_bytes()).hexdigest(),
+}
 
 # The one script of every rule. It calls bbstudy.stages.<rule name> with the named
 # params, inputs, outputs and wildcards of the rule (workflow/scripts/stage.py).

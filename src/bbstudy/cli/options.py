@@ -24,7 +24,8 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from bbstudy.config import DEFAULT_CONFIG_PATH, MISSING, ConfigError, load_config, load_schema, validate_config
-from bbstudy.io.paths import SYMBOLIC_DIR
+from bbstudy.io import progress
+from bbstudy.io.paths import user_cache_dir
 from bbstudy.io.provenance import mask_url_password
 
 __all__ = [
@@ -237,7 +238,7 @@ def schema_maximum(*keys: str) -> int | None:
 
 
 def add_config_options(parser: argparse.ArgumentParser) -> None:
-    """Add ``--config`` and ``--set`` (every subcommand that computes has them)."""
+    """Add ``--config``, ``--set`` and ``--quiet`` (every subcommand that computes has them)."""
     parser.add_argument(
         "--config",
         action="append",
@@ -254,22 +255,34 @@ def add_config_options(parser: argparse.ArgumentParser) -> None:
         dest="overrides",
         help="override a configuration value, e.g. --set ball.mass=0.1 (repeatable)",
     )
+    parser.add_argument(
+        "-q",
+        "--quiet",
+        action="store_true",
+        help="no progress on stderr (a bar with the ETA on a terminal, else a line every "
+        f"{progress.LINE_INTERVAL:g} s); the summary on stdout stays",
+    )
 
 
 def add_cache_option(parser: argparse.ArgumentParser) -> None:
-    """Add ``--cache``: the symbolic Jacobian's cache directory (the pipeline's by default)."""
+    """Add ``--cache``: the symbolic Jacobian's cache directory (by default in the user's
+    cache folder, :func:`bbstudy.io.paths.user_cache_dir`; never the working directory)."""
+    default = user_cache_dir("symbolic")
     parser.add_argument(
         "--cache",
         metavar="DIR",
         type=Path,
-        default=SYMBOLIC_DIR,
-        help=f"symbolic Jacobian cache directory (default {SYMBOLIC_DIR})",
+        default=default,
+        help=f"symbolic Jacobian cache directory (default {default}: $BBSTUDY_CACHE_DIR/symbolic, "
+        "else in $XDG_CACHE_HOME/bbstudy or ~/.cache/bbstudy; the DAG's is results/symbolic)",
     )
 
 
 def resolve_config(args: argparse.Namespace) -> dict:
     """The validated configuration from ``--config`` (default :data:`DEFAULT_CONFIG_PATH`)
-    and ``--set``; :class:`ConfigError` for any invalid value."""
+    and ``--set``; :class:`ConfigError` for any invalid value. Also applies ``--quiet``
+    (:func:`bbstudy.io.progress.set_enabled`) for the command about to compute."""
+    progress.set_enabled(not getattr(args, "quiet", False))
     if args.config is None and not Path(DEFAULT_CONFIG_PATH).is_file():
         raise UsageError("--config", str(DEFAULT_CONFIG_PATH), "no such file (the default); give --config PATH")
     return load_config(args.config or [DEFAULT_CONFIG_PATH], args.overrides)

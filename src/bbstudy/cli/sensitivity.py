@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 from pathlib import Path
 
 from bbstudy import stages
@@ -32,8 +31,9 @@ def _add_sensitivity(p: argparse.ArgumentParser) -> None:
         metavar="N",
         default=None,
         type=integer(1, schema_maximum("sensitivity", "trials")),
-        help="the study's total number of trials (default sensitivity.trials); workers stop creating "
-        "trials once the study has N, so rerunning a finished study runs none and only exports",
+        help="the study's total number of trials (default sensitivity.trials); each worker stops once "
+        "the study has N (K workers may start up to K - 1 more, which the tables leave out: they hold "
+        "the first N), so rerunning a finished study runs none and only exports",
     )
     p.add_argument(
         "--storage",
@@ -41,7 +41,8 @@ def _add_sensitivity(p: argparse.ArgumentParser) -> None:
         default=None,
         help="RDB storage postgresql://user:password@host[:port]/database shared by workers on several "
         "machines (default: Optuna's journal file DIR/journal.log); the password is masked wherever "
-        "the URL is printed or recorded",
+        "the URL is printed or recorded. Running trials send heartbeats: one without a heartbeat for "
+        "120 s (its worker was killed) is failed and its parameters run again",  # storage.GRACE_PERIOD
     )
     p.add_argument(
         "--workers",
@@ -58,6 +59,13 @@ def _add_sensitivity(p: argparse.ArgumentParser) -> None:
         type=integer(0, 2**31 - 1),
         help="index of this machine's first worker, which seeds its sampler (default 0; on several "
         "machines give each its own range, e.g. 0 and 2 with --workers 2)",
+    )
+    p.add_argument(
+        "--fail-running",
+        action="store_true",
+        help="first fail every trial left RUNNING by a killed worker and queue its parameters again "
+        "(the journal file has no heartbeat that would tell); only when no other worker is running "
+        "on this storage",
     )
     p.add_argument(
         "--out-dir",
@@ -79,10 +87,6 @@ def _writable_out_dir(out_dir: Path) -> Path:
     return out_dir
 
 
-def _progress(line: str) -> None:
-    print(mask_url_password(line), file=sys.stderr, flush=True)
-
-
 def _run_sensitivity(args: argparse.Namespace) -> int:
     # slow imports (optuna, pandas: ~0.7 s), which --help and a usage error of another command do not need
     from bbstudy.io.tables import read_table
@@ -96,7 +100,8 @@ def _run_sensitivity(args: argparse.Namespace) -> int:
     try:
         spec = sens.parse_storage(args.storage, out_dir)
         if spec.kind == "rdb":  # connect (and create Optuna's tables) before computing anything
-            sens.open_backend(spec, sens.study_name(cfg)).close()
+            with sens.open_storage(spec):
+                pass
     except sens.StorageError as exc:
         raise UsageError("--storage", mask_url_password(str(args.storage)), str(exc)) from None
 
@@ -108,7 +113,7 @@ def _run_sensitivity(args: argparse.Namespace) -> int:
         workers=args.workers,
         worker_index=args.worker_index,
         cache=args.cache,
-        progress=_progress,
+        fail_running=args.fail_running,
         command="sensitivity",
     )
     print(f"study: {report.study_name} in {report.storage}")
@@ -116,14 +121,26 @@ def _run_sensitivity(args: argparse.Namespace) -> int:
         f"trials: {report.total} of {n_trials} ({report.complete} complete, {report.failed} failed, "
         f"{report.running} running)"
     )
+    if report.failed_running:
+        print(f"failed and queued again (left running by a killed worker): trials {report.failed_running}")
+    if report.retried or report.beyond:
+        print(
+            f"not in the tables: {report.retried} trial(s) failed because their worker was lost (each run again), "
+            f"{report.beyond} started past the budget by parallel workers"
+        )
     print(
         f"this run: {report.evaluated} trials in {report.seconds:.2f} s = {report.trials_per_second:.1f} trials/s "
         f"with {args.workers} worker(s); objective {report.objective_ms:.2f} ms/trial (fixed point + Jacobian)"
     )
     if paths is None:
+        lost = (
+            f"on PostgreSQL they are failed and run again once they miss their heartbeat for {spec.grace_period} s"
+            if spec.kind == "rdb"
+            else "on the journal file, rerun with --fail-running when no other worker is running"
+        )
         print(
             f"not exported: {report.running} trial(s) still running in other workers; rerun this command when they "
-            "are done (it runs no new trial) to export the tables"
+            f"are done (it runs no new trial) to export the tables. Trials of a killed worker stay running: {lost}"
         )
         return 0
     trials = read_table(paths["trials"])[0]

@@ -1,10 +1,13 @@
 """Configuration: load, override, validate, hash and derive seeds.
 
-One schema, ``workflow/schemas/config.schema.yaml``, is the single source of truth for
-the keys, their types, ranges and descriptions: the Snakefile validates with it
-(``snakemake.utils.validate``) and so does this package (:mod:`.validation`, which
-also checks the rules a schema cannot say). Every error is a :class:`ConfigError` whose
-message is one line naming the dotted key, the offending value and what is allowed.
+One schema, ``schema.yaml`` in this package (``workflow/schemas/config.schema.yaml``
+links to it), is the single source of truth for the keys, their types, ranges and
+descriptions: the Snakefile validates with it (``snakemake.utils.validate``) and so does
+this package (:mod:`.validation`, which also checks the rules a schema cannot say). The
+default configuration, ``default.yaml`` here, is the repository's ``config.yaml`` (a
+link to it); both files ship in the wheel, so an installed package needs no checkout.
+Every error is a :class:`ConfigError` whose message is one line naming the dotted key,
+the offending value and what is allowed.
 """
 
 from __future__ import annotations
@@ -12,6 +15,7 @@ from __future__ import annotations
 import copy
 import functools
 import hashlib
+import importlib.resources
 import json
 import math
 import os
@@ -26,12 +30,17 @@ import yaml
 from bbstudy.config.errors import MISSING, ConfigError, _allowed_keys
 from bbstudy.config.validation import check_config
 
-_REPO_ROOT = Path(__file__).resolve().parents[3]
 
-#: The canonical schema (repo root, src layout); ``BBSTUDY_SCHEMA`` overrides it.
-SCHEMA_PATH = Path(os.environ.get("BBSTUDY_SCHEMA") or _REPO_ROOT / "workflow" / "schemas" / "config.schema.yaml")
-#: The default configuration (repo root); ``BBSTUDY_CONFIG`` overrides it.
-DEFAULT_CONFIG_PATH = Path(os.environ.get("BBSTUDY_CONFIG") or _REPO_ROOT / "config.yaml")
+def _packaged(name: str) -> Path:
+    """A data file of this package (importlib.resources; installed unzipped, as pip does)."""
+    return Path(str(importlib.resources.files(__name__) / name))
+
+
+#: The canonical schema, shipped in the package; ``BBSTUDY_SCHEMA`` overrides it.
+SCHEMA_PATH = Path(os.environ.get("BBSTUDY_SCHEMA") or _packaged("schema.yaml"))
+#: The default configuration, shipped in the package (the repository's ``config.yaml``
+#: links to it); ``BBSTUDY_CONFIG`` overrides it.
+DEFAULT_CONFIG_PATH = Path(os.environ.get("BBSTUDY_CONFIG") or _packaged("default.yaml"))
 
 __all__ = [
     "DEFAULT_CONFIG_PATH",

@@ -1,15 +1,52 @@
 """Every output path of a run, once: the rules, the stages, the claims and the findings
-take their paths from here (relative to the run folder ``results/<run>/``)."""
+take their paths from here (relative to the run folder ``results/<run>/``); and where the
+caches go.
+
+Caches (the symbolic Jacobian, numba's compiled kernels) never go into the source tree.
+The DAG's symbolic Jacobian is its rule's output, ``results/symbolic/``. Every other
+cache: ``$BBSTUDY_CACHE_DIR`` if set; else, in the Snakemake DAG, ``results/cache/``
+(the Snakefile sets ``BBSTUDY_CACHE_DIR`` to it for its jobs); else, for the ``bbstudy``
+command, the user's cache folder ``$XDG_CACHE_HOME/bbstudy`` or ``~/.cache/bbstudy``
+(:func:`user_cache_dir`; ``--cache`` of a command names another). numba's own
+``NUMBA_CACHE_DIR`` wins for the compiled kernels (:func:`numba_cache_dir`).
+"""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 #: the results root (relative to where Snakemake or the CLI runs)
 RESULTS = Path("results")
-#: the symbolic Jacobian's cache, shared by every run (it depends on no config value)
+#: the symbolic Jacobian's cache of the DAG, shared by every run (it depends on no config value)
 SYMBOLIC_DIR = RESULTS / "symbolic"
 SYMBOLIC_POINTER = SYMBOLIC_DIR / "current.json"
+#: the DAG's other caches, shared by every run: numba's (``numba/``) and the stamp of the
+#: rule that fills it (``numba_warmup`` compiles every kernel once, before the jobs that run them)
+CACHE_DIR = RESULTS / "cache"
+NUMBA_WARMUP = CACHE_DIR / "numba_warmup.json"
+
+
+def user_cache_dir(kind: str | None = None) -> Path:
+    """The cache folder outside any run: ``$BBSTUDY_CACHE_DIR``, else
+    ``$XDG_CACHE_HOME/bbstudy``, else ``~/.cache/bbstudy`` (absolute); ``kind`` names
+    a subfolder (``"symbolic"``, ``"numba"``). Nothing is created here."""
+    root = os.environ.get("BBSTUDY_CACHE_DIR")
+    if root:
+        base = Path(root).expanduser()
+    else:
+        xdg = os.environ.get("XDG_CACHE_HOME")
+        base = (Path(xdg).expanduser() if xdg else Path.home() / ".cache") / "bbstudy"
+    base = base.absolute()
+    return base if kind is None else base / kind
+
+
+def numba_cache_dir() -> Path:
+    """Where numba caches the compiled kernels: ``$NUMBA_CACHE_DIR`` (numba's own
+    setting), else ``numba/`` of :func:`user_cache_dir`."""
+    explicit = os.environ.get("NUMBA_CACHE_DIR")
+    return Path(explicit).expanduser().absolute() if explicit else user_cache_dir("numba")
+
 
 #: table or log name -> path relative to the run folder
 OUTPUTS: dict[str, str] = {

@@ -1,7 +1,9 @@
 """Provenance metadata written into every output file.
 
 Each Parquet table and MCAP log carries the resolved configuration, its hash, the
-package version, the git commit and the versions of the numerical libraries, as a flat
+package version, the git commit, the versions of Python and of every runtime dependency
+of the package (with their compiled companions: :data:`VERSIONED_PACKAGES`) and the
+sha256 of ``requirements.lock`` (when the package runs from its checkout), as a flat
 ``str -> str`` map under the ``bbstudy.`` prefix. There is deliberately no timestamp:
 the same configuration and code give the same bytes, so outputs can be compared by
 checksum. Passwords inside URLs (an Optuna storage such as
@@ -11,10 +13,12 @@ checksum. Passwords inside URLs (an Optuna storage such as
 from __future__ import annotations
 
 import functools
+import hashlib
 import json
 import platform
 import re
 import subprocess
+import tomllib
 from collections.abc import Mapping
 from importlib import metadata as importlib_metadata
 from pathlib import Path
@@ -24,10 +28,14 @@ from bbstudy import __version__
 from bbstudy.config import canonical_json, config_hash
 
 __all__ = [
+    "COMPANIONS",
+    "LOCK_FILE",
     "PREFIX",
     "VERSIONED_PACKAGES",
+    "checkout_root",
     "decode_provenance",
     "git_info",
+    "lock_hash",
     "mask_url_password",
     "package_versions",
     "provenance_metadata",
@@ -36,10 +44,62 @@ __all__ = [
 #: Prefix of every provenance key.
 PREFIX = "bbstudy."
 
-#: Distributions whose versions are recorded (besides Python itself).
-VERSIONED_PACKAGES = ("numpy", "scipy", "sympy", "pandas", "pyarrow", "optuna", "mcap", "matplotlib")
+#: Packages the dependencies compute with that are not themselves requirements of
+#: bbstudy: numba compiles with llvmlite, scikit-learn (fANOVA) runs on joblib and
+#: threadpoolctl, sympy on mpmath, optuna's RDB storage on SQLAlchemy.
+COMPANIONS = {
+    "numba": ("llvmlite",),
+    "scikit-learn": ("joblib", "threadpoolctl"),
+    "sympy": ("mpmath",),
+    "optuna": ("sqlalchemy",),
+}
 
-_REPO_ROOT = Path(__file__).resolve().parents[3]
+#: The pinned environment beside the package in its checkout (the lock of ``make``).
+LOCK_FILE = "requirements.lock"
+
+
+def _normalise(name: str) -> str:
+    return re.sub(r"[-_.]+", "-", name).lower()  # PEP 503
+
+
+def _src_checkout_root() -> Path | None:
+    # <root>/src/bbstudy/io/provenance.py; an installed package may sit less deep.
+    parents = Path(__file__).resolve().parents
+    return parents[3] if len(parents) > 3 else None
+
+
+_REPO_ROOT = _src_checkout_root()
+
+
+def _runtime_requirements() -> tuple[str, ...]:
+    """Names of bbstudy's runtime dependencies (no extras) and their companions, sorted."""
+    try:
+        lines = importlib_metadata.requires("bbstudy") or []
+    except importlib_metadata.PackageNotFoundError:  # run from a source tree without installing
+        lines = []
+        try:
+            if _REPO_ROOT is not None:
+                with (_REPO_ROOT / "pyproject.toml").open("rb") as fh:
+                    lines = tomllib.load(fh)["project"]["dependencies"]
+        except (OSError, KeyError, tomllib.TOMLDecodeError):
+            lines = []
+    names: set[str] = set()
+    for line in lines:
+        requirement, _, marker = line.partition(";")
+        if "extra" in marker:
+            continue
+        match = re.match(r"\s*([A-Za-z0-9][A-Za-z0-9._-]*)", requirement)
+        if match:
+            name = _normalise(match[1])
+            names.update((name, *COMPANIONS.get(name, ())))
+    return tuple(sorted(names))
+
+
+#: Distributions whose versions are recorded (besides Python itself): every runtime
+#: requirement of bbstudy (its metadata, extras left out) and their :data:`COMPANIONS`.
+#: A fixed list, not the modules a process happens to have imported, so two runs of the
+#: same command record the same versions.
+VERSIONED_PACKAGES = _runtime_requirements()
 
 # scheme://user:password@host — userinfo cannot contain / ? # @ (RFC 3986), so the
 # password ends at the first of those; a port ("host:8080/") has no "@" and is kept.
@@ -80,6 +140,8 @@ def _mask_tree(value: Any) -> Any:
 
 
 def _run_git(*args: str) -> str | None:
+    if _REPO_ROOT is None or not _REPO_ROOT.is_dir():
+        return None
     try:
         done = subprocess.run(
             ["git", "-C", str(_REPO_ROOT), *args],
@@ -91,6 +153,19 @@ def _run_git(*args: str) -> str | None:
     except (OSError, subprocess.SubprocessError):
         return None
     return done.stdout.strip() if done.returncode == 0 else None
+
+
+@functools.lru_cache(maxsize=1)
+def checkout_root() -> Path | None:
+    """The root of the git checkout the package runs from, or None (e.g. installed from a wheel).
+
+    Only the package's own checkout counts (``src/bbstudy`` under the top level), not
+    some repository that happens to contain the site-packages directory.
+    """
+    top = _run_git("rev-parse", "--show-toplevel")
+    if top is None or Path(top).resolve() != _REPO_ROOT:
+        return None
+    return _REPO_ROOT
 
 
 @functools.lru_cache(maxsize=1)
@@ -110,10 +185,7 @@ def git_info() -> tuple[str, str]:
     files written by one process must not differ because someone edited the tree
     between them.
     """
-    top = _run_git("rev-parse", "--show-toplevel")
-    # Only the package's own checkout counts, not some repository that happens to
-    # contain the site-packages directory.
-    if top is None or Path(top).resolve() != _REPO_ROOT:
+    if checkout_root() is None:
         return "none", "none"
     commit = _run_git("rev-parse", "HEAD")
     status = _run_git("status", "--porcelain")
@@ -124,14 +196,34 @@ def git_info() -> tuple[str, str]:
 
 
 @functools.lru_cache(maxsize=1)
+def lock_hash() -> str:
+    """sha256 (hex) of ``requirements.lock`` at the root of the package's checkout.
+
+    Returns
+    -------
+    digest : str
+        ``"none"`` when the package does not run from its checkout (an installed package
+        has no lock) or the checkout has no lock file. Cached for the process, like
+        :func:`git_info`.
+    """
+    root = checkout_root()
+    if root is None:
+        return "none"
+    try:
+        return hashlib.sha256((root / LOCK_FILE).read_bytes()).hexdigest()
+    except OSError:
+        return "none"
+
+
+@functools.lru_cache(maxsize=1)
 def package_versions() -> dict[str, str]:
     """Versions of Python and of :data:`VERSIONED_PACKAGES`.
 
     Returns
     -------
     versions : dict of str to str
-        ``{"python": "3.11.9", "numpy": "2.1.0", ...}``; ``"none"`` for a package
-        that is not installed.
+        ``{"python": "3.11.9", "numpy": "2.1.0", "scikit-learn": "1.5.0", ...}`` (PEP 503
+        names); ``"none"`` for a package that is not installed.
     """
     versions = {"python": platform.python_version()}
     for name in VERSIONED_PACKAGES:
@@ -164,8 +256,9 @@ def provenance_metadata(
     metadata : dict of str to str
         Keys ``bbstudy.config`` (canonical JSON of ``cfg``), ``bbstudy.config_hash``
         (:func:`bbstudy.config.config_hash` of ``cfg``), ``bbstudy.version``,
-        ``bbstudy.git_commit``, ``bbstudy.git_dirty``, ``bbstudy.seed``,
-        ``bbstudy.versions`` (JSON) and the extras, in sorted key order. No timestamp.
+        ``bbstudy.git_commit``, ``bbstudy.git_dirty``, ``bbstudy.lock_sha256``
+        (:func:`lock_hash`), ``bbstudy.seed``, ``bbstudy.versions`` (JSON,
+        :func:`package_versions`) and the extras, in sorted key order. No timestamp.
         URL passwords are masked everywhere (the hash is of the unmasked config, so it
         still tells two configurations apart).
     """
@@ -176,6 +269,7 @@ def provenance_metadata(
         "version": __version__,
         "git_commit": commit,
         "git_dirty": dirty,
+        "lock_sha256": lock_hash(),
         "seed": "none" if seed is None else str(int(seed)),
         "versions": canonical_json(package_versions()),
     }

@@ -11,11 +11,17 @@ import logging
 import os
 import sys
 import traceback
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
-__all__ = ["logged", "stage_arguments", "use_threads"]
+from bbstudy.io import progress
+
+__all__ = ["ORDERING_INPUTS", "logged", "stage_arguments", "stage_name", "use_threads"]
+
+#: Inputs that only order jobs, not files a stage reads: a rule waits for them, its stage
+#: does not receive them (``numba_warmup``: the stamp of the rule that fills numba's cache).
+ORDERING_INPUTS = frozenset({"numba_warmup"})
 
 
 def _is_range(value: Any) -> bool:
@@ -35,9 +41,10 @@ def _named(items: Any, what: str, rule: str, paths: bool) -> dict[str, Any]:
 
 
 def stage_arguments(smk: Any) -> dict[str, Any]:
-    """The keyword arguments of the rule's stage: the named ``params``, ``input``,
-    ``output`` and ``wildcards`` of the rule, and, when the params name a ``stage`` slice
-    of the config, the whole config as ``config`` (the convention of :mod:`bbstudy.stages`).
+    """The keyword arguments of the rule's stage: the named ``params``, ``input`` (but
+    :data:`ORDERING_INPUTS`), ``output`` and ``wildcards`` of the rule, and, when the
+    params name a ``stage`` slice of the config, the whole config as ``config`` (the
+    convention of :mod:`bbstudy.stages`).
 
     Parameters
     ----------
@@ -58,6 +65,8 @@ def stage_arguments(smk: Any) -> dict[str, Any]:
     ]
     for what, items, paths in parts:
         for name, value in _named(items, what, smk.rule, paths).items():
+            if what == "input" and name in ORDERING_INPUTS:
+                continue
             if name in kwargs or name == "config":
                 raise TypeError(f"rule {smk.rule}: {what} {name!r} is named like another argument of its stage")
             kwargs[name] = value
@@ -66,16 +75,33 @@ def stage_arguments(smk: Any) -> dict[str, Any]:
     return kwargs
 
 
+def stage_name(rule: str, stages: Iterable[str]) -> str:
+    """The stage of a rule: its name, or, for a rule imported into another workflow under a
+    prefix (``use rule * from bbstudy as bbstudy_*``), the longest stage name it ends with.
+
+    Raises ``LookupError`` when no stage matches."""
+    names = set(stages)
+    if rule in names:
+        return rule
+    matches = [name for name in names if rule.endswith(name)]
+    if not matches:
+        raise LookupError(f"rule {rule}: no stage of that name (bbstudy.stages)")
+    return max(matches, key=len)
+
+
 @contextlib.contextmanager
 def logged(path: str) -> Iterator[None]:
-    """Send this stage's logging and any traceback to the rule's ``log:`` file."""
+    """Send this stage's logging, its progress (a line per
+    :data:`bbstudy.io.progress.LINE_INTERVAL` seconds, with the ETA) and any traceback to
+    the rule's ``log:`` file."""
     handler = logging.FileHandler(path, mode="w")
     handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
     root = logging.getLogger()
     root.addHandler(handler)
     root.setLevel(logging.INFO)
     try:
-        yield
+        with progress.to_log():
+            yield
     except BaseException:
         with Path(path).open("a") as fh:
             traceback.print_exc(file=fh)

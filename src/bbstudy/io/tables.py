@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Mapping
 from typing import Any
 
@@ -12,8 +13,9 @@ import pyarrow.parquet as pq
 
 from bbstudy.io.atomic import atomic_output
 from bbstudy.io.provenance import decode_provenance, provenance_metadata
+from bbstudy.io.units import MissingUnitWarning, field_metadata, missing_units
 
-__all__ = ["PARQUET_OPTIONS", "read_table", "write_table"]
+__all__ = ["PARQUET_OPTIONS", "column_units", "read_table", "write_table"]
 
 #: Fixed writer settings: the defaults of pyarrow may change between versions, and a
 #: changed default would change the bytes of every output.
@@ -38,8 +40,9 @@ def write_table(
     cfg: Mapping,
     seed: int | None = None,
     extra: Mapping[str, Any] | None = None,
+    units: Mapping[str, str | tuple[str, str]] | None = None,
 ) -> None:
-    """Write a DataFrame to Parquet with provenance.
+    """Write a DataFrame to Parquet with provenance and the units of its columns.
 
     Parameters
     ----------
@@ -53,17 +56,39 @@ def write_table(
         Seed of the stage (see :func:`bbstudy.io.provenance.provenance_metadata`).
     extra : mapping, optional
         More provenance entries (``bbstudy.<key>``).
+    units : mapping, optional
+        Units of columns the registry :mod:`bbstudy.io.units` does not know (name ->
+        unit or ``(unit, description)``); the registry is the place for the pipeline's.
+
+    Warns
+    -----
+    MissingUnitWarning
+        A physical column (numeric, not a label: :func:`bbstudy.io.units.is_physical`)
+        has no unit. The table is written all the same; the test suite turns the warning
+        into an error.
 
     Notes
     -----
-    The provenance goes into the Arrow schema metadata beside pandas' own. The same
-    ``df``, ``cfg``, ``seed`` and ``extra`` give the same bytes (fixed writer settings,
-    no timestamp).
+    The provenance goes into the Arrow schema metadata beside pandas' own; each column's
+    ``unit`` and ``description`` into its field metadata
+    (:func:`bbstudy.io.units.field_metadata`), which is not data: the columns, their
+    types and values are those of ``pa.Table.from_pandas(df)``. The same ``df``, ``cfg``,
+    ``seed``, ``extra`` and ``units`` give the same bytes (fixed writer settings, no
+    timestamp).
     """
     table = pa.Table.from_pandas(df, preserve_index=False)
+    missing = missing_units(table.schema, units)
+    if missing:
+        warnings.warn(
+            f"{os.fspath(path)}: no unit for column(s) {', '.join(missing)}: add them to bbstudy.io.units.UNITS "
+            "(or NON_PHYSICAL for a label)",
+            MissingUnitWarning,
+            stacklevel=2,
+        )
     meta = dict(table.schema.metadata or {})
     meta.update({k.encode("utf-8"): v.encode("utf-8") for k, v in provenance_metadata(cfg, seed, extra).items()})
-    table = table.replace_schema_metadata(meta)
+    fields = [f.with_metadata(md) if (md := field_metadata(f.name, f.type, units)) else f for f in table.schema]
+    table = pa.Table.from_arrays(table.columns, schema=pa.schema(fields, metadata=meta))
     with atomic_output(path) as tmp:
         pq.write_table(table, str(tmp), **PARQUET_OPTIONS)
 
@@ -86,3 +111,8 @@ def read_table(path: str | os.PathLike) -> tuple[pd.DataFrame, dict[str, Any]]:
     """
     table = pq.read_table(str(path))
     return table.to_pandas(), decode_provenance(table.schema.metadata or {})
+
+
+def column_units(schema: pa.Schema) -> dict[str, str]:
+    """The ``unit`` of each column of a written table's schema that has one (name -> unit)."""
+    return {f.name: f.metadata[b"unit"].decode("utf-8") for f in schema if f.metadata and b"unit" in f.metadata}

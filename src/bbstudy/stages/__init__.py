@@ -55,6 +55,7 @@ STAGES: dict[str, str] = {
         ),
         "results": ("claims", "claims_readme", "compare", "report", "runs"),
         "inspection": ("inspect", "UnreadableFile"),
+        "compiled": ("numba_warmup",),
     }.items()
     for name in names
 }

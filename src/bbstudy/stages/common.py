@@ -1,20 +1,18 @@
-"""What every stage module shares: the resolved config, progress lines, provenance
-entries and all-or-none output."""
+"""What every stage module shares: the resolved config, provenance entries and
+all-or-none output. (Progress: :func:`bbstudy.io.progress.progress`.)"""
 
 from __future__ import annotations
 
 import contextlib
-import logging
 import os
-import sys
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
 from bbstudy.config import merge_config, validate_config
 from bbstudy.io.atomic import atomic_output
 
-__all__ = ["PathLike", "atomic_outputs", "progress_logger", "provenance", "resolved"]
+__all__ = ["PathLike", "atomic_outputs", "provenance", "resolved"]
 
 PathLike = str | os.PathLike
 
@@ -23,18 +21,6 @@ def resolved(config: Mapping, stage: Mapping | None) -> Mapping:
     """The config a stage computes with: the whole ``config`` with the ``stage`` slice
     (the rule's ``params: stage=``; ``{}`` or None from the CLI) on top, validated."""
     return validate_config(merge_config(config, stage or {}))
-
-
-def progress_logger(label: str) -> Callable[[int, int], None]:
-    """A ``progress(done, total)`` callback: one line on stderr and in the stage's log."""
-    log = logging.getLogger("bbstudy.progress")
-
-    def progress(done: int, total: int) -> None:
-        msg = f"{label}: {done}/{total}"
-        log.info(msg)
-        print(msg, file=sys.stderr, flush=True)  # noqa: T201  # the progress line on stderr is the stage's UX
-
-    return progress
 
 
 def provenance(stage: str, command: str | None = None, **more: Any) -> dict[str, Any]:

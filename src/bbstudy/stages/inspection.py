@@ -1,4 +1,4 @@
-"""What an output file holds: its size and provenance (``bbstudy inspect``)."""
+"""What an output file holds: its size, units and provenance (``bbstudy inspect``)."""
 
 from __future__ import annotations
 
@@ -12,6 +12,7 @@ from mcap.exceptions import McapError
 
 from bbstudy.io.mcap_log import read_mcap_summary
 from bbstudy.io.provenance import decode_provenance
+from bbstudy.io.tables import column_units
 from bbstudy.stages.common import PathLike
 
 __all__ = ["INSPECTABLE", "UnreadableFile", "inspect"]
@@ -25,13 +26,16 @@ class UnreadableFile(ValueError):
 
 
 def inspect(file: PathLike) -> dict[str, Any]:
-    """Read the size and provenance of a ``.parquet`` table or ``.mcap`` log (reads only).
+    """Read the size, units and provenance of a ``.parquet`` table or ``.mcap`` log (reads only).
 
     Returns
     -------
     summary : dict
-        ``path``, ``format`` and ``provenance`` (``bbstudy.*`` keys); for Parquet ``rows``
-        and ``columns``, for MCAP ``messages`` and ``topics`` (topic to message count).
+        ``path``, ``format`` and ``provenance`` (``bbstudy.*`` keys); for Parquet ``rows``,
+        ``columns`` (each name with its unit in brackets when its field metadata has one:
+        ``x_b [m]``) and ``units`` (name to unit); for MCAP ``messages``, ``topics``
+        (topic to message count) and ``time_offsets`` (run id to the log-time offset of its
+        time base [ns]).
 
     Raises
     ------
@@ -43,10 +47,18 @@ def inspect(file: PathLike) -> dict[str, Any]:
         try:
             pf = pq.ParquetFile(str(path))
             rows, names = pf.metadata.num_rows, pf.schema_arrow.names
+            units = column_units(pf.schema_arrow)
             prov = decode_provenance(pf.schema_arrow.metadata or {})
-        except (pa.ArrowException, OSError, ValueError) as exc:
+        except (pa.ArrowException, OSError, ValueError, UnicodeDecodeError) as exc:
             raise UnreadableFile(f"not a readable Parquet file ({type(exc).__name__})") from None
-        return {"path": str(path), "format": "parquet", "rows": rows, "columns": list(names), "provenance": prov}
+        return {
+            "path": str(path),
+            "format": "parquet",
+            "rows": rows,
+            "columns": [f"{n} [{units[n]}]" if n in units else n for n in names],
+            "units": units,
+            "provenance": prov,
+        }
     if path.suffix == ".mcap":
         try:
             summary = read_mcap_summary(path)
@@ -57,6 +69,7 @@ def inspect(file: PathLike) -> dict[str, Any]:
             "format": "mcap",
             "messages": summary["message_count"],
             "topics": dict(summary["message_counts"]),
+            "time_offsets": dict(summary["time_offsets"]),
             "provenance": summary["provenance"],
         }
     raise UnreadableFile("must be a " + " or ".join(INSPECTABLE) + " file")

@@ -13,8 +13,9 @@ import yaml
 
 from bbstudy.config import derived_seed
 from bbstudy.io.mcap_log import write_trajectories_mcap
+from bbstudy.io.progress import progress
 from bbstudy.io.tables import read_table, write_table
-from bbstudy.stages.common import PathLike, atomic_outputs, progress_logger, provenance, resolved
+from bbstudy.stages.common import PathLike, atomic_outputs, provenance, resolved
 from bbstudy.studies.calibration import calibrate, calibrated_fragment
 from bbstudy.studies.experiments import matsuoka_runs
 from bbstudy.studies.floquet import floquet_against_monte_carlo, floquet_table
@@ -50,7 +51,8 @@ def matsuoka_calibration(
         The YAML fragment written to ``values``.
     """
     cfg = resolved(config, stage)
-    best, table, trial_table = calibrate(cfg, progress=progress_logger("matsuoka calibration trials"))
+    with progress("matsuoka calibration", "trial") as update:
+        best, table, trial_table = calibrate(cfg, progress=update)
     extra = provenance("matsuoka_calibration", command, calibrated=best)
     seed = derived_seed(cfg, "matsuoka_calibration", "optuna")  # the sampler's
     text = yaml.safe_dump(calibrated_fragment(best), sort_keys=True)
@@ -87,7 +89,8 @@ def matsuoka_floquet(
     Returns the summary and the multipliers tables.
     """
     cfg = resolved(config, stage)
-    summary_table, eigen_table = floquet_table(cfg, progress=progress_logger("matsuoka floquet"))
+    with progress("matsuoka floquet", "orbit") as update:
+        summary_table, eigen_table = floquet_table(cfg, progress=update)
     extra = provenance("matsuoka_floquet", command)
     with atomic_outputs(summary, eigen) as (summary_tmp, eigen_tmp):
         if summary_tmp is not None:

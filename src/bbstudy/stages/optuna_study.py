@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 from bbstudy.config import derived_seed
+from bbstudy.io.progress import note, progress
 from bbstudy.io.tables import read_table, write_table
 from bbstudy.stages.common import PathLike, resolved
 from bbstudy.stages.symbolic import symbolic_cache_dir, symbolic_map
@@ -28,12 +29,19 @@ def sensitivity_study(stage: Mapping, config: Mapping, pointer: PathLike, journa
 
     ``trials`` holds the values, the same bytes on every rerun; the start and end time
     of each trial, which no rerun reproduces, stay in the journal only (the CLI also
-    exports them, to ``trials_timing.parquet``).
+    exports them, to ``trials_timing.parquet``). The stage is the journal's only
+    process, so a trial an earlier, killed run left ``RUNNING`` is failed and its
+    parameters run again (:func:`bbstudy.studies.sensitivity.fail_running`).
     """
     cfg = resolved(config, stage)
     n_trials = int(cfg["sensitivity"]["trials"])
     spec = sens.StorageSpec("journal", str(journal))
-    report = sens.run_study(cfg, spec, n_trials, cache_dir=symbolic_cache_dir(pointer), progress=_log.info)
+    with progress("sensitivity", "trial") as update:
+        report = sens.run_study(
+            cfg, spec, n_trials, cache_dir=symbolic_cache_dir(pointer), progress=update, fail_running_trials=True
+        )
+    if report.failed_running:
+        _log.info("trials %s were left running by a killed run: failed, and queued again", report.failed_running)
     if not report.finished:
         raise RuntimeError(
             f"sensitivity study {report.study_name}: {report.total} of {n_trials} trials, {report.running} running"
@@ -47,7 +55,7 @@ def sensitivity_study(stage: Mapping, config: Mapping, pointer: PathLike, journa
         report.complete,
         report.failed,
     )
-    table, _ = sens.trials_tables(sens.load_trials(cfg, spec))
+    table, _ = sens.trials_tables(sens.load_trials(cfg, spec, n_trials))
     extra = sens.provenance_extra(cfg, "sensitivity_study", spec, n_trials=n_trials, workers=1)
     write_table(table, trials, cfg, seed=sens.sampler_seed(cfg), extra=extra)
 
@@ -91,31 +99,48 @@ def sensitivity(
     cache: PathLike,
     workers: int = 1,
     worker_index: int = 0,
-    progress: Callable[[str], None] | None = None,
+    fail_running: bool = False,
     command: str | None = None,
 ) -> tuple[Any, dict[str, Path] | None]:
     """A study of ``trials`` trials on ``storage`` by ``workers`` processes, and, once it
     has them all, every table of :data:`bbstudy.studies.sensitivity.TABLE_FILES` in
     ``out_dir`` (``bbstudy sensitivity``; the storage is checked and connected by then).
 
+    ``fail_running``: first fail (and queue again) every trial left ``RUNNING`` by a
+    killed worker; only when no other worker runs on the storage. The tables hold the
+    first ``trials`` trials by number (:class:`bbstudy.studies.sensitivity.Budget`).
+
     Returns
     -------
     report : StudyReport
         Of :func:`bbstudy.studies.sensitivity.run_study`.
     paths : dict or None
-        Table name to path; None while trials of other workers are still running.
+        Table name to path; None while trials (of other workers, or of lost ones) are
+        still running.
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    report = sens.run_study(
-        config, storage, trials, workers=workers, worker_index=worker_index, cache_dir=cache, progress=progress
-    )
+    with progress("sensitivity", "trial") as update:
+        report = sens.run_study(
+            config,
+            storage,
+            trials,
+            workers=workers,
+            worker_index=worker_index,
+            cache_dir=cache,
+            progress=update,
+            fail_running_trials=fail_running,
+        )
     if not report.finished:
         return report, None
-    if progress is not None:
-        progress("sensitivity: exporting the tables (importances, partial dependence)")
+    note("sensitivity: exporting the tables (importances, partial dependence)")
     extra = {**({} if command is None else {"command": command}), "n_trials": trials, "workers": workers}
     paths = sens.export_tables(
-        config, sens.load_trials(config, storage), out_dir, symbolic_map(cache=cache), spec=storage, extra=extra
+        config,
+        sens.load_trials(config, storage, trials),
+        out_dir,
+        symbolic_map(cache=cache),
+        spec=storage,
+        extra=extra,
     )
     return report, paths

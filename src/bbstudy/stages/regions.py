@@ -16,9 +16,10 @@ from collections.abc import Callable, Mapping, Sequence
 import numpy as np
 import pandas as pd
 
+from bbstudy.io.progress import progress
 from bbstudy.io.tables import read_table, write_table
 from bbstudy.model.registry import MODELS
-from bbstudy.stages.common import PathLike, progress_logger, provenance, resolved
+from bbstudy.stages.common import PathLike, provenance, resolved
 from bbstudy.stages.symbolic import symbolic_map
 from bbstudy.studies import montecarlo
 from bbstudy.studies.grids import linear_grid
@@ -85,7 +86,9 @@ def shard_masses(cfg: Mapping, shard: int, shards: int, model: str = "sinus") ->
 
 def _sweep(cfg: Mapping, model: str, masses: Sequence[float], label: str) -> tuple[pd.DataFrame, pd.DataFrame]:
     _, sweep, _ = _REGIONS[model]
-    return sweep(cfg, masses, progress=progress_logger(label))
+    # a unit: the runs of one ball mass at one stiffness level (every height and start)
+    with progress(label, "batch") as update:
+        return sweep(cfg, masses, progress=update)
 
 
 def _shard(model: str, stage: Mapping, config: Mapping, shards: int, shard: str | int, region: PathLike) -> None:

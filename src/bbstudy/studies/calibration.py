@@ -171,6 +171,8 @@ def _calibrate(cfg, progress):
     }
     study.enqueue_trial(start)
     n = int(cal["trials"])
+    if progress:
+        progress(0, n)
     for i in range(n):
         # a parameter set whose CPG does not oscillate fails its trial (state FAIL, reason
         # in the trial's fail_reason); the study goes on

@@ -54,6 +54,8 @@ def floquet_table(cfg, progress=None):
     m_grid = float(grid[np.argmin(np.abs(grid - cfg["ball"]["mass"]))])
     x_r, v_r = random_releases(cfg, "matsuoka_starts", m_grid, int(start["count"]))
     releases = [(start["ball_height"], start["ball_velocity"]), *zip(x_r, v_r, strict=True)]
+    if progress:
+        progress(0, len(cases))
     for i, (level, k, h) in enumerate(cases):
         mp = matsuoka_parameters(cfg, target_height=h)
         impact = impact_parameters(cfg, arm_stiffness=k)

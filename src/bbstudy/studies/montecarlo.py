@@ -62,7 +62,8 @@ def stability_region(cfg, ball_masses, include_baseline=True, progress=None):
     include_baseline : bool
         Also run the instantaneous-restitution baseline (stiffness level ``restitution``).
     progress : callable, optional
-        ``progress(done, total)`` after each mass.
+        ``progress(done, total)`` before the first mass and after each stiffness level
+        of each mass (:func:`region_tables`).
 
     Returns
     -------
@@ -98,10 +99,10 @@ def stability_region(cfg, ball_masses, include_baseline=True, progress=None):
             )
             yield "restitution", np.nan, hh, judge(apex, status, hh, succ["judged"], succ["tolerance"])[0]
 
-    return region_tables(ball_masses, outcomes, progress)
+    return region_tables(ball_masses, outcomes, progress, levels=len(models) + bool(include_baseline))
 
 
-def region_tables(ball_masses, outcomes, progress=None):
+def region_tables(ball_masses, outcomes, progress=None, levels=1):
     """The region and highest-height tables of a stability-region sweep.
 
     Shared by the simplified model (:func:`stability_region`) and the Matsuoka loop
@@ -116,7 +117,10 @@ def region_tables(ball_masses, outcomes, progress=None):
         ``outcomes(ball_mass)`` yields ``(level, stiffness, heights, outcome)`` per
         stiffness level: the target height [m] and outcome name of every run.
     progress : callable, optional
-        ``progress(done, total)`` after each mass.
+        ``progress(done, total)``: ``(0, total)`` first, then after each stiffness level
+        of each mass (``total`` = masses x ``levels``).
+    levels : int
+        How many ``outcomes(ball_mass)`` yields (the unit of the progress).
 
     Returns
     -------
@@ -124,10 +128,14 @@ def region_tables(ball_masses, outcomes, progress=None):
         As :func:`stability_region` returns them.
     """
     rows = []
-    for i, m in enumerate(ball_masses):
-        rows += [_count(m, level, k, hh, outcome) for level, k, hh, outcome in outcomes(m)]
-        if progress:
-            progress(i + 1, len(ball_masses))
+    total = len(ball_masses) * levels
+    if progress:
+        progress(0, total)
+    for m in ball_masses:
+        for level, k, hh, outcome in outcomes(m):
+            rows.append(_count(m, level, k, hh, outcome))
+            if progress:
+                progress(min(len(rows), total), total)
     region = pd.concat(rows, ignore_index=True)
     return region, highest_heights(region)
 
@@ -280,7 +288,7 @@ def matsuoka_stability_region(cfg, ball_masses, progress=None):
             hh = heights[idx]
             yield level, k, hh, judge(runs.apex, runs.status, hh, succ["judged"], succ["tolerance"])[0]
 
-    return region_tables(ball_masses, outcomes, progress)
+    return region_tables(ball_masses, outcomes, progress, levels=len(stiffness_levels(cfg)))
 
 
 def compare_regions(matsuoka, simplified):

@@ -3,6 +3,8 @@
 # (The Snakefile sits at the repository root, so Snakemake does not pick this folder up
 # by itself: name it.) Per-rule values were measured on the default config
 # (results/<run>/benchmarks/*.tsv: max_rss [MB], s); the limits leave headroom.
+# numba's cache of every job: $BBSTUDY_CACHE_DIR/numba or results/cache/numba (set by
+# the Snakefile, filled once by rule numba_warmup).
 cores: 2
 printshellcmds: true
 rerun-incomplete: true
@@ -36,6 +38,7 @@ set-threads:
   matsuoka_stability_shard: 1
   matsuoka_trajectories: 1
   matsuoka_vs_simplified: 1
+  numba_warmup: 1
   perturbation_study: 1
   phase_plane: 1
   report: 1
@@ -107,6 +110,9 @@ set-resources:
   matsuoka_vs_simplified:  # 3 s, 253 MB
     mem_mb: 600
     runtime: 5
+  numba_warmup:  # 12-20 s, compiles the numba kernels once (results/cache/numba_warmup.tsv)
+    mem_mb: 1000
+    runtime: 10
   perturbation_study:  # 3 s, 185 MB
     mem_mb: 500
     runtime: 5

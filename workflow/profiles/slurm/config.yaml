@@ -3,6 +3,10 @@
 # Adjust slurm_partition (and add slurm_account, or keep slurm-no-account) to the
 # cluster. Per-rule values: the local measurements (results/<run>/benchmarks/) with
 # headroom; runtime in minutes.
+# Caches: the Snakefile points every job's NUMBA_CACHE_DIR at one folder,
+# $BBSTUDY_CACHE_DIR/numba if that is exported, else results/cache/numba, which rule
+# numba_warmup fills once before the numba jobs start; it must be on a file system the
+# nodes share.
 executor: slurm
 jobs: 50
 max-jobs-per-second: 5
@@ -38,6 +42,7 @@ set-threads:
   matsuoka_stability_shard: 1
   matsuoka_trajectories: 1
   matsuoka_vs_simplified: 1
+  numba_warmup: 1
   perturbation_study: 1
   phase_plane: 1
   report: 1
@@ -109,6 +114,9 @@ set-resources:
   matsuoka_vs_simplified:  # 3 s, 253 MB
     mem_mb: 1000
     runtime: 10
+  numba_warmup:  # 12-20 s, compiles the numba kernels once (results/cache/numba_warmup.tsv)
+    mem_mb: 2000
+    runtime: 15
   perturbation_study:  # 3 s, 185 MB
     mem_mb: 1000
     runtime: 10

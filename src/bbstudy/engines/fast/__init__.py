@@ -4,12 +4,34 @@ The same model, DOP853 tableau, step control, events and failure codes as the
 reference (:func:`bbstudy.engines.ode.simulate_matsuoka` on
 :func:`bbstudy.engines.ode.simulate_continuous`), one independent run per row
 (``prange``), with per-run parameters. :mod:`.kernels` holds the compiled kernels,
-:mod:`.loop` the Python entry points.
+:mod:`.loop` the Python entry points, :mod:`.warmup` what compiles them ahead of use.
+
+numba caches the compiled kernels in :data:`CACHE_DIR`
+(:func:`bbstudy.io.paths.numba_cache_dir`: ``$NUMBA_CACHE_DIR``, else ``numba/`` of the
+bbstudy cache folder), never beside the source: it is set here, before numba is first
+imported (and in numba's config if something imported numba earlier).
 
 Design notes: ``docs/design.md``, section ``bbstudy.engines.fast``.
 """
 
-from bbstudy.engines.fast.kernels import NY, PARAM_NAMES
-from bbstudy.engines.fast.loop import FastRuns, param_row, release_states, run_starts, simulate_fast
+import os
+import sys
 
-__all__ = ["NY", "PARAM_NAMES", "FastRuns", "param_row", "release_states", "run_starts", "simulate_fast"]
+from bbstudy.io.paths import numba_cache_dir
+
+#: numba's cache folder for the kernels of this package (absolute)
+CACHE_DIR = numba_cache_dir()
+os.environ["NUMBA_CACHE_DIR"] = str(CACHE_DIR)  # numba reads it once, when first imported
+if "numba" in sys.modules:  # imported before bbstudy: its config was read without ours
+    sys.modules["numba"].core.config.CACHE_DIR = str(CACHE_DIR)
+
+from bbstudy.engines.fast.kernels import NY, PARAM_NAMES  # noqa: E402  # after NUMBA_CACHE_DIR is set
+from bbstudy.engines.fast.loop import (  # noqa: E402  # after NUMBA_CACHE_DIR is set
+    FastRuns,
+    param_row,
+    release_states,
+    run_starts,
+    simulate_fast,
+)
+
+__all__ = ["CACHE_DIR", "NY", "PARAM_NAMES", "FastRuns", "param_row", "release_states", "run_starts", "simulate_fast"]

@@ -76,17 +76,20 @@ def simulate_fast(states, tonic, tau, params, n_bounces, *, rtol=1e-12, atol=1e-
         Time of the start [s] (the reference releases at ``t = warmup``; the step-size
         control sees absolute times, so the same ``t0`` gives the same steps).
     """
-    Y0 = np.ascontiguousarray(np.atleast_2d(states), float)
+    # Fresh writable C arrays, never views: numba types a read-only array (a broadcast
+    # scalar, a single run's row) apart from a writable one, so views would compile and
+    # cache a second signature of the kernel for some calls (warmup.warm_up compiles one).
+    Y0 = np.array(np.atleast_2d(states), dtype=float, order="C")
     N = Y0.shape[0]
-    C0 = np.ascontiguousarray(np.broadcast_to(np.asarray(tonic, float), (N,)))
-    T0 = np.ascontiguousarray(np.broadcast_to(np.asarray(tau, float), (N,)))
-    P = np.ascontiguousarray(np.broadcast_to(np.atleast_2d(params), (N, len(PARAM_NAMES))), float)
+    C0 = np.array(np.broadcast_to(np.asarray(tonic, float), (N,)), order="C")
+    T0 = np.array(np.broadcast_to(np.asarray(tau, float), (N,)), order="C")
+    P = np.array(np.broadcast_to(np.atleast_2d(params), (N, len(PARAM_NAMES))), dtype=float, order="C")
     n = int(n_bounces)
     apex = np.full((N, n), np.nan)
     status = np.zeros((N, n), dtype=np.int64)
     tonic_o, tau_o, t_end = np.full((N, n), np.nan), np.full((N, n), np.nan), np.full((N, n), np.nan)
     apex_state = np.full((N, n, NY + 2), np.nan)
-    t_start = np.ascontiguousarray(np.broadcast_to(np.asarray(t0, float), (N,)))
+    t_start = np.array(np.broadcast_to(np.asarray(t0, float), (N,)), order="C")
     rtol = max(float(rtol), 100 * _EPS)  # as scipy's validate_tol
     _run_batch(
         Y0,

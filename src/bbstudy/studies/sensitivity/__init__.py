@@ -4,8 +4,9 @@ The paper says the gain ``lambda`` matters "far more" for the stability of the
 simplified model than the arm stiffness, checked with Optuna; this package repeats the
 check. Submodules: :mod:`.space` (search space, study name, sampler), :mod:`.objective`
 (spectral radius at the fixed point, eqs. 13-14), :mod:`.storage` (journal file or
-PostgreSQL), :mod:`.workers` (trials, tables), :mod:`.importance` (fANOVA, PED-ANOVA),
-:mod:`.dependence` (partial dependence, grid), :mod:`.export`.
+PostgreSQL with heartbeats, the study), :mod:`.workers` (trial budget, workers, tables),
+:mod:`.importance` (fANOVA, PED-ANOVA), :mod:`.dependence` (partial dependence, grid),
+:mod:`.export`.
 
 Design notes: ``docs/design.md``, section ``bbstudy.studies.sensitivity``.
 """
@@ -51,15 +52,20 @@ from bbstudy.studies.sensitivity.space import (
 )
 from bbstudy.studies.sensitivity.storage import (
     JOURNAL_FILE,
+    METRIC_NAME,
     StorageError,
     StorageSpec,
-    open_backend,
+    fail_running,
+    open_storage,
     open_study,
     optuna_quiet,
     parse_storage,
 )
 from bbstudy.studies.sensitivity.workers import (
+    LOST_REASON,
     WORKER_ATTR,
+    Budget,
+    budget,
     load_trials,
     run_study,
     run_worker,
@@ -74,6 +80,8 @@ __all__ = [
     "GRID_POINTS",
     "JOURNAL_FILE",
     "LABELS",
+    "LOST_REASON",
+    "METRIC_NAME",
     "OBJECTIVE_VERSION",
     "PARAMETERS",
     "PD_BINS",
@@ -82,15 +90,18 @@ __all__ = [
     "PD_SAMPLES",
     "TABLE_FILES",
     "WORKER_ATTR",
+    "Budget",
     "StorageError",
     "StorageSpec",
     "TrialFailed",
+    "budget",
     "default_values",
     "dependence_ranges",
     "evaluate_batch",
     "evaluate_parameters",
     "evaluator_settings",
     "export_tables",
+    "fail_running",
     "fanova_seed",
     "grid_table",
     "importance_ratio_table",
@@ -98,7 +109,7 @@ __all__ = [
     "load_trials",
     "make_objective",
     "make_sampler",
-    "open_backend",
+    "open_storage",
     "open_study",
     "optuna_quiet",
     "parse_storage",

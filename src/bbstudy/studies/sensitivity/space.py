@@ -1,7 +1,7 @@
 """The search space of the sensitivity study (paper IV.A.2) and the config slices it uses.
 
-The searched parameters, their defaults and labels, the study name (a hash of the
-config slice the trials depend on), the seeded TPE sampler, and the physical parameter
+The searched parameters, their defaults and labels, the study name (the run and a hash
+of the config slice the trials depend on), the seeded TPE sampler, and the physical parameter
 objects of a parameter set with the reasons a set is invalid.
 """
 
@@ -52,7 +52,8 @@ LABELS = {
 #: bump when the objective's meaning changes (a new study name, old studies untouched)
 OBJECTIVE_VERSION = 1
 
-STUDY_PREFIX = "bbstudy-sensitivity-"
+#: the study name's first word (``bbstudy-sensitivity <run> <hash>``)
+STUDY_PREFIX = "bbstudy-sensitivity"
 
 
 def search_space(cfg: Mapping) -> dict:
@@ -102,8 +103,12 @@ def study_slice(cfg: Mapping) -> dict:
 
 
 def study_name(cfg: Mapping) -> str:
-    """``bbstudy-sensitivity-<first 16 hex digits of the hash of study_slice(cfg)>``."""
-    return STUDY_PREFIX + config_hash(study_slice(cfg))[:16]
+    """``bbstudy-sensitivity <run> <first 16 hex digits of the hash of study_slice(cfg)>``.
+
+    The run says whose study it is (in optuna-dashboard, on a shared database); the
+    hash keeps two config slices apart, whatever their runs are called.
+    """
+    return f"{STUDY_PREFIX} {cfg['run']} {config_hash(study_slice(cfg))[:16]}"
 
 
 def sampler_seed(cfg: Mapping, worker_index: int = 0) -> int:

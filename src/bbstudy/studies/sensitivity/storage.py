@@ -1,17 +1,18 @@
-"""Where a sensitivity study lives: Optuna's journal file or an RDB (PostgreSQL), with
-the claim lock that keeps the trial budget exact across workers.
+"""Where a sensitivity study lives: Optuna's journal file or an RDB (PostgreSQL) with
+heartbeats, and the study itself (readable name, metric name, attributes).
 """
 
 from __future__ import annotations
 
 import contextlib
 import dataclasses
-import fcntl
-import hashlib
-from collections.abc import Mapping
+import time
+import warnings
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 
 import optuna
+from optuna.exceptions import ExperimentalWarning
 from optuna.storages.journal import JournalFileBackend
 from optuna.trial import TrialState
 
@@ -24,10 +25,18 @@ from bbstudy.studies.sensitivity.space import make_sampler, study_name, study_sl
 
 #: the journal file's name in the output directory
 JOURNAL_FILE = Path(OUTPUTS["sensitivity_journal"]).name
+#: the study's one objective, as Optuna (and optuna-dashboard) names it
+METRIC_NAME = "spectral_radius"
+#: RDB storages: seconds between two heartbeats of a running trial
+HEARTBEAT_INTERVAL = 60
+#: RDB storages: a running trial without a heartbeat for this long is failed (and retried)
+GRACE_PERIOD = 120
+#: how often a trial whose worker was lost is retried with the same parameters
+MAX_RETRY = 3
 
 _RDB_SCHEMES = ("postgresql", "postgresql+psycopg2")
-#: PostgreSQL advisory-lock key under which workers open (and set up) a storage
-_INIT_LOCK_KEY = int.from_bytes(hashlib.sha256(b"bbstudy-optuna-storage-init").digest()[:8], "big", signed=True)
+#: attempts at opening an RDB storage while another worker creates Optuna's tables
+_OPEN_ATTEMPTS = 5
 
 
 class StorageError(ValueError):
@@ -38,11 +47,18 @@ class StorageError(ValueError):
 class StorageSpec:
     """Where a study lives: ``kind`` ``journal`` (a file path) or ``rdb`` (a URL).
 
+    ``heartbeat_interval`` and ``grace_period`` (seconds) apply to an RDB: every running
+    trial records a heartbeat, and one without a heartbeat for ``grace_period`` (its
+    worker was killed) is failed by the next worker and retried with the same parameters,
+    up to ``max_retry`` times (Optuna's ``RetryHeartbeatStaleTrialCallback``).
     ``str()`` and ``repr()`` mask the URL's password.
     """
 
     kind: str
     location: str
+    heartbeat_interval: int = HEARTBEAT_INTERVAL
+    grace_period: int = GRACE_PERIOD
+    max_retry: int = MAX_RETRY
 
     def describe(self) -> str:
         """The location with any URL password masked."""
@@ -88,134 +104,114 @@ def _one_line(exc: BaseException) -> str:
     return mask_url_password(f"{type(exc).__name__}: {text[0] if text else ''}".strip())
 
 
-class _Backend:
-    """An opened storage with its claim lock and a fresh trial count."""
+@contextlib.contextmanager
+def _experimental_ok(*names: str) -> Iterator[None]:
+    """Optuna's ExperimentalWarning off for the named features only.
 
-    def __init__(self, spec: StorageSpec, name: str):
-        self.spec = spec
-        self.name = name
-        if spec.kind == "journal":
-            path = Path(spec.location)
-            path.parent.mkdir(parents=True, exist_ok=True)
-            self.path = path
-            self.storage = optuna.storages.JournalStorage(JournalFileBackend(str(path)))
-            self._lock_file = None
-        elif spec.kind == "rdb":
-            try:
-                self.storage = self._open_rdb(spec.location)
-            except Exception as exc:  # noqa: BLE001 - connection, authentication, permissions
-                raise StorageError(f"cannot open the storage ({_one_line(exc)})") from None
-            self._lock_key = int.from_bytes(
-                hashlib.sha256(f"bbstudy-claim:{name}".encode()).digest()[:8], "big", signed=True
-            )
-            self._conn = None
-        else:
-            raise ValueError(f"storage kind {spec.kind!r}")
+    The heartbeat (``heartbeat_interval``), the stale-trial retry
+    (``RetryHeartbeatStaleTrialCallback``, ``retry_history``) and ``set_metric_names``
+    are Optuna's documented way to do what they do, marked experimental in Optuna 5.1;
+    pytest makes every warning an error, so each use names what it accepts.
+    """
+    with warnings.catch_warnings():
+        for name in names:
+            warnings.filterwarnings("ignore", message=rf".*\b{name}\b.* experimental", category=ExperimentalWarning)
+        yield
 
-    @staticmethod
-    def _open_rdb(url):
-        """``RDBStorage(url)`` under a database-wide advisory lock.
 
-        Opening an RDBStorage creates Optuna's tables and its version row when they are
-        missing; two workers doing that at once on a fresh database collide
-        (``duplicate key value violates unique constraint``), so they take turns.
-        """
-        from sqlalchemy import create_engine, text
-        from sqlalchemy.pool import NullPool
+def retry_callback(max_retry: int = MAX_RETRY):
+    """Optuna's ``RetryHeartbeatStaleTrialCallback``: re-queue a lost trial's parameters."""
+    with _experimental_ok("RetryHeartbeatStaleTrialCallback"):
+        return optuna.storages.RetryHeartbeatStaleTrialCallback(max_retry=max_retry)
 
-        engine = create_engine(url, poolclass=NullPool)
+
+def retried_numbers(trials) -> set[int]:
+    """Numbers of the trials that were failed because their worker was lost and retried
+    (each retry's ``RetryHeartbeatStaleTrialCallback.retry_history``)."""
+    history = optuna.storages.RetryHeartbeatStaleTrialCallback.retry_history
+    with _experimental_ok("retry_history"):
+        return {number for t in trials for number in history(t)}
+
+
+def _open_rdb(spec: StorageSpec):
+    """``RDBStorage`` with heartbeats and the retry of lost trials.
+
+    Opening an RDBStorage creates Optuna's tables and version rows when they are
+    missing; two workers doing that at once on a fresh database collide (a duplicate
+    key), and the one that lost opens it again, tables in place.
+    """
+    from sqlalchemy.exc import IntegrityError, ProgrammingError
+
+    callback = retry_callback(spec.max_retry)
+    for attempt in range(_OPEN_ATTEMPTS):
         try:
-            with engine.connect() as conn:
-                conn.execute(text("SELECT pg_advisory_lock(:k)"), {"k": _INIT_LOCK_KEY})
-                conn.commit()
-                try:
-                    return optuna.storages.RDBStorage(url)
-                finally:
-                    conn.execute(text("SELECT pg_advisory_unlock(:k)"), {"k": _INIT_LOCK_KEY})
-                    conn.commit()
-        finally:
-            engine.dispose()
-
-    @contextlib.contextmanager
-    def claim(self):
-        """Exclusive, across processes and machines, for counting and creating a trial."""
-        if self.spec.kind == "journal":
-            with self.path.open("ab") as fh:
-                fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
-                try:
-                    yield
-                finally:
-                    fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
-        else:
-            from sqlalchemy import text
-
-            if self._conn is None:
-                self._conn = self.storage.engine.connect()
-            self._conn.execute(text("SELECT pg_advisory_lock(:k)"), {"k": self._lock_key})
-            self._conn.commit()
-            try:
-                yield
-            finally:
-                self._conn.execute(text("SELECT pg_advisory_unlock(:k)"), {"k": self._lock_key})
-                self._conn.commit()
-
-    def study_id(self) -> int:
-        return self.storage.get_study_id_from_name(self.name)
-
-    def n_trials(self, study_id: int, finished_only: bool = False) -> int:
-        """Trials of the study in the storage now (all states, or finished only)."""
-        if self.spec.kind == "rdb":
-            from optuna.storages._rdb import models
-            from sqlalchemy import func, select
-
-            T = models.TrialModel
-            q = select(func.count(T.trial_id)).where(T.study_id == study_id)
-            if finished_only:
-                q = q.where(T.state.in_([TrialState.COMPLETE, TrialState.FAIL, TrialState.PRUNED]))
-            conn = self._conn if self._conn is not None else None
-            if conn is None:
-                with self.storage.engine.connect() as c:
-                    return int(c.execute(q).scalar())
-            n = int(conn.execute(q).scalar())
-            conn.commit()
-            return n
-        states = (TrialState.COMPLETE, TrialState.FAIL, TrialState.PRUNED) if finished_only else None
-        return len(self.storage.get_all_trials(study_id, deepcopy=False, states=states))
-
-    def close(self):
-        if self.spec.kind == "rdb":
-            if self._conn is not None:
-                self._conn.close()
-                self._conn = None
-            with contextlib.suppress(Exception):
-                self.storage.remove_session()
-            with contextlib.suppress(Exception):
-                self.storage.engine.dispose()
+            with _experimental_ok("heartbeat_interval"):
+                return optuna.storages.RDBStorage(
+                    spec.location,
+                    heartbeat_interval=int(spec.heartbeat_interval),
+                    grace_period=int(spec.grace_period),
+                    heartbeat_stale_trial_callback=callback,
+                )
+        except (IntegrityError, ProgrammingError):
+            if attempt == _OPEN_ATTEMPTS - 1:
+                raise
+            time.sleep(0.2 * (attempt + 1))
+    raise AssertionError("unreachable")
 
 
-def open_backend(spec: StorageSpec, name: str) -> _Backend:
-    """Open (and for an RDB, connect to and set up) a storage; :class:`StorageError` if not."""
-    return _Backend(spec, name)
+def _close(storage) -> None:
+    if isinstance(storage, optuna.storages.RDBStorage):
+        with contextlib.suppress(Exception):
+            storage.remove_session()
+        with contextlib.suppress(Exception):
+            storage.engine.dispose()
 
 
 @contextlib.contextmanager
-def optuna_quiet():
-    """Optuna's per-trial INFO lines off (our own progress replaces them)."""
+def open_storage(spec: StorageSpec) -> Iterator[optuna.storages.BaseStorage]:
+    """The Optuna storage of ``spec``, closed after the block (an RDB: connected, set up,
+    heartbeats on); :class:`StorageError` if it cannot be opened."""
+    if spec.kind == "journal":
+        path = Path(spec.location)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        storage = optuna.storages.JournalStorage(JournalFileBackend(str(path)))
+    elif spec.kind == "rdb":
+        try:
+            storage = _open_rdb(spec)
+        except Exception as exc:  # noqa: BLE001 - connection, authentication, permissions
+            raise StorageError(f"cannot open the storage ({_one_line(exc)})") from None
+    else:
+        raise ValueError(f"storage kind {spec.kind!r}")
+    try:
+        yield storage
+    finally:
+        _close(storage)
+
+
+@contextlib.contextmanager
+def optuna_quiet(level: int = optuna.logging.WARNING) -> Iterator[None]:
+    """Optuna's per-trial INFO lines off (our own progress replaces them); ``level``
+    ``optuna.logging.ERROR`` also drops its two warnings per failed trial."""
     before = optuna.logging.get_verbosity()
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    optuna.logging.set_verbosity(level)
     try:
         yield
     finally:
         optuna.logging.set_verbosity(before)
 
 
-def open_study(cfg: Mapping, backend: _Backend, worker_index: int = 0):
-    """Create or load the config's study in a storage, with a worker's sampler."""
+def open_study(cfg: Mapping, storage, worker_index: int = 0):
+    """Create or load the config's study in a storage, with a worker's sampler.
+
+    A new study gets its metric name (:data:`METRIC_NAME`, which optuna-dashboard and
+    ``trials_dataframe`` show instead of "Objective 0") and user attributes saying what
+    it computes; a study of the same name created for another config slice is refused.
+    """
     name = study_name(cfg)
     with optuna_quiet():
         study = optuna.create_study(
             study_name=name,
-            storage=backend.storage,
+            storage=storage,
             sampler=make_sampler(cfg, worker_index),
             direction=cfg["sensitivity"]["direction"],
             load_if_exists=True,
@@ -228,6 +224,43 @@ def open_study(cfg: Mapping, backend: _Backend, worker_index: int = 0):
             "bbstudy_objective",
             "spectral radius of the reduced map's symbolic Jacobian at its fixed point (paper eqs. 13-14, MODEL.md 5)",
         )
+        study.set_user_attr(
+            "bbstudy_metric",
+            f"{METRIC_NAME}: largest eigenvalue modulus [-], {cfg['sensitivity']['direction']}d; "
+            "below 1 the bouncing is stable",
+        )
+        study.set_user_attr("bbstudy_run", str(cfg["run"]))
     elif recorded != current:
-        raise RuntimeError(f"study {name} in {backend.spec} was created for another config slice")
+        raise RuntimeError(f"study {name} was created for another config slice")
+    with _experimental_ok("metric_names", "set_metric_names"):
+        if study.metric_names is None:
+            study.set_metric_names([METRIC_NAME])
     return study
+
+
+def fail_running(study, max_retry: int = MAX_RETRY) -> list[int]:
+    """Tell ``FAIL`` every trial the study holds as ``RUNNING`` and queue its retry.
+
+    For a storage without heartbeats (the journal file) whose workers are all gone: a
+    trial whose worker was killed stays ``RUNNING`` forever. Each is failed
+    (``study.tell(number, state=FAIL)``) and handed to Optuna's
+    ``RetryHeartbeatStaleTrialCallback``, as an RDB's heartbeat would, so its parameters
+    run again and the study still reaches its budget. Only when no other worker can be
+    running on the storage (the Snakemake stage is the journal's only process).
+
+    Returns the numbers of the trials failed.
+    """
+    callback = retry_callback(max_retry)
+    failed = []
+    for trial in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
+        frozen = study.tell(trial.number, state=TrialState.FAIL)
+        callback(study, frozen)
+        failed.append(trial.number)
+    return failed
+
+
+def fail_stale(study) -> None:
+    """An RDB's stale trials (no heartbeat for the grace period) failed and retried now
+    (``optuna.storages.fail_stale_trials``; every trial a worker starts does it too)."""
+    with _experimental_ok("fail_stale_trials"):
+        optuna.storages.fail_stale_trials(study)

@@ -1,5 +1,5 @@
-"""Workers of the sensitivity study (one process or several, on one storage), and the
-trials as tables.
+"""Workers of the sensitivity study (one process or several, on one storage), the trial
+budget they share, and the trials as tables.
 """
 
 from __future__ import annotations
@@ -20,11 +20,73 @@ from optuna.trial import TrialState, create_trial
 from bbstudy.analysis.symbolic import generate
 from bbstudy.io.paths import SYMBOLIC_DIR
 from bbstudy.studies.sensitivity.objective import FAILURE_ATTR, TrialFailed, evaluate_parameters, make_objective
-from bbstudy.studies.sensitivity.space import PARAMETERS, default_values, search_space, study_name
-from bbstudy.studies.sensitivity.storage import StorageSpec, open_backend, open_study, optuna_quiet
+from bbstudy.studies.sensitivity.space import PARAMETERS, default_values, search_space
+from bbstudy.studies.sensitivity.storage import (
+    StorageSpec,
+    fail_running,
+    fail_stale,
+    open_storage,
+    open_study,
+    optuna_quiet,
+    retried_numbers,
+)
 
 #: user attribute of every trial: the index of the worker that ran it
 WORKER_ATTR = "worker"
+#: ``failure_reason`` of a trial failed from outside its objective (its worker was lost:
+#: a missed heartbeat, or :func:`~bbstudy.studies.sensitivity.storage.fail_running`)
+#: that is not retried any more
+LOST_REASON = "worker_lost: failed while running, without a result (its worker was killed)"
+
+_FINISHED = (TrialState.COMPLETE, TrialState.FAIL, TrialState.PRUNED)
+
+
+@dataclasses.dataclass(frozen=True)
+class Budget:
+    """The trials of a study that count towards its budget of ``n``.
+
+    Every trial counts, in any state, except one that was failed because its worker was
+    lost and then retried (its retry, a later trial with the same parameters, stands in
+    for it). Workers stop once ``n`` trials count; trials that other workers had
+    started by then (at most workers - 1) count too, beyond the budget, and the tables
+    hold the first ``n`` by trial number (:attr:`first`).
+    """
+
+    n: int
+    counted: tuple  #: in trial-number order
+    retried: int  #: lost trials left out (their retries count instead)
+
+    @property
+    def first(self) -> list:
+        """The first ``n`` counted trials: those the tables hold."""
+        return list(self.counted[: self.n])
+
+    @property
+    def done(self) -> int:
+        """Finished trials among :attr:`first`."""
+        return sum(t.state in _FINISHED for t in self.first)
+
+    @property
+    def beyond(self) -> int:
+        """Counted trials past the budget (started by other workers before they stopped)."""
+        return max(0, len(self.counted) - self.n)
+
+    @property
+    def open_work(self) -> bool:
+        """A worker has something to do: fewer than ``n`` trials, or a queued retry among them."""
+        return len(self.counted) < self.n or any(t.state == TrialState.WAITING for t in self.first)
+
+    @property
+    def finished(self) -> bool:
+        """All ``n`` trials exist and are finished (the tables can be exported)."""
+        return len(self.counted) >= self.n and self.done == self.n
+
+
+def budget(trials, n_trials: int) -> Budget:
+    """The :class:`Budget` of ``n_trials`` in a study's trials (``study.get_trials()``)."""
+    lost = retried_numbers(trials)
+    counted = tuple(sorted((t for t in trials if t.number not in lost), key=lambda t: t.number))
+    return Budget(int(n_trials), counted, len(lost))
 
 
 @dataclasses.dataclass
@@ -39,30 +101,6 @@ class WorkerReport:
     objective_seconds: float = 0.0  #: in the objective's evaluation (fixed point and Jacobian) only
 
 
-class _Progress:
-    """A line per 10 % of the trial budget (each threshold once per process)."""
-
-    def __init__(self, n_trials: int, emit: Callable[[str], None] | None):
-        self.n = n_trials
-        self.emit = emit
-        self.thresholds = sorted({max(1, math.ceil(n_trials * k / 10)) for k in range(1, 11)})
-        self.t0 = time.perf_counter()
-        self.start_done: int | None = None
-
-    def update(self, done: int, extra: str = ""):
-        if self.emit is None:
-            return
-        if self.start_done is None:
-            self.start_done = done - 1 if done > 0 else 0
-        crossed = [t for t in self.thresholds if t <= done]
-        if not crossed:
-            return
-        self.thresholds = [t for t in self.thresholds if t > done]
-        el = time.perf_counter() - self.t0
-        rate = (done - self.start_done) / el if el > 0 else float("nan")
-        self.emit(f"sensitivity: {done}/{self.n} trials ({100 * done // self.n}%), {rate:.1f} trials/s{extra}")
-
-
 def run_worker(
     cfg: Mapping,
     spec: StorageSpec,
@@ -70,9 +108,15 @@ def run_worker(
     *,
     worker_index: int = 0,
     cache_dir=None,
-    progress: Callable[[str], None] | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> WorkerReport:
-    """Run trials until the study has ``n_trials`` (claimed under the storage's lock).
+    """Run trials (``study.optimize``) until the study's :class:`Budget` of ``n_trials`` is full.
+
+    After each trial the worker counts the study's trials (all workers') and stops once
+    ``n_trials`` count and no retry is queued among them, as Optuna's
+    ``MaxTrialsCallback`` does; so a worker runs no trial on a full study, and several
+    workers together overshoot by at most workers - 1 trials. On an RDB each trial
+    sends heartbeats, and fails (and re-queues) the trials of lost workers first.
 
     Parameters
     ----------
@@ -87,49 +131,51 @@ def run_worker(
     cache_dir : path-like
         Symbolic Jacobian cache (:func:`bbstudy.analysis.symbolic.generate`).
     progress : callable, optional
-        Receives a progress line at every 10 % of the budget (by trial number).
+        ``progress(done, n_trials)``: the study's finished trials, at the start and after
+        each trial.
     """
     sym = generate(cache_dir if cache_dir is not None else SYMBOLIC_DIR)
-    name = study_name(cfg)
     report = WorkerReport(worker_index=int(worker_index))
-    reporter = _Progress(n_trials, progress)
-    backend = open_backend(spec, name)
     t0 = time.perf_counter()
+    # ERROR: Optuna's two warnings per trial failed by TrialFailed are off too (the reason
+    # is the trial's failure_reason, the count is in the report)
     try:
-        with optuna_quiet():
-            study = open_study(cfg, backend, worker_index)
-            sid = backend.study_id()
+        with open_storage(spec) as storage, optuna_quiet(optuna.logging.ERROR):
+            study = open_study(cfg, storage, worker_index)
             objective = make_objective(cfg, sym)
             with contextlib.suppress(TrialFailed):  # warm-up (imports, caches): not in the timing
                 evaluate_parameters(cfg, default_values(cfg), sym)
-            while True:
-                with backend.claim():
-                    if backend.n_trials(sid) >= n_trials:
-                        break
-                    trial = study.ask()
+            state = budget(study.get_trials(deepcopy=False), n_trials)
+            if progress is not None:
+                progress(state.done, n_trials)
+            if not state.open_work:
+                return report
+
+            def trial_objective(trial):
+                trial.set_user_attr(WORKER_ATTR, int(worker_index))
                 try:
-                    trial.set_user_attr(WORKER_ATTR, int(worker_index))
-                    try:
-                        value = objective(trial)
-                    except TrialFailed:
-                        value = None
-                except BaseException as exc:  # an interrupt or a bug: the trial must not stay RUNNING
+                    return objective(trial)
+                except TrialFailed:  # FAIL with its failure_reason (catch=)
+                    raise
+                except BaseException as exc:  # an interrupt or a bug: Optuna fails the trial and re-raises
                     with contextlib.suppress(Exception):
                         trial.set_user_attr(FAILURE_ATTR, f"worker_error: {type(exc).__name__}")
-                        study.tell(trial, state=TrialState.FAIL)
                     raise
-                report.objective_seconds = objective.evaluation_seconds
-                if value is None:
-                    study.tell(trial, state=TrialState.FAIL)
-                    report.failed += 1
-                else:
-                    study.tell(trial, value)
-                    report.complete += 1
+
+            def after_trial(study, trial):
                 report.evaluated += 1
-                reporter.update(trial.number + 1, f" (this worker: {report.complete} complete, {report.failed} failed)")
+                report.complete += trial.state == TrialState.COMPLETE
+                report.failed += trial.state == TrialState.FAIL
+                report.objective_seconds = objective.evaluation_seconds
+                now = budget(study.get_trials(deepcopy=False), n_trials)
+                if progress is not None:
+                    progress(now.done, n_trials)
+                if not now.open_work:
+                    study.stop()
+
+            study.optimize(trial_objective, catch=(TrialFailed,), callbacks=[after_trial])
     finally:
         report.seconds = time.perf_counter() - t0
-        backend.close()
     return report
 
 
@@ -140,7 +186,13 @@ def _worker_main(cfg, spec, n_trials, worker_index, cache_dir, queue):  # pragma
 
 @dataclasses.dataclass
 class StudyReport:
-    """A run of :func:`run_study`: this run's work and the study's state afterwards."""
+    """A run of :func:`run_study`: this run's work and the study's state afterwards.
+
+    ``total``, ``complete``, ``failed`` and ``running`` (running or queued) count the
+    first ``n_trials`` trials of the :class:`Budget`; ``beyond`` the trials past it,
+    ``retried`` the trials failed because their worker was lost and retried, and
+    ``failed_running`` those this run failed (``fail_running``).
+    """
 
     study_name: str
     storage: str  # masked
@@ -154,6 +206,9 @@ class StudyReport:
     seconds: float
     objective_seconds: float
     worker_reports: list
+    beyond: int = 0
+    retried: int = 0
+    failed_running: list = dataclasses.field(default_factory=list)
 
     @property
     def finished(self) -> bool:
@@ -169,6 +224,53 @@ class StudyReport:
         return 1e3 * self.objective_seconds / self.evaluated if self.evaluated else float("nan")
 
 
+def _run_processes(cfg, spec, n_trials, workers, worker_index, cache_dir, study, progress) -> list:
+    """``workers`` worker processes (``spawn``; the storage URL goes to each through a
+    pipe, never on a command line); this process follows the study for the progress."""
+    ctx = multiprocessing.get_context("spawn")
+    queue = ctx.Queue()
+    procs = [
+        ctx.Process(
+            target=_worker_main,
+            name=f"bbstudy-sensitivity-worker-{worker_index + i}",
+            args=(dict(cfg), spec, n_trials, worker_index + i, str(cache_dir), queue),
+        )
+        for i in range(workers)
+    ]
+    reports = []
+
+    def follow():
+        if progress is not None:
+            progress(budget(study.get_trials(deepcopy=False), n_trials).done, n_trials)
+
+    follow()
+    try:
+        for proc in procs:
+            proc.start()
+        while any(proc.is_alive() for proc in procs):
+            while not queue.empty():
+                reports.append(WorkerReport(**queue.get()))
+            follow()
+            time.sleep(0.5)
+        for proc in procs:
+            proc.join()
+    except BaseException:
+        for proc in procs:
+            if proc.is_alive():
+                proc.terminate()
+        raise
+    while len(reports) < workers:
+        try:
+            reports.append(WorkerReport(**queue.get(timeout=1.0)))
+        except Exception:  # noqa: BLE001 - a worker that died reports nothing
+            break
+    follow()
+    bad = [p.exitcode for p in procs if p.exitcode != 0]
+    if bad:
+        raise RuntimeError(f"{len(bad)} of {workers} sensitivity worker processes failed (exit codes {bad})")
+    return reports
+
+
 def run_study(
     cfg: Mapping,
     spec: StorageSpec,
@@ -177,92 +279,63 @@ def run_study(
     workers: int = 1,
     worker_index: int = 0,
     cache_dir=None,
-    progress: Callable[[str], None] | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    fail_running_trials: bool = False,
 ) -> StudyReport:
     """Run the study with ``workers`` local processes (1: in this process).
 
-    With several workers each is a separate process (``spawn``; the storage URL goes to
-    it through a pipe, never on a command line) seeded by its index ``worker_index + i``;
-    this process prints the progress from the storage.
+    With several workers each is a separate process seeded by its index ``worker_index +
+    i``; this process follows the study for the ``progress(done, n_trials)``.
+
+    ``fail_running_trials``: before any worker starts, every trial left ``RUNNING`` is
+    failed and queued again (:func:`~bbstudy.studies.sensitivity.storage.fail_running`):
+    only when no other worker can be running on the storage (a journal file has no
+    heartbeat that would tell). On an RDB, trials whose heartbeat stopped are failed and
+    queued again anyway.
     """
     cache_dir = Path(cache_dir) if cache_dir is not None else SYMBOLIC_DIR
     generate(cache_dir)  # once here; the workers load the verified artifact
-    name = study_name(cfg)
-    backend = open_backend(spec, name)
     t0 = time.perf_counter()
     reports = []
-    try:
-        open_study(cfg, backend, worker_index)  # created once, before any worker
-        sid = backend.study_id()
+    with open_storage(spec) as storage:
+        study = open_study(cfg, storage, worker_index)  # created once, before any worker
+        lost = fail_running(study, spec.max_retry) if fail_running_trials else []
+        if spec.kind == "rdb":
+            fail_stale(study)
         if workers == 1:
             reports.append(
                 run_worker(cfg, spec, n_trials, worker_index=worker_index, cache_dir=cache_dir, progress=progress)
             )
         else:
-            ctx = multiprocessing.get_context("spawn")
-            queue = ctx.Queue()
-            procs = [
-                ctx.Process(
-                    target=_worker_main,
-                    name=f"bbstudy-sensitivity-worker-{worker_index + i}",
-                    args=(dict(cfg), spec, n_trials, worker_index + i, str(cache_dir), queue),
-                )
-                for i in range(workers)
-            ]
-            reporter = _Progress(n_trials, progress)
-            try:
-                for proc in procs:
-                    proc.start()
-                while any(proc.is_alive() for proc in procs):
-                    while not queue.empty():
-                        reports.append(WorkerReport(**queue.get()))
-                    reporter.update(backend.n_trials(sid, finished_only=True), f" ({workers} workers)")
-                    time.sleep(0.2)
-                for proc in procs:
-                    proc.join()
-            except BaseException:
-                for proc in procs:
-                    if proc.is_alive():
-                        proc.terminate()
-                raise
-            while len(reports) < workers:
-                try:
-                    reports.append(WorkerReport(**queue.get(timeout=1.0)))
-                except Exception:  # noqa: BLE001 - a worker that died reports nothing
-                    break
-            reporter.update(backend.n_trials(sid, finished_only=True), f" ({workers} workers)")
-            bad = [p.exitcode for p in procs if p.exitcode != 0]
-            if bad:
-                raise RuntimeError(f"{len(bad)} of {workers} sensitivity worker processes failed (exit codes {bad})")
-        trials = backend.storage.get_all_trials(sid, deepcopy=False)
-    finally:
-        backend.close()
-    states = [t.state for t in trials]
+            reports = _run_processes(cfg, spec, n_trials, workers, worker_index, cache_dir, study, progress)
+        state = budget(study.get_trials(deepcopy=False), n_trials)
+    states = [t.state for t in state.first]
     return StudyReport(
-        study_name=name,
+        study_name=study.study_name,
         storage=spec.describe(),
         n_trials=n_trials,
         workers=workers,
-        total=len(trials),
+        total=len(states),
         complete=states.count(TrialState.COMPLETE),
         failed=states.count(TrialState.FAIL),
-        running=states.count(TrialState.RUNNING),
+        running=states.count(TrialState.RUNNING) + states.count(TrialState.WAITING),
         evaluated=sum(r.evaluated for r in reports),
         seconds=time.perf_counter() - t0,
         objective_seconds=sum(r.objective_seconds for r in reports),
         worker_reports=reports,
+        beyond=state.beyond,
+        retried=state.retried,
+        failed_running=lost,
     )
 
 
-def load_trials(cfg: Mapping, spec: StorageSpec) -> list:
-    """The trials of the config's study in a storage (to export them); the backend is closed after."""
-    backend = open_backend(spec, study_name(cfg))
-    try:
-        study = open_study(cfg, backend)
-        trials = study.get_trials(deepcopy=True)
-    finally:
-        backend.close()
-    return trials
+def load_trials(cfg: Mapping, spec: StorageSpec, n_trials: int | None = None) -> list:
+    """The trials of the config's study that the tables hold: the first ``n_trials`` of
+    its :class:`Budget` (all counted trials when None), in number order."""
+    with open_storage(spec) as storage:
+        trials = open_study(cfg, storage).get_trials(deepcopy=True)
+    counted = budget(trials, len(trials))
+    return counted.first if n_trials is None else list(counted.counted[: int(n_trials)])
 
 
 # --------------------------------------------------------------------------- tables
@@ -274,36 +347,33 @@ def trials_tables(trials) -> tuple[pd.DataFrame, pd.DataFrame]:
     Parameters
     ----------
     trials : optuna.Study or list of FrozenTrial
+        A study: all its trials (:func:`load_trials` gives those of its budget).
 
     Returns
     -------
     trials : DataFrame
         ``number``, ``state``, ``spectral_radius`` (NaN for a FAIL trial), one column
         per parameter, ``stable`` (radius < 1), ``failure_reason`` (None when
-        complete), ``worker``; sorted by number. Same trials, same bytes.
+        complete; :data:`LOST_REASON` for a trial failed from outside its objective),
+        ``worker``; sorted by number. Same trials, same bytes.
     timing : DataFrame
         ``number``, ``worker``, ``datetime_start``, ``datetime_complete`` (ISO 8601
         strings), ``duration_seconds``: not reproducible, kept apart.
     """
     if isinstance(trials, optuna.Study):
-        df = trials.trials_dataframe(
-            attrs=(
-                "number",
-                "value",
-                "datetime_start",
-                "datetime_complete",
-                "duration",
-                "params",
-                "user_attrs",
-                "state",
-            ),
-            multi_index=False,
-        )
-    else:  # the same columns as Study.trials_dataframe, from a list
-        with optuna_quiet():
-            study = optuna.create_study(storage=optuna.storages.InMemoryStorage())
-            study.add_trials(trials)
-        return trials_tables(study)
+        trials = trials.get_trials(deepcopy=False)
+    # Study.trials_dataframe's columns, from a study without metric names (which would
+    # rename "value" after them); add_trials numbers the trials afresh, so the numbers
+    # are the trials' own (a lost trial left out leaves a gap)
+    with optuna_quiet():
+        study = optuna.create_study(storage=optuna.storages.InMemoryStorage())
+        study.add_trials(trials)
+    df = study.trials_dataframe(
+        attrs=("number", "value", "datetime_start", "datetime_complete", "duration", "params", "user_attrs", "state"),
+        multi_index=False,
+    )
+    if len(df):
+        df["number"] = [t.number for t in trials]
     n = len(df)
 
     def col(name, default=None):
@@ -316,7 +386,10 @@ def trials_tables(trials) -> tuple[pd.DataFrame, pd.DataFrame]:
     out["stable"] = (out["state"] == "COMPLETE") & (out["spectral_radius"] < 1.0)
     reasons = col(f"user_attrs_{FAILURE_ATTR}")
     out["failure_reason"] = [
-        None if (r is None or (isinstance(r, float) and math.isnan(r))) else str(r) for r in reasons
+        (LOST_REASON if state == "FAIL" else None)
+        if (r is None or (isinstance(r, float) and math.isnan(r)))
+        else str(r)
+        for state, r in zip(out["state"], reasons, strict=True)
     ]
     workers = pd.to_numeric(col(f"user_attrs_{WORKER_ATTR}", np.nan), errors="coerce")
     out["worker"] = workers.astype("Int64")

@@ -1,0 +1,192 @@
+# bbstudy configuration: every physical and numerical parameter, with its unit and
+# where its value comes from (paper = the study in shared/paper.md; MODEL = the model
+# contract MODEL.md; assumed = our choice, with the reason).
+# Validated by the schema src/bbstudy/config/schema.yaml (Snakefile and package alike).
+# Both ship inside the package: this file is src/bbstudy/config/default.yaml, and
+# config.yaml and workflow/schemas/config.schema.yaml are links to the two.
+# Override any value on the command line: `bbstudy ... --set ball.mass=0.1`
+# or in Snakemake: `--config run=heavy ball='{mass: 0.1}'`.
+
+run: default            # outputs go to results/<run>/
+seed: 20240613          # [-] root seed; every stage's seed derives from it (never from time)
+
+gravity: 9.81           # [m/s^2] standard gravity
+
+ball:
+  mass: 0.05            # [kg] assumed (MODEL 1); swept in Fig. 5, 7, 8
+  radius: 0.02          # [m] the 4 cm virtual ball of the human experiments (paper ref. [8])
+  quality_factor: 5.48  # [-] Q = sqrt(k_b m_b)/c_b; assumed (MODEL 1): restitution 0.75 on a rigid floor
+
+racket:
+  mass: 1.0             # [kg] paper: "the arm mass is fixed to 1 kg"
+
+arm:
+  stiffness: 25.0       # [N/m] arm stiffness at impact k_r; paper K_low (ref. [9])
+  damping: 5.0          # [N s/m] c_r; assumed (MODEL 1): damping ratio 0.5 at K_low
+
+impact:
+  contact_time: 0.025   # [s] T_c; paper: 20-30 ms (ref. [14])
+  ball_stiffness_rule: paper   # paper (eq. 3 as printed) | modal (MODEL 2)
+
+control:
+  gain: 0.05            # [-] lambda of the amplitude law, eq. (1); assumed, swept
+  target_height: 0.5    # [m] h_p, apex height of the ball's centre; assumed, swept
+
+study:
+  stiffness_low: 25.0   # [N/m] K_low, paper Section IV
+  stiffness_high: 1025.0  # [N/m] K_high, paper Section IV
+
+restitution:
+  coefficient: 0.75     # [-] alpha of the instantaneous-impact baseline (MODEL 6); same ball as Q
+
+simulation:
+  contact_end: separation  # continuous simulator: separation (MODEL 4, default) | fixed (after T_c)
+  rtol: 1.0e-12         # [-] DOP853 relative tolerance (paper: scipy RK of order 8)
+  atol: 1.0e-12         # [-] DOP853 absolute tolerance
+  sample_rate: 500.0    # [Hz] dense trajectory sampling for the MCAP logs
+
+fig3:                   # Fig. 3: racket amplitude A_k, continuous (lines) against map (points)
+  gains: [0.02, 0.05, 0.1]   # [-] lambda values
+  bounces: 40           # [-] bounces per run
+  starts:               # end-of-contact starting states: amplitude [m], phase [rad], ball velocity [m/s]
+    - {amplitude: 0.03, phase: 0.20, ball_velocity: 2.6}
+    - {amplitude: 0.07, phase: 0.40, ball_velocity: 3.4}
+
+eigen_sweep:            # Fig. 5 and the eigenvalue tables: fixed points and Jacobian eigenvalues on a grid
+  ball_mass: {start: 0.005, stop: 0.3, num: 60}   # [kg] linear grid; the continuation axis
+  gains: [0.02, 0.05, 0.1, 0.2]   # [-] lambda values (the fixed point does not depend on lambda)
+  target_heights: [0.5]           # [m] h_p values
+  # stiffnesses: study.stiffness_low and study.stiffness_high
+
+phase_plane:            # Fig. 4: map trajectories in (A_k, v_b(k)) converging to the fixed points
+  bounces: 40           # [-]
+  starts:               # end-of-contact starts: amplitude [m], phase [rad], ball velocity [m/s]
+    - {amplitude: 0.04, phase: 0.10, ball_velocity: 2.8}
+    - {amplitude: 0.08, phase: 0.30, ball_velocity: 3.3}
+
+sensitivity:            # Optuna study (paper IV.A.2): which parameters move the largest eigenvalue
+  trials: 300           # [-] sequential TPE trials of the default study
+  startup_trials: 30    # [-] random trials before TPE takes over
+  direction: minimize   # minimise the spectral radius at the fixed point
+  search_space:         # uniform unless log: true; units as in the sections above
+    gain: {low: 0.0, high: 0.3}                   # [-] lambda
+    arm_stiffness: {low: 25.0, high: 2000.0}      # [N/m] (issue 6: 25 to 2000)
+    ball_mass: {low: 0.01, high: 0.2}             # [kg]
+    contact_time: {low: 0.02, high: 0.03}         # [s] paper: 20-30 ms
+    quality_factor: {low: 2.0, high: 20.0}        # [-]
+    target_height: {low: 0.3, high: 1.5}          # [m]
+    arm_damping: {low: 1.0, high: 20.0}           # [N s/m]
+
+success:                # MODEL 7: a run succeeds when, after its transient, every apex is near the target
+  bounces: 60           # [-] bounces simulated
+  judged: 10            # [-] the last bounces judged
+  tolerance: 0.02       # [m] paper IV.B (the 2 cm criterion of ref. [3])
+
+starts:                 # random starts of the discretized model (MODEL 7: phi_0 around nominal)
+  count: 20             # [-] N starts per (ball mass, stiffness, target height)
+  amplitude: 0.06       # [m] nominal A_0 (near the default fixed point, 61.8 mm)
+  phase: 0.17           # [rad] nominal phi_0 (near the default fixed point, 0.175 rad)
+  phase_spread: 0.3     # [rad] phi_0 uniform in nominal +- spread (clipped to |phi| < pi/2)
+  velocity_factor: 1.0  # [-] v_b0 = factor * sqrt(2 g (h_p - r - A_0 sin phi_0)), the speed that reaches h_p
+
+perturbation:           # Fig. 6 (MODEL 7): ball mass times factor from an impact on; k_b and c_b follow
+  factor: 1.25          # [-]
+  impact: 25            # [-] first perturbed impact
+  bounces: 60           # [-]
+  gains: [0.05, 0.1, 0.15, 0.2, 0.25]     # [-] limit-case search grid: lambda
+  target_heights: [0.3, 0.5, 0.8, 1.2]    # [m] h_p
+  ball_mass: {start: 0.01, stop: 0.3, num: 30}   # [kg]
+
+stability_region:       # Fig. 8: highest target height reached by at least one start
+  ball_mass: {start: 0.01, stop: 0.3, num: 30}   # [kg] one shard per group of masses
+  target_height: {start: 0.1, stop: 3.0, num: 59}  # [m] heights tried
+  shards: 4             # [-] Snakemake jobs the masses are split into (results do not depend on it)
+
+# Matsuoka closed loop (paper Fig. 1, 7; MODEL 8). zeta (the CPG output) and the tonic
+# input c are dimensionless; G converts zeta to metres.
+matsuoka:
+  cpg:                    # Matsuoka's two neurons with adaptation (MODEL 8)
+    tau_ratio: 2.187646591532477  # [-] tau'/tau; calibrated (MODEL 8 prototype 2.5); period/tau re-measured for it
+    beta: 2.5             # [-] adaptation strength; MODEL 8
+    w: 2.5                # [-] mutual inhibition; MODEL 8 (oscillates for 1 + tau/tau' < w < 1 + beta)
+    # period / tau and amplitude / c are measured numerically by bbstudy.matsuoka.cpg_constants
+    # (10.03 and 0.501 at 2.5, 2.5, 2.5; MODEL 8), never taken from the closed-form formula.
+    initial_states: [0.1, 0.0, 0.0, 0.0]   # [-] u1, u2, v1, v2 at the start of the warm-up; assumed (any asymmetric start)
+    warmup: 5.0           # [s] CPG and arm run alone before the ball is released; MODEL 8 prototype
+  arm:
+    gain: 1.230367854490883  # [m] G, rest position of the arm spring = G zeta; calibrated (prototype 1.0)
+    filter_stiffness: 25.0  # [N/m] spring of the reference filter x_u; K_low (paper ref. [9]); damper = arm.damping
+    stiffness_schedule: contact   # contact: k_r during contact, K_low in flight | always: k_r throughout (MODEL 8)
+  laws:
+    tonic_input: 0.6502986968431468  # [-] c_0, initial tonic input; calibrated (MODEL 8 prototype 0.7)
+    gain: 0.2769110631987745  # [1/m] lambda of the amplitude law on c: c_{k+1} = c_k + lambda (h_p - h_a); calibrated (prototype 0.2)
+    period_law: fixed     # calibrated (chosen over filtered by the search). fixed: tau stays at the target's cycle period / period_ratio |
+                          # filtered: tau <- tau + filter (T_b/period_ratio - tau), relative step limited by rate_limit |
+                          # naive: tau = T_b / period_ratio at every apex (MODEL 8: feeds the collapse; for reference)
+    period_filter: 0.2770468094453496  # [-] filter weight in [0, 1] of the filtered law; calibrated value, unused with fixed
+    period_rate_limit: 0.05  # [-] largest relative change of tau per apex (filtered law); assumed
+  coupling:
+    gain: 0.0021510830737771773  # [-] visual coupling s_1 = -s_2 = gain * v_b / sqrt(2 g h_p); 0 = off; calibrated (~off)
+  start:                  # random starts (MODEL 7: x_b0, v_b0 around nominal), released after the warm-up
+    ball_height: 0.5      # [m] nominal x_b0; MODEL 8 prototype
+    ball_velocity: 0.0    # [m/s] nominal v_b0; MODEL 8 prototype
+    height_spread: 0.1    # [m] x_b0 uniform in nominal +- spread; assumed
+    velocity_spread: 0.5  # [m/s] v_b0 uniform in nominal +- spread; assumed
+    count: 10             # [-] N starts per (ball mass, stiffness, target height)
+  calibration:            # Optuna TPE over the free parameters (bbstudy calibrate; Snakemake rule matsuoka_calibration)
+    # How the values above were obtained (2026-12-13, this procedure, seed 20240613):
+    #  1. a wide search (arm_gain 0.3-3, tonic_input 0.2-1.5, law_gain 0.02-1, period_filter 0-1,
+    #     tau_ratio 1.5-4, coupling_gain 0-1, period_law fixed|filtered; 80 trials) found nothing
+    #     better than the prototype below (36 of 40 training starts);
+    #  2. this focused search (the ranges below, 80 trials) found the values above: success over
+    #     the 40 training starts 0.900 -> 0.975, over 40 fresh validation starts 0.800 -> 0.900
+    #     (report table results/<run>/matsuoka/calibration_report.parquet).
+    # Rerunning this stage reproduces them; to adopt a new result, copy calibrated_values.yaml here.
+    trials: 80            # [-]
+    startup_trials: 15    # [-] random trials before TPE
+    target_heights: [0.3, 0.4, 0.5, 0.6, 0.7]   # [m] the default height range the loop must serve
+    starts: 8             # [-] random starts per height (seeded by derived_seed(cfg, 'matsuoka_calibration', h_p))
+    initial:              # the uncalibrated start and the report's "before": MODEL 8's prototype values
+      arm_gain: 1.0
+      tonic_input: 0.7
+      law_gain: 0.2
+      period_filter: 0.2
+      tau_ratio: 2.5
+      coupling_gain: 0.0
+      period_law: fixed
+    search_space:         # uniform ranges; units as above
+      arm_gain: {low: 0.6, high: 1.6}            # [m] G
+      tonic_input: {low: 0.4, high: 1.1}         # [-] c_0
+      law_gain: {low: 0.05, high: 0.5}           # [1/m] lambda on c
+      period_filter: {low: 0.0, high: 0.3}       # [-]
+      tau_ratio: {low: 2.0, high: 3.0}           # [-] tau'/tau (period/tau and amplitude/c are re-measured)
+      coupling_gain: {low: 0.0, high: 0.3}       # [-]
+      period_law: {choices: [fixed, filtered]}   # the period law itself (naive is known to fail, MODEL 8)
+  stability_region:       # Fig. 7: highest target height reached by at least one start
+    ball_mass: {start: 0.01, stop: 0.3, num: 30}   # [kg] the grid of Fig. 8 (stability_region), for the comparison
+    target_height: {start: 0.1, stop: 3.0, num: 59}  # [m] the heights of Fig. 8
+    shards: 2             # [-] Snakemake jobs (results do not depend on it)
+  floquet:
+    fd_step: 1.0e-5       # [-] relative FD step (scale floor 0.1): noise ~1e-12/1e-6, checked by halving (bbstudy.floquet)
+    newton_tol: 1.0e-9    # [-] Newton residual bound on the apex-to-apex map
+    warmup_bounces: 60    # [-] bounces before Newton starts (the orbit's basin)
+    target_heights: [0.3, 1.0, 1.5, 2.0, 2.5]  # [m] besides control.target_height: where the
+                          # multipliers are set against the Monte Carlo region (Fig. 7)
+
+claims:                 # thresholds that turn each claim's metric into a verdict (issue 8);
+                        # fixed before the numbers were computed, never tuned to make a claim pass
+  c1_fixed_tolerance: 1.0e-7          # [m] map vs fixed-contact simulator, amplitude (issue 2's check)
+  c1_separation_apex_tolerance: 0.02  # [m] "minor differences": within the study's own 2 cm success band
+  c2_min_share: 0.9                   # [-] share of grid points with A(K_high) < A(K_low)
+  c3_zero_tolerance: 1.0e-12          # [-] |zero eigenvalue| (issue 3's check; the paper prints 1e-15)
+  c3_min_complex_share: 0.5           # [-] share of fixed points with a complex-conjugate pair
+  c4_min_ratio: 10.0                  # [-] "far more": importance(lambda) / importance(stiffness), every evaluator
+  c4_partial_ratio: 2.0               # [-] partly reproduced above this ratio
+  c5_band: [-0.15, -0.05]             # [-] (rho_high - rho_low) / rho_low, the paper's 5-15 % smaller
+  c5_min_share: 0.5                   # [-] share of grid points inside the band
+  c6_mass_limit: 0.02                 # [kg] "ball masses below about 20 g"
+  c6_min_share: 0.5                   # [-] share of light-ball points where rho_high > rho_low
+  c8_simplified_gain: 0.30            # [m] "more than 30 cm" (simplified model)
+  c8_matsuoka_gain: 0.05              # [m] "about 10 cm" (Matsuoka), at least half of it
+  c9_min_difference: 0.0             # [m] simplified minus Matsuoka mean highest height, per stiffness: "lower" is > 0
+  what_if: true                       # run the what-if checks of the disagreeing claims

@@ -1,0 +1,314 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+title: bbstudy configuration
+description: >
+  Every physical and numerical parameter of the study, SI units. Used by the Snakefile
+  (snakemake.utils.validate) and by the package (bbstudy.config). Cross-field rules that
+  a schema cannot say (the modal rule's forbidden stiffness window) are checked in
+  bbstudy.config.
+type: object
+additionalProperties: false
+required: [run, seed, gravity, ball, racket, arm, impact, control, study, restitution, simulation, fig3, eigen_sweep, phase_plane, sensitivity, success, starts, perturbation, stability_region, matsuoka, claims]
+$defs:
+  positive: {type: number, exclusiveMinimum: 0}
+  nonnegative: {type: number, minimum: 0}
+  start:
+    type: object
+    additionalProperties: false
+    required: [amplitude, phase, ball_velocity]
+    properties:
+      amplitude: {type: number, exclusiveMinimum: 0, description: "A_0 [m]"}
+      phase: {type: number, minimum: -1.5707963267948966, maximum: 1.5707963267948966, description: "phi_0 [rad]"}
+      ball_velocity: {type: number, exclusiveMinimum: 0, description: "v_b0 [m/s]"}
+  interval:
+    type: object
+    additionalProperties: false
+    required: [low, high]
+    properties:
+      low: {type: number, minimum: 0}
+      high: {type: number, exclusiveMinimum: 0}
+      log: {type: boolean}
+  linear_grid:
+    type: object
+    additionalProperties: false
+    required: [start, stop, num]
+    properties:
+      start: {type: number, exclusiveMinimum: 0}
+      stop: {type: number, exclusiveMinimum: 0}
+      num: {type: integer, minimum: 1, maximum: 100000}
+properties:
+  run:
+    type: string
+    pattern: "^[A-Za-z0-9][A-Za-z0-9_.-]*$"
+    description: run name; outputs go to results/<run>/
+  seed: {type: integer, minimum: 0, maximum: 4294967295, description: "root seed [-]"}
+  gravity: {$ref: "#/$defs/positive", description: "gravity g [m/s^2]"}
+  ball:
+    type: object
+    additionalProperties: false
+    required: [mass, radius, quality_factor]
+    properties:
+      mass: {$ref: "#/$defs/positive", description: "ball mass m_b [kg]"}
+      radius: {$ref: "#/$defs/positive", description: "ball radius r [m]"}
+      quality_factor: {$ref: "#/$defs/positive", description: "Q = sqrt(k_b m_b)/c_b [-]"}
+  racket:
+    type: object
+    additionalProperties: false
+    required: [mass]
+    properties:
+      mass: {$ref: "#/$defs/positive", description: "racket (arm) mass m_r [kg]"}
+  arm:
+    type: object
+    additionalProperties: false
+    required: [stiffness, damping]
+    properties:
+      stiffness: {$ref: "#/$defs/positive", description: "arm stiffness at impact k_r [N/m]"}
+      damping: {$ref: "#/$defs/nonnegative", description: "arm damping c_r [N s/m]"}
+  impact:
+    type: object
+    additionalProperties: false
+    required: [contact_time, ball_stiffness_rule]
+    properties:
+      contact_time: {$ref: "#/$defs/positive", description: "contact time T_c [s]"}
+      ball_stiffness_rule: {enum: [paper, modal], description: "rule for k_b (MODEL 2)"}
+  control:
+    type: object
+    additionalProperties: false
+    required: [gain, target_height]
+    properties:
+      gain: {$ref: "#/$defs/nonnegative", description: "amplitude-control gain lambda [-]"}
+      target_height: {$ref: "#/$defs/positive", description: "target apex height h_p [m]"}
+  study:
+    type: object
+    additionalProperties: false
+    required: [stiffness_low, stiffness_high]
+    properties:
+      stiffness_low: {$ref: "#/$defs/positive", description: "K_low [N/m]"}
+      stiffness_high: {$ref: "#/$defs/positive", description: "K_high [N/m]"}
+  restitution:
+    type: object
+    additionalProperties: false
+    required: [coefficient]
+    properties:
+      coefficient: {type: number, minimum: 0, exclusiveMaximum: 1, description: "restitution alpha [-]"}
+  simulation:
+    type: object
+    additionalProperties: false
+    required: [contact_end, rtol, atol, sample_rate]
+    properties:
+      contact_end: {enum: [separation, fixed], description: "end of contact in the continuous simulator"}
+      rtol: {type: number, exclusiveMinimum: 0, maximum: 0.001, description: "DOP853 rtol [-]"}
+      atol: {type: number, exclusiveMinimum: 0, maximum: 0.001, description: "DOP853 atol [-]"}
+      sample_rate: {type: number, exclusiveMinimum: 0, maximum: 100000, description: "MCAP sampling [Hz]"}
+  fig3:
+    type: object
+    additionalProperties: false
+    required: [gains, bounces, starts]
+    properties:
+      gains:
+        type: array
+        minItems: 1
+        items: {$ref: "#/$defs/nonnegative"}
+        description: "lambda values [-]"
+      bounces: {type: integer, minimum: 1, maximum: 100000, description: "bounces per run [-]"}
+      starts:
+        type: array
+        minItems: 1
+        items: {$ref: "#/$defs/start"}
+  eigen_sweep:
+    type: object
+    additionalProperties: false
+    required: [ball_mass, gains, target_heights]
+    properties:
+      ball_mass: {$ref: "#/$defs/linear_grid", description: "ball masses [kg] (continuation axis)"}
+      gains: {type: array, minItems: 1, items: {$ref: "#/$defs/nonnegative"}, description: "lambda values [-]"}
+      target_heights: {type: array, minItems: 1, items: {$ref: "#/$defs/positive"}, description: "h_p values [m]"}
+  phase_plane:
+    type: object
+    additionalProperties: false
+    required: [bounces, starts]
+    properties:
+      bounces: {type: integer, minimum: 1, maximum: 100000, description: "bounces per run [-]"}
+      starts: {type: array, minItems: 1, items: {$ref: "#/$defs/start"}}
+  sensitivity:
+    type: object
+    additionalProperties: false
+    required: [trials, startup_trials, direction, search_space]
+    properties:
+      trials: {type: integer, minimum: 1, maximum: 1000000, description: "Optuna trials [-]"}
+      startup_trials: {type: integer, minimum: 0, maximum: 1000000, description: "random trials before TPE [-]"}
+      direction: {enum: [minimize], description: "optimisation direction of the spectral radius"}
+      search_space:
+        type: object
+        additionalProperties: false
+        required: [gain, arm_stiffness, ball_mass, contact_time, quality_factor, target_height, arm_damping]
+        properties:
+          gain: {$ref: "#/$defs/interval", description: "lambda range [-]"}
+          arm_stiffness: {$ref: "#/$defs/interval", description: "k_r range [N/m]"}
+          ball_mass: {$ref: "#/$defs/interval", description: "m_b range [kg]"}
+          contact_time: {$ref: "#/$defs/interval", description: "T_c range [s]"}
+          quality_factor: {$ref: "#/$defs/interval", description: "Q range [-]"}
+          target_height: {$ref: "#/$defs/interval", description: "h_p range [m]"}
+          arm_damping: {$ref: "#/$defs/interval", description: "c_r range [N s/m]"}
+  success:
+    type: object
+    additionalProperties: false
+    required: [bounces, judged, tolerance]
+    properties:
+      bounces: {type: integer, minimum: 1, maximum: 100000, description: "bounces simulated [-]"}
+      judged: {type: integer, minimum: 1, maximum: 100000, description: "last bounces judged [-]"}
+      tolerance: {$ref: "#/$defs/positive", description: "apex tolerance [m]"}
+  starts:
+    type: object
+    additionalProperties: false
+    required: [count, amplitude, phase, phase_spread, velocity_factor]
+    properties:
+      count: {type: integer, minimum: 1, maximum: 100000, description: "random starts N [-]"}
+      amplitude: {$ref: "#/$defs/positive", description: "nominal A_0 [m]"}
+      phase: {type: number, minimum: -1.5707963267948966, maximum: 1.5707963267948966, description: "nominal phi_0 [rad]"}
+      phase_spread: {$ref: "#/$defs/nonnegative", description: "half-width of the phi_0 draw [rad]"}
+      velocity_factor: {$ref: "#/$defs/positive", description: "v_b0 over the speed that reaches h_p [-]"}
+  perturbation:
+    type: object
+    additionalProperties: false
+    required: [factor, impact, bounces, gains, target_heights, ball_mass]
+    properties:
+      factor: {$ref: "#/$defs/positive", description: "ball mass factor [-]"}
+      impact: {type: integer, minimum: 1, maximum: 100000, description: "first perturbed impact [-]"}
+      bounces: {type: integer, minimum: 1, maximum: 100000, description: "bounces simulated [-]"}
+      gains: {type: array, minItems: 1, items: {$ref: "#/$defs/nonnegative"}, description: "lambda values [-]"}
+      target_heights: {type: array, minItems: 1, items: {$ref: "#/$defs/positive"}, description: "h_p values [m]"}
+      ball_mass: {$ref: "#/$defs/linear_grid", description: "ball masses [kg]"}
+  stability_region:
+    type: object
+    additionalProperties: false
+    required: [ball_mass, target_height, shards]
+    properties:
+      ball_mass: {$ref: "#/$defs/linear_grid", description: "ball masses [kg]"}
+      target_height: {$ref: "#/$defs/linear_grid", description: "target heights tried [m]"}
+      shards: {type: integer, minimum: 1, maximum: 10000, description: "Snakemake shards by ball mass [-]"}
+  matsuoka:
+    type: object
+    additionalProperties: false
+    description: Matsuoka closed loop (paper Fig. 1, 7; MODEL 8)
+    required: [cpg, arm, laws, coupling, start, calibration, stability_region, floquet]
+    properties:
+      cpg:
+        type: object
+        additionalProperties: false
+        required: [tau_ratio, beta, w, initial_states, warmup]
+        properties:
+          tau_ratio: {$ref: "#/$defs/positive", description: "tau'/tau of the Matsuoka neurons [-]"}
+          beta: {$ref: "#/$defs/positive", description: "adaptation strength beta [-]"}
+          w: {$ref: "#/$defs/positive", description: "mutual inhibition w [-]; oscillation needs 1 + tau/tau' < w < 1 + beta"}
+          initial_states: {type: array, minItems: 4, maxItems: 4, items: {type: number}, description: "u1, u2, v1, v2 at the warm-up start, in units of c_0 [-]"}
+          warmup: {$ref: "#/$defs/nonnegative", description: "CPG and arm alone before the release [s]"}
+      arm:
+        type: object
+        additionalProperties: false
+        required: [gain, filter_stiffness, stiffness_schedule]
+        properties:
+          gain: {$ref: "#/$defs/positive", description: "G: arm rest position = G zeta [m]"}
+          filter_stiffness: {$ref: "#/$defs/positive", description: "spring of the reference filter (K_low) [N/m]"}
+          stiffness_schedule: {enum: [contact, always], description: "k_r during contact only, or throughout"}
+      laws:
+        type: object
+        additionalProperties: false
+        required: [tonic_input, gain, period_law, period_filter, period_rate_limit]
+        properties:
+          tonic_input: {$ref: "#/$defs/positive", description: "c_0, initial tonic input [-]"}
+          gain: {$ref: "#/$defs/nonnegative", description: "lambda of the amplitude law on c [1/m]"}
+          period_law: {enum: [fixed, filtered, naive], description: "period law on tau"}
+          period_filter: {type: number, minimum: 0, maximum: 1, description: "filter weight of the filtered period law [-]"}
+          period_rate_limit: {$ref: "#/$defs/nonnegative", description: "largest relative change of tau per apex [-]"}
+      coupling:
+        type: object
+        additionalProperties: false
+        required: [gain]
+        properties:
+          gain: {type: number, description: "visual coupling gain kappa, s_1 = -s_2 = kappa v_b / sqrt(2 g h_p) [-]; 0 = off"}
+      start:
+        type: object
+        additionalProperties: false
+        required: [ball_height, ball_velocity, height_spread, velocity_spread, count]
+        properties:
+          ball_height: {$ref: "#/$defs/positive", description: "nominal release height x_b0 [m]"}
+          ball_velocity: {type: number, description: "nominal release velocity v_b0 [m/s]"}
+          height_spread: {$ref: "#/$defs/nonnegative", description: "x_b0 uniform in nominal +- spread [m]"}
+          velocity_spread: {$ref: "#/$defs/nonnegative", description: "v_b0 uniform in nominal +- spread [m/s]"}
+          count: {type: integer, minimum: 1, maximum: 100000, description: "random starts per grid point [-]"}
+      calibration:
+        type: object
+        additionalProperties: false
+        required: [trials, startup_trials, target_heights, starts, search_space]
+        properties:
+          trials: {type: integer, minimum: 1, maximum: 100000, description: "Optuna trials [-]"}
+          startup_trials: {type: integer, minimum: 0, maximum: 100000, description: "random trials before TPE [-]"}
+          target_heights: {type: array, minItems: 1, items: {$ref: "#/$defs/positive"}, description: "heights the loop must serve [m]"}
+          starts: {type: integer, minimum: 1, maximum: 100000, description: "random starts per height [-]"}
+          initial:
+            type: object
+            additionalProperties: false
+            description: uncalibrated starting values (the report's before)
+            properties:
+              arm_gain: {$ref: "#/$defs/positive"}
+              tonic_input: {$ref: "#/$defs/positive"}
+              law_gain: {$ref: "#/$defs/nonnegative"}
+              period_filter: {type: number, minimum: 0, maximum: 1}
+              tau_ratio: {$ref: "#/$defs/positive"}
+              coupling_gain: {type: number}
+              period_law: {enum: [fixed, filtered, naive]}
+          search_space:
+            type: object
+            additionalProperties: false
+            properties:
+              arm_gain: {$ref: "#/$defs/interval", description: "G [m]"}
+              tonic_input: {$ref: "#/$defs/interval", description: "c_0 [-]"}
+              law_gain: {$ref: "#/$defs/interval", description: "lambda on c [1/m]"}
+              period_filter: {$ref: "#/$defs/interval", description: "period filter [-]"}
+              tau_ratio: {$ref: "#/$defs/interval", description: "tau'/tau [-]"}
+              coupling_gain: {$ref: "#/$defs/interval", description: "visual coupling gain [-]"}
+              period_law:
+                type: object
+                additionalProperties: false
+                required: [choices]
+                properties:
+                  choices: {type: array, minItems: 1, items: {enum: [fixed, filtered, naive]}}
+      stability_region:
+        type: object
+        additionalProperties: false
+        required: [ball_mass, target_height, shards]
+        properties:
+          ball_mass: {$ref: "#/$defs/linear_grid", description: "ball masses [kg]"}
+          target_height: {$ref: "#/$defs/linear_grid", description: "target heights tried [m]"}
+          shards: {type: integer, minimum: 1, maximum: 10000, description: "Snakemake shards by ball mass [-]"}
+      floquet:
+        type: object
+        additionalProperties: false
+        required: [fd_step, newton_tol, warmup_bounces, target_heights]
+        properties:
+          fd_step: {$ref: "#/$defs/positive", description: "relative finite-difference step [-]"}
+          newton_tol: {$ref: "#/$defs/positive", description: "Newton residual bound [-]"}
+          warmup_bounces: {type: integer, minimum: 1, maximum: 100000, description: "bounces before Newton [-]"}
+          target_heights: {type: array, items: {$ref: "#/$defs/positive"}, description: "target heights of the Floquet analysis besides control.target_height [m]"}
+  claims:
+    type: object
+    additionalProperties: false
+    required: [c1_fixed_tolerance, c1_separation_apex_tolerance, c2_min_share, c3_zero_tolerance,
+               c3_min_complex_share, c4_min_ratio, c4_partial_ratio, c5_band, c5_min_share, c6_mass_limit,
+               c6_min_share, c8_simplified_gain, c8_matsuoka_gain, c9_min_difference, what_if]
+    properties:
+      c1_fixed_tolerance: {$ref: "#/$defs/positive", description: "map vs fixed-contact simulator [m]"}
+      c1_separation_apex_tolerance: {$ref: "#/$defs/positive", description: "map vs separation simulator, apex [m]"}
+      c2_min_share: {type: number, minimum: 0, maximum: 1, description: "share of points [-]"}
+      c3_zero_tolerance: {$ref: "#/$defs/positive", description: "zero eigenvalue modulus [-]"}
+      c3_min_complex_share: {type: number, minimum: 0, maximum: 1, description: "share of points [-]"}
+      c4_min_ratio: {$ref: "#/$defs/positive", description: "importance ratio [-]"}
+      c4_partial_ratio: {$ref: "#/$defs/positive", description: "importance ratio [-]"}
+      c5_band: {type: array, minItems: 2, maxItems: 2, items: {type: number}, description: "relative change band [-]"}
+      c5_min_share: {type: number, minimum: 0, maximum: 1, description: "share of points [-]"}
+      c6_mass_limit: {$ref: "#/$defs/positive", description: "light ball limit [kg]"}
+      c6_min_share: {type: number, minimum: 0, maximum: 1, description: "share of points [-]"}
+      c8_simplified_gain: {type: number, description: "height gain [m]"}
+      c8_matsuoka_gain: {type: number, description: "height gain [m]"}
+      c9_min_difference: {$ref: "#/$defs/nonnegative", description: "height difference [m]"}
+      what_if: {type: boolean, description: "run the what-if checks"}

@@ -1,0 +1,54 @@
+"""Compile the kernels into numba's cache ahead of use (the DAG's rule ``numba_warmup``).
+
+Jobs that start together on an empty cache would each compile the same kernels (tens of
+seconds each); after :func:`warm_up` they all load the cached machine code. Every call of
+the kernels goes through :func:`bbstudy.engines.fast.simulate_fast`, which hands them one
+argument signature, so compiling it for an empty batch compiles what every run uses.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import time
+from pathlib import Path
+from typing import Any
+
+import numba
+import numpy as np
+
+from bbstudy.engines.fast import CACHE_DIR, NY, PARAM_NAMES, kernels, simulate_fast
+
+__all__ = ["kernels_fingerprint", "warm_up"]
+
+
+def kernels_fingerprint(path: str | Path | None = None) -> dict[str, str]:
+    """What numba's cache of the kernels depends on: numba's version and the kernels'
+    source file (path and sha256); ``path`` default this package's ``kernels.py``."""
+    source = Path(kernels.__file__ if path is None else path).resolve()
+    return {
+        "numba": numba.__version__,
+        "source": str(source),
+        "sha256": hashlib.sha256(source.read_bytes()).hexdigest(),
+    }
+
+
+def warm_up() -> dict[str, Any]:
+    """Compile (or load from the cache) every kernel for the signature of
+    :func:`~bbstudy.engines.fast.simulate_fast`, on an empty batch (nothing runs).
+
+    Returns
+    -------
+    info : dict
+        ``cache_dir``, the :func:`kernels_fingerprint`, the compiled ``signatures``,
+        ``loaded`` (True when the cache already held them) and ``seconds``.
+    """
+    t0 = time.perf_counter()
+    simulate_fast(np.zeros((0, NY)), np.zeros(0), np.zeros(0), np.zeros((0, len(PARAM_NAMES))), 1)
+    stats = kernels._run_batch.stats
+    return {
+        "cache_dir": str(CACHE_DIR),
+        **kernels_fingerprint(),
+        "signatures": [str(sig) for sig in kernels._run_batch.signatures],
+        "loaded": bool(sum(stats.cache_hits.values())) and not sum(stats.cache_misses.values()),
+        "seconds": round(time.perf_counter() - t0, 3),
+    }

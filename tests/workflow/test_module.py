@@ -1,0 +1,164 @@
+"""The workflow used as a Snakemake module from another folder, as snakedeploy writes it
+(``module bbstudy: snakefile: ...; config: config`` and ``use rule * from bbstudy``, here
+under a prefix): the smoke DAG runs through to the report in that folder, with that
+folder's own config, and writes the same tables as the same config run in the repository.
+
+Both runs use one copy of the repository's files (taken when the module starts, links
+kept), so they ran the same code even while the checkout is being edited; the rules run
+the copy's own package (``src/`` beside the workflow, put on the jobs' path by the
+Snakefile), whatever the environment has installed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from bbstudy.config import merge_config
+from bbstudy.io.tables import read_table
+
+ROOT = Path(__file__).resolve().parents[2]
+SNAKEMAKE = str(Path(sys.executable).parent / "snakemake")
+RUN_TIMEOUT = 600  # [s] one smoke DAG takes about a minute on 2 cores
+
+USER_SNAKEFILE = """\
+configfile: "config.yaml"
+
+
+module bbstudy:
+    snakefile:
+        "{snakefile}"
+    config:
+        config
+
+
+use rule * from bbstudy as bbstudy_*
+"""
+
+
+def repo_files() -> list[str]:
+    """Tracked and untracked-but-not-ignored files: what a commit of the tree would hold."""
+    out = subprocess.run(
+        ["git", "-C", str(ROOT), "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
+        check=True,
+        capture_output=True,
+    ).stdout.decode()
+    return sorted({f for f in out.split("\0") if f and ((ROOT / f).is_file() or (ROOT / f).is_symlink())})
+
+
+def env() -> dict[str, str]:
+    out = {k: v for k, v in os.environ.items() if not k.startswith(("BBSTUDY_", "NUMBA_CACHE_DIR", "PYTHONPATH"))}
+    out.pop("SNAKEMAKE_PROFILE", None)  # a user's default profile must not leak in
+    return out
+
+
+def snakemake(workdir: Path, *args: str) -> subprocess.CompletedProcess:
+    done = subprocess.run(
+        [SNAKEMAKE, *args], cwd=workdir, capture_output=True, text=True, timeout=RUN_TIMEOUT, env=env(), check=False
+    )
+    if done.returncode != 0:
+        pytest.fail(
+            f"snakemake {' '.join(args)} in {workdir} exited {done.returncode}\n"
+            f"--- stdout (tail)\n{done.stdout[-4000:]}\n--- stderr (tail)\n{done.stderr[-6000:]}"
+        )
+    return done
+
+
+def digests(folder: Path) -> dict[str, str]:
+    """SHA-256 of every table, MCAP log and Markdown file under ``folder``."""
+    return {
+        p.relative_to(folder).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file() and p.suffix in {".parquet", ".mcap", ".md"} and not p.name.startswith(".")
+    }
+
+
+def source_state(folder: Path) -> dict[str, int]:
+    """mtime of every file under ``folder`` but Python's bytecode (which importing the
+    package from its source writes beside it)."""
+    return {
+        p.relative_to(folder).as_posix(): p.stat().st_mtime_ns
+        for p in sorted(folder.rglob("*"))
+        if p.is_file() and p.suffix != ".pyc"
+    }
+
+
+def test_the_conda_environment_pins_exactly_the_lock():
+    """workflow/envs/bbstudy.yaml lists the lock's pins (and nothing relative to a checkout)."""
+    env_file = yaml.safe_load((ROOT / "workflow" / "envs" / "bbstudy.yaml").read_text())
+    pip = next(d["pip"] for d in env_file["dependencies"] if isinstance(d, dict))
+    lock = [line.strip() for line in (ROOT / "requirements.lock").read_text().splitlines()]
+    assert pip == [line for line in lock if line and not line.startswith("#")]
+    assert not any(line.startswith(("-r", "-e", ".", "/")) for line in pip)
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """The smoke DAG twice on one copy of the repository: as a module from another folder
+    with its own config (the merged smoke config), and in the copy itself."""
+    source = tmp_path_factory.mktemp("source")
+    for name in repo_files():
+        (source / name).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(ROOT / name, source / name, follow_symlinks=False)
+
+    user = tmp_path_factory.mktemp("user")
+    cfg = {}
+    for name in ("config.yaml", "tests/smoke.yaml"):
+        cfg = merge_config(cfg, yaml.safe_load((source / name).read_text()))
+    (user / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
+    (user / "Snakefile").write_text(USER_SNAKEFILE.format(snakefile=source / "Snakefile"))
+
+    before = source_state(source)
+    module_run = snakemake(user, "--cores", "2")
+    source_after_module = source_state(source)
+    smoke = ["--configfile", "config.yaml", "tests/smoke.yaml"]
+    snakemake(source, *smoke, "--workflow-profile", "workflow/profiles/default")
+    return {
+        "source": source,
+        "user": user,
+        "run": cfg["run"],
+        "module_log": module_run.stdout + module_run.stderr,
+        "source_untouched": before == source_after_module,
+    }
+
+
+@pytest.mark.dag
+def test_module_runs_the_smoke_dag_to_the_report(runs):
+    out = runs["user"] / "results" / runs["run"]
+    for rel in ("report.md", "claims/claims.parquet", "claims/claims.md", "figures/fig3.png", "figures/fig7.pdf"):
+        assert (out / rel).is_file(), rel
+    assert "bbstudy_report" in runs["module_log"]  # the rules ran under the module's prefix
+    # every output went into the user's folder, nothing into the workflow's
+    assert runs["source_untouched"]
+
+
+@pytest.mark.dag
+def test_module_writes_the_tables_of_the_same_config_run_in_the_repository(runs):
+    run = runs["run"]
+    module_out, repo_out = runs["user"] / "results" / run, runs["source"] / "results" / run
+    a, b = digests(module_out), digests(repo_out)
+    assert any(name.endswith(".parquet") for name in a)
+    assert a.keys() == b.keys()
+    assert a == b, sorted(name for name in a if a[name] != b[name])
+    claims, _ = read_table(module_out / "claims" / "claims.parquet")
+    assert len(claims) >= 9 and claims.verdict.notna().all()
+
+
+@pytest.mark.dag
+def test_module_compiles_numba_once_into_its_own_results(runs):
+    """One warm-up compiled the kernels into the user's results/cache/numba, from the
+    workflow's own package, before the numba rules ran."""
+    cache = runs["user"] / "results" / "cache"
+    stamp = json.loads((cache / "numba_warmup.json").read_text())
+    assert Path(stamp["cache_dir"]) == cache / "numba"
+    assert Path(stamp["source"]).is_relative_to(runs["source"] / "src")
+    assert list((cache / "numba").rglob("*.nbi"))
+    assert not list((runs["source"] / "src").rglob("*.nb[ic]"))
