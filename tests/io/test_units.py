@@ -24,7 +24,6 @@ from bbstudy.io.units import (
     MissingUnitWarning,
     column_unit,
     is_physical,
-    missing_units,
 )
 from bbstudy.stages.inspection import inspect
 
@@ -130,31 +129,3 @@ def test_inspect_shows_the_units(cfg, tmp_path):
     info = inspect(path)
     assert info["columns"] == ["run_id", "k", "apex [m]", "ev0_abs [1]"]
     assert info["units"] == {"apex": "m", "ev0_abs": "1"}
-
-
-# ----------------------------------------------------------- the pipeline's tables
-
-
-SMOKE = ROOT / "results" / "smoke"
-
-
-def _smoke_tables():
-    return sorted(SMOKE.glob("**/*.parquet"))
-
-
-@pytest.mark.dag
-@pytest.mark.skipif(not _smoke_tables(), reason="no results/smoke/ tables (`make smoke` writes them)")
-@pytest.mark.parametrize("path", _smoke_tables(), ids=lambda p: str(p.relative_to(SMOKE)))
-def test_every_physical_column_of_the_smoke_run_has_a_unit(path):
-    """Every table of the smoke run (``make smoke``) has a unit on each physical column:
-    the registry knows every column the stages write, and the field metadata holds it.
-    (A table written before units were recorded has none in its metadata, and Snakemake
-    does not rerun for a change of the package's code: for it only the registry is
-    checked, which is what its next rewrite will use.)"""
-    schema = pq.read_schema(path)
-    assert missing_units(schema) == [], f"{path}: add these columns to bbstudy.io.units"
-    units = column_units(schema)
-    physical = [f.name for f in schema if is_physical(f.name, f.type)]
-    if units or not physical:
-        missing = [name for name in physical if name not in units]
-        assert missing == [], f"{path}: no unit in the field metadata of {missing}"

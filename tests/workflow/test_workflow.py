@@ -26,13 +26,15 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pyarrow.parquet as pq
 import pytest
 import yaml
 
 from bbstudy.config import config_hash, load_schema, merge_config, validate_config
 from bbstudy.io.mcap_log import read_mcap_summary
 from bbstudy.io.provenance import VERSIONED_PACKAGES
-from bbstudy.io.tables import read_table
+from bbstudy.io.tables import column_units, read_table
+from bbstudy.io.units import is_physical, missing_units
 
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
@@ -450,6 +452,21 @@ def smoke_run(snapshot, tmp_path_factory):
 
 
 # --------------------------------------------------------------------------- tests
+
+
+@pytest.mark.dag
+def test_every_physical_column_of_the_smoke_run_has_a_unit(smoke_run):
+    """Every table the smoke DAG writes has a unit on each physical column: the registry
+    (bbstudy.io.units) knows every column the stages write, and the field metadata holds it."""
+    workdir, _, _ = smoke_run
+    tables = sorted((workdir / "results" / "smoke").glob("**/*.parquet"))
+    assert tables
+    for path in tables:
+        schema = pq.read_schema(path)
+        assert missing_units(schema) == [], f"{path}: add these columns to bbstudy.io.units"
+        units = column_units(schema)
+        missing = [f.name for f in schema if is_physical(f.name, f.type) and f.name not in units]
+        assert missing == [], f"{path}: no unit in the field metadata of {missing}"
 
 
 @pytest.mark.dag
