@@ -4,38 +4,56 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 CORES  ?= 2
 RUN    ?= default
+CONFIG ?= config.yaml
 
 .PHONY: paper test test-fast smoke lint lock bench clean
 
-# The environment is rebuilt when the lock or the package metadata changes.
-$(VENV)/.installed: requirements.lock pyproject.toml
+# The environment: the runtime lock for `make paper`, the development lock beside it
+# for the tests; each is rebuilt when its lock or the package metadata changes. Every
+# file is checked against the lock's hashes (pip --require-hashes).
+$(VENV)/.installed: requirements/runtime.txt pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -r requirements.lock
+	$(BIN)/python -m pip install --quiet --require-hashes -r requirements/runtime.txt
 	$(BIN)/python -m pip install --quiet --no-deps -e .
 	touch $@
 
+$(VENV)/.installed-dev: $(VENV)/.installed requirements/dev.txt
+	$(BIN)/python -m pip install --quiet --require-hashes -r requirements/runtime.txt -r requirements/dev.txt
+	touch $@
+
 # The DAG (workflow/profiles/default: cores, per-rule resources, progress), then
-# Snakemake's HTML report beside results/$(RUN)/report.md.
-SNAKEMAKE := $(BIN)/snakemake --configfile config.yaml --config run=$(RUN)
+# Snakemake's HTML report beside results/$(RUN)/report.md. First the config files are
+# checked (one line on a bad one; Snakemake reads them before the Snakefile's own check)
+# and a lock left by a killed run is removed (bbstudy.io.snakemake_lock), so a plain
+# rerun after a kill just goes on.
+SNAKEMAKE := $(BIN)/snakemake --configfile $(CONFIG) --config run=$(RUN)
+CHECK     := $(BIN)/python -m bbstudy.config
+UNLOCK    := $(BIN)/python -m bbstudy.io.snakemake_lock --
 
 paper: $(VENV)/.installed
+	$(CHECK) $(CONFIG)
+	$(UNLOCK) $(SNAKEMAKE)
 	$(SNAKEMAKE) --workflow-profile workflow/profiles/default --cores $(CORES)
 	$(SNAKEMAKE) --report results/$(RUN)/report.html
 
-test: $(VENV)/.installed
+test: $(VENV)/.installed-dev
 	$(BIN)/python -m pytest
 
 # The quick suite: no Snakemake, PostgreSQL, numba kernels, console-script subprocesses
 # or slow tests (under a minute). `make test` runs them all.
-test-fast: $(VENV)/.installed
+test-fast: $(VENV)/.installed-dev
 	$(BIN)/python -m pytest -m "not dag and not postgres and not numba and not cli and not slow"
 
 # The small config of the tests (results/smoke/), in well under a minute.
-smoke: $(VENV)/.installed
-	$(BIN)/snakemake --configfile config.yaml tests/smoke.yaml --workflow-profile workflow/profiles/default --cores $(CORES)
+SMOKE := $(BIN)/snakemake --configfile config.yaml tests/smoke.yaml
 
-lint: $(VENV)/.installed
+smoke: $(VENV)/.installed
+	$(CHECK) config.yaml tests/smoke.yaml
+	$(UNLOCK) $(SMOKE)
+	$(SMOKE) --workflow-profile workflow/profiles/default --cores $(CORES)
+
+lint: $(VENV)/.installed-dev
 	$(BIN)/snakemake --lint
 	$(BIN)/snakefmt --check Snakefile workflow/rules
 
@@ -46,12 +64,22 @@ bench: $(VENV)/.installed
 	$(BIN)/python benchmarks/bench_sensitivity.py
 	$(BIN)/python benchmarks/bench_matsuoka.py
 
-# Re-pin after changing dependencies in pyproject.toml.
+# Re-pin after changing dependencies in pyproject.toml: the runtime lock (the package and
+# its cluster extra), then the test and dev extras under its pins (requirements/split.py
+# keeps in dev.txt only what runtime.txt lacks). Existing pins are kept; delete a line
+# to upgrade that package.
+LOCKTOOL := /tmp/bbstudy-lock/bin/pip-compile --quiet --generate-hashes --allow-unsafe \
+	--strip-extras --no-emit-index-url --no-emit-find-links
+
 lock:
 	rm -rf /tmp/bbstudy-lock && $(PYTHON) -m venv /tmp/bbstudy-lock
-	/tmp/bbstudy-lock/bin/pip install --quiet --upgrade pip
-	/tmp/bbstudy-lock/bin/pip install --quiet -e ".[test,cluster,dev]"
-	/tmp/bbstudy-lock/bin/pip freeze --exclude-editable | sed '1i # Pinned versions of every package in .venv. Regenerate with `make lock`.' > requirements.lock
+	/tmp/bbstudy-lock/bin/pip install --quiet pip-tools==7.5.1
+	$(LOCKTOOL) --extra cluster -o requirements/runtime.txt pyproject.toml
+	cp requirements/runtime.txt /tmp/bbstudy-lock/full.txt
+	cat requirements/dev.txt >> /tmp/bbstudy-lock/full.txt
+	$(LOCKTOOL) --extra cluster --extra test --extra dev -c requirements/runtime.txt \
+		-o /tmp/bbstudy-lock/full.txt pyproject.toml
+	$(PYTHON) requirements/split.py requirements/runtime.txt /tmp/bbstudy-lock/full.txt requirements/dev.txt
 
 clean:
 	rm -rf results/*/ .snakemake

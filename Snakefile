@@ -1,6 +1,6 @@
 # bbstudy: the full-paper rebuild. `make paper` runs this DAG on config.yaml.
 # One rule file per stage in workflow/rules/; rules are thin and call the package.
-from snakemake.utils import min_version, validate
+from snakemake.utils import min_version
 
 min_version("9.0")
 
@@ -8,11 +8,10 @@ min_version("9.0")
 configfile: "config.yaml"
 
 
-# Shared definitions; also reads nested `--config key='{a: 0.1}'` values as YAML.
+# Shared definitions. It first validates the config as the CLI does (the schema
+# workflow/schemas/config.schema.yaml and the cross-field rules, bbstudy.config), and
+# stops with one line on a bad value, before any rule is planned.
 include: "workflow/rules/common.smk"
-
-
-validate(config, "workflow/schemas/config.schema.yaml")
 
 
 # The HTML report: `snakemake --report results/<run>/report.html` after a run.

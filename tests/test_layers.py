@@ -23,7 +23,9 @@ LINT_IMPORTS = Path(sys.executable).with_name("lint-imports")
 
 def lint_imports(cwd: Path, env: dict | None = None) -> subprocess.CompletedProcess:
     if not LINT_IMPORTS.exists():
-        pytest.fail(f"{LINT_IMPORTS} not found: install the dev extra (import-linter is pinned in requirements.lock)")
+        pytest.fail(
+            f"{LINT_IMPORTS} not found: install the dev extra (import-linter is pinned in requirements/dev.txt)"
+        )
     env = {**(os.environ if env is None else env), "COLUMNS": "250"}  # one contract per line, unwrapped
     return subprocess.run(
         [str(LINT_IMPORTS), "--no-cache", "--no-logo", "pyproject.toml"],

@@ -1,3 +1,3 @@
 """bbstudy: arm stiffness and stability in the ball-bouncing task, rebuilt from one command."""
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"

@@ -385,11 +385,16 @@ def test_bad_input_in_process_is_checked_before_simulating(tmp_path, fake_simula
     assert list(tmp_path.iterdir()) == []
 
 
-def test_internal_errors_are_not_swallowed(tmp_path, monkeypatch):
+def test_internal_errors_are_not_swallowed(tmp_path, monkeypatch, capsys):
     def simulate(*args, **kwargs):
         raise FloatingPointError("overflow in the contact propagator")
 
     monkeypatch.setattr(experiments, "simulate", simulate)
+    argv = ["simulate", "--model", "sinus", "--engine", "map", "--bounces", "2", "--out", str(tmp_path / "o.parquet")]
+    monkeypatch.delenv("BBSTUDY_DEBUG", raising=False)
+    assert cli.main(argv) == 1  # one line, with what and where (tests/faults/test_cli_faults.py)
+    assert "internal error: FloatingPointError: overflow in the contact propagator" in capsys.readouterr().err
+    monkeypatch.setenv("BBSTUDY_DEBUG", "1")  # the developer's traceback
     with pytest.raises(FloatingPointError):
         cli.main(
             [

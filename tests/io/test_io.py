@@ -137,6 +137,83 @@ def test_atomic_output_needs_the_directory(tmp_path):
         pass
 
 
+def dead_pid():
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    return dead.pid
+
+
+def test_atomic_output_removes_stale_temps_of_any_depth(tmp_path):
+    dead, live = dead_pid(), os.getppid()
+    stale = [
+        f".out.txt.tmp-{dead}",
+        f"..out.txt.tmp-{dead}.tmp-{dead}",  # a writer's own temp inside the temp (before the fix)
+        f"...out.txt.tmp-{dead}.tmp-{dead}.tmp-{dead}",
+        f"..out.txt.tmp-{os.getpid()}.tmp-{os.getpid()}",  # an earlier call of this process
+    ]
+    kept = [
+        f"..out.txt.tmp-{live}.tmp-{live}",  # a live process is writing it
+        f"..out.txt.tmp-{dead}.tmp-{live}",
+        f"..other.txt.tmp-{dead}.tmp-{dead}",  # another target's
+        f"..out.txt.tmp-{dead}",  # not a name atomic_output makes (two dots, one suffix)
+        f".out.txt.tmp-{dead}.bak",
+    ]
+    for name in stale + kept:
+        (tmp_path / name).write_text("left behind")
+    with atomic_output(tmp_path / "out.txt") as tmp:
+        tmp.write_text("x")
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["out.txt", *kept])
+
+
+def test_atomic_outputs_do_not_nest_temps(cfg, tmp_path, monkeypatch):
+    from bbstudy.stages.common import atomic_outputs
+
+    written = []
+    write = tables_module.pq.write_table
+
+    def spy(table, where, **kwargs):
+        written.append(Path(where).name)
+        write(table, where, **kwargs)
+
+    monkeypatch.setattr(tables_module.pq, "write_table", spy)
+    target = tmp_path / "x.parquet"
+    with atomic_outputs(target, None) as (tmp, none):
+        assert none is None
+        write_table(sample_frame(), tmp, cfg)  # a writer given the temp writes it, no temp of its own
+        assert sorted(p.name for p in tmp_path.iterdir()) == [f".x.parquet.tmp-{os.getpid()}"]
+    assert written == [f".x.parquet.tmp-{os.getpid()}"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["x.parquet"]
+    assert len(read_table(target)[0]) == len(sample_frame())
+
+
+def _raise_while_writing(target, exc):
+    with atomic_output(target) as tmp:
+        tmp.write_text("half")
+        raise exc(tmp) if callable(exc) else exc
+
+
+def test_atomic_output_names_the_target_in_os_errors(tmp_path):
+    target = tmp_path / "out.txt"
+    with pytest.raises(OSError, match="No space") as info:  # pyarrow's: no file named
+        _raise_while_writing(target, OSError(28, "No space left on device"))
+    assert info.value.filename == str(target)
+    with pytest.raises(PermissionError) as info:  # the hidden temp named
+        _raise_while_writing(target, lambda tmp: PermissionError(13, "Permission denied", str(tmp)))
+    assert info.value.filename == str(target)
+    with pytest.raises(OSError, match=r"^disk full$"):  # no errno: its text stays as it is
+        _raise_while_writing(target, OSError("disk full"))
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_atomic_outputs_name_no_file_they_cannot_tell(tmp_path):
+    from bbstudy.stages.common import atomic_outputs
+
+    with pytest.raises(OSError, match="No space") as info, atomic_outputs(tmp_path / "a.txt", tmp_path / "b.txt"):
+        raise OSError(28, "No space left on device")  # which of the two? neither is named
+    assert info.value.filename is None
+    assert list(tmp_path.iterdir()) == []
+
+
 # ------------------------------------------------------------------ provenance
 
 
@@ -237,7 +314,7 @@ def test_lock_hash_is_the_sha256_of_the_checkout_lock():
         assert digest == "none"
     else:
         assert provenance_module.checkout_root() == ROOT
-        assert digest == hashlib.sha256((ROOT / "requirements.lock").read_bytes()).hexdigest()
+        assert digest == hashlib.sha256((ROOT / "requirements" / "runtime.txt").read_bytes()).hexdigest()
 
 
 @pytest.fixture

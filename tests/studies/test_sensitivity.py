@@ -568,38 +568,41 @@ def test_postgres_a_killed_workers_trial_fails_by_heartbeat_and_runs_again(postg
 
 
 def test_journal_rerun_fails_a_killed_workers_trial_and_completes(tmp_path, cache_dir, symbolic_map, capsys):
-    """The journal has no heartbeat: the trial of a killed worker stays RUNNING. The CLI
-    says so and exports nothing; the stage (the journal's only process) fails it, runs its
-    parameters again and exports the budget."""
+    """The journal has no heartbeat: the trial of a killed worker stays RUNNING. Once no
+    other process holds the journal, a plain rerun of the CLI, and of the stage, fails
+    it, runs its parameters again and exports the budget."""
     n, overrides = 15, ["sensitivity.trials=15", "sensitivity.startup_trials=5"]
     full = config()
     stage = {"seed": full["seed"], "sensitivity": {**full["sensitivity"], "trials": n, "startup_trials": 5}}
     cfg = config(*overrides)
-    spec = sens.parse_storage(None, tmp_path)
+    # the CLI, without --fail-running
+    cli_dir = tmp_path / "cli"
+    spec = sens.parse_storage(None, cli_dir)
     kill_in_trial(spec, overrides, n, hang_in=3, cache_dir=cache_dir)
-    # the CLI, without --fail-running: the other trials run, the tables wait
-    args = ["sensitivity", "--out-dir", str(tmp_path), "--cache", str(cache_dir), *(f"--set={o}" for o in overrides)]
+    args = ["sensitivity", "--out-dir", str(cli_dir), "--cache", str(cache_dir), *(f"--set={o}" for o in overrides)]
     assert main(args) == 0
     out = capsys.readouterr().out
-    assert f"trials: {n} of {n} ({n - 1} complete, 0 failed, 1 running)" in out
-    assert "not exported: 1 trial(s) still running" in out and "--fail-running" in out
-    assert not (tmp_path / "trials.parquet").exists()
+    assert f"trials: {n} of {n} ({n} complete, 0 failed, 0 running)" in out
+    assert "failed and queued again (left running by a killed worker): trials [2]" in out
+    table = read_table(cli_dir / "trials.parquet")[0]
+    assert table.number.tolist() == [0, 1, *range(3, n + 1)] and set(table.state) == {"COMPLETE"}
+    # the retry, queued before any new trial, is the next one
+    assert [retried_trial_number(t) for t in sens.load_trials(cfg, spec, n)][2:4] == [2, None]
+    storage = optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(spec.location))
+    everything = optuna.load_study(study_name=sens.study_name(cfg), storage=storage).get_trials()
+    assert everything[2].state == TrialState.FAIL and everything[3].params == everything[2].params
+    assert len(everything) == n + 1
     # the stage
+    spec = sens.parse_storage(None, tmp_path)
+    kill_in_trial(spec, overrides, n, hang_in=3, cache_dir=cache_dir)
     pointer = tmp_path / "pointer.json"
     pipeline.symbolic_jacobian(symbolic_map.path.parent, pointer)
     pipeline.sensitivity_study(stage, full, pointer, spec.location, tmp_path / "trials.parquet")
-    table = read_table(tmp_path / "trials.parquet")[0]
-    assert table.number.tolist() == [0, 1, *range(3, n + 1)] and set(table.state) == {"COMPLETE"}
-    trials = sens.load_trials(cfg, spec, n)
-    assert retried_trial_number(trials[-1]) == 2
-    storage = optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(spec.location))
-    everything = optuna.load_study(study_name=sens.study_name(cfg), storage=storage).get_trials()
-    assert everything[2].state == TrialState.FAIL and everything[-1].params == everything[2].params
+    assert read_table(tmp_path / "trials.parquet")[0].equals(read_table(cli_dir / "trials.parquet")[0])
     # a rerun of the stage finds the study complete: no trial, the same table
     before = (tmp_path / "trials.parquet").read_bytes()
     pipeline.sensitivity_study(stage, full, pointer, spec.location, tmp_path / "trials.parquet")
     assert (tmp_path / "trials.parquet").read_bytes() == before
-    assert len(everything) == n + 1
 
 
 def test_cli_quiet_silences_progress_only(tmp_path, cache_dir, capsys, monkeypatch):

@@ -92,11 +92,14 @@ def source_state(folder: Path) -> dict[str, int]:
 
 
 def test_the_conda_environment_pins_exactly_the_lock():
-    """workflow/envs/bbstudy.yaml lists the lock's pins (and nothing relative to a checkout)."""
+    """workflow/envs/bbstudy.yaml lists the runtime lock's pins (and nothing relative to a
+    checkout)."""
     env_file = yaml.safe_load((ROOT / "workflow" / "envs" / "bbstudy.yaml").read_text())
     pip = next(d["pip"] for d in env_file["dependencies"] if isinstance(d, dict))
-    lock = [line.strip() for line in (ROOT / "requirements.lock").read_text().splitlines()]
-    assert pip == [line for line in lock if line and not line.startswith("#")]
+    lock = (ROOT / "requirements" / "runtime.txt").read_text().splitlines()
+    pins = [line.split()[0] for line in lock if "==" in line and not line.startswith((" ", "#"))]
+    assert len(pins) > 50  # the whole runtime set, not a parse that found nothing
+    assert pip == pins
     assert not any(line.startswith(("-r", "-e", ".", "/")) for line in pip)
 
 

@@ -5,11 +5,8 @@
 import hashlib
 import importlib.metadata
 import os
-import re
 import sys
 from pathlib import Path
-
-import yaml
 
 # The rules run the package of this workflow's own source tree (src/ beside workflow/),
 # wherever it lives: a checkout, or a module used from another folder. It goes first on
@@ -26,6 +23,11 @@ if os.path.isfile(os.path.join(SOURCE, "bbstudy", "__init__.py")):
         os.environ.update(PYTHONPATH=os.pathsep.join(filter(None, [SOURCE, *_paths])))
 
 import bbstudy
+from bbstudy.config import ConfigError
+from bbstudy.config.workflow_entry import (
+    check_workflow_config,
+    typed_command_line_config,
+)
 from bbstudy.io.paths import (
     CACHE_DIR,
     FIGURES,
@@ -36,36 +38,21 @@ from bbstudy.io.paths import (
     run_dir,
 )
 
-_NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?")
-
-
-def _typed(value):
-    """A command-line config value read as YAML (numbers, booleans, null)."""
-    if isinstance(value, dict):
-        return {k: _typed(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_typed(v) for v in value]
-    if isinstance(value, str):
-        parsed = yaml.safe_load(value)
-        if isinstance(parsed, str) and _NUMBER.fullmatch(parsed.strip()):
-            return float(parsed)  # 1e-3: a string to YAML 1.1, a number to anyone
-        return parsed
-    return value
-
-
-def _retype(cli, cfg):
-    for key, value in cli.items():
-        if isinstance(value, dict) and isinstance(cfg.get(key), dict):
-            _retype(value, cfg[key])
-        else:
-            cfg[key] = _typed(value)
-
-
-# Snakemake reads `--config impact='{contact_time: 0.02}'` with YAML's BaseLoader, so
-# nested values arrive as strings ('0.02') and fail validation; read the ones given on
-# the command line as YAML, as Snakemake does with plain top-level values.
-_CLI = workflow.config_settings.config
-_retype({k: v for k, v in _CLI.items() if isinstance(v, (dict, list))}, config)
+# The CLI's full validation (schema and cross-field rules) before anything is planned,
+# with nested `--config key='{a: 0.1}'` values read as YAML first (Snakemake reads them
+# as strings). A bad value stops here: one line naming its source, key, value and what
+# is allowed, exit code 2. (An unreadable `--configfile` Snakemake reads itself, before
+# this file; `make` checks those first, see the Makefile.)
+_CLI_FILES = [str(f) for f in workflow.config_settings.configfiles]
+_CONFIG_FILES = [f for f in map(str, workflow.configfiles) if f not in _CLI_FILES]
+try:
+    typed_command_line_config(workflow.config_settings.config, config)
+    check_workflow_config(
+        config, workflow.config_settings.config, [*_CONFIG_FILES, *_CLI_FILES]
+    )
+except ConfigError as _error:
+    print(_error, file=sys.stderr)
+    sys.exit(2)
 
 RUN = config["run"]
 OUT = run_dir(RUN).as_posix()

@@ -37,15 +37,40 @@ def reduced_jacobian_fd(state, params, control, modes=None, rel_step=1e-6):
     if modes is None:  # once, not in each of the 8 map calls
         modes = contact_modes(params)
     J = np.empty((*state.shape, 4))
-    for j in range(4):
-        h = rel_step * np.maximum(np.abs(state[:, j]), 1e-2)
-        xp, xm = state.copy(), state.copy()
-        xp[:, j] += h
-        xm[:, j] -= h
-        J[:, :, j] = (reduced_map(xp, params, control, modes)[0] - reduced_map(xm, params, control, modes)[0]) / (
-            2 * h[:, None]
-        )
+    with np.errstate(all="ignore"):  # a failed or overflowing row gives a non-finite column
+        for j in range(4):
+            h = rel_step * np.maximum(np.abs(state[:, j]), 1e-2)
+            xp, xm = state.copy(), state.copy()
+            xp[:, j] += h
+            xm[:, j] -= h
+            J[:, :, j] = (reduced_map(xp, params, control, modes)[0] - reduced_map(xm, params, control, modes)[0]) / (
+                2 * h[:, None]
+            )
     return J
+
+
+def _eig_rows(J):
+    """Eigenvalues, right eigenvectors and their inverse for a stack of finite matrices.
+
+    The stack at once; only if LAPACK raises (no convergence, a singular eigenvector
+    matrix) row by row, a failing row NaN.
+    """
+    try:
+        ev, R = np.linalg.eig(J)
+        return ev, R, np.linalg.inv(R)
+    except np.linalg.LinAlgError:
+        pass
+    ev = np.full(J.shape[:-1], np.nan, dtype=complex)
+    R = np.full(J.shape, np.nan, dtype=complex)
+    L = np.full(J.shape, np.nan, dtype=complex)
+    for i in np.ndindex(J.shape[:-2]):
+        try:
+            e, r = np.linalg.eig(J[i])
+            inv = np.linalg.inv(r)
+        except np.linalg.LinAlgError:
+            continue
+        ev[i], R[i], L[i] = e, r, inv
+    return ev, R, L
 
 
 def eigen_decomposition(J):
@@ -59,9 +84,11 @@ def eigen_decomposition(J):
     """
     J = np.asarray(J, float)
     bad = ~np.isfinite(J).all(axis=(-2, -1))
-    Jsafe = np.where(bad[..., None, None], np.eye(4), J)
-    ev, R = np.linalg.eig(Jsafe)
-    L = np.linalg.inv(R)
+    Jsafe = np.where(bad[..., None, None], np.eye(J.shape[-1]), J)
+    with np.errstate(all="ignore"):
+        ev, R, L = _eig_rows(Jsafe)
+        # a huge (finite) Jacobian can decompose into non-finite parts: that row fails too
+        bad |= ~(np.isfinite(ev).all(axis=-1) & np.isfinite(R).all(axis=(-2, -1)) & np.isfinite(L).all(axis=(-2, -1)))
     ev[bad] = np.nan
     return ev, R, L
 
@@ -74,8 +101,9 @@ def participation_factors(right, left):
     P : ndarray, (N, 4 eigenvalues, 4 states)
         Rows sum to 1.
     """
-    P = np.abs(np.swapaxes(right, -1, -2) * left)  # P[k, i] = |r_ik l_ki|
-    return P / P.sum(axis=-1, keepdims=True)
+    with np.errstate(all="ignore"):  # a failed (NaN) or degenerate row stays NaN
+        P = np.abs(np.swapaxes(right, -1, -2) * left)  # P[k, i] = |r_ik l_ki|
+        return P / P.sum(axis=-1, keepdims=True)
 
 
 def classify_eigenvalues(ev, imag_tol=1e-9):
@@ -89,7 +117,8 @@ def classify_eigenvalues(ev, imag_tol=1e-9):
     labels : ndarray of str, (N, 4)
     """
     ev = np.atleast_2d(ev)
-    labels = np.where(np.abs(ev.imag) > imag_tol * np.maximum(np.abs(ev), 1e-300), "complex", "real").astype(object)
+    with np.errstate(all="ignore"):  # |ev| of a huge eigenvalue overflows to inf: labelled as usual
+        labels = np.where(np.abs(ev.imag) > imag_tol * np.maximum(np.abs(ev), 1e-300), "complex", "real").astype(object)
     idx = np.nanargmin(np.where(np.isfinite(ev), np.abs(ev), np.inf), axis=-1)
     labels[np.arange(ev.shape[0]), idx] = "zero"
     return labels
@@ -121,15 +150,23 @@ def follow_branches(eigenvalues, right):
         if not np.isfinite(ev).all():
             order[s] = order[s - 1] if s else np.arange(4)
             continue
-        Rn = R / np.linalg.norm(R, axis=0, keepdims=True)
+        with np.errstate(all="ignore"):
+            Rn = R / np.linalg.norm(R, axis=0, keepdims=True)
+            if prev is not None:
+                cos = np.abs(prev.conj().T @ Rn)  # [branch, candidate]
+                # ties (a conjugate pair shares |cos|) are broken by eigenvalue closeness
+                closeness = -np.abs(prev_ev[:, None] - ev[None, :]) * 1e-6
+                cost = -(cos + closeness)
+        if not np.isfinite(Rn).all():  # degenerate eigenvectors: keep the previous order
+            order[s] = order[s - 1] if s else np.arange(4)
+            continue
         if prev is None:
             order[s] = np.argsort(-np.abs(ev), kind="stable")
-        else:
-            cos = np.abs(prev.conj().T @ Rn)  # [branch, candidate]
-            # ties (a conjugate pair shares |cos|) are broken by eigenvalue closeness
-            closeness = -np.abs(prev_ev[:, None] - ev[None, :]) * 1e-6
-            rows, cols = linear_sum_assignment(-(cos + closeness))
+        elif np.isfinite(cost).all():
+            rows, cols = linear_sum_assignment(cost)
             order[s, rows] = cols
+        else:  # an overflowing distance between eigenvalues: by modulus
+            order[s] = np.argsort(-np.abs(ev), kind="stable")
         prev = Rn[:, order[s]]
         prev_ev = ev[order[s]]
     return order
@@ -147,12 +184,13 @@ def analyse(J):
         largest participation in each eigenvalue.
     """
     ev, R, L = eigen_decomposition(J)
-    order = np.argsort(-np.where(np.isfinite(ev), np.abs(ev), -1.0), axis=-1, kind="stable")
-    ev = np.take_along_axis(ev, order, axis=-1)
-    R = np.take_along_axis(R, order[:, None, :], axis=-1)
-    L = np.take_along_axis(L, order[:, :, None], axis=-2)
-    P = participation_factors(R, L)
-    radius = np.abs(ev).max(axis=-1)
+    with np.errstate(all="ignore"):  # |ev| may overflow to inf for a huge Jacobian: unstable
+        order = np.argsort(-np.where(np.isfinite(ev), np.abs(ev), -1.0), axis=-1, kind="stable")
+        ev = np.take_along_axis(ev, order, axis=-1)
+        R = np.take_along_axis(R, order[:, None, :], axis=-1)
+        L = np.take_along_axis(L, order[:, :, None], axis=-2)
+        P = participation_factors(R, L)
+        radius = np.abs(ev).max(axis=-1)
     return {
         "eigenvalues": ev,
         "right": R,

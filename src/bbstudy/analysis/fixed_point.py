@@ -27,8 +27,8 @@ def state_from_unknowns(phi, V, params, control):
     state : ndarray, shape (..., 4)
     """
     g, r = params.gravity, params.ball_radius
-    A = (control.target_height - V * V / (2.0 * g) - r) / np.sin(phi)
-    with np.errstate(invalid="ignore"):
+    with np.errstate(all="ignore"):  # overflow: a NaN or inf state, which the map then fails
+        A = (control.target_height - V * V / (2.0 * g) - r) / np.sin(phi)
         dt = (V + np.sqrt(V * V + 2.0 * g * A * np.sin(phi))) / g
     return np.stack(np.broadcast_arrays(A, phi, dt, V), axis=-1)
 
@@ -57,7 +57,11 @@ class FixedPoints:
     converged : ndarray of bool
         Residual at most :data:`RESIDUAL_TOLERANCE`.
     reason : ndarray of str
-        ``ok`` or why no fixed point was found.
+        ``ok`` or why no fixed point was found: ``invalid_parameters`` (the contact of
+        the parameter set is not finite: :func:`bbstudy.model.contact.contact_defined`),
+        ``outside_domain`` (the fixed point would need ``A <= 0``), ``map_failed`` (the
+        map fails at the last iterate, e.g. overflow to a non-finite state),
+        ``no_convergence`` (the residual stayed above the tolerance).
     iterations : ndarray of int
     """
 
@@ -76,12 +80,31 @@ def initial_guess(params, control, shape):
     with the speed that takes it from there to ``h_p``.
     """
     g, r = params.gravity, params.ball_radius
-    h = np.maximum(control.target_height - r, 1e-3)
-    V0 = np.sqrt(2.0 * g * h)
-    A0 = (1 - 0.75) / (1 + 0.75) * V0 * V0 / (np.pi * g)
-    phi = 0.17
-    V = np.sqrt(2.0 * g * np.maximum(h - A0 * np.sin(phi), 1e-4))
-    return np.stack(np.broadcast_arrays(np.full(shape, phi), V * np.ones(shape)), axis=-1)
+    with np.errstate(all="ignore"):  # extreme g, h_p: a non-finite guess, which the solver fails
+        h = np.maximum(control.target_height - r, 1e-3)
+        V0 = np.sqrt(2.0 * g * h)
+        A0 = (1 - 0.75) / (1 + 0.75) * V0 * V0 / (np.pi * g)
+        phi = 0.17
+        V = np.sqrt(2.0 * g * np.maximum(h - A0 * np.sin(phi), 1e-4))
+        return np.stack(np.broadcast_arrays(np.full(shape, phi), V * np.ones(shape)), axis=-1)
+
+
+def _solve_rows(J, rhs):
+    """``J x = rhs`` for a stack of 2x2 systems; NaN for a row LAPACK finds singular.
+
+    The stack at once, and only if that raises row by row, so that one singular Jacobian
+    does not fail the batch.
+    """
+    try:
+        return np.linalg.solve(J, rhs[..., None])[..., 0]
+    except np.linalg.LinAlgError:
+        out = np.full(rhs.shape, np.nan)
+        for i in range(J.shape[0]):
+            try:
+                out[i] = np.linalg.solve(J[i], rhs[i])
+            except np.linalg.LinAlgError:
+                continue
+        return out
 
 
 def solve_fixed_points(params, control, guess=None, max_iter=60, modes=None):
@@ -100,7 +123,15 @@ def solve_fixed_points(params, control, guess=None, max_iter=60, modes=None):
     Returns
     -------
     FixedPoints
+        One row per parameter set, always: a set the solver cannot handle (its contact
+        undefined, its map overflowing, a singular Newton system) keeps its row with the
+        reason, never an exception and never a floating-point warning.
     """
+    with np.errstate(all="ignore"):  # overflow is a failure of a row, recorded in its reason
+        return _solve_fixed_points(params, control, guess, max_iter, modes)
+
+
+def _solve_fixed_points(params, control, guess, max_iter, modes):
     shape = np.broadcast(
         *(
             np.asarray(v)
@@ -133,16 +164,17 @@ def solve_fixed_points(params, control, guess=None, max_iter=60, modes=None):
             Fm = _residual(xm, params, control, modes)[0][:, [1, 3]]
             J[:, :, j] = (Fp - Fm) / (2 * h[:, None])
         rhs = F[:, [1, 3]]
-        with np.errstate(all="ignore"):
-            ok = (
-                active
-                & np.isfinite(J).all(axis=(1, 2))
-                & np.isfinite(rhs).all(axis=1)
-                & (np.abs(np.linalg.det(np.where(np.isfinite(J), J, 0.0))) > 0)
-            )
-            step = np.zeros_like(x)
-            if ok.any():
-                step[ok] = np.linalg.solve(J[ok], -rhs[ok][..., None])[..., 0]
+        ok = (
+            active
+            & np.isfinite(J).all(axis=(1, 2))
+            & np.isfinite(rhs).all(axis=1)
+            & (np.abs(np.linalg.det(np.where(np.isfinite(J), J, 0.0))) > 0)
+        )
+        step = np.zeros_like(x)
+        if ok.any():
+            step[ok] = _solve_rows(J[ok], -rhs[ok])
+        ok &= np.isfinite(step).all(axis=1)
+        step[~ok] = 0.0
         # backtracking: halve the step until the residual decreases (at most 8 times)
         t = np.ones(N)
         base = np.where(np.isfinite(res), res, np.inf)
@@ -161,6 +193,8 @@ def solve_fixed_points(params, control, guess=None, max_iter=60, modes=None):
     converged = res <= RESIDUAL_TOLERANCE
     reason = np.where(converged, "ok", np.where(code != st.OK, "map_failed", "no_convergence"))
     reason = np.where(~converged & (state[:, 0] <= 0), "outside_domain", reason)
+    undefined = np.broadcast_to(~np.asarray(modes.valid), shape or (1,)).reshape(N)
+    reason = np.where(~converged & undefined, "invalid_parameters", reason)
     state = np.where(converged[:, None], state, np.nan)
     return FixedPoints(state=state, residual=res, converged=converged, reason=reason.astype(object), iterations=iters)
 
@@ -234,10 +268,14 @@ def symbolic_newton(sym, params, control, modes, max_iter=30):
     """
     g = float(params.gravity)
     x = np.asarray(initial_guess(params, control, (1,))[0], dtype=float)
+    if not (np.all(np.asarray(modes.valid)) and np.isfinite(x).all()):
+        return None  # no contact, or no finite guess: nothing to start Newton from
 
     def evaluate(x):
-        state = state_from_unknowns(x[0], x[1], params, control)
+        # x is finite here (a non-finite iterate fails the map first): math.tan, math.sin
+        # are safe, and A, x[1] are numpy scalars, whose divisions by zero give inf
         with np.errstate(all="ignore"):
+            state = state_from_unknowns(x[0], x[1], params, control)
             nxt, J, code = sym.map_and_jacobian(state, params, control, modes=modes)
             if int(code) != 0 or not (np.isfinite(nxt).all() and np.isfinite(J).all()):
                 return math.inf, None, None
@@ -245,7 +283,7 @@ def symbolic_newton(sym, params, control, modes, max_iter=30):
             A = state[0]
             dS = np.array([[-A / math.tan(x[0]), -x[1] / (g * math.sin(x[0]))], [1.0, 0.0], [0.0, 1.0 / g], [0.0, 1.0]])
             DG = J[[1, 3], :] @ dS - np.eye(2)
-        r = float(np.abs(G).max())
+            r = float(np.abs(G).max())
         return (r, G, DG) if math.isfinite(r) and np.isfinite(DG).all() else (math.inf, None, None)
 
     r, G, DG = evaluate(x)

@@ -100,7 +100,12 @@ def periodic_point(pmap, z0, fd_step=1e-5, tol=1e-9, max_iter=20):
         J = jacobian_fd(pmap, z, fd_step, scale)
         if not np.isfinite(J).all():
             return z, res, it, False
-        dz = np.linalg.solve(J - np.eye(z.size), -F)
+        try:
+            dz = np.linalg.solve(J - np.eye(z.size), -F)
+        except np.linalg.LinAlgError:  # a multiplier at exactly 1: no Newton step
+            return z, res, it, False
+        if not np.isfinite(dz).all():
+            return z, res, it, False
         # damped: never move more than 10 % of the state's scale at once
         lim = 0.1 * np.maximum(np.abs(z), 0.05)
         f = min(1.0, float(np.min(lim / np.maximum(np.abs(dz), 1e-300))))
@@ -111,9 +116,18 @@ def periodic_point(pmap, z0, fd_step=1e-5, tol=1e-9, max_iter=20):
 
 
 def multipliers(pmap, z, fd_step):
-    """Eigenvalues of the FD Jacobian at ``z`` (sorted by decreasing modulus)."""
+    """Eigenvalues of the FD Jacobian at ``z`` (sorted by decreasing modulus).
+
+    NaN multipliers when the Jacobian is not finite (a perturbed orbit failed) or LAPACK
+    fails on it.
+    """
     J = jacobian_fd(pmap, z, fd_step, _scales(z.size))
-    ev = np.linalg.eigvals(J)
+    if not np.isfinite(J).all():
+        return np.full(z.size, np.nan, dtype=complex), J
+    try:
+        ev = np.linalg.eigvals(J)
+    except np.linalg.LinAlgError:
+        return np.full(z.size, np.nan, dtype=complex), J
     return ev[np.argsort(-np.abs(ev), kind="stable")], J
 
 
@@ -138,6 +152,9 @@ def floquet_analysis(mp, impact, x_b0, v_b0, fd_step=1e-5, tol=1e-9, warmup_boun
         return out
     ev, J = multipliers(pmap, z, fd_step)
     ev2, _ = multipliers(pmap, z, fd_step / 2)
+    if not (np.isfinite(ev).all() and np.isfinite(ev2).all()):
+        out["reason"] = "multipliers_failed"
+        return out
     out.update(
         found=True,
         reason="ok",

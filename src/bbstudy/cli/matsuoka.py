@@ -64,33 +64,45 @@ def _finite_or_none(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
+def _multipliers(eigen, level: str, height: float) -> list[dict[str, float]]:
+    """The Matsuoka orbit's multipliers at one point (none where its orbit was not found;
+    a table without a single multiplier may have no columns at all)."""
+    if eigen.empty or not {"model", "stiffness_level", "target_height", "re", "im"} <= set(eigen.columns):
+        return []
+    ev = eigen[(eigen.model == "matsuoka") & (eigen.stiffness_level == level) & (eigen.target_height == height)]
+    return [{"re": float(a), "im": float(b)} for a, b in zip(ev.re, ev.im, strict=True)]
+
+
 def _run_floquet(args: argparse.Namespace) -> int:
     cfg = resolve_config(args)
     distinct_outputs([("--out", args.out), ("--eigen", args.eigen)])
     summary, eigen = stages.matsuoka_floquet(None, cfg, args.out, args.eigen, command="floquet")
-    rows = []
-    for r in summary.itertuples():
-        ev = eigen[
-            (eigen.model == "matsuoka")
-            & (eigen.stiffness_level == r.stiffness_level)
-            & (eigen.target_height == r.target_height)
-        ]
-        rows.append(
-            {
-                "level": r.stiffness_level,
-                "stiffness": float(r.stiffness),
-                "target_height": float(r.target_height),
-                "found": bool(r.found),
-                "reason": r.reason,
-                "residual": _finite_or_none(r.residual),
-                "spectral_radius": _finite_or_none(r.spectral_radius),
-                "stable": bool(r.stable),
-                "simplified_spectral_radius": float(r.simplified_spectral_radius),
-                "multipliers": [{"re": float(a), "im": float(b)} for a, b in zip(ev.re, ev.im, strict=True)],
-            }
+    rows = [
+        {
+            "level": r.stiffness_level,
+            "stiffness": float(r.stiffness),
+            "target_height": float(r.target_height),
+            "found": bool(r.found),
+            "reason": r.reason,
+            "residual": _finite_or_none(r.residual),
+            "spectral_radius": _finite_or_none(r.spectral_radius),
+            "stable": bool(r.stable),
+            "simplified_spectral_radius": _finite_or_none(r.simplified_spectral_radius),
+            "multipliers": _multipliers(eigen, r.stiffness_level, r.target_height),
+        }
+        for r in summary.itertuples()
+    ]
+    print(json.dumps(rows, sort_keys=True, allow_nan=False))
+    # An orbit not found is a finding, not a failure: its row says why (the table too).
+    missing = summary[~summary.found.astype(bool)]
+    if len(missing):
+        reasons = "; ".join(f"{reason} ({n})" for reason, n in missing.reason.value_counts().sort_index().items())
+        print(
+            f"floquet: no periodic orbit found at {len(missing)} of {len(summary)} (stiffness level, target height) "
+            f"points, rows with found false: {reasons}",
+            file=sys.stderr,
         )
-    print(json.dumps(rows, sort_keys=True))
-    return 0 if summary.found.all() else 1
+    return 0
 
 
 COMMANDS: tuple[Command, ...] = (

@@ -36,6 +36,7 @@ __all__ = [
     "UsageError",
     "add_cache_option",
     "add_config_options",
+    "cache_dir",
     "choice",
     "distinct_outputs",
     "existing_file",
@@ -43,15 +44,27 @@ __all__ = [
     "output_file",
     "parse_releases",
     "parse_starts",
+    "path_name",
     "positive_number",
+    "printable",
     "report",
     "resolve_config",
     "run_name",
     "schema_maximum",
+    "shorten",
 ]
 
 PROG = "bbstudy"
 START_FIELDS = ("amplitude", "phase", "ball_velocity")
+#: longest key or path in an error line (``allowed``: twice that; values: ConfigError cuts
+#: their repr), and longest error line
+PART_LIMIT = 200
+LINE_LIMIT = 1000
+
+# characters a terminal acts on or that break a line: C0 and C1 controls, DEL, zero-width
+# and bidirectional formatting marks, line and paragraph separators, the BOM
+_UNPRINTABLE = re.compile("[\x00-\x1f\x7f-\x9f\u200b-\u200f\u2028-\u202e\u2060-\u2069\ufeff]")
+_NAMED_ESCAPES = {"\n": "\\n", "\r": "\\r", "\t": "\\t"}
 
 
 class UsageError(ConfigError):
@@ -68,10 +81,31 @@ class Command:
     run: Callable[[argparse.Namespace], int]
 
 
+def printable(text: str) -> str:
+    """``text`` with every character a terminal would act on escaped (``\\n``, ``\\x1b``,
+    ``\\u202e``): what any printed text read from a file or the command line goes through."""
+
+    def escape(m: re.Match[str]) -> str:
+        ch = m[0]
+        return _NAMED_ESCAPES.get(ch) or (f"\\x{ord(ch):02x}" if ord(ch) < 0x100 else f"\\u{ord(ch):04x}")
+
+    return _UNPRINTABLE.sub(escape, text)
+
+
+def shorten(text: str, limit: int = PART_LIMIT) -> str:
+    """``text`` cut to ``limit`` characters (the cut marked ``...``)."""
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def report(error: ConfigError) -> None:
-    """Print ``error`` as the one line on stderr (a storage URL's password masked)."""
-    line = f"{PROG}: error: {error.detail()}".replace("\r", "\\r").replace("\n", "\\n")
-    print(mask_url_password(line), file=sys.stderr)
+    """Print ``error`` as the one line on stderr: key and what is allowed cut (to
+    :data:`PART_LIMIT` and twice that), the value's repr as :class:`ConfigError` cuts it,
+    the line to :data:`LINE_LIMIT`; a storage URL's password masked (in the value before it
+    is cut, and in the line), control characters escaped (:func:`printable`)."""
+    value = mask_url_password(error.value) if isinstance(error.value, str) else error.value
+    detail = ConfigError(shorten(error.key), value, shorten(error.allowed, 2 * PART_LIMIT)).detail()
+    line = shorten(printable(mask_url_password(f"{PROG}: error: {detail}")), LINE_LIMIT)
+    print(line, file=sys.stderr)
 
 
 # ------------------------------------------------------------------------- parser
@@ -105,9 +139,27 @@ class Parser(argparse.ArgumentParser):
     def parse_known_args(self, args: Sequence[str] | None = None, namespace: Any = None) -> Any:
         self._argv = list(sys.argv[1:] if args is None else args)
         try:
-            return super().parse_known_args(self._argv, namespace)
+            return super().parse_known_args(self._attach_dash_values(self._argv), namespace)
         except argparse.ArgumentError as err:
             raise self._usage_error(err) from None
+
+    def _attach_dash_values(self, argv: list[str]) -> list[str]:
+        """``--starts -1,0`` as ``--starts=-1,0``: argparse takes a value that starts with
+        a dash (and is not a negative number) for an option and reports the option's value
+        as missing. An option of this parser that takes one value, followed by a word that
+        starts with ``-`` and is none of this parser's options, gets that word as its value
+        (so a bad one is reported as given); words after ``--`` are left alone."""
+        options = {s for a in self._actions for s in a.option_strings}
+        takes_value = {s for a in self._actions if a.nargs is None for s in a.option_strings}
+        out: list[str] = []
+        for i, word in enumerate(argv):
+            if word == "--":
+                return out + argv[i:]
+            if out and out[-1] in takes_value and word.startswith("-") and word.split("=", 1)[0] not in options:
+                out[-1] = f"{out[-1]}={word}"
+                continue
+            out.append(word)
+        return out
 
     def _usage_error(self, err: argparse.ArgumentError) -> UsageError:
         bad = err.__context__
@@ -183,40 +235,82 @@ def positive_number(text: str) -> float:
     return value
 
 
+def _quoted(path: Path) -> str:
+    """A path inside an ``allowed`` text: quoted and cut (the value itself is cut by repr)."""
+    return repr(shorten(str(path)))
+
+
+def _path_type(name: str, check: Callable[[str, Path], None]) -> Callable[[str], Path]:
+    """A path type: ``check(text, path)`` raises :class:`BadValue`; an ``OSError`` while
+    checking (a name too long, a component that is a file) becomes one too."""
+
+    def parse(text: str) -> Path:
+        path = Path(text)
+        try:
+            check(text, path)
+        except OSError as exc:
+            raise BadValue(
+                text, "cannot be used: " + (os.strerror(exc.errno) if exc.errno else type(exc).__name__)
+            ) from None
+        return path
+
+    return _named(parse, name)
+
+
 def output_file(suffix: str) -> Callable[[str], Path]:
     """Type: a file to write, checked before anything is computed (its suffix, an existing
     writable directory, not a directory itself)."""
 
-    def parse(text: str) -> Path:
-        path = Path(text)
+    def check(text: str, path: Path) -> None:
         if path.suffix != suffix or path.name == suffix:
             raise BadValue(text, f"must be a file name ending in {suffix}")
         parent = path.parent
         if not parent.is_dir():
-            raise BadValue(text, f"directory {str(parent)!r} does not exist")
+            raise BadValue(text, f"directory {_quoted(parent)} does not exist")
         if not os.access(parent, os.W_OK | os.X_OK):
-            raise BadValue(text, f"directory {str(parent)!r} is not writable")
+            raise BadValue(text, f"directory {_quoted(parent)} is not writable")
         if path.is_dir():
             raise BadValue(text, "is a directory")
-        return path
 
-    return _named(parse, "output_file")
+    return _path_type("output_file", check)
 
 
 def existing_file(suffixes: Sequence[str] = ()) -> Callable[[str], Path]:
     """Type: an existing file (with one of ``suffixes``, if given)."""
 
-    def parse(text: str) -> Path:
-        path = Path(text)
+    def check(text: str, path: Path) -> None:
         if not path.exists():
             raise BadValue(text, "no such file")
         if not path.is_file():
             raise BadValue(text, "not a file")
         if suffixes and path.suffix not in suffixes:
             raise BadValue(text, "must be a " + " or ".join(suffixes) + " file")
-        return path
 
-    return _named(parse, "existing_file")
+    return _path_type("existing_file", check)
+
+
+def _check_cache_dir(text: str, path: Path) -> None:
+    # A directory, or one to be made (where its nearest existing ancestor is a directory).
+    # Whether it is writable is not checked: a read-only cache that holds the artifact is
+    # valid; one that must be written fails at the write (exit 1, the path and the reason).
+    for p in (path, *path.parents):
+        if p.exists():
+            if not p.is_dir():
+                raise BadValue(text, "is not a directory" if p == path else f"{_quoted(p)} is not a directory")
+            return
+
+
+#: Type: a cache directory (``--cache``): an existing directory or one that can be made.
+cache_dir = _path_type("cache_dir", _check_cache_dir)
+
+
+def _check_usable(text: str, path: Path) -> None:
+    path.exists()  # only that the OS takes the name (not too long, ...): OSError otherwise
+
+
+#: Type: any path the OS can use as a name (``--results``: whether it exists is the command's
+#: business).
+path_name = _path_type("path_name", _check_usable)
 
 
 def run_name(text: str) -> str:
@@ -271,7 +365,7 @@ def add_cache_option(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--cache",
         metavar="DIR",
-        type=Path,
+        type=cache_dir,
         default=default,
         help=f"symbolic Jacobian cache directory (default {default}: $BBSTUDY_CACHE_DIR/symbolic, "
         "else in $XDG_CACHE_HOME/bbstudy or ~/.cache/bbstudy; the DAG's is results/symbolic)",

@@ -3,15 +3,24 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 from collections.abc import Mapping
-from pathlib import Path
 from typing import Any
 
 import yaml
 
 from bbstudy import stages
-from bbstudy.cli.options import Command, UsageError, add_config_options, existing_file, resolve_config, run_name
+from bbstudy.cli.options import (
+    Command,
+    UsageError,
+    add_config_options,
+    existing_file,
+    path_name,
+    printable,
+    resolve_config,
+    run_name,
+)
 from bbstudy.io import paths
 from bbstudy.io.paths import RESULTS, SYMBOLIC_POINTER
 from bbstudy.report.runs import RUN_COLUMNS, VERDICT_MARKS
@@ -20,7 +29,9 @@ __all__ = ["COMMANDS"]
 
 
 def _add_results_option(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--results", metavar="DIR", type=Path, default=RESULTS, help=f"results folder (default {RESULTS})")
+    p.add_argument(
+        "--results", metavar="DIR", type=path_name, default=RESULTS, help=f"results folder (default {RESULTS})"
+    )
 
 
 # ------------------------------------------------------------------------- claims
@@ -58,10 +69,17 @@ def _run_claims(args: argparse.Namespace) -> int:
     cfg = {**resolve_config(args), "run": args.run}
     pointer = args.results / SYMBOLIC_POINTER.relative_to(RESULTS)
     table, markdown = (paths.output(name, args.run, args.results) for name in ("claims_table", "claims_markdown"))
+    made = not table.parent.exists()
     table.parent.mkdir(exist_ok=True)
-    _, text = stages.claims(
-        None, cfg, pointer if pointer.is_file() else None, table, markdown, command="claims", **tables
-    )
+    try:
+        _, text = stages.claims(
+            None, cfg, pointer if pointer.is_file() else None, table, markdown, command="claims", **tables
+        )
+    except BaseException:
+        if made:  # no output on a failure: not even the empty folder
+            with contextlib.suppress(OSError):
+                table.parent.rmdir()
+        raise
     print(text)
     if args.readme is not None:
         stages.claims_readme(markdown, run_dir, args.readme)
@@ -143,25 +161,31 @@ def _add_inspect(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _say(text: str) -> None:
+    """Print one line read from a file: control characters (terminal escape codes, newlines)
+    escaped, never raw (:func:`bbstudy.cli.options.printable`)."""
+    print(printable(text))
+
+
 def _print_provenance(prov: Mapping[str, Any]) -> None:
     if not prov:
-        print("provenance: none")
+        _say("provenance: none")
         return
     standard = ("config_hash", "version", "git_commit", "git_dirty", "seed")
     for key in standard:
-        print(f"{key}: {prov.get('bbstudy.' + key, 'none')}")
+        _say(f"{key}: {prov.get('bbstudy.' + key, 'none')}")
     versions = prov.get("bbstudy.versions") or {}
-    print("versions: " + " ".join(f"{k}={v}" for k, v in sorted(versions.items())))
+    _say("versions: " + " ".join(f"{k}={v}" for k, v in sorted(versions.items())))
     for key in sorted(prov):
         name = key[len("bbstudy.") :]
         if name not in (*standard, "config", "versions"):
-            print(f"{name}: {prov[key]}")
+            _say(f"{name}: {prov[key]}")
     config = prov.get("bbstudy.config")
     if config is not None:
-        print("config:")
+        _say("config:")
         text = yaml.safe_dump(config, sort_keys=True, default_flow_style=False, allow_unicode=False)
         for line in text.splitlines():
-            print("  " + line)
+            _say("  " + line)
 
 
 def _run_inspect(args: argparse.Namespace) -> int:
@@ -169,16 +193,16 @@ def _run_inspect(args: argparse.Namespace) -> int:
         info = stages.inspect(args.file)
     except stages.UnreadableFile as exc:
         raise UsageError("FILE", str(args.file), str(exc)) from None
-    print(f"file: {info['path']}")
-    print(f"format: {info['format']}")
+    _say(f"file: {info['path']}")
+    _say(f"format: {info['format']}")
     if info["format"] == "parquet":
-        print(f"rows: {info['rows']}")
-        print(f"columns: {', '.join(info['columns'])}")
+        _say(f"rows: {info['rows']}")
+        _say(f"columns: {', '.join(info['columns'])}")
     else:
-        print(f"messages: {info['messages']}")
-        print("topics:")
+        _say(f"messages: {info['messages']}")
+        _say("topics:")
         for topic, count in info["topics"].items():
-            print(f"  {topic}: {count}")
+            _say(f"  {topic}: {count}")
     _print_provenance(info["provenance"])
     return 0
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 from pathlib import Path
 
 from bbstudy import stages
@@ -63,9 +64,18 @@ def _add_sensitivity(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--fail-running",
         action="store_true",
-        help="first fail every trial left RUNNING by a killed worker and queue its parameters again "
-        "(the journal file has no heartbeat that would tell); only when no other worker is running "
-        "on this storage",
+        help="first fail every trial left RUNNING and queue its parameters again, whoever runs it. "
+        "Not needed on the journal file: every process running trials holds it open (flock), and a "
+        "trial left RUNNING once no other process holds it (its worker was killed) is failed and run "
+        "again anyway; only for workers that cannot be seen so (a file system without flock)",
+    )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="resume from a damaged journal file (cut mid-line by a crash or a full disk, or with "
+        "foreign bytes): keep its intact lines, move the damaged rest beside it to "
+        "journal.log.damaged-<n> (said on stderr) and continue the study to --trials. Without it a "
+        "damaged journal is an error and is left as it is. Journal file only",
     )
     p.add_argument(
         "--out-dir",
@@ -87,6 +97,38 @@ def _writable_out_dir(out_dir: Path) -> Path:
     return out_dir
 
 
+_RESUME_HINT = (
+    "rerun with --resume to keep its intact lines (the rest is moved beside it, to journal.log.damaged-<n>), "
+    "or remove it to start the study afresh"
+)
+
+
+def _check_journal(path: Path, resume: bool) -> None:
+    """A damaged journal: an error (the file untouched), or with ``resume`` its damaged
+    tail moved aside (one line on stderr)."""
+    from bbstudy.studies.sensitivity import journal
+
+    try:
+        if not resume:
+            damage = journal.check_journal(path)
+            if damage is not None:
+                raise UsageError("journal", str(path), f"{damage.what()}; {_RESUME_HINT}")
+            return
+        moved = journal.move_damaged_tail(path)
+    except journal.JournalInUse:
+        raise UsageError(
+            "--resume", str(path), "the journal is held by other running processes; stop them first"
+        ) from None
+    if moved is not None:
+        print(f"bbstudy: {moved.describe()}", file=sys.stderr)
+
+
+def _from_the_database(exc: BaseException) -> bool:
+    """An error of SQLAlchemy or the PostgreSQL driver (whose text may name the server)."""
+    module = type(exc).__module__ or ""
+    return module.split(".")[0] in ("sqlalchemy", "psycopg2")
+
+
 def _run_sensitivity(args: argparse.Namespace) -> int:
     # slow imports (optuna, pandas: ~0.7 s), which --help and a usage error of another command do not need
     from bbstudy.io.tables import read_table
@@ -99,23 +141,35 @@ def _run_sensitivity(args: argparse.Namespace) -> int:
     out_dir = _writable_out_dir(args.out_dir or output("sensitivity_trials", cfg["run"]).parent)
     try:
         spec = sens.parse_storage(args.storage, out_dir)
+        if spec.kind == "rdb" and args.resume:
+            raise UsageError("--resume", True, "applies to the journal file only (without --storage)")
         if spec.kind == "rdb":  # connect (and create Optuna's tables) before computing anything
             with sens.open_storage(spec):
                 pass
     except sens.StorageError as exc:
         raise UsageError("--storage", mask_url_password(str(args.storage)), str(exc)) from None
+    if spec.kind == "journal":
+        _check_journal(Path(spec.location), args.resume)
 
-    report, paths = stages.sensitivity(
-        cfg,
-        out_dir,
-        storage=spec,
-        trials=n_trials,
-        workers=args.workers,
-        worker_index=args.worker_index,
-        cache=args.cache,
-        fail_running=args.fail_running,
-        command="sensitivity",
-    )
+    try:
+        report, paths = stages.sensitivity(
+            cfg,
+            out_dir,
+            storage=spec,
+            trials=n_trials,
+            workers=args.workers,
+            worker_index=args.worker_index,
+            cache=args.cache,
+            fail_running=args.fail_running,
+            command="sensitivity",
+        )
+    except sens.JournalDamaged as exc:  # damaged while the study ran (by another process)
+        raise UsageError("journal", str(exc.path), f"{exc.what()}; {_RESUME_HINT}") from None
+    except Exception as exc:
+        if spec.kind == "rdb" and _from_the_database(exc):  # a connection lost under way: a fault, not a bug
+            print(mask_url_password(f"bbstudy: error: --storage: {sens.storage.one_line(exc)}"), file=sys.stderr)
+            return 1
+        raise
     print(f"study: {report.study_name} in {report.storage}")
     print(
         f"trials: {report.total} of {n_trials} ({report.complete} complete, {report.failed} failed, "
@@ -133,14 +187,19 @@ def _run_sensitivity(args: argparse.Namespace) -> int:
         f"with {args.workers} worker(s); objective {report.objective_ms:.2f} ms/trial (fixed point + Jacobian)"
     )
     if paths is None:
-        lost = (
-            f"on PostgreSQL they are failed and run again once they miss their heartbeat for {spec.grace_period} s"
-            if spec.kind == "rdb"
-            else "on the journal file, rerun with --fail-running when no other worker is running"
-        )
+        if spec.kind == "rdb":
+            lost = (
+                f"on PostgreSQL they are failed and run again once they miss their heartbeat for {spec.grace_period} s"
+            )
+        elif report.lock_supported:
+            lost = (
+                "on the journal file they are failed and run again by the first run that finds no other process on it"
+            )
+        else:
+            lost = "this file system has no flock: rerun with --fail-running when no other worker is running"
         print(
             f"not exported: {report.running} trial(s) still running in other workers; rerun this command when they "
-            f"are done (it runs no new trial) to export the tables. Trials of a killed worker stay running: {lost}"
+            f"are done (it runs no new trial) to export the tables. Trials of a killed worker: {lost}"
         )
         return 0
     trials = read_table(paths["trials"])[0]

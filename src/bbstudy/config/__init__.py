@@ -29,6 +29,7 @@ import yaml
 
 from bbstudy.config.errors import MISSING, ConfigError, _allowed_keys
 from bbstudy.config.validation import check_config
+from bbstudy.config.yaml_input import load_yaml_file, load_yaml_text
 
 
 def _packaged(name: str) -> Path:
@@ -87,17 +88,7 @@ def load_schema(path: str | os.PathLike | None = None) -> dict:
 
 
 def _read_yaml_mapping(path: Path) -> dict:
-    try:
-        with Path(path).open(encoding="utf-8") as fh:
-            data = yaml.safe_load(fh)
-    except FileNotFoundError:
-        raise ConfigError("config", str(path), "no such file") from None
-    except IsADirectoryError:
-        raise ConfigError("config", str(path), "is a directory, not a YAML file") from None
-    except yaml.YAMLError as exc:
-        where = getattr(exc, "problem_mark", None)
-        at = f" at line {where.line + 1}, column {where.column + 1}" if where else ""
-        raise ConfigError("config", str(path), f"is not valid YAML{at}") from None
+    data = load_yaml_file(path)
     if data is None:
         data = {}
     if not isinstance(data, dict):
@@ -179,10 +170,7 @@ _NUMBER_RE = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
 
 
 def _parse_override_value(key: str, text: str, current: Any) -> Any:
-    try:
-        value = yaml.safe_load(text)
-    except yaml.YAMLError:
-        raise ConfigError(key, text, "is not a valid YAML value") from None
+    value = load_yaml_text(text, key, text)
     is_number = isinstance(current, (int, float)) and not isinstance(current, bool)
     if is_number and isinstance(value, str) and _NUMBER_RE.match(value.strip()):
         value = float(value)

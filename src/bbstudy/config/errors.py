@@ -28,16 +28,23 @@ class ConfigError(Exception):
         The offending value (:data:`MISSING` when a required key is absent).
     allowed : str
         What is allowed instead, e.g. ``must be > 0 (ball mass m_b [kg])``.
+    source : str, optional
+        Where the value came from (a config file, ``--config``).
 
     Notes
     -----
-    ``str(error)`` is one line: ``config error: <key> = <value!r>: <allowed>``.
+    ``str(error)`` is one line: ``config error: <key> = <value!r>: <allowed>``, or
+    ``config error in <source>: ...`` when the source (a file, ``--config``) is known.
+    Keys and values are cut to a readable length.
     """
 
-    def __init__(self, key: str, value: Any, allowed: str):
-        self.key = str(key)
+    def __init__(self, key: str, value: Any, allowed: str, source: str | None = None):
+        key = " ".join(str(key).split())
+        # A key is echoed, never trusted: a 100 000-character one is cut like a value.
+        self.key = key if len(key) <= 120 else key[:117] + "..."
         self.value = value
         self.allowed = " ".join(str(allowed).split())  # one line, whatever the source
+        self.source = None if source is None else " ".join(str(source).split())[:200]
         super().__init__(self.detail())
 
     def detail(self) -> str:
@@ -45,13 +52,14 @@ class ConfigError(Exception):
         return f"{self.key} = {_one_line_repr(self.value)}: {self.allowed}"
 
     def __str__(self) -> str:
-        return f"config error: {self.detail()}"
+        where = f" in {self.source}" if self.source else ""
+        return f"config error{where}: {self.detail()}"
 
 
 def _one_line_repr(value: Any) -> str:
     # repr of a str never has a raw newline; of a nested dict neither: keep it short.
     text = repr(value)
-    return text if len(text) <= 200 else text[:197] + "..."
+    return text if len(text) <= 100 else text[:97] + "..."
 
 
 def _allowed_keys(node: Mapping, where: str) -> str:

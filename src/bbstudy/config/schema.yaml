@@ -39,6 +39,7 @@ properties:
   run:
     type: string
     pattern: "^[A-Za-z0-9][A-Za-z0-9_.-]*$"
+    maxLength: 64
     description: run name; outputs go to results/<run>/
   seed: {type: integer, minimum: 0, maximum: 4294967295, description: "root seed [-]"}
   gravity: {$ref: "#/$defs/positive", description: "gravity g [m/s^2]"}

@@ -40,6 +40,7 @@ _KEYWORD_RANK = {
     "pattern": 4,
     "minItems": 5,
     "maxItems": 5,
+    "maxLength": 4,
 }
 
 
@@ -140,6 +141,8 @@ def _candidates(error: jsonschema.ValidationError, root: dict) -> list[tuple[lis
         allowed = f"must be {val!r}"
     elif kw == "pattern":
         allowed = f"must match the pattern {val}"
+    elif kw == "maxLength":
+        allowed = f"must be at most {val} characters"
     elif kw == "minItems":
         allowed = f"must be a list of at least {val} item(s)"
     elif kw == "maxItems":
@@ -155,8 +158,19 @@ def _path_sort_key(path: Sequence[Any]) -> tuple:
     return (len(path), tuple((0, p, "") if isinstance(p, int) else (1, 0, str(p)) for p in path))
 
 
+def _too_large(value: Any) -> bool:
+    # An integer beyond a double's range (a 400-digit ball mass) has no float: every
+    # computation would overflow, so it fails like inf does.
+    if isinstance(value, int) and not isinstance(value, bool):
+        try:
+            float(value)
+        except OverflowError:
+            return True
+    return False
+
+
 def _non_finite(node: Any, path: list) -> Iterable[list]:
-    if isinstance(node, float) and not math.isfinite(node):
+    if (isinstance(node, float) and not math.isfinite(node)) or _too_large(node):
         yield path
     elif isinstance(node, dict):
         for k in node:
@@ -186,7 +200,9 @@ def _first_error(cfg: Mapping, schema: dict) -> ConfigError | None:
         for path, kw, exc in _candidates(error, schema):
             found.append(((_path_sort_key(path), _KEYWORD_RANK.get(kw, 9), kw, exc.allowed), exc))
     for path in _non_finite(cfg, []):
-        exc = ConfigError(_dotted(path), _value_at(cfg, path), _with_description(schema, path, "must be finite"))
+        value = _value_at(cfg, path)
+        allowed = "must be finite" + (" (within a double's range, below 1.8e308)" if _too_large(value) else "")
+        exc = ConfigError(_dotted(path), value, _with_description(schema, path, allowed))
         found.append(((_path_sort_key(path), _KEYWORD_RANK["finite"], "finite", exc.allowed), exc))
     if not found:
         return None

@@ -145,12 +145,25 @@ def map_step(amplitude, x_b, v_b, x_r, params, control, modes=None):
     code : ndarray of int8
         Status of the cycle.
     """
-    phase = racket_phase(x_r, amplitude)
-    flight = flight_time(x_b - params.ball_radius, v_b, params.gravity)
-    code = classify_cycle(phase, flight, amplitude, v_b)
-    with np.errstate(invalid="ignore", over="ignore"):
+    if modes is None:
+        modes = contact_modes(params)
+    with np.errstate(all="ignore"):  # an overflow is a failure of the row, classified here
+        phase = racket_phase(x_r, amplitude)
+        flight = flight_time(x_b - params.ball_radius, v_b, params.gravity)
+        code = classify_cycle(phase, flight, amplitude, v_b)
         cycle = contact_cycle(amplitude, phase, flight, x_b, v_b, params, control, modes)
-    return phase, flight, cycle, code
+    return phase, flight, cycle, _undefined_contact(code, modes)
+
+
+def _undefined_contact(code, modes):
+    """``code`` with ``diverged`` where the cycle's contact is undefined (first failure wins).
+
+    A parameter set whose contact dynamics overflow (:func:`bbstudy.model.contact.contact_defined`)
+    or cannot be decomposed has no contact ``k + 1``: the cycle fails at row ``k``, as the
+    continuous simulator fails it before integrating the contact.
+    """
+    bad = np.broadcast_to(~np.asarray(modes.valid), np.shape(code))
+    return np.where((code == st.OK) & bad, st.DIVERGED, code).astype(np.int8)
 
 
 def start_state(amplitude, phase, ball_velocity, ball_radius):
@@ -240,15 +253,17 @@ def reduced_map(state, params, control, modes=None):
         Status (:mod:`bbstudy.model.status`).
     """
     state = np.asarray(state, float)
+    if modes is None:
+        modes = contact_modes(params)
     A, phi, dt, v = (state[..., i] for i in range(4))
-    x_r = A * np.sin(phi)
-    with np.errstate(invalid="ignore", over="ignore"):
+    with np.errstate(all="ignore"):  # an overflow is a failure of the row, classified here
+        x_r = A * np.sin(phi)
         cycle = contact_cycle(A, phi, dt, x_r + params.ball_radius, v, params, control, modes)
         phi_next = racket_phase(cycle.x_r, cycle.amplitude_next)
         # reduced coordinates: the ball leaves at its radius, x_b - r = x_r (eq. 12)
         dt_next = flight_time(cycle.x_r, cycle.v_b, params.gravity)
-    code = classify_cycle(phi, dt, A, v)
-    next_code = classify_cycle(phi_next, dt_next, cycle.amplitude_next, cycle.v_b)
+        code = _undefined_contact(classify_cycle(phi, dt, A, v), modes)
+        next_code = classify_cycle(phi_next, dt_next, cycle.amplitude_next, cycle.v_b)
     code = np.where(code != st.OK, code, next_code).astype(np.int8)
     nxt = np.stack([cycle.amplitude_next, phi_next, dt_next, cycle.v_b], axis=-1)
     nxt[code != st.OK] = np.nan

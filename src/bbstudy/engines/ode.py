@@ -8,10 +8,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from bbstudy.model import status as st
-from bbstudy.model.contact import contact_rhs
+from bbstudy.model.contact import contact_defined, contact_rhs
+from bbstudy.model.integration import integrate
 from bbstudy.model.matsuoka import MatsuokaRacket
 from bbstudy.model.registry import CONTACT_ENDS
 
@@ -112,6 +112,12 @@ def simulate_continuous(
     Returns
     -------
     ContinuousRun
+        A run that fails stops at the failed row, which carries the status code: ``diverged``
+        when the parameters give no finite contact dynamics
+        (:func:`bbstudy.model.contact.contact_defined`; row 0, nothing is integrated),
+        ``solver`` when DOP853 fails, including a segment (flight to the apex, to the
+        contact, a contact) that needs more than
+        :data:`~bbstudy.model.integration.MAX_STEPS` steps (a very stiff contact).
     """
     if contact_end not in CONTACT_ENDS:
         raise ValueError(f"contact_end {contact_end!r} is not one of {CONTACT_ENDS}")
@@ -122,13 +128,18 @@ def simulate_continuous(
     t = float(t0)
     x_b, v_b = map(float, ball)
     x_r, v_r = map(float, racket)
-    solver = {"method": "DOP853", "rtol": rtol, "atol": atol}
+    solver = {"rtol": rtol, "atol": atol}
+    # parameters that overflow the contact (m_b = 1e308, T_c = 1e-308) fail the run before
+    # it is integrated, as the map fails it (engines.map), instead of NaN derivatives
+    contact_ok = bool(np.all(contact_defined(params)))
     # In flight the racket is on its reference (MODEL 3) unless the generator models the
     # arm's deviation there too (the Matsuoka arm: x_r = x_u + e).
     racket_in_flight = getattr(generator, "racket_in_flight", None) or (lambda tt, ss: generator.kinematics(tt, ss)[:2])
 
     for k in range(int(n_bounces)):
         s, code = generator.on_contact_end(t, (x_b, v_b), (x_r, v_r), s)
+        if code == st.OK and not contact_ok:
+            code = st.DIVERGED
         row = {
             "k": k,
             "t": t,
@@ -169,7 +180,7 @@ def simulate_continuous(
         y = np.concatenate(([x_b, v_b], s))
         t_seg, events, touched = t, (contact_start, apex_event), False
         while not touched:
-            sol = solve_ivp(flight_rhs, (t_seg, t_stop), y, events=events, dense_output=rec is not None, **solver)
+            sol = integrate(flight_rhs, (t_seg, t_stop), y, events=events, dense_output=rec is not None, **solver)
             if sol.status != 1:
                 row["status"] = st.SOLVER if sol.status == -1 else st.FLIGHT
                 break
@@ -215,11 +226,11 @@ def simulate_continuous(
         separation.terminal, separation.direction = True, 1
         y0 = np.concatenate(([x_b, x_r, v_b, v_r], s))
         if contact_end == "fixed":
-            sol = solve_ivp(contact_ode, (t_c, t_c + T_c), y0, dense_output=rec is not None, **solver)
+            sol = integrate(contact_ode, (t_c, t_c + T_c), y0, dense_output=rec is not None, **solver)
             ok = sol.status == 0
             t_end, y_end = float(sol.t[-1]), sol.y[:, -1]
         else:
-            sol = solve_ivp(
+            sol = integrate(
                 contact_ode,
                 (t_c, t_c + MAX_CONTACT_FACTOR * T_c),
                 y0,

@@ -3,7 +3,7 @@
 Each Parquet table and MCAP log carries the resolved configuration, its hash, the
 package version, the git commit, the versions of Python and of every runtime dependency
 of the package (with their compiled companions: :data:`VERSIONED_PACKAGES`) and the
-sha256 of ``requirements.lock`` (when the package runs from its checkout), as a flat
+sha256 of the runtime lock ``requirements/runtime.txt`` (when the package runs from its checkout), as a flat
 ``str -> str`` map under the ``bbstudy.`` prefix. There is deliberately no timestamp:
 the same configuration and code give the same bytes, so outputs can be compared by
 checksum. Passwords inside URLs (an Optuna storage such as
@@ -19,7 +19,7 @@ import platform
 import re
 import subprocess
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from importlib import metadata as importlib_metadata
 from pathlib import Path
 from typing import Any
@@ -39,6 +39,8 @@ __all__ = [
     "mask_url_password",
     "package_versions",
     "provenance_metadata",
+    "register_secret",
+    "register_url_secrets",
 ]
 
 #: Prefix of every provenance key.
@@ -55,7 +57,7 @@ COMPANIONS = {
 }
 
 #: The pinned environment beside the package in its checkout (the lock of ``make``).
-LOCK_FILE = "requirements.lock"
+LOCK_FILE = "requirements/runtime.txt"
 
 
 def _normalise(name: str) -> str:
@@ -101,13 +103,149 @@ def _runtime_requirements() -> tuple[str, ...]:
 #: same command record the same versions.
 VERSIONED_PACKAGES = _runtime_requirements()
 
-# scheme://user:password@host — userinfo cannot contain / ? # @ (RFC 3986), so the
-# password ends at the first of those; a port ("host:8080/") has no "@" and is kept.
-_URL_PASSWORD_RE = re.compile(r"(?P<head>[A-Za-z][A-Za-z0-9+.\-]*://[^\s/?#@:]*:)(?P<password>[^\s/?#@]+)(?P<at>@)")
+#: what a masked secret is replaced by
+MASK = "***"
+#: secrets shorter than this are masked inside URLs only, never as bare text (masking
+#: every "pw" or "1" of a text would garble it and protect nothing)
+MIN_SECRET_LENGTH = 4
+#: the environment variable libpq (psycopg2) reads a password from
+PASSWORD_ENV = "PGPASSWORD"
+
+_SCHEME_RE = re.compile(r"(?<![A-Za-z0-9+.\-])[A-Za-z][A-Za-z0-9+.\-]*://")
+# a URL ends at white space or a quote around it (a password with either is still
+# masked by value once seen: register_secret)
+_URL_END_RE = re.compile(r"[\s'\"<>`]")
+# the user, up to the first ":" (it may hold an unescaped "@", as Azure's "user@server")
+_USER_RE = re.compile(r"[^/?#:]*:")
+# what follows the "@" that ends the userinfo: a host[:port] without another "@", then a
+# path, a query, a fragment or the end
+_HOST_RE = re.compile(r"[^/?#@]*(?:[/?#]|$)")
+# "host:8080/path?mail=a@b" has no password: a port, then a path or a query
+_PORT_RE = re.compile(r"\d+[/?#]")
+# password=... in a URL query (?password=, &sslpassword=) or a libpq key=value string
+_PASSWORD_PARAM_RE = re.compile(
+    r"(?i)(?P<key>(?<![A-Za-z0-9_])(?:ssl)?password\s*=\s*)(?P<value>'[^']*'|\"[^\"]*\"|[^\s&#;'\"]+)"
+)
+
+_SECRETS: set[str] = set()
+
+
+def register_secret(secret: str | None) -> None:
+    """Mask ``secret`` as bare text too, from now on, in every :func:`mask_url_password`.
+
+    For a password that a library may echo out of its URL (a host name that took part of
+    it, a decoded form); secrets shorter than :data:`MIN_SECRET_LENGTH` are ignored.
+    """
+    if secret and len(secret) >= MIN_SECRET_LENGTH:
+        _SECRETS.add(str(secret))
+
+
+def _secret_forms(secret: str) -> set[str]:
+    """A secret as it may appear in a text: as is, percent-decoded or -encoded, escaped
+    inside a JSON or Python string literal."""
+    from urllib.parse import quote, unquote
+
+    forms = {secret, unquote(secret), quote(secret, safe=""), quote(secret, safe="/"), json.dumps(secret)[1:-1]}
+    forms.add(repr(secret)[1:-1])
+    return {f for f in forms if len(f) >= MIN_SECRET_LENGTH}
+
+
+def _url_passwords(text: str) -> Iterator[tuple[int, int]]:
+    """(start, end) of the password of every ``scheme://user:password@host...`` in ``text``."""
+    done = 0
+    for match in _SCHEME_RE.finditer(text):
+        start = match.end()
+        if start < done:
+            continue
+        end_match = _URL_END_RE.search(text, start)
+        url = text[start : end_match.start() if end_match else len(text)]
+        user = _USER_RE.match(url)
+        if user is None:
+            continue
+        at = url.find("@", user.end())
+        while at != -1 and not _HOST_RE.match(url, at + 1):
+            at = url.find("@", at + 1)  # an "@" inside the password: the userinfo ends at a later one
+        password = url[user.end() : at] if at != -1 else ""
+        if not password or _PORT_RE.match(password):
+            continue
+        done = start + at
+        yield start + user.end(), done
+
+
+def _mask_urls(text: str) -> str:
+    out, done = [], 0
+    for start, end in _url_passwords(text):
+        out.append(text[done:start])
+        out.append(MASK)
+        done = end
+    out.append(text[done:])
+    return "".join(out)
+
+
+def _mask_params(text: str) -> str:
+    return _PASSWORD_PARAM_RE.sub(lambda m: f"{m['key']}{MASK}", text)
+
+
+def register_url_secrets(url: str) -> None:
+    """:func:`register_secret` every password of a URL (of its userinfo and its query),
+    as written and percent-decoded, and the pieces of one holding ``@`` or ``/`` that
+    another URL parser may take for a host or a path (SQLAlchemy's password ends at the
+    first ``@``, libpq's at the first ``@`` or ``/``)."""
+    from urllib.parse import unquote
+
+    passwords = [url[start:end] for start, end in _url_passwords(url)]
+    passwords += [m["value"].strip("'\"") for m in _PASSWORD_PARAM_RE.finditer(url)]
+    for password in passwords:
+        for secret in {password, unquote(password), *re.split(r"[@/]", password)}:
+            register_secret(secret)
+
+
+def _mask_literals(text: str) -> str:
+    import os
+
+    secrets = set(_SECRETS)
+    env = os.environ.get(PASSWORD_ENV)
+    if env and len(env) >= MIN_SECRET_LENGTH:
+        secrets.add(env)
+    forms = {f for s in secrets for f in _secret_forms(s) if f in text}
+    for form in sorted(forms, key=len, reverse=True):
+        text = text.replace(form, MASK)
+    return text
+
+
+def _mask_text(text: str) -> str:
+    return _mask_literals(_mask_params(_mask_urls(text)))
+
+
+def _mask_json_strings(value: Any) -> Any:
+    if isinstance(value, str):
+        return _mask_text(value)
+    if isinstance(value, dict):
+        return {_mask_text(k): _mask_json_strings(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_mask_json_strings(v) for v in value]
+    return value
 
 
 def mask_url_password(text: str) -> str:
-    """Replace the password of every ``scheme://user:password@host`` in a string.
+    """Mask every password in a string: of URLs, of query parameters, and known secrets.
+
+    Masked (replaced by ``***``):
+
+    * the password of every ``scheme://user:password@host...``, also when it holds an
+      unescaped ``/``, ``?``, ``#`` or ``@`` (the userinfo ends at the first ``@``
+      followed by a host), percent-escaped or not, whatever the scheme
+      (``postgresql+psycopg2://``);
+    * the value of every ``password=`` and ``sslpassword=`` (a URL's query, a libpq
+      ``key=value`` string);
+    * as bare text, anywhere: each secret registered (:func:`register_secret`,
+      :func:`register_url_secrets`: a storage URL's passwords, which a library may echo
+      in parts) in its plain, percent-decoded, percent-encoded and string-escaped forms,
+      and the value of ``$PGPASSWORD`` (which libpq reads), as it is when called; but not
+      a secret shorter than :data:`MIN_SECRET_LENGTH`.
+
+    A text that was JSON stays JSON: if masking a bare secret would break it, the
+    secret is masked in its strings only.
 
     Parameters
     ----------
@@ -123,8 +261,20 @@ def mask_url_password(text: str) -> str:
     --------
     >>> mask_url_password("postgresql://optuna:s3cret@db:5432/study")
     'postgresql://optuna:***@db:5432/study'
+    >>> mask_url_password("postgresql://optuna@db/study?password=s3cret&sslmode=require")
+    'postgresql://optuna@db/study?password=***&sslmode=require'
     """
-    return _URL_PASSWORD_RE.sub(lambda m: f"{m['head']}***{m['at']}", text)
+    masked = _mask_text(text)
+    if masked != text and text and text[0] in '{["':
+        try:
+            value = json.loads(text)
+        except ValueError:
+            return masked
+        try:
+            json.loads(masked)
+        except ValueError:  # a bare secret inside a number or between strings
+            return canonical_json(_mask_json_strings(value))
+    return masked
 
 
 def _mask_tree(value: Any) -> Any:
@@ -197,7 +347,7 @@ def git_info() -> tuple[str, str]:
 
 @functools.lru_cache(maxsize=1)
 def lock_hash() -> str:
-    """sha256 (hex) of ``requirements.lock`` at the root of the package's checkout.
+    """sha256 (hex) of the runtime lock ``requirements/runtime.txt`` at the root of the package's checkout.
 
     Returns
     -------

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import errno
+import json
 import os
+import re
 import warnings
 from collections.abc import Mapping
 from typing import Any
@@ -15,7 +18,7 @@ from bbstudy.io.atomic import atomic_output
 from bbstudy.io.provenance import decode_provenance, provenance_metadata
 from bbstudy.io.units import MissingUnitWarning, field_metadata, missing_units
 
-__all__ = ["PARQUET_OPTIONS", "column_units", "read_table", "write_table"]
+__all__ = ["PARQUET_OPTIONS", "UnreadableTable", "column_units", "read_table", "write_table"]
 
 #: Fixed writer settings: the defaults of pyarrow may change between versions, and a
 #: changed default would change the bytes of every output.
@@ -32,6 +35,23 @@ PARQUET_OPTIONS: dict[str, Any] = {
     "write_page_checksum": False,
     "store_schema": True,
 }
+
+
+class UnreadableTable(pa.ArrowInvalid):
+    """An input table that cannot be read as a table of bbstudy's (truncated, corrupted,
+    not Parquet, or its provenance not JSON): :attr:`path` names it, :attr:`reason` says
+    why in one line. A ``pyarrow.ArrowInvalid`` (so a ``ValueError``), as before."""
+
+    def __init__(self, path: str | os.PathLike, reason: str):
+        self.path = os.fspath(path)
+        self.reason = reason
+        super().__init__(f"{self.path}: {reason}")
+
+
+def _read_failure(path: str | os.PathLike, exc: BaseException) -> UnreadableTable:
+    # pyarrow repeats the path in its message: once (in the error's path) is enough
+    message = re.sub(r"^(?:Could not open Parquet input source '[^']*':\s*)", "", " ".join(str(exc).split()))
+    return UnreadableTable(path, f"not a readable Parquet table ({type(exc).__name__}: {message[:160]})")
 
 
 def write_table(
@@ -108,9 +128,24 @@ def read_table(path: str | os.PathLike) -> tuple[pd.DataFrame, dict[str, Any]]:
     provenance : dict
         ``bbstudy.*`` entries, with ``bbstudy.config`` and ``bbstudy.versions``
         JSON-decoded (:func:`bbstudy.io.provenance.decode_provenance`).
+
+    Raises
+    ------
+    UnreadableTable
+        The file is not a readable Parquet table (truncated, corrupted) or its provenance
+        is not valid JSON. (An ``OSError``, e.g. a missing file, names ``path``.)
     """
-    table = pq.read_table(str(path))
-    return table.to_pandas(), decode_provenance(table.schema.metadata or {})
+    try:
+        table = pq.read_table(str(path))
+        return table.to_pandas(), decode_provenance(table.schema.metadata or {})
+    except OSError as exc:  # pyarrow's name no file, and its FileNotFoundError no errno either
+        if exc.filename is None and exc.errno is not None:
+            exc.filename = os.fspath(path)
+        elif exc.filename is None and isinstance(exc, FileNotFoundError):
+            raise FileNotFoundError(errno.ENOENT, os.strerror(errno.ENOENT), os.fspath(path)) from exc
+        raise
+    except (pa.ArrowException, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
+        raise _read_failure(path, exc) from exc
 
 
 def column_units(schema: pa.Schema) -> dict[str, str]:

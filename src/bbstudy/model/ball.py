@@ -49,16 +49,20 @@ def ball_stiffness(ball_mass, arm_stiffness, racket_mass, contact_time, rule="pa
     k_b : float or ndarray
         Ball stiffness [N/m]. For ``modal`` inside its forbidden window
         (:func:`modal_forbidden_window`) the value is not positive; callers reject it.
+        Where the arithmetic overflows (schema-valid extremes such as ``m_b = 1e308`` kg
+        or ``T_c = 1e-308`` s) it is ``inf`` or NaN, without a warning: the contact is then
+        undefined and the engines fail the run (:func:`bbstudy.model.contact.contact_defined`).
     """
-    w2 = contact_frequency(contact_time) ** 2
-    m_b = np.asarray(ball_mass, dtype=float)
-    k_r = np.asarray(arm_stiffness, dtype=float)
-    m_r = np.asarray(racket_mass, dtype=float)
-    if rule == "paper":
-        return w2 * m_b * (k_r + w2 * m_r) / (k_r + w2 * (m_r + m_b))
-    if rule == "modal":
+    if rule not in BALL_STIFFNESS_RULES:
+        raise ValueError(f"ball stiffness rule {rule!r} is not one of {BALL_STIFFNESS_RULES}")
+    with np.errstate(all="ignore"):
+        w2 = contact_frequency(contact_time) ** 2
+        m_b = np.asarray(ball_mass, dtype=float)
+        k_r = np.asarray(arm_stiffness, dtype=float)
+        m_r = np.asarray(racket_mass, dtype=float)
+        if rule == "paper":
+            return w2 * m_b * (k_r + w2 * m_r) / (k_r + w2 * (m_r + m_b))
         return w2 * m_b * (k_r - w2 * m_r) / (k_r - w2 * (m_r + m_b))
-    raise ValueError(f"ball stiffness rule {rule!r} is not one of {BALL_STIFFNESS_RULES}")
 
 
 def modal_forbidden_window(ball_mass, racket_mass, contact_time):
@@ -75,9 +79,11 @@ def modal_forbidden_window(ball_mass, racket_mass, contact_time):
     -------
     (low, high) : tuple of float
         ``(w^2 m_r, w^2 (m_r + m_b))`` [N/m]; ``k_r`` in ``[low, high]`` is invalid.
+        ``inf`` where the arithmetic overflows (a tiny ``T_c``), never an exception.
     """
-    w2 = float(contact_frequency(contact_time)) ** 2
-    return w2 * racket_mass, w2 * (racket_mass + ball_mass)
+    with np.errstate(all="ignore"):
+        w2 = np.square(contact_frequency(contact_time))
+        return float(w2 * racket_mass), float(w2 * (racket_mass + ball_mass))
 
 
 def ball_damping(ball_stiffness, ball_mass, quality_factor):
@@ -95,9 +101,11 @@ def ball_damping(ball_stiffness, ball_mass, quality_factor):
     Returns
     -------
     c_b : float or ndarray
-        Ball damping [N s/m].
+        Ball damping [N s/m]; ``inf`` or NaN, without a warning, where the arithmetic
+        overflows (as :func:`ball_stiffness`).
     """
-    return np.sqrt(np.asarray(ball_stiffness) * np.asarray(ball_mass)) / np.asarray(quality_factor)
+    with np.errstate(all="ignore"):
+        return np.sqrt(np.asarray(ball_stiffness) * np.asarray(ball_mass)) / np.asarray(quality_factor)
 
 
 def rigid_floor_restitution(quality_factor):

@@ -34,14 +34,15 @@ def contact_matrix(p):
     M = np.zeros((*shape, 4, 4))
     M[..., 0, 2] = 1.0
     M[..., 1, 3] = 1.0
-    M[..., 2, 0] = -k_b / m_b
-    M[..., 2, 1] = k_b / m_b
-    M[..., 2, 2] = -c_b / m_b
-    M[..., 2, 3] = c_b / m_b
-    M[..., 3, 0] = k_b / m_r
-    M[..., 3, 1] = -(k_r + k_b) / m_r
-    M[..., 3, 2] = c_b / m_r
-    M[..., 3, 3] = -(c_r + c_b) / m_r
+    with np.errstate(all="ignore"):  # extreme parameters overflow: see contact_defined
+        M[..., 2, 0] = -k_b / m_b
+        M[..., 2, 1] = k_b / m_b
+        M[..., 2, 2] = -c_b / m_b
+        M[..., 2, 3] = c_b / m_b
+        M[..., 3, 0] = k_b / m_r
+        M[..., 3, 1] = -(k_r + k_b) / m_r
+        M[..., 3, 2] = c_b / m_r
+        M[..., 3, 3] = -(c_r + c_b) / m_r
     return M
 
 
@@ -58,9 +59,32 @@ def contact_constant_forcing(p):
     g = np.asarray(p.gravity, float)
     shape = np.broadcast(m_b, m_r, k_b, r, g).shape
     b = np.zeros((*shape, 4))
-    b[..., 2] = -g + k_b * r / m_b
-    b[..., 3] = -k_b * r / m_r
+    with np.errstate(all="ignore"):  # extreme parameters overflow: see contact_defined
+        b[..., 2] = -g + k_b * r / m_b
+        b[..., 3] = -k_b * r / m_r
     return b
+
+
+def contact_defined(p):
+    """Whether the contact dynamics of each parameter set are finite numbers.
+
+    Schema-valid extremes (a ball of 1e308 kg, a contact time of 1e-308 s, a radius of
+    1e308 m) overflow ``k_b``, ``c_b`` (:mod:`bbstudy.model.ball`) or an entry of the
+    contact matrix or forcing; such a parameter set cannot be simulated by any engine.
+    The engines record its runs as failed from their first row, reason ``diverged``
+    (:mod:`bbstudy.model.status`), and the fixed-point solver gives reason
+    ``invalid_parameters``.
+
+    Returns
+    -------
+    ok : ndarray of bool, shape S
+        Every entry of :func:`contact_matrix` and :func:`contact_constant_forcing` finite.
+    """
+    M, b = contact_matrix(p), contact_constant_forcing(p)
+    shape = np.broadcast_shapes(M.shape[:-2], b.shape[:-1])
+    return np.broadcast_to(np.isfinite(M).all(axis=(-2, -1)), shape) & np.broadcast_to(
+        np.isfinite(b).all(axis=-1), shape
+    )
 
 
 @dataclass(frozen=True)
@@ -79,6 +103,9 @@ class ContactModes:
         ``V^-1 e_3`` (modal coordinates of the reference forcing direction).
     eigenvectors, inverse : ndarray, shape S + (4, 4), complex
         ``V`` and ``V^-1``.
+    valid : ndarray of bool, shape S
+        The parameter set's contact is defined (:func:`contact_defined`) and its
+        decomposition succeeded with finite results; every other field is NaN where not.
     """
 
     eigenvalues: np.ndarray
@@ -86,10 +113,41 @@ class ContactModes:
     inverse: np.ndarray
     constant_weights: np.ndarray
     forcing_weights: np.ndarray
+    valid: np.ndarray
+
+
+def _decompose(M):
+    """``(mu, V, V^-1)`` of a stack of finite matrices; NaN for a matrix LAPACK fails on.
+
+    The whole stack at once; only when that raises (``LinAlgError``: no convergence, or a
+    singular eigenvector matrix) matrix by matrix, so one bad parameter set does not cost
+    the others their decomposition.
+    """
+    try:
+        mu, V = np.linalg.eig(M)
+        return mu, V, np.linalg.inv(V)
+    except np.linalg.LinAlgError:
+        pass
+    shape = M.shape[:-2]
+    mu = np.full((*shape, 4), np.nan, dtype=complex)
+    V = np.full((*shape, 4, 4), np.nan, dtype=complex)
+    W = np.full((*shape, 4, 4), np.nan, dtype=complex)
+    for i in np.ndindex(shape):
+        try:
+            m, v = np.linalg.eig(M[i])
+            w = np.linalg.inv(v)
+        except np.linalg.LinAlgError:
+            continue
+        mu[i], V[i], W[i] = m, v, w
+    return mu, V, W
 
 
 def contact_modes(p):
     """Eigen-decomposition of the contact matrix of :func:`contact_matrix`.
+
+    Parameter sets whose contact is not defined (:func:`contact_defined`) or whose
+    decomposition fails get NaN modes and ``valid`` False; the others are computed as if
+    alone (a batch never fails as a whole).
 
     Parameters
     ----------
@@ -100,15 +158,33 @@ def contact_modes(p):
     ContactModes
     """
     M = contact_matrix(p)
-    mu, V = np.linalg.eig(M)
-    W = np.linalg.inv(V)
-    b = contact_constant_forcing(p).astype(complex)
+    b = contact_constant_forcing(p)
+    shape = np.broadcast_shapes(M.shape[:-2], b.shape[:-1])
+    M = np.broadcast_to(M, (*shape, 4, 4))
+    b = np.broadcast_to(b, (*shape, 4)).astype(complex)
+    defined = contact_defined(p)
+    with np.errstate(all="ignore"):
+        # an undefined row is decomposed as the identity (harmless) and masked below
+        mu, V, W = _decompose(np.where(defined[..., None, None], M, np.eye(4)))
+        cw = np.einsum("...ij,...j->...i", W, b)
+    valid = (
+        defined
+        & np.isfinite(mu).all(axis=-1)
+        & np.isfinite(V).all(axis=(-2, -1))
+        & np.isfinite(W).all(axis=(-2, -1))
+        & np.isfinite(cw).all(axis=-1)
+    )
+    if not valid.all():
+        mu, V, W, cw = (
+            np.where(valid.reshape(shape + (1,) * (a.ndim - len(shape))), a, np.nan) for a in (mu, V, W, cw)
+        )
     return ContactModes(
         eigenvalues=mu,
         eigenvectors=V,
         inverse=W,
-        constant_weights=np.einsum("...ij,...j->...i", W, b),
+        constant_weights=cw,
         forcing_weights=W[..., :, _YDOT],
+        valid=valid,
     )
 
 
@@ -168,14 +244,17 @@ def contact_propagator(modes, z0, amplitude, omega, duration, phase=0.0):
     w = np.asarray(omega, float)[..., None]
     T = np.asarray(duration, float)[..., None]
     th = np.asarray(phase, float)[..., None]
-    q0 = np.einsum("...ij,...j->...i", modes.inverse, np.asarray(z0, float))
-    i_sin, i_cos = sinusoid_mode_integrals(mu, w, T)
-    q = (
-        np.exp(mu * T) * q0
-        + modes.constant_weights * T * _expm1_over_x(mu * T)
-        + modes.forcing_weights * (w * w * A) * (np.cos(th) * i_sin + np.sin(th) * i_cos)
-    )
-    return np.einsum("...ij,...j->...i", modes.eigenvectors, q).real
+    # a row of undefined modes (ContactModes.valid False) or an overflowing input comes
+    # back NaN or inf, without a warning; the engines classify it
+    with np.errstate(all="ignore"):
+        q0 = np.einsum("...ij,...j->...i", modes.inverse, np.asarray(z0, float))
+        i_sin, i_cos = sinusoid_mode_integrals(mu, w, T)
+        q = (
+            np.exp(mu * T) * q0
+            + modes.constant_weights * T * _expm1_over_x(mu * T)
+            + modes.forcing_weights * (w * w * A) * (np.cos(th) * i_sin + np.sin(th) * i_cos)
+        )
+        return np.einsum("...ij,...j->...i", modes.eigenvectors, q).real
 
 
 def contact_propagator_expm(p, z0, amplitude, omega, duration, phase=0.0):
@@ -187,7 +266,9 @@ def contact_propagator_expm(p, z0, amplitude, omega, duration, phase=0.0):
     than :func:`contact_propagator`; kept as the independent reference.
 
     Parameters and returns as :func:`contact_propagator`, with ``p`` the
-    :class:`~bbstudy.model.parameters.ImpactParameters`.
+    :class:`~bbstudy.model.parameters.ImpactParameters`. A row whose augmented matrix
+    ``G T`` is not finite (:func:`contact_defined`, or an overflowing ``omega^2 A T``)
+    comes back NaN; the others are computed as if alone.
     """
     z0 = np.asarray(z0, float)
     A = np.asarray(amplitude, float)
@@ -196,20 +277,25 @@ def contact_propagator_expm(p, z0, amplitude, omega, duration, phase=0.0):
     th = np.asarray(phase, float)
     M = contact_matrix(p)
     b = contact_constant_forcing(p)
-    shape = np.broadcast_shapes(z0.shape[:-1], A.shape, w.shape, T.shape, th.shape, M.shape[:-2])
+    shape = np.broadcast_shapes(z0.shape[:-1], A.shape, w.shape, T.shape, th.shape, M.shape[:-2], b.shape[:-1])
     G = np.zeros((*shape, 7, 7))
-    G[..., :4, :4] = M
-    G[..., :4, 4] = b
-    G[..., _YDOT, 5] = w * w * A
-    G[..., 5, 6] = w
-    G[..., 6, 5] = -w
-    xi0 = np.zeros((*shape, 7))
-    xi0[..., :4] = z0
-    xi0[..., 4] = 1.0
-    xi0[..., 5] = np.sin(th)
-    xi0[..., 6] = np.cos(th)
-    E = scipy.linalg.expm(G * T[..., None, None])
-    return np.einsum("...ij,...j->...i", E, xi0)[..., :4]
+    with np.errstate(all="ignore"):
+        G[..., :4, :4] = M
+        G[..., :4, 4] = b
+        G[..., _YDOT, 5] = w * w * A
+        G[..., 5, 6] = w
+        G[..., 6, 5] = -w
+        xi0 = np.zeros((*shape, 7))
+        xi0[..., :4] = z0
+        xi0[..., 4] = 1.0
+        xi0[..., 5] = np.sin(th)
+        xi0[..., 6] = np.cos(th)
+        GT = G * T[..., None, None]
+        ok = np.isfinite(GT).all(axis=(-2, -1))
+        # expm rejects a non-finite matrix: those rows get the zero matrix, then NaN
+        E = scipy.linalg.expm(np.where(ok[..., None, None], GT, 0.0))
+        z = np.einsum("...ij,...j->...i", E, xi0)[..., :4]
+    return np.where(ok[..., None], z, np.nan)
 
 
 def contact_force(p, x_b, x_r, v_b, v_r):

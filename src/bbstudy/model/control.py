@@ -1,7 +1,10 @@
 """The sensorimotor laws of the simplified model (paper eqs. 1-2, 7-9; MODEL.md 5).
 
-Pure functions over arrays; a row that cannot be computed comes back as NaN and the
-caller turns that into a status code (:mod:`bbstudy.model.status`).
+Pure functions over arrays; a row that cannot be computed comes back as NaN (or, for an
+overflow, ``inf``) and the caller turns that into a status code
+(:mod:`bbstudy.model.status`). Overflow is an expected outcome of schema-valid extremes
+(a gain of 1e308, a gravity of 1e308), so these functions compute under
+``np.errstate(all="ignore")``: no floating-point warning escapes them.
 """
 
 from __future__ import annotations
@@ -14,12 +17,14 @@ def apex_height(x_b, v_b, gravity):
 
     ``h_a = x_b + v_b^2 / (2 g)`` [m] (MODEL.md 5 step 3).
     """
-    return x_b + v_b * v_b / (2.0 * gravity)
+    with np.errstate(all="ignore"):
+        return x_b + v_b * v_b / (2.0 * gravity)
 
 
 def amplitude_law(amplitude, apex, gain, target_height):
     """Amplitude law, eq. (1): ``A_{k+1} = A_k + lambda (h_p - h_a(k))`` [m]."""
-    return amplitude + gain * (target_height - apex)
+    with np.errstate(all="ignore"):
+        return amplitude + gain * (target_height - apex)
 
 
 def racket_phase(x_r, amplitude):
@@ -27,8 +32,8 @@ def racket_phase(x_r, amplitude):
 
     NaN where ``|x_r| > A`` (the cycle fails: reason ``phase``).
     """
-    ratio = np.asarray(x_r, float) / np.asarray(amplitude, float)
-    with np.errstate(invalid="ignore"):
+    with np.errstate(all="ignore"):
+        ratio = np.asarray(x_r, float) / np.asarray(amplitude, float)
         return np.where(np.abs(ratio) <= 1.0, np.arcsin(np.clip(ratio, -1.0, 1.0)), np.nan)
 
 
@@ -52,10 +57,10 @@ def flight_time(height, v_b, gravity):
     dt : ndarray
         Flight time [s]; NaN when there is no positive root (reason ``flight``).
     """
-    disc = v_b * v_b + 2.0 * gravity * height
-    with np.errstate(invalid="ignore"):
+    with np.errstate(all="ignore"):
+        disc = v_b * v_b + 2.0 * gravity * height
         dt = (v_b + np.sqrt(disc)) / gravity
-    return np.where((disc >= 0.0) & (dt > 0.0), dt, np.nan)
+        return np.where((disc >= 0.0) & (dt > 0.0), dt, np.nan)
 
 
 def period_law(phase, flight):
@@ -64,4 +69,5 @@ def period_law(phase, flight):
     The racket reference reaches phase ``2 pi`` (``x_u = 0``, moving up) exactly when the
     ball's bottom returns to height 0.
     """
-    return (2.0 * np.pi - phase) / flight
+    with np.errstate(all="ignore"):
+        return (2.0 * np.pi - phase) / flight

@@ -9,10 +9,10 @@ import functools
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from bbstudy.model import status as st
+from bbstudy.model.integration import MAX_STEPS_CPG, integrate
 from bbstudy.model.parameters import impact_parameters
 
 PERIOD_LAWS = ("fixed", "filtered", "naive")
@@ -48,14 +48,21 @@ def oscillates(tau_ratio, beta, w):
 
 
 def cpg_alone(tau, c, tau_ratio, beta, w, duration, initial=(0.1, 0.0, 0.0, 0.0), rtol=1e-11, atol=1e-12):
-    """Integrate the CPG alone (DOP853); returns the dense solution."""
+    """Integrate the CPG alone (DOP853, at most :data:`~bbstudy.model.integration.MAX_STEPS_CPG`
+    steps); returns the dense solution (``status`` -1 if it failed)."""
 
     def rhs(t, y):
         d, _ = cpg_rhs(*y, c, tau, tau_ratio, beta, w)
         return d
 
-    return solve_ivp(
-        rhs, (0.0, duration), np.asarray(initial, float) * c, method="DOP853", rtol=rtol, atol=atol, dense_output=True
+    return integrate(
+        rhs,
+        (0.0, duration),
+        np.asarray(initial, float) * c,
+        max_steps=MAX_STEPS_CPG,
+        rtol=rtol,
+        atol=atol,
+        dense_output=True,
     )
 
 
@@ -64,10 +71,14 @@ def measure_cpg(tau, c, tau_ratio, beta, w, periods=40, settle=40):
 
     The period is the mean spacing of the upward zero crossings of ``zeta`` over the last
     ``periods`` nominal periods (after ``settle``); the amplitude half the peak-to-peak.
+    ``(nan, nan)`` when the integration fails (its step limit: CPG constants so extreme
+    that the neurons are stiff).
     """
     nominal = 12.0 * tau
     T = (settle + periods) * nominal
     sol = cpg_alone(tau, c, tau_ratio, beta, w, T)
+    if sol.status != 0:
+        return np.nan, np.nan
     t = np.linspace(settle * nominal, T, 200 * periods + 1)
     Y = sol.sol(t)
     zeta = np.maximum(Y[0], 0) - np.maximum(Y[1], 0)
@@ -270,19 +281,26 @@ class MatsuokaRacket:
 
     # -- start
     def warmup_states(self):
-        """CPG and arm run alone for ``warmup`` seconds from ``initial_cpg * c_0``."""
+        """CPG and arm run alone for ``warmup`` seconds from ``initial_cpg * c_0``.
+
+        NaN states when the integration fails (DOP853's failure, or its step limit
+        :data:`~bbstudy.model.integration.MAX_STEPS`: a stiff arm filter, e.g. a racket
+        of 1e-12 kg, or a very long warm-up): the run then fails at its release with
+        reason ``solver`` (:meth:`on_contact_end`), in both engines.
+        """
         s0 = np.zeros(N_STATES)
         s0[:4] = np.asarray(self.mp.initial_cpg) * self.tonic
         if self.mp.warmup <= 0:
             return s0
-        sol = solve_ivp(
+        sol = integrate(
             lambda t, s: generator_rhs(s, self.tonic, self.tau, 0.0, self.mp, self.impact)[0],
             (0.0, self.mp.warmup),
             s0,
-            method="DOP853",
             rtol=1e-12,
             atol=1e-12,
         )
+        if sol.status != 0:  # the state where it stopped is not the warmed-up state
+            return np.full(N_STATES, np.nan)
         return sol.y[:, -1]
 
     def initial_states(self):
@@ -310,6 +328,9 @@ class MatsuokaRacket:
         s[7] = racket[1] - s[5]
         self.t_contact_end = t
         first, self.started = not self.started, True
+        if first and not np.all(np.isfinite(s)):
+            # the release state is the warm-up's: its integration failed (warmup_states)
+            return s, st.SOLVER
         if not (np.all(np.isfinite(s)) and np.isfinite(self.tonic) and np.isfinite(self.tau)):
             return s, st.DIVERGED
         if self.tonic <= 0 or self.tau <= 0:

@@ -1,15 +1,24 @@
 """Status codes of a bounce, shared by the map, the simulators and the sweeps.
 
-A failed row keeps its first failure code; it is never dropped from a table.
+A failed row keeps its first failure code; it is never dropped from a table. Numerical
+extremes that pass the config's validation (issue 13) fail rows with these codes too,
+never with an exception: parameters whose contact dynamics overflow
+(:func:`bbstudy.model.contact.contact_defined`) are ``diverged`` from the first row in
+every engine; an integration segment that needs more than
+:data:`bbstudy.model.integration.MAX_STEPS` steps (a very stiff system) is ``solver``.
 """
 
 OK = 0
 PHASE = 1  #: |x_r| > A at the end of contact: eq. (7) undefined
 FLIGHT = 2  #: no positive flight-time root, eq. (8)
 NOT_RISING = 3  #: the ball leaves the racket moving down (no apex, no flight)
-DIVERGED = 4  #: a state became non-finite or left the physical range
+#: a state became non-finite or left the physical range, or the parameters' contact
+#: dynamics are not finite (k_b, c_b or the contact matrix overflow)
+DIVERGED = 4
 NO_SEPARATION = 5  #: continuous simulator: the ball never separated
-SOLVER = 6  #: continuous simulator: the ODE solver failed
+#: continuous simulator: the ODE solver failed (no step size works, a non-finite step or
+#: state, or more than bbstudy.model.integration.MAX_STEPS steps in one segment)
+SOLVER = 6
 
 NAMES = {
     OK: "ok",

@@ -68,6 +68,8 @@ def _verdicts(run_dir: Path) -> dict[str, str]:
         table, _ = read_table(path)
     except (OSError, ValueError, pa.ArrowException):
         return {}
+    if not {"claim", "verdict"} <= set(table.columns):  # not a claims table: no verdicts to list
+        return {}
     return dict(zip(table.claim, table.verdict, strict=True))
 
 
@@ -104,6 +106,8 @@ def run_index(results: str | os.PathLike = RESULTS, base_config: Mapping | None 
         newest = max(p.stat().st_mtime for p in files)
         report = run_dir / OUTPUTS["report"]
         cfg = prov.get("bbstudy.config")
+        if not isinstance(cfg, Mapping):  # no config, or not one bbstudy wrote
+            cfg = None
         differs = []
         if cfg is not None and base_config is not None:  # the run's name is not a difference of its config
             differs = [k for k in config_differences(cfg, base_config) if k != "run"]

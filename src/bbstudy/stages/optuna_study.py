@@ -29,16 +29,20 @@ def sensitivity_study(stage: Mapping, config: Mapping, pointer: PathLike, journa
 
     ``trials`` holds the values, the same bytes on every rerun; the start and end time
     of each trial, which no rerun reproduces, stay in the journal only (the CLI also
-    exports them, to ``trials_timing.parquet``). The stage is the journal's only
-    process, so a trial an earlier, killed run left ``RUNNING`` is failed and its
-    parameters run again (:func:`bbstudy.studies.sensitivity.fail_running`).
+    exports them, to ``trials_timing.parquet``). The same code as ``bbstudy
+    sensitivity``: a trial an earlier, killed run left ``RUNNING`` is failed and its
+    parameters run again once no other process holds the journal (it is the journal's
+    only process, so also where the file system has no ``flock``), and a damaged journal
+    raises :class:`~bbstudy.studies.sensitivity.JournalDamaged` (one line, naming the
+    file and the damage) before anything is read or written, the file left as it is
+    (Snakemake removes a job's outputs before it runs it again).
     """
     cfg = resolved(config, stage)
     n_trials = int(cfg["sensitivity"]["trials"])
     spec = sens.StorageSpec("journal", str(journal))
     with progress("sensitivity", "trial") as update:
         report = sens.run_study(
-            cfg, spec, n_trials, cache_dir=symbolic_cache_dir(pointer), progress=update, fail_running_trials=True
+            cfg, spec, n_trials, cache_dir=symbolic_cache_dir(pointer), progress=update, sole_process=True
         )
     if report.failed_running:
         _log.info("trials %s were left running by a killed run: failed, and queued again", report.failed_running)
@@ -106,9 +110,10 @@ def sensitivity(
     has them all, every table of :data:`bbstudy.studies.sensitivity.TABLE_FILES` in
     ``out_dir`` (``bbstudy sensitivity``; the storage is checked and connected by then).
 
-    ``fail_running``: first fail (and queue again) every trial left ``RUNNING`` by a
-    killed worker; only when no other worker runs on the storage. The tables hold the
-    first ``trials`` trials by number (:class:`bbstudy.studies.sensitivity.Budget`).
+    ``fail_running``: first fail (and queue again) every trial left ``RUNNING``, whoever
+    holds the journal; without it, only the trials of killed workers
+    (:func:`bbstudy.studies.sensitivity.run_study`). The tables hold the first ``trials``
+    trials by number (:class:`bbstudy.studies.sensitivity.Budget`).
 
     Returns
     -------

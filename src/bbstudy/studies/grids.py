@@ -35,7 +35,12 @@ def random_phases(cfg, ball_mass):
 
 
 def nominal_velocity(cfg, target_height, amplitude, phase):
-    """``v_b0 = factor sqrt(2 g (h_p - r - A_0 sin phi_0))`` [m/s] (at least 0.1 m/s)."""
+    """``v_b0 = factor sqrt(2 g (h_p - r - A_0 sin phi_0))`` [m/s] (at least 0.1 m/s).
+
+    ``inf`` where it overflows (e.g. ``starts.velocity_factor = 1e308``), without a warning:
+    the engines fail that start (reason ``diverged``).
+    """
     g, r = cfg["gravity"], cfg["ball"]["radius"]
-    rise = np.maximum(np.asarray(target_height) - r - amplitude * np.sin(phase), 0.0)
-    return np.maximum(cfg["starts"]["velocity_factor"] * np.sqrt(2 * g * rise), 0.1)
+    with np.errstate(all="ignore"):
+        rise = np.maximum(np.asarray(target_height) - r - amplitude * np.sin(phase), 0.0)
+        return np.maximum(cfg["starts"]["velocity_factor"] * np.sqrt(2 * g * rise), 0.1)

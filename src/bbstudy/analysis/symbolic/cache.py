@@ -310,10 +310,15 @@ class SymbolicMap:
         return np.where(code != st.OK, code, next_code).astype(np.int8)
 
     def _evaluate(self, func, state, params, control, modes):
+        if modes is None:
+            modes = contact_modes(params)
         state, args = _arguments(state, params, control, modes)
         with np.errstate(all="ignore"):
             out = func(*args)
             code = self._status(args, self.module.end_of_contact(*args))
+        # a parameter set without a defined contact fails its row, as in reduced_map
+        bad = np.broadcast_to(~np.asarray(modes.valid), np.shape(code))
+        code = np.where((code == st.OK) & bad, st.DIVERGED, code).astype(np.int8)
         return out, code
 
     def map(self, state, params, control, modes=None, return_status=False):

@@ -3,7 +3,14 @@ norm, step control, dense output, brentq on events) on the loop's right-hand sid
 
 Every ``@njit(cache=True)`` kernel lives in this one file on purpose: numba invalidates
 a cached kernel only when its own source file changes, not when a kernel it calls in
-another file does, so a split would let edited kernels run stale machine code.
+another file does, so a split would let edited kernels run stale machine code. For the
+same reason the reference's step limit (:data:`bbstudy.model.integration.MAX_STEPS`) comes
+in the parameter row (``max_steps``), at run time, not as a compiled-in global.
+
+Every kernel has ``error_model="numpy"``: a float division by zero gives ``inf``/NaN, as
+in scipy and numpy, which the step control then rejects (the run fails with reason
+``solver``), instead of a ``ZeroDivisionError`` that escapes the ``prange`` loop as a
+``SystemError`` (issue 13: ``gravity = 1e308``).
 """
 
 from __future__ import annotations
@@ -49,9 +56,11 @@ PARAM_NAMES = (
     "coupling_gain",
     "target",
     "contact_fixed",
+    "max_steps",  # bbstudy.model.integration.MAX_STEPS: a run-time value, so the cache never holds a stale one
+    "contact_defined",  # 1.0 when bbstudy.model.contact.contact_defined, else the run fails (diverged)
 )
 _P = {n: i for i, n in enumerate(PARAM_NAMES)}
-(G_, R_, MB, KB, CB, MR, KR, CR, TC, TR, BETA, W_, PR, GAIN, KF, ALW, LG, PL, PF, RL, KAP, HP, FIX) = range(
+(G_, R_, MB, KB, CB, MR, KR, CR, TC, TR, BETA, W_, PR, GAIN, KF, ALW, LG, PL, PF, RL, KAP, HP, FIX, MS, CD) = range(
     len(PARAM_NAMES)
 )
 _LAW_CODES = {"fixed": 0, "filtered": 1, "naive": 2}
@@ -78,7 +87,7 @@ FLIGHT_PHASE, CONTACT_PHASE = 0, 1
 EV_CONTACT, EV_APEX, EV_SEPARATION = 0, 1, 2
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _gen(s, o, c, tau, v_b, P, out, q):
     """Generator derivatives (bbstudy.model.matsuoka.generator_rhs) of s = y[o:o+8] into out[q:q+8]."""
     u1, u2, v1, v2, x_u, v_u, e, ed = s[o], s[o + 1], s[o + 2], s[o + 3], s[o + 4], s[o + 5], s[o + 6], s[o + 7]
@@ -100,7 +109,7 @@ def _gen(s, o, c, tau, v_b, P, out, q):
     return a_u
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _rhs(y, phase, c, tau, P, out):
     """The reference's right-hand sides: flight (x_b, v_b, s) and contact (x_b, x_r, v_b, v_r, s)."""
     if phase == FLIGHT_PHASE:
@@ -118,7 +127,7 @@ def _rhs(y, phase, c, tau, P, out):
         out[3] = a_u + (P[KR] * (x_u - x_r) + P[CR] * (v_u - v_r) + F) / P[MR]
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _event(kind, y, P):
     if kind == EV_APEX:
         return y[1]
@@ -127,7 +136,7 @@ def _event(kind, y, P):
     return y[0] - y[1] - P[R_]
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _rms(x, n):
     acc = 0.0
     for j in range(n):
@@ -135,7 +144,7 @@ def _rms(x, n):
     return np.sqrt(acc) / np.sqrt(n)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _initial_step(y0, f0, n, phase, c, tau, P, interval, rtol, atol, tmp, f1):
     """scipy.integrate._ivp.common.select_initial_step (order 7, no max step)."""
     sc = np.empty(n)
@@ -164,7 +173,7 @@ def _initial_step(y0, f0, n, phase, c, tau, P, interval, rtol, atol, tmp, f1):
     return min(100.0 * h0, h1, interval)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _rk_step(y, f, h, n, phase, c, tau, P, K, ynew, fnew, tmp):
     """scipy's rk_step with the DOP853 tableau; K rows 0..12 are the stages."""
     for j in range(n):
@@ -186,7 +195,7 @@ def _rk_step(y, f, h, n, phase, c, tau, P, K, ynew, fnew, tmp):
         K[_NS, j] = fnew[j]
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _err_norm(y, ynew, K, h, n, rtol, atol):
     e5 = 0.0
     e3 = 0.0
@@ -206,7 +215,7 @@ def _err_norm(y, ynew, K, h, n, rtol, atol):
     return abs(h) * e5 / np.sqrt((e5 + 0.01 * e3) * n)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _dense(t_old, h, y_old, y, f, n, phase, c, tau, P, K, F, tmp):
     """DOP853 dense output coefficients F (scipy's _dense_output_impl)."""
     for s in range(_NS + 1, _NSE):
@@ -228,7 +237,7 @@ def _dense(t_old, h, y_old, y, f, n, phase, c, tau, P, K, F, tmp):
             F[3 + r, j] = h * acc
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _interp(t, t_old, h, y_old, F, n, out):
     x = (t - t_old) / h
     for j in range(n):
@@ -245,7 +254,7 @@ def _interp(t, t_old, h, y_old, F, n, out):
         out[j] += y_old[j]
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _brentq(kind, xa, xb, t_old, h, y_old, F, n, P, tmp):
     """scipy's brentq (xtol = rtol = 4 eps, 100 iterations) on event(sol(t))."""
     xtol = 4.0 * _EPS
@@ -304,14 +313,15 @@ def _brentq(kind, xa, xb, t_old, h, y_old, F, n, P, tmp):
     return xcur
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _segment(t0, y0, n, phase, c, tau, P, t_bound, ev0, ev1, rtol, atol, yout):
     """One solve_ivp(DOP853) call of the reference with up to two terminal events.
 
     ``ev0``/``ev1``: event kinds in the reference's order (-1 = none). Returns
     ``(code, t_end, kind)``: code 0 = terminal event ``kind`` at ``t_end`` (state
     interpolated, as scipy does), 1 = reached ``t_bound`` (state of the last step),
-    2 = step size too small / non-finite.
+    2 = step size too small / non-finite, or more than ``P[MS]`` accepted steps (the
+    reference's :class:`bbstudy.model.integration.BoundedDOP853`).
     """
     y = np.empty(n)
     for j in range(n):
@@ -331,7 +341,11 @@ def _segment(t0, y0, n, phase, c, tau, P, t_bound, ev0, ev1, rtol, atol, yout):
     dir1 = -1.0
     g0 = _event(ev0, y, P) if ev0 >= 0 else 0.0
     g1 = _event(ev1, y, P) if ev1 >= 0 else 0.0
+    steps = 0
     while True:
+        if steps >= P[MS]:
+            return 2, t, -1
+        steps += 1
         min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
         h_abs = max(h_abs, min_step)
         rejected = False
@@ -401,7 +415,7 @@ def _segment(t0, y0, n, phase, c, tau, P, t_bound, ev0, ev1, rtol, atol, yout):
             return 1, t, -1
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _tau_law(tau, apex, P):
     law = int(P[PL])
     if law == 0:
@@ -420,7 +434,7 @@ def _tau_law(tau, apex, P):
     return tau + stp
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _run_one(y0, c0, tau0, P, n_bounces, t0, rtol, atol, start_at_apex, apex, status, tonic, taus, t_end, apex_state):
     """One run, step for step the reference (simulate_continuous + MatsuokaRacket)."""
     yf = np.empty(10)
@@ -442,15 +456,20 @@ def _run_one(y0, c0, tau0, P, n_bounces, t0, rtol, atol, start_at_apex, apex, st
         tonic[k] = c
         taus[k] = tau
         t_end[k] = t
-        finite = np.isfinite(c) and np.isfinite(tau)
+        finite_s = True
         for j in range(8):
             if not np.isfinite(s[j]):
-                finite = False
+                finite_s = False
+        finite = finite_s and np.isfinite(c) and np.isfinite(tau)
         code = OK
-        if not finite or c <= 0.0 or tau <= 0.0:
+        if first and not start_at_apex and not finite_s:
+            code = SOLVER  # the release state is the warm-up's: its integration failed
+        elif not finite or c <= 0.0 or tau <= 0.0:
             code = DIVERGED
         elif (not first) and v_b <= 0.0:
             code = NOT_RISING
+        elif P[CD] < 0.5:
+            code = DIVERGED  # the contact dynamics overflow: the reference fails it here too
         first = False
         if code != OK:
             for q in range(k, n_bounces):
@@ -511,7 +530,7 @@ def _run_one(y0, c0, tau0, P, n_bounces, t0, rtol, atol, start_at_apex, apex, st
             s[j] = out[4 + j]
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True, parallel=True, error_model="numpy")
 def _run_batch(Y0, C0, T0, P, n_bounces, t0, rtol, atol, start_at_apex, apex, status, tonic, taus, t_end, apex_state):
     N = Y0.shape[0]
     for i in nb.prange(N):

@@ -10,11 +10,18 @@ from types import SimpleNamespace
 import numpy as np
 
 from bbstudy.engines.fast.kernels import _EPS, _LAW_CODES, _P, NY, PARAM_NAMES, _run_batch
+from bbstudy.model import integration
+from bbstudy.model.contact import contact_defined
 from bbstudy.model.matsuoka import MatsuokaParameters, MatsuokaRacket
 
 
 def param_row(mp: MatsuokaParameters, impact, contact_end="separation"):
-    """Parameter vector of one run."""
+    """Parameter vector of one run.
+
+    Besides the physics, the reference's limits: ``max_steps``
+    (:data:`bbstudy.model.integration.MAX_STEPS`, steps per segment) and
+    ``contact_defined`` (:func:`bbstudy.model.contact.contact_defined`, 1 or 0).
+    """
     p = np.zeros(len(PARAM_NAMES))
     vals = {
         "g": impact.gravity,
@@ -40,6 +47,8 @@ def param_row(mp: MatsuokaParameters, impact, contact_end="separation"):
         "coupling_gain": mp.coupling_gain,
         "target": mp.target_height,
         "contact_fixed": float(contact_end == "fixed"),
+        "max_steps": float(integration.MAX_STEPS),  # read at each call, as the reference does
+        "contact_defined": float(bool(np.all(contact_defined(impact)))),
     }
     for k, v in vals.items():
         p[_P[k]] = float(v)

@@ -4,7 +4,8 @@ The paper says the gain ``lambda`` matters "far more" for the stability of the
 simplified model than the arm stiffness, checked with Optuna; this package repeats the
 check. Submodules: :mod:`.space` (search space, study name, sampler), :mod:`.objective`
 (spectral radius at the fixed point, eqs. 13-14), :mod:`.storage` (journal file or
-PostgreSQL with heartbeats, the study), :mod:`.workers` (trial budget, workers, tables),
+PostgreSQL with heartbeats, the study), :mod:`.journal` (the journal file checked,
+repaired, and which processes hold it), :mod:`.workers` (trial budget, workers, tables),
 :mod:`.importance` (fANOVA, PED-ANOVA), :mod:`.dependence` (partial dependence, grid),
 :mod:`.export`.
 
@@ -29,6 +30,13 @@ from bbstudy.studies.sensitivity.importance import (
     fanova_seed,
     importance_ratio_table,
     importance_table,
+)
+from bbstudy.studies.sensitivity.journal import (
+    JournalDamaged,
+    JournalInUse,
+    JournalUse,
+    check_journal,
+    move_damaged_tail,
 )
 from bbstudy.studies.sensitivity.objective import (
     FAILURE_ATTR,
@@ -91,10 +99,14 @@ __all__ = [
     "TABLE_FILES",
     "WORKER_ATTR",
     "Budget",
+    "JournalDamaged",
+    "JournalInUse",
+    "JournalUse",
     "StorageError",
     "StorageSpec",
     "TrialFailed",
     "budget",
+    "check_journal",
     "default_values",
     "dependence_ranges",
     "evaluate_batch",
@@ -109,6 +121,7 @@ __all__ = [
     "load_trials",
     "make_objective",
     "make_sampler",
+    "move_damaged_tail",
     "open_storage",
     "open_study",
     "optuna_quiet",

@@ -12,12 +12,12 @@ from collections.abc import Iterator, Mapping
 from pathlib import Path
 
 import optuna
-from optuna.exceptions import ExperimentalWarning
-from optuna.storages.journal import JournalFileBackend
+from optuna.exceptions import ExperimentalWarning, UpdateFinishedTrialError
 from optuna.trial import TrialState
 
 from bbstudy.io.paths import OUTPUTS
-from bbstudy.io.provenance import mask_url_password
+from bbstudy.io.provenance import mask_url_password, register_secret, register_url_secrets
+from bbstudy.studies.sensitivity.journal import GuardedJournalBackend, check_journal
 from bbstudy.studies.sensitivity.space import make_sampler, study_name, study_slice
 
 # sqlalchemy is imported only where an RDB storage needs it (about 0.2 s; the journal
@@ -74,14 +74,19 @@ class StorageSpec:
 def parse_storage(url: str | None, out_dir) -> StorageSpec:
     """The storage of a run: the journal file in ``out_dir`` or the RDB at ``url``.
 
+    The URL's password (also one in its query, ``?password=``) is registered as a secret
+    first (:func:`bbstudy.io.provenance.register_secret`), so that no text this process
+    prints or writes holds it, whatever a library echoes.
+
     Raises
     ------
     StorageError
-        A URL that is not ``postgresql://[user[:password]@]host[:port]/database``
-        (the message never contains the password).
+        A URL that is not ``postgresql://[user[:password]@]host[:port]/database``, or
+        whose password holds an unescaped ``@`` (the message never contains the password).
     """
     if url is None:
         return StorageSpec("journal", str(Path(out_dir) / JOURNAL_FILE))
+    register_url_secrets(url)  # the password as the URL spells it, and its pieces
     # sqlalchemy (here and below) only on the PostgreSQL path: optional for journal users, ~0.2 s to import
     from sqlalchemy.engine import make_url
 
@@ -89,17 +94,24 @@ def parse_storage(url: str | None, out_dir) -> StorageSpec:
         parsed = make_url(url)
     except Exception:  # noqa: BLE001 - any parse failure is the same bad input
         raise StorageError("is not a database URL; expected postgresql://user:password@host[:port]/database") from None
+    register_secret(parsed.password)
+    for key, value in parsed.query.items():
+        if key.lower() in ("password", "sslpassword"):
+            for one in (value,) if isinstance(value, str) else value:
+                register_secret(one)
     if parsed.drivername not in _RDB_SCHEMES:
         raise StorageError(
             f"unsupported scheme {parsed.drivername!r}; expected postgresql://user:password@host[:port]/"
             "database (without --storage, the journal file in --out-dir)"
         )
+    if "@" in (parsed.host or ""):  # user:p@ss@host: the URL parser takes "ss@host" for the host
+        raise StorageError("the password holds an unescaped '@'; write it as %40 (percent-escaped)")
     if not parsed.database:
         raise StorageError("names no database; expected postgresql://user:password@host[:port]/database")
     return StorageSpec("rdb", url)
 
 
-def _one_line(exc: BaseException) -> str:
+def one_line(exc: BaseException) -> str:
     text = str(exc).strip().splitlines()
     return mask_url_password(f"{type(exc).__name__}: {text[0] if text else ''}".strip())
 
@@ -170,16 +182,26 @@ def _close(storage) -> None:
 @contextlib.contextmanager
 def open_storage(spec: StorageSpec) -> Iterator[optuna.storages.BaseStorage]:
     """The Optuna storage of ``spec``, closed after the block (an RDB: connected, set up,
-    heartbeats on); :class:`StorageError` if it cannot be opened."""
+    heartbeats on); :class:`StorageError` if it cannot be opened.
+
+    A journal file is checked before Optuna reads it
+    (:func:`~bbstudy.studies.sensitivity.journal.check_journal`: a damaged one raises
+    :class:`~bbstudy.studies.sensitivity.journal.JournalDamaged`, the file untouched)
+    and is never appended to after a broken last line
+    (:class:`~bbstudy.studies.sensitivity.journal.GuardedJournalBackend`).
+    """
     if spec.kind == "journal":
         path = Path(spec.location)
+        damage = check_journal(path)
+        if damage is not None:
+            raise damage
         path.parent.mkdir(parents=True, exist_ok=True)
-        storage = optuna.storages.JournalStorage(JournalFileBackend(str(path)))
+        storage = optuna.storages.JournalStorage(GuardedJournalBackend(str(path)))
     elif spec.kind == "rdb":
         try:
             storage = _open_rdb(spec)
         except Exception as exc:  # noqa: BLE001 - connection, authentication, permissions
-            raise StorageError(f"cannot open the storage ({_one_line(exc)})") from None
+            raise StorageError(f"cannot open the storage ({one_line(exc)})") from None
     else:
         raise ValueError(f"storage kind {spec.kind!r}")
     try:
@@ -246,14 +268,19 @@ def fail_running(study, max_retry: int = MAX_RETRY) -> list[int]:
     (``study.tell(number, state=FAIL)``) and handed to Optuna's
     ``RetryHeartbeatStaleTrialCallback``, as an RDB's heartbeat would, so its parameters
     run again and the study still reaches its budget. Only when no other worker can be
-    running on the storage (the Snakemake stage is the journal's only process).
+    running on the storage: on the journal, while this process holds it alone
+    (:meth:`~bbstudy.studies.sensitivity.journal.JournalUse.when_alone`). A trial that
+    another process finished meanwhile is left as it is.
 
     Returns the numbers of the trials failed.
     """
     callback = retry_callback(max_retry)
     failed = []
     for trial in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
-        frozen = study.tell(trial.number, state=TrialState.FAIL)
+        try:
+            frozen = study.tell(trial.number, state=TrialState.FAIL)
+        except (UpdateFinishedTrialError, ValueError):  # finished by its worker or failed by another process
+            continue
         callback(study, frozen)
         failed.append(trial.number)
     return failed

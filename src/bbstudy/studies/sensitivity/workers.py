@@ -19,6 +19,8 @@ from optuna.trial import TrialState, create_trial
 
 from bbstudy.analysis.symbolic import generate
 from bbstudy.io.paths import SYMBOLIC_DIR
+from bbstudy.io.provenance import mask_url_password, register_url_secrets
+from bbstudy.studies.sensitivity.journal import JournalUse, break_stale_optuna_lock
 from bbstudy.studies.sensitivity.objective import FAILURE_ATTR, TrialFailed, evaluate_parameters, make_objective
 from bbstudy.studies.sensitivity.space import PARAMETERS, default_values, search_space
 from bbstudy.studies.sensitivity.storage import (
@@ -39,6 +41,9 @@ WORKER_ATTR = "worker"
 LOST_REASON = "worker_lost: failed while running, without a result (its worker was killed)"
 
 _FINISHED = (TrialState.COMPLETE, TrialState.FAIL, TrialState.PRUNED)
+#: rounds of workers in one run: a round after the first runs the retries of trials whose
+#: workers (of other processes) were killed while this run's ran
+_MAX_ROUNDS = 5
 
 
 @dataclasses.dataclass(frozen=True)
@@ -109,6 +114,7 @@ def run_worker(
     worker_index: int = 0,
     cache_dir=None,
     progress: Callable[[int, int], None] | None = None,
+    use: JournalUse | None = None,
 ) -> WorkerReport:
     """Run trials (``study.optimize``) until the study's :class:`Budget` of ``n_trials`` is full.
 
@@ -133,6 +139,10 @@ def run_worker(
     progress : callable, optional
         ``progress(done, n_trials)``: the study's finished trials, at the start and after
         each trial.
+    use : JournalUse, optional
+        On a journal: this process's hold of it (:class:`JournalUse`); by default the
+        worker takes its own, so that no other process takes its running trial for one
+        of a killed worker.
     """
     sym = generate(cache_dir if cache_dir is not None else SYMBOLIC_DIR)
     report = WorkerReport(worker_index=int(worker_index))
@@ -140,47 +150,59 @@ def run_worker(
     # ERROR: Optuna's two warnings per trial failed by TrialFailed are off too (the reason
     # is the trial's failure_reason, the count is in the report)
     try:
-        with open_storage(spec) as storage, optuna_quiet(optuna.logging.ERROR):
-            study = open_study(cfg, storage, worker_index)
-            objective = make_objective(cfg, sym)
-            with contextlib.suppress(TrialFailed):  # warm-up (imports, caches): not in the timing
-                evaluate_parameters(cfg, default_values(cfg), sym)
-            state = budget(study.get_trials(deepcopy=False), n_trials)
-            if progress is not None:
-                progress(state.done, n_trials)
-            if not state.open_work:
-                return report
-
-            def trial_objective(trial):
-                trial.set_user_attr(WORKER_ATTR, int(worker_index))
-                try:
-                    return objective(trial)
-                except TrialFailed:  # FAIL with its failure_reason (catch=)
-                    raise
-                except BaseException as exc:  # an interrupt or a bug: Optuna fails the trial and re-raises
-                    with contextlib.suppress(Exception):
-                        trial.set_user_attr(FAILURE_ATTR, f"worker_error: {type(exc).__name__}")
-                    raise
-
-            def after_trial(study, trial):
-                report.evaluated += 1
-                report.complete += trial.state == TrialState.COMPLETE
-                report.failed += trial.state == TrialState.FAIL
-                report.objective_seconds = objective.evaluation_seconds
-                now = budget(study.get_trials(deepcopy=False), n_trials)
-                if progress is not None:
-                    progress(now.done, n_trials)
-                if not now.open_work:
-                    study.stop()
-
-            study.optimize(trial_objective, catch=(TrialFailed,), callbacks=[after_trial])
+        with contextlib.ExitStack() as held:
+            if use is None and spec.kind == "journal":
+                use = held.enter_context(JournalUse(spec.location))
+            return _run_trials(cfg, spec, n_trials, worker_index, sym, report, progress)
     finally:
         report.seconds = time.perf_counter() - t0
+
+
+def _run_trials(cfg, spec, n_trials, worker_index, sym, report, progress) -> WorkerReport:
+    """The body of :func:`run_worker`."""
+    with open_storage(spec) as storage, optuna_quiet(optuna.logging.ERROR):
+        study = open_study(cfg, storage, worker_index)
+        objective = make_objective(cfg, sym)
+        with contextlib.suppress(TrialFailed):  # warm-up (imports, caches): not in the timing
+            evaluate_parameters(cfg, default_values(cfg), sym)
+        state = budget(study.get_trials(deepcopy=False), n_trials)
+        if progress is not None:
+            progress(state.done, n_trials)
+        if not state.open_work:
+            return report
+
+        def trial_objective(trial):
+            trial.set_user_attr(WORKER_ATTR, int(worker_index))
+            try:
+                return objective(trial)
+            except TrialFailed:  # FAIL with its failure_reason (catch=)
+                raise
+            except BaseException as exc:  # an interrupt or a bug: Optuna fails the trial and re-raises
+                with contextlib.suppress(Exception):
+                    trial.set_user_attr(FAILURE_ATTR, f"worker_error: {type(exc).__name__}")
+                raise
+
+        def after_trial(study, trial):
+            report.evaluated += 1
+            report.complete += trial.state == TrialState.COMPLETE
+            report.failed += trial.state == TrialState.FAIL
+            report.objective_seconds = objective.evaluation_seconds
+            now = budget(study.get_trials(deepcopy=False), n_trials)
+            if progress is not None:
+                progress(now.done, n_trials)
+            if not now.open_work:
+                study.stop()
+
+        study.optimize(trial_objective, catch=(TrialFailed,), callbacks=[after_trial])
     return report
 
 
 def _worker_main(cfg, spec, n_trials, worker_index, cache_dir, queue):  # pragma: no cover - in a child
-    report = run_worker(cfg, spec, n_trials, worker_index=worker_index, cache_dir=cache_dir)
+    register_url_secrets(spec.location)  # the URL's password is a secret in this process too
+    try:
+        report = run_worker(cfg, spec, n_trials, worker_index=worker_index, cache_dir=cache_dir)
+    except Exception as exc:  # noqa: BLE001 - one masked line instead of a traceback that may quote the URL
+        raise SystemExit(mask_url_password(f"sensitivity worker {worker_index}: {type(exc).__name__}: {exc}")) from None
     queue.put(dataclasses.asdict(report))
 
 
@@ -191,7 +213,8 @@ class StudyReport:
     ``total``, ``complete``, ``failed`` and ``running`` (running or queued) count the
     first ``n_trials`` trials of the :class:`Budget`; ``beyond`` the trials past it,
     ``retried`` the trials failed because their worker was lost and retried, and
-    ``failed_running`` those this run failed (``fail_running``).
+    ``failed_running`` those this run failed (``fail_running``): left ``RUNNING`` by
+    killed workers.
     """
 
     study_name: str
@@ -209,6 +232,11 @@ class StudyReport:
     beyond: int = 0
     retried: int = 0
     failed_running: list = dataclasses.field(default_factory=list)
+    #: journal: other processes held it at the end, so their running trials are live
+    #: (None: not known, or it did not matter)
+    shared: bool | None = None
+    #: journal: whether its file system has ``flock`` (None: an RDB)
+    lock_supported: bool | None = None
 
     @property
     def finished(self) -> bool:
@@ -281,34 +309,77 @@ def run_study(
     cache_dir=None,
     progress: Callable[[int, int], None] | None = None,
     fail_running_trials: bool = False,
+    sole_process: bool = False,
 ) -> StudyReport:
     """Run the study with ``workers`` local processes (1: in this process).
 
     With several workers each is a separate process seeded by its index ``worker_index +
     i``; this process follows the study for the ``progress(done, n_trials)``.
 
-    ``fail_running_trials``: before any worker starts, every trial left ``RUNNING`` is
-    failed and queued again (:func:`~bbstudy.studies.sensitivity.storage.fail_running`):
-    only when no other worker can be running on the storage (a journal file has no
-    heartbeat that would tell). On an RDB, trials whose heartbeat stopped are failed and
-    queued again anyway.
+    Trials whose worker was killed: on an RDB, those whose heartbeat stopped are failed
+    and queued again (by every worker). On the journal file, which has no heartbeat,
+    every process running trials holds the file (:class:`JournalUse`): when this one
+    holds it alone, before its workers start and again after they are done, every trial
+    still ``RUNNING`` is a killed worker's and is failed and queued again
+    (:func:`~bbstudy.studies.sensitivity.storage.fail_running`), and their retries run.
+    A killed writer's append lock is broken then too, instead of after Optuna's 30 s.
+
+    ``fail_running_trials``: fail every ``RUNNING`` trial first, whoever holds the
+    journal (``--fail-running``: workers that do not hold it, as on a file system without
+    ``flock``). ``sole_process``: the caller is the journal's only process (the
+    Snakemake stage), so without ``flock`` the running trials are failed too.
     """
     cache_dir = Path(cache_dir) if cache_dir is not None else SYMBOLIC_DIR
     generate(cache_dir)  # once here; the workers load the verified artifact
     t0 = time.perf_counter()
-    reports = []
-    with open_storage(spec) as storage:
+    reports: list[WorkerReport] = []
+    lost: list[int] = []
+    shared = None
+    with contextlib.ExitStack() as held:
+        use = held.enter_context(JournalUse(spec.location)) if spec.kind == "journal" else None
+        if use is not None:
+            use.when_alone(lambda: break_stale_optuna_lock(spec.location))
+        storage = held.enter_context(open_storage(spec))
         study = open_study(cfg, storage, worker_index)  # created once, before any worker
-        lost = fail_running(study, spec.max_retry) if fail_running_trials else []
-        if spec.kind == "rdb":
-            fail_stale(study)
-        if workers == 1:
-            reports.append(
-                run_worker(cfg, spec, n_trials, worker_index=worker_index, cache_dir=cache_dir, progress=progress)
-            )
-        else:
-            reports = _run_processes(cfg, spec, n_trials, workers, worker_index, cache_dir, study, progress)
-        state = budget(study.get_trials(deepcopy=False), n_trials)
+
+        def recover() -> list[int]:
+            """The running trials of killed workers, failed and queued again."""
+            failed = fail_running(study, spec.max_retry) if fail_running_trials else []
+            if use is None:  # an RDB: by heartbeat
+                fail_stale(study)
+            elif not failed and sole_process and not use.supported:
+                failed = fail_running(study, spec.max_retry)
+            elif not failed:
+                failed = use.when_alone(lambda: fail_running(study, spec.max_retry)) or []
+            return failed
+
+        lost += recover()
+        for _round in range(_MAX_ROUNDS):
+            if workers == 1:
+                reports.append(
+                    run_worker(
+                        cfg,
+                        spec,
+                        n_trials,
+                        worker_index=worker_index,
+                        cache_dir=cache_dir,
+                        progress=progress,
+                        use=use,
+                    )
+                )
+            else:
+                reports += _run_processes(cfg, spec, n_trials, workers, worker_index, cache_dir, study, progress)
+            state = budget(study.get_trials(deepcopy=False), n_trials)
+            if state.finished or use is None or not any(t.state == TrialState.RUNNING for t in state.first):
+                break
+            more = use.when_alone(lambda: fail_running(study, spec.max_retry))  # workers killed meanwhile
+            if more is None:  # other processes hold the journal: their running trials are live
+                shared = True if use.supported else None
+                break
+            if not more:  # they finished meanwhile
+                state = budget(study.get_trials(deepcopy=False), n_trials)
+                break
+            lost += more
     states = [t.state for t in state.first]
     return StudyReport(
         study_name=study.study_name,
@@ -326,6 +397,8 @@ def run_study(
         beyond=state.beyond,
         retried=state.retried,
         failed_running=lost,
+        shared=shared,
+        lock_supported=None if use is None else use.supported,
     )
 
 

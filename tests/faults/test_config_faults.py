@@ -1,0 +1,244 @@
+"""Hostile config input: the bounded YAML loader, numeric extremes at validation, and the
+Snakemake entry's full validation (one line naming source, key, value; exit 2)."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from bbstudy.config import ConfigError, load_config
+from bbstudy.config.yaml_input import MAX_BYTES, MAX_DEPTH, MAX_KEY_LENGTH, load_yaml_file, load_yaml_text
+
+ROOT = Path(__file__).resolve().parents[2]
+
+# The 442-byte "billion laughs" of YAML: nine levels of nine aliases, 9**9 strings.
+ALIAS_BOMB = "\n".join(
+    ['a: &a ["lol","lol","lol","lol","lol","lol","lol","lol","lol"]']
+    + [f"{chr(98 + i)}: &{chr(98 + i)} [" + ",".join([f"*{chr(97 + i)}"] * 9) + "]" for i in range(8)]
+)
+
+
+def config_error(text: str) -> ConfigError:
+    with pytest.raises(ConfigError) as info:
+        load_yaml_text(text, "config", "x.yaml")
+    return info.value
+
+
+def test_an_alias_bomb_is_refused_before_expansion():
+    assert len(ALIAS_BOMB.encode()) < 500
+    error = config_error(ALIAS_BOMB)
+    assert "alias" in str(error) and "line 2" in str(error)
+
+
+def test_a_single_alias_is_refused_too():
+    assert "alias" in str(config_error("ball: {mass: &m 0.1, radius: *m}"))
+
+
+@pytest.mark.parametrize("text", ["[" * 20_000 + "]" * 20_000, "a:\n" + "".join(" " * i + "- \n" for i in range(200))])
+def test_deep_nesting_is_one_error_not_a_recursion_error(text):
+    error = config_error(text)
+    assert f"deeper than {MAX_DEPTH}" in str(error) or "not valid YAML" in str(error)
+    assert "\n" not in str(error)
+
+
+def test_nesting_at_the_limit_still_loads():
+    text = "[" * (MAX_DEPTH - 1) + "1" + "]" * (MAX_DEPTH - 1)
+    data = load_yaml_text(text, "config", "x.yaml")
+    for _ in range(MAX_DEPTH - 1):
+        data = data[0]
+    assert data == 1
+
+
+def test_a_duplicate_key_is_an_error_naming_it_and_both_lines():
+    error = config_error("ball:\n  mass: 0.1\n  radius: 0.02\n  mass: 0.2\n")
+    assert "repeats the key 'mass' (first at line 2)" in str(error)
+    assert "line 4" in str(error)
+
+
+def test_the_same_key_in_two_mappings_is_not_a_duplicate():
+    assert load_yaml_text("a: {x: 1}\nb: {x: 2}\n", "config", "x") == {"a": {"x": 1}, "b": {"x": 2}}
+
+
+@pytest.mark.parametrize("length", [MAX_KEY_LENGTH + 1, 1000, 100_000])
+def test_a_long_key_is_refused_and_not_echoed_whole(length):
+    error = config_error(f"{'k' * length}: 1\n")
+    # PyYAML itself refuses a simple key over 1024 characters as invalid YAML.
+    assert f"at most {MAX_KEY_LENGTH}" in str(error) or (length > 1024 and "not valid YAML" in str(error))
+    assert len(str(error)) < 400
+
+
+def test_a_long_string_is_refused():
+    assert "strings have at most" in str(config_error(f"run: {'r' * 5000}\n"))
+
+
+@pytest.mark.parametrize(
+    ("content", "expected"),
+    [
+        (b"\x7fELF\x02\x01\x01\x00\x00\x00", "binary file"),
+        ("ball:\n  mass: 0.1 # caf\xe9\n".encode("latin-1"), "not UTF-8 text"),
+        (b"a: 1\n" * (MAX_BYTES // 5 + 1), "larger than"),
+        (b"ball: [1, 2\n", "not valid YAML at line"),
+        (b"- 1\n- 2\n", "must be a YAML mapping"),
+    ],
+)
+def test_unreadable_config_files_are_one_line_errors(tmp_path, content, expected):
+    path = tmp_path / "bad.yaml"
+    path.write_bytes(content)
+    with pytest.raises(ConfigError) as info:
+        load_config(path)
+    assert expected in str(info.value) and str(path) in str(info.value)
+    assert "\n" not in str(info.value)
+
+
+def test_a_missing_file_and_a_directory(tmp_path):
+    with pytest.raises(ConfigError, match="no such file"):
+        load_yaml_file(tmp_path / "absent.yaml")
+    with pytest.raises(ConfigError, match="is a directory"):
+        load_yaml_file(tmp_path)
+
+
+def test_an_unreadable_file(tmp_path, monkeypatch):
+    path = tmp_path / "secret.yaml"
+    path.write_text("a: 1\n")
+
+    def refuse(self, *args, **kwargs):
+        raise PermissionError(13, "Permission denied", str(self))
+
+    monkeypatch.setattr(Path, "open", refuse)  # root reads a chmod 000 file anyway
+    with pytest.raises(ConfigError, match="permission denied"):
+        load_yaml_file(path)
+
+
+@pytest.mark.parametrize(
+    ("override", "expected"),
+    [
+        ("ball.mass=" + "9" * 400, "must be finite (within a double's range"),
+        ("ball.mass=-" + "9" * 400, "must be finite (within a double's range"),
+        ("ball.mass=.nan", "must be finite"),
+        ("impact.contact_time=-.inf", "must be finite"),
+        ("run=" + "r" * 300, "must be at most 64 characters"),
+        ("ball={mass: 1, mass: 2}", "repeats the key 'mass'"),
+        ("ball={mass: &m 1, radius: *m}", "alias"),
+    ],
+)
+def test_overrides_with_extreme_values_fail_at_validation(override, expected):
+    with pytest.raises(ConfigError) as info:
+        load_config(None, [override])
+    message = str(info.value)
+    assert expected in message
+    assert len(message) < 400  # a 400-digit value is cut, not echoed whole
+
+
+def test_a_long_key_in_an_error_is_cut():
+    error = ConfigError("k" * 100_000, 1, "unknown key")
+    assert len(str(error)) < 200 and str(error).startswith("config error: kkk")
+
+
+def test_the_error_names_its_source():
+    assert str(ConfigError("ball.mass", -1.0, "must be > 0", source="my.yaml")).startswith(
+        "config error in my.yaml: ball.mass = -1.0"
+    )
+
+
+# ------------------------------------------------------------------ Snakemake entry
+
+
+@pytest.fixture(scope="module")
+def workflow_copy(tmp_path_factory):
+    """The workflow's files in a scratch folder (a dry run writes .snakemake/ there)."""
+    copy = tmp_path_factory.mktemp("workflow")
+    for name in ("Snakefile", "config.yaml", "workflow", "src", "tests/smoke.yaml"):
+        target = copy / name
+        target.parent.mkdir(parents=True, exist_ok=True)
+        if (ROOT / name).is_dir():
+            shutil.copytree(ROOT / name, target, symlinks=True, ignore=shutil.ignore_patterns("__pycache__"))
+        else:
+            shutil.copy2(ROOT / name, target, follow_symlinks=False)
+    return copy
+
+
+def snakemake_dry_run(directory: Path, *args: str) -> subprocess.CompletedProcess:
+    snakemake = Path(sys.executable).with_name("snakemake")
+    command = [str(snakemake), "-n", "--cores", "1", "--configfile", "config.yaml", *args]
+    env = {**os.environ, "BBSTUDY_CACHE_DIR": str(directory / "cache")}
+    return subprocess.run(command, cwd=directory, capture_output=True, text=True, env=env, timeout=300, check=False)
+
+
+def error_lines(stderr: str) -> list[str]:
+    # Snakemake's own info line when --config is given is not ours to remove.
+    return [line for line in stderr.splitlines() if line.strip() and not line.startswith("Config file ")]
+
+
+SNAKEMAKE_CASES = [
+    (["--config", "ball={mass: .nan}"], "config error in --config: ball.mass = nan: must be finite"),
+    (["--config", "ball={mass: .inf}"], "config error in --config: ball.mass = inf: must be finite"),
+    (["--config", "ball={mass: " + "9" * 400 + "}"], "config error in --config: ball.mass = 9999"),
+    (["--config", "study={stiffness_low: 2000}"], "study.stiffness_low = 2000: must be < study.stiffness_high"),
+    (
+        ["--config", "impact={ball_stiffness_rule: modal}", "arm={stiffness: 16000}"],
+        "where the modal rule has no positive ball stiffness",
+    ),
+    (["--config", "matsuoka={cpg: {w: 5}}"], "matsuoka.cpg.w = 5: must lie strictly between"),
+    (["--config", "fig3={bounces: 8.0}"], "fig3.bounces = 8.0: must be an integer"),
+    (["--config", "bogus=1"], "config error in --config: bogus = 1: unknown key"),
+    (["--config", "run=" + "r" * 300], "must be at most 64 characters"),
+    (["--configfile", "bad.yaml"], "config error in bad.yaml: ball.mass = -1: must be > 0"),
+    (["--configfile", "tests/smoke.yaml", "nan.yaml"], "config error in nan.yaml: ball.mass = nan: must be finite"),
+]
+
+
+@pytest.mark.dag
+@pytest.mark.parametrize(("args", "expected"), SNAKEMAKE_CASES, ids=[c[1][:40] for c in SNAKEMAKE_CASES])
+def test_a_dry_run_with_a_bad_value_fails_in_one_line(workflow_copy, args, expected):
+    (workflow_copy / "bad.yaml").write_text("ball:\n  mass: -1\n")
+    (workflow_copy / "nan.yaml").write_text("ball:\n  mass: .nan\n")
+    done = snakemake_dry_run(workflow_copy, *args)
+    assert done.returncode == 2, done.stderr[-2000:]
+    lines = error_lines(done.stderr)
+    assert len(lines) == 1, done.stderr[-2000:]
+    assert expected in lines[0]
+    assert len(lines[0]) < 600
+    assert "Traceback" not in done.stderr and not error_lines(done.stdout)
+    assert not (workflow_copy / "results").exists()
+
+
+@pytest.mark.dag
+def test_a_dry_run_of_a_good_config_plans(workflow_copy):
+    done = snakemake_dry_run(workflow_copy, "--configfile", "tests/smoke.yaml")
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "rule all" in done.stdout or "all" in done.stdout
+
+
+@pytest.mark.parametrize(
+    ("content", "expected"),
+    [(b"\x00\x01binary", "binary file"), (ALIAS_BOMB.encode(), "alias"), (b"ball: {mass: 1, mass: 2}\n", "repeats")],
+)
+def test_the_makefile_config_check_fails_in_one_line(tmp_path, content, expected):
+    """`python -m bbstudy.config` (the Makefile's check before Snakemake reads the files)."""
+    path = tmp_path / "c.yaml"
+    path.write_bytes(content)
+    done = subprocess.run(
+        [sys.executable, "-m", "bbstudy.config", str(ROOT / "config.yaml"), str(path)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert done.returncode == 2
+    assert done.stderr.count("\n") == 1 and expected in done.stderr and str(path) in done.stderr
+
+
+def test_the_makefile_config_check_passes_the_smoke_config():
+    done = subprocess.run(
+        [sys.executable, "-m", "bbstudy.config", str(ROOT / "config.yaml"), str(ROOT / "tests" / "smoke.yaml")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert done.returncode == 0 and done.stderr == ""
