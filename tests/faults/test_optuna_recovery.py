@@ -19,6 +19,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 import warnings
 from pathlib import Path
@@ -196,33 +197,57 @@ def test_a_live_runs_trial_is_never_taken_for_a_lost_one(tmp_path, cache_dir, ca
 
 
 @pytest.mark.cli
-@pytest.mark.parametrize("link", ["absolute, a minute old", "relative, dangling, new"])
-def test_a_killed_writers_append_lock_is_broken_at_once(tmp_path, cache_dir, link):
-    """A run killed while it appended leaves Optuna's lock (a symbolic link to the journal).
-    Optuna breaks it after 30 s, or never when the link dangles (a relative journal path:
-    it then spins on it for ever); a run that finds no other process on the journal
-    breaks it within seconds."""
+def test_a_killed_writers_dangling_append_lock_is_broken(tmp_path, cache_dir):
+    """A run killed while it appended leaves Optuna's lock (a symbolic link to the
+    journal). With a relative journal path the link dangles and Optuna alone spins on it
+    for ever; a run that finds no other process on the journal breaks it and completes
+    (no wall-time bound: finishing at all is the proof, the timeout the failure)."""
     out = tmp_path / "out"
     out.mkdir()
     lock = out / "journal.log.lock"
-    if link.startswith("absolute"):
-        lock.symlink_to(out / "journal.log")
-        old = time.time() - 60
-        os.utime(lock, (old, old), follow_symlinks=False)
-    else:
-        lock.symlink_to("out/journal.log")  # as Optuna links it for --out-dir out
-    t0 = time.monotonic()
+    lock.symlink_to("out/journal.log")  # as Optuna links it for --out-dir out
     done = subprocess.run(
         [sys.executable, "-m", "bbstudy", *args("out", cache_dir)],
         cwd=tmp_path,
         capture_output=True,
         text=True,
-        timeout=120,
+        timeout=300,
         check=False,
     )
     assert done.returncode == 0, done.stderr
-    assert time.monotonic() - t0 < 25  # Optuna alone: 30 s, or never
     assert not lock.is_symlink() and len(read_table(out / "trials.parquet")[0]) == N
+
+
+def test_an_old_append_lock_is_broken_at_once_and_a_fresh_one_waits(tmp_path):
+    """break_stale_optuna_lock: a lock a minute old goes at once; one that changes while
+    it watches belongs to a live writer and stays."""
+    from bbstudy.studies.sensitivity.journal import STALE_OPTUNA_LOCK, break_stale_optuna_lock
+
+    journal = tmp_path / "journal.log"
+    journal.write_text("")
+    lock = tmp_path / "journal.log.lock"
+    lock.symlink_to(journal)
+    old = time.time() - 60
+    os.utime(lock, (old, old), follow_symlinks=False)
+    assert break_stale_optuna_lock(journal) is True
+    assert not lock.is_symlink()
+
+    lock.symlink_to(journal)  # new, and replaced while watched: a live writer's
+    done = threading.Event()
+
+    def live_writer():
+        while not done.wait(STALE_OPTUNA_LOCK / 20):
+            lock.unlink()
+            lock.symlink_to(journal)
+
+    writer = threading.Thread(target=live_writer)
+    writer.start()
+    try:
+        assert break_stale_optuna_lock(journal) is False
+    finally:
+        done.set()
+        writer.join()
+    assert lock.is_symlink()
 
 
 # ------------------------------------------------------------------ a damaged journal
