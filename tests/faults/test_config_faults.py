@@ -14,6 +14,9 @@ import pytest
 from bbstudy.config import ConfigError, load_config
 from bbstudy.config.yaml_input import MAX_BYTES, MAX_DEPTH, MAX_KEY_LENGTH, load_yaml_file, load_yaml_text
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from checkout import copy_repo  # tests/checkout.py, beside postgres.py
+
 ROOT = Path(__file__).resolve().parents[2]
 
 # The 442-byte "billion laughs" of YAML: nine levels of nine aliases, 9**9 strings.
@@ -151,14 +154,8 @@ def test_the_error_names_its_source():
 @pytest.fixture(scope="module")
 def workflow_copy(tmp_path_factory):
     """The workflow's files in a scratch folder (a dry run writes .snakemake/ there)."""
-    copy = tmp_path_factory.mktemp("workflow")
-    for name in ("Snakefile", "config.yaml", "workflow", "src", "tests/smoke.yaml"):
-        target = copy / name
-        target.parent.mkdir(parents=True, exist_ok=True)
-        if (ROOT / name).is_dir():
-            shutil.copytree(ROOT / name, target, symlinks=True, ignore=shutil.ignore_patterns("__pycache__"))
-        else:
-            shutil.copy2(ROOT / name, target, follow_symlinks=False)
+    copy = copy_repo(tmp_path_factory.mktemp("workflow"))
+    shutil.rmtree(copy / "results")  # only its tracked README: a run would create the folder
     return copy
 
 

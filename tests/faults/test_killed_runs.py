@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import hashlib
 import os
-import shutil
 import signal
 import subprocess
 import sys
@@ -16,6 +15,9 @@ from pathlib import Path
 import pytest
 
 from bbstudy.io import snakemake_lock
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from checkout import copy_repo  # tests/checkout.py, beside postgres.py
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -104,20 +106,9 @@ def test_main_reports_a_failed_unlock(locked, monkeypatch, capsys):
 
 # --------------------------------------------------------- make smoke, killed thrice
 
-REPO_FILES = ("Makefile", "Snakefile", "config.yaml", "pyproject.toml", "workflow", "src", "tests/smoke.yaml")
-
 
 def copy_checkout(dest: Path) -> Path:
-    for name in REPO_FILES:
-        target = dest / name
-        target.parent.mkdir(parents=True, exist_ok=True)
-        if (ROOT / name).is_dir():
-            shutil.copytree(ROOT / name, target, symlinks=True, ignore=shutil.ignore_patterns("__pycache__"))
-        else:
-            shutil.copy2(ROOT / name, target, follow_symlinks=False)
-    (dest / "requirements").mkdir()
-    for lock in (ROOT / "requirements").iterdir():
-        shutil.copy2(lock, dest / "requirements" / lock.name)
+    copy_repo(dest)
     (dest / ".venv").symlink_to(ROOT / ".venv")  # the tests' environment, not a new one
     return dest
 

@@ -16,7 +16,6 @@ import importlib.util
 import json
 import os
 import re
-import shutil
 import subprocess
 import sys
 import sysconfig
@@ -26,29 +25,13 @@ from pathlib import Path
 import pytest
 import yaml
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from checkout import copy_repo  # tests/checkout.py, beside postgres.py
+
 ROOT = Path(__file__).resolve().parents[2]
 TIMEOUT = 600  # [s] building the wheel, compiling the numba kernels (about 15 s)
 
 pytestmark = pytest.mark.slow
-
-
-def repo_files() -> list[str]:
-    """Tracked and untracked-but-not-ignored files: what a commit of the tree would hold."""
-    out = subprocess.run(
-        ["git", "-C", str(ROOT), "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
-        check=True,
-        capture_output=True,
-    ).stdout.decode()
-    return sorted({f for f in out.split("\0") if f and ((ROOT / f).is_file() or (ROOT / f).is_symlink())})
-
-
-def copy_repo(dest: Path) -> Path:
-    """The repository's files, links kept as links (config.yaml and the schema are)."""
-    for name in repo_files():
-        target = dest / name
-        target.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(ROOT / name, target, follow_symlinks=False)
-    return dest
 
 
 def can_build_without_isolation() -> bool:

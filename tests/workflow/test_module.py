@@ -14,7 +14,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -24,6 +23,9 @@ import yaml
 
 from bbstudy.config import merge_config
 from bbstudy.io.tables import read_table
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from checkout import copy_repo  # tests/checkout.py, beside postgres.py
 
 ROOT = Path(__file__).resolve().parents[2]
 SNAKEMAKE = str(Path(sys.executable).parent / "snakemake")
@@ -42,16 +44,6 @@ module bbstudy:
 
 use rule * from bbstudy as bbstudy_*
 """
-
-
-def repo_files() -> list[str]:
-    """Tracked and untracked-but-not-ignored files: what a commit of the tree would hold."""
-    out = subprocess.run(
-        ["git", "-C", str(ROOT), "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
-        check=True,
-        capture_output=True,
-    ).stdout.decode()
-    return sorted({f for f in out.split("\0") if f and ((ROOT / f).is_file() or (ROOT / f).is_symlink())})
 
 
 def env() -> dict[str, str]:
@@ -107,10 +99,7 @@ def test_the_conda_environment_pins_exactly_the_lock():
 def runs(tmp_path_factory):
     """The smoke DAG twice on one copy of the repository: as a module from another folder
     with its own config (the merged smoke config), and in the copy itself."""
-    source = tmp_path_factory.mktemp("source")
-    for name in repo_files():
-        (source / name).parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(ROOT / name, source / name, follow_symlinks=False)
+    source = copy_repo(tmp_path_factory.mktemp("source"))
 
     user = tmp_path_factory.mktemp("user")
     cfg = {}

@@ -9,7 +9,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from bbstudy.engines.map import reduced_map
-from bbstudy.model.contact import contact_modes
+from bbstudy.model.contact import contact_modes, eig_with_inverse
 
 STATE_NAMES = ("A", "phi", "dt", "v_b")
 
@@ -49,30 +49,6 @@ def reduced_jacobian_fd(state, params, control, modes=None, rel_step=1e-6):
     return J
 
 
-def _eig_rows(J):
-    """Eigenvalues, right eigenvectors and their inverse for a stack of finite matrices.
-
-    The stack at once; only if LAPACK raises (no convergence, a singular eigenvector
-    matrix) row by row, a failing row NaN.
-    """
-    try:
-        ev, R = np.linalg.eig(J)
-        return ev, R, np.linalg.inv(R)
-    except np.linalg.LinAlgError:
-        pass
-    ev = np.full(J.shape[:-1], np.nan, dtype=complex)
-    R = np.full(J.shape, np.nan, dtype=complex)
-    L = np.full(J.shape, np.nan, dtype=complex)
-    for i in np.ndindex(J.shape[:-2]):
-        try:
-            e, r = np.linalg.eig(J[i])
-            inv = np.linalg.inv(r)
-        except np.linalg.LinAlgError:
-            continue
-        ev[i], R[i], L[i] = e, r, inv
-    return ev, R, L
-
-
 def eigen_decomposition(J):
     """Eigenvalues with right and left eigenvectors (``L @ R = I``).
 
@@ -86,7 +62,7 @@ def eigen_decomposition(J):
     bad = ~np.isfinite(J).all(axis=(-2, -1))
     Jsafe = np.where(bad[..., None, None], np.eye(J.shape[-1]), J)
     with np.errstate(all="ignore"):
-        ev, R, L = _eig_rows(Jsafe)
+        ev, R, L = eig_with_inverse(Jsafe)
         # a huge (finite) Jacobian can decompose into non-finite parts: that row fails too
         bad |= ~(np.isfinite(ev).all(axis=-1) & np.isfinite(R).all(axis=(-2, -1)) & np.isfinite(L).all(axis=(-2, -1)))
     ev[bad] = np.nan

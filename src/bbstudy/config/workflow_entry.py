@@ -9,18 +9,14 @@ and names in the error the source of the offending value.
 from __future__ import annotations
 
 import os
-import re
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from bbstudy.config import validate_config
+from bbstudy.config import _NUMBER_RE, validate_config
 from bbstudy.config.errors import ConfigError
 from bbstudy.config.yaml_input import load_yaml_file, load_yaml_text
 
 __all__ = ["check_workflow_config", "typed_command_line_config"]
-
-_NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?")
-
 
 def _typed(value: Any, key: str) -> Any:
     if isinstance(value, dict):
@@ -29,7 +25,7 @@ def _typed(value: Any, key: str) -> Any:
         return [_typed(v, f"{key}.{i}") for i, v in enumerate(value)]
     if isinstance(value, str):
         parsed = load_yaml_text(value, key, value)
-        if isinstance(parsed, str) and _NUMBER.fullmatch(parsed.strip()):
+        if isinstance(parsed, str) and _NUMBER_RE.match(parsed.strip()):
             return float(parsed)  # 1e-3: a string to YAML 1.1, a number to anyone
         return parsed
     return value

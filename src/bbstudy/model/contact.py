@@ -116,23 +116,23 @@ class ContactModes:
     valid: np.ndarray
 
 
-def _decompose(M):
-    """``(mu, V, V^-1)`` of a stack of finite matrices; NaN for a matrix LAPACK fails on.
+def eig_with_inverse(M):
+    """``(mu, V, V^-1)`` of a stack of finite square matrices; NaN for a matrix LAPACK fails on.
 
     The whole stack at once; only when that raises (``LinAlgError``: no convergence, or a
     singular eigenvector matrix) matrix by matrix, so one bad parameter set does not cost
-    the others their decomposition.
+    the others their decomposition. Also the eigen-analysis of the map's Jacobians
+    (:mod:`bbstudy.analysis.eigen`).
     """
     try:
         mu, V = np.linalg.eig(M)
         return mu, V, np.linalg.inv(V)
     except np.linalg.LinAlgError:
         pass
-    shape = M.shape[:-2]
-    mu = np.full((*shape, 4), np.nan, dtype=complex)
-    V = np.full((*shape, 4, 4), np.nan, dtype=complex)
-    W = np.full((*shape, 4, 4), np.nan, dtype=complex)
-    for i in np.ndindex(shape):
+    mu = np.full(M.shape[:-1], np.nan, dtype=complex)
+    V = np.full(M.shape, np.nan, dtype=complex)
+    W = np.full(M.shape, np.nan, dtype=complex)
+    for i in np.ndindex(M.shape[:-2]):
         try:
             m, v = np.linalg.eig(M[i])
             w = np.linalg.inv(v)
@@ -165,7 +165,7 @@ def contact_modes(p):
     defined = contact_defined(p)
     with np.errstate(all="ignore"):
         # an undefined row is decomposed as the identity (harmless) and masked below
-        mu, V, W = _decompose(np.where(defined[..., None, None], M, np.eye(4)))
+        mu, V, W = eig_with_inverse(np.where(defined[..., None, None], M, np.eye(4)))
         cw = np.einsum("...ij,...j->...i", W, b)
     valid = (
         defined
