@@ -18,6 +18,7 @@ from bbstudy.config.yaml_input import load_yaml_file, load_yaml_text
 
 __all__ = ["check_workflow_config", "typed_command_line_config"]
 
+
 def _typed(value: Any, key: str) -> Any:
     if isinstance(value, dict):
         return {k: _typed(v, f"{key}.{k}") for k, v in value.items()}
