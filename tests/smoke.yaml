@@ -33,6 +33,9 @@ stability_region:
   target_height: {start: 0.2, stop: 2.0, num: 7}
   shards: 2
 
+uncertainty:
+  replicates: 2
+
 sensitivity:
   trials: 30
   startup_trials: 8

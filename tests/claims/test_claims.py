@@ -5,7 +5,6 @@ import pytest
 
 from bbstudy.claims.evaluate import evaluate_claims
 from bbstudy.claims.verdicts import (
-    NOT_REPRODUCED,
     NOT_TESTABLE,
     PARTLY,
     README_END,
@@ -41,13 +40,6 @@ def test_missing_stages_make_their_claims_not_testable(default_config):
     assert (table.reason != "").all()
 
 
-def test_c7_verdict_follows_the_limit_case_table(default_config):
-    cases = pd.DataFrame({"case": ["both_return", "both_fail", "low_returns_high_diverges"]})
-    assert _verdict(evaluate_claims({"limit_cases": cases}, default_config), "C7") == NOT_REPRODUCED
-    cases.loc[1, "case"] = "high_returns_low_diverges"
-    assert _verdict(evaluate_claims({"limit_cases": cases}, default_config), "C7") == REPRODUCED
-
-
 def test_c5_verdict_crosses_its_threshold_when_the_table_does(small_cfg, sweep):
     before = _verdict(evaluate_claims({"eigen_sweep": sweep}, small_cfg), "C5")
     assert before != REPRODUCED
@@ -65,17 +57,17 @@ def test_c5_verdict_crosses_its_threshold_when_the_table_does(small_cfg, sweep):
     assert _verdict(evaluate_claims({"eigen_sweep": edited}, small_cfg), "C5") == PARTLY
 
 
-def test_c4_uses_every_evaluator(default_config):
+def test_c4_decides_on_the_configured_evaluator(default_config):
     imp = pd.DataFrame(
         {
             "evaluator": ["fanova", "fanova", "ped_anova", "ped_anova"],
             "parameter": ["gain", "arm_stiffness"] * 2,
-            "importance": [0.5, 0.01, 0.4, 0.1],
+            "importance": [0.5, 0.1, 0.4, 0.01],
         }
     )
     assert _verdict(evaluate_claims({"sensitivity_importances": imp}, default_config), "C4") == PARTLY
-    imp.loc[3, "importance"] = 0.02
-    assert _verdict(evaluate_claims({"sensitivity_importances": imp}, default_config), "C4") == REPRODUCED
+    ped = merge_config(default_config, {"claims": {"c4_evaluator": "ped_anova"}})
+    assert _verdict(evaluate_claims({"sensitivity_importances": imp}, ped), "C4") == REPRODUCED
 
 
 def test_thresholds_come_from_the_config(default_config):
@@ -91,10 +83,15 @@ def test_thresholds_come_from_the_config(default_config):
     assert _verdict(evaluate_claims({"fig3_differences": diffs}, strict), "C1") == PARTLY
 
 
-def test_what_if_checks_run_for_disagreeing_claims(small_cfg, sweep, symbolic_map):
-    table = evaluate_claims({"eigen_sweep": sweep}, small_cfg, jacobian=symbolic_map.jacobian)
+def test_what_if_checks_run_in_their_own_table(small_cfg, sweep, symbolic_map):
+    from bbstudy.claims.whatifs import what_if_checks
+
+    text = what_if_checks(small_cfg, symbolic_map.jacobian)("C5")
+    assert "modal" in text and "arm.damping" in text
+    what_ifs = pd.DataFrame({"claim": ["C5"], "what_if": [text]})
+    table = evaluate_claims({"eigen_sweep": sweep}, small_cfg, what_ifs=what_ifs)
     c5 = table.set_index("claim").loc["C5"]
-    assert c5.verdict != REPRODUCED and "modal" in c5.what_if and "arm.damping" in c5.what_if
+    assert c5.verdict != REPRODUCED and c5.what_if == text
     md = claims_markdown(table, "test", "0" * 64, "none")
     assert "| C5 " in md and "what-if" in md
 
@@ -189,3 +186,45 @@ def test_compare_runs_side_by_side(tmp_path, default_config):
     c5 = next(line for line in text.splitlines() if line.startswith("| C5 "))
     assert c5.endswith("(**not_testable**) | 0.07; 0.6; 0.9 (**reproduced**) |"), c5
     assert sum(line.startswith("| C") for line in text.splitlines()) == 9
+
+
+def test_what_if_table_is_empty_when_switched_off(default_config):
+    from bbstudy.claims.whatifs import what_if_table
+
+    off = merge_config(default_config, {"claims": {"what_if": False}})
+    table = what_if_table(off, jacobian=None)
+    assert list(table.columns) == ["claim", "what_if"] and not len(table)
+
+
+def test_claims_stage_reads_tables_only_and_writes_every_column(tmp_path, default_config):
+    import time
+
+    from bbstudy.claims.evaluate import COLUMNS
+    from bbstudy.io.tables import read_table, write_table
+    from bbstudy.stages import claims
+
+    diffs = pd.DataFrame(
+        {
+            "contact_end": ["fixed", "separation"],
+            "max_amplitude_difference": [1e-13, 3e-3],
+            "max_apex_difference": [0.0, 0.01],
+        }
+    )
+    what_ifs = pd.DataFrame({"claim": ["C4"], "what_if": ["what-if: nothing"]})
+    write_table(diffs, tmp_path / "differences.parquet", default_config)
+    write_table(what_ifs, tmp_path / "what_ifs.parquet", default_config)
+    start = time.perf_counter()
+    _, text = claims(
+        None,
+        default_config,
+        tmp_path / "claims.parquet",
+        tmp_path / "claims.md",
+        fig3_differences=tmp_path / "differences.parquet",
+        claims_what_ifs=tmp_path / "what_ifs.parquet",
+    )
+    assert time.perf_counter() - start < 5
+    written, _ = read_table(tmp_path / "claims.parquet")
+    assert tuple(written.columns) == COLUMNS
+    row = written.set_index("claim")
+    assert row.loc["C1", "verdict"] == REPRODUCED and row.loc["C4", "what_if"] == "what-if: nothing"
+    assert "| C1 (III.A.2, Fig. 3) |" in text and (tmp_path / "claims.md").read_text() == text

@@ -341,6 +341,7 @@ def test_stiff_arm_fails_the_matsuoka_warm_up_with_reason_solver():
 def _sweep_cfg(*overrides):
     cfg = load_config(None, list(overrides))
     cfg["starts"]["count"] = 3
+    cfg["uncertainty"]["replicates"] = 1  # the rows of one replicate (the failures are those of every replicate)
     cfg["stability_region"]["target_height"] = {"start": 0.3, "stop": 0.9, "num": 3}
     cfg["eigen_sweep"] = {"ball_mass": {"start": 0.02, "stop": 0.1, "num": 3}, "gains": [0.05], "target_heights": [0.5]}
     cfg["perturbation"].update(gains=[0.1], target_heights=[0.5], ball_mass={"start": 0.02, "stop": 0.1, "num": 2})

@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 import pytest
-from matplotlib.collections import PathCollection
+from matplotlib.collections import PathCollection, QuadMesh
 from matplotlib.colors import to_rgba
 from matplotlib.contour import ContourSet
 from matplotlib.patches import Rectangle
@@ -31,7 +31,7 @@ from bbstudy.report.figures.sensitivity import (
     draw_partial_dependence,
     draw_slices,
 )
-from bbstudy.studies.montecarlo import compare_regions, highest_heights
+from bbstudy.studies.montecarlo import compare_regions, highest_heights, success_fractions
 from bbstudy.studies.sensitivity import (
     EVALUATORS,
     LABELS,
@@ -324,62 +324,96 @@ def test_fig6_apex_band_and_perturbation(limit_case):
 
 
 def region(
-    levels=(("low", 25.0), ("high", 1025.0), ("restitution", np.nan)), heights=(0.2, 0.6, 1.0), masses=(0.02, 0.05, 0.1)
+    levels=(("low", 25.0), ("high", 1025.0), ("restitution", np.nan)),
+    heights=(0.2, 0.6, 1.0),
+    masses=(0.02, 0.05, 0.1),
+    replicates=2,
 ):
     """A region table (stability_region): success up to a height per model; none for the
-    heaviest ball at K_low; K_high reaches the top of the grid."""
+    heaviest ball at K_low; K_high reaches the top of the grid; replicate 1 of K_low at the
+    lightest ball reaches one height less."""
     reach = {"low": 0.6, "high": 1.0, "restitution": 0.2}
     rows = []
     for m in masses:
         for level, k in levels:
-            for h in heights:
-                ok = h <= reach[level] and not (level == "low" and m == 0.1)
-                rows.append(
-                    {
-                        "ball_mass": m,
-                        "stiffness_level": level,
-                        "stiffness": k,
-                        "target_height": h,
-                        "n_success": 3 * ok,
-                        "starts": 3,
-                        "successes": 3 * ok,
-                        "success": ok,
-                    }
-                )
+            for r in range(replicates):
+                for h in heights:
+                    top = reach[level] - (0.4 if (r == 1 and level == "low" and m == 0.02) else 0.0)
+                    ok = h <= top + 1e-9 and not (level == "low" and m == 0.1)
+                    rows.append(
+                        {
+                            "ball_mass": m,
+                            "stiffness_level": level,
+                            "stiffness": k,
+                            "replicate": r,
+                            "target_height": h,
+                            "n_success": 3 * ok,
+                            "starts": 3,
+                            "successes": 3 * ok,
+                            "success": ok,
+                        }
+                    )
     return pd.DataFrame(rows)
 
 
-def test_fig8_highest_height_per_stiffness_and_baseline():
-    highest = highest_heights(region())
-    fig = rendered(draw_stability_region(highest, "Fig. 8: stability region of the simplified (sinusoidal) model"))
-    ax = fig.axes[0]
-    assert ax.get_title().startswith("Fig. 8")
-    assert sorted(legend(ax)) == sorted(
+def stability_tables(**kwargs):
+    """``(highest, success)`` of :func:`region`."""
+    reg = region(**kwargs)
+    return highest_heights(reg), success_fractions(reg)
+
+
+def test_fig8_success_fraction_under_the_highest_heights_with_intervals():
+    highest, success = stability_tables()
+    fig = rendered(
+        draw_stability_region(highest, success, "Fig. 8: stability region of the simplified (sinusoidal) model")
+    )
+    assert fig.get_suptitle().startswith("Fig. 8")
+    low_ax, high_ax = (ax for ax in fig.axes if ax.get_title().endswith("stiffness"))
+    assert sorted(legend(high_ax)) == sorted(
         [
-            "K = 25 N/m (low)",
-            "K = 1025 N/m (high)",
+            "K = 25 N/m (low), mean of 2 replicates",
             "instantaneous restitution",
-            "reached the top of the height grid (limit is higher)",
+            "K = 1025 N/m (high), mean of 2 replicates",
+            "a replicate reached the top of the height grid (limit is higher)",
         ]
     )
-    lines = {ln.get_label(): ln for ln in data_lines(ax)}
-    low = lines["K = 25 N/m (low)"]
-    np.testing.assert_array_equal(low.get_ydata(), [0.6, 0.6, np.nan])  # no success: not drawn
-    assert colour(low) == to_rgba(STIFFNESS_COLOURS["low"])
-    top = lines["reached the top of the height grid (limit is higher)"]
-    assert len(top.get_xdata()) == int(highest.reached_grid_top.sum()) == 3
-    assert ax.get_ylim() == pytest.approx((0.0, 1.1))
-    assert_units(ax.get_xlabel(), ax.get_ylabel())
-    assert_inside(ax)
+    lines = {ln.get_label(): ln for ln in data_lines(low_ax)}
+    low = next(
+        ln for ln in data_lines(low_ax) if colour(ln) == to_rgba(STIFFNESS_COLOURS["low"]) and ln.get_marker() == "o"
+    )
+    # mean of the replicates (0.6 and 0.2 at the lightest ball); no success: not drawn
+    np.testing.assert_allclose(low.get_ydata(), [0.4, 0.6, np.nan])
+    assert "instantaneous restitution" in lines
+    # the heat map: one cell per (height, mass), the pooled success fraction
+    (mesh,) = [c for c in low_ax.collections if isinstance(c, QuadMesh)]
+    cells = np.asarray(mesh.get_array(), float).reshape(3, 3)
+    np.testing.assert_allclose(cells[:, 0], [1.0, 0.5, 0.0])  # lightest ball, K_low: replicate 1 stops at 0.2 m
+    np.testing.assert_allclose(cells[:, 2], [0.0, 0.0, 0.0])
+    assert_units(low_ax.get_xlabel(), low_ax.get_ylabel())
+    for ax in (low_ax, high_ax):
+        assert_inside(ax)
+
+
+def test_fig8_draws_the_robust_definition_on_request():
+    reg = region()
+    # K_high at the middle ball: an isolated success above a failed height
+    reg.loc[(reg.ball_mass == 0.05) & (reg.stiffness_level == "high") & (reg.target_height == 0.6), "success"] = False
+    fig = rendered(draw_stability_region(highest_heights(reg), success_fractions(reg), "Fig. 8", definition="robust"))
+    high_ax = next(ax for ax in fig.axes if ax.get_title() == "high stiffness")
+    high = next(ln for ln in data_lines(high_ax) if ln.get_marker() == "D")
+    np.testing.assert_allclose(high.get_ydata(), [1.0, 0.2, 1.0])
+    assert "(robust)" in fig.axes[0].get_ylabel()
 
 
 def test_fig7_has_no_baseline():
-    highest = highest_heights(region(levels=(("low", 25.0), ("high", 1025.0))))
-    ax = rendered(draw_fig7(highest)).axes[0]
-    assert ax.get_title() == "Fig. 7: stability region of the Matsuoka loop"
-    assert "instantaneous restitution" not in legend(ax)
-    assert len(data_lines(ax)) == 3  # low, high and the grid-top markers
-    assert_inside(ax)
+    highest, success = stability_tables(levels=(("low", 25.0), ("high", 1025.0)))
+    fig = rendered(draw_fig7(highest, success))
+    assert fig.get_suptitle() == "Fig. 7: stability region of the Matsuoka loop"
+    panels = [ax for ax in fig.axes if ax.get_title().endswith("stiffness")]
+    assert len(panels) == 2
+    for ax in panels:
+        assert "instantaneous restitution" not in legend(ax)
+        assert_inside(ax)
 
 
 def test_fig7_against_fig8_both_models_both_stiffnesses():
@@ -718,14 +752,15 @@ def _all_figures():
     case = runs.iloc[0][["gain", "target_height", "ball_mass", "case", "is_limit_case"]].to_dict()
     matsuoka = highest_heights(region(levels=(("low", 25.0), ("high", 1025.0)), heights=(0.2, 0.4, 0.6)))
     joined, _ = compare_regions(matsuoka, highest_heights(region()))
+    m_highest, m_success = stability_tables(levels=(("low", 25.0), ("high", 1025.0)), heights=(0.2, 0.4, 0.6))
     return {
         "fig3": lambda: draw_fig3(fig3_bounces()),
         "fig4": lambda: draw_fig4(*phase_plane()),
         "fig5": lambda: draw_fig5(eigen_sweep()),
         "fig6": lambda: draw_fig6(runs, case, 0.02, 25),
-        "fig7": lambda: draw_fig7(matsuoka),
+        "fig7": lambda: draw_fig7(m_highest, m_success),
         "fig7_vs_fig8": lambda: draw_comparison(joined),
-        "fig8": lambda: draw_stability_region(highest_heights(region()), "Fig. 8"),
+        "fig8": lambda: draw_stability_region(*stability_tables(), "Fig. 8"),
         "floquet": lambda: draw_floquet(eigen, summary),
         "importances": lambda: draw_importances(imp, importance_ratio_table(imp)),
         "slices": lambda: draw_slices(tr, cfg),

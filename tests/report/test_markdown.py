@@ -213,3 +213,23 @@ def test_write_report_needs_the_folder(tmp_path):
     with pytest.raises(FileNotFoundError):
         write_report(tmp_path / "no" / "report.md", [], [], "tiny", CFG)
     assert not (tmp_path / "no").exists()
+
+
+def test_report_claims_section_renders_the_specs(run, tmp_path, default_config):
+    """The report's claims are the claims table rendered from the specs: every claim with
+    its metric, interval, verdict and reason."""
+    from bbstudy.claims.evaluate import evaluate_claims
+    from bbstudy.claims.specs import CLAIMS
+    from bbstudy.claims.verdicts import claims_markdown
+
+    out, figures, tables = run
+    table = evaluate_claims({}, default_config)
+    claims = tmp_path / "claims.md"
+    claims.write_text(claims_markdown(table, "tiny", "0" * 64, "none"), encoding="utf-8")
+    section = " ".join(
+        _section(render_report(out / "report.md", figures, tables, "tiny", CFG, claims), "Claims of the paper")
+    )
+    for spec in CLAIMS:
+        assert f"| {spec.id} ({spec.section}) |" in section
+        assert f"- **{spec.id}** (not_testable): " in section
+    assert "value [interval] (n)" in section and "inconclusive" in section

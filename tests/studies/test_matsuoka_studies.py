@@ -26,13 +26,32 @@ def test_matsuoka_stability_region_does_not_depend_on_the_shards():
     cfg = _cfg()
     cfg["matsuoka"]["stability_region"]["target_height"] = {"start": 0.3, "stop": 0.9, "num": 3}
     cfg["matsuoka"]["start"]["count"] = 3
+    cfg["uncertainty"]["replicates"] = 2
     masses = [0.02, 0.05, 0.1]
     whole, high = stability_region(cfg, masses)
     parts = [stability_region(cfg, [m])[0] for m in masses]
     split = pd.concat(parts, ignore_index=True)
-    pd.testing.assert_frame_equal(whole.reset_index(drop=True), split)
-    assert set(high.stiffness_level) == {"low", "high"} and len(high) == 6
-    assert (whole.starts == 3).all()
+    pd.testing.assert_frame_equal(whole.reset_index(drop=True), split)  # same bytes in any split, twice
+    # masses x levels x definitions x replicates
+    assert set(high.stiffness_level) == {"low", "high"} and len(high) == 3 * 2 * 2 * 2
+    assert (whole.starts == 3).all() and sorted(whole.replicate.unique()) == [0, 1]
+    # replicate 0 is the one-replicate run (its seed is the one before replicates existed)
+    cfg1 = {**cfg, "uncertainty": {**cfg["uncertainty"], "replicates": 1}}
+    one, _ = stability_region(cfg1, [0.05])
+    mine = whole[(whole.ball_mass == 0.05) & (whole.replicate == 0)].reset_index(drop=True)
+    pd.testing.assert_frame_equal(mine, one.reset_index(drop=True))
+
+
+def test_matsuoka_replicates_draw_their_own_releases():
+    from bbstudy.config import derived_seed
+    from bbstudy.studies.grids import random_releases
+
+    cfg = _cfg()
+    r0, r1 = (random_releases(cfg, "matsuoka_starts", 0.05, 10, r) for r in (0, 1))
+    assert not np.array_equal(r0[0], r1[0]) and not np.array_equal(r0[1], r1[1])
+    s = cfg["matsuoka"]["start"]
+    rng = np.random.default_rng(derived_seed(cfg, "matsuoka_starts", 0.05))
+    np.testing.assert_array_equal(r0[0], s["ball_height"] + rng.uniform(-s["height_spread"], s["height_spread"], 10))
 
 
 # ---------------------------------------------------------------------- Floquet

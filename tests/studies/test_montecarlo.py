@@ -21,6 +21,7 @@ def small_config(default_config):
             default_config,
             {
                 "starts": {"count": 6},
+                "uncertainty": {"replicates": 2},
                 "stability_region": {
                     "ball_mass": {"start": 0.01, "stop": 0.2, "num": 8},
                     "target_height": {"start": 0.2, "stop": 1.0, "num": 5},
@@ -75,8 +76,9 @@ def test_region_is_the_same_in_one_shard_or_four(small_config):
     parts = [stability_region(small_config, masses[i::4])[0] for i in range(4)]
     import pandas as pd
 
-    merged = pd.concat(parts).sort_values(["ball_mass", "stiffness_level", "target_height"]).reset_index(drop=True)
-    whole = whole.sort_values(["ball_mass", "stiffness_level", "target_height"]).reset_index(drop=True)
+    keys = ["ball_mass", "stiffness_level", "replicate", "target_height"]
+    merged = pd.concat(parts).sort_values(keys).reset_index(drop=True)
+    whole = whole.sort_values(keys).reset_index(drop=True)
     pd.testing.assert_frame_equal(whole, merged)
     assert set(hi_whole.stiffness_level) == {"low", "high", "restitution"}
 
@@ -124,6 +126,162 @@ def test_theory_against_simulation_on_the_same_grid(small_config, symbolic_map):
 def test_limit_case_search_classifies_every_grid_point(small_config):
     cases = limit_cases(small_config)
     per = small_config["perturbation"]
-    assert len(cases) == len(per["gains"]) * len(per["target_heights"]) * per["ball_mass"]["num"]
+    assert len(cases) == len(per["gains"]) * len(per["target_heights"]) * per["ball_mass"]["num"] * 2  # replicates
     assert set(cases.case) <= {"high_returns_low_diverges", "low_returns_high_diverges", "both_return", "both_fail"}
     assert cases.closeness.notna().all()
+
+
+# ------------------------------------------------------------ replicates (issue 14)
+
+
+def test_replicates_draw_different_starts_and_replicate_0_keeps_the_old_seed(small_config):
+    from bbstudy.config import derived_seed
+    from bbstudy.studies.grids import random_phases, replicate_seed
+
+    phases = [random_phases(small_config, 0.05, r) for r in range(3)]
+    assert not np.array_equal(phases[0], phases[1]) and not np.array_equal(phases[1], phases[2])
+    # replicate 0: the seed of the pipeline before replicates, so its rows are unchanged
+    assert replicate_seed(small_config, "starts", 0.05, 0) == derived_seed(small_config, "starts", 0.05)
+    s = small_config["starts"]
+    rng = np.random.default_rng(derived_seed(small_config, "starts", 0.05))
+    np.testing.assert_array_equal(
+        phases[0], s["phase"] + rng.uniform(-s["phase_spread"], s["phase_spread"], s["count"])
+    )
+
+
+def test_replicate_0_of_a_batch_equals_a_one_replicate_run(small_config):
+    import pandas as pd
+
+    one = merge_config(small_config, {"uncertainty": {"replicates": 1}})
+    region1, _ = stability_region(one, [0.05, 0.1])
+    region2, highest2 = stability_region(small_config, [0.05, 0.1])
+    assert sorted(region2.replicate.unique()) == [0, 1]
+    first = region2[region2.replicate == 0].reset_index(drop=True)
+    pd.testing.assert_frame_equal(first, region1.reset_index(drop=True))
+    # the batch runs each replicate's own starts
+    from bbstudy.studies.montecarlo import _replicate_phases
+
+    phi, rep = _replicate_phases(small_config, 0.05)
+    assert not np.array_equal(phi[rep == 0], phi[rep == 1])
+    assert set(highest2.definition) == {"paper", "robust"}
+    assert len(highest2) == 2 * 3 * 2 * 2  # masses x levels x definitions x replicates
+
+
+def test_region_tables_are_the_same_bytes_twice(small_config, tmp_path):
+    from bbstudy.io.tables import write_table
+
+    paths = []
+    for i in range(2):
+        region, highest = stability_region(small_config, [0.05])
+        for name, table in (("region", region), ("highest", highest)):
+            path = tmp_path / f"{name}{i}.parquet"
+            write_table(table, path, small_config, seed=small_config["seed"])
+            paths.append(path)
+    assert paths[0].read_bytes() == paths[2].read_bytes()
+    assert paths[1].read_bytes() == paths[3].read_bytes()
+
+
+def _hand_region(success_by_height, heights=(0.2, 0.4, 0.6, 0.8)):
+    """One mass, one level, one replicate per row of ``success_by_height``."""
+    import pandas as pd
+
+    rows = []
+    for r, oks in enumerate(success_by_height):
+        for h, ok in zip(heights, oks, strict=True):
+            rows.append(
+                {
+                    "ball_mass": 0.05,
+                    "stiffness_level": "low",
+                    "stiffness": 25.0,
+                    "replicate": r,
+                    "target_height": h,
+                    "starts": 4,
+                    "successes": 2 * ok,
+                    "success": bool(ok),
+                }
+            )
+    return pd.DataFrame(rows)
+
+
+def test_robust_and_paper_highest_heights_and_censoring_on_a_hand_made_region():
+    from bbstudy.studies.montecarlo import highest_heights
+
+    region = _hand_region(
+        [
+            [1, 1, 0, 1],  # isolated success at the top: paper 0.8 (censored), robust 0.4
+            [1, 1, 1, 1],  # whole grid: both censored at 0.8
+            [0, 1, 1, 0],  # lowest height fails: no robust band
+            [0, 0, 0, 0],  # nothing
+        ]
+    )
+    h = highest_heights(region).set_index(["definition", "replicate"])
+    expect = {
+        ("paper", 0): (0.8, True, 3),
+        ("robust", 0): (0.4, False, 2),
+        ("paper", 1): (0.8, True, 4),
+        ("robust", 1): (0.8, True, 4),
+        ("paper", 2): (0.6, False, 2),
+        ("robust", 2): (np.nan, False, 0),
+        ("paper", 3): (np.nan, False, 0),
+        ("robust", 3): (np.nan, False, 0),
+    }
+    for key, (height, censored, n) in expect.items():
+        row = h.loc[key]
+        assert (np.isnan(height) and np.isnan(row.highest_height)) or row.highest_height == height, key
+        assert row.censored == censored and row.heights_succeeded == n, key
+    assert (h.heights_tried == 4).all()
+
+
+def test_success_fraction_pools_the_replicates_with_a_wilson_interval():
+    from bbstudy.analysis.uncertainty import wilson_interval
+    from bbstudy.studies.montecarlo import success_fractions
+
+    table = success_fractions(_hand_region([[1, 1, 0, 1], [1, 0, 0, 0]]))
+    assert list(table.starts) == [8] * 4 and list(table.successes) == [4, 2, 0, 2]
+    np.testing.assert_allclose(table.success_fraction, [0.5, 0.25, 0.0, 0.25])
+    low, high = wilson_interval([4, 2, 0, 2], [8] * 4)
+    np.testing.assert_allclose(table.success_fraction_low, low)
+    np.testing.assert_allclose(table.success_fraction_high, high)
+    assert (table.replicates == 2).all()
+
+
+def test_limit_cases_per_replicate_reproducible_and_replicate_0_nominal(small_config):
+    import pandas as pd
+
+    a, b = limit_cases(small_config), limit_cases(small_config)
+    pd.testing.assert_frame_equal(a, b)
+    r0, r1 = a[a.replicate == 0], a[a.replicate == 1]
+    assert (r0.start_phase == small_config["starts"]["phase"]).all()
+    assert r1.start_phase.nunique() == len(r1)  # one random start per grid point
+    one = limit_cases(merge_config(small_config, {"uncertainty": {"replicates": 1}}))
+    pd.testing.assert_frame_equal(r0.reset_index(drop=True), one.reset_index(drop=True))
+    # strict flags imply the lenient ones
+    assert (~a.returned_high | a.returned_high_lenient).all()
+    assert (a.limit_case_lenient == (a.case == "high_returns_low_diverges")).all()
+    assert (~a.limit_case_strict | (a.settled_high & a.settled_low)).all()
+
+
+def test_strict_and_lenient_limit_case_flags_on_hand_made_runs():
+    from bbstudy.studies.perturbation import error_grows, settled
+
+    h, tol, impact, judged = 0.5, 0.02, 10, 4
+    n = 20
+    ok = np.zeros(n, np.int16)
+    settled_then_back = np.full(n, h)
+    settled_then_back[impact : impact + 3] = h + 0.1  # disturbed, then back
+    never_settled = np.full(n, h + 0.05)  # off target from the start: lenient "diverged"
+    growing = np.full(n, h)
+    growing[impact:] = h + 0.01 * np.arange(1, n - impact + 1)  # error grows after the perturbation
+    decaying_miss = np.full(n, h)
+    decaying_miss[impact:] = h + np.linspace(0.2, 0.03, n - impact)  # misses, but the error shrinks
+    lost = np.full(n, h)
+    lost[15:] = np.nan
+    lost_status = ok.copy()
+    lost_status[15:] = st.DIVERGED
+    apex = np.vstack([settled_then_back, never_settled, growing, decaying_miss, lost])
+    status = np.vstack([ok, ok, ok, ok, lost_status])
+    assert list(settled(apex, status, h, impact, judged, tol)) == [True, False, True, True, True]
+    assert list(error_grows(apex, status, h, impact, judged, tol)) == [False, False, True, False, True]
+    outcome, _ = judge(apex, status, h, judged, tol)
+    # lenient: every non-success diverges, the never-settled and the decaying miss included
+    assert list(outcome != "success") == [False, True, True, True, True]

@@ -76,9 +76,13 @@ def test_named_params_inputs_outputs_wildcards_and_the_config():
 
 def test_the_config_only_with_a_stage_slice():
     kwargs = stage_arguments(
-        job("fig8_figure", inputs=[("highest", "h.parquet")], outputs=[("png", "f.png"), ("pdf", "f.pdf")])
+        job(
+            "fig8_figure",
+            inputs=[("highest", "h.parquet"), ("success", "s.parquet")],
+            outputs=[("png", "f.png"), ("pdf", "f.pdf")],
+        )
     )
-    assert kwargs == {"highest": "h.parquet", "png": "f.png", "pdf": "f.pdf"}
+    assert kwargs == {"highest": "h.parquet", "success": "s.parquet", "png": "f.png", "pdf": "f.pdf"}
     inspect.signature(stages.fig8_figure).bind(**kwargs)
 
 

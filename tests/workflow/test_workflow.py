@@ -106,6 +106,8 @@ MATSUOKA_RANDOM = {
     "floquet_figure",
     "floquet_vs_monte_carlo",
 }
+# the Matsuoka region and what reads it (not the calibration, Floquet orbits or logged runs)
+MATSUOKA_REGION = {"matsuoka_stability_shard", "matsuoka_stability_merge", "fig7_figure", "floquet_vs_monte_carlo"}
 CLAIMS = {"claims"}  # reads a table of every stage: downstream of each of them
 ALWAYS = {"report", "all"}
 NOT_PLANNED = {"symbolic_jacobian", "numba_warmup"}  # depend on no config value (shared by every run)
@@ -130,12 +132,18 @@ WHAT_IF = {
     "matsuoka={laws: {gain: 0.25}}": MATSUOKA | VERSUS | CLAIMS | ALWAYS,
     "sensitivity={trials: 11}": SENSITIVITY | CLAIMS | ALWAYS,
     # the root seed: the stages that draw random numbers (the stability region's random
-    # starts, bbstudy.studies.grids.random_phases; Optuna); the perturbation study runs
-    # from the nominal start only, as do the logged Matsuoka runs
-    "seed=7": STABILITY | SENSITIVITY | MATSUOKA_RANDOM | VERSUS | CLAIMS | ALWAYS,
+    # starts, bbstudy.studies.grids.random_phases; Optuna; the perturbation study's
+    # replicates 1, 2, ...); the logged Matsuoka runs start from the nominal release
+    "seed=7": PERTURBATION | STABILITY | SENSITIVITY | MATSUOKA_RANDOM | VERSUS | CLAIMS | ALWAYS,
+    # the Monte Carlo replicates: exactly the stages with random starts and their downstream
+    "uncertainty={replicates: 3}": PERTURBATION | STABILITY | MATSUOKA_REGION | VERSUS | CLAIMS | ALWAYS,
     # thresholds of the verdicts only
     "claims={c1_fixed_tolerance: 2.0e-7}": CLAIMS | ALWAYS,
 }
+# the what-if checks (rule claims_what_ifs, issue 14) rerun on the sections they compute with,
+# never on a verdict threshold
+WHAT_IF_SECTIONS = ("impact", "eigen_sweep", "restitution", "sensitivity", "seed")
+WHAT_IF = {k: v | {"claims_what_ifs"} if k.split("=")[0] in WHAT_IF_SECTIONS else v for k, v in WHAT_IF.items()}
 
 
 # ------------------------------------------------------------------------- helpers
@@ -283,22 +291,36 @@ def grid_size(spec: dict) -> int:
     return int(spec["num"])
 
 
-def check_region(region, highest, masses: int, heights: int, starts: int, models: set[str]) -> None:
-    """A Monte Carlo stability region: every (mass, model, height) once, every start
-    counted in exactly one outcome, the highest heights consistent with the rows."""
+def check_region(
+    region, highest, success, masses: int, heights: int, starts: int, models: set[str], replicates: int
+) -> None:
+    """A Monte Carlo stability region: every (mass, model, replicate, height) once, every
+    start counted in exactly one outcome, the highest heights (paper definition)
+    consistent with the rows, the success fractions pooled over the replicates."""
     assert set(region.stiffness_level) == models
-    assert len(region) == masses * heights * len(models)
-    assert not region.duplicated(["ball_mass", "stiffness_level", "target_height"]).any()
+    assert sorted(region.replicate.unique()) == list(range(replicates))
+    assert len(region) == masses * heights * len(models) * replicates
+    assert not region.duplicated(["ball_mass", "stiffness_level", "replicate", "target_height"]).any()
     outcomes = region[[c for c in region.columns if c.startswith("n_")]].sum(axis=1)
     assert (region.starts == starts).all() and (outcomes == starts).all()
     assert (region.successes == region.n_success).all()
-    assert len(highest) == masses * len(models)
-    for _, h in highest.iterrows():
-        rows = region[(region.ball_mass == h.ball_mass) & (region.stiffness_level == h.stiffness_level)]
+    assert len(highest) == masses * len(models) * 2 * replicates  # paper and robust
+    for _, h in highest[highest.definition == "paper"].iterrows():
+        rows = region[
+            (region.ball_mass == h.ball_mass)
+            & (region.stiffness_level == h.stiffness_level)
+            & (region.replicate == h.replicate)
+        ]
         ok = rows[rows.successes > 0]
         expected = ok.target_height.max() if len(ok) else np.nan
         assert (np.isnan(expected) and np.isnan(h.highest_height)) or h.highest_height == expected, h
         assert h.heights_succeeded == len(ok) and h.heights_tried == len(rows)
+    assert len(success) == masses * heights * len(models)
+    assert (success.starts == starts * replicates).all()
+    assert (
+        (success.success_fraction_low <= success.success_fraction)
+        & (success.success_fraction <= success.success_fraction_high)
+    ).all()
 
 
 def check_stages(out: Path, cfg: dict) -> None:
@@ -316,18 +338,22 @@ def check_stages(out: Path, cfg: dict) -> None:
 
     pert = cfg["perturbation"]
     cases, _ = read_table(out / "perturbation" / "limit_cases.parquet")
-    assert len(cases) == len(pert["gains"]) * len(pert["target_heights"]) * grid_size(pert["ball_mass"])
+    replicates = cfg["uncertainty"]["replicates"]
+    assert len(cases) == len(pert["gains"]) * len(pert["target_heights"]) * grid_size(pert["ball_mass"]) * replicates
 
     sr = cfg["stability_region"]
     region, _ = read_table(out / "stability" / "region.parquet")
     highest, _ = read_table(out / "stability" / "highest.parquet")
+    success, _ = read_table(out / "stability" / "success_fraction.parquet")
     check_region(
         region,
         highest,
+        success,
         grid_size(sr["ball_mass"]),
         grid_size(sr["target_height"]),
         cfg["starts"]["count"],
         set(region.stiffness_level),
+        replicates,
     )
     assert {"low", "high"} <= set(region.stiffness_level)
 
@@ -342,13 +368,16 @@ def check_stages(out: Path, cfg: dict) -> None:
     ms = cfg["matsuoka"]
     region, _ = read_table(out / "matsuoka" / "stability_region.parquet")
     highest, _ = read_table(out / "matsuoka" / "highest.parquet")
+    success, _ = read_table(out / "matsuoka" / "success_fraction.parquet")
     check_region(
         region,
         highest,
+        success,
         grid_size(ms["stability_region"]["ball_mass"]),
         grid_size(ms["stability_region"]["target_height"]),
         ms["start"]["count"],
         {"low", "high"},
+        replicates,
     )
     report, _ = read_table(out / "matsuoka" / "calibration_report.parquet")
     assert len(report) == len(ms["calibration"]["target_heights"])
@@ -376,7 +405,7 @@ def check_stages(out: Path, cfg: dict) -> None:
 
     claims, _ = read_table(out / "claims" / "claims.parquet")
     assert list(claims.claim) == [f"C{i}" for i in range(1, 10)]
-    assert set(claims.verdict) <= {"reproduced", "partly", "not_reproduced", "not_testable"}
+    assert set(claims.verdict) <= {"reproduced", "partly", "not_reproduced", "inconclusive", "not_testable"}
     # every verdict other than reproduced says why (at the smoke run's size too)
     assert (claims[claims.verdict != "reproduced"].reason.str.len() > 20).all()
 

@@ -7,7 +7,7 @@ MATSUOKA_SHARDS = range(config["matsuoka"]["stability_region"]["shards"])
 FINAL_FIGURES.append(
     (
         fig("fig7"),
-        "Fig. 7: highest target height reached by at least one random start, Matsuoka loop",
+        "Fig. 7: success fraction and highest target height reached by at least one random start, Matsuoka loop",
     )
 )
 FINAL_FIGURES.append(
@@ -26,6 +26,7 @@ FINAL_TABLES += [
     out("matsuoka_calibration_report"),
     out("matsuoka_region"),
     out("matsuoka_highest"),
+    out("matsuoka_success"),
     out("matsuoka_vs_simplified"),
     out("matsuoka_vs_simplified_summary"),
     out("matsuoka_floquet"),
@@ -88,7 +89,7 @@ rule matsuoka_stability_shard:
     conda:
         "../envs/bbstudy.yaml"
     params:
-        stage=stage_config("seed", *MATSUOKA_KEYS),
+        stage=stage_config("seed", *MATSUOKA_KEYS, "uncertainty"),
         shards=config["matsuoka"]["stability_region"]["shards"],
     script:
         STAGE_SCRIPT
@@ -100,6 +101,7 @@ rule matsuoka_stability_merge:
     output:
         region=out("matsuoka_region"),
         highest=out("matsuoka_highest"),
+        success=out("matsuoka_success"),
     log:
         f"{OUT}/logs/matsuoka_stability_merge.log",
     benchmark:
@@ -107,7 +109,7 @@ rule matsuoka_stability_merge:
     conda:
         "../envs/bbstudy.yaml"
     params:
-        stage=stage_config(*MATSUOKA_KEYS),
+        stage=stage_config(*MATSUOKA_KEYS, "uncertainty"),
     script:
         STAGE_SCRIPT
 
@@ -132,6 +134,7 @@ rule matsuoka_vs_simplified:
 rule fig7_figure:
     input:
         highest=rules.matsuoka_stability_merge.output.highest,
+        success=rules.matsuoka_stability_merge.output.success,
     output:
         png=figure_report(fig("fig7"), "fig7.rst"),
         pdf=fig("fig7", ".pdf"),

@@ -12,13 +12,14 @@ FINAL_FIGURES.append(
 FINAL_FIGURES.append(
     (
         fig("fig8"),
-        "Fig. 8: highest target height reached by at least one random start, simplified model",
+        "Fig. 8: success fraction and highest target height reached by at least one random start, simplified model",
     )
 )
 FINAL_TABLES += [
     out("limit_cases"),
     out("stability_region"),
     out("stability_highest"),
+    out("stability_success"),
     out("theory_vs_simulation"),
     out("theory_vs_simulation_summary"),
 ]
@@ -35,7 +36,8 @@ rule perturbation_study:
     conda:
         "../envs/bbstudy.yaml"
     params:
-        stage=stage_config(*MC_KEYS),
+        # seed: the random start phases of replicates 1, 2, ...
+        stage=stage_config("seed", *MC_KEYS, "uncertainty"),
     script:
         STAGE_SCRIPT
 
@@ -67,7 +69,7 @@ rule stability_region_shard:
     conda:
         "../envs/bbstudy.yaml"
     params:
-        stage=stage_config("seed", *MC_KEYS, "stability_region"),
+        stage=stage_config("seed", *MC_KEYS, "stability_region", "uncertainty"),
         shards=config["stability_region"]["shards"],
     script:
         STAGE_SCRIPT
@@ -79,6 +81,7 @@ rule stability_region_merge:
     output:
         region=out("stability_region"),
         highest=out("stability_highest"),
+        success=out("stability_success"),
     log:
         f"{OUT}/logs/stability_region_merge.log",
     benchmark:
@@ -86,7 +89,7 @@ rule stability_region_merge:
     conda:
         "../envs/bbstudy.yaml"
     params:
-        stage=stage_config(*MC_KEYS, "stability_region"),
+        stage=stage_config(*MC_KEYS, "stability_region", "uncertainty"),
     script:
         STAGE_SCRIPT
 
@@ -113,6 +116,7 @@ rule theory_vs_simulation:
 rule fig8_figure:
     input:
         highest=rules.stability_region_merge.output.highest,
+        success=rules.stability_region_merge.output.success,
     output:
         png=figure_report(fig("fig8"), "fig8.rst"),
         pdf=fig("fig8", ".pdf"),

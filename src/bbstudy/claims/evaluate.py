@@ -1,57 +1,74 @@
-"""Every claim's verdict from a run's tables, with the what-if checks (issue 8)."""
+"""Every claim's verdict from a run's tables, by the declared specs (issue 14)."""
 
 from __future__ import annotations
 
-from dataclasses import asdict
+from collections.abc import Callable, Mapping
 
 import pandas as pd
 
-from bbstudy.claims.verdicts import (
-    claim_c1,
-    claim_c2,
-    claim_c3,
-    claim_c4,
-    claim_c5,
-    claim_c6,
-    claim_c7,
-    claim_c8,
-    claim_c9,
+from bbstudy.analysis.uncertainty import replicate_interval
+from bbstudy.claims.rules import REPRODUCED, judge
+from bbstudy.claims.specs import CLAIMS
+
+#: the columns of the claims table, in order
+COLUMNS = (
+    "claim",
+    "section",
+    "statement",
+    "metric",
+    "value",
+    "interval_low",
+    "interval_high",
+    "verdict",
+    "rule",
+    "thresholds",
+    "reason",
+    "source",
+    "what_if",
 )
-from bbstudy.claims.whatifs import what_if_checks
 
 
-def evaluate_claims(tables, cfg, jacobian=None, cache_dir=None):
+def replicate_interval_of(cfg: Mapping) -> Callable:
+    """The interval over Monte Carlo replicates at the run's ``uncertainty.confidence``
+    (:func:`bbstudy.analysis.uncertainty.replicate_interval`)."""
+    confidence = cfg["uncertainty"]["confidence"]
+    return lambda values: replicate_interval(values, confidence)
+
+
+def evaluate_claims(
+    tables: Mapping[str, pd.DataFrame],
+    cfg: Mapping,
+    what_ifs: pd.DataFrame | None = None,
+    interval: Callable | None = None,
+) -> pd.DataFrame:
     """Every claim's row, from a run's tables.
 
     Parameters
     ----------
     tables : dict of DataFrame
-        ``fig3_differences``, ``phase_plane_fixed_points``, ``eigen_sweep``,
-        ``limit_cases``, ``stability_highest``, and when their stages exist
-        ``sensitivity_importances``, ``matsuoka_highest``. Missing ones make their claims
-        ``not_testable``.
+        By their name in :data:`bbstudy.io.paths.OUTPUTS`; a missing one makes the
+        checks that read it ``not_testable``.
     cfg : dict
         The run's config (thresholds in ``claims``).
-    jacobian : callable, optional
-        For the what-if checks (``claims.what_if``).
-    cache_dir : path-like, optional
-        The symbolic artifact's cache root, for the what-if rerun of the Optuna study.
+    what_ifs : DataFrame, optional
+        ``claim, what_if`` of the ``claims_what_ifs`` stage, shown for the claims
+        that are not reproduced.
+    interval : callable, optional
+        ``values -> (mean, low, high)`` over replicates; default
+        :func:`replicate_interval_of` the config.
 
     Returns
     -------
     DataFrame
+        One row per claim of :data:`bbstudy.claims.specs.CLAIMS`, columns :data:`COLUMNS`.
     """
     th = cfg["claims"]
-    wi = what_if_checks(cfg, jacobian, cache_dir) if (th["what_if"] and jacobian is not None) else None
-    rows = [
-        claim_c1(tables, th),
-        claim_c2(tables, th),
-        claim_c3(tables, th),
-        claim_c4(tables, th, wi),
-        claim_c5(tables, th, wi),
-        claim_c6(tables, th, wi),
-        claim_c7(tables, th, wi),
-        claim_c8(tables, th, wi),
-        claim_c9(tables, th),
-    ]
-    return pd.DataFrame([asdict(r) for r in rows])
+    interval = replicate_interval_of(cfg) if interval is None else interval
+    texts = {} if what_ifs is None else dict(zip(what_ifs.claim, what_ifs.what_if, strict=True))
+    rows = []
+    for spec in CLAIMS:
+        row = judge(spec, tables, th, interval)
+        if row["verdict"] != REPRODUCED and spec.what_if in texts:
+            row["what_if"] = texts[spec.what_if]
+        rows.append(row)
+    return pd.DataFrame(rows, columns=list(COLUMNS))

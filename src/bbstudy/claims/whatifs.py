@@ -1,4 +1,8 @@
-"""What-if checks behind the claims: small computations that test a disagreement's reason."""
+"""What-if checks behind the claims: small computations that test a disagreement's reason.
+
+They run in their own cached rule (``claims_what_ifs``, :func:`what_if_table`), so that
+changing a verdict threshold reruns only the verdicts.
+"""
 
 from __future__ import annotations
 
@@ -6,11 +10,13 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from bbstudy.analysis.eigen import analyse
 from bbstudy.analysis.fixed_point import solve_fixed_points
 from bbstudy.analysis.success import judge
-from bbstudy.claims.verdicts import _fmt, stiffness_ratio
+from bbstudy.claims.rules import fmt as _fmt
+from bbstudy.claims.specs import WHAT_IF_THRESHOLDS, stiffness_ratio
 from bbstudy.config import merge_config, validate_config
 from bbstudy.model.parameters import (
     ControlParameters,
@@ -21,6 +27,10 @@ from bbstudy.studies import sensitivity as sens
 from bbstudy.studies.grids import linear_grid
 from bbstudy.studies.perturbation import perturbed_runs
 from bbstudy.studies.sweeps import eigen_sweep_table
+
+#: the claims that have a what-if check
+WHAT_IF_CLAIMS = ("C4", "C5", "C6", "C7", "C8")
+__all__ = ["WHAT_IF_CLAIMS", "WHAT_IF_THRESHOLDS", "limit_case_band_summary", "what_if_checks", "what_if_table"]
 
 
 def what_if_checks(cfg, jacobian, cache_dir=None):
@@ -44,7 +54,7 @@ def what_if_checks(cfg, jacobian, cache_dir=None):
                 except Exception as exc:  # noqa: BLE001 - an invalid variant is reported, not raised
                     variants[label] = str(exc)
                     continue
-                variants[label] = stiffness_ratio(eigen_sweep_table(variant, jacobian=jacobian))
+                variants[label] = stiffness_ratio(eigen_sweep_table(variant, jacobian=jacobian)).dropna()
         return variants
 
     def c5_variants():
@@ -111,12 +121,21 @@ def what_if_checks(cfg, jacobian, cache_dir=None):
             for r in ratio.itertuples()
         )
 
-    table = {"c4": c4_fixed_q, "c5": c5_variants, "c6": c6_variants, "c7": c7_band, "c8": c8_scale}
+    table = {"C4": c4_fixed_q, "C5": c5_variants, "C6": c6_variants, "C7": c7_band, "C8": c8_scale}
 
     def check(name):
-        return table[name]()
+        return table[name.upper()]()
 
     return check
+
+
+def what_if_table(cfg, jacobian, cache_dir=None):
+    """Every what-if check's one-sentence result: a table ``claim, what_if`` (empty when
+    ``claims.what_if`` is off)."""
+    if not cfg["claims"]["what_if"]:
+        return pd.DataFrame({"claim": pd.Series(dtype=str), "what_if": pd.Series(dtype=str)})
+    check = what_if_checks(cfg, jacobian, cache_dir)
+    return pd.DataFrame({"claim": list(WHAT_IF_CLAIMS), "what_if": [check(name) for name in WHAT_IF_CLAIMS]})
 
 
 def limit_case_band_summary(cfg, jacobian, n_masses=12):

@@ -22,7 +22,7 @@ from bbstudy.cli.options import (
     run_name,
 )
 from bbstudy.io import paths
-from bbstudy.io.paths import RESULTS, SYMBOLIC_POINTER
+from bbstudy.io.paths import RESULTS
 from bbstudy.report.runs import RUN_COLUMNS, VERDICT_MARKS
 
 __all__ = ["COMMANDS"]
@@ -67,14 +67,11 @@ def _run_claims(args: argparse.Namespace) -> int:
     if not tables:
         raise UsageError("--run", args.run, f"no tables under {run_dir}")
     cfg = {**resolve_config(args), "run": args.run}
-    pointer = args.results / SYMBOLIC_POINTER.relative_to(RESULTS)
     table, markdown = (paths.output(name, args.run, args.results) for name in ("claims_table", "claims_markdown"))
     made = not table.parent.exists()
     table.parent.mkdir(exist_ok=True)
     try:
-        _, text = stages.claims(
-            None, cfg, pointer if pointer.is_file() else None, table, markdown, command="claims", **tables
-        )
+        _, text = stages.claims(None, cfg, table, markdown, command="claims", **tables)
     except BaseException:
         if made:  # no output on a failure: not even the empty folder
             with contextlib.suppress(OSError):

@@ -194,9 +194,16 @@ def _run_stability_region(args: argparse.Namespace) -> int:
         cfg, args.out, model=args.model, ball_mass=args.ball_mass, command="stability-region"
     )
     prefix = "" if args.model == "sinus" else f"{args.model} "
-    for row in highest.itertuples():
-        top = " (top of the height grid)" if row.reached_grid_top else ""
-        print(f"{prefix}{row.stiffness_level}: highest target height {row.highest_height:g} m{top}", file=sys.stderr)
+    # the paper's definition, mean over the replicates (the table has both definitions per replicate)
+    paper = highest[highest.definition == "paper"].groupby("stiffness_level", sort=False)
+    for level, g in paper:
+        top = (
+            f" ({int(g.censored.sum())} of {len(g)} replicates at the top of the height grid)"
+            if g.censored.any()
+            else ""
+        )
+        mean = g.highest_height.mean()
+        print(f"{prefix}{level}: highest target height {mean:g} m (mean of {len(g)} replicates){top}", file=sys.stderr)
     return 0
 
 

@@ -102,6 +102,10 @@ stability_region:       # Fig. 8: highest target height reached by at least one 
   target_height: {start: 0.1, stop: 3.0, num: 59}  # [m] heights tried
   shards: 4             # [-] Snakemake jobs the masses are split into (results do not depend on it)
 
+uncertainty:            # Monte Carlo replicates of the random starts (regions, limit cases; issue 14)
+  replicates: 5         # [-] independent replicates, each with its own derived seed
+  confidence: 0.95      # [-] two-sided level of the Student-t (over replicates) and Wilson intervals
+
 # Matsuoka closed loop (paper Fig. 1, 7; MODEL 8). zeta (the CPG output) and the tonic
 # input c are dimensionless; G converts zeta to metres.
 matsuoka:
@@ -173,20 +177,31 @@ matsuoka:
     target_heights: [0.3, 1.0, 1.5, 2.0, 2.5]  # [m] besides control.target_height: where the
                           # multipliers are set against the Monte Carlo region (Fig. 7)
 
-claims:                 # thresholds that turn each claim's metric into a verdict (issue 8);
-                        # fixed before the numbers were computed, never tuned to make a claim pass
+claims:                 # thresholds that turn each claim's metric into a verdict (issues 8, 14; the rules
+                        # are declared in bbstudy.claims.specs); fixed before the numbers were computed,
+                        # never tuned to make a claim pass
+  min_grid_points: 4                  # [count] fewest grid points (or ball masses) a grid metric may decide on
+  region_definition: paper            # highest height of a region: paper (one start succeeds) or robust (contiguous band)
   c1_fixed_tolerance: 1.0e-7          # [m] map vs fixed-contact simulator, amplitude (issue 2's check)
   c1_separation_apex_tolerance: 0.02  # [m] "minor differences": within the study's own 2 cm success band
+  c2_min_amplitude_drop: 0.0          # [m] A*(K_low) - A*(K_high) at the default point: "smaller" is > 0
   c2_min_share: 0.9                   # [-] share of grid points with A(K_high) < A(K_low)
+  c2_partial_share: 0.5               # [-] partly: a majority of the grid points
   c3_zero_tolerance: 1.0e-12          # [-] |zero eigenvalue| (issue 3's check; the paper prints 1e-15)
-  c3_min_complex_share: 0.5           # [-] share of fixed points with a complex-conjugate pair
-  c4_min_ratio: 10.0                  # [-] "far more": importance(lambda) / importance(stiffness), every evaluator
+  c3_min_complex_share: 1.0           # [-] share of fixed points with a complex-conjugate pair: the paper says always
+  c3_partial_complex_share: 0.5       # [-] partly: the pair at most points
+  c4_evaluator: fanova                # Optuna's default importance evaluator (the paper names none); PED-ANOVA is the robustness check
+  c4_min_ratio: 10.0                  # [-] "far more": importance(lambda) / importance(stiffness)
   c4_partial_ratio: 2.0               # [-] partly reproduced above this ratio
   c5_band: [-0.15, -0.05]             # [-] (rho_high - rho_low) / rho_low, the paper's 5-15 % smaller
   c5_min_share: 0.5                   # [-] share of grid points inside the band
+  c5_partial_median: 0.0              # [-] partly: median below this (high stiffness helps, less than the paper says)
   c6_mass_limit: 0.02                 # [kg] "ball masses below about 20 g"
   c6_min_share: 0.5                   # [-] share of light-ball points where rho_high > rho_low
+  c6_max_heavy_share: 0.5             # [-] the same share for heavier balls must stay below this ("below 20 g" only)
+  c7_min_limit_cases: 1               # [count] "limit cases exist": strict limit cases per replicate (mean)
   c8_simplified_gain: 0.30            # [m] "more than 30 cm" (simplified model)
   c8_matsuoka_gain: 0.05              # [m] "about 10 cm" (Matsuoka), at least half of it
-  c9_min_difference: 0.0             # [m] simplified minus Matsuoka mean highest height, per stiffness: "lower" is > 0
+  c8_partial_gain: 0.0                # [m] partly: high stiffness reaches higher at all (gain above this)
+  c9_min_difference: 0.0              # [m] simplified minus Matsuoka mean highest height, per stiffness: "lower" is > 0
   what_if: true                       # run the what-if checks of the disagreeing claims

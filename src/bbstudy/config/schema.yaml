@@ -7,7 +7,7 @@ description: >
   bbstudy.config.
 type: object
 additionalProperties: false
-required: [run, seed, gravity, ball, racket, arm, impact, control, study, restitution, simulation, fig3, eigen_sweep, phase_plane, sensitivity, success, starts, perturbation, stability_region, matsuoka, claims]
+required: [run, seed, gravity, ball, racket, arm, impact, control, study, restitution, simulation, fig3, eigen_sweep, phase_plane, sensitivity, success, starts, perturbation, stability_region, uncertainty, matsuoka, claims]
 $defs:
   positive: {type: number, exclusiveMinimum: 0}
   nonnegative: {type: number, minimum: 0}
@@ -187,6 +187,14 @@ properties:
       ball_mass: {$ref: "#/$defs/linear_grid", description: "ball masses [kg]"}
       target_height: {$ref: "#/$defs/linear_grid", description: "target heights tried [m]"}
       shards: {type: integer, minimum: 1, maximum: 10000, description: "Snakemake shards by ball mass [-]"}
+  uncertainty:
+    type: object
+    additionalProperties: false
+    description: Monte Carlo replicates of the random starts and the level of their intervals (issue 14)
+    required: [replicates, confidence]
+    properties:
+      replicates: {type: integer, minimum: 1, maximum: 1000, description: "independent replicates of the random starts [-]"}
+      confidence: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, description: "two-sided confidence level of the intervals [-]"}
   matsuoka:
     type: object
     additionalProperties: false
@@ -294,22 +302,34 @@ properties:
   claims:
     type: object
     additionalProperties: false
-    required: [c1_fixed_tolerance, c1_separation_apex_tolerance, c2_min_share, c3_zero_tolerance,
-               c3_min_complex_share, c4_min_ratio, c4_partial_ratio, c5_band, c5_min_share, c6_mass_limit,
-               c6_min_share, c8_simplified_gain, c8_matsuoka_gain, c9_min_difference, what_if]
+    required: [min_grid_points, region_definition, c1_fixed_tolerance, c1_separation_apex_tolerance,
+               c2_min_amplitude_drop, c2_min_share, c2_partial_share, c3_zero_tolerance, c3_min_complex_share,
+               c3_partial_complex_share, c4_evaluator, c4_min_ratio, c4_partial_ratio, c5_band, c5_min_share,
+               c5_partial_median, c6_mass_limit, c6_min_share, c6_max_heavy_share, c7_min_limit_cases,
+               c8_simplified_gain, c8_matsuoka_gain, c8_partial_gain, c9_min_difference, what_if]
     properties:
-      c1_fixed_tolerance: {$ref: "#/$defs/positive", description: "map vs fixed-contact simulator [m]"}
-      c1_separation_apex_tolerance: {$ref: "#/$defs/positive", description: "map vs separation simulator, apex [m]"}
-      c2_min_share: {type: number, minimum: 0, maximum: 1, description: "share of points [-]"}
-      c3_zero_tolerance: {$ref: "#/$defs/positive", description: "zero eigenvalue modulus [-]"}
-      c3_min_complex_share: {type: number, minimum: 0, maximum: 1, description: "share of points [-]"}
-      c4_min_ratio: {$ref: "#/$defs/positive", description: "importance ratio [-]"}
-      c4_partial_ratio: {$ref: "#/$defs/positive", description: "importance ratio [-]"}
-      c5_band: {type: array, minItems: 2, maxItems: 2, items: {type: number}, description: "relative change band [-]"}
-      c5_min_share: {type: number, minimum: 0, maximum: 1, description: "share of points [-]"}
+      min_grid_points: {type: integer, minimum: 1, maximum: 1000000, description: "fewest grid points or ball masses a grid metric decides on [count]"}
+      region_definition: {enum: [paper, robust], description: "highest height of a stability region: paper (one start succeeds) or robust (contiguous band from the lowest height)"}
+      c1_fixed_tolerance: {$ref: "#/$defs/positive", description: "map vs fixed-contact simulator, max amplitude difference [m]"}
+      c1_separation_apex_tolerance: {$ref: "#/$defs/positive", description: "map vs separation simulator, max apex difference [m]"}
+      c2_min_amplitude_drop: {type: number, description: "A*(K_low) - A*(K_high) at the default point must exceed this [m]"}
+      c2_min_share: {type: number, minimum: 0, maximum: 1, description: "share of grid points with A*(K_high) < A*(K_low), reproduced [1]"}
+      c2_partial_share: {type: number, minimum: 0, maximum: 1, description: "the same share, partly [1]"}
+      c3_zero_tolerance: {$ref: "#/$defs/positive", description: "largest zero-eigenvalue modulus [1]"}
+      c3_min_complex_share: {type: number, minimum: 0, maximum: 1, description: "share of fixed points with a complex pair, reproduced [1]"}
+      c3_partial_complex_share: {type: number, minimum: 0, maximum: 1, description: "the same share, partly [1]"}
+      c4_evaluator: {enum: [fanova, ped_anova], description: "importance evaluator that decides C4 (Optuna's default: fanova)"}
+      c4_min_ratio: {$ref: "#/$defs/positive", description: "importance(lambda) / importance(arm stiffness), reproduced [1]"}
+      c4_partial_ratio: {$ref: "#/$defs/positive", description: "the same ratio, partly [1]"}
+      c5_band: {type: array, minItems: 2, maxItems: 2, items: {type: number}, description: "band of (rho_high - rho_low)/rho_low [1]"}
+      c5_min_share: {type: number, minimum: 0, maximum: 1, description: "share of grid points inside c5_band [1]"}
+      c5_partial_median: {type: number, description: "partly: median of (rho_high - rho_low)/rho_low below this [1]"}
       c6_mass_limit: {$ref: "#/$defs/positive", description: "light ball limit [kg]"}
-      c6_min_share: {type: number, minimum: 0, maximum: 1, description: "share of points [-]"}
-      c8_simplified_gain: {type: number, description: "height gain [m]"}
-      c8_matsuoka_gain: {type: number, description: "height gain [m]"}
-      c9_min_difference: {$ref: "#/$defs/nonnegative", description: "height difference [m]"}
+      c6_min_share: {type: number, minimum: 0, maximum: 1, description: "share of light-ball points with rho_high > rho_low [1]"}
+      c6_max_heavy_share: {type: number, minimum: 0, maximum: 1, description: "that share for heavier balls stays below this [1]"}
+      c7_min_limit_cases: {$ref: "#/$defs/nonnegative", description: "strict limit cases per replicate, mean [count]"}
+      c8_simplified_gain: {type: number, description: "highest height gain of K_high, simplified model [m]"}
+      c8_matsuoka_gain: {type: number, description: "highest height gain of K_high, Matsuoka loop [m]"}
+      c8_partial_gain: {type: number, description: "partly: a gain above this [m]"}
+      c9_min_difference: {$ref: "#/$defs/nonnegative", description: "simplified minus Matsuoka mean highest height must exceed this [m]"}
       what_if: {type: boolean, description: "run the what-if checks"}

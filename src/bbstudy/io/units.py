@@ -119,7 +119,17 @@ UNITS: dict[str, tuple[str, str]] = {
     "mc_successes": _u("count", "Monte Carlo starts that succeeded"),
     "mc_starts": _u("count", "Monte Carlo starts"),
     "points": _u("count", "grid points"),
-    "highest_height": _u("m", "highest target height reached"),
+    "highest_height": _u("m", "highest target height reached (column definition says which: paper or robust)"),
+    # --- Monte Carlo replicates and intervals (issue 14)
+    "replicates": _u("count", "independent Monte Carlo replicates of the random starts pooled or averaged"),
+    "success_fraction": _u("1", "share of the starts that succeeded, pooled over the replicates"),
+    "success_fraction_low": _u("1", "lower bound of the Wilson interval of success_fraction (uncertainty.confidence)"),
+    "success_fraction_high": _u("1", "upper bound of the Wilson interval of success_fraction (uncertainty.confidence)"),
+    "highest_height_mean": _u("m", "highest_height, mean over the replicates"),
+    "highest_height_low": _u("m", "lower bound of the Student-t interval of highest_height_mean"),
+    "highest_height_high": _u("m", "upper bound of the Student-t interval of highest_height_mean"),
+    "censored_replicates": _u("count", "replicates whose highest height is the top of the height grid"),
+    "start_phase": _u("rad", "start phase phi_0 of the run"),
     "heights_succeeded": _u("count", "target heights that succeeded"),
     "heights_tried": _u("count", "target heights tried"),
     "highest_matsuoka": _u("m", "highest target height reached by the Matsuoka loop"),
@@ -161,12 +171,16 @@ UNITS: dict[str, tuple[str, str]] = {
     "min": _u("1", "smallest mean spectral radius"),
     "max": _u("1", "largest mean spectral radius"),
     "duration_seconds": _u("s", "wall-clock duration of the trial (not reproducible)"),
+    # --- claims table
+    "interval_low": _u(MIXED, "lower end of the metric's interval over replicates, in the unit of column metric"),
+    "interval_high": _u(MIXED, "upper end of the metric's interval over replicates, in the unit of column metric"),
 }
 
 #: numeric columns that are labels, not quantities: name -> description
 NON_PHYSICAL: dict[str, str] = {
     "k": "bounce index",
     "start": "index of the start",
+    "replicate": "index of the Monte Carlo replicate of the random starts (0 keeps the one-replicate seed)",
     "index": "index of the multiplier",
     "number": "Optuna trial number",
     "worker": "worker that ran the trial",

@@ -53,7 +53,7 @@ STAGES: dict[str, str] = {
             "sensitivity_contour_figure",
             "sensitivity_partial_dependence_figure",
         ),
-        "results": ("claims", "claims_readme", "compare", "report", "runs"),
+        "results": ("claims", "claims_readme", "claims_what_ifs", "compare", "report", "runs"),
         "inspection": ("inspect", "UnreadableFile"),
         "compiled": ("numba_warmup",),
     }.items()

@@ -55,9 +55,20 @@ def fig6_figure(runs: PathLike, png: PathLike, pdf: PathLike) -> None:
     save_figure(draw_fig6(table, case, cfg["success"]["tolerance"], cfg["perturbation"]["impact"]), [png, pdf])
 
 
-def fig8_figure(highest: PathLike, png: PathLike, pdf: PathLike) -> None:
-    """Fig. 8 figure from the merged stability region."""
-    fig = draw_stability_region(read_table(highest)[0], "Fig. 8: stability region of the simplified (sinusoidal) model")
+def _confidence(prov) -> float:
+    """The run's interval level (tables from before issue 14 have none: 0.95)."""
+    return float(prov["bbstudy.config"].get("uncertainty", {}).get("confidence", 0.95))
+
+
+def fig8_figure(highest: PathLike, success: PathLike, png: PathLike, pdf: PathLike) -> None:
+    """Fig. 8 figure from the merged stability region (highest heights, success fractions)."""
+    table, prov = read_table(highest)
+    fig = draw_stability_region(
+        table,
+        read_table(success)[0],
+        "Fig. 8: stability region of the simplified (sinusoidal) model",
+        _confidence(prov),
+    )
     save_figure(fig, [png, pdf])
 
 
@@ -84,9 +95,10 @@ def sensitivity_partial_dependence_figure(dependence: PathLike, png: PathLike, p
     save_figure(draw_partial_dependence(table, prov["bbstudy.config"]), [png, pdf])
 
 
-def fig7_figure(highest: PathLike, png: PathLike, pdf: PathLike) -> None:
-    """Fig. 7 from the cached Matsuoka highest-height table."""
-    save_figure(draw_fig7(read_table(highest)[0]), [png, pdf])
+def fig7_figure(highest: PathLike, success: PathLike, png: PathLike, pdf: PathLike) -> None:
+    """Fig. 7 from the cached Matsuoka highest-height and success-fraction tables."""
+    table, prov = read_table(highest)
+    save_figure(draw_fig7(table, read_table(success)[0], _confidence(prov)), [png, pdf])
 
 
 def fig7_vs_fig8_figure(comparison: PathLike, png: PathLike, pdf: PathLike) -> None:

@@ -3,10 +3,12 @@
 
 Seeds: every region table records the root ``seed`` of the config, whichever front end
 wrote it (a shard, the merge or ``bbstudy stability-region``). The random starts of ball
-mass ``m`` derive from it and ``m`` alone -- ``derived_seed(cfg, "starts", m)`` for the
-sinus model (:func:`bbstudy.studies.grids.random_phases`), ``derived_seed(cfg,
-"matsuoka_starts", m)`` for the Matsuoka loop -- so a mass's rows are the same in any
-shard, in the merged table and when the CLI runs that mass alone.
+mass ``m`` and replicate ``r`` derive from it, ``m`` and ``r`` alone --
+``replicate_seed(cfg, "starts", m, r)`` for the sinus model
+(:func:`bbstudy.studies.grids.random_phases`), ``replicate_seed(cfg, "matsuoka_starts",
+m, r)`` for the Matsuoka loop; replicate 0 keeps the one-replicate seed
+``derived_seed(cfg, label, m)`` -- so a mass's rows are the same in any shard, in the
+merged table and when the CLI runs that mass alone.
 """
 
 from __future__ import annotations
@@ -59,15 +61,18 @@ def perturbation_study(
         write_table(table, cases, cfg, extra=extra)
         return table
     # representative: the paper's case with the largest margin, else the closest point
+    # (ties: the lowest replicate, so a one-replicate run keeps its pick)
     pick = (
         (found if len(found) else table)
         .sort_values(
-            ["closeness", "gain", "target_height", "ball_mass"], ascending=[False, True, True, True], kind="stable"
+            ["closeness", "replicate", "gain", "target_height", "ball_mass"],
+            ascending=[False, True, True, True, True],
+            kind="stable",
         )
         .iloc[0]
     )
-    rows = perturbed_runs(cfg, pick.gain, pick.target_height, pick.ball_mass)
-    for key in ("gain", "target_height", "ball_mass", "case"):
+    rows = perturbed_runs(cfg, pick.gain, pick.target_height, pick.ball_mass, phase=pick.start_phase)
+    for key in ("gain", "target_height", "ball_mass", "replicate", "start_phase", "case"):
         rows[key] = pick[key]
     rows["is_limit_case"] = bool(len(found))
     rows["limit_cases_in_grid"] = len(found)
@@ -99,14 +104,25 @@ def _shard(model: str, stage: Mapping, config: Mapping, shards: int, shard: str 
 
 
 def _merge(
-    model: str, stage: Mapping, config: Mapping, shards: Sequence[PathLike], region: PathLike, highest: PathLike
+    model: str,
+    stage: Mapping,
+    config: Mapping,
+    shards: Sequence[PathLike],
+    region: PathLike,
+    highest: PathLike,
+    success: PathLike | None = None,
 ) -> None:
     name = _REGIONS[model][2]
     cfg = resolved(config, stage)
     table = pd.concat([read_table(p)[0] for p in shards], ignore_index=True)
-    table = table.sort_values(["ball_mass", "stiffness_level", "target_height"], kind="stable").reset_index(drop=True)
-    write_table(table, region, cfg, seed=cfg["seed"], extra=provenance(name))
-    write_table(montecarlo.highest_heights(table), highest, cfg, seed=cfg["seed"], extra=provenance(name))
+    keys = ["ball_mass", "stiffness_level", "replicate", "target_height"]
+    table = table.sort_values(keys, kind="stable").reset_index(drop=True)
+    extra = provenance(name, replicates=montecarlo.replicates(cfg))
+    write_table(table, region, cfg, seed=cfg["seed"], extra=extra)
+    write_table(montecarlo.highest_heights(table), highest, cfg, seed=cfg["seed"], extra=extra)
+    if success is not None:
+        fractions = montecarlo.success_fractions(table, cfg["uncertainty"]["confidence"])
+        write_table(fractions, success, cfg, seed=cfg["seed"], extra=extra)
 
 
 def stability_region_shard(stage: Mapping, config: Mapping, shards: int, shard: str | int, region: PathLike) -> None:
@@ -120,17 +136,29 @@ def matsuoka_stability_shard(stage: Mapping, config: Mapping, shards: int, shard
 
 
 def stability_region_merge(
-    stage: Mapping, config: Mapping, shards: Sequence[PathLike], region: PathLike, highest: PathLike
+    stage: Mapping,
+    config: Mapping,
+    shards: Sequence[PathLike],
+    region: PathLike,
+    highest: PathLike,
+    success: PathLike | None = None,
 ) -> None:
-    """Merge the Fig. 8 shards; the result does not depend on the number of shards."""
-    _merge("sinus", stage, config, shards, region, highest)
+    """Merge the Fig. 8 shards, with the highest heights and the success fractions; the
+    result does not depend on the number of shards."""
+    _merge("sinus", stage, config, shards, region, highest, success)
 
 
 def matsuoka_stability_merge(
-    stage: Mapping, config: Mapping, shards: Sequence[PathLike], region: PathLike, highest: PathLike
+    stage: Mapping,
+    config: Mapping,
+    shards: Sequence[PathLike],
+    region: PathLike,
+    highest: PathLike,
+    success: PathLike | None = None,
 ) -> None:
-    """Merge the Fig. 7 shards; the result does not depend on the number of shards."""
-    _merge("matsuoka", stage, config, shards, region, highest)
+    """Merge the Fig. 7 shards, with the highest heights and the success fractions; the
+    result does not depend on the number of shards."""
+    _merge("matsuoka", stage, config, shards, region, highest, success)
 
 
 def stability_region(

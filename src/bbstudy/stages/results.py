@@ -19,15 +19,13 @@ from bbstudy.io.tables import read_table, write_table
 from bbstudy.report.markdown import write_report
 from bbstudy.report.runs import run_index
 from bbstudy.stages.common import PathLike, provenance, resolved
-from bbstudy.stages.symbolic import symbolic_cache_dir, symbolic_map
 
-__all__ = ["claims", "claims_readme", "compare", "report", "runs"]
+__all__ = ["claims", "claims_readme", "claims_what_ifs", "compare", "report", "runs"]
 
 
 def claims(
     stage: Mapping | None,
     config: Mapping,
-    pointer: PathLike | None,
     table: PathLike,
     markdown: PathLike,
     *,
@@ -36,15 +34,17 @@ def claims(
 ) -> tuple[pd.DataFrame, str]:
     """Every claim's verdict from the run's tables: the claims table and its Markdown.
 
+    Only reads tables and applies the declared rules (:data:`bbstudy.claims.specs.CLAIMS`),
+    so a change of a threshold reruns this stage alone, in about a second; the what-if
+    checks come from :func:`claims_what_ifs`.
+
     Parameters
     ----------
-    pointer : path-like or None
-        The symbolic Jacobian's pointer file, for the what-if checks (None: without).
     table, markdown : path-like
         The outputs.
     **tables : path-like
         The run's tables, by their name in :data:`bbstudy.claims.verdicts.TABLE_PATHS`
-        (those the run has; the rule's named inputs).
+        (those the run has; the rule's named inputs), ``claims_what_ifs`` among them.
 
     Returns
     -------
@@ -53,18 +53,42 @@ def claims(
     """
     cfg = resolved(config, stage)
     frames = {name: read_table(path)[0] for name, path in tables.items()}
-    sym = None if pointer is None else symbolic_map(pointer)
-    verdicts = evaluate_claims(
-        frames,
-        cfg,
-        jacobian=None if sym is None else sym.jacobian,
-        cache_dir=None if pointer is None else symbolic_cache_dir(pointer),
-    )
+    what_ifs = frames.pop("claims_what_ifs", None)
+    verdicts = evaluate_claims(frames, cfg, what_ifs=what_ifs)
     write_table(verdicts, table, cfg, extra=provenance("claims", command))
     text = claims_markdown(verdicts, cfg["run"], config_hash(config), git_info()[0])
     with atomic_output(markdown) as tmp:
         Path(tmp).write_text(text)
     return verdicts, text
+
+
+def claims_what_ifs(
+    stage: Mapping | None,
+    config: Mapping,
+    pointer: PathLike,
+    table: PathLike,
+    *,
+    command: str | None = None,
+) -> pd.DataFrame:
+    """The what-if checks behind the claims (:func:`bbstudy.claims.whatifs.what_if_table`),
+    cached in their own table so that the verdicts rerun without them.
+
+    Parameters
+    ----------
+    pointer : path-like
+        The symbolic Jacobian's pointer file.
+    table : path-like
+        The output: ``claim, what_if``.
+    """
+    # imported here: the what-ifs load the studies (Optuna, sympy), which the verdicts do not need
+    from bbstudy.claims.whatifs import what_if_table
+    from bbstudy.stages.symbolic import symbolic_cache_dir, symbolic_map
+
+    cfg = resolved(config, stage)
+    sym = symbolic_map(pointer)
+    out = what_if_table(cfg, sym.jacobian, symbolic_cache_dir(pointer))
+    write_table(out, table, cfg, extra=provenance("claims_what_ifs", command))
+    return out
 
 
 def claims_readme(claims: PathLike, run: PathLike, readme: PathLike) -> None:

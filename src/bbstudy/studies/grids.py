@@ -7,10 +7,23 @@ import numpy as np
 from bbstudy.config import derived_seed
 
 
-def random_releases(cfg, label, value, count):
-    """``count`` releases ``(x_b0, v_b0)`` around nominal, seeded by ``derived_seed(cfg, label, value)``."""
+def replicate_seed(cfg, label, value, replicate=0):
+    """Seed of Monte Carlo replicate ``replicate`` of the starts labelled ``(label, value)``.
+
+    Replicate 0 keeps the seed the pipeline used before replicates existed,
+    ``derived_seed(cfg, label, value)``, so its rows equal those of a one-replicate run;
+    replicate ``r >= 1`` uses ``derived_seed(cfg, label, value, "replicate", r)``.
+    """
+    r = int(replicate)
+    if r == 0:
+        return derived_seed(cfg, label, float(value))
+    return derived_seed(cfg, label, float(value), "replicate", r)
+
+
+def random_releases(cfg, label, value, count, replicate=0):
+    """``count`` releases ``(x_b0, v_b0)`` around nominal, seeded by :func:`replicate_seed`."""
     s = cfg["matsuoka"]["start"]
-    rng = np.random.default_rng(derived_seed(cfg, label, float(value)))
+    rng = np.random.default_rng(replicate_seed(cfg, label, value, replicate))
     x0 = s["ball_height"] + rng.uniform(-s["height_spread"], s["height_spread"], count)
     v0 = s["ball_velocity"] + rng.uniform(-s["velocity_spread"], s["velocity_spread"], count)
     return x0, v0
@@ -26,10 +39,11 @@ def stiffness_levels(cfg):
     return {"low": cfg["study"]["stiffness_low"], "high": cfg["study"]["stiffness_high"]}
 
 
-def random_phases(cfg, ball_mass):
-    """The N start phases of one ball mass (seeded by the config seed and the mass)."""
+def random_phases(cfg, ball_mass, replicate=0):
+    """The N start phases of one ball mass and replicate (seeded by the config seed, the
+    mass and the replicate, :func:`replicate_seed`)."""
     s = cfg["starts"]
-    rng = np.random.default_rng(derived_seed(cfg, "starts", float(ball_mass)))
+    rng = np.random.default_rng(replicate_seed(cfg, "starts", ball_mass, replicate))
     phi = s["phase"] + rng.uniform(-s["phase_spread"], s["phase_spread"], s["count"])
     return np.clip(phi, -np.pi / 2 + 1e-9, np.pi / 2 - 1e-9)
 

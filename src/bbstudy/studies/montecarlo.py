@@ -14,6 +14,7 @@ import pandas as pd
 from bbstudy.analysis.eigen import analyse
 from bbstudy.analysis.fixed_point import solve_along
 from bbstudy.analysis.success import OUTCOMES, judge
+from bbstudy.analysis.uncertainty import replicate_interval, wilson_interval
 from bbstudy.engines.map import simulate_map, start_state
 from bbstudy.model.matsuoka import matsuoka_parameters
 from bbstudy.model.parameters import (
@@ -35,12 +36,28 @@ from bbstudy.studies.perturbation import perturbation_schedule
 log = logging.getLogger(__name__)
 
 
+def replicates(cfg):
+    """Number of Monte Carlo replicates of the random starts (``uncertainty.replicates``)."""
+    return int(cfg["uncertainty"]["replicates"])
+
+
+def _replicate_phases(cfg, ball_mass):
+    """Start phases of every replicate, one batch: ``(phi, replicate)``, each (R * N,)."""
+    R = replicates(cfg)
+    phi = np.concatenate([random_phases(cfg, ball_mass, r) for r in range(R)])
+    return phi, np.repeat(np.arange(R), cfg["starts"]["count"])
+
+
+def _starts_for_mass(cfg, ball_mass, heights):
+    """Every replicate's starts at every height: heights ``hh``, phases ``pp``, replicates ``rr``."""
+    phi, rep = _replicate_phases(cfg, ball_mass)
+    H = heights.size
+    return np.repeat(heights, phi.size), np.tile(phi, H), np.tile(rep, H)
+
+
 def _runs_for_mass(cfg, ball_mass, heights, arm_stiffness, schedule_factor=1.0, gain=None):
-    """All starts x heights of one ball mass and stiffness, as one batch."""
-    phi = random_phases(cfg, ball_mass)
-    n, H = phi.size, heights.size
-    hh = np.repeat(heights, n)
-    pp = np.tile(phi, H)
+    """All replicates x starts x heights of one ball mass and stiffness, as one batch."""
+    hh, pp, rr = _starts_for_mass(cfg, ball_mass, heights)
     A0 = np.full(hh.shape, cfg["starts"]["amplitude"])
     v0 = nominal_velocity(cfg, hh, A0, pp)
     A, xb, vb, xr = start_state(A0, pp, v0, cfg["ball"]["radius"])
@@ -48,11 +65,16 @@ def _runs_for_mass(cfg, ball_mass, heights, arm_stiffness, schedule_factor=1.0, 
     per = cfg["perturbation"]
     schedule = perturbation_schedule(cfg, arm_stiffness, ball_mass, schedule_factor, per["impact"])
     run = simulate_map(A, xb, vb, xr, cfg["success"]["bounces"], schedule(0), c, schedule=schedule)
-    return hh, pp, run
+    return hh, rr, run
 
 
 def stability_region(cfg, ball_masses, include_baseline=True, progress=None):
     """Monte Carlo stability region for some ball masses (one shard).
+
+    Every replicate ``r`` of ``uncertainty.replicates`` draws its own N starts per ball
+    mass (:func:`bbstudy.studies.grids.random_phases`, seed
+    :func:`bbstudy.studies.grids.replicate_seed`: replicate 0 has the seed of the
+    one-replicate pipeline); all replicates run in one batch.
 
     Parameters
     ----------
@@ -68,10 +90,11 @@ def stability_region(cfg, ball_masses, include_baseline=True, progress=None):
     Returns
     -------
     region : DataFrame
-        Per (ball_mass, model, target_height): ``starts``, ``successes`` and a count per
-        outcome ``n_<outcome>``, and ``success`` (at least one start succeeded).
+        Per (ball_mass, stiffness_level, replicate, target_height): ``starts``,
+        ``successes``, a count per outcome ``n_<outcome>``, and ``success`` (at least one
+        start of the replicate succeeded).
     highest : DataFrame
-        Per (ball_mass, model): ``highest_height`` [m] (NaN if none), ``heights_succeeded``.
+        :func:`highest_heights` of ``region``.
     """
     heights = linear_grid(cfg["stability_region"]["target_height"])
     succ = cfg["success"]
@@ -79,12 +102,10 @@ def stability_region(cfg, ball_masses, include_baseline=True, progress=None):
 
     def outcomes(m):
         for level, k in models:
-            hh, _, run = _runs_for_mass(cfg, m, heights, k)
-            yield level, k, hh, judge(run.apex, run.status, hh, succ["judged"], succ["tolerance"])[0]
+            hh, rr, run = _runs_for_mass(cfg, m, heights, k)
+            yield level, k, hh, rr, judge(run.apex, run.status, hh, succ["judged"], succ["tolerance"])[0]
         if include_baseline:
-            phi = random_phases(cfg, m)
-            hh = np.repeat(heights, phi.size)
-            pp = np.tile(phi, heights.size)
+            hh, pp, rr = _starts_for_mass(cfg, m, heights)
             A0 = np.full(hh.shape, cfg["starts"]["amplitude"])
             c = control_parameters(cfg, target_height=hh)
             apex, status = simulate_closed_loop(
@@ -97,7 +118,7 @@ def stability_region(cfg, ball_masses, include_baseline=True, progress=None):
                 cfg["gravity"],
                 cfg["ball"]["radius"],
             )
-            yield "restitution", np.nan, hh, judge(apex, status, hh, succ["judged"], succ["tolerance"])[0]
+            yield "restitution", np.nan, hh, rr, judge(apex, status, hh, succ["judged"], succ["tolerance"])[0]
 
     return region_tables(ball_masses, outcomes, progress, levels=len(models) + bool(include_baseline))
 
@@ -114,8 +135,8 @@ def region_tables(ball_masses, outcomes, progress=None, levels=1):
     ball_masses : sequence of float
         [kg].
     outcomes : callable
-        ``outcomes(ball_mass)`` yields ``(level, stiffness, heights, outcome)`` per
-        stiffness level: the target height [m] and outcome name of every run.
+        ``outcomes(ball_mass)`` yields ``(level, stiffness, heights, replicate, outcome)``
+        per stiffness level: the target height [m], replicate and outcome name of every run.
     progress : callable, optional
         ``progress(done, total)``: ``(0, total)`` first, then after each stiffness level
         of each mass (``total`` = masses x ``levels``).
@@ -132,17 +153,17 @@ def region_tables(ball_masses, outcomes, progress=None, levels=1):
     if progress:
         progress(0, total)
     for m in ball_masses:
-        for level, k, hh, outcome in outcomes(m):
-            rows.append(_count(m, level, k, hh, outcome))
+        for level, k, hh, rr, outcome in outcomes(m):
+            rows.append(_count(m, level, k, hh, rr, outcome))
             if progress:
                 progress(min(len(rows), total), total)
     region = pd.concat(rows, ignore_index=True)
     return region, highest_heights(region)
 
 
-def _count(mass, level, stiffness, heights, outcome):
-    df = pd.DataFrame({"target_height": heights, "outcome": outcome})
-    counts = pd.crosstab(df.target_height, df.outcome).reindex(columns=list(OUTCOMES), fill_value=0)
+def _count(mass, level, stiffness, heights, replicate, outcome):
+    df = pd.DataFrame({"replicate": np.asarray(replicate, np.int64), "target_height": heights, "outcome": outcome})
+    counts = pd.crosstab([df.replicate, df.target_height], df.outcome).reindex(columns=list(OUTCOMES), fill_value=0)
     counts.columns = [f"n_{c}" for c in counts.columns]
     counts = counts.reset_index()
     counts.insert(0, "stiffness", stiffness)
@@ -154,24 +175,110 @@ def _count(mass, level, stiffness, heights, outcome):
     return counts
 
 
-def highest_heights(region):
-    """Highest target height with at least one success, per ball mass and stiffness level."""
+#: the two definitions of the highest reachable height (issue 14)
+DEFINITIONS = ("paper", "robust")
 
-    def summary(g):
-        ok = g[g.success]
-        return pd.Series(
+
+def highest_heights(region):
+    """Highest reachable target height per ball mass, stiffness level, definition and replicate.
+
+    Definitions (column ``definition``):
+
+    ``paper``
+        the highest height where at least one start of the replicate succeeds (the paper's
+        Fig. 7/8; isolated successes above a failed band count);
+    ``robust``
+        the top of the contiguous band of successful heights that starts at the lowest
+        height of the grid (NaN if the lowest height fails).
+
+    ``censored`` is True when that height is the top of the height grid: the true limit
+    lies above the grid and the value is only a lower bound.
+
+    Returns
+    -------
+    DataFrame
+        ``ball_mass, stiffness_level, definition, replicate, stiffness, highest_height``
+        [m] (NaN if none), ``heights_succeeded`` (paper: heights with a success; robust:
+        heights in the band), ``heights_tried``, ``censored``.
+    """
+    rows = []
+    keys = ["ball_mass", "stiffness_level", "replicate"]
+    for (m, level, r), group in region.groupby(keys, sort=True):
+        g = group.sort_values("target_height", kind="stable")
+        h = g.target_height.to_numpy(float)
+        ok = g.success.to_numpy(bool)
+        # length of the successful run from the lowest height: index of the first failure
+        band = int(np.argmin(ok)) if not ok.all() else ok.size
+        for definition, n, top in (
+            ("paper", int(ok.sum()), h[ok].max() if ok.any() else np.nan),
+            ("robust", band, h[band - 1] if band else np.nan),
+        ):
+            rows.append(
+                {
+                    "ball_mass": m,
+                    "stiffness_level": level,
+                    "definition": definition,
+                    "replicate": int(r),
+                    "stiffness": g.stiffness.iloc[0],
+                    "highest_height": top,
+                    "heights_succeeded": n,
+                    "heights_tried": len(g),
+                    "censored": bool(np.isfinite(top) and top >= h.max()),
+                }
+            )
+    out = pd.DataFrame(rows)
+    out = out.sort_values(["ball_mass", "stiffness_level", "definition", "replicate"], kind="stable")
+    return out.reset_index(drop=True)
+
+
+def success_fractions(region, confidence=0.95):
+    """Share of starts that succeed per (ball_mass, stiffness_level, target_height), pooled
+    over the replicates, with its Wilson interval (:func:`bbstudy.analysis.uncertainty.wilson_interval`).
+
+    Returns
+    -------
+    DataFrame
+        ``ball_mass, stiffness_level, target_height, stiffness, replicates, starts,
+        successes, success_fraction, success_fraction_low, success_fraction_high``.
+    """
+    keys = ["ball_mass", "stiffness_level", "target_height"]
+    out = (
+        region.groupby(keys, sort=True)
+        .agg(
+            stiffness=("stiffness", "first"),
+            replicates=("replicate", "nunique"),
+            starts=("starts", "sum"),
+            successes=("successes", "sum"),
+        )
+        .reset_index()
+    )
+    out["success_fraction"] = out.successes / out.starts
+    low, high = wilson_interval(out.successes.to_numpy(), out.starts.to_numpy(), confidence)
+    out["success_fraction_low"], out["success_fraction_high"] = low, high
+    return out
+
+
+def highest_summary(highest, confidence=0.95):
+    """Mean highest height over replicates with its Student-t interval
+    (:func:`bbstudy.analysis.uncertainty.replicate_interval`), per ball mass, stiffness
+    level and definition; ``censored_replicates`` counts replicates at the grid top."""
+    rows = []
+    for (m, level, definition), g in highest.groupby(["ball_mass", "stiffness_level", "definition"], sort=True):
+        mean, low, high = replicate_interval(g.highest_height.to_numpy(float), confidence)
+        rows.append(
             {
+                "ball_mass": m,
+                "stiffness_level": level,
+                "definition": definition,
                 "stiffness": g.stiffness.iloc[0],
-                "highest_height": ok.target_height.max() if len(ok) else np.nan,
-                "heights_succeeded": len(ok),
-                "heights_tried": len(g),
-                # the region reaches the top of the grid: the true limit is higher (censored)
-                "reached_grid_top": bool(len(ok) and ok.target_height.max() >= g.target_height.max()),
+                "replicates": len(g),
+                "highest_height_mean": mean,
+                "highest_height_low": low,
+                "highest_height_high": high,
+                "censored_replicates": int(g.censored.sum()),
             }
         )
-
-    out = region.groupby(["ball_mass", "stiffness_level"], sort=True).apply(summary, include_groups=False)
-    return out.reset_index()
+    return pd.DataFrame(rows)
 
 
 def theory_against_simulation(cfg, region, eigen_table):
@@ -180,7 +287,8 @@ def theory_against_simulation(cfg, region, eigen_table):
     Parameters
     ----------
     region : DataFrame
-        From :func:`stability_region` (compliant models only are compared).
+        From :func:`stability_region` (compliant models only are compared); the
+        replicates are pooled (``successes``, ``starts`` summed; ``success``: any start).
     eigen_table : DataFrame
         Columns ``ball_mass, stiffness_level, target_height, spectral_radius, converged``
         on the same grid (:func:`theory_grid`).
@@ -192,8 +300,14 @@ def theory_against_simulation(cfg, region, eigen_table):
         ``both_unstable``, ``stable_but_basin_missed``, ``unstable_but_succeeded``,
         ``no_fixed_point_but_succeeded``, ``no_fixed_point_and_failed``}.
     """
-    mc = region[region.stiffness_level != "restitution"]
     keys = ["ball_mass", "stiffness_level", "target_height"]
+    mc = (
+        region[region.stiffness_level != "restitution"]
+        .groupby(keys, sort=True)
+        .agg(stiffness=("stiffness", "first"), successes=("successes", "sum"), starts=("starts", "sum"))
+        .reset_index()
+    )
+    mc["success"] = mc.successes > 0
     theory = eigen_table[[*keys, "spectral_radius", "converged", "reason"]].copy()
     for df in (mc, theory):
         df["ball_mass"] = df["ball_mass"].round(12)
@@ -264,47 +378,66 @@ def theory_grid(cfg, jacobian):
 def matsuoka_stability_region(cfg, ball_masses, progress=None):
     """Monte Carlo stability region of the Matsuoka loop for some ball masses (one shard).
 
-    Mirrors :func:`stability_region`: per ball mass and stiffness
-    level, every target height of ``matsuoka.stability_region.target_height`` is tried from
-    the same ``matsuoka.start.count`` random releases ``(x_b0, v_b0)``, drawn from
-    ``derived_seed(cfg, 'matsuoka_starts', mass)`` -- so any split of the masses into
-    shards gives the same rows. The CPG parameters are the calibrated ones of the config;
-    only ``h_p`` (and with it ``tau_0``), ``m_b`` (``k_b``, ``c_b`` follow) and ``k_r`` change.
+    Mirrors :func:`stability_region`: per ball mass, stiffness level and replicate, every
+    target height of ``matsuoka.stability_region.target_height`` is tried from the same
+    ``matsuoka.start.count`` random releases ``(x_b0, v_b0)``, drawn from
+    ``replicate_seed(cfg, 'matsuoka_starts', mass, replicate)`` (replicate 0:
+    ``derived_seed(cfg, 'matsuoka_starts', mass)``, as before replicates) -- so any split of
+    the masses into shards gives the same rows. The CPG parameters are the calibrated ones
+    of the config; only ``h_p`` (and with it ``tau_0``), ``m_b`` (``k_b``, ``c_b`` follow)
+    and ``k_r`` change. All replicates of a mass and level run in one batch.
 
     Returns ``(region, highest)`` with the columns of the simplified model's tables.
     """
 
     heights = linear_grid(cfg["matsuoka"]["stability_region"]["target_height"])
     count = int(cfg["matsuoka"]["start"]["count"])
+    R = replicates(cfg)
     succ = cfg["success"]
     base = matsuoka_parameters(cfg)
 
     def outcomes(m):
-        x0, v0 = random_releases(cfg, "matsuoka_starts", m, count)
+        draws = [random_releases(cfg, "matsuoka_starts", m, count, r) for r in range(R)]
+        x0 = np.concatenate([d[0] for d in draws])
+        v0 = np.concatenate([d[1] for d in draws])
+        rep = np.repeat(np.arange(R), count)
         for level, k in stiffness_levels(cfg).items():
             impact = impact_parameters(cfg, arm_stiffness=k, ball_mass=float(m))
             cases = [(replace(base, target_height=float(h)), impact, x0, v0) for h in heights]
             runs, idx = batch_runs(cfg, cases)
             hh = heights[idx]
-            yield level, k, hh, judge(runs.apex, runs.status, hh, succ["judged"], succ["tolerance"])[0]
+            # batch_runs keeps each case's starts in order: the replicates repeat per height
+            rr = np.tile(rep, heights.size)
+            yield level, k, hh, rr, judge(runs.apex, runs.status, hh, succ["judged"], succ["tolerance"])[0]
 
     return region_tables(ball_masses, outcomes, progress, levels=len(stiffness_levels(cfg)))
 
 
+def _paper_means(highest):
+    """The paper definition's highest height, mean over replicates; censored if any replicate is."""
+    paper = highest[highest.definition == "paper"]
+    return (
+        paper.groupby(["ball_mass", "stiffness_level"], sort=True)
+        .agg(highest_height=("highest_height", "mean"), censored=("censored", "any"))
+        .reset_index()
+    )
+
+
 def compare_regions(matsuoka, simplified):
     """Per ball mass and stiffness level: highest height of both models and the K_high gain.
+
+    Both tables are :func:`highest_heights` tables; the paper definition is compared, as
+    the mean over replicates (``top_*``: any replicate censored).
 
     Returns one row per (ball_mass, model) with ``highest_matsuoka``, ``highest_simplified``
     [m], and a summary DataFrame with the mean high-minus-low difference of each model
     (the paper: about +10 cm Matsuoka, more than +30 cm simplified).
     """
     keys = ["ball_mass", "stiffness_level"]
-    a = matsuoka[[*keys, "highest_height", "reached_grid_top"]].rename(
-        columns={"highest_height": "highest_matsuoka", "reached_grid_top": "top_matsuoka"}
+    a = _paper_means(matsuoka).rename(columns={"highest_height": "highest_matsuoka", "censored": "top_matsuoka"})
+    b = _paper_means(simplified[simplified.stiffness_level.isin(["low", "high"])]).rename(
+        columns={"highest_height": "highest_simplified", "censored": "top_simplified"}
     )
-    b = simplified[simplified.stiffness_level.isin(["low", "high"])][
-        [*keys, "highest_height", "reached_grid_top"]
-    ].rename(columns={"highest_height": "highest_simplified", "reached_grid_top": "top_simplified"})
     for df in (a, b):
         df["ball_mass"] = df["ball_mass"].round(12)
     joined = a.merge(b, on=keys, how="outer").sort_values(keys, kind="stable").reset_index(drop=True)

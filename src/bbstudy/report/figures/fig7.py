@@ -1,6 +1,6 @@
 """Fig. 7: stability region of the Matsuoka loop, and its comparison with Fig. 8.
 
-Drawn from cached tables only: the Matsuoka ``highest`` table
+Drawn from cached tables only: the Matsuoka ``highest`` and success-fraction tables
 (:func:`bbstudy.studies.montecarlo.stability_region`), its comparison with the simplified
 model's (:func:`bbstudy.studies.montecarlo.compare_regions`) and the Floquet multipliers
 (:func:`bbstudy.studies.floquet.floquet_table`).
@@ -15,9 +15,12 @@ from bbstudy.report.figures import STIFFNESS_COLOURS, new_figure, outside_legend
 from bbstudy.report.figures.fig8 import draw_stability_region
 
 
-def draw_fig7(highest):
-    """Fig. 7: highest reachable target height of the Matsuoka loop against ball mass."""
-    return draw_stability_region(highest, "Fig. 7: stability region of the Matsuoka loop")
+def draw_fig7(highest, success, confidence=0.95, definition="paper"):
+    """Fig. 7: success fraction and highest reachable target height of the Matsuoka loop
+    against ball mass (:func:`bbstudy.report.figures.fig8.draw_stability_region`)."""
+    return draw_stability_region(
+        highest, success, "Fig. 7: stability region of the Matsuoka loop", confidence, definition
+    )
 
 
 def draw_comparison(joined):

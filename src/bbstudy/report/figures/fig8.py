@@ -1,50 +1,111 @@
-"""Fig. 8 (and Fig. 7): highest reachable target height against ball mass."""
+"""Fig. 8 (and Fig. 7): success fraction over (ball mass, target height) and the highest
+reachable target height against ball mass, with its uncertainty over the replicates."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from bbstudy.report.figures import STIFFNESS_COLOURS, new_figure, outside_legend
+from bbstudy.studies.montecarlo import highest_summary
+
+_MARKERS = {"low": "o", "high": "D"}
 
 
-def draw_stability_region(highest, title):
-    """Highest target height with at least one successful start, per stiffness.
+def _edges(centres):
+    """Cell edges around sorted grid centres (half a step beyond the ends)."""
+    c = np.asarray(centres, float)
+    if c.size == 1:
+        return np.array([c[0] - 0.5, c[0] + 0.5]) * (abs(c[0]) or 1.0)
+    mid = (c[1:] + c[:-1]) / 2
+    return np.concatenate([[c[0] - (mid[0] - c[0])], mid, [c[-1] + (c[-1] - mid[-1])]])
+
+
+def draw_stability_region(highest, success, title, confidence=0.95, definition="paper"):
+    """Per compliant stiffness level, one panel: the success fraction pooled over the
+    replicates as a heat map, under the highest reachable height (mean over replicates,
+    Student-t ``confidence`` interval as error bars) of ``definition``.
 
     Parameters
     ----------
     highest : DataFrame
-        ``ball_mass, stiffness_level, stiffness, highest_height, reached_grid_top``
-        (:func:`bbstudy.studies.montecarlo.highest_heights`).
+        :func:`bbstudy.studies.montecarlo.highest_heights` (``definition``, ``replicate``,
+        ``censored``, ...); a ``restitution`` level is drawn as a grey line on every panel.
+    success : DataFrame
+        :func:`bbstudy.studies.montecarlo.success_fractions`.
+    title : str
+        The figure's title.
+    confidence : float
+        Level of the error bars (``uncertainty.confidence`` of the run); bars are clipped
+        to the drawn height range (0 to the top of the height grid's cells), none with
+        fewer than 2 replicates.
+    definition : {"paper", "robust"}
+        Which highest height the markers show.
     """
-    fig, ax = new_figure()
-    style = {"low": ("o", STIFFNESS_COLOURS["low"]), "high": ("D", STIFFNESS_COLOURS["high"])}
-    for model, grp in highest.groupby("stiffness_level"):
-        if model in style:
-            mk, col = style[model]
-            ax.plot(
-                grp.ball_mass,
-                grp.highest_height,
-                mk,
-                color=col,
-                mfc="none",
-                label=f"K = {grp.stiffness.iloc[0]:g} N/m ({model})",
-            )
-        else:
-            ax.plot(grp.ball_mass, grp.highest_height, "-", color="grey", label="instantaneous restitution")
-    top = highest[highest.reached_grid_top]
-    if len(top):
-        ax.plot(
-            top.ball_mass,
-            top.highest_height,
-            "^",
-            color="k",
-            ms=3,
-            ls="none",
-            label="reached the top of the height grid (limit is higher)",
+    summary = highest_summary(highest[highest.definition == definition], confidence)
+    levels = [lv for lv in ("low", "high") if lv in set(summary.stiffness_level)]
+    fig, axes = new_figure(1, len(levels), figsize=(4.2 * len(levels) + 2.0, 4.2), sharey=True, squeeze=False)
+    axes = axes[0]
+    heights = np.unique(success.target_height.to_numpy(float))
+    masses = np.unique(success.ball_mass.to_numpy(float))
+    xe, ye = _edges(masses), _edges(heights)
+    baseline = summary[summary.stiffness_level == "restitution"]
+    top_edge = float(ye[-1])
+    mesh = None
+    for ax, level in zip(axes, levels, strict=True):
+        frac = success[success.stiffness_level == level]
+        grid = (
+            frac.pivot_table(index="target_height", columns="ball_mass", values="success_fraction", aggfunc="first")
+            .reindex(index=heights, columns=masses)
+            .to_numpy(float)
         )
-    ax.set_xlabel("ball mass $m_b$ [kg]")
-    ax.set_ylabel("highest reachable target height $h_p$ [m]")
-    ax.set_title(title)
-    ax.set_ylim(bottom=0, top=np.nanmax(highest.highest_height.to_numpy(dtype=float), initial=1.0) * 1.1)
-    outside_legend(ax)
+        mesh = ax.pcolormesh(xe, ye, grid, cmap="Greys", vmin=0.0, vmax=1.0, shading="flat", alpha=0.6)
+        g = summary[summary.stiffness_level == level]
+        y = g.highest_height_mean.to_numpy(float)
+        # a highest height lies in the height grid: the bars are clipped to the drawn range
+        # (with 2 replicates the t interval can reach far below 0)
+        low = np.clip(g.highest_height_low.to_numpy(float), 0.0, top_edge)
+        high = np.clip(g.highest_height_high.to_numpy(float), 0.0, top_edge)
+        err = np.vstack([y - low, high - y])
+        col = STIFFNESS_COLOURS[level]
+        ax.errorbar(
+            g.ball_mass,
+            y,
+            yerr=np.where(np.isfinite(err), err, 0.0),
+            fmt=_MARKERS[level],
+            color=col,
+            mfc="none",
+            capsize=2,
+            label=f"K = {g.stiffness.iloc[0]:g} N/m ({level}), mean of {int(g.replicates.max())} replicates",
+        )
+        if len(baseline):
+            ax.plot(
+                baseline.ball_mass, baseline.highest_height_mean, "-", color="grey", label="instantaneous restitution"
+            )
+        top = g[g.censored_replicates > 0]
+        if len(top):
+            ax.plot(
+                top.ball_mass,
+                np.full(len(top), heights.max()),
+                "^",
+                color="k",
+                ms=3,
+                ls="none",
+                label="a replicate reached the top of the height grid (limit is higher)",
+            )
+        ax.set_xlim(xe[0], xe[-1])
+        ax.set_ylim(0.0, top_edge)
+        ax.set_xlabel("ball mass $m_b$ [kg]")
+        ax.set_title(f"{level} stiffness")
+    axes[0].set_ylabel(f"highest reachable target height $h_p$ [m] ({definition})")
+    fig.suptitle(title)
+    if mesh is not None:
+        cbar = fig.colorbar(mesh, ax=list(axes), location="bottom", shrink=0.6, pad=0.18)
+        cbar.set_label("success fraction of the starts [1], pooled over the replicates")
+    handles, labels = [], []
+    for ax in axes:
+        for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
+            if lab not in labels:
+                handles.append(h)
+                labels.append(lab)
+    outside_legend(axes[-1], handles=handles, labels=labels, fontsize=7)
     return fig

@@ -1,0 +1,529 @@
+"""The claims of the paper as data: one :class:`~bbstudy.claims.rules.ClaimSpec` each (issue 14).
+
+Every metric is a short pure function of the run's tables (named as in
+:data:`bbstudy.io.paths.OUTPUTS`) and returns a
+:class:`~bbstudy.claims.rules.Measurement`; every threshold is named here and lives in
+``config.yaml`` (section ``claims``). :data:`CLAIMS` is the one registry: the claims
+table, ``claims.md``, the report and the README all render from it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+from bbstudy.claims.rules import (
+    Check,
+    ClaimSpec,
+    Measurement,
+    above,
+    at_least,
+    at_most,
+    below,
+    fmt,
+    within_band,
+)
+
+NAN = math.nan
+_GRID = ["ball_mass", "gain", "target_height"]
+
+
+def _lacks(df, columns, name) -> str:
+    gone = [c for c in columns if c not in df.columns]
+    return f"table {name} lacks column(s) {', '.join(gone)}" if gone else ""
+
+
+def _replicated(df, per_replicate, interval, note=""):
+    """Mean and interval over the ``replicate`` column of ``per_replicate(group) -> (value, n)``.
+
+    ``n`` is the smallest sample of a replicate; a replicate with a NaN value makes the
+    mean NaN (never skipped).
+    """
+    results = [per_replicate(g) for _, g in df.groupby("replicate", sort=True)]
+    if not results:
+        return Measurement(NAN, n=0, note=note)
+    values = np.array([v for v, _ in results], float)
+    n = int(min(k for _, k in results))
+    note = f"{len(values)} replicate(s)" + (f", {note}" if note else "")
+    if len(values) == 1 or not np.isfinite(values).all():
+        return Measurement(float(values.mean()), n=n, note=note)
+    mean, low, high = interval(values)
+    return Measurement(float(mean), float(low), float(high), n=n, note=note)
+
+
+# --------------------------------------------------------------------- C1: Fig. 3
+
+
+def _max_difference(contact_fixed, column):
+    def metric(t, th, interval):
+        d = t["fig3_differences"]
+        if (why := _lacks(d, ["contact_end", column], "fig3_differences")) != "":
+            return Measurement(NAN, missing=why)
+        rows = d[(d.contact_end == "fixed") == contact_fixed][column]
+        # a failed continuous bounce leaves NaN: it must not be skipped by max
+        failed = int(rows.isna().sum())
+        value = float(rows.max(skipna=False)) if len(rows) else NAN
+        return Measurement(value, n=len(rows), note=f"{failed} run(s) with failed bounces" if failed else "")
+
+    return metric
+
+
+# ------------------------------------------------------------------- C2: Fig. 4
+
+
+def _amplitude_drop(t, th, interval):
+    fp = t["phase_plane_fixed_points"]
+    if (why := _lacks(fp, ["stiffness_level", "A"], "phase_plane_fixed_points")) != "":
+        return Measurement(NAN, missing=why)
+    a = fp.groupby("stiffness_level").A.first()
+    if not {"low", "high"} <= set(a.index):
+        return Measurement(NAN, missing="the fixed points lack a stiffness level")
+    return Measurement(
+        float(a["low"] - a["high"]),
+        n=1,
+        note=f"A* {a['high'] * 1e3:.3f} mm (K_high) vs {a['low'] * 1e3:.3f} mm (K_low)",
+    )
+
+
+def _paired(sweep, column):
+    """``column`` at K_low and K_high on the converged points of the eigen sweep, side by side."""
+    ok = sweep[sweep.converged]
+    lo = ok[ok.stiffness_level == "low"].set_index(_GRID)[column]
+    hi = ok[ok.stiffness_level == "high"].set_index(_GRID)[column]
+    return pd.concat({"low": lo, "high": hi}, axis=1, join="inner")
+
+
+def _share_smaller_amplitude(t, th, interval):
+    p = _paired(t["eigen_sweep"], "A")
+    return Measurement(float((p.high < p.low).mean()) if len(p) else NAN, n=len(p))
+
+
+# ------------------------------------------------------------------ C3: IV.A.1
+
+
+def _zero_eigenvalue(t, th, interval):
+    ok = t["eigen_sweep"][t["eigen_sweep"].converged]
+    return Measurement(float(ok.ev3_abs.max(skipna=False)) if len(ok) else NAN, n=len(ok))
+
+
+def _complex_share(t, th, interval):
+    ok = t["eigen_sweep"][t["eigen_sweep"].converged]
+    pair = (ok[["ev0_label", "ev1_label", "ev2_label"]] == "complex").sum(axis=1) == 2
+    return Measurement(float(pair.mean()) if len(ok) else NAN, n=len(ok), note="else three reals")
+
+
+# ------------------------------------------------------------- C4: IV.A.2 Optuna
+
+
+def _importance_ratios(imp):
+    """importance(lambda) / importance(arm stiffness) per evaluator; NaN where one is
+    missing, NaN or the stiffness's is not positive (never inf)."""
+    out = {}
+    for ev, g in imp.groupby("evaluator"):
+        s = g.groupby("parameter").importance.first()
+        gain, stiff = float(s.get("gain", NAN)), float(s.get("arm_stiffness", NAN))
+        out[ev] = gain / stiff if np.isfinite(gain) and np.isfinite(stiff) and stiff > 0 else NAN
+    return out
+
+
+def _importance_ratio(t, th, interval):
+    imp = t["sensitivity_importances"]
+    if (why := _lacks(imp, ["evaluator", "parameter", "importance"], "sensitivity_importances")) != "":
+        return Measurement(NAN, missing=why)
+    ratios = _importance_ratios(imp)
+    primary = th["c4_evaluator"]
+    n = int(imp.n_complete.max()) if "n_complete" in imp and len(imp) else len(imp)
+    others = ", ".join(f"{ev} {fmt(r)}" for ev, r in sorted(ratios.items()) if ev != primary)
+    return Measurement(
+        ratios.get(primary, NAN),
+        n=n,
+        note=f"{primary}" + (f"; robustness check, not deciding: {others}" if others else ""),
+    )
+
+
+# ----------------------------------------------------------- C5, C6: eigen grid
+
+
+def stiffness_ratio(sweep):
+    """``(rho_high - rho_low) / rho_low`` per converged point of an eigen sweep (NaN kept)."""
+    p = _paired(sweep, "spectral_radius")
+    return ((p.high - p.low) / p.low).rename("ratio").reset_index()
+
+
+def _share(mask, r):
+    """Share of ``mask`` over the points of ``r``; NaN when a ratio is NaN (never skipped)."""
+    return float(mask.mean()) if len(r) and not r.isna().any() else NAN
+
+
+def _median_ratio(t, th, interval):
+    r = stiffness_ratio(t["eigen_sweep"]).ratio
+    return Measurement(
+        float(r.median(skipna=False)) if len(r) else NAN, n=len(r), note=f"share smaller {fmt(_share(r < 0, r))}"
+    )
+
+
+def _share_in_band(t, th, interval):
+    r = stiffness_ratio(t["eigen_sweep"]).ratio
+    lo, hi = th["c5_band"]
+    return Measurement(_share((r >= lo) & (r <= hi), r), n=len(r))
+
+
+def _share_destabilised(light):
+    def metric(t, th, interval):
+        r = stiffness_ratio(t["eigen_sweep"])
+        part = r[(r.ball_mass < th["c6_mass_limit"]) == light].ratio
+        return Measurement(_share(part > 0, part), n=len(part))
+
+    return metric
+
+
+# ------------------------------------------------------------------ C7: Fig. 6
+
+LIMIT_CASE_COLUMNS = (
+    "replicate",
+    "settled_high",
+    "settled_low",
+    "returned_high",
+    "diverged_low",
+    "returned_high_lenient",
+    "diverged_low_lenient",
+)
+
+
+def _limit_cases(t, th, interval):
+    lc = t["limit_cases"]
+    if (why := _lacks(lc, LIMIT_CASE_COLUMNS, "limit_cases")) != "":
+        return Measurement(NAN, missing=why)
+    strict = lc.settled_high & lc.settled_low & lc.returned_high & lc.diverged_low
+    lenient = lc.returned_high_lenient & lc.diverged_low_lenient
+    per_rep = lc.assign(strict=strict, lenient=lenient).groupby("replicate")
+    note = f"lenient {fmt(float(per_rep.lenient.sum().mean()))} (mean over replicates)"
+    return _replicated(lc.assign(strict=strict), lambda g: (float(g.strict.sum()), len(g)), interval, note)
+
+
+# --------------------------------------------------------------- C8, C9: Fig. 7-8
+
+HIGHEST_COLUMNS = ("ball_mass", "stiffness_level", "definition", "replicate", "highest_height", "censored")
+
+
+def _highest(t, name, th):
+    """The highest-height table of one region definition, or why it cannot be read."""
+    df = t[name]
+    if (why := _lacks(df, HIGHEST_COLUMNS, name)) != "":
+        return None, why
+    df = df[(df.definition == th["region_definition"]) & df.stiffness_level.isin(["low", "high"])]
+    return df.assign(ball_mass=df.ball_mass.round(12)), ""
+
+
+def _stiffness_gain(name):
+    def metric(t, th, interval):
+        df, why = _highest(t, name, th)
+        if why:
+            return Measurement(NAN, missing=why)
+        # pivot, not pivot_table: it keeps a NaN height (never averaged away) and refuses duplicates
+        wide = df.pivot(  # noqa: PD010
+            index=["replicate", "ball_mass"], columns="stiffness_level", values=["highest_height", "censored"]
+        )
+        if not len(wide) or wide.columns.get_level_values(1).nunique() < 2:
+            return Measurement(NAN, n=0)
+        # both regions at the top of the grid: their difference is 0 by construction
+        both = wide["censored"]["low"].astype(bool) & wide["censored"]["high"].astype(bool)
+        gain = (wide["highest_height"]["high"] - wide["highest_height"]["low"]).rename("gain").reset_index()
+        m = _replicated(gain, lambda g: (float(g.gain.mean(skipna=False)), len(g)), interval, th["region_definition"])
+        if both.any():
+            note = f"{m.note}; both regions reach the grid top at {int(both.sum())} (mass, replicate) point(s)"
+            return Measurement(m.value, m.interval_low, m.interval_high, m.n, True, note)
+        return m
+
+    return metric
+
+
+def _matsuoka_lower(level):
+    def metric(t, th, interval):
+        s, why_s = _highest(t, "stability_highest", th)
+        m, why_m = _highest(t, "matsuoka_highest", th)
+        if why_s or why_m:
+            return Measurement(NAN, missing=why_s or why_m)
+        keys = ["replicate", "ball_mass"]
+        # like with like: the same masses and replicates, neither at the top of its grid
+        both = s[s.stiffness_level == level].merge(
+            m[m.stiffness_level == level], on=keys, suffixes=("_s", "_m"), how="inner"
+        )
+        kept = both[~both.censored_s.astype(bool) & ~both.censored_m.astype(bool)]
+        note = f"{len(kept)} of {len(both)} (mass, replicate) pairs uncensored in both"
+        if not len(kept):
+            return Measurement(NAN, n=0, censored=len(both) > 0, note=note)
+        diff = kept.assign(d=kept.highest_height_s - kept.highest_height_m)
+        return _replicated(diff, lambda g: (float(g.d.mean(skipna=False)), len(g)), interval, note)
+
+    return metric
+
+
+# ------------------------------------------------------------------- the claims
+
+_RULE_OF_ARM = (
+    "with the paper's eq. (3) the ball stiffness barely depends on k_r (MODEL 2) and the arm damping "
+    "c_r = 5 N s/m is assumed (MODEL 1), so the arm's stiffness hardly enters the 25 ms contact"
+)
+
+#: every claim of the paper, in order
+CLAIMS: tuple[ClaimSpec, ...] = (
+    ClaimSpec(
+        "C1",
+        "III.A.2, Fig. 3",
+        "the discretized map and the continuous system agree (minor differences)",
+        (
+            Check(
+                "fixed",
+                "max |A_cont - A_map| with fixed contact [m]",
+                _max_difference(True, "max_amplitude_difference"),
+                at_most("c1_fixed_tolerance"),
+                ("fig3_differences",),
+            ),
+            Check(
+                "separation",
+                "max |apex_cont - apex_map| with separation [m]",
+                _max_difference(False, "max_apex_difference"),
+                at_most("c1_separation_apex_tolerance"),
+                ("fig3_differences",),
+            ),
+        ),
+        partly_when=("fixed",),
+        explanation=(
+            "the map ends every contact after exactly T_c while the continuous system ends it at separation "
+            "(MODEL 4); the difference is that of the contact-end rule"
+        ),
+        figures="Fig. 3",
+    ),
+    ClaimSpec(
+        "C2",
+        "III.A.3, Fig. 4",
+        "the equilibrium amplitude is smaller with higher stiffness",
+        (
+            Check(
+                "default",
+                "A*(K_low) - A*(K_high) at the default point [m]",
+                _amplitude_drop,
+                above("c2_min_amplitude_drop"),
+                ("phase_plane_fixed_points",),
+            ),
+            Check(
+                "grid",
+                "share of the eigen grid with A*(K_high) < A*(K_low) [1]",
+                _share_smaller_amplitude,
+                at_least("c2_min_share", partly=at_least("c2_partial_share")),
+                ("eigen_sweep",),
+                min_n="min_grid_points",
+            ),
+        ),
+        partly_when=("default", "grid"),
+        explanation="the amplitude needed depends on the ball stiffness rule (MODEL 2), which couples k_b to k_r",
+        figures="Fig. 4",
+    ),
+    ClaimSpec(
+        "C3",
+        "IV.A.1",
+        "one eigenvalue below 1e-15, a complex-conjugate pair and one real, always",
+        (
+            Check(
+                "zero",
+                "max |zero eigenvalue| over the eigen grid [1]",
+                _zero_eigenvalue,
+                at_most("c3_zero_tolerance"),
+                ("eigen_sweep",),
+                min_n="min_grid_points",
+            ),
+            Check(
+                "complex_pair",
+                "share of fixed points with a complex pair [1]",
+                _complex_share,
+                at_least("c3_min_complex_share", partly=at_least("c3_partial_complex_share")),
+                ("eigen_sweep",),
+                min_n="min_grid_points",
+            ),
+        ),
+        partly_when=("zero",),
+        explanation=(
+            "for heavy balls or small gains the complex pair splits into two reals: the pair is a property of "
+            "the grid's region, not of the model"
+        ),
+        figures="Fig. 5",
+    ),
+    ClaimSpec(
+        "C4",
+        "IV.A.2 (Optuna)",
+        "lambda matters far more than stiffness for the largest eigenvalue",
+        (
+            Check(
+                "importance_ratio",
+                "importance(lambda) / importance(arm stiffness), Optuna's default evaluator (fANOVA) [1]",
+                _importance_ratio,
+                at_least("c4_min_ratio", partly=at_least("c4_partial_ratio")),
+                ("sensitivity_importances",),
+            ),
+        ),
+        explanation=(
+            "importances depend on the evaluator (fANOVA: what explains the variance; PED-ANOVA: what sets "
+            "the best trials apart) and on the search ranges (config sensitivity.search_space; Q is assumed, "
+            "MODEL 1)"
+        ),
+        what_if="C4",
+        figures="sensitivity figures",
+    ),
+    ClaimSpec(
+        "C5",
+        "IV.A.2",
+        "high stiffness makes the largest eigenvalue 5 to 15 % smaller than low stiffness",
+        (
+            Check(
+                "median",
+                "median of (rho_high - rho_low)/rho_low over the eigen grid [1]",
+                _median_ratio,
+                within_band("c5_band", partly=below("c5_partial_median")),
+                ("eigen_sweep",),
+                min_n="min_grid_points",
+            ),
+            Check(
+                "band_share",
+                "share of the eigen grid inside c5_band [1]",
+                _share_in_band,
+                at_least("c5_min_share"),
+                ("eigen_sweep",),
+                min_n="min_grid_points",
+            ),
+        ),
+        partly_when=("median",),
+        explanation=_RULE_OF_ARM,
+        what_if="C5",
+        figures="Fig. 5",
+    ),
+    ClaimSpec(
+        "C6",
+        "IV.A.2",
+        "for ball masses below about 20 g, high stiffness is counterproductive: it destabilises",
+        (
+            Check(
+                "light",
+                "share of light-ball points (below c6_mass_limit) with rho_high > rho_low [1]",
+                _share_destabilised(True),
+                at_least("c6_min_share"),
+                ("eigen_sweep",),
+                min_n="min_grid_points",
+            ),
+            Check(
+                "heavy",
+                "the same share for the heavier balls [1]",
+                _share_destabilised(False),
+                below("c6_max_heavy_share"),
+                ("eigen_sweep",),
+                min_n="min_grid_points",
+            ),
+        ),
+        partly_when=("light",),
+        explanation=(
+            "the sign of the stiffness effect follows the gain more than the ball mass (Fig. 5), which points "
+            "at the ball stiffness rule and the assumed arm damping (MODEL 1-2)"
+        ),
+        what_if="C6",
+        figures="Fig. 5",
+    ),
+    ClaimSpec(
+        "C7",
+        "IV.A.2, Fig. 6",
+        (
+            "limit cases exist where, after a mass perturbation at the 25th impact, "
+            "K_high converges back and K_low diverges"
+        ),
+        (
+            Check(
+                "strict",
+                "grid points where both arms settled before the perturbation, then K_high returns within "
+                "tolerance and K_low diverges or is lost [count]",
+                _limit_cases,
+                at_least("c7_min_limit_cases"),
+                ("limit_cases",),
+                min_n="min_grid_points",
+                monte_carlo=True,
+            ),
+        ),
+        explanation=(
+            "the stiffness hardly moves the perturbed system's stability boundary in lambda (C5), so limit "
+            "cases can only exist in the narrow band of gains between the two boundaries, and only if K_high's "
+            "boundary is the higher one"
+        ),
+        what_if="C7",
+        figures="Fig. 6",
+    ),
+    ClaimSpec(
+        "C8",
+        "IV.B, Fig. 7-8",
+        "high stiffness enlarges the stability region, by about 10 cm (Matsuoka) and over 30 cm (simplified)",
+        (
+            Check(
+                "simplified",
+                "mean over ball masses of highest height(K_high) - highest height(K_low), simplified [m]",
+                _stiffness_gain("stability_highest"),
+                at_least("c8_simplified_gain", partly=above("c8_partial_gain")),
+                ("stability_highest",),
+                min_n="min_grid_points",
+                monte_carlo=True,
+            ),
+            Check(
+                "matsuoka",
+                "the same for the Matsuoka loop [m]",
+                _stiffness_gain("matsuoka_highest"),
+                at_least("c8_matsuoka_gain", partly=above("c8_partial_gain")),
+                ("matsuoka_highest",),
+                min_n="min_grid_points",
+                monte_carlo=True,
+            ),
+        ),
+        partly_when=("simplified", "matsuoka"),
+        explanation=(
+            "the simplified model has no actuator or energy limit (MODEL 5): its region reaches the top of "
+            "any height grid, so stiffness cannot move a limit it does not have; the Matsuoka loop was "
+            "calibrated at K_low only (MODEL 8)"
+        ),
+        what_if="C8",
+        figures="Fig. 7, Fig. 8",
+    ),
+    ClaimSpec(
+        "C9",
+        "IV.B",
+        "the Matsuoka loop reaches lower target heights than the simplified model",
+        (
+            Check(
+                "low",
+                "mean highest height simplified - Matsuoka at K_low, same masses, both uncensored [m]",
+                _matsuoka_lower("low"),
+                above("c9_min_difference"),
+                ("stability_highest", "matsuoka_highest"),
+                min_n="min_grid_points",
+                monte_carlo=True,
+            ),
+            Check(
+                "high",
+                "the same at K_high [m]",
+                _matsuoka_lower("high"),
+                above("c9_min_difference"),
+                ("stability_highest", "matsuoka_highest"),
+                min_n="min_grid_points",
+                monte_carlo=True,
+            ),
+        ),
+        partly_when=("low", "high"),
+        explanation="the Matsuoka loop's calibration (MODEL 8) sets its usable height range",
+        figures="Fig. 7-8",
+    ),
+)
+
+#: the thresholds the what-if texts use (rule claims_what_ifs depends on these, not on the others)
+WHAT_IF_THRESHOLDS = ("what_if", "c5_band", "c6_mass_limit")
+
+#: the claims by id
+BY_ID = {spec.id: spec for spec in CLAIMS}
+
+#: every table a claim reads (names of :data:`bbstudy.io.paths.OUTPUTS`)
+SOURCE_TABLES = tuple(dict.fromkeys(t for spec in CLAIMS for t in spec.tables))

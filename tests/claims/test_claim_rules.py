@@ -1,0 +1,429 @@
+"""Mutation tests of the declared claim rules (issue 14): fast, synthetic tables, no DAG.
+
+For every claim and every threshold of its rules, a table just inside and one just outside
+flip the verdict; a missing table, a NaN metric, a censored region and a too small sample
+give ``not_testable``; an interval across a threshold gives ``inconclusive``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from bbstudy.analysis.uncertainty import replicate_interval
+from bbstudy.claims.evaluate import COLUMNS, evaluate_claims
+from bbstudy.claims.rules import (
+    INCONCLUSIVE,
+    NOT_REPRODUCED,
+    NOT_TESTABLE,
+    PARTLY,
+    REPRODUCED,
+    VERDICTS,
+    Rule,
+    judge,
+)
+from bbstudy.claims.specs import BY_ID, CLAIMS
+from bbstudy.config import merge_config
+
+N = 1000  # grid points of the synthetic eigen sweeps: shares move in steps of 1e-3
+
+
+@pytest.fixture(scope="module")
+def cfg(default_config):
+    return default_config
+
+
+@pytest.fixture(scope="module")
+def th(cfg):
+    return cfg["claims"]
+
+
+def interval(values):
+    return replicate_interval(values, 0.95)
+
+
+def verdict(claim, tables, th):
+    return judge(BY_ID[claim], tables, th, interval)
+
+
+# ------------------------------------------------------------------ table makers
+
+
+def differences(fixed=0.0, separation=0.0):
+    return {
+        "fig3_differences": pd.DataFrame(
+            {
+                "contact_end": ["fixed", "separation"],
+                "max_amplitude_difference": [fixed, 1e-3],
+                "max_apex_difference": [0.0, separation],
+            }
+        )
+    }
+
+
+def sweep(ratios=None, smaller=None, complex_share=1.0, zero=1e-15, masses=None):
+    """An eigen sweep of N points per stiffness: ``ratios`` (rho_high - rho_low)/rho_low per
+    point, the share ``smaller`` of A*(K_high) < A*(K_low), the share with a complex pair."""
+    masses = np.linspace(0.005, 0.2, N) if masses is None else masses
+    ratios = np.full(N, -0.1) if ratios is None else np.asarray(ratios, float)
+    k_small = N if smaller is None else round(smaller * N)
+    k_complex = round(complex_share * N)
+    idx = np.arange(N)
+    base = {"ball_mass": masses, "gain": 0.1, "target_height": 0.5, "converged": True, "ev3_abs": zero}
+    pair = idx < k_complex
+    labels = {
+        "ev0_label": np.where(pair, "complex", "real"),
+        "ev1_label": np.where(pair, "complex", "real"),
+        "ev2_label": "real",
+    }
+    low = pd.DataFrame({**base, **labels, "stiffness_level": "low", "A": 0.06, "spectral_radius": 0.5})
+    high = pd.DataFrame(
+        {
+            **base,
+            **labels,
+            "stiffness_level": "high",
+            "A": np.where(idx < k_small, 0.059, 0.061),
+            "spectral_radius": 0.5 * (1 + ratios),
+        }
+    )
+    return pd.concat([low, high], ignore_index=True)
+
+
+def fixed_points(drop=1e-3):
+    return pd.DataFrame({"stiffness_level": ["low", "high"], "A": [0.06, 0.06 - drop]})
+
+
+def c2(drop=1e-3, smaller=1.0):
+    return {"phase_plane_fixed_points": fixed_points(drop), "eigen_sweep": sweep(smaller=smaller)}
+
+
+def c3(zero=1e-15, share=1.0):
+    return {"eigen_sweep": sweep(zero=zero, complex_share=share)}
+
+
+def importances(ratio, evaluator="fanova"):
+    rows = []
+    for ev, r in ((evaluator, ratio), ("ped_anova", 1.5)):
+        rows += [(ev, "gain", r / (1 + r)), (ev, "arm_stiffness", 1 / (1 + r))]
+    imp = pd.DataFrame(rows, columns=["evaluator", "parameter", "importance"])
+    return {"sensitivity_importances": imp.assign(n_complete=200)}
+
+
+def c5(values):
+    return {"eigen_sweep": sweep(ratios=values)}
+
+
+def c5_share(share):
+    """A share ``share`` inside the band, the rest half below and half above it: the
+    median stays inside."""
+    k = round(share * N)
+    idx = np.arange(N)
+    return c5(np.where(idx < k, -0.1, np.where(idx % 2 == 0, -0.2, -0.01)))
+
+
+def c6(light=1.0, heavy=0.0):
+    half = N // 2
+    masses = np.r_[np.linspace(0.005, 0.019, half), np.linspace(0.021, 0.2, N - half)]
+    idx = np.arange(half)
+    r_light = np.where(idx < round(light * half), 0.01, -0.01)
+    r_heavy = np.where(idx < round(heavy * half), 0.01, -0.01)
+    return {"eigen_sweep": sweep(ratios=np.r_[r_light, r_heavy], masses=masses)}
+
+
+def limit_cases(per_replicate=(1, 1), points=20, settled=True, lenient=3):
+    frames = []
+    for rep, k in enumerate(per_replicate):
+        hit = np.arange(points) < k
+        frames.append(
+            pd.DataFrame(
+                {
+                    "gain": np.linspace(0.05, 0.2, points),
+                    "replicate": rep,
+                    "settled_high": settled,
+                    "settled_low": True,
+                    "returned_high": hit,
+                    "diverged_low": hit,
+                    "returned_high_lenient": np.arange(points) < lenient,
+                    "diverged_low_lenient": np.arange(points) < lenient,
+                }
+            )
+        )
+    return {"limit_cases": pd.concat(frames, ignore_index=True)}
+
+
+def highest(gain_per_replicate, base=1.0, masses=5, censored_low=False, censored_high=False):
+    """A highest-height table: K_low at ``base``, K_high ``gain`` higher, per replicate."""
+    rows = []
+    for rep, gain in enumerate(gain_per_replicate):
+        for m in np.linspace(0.02, 0.2, masses):
+            for definition in ("paper", "robust"):
+                rows.append((m, "low", definition, rep, base, censored_low))
+                rows.append((m, "high", definition, rep, base + gain, censored_high))
+    return pd.DataFrame(
+        rows, columns=["ball_mass", "stiffness_level", "definition", "replicate", "highest_height", "censored"]
+    )
+
+
+def c8(simplified=(0.4, 0.4), matsuoka=(0.1, 0.1), **kw):
+    return {"stability_highest": highest(simplified, **kw), "matsuoka_highest": highest(matsuoka, base=0.5)}
+
+
+def c9(low=(0.5, 0.5), high=(0.5, 0.5), censored=False):
+    """Simplified at 2 m; the Matsuoka loop ``low``/``high`` below it per replicate."""
+    s = highest([0.0] * len(low), base=2.0)
+    m = highest([0.0] * len(low), base=2.0)
+    for rep, (dl, dh) in enumerate(zip(low, high, strict=True)):
+        m.loc[(m.replicate == rep) & (m.stiffness_level == "low"), "highest_height"] = 2.0 - dl
+        m.loc[(m.replicate == rep) & (m.stiffness_level == "high"), "highest_height"] = 2.0 - dh
+    s["censored"] = censored
+    return {"stability_highest": s, "matsuoka_highest": m}
+
+
+# ----------------------------------------------- each threshold flips the verdict
+
+#: claim, threshold -> (tables just inside, just outside, verdict inside, verdict outside)
+FLIPS = {
+    ("C1", "c1_fixed_tolerance"): (differences(fixed=1e-7), differences(fixed=1.01e-7), REPRODUCED, NOT_REPRODUCED),
+    ("C1", "c1_separation_apex_tolerance"): (
+        differences(separation=0.02),
+        differences(separation=0.0201),
+        REPRODUCED,
+        PARTLY,
+    ),
+    ("C2", "c2_min_amplitude_drop"): (c2(drop=1e-6, smaller=0.0), c2(drop=0.0, smaller=0.0), PARTLY, NOT_REPRODUCED),
+    ("C2", "c2_min_share"): (c2(smaller=0.9), c2(smaller=0.899), REPRODUCED, PARTLY),
+    ("C2", "c2_partial_share"): (c2(drop=-1e-3, smaller=0.5), c2(drop=-1e-3, smaller=0.499), PARTLY, NOT_REPRODUCED),
+    ("C3", "c3_zero_tolerance"): (c3(zero=1e-12), c3(zero=1.01e-12), REPRODUCED, NOT_REPRODUCED),
+    ("C3", "c3_min_complex_share"): (c3(share=1.0), c3(share=0.999), REPRODUCED, PARTLY),
+    ("C3", "c3_partial_complex_share"): (
+        c3(zero=1e-9, share=0.5),
+        c3(zero=1e-9, share=0.499),
+        PARTLY,
+        NOT_REPRODUCED,
+    ),
+    ("C4", "c4_min_ratio"): (importances(10.0), importances(9.99), REPRODUCED, PARTLY),
+    ("C4", "c4_partial_ratio"): (importances(2.0), importances(1.99), PARTLY, NOT_REPRODUCED),
+    ("C5", "c5_band"): (c5(np.full(N, -0.05)), c5(np.full(N, -0.0499)), REPRODUCED, PARTLY),
+    ("C5", "c5_partial_median"): (c5(np.full(N, -1e-4)), c5(np.full(N, 1e-4)), PARTLY, NOT_REPRODUCED),
+    ("C5", "c5_min_share"): (c5_share(0.5), c5_share(0.499), REPRODUCED, PARTLY),
+    ("C6", "c6_min_share"): (c6(light=0.5), c6(light=0.498), REPRODUCED, NOT_REPRODUCED),
+    ("C6", "c6_max_heavy_share"): (c6(heavy=0.498), c6(heavy=0.5), REPRODUCED, PARTLY),
+    ("C7", "c7_min_limit_cases"): (limit_cases((1, 1)), limit_cases((0, 0)), REPRODUCED, NOT_REPRODUCED),
+    ("C8", "c8_simplified_gain"): (c8(simplified=(0.3, 0.3)), c8(simplified=(0.29, 0.29)), REPRODUCED, PARTLY),
+    ("C8", "c8_matsuoka_gain"): (c8(matsuoka=(0.05, 0.05)), c8(matsuoka=(0.049, 0.049)), REPRODUCED, PARTLY),
+    ("C8", "c8_partial_gain"): (
+        c8(simplified=(0.01, 0.01), matsuoka=(0.01, 0.01)),
+        c8(simplified=(0.0, 0.0), matsuoka=(0.0, 0.0)),
+        PARTLY,
+        NOT_REPRODUCED,
+    ),
+    ("C9", "c9_min_difference"): (c9(low=(0.01, 0.01)), c9(low=(0.0, 0.0)), REPRODUCED, PARTLY),
+}
+
+
+def _rule_thresholds(spec):
+    return {t for c in spec.checks for t in c.rule.thresholds()}
+
+
+@pytest.mark.parametrize("spec", CLAIMS, ids=lambda s: s.id)
+def test_every_rule_threshold_has_a_flip_case(spec):
+    assert _rule_thresholds(spec) == {t for (claim, t) in FLIPS if claim == spec.id}
+
+
+@pytest.mark.parametrize("key", sorted(FLIPS), ids=lambda k: f"{k[0]}-{k[1]}")
+def test_just_inside_and_just_outside_a_threshold_flip_the_verdict(key, th):
+    inside, outside, want_in, want_out = FLIPS[key]
+    got_in, got_out = verdict(key[0], inside, th), verdict(key[0], outside, th)
+    assert (got_in["verdict"], got_out["verdict"]) == (want_in, want_out), (got_in["reason"], got_out["reason"])
+    assert key[1] in got_in["thresholds"] and key[1] in got_in["rule"]
+
+
+@pytest.mark.parametrize("key", sorted(FLIPS), ids=lambda k: f"{k[0]}-{k[1]}")
+def test_the_flip_follows_the_threshold_in_the_config(key, th):
+    """Moving the threshold to the outside value moves the verdict with it."""
+    _, outside, want_in, _ = FLIPS[key]
+    name = key[1]
+    check, rule = next((c, r) for c in BY_ID[key[0]].checks for r in _chain(c.rule) if r.threshold == name)
+    x = check.metric(outside, th, interval).value
+    tiny = 1e-9 * max(abs(x), 1.0)
+    moved = dict(th)
+    if rule.kind == "within_band":
+        moved[name] = [min(th[name][0], x), max(th[name][1], x)]
+    else:
+        moved[name] = {"at_least": x, "at_most": x, "above": x - tiny, "below": x + tiny}[rule.kind]
+    assert verdict(key[0], outside, moved)["verdict"] == want_in
+
+
+def _chain(rule: Rule):
+    while rule is not None:
+        yield rule
+        rule = rule.partly
+
+
+#: claim -> tables on which every check passes
+PASSING = {
+    "C1": differences(),
+    "C2": c2(),
+    "C3": c3(),
+    "C4": importances(20.0),
+    "C5": c5(np.full(N, -0.1)),
+    "C6": c6(),
+    "C7": limit_cases(),
+    "C8": c8(),
+    "C9": c9(),
+}
+
+#: claim -> (table, column) whose NaN makes a metric NaN
+NAN_COLUMN = {
+    "C1": ("fig3_differences", "max_amplitude_difference"),
+    "C2": ("phase_plane_fixed_points", "A"),
+    "C3": ("eigen_sweep", "ev3_abs"),
+    "C4": ("sensitivity_importances", "importance"),
+    "C5": ("eigen_sweep", "spectral_radius"),
+    "C6": ("eigen_sweep", "spectral_radius"),
+    "C8": ("stability_highest", "highest_height"),
+    "C9": ("matsuoka_highest", "highest_height"),
+}
+
+
+@pytest.mark.parametrize("spec", CLAIMS, ids=lambda s: s.id)
+def test_passing_tables_reproduce(spec, th):
+    row = verdict(spec.id, PASSING[spec.id], th)
+    assert row["verdict"] == REPRODUCED, row["reason"]
+
+
+@pytest.mark.parametrize(("claim", "table"), [(s.id, t) for s in CLAIMS for t in s.tables], ids=str)
+def test_a_missing_table_is_not_testable(claim, table, th):
+    tables = {k: v for k, v in PASSING[claim].items() if k != table}
+    row = verdict(claim, tables, th)
+    assert row["verdict"] == NOT_TESTABLE and table in row["reason"]
+
+
+@pytest.mark.parametrize("claim", sorted(NAN_COLUMN))
+def test_a_nan_metric_is_not_testable(claim, th):
+    name, column = NAN_COLUMN[claim]
+    tables = {k: v.copy() for k, v in PASSING[claim].items()}
+    tables[name][column] = np.nan
+    row = verdict(claim, tables, th)
+    assert row["verdict"] == NOT_TESTABLE, row["reason"]
+    assert "not a number" in row["reason"] or "censored" in row["reason"] or "n below" in row["reason"]
+
+
+def test_c4_nan_or_zero_stiffness_importance_is_not_testable_never_inf(th):
+    imp = importances(20.0)["sensitivity_importances"]
+    for value in (np.nan, 0.0):
+        edited = imp.copy()
+        edited.loc[(edited.evaluator == "fanova") & (edited.parameter == "arm_stiffness"), "importance"] = value
+        assert verdict("C4", {"sensitivity_importances": edited}, th)["verdict"] == NOT_TESTABLE
+    gone = imp[~((imp.evaluator == "fanova") & (imp.parameter == "arm_stiffness"))]
+    assert verdict("C4", {"sensitivity_importances": gone}, th)["verdict"] == NOT_TESTABLE
+
+
+def test_c4_decides_on_fanova_and_reports_ped_anova(th):
+    row = verdict("C4", importances(20.0), th)
+    assert row["verdict"] == REPRODUCED and "ped_anova 1.5" in row["value"]
+    imp = importances(20.0)["sensitivity_importances"]
+    ped = imp[imp.evaluator == "ped_anova"]  # fanova absent: the primary metric is missing
+    assert verdict("C4", {"sensitivity_importances": ped}, th)["verdict"] == NOT_TESTABLE
+
+
+def test_c1_failed_bounces_are_never_skipped(th):
+    d = differences()["fig3_differences"]
+    d = pd.concat([d, d.iloc[[1]].assign(max_apex_difference=np.nan)], ignore_index=True)
+    row = verdict("C1", {"fig3_differences": d}, th)
+    assert row["verdict"] == NOT_TESTABLE and "failed bounces" in row["reason"]
+
+
+def test_c2_without_the_eigen_sweep_is_not_testable(th):
+    row = verdict("C2", {"phase_plane_fixed_points": fixed_points()}, th)
+    assert row["verdict"] == NOT_TESTABLE and "grid: no table eigen_sweep" in row["reason"]
+
+
+# ---------------------------------------------------- censored and small samples
+
+
+def test_c8_simplified_regions_at_the_grid_top_are_censored_not_zero(th):
+    tables = c8(simplified=(0.0, 0.0), censored_low=True, censored_high=True)
+    row = verdict("C8", tables, th)
+    assert row["verdict"] == NOT_TESTABLE and "censored" in row["reason"]
+
+
+@pytest.mark.parametrize("level", ["low", "high"])
+def test_c9_compares_only_uncensored_masses(level, th):
+    tables = c9(censored=True)  # the simplified model at the top of its grid everywhere
+    row = verdict("C9", tables, th)
+    assert row["verdict"] == NOT_TESTABLE and "0 of 10" in row["reason"]
+    # one mass uncensored is below min_grid_points
+    s = tables["stability_highest"]
+    s.loc[s.ball_mass == s.ball_mass.min(), "censored"] = False
+    assert verdict("C9", tables, th)["verdict"] == NOT_TESTABLE
+
+
+@pytest.mark.parametrize("claim", ["C2", "C3", "C5", "C6", "C7", "C8", "C9"])
+def test_a_sample_below_the_minimum_is_not_testable(claim, th):
+    tight = {**th, "min_grid_points": 10**6}
+    row = verdict(claim, PASSING[claim], tight)
+    assert row["verdict"] == NOT_TESTABLE and "min_grid_points" in row["reason"]
+
+
+def test_c7_is_strict_and_reports_lenient(th):
+    row = verdict("C7", limit_cases((1, 1), settled=False, lenient=4), th)
+    assert row["verdict"] == NOT_REPRODUCED and "lenient 4" in row["value"]
+    assert verdict("C7", limit_cases((1, 1), points=3), th)["verdict"] == NOT_TESTABLE
+    old = {"limit_cases": pd.DataFrame({"case": ["high_returns_low_diverges"]})}  # no settled columns
+    assert verdict("C7", old, th)["verdict"] == NOT_TESTABLE
+
+
+# ------------------------------------------------------------------- intervals
+
+#: Monte Carlo claim -> tables whose replicates straddle a threshold
+STRADDLE = {
+    "C7": limit_cases((0, 2)),
+    "C8": c8(simplified=(0.2, 0.4)),
+    "C9": c9(low=(-0.1, 0.3), high=(-0.1, 0.3)),
+}
+
+
+@pytest.mark.parametrize("claim", sorted(STRADDLE))
+def test_an_interval_across_a_threshold_is_inconclusive(claim, th):
+    row = verdict(claim, STRADDLE[claim], th)
+    assert row["verdict"] == INCONCLUSIVE and "straddles" in row["reason"]
+    assert row["interval_low"] < row["interval_high"]
+
+
+@pytest.mark.parametrize("spec", [s for s in CLAIMS if any(c.monte_carlo for c in s.checks)], ids=lambda s: s.id)
+def test_monte_carlo_claims_carry_an_interval(spec, th):
+    row = verdict(spec.id, STRADDLE[spec.id], th)
+    assert np.isfinite(row["interval_low"]) and np.isfinite(row["interval_high"])
+
+
+def test_non_monte_carlo_claims_have_nan_intervals(th):
+    row = verdict("C5", PASSING["C5"], th)
+    assert np.isnan(row["interval_low"]) and np.isnan(row["interval_high"])
+
+
+# -------------------------------------------------------------------- the table
+
+
+def test_the_claims_table_has_every_column_and_a_reason(cfg):
+    tables = {k: v for t in PASSING.values() for k, v in t.items() if k not in ("stability_highest",)}
+    table = evaluate_claims(tables, cfg, interval=interval)
+    assert tuple(table.columns) == COLUMNS
+    assert list(table.claim) == [s.id for s in CLAIMS]
+    assert (table.reason.str.len() > 10).all() and (table.rule != "").all()
+    assert set(table.verdict) <= set(VERDICTS)
+
+
+def test_the_config_thresholds_are_all_declared(cfg):
+    """Every threshold a spec names is in the config's claims section, and none is unused."""
+    named = {t for s in CLAIMS for t in s.thresholds}
+    metric_parameters = {"c5_band", "c6_mass_limit", "c4_evaluator", "region_definition", "what_if"}
+    assert named <= set(cfg["claims"])
+    assert set(cfg["claims"]) - named <= metric_parameters
+
+
+def test_a_threshold_change_moves_the_table(cfg):
+    strict = merge_config(cfg, {"claims": {"c1_fixed_tolerance": 1e-8}})
+    table = evaluate_claims(differences(fixed=5e-8), strict, interval=interval)
+    assert table.set_index("claim").loc["C1", "verdict"] == NOT_REPRODUCED
