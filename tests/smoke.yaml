@@ -54,6 +54,7 @@ matsuoka:
   stability_region:
     ball_mass: {start: 0.02, stop: 0.2, num: 4}
     target_height: {start: 0.2, stop: 2.0, num: 7}
+    extension: {ceiling: 3.0, step: 0.5}
     shards: 2
   floquet:
     target_heights: [1.7]

@@ -349,6 +349,15 @@ def test_c8_simplified_regions_at_the_grid_top_are_censored_not_zero(th):
     assert row["verdict"] == NOT_TESTABLE and "censored" in row["reason"]
 
 
+@pytest.mark.parametrize("side", ["censored_low", "censored_high"])
+def test_c8_one_censored_region_makes_the_gain_only_a_bound(side, th):
+    # a gain that would pass, but one region reached the top of its heights at every mass
+    tables = c8(simplified=(0.4, 0.4), **{side: True})
+    assert verdict("C8", c8(simplified=(0.4, 0.4)), th)["verdict"] == REPRODUCED
+    row = verdict("C8", tables, th)
+    assert row["verdict"] == NOT_TESTABLE and "censored" in row["reason"]
+
+
 @pytest.mark.parametrize("level", ["low", "high"])
 def test_c9_compares_only_uncensored_masses(level, th):
     tables = c9(censored=True)  # the simplified model at the top of its grid everywhere

@@ -374,7 +374,7 @@ def test_fig8_success_fraction_under_the_highest_heights_with_intervals():
             "K = 25 N/m (low), mean of 2 replicates",
             "instantaneous restitution",
             "K = 1025 N/m (high), mean of 2 replicates",
-            "a replicate reached the top of the height grid (limit is higher)",
+            "a replicate succeeded at the highest height tried (limit is higher)",
         ]
     )
     lines = {ln.get_label(): ln for ln in data_lines(low_ax)}
@@ -392,6 +392,21 @@ def test_fig8_success_fraction_under_the_highest_heights_with_intervals():
     assert_units(low_ax.get_xlabel(), low_ax.get_ylabel())
     for ax in (low_ax, high_ax):
         assert_inside(ax)
+
+
+def test_fig8_draws_heights_above_the_grid_on_a_log_axis():
+    highest, success = stability_tables()
+    assert draw_stability_region(highest, success, "Fig. 8").axes[0].get_yscale() == "linear"
+    # one mass scanned far above the grid (the extension): its cells appear, others stay empty
+    reg = region()
+    far = reg[(reg.ball_mass == 0.02) & (reg.target_height == 1.0)].assign(target_height=40.0, success=False)
+    reg = pd.concat([reg, far.assign(n_success=0, successes=0)], ignore_index=True)
+    fig = rendered(draw_stability_region(highest_heights(reg), success_fractions(reg), "Fig. 8"))
+    low_ax = next(ax for ax in fig.axes if ax.get_title() == "low stiffness")
+    assert low_ax.get_yscale() == "log" and low_ax.get_ylim()[1] > 40.0
+    (mesh,) = [c for c in low_ax.collections if isinstance(c, QuadMesh)]
+    cells = np.ma.masked_invalid(np.asarray(mesh.get_array(), float)).reshape(4, 3)
+    assert cells[3, 0] == 0.0 and cells.mask[3, 1:].all()  # tried and failed; not tried
 
 
 def test_fig8_draws_the_robust_definition_on_request():

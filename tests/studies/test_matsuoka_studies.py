@@ -113,6 +113,35 @@ def test_floquet_against_monte_carlo_takes_the_nearest_grid_point():
     assert list(out.agree) == [True, False, False]
 
 
+def test_floquet_against_monte_carlo_pools_the_replicates():
+    from bbstudy.studies.floquet import floquet_against_monte_carlo
+
+    summary = pd.DataFrame(
+        {
+            "stiffness_level": ["low"],
+            "stiffness": [25.0],
+            "ball_mass": [0.05],
+            "target_height": [0.5],
+            "found": [True],
+            "stable": [True],
+            "spectral_radius": [0.9],
+        }
+    )
+    # replicate 0 fails, replicate 1 succeeds once: the point succeeds, over 6 starts
+    region = pd.DataFrame(
+        {
+            "ball_mass": [0.05, 0.05],
+            "stiffness_level": ["low", "low"],
+            "replicate": [0, 1],
+            "target_height": [0.5, 0.5],
+            "successes": [0, 1],
+            "starts": [3, 3],
+        }
+    )
+    out = floquet_against_monte_carlo(summary, region).iloc[0]
+    assert (out.mc_successes, out.mc_starts, bool(out.mc_success), bool(out.agree)) == (1, 6, True, True)
+
+
 # -------------------------------------------------------------------------- MCAP
 
 

@@ -210,8 +210,9 @@ def test_robust_and_paper_highest_heights_and_censoring_on_a_hand_made_region():
         [
             [1, 1, 0, 1],  # isolated success at the top: paper 0.8 (censored), robust 0.4
             [1, 1, 1, 1],  # whole grid: both censored at 0.8
-            [0, 1, 1, 0],  # lowest height fails: no robust band
+            [0, 1, 1, 0],  # lowest height fails: the band starts at the first success
             [0, 0, 0, 0],  # nothing
+            [0, 1, 0, 1],  # band of one height, isolated success at the top
         ]
     )
     h = highest_heights(region).set_index(["definition", "replicate"])
@@ -221,9 +222,11 @@ def test_robust_and_paper_highest_heights_and_censoring_on_a_hand_made_region():
         ("paper", 1): (0.8, True, 4),
         ("robust", 1): (0.8, True, 4),
         ("paper", 2): (0.6, False, 2),
-        ("robust", 2): (np.nan, False, 0),
+        ("robust", 2): (0.6, False, 2),
         ("paper", 3): (np.nan, False, 0),
         ("robust", 3): (np.nan, False, 0),
+        ("paper", 4): (0.8, True, 2),
+        ("robust", 4): (0.4, False, 1),
     }
     for key, (height, censored, n) in expect.items():
         row = h.loc[key]
@@ -285,3 +288,92 @@ def test_strict_and_lenient_limit_case_flags_on_hand_made_runs():
     outcome, _ = judge(apex, status, h, judged, tol)
     # lenient: every non-success diverges, the never-settled and the decaying miss included
     assert list(outcome != "success") == [False, True, True, True, True]
+
+
+# --------------------------------------------------- heights above the grid (issue 14)
+
+
+def _threshold_simulator(limits, replicates=2, starts=2, calls=None):
+    """A stand-in sweep: every start succeeds up to ``limits[level]`` [m], fails above."""
+
+    def simulate(m, level, k, heights, reps=None):
+        reps = np.arange(replicates) if reps is None else np.asarray(reps)
+        if calls is not None:
+            calls.append(np.asarray(heights, float).copy())
+        hh = np.repeat(np.asarray(heights, float), reps.size * starts)
+        rr = np.tile(np.repeat(reps, starts), len(heights))
+        limit = np.asarray(limits[level], float)[rr] if np.ndim(limits[level]) else limits[level]
+        return hh, rr, np.where(hh <= limit + 1e-12, "success", "off_target")
+
+    return simulate
+
+
+@pytest.mark.parametrize("chunk", [1, 3, 16])
+def test_extension_scans_coarse_then_refines_and_never_keeps_heights_above_a_failure(chunk):
+    from bbstudy.studies.montecarlo import region_tables
+
+    grid = np.round(np.linspace(0.2, 1.0, 5), 12)  # spacing 0.2
+    levels = [("low", 25.0), ("high", 1025.0)]
+    simulate = _threshold_simulator({"low": 4.6, "high": 0.6})
+    region, highest = region_tables([0.05], simulate, levels, grid, {"ceiling": 20.0, "step": 1.0}, chunk=chunk)
+    low = np.unique(region[region.stiffness_level == "low"].target_height)
+    # grid, coarse 2..5 (5 is the first failure), then 4.2, 4.4, 4.6, 4.8 between 4 and 5
+    np.testing.assert_allclose(low, [0.2, 0.4, 0.6, 0.8, 1.0, 2.0, 3.0, 4.0, 4.2, 4.4, 4.6, 4.8, 5.0])
+    # the region failing at its grid top is not extended
+    assert np.unique(region[region.stiffness_level == "high"].target_height).size == 5
+    top = highest[(highest.definition == "paper")].set_index(["stiffness_level", "replicate"])
+    assert (top.loc["low"].highest_height == 4.6).all() and not top.loc["low"].censored.any()
+    assert (top.loc["high"].highest_height == 0.6).all()
+
+
+def test_each_replicate_searches_its_own_limit():
+    from bbstudy.studies.montecarlo import region_tables
+
+    grid = np.linspace(0.5, 3.0, 6)
+    # replicate 0 fails at the grid top, replicate 1 reaches 7 m
+    simulate = _threshold_simulator({"low": [2.0, 7.0]})
+    region, highest = region_tables([0.05], simulate, [("low", 25.0)], grid, {"ceiling": 20.0, "step": 2.0})
+    assert region[region.replicate == 0].target_height.max() == 3.0
+    assert region[region.replicate == 1].target_height.max() == 9.0
+    top = highest[highest.definition == "paper"].set_index("replicate").highest_height
+    assert list(top) == [2.0, 7.0]
+
+
+def test_extension_rows_do_not_depend_on_the_chunk():
+    from bbstudy.studies.montecarlo import region_tables
+
+    grid = np.linspace(0.5, 3.0, 6)
+    args = ([0.05, 0.1], _threshold_simulator({"low": 17.3}), [("low", 25.0)], grid, {"ceiling": 40.0, "step": 2.0})
+    one = region_tables(*args, chunk=1)
+    many = region_tables(*args, chunk=7)
+    for a, b in zip(one, many, strict=True):
+        assert a.equals(b)
+
+
+def test_a_region_reaching_the_ceiling_stays_censored_and_no_extension_without_one():
+    from bbstudy.studies.montecarlo import region_tables
+
+    grid = np.linspace(0.5, 3.0, 6)
+    simulate = _threshold_simulator({"low": 100.0})
+    _, capped = region_tables([0.05], simulate, [("low", 25.0)], grid, {"ceiling": 9.0, "step": 2.0})
+    paper = capped[capped.definition == "paper"]
+    assert (paper.highest_height == 9.0).all() and paper.censored.all()  # 3, 5, 7, 9: censored at 9
+    calls = []
+    _, plain = region_tables([0.05], _threshold_simulator({"low": 100.0}, calls=calls), [("low", 25.0)], grid, None)
+    assert len(calls) == 1 and plain[plain.definition == "paper"].censored.all()
+
+
+def test_the_simplified_region_finds_its_limit_above_the_grid(small_config):
+    # the heavy ball's simplified region ends between 6 and 8 m (K_low): above a 3 m grid
+    # it is censored; with the extension its limit is found, at the grid's spacing
+    cfg = merge_config(small_config, {"stability_region": {"target_height": {"start": 1.0, "stop": 3.0, "num": 5}}})
+    capped = merge_config(cfg, {"stability_region": {"extension": {"ceiling": 3.0, "step": 1.0}}})
+    _, before = stability_region(capped, [0.3], include_baseline=False)
+    region, after = stability_region(cfg, [0.3], include_baseline=False)
+    paper = after[(after.definition == "paper") & (after.stiffness_level == "low")]
+    assert before[before.definition == "paper"].censored.all()
+    assert not paper.censored.any() and (paper.highest_height > 3.0).all() and (paper.highest_height < 20.0).all()
+    # the height above the limit was tried and failed for every replicate
+    low = region[region.stiffness_level == "low"]
+    above = low[low.target_height > paper.highest_height.max()]
+    assert len(above) and not above.success.any()

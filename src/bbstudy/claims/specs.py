@@ -228,12 +228,15 @@ def _stiffness_gain(name):
         )
         if not len(wide) or wide.columns.get_level_values(1).nunique() < 2:
             return Measurement(NAN, n=0)
-        # both regions at the top of the grid: their difference is 0 by construction
-        both = wide["censored"]["low"].astype(bool) & wide["censored"]["high"].astype(bool)
+        # a region at the top of the heights tried has no limit, only a bound: the
+        # difference is then a bound too (0 by construction when both are)
+        either = wide["censored"]["low"].astype(bool) | wide["censored"]["high"].astype(bool)
         gain = (wide["highest_height"]["high"] - wide["highest_height"]["low"]).rename("gain").reset_index()
         m = _replicated(gain, lambda g: (float(g.gain.mean(skipna=False)), len(g)), interval, th["region_definition"])
-        if both.any():
-            note = f"{m.note}; both regions reach the grid top at {int(both.sum())} (mass, replicate) point(s)"
+        if either.any():
+            note = (
+                f"{m.note}; a region reaches the top of its heights at {int(either.sum())} (mass, replicate) point(s)"
+            )
             return Measurement(m.value, m.interval_low, m.interval_high, m.n, True, note)
         return m
 
@@ -482,9 +485,10 @@ CLAIMS: tuple[ClaimSpec, ...] = (
         ),
         partly_when=("simplified", "matsuoka"),
         explanation=(
-            "the simplified model has no actuator or energy limit (MODEL 5): its region reaches the top of "
-            "any height grid, so stiffness cannot move a limit it does not have; the Matsuoka loop was "
-            "calibrated at K_low only (MODEL 8)"
+            "the simplified model has no actuator or energy limit (MODEL 5): its regions end far above "
+            "human heights (found by the extension of the height grid), and there the stiffness moves the "
+            "limit either way from one ball mass to the next; the Matsuoka loop was calibrated at K_low "
+            "only (MODEL 8)"
         ),
         what_if="C8",
         figures="Fig. 7, Fig. 8",

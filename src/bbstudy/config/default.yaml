@@ -100,6 +100,7 @@ perturbation:           # Fig. 6 (MODEL 7): ball mass times factor from an impac
 stability_region:       # Fig. 8: highest target height reached by at least one start
   ball_mass: {start: 0.01, stop: 0.3, num: 30}   # [kg] one shard per group of masses
   target_height: {start: 0.1, stop: 3.0, num: 59}  # [m] heights tried
+  extension: {ceiling: 200.0, step: 2.0}  # [m] above the grid top while a region succeeds there (issue 14): coarse steps, then the grid's spacing
   shards: 4             # [-] Snakemake jobs the masses are split into (results do not depend on it)
 
 uncertainty:            # Monte Carlo replicates of the random starts (regions, limit cases; issue 14)
@@ -169,6 +170,7 @@ matsuoka:
   stability_region:       # Fig. 7: highest target height reached by at least one start
     ball_mass: {start: 0.01, stop: 0.3, num: 30}   # [kg] the grid of Fig. 8 (stability_region), for the comparison
     target_height: {start: 0.1, stop: 3.0, num: 59}  # [m] the heights of Fig. 8
+    extension: {ceiling: 6.0, step: 0.5}  # [m] as for Fig. 8; a lower ceiling: a Matsuoka run costs ~100 map runs
     shards: 2             # [-] Snakemake jobs (results do not depend on it)
   floquet:
     fd_step: 1.0e-5       # [-] relative FD step (scale floor 0.1): noise ~1e-12/1e-6, checked by halving (bbstudy.floquet)

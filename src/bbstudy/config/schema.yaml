@@ -27,6 +27,14 @@ $defs:
       low: {type: number, minimum: 0}
       high: {type: number, exclusiveMinimum: 0}
       log: {type: boolean}
+  extension:
+    type: object
+    additionalProperties: false
+    required: [ceiling, step]
+    description: heights above the grid top while a region still succeeds there (issue 14)
+    properties:
+      ceiling: {type: number, exclusiveMinimum: 0, maximum: 10000, description: "highest height ever tried [m]; at or below the grid top: no extension"}
+      step: {type: number, exclusiveMinimum: 0, description: "spacing of the coarse scan above the grid top [m]"}
   linear_grid:
     type: object
     additionalProperties: false
@@ -182,10 +190,11 @@ properties:
   stability_region:
     type: object
     additionalProperties: false
-    required: [ball_mass, target_height, shards]
+    required: [ball_mass, target_height, extension, shards]
     properties:
       ball_mass: {$ref: "#/$defs/linear_grid", description: "ball masses [kg]"}
       target_height: {$ref: "#/$defs/linear_grid", description: "target heights tried [m]"}
+      extension: {$ref: "#/$defs/extension"}
       shards: {type: integer, minimum: 1, maximum: 10000, description: "Snakemake shards by ball mass [-]"}
   uncertainty:
     type: object
@@ -285,10 +294,11 @@ properties:
       stability_region:
         type: object
         additionalProperties: false
-        required: [ball_mass, target_height, shards]
+        required: [ball_mass, target_height, extension, shards]
         properties:
           ball_mass: {$ref: "#/$defs/linear_grid", description: "ball masses [kg]"}
           target_height: {$ref: "#/$defs/linear_grid", description: "target heights tried [m]"}
+          extension: {$ref: "#/$defs/extension"}
           shards: {type: integer, minimum: 1, maximum: 10000, description: "Snakemake shards by ball mass [-]"}
       floquet:
         type: object

@@ -130,9 +130,10 @@ def floquet_against_monte_carlo(summary, region):
 
     For each Floquet row (stiffness level, target height), the Monte Carlo result of the
     Matsuoka region at the grid ball mass nearest the Floquet ball mass and the grid
-    target height nearest the Floquet one: ``mc_success`` is True when at least one
-    random start succeeded there. The orbit "predicts" the region when it exists and is
-    stable exactly where the Monte Carlo finds success (``agree``).
+    target height nearest the Floquet one, the starts of every replicate pooled:
+    ``mc_success`` is True when at least one random start succeeded there. The orbit
+    "predicts" the region when it exists and is stable exactly where the Monte Carlo
+    finds success (``agree``).
 
     Parameters
     ----------
@@ -153,7 +154,9 @@ def floquet_against_monte_carlo(summary, region):
         m = masses[np.argmin(np.abs(masses - r.ball_mass))]
         g = region[(region.ball_mass == m) & (region.stiffness_level == r.stiffness_level)]
         hs = g.target_height.to_numpy(float)
-        near = g.iloc[int(np.argmin(np.abs(hs - r.target_height)))]
+        h = hs[int(np.argmin(np.abs(hs - r.target_height)))]
+        # every replicate's starts at that height, pooled
+        near = g[g.target_height == h][["successes", "starts"]].sum()
         stable = bool(r.found and r.stable)
         rows.append(
             {
@@ -164,7 +167,7 @@ def floquet_against_monte_carlo(summary, region):
                 "spectral_radius": r.spectral_radius,
                 "floquet_stable": stable,
                 "mc_ball_mass": float(m),
-                "mc_target_height": float(near.target_height),
+                "mc_target_height": float(h),
                 "mc_successes": int(near.successes),
                 "mc_starts": int(near.starts),
                 "mc_success": bool(near.successes > 0),

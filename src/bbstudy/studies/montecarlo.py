@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import replace
+from functools import partial
 
 import numpy as np
 import pandas as pd
@@ -48,16 +49,20 @@ def _replicate_phases(cfg, ball_mass):
     return phi, np.repeat(np.arange(R), cfg["starts"]["count"])
 
 
-def _starts_for_mass(cfg, ball_mass, heights):
-    """Every replicate's starts at every height: heights ``hh``, phases ``pp``, replicates ``rr``."""
+def _starts_for_mass(cfg, ball_mass, heights, reps=None):
+    """Every replicate's starts (or those of ``reps``) at every height: heights ``hh``,
+    phases ``pp``, replicates ``rr``."""
     phi, rep = _replicate_phases(cfg, ball_mass)
+    if reps is not None:
+        keep = np.isin(rep, reps)
+        phi, rep = phi[keep], rep[keep]
     H = heights.size
     return np.repeat(heights, phi.size), np.tile(phi, H), np.tile(rep, H)
 
 
-def _runs_for_mass(cfg, ball_mass, heights, arm_stiffness, schedule_factor=1.0, gain=None):
-    """All replicates x starts x heights of one ball mass and stiffness, as one batch."""
-    hh, pp, rr = _starts_for_mass(cfg, ball_mass, heights)
+def _runs_for_mass(cfg, ball_mass, heights, arm_stiffness, schedule_factor=1.0, gain=None, reps=None):
+    """All replicates (or ``reps``) x starts x heights of one ball mass and stiffness, as one batch."""
+    hh, pp, rr = _starts_for_mass(cfg, ball_mass, heights, reps)
     A0 = np.full(hh.shape, cfg["starts"]["amplitude"])
     v0 = nominal_velocity(cfg, hh, A0, pp)
     A, xb, vb, xr = start_state(A0, pp, v0, cfg["ball"]["radius"])
@@ -74,7 +79,9 @@ def stability_region(cfg, ball_masses, include_baseline=True, progress=None):
     Every replicate ``r`` of ``uncertainty.replicates`` draws its own N starts per ball
     mass (:func:`bbstudy.studies.grids.random_phases`, seed
     :func:`bbstudy.studies.grids.replicate_seed`: replicate 0 has the seed of the
-    one-replicate pipeline); all replicates run in one batch.
+    one-replicate pipeline); all replicates run in one batch. Where a region still
+    succeeds at the top of ``stability_region.target_height``, the heights go on above it
+    (``stability_region.extension``, :func:`region_tables`).
 
     Parameters
     ----------
@@ -96,69 +103,138 @@ def stability_region(cfg, ball_masses, include_baseline=True, progress=None):
     highest : DataFrame
         :func:`highest_heights` of ``region``.
     """
-    heights = linear_grid(cfg["stability_region"]["target_height"])
+    section = cfg["stability_region"]
     succ = cfg["success"]
-    models = list(stiffness_levels(cfg).items())
+    levels = list(stiffness_levels(cfg).items()) + ([("restitution", np.nan)] if include_baseline else [])
 
-    def outcomes(m):
-        for level, k in models:
-            hh, rr, run = _runs_for_mass(cfg, m, heights, k)
-            yield level, k, hh, rr, judge(run.apex, run.status, hh, succ["judged"], succ["tolerance"])[0]
-        if include_baseline:
-            hh, pp, rr = _starts_for_mass(cfg, m, heights)
-            A0 = np.full(hh.shape, cfg["starts"]["amplitude"])
-            c = control_parameters(cfg, target_height=hh)
-            apex, status = simulate_closed_loop(
-                A0,
-                pp,
-                nominal_velocity(cfg, hh, A0, pp),
-                succ["bounces"],
-                cfg["restitution"]["coefficient"],
-                c,
-                cfg["gravity"],
-                cfg["ball"]["radius"],
-            )
-            yield "restitution", np.nan, hh, rr, judge(apex, status, hh, succ["judged"], succ["tolerance"])[0]
+    def simulate(m, level, k, heights, reps=None):
+        if level != "restitution":
+            hh, rr, run = _runs_for_mass(cfg, m, heights, k, reps=reps)
+            return hh, rr, judge(run.apex, run.status, hh, succ["judged"], succ["tolerance"])[0]
+        hh, pp, rr = _starts_for_mass(cfg, m, heights, reps)
+        A0 = np.full(hh.shape, cfg["starts"]["amplitude"])
+        c = control_parameters(cfg, target_height=hh)
+        apex, status = simulate_closed_loop(
+            A0,
+            pp,
+            nominal_velocity(cfg, hh, A0, pp),
+            succ["bounces"],
+            cfg["restitution"]["coefficient"],
+            c,
+            cfg["gravity"],
+            cfg["ball"]["radius"],
+        )
+        return hh, rr, judge(apex, status, hh, succ["judged"], succ["tolerance"])[0]
 
-    return region_tables(ball_masses, outcomes, progress, levels=len(models) + bool(include_baseline))
+    heights = linear_grid(section["target_height"])
+    # the map runs a batch of heights as fast as one: scan the extension 16 heights at a time
+    return region_tables(ball_masses, simulate, levels, heights, section["extension"], progress, chunk=16)
 
 
-def region_tables(ball_masses, outcomes, progress=None, levels=1):
+def extension_heights(heights, extension):
+    """The coarse heights above the grid top: ``top + i * step`` up to ``ceiling`` [m]."""
+    top, step, ceiling = float(heights.max()), float(extension["step"]), float(extension["ceiling"])
+    n = int(np.floor((ceiling - top) / step + 1e-9))
+    return np.round(top + step * np.arange(1, max(n, 0) + 1), 12)
+
+
+def _refinement(low, high, spacing):
+    """The grid's own spacing strictly between a successful and a failed coarse height."""
+    n = int(np.ceil((high - low) / spacing - 1e-9)) - 1
+    return np.round(low + spacing * np.arange(1, max(n, 0) + 1), 12)
+
+
+def region_tables(ball_masses, simulate, levels, heights, extension=None, progress=None, chunk=1):
     """The region and highest-height tables of a stability-region sweep.
 
     Shared by the simplified model (:func:`stability_region`) and the Matsuoka loop
-    (:func:`matsuoka_stability_region`), which differ only in how they
-    simulate.
+    (:func:`matsuoka_stability_region`), which differ only in how they simulate.
+
+    Where a replicate of a (ball mass, stiffness level) still succeeds at the top of
+    ``heights``, its limit lies above the grid. With an ``extension`` that replicate's
+    sweep then goes on, on its own starts: the coarse heights :func:`extension_heights`
+    (``step`` apart, up to ``ceiling``) until the first one where it fails, then the
+    grid's own spacing between the last successful coarse height and that one. Heights above the first failed
+    coarse height are never kept, so ``chunk`` (how many coarse heights run per batch)
+    changes the speed, not the rows. A region that succeeds up to the ceiling stays
+    censored (:func:`highest_heights`).
 
     Parameters
     ----------
     ball_masses : sequence of float
         [kg].
-    outcomes : callable
-        ``outcomes(ball_mass)`` yields ``(level, stiffness, heights, replicate, outcome)``
-        per stiffness level: the target height [m], replicate and outcome name of every run.
+    simulate : callable
+        ``simulate(ball_mass, level, stiffness, heights, reps=None)`` -> ``(target_height,
+        replicate, outcome)`` of every run: the starts of every replicate (or of those in
+        ``reps``) at every height.
+    levels : sequence of (str, float)
+        The stiffness levels and their arm stiffness [N/m] (NaN for the baseline).
+    heights : ndarray
+        The height grid [m], sorted.
+    extension : mapping, optional
+        ``{"ceiling": [m], "step": [m]}``; None or a ceiling at or below the grid top: no
+        extension.
     progress : callable, optional
         ``progress(done, total)``: ``(0, total)`` first, then after each stiffness level
-        of each mass (``total`` = masses x ``levels``).
-    levels : int
-        How many ``outcomes(ball_mass)`` yields (the unit of the progress).
+        of each mass (``total`` = masses x levels).
+    chunk : int
+        Coarse heights per batch.
 
     Returns
     -------
     region, highest : DataFrame
         As :func:`stability_region` returns them.
     """
-    rows = []
-    total = len(ball_masses) * levels
+    rows, done = [], 0
+    total = len(ball_masses) * len(levels)
     if progress:
         progress(0, total)
+    coarse = extension_heights(heights, extension) if extension else np.empty(0)
+    spacing = float(np.min(np.diff(heights))) if heights.size > 1 else float(extension["step"]) if extension else 0.0
     for m in ball_masses:
-        for level, k, hh, rr, outcome in outcomes(m):
-            rows.append(_count(m, level, k, hh, rr, outcome))
+        for level, k in levels:
+            counts = _count(m, level, k, *simulate(m, level, k, heights))
+            rows.append(counts)
+            if coarse.size:
+                # each replicate searches its own limit: its rows never depend on another's
+                for r in _succeeding_at(counts, heights.max()):
+                    rows.extend(
+                        _extend(partial(simulate, reps=[r]), m, level, k, float(heights.max()), coarse, spacing, chunk)
+                    )
+            done += 1
             if progress:
-                progress(min(len(rows), total), total)
+                progress(done, total)
     region = pd.concat(rows, ignore_index=True)
+    region = region.sort_values(["ball_mass", "stiffness_level", "replicate", "target_height"], kind="stable")
+    region = region.reset_index(drop=True)
     return region, highest_heights(region)
+
+
+def _succeeding_at(counts, height):
+    """The replicates with a success at ``height``."""
+    at = counts[np.isclose(counts.target_height, height, rtol=0, atol=1e-9) & counts.success]
+    return sorted(int(r) for r in at.replicate.unique())
+
+
+def _extend(simulate, m, level, k, top, coarse, spacing, chunk):
+    """The rows above the grid top of one (ball mass, level): coarse scan, then refinement."""
+    out, last_ok = [], top
+    for i in range(0, coarse.size, max(int(chunk), 1)):
+        block = _count(m, level, k, *simulate(m, level, k, coarse[i : i + chunk]))
+        ok = block.groupby("target_height").success.any()
+        failed = ok.index[~ok.to_numpy(bool)]
+        if len(failed):
+            first = float(failed.min())
+            out.append(block[block.target_height <= first])
+            if (passed := ok.index[ok.index < first]).size:
+                last_ok = float(passed.max())
+            fine = _refinement(last_ok, first, spacing)
+            if fine.size:
+                out.append(_count(m, level, k, *simulate(m, level, k, fine)))
+            return out
+        out.append(block)
+        last_ok = float(ok.index.max())
+    return out
 
 
 def _count(mass, level, stiffness, heights, replicate, outcome):
@@ -189,7 +265,10 @@ def highest_heights(region):
         Fig. 7/8; isolated successes above a failed band count);
     ``robust``
         the top of the contiguous band of successful heights that starts at the lowest
-        height of the grid (NaN if the lowest height fails).
+        successful height (NaN if none succeeds): isolated successes above a failed height
+        do not count. The band starts where the system first succeeds, not at the grid's
+        lowest height, because a loop may be unable to bounce very low (the Matsuoka arm
+        at 0.1 m) and still hold a band above it.
 
     ``censored`` is True when that height is the top of the height grid: the true limit
     lies above the grid and the value is only a lower bound.
@@ -207,11 +286,12 @@ def highest_heights(region):
         g = group.sort_values("target_height", kind="stable")
         h = g.target_height.to_numpy(float)
         ok = g.success.to_numpy(bool)
-        # length of the successful run from the lowest height: index of the first failure
-        band = int(np.argmin(ok)) if not ok.all() else ok.size
+        # the band: from the first success up to the height below the next failure
+        first = int(np.argmax(ok))
+        band = 0 if not ok.any() else int(np.argmin(ok[first:])) if not ok[first:].all() else ok.size - first
         for definition, n, top in (
             ("paper", int(ok.sum()), h[ok].max() if ok.any() else np.nan),
-            ("robust", band, h[band - 1] if band else np.nan),
+            ("robust", band, h[first + band - 1] if band else np.nan),
         ):
             rows.append(
                 {
@@ -287,8 +367,9 @@ def theory_against_simulation(cfg, region, eigen_table):
     Parameters
     ----------
     region : DataFrame
-        From :func:`stability_region` (compliant models only are compared); the
-        replicates are pooled (``successes``, ``starts`` summed; ``success``: any start).
+        From :func:`stability_region` (compliant models only are compared, on the
+        heights of ``eigen_table``); the replicates are pooled (``successes``, ``starts``
+        summed; ``success``: any start).
     eigen_table : DataFrame
         Columns ``ball_mass, stiffness_level, target_height, spectral_radius, converged``
         on the same grid (:func:`theory_grid`).
@@ -312,7 +393,10 @@ def theory_against_simulation(cfg, region, eigen_table):
     for df in (mc, theory):
         df["ball_mass"] = df["ball_mass"].round(12)
         df["target_height"] = df["target_height"].round(12)
-    joined = mc.merge(theory, on=keys, how="left", validate="one_to_one")
+    # the heights above the grid (stability_region.extension) have no fixed point computed:
+    # compared on the theory grid only
+    on_grid = mc.merge(theory[keys], on=keys, how="left", indicator=True)["_merge"].eq("both").to_numpy()
+    joined = mc[on_grid].merge(theory, on=keys, how="left", validate="one_to_one")
     stable = joined.converged & (joined.spectral_radius < 1.0)
     succ = joined.success
     joined["theory_stable"] = stable
@@ -385,32 +469,35 @@ def matsuoka_stability_region(cfg, ball_masses, progress=None):
     ``derived_seed(cfg, 'matsuoka_starts', mass)``, as before replicates) -- so any split of
     the masses into shards gives the same rows. The CPG parameters are the calibrated ones
     of the config; only ``h_p`` (and with it ``tau_0``), ``m_b`` (``k_b``, ``c_b`` follow)
-    and ``k_r`` change. All replicates of a mass and level run in one batch.
+    and ``k_r`` change. All replicates of a mass and level run in one batch; above the
+    grid, ``matsuoka.stability_region.extension`` (:func:`region_tables`).
 
     Returns ``(region, highest)`` with the columns of the simplified model's tables.
     """
 
-    heights = linear_grid(cfg["matsuoka"]["stability_region"]["target_height"])
+    section = cfg["matsuoka"]["stability_region"]
     count = int(cfg["matsuoka"]["start"]["count"])
     R = replicates(cfg)
     succ = cfg["success"]
     base = matsuoka_parameters(cfg)
 
-    def outcomes(m):
-        draws = [random_releases(cfg, "matsuoka_starts", m, count, r) for r in range(R)]
-        x0 = np.concatenate([d[0] for d in draws])
-        v0 = np.concatenate([d[1] for d in draws])
-        rep = np.repeat(np.arange(R), count)
-        for level, k in stiffness_levels(cfg).items():
-            impact = impact_parameters(cfg, arm_stiffness=k, ball_mass=float(m))
-            cases = [(replace(base, target_height=float(h)), impact, x0, v0) for h in heights]
-            runs, idx = batch_runs(cfg, cases)
-            hh = heights[idx]
-            # batch_runs keeps each case's starts in order: the replicates repeat per height
-            rr = np.tile(rep, heights.size)
-            yield level, k, hh, rr, judge(runs.apex, runs.status, hh, succ["judged"], succ["tolerance"])[0]
+    def simulate(m, level, k, heights, reps=None):
+        reps = range(R) if reps is None else reps
+        draws = [random_releases(cfg, "matsuoka_starts", m, count, r) for r in reps]
+        x0, v0 = np.concatenate([d[0] for d in draws]), np.concatenate([d[1] for d in draws])
+        rep = np.repeat(np.asarray(reps, np.int64), count)
+        impact = impact_parameters(cfg, arm_stiffness=k, ball_mass=float(m))
+        cases = [(replace(base, target_height=float(h)), impact, x0, v0) for h in heights]
+        runs, idx = batch_runs(cfg, cases)
+        hh = heights[idx]
+        # batch_runs keeps each case's starts in order: the replicates repeat per height
+        rr = np.tile(rep, heights.size)
+        return hh, rr, judge(runs.apex, runs.status, hh, succ["judged"], succ["tolerance"])[0]
 
-    return region_tables(ball_masses, outcomes, progress, levels=len(stiffness_levels(cfg)))
+    heights = linear_grid(section["target_height"])
+    levels = list(stiffness_levels(cfg).items())
+    # one coarse height per batch: a Matsuoka run costs far more than the batch overhead
+    return region_tables(ball_masses, simulate, levels, heights, section["extension"], progress, chunk=1)
 
 
 def _paper_means(highest):

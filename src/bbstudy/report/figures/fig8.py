@@ -36,8 +36,10 @@ def draw_stability_region(highest, success, title, confidence=0.95, definition="
         The figure's title.
     confidence : float
         Level of the error bars (``uncertainty.confidence`` of the run); bars are clipped
-        to the drawn height range (0 to the top of the height grid's cells), none with
-        fewer than 2 replicates.
+        to the drawn height range (0 to the top of the highest cell), none with fewer
+        than 2 replicates. Heights tried above the grid (the extension) are drawn too:
+        cells of no success fraction (white) were not tried; when they reach beyond 20
+        times the lowest height the axis is logarithmic.
     definition : {"paper", "robust"}
         Which highest height the markers show.
     """
@@ -49,7 +51,13 @@ def draw_stability_region(highest, success, title, confidence=0.95, definition="
     masses = np.unique(success.ball_mass.to_numpy(float))
     xe, ye = _edges(masses), _edges(heights)
     baseline = summary[summary.stiffness_level == "restitution"]
-    top_edge = float(ye[-1])
+    bottom_edge, top_edge = float(ye[0]), float(ye[-1])
+    # heights scanned far above the grid (stability_region.extension): a log axis keeps
+    # the grid's own range readable
+    log = heights.size > 1 and heights.max() > 20 * heights.min()
+    if log:
+        bottom_edge = float(heights.min()) * 0.9
+        ye = np.clip(ye, bottom_edge, None)
     mesh = None
     for ax, level in zip(axes, levels, strict=True):
         frac = success[success.stiffness_level == level]
@@ -63,8 +71,8 @@ def draw_stability_region(highest, success, title, confidence=0.95, definition="
         y = g.highest_height_mean.to_numpy(float)
         # a highest height lies in the height grid: the bars are clipped to the drawn range
         # (with 2 replicates the t interval can reach far below 0)
-        low = np.clip(g.highest_height_low.to_numpy(float), 0.0, top_edge)
-        high = np.clip(g.highest_height_high.to_numpy(float), 0.0, top_edge)
+        low = np.clip(g.highest_height_low.to_numpy(float), bottom_edge if log else 0.0, top_edge)
+        high = np.clip(g.highest_height_high.to_numpy(float), bottom_edge if log else 0.0, top_edge)
         err = np.vstack([y - low, high - y])
         col = STIFFNESS_COLOURS[level]
         ax.errorbar(
@@ -90,10 +98,12 @@ def draw_stability_region(highest, success, title, confidence=0.95, definition="
                 color="k",
                 ms=3,
                 ls="none",
-                label="a replicate reached the top of the height grid (limit is higher)",
+                label="a replicate succeeded at the highest height tried (limit is higher)",
             )
         ax.set_xlim(xe[0], xe[-1])
-        ax.set_ylim(0.0, top_edge)
+        if log:
+            ax.set_yscale("log")
+        ax.set_ylim(bottom_edge if log else 0.0, top_edge)
         ax.set_xlabel("ball mass $m_b$ [kg]")
         ax.set_title(f"{level} stiffness")
     axes[0].set_ylabel(f"highest reachable target height $h_p$ [m] ({definition})")
