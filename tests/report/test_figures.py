@@ -394,19 +394,21 @@ def test_fig8_success_fraction_under_the_highest_heights_with_intervals():
         assert_inside(ax)
 
 
-def test_fig8_draws_heights_above_the_grid_on_a_log_axis():
+def test_fig8_draws_limits_above_the_grid_on_a_log_axis():
     highest, success = stability_tables()
     assert draw_stability_region(highest, success, "Fig. 8").axes[0].get_yscale() == "linear"
-    # one mass scanned far above the grid (the extension): its cells appear, others stay empty
+    # the lightest ball at K_low was run on above the grid (the extension) and succeeds at 40 m
     reg = region()
-    far = reg[(reg.ball_mass == 0.02) & (reg.target_height == 1.0)].assign(target_height=40.0, success=False)
-    reg = pd.concat([reg, far.assign(n_success=0, successes=0)], ignore_index=True)
+    far = reg[(reg.ball_mass == 0.02) & (reg.stiffness_level == "low") & (reg.target_height == 0.2)]
+    reg = pd.concat([reg, far.assign(target_height=40.0, success=True, successes=3, n_success=3)], ignore_index=True)
     fig = rendered(draw_stability_region(highest_heights(reg), success_fractions(reg), "Fig. 8"))
     low_ax = next(ax for ax in fig.axes if ax.get_title() == "low stiffness")
     assert low_ax.get_yscale() == "log" and low_ax.get_ylim()[1] > 40.0
+    low = next(ln for ln in data_lines(low_ax) if ln.get_marker() == "o")
+    assert low.get_ydata()[0] == 40.0
+    # the heat map keeps the heights every mass tried: 40 m is a marker, not a cell row
     (mesh,) = [c for c in low_ax.collections if isinstance(c, QuadMesh)]
-    cells = np.ma.masked_invalid(np.asarray(mesh.get_array(), float)).reshape(4, 3)
-    assert cells[3, 0] == 0.0 and cells.mask[3, 1:].all()  # tried and failed; not tried
+    assert np.asarray(mesh.get_array()).size == 9
 
 
 def test_fig8_draws_the_robust_definition_on_request():

@@ -485,10 +485,12 @@ CLAIMS: tuple[ClaimSpec, ...] = (
         ),
         partly_when=("simplified", "matsuoka"),
         explanation=(
-            "the simplified model has no actuator or energy limit (MODEL 5): its regions end far above "
-            "human heights (found by the extension of the height grid), and there the stiffness moves the "
-            "limit either way from one ball mass to the next; the Matsuoka loop was calibrated at K_low "
-            "only (MODEL 8)"
+            "within the height grid (the paper's range) both simplified regions succeed everywhere, and the "
+            "simplified gain is found only above them (stability_region.extension): the model has no actuator "
+            "or energy limit (MODEL 5) and its fixed point stays stable at every height (what-if below), so "
+            "its regions end where the random starts, whose amplitude starts.amplitude does not follow the "
+            "target, leave the basin of a fixed amplitude that grows with the target; the Matsuoka loop was "
+            "calibrated at K_low only (MODEL 8)"
         ),
         what_if="C8",
         figures="Fig. 7, Fig. 8",

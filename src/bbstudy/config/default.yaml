@@ -100,7 +100,7 @@ perturbation:           # Fig. 6 (MODEL 7): ball mass times factor from an impac
 stability_region:       # Fig. 8: highest target height reached by at least one start
   ball_mass: {start: 0.01, stop: 0.3, num: 30}   # [kg] one shard per group of masses
   target_height: {start: 0.1, stop: 3.0, num: 59}  # [m] heights tried
-  extension: {ceiling: 200.0, step: 2.0}  # [m] above the grid top while a region succeeds there (issue 14): coarse steps, then the grid's spacing
+  extension: {ceiling: 1000.0, step: 5.0}  # [m] above the grid top while a region succeeds there (issue 14): coarse steps, then the grid's spacing; the light balls' limits lie near 400 m
   shards: 4             # [-] Snakemake jobs the masses are split into (results do not depend on it)
 
 uncertainty:            # Monte Carlo replicates of the random starts (regions, limit cases; issue 14)

@@ -37,9 +37,9 @@ def draw_stability_region(highest, success, title, confidence=0.95, definition="
     confidence : float
         Level of the error bars (``uncertainty.confidence`` of the run); bars are clipped
         to the drawn height range (0 to the top of the highest cell), none with fewer
-        than 2 replicates. Heights tried above the grid (the extension) are drawn too:
-        cells of no success fraction (white) were not tried; when they reach beyond 20
-        times the lowest height the axis is logarithmic.
+        than 2 replicates. The heat map covers the heights every ball mass tried (the
+        grid); limits found above it (the extension) show as markers, on a logarithmic
+        axis when they lie beyond 20 times the grid's top.
     definition : {"paper", "robust"}
         Which highest height the markers show.
     """
@@ -47,14 +47,18 @@ def draw_stability_region(highest, success, title, confidence=0.95, definition="
     levels = [lv for lv in ("low", "high") if lv in set(summary.stiffness_level)]
     fig, axes = new_figure(1, len(levels), figsize=(4.2 * len(levels) + 2.0, 4.2), sharey=True, squeeze=False)
     axes = axes[0]
-    heights = np.unique(success.target_height.to_numpy(float))
     masses = np.unique(success.ball_mass.to_numpy(float))
+    # the heat map: the heights every ball mass tried (the grid); the heights above it
+    # (stability_region.extension) differ per mass and replicate, and show as markers
+    drawn = success[success.stiffness_level.isin(levels)]
+    tried_by = drawn.groupby("target_height").size()
+    heights = np.sort(tried_by.index[tried_by.to_numpy() == masses.size * len(levels)].to_numpy(float))
     xe, ye = _edges(masses), _edges(heights)
     baseline = summary[summary.stiffness_level == "restitution"]
-    bottom_edge, top_edge = float(ye[0]), float(ye[-1])
-    # heights scanned far above the grid (stability_region.extension): a log axis keeps
-    # the grid's own range readable
-    log = heights.size > 1 and heights.max() > 20 * heights.min()
+    reached = np.nanmax(summary.highest_height_mean.to_numpy(float), initial=0.0)
+    bottom_edge, top_edge = 0.0, max(float(ye[-1]), 1.05 * reached)
+    # limits far above the grid: a log axis keeps the grid's own range readable
+    log = top_edge > 20 * float(ye[-1])
     if log:
         bottom_edge = float(heights.min()) * 0.9
         ye = np.clip(ye, bottom_edge, None)
@@ -71,8 +75,8 @@ def draw_stability_region(highest, success, title, confidence=0.95, definition="
         y = g.highest_height_mean.to_numpy(float)
         # a highest height lies in the height grid: the bars are clipped to the drawn range
         # (with 2 replicates the t interval can reach far below 0)
-        low = np.clip(g.highest_height_low.to_numpy(float), bottom_edge if log else 0.0, top_edge)
-        high = np.clip(g.highest_height_high.to_numpy(float), bottom_edge if log else 0.0, top_edge)
+        low = np.clip(g.highest_height_low.to_numpy(float), bottom_edge, top_edge)
+        high = np.clip(g.highest_height_high.to_numpy(float), bottom_edge, top_edge)
         err = np.vstack([y - low, high - y])
         col = STIFFNESS_COLOURS[level]
         ax.errorbar(
@@ -93,7 +97,7 @@ def draw_stability_region(highest, success, title, confidence=0.95, definition="
         if len(top):
             ax.plot(
                 top.ball_mass,
-                np.full(len(top), heights.max()),
+                top.highest_height_mean,
                 "^",
                 color="k",
                 ms=3,
@@ -103,7 +107,7 @@ def draw_stability_region(highest, success, title, confidence=0.95, definition="
         ax.set_xlim(xe[0], xe[-1])
         if log:
             ax.set_yscale("log")
-        ax.set_ylim(bottom_edge if log else 0.0, top_edge)
+        ax.set_ylim(bottom_edge, top_edge)
         ax.set_xlabel("ball mass $m_b$ [kg]")
         ax.set_title(f"{level} stiffness")
     axes[0].set_ylabel(f"highest reachable target height $h_p$ [m] ({definition})")
