@@ -21,6 +21,7 @@ default-resources:
 set-threads:
   symbolic_jacobian: 1
   claims: 1
+  claims_what_ifs: 1
   eigen_sweep: 1
   fig3_data: 1
   fig3_figure: 1
@@ -56,99 +57,102 @@ set-resources:
   symbolic_jacobian:  # 1-2 s, sympy (results/symbolic/symbolic_jacobian.tsv)
     mem_mb: 1000
     runtime: 10
-  claims:  # 7 s, 239 MB
+  claims:  # 2 s, 209 MB
     mem_mb: 500
     runtime: 5
-  eigen_sweep:  # 8 s, 232 MB
-    mem_mb: 500
-    runtime: 5
-  fig3_data:  # 5 s, 253 MB
+  claims_what_ifs:  # 15 s, 269 MB
     mem_mb: 600
     runtime: 5
-  fig3_figure:  # 2 s, 205 MB
+  eigen_sweep:  # 3 s, 215 MB
     mem_mb: 500
     runtime: 5
-  fig4_figure:  # 3 s, 201 MB
-    mem_mb: 500
-    runtime: 5
-  fig5_figure:  # 3 s, 201 MB
-    mem_mb: 500
-    runtime: 5
-  fig6_figure:  # 3 s, 198 MB
-    mem_mb: 500
-    runtime: 5
-  fig7_figure:  # 3 s, 197 MB
-    mem_mb: 500
-    runtime: 5
-  fig7_vs_fig8_figure:  # 3 s, 197 MB
-    mem_mb: 500
-    runtime: 5
-  fig8_figure:  # 3 s, 199 MB
-    mem_mb: 500
-    runtime: 5
-  floquet_figure:  # 2 s, 198 MB
-    mem_mb: 500
-    runtime: 5
-  floquet_vs_monte_carlo:  # 3 s, 256 MB
+  fig3_data:  # 9 s, 281 MB
     mem_mb: 600
     runtime: 5
-  matsuoka_calibration:  # 326 s, 308 MB
+  fig3_figure:  # 4 s, 337 MB
     mem_mb: 700
-    runtime: 17
-  matsuoka_floquet:  # 7 s, 298 MB
-    mem_mb: 600
     runtime: 5
-  matsuoka_stability_merge:  # 3 s, 257 MB
-    mem_mb: 600
-    runtime: 5
-  matsuoka_stability_shard:  # 112 s, 303 MB
+  fig4_figure:  # 4 s, 330 MB
     mem_mb: 700
-    runtime: 6
-  matsuoka_trajectories:  # 9 s, 257 MB
-    mem_mb: 600
     runtime: 5
-  matsuoka_vs_simplified:  # 3 s, 253 MB
+  fig5_figure:  # 3 s, 334 MB
+    mem_mb: 700
+    runtime: 5
+  fig6_figure:  # 6 s, 330 MB
+    mem_mb: 700
+    runtime: 5
+  fig7_figure:  # 5 s, 347 MB
+    mem_mb: 700
+    runtime: 5
+  fig7_vs_fig8_figure:  # 4 s, 328 MB
+    mem_mb: 700
+    runtime: 5
+  fig8_figure:  # 4 s, 356 MB
+    mem_mb: 800
+    runtime: 5
+  floquet_figure:  # 3 s, 333 MB
+    mem_mb: 700
+    runtime: 5
+  floquet_vs_monte_carlo:  # 3 s, 303 MB
+    mem_mb: 700
+    runtime: 5
+  matsuoka_calibration:  # 254 s, 343 MB
+    mem_mb: 700
+    runtime: 13
+  matsuoka_floquet:  # 11 s, 335 MB
+    mem_mb: 700
+    runtime: 5
+  matsuoka_stability_merge:  # 3 s, 301 MB
+    mem_mb: 700
+    runtime: 5
+  matsuoka_stability_shard:  # 369 s, 357 MB
+    mem_mb: 800
+    runtime: 19
+  matsuoka_trajectories:  # 12 s, 371 MB
+    mem_mb: 800
+    runtime: 5
+  matsuoka_vs_simplified:  # 3 s, 297 MB
     mem_mb: 600
     runtime: 5
   numba_warmup:  # 12-20 s, compiles the numba kernels once (results/cache/numba_warmup.tsv)
     mem_mb: 1000
     runtime: 10
-  perturbation_study:  # 3 s, 185 MB
+  perturbation_study:  # 5 s, 301 MB
+    mem_mb: 700
+    runtime: 5
+  phase_plane:  # 3 s, 202 MB
     mem_mb: 500
     runtime: 5
-  phase_plane:  # 1 s, 177 MB
+  report:  # 2 s, 245 MB
     mem_mb: 500
     runtime: 5
-  report:  # 1 s, 136 MB
+  sensitivity_contour_figure:  # 3 s, 339 MB
+    mem_mb: 700
+    runtime: 5
+  sensitivity_importances:  # 5 s, 266 MB
+    mem_mb: 600
+    runtime: 5
+  sensitivity_importances_figure:  # 3 s, 331 MB
+    mem_mb: 700
+    runtime: 5
+  sensitivity_partial_dependence:  # 3 s, 227 MB
     mem_mb: 500
     runtime: 5
-  sensitivity_contour_figure:  # 4 s, 212 MB
+  sensitivity_partial_dependence_figure:  # 3 s, 333 MB
+    mem_mb: 700
+    runtime: 5
+  sensitivity_slices_figure:  # 4 s, 347 MB
+    mem_mb: 700
+    runtime: 5
+  sensitivity_study:  # 7 s, 201 MB
     mem_mb: 500
     runtime: 5
-  sensitivity_importances:  # 5 s, 245 MB
-    mem_mb: 500
+  stability_region_merge:  # 3 s, 328 MB
+    mem_mb: 700
     runtime: 5
-  sensitivity_importances_figure:  # 2 s, 196 MB
-    mem_mb: 500
+  stability_region_shard:  # 25 s, 318 MB
+    mem_mb: 700
     runtime: 5
-  sensitivity_partial_dependence:  # 3 s, 247 MB
-    mem_mb: 500
-    runtime: 5
-  sensitivity_partial_dependence_figure:  # 2 s, 206 MB
-    mem_mb: 500
-    runtime: 5
-  sensitivity_slices_figure:  # 3 s, 226 MB
-    mem_mb: 500
-    runtime: 5
-  sensitivity_study:  # 11 s, 232 MB
-    mem_mb: 500
-    runtime: 5
-  stability_region_merge:  # 2 s, 199 MB
-    mem_mb: 500
-    runtime: 5
-  stability_region_shard:  # 4 s, 202 MB
-    mem_mb: 500
-    runtime: 5
-  theory_vs_simulation:  # 4 s, 238 MB
-    mem_mb: 500
+  theory_vs_simulation:  # 3 s, 326 MB
+    mem_mb: 700
     runtime: 5
