@@ -292,15 +292,28 @@ def grid_size(spec: dict) -> int:
 
 
 def check_region(
-    region, highest, success, masses: int, heights: int, starts: int, models: set[str], replicates: int
+    region, highest, success, masses: int, section: dict, starts: int, models: set[str], replicates: int
 ) -> None:
-    """A Monte Carlo stability region: every (mass, model, replicate, height) once, every
+    """A Monte Carlo stability region: every (mass, model, replicate, grid height) once;
+    heights above the grid only where that replicate succeeded at the grid top, up to the
+    ceiling, ending on a failure unless at the ceiling (``section["extension"]``); every
     start counted in exactly one outcome, the highest heights (paper definition)
     consistent with the rows, the success fractions pooled over the replicates."""
+    grid = np.linspace(**{k: section["target_height"][k] for k in ("start", "stop", "num")})
+    heights, top, ceiling = len(grid), grid.max(), section["extension"]["ceiling"]
     assert set(region.stiffness_level) == models
     assert sorted(region.replicate.unique()) == list(range(replicates))
-    assert len(region) == masses * heights * len(models) * replicates
+    above = region.target_height > top + 1e-9
+    assert len(region[~above]) == masses * heights * len(models) * replicates
     assert not region.duplicated(["ball_mass", "stiffness_level", "replicate", "target_height"]).any()
+    assert (region.target_height <= ceiling + 1e-9).all()
+    for _, rows in region.groupby(["ball_mass", "stiffness_level", "replicate"]):
+        at_top = rows[np.isclose(rows.target_height, top)].success.any()
+        extended = rows[rows.target_height > top + 1e-9].sort_values("target_height")
+        assert at_top or extended.empty
+        if len(extended):
+            last = extended.iloc[-1]
+            assert not last.success or last.target_height > ceiling - section["extension"]["step"] - 1e-9
     outcomes = region[[c for c in region.columns if c.startswith("n_")]].sum(axis=1)
     assert (region.starts == starts).all() and (outcomes == starts).all()
     assert (region.successes == region.n_success).all()
@@ -315,8 +328,10 @@ def check_region(
         expected = ok.target_height.max() if len(ok) else np.nan
         assert (np.isnan(expected) and np.isnan(h.highest_height)) or h.highest_height == expected, h
         assert h.heights_succeeded == len(ok) and h.heights_tried == len(rows)
-    assert len(success) == masses * heights * len(models)
-    assert (success.starts == starts * replicates).all()
+    on_grid = success[success.target_height <= top + 1e-9]
+    assert len(on_grid) == masses * heights * len(models)
+    assert (on_grid.starts == starts * replicates).all()
+    assert (success.starts % starts == 0).all()  # above the grid: the replicates that went on
     assert (
         (success.success_fraction_low <= success.success_fraction)
         & (success.success_fraction <= success.success_fraction_high)
@@ -350,7 +365,7 @@ def check_stages(out: Path, cfg: dict) -> None:
         highest,
         success,
         grid_size(sr["ball_mass"]),
-        grid_size(sr["target_height"]),
+        sr,
         cfg["starts"]["count"],
         set(region.stiffness_level),
         replicates,
@@ -374,7 +389,7 @@ def check_stages(out: Path, cfg: dict) -> None:
         highest,
         success,
         grid_size(ms["stability_region"]["ball_mass"]),
-        grid_size(ms["stability_region"]["target_height"]),
+        ms["stability_region"],
         ms["start"]["count"],
         {"low", "high"},
         replicates,
