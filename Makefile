@@ -6,7 +6,7 @@ CORES  ?= 2
 RUN    ?= default
 CONFIG ?= config.yaml
 
-.PHONY: paper test test-fast smoke lint lock bench clean
+.PHONY: paper test test-fast smoke lint lock bench bench-rebuild clean
 
 # The environment: the runtime lock for `make paper`, the development lock beside it
 # for the tests; each is rebuilt when its lock or the package metadata changes. Every
@@ -56,6 +56,10 @@ smoke: $(VENV)/.installed
 lint: $(VENV)/.installed-dev
 	$(BIN)/snakemake --lint
 	$(BIN)/snakefmt --check Snakefile workflow/rules
+
+# A full rebuild in a scratch copy, cold and warm caches: the README's stage table (issue 15).
+bench-rebuild: $(VENV)/.installed
+	$(BIN)/python benchmarks/rebuild.py --cores $(CORES)
 
 bench: $(VENV)/.installed
 	$(BIN)/python benchmarks/bench_map.py

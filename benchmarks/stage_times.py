@@ -17,9 +17,15 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def stage_seconds(run):
+def stage_seconds(run, root=ROOT, shared=False):
+    """Wall seconds per rule of ``root/results/RUN`` (shards summed) and the job count;
+    ``shared``: with the rules whose outputs every run shares (the numba warm-up, the
+    symbolic Jacobian: ``results/cache``, ``results/symbolic``)."""
     times, jobs = defaultdict(float), defaultdict(int)
-    for tsv in sorted((ROOT / "results" / run / "benchmarks").glob("*.tsv")):
+    folders = [root / "results" / run / "benchmarks"]
+    if shared:
+        folders += [root / "results" / "cache", root / "results" / "symbolic"]
+    for tsv in sorted(t for folder in folders for t in folder.glob("*.tsv")):
         rule = re.sub(r"_\d+$", "", tsv.stem)
         with tsv.open() as fh:
             times[rule] += float(next(csv.DictReader(fh, delimiter="\t"))["s"])

@@ -21,19 +21,23 @@ def _cfg():
 
 
 def _reference_apex(args):
-    cfg, x0, v0, tol = args
+    cfg, x0, v0, tol, states = args
     mp, impact = params_from_config(cfg)
-    run, _ = simulate_matsuoka(mp, impact, x0, v0, cfg["success"]["bounces"], rtol=tol, atol=tol)
+    run, _ = simulate_matsuoka(mp, impact, x0, v0, cfg["success"]["bounces"], rtol=tol, atol=tol, states=states)
     return apex_series(run, cfg["success"]["bounces"])
 
 
-def _both_engines(cfg, x0, v0, tol):
-    from bbstudy.engines.fast import run_starts
+def _both_engines(cfg, x0, v0, tol, same_release=False):
+    """Apexes and outcomes of both engines; ``same_release``: the reference starts from the
+    fast engine's warm-up states (else from its own scipy warm-up)."""
+    from bbstudy.engines.fast import release_states, run_starts
 
     mp, impact = params_from_config(cfg)
     fast = run_starts(mp, impact, x0, v0, cfg["success"]["bounces"], rtol=tol, atol=tol)
+    states = release_states(mp, impact, x0[:1], v0[:1])[0][0, 2:] if same_release else None
     with ProcessPoolExecutor(2) as pool:
-        ref = list(pool.map(_reference_apex, [(cfg, a, b, tol) for a, b in zip(x0, v0, strict=True)]))
+        args = [(cfg, a, b, tol, states) for a, b in zip(x0, v0, strict=True)]
+        ref = list(pool.map(_reference_apex, args))
     apex = np.array([r[0] for r in ref])
     status = np.array([r[1] for r in ref])
     succ, h = cfg["success"], cfg["control"]["target_height"]
@@ -42,22 +46,55 @@ def _both_engines(cfg, x0, v0, tol):
     return apex, fast.apex, o_ref, o_fast
 
 
+@pytest.mark.parametrize(("arm_stiffness", "target_height"), [(25.0, 0.3), (25.0, 1.0), (1025.0, 2.5)])
+def test_compiled_warm_up_is_near_an_independent_solution(arm_stiffness, target_height):
+    """The warm-up of CPG and arm (5 s, from the same start) on the compiled DOP853 against
+    an independent method, Radau at rtol 1e-13: within 1e-8, the scale the reference's
+    own warm-up (scipy's DOP853, rtol = atol = 1e-12) moves on when its start moves by
+    1e-15 (2.2e-8 at h_p = 1 m); the reference itself is checked the same way."""
+    from scipy.integrate import solve_ivp
+
+    from bbstudy.engines.fast.loop import warmup_states
+    from bbstudy.model.matsuoka import N_STATES, MatsuokaRacket, generator_rhs, matsuoka_parameters
+    from bbstudy.model.parameters import impact_parameters
+
+    cfg = _cfg()
+    mp = matsuoka_parameters(cfg, target_height=target_height)
+    impact = impact_parameters(cfg, arm_stiffness=arm_stiffness)
+    ref = MatsuokaRacket(mp, impact)
+    s0 = np.zeros(N_STATES)
+    s0[:4] = np.asarray(mp.initial_cpg) * ref.tonic
+
+    def rhs(t, s):
+        return generator_rhs(s, ref.tonic, ref.tau, 0.0, mp, impact)[0]
+
+    exact = solve_ivp(rhs, (0.0, mp.warmup), s0, method="Radau", rtol=1e-13, atol=1e-14).y[:, -1]
+    compiled = warmup_states(mp, impact, ref.tonic, ref.tau)
+    assert np.abs(compiled - exact).max() < 1e-8
+    assert np.abs(ref.initial_states() - exact).max() < 1e-8
+    assert np.abs(compiled - ref.initial_states()).max() > 0  # a second integrator, not a copy
+
+
 def test_fast_integrator_matches_dop853_reference_on_20_random_starts():
     cfg = _cfg()
     st = cfg["matsuoka"]["start"]
     rng = np.random.default_rng(12345)
     x0 = st["ball_height"] + rng.uniform(-st["height_spread"], st["height_spread"], 20)
     v0 = st["ball_velocity"] + rng.uniform(-st["velocity_spread"], st["velocity_spread"], 20)
-    # At the sweeps' tolerance (simulation.rtol, atol): the same verdict for every start.
+    # At the sweeps' tolerance (simulation.rtol, atol), each engine with its own warm-up
+    # (scipy's, the compiled one): the same verdict for every start.
     sim = cfg["simulation"]
     _, _, o_ref, o_fast = _both_engines(cfg, x0, v0, sim["rtol"])
     assert sim["rtol"] == sim["atol"]
     assert list(o_ref) == list(o_fast)
     # The apex heights to 1e-6 m over every bounce of every succeeding start, both at
-    # 1e-13: at 1e-12 one start's transient amplifies round-off ~5x per bounce before
-    # the orbit contracts, and there the reference itself moves by more than 1e-6 m
-    # when its own tolerance is tightened, so it is not a 1e-6 m reference.
-    apex, fast, o_ref, o_fast = _both_engines(cfg, x0, v0, 1e-13)
+    # 1e-13 and from the same release: at 1e-12 one start's transient amplifies round-off
+    # ~5x per bounce before the orbit contracts, and there the reference itself moves by
+    # more than 1e-6 m when its own tolerance is tightened, so it is not a 1e-6 m
+    # reference. That start amplifies a change of the release state as well: the two
+    # warm-ups, each within ~1e-9 of the exact state (next test), put its apexes 2e-5 m
+    # apart, so the apexes are compared from one warm-up, the verdicts from both.
+    apex, fast, o_ref, o_fast = _both_engines(cfg, x0, v0, 1e-13, same_release=True)
     assert list(o_ref) == list(o_fast)
     ok = o_ref == "success"
     assert ok.sum() >= 10  # the calibrated loop succeeds from most starts

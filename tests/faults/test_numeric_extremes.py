@@ -335,6 +335,18 @@ def test_stiff_arm_fails_the_matsuoka_warm_up_with_reason_solver():
     assert code == st.SOLVER
 
 
+@pytest.mark.numba
+def test_stiff_arm_fails_the_compiled_warm_up_too():
+    from bbstudy.engines.fast import run_starts
+    from bbstudy.engines.fast.loop import warmup_states
+
+    mp, impact = params_from_config(load_config(None, ["racket.mass=1e-12"]))
+    gen = MatsuokaRacket(mp, impact, states=np.zeros(8))
+    assert np.isnan(warmup_states(mp, impact, gen.tonic, gen.tau)).all()  # the same step limit
+    runs = run_starts(mp, impact, [0.5], [0.0], 3)
+    assert (runs.status == st.SOLVER).all()
+
+
 # ------------------------------------------------------------------ sweeps keep every row
 
 

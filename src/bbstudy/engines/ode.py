@@ -263,15 +263,26 @@ def simulate_continuous(
 
 
 def simulate_matsuoka(
-    mp, impact, x_b0, v_b0, n_bounces, *, contact_end="separation", rtol=1e-12, atol=1e-12, sample_rate=None
+    mp,
+    impact,
+    x_b0,
+    v_b0,
+    n_bounces,
+    *,
+    contact_end="separation",
+    rtol=1e-12,
+    atol=1e-12,
+    sample_rate=None,
+    states=None,
 ):
     """One run of the closed loop with the DOP853 simulator (the reference).
 
     The ball is released at ``(x_b0, v_b0)`` at ``t = warmup``, CPG and arm having run
-    alone before. Returns ``(ContinuousRun, generator)``; the run's trajectory (when
-    ``sample_rate``) carries a ``cpg`` dict.
+    alone before (its own DOP853 warm-up, or the generator ``states`` given, (8,): to
+    compare engines from the same release). Returns ``(ContinuousRun, generator)``; the
+    run's trajectory (when ``sample_rate``) carries a ``cpg`` dict.
     """
-    gen = MatsuokaRacket(mp, impact, record_rate=sample_rate)
+    gen = MatsuokaRacket(mp, impact, states=states, record_rate=sample_rate)
     s = gen.initial_states()
     run = simulate_continuous(
         impact,

@@ -82,7 +82,7 @@ _D = np.ascontiguousarray(_dop.D)  # 4 x 16
 _NF = _dop.INTERPOLATOR_POWER  # 7
 
 # phases (state layouts of the reference simulator)
-FLIGHT_PHASE, CONTACT_PHASE = 0, 1
+FLIGHT_PHASE, CONTACT_PHASE, WARMUP_PHASE = 0, 1, 2  # warm-up: the generator alone, ball at rest
 # events: contact start (flight, down), apex (flight, down), separation (contact, up)
 EV_CONTACT, EV_APEX, EV_SEPARATION = 0, 1, 2
 
@@ -111,11 +111,14 @@ def _gen(s, o, c, tau, v_b, P, out, q):
 
 @nb.njit(cache=True, error_model="numpy")
 def _rhs(y, phase, c, tau, P, out):
-    """The reference's right-hand sides: flight (x_b, v_b, s) and contact (x_b, x_r, v_b, v_r, s)."""
+    """The reference's right-hand sides: flight (x_b, v_b, s), contact (x_b, x_r, v_b, v_r, s)
+    and the warm-up (s alone, with the ball's velocity 0: MatsuokaRacket.warmup_states)."""
     if phase == FLIGHT_PHASE:
         out[0] = y[1]
         out[1] = -P[G_]
         _gen(y, 2, c, tau, y[1], P, out, 2)
+    elif phase == WARMUP_PHASE:
+        _gen(y, 0, c, tau, 0.0, P, out, 0)
     else:
         x_b, x_r, v_b, v_r = y[0], y[1], y[2], y[3]
         a_u = _gen(y, 4, c, tau, v_b, P, out, 4)
@@ -528,6 +531,16 @@ def _run_one(y0, c0, tau0, P, n_bounces, t0, rtol, atol, start_at_apex, apex, st
         x_b, x_r, v_b, v_r = out[0], out[1], out[2], out[3]
         for j in range(8):
             s[j] = out[4 + j]
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _warm_generator(s0, c, tau, P, duration, rtol, atol, out):
+    """The reference's warm-up (MatsuokaRacket.warmup_states): one DOP853 solve of the
+    generator alone from ``s0`` over ``duration`` [s]; NaN states when it fails."""
+    res, _t_end, _kind = _segment(0.0, s0, N_STATES, WARMUP_PHASE, c, tau, P, duration, -1, -1, rtol, atol, out)
+    if res != 1:
+        for j in range(N_STATES):
+            out[j] = np.nan
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")

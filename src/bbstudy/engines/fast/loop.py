@@ -9,10 +9,19 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from bbstudy.engines.fast.kernels import _EPS, _LAW_CODES, _P, NY, PARAM_NAMES, _run_batch
+from bbstudy.engines.fast.kernels import _EPS, _LAW_CODES, _P, NY, PARAM_NAMES, _run_batch, _warm_generator
 from bbstudy.model import integration
 from bbstudy.model.contact import contact_defined
-from bbstudy.model.matsuoka import MatsuokaParameters, MatsuokaRacket
+from bbstudy.model.matsuoka import N_STATES, MatsuokaParameters, MatsuokaRacket
+
+#: rtol = atol of the compiled warm-up. The reference warms up at 1e-12, but the 5 s
+#: warm-up is ill-conditioned, and there the compiled DOP853 lands ~17x farther from the
+#: exact state than scipy's (2e-9 against 1.2e-10 at h_p = 0.3 m; the right-hand sides
+#: agree bit for bit, the cause is not found), which a sensitive start amplifies past
+#: 1e-6 m of apex by the 60th bounce. At 1e-13 it is closer to the exact state than the
+#: reference (6e-11), still ~100x faster than scipy; at 1e-14, below DOP853's rtol floor
+#: (100 eps), round-off makes it worse again (tests/engines/test_fast.py).
+WARMUP_TOL = 1e-13
 
 
 def param_row(mp: MatsuokaParameters, impact, contact_end="separation"):
@@ -123,8 +132,9 @@ def simulate_fast(states, tonic, tau, params, n_bounces, *, rtol=1e-12, atol=1e-
 def release_states(mp, impact, x_b0, v_b0):
     """Start states of runs released at ``(x_b0, v_b0)`` after the warm-up: ``(Y0, c0, tau0)``.
 
-    The warm-up (ball-free, deterministic) is integrated once with DOP853 (as the
-    reference does) and shared by every start of the same parameters.
+    The warm-up (ball-free, deterministic) is integrated once by the compiled DOP853
+    (:func:`warmup_states`, step for step the reference's) and shared by every start of
+    the same parameters.
     """
     s, c0, tau0 = _warm(
         mp,
@@ -148,8 +158,38 @@ def _warm(mp, m_r, c_r, k_r, g, r, T_c):
     impact = SimpleNamespace(
         racket_mass=m_r, arm_damping=c_r, arm_stiffness=k_r, gravity=g, ball_radius=r, contact_time=T_c
     )
-    gen = MatsuokaRacket(mp, impact)
-    return gen.initial_states(), gen.tonic, gen.tau
+    # the controller's start (c_0, tau_0) without the reference's scipy warm-up
+    gen = MatsuokaRacket(mp, impact, states=np.zeros(N_STATES))
+    return warmup_states(mp, impact, gen.tonic, gen.tau), gen.tonic, gen.tau
+
+
+def warmup_states(mp: MatsuokaParameters, impact, tonic: float, tau: float) -> np.ndarray:
+    """Generator states after ``mp.warmup`` seconds of the CPG and arm alone, from
+    ``initial_cpg * c_0``: :meth:`bbstudy.model.matsuoka.MatsuokaRacket.warmup_states` on
+    the compiled DOP853 (rtol = atol = 1e-12 as there; NaN states when it fails).
+
+    ``impact`` needs the racket's fields only (``racket_mass``, ``arm_damping``,
+    ``arm_stiffness``, ``gravity``).
+    """
+    s0 = np.zeros(N_STATES)
+    s0[:4] = np.asarray(mp.initial_cpg, float) * tonic
+    if mp.warmup <= 0:
+        return s0
+    # the parameter row with an inert ball: the warm-up's right-hand side never reads it
+    racket = SimpleNamespace(
+        gravity=impact.gravity,
+        racket_mass=impact.racket_mass,
+        arm_stiffness=impact.arm_stiffness,
+        arm_damping=impact.arm_damping,
+        contact_time=getattr(impact, "contact_time", 1.0),
+        ball_radius=0.0,
+        ball_mass=1.0,
+        ball_stiffness=1.0,
+        ball_damping=1.0,
+    )
+    out = np.empty(N_STATES)
+    _warm_generator(s0, float(tonic), float(tau), param_row(mp, racket), float(mp.warmup), WARMUP_TOL, WARMUP_TOL, out)
+    return out
 
 
 def run_starts(mp, impact, x_b0, v_b0, n_bounces, contact_end="separation", rtol=1e-12, atol=1e-12):

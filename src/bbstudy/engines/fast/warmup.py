@@ -34,7 +34,8 @@ def kernels_fingerprint(path: str | Path | None = None) -> dict[str, str]:
 
 def warm_up() -> dict[str, Any]:
     """Compile (or load from the cache) every kernel for the signature of
-    :func:`~bbstudy.engines.fast.simulate_fast`, on an empty batch (nothing runs).
+    :func:`~bbstudy.engines.fast.simulate_fast`, on an empty batch, and the warm-up
+    kernel of :func:`~bbstudy.engines.fast.loop.warmup_states` over no time (nothing runs).
 
     Returns
     -------
@@ -44,11 +45,15 @@ def warm_up() -> dict[str, Any]:
     """
     t0 = time.perf_counter()
     simulate_fast(np.zeros((0, NY)), np.zeros(0), np.zeros(0), np.zeros((0, len(PARAM_NAMES))), 1)
-    stats = kernels._run_batch.stats
+    # the warm-up kernel, with the argument types of loop.warmup_states, over no time
+    kernels._warm_generator(np.zeros(NY - 2), 1.0, 1.0, np.zeros(len(PARAM_NAMES)), 0.0, 1e-12, 1e-12, np.empty(NY - 2))
+    compiled = (kernels._run_batch, kernels._warm_generator)
+    hits = sum(sum(k.stats.cache_hits.values()) for k in compiled)
+    misses = sum(sum(k.stats.cache_misses.values()) for k in compiled)
     return {
         "cache_dir": str(CACHE_DIR),
         **kernels_fingerprint(),
-        "signatures": [str(sig) for sig in kernels._run_batch.signatures],
-        "loaded": bool(sum(stats.cache_hits.values())) and not sum(stats.cache_misses.values()),
+        "signatures": [str(sig) for k in compiled for sig in k.signatures],
+        "loaded": bool(hits) and not misses,
         "seconds": round(time.perf_counter() - t0, 3),
     }
