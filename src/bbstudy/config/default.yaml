@@ -146,7 +146,12 @@ matsuoka:
     #  2. this focused search (the ranges below, 80 trials) found the values above: success over
     #     the 40 training starts 0.900 -> 0.975, over 40 fresh validation starts 0.800 -> 0.900
     #     (report table results/<run>/matsuoka/calibration_report.parquet).
-    # Rerunning this stage reproduces them; to adopt a new result, copy calibrated_values.yaml here.
+    # That was with scipy's warm-up in the fast engine. Since its compiled warm-up (CHANGELOG,
+    # Unreleased; release states ~1e-9 apart) the same search finds other values (arm gain 1.142,
+    # tonic input 0.643, law gain 0.215, tau ratio 2.487; training 0.900 -> 0.950,
+    # validation 0.800 -> 0.825): not adopted, the values above stay in force (issue 15:
+    # the configured values get their own check). To adopt a result, copy
+    # results/<run>/matsuoka/calibrated_values.yaml here.
     trials: 80            # [-]
     startup_trials: 15    # [-] random trials before TPE
     target_heights: [0.3, 0.4, 0.5, 0.6, 0.7]   # [m] the default height range the loop must serve
