@@ -369,6 +369,17 @@ def test_c9_compares_only_uncensored_masses(level, th):
     assert verdict("C9", tables, th)["verdict"] == NOT_TESTABLE
 
 
+@pytest.mark.parametrize("side", ["stability_highest", "matsuoka_highest"])
+def test_c9_one_censored_pair_of_either_model_is_not_dropped(side, th):
+    tables = c9()
+    assert verdict("C9", tables, th)["verdict"] == REPRODUCED
+    # one mass of one replicate at the top of its heights: a bound, maybe against the claim
+    t = tables[side]
+    t.loc[(t.ball_mass == t.ball_mass.max()) & (t.replicate == 0), "censored"] = True
+    row = verdict("C9", tables, th)
+    assert row["verdict"] == NOT_TESTABLE and "censored" in row["reason"]
+
+
 @pytest.mark.parametrize("claim", ["C2", "C3", "C5", "C6", "C7", "C8", "C9"])
 def test_a_sample_below_the_minimum_is_not_testable(claim, th):
     tight = {**th, "min_grid_points": 10**6}

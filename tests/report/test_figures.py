@@ -411,6 +411,20 @@ def test_fig8_draws_limits_above_the_grid_on_a_log_axis():
     assert np.asarray(mesh.get_array()).size == 9
 
 
+def test_fig8_heat_map_stops_at_the_grid_top_when_every_mass_went_on():
+    # every mass and level tried 2.0 m above the 1.0 m grid top: a fraction of the
+    # replicates that went on, not a grid row
+    reg = region()
+    top = reg[reg.target_height == 1.0]
+    reg = pd.concat([reg, top.assign(target_height=2.0, success=False, successes=0, n_success=0)], ignore_index=True)
+    highest, success = highest_heights(reg), success_fractions(reg)
+    for grid_top, cells in ((None, 12), (1.0, 9)):
+        fig = rendered(draw_stability_region(highest, success, "Fig. 8", grid_top=grid_top))
+        low_ax = next(ax for ax in fig.axes if ax.get_title() == "low stiffness")
+        (mesh,) = [c for c in low_ax.collections if isinstance(c, QuadMesh)]
+        assert np.asarray(mesh.get_array()).size == cells
+
+
 def test_fig8_draws_the_robust_definition_on_request():
     reg = region()
     # K_high at the middle ball: an isolated success above a failed height

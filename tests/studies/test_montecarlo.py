@@ -121,6 +121,11 @@ def test_theory_against_simulation_on_the_same_grid(small_config, symbolic_map):
     assert table.agreement.notna().all()
     stable_ok = table[(table.spectral_radius < 0.9) & table.converged]
     assert len(stable_ok) > 0
+    # the heights above the grid have no fixed point computed: left out, never an error
+    assert region.target_height.max() > small_config["stability_region"]["target_height"]["stop"]
+    # a grid point missing from the theory grid is an error, not a dropped row
+    with pytest.raises(ValueError, match="no fixed point"):
+        theory_against_simulation(small_config, region, theory.iloc[1:])
 
 
 def test_limit_case_search_classifies_every_grid_point(small_config):

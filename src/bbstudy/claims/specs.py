@@ -259,7 +259,11 @@ def _matsuoka_lower(level):
         if not len(kept):
             return Measurement(NAN, n=0, censored=len(both) > 0, note=note)
         diff = kept.assign(d=kept.highest_height_s - kept.highest_height_m)
-        return _replicated(diff, lambda g: (float(g.d.mean(skipna=False)), len(g)), interval, note)
+        m = _replicated(diff, lambda g: (float(g.d.mean(skipna=False)), len(g)), interval, note)
+        if len(kept) < len(both):
+            # a censored pair is a bound that may speak against the claim: never dropped
+            return Measurement(m.value, m.interval_low, m.interval_high, m.n, True, m.note)
+        return m
 
     return metric
 

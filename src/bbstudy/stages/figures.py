@@ -60,6 +60,14 @@ def _confidence(prov) -> float:
     return float(prov["bbstudy.config"].get("uncertainty", {}).get("confidence", 0.95))
 
 
+def _grid_top(prov, *section: str) -> float:
+    """Top of the run's height grid [m] (``<section>.target_height.stop``)."""
+    spec = prov["bbstudy.config"]
+    for key in section:
+        spec = spec[key]
+    return float(spec["target_height"]["stop"])
+
+
 def fig8_figure(highest: PathLike, success: PathLike, png: PathLike, pdf: PathLike) -> None:
     """Fig. 8 figure from the merged stability region (highest heights, success fractions)."""
     table, prov = read_table(highest)
@@ -68,6 +76,7 @@ def fig8_figure(highest: PathLike, success: PathLike, png: PathLike, pdf: PathLi
         read_table(success)[0],
         "Fig. 8: stability region of the simplified (sinusoidal) model",
         _confidence(prov),
+        grid_top=_grid_top(prov, "stability_region"),
     )
     save_figure(fig, [png, pdf])
 
@@ -98,7 +107,8 @@ def sensitivity_partial_dependence_figure(dependence: PathLike, png: PathLike, p
 def fig7_figure(highest: PathLike, success: PathLike, png: PathLike, pdf: PathLike) -> None:
     """Fig. 7 from the cached Matsuoka highest-height and success-fraction tables."""
     table, prov = read_table(highest)
-    save_figure(draw_fig7(table, read_table(success)[0], _confidence(prov)), [png, pdf])
+    grid_top = _grid_top(prov, "matsuoka", "stability_region")
+    save_figure(draw_fig7(table, read_table(success)[0], _confidence(prov), grid_top=grid_top), [png, pdf])
 
 
 def fig7_vs_fig8_figure(comparison: PathLike, png: PathLike, pdf: PathLike) -> None:

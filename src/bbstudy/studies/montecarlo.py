@@ -396,6 +396,10 @@ def theory_against_simulation(cfg, region, eigen_table):
     # the heights above the grid (stability_region.extension) have no fixed point computed:
     # compared on the theory grid only
     on_grid = mc.merge(theory[keys], on=keys, how="left", indicator=True)["_merge"].eq("both").to_numpy()
+    within = (mc.target_height <= theory.target_height.max() + 1e-9).to_numpy()
+    if (unmatched := int((within & ~on_grid).sum())) > 0:
+        # a grid point without its fixed point: the two grids disagree (never skipped)
+        raise ValueError(f"{unmatched} Monte Carlo grid point(s) have no fixed point in the theory grid")
     joined = mc[on_grid].merge(theory, on=keys, how="left", validate="one_to_one")
     stable = joined.converged & (joined.spectral_radius < 1.0)
     succ = joined.success

@@ -133,8 +133,8 @@ def release_states(mp, impact, x_b0, v_b0):
     """Start states of runs released at ``(x_b0, v_b0)`` after the warm-up: ``(Y0, c0, tau0)``.
 
     The warm-up (ball-free, deterministic) is integrated once by the compiled DOP853
-    (:func:`warmup_states`, step for step the reference's) and shared by every start of
-    the same parameters.
+    (:func:`warmup_states`: the reference's method at :data:`WARMUP_TOL`, its states
+    ~1e-9 from the reference's) and shared by every start of the same parameters.
     """
     s, c0, tau0 = _warm(
         mp,
@@ -166,7 +166,7 @@ def _warm(mp, m_r, c_r, k_r, g, r, T_c):
 def warmup_states(mp: MatsuokaParameters, impact, tonic: float, tau: float) -> np.ndarray:
     """Generator states after ``mp.warmup`` seconds of the CPG and arm alone, from
     ``initial_cpg * c_0``: :meth:`bbstudy.model.matsuoka.MatsuokaRacket.warmup_states` on
-    the compiled DOP853 (rtol = atol = 1e-12 as there; NaN states when it fails).
+    the compiled DOP853 (rtol = atol = :data:`WARMUP_TOL`; NaN states when it fails).
 
     ``impact`` needs the racket's fields only (``racket_mass``, ``arm_damping``,
     ``arm_stiffness``, ``gravity``).

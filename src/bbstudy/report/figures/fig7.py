@@ -15,11 +15,11 @@ from bbstudy.report.figures import STIFFNESS_COLOURS, new_figure, outside_legend
 from bbstudy.report.figures.fig8 import draw_stability_region
 
 
-def draw_fig7(highest, success, confidence=0.95, definition="paper"):
+def draw_fig7(highest, success, confidence=0.95, definition="paper", grid_top=None):
     """Fig. 7: success fraction and highest reachable target height of the Matsuoka loop
     against ball mass (:func:`bbstudy.report.figures.fig8.draw_stability_region`)."""
     return draw_stability_region(
-        highest, success, "Fig. 7: stability region of the Matsuoka loop", confidence, definition
+        highest, success, "Fig. 7: stability region of the Matsuoka loop", confidence, definition, grid_top
     )
 
 

@@ -20,7 +20,7 @@ def _edges(centres):
     return np.concatenate([[c[0] - (mid[0] - c[0])], mid, [c[-1] + (c[-1] - mid[-1])]])
 
 
-def draw_stability_region(highest, success, title, confidence=0.95, definition="paper"):
+def draw_stability_region(highest, success, title, confidence=0.95, definition="paper", grid_top=None):
     """Per compliant stiffness level, one panel: the success fraction pooled over the
     replicates as a heat map, under the highest reachable height (mean over replicates,
     Student-t ``confidence`` interval as error bars) of ``definition``.
@@ -37,11 +37,15 @@ def draw_stability_region(highest, success, title, confidence=0.95, definition="
     confidence : float
         Level of the error bars (``uncertainty.confidence`` of the run); bars are clipped
         to the drawn height range (0 to the top of the highest cell), none with fewer
-        than 2 replicates. The heat map covers the heights every ball mass tried (the
-        grid); limits found above it (the extension) show as markers, on a logarithmic
-        axis when they lie beyond 20 times the grid's top.
+        than 2 replicates. The heat map covers the grid: the heights every ball mass
+        tried, up to ``grid_top``; limits found above it (the extension) show as
+        markers, on a logarithmic axis when they lie beyond 20 times the grid's top.
     definition : {"paper", "robust"}
         Which highest height the markers show.
+    grid_top : float, optional
+        Top of the height grid [m] (``stability_region.target_height.stop``): above it,
+        only the replicates that went on were tried, so a pooled fraction there is not
+        the grid's. None: every height that every mass tried.
     """
     summary = highest_summary(highest[highest.definition == definition], confidence)
     levels = [lv for lv in ("low", "high") if lv in set(summary.stiffness_level)]
@@ -53,9 +57,12 @@ def draw_stability_region(highest, success, title, confidence=0.95, definition="
     drawn = success[success.stiffness_level.isin(levels)]
     tried_by = drawn.groupby("target_height").size()
     heights = np.sort(tried_by.index[tried_by.to_numpy() == masses.size * len(levels)].to_numpy(float))
+    if grid_top is not None:
+        heights = heights[heights <= grid_top + 1e-9]
     xe, ye = _edges(masses), _edges(heights)
     baseline = summary[summary.stiffness_level == "restitution"]
-    reached = np.nanmax(summary.highest_height_mean.to_numpy(float), initial=0.0)
+    # the axis holds the upper ends of the intervals, not only the means
+    reached = np.nanmax(summary[["highest_height_mean", "highest_height_high"]].to_numpy(float), initial=0.0)
     bottom_edge, top_edge = 0.0, max(float(ye[-1]), 1.05 * reached)
     # limits far above the grid: a log axis keeps the grid's own range readable
     log = top_edge > 20 * float(ye[-1])
