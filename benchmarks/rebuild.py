@@ -30,7 +30,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from checkout import copy_repo  # noqa: E402  # the tests' copy of the repository's files
-from stage_times import stage_seconds  # noqa: E402
+from stage_times import markdown_table, stage_seconds  # noqa: E402
 
 
 def _config_args(overrides: list[str]) -> list[str]:
@@ -90,16 +90,10 @@ def main() -> None:
             print(f"scratch folder: {scratch}", file=sys.stderr)
         else:
             shutil.rmtree(scratch, ignore_errors=True)
-    (tc, jobs), (tw, _) = times_cold, times_warm
     what = " ".join(args.set) or "config.yaml"
     print(f"{args.cores} cores, {what}:\n")
-    print("| stage (rule) | cold cache [s] | warm cache [s] |")
-    print("|---|---:|---:|")
-    for rule in sorted(set(tc) | set(tw), key=lambda r: -max(tc.get(r, 0.0), tw.get(r, 0.0))):
-        count = f" ({jobs[rule]} jobs)" if jobs.get(rule, 1) > 1 else ""
-        cells = [f"{t[rule]:.1f}{count}" if rule in t else "" for t in (tc, tw)]
-        print(f"| `{rule}` | " + " | ".join(cells) + " |")
-    print(f"| **DAG wall time** | {cold:.0f} | {warm:.0f} |")
+    columns = {"cold caches": times_cold, "warm caches": times_warm}
+    print(markdown_table(columns, {"cold caches": f"{cold:.0f} s", "warm caches": f"{warm:.0f} s"}))
 
 
 if __name__ == "__main__":

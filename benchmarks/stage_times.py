@@ -33,29 +33,33 @@ def stage_seconds(run, root=ROOT, shared=False):
     return times, jobs
 
 
+def markdown_table(columns, totals):
+    """The stage table: ``columns`` heading -> :func:`stage_seconds` result, rules sorted
+    by their longest time; ``totals`` heading -> the DAG's wall time (text)."""
+    heads = list(columns)
+    rules = sorted(
+        {r for times, _ in columns.values() for r in times},
+        key=lambda r: -max(columns[h][0].get(r, 0.0) for h in heads),
+    )
+    lines = ["| stage (rule) | " + " | ".join(f"{h} [s]" for h in heads) + " |", "|---|" + "---:|" * len(heads)]
+    for rule in rules:
+        cells = []
+        for h in heads:
+            times, jobs = columns[h]
+            count = f" ({jobs[rule]} jobs)" if jobs.get(rule, 1) > 1 else ""
+            cells.append(f"{times[rule]:.1f}{count}" if rule in times else "")
+        lines.append(f"| `{rule}` | " + " | ".join(cells) + " |")
+    lines.append("| **DAG wall time, 2 cores** | " + " | ".join(totals.get(h, "") for h in heads) + " |")
+    return "\n".join(lines)
+
+
 def main():
     parser = argparse.ArgumentParser()
     parser.add_argument("runs", nargs="+")
     parser.add_argument("--total", action="append", default=[], metavar="RUN=SECONDS")
     args = parser.parse_args()
-    totals = dict(t.split("=", 1) for t in args.total)
-    data = {run: stage_seconds(run) for run in args.runs}
-    rules = sorted(
-        {r for times, _ in data.values() for r in times},
-        key=lambda r: -max(data[run][0].get(r, 0.0) for run in args.runs),
-    )
-    print("| stage (rule) | " + " | ".join(f"`{run}` [s]" for run in args.runs) + " |")
-    print("|---|" + "---:|" * len(args.runs))
-    for rule in rules:
-        cells = []
-        for run in args.runs:
-            times, jobs = data[run]
-            if rule not in times:
-                cells.append("")
-            else:
-                cells.append(f"{times[rule]:.1f}" + (f" ({jobs[rule]} jobs)" if jobs[rule] > 1 else ""))
-        print(f"| `{rule}` | " + " | ".join(cells) + " |")
-    print("| **DAG wall time, 2 cores** | " + " | ".join(totals.get(run, "") for run in args.runs) + " |")
+    totals = {f"`{run}`": t for run, t in (t.split("=", 1) for t in args.total)}
+    print(markdown_table({f"`{run}`": stage_seconds(run) for run in args.runs}, totals))
 
 
 if __name__ == "__main__":

@@ -10,6 +10,7 @@ table, ``claims.md``, the report and the README all render from it.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pandas as pd
@@ -237,7 +238,7 @@ def _stiffness_gain(name):
             note = (
                 f"{m.note}; a region reaches the top of its heights at {int(either.sum())} (mass, replicate) point(s)"
             )
-            return Measurement(m.value, m.interval_low, m.interval_high, m.n, True, note)
+            return replace(m, censored=True, note=note)
         return m
 
     return metric
@@ -262,7 +263,7 @@ def _matsuoka_lower(level):
         m = _replicated(diff, lambda g: (float(g.d.mean(skipna=False)), len(g)), interval, note)
         if len(kept) < len(both):
             # a censored pair is a bound that may speak against the claim: never dropped
-            return Measurement(m.value, m.interval_low, m.interval_high, m.n, True, m.note)
+            return replace(m, censored=True)
         return m
 
     return metric

@@ -42,20 +42,18 @@ def replicates(cfg):
     return int(cfg["uncertainty"]["replicates"])
 
 
-def _replicate_phases(cfg, ball_mass):
-    """Start phases of every replicate, one batch: ``(phi, replicate)``, each (R * N,)."""
-    R = replicates(cfg)
-    phi = np.concatenate([random_phases(cfg, ball_mass, r) for r in range(R)])
-    return phi, np.repeat(np.arange(R), cfg["starts"]["count"])
+def _replicate_phases(cfg, ball_mass, reps=None):
+    """Start phases of every replicate (or of those in ``reps``), one batch:
+    ``(phi, replicate)``, each (len(reps) * N,)."""
+    reps = range(replicates(cfg)) if reps is None else reps
+    phi = np.concatenate([random_phases(cfg, ball_mass, r) for r in reps])
+    return phi, np.repeat(np.asarray(reps, np.int64), cfg["starts"]["count"])
 
 
 def _starts_for_mass(cfg, ball_mass, heights, reps=None):
     """Every replicate's starts (or those of ``reps``) at every height: heights ``hh``,
     phases ``pp``, replicates ``rr``."""
-    phi, rep = _replicate_phases(cfg, ball_mass)
-    if reps is not None:
-        keep = np.isin(rep, reps)
-        phi, rep = phi[keep], rep[keep]
+    phi, rep = _replicate_phases(cfg, ball_mass, reps)
     H = heights.size
     return np.repeat(heights, phi.size), np.tile(phi, H), np.tile(rep, H)
 
@@ -189,8 +187,11 @@ def region_tables(ball_masses, simulate, levels, heights, extension=None, progre
     total = len(ball_masses) * len(levels)
     if progress:
         progress(0, total)
-    coarse = extension_heights(heights, extension) if extension else np.empty(0)
-    spacing = float(np.min(np.diff(heights))) if heights.size > 1 else float(extension["step"]) if extension else 0.0
+    coarse, spacing = np.empty(0), 0.0
+    if extension:
+        coarse = extension_heights(heights, extension)
+        # the refinement's spacing: the grid's own (a one-height grid: the coarse step)
+        spacing = float(np.min(np.diff(heights))) if heights.size > 1 else float(extension["step"])
     for m in ball_masses:
         for level, k in levels:
             counts = _count(m, level, k, *simulate(m, level, k, heights))

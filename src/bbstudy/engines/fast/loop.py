@@ -12,7 +12,7 @@ import numpy as np
 from bbstudy.engines.fast.kernels import _EPS, _LAW_CODES, _P, NY, PARAM_NAMES, _run_batch, _warm_generator
 from bbstudy.model import integration
 from bbstudy.model.contact import contact_defined
-from bbstudy.model.matsuoka import N_STATES, MatsuokaParameters, MatsuokaRacket
+from bbstudy.model.matsuoka import N_STATES, MatsuokaParameters, initial_tau
 
 #: rtol = atol of the compiled warm-up. The reference warms up at 1e-12, but the 5 s
 #: warm-up is ill-conditioned, and there the compiled DOP853 lands ~17x farther from the
@@ -158,9 +158,9 @@ def _warm(mp, m_r, c_r, k_r, g, r, T_c):
     impact = SimpleNamespace(
         racket_mass=m_r, arm_damping=c_r, arm_stiffness=k_r, gravity=g, ball_radius=r, contact_time=T_c
     )
-    # the controller's start (c_0, tau_0) without the reference's scipy warm-up
-    gen = MatsuokaRacket(mp, impact, states=np.zeros(N_STATES))
-    return warmup_states(mp, impact, gen.tonic, gen.tau), gen.tonic, gen.tau
+    # the controller's start, as the reference's MatsuokaRacket sets it
+    tonic, tau = float(mp.tonic_input), initial_tau(mp, impact)
+    return warmup_states(mp, impact, tonic, tau), tonic, tau
 
 
 def warmup_states(mp: MatsuokaParameters, impact, tonic: float, tau: float) -> np.ndarray:
