@@ -6,7 +6,7 @@ CORES  ?= 2
 RUN    ?= default
 CONFIG ?= config.yaml
 
-.PHONY: paper test test-fast smoke lint lock bench bench-rebuild clean
+.PHONY: paper calibrate test test-fast smoke lint lock bench bench-rebuild clean
 
 # The environment: the runtime lock for `make paper`, the development lock beside it
 # for the tests; each is rebuilt when its lock or the package metadata changes. Every
@@ -36,6 +36,15 @@ paper: $(VENV)/.installed
 	$(UNLOCK) $(SNAKEMAKE)
 	$(SNAKEMAKE) --workflow-profile workflow/profiles/default --cores $(CORES)
 	$(SNAKEMAKE) --report results/$(RUN)/report.html
+
+# The Matsuoka calibration search (MODEL 8, rule matsuoka_calibration) for $(CONFIG):
+# writes results/$(RUN)/matsuoka/calibrated_values.yaml, the values to adopt (with the
+# physics fingerprint they hold) into the config. `make paper` only checks the
+# configured values, and runs the search itself only when their physics is stale.
+calibrate: $(VENV)/.installed
+	$(CHECK) $(CONFIG)
+	$(UNLOCK) $(SNAKEMAKE)
+	$(SNAKEMAKE) --workflow-profile workflow/profiles/default --cores $(CORES) matsuoka_calibration
 
 test: $(VENV)/.installed-dev
 	$(BIN)/python -m pytest

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -26,3 +28,41 @@ def copy_repo(dest: Path) -> Path:
         target.parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(ROOT / name, target, follow_symlinks=False)
     return dest
+
+
+#: The smoke DAG as `make smoke` runs it (the Makefile's SMOKE, the local profile).
+SMOKE_ARGS = ["--configfile", "config.yaml", "tests/smoke.yaml", "--workflow-profile", "workflow/profiles/default"]
+SMOKE_TIMEOUT = 600  # [s] one smoke DAG takes about a minute on 2 cores
+
+
+def clean_env() -> dict[str, str]:
+    """The environment of a user's shell: no bbstudy cache or numba settings, no
+    PYTHONPATH, no default Snakemake profile of the person running the tests."""
+    drop = ("BBSTUDY_", "NUMBA_CACHE_DIR", "PYTHONPATH", "SNAKEMAKE_PROFILE")
+    return {k: v for k, v in os.environ.items() if not k.startswith(drop)}
+
+
+def run_snakemake(workdir: Path, *args: str) -> subprocess.CompletedProcess:
+    """Snakemake in ``workdir`` in a user's environment (:func:`clean_env`); raises with the
+    tail of its output if it fails."""
+    snakemake = str(Path(sys.executable).parent / "snakemake")
+    done = subprocess.run(
+        [snakemake, *args],
+        cwd=workdir,
+        capture_output=True,
+        text=True,
+        timeout=SMOKE_TIMEOUT,
+        env=clean_env(),
+        check=False,
+    )
+    if done.returncode != 0:
+        raise RuntimeError(
+            f"snakemake {' '.join(args)} in {workdir} exited {done.returncode}\n"
+            f"--- stdout (tail)\n{done.stdout[-4000:]}\n--- stderr (tail)\n{done.stderr[-6000:]}"
+        )
+    return done
+
+
+def run_smoke(workdir: Path) -> subprocess.CompletedProcess:
+    """The smoke DAG in ``workdir`` (a copy of the repository)."""
+    return run_snakemake(workdir, *SMOKE_ARGS)

@@ -1,5 +1,7 @@
-"""Shared fixtures: the default config and its parameters."""
+"""Shared fixtures: the default config, the symbolic map, one smoke run of a copy of
+the repository."""
 
+import sys
 from pathlib import Path
 
 import pytest
@@ -20,3 +22,17 @@ def symbolic_map(tmp_path_factory):
     from bbstudy.analysis.symbolic import generate
 
     return generate(tmp_path_factory.mktemp("symbolic-cache"))
+
+
+@pytest.fixture(scope="session")
+def smoke_checkout(tmp_path_factory):
+    """A copy of the repository's files in which the smoke DAG ran to its end, once per
+    session (as a user runs it: a clean environment, the local profile): the reference
+    of the tests that compare another run with it (a module run, a second run, a killed
+    and resumed run). Read it, never write into it."""
+    sys.path.insert(0, str(ROOT / "tests"))
+    from checkout import copy_repo, run_smoke
+
+    source = copy_repo(tmp_path_factory.mktemp("checkout"))
+    run_smoke(source)
+    return source

@@ -362,3 +362,63 @@ def test_schema_is_cached_but_not_shared():
     s = config_module.load_schema()
     s["properties"].clear()
     assert config_module.load_schema()["properties"]
+
+
+# --------------------------------------------------- the calibration's physics (issue 15)
+
+
+@pytest.mark.parametrize(
+    "override",
+    [
+        "impact.contact_time=0.02",
+        "ball.mass=0.06",
+        "arm.stiffness=30",
+        "success.tolerance=0.03",
+        "simulation.contact_end=fixed",
+        "matsuoka.cpg.beta=2.4",
+        "matsuoka.arm.filter_stiffness=30",
+        "matsuoka.start.height_spread=0.2",
+        "matsuoka.calibration.target_heights=[0.4, 0.6]",
+    ],
+)
+def test_a_physics_change_makes_the_calibration_stale(cfg, override):
+    from bbstudy.config.calibration import calibration_current, calibration_fingerprint
+
+    assert calibration_current(cfg)  # config.yaml's values were calibrated for its physics
+    other = load_config(overrides=[override])
+    assert calibration_fingerprint(other) != calibration_fingerprint(cfg)
+    assert not calibration_current(other)
+
+
+@pytest.mark.parametrize(
+    "override",
+    [
+        "seed=1",
+        "simulation.rtol=1e-10",
+        "matsuoka.calibration.trials=40",
+        "matsuoka.calibration.starts=3",
+        "matsuoka.start.count=4",
+        "matsuoka.stability_region.shards=3",
+        "control.gain=0.2",
+        # the calibrated values themselves: adopting a calibration keeps its fingerprint
+        "matsuoka.arm.gain=1.1",
+        "matsuoka.laws.tonic_input=0.7",
+        "matsuoka.laws.period_law=filtered",
+        "matsuoka.cpg.tau_ratio=2.5",
+        "matsuoka.coupling.gain=0.1",
+    ],
+)
+def test_other_changes_keep_the_calibration_current(cfg, override):
+    from bbstudy.config.calibration import calibration_current
+
+    assert calibration_current(load_config(overrides=[override]))
+
+
+def test_a_config_without_a_calibration_fingerprint_is_stale(cfg):
+    from bbstudy.config.calibration import calibration_current
+
+    del cfg["matsuoka"]["calibration"]["calibrated_for"]
+    validate_config(cfg)  # optional: a config never calibrated is valid
+    assert not calibration_current(cfg)
+    with pytest.raises(ConfigError, match="calibrated_for"):
+        load_config(overrides=["matsuoka.calibration.calibrated_for=xyz"])

@@ -158,6 +158,56 @@ def test_findings_are_generated_from_the_run_tables(tmp_path, default_config):
     )
 
 
+def _check_table(current, fingerprint="aaaaaaaaaaaa", calibrated_for="bbbbbbbbbbbb"):
+    return pd.DataFrame(
+        {
+            "target_height": [0.5],
+            "starts": [4],
+            "success_rate_prototype": [0.25],
+            "success_rate_configured": [0.75],
+            "validation_success_rate_prototype": [0.5],
+            "validation_success_rate_configured": [1.0],
+            "fingerprint": [fingerprint],
+            "calibrated_for": [fingerprint if current else calibrated_for],
+            "physics_current": [current],
+        }
+    )
+
+
+def test_findings_show_the_calibration_check_and_only_a_search_for_this_physics(tmp_path, default_config):
+    from bbstudy.claims.findings import findings_markdown
+    from bbstudy.config.calibration import calibration_fingerprint
+    from bbstudy.io.tables import write_table
+
+    run = tmp_path / "run"
+    (run / "matsuoka").mkdir(parents=True)
+    write_table(_check_table(True), run / "matsuoka" / "calibration_check.parquet", default_config)
+    text = findings_markdown(run)
+    assert "calibrated for this physics (fingerprint `aaaaaaaaaaaa`)" in text
+    assert "Over all heights: 0.250 -> 0.750 (validation 0.500 -> 1.000)" in text
+    assert "Calibration search" not in text
+    # a stale check says so; a search of the same physics is shown, one of other physics not
+    ours = calibration_fingerprint(default_config)
+    write_table(_check_table(False, ours), run / "matsuoka" / "calibration_check.parquet", default_config)
+    report = pd.DataFrame(
+        {
+            "target_height": [0.5],
+            "starts": [4],
+            "success_rate_before": [0.25],
+            "success_rate_after": [1.0],
+            "validation_success_rate_before": [0.5],
+            "validation_success_rate_after": [0.75],
+        }
+    )
+    write_table(report, run / "matsuoka" / "calibration_report.parquet", default_config)
+    text = findings_markdown(run)
+    assert "**not** calibrated for this physics" in text and "`bbbbbbbbbbbb`" in text
+    assert "Calibration search" in text and "0.250 -> 1.000" in text
+    other = merge_config(default_config, {"impact": {"contact_time": 0.02}})
+    write_table(report, run / "matsuoka" / "calibration_report.parquet", other)
+    assert "Calibration search" not in findings_markdown(run)
+
+
 def test_c4_what_if_reruns_the_study_with_q_pinned(default_config, symbolic_map):
     from bbstudy.claims.whatifs import what_if_checks
 

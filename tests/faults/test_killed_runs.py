@@ -119,7 +119,7 @@ def make_smoke(workdir: Path, cache: Path, log: Path) -> subprocess.Popen:
     is the one a user runs."""
     env = {k: v for k, v in os.environ.items() if k != "SNAKEMAKE_PROFILE"}
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(workdir / "src"), env.get("PYTHONPATH")]))
-    env["BBSTUDY_CACHE_DIR"] = str(cache)  # one numba cache: compiled once, by the reference run
+    env["BBSTUDY_CACHE_DIR"] = str(cache)  # one numba cache for the runs after each kill
     with log.open("w") as output:  # a file, not a pipe: a full pipe would stall the run
         return subprocess.Popen(
             ["make", "-o", ".venv/.installed", "smoke"],
@@ -170,11 +170,11 @@ def finish(proc: subprocess.Popen, log: Path) -> str:
 
 @pytest.mark.dag
 @pytest.mark.slow
-def test_make_smoke_killed_three_times_finishes_with_the_same_tables(tmp_path):
+def test_make_smoke_killed_three_times_finishes_with_the_same_tables(smoke_checkout, tmp_path):
+    """`make smoke` killed (SIGKILL) at three moments and rerun each time by the same
+    command ends with the tables of an uninterrupted smoke run (the session's)."""
     cache = tmp_path / "cache"
-    reference = copy_checkout(tmp_path / "reference")
-    finish(make_smoke(reference, cache, tmp_path / "reference.log"), tmp_path / "reference.log")
-    expected = tables(reference / "results" / "smoke")
+    expected = tables(smoke_checkout / "results" / "smoke")
     assert len(expected) > 10
 
     workdir = copy_checkout(tmp_path / "killed")

@@ -215,3 +215,29 @@ def test_a_cpg_that_cannot_oscillate_fails_its_trial_not_the_study():
     assert len(failed) >= 1 and (trials.state == "COMPLETE").sum() >= 1
     assert failed.user_attrs_failure_reason.str.contains("does not oscillate").all()
     assert best["tau_ratio"] > 2 / 3
+
+
+@pytest.mark.numba
+def test_the_check_measures_the_adopted_values_as_the_search_did():
+    from bbstudy.config import merge_config
+    from bbstudy.studies.calibration import calibrate, calibrated_fragment, check_calibration
+
+    cfg = _small_calibration_cfg(law_gain={"low": 0.1, "high": 0.4}, tonic_input={"low": 0.5, "high": 0.9})
+    cfg["matsuoka"]["calibration"]["starts"] = 4
+    stale = check_calibration(cfg)  # the small config's heights are not the calibrated ones
+    assert not stale.physics_current.any() and (stale.calibrated_for == "0a3d69b77f2a").all()
+    best, report, _ = calibrate(cfg)
+    adopted = merge_config(cfg, calibrated_fragment(best, cfg))
+    check = check_calibration(adopted)
+    assert check.physics_current.all() and (check.fingerprint == check.calibrated_for).all()
+    # one pass over the same starts gives the search's numbers for the values it chose
+    # and for the prototype it started from
+    for mine, search in (
+        ("success_rate_configured", "success_rate_after"),
+        ("validation_success_rate_configured", "validation_success_rate_after"),
+        ("success_rate_prototype", "success_rate_before"),
+        ("validation_success_rate_prototype", "validation_success_rate_before"),
+    ):
+        np.testing.assert_array_equal(check[mine], report[search], err_msg=mine)
+    # the prototype columns do not depend on the values in force
+    np.testing.assert_array_equal(check.success_rate_prototype, stale.success_rate_prototype)

@@ -3,7 +3,7 @@
 under a prefix): the smoke DAG runs through to the report in that folder, with that
 folder's own config, and writes the same tables as the same config run in the repository.
 
-Both runs use one copy of the repository's files (taken when the module starts, links
+Both runs use one copy of the repository's files (the session's ``smoke_checkout``, links
 kept), so they ran the same code even while the checkout is being edited; the rules run
 the copy's own package (``src/`` beside the workflow, put on the jobs' path by the
 Snakefile), whatever the environment has installed.
@@ -13,8 +13,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
-import subprocess
 import sys
 from pathlib import Path
 
@@ -25,11 +23,9 @@ from bbstudy.config import merge_config
 from bbstudy.io.tables import read_table
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from checkout import copy_repo  # tests/checkout.py, beside postgres.py
+from checkout import run_snakemake  # tests/checkout.py, beside postgres.py
 
 ROOT = Path(__file__).resolve().parents[2]
-SNAKEMAKE = str(Path(sys.executable).parent / "snakemake")
-RUN_TIMEOUT = 600  # [s] one smoke DAG takes about a minute on 2 cores
 
 USER_SNAKEFILE = """\
 configfile: "config.yaml"
@@ -44,24 +40,6 @@ module bbstudy:
 
 use rule * from bbstudy as bbstudy_*
 """
-
-
-def env() -> dict[str, str]:
-    out = {k: v for k, v in os.environ.items() if not k.startswith(("BBSTUDY_", "NUMBA_CACHE_DIR", "PYTHONPATH"))}
-    out.pop("SNAKEMAKE_PROFILE", None)  # a user's default profile must not leak in
-    return out
-
-
-def snakemake(workdir: Path, *args: str) -> subprocess.CompletedProcess:
-    done = subprocess.run(
-        [SNAKEMAKE, *args], cwd=workdir, capture_output=True, text=True, timeout=RUN_TIMEOUT, env=env(), check=False
-    )
-    if done.returncode != 0:
-        pytest.fail(
-            f"snakemake {' '.join(args)} in {workdir} exited {done.returncode}\n"
-            f"--- stdout (tail)\n{done.stdout[-4000:]}\n--- stderr (tail)\n{done.stderr[-6000:]}"
-        )
-    return done
 
 
 def digests(folder: Path) -> dict[str, str]:
@@ -96,10 +74,11 @@ def test_the_conda_environment_pins_exactly_the_lock():
 
 
 @pytest.fixture(scope="module")
-def runs(tmp_path_factory):
-    """The smoke DAG twice on one copy of the repository: as a module from another folder
-    with its own config (the merged smoke config), and in the copy itself."""
-    source = copy_repo(tmp_path_factory.mktemp("source"))
+def runs(smoke_checkout, tmp_path_factory):
+    """The smoke DAG twice on one copy of the repository: in the copy itself (the
+    session's smoke_checkout) and as a module from another folder with its own config
+    (the merged smoke config)."""
+    source = smoke_checkout
 
     user = tmp_path_factory.mktemp("user")
     cfg = {}
@@ -109,10 +88,8 @@ def runs(tmp_path_factory):
     (user / "Snakefile").write_text(USER_SNAKEFILE.format(snakefile=source / "Snakefile"))
 
     before = source_state(source)
-    module_run = snakemake(user, "--cores", "2")
+    module_run = run_snakemake(user, "--cores", "2")
     source_after_module = source_state(source)
-    smoke = ["--configfile", "config.yaml", "tests/smoke.yaml"]
-    snakemake(source, *smoke, "--workflow-profile", "workflow/profiles/default")
     return {
         "source": source,
         "user": user,

@@ -88,6 +88,7 @@ SENSITIVITY = {
 # comparison with the simplified model's region, downstream of both.
 MATSUOKA = {
     "matsuoka_calibration",
+    "matsuoka_calibration_check",
     "matsuoka_stability_shard",
     "matsuoka_stability_merge",
     "matsuoka_floquet",
@@ -99,6 +100,7 @@ MATSUOKA = {
 VERSUS = {"matsuoka_vs_simplified", "fig7_vs_fig8_figure"}
 MATSUOKA_RANDOM = {
     "matsuoka_calibration",
+    "matsuoka_calibration_check",
     "matsuoka_stability_shard",
     "matsuoka_stability_merge",
     "fig7_figure",
@@ -394,9 +396,15 @@ def check_stages(out: Path, cfg: dict) -> None:
         {"low", "high"},
         replicates,
     )
+    # the smoke config's calibration heights are not the default's: stale, so it searched too
+    check, _ = read_table(out / "matsuoka" / "calibration_check.parquet")
+    assert not check.physics_current.any()
     report, _ = read_table(out / "matsuoka" / "calibration_report.parquet")
-    assert len(report) == len(ms["calibration"]["target_heights"])
-    assert report.filter(like="success_rate").apply(lambda c: c.between(0, 1)).all().all()
+    for table in (check, report):
+        assert list(table.target_height) == ms["calibration"]["target_heights"]
+        assert table.filter(like="success_rate").apply(lambda c: c.between(0, 1)).all().all()
+    # both start from the same prototype on the same starts
+    np.testing.assert_array_equal(check.success_rate_prototype, report.success_rate_before)
     floquet, _ = read_table(out / "matsuoka" / "floquet.parquet")
     heights = {cfg["control"]["target_height"], *ms["floquet"]["target_heights"]}
     assert len(floquet) == 2 * len(heights)
@@ -552,13 +560,13 @@ def test_html_report(smoke_run):
 
 
 @pytest.mark.dag
-def test_determinism(smoke_run, fresh_copy):
-    """Two runs in two folders write the same bytes (tables, MCAP logs, report)."""
+def test_determinism(smoke_run, smoke_checkout):
+    """Two runs in two folders write the same bytes (tables, MCAP logs, report): this
+    module's and the session's (tests/conftest.py: another copy, a clean environment,
+    its own numba cache)."""
     first, _, _ = smoke_run
-    second = fresh_copy("second")
-    snakemake(second, *SMOKE, *LOCAL)
     a = file_digests(first / "results" / "smoke")
-    b = file_digests(second / "results" / "smoke")
+    b = file_digests(smoke_checkout / "results" / "smoke")
     assert any(name.endswith(".parquet") for name in a)
     assert a == b
 
@@ -694,6 +702,25 @@ def test_slurm_profile_dry_run(fresh_copy):
     block = re.search(r"^rule matsuoka_calibration:\n(?:    .*\n)*", log, re.MULTILINE)
     assert block, log[-3000:]
     assert f"mem_mb={want['mem_mb']}," in block.group(0) and f"runtime={want['runtime']}" in block.group(0)
+
+
+@pytest.mark.dag
+def test_the_rebuild_searches_for_calibrated_values_only_for_new_physics(fresh_copy):
+    """The default config's Matsuoka values were calibrated for its physics: `make paper`
+    checks them (matsuoka_calibration_check) and runs no search; a config with other
+    physics (the README's contact-time what-if) plans the search too. The smoke config
+    (other calibration heights) is such a config: every smoke run searches."""
+    workdir = fresh_copy("calibration")
+
+    def plan(*args):
+        done = snakemake(workdir, "-n", *LOCAL, *args)
+        return planned_rules(done.stdout + done.stderr)
+
+    default = plan()
+    assert "matsuoka_calibration_check" in default and "matsuoka_calibration" not in default
+    assert {"matsuoka_calibration_check", "matsuoka_calibration"} <= plan("--config", "impact={contact_time: 0.02}")
+    # `make calibrate`'s target: the search alone (and the kernels it needs, unless cached)
+    assert plan("matsuoka_calibration") - {"numba_warmup"} == {"matsuoka_calibration"}
 
 
 def _group_alive(pgid: int) -> bool:

@@ -24,6 +24,7 @@ if os.path.isfile(os.path.join(SOURCE, "bbstudy", "__init__.py")):
 
 import bbstudy
 from bbstudy.config import ConfigError
+from bbstudy.config.calibration import calibration_current
 from bbstudy.config.workflow_entry import (
     check_workflow_config,
     typed_command_line_config,

@@ -22,8 +22,15 @@ FINAL_FIGURES.append(
         "Floquet multipliers of the Matsuoka loop and the simplified map's eigenvalues",
     )
 )
+# The configured values are checked in every rebuild (rule matsuoka_calibration_check);
+# the search (rule matsuoka_calibration, `make calibrate`) joins the default target only
+# when the config's physics is not the one they were calibrated for
+# (matsuoka.calibration.calibrated_for; bbstudy.config.calibration).
+CALIBRATION_CURRENT = calibration_current(config)
+if not CALIBRATION_CURRENT:
+    FINAL_TABLES.append(out("matsuoka_calibration_report"))
 FINAL_TABLES += [
-    out("matsuoka_calibration_report"),
+    out("matsuoka_calibration_check"),
     out("matsuoka_region"),
     out("matsuoka_highest"),
     out("matsuoka_success"),
@@ -69,6 +76,23 @@ rule matsuoka_calibration:
         f"{OUT}/logs/matsuoka_calibration.log",
     benchmark:
         f"{OUT}/benchmarks/matsuoka_calibration.tsv"
+    conda:
+        "../envs/bbstudy.yaml"
+    params:
+        stage=stage_config("seed", *MATSUOKA_KEYS),
+    script:
+        STAGE_SCRIPT
+
+
+rule matsuoka_calibration_check:
+    input:
+        numba_warmup=ancient(NUMBA_STAMP),
+    output:
+        check=out("matsuoka_calibration_check"),
+    log:
+        f"{OUT}/logs/matsuoka_calibration_check.log",
+    benchmark:
+        f"{OUT}/benchmarks/matsuoka_calibration_check.tsv"
     conda:
         "../envs/bbstudy.yaml"
     params:

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from bbstudy.config import config_differences
+from bbstudy.config.calibration import calibration_fingerprint
 from bbstudy.io.paths import OUTPUTS
 from bbstudy.io.tables import UnreadableTable, read_table
 
@@ -93,42 +94,66 @@ def theory_section(summary):
     ]
 
 
+def _rates_table(table, columns):
+    """Success rates per target height (the four ``columns``: a, b, validation a,
+    validation b), and a line over all heights (weighted by starts)."""
+    w = table.starts
+    t = [float((table[c] * w).sum() / w.sum()) for c in columns.values()]
+    rows = [
+        [f"{r.target_height:g}", int(r.starts), *(f"{getattr(r, c):.3f}" for c in columns.values())]
+        for r in table.itertuples()
+    ]
+    total = f"Over all heights: {t[0]:.3f} -> {t[1]:.3f} (validation {t[2]:.3f} -> {t[3]:.3f})."
+    return [*_md_table(["target height [m]", "starts", *columns], rows), "", total, ""]
+
+
+def calibration_check_section(check):
+    """The configured Matsuoka values against the prototype, and whether their physics is current."""
+    first = check.iloc[0]
+    if bool(first.physics_current):
+        state = f"They were calibrated for this physics (fingerprint `{first.fingerprint}`)."
+    else:
+        was = f"`{first.calibrated_for}`" if first.calibrated_for else "none"
+        state = (
+            f"They were **not** calibrated for this physics (fingerprint `{first.fingerprint}`, "
+            f"`matsuoka.calibration.calibrated_for` {was}): the search reran (below), its values are "
+            "not in force until copied into the config."
+        )
+    columns = {
+        "prototype": "success_rate_prototype",
+        "configured": "success_rate_configured",
+        "validation prototype": "validation_success_rate_prototype",
+        "validation configured": "validation_success_rate_configured",
+    }
+    return [
+        (
+            "**Calibration of the Matsuoka loop** (`matsuoka/calibration_check.parquet`): the values in "
+            "force (the config's) checked without a search, beside MODEL 8's prototype values: success "
+            "rate from random starts at the default ball and K_low, on the starts a calibration trains "
+            f"on and on fresh validation starts. {state}"
+        ),
+        "",
+        *_rates_table(check, columns),
+    ]
+
+
 def calibration_section(report):
-    w = report.starts
-    tot = lambda c: float((report[c] * w).sum() / w.sum())  # noqa: E731
-    lines = [
+    """The calibration search: the prototype (before) against the search's best (after)."""
+    columns = {
+        "before": "success_rate_before",
+        "after": "success_rate_after",
+        "validation before": "validation_success_rate_before",
+        "validation after": "validation_success_rate_after",
+    }
+    return [
         (
-            "**Calibration of the Matsuoka loop** (`matsuoka/calibration_report.parquet`): success rate "
-            "from random starts at the default ball and K_low, the MODEL 8 prototype values (before) "
-            "against the calibrated ones in `config.yaml` (after), on the starts the optimiser saw and on "
-            "fresh validation starts:"
+            "**Calibration search** (`matsuoka/calibration_report.parquet`; its values, to adopt, in "
+            "`matsuoka/calibrated_values.yaml`): success rate of MODEL 8's prototype values (before) "
+            "against the search's best (after), on the starts the optimiser saw and on fresh validation starts:"
         ),
         "",
+        *_rates_table(report, columns),
     ]
-    lines += _md_table(
-        ["target height [m]", "starts", "before", "after", "validation before", "validation after"],
-        [
-            [
-                f"{r.target_height:g}",
-                int(r.starts),
-                f"{r.success_rate_before:.3f}",
-                f"{r.success_rate_after:.3f}",
-                f"{r.validation_success_rate_before:.3f}",
-                f"{r.validation_success_rate_after:.3f}",
-            ]
-            for r in report.itertuples()
-        ],
-    )
-    lines += [
-        "",
-        (
-            f"Over all heights: {tot('success_rate_before'):.3f} -> {tot('success_rate_after'):.3f} "
-            f"(validation {tot('validation_success_rate_before'):.3f} -> "
-            f"{tot('validation_success_rate_after'):.3f})."
-        ),
-        "",
-    ]
-    return lines
 
 
 def regions_section(summary):
@@ -223,9 +248,16 @@ def findings_markdown(run_dir: str | os.PathLike) -> str:
     theory = _table(run_dir, OUTPUTS["theory_vs_simulation_summary"])
     if theory is not None and len(theory):
         lines += theory_section(theory)
-    cal = _table(run_dir, OUTPUTS["matsuoka_calibration_report"])
-    if cal is not None and len(cal):
-        lines += calibration_section(cal)
+    check = _table(run_dir, OUTPUTS["matsuoka_calibration_check"])
+    if check is not None and len(check):
+        lines += calibration_check_section(check)
+    cal_path = Path(run_dir) / OUTPUTS["matsuoka_calibration_report"]
+    if cal_path.is_file():
+        cal, prov = read_table(cal_path)
+        # a search for other physics (an earlier config of this run) is not this run's
+        searched_for = calibration_fingerprint(prov["bbstudy.config"])
+        if len(cal) and (check is None or searched_for == check.fingerprint.iloc[0]):
+            lines += calibration_section(cal)
     regions = _table(run_dir, OUTPUTS["matsuoka_vs_simplified_summary"])
     if regions is not None and len(regions):
         lines += regions_section(regions)

@@ -9,7 +9,14 @@ import math
 import sys
 
 from bbstudy import stages
-from bbstudy.cli.options import Command, add_config_options, distinct_outputs, output_file, resolve_config
+from bbstudy.cli.options import (
+    Command,
+    UsageError,
+    add_config_options,
+    distinct_outputs,
+    output_file,
+    resolve_config,
+)
 
 __all__ = ["COMMANDS"]
 
@@ -33,10 +40,29 @@ def _add_calibrate(p: argparse.ArgumentParser) -> None:
         type=output_file(".yaml"),
         help="also write the calibrated values (YAML)",
     )
+    p.add_argument(
+        "--check",
+        action="store_true",
+        help="no search: check the configured values (success beside the prototype's, and whether "
+        "they were calibrated for this physics) and write that table to --out",
+    )
 
 
 def _run_calibrate(args: argparse.Namespace) -> int:
     cfg = resolve_config(args)
+    if args.check:
+        for option, path in (("--trials", args.trials), ("--values", args.values)):
+            if path is not None:
+                raise UsageError(option, str(path), "is not written with --check (which writes only --out)")
+        table = stages.matsuoka_calibration_check(None, cfg, args.out, command="calibrate --check")
+        configured = float((table.success_rate_configured * table.starts).sum() / table.starts.sum())
+        state = "current" if bool(table.physics_current.iloc[0]) else "stale (calibrated for other physics)"
+        print(
+            f"configured values: success rate {configured:.3f} over the calibration heights; "
+            f"physics fingerprint {table.fingerprint.iloc[0]}: {state}",
+            file=sys.stderr,
+        )
+        return 0
     distinct_outputs([("--out", args.out), ("--trials", args.trials), ("--values", args.values)])
     _, report, text = stages.matsuoka_calibration(None, cfg, args.out, args.trials, args.values, command="calibrate")
     print(text, end="")

@@ -149,9 +149,13 @@ matsuoka:
     # That was with scipy's warm-up in the fast engine. Since its compiled warm-up (CHANGELOG,
     # Unreleased; release states ~1e-9 apart) the same search finds other values (arm gain 1.142,
     # tonic input 0.643, law gain 0.215, tau ratio 2.487; training 0.900 -> 0.950,
-    # validation 0.800 -> 0.825): not adopted, the values above stay in force (issue 15:
-    # the configured values get their own check). To adopt a result, copy
-    # results/<run>/matsuoka/calibrated_values.yaml here.
+    # validation 0.800 -> 0.825): not adopted, the values above stay in force; their check
+    # on the compiled warm-up (matsuoka/calibration_check) gives 0.975 and 0.900, as when
+    # they were found: the rerun's search ended elsewhere, not higher. To adopt a result, copy
+    # results/<run>/matsuoka/calibrated_values.yaml here (`make calibrate` writes it).
+    calibrated_for: 0a3d69b77f2a  # fingerprint of the physics the values above were calibrated for
+                          # (bbstudy.config.calibration). The rebuild checks them (matsuoka/calibration_check);
+                          # a config whose physics differs reruns the search too (rule matsuoka_calibration)
     trials: 80            # [-]
     startup_trials: 15    # [-] random trials before TPE
     target_heights: [0.3, 0.4, 0.5, 0.6, 0.7]   # [m] the default height range the loop must serve

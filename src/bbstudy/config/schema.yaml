@@ -263,6 +263,7 @@ properties:
           startup_trials: {type: integer, minimum: 0, maximum: 100000, description: "random trials before TPE [-]"}
           target_heights: {type: array, minItems: 1, items: {$ref: "#/$defs/positive"}, description: "heights the loop must serve [m]"}
           starts: {type: integer, minimum: 1, maximum: 100000, description: "random starts per height [-]"}
+          calibrated_for: {type: string, pattern: "^[0-9a-f]{12}$", description: "fingerprint of the physics the configured values were calibrated for (bbstudy.config.calibration); absent: never calibrated"}
           initial:
             type: object
             additionalProperties: false

@@ -72,6 +72,7 @@ OUTPUTS: dict[str, str] = {
     "sensitivity_ratio": "sensitivity/importance_ratio.parquet",
     "sensitivity_partial_dependence": "sensitivity/partial_dependence.parquet",
     "sensitivity_grid": "sensitivity/grid.parquet",
+    "matsuoka_calibration_check": "matsuoka/calibration_check.parquet",
     "matsuoka_calibration_report": "matsuoka/calibration_report.parquet",
     "matsuoka_calibration_trials": "matsuoka/calibration_trials.parquet",
     "matsuoka_calibrated_values": "matsuoka/calibrated_values.yaml",

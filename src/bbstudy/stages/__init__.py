@@ -34,6 +34,7 @@ STAGES: dict[str, str] = {
         ),
         "matsuoka": (
             "matsuoka_calibration",
+            "matsuoka_calibration_check",
             "matsuoka_vs_simplified",
             "matsuoka_floquet",
             "floquet_vs_monte_carlo",

@@ -16,7 +16,7 @@ from bbstudy.io.mcap_log import write_trajectories_mcap
 from bbstudy.io.progress import progress
 from bbstudy.io.tables import read_table, write_table
 from bbstudy.stages.common import PathLike, atomic_outputs, provenance, resolved
-from bbstudy.studies.calibration import calibrate, calibrated_fragment
+from bbstudy.studies.calibration import calibrate, calibrated_fragment, check_calibration
 from bbstudy.studies.experiments import matsuoka_runs
 from bbstudy.studies.floquet import floquet_against_monte_carlo, floquet_table
 from bbstudy.studies.montecarlo import compare_regions
@@ -24,6 +24,7 @@ from bbstudy.studies.montecarlo import compare_regions
 __all__ = [
     "floquet_vs_monte_carlo",
     "matsuoka_calibration",
+    "matsuoka_calibration_check",
     "matsuoka_floquet",
     "matsuoka_trajectories",
     "matsuoka_vs_simplified",
@@ -55,7 +56,7 @@ def matsuoka_calibration(
         best, table, trial_table = calibrate(cfg, progress=update)
     extra = provenance("matsuoka_calibration", command, calibrated=best)
     seed = derived_seed(cfg, "matsuoka_calibration", "optuna")  # the sampler's
-    text = yaml.safe_dump(calibrated_fragment(best), sort_keys=True)
+    text = yaml.safe_dump(calibrated_fragment(best, cfg), sort_keys=True)
     with atomic_outputs(report, trials, values) as (report_tmp, trials_tmp, values_tmp):
         write_table(table, report_tmp, cfg, seed=seed, extra=extra)
         if trials_tmp is not None:
@@ -63,6 +64,19 @@ def matsuoka_calibration(
         if values_tmp is not None:
             Path(values_tmp).write_text(text)
     return best, table, text
+
+
+def matsuoka_calibration_check(
+    stage: Mapping | None, config: Mapping, check: PathLike | None = None, *, command: str | None = None
+) -> pd.DataFrame:
+    """The configured Matsuoka values checked without a search (one pass over the
+    calibration's training and validation starts, beside the prototype's), and whether
+    they were calibrated for this physics; the table, written to ``check`` if given."""
+    cfg = resolved(config, stage)
+    table = check_calibration(cfg)
+    if check is not None:
+        write_table(table, check, cfg, extra=provenance("matsuoka_calibration_check", command))
+    return table
 
 
 def matsuoka_vs_simplified(highest: PathLike, simplified: PathLike, comparison: PathLike, summary: PathLike) -> None:

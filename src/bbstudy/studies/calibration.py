@@ -14,6 +14,7 @@ import pandas as pd
 
 from bbstudy.analysis.success import judge
 from bbstudy.config import derived_seed
+from bbstudy.config.calibration import CALIBRATED_KEYS, calibration_fingerprint
 from bbstudy.engines.fast import param_row, release_states, simulate_fast
 from bbstudy.model.matsuoka import matsuoka_parameters
 from bbstudy.model.parameters import impact_parameters
@@ -22,26 +23,8 @@ from bbstudy.studies.sensitivity import optuna_quiet
 
 log = logging.getLogger(__name__)
 
-#: search-space names -> MatsuokaParameters fields
-FIELDS = {
-    "arm_gain": "arm_gain",
-    "tonic_input": "tonic_input",
-    "law_gain": "law_gain",
-    "period_filter": "period_filter",
-    "tau_ratio": "tau_ratio",
-    "coupling_gain": "coupling_gain",
-    "period_law": "period_law",
-}
-#: config keys of each calibrated field (matsuoka section)
-CONFIG_KEYS = {
-    "arm_gain": ("arm", "gain"),
-    "tonic_input": ("laws", "tonic_input"),
-    "law_gain": ("laws", "gain"),
-    "period_filter": ("laws", "period_filter"),
-    "tau_ratio": ("cpg", "tau_ratio"),
-    "coupling_gain": ("coupling", "gain"),
-    "period_law": ("laws", "period_law"),
-}
+#: search-space names -> MatsuokaParameters fields (the same names)
+FIELDS = {k: k for k in CALIBRATED_KEYS}
 
 
 def batch_runs(cfg, cases, n_bounces=None):
@@ -124,6 +107,65 @@ def calibrate(cfg, progress=None):
         return _calibrate(cfg, progress)
 
 
+def parameters_with(cfg, values):
+    """The Matsuoka parameters of ``cfg`` with the calibrated fields set to ``values``
+    (search-space names; a new ``tau_ratio`` re-measures the CPG's constants)."""
+    mp = matsuoka_parameters(cfg)
+    if "tau_ratio" in values:
+        mp = matsuoka_parameters(cfg, tau_ratio=float(values["tau_ratio"]))
+    return replace(
+        mp, **{FIELDS[k]: (v if isinstance(v, str) else float(v)) for k, v in values.items() if k != "tau_ratio"}
+    )
+
+
+def prototype_values(cfg):
+    """The uncalibrated starting point (``calibration.initial``, MODEL 8's prototype
+    values) of every searched field, the config's value where it names none. Not the
+    values in force (the previous calibration's result): "before" stays "before"."""
+    cal = cfg["matsuoka"]["calibration"]
+    initial = dict(cal.get("initial") or {})
+    current = matsuoka_parameters(cfg)
+    for k in cal["search_space"]:
+        initial.setdefault(k, getattr(current, FIELDS[k]))
+    return initial
+
+
+def check_calibration(cfg):
+    """The configured (in force) Matsuoka values against the prototype, without a search.
+
+    The success rates over the calibration's heights, on the starts a search would train
+    on and on its validation starts, and whether the values were calibrated for this
+    config's physics (``matsuoka.calibration.calibrated_for`` against
+    :func:`bbstudy.config.calibration.calibration_fingerprint`).
+
+    Returns
+    -------
+    DataFrame
+        Per target height: ``starts``, ``success_rate_prototype``,
+        ``success_rate_configured``, ``validation_success_rate_prototype``,
+        ``validation_success_rate_configured``; and in every row ``fingerprint`` (this
+        physics), ``calibrated_for`` (the config's, ``""`` if none) and
+        ``physics_current`` (the two are equal).
+    """
+    cal = cfg["matsuoka"]["calibration"]
+    heights = [float(h) for h in cal["target_heights"]]
+    count = int(cal["starts"])
+    sets = {"prototype": parameters_with(cfg, prototype_values(cfg)), "configured": matsuoka_parameters(cfg)}
+    table = pd.DataFrame({"target_height": heights})
+    for name, mp in sets.items():
+        for prefix, label in (("", "matsuoka_calibration"), ("validation_", "matsuoka_validation")):
+            rates = success_table(cfg, mp, heights, count, label=label)
+            table["starts"] = rates.starts
+            table[f"{prefix}success_rate_{name}"] = rates.success_rate
+    fingerprint = calibration_fingerprint(cfg)
+    calibrated_for = str(cal.get("calibrated_for") or "")
+    table["fingerprint"] = fingerprint
+    table["calibrated_for"] = calibrated_for
+    table["physics_current"] = calibrated_for == fingerprint
+    columns = ["target_height", "starts"] + [f"{p}success_rate_{n}" for p in ("", "validation_") for n in sets]
+    return table[[*columns, "fingerprint", "calibrated_for", "physics_current"]]
+
+
 def _calibrate(cfg, progress):
 
     cal = cfg["matsuoka"]["calibration"]
@@ -131,12 +173,7 @@ def _calibrate(cfg, progress):
     space = cal["search_space"]
 
     def params_of(values):
-        mp = matsuoka_parameters(cfg)
-        if "tau_ratio" in values:
-            mp = matsuoka_parameters(cfg, tau_ratio=float(values["tau_ratio"]))
-        return replace(
-            mp, **{FIELDS[k]: (v if isinstance(v, str) else float(v)) for k, v in values.items() if k != "tau_ratio"}
-        )
+        return parameters_with(cfg, values)
 
     def suggest(trial, k, b):
         if "choices" in b:
@@ -158,12 +195,7 @@ def _calibrate(cfg, progress):
         seed=derived_seed(cfg, "matsuoka_calibration", "optuna"), n_startup_trials=int(cal["startup_trials"])
     )
     study = optuna.create_study(direction="maximize", sampler=sampler)
-    # the uncalibrated starting point (MODEL 8's prototype values), not the config's values
-    # in force (which hold the previous calibration's result): "before" stays "before"
-    initial = dict(cal.get("initial") or {})
-    current = matsuoka_parameters(cfg)
-    for k in space:
-        initial.setdefault(k, getattr(current, FIELDS[k]))
+    initial = prototype_values(cfg)
     base = params_of(initial)
     start = {
         k: (initial[k] if "choices" in space[k] else float(np.clip(initial[k], space[k]["low"], space[k]["high"])))
@@ -202,11 +234,12 @@ def _calibrate(cfg, progress):
     return best, report, trials
 
 
-def calibrated_fragment(best):
-    """The calibrated values as a nested ``matsuoka`` dict (to merge into the config)."""
-    out = {}
+def calibrated_fragment(best, cfg):
+    """The calibrated values as a nested ``matsuoka`` dict (to merge into the config),
+    with ``calibration.calibrated_for``, the fingerprint of the physics of ``cfg``."""
+    out = {"calibration": {"calibrated_for": calibration_fingerprint(cfg)}}
     for k, v in best.items():
-        sec, key = CONFIG_KEYS[k]
+        sec, key = CALIBRATED_KEYS[k]
         out.setdefault(sec, {})[key] = v if isinstance(v, str) else float(v)
     return {"matsuoka": out}
 

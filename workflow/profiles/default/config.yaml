@@ -34,6 +34,7 @@ set-threads:
   floquet_figure: 1
   floquet_vs_monte_carlo: 1
   matsuoka_calibration: 1
+  matsuoka_calibration_check: 1
   matsuoka_floquet: 1
   matsuoka_stability_merge: 1
   matsuoka_stability_shard: 1
@@ -99,6 +100,9 @@ set-resources:
   matsuoka_calibration:  # 254 s, 343 MB
     mem_mb: 700
     runtime: 13
+  matsuoka_calibration_check:  # ~2 s (2 x 2 x 40 runs; not yet measured by profile_resources)
+    mem_mb: 700
+    runtime: 5
   matsuoka_floquet:  # 11 s, 335 MB
     mem_mb: 700
     runtime: 5

@@ -1,0 +1,91 @@
+"""What the Matsuoka calibration depends on: the keys it writes and the fingerprint of the
+physics it was calibrated for (``matsuoka.calibration.calibrated_for``; issue 15).
+
+Design notes: ``docs/design.md``, section ``bbstudy.config.calibration``.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+from collections.abc import Mapping
+from typing import Any
+
+from bbstudy.config import canonical_json
+
+__all__ = ["CALIBRATED_KEYS", "CALIBRATION_PHYSICS", "calibration_current", "calibration_fingerprint"]
+
+#: search-space name -> key path (under ``matsuoka``) of each value the calibration writes
+CALIBRATED_KEYS = {
+    "arm_gain": ("arm", "gain"),
+    "tonic_input": ("laws", "tonic_input"),
+    "law_gain": ("laws", "gain"),
+    "period_filter": ("laws", "period_filter"),
+    "tau_ratio": ("cpg", "tau_ratio"),
+    "coupling_gain": ("coupling", "gain"),
+    "period_law": ("laws", "period_law"),
+}
+
+#: The config the calibration's success depends on, as key paths: the physics of the
+#: ball, racket, arm and contact, the success criterion, how a contact ends, the
+#: Matsuoka loop (less the values it calibrates, see :func:`calibration_fingerprint`),
+#: the release distribution and the heights the loop must serve. Not in it: seeds,
+#: tolerances, the search's own settings (trials, starts, ranges) and what other stages
+#: do with the loop (its region grid, Floquet settings, start counts).
+CALIBRATION_PHYSICS = (
+    ("gravity",),
+    ("ball",),
+    ("racket",),
+    ("arm",),
+    ("impact",),
+    ("success",),
+    ("simulation", "contact_end"),
+    ("matsuoka", "cpg"),
+    ("matsuoka", "arm"),
+    ("matsuoka", "laws"),
+    ("matsuoka", "coupling"),
+    ("matsuoka", "start", "ball_height"),
+    ("matsuoka", "start", "ball_velocity"),
+    ("matsuoka", "start", "height_spread"),
+    ("matsuoka", "start", "velocity_spread"),
+    ("matsuoka", "calibration", "target_heights"),
+)
+
+#: hex digits kept of the SHA-256 (48 bits: a collision needs ~1e7 configs)
+DIGITS = 12
+
+
+def _get(cfg: Mapping, path: tuple[str, ...]) -> Any:
+    node: Any = cfg
+    for key in path:
+        node = node[key]
+    return node
+
+
+def calibration_fingerprint(cfg: Mapping) -> str:
+    """Fingerprint of the physics a calibration of ``cfg`` is made for.
+
+    The values the calibration itself writes (:data:`CALIBRATED_KEYS`) are left out, so
+    adopting its result keeps the fingerprint; any other value in
+    :data:`CALIBRATION_PHYSICS` changes it.
+
+    Parameters
+    ----------
+    cfg : mapping
+        A validated configuration.
+
+    Returns
+    -------
+    fingerprint : str
+        :data:`DIGITS` hex digits of the SHA-256 of the canonical JSON.
+    """
+    picked = {".".join(path): copy.deepcopy(_get(cfg, path)) for path in CALIBRATION_PHYSICS}
+    for section, key in CALIBRATED_KEYS.values():
+        picked[f"matsuoka.{section}"].pop(key, None)
+    return hashlib.sha256(canonical_json(picked).encode("utf-8")).hexdigest()[:DIGITS]
+
+
+def calibration_current(cfg: Mapping) -> bool:
+    """Whether the configured Matsuoka values were calibrated for this config's physics
+    (``matsuoka.calibration.calibrated_for`` equals :func:`calibration_fingerprint`)."""
+    return cfg["matsuoka"]["calibration"].get("calibrated_for") == calibration_fingerprint(cfg)
