@@ -75,6 +75,33 @@ def test_compiled_warm_up_is_near_an_independent_solution(arm_stiffness, target_
     assert np.abs(compiled - ref.initial_states()).max() > 0  # a second integrator, not a copy
 
 
+@pytest.mark.parametrize("tau_ratio", [1.5, 2.0, 2.187646591532477, 2.5, 3.0])
+def test_compiled_cpg_constants_are_the_references(tau_ratio):
+    """The CPG's period and amplitude ratios (the calibration's trials measure them for
+    each tau'/tau) by the compiled DOP853 with event-located crossings against the
+    reference (scipy's DOP853, brentq on its dense output): two integrations and two
+    root searches, one method of measurement (CPG_MEASUREMENT), within 1e-9."""
+    from bbstudy.engines.fast import cpg_constants_fast
+    from bbstudy.model.matsuoka import measure_cpg
+
+    fast = cpg_constants_fast(tau_ratio, 2.5, 2.5)
+    ref = measure_cpg(1.0, 1.0, tau_ratio, 2.5, 2.5)
+    np.testing.assert_allclose(fast, ref, rtol=1e-9, atol=0)
+    assert fast != ref  # a second integrator, not a copy
+
+
+def test_compiled_cpg_constants_without_a_rhythm_are_nan():
+    """w = 2.5 outside (1 + tau/tau', 1 + beta) = (3, 3.5): no oscillation, no period (the
+    reference says so too): the neurons settle where zeta is zero up to round-off, whose
+    sign changes are no crossings."""
+    from bbstudy.engines.fast import cpg_constants_fast
+    from bbstudy.model.matsuoka import measure_cpg
+
+    fast = cpg_constants_fast(0.5, 2.5, 2.5)
+    assert np.isnan(fast[0]) and fast[1] == 0.0
+    np.testing.assert_equal(fast, measure_cpg(1.0, 1.0, 0.5, 2.5, 2.5))
+
+
 def test_fast_integrator_matches_dop853_reference_on_20_random_starts():
     cfg = _cfg()
     st = cfg["matsuoka"]["start"]

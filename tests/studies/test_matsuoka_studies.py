@@ -241,3 +241,20 @@ def test_the_check_measures_the_adopted_values_as_the_search_did():
         np.testing.assert_array_equal(check[mine], report[search], err_msg=mine)
     # the prototype columns do not depend on the values in force
     np.testing.assert_array_equal(check.success_rate_prototype, stale.success_rate_prototype)
+
+
+@pytest.mark.numba
+@pytest.mark.slow
+def test_the_default_search_finds_the_configured_values():
+    """config.yaml says its Matsuoka values are what the default calibration finds: the
+    search (80 trials, ~20 s) returns them, with their fingerprint. A change of the engine
+    or model that moves the search fails here: rerun `make calibrate` and decide."""
+    from bbstudy.config import merge_config
+    from bbstudy.studies.calibration import calibrate, calibrated_fragment
+
+    cfg = _cfg()
+    best, report, _ = calibrate(cfg)
+    assert merge_config(cfg, calibrated_fragment(best, cfg)) == cfg
+    w = report.starts
+    assert (report.success_rate_after * w).sum() / w.sum() == pytest.approx(0.975)
+    assert (report.validation_success_rate_after * w).sum() / w.sum() == pytest.approx(0.9)

@@ -146,12 +146,13 @@ matsuoka:
     #  2. this focused search (the ranges below, 80 trials) found the values above: success over
     #     the 40 training starts 0.900 -> 0.975, over 40 fresh validation starts 0.800 -> 0.900
     #     (report table results/<run>/matsuoka/calibration_report.parquet).
-    # That was with scipy's warm-up in the fast engine. Since its compiled warm-up (CHANGELOG,
-    # Unreleased; release states ~1e-9 apart) the same search finds other values (arm gain 1.142,
-    # tonic input 0.643, law gain 0.215, tau ratio 2.487; training 0.900 -> 0.950,
-    # validation 0.800 -> 0.825): not adopted, the values above stay in force; their check
-    # on the compiled warm-up (matsuoka/calibration_check) gives 0.975 and 0.900, as when
-    # they were found: the rerun's search ended elsewhere, not higher. To adopt a result, copy
+    # That was with scipy's warm-up and CPG constants in the fast engine. Rerun with both
+    # compiled (issue 15: compiled warm-up, cpg_constants_fast for each trial's tau ratio;
+    # the report's tables keep the reference constants) the search returns these values again,
+    # to the last digit, with the same success rates; between the two changes (compiled
+    # warm-up, scipy's constants) it had ended elsewhere, lower (training 0.950, validation
+    # 0.825); tests/studies/test_matsuoka_studies.py holds it to that. The rebuild checks the
+    # values in force (matsuoka/calibration_check). To adopt a result, copy
     # results/<run>/matsuoka/calibrated_values.yaml here (`make calibrate` writes it).
     calibrated_for: 0a3d69b77f2a  # fingerprint of the physics the values above were calibrated for
                           # (bbstudy.config.calibration). The rebuild checks them (matsuoka/calibration_check);

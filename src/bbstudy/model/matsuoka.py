@@ -47,7 +47,34 @@ def oscillates(tau_ratio, beta, w):
     return 1.0 + 1.0 / tau_ratio < w < 1.0 + beta
 
 
-def cpg_alone(tau, c, tau_ratio, beta, w, duration, initial=(0.1, 0.0, 0.0, 0.0), rtol=1e-11, atol=1e-12):
+#: How :func:`measure_cpg` measures the CPG's constants (and the fast engine's
+#: ``cpg_constants_fast`` the same way): from ``initial`` (times c), ``settle`` nominal
+#: periods of 12 tau, then the crossings over ``periods`` more; the amplitude on
+#: ``samples`` points of the last period; DOP853 at ``rtol``, ``atol``; no rhythm when
+#: the amplitude is below ``min_amplitude``.
+CPG_MEASUREMENT = {
+    "initial": (0.1, 0.0, 0.0, 0.0),
+    "nominal_period": 12.0,
+    "settle": 40,
+    "periods": 40,
+    "samples": 20001,
+    "min_amplitude": 1e-6,  # [c] below it zeta does not oscillate: (nan, 0)
+    "rtol": 1e-11,
+    "atol": 1e-12,
+}
+
+
+def cpg_alone(
+    tau,
+    c,
+    tau_ratio,
+    beta,
+    w,
+    duration,
+    initial=CPG_MEASUREMENT["initial"],
+    rtol=CPG_MEASUREMENT["rtol"],
+    atol=CPG_MEASUREMENT["atol"],
+):
     """Integrate the CPG alone (DOP853, at most :data:`~bbstudy.model.integration.MAX_STEPS_CPG`
     steps); returns the dense solution (``status`` -1 if it failed)."""
 
@@ -66,7 +93,7 @@ def cpg_alone(tau, c, tau_ratio, beta, w, duration, initial=(0.1, 0.0, 0.0, 0.0)
     )
 
 
-def measure_cpg(tau, c, tau_ratio, beta, w, periods=40, settle=40):
+def measure_cpg(tau, c, tau_ratio, beta, w, periods=CPG_MEASUREMENT["periods"], settle=CPG_MEASUREMENT["settle"]):
     """Period [s] and amplitude of ``zeta`` of the CPG alone; (nan, 0) without oscillation.
 
     The period is the mean spacing of the upward zero crossings of ``zeta`` over the last
@@ -74,7 +101,7 @@ def measure_cpg(tau, c, tau_ratio, beta, w, periods=40, settle=40):
     ``(nan, nan)`` when the integration fails (its step limit: CPG constants so extreme
     that the neurons are stiff).
     """
-    nominal = 12.0 * tau
+    nominal = CPG_MEASUREMENT["nominal_period"] * tau
     T = (settle + periods) * nominal
     sol = cpg_alone(tau, c, tau_ratio, beta, w, T)
     if sol.status != 0:
@@ -83,7 +110,7 @@ def measure_cpg(tau, c, tau_ratio, beta, w, periods=40, settle=40):
     Y = sol.sol(t)
     zeta = np.maximum(Y[0], 0) - np.maximum(Y[1], 0)
     amp = 0.5 * (zeta.max() - zeta.min())
-    if amp < 1e-6 * max(abs(c), 1e-300):
+    if amp < CPG_MEASUREMENT["min_amplitude"] * max(abs(c), 1e-300):
         return np.nan, 0.0
     # refine each upward crossing of zeta on the dense solution
     idx = np.nonzero((zeta[:-1] < 0) & (zeta[1:] >= 0))[0]
@@ -96,7 +123,7 @@ def measure_cpg(tau, c, tau_ratio, beta, w, periods=40, settle=40):
 
     tc = np.array([brentq(z, t[i], t[i + 1], xtol=1e-14 * T) for i in idx])
     # fine amplitude: maximum of zeta over one period on a dense grid
-    tt = np.linspace(tc[-2], tc[-1], 20001)
+    tt = np.linspace(tc[-2], tc[-1], CPG_MEASUREMENT["samples"])
     Z = sol.sol(tt)
     zz = np.maximum(Z[0], 0) - np.maximum(Z[1], 0)
     return float(np.mean(np.diff(tc))), float(0.5 * (zz.max() - zz.min()))
@@ -163,11 +190,12 @@ class MatsuokaParameters:
     target_height: float
 
 
-def matsuoka_parameters(cfg, **replacements):
+def matsuoka_parameters(cfg, constants=None, **replacements):
     """:class:`MatsuokaParameters` from a config with a ``matsuoka`` section.
 
     ``replacements`` override fields (``target_height``, ``law_gain``, ``tau_ratio``, ...);
-    ``period_ratio`` and ``amplitude_ratio`` are measured for the CPG constants in force.
+    ``period_ratio`` and ``amplitude_ratio`` are measured for the CPG constants in force,
+    by ``constants(tau_ratio, beta, w)`` (default :func:`cpg_constants`, the reference).
     """
     m = cfg["matsuoka"]
     cp, arm, laws = m["cpg"], m["arm"], m["laws"]
@@ -195,7 +223,8 @@ def matsuoka_parameters(cfg, **replacements):
             f"the CPG does not oscillate: w = {fields['w']:g} is outside "
             f"(1 + tau/tau', 1 + beta) = ({1 + 1 / fields['tau_ratio']:g}, {1 + fields['beta']:g})"
         )
-    fields["period_ratio"], fields["amplitude_ratio"] = cpg_constants(fields["tau_ratio"], fields["beta"], fields["w"])
+    measure = cpg_constants if constants is None else constants
+    fields["period_ratio"], fields["amplitude_ratio"] = measure(fields["tau_ratio"], fields["beta"], fields["w"])
     if fields["period_law"] not in PERIOD_LAWS:
         raise ValueError(f"period_law {fields['period_law']!r} is not one of {PERIOD_LAWS}")
     if fields["schedule"] not in SCHEDULES:

@@ -15,7 +15,7 @@ import pandas as pd
 from bbstudy.analysis.success import judge
 from bbstudy.config import derived_seed
 from bbstudy.config.calibration import CALIBRATED_KEYS, calibration_fingerprint
-from bbstudy.engines.fast import param_row, release_states, simulate_fast
+from bbstudy.engines.fast import cpg_constants_fast, param_row, release_states, simulate_fast
 from bbstudy.model.matsuoka import matsuoka_parameters
 from bbstudy.model.parameters import impact_parameters
 from bbstudy.studies.grids import random_releases
@@ -107,12 +107,13 @@ def calibrate(cfg, progress=None):
         return _calibrate(cfg, progress)
 
 
-def parameters_with(cfg, values):
+def parameters_with(cfg, values, constants=None):
     """The Matsuoka parameters of ``cfg`` with the calibrated fields set to ``values``
-    (search-space names; a new ``tau_ratio`` re-measures the CPG's constants)."""
+    (search-space names; a new ``tau_ratio`` re-measures the CPG's constants, by
+    ``constants``: see :func:`bbstudy.model.matsuoka.matsuoka_parameters`)."""
     mp = matsuoka_parameters(cfg)
     if "tau_ratio" in values:
-        mp = matsuoka_parameters(cfg, tau_ratio=float(values["tau_ratio"]))
+        mp = matsuoka_parameters(cfg, constants, tau_ratio=float(values["tau_ratio"]))
     return replace(
         mp, **{FIELDS[k]: (v if isinstance(v, str) else float(v)) for k, v in values.items() if k != "tau_ratio"}
     )
@@ -172,8 +173,8 @@ def _calibrate(cfg, progress):
     heights = [float(h) for h in cal["target_heights"]]
     space = cal["search_space"]
 
-    def params_of(values):
-        return parameters_with(cfg, values)
+    def params_of(values, constants=None):
+        return parameters_with(cfg, values, constants)
 
     def suggest(trial, k, b):
         if "choices" in b:
@@ -183,7 +184,9 @@ def _calibrate(cfg, progress):
     def objective(trial):
         values = {k: suggest(trial, k, b) for k, b in space.items()}
         try:
-            mp = params_of(values)
+            # a trial's new tau'/tau: the CPG's constants measured compiled (the reference's
+            # method, ~100x faster, the same to ~1e-10); the report's tables use the reference
+            mp = params_of(values, cpg_constants_fast)
         except ValueError as exc:  # e.g. a CPG that cannot oscillate: the trial fails, with why
             trial.set_user_attr("failure_reason", str(exc))
             raise

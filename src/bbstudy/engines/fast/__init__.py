@@ -28,10 +28,21 @@ if "numba" in sys.modules:  # imported before bbstudy: its config was read witho
 from bbstudy.engines.fast.kernels import NY, PARAM_NAMES  # noqa: E402  # after NUMBA_CACHE_DIR is set
 from bbstudy.engines.fast.loop import (  # noqa: E402  # after NUMBA_CACHE_DIR is set
     FastRuns,
+    cpg_constants_fast,
     param_row,
     release_states,
     run_starts,
     simulate_fast,
 )
 
-__all__ = ["CACHE_DIR", "NY", "PARAM_NAMES", "FastRuns", "param_row", "release_states", "run_starts", "simulate_fast"]
+__all__ = [
+    "CACHE_DIR",
+    "NY",
+    "PARAM_NAMES",
+    "FastRuns",
+    "cpg_constants_fast",
+    "param_row",
+    "release_states",
+    "run_starts",
+    "simulate_fast",
+]

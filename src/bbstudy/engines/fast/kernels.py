@@ -83,14 +83,16 @@ _NF = _dop.INTERPOLATOR_POWER  # 7
 
 # phases (state layouts of the reference simulator)
 FLIGHT_PHASE, CONTACT_PHASE, WARMUP_PHASE = 0, 1, 2  # warm-up: the generator alone, ball at rest
-# events: contact start (flight, down), apex (flight, down), separation (contact, up)
-EV_CONTACT, EV_APEX, EV_SEPARATION = 0, 1, 2
+CPG_PHASE = 3  # the CPG's four neurons alone (bbstudy.model.matsuoka.cpg_alone), for its constants
+# events: contact start (flight, down), apex (flight, down), separation (contact, up),
+# zeta = max(u1, 0) - max(u2, 0) crossing zero upwards (CPG phase)
+EV_CONTACT, EV_APEX, EV_SEPARATION, EV_ZETA_UP = 0, 1, 2, 3
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _gen(s, o, c, tau, v_b, P, out, q):
-    """Generator derivatives (bbstudy.model.matsuoka.generator_rhs) of s = y[o:o+8] into out[q:q+8]."""
-    u1, u2, v1, v2, x_u, v_u, e, ed = s[o], s[o + 1], s[o + 2], s[o + 3], s[o + 4], s[o + 5], s[o + 6], s[o + 7]
+def _cpg(s, o, c, tau, v_b, P, out, q):
+    """CPG derivatives (bbstudy.model.matsuoka.cpg_rhs) of s[o:o+4] into out[q:q+4]; returns zeta."""
+    u1, u2, v1, v2 = s[o], s[o + 1], s[o + 2], s[o + 3]
     s1 = P[KAP] * v_b / np.sqrt(2.0 * P[G_] * P[HP])
     y1 = max(0.0, u1)
     y2 = max(0.0, u2)
@@ -99,7 +101,14 @@ def _gen(s, o, c, tau, v_b, P, out, q):
     out[q + 1] = (c - u2 - P[BETA] * v2 - P[W_] * y1 - s1) / tau
     out[q + 2] = (-v1 + y1) / taup
     out[q + 3] = (-v2 + y2) / taup
-    zeta = y1 - y2
+    return y1 - y2
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _gen(s, o, c, tau, v_b, P, out, q):
+    """Generator derivatives (bbstudy.model.matsuoka.generator_rhs) of s = y[o:o+8] into out[q:q+8]."""
+    zeta = _cpg(s, o, c, tau, v_b, P, out, q)
+    x_u, v_u, e, ed = s[o + 4], s[o + 5], s[o + 6], s[o + 7]
     out[q + 4] = v_u
     a_u = (P[KF] * (P[GAIN] * zeta - x_u) - P[CR] * v_u) / P[MR]
     out[q + 5] = a_u
@@ -119,6 +128,8 @@ def _rhs(y, phase, c, tau, P, out):
         _gen(y, 2, c, tau, y[1], P, out, 2)
     elif phase == WARMUP_PHASE:
         _gen(y, 0, c, tau, 0.0, P, out, 0)
+    elif phase == CPG_PHASE:
+        _cpg(y, 0, c, tau, 0.0, P, out, 0)
     else:
         x_b, x_r, v_b, v_r = y[0], y[1], y[2], y[3]
         a_u = _gen(y, 4, c, tau, v_b, P, out, 4)
@@ -136,6 +147,8 @@ def _event(kind, y, P):
         return y[1]
     if kind == EV_CONTACT:
         return y[0] - P[R_] - (y[6] + y[8])
+    if kind == EV_ZETA_UP:
+        return max(y[0], 0.0) - max(y[1], 0.0)
     return y[0] - y[1] - P[R_]
 
 
@@ -340,7 +353,7 @@ def _segment(t0, y0, n, phase, c, tau, P, t_bound, ev0, ev1, rtol, atol, yout):
     _rhs(y, phase, c, tau, P, f)
     t = t0
     h_abs = _initial_step(y, f, n, phase, c, tau, P, abs(t_bound - t0), rtol, atol, tmp, f1)
-    dir0 = -1.0 if ev0 != EV_SEPARATION else 1.0
+    dir0 = 1.0 if ev0 >= EV_SEPARATION else -1.0  # separation and zeta cross upwards, the others down
     dir1 = -1.0
     g0 = _event(ev0, y, P) if ev0 >= 0 else 0.0
     g1 = _event(ev1, y, P) if ev1 >= 0 else 0.0
@@ -541,6 +554,60 @@ def _warm_generator(s0, c, tau, P, duration, rtol, atol, out):
     if res != 1:
         for j in range(N_STATES):
             out[j] = np.nan
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _cpg_crossings(s0, P, t_settle, t_end, skip, rtol, atol, crossings, states):
+    """Upward zero crossings of zeta of the CPG alone (tau = c = 1) in ``(t_settle, t_end]``:
+    DOP853 from ``s0`` at t = 0, then from each crossing (brentq on the dense output)
+    ``skip`` without events (no crossing found twice) and on to the next. Fills
+    ``crossings`` and the states there ``states``; returns their number, -1 on failure."""
+    y = np.empty(4)
+    out = np.empty(4)
+    res, t, _ = _segment(0.0, s0, 4, CPG_PHASE, 1.0, 1.0, P, t_settle, -1, -1, rtol, atol, out)
+    if res != 1:
+        return -1
+    for j in range(4):
+        y[j] = out[j]
+    k = 0
+    while k < crossings.size:
+        res, t_hit, _ = _segment(t, y, 4, CPG_PHASE, 1.0, 1.0, P, t_end, EV_ZETA_UP, -1, rtol, atol, out)
+        if res == 2:
+            return -1
+        if res == 1:
+            return k
+        crossings[k] = t_hit
+        for j in range(4):
+            states[k, j] = out[j]
+            y[j] = out[j]
+        k += 1
+        res, t, _ = _segment(t_hit, y, 4, CPG_PHASE, 1.0, 1.0, P, min(t_hit + skip, t_end), -1, -1, rtol, atol, out)
+        if res != 1:
+            return -1
+        for j in range(4):
+            y[j] = out[j]
+        if t >= t_end:
+            return k
+    return k
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _cpg_zeta(s0, ts, P, rtol, atol, zs):
+    """zeta of the CPG alone (tau = c = 1) at the times ``ts`` from ``s0`` at ``ts[0]``:
+    one DOP853 segment to each next time (steps far below the tolerances' size)."""
+    y = np.empty(4)
+    out = np.empty(4)
+    for j in range(4):
+        y[j] = s0[j]
+    zs[0] = max(y[0], 0.0) - max(y[1], 0.0)
+    for i in range(1, ts.size):
+        res, _t, _ = _segment(ts[i - 1], y, 4, CPG_PHASE, 1.0, 1.0, P, ts[i], -1, -1, rtol, atol, out)
+        if res != 1:
+            zs[i] = np.nan
+            return
+        for j in range(4):
+            y[j] = out[j]
+        zs[i] = max(y[0], 0.0) - max(y[1], 0.0)
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")

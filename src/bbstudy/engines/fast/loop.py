@@ -9,10 +9,20 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from bbstudy.engines.fast.kernels import _EPS, _LAW_CODES, _P, NY, PARAM_NAMES, _run_batch, _warm_generator
+from bbstudy.engines.fast.kernels import (
+    _EPS,
+    _LAW_CODES,
+    _P,
+    NY,
+    PARAM_NAMES,
+    _cpg_crossings,
+    _cpg_zeta,
+    _run_batch,
+    _warm_generator,
+)
 from bbstudy.model import integration
 from bbstudy.model.contact import contact_defined
-from bbstudy.model.matsuoka import N_STATES, MatsuokaParameters, initial_tau
+from bbstudy.model.matsuoka import CPG_MEASUREMENT, N_STATES, MatsuokaParameters, initial_tau
 
 #: rtol = atol of the compiled warm-up. The reference warms up at 1e-12, but the 5 s
 #: warm-up is ill-conditioned, and there the compiled DOP853 lands ~17x farther from the
@@ -198,3 +208,37 @@ def run_starts(mp, impact, x_b0, v_b0, n_bounces, contact_end="separation", rtol
     return simulate_fast(
         Y0, c0, tau0, param_row(mp, impact, contact_end), n_bounces, rtol=rtol, atol=atol, t0=mp.warmup
     )
+
+
+@functools.lru_cache(maxsize=256)
+def cpg_constants_fast(tau_ratio: float, beta: float, w: float) -> tuple[float, float]:
+    """``(P, a)``, the CPG's period / tau and amplitude of zeta / c, as
+    :func:`bbstudy.model.matsuoka.cpg_constants` measures them (the same start, settling
+    time, window, tolerances and sampling of the last period, :data:`CPG_MEASUREMENT`),
+    on the compiled DOP853 with the crossings found as events: ~100x faster, the same
+    numbers to ~1e-10 (tests/engines/test_fast.py). ``(nan, 0)`` without a rhythm (the
+    amplitude below ``min_amplitude``), ``(nan, nan)`` when the integration fails or zeta
+    crosses zero fewer than three times.
+    """
+    m = CPG_MEASUREMENT
+    nominal = m["nominal_period"]
+    p = np.zeros(len(PARAM_NAMES))
+    p[_P["g"]], p[_P["target"]] = 1.0, 1.0  # the coupling term's scale: off (gain 0), finite
+    p[_P["tau_ratio"]], p[_P["beta"]], p[_P["w"]] = float(tau_ratio), float(beta), float(w)
+    p[_P["max_steps"]] = float(integration.MAX_STEPS_CPG)
+    s0 = np.array(m["initial"], dtype=float)
+    t_end = (m["settle"] + m["periods"]) * nominal
+    crossings = np.empty(4 * m["periods"])
+    states = np.empty((crossings.size, 4))
+    # after each crossing a tenth of a nominal period without events: shorter than any
+    # period, long enough that the crossing just found is not found again
+    k = _cpg_crossings(s0, p, m["settle"] * nominal, t_end, 0.1 * nominal, m["rtol"], m["atol"], crossings, states)
+    if k < 3:
+        return np.nan, np.nan
+    ts = np.linspace(crossings[k - 2], crossings[k - 1], m["samples"])
+    zs = np.empty(ts.size)
+    _cpg_zeta(states[k - 2].copy(), ts, p, m["rtol"], m["atol"], zs)
+    amplitude = float(0.5 * (zs.max() - zs.min()))
+    if not amplitude >= m["min_amplitude"]:  # round-off crossing zero, or NaN: no rhythm
+        return np.nan, 0.0 if np.isfinite(amplitude) else np.nan
+    return float(np.mean(np.diff(crossings[:k]))), amplitude

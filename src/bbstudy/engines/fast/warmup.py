@@ -34,8 +34,9 @@ def kernels_fingerprint(path: str | Path | None = None) -> dict[str, str]:
 
 def warm_up() -> dict[str, Any]:
     """Compile (or load from the cache) every kernel for the signature of
-    :func:`~bbstudy.engines.fast.simulate_fast`, on an empty batch, and the warm-up
-    kernel of :func:`~bbstudy.engines.fast.loop.warmup_states` over no time (nothing runs).
+    :func:`~bbstudy.engines.fast.simulate_fast`, on an empty batch, and the kernels of
+    :func:`~bbstudy.engines.fast.loop.warmup_states` and
+    :func:`~bbstudy.engines.fast.cpg_constants_fast` over no time (nothing runs).
 
     Returns
     -------
@@ -47,7 +48,11 @@ def warm_up() -> dict[str, Any]:
     simulate_fast(np.zeros((0, NY)), np.zeros(0), np.zeros(0), np.zeros((0, len(PARAM_NAMES))), 1)
     # the warm-up kernel, with the argument types of loop.warmup_states, over no time
     kernels._warm_generator(np.zeros(NY - 2), 1.0, 1.0, np.zeros(len(PARAM_NAMES)), 0.0, 1e-12, 1e-12, np.empty(NY - 2))
-    compiled = (kernels._run_batch, kernels._warm_generator)
+    # the CPG measurement of loop.cpg_constants_fast, with its argument types, over no time
+    p = np.ones(len(PARAM_NAMES))
+    kernels._cpg_crossings(np.zeros(4), p, 0.0, 0.0, 0.0, 1e-11, 1e-12, np.empty(0), np.empty((0, 4)))
+    kernels._cpg_zeta(np.zeros(4), np.zeros(1), p, 1e-11, 1e-12, np.empty(1))
+    compiled = (kernels._run_batch, kernels._warm_generator, kernels._cpg_crossings, kernels._cpg_zeta)
     hits = sum(sum(k.stats.cache_hits.values()) for k in compiled)
     misses = sum(sum(k.stats.cache_misses.values()) for k in compiled)
     return {
