@@ -131,3 +131,95 @@ def test_fast_integrator_matches_dop853_reference_on_20_random_starts():
     assert np.isfinite(apex[ok][:, -cfg["success"]["judged"] :]).all()
     diff = np.nanmax(np.abs(apex[ok] - fast[ok]), axis=1)
     assert diff.max() < 1e-6, diff
+
+
+# ------------------------------------------------------------------ early stop
+
+
+def _bound(apex, states, k, n, target=0.5, tol=0.02, judged=10, window=4, ratio=0.9):
+    from bbstudy.engines.fast.kernels import _settled_bound
+
+    return _settled_bound(apex, states, k, n, target, tol, judged, window, ratio)
+
+
+def _geometric(q, n=30, amplitude=0.1, target=0.5):
+    """Apex states z_k = z* + amplitude q^k (12 coordinates, the apex first)."""
+    k = np.arange(n, dtype=float)
+    states = np.tile(np.linspace(0.1, 1.2, 12), (n, 1)) + amplitude * (q**k)[:, None]
+    states[:, 0] = target + amplitude * q**k
+    return states[:, 0].copy(), states
+
+
+def test_the_settled_bound_holds_on_a_contracting_sequence():
+    """On z_k = z* + a q^k: once it says settled, every later apex is within its bound,
+    and the bound is within the tolerance."""
+    apex, states = _geometric(0.8)
+    n = apex.size
+    found = [k for k in range(n) if _bound(apex, states, k, n) >= 0]
+    assert found, "a geometric sequence inside the tolerance settles"
+    k = found[0]
+    bound = _bound(apex, states, k, n)
+    assert 0 < bound <= 0.02
+    assert np.abs(apex[k + 1 :] - 0.5).max() <= bound
+    assert _bound(apex, states, k - 1, n) < 0  # the first apex that qualifies, not earlier
+
+
+@pytest.mark.parametrize("case", ["too_early", "slow", "growing", "judged_miss", "nan", "far"])
+def test_the_settled_bound_refuses(case):
+    """Each condition of the rule, broken alone, keeps the run going (-1)."""
+    apex, states = _geometric(0.8)
+    n, k = apex.size, 25
+    assert _bound(apex, states, k, n) >= 0  # the unbroken case settles at k
+    if case == "too_early":
+        k = 7  # fewer than 2 windows of apexes
+    elif case == "slow":
+        apex, states = _geometric(0.99)  # blocks contract by 0.96 > ratio 0.9
+    elif case == "growing":
+        apex, states = _geometric(1.05, amplitude=1e-4)
+    elif case == "judged_miss":
+        apex[22] = 0.53  # a judged bounce (20..29) already off target (its state unchanged)
+    elif case == "nan":
+        states[20, 3] = np.nan  # a flight without an apex
+    elif case == "far":
+        apex, states = _geometric(0.8, amplitude=3.0)  # contracting, but 4 cm away before the judged ones
+        k = 19
+    assert _bound(apex, states, k, n) < 0
+
+
+def test_stopped_runs_keep_the_full_runs_verdicts_and_bounds():
+    """A sample of Fig. 7 runs (three masses, both stiffnesses, heights across the grid,
+    10 releases) stopped once settled: each the same run as the full one up to its stop,
+    and here the full runs' verdicts and every later apex within the reported bound. The
+    rule assumes the contraction goes on, which a run drifting off a slowly unstable
+    orbit breaks: on the whole default grid 23 of 35 400 verdicts differ
+    (benchmarks/early_stop.py), so the early stop is off by default."""
+    from dataclasses import replace
+
+    from bbstudy.model.matsuoka import matsuoka_parameters
+    from bbstudy.model.parameters import impact_parameters
+    from bbstudy.studies.calibration import batch_runs
+    from bbstudy.studies.grids import random_releases
+
+    cfg = _cfg()
+    base = matsuoka_parameters(cfg)
+    cases = []
+    for m in (0.02, 0.1, 0.3):
+        x0, v0 = random_releases(cfg, "matsuoka_starts", m, 10, 0)
+        for k in (25.0, 1025.0):
+            impact = impact_parameters(cfg, arm_stiffness=k, ball_mass=m)
+            cases += [(replace(base, target_height=h), impact, x0, v0) for h in (0.3, 1.0, 1.8, 2.6)]
+    full, idx = batch_runs(cfg, cases)
+    early, _ = batch_runs(cfg, cases, settle=True)
+    h = np.array([c[0].target_height for c in cases])[idx]
+    succ = cfg["success"]
+    o_full, _ = judge(full.apex, full.status, h, succ["judged"], succ["tolerance"])
+    o_early, worst = judge(early.apex, early.status, h, succ["judged"], succ["tolerance"], early.settled)
+    assert list(o_early) == list(o_full)
+    stopped = np.flatnonzero(early.stopped >= 0)
+    assert stopped.size >= 40 and (early.stopped[stopped] < succ["bounces"] - 1).all()
+    for i in stopped:
+        k = early.stopped[i]
+        np.testing.assert_array_equal(early.apex[i, : k + 1], full.apex[i, : k + 1])  # the same run up to the stop
+        assert np.isnan(early.apex[i, k + 1 :]).all()
+        assert np.abs(full.apex[i, k + 1 :] - h[i]).max() <= early.settled[i] <= succ["tolerance"]
+    assert (worst[stopped] <= succ["tolerance"]).all()

@@ -42,6 +42,28 @@ def test_matsuoka_stability_region_does_not_depend_on_the_shards():
     pd.testing.assert_frame_equal(mine, one.reset_index(drop=True))
 
 
+@pytest.mark.numba
+def test_matsuoka_region_is_the_same_with_and_without_the_early_stop():
+    """matsuoka.stability_region.stop_settled reaches the runs (fewer bounces) and, on
+    these points, changes no row of the tables (on the whole default grid it changes 23
+    of 35 400 verdicts, benchmarks/early_stop.py, so it is off by default)."""
+    from bbstudy.studies.montecarlo import matsuoka_stability_region as stability_region
+
+    cfg = _cfg()
+    section = cfg["matsuoka"]["stability_region"]
+    section["target_height"] = {"start": 0.3, "stop": 1.5, "num": 3}
+    section["extension"] = {"ceiling": 2.5, "step": 0.5}
+    cfg["matsuoka"]["start"]["count"] = 4
+    cfg["uncertainty"]["replicates"] = 1
+    assert not section["stop_settled"]
+    full = stability_region(cfg, [0.05, 0.2])
+    section["stop_settled"] = True
+    early = stability_region(cfg, [0.05, 0.2])
+    assert early[0].successes.sum() > 0
+    for a, b in zip(early, full, strict=True):
+        pd.testing.assert_frame_equal(a, b)
+
+
 def test_matsuoka_replicates_draw_their_own_releases():
     from bbstudy.config import derived_seed
     from bbstudy.studies.grids import random_releases

@@ -70,6 +70,22 @@ def test_judge_reports_reasons(default_config):
     assert worst[1] == pytest.approx(0.03)
 
 
+def test_judge_takes_a_settled_run_as_a_success():
+    """A run stopped early (its later apexes NaN, their status OK) with a bound within the
+    tolerance succeeds, its worst error the larger of the bound and the judged errors
+    before the stop; without the bound the same row is off target (NaN apexes)."""
+    apex = np.array([[0.5] * 15 + [np.nan] * 5, [0.5] * 20])
+    apex[0, 12:15] = 0.51  # judged bounces 10..19: 10-14 simulated, 15-19 not
+    status = np.zeros((2, 20), dtype=int)
+    settled = np.array([0.015, np.nan])
+    outcome, worst = judge(apex, status, 0.5, 10, 0.02, settled)
+    assert list(outcome) == ["success", "success"]
+    assert worst[0] == pytest.approx(0.015) and worst[1] == 0.0
+    settled[0] = 0.005
+    assert judge(apex, status, 0.5, 10, 0.02, settled)[1][0] == pytest.approx(0.01)  # a judged error before
+    assert judge(apex, status, 0.5, 10, 0.02)[0][0] == "off_target"
+
+
 def test_region_is_the_same_in_one_shard_or_four(small_config):
     masses = linear_grid(small_config["stability_region"]["ball_mass"])
     whole, hi_whole = stability_region(small_config, masses)

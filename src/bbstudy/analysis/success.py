@@ -13,7 +13,7 @@ OFF_TARGET = "off_target"
 OUTCOMES = ("success", OFF_TARGET, *(st.NAMES[c] for c in sorted(st.NAMES) if c != st.OK))
 
 
-def judge(apex, status, target_height, judged, tolerance):
+def judge(apex, status, target_height, judged, tolerance, settled=None):
     """Outcome of each run (MODEL.md 7).
 
     Parameters
@@ -25,6 +25,11 @@ def judge(apex, status, target_height, judged, tolerance):
         Number of final bounces judged.
     tolerance : float
         [m].
+    settled : ndarray (N,), optional
+        [m] Runs stopped early (``bbstudy.engines.fast.simulate_fast``'s ``settle``): a
+        finite value bounds every apex after the stop, within ``tolerance`` of the target;
+        NaN for a run simulated to the end. A settled run succeeds; its worst error is the
+        larger of that bound and the judged errors before the stop.
 
     Returns
     -------
@@ -36,6 +41,10 @@ def judge(apex, status, target_height, judged, tolerance):
     final = status[:, -1]
     err = np.abs(apex[:, -judged:] - np.asarray(target_height, float).reshape(-1, 1))
     worst = err.max(axis=1)
+    if settled is not None:
+        early = np.isfinite(settled)
+        before = np.where(np.isnan(err), -np.inf, err).max(axis=1)  # the judged apexes before the stop
+        worst = np.where(early, np.maximum(settled, before), worst)
     outcome = np.where(
         final != st.OK,
         np.vectorize(st.name, otypes=[object])(final),

@@ -27,10 +27,12 @@ log = logging.getLogger(__name__)
 FIELDS = {k: k for k in CALIBRATED_KEYS}
 
 
-def batch_runs(cfg, cases, n_bounces=None):
+def batch_runs(cfg, cases, n_bounces=None, settle=False):
     """Fast runs of several ``(mp, impact, x_b0 array, v_b0 array)`` cases in one batch.
 
-    Returns ``(runs, case_index)`` with one row per start.
+    ``settle``: stop each run once its success is decided (``simulate_fast``'s ``settle``,
+    with the config's success tolerance and judged bounces). Returns ``(runs,
+    case_index)`` with one row per start.
     """
     n = int(n_bounces or cfg["success"]["bounces"])
     contact_end = cfg["simulation"]["contact_end"]
@@ -52,6 +54,7 @@ def batch_runs(cfg, cases, n_bounces=None):
         rtol=cfg["simulation"]["rtol"],
         atol=cfg["simulation"]["atol"],
         t0=np.concatenate(W),
+        settle=(cfg["success"]["tolerance"], cfg["success"]["judged"]) if settle else None,
     )
     return runs, np.concatenate(idx)
 

@@ -493,11 +493,11 @@ def matsuoka_stability_region(cfg, ball_masses, progress=None):
         rep = np.repeat(np.asarray(reps, np.int64), count)
         impact = impact_parameters(cfg, arm_stiffness=k, ball_mass=float(m))
         cases = [(replace(base, target_height=float(h)), impact, x0, v0) for h in heights]
-        runs, idx = batch_runs(cfg, cases)
+        runs, idx = batch_runs(cfg, cases, settle=section["stop_settled"])
         hh = heights[idx]
         # batch_runs keeps each case's starts in order: the replicates repeat per height
         rr = np.tile(rep, heights.size)
-        return hh, rr, judge(runs.apex, runs.status, hh, succ["judged"], succ["tolerance"])[0]
+        return hh, rr, judge(runs.apex, runs.status, hh, succ["judged"], succ["tolerance"], runs.settled)[0]
 
     heights = linear_grid(section["target_height"])
     levels = list(stiffness_levels(cfg).items())

@@ -451,8 +451,70 @@ def _tau_law(tau, apex, P):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _run_one(y0, c0, tau0, P, n_bounces, t0, rtol, atol, start_at_apex, apex, status, tonic, taus, t_end, apex_state):
-    """One run, step for step the reference (simulate_continuous + MatsuokaRacket)."""
+def _settled_bound(apex, apex_state, k, n_bounces, target, tol, judged, window, ratio):
+    """Whether every apex after apex ``k`` stays within ``tol`` of ``target``, if the
+    apex-to-apex map keeps contracting as over the last ``2 window`` apexes.
+
+    With d_i = max_j |z_i - z_(i-1)| over the state at each apex (ball, generator, c,
+    tau), M the largest d of the last ``window`` apexes and M' of the ``window`` before:
+    if r = M / M' <= ``ratio`` and each later block of ``window`` apexes contracts by r
+    too, every later apex lies within e + window M r / (1 - r) of apex k, e = |h_k - h_p|.
+    Returns that bound when it is at most ``tol`` and the judged apexes so far are all
+    within ``tol``; else -1. NaN anywhere (a flight without an apex) gives -1.
+    """
+    if k < 2 * window:
+        return -1.0
+    big = 0.0
+    prev = 0.0
+    for i in range(k - 2 * window + 1, k + 1):
+        d = 0.0
+        for j in range(apex_state.shape[1]):
+            dj = abs(apex_state[i, j] - apex_state[i - 1, j])
+            if not np.isfinite(dj):
+                return -1.0
+            d = max(d, dj)
+        if i > k - window:
+            big = max(big, d)
+        else:
+            prev = max(prev, d)
+    if not prev > 0.0:
+        return -1.0
+    r = big / prev
+    if not r <= ratio:
+        return -1.0
+    for i in range(max(n_bounces - judged, 0), k + 1):
+        if not abs(apex[i] - target) <= tol:
+            return -1.0
+    bound = abs(apex[k] - target) + window * big * r / (1.0 - r)
+    return bound if bound <= tol else -1.0
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _run_one(
+    y0,
+    c0,
+    tau0,
+    P,
+    n_bounces,
+    t0,
+    rtol,
+    atol,
+    start_at_apex,
+    settle,
+    apex,
+    status,
+    tonic,
+    taus,
+    t_end,
+    apex_state,
+    stop,
+):
+    """One run, step for step the reference (simulate_continuous + MatsuokaRacket).
+
+    ``settle``: (tolerance [m], judged, window, ratio); tolerance > 0 stops the run at the
+    first apex whose :func:`_settled_bound` holds, with ``stop`` = (that apex's bounce,
+    the bound); later apexes stay NaN.
+    """
     yf = np.empty(10)
     yc = np.empty(12)
     out = np.empty(12)
@@ -519,6 +581,14 @@ def _run_one(y0, c0, tau0, P, n_bounces, t0, rtol, atol, start_at_apex, apex, st
                 apex_state[k, 10] = c
                 apex_state[k, 11] = tau
                 ev1 = -1
+                if settle[0] > 0.0:
+                    bound = _settled_bound(
+                        apex, apex_state, k, n_bounces, P[HP], settle[0], int(settle[1]), int(settle[2]), settle[3]
+                    )
+                    if bound >= 0.0:
+                        stop[0] = k
+                        stop[1] = bound
+                        return
         x_b, v_b = yf[0], yf[1]
         for j in range(8):
             s[j] = yf[2 + j]
@@ -611,7 +681,9 @@ def _cpg_zeta(s0, ts, P, rtol, atol, zs):
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
-def _run_batch(Y0, C0, T0, P, n_bounces, t0, rtol, atol, start_at_apex, apex, status, tonic, taus, t_end, apex_state):
+def _run_batch(
+    Y0, C0, T0, P, n_bounces, t0, rtol, atol, start_at_apex, settle, apex, status, tonic, taus, t_end, apex_state, stop
+):
     N = Y0.shape[0]
     for i in nb.prange(N):
         _run_one(
@@ -624,10 +696,12 @@ def _run_batch(Y0, C0, T0, P, n_bounces, t0, rtol, atol, start_at_apex, apex, st
             rtol,
             atol,
             start_at_apex,
+            settle,
             apex[i],
             status[i],
             tonic[i],
             taus[i],
             t_end[i],
             apex_state[i],
+            stop[i],
         )

@@ -33,6 +33,17 @@ from bbstudy.model.matsuoka import CPG_MEASUREMENT, N_STATES, MatsuokaParameters
 #: (100 eps), round-off makes it worse again (tests/engines/test_fast.py).
 WARMUP_TOL = 1e-13
 
+#: The early stop of :func:`simulate_fast` (``settle``): blocks of SETTLE_WINDOW apexes,
+#: the largest state change of a block at most SETTLE_RATIO times the previous block's
+#: (kernels._settled_bound). On a sample of Fig. 7 runs the window hardly matters (2-6
+#: stop the same runs, at bounce ~22 of 60) and 1 stopped a run that then failed. Not
+#: exact: on the whole default grid (benchmarks/early_stop.py) 23 of 35 400 verdicts
+#: differ from the full runs', runs that contract for a while and then drift off a slowly
+#: unstable orbit; an exact stop needs that orbit's stability (its Jacobian), not the
+#: run's history. So the Fig. 7 sweep leaves it off (matsuoka.stability_region.stop_settled).
+SETTLE_WINDOW = 4
+SETTLE_RATIO = 0.9
+
 
 def param_row(mp: MatsuokaParameters, impact, contact_end="separation"):
     """Parameter vector of one run.
@@ -79,14 +90,19 @@ class FastRuns:
 
     ``apex`` [m], ``status`` codes, ``tonic`` and ``tau`` [s] in force from each end of
     contact, ``t`` [s] of each end of contact (from the release), ``apex_state``
-    ``(N, n, NY + 2)``: the state at each apex after the laws, then ``c`` and ``tau``.
+    ``(N, n, NY + 2)``: the state at each apex after the laws, then ``c`` and ``tau``;
+    ``stopped`` ``(N,)``: the bounce after whose apex a run stopped early, -1 if it did
+    not, and ``settled`` ``(N,)`` [m]: the bound on every later apex's distance from the
+    target then (NaN if it did not stop; ``settle`` of :func:`simulate_fast`).
     """
 
     def __init__(self, **arrays):
         self.__dict__.update(arrays)
 
 
-def simulate_fast(states, tonic, tau, params, n_bounces, *, rtol=1e-12, atol=1e-12, start_at_apex=False, t0=0.0):
+def simulate_fast(
+    states, tonic, tau, params, n_bounces, *, rtol=1e-12, atol=1e-12, start_at_apex=False, t0=0.0, settle=None
+):
     """Integrate a batch of runs.
 
     Parameters
@@ -103,6 +119,13 @@ def simulate_fast(states, tonic, tau, params, n_bounces, *, rtol=1e-12, atol=1e-
     t0 : float or (N,)
         Time of the start [s] (the reference releases at ``t = warmup``; the step-size
         control sees absolute times, so the same ``t0`` gives the same steps).
+    settle : (tolerance, judged), optional
+        Stop a run at the first apex after which every apex provably stays within
+        ``tolerance`` [m] of the target (``params``' target) if its apex-to-apex map
+        keeps contracting as it did over the last 2 x :data:`SETTLE_WINDOW` apexes, and
+        the apexes of the last ``judged`` bounces so far are within it
+        (``kernels._settled_bound``): its success is then decided. Later apexes stay NaN,
+        their status OK; ``stopped`` and ``settled`` of the result say where and how close.
     """
     # Fresh writable C arrays, never views: numba types a read-only array (a broadcast
     # scalar, a single run's row) apart from a writable one, so views would compile and
@@ -119,6 +142,12 @@ def simulate_fast(states, tonic, tau, params, n_bounces, *, rtol=1e-12, atol=1e-
     apex_state = np.full((N, n, NY + 2), np.nan)
     t_start = np.array(np.broadcast_to(np.asarray(t0, float), (N,)), order="C")
     rtol = max(float(rtol), 100 * _EPS)  # as scipy's validate_tol
+    rule = np.zeros(4)  # tolerance 0: no early stop
+    if settle is not None:
+        tolerance, judged = settle
+        rule[:] = float(tolerance), float(judged), float(SETTLE_WINDOW), float(SETTLE_RATIO)
+    stop = np.empty((N, 2))
+    stop[:, 0], stop[:, 1] = -1.0, np.nan
     _run_batch(
         Y0,
         C0,
@@ -129,14 +158,25 @@ def simulate_fast(states, tonic, tau, params, n_bounces, *, rtol=1e-12, atol=1e-
         rtol,
         float(atol),
         bool(start_at_apex),
+        rule,
         apex,
         status,
         tonic_o,
         tau_o,
         t_end,
         apex_state,
+        stop,
     )
-    return FastRuns(apex=apex, status=status.astype(np.int16), tonic=tonic_o, tau=tau_o, t=t_end, apex_state=apex_state)
+    return FastRuns(
+        apex=apex,
+        status=status.astype(np.int16),
+        tonic=tonic_o,
+        tau=tau_o,
+        t=t_end,
+        apex_state=apex_state,
+        stopped=stop[:, 0].astype(np.int64),
+        settled=stop[:, 1],
+    )
 
 
 def release_states(mp, impact, x_b0, v_b0):
