@@ -7,11 +7,10 @@ Design notes: ``docs/design.md``, section ``bbstudy.config.calibration``.
 from __future__ import annotations
 
 import copy
-import hashlib
 from collections.abc import Mapping
 from typing import Any
 
-from bbstudy.config import canonical_json
+from bbstudy.config import config_hash
 
 __all__ = ["CALIBRATED_KEYS", "CALIBRATION_PHYSICS", "calibration_current", "calibration_fingerprint"]
 
@@ -77,12 +76,12 @@ def calibration_fingerprint(cfg: Mapping) -> str:
     Returns
     -------
     fingerprint : str
-        :data:`DIGITS` hex digits of the SHA-256 of the canonical JSON.
+        :data:`DIGITS` hex digits of :func:`bbstudy.config.config_hash` of those values.
     """
     picked = {".".join(path): copy.deepcopy(_get(cfg, path)) for path in CALIBRATION_PHYSICS}
     for section, key in CALIBRATED_KEYS.values():
         picked[f"matsuoka.{section}"].pop(key, None)
-    return hashlib.sha256(canonical_json(picked).encode("utf-8")).hexdigest()[:DIGITS]
+    return config_hash(picked)[:DIGITS]
 
 
 def calibration_current(cfg: Mapping) -> bool:

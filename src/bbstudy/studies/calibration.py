@@ -23,9 +23,6 @@ from bbstudy.studies.sensitivity import optuna_quiet
 
 log = logging.getLogger(__name__)
 
-#: search-space names -> MatsuokaParameters fields (the same names)
-FIELDS = {k: k for k in CALIBRATED_KEYS}
-
 
 def batch_runs(cfg, cases, n_bounces=None, settle=False):
     """Fast runs of several ``(mp, impact, x_b0 array, v_b0 array)`` cases in one batch.
@@ -114,12 +111,12 @@ def parameters_with(cfg, values, constants=None):
     """The Matsuoka parameters of ``cfg`` with the calibrated fields set to ``values``
     (search-space names; a new ``tau_ratio`` re-measures the CPG's constants, by
     ``constants``: see :func:`bbstudy.model.matsuoka.matsuoka_parameters`)."""
-    mp = matsuoka_parameters(cfg)
     if "tau_ratio" in values:
         mp = matsuoka_parameters(cfg, constants, tau_ratio=float(values["tau_ratio"]))
-    return replace(
-        mp, **{FIELDS[k]: (v if isinstance(v, str) else float(v)) for k, v in values.items() if k != "tau_ratio"}
-    )
+    else:
+        mp = matsuoka_parameters(cfg)
+    # search-space names are MatsuokaParameters fields
+    return replace(mp, **{k: (v if isinstance(v, str) else float(v)) for k, v in values.items() if k != "tau_ratio"})
 
 
 def prototype_values(cfg):
@@ -130,7 +127,7 @@ def prototype_values(cfg):
     initial = dict(cal.get("initial") or {})
     current = matsuoka_parameters(cfg)
     for k in cal["search_space"]:
-        initial.setdefault(k, getattr(current, FIELDS[k]))
+        initial.setdefault(k, getattr(current, k))
     return initial
 
 
@@ -155,12 +152,10 @@ def check_calibration(cfg):
     heights = [float(h) for h in cal["target_heights"]]
     count = int(cal["starts"])
     sets = {"prototype": parameters_with(cfg, prototype_values(cfg)), "configured": matsuoka_parameters(cfg)}
-    table = pd.DataFrame({"target_height": heights})
+    table = pd.DataFrame({"target_height": heights, "starts": count})
     for name, mp in sets.items():
         for prefix, label in (("", "matsuoka_calibration"), ("validation_", "matsuoka_validation")):
-            rates = success_table(cfg, mp, heights, count, label=label)
-            table["starts"] = rates.starts
-            table[f"{prefix}success_rate_{name}"] = rates.success_rate
+            table[f"{prefix}success_rate_{name}"] = success_table(cfg, mp, heights, count, label=label).success_rate
     fingerprint = calibration_fingerprint(cfg)
     calibrated_for = str(cal.get("calibrated_for") or "")
     table["fingerprint"] = fingerprint
@@ -176,9 +171,6 @@ def _calibrate(cfg, progress):
     heights = [float(h) for h in cal["target_heights"]]
     space = cal["search_space"]
 
-    def params_of(values, constants=None):
-        return parameters_with(cfg, values, constants)
-
     def suggest(trial, k, b):
         if "choices" in b:
             return trial.suggest_categorical(k, list(b["choices"]))
@@ -189,7 +181,7 @@ def _calibrate(cfg, progress):
         try:
             # a trial's new tau'/tau: the CPG's constants measured compiled (the reference's
             # method, ~100x faster, the same to ~1e-10); the report's tables use the reference
-            mp = params_of(values, cpg_constants_fast)
+            mp = parameters_with(cfg, values, cpg_constants_fast)
         except ValueError as exc:  # e.g. a CPG that cannot oscillate: the trial fails, with why
             trial.set_user_attr("failure_reason", str(exc))
             raise
@@ -202,7 +194,7 @@ def _calibrate(cfg, progress):
     )
     study = optuna.create_study(direction="maximize", sampler=sampler)
     initial = prototype_values(cfg)
-    base = params_of(initial)
+    base = parameters_with(cfg, initial)
     start = {
         k: (initial[k] if "choices" in space[k] else float(np.clip(initial[k], space[k]["low"], space[k]["high"])))
         for k in space
@@ -221,11 +213,12 @@ def _calibrate(cfg, progress):
         reasons = sorted({t.user_attrs.get("failure_reason", "error") for t in study.trials})
         raise ValueError(f"no calibration trial completed: {'; '.join(reasons)}")
     best = dict(study.best_params)
+    chosen = parameters_with(cfg, best)
     before = success_table(cfg, base, heights, int(cal["starts"]))
-    after = success_table(cfg, params_of(best), heights, int(cal["starts"]))
+    after = success_table(cfg, chosen, heights, int(cal["starts"]))
     # validation on fresh starts (another seed label): not the starts the optimiser saw
     before_v = success_table(cfg, base, heights, int(cal["starts"]), label="matsuoka_validation")
-    after_v = success_table(cfg, params_of(best), heights, int(cal["starts"]), label="matsuoka_validation")
+    after_v = success_table(cfg, chosen, heights, int(cal["starts"]), label="matsuoka_validation")
     report = pd.DataFrame(
         {
             "target_height": before.target_height,
