@@ -226,3 +226,49 @@ def test_stopped_runs_keep_the_full_runs_verdicts_and_bounds():
         k = early.stopped[i]
         assert np.abs(full.apex[i, k + 1 :] - h[i]).max() <= early.settled[i] <= succ["tolerance"]
     assert (worst[stopped] <= succ["tolerance"]).all()
+
+
+@pytest.mark.parametrize("stage", range(1, 16))
+def test_the_sparse_stage_sums_are_the_full_sums_bit_for_bit(stage):
+    """The kernels sum only the tableau's nonzero terms (issue 15): for finite stages that
+    is the full ascending sum over q < s of K[q] A[s, q], zeros included, to the bit."""
+    from scipy.integrate._ivp import dop853_coefficients as dop
+
+    from bbstudy.engines.fast import kernels
+
+    rng = np.random.default_rng(stage)
+    n = 12
+    K = rng.standard_normal((dop.N_STAGES_EXTENDED, n)) * 10.0 ** rng.integers(-8, 8, (dop.N_STAGES_EXTENDED, n))
+    full = np.zeros(n)
+    for q in range(stage):  # scipy's order, every term
+        full = full + K[q] * dop.A[stage, q]
+    out = np.empty(n)
+    kernels._stage_sum(K, stage, n, out)
+    assert out.tobytes() == full.tobytes()
+
+
+def test_the_sparse_error_norm_is_the_full_norm_bit_for_bit():
+    """The error norm from the nonzero E5/E3 terms equals scipy's formula summed over
+    every stage in order (the per-component sums, then the norm, as in the kernel)."""
+    from scipy.integrate._ivp import dop853_coefficients as dop
+
+    from bbstudy.engines.fast import kernels
+
+    rng = np.random.default_rng(3)
+    n, h, rtol, atol = 10, 1.3e-3, 1e-12, 1e-12
+    K = rng.standard_normal((dop.N_STAGES_EXTENDED, n))
+    y, ynew = rng.standard_normal(n), rng.standard_normal(n)
+    a5 = np.zeros(n)
+    a3 = np.zeros(n)
+    for q in range(dop.N_STAGES + 1):
+        a5 = a5 + K[q] * dop.E5[q]
+        a3 = a3 + K[q] * dop.E3[q]
+    e5 = e3 = 0.0
+    for j in range(n):
+        sc = atol + max(abs(y[j]), abs(ynew[j])) * rtol
+        x5, x3 = a5[j] / sc, a3[j] / sc
+        e5 += x5 * x5
+        e3 += x3 * x3
+    full = abs(h) * e5 / np.sqrt((e5 + 0.01 * e3) * n)
+    got = kernels._err_norm(y, ynew, K, h, n, rtol, atol, np.empty(n), np.empty(n))
+    assert got == full

@@ -81,6 +81,28 @@ _AF = np.ascontiguousarray(_dop.A)  # 16 x 16, rows 13..15 are the dense-output 
 _D = np.ascontiguousarray(_dop.D)  # 4 x 16
 _NF = _dop.INTERPOLATOR_POWER  # 7
 
+
+def _nonzero_columns(rows):
+    """Per row, the columns of its nonzero coefficients (ascending, padded with -1), and
+    their count: the kernels sum only those terms, in scipy's order (issue 15). A zero
+    coefficient adds an exact zero to a finite sum, so skipping it changes no bit."""
+    rows = np.atleast_2d(rows)
+    idx = np.full(rows.shape, -1, dtype=np.int64)
+    cnt = np.zeros(rows.shape[0], dtype=np.int64)
+    for i, row in enumerate(rows):
+        nz = np.flatnonzero(row)
+        idx[i, : nz.size] = nz
+        cnt[i] = nz.size
+    return idx, cnt
+
+
+# stage s sums K[q] A[s, q] over q < s only (the tableau is strictly lower triangular)
+_A_IDX, _A_CNT = _nonzero_columns(np.tril(_AF, -1))
+(_B_IDX,), (_B_CNT,) = _nonzero_columns(_B)
+(_E5_IDX,), (_E5_CNT,) = _nonzero_columns(_E5)
+(_E3_IDX,), (_E3_CNT,) = _nonzero_columns(_E3)
+_D_IDX, _D_CNT = _nonzero_columns(_D)
+
 # phases (state layouts of the reference simulator)
 FLIGHT_PHASE, CONTACT_PHASE, WARMUP_PHASE = 0, 1, 2  # warm-up: the generator alone, ball at rest
 CPG_PHASE = 3  # the CPG's four neurons alone (bbstudy.model.matsuoka.cpg_alone), for its constants
@@ -190,42 +212,56 @@ def _initial_step(y0, f0, n, phase, c, tau, P, interval, rtol, atol, tmp, f1):
 
 
 @nb.njit(cache=True, error_model="numpy")
+def _weighted_sum(K, idx, cnt, coef, n, out):
+    """out[j] = sum over the ``cnt`` rows q in ``idx`` of K[q, j] coef[q], q ascending: for
+    every j the sum scipy's dot over all rows forms, term by term, without its zero terms
+    (the loop over j innermost runs along K's rows)."""
+    for j in range(n):
+        out[j] = 0.0
+    for i in range(cnt):
+        q = idx[i]
+        a = coef[q]
+        for j in range(n):
+            out[j] += K[q, j] * a
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _stage_sum(K, s, n, out):
+    """out[j] = sum over q < s of K[q, j] A[s, q] (stage ``s``'s increment over h)."""
+    _weighted_sum(K, _A_IDX[s], _A_CNT[s], _AF[s], n, out)
+
+
+@nb.njit(cache=True, error_model="numpy")
 def _rk_step(y, f, h, n, phase, c, tau, P, K, ynew, fnew, tmp):
     """scipy's rk_step with the DOP853 tableau; K rows 0..12 are the stages."""
     for j in range(n):
         K[0, j] = f[j]
     for s in range(1, _NS):
+        _stage_sum(K, s, n, tmp)
         for j in range(n):
-            acc = 0.0
-            for q in range(s):
-                acc += K[q, j] * _AF[s, q]
-            tmp[j] = y[j] + acc * h
+            tmp[j] = y[j] + tmp[j] * h
         _rhs(tmp, phase, c, tau, P, K[s])
+    _weighted_sum(K, _B_IDX, _B_CNT, _B, n, ynew)
     for j in range(n):
-        acc = 0.0
-        for q in range(_NS):
-            acc += K[q, j] * _B[q]
-        ynew[j] = y[j] + h * acc
+        ynew[j] = y[j] + h * ynew[j]
     _rhs(ynew, phase, c, tau, P, fnew)
     for j in range(n):
         K[_NS, j] = fnew[j]
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _err_norm(y, ynew, K, h, n, rtol, atol):
+def _err_norm(y, ynew, K, h, n, rtol, atol, a5, a3):
+    """scipy's DOP853 error norm; ``a5``, ``a3``: work arrays of length ``n``."""
+    _weighted_sum(K, _E5_IDX, _E5_CNT, _E5, n, a5)
+    _weighted_sum(K, _E3_IDX, _E3_CNT, _E3, n, a3)
     e5 = 0.0
     e3 = 0.0
     for j in range(n):
         sc = atol + max(abs(y[j]), abs(ynew[j])) * rtol
-        a5 = 0.0
-        a3 = 0.0
-        for q in range(_NS + 1):
-            a5 += K[q, j] * _E5[q]
-            a3 += K[q, j] * _E3[q]
-        a5 /= sc
-        a3 /= sc
-        e5 += a5 * a5
-        e3 += a3 * a3
+        x5 = a5[j] / sc
+        x3 = a3[j] / sc
+        e5 += x5 * x5
+        e3 += x3 * x3
     if e5 == 0.0 and e3 == 0.0:
         return 0.0
     return abs(h) * e5 / np.sqrt((e5 + 0.01 * e3) * n)
@@ -235,22 +271,19 @@ def _err_norm(y, ynew, K, h, n, rtol, atol):
 def _dense(t_old, h, y_old, y, f, n, phase, c, tau, P, K, F, tmp):
     """DOP853 dense output coefficients F (scipy's _dense_output_impl)."""
     for s in range(_NS + 1, _NSE):
+        _stage_sum(K, s, n, tmp)
         for j in range(n):
-            acc = 0.0
-            for q in range(s):
-                acc += K[q, j] * _AF[s, q]
-            tmp[j] = y_old[j] + acc * h
+            tmp[j] = y_old[j] + tmp[j] * h
         _rhs(tmp, phase, c, tau, P, K[s])
     for j in range(n):
         dy = y[j] - y_old[j]
         F[0, j] = dy
         F[1, j] = h * K[0, j] - dy
         F[2, j] = 2.0 * dy - h * (f[j] + K[0, j])
-        for r in range(_NF - 3):
-            acc = 0.0
-            for q in range(_NSE):
-                acc += _D[r, q] * K[q, j]
-            F[3 + r, j] = h * acc
+    for r in range(_NF - 3):
+        _weighted_sum(K, _D_IDX[r], _D_CNT[r], _D[r], n, tmp)
+        for j in range(n):
+            F[3 + r, j] = h * tmp[j]
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -348,6 +381,8 @@ def _segment(t0, y0, n, phase, c, tau, P, t_bound, ev0, ev1, rtol, atol, yout):
     tmp = np.empty(n)
     f1 = np.empty(n)
     y_old = np.empty(n)
+    a5 = np.empty(n)
+    a3 = np.empty(n)
     K = np.empty((_NSE, n))
     F = np.empty((_NF, n))
     _rhs(y, phase, c, tau, P, f)
@@ -375,7 +410,7 @@ def _segment(t0, y0, n, phase, c, tau, P, t_bound, ev0, ev1, rtol, atol, yout):
             h = t_new - t
             h_abs = abs(h)
             _rk_step(y, f, h, n, phase, c, tau, P, K, ynew, fnew, tmp)
-            err = _err_norm(y, ynew, K, h, n, rtol, atol)
+            err = _err_norm(y, ynew, K, h, n, rtol, atol, a5, a3)
             if not np.isfinite(err):
                 return 2, t, -1
             if err < 1.0:
