@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy import stats
+import pandas as pd
+from scipy import special  # the t and normal quantiles scipy.stats uses, without its 0.5 s import
 
 
 def replicate_interval(values, confidence: float = 0.95) -> tuple[float, float, float]:
@@ -35,7 +36,7 @@ def replicate_interval(values, confidence: float = 0.95) -> tuple[float, float, 
     mean = float(x.mean())
     if n < 2:
         return mean, float("nan"), float("nan")
-    half = float(stats.t.ppf(0.5 + confidence / 2.0, n - 1) * x.std(ddof=1) / np.sqrt(n))
+    half = float(special.stdtrit(n - 1, 0.5 + confidence / 2.0) * x.std(ddof=1) / np.sqrt(n))
     return mean, mean - half, mean + half
 
 
@@ -61,7 +62,7 @@ def wilson_interval(successes, trials, confidence: float = 0.95):
         raise ValueError(f"confidence {confidence!r} must be in (0, 1)")
     k = np.asarray(successes, dtype=float)
     n = np.asarray(trials, dtype=float)
-    z = float(stats.norm.ppf(0.5 + confidence / 2.0))
+    z = float(special.ndtri(0.5 + confidence / 2.0))
     with np.errstate(invalid="ignore", divide="ignore"):
         p = k / n
         denom = 1.0 + z**2 / n
@@ -71,3 +72,26 @@ def wilson_interval(successes, trials, confidence: float = 0.95):
     low = np.where(k <= 0, 0.0, np.clip(centre - half, 0.0, 1.0))
     high = np.where(k >= n, 1.0, np.clip(centre + half, 0.0, 1.0))
     return np.where(n > 0, low, np.nan), np.where(n > 0, high, np.nan)
+
+
+def highest_summary(highest, confidence=0.95):
+    """Mean highest height over replicates with its Student-t interval
+    (:func:`replicate_interval`), per ball mass, stiffness
+    level and definition; ``censored_replicates`` counts replicates at the grid top."""
+    rows = []
+    for (m, level, definition), g in highest.groupby(["ball_mass", "stiffness_level", "definition"], sort=True):
+        mean, low, high = replicate_interval(g.highest_height.to_numpy(float), confidence)
+        rows.append(
+            {
+                "ball_mass": m,
+                "stiffness_level": level,
+                "definition": definition,
+                "stiffness": g.stiffness.iloc[0],
+                "replicates": len(g),
+                "highest_height_mean": mean,
+                "highest_height_low": low,
+                "highest_height_high": high,
+                "censored_replicates": int(g.censored.sum()),
+            }
+        )
+    return pd.DataFrame(rows)

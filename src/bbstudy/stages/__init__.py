@@ -49,6 +49,8 @@ STAGES: dict[str, str] = {
             "fig7_vs_fig8_figure",
             "fig8_figure",
             "floquet_figure",
+        ),
+        "sensitivity_figures": (
             "sensitivity_importances_figure",
             "sensitivity_slices_figure",
             "sensitivity_contour_figure",

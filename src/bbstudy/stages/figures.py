@@ -1,6 +1,8 @@
-"""Every figure, drawn from the cached tables of its data stage (the config they were
-computed with comes from the tables' provenance): the only stage module that imports
-matplotlib (through :mod:`bbstudy.report.figures`)."""
+"""The paper's figures and the Matsuoka figures, drawn from the cached tables of their
+data stages (the config they were computed with comes from the tables' provenance):
+with :mod:`bbstudy.stages.sensitivity_figures`, the only stage modules that import
+matplotlib (through :mod:`bbstudy.report.figures`). Each figure job imports only
+this module's dependencies (matplotlib, pandas), not the studies' (issue 15)."""
 
 from __future__ import annotations
 
@@ -12,7 +14,6 @@ from bbstudy.report.figures.fig5 import draw_fig5
 from bbstudy.report.figures.fig6 import draw_fig6
 from bbstudy.report.figures.fig7 import draw_comparison, draw_fig7, draw_floquet
 from bbstudy.report.figures.fig8 import draw_stability_region
-from bbstudy.report.figures.sensitivity import draw_contour, draw_importances, draw_partial_dependence, draw_slices
 from bbstudy.stages.common import PathLike
 
 __all__ = [
@@ -24,10 +25,6 @@ __all__ = [
     "fig7_vs_fig8_figure",
     "fig8_figure",
     "floquet_figure",
-    "sensitivity_contour_figure",
-    "sensitivity_importances_figure",
-    "sensitivity_partial_dependence_figure",
-    "sensitivity_slices_figure",
 ]
 
 
@@ -79,29 +76,6 @@ def fig8_figure(highest: PathLike, success: PathLike, png: PathLike, pdf: PathLi
         grid_top=_grid_top(prov, "stability_region"),
     )
     save_figure(fig, [png, pdf])
-
-
-def sensitivity_importances_figure(importances: PathLike, ratio: PathLike, png: PathLike, pdf: PathLike) -> None:
-    """Bar chart of both evaluators' importances, from the cached tables."""
-    save_figure(draw_importances(read_table(importances)[0], read_table(ratio)[0]), [png, pdf])
-
-
-def sensitivity_slices_figure(trials: PathLike, png: PathLike, pdf: PathLike) -> None:
-    """Spectral radius against each searched parameter, from the cached trials."""
-    table, prov = read_table(trials)
-    save_figure(draw_slices(table, prov["bbstudy.config"]), [png, pdf])
-
-
-def sensitivity_contour_figure(trials: PathLike, grid: PathLike, png: PathLike, pdf: PathLike) -> None:
-    """lambda against stiffness, from the cached trials and grid."""
-    table, prov = read_table(trials)
-    save_figure(draw_contour(table, read_table(grid)[0], prov["bbstudy.config"]), [png, pdf])
-
-
-def sensitivity_partial_dependence_figure(dependence: PathLike, png: PathLike, pdf: PathLike) -> None:
-    """The spectral radius along lambda and along the stiffness, from the cached table."""
-    table, prov = read_table(dependence)
-    save_figure(draw_partial_dependence(table, prov["bbstudy.config"]), [png, pdf])
 
 
 def fig7_figure(highest: PathLike, success: PathLike, png: PathLike, pdf: PathLike) -> None:

@@ -15,7 +15,7 @@ import pandas as pd
 from bbstudy.analysis.eigen import analyse
 from bbstudy.analysis.fixed_point import solve_along
 from bbstudy.analysis.success import OUTCOMES, judge
-from bbstudy.analysis.uncertainty import replicate_interval, wilson_interval
+from bbstudy.analysis.uncertainty import wilson_interval
 from bbstudy.engines.map import simulate_map, start_state
 from bbstudy.model.matsuoka import matsuoka_parameters
 from bbstudy.model.parameters import (
@@ -337,29 +337,6 @@ def success_fractions(region, confidence=0.95):
     low, high = wilson_interval(out.successes.to_numpy(), out.starts.to_numpy(), confidence)
     out["success_fraction_low"], out["success_fraction_high"] = low, high
     return out
-
-
-def highest_summary(highest, confidence=0.95):
-    """Mean highest height over replicates with its Student-t interval
-    (:func:`bbstudy.analysis.uncertainty.replicate_interval`), per ball mass, stiffness
-    level and definition; ``censored_replicates`` counts replicates at the grid top."""
-    rows = []
-    for (m, level, definition), g in highest.groupby(["ball_mass", "stiffness_level", "definition"], sort=True):
-        mean, low, high = replicate_interval(g.highest_height.to_numpy(float), confidence)
-        rows.append(
-            {
-                "ball_mass": m,
-                "stiffness_level": level,
-                "definition": definition,
-                "stiffness": g.stiffness.iloc[0],
-                "replicates": len(g),
-                "highest_height_mean": mean,
-                "highest_height_low": low,
-                "highest_height_high": high,
-                "censored_replicates": int(g.censored.sum()),
-            }
-        )
-    return pd.DataFrame(rows)
 
 
 def theory_against_simulation(cfg, region, eigen_table):

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from bbstudy.analysis.uncertainty import highest_summary
 from bbstudy.report.figures import STIFFNESS_COLOURS, new_figure, outside_legend
-from bbstudy.studies.montecarlo import highest_summary
 
 _MARKERS = {"low": "o", "high": "D"}
 
