@@ -58,3 +58,10 @@ matsuoka:
     shards: 2
   floquet:
     target_heights: [1.7]
+
+boundaries:
+  gain: {low: 0.001, high: 2.0, scan: 100}
+  arm_stiffness: {start: 25.0, stop: 2000.0, num: 4}
+  contact_time: {start: 0.02, stop: 0.03, num: 3}
+  quality_factor: {start: 2.0, stop: 20.0, num: 3}
+  check: {distances: [0.001, 0.004]}

@@ -131,7 +131,27 @@ def c6(light=1.0, heavy=0.0):
     return {"eigen_sweep": sweep(ratios=np.r_[r_light, r_heavy], masses=masses)}
 
 
-def limit_cases(per_replicate=(1, 1), points=20, settled=True, lenient=3):
+def boundary_curves(band=0.01, masses=20):
+    """Boundary curves (issue 17) with lambda_c(K_high) - lambda_c(K_low) = ``band`` at every mass."""
+    m = np.linspace(0.01, 0.3, masses)
+    low = 0.1 + 0.5 * m
+    frames = [
+        pd.DataFrame(
+            {
+                "curve": "ball_mass",
+                "reason": "ok",
+                "stiffness_level": level,
+                "parameter_value": m,
+                "gain_critical": gains,
+                "base_target_height": 0.5,
+            }
+        )
+        for level, gains in (("low", low), ("high", low + band))
+    ]
+    return pd.concat(frames, ignore_index=True)
+
+
+def limit_cases(per_replicate=(1, 1), points=20, settled=True, lenient=3, band=0.01):
     frames = []
     for rep, k in enumerate(per_replicate):
         hit = np.arange(points) < k
@@ -149,7 +169,7 @@ def limit_cases(per_replicate=(1, 1), points=20, settled=True, lenient=3):
                 }
             )
         )
-    return {"limit_cases": pd.concat(frames, ignore_index=True)}
+    return {"limit_cases": pd.concat(frames, ignore_index=True), "boundary_curves": boundary_curves(band)}
 
 
 def highest(gain_per_replicate, base=1.0, masses=5, censored_low=False, censored_high=False):
@@ -210,6 +230,7 @@ FLIPS = {
     ("C6", "c6_min_share"): (c6(light=0.5), c6(light=0.498), REPRODUCED, NOT_REPRODUCED),
     ("C6", "c6_max_heavy_share"): (c6(heavy=0.498), c6(heavy=0.5), REPRODUCED, PARTLY),
     ("C7", "c7_min_limit_cases"): (limit_cases((1, 1)), limit_cases((0, 0)), REPRODUCED, NOT_REPRODUCED),
+    ("C7", "c7_min_band"): (limit_cases(band=1e-6), limit_cases(band=0.0), REPRODUCED, PARTLY),
     ("C8", "c8_simplified_gain"): (c8(simplified=(0.3, 0.3)), c8(simplified=(0.29, 0.29)), REPRODUCED, PARTLY),
     ("C8", "c8_matsuoka_gain"): (c8(matsuoka=(0.05, 0.05)), c8(matsuoka=(0.049, 0.049)), REPRODUCED, PARTLY),
     ("C8", "c8_partial_gain"): (
@@ -391,7 +412,7 @@ def test_c7_is_strict_and_reports_lenient(th):
     row = verdict("C7", limit_cases((1, 1), settled=False, lenient=4), th)
     assert row["verdict"] == NOT_REPRODUCED and "lenient 4" in row["value"]
     assert verdict("C7", limit_cases((1, 1), points=3), th)["verdict"] == NOT_TESTABLE
-    old = {"limit_cases": pd.DataFrame({"case": ["high_returns_low_diverges"]})}  # no settled columns
+    old = {"limit_cases": pd.DataFrame({"case": ["high_returns_low_diverges"]}), "boundary_curves": boundary_curves()}
     assert verdict("C7", old, th)["verdict"] == NOT_TESTABLE
 
 

@@ -238,6 +238,75 @@ def floquet_section(floquet, against):
     return lines
 
 
+def boundaries_section(curves, check, tolerance):
+    """The stability boundaries (issue 17): lambda_c at a few masses for both stiffness
+    levels, the type and criticality, and the check by iterating the map past them;
+    ``tolerance`` [m]: the success criterion's, against the apex swing past the boundary."""
+    mass = curves[(curves.curve == "ball_mass") & (curves.reason == "ok")]
+    rows = []
+    for h, g in mass.groupby("base_target_height", sort=True):
+        wide = g.pivot(index="parameter_value", columns="stiffness_level", values="gain_critical")
+        picks = wide.index[np.unique(np.linspace(0, len(wide) - 1, min(5, len(wide))).round().astype(int))]
+        for m in picks:
+            lo, hi = wide.loc[m].get("low", np.nan), wide.loc[m].get("high", np.nan)
+            rows.append([f"{h:g}", f"{m:g}", _g(lo, 4), _g(hi, 4), f"{hi - lo:+.3g}"])
+    types = ", ".join(f"{k}: {v}" for k, v in mass.type.value_counts().sort_index().items())
+    crit = ", ".join(f"{k}: {v}" for k, v in mass.criticality.value_counts().sort_index().items())
+    switches = int((curves.reason == "switch").sum())
+    missing = curves[~curves.reason.isin(["ok", "switch"])]
+    band = mass.pivot_table(
+        index=["base_target_height", "parameter_value"], columns="stiffness_level", values="gain_critical"
+    )
+    higher = (
+        float(((band.get("high") - band.get("low")) > 0).mean()) if {"low", "high"} <= set(band.columns) else np.nan
+    )
+    lines = [
+        (
+            "**Stability boundaries** (beyond the paper, issue 17; `boundaries/curves.parquet`): the critical "
+            "gain lambda_c of the first loss of stability along lambda, by continuation in ball mass:"
+        ),
+        "",
+        *_md_table(["target [m]", "ball mass [kg]", "lambda_c K_low", "lambda_c K_high", "K_high - K_low"], rows),
+        "",
+        (
+            f"Along the mass curves the boundary points are {types} ({crit}); {switches} switch(es) of type; "
+            f"{len(missing)} curve point(s) without a boundary. K_high's boundary is the higher at "
+            f"{_g(higher)} of the masses: where it is lower, no gain keeps K_high stable while K_low is "
+            "not, and a limit case of C7 cannot exist in the linearisation."
+        ),
+        "",
+    ]
+    if check is not None and len(check):
+        items = [
+            f"{r.stiffness_level} at {r.ball_mass:g} kg, lambda_c (1 + {r.distance:g}): apex amplitude "
+            f"{_g(r.apex_amplitude)} m, predicted {_g(r.predicted_apex_amplitude)} m "
+            f"({'agrees' if r.agrees else 'DISAGREES'})"
+            for r in check.itertuples()
+        ]
+        nearest = check[check.distance == check.distance.min()]
+        bounded = nearest[np.isfinite(nearest.apex_amplitude)]
+        if len(bounded) and (bounded.apex_amplitude > tolerance).all():
+            meaning = (
+                f"bounded, but already {_g(float(nearest.distance.iloc[0]))} past lambda_c its apexes swing "
+                f"beyond the {_g(tolerance)} m success band: for the success criterion and the Monte Carlo "
+                "regions the boundary acts as a hard one"
+            )
+        elif len(bounded):
+            meaning = (
+                f"bounded, and just past lambda_c within the {_g(tolerance)} m success band at some point: "
+                "there the Monte Carlo regions may reach past the linear boundary"
+            )
+        else:
+            meaning = "not bounded: past the boundary the ball's orbit leaves (a hard loss)"
+        lines += [
+            "Iterating the map just past the boundary (`boundaries/criticality.parquet`): "
+            + "; ".join(items)
+            + f". The orbit past the boundary is {meaning}.",
+            "",
+        ]
+    return lines
+
+
 def findings_markdown(run_dir: str | os.PathLike) -> str:
     """The findings beyond the claims of run folder ``run_dir`` as Markdown."""
     lines = []
@@ -258,6 +327,12 @@ def findings_markdown(run_dir: str | os.PathLike) -> str:
         searched_for = calibration_fingerprint(prov["bbstudy.config"])
         if len(cal) and (check is None or searched_for == check.fingerprint.iloc[0]):
             lines += calibration_section(cal)
+    curves_path = Path(run_dir) / OUTPUTS["boundary_curves"]
+    if curves_path.is_file():
+        curves, prov = read_table(curves_path)
+        if len(curves):
+            tolerance = float(prov["bbstudy.config"]["success"]["tolerance"])
+            lines += boundaries_section(curves, _table(run_dir, OUTPUTS["boundary_criticality"]), tolerance)
     regions = _table(run_dir, OUTPUTS["matsuoka_vs_simplified_summary"])
     if regions is not None and len(regions):
         lines += regions_section(regions)

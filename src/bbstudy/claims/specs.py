@@ -204,6 +204,34 @@ def _limit_cases(t, th, interval):
     return _replicated(lc.assign(strict=strict), lambda g: (float(g.strict.sum()), len(g)), interval, note)
 
 
+BOUNDARY_COLUMNS = ("curve", "reason", "stiffness_level", "parameter_value", "gain_critical", "base_target_height")
+
+
+def boundary_band(curves):
+    """``lambda_c(K_high) - lambda_c(K_low)`` per target height and ball mass of the
+    boundary curves (issue 17): where positive, gains between the two boundaries keep
+    K_high stable and K_low not, the only place a limit case of C7 can sit."""
+    m = curves[(curves.curve == "ball_mass") & (curves.reason == "ok")]
+    wide = m.pivot(index=["base_target_height", "parameter_value"], columns="stiffness_level", values="gain_critical")  # noqa: PD010
+    if not {"low", "high"} <= set(wide.columns):
+        return pd.DataFrame(columns=["base_target_height", "parameter_value", "band"])
+    return (wide["high"] - wide["low"]).rename("band").reset_index()
+
+
+def _boundary_band(t, th, interval):
+    curves = t["boundary_curves"]
+    if (why := _lacks(curves, BOUNDARY_COLUMNS, "boundary_curves")) != "":
+        return Measurement(NAN, missing=why)
+    band = boundary_band(curves).band
+    if not len(band):
+        return Measurement(NAN, n=0)
+    return Measurement(
+        float(band.max(skipna=False)),
+        n=len(band),
+        note=f"K_high's higher at {fmt(float((band > 0).mean()))} of the masses; median {fmt(float(band.median()))}",
+    )
+
+
 # --------------------------------------------------------------- C8, C9: Fig. 7-8
 
 HIGHEST_COLUMNS = ("ball_mass", "stiffness_level", "definition", "replicate", "highest_height", "censored")
@@ -455,7 +483,17 @@ CLAIMS: tuple[ClaimSpec, ...] = (
                 min_n="min_grid_points",
                 monte_carlo=True,
             ),
+            Check(
+                "band",
+                "largest lambda_c(K_high) - lambda_c(K_low) over the ball masses of the boundary curves: the "
+                "widest band of gains where K_high is stable and K_low is not [-]",
+                _boundary_band,
+                above("c7_min_band"),
+                ("boundary_curves",),
+                min_n="min_grid_points",
+            ),
         ),
+        partly_when=("strict",),
         explanation=(
             "the stiffness hardly moves the perturbed system's stability boundary in lambda (C5), so limit "
             "cases can only exist in the narrow band of gains between the two boundaries, and only if K_high's "

@@ -145,6 +145,41 @@ def _run_eigen_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+# ------------------------------------------------------------ boundary
+
+
+def _add_boundary(p: argparse.ArgumentParser) -> None:
+    add_config_options(p)
+    add_cache_option(p)
+    what = p.add_mutually_exclusive_group(required=True)
+    what.add_argument(
+        "--json",
+        action="store_true",
+        help="print the first critical gain at the configured point, its type and Lyapunov coefficient",
+    )
+    what.add_argument(
+        "--out",
+        metavar="FILE.parquet",
+        type=output_file(".parquet"),
+        help="write every boundary curve of the config (boundaries, eigen_sweep masses)",
+    )
+
+
+def _run_boundary(args: argparse.Namespace) -> int:
+    cfg = resolve_config(args)
+    if args.json:
+        result = stages.boundary(cfg, cache=args.cache)
+        print(json.dumps(result, sort_keys=True))
+        return 0 if result["found"] else 1
+    table = stages.boundary_curves(None, cfg, None, args.out, cache=args.cache, command="boundary")
+    n_ok = int((table.reason == "ok").sum())
+    types = ", ".join(f"{k}: {v}" for k, v in table[table.reason == "ok"].type.value_counts().sort_index().items())
+    print(
+        f"{len(table)} curve points, {n_ok} on a boundary ({types}); the others' reasons in the table", file=sys.stderr
+    )
+    return 0
+
+
 # ------------------------------------------------------------ perturb, stability-region
 
 
@@ -225,6 +260,12 @@ COMMANDS: tuple[Command, ...] = (
         "fixed points and eigenvalues on the config's eigen_sweep grid",
         _add_eigen_sweep,
         _run_eigen_sweep,
+    ),
+    Command(
+        "boundary",
+        "where the fixed point first loses stability along the gain (by continuation), as JSON or a table",
+        _add_boundary,
+        _run_boundary,
     ),
     Command("perturb", "search the perturbation grid for Fig. 6 limit cases", _add_perturb, _run_perturb),
     Command(

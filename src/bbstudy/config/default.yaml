@@ -107,6 +107,14 @@ uncertainty:            # Monte Carlo replicates of the random starts (regions, 
   replicates: 5         # [-] independent replicates, each with its own derived seed
   confidence: 0.95      # [-] two-sided level of the Student-t (over replicates) and Wilson intervals
 
+boundaries:             # issue 17: where the fixed point first loses stability along the gain lambda, by continuation
+  gain: {low: 0.001, high: 2.0, scan: 400}   # [-] lambda searched in [low, high]; scan: points of the scans that start a curve and check it is the first loss
+  arm_stiffness: {start: 25.0, stop: 2000.0, num: 60}   # [N/m] (k_r, lambda) curve at the configured ball (issue 6's range)
+  contact_time: {start: 0.02, stop: 0.03, num: 21}      # [s] (T_c, lambda) curve; paper: 20-30 ms
+  quality_factor: {start: 2.0, stop: 20.0, num: 37}     # [-] (Q, lambda) curve; the sensitivity study's range
+  check: {distances: [0.001, 0.004]}   # [-] lambda = lambda_c (1 + d): where the map is iterated past the boundary to check its Lyapunov coefficient
+  # the (m_b, lambda) curves: eigen_sweep's masses and target heights, at study.stiffness_low and _high
+
 # Matsuoka closed loop (paper Fig. 1, 7; MODEL 8). zeta (the CPG output) and the tonic
 # input c are dimensionless; G converts zeta to metres.
 matsuoka:
@@ -215,6 +223,7 @@ claims:                 # thresholds that turn each claim's metric into a verdic
   c6_min_share: 0.5                   # [-] share of light-ball points where rho_high > rho_low
   c6_max_heavy_share: 0.5             # [-] the same share for heavier balls must stay below this ("below 20 g" only)
   c7_min_limit_cases: 1               # [count] "limit cases exist": strict limit cases per replicate (mean)
+  c7_min_band: 0.0                    # [-] lambda_c(K_high) - lambda_c(K_low) must be positive at some mass for a limit case to exist at all (issue 17; logic, not a tuned value)
   c8_simplified_gain: 0.30            # [m] "more than 30 cm" (simplified model)
   c8_matsuoka_gain: 0.05              # [m] "about 10 cm" (Matsuoka), at least half of it
   c8_partial_gain: 0.0                # [m] partly: high stiffness reaches higher at all (gain above this)

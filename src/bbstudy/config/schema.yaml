@@ -7,7 +7,7 @@ description: >
   bbstudy.config.
 type: object
 additionalProperties: false
-required: [run, seed, gravity, ball, racket, arm, impact, control, study, restitution, simulation, fig3, eigen_sweep, phase_plane, sensitivity, success, starts, perturbation, stability_region, uncertainty, matsuoka, claims]
+required: [run, seed, gravity, ball, racket, arm, impact, control, study, restitution, simulation, fig3, eigen_sweep, phase_plane, sensitivity, success, starts, perturbation, stability_region, uncertainty, boundaries, matsuoka, claims]
 $defs:
   positive: {type: number, exclusiveMinimum: 0}
   nonnegative: {type: number, minimum: 0}
@@ -131,6 +131,30 @@ properties:
       ball_mass: {$ref: "#/$defs/linear_grid", description: "ball masses [kg] (continuation axis)"}
       gains: {type: array, minItems: 1, items: {$ref: "#/$defs/nonnegative"}, description: "lambda values [-]"}
       target_heights: {type: array, minItems: 1, items: {$ref: "#/$defs/positive"}, description: "h_p values [m]"}
+  boundaries:
+    type: object
+    additionalProperties: false
+    required: [gain, arm_stiffness, contact_time, quality_factor, check]
+    description: the first loss of stability along the gain by continuation (issue 17)
+    properties:
+      gain:
+        type: object
+        additionalProperties: false
+        required: [low, high, scan]
+        description: "lambda range searched [-]"
+        properties:
+          low: {type: number, exclusiveMinimum: 0, description: "lowest lambda [-] (at 0 the amplitude is neutral: an eigenvalue 1)"}
+          high: {type: number, exclusiveMinimum: 0, maximum: 100, description: "highest lambda [-]"}
+          scan: {type: integer, minimum: 3, maximum: 100000, description: "points of the scans that start a curve and check it is the first loss [-]"}
+      arm_stiffness: {$ref: "#/$defs/linear_grid", description: "k_r values [N/m] of the (k_r, lambda) curve"}
+      contact_time: {$ref: "#/$defs/linear_grid", description: "T_c values [s] of the (T_c, lambda) curve"}
+      quality_factor: {$ref: "#/$defs/linear_grid", description: "Q values [-] of the (Q, lambda) curve"}
+      check:
+        type: object
+        additionalProperties: false
+        required: [distances]
+        properties:
+          distances: {type: array, minItems: 2, maxItems: 8, items: {type: number, exclusiveMinimum: 0, maximum: 0.5}, description: "relative distances past lambda_c [-] where the map is iterated to check the Lyapunov coefficient"}
   phase_plane:
     type: object
     additionalProperties: false
@@ -317,7 +341,7 @@ properties:
     required: [min_grid_points, region_definition, c1_fixed_tolerance, c1_separation_apex_tolerance,
                c2_min_amplitude_drop, c2_min_share, c2_partial_share, c3_zero_tolerance, c3_min_complex_share,
                c3_partial_complex_share, c4_evaluator, c4_min_ratio, c4_partial_ratio, c5_band, c5_min_share,
-               c5_partial_median, c6_mass_limit, c6_min_share, c6_max_heavy_share, c7_min_limit_cases,
+               c5_partial_median, c6_mass_limit, c6_min_share, c6_max_heavy_share, c7_min_limit_cases, c7_min_band,
                c8_simplified_gain, c8_matsuoka_gain, c8_partial_gain, c9_min_difference, what_if]
     properties:
       min_grid_points: {type: integer, minimum: 1, maximum: 1000000, description: "fewest grid points or ball masses a grid metric decides on [count]"}
@@ -340,6 +364,7 @@ properties:
       c6_min_share: {type: number, minimum: 0, maximum: 1, description: "share of light-ball points with rho_high > rho_low [1]"}
       c6_max_heavy_share: {type: number, minimum: 0, maximum: 1, description: "that share for heavier balls stays below this [1]"}
       c7_min_limit_cases: {$ref: "#/$defs/nonnegative", description: "strict limit cases per replicate, mean [count]"}
+      c7_min_band: {type: number, description: "lambda_c(K_high) - lambda_c(K_low) at some mass must exceed this [-]"}
       c8_simplified_gain: {type: number, description: "highest height gain of K_high, simplified model [m]"}
       c8_matsuoka_gain: {type: number, description: "highest height gain of K_high, Matsuoka loop [m]"}
       c8_partial_gain: {type: number, description: "partly: a gain above this [m]"}

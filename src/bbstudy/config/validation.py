@@ -243,7 +243,13 @@ def _check_cross_fields(cfg: Mapping, schema: dict) -> None:
         (["sensitivity", "startup_trials"], ["sensitivity", "trials"], "<="),
         (["matsuoka", "calibration", "startup_trials"], ["matsuoka", "calibration", "trials"], "<="),
     ]
-    for section in (["eigen_sweep"], ["stability_region"], ["perturbation"], ["matsuoka", "stability_region"]):
+    for section in (
+        ["eigen_sweep"],
+        ["stability_region"],
+        ["perturbation"],
+        ["matsuoka", "stability_region"],
+        ["boundaries"],
+    ):
         try:
             specs = _value_at(cfg, section)
         except (KeyError, IndexError, TypeError):
@@ -251,7 +257,7 @@ def _check_cross_fields(cfg: Mapping, schema: dict) -> None:
         for key, spec in specs.items():
             if isinstance(spec, Mapping) and {"start", "stop"} <= set(spec):
                 orderings.append(([*section, key, "start"], [*section, key, "stop"], "<="))
-    for section in (["sensitivity", "search_space"], ["matsuoka", "calibration", "search_space"]):
+    for section in (["sensitivity", "search_space"], ["matsuoka", "calibration", "search_space"], ["boundaries"]):
         try:
             specs = _value_at(cfg, section)
         except (KeyError, IndexError, TypeError):

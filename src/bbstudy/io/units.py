@@ -98,6 +98,31 @@ UNITS: dict[str, tuple[str, str]] = {
     "step_halving_difference": _u("1", "largest change of a multiplier when the step is halved"),
     "releases_tried": _u("count", "releases tried to find the periodic orbit"),
     "newton_iterations": _u("count", "Newton iterations"),
+    # --- stability boundaries (issue 17)
+    "parameter_value": _u(
+        MIXED,
+        "value of the curve's parameter (column parameter: ball_mass kg, arm_stiffness N/m, "
+        "contact_time s, quality_factor 1)",
+    ),
+    "base_ball_mass": _u("kg", "ball mass of the curve's other parameters"),
+    "base_arm_stiffness": _u("N/m", "arm stiffness of the curve's other parameters"),
+    "base_contact_time": _u("s", "contact time of the curve's other parameters"),
+    "base_quality_factor": _u("1", "ball quality factor Q of the curve's other parameters"),
+    "base_target_height": _u("m", "target height h_p of the curve's other parameters"),
+    "gain_critical": _u("1", "critical gain lambda_c: the first loss of stability along lambda"),
+    "angle": _u("rad", "argument of the critical complex pair at a Neimark-Sacker point"),
+    "modulus": _u("1", "modulus of the critical eigenvalue (1 on the boundary)"),
+    "lyapunov_coefficient": _u(
+        MIXED,
+        "first Lyapunov coefficient d of the map at a Neimark-Sacker point, raw state coordinates, "
+        "|q| = 1 (d < 0: supercritical)",
+    ),
+    "flip_coefficient": _u(
+        MIXED, "normal form coefficient c of a flip point, raw state coordinates, |q| = 1 (c > 0: supercritical)"
+    ),
+    "distance": _u("1", "distance past the boundary, relative to lambda_c"),
+    "apex_amplitude": _u("m", "largest |h_a - h_p| of the settled orbit past the boundary (inf: it escaped)"),
+    "predicted_apex_amplitude": _u("m", "the same from the normal form: 2 r |grad h_a . q|"),
     # --- perturbation study (Fig. 6)
     "worst_error_low": _u("m", "largest |apex - h_p| over the judged bounces at K_low (NaN: none)"),
     "worst_error_high": _u("m", "largest |apex - h_p| over the judged bounces at K_high (NaN: none)"),
@@ -183,6 +208,7 @@ UNITS: dict[str, tuple[str, str]] = {
 #: numeric columns that are labels, not quantities: name -> description
 NON_PHYSICAL: dict[str, str] = {
     "k": "bounce index",
+    "step": "continuation step: index of the point along its stability boundary curve",
     "start": "index of the start",
     "replicate": "index of the Monte Carlo replicate of the random starts (0 keeps the one-replicate seed)",
     "index": "index of the multiplier",

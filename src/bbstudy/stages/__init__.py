@@ -15,7 +15,14 @@ STAGES: dict[str, str] = {
     name: module
     for module, names in {
         "bounces": ("fig3_data", "simulate"),
-        "fixed_points": ("symbolic_jacobian", "eigen_sweep", "phase_plane", "fixed_point"),
+        "fixed_points": (
+            "symbolic_jacobian",
+            "eigen_sweep",
+            "phase_plane",
+            "fixed_point",
+            "boundary_curves",
+            "boundary",
+        ),
         "regions": (
             "perturbation_study",
             "stability_region_shard",
@@ -44,6 +51,7 @@ STAGES: dict[str, str] = {
             "fig3_figure",
             "fig4_figure",
             "fig5_figure",
+            "stability_boundaries_figure",
             "fig6_figure",
             "fig7_figure",
             "fig7_vs_fig8_figure",

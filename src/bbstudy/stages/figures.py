@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from bbstudy.io.tables import read_table
 from bbstudy.report.figures import save_figure
+from bbstudy.report.figures.boundaries import draw_stability_boundaries
 from bbstudy.report.figures.fig3 import draw_fig3
 from bbstudy.report.figures.fig4 import draw_fig4
 from bbstudy.report.figures.fig5 import draw_fig5
@@ -25,6 +26,7 @@ __all__ = [
     "fig7_vs_fig8_figure",
     "fig8_figure",
     "floquet_figure",
+    "stability_boundaries_figure",
 ]
 
 
@@ -42,6 +44,13 @@ def fig4_figure(trajectories: PathLike, fixed_points: PathLike, png: PathLike, p
 def fig5_figure(sweep: PathLike, png: PathLike, pdf: PathLike) -> None:
     """Fig. 5 figure from the cached eigen sweep."""
     save_figure(draw_fig5(read_table(sweep)[0]), [png, pdf])
+
+
+def stability_boundaries_figure(curves: PathLike, png: PathLike, pdf: PathLike) -> None:
+    """The stability boundaries figure from the cached curves (issue 17)."""
+    table, prov = read_table(curves)
+    cfg = prov["bbstudy.config"]
+    save_figure(draw_stability_boundaries(table, cfg["eigen_sweep"]["gains"], cfg["perturbation"]), [png, pdf])
 
 
 def fig6_figure(runs: PathLike, png: PathLike, pdf: PathLike) -> None:

@@ -18,9 +18,11 @@ from bbstudy.io.tables import write_table
 from bbstudy.model.parameters import control_parameters, impact_parameters
 from bbstudy.stages.common import PathLike, provenance, resolved
 from bbstudy.stages.symbolic import symbolic_map
+from bbstudy.studies.boundaries import boundary_curves as boundary_curves_table
+from bbstudy.studies.boundaries import configured_boundary, criticality_check
 from bbstudy.studies.sweeps import eigen_attribution_table, eigen_sweep_table, phase_plane_tables
 
-__all__ = ["eigen_sweep", "fixed_point", "phase_plane", "symbolic_jacobian"]
+__all__ = ["boundary", "boundary_curves", "eigen_sweep", "fixed_point", "phase_plane", "symbolic_jacobian"]
 
 
 def symbolic_jacobian(cache: PathLike, pointer: PathLike) -> dict[str, Any]:
@@ -123,3 +125,32 @@ def fixed_point(config: Mapping, *, pointer: PathLike | None = None, cache: Path
             }
         )
     return out
+
+
+def boundary_curves(
+    stage: Mapping | None,
+    config: Mapping,
+    pointer: PathLike | None,
+    curves: PathLike,
+    criticality: PathLike | None = None,
+    *,
+    cache: PathLike | None = None,
+    command: str | None = None,
+) -> pd.DataFrame:
+    """The stability boundaries (issue 17): every curve of :func:`bbstudy.studies.
+    boundaries.boundary_curves` with the symbolic Jacobian, and the check of their
+    Lyapunov coefficients by iterating the map (optional for the CLI). Returns the curves."""
+    cfg = resolved(config, stage)
+    sym = symbolic_map(pointer, cache)
+    table = boundary_curves_table(cfg, jacobian=sym.jacobian)
+    extra = provenance("boundary_curves", command, jacobian="symbolic", symbolic_structure_hash=sym.structure_hash)
+    write_table(table, curves, cfg, extra=extra)
+    if criticality is not None:
+        write_table(criticality_check(cfg, table, jacobian=sym.jacobian), criticality, cfg, extra=extra)
+    return table
+
+
+def boundary(config: Mapping, *, pointer: PathLike | None = None, cache: PathLike | None = None) -> dict[str, Any]:
+    """The first critical gain at the config's point, its type and Lyapunov coefficient
+    (``bbstudy boundary --json``; writes nothing)."""
+    return configured_boundary(config, jacobian=symbolic_map(pointer, cache).jacobian)
