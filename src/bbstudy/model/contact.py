@@ -196,30 +196,6 @@ def _expm1_over_x(x):
     return np.where(small, 1.0 + x / 2.0, np.expm1(safe) / safe)
 
 
-def sinusoid_mode_integrals(mu, omega, duration):
-    """Closed-form ``int_0^T e^{mu (T - s)} (sin, cos)(omega s) ds``.
-
-    Parameters
-    ----------
-    mu : complex ndarray
-        Mode eigenvalue [1/s].
-    omega : ndarray
-        Reference angular frequency [rad/s].
-    duration : ndarray
-        ``T`` [s].
-
-    Returns
-    -------
-    (I_sin, I_cos) : complex ndarray
-        ``(omega e^{mu T} - mu sin wT - omega cos wT) / (mu^2 + omega^2)`` and
-        ``(mu e^{mu T} - mu cos wT + omega sin wT) / (mu^2 + omega^2)`` [s].
-    """
-    eT = np.exp(mu * duration)
-    s, c = np.sin(omega * duration), np.cos(omega * duration)
-    den = mu * mu + omega * omega
-    return (omega * eT - mu * s - omega * c) / den, (mu * eT - mu * c + omega * s) / den
-
-
 def contact_propagator(modes, z0, amplitude, omega, duration, phase=0.0):
     """Exact relative state after a contact of length ``T`` (modal closed form).
 
@@ -243,18 +219,30 @@ def contact_propagator(modes, z0, amplitude, omega, duration, phase=0.0):
     A = np.asarray(amplitude, float)[..., None]
     w = np.asarray(omega, float)[..., None]
     T = np.asarray(duration, float)[..., None]
-    th = np.asarray(phase, float)[..., None]
+    th = np.asarray(phase, float)
+    W, V = modes.inverse, modes.eigenvectors
+    z0 = np.asarray(z0, float)
     # a row of undefined modes (ContactModes.valid False) or an overflowing input comes
     # back NaN or inf, without a warning; the engines classify it
     with np.errstate(all="ignore"):
-        q0 = np.einsum("...ij,...j->...i", modes.inverse, np.asarray(z0, float))
-        i_sin, i_cos = sinusoid_mode_integrals(mu, w, T)
-        q = (
-            np.exp(mu * T) * q0
-            + modes.constant_weights * T * _expm1_over_x(mu * T)
-            + modes.forcing_weights * (w * w * A) * (np.cos(th) * i_sin + np.sin(th) * i_cos)
-        )
-        return np.einsum("...ij,...j->...i", modes.eigenvectors, q).real
+        # one set of modes for the whole batch (scalar parameters): BLAS products, not
+        # einsum (issue 15: 1.4x for the map; the sums' order, so the last bit, differs)
+        q0 = z0 @ W.T if W.ndim == 2 else np.einsum("...ij,...j->...i", W, z0)
+        eT = np.exp(mu * T)
+        s, c = np.sin(w * T), np.cos(w * T)
+        den = mu * mu + w * w
+        # int_0^T e^{mu (T - s)} (sin, cos)(omega s) ds = (omega e^{mu T} - mu sin wT - omega cos wT,
+        # mu e^{mu T} - mu cos wT + omega sin wT) / (mu^2 + omega^2)
+        forcing = w * eT - mu * s - w * c
+        if th.ndim == 0 and th == 0.0:  # the map's contacts start at phase 0: no I_cos term
+            forcing = forcing / den
+        else:
+            th = th[..., None]
+            forcing = (np.cos(th) * forcing + np.sin(th) * (mu * eT - mu * c + w * s)) / den
+        q = eT * q0 + modes.constant_weights * T * _expm1_over_x(mu * T) + modes.forcing_weights * (w * w * A) * forcing
+        if V.ndim == 2:
+            return q.real @ V.real.T - q.imag @ V.imag.T
+        return np.einsum("...ij,...j->...i", V, q).real
 
 
 def contact_propagator_expm(p, z0, amplitude, omega, duration, phase=0.0):
