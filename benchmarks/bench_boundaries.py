@@ -12,15 +12,15 @@ import os
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-import tempfile  # noqa: E402  # after the thread settings
-import time  # noqa: E402
+import tempfile
+import time
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-from bbstudy.analysis.symbolic import generate  # noqa: E402
-from bbstudy.config import load_config  # noqa: E402
-from bbstudy.studies.boundaries import _curve, configured_values, simplified_family  # noqa: E402
-from bbstudy.studies.grids import linear_grid, stiffness_levels  # noqa: E402
+from bbstudy.analysis.symbolic import generate
+from bbstudy.config import load_config
+from bbstudy.studies.boundaries import _curve, configured_values, simplified_family
+from bbstudy.studies.grids import linear_grid, stiffness_levels
 
 
 def main():

@@ -270,13 +270,27 @@ def test_the_check_measures_the_adopted_values_as_the_search_did():
 def test_the_default_search_finds_the_configured_values():
     """config.yaml says its Matsuoka values are what the default calibration finds: the
     search (80 trials, ~20 s) returns them, with their fingerprint. A change of the engine
-    or model that moves the search fails here: rerun `make calibrate` and decide."""
+    or model that moves the search fails here: rerun `make calibrate` and decide.
+
+    Floats to the last 4 ulp, not to the bit: the TPE sampler's suggestions go through
+    numpy's exp and log, whose SIMD code differs between CPUs (on an AMD EPYC without
+    AVX-512, lambda came out 1 ulp from the value found where config.yaml was written,
+    from the same trial, with the same success rates)."""
     from bbstudy.config import merge_config
     from bbstudy.studies.calibration import calibrate, calibrated_fragment
 
     cfg = _cfg()
     best, report, _ = calibrate(cfg)
-    assert merge_config(cfg, calibrated_fragment(best, cfg)) == cfg
+    found = merge_config(cfg, calibrated_fragment(best, cfg))
+
+    def same(a, b):
+        if isinstance(a, dict):
+            return a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
+        if isinstance(a, float) and isinstance(b, float):
+            return abs(a - b) <= 4 * np.spacing(max(abs(a), abs(b)))
+        return a == b
+
+    assert same(found, cfg)
     w = report.starts
     assert (report.success_rate_after * w).sum() / w.sum() == pytest.approx(0.975)
     assert (report.validation_success_rate_after * w).sum() / w.sum() == pytest.approx(0.9)

@@ -72,6 +72,7 @@ PROVENANCE_KEYS = {
 # sets with each new stage (test_what_if_table_knows_every_rule says when).
 FIG3 = {"fig3_data", "fig3_figure"}
 EIGEN = {"eigen_sweep", "fig5_figure"}
+BOUNDARIES = {"boundary_curves", "stability_boundaries_figure"}  # eigen_sweep masses, physics, perturbation grid
 PHASE_PLANE = {"phase_plane", "fig4_figure"}
 PERTURBATION = {"perturbation_study", "fig6_figure"}
 STABILITY = {"stability_region_shard", "stability_region_merge", "theory_vs_simulation", "fig8_figure"}
@@ -117,6 +118,7 @@ WHAT_IF = {
     # a physics constant: every stage, never the symbolic Jacobian
     "impact={contact_time: 0.02}": FIG3
     | EIGEN
+    | BOUNDARIES
     | PHASE_PLANE
     | PERTURBATION
     | STABILITY
@@ -127,7 +129,7 @@ WHAT_IF = {
     | ALWAYS,
     "fig3={bounces: 7}": FIG3 | CLAIMS | ALWAYS,
     "simulation={rtol: 1.0e-11}": FIG3 | MATSUOKA | VERSUS | CLAIMS | ALWAYS,
-    "eigen_sweep={gains: [0.05, 0.3]}": EIGEN | CLAIMS | ALWAYS,
+    "eigen_sweep={gains: [0.05, 0.3]}": EIGEN | BOUNDARIES | CLAIMS | ALWAYS,
     "phase_plane={bounces: 9}": PHASE_PLANE | CLAIMS | ALWAYS,
     "restitution={coefficient: 0.7}": PERTURBATION | STABILITY | VERSUS | CLAIMS | ALWAYS,
     "stability_region={target_height: {num: 5}}": STABILITY | VERSUS | CLAIMS | ALWAYS,

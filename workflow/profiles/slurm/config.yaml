@@ -24,6 +24,7 @@ default-resources:
 # x5 runtime (benchmarks/profile_resources.py --cluster)
 set-threads:
   symbolic_jacobian: 1
+  boundary_curves: 1
   claims: 1
   claims_what_ifs: 1
   eigen_sweep: 1
@@ -55,6 +56,7 @@ set-threads:
   sensitivity_partial_dependence_figure: 1
   sensitivity_slices_figure: 1
   sensitivity_study: 1
+  stability_boundaries_figure: 1
   stability_region_merge: 1
   stability_region_shard: 1
   theory_vs_simulation: 1
@@ -62,6 +64,12 @@ set-resources:
   symbolic_jacobian:  # 1-2 s, sympy (results/symbolic/symbolic_jacobian.tsv)
     mem_mb: 2000
     runtime: 15
+  boundary_curves:  # 16 s (default config, 1 thread), 215 MB
+    mem_mb: 600
+    runtime: 5
+  stability_boundaries_figure:  # 3 s, 220 MB
+    mem_mb: 700
+    runtime: 5
   claims:  # 2 s, 209 MB
     mem_mb: 1000
     runtime: 10
