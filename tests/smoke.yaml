@@ -64,4 +64,4 @@ boundaries:
   arm_stiffness: {start: 25.0, stop: 2000.0, num: 4}
   contact_time: {start: 0.02, stop: 0.03, num: 3}
   quality_factor: {start: 2.0, stop: 20.0, num: 3}
-  check: {distances: [0.001, 0.004]}
+  check: {distances: [0.002, 0.008]}  # farther past the boundary than the default: the orbit settles sooner
