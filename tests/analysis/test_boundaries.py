@@ -114,7 +114,7 @@ def test_second_compound_eigenvalues_are_the_pair_products():
 
 def test_an_unknown_boundary_type_is_refused():
     with pytest.raises(ValueError, match="boundary type 'hopf': expected one of neimark_sacker, flip, fold"):
-        bd.test_function(np.eye(2), "hopf")
+        bd.defining_function(np.eye(2), "hopf")
 
 
 def _switch_family():

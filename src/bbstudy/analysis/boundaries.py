@@ -53,11 +53,6 @@ class MapFamily:
     scales: Mapping[str, float]
 
 
-def broadcast_parameters(p: Mapping[str, float | np.ndarray], n: int) -> dict[str, np.ndarray]:
-    """Every parameter as a float array of length ``n``."""
-    return {k: np.array(np.broadcast_to(np.asarray(v, float), (n,))) for k, v in p.items()}
-
-
 def second_compound(J):
     """The second multiplicative compound ``C2(J)`` (2x2 minors, pairs in lexicographic
     order): its eigenvalues are the products ``mu_i mu_j``, i < j, of ``J``'s."""
@@ -70,8 +65,8 @@ def second_compound(J):
     return C
 
 
-def test_function(J, kind: str):
-    """The defining condition of each boundary type, zero on it (Govaerts 2000):
+def defining_function(J, kind: str):
+    """The test function of each boundary type, zero on it (Govaerts 2000):
     ``det(J - I)`` (fold, an eigenvalue +1), ``det(J + I)`` (flip, -1) and
     ``det(C2(J) - I)`` (Neimark-Sacker: a product ``mu_i mu_j = 1``, which for a complex
     pair is ``|mu|^2 = 1``; :func:`critical_eigenvalues` tells a pair from a neutral saddle)."""
@@ -179,7 +174,7 @@ def _defining_system(family, x, mu, p, name, kind, h_x, h_mu):
     q = _with(p, name, M)
     F = family.step(X, q) - X
     J = family.jacobian(X, q)
-    psi = test_function(J, kind)
+    psi = defining_function(J, kind)
     G = np.append(F[0], psi[0])
     D = np.empty((n + 1, n + 1))
     D[:n, :n] = family.jacobian(x[None, :], _with(p, name, [mu]))[0] - np.eye(n)
