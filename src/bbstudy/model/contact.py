@@ -196,6 +196,14 @@ def _expm1_over_x(x):
     return np.where(small, 1.0 + x / 2.0, np.expm1(safe) / safe)
 
 
+def _matvec(M, x):
+    """``M x`` over the last axes, ``sum_j M[..., :, j] x[..., j]`` with j ascending."""
+    out = M[..., :, 0] * x[..., 0, None]
+    for j in range(1, M.shape[-1]):
+        out = out + M[..., :, j] * x[..., j, None]
+    return out
+
+
 def contact_propagator(modes, z0, amplitude, omega, duration, phase=0.0):
     """Exact relative state after a contact of length ``T`` (modal closed form).
 
@@ -225,9 +233,10 @@ def contact_propagator(modes, z0, amplitude, omega, duration, phase=0.0):
     # a row of undefined modes (ContactModes.valid False) or an overflowing input comes
     # back NaN or inf, without a warning; the engines classify it
     with np.errstate(all="ignore"):
-        # one set of modes for the whole batch (scalar parameters): BLAS products, not
-        # einsum (issue 15: 1.4x for the map; the sums' order, so the last bit, differs)
-        q0 = z0 @ W.T if W.ndim == 2 else np.einsum("...ij,...j->...i", W, z0)
+        # the products with W and V as explicit sums over j in a fixed order, not BLAS or
+        # einsum (issue 15: faster for the map), so a row gets the same bits whether its
+        # modes are the batch's one set or its own row of a batch (no FMA, no blocking)
+        q0 = _matvec(W, z0)
         eT = np.exp(mu * T)
         s, c = np.sin(w * T), np.cos(w * T)
         den = mu * mu + w * w
@@ -240,9 +249,7 @@ def contact_propagator(modes, z0, amplitude, omega, duration, phase=0.0):
             th = th[..., None]
             forcing = (np.cos(th) * forcing + np.sin(th) * (mu * eT - mu * c + w * s)) / den
         q = eT * q0 + modes.constant_weights * T * _expm1_over_x(mu * T) + modes.forcing_weights * (w * w * A) * forcing
-        if V.ndim == 2:
-            return q.real @ V.real.T - q.imag @ V.imag.T
-        return np.einsum("...ij,...j->...i", V, q).real
+        return _matvec(V, q).real
 
 
 def contact_propagator_expm(p, z0, amplitude, omega, duration, phase=0.0):

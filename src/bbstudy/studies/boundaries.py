@@ -39,8 +39,6 @@ PARAMETERS = {
     "quality_factor": ("ball", "quality_factor"),
     "target_height": ("control", "target_height"),
 }
-#: the curves besides lambda_c(m_b): the parameter each runs along (boundaries.<name> grid)
-SIDE_CURVES = ("arm_stiffness", "contact_time", "quality_factor")
 
 
 def configured_values(cfg: Mapping) -> dict[str, np.ndarray]:
