@@ -177,7 +177,7 @@ def _defining_system(family, x, mu, p, name, kind, h_x, h_mu):
     psi = defining_function(J, kind)
     G = np.append(F[0], psi[0])
     D = np.empty((n + 1, n + 1))
-    D[:n, :n] = family.jacobian(x[None, :], _with(p, name, [mu]))[0] - np.eye(n)
+    D[:n, :n] = J[0] - np.eye(n)  # row 0 of the batch is (x, mu) itself
     D[:n, n] = (F[n + 1] - F[0]) / h_mu
     D[n, :n] = (psi[1 : n + 1] - psi[0]) / h_x
     D[n, n] = (psi[n + 1] - psi[0]) / h_mu

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bbstudy.claims.specs import boundary_band
 from bbstudy.config import config_differences
 from bbstudy.config.calibration import calibration_fingerprint
 from bbstudy.io.paths import OUTPUTS
@@ -254,12 +255,8 @@ def boundaries_section(curves, check, tolerance):
     crit = ", ".join(f"{k}: {v}" for k, v in mass.criticality.value_counts().sort_index().items())
     switches = int((curves.reason == "switch").sum())
     missing = curves[~curves.reason.isin(["ok", "switch"])]
-    band = mass.pivot_table(
-        index=["base_target_height", "parameter_value"], columns="stiffness_level", values="gain_critical"
-    )
-    higher = (
-        float(((band.get("high") - band.get("low")) > 0).mean()) if {"low", "high"} <= set(band.columns) else np.nan
-    )
+    band = boundary_band(curves).band  # the metric of C7's band check
+    higher = float((band > 0).mean()) if len(band) else np.nan
     lines = [
         (
             "**Stability boundaries** (beyond the paper, issue 17; `boundaries/curves.parquet`): the critical "
