@@ -186,48 +186,6 @@ def test_the_settled_bound_refuses(case):
     assert _bound(apex, states, k, n) < 0
 
 
-def test_stopped_runs_keep_the_full_runs_verdicts_and_bounds():
-    """A sample of Fig. 7 runs (three masses, both stiffnesses, heights across the grid,
-    10 releases) stopped once settled: each the same run as the full one up to its stop,
-    and here the full runs' verdicts and every later apex within the reported bound. The
-    rule assumes the contraction goes on, which a run drifting off a slowly unstable
-    orbit breaks: on the whole default grid 23 of 35 400 verdicts differ
-    (benchmarks/early_stop.py), so the early stop is off by default."""
-    from dataclasses import replace
-
-    from bbstudy.model.matsuoka import matsuoka_parameters
-    from bbstudy.model.parameters import impact_parameters
-    from bbstudy.studies.calibration import batch_runs
-    from bbstudy.studies.grids import random_releases
-
-    cfg = _cfg()
-    base = matsuoka_parameters(cfg)
-    cases = []
-    for m in (0.02, 0.1, 0.3):
-        x0, v0 = random_releases(cfg, "matsuoka_starts", m, 10, 0)
-        for k in (25.0, 1025.0):
-            impact = impact_parameters(cfg, arm_stiffness=k, ball_mass=m)
-            cases += [(replace(base, target_height=h), impact, x0, v0) for h in (0.3, 1.0, 1.8, 2.6)]
-    full, idx = batch_runs(cfg, cases)
-    early, _ = batch_runs(cfg, cases, settle=True)
-    h = np.array([c[0].target_height for c in cases])[idx]
-    succ = cfg["success"]
-    o_full, _ = judge(full.apex, full.status, h, succ["judged"], succ["tolerance"])
-    o_early, worst = judge(early.apex, early.status, h, succ["judged"], succ["tolerance"], early.settled)
-    assert list(o_early) == list(o_full)
-    stopped = np.flatnonzero(early.stopped >= 0)
-    early_enough = stopped[early.stopped[stopped] < succ["bounces"] - 1]  # the last apex saves nothing
-    assert early_enough.size >= 25, early_enough.size  # 35 of the 240 runs, most by bounce 30
-    for i in stopped:
-        k = early.stopped[i]
-        np.testing.assert_array_equal(early.apex[i, : k + 1], full.apex[i, : k + 1])  # the same run up to the stop
-        assert np.isnan(early.apex[i, k + 1 :]).all()
-    for i in early_enough:
-        k = early.stopped[i]
-        assert np.abs(full.apex[i, k + 1 :] - h[i]).max() <= early.settled[i] <= succ["tolerance"]
-    assert (worst[stopped] <= succ["tolerance"]).all()
-
-
 @pytest.mark.parametrize("stage", range(1, 16))
 def test_the_sparse_stage_sums_are_the_full_sums_bit_for_bit(stage):
     """The kernels sum only the tableau's nonzero terms (issue 15): for finite stages that

@@ -44,9 +44,8 @@ def test_matsuoka_stability_region_does_not_depend_on_the_shards():
 
 @pytest.mark.numba
 def test_matsuoka_region_is_the_same_with_and_without_the_early_stop():
-    """matsuoka.stability_region.stop_settled reaches the runs (fewer bounces) and, on
-    these points, changes no row of the tables (on the whole default grid it changes 23
-    of 35 400 verdicts, benchmarks/early_stop.py, so it is off by default)."""
+    """matsuoka.stability_region.stop_settled (the certified stop) changes no row of the
+    tables (nor, benchmarks/early_stop.py, any verdict of the whole default grid)."""
     from bbstudy.studies.montecarlo import matsuoka_stability_region as stability_region
 
     cfg = _cfg()

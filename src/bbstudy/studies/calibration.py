@@ -12,6 +12,7 @@ import numpy as np
 import optuna
 import pandas as pd
 
+from bbstudy.analysis.early_stop import certified_runs
 from bbstudy.analysis.success import judge
 from bbstudy.config import derived_seed
 from bbstudy.config.calibration import CALIBRATED_KEYS, calibration_fingerprint
@@ -24,14 +25,10 @@ from bbstudy.studies.sensitivity import optuna_quiet
 log = logging.getLogger(__name__)
 
 
-def batch_runs(cfg, cases, n_bounces=None, settle=False):
-    """Fast runs of several ``(mp, impact, x_b0 array, v_b0 array)`` cases in one batch.
-
-    ``settle``: stop each run once its success is decided (``simulate_fast``'s ``settle``,
-    with the config's success tolerance and judged bounces). Returns ``(runs,
-    case_index)`` with one row per start.
-    """
-    n = int(n_bounces or cfg["success"]["bounces"])
+def batch_inputs(cfg, cases):
+    """The arrays :func:`~bbstudy.engines.fast.simulate_fast` takes for several
+    ``(mp, impact, x_b0 array, v_b0 array)`` cases: ``(states, tonic, tau, params, t0,
+    case_index)``, one row per start."""
     contact_end = cfg["simulation"]["contact_end"]
     Y, C, T, P, idx, W = [], [], [], [], [], []
     for i, (mp, impact, x0, v0) in enumerate(cases):
@@ -42,18 +39,38 @@ def batch_runs(cfg, cases, n_bounces=None, settle=False):
         T.append(np.full(len(y0), t0))
         P.append(np.tile(param_row(mp, impact, contact_end), (len(y0), 1)))
         idx.append(np.full(len(y0), i))
-    runs = simulate_fast(
-        np.vstack(Y),
-        np.concatenate(C),
-        np.concatenate(T),
-        np.vstack(P),
-        n,
-        rtol=cfg["simulation"]["rtol"],
-        atol=cfg["simulation"]["atol"],
-        t0=np.concatenate(W),
-        settle=(cfg["success"]["tolerance"], cfg["success"]["judged"]) if settle else None,
-    )
-    return runs, np.concatenate(idx)
+    return np.vstack(Y), np.concatenate(C), np.concatenate(T), np.vstack(P), np.concatenate(W), np.concatenate(idx)
+
+
+def batch_runs(cfg, cases, n_bounces=None, settle=False):
+    """Fast runs of several ``(mp, impact, x_b0 array, v_b0 array)`` cases in one batch.
+
+    ``settle``: stop each run once its success is certified
+    (:func:`bbstudy.analysis.early_stop.certified_runs`, with the config's success
+    tolerance and judged bounces; the same verdicts). Returns ``(runs, case_index)`` with
+    one row per start.
+    """
+    n = int(n_bounces or cfg["success"]["bounces"])
+    Y0, C0, T0, P0, W0, case = batch_inputs(cfg, cases)
+    rtol, atol = cfg["simulation"]["rtol"], cfg["simulation"]["atol"]
+    if settle:
+        succ = cfg["success"]
+        runs, _ = certified_runs(
+            Y0,
+            C0,
+            T0,
+            P0,
+            n,
+            rtol=rtol,
+            atol=atol,
+            t0=W0,
+            tolerance=succ["tolerance"],
+            judged=succ["judged"],
+            case=case,
+        )
+    else:
+        runs = simulate_fast(Y0, C0, T0, P0, n, rtol=rtol, atol=atol, t0=W0)
+    return runs, case
 
 
 def success_table(cfg, mp, heights, count, arm_stiffness=None, label="matsuoka_calibration"):

@@ -535,17 +535,23 @@ def _run_one(
     rtol,
     atol,
     start_at_apex,
+    deadline,
     settle,
     apex,
     status,
     tonic,
     taus,
     t_end,
+    t_apex,
     apex_state,
     stop,
 ):
     """One run, step for step the reference (simulate_continuous + MatsuokaRacket).
 
+    ``start_at_apex``: ``y0, c0, tau0`` are a run's state at an apex after the laws, at
+    time ``t0``, and ``deadline`` (NaN: ``t0 + MAX_FLIGHT``) that flight's end; the run then
+    goes on exactly as the run it was recorded from (the flight restarts its integration
+    at every apex), row 0 being the rest of that flight and its contact.
     ``settle``: (tolerance [m], judged, window, ratio); tolerance > 0 stops the run at the
     first apex whose :func:`_settled_bound` holds, with ``stop`` = (that apex's bounce,
     the bound); later apexes stay NaN.
@@ -563,9 +569,11 @@ def _run_one(
     v_r = s[5] + s[7]
     first = True
     for k in range(n_bounces):
-        # ---- end of contact k: MatsuokaRacket.on_contact_end
-        s[6] = x_r - s[4]
-        s[7] = v_r - s[5]
+        # ---- end of contact k: MatsuokaRacket.on_contact_end (at an apex start the state
+        # is already the flight's; (a + b) - a would move its last bits)
+        if k > 0 or not start_at_apex:
+            s[6] = x_r - s[4]
+            s[7] = v_r - s[5]
         tonic[k] = c
         taus[k] = tau
         t_end[k] = t
@@ -577,8 +585,8 @@ def _run_one(
         code = OK
         if first and not start_at_apex and not finite_s:
             code = SOLVER  # the release state is the warm-up's: its integration failed
-        elif not finite or c <= 0.0 or tau <= 0.0:
-            code = DIVERGED
+        elif (k > 0 or not start_at_apex) and (not finite or c <= 0.0 or tau <= 0.0):
+            code = DIVERGED  # checked at an end of contact: not at an apex start (see above)
         elif (not first) and v_b <= 0.0:
             code = NOT_RISING
         elif P[CD] < 0.5:
@@ -590,6 +598,8 @@ def _run_one(
             return
         # ---- flight: to the apex (laws there), then to the contact start
         t_stop = t + MAX_FLIGHT
+        if start_at_apex and k == 0 and np.isfinite(deadline):
+            t_stop = deadline
         yf[0] = x_b
         yf[1] = v_b
         for j in range(8):
@@ -609,6 +619,7 @@ def _run_one(
                 touched = True
             else:
                 apex[k] = yf[0]
+                t_apex[k] = t
                 c = c + P[LG] * (P[HP] - yf[0])
                 tau = _tau_law(tau, yf[0], P)
                 for j in range(10):
@@ -717,7 +728,25 @@ def _cpg_zeta(s0, ts, P, rtol, atol, zs):
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
 def _run_batch(
-    Y0, C0, T0, P, n_bounces, t0, rtol, atol, start_at_apex, settle, apex, status, tonic, taus, t_end, apex_state, stop
+    Y0,
+    C0,
+    T0,
+    P,
+    n_bounces,
+    t0,
+    rtol,
+    atol,
+    start_at_apex,
+    deadline,
+    settle,
+    apex,
+    status,
+    tonic,
+    taus,
+    t_end,
+    t_apex,
+    apex_state,
+    stop,
 ):
     N = Y0.shape[0]
     for i in nb.prange(N):
@@ -731,12 +760,14 @@ def _run_batch(
             rtol,
             atol,
             start_at_apex,
+            deadline[i],
             settle,
             apex[i],
             status[i],
             tonic[i],
             taus[i],
             t_end[i],
+            t_apex[i],
             apex_state[i],
             stop[i],
         )

@@ -89,7 +89,8 @@ class FastRuns:
     """Per-run, per-bounce arrays from :func:`simulate_fast` (shape ``(N, n_bounces)``).
 
     ``apex`` [m], ``status`` codes, ``tonic`` and ``tau`` [s] in force from each end of
-    contact, ``t`` [s] of each end of contact (from the release), ``apex_state``
+    contact, ``t`` [s] of each end of contact (from the release), ``t_apex`` [s] of each
+    apex, ``apex_state``
     ``(N, n, NY + 2)``: the state at each apex after the laws, then ``c`` and ``tau``;
     ``stopped`` ``(N,)``: the bounce after whose apex a run stopped early, -1 if it did
     not, and ``settled`` ``(N,)`` [m]: the bound on every later apex's distance from the
@@ -101,7 +102,18 @@ class FastRuns:
 
 
 def simulate_fast(
-    states, tonic, tau, params, n_bounces, *, rtol=1e-12, atol=1e-12, start_at_apex=False, t0=0.0, settle=None
+    states,
+    tonic,
+    tau,
+    params,
+    n_bounces,
+    *,
+    rtol=1e-12,
+    atol=1e-12,
+    start_at_apex=False,
+    t0=0.0,
+    deadline=None,
+    settle=None,
 ):
     """Integrate a batch of runs.
 
@@ -119,6 +131,11 @@ def simulate_fast(
     t0 : float or (N,)
         Time of the start [s] (the reference releases at ``t = warmup``; the step-size
         control sees absolute times, so the same ``t0`` gives the same steps).
+    deadline : float or (N,), optional
+        With ``start_at_apex``: the end of the first flight's time limit [s] (``t`` of the
+        contact before it + ``MAX_FLIGHT``); then, from a recorded apex (``apex_state``,
+        ``t_apex``), a run goes on bit for bit as the run it was recorded from. NaN or
+        omitted: ``t0 + MAX_FLIGHT``.
     settle : (tolerance, judged), optional
         Stop a run at the first apex after which every apex provably stays within
         ``tolerance`` [m] of the target (``params``' target) if its apex-to-apex map
@@ -141,6 +158,8 @@ def simulate_fast(
     tonic_o, tau_o, t_end = np.full((N, n), np.nan), np.full((N, n), np.nan), np.full((N, n), np.nan)
     apex_state = np.full((N, n, NY + 2), np.nan)
     t_start = np.array(np.broadcast_to(np.asarray(t0, float), (N,)), order="C")
+    t_limit = np.array(np.broadcast_to(np.asarray(np.nan if deadline is None else deadline, float), (N,)), order="C")
+    t_apex = np.full((N, n), np.nan)
     rtol = max(float(rtol), 100 * _EPS)  # as scipy's validate_tol
     rule = np.zeros(4)  # tolerance 0: no early stop
     if settle is not None:
@@ -158,12 +177,14 @@ def simulate_fast(
         rtol,
         float(atol),
         bool(start_at_apex),
+        t_limit,
         rule,
         apex,
         status,
         tonic_o,
         tau_o,
         t_end,
+        t_apex,
         apex_state,
         stop,
     )
@@ -173,6 +194,7 @@ def simulate_fast(
         tonic=tonic_o,
         tau=tau_o,
         t=t_end,
+        t_apex=t_apex,
         apex_state=apex_state,
         stopped=stop[:, 0].astype(np.int64),
         settled=stop[:, 1],
