@@ -5,6 +5,8 @@ reference (:func:`bbstudy.engines.ode.simulate_matsuoka` on
 :func:`bbstudy.engines.ode.simulate_continuous`), one independent run per row
 (``prange``), with per-run parameters. :mod:`.kernels` holds the compiled kernels,
 :mod:`.loop` the Python entry points, :mod:`.warmup` what compiles them ahead of use.
+:mod:`.map_loop` runs the simplified model's map (:mod:`bbstudy.engines.map`) on a
+compiled kernel too.
 
 numba caches the compiled kernels in :data:`CACHE_DIR`
 (:func:`bbstudy.io.paths.numba_cache_dir`: ``$NUMBA_CACHE_DIR``, else ``numba/`` of the
@@ -34,6 +36,7 @@ from bbstudy.engines.fast.loop import (  # noqa: E402  # after NUMBA_CACHE_DIR i
     run_starts,
     simulate_fast,
 )
+from bbstudy.engines.fast.map_loop import simulate_map_compiled  # noqa: E402  # after NUMBA_CACHE_DIR is set
 
 __all__ = [
     "CACHE_DIR",
@@ -45,4 +48,5 @@ __all__ = [
     "release_states",
     "run_starts",
     "simulate_fast",
+    "simulate_map_compiled",
 ]

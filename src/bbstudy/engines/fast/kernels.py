@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import numba as nb
 import numpy as np
+from llvmlite import ir
+from numba.extending import intrinsic
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
 from bbstudy.engines.ode import MAX_CONTACT_FACTOR
@@ -739,4 +741,166 @@ def _run_batch(
             t_end[i],
             apex_state[i],
             stop[i],
+        )
+
+
+# ---------------------------------------------------------------- the simplified model's map
+# The cycle of bbstudy.engines.map (simulate_map without a schedule), one run per row. The
+# complex operations are written as numpy evaluates them (a product of two complex numbers
+# with FMA, as numpy's SIMD loop; a quotient by numpy's Smith division, which multiplies by
+# the reciprocal, where numba's divides): so the two engines agree to the bit on this CPU,
+# and a row's bits never depend on its batch.
+
+#: the map's output fields, in the order of bbstudy.engines.map.MapRun (rows of ``out``)
+MAP_FIELDS = ("amplitude", "phase", "flight", "omega", "apex", "x_b", "x_r", "v_b", "v_r")
+PHASE = st.PHASE
+_TWO_PI = 2.0 * np.pi
+
+
+@intrinsic
+def _fma(typingctx, a, b, c):
+    """``a * b + c`` rounded once (LLVM's ``fma``: the CPU's instruction where it has one)."""
+    sig = nb.float64(nb.float64, nb.float64, nb.float64)
+
+    def codegen(context, builder, signature, args):
+        d = ir.DoubleType()
+        return builder.call(builder.module.declare_intrinsic("llvm.fma", [d], ir.FunctionType(d, [d, d, d])), args)
+
+    return sig, codegen
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _cmul(a, b):
+    """``a * b`` of two complex numbers as numpy's SIMD loop computes it (with FMA, on a
+    CPU that has it: x86-64-v3 and up); a complex times a real needs no care (exact zeros)."""
+    return complex(_fma(a.real, b.real, -(a.imag * b.imag)), _fma(a.real, b.imag, a.imag * b.real))
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _cdiv(a, b):
+    """``a / b`` as numpy's complex division computes it (Smith's, times the reciprocal)."""
+    ar, ai, br, bi = a.real, a.imag, b.real, b.imag
+    abr, abi = abs(br), abs(bi)
+    if abr >= abi:
+        if abr == 0.0 and abi == 0.0:
+            return complex(ar / abr, ai / abr)
+        rat = bi / br
+        scl = 1.0 / (br + bi * rat)
+        return complex((ar + ai * rat) * scl, (ai - ar * rat) * scl)
+    rat = br / bi
+    scl = 1.0 / (bi + br * rat)
+    return complex((ar * rat + ai) * scl, (ai * rat - ar) * scl)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _cexp(z):
+    """``e^z`` as numpy's (glibc's ``cexp``) for a finite ``z``."""
+    e = np.exp(z.real)
+    return complex(e * np.cos(z.imag), e * np.sin(z.imag))
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _expm1_over_x(x):
+    """``(e^x - 1) / x`` of complex ``x`` as :func:`bbstudy.model.contact._expm1_over_x`."""
+    if np.hypot(x.real, x.imag) < 1e-8:
+        return 1.0 + _cdiv(x, complex(2.0, 0.0))
+    a = np.sin(x.imag / 2)  # numpy's complex expm1
+    em1 = complex(np.expm1(x.real) * np.cos(x.imag) - 2 * a * a, np.exp(x.real) * np.sin(x.imag))
+    return _cdiv(em1, x)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _map_row(A, xb, vb, xr, r, g, T, gain, target, valid, mu, V, W, eT, ct, fw, bound, out, status):
+    """Iterate one run of the map (:func:`bbstudy.engines.map.simulate_map`) into ``out``
+    ``(9, K)`` and ``status`` ``(K,)``; ``eT``, ``ct`` the contact's parameter-only factors."""
+    K = status.shape[0]
+    vr = np.nan
+    for k in range(K):
+        # eqs. (7)-(8) and classify_cycle, first failure wins
+        ratio = xr / A
+        phase = np.arcsin(ratio) if abs(ratio) <= 1.0 else np.nan
+        disc = vb * vb + 2.0 * g * (xb - r)
+        flight = (vb + np.sqrt(disc)) / g
+        if not (disc >= 0.0 and flight > 0.0):
+            flight = np.nan
+        code = OK
+        if not (np.isfinite(A) and np.isfinite(vb)) or A <= 0 or abs(vb) > bound:
+            code = DIVERGED
+        elif np.isnan(phase):
+            code = PHASE
+        elif vb <= 0:
+            code = NOT_RISING
+        elif not flight > 0:
+            code = FLIGHT
+        elif not valid:  # _undefined_contact
+            code = DIVERGED
+        if code != OK:  # sticky: the rest of the run is NaN
+            for j in range(k, K):
+                status[j] = code
+                for f in range(out.shape[0]):
+                    out[f, j] = np.nan
+            return
+        # contact_cycle: the laws, then contact k + 1 from phase 2 pi
+        omega = (_TWO_PI - phase) / flight
+        apex = xb + vb * vb / (2.0 * g)
+        A_next = A + gain * (target - apex)
+        v_in = vb - g * flight
+        z0 = (r, 0.0, v_in - A * omega, 0.0)
+        s, c = np.sin(omega * T), np.cos(omega * T)
+        wwA = omega * omega * A
+        z_0 = z_1 = z_2 = z_3 = 0.0  # the relative state at the contact's end
+        for m in range(4):
+            q0 = W[m, 0] * z0[0]  # (V^-1 z0)_m, j ascending as bbstudy.model.contact._matvec
+            for j in range(1, 4):
+                q0 = q0 + W[m, j] * z0[j]
+            forcing = _cdiv(omega * eT[m] - mu[m] * s - omega * c, _cmul(mu[m], mu[m]) + omega * omega)
+            q = _cmul(eT[m], q0) + ct[m] + _cmul(fw[m] * wwA, forcing)
+            # the real part of V q, mode m's term (m ascending, as _matvec)
+            z_0 += _fma(V[0, m].real, q.real, -(V[0, m].imag * q.imag))
+            z_1 += _fma(V[1, m].real, q.real, -(V[1, m].imag * q.imag))
+            z_2 += _fma(V[2, m].real, q.real, -(V[2, m].imag * q.imag))
+            z_3 += _fma(V[3, m].real, q.real, -(V[3, m].imag * q.imag))
+        out[0, k], out[1, k], out[2, k], out[3, k], out[4, k] = A, phase, flight, omega, apex
+        out[5, k], out[6, k], out[7, k], out[8, k] = xb, xr, vb, vr
+        status[k] = OK
+        x_u, v_u = A * s, A * omega * c
+        A, xb, xr, vb, vr = A_next, x_u + z_0, x_u + z_1, v_u + z_2, v_u + z_3
+
+
+@nb.njit(cache=True, parallel=True, error_model="numpy")
+def _map_batch(A0, xb0, vb0, xr0, index, P, ctrl, mu, V, W, cw, fw, valid, bound, out, status):
+    """Runs ``i`` of the map with the parameter set ``index[i]`` (rows of ``P``: ``r, g, T``
+    and of the modes), ``ctrl[i]`` the gain and target height; ``out`` ``(9, N, K)``."""
+    U, N = P.shape[0], A0.shape[0]
+    # parameter-only factors of the propagator: e^{mu T} and the constant forcing's term
+    eT = np.empty((U, 4), dtype=np.complex128)
+    ct = np.empty((U, 4), dtype=np.complex128)
+    for u in nb.prange(U):
+        T = P[u, 2]
+        for m in range(4):
+            mT = mu[u, m] * T
+            eT[u, m] = _cexp(mT)
+            ct[u, m] = _cmul(cw[u, m] * T, _expm1_over_x(mT))
+    for i in nb.prange(N):
+        u = index[i]
+        _map_row(
+            A0[i],
+            xb0[i],
+            vb0[i],
+            xr0[i],
+            P[u, 0],
+            P[u, 1],
+            P[u, 2],
+            ctrl[i, 0],
+            ctrl[i, 1],
+            valid[u],
+            mu[u],
+            V[u],
+            W[u],
+            eT[u],
+            ct[u],
+            fw[u],
+            bound,
+            out[:, i],
+            status[i],
         )

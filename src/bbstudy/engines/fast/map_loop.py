@@ -1,0 +1,107 @@
+"""The simplified model's batched map on a compiled kernel (:func:`.kernels._map_batch`).
+
+The same cycle, laws, contact propagator and status logic as
+:func:`bbstudy.engines.map.simulate_map` (the numpy reference, kept for checking), one
+run per row (``prange``). The contact's mode decomposition stays in numpy
+(:func:`bbstudy.model.contact.contact_modes`), once per distinct parameter set.
+"""
+
+from __future__ import annotations
+
+from dataclasses import fields
+
+import numpy as np
+
+from bbstudy.engines.fast.kernels import MAP_FIELDS, _map_batch
+from bbstudy.engines.map import DIVERGENCE_BOUND, MapRun
+from bbstudy.model.contact import contact_modes
+from bbstudy.model.parameters import ImpactParameters
+
+__all__ = ["map_parameter_sets", "simulate_map_compiled"]
+
+#: the parameter table's columns read by the kernel (rows of P), besides the modes
+_KERNEL_PARAMS = ("ball_radius", "gravity", "contact_time")
+
+
+def map_parameter_sets(params, n):
+    """The distinct parameter sets of a batch of ``n`` runs and each run's set.
+
+    Parameters
+    ----------
+    params : ImpactParameters
+        Fields scalar or of shape ``(n,)``.
+    n : int
+        Number of runs.
+
+    Returns
+    -------
+    sets : ImpactParameters
+        Fields of shape ``(U,)``, ``U`` the number of distinct sets (1 when every field
+        is scalar).
+    index : ndarray of int64, shape (n,)
+        The set of each run.
+    """
+    names = [f.name for f in fields(ImpactParameters)]
+    values = [np.asarray(getattr(params, name), float) for name in names]
+    if all(v.ndim == 0 for v in values):
+        return ImpactParameters(*(v.reshape(1) for v in values)), np.zeros(n, np.int64)
+    table = np.stack([np.broadcast_to(v, (n,)) for v in values], axis=-1)
+    # the same numbers give the same modes: decompose each distinct row once
+    sets, index = np.unique(table, axis=0, return_inverse=True)
+    return ImpactParameters(*sets.T), index.reshape(n).astype(np.int64)
+
+
+def simulate_map_compiled(amplitude, x_b, v_b, x_r, n_bounces, params, control, schedule=None):
+    """:func:`bbstudy.engines.map.simulate_map` on the compiled kernel.
+
+    Parameters
+    ----------
+    amplitude, x_b, v_b, x_r : ndarray, shape (N,)
+        State at the end of contact 0 [m, m, m/s, m]
+        (:func:`bbstudy.engines.map.start_state`).
+    n_bounces : int
+        Number of rows ``K`` per run.
+    params : ImpactParameters
+        Fields scalar or of shape ``(N,)``.
+    control : ControlParameters
+        ``gain`` [-] and ``target_height`` [m], scalar or of shape ``(N,)``.
+    schedule : None
+        Parameters that change between cycles are not supported (use the numpy map).
+
+    Returns
+    -------
+    MapRun
+        As :func:`~bbstudy.engines.map.simulate_map` returns it; the values agree with
+        it to round-off, the status codes row for row (tests/engines/test_map_compiled.py).
+    """
+    if schedule is not None:
+        raise NotImplementedError("simulate_map_compiled runs one parameter set per run: use simulate_map")
+    # Fresh writable C arrays of fixed dtypes, never views: numba types a read-only or
+    # strided array apart, and would compile a second signature (warmup.warm_up compiles one).
+    A = np.array(amplitude, float, ndmin=1).ravel()
+    N, K = A.shape[0], int(n_bounces)
+    A0 = np.array(A, dtype=np.float64, order="C")
+    xb0, vb0, xr0 = (
+        np.array(np.broadcast_to(np.asarray(a, float), (N,)), np.float64, order="C") for a in (x_b, v_b, x_r)
+    )
+    sets, index = map_parameter_sets(params, N)
+    modes = contact_modes(sets)
+    P = np.array(np.stack([getattr(sets, name) for name in _KERNEL_PARAMS], axis=-1), np.float64, order="C")
+    ctrl = np.empty((N, 2))
+    ctrl[:, 0] = np.broadcast_to(np.asarray(control.gain, float), (N,))
+    ctrl[:, 1] = np.broadcast_to(np.asarray(control.target_height, float), (N,))
+    mu, V, W, cw, fw = (
+        np.array(a, np.complex128, order="C")
+        for a in (
+            modes.eigenvalues,
+            modes.eigenvectors,
+            modes.inverse,
+            modes.constant_weights,
+            modes.forcing_weights,
+        )
+    )
+    valid = np.array(modes.valid, np.bool_, order="C")
+    out = np.empty((len(MAP_FIELDS), N, K))
+    status = np.empty((N, K), dtype=np.int8)
+    _map_batch(A0, xb0, vb0, xr0, index, P, ctrl, mu, V, W, cw, fw, valid, float(DIVERGENCE_BOUND), out, status)
+    return MapRun(status=status, **{name: out[f] for f, name in enumerate(MAP_FIELDS)})
