@@ -2,8 +2,9 @@
 
 Jobs that start together on an empty cache would each compile the same kernels (tens of
 seconds each); after :func:`warm_up` they all load the cached machine code. Every call of
-the kernels goes through :func:`bbstudy.engines.fast.simulate_fast`, which hands them one
-argument signature, so compiling it for an empty batch compiles what every run uses.
+the kernels goes through :func:`bbstudy.engines.fast.simulate_fast` or
+:func:`bbstudy.engines.fast.simulate_map_compiled`, which hand them one argument signature
+each, so compiling them for an empty batch compiles what every run uses.
 """
 
 from __future__ import annotations
@@ -16,9 +17,13 @@ from typing import Any
 import numba
 import numpy as np
 
-from bbstudy.engines.fast import CACHE_DIR, NY, PARAM_NAMES, kernels, simulate_fast
+from bbstudy.engines.fast import CACHE_DIR, NY, PARAM_NAMES, kernels, simulate_fast, simulate_map_compiled
+from bbstudy.model.parameters import ControlParameters, ImpactParameters
 
 __all__ = ["kernels_fingerprint", "warm_up"]
+
+#: any parameter set: the map's kernel has one signature whatever the numbers
+_UNIT_IMPACT = ImpactParameters(*([1.0] * 9))
 
 
 def kernels_fingerprint(path: str | Path | None = None) -> dict[str, str]:
@@ -34,7 +39,8 @@ def kernels_fingerprint(path: str | Path | None = None) -> dict[str, str]:
 
 def warm_up() -> dict[str, Any]:
     """Compile (or load from the cache) every kernel for the signature of
-    :func:`~bbstudy.engines.fast.simulate_fast`, on an empty batch, and the kernels of
+    :func:`~bbstudy.engines.fast.simulate_fast` and of
+    :func:`~bbstudy.engines.fast.simulate_map_compiled`, on empty batches, and the kernels of
     :func:`~bbstudy.engines.fast.loop.warmup_states` and
     :func:`~bbstudy.engines.fast.cpg_constants_fast` over no time (nothing runs).
 
@@ -52,7 +58,23 @@ def warm_up() -> dict[str, Any]:
     p = np.ones(len(PARAM_NAMES))
     kernels._cpg_crossings(np.zeros(4), p, 0.0, 0.0, 0.0, 1e-11, 1e-12, np.empty(0), np.empty((0, 4)))
     kernels._cpg_zeta(np.zeros(4), np.zeros(1), p, 1e-11, 1e-12, np.empty(1))
-    compiled = (kernels._run_batch, kernels._warm_generator, kernels._cpg_crossings, kernels._cpg_zeta)
+    # the map's kernel, through its entry point (one signature), on an empty batch
+    simulate_map_compiled(
+        np.zeros(0),
+        np.zeros(0),
+        np.zeros(0),
+        np.zeros(0),
+        1,
+        _UNIT_IMPACT,
+        ControlParameters(gain=0.0, target_height=0.0),
+    )
+    compiled = (
+        kernels._run_batch,
+        kernels._warm_generator,
+        kernels._cpg_crossings,
+        kernels._cpg_zeta,
+        kernels._map_batch,
+    )
     hits = sum(sum(k.stats.cache_hits.values()) for k in compiled)
     misses = sum(sum(k.stats.cache_misses.values()) for k in compiled)
     return {
