@@ -1,7 +1,8 @@
 """The package's layers hold: ``lint-imports`` keeps the contracts of ``pyproject.toml``.
 
 ``[tool.importlinter]``: cli > stages > report > claims > studies > analysis > engines >
-io > config > model, the physics (model) free of I/O, plotting and compilation, and
+io > config > model, the physics (model) free of I/O, plotting and compilation, the numpy
+map (engines.map, the compiled map's reference) free of numba, and
 matplotlib only in the report. A second test shows that the contracts can fail: in a copy
 of the package with one forbidden import added, ``lint-imports`` reports exactly it.
 """
@@ -51,8 +52,16 @@ def test_import_contracts_are_kept():
         ("io/paths.py", "from bbstudy.engines import map", "Layers", "bbstudy.io.paths -> bbstudy.engines"),
         ("model/contact.py", "import pandas", "physics (model)", "bbstudy.model.contact -> pandas"),
         ("analysis/success.py", "import matplotlib", "Only the report draws", "bbstudy.analysis.success -> matplotlib"),
+        ("engines/map.py", "import numba", "The numpy map stays numpy", "bbstudy.engines.map -> numba"),
     ],
-    ids=["model-imports-cli", "model-imports-io", "io-imports-engines", "model-imports-pandas", "analysis-plots"],
+    ids=[
+        "model-imports-cli",
+        "model-imports-io",
+        "io-imports-engines",
+        "model-imports-pandas",
+        "analysis-plots",
+        "map-imports-numba",
+    ],
 )
 def test_a_forbidden_import_breaks_a_contract(tmp_path, module, line, contract, report):
     src = tmp_path / "src"

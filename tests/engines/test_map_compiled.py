@@ -1,0 +1,192 @@
+"""The compiled map (bbstudy.engines.fast.simulate_map_compiled, numba) against the numpy
+reference (bbstudy.engines.map.simulate_map): statuses row for row, values to round-off."""
+
+from __future__ import annotations
+
+from dataclasses import fields, replace
+
+import numba
+import numpy as np
+import pytest
+
+from bbstudy.engines.fast import simulate_map_compiled
+from bbstudy.engines.map import MapRun, simulate_map, start_state
+from bbstudy.model import status as st
+from bbstudy.model.contact import contact_defined
+from bbstudy.model.parameters import ControlParameters, control_parameters, impact_parameters
+
+pytestmark = pytest.mark.numba
+
+FIELDS = [f.name for f in fields(MapRun) if f.name != "status"]
+
+try:  # numpy's complex multiply runs its FMA loop (x86-64-v3): the engines agree to the bit
+    from numpy._core._multiarray_umath import __cpu_features__ as _CPU
+except ImportError:  # pragma: no cover - numpy < 2
+    _CPU = {}
+NUMPY_FMA = bool(_CPU.get("AVX2") and _CPU.get("FMA3"))
+
+
+def _assert_agree(ref, new, rtol=1e-12):
+    """Statuses identical, NaN where the reference is NaN, values within ``rtol``."""
+    np.testing.assert_array_equal(new.status, ref.status)
+    assert new.status.dtype == ref.status.dtype
+    for name in FIELDS:
+        r, n = getattr(ref, name), getattr(new, name)
+        assert r.shape == n.shape, name
+        np.testing.assert_array_equal(np.isnan(n), np.isnan(r), err_msg=name)
+        np.testing.assert_allclose(n, r, rtol=rtol, atol=0.0, err_msg=name)
+    if NUMPY_FMA:
+        for name in FIELDS:
+            np.testing.assert_array_equal(getattr(new, name), getattr(ref, name), err_msg=name)
+
+
+def _random_starts(rng, n, radius):
+    return start_state(rng.uniform(0.02, 0.08, n), rng.uniform(-0.4, 0.5, n), rng.uniform(2.0, 4.0, n), radius)
+
+
+def _both(A, xb, vb, xr, K, p, c):
+    return simulate_map(A, xb, vb, xr, K, p, c), simulate_map_compiled(A, xb, vb, xr, K, p, c)
+
+
+def test_random_batch_with_scalar_parameters(default_config):
+    p, c = impact_parameters(default_config), control_parameters(default_config)
+    rng = np.random.default_rng(1)
+    ref, new = _both(*_random_starts(rng, 3000, p.ball_radius), 60, p, c)
+    _assert_agree(ref, new)
+    assert (ref.final_status == st.OK).any()
+
+
+def test_random_batch_with_parameters_per_row(default_config):
+    """Mixed masses and stiffnesses (repeated sets, so several rows share their modes),
+    gains and heights per row: some runs settle, others fail in every way."""
+    rng = np.random.default_rng(2)
+    n = 4000
+    masses = rng.choice([0.01, 0.03, 0.05, 0.1, 0.2, 0.3], n)
+    stiffness = rng.uniform(25.0, 2000.0, n)
+    p = impact_parameters(default_config, ball_mass=masses, arm_stiffness=stiffness)
+    c = ControlParameters(gain=rng.uniform(0.01, 1.5, n), target_height=rng.uniform(0.1, 3.0, n))
+    ref, new = _both(*_random_starts(rng, n, p.ball_radius), 60, p, c)
+    _assert_agree(ref, new)
+    codes = set(np.unique(ref.final_status))
+    assert {st.OK, st.PHASE, st.DIVERGED} <= codes, codes
+
+
+def test_every_failure_path_at_the_first_row(default_config):
+    """phase, flight, not_rising and diverged (bad amplitude, speed, NaN or inf starts,
+    undefined contact), and first failure wins when several apply."""
+    cfg = default_config
+    r = cfg["ball"]["radius"]
+    masses = np.full(14, cfg["ball"]["mass"])
+    masses[[8, 9]] = 1e308  # k_b and the contact matrix overflow: no contact (diverged)
+    p = impact_parameters(cfg, ball_mass=masses)
+    assert list(contact_defined(p)).count(False) == 2
+    c = control_parameters(cfg)
+    A, xb, vb, xr = (np.array(a, float) for a in start_state(np.full(14, 0.05), np.full(14, 0.2), np.full(14, 3.0), r))
+    A[1] = -0.05  # diverged: A <= 0
+    vb[2] = 2e3  # diverged: |v_b| above the bound
+    A[3] = np.nan  # diverged: NaN start
+    vb[4] = np.inf  # diverged
+    xr[5] = 2 * A[5]  # phase: |x_r| > A
+    vb[6] = -1.0  # not_rising
+    xb[7], vb[7] = r - 1.0, 0.1  # flight: no positive root
+    xr[9] = 2 * A[9]  # undefined contact, but phase fails first
+    xr[10] = np.nan  # phase (NaN x_r)
+    xb[11] = np.nan  # flight (NaN x_b)
+    xb[12] = -np.inf  # flight
+    xb[13] = np.inf  # an infinite flight passes eq. (8); the amplitude law then diverges
+    ref, new = _both(A, xb, vb, xr, 5, p, c)
+    _assert_agree(ref, new)
+    expected = [st.OK, st.DIVERGED, st.DIVERGED, st.DIVERGED, st.DIVERGED, st.PHASE, st.NOT_RISING, st.FLIGHT]
+    expected += [st.DIVERGED, st.PHASE, st.PHASE, st.FLIGHT, st.FLIGHT]
+    np.testing.assert_array_equal(new.status[:13, 0], expected)
+    assert new.status[13, 0] == st.OK and new.status[13, -1] != st.OK
+
+
+@pytest.mark.parametrize(
+    "override",
+    [
+        {"ball_mass": 1e308},
+        {"contact_time": 1e-308},
+        {"arm_stiffness": 1e308},
+    ],
+    ids=["ball_mass", "contact_time", "arm_stiffness"],
+)
+def test_extreme_parameters_fail_alike(default_config, override):
+    p = impact_parameters(default_config, **override)
+    c = control_parameters(default_config)
+    rng = np.random.default_rng(3)
+    ref, new = _both(*_random_starts(rng, 50, p.ball_radius), 10, p, c)
+    _assert_agree(ref, new)
+
+
+def test_extreme_gravity_and_gain(default_config):
+    """Overflowing laws (a gravity or a gain of 1e308, a tiny gravity) fail alike."""
+    rng = np.random.default_rng(4)
+    starts = _random_starts(rng, 40, default_config["ball"]["radius"])
+    for gravity in (1e308, 1e-308):
+        p = replace(impact_parameters(default_config), gravity=gravity)
+        _assert_agree(*_both(*starts, 10, p, control_parameters(default_config)))
+    p = impact_parameters(default_config)
+    _assert_agree(*_both(*starts, 10, p, ControlParameters(gain=1e308, target_height=0.5)))
+
+
+def test_failures_later_in_the_runs(default_config):
+    """Runs that fail after some bounces keep their first failure (sticky, NaN after)."""
+    p = impact_parameters(default_config)
+    rng = np.random.default_rng(5)
+    n = 2000
+    c = ControlParameters(gain=rng.uniform(0.5, 3.0, n), target_height=rng.uniform(0.1, 3.0, n))
+    ref, new = _both(*_random_starts(rng, n, p.ball_radius), 40, p, c)
+    _assert_agree(ref, new)
+    first = np.argmax(new.status != st.OK, axis=1)
+    failed = new.final_status != st.OK
+    assert (first[failed] > 0).sum() > 100  # many fail later than at row 0
+    for i in np.flatnonzero(failed)[:50]:
+        assert (new.status[i, first[i] :] == new.status[i, first[i]]).all()
+        assert np.isnan(new.apex[i, first[i] :]).all()
+
+
+def test_one_bad_row_leaves_the_others_unchanged(default_config):
+    cfg = default_config
+    masses = np.array([0.05, 1e308, 0.08, 0.05])
+    p = impact_parameters(cfg, ball_mass=masses)
+    c = control_parameters(cfg)
+    A, xb, vb, xr = (np.array(a) for a in start_state(np.full(4, 0.05), np.full(4, 0.2), np.full(4, 3.0), 0.02))
+    A[3] = np.nan
+    batch = simulate_map_compiled(A, xb, vb, xr, 20, p, c)
+    assert list(batch.final_status) == [st.OK, st.DIVERGED, st.OK, st.DIVERGED]
+    for i in (0, 2):
+        alone = impact_parameters(cfg, ball_mass=masses[i])
+        one = simulate_map_compiled(A[i : i + 1], xb[i : i + 1], vb[i : i + 1], xr[i : i + 1], 20, alone, c)
+        for name in FIELDS:
+            np.testing.assert_array_equal(getattr(batch, name)[i], getattr(one, name)[0], err_msg=name)
+
+
+def test_same_bits_twice_and_on_one_or_two_threads(default_config):
+    p, c = impact_parameters(default_config), control_parameters(default_config)
+    starts = _random_starts(np.random.default_rng(6), 5000, p.ball_radius)
+    before = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        one = simulate_map_compiled(*starts, 40, p, c)
+        again = simulate_map_compiled(*starts, 40, p, c)
+        numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
+        two = simulate_map_compiled(*starts, 40, p, c)
+    finally:
+        numba.set_num_threads(before)
+    for other in (again, two):
+        np.testing.assert_array_equal(other.status, one.status)
+        for name in FIELDS:
+            assert getattr(other, name).tobytes() == getattr(one, name).tobytes(), name
+
+
+def test_shapes_and_what_it_refuses(default_config):
+    p, c = impact_parameters(default_config), control_parameters(default_config)
+    A, xb, vb, xr = start_state(0.05, 0.2, 3.0, p.ball_radius)  # one run, as scalars
+    ref, new = _both(A, xb, vb, xr, 7, p, c)
+    _assert_agree(ref, new)
+    assert new.status.shape == (1, 7)
+    empty = simulate_map_compiled(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0), 3, p, c)
+    assert empty.apex.shape == (0, 3) and empty.status.shape == (0, 3)
+    with pytest.raises(NotImplementedError, match="simulate_map"):
+        simulate_map_compiled(A, xb, vb, xr, 3, p, c, schedule=lambda k: p)
