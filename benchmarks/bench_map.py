@@ -1,8 +1,11 @@
-"""Bounce evaluations per second: continuous DOP853 simulator against the batched map.
+"""Bounce evaluations per second: continuous DOP853 simulator against the batched map,
+numpy (:func:`bbstudy.engines.map.simulate_map`) and compiled
+(:func:`bbstudy.engines.fast.simulate_map_compiled`).
 
 Run by hand (``make bench`` or ``.venv/bin/python benchmarks/bench_map.py``); the
-README's speed table is this script's output. Pins numpy to one thread so the numbers
-are per core.
+README's speed table is this script's output. Pins numpy and BLAS to one thread and the
+compiled map to one numba thread, so the numbers are per core; the compiled map's last
+row runs on two threads.
 """
 
 import os
@@ -13,9 +16,11 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import time
 from pathlib import Path
 
+import numba
 import numpy as np
 import yaml
 
+from bbstudy.engines.fast import simulate_map_compiled
 from bbstudy.engines.map import simulate_map, start_state
 from bbstudy.engines.ode import simulate_continuous
 from bbstudy.model.parameters import control_parameters, impact_parameters
@@ -54,19 +59,27 @@ def main():
             p, gen, (float(xb), float(vb)), (float(xr), 0.0), K, contact_end="fixed", rtol=sim["rtol"], atol=sim["atol"]
         )
 
-    rows = [("continuous DOP853 (reference)", 1, best_rate(ode, K, repeats=2))]
-    for N in (1, 10**3, 10**5):
-        A, xb, vb, xr = start_state(
-            rng.uniform(0.03, 0.07, N), rng.uniform(0.1, 0.3, N), rng.uniform(2.8, 3.3, N), p.ball_radius
-        )
+    rows = [("continuous DOP853 (reference)", 1, 1, best_rate(ode, K, repeats=2))]
+    starts = {
+        N: start_state(rng.uniform(0.03, 0.07, N), rng.uniform(0.1, 0.3, N), rng.uniform(2.8, 3.3, N), p.ball_radius)
+        for N in (1, 10**3, 10**5)
+    }
+    simulate_map_compiled(*starts[1], K, p, c)  # load (or compile) the kernel before timing
+    runs = [("batched map, numpy", simulate_map, 1, N) for N in starts]
+    runs += [("batched map, compiled", simulate_map_compiled, 1, N) for N in starts]
+    runs += [("batched map, compiled", simulate_map_compiled, 2, 10**5)]
+    for name, engine, threads, N in runs:
+        numba.set_num_threads(threads)
         # best_rate calls the lambda within this iteration; the defaults only pin the state for ruff (B023)
-        rate = best_rate(lambda A=A, xb=xb, vb=vb, xr=xr: simulate_map(A, xb, vb, xr, K, p, c), N * K)
-        rows.append((f"batched map, N = {N}", N, rate))
-    ref = rows[0][2]
-    print("| engine | runs per call | bounce evaluations / s | ratio to DOP853 |")
-    print("|---|---:|---:|---:|")
-    for name, n, rate in rows:
-        print(f"| {name} | {n} | {rate:,.0f} | {rate / ref:,.0f} |")
+        rate = best_rate(lambda engine=engine, s=starts[N]: engine(*s, K, p, c), N * K)
+        rows.append((f"{name}, N = {N}", N, threads, rate))
+    numba.set_num_threads(1)
+    ref = rows[0][3]
+    print(f"K = {K} bounces per run; numba {numba.__version__}, numpy {np.__version__}")
+    print("| engine | runs per call | threads | bounce evaluations / s | ratio to DOP853 |")
+    print("|---|---:|---:|---:|---:|")
+    for name, n, threads, rate in rows:
+        print(f"| {name} | {n} | {threads} | {rate:,.0f} | {rate / ref:,.0f} |")
 
 
 if __name__ == "__main__":
