@@ -46,9 +46,19 @@ def map_parameter_sets(params, n):
     if all(v.ndim == 0 for v in values):
         return ImpactParameters(*(v.reshape(1) for v in values)), np.zeros(n, np.int64)
     table = np.stack([np.broadcast_to(v, (n,)) for v in values], axis=-1)
-    # the same numbers give the same modes: decompose each distinct row once
-    sets, index = np.unique(table, axis=0, return_inverse=True)
-    return ImpactParameters(*sets.T), index.reshape(n).astype(np.int64)
+    # the same bits give the same modes: decompose each distinct row once. Grouped by bit
+    # pattern (0.0 and -0.0 apart, like NaNs alike), by a lexsort: np.unique(axis=0) takes
+    # ~0.3 s at n = 1e5, more than the kernel's parameter-free part of a short run
+    bits = table.view(np.int64)
+    if n == 0 or (bits == bits[0]).all():
+        return ImpactParameters(*(v.reshape(1) for v in table[:1].T)), np.zeros(n, np.int64)
+    order = np.lexsort(bits.T[::-1])
+    ordered = bits[order]
+    first = np.ones(n, dtype=bool)
+    first[1:] = (ordered[1:] != ordered[:-1]).any(axis=1)
+    index = np.empty(n, np.int64)
+    index[order] = np.cumsum(first) - 1
+    return ImpactParameters(*table[order[first]].T), index
 
 
 def simulate_map_compiled(amplitude, x_b, v_b, x_r, n_bounces, params, control, schedule=None):
