@@ -190,3 +190,20 @@ def test_shapes_and_what_it_refuses(default_config):
     assert empty.apex.shape == (0, 3) and empty.status.shape == (0, 3)
     with pytest.raises(NotImplementedError, match="simulate_map"):
         simulate_map_compiled(A, xb, vb, xr, 3, p, c, schedule=lambda k: p)
+
+
+def test_parameter_sets_group_rows_by_their_bits():
+    from bbstudy.engines.fast.map_loop import map_parameter_sets
+    from bbstudy.model.parameters import ImpactParameters
+
+    mass = np.array([0.1, 0.2, 0.1, np.nan, -0.0, 0.0, np.nan, 0.2])
+    stiff = np.array([1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 2.0])
+    p = ImpactParameters(mass, 0.02, 3 * stiff, 1.0, 0.3, stiff, 1.0, 0.02, 9.81)
+    sets, index = map_parameter_sets(p, mass.size)
+    assert sets.ball_mass.shape == (6,) and index.dtype == np.int64
+    for name in ("ball_mass", "arm_stiffness", "ball_radius"):
+        got = getattr(sets, name)[index]
+        want = np.broadcast_to(getattr(p, name), mass.shape)
+        assert got.tobytes() == np.ascontiguousarray(want, float).tobytes(), name
+    scalar, zeros = map_parameter_sets(ImpactParameters(*([1.0] * 9)), 4)
+    assert scalar.ball_mass.shape == (1,) and list(zeros) == [0] * 4
