@@ -9,6 +9,7 @@ import numba
 import numpy as np
 import pytest
 
+from bbstudy.config import load_config
 from bbstudy.engines.fast import simulate_map_compiled
 from bbstudy.engines.map import MapRun, simulate_map, start_state
 from bbstudy.model import status as st
@@ -102,32 +103,39 @@ def test_every_failure_path_at_the_first_row(default_config):
     assert new.status[13, 0] == st.OK and new.status[13, -1] != st.OK
 
 
-@pytest.mark.parametrize(
-    "override",
-    [
-        {"ball_mass": 1e308},
-        {"contact_time": 1e-308},
-        {"arm_stiffness": 1e308},
-    ],
-    ids=["ball_mass", "contact_time", "arm_stiffness"],
-)
-def test_extreme_parameters_fail_alike(default_config, override):
-    p = impact_parameters(default_config, **override)
-    c = control_parameters(default_config)
+#: schema-valid extremes (as tests/faults/test_numeric_extremes.py): the contact undefined
+#: (k_b, c_b or the contact matrix overflow), or a defined contact whose laws overflow
+EXTREMES = [
+    "ball.mass=1e308",
+    "impact.contact_time=1e-308",
+    "racket.mass=1e308",
+    "arm.stiffness=1e308",
+    "ball.radius=1e308",
+    "control.gain=1e308",
+    "control.target_height=1e308",
+    "gravity=1e308",
+    "gravity=1e-300",
+    "arm.damping=1e308",
+    "ball.quality_factor=1e-300",
+    "impact.contact_time=1e6",
+]
+
+
+@pytest.mark.parametrize("override", EXTREMES)
+def test_schema_valid_extremes_fail_alike(override):
+    cfg = load_config(None, [override])
+    p, c = impact_parameters(cfg), control_parameters(cfg)
     rng = np.random.default_rng(3)
-    ref, new = _both(*_random_starts(rng, 50, p.ball_radius), 10, p, c)
+    ref, new = _both(*_random_starts(rng, 50, cfg["ball"]["radius"]), 10, p, c)
     _assert_agree(ref, new)
+    assert (ref.final_status != st.OK).any()
 
 
-def test_extreme_gravity_and_gain(default_config):
-    """Overflowing laws (a gravity or a gain of 1e308, a tiny gravity) fail alike."""
-    rng = np.random.default_rng(4)
-    starts = _random_starts(rng, 40, default_config["ball"]["radius"])
-    for gravity in (1e308, 1e-308):
-        p = replace(impact_parameters(default_config), gravity=gravity)
-        _assert_agree(*_both(*starts, 10, p, control_parameters(default_config)))
-    p = impact_parameters(default_config)
-    _assert_agree(*_both(*starts, 10, p, ControlParameters(gain=1e308, target_height=0.5)))
+def test_tiny_gravity_fails_alike(default_config):
+    """An infinite flight (g = 1e-308) passes eq. (8); the amplitude law then diverges."""
+    p = replace(impact_parameters(default_config), gravity=1e-308)
+    starts = _random_starts(np.random.default_rng(4), 40, default_config["ball"]["radius"])
+    _assert_agree(*_both(*starts, 10, p, control_parameters(default_config)))
 
 
 def test_failures_later_in_the_runs(default_config):
