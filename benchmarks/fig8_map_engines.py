@@ -3,11 +3,10 @@
 Run by hand (``.venv/bin/python benchmarks/fig8_map_engines.py [--shard 0 ...] [--set
 KEY=VALUE ...]``): the shards of the default Fig. 8 grid
 (:func:`bbstudy.studies.montecarlo.stability_region`, as rule ``stability_region_shard``
-runs them) twice, with :func:`bbstudy.engines.map.simulate_map` and with
-:func:`bbstudy.engines.fast.simulate_map_compiled` (on one numba thread, as one job of the
-DAG); prints the seconds of each shard and how many runs' statuses, apexes and verdicts
-differ. The grid's schedule is the nominal parameters throughout (factor 1 of
-:func:`bbstudy.studies.perturbation.perturbation_schedule`), which is checked.
+runs them) twice, with :func:`bbstudy.engines.fast.simulate_map_compiled` (what the stage
+runs; on one numba thread, as one job of the DAG) and with the numpy reference
+:func:`bbstudy.engines.map.simulate_map`; prints the seconds of each shard and how many
+runs' statuses, apexes and verdicts differ.
 """
 
 from __future__ import annotations
@@ -32,28 +31,22 @@ from bbstudy.stages.regions import shard_masses
 from bbstudy.studies import montecarlo
 
 
-def _compiled(A, xb, vb, xr, n_bounces, params, control, schedule=None):
-    if schedule is not None:  # the nominal parameters throughout: the same run as without
-        assert all(schedule(k) is params for k in range(int(n_bounces))), "a schedule that changes"
-    return simulate_map_compiled(A, xb, vb, xr, n_bounces, params, control)
-
-
 def shard_runs(cfg, masses, engine):
     """The shard's tables and every map run of it (``(status, apex, target)`` per call)."""
     calls = []
 
-    def recording(A, xb, vb, xr, n_bounces, params, control, schedule=None):
-        run = engine(A, xb, vb, xr, n_bounces, params, control, schedule=schedule)
+    def recording(A, xb, vb, xr, n_bounces, params, control):
+        run = engine(A, xb, vb, xr, n_bounces, params, control)
         calls.append((run.status, run.apex, np.broadcast_to(control.target_height, A.shape)))
         return run
 
-    montecarlo.simulate_map = recording
+    montecarlo.simulate_map_compiled = recording
     try:
         t = time.perf_counter()
         region, highest = montecarlo.stability_region(cfg, masses)
         seconds = time.perf_counter() - t
     finally:
-        montecarlo.simulate_map = simulate_map
+        montecarlo.simulate_map_compiled = simulate_map_compiled
     return region, highest, calls, seconds
 
 
@@ -66,7 +59,7 @@ def main():
     shards = int(cfg["stability_region"]["shards"])
     succ = cfg["success"]
     numba.set_num_threads(1)
-    _compiled(*(np.zeros(1),) * 4, 1, impact_parameters(cfg), control_parameters(cfg))  # load the kernel
+    simulate_map_compiled(*(np.zeros(1),) * 4, 1, impact_parameters(cfg), control_parameters(cfg))  # load the kernel
     print(f"Fig. 8 grid, {shards} shards, {montecarlo.replicates(cfg)} replicates; numba on 1 thread")
     print()
     print(
@@ -77,7 +70,7 @@ def main():
     for shard in args.shard or range(shards):
         masses = shard_masses(cfg, shard, shards)
         ref = shard_runs(cfg, masses, simulate_map)
-        new = shard_runs(cfg, masses, _compiled)
+        new = shard_runs(cfg, masses, simulate_map_compiled)
         assert len(ref[2]) == len(new[2]), "the extension ran other batches"
         runs = status = apex = verdict = 0
         for (s0, a0, h0), (s1, a1, h1) in zip(ref[2], new[2], strict=True):

@@ -147,7 +147,6 @@ def test_the_certificate_refuses_the_runs_the_history_rule_misjudges():
     the end, off target."""
     from bbstudy.engines.fast import simulate_fast
     from bbstudy.studies.calibration import batch_inputs
-
     from bbstudy.studies.grids import linear_grid
 
     cfg = load_config()

@@ -39,6 +39,7 @@ def test_simulate_writes_identical_bytes(tmp_path, engine):
         assert (outs[0] / name).read_bytes() == (outs[1] / name).read_bytes(), name
 
 
+@pytest.mark.numba  # the Fig. 8 sweep runs on the compiled map
 def test_stability_region_writes_identical_bytes(tmp_path):
     paths = []
     for i in range(2):

@@ -73,7 +73,7 @@ SMALL = {
 @pytest.mark.parametrize(
     ("model", "shard_stage", "section"),
     [
-        ("sinus", "stability_region_shard", ("stability_region",)),
+        pytest.param("sinus", "stability_region_shard", ("stability_region",), marks=pytest.mark.numba),
         pytest.param("matsuoka", "matsuoka_stability_shard", ("matsuoka", "stability_region"), marks=pytest.mark.numba),
     ],
 )

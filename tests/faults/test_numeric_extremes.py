@@ -360,6 +360,7 @@ def _sweep_cfg(*overrides):
     return cfg
 
 
+@pytest.mark.numba  # the Fig. 8 sweep runs on the compiled map
 @pytest.mark.parametrize("override", ["racket.mass=1e308", "impact.contact_time=1e-308"])
 def test_sweeps_record_undefined_parameters_as_failed_rows(override):
     cfg = _sweep_cfg(override)
@@ -373,6 +374,7 @@ def test_sweeps_record_undefined_parameters_as_failed_rows(override):
     assert len(cases) == 2 and (cases.outcome_low == "diverged").all() and (cases.outcome_high == "diverged").all()
 
 
+@pytest.mark.numba  # the Fig. 8 sweep runs on the compiled map
 @pytest.mark.parametrize("override", ["starts.velocity_factor=1e308", "starts.amplitude=1e308"])
 def test_overflowing_starts_are_failed_rows_of_the_region(override):
     region, _ = stability_region(_sweep_cfg(override), [0.05])

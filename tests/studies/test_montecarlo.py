@@ -86,6 +86,7 @@ def test_judge_takes_a_settled_run_as_a_success():
     assert judge(apex, status, 0.5, 10, 0.02)[0][0] == "off_target"
 
 
+@pytest.mark.numba  # the Fig. 8 sweep runs on the compiled map
 def test_region_is_the_same_in_one_shard_or_four(small_config):
     masses = linear_grid(small_config["stability_region"]["ball_mass"])
     whole, hi_whole = stability_region(small_config, masses)
@@ -99,6 +100,7 @@ def test_region_is_the_same_in_one_shard_or_four(small_config):
     assert set(hi_whole.stiffness_level) == {"low", "high", "restitution"}
 
 
+@pytest.mark.numba  # the Fig. 8 sweep runs on the compiled map
 def test_failed_starts_are_counted_with_their_reason_and_do_not_stop_the_sweep(small_config):
     cfg = merge_config(small_config, {"starts": {"phase_spread": 1.5, "count": 10}})
     region, _ = stability_region(cfg, [0.05])
@@ -128,6 +130,7 @@ def test_start_at_a_stable_fixed_point_succeeds(default_config):
     assert outcome[0] == "success" and worst[0] < 1e-6
 
 
+@pytest.mark.numba  # the Fig. 8 sweep runs on the compiled map
 def test_theory_against_simulation_on_the_same_grid(small_config, symbolic_map):
     masses = linear_grid(small_config["stability_region"]["ball_mass"])
     region, _ = stability_region(small_config, masses)
@@ -170,6 +173,7 @@ def test_replicates_draw_different_starts_and_replicate_0_keeps_the_old_seed(sma
     )
 
 
+@pytest.mark.numba  # the Fig. 8 sweep runs on the compiled map
 def test_replicate_0_of_a_batch_equals_a_one_replicate_run(small_config):
     import pandas as pd
 
@@ -188,6 +192,7 @@ def test_replicate_0_of_a_batch_equals_a_one_replicate_run(small_config):
     assert len(highest2) == 2 * 3 * 2 * 2  # masses x levels x definitions x replicates
 
 
+@pytest.mark.numba  # the Fig. 8 sweep runs on the compiled map
 def test_region_tables_are_the_same_bytes_twice(small_config, tmp_path):
     from bbstudy.io.tables import write_table
 
@@ -384,6 +389,7 @@ def test_a_region_reaching_the_ceiling_stays_censored_and_no_extension_without_o
     assert len(calls) == 1 and plain[plain.definition == "paper"].censored.all()
 
 
+@pytest.mark.numba  # the Fig. 8 sweep runs on the compiled map
 def test_the_simplified_region_finds_its_limit_above_the_grid(small_config):
     # the heavy ball's simplified region ends between 6 and 8 m (K_low): above a 3 m grid
     # it is censored; with the extension its limit is found, at the grid's spacing

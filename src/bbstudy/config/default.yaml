@@ -189,9 +189,9 @@ matsuoka:
     ball_mass: {start: 0.01, stop: 0.3, num: 30}   # [kg] the grid of Fig. 8 (stability_region), for the comparison
     target_height: {start: 0.1, stop: 3.0, num: 59}  # [m] the heights of Fig. 8
     extension: {ceiling: 6.0, step: 0.5}  # [m] as for Fig. 8; a lower ceiling: a Matsuoka run costs ~100 map runs
-    stop_settled: false   # stop a run once its apex-to-apex map looks settled in the band (simulate_fast, settle):
-                          # 33 % fewer bounces, but 23 of 35 400 verdicts of the default grid differ from the full
-                          # 60 bounces (runs drifting off a slowly unstable orbit; benchmarks/early_stop.py): off
+    stop_settled: false   # stop a run once its success is certified (bbstudy.analysis.early_stop): the same
+                          # verdicts as the full 60 bounces on the whole default grid, but on it no faster
+                          # (60.7 s against 62.1 s, benchmarks/early_stop.py); it pays on longer horizons: off
     shards: 2             # [-] Snakemake jobs (results do not depend on it)
   floquet:
     fd_step: 1.0e-5       # [-] relative FD step (scale floor 0.1): noise ~1e-12/1e-6, checked by halving (bbstudy.floquet)

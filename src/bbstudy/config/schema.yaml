@@ -324,7 +324,7 @@ properties:
           ball_mass: {$ref: "#/$defs/linear_grid", description: "ball masses [kg]"}
           target_height: {$ref: "#/$defs/linear_grid", description: "target heights tried [m]"}
           extension: {$ref: "#/$defs/extension"}
-          stop_settled: {type: boolean, description: "stop a run once its success is decided (same verdicts)"}
+          stop_settled: {type: boolean, description: "stop a run once its success is certified (bbstudy.analysis.early_stop; the same verdicts)"}
           shards: {type: integer, minimum: 1, maximum: 10000, description: "Snakemake shards by ball mass [-]"}
       floquet:
         type: object
