@@ -46,8 +46,10 @@ calibrate: $(VENV)/.installed
 	$(UNLOCK) $(SNAKEMAKE)
 	$(SNAKEMAKE) --workflow-profile workflow/profiles/default --cores $(CORES) matsuoka_calibration
 
+# On $(CORES) workers (pytest-xdist): the tests that share the smoke DAG, and those of
+# PostgreSQL, each keep to one worker (tests/conftest.py).
 test: $(VENV)/.installed-dev
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n $(CORES) --dist loadgroup
 
 # The quick suite: no Snakemake, PostgreSQL, numba kernels, console-script subprocesses
 # or slow tests (under a minute). `make test` runs them all.

@@ -1,5 +1,5 @@
 """Shared fixtures: the default config, the symbolic map, one smoke run of a copy of
-the repository."""
+the repository; and the test groups of `make test`'s two workers (pytest-xdist)."""
 
 import sys
 from pathlib import Path
@@ -36,3 +36,18 @@ def smoke_checkout(tmp_path_factory):
     source = copy_repo(tmp_path_factory.mktemp("checkout"))
     run_smoke(source)
     return source
+
+
+#: tests that must share one xdist worker: a session fixture too costly to build twice
+#: (the smoke DAG, ~95 s) or a server and its package install (PostgreSQL)
+WORKER_GROUPS = {"smoke_checkout": "smoke", "postgres": "postgres"}
+
+
+def pytest_collection_modifyitems(config, items):
+    """`make test` runs on two workers (``-n 2 --dist loadgroup``): each test that uses
+    the smoke checkout, or PostgreSQL, goes to its group's one worker."""
+    for item in items:
+        for key, group in WORKER_GROUPS.items():
+            if key in item.fixturenames or item.get_closest_marker(key):
+                item.add_marker(pytest.mark.xdist_group(group))
+                break
