@@ -8,6 +8,10 @@ is never touched) and runs the default DAG there twice on ``--cores`` cores,
 2. *warm*: the run's results deleted again, the caches of step 1 kept (``results/cache``:
    the compiled kernels; ``results/symbolic``: the Jacobian),
 
+3. *what-if* (with ``--what-if KEY=VALUE``, repeatable): the warm run again with those
+   values changed too, so that only the stages that depend on them rerun (the README's
+   what-if, ``--what-if impact.contact_time=0.02``),
+
 then prints the README's stage table: wall seconds per rule from Snakemake's
 ``benchmark:`` files (shards summed, their count in brackets) and each DAG's wall time.
 ``--set`` overrides go to Snakemake as ``--config`` (e.g. ``uncertainty='{replicates: 1}'``
@@ -75,6 +79,7 @@ def main() -> None:
     parser.add_argument("--cores", type=int, default=2)
     parser.add_argument("--run", default="default", help="the run name of the config (results/RUN/)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    parser.add_argument("--what-if", action="append", default=[], metavar="KEY=VALUE", help="then a what-if run")
     parser.add_argument("--keep", action="store_true", help="keep the scratch folder (its path is printed)")
     args = parser.parse_args()
     scratch = Path(tempfile.mkdtemp(prefix="bbstudy-rebuild-"))
@@ -85,6 +90,10 @@ def main() -> None:
         shutil.rmtree(work / "results" / args.run)
         warm = rebuild(work, args.cores, args.set)
         times_warm = stage_seconds(args.run, work)
+        if args.what_if:
+            start = time.time()
+            what_if = rebuild(work, args.cores, [*args.set, *args.what_if])
+            times_what_if = stage_seconds(args.run, work, shared=True, since=start)
     finally:
         if args.keep:
             print(f"scratch folder: {scratch}", file=sys.stderr)
@@ -93,7 +102,11 @@ def main() -> None:
     what = " ".join(args.set) or "config.yaml"
     print(f"{args.cores} cores, {what}:\n")
     columns = {"cold caches": times_cold, "warm caches": times_warm}
-    print(markdown_table(columns, {"cold caches": f"{cold:.0f} s", "warm caches": f"{warm:.0f} s"}))
+    totals = {"cold caches": f"{cold:.0f} s", "warm caches": f"{warm:.0f} s"}
+    if args.what_if:
+        name = "what-if " + " ".join(args.what_if)
+        columns[name], totals[name] = times_what_if, f"{what_if:.0f} s"
+    print(markdown_table(columns, totals))
 
 
 if __name__ == "__main__":

@@ -25,7 +25,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from bbstudy import cli
-from bbstudy.config import load_config
+from bbstudy.config import ConfigError, load_config
 from bbstudy.io import tables
 from bbstudy.io.tables import read_table, write_table
 from bbstudy.stages import matsuoka as matsuoka_stages
@@ -163,6 +163,12 @@ def truncated(path: Path, df: pd.DataFrame, keep: int = 300) -> Path:
     return path
 
 
+def echoed(key: str, path) -> str:
+    """``key = 'path'`` as an error line echoes it (a long temporary path is cut, as any
+    value is: pytest-xdist's worker folders make them longer)."""
+    return ConfigError(key, str(path), "-").detail()[: -len(": -")]
+
+
 def claims_frame() -> pd.DataFrame:
     return pd.DataFrame({"claim": ["C1"], "metric": ["m"], "value": ["1"], "verdict": ["reproduced"]})
 
@@ -174,7 +180,7 @@ def test_claims_on_a_truncated_table_names_the_file(tmp_path, capsys):
     captured = capsys.readouterr()
     line = one_line(captured.err)
     assert code == 2
-    assert line.startswith(f"bbstudy: error: input table = {str(bad)!r}: not a readable Parquet table (ArrowInvalid")
+    assert line.startswith(f"bbstudy: error: {echoed('input table', bad)}: not a readable Parquet table (ArrowInvalid")
     assert captured.out == ""
     assert files_under(results / "r1") == ["eigen", "eigen/sweep.parquet"]  # no claims folder, no table
 
@@ -189,7 +195,7 @@ def test_compare_with_a_truncated_claims_table_names_the_file(tmp_path, capsys):
     captured = capsys.readouterr()
     line = one_line(captured.err)
     assert code == 2
-    assert line.startswith(f"bbstudy: error: input table = {str(bad)!r}: not a readable Parquet table")
+    assert line.startswith(f"bbstudy: error: {echoed('input table', bad)}: not a readable Parquet table")
     assert captured.out == ""
 
 
