@@ -311,6 +311,18 @@ def test_paper_rule_has_no_window():
     assert load_config(overrides=["arm.stiffness=16000"])["arm"]["stiffness"] == 16000
 
 
+def test_a_reading_the_change_makes_invalid_is_named_where_it_is_applied():
+    """The same stiffness under the configured reading ``modal``: the config is valid,
+    that reading's is not, and applying it says which reading and why."""
+    from bbstudy.config.readings import apply_reading
+
+    cfg = load_config(overrides=["arm.stiffness=16000"])
+    with pytest.raises(ConfigError) as info:
+        apply_reading(cfg, "modal")
+    assert info.value.key == "readings.modal.arm.stiffness"
+    assert info.value.allowed.startswith("must lie outside [15791.36704, 16580.93539] N/m, where the modal rule")
+
+
 def test_stiffness_low_must_be_below_high():
     err = error_for("study.stiffness_low=1025")
     assert err.key == "study.stiffness_low"

@@ -13,7 +13,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from bbstudy import __version__
-from bbstudy.cli import matsuoka, results, sensitivity, simulation
+from bbstudy.cli import matsuoka, readings, results, sensitivity, simulation
 from bbstudy.cli.options import PART_LIMIT, PROG, Command, Parser, UsageError, printable, report, shorten
 from bbstudy.config import ConfigError
 from bbstudy.io.provenance import mask_url_password
@@ -25,7 +25,13 @@ __all__ = ["COMMANDS", "DEBUG_VARIABLE", "Command", "UsageError", "build_parser"
 DEBUG_VARIABLE = "BBSTUDY_DEBUG"
 
 #: The subcommands, in the order ``--help`` lists them.
-COMMANDS: tuple[Command, ...] = (*simulation.COMMANDS, *matsuoka.COMMANDS, *sensitivity.COMMANDS, *results.COMMANDS)
+COMMANDS: tuple[Command, ...] = (
+    *simulation.COMMANDS,
+    *matsuoka.COMMANDS,
+    *sensitivity.COMMANDS,
+    *results.COMMANDS,
+    *readings.COMMANDS,
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

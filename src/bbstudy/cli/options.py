@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from bbstudy.config import DEFAULT_CONFIG_PATH, MISSING, ConfigError, load_config, load_schema, validate_config
+from bbstudy.config.readings import apply_reading, reading_overrides
 from bbstudy.io import progress
 from bbstudy.io.paths import user_cache_dir
 from bbstudy.io.provenance import mask_url_password
@@ -47,6 +48,7 @@ __all__ = [
     "path_name",
     "positive_number",
     "printable",
+    "reading_name",
     "report",
     "resolve_config",
     "run_name",
@@ -320,6 +322,15 @@ def run_name(text: str) -> str:
     return text
 
 
+def reading_name(text: str) -> str:
+    """Type: a reading's name, as the schema's ``readings`` allows (which readings exist
+    is the config's: :func:`bbstudy.config.readings.reading_overrides` checks that)."""
+    names = load_schema()["properties"]["readings"]["propertyNames"]
+    if len(text) > names["maxLength"] or not re.fullmatch(names["pattern"], text):
+        raise BadValue(text, "must be a reading name (lower-case letters, digits, _)")
+    return text
+
+
 def schema_maximum(*keys: str) -> int | None:
     """The schema's ``maximum`` of the config value at ``keys`` (the CLI allows no more)."""
     node = load_schema()
@@ -350,6 +361,14 @@ def add_config_options(parser: argparse.ArgumentParser) -> None:
         help="override a configuration value, e.g. --set ball.mass=0.1 (repeatable)",
     )
     parser.add_argument(
+        "--reading",
+        metavar="NAME",
+        default=None,
+        type=reading_name,
+        help="apply the configured reading NAME (config section readings, `bbstudy readings --list`) "
+        "before the --set overrides",
+    )
+    parser.add_argument(
         "-q",
         "--quiet",
         action="store_true",
@@ -373,13 +392,19 @@ def add_cache_option(parser: argparse.ArgumentParser) -> None:
 
 
 def resolve_config(args: argparse.Namespace) -> dict:
-    """The validated configuration from ``--config`` (default :data:`DEFAULT_CONFIG_PATH`)
-    and ``--set``; :class:`ConfigError` for any invalid value. Also applies ``--quiet``
+    """The validated configuration from ``--config`` (default :data:`DEFAULT_CONFIG_PATH`),
+    ``--reading`` and ``--set``, in that order; :class:`ConfigError` for any invalid value. Also applies ``--quiet``
     (:func:`bbstudy.io.progress.set_enabled`) for the command about to compute."""
     progress.set_enabled(not getattr(args, "quiet", False))
     if args.config is None and not Path(DEFAULT_CONFIG_PATH).is_file():
         raise UsageError("--config", str(DEFAULT_CONFIG_PATH), "no such file (the default); give --config PATH")
-    return load_config(args.config or [DEFAULT_CONFIG_PATH], args.overrides)
+    paths = args.config or [DEFAULT_CONFIG_PATH]
+    reading = getattr(args, "reading", None)
+    if reading is None:
+        return load_config(paths, args.overrides)
+    base = load_config(paths)
+    apply_reading(base, reading)  # the reading's own errors named readings.<name>.<key>
+    return load_config(paths, [*reading_overrides(base, reading), *args.overrides])
 
 
 def distinct_outputs(options: Iterable[tuple[str, Path | None]]) -> None:

@@ -50,6 +50,10 @@ CALIBRATION_PHYSICS = (
     ("matsuoka", "calibration", "target_heights"),
 )
 
+#: Values in those sections that the Matsuoka loop does not read (MODEL 9: the readings'
+#: options reach it only where MODEL 9 says so; ``bbstudy.model.matsuoka.matsuoka_impact``)
+NOT_MATSUOKA = (("arm", "damping_rule"), ("arm", "damping_ratio"))
+
 #: hex digits kept of the SHA-256 (48 bits: a collision needs ~1e7 configs)
 DIGITS = 12
 
@@ -65,8 +69,8 @@ def calibration_fingerprint(cfg: Mapping) -> str:
     """Fingerprint of the physics a calibration of ``cfg`` is made for.
 
     The values the calibration itself writes (:data:`CALIBRATED_KEYS`) are left out, so
-    adopting its result keeps the fingerprint; any other value in
-    :data:`CALIBRATION_PHYSICS` changes it.
+    adopting its result keeps the fingerprint, and so are those the loop does not read
+    (:data:`NOT_MATSUOKA`); any other value in :data:`CALIBRATION_PHYSICS` changes it.
 
     Parameters
     ----------
@@ -81,6 +85,8 @@ def calibration_fingerprint(cfg: Mapping) -> str:
     picked = {".".join(path): copy.deepcopy(_get(cfg, path)) for path in CALIBRATION_PHYSICS}
     for section, key in CALIBRATED_KEYS.values():
         picked[f"matsuoka.{section}"].pop(key, None)
+    for section, key in NOT_MATSUOKA:
+        picked[section].pop(key, None)
     return config_hash(picked)[:DIGITS]
 
 

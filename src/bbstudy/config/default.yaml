@@ -23,6 +23,9 @@ racket:
 arm:
   stiffness: 25.0       # [N/m] arm stiffness at impact k_r; paper K_low (ref. [9])
   damping: 5.0          # [N s/m] c_r; assumed (MODEL 1): damping ratio 0.5 at K_low
+  damping_rule: fixed   # MODEL 9 item 2, the simplified model's arm: fixed (c_r = damping) |
+                        # damping_ratio (c_r = 2 damping_ratio sqrt(k_r m_r)) | proportional (c_r = damping k_r / K_low)
+  damping_ratio: 0.5    # [-] zeta of the damping_ratio rule (5 N s/m at K_low)
 
 impact:
   contact_time: 0.025   # [s] T_c; paper: 20-30 ms (ref. [14])
@@ -229,3 +232,14 @@ claims:                 # thresholds that turn each claim's metric into a verdic
   c8_partial_gain: 0.0                # [m] partly: high stiffness reaches higher at all (gain above this)
   c9_min_difference: 0.0              # [m] simplified minus Matsuoka mean highest height, per stiffness: "lower" is > 0
   what_if: true                       # run the what-if checks of the disagreeing claims
+
+readings:               # MODEL 9 (issue 16): named readings of the paper, each a mapping of dotted config
+                        # keys to values over this config (like --set; not run, seed or readings).
+                        # `bbstudy readings --list`; `--reading NAME` on the commands
+  default: {}
+  damping_ratio: {arm.damping_rule: damping_ratio}          # c_r = 2 zeta sqrt(k_r m_r), zeta 0.5
+  damping_proportional: {arm.damping_rule: proportional}    # c_r = c_r0 k_r / K_low
+  modal: {impact.ball_stiffness_rule: modal}                # k_b from the contact's half period (MODEL 2)
+  q_low: {ball.quality_factor: 2.0}                         # [-] a softer, lossier ball
+  q_high: {ball.quality_factor: 10.0}                       # [-] a livelier ball
+  perturb_down: {perturbation.factor: 0.75}                 # Fig. 6's mass perturbation downwards

@@ -7,7 +7,7 @@ description: >
   bbstudy.config.
 type: object
 additionalProperties: false
-required: [run, seed, gravity, ball, racket, arm, impact, control, study, restitution, simulation, fig3, eigen_sweep, phase_plane, sensitivity, success, starts, perturbation, stability_region, uncertainty, boundaries, matsuoka, claims]
+required: [run, seed, gravity, ball, racket, arm, impact, control, study, restitution, simulation, fig3, eigen_sweep, phase_plane, sensitivity, success, starts, perturbation, stability_region, uncertainty, boundaries, matsuoka, claims, readings]
 $defs:
   positive: {type: number, exclusiveMinimum: 0}
   nonnegative: {type: number, minimum: 0}
@@ -68,10 +68,12 @@ properties:
   arm:
     type: object
     additionalProperties: false
-    required: [stiffness, damping]
+    required: [stiffness, damping, damping_rule, damping_ratio]
     properties:
       stiffness: {$ref: "#/$defs/positive", description: "arm stiffness at impact k_r [N/m]"}
       damping: {$ref: "#/$defs/nonnegative", description: "arm damping c_r [N s/m]"}
+      damping_rule: {enum: [fixed, damping_ratio, proportional], description: "the arm damping from k_r (MODEL 9 item 2)"}
+      damping_ratio: {$ref: "#/$defs/nonnegative", description: "zeta of the damping_ratio rule [-]"}
   impact:
     type: object
     additionalProperties: false
@@ -370,3 +372,10 @@ properties:
       c8_partial_gain: {type: number, description: "partly: a gain above this [m]"}
       c9_min_difference: {$ref: "#/$defs/nonnegative", description: "simplified minus Matsuoka mean highest height must exceed this [m]"}
       what_if: {type: boolean, description: "run the what-if checks"}
+  readings:
+    type: object
+    description: "named readings of the paper (MODEL 9): each a mapping of dotted config keys to values, applied like --set"
+    propertyNames: {pattern: "^[a-z][a-z0-9_]*$", maxLength: 64}
+    additionalProperties:
+      type: object
+      propertyNames: {pattern: "^[a-z_][a-z0-9_.]*$", maxLength: 200}

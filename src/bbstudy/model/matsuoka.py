@@ -407,9 +407,16 @@ class MatsuokaRacket:
 
 def params_from_config(cfg, arm_stiffness=None, ball_mass=None, **replacements):
     """``(MatsuokaParameters, ImpactParameters)`` for a config with a ``matsuoka`` section."""
-    return matsuoka_parameters(cfg, **replacements), impact_parameters(
+    return matsuoka_parameters(cfg, **replacements), matsuoka_impact(
         cfg, arm_stiffness=arm_stiffness, ball_mass=ball_mass
     )
+
+
+def matsuoka_impact(cfg, **replacements):
+    """The Matsuoka loop's :class:`~bbstudy.model.parameters.ImpactParameters`: the arm
+    damping ``arm.damping`` whatever ``arm.damping_rule`` (MODEL 9: the readings' options
+    reach the Matsuoka loop only where MODEL 9 says so, and its item 2 does not)."""
+    return impact_parameters(cfg, damping_rule="fixed", **replacements)
 
 
 # ------------------------------------------------------------------ bounce tables

@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from bbstudy.model.ball import ball_damping, ball_stiffness
+from bbstudy.model.readings import arm_damping
 
 
 @dataclass(frozen=True)
@@ -95,7 +96,7 @@ class ControlParameters:
     target_height: float
 
 
-def impact_parameters(cfg, *, arm_stiffness=None, ball_mass=None, contact_time=None, rule=None):
+def impact_parameters(cfg, *, arm_stiffness=None, ball_mass=None, contact_time=None, rule=None, damping_rule=None):
     """:class:`ImpactParameters` from a validated config, with optional replacements.
 
     Parameters
@@ -107,17 +108,37 @@ def impact_parameters(cfg, *, arm_stiffness=None, ball_mass=None, contact_time=N
         (sweeps pass arrays here); ``k_b`` and ``c_b`` follow.
     rule : str, optional
         Replace ``impact.ball_stiffness_rule``.
+    damping_rule : str, optional
+        Replace ``arm.damping_rule`` (:func:`bbstudy.model.readings.arm_damping`: the arm
+        damping ``c_r`` from ``k_r``); the Matsuoka loop passes ``fixed``.
     """
+    k_r = cfg["arm"]["stiffness"] if arm_stiffness is None else arm_stiffness
+    c_r = configured_arm_damping(cfg, k_r, rule=damping_rule)
     return ImpactParameters.from_physical(
         ball_mass=cfg["ball"]["mass"] if ball_mass is None else ball_mass,
         ball_radius=cfg["ball"]["radius"],
         quality_factor=cfg["ball"]["quality_factor"],
         racket_mass=cfg["racket"]["mass"],
-        arm_stiffness=cfg["arm"]["stiffness"] if arm_stiffness is None else arm_stiffness,
-        arm_damping=cfg["arm"]["damping"],
+        arm_stiffness=k_r,
+        arm_damping=c_r,
         contact_time=cfg["impact"]["contact_time"] if contact_time is None else contact_time,
         gravity=cfg["gravity"],
         rule=cfg["impact"]["ball_stiffness_rule"] if rule is None else rule,
+    )
+
+
+def configured_arm_damping(cfg, arm_stiffness, *, damping=None, rule=None):
+    """The arm damping ``c_r`` [N s/m] at ``arm_stiffness`` [N/m] by the config's
+    ``arm.damping_rule`` (or ``rule``) from ``arm.damping`` (or ``damping``, ``c_r0``, as a
+    sweep samples it): :func:`bbstudy.model.readings.arm_damping`. Every builder of
+    :class:`ImpactParameters` from a config goes through it."""
+    return arm_damping(
+        cfg["arm"]["damping_rule"] if rule is None else rule,
+        cfg["arm"]["damping"] if damping is None else damping,
+        arm_stiffness,
+        damping_ratio=cfg["arm"]["damping_ratio"],
+        racket_mass=cfg["racket"]["mass"],
+        stiffness_low=cfg["study"]["stiffness_low"],
     )
 
 

@@ -26,7 +26,7 @@ from bbstudy.analysis.boundaries import (
 from bbstudy.analysis.eigen import STATE_NAMES, reduced_jacobian_fd
 from bbstudy.analysis.fixed_point import solve_fixed_points
 from bbstudy.engines.map import reduced_map
-from bbstudy.model.parameters import ControlParameters, ImpactParameters
+from bbstudy.model.parameters import ControlParameters, ImpactParameters, configured_arm_damping
 from bbstudy.model.restitution import open_loop_map, period_one_orbit
 from bbstudy.studies.grids import linear_grid, stiffness_levels
 
@@ -53,7 +53,7 @@ def _physics(cfg, p):
         quality_factor=p["quality_factor"],
         racket_mass=cfg["racket"]["mass"],
         arm_stiffness=p["arm_stiffness"],
-        arm_damping=cfg["arm"]["damping"],
+        arm_damping=configured_arm_damping(cfg, p["arm_stiffness"]),
         contact_time=p["contact_time"],
         gravity=cfg["gravity"],
         rule=cfg["impact"]["ball_stiffness_rule"],

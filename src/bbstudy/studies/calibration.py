@@ -17,8 +17,7 @@ from bbstudy.analysis.success import judge
 from bbstudy.config import derived_seed
 from bbstudy.config.calibration import CALIBRATED_KEYS, calibration_fingerprint
 from bbstudy.engines.fast import cpg_constants_fast, param_row, release_states, simulate_fast
-from bbstudy.model.matsuoka import matsuoka_parameters
-from bbstudy.model.parameters import impact_parameters
+from bbstudy.model.matsuoka import matsuoka_impact, matsuoka_parameters
 from bbstudy.studies.grids import random_releases
 from bbstudy.studies.sensitivity import optuna_quiet
 
@@ -75,7 +74,7 @@ def batch_runs(cfg, cases, n_bounces=None, settle=False):
 
 def success_table(cfg, mp, heights, count, arm_stiffness=None, label="matsuoka_calibration"):
     """Per target height: starts, successes, success rate, outcome counts."""
-    impact = impact_parameters(cfg, arm_stiffness=arm_stiffness)
+    impact = matsuoka_impact(cfg, arm_stiffness=arm_stiffness)
     cases = []
     for h in heights:
         x0, v0 = random_releases(cfg, label, h, count)

@@ -10,7 +10,7 @@ from bbstudy.analysis.eigen import analyse, reduced_jacobian_fd
 from bbstudy.analysis.fixed_point import solve_fixed_points
 from bbstudy.analysis.floquet import floquet_analysis
 from bbstudy.engines.fast import NY
-from bbstudy.model.matsuoka import matsuoka_parameters
+from bbstudy.model.matsuoka import matsuoka_impact, matsuoka_parameters
 from bbstudy.model.parameters import control_parameters, impact_parameters
 from bbstudy.studies.grids import linear_grid, random_releases, stiffness_levels
 
@@ -58,7 +58,7 @@ def floquet_table(cfg, progress=None):
         progress(0, len(cases))
     for i, (level, k, h) in enumerate(cases):
         mp = matsuoka_parameters(cfg, target_height=h)
-        impact = impact_parameters(cfg, arm_stiffness=k)
+        impact = matsuoka_impact(cfg, arm_stiffness=k)
         for tried, (x0, v0) in enumerate(releases, start=1):  # noqa: B007  # `tried` is read after the loop
             r = floquet_analysis(
                 mp,

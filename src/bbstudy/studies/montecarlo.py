@@ -18,7 +18,7 @@ from bbstudy.analysis.success import OUTCOMES, judge
 from bbstudy.analysis.uncertainty import wilson_interval
 from bbstudy.engines.fast import simulate_map_compiled
 from bbstudy.engines.map import start_state
-from bbstudy.model.matsuoka import matsuoka_parameters
+from bbstudy.model.matsuoka import matsuoka_impact, matsuoka_parameters
 from bbstudy.model.parameters import (
     ControlParameters,
     control_parameters,
@@ -469,7 +469,7 @@ def matsuoka_stability_region(cfg, ball_masses, progress=None):
         draws = [random_releases(cfg, "matsuoka_starts", m, count, r) for r in reps]
         x0, v0 = np.concatenate([d[0] for d in draws]), np.concatenate([d[1] for d in draws])
         rep = np.repeat(np.asarray(reps, np.int64), count)
-        impact = impact_parameters(cfg, arm_stiffness=k, ball_mass=float(m))
+        impact = matsuoka_impact(cfg, arm_stiffness=k, ball_mass=float(m))
         cases = [(replace(base, target_height=float(h)), impact, x0, v0) for h in heights]
         runs, idx = batch_runs(cfg, cases, settle=section["stop_settled"])
         hh = heights[idx]

@@ -18,7 +18,7 @@ from optuna.distributions import FloatDistribution
 
 from bbstudy.config import ConfigError, config_hash, derived_seed
 from bbstudy.model.ball import modal_forbidden_window
-from bbstudy.model.parameters import ControlParameters, ImpactParameters
+from bbstudy.model.parameters import ControlParameters, ImpactParameters, configured_arm_damping
 
 #: the searched parameters, in the order they are suggested (the order is part of the
 #: sampler's random stream: do not reorder)
@@ -177,7 +177,7 @@ def physical_parameters(cfg: Mapping, values: Mapping[str, Any]):
             quality_factor=v["quality_factor"],
             racket_mass=cfg["racket"]["mass"],
             arm_stiffness=v["arm_stiffness"],
-            arm_damping=v["arm_damping"],
+            arm_damping=configured_arm_damping(cfg, v["arm_stiffness"], damping=v["arm_damping"]),
             contact_time=v["contact_time"],
             gravity=cfg["gravity"],
             rule=cfg["impact"]["ball_stiffness_rule"],

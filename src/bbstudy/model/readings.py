@@ -1,0 +1,70 @@
+"""The readings of the paper (MODEL 9): each model option, its values and the config
+keys each value needs, once.
+
+Design notes: ``docs/design.md``, section ``bbstudy.model.readings``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["OPTIONS", "PLANNED", "arm_damping"]
+
+#: option (config key) -> value -> the config keys that value reads; the default first.
+#: The config schema's enums list the same values (``tests/model/test_readings.py``).
+OPTIONS: dict[str, dict[str, tuple[str, ...]]] = {
+    # MODEL 9 item 2: the arm's damping in contact, from the studied stiffness k_r
+    "arm.damping_rule": {
+        "fixed": ("arm.damping",),
+        "damping_ratio": ("arm.damping_ratio", "racket.mass"),
+        "proportional": ("arm.damping", "study.stiffness_low"),
+    },
+}
+
+#: MODEL 9's options that are not built yet (issue 16), with their values: no config key
+#: accepts them, so no reading can name one.
+PLANNED: dict[str, tuple] = {
+    "racket.flight": ("reset", "persist"),
+    "racket.flight_stiffness": ("arm", "low"),
+    "arm.law": ("impedance", "anchored", "printed"),
+    "actuator.limit": ("none", "amplitude", "velocity"),
+    "matsuoka.calibration.per_stiffness": (False, True),
+}
+
+
+def arm_damping(rule, damping, arm_stiffness, *, damping_ratio=None, racket_mass=None, stiffness_low=None):
+    """The arm's damping ``c_r`` [N s/m] by ``rule`` (MODEL 9 item 2).
+
+    Parameters
+    ----------
+    rule : str
+        ``fixed``: ``c_r = damping``; ``damping_ratio``: ``c_r = 2 zeta sqrt(k_r m_r)``;
+        ``proportional``: ``c_r = damping k_r / K_low``.
+    damping : float
+        ``arm.damping`` [N s/m], ``c_r0``.
+    arm_stiffness : float or ndarray
+        ``k_r`` [N/m].
+    damping_ratio : float, optional
+        ``zeta`` [-] (``damping_ratio``).
+    racket_mass : float, optional
+        ``m_r`` [kg] (``damping_ratio``).
+    stiffness_low : float, optional
+        ``K_low`` [N/m] (``proportional``).
+
+    Returns
+    -------
+    c_r : float or ndarray
+        The shape of ``arm_stiffness`` (``fixed``: ``damping`` itself).
+    """
+    given = {"arm.damping_ratio": damping_ratio, "racket.mass": racket_mass, "study.stiffness_low": stiffness_low}
+    if rule not in OPTIONS["arm.damping_rule"]:
+        raise ValueError(f"arm.damping_rule {rule!r} is not one of {tuple(OPTIONS['arm.damping_rule'])}")
+    missing = [key for key in OPTIONS["arm.damping_rule"][rule] if key in given and given[key] is None]
+    if missing:
+        raise ValueError(f"arm.damping_rule {rule!r} needs {', '.join(missing)}")
+    if rule == "fixed":
+        return damping
+    with np.errstate(all="ignore"):  # schema-valid extremes overflow: the engines fail those rows
+        if rule == "damping_ratio":
+            return 2.0 * damping_ratio * np.sqrt(np.asarray(arm_stiffness, float) * racket_mass)
+        return damping * np.asarray(arm_stiffness, float) / stiffness_low
