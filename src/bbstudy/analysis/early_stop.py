@@ -20,7 +20,8 @@ FD_STEP = 1e-5
 SCALE_FLOOR = 0.1
 #: largest ``max |P(z*) - z*|`` of an accepted orbit; the residual itself enters the bound
 NEWTON_TOL = 1e-9
-#: quasi-Newton steps after the first (one Jacobian, at the seed)
+#: quasi-Newton steps with the seed's Jacobian, before the Jacobian is taken again at
+#: their result (the one the bound uses) for one last step
 NEWTON_STEPS = 4
 #: factor on the remainder of the linearisation measured on the run's last apex step
 SAFETY = 4.0
