@@ -127,6 +127,24 @@ def impact_parameters(cfg, *, arm_stiffness=None, ball_mass=None, contact_time=N
     )
 
 
+def swept_impact_parameters(cfg, *, ball_mass, quality_factor, arm_stiffness, contact_time, arm_damping=None):
+    """:class:`ImpactParameters` of swept or sampled values (scalars, or arrays of one
+    shape), the rest from the config: ``m_b`` [kg], ``Q`` [-], ``k_r`` [N/m], ``T_c`` [s],
+    and ``c_r0`` [N s/m] (``arm_damping``, default ``arm.damping``) through the damping
+    rule (:func:`configured_arm_damping`). The Optuna study's and the boundaries' builder."""
+    return ImpactParameters.from_physical(
+        ball_mass=ball_mass,
+        ball_radius=cfg["ball"]["radius"],
+        quality_factor=quality_factor,
+        racket_mass=cfg["racket"]["mass"],
+        arm_stiffness=arm_stiffness,
+        arm_damping=configured_arm_damping(cfg, arm_stiffness, damping=arm_damping),
+        contact_time=contact_time,
+        gravity=cfg["gravity"],
+        rule=cfg["impact"]["ball_stiffness_rule"],
+    )
+
+
 def configured_arm_damping(cfg, arm_stiffness, *, damping=None, rule=None):
     """The arm damping ``c_r`` [N s/m] at ``arm_stiffness`` [N/m] by the config's
     ``arm.damping_rule`` (or ``rule``) from ``arm.damping`` (or ``damping``, ``c_r0``, as a

@@ -26,7 +26,7 @@ from bbstudy.analysis.boundaries import (
 from bbstudy.analysis.eigen import STATE_NAMES, reduced_jacobian_fd
 from bbstudy.analysis.fixed_point import solve_fixed_points
 from bbstudy.engines.map import reduced_map
-from bbstudy.model.parameters import ControlParameters, ImpactParameters, configured_arm_damping
+from bbstudy.model.parameters import ControlParameters, swept_impact_parameters
 from bbstudy.model.restitution import open_loop_map, period_one_orbit
 from bbstudy.studies.grids import linear_grid, stiffness_levels
 
@@ -47,16 +47,12 @@ def configured_values(cfg: Mapping) -> dict[str, np.ndarray]:
 
 
 def _physics(cfg, p):
-    params = ImpactParameters.from_physical(
+    params = swept_impact_parameters(
+        cfg,
         ball_mass=p["ball_mass"],
-        ball_radius=cfg["ball"]["radius"],
         quality_factor=p["quality_factor"],
-        racket_mass=cfg["racket"]["mass"],
         arm_stiffness=p["arm_stiffness"],
-        arm_damping=configured_arm_damping(cfg, p["arm_stiffness"]),
         contact_time=p["contact_time"],
-        gravity=cfg["gravity"],
-        rule=cfg["impact"]["ball_stiffness_rule"],
     )
     return params, ControlParameters(gain=p["gain"], target_height=p["target_height"])
 

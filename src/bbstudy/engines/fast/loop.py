@@ -90,8 +90,8 @@ class FastRuns:
 
     ``apex`` [m], ``status`` codes, ``tonic`` and ``tau`` [s] in force from each end of
     contact, ``t`` [s] of each end of contact (from the release), ``t_apex`` [s] of each
-    apex, ``apex_state``
-    ``(N, n, NY + 2)``: the state at each apex after the laws, then ``c`` and ``tau``;
+    apex, ``apex_state`` ``(N, n, NY + 2)``: the state at each apex after the laws, then
+    ``c`` and ``tau``;
     ``stopped`` ``(N,)``: the bounce after whose apex a run stopped early, -1 if it did
     not, and ``settled`` ``(N,)`` [m]: the bound on every later apex's distance from the
     target then (NaN if it did not stop; ``settle`` of :func:`simulate_fast`).

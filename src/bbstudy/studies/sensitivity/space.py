@@ -18,7 +18,7 @@ from optuna.distributions import FloatDistribution
 
 from bbstudy.config import ConfigError, config_hash, derived_seed
 from bbstudy.model.ball import modal_forbidden_window
-from bbstudy.model.parameters import ControlParameters, ImpactParameters, configured_arm_damping
+from bbstudy.model.parameters import ControlParameters, swept_impact_parameters
 
 #: the searched parameters, in the order they are suggested (the order is part of the
 #: sampler's random stream: do not reorder)
@@ -171,16 +171,13 @@ def physical_parameters(cfg: Mapping, values: Mapping[str, Any]):
     else:
         v = {name: float(a) for name, a in zip(PARAMETERS, arrays, strict=True)}
     with np.errstate(invalid="ignore", divide="ignore"):  # invalid sets are reported by parameter_problems
-        p = ImpactParameters.from_physical(
+        p = swept_impact_parameters(
+            cfg,
             ball_mass=v["ball_mass"],
-            ball_radius=cfg["ball"]["radius"],
             quality_factor=v["quality_factor"],
-            racket_mass=cfg["racket"]["mass"],
             arm_stiffness=v["arm_stiffness"],
-            arm_damping=configured_arm_damping(cfg, v["arm_stiffness"], damping=v["arm_damping"]),
             contact_time=v["contact_time"],
-            gravity=cfg["gravity"],
-            rule=cfg["impact"]["ball_stiffness_rule"],
+            arm_damping=v["arm_damping"],
         )
     return p, ControlParameters(gain=v["gain"], target_height=v["target_height"])
 
