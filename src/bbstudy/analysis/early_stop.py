@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bbstudy.analysis.floquet import apex_to_apex, section_of
 from bbstudy.engines.fast import NY, PARAM_NAMES, FastRuns, simulate_fast
 from bbstudy.engines.fast.kernels import MAX_FLIGHT
 
@@ -42,29 +43,6 @@ def dynamic_tau(P):
     return np.asarray(P, float)[..., _PERIOD_LAW] != 0.0
 
 
-def to_section(apex_state, dynamic):
-    """Section coordinates of apex states ``(..., NY + 2)``: ``x_b``, the 8 generator
-    states, ``c``, and ``tau`` when ``dynamic`` (``v_b = 0`` at an apex)."""
-    a = np.asarray(apex_state, float)
-    z = np.concatenate([a[..., :1], a[..., 2:NY], a[..., NY : NY + 1]], axis=-1)
-    return np.concatenate([z, a[..., NY + 1 :]], axis=-1) if dynamic else z
-
-
-def apex_map(Z, tau, P, dynamic, rtol, atol):
-    """The apex-to-apex map of section states ``Z`` ``(M, n)``, one parameter row each.
-
-    Returns the next apexes' section states ``(M, n)`` and whether each map succeeded.
-    """
-    M = Z.shape[0]
-    Y = np.zeros((M, NY))
-    Y[:, 0] = Z[:, 0]
-    Y[:, 2:] = Z[:, 1 : NY - 1]
-    taus = Z[:, NY] if dynamic else tau
-    runs = simulate_fast(Y, Z[:, NY - 1], taus, P, 2, rtol=rtol, atol=atol, start_at_apex=True)
-    out = to_section(runs.apex_state[:, 1], dynamic)
-    return out, (runs.status[:, -1] == 0) & np.isfinite(out).all(axis=1)
-
-
 @dataclass(frozen=True)
 class Orbits:
     """Periodic points of the apex-to-apex map, one per case (shape ``(C, ...)``).
@@ -90,7 +68,7 @@ def _jacobians(Z, tau, P, dynamic, rtol, atol):
     j = np.arange(n)
     W[:, 1 + j, j] += h
     W[:, 1 + n + j, j] -= h
-    out, ok = apex_map(
+    out, ok = apex_to_apex(
         W.reshape(-1, n), np.repeat(tau, 2 * n + 1), np.repeat(P, 2 * n + 1, axis=0), dynamic, rtol, atol
     )
     out, ok = out.reshape(C, 2 * n + 1, n), ok.reshape(C, 2 * n + 1).all(axis=1)
@@ -111,7 +89,7 @@ def periodic_orbits(seeds, tau, P, dynamic, rtol, atol):
             A = np.where(ok[:, None, None], J - np.eye(n), np.eye(n))
             for _ in range(NEWTON_STEPS if again else 1):
                 z = z - _solve_each(A, f)
-                Pz, good = apex_map(z, tau, P, dynamic, rtol, atol)
+                Pz, good = apex_to_apex(z, tau, P, dynamic, rtol, atol)
                 f = Pz - z
                 ok &= good
             if again:
@@ -255,7 +233,7 @@ def certified_runs(Y0, C0, T0, P, n_bounces, *, rtol, atol, t0, tolerance, judge
             sel = seeds[dyn_seed == dyn]
             if not sel.size:
                 continue
-            z = to_section(runs.apex_state[sel, k[sel]], dyn)
+            z = section_of(runs.apex_state[sel, k[sel]], dyn)
             orbit = periodic_orbits(z, runs.apex_state[sel, k[sel], NY + 1], P[sel], dyn, rtol, atol)
             orbits[dyn] = (orbit, power_norms(orbit, n_bounces))
             info["cases"] += int(sel.size)
@@ -304,8 +282,8 @@ def _certify(out, orbits, orbit_of, dyn_run, runs, k, P, n_bounces, tolerance, j
         r, stop = runs[sel], k[runs[sel]]
         o = orbit_of[r]
         horizon = n_bounces - 1 - stop
-        at = to_section(out["apex_state"][r, stop], dyn)
-        before = to_section(out["apex_state"][r, stop - 1], dyn)
+        at = section_of(out["apex_state"][r, stop], dyn)
+        before = section_of(out["apex_state"][r, stop - 1], dyn)
         apex, distance = horizon_bound(orbit, o, before, at, horizon, norms)
         target = P[r, _TARGET]
         offset = np.abs(orbit.z[o, 0] - target)

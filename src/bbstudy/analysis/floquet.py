@@ -24,9 +24,29 @@ def section_names(mp):
 
 def to_section(apex_state, mp):
     """Full apex state (NY + 2: x_b, v_b, 8 generator states, c, tau) -> section vector."""
+    return section_of(apex_state, _dynamic_tau(mp))
+
+
+def section_of(apex_state, dynamic):
+    """Section coordinates of apex states ``(..., NY + 2)``: ``x_b``, the 8 generator
+    states, ``c``, and ``tau`` when ``dynamic`` (``v_b = 0`` at an apex)."""
     a = np.asarray(apex_state, float)
-    z = np.concatenate(([a[0]], a[2:NY], [a[NY]]))
-    return np.append(z, a[NY + 1]) if _dynamic_tau(mp) else z
+    z = np.concatenate([a[..., :1], a[..., 2:NY], a[..., NY : NY + 1]], axis=-1)
+    return np.concatenate([z, a[..., NY + 1 :]], axis=-1) if dynamic else z
+
+
+def apex_to_apex(Z, tau, P, dynamic, rtol, atol):
+    """The apex-to-apex map of section states ``Z`` ``(N, n)``; ``P`` one parameter row or
+    one per state, ``tau`` (N,) when not ``dynamic``. Returns the next apexes' section
+    states ``(N, n)`` and whether each map succeeded."""
+    Z = np.atleast_2d(Z)
+    Y = np.zeros((Z.shape[0], NY))
+    Y[:, 0] = Z[:, 0]
+    Y[:, 2:] = Z[:, 1 : NY - 1]
+    taus = Z[:, NY] if dynamic else tau
+    runs = simulate_fast(Y, Z[:, NY - 1], taus, P, 2, rtol=rtol, atol=atol, start_at_apex=True)
+    out = section_of(runs.apex_state[:, 1], dynamic)
+    return out, (runs.status[:, -1] == st.OK) & np.isfinite(out).all(axis=1)
 
 
 class ApexMap:
@@ -39,17 +59,9 @@ class ApexMap:
         self.tau_fixed = tau
 
     def __call__(self, Z):
-        Z = np.atleast_2d(Z)
-        N = Z.shape[0]
-        Y = np.zeros((N, NY))
-        Y[:, 0] = Z[:, 0]
-        Y[:, 2:] = Z[:, 1 : NY - 1]
-        c = Z[:, NY - 1]
-        tau = Z[:, NY] if _dynamic_tau(self.mp) else np.full(N, self.tau_fixed)
-        runs = simulate_fast(Y, c, tau, self.P, 2, rtol=self.rtol, atol=self.atol, start_at_apex=True)
-        out = np.array([to_section(runs.apex_state[i, 1], self.mp) for i in range(N)])
-        ok = (runs.status[:, -1] == st.OK) & np.isfinite(out).all(axis=1)
-        return out, ok
+        N = np.atleast_2d(Z).shape[0]
+        tau = None if _dynamic_tau(self.mp) else np.full(N, self.tau_fixed)
+        return apex_to_apex(Z, tau, self.P, _dynamic_tau(self.mp), self.rtol, self.atol)
 
 
 def orbit_guess(mp, impact, x_b0, v_b0, bounces, contact_end="separation"):

@@ -23,8 +23,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NoReturn
 
-from bbstudy.config import DEFAULT_CONFIG_PATH, MISSING, ConfigError, load_config, load_schema, validate_config
-from bbstudy.config.readings import apply_reading, reading_overrides
+from bbstudy.config import (
+    DEFAULT_CONFIG_PATH,
+    MISSING,
+    ConfigError,
+    apply_overrides,
+    load_config,
+    load_schema,
+    validate_config,
+)
+from bbstudy.config.readings import apply_reading
 from bbstudy.io import progress
 from bbstudy.io.paths import user_cache_dir
 from bbstudy.io.provenance import mask_url_password
@@ -402,9 +410,8 @@ def resolve_config(args: argparse.Namespace) -> dict:
     reading = getattr(args, "reading", None)
     if reading is None:
         return load_config(paths, args.overrides)
-    base = load_config(paths)
-    apply_reading(base, reading)  # the reading's own errors named readings.<name>.<key>
-    return load_config(paths, [*reading_overrides(base, reading), *args.overrides])
+    # the reading's own errors named readings.<name>.<key>, then --set over it
+    return validate_config(apply_overrides(apply_reading(load_config(paths), reading), args.overrides))
 
 
 def distinct_outputs(options: Iterable[tuple[str, Path | None]]) -> None:

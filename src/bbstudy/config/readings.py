@@ -9,7 +9,6 @@ a config that is itself valid.
 
 from __future__ import annotations
 
-import copy
 import json
 from collections.abc import Mapping
 
@@ -52,7 +51,7 @@ def apply_reading(cfg: Mapping, name: str) -> dict:
     """``cfg`` under the reading ``name``, validated; an invalid override raises a
     :class:`ConfigError` named ``readings.<name>.<key>``."""
     try:
-        return dict(validate_config(apply_overrides(copy.deepcopy(dict(cfg)), reading_overrides(cfg, name))))
+        return dict(validate_config(apply_overrides(cfg, reading_overrides(cfg, name))))  # a new dict
     except ConfigError as error:
         if error.key == "--reading" or error.key.startswith("readings."):
             raise
