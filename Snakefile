@@ -29,6 +29,7 @@ include: "workflow/rules/boundaries.smk"
 include: "workflow/rules/matsuoka.smk"
 include: "workflow/rules/montecarlo.smk"
 include: "workflow/rules/sensitivity.smk"
+include: "workflow/rules/readings.smk"
 include: "workflow/rules/report.smk"
 
 

@@ -65,3 +65,6 @@ boundaries:
   contact_time: {start: 0.02, stop: 0.03, num: 3}
   quality_factor: {start: 2.0, stop: 20.0, num: 3}
   check: {distances: [0.002, 0.008]}  # farther past the boundary than the default: the orbit settles sooner
+
+readings_stage:
+  include: [default, damping_proportional, q_low, perturb_down]  # 4 readings: a small matrix

@@ -184,6 +184,16 @@ SNAKEMAKE_CASES = [
     (["--config", "fig3={bounces: 8.0}"], "fig3.bounces = 8.0: must be an integer"),
     (["--config", "bogus=1"], "config error in --config: bogus = 1: unknown key"),
     (["--config", "run=" + "r" * 300], "must be at most 64 characters"),
+    # every reading is checked at the DAG's start (workflow/rules/readings.smk), not when its job runs
+    (
+        ["--config", "readings={odd: {arm.damping_rule: stiff}}"],
+        "readings.odd.arm.damping_rule = 'stiff': must be one of",
+    ),
+    (["--config", "readings={odd: {seed: 3}}"], "readings.odd.seed = 3: a reading may not change run, seed"),
+    (
+        ["--config", "readings_stage={include: [default, nope]}"],
+        "readings_stage.include.1 = 'nope': must name a configured reading: default,",
+    ),
     (["--configfile", "bad.yaml"], "config error in bad.yaml: ball.mass = -1: must be > 0"),
     (["--configfile", "tests/smoke.yaml", "nan.yaml"], "config error in nan.yaml: ball.mass = nan: must be finite"),
 ]

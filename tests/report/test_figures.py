@@ -24,6 +24,7 @@ from bbstudy.report.figures.fig5 import draw_fig5
 from bbstudy.report.figures.fig6 import draw_fig6
 from bbstudy.report.figures.fig7 import draw_comparison, draw_fig7, draw_floquet
 from bbstudy.report.figures.fig8 import draw_stability_region
+from bbstudy.report.figures.readings import VERDICT_COLOURS, draw_readings_matrix
 from bbstudy.report.figures.sensitivity import (
     METHOD_STYLES,
     draw_contour,
@@ -736,6 +737,30 @@ def test_partial_dependence_one_panel_per_parameter(cfg, parameters):
 
 
 # -------------------------------------------------------------------------- saving
+
+
+def test_readings_matrix_colours_each_cell_by_its_verdict_and_shows_its_value():
+    verdicts = list(VERDICT_COLOURS)
+    matrix = pd.DataFrame(
+        {
+            "reading": ["default"] * 5 + ["q_low"] * 5,
+            "claim": [f"C{i}" for i in range(1, 6)] * 2,
+            "check": "main",
+            "metric_value": np.arange(10, dtype=float) + 0.5,
+            "verdict": verdicts + verdicts[::-1],
+        }
+    )
+    fig = rendered(draw_readings_matrix(matrix))
+    ax = fig.axes[0]
+    image = ax.get_images()[0]
+    colours = image.cmap(image.norm(np.asarray(image.get_array())))
+    expected = np.array([[to_rgba(VERDICT_COLOURS[v]) for v in row] for row in (verdicts, verdicts[::-1])])
+    np.testing.assert_allclose(colours, expected)
+    assert [t.get_text() for t in ax.get_yticklabels()] == ["default", "q_low"]
+    assert [t.get_text() for t in ax.get_xticklabels()] == ["C1", "C2", "C3", "C4", "C5"]
+    cells = sorted(t.get_text() for t in ax.texts)
+    assert cells == sorted(f"main\n{v + 0.5:g}" for v in range(10))
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == verdicts
 
 
 def test_save_figure_writes_png_and_pdf_reproducibly(tmp_path):

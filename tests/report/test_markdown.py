@@ -150,6 +150,17 @@ def test_report_has_the_config_claims_and_findings(run, tmp_path):
     ]
 
 
+def test_report_has_the_readings_findings_after_the_claims(run, tmp_path):
+    out, figures, tables = run
+    readings = tmp_path / "findings.md"
+    readings.write_text("| claim | reproduced under |\n|---|---|\n| C1 | `default` |\n", encoding="utf-8")
+    text = render_report(out / "report.md", figures, tables, "tiny", CFG, readings_markdown=readings)
+    section = _section(text, "Readings of the paper")
+    assert section == ["| claim | reproduced under |", "|---|---|", "| C1 | `default` |"]
+    heads = [ln for ln in text.split("\n") if ln.startswith("## ")]
+    assert heads[:2] == ["## Readings of the paper", "## Beyond the claims"]
+
+
 def test_findings_come_from_the_run_folder(run):
     out, figures, tables = run
     summary = pd.DataFrame(

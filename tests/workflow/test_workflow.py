@@ -16,6 +16,7 @@ only read or plan (module-scoped fixture); the others run their own.
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import re
 import shutil
@@ -26,12 +27,17 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 import yaml
 
+from bbstudy.claims.rules import VERDICTS
 from bbstudy.config import config_hash, load_schema, merge_config, validate_config
+from bbstudy.config.readings import apply_reading, included_readings
+from bbstudy.config.stages import READING_TABLES, recomputed_tables
 from bbstudy.io.mcap_log import read_mcap_summary
+from bbstudy.io.paths import OUTPUTS
 from bbstudy.io.provenance import VERSIONED_PACKAGES
 from bbstudy.io.tables import column_units, read_table
 from bbstudy.io.units import is_physical, missing_units
@@ -112,6 +118,11 @@ MATSUOKA_RANDOM = {
 # the Matsuoka region and what reads it (not the calibration, Floquet orbits or logged runs)
 MATSUOKA_REGION = {"matsuoka_stability_shard", "matsuoka_stability_merge", "fig7_figure", "floquet_vs_monte_carlo"}
 CLAIMS = {"claims"}  # reads a table of every stage: downstream of each of them
+# The readings study (issue 16): a reading computes the claim tables whose config it
+# changes (the smoke run's damping_proportional and q_low read nearly every section) and
+# judges its claims on those and the main run's; the matrix gathers them.
+READING_VERDICTS = {"reading_claims", "readings_matrix", "readings_matrix_figure"}
+READINGS = {"reading_tables"} | READING_VERDICTS
 ALWAYS = {"report", "all"}
 NOT_PLANNED = {"symbolic_jacobian", "numba_warmup"}  # depend on no config value (shared by every run)
 WHAT_IF = {
@@ -142,12 +153,19 @@ WHAT_IF = {
     # the Monte Carlo replicates: exactly the stages with random starts and their downstream
     "uncertainty={replicates: 3}": PERTURBATION | STABILITY | MATSUOKA_REGION | VERSUS | CLAIMS | ALWAYS,
     # thresholds of the verdicts only
-    "claims={c1_fixed_tolerance: 2.0e-7}": CLAIMS | ALWAYS,
+    "claims={c1_fixed_tolerance: 2.0e-7}": CLAIMS | READING_VERDICTS | ALWAYS,
+    # one reading's overrides: that reading's jobs and the matrix, no stage of the main run
+    "readings={q_low: {ball.quality_factor: 3.0}}": READINGS | ALWAYS,
+    # a reading the smoke run does not include (readings_stage.include): nothing but the report
+    "readings={modal: {ball.quality_factor: 3.0}}": ALWAYS,
 }
 # the what-if checks (rule claims_what_ifs, issue 14) rerun on the sections they compute with,
 # never on a verdict threshold
 WHAT_IF_SECTIONS = ("impact", "eigen_sweep", "restitution", "sensitivity", "seed")
 WHAT_IF = {k: v | {"claims_what_ifs"} if k.split("=")[0] in WHAT_IF_SECTIONS else v for k, v in WHAT_IF.items()}
+# every physics or Monte Carlo section is read by a reading's tables (the claims' thresholds
+# and the readings' own overrides are above)
+WHAT_IF = {k: v | READINGS if k.split("=")[0] not in ("claims", "readings") else v for k, v in WHAT_IF.items()}
 
 
 # ------------------------------------------------------------------------- helpers
@@ -456,19 +474,62 @@ def check_outputs(workdir: Path, run: str = "smoke") -> list[dict]:
     for rel in CORE_PRODUCTS:
         assert f"results/{run}/{rel}" in files, rel
     for r in rows:
-        assert (workdir / r["output_file"]).is_file(), r["output_file"]
+        # a reading's tables are a folder (rule reading_tables), every other output a file
+        kind = Path.is_dir if r["output_file"].endswith("/tables") else Path.is_file
+        assert kind(workdir / r["output_file"]), r["output_file"]
         assert (r["status"], r["plan"]) == ("ok", "no update"), r
-    for name in sorted(files):
+    files_in_folders = {
+        str(f.relative_to(workdir))
+        for r in rows
+        if r["output_file"].endswith("/tables")
+        for f in (workdir / r["output_file"]).rglob("*")
+    }
+    for name in sorted(files | files_in_folders):
         path = workdir / name
+        # a reading's tables and claims carry the config under that reading
+        reading = re.match(rf"results/{run}/readings/([a-z0-9_]+)/", name)
+        expected = apply_reading(cfg, reading.group(1)) if reading else cfg
         if path.suffix == ".parquet":
             _, prov = read_table(path)
-            check_provenance(prov, cfg, name)
+            check_provenance(prov, expected, name)
         elif path.suffix == ".mcap":
-            check_provenance(read_mcap_summary(path)["provenance"], cfg, name)
+            check_provenance(read_mcap_summary(path)["provenance"], expected, name)
     check_fig3(out, cfg)
     check_stages(out, cfg)
+    check_readings(out, cfg)
     check_report(out, cfg, files)
     return rows
+
+
+def check_readings(out: Path, cfg: dict) -> None:
+    """The readings study (issue 16): every included reading computed exactly the claim
+    tables whose config it changes and reused the others; the default reading's verdicts
+    are the main claims' own; the matrix holds every (reading, claim) once."""
+    names = included_readings(cfg)
+    assert len(names) >= 4
+    main_claims = read_table(out / "claims" / "claims.parquet")[0]
+    for name in names:
+        reading_cfg = apply_reading(cfg, name)
+        folder = out / "readings" / name / "tables"
+        info = json.loads((folder / "recomputed.json").read_text())
+        assert info["recomputed"] == list(recomputed_tables(cfg, reading_cfg)), name
+        for table in READING_TABLES:
+            assert (folder / OUTPUTS[table]).is_file() == (table in info["recomputed"]), (name, table)
+        claims = read_table(out / "readings" / name / "claims.parquet")[0]
+        assert list(claims.claim) == list(main_claims.claim)
+        if not info["recomputed"]:
+            # the main run's tables, the main run's rules: the main run's verdicts
+            same = ["claim", "verdict", "value", "interval_low", "interval_high", "reason"]
+            pd.testing.assert_frame_equal(claims[same], main_claims[same])
+    assert info["recomputed"] or names[-1] == "default"
+    matrix = read_table(out / "readings" / "matrix.parquet")[0]
+    assert list(dict.fromkeys(matrix.reading)) == list(names)
+    assert len(matrix) == len(names) * len(main_claims)
+    assert set(matrix.verdict) <= set(VERDICTS)
+    findings = (out / "readings" / "findings.md").read_text()
+    assert f"under {len(names)} readings" in findings
+    assert (out / "figures" / "readings_matrix.png").stat().st_size > 0
+    assert "## Readings of the paper\n\n" + findings.strip() in (out / "report.md").read_text()
 
 
 def check_report(out: Path, cfg: dict, files: set[str]) -> None:

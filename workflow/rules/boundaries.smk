@@ -24,7 +24,7 @@ rule boundary_curves:
     conda:
         "../envs/bbstudy.yaml"
     params:
-        stage=stage_config(*PHYSICS_KEYS, "eigen_sweep", "perturbation", "boundaries"),
+        stage=rule_config("boundary_curves"),
     script:
         STAGE_SCRIPT
 

@@ -52,6 +52,6 @@ rule claims:
     conda:
         "../envs/bbstudy.yaml"
     params:
-        stage=stage_config("claims", "uncertainty"),
+        stage=rule_config("claims"),
     script:
         STAGE_SCRIPT

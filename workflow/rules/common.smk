@@ -25,6 +25,7 @@ if os.path.isfile(os.path.join(SOURCE, "bbstudy", "__init__.py")):
 import bbstudy
 from bbstudy.config import ConfigError
 from bbstudy.config.calibration import calibration_current
+from bbstudy.config.stages import PHYSICS_KEYS, stage_slice
 from bbstudy.config.workflow_entry import (
     check_workflow_config,
     typed_command_line_config,
@@ -85,13 +86,12 @@ KERNELS = {
 # params, inputs, outputs and wildcards of the rule (workflow/scripts/stage.py).
 STAGE_SCRIPT = "../scripts/stage.py"
 
-# Config sections every physics stage depends on.
-PHYSICS_KEYS = ("gravity", "ball", "racket", "arm", "impact", "control", "study")
 
 # Every stage file appends its final products here; `rule all` and the report take them
 # (the report through input functions, so that no file depends on the include order).
 FINAL_FIGURES = []  # (path, caption) of each PNG figure; the PDF sits beside it
 FINAL_TABLES = []  # Parquet tables that are final products
+READINGS_FINDINGS = []  # the readings study's findings (Markdown), when it runs
 
 
 def out(name):
@@ -103,6 +103,13 @@ def out(name):
 def fig(name, suffix=".png"):
     """Path of figure `name` of this run (bbstudy.io.paths.FIGURES), PNG or PDF."""
     return f"{OUT}/{FIGURES[name][: -len('.png')]}{suffix}"
+
+
+def rule_config(rule):
+    """The config the stage of `rule` reads (bbstudy.config.stages.STAGE_KEYS, the one
+    list, which the readings stage uses too), passed through `params:` so that changing
+    one of its values (and only those) reruns the stage."""
+    return stage_slice(config, rule)
 
 
 def stage_config(*keys):

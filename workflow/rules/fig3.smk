@@ -21,7 +21,7 @@ rule fig3_data:
     conda:
         "../envs/bbstudy.yaml"
     params:
-        stage=stage_config(*PHYSICS_KEYS, "simulation", "fig3"),
+        stage=rule_config("fig3_data"),
     script:
         STAGE_SCRIPT
 

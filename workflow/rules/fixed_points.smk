@@ -48,7 +48,7 @@ rule eigen_sweep:
     conda:
         "../envs/bbstudy.yaml"
     params:
-        stage=stage_config(*PHYSICS_KEYS, "eigen_sweep"),
+        stage=rule_config("eigen_sweep"),
     script:
         STAGE_SCRIPT
 
@@ -64,7 +64,7 @@ rule phase_plane:
     conda:
         "../envs/bbstudy.yaml"
     params:
-        stage=stage_config(*PHYSICS_KEYS, "phase_plane"),
+        stage=rule_config("phase_plane"),
     script:
         STAGE_SCRIPT
 

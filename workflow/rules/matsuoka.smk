@@ -1,7 +1,6 @@
 # The Matsuoka closed loop (paper Fig. 1, 7; MODEL 8): calibration report, stability
 # region (Fig. 7) and its comparison with Fig. 8, Floquet multipliers, MCAP trajectories.
 
-MATSUOKA_KEYS = (*PHYSICS_KEYS, "success", "simulation", "matsuoka")
 MATSUOKA_SHARDS = range(config["matsuoka"]["stability_region"]["shards"])
 
 FINAL_FIGURES.append(
@@ -79,7 +78,7 @@ rule matsuoka_calibration:
     conda:
         "../envs/bbstudy.yaml"
     params:
-        stage=stage_config("seed", *MATSUOKA_KEYS),
+        stage=rule_config("matsuoka_calibration"),
     script:
         STAGE_SCRIPT
 
@@ -96,7 +95,7 @@ rule matsuoka_calibration_check:
     conda:
         "../envs/bbstudy.yaml"
     params:
-        stage=stage_config("seed", *MATSUOKA_KEYS),
+        stage=rule_config("matsuoka_calibration_check"),
     script:
         STAGE_SCRIPT
 
@@ -113,7 +112,7 @@ rule matsuoka_stability_shard:
     conda:
         "../envs/bbstudy.yaml"
     params:
-        stage=stage_config("seed", *MATSUOKA_KEYS, "uncertainty"),
+        stage=rule_config("matsuoka_stability_shard"),
         shards=config["matsuoka"]["stability_region"]["shards"],
     script:
         STAGE_SCRIPT
@@ -133,7 +132,7 @@ rule matsuoka_stability_merge:
     conda:
         "../envs/bbstudy.yaml"
     params:
-        stage=stage_config(*MATSUOKA_KEYS, "uncertainty"),
+        stage=rule_config("matsuoka_stability_merge"),
     script:
         STAGE_SCRIPT
 
@@ -201,7 +200,7 @@ rule matsuoka_floquet:
     conda:
         "../envs/bbstudy.yaml"
     params:
-        stage=stage_config("seed", *MATSUOKA_KEYS),
+        stage=rule_config("matsuoka_floquet"),
     script:
         STAGE_SCRIPT
 
@@ -250,6 +249,6 @@ rule matsuoka_trajectories:
     conda:
         "../envs/bbstudy.yaml"
     params:
-        stage=stage_config(*MATSUOKA_KEYS),
+        stage=rule_config("matsuoka_trajectories"),
     script:
         STAGE_SCRIPT

@@ -1,6 +1,5 @@
 # Perturbations (Fig. 6) and Monte Carlo stability regions (Fig. 8), discretized model.
 
-MC_KEYS = (*PHYSICS_KEYS, "restitution", "success", "starts", "perturbation")
 SHARDS = range(config["stability_region"]["shards"])
 
 FINAL_FIGURES.append(
@@ -37,7 +36,7 @@ rule perturbation_study:
         "../envs/bbstudy.yaml"
     params:
         # seed: the random start phases of replicates 1, 2, ...
-        stage=stage_config("seed", *MC_KEYS, "uncertainty"),
+        stage=rule_config("perturbation_study"),
     script:
         STAGE_SCRIPT
 
@@ -72,7 +71,7 @@ rule stability_region_shard:
     conda:
         "../envs/bbstudy.yaml"
     params:
-        stage=stage_config("seed", *MC_KEYS, "stability_region", "uncertainty"),
+        stage=rule_config("stability_region_shard"),
         shards=config["stability_region"]["shards"],
     script:
         STAGE_SCRIPT
@@ -92,7 +91,7 @@ rule stability_region_merge:
     conda:
         "../envs/bbstudy.yaml"
     params:
-        stage=stage_config(*MC_KEYS, "stability_region", "uncertainty"),
+        stage=rule_config("stability_region_merge"),
     script:
         STAGE_SCRIPT
 
@@ -111,7 +110,7 @@ rule theory_vs_simulation:
     conda:
         "../envs/bbstudy.yaml"
     params:
-        stage=stage_config(*MC_KEYS, "stability_region"),
+        stage=rule_config("theory_vs_simulation"),
     script:
         STAGE_SCRIPT
 

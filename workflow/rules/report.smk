@@ -14,6 +14,7 @@ rule report:
         figures=lambda wildcards: [png for png, _ in FINAL_FIGURES],
         tables=lambda wildcards: FINAL_TABLES,
         claims=out("claims_markdown"),
+        readings=lambda wildcards: READINGS_FINDINGS,
     output:
         markdown=report(
             out("report"), caption="../report/report_md.rst", category="Summary"

@@ -29,9 +29,6 @@ FINAL_TABLES += [
     out("sensitivity_grid"),
 ]
 
-# The trials depend on the root seed, the physics and the sensitivity section.
-SENSITIVITY_KEYS = ("seed", *PHYSICS_KEYS, "sensitivity")
-
 
 rule sensitivity_study:
     input:
@@ -46,7 +43,7 @@ rule sensitivity_study:
     conda:
         "../envs/bbstudy.yaml"
     params:
-        stage=stage_config(*SENSITIVITY_KEYS),
+        stage=rule_config("sensitivity_study"),
     script:
         STAGE_SCRIPT
 
@@ -64,7 +61,7 @@ rule sensitivity_importances:
     conda:
         "../envs/bbstudy.yaml"
     params:
-        stage=stage_config(*SENSITIVITY_KEYS),
+        stage=rule_config("sensitivity_importances"),
     script:
         STAGE_SCRIPT
 
@@ -83,7 +80,7 @@ rule sensitivity_partial_dependence:
     conda:
         "../envs/bbstudy.yaml"
     params:
-        stage=stage_config(*SENSITIVITY_KEYS),
+        stage=rule_config("sensitivity_partial_dependence"),
     script:
         STAGE_SCRIPT
 

@@ -243,3 +243,10 @@ readings:               # MODEL 9 (issue 16): named readings of the paper, each 
   q_low: {ball.quality_factor: 2.0}                         # [-] a softer, lossier ball
   q_high: {ball.quality_factor: 10.0}                       # [-] a livelier ball
   perturb_down: {perturbation.factor: 0.75}                 # Fig. 6's mass perturbation downwards
+  # combinations: the damping rules with the perturbation downwards (Fig. 6's limit cases
+  # need K_high stable and K_low not, which the damping rule moves)
+  damping_ratio_perturb_down: {arm.damping_rule: damping_ratio, perturbation.factor: 0.75}
+  damping_proportional_perturb_down: {arm.damping_rule: proportional, perturbation.factor: 0.75}
+
+readings_stage:         # the readings stage (issue 16): each reading's claims, their matrix and findings
+  include: all          # all (the configured readings, in order) or a list of reading names

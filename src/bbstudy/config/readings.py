@@ -15,16 +15,23 @@ from collections.abc import Mapping
 from bbstudy.config import apply_overrides, validate_config
 from bbstudy.config.errors import ConfigError
 
-__all__ = ["FORBIDDEN", "apply_reading", "reading_names", "reading_overrides"]
+__all__ = ["FORBIDDEN", "apply_reading", "included_readings", "reading_names", "reading_overrides"]
 
 #: keys a reading may not change: the run's name and seed (every reading of a run draws
 #: the same random starts, so their verdicts differ by the model alone) and the readings
-FORBIDDEN = ("run", "seed", "readings")
+FORBIDDEN = ("run", "seed", "readings", "readings_stage")
 
 
 def reading_names(cfg: Mapping) -> tuple[str, ...]:
     """The configured readings, in config order."""
     return tuple(cfg.get("readings") or {})
+
+
+def included_readings(cfg: Mapping) -> tuple[str, ...]:
+    """The readings the readings stage runs (``readings_stage.include``: ``all``, the
+    configured ones in config order, or a list of their names)."""
+    include = cfg.get("readings_stage", {}).get("include", "all")
+    return reading_names(cfg) if include == "all" else tuple(include)
 
 
 def reading_overrides(cfg: Mapping, name: str) -> list[str]:

@@ -7,7 +7,7 @@ description: >
   bbstudy.config.
 type: object
 additionalProperties: false
-required: [run, seed, gravity, ball, racket, arm, impact, control, study, restitution, simulation, fig3, eigen_sweep, phase_plane, sensitivity, success, starts, perturbation, stability_region, uncertainty, boundaries, matsuoka, claims, readings]
+required: [run, seed, gravity, ball, racket, arm, impact, control, study, restitution, simulation, fig3, eigen_sweep, phase_plane, sensitivity, success, starts, perturbation, stability_region, uncertainty, boundaries, matsuoka, claims, readings, readings_stage]
 $defs:
   positive: {type: number, exclusiveMinimum: 0}
   nonnegative: {type: number, minimum: 0}
@@ -379,3 +379,14 @@ properties:
     additionalProperties:
       type: object
       propertyNames: {pattern: "^[a-z_][a-z0-9_.]*$", maxLength: 200}
+  readings_stage:
+    type: object
+    additionalProperties: false
+    required: [include]
+    description: "the readings stage (issue 16): every reading's claims, the matrix of verdicts"
+    properties:
+      include:
+        description: "the readings it runs: all (every configured reading, in config order) or a list of their names"
+        oneOf:
+          - {const: all}
+          - {type: array, minItems: 1, uniqueItems: true, items: {type: string, pattern: "^[a-z][a-z0-9_]*$", maxLength: 64}}

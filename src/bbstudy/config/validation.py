@@ -274,6 +274,12 @@ def _check_cross_fields(cfg: Mapping, schema: dict) -> None:
             raise ConfigError(
                 _dotted(path), a, _with_description(schema, path, f"must be {op} {_dotted(other)} = {_fmt_bound(b)}")
             )
+    include = cfg.get("readings_stage", {}).get("include", "all")
+    for i, name in enumerate([] if include == "all" else include):
+        if name not in (cfg.get("readings") or {}):
+            path = ["readings_stage", "include", i]
+            allowed = f"must name a configured reading: {', '.join(cfg.get('readings') or {}) or 'none'}"
+            raise ConfigError(_dotted(path), name, allowed)
     cpg = cfg.get("matsuoka", {}).get("cpg")
     if cpg is not None:
         # Matsuoka's oscillation condition (MODEL 8): outside it the CPG settles to rest,

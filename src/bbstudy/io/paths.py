@@ -89,6 +89,10 @@ OUTPUTS: dict[str, str] = {
     "floquet_vs_monte_carlo": "matsuoka/floquet_vs_monte_carlo.parquet",
     "matsuoka_bounces": "matsuoka/bounces.parquet",
     "matsuoka_trajectories": "matsuoka/trajectories.mcap",
+    "reading_tables": "readings/{reading}/tables",
+    "reading_claims": "readings/{reading}/claims.parquet",
+    "readings_matrix": "readings/matrix.parquet",
+    "readings_findings": "readings/findings.md",
     "claims_what_ifs": "claims/what_ifs.parquet",
     "claims_table": "claims/claims.parquet",
     "claims_markdown": "claims/claims.md",
@@ -112,6 +116,7 @@ FIGURES: dict[str, str] = {
         "sensitivity_slices",
         "sensitivity_contour",
         "sensitivity_partial_dependence",
+        "readings_matrix",
     )
 }
 

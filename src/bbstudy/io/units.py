@@ -203,6 +203,8 @@ UNITS: dict[str, tuple[str, str]] = {
     # --- claims table
     "interval_low": _u(MIXED, "lower end of the metric's interval over replicates, in the unit of column metric"),
     "interval_high": _u(MIXED, "upper end of the metric's interval over replicates, in the unit of column metric"),
+    # --- readings study (issue 16)
+    "metric_value": _u(MIXED, "value of the check named in column check, in the unit its metric states"),
 }
 
 #: numeric columns that are labels, not quantities: name -> description

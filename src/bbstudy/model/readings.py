@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["OPTIONS", "PLANNED", "arm_damping"]
+__all__ = ["CONTRADICTS", "OPTIONS", "PLANNED", "arm_damping", "contradicted_sentences"]
 
 #: option (config key) -> value -> the config keys that value reads; the default first.
 #: The config schema's enums list the same values (``tests/model/test_readings.py``).
@@ -20,6 +20,30 @@ OPTIONS: dict[str, dict[str, tuple[str, ...]]] = {
         "proportional": ("arm.damping", "study.stiffness_low"),
     },
 }
+
+#: option (config key) -> value -> the sentence or equation of the paper that value goes
+#: against (MODEL 9 quotes them); a value missing here contradicts no sentence (the paper
+#: is silent, or the value is the paper's own). Findings name them (issue 16 item 5).
+CONTRADICTS: dict[str, dict[object, str]] = {
+    "arm.damping_rule": dict.fromkeys(
+        ("damping_ratio", "proportional"),
+        '"The damping of the arm c_r remains unchanged as an abrupt change leads to instability" (II.A)',
+    ),
+    "impact.ball_stiffness_rule": {
+        "modal": "eq. (3) as printed, k_b = w^2 m_b (k_r + w^2 m_r) / (k_r + w^2 (m_r + m_b)) (MODEL 2)",
+    },
+}
+
+
+def contradicted_sentences(overrides) -> list[str]:
+    """The paper's sentences a reading's ``{dotted key: value}`` overrides go against
+    (:data:`CONTRADICTS`), in the overrides' order, each once."""
+    found = [
+        CONTRADICTS.get(key, {}).get(value) if isinstance(value, str | bool | int | float) else None
+        for key, value in dict(overrides).items()
+    ]
+    return list(dict.fromkeys(s for s in found if s))
+
 
 #: MODEL 9's options that are not built yet (issue 16), with their values: no config key
 #: accepts them, so no reading can name one.

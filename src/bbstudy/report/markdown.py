@@ -78,6 +78,7 @@ def render_report(
     run: str,
     cfg: Mapping,
     claims_markdown: str | os.PathLike | None = None,
+    readings_markdown: str | os.PathLike | None = None,
 ) -> str:
     """The Markdown text of a run's report.
 
@@ -95,6 +96,9 @@ def render_report(
     cfg : mapping
         The run's resolved configuration; its :func:`bbstudy.config.config_hash` is
         the run's config hash, against which each table's own is compared.
+    claims_markdown, readings_markdown : path-like, optional
+        The claims section (``claims/claims.md``) and the readings study's findings
+        (``readings/findings.md``), when the run has them.
 
     Returns
     -------
@@ -125,6 +129,11 @@ def render_report(
     if claims_markdown is not None:
         lines += ["## Claims of the paper", ""]
         lines += Path(claims_markdown).read_text(encoding="utf-8").rstrip("\n").split("\n")
+        lines.append("")
+
+    if readings_markdown is not None:
+        lines += ["## Readings of the paper", ""]
+        lines += Path(readings_markdown).read_text(encoding="utf-8").rstrip("\n").split("\n")
         lines.append("")
 
     lines += ["## Beyond the claims", ""]
@@ -185,12 +194,13 @@ def write_report(
     run: str,
     cfg: Mapping,
     claims_markdown: str | os.PathLike | None = None,
+    readings_markdown: str | os.PathLike | None = None,
 ) -> None:
     """Write :func:`render_report` to ``report_path`` atomically.
 
     Parameters are those of :func:`render_report`.
     """
-    text = render_report(report_path, figures, tables, run, cfg, claims_markdown)
+    text = render_report(report_path, figures, tables, run, cfg, claims_markdown, readings_markdown)
     with atomic_output(report_path) as tmp:
         Path(tmp).write_text(text, encoding="utf-8")
     _log.info("wrote %s: %d figure(s), %d table(s)", report_path, len(figures), len(tables))

@@ -57,6 +57,7 @@ STAGES: dict[str, str] = {
             "fig7_vs_fig8_figure",
             "fig8_figure",
             "floquet_figure",
+            "readings_matrix_figure",
         ),
         "sensitivity_figures": (
             "sensitivity_importances_figure",
@@ -67,6 +68,7 @@ STAGES: dict[str, str] = {
         "results": ("claims", "claims_readme", "claims_what_ifs", "compare", "report", "runs"),
         "inspection": ("inspect", "UnreadableFile"),
         "compiled": ("numba_warmup",),
+        "readings": ("reading_tables", "reading_claims", "readings_matrix"),
     }.items()
     for name in names
 }

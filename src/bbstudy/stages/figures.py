@@ -15,6 +15,7 @@ from bbstudy.report.figures.fig5 import draw_fig5
 from bbstudy.report.figures.fig6 import draw_fig6
 from bbstudy.report.figures.fig7 import draw_comparison, draw_fig7, draw_floquet
 from bbstudy.report.figures.fig8 import draw_stability_region
+from bbstudy.report.figures.readings import draw_readings_matrix
 from bbstudy.stages.common import PathLike
 
 __all__ = [
@@ -26,6 +27,7 @@ __all__ = [
     "fig7_vs_fig8_figure",
     "fig8_figure",
     "floquet_figure",
+    "readings_matrix_figure",
     "stability_boundaries_figure",
 ]
 
@@ -102,3 +104,8 @@ def fig7_vs_fig8_figure(comparison: PathLike, png: PathLike, pdf: PathLike) -> N
 def floquet_figure(eigen: PathLike, summary: PathLike, png: PathLike, pdf: PathLike) -> None:
     """The multipliers figure from the cached tables of :func:`matsuoka_floquet`."""
     save_figure(draw_floquet(read_table(eigen)[0], read_table(summary)[0]), [png, pdf])
+
+
+def readings_matrix_figure(matrix: PathLike, png: PathLike, pdf: PathLike) -> None:
+    """The readings matrix figure from its cached table (issue 16)."""
+    save_figure(draw_readings_matrix(read_table(matrix)[0]), [png, pdf])

@@ -11,9 +11,11 @@ import pandas as pd
 
 from bbstudy.claims.evaluate import evaluate_claims
 from bbstudy.claims.findings import FINDINGS_END, FINDINGS_START, compare_runs, findings_markdown, replace_block
+from bbstudy.claims.readings import READINGS_END, READINGS_START
 from bbstudy.claims.verdicts import claims_markdown, update_readme
 from bbstudy.config import config_hash
 from bbstudy.io.atomic import atomic_output
+from bbstudy.io.paths import OUTPUTS
 from bbstudy.io.provenance import git_info
 from bbstudy.io.tables import read_table, write_table
 from bbstudy.report.markdown import write_report
@@ -93,11 +95,14 @@ def claims_what_ifs(
 
 def claims_readme(claims: PathLike, run: PathLike, readme: PathLike) -> None:
     """Rewrite the README's generated sections: the claims (from the ``claims`` Markdown
-    of :func:`claims`) and, when the README has its markers, the findings of the run
-    folder ``run``."""
+    of :func:`claims`) and, when the README has their markers, the findings of the run
+    folder ``run`` and its readings study's findings (when it has them)."""
     text = update_readme(Path(readme).read_text(), Path(claims).read_text())
     if FINDINGS_START in text and FINDINGS_END in text:
         text = replace_block(text, FINDINGS_START, FINDINGS_END, findings_markdown(run))
+    readings = Path(run) / OUTPUTS["readings_findings"]
+    if READINGS_START in text and READINGS_END in text and readings.is_file():
+        text = replace_block(text, READINGS_START, READINGS_END, readings.read_text())
     with atomic_output(readme) as tmp:
         Path(tmp).write_text(text)
 
@@ -116,16 +121,20 @@ def report(
     tables: Sequence[PathLike],
     claims: PathLike,
     markdown: PathLike,
+    readings: Sequence[PathLike] = (),
 ) -> None:
     """The run's Markdown report (:func:`bbstudy.report.markdown.write_report`).
 
     ``stage`` is the whole config (the report's hash is the run's); ``figures`` the PNGs
-    (inputs), ``captions`` their ``(png, caption)`` pairs in report order.
+    (inputs), ``captions`` their ``(png, caption)`` pairs in report order; ``readings``
+    the readings study's findings, when the run has them (one path or none).
     """
     missing = {os.fspath(p) for p in figures} - {os.fspath(png) for png, _ in captions}
     if missing:
         raise ValueError(f"figures without a caption: {sorted(missing)}")
-    write_report(markdown, captions, tables, stage["run"], stage, claims)
+    if len(readings) > 1:
+        raise ValueError(f"one readings findings file or none, not {list(readings)}")
+    write_report(markdown, captions, tables, stage["run"], stage, claims, readings[0] if readings else None)
 
 
 def runs(config: Mapping | None, results: PathLike) -> pd.DataFrame:

@@ -200,7 +200,7 @@ def fig3_tables(cfg, log=True):
             trajectories.extend(traj)
     bounces = pd.concat(frames, ignore_index=True)
     ref = bounces[bounces.engine == "map"].set_index(["gain", "start", "k"])[["amplitude", "apex"]]
-    joined = bounces.join(ref, on=["gain", "start", "k"], rsuffix="_map")
+    joined = bounces.join(ref, on=["gain", "start", "k"], suffixes=("", "_map"))
     is_ode = joined.engine == "ode"
     bounces["amplitude_difference"] = np.where(is_ode, joined.amplitude - joined.amplitude_map, np.nan)
     bounces["apex_difference"] = np.where(is_ode, joined.apex - joined.apex_map, np.nan)

@@ -44,6 +44,10 @@ set-threads:
   numba_warmup: 1
   perturbation_study: 1
   phase_plane: 1
+  reading_claims: 1
+  reading_tables: 1
+  readings_matrix: 1
+  readings_matrix_figure: 1
   report: 1
   sensitivity_contour_figure: 1
   sensitivity_importances: 1
@@ -133,6 +137,18 @@ set-resources:
     mem_mb: 700
     runtime: 5
   phase_plane:  # 3 s, 202 MB
+    mem_mb: 500
+    runtime: 5
+  reading_claims:  # 2 s (smoke), as rule claims
+    mem_mb: 500
+    runtime: 5
+  reading_tables:  # a reading's claim tables: up to every simplified stage and a whole Fig. 7 region in one job (estimate)
+    mem_mb: 1500
+    runtime: 60
+  readings_matrix:  # 1 s (smoke)
+    mem_mb: 500
+    runtime: 5
+  readings_matrix_figure:  # 2 s (smoke)
     mem_mb: 500
     runtime: 5
   report:  # 2 s, 245 MB

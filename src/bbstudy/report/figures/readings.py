@@ -1,0 +1,48 @@
+"""The readings matrix (issue 16): rows readings, columns claims, the verdict's colour
+and the cell's metric."""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.colors import ListedColormap
+from matplotlib.patches import Patch
+
+from bbstudy.claims.rules import INCONCLUSIVE, NOT_REPRODUCED, NOT_TESTABLE, PARTLY, REPRODUCED, fmt
+from bbstudy.report.figures import new_figure, outside_legend
+
+#: verdict -> cell colour
+VERDICT_COLOURS = {
+    REPRODUCED: "#4daf4a",
+    PARTLY: "#c7e9a0",
+    NOT_REPRODUCED: "#e41a1c",
+    INCONCLUSIVE: "#bdbdbd",
+    NOT_TESTABLE: "#ffffff",
+}
+
+
+def draw_readings_matrix(matrix):
+    """The matrix of ``readings/matrix.parquet``: one row per reading (config order), one
+    column per claim, each cell coloured by its verdict and labelled with its check's
+    value (``check`` over ``metric_value``)."""
+    readings = list(dict.fromkeys(matrix.reading))
+    claims = list(dict.fromkeys(matrix.claim))
+    cell = matrix.set_index(["reading", "claim"])
+    order = list(VERDICT_COLOURS)
+    codes = np.array([[order.index(cell.verdict[r, c]) for c in claims] for r in readings])
+    fig, ax = new_figure(figsize=(1.0 + 1.05 * len(claims), 0.8 + 0.42 * len(readings)))
+    ax.imshow(codes, cmap=ListedColormap(list(VERDICT_COLOURS.values())), vmin=-0.5, vmax=len(order) - 0.5)
+    for i, r in enumerate(readings):
+        for j, c in enumerate(claims):
+            ax.text(j, i, f"{cell.check[r, c]}\n{fmt(cell.metric_value[r, c])}", ha="center", va="center", fontsize=6)
+    ax.set_xticks(range(len(claims)), claims)
+    ax.set_yticks(range(len(readings)), readings)
+    ax.set_xticks(np.arange(len(claims) + 1) - 0.5, minor=True)
+    ax.set_yticks(np.arange(len(readings) + 1) - 0.5, minor=True)
+    ax.grid(which="minor", color="0.4", linewidth=0.5)
+    ax.grid(which="major", visible=False)
+    ax.tick_params(which="minor", length=0)
+    ax.xaxis.tick_top()
+    ax.set_title("Claims of the paper under each reading (MODEL 9)", pad=22)
+    handles = [Patch(facecolor=colour, edgecolor="0.4", label=v) for v, colour in VERDICT_COLOURS.items()]
+    outside_legend(ax, handles=handles, title="verdict")
+    return fig

@@ -1,0 +1,178 @@
+"""The readings stage (issue 16): per reading, the claim tables it changes and its claims;
+then the matrix of verdicts and its findings.
+
+Design notes: ``docs/design.md``, section ``bbstudy.config.stages, bbstudy.stages.readings,
+bbstudy.claims.readings``.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+
+import pandas as pd
+
+from bbstudy.claims.readings import reading_claims_table, readings_findings
+from bbstudy.claims.readings import readings_matrix as matrix_table
+from bbstudy.claims.specs import SOURCE_TABLES
+from bbstudy.config.readings import apply_reading, reading_overrides
+from bbstudy.config.stages import READING_TABLES, recomputed_tables
+from bbstudy.io.atomic import atomic_output
+from bbstudy.io.paths import OUTPUTS
+from bbstudy.io.tables import read_table, write_table
+from bbstudy.stages.common import PathLike, provenance, resolved
+
+__all__ = ["RECOMPUTED_FILE", "reading_claims", "reading_tables", "readings_matrix"]
+
+#: in a reading's tables folder: which tables it computed, under which overrides
+RECOMPUTED_FILE = "recomputed.json"
+
+
+def _producers(cfg: Mapping, folder: Path, pointer: PathLike) -> dict[str, Callable[[], None]]:
+    """Table name -> how the reading computes it into ``folder``: the main run's stages,
+    called with the reading's config (so the same code makes the same bytes)."""
+    # imported here: a reading job loads only the studies it runs
+    from bbstudy.stages import (
+        boundary_curves,
+        eigen_sweep,
+        fig3_data,
+        matsuoka_stability_merge,
+        matsuoka_stability_shard,
+        perturbation_study,
+        phase_plane,
+        sensitivity_importances,
+        sensitivity_study,
+        stability_region_merge,
+        stability_region_shard,
+    )
+
+    def path(name: str, **wildcards) -> Path:
+        out = folder / OUTPUTS[name].format(**wildcards)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        return out
+
+    def region(shard, merge, prefix):
+        # one shard: a region does not depend on how its masses are split
+        shard(None, cfg, shards=1, shard=0, region=path(f"{prefix}_shard", shard=0))
+        merge(
+            None,
+            cfg,
+            shards=[path(f"{prefix}_shard", shard=0)],
+            region=path(f"{prefix}_region"),
+            highest=path(f"{prefix}_highest"),
+            success=path(f"{prefix}_success"),
+        )
+
+    def sensitivity():
+        trials = path("sensitivity_trials")
+        sensitivity_study(None, cfg, pointer, journal=path("sensitivity_journal"), trials=trials)
+        sensitivity_importances(
+            None, cfg, trials, importances=path("sensitivity_importances"), ratio=path("sensitivity_ratio")
+        )
+
+    return {
+        "fig3_differences": lambda: fig3_data(
+            None,
+            cfg,
+            bounces=path("fig3_bounces"),
+            differences=path("fig3_differences"),
+            mcap=path("fig3_trajectories"),
+        ),
+        "phase_plane_fixed_points": lambda: phase_plane(
+            None, cfg, trajectories=path("phase_plane_trajectories"), fixed_points=path("phase_plane_fixed_points")
+        ),
+        "eigen_sweep": lambda: eigen_sweep(None, cfg, pointer, sweep=path("eigen_sweep")),
+        "sensitivity_importances": sensitivity,
+        "limit_cases": lambda: perturbation_study(None, cfg, cases=path("limit_cases")),
+        "boundary_curves": lambda: boundary_curves(None, cfg, pointer, curves=path("boundary_curves")),
+        "stability_highest": lambda: region(stability_region_shard, stability_region_merge, "stability"),
+        "matsuoka_highest": lambda: region(matsuoka_stability_shard, matsuoka_stability_merge, "matsuoka"),
+    }
+
+
+def _reading(stage: Mapping | None, config: Mapping, reading: str) -> tuple[dict, dict, tuple[str, ...]]:
+    main = resolved(config, stage)
+    cfg = apply_reading(main, reading)
+    return main, cfg, recomputed_tables(main, cfg)
+
+
+def reading_tables(stage: Mapping | None, config: Mapping, reading: str, pointer: PathLike, tables: PathLike) -> None:
+    """The claim tables the reading ``reading`` changes (:func:`bbstudy.config.stages.
+    recomputed_tables`), computed under it into the folder ``tables`` (the paths of
+    :data:`bbstudy.io.paths.OUTPUTS`), with :data:`RECOMPUTED_FILE` last; all or none: a
+    failure removes the folder, and :func:`reading_claims` refuses one without that file.
+
+    Parameters
+    ----------
+    stage : dict
+        The config slice the reading depends on (:func:`bbstudy.config.stages.reading_dependencies`).
+    reading : str
+        A name of the config's ``readings``.
+    pointer : path-like
+        The symbolic Jacobian's pointer file.
+    tables : path-like
+        The output folder.
+    """
+    _, cfg, todo = _reading(stage, config, reading)
+    # computed in place (a table's provenance names the files beside it, such as the
+    # Optuna journal, by their final paths); RECOMPUTED_FILE, written last, marks the
+    # folder complete, and a failure removes the folder
+    target = Path(tables)
+    shutil.rmtree(target, ignore_errors=True)
+    target.mkdir(parents=True)
+    try:
+        producers = _producers(cfg, target, pointer)
+        for name in todo:
+            producers[name]()
+        info = {
+            "reading": reading,
+            "overrides": reading_overrides(config, reading),
+            "recomputed": list(todo),
+            "reused": [t for t in READING_TABLES if t not in todo],
+        }
+        with atomic_output(target / RECOMPUTED_FILE) as tmp:
+            Path(tmp).write_text(json.dumps(info, indent=2) + "\n")
+    except BaseException:
+        shutil.rmtree(target, ignore_errors=True)
+        raise
+
+
+def reading_claims(
+    stage: Mapping | None, config: Mapping, reading: str, tables: PathLike, claims: PathLike, **main: PathLike
+) -> pd.DataFrame:
+    """Every claim under the reading ``reading``: on the tables it computed (the folder
+    ``tables`` of :func:`reading_tables`) and the main run's for the others (``main``,
+    by name; a table neither has makes its checks ``not_testable``). Writes ``claims``
+    (:func:`bbstudy.claims.readings.reading_claims_table`) and returns it."""
+    _, cfg, todo = _reading(stage, config, reading)
+    marker = Path(tables) / RECOMPUTED_FILE
+    if not marker.is_file():
+        raise RuntimeError(f"reading {reading}: {tables} is incomplete (no {RECOMPUTED_FILE}): rerun it")
+    written = json.loads(marker.read_text())["recomputed"]
+    if list(todo) != written:
+        raise RuntimeError(f"reading {reading}: {tables} holds {written}, the config asks for {list(todo)}: rerun it")
+    frames = {}
+    for name in SOURCE_TABLES:
+        if name in todo:
+            frames[name] = read_table(Path(tables) / OUTPUTS[name])[0]
+        elif name in main:
+            frames[name] = read_table(main[name])[0]
+    table = reading_claims_table(frames, cfg, reading, todo)
+    extra = provenance("reading_claims", reading=reading)
+    write_table(table, claims, cfg, extra=extra)
+    return table
+
+
+def readings_matrix(
+    stage: Mapping | None, config: Mapping, claims: Sequence[PathLike], matrix: PathLike, findings: PathLike
+) -> pd.DataFrame:
+    """The matrix of every reading's claims (``claims``, one table per reading in the
+    order of ``readings_stage.include``) and its findings as Markdown (``findings``)."""
+    cfg = resolved(config, stage)
+    out = matrix_table([read_table(path)[0] for path in claims], cfg["readings"])
+    write_table(out, matrix, cfg, extra=provenance("readings_matrix"))
+    with atomic_output(findings) as tmp:
+        Path(tmp).write_text(readings_findings(out))
+    return out

@@ -1,0 +1,291 @@
+"""The readings study (issue 16): which tables a reading computes, what it reruns on, the
+matrix and its findings, the stage's all-or-none output."""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from bbstudy.claims.readings import (
+    MATRIX_COLUMNS,
+    primary_measurement,
+    reading_claims_table,
+    readings_findings,
+    readings_matrix,
+)
+from bbstudy.claims.rules import Check, ClaimSpec, Measurement, above
+from bbstudy.claims.specs import CLAIMS, SOURCE_TABLES
+from bbstudy.config import load_config, merge_config, validate_config
+from bbstudy.config.readings import apply_reading, included_readings
+from bbstudy.config.stages import (
+    READING_TABLES,
+    STAGE_KEYS,
+    reading_dependencies,
+    reading_slice,
+    recomputed_tables,
+    stage_slice,
+)
+from bbstudy.model.readings import CONTRADICTS, contradicted_sentences
+
+ROOT = Path(__file__).resolve().parents[2]
+SIMPLIFIED = tuple(t for t in READING_TABLES if t != "matsuoka_highest")
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return load_config()
+
+
+def with_reading(cfg, **overrides):
+    """``cfg`` with one more reading ``extra`` of these overrides, and that reading applied."""
+    both = validate_config(merge_config(cfg, {"readings": {"extra": overrides}}))
+    return both, apply_reading(both, "extra")
+
+
+# ------------------------------------------------------------ what a reading recomputes
+
+
+def test_the_reading_tables_are_the_claims_tables():
+    assert set(READING_TABLES) == set(SOURCE_TABLES)
+    assert all(rule in STAGE_KEYS for rules in READING_TABLES.values() for rule in rules)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "expected"),
+    [
+        ({}, ()),
+        # the simplified model's option: every table but the Matsuoka loop's (MODEL 9)
+        ({"arm.damping_rule": "damping_ratio"}, SIMPLIFIED),
+        # a ball property both models read
+        ({"ball.quality_factor": 2.0}, tuple(READING_TABLES)),
+        # the perturbation: Fig. 6's limit cases and the boundaries' perturbed masses only
+        ({"perturbation.factor": 0.75}, ("limit_cases", "boundary_curves")),
+        ({"matsuoka.laws.gain": 0.25}, ("matsuoka_highest",)),
+        ({"fig3.bounces": 7}, ("fig3_differences",)),
+        # a verdict threshold recomputes no table (the claims rule reads it)
+        ({"claims.c1_fixed_tolerance": 1e-6}, ()),
+    ],
+)
+def test_a_reading_recomputes_the_tables_whose_config_it_changes(cfg, overrides, expected):
+    main, reading = with_reading(cfg, **overrides)
+    assert recomputed_tables(main, reading) == expected
+
+
+def test_the_matsuoka_slices_leave_out_what_the_loop_does_not_read(cfg):
+    """Mutation check of the ignored keys: the arm damping rule is in the Matsuoka rules'
+    section ``arm`` but not in their slice, while the arm damping itself is."""
+    sliced = stage_slice(cfg, "matsuoka_stability_shard")
+    assert "damping_rule" not in sliced["arm"] and "damping_ratio" not in sliced["arm"]
+    assert sliced["arm"]["damping"] == cfg["arm"]["damping"]
+    assert "damping_rule" in stage_slice(cfg, "stability_region_shard")["arm"]
+    _, reading = with_reading(cfg, **{"arm.damping": 4.0})
+    assert reading_slice(reading, "matsuoka_highest") != reading_slice(cfg, "matsuoka_highest")
+
+
+def test_an_unknown_rule_has_no_slice(cfg):
+    with pytest.raises(KeyError, match="no config slice for rule 'figure9'; known: "):
+        stage_slice(cfg, "figure9")
+
+
+def test_a_reading_depends_on_its_overrides_and_its_tables_config_only(cfg):
+    main, _ = with_reading(cfg, **{"perturbation.factor": 0.75})
+    base = reading_dependencies(main, "extra")
+    assert base["readings"] == {"extra": {"perturbation.factor": 0.75}}
+    # its own overrides, and a section its tables read: a new slice
+    mine, _ = with_reading(cfg, **{"perturbation.factor": 0.7})
+    assert reading_dependencies(mine, "extra") != base
+    moved = validate_config(merge_config(main, {"boundaries": {"gain": {"scan": 50}}}))
+    assert reading_dependencies(moved, "extra") != base
+    # another reading's overrides, a section none of its tables reads: the same slice
+    other = validate_config(merge_config(main, {"readings": {"q_low": {"ball.quality_factor": 3.0}}}))
+    assert reading_dependencies(other, "extra") == base
+    fig3 = validate_config(merge_config(main, {"fig3": {"bounces": 7}}))
+    assert reading_dependencies(fig3, "extra") == base
+
+
+def test_every_rule_passes_the_slice_of_its_own_stage():
+    """A rule's ``rule_config("name")`` names the rule it sits in (the one list of
+    bbstudy.config.stages is what reruns each stage, and what the readings reuse by)."""
+    found = 0
+    for path in sorted((ROOT / "workflow" / "rules").glob("*.smk")):
+        rule = None
+        for line in path.read_text().splitlines():
+            if m := re.match(r"rule (\w+):", line):
+                rule = m.group(1)
+            if m := re.search(r'rule_config\("(\w+)"\)', line):
+                assert m.group(1) == rule, f"{path.name}: rule {rule} passes the slice of {m.group(1)}"
+                found += 1
+    assert found == len(STAGE_KEYS)
+
+
+def test_the_stage_includes_the_configured_readings_in_order(cfg):
+    assert included_readings(cfg) == tuple(cfg["readings"])
+    some = validate_config(merge_config(cfg, {"readings_stage": {"include": ["q_low", "default"]}}))
+    assert included_readings(some) == ("q_low", "default")
+
+
+# --------------------------------------------------------------- the matrix, findings
+
+
+def _measured(value, low=math.nan, high=math.nan):
+    return lambda t, th, interval: Measurement(value, low, high, n=3)
+
+
+def test_the_cell_shows_the_check_with_an_interval():
+    spec = ClaimSpec(
+        "CX",
+        "s",
+        "statement",
+        (
+            Check("plain", "d", _measured(1.0), above("t"), ("a",)),
+            Check("monte_carlo", "d", _measured(2.0, 1.5, 2.5), above("t"), ("a",)),
+        ),
+    )
+    name, m = primary_measurement(spec, {"a": pd.DataFrame()}, {"t": 0.0}, None)
+    assert (name, m.value) == ("monte_carlo", 2.0)
+    # without its table: the first check, unmeasured
+    assert primary_measurement(spec, {}, {"t": 0.0}, None) == ("plain", None)
+
+
+def _claims(reading, verdicts, recomputed=""):
+    return pd.DataFrame(
+        {
+            "reading": reading,
+            "claim": [f"C{i + 1}" for i in range(len(verdicts))],
+            "check": "main",
+            "metric": "a metric",
+            "metric_value": np.arange(len(verdicts), dtype=float),
+            "interval_low": math.nan,
+            "interval_high": math.nan,
+            "verdict": verdicts,
+            "reason": "why",
+            "value": "text",
+            "recomputed": recomputed,
+        }
+    )
+
+
+def test_the_findings_name_the_readings_of_each_claim_and_the_best_reading():
+    tables = [
+        _claims("default", ["reproduced", "not_reproduced", "not_reproduced"]),
+        _claims("damping_ratio", ["reproduced", "reproduced", "partly"], "eigen_sweep"),
+        _claims("q_low", ["not_testable", "not_reproduced", "inconclusive"], "eigen_sweep"),
+    ]
+    overrides = {"default": {}, "damping_ratio": {"arm.damping_rule": "damping_ratio"}, "q_low": {"q": 2}}
+    matrix = readings_matrix(tables, overrides)
+    assert list(matrix.columns) == list(MATRIX_COLUMNS)
+    assert len(matrix) == 9 and list(dict.fromkeys(matrix.reading)) == ["default", "damping_ratio", "q_low"]
+    text = readings_findings(matrix)
+    assert "| C1 | `default`, `damping_ratio` | none | 0 of 3 | `q_low` |" in text
+    assert "| C2 | `damping_ratio` | none | 2 of 3 | none |" in text
+    assert "| C3 | none | `damping_ratio` | 1 of 3 | `q_low` |" in text
+    assert "- Claims no listed reading reproduces: `C3` (1 of 3)." in text
+    assert "- The most claims reproduced: `damping_ratio`, 2 of 3 (`C1`, `C2`); it goes against " in text
+    assert CONTRADICTS["arm.damping_rule"]["damping_ratio"] in text
+    assert text.count("The most claims reproduced") == 1
+    assert '| `damping_ratio` | `{"arm.damping_rule": "damping_ratio"}` | 2 | 1 | 0 | 0 | 0 | eigen_sweep |' in text
+
+
+def test_tied_readings_are_all_named():
+    tables = [_claims("a", ["reproduced", "not_reproduced"]), _claims("b", ["not_reproduced", "reproduced"])]
+    text = readings_findings(readings_matrix(tables, {"a": {}, "b": {}}))
+    assert "`a`, 1 of 2 (`C1`)" in text and "`b`, 1 of 2 (`C2`)" in text
+    assert "it goes against no sentence of the paper" in text
+
+
+def test_contradicted_sentences():
+    assert contradicted_sentences({"arm.damping_rule": "proportional", "ball.quality_factor": 2.0}) == [
+        CONTRADICTS["arm.damping_rule"]["proportional"]
+    ]
+    assert contradicted_sentences({"arm.damping_rule": "fixed"}) == []
+    assert contradicted_sentences({"eigen_sweep.gains": [0.1]}) == []  # an unhashable value
+
+
+def test_reading_claims_on_missing_tables_are_not_testable(cfg):
+    table = reading_claims_table({}, cfg, "default", ())
+    assert list(table.claim) == [spec.id for spec in CLAIMS]
+    assert set(table.verdict) == {"not_testable"}
+    assert table.metric_value.isna().all() and (table.recomputed == "").all()
+
+
+# --------------------------------------------------------------------- the stage
+
+
+@pytest.fixture
+def small(tmp_path):
+    """The smoke config with a reading that changes only Fig. 3's bounces (a cheap table)."""
+    cfg = load_config([ROOT / "config.yaml", ROOT / "tests" / "smoke.yaml"])
+    return validate_config(merge_config(cfg, {"readings": {"short": {"fig3.bounces": 5}}})), tmp_path
+
+
+def test_a_reading_computes_its_tables_with_the_main_stages(small):
+    """The reading's Fig. 3 table is the one the main stage writes under the reading's
+    config, byte for byte; its claims read it and the main run's tables for the others."""
+    from bbstudy.stages import fig3_data, reading_claims, reading_tables
+
+    cfg, tmp = small
+    reading_tables(None, cfg, "short", None, tables=tmp / "tables")
+    assert json.loads((tmp / "tables" / "recomputed.json").read_text())["recomputed"] == ["fig3_differences"]
+    fig3_data(None, apply_reading(cfg, "short"), tmp / "b.parquet", tmp / "d.parquet", tmp / "t.mcap")
+    assert (tmp / "tables" / "fig3" / "differences.parquet").read_bytes() == (tmp / "d.parquet").read_bytes()
+    claims = reading_claims(None, cfg, "short", tables=tmp / "tables", claims=tmp / "claims.parquet")
+    c1 = claims.set_index("claim").loc["C1"]
+    assert c1.verdict != "not_testable" and c1.recomputed == "fig3_differences"
+    assert (claims.set_index("claim").drop("C1").verdict == "not_testable").all()  # no main tables given
+
+
+def test_a_failed_reading_leaves_no_folder(small, monkeypatch):
+    import bbstudy.stages.readings as stage
+
+    cfg, tmp = small
+    real = stage._producers
+
+    def failing(*args):
+        producers = real(*args)
+        return producers | {"fig3_differences": lambda: (_ for _ in ()).throw(RuntimeError("diverged"))}
+
+    monkeypatch.setattr(stage, "_producers", failing)
+    with pytest.raises(RuntimeError, match="diverged"):
+        stage.reading_tables(None, cfg, "short", None, tables=tmp / "tables")
+    assert list(tmp.iterdir()) == []
+
+
+def test_claims_refuse_tables_of_another_config(small):
+    from bbstudy.stages import reading_claims
+
+    cfg, tmp = small
+    (tmp / "tables").mkdir()
+    with pytest.raises(RuntimeError, match=r"reading short: .* is incomplete \(no recomputed.json\): rerun it"):
+        reading_claims(None, cfg, "short", tables=tmp / "tables", claims=tmp / "claims.parquet")
+    (tmp / "tables" / "recomputed.json").write_text(json.dumps({"recomputed": []}))
+    with pytest.raises(RuntimeError, match=r"reading short: .* holds \[\], the config asks for \['fig3_differences'\]"):
+        reading_claims(None, cfg, "short", tables=tmp / "tables", claims=tmp / "claims.parquet")
+    assert not (tmp / "claims.parquet").exists()
+
+
+def test_the_readme_block_takes_the_run_s_readings_findings(tmp_path):
+    from bbstudy.claims.readings import READINGS_END, READINGS_START
+    from bbstudy.claims.verdicts import README_END, README_START
+    from bbstudy.stages import claims_readme
+
+    run = tmp_path / "run"
+    (run / "readings").mkdir(parents=True)
+    (run / "readings" / "findings.md").write_text("the matrix says\n")
+    (tmp_path / "claims.md").write_text("claims\n")
+    readme = tmp_path / "README.md"
+    readme.write_text(f"a\n{README_START}\nx\n{README_END}\nb\n{READINGS_START}\nold\n{READINGS_END}\nc\n")
+    claims_readme(tmp_path / "claims.md", run, readme)
+    assert readme.read_text() == (
+        f"a\n{README_START}\nclaims\n{README_END}\nb\n{READINGS_START}\nthe matrix says\n{READINGS_END}\nc\n"
+    )
+    # a run without the readings stage leaves the block as it was
+    (run / "readings" / "findings.md").unlink()
+    (tmp_path / "claims.md").write_text("claims 2\n")
+    claims_readme(tmp_path / "claims.md", run, readme)
+    assert f"{READINGS_START}\nthe matrix says\n{READINGS_END}" in readme.read_text()
