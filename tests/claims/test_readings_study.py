@@ -186,17 +186,20 @@ def test_the_findings_name_the_readings_of_each_claim_and_the_best_reading():
     assert "| C2 | `damping_ratio` | none | 2 of 3 | none |" in text
     assert "| C3 | none | `damping_ratio` | 1 of 3 | `q_low` |" in text
     assert "- Claims no listed reading reproduces: `C3` (1 of 3)." in text
-    assert "- The most claims reproduced: `damping_ratio`, 2 of 3 (`C1`, `C2`); it goes against " in text
-    assert CONTRADICTS["arm.damping_rule"]["damping_ratio"] in text
-    assert text.count("The most claims reproduced") == 1
+    assert "- The most claims reproduced: `damping_ratio`, each the same 2 of 3: `C1`, `C2`." in text
+    assert f"  - `damping_ratio` go(es) against {CONTRADICTS['arm.damping_rule']['damping_ratio']}." in text
+    assert "no sentence" not in text
     assert '| `damping_ratio` | `{"arm.damping_rule": "damping_ratio"}` | 2 | 1 | 0 | 0 | 0 | eigen_sweep |' in text
 
 
 def test_tied_readings_are_all_named():
     tables = [_claims("a", ["reproduced", "not_reproduced"]), _claims("b", ["not_reproduced", "reproduced"])]
     text = readings_findings(readings_matrix(tables, {"a": {}, "b": {}}))
-    assert "`a`, 1 of 2 (`C1`)" in text and "`b`, 1 of 2 (`C2`)" in text
-    assert "it goes against no sentence of the paper" in text
+    assert "- The most claims reproduced: `a` (`C1`); `b` (`C2`), 1 of 2 each." in text
+    assert "  - `a`, `b` go(es) against no sentence of the paper (MODEL 9)." in text
+    # the same claims: named once
+    same = [_claims("a", ["reproduced", "partly"]), _claims("b", ["reproduced", "not_reproduced"])]
+    assert "`a`, `b`, each the same 1 of 2: `C1`." in readings_findings(readings_matrix(same, {"a": {}, "b": {}}))
 
 
 def test_contradicted_sentences():

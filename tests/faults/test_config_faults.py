@@ -190,6 +190,11 @@ SNAKEMAKE_CASES = [
         "readings.odd.arm.damping_rule = 'stiff': must be one of",
     ),
     (["--config", "readings={odd: {seed: 3}}"], "readings.odd.seed = 3: a reading may not change run, seed"),
+    # a reading the stage does not include is checked too
+    (
+        ["--config", "readings={odd: {ball.mass: -1}}", "readings_stage={include: [default]}"],
+        "readings.odd.ball.mass = -1: must be > 0",
+    ),
     (
         ["--config", "readings_stage={include: [default, nope]}"],
         "readings_stage.include.1 = 'nope': must name a configured reading: default,",

@@ -3,8 +3,9 @@
 # main claims' rules; then the matrix of verdicts, its figure and its findings. A reading
 # reuses every table of the main run whose config it leaves alone
 # (bbstudy.config.stages), so it reruns only when its own overrides or the config of the
-# tables it computes change. Every reading is checked here, before anything is planned.
-from bbstudy.config.readings import apply_reading, included_readings
+# tables it computes change. Every configured reading is checked here, before anything is
+# planned.
+from bbstudy.config.readings import apply_reading, included_readings, reading_names
 from bbstudy.config.stages import (
     READING_TABLES,
     reading_dependencies,
@@ -12,6 +13,8 @@ from bbstudy.config.stages import (
 )
 
 try:
+    for _name in reading_names(config):  # every configured reading, included or not
+        apply_reading(config, _name)
     READINGS = included_readings(config)
     READING_STAGES = {name: reading_dependencies(config, name) for name in READINGS}
     REUSED_TABLES = {

@@ -176,18 +176,18 @@ def readings_findings(matrix: pd.DataFrame) -> str:
         f"- Claims no listed reading reproduces: {_names(never)} ({len(never)} of {len(claims)}).",
     ]
     overrides = matrix.groupby("reading", sort=False).overrides.first()
-    for r in leaders:
-        against = contradicted_sentences(json.loads(overrides[r]))
-        reproduced = [c for c in claims if verdict[r, c] == REPRODUCED]
-        lines.append(
-            f"- The most claims reproduced: `{r}`, {best} of {len(claims)} ({_names(reproduced)}); "
-            + (
-                "it goes against " + "; ".join(against)
-                if against
-                else "it goes against no sentence of the paper (MODEL 9)"
-            )
-            + "."
-        )
+    sets = {r: tuple(c for c in claims if verdict[r, c] == REPRODUCED) for r in leaders}
+    if len(set(sets.values())) == 1:
+        which = f"{_names(leaders)}, each the same {best} of {len(claims)}: {_names(sets[leaders[0]])}"
+    else:
+        which = "; ".join(f"`{r}` ({_names(sets[r])})" for r in leaders) + f", {best} of {len(claims)} each"
+    lines.append(f"- The most claims reproduced: {which}.")
+    against = {r: contradicted_sentences(json.loads(overrides[r])) for r in leaders}
+    for sentence in dict.fromkeys(s for r in leaders for s in against[r]):
+        lines.append(f"  - {_names([r for r in leaders if sentence in against[r]])} go(es) against {sentence}.")
+    silent = [r for r in leaders if not against[r]]
+    if silent:
+        lines.append(f"  - {_names(silent)} go(es) against no sentence of the paper (MODEL 9).")
     header = "| reading | overrides | " + " | ".join(_ORDER) + " | tables it computed |"
     lines += ["", header, "|---|---|" + "---:|" * len(_ORDER) + "---|"]
     for r in readings:

@@ -139,16 +139,16 @@ set-resources:
   phase_plane:  # 3 s, 202 MB
     mem_mb: 500
     runtime: 5
-  reading_claims:  # 2 s (smoke), as rule claims
+  reading_claims:  # 3 s, 166 MB
     mem_mb: 500
     runtime: 5
-  reading_tables:  # a reading's claim tables: up to every simplified stage and a whole Fig. 7 region in one job (estimate)
-    mem_mb: 1500
-    runtime: 60
-  readings_matrix:  # 1 s (smoke)
+  reading_tables:  # 743 s, 497 MB (modal: every claim table, a whole Fig. 7 region among them)
+    mem_mb: 1000
+    runtime: 40
+  readings_matrix:  # 1 s
     mem_mb: 500
     runtime: 5
-  readings_matrix_figure:  # 2 s (smoke)
+  readings_matrix_figure:  # 3 s, 203 MB
     mem_mb: 500
     runtime: 5
   report:  # 2 s, 245 MB

@@ -29,8 +29,10 @@ def draw_readings_matrix(matrix):
     cell = matrix.set_index(["reading", "claim"])
     order = list(VERDICT_COLOURS)
     codes = np.array([[order.index(cell.verdict[r, c]) for c in claims] for r in readings])
-    fig, ax = new_figure(figsize=(1.0 + 1.05 * len(claims), 0.8 + 0.42 * len(readings)))
-    ax.imshow(codes, cmap=ListedColormap(list(VERDICT_COLOURS.values())), vmin=-0.5, vmax=len(order) - 0.5)
+    # a cell wide enough for the longest check name (importance_ratio) at 6 pt
+    fig, ax = new_figure(figsize=(3.0 + 1.0 * len(claims), 1.0 + 0.45 * len(readings)))
+    colours = ListedColormap(list(VERDICT_COLOURS.values()))
+    ax.imshow(codes, cmap=colours, vmin=-0.5, vmax=len(order) - 0.5, aspect="auto")
     for i, r in enumerate(readings):
         for j, c in enumerate(claims):
             ax.text(j, i, f"{cell.check[r, c]}\n{fmt(cell.metric_value[r, c])}", ha="center", va="center", fontsize=6)
@@ -41,6 +43,8 @@ def draw_readings_matrix(matrix):
     ax.grid(which="minor", color="0.4", linewidth=0.5)
     ax.grid(which="major", visible=False)
     ax.tick_params(which="minor", length=0)
+    for spine in ax.spines.values():
+        spine.set_visible(True)
     ax.xaxis.tick_top()
     ax.set_title("Claims of the paper under each reading (MODEL 9)", pad=22)
     handles = [Patch(facecolor=colour, edgecolor="0.4", label=v) for v, colour in VERDICT_COLOURS.items()]
