@@ -67,4 +67,5 @@ boundaries:
   check: {distances: [0.002, 0.008]}  # farther past the boundary than the default: the orbit settles sooner
 
 readings_stage:
-  include: [default, damping_proportional, q_low, perturb_down]  # 4 readings: a small matrix
+  # 4 readings, a small matrix: none reruns the Matsuoka loop (the tests run the smoke DAG often)
+  include: [default, damping_proportional, perturb_down, cap_velocity_2m]

@@ -107,7 +107,7 @@ def test_override_unknown_key_lists_allowed_keys():
 def test_override_unknown_top_level_key():
     err = error_for("colour=red")
     assert err.key == "colour"
-    assert "allowed keys at top level: arm, ball," in err.allowed
+    assert "allowed keys at top level: actuator, arm, ball," in err.allowed
 
 
 def test_override_unknown_list_index():

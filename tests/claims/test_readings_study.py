@@ -292,3 +292,18 @@ def test_the_readme_block_takes_the_run_s_readings_findings(tmp_path):
     (tmp_path / "claims.md").write_text("claims 2\n")
     claims_readme(tmp_path / "claims.md", run, readme)
     assert f"{READINGS_START}\nthe matrix says\n{READINGS_END}" in readme.read_text()
+
+
+def test_a_check_on_tables_a_reading_cannot_test_is_not_testable_and_a_comparison_stands():
+    from bbstudy.claims.rules import judge_check
+
+    frames = {"a": pd.DataFrame(), "b": pd.DataFrame()}
+    barred = {"b": "the reading's actuator.limit does not reach the matsuoka model"}
+    only_b = Check("b_only", "d", _measured(1.0), above("t"), ("b",))
+    both = Check("both", "d", _measured(1.0), above("t"), ("a", "b"))
+    out = judge_check(only_b, frames, {"t": 0.0}, None, barred)
+    assert (out.status, out.why) == ("not_testable", barred["b"])
+    assert judge_check(both, frames, {"t": 0.0}, None, barred).status == "decided"
+    assert judge_check(only_b, frames, {"t": 0.0}, None).status == "decided"  # without the bar
+    spec = ClaimSpec("CX", "s", "statement", (only_b, both))
+    assert primary_measurement(spec, frames, {"t": 0.0}, None, barred)[0] == "both"

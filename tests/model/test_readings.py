@@ -14,13 +14,11 @@ import yaml
 from bbstudy.config import DEFAULT_CONFIG_PATH, ConfigError, load_config, load_schema
 from bbstudy.config.calibration import calibration_current, calibration_fingerprint
 from bbstudy.config.readings import apply_reading, reading_names, reading_overrides
-from bbstudy.engines.map import reduced_map, simulate_map, start_state
-from bbstudy.engines.ode import simulate_continuous
+from bbstudy.engines.map import reduced_map
 from bbstudy.model import readings
 from bbstudy.model import status as st
 from bbstudy.model.matsuoka import matsuoka_impact
 from bbstudy.model.parameters import control_parameters, impact_parameters
-from bbstudy.model.racket import SinusoidRacket
 
 RULES = tuple(readings.OPTIONS["arm.damping_rule"])
 
@@ -82,30 +80,15 @@ def test_the_default_rule_is_the_configured_damping_itself():
 
 
 @pytest.mark.parametrize("rule", RULES)
-def test_map_and_fixed_contact_simulator_agree_under_each_damping_rule(rule):
-    """MODEL 9's check for every option: the map against the continuous simulator with a
-    fixed contact, 50 bounces, to 1e-7 (at K_high, where the rules differ most)."""
+def test_map_and_fixed_contact_simulator_agree_under_each_damping_rule(rule, map_matches_fixed_contact_simulator):
+    """MODEL 9's check for every option, at K_high, where the rules differ most."""
     cfg = load_config(overrides=[f"arm.damping_rule={rule}"])
     p, c = impact_parameters(cfg, arm_stiffness=1025.0), control_parameters(cfg, gain=0.05)
-    A, xb, vb, xr = start_state([0.06], [0.2], [3.0], p.ball_radius)
-    run = simulate_map(A, xb, vb, xr, 50, p, c)
-    cont = simulate_continuous(
-        p,
-        SinusoidRacket(float(A[0]), c, p.gravity, p.ball_radius),
-        (xb[0], vb[0]),
-        (xr[0], np.nan),
-        50,
-        contact_end="fixed",
-    )
-    assert np.all(run.status == st.OK) and all(b["status"] == st.OK for b in cont.bounces)
-    for name in ("amplitude", "phase", "apex", "v_b"):
-        ode = np.array([b[name] for b in cont.bounces])
-        scale = max(1.0, np.abs(getattr(run, name)[0]).max())
-        assert np.abs(ode - getattr(run, name)[0]).max() / scale < 1e-7, name
+    map_matches_fixed_contact_simulator(p, c, (0.06, 0.2, 3.0))
 
 
 @pytest.mark.parametrize("rule", RULES)
-def test_symbolic_jacobian_matches_central_differences_under_each_damping_rule(symbolic_map, rule):
+def test_symbolic_jacobian_matches_central_differences_under_each_damping_rule(symbolic_map, rule, central_differences):
     cfg = load_config(overrides=[f"arm.damping_rule={rule}"])
     rng = np.random.default_rng(7)
     n = 200
@@ -118,13 +101,7 @@ def test_symbolic_jacobian_matches_central_differences_under_each_damping_rule(s
     sub = impact_parameters(cfg, arm_stiffness=p.arm_stiffness[ok], ball_mass=p.ball_mass[ok])
     cs = control_parameters(cfg, gain=c.gain[ok])
     J = symbolic_map.jacobian(X, sub, cs)
-    J_fd = np.empty_like(J)
-    for j in range(4):
-        h = 1e-6 * np.abs(X[:, j])
-        plus, minus = X.copy(), X.copy()
-        plus[:, j] += h
-        minus[:, j] -= h
-        J_fd[:, :, j] = (reduced_map(plus, sub, cs)[0] - reduced_map(minus, sub, cs)[0]) / (2 * h[:, None])
+    J_fd = central_differences(X, sub, cs)
     good = np.isfinite(J_fd).all(axis=(1, 2)) & np.isfinite(J).all(axis=(1, 2))
     assert good.sum() >= 100
     err = np.linalg.norm(J[good] - J_fd[good], axis=(1, 2)) / np.linalg.norm(J_fd[good], axis=(1, 2))

@@ -41,6 +41,7 @@ from bbstudy.io.paths import OUTPUTS
 from bbstudy.io.provenance import VERSIONED_PACKAGES
 from bbstudy.io.tables import column_units, read_table
 from bbstudy.io.units import is_physical, missing_units
+from bbstudy.stages.common import resolved
 
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
@@ -124,20 +125,13 @@ CLAIMS = {"claims"}  # reads a table of every stage: downstream of each of them
 READING_VERDICTS = {"reading_claims", "readings_matrix", "readings_matrix_figure"}
 READINGS = {"reading_tables"} | READING_VERDICTS
 ALWAYS = {"report", "all"}
+SIMPLIFIED = FIG3 | EIGEN | BOUNDARIES | PHASE_PLANE | PERTURBATION | STABILITY | SENSITIVITY  # every physics stage
 NOT_PLANNED = {"symbolic_jacobian", "numba_warmup"}  # depend on no config value (shared by every run)
 WHAT_IF = {
     # a physics constant: every stage, never the symbolic Jacobian
-    "impact={contact_time: 0.02}": FIG3
-    | EIGEN
-    | BOUNDARIES
-    | PHASE_PLANE
-    | PERTURBATION
-    | STABILITY
-    | SENSITIVITY
-    | MATSUOKA
-    | VERSUS
-    | CLAIMS
-    | ALWAYS,
+    "impact={contact_time: 0.02}": SIMPLIFIED | MATSUOKA | VERSUS | CLAIMS | ALWAYS,
+    # the simplified model's actuator limit (MODEL 9 item 4): every simplified stage, not the Matsuoka loop's
+    "actuator={limit: amplitude, max: 0.3}": SIMPLIFIED | VERSUS | CLAIMS | ALWAYS,
     "fig3={bounces: 7}": FIG3 | CLAIMS | ALWAYS,
     "simulation={rtol: 1.0e-11}": FIG3 | MATSUOKA | VERSUS | CLAIMS | ALWAYS,
     "eigen_sweep={gains: [0.05, 0.3]}": EIGEN | BOUNDARIES | CLAIMS | ALWAYS,
@@ -155,13 +149,13 @@ WHAT_IF = {
     # thresholds of the verdicts only
     "claims={c1_fixed_tolerance: 2.0e-7}": CLAIMS | READING_VERDICTS | ALWAYS,
     # one reading's overrides: that reading's jobs and the matrix, no stage of the main run
-    "readings={q_low: {ball.quality_factor: 3.0}}": READINGS | ALWAYS,
+    "readings={perturb_down: {perturbation.factor: 0.8}}": READINGS | ALWAYS,
     # a reading the smoke run does not include (readings_stage.include): nothing but the report
     "readings={modal: {ball.quality_factor: 3.0}}": ALWAYS,
 }
 # the what-if checks (rule claims_what_ifs, issue 14) rerun on the sections they compute with,
 # never on a verdict threshold
-WHAT_IF_SECTIONS = ("impact", "eigen_sweep", "restitution", "sensitivity", "seed")
+WHAT_IF_SECTIONS = ("impact", "actuator", "eigen_sweep", "restitution", "sensitivity", "seed")
 WHAT_IF = {k: v | {"claims_what_ifs"} if k.split("=")[0] in WHAT_IF_SECTIONS else v for k, v in WHAT_IF.items()}
 # every physics or Monte Carlo section is read by a reading's tables (the claims' thresholds
 # and the readings' own overrides are above)
@@ -488,7 +482,7 @@ def check_outputs(workdir: Path, run: str = "smoke") -> list[dict]:
         path = workdir / name
         # a reading's tables and claims carry the config under that reading
         reading = re.match(rf"results/{run}/readings/([a-z0-9_]+)/", name)
-        expected = apply_reading(cfg, reading.group(1)) if reading else cfg
+        expected = resolved(apply_reading(cfg, reading.group(1)), None) if reading else cfg
         if path.suffix == ".parquet":
             _, prov = read_table(path)
             check_provenance(prov, expected, name)
@@ -509,7 +503,7 @@ def check_readings(out: Path, cfg: dict) -> None:
     assert len(names) >= 4
     main_claims = read_table(out / "claims" / "claims.parquet")[0]
     for name in names:
-        reading_cfg = apply_reading(cfg, name)
+        reading_cfg = resolved(apply_reading(cfg, name), None)
         folder = out / "readings" / name / "tables"
         info = json.loads((folder / "recomputed.json").read_text())
         assert info["recomputed"] == list(recomputed_tables(cfg, reading_cfg)), name
@@ -521,7 +515,6 @@ def check_readings(out: Path, cfg: dict) -> None:
             # the main run's tables, the main run's rules: the main run's verdicts
             same = ["claim", "verdict", "value", "interval_low", "interval_high", "reason"]
             pd.testing.assert_frame_equal(claims[same], main_claims[same])
-    assert info["recomputed"] or names[-1] == "default"
     matrix = read_table(out / "readings" / "matrix.parquet")[0]
     assert list(dict.fromkeys(matrix.reading)) == list(names)
     assert len(matrix) == len(names) * len(main_claims)

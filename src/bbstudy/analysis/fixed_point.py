@@ -128,7 +128,104 @@ def solve_fixed_points(params, control, guess=None, max_iter=60, modes=None):
         reason, never an exception and never a floating-point warning.
     """
     with np.errstate(all="ignore"):  # overflow is a failure of a row, recorded in its reason
-        return _solve_fixed_points(params, control, guess, max_iter, modes)
+        if control.limit == "none":
+            return _solve_fixed_points(params, control, guess, max_iter, modes)
+        # an actuator cap (MODEL 9 item 4): the free law's fixed point where it keeps the
+        # cap (min(A*, cap) = A*), else the one where the cap binds
+        free = dataclasses.replace(control, amplitude_cap=math.inf, velocity_cap=math.inf)
+        return _saturated_fixed_points(_solve_fixed_points(params, free, guess, max_iter, modes), params, control)
+
+
+def _exceeds_cap(state, control):
+    """Rows whose amplitude, or peak racket velocity ``A omega``, is above the cap."""
+    A, phi, dt = state[:, 0], state[:, 1], state[:, 2]
+    return (control.amplitude_cap < A) | (control.velocity_cap < A * (2.0 * np.pi - phi) / dt)
+
+
+def _saturated_fixed_points(free, params, control, max_iter=40):
+    """Replace the rows of ``free`` (the uncapped law's fixed points) that are not fixed
+    points under the caps: Newton on all four coordinates of the capped reduced map,
+    from the free point with its amplitude on the cap (or the default guess)."""
+    redo = ~free.converged | _exceeds_cap(free.state, control)
+    if not redo.any():
+        return free
+    sub_p, sub_c = subset_rows(params, redo), subset_rows(control, redo)
+    x = np.array(free.state[redo], float)
+    fallback = ~np.isfinite(x).all(axis=1)
+    if fallback.any():
+        shape = (int(redo.sum()),)
+        guess = initial_guess(sub_p, sub_c, shape)
+        x[fallback] = state_from_unknowns(guess[:, 0], guess[:, 1], sub_p, sub_c)[fallback]
+    omega = (2.0 * np.pi - x[:, 1]) / x[:, 2]
+    x[:, 0] = np.minimum(np.minimum(x[:, 0], control.amplitude_cap), control.velocity_cap / omega)
+    state, residual, converged, iterations, code = _newton_on_state(x, sub_p, sub_c, contact_modes(sub_p), max_iter)
+    out = {f.name: np.array(getattr(free, f.name), copy=True) for f in dataclasses.fields(FixedPoints)}
+    out["state"][redo] = np.where(converged[:, None], state, np.nan)
+    out["residual"][redo] = residual
+    out["converged"][redo] = converged
+    out["iterations"][redo] = free.iterations[redo] + iterations
+    reason = np.where(converged, "ok", np.where(code != st.OK, "map_failed", "no_convergence")).astype(object)
+    out["reason"][redo] = np.where(converged | free.converged[redo], reason, free.reason[redo])
+    return FixedPoints(**out)
+
+
+def _newton_on_state(x, params, control, modes, max_iter):
+    """Damped Newton on ``f(C) - C`` in all four coordinates."""
+
+    def equations(s):
+        nxt, code = reduced_map(s, params, control, modes)
+        F = nxt - s
+        return F, np.where(code == st.OK, _max_abs(F), np.inf)
+
+    x, iters = _damped_newton(x, equations, max_iter)
+    nxt, code = reduced_map(x, params, control, modes)
+    res = np.where(code == st.OK, _max_abs(nxt - x), np.nan)
+    return x, res, res <= RESIDUAL_TOLERANCE, iters, code
+
+
+def _damped_newton(x, equations, max_iter):
+    """Damped Newton on ``equations(x) -> (G, residual)``, ``G`` of shape ``(N, m)`` for
+    ``x`` of ``(N, m)``, every row at once: Jacobian by central differences (a relative
+    step, suiting every unknown's scale), the step halved until the residual decreases (at
+    most 8 times); a row stops at a tenth of :data:`RESIDUAL_TOLERANCE`, or when its
+    Newton system is singular or not finite. Returns the iterate and each row's count."""
+    N, m = x.shape
+    iters = np.zeros(N, dtype=int)
+    active = np.isfinite(x).all(axis=1)
+    for it in range(max_iter):
+        G, res = equations(x)
+        active &= ~(res <= RESIDUAL_TOLERANCE * 0.1)
+        if not active.any():
+            break
+        iters[active] = it + 1
+        J = np.empty((N, m, m))
+        for j in range(m):
+            h = 1e-7 * np.maximum(np.abs(x[:, j]), 1e-3)
+            xp, xm = x.copy(), x.copy()
+            xp[:, j] += h
+            xm[:, j] -= h
+            J[:, :, j] = (equations(xp)[0] - equations(xm)[0]) / (2 * h[:, None])
+        ok = (
+            active
+            & np.isfinite(J).all(axis=(1, 2))
+            & np.isfinite(G).all(axis=1)
+            & (np.abs(np.linalg.det(np.where(np.isfinite(J), J, 0.0))) > 0)
+        )
+        step = np.zeros_like(x)
+        if ok.any():
+            step[ok] = _solve_rows(J[ok], -G[ok])
+        ok &= np.isfinite(step).all(axis=1)
+        step[~ok] = 0.0
+        t = np.ones(N)
+        base = np.where(np.isfinite(res), res, np.inf)
+        for _ in range(8):
+            better = equations(x + t[:, None] * step)[1] < base
+            if better[ok].all():
+                break
+            t = np.where(better | ~ok, t, t / 2)
+        x = np.where(ok[:, None], x + t[:, None] * step, x)
+        active &= ok
+    return x, iters
 
 
 def _solve_fixed_points(params, control, guess, max_iter, modes):
@@ -143,51 +240,12 @@ def _solve_fixed_points(params, control, guess, max_iter, modes):
         guess = initial_guess(params, control, shape or (1,))
     x = np.array(guess, float).reshape(N, 2)
     modes = modes if modes is not None else contact_modes(params)
-    iters = np.zeros(N, dtype=int)
-    active = np.isfinite(x).all(axis=1)
-    for it in range(max_iter):
+
+    def equations(x):  # (phi' - phi, V' - V) and the residual in every map coordinate
         F, code, _ = _residual(x, params, control, modes)
-        res = np.where(code == st.OK, _max_abs(F), np.inf)
-        active &= ~(res <= RESIDUAL_TOLERANCE * 0.1)
-        if not active.any():
-            break
-        iters[active] = it + 1
-        # Jacobian of the two equations (phi' - phi, V' - V) by central differences;
-        # the step is relative so it suits both unknowns' scales.
-        J = np.empty((N, 2, 2))
-        for j in range(2):
-            h = 1e-7 * np.maximum(np.abs(x[:, j]), 1e-3)
-            xp, xm = x.copy(), x.copy()
-            xp[:, j] += h
-            xm[:, j] -= h
-            Fp = _residual(xp, params, control, modes)[0][:, [1, 3]]
-            Fm = _residual(xm, params, control, modes)[0][:, [1, 3]]
-            J[:, :, j] = (Fp - Fm) / (2 * h[:, None])
-        rhs = F[:, [1, 3]]
-        ok = (
-            active
-            & np.isfinite(J).all(axis=(1, 2))
-            & np.isfinite(rhs).all(axis=1)
-            & (np.abs(np.linalg.det(np.where(np.isfinite(J), J, 0.0))) > 0)
-        )
-        step = np.zeros_like(x)
-        if ok.any():
-            step[ok] = _solve_rows(J[ok], -rhs[ok])
-        ok &= np.isfinite(step).all(axis=1)
-        step[~ok] = 0.0
-        # backtracking: halve the step until the residual decreases (at most 8 times)
-        t = np.ones(N)
-        base = np.where(np.isfinite(res), res, np.inf)
-        for _ in range(8):
-            trial = x + t[:, None] * step
-            Ft, ct, _ = _residual(trial, params, control, modes)
-            rt = np.where(ct == st.OK, _max_abs(Ft), np.inf)
-            better = rt < base
-            if better[ok].all():
-                break
-            t = np.where(better | ~ok, t, t / 2)
-        x = np.where(ok[:, None], x + t[:, None] * step, x)
-        active &= ok
+        return F[:, [1, 3]], np.where(code == st.OK, _max_abs(F), np.inf)
+
+    x, iters = _damped_newton(x, equations, max_iter)
     F, code, state = _residual(x, params, control, modes)
     res = np.where(code == st.OK, _max_abs(F), np.nan)
     converged = res <= RESIDUAL_TOLERANCE

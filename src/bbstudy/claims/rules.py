@@ -211,9 +211,15 @@ class Outcome:
     why: str
 
 
-def judge_check(check: Check, tables: Mapping, th: Mapping, interval: Callable) -> Outcome:
-    """One check: not testable (missing, NaN, censored, too small), inconclusive or decided."""
+def judge_check(
+    check: Check, tables: Mapping, th: Mapping, interval: Callable, unavailable: Mapping | None = None
+) -> Outcome:
+    """One check: not testable (missing, NaN, censored, too small; or reading only tables
+    of ``unavailable``, table name -> why), inconclusive or decided."""
     every = check.rule.levels()
+    unavailable = unavailable or {}
+    if check.tables and all(t in unavailable for t in check.tables):
+        return Outcome(None, every, NOT_TESTABLE, "; ".join(unavailable[t] for t in check.tables))
     absent = [t for t in check.tables if tables.get(t) is None]
     if absent:
         return Outcome(None, every, NOT_TESTABLE, f"no table {' or '.join(absent)} in this run")
@@ -242,7 +248,9 @@ def _threshold_values(names, th) -> str:
     return ", ".join(f"{n} = {fmt(th[n])}" for n in names)
 
 
-def judge(spec: ClaimSpec, tables: Mapping, th: Mapping, interval: Callable) -> dict:
+def judge(
+    spec: ClaimSpec, tables: Mapping, th: Mapping, interval: Callable, unavailable: Mapping | None = None
+) -> dict:
     """The verdict of one claim and every field of its row in the claims table.
 
     A check that cannot decide (not testable, or inconclusive) takes every level it
@@ -250,7 +258,7 @@ def judge(spec: ClaimSpec, tables: Mapping, th: Mapping, interval: Callable) -> 
     (when a check is not testable) or ``inconclusive``. A missing input can therefore
     never give ``reproduced``.
     """
-    outcomes = {c.name: judge_check(c, tables, th, interval) for c in spec.checks}
+    outcomes = {c.name: judge_check(c, tables, th, interval, unavailable) for c in spec.checks}
     verdicts = {
         spec.combine(dict(zip(outcomes, combo, strict=True)))
         for combo in itertools.product(*(o.levels for o in outcomes.values()))

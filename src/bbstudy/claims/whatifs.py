@@ -19,7 +19,6 @@ from bbstudy.claims.rules import fmt as _fmt
 from bbstudy.claims.specs import WHAT_IF_THRESHOLDS, stiffness_ratio
 from bbstudy.config import merge_config, validate_config
 from bbstudy.model.parameters import (
-    ControlParameters,
     control_parameters,
     impact_parameters,
 )
@@ -153,15 +152,13 @@ def limit_case_band_summary(cfg, jacobian, n_masses=12):
     crit = {}
     for level, k in (("low", cfg["study"]["stiffness_low"]), ("high", cfg["study"]["stiffness_high"])):
         p = impact_parameters(cfg, arm_stiffness=np.full(masses.shape, k), ball_mass=masses * per["factor"])
-        fp = solve_fixed_points(
-            p, ControlParameters(gain=cfg["control"]["gain"], target_height=np.full(masses.shape, h))
-        )
+        fp = solve_fixed_points(p, control_parameters(cfg, target_height=np.full(masses.shape, h)))
         lo, hi = np.zeros_like(masses), np.full_like(masses, 2.0)
         for _ in range(40):
             mid = (lo + hi) / 2
-            rho = analyse(jacobian(fp.state, p, ControlParameters(gain=mid, target_height=np.full(masses.shape, h))))[
-                "spectral_radius"
-            ]
+            rho = analyse(
+                jacobian(fp.state, p, control_parameters(cfg, gain=mid, target_height=np.full(masses.shape, h)))
+            )["spectral_radius"]
             stable = rho < 1
             lo, hi = np.where(stable, mid, lo), np.where(stable, hi, mid)
         crit[level] = np.where(fp.converged, lo, np.nan)

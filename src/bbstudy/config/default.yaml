@@ -35,6 +35,10 @@ control:
   gain: 0.05            # [-] lambda of the amplitude law, eq. (1); assumed, swept
   target_height: 0.5    # [m] h_p, apex height of the ball's centre; assumed, swept
 
+actuator:               # MODEL 9 item 4: a cap on the simplified model's amplitude command (not the Matsuoka loop)
+  limit: none           # none | amplitude (A_{k+1} <= max) | velocity (A_{k+1} omega_k <= max)
+  max: null             # [m] or [m/s]; or {needed_at_height: h}: what K_low needs at this ball and gain for h_p = h [m]
+
 study:
   stiffness_low: 25.0   # [N/m] K_low, paper Section IV
   stiffness_high: 1025.0  # [N/m] K_high, paper Section IV
@@ -243,10 +247,14 @@ readings:               # MODEL 9 (issue 16): named readings of the paper, each 
   q_low: {ball.quality_factor: 2.0}                         # [-] a softer, lossier ball
   q_high: {ball.quality_factor: 10.0}                       # [-] a livelier ball
   perturb_down: {perturbation.factor: 0.75}                 # Fig. 6's mass perturbation downwards
+  # the actuator caps K_low needs at this ball and gain for h_p = 2 m (computed: MODEL 9 item 4)
+  cap_amplitude_2m: {actuator.limit: amplitude, actuator.max: {needed_at_height: 2.0}}
+  cap_velocity_2m: {actuator.limit: velocity, actuator.max: {needed_at_height: 2.0}}
   # combinations: the damping rules with the perturbation downwards (Fig. 6's limit cases
-  # need K_high stable and K_low not, which the damping rule moves)
+  # need K_high stable and K_low not, which the damping rule moves), and with a velocity cap
   damping_ratio_perturb_down: {arm.damping_rule: damping_ratio, perturbation.factor: 0.75}
   damping_proportional_perturb_down: {arm.damping_rule: proportional, perturbation.factor: 0.75}
+  damping_proportional_cap_velocity_2m: {arm.damping_rule: proportional, actuator.limit: velocity, actuator.max: {needed_at_height: 2.0}}
 
 readings_stage:         # the readings stage (issue 16): each reading's claims, their matrix and findings
   include: all          # all (the configured readings, in order) or a list of reading names

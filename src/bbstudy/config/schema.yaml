@@ -7,7 +7,7 @@ description: >
   bbstudy.config.
 type: object
 additionalProperties: false
-required: [run, seed, gravity, ball, racket, arm, impact, control, study, restitution, simulation, fig3, eigen_sweep, phase_plane, sensitivity, success, starts, perturbation, stability_region, uncertainty, boundaries, matsuoka, claims, readings, readings_stage]
+required: [run, seed, gravity, ball, racket, arm, impact, control, actuator, study, restitution, simulation, fig3, eigen_sweep, phase_plane, sensitivity, success, starts, perturbation, stability_region, uncertainty, boundaries, matsuoka, claims, readings, readings_stage]
 $defs:
   positive: {type: number, exclusiveMinimum: 0}
   nonnegative: {type: number, minimum: 0}
@@ -88,6 +88,23 @@ properties:
     properties:
       gain: {$ref: "#/$defs/nonnegative", description: "amplitude-control gain lambda [-]"}
       target_height: {$ref: "#/$defs/positive", description: "target apex height h_p [m]"}
+  actuator:
+    type: object
+    additionalProperties: false
+    required: [limit, max]
+    description: "a cap on the simplified model's amplitude command (MODEL 9 item 4)"
+    properties:
+      limit: {enum: [none, amplitude, velocity], description: "the actuator limit (MODEL 9 item 4)"}
+      max:
+        description: "the cap [m or m/s], or {needed_at_height: h}: the amplitude (or peak racket velocity) K_low needs at this ball for h_p = h [m]; null with limit none"
+        oneOf:
+          - {type: "null"}
+          - {type: number, exclusiveMinimum: 0}
+          - type: object
+            additionalProperties: false
+            required: [needed_at_height]
+            properties:
+              needed_at_height: {type: number, exclusiveMinimum: 0, description: "h_p [m] at which K_low's fixed point sets the cap"}
   study:
     type: object
     additionalProperties: false

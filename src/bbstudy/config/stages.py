@@ -26,7 +26,7 @@ __all__ = [
 ]
 
 #: the sections every physics stage reads
-PHYSICS_KEYS = ("gravity", "ball", "racket", "arm", "impact", "control", "study")
+PHYSICS_KEYS = ("gravity", "ball", "racket", "arm", "impact", "control", "actuator", "study")
 _MONTE_CARLO = (*PHYSICS_KEYS, "restitution", "success", "starts")
 _MATSUOKA = (*PHYSICS_KEYS, "success", "simulation", "matsuoka")
 _SENSITIVITY = ("seed", *PHYSICS_KEYS, "sensitivity")
@@ -54,9 +54,10 @@ STAGE_KEYS: dict[str, tuple[str, ...]] = {
 }
 
 #: rule -> key paths inside its sections that its stage does not read (MODEL 9: the
-#: readings' options reach the Matsuoka loop only where MODEL 9 says so)
+#: readings' options reach the Matsuoka loop only where MODEL 9 says so; the actuator
+#: limit is the simplified model's, item 4)
 _IGNORED: dict[str, tuple[tuple[str, ...], ...]] = {
-    rule: NOT_MATSUOKA for rule in STAGE_KEYS if rule.startswith("matsuoka_")
+    rule: (*NOT_MATSUOKA, ("actuator",)) for rule in STAGE_KEYS if rule.startswith("matsuoka_")
 }
 
 #: table a claim reads -> the rules that make it, in order (the readings stage runs them)

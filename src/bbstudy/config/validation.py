@@ -274,6 +274,11 @@ def _check_cross_fields(cfg: Mapping, schema: dict) -> None:
             raise ConfigError(
                 _dotted(path), a, _with_description(schema, path, f"must be {op} {_dotted(other)} = {_fmt_bound(b)}")
             )
+    actuator = cfg.get("actuator")
+    if actuator is not None and actuator["limit"] != "none" and actuator["max"] is None:
+        path = ["actuator", "max"]
+        allowed = f"must be a number > 0 or {{needed_at_height: h}} with actuator.limit = {actuator['limit']}"
+        raise ConfigError(_dotted(path), None, _with_description(schema, path, allowed))
     include = cfg.get("readings_stage", {}).get("include", "all")
     for i, name in enumerate([] if include == "all" else include):
         if name not in (cfg.get("readings") or {}):

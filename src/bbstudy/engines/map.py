@@ -17,6 +17,7 @@ from bbstudy.model.control import (
     flight_time,
     period_law,
     racket_phase,
+    saturated,
 )
 
 #: above this size [m or m/s] a state is taken as diverged
@@ -66,7 +67,8 @@ def contact_cycle(amplitude, phase, flight, x_b, v_b, params, control, modes=Non
     g, r, T = params.gravity, params.ball_radius, params.contact_time
     omega = period_law(phase, flight)
     apex = apex_height(x_b, v_b, g)
-    amplitude_next = amplitude_law(amplitude, apex, control.gain, control.target_height)
+    # eq. (1) under the actuator's caps (MODEL 9 item 4), omega_k the cycle's frequency
+    amplitude_next = saturated(amplitude_law(amplitude, apex, control.gain, control.target_height), omega, control)
     # Contact k+1 starts at phase 2 pi: x_u = 0, v_u = A omega; the racket is on its
     # reference (e = e' = 0) and the ball's bottom touches it (y = r).
     v_in = v_b - g * flight

@@ -27,6 +27,18 @@ def amplitude_law(amplitude, apex, gain, target_height):
         return amplitude + gain * (target_height - apex)
 
 
+def saturated(amplitude_next, omega, control):
+    """The amplitude command ``A_{k+1}`` under the actuator's caps (MODEL 9 item 4):
+    ``min(A_{k+1}, amplitude_cap)`` and, with a velocity cap, ``min(A_{k+1},
+    velocity_cap / omega_k)``, ``omega_k`` the frequency of the cycle whose apex eq. (1)
+    read [m]. Without a cap, ``amplitude_next`` itself (the same bits); NaN stays NaN."""
+    with np.errstate(all="ignore"):
+        capped = np.minimum(amplitude_next, control.amplitude_cap)
+        if np.isfinite(control.velocity_cap):
+            capped = np.minimum(capped, control.velocity_cap / np.asarray(omega, float))
+        return capped
+
+
 def racket_phase(x_r, amplitude):
     """Racket phase at the end of contact, eq. (7): ``phi = asin(x_r / A)`` [rad].
 

@@ -8,10 +8,11 @@ parameter sweeps are vectorised.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from bbstudy.model.ball import ball_damping, ball_stiffness
-from bbstudy.model.readings import arm_damping
+from bbstudy.model.readings import actuator_caps, arm_damping
 
 
 @dataclass(frozen=True)
@@ -82,7 +83,8 @@ class ImpactParameters:
 
 @dataclass(frozen=True)
 class ControlParameters:
-    """The amplitude law, eq. (1): ``A_{k+1} = A_k + gain (target_height - h_a(k))``.
+    """The amplitude law, eq. (1): ``A_{k+1} = A_k + gain (target_height - h_a(k))``, and
+    the actuator's caps on it (MODEL 9 item 4, :func:`bbstudy.model.control.saturated`).
 
     Attributes
     ----------
@@ -90,10 +92,29 @@ class ControlParameters:
         ``lambda`` [-].
     target_height : float or ndarray
         ``h_p`` [m], apex height of the ball's centre.
+    amplitude_cap : float
+        [m] ``A_{k+1} <= amplitude_cap``; ``inf``: none.
+    velocity_cap : float
+        [m/s] ``A_{k+1} omega_k <= velocity_cap``; ``inf``: none.
     """
 
     gain: float
     target_height: float
+    amplitude_cap: float = math.inf
+    velocity_cap: float = math.inf
+
+    @property
+    def limit(self) -> str:
+        """The actuator limit in force: ``none``, ``amplitude`` or ``velocity``."""
+        if math.isfinite(self.amplitude_cap) and math.isfinite(self.velocity_cap):
+            raise ValueError("an actuator limit caps the amplitude or the velocity, not both")
+        return (
+            "amplitude"
+            if math.isfinite(self.amplitude_cap)
+            else "velocity"
+            if math.isfinite(self.velocity_cap)
+            else "none"
+        )
 
 
 def impact_parameters(cfg, *, arm_stiffness=None, ball_mass=None, contact_time=None, rule=None, damping_rule=None):
@@ -161,8 +182,15 @@ def configured_arm_damping(cfg, arm_stiffness, *, damping=None, rule=None):
 
 
 def control_parameters(cfg, *, gain=None, target_height=None):
-    """:class:`ControlParameters` from a validated config, with optional replacements."""
+    """:class:`ControlParameters` from a validated config, with optional replacements
+    (sweeps pass arrays), the caps of ``actuator`` (:func:`bbstudy.model.readings.
+    actuator_caps`; a cap ``{needed_at_height: h}`` must be computed first, by
+    :func:`bbstudy.studies.actuator.resolve_actuator`). Every builder of the control from a
+    config goes through it."""
+    amplitude_cap, velocity_cap = actuator_caps(cfg["actuator"]["limit"], cfg["actuator"]["max"])
     return ControlParameters(
         gain=cfg["control"]["gain"] if gain is None else gain,
         target_height=cfg["control"]["target_height"] if target_height is None else target_height,
+        amplitude_cap=amplitude_cap,
+        velocity_cap=velocity_cap,
     )

@@ -10,7 +10,7 @@ from typing import Protocol
 import numpy as np
 
 from bbstudy.model import status as st
-from bbstudy.model.control import amplitude_law, flight_time, period_law, racket_phase
+from bbstudy.model.control import amplitude_law, flight_time, period_law, racket_phase, saturated
 
 
 class RacketReference(Protocol):
@@ -106,8 +106,10 @@ class SinusoidRacket:
         return s, st.OK
 
     def on_apex(self, t, apex, s):
-        """Amplitude law (1) on the measured apex [m]."""
-        self.command = float(amplitude_law(self.command, apex, self.control.gain, self.control.target_height))
+        """Amplitude law (1) on the measured apex [m], under the actuator's caps with this
+        flight's omega_k (MODEL 9 item 4)."""
+        law = amplitude_law(self.command, apex, self.control.gain, self.control.target_height)
+        self.command = float(saturated(law, self.omega, self.control))
         return s
 
     def log(self):

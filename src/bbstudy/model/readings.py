@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["CONTRADICTS", "OPTIONS", "PLANNED", "arm_damping", "contradicted_sentences"]
+__all__ = ["CONTRADICTS", "OPTIONS", "PLANNED", "SCOPE", "actuator_caps", "arm_damping", "contradicted_sentences"]
 
 #: option (config key) -> value -> the config keys that value reads; the default first.
 #: The config schema's enums list the same values (``tests/model/test_readings.py``).
@@ -19,6 +19,20 @@ OPTIONS: dict[str, dict[str, tuple[str, ...]]] = {
         "damping_ratio": ("arm.damping_ratio", "racket.mass"),
         "proportional": ("arm.damping", "study.stiffness_low"),
     },
+    # MODEL 9 item 4: a cap on the simplified model's amplitude command (not the Matsuoka loop)
+    "actuator.limit": {
+        "none": (),
+        "amplitude": ("actuator.max",),
+        "velocity": ("actuator.max",),
+    },
+}
+
+#: option -> the models it reaches (``simplified``: the map, the continuous simulator and
+#: the symbolic Jacobian; ``matsuoka``: the Matsuoka loop), where MODEL 9 limits it; every
+#: other config key reaches every model that reads it
+SCOPE: dict[str, tuple[str, ...]] = {
+    "arm.damping_rule": ("simplified",),  # item 2 does not name the Matsuoka loop
+    "actuator.limit": ("simplified",),  # item 4: "simplified model"
 }
 
 #: option (config key) -> value -> the sentence or equation of the paper that value goes
@@ -51,7 +65,6 @@ PLANNED: dict[str, tuple] = {
     "racket.flight": ("reset", "persist"),
     "racket.flight_stiffness": ("arm", "low"),
     "arm.law": ("impedance", "anchored", "printed"),
-    "actuator.limit": ("none", "amplitude", "velocity"),
     "matsuoka.calibration.per_stiffness": (False, True),
 }
 
@@ -92,3 +105,30 @@ def arm_damping(rule, damping, arm_stiffness, *, damping_ratio=None, racket_mass
         if rule == "damping_ratio":
             return 2.0 * damping_ratio * np.sqrt(np.asarray(arm_stiffness, float) * racket_mass)
         return damping * np.asarray(arm_stiffness, float) / stiffness_low
+
+
+def actuator_caps(limit, maximum=None):
+    """The caps of the amplitude command by ``actuator.limit`` (MODEL 9 item 4).
+
+    Parameters
+    ----------
+    limit : str
+        ``none``; ``amplitude``: ``A_{k+1} <= maximum``; ``velocity``:
+        ``A_{k+1} omega_k <= maximum``, with ``omega_k`` the frequency of the cycle whose
+        apex the law reads (eqs. 1-2 are computed together; at a fixed point this is the
+        peak racket velocity ``A* omega*``).
+    maximum : float, optional
+        ``actuator.max`` [m or m/s], a number (``amplitude``, ``velocity``).
+
+    Returns
+    -------
+    amplitude_cap, velocity_cap : float
+        [m] and [m/s]; ``inf`` where there is none.
+    """
+    if limit not in OPTIONS["actuator.limit"]:
+        raise ValueError(f"actuator.limit {limit!r} is not one of {tuple(OPTIONS['actuator.limit'])}")
+    if limit == "none":
+        return np.inf, np.inf
+    if isinstance(maximum, bool) or not isinstance(maximum, int | float) or not maximum > 0:
+        raise ValueError(f"actuator.limit {limit!r} needs actuator.max, a number > 0, not {maximum!r}")
+    return (float(maximum), np.inf) if limit == "amplitude" else (np.inf, float(maximum))

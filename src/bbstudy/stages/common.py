@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from bbstudy.config import merge_config, validate_config
+from bbstudy.config.errors import ConfigError
 from bbstudy.io.atomic import atomic_output
 
 __all__ = ["PathLike", "atomic_outputs", "provenance", "resolved"]
@@ -19,8 +20,18 @@ PathLike = str | os.PathLike
 
 def resolved(config: Mapping, stage: Mapping | None) -> Mapping:
     """The config a stage computes with: the whole ``config`` with the ``stage`` slice
-    (the rule's ``params: stage=``; ``{}`` or None from the CLI) on top, validated."""
-    return validate_config(merge_config(config, stage or {}))
+    (the rule's ``params: stage=``; ``{}`` or None from the CLI) on top, validated, an
+    actuator cap ``{needed_at_height: h}`` computed (:func:`bbstudy.studies.actuator.
+    resolve_actuator`; a height without a fixed point is a :class:`ConfigError`)."""
+    cfg = validate_config(merge_config(config, stage or {}))
+    if not isinstance(cfg["actuator"]["max"], Mapping) or cfg["actuator"]["limit"] == "none":
+        return cfg
+    from bbstudy.studies.actuator import resolve_actuator  # the solver, only for such a cap
+
+    try:
+        return resolve_actuator(cfg)
+    except ValueError as error:
+        raise ConfigError("actuator.max", cfg["actuator"]["max"], str(error)) from None
 
 
 def provenance(stage: str, command: str | None = None, **more: Any) -> dict[str, Any]:

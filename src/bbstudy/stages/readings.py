@@ -93,8 +93,9 @@ def _producers(cfg: Mapping, folder: Path, pointer: PathLike) -> dict[str, Calla
 
 
 def _reading(stage: Mapping | None, config: Mapping, reading: str) -> tuple[dict, dict, tuple[str, ...]]:
+    # both resolved: a computed cap is a number in every table the reading writes
     main = resolved(config, stage)
-    cfg = apply_reading(main, reading)
+    cfg = resolved(apply_reading(main, reading), None)
     return main, cfg, recomputed_tables(main, cfg)
 
 

@@ -26,7 +26,7 @@ from bbstudy.analysis.boundaries import (
 from bbstudy.analysis.eigen import STATE_NAMES, reduced_jacobian_fd
 from bbstudy.analysis.fixed_point import solve_fixed_points
 from bbstudy.engines.map import reduced_map
-from bbstudy.model.parameters import ControlParameters, swept_impact_parameters
+from bbstudy.model.parameters import control_parameters, swept_impact_parameters
 from bbstudy.model.restitution import open_loop_map, period_one_orbit
 from bbstudy.studies.grids import linear_grid, stiffness_levels
 
@@ -54,7 +54,7 @@ def _physics(cfg, p):
         arm_stiffness=p["arm_stiffness"],
         contact_time=p["contact_time"],
     )
-    return params, ControlParameters(gain=p["gain"], target_height=p["target_height"])
+    return params, control_parameters(cfg, gain=p["gain"], target_height=p["target_height"])
 
 
 def simplified_family(cfg: Mapping, jacobian: Callable | None = None) -> MapFamily:

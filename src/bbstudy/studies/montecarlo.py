@@ -20,7 +20,6 @@ from bbstudy.engines.fast import simulate_map_compiled
 from bbstudy.engines.map import start_state
 from bbstudy.model.matsuoka import matsuoka_impact, matsuoka_parameters
 from bbstudy.model.parameters import (
-    ControlParameters,
     control_parameters,
     impact_parameters,
 )
@@ -424,7 +423,7 @@ def theory_grid(cfg, jacobian):
     frames = []
     for level, k in stiffness_levels(cfg).items():
         ps = [impact_parameters(cfg, arm_stiffness=k, ball_mass=np.full(heights.shape, m)) for m in masses]
-        cs = [ControlParameters(gain=cfg["control"]["gain"], target_height=heights) for _ in masses]
+        cs = [control_parameters(cfg, target_height=heights) for _ in masses]
         for m, p, c, fp in zip(masses, ps, cs, solve_along(ps, cs), strict=True):
             radius = analyse(jacobian(fp.state, p, c))["spectral_radius"]
             frames.append(

@@ -17,7 +17,6 @@ from bbstudy.analysis.eigen import (
 from bbstudy.analysis.fixed_point import solve_along, solve_fixed_points
 from bbstudy.engines.map import simulate_map, start_state
 from bbstudy.model.parameters import (
-    ControlParameters,
     control_parameters,
     impact_parameters,
 )
@@ -69,7 +68,7 @@ def eigen_sweep_table(cfg, jacobian=None):
     for gain in gains:
         rows = []
         for m, p, fp in zip(masses, steps_p, fps, strict=True):
-            c = ControlParameters(gain=np.full(H.shape, gain), target_height=H)
+            c = control_parameters(cfg, gain=np.full(H.shape, gain), target_height=H)
             J = jacobian(fp.state, p, c)
             a = analyse(J)
             row = pd.DataFrame(

@@ -233,7 +233,7 @@ def _arguments(state, params, control, modes):
     def real(x):
         return np.asarray(x, float)
 
-    return state, (
+    args = (
         state[..., 0],
         state[..., 1],
         state[..., 2],
@@ -249,6 +249,11 @@ def _arguments(state, params, control, modes):
         modes.constant_weights,
         modes.forcing_weights,
     )
+    # the actuator limit's variant takes its cap last (MODEL 9 item 4)
+    limit = control.limit
+    if limit != "none":
+        args = (*args, float(control.amplitude_cap if limit == "amplitude" else control.velocity_cap))
+    return state, args, limit
 
 
 class SymbolicMap:
@@ -287,17 +292,21 @@ class SymbolicMap:
 
     # raw complex evaluation -----------------------------------------------------------
 
+    def _function(self, name, limit):
+        """The generated function ``name`` of the actuator limit ``limit``'s variant."""
+        return getattr(self.module, name if limit == "none" else f"{name}_{limit}")
+
     def map_complex(self, state, params, control, modes=None):
         """Complex128 map ``(..., 4)`` before the real part is taken, no status masking."""
-        _, args = _arguments(state, params, control, modes)
+        _, args, limit = _arguments(state, params, control, modes)
         with np.errstate(all="ignore"):
-            return self.module.reduced_map(*args)
+            return self._function("reduced_map", limit)(*args)
 
     def jacobian_complex(self, state, params, control, modes=None):
         """Complex128 Jacobian ``(..., 4, 4)``, no status masking."""
-        _, args = _arguments(state, params, control, modes)
+        _, args, limit = _arguments(state, params, control, modes)
         with np.errstate(all="ignore"):
-            return self.module.jacobian(*args)
+            return self._function("jacobian", limit)(*args)
 
     # public real evaluation -----------------------------------------------------------
 
@@ -309,13 +318,13 @@ class SymbolicMap:
         next_code = classify_cycle(racket_phase(x_r1, A1), flight_time(x_r1, v1, g), A1, v1)
         return np.where(code != st.OK, code, next_code).astype(np.int8)
 
-    def _evaluate(self, func, state, params, control, modes):
+    def _evaluate(self, name, state, params, control, modes):
         if modes is None:
             modes = contact_modes(params)
-        state, args = _arguments(state, params, control, modes)
+        state, args, limit = _arguments(state, params, control, modes)
         with np.errstate(all="ignore"):
-            out = func(*args)
-            code = self._status(args, self.module.end_of_contact(*args))
+            out = self._function(name, limit)(*args)
+            code = self._status(args, self._function("end_of_contact", limit)(*args))
         # a parameter set without a defined contact fails its row, as in reduced_map
         bad = np.broadcast_to(~np.asarray(modes.valid), np.shape(code))
         code = np.where((code == st.OK) & bad, st.DIVERGED, code).astype(np.int8)
@@ -343,7 +352,7 @@ class SymbolicMap:
         code : ndarray of int8, shape (N,)
             Only if ``return_status``.
         """
-        out, code = self._evaluate(self.module.reduced_map, state, params, control, modes)
+        out, code = self._evaluate("reduced_map", state, params, control, modes)
         out = out.real.copy()
         out[code != st.OK] = np.nan
         return (out, code) if return_status else out
@@ -354,14 +363,14 @@ class SymbolicMap:
         Parameters as :meth:`map`. Returns ``(N, 4, 4)``, NaN where the row failed
         (and the codes if ``return_status``).
         """
-        out, code = self._evaluate(self.module.jacobian, state, params, control, modes)
+        out, code = self._evaluate("jacobian", state, params, control, modes)
         out = out.real.copy()
         out[code != st.OK] = np.nan
         return (out, code) if return_status else out
 
     def map_and_jacobian(self, state, params, control, modes=None):
         """``(next_state (N, 4), jacobian (N, 4, 4), code (N,))`` in one evaluation."""
-        out, code = self._evaluate(self.module.map_and_jacobian, state, params, control, modes)
+        out, code = self._evaluate("map_and_jacobian", state, params, control, modes)
         out = out.real.copy()
         out[code != st.OK] = np.nan
         return out[..., :4], out[..., 4:].reshape((*out.shape[:-1], 4, 4)), code

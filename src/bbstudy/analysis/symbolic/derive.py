@@ -65,8 +65,16 @@ def _symbols():
     return state, physical, modal, reads
 
 
-def build_expressions():
-    """The reduced map and its Jacobian as sympy expressions.
+#: the actuator limits the generated module has a variant for (MODEL 9 item 4): ``none``
+#: as ever; ``amplitude``, ``velocity`` with one more argument, ``cap`` [m or m/s]
+LIMITS = ("none", "amplitude", "velocity")
+
+
+def build_expressions(limit="none"):
+    """The reduced map and its Jacobian as sympy expressions, under the actuator limit
+    ``limit`` (:data:`LIMITS`): ``A' = min(A + lam (hp - apex), cap)`` or
+    ``min(..., cap / omega)``; ``cap`` is a positive symbol, ``min``'s derivative sympy's
+    (a Heaviside step, 1/2 on the kink).
 
     Returns
     -------
@@ -84,6 +92,13 @@ def build_expressions():
     omega = (2 * sp.pi - phi) / dt
     apex = x_r + r + v**2 / (2 * g)
     A_next = A + lam * (hp - apex)
+    if limit not in LIMITS:
+        raise ValueError(f"limit {limit!r} is not one of {LIMITS}")
+    cap = sp.Symbol("cap", positive=True)
+    if limit == "amplitude":
+        A_next = sp.Min(A_next, cap)
+    elif limit == "velocity":
+        A_next = sp.Min(A_next, cap / omega)
     # contact k+1 from z0 = (r, 0, v - g dt - A omega, 0) (contact.contact_propagator,
     # phase 0): q0 = Vinv z0, only columns 0 and 2 of Vinv meet a nonzero entry of z0
     u = v - g * dt - A * omega
@@ -117,6 +132,13 @@ def _make_printer():
     """numpy printer; integer and half-integer powers without a float exponent."""
 
     class _Printer(NumPyPrinter):
+        def _print_Min(self, expr):  # elementwise, broadcasting (numpy.amin of a tuple does not)
+            first, *rest = expr.args
+            out = self._print(first)
+            for arg in rest:
+                out = f"numpy.minimum({out}, {self._print(arg)})"
+            return out
+
         def _print_Pow(self, expr, rational=False):
             base, e = expr.base, expr.exp
             if e.is_Integer:
@@ -138,13 +160,14 @@ def _make_printer():
     return _Printer({"fully_qualified_modules": True, "allow_unknown_functions": False})
 
 
-def _emit_function(name, exprs, shape, reads, printer, doc):
-    """Source text of one vectorised function of the generated module (CSE'd)."""
+def _emit_function(name, exprs, shape, reads, printer, doc, capped=False):
+    """Source text of one vectorised function of the generated module (CSE'd); a
+    ``capped`` one takes the actuator's ``cap`` last."""
     flat = list(exprs)
     replacements, reduced = sp.cse(flat, symbols=sp.numbered_symbols("t"), order="canonical")
     used = set().union(*(e.free_symbols for e in flat))
     lines = [
-        f"def {name}(A, phi, dt, v, g, r, T, lam, hp, mu, V, Vinv, cw, fw):",
+        f"def {name}(A, phi, dt, v, g, r, T, lam, hp, mu, V, Vinv, cw, fw{', cap' if capped else ''}):",
         f'    """{doc}"""',
     ]
     for argument in ("mu", "V", "Vinv", "cw", "fw"):
@@ -189,51 +212,43 @@ def _pack(outs, shape):
     return numpy.stack(arrays, axis=-1).reshape(batch + shape)
 
 '''
-    m, J, eoc = ex["map"], ex["jacobian"], ex["end_of_contact"]
-    jac_flat = [J[i, j] for i in range(4) for j in range(4)]
-    blocks = [
-        _emit_function(
-            "reduced_map",
-            list(m),
-            (4,),
-            ex["reads"],
-            printer,
-            "(A', phi', dt', v') of the reduced map, shape (N, 4). " + args_doc,
-        ),
-        _emit_function(
-            "jacobian",
-            jac_flat,
-            (4, 4),
-            ex["reads"],
-            printer,
-            "Jacobian d(A', phi', dt', v')/d(A, phi, dt, v), shape (N, 4, 4). " + args_doc,
-        ),
-        _emit_function(
-            "map_and_jacobian",
-            list(m) + jac_flat,
-            (20,),
-            ex["reads"],
-            printer,
-            "Map (first 4) and row-major Jacobian (last 16), shape (N, 20). " + args_doc,
-        ),
-        _emit_function(
-            "end_of_contact",
-            list(eoc),
-            (3,),
-            ex["reads"],
-            printer,
-            "(A', x_r', v_b') at the end of the next contact, shape (N, 3). " + args_doc,
-        ),
-    ]
+    blocks, serial_limits = [], {}
+    for limit in LIMITS:
+        ex = build_expressions(limit)
+        suffix, capped = ("", False) if limit == "none" else (f"_{limit}", True)
+        note = "" if limit == "none" else f" Actuator limit {limit}: cap [m or m/s] last."
+        m, J, eoc = ex["map"], ex["jacobian"], ex["end_of_contact"]
+        jac_flat = [J[i, j] for i in range(4) for j in range(4)]
+        for name, exprs, shape, doc in (
+            ("reduced_map", list(m), (4,), "(A', phi', dt', v') of the reduced map, shape (N, 4). "),
+            ("jacobian", jac_flat, (4, 4), "Jacobian d(A', phi', dt', v')/d(A, phi, dt, v), shape (N, 4, 4). "),
+            (
+                "map_and_jacobian",
+                list(m) + jac_flat,
+                (20,),
+                "Map (first 4) and row-major Jacobian (last 16), shape (N, 20). ",
+            ),
+            ("end_of_contact", list(eoc), (3,), "(A', x_r', v_b') at the end of the next contact, shape (N, 3). "),
+        ):
+            blocks.append(
+                _emit_function(name + suffix, exprs, shape, ex["reads"], printer, doc + args_doc + note, capped)
+            )
+        serial_limits[limit] = {
+            "map": [sp.srepr(e) for e in m],
+            "jacobian": [[sp.srepr(J[i, j]) for j in range(4)] for i in range(4)],
+            "end_of_contact": [sp.srepr(e) for e in eoc],
+        }
+    m, J, eoc = (serial_limits["none"][k] for k in ("map", "jacobian", "end_of_contact"))
     module_text = header + "\n\n".join(blocks)
     compile(module_text, MODULE_FILE, "exec")  # fail here, not at import, on a printer bug
     serial = {
         "structure_hash": structure_hash,
         "sympy_version": sp.__version__,
         "state": state_names,
-        "map": [sp.srepr(e) for e in m],
-        "jacobian": [[sp.srepr(J[i, j]) for j in range(4)] for i in range(4)],
-        "end_of_contact": [sp.srepr(e) for e in eoc],
+        "map": m,
+        "jacobian": J,
+        "end_of_contact": eoc,
+        "limits": {k: v for k, v in serial_limits.items() if k != "none"},
     }
     return module_text, json.dumps(serial, indent=1) + "\n"
 

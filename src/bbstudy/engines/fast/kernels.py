@@ -808,6 +808,14 @@ def _cmul(a, b):
 
 
 @nb.njit(cache=True, error_model="numpy")
+def _minimum(a, b):
+    """``np.minimum`` of two floats: NaN when either is, else the smaller."""
+    if np.isnan(a) or np.isnan(b):
+        return a + b
+    return min(a, b)
+
+
+@nb.njit(cache=True, error_model="numpy")
 def _cdiv(a, b):
     """``a / b`` as numpy's complex division computes it (Smith's, times the reciprocal)."""
     ar, ai, br, bi = a.real, a.imag, b.real, b.imag
@@ -841,9 +849,10 @@ def _expm1_over_x(x):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _map_row(A, xb, vb, xr, r, g, T, gain, target, valid, mu, V, W, eT, ct, fw, bound, out, status):
+def _map_row(A, xb, vb, xr, r, g, T, gain, target, acap, vcap, valid, mu, V, W, eT, ct, fw, bound, out, status):
     """Iterate one run of the map (:func:`bbstudy.engines.map.simulate_map`) into ``out``
-    ``(9, K)`` and ``status`` ``(K,)``; ``eT``, ``ct`` the contact's parameter-only factors."""
+    ``(9, K)`` and ``status`` ``(K,)``; ``eT``, ``ct`` the contact's parameter-only factors,
+    ``acap``, ``vcap`` the actuator's caps (``inf``: none)."""
     K = status.shape[0]
     vr = np.nan
     for k in range(K):
@@ -874,7 +883,10 @@ def _map_row(A, xb, vb, xr, r, g, T, gain, target, valid, mu, V, W, eT, ct, fw, 
         # contact_cycle: the laws, then contact k + 1 from phase 2 pi
         omega = (_TWO_PI - phase) / flight
         apex = xb + vb * vb / (2.0 * g)
-        A_next = A + gain * (target - apex)
+        # eq. (1) under the actuator's caps (bbstudy.model.control.saturated)
+        A_next = _minimum(A + gain * (target - apex), acap)
+        if np.isfinite(vcap):
+            A_next = _minimum(A_next, vcap / omega)
         v_in = vb - g * flight
         z0 = (r, 0.0, v_in - A * omega, 0.0)
         s, c = np.sin(omega * T), np.cos(omega * T)
@@ -901,7 +913,8 @@ def _map_row(A, xb, vb, xr, r, g, T, gain, target, valid, mu, V, W, eT, ct, fw, 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
 def _map_batch(A0, xb0, vb0, xr0, index, P, ctrl, mu, V, W, cw, fw, valid, bound, out, status):
     """Runs ``i`` of the map with the parameter set ``index[i]`` (rows of ``P``: ``r, g, T``
-    and of the modes), ``ctrl[i]`` the gain and target height; ``out`` ``(9, N, K)``."""
+    and of the modes), ``ctrl[i]`` the gain, target height and the actuator's amplitude and
+    velocity caps; ``out`` ``(9, N, K)``."""
     U, N = P.shape[0], A0.shape[0]
     # parameter-only factors of the propagator: e^{mu T} and the constant forcing's term
     eT = np.empty((U, 4), dtype=np.complex128)
@@ -924,6 +937,8 @@ def _map_batch(A0, xb0, vb0, xr0, index, P, ctrl, mu, V, W, cw, fw, valid, bound
             P[u, 2],
             ctrl[i, 0],
             ctrl[i, 1],
+            ctrl[i, 2],
+            ctrl[i, 3],
             valid[u],
             mu[u],
             V[u],

@@ -97,9 +97,11 @@ def simulate_map_compiled(amplitude, x_b, v_b, x_r, n_bounces, params, control, 
     sets, index = map_parameter_sets(params, N)
     modes = contact_modes(sets)
     P = np.array(np.stack([getattr(sets, name) for name in _KERNEL_PARAMS], axis=-1), np.float64, order="C")
-    ctrl = np.empty((N, 2))
+    ctrl = np.empty((N, 4))
     ctrl[:, 0] = np.broadcast_to(np.asarray(control.gain, float), (N,))
     ctrl[:, 1] = np.broadcast_to(np.asarray(control.target_height, float), (N,))
+    ctrl[:, 2] = control.amplitude_cap
+    ctrl[:, 3] = control.velocity_cap
     mu, V, W, cw, fw = (
         np.array(a, np.complex128, order="C")
         for a in (

@@ -18,7 +18,7 @@ from optuna.distributions import FloatDistribution
 
 from bbstudy.config import ConfigError, config_hash, derived_seed
 from bbstudy.model.ball import modal_forbidden_window
-from bbstudy.model.parameters import ControlParameters, swept_impact_parameters
+from bbstudy.model.parameters import control_parameters, swept_impact_parameters
 
 #: the searched parameters, in the order they are suggested (the order is part of the
 #: sampler's random stream: do not reorder)
@@ -179,7 +179,7 @@ def physical_parameters(cfg: Mapping, values: Mapping[str, Any]):
             contact_time=v["contact_time"],
             arm_damping=v["arm_damping"],
         )
-    return p, ControlParameters(gain=v["gain"], target_height=v["target_height"])
+    return p, control_parameters(cfg, gain=v["gain"], target_height=v["target_height"])
 
 
 def parameter_problems(cfg: Mapping, p) -> np.ndarray:
