@@ -172,7 +172,7 @@ def test_partial_file_alone_is_incomplete(tmp_path):
         load_config(smoke)
     assert info.value.value is MISSING
     assert "required key is missing" in info.value.allowed
-    assert str(info.value).startswith("config error: arm = <missing>: ")
+    assert str(info.value).startswith("config error: actuator = <missing>: ")
 
 
 def test_merge_config_is_deep_and_pure():

@@ -313,7 +313,9 @@ def test_sigint_while_computing_is_one_line_exit_130_and_no_output(tmp_path):
             proc.wait(timeout=1.0)  # computing for a while
         assert proc.poll() is None, "finished before the interrupt"
         proc.send_signal(signal.SIGINT)
-        stdout, stderr = proc.communicate(timeout=60)
+        # a guard against a hang: in a fresh clone the first run compiles numba's kernels,
+        # and under load that defers the signal's handler by a minute or more
+        stdout, stderr = proc.communicate(timeout=240)
     finally:
         if proc.poll() is None:
             proc.kill()

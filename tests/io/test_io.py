@@ -534,7 +534,8 @@ def test_mcap_non_finite_values_are_left_out(cfg, tmp_path):
     assert "v_ref" not in read_mcap_messages(path, "/r/racket")[3].data
     events = {m.data["kind"]: m.data for m in read_mcap_messages(path, "/r/events")}
     assert "v_rel" not in events["contact_start"] and events["contact_end"]["v_rel"] == 1.9
-    assert b"null" not in path.read_bytes()  # nowhere, schemas included
+    # nowhere, schemas included: the only nulls are the config's own values (actuator.max)
+    assert path.read_bytes().count(b"null") == json.dumps(cfg).count("null")
     scene = read_mcap_messages(path, "/r/scene")[2].data  # the ball is deleted, not drawn
     assert [e["id"] for e in scene["entities"]] == ["racket", "reference"]
     assert scene["deletions"] == [{"timestamp": scene["entities"][0]["timestamp"], "id": "ball"}]  # MATCHING_ID: 0

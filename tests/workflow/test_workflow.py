@@ -50,7 +50,9 @@ SNAKEFMT = str(BIN / "snakefmt")
 
 SMOKE = ["--configfile", "config.yaml", "tests/smoke.yaml"]
 LOCAL = ["--workflow-profile", "workflow/profiles/default"]
-RUN_TIMEOUT = 300  # [s] one smoke DAG takes under a minute on 2 cores
+# [s] a guard against a hung DAG, not a speed check: the smoke DAG with its four readings
+# takes about 2 minutes alone on 2 cores, up to 6 beside the other worker's DAG tests
+RUN_TIMEOUT = 600
 
 # Files of the fig3 stage and the report, which must be among the products of any run.
 CORE_PRODUCTS = [
