@@ -161,7 +161,14 @@ WHAT_IF_SECTIONS = ("impact", "actuator", "eigen_sweep", "restitution", "sensiti
 WHAT_IF = {k: v | {"claims_what_ifs"} if k.split("=")[0] in WHAT_IF_SECTIONS else v for k, v in WHAT_IF.items()}
 # every physics or Monte Carlo section is read by a reading's tables (the claims' thresholds
 # and the readings' own overrides are above)
-WHAT_IF = {k: v | READINGS if k.split("=")[0] not in ("claims", "readings") else v for k, v in WHAT_IF.items()}
+# (the smoke run's readings compute no Matsuoka table: a Matsuoka-only change reruns their
+# verdicts, on the main run's new table, not their tables)
+WHAT_IF = {
+    k: v | (READING_VERDICTS if k.startswith("matsuoka=") else READINGS)
+    if k.split("=")[0] not in ("claims", "readings")
+    else v
+    for k, v in WHAT_IF.items()
+}
 
 
 # ------------------------------------------------------------------------- helpers
