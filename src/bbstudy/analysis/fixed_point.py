@@ -14,6 +14,7 @@ import numpy as np
 from bbstudy.engines.map import reduced_map
 from bbstudy.model import status as st
 from bbstudy.model.contact import contact_modes
+from bbstudy.model.control import period_law, saturated
 
 #: the residual every fixed point must reach, in every map coordinate
 RESIDUAL_TOLERANCE = 1e-12
@@ -139,7 +140,7 @@ def solve_fixed_points(params, control, guess=None, max_iter=60, modes=None):
 def _exceeds_cap(state, control):
     """Rows whose amplitude, or peak racket velocity ``A omega``, is above the cap."""
     A, phi, dt = state[:, 0], state[:, 1], state[:, 2]
-    return (control.amplitude_cap < A) | (control.velocity_cap < A * (2.0 * np.pi - phi) / dt)
+    return (control.amplitude_cap < A) | (control.velocity_cap < A * period_law(phi, dt))
 
 
 def _saturated_fixed_points(free, params, control, max_iter=40):
@@ -156,8 +157,7 @@ def _saturated_fixed_points(free, params, control, max_iter=40):
         shape = (int(redo.sum()),)
         guess = initial_guess(sub_p, sub_c, shape)
         x[fallback] = state_from_unknowns(guess[:, 0], guess[:, 1], sub_p, sub_c)[fallback]
-    omega = (2.0 * np.pi - x[:, 1]) / x[:, 2]
-    x[:, 0] = np.minimum(np.minimum(x[:, 0], control.amplitude_cap), control.velocity_cap / omega)
+    x[:, 0] = saturated(x[:, 0], period_law(x[:, 1], x[:, 2]), control)
     state, residual, converged, iterations, code = _newton_on_state(x, sub_p, sub_c, contact_modes(sub_p), max_iter)
     out = {f.name: np.array(getattr(free, f.name), copy=True) for f in dataclasses.fields(FixedPoints)}
     out["state"][redo] = np.where(converged[:, None], state, np.nan)

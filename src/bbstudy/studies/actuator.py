@@ -8,9 +8,8 @@ import copy
 import math
 from collections.abc import Mapping
 
-import numpy as np
-
 from bbstudy.analysis.fixed_point import solve_fixed_points
+from bbstudy.model.control import period_law
 from bbstudy.model.parameters import ControlParameters, impact_parameters
 
 __all__ = ["needed_cap", "resolve_actuator"]
@@ -33,7 +32,7 @@ def needed_cap(cfg: Mapping, limit: str, height: float) -> float:
     if not fp.converged[0]:
         raise ValueError(f"K_low has no fixed point at h_p = {height} m ({fp.reason[0]}): no cap to compute")
     A, phi, dt, _ = fp.state[0]
-    return float(A) if limit == "amplitude" else float(A * (2.0 * np.pi - phi) / dt)
+    return float(A) if limit == "amplitude" else float(A * period_law(phi, dt))
 
 
 def resolve_actuator(cfg: Mapping) -> Mapping:

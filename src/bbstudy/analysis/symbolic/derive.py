@@ -184,8 +184,7 @@ def _emit_function(name, exprs, shape, reads, printer, doc, capped=False):
 
 def _emit_module(structure_hash):
     """Text of the generated module and of the srepr serialisation of the expressions."""
-    ex = build_expressions()
-    state_names = [s.name for s in ex["state"]]
+    state_names = [s.name for s in _symbols()[0]]  # the expressions come per limit, below
     assert tuple(state_names) == STATE_NAMES
     printer = _make_printer()
     args_doc = (
