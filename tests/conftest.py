@@ -2,6 +2,7 @@
 the repository; and the test groups of `make test`'s two workers (pytest-xdist)."""
 
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -25,27 +26,36 @@ def symbolic_map(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
-def smoke_checkout(tmp_path_factory):
+def smoke_session(tmp_path_factory):
     """A copy of the repository's files in which the smoke DAG ran to its end, once per
-    session (as a user runs it: a clean environment, the local profile): the reference
-    of the tests that compare another run with it (a module run, a second run, a killed
-    and resumed run). Read it, never write into it."""
+    session (as a user runs it: a clean environment, its own numba cache, the local
+    profile), with Snakemake's output and the DAG's wall time [s]: the run the tests that
+    only read or plan share, and the reference of those that compare another run with
+    it (a module run in another folder, a killed and resumed run). Read it, never write
+    into its results."""
     sys.path.insert(0, str(ROOT / "tests"))
     from checkout import copy_repo, run_smoke
 
     source = copy_repo(tmp_path_factory.mktemp("checkout"))
-    run_smoke(source)
-    return source
+    start = time.monotonic()
+    done = run_smoke(source)
+    return source, done, time.monotonic() - start
+
+
+@pytest.fixture(scope="session")
+def smoke_checkout(smoke_session):
+    """The folder of :func:`smoke_session`."""
+    return smoke_session[0]
 
 
 #: tests that must share one xdist worker: a session fixture too costly to build twice
 #: (the smoke DAG, ~95 s) or a server and its package install (PostgreSQL)
-WORKER_GROUPS = {"smoke_checkout": "smoke", "postgres": "postgres"}
+WORKER_GROUPS = {"smoke_session": "smoke", "postgres": "postgres"}
 
 
 def pytest_collection_modifyitems(config, items):
     """`make test` runs on two workers (``-n 2 --dist loadgroup``): each test that uses
-    the smoke checkout, or PostgreSQL, goes to its group's one worker."""
+    the smoke run, or PostgreSQL, goes to its group's one worker."""
     for item in items:
         for key, group in WORKER_GROUPS.items():
             if key in item.fixturenames or item.get_closest_marker(key):

@@ -297,29 +297,41 @@ def test_out_on_a_full_disk_is_one_line_and_leaves_nothing(tmp_path, capsys, mon
 # ----------------------------------------------------------------------- Ctrl-C
 
 
+#: runs its arguments with SIGINT's default disposition, which exec keeps
+DEFAULT_SIGINT = (
+    "import os, signal, sys; signal.signal(signal.SIGINT, signal.SIG_DFL); os.execv(sys.argv[1], sys.argv[1:])"
+)
+
+
 @pytest.mark.cli
 def test_sigint_while_computing_is_one_line_exit_130_and_no_output(tmp_path):
     out = tmp_path / "out"
     out.mkdir()
     argv = ["simulate", "--model", "matsuoka", "--engine", "ode", "--bounces", "20000"]
     argv += ["--out", str(out / "m.parquet"), "--mcap", str(out / "m.mcap")]
-    proc = subprocess.Popen(
-        [str(BBSTUDY), *argv], cwd=tmp_path, stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True
-    )
-    try:
-        first = proc.stderr.readline()  # printed just before the simulation starts
-        assert first.startswith("simulate matsuoka:"), first
-        with contextlib.suppress(subprocess.TimeoutExpired):
-            proc.wait(timeout=1.0)  # computing for a while
-        assert proc.poll() is None, "finished before the interrupt"
-        proc.send_signal(signal.SIGINT)
-        # a guard against a hang: in a fresh clone the first run compiles numba's kernels,
-        # and under load that defers the signal's handler by a minute or more
-        stdout, stderr = proc.communicate(timeout=240)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+    # SIGINT as a terminal delivers it: a shell that starts the tests in the background
+    # (`make test &`) has them ignore it, and a child inherits that, so Python would
+    # install no KeyboardInterrupt handler and the run would go on to its end
+    with subprocess.Popen(
+        [sys.executable, "-c", DEFAULT_SIGINT, str(BBSTUDY), *argv],
+        cwd=tmp_path,
+        stderr=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+    ) as proc:
+        try:
+            first = proc.stderr.readline()  # printed just before the simulation starts
+            assert first.startswith("simulate matsuoka:"), first
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                proc.wait(timeout=1.0)  # computing for a while
+            assert proc.poll() is None, "finished before the interrupt"
+            proc.send_signal(signal.SIGINT)
+            # a guard against a hang: in a fresh clone the first run compiles numba's
+            # kernels, and under load that defers the signal's handler by a minute or more
+            stdout, stderr = proc.communicate(timeout=240)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
     assert proc.returncode == 130, stderr
     assert "Traceback" not in stderr and stdout == ""
     assert stderr.splitlines()[-1] == "bbstudy: interrupted"

@@ -1,7 +1,9 @@
 """The workflow used as a Snakemake module from another folder, as snakedeploy writes it
 (``module bbstudy: snakefile: ...; config: config`` and ``use rule * from bbstudy``, here
 under a prefix): the smoke DAG runs through to the report in that folder, with that
-folder's own config, and writes the same tables as the same config run in the repository.
+folder's own config, and writes the same bytes (tables, MCAP logs, Markdown) as the same
+config run in the repository: the determinism check of the DAG (two runs in two folders,
+each compiling its own numba cache).
 
 Both runs use one copy of the repository's files (the session's ``smoke_checkout``, links
 kept), so they ran the same code even while the checkout is being edited; the rules run
@@ -110,7 +112,7 @@ def test_module_runs_the_smoke_dag_to_the_report(runs):
 
 
 @pytest.mark.dag
-def test_module_writes_the_tables_of_the_same_config_run_in_the_repository(runs):
+def test_module_writes_the_bytes_of_the_same_config_run_in_the_repository(runs):
     run = runs["run"]
     module_out, repo_out = runs["user"] / "results" / run, runs["source"] / "results" / run
     a, b = digests(module_out), digests(repo_out)

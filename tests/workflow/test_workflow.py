@@ -1,16 +1,19 @@
-"""The Snakemake DAG end to end: smoke run, determinism, what-if planning, run names,
+"""The Snakemake DAG end to end: smoke run, what-if planning, run names,
 cluster-style execution, the SLURM profile, interrupted runs, lint and format.
 
 Every test works in a copy of the repository's files (tracked and untracked-but-not-
 ignored, as ``git ls-files`` lists them: on a fresh clone, the commit) in a temporary
-folder, so nothing here touches the checkout's ``results/``. All copies come from one
-snapshot taken when the module starts, and Snakemake runs the snapshot's own package
+folder, so nothing here touches the checkout's ``results/``. The copies of this module come
+from one snapshot taken when the module starts (the shared smoke run is the session's
+copy, taken when the session starts), and Snakemake runs the snapshot's own package
 (``PYTHONPATH=<copy>/src``, ahead of the editable install), so runs compared with each
 other ran the same code even while the checkout is being edited. A copy is not a git
 checkout: its provenance records git commit and dirty as ``"none"``.
 
-One smoke run (``tests/smoke.yaml`` on ``config.yaml``) is shared by the tests that
-only read or plan (module-scoped fixture); the others run their own.
+One smoke run (``tests/smoke.yaml`` on ``config.yaml``), the session's (tests/conftest.py),
+is shared by the tests that only read or plan; the others run their own. Determinism
+(two runs in two folders, each with its own numba cache, write the same bytes) is
+tests/workflow/test_module.py's: the module run against the session's.
 """
 
 from __future__ import annotations
@@ -558,12 +561,10 @@ def check_report(out: Path, cfg: dict, files: set[str]) -> None:
 
 
 @pytest.fixture(scope="module")
-def smoke_run(snapshot, tmp_path_factory):
-    """One completed smoke run, shared by the tests that only read or plan."""
-    workdir = copy_files(*snapshot, tmp_path_factory.mktemp("smoke"))
-    start = time.monotonic()
-    done = snakemake(workdir, *SMOKE, *LOCAL)
-    seconds = time.monotonic() - start
+def smoke_run(smoke_session):
+    """The session's completed smoke run (tests/conftest.py): folder, Snakemake's output
+    and wall time, for the tests that only read or plan."""
+    workdir, done, seconds = smoke_session
     print(f"smoke DAG: {seconds:.1f} s wall time")  # noqa: T201  # the DAG's wall time in the test output (-s)
     return workdir, done, seconds
 
@@ -625,18 +626,6 @@ def test_html_report(smoke_run):
 
 
 @pytest.mark.dag
-def test_determinism(smoke_run, smoke_checkout):
-    """Two runs in two folders write the same bytes (tables, MCAP logs, report): this
-    module's and the session's (tests/conftest.py: another copy, a clean environment,
-    its own numba cache)."""
-    first, _, _ = smoke_run
-    a = file_digests(first / "results" / "smoke")
-    b = file_digests(smoke_checkout / "results" / "smoke")
-    assert any(name.endswith(".parquet") for name in a)
-    assert a == b
-
-
-@pytest.mark.dag
 @pytest.mark.parametrize("change", sorted(WHAT_IF))
 def test_what_if_plans_exactly_the_dependent_stages(smoke_run, change):
     workdir, _, _ = smoke_run
@@ -656,9 +645,10 @@ def test_what_if_table_knows_every_rule(smoke_run):
 
 
 @pytest.mark.dag
-def test_run_name_selects_the_output_folder(smoke_run):
+def test_run_name_selects_the_output_folder(smoke_run, fresh_copy):
     """`--config run=NAME`: every output of the run goes under results/NAME (only the
-    config-free symbolic Jacobian is shared), and results/smoke is left as it was."""
+    config-free symbolic Jacobian and the compiled kernels are shared), and another
+    run's results are left as they were."""
     workdir, _, _ = smoke_run
     before = tree_state(workdir / "results" / "smoke")
     plan = snakemake(workdir, *SMOKE, *LOCAL, "-n", "--config", "run=other")
@@ -666,14 +656,17 @@ def test_run_name_selects_the_output_folder(smoke_run):
     outputs = {f for line in re.findall(r"^    output: (.*)$", log, re.MULTILINE) for f in line.split(", ")}
     assert outputs and planned_rules(log) == set().union(*WHAT_IF.values())
     assert all(f.startswith("results/other/") for f in outputs), sorted(outputs)
-    # the fig3 stage for real (the whole DAG is test_smoke_run_end_to_end's)
-    targets = [f"results/other/{rel}" for rel in CORE_PRODUCTS if not rel.endswith(".md")]
-    snakemake(workdir, *targets, *SMOKE, *LOCAL, "--config", "run=other")
-    cfg = smoke_config(workdir, run="other")
-    check_fig3(workdir / "results" / "other", cfg)
-    _, prov = read_table(workdir / "results" / "other" / "fig3" / "bounces.parquet")
-    check_provenance(prov, cfg, "results/other/fig3/bounces.parquet")
     assert tree_state(workdir / "results" / "smoke") == before
+    # the fig3 stage for real (the whole DAG is test_smoke_run_end_to_end's), in a copy:
+    # the session's smoke run is read, never written
+    copy = fresh_copy("run_name")
+    targets = [f"results/other/{rel}" for rel in CORE_PRODUCTS if not rel.endswith(".md")]
+    snakemake(copy, *targets, *SMOKE, *LOCAL, "--config", "run=other")
+    assert {p.name for p in (copy / "results").iterdir()} <= {"other", "symbolic", "cache"}
+    cfg = smoke_config(copy, run="other")
+    check_fig3(copy / "results" / "other", cfg)
+    _, prov = read_table(copy / "results" / "other" / "fig3" / "bounces.parquet")
+    check_provenance(prov, cfg, "results/other/fig3/bounces.parquet")
 
 
 @pytest.mark.dag
@@ -805,8 +798,9 @@ def test_interrupted_run_resumes(smoke_run, fresh_copy, sig):
     SIGTERM to the process group (a scheduler's or a shell's kill): Snakemake stops its
     jobs and releases its lock. SIGKILL (power loss): nothing can clean up, so the lock
     stays and must be released with --unlock, as Snakemake's own message says. Only the
-    fig3 stage's targets are built (time: the whole DAG is test_determinism's); the
-    mechanics (incomplete markers, atomic outputs, the lock) are those of any job."""
+    fig3 stage's targets are built (time: a killed whole DAG is
+    tests/faults/test_killed_runs.py's); the mechanics (incomplete markers, atomic
+    outputs, the lock) are those of any job."""
     workdir = fresh_copy("interrupted")
     out = workdir / "results" / "smoke"
     targets = [f"results/smoke/{rel}" for rel in CORE_PRODUCTS if not rel.endswith(".md")]
