@@ -660,9 +660,10 @@ def test_run_name_selects_the_output_folder(smoke_run, fresh_copy):
     # the fig3 stage for real (the whole DAG is test_smoke_run_end_to_end's), in a copy:
     # the session's smoke run is read, never written
     copy = fresh_copy("run_name")
+    tracked = {p.name for p in (copy / "results").iterdir()}  # results/README.md
     targets = [f"results/other/{rel}" for rel in CORE_PRODUCTS if not rel.endswith(".md")]
     snakemake(copy, *targets, *SMOKE, *LOCAL, "--config", "run=other")
-    assert {p.name for p in (copy / "results").iterdir()} <= {"other", "symbolic", "cache"}
+    assert {p.name for p in (copy / "results").iterdir()} - tracked <= {"other", "symbolic", "cache"}
     cfg = smoke_config(copy, run="other")
     check_fig3(copy / "results" / "other", cfg)
     _, prov = read_table(copy / "results" / "other" / "fig3" / "bounces.parquet")
