@@ -26,6 +26,8 @@ arm:
   damping_rule: fixed   # MODEL 9 item 2, the simplified model's arm: fixed (c_r = damping) |
                         # damping_ratio (c_r = 2 damping_ratio sqrt(k_r m_r)) | proportional (c_r = damping k_r / K_low)
   damping_ratio: 0.5    # [-] zeta of the damping_ratio rule (5 N s/m at K_low)
+  law: impedance        # MODEL 9 item 3, the simplified model's arm in contact: impedance (MODEL 3) |
+                        # anchored (spring to the mean position, no feed-forward) | printed (eq. 5's signs as printed)
 
 impact:
   contact_time: 0.025   # [s] T_c; paper: 20-30 ms (ref. [14])
@@ -243,6 +245,8 @@ readings:               # MODEL 9 (issue 16): named readings of the paper, each 
   default: {}
   damping_ratio: {arm.damping_rule: damping_ratio}          # c_r = 2 zeta sqrt(k_r m_r), zeta 0.5
   damping_proportional: {arm.damping_rule: proportional}    # c_r = c_r0 k_r / K_low
+  anchored: {arm.law: anchored}                             # the arm's spring to its mean position, no feed-forward
+  printed: {arm.law: printed}                               # eq. (5)'s signs as printed
   modal: {impact.ball_stiffness_rule: modal}                # k_b from the contact's half period (MODEL 2)
   q_low: {ball.quality_factor: 2.0}                         # [-] a softer, lossier ball
   q_high: {ball.quality_factor: 10.0}                       # [-] a livelier ball

@@ -68,12 +68,13 @@ properties:
   arm:
     type: object
     additionalProperties: false
-    required: [stiffness, damping, damping_rule, damping_ratio]
+    required: [stiffness, damping, damping_rule, damping_ratio, law]
     properties:
       stiffness: {$ref: "#/$defs/positive", description: "arm stiffness at impact k_r [N/m]"}
       damping: {$ref: "#/$defs/nonnegative", description: "arm damping c_r [N s/m]"}
       damping_rule: {enum: [fixed, damping_ratio, proportional], description: "the arm damping from k_r (MODEL 9 item 2)"}
       damping_ratio: {$ref: "#/$defs/nonnegative", description: "zeta of the damping_ratio rule [-]"}
+      law: {enum: [impedance, anchored, printed], description: "the arm's law in contact (MODEL 9 item 3)"}
   impact:
     type: object
     additionalProperties: false

@@ -39,6 +39,9 @@ class ImpactParameters:
         ``T_c`` [s], the map's contact duration (MODEL.md 4).
     gravity : float
         ``g`` [m/s^2].
+    arm_law : str
+        The arm's law in contact, one of :data:`bbstudy.model.contact.ARM_LAWS` (MODEL 9
+        item 3): one law for every row of a batch.
     """
 
     ball_mass: float
@@ -50,6 +53,7 @@ class ImpactParameters:
     arm_damping: float
     contact_time: float
     gravity: float
+    arm_law: str = "impedance"
 
     @classmethod
     def from_physical(
@@ -64,6 +68,7 @@ class ImpactParameters:
         contact_time,
         gravity,
         rule="paper",
+        arm_law="impedance",
     ):
         """Build the parameters, deriving ``k_b`` and ``c_b`` from ``m_b`` (MODEL.md 2)."""
         k_b = ball_stiffness(ball_mass, arm_stiffness, racket_mass, contact_time, rule)
@@ -78,6 +83,7 @@ class ImpactParameters:
             arm_damping=arm_damping,
             contact_time=contact_time,
             gravity=gravity,
+            arm_law=arm_law,
         )
 
 
@@ -117,7 +123,9 @@ class ControlParameters:
         )
 
 
-def impact_parameters(cfg, *, arm_stiffness=None, ball_mass=None, contact_time=None, rule=None, damping_rule=None):
+def impact_parameters(
+    cfg, *, arm_stiffness=None, ball_mass=None, contact_time=None, rule=None, damping_rule=None, arm_law=None
+):
     """:class:`ImpactParameters` from a validated config, with optional replacements.
 
     Parameters
@@ -132,6 +140,8 @@ def impact_parameters(cfg, *, arm_stiffness=None, ball_mass=None, contact_time=N
     damping_rule : str, optional
         Replace ``arm.damping_rule`` (:func:`bbstudy.model.readings.arm_damping`: the arm
         damping ``c_r`` from ``k_r``); the Matsuoka loop passes ``fixed``.
+    arm_law : str, optional
+        Replace ``arm.law`` (MODEL 9 item 3); the Matsuoka loop passes ``impedance``.
     """
     k_r = cfg["arm"]["stiffness"] if arm_stiffness is None else arm_stiffness
     c_r = configured_arm_damping(cfg, k_r, rule=damping_rule)
@@ -145,6 +155,7 @@ def impact_parameters(cfg, *, arm_stiffness=None, ball_mass=None, contact_time=N
         contact_time=cfg["impact"]["contact_time"] if contact_time is None else contact_time,
         gravity=cfg["gravity"],
         rule=cfg["impact"]["ball_stiffness_rule"] if rule is None else rule,
+        arm_law=cfg["arm"]["law"] if arm_law is None else arm_law,
     )
 
 
@@ -163,6 +174,7 @@ def swept_impact_parameters(cfg, *, ball_mass, quality_factor, arm_stiffness, co
         contact_time=contact_time,
         gravity=cfg["gravity"],
         rule=cfg["impact"]["ball_stiffness_rule"],
+        arm_law=cfg["arm"]["law"],
     )
 
 

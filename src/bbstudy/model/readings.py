@@ -19,6 +19,12 @@ OPTIONS: dict[str, dict[str, tuple[str, ...]]] = {
         "damping_ratio": ("arm.damping_ratio", "racket.mass"),
         "proportional": ("arm.damping", "study.stiffness_low"),
     },
+    # MODEL 9 item 3: the arm's law in contact (bbstudy.model.contact.arm_law_terms)
+    "arm.law": {
+        "impedance": (),
+        "anchored": (),
+        "printed": (),
+    },
     # MODEL 9 item 4: a cap on the simplified model's amplitude command (not the Matsuoka loop)
     "actuator.limit": {
         "none": (),
@@ -32,6 +38,7 @@ OPTIONS: dict[str, dict[str, tuple[str, ...]]] = {
 #: other config key reaches every model that reads it
 SCOPE: dict[str, tuple[str, ...]] = {
     "arm.damping_rule": ("simplified",),  # item 2 does not name the Matsuoka loop
+    "arm.law": ("simplified",),  # item 3 neither: the Matsuoka loop's arm is section 8's
     "actuator.limit": ("simplified",),  # item 4: "simplified model"
 }
 
@@ -64,7 +71,6 @@ def contradicted_sentences(overrides) -> list[str]:
 PLANNED: dict[str, tuple] = {
     "racket.flight": ("reset", "persist"),
     "racket.flight_stiffness": ("arm", "low"),
-    "arm.law": ("impedance", "anchored", "printed"),
     "matsuoka.calibration.per_stiffness": (False, True),
 }
 

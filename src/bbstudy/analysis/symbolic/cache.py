@@ -24,7 +24,13 @@ import numpy as np
 import sympy as sp  # not lazy: a cache hit needs sympy's version too (structure hash, manifest)
 from sympy.codegen.cfunctions import expm1
 
-from bbstudy.analysis.symbolic.derive import MODULE_FILE, STRUCTURE_VERSION, _emit_module, structure_hash
+from bbstudy.analysis.symbolic.derive import (
+    MODULE_FILE,
+    STRUCTURE_VERSION,
+    _emit_module,
+    structure_hash,
+    variant_suffix,
+)
 from bbstudy.engines.map import classify_cycle
 from bbstudy.io.atomic import atomic_output
 from bbstudy.model import status as st
@@ -249,11 +255,15 @@ def _arguments(state, params, control, modes):
         modes.constant_weights,
         modes.forcing_weights,
     )
-    # the actuator limit's variant takes its cap last (MODEL 9 item 4)
+    # the arm law's variant takes its spring after fw (MODEL 9 item 3), the actuator
+    # limit's its cap last (item 4)
+    racket_forced = modes.racket_weights is not None
+    if racket_forced:
+        args = (*args, real(modes.racket_spring))
     limit = control.limit
     if limit != "none":
         args = (*args, float(control.amplitude_cap if limit == "amplitude" else control.velocity_cap))
-    return state, args, limit
+    return state, args, variant_suffix(racket_forced, limit)
 
 
 class SymbolicMap:
@@ -292,21 +302,22 @@ class SymbolicMap:
 
     # raw complex evaluation -----------------------------------------------------------
 
-    def _function(self, name, limit):
-        """The generated function ``name`` of the actuator limit ``limit``'s variant."""
-        return getattr(self.module, name if limit == "none" else f"{name}_{limit}")
+    def _function(self, name, variant):
+        """The generated function ``name`` of a variant (its suffix,
+        :func:`bbstudy.analysis.symbolic.derive.variant_suffix`)."""
+        return getattr(self.module, name + variant)
 
     def map_complex(self, state, params, control, modes=None):
         """Complex128 map ``(..., 4)`` before the real part is taken, no status masking."""
-        _, args, limit = _arguments(state, params, control, modes)
+        _, args, variant = _arguments(state, params, control, modes)
         with np.errstate(all="ignore"):
-            return self._function("reduced_map", limit)(*args)
+            return self._function("reduced_map", variant)(*args)
 
     def jacobian_complex(self, state, params, control, modes=None):
         """Complex128 Jacobian ``(..., 4, 4)``, no status masking."""
-        _, args, limit = _arguments(state, params, control, modes)
+        _, args, variant = _arguments(state, params, control, modes)
         with np.errstate(all="ignore"):
-            return self._function("jacobian", limit)(*args)
+            return self._function("jacobian", variant)(*args)
 
     # public real evaluation -----------------------------------------------------------
 
@@ -321,10 +332,10 @@ class SymbolicMap:
     def _evaluate(self, name, state, params, control, modes):
         if modes is None:
             modes = contact_modes(params)
-        state, args, limit = _arguments(state, params, control, modes)
+        state, args, variant = _arguments(state, params, control, modes)
         with np.errstate(all="ignore"):
-            out = self._function(name, limit)(*args)
-            code = self._status(args, self._function("end_of_contact", limit)(*args))
+            out = self._function(name, variant)(*args)
+            code = self._status(args, self._function("end_of_contact", variant)(*args))
         # a parameter set without a defined contact fails its row, as in reduced_map
         bad = np.broadcast_to(~np.asarray(modes.valid), np.shape(code))
         code = np.where((code == st.OK) & bad, st.DIVERGED, code).astype(np.int8)

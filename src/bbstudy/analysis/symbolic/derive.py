@@ -37,8 +37,8 @@ def _symbols():
     physical : tuple of Symbol
         ``g, r, T, lam, hp`` (real): gravity, ball radius, contact time, gain, target.
     modal : dict
-        ``mu, V1, V2, W0, W2, cw, fw``: lists of 4 complex symbols (no assumptions):
-        eigenvalues, rows 1 and 2 of ``V``, columns 0 and 2 of ``V^-1``, weights.
+        ``mu, V1, V2, W0, W2, W3, cw, fw``: lists of 4 complex symbols (no assumptions):
+        eigenvalues, rows 1 and 2 of ``V``, columns 0, 2 and 3 of ``V^-1``, weights.
     reads : dict
         symbol name -> ``(argument, index)`` for the unpacking lines of the module.
     """
@@ -60,6 +60,7 @@ def _symbols():
     family("V2", "V", lambda i: (2, i))
     family("W0", "Vinv", lambda i: (i, 0))
     family("W2", "Vinv", lambda i: (i, 2))
+    family("W3", "Vinv", lambda i: (i, 3))
     family("cw", "cw", lambda i: (i,))
     family("fw", "fw", lambda i: (i,))
     return state, physical, modal, reads
@@ -70,11 +71,21 @@ def _symbols():
 LIMITS = ("none", "amplitude", "velocity")
 
 
-def build_expressions(limit="none"):
+def variant_suffix(racket_forced, limit):
+    """The generated functions' name suffix of a variant: ``_racket`` where the arm law
+    forces the racket by the reference (MODEL 9 item 3, ``anchored`` and ``printed``:
+    one more argument, ``ks`` [1/s^2], :func:`bbstudy.model.contact.arm_law_terms`'s
+    ``spring``), then ``_<limit>`` under an actuator limit."""
+    return ("_racket" if racket_forced else "") + ("" if limit == "none" else f"_{limit}")
+
+
+def build_expressions(limit="none", racket_forced=False):
     """The reduced map and its Jacobian as sympy expressions, under the actuator limit
     ``limit`` (:data:`LIMITS`): ``A' = min(A + lam (hp - apex), cap)`` or
     ``min(..., cap / omega)``; ``cap`` is a positive symbol, ``min``'s derivative sympy's
-    (a Heaviside step, 1/2 on the kink).
+    (a Heaviside step, 1/2 on the kink). ``racket_forced``: the contact's reference
+    forcing on the racket, ``(omega^2 + ks) x_u`` in modal weights ``V^-1 e_4``
+    (:func:`bbstudy.model.contact.contact_propagator`); ``ks`` a real symbol.
 
     Returns
     -------
@@ -103,6 +114,7 @@ def build_expressions(limit="none"):
     # phase 0): q0 = Vinv z0, only columns 0 and 2 of Vinv meet a nonzero entry of z0
     u = v - g * dt - A * omega
     s, c = sp.sin(omega * T), sp.cos(omega * T)
+    ks = sp.Symbol("ks", real=True)
     z1 = z2 = sp.Integer(0)
     for i in range(4):
         mu = m["mu"][i]
@@ -110,6 +122,8 @@ def build_expressions(limit="none"):
         q0 = m["W0"][i] * r + m["W2"][i] * u
         i_sin = (omega * E - mu * s - omega * c) / (mu**2 + omega**2)
         q = E * q0 + m["cw"][i] * T * expm1(mu * T) / (mu * T) + m["fw"][i] * (omega**2 * A) * i_sin
+        if racket_forced:
+            q += m["W3"][i] * ((omega**2 + ks) * A) * i_sin
         z1 += m["V1"][i] * q
         z2 += m["V2"][i] * q
     x_r_next = A * s + z1
@@ -160,14 +174,16 @@ def _make_printer():
     return _Printer({"fully_qualified_modules": True, "allow_unknown_functions": False})
 
 
-def _emit_function(name, exprs, shape, reads, printer, doc, capped=False):
+def _emit_function(name, exprs, shape, reads, printer, doc, capped=False, racket_forced=False):
     """Source text of one vectorised function of the generated module (CSE'd); a
-    ``capped`` one takes the actuator's ``cap`` last."""
+    ``racket_forced`` one takes the arm law's ``ks`` after ``fw``, a ``capped`` one the
+    actuator's ``cap`` last."""
     flat = list(exprs)
     replacements, reduced = sp.cse(flat, symbols=sp.numbered_symbols("t"), order="canonical")
     used = set().union(*(e.free_symbols for e in flat))
+    extra = (", ks" if racket_forced else "") + (", cap" if capped else "")
     lines = [
-        f"def {name}(A, phi, dt, v, g, r, T, lam, hp, mu, V, Vinv, cw, fw{', cap' if capped else ''}):",
+        f"def {name}(A, phi, dt, v, g, r, T, lam, hp, mu, V, Vinv, cw, fw{extra}):",
         f'    """{doc}"""',
     ]
     for argument in ("mu", "V", "Vinv", "cw", "fw"):
@@ -211,11 +227,12 @@ def _pack(outs, shape):
     return numpy.stack(arrays, axis=-1).reshape(batch + shape)
 
 '''
-    blocks, serial_limits = [], {}
-    for limit in LIMITS:
-        ex = build_expressions(limit)
-        suffix, capped = ("", False) if limit == "none" else (f"_{limit}", True)
-        note = "" if limit == "none" else f" Actuator limit {limit}: cap [m or m/s] last."
+    blocks, serial_limits, serial_forced = [], {}, {}
+    for racket_forced, limit in ((forced, limit) for forced in (False, True) for limit in LIMITS):
+        ex = build_expressions(limit, racket_forced)
+        suffix, capped = variant_suffix(racket_forced, limit), limit != "none"
+        note = " Arm law forcing the racket: ks [1/s^2] after fw." if racket_forced else ""
+        note += f" Actuator limit {limit}: cap [m or m/s] last." if capped else ""
         m, J, eoc = ex["map"], ex["jacobian"], ex["end_of_contact"]
         jac_flat = [J[i, j] for i in range(4) for j in range(4)]
         for name, exprs, shape, doc in (
@@ -230,9 +247,11 @@ def _pack(outs, shape):
             ("end_of_contact", list(eoc), (3,), "(A', x_r', v_b') at the end of the next contact, shape (N, 3). "),
         ):
             blocks.append(
-                _emit_function(name + suffix, exprs, shape, ex["reads"], printer, doc + args_doc + note, capped)
+                _emit_function(
+                    name + suffix, exprs, shape, ex["reads"], printer, doc + args_doc + note, capped, racket_forced
+                )
             )
-        serial_limits[limit] = {
+        (serial_forced if racket_forced else serial_limits)[limit] = {
             "map": [sp.srepr(e) for e in m],
             "jacobian": [[sp.srepr(J[i, j]) for j in range(4)] for i in range(4)],
             "end_of_contact": [sp.srepr(e) for e in eoc],
@@ -248,11 +267,12 @@ def _pack(outs, shape):
         "jacobian": J,
         "end_of_contact": eoc,
         "limits": {k: v for k, v in serial_limits.items() if k != "none"},
+        "racket_forced": serial_forced,
     }
     return module_text, json.dumps(serial, indent=1) + "\n"
 
 
-_GENERATORS = (_symbols, build_expressions, _make_printer, _emit_function, _emit_module)
+_GENERATORS = (_symbols, variant_suffix, build_expressions, _make_printer, _emit_function, _emit_module)
 
 
 def _source_of(func):

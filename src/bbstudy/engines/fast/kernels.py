@@ -849,10 +849,13 @@ def _expm1_over_x(x):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _map_row(A, xb, vb, xr, r, g, T, gain, target, acap, vcap, valid, mu, V, W, eT, ct, fw, bound, out, status):
+def _map_row(
+    A, xb, vb, xr, r, g, T, gain, target, acap, vcap, valid, mu, V, W, eT, ct, fw, forced, rw, rs, bound, out, status
+):
     """Iterate one run of the map (:func:`bbstudy.engines.map.simulate_map`) into ``out``
     ``(9, K)`` and ``status`` ``(K,)``; ``eT``, ``ct`` the contact's parameter-only factors,
-    ``acap``, ``vcap`` the actuator's caps (``inf``: none)."""
+    ``acap``, ``vcap`` the actuator's caps (``inf``: none); ``forced``: the arm law forces
+    the racket by the reference, weights ``rw``, spring ``rs`` (ContactModes.racket_*)."""
     K = status.shape[0]
     vr = np.nan
     for k in range(K):
@@ -898,6 +901,8 @@ def _map_row(A, xb, vb, xr, r, g, T, gain, target, acap, vcap, valid, mu, V, W, 
                 q0 = q0 + W[m, j] * z0[j]
             forcing = _cdiv(omega * eT[m] - mu[m] * s - omega * c, _cmul(mu[m], mu[m]) + omega * omega)
             q = _cmul(eT[m], q0) + ct[m] + _cmul(fw[m] * wwA, forcing)
+            if forced:  # as contact_propagator: the arm law's term, after the ball's
+                q = q + _cmul(rw[m] * ((omega * omega + rs) * A), forcing)
             # the real part of V q, mode m's term (m ascending, as _matvec)
             z_0 += _fma(V[0, m].real, q.real, -(V[0, m].imag * q.imag))
             z_1 += _fma(V[1, m].real, q.real, -(V[1, m].imag * q.imag))
@@ -911,10 +916,11 @@ def _map_row(A, xb, vb, xr, r, g, T, gain, target, acap, vcap, valid, mu, V, W, 
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
-def _map_batch(A0, xb0, vb0, xr0, index, P, ctrl, mu, V, W, cw, fw, valid, bound, out, status):
+def _map_batch(A0, xb0, vb0, xr0, index, P, ctrl, mu, V, W, cw, fw, forced, rw, rs, valid, bound, out, status):
     """Runs ``i`` of the map with the parameter set ``index[i]`` (rows of ``P``: ``r, g, T``
     and of the modes), ``ctrl[i]`` the gain, target height and the actuator's amplitude and
-    velocity caps; ``out`` ``(9, N, K)``."""
+    velocity caps; ``forced``, ``rw``, ``rs`` the arm law's racket forcing (``_map_row``);
+    ``out`` ``(9, N, K)``."""
     U, N = P.shape[0], A0.shape[0]
     # parameter-only factors of the propagator: e^{mu T} and the constant forcing's term
     eT = np.empty((U, 4), dtype=np.complex128)
@@ -946,6 +952,9 @@ def _map_batch(A0, xb0, vb0, xr0, index, P, ctrl, mu, V, W, cw, fw, valid, bound
             eT[u],
             ct[u],
             fw[u],
+            forced,
+            rw[u],
+            rs[u],
             bound,
             out[:, i],
             status[i],

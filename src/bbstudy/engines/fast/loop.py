@@ -228,7 +228,13 @@ def release_states(mp, impact, x_b0, v_b0):
 def _warm(mp, m_r, c_r, k_r, g, r, T_c):
     """The ball-free warm-up depends on these only (cached across ball masses)."""
     impact = SimpleNamespace(
-        racket_mass=m_r, arm_damping=c_r, arm_stiffness=k_r, gravity=g, ball_radius=r, contact_time=T_c
+        racket_mass=m_r,
+        arm_damping=c_r,
+        arm_stiffness=k_r,
+        gravity=g,
+        ball_radius=r,
+        contact_time=T_c,
+        arm_law="impedance",  # the Matsuoka loop's (bbstudy.model.matsuoka.matsuoka_impact)
     )
     # the controller's start, as the reference's MatsuokaRacket sets it
     tonic, tau = float(mp.tonic_input), initial_tau(mp, impact)
@@ -258,6 +264,7 @@ def warmup_states(mp: MatsuokaParameters, impact, tonic: float, tau: float) -> n
         ball_mass=1.0,
         ball_stiffness=1.0,
         ball_damping=1.0,
+        arm_law="impedance",
     )
     out = np.empty(N_STATES)
     _warm_generator(s0, float(tonic), float(tau), param_row(mp, racket), float(mp.warmup), WARMUP_TOL, WARMUP_TOL, out)

@@ -41,24 +41,29 @@ def map_parameter_sets(params, n):
     index : ndarray of int64, shape (n,)
         The set of each run.
     """
-    names = [f.name for f in fields(ImpactParameters)]
+    # the numbers; the arm law is one name for the whole batch
+    names = [f.name for f in fields(ImpactParameters) if f.name != "arm_law"]
+
+    def parameter_sets(columns):
+        return ImpactParameters(**dict(zip(names, columns, strict=True)), arm_law=params.arm_law)
+
     values = [np.asarray(getattr(params, name), float) for name in names]
     if all(v.ndim == 0 for v in values):
-        return ImpactParameters(*(v.reshape(1) for v in values)), np.zeros(n, np.int64)
+        return parameter_sets(v.reshape(1) for v in values), np.zeros(n, np.int64)
     table = np.stack([np.broadcast_to(v, (n,)) for v in values], axis=-1)
     # the same bits give the same modes: decompose each distinct row once. Grouped by bit
     # pattern (0.0 and -0.0 apart, like NaNs alike), by a lexsort: np.unique(axis=0) takes
     # ~0.3 s at n = 1e5, more than the kernel's parameter-free part of a short run
     bits = table.view(np.int64)
     if n == 0 or (bits == bits[0]).all():
-        return ImpactParameters(*(v.reshape(1) for v in table[:1].T)), np.zeros(n, np.int64)
+        return parameter_sets(v.reshape(1) for v in table[:1].T), np.zeros(n, np.int64)
     order = np.lexsort(bits.T[::-1])
     ordered = bits[order]
     first = np.ones(n, dtype=bool)
     first[1:] = (ordered[1:] != ordered[:-1]).any(axis=1)
     index = np.empty(n, np.int64)
     index[order] = np.cumsum(first) - 1
-    return ImpactParameters(*table[order[first]].T), index
+    return parameter_sets(table[order[first]].T), index
 
 
 def simulate_map_compiled(amplitude, x_b, v_b, x_r, n_bounces, params, control, schedule=None):
@@ -113,7 +118,35 @@ def simulate_map_compiled(amplitude, x_b, v_b, x_r, n_bounces, params, control, 
         )
     )
     valid = np.array(modes.valid, np.bool_, order="C")
+    # the arm law's reference forcing on the racket (bbstudy.model.contact.arm_law_terms):
+    # its weights and spring per set; none for the impedance law (racket_forced False)
+    racket_forced = modes.racket_weights is not None
+    rw = np.zeros_like(fw)
+    rs = np.zeros(fw.shape[0])
+    if racket_forced:
+        rw[:] = modes.racket_weights
+        rs[:] = modes.racket_spring
     out = np.empty((len(MAP_FIELDS), N, K))
     status = np.empty((N, K), dtype=np.int8)
-    _map_batch(A0, xb0, vb0, xr0, index, P, ctrl, mu, V, W, cw, fw, valid, float(DIVERGENCE_BOUND), out, status)
+    _map_batch(
+        A0,
+        xb0,
+        vb0,
+        xr0,
+        index,
+        P,
+        ctrl,
+        mu,
+        V,
+        W,
+        cw,
+        fw,
+        racket_forced,
+        rw,
+        rs,
+        valid,
+        float(DIVERGENCE_BOUND),
+        out,
+        status,
+    )
     return MapRun(status=status, **{name: out[f] for f, name in enumerate(MAP_FIELDS)})
