@@ -27,9 +27,11 @@ def test_the_schema_lists_the_registrys_values():
     """One registry of the options: the schema's enums are its values, default first."""
     schema, cfg = load_schema(), load_config()
     for key, values in readings.OPTIONS.items():
-        section, name = key.split(".")
-        assert schema["properties"][section]["properties"][name]["enum"] == list(values), key
-        assert cfg[section][name] == next(iter(values)), f"{key}: the default is the first value"
+        node, value = schema, cfg
+        for part in key.split("."):
+            node, value = node["properties"][part], value[part]
+        assert node["enum"] == list(values), key
+        assert value is next(iter(values)) or value == next(iter(values)), f"{key}: the default is the first value"
     for key in readings.PLANNED:  # not built yet: no config key holds them
         node = cfg
         for part in key.split(".")[:-1]:

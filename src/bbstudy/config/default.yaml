@@ -174,6 +174,19 @@ matsuoka:
     calibrated_for: 0a3d69b77f2a  # fingerprint of the physics the values above were calibrated for
                           # (bbstudy.config.calibration). The rebuild checks them (matsuoka/calibration_check);
                           # a config whose physics differs reruns the search too (rule matsuoka_calibration)
+    per_stiffness: false  # MODEL 9 item 6: false (one calibration, at K_low: section 8) | true (K_high runs on
+                          # high_stiffness below, calibrated at K_high by this same search)
+    high_stiffness:       # the values the search finds at K_high (2026-12-24, 754092a: `make calibrate` with
+                          # per_stiffness: true, sampler seed derived_seed(cfg, ..., "high"); 30 s). Success over the 40
+                          # training starts 0.525 -> 0.550, over the 40 validation starts 0.550 -> 0.550: no
+                          # value in the ranges below serves h_p = 0.3 or 0.4 m at K_high
+      arm_gain: 0.9499352975710487
+      tonic_input: 0.6207700655956018
+      law_gain: 0.27000278332231514
+      period_filter: 0.19112213355954846
+      tau_ratio: 2.6301443998622727
+      coupling_gain: 0.00265369890235579
+      period_law: fixed
     trials: 80            # [-]
     startup_trials: 15    # [-] random trials before TPE
     target_heights: [0.3, 0.4, 0.5, 0.6, 0.7]   # [m] the default height range the loop must serve
@@ -251,6 +264,7 @@ readings:               # MODEL 9 (issue 16): named readings of the paper, each 
   q_low: {ball.quality_factor: 2.0}                         # [-] a softer, lossier ball
   q_high: {ball.quality_factor: 10.0}                       # [-] a livelier ball
   perturb_down: {perturbation.factor: 0.75}                 # Fig. 6's mass perturbation downwards
+  matsuoka_per_stiffness: {matsuoka.calibration.per_stiffness: true}   # K_high on its own calibration
   # the actuator caps K_low needs at this ball and gain for h_p = 2 m (computed: MODEL 9 item 4)
   cap_amplitude_2m: {actuator.limit: amplitude, actuator.max: {needed_at_height: 2.0}}
   cap_velocity_2m: {actuator.limit: velocity, actuator.max: {needed_at_height: 2.0}}

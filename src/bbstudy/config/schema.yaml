@@ -301,13 +301,27 @@ properties:
       calibration:
         type: object
         additionalProperties: false
-        required: [trials, startup_trials, target_heights, starts, search_space]
+        required: [trials, startup_trials, target_heights, starts, search_space, per_stiffness]
         properties:
           trials: {type: integer, minimum: 1, maximum: 100000, description: "Optuna trials [-]"}
           startup_trials: {type: integer, minimum: 0, maximum: 100000, description: "random trials before TPE [-]"}
           target_heights: {type: array, minItems: 1, items: {$ref: "#/$defs/positive"}, description: "heights the loop must serve [m]"}
           starts: {type: integer, minimum: 1, maximum: 100000, description: "random starts per height [-]"}
           calibrated_for: {type: string, pattern: "^[0-9a-f]{12}$", description: "fingerprint of the physics the configured values were calibrated for (bbstudy.config.calibration); absent: never calibrated"}
+          per_stiffness: {enum: [false, true], description: "K_high runs on its own calibrated values, high_stiffness (MODEL 9 item 6)"}
+          high_stiffness:
+            type: object
+            additionalProperties: false
+            required: [arm_gain, tonic_input, law_gain, period_filter, tau_ratio, coupling_gain, period_law]
+            description: the values calibrated at K_high (per_stiffness)
+            properties:
+              arm_gain: {$ref: "#/$defs/positive"}
+              tonic_input: {$ref: "#/$defs/positive"}
+              law_gain: {$ref: "#/$defs/nonnegative"}
+              period_filter: {type: number, minimum: 0, maximum: 1}
+              tau_ratio: {$ref: "#/$defs/positive"}
+              coupling_gain: {type: number}
+              period_law: {enum: [fixed, filtered, naive]}
           initial:
             type: object
             additionalProperties: false

@@ -228,6 +228,13 @@ def check_config(cfg: Mapping, schema: dict) -> None:
 
 
 def _check_cross_fields(cfg: Mapping, schema: dict) -> None:
+    calibration = cfg["matsuoka"]["calibration"]
+    if calibration["per_stiffness"] and calibration.get("high_stiffness") is None:
+        raise ConfigError(
+            "matsuoka.calibration.high_stiffness",
+            None,
+            "per_stiffness: true needs the values calibrated at K_high (`make calibrate` writes them)",
+        )
     low, high = cfg["study"]["stiffness_low"], cfg["study"]["stiffness_high"]
     if not low < high:
         raise ConfigError(

@@ -190,13 +190,23 @@ class MatsuokaParameters:
     target_height: float
 
 
-def matsuoka_parameters(cfg, constants=None, **replacements):
+#: the arm stiffness levels of the study (``study.stiffness_low``, ``stiffness_high``)
+LEVELS = ("low", "high")
+
+
+def matsuoka_parameters(cfg, constants=None, *, level="low", **replacements):
     """:class:`MatsuokaParameters` from a config with a ``matsuoka`` section.
 
-    ``replacements`` override fields (``target_height``, ``law_gain``, ``tau_ratio``, ...);
-    ``period_ratio`` and ``amplitude_ratio`` are measured for the CPG constants in force,
-    by ``constants(tau_ratio, beta, w)`` (default :func:`cpg_constants`, the reference).
+    ``level`` (:data:`LEVELS`): the arm stiffness the loop runs at; with
+    ``matsuoka.calibration.per_stiffness`` (MODEL 9 item 6) the ``high`` level runs on the
+    values calibrated for it (``matsuoka.calibration.high_stiffness``), else every level
+    on the one calibration (section 8). ``replacements`` override fields
+    (``target_height``, ``law_gain``, ``tau_ratio``, ...); ``period_ratio`` and
+    ``amplitude_ratio`` are measured for the CPG constants in force, by
+    ``constants(tau_ratio, beta, w)`` (default :func:`cpg_constants`, the reference).
     """
+    if level not in LEVELS:
+        raise ValueError(f"level {level!r} is not one of {LEVELS}")
     m = cfg["matsuoka"]
     cp, arm, laws = m["cpg"], m["arm"], m["laws"]
     fields = {
@@ -216,6 +226,10 @@ def matsuoka_parameters(cfg, constants=None, **replacements):
         "coupling_gain": float(m["coupling"]["gain"]),
         "target_height": float(cfg["control"]["target_height"]),
     }
+    calibration = m.get("calibration") or {}
+    if level == "high" and calibration.get("per_stiffness"):
+        # search-space names are MatsuokaParameters fields (bbstudy.studies.calibration)
+        fields.update({k: (v if isinstance(v, str) else float(v)) for k, v in calibration["high_stiffness"].items()})
     fields.update(replacements)
     if not oscillates(fields["tau_ratio"], fields["beta"], fields["w"]):
         # no rhythm: the period (and with it tau_0) is undefined and the loop cannot run
@@ -405,9 +419,10 @@ class MatsuokaRacket:
 # ----------------------------------------------------------------------- one run
 
 
-def params_from_config(cfg, arm_stiffness=None, ball_mass=None, **replacements):
-    """``(MatsuokaParameters, ImpactParameters)`` for a config with a ``matsuoka`` section."""
-    return matsuoka_parameters(cfg, **replacements), matsuoka_impact(
+def params_from_config(cfg, arm_stiffness=None, ball_mass=None, level="low", **replacements):
+    """``(MatsuokaParameters, ImpactParameters)`` for a config with a ``matsuoka`` section,
+    the loop's parameters those of the stiffness ``level`` (:func:`matsuoka_parameters`)."""
+    return matsuoka_parameters(cfg, level=level, **replacements), matsuoka_impact(
         cfg, arm_stiffness=arm_stiffness, ball_mass=ball_mass
     )
 

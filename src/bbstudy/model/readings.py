@@ -12,7 +12,7 @@ __all__ = ["CONTRADICTS", "OPTIONS", "PLANNED", "SCOPE", "actuator_caps", "arm_d
 
 #: option (config key) -> value -> the config keys that value reads; the default first.
 #: The config schema's enums list the same values (``tests/model/test_readings.py``).
-OPTIONS: dict[str, dict[str, tuple[str, ...]]] = {
+OPTIONS: dict[str, dict[object, tuple[str, ...]]] = {
     # MODEL 9 item 2: the arm's damping in contact, from the studied stiffness k_r
     "arm.damping_rule": {
         "fixed": ("arm.damping",),
@@ -24,6 +24,11 @@ OPTIONS: dict[str, dict[str, tuple[str, ...]]] = {
         "impedance": (),
         "anchored": (),
         "printed": (),
+    },
+    # MODEL 9 item 6: the Matsuoka loop's calibration, one (at K_low) or one per stiffness
+    "matsuoka.calibration.per_stiffness": {
+        False: (),
+        True: ("matsuoka.calibration.high_stiffness",),
     },
     # MODEL 9 item 4: a cap on the simplified model's amplitude command (not the Matsuoka loop)
     "actuator.limit": {
@@ -39,6 +44,7 @@ OPTIONS: dict[str, dict[str, tuple[str, ...]]] = {
 SCOPE: dict[str, tuple[str, ...]] = {
     "arm.damping_rule": ("simplified",),  # item 2 does not name the Matsuoka loop
     "arm.law": ("simplified",),  # item 3 neither: the Matsuoka loop's arm is section 8's
+    "matsuoka.calibration.per_stiffness": ("matsuoka",),
     "actuator.limit": ("simplified",),  # item 4: "simplified model"
 }
 
@@ -71,7 +77,6 @@ def contradicted_sentences(overrides) -> list[str]:
 PLANNED: dict[str, tuple] = {
     "racket.flight": ("reset", "persist"),
     "racket.flight_stiffness": ("arm", "low"),
-    "matsuoka.calibration.per_stiffness": (False, True),
 }
 
 

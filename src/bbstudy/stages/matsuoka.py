@@ -11,12 +11,11 @@ from typing import Any
 import pandas as pd
 import yaml
 
-from bbstudy.config import derived_seed
 from bbstudy.io.mcap_log import write_trajectories_mcap
 from bbstudy.io.progress import progress
 from bbstudy.io.tables import read_table, write_table
 from bbstudy.stages.common import PathLike, atomic_outputs, provenance, resolved
-from bbstudy.studies.calibration import calibrate, calibrated_fragment, check_calibration
+from bbstudy.studies.calibration import calibrate, calibrated_fragment, check_calibration, sampler_seed
 from bbstudy.studies.experiments import matsuoka_runs
 from bbstudy.studies.floquet import floquet_against_monte_carlo, floquet_table
 from bbstudy.studies.montecarlo import compare_regions
@@ -54,9 +53,17 @@ def matsuoka_calibration(
     cfg = resolved(config, stage)
     with progress("matsuoka calibration", "trial") as update:
         best, table, trial_table = calibrate(cfg, progress=update)
-    extra = provenance("matsuoka_calibration", command, calibrated=best)
-    seed = derived_seed(cfg, "matsuoka_calibration", "optuna")  # the sampler's
-    text = yaml.safe_dump(calibrated_fragment(best, cfg), sort_keys=True)
+    high = None
+    if cfg["matsuoka"]["calibration"]["per_stiffness"]:
+        # MODEL 9 item 6: K_high gets its own search; both in the report and the trials
+        with progress("matsuoka calibration at K_high", "trial") as update:
+            high, high_table, high_trials = calibrate(cfg, progress=update, level="high")
+        table = pd.concat([table.assign(stiffness_level="low"), high_table.assign(stiffness_level="high")])
+        trial_table = pd.concat([trial_table.assign(stiffness_level="low"), high_trials.assign(stiffness_level="high")])
+        table, trial_table = (t.reset_index(drop=True) for t in (table, trial_table))
+    extra = provenance("matsuoka_calibration", command, calibrated=best, **({"calibrated_high": high} if high else {}))
+    seed = sampler_seed(cfg)  # the sampler's (K_low's; K_high's is sampler_seed(cfg, "high"))
+    text = yaml.safe_dump(calibrated_fragment(best, cfg, high), sort_keys=True)
     with atomic_outputs(report, trials, values) as (report_tmp, trials_tmp, values_tmp):
         write_table(table, report_tmp, cfg, seed=seed, extra=extra)
         if trials_tmp is not None:

@@ -17,8 +17,8 @@ from bbstudy.analysis.success import judge
 from bbstudy.config import derived_seed
 from bbstudy.config.calibration import CALIBRATED_KEYS, calibration_fingerprint
 from bbstudy.engines.fast import cpg_constants_fast, param_row, release_states, simulate_fast
-from bbstudy.model.matsuoka import matsuoka_impact, matsuoka_parameters
-from bbstudy.studies.grids import random_releases
+from bbstudy.model.matsuoka import LEVELS, matsuoka_impact, matsuoka_parameters
+from bbstudy.studies.grids import random_releases, stiffness_levels
 from bbstudy.studies.sensitivity import optuna_quiet
 
 log = logging.getLogger(__name__)
@@ -106,8 +106,11 @@ def _score(table):
     return float(table.successes.sum() / table.starts.sum() - 1e-3 * np.mean(np.minimum(err, 1.0)))
 
 
-def calibrate(cfg, progress=None):
-    """Run the calibration study (Optuna's per-trial log lines off; progress reports).
+def calibrate(cfg, progress=None, level="low"):
+    """Run the calibration study (Optuna's per-trial log lines off; progress reports) at
+    the arm stiffness ``level``: ``low`` (the loop's one calibration, MODEL 8, at
+    ``arm.stiffness``) or ``high`` (``study.stiffness_high``, for
+    ``matsuoka.calibration.per_stiffness``, MODEL 9 item 6; its own sampler seed).
 
     Returns
     -------
@@ -119,8 +122,22 @@ def calibrate(cfg, progress=None):
         Every trial: parameters, score.
     """
 
+    if level not in LEVELS:
+        raise ValueError(f"level {level!r} is not one of {LEVELS}")
     with optuna_quiet():
-        return _calibrate(cfg, progress)
+        return _calibrate(cfg, progress, level)
+
+
+def level_stiffness(cfg, level):
+    """The arm stiffness [N/m] a calibration at ``level`` runs at: ``None`` (the config's
+    ``arm.stiffness``, as ever) for ``low``, ``study.stiffness_high`` for ``high``."""
+    return None if level == "low" else float(stiffness_levels(cfg)["high"])
+
+
+def sampler_seed(cfg, level="low"):
+    """The calibration sampler's seed at ``level`` (``low``: the one it always had)."""
+    labels = ("matsuoka_calibration", "optuna") + (() if level == "low" else (level,))
+    return derived_seed(cfg, *labels)
 
 
 def parameters_with(cfg, values, constants=None):
@@ -160,7 +177,8 @@ def check_calibration(cfg):
     DataFrame
         Per target height: ``starts``, ``success_rate_prototype``,
         ``success_rate_configured``, ``validation_success_rate_prototype``,
-        ``validation_success_rate_configured``; and in every row ``fingerprint`` (this
+        ``validation_success_rate_configured`` (with ``per_stiffness`` also
+        ``..._configured_high``: K_high's values at K_high); and in every row ``fingerprint`` (this
         physics), ``calibrated_for`` (the config's, ``""`` if none) and
         ``physics_current`` (the two are equal).
     """
@@ -168,10 +186,16 @@ def check_calibration(cfg):
     heights = [float(h) for h in cal["target_heights"]]
     count = int(cal["starts"])
     sets = {"prototype": parameters_with(cfg, prototype_values(cfg)), "configured": matsuoka_parameters(cfg)}
+    stiffness = dict.fromkeys(sets)
+    if cal["per_stiffness"]:  # MODEL 9 item 6: K_high's own values, measured at K_high
+        sets["configured_high"] = matsuoka_parameters(cfg, level="high")
+        stiffness["configured_high"] = level_stiffness(cfg, "high")
     table = pd.DataFrame({"target_height": heights, "starts": count})
     for name, mp in sets.items():
         for prefix, label in (("", "matsuoka_calibration"), ("validation_", "matsuoka_validation")):
-            table[f"{prefix}success_rate_{name}"] = success_table(cfg, mp, heights, count, label=label).success_rate
+            table[f"{prefix}success_rate_{name}"] = success_table(
+                cfg, mp, heights, count, arm_stiffness=stiffness[name], label=label
+            ).success_rate
     fingerprint = calibration_fingerprint(cfg)
     calibrated_for = str(cal.get("calibrated_for") or "")
     table["fingerprint"] = fingerprint
@@ -181,9 +205,10 @@ def check_calibration(cfg):
     return table[[*columns, "fingerprint", "calibrated_for", "physics_current"]]
 
 
-def _calibrate(cfg, progress):
+def _calibrate(cfg, progress, level):
 
     cal = cfg["matsuoka"]["calibration"]
+    k = level_stiffness(cfg, level)
     heights = [float(h) for h in cal["target_heights"]]
     space = cal["search_space"]
 
@@ -201,13 +226,11 @@ def _calibrate(cfg, progress):
         except ValueError as exc:  # e.g. a CPG that cannot oscillate: the trial fails, with why
             trial.set_user_attr("failure_reason", str(exc))
             raise
-        table = success_table(cfg, mp, heights, int(cal["starts"]))
+        table = success_table(cfg, mp, heights, int(cal["starts"]), arm_stiffness=k)
         trial.set_user_attr("success_rate", float(table.successes.sum() / table.starts.sum()))
         return _score(table)
 
-    sampler = optuna.samplers.TPESampler(
-        seed=derived_seed(cfg, "matsuoka_calibration", "optuna"), n_startup_trials=int(cal["startup_trials"])
-    )
+    sampler = optuna.samplers.TPESampler(seed=sampler_seed(cfg, level), n_startup_trials=int(cal["startup_trials"]))
     study = optuna.create_study(direction="maximize", sampler=sampler)
     initial = prototype_values(cfg)
     base = parameters_with(cfg, initial)
@@ -230,11 +253,11 @@ def _calibrate(cfg, progress):
         raise ValueError(f"no calibration trial completed: {'; '.join(reasons)}")
     best = dict(study.best_params)
     chosen = parameters_with(cfg, best)
-    before = success_table(cfg, base, heights, int(cal["starts"]))
-    after = success_table(cfg, chosen, heights, int(cal["starts"]))
+    before = success_table(cfg, base, heights, int(cal["starts"]), arm_stiffness=k)
+    after = success_table(cfg, chosen, heights, int(cal["starts"]), arm_stiffness=k)
     # validation on fresh starts (another seed label): not the starts the optimiser saw
-    before_v = success_table(cfg, base, heights, int(cal["starts"]), label="matsuoka_validation")
-    after_v = success_table(cfg, chosen, heights, int(cal["starts"]), label="matsuoka_validation")
+    before_v = success_table(cfg, base, heights, int(cal["starts"]), arm_stiffness=k, label="matsuoka_validation")
+    after_v = success_table(cfg, chosen, heights, int(cal["starts"]), arm_stiffness=k, label="matsuoka_validation")
     report = pd.DataFrame(
         {
             "target_height": before.target_height,
@@ -249,13 +272,16 @@ def _calibrate(cfg, progress):
     return best, report, trials
 
 
-def calibrated_fragment(best, cfg):
+def calibrated_fragment(best, cfg, high=None):
     """The calibrated values as a nested ``matsuoka`` dict (to merge into the config),
-    with ``calibration.calibrated_for``, the fingerprint of the physics of ``cfg``."""
+    with ``calibration.calibrated_for``, the fingerprint of the physics of ``cfg``; and
+    ``high``, the values calibrated at K_high, as ``calibration.high_stiffness``."""
     out = {"calibration": {"calibrated_for": calibration_fingerprint(cfg)}}
     for k, v in best.items():
         sec, key = CALIBRATED_KEYS[k]
         out.setdefault(sec, {})[key] = v if isinstance(v, str) else float(v)
+    if high is not None:
+        out["calibration"]["high_stiffness"] = {k: v if isinstance(v, str) else float(v) for k, v in high.items()}
     return {"matsuoka": out}
 
 

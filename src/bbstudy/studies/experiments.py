@@ -269,7 +269,7 @@ def matsuoka_runs(cfg, bounces=None, releases=None, levels=None, log=False, engi
     sim = cfg["simulation"]
     frames, trajectories = [], []
     for level, k in levels.items():
-        mp, impact = params_from_config(cfg, arm_stiffness=k)
+        mp, impact = params_from_config(cfg, arm_stiffness=k, level=level)
         for i, (x0, v0) in enumerate(releases):
             run_id = f"matsuoka_{engine}_{level}_start{i}"
             if engine == "ode":

@@ -57,7 +57,7 @@ def floquet_table(cfg, progress=None):
     if progress:
         progress(0, len(cases))
     for i, (level, k, h) in enumerate(cases):
-        mp = matsuoka_parameters(cfg, target_height=h)
+        mp = matsuoka_parameters(cfg, level=level, target_height=h)
         impact = matsuoka_impact(cfg, arm_stiffness=k)
         for tried, (x0, v0) in enumerate(releases, start=1):  # noqa: B007  # `tried` is read after the loop
             r = floquet_analysis(

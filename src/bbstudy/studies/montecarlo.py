@@ -461,7 +461,7 @@ def matsuoka_stability_region(cfg, ball_masses, progress=None):
     count = int(cfg["matsuoka"]["start"]["count"])
     R = replicates(cfg)
     succ = cfg["success"]
-    base = matsuoka_parameters(cfg)
+    base = {level: matsuoka_parameters(cfg, level=level) for level in stiffness_levels(cfg)}
 
     def simulate(m, level, k, heights, reps=None):
         reps = range(R) if reps is None else reps
@@ -469,7 +469,7 @@ def matsuoka_stability_region(cfg, ball_masses, progress=None):
         x0, v0 = np.concatenate([d[0] for d in draws]), np.concatenate([d[1] for d in draws])
         rep = np.repeat(np.asarray(reps, np.int64), count)
         impact = matsuoka_impact(cfg, arm_stiffness=k, ball_mass=float(m))
-        cases = [(replace(base, target_height=float(h)), impact, x0, v0) for h in heights]
+        cases = [(replace(base[level], target_height=float(h)), impact, x0, v0) for h in heights]
         runs, idx = batch_runs(cfg, cases, settle=section["stop_settled"])
         hh = heights[idx]
         # batch_runs keeps each case's starts in order: the replicates repeat per height
