@@ -55,6 +55,9 @@ def test_the_laws_are_the_registry_s():
 def test_arm_law_terms():
     p = impact_parameters(load_config(), arm_stiffness=100.0)
     assert arm_law_terms(p) == (1.0, None)
+    # the impedance law adds no term anywhere: its modes carry none (the default's bits)
+    modes = contact_modes(p)
+    assert modes.racket_weights is None and modes.racket_spring is None
     sign, spring = arm_law_terms(impact_parameters(law_config("anchored"), arm_stiffness=100.0))
     assert sign == 1.0 and spring == pytest.approx(-100.0)  # k_r / m_r with m_r = 1 kg
     sign, spring = arm_law_terms(impact_parameters(law_config("printed"), arm_stiffness=100.0))
@@ -71,8 +74,9 @@ def test_arm_law_terms():
 
 @pytest.mark.parametrize("law", ARM_LAWS)
 def test_the_closed_form_contact_is_the_matrix_exponential_s(law):
-    """Two independent solutions of the same linear contact: the modal closed form and the
-    augmented matrix exponential, each from its own reading of the law's terms."""
+    """Two solutions of the same linear contact, the modal closed form and the augmented
+    matrix exponential (both from arm_law_terms: the law itself is checked against the
+    absolute equations in the next test)."""
     p, z0, A, w, phase = _batch(law)
     modal = contact_propagator(contact_modes(p), z0, A, w, p.contact_time, phase)
     expm = contact_propagator_expm(p, z0, A, w, p.contact_time, phase)

@@ -4,11 +4,13 @@ cluster-style execution, the SLURM profile, interrupted runs, lint and format.
 Every test works in a copy of the repository's files (tracked and untracked-but-not-
 ignored, as ``git ls-files`` lists them: on a fresh clone, the commit) in a temporary
 folder, so nothing here touches the checkout's ``results/``. The copies of this module come
-from one snapshot taken when the module starts (the shared smoke run is the session's
-copy, taken when the session starts), and Snakemake runs the snapshot's own package
-(``PYTHONPATH=<copy>/src``, ahead of the editable install), so runs compared with each
-other ran the same code even while the checkout is being edited. A copy is not a git
-checkout: its provenance records git commit and dirty as ``"none"``.
+from one snapshot taken when the module starts, and Snakemake runs the snapshot's own
+package (``PYTHONPATH=<copy>/src``, ahead of the editable install), so its runs ran the
+same code even while the checkout is being edited; the shared smoke run is the
+session's copy, taken when the session starts, so the two tests that compare a run of
+this module with it (the cluster executor's and the interrupted run's fig3 stage) assume
+the checkout was not edited between the two. A copy is not a git checkout: its
+provenance records git commit and dirty as ``"none"``.
 
 One smoke run (``tests/smoke.yaml`` on ``config.yaml``), the session's (tests/conftest.py),
 is shared by the tests that only read or plan; the others run their own. Determinism
@@ -617,11 +619,12 @@ def test_smoke_run_end_to_end(smoke_run):
 
 
 @pytest.mark.dag
-def test_html_report(smoke_run):
-    """`snakemake --report` (as `make paper` runs it) after a completed run."""
+def test_html_report(smoke_run, tmp_path):
+    """`snakemake --report` (as `make paper` runs it) after a completed run; the file
+    outside the shared run's results, which are read, never written."""
     workdir, _, _ = smoke_run
-    snakemake(workdir, *SMOKE, "--report", "results/smoke/report.html")
-    html = (workdir / "results" / "smoke" / "report.html").read_text(errors="replace")
+    snakemake(workdir, *SMOKE, "--report", str(tmp_path / "report.html"))
+    html = (tmp_path / "report.html").read_text(errors="replace")
     assert "bbstudy" in html and "report.md" in html
 
 

@@ -65,17 +65,21 @@ def _get(cfg: Mapping, path: tuple[str, ...]) -> Any:
     return node
 
 
-def calibration_fingerprint(cfg: Mapping) -> str:
+def calibration_fingerprint(cfg: Mapping, level: str = "low") -> str:
     """Fingerprint of the physics a calibration of ``cfg`` is made for.
 
     The values the calibration itself writes (:data:`CALIBRATED_KEYS`) are left out, so
     adopting its result keeps the fingerprint, and so are those the loop does not read
     (:data:`NOT_MATSUOKA`); any other value in :data:`CALIBRATION_PHYSICS` changes it.
+    The calibration at K_high (``level="high"``, ``matsuoka.calibration.per_stiffness``)
+    depends on ``study.stiffness_high`` too.
 
     Parameters
     ----------
     cfg : mapping
         A validated configuration.
+    level : {'low', 'high'}
+        The stiffness the calibration runs at.
 
     Returns
     -------
@@ -87,10 +91,19 @@ def calibration_fingerprint(cfg: Mapping) -> str:
         picked[f"matsuoka.{section}"].pop(key, None)
     for section, key in NOT_MATSUOKA:
         picked[section].pop(key, None)
+    if level == "high":
+        picked["study.stiffness_high"] = cfg["study"]["stiffness_high"]
+    elif level != "low":
+        raise ValueError(f"level {level!r} is not one of ('low', 'high')")
     return config_hash(picked)[:DIGITS]
 
 
 def calibration_current(cfg: Mapping) -> bool:
     """Whether the configured Matsuoka values were calibrated for this config's physics
-    (``matsuoka.calibration.calibrated_for`` equals :func:`calibration_fingerprint`)."""
-    return cfg["matsuoka"]["calibration"].get("calibrated_for") == calibration_fingerprint(cfg)
+    (``matsuoka.calibration.calibrated_for`` equals :func:`calibration_fingerprint`), and,
+    with ``per_stiffness``, K_high's too (``high_stiffness.calibrated_for``)."""
+    cal = cfg["matsuoka"]["calibration"]
+    current = cal.get("calibrated_for") == calibration_fingerprint(cfg)
+    if cal.get("per_stiffness"):
+        current &= (cal.get("high_stiffness") or {}).get("calibrated_for") == calibration_fingerprint(cfg, "high")
+    return current

@@ -176,10 +176,11 @@ matsuoka:
                           # a config whose physics differs reruns the search too (rule matsuoka_calibration)
     per_stiffness: false  # MODEL 9 item 6: false (one calibration, at K_low: section 8) | true (K_high runs on
                           # high_stiffness below, calibrated at K_high by this same search)
-    high_stiffness:       # the values the search finds at K_high (2026-12-24, 754092a: `make calibrate` with
-                          # per_stiffness: true, sampler seed derived_seed(cfg, ..., "high"); 30 s). Success over the 40
-                          # training starts 0.525 -> 0.550, over the 40 validation starts 0.550 -> 0.550: no
-                          # value in the ranges below serves h_p = 0.3 or 0.4 m at K_high
+    high_stiffness:       # the values the search finds at K_high (2026-12-24, 754092a: calibrate(cfg, level="high"),
+                          # as `make calibrate` with per_stiffness: true; sampler seed derived_seed(cfg, ..., "high");
+                          # 30 s). Success over the 40 training starts 0.525 -> 0.550, over the 40 validation
+                          # starts 0.550 -> 0.550: no value in the ranges below serves h_p = 0.3 or 0.4 m at K_high
+      calibrated_for: a801777341c9  # the physics and K_high they were calibrated for (calibration_fingerprint(cfg, "high"))
       arm_gain: 0.9499352975710487
       tonic_input: 0.6207700655956018
       law_gain: 0.27000278332231514

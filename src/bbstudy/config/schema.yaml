@@ -315,6 +315,7 @@ properties:
             required: [arm_gain, tonic_input, law_gain, period_filter, tau_ratio, coupling_gain, period_law]
             description: the values calibrated at K_high (per_stiffness)
             properties:
+              calibrated_for: {type: string, pattern: "^[0-9a-f]{12}$", description: "fingerprint of the physics and K_high these values were calibrated for"}
               arm_gain: {$ref: "#/$defs/positive"}
               tonic_input: {$ref: "#/$defs/positive"}
               law_gain: {$ref: "#/$defs/nonnegative"}

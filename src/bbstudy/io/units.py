@@ -175,6 +175,8 @@ UNITS: dict[str, tuple[str, str]] = {
     "success_rate_configured": _u("1", "share of the calibration's starts that succeed with the configured values"),
     "validation_success_rate_prototype": _u("1", "the same on the validation starts, prototype values"),
     "validation_success_rate_configured": _u("1", "the same on the validation starts, configured values"),
+    "success_rate_configured_high": _u("1", "the same at K_high with its own values (per_stiffness)"),
+    "validation_success_rate_configured_high": _u("1", "the same on the validation starts, K_high's values at K_high"),
     "value": _u("1", "objective of the trial (success rate, ties broken by the remaining error)"),
     "params_arm_gain": _u("m", "G, arm rest position per unit CPG output"),
     "params_coupling_gain": _u("1", "visual coupling gain"),

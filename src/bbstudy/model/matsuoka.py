@@ -229,7 +229,8 @@ def matsuoka_parameters(cfg, constants=None, *, level="low", **replacements):
     calibration = m.get("calibration") or {}
     if level == "high" and calibration.get("per_stiffness"):
         # search-space names are MatsuokaParameters fields (bbstudy.studies.calibration)
-        fields.update({k: (v if isinstance(v, str) else float(v)) for k, v in calibration["high_stiffness"].items()})
+        values = {k: v for k, v in calibration["high_stiffness"].items() if k != "calibrated_for"}
+        fields.update({k: (v if isinstance(v, str) else float(v)) for k, v in values.items()})
     fields.update(replacements)
     if not oscillates(fields["tau_ratio"], fields["beta"], fields["w"]):
         # no rhythm: the period (and with it tau_0) is undefined and the loop cannot run

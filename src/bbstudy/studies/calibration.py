@@ -15,7 +15,7 @@ import pandas as pd
 from bbstudy.analysis.early_stop import certified_runs
 from bbstudy.analysis.success import judge
 from bbstudy.config import derived_seed
-from bbstudy.config.calibration import CALIBRATED_KEYS, calibration_fingerprint
+from bbstudy.config.calibration import CALIBRATED_KEYS, calibration_current, calibration_fingerprint
 from bbstudy.engines.fast import cpg_constants_fast, param_row, release_states, simulate_fast
 from bbstudy.model.matsuoka import LEVELS, matsuoka_impact, matsuoka_parameters
 from bbstudy.studies.grids import random_releases, stiffness_levels
@@ -200,7 +200,7 @@ def check_calibration(cfg):
     calibrated_for = str(cal.get("calibrated_for") or "")
     table["fingerprint"] = fingerprint
     table["calibrated_for"] = calibrated_for
-    table["physics_current"] = calibrated_for == fingerprint
+    table["physics_current"] = calibration_current(cfg)  # with per_stiffness, K_high's values too
     columns = ["target_height", "starts"] + [f"{p}success_rate_{n}" for p in ("", "validation_") for n in sets]
     return table[[*columns, "fingerprint", "calibrated_for", "physics_current"]]
 
@@ -281,7 +281,10 @@ def calibrated_fragment(best, cfg, high=None):
         sec, key = CALIBRATED_KEYS[k]
         out.setdefault(sec, {})[key] = v if isinstance(v, str) else float(v)
     if high is not None:
-        out["calibration"]["high_stiffness"] = {k: v if isinstance(v, str) else float(v) for k, v in high.items()}
+        out["calibration"]["high_stiffness"] = {
+            "calibrated_for": calibration_fingerprint(cfg, "high"),
+            **{k: v if isinstance(v, str) else float(v) for k, v in high.items()},
+        }
     return {"matsuoka": out}
 
 

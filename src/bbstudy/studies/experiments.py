@@ -255,7 +255,8 @@ def matsuoka_runs(cfg, bounces=None, releases=None, levels=None, log=False, engi
     releases : list of (x_b0, v_b0), optional
         Default the nominal release ``matsuoka.start``.
     levels : dict name -> k_r, optional
-        Default ``{'low': K_low, 'high': K_high}``.
+        Names of :data:`bbstudy.model.matsuoka.LEVELS` (each runs on its level's calibration);
+        default ``{'low': K_low, 'high': K_high}``.
     log : bool
         Dense trajectories at ``simulation.sample_rate`` (engine ``ode`` only).
     engine : {'ode', 'fast'}
