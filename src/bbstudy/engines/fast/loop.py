@@ -23,6 +23,7 @@ from bbstudy.engines.fast.kernels import (
 from bbstudy.model import integration
 from bbstudy.model.contact import contact_defined
 from bbstudy.model.matsuoka import CPG_MEASUREMENT, N_STATES, MatsuokaParameters, initial_tau
+from bbstudy.model.parameters import ImpactParameters
 
 #: rtol = atol of the compiled warm-up. The reference warms up at 1e-12, but the 5 s
 #: warm-up is ill-conditioned, and there the compiled DOP853 lands ~17x farther from the
@@ -234,7 +235,6 @@ def _warm(mp, m_r, c_r, k_r, g, r, T_c):
         gravity=g,
         ball_radius=r,
         contact_time=T_c,
-        arm_law="impedance",  # the Matsuoka loop's (bbstudy.model.matsuoka.matsuoka_impact)
     )
     # the controller's start, as the reference's MatsuokaRacket sets it
     tonic, tau = float(mp.tonic_input), initial_tau(mp, impact)
@@ -254,7 +254,7 @@ def warmup_states(mp: MatsuokaParameters, impact, tonic: float, tau: float) -> n
     if mp.warmup <= 0:
         return s0
     # the parameter row with an inert ball: the warm-up's right-hand side never reads it
-    racket = SimpleNamespace(
+    racket = ImpactParameters(  # the Matsuoka loop's arm law, impedance (matsuoka_impact)
         gravity=impact.gravity,
         racket_mass=impact.racket_mass,
         arm_stiffness=impact.arm_stiffness,
@@ -264,7 +264,6 @@ def warmup_states(mp: MatsuokaParameters, impact, tonic: float, tau: float) -> n
         ball_mass=1.0,
         ball_stiffness=1.0,
         ball_damping=1.0,
-        arm_law="impedance",
     )
     out = np.empty(N_STATES)
     _warm_generator(s0, float(tonic), float(tau), param_row(mp, racket), float(mp.warmup), WARMUP_TOL, WARMUP_TOL, out)
