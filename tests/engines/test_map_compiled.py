@@ -18,7 +18,8 @@ from bbstudy.model.parameters import ControlParameters, control_parameters, impa
 
 pytestmark = pytest.mark.numba
 
-FIELDS = [f.name for f in fields(MapRun) if f.name != "status"]
+# the reset cycle's fields (the deviation's are persist's, which the kernel hands to numpy)
+FIELDS = [f.name for f in fields(MapRun) if f.name != "status" and not f.name.startswith("deviation")]
 
 try:  # numpy's complex multiply runs its FMA loop (x86-64-v3): the engines agree to the bit
     from numpy._core._multiarray_umath import __cpu_features__ as _CPU

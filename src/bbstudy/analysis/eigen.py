@@ -12,6 +12,8 @@ from bbstudy.engines.map import reduced_map
 from bbstudy.model.contact import contact_modes, eig_with_inverse
 
 STATE_NAMES = ("A", "phi", "dt", "v_b")
+#: under ``racket.flight: persist`` (MODEL 9 item 1), with the deviation at the end of contact
+PERSIST_STATE_NAMES = (*STATE_NAMES, "e", "e_rate")
 
 #: eigenvalues with modulus below this are the structural zero
 ZERO_TOLERANCE = 1e-12
@@ -24,21 +26,22 @@ def reduced_jacobian_fd(state, params, control, modes=None, rel_step=1e-6):
 
     Parameters
     ----------
-    state : ndarray, shape (N, 4)
+    state : ndarray, shape (N, 4) or (N, 6) (``persist``)
     rel_step : float
         Step relative to ``max(|x_j|, 1e-2)``; 1e-6 balances truncation (``h^2``) and
         round-off (``eps / h``) errors for this map's scales.
 
     Returns
     -------
-    J : ndarray, shape (N, 4, 4)
+    J : ndarray, shape (N, n, n)
     """
     state = np.atleast_2d(np.asarray(state, float))
-    if modes is None:  # once, not in each of the 8 map calls
+    if modes is None:  # once, not in each of the 2 n map calls
         modes = contact_modes(params)
-    J = np.empty((*state.shape, 4))
+    n = state.shape[-1]
+    J = np.empty((*state.shape, n))
     with np.errstate(all="ignore"):  # a failed or overflowing row gives a non-finite column
-        for j in range(4):
+        for j in range(n):
             h = rel_step * np.maximum(np.abs(state[:, j]), 1e-2)
             xp, xm = state.copy(), state.copy()
             xp[:, j] += h
@@ -118,13 +121,13 @@ def follow_branches(eigenvalues, right):
         each eigenvector to the branch whose previous eigenvector it is most parallel to
         (largest ``|cos|``, solved as an assignment problem).
     """
-    S = eigenvalues.shape[0]
-    order = np.zeros((S, 4), dtype=int)
+    S, n = eigenvalues.shape
+    order = np.zeros((S, n), dtype=int)
     prev = prev_ev = None
     for s in range(S):
         ev, R = eigenvalues[s], right[s]
         if not np.isfinite(ev).all():
-            order[s] = order[s - 1] if s else np.arange(4)
+            order[s] = order[s - 1] if s else np.arange(n)
             continue
         with np.errstate(all="ignore"):
             Rn = R / np.linalg.norm(R, axis=0, keepdims=True)
@@ -134,7 +137,7 @@ def follow_branches(eigenvalues, right):
                 closeness = -np.abs(prev_ev[:, None] - ev[None, :]) * 1e-6
                 cost = -(cos + closeness)
         if not np.isfinite(Rn).all():  # degenerate eigenvectors: keep the previous order
-            order[s] = order[s - 1] if s else np.arange(4)
+            order[s] = order[s - 1] if s else np.arange(n)
             continue
         if prev is None:
             order[s] = np.argsort(-np.abs(ev), kind="stable")
@@ -175,5 +178,7 @@ def analyse(J):
         "stable": radius < 1.0,
         "labels": classify_eigenvalues(ev),
         "participation": P,
-        "dominant_state": np.array(STATE_NAMES, dtype=object)[np.nanargmax(np.nan_to_num(P, nan=-1.0), axis=-1)],
+        "dominant_state": np.array(STATE_NAMES if ev.shape[-1] == 4 else PERSIST_STATE_NAMES, dtype=object)[
+            np.nanargmax(np.nan_to_num(P, nan=-1.0), axis=-1)
+        ],
     }

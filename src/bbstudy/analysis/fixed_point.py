@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bbstudy.engines.map import reduced_map
+from bbstudy.engines.map import racket_flight, reduced_map
 from bbstudy.model import status as st
 from bbstudy.model.contact import contact_modes
 from bbstudy.model.control import period_law, saturated
@@ -51,10 +51,11 @@ class FixedPoints:
 
     Attributes
     ----------
-    state : ndarray, (N, 4)
-        ``(A [m], phi [rad], dt [s], V [m/s])``; NaN where not found.
+    state : ndarray, (N, 4) or (N, 6)
+        ``(A [m], phi [rad], dt [s], V [m/s])``, and under ``racket.flight: persist``
+        the deviation ``(e [m], e' [m/s])`` at the end of contact; NaN where not found.
     residual : ndarray, (N,)
-        ``max |f(C) - C|`` over the four coordinates.
+        ``max |f(C) - C|`` over the coordinates.
     converged : ndarray of bool
         Residual at most :data:`RESIDUAL_TOLERANCE`.
     reason : ndarray of str
@@ -129,12 +130,36 @@ def solve_fixed_points(params, control, guess=None, max_iter=60, modes=None):
         reason, never an exception and never a floating-point warning.
     """
     with np.errstate(all="ignore"):  # overflow is a failure of a row, recorded in its reason
+        if racket_flight(params) == "persist":
+            return _persistent_fixed_points(params, control, guess, max_iter, modes)
         if control.limit == "none":
             return _solve_fixed_points(params, control, guess, max_iter, modes)
         # an actuator cap (MODEL 9 item 4): the free law's fixed point where it keeps the
         # cap (min(A*, cap) = A*), else the one where the cap binds
         free = dataclasses.replace(control, amplitude_cap=math.inf, velocity_cap=math.inf)
         return _saturated_fixed_points(_solve_fixed_points(params, free, guess, max_iter, modes), params, control)
+
+
+def _persistent_fixed_points(params, control, guess, max_iter, modes):
+    """Fixed points of the 6-state map of ``racket.flight: persist`` (MODEL 9 item 1):
+    Newton on all six coordinates of ``f(C) - C``, from the ``reset`` fixed point (the
+    same parameters, caps and ``guess``) with the deviation one persist cycle from it
+    leaves at the end of contact."""
+    reset = solve_fixed_points(dataclasses.replace(params, racket_flight="reset"), control, guess, max_iter)
+    modes = modes if modes is not None else contact_modes(params)
+    N = reset.state.shape[0]
+    x = np.concatenate([reset.state, np.zeros((N, 2))], axis=1)
+    x[:, 4:] = reduced_map(x, params, control, modes)[0][:, 4:]
+    state, residual, converged, iterations, code = _newton_on_state(x, params, control, modes, max_iter)
+    reason = np.where(converged, "ok", np.where(code != st.OK, "map_failed", "no_convergence")).astype(object)
+    reason = np.where(converged | reset.converged, reason, reset.reason)
+    return FixedPoints(
+        state=np.where(converged[:, None], state, np.nan),
+        residual=residual,
+        converged=converged,
+        reason=reason,
+        iterations=reset.iterations + iterations,
+    )
 
 
 def _exceeds_cap(state, control):
@@ -170,7 +195,7 @@ def _saturated_fixed_points(free, params, control, max_iter=40):
 
 
 def _newton_on_state(x, params, control, modes, max_iter):
-    """Damped Newton on ``f(C) - C`` in all four coordinates."""
+    """Damped Newton on ``f(C) - C`` in all coordinates (four, six under ``persist``)."""
 
     def equations(s):
         nxt, code = reduced_map(s, params, control, modes)

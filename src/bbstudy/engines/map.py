@@ -19,6 +19,7 @@ from bbstudy.model.control import (
     racket_phase,
     saturated,
 )
+from bbstudy.model.flight import RACKET_FLIGHTS, contact_start_time, relaxed_deviation
 
 #: above this size [m or m/s] a state is taken as diverged
 DIVERGENCE_BOUND = 1.0e3
@@ -37,11 +38,24 @@ class CycleResult:
     x_b: np.ndarray  #: x_b(k+1) [m]
     x_r: np.ndarray  #: x_r(k+1) [m]
     v_b: np.ndarray  #: v_b(k+1) [m/s]
-    v_r: np.ndarray  #: v_r(k+1) [m/s] (dropped by the next re-phasing)
+    v_r: np.ndarray  #: v_r(k+1) [m/s] (dropped by the next re-phasing under ``reset``)
+    #: ``persist`` only (MODEL 9 item 1), else None: the deviation ``e = x_r - x_u`` [m]
+    #: and its rate [m/s] at the end of contact k+1, and the flight's measured length [s]
+    #: (from the end of contact k to the start of contact k+1; NaN: no contact found)
+    deviation: np.ndarray | None = None
+    deviation_rate: np.ndarray | None = None
+    contact_start: np.ndarray | None = None
 
 
-def contact_cycle(amplitude, phase, flight, x_b, v_b, params, control, modes=None):
-    """Flight ``k`` and contact ``k + 1`` (MODEL.md 5 steps 2-4).
+def racket_flight(params):
+    """``params.racket_flight``, checked against :data:`bbstudy.model.flight.RACKET_FLIGHTS`."""
+    if params.racket_flight not in RACKET_FLIGHTS:
+        raise ValueError(f"racket.flight {params.racket_flight!r} is not one of {RACKET_FLIGHTS}")
+    return params.racket_flight
+
+
+def contact_cycle(amplitude, phase, flight, x_b, v_b, params, control, modes=None, deviation=None):
+    """Flight ``k`` and contact ``k + 1`` (MODEL.md 5 steps 2-4; MODEL 9 item 1 under ``persist``).
 
     Parameters
     ----------
@@ -57,6 +71,9 @@ def contact_cycle(amplitude, phase, flight, x_b, v_b, params, control, modes=Non
     control : ControlParameters
     modes : ContactModes, optional
         Eigen-decomposition of the contact matrix; computed from ``params`` if omitted.
+    deviation : (ndarray, ndarray), optional
+        ``persist``: ``(e, e')`` [m, m/s] at the end of contact ``k`` (``phase`` is then
+        the reference's, eq. (7) through ``x_u = x_r - e``); zeros when omitted.
 
     Returns
     -------
@@ -69,6 +86,10 @@ def contact_cycle(amplitude, phase, flight, x_b, v_b, params, control, modes=Non
     apex = apex_height(x_b, v_b, g)
     # eq. (1) under the actuator's caps (MODEL 9 item 4), omega_k the cycle's frequency
     amplitude_next = saturated(amplitude_law(amplitude, apex, control.gain, control.target_height), omega, control)
+    if racket_flight(params) == "persist":
+        return _persistent_contact(
+            amplitude, phase, flight, omega, apex, amplitude_next, x_b, v_b, params, modes, deviation
+        )
     # Contact k+1 starts at phase 2 pi: x_u = 0, v_u = A omega; the racket is on its
     # reference (e = e' = 0) and the ball's bottom touches it (y = r).
     v_in = v_b - g * flight
@@ -77,6 +98,12 @@ def contact_cycle(amplitude, phase, flight, x_b, v_b, params, control, modes=Non
     z = contact_propagator(modes, z0, amplitude, omega, T)
     x_u = amplitude * np.sin(omega * T)
     v_u = amplitude * omega * np.cos(omega * T)
+    return _cycle_result(omega, apex, amplitude_next, x_u, v_u, z)
+
+
+def _cycle_result(omega, apex, amplitude_next, x_u, v_u, z, **persist):
+    """The cycle's :class:`CycleResult`: the absolute state from the reference ``(x_u, v_u)``
+    and the relative state ``z`` at the end of the contact."""
     return CycleResult(
         omega=omega,
         apex=apex,
@@ -85,6 +112,29 @@ def contact_cycle(amplitude, phase, flight, x_b, v_b, params, control, modes=Non
         x_r=x_u + z[..., 1],
         v_b=v_u + z[..., 2],
         v_r=v_u + z[..., 3],
+        **persist,
+    )
+
+
+def _persistent_contact(amplitude, phase, flight, omega, apex, amplitude_next, x_b, v_b, params, modes, deviation):
+    """:func:`contact_cycle` under ``persist`` (MODEL 9 item 1): the deviation relaxes in
+    flight (:func:`bbstudy.model.flight.relaxed_deviation`), contact ``k + 1`` starts when
+    the ball's bottom meets ``x_u + e`` (:func:`bbstudy.model.flight.contact_start_time`,
+    from the period law's ``dt``), with the reference at the phase it has reached then."""
+    g, r, T = params.gravity, params.ball_radius, params.contact_time
+    e0, rate0 = (np.zeros(np.shape(amplitude)), np.zeros(np.shape(amplitude))) if deviation is None else deviation
+    arm = (params.flight_stiffness, params.arm_damping, params.racket_mass)
+    t_c = contact_start_time(x_b - r, v_b, amplitude, phase, omega, e0, rate0, g, *arm, guess=flight)
+    e, rate = relaxed_deviation(e0, rate0, t_c, *arm)
+    theta = phase + omega * t_c - 2.0 * np.pi  # the reference's phase at contact start
+    v_u0 = amplitude * omega * np.cos(theta)
+    # the ball's bottom on the racket: y = x_b - x_u = r + e
+    z0 = np.stack(np.broadcast_arrays(r + e, e, v_b - g * t_c - v_u0, rate), axis=-1)
+    z = contact_propagator(modes, z0, amplitude, omega, T, phase=theta)
+    x_u = amplitude * np.sin(omega * T + theta)
+    v_u = amplitude * omega * np.cos(omega * T + theta)
+    return _cycle_result(
+        omega, apex, amplitude_next, x_u, v_u, z, deviation=z[..., 1], deviation_rate=z[..., 3], contact_start=t_c
     )
 
 
@@ -107,6 +157,9 @@ class MapRun:
     ``amplitude`` A_k [m], ``phase`` phi_k [rad], ``flight`` dt_k [s], ``omega``
     omega_k [rad/s], ``apex`` h_a(k) [m], ``x_b, x_r`` [m], ``v_b, v_r`` [m/s];
     ``status`` is the code of the row (:mod:`bbstudy.model.status`), sticky after a failure.
+    Under ``persist`` (MODEL 9 item 1) also ``deviation`` ``e`` [m] and ``deviation_rate``
+    ``e'`` [m/s] at the end of contact ``k`` (``phase`` is then the reference's, through
+    ``x_u = x_r - e``), else None.
     """
 
     amplitude: np.ndarray
@@ -119,6 +172,8 @@ class MapRun:
     v_b: np.ndarray
     v_r: np.ndarray
     status: np.ndarray
+    deviation: np.ndarray | None = None
+    deviation_rate: np.ndarray | None = None
 
     @property
     def final_status(self):
@@ -126,7 +181,7 @@ class MapRun:
         return self.status[:, -1]
 
 
-def map_step(amplitude, x_b, v_b, x_r, params, control, modes=None):
+def map_step(amplitude, x_b, v_b, x_r, params, control, modes=None, deviation=None):
     """One step of the full map from the end of contact ``k``.
 
     Parameters
@@ -135,7 +190,7 @@ def map_step(amplitude, x_b, v_b, x_r, params, control, modes=None):
         ``A_k`` [m].
     x_b, v_b, x_r : ndarray, shape (N,)
         End-of-contact state [m, m/s, m].
-    params, control, modes
+    params, control, modes, deviation
         As :func:`contact_cycle`.
 
     Returns
@@ -150,10 +205,13 @@ def map_step(amplitude, x_b, v_b, x_r, params, control, modes=None):
     if modes is None:
         modes = contact_modes(params)
     with np.errstate(all="ignore"):  # an overflow is a failure of the row, classified here
-        phase = racket_phase(x_r, amplitude)
+        # eq. (7) through the racket (reset) or through its reference (persist: x_u = x_r - e)
+        phase = racket_phase(x_r if deviation is None else x_r - deviation[0], amplitude)
         flight = flight_time(x_b - params.ball_radius, v_b, params.gravity)
         code = classify_cycle(phase, flight, amplitude, v_b)
-        cycle = contact_cycle(amplitude, phase, flight, x_b, v_b, params, control, modes)
+        cycle = contact_cycle(amplitude, phase, flight, x_b, v_b, params, control, modes, deviation)
+    if cycle.contact_start is not None:  # persist: no contact found after the release
+        code = np.where((code == st.OK) & np.isnan(cycle.contact_start), st.FLIGHT, code).astype(np.int8)
     return phase, flight, cycle, _undefined_contact(code, modes)
 
 
@@ -178,7 +236,7 @@ def start_state(amplitude, phase, ball_velocity, ball_radius):
     return A, x_r + ball_radius, np.asarray(ball_velocity, float) * np.ones_like(A), x_r
 
 
-def simulate_map(amplitude, x_b, v_b, x_r, n_bounces, params, control, schedule=None):
+def simulate_map(amplitude, x_b, v_b, x_r, n_bounces, params, control, schedule=None, deviation=None):
     """Iterate the full map ``n_bounces`` times for ``N`` runs at once.
 
     Parameters
@@ -193,6 +251,9 @@ def simulate_map(amplitude, x_b, v_b, x_r, n_bounces, params, control, schedule=
     schedule : callable, optional
         ``schedule(k) -> ImpactParameters`` for the flight after contact ``k`` and contact
         ``k + 1`` (perturbations); ``params`` throughout when omitted.
+    deviation : (ndarray, ndarray), optional
+        ``persist`` (MODEL 9 item 1): ``(e, e')`` [m, m/s] at the end of contact 0; zeros
+        (the racket on its reference) when omitted. Ignored under ``reset``.
 
     Returns
     -------
@@ -202,7 +263,11 @@ def simulate_map(amplitude, x_b, v_b, x_r, n_bounces, params, control, schedule=
     xb, vb, xr = (np.broadcast_to(np.asarray(a, float), A.shape).copy() for a in (x_b, v_b, x_r))
     vr = np.full(A.shape, np.nan)
     N, K = A.shape[0], int(n_bounces)
-    out = {name: np.full((N, K), np.nan) for name in MapRun.__dataclass_fields__ if name != "status"}
+    persist = racket_flight(params) == "persist"
+    if persist:
+        dev = tuple(np.broadcast_to(np.asarray(d, float), A.shape).copy() for d in (deviation or (0.0, 0.0)))
+    names = [n for n in MapRun.__dataclass_fields__ if n != "status" and (persist or not n.startswith("deviation"))]
+    out = {name: np.full((N, K), np.nan) for name in names}
     status = np.zeros((N, K), dtype=np.int8)
     code_now = np.zeros(N, dtype=np.int8)
     modes_cache = {}
@@ -212,10 +277,10 @@ def simulate_map(amplitude, x_b, v_b, x_r, n_bounces, params, control, schedule=
         if key not in modes_cache:
             modes_cache = {key: (p, contact_modes(p))}  # keep p alive with its modes
         modes = modes_cache[key][1]
-        phase, flight, cycle, code = map_step(A, xb, vb, xr, p, control, modes)
+        phase, flight, cycle, code = map_step(A, xb, vb, xr, p, control, modes, dev if persist else None)
         code_now = np.where(code_now != st.OK, code_now, code)
         alive = code_now == st.OK
-        for name, value in (
+        rows = [
             ("amplitude", A),
             ("phase", phase),
             ("flight", flight),
@@ -225,23 +290,31 @@ def simulate_map(amplitude, x_b, v_b, x_r, n_bounces, params, control, schedule=
             ("x_r", xr),
             ("v_b", vb),
             ("v_r", vr),
-        ):
+        ]
+        if persist:
+            rows += [("deviation", dev[0]), ("deviation_rate", dev[1])]
+        for name, value in rows:
             out[name][:, k] = np.where(alive, value, np.nan)
         status[:, k] = code_now
         nan = np.nan
         A = np.where(alive, cycle.amplitude_next, nan)
         xb, xr = np.where(alive, cycle.x_b, nan), np.where(alive, cycle.x_r, nan)
         vb, vr = np.where(alive, cycle.v_b, nan), np.where(alive, cycle.v_r, nan)
+        if persist:
+            dev = (np.where(alive, cycle.deviation, nan), np.where(alive, cycle.deviation_rate, nan))
     return MapRun(status=status, **out)
 
 
 def reduced_map(state, params, control, modes=None):
-    """The reduced Poincare map ``f(A, phi, dt, v_b)``, eq. (12) (MODEL.md 5).
+    """The reduced Poincare map ``f(A, phi, dt, v_b)``, eq. (12) (MODEL.md 5); under
+    ``persist`` (MODEL 9 item 1) ``f(A, phi, dt, v_b, e, e')``.
 
     Parameters
     ----------
-    state : ndarray, shape (N, 4)
-        ``(A_k [m], phi_k [rad], dt_k [s], v_b(k) [m/s])``.
+    state : ndarray, shape (N, 4) or (N, 6)
+        ``(A_k [m], phi_k [rad], dt_k [s], v_b(k) [m/s])``, and under ``persist`` the
+        deviation ``(e_k [m], e'_k [m/s])`` at the end of contact ``k``, with ``phi_k``
+        the reference's phase (``x_u = A sin phi``, ``x_r = x_u + e``).
     params : ImpactParameters
         Fields scalar or of shape ``(N,)``.
     control : ControlParameters
@@ -249,24 +322,38 @@ def reduced_map(state, params, control, modes=None):
 
     Returns
     -------
-    next_state : ndarray, shape (N, 4)
-        ``(A_{k+1}, phi_{k+1}, dt_{k+1}, v_b(k+1))``; NaN where the row failed.
+    next_state : ndarray, shape of ``state``
+        ``(A_{k+1}, phi_{k+1}, dt_{k+1}, v_b(k+1)[, e_{k+1}, e'_{k+1}])``; NaN where the
+        row failed.
     code : ndarray of int8, shape (N,)
         Status (:mod:`bbstudy.model.status`).
     """
     state = np.asarray(state, float)
     if modes is None:
         modes = contact_modes(params)
+    persist = racket_flight(params) == "persist"
+    size = 6 if persist else 4
+    if state.shape[-1] != size:
+        raise ValueError(
+            f"the reduced map under racket.flight {params.racket_flight!r} has {size} states, not {state.shape[-1]}"
+        )
     A, phi, dt, v = (state[..., i] for i in range(4))
+    deviation = (state[..., 4], state[..., 5]) if persist else None
     with np.errstate(all="ignore"):  # an overflow is a failure of the row, classified here
-        x_r = A * np.sin(phi)
-        cycle = contact_cycle(A, phi, dt, x_r + params.ball_radius, v, params, control, modes)
-        phi_next = racket_phase(cycle.x_r, cycle.amplitude_next)
+        x_r = A * np.sin(phi) + (deviation[0] if persist else 0.0)
+        cycle = contact_cycle(A, phi, dt, x_r + params.ball_radius, v, params, control, modes, deviation)
+        x_u_next = cycle.x_r - cycle.deviation if persist else cycle.x_r
+        phi_next = racket_phase(x_u_next, cycle.amplitude_next)
         # reduced coordinates: the ball leaves at its radius, x_b - r = x_r (eq. 12)
         dt_next = flight_time(cycle.x_r, cycle.v_b, params.gravity)
         code = _undefined_contact(classify_cycle(phi, dt, A, v), modes)
+        if persist:
+            code = np.where((code == st.OK) & np.isnan(cycle.contact_start), st.FLIGHT, code)
         next_code = classify_cycle(phi_next, dt_next, cycle.amplitude_next, cycle.v_b)
     code = np.where(code != st.OK, code, next_code).astype(np.int8)
-    nxt = np.stack([cycle.amplitude_next, phi_next, dt_next, cycle.v_b], axis=-1)
+    columns = [cycle.amplitude_next, phi_next, dt_next, cycle.v_b]
+    if persist:
+        columns += [cycle.deviation, cycle.deviation_rate]
+    nxt = np.stack(columns, axis=-1)
     nxt[code != st.OK] = np.nan
     return nxt, code

@@ -42,6 +42,12 @@ class ImpactParameters:
     arm_law : str
         The arm's law in contact, one of :data:`bbstudy.model.contact.ARM_LAWS` (MODEL 9
         item 3): one law for every row of a batch.
+    racket_flight : str
+        The racket in flight, one of :data:`bbstudy.model.flight.RACKET_FLIGHTS` (MODEL 9
+        item 1): one for every row of a batch.
+    flight_stiffness : float or ndarray
+        ``k_f`` [N/m], the arm's stiffness in flight, which the deviation relaxes under
+        (``persist``; :func:`bbstudy.model.flight.relaxed_deviation`, with ``c_r``).
     """
 
     ball_mass: float
@@ -54,6 +60,8 @@ class ImpactParameters:
     contact_time: float
     gravity: float
     arm_law: str = "impedance"
+    racket_flight: str = "reset"
+    flight_stiffness: float = math.nan
 
     @classmethod
     def from_physical(

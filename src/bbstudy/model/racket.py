@@ -11,6 +11,7 @@ import numpy as np
 
 from bbstudy.model import status as st
 from bbstudy.model.control import amplitude_law, flight_time, period_law, racket_phase, saturated
+from bbstudy.model.flight import RACKET_FLIGHTS
 
 
 class RacketReference(Protocol):
@@ -119,3 +120,78 @@ class SinusoidRacket:
             "omega": self.omega,
             "flight_planned": self.planned_flight,
         }
+
+
+class PersistentSinusoidRacket(SinusoidRacket):
+    """:class:`SinusoidRacket` whose racket carries its deviation ``e = x_r - x_u`` through
+    the flight (MODEL 9 item 1, ``racket.flight: persist``).
+
+    Its two states are ``(e, e')``: in flight they obey ``m_r e'' = -k_f e - c_r e'`` and
+    the racket is at ``x_u + e`` (:meth:`racket_in_flight`, where the simulator's contact
+    event looks for it). At the end of a contact they are set from the racket's actual
+    state against the reference of the contact, and the new reference is re-phased
+    through its own position ``x_u = x_r - e`` (eq. 7 with ``x_u``); during a contact the
+    simulator integrates them along, unread.
+
+    Parameters
+    ----------
+    amplitude, control, gravity, ball_radius
+        As :class:`SinusoidRacket`.
+    stiffness, damping, mass : float
+        ``k_f`` [N/m], ``c_r`` [N s/m], ``m_r`` [kg] in flight.
+    deviation : (float, float)
+        ``(e, e')`` [m, m/s] at the end of contact 0, the first re-phasing's (no
+        reference exists before it).
+    """
+
+    n_states = 2
+
+    def __init__(self, amplitude, control, gravity, ball_radius, stiffness, damping, mass, deviation=(0.0, 0.0)):
+        super().__init__(amplitude, control, gravity, ball_radius)
+        self.stiffness, self.damping, self.mass = float(stiffness), float(damping), float(mass)
+        self.initial_deviation = tuple(map(float, deviation))
+        self.deviation = self.deviation_rate = np.nan
+
+    def initial_states(self):
+        return np.array(self.initial_deviation)
+
+    def derivatives(self, t, s, ball=None):
+        return np.array([s[1], (-self.stiffness * s[0] - self.damping * s[1]) / self.mass])
+
+    def racket_in_flight(self, t, s):
+        x_u, v_u, _ = self.kinematics(t, s)
+        return x_u + s[0], v_u + s[1]
+
+    def on_contact_end(self, t, ball, racket, s):
+        """The deviation against the contact's reference, then :meth:`SinusoidRacket.on_contact_end`
+        through the reference's position."""
+        if np.isfinite(self.omega):
+            x_u, v_u, _ = self.kinematics(t, s)
+            e = np.array([racket[0] - x_u, racket[1] - v_u])
+        else:
+            e = np.array(self.initial_deviation)
+        self.deviation, self.deviation_rate = map(float, e)
+        s, code = super().on_contact_end(t, ball, (racket[0] - e[0], np.nan), s)
+        return e, code
+
+    def log(self):
+        return {**super().log(), "deviation": self.deviation, "deviation_rate": self.deviation_rate}
+
+
+def sinusoid_racket(amplitude, control, params):
+    """The simplified model's racket reference for ``params.racket_flight`` (MODEL 9 item 1):
+    :class:`SinusoidRacket` (``reset``) or :class:`PersistentSinusoidRacket` (``persist``,
+    with ``k_f = params.flight_stiffness`` and ``c_r``, ``m_r``)."""
+    if params.racket_flight == "reset":
+        return SinusoidRacket(amplitude, control, params.gravity, params.ball_radius)
+    if params.racket_flight == "persist":
+        return PersistentSinusoidRacket(
+            amplitude,
+            control,
+            params.gravity,
+            params.ball_radius,
+            params.flight_stiffness,
+            params.arm_damping,
+            params.racket_mass,
+        )
+    raise ValueError(f"racket.flight {params.racket_flight!r} is not one of {RACKET_FLIGHTS}")

@@ -72,8 +72,9 @@ def contradicted_sentences(overrides) -> list[str]:
     return list(dict.fromkeys(s for s in found if s))
 
 
-#: MODEL 9's options that are not built yet (issue 16), with their values: no config key
-#: accepts them, so no reading can name one.
+#: MODEL 9's options with no config key yet (issue 16), with their values, so no reading
+#: can name one: racket.flight's physics is in the engines (bbstudy.model.flight,
+#: ImpactParameters.racket_flight), the stages' tables do not have its six states yet.
 PLANNED: dict[str, tuple] = {
     "racket.flight": ("reset", "persist"),
     "racket.flight_stiffness": ("arm", "low"),

@@ -31,11 +31,12 @@ from bbstudy.analysis.symbolic.derive import (
     structure_hash,
     variant_suffix,
 )
-from bbstudy.engines.map import classify_cycle
+from bbstudy.engines.map import classify_cycle, racket_flight
 from bbstudy.io.atomic import atomic_output
 from bbstudy.model import status as st
 from bbstudy.model.contact import contact_modes
-from bbstudy.model.control import flight_time, racket_phase
+from bbstudy.model.control import flight_time, period_law, racket_phase
+from bbstudy.model.flight import contact_start_time, relaxation
 
 EXPRESSIONS_FILE = "expressions.srepr.json"
 MANIFEST_FILE = "manifest.json"
@@ -231,8 +232,12 @@ load_symbolic_map = generate
 
 def _arguments(state, params, control, modes):
     state = np.asarray(state, float)
-    if state.shape[-1:] != (4,):
-        raise ValueError(f"state must have shape (..., 4), got {state.shape}")
+    persist = racket_flight(params) == "persist"
+    n = 6 if persist else 4
+    if state.shape[-1:] != (n,):
+        raise ValueError(
+            f"state must have shape (..., {n}) under racket.flight {params.racket_flight!r}, got {state.shape}"
+        )
     if modes is None:
         modes = contact_modes(params)
 
@@ -240,10 +245,7 @@ def _arguments(state, params, control, modes):
         return np.asarray(x, float)
 
     args = (
-        state[..., 0],
-        state[..., 1],
-        state[..., 2],
-        state[..., 3],
+        *(state[..., i] for i in range(n)),
         real(params.gravity),
         real(params.ball_radius),
         real(params.contact_time),
@@ -255,15 +257,33 @@ def _arguments(state, params, control, modes):
         modes.constant_weights,
         modes.forcing_weights,
     )
-    # the arm law's variant takes its spring after fw (MODEL 9 item 3), the actuator
-    # limit's its cap last (item 4)
+    # the persist variant takes the contact's start and the relaxation after fw (MODEL 9
+    # item 1) and the arm law's spring with its switch; the arm law's variant its spring
+    # after fw (item 3); the actuator limit's its cap last (item 4)
     racket_forced = modes.racket_weights is not None
-    if racket_forced:
+    if persist:
+        args = (*args, *_contact_start_arguments(state, params), real(modes.racket_spring if racket_forced else 0.0))
+        args = (*args, real(1.0 if racket_forced else 0.0))
+    elif racket_forced:
         args = (*args, real(modes.racket_spring))
     limit = control.limit
     if limit != "none":
         args = (*args, float(control.amplitude_cap if limit == "amplitude" else control.velocity_cap))
-    return state, args, variant_suffix(racket_forced, limit)
+    return state, args, variant_suffix(racket_forced, limit, persist)
+
+
+def _contact_start_arguments(state, params):
+    """``tc, Ec, Es, gam, dd`` of a ``persist`` state (derive.PERSIST_ARGUMENTS): the
+    contact's start found as :func:`bbstudy.engines.map.reduced_map` finds it, NaN where
+    there is none, and the relaxation there."""
+    A, phi, dt, v, e, rate = (state[..., i] for i in range(6))
+    arm = (params.flight_stiffness, params.arm_damping, params.racket_mass)
+    with np.errstate(all="ignore"):
+        x_r = A * np.sin(phi) + e
+        omega = period_law(phi, dt)
+        tc = contact_start_time(x_r, v, A, phi, omega, e, rate, params.gravity, *arm, guess=dt)
+        Ec, Es, gam, dd = relaxation(tc, *arm)
+    return tc, Ec, Es, np.asarray(gam, float), np.asarray(dd, float)
 
 
 class SymbolicMap:
@@ -322,11 +342,17 @@ class SymbolicMap:
     # public real evaluation -----------------------------------------------------------
 
     @staticmethod
-    def _status(args, eoc):
-        A, phi, dt, v, g = args[:5]
+    def _status(args, eoc, n):
+        A, phi, dt, v = args[:4]
+        g = args[n]
         A1, x_r1, v1 = (eoc[..., i].real for i in range(3))
+        # persist: eq. (7) through the reference (x_u', the fourth), no contact: flight
+        x_u1 = eoc[..., 3].real if n == 6 else x_r1
         code = classify_cycle(phi, dt, A, v)
-        next_code = classify_cycle(racket_phase(x_r1, A1), flight_time(x_r1, v1, g), A1, v1)
+        if n == 6:
+            tc = args[n + 10]  # the first of derive.PERSIST_ARGUMENTS, after fw
+            code = np.where((code == st.OK) & np.isnan(tc), st.FLIGHT, code)
+        next_code = classify_cycle(racket_phase(x_u1, A1), flight_time(x_r1, v1, g), A1, v1)
         return np.where(code != st.OK, code, next_code).astype(np.int8)
 
     def _evaluate(self, name, state, params, control, modes):
@@ -335,7 +361,7 @@ class SymbolicMap:
         state, args, variant = _arguments(state, params, control, modes)
         with np.errstate(all="ignore"):
             out = self._function(name, variant)(*args)
-            code = self._status(args, self._function("end_of_contact", variant)(*args))
+            code = self._status(args, self._function("end_of_contact", variant)(*args), state.shape[-1])
         # a parameter set without a defined contact fails its row, as in reduced_map
         bad = np.broadcast_to(~np.asarray(modes.valid), np.shape(code))
         code = np.where((code == st.OK) & bad, st.DIVERGED, code).astype(np.int8)
@@ -346,8 +372,8 @@ class SymbolicMap:
 
         Parameters
         ----------
-        state : ndarray, shape (N, 4)
-            ``(A [m], phi [rad], dt [s], v_b [m/s])``.
+        state : ndarray, shape (N, 4), or (N, 6) under ``racket.flight: persist``
+            ``(A [m], phi [rad], dt [s], v_b [m/s])``, and then ``(e [m], e' [m/s])``.
         params : ImpactParameters
             Scalar fields, or arrays of shape ``(N,)`` (modes then computed batched).
         control : ControlParameters
@@ -358,7 +384,7 @@ class SymbolicMap:
 
         Returns
         -------
-        next_state : ndarray, shape (N, 4)
+        next_state : ndarray, the shape of ``state``
             NaN where the row failed.
         code : ndarray of int8, shape (N,)
             Only if ``return_status``.
@@ -371,7 +397,7 @@ class SymbolicMap:
     def jacobian(self, state, params, control, modes=None, return_status=False):
         """The Jacobian, eq. (13): ``J[..., i, j] = d next_i / d state_j``.
 
-        Parameters as :meth:`map`. Returns ``(N, 4, 4)``, NaN where the row failed
+        Parameters as :meth:`map`. Returns ``(N, n, n)``, NaN where the row failed
         (and the codes if ``return_status``).
         """
         out, code = self._evaluate("jacobian", state, params, control, modes)
@@ -380,11 +406,12 @@ class SymbolicMap:
         return (out, code) if return_status else out
 
     def map_and_jacobian(self, state, params, control, modes=None):
-        """``(next_state (N, 4), jacobian (N, 4, 4), code (N,))`` in one evaluation."""
+        """``(next_state (N, n), jacobian (N, n, n), code (N,))`` in one evaluation."""
         out, code = self._evaluate("map_and_jacobian", state, params, control, modes)
         out = out.real.copy()
         out[code != st.OK] = np.nan
-        return out[..., :4], out[..., 4:].reshape((*out.shape[:-1], 4, 4)), code
+        n = np.shape(state)[-1]
+        return out[..., :n], out[..., n:].reshape((*out.shape[:-1], n, n)), code
 
     def expressions(self):
         """The sympy expressions, parsed back from the srepr file (sha256 re-checked).

@@ -13,11 +13,14 @@ from dataclasses import fields
 import numpy as np
 
 from bbstudy.engines.fast.kernels import MAP_FIELDS, _map_batch
-from bbstudy.engines.map import DIVERGENCE_BOUND, MapRun
+from bbstudy.engines.map import DIVERGENCE_BOUND, MapRun, simulate_map
 from bbstudy.model.contact import contact_modes
 from bbstudy.model.parameters import ImpactParameters
 
 __all__ = ["map_parameter_sets", "simulate_map_compiled"]
+
+#: the fields of ImpactParameters that name a model variant for a whole batch
+_BATCH_NAMES = ("arm_law", "racket_flight")
 
 #: the parameter table's columns read by the kernel (rows of P), besides the modes
 _KERNEL_PARAMS = ("ball_radius", "gravity", "contact_time")
@@ -41,11 +44,12 @@ def map_parameter_sets(params, n):
     index : ndarray of int64, shape (n,)
         The set of each run.
     """
-    # the numbers; the arm law is one name for the whole batch
-    names = [f.name for f in fields(ImpactParameters) if f.name != "arm_law"]
+    # the numbers; the arm law and the racket's flight are one name each for the whole batch
+    named = {name: getattr(params, name) for name in _BATCH_NAMES}
+    names = [f.name for f in fields(ImpactParameters) if f.name not in named]
 
     def parameter_sets(columns):
-        return ImpactParameters(**dict(zip(names, columns, strict=True)), arm_law=params.arm_law)
+        return ImpactParameters(**dict(zip(names, columns, strict=True)), **named)
 
     values = [np.asarray(getattr(params, name), float) for name in names]
     if all(v.ndim == 0 for v in values):
@@ -91,6 +95,10 @@ def simulate_map_compiled(amplitude, x_b, v_b, x_r, n_bounces, params, control, 
     """
     if schedule is not None:
         raise NotImplementedError("simulate_map_compiled runs one parameter set per run: use simulate_map")
+    if params.racket_flight != "reset":
+        # the kernel is the reset cycle's; the deviation carried in flight (MODEL 9 item 1)
+        # runs on the numpy map, whose rows are as independent of their batch
+        return simulate_map(amplitude, x_b, v_b, x_r, n_bounces, params, control)
     # Fresh writable C arrays of fixed dtypes, never views: numba types a read-only or
     # strided array apart, and would compile a second signature (warmup.warm_up compiles one).
     A = np.array(amplitude, float, ndmin=1).ravel()
