@@ -15,15 +15,22 @@ from scipy.integrate import solve_ivp
 
 from bbstudy.analysis.eigen import PERSIST_STATE_NAMES, analyse, reduced_jacobian_fd
 from bbstudy.analysis.fixed_point import solve_fixed_points
-from bbstudy.config import load_config
+from bbstudy.claims.specs import _zero_eigenvalue
+from bbstudy.config import ConfigError, load_config
+from bbstudy.config.calibration import calibration_fingerprint
+from bbstudy.config.readings import apply_reading
+from bbstudy.config.stages import recomputed_tables, stage_slice
 from bbstudy.engines.fast import simulate_map_compiled
 from bbstudy.engines.map import contact_cycle, reduced_map, simulate_map, start_state
+from bbstudy.engines.ode import simulate_continuous
 from bbstudy.model import status as st
 from bbstudy.model.contact import ARM_LAWS
 from bbstudy.model.control import flight_time
 from bbstudy.model.flight import RACKET_FLIGHTS, contact_start_time, relaxed_deviation
-from bbstudy.model.parameters import control_parameters, impact_parameters
+from bbstudy.model.matsuoka import matsuoka_impact
+from bbstudy.model.parameters import control_parameters, impact_parameters, swept_impact_parameters
 from bbstudy.model.racket import PersistentSinusoidRacket, SinusoidRacket, sinusoid_racket
+from bbstudy.studies.sweeps import eigen_attribution_table, eigen_sweep_table
 
 K_LOW, K_HIGH = 25.0, 1025.0
 
@@ -90,8 +97,6 @@ def test_map_and_fixed_contact_simulator_agree_for_every_flight_and_law(flight, 
     c = control_parameters(cfg)
     A, xb, vb, xr = start_state([0.05], [0.3], [3.0], p.ball_radius)
     run = simulate_map(A, xb, vb, xr, 50, p, c)
-    from bbstudy.engines.ode import simulate_continuous
-
     racket = sinusoid_racket(float(A[0]), c, p)
     assert isinstance(racket, PersistentSinusoidRacket if flight == "persist" else SinusoidRacket)
     cont = simulate_continuous(p, racket, (xb[0], vb[0]), (xr[0], np.nan), 50, contact_end="fixed")
@@ -255,3 +260,81 @@ def test_persist_fixed_points_are_fixed_points_of_the_6_state_map(symbolic_map, 
     fd = analyse(reduced_jacobian_fd(fp.state, p, c))
     np.testing.assert_allclose(result["spectral_radius"], fd["spectral_radius"], rtol=1e-6)
     assert set(result["dominant_state"].ravel()) <= set(PERSIST_STATE_NAMES)
+
+
+# ------------------------------------------------- the config, the readings, stages
+
+
+@pytest.mark.parametrize("reading", ["persist_arm", "persist_low"])
+def test_the_readings_build_persist_parameters_for_the_simplified_model_only(reading):
+    cfg = apply_reading(load_config(), reading)
+    assert cfg["racket"]["flight"] == "persist"
+    p = impact_parameters(cfg, arm_stiffness=K_HIGH)
+    assert p.racket_flight == "persist"
+    assert p.flight_stiffness == (K_HIGH if reading == "persist_arm" else cfg["study"]["stiffness_low"])
+    swept = swept_impact_parameters(
+        cfg, ball_mass=0.1, quality_factor=5.0, arm_stiffness=np.array([300.0]), contact_time=0.025
+    )
+    assert swept.racket_flight == "persist"
+    np.testing.assert_array_equal(
+        swept.flight_stiffness, [300.0] if reading == "persist_arm" else cfg["study"]["stiffness_low"]
+    )
+    # the Matsuoka loop's arm carries its own deviation (MODEL 8): reset, its slices untouched
+    assert matsuoka_impact(cfg).racket_flight == "reset"
+    for rule in ("matsuoka_stability_shard", "matsuoka_calibration"):
+        assert stage_slice(cfg, rule) == stage_slice(load_config(), rule)
+    assert stage_slice(cfg, "eigen_sweep")["racket"]["flight"] == "persist"
+    assert calibration_fingerprint(cfg) == calibration_fingerprint(load_config())
+    assert "matsuoka_highest" not in recomputed_tables(load_config(), cfg)
+    assert "eigen_sweep" in recomputed_tables(load_config(), cfg)
+
+
+def test_the_default_is_reset_and_reads_no_flight_stiffness():
+    cfg = load_config()
+    assert (cfg["racket"]["flight"], cfg["racket"]["flight_stiffness"]) == ("reset", "arm")
+    p = impact_parameters(cfg)
+    assert p.racket_flight == "reset" and np.isnan(p.flight_stiffness)
+
+
+@pytest.mark.parametrize(
+    ("override", "allowed"),
+    [("racket.flight=glide", "reset"), ("racket.flight=Persist", "persist"), ("racket.flight_stiffness=high", "low")],
+)
+def test_a_bad_racket_flight_is_a_config_error_naming_the_key(override, allowed):
+    with pytest.raises(ConfigError) as info:
+        load_config(overrides=[override])
+    message = str(info.value)
+    assert override.split("=")[0] in message and allowed in message and "\n" not in message
+
+
+def test_the_eigen_sweep_under_persist_has_six_eigenvalues_and_a_structural_zero(symbolic_map):
+    small = ["eigen_sweep.ball_mass={start: 0.05, stop: 0.15, num: 3}", "eigen_sweep.gains=[0.1]"]
+    cfg = apply_reading(load_config(overrides=small), "persist_low")
+    sweep = eigen_sweep_table(cfg, jacobian=symbolic_map.jacobian)
+    assert sweep.converged.all() and {"e", "e_rate", "ev5_abs", "p5_e_rate", "branch5_re"} <= set(sweep.columns)
+    assert (sweep.ev5_abs < 1e-9).all()
+    assert _zero_eigenvalue({"eigen_sweep": sweep}, None, None).value < 1e-9
+    reset = eigen_sweep_table(load_config(overrides=small), jacobian=symbolic_map.jacobian)
+    assert "ev5_abs" not in reset and "e" not in reset
+    assert np.abs(sweep.spectral_radius.to_numpy() - reset.spectral_radius.to_numpy()).max() > 1e-3
+    attribution = eigen_attribution_table(sweep)
+    assert set(attribution.state) == set(PERSIST_STATE_NAMES)
+
+
+def test_the_fixed_point_command_and_the_boundary_under_persist(tmp_path):
+    """``bbstudy fixed-point`` / ``boundary`` (their stages) report the six states, five
+    nonzero eigenvalues and a boundary found by continuation on the 6-state map."""
+    from bbstudy.stages import boundary, fixed_point
+
+    cfg = apply_reading(load_config(), "persist_low")
+    out = fixed_point(cfg, cache=tmp_path)
+    assert out["found"] and {"e", "e_rate"} <= set(out) and len(out["eigenvalues"]) == 6
+    assert abs(out["e"]) > 1e-4 and out["eigenvalues"][-1]["abs"] < 1e-9
+    reset = fixed_point(load_config(), cache=tmp_path)
+    assert "e" not in reset and len(reset["eigenvalues"]) == 4
+    high = ["arm.stiffness=1025"]  # k_f = K_low: the deviation of a stiff contact relaxes slowly
+    edge = boundary(apply_reading(load_config(overrides=high), "persist_low"), cache=tmp_path)
+    assert edge["found"] and set(edge["fixed_point"]) == set(PERSIST_STATE_NAMES)
+    assert abs(edge["modulus"] - 1.0) < 1e-9
+    reset_edge = boundary(load_config(overrides=high), cache=tmp_path)
+    assert abs(edge["gain_critical"] - reset_edge["gain_critical"]) > 1e-3

@@ -32,11 +32,6 @@ def test_the_schema_lists_the_registrys_values():
             node, value = node["properties"][part], value[part]
         assert node["enum"] == list(values), key
         assert value is next(iter(values)) or value == next(iter(values)), f"{key}: the default is the first value"
-    for key in readings.PLANNED:  # not built yet: no config key holds them
-        node = cfg
-        for part in key.split(".")[:-1]:
-            node = node.get(part, {})
-        assert key.split(".")[-1] not in node, key
 
 
 @pytest.mark.parametrize(

@@ -347,8 +347,10 @@ def symbolic_newton(sym, params, control, modes, max_iter=30):
     does not depend on ``phi`` and ``V^2 + 2 g A sin(phi) = 2 g (h_p - r)`` is constant,
     so ``dA/dphi = -A cot(phi)``, ``dA/dV = -V / (g sin(phi))``, ``d dt/dphi = 0`` and
     ``d dt/dV = 1/g``. The result is only a starting point: :func:`solve_fixed_points`
-    certifies it (or finds the fixed point itself).
+    certifies it (or finds the fixed point itself). Under ``racket.flight: persist`` it is
+    the ``reset`` map's (the same contact modes), where the persist solver starts.
     """
+    params = dataclasses.replace(params, racket_flight="reset")
     g = float(params.gravity)
     x = np.asarray(initial_guess(params, control, (1,))[0], dtype=float)
     if not (np.all(np.asarray(modes.valid)) and np.isfinite(x).all()):

@@ -10,6 +10,7 @@ table, ``claims.md``, the report and the README all render from it.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import replace
 
 import numpy as np
@@ -104,15 +105,26 @@ def _share_smaller_amplitude(t, th, interval):
 # ------------------------------------------------------------------ C3: IV.A.1
 
 
+def _eigenvalue_count(sweep):
+    """The reduced map's size in the eigen table: 4, or 6 under ``racket.flight: persist``."""
+    found = [re.fullmatch(r"ev(\d+)_(abs|label)", c) for c in sweep.columns]
+    return 1 + max((int(m.group(1)) for m in found if m), default=3)
+
+
 def _zero_eigenvalue(t, th, interval):
     ok = t["eigen_sweep"][t["eigen_sweep"].converged]
-    return Measurement(float(ok.ev3_abs.max(skipna=False)) if len(ok) else NAN, n=len(ok))
+    smallest = f"ev{_eigenvalue_count(ok) - 1}_abs"  # sorted by decreasing modulus
+    return Measurement(float(ok[smallest].max(skipna=False)) if len(ok) else NAN, n=len(ok))
 
 
 def _complex_share(t, th, interval):
+    """One complex pair among the nonzero eigenvalues (with one real for the paper's 4x4
+    map; with three under persist, whose map has six states)."""
     ok = t["eigen_sweep"][t["eigen_sweep"].converged]
-    pair = (ok[["ev0_label", "ev1_label", "ev2_label"]] == "complex").sum(axis=1) == 2
-    return Measurement(float(pair.mean()) if len(ok) else NAN, n=len(ok), note="else three reals")
+    n = _eigenvalue_count(ok)
+    pair = (ok[[f"ev{i}_label" for i in range(n - 1)]] == "complex").sum(axis=1) == 2
+    note = "else three reals" if n == 4 else "else reals only, or two pairs"
+    return Measurement(float(pair.mean()) if len(ok) else NAN, n=len(ok), note=note)
 
 
 # ------------------------------------------------------------- C4: IV.A.2 Optuna

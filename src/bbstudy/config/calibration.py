@@ -52,7 +52,13 @@ CALIBRATION_PHYSICS = (
 
 #: Values in those sections that the Matsuoka loop does not read (MODEL 9: the readings'
 #: options reach it only where MODEL 9 says so; ``bbstudy.model.matsuoka.matsuoka_impact``)
-NOT_MATSUOKA = (("arm", "damping_rule"), ("arm", "damping_ratio"), ("arm", "law"))
+NOT_MATSUOKA = (
+    ("arm", "damping_rule"),
+    ("arm", "damping_ratio"),
+    ("arm", "law"),
+    ("racket", "flight"),
+    ("racket", "flight_stiffness"),
+)
 
 #: hex digits kept of the SHA-256 (48 bits: a collision needs ~1e7 configs)
 DIGITS = 12

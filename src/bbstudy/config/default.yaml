@@ -19,6 +19,10 @@ ball:
 
 racket:
   mass: 1.0             # [kg] paper: "the arm mass is fixed to 1 kg"
+  flight: reset         # MODEL 9 item 1, the simplified model's racket in flight: reset (MODEL 5: re-phased
+                        # through the racket, the deviation dropped) | persist (e = x_r - x_u carried over)
+  flight_stiffness: arm # MODEL 9 item 1, persist's stiffness in flight k_f: arm (the studied k_r all cycle) |
+                        # low (K_low in flight, k_r only in contact)
 
 arm:
   stiffness: 25.0       # [N/m] arm stiffness at impact k_r; paper K_low (ref. [9])
@@ -259,6 +263,8 @@ readings:               # MODEL 9 (issue 16): named readings of the paper, each 
   default: {}
   damping_ratio: {arm.damping_rule: damping_ratio}          # c_r = 2 zeta sqrt(k_r m_r), zeta 0.5
   damping_proportional: {arm.damping_rule: proportional}    # c_r = c_r0 k_r / K_low
+  persist_arm: {racket.flight: persist, racket.flight_stiffness: arm}   # the deviation carried, k_f = k_r
+  persist_low: {racket.flight: persist, racket.flight_stiffness: low}   # the deviation carried, k_f = K_low
   anchored: {arm.law: anchored}                             # the arm's spring to its mean position, no feed-forward
   printed: {arm.law: printed}                               # eq. (5)'s signs as printed
   modal: {impact.ball_stiffness_rule: modal}                # k_b from the contact's half period (MODEL 2)

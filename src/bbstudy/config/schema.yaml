@@ -62,9 +62,11 @@ properties:
   racket:
     type: object
     additionalProperties: false
-    required: [mass]
+    required: [mass, flight, flight_stiffness]
     properties:
       mass: {$ref: "#/$defs/positive", description: "racket (arm) mass m_r [kg]"}
+      flight: {enum: [reset, persist], description: "the simplified model's racket in flight (MODEL 9 item 1)"}
+      flight_stiffness: {enum: [arm, low], description: "persist's arm stiffness in flight k_f (MODEL 9 item 1)"}
   arm:
     type: object
     additionalProperties: false

@@ -83,6 +83,8 @@ UNITS: dict[str, tuple[str, str]] = {
     "phi": _u("rad", "fixed point: racket phase phi*"),
     "dt": _u("s", "fixed point: flight time dt*"),
     "V": _u("m/s", "fixed point: ball velocity after contact v_b*"),
+    "e": _u("m", "fixed point (racket.flight: persist): the racket's deviation x_r - x_u at the end of contact"),
+    "e_rate": _u("m/s", "fixed point (racket.flight: persist): the deviation's rate at the end of contact"),
     "residual": _u(MIXED, "max norm of the fixed-point equations, over state components of different units"),
     "spectral_radius": _u("1", "largest eigenvalue modulus of the map's Jacobian (Floquet: of the multipliers)"),
     "simplified_spectral_radius": _u("1", "the simplified map's spectral radius at the same point"),
@@ -228,7 +230,7 @@ NON_PHYSICAL: dict[str, str] = {
 _PATTERNS: tuple[tuple[re.Pattern[str], str, str], ...] = (
     (re.compile(r"ev(\d+)_(re|im|abs)"), "1", "eigenvalue {0}: {1}"),
     (re.compile(r"branch(\d+)_(re|im)"), "1", "eigenvalue branch {0} followed along the sweep: {1}"),
-    (re.compile(r"p(\d+)_(A|phi|dt|v_b)"), "1", "participation factor of state {1} in eigenvalue {0}"),
+    (re.compile(r"p(\d+)_(A|phi|dt|v_b|e|e_rate)"), "1", "participation factor of state {1} in eigenvalue {0}"),
 )
 
 

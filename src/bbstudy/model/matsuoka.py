@@ -431,9 +431,10 @@ def params_from_config(cfg, arm_stiffness=None, ball_mass=None, level="low", **r
 def matsuoka_impact(cfg, **replacements):
     """The Matsuoka loop's :class:`~bbstudy.model.parameters.ImpactParameters`: the arm
     damping ``arm.damping`` whatever ``arm.damping_rule``, the impedance law whatever
-    ``arm.law`` (MODEL 9: the readings' options reach the Matsuoka loop only where MODEL 9
-    says so, and its items 2 and 3 do not)."""
-    return impact_parameters(cfg, damping_rule="fixed", arm_law="impedance", **replacements)
+    ``arm.law``, the racket reset in flight whatever ``racket.flight`` (MODEL 9: the
+    readings' options reach the Matsuoka loop only where MODEL 9 says so, and its items
+    1 to 3 do not; its arm carries its own deviation, section 8)."""
+    return impact_parameters(cfg, damping_rule="fixed", arm_law="impedance", racket_flight="reset", **replacements)
 
 
 # ------------------------------------------------------------------ bounce tables

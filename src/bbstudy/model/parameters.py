@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass
 
 from bbstudy.model.ball import ball_damping, ball_stiffness
+from bbstudy.model.flight import FLIGHT_STIFFNESS_RULES
 from bbstudy.model.readings import actuator_caps, arm_damping
 
 
@@ -77,6 +78,8 @@ class ImpactParameters:
         gravity,
         rule="paper",
         arm_law="impedance",
+        racket_flight="reset",
+        flight_stiffness=math.nan,
     ):
         """Build the parameters, deriving ``k_b`` and ``c_b`` from ``m_b`` (MODEL.md 2)."""
         k_b = ball_stiffness(ball_mass, arm_stiffness, racket_mass, contact_time, rule)
@@ -92,6 +95,8 @@ class ImpactParameters:
             contact_time=contact_time,
             gravity=gravity,
             arm_law=arm_law,
+            racket_flight=racket_flight,
+            flight_stiffness=flight_stiffness,
         )
 
 
@@ -132,7 +137,15 @@ class ControlParameters:
 
 
 def impact_parameters(
-    cfg, *, arm_stiffness=None, ball_mass=None, contact_time=None, rule=None, damping_rule=None, arm_law=None
+    cfg,
+    *,
+    arm_stiffness=None,
+    ball_mass=None,
+    contact_time=None,
+    rule=None,
+    damping_rule=None,
+    arm_law=None,
+    racket_flight=None,
 ):
     """:class:`ImpactParameters` from a validated config, with optional replacements.
 
@@ -150,10 +163,14 @@ def impact_parameters(
         damping ``c_r`` from ``k_r``); the Matsuoka loop passes ``fixed``.
     arm_law : str, optional
         Replace ``arm.law`` (MODEL 9 item 3); the Matsuoka loop passes ``impedance``.
+    racket_flight : str, optional
+        Replace ``racket.flight`` (MODEL 9 item 1); the Matsuoka loop passes ``reset``
+        (its arm carries its own deviation, section 8).
     """
     k_r = cfg["arm"]["stiffness"] if arm_stiffness is None else arm_stiffness
     c_r = configured_arm_damping(cfg, k_r, rule=damping_rule)
     return ImpactParameters.from_physical(
+        **_racket_in_flight(cfg, k_r, racket_flight),
         ball_mass=cfg["ball"]["mass"] if ball_mass is None else ball_mass,
         ball_radius=cfg["ball"]["radius"],
         quality_factor=cfg["ball"]["quality_factor"],
@@ -167,12 +184,27 @@ def impact_parameters(
     )
 
 
+def _racket_in_flight(cfg, arm_stiffness, racket_flight=None):
+    """``racket_flight`` and ``flight_stiffness`` [N/m] of :class:`ImpactParameters` from
+    the config (MODEL 9 item 1): ``k_f`` is the studied ``k_r`` (``racket.flight_stiffness:
+    arm``) or ``K_low`` (``low``); NaN under ``reset``, which reads none."""
+    flight = cfg["racket"]["flight"] if racket_flight is None else racket_flight
+    if flight != "persist":
+        return {"racket_flight": flight}
+    rule = cfg["racket"]["flight_stiffness"]
+    if rule not in FLIGHT_STIFFNESS_RULES:
+        raise ValueError(f"racket.flight_stiffness {rule!r} is not one of {FLIGHT_STIFFNESS_RULES}")
+    k_f = arm_stiffness if rule == "arm" else cfg["study"]["stiffness_low"]
+    return {"racket_flight": flight, "flight_stiffness": k_f}
+
+
 def swept_impact_parameters(cfg, *, ball_mass, quality_factor, arm_stiffness, contact_time, arm_damping=None):
     """:class:`ImpactParameters` of swept or sampled values (scalars, or arrays of one
     shape), the rest from the config: ``m_b`` [kg], ``Q`` [-], ``k_r`` [N/m], ``T_c`` [s],
     and ``c_r0`` [N s/m] (``arm_damping``, default ``arm.damping``) through the damping
     rule (:func:`configured_arm_damping`). The Optuna study's and the boundaries' builder."""
     return ImpactParameters.from_physical(
+        **_racket_in_flight(cfg, arm_stiffness),
         ball_mass=ball_mass,
         ball_radius=cfg["ball"]["radius"],
         quality_factor=quality_factor,

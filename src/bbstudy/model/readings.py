@@ -8,11 +8,21 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["CONTRADICTS", "OPTIONS", "PLANNED", "SCOPE", "actuator_caps", "arm_damping", "contradicted_sentences"]
+__all__ = ["CONTRADICTS", "OPTIONS", "SCOPE", "actuator_caps", "arm_damping", "contradicted_sentences"]
 
 #: option (config key) -> value -> the config keys that value reads; the default first.
 #: The config schema's enums list the same values (``tests/model/test_readings.py``).
 OPTIONS: dict[str, dict[object, tuple[str, ...]]] = {
+    # MODEL 9 item 1: the simplified model's racket in flight (bbstudy.model.flight)
+    "racket.flight": {
+        "reset": (),
+        "persist": ("racket.flight_stiffness",),
+    },
+    # MODEL 9 item 1: persist's arm stiffness in flight k_f
+    "racket.flight_stiffness": {
+        "arm": ("arm.stiffness",),
+        "low": ("study.stiffness_low",),
+    },
     # MODEL 9 item 2: the arm's damping in contact, from the studied stiffness k_r
     "arm.damping_rule": {
         "fixed": ("arm.damping",),
@@ -42,6 +52,8 @@ OPTIONS: dict[str, dict[object, tuple[str, ...]]] = {
 #: the symbolic Jacobian; ``matsuoka``: the Matsuoka loop), where MODEL 9 limits it; every
 #: other config key reaches every model that reads it
 SCOPE: dict[str, tuple[str, ...]] = {
+    "racket.flight": ("simplified",),  # item 1 does not name the Matsuoka loop, whose arm is section 8's
+    "racket.flight_stiffness": ("simplified",),
     "arm.damping_rule": ("simplified",),  # item 2 does not name the Matsuoka loop
     "arm.law": ("simplified",),  # item 3 neither: the Matsuoka loop's arm is section 8's
     "matsuoka.calibration.per_stiffness": ("matsuoka",),
@@ -70,15 +82,6 @@ def contradicted_sentences(overrides) -> list[str]:
         for key, value in dict(overrides).items()
     ]
     return list(dict.fromkeys(s for s in found if s))
-
-
-#: MODEL 9's options with no config key yet (issue 16), with their values, so no reading
-#: can name one: racket.flight's physics is in the engines (bbstudy.model.flight,
-#: ImpactParameters.racket_flight), the stages' tables do not have its six states yet.
-PLANNED: dict[str, tuple] = {
-    "racket.flight": ("reset", "persist"),
-    "racket.flight_stiffness": ("arm", "low"),
-}
 
 
 def arm_damping(rule, damping, arm_stiffness, *, damping_ratio=None, racket_mass=None, stiffness_low=None):

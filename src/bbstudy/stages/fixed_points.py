@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from bbstudy.analysis.eigen import analyse
+from bbstudy.analysis.eigen import PERSIST_STATE_NAMES, STATE_NAMES, analyse
 from bbstudy.analysis.fixed_point import solve_fixed_points
 from bbstudy.analysis.symbolic import generate
 from bbstudy.io.atomic import atomic_output
@@ -88,7 +88,8 @@ def fixed_point(config: Mapping, *, pointer: PathLike | None = None, cache: Path
     -------
     result : dict
         JSON-ready: the parameters, ``found``, ``reason``, ``residual`` and, when found,
-        ``A``, ``phi``, ``dt``, ``v_b``, ``eigenvalues``, ``spectral_radius``, ``stable``.
+        ``A``, ``phi``, ``dt``, ``v_b`` (and ``e``, ``e_rate`` under ``racket.flight:
+        persist``), ``eigenvalues``, ``spectral_radius``, ``stable``.
     """
     p, c = impact_parameters(config), control_parameters(config)
     fp = solve_fixed_points(p, c)
@@ -102,14 +103,12 @@ def fixed_point(config: Mapping, *, pointer: PathLike | None = None, cache: Path
         "residual": _finite_or_none(fp.residual[0]),
     }
     if fp.converged[0]:
-        A, phi, dt, V = (float(x) for x in fp.state[0])
+        # A, phi, dt, v_b, and under racket.flight: persist the deviation e, e_rate
+        names = STATE_NAMES if fp.state.shape[-1] == 4 else PERSIST_STATE_NAMES
         a = analyse(symbolic_map(pointer, cache).jacobian(fp.state, p, c))
         out.update(
             {
-                "A": A,
-                "phi": phi,
-                "dt": dt,
-                "v_b": V,
+                **{name: float(x) for name, x in zip(names, fp.state[0], strict=True)},
                 "eigenvalues": [
                     {
                         "re": float(e.real),

@@ -23,7 +23,7 @@ from bbstudy.analysis.boundaries import (
     lyapunov_coefficient,
     orbit_amplitudes,
 )
-from bbstudy.analysis.eigen import STATE_NAMES, reduced_jacobian_fd
+from bbstudy.analysis.eigen import PERSIST_STATE_NAMES, STATE_NAMES, reduced_jacobian_fd
 from bbstudy.analysis.fixed_point import solve_fixed_points
 from bbstudy.engines.map import reduced_map
 from bbstudy.model.parameters import control_parameters, swept_impact_parameters
@@ -84,7 +84,7 @@ def simplified_family(cfg: Mapping, jacobian: Callable | None = None) -> MapFami
         jacobian=jacobian_of,
         fixed_point=fixed_point,
         parameters=tuple(PARAMETERS),
-        state_names=STATE_NAMES,
+        state_names=PERSIST_STATE_NAMES if cfg["racket"]["flight"] == "persist" else STATE_NAMES,
         scales={k: max(abs(float(v[0])), 1e-3) for k, v in values.items()},
     )
 
@@ -133,7 +133,7 @@ def _row(curve, level, stiffness, along_name, cp, family, p):
             "criticality": "",
             "residual": np.nan,
             "newton_iterations": 0,
-            **dict.fromkeys(STATE_NAMES, np.nan),
+            **dict.fromkeys(family.state_names, np.nan),
         }
     q = {**p, along_name: np.array([cp.along])}
     d, c, crit = normal_form(family, point, q)
@@ -147,7 +147,7 @@ def _row(curve, level, stiffness, along_name, cp, family, p):
         "criticality": crit,
         "residual": point.residual,
         "newton_iterations": point.iterations,
-        **{s: float(x) for s, x in zip(STATE_NAMES, point.state, strict=True)},
+        **{s: float(x) for s, x in zip(family.state_names, point.state, strict=True)},
     }
 
 
@@ -211,16 +211,18 @@ def configured_boundary(cfg: Mapping, jacobian: Callable | None = None) -> dict:
         "flip_coefficient": None if not np.isfinite(c) else c,
         "criticality": crit,
         "residual": point.residual,
-        "fixed_point": dict(zip(STATE_NAMES, map(float, point.state), strict=True)),
+        "fixed_point": dict(zip(family.state_names, map(float, point.state), strict=True)),
     }
 
 
 def apex_error(cfg: Mapping, target_height: float):
-    """``|h_a - h_p|`` [m] of reduced states (eq. 12: the ball leaves at ``x_r + r``)."""
+    """``|h_a - h_p|`` [m] of reduced states (eq. 12: the ball leaves at ``x_r + r``, with
+    ``x_r = A sin(phi) + e`` under ``persist``)."""
     g, r = float(cfg["gravity"]), float(cfg["ball"]["radius"])
 
     def observable(z):
-        return np.abs(z[:, 0] * np.sin(z[:, 1]) + r + z[:, 3] ** 2 / (2.0 * g) - target_height)
+        x_r = z[:, 0] * np.sin(z[:, 1]) + (z[:, 4] if z.shape[1] == 6 else 0.0)
+        return np.abs(x_r + r + z[:, 3] ** 2 / (2.0 * g) - target_height)
 
     return observable
 
@@ -269,7 +271,7 @@ def criticality_check(cfg: Mapping, table: pd.DataFrame, jacobian: Callable | No
             "arm_stiffness": np.array([r.stiffness]),
             "target_height": np.array([h]),
         }
-        x = r[list(STATE_NAMES)].to_numpy(float)
+        x = r[list(family.state_names)].to_numpy(float)
         size = orbit_amplitudes(
             family,
             x,
@@ -284,6 +286,7 @@ def criticality_check(cfg: Mapping, table: pd.DataFrame, jacobian: Callable | No
         )
         radius, q = invariant_circle_radius(family, x, p, "gain", r.gain_critical, distances)
         grad = np.array([np.sin(x[1]), x[0] * np.cos(x[1]), 0.0, x[3] / g])  # d h_a / d (A, phi, dt, v_b)
+        grad = np.concatenate([grad, [1.0, 0.0][: len(x) - 4]])  # and d / d (e, e_rate) under persist
         predicted = 2.0 * radius * abs(grad @ q)
         for dist, s, pred in zip(distances, size, predicted, strict=True):
             rows.append(

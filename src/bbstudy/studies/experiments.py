@@ -16,7 +16,7 @@ from bbstudy.engines.ode import simulate_continuous, simulate_matsuoka
 from bbstudy.model import status as st
 from bbstudy.model.matsuoka import params_from_config
 from bbstudy.model.parameters import control_parameters, impact_parameters
-from bbstudy.model.racket import SinusoidRacket
+from bbstudy.model.racket import sinusoid_racket
 from bbstudy.model.registry import ENGINES
 from bbstudy.studies.grids import stiffness_levels
 
@@ -123,7 +123,7 @@ def ode_bounce_table(cfg, starts, bounces, gain=None, arm_stiffness=None, contac
     frames, trajectories = [], []
     for i, s in enumerate(starts):
         A, xb, vb, xr = start_state(s["amplitude"], s["phase"], s["ball_velocity"], p.ball_radius)
-        gen = SinusoidRacket(float(A), c, p.gravity, p.ball_radius)
+        gen = sinusoid_racket(float(A), c, p)
         run = simulate_continuous(
             p,
             gen,

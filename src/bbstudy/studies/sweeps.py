@@ -9,6 +9,7 @@ import numpy as np
 import pandas as pd
 
 from bbstudy.analysis.eigen import (
+    PERSIST_STATE_NAMES,
     STATE_NAMES,
     analyse,
     follow_branches,
@@ -35,13 +36,14 @@ def eigen_sweep_table(cfg, jacobian=None):
     ----------
     cfg : dict
     jacobian : callable, optional
-        ``jacobian(state, params, control) -> (N, 4, 4)``; the symbolic Jacobian
+        ``jacobian(state, params, control) -> (N, n, n)``; the symbolic Jacobian
         (:mod:`bbstudy.analysis.symbolic`) in the pipeline, central differences when omitted.
 
     Returns
     -------
     DataFrame
-        One row per grid point; eigenvalues sorted by modulus (``ev{i}_re/im``) and by
+        One row per grid point; its ``n`` eigenvalues (4, or 6 under ``racket.flight:
+        persist``, whose fixed point's deviation is in ``e``, ``e_rate``) sorted by modulus (``ev{i}_re/im``) and by
         branch (``branch{b}_re/im``, followed along ball mass by eigenvector
         continuity), their labels, participation factors ``p{i}_{state}`` and the
         dominant state of each eigenvalue. Points without a fixed point keep their row,
@@ -82,6 +84,7 @@ def eigen_sweep_table(cfg, jacobian=None):
                     "phi": fp.state[:, 1],
                     "dt": fp.state[:, 2],
                     "V": fp.state[:, 3],
+                    **_deviation_columns(fp.state),
                     "residual": fp.residual,
                     "converged": fp.converged,
                     "reason": fp.reason.astype(str),
@@ -89,18 +92,19 @@ def eigen_sweep_table(cfg, jacobian=None):
                     "stable": a["stable"] & fp.converged,
                 }
             )
-            for i in range(4):
+            names = _state_names(fp.state)
+            for i in range(len(names)):
                 row[f"ev{i}_re"] = a["eigenvalues"][:, i].real
                 row[f"ev{i}_im"] = a["eigenvalues"][:, i].imag
                 row[f"ev{i}_abs"] = np.abs(a["eigenvalues"][:, i])
                 row[f"ev{i}_label"] = a["labels"][:, i].astype(str)
                 row[f"ev{i}_dominant"] = a["dominant_state"][:, i].astype(str)
-                for j, s in enumerate(STATE_NAMES):
+                for j, s in enumerate(names):
                     row[f"p{i}_{s}"] = a["participation"][:, i, j]
             rows.append((row, a))
         # follow branches along mass for each (stiffness, height) column of the batch
         table = pd.concat([r for r, _ in rows], ignore_index=True)
-        for b in range(4):
+        for b in range(len(names)):
             table[f"branch{b}_re"] = np.nan
             table[f"branch{b}_im"] = np.nan
         n = len(H)
@@ -109,7 +113,7 @@ def eigen_sweep_table(cfg, jacobian=None):
             R = np.array([a["right"][j] for _, a in rows])
             order = follow_branches(ev, R)
             idx = np.arange(len(masses)) * n + j
-            for b in range(4):
+            for b in range(len(names)):
                 vals = ev[np.arange(len(masses)), order[:, b]]
                 table.loc[idx, f"branch{b}_re"] = vals.real
                 table.loc[idx, f"branch{b}_im"] = vals.imag
@@ -118,6 +122,19 @@ def eigen_sweep_table(cfg, jacobian=None):
     return out.sort_values(["gain", "stiffness_level", "target_height", "ball_mass"], kind="stable").reset_index(
         drop=True
     )
+
+
+def _state_names(state):
+    """The names of a reduced state's columns: 4, or 6 under ``racket.flight: persist``."""
+    return STATE_NAMES if np.shape(state)[-1] == 4 else PERSIST_STATE_NAMES
+
+
+def _deviation_columns(state):
+    """``e`` [m] and ``e_rate`` [m/s] of a ``persist`` fixed point (MODEL 9 item 1); none
+    for the 4-state map, whose tables keep their columns."""
+    if np.shape(state)[-1] == 4:
+        return {}
+    return {"e": state[:, 4], "e_rate": state[:, 5]}
 
 
 def phase_plane_tables(cfg):
@@ -165,6 +182,7 @@ def phase_plane_tables(cfg):
                     "phi": fp.state[:, 1],
                     "dt": fp.state[:, 2],
                     "V": fp.state[:, 3],
+                    **_deviation_columns(fp.state),
                     "residual": fp.residual,
                     "reason": fp.reason.astype(str),
                 }
@@ -187,9 +205,10 @@ def eigen_attribution_table(sweep):
         One row per (stiffness_level, label, state).
     """
     ok = sweep[sweep.converged]
+    names = PERSIST_STATE_NAMES if "ev5_re" in sweep else STATE_NAMES
     parts = []
-    for i in range(4):
-        for s in STATE_NAMES:
+    for i in range(len(names)):
+        for s in names:
             parts.append(
                 pd.DataFrame(
                     {
