@@ -8,6 +8,7 @@ compiled map to one numba thread, so the numbers are per core; the compiled map'
 row runs on two threads.
 """
 
+import dataclasses
 import os
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -68,10 +69,18 @@ def main():
     runs = [("batched map, numpy", simulate_map, 1, N) for N in starts]
     runs += [("batched map, compiled", simulate_map_compiled, 1, N) for N in starts]
     runs += [("batched map, compiled", simulate_map_compiled, 2, 10**5)]
-    for name, engine, threads, N in runs:
+    runs = [(*run, p) for run in runs]
+    # racket.flight: persist (MODEL 9 item 1), k_f = K_low: the numpy map and its own kernel
+    persist = dataclasses.replace(p, racket_flight="persist", flight_stiffness=cfg["study"]["stiffness_low"])
+    simulate_map_compiled(*starts[1], K, persist, c)
+    runs += [
+        (f"persist map, {kind}", engine, 1, 10**5, persist)
+        for kind, engine in (("numpy", simulate_map), ("compiled", simulate_map_compiled))
+    ]
+    for name, engine, threads, N, params in runs:
         numba.set_num_threads(threads)
         # best_rate calls the lambda within this iteration; the defaults only pin the state for ruff (B023)
-        rate = best_rate(lambda engine=engine, s=starts[N]: engine(*s, K, p, c), N * K)
+        rate = best_rate(lambda engine=engine, s=starts[N], params=params: engine(*s, K, params, c), N * K)
         rows.append((f"{name}, N = {N}", N, threads, rate))
     numba.set_num_threads(1)
     ref = rows[0][3]

@@ -125,16 +125,45 @@ def test_persist_moves_the_ball_differently_from_reset():
     assert np.abs(arm.apex - kept.apex).max() > 1e-3
 
 
-def test_the_compiled_map_runs_persist_on_the_numpy_map():
-    cfg = load_config()
+@pytest.mark.numba
+@pytest.mark.parametrize("law", ARM_LAWS)
+@pytest.mark.parametrize("limit", ["none", "velocity"])
+def test_the_compiled_persist_map_is_the_numpy_map(law, limit):
+    """The persist kernel against the numpy map: every status, every field to round-off,
+    on parameters per row (both flight stiffnesses), starts that fail on the way
+    (a phase, a ball that never rises) and a row without a defined contact."""
+    cfg = load_config(overrides=[f"arm.law={law}"])
     rng = np.random.default_rng(9)
-    n = 20
-    p = persist(impact_parameters(cfg, arm_stiffness=rng.uniform(K_LOW, K_HIGH, n)), K_LOW)
-    c = control_parameters(cfg)
-    start = start_state(rng.uniform(0.03, 0.08, n), rng.uniform(0.1, 0.5, n), rng.uniform(2.8, 3.4, n), p.ball_radius)
-    ref, fast = simulate_map(*start, 30, p, c), simulate_map_compiled(*start, 30, p, c)
-    for name in ("amplitude", "apex", "x_r", "deviation", "status"):
-        np.testing.assert_array_equal(getattr(fast, name), getattr(ref, name), err_msg=name)
+    n = 300
+    p = impact_parameters(cfg, arm_stiffness=rng.uniform(K_LOW, K_HIGH, n), ball_mass=rng.uniform(0.01, 0.3, n))
+    p = persist(p, np.where(rng.random(n) < 0.5, K_LOW, p.arm_stiffness))
+    caps = {"none": {}, "velocity": {"velocity_cap": 0.9}}[limit]
+    c = dataclasses.replace(control_parameters(cfg, gain=rng.uniform(0.0, 0.2, n)), **caps)
+    A, xb, vb, xr = start_state(
+        rng.uniform(0.03, 0.08, n), rng.uniform(0.1, 0.5, n), rng.uniform(2.8, 3.4, n), p.ball_radius
+    )
+    A[0], vb[1] = 1e-4, -1.0  # a phase failure, a ball that does not rise
+    p = dataclasses.replace(p, ball_stiffness=np.where(np.arange(n) == 2, np.inf, p.ball_stiffness))  # no contact
+    ref, fast = simulate_map(A, xb, vb, xr, 40, p, c), simulate_map_compiled(A, xb, vb, xr, 40, p, c)
+    np.testing.assert_array_equal(fast.status, ref.status)
+    assert ref.status[0, 0] == st.PHASE and ref.status[1, 0] == st.NOT_RISING and ref.status[2, 0] == st.DIVERGED
+    assert (ref.status[:, -1] == st.OK).sum() >= 100
+    for name in (
+        "amplitude",
+        "phase",
+        "flight",
+        "omega",
+        "apex",
+        "x_b",
+        "x_r",
+        "v_b",
+        "v_r",
+        "deviation",
+        "deviation_rate",
+    ):
+        a, b = getattr(fast, name), getattr(ref, name)
+        np.testing.assert_array_equal(np.isnan(a), np.isnan(b), err_msg=name)
+        np.testing.assert_allclose(a, b, rtol=1e-11, atol=1e-13, err_msg=name)
 
 
 def test_an_unknown_racket_flight_is_refused_by_name():

@@ -139,6 +139,8 @@ WHAT_IF = {
     "impact={contact_time: 0.02}": SIMPLIFIED | MATSUOKA | VERSUS | CLAIMS | ALWAYS,
     # the simplified model's actuator limit (MODEL 9 item 4): every simplified stage, not the Matsuoka loop's
     "actuator={limit: amplitude, max: 0.3}": SIMPLIFIED | VERSUS | CLAIMS | ALWAYS,
+    # the racket in flight (MODEL 9 item 1): the simplified model's, not the Matsuoka loop's
+    "racket={mass: 1.0, flight: persist, flight_stiffness: low}": SIMPLIFIED | VERSUS | CLAIMS | ALWAYS,
     "fig3={bounces: 7}": FIG3 | CLAIMS | ALWAYS,
     "simulation={rtol: 1.0e-11}": FIG3 | MATSUOKA | VERSUS | CLAIMS | ALWAYS,
     "eigen_sweep={gains: [0.05, 0.3]}": EIGEN | BOUNDARIES | CLAIMS | ALWAYS,
@@ -162,7 +164,7 @@ WHAT_IF = {
 }
 # the what-if checks (rule claims_what_ifs, issue 14) rerun on the sections they compute with,
 # never on a verdict threshold
-WHAT_IF_SECTIONS = ("impact", "actuator", "eigen_sweep", "restitution", "sensitivity", "seed")
+WHAT_IF_SECTIONS = ("impact", "actuator", "racket", "eigen_sweep", "restitution", "sensitivity", "seed")
 WHAT_IF = {k: v | {"claims_what_ifs"} if k.split("=")[0] in WHAT_IF_SECTIONS else v for k, v in WHAT_IF.items()}
 # every physics or Monte Carlo section is read by a reading's tables (the claims' thresholds
 # and the readings' own overrides are above)

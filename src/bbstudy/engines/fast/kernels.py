@@ -916,13 +916,10 @@ def _map_row(
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
-def _map_batch(A0, xb0, vb0, xr0, index, P, ctrl, mu, V, W, cw, fw, forced, rw, rs, valid, bound, out, status):
-    """Runs ``i`` of the map with the parameter set ``index[i]`` (rows of ``P``: ``r, g, T``
-    and of the modes), ``ctrl[i]`` the gain, target height and the actuator's amplitude and
-    velocity caps; ``forced``, ``rw``, ``rs`` the arm law's racket forcing (``_map_row``);
-    ``out`` ``(9, N, K)``."""
-    U, N = P.shape[0], A0.shape[0]
-    # parameter-only factors of the propagator: e^{mu T} and the constant forcing's term
+def _contact_factors(P, mu, cw):
+    """The propagator's parameter-only factors per set (``P[u, 2]`` its contact time):
+    ``e^{mu T}`` and the constant forcing's term, ``(U, 4)`` each."""
+    U = P.shape[0]
     eT = np.empty((U, 4), dtype=np.complex128)
     ct = np.empty((U, 4), dtype=np.complex128)
     for u in nb.prange(U):
@@ -931,6 +928,17 @@ def _map_batch(A0, xb0, vb0, xr0, index, P, ctrl, mu, V, W, cw, fw, forced, rw, 
             mT = mu[u, m] * T
             eT[u, m] = _cexp(mT)
             ct[u, m] = _cmul(cw[u, m] * T, _expm1_over_x(mT))
+    return eT, ct
+
+
+@nb.njit(cache=True, parallel=True, error_model="numpy")
+def _map_batch(A0, xb0, vb0, xr0, index, P, ctrl, mu, V, W, cw, fw, forced, rw, rs, valid, bound, out, status):
+    """Runs ``i`` of the map with the parameter set ``index[i]`` (rows of ``P``: ``r, g, T``
+    and of the modes), ``ctrl[i]`` the gain, target height and the actuator's amplitude and
+    velocity caps; ``forced``, ``rw``, ``rs`` the arm law's racket forcing (``_map_row``);
+    ``out`` ``(9, N, K)``."""
+    N = A0.shape[0]
+    eT, ct = _contact_factors(P, mu, cw)
     for i in nb.prange(N):
         u = index[i]
         _map_row(
@@ -941,6 +949,202 @@ def _map_batch(A0, xb0, vb0, xr0, index, P, ctrl, mu, V, W, cw, fw, forced, rw, 
             P[u, 0],
             P[u, 1],
             P[u, 2],
+            ctrl[i, 0],
+            ctrl[i, 1],
+            ctrl[i, 2],
+            ctrl[i, 3],
+            valid[u],
+            mu[u],
+            V[u],
+            W[u],
+            eT[u],
+            ct[u],
+            fw[u],
+            forced,
+            rw[u],
+            rs[u],
+            bound,
+            out[:, i],
+            status[i],
+        )
+
+
+# The persist cycle (MODEL 9 item 1, bbstudy.engines.map._persistent_contact): the deviation
+# relaxes in flight, the contact starts where the ball meets x_u + e (Newton from dt), the
+# reference at the phase it has reached. Its own kernel, so the reset kernel keeps its bits
+# and its one signature; the same operations as numpy's where they matter (the contact), the
+# scalar relaxation and Newton as bbstudy.model.flight (agreement to round-off is tested).
+
+#: the persist map's output fields: the reset map's, then the deviation and its rate
+PERSIST_MAP_FIELDS = (*MAP_FIELDS, "deviation", "deviation_rate")
+_CONTACT_START_ITERATIONS = 40  # bbstudy.model.flight.CONTACT_START_ITERATIONS
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _relaxation(t, k, c, m):
+    """``(E_c, E_s, gamma, d)`` of :func:`bbstudy.model.flight.relaxation`, scalars."""
+    gamma = c / (2.0 * m)
+    d = k / m - gamma * gamma
+    w = np.sqrt(abs(d))
+    decay = np.exp(-gamma * t)
+    if d > 0:
+        return decay * np.cos(w * t), decay * np.sin(w * t) / w, gamma, d
+    if d < 0:
+        slow, fast = np.exp(-(gamma - w) * t), np.exp(-(gamma + w) * t)
+        return 0.5 * (slow + fast), 0.5 * (slow - fast) / w, gamma, d
+    return decay, decay * t, gamma, d
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _deviation(e0, r0, t, k, c, m):
+    """``(e, e')`` at ``t`` (:func:`bbstudy.model.flight.relaxed_deviation`)."""
+    E_c, E_s, gamma, d = _relaxation(t, k, c, m)
+    u1 = r0 + gamma * e0
+    return e0 * E_c + u1 * E_s, e0 * (-d * E_s - gamma * E_c) + u1 * (E_c - gamma * E_s)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _contact_start(height, vb, A, phase, omega, e0, r0, g, k, c, m, guess):
+    """:func:`bbstudy.model.flight.contact_start_time` for one row; NaN: none."""
+    t = guess
+    if not np.isfinite(t):
+        return np.nan
+    for _ in range(_CONTACT_START_ITERATIONS):
+        e, rate = _deviation(e0, r0, t, k, c, m)
+        theta = phase + omega * t
+        value = height + vb * t - 0.5 * g * t * t - A * np.sin(theta) - e
+        slope = vb - g * t - A * omega * np.cos(theta) - rate
+        step = value / slope
+        if not np.isfinite(step):
+            break
+        t = t - step
+        if abs(step) <= 4.0 * _EPS * abs(t):
+            break
+    else:
+        return np.nan
+    e, rate = _deviation(e0, r0, t, k, c, m)
+    slope = vb - g * t - A * omega * np.cos(phase + omega * t) - rate
+    if np.isfinite(t) and t > 0.0 and slope < 0.0:
+        return t
+    return np.nan
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _persist_map_row(
+    A,
+    xb,
+    vb,
+    xr,
+    r,
+    g,
+    T,
+    kf,
+    cr,
+    mr,
+    gain,
+    target,
+    acap,
+    vcap,
+    valid,
+    mu,
+    V,
+    W,
+    eT,
+    ct,
+    fw,
+    forced,
+    rw,
+    rs,
+    bound,
+    out,
+    status,
+):
+    """One run of the persist map into ``out`` ``(11, K)`` (:data:`PERSIST_MAP_FIELDS`) and
+    ``status``; arguments as :func:`_map_row`, with ``kf, cr, mr`` the arm in flight."""
+    K = status.shape[0]
+    vr, e, ed = np.nan, 0.0, 0.0  # the racket on its reference at the first release
+    for k in range(K):
+        ratio = (xr - e) / A  # eq. (7) through the reference, x_u = x_r - e
+        phase = np.arcsin(ratio) if abs(ratio) <= 1.0 else np.nan
+        disc = vb * vb + 2.0 * g * (xb - r)
+        flight = (vb + np.sqrt(disc)) / g
+        if not (disc >= 0.0 and flight > 0.0):
+            flight = np.nan
+        code = OK
+        if not (np.isfinite(A) and np.isfinite(vb)) or A <= 0 or abs(vb) > bound:
+            code = DIVERGED
+        elif np.isnan(phase):
+            code = PHASE
+        elif vb <= 0:
+            code = NOT_RISING
+        elif not flight > 0:
+            code = FLIGHT
+        omega = (_TWO_PI - phase) / flight
+        t_c = np.nan
+        if code == OK:
+            t_c = _contact_start(xb - r, vb, A, phase, omega, e, ed, g, kf, cr, mr, flight)
+            if np.isnan(t_c):
+                code = FLIGHT
+            elif not valid:
+                code = DIVERGED
+        if code != OK:
+            for j in range(k, K):
+                status[j] = code
+                for f in range(out.shape[0]):
+                    out[f, j] = np.nan
+            return
+        apex = xb + vb * vb / (2.0 * g)
+        A_next = _minimum(A + gain * (target - apex), acap)
+        if np.isfinite(vcap):
+            A_next = _minimum(A_next, vcap / omega)
+        e_c, r_c = _deviation(e, ed, t_c, kf, cr, mr)
+        theta = phase + omega * t_c - _TWO_PI
+        z0 = (r + e_c, e_c, vb - g * t_c - A * omega * np.cos(theta), r_c)
+        s, c = np.sin(omega * T), np.cos(omega * T)
+        cth, sth = np.cos(theta), np.sin(theta)
+        wwA = omega * omega * A
+        z_0 = z_1 = z_2 = z_3 = 0.0
+        for m in range(4):
+            q0 = W[m, 0] * z0[0]
+            for j in range(1, 4):
+                q0 = q0 + W[m, j] * z0[j]
+            i_sin = omega * eT[m] - mu[m] * s - omega * c
+            i_cos = _cmul(mu[m], eT[m]) - mu[m] * c + omega * s
+            forcing = _cdiv(cth * i_sin + sth * i_cos, _cmul(mu[m], mu[m]) + omega * omega)
+            q = _cmul(eT[m], q0) + ct[m] + _cmul(fw[m] * wwA, forcing)
+            if forced:
+                q = q + _cmul(rw[m] * ((omega * omega + rs) * A), forcing)
+            z_0 += _fma(V[0, m].real, q.real, -(V[0, m].imag * q.imag))
+            z_1 += _fma(V[1, m].real, q.real, -(V[1, m].imag * q.imag))
+            z_2 += _fma(V[2, m].real, q.real, -(V[2, m].imag * q.imag))
+            z_3 += _fma(V[3, m].real, q.real, -(V[3, m].imag * q.imag))
+        out[0, k], out[1, k], out[2, k], out[3, k], out[4, k] = A, phase, flight, omega, apex
+        out[5, k], out[6, k], out[7, k], out[8, k] = xb, xr, vb, vr
+        out[9, k], out[10, k] = e, ed
+        status[k] = OK
+        x_u, v_u = A * np.sin(omega * T + theta), A * omega * np.cos(omega * T + theta)
+        A, xb, xr, vb, vr, e, ed = A_next, x_u + z_0, x_u + z_1, v_u + z_2, v_u + z_3, z_1, z_3
+
+
+@nb.njit(cache=True, parallel=True, error_model="numpy")
+def _persist_map_batch(A0, xb0, vb0, xr0, index, P, ctrl, mu, V, W, cw, fw, forced, rw, rs, valid, bound, out, status):
+    """:func:`_map_batch` of the persist map: ``P`` rows ``r, g, T, k_f, c_r, m_r``,
+    ``out`` ``(11, N, K)``."""
+    N = A0.shape[0]
+    eT, ct = _contact_factors(P, mu, cw)
+    for i in nb.prange(N):
+        u = index[i]
+        _persist_map_row(
+            A0[i],
+            xb0[i],
+            vb0[i],
+            xr0[i],
+            P[u, 0],
+            P[u, 1],
+            P[u, 2],
+            P[u, 3],
+            P[u, 4],
+            P[u, 5],
             ctrl[i, 0],
             ctrl[i, 1],
             ctrl[i, 2],

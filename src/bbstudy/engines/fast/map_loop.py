@@ -3,7 +3,9 @@
 The same cycle, laws, contact propagator and status logic as
 :func:`bbstudy.engines.map.simulate_map` (the numpy reference, kept for checking), one
 run per row (``prange``). The contact's mode decomposition stays in numpy
-(:func:`bbstudy.model.contact.contact_modes`), once per distinct parameter set.
+(:func:`bbstudy.model.contact.contact_modes`), once per distinct parameter set. Under
+``racket.flight: persist`` (MODEL 9 item 1) the batch runs on its own kernel
+(:func:`.kernels._persist_map_batch`), the reset kernel keeping its bits and signature.
 """
 
 from __future__ import annotations
@@ -12,8 +14,8 @@ from dataclasses import fields
 
 import numpy as np
 
-from bbstudy.engines.fast.kernels import MAP_FIELDS, _map_batch
-from bbstudy.engines.map import DIVERGENCE_BOUND, MapRun, simulate_map
+from bbstudy.engines.fast.kernels import MAP_FIELDS, PERSIST_MAP_FIELDS, _map_batch, _persist_map_batch
+from bbstudy.engines.map import DIVERGENCE_BOUND, MapRun, racket_flight
 from bbstudy.model.contact import contact_modes
 from bbstudy.model.parameters import ImpactParameters
 
@@ -24,6 +26,8 @@ _BATCH_NAMES = ("arm_law", "racket_flight")
 
 #: the parameter table's columns read by the kernel (rows of P), besides the modes
 _KERNEL_PARAMS = ("ball_radius", "gravity", "contact_time")
+#: and by the persist kernel after them: the arm in flight (MODEL 9 item 1)
+_PERSIST_PARAMS = ("flight_stiffness", "arm_damping", "racket_mass")
 
 
 def map_parameter_sets(params, n):
@@ -95,10 +99,7 @@ def simulate_map_compiled(amplitude, x_b, v_b, x_r, n_bounces, params, control, 
     """
     if schedule is not None:
         raise NotImplementedError("simulate_map_compiled runs one parameter set per run: use simulate_map")
-    if params.racket_flight != "reset":
-        # the kernel is the reset cycle's; the deviation carried in flight (MODEL 9 item 1)
-        # runs on the numpy map, whose rows are as independent of their batch
-        return simulate_map(amplitude, x_b, v_b, x_r, n_bounces, params, control)
+    persist = racket_flight(params) == "persist"  # MODEL 9 item 1: its own kernel
     # Fresh writable C arrays of fixed dtypes, never views: numba types a read-only or
     # strided array apart, and would compile a second signature (warmup.warm_up compiles one).
     A = np.array(amplitude, float, ndmin=1).ravel()
@@ -109,7 +110,8 @@ def simulate_map_compiled(amplitude, x_b, v_b, x_r, n_bounces, params, control, 
     )
     sets, index = map_parameter_sets(params, N)
     modes = contact_modes(sets)
-    P = np.array(np.stack([getattr(sets, name) for name in _KERNEL_PARAMS], axis=-1), np.float64, order="C")
+    names = _KERNEL_PARAMS + (_PERSIST_PARAMS if persist else ())
+    P = np.array(np.stack([getattr(sets, name) for name in names], axis=-1), np.float64, order="C")
     ctrl = np.empty((N, 4))
     ctrl[:, 0] = np.broadcast_to(np.asarray(control.gain, float), (N,))
     ctrl[:, 1] = np.broadcast_to(np.asarray(control.target_height, float), (N,))
@@ -134,9 +136,10 @@ def simulate_map_compiled(amplitude, x_b, v_b, x_r, n_bounces, params, control, 
     if racket_forced:
         rw[:] = modes.racket_weights
         rs[:] = modes.racket_spring
-    out = np.empty((len(MAP_FIELDS), N, K))
+    fields_out = PERSIST_MAP_FIELDS if persist else MAP_FIELDS
+    out = np.empty((len(fields_out), N, K))
     status = np.empty((N, K), dtype=np.int8)
-    _map_batch(
+    (_persist_map_batch if persist else _map_batch)(
         A0,
         xb0,
         vb0,
@@ -157,4 +160,4 @@ def simulate_map_compiled(amplitude, x_b, v_b, x_r, n_bounces, params, control, 
         out,
         status,
     )
-    return MapRun(status=status, **{name: out[f] for f, name in enumerate(MAP_FIELDS)})
+    return MapRun(status=status, **{name: out[f] for f, name in enumerate(fields_out)})

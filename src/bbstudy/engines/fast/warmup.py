@@ -9,6 +9,7 @@ each, so compiling them for an empty batch compiles what every run uses.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import time
 from pathlib import Path
@@ -58,22 +59,25 @@ def warm_up() -> dict[str, Any]:
     p = np.ones(len(PARAM_NAMES))
     kernels._cpg_crossings(np.zeros(4), p, 0.0, 0.0, 0.0, 1e-11, 1e-12, np.empty(0), np.empty((0, 4)))
     kernels._cpg_zeta(np.zeros(4), np.zeros(1), p, 1e-11, 1e-12, np.empty(1))
-    # the map's kernel, through its entry point (one signature), on an empty batch
-    simulate_map_compiled(
-        np.zeros(0),
-        np.zeros(0),
-        np.zeros(0),
-        np.zeros(0),
-        1,
-        _UNIT_IMPACT,
-        ControlParameters(gain=0.0, target_height=0.0),
-    )
+    # the map's kernels (reset, persist), through their entry point (one signature each),
+    # on an empty batch
+    for impact in (_UNIT_IMPACT, dataclasses.replace(_UNIT_IMPACT, racket_flight="persist", flight_stiffness=1.0)):
+        simulate_map_compiled(
+            np.zeros(0),
+            np.zeros(0),
+            np.zeros(0),
+            np.zeros(0),
+            1,
+            impact,
+            ControlParameters(gain=0.0, target_height=0.0),
+        )
     compiled = (
         kernels._run_batch,
         kernels._warm_generator,
         kernels._cpg_crossings,
         kernels._cpg_zeta,
         kernels._map_batch,
+        kernels._persist_map_batch,
     )
     hits = sum(sum(k.stats.cache_hits.values()) for k in compiled)
     misses = sum(sum(k.stats.cache_misses.values()) for k in compiled)
