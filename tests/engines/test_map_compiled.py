@@ -11,15 +11,15 @@ import pytest
 
 from bbstudy.config import load_config
 from bbstudy.engines.fast import simulate_map_compiled
-from bbstudy.engines.map import MapRun, simulate_map, start_state
+from bbstudy.engines.map import PERSIST_ONLY, MapRun, simulate_map, start_state
 from bbstudy.model import status as st
 from bbstudy.model.contact import contact_defined
 from bbstudy.model.parameters import ControlParameters, control_parameters, impact_parameters
 
 pytestmark = pytest.mark.numba
 
-# the reset cycle's fields (the deviation's are persist's, which the kernel hands to numpy)
-FIELDS = [f.name for f in fields(MapRun) if f.name != "status" and not f.name.startswith("deviation")]
+# the reset cycle's fields (persist's own are tested in tests/model/test_racket_flight.py)
+FIELDS = [f.name for f in fields(MapRun) if f.name != "status" and f.name not in PERSIST_ONLY]
 
 try:  # numpy's complex multiply runs its FMA loop (x86-64-v3): the engines agree to the bit
     from numpy._core._multiarray_umath import __cpu_features__ as _CPU

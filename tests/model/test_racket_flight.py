@@ -21,7 +21,7 @@ from bbstudy.config.calibration import calibration_fingerprint
 from bbstudy.config.readings import apply_reading
 from bbstudy.config.stages import recomputed_tables, stage_slice
 from bbstudy.engines.fast import simulate_map_compiled
-from bbstudy.engines.map import contact_cycle, reduced_map, simulate_map, start_state
+from bbstudy.engines.map import PERSIST_ONLY, contact_cycle, reduced_map, simulate_map, start_state
 from bbstudy.engines.ode import simulate_continuous
 from bbstudy.model import status as st
 from bbstudy.model.contact import ARM_LAWS
@@ -30,9 +30,17 @@ from bbstudy.model.flight import RACKET_FLIGHTS, contact_start_time, relaxed_dev
 from bbstudy.model.matsuoka import matsuoka_impact
 from bbstudy.model.parameters import control_parameters, impact_parameters, swept_impact_parameters
 from bbstudy.model.racket import PersistentSinusoidRacket, SinusoidRacket, sinusoid_racket
+from bbstudy.studies.actuator import resolve_actuator
+from bbstudy.studies.experiments import map_bounce_table, ode_bounce_table
 from bbstudy.studies.sweeps import eigen_attribution_table, eigen_sweep_table
 
 K_LOW, K_HIGH = 25.0, 1025.0
+
+try:  # numpy's SIMD dispatch: FMA in its complex products (as tests/engines/test_map_compiled.py)
+    from numpy._core._multiarray_umath import __cpu_features__ as _CPU
+except ImportError:  # pragma: no cover - numpy < 2
+    _CPU = {}
+NUMPY_FMA = bool(_CPU.get("AVX2") and _CPU.get("FMA3"))
 
 
 def persist(p, flight_stiffness):
@@ -148,22 +156,49 @@ def test_the_compiled_persist_map_is_the_numpy_map(law, limit):
     np.testing.assert_array_equal(fast.status, ref.status)
     assert ref.status[0, 0] == st.PHASE and ref.status[1, 0] == st.NOT_RISING and ref.status[2, 0] == st.DIVERGED
     assert (ref.status[:, -1] == st.OK).sum() >= 100
-    for name in (
-        "amplitude",
-        "phase",
-        "flight",
-        "omega",
-        "apex",
-        "x_b",
-        "x_r",
-        "v_b",
-        "v_r",
-        "deviation",
-        "deviation_rate",
-    ):
+    names = ("amplitude", "phase", "flight", "omega", "apex", "x_b", "x_r", "v_b", "v_r", *PERSIST_ONLY)
+    for name in names:
         a, b = getattr(fast, name), getattr(ref, name)
         np.testing.assert_array_equal(np.isnan(a), np.isnan(b), err_msg=name)
         np.testing.assert_allclose(a, b, rtol=1e-11, atol=1e-13, err_msg=name)
+    if NUMPY_FMA:  # numpy's operations in its order: its bits on a CPU with FMA (as the reset kernel)
+        for name in names:
+            np.testing.assert_array_equal(getattr(fast, name), getattr(ref, name), err_msg=name)
+
+
+def test_persist_without_a_flight_stiffness_is_refused_by_name():
+    p = dataclasses.replace(impact_parameters(load_config()), racket_flight="persist")  # k_f NaN
+    c = control_parameters(load_config())
+    start = start_state([0.05], [0.3], [3.0], p.ball_radius)
+    for call in (
+        lambda: simulate_map(*start, 5, p, c),
+        lambda: simulate_map_compiled(*start, 5, p, c),
+        lambda: reduced_map(np.ones((2, 6)), p, c),
+        lambda: sinusoid_racket(0.05, c, p),
+    ):
+        with pytest.raises(ValueError, match=r"racket.flight 'persist' needs flight_stiffness"):
+            call()
+
+
+def test_the_fig3_tables_measure_persist_s_flight_as_the_simulator_does():
+    """The map's bounce table takes its flight (and times) from the contact's start, not
+    the period law's dt, as the simulator measures it."""
+    cfg = apply_reading(load_config(overrides=["simulation.contact_end=fixed"]), "persist_low")
+    starts = cfg["fig3"]["starts"]
+    mapped, (ode, _) = map_bounce_table(cfg, starts, 20), ode_bounce_table(cfg, starts, 20)
+    for name in ("flight", "t", "apex"):
+        np.testing.assert_allclose(mapped[name], ode[name], rtol=0, atol=1e-7, err_msg=name)
+    p, c = impact_parameters(cfg), control_parameters(cfg)
+    run = simulate_map(*start_state([0.05], [0.3], [3.0], p.ball_radius), 20, p, c)
+    assert np.abs(run.contact_start - run.flight)[0, :-1].max() > 1e-5  # the two differ under persist
+
+
+@pytest.mark.parametrize("cap", ["cap_amplitude_2m", "cap_velocity_2m"])
+def test_a_computed_cap_under_persist_comes_from_persist_s_fixed_point(cap):
+    cfg = apply_reading(load_config(overrides=["racket.flight=persist", "racket.flight_stiffness=low"]), cap)
+    value = resolve_actuator(cfg)["actuator"]["max"]
+    reset = resolve_actuator(apply_reading(load_config(), cap))["actuator"]["max"]
+    assert value > 0 and abs(value - reset) > 1e-6
 
 
 def test_an_unknown_racket_flight_is_refused_by_name():
@@ -217,7 +252,7 @@ def test_persist_tends_to_reset_as_the_flight_stiffness_grows():
         gaps.append(abs(cyc.v_b[0] - ref.v_b[0]) + abs(cyc.x_r[0] - ref.x_r[0]))
     assert np.all(np.diff(left) < 0) and left[-1] < 1e-12
     assert gaps[-1] < 1e-9 < gaps[0]
-    assert np.isfinite(reset.v_b).all()
+    assert abs(cyc.v_b[0] - reset.v_b[0]) > 1e-3  # reset's own damping is another contact
 
 
 # ----------------------------------------------- symbolic map, fixed points, eigen
@@ -261,6 +296,12 @@ def test_the_6_state_symbolic_map_and_jacobian(symbolic_map, law, limit):
     assert good.sum() >= 40
     err = np.linalg.norm(J[good] - J_fd[good], axis=(1, 2)) / np.linalg.norm(J_fd[good], axis=(1, 2))
     assert err.max() <= 1e-6
+    # entry by entry too (the deviation's columns are millimetres, which a norm would hide),
+    # where the next phase's asin is far from its branch point and central differences are
+    # accurate to that level
+    fine = good & (np.abs(np.sin(ref[:, 1])) < 0.9)
+    assert fine.sum() >= 40
+    assert (np.abs(J[fine] - J_fd[fine]) <= 1e-6 * np.maximum(1.0, np.abs(J_fd[fine])) + 1e-7).all()
     _, J2, code2 = symbolic_map.map_and_jacobian(X, p, c)
     np.testing.assert_array_equal(code2, code)
     np.testing.assert_allclose(J2[ok], J[ok], rtol=1e-12, atol=1e-12)  # another CSE of the same expressions

@@ -21,6 +21,9 @@ from bbstudy.model.control import (
 )
 from bbstudy.model.flight import RACKET_FLIGHTS, contact_start_time, relaxed_deviation
 
+#: the fields of :class:`MapRun` that only ``racket.flight: persist`` fills
+PERSIST_ONLY = ("deviation", "deviation_rate", "contact_start")
+
 #: above this size [m or m/s] a state is taken as diverged
 DIVERGENCE_BOUND = 1.0e3
 
@@ -48,9 +51,12 @@ class CycleResult:
 
 
 def racket_flight(params):
-    """``params.racket_flight``, checked against :data:`bbstudy.model.flight.RACKET_FLIGHTS`."""
+    """``params.racket_flight``, checked against :data:`bbstudy.model.flight.RACKET_FLIGHTS`;
+    ``persist`` needs a flight stiffness ``k_f`` (``ImpactParameters.flight_stiffness``)."""
     if params.racket_flight not in RACKET_FLIGHTS:
         raise ValueError(f"racket.flight {params.racket_flight!r} is not one of {RACKET_FLIGHTS}")
+    if params.racket_flight == "persist" and np.isnan(np.asarray(params.flight_stiffness, float)).any():
+        raise ValueError("racket.flight 'persist' needs flight_stiffness, k_f [N/m], not NaN")
     return params.racket_flight
 
 
@@ -159,7 +165,8 @@ class MapRun:
     ``status`` is the code of the row (:mod:`bbstudy.model.status`), sticky after a failure.
     Under ``persist`` (MODEL 9 item 1) also ``deviation`` ``e`` [m] and ``deviation_rate``
     ``e'`` [m/s] at the end of contact ``k`` (``phase`` is then the reference's, through
-    ``x_u = x_r - e``), else None.
+    ``x_u = x_r - e``) and ``contact_start`` [s], the flight's measured length (``flight``
+    stays the period law's ``dt``, which under ``reset`` is the same), else None.
     """
 
     amplitude: np.ndarray
@@ -174,6 +181,7 @@ class MapRun:
     status: np.ndarray
     deviation: np.ndarray | None = None
     deviation_rate: np.ndarray | None = None
+    contact_start: np.ndarray | None = None
 
     @property
     def final_status(self):
@@ -266,7 +274,7 @@ def simulate_map(amplitude, x_b, v_b, x_r, n_bounces, params, control, schedule=
     persist = racket_flight(params) == "persist"
     if persist:
         dev = tuple(np.broadcast_to(np.asarray(d, float), A.shape).copy() for d in (deviation or (0.0, 0.0)))
-    names = [n for n in MapRun.__dataclass_fields__ if n != "status" and (persist or not n.startswith("deviation"))]
+    names = [n for n in MapRun.__dataclass_fields__ if n != "status" and (persist or n not in PERSIST_ONLY)]
     out = {name: np.full((N, K), np.nan) for name in names}
     status = np.zeros((N, K), dtype=np.int8)
     code_now = np.zeros(N, dtype=np.int8)
@@ -292,7 +300,7 @@ def simulate_map(amplitude, x_b, v_b, x_r, n_bounces, params, control, schedule=
             ("v_r", vr),
         ]
         if persist:
-            rows += [("deviation", dev[0]), ("deviation_rate", dev[1])]
+            rows += [("deviation", dev[0]), ("deviation_rate", dev[1]), ("contact_start", cycle.contact_start)]
         for name, value in rows:
             out[name][:, k] = np.where(alive, value, np.nan)
         status[:, k] = code_now
@@ -346,9 +354,10 @@ def reduced_map(state, params, control, modes=None):
         phi_next = racket_phase(x_u_next, cycle.amplitude_next)
         # reduced coordinates: the ball leaves at its radius, x_b - r = x_r (eq. 12)
         dt_next = flight_time(cycle.x_r, cycle.v_b, params.gravity)
-        code = _undefined_contact(classify_cycle(phi, dt, A, v), modes)
-        if persist:
+        code = classify_cycle(phi, dt, A, v)
+        if persist:  # no contact found, before an undefined contact (as map_step)
             code = np.where((code == st.OK) & np.isnan(cycle.contact_start), st.FLIGHT, code)
+        code = _undefined_contact(code, modes)
         next_code = classify_cycle(phi_next, dt_next, cycle.amplitude_next, cycle.v_b)
     code = np.where(code != st.OK, code, next_code).astype(np.int8)
     columns = [cycle.amplitude_next, phi_next, dt_next, cycle.v_b]

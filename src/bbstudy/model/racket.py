@@ -185,6 +185,8 @@ def sinusoid_racket(amplitude, control, params):
     if params.racket_flight == "reset":
         return SinusoidRacket(amplitude, control, params.gravity, params.ball_radius)
     if params.racket_flight == "persist":
+        if np.isnan(float(params.flight_stiffness)):
+            raise ValueError("racket.flight 'persist' needs flight_stiffness, k_f [N/m], not NaN")
         return PersistentSinusoidRacket(
             amplitude,
             control,

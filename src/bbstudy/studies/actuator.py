@@ -31,7 +31,7 @@ def needed_cap(cfg: Mapping, limit: str, height: float) -> float:
     fp = solve_fixed_points(params, ControlParameters(gain=cfg["control"]["gain"], target_height=float(height)))
     if not fp.converged[0]:
         raise ValueError(f"K_low has no fixed point at h_p = {height} m ({fp.reason[0]}): no cap to compute")
-    A, phi, dt, _ = fp.state[0]
+    A, phi, dt = fp.state[0][:3]  # (and under racket.flight: persist the deviation after V)
     return float(A) if limit == "amplitude" else float(A * period_law(phi, dt))
 
 

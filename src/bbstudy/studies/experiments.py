@@ -79,8 +79,11 @@ def map_bounce_table(cfg, starts, bounces, gain=None, arm_stiffness=None):
     )
     run = simulate_map(A, xb, vb, xr, bounces, p, c)
     n, K = run.amplitude.shape
+    # the flight to the next contact, as the simulator measures it: the period law's dt,
+    # or under racket.flight: persist the contact's start (MODEL 9 item 1)
+    flight = run.flight if run.contact_start is None else run.contact_start
     # time of each end of contact: cumulative flight + contact
-    t = np.concatenate([np.zeros((n, 1)), np.cumsum(run.flight + p.contact_time, axis=1)[:, :-1]], axis=1)
+    t = np.concatenate([np.zeros((n, 1)), np.cumsum(flight + p.contact_time, axis=1)[:, :-1]], axis=1)
     frame = pd.DataFrame(
         {
             "run_id": np.repeat([_run_id(c.gain, i, "map") for i in range(n)], K),
@@ -93,7 +96,7 @@ def map_bounce_table(cfg, starts, bounces, gain=None, arm_stiffness=None):
             "amplitude": run.amplitude.ravel(),
             "phase": run.phase.ravel(),
             "omega": run.omega.ravel(),
-            "flight": run.flight.ravel(),
+            "flight": flight.ravel(),
             "apex": run.apex.ravel(),
             "x_b": run.x_b.ravel(),
             "x_r": run.x_r.ravel(),

@@ -11,15 +11,19 @@ from bbstudy.analysis.fixed_point import solve_fixed_points
 from bbstudy.analysis.floquet import floquet_analysis
 from bbstudy.engines.fast import NY
 from bbstudy.model.matsuoka import matsuoka_impact, matsuoka_parameters
-from bbstudy.model.parameters import control_parameters, impact_parameters
+from bbstudy.model.parameters import ControlParameters
 from bbstudy.studies.grids import linear_grid, random_releases, stiffness_levels
 
 
 def simplified_eigenvalues(cfg, arm_stiffness, ball_mass, target_height, gain=None):
-    """Reduced-map eigenvalues of the simplified model (MODEL 5) at the same point."""
+    """Reduced-map eigenvalues of the simplified model (MODEL 5) at the same point, with the
+    Matsuoka loop's physics (:func:`bbstudy.model.matsuoka.matsuoka_impact`: MODEL 9's
+    simplified-only options left at their defaults, no actuator cap), which is all the
+    Floquet stage's config slice holds (``bbstudy.config.stages``)."""
 
-    p = impact_parameters(cfg, arm_stiffness=arm_stiffness, ball_mass=ball_mass)
-    c = control_parameters(cfg, gain=gain, target_height=target_height)
+    p = matsuoka_impact(cfg, arm_stiffness=arm_stiffness, ball_mass=ball_mass)
+    gain = cfg["control"]["gain"] if gain is None else gain
+    c = ControlParameters(gain=gain, target_height=target_height)
     fp = solve_fixed_points(p, c)
     if not fp.converged[0]:
         return None

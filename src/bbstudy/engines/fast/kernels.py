@@ -975,8 +975,9 @@ def _map_batch(A0, xb0, vb0, xr0, index, P, ctrl, mu, V, W, cw, fw, forced, rw, 
 # and its one signature; the same operations as numpy's where they matter (the contact), the
 # scalar relaxation and Newton as bbstudy.model.flight (agreement to round-off is tested).
 
-#: the persist map's output fields: the reset map's, then the deviation and its rate
-PERSIST_MAP_FIELDS = (*MAP_FIELDS, "deviation", "deviation_rate")
+#: the persist map's output fields: the reset map's, then the deviation, its rate and the
+#: flight's measured length (bbstudy.engines.map.PERSIST_ONLY)
+PERSIST_MAP_FIELDS = (*MAP_FIELDS, "deviation", "deviation_rate", "contact_start")
 _CONTACT_START_ITERATIONS = 40  # bbstudy.model.flight.CONTACT_START_ITERATIONS
 
 
@@ -1059,7 +1060,7 @@ def _persist_map_row(
     out,
     status,
 ):
-    """One run of the persist map into ``out`` ``(11, K)`` (:data:`PERSIST_MAP_FIELDS`) and
+    """One run of the persist map into ``out`` ``(12, K)`` (:data:`PERSIST_MAP_FIELDS`) and
     ``status``; arguments as :func:`_map_row`, with ``kf, cr, mr`` the arm in flight."""
     K = status.shape[0]
     vr, e, ed = np.nan, 0.0, 0.0  # the racket on its reference at the first release
@@ -1120,7 +1121,7 @@ def _persist_map_row(
             z_3 += _fma(V[3, m].real, q.real, -(V[3, m].imag * q.imag))
         out[0, k], out[1, k], out[2, k], out[3, k], out[4, k] = A, phase, flight, omega, apex
         out[5, k], out[6, k], out[7, k], out[8, k] = xb, xr, vb, vr
-        out[9, k], out[10, k] = e, ed
+        out[9, k], out[10, k], out[11, k] = e, ed, t_c
         status[k] = OK
         x_u, v_u = A * np.sin(omega * T + theta), A * omega * np.cos(omega * T + theta)
         A, xb, xr, vb, vr, e, ed = A_next, x_u + z_0, x_u + z_1, v_u + z_2, v_u + z_3, z_1, z_3
@@ -1129,7 +1130,7 @@ def _persist_map_row(
 @nb.njit(cache=True, parallel=True, error_model="numpy")
 def _persist_map_batch(A0, xb0, vb0, xr0, index, P, ctrl, mu, V, W, cw, fw, forced, rw, rs, valid, bound, out, status):
     """:func:`_map_batch` of the persist map: ``P`` rows ``r, g, T, k_f, c_r, m_r``,
-    ``out`` ``(11, N, K)``."""
+    ``out`` ``(12, N, K)``."""
     N = A0.shape[0]
     eT, ct = _contact_factors(P, mu, cw)
     for i in nb.prange(N):
