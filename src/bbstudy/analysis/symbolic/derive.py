@@ -424,7 +424,10 @@ def _pack(outs, shape):
             serial["definitions"] = [[sym.name, sp.srepr(e)] for sym, e in ex["definitions"]]
             serial_persist[suffix] = serial
             continue
-        serial["jacobian"] = [[sp.srepr(J[i, j]) for j in range(n)] for i in range(n)]
+        if not racket_forced and limit == "none":  # the one SymbolicMap.expressions() reads back
+            # (the other variants' Jacobians are in the module; srepr of each took a third
+            # of the generation, for text nothing reads)
+            serial["jacobian"] = [[sp.srepr(J[i, j]) for j in range(n)] for i in range(n)]
         (serial_forced if racket_forced else serial_limits)[limit] = serial
     m, J, eoc = (serial_limits["none"][k] for k in ("map", "jacobian", "end_of_contact"))
     module_text = header + "\n\n".join(blocks)
