@@ -11,10 +11,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bbstudy.engines.map import racket_flight, reduced_map
+from bbstudy.engines.map import reduced_map
 from bbstudy.model import status as st
 from bbstudy.model.contact import contact_modes
 from bbstudy.model.control import period_law, saturated
+from bbstudy.model.flight import racket_flight
 
 #: the residual every fixed point must reach, in every map coordinate
 RESIDUAL_TOLERANCE = 1e-12
@@ -145,8 +146,9 @@ def _persistent_fixed_points(params, control, guess, max_iter, modes):
     Newton on all six coordinates of ``f(C) - C``, from the ``reset`` fixed point (the
     same parameters, caps and ``guess``) with the deviation one persist cycle from it
     leaves at the end of contact."""
-    reset = solve_fixed_points(dataclasses.replace(params, racket_flight="reset"), control, guess, max_iter)
+    # the contact's modes do not depend on the flight: one decomposition serves both solves
     modes = modes if modes is not None else contact_modes(params)
+    reset = solve_fixed_points(dataclasses.replace(params, racket_flight="reset"), control, guess, max_iter, modes)
     N = reset.state.shape[0]
     x = np.concatenate([reset.state, np.zeros((N, 2))], axis=1)
     x[:, 4:] = reduced_map(x, params, control, modes)[0][:, 4:]

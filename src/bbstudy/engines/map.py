@@ -19,7 +19,7 @@ from bbstudy.model.control import (
     racket_phase,
     saturated,
 )
-from bbstudy.model.flight import RACKET_FLIGHTS, contact_start_time, relaxed_deviation
+from bbstudy.model.flight import contact_start_time, racket_flight, relaxed_deviation
 
 #: the fields of :class:`MapRun` that only ``racket.flight: persist`` fills
 PERSIST_ONLY = ("deviation", "deviation_rate", "contact_start")
@@ -48,16 +48,6 @@ class CycleResult:
     deviation: np.ndarray | None = None
     deviation_rate: np.ndarray | None = None
     contact_start: np.ndarray | None = None
-
-
-def racket_flight(params):
-    """``params.racket_flight``, checked against :data:`bbstudy.model.flight.RACKET_FLIGHTS`;
-    ``persist`` needs a flight stiffness ``k_f`` (``ImpactParameters.flight_stiffness``)."""
-    if params.racket_flight not in RACKET_FLIGHTS:
-        raise ValueError(f"racket.flight {params.racket_flight!r} is not one of {RACKET_FLIGHTS}")
-    if params.racket_flight == "persist" and np.isnan(np.asarray(params.flight_stiffness, float)).any():
-        raise ValueError("racket.flight 'persist' needs flight_stiffness, k_f [N/m], not NaN")
-    return params.racket_flight
 
 
 def contact_cycle(amplitude, phase, flight, x_b, v_b, params, control, modes=None, deviation=None):

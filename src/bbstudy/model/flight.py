@@ -14,6 +14,7 @@ __all__ = [
     "FLIGHT_STIFFNESS_RULES",
     "RACKET_FLIGHTS",
     "contact_start_time",
+    "racket_flight",
     "relaxation",
     "relaxed_deviation",
 ]
@@ -28,6 +29,16 @@ FLIGHT_STIFFNESS_RULES = ("arm", "low")
 
 #: Newton steps of :func:`contact_start_time` at most (it converges in 3-5 from ``dt``)
 CONTACT_START_ITERATIONS = 40
+
+
+def racket_flight(params):
+    """``params.racket_flight``, checked against :data:`RACKET_FLIGHTS`; ``persist`` needs a
+    flight stiffness ``k_f`` (``ImpactParameters.flight_stiffness``)."""
+    if params.racket_flight not in RACKET_FLIGHTS:
+        raise ValueError(f"racket.flight {params.racket_flight!r} is not one of {RACKET_FLIGHTS}")
+    if params.racket_flight == "persist" and np.isnan(np.asarray(params.flight_stiffness, float)).any():
+        raise ValueError("racket.flight 'persist' needs flight_stiffness, k_f [N/m], not NaN")
+    return params.racket_flight
 
 
 def relaxation(t, stiffness, damping, mass):

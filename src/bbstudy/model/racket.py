@@ -11,7 +11,7 @@ import numpy as np
 
 from bbstudy.model import status as st
 from bbstudy.model.control import amplitude_law, flight_time, period_law, racket_phase, saturated
-from bbstudy.model.flight import RACKET_FLIGHTS
+from bbstudy.model.flight import racket_flight
 
 
 class RacketReference(Protocol):
@@ -182,18 +182,14 @@ def sinusoid_racket(amplitude, control, params):
     """The simplified model's racket reference for ``params.racket_flight`` (MODEL 9 item 1):
     :class:`SinusoidRacket` (``reset``) or :class:`PersistentSinusoidRacket` (``persist``,
     with ``k_f = params.flight_stiffness`` and ``c_r``, ``m_r``)."""
-    if params.racket_flight == "reset":
+    if racket_flight(params) == "reset":
         return SinusoidRacket(amplitude, control, params.gravity, params.ball_radius)
-    if params.racket_flight == "persist":
-        if np.isnan(float(params.flight_stiffness)):
-            raise ValueError("racket.flight 'persist' needs flight_stiffness, k_f [N/m], not NaN")
-        return PersistentSinusoidRacket(
-            amplitude,
-            control,
-            params.gravity,
-            params.ball_radius,
-            params.flight_stiffness,
-            params.arm_damping,
-            params.racket_mass,
-        )
-    raise ValueError(f"racket.flight {params.racket_flight!r} is not one of {RACKET_FLIGHTS}")
+    return PersistentSinusoidRacket(
+        amplitude,
+        control,
+        params.gravity,
+        params.ball_radius,
+        params.flight_stiffness,
+        params.arm_damping,
+        params.racket_mass,
+    )

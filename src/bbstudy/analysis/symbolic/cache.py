@@ -31,12 +31,12 @@ from bbstudy.analysis.symbolic.derive import (
     structure_hash,
     variant_suffix,
 )
-from bbstudy.engines.map import classify_cycle, racket_flight
+from bbstudy.engines.map import classify_cycle
 from bbstudy.io.atomic import atomic_output
 from bbstudy.model import status as st
 from bbstudy.model.contact import contact_modes
 from bbstudy.model.control import flight_time, period_law, racket_phase
-from bbstudy.model.flight import contact_start_time, relaxation
+from bbstudy.model.flight import contact_start_time, racket_flight, relaxation
 
 EXPRESSIONS_FILE = "expressions.srepr.json"
 MANIFEST_FILE = "manifest.json"

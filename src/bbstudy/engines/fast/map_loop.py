@@ -15,8 +15,9 @@ from dataclasses import fields
 import numpy as np
 
 from bbstudy.engines.fast.kernels import MAP_FIELDS, PERSIST_MAP_FIELDS, _map_batch, _persist_map_batch
-from bbstudy.engines.map import DIVERGENCE_BOUND, MapRun, racket_flight
+from bbstudy.engines.map import DIVERGENCE_BOUND, MapRun
 from bbstudy.model.contact import contact_modes
+from bbstudy.model.flight import racket_flight
 from bbstudy.model.parameters import ImpactParameters
 
 __all__ = ["map_parameter_sets", "simulate_map_compiled"]
