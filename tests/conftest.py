@@ -1,5 +1,6 @@
 """Shared fixtures: the default config, the symbolic map, one smoke run of a copy of
-the repository; and the test groups of `make test`'s two workers (pytest-xdist)."""
+the repository, the numba kernels compiled once; and the test groups of `make test`'s
+two workers (pytest-xdist)."""
 
 import sys
 import time
@@ -46,6 +47,28 @@ def smoke_session(tmp_path_factory):
 def smoke_checkout(smoke_session):
     """The folder of :func:`smoke_session`."""
     return smoke_session[0]
+
+
+@pytest.fixture(scope="session")
+def compiled_kernels(tmp_path_factory):
+    """Every kernel of bbstudy.engines.fast compiled into this session's numba cache (or
+    loaded from it), once, before the first test marked ``numba``: under a lock that
+    both workers share, so that one compiles (about 40 s on an empty cache) and the
+    other then loads, as do the commands the tests start, instead of each compiling the
+    kernels it runs, side by side."""
+    import fcntl  # POSIX, as the DAG tests' /proc
+
+    from bbstudy.engines.fast.warmup import warm_up
+
+    with (tmp_path_factory.getbasetemp().parent / "numba-warm-up.lock").open("a") as lock:
+        fcntl.flock(lock.fileno(), fcntl.LOCK_EX)
+        return warm_up()
+
+
+@pytest.fixture(autouse=True)
+def _numba_tests_start_compiled(request):
+    if request.node.get_closest_marker("numba"):
+        request.getfixturevalue("compiled_kernels")
 
 
 #: tests that must share one xdist worker: a session fixture too costly to build twice

@@ -10,6 +10,7 @@ import pytest
 import sympy
 
 from bbstudy.analysis import symbolic
+from bbstudy.analysis.symbolic import cache as symbolic_cache
 from bbstudy.engines.map import reduced_map
 from bbstudy.model import status as st
 from bbstudy.model.contact import contact_modes
@@ -20,9 +21,9 @@ G = 9.81
 
 
 @pytest.fixture(scope="module")
-def sym(tmp_path_factory):
-    """Generated once for the module, in a fresh cache directory."""
-    return symbolic.generate(tmp_path_factory.mktemp("symbolic-cache"))
+def sym(symbolic_map):
+    """The session's map (tests/conftest.py), generated in a fresh cache directory."""
+    return symbolic_map
 
 
 def _params(rng, n=None):
@@ -235,13 +236,34 @@ def test_structure_hash_ignores_numbers_but_follows_the_version(sym, monkeypatch
     assert symbolic.structure_hash() != sym.structure_hash
 
 
-def _check_regenerated(root, directory, sym, match):
+@pytest.fixture
+def emitted(sym, monkeypatch):
+    """The damage tests' regeneration emits the texts the module fixture's generation
+    wrote, not sympy's derivation again (10 s each): what they check is the detection,
+    the rewrite and the reload. test_missing_manifest_and_force regenerates for real,
+    and checks that the derivation gives those bytes again. Returns the structure hashes
+    emitted."""
+    texts = tuple(
+        (sym.path / name).read_bytes().decode("utf-8") for name in (symbolic.MODULE_FILE, symbolic.EXPRESSIONS_FILE)
+    )
+    calls = []
+
+    def emit(structure_hash):
+        calls.append(structure_hash)
+        return texts
+
+    monkeypatch.setattr(symbolic_cache, "_emit_module", emit)
+    return calls
+
+
+def _check_regenerated(root, directory, sym, match, emitted):
     with pytest.warns(symbolic.SymbolicCacheWarning, match=match):
         fresh = symbolic.generate(root)
     assert fresh.regenerated is True
+    assert emitted == [sym.structure_hash]  # regenerated once, for the right structure
     assert fresh.path == directory
-    original = (sym.path / symbolic.MODULE_FILE).read_bytes()
-    assert (directory / symbolic.MODULE_FILE).read_bytes() == original
+    for name in (symbolic.MODULE_FILE, symbolic.EXPRESSIONS_FILE):
+        assert (directory / name).read_bytes() == (sym.path / name).read_bytes(), name
     assert symbolic.generate(root).regenerated is False
     rng = np.random.default_rng(2)
     p, c = _params(rng, 50)
@@ -249,24 +271,24 @@ def _check_regenerated(root, directory, sym, match):
     np.testing.assert_array_equal(fresh.map(X, p, c), sym.map(X, p, c))
 
 
-def test_garbage_appended_to_the_module_is_detected(sym, tmp_path):
+def test_garbage_appended_to_the_module_is_detected(sym, tmp_path, emitted):
     root, directory = _copy_cache(sym, tmp_path)
     with (directory / symbolic.MODULE_FILE).open("a") as fh:
         fh.write("\nthis is not python ][\n")
-    _check_regenerated(root, directory, sym, "sha256")
+    _check_regenerated(root, directory, sym, "sha256", emitted)
 
 
-def test_a_changed_digit_in_the_module_is_detected(sym, tmp_path):
+def test_a_changed_digit_in_the_module_is_detected(sym, tmp_path, emitted):
     # still valid Python that imports fine, but computes something else
     root, directory = _copy_cache(sym, tmp_path)
     path = directory / symbolic.MODULE_FILE
     text = path.read_text()
     assert "2*numpy.pi" in text
     path.write_text(text.replace("2*numpy.pi", "3*numpy.pi", 1))
-    _check_regenerated(root, directory, sym, "sha256")
+    _check_regenerated(root, directory, sym, "sha256", emitted)
 
 
-def test_a_module_that_fails_to_import_is_detected_even_with_a_matching_manifest(sym, tmp_path):
+def test_a_module_that_fails_to_import_is_detected_even_with_a_matching_manifest(sym, tmp_path, emitted):
     root, directory = _copy_cache(sym, tmp_path)
     path = directory / symbolic.MODULE_FILE
     path.write_text(path.read_text() + "\nraise RuntimeError('broken')\n")
@@ -274,39 +296,51 @@ def test_a_module_that_fails_to_import_is_detected_even_with_a_matching_manifest
     manifest = json.loads(manifest_path.read_text())
     manifest["files"][symbolic.MODULE_FILE]["sha256"] = hashlib.sha256(path.read_bytes()).hexdigest()
     manifest_path.write_text(json.dumps(manifest))
-    _check_regenerated(root, directory, sym, "import failed")
+    _check_regenerated(root, directory, sym, "import failed", emitted)
 
 
-def test_a_wrong_hash_manifest_is_regenerated(sym, tmp_path):
+def test_a_wrong_hash_manifest_is_regenerated(sym, tmp_path, emitted):
     root, directory = _copy_cache(sym, tmp_path)
     manifest_path = directory / symbolic.MANIFEST_FILE
     manifest = json.loads(manifest_path.read_text())
     manifest["structure_hash"] = "0" * 64
     manifest_path.write_text(json.dumps(manifest))
-    _check_regenerated(root, directory, sym, "structure hash")
+    _check_regenerated(root, directory, sym, "structure hash", emitted)
 
 
-def test_a_wrong_file_hash_in_the_manifest_is_regenerated(sym, tmp_path):
+def test_a_wrong_file_hash_in_the_manifest_is_regenerated(sym, tmp_path, emitted):
     root, directory = _copy_cache(sym, tmp_path)
     manifest_path = directory / symbolic.MANIFEST_FILE
     manifest = json.loads(manifest_path.read_text())
     manifest["files"][symbolic.EXPRESSIONS_FILE]["sha256"] = "0" * 64
     manifest_path.write_text(json.dumps(manifest))
-    _check_regenerated(root, directory, sym, "sha256")
+    _check_regenerated(root, directory, sym, "sha256", emitted)
 
 
-def test_an_unreadable_manifest_is_regenerated(sym, tmp_path):
+def test_an_unreadable_manifest_is_regenerated(sym, tmp_path, emitted):
     root, directory = _copy_cache(sym, tmp_path)
     (directory / symbolic.MANIFEST_FILE).write_text("{not json")
-    _check_regenerated(root, directory, sym, "unreadable manifest")
+    _check_regenerated(root, directory, sym, "unreadable manifest", emitted)
 
 
-def test_missing_manifest_and_force(sym, tmp_path):
+def test_a_missing_manifest_regenerates_the_same_bytes(sym, tmp_path):
+    """A real regeneration (sympy's derivation again): the generator is deterministic,
+    the texts are the module fixture's byte for byte."""
     root, directory = _copy_cache(sym, tmp_path)
     (directory / symbolic.MANIFEST_FILE).unlink()
     assert symbolic.generate(root).regenerated is True
+    for name in (symbolic.MODULE_FILE, symbolic.EXPRESSIONS_FILE):
+        assert (directory / name).read_bytes() == (sym.path / name).read_bytes(), name
+    assert symbolic.generate(root).regenerated is False
+    leftovers = [f.name for f in directory.iterdir() if ".tmp-" in f.name]
+    assert leftovers == []
+
+
+def test_force_regenerates_a_valid_artifact(sym, tmp_path, emitted):
+    root, directory = _copy_cache(sym, tmp_path)
     assert symbolic.generate(root).regenerated is False
     assert symbolic.generate(root, force=True).regenerated is True
+    assert emitted == [sym.structure_hash]
     assert symbolic.load_symbolic_map(root).regenerated is False
     leftovers = [f.name for f in directory.iterdir() if ".tmp-" in f.name]
     assert leftovers == []

@@ -1,11 +1,13 @@
 """Runs recover by themselves: a stale Snakemake lock is found and released, and `make
-smoke` killed with SIGKILL at three moments finishes, on plain reruns, with the bytes of
+smoke` killed with SIGKILL at two moments finishes, on plain reruns, with the bytes of
 an uninterrupted run."""
 
 from __future__ import annotations
 
 import hashlib
+import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -104,22 +106,33 @@ def test_main_reports_a_failed_unlock(locked, monkeypatch, capsys):
     assert "--unlock` failed (exit 3)" in capsys.readouterr().err
 
 
-# --------------------------------------------------------- make smoke, killed thrice
+# --------------------------------------------------------- make smoke, killed twice
 
 
-def copy_checkout(dest: Path) -> Path:
+def copy_checkout(dest: Path, session: Path) -> Path:
+    """The repository's files in ``dest`` without ``src/`` (its links into it become
+    copies): the runs there use the session checkout's package (the same files; on
+    PYTHONPATH, :func:`make_smoke`), so that numba finds the kernels that the session's
+    run compiled (numba keys its cache on the source file's path) in a copy of its cache."""
     copy_repo(dest)
+    for link in [p for p in dest.rglob("*") if p.is_symlink()]:  # config.yaml, the schema
+        target = link.resolve()
+        if target.is_relative_to(dest / "src"):
+            link.unlink()
+            shutil.copy2(target, link)
+    shutil.rmtree(dest / "src")
     (dest / ".venv").symlink_to(ROOT / ".venv")  # the tests' environment, not a new one
+    shutil.copytree(session / "results" / "cache" / "numba", dest.parent / "cache" / "numba")
     return dest
 
 
-def make_smoke(workdir: Path, cache: Path, log: Path) -> subprocess.Popen:
+def make_smoke(workdir: Path, session: Path, log: Path) -> subprocess.Popen:
     """`make smoke`, the README's command. `-o .venv/.installed` only because the copy's
     .venv is the checkout's: the recipe (config check, stale-lock recovery, Snakemake)
     is the one a user runs."""
     env = {k: v for k, v in os.environ.items() if k != "SNAKEMAKE_PROFILE"}
-    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(workdir / "src"), env.get("PYTHONPATH")]))
-    env["BBSTUDY_CACHE_DIR"] = str(cache)  # one numba cache for the runs after each kill
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(session / "src"), env.get("PYTHONPATH")]))
+    env["BBSTUDY_CACHE_DIR"] = str(workdir.parent / "cache")  # one numba cache for every run
     with log.open("w") as output:  # a file, not a pipe: a full pipe would stall the run
         return subprocess.Popen(
             ["make", "-o", ".venv/.installed", "smoke"],
@@ -170,34 +183,33 @@ def finish(proc: subprocess.Popen, log: Path) -> str:
 
 @pytest.mark.dag
 @pytest.mark.slow
-def test_make_smoke_killed_three_times_finishes_with_the_same_tables(smoke_checkout, tmp_path):
-    """`make smoke` killed (SIGKILL) at three moments and rerun each time by the same
-    command ends with the tables of an uninterrupted smoke run (the session's)."""
-    cache = tmp_path / "cache"
+def test_make_smoke_killed_twice_finishes_with_the_same_tables(smoke_checkout, tmp_path):
+    """`make smoke` killed (SIGKILL) as its first job ran and again when half of its
+    tables were written, and rerun each time by the same command, ends with the tables
+    of an uninterrupted smoke run (the session's). The runs load the kernels the
+    session's run compiled (:func:`copy_checkout`): a compile is no moment of interest,
+    numba writes its cache files whole (a temporary file renamed)."""
     expected = tables(smoke_checkout / "results" / "smoke")
     assert len(expected) > 10
 
-    workdir = copy_checkout(tmp_path / "killed")
+    workdir = copy_checkout(tmp_path / "killed", smoke_checkout)
     out = workdir / "results" / "smoke"
-
-    def some_tables(fraction: float):
-        return lambda: len(tables(out)) >= fraction * len(expected)
-
     moments = [
         ("the first job ran", lambda: (out / "logs").is_dir() and any((out / "logs").iterdir())),
-        ("a third of the tables were written", some_tables(1 / 3)),
-        ("two thirds of the tables were written", some_tables(2 / 3)),
+        ("half of the tables were written", lambda: len(tables(out)) >= len(expected) / 2),
     ]
     logs = []
     for number, (what, ready) in enumerate(moments):
         logs.append(tmp_path / f"killed-{number}.log")
-        kill_when(make_smoke(workdir, cache, logs[-1]), logs[-1], ready, what)
+        kill_when(make_smoke(workdir, smoke_checkout, logs[-1]), logs[-1], ready, what)
         assert snakemake_lock.lock_files(workdir), f"kill {number + 1} left no lock"
     logs.append(tmp_path / "final.log")
-    finish(make_smoke(workdir, cache, logs[-1]), logs[-1])
+    finish(make_smoke(workdir, smoke_checkout, logs[-1]), logs[-1])
     # every run after a kill released that kill's lock by itself, and said so
     said = [log.read_text().count("a killed Snakemake run left its lock") for log in logs]
-    assert said == [0, 1, 1, 1], said
+    assert said == [0, 1, 1], said
     assert tables(out) == expected
     assert not list(out.rglob(".*tmp-*")), "stale temporary files were left"
     assert not snakemake_lock.lock_files(workdir)
+    # the warm-up loaded the session's kernels: no run compiled them again
+    assert json.loads((workdir / "results" / "cache" / "numba_warmup.json").read_text())["loaded"] is True

@@ -29,7 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from checkout import copy_repo  # tests/checkout.py, beside postgres.py
 
 ROOT = Path(__file__).resolve().parents[2]
-TIMEOUT = 600  # [s] building the wheel, compiling the numba kernels (about 15 s)
+TIMEOUT = 600  # [s] building the wheel (about 15 s)
 
 pytestmark = pytest.mark.slow
 
@@ -143,21 +143,35 @@ def test_missing_config_is_one_line_and_exit_2(installed, empty):
     assert list(work.iterdir()) == []
 
 
+#: compile (or load) one kernel, the smallest (under a second): every kernel caches in
+#: the one folder that bbstudy.engines.fast gives numba on import; the DAG's and the
+#: module's tests compile them all (rule numba_warmup)
+ONE_KERNEL = """
+import json
+import numpy as np
+from bbstudy.engines.fast import CACHE_DIR, PARAM_NAMES, kernels
+kernels._cpg_zeta(np.zeros(4), np.zeros(1), np.ones(len(PARAM_NAMES)), 1e-11, 1e-12, np.empty(1))
+stats = kernels._cpg_zeta.stats
+print(json.dumps({"cache_dir": str(CACHE_DIR), "hits": sum(stats.cache_hits.values()),
+                  "misses": sum(stats.cache_misses.values())}))
+"""
+
+
 def test_numba_caches_in_the_user_cache_folder(installed, empty):
     """The compiled kernels go to the user's cache folder: not beside the installed
     package, not into the checkout, not into the working folder."""
     work, cache, env = empty
     before = numba_files(ROOT / "src")
-    code = "import json; from bbstudy.engines.fast.warmup import warm_up; print(json.dumps(warm_up()))"
-    info = json.loads(run([str(installed / "python"), "-c", code], cwd=work, env=env).stdout)
+    info = json.loads(run([str(installed / "python"), "-c", ONE_KERNEL], cwd=work, env=env).stdout)
     assert Path(info["cache_dir"]) == cache / "bbstudy" / "numba"
+    assert (info["hits"], info["misses"]) == (0, 1)  # compiled
     assert numba_files(cache / "bbstudy" / "numba")
     assert not numba_files(installed.parent)  # nothing beside the installed package
     assert numba_files(ROOT / "src") == before
     assert list(work.iterdir()) == []
-    # a second process loads the kernels from there instead of compiling them
-    again = json.loads(run([str(installed / "python"), "-c", code], cwd=work, env=env).stdout)
-    assert again["loaded"] is True and again["signatures"] == info["signatures"]
+    # a second process loads the kernel from there instead of compiling it
+    again = json.loads(run([str(installed / "python"), "-c", ONE_KERNEL], cwd=work, env=env).stdout)
+    assert (again["hits"], again["misses"]) == (1, 0)
 
 
 def test_a_table_records_its_provenance(installed, empty, tmp_path):
