@@ -43,6 +43,24 @@ def test_matsuoka_stability_region_does_not_depend_on_the_shards():
 
 
 @pytest.mark.numba
+def test_first_success_per_cell_gives_the_full_sweeps_highest_heights(first_success_matches):
+    """``first_success`` (the readings' search, bbstudy.stages.readings): each cell's
+    starts run until one succeeds; the full sweep's highest heights (both definitions, in
+    the grid and above it), for fewer runs (tests/studies/conftest.py)."""
+    from bbstudy.studies.montecarlo import matsuoka_stability_region as stability_region
+
+    cfg = _cfg()
+    section = cfg["matsuoka"]["stability_region"]
+    section["target_height"] = {"start": 0.3, "stop": 1.5, "num": 5}
+    section["extension"] = {"ceiling": 3.0, "step": 0.5}
+    cfg["matsuoka"]["start"]["count"] = 5
+    cfg["uncertainty"]["replicates"] = 2
+    masses = [0.05, 0.2]
+    both = first_success_matches(*stability_region(cfg, masses), *stability_region(cfg, masses, first_success=True))
+    assert (both.target_height > 1.5).any()  # heights above the grid
+
+
+@pytest.mark.numba
 def test_matsuoka_region_is_the_same_with_and_without_the_early_stop():
     """matsuoka.stability_region.stop_settled (the certified stop) changes no row of the
     tables (nor, benchmarks/early_stop.py, any verdict of the whole default grid)."""

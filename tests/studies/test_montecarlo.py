@@ -404,3 +404,18 @@ def test_the_simplified_region_finds_its_limit_above_the_grid(small_config):
     low = region[region.stiffness_level == "low"]
     above = low[low.target_height > paper.highest_height.max()]
     assert len(above) and not above.success.any()
+
+
+@pytest.mark.numba  # the Fig. 8 sweep runs on the compiled map
+def test_first_success_per_cell_gives_the_full_sweeps_highest_heights(small_config, first_success_matches):
+    """``first_success``: each cell's starts run until one succeeds; the full sweep's
+    highest heights (both definitions, the restitution baseline, the heights above the
+    grid), for fewer runs (tests/studies/conftest.py)."""
+    cfg = merge_config(
+        small_config,
+        {"starts": {"phase_spread": 1.0}, "stability_region": {"target_height": {"start": 0.5, "stop": 3.0, "num": 6}}},
+    )
+    masses = [0.02, 0.1, 0.3]
+    both = first_success_matches(*stability_region(cfg, masses), *stability_region(cfg, masses, first_success=True))
+    assert (both.target_height > 3.0).any()  # heights above the grid
+    assert set(both.stiffness_level) == {"low", "high", "restitution"}

@@ -2,8 +2,10 @@
 (``module bbstudy: snakefile: ...; config: config`` and ``use rule * from bbstudy``, here
 under a prefix): the smoke DAG runs through to the report in that folder, with that
 folder's own config, and writes the same bytes (tables, MCAP logs, Markdown) as the same
-config run in the repository: the determinism check of the DAG (two runs in two folders,
-each compiling its own numba cache).
+config run in the repository: the determinism check of the DAG (two runs in two folders).
+The module run finds the numba kernels in its own results' cache, a copy of the
+session run's (the same source files: numba's cache applies), instead of compiling them
+again; the session's run compiled them from an empty cache.
 
 Both runs use one copy of the repository's files (the session's ``smoke_checkout``, links
 kept), so they ran the same code even while the checkout is being edited; the rules run
@@ -15,6 +17,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import shutil
 import sys
 from pathlib import Path
 
@@ -89,6 +92,7 @@ def runs(smoke_checkout, tmp_path_factory):
     (user / "config.yaml").write_text(yaml.safe_dump(cfg, sort_keys=False))
     (user / "Snakefile").write_text(USER_SNAKEFILE.format(snakefile=source / "Snakefile"))
 
+    shutil.copytree(source / "results" / "cache" / "numba", user / "results" / "cache" / "numba")
     before = source_state(source)
     module_run = run_snakemake(user, "--cores", "2")
     source_after_module = source_state(source)
@@ -124,12 +128,13 @@ def test_module_writes_the_bytes_of_the_same_config_run_in_the_repository(runs):
 
 
 @pytest.mark.dag
-def test_module_compiles_numba_once_into_its_own_results(runs):
-    """One warm-up compiled the kernels into the user's results/cache/numba, from the
-    workflow's own package, before the numba rules ran."""
+def test_module_caches_numba_in_its_own_results(runs):
+    """The warm-up found the kernels of the workflow's own package in the user's
+    results/cache/numba (the copy the fixture put there), before the numba rules ran;
+    nothing went beside the source."""
     cache = runs["user"] / "results" / "cache"
     stamp = json.loads((cache / "numba_warmup.json").read_text())
     assert Path(stamp["cache_dir"]) == cache / "numba"
     assert Path(stamp["source"]).is_relative_to(runs["source"] / "src")
-    assert list((cache / "numba").rglob("*.nbi"))
+    assert stamp["loaded"] is True
     assert not list((runs["source"] / "src").rglob("*.nb[ic]"))

@@ -30,6 +30,7 @@ STAGES: dict[str, str] = {
             "matsuoka_stability_shard",
             "matsuoka_stability_merge",
             "stability_region",
+            "region_highest",
             "theory_vs_simulation",
             "shard_masses",
         ),

@@ -38,32 +38,17 @@ def _producers(cfg: Mapping, folder: Path, pointer: PathLike) -> dict[str, Calla
         boundary_curves,
         eigen_sweep,
         fig3_data,
-        matsuoka_stability_merge,
-        matsuoka_stability_shard,
         perturbation_study,
         phase_plane,
+        region_highest,
         sensitivity_importances,
         sensitivity_study,
-        stability_region_merge,
-        stability_region_shard,
     )
 
     def path(name: str, **wildcards) -> Path:
         out = folder / OUTPUTS[name].format(**wildcards)
         out.parent.mkdir(parents=True, exist_ok=True)
         return out
-
-    def region(shard, merge, prefix):
-        # one shard: a region does not depend on how its masses are split
-        shard(None, cfg, shards=1, shard=0, region=path(f"{prefix}_shard", shard=0))
-        merge(
-            None,
-            cfg,
-            shards=[path(f"{prefix}_shard", shard=0)],
-            region=path(f"{prefix}_region"),
-            highest=path(f"{prefix}_highest"),
-            success=path(f"{prefix}_success"),
-        )
 
     def sensitivity():
         trials = path("sensitivity_trials")
@@ -87,8 +72,12 @@ def _producers(cfg: Mapping, folder: Path, pointer: PathLike) -> dict[str, Calla
         "sensitivity_importances": sensitivity,
         "limit_cases": lambda: perturbation_study(None, cfg, cases=path("limit_cases")),
         "boundary_curves": lambda: boundary_curves(None, cfg, pointer, curves=path("boundary_curves")),
-        "stability_highest": lambda: region(stability_region_shard, stability_region_merge, "stability"),
-        "matsuoka_highest": lambda: region(matsuoka_stability_shard, matsuoka_stability_merge, "matsuoka"),
+        # A reading's claims read the regions' highest heights alone. The Matsuoka loop's
+        # cells run their starts only until the first success (the merged shards' table,
+        # in half the time: benchmarks/first_success.py); on the compiled map the rounds
+        # of that search cost what the runs they save do, so Fig. 8's runs every start.
+        "stability_highest": lambda: region_highest(cfg, path("stability_highest"), model="sinus", first_success=False),
+        "matsuoka_highest": lambda: region_highest(cfg, path("matsuoka_highest"), model="matsuoka", first_success=True),
     }
 
 

@@ -31,6 +31,7 @@ __all__ = [
     "matsuoka_stability_merge",
     "matsuoka_stability_shard",
     "perturbation_study",
+    "region_highest",
     "shard_masses",
     "stability_region",
     "stability_region_merge",
@@ -159,6 +160,20 @@ def matsuoka_stability_merge(
     """Merge the Fig. 7 shards, with the highest heights and the success fractions; the
     result does not depend on the number of shards."""
     _merge("matsuoka", stage, config, shards, region, highest, success)
+
+
+def region_highest(config: Mapping, highest: PathLike, *, model: str, first_success: bool) -> pd.DataFrame:
+    """The highest-heights table alone of a racket model's region, every ball mass in one
+    job (a reading's claims read no more). ``first_success``: each cell's starts run only
+    until one succeeds (:func:`bbstudy.studies.montecarlo.first_successes`), which gives
+    the merged shards' table for fewer runs. Returns it."""
+    _, sweep, name = _REGIONS[model]
+    search = "first_success" if first_success else "every_start"
+    with progress(f"{name} highest heights ({search})", "batch") as update:
+        _, table = sweep(config, shard_masses(config, 0, 1, model), progress=update, first_success=first_success)
+    extra = provenance(name, replicates=montecarlo.replicates(config), search=search)
+    write_table(table, highest, config, seed=config["seed"], extra=extra)
+    return table
 
 
 def stability_region(

@@ -62,16 +62,43 @@ def _runs_for_mass(cfg, ball_mass, heights, arm_stiffness, gain=None, reps=None)
     one batch, on the compiled map (:func:`bbstudy.engines.fast.simulate_map_compiled`:
     the numpy map's results, ~4x faster)."""
     hh, pp, rr = _starts_for_mass(cfg, ball_mass, heights, reps)
+    return hh, rr, _map_runs(cfg, ball_mass, hh, pp, arm_stiffness, gain)
+
+
+def _map_runs(cfg, ball_mass, hh, pp, arm_stiffness, gain=None):
+    """The compiled map's runs from the starts of target heights ``hh`` and phases ``pp``."""
     A0 = np.full(hh.shape, cfg["starts"]["amplitude"])
     v0 = nominal_velocity(cfg, hh, A0, pp)
     A, xb, vb, xr = start_state(A0, pp, v0, cfg["ball"]["radius"])
     c = control_parameters(cfg, gain=gain, target_height=hh)
     p = impact_parameters(cfg, arm_stiffness=arm_stiffness, ball_mass=ball_mass)
-    run = simulate_map_compiled(A, xb, vb, xr, cfg["success"]["bounces"], p, c)
-    return hh, rr, run
+    return simulate_map_compiled(A, xb, vb, xr, cfg["success"]["bounces"], p, c)
 
 
-def stability_region(cfg, ball_masses, include_baseline=True, progress=None):
+def first_successes(heights, reps, count, run_start):
+    """The runs of a first-success search: each cell (height, replicate) runs its starts
+    in their order until one succeeds; start ``j`` of every cell still without a success
+    runs in one batch, ``run_start(j, height_index, replicate_index)`` -> outcomes.
+
+    A run's outcome does not depend on the batch it runs in, so every run made has the
+    full sweep's outcome and every cell the full sweep's ``success`` (some start
+    succeeds): :func:`highest_heights` gives the full sweep's table, for fewer runs. The
+    counts are those of the runs made (``starts`` below the start count where one
+    succeeded), no success fractions. Returns ``(target_height, replicate, outcome)``.
+    """
+    pending = np.ones((heights.size, reps.size), bool)
+    made = []
+    for j in range(count):
+        cells = np.argwhere(pending)  # height-major
+        if not cells.size:
+            break
+        outcome = np.asarray(run_start(j, cells[:, 0], cells[:, 1]))
+        pending[tuple(cells[outcome == "success"].T)] = False
+        made.append((heights[cells[:, 0]], reps[cells[:, 1]], outcome))
+    return tuple(np.concatenate(column) for column in zip(*made, strict=True))
+
+
+def stability_region(cfg, ball_masses, include_baseline=True, progress=None, first_success=False):
     """Monte Carlo stability region for some ball masses (one shard).
 
     Every replicate ``r`` of ``uncertainty.replicates`` draws its own N starts per ball
@@ -91,6 +118,9 @@ def stability_region(cfg, ball_masses, include_baseline=True, progress=None):
     progress : callable, optional
         ``progress(done, total)`` before the first mass and after each stiffness level
         of each mass (:func:`region_tables`).
+    first_success : bool
+        Run each cell's starts only until one succeeds (:func:`first_successes`): the same
+        ``highest`` table, the counts of the runs made.
 
     Returns
     -------
@@ -106,10 +136,22 @@ def stability_region(cfg, ball_masses, include_baseline=True, progress=None):
     levels = list(stiffness_levels(cfg).items()) + ([("restitution", np.nan)] if include_baseline else [])
 
     def simulate(m, level, k, heights, reps=None):
-        if level != "restitution":
-            hh, rr, run = _runs_for_mass(cfg, m, heights, k, reps=reps)
-            return hh, rr, judge(run.apex, run.status, hh, succ["judged"], succ["tolerance"])[0]
+        if first_success:
+            reps = np.asarray(range(replicates(cfg)) if reps is None else reps, np.int64)
+            phases = np.array([random_phases(cfg, m, r) for r in reps])  # (replicate, start)
+
+            def run_start(j, h, r):
+                return outcomes(m, level, k, heights[h], phases[r, j])
+
+            return first_successes(heights, reps, int(cfg["starts"]["count"]), run_start)
         hh, pp, rr = _starts_for_mass(cfg, m, heights, reps)
+        return hh, rr, outcomes(m, level, k, hh, pp)
+
+    def outcomes(m, level, k, hh, pp):
+        """The outcome of each start (target height ``hh``, phase ``pp``)."""
+        if level != "restitution":
+            run = _map_runs(cfg, m, hh, pp, k)
+            return judge(run.apex, run.status, hh, succ["judged"], succ["tolerance"])[0]
         A0 = np.full(hh.shape, cfg["starts"]["amplitude"])
         c = control_parameters(cfg, target_height=hh)
         apex, status = simulate_closed_loop(
@@ -122,7 +164,7 @@ def stability_region(cfg, ball_masses, include_baseline=True, progress=None):
             cfg["gravity"],
             cfg["ball"]["radius"],
         )
-        return hh, rr, judge(apex, status, hh, succ["judged"], succ["tolerance"])[0]
+        return judge(apex, status, hh, succ["judged"], succ["tolerance"])[0]
 
     heights = linear_grid(section["target_height"])
     # the map runs a batch of heights as fast as one: scan the extension 16 heights at a time
@@ -441,7 +483,7 @@ def theory_grid(cfg, jacobian):
     return pd.concat(frames, ignore_index=True)
 
 
-def matsuoka_stability_region(cfg, ball_masses, progress=None):
+def matsuoka_stability_region(cfg, ball_masses, progress=None, first_success=False):
     """Monte Carlo stability region of the Matsuoka loop for some ball masses (one shard).
 
     Mirrors :func:`stability_region`: per ball mass, stiffness level and replicate, every
@@ -454,6 +496,10 @@ def matsuoka_stability_region(cfg, ball_masses, progress=None):
     and ``k_r`` change. All replicates of a mass and level run in one batch; above the
     grid, ``matsuoka.stability_region.extension`` (:func:`region_tables`).
 
+    ``first_success``: each cell's starts run only until one succeeds
+    (:func:`first_successes`): the same ``highest`` table
+    (tests/studies/test_matsuoka_studies.py), the counts of the runs made.
+
     Returns ``(region, highest)`` with the columns of the simplified model's tables.
     """
 
@@ -463,18 +509,28 @@ def matsuoka_stability_region(cfg, ball_masses, progress=None):
     succ = cfg["success"]
     base = {level: matsuoka_parameters(cfg, level=level) for level in stiffness_levels(cfg)}
 
-    def simulate(m, level, k, heights, reps=None):
-        reps = range(R) if reps is None else reps
-        draws = [random_releases(cfg, "matsuoka_starts", m, count, r) for r in reps]
-        x0, v0 = np.concatenate([d[0] for d in draws]), np.concatenate([d[1] for d in draws])
-        rep = np.repeat(np.asarray(reps, np.int64), count)
-        impact = matsuoka_impact(cfg, arm_stiffness=k, ball_mass=float(m))
-        cases = [(replace(base[level], target_height=float(h)), impact, x0, v0) for h in heights]
+    def outcomes(cases, targets):
         runs, idx = batch_runs(cfg, cases, settle=section["stop_settled"])
-        hh = heights[idx]
-        # batch_runs keeps each case's starts in order: the replicates repeat per height
-        rr = np.tile(rep, heights.size)
-        return hh, rr, judge(runs.apex, runs.status, hh, succ["judged"], succ["tolerance"], runs.settled)[0]
+        return idx, judge(runs.apex, runs.status, targets[idx], succ["judged"], succ["tolerance"], runs.settled)[0]
+
+    def simulate(m, level, k, heights, reps=None):
+        reps = np.asarray(range(R) if reps is None else reps, np.int64)
+        draws = [random_releases(cfg, "matsuoka_starts", m, count, r) for r in reps]
+        impact = matsuoka_impact(cfg, arm_stiffness=k, ball_mass=float(m))
+        params = [replace(base[level], target_height=float(h)) for h in heights]
+        if not first_success:
+            x0, v0 = np.concatenate([d[0] for d in draws]), np.concatenate([d[1] for d in draws])
+            idx, outcome = outcomes([(p, impact, x0, v0) for p in params], heights)
+            # batch_runs keeps each case's starts in order: the replicates repeat per height
+            return heights[idx], np.tile(np.repeat(reps, count), heights.size), outcome
+        x0, v0 = np.array([d[0] for d in draws]), np.array([d[1] for d in draws])  # (replicate, start)
+
+        def run_start(j, h, r):
+            at = np.unique(h)  # one case per height, its pending replicates' start j
+            cases = [(params[i], impact, x0[r[h == i], j], v0[r[h == i], j]) for i in at]
+            return outcomes(cases, heights[at])[1]
+
+        return first_successes(heights, reps, count, run_start)
 
     heights = linear_grid(section["target_height"])
     levels = list(stiffness_levels(cfg).items())
