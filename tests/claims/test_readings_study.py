@@ -243,6 +243,45 @@ def test_a_reading_computes_its_tables_with_the_main_stages(small):
     assert (claims.set_index("claim").drop("C1").verdict == "not_testable").all()  # no main tables given
 
 
+@pytest.mark.numba
+def test_a_reading_of_the_matsuoka_loop_has_the_main_stages_highest_heights(small):
+    """A reading that changes the Matsuoka loop recomputes Fig. 7's highest heights alone,
+    by the first-success search (region_highest): the table the main run's shard and
+    merge stages write under the reading's config, row for row (the provenance says
+    which search made it); its claims read it."""
+    from bbstudy.io.tables import read_table
+    from bbstudy.stages import (
+        matsuoka_stability_merge,
+        matsuoka_stability_shard,
+        reading_claims,
+        reading_tables,
+        shard_masses,
+    )
+    from bbstudy.studies.montecarlo import matsuoka_stability_region
+
+    cfg, tmp = small
+    cfg = validate_config(merge_config(cfg, {"readings": {"per_k": {"matsuoka.calibration.per_stiffness": True}}}))
+    reading_tables(None, cfg, "per_k", None, tables=tmp / "tables")
+    assert json.loads((tmp / "tables" / "recomputed.json").read_text())["recomputed"] == ["matsuoka_highest"]
+    written = sorted(p.relative_to(tmp / "tables").as_posix() for p in (tmp / "tables").rglob("*.parquet"))
+    assert written == ["matsuoka/highest.parquet"]  # no region or success table of partial counts
+    reading, meta = read_table(tmp / "tables" / "matsuoka" / "highest.parquet")
+    assert "first_success" in json.dumps(meta)
+    rcfg = apply_reading(cfg, "per_k")
+    matsuoka_stability_shard(None, rcfg, shards=1, shard=0, region=tmp / "shard.parquet")
+    matsuoka_stability_merge(
+        None, rcfg, shards=[tmp / "shard.parquet"], region=tmp / "r.parquet", highest=tmp / "h.parquet"
+    )
+    pd.testing.assert_frame_equal(reading, read_table(tmp / "h.parquet")[0])
+    # and the reading changed the table: K_high's rows are not the main config's
+    _, main = matsuoka_stability_region(cfg, shard_masses(cfg, 0, 1, "matsuoka"), first_success=True)
+    high = reading.stiffness_level == "high"
+    pd.testing.assert_frame_equal(reading[~high], main[~high])
+    assert not reading[high].equals(main[high])
+    claims = reading_claims(None, cfg, "per_k", tables=tmp / "tables", claims=tmp / "claims.parquet")
+    assert (claims.recomputed.str.contains("matsuoka_highest")).any()
+
+
 def test_a_failed_reading_leaves_no_folder(small, monkeypatch):
     import bbstudy.stages.readings as stage
 
