@@ -57,20 +57,15 @@ def _starts_for_mass(cfg, ball_mass, heights, reps=None):
     return np.repeat(heights, phi.size), np.tile(phi, H), np.tile(rep, H)
 
 
-def _runs_for_mass(cfg, ball_mass, heights, arm_stiffness, gain=None, reps=None):
-    """All replicates (or ``reps``) x starts x heights of one ball mass and stiffness, as
-    one batch, on the compiled map (:func:`bbstudy.engines.fast.simulate_map_compiled`:
-    the numpy map's results, ~4x faster)."""
-    hh, pp, rr = _starts_for_mass(cfg, ball_mass, heights, reps)
-    return hh, rr, _map_runs(cfg, ball_mass, hh, pp, arm_stiffness, gain)
-
-
-def _map_runs(cfg, ball_mass, hh, pp, arm_stiffness, gain=None):
-    """The compiled map's runs from the starts of target heights ``hh`` and phases ``pp``."""
+def _map_runs(cfg, ball_mass, hh, pp, arm_stiffness):
+    """The runs from the starts of target heights ``hh`` and phases ``pp`` of one ball mass
+    and stiffness, as one batch, on the compiled map
+    (:func:`bbstudy.engines.fast.simulate_map_compiled`: the numpy map's results, ~4x
+    faster)."""
     A0 = np.full(hh.shape, cfg["starts"]["amplitude"])
     v0 = nominal_velocity(cfg, hh, A0, pp)
     A, xb, vb, xr = start_state(A0, pp, v0, cfg["ball"]["radius"])
-    c = control_parameters(cfg, gain=gain, target_height=hh)
+    c = control_parameters(cfg, target_height=hh)
     p = impact_parameters(cfg, arm_stiffness=arm_stiffness, ball_mass=ball_mass)
     return simulate_map_compiled(A, xb, vb, xr, cfg["success"]["bounces"], p, c)
 
