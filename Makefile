@@ -27,14 +27,27 @@ $(VENV)/.installed-dev: $(VENV)/.installed requirements/dev.txt
 # checked (one line on a bad one; Snakemake reads them before the Snakefile's own check)
 # and a lock left by a killed run is removed (bbstudy.io.snakemake_lock), so a plain
 # rerun after a kill just goes on.
-SNAKEMAKE := $(BIN)/snakemake --configfile $(CONFIG) --config run=$(RUN)
+# SET: more config values for paper, calibrate and smoke, in Snakemake's --config syntax,
+# quoted as the shell needs: make paper RUN=tc20 SET="impact='{contact_time: 0.02}'"
+SET ?=
+SNAKEMAKE := $(BIN)/snakemake --configfile $(CONFIG) --config run=$(RUN) $(SET)
 CHECK     := $(BIN)/python -m bbstudy.config
 UNLOCK    := $(BIN)/python -m bbstudy.io.snakemake_lock --
+LOCAL     := --workflow-profile workflow/profiles/default --cores $(CORES)
+
+# Once a run has compiled the kernels, the numba warm-up runs alone first: its stamp is
+# up to date (nothing to do, a few seconds) or it reruns because the kernels, numba or
+# the cache folder changed. In a run that reruns it, Snakemake builds nothing after it
+# (the other rules take its stamp as ancient() input; snakemake issue 4166), and would
+# end, exit 0, with the targets missing. Without a stamp (a fresh clone) it runs beside
+# the first jobs of the DAG.
+WARM_UP = test ! -f results/cache/numba_warmup.json ||
 
 paper: $(VENV)/.installed
 	$(CHECK) $(CONFIG)
 	$(UNLOCK) $(SNAKEMAKE)
-	$(SNAKEMAKE) --workflow-profile workflow/profiles/default --cores $(CORES)
+	$(WARM_UP) $(SNAKEMAKE) $(LOCAL) numba_warmup
+	$(SNAKEMAKE) $(LOCAL)
 	$(SNAKEMAKE) --report results/$(RUN)/report.html
 
 # The Matsuoka calibration search (MODEL 8, rule matsuoka_calibration) for $(CONFIG):
@@ -44,7 +57,8 @@ paper: $(VENV)/.installed
 calibrate: $(VENV)/.installed
 	$(CHECK) $(CONFIG)
 	$(UNLOCK) $(SNAKEMAKE)
-	$(SNAKEMAKE) --workflow-profile workflow/profiles/default --cores $(CORES) matsuoka_calibration
+	$(WARM_UP) $(SNAKEMAKE) $(LOCAL) numba_warmup
+	$(SNAKEMAKE) $(LOCAL) matsuoka_calibration
 
 # On $(CORES) workers (pytest-xdist): the tests that share the smoke DAG, and those of
 # PostgreSQL, each keep to one worker (tests/conftest.py).
@@ -57,12 +71,13 @@ test-fast: $(VENV)/.installed-dev
 	$(BIN)/python -m pytest -m "not dag and not postgres and not numba and not cli and not slow"
 
 # The small config of the tests (results/smoke/), in well under a minute.
-SMOKE := $(BIN)/snakemake --configfile config.yaml tests/smoke.yaml
+SMOKE := $(BIN)/snakemake --configfile config.yaml tests/smoke.yaml $(if $(SET),--config $(SET))
 
 smoke: $(VENV)/.installed
 	$(CHECK) config.yaml tests/smoke.yaml
 	$(UNLOCK) $(SMOKE)
-	$(SMOKE) --workflow-profile workflow/profiles/default --cores $(CORES)
+	$(WARM_UP) $(SMOKE) $(LOCAL) numba_warmup
+	$(SMOKE) $(LOCAL)
 
 lint: $(VENV)/.installed-dev
 	$(BIN)/snakemake --lint

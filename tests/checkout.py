@@ -30,6 +30,27 @@ def copy_repo(dest: Path) -> Path:
     return dest
 
 
+def copy_repo_on_session_package(dest: Path, session: Path) -> Path:
+    """The repository's files in ``dest`` without ``src/`` (its links into it become
+    copies), for runs on the session checkout's package (:func:`session_env`): numba keys
+    its cache on the source file's path, so they find, in a copy of the session's cache,
+    the kernels that the session's run compiled."""
+    copy_repo(dest)
+    for link in [p for p in dest.rglob("*") if p.is_symlink()]:  # config.yaml, the schema
+        target = link.resolve()
+        if target.is_relative_to(dest / "src"):
+            link.unlink()
+            shutil.copy2(target, link)
+    shutil.rmtree(dest / "src")
+    return dest
+
+
+def session_env(session: Path) -> dict[str, str]:
+    """A user's environment (:func:`clean_env`) running the session checkout's package
+    (PYTHONPATH)."""
+    return clean_env() | {"PYTHONPATH": str(session / "src")}
+
+
 #: The smoke DAG as `make smoke` runs it (the Makefile's SMOKE, the local profile).
 SMOKE_ARGS = ["--configfile", "config.yaml", "tests/smoke.yaml", "--workflow-profile", "workflow/profiles/default"]
 SMOKE_TIMEOUT = 600  # [s] one smoke DAG takes about a minute on 2 cores

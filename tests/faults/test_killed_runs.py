@@ -19,7 +19,7 @@ import pytest
 from bbstudy.io import snakemake_lock
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from checkout import copy_repo  # tests/checkout.py, beside postgres.py
+from checkout import copy_repo_on_session_package, session_env  # tests/checkout.py, beside postgres.py
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -110,17 +110,10 @@ def test_main_reports_a_failed_unlock(locked, monkeypatch, capsys):
 
 
 def copy_checkout(dest: Path, session: Path) -> Path:
-    """The repository's files in ``dest`` without ``src/`` (its links into it become
-    copies): the runs there use the session checkout's package (the same files; on
-    PYTHONPATH, :func:`make_smoke`), so that numba finds the kernels that the session's
-    run compiled (numba keys its cache on the source file's path) in a copy of its cache."""
-    copy_repo(dest)
-    for link in [p for p in dest.rglob("*") if p.is_symlink()]:  # config.yaml, the schema
-        target = link.resolve()
-        if target.is_relative_to(dest / "src"):
-            link.unlink()
-            shutil.copy2(target, link)
-    shutil.rmtree(dest / "src")
+    """The repository's files in ``dest`` on the session checkout's package
+    (:func:`checkout.copy_repo_on_session_package`), the tests' environment and a copy of
+    the session's numba cache."""
+    copy_repo_on_session_package(dest, session)
     (dest / ".venv").symlink_to(ROOT / ".venv")  # the tests' environment, not a new one
     shutil.copytree(session / "results" / "cache" / "numba", dest.parent / "cache" / "numba")
     return dest
@@ -130,8 +123,7 @@ def make_smoke(workdir: Path, session: Path, log: Path) -> subprocess.Popen:
     """`make smoke`, the README's command. `-o .venv/.installed` only because the copy's
     .venv is the checkout's: the recipe (config check, stale-lock recovery, Snakemake)
     is the one a user runs."""
-    env = {k: v for k, v in os.environ.items() if k != "SNAKEMAKE_PROFILE"}
-    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(session / "src"), env.get("PYTHONPATH")]))
+    env = session_env(session)
     env["BBSTUDY_CACHE_DIR"] = str(workdir.parent / "cache")  # one numba cache for every run
     with log.open("w") as output:  # a file, not a pipe: a full pipe would stall the run
         return subprocess.Popen(

@@ -48,6 +48,9 @@ from bbstudy.io.tables import column_units, read_table
 from bbstudy.io.units import is_physical, missing_units
 from bbstudy.stages.common import resolved
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from checkout import copy_repo_on_session_package, session_env  # tests/checkout.py
+
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
 SNAKEMAKE = str(BIN / "snakemake")
@@ -673,6 +676,100 @@ def test_run_name_selects_the_output_folder(smoke_run, fresh_copy):
     check_fig3(copy / "results" / "other", cfg)
     _, prov = read_table(copy / "results" / "other" / "fig3" / "bounces.parquet")
     check_provenance(prov, cfg, "results/other/fig3/bounces.parquet")
+
+
+@pytest.mark.dag
+def test_a_reading_of_the_matsuoka_loop_runs_its_own_jobs(smoke_run, tmp_path):
+    """Issue 16: a reading that recomputes the Matsuoka loop (``matsuoka_per_stiffness``:
+    the per-stiffness calibration), added to the smoke run's list (`make smoke SET=...`),
+    runs its two jobs and the matrix's, nothing of the main run nor of the other
+    readings. Its tables are Fig. 7's highest heights alone (the first-success search):
+    K_low's rows are those of the main run's merge stage, the reading changing only
+    K_high's calibration, and K_high's are not. Its claims judge that table.
+
+    It runs in a copy of the session's smoke run (results, Snakemake's records, the
+    numba cache) on the session's package, so the warm-up's param, the cache folder, has
+    changed: the warm-up reruns, alone first (the Makefile), since in a run with it
+    Snakemake would build nothing after it (test_snakemake_builds_nothing_after_...)."""
+    session, _, _ = smoke_run
+    workdir = copy_repo_on_session_package(tmp_path / "copy", session)
+    (workdir / ".venv").symlink_to(ROOT / ".venv")  # the tests' environment, not a new one
+    for folder in ("results", ".snakemake"):
+        shutil.copytree(session / folder, workdir / folder, symlinks=True, dirs_exist_ok=True)
+    out = workdir / "results" / "smoke"
+    names = [*included_readings(smoke_config(session)), "matsuoka_per_stiffness"]
+    others = {name: tree_state(out / "readings" / name) for name in names[:-1]}
+    main_tables = tree_state(out / "matsuoka")
+    include = "'readings_stage={include: [" + ", ".join(names) + "]}'"
+    done = subprocess.run(
+        ["make", "-o", ".venv/.installed", "smoke", f"SET={include}"],
+        cwd=workdir,
+        capture_output=True,
+        text=True,
+        timeout=RUN_TIMEOUT,
+        env=session_env(session),
+        check=False,
+    )
+    log = done.stdout + done.stderr
+    assert done.returncode == 0, log[-6000:]
+    assert "bbstudy: rule numba_warmup reruns" in log
+    ran = re.findall(r"^Finished jobid: \d+ \(Rule: (\w+)\)$", log, re.MULTILINE)
+    reading = ["reading_tables", "reading_claims", "readings_matrix", "readings_matrix_figure", "report", "all"]
+    assert ran == ["numba_warmup", *reading], log[-6000:]
+    assert {name: tree_state(out / "readings" / name) for name in names[:-1]} == others
+    assert tree_state(out / "matsuoka") == main_tables
+
+    cfg = validate_config(merge_config(smoke_config(workdir), {"readings_stage": {"include": names}}))
+    check_readings(out, cfg)
+    folder = out / "readings" / "matsuoka_per_stiffness"
+    assert json.loads((folder / "tables" / "recomputed.json").read_text())["recomputed"] == ["matsuoka_highest"]
+    written = [p.relative_to(folder / "tables").as_posix() for p in (folder / "tables").rglob("*.parquet")]
+    assert written == [OUTPUTS["matsuoka_highest"]]
+    table, meta = read_table(folder / "tables" / OUTPUTS["matsuoka_highest"])
+    assert "first_success" in json.dumps(meta)
+    main = read_table(out / OUTPUTS["matsuoka_highest"])[0]
+    assert len(table) == len(main)
+
+    def rows(highest, high):
+        return highest[(highest.stiffness_level == "high") == high].reset_index(drop=True)
+
+    pd.testing.assert_frame_equal(rows(table, False), rows(main, False))
+    assert not rows(table, True).equals(rows(main, True))
+    claims = read_table(folder / "claims.parquet")[0]
+    assert (claims.recomputed == "matsuoka_highest").all()
+
+
+def test_snakemake_builds_nothing_after_a_rerun_producer_of_an_ancient_input(tmp_path):
+    """The Snakemake behaviour the Makefile works around (snakemake issue 4166): when the
+    job that makes an ``ancient()`` input reruns (here its params changed, as the numba
+    warm-up's do when the kernels, numba or the cache folder change), the run ends, exit
+    0, after it, and a missing target that takes the input is built only by the next
+    run. If this test fails, Snakemake has changed: the Makefile's warm-up step and the
+    Snakefile's notice can go."""
+    (tmp_path / "Snakefile").write_text(
+        "rule all:\n"
+        '    input: "b1.txt", "b2.txt"\n'
+        "rule stamp:\n"
+        '    output: "stamp.txt"\n'
+        '    params: version=config.get("version", 1)\n'
+        '    shell: "echo {params.version} > {output}"\n'
+        "rule b:\n"
+        '    input: ancient("stamp.txt")\n'
+        '    output: "{x}.txt"\n'
+        '    wildcard_constraints: x="b[0-9]"\n'
+        '    shell: "cp {input} {output}"\n'
+    )
+
+    def run(*args):
+        done = snakemake(tmp_path, "--cores", "1", *args)
+        return re.findall(r"^Finished jobid: \d+ \(Rule: (\w+)\)$", done.stderr, re.MULTILINE)
+
+    assert sorted(run()) == ["all", "b", "b", "stamp"]
+    (tmp_path / "b2.txt").unlink()
+    assert run("--config", "version=2") == ["stamp"]
+    assert not (tmp_path / "b2.txt").exists()
+    assert run("--config", "version=2") == ["b", "all"]
+    assert (tmp_path / "b2.txt").exists()
 
 
 @pytest.mark.dag

@@ -4,6 +4,7 @@
 # the reports take, and the one script of every rule.
 import hashlib
 import importlib.metadata
+import json
 import os
 import sys
 from pathlib import Path
@@ -81,6 +82,28 @@ KERNELS = {
     "source": str(_KERNELS),
     "sha256": hashlib.sha256(_KERNELS.read_bytes()).hexdigest(),
 }
+
+
+def _warm_up_stale():
+    """Whether the warm-up's stamp records other kernels, numba or cache folder than
+    these (its params: the rule reruns)."""
+    try:
+        stamp = json.loads(Path(NUMBA_STAMP).read_text())
+    except (OSError, ValueError):
+        return False
+    recorded = {key: stamp.get(key) for key in ("cache_dir", *KERNELS)}
+    return recorded != {"cache_dir": NUMBA_CACHE, **KERNELS}
+
+
+# In a run that reruns the warm-up, Snakemake builds nothing after it (the numba rules
+# take its stamp as ancient() input; snakemake issue 4166): `make` runs it alone first.
+if _warm_up_stale():
+    print(
+        "bbstudy: rule numba_warmup reruns (the kernels, numba or the cache folder changed); "
+        "Snakemake builds nothing after it in the same run: run the target numba_warmup alone "
+        "first (make paper, smoke and calibrate do)",
+        file=sys.stderr,
+    )
 
 # The one script of every rule. It calls bbstudy.stages.<rule name> with the named
 # params, inputs, outputs and wildcards of the rule (workflow/scripts/stage.py).
