@@ -12,6 +12,8 @@ is never touched) and runs the default DAG there twice on ``--cores`` cores,
    values changed too, so that only the stages that depend on them rerun (the README's
    what-if, ``--what-if impact.contact_time=0.02``),
 
+(``--cold-only``: step 1 alone, and the what-if after it),
+
 then prints the README's stage table: wall seconds per rule from Snakemake's
 ``benchmark:`` files (shards summed, their count in brackets) and each DAG's wall time.
 ``--set`` overrides go to Snakemake as ``--config`` (e.g. ``uncertainty='{replicates: 1}'``
@@ -81,15 +83,17 @@ def main() -> None:
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     parser.add_argument("--what-if", action="append", default=[], metavar="KEY=VALUE", help="then a what-if run")
     parser.add_argument("--keep", action="store_true", help="keep the scratch folder (its path is printed)")
+    parser.add_argument("--cold-only", action="store_true", help="the cold run alone (the full rebuild: ~30 min)")
     args = parser.parse_args()
     scratch = Path(tempfile.mkdtemp(prefix="bbstudy-rebuild-"))
     try:
         work = copy_repo(scratch / "repo")
         cold = rebuild(work, args.cores, args.set)
         times_cold = stage_seconds(args.run, work, shared=True)
-        shutil.rmtree(work / "results" / args.run)
-        warm = rebuild(work, args.cores, args.set)
-        times_warm = stage_seconds(args.run, work)
+        if not args.cold_only:
+            shutil.rmtree(work / "results" / args.run)
+            warm = rebuild(work, args.cores, args.set)
+            times_warm = stage_seconds(args.run, work)
         if args.what_if:
             start = time.time()
             what_if = rebuild(work, args.cores, [*args.set, *args.what_if])
@@ -101,8 +105,10 @@ def main() -> None:
             shutil.rmtree(scratch, ignore_errors=True)
     what = " ".join(args.set) or "config.yaml"
     print(f"{args.cores} cores, {what}:\n")
-    columns = {"cold caches": times_cold, "warm caches": times_warm}
-    totals = {"cold caches": f"{cold:.0f} s", "warm caches": f"{warm:.0f} s"}
+    columns = {"cold caches": times_cold}
+    totals = {"cold caches": f"{cold:.0f} s"}
+    if not args.cold_only:
+        columns["warm caches"], totals["warm caches"] = times_warm, f"{warm:.0f} s"
     if args.what_if:
         name = "what-if " + " ".join(args.what_if)
         columns[name], totals[name] = times_what_if, f"{what_if:.0f} s"
