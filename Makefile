@@ -40,7 +40,8 @@ LOCAL     := --workflow-profile workflow/profiles/default --cores $(CORES)
 # the cache folder changed. In a run that reruns it, Snakemake builds nothing after it
 # (the other rules take its stamp as ancient() input; snakemake issue 4166), and would
 # end, exit 0, with the targets missing. Without a stamp (a fresh clone) it runs beside
-# the first jobs of the DAG.
+# the first jobs of the DAG. The stamp's path is bbstudy.io.paths.NUMBA_WARMUP (the
+# same whatever BBSTUDY_CACHE_DIR says).
 WARM_UP = test ! -f results/cache/numba_warmup.json ||
 
 paper: $(VENV)/.installed

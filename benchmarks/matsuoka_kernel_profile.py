@@ -4,9 +4,10 @@ Run by hand (``.venv/bin/python benchmarks/matsuoka_kernel_profile.py``), one th
 On the scipy reference, which the compiled engine follows step for step (so the counts
 are the compiled engine's too): per simulated bounce, the attempted and the accepted
 DOP853 steps and the right-hand-side evaluations of flight and contact. Then the
-compiled engine's time per bounce (``simulate_fast``, 60 bounces from the same
-releases) and what it gives per attempted step and per evaluation, everything included
-(stage sums, error norm, step control, events). Timing a kernel alone, outside the
+compiled engine's time per bounce (``simulate_fast``: ``--fast-runs`` releases drawn
+the same way, 60 bounces) and what it gives per attempted step and per evaluation,
+everything included (stage sums, error norm, step control, events): the two samples
+differ, so the per-step cost is an estimate. Timing a kernel alone, outside the
 engine, is not reported: compiled in another context it inlines differently, and on
 this machine it measured 2-3 times the step's cost inside the engine.
 """
@@ -37,17 +38,17 @@ from bbstudy.model.matsuoka import params_from_config  # noqa: E402  # after NUM
 
 def reference_counts(mp, impact, x0, v0, n_bounces):
     """Attempted steps, accepted steps and evaluations per phase (10 states: flight, 12:
-    contact) of the reference's runs, and the bounces they simulated."""
+    contact) of the reference's runs, and the bounces they simulated. The phase is the
+    state's size, so the generator's warm-up before each release (8 states, integrated
+    outside ``ode.integrate``) counts apart."""
     counts = Counter()
-    phase = {"n": 0}
     real_step, real_integrate = scipy_rk.rk_step, ode.integrate
 
     def counted_step(fun, t, y, f, h, A, B, C, K):
-        counts[phase["n"], "attempted"] += 1
+        counts[y.size, "attempted"] += 1
         return real_step(fun, t, y, f, h, A, B, C, K)
 
     def counted_integrate(fun, t_span, y0, **options):
-        phase["n"] = len(y0)
         sol = real_integrate(fun, t_span, y0, **options)
         counts[len(y0), "accepted"] += sol.t.size - 1
         counts[len(y0), "evaluations"] += sol.nfev
@@ -80,6 +81,12 @@ def main():
         att, acc, ev = counts[n, "attempted"], counts[n, "accepted"], counts[n, "evaluations"]
         per_bounce_evals += ev / bounces
         print(f"{name:<10}{att / bounces:>17.1f}{acc / bounces:>10.1f}{1 - acc / att:>16.2f}{ev / bounces:>13.0f}")
+    # scipy's DOP853 evaluates 12 times per attempted step, plus 2 per integration (the
+    # initial step) and 3 per dense output (an event found): a check on the counts
+    print(
+        f"evaluations per attempted step: flight {counts[10, 'evaluations'] / counts[10, 'attempted']:.2f}, "
+        f"contact {counts[12, 'evaluations'] / counts[12, 'attempted']:.2f} (12 and a little more)"
+    )
 
     rng = np.random.default_rng(2)
     xs = s["ball_height"] + rng.uniform(-s["height_spread"], s["height_spread"], args.fast_runs)

@@ -30,7 +30,7 @@ def copy_repo(dest: Path) -> Path:
     return dest
 
 
-def copy_repo_on_session_package(dest: Path, session: Path) -> Path:
+def copy_repo_on_session_package(dest: Path) -> Path:
     """The repository's files in ``dest`` without ``src/`` (its links into it become
     copies), for runs on the session checkout's package (:func:`session_env`): numba keys
     its cache on the source file's path, so they find, in a copy of the session's cache,

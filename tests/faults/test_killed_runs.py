@@ -113,7 +113,7 @@ def copy_checkout(dest: Path, session: Path) -> Path:
     """The repository's files in ``dest`` on the session checkout's package
     (:func:`checkout.copy_repo_on_session_package`), the tests' environment and a copy of
     the session's numba cache."""
-    copy_repo_on_session_package(dest, session)
+    copy_repo_on_session_package(dest)
     (dest / ".venv").symlink_to(ROOT / ".venv")  # the tests' environment, not a new one
     shutil.copytree(session / "results" / "cache" / "numba", dest.parent / "cache" / "numba")
     return dest

@@ -692,7 +692,7 @@ def test_a_reading_of_the_matsuoka_loop_runs_its_own_jobs(smoke_run, tmp_path):
     changed: the warm-up reruns, alone first (the Makefile), since in a run with it
     Snakemake would build nothing after it (test_snakemake_builds_nothing_after_...)."""
     session, _, _ = smoke_run
-    workdir = copy_repo_on_session_package(tmp_path / "copy", session)
+    workdir = copy_repo_on_session_package(tmp_path / "copy")
     (workdir / ".venv").symlink_to(ROOT / ".venv")  # the tests' environment, not a new one
     for folder in ("results", ".snakemake"):
         shutil.copytree(session / folder, workdir / folder, symlinks=True, dirs_exist_ok=True)
@@ -712,7 +712,8 @@ def test_a_reading_of_the_matsuoka_loop_runs_its_own_jobs(smoke_run, tmp_path):
     )
     log = done.stdout + done.stderr
     assert done.returncode == 0, log[-6000:]
-    assert "bbstudy: rule numba_warmup reruns" in log
+    # said by the warm-up's run, not by the run after it (the stamp then holds its params)
+    assert log.count("bbstudy: rule numba_warmup reruns") == 1, log[-6000:]
     ran = re.findall(r"^Finished jobid: \d+ \(Rule: (\w+)\)$", log, re.MULTILINE)
     reading = ["reading_tables", "reading_claims", "readings_matrix", "readings_matrix_figure", "report", "all"]
     assert ran == ["numba_warmup", *reading], log[-6000:]
@@ -739,6 +740,7 @@ def test_a_reading_of_the_matsuoka_loop_runs_its_own_jobs(smoke_run, tmp_path):
     assert (claims.recomputed == "matsuoka_highest").all()
 
 
+@pytest.mark.dag
 def test_snakemake_builds_nothing_after_a_rerun_producer_of_an_ancient_input(tmp_path):
     """The Snakemake behaviour the Makefile works around (snakemake issue 4166): when the
     job that makes an ``ancient()`` input reruns (here its params changed, as the numba

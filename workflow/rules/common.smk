@@ -85,14 +85,16 @@ KERNELS = {
 
 
 def _warm_up_stale():
-    """Whether the warm-up's stamp records other kernels, numba or cache folder than
-    these (its params: the rule reruns)."""
+    """Whether the warm-up's stamp holds other params than rule numba_warmup now gets
+    (matsuoka.smk: the cache folder, the kernels' fingerprint): then the rule reruns."""
     try:
-        stamp = json.loads(Path(NUMBA_STAMP).read_text())
-    except (OSError, ValueError):
+        recorded = json.loads(Path(NUMBA_STAMP).read_text()).get("params")
+    except (OSError, ValueError, AttributeError):
         return False
-    recorded = {key: stamp.get(key) for key in ("cache_dir", *KERNELS)}
-    return recorded != {"cache_dir": NUMBA_CACHE, **KERNELS}
+    return recorded is not None and recorded != {
+        "cache": NUMBA_CACHE,
+        "kernels": KERNELS,
+    }
 
 
 # In a run that reruns the warm-up, Snakemake builds nothing after it (the numba rules

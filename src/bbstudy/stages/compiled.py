@@ -23,7 +23,8 @@ def numba_warmup(cache: str, kernels: Mapping[str, str], stamp: PathLike) -> dic
 
     ``cache`` is the folder the Snakefile gave the jobs as ``NUMBA_CACHE_DIR`` and
     ``kernels`` the :func:`~bbstudy.engines.fast.warmup.kernels_fingerprint` it read (the
-    rule reruns when either changes). The stamp (JSON) records both and what compiled.
+    rule reruns when either changes). The stamp (JSON) records what compiled, and the two
+    as the rule gave them (``params``: the Snakefile compares its own with them).
     """
     from bbstudy.engines.fast.warmup import warm_up  # numba: only this stage's group loads it
 
@@ -41,6 +42,7 @@ def numba_warmup(cache: str, kernels: Mapping[str, str], stamp: PathLike) -> dic
         len(info["signatures"]),
         info["seconds"],
     )
+    info = {**info, "params": {"cache": cache, "kernels": dict(kernels)}}
     with atomic_output(stamp) as tmp:
         tmp.write_text(json.dumps(info, indent=1, sort_keys=True) + "\n")
     return info
