@@ -275,6 +275,11 @@ def planned_rules(output: str) -> set[str]:
     return {line.split()[0] for line in match.group(1).splitlines() if line.strip()}
 
 
+def finished_rules(output: str) -> list[str]:
+    """The rules of the jobs a run finished, in the order Snakemake reported them."""
+    return re.findall(r"^Finished jobid: \d+ \(Rule: (\w+)\)$", output, re.MULTILINE)
+
+
 def file_digests(folder: Path, suffixes=(".parquet", ".mcap", ".md")) -> dict[str, str]:
     """SHA-256 of every non-hidden file with one of ``suffixes`` under ``folder``."""
     return {
@@ -714,7 +719,7 @@ def test_a_reading_of_the_matsuoka_loop_runs_its_own_jobs(smoke_run, tmp_path):
     assert done.returncode == 0, log[-6000:]
     # said by the warm-up's run, not by the run after it (the stamp then holds its params)
     assert log.count("bbstudy: rule numba_warmup reruns") == 1, log[-6000:]
-    ran = re.findall(r"^Finished jobid: \d+ \(Rule: (\w+)\)$", log, re.MULTILINE)
+    ran = finished_rules(log)
     reading = ["reading_tables", "reading_claims", "readings_matrix", "readings_matrix_figure", "report", "all"]
     assert ran == ["numba_warmup", *reading], log[-6000:]
     assert {name: tree_state(out / "readings" / name) for name in names[:-1]} == others
@@ -764,7 +769,7 @@ def test_snakemake_builds_nothing_after_a_rerun_producer_of_an_ancient_input(tmp
 
     def run(*args):
         done = snakemake(tmp_path, "--cores", "1", *args)
-        return re.findall(r"^Finished jobid: \d+ \(Rule: (\w+)\)$", done.stderr, re.MULTILINE)
+        return finished_rules(done.stderr)
 
     assert sorted(run()) == ["all", "b", "b", "stamp"]
     (tmp_path / "b2.txt").unlink()
