@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import watched  # beside this file: subprocesses under a hang guard
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -53,7 +55,6 @@ def session_env(session: Path) -> dict[str, str]:
 
 #: The smoke DAG as `make smoke` runs it (the Makefile's SMOKE, the local profile).
 SMOKE_ARGS = ["--configfile", "config.yaml", "tests/smoke.yaml", "--workflow-profile", "workflow/profiles/default"]
-SMOKE_TIMEOUT = 600  # [s] one smoke DAG takes about a minute on 2 cores
 
 
 def clean_env() -> dict[str, str]:
@@ -67,12 +68,12 @@ def run_snakemake(workdir: Path, *args: str) -> subprocess.CompletedProcess:
     """Snakemake in ``workdir`` in a user's environment (:func:`clean_env`); raises with the
     tail of its output if it fails."""
     snakemake = str(Path(sys.executable).parent / "snakemake")
-    done = subprocess.run(
+    done = watched.run(
         [snakemake, *args],
+        watch=watched.watched_folders(workdir),
         cwd=workdir,
         capture_output=True,
         text=True,
-        timeout=SMOKE_TIMEOUT,
         env=clean_env(),
         check=False,
     )

@@ -23,8 +23,11 @@ import tempfile
 import time
 from pathlib import Path
 
-INSTALL_TIMEOUT = 900  # [s] apt-get update + install on a fresh machine (about 1-2 min)
-START_TIMEOUT = 60  # [s]
+import watched  # beside this file: subprocesses under a hang guard
+
+#: [s] pg_ctl's own wait for the server to accept connections (a second or two here;
+#: generous for a loaded machine): a failure to start, not a hang guard
+START_TIMEOUT = 300
 
 
 def _version_key(path: Path) -> tuple:
@@ -51,7 +54,7 @@ def ensure_installed() -> Path:
         raise RuntimeError("PostgreSQL is not installed and installing it needs root: apt-get install -y postgresql")
     env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
     for cmd in (["apt-get", "update"], ["apt-get", "install", "-y", "--no-install-recommends", "postgresql"]):
-        done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=INSTALL_TIMEOUT, check=False)
+        done = watched.run(cmd, env=env, capture_output=True, text=True, check=False)
         if done.returncode != 0:
             raise RuntimeError(f"{' '.join(cmd)} failed ({done.returncode}): {done.stderr[-2000:]}")
     bindir = find_bindir()
@@ -116,11 +119,11 @@ class PostgresServer:
             raise
         self.url = f"postgresql://{user}:{self.password}@127.0.0.1:{self.port}/{database}"
 
-    def _run(self, *cmd: str, timeout: float = START_TIMEOUT) -> subprocess.CompletedProcess:
+    def _run(self, *cmd: str) -> subprocess.CompletedProcess:
         argv = [str(c) for c in cmd]
         if self.os_user is not None:
             argv = ["runuser", "-u", self.os_user, "--", *argv]
-        done = subprocess.run(argv, capture_output=True, text=True, timeout=timeout, cwd=self.root, check=False)
+        done = watched.run(argv, capture_output=True, text=True, cwd=self.root, check=False)
         if done.returncode != 0:
             log = self.logfile.read_text()[-3000:] if self.logfile.exists() else ""
             raise RuntimeError(
@@ -162,7 +165,6 @@ class PostgresServer:
                     "-t",
                     str(START_TIMEOUT),
                     "start",
-                    timeout=START_TIMEOUT + 10,
                 )
                 self.started = True
                 return

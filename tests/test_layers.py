@@ -18,6 +18,9 @@ from pathlib import Path
 import grimp  # import-linter's graph builder (pinned with it)
 import pytest
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[0]))
+import watched  # tests/watched.py: subprocesses under a hang guard
+
 ROOT = Path(__file__).resolve().parents[1]
 LINT_IMPORTS = Path(sys.executable).with_name("lint-imports")
 
@@ -28,13 +31,12 @@ def lint_imports(cwd: Path, env: dict | None = None) -> subprocess.CompletedProc
             f"{LINT_IMPORTS} not found: install the dev extra (import-linter is pinned in requirements/dev.txt)"
         )
     env = {**(os.environ if env is None else env), "COLUMNS": "250"}  # one contract per line, unwrapped
-    return subprocess.run(
+    return watched.run(
         [str(LINT_IMPORTS), "--no-cache", "--no-logo", "pyproject.toml"],
         cwd=cwd,
         env=env,
         capture_output=True,
         text=True,
-        timeout=300,
         check=False,
     )
 

@@ -72,9 +72,9 @@ def _central_jacobian(state, p, c, rel_step=1e-6):
 # --- the map ----------------------------------------------------------------------------
 
 
-def test_generation_is_fast_and_recorded(sym):
+def test_generation_is_recorded(sym):
     assert sym.regenerated is True
-    assert 0.0 < sym.generation_seconds < 60.0
+    assert sym.generation_seconds > 0.0  # its duration is the benchmarks' (bench_jacobian.py)
     manifest = json.loads((sym.path / symbolic.MANIFEST_FILE).read_text())
     assert manifest["generation_seconds"] == pytest.approx(sym.generation_seconds)
     assert manifest["structure_hash"] == sym.structure_hash == sym.path.name

@@ -1,8 +1,13 @@
 """The claims report: verdicts are computed from the tables and the config's thresholds."""
 
+import os
+import sys
+from pathlib import Path
+
 import pandas as pd
 import pytest
 
+import bbstudy
 from bbstudy.claims.evaluate import evaluate_claims
 from bbstudy.claims.verdicts import (
     NOT_TESTABLE,
@@ -247,8 +252,6 @@ def test_what_if_table_is_empty_when_switched_off(default_config):
 
 
 def test_claims_stage_reads_tables_only_and_writes_every_column(tmp_path, default_config):
-    import time
-
     from bbstudy.claims.evaluate import COLUMNS
     from bbstudy.io.tables import read_table, write_table
     from bbstudy.stages import claims
@@ -263,16 +266,27 @@ def test_claims_stage_reads_tables_only_and_writes_every_column(tmp_path, defaul
     what_ifs = pd.DataFrame({"claim": ["C4"], "what_if": ["what-if: nothing"]})
     write_table(diffs, tmp_path / "differences.parquet", default_config)
     write_table(what_ifs, tmp_path / "what_ifs.parquet", default_config)
-    start = time.perf_counter()
-    _, text = claims(
-        None,
-        default_config,
-        tmp_path / "claims.parquet",
-        tmp_path / "claims.md",
-        fig3_differences=tmp_path / "differences.parquet",
-        claims_what_ifs=tmp_path / "what_ifs.parquet",
-    )
-    assert time.perf_counter() - start < 5
+    package = Path(bbstudy.__file__).parent
+    physics = tuple(f"{package / layer}{os.sep}" for layer in ("engines", "analysis", "studies", "model"))
+    ran = set()  # what "reads tables only" rules out: a function of the physics layers called
+
+    def record(frame, event, _arg):
+        if event == "call" and frame.f_code.co_filename.startswith(physics):
+            ran.add(f"{frame.f_code.co_filename}:{frame.f_code.co_name}")
+
+    sys.setprofile(record)
+    try:
+        _, text = claims(
+            None,
+            default_config,
+            tmp_path / "claims.parquet",
+            tmp_path / "claims.md",
+            fig3_differences=tmp_path / "differences.parquet",
+            claims_what_ifs=tmp_path / "what_ifs.parquet",
+        )
+    finally:
+        sys.setprofile(None)
+    assert not ran, sorted(ran)
     written, _ = read_table(tmp_path / "claims.parquet")
     assert tuple(written.columns) == COLUMNS
     row = written.set_index("claim")

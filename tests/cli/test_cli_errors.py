@@ -7,7 +7,6 @@ The error cases run the real console script in a subprocess; the success path ru
 
 from __future__ import annotations
 
-import subprocess
 import sys
 from pathlib import Path
 
@@ -22,12 +21,15 @@ from bbstudy.io.tables import read_table
 from bbstudy.model.ball import modal_forbidden_window
 from bbstudy.studies import experiments
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import watched  # tests/watched.py: subprocesses under a hang guard
+
 BBSTUDY = Path(sys.executable).with_name("bbstudy")
 
 
 def run(args, cwd, module=False):
     cmd = [sys.executable, "-m", "bbstudy"] if module else [str(BBSTUDY)]
-    return subprocess.run(cmd + list(args), cwd=cwd, capture_output=True, text=True, timeout=120, check=False)
+    return watched.run(cmd + list(args), cwd=cwd, capture_output=True, text=True, check=False)
 
 
 def assert_one_line_error(proc, key, value, allowed=""):

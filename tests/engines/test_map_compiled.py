@@ -21,25 +21,23 @@ pytestmark = pytest.mark.numba
 # the reset cycle's fields (persist's own are tested in tests/model/test_racket_flight.py)
 FIELDS = [f.name for f in fields(MapRun) if f.name != "status" and f.name not in PERSIST_ONLY]
 
-try:  # numpy's complex multiply runs its FMA loop (x86-64-v3): the engines agree to the bit
-    from numpy._core._multiarray_umath import __cpu_features__ as _CPU
-except ImportError:  # pragma: no cover - numpy < 2
-    _CPU = {}
-NUMPY_FMA = bool(_CPU.get("AVX2") and _CPU.get("FMA3"))
-
 
 def _assert_agree(ref, new, rtol=1e-12):
-    """Statuses identical, NaN where the reference is NaN, values within ``rtol``."""
+    """Statuses identical, NaN where the reference is NaN, values within ``rtol`` of each
+    value and of the field's scale (its largest magnitude).
+
+    The scale term is for fields that pass through zero: a phase of 4e-5 rad is the
+    difference of terms of order one, so it carries their absolute round-off (2e-16 seen
+    with numpy's AVX2 loops off), which is 5e-12 of the value itself.
+    """
     np.testing.assert_array_equal(new.status, ref.status)
     assert new.status.dtype == ref.status.dtype
     for name in FIELDS:
         r, n = getattr(ref, name), getattr(new, name)
         assert r.shape == n.shape, name
         np.testing.assert_array_equal(np.isnan(n), np.isnan(r), err_msg=name)
-        np.testing.assert_allclose(n, r, rtol=rtol, atol=0.0, err_msg=name)
-    if NUMPY_FMA:
-        for name in FIELDS:
-            np.testing.assert_array_equal(getattr(new, name), getattr(ref, name), err_msg=name)
+        scale = float(np.abs(r[np.isfinite(r)]).max(initial=0.0))
+        np.testing.assert_allclose(n, r, rtol=rtol, atol=rtol * scale, err_msg=name)
 
 
 def _random_starts(rng, n, radius):

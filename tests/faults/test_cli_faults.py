@@ -31,6 +31,9 @@ from bbstudy.io.tables import read_table, write_table
 from bbstudy.stages import matsuoka as matsuoka_stages
 from bbstudy.studies import experiments
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import watched  # tests/watched.py: subprocesses under a hang guard
+
 BBSTUDY = Path(sys.executable).with_name("bbstudy")
 LONG = "x" * 100_000
 
@@ -326,9 +329,9 @@ def test_sigint_while_computing_is_one_line_exit_130_and_no_output(tmp_path):
                 proc.wait(timeout=1.0)  # computing for a while
             assert proc.poll() is None, "finished before the interrupt"
             proc.send_signal(signal.SIGINT)
-            # a guard against a hang: in a fresh clone the first run compiles numba's
-            # kernels, and under load that defers the signal's handler by a minute or more
-            stdout, stderr = proc.communicate(timeout=240)
+            # a hang guard, not a time limit: in a fresh clone the first run compiles
+            # numba's kernels, and under load that defers the signal's handler by minutes
+            [(stdout, stderr)] = watched.communicate(proc, watch=[out], idle=600)  # silent till it ends
         finally:
             if proc.poll() is None:
                 proc.kill()

@@ -15,6 +15,7 @@ from bbstudy.config import ConfigError, load_config
 from bbstudy.config.yaml_input import MAX_BYTES, MAX_DEPTH, MAX_KEY_LENGTH, load_yaml_file, load_yaml_text
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import watched  # tests/watched.py: subprocesses under a hang guard
 from checkout import copy_repo  # tests/checkout.py, beside postgres.py
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -163,7 +164,7 @@ def snakemake_dry_run(directory: Path, *args: str) -> subprocess.CompletedProces
     snakemake = Path(sys.executable).with_name("snakemake")
     command = [str(snakemake), "-n", "--cores", "1", "--configfile", "config.yaml", *args]
     env = {**os.environ, "BBSTUDY_CACHE_DIR": str(directory / "cache")}
-    return subprocess.run(command, cwd=directory, capture_output=True, text=True, env=env, timeout=300, check=False)
+    return watched.run(command, cwd=directory, capture_output=True, text=True, env=env, check=False)
 
 
 def error_lines(stderr: str) -> list[str]:
@@ -234,11 +235,10 @@ def test_the_makefile_config_check_fails_in_one_line(tmp_path, content, expected
     """`python -m bbstudy.config` (the Makefile's check before Snakemake reads the files)."""
     path = tmp_path / "c.yaml"
     path.write_bytes(content)
-    done = subprocess.run(
+    done = watched.run(
         [sys.executable, "-m", "bbstudy.config", str(ROOT / "config.yaml"), str(path)],
         capture_output=True,
         text=True,
-        timeout=60,
         check=False,
     )
     assert done.returncode == 2
@@ -246,11 +246,10 @@ def test_the_makefile_config_check_fails_in_one_line(tmp_path, content, expected
 
 
 def test_the_makefile_config_check_passes_the_smoke_config():
-    done = subprocess.run(
+    done = watched.run(
         [sys.executable, "-m", "bbstudy.config", str(ROOT / "config.yaml"), str(ROOT / "tests" / "smoke.yaml")],
         capture_output=True,
         text=True,
-        timeout=60,
         check=False,
     )
     assert done.returncode == 0 and done.stderr == ""

@@ -11,7 +11,6 @@ import shutil
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -19,6 +18,7 @@ import pytest
 from bbstudy.io import snakemake_lock
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import watched  # tests/watched.py: subprocesses under a hang guard
 from checkout import copy_repo_on_session_package, session_env  # tests/checkout.py, beside postgres.py
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -85,10 +85,12 @@ def test_a_real_snakemake_process_holds_its_lock(locked, tmp_path, monkeypatch, 
     fake.chmod(0o755)
     live = subprocess.Popen([str(fake)], cwd=locked)
     try:
-        deadline = time.monotonic() + 10
-        while live.pid not in set(snakemake_lock.live_snakemake_processes(locked)):
-            assert time.monotonic() < deadline, "the live process was not found in /proc"
-            time.sleep(0.05)
+        watched.wait_for(
+            lambda: live.pid in set(snakemake_lock.live_snakemake_processes(locked)),
+            watch=[],
+            what="the live process to show in /proc",
+            idle=60,  # found in milliseconds; a minute is a hang
+        )
         monkeypatch.chdir(locked)
         assert snakemake_lock.stale_lock(locked) is False
         assert snakemake_lock.main(["--", sys.executable, "-c", "raise SystemExit(9)"]) == 0  # not run
@@ -152,22 +154,17 @@ def group_alive(pgid: int) -> bool:
     return True
 
 
-def kill_when(proc: subprocess.Popen, log: Path, ready, what: str, timeout: float = 600) -> None:
-    deadline = time.monotonic() + timeout
-    while not ready():
-        assert proc.poll() is None, f"the run ended before {what}:\n{log.read_text()[-3000:]}"
-        assert time.monotonic() < deadline, f"{what} did not happen"
-        time.sleep(0.05)
+def kill_when(proc: subprocess.Popen, log: Path, workdir: Path, ready, what: str) -> None:
+    """Kill the run's whole process group as soon as ``ready()``; it fails if the run ends
+    first, or hangs (no line in its log, no file under its folder, for the idle limit)."""
+    watched.wait_until(ready, proc, watch=[log, *watched.watched_folders(workdir)], what=what)
     os.killpg(proc.pid, signal.SIGKILL)
-    proc.wait(timeout=60)
-    deadline = time.monotonic() + 30
-    while group_alive(proc.pid):
-        assert time.monotonic() < deadline, "processes of the killed run are still alive"
-        time.sleep(0.05)
+    proc.wait()  # SIGKILL: it ends at once
+    watched.wait_for(lambda: not group_alive(proc.pid), watch=[], what="the killed run's processes to end", idle=60)
 
 
-def finish(proc: subprocess.Popen, log: Path) -> str:
-    proc.wait(timeout=900)
+def finish(proc: subprocess.Popen, log: Path, workdir: Path) -> str:
+    watched.wait(proc, watch=[log, *watched.watched_folders(workdir)], what="make smoke")
     output = log.read_text()
     assert proc.returncode == 0, output[-3000:]
     return output
@@ -193,10 +190,10 @@ def test_make_smoke_killed_twice_finishes_with_the_same_tables(smoke_checkout, t
     logs = []
     for number, (what, ready) in enumerate(moments):
         logs.append(tmp_path / f"killed-{number}.log")
-        kill_when(make_smoke(workdir, smoke_checkout, logs[-1]), logs[-1], ready, what)
+        kill_when(make_smoke(workdir, smoke_checkout, logs[-1]), logs[-1], workdir, ready, what)
         assert snakemake_lock.lock_files(workdir), f"kill {number + 1} left no lock"
     logs.append(tmp_path / "final.log")
-    finish(make_smoke(workdir, smoke_checkout, logs[-1]), logs[-1])
+    finish(make_smoke(workdir, smoke_checkout, logs[-1]), logs[-1], workdir)
     # every run after a kill released that kill's lock by itself, and said so
     said = [log.read_text().count("a killed Snakemake run left its lock") for log in logs]
     assert said == [0, 1, 1], said

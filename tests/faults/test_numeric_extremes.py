@@ -22,7 +22,6 @@ agree exactly, reason and bounce.
 
 from __future__ import annotations
 
-import time
 import warnings
 
 import numpy as np
@@ -32,6 +31,7 @@ from bbstudy.analysis import fixed_point as fixed_point_mod
 from bbstudy.analysis.eigen import analyse, follow_branches, reduced_jacobian_fd
 from bbstudy.analysis.fixed_point import solve_fixed_points
 from bbstudy.config import load_config
+from bbstudy.engines import ode as ode_mod
 from bbstudy.engines.map import reduced_map, simulate_map, start_state
 from bbstudy.engines.ode import apex_series, simulate_matsuoka
 from bbstudy.model import contact as contact_mod
@@ -314,12 +314,19 @@ def test_a_tolerance_below_dop853s_floor_is_raised_to_it_without_a_warning():
     np.testing.assert_array_equal(tiny.y, floor.y)
 
 
-def test_stiff_racket_hits_the_step_limit_in_seconds_not_hours():
+def test_stiff_racket_stops_at_the_step_limit_instead_of_integrating_for_hours(monkeypatch):
     cfg = _cfg("racket.mass=1e-12")
-    t0 = time.perf_counter()
-    o, _ = ode_bounce_table(cfg, cfg["fig3"]["starts"], 5, contact_end="fixed")
-    assert time.perf_counter() - t0 < 60  # ~1 s: the first contact stops at MAX_STEPS
+    limited = []  # each integration's step_limit, in order: the limit, not a hang or another failure, ends it
+
+    def recording(*args, **kwargs):
+        sol = integration.integrate(*args, **kwargs)
+        limited.append(sol.step_limit)
+        return sol
+
+    monkeypatch.setattr(ode_mod, "integrate", recording)
+    o, _ = ode_bounce_table(cfg, cfg["fig3"]["starts"], 5, contact_end="fixed")  # ~1 s: stops at MAX_STEPS
     assert _first_failure(o) == ("solver", 0) and (o.reason == "solver").all()
+    assert limited and limited[-1] and sum(limited) == len(cfg["fig3"]["starts"])  # each start's first contact
     # the closed-form map is not limited: a massless racket on this soft ball
     # (k_b = 24 N/m) does not send it back up
     m = map_bounce_table(cfg, cfg["fig3"]["starts"], 5)

@@ -35,6 +35,9 @@ from bbstudy.io.tables import read_table
 from bbstudy.studies import sensitivity as sens
 from bbstudy.studies.sensitivity.journal import GuardedJournalBackend
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import watched  # tests/watched.py: subprocesses under a hang guard
+
 JournalFileBackend = optuna.storages.journal.JournalFileBackend
 
 N = 8
@@ -142,11 +145,10 @@ def test_a_plain_rerun_after_kill_9_completes_and_writes_the_tables(tmp_path, ca
     assert [t.state for t in journal_trials(out)] == [TrialState.COMPLETE] * 2 + [TrialState.RUNNING]
     assert not parquet_files(out)
     # the console script, without any option
-    done = subprocess.run(
+    done = watched.run(
         [sys.executable, "-m", "bbstudy", *args(out, cache_dir)],
         capture_output=True,
         text=True,
-        timeout=300,
         check=False,
     )
     assert done.returncode == 0, done.stderr
@@ -206,12 +208,11 @@ def test_a_killed_writers_dangling_append_lock_is_broken(tmp_path, cache_dir):
     out.mkdir()
     lock = out / "journal.log.lock"
     lock.symlink_to("out/journal.log")  # as Optuna links it for --out-dir out
-    done = subprocess.run(
+    done = watched.run(
         [sys.executable, "-m", "bbstudy", *args("out", cache_dir)],
         cwd=tmp_path,
         capture_output=True,
         text=True,
-        timeout=300,
         check=False,
     )
     assert done.returncode == 0, done.stderr

@@ -15,7 +15,6 @@ import json
 import logging
 import os
 import socket
-import subprocess
 import sys
 from pathlib import Path
 from urllib.parse import quote
@@ -30,6 +29,7 @@ from bbstudy.io.tables import read_table
 from bbstudy.studies import sensitivity as sens
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import watched  # tests/watched.py: subprocesses under a hang guard
 from postgres import PostgresServer
 
 SECRET = "Zq7secretXk2"  # distinctive: found only where it leaked
@@ -137,13 +137,12 @@ def test_a_storage_that_fails_shows_no_secret(form, tmp_path):
     if env is not None:
         environment["PGPASSWORD"] = env
     out = tmp_path / "out"
-    done = subprocess.run(
+    done = watched.run(
         [sys.executable, "-m", "bbstudy", "sensitivity", "--storage", url_of(closed_port()), "--out-dir", str(out)],
         capture_output=True,
         text=True,
         env=environment,
         cwd=tmp_path,
-        timeout=120,
         check=False,
     )
     assert done.returncode == 2, done.stderr
@@ -224,7 +223,7 @@ def test_a_run_on_postgres_shows_no_secret(postgres, tmp_path, symbolic_map, for
         url = base
         environment["PGPASSWORD"] = postgres.password
     out = tmp_path / "out"
-    done = subprocess.run(
+    done = watched.run(
         [
             sys.executable,
             "-m",
@@ -247,7 +246,6 @@ def test_a_run_on_postgres_shows_no_secret(postgres, tmp_path, symbolic_map, for
         text=True,
         env=environment,
         cwd=tmp_path,
-        timeout=300,
         check=False,
     )
     assert done.returncode == 0, done.stderr

@@ -26,10 +26,10 @@ import pytest
 import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import watched  # tests/watched.py: subprocesses under a hang guard
 from checkout import copy_repo  # tests/checkout.py, beside postgres.py
 
 ROOT = Path(__file__).resolve().parents[2]
-TIMEOUT = 600  # [s] building the wheel (about 15 s)
 
 pytestmark = pytest.mark.slow
 
@@ -51,7 +51,7 @@ def clean_env(**extra: str) -> dict[str, str]:
 
 
 def run(cmd: list[str], **kwargs) -> subprocess.CompletedProcess:
-    done = subprocess.run(cmd, capture_output=True, text=True, timeout=TIMEOUT, check=False, **kwargs)
+    done = watched.run(cmd, capture_output=True, text=True, check=False, **kwargs)
     assert done.returncode == 0, f"{' '.join(map(str, cmd))} exited {done.returncode}\n{done.stdout}\n{done.stderr}"
     return done
 
@@ -127,13 +127,12 @@ def test_fixed_point_in_an_empty_folder(installed, empty):
 
 def test_missing_config_is_one_line_and_exit_2(installed, empty):
     work, _, env = empty
-    done = subprocess.run(
+    done = watched.run(
         [str(installed / "bbstudy"), "fixed-point", "--config", str(work / "missing.yaml")],
         cwd=work,
         env=env,
         capture_output=True,
         text=True,
-        timeout=TIMEOUT,
         check=False,
     )
     assert done.returncode == 2, done.stderr

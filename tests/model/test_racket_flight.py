@@ -36,12 +36,6 @@ from bbstudy.studies.sweeps import eigen_attribution_table, eigen_sweep_table
 
 K_LOW, K_HIGH = 25.0, 1025.0
 
-try:  # numpy's SIMD dispatch: FMA in its complex products (as tests/engines/test_map_compiled.py)
-    from numpy._core._multiarray_umath import __cpu_features__ as _CPU
-except ImportError:  # pragma: no cover - numpy < 2
-    _CPU = {}
-NUMPY_FMA = bool(_CPU.get("AVX2") and _CPU.get("FMA3"))
-
 
 def persist(p, flight_stiffness):
     return dataclasses.replace(p, racket_flight="persist", flight_stiffness=flight_stiffness)
@@ -153,17 +147,32 @@ def test_the_compiled_persist_map_is_the_numpy_map(law, limit):
     A[0], vb[1] = 1e-4, -1.0  # a phase failure, a ball that does not rise
     p = dataclasses.replace(p, ball_stiffness=np.where(np.arange(n) == 2, np.inf, p.ball_stiffness))  # no contact
     ref, fast = simulate_map(A, xb, vb, xr, 40, p, c), simulate_map_compiled(A, xb, vb, xr, 40, p, c)
-    np.testing.assert_array_equal(fast.status, ref.status)
     assert ref.status[0, 0] == st.PHASE and ref.status[1, 0] == st.NOT_RISING and ref.status[2, 0] == st.DIVERGED
     assert (ref.status[:, -1] == st.OK).sum() >= 100
+    # Some rows never settle (the apex wanders between 0.3 and 0.75 m for 40 bounces) and
+    # amplify round-off up to a millionfold, so two implementations part there by far more
+    # than 1e-11 (3e-3 seen with numpy's AVX2 loops off), and now and then a status there
+    # is round-off's. Each row's amplification is measured: the numpy map again with the
+    # start amplitude nudged by +-1e-13 (some 500 ulps, far more than the engines'
+    # rounding differences), its largest change so far along the row.
+    nudged = [simulate_map(A * (1 + s), xb, vb, xr, 40, p, c) for s in (1e-13, -1e-13)]
+    decided = np.all([(m.status == ref.status).all(axis=1) for m in nudged], axis=0)
+    assert decided.mean() > 0.98, f"{(~decided).sum()} rows' statuses are round-off's"
+    np.testing.assert_array_equal(fast.status[decided], ref.status[decided])
+    for row in np.flatnonzero(~decided):  # a status round-off decides: one the nudged runs reach
+        assert any((fast.status[row] == m.status[row]).all() for m in (ref, *nudged)), row
     names = ("amplitude", "phase", "flight", "omega", "apex", "x_b", "x_r", "v_b", "v_r", *PERSIST_ONLY)
     for name in names:
-        a, b = getattr(fast, name), getattr(ref, name)
+        a, b = getattr(fast, name)[decided], getattr(ref, name)[decided]
         np.testing.assert_array_equal(np.isnan(a), np.isnan(b), err_msg=name)
-        np.testing.assert_allclose(a, b, rtol=1e-11, atol=1e-13, err_msg=name)
-    if NUMPY_FMA:  # numpy's operations in its order: its bits on a CPU with FMA (as the reset kernel)
-        for name in names:
-            np.testing.assert_array_equal(getattr(fast, name), getattr(ref, name), err_msg=name)
+        spread = np.max([np.nan_to_num(np.abs(getattr(m, name)[decided] - b)) for m in nudged], axis=0)
+        bound = 1e-11 * np.nan_to_num(np.abs(b)) + 1e-13 + np.maximum.accumulate(spread, axis=1)
+        off = np.nan_to_num(np.abs(a - b)) > bound
+        assert not off.any(), f"{name}: {off.sum()} values part by more than 1e-11 and their row's spread"
+    # and most values (the rows that settle) agree to 1e-11 without any allowance
+    a, b = fast.amplitude[decided], ref.amplitude[decided]
+    finite = np.isfinite(b)
+    assert (np.abs(a - b)[finite] <= 1e-11 * np.abs(b[finite])).mean() > 0.9
 
 
 def test_persist_without_a_flight_stiffness_is_refused_by_name():

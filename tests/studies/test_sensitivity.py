@@ -36,6 +36,7 @@ from bbstudy.model.parameters import control_parameters, impact_parameters
 from bbstudy.studies import sensitivity as sens
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import watched  # tests/watched.py: subprocesses under a hang guard
 from postgres import PostgresServer
 
 # A small study: 10 random trials, then TPE.
@@ -83,13 +84,12 @@ def postgres():
         server.stop()
 
 
-def cli(args, cwd, timeout=240):
-    return subprocess.run(
+def cli(args, cwd):
+    return watched.run(
         [sys.executable, "-m", "bbstudy", "sensitivity", *args],
         cwd=cwd,
         capture_output=True,
         text=True,
-        timeout=timeout,
         check=False,
     )
 
@@ -514,7 +514,7 @@ def test_postgres_two_worker_processes_one_study(postgres, tmp_path, cache_dir):
         )
         for i in (0, 1)
     ]
-    outputs = [p.communicate(timeout=240) for p in procs]
+    outputs = watched.communicate(*procs)
     for p, (_stdout, stderr) in zip(procs, outputs, strict=True):
         assert p.returncode == 0, stderr
     cfg = config(SMALL[0], "run=pgtest")

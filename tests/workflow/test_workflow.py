@@ -28,7 +28,6 @@ import shutil
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -49,6 +48,7 @@ from bbstudy.io.units import is_physical, missing_units
 from bbstudy.stages.common import resolved
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import watched  # tests/watched.py: subprocesses under a hang guard
 from checkout import copy_repo_on_session_package, session_env  # tests/checkout.py
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -60,7 +60,6 @@ SMOKE = ["--configfile", "config.yaml", "tests/smoke.yaml"]
 LOCAL = ["--workflow-profile", "workflow/profiles/default"]
 # [s] a guard against a hung DAG, not a speed check: the smoke DAG with its four readings
 # takes about 2 minutes alone on 2 cores, up to 6 beside the other worker's DAG tests
-RUN_TIMEOUT = 600
 
 # Files of the fig3 stage and the report, which must be among the products of any run.
 CORE_PRODUCTS = [
@@ -235,10 +234,16 @@ def _env(workdir: Path | None = None) -> dict:
     return env
 
 
-def snakemake(workdir: Path, *args: str, check: bool = True, timeout: float = RUN_TIMEOUT):
+def snakemake(workdir: Path, *args: str, check: bool = True):
     """Run Snakemake in ``workdir``; on an unexpected exit code, fail with its output."""
-    done = subprocess.run(
-        [SNAKEMAKE, *args], cwd=workdir, capture_output=True, text=True, timeout=timeout, env=_env(workdir), check=False
+    done = watched.run(
+        [SNAKEMAKE, *args],
+        watch=watched.watched_folders(workdir),
+        cwd=workdir,
+        capture_output=True,
+        text=True,
+        env=_env(workdir),
+        check=False,
     )
     if check and done.returncode != 0:
         pytest.fail(
@@ -706,12 +711,12 @@ def test_a_reading_of_the_matsuoka_loop_runs_its_own_jobs(smoke_run, tmp_path):
     others = {name: tree_state(out / "readings" / name) for name in names[:-1]}
     main_tables = tree_state(out / "matsuoka")
     include = "'readings_stage={include: [" + ", ".join(names) + "]}'"
-    done = subprocess.run(
+    done = watched.run(
         ["make", "-o", ".venv/.installed", "smoke", f"SET={include}"],
+        watch=watched.watched_folders(workdir),
         cwd=workdir,
         capture_output=True,
         text=True,
-        timeout=RUN_TIMEOUT,
         env=session_env(session),
         check=False,
     )
@@ -816,15 +821,11 @@ def test_cluster_generic_scripts_failed_and_cancelled_jobs(tmp_path):
     gate = tmp_path / "gate"
 
     def call(script, *args):
-        done = subprocess.run(
-            [str(scripts / script), *args], env=env, capture_output=True, text=True, check=True, timeout=10
-        )
+        done = watched.run([str(scripts / script), *args], env=env, capture_output=True, text=True, check=True)
         return done.stdout.strip()
 
-    def wait_while_running(job):
-        deadline = time.monotonic() + 10
-        while call("status.sh", job) == "running" and time.monotonic() < deadline:
-            time.sleep(0.05)
+    def wait_while_running(job):  # its exit code is written as it ends: a hang if it never is
+        watched.wait_for(lambda: call("status.sh", job) != "running", watch=[], what=f"job {job} to end", idle=120)
         return call("status.sh", job)
 
     failing, endless = tmp_path / "failing.sh", tmp_path / "endless.sh"
@@ -924,17 +925,12 @@ def test_interrupted_run_resumes(smoke_run, fresh_copy, sig):
     )
     try:
         # wait until fig3_data computes (its script has opened its log), then kill
-        deadline = time.monotonic() + 120
-        while not (out / "logs" / "fig3_data.log").exists():
-            assert proc.poll() is None, "the run ended before fig3_data started"
-            assert time.monotonic() < deadline, "fig3_data did not start"
-            time.sleep(0.02)
+        progress = watched.watched_folders(workdir)
+        watched.wait_until((out / "logs" / "fig3_data.log").exists, proc, watch=progress, what="fig3_data")
         os.killpg(proc.pid, sig)
-        proc.wait(timeout=60)
-        deadline = time.monotonic() + 30
-        while _group_alive(proc.pid):  # jobs of the run still writing?
-            assert time.monotonic() < deadline, "processes of the killed run are still alive"
-            time.sleep(0.05)
+        watched.wait(proc, watch=progress, what="the killed Snakemake run")
+        # jobs of the run still writing? (a hang: nothing changes, and they do not end)
+        watched.wait_for(lambda: not _group_alive(proc.pid), watch=progress, what="the killed run's jobs to end")
     finally:
         if _group_alive(proc.pid):
             os.killpg(proc.pid, signal.SIGKILL)
