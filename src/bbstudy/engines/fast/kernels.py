@@ -527,6 +527,26 @@ def _settled_bound(apex, apex_state, k, n_bounces, target, tol, judged, window, 
 
 
 @nb.njit(cache=True, error_model="numpy")
+def _contact_end_code(s, o, c, tau, v_b, P, first, start_at_apex, k):
+    """The status at the end of contact ``k`` (MatsuokaRacket.on_contact_end), the
+    generator's 8 states at ``s[o:o+8]``; every engine of the loop asks this."""
+    finite_s = True
+    for j in range(8):
+        if not np.isfinite(s[o + j]):
+            finite_s = False
+    finite = finite_s and np.isfinite(c) and np.isfinite(tau)
+    if first and not start_at_apex and not finite_s:
+        return SOLVER  # the release state is the warm-up's: its integration failed
+    if (k > 0 or not start_at_apex) and (not finite or c <= 0.0 or tau <= 0.0):
+        return DIVERGED  # checked at an end of contact: not at an apex start (see above)
+    if (not first) and v_b <= 0.0:
+        return NOT_RISING
+    if P[CD] < 0.5:
+        return DIVERGED  # the contact dynamics overflow: the reference fails it here too
+    return OK
+
+
+@nb.njit(cache=True, error_model="numpy")
 def _run_one(
     y0,
     c0,
@@ -579,20 +599,7 @@ def _run_one(
         tonic[k] = c
         taus[k] = tau
         t_end[k] = t
-        finite_s = True
-        for j in range(8):
-            if not np.isfinite(s[j]):
-                finite_s = False
-        finite = finite_s and np.isfinite(c) and np.isfinite(tau)
-        code = OK
-        if first and not start_at_apex and not finite_s:
-            code = SOLVER  # the release state is the warm-up's: its integration failed
-        elif (k > 0 or not start_at_apex) and (not finite or c <= 0.0 or tau <= 0.0):
-            code = DIVERGED  # checked at an end of contact: not at an apex start (see above)
-        elif (not first) and v_b <= 0.0:
-            code = NOT_RISING
-        elif P[CD] < 0.5:
-            code = DIVERGED  # the contact dynamics overflow: the reference fails it here too
+        code = _contact_end_code(s, 0, c, tau, v_b, P, first, start_at_apex, k)
         first = False
         if code != OK:
             for q in range(k, n_bounces):

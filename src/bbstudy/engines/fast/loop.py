@@ -145,60 +145,81 @@ def simulate_fast(
         (``kernels._settled_bound``): its success is then decided. Later apexes stay NaN,
         their status OK; ``stopped`` and ``settled`` of the result say where and how close.
     """
+    b = batch_arrays(states, tonic, tau, params, n_bounces, t0=t0, deadline=deadline, settle=settle)
+    rtol = max(float(rtol), 100 * _EPS)  # as scipy's validate_tol
+    _run_batch(
+        b.Y0,
+        b.C0,
+        b.T0,
+        b.P,
+        b.n,
+        b.t_start,
+        rtol,
+        float(atol),
+        bool(start_at_apex),
+        b.t_limit,
+        b.rule,
+        b.apex,
+        b.status,
+        b.tonic,
+        b.tau,
+        b.t_end,
+        b.t_apex,
+        b.apex_state,
+        b.stop,
+    )
+    return batch_runs(b)
+
+
+def batch_arrays(states, tonic, tau, params, n_bounces, *, t0=0.0, deadline=None, settle=None):
+    """A batch's inputs and its empty outputs for a kernel of the loop (the arguments of
+    :func:`simulate_fast`), as one namespace."""
     # Fresh writable C arrays, never views: numba types a read-only array (a broadcast
     # scalar, a single run's row) apart from a writable one, so views would compile and
     # cache a second signature of the kernel for some calls (warmup.warm_up compiles one).
     Y0 = np.array(np.atleast_2d(states), dtype=float, order="C")
     N = Y0.shape[0]
-    C0 = np.array(np.broadcast_to(np.asarray(tonic, float), (N,)), order="C")
-    T0 = np.array(np.broadcast_to(np.asarray(tau, float), (N,)), order="C")
-    P = np.array(np.broadcast_to(np.atleast_2d(params), (N, len(PARAM_NAMES))), dtype=float, order="C")
     n = int(n_bounces)
-    apex = np.full((N, n), np.nan)
-    status = np.zeros((N, n), dtype=np.int64)
-    tonic_o, tau_o, t_end = np.full((N, n), np.nan), np.full((N, n), np.nan), np.full((N, n), np.nan)
-    apex_state = np.full((N, n, NY + 2), np.nan)
-    t_start = np.array(np.broadcast_to(np.asarray(t0, float), (N,)), order="C")
-    t_limit = np.array(np.broadcast_to(np.asarray(np.nan if deadline is None else deadline, float), (N,)), order="C")
-    t_apex = np.full((N, n), np.nan)
-    rtol = max(float(rtol), 100 * _EPS)  # as scipy's validate_tol
     rule = np.zeros(4)  # tolerance 0: no early stop
     if settle is not None:
         tolerance, judged = settle
         rule[:] = float(tolerance), float(judged), float(SETTLE_WINDOW), float(SETTLE_RATIO)
     stop = np.empty((N, 2))
     stop[:, 0], stop[:, 1] = -1.0, np.nan
-    _run_batch(
-        Y0,
-        C0,
-        T0,
-        P,
-        n,
-        t_start,
-        rtol,
-        float(atol),
-        bool(start_at_apex),
-        t_limit,
-        rule,
-        apex,
-        status,
-        tonic_o,
-        tau_o,
-        t_end,
-        t_apex,
-        apex_state,
-        stop,
+    return SimpleNamespace(
+        Y0=Y0,
+        N=N,
+        n=n,
+        C0=np.array(np.broadcast_to(np.asarray(tonic, float), (N,)), order="C"),
+        T0=np.array(np.broadcast_to(np.asarray(tau, float), (N,)), order="C"),
+        P=np.array(np.broadcast_to(np.atleast_2d(params), (N, len(PARAM_NAMES))), dtype=float, order="C"),
+        t_start=np.array(np.broadcast_to(np.asarray(t0, float), (N,)), order="C"),
+        t_limit=np.array(np.broadcast_to(np.asarray(np.nan if deadline is None else deadline, float), (N,)), order="C"),
+        rule=rule,
+        apex=np.full((N, n), np.nan),
+        status=np.zeros((N, n), dtype=np.int64),
+        tonic=np.full((N, n), np.nan),
+        tau=np.full((N, n), np.nan),
+        t_end=np.full((N, n), np.nan),
+        t_apex=np.full((N, n), np.nan),
+        apex_state=np.full((N, n, NY + 2), np.nan),
+        stop=stop,
     )
+
+
+def batch_runs(b, **extra):
+    """The :class:`FastRuns` of a batch the kernel has filled (``extra``: more arrays)."""
     return FastRuns(
-        apex=apex,
-        status=status.astype(np.int16),
-        tonic=tonic_o,
-        tau=tau_o,
-        t=t_end,
-        t_apex=t_apex,
-        apex_state=apex_state,
-        stopped=stop[:, 0].astype(np.int64),
-        settled=stop[:, 1],
+        apex=b.apex,
+        status=b.status.astype(np.int16),
+        tonic=b.tonic,
+        tau=b.tau,
+        t=b.t_end,
+        t_apex=b.t_apex,
+        apex_state=b.apex_state,
+        stopped=b.stop[:, 0].astype(np.int64),
+        settled=b.stop[:, 1],
+        **extra,
     )
 
 

@@ -1,0 +1,1011 @@
+"""Exact integration of the Matsuoka loop: piecewise-affine propagation, event to event.
+
+Between events the loop is linear in its augmented state (the ball, the CPG in one sign
+pattern of ``(u1, u2)``, the arm, the tonic input ``c`` and a constant 1), so a step is
+a matrix exponential computed once per parameter set, and every event is the first zero
+of a linear function of the state, found by a bracketing that cannot skip a crossing.
+The design, the bound it rests on and the checks: ``docs/design.md``, section
+``bbstudy.engines.fast``, "The exact engine".
+"""
+
+from __future__ import annotations
+
+# cache=False throughout: these kernels call kernels.py's (_tau_law, _settled_bound) and
+# freeze its constants, and numba's cache checks only a kernel's own file, so a cached
+# copy could outlive an edit there; they are compiled per process until the warm-up's
+# fingerprint covers every module a kernel reads.
+import numba as nb
+import numpy as np
+
+from bbstudy.engines.fast.kernels import (
+    ALW,
+    BETA,
+    CB,
+    CR,
+    FIX,
+    G_,
+    GAIN,
+    HP,
+    KAP,
+    KB,
+    KF,
+    KR,
+    LG,
+    MAX_FLIGHT,
+    MB,
+    MR,
+    PL,
+    R_,
+    TC,
+    TR,
+    W_,
+    _contact_end_code,
+    _settled_bound,
+    _tau_law,
+)
+from bbstudy.engines.ode import MAX_CONTACT_FACTOR
+from bbstudy.model import status as st
+
+OK, NOT_RISING, DIVERGED, FLIGHT, NO_SEP, SOLVER = (
+    st.OK,
+    st.NOT_RISING,
+    st.DIVERGED,
+    st.FLIGHT,
+    st.NO_SEPARATION,
+    st.SOLVER,
+)
+
+#: augmented state: ball, CPG, reference filter, then (e, e') in flight or (x_r, v_r) in
+#: contact, the tonic input c and the constant 1
+XB, VB, U1, U2, V1, V2, XU, VU, P8, Q9, CC, ONE = range(12)
+NZ = 12
+NDYN = 10  # the states that move (c and 1 are constant between apexes)
+
+#: phases; a piece is a phase in one sign pattern: 4 * phase + 2 * (u1 > 0) + (u2 > 0)
+FLIGHT_PHASE, CONTACT_PHASE, WARMUP_PHASE = 0, 1, 2
+N_PIECES = 12
+
+#: events: their linear functions of the state, per phase (at most 4)
+EV_CONTACT, EV_APEX, EV_U1, EV_U2, EV_SEPARATION, EV_TIME = 0, 1, 2, 3, 4, 5
+N_EV = 4
+
+#: Taylor degree of a step (its remainder below 1e-17 of the state at THETA)
+DEGREE = 18
+#: [-] a piece's step h makes ||D^-1 A D|| h = THETA (D: the piece's balancing scale)
+THETA = 1.0
+
+_EPS = float(np.finfo(float).eps)
+
+
+@nb.njit(cache=False, error_model="numpy")
+def _piece_matrix(P, tau, phase, s1, s2, A):
+    """The augmented matrix ``A`` (12 x 12) of ``phase`` with ``y_i = s_i u_i``."""
+    for i in range(NZ):
+        for j in range(NZ):
+            A[i, j] = 0.0
+    taup = P[TR] * tau
+    kap = P[KAP] / np.sqrt(2.0 * P[G_] * P[HP])
+    if phase == WARMUP_PHASE:
+        kap = 0.0  # the ball at rest
+    # CPG: tau u1' = c - u1 - beta v1 - w y2 + kap v_b, tau' v1' = -v1 + y1
+    A[U1, CC] = 1.0 / tau
+    A[U1, U1] = -1.0 / tau
+    A[U1, V1] = -P[BETA] / tau
+    A[U1, U2] = -P[W_] * s2 / tau
+    A[U1, VB] = kap / tau
+    A[U2, CC] = 1.0 / tau
+    A[U2, U2] = -1.0 / tau
+    A[U2, V2] = -P[BETA] / tau
+    A[U2, U1] = -P[W_] * s1 / tau
+    A[U2, VB] = -kap / tau
+    A[V1, V1] = -1.0 / taup
+    A[V1, U1] = s1 / taup
+    A[V2, V2] = -1.0 / taup
+    A[V2, U2] = s2 / taup
+    # reference filter: m_r x_u'' = K_f (G zeta - x_u) - c_r x_u', zeta = y1 - y2
+    A[XU, VU] = 1.0
+    A[VU, U1] = P[KF] * P[GAIN] * s1 / P[MR]
+    A[VU, U2] = -P[KF] * P[GAIN] * s2 / P[MR]
+    A[VU, XU] = -P[KF] / P[MR]
+    A[VU, VU] = -P[CR] / P[MR]
+    if phase == CONTACT_PHASE:
+        # ball and racket (absolute x_r), F = k_b (x_b - x_r - r) + c_b (v_b - v_r)
+        kb, cb, mb, mr = P[KB], P[CB], P[MB], P[MR]
+        A[XB, VB] = 1.0
+        A[VB, XB] = -kb / mb
+        A[VB, P8] = kb / mb
+        A[VB, VB] = -cb / mb
+        A[VB, Q9] = cb / mb
+        A[VB, ONE] = -P[G_] + kb * P[R_] / mb
+        A[P8, Q9] = 1.0
+        # v_r' = a_u + (k_r (x_u - x_r) + c_r (v_u - v_r) + F) / m_r
+        for j in range(NZ):
+            A[Q9, j] = A[VU, j]
+        A[Q9, XU] += P[KR] / mr
+        A[Q9, VU] += P[CR] / mr
+        A[Q9, P8] += -P[KR] / mr - kb / mr
+        A[Q9, Q9] += -P[CR] / mr - cb / mr
+        A[Q9, XB] += kb / mr
+        A[Q9, VB] += cb / mr
+        A[Q9, ONE] += -kb * P[R_] / mr
+    else:
+        if phase == FLIGHT_PHASE:
+            A[XB, VB] = 1.0
+            A[VB, ONE] = -P[G_]
+        # deviation e = x_r - x_u: m_r e'' = -k e - c_r e'
+        k = P[KR] if P[ALW] > 0.5 else P[KF]
+        A[P8, Q9] = 1.0
+        A[Q9, P8] = -k / P[MR]
+        A[Q9, Q9] = -P[CR] / P[MR]
+
+
+@nb.njit(cache=False, error_model="numpy")
+def _event_row(kind, P, a):
+    """The event's linear function ``g = a . z``."""
+    for j in range(NZ):
+        a[j] = 0.0
+    if kind == EV_CONTACT:  # x_b - r - (x_u + e), downward
+        a[XB], a[ONE], a[XU], a[P8] = 1.0, -P[R_], -1.0, -1.0
+    elif kind == EV_APEX:
+        a[VB] = 1.0
+    elif kind == EV_U1:
+        a[U1] = 1.0
+    elif kind == EV_U2:
+        a[U2] = 1.0
+    elif kind == EV_SEPARATION:  # x_b - x_r - r, upward
+        a[XB], a[P8], a[ONE] = 1.0, -1.0, -P[R_]
+
+
+@nb.njit(cache=False, error_model="numpy")
+def phase_events(phase, out):
+    """The event kinds of ``phase`` into ``out`` (-1: none)."""
+    for i in range(N_EV):
+        out[i] = -1
+    if phase == FLIGHT_PHASE:
+        out[0], out[1], out[2], out[3] = EV_CONTACT, EV_APEX, EV_U1, EV_U2
+    elif phase == CONTACT_PHASE:
+        out[0], out[1], out[2] = EV_SEPARATION, EV_U1, EV_U2
+    else:
+        out[0], out[1] = EV_U1, EV_U2
+
+
+@nb.njit(cache=False, error_model="numpy")
+def _balance(A, d):
+    """Powers-of-two scales ``d`` of the moving states such that ``D^-1 A D`` has rows and
+    columns of similar size (Parlett and Reinsch's balancing; states without a row or a
+    column keep 1). Any ``d > 0`` keeps the bounds valid; balancing keeps them tight."""
+    for i in range(NDYN):
+        d[i] = 1.0
+    for _sweep in range(40):
+        done = True
+        for i in range(NDYN):
+            c = 0.0
+            r = 0.0
+            for j in range(NDYN):
+                if j != i:
+                    c += abs(A[j, i]) * d[i] / d[j]  # column i of D^-1 A D
+                    r += abs(A[i, j]) * d[j] / d[i]  # row i
+            if c == 0.0 or r == 0.0:
+                continue
+            f = 1.0
+            s = c + r
+            while c < r / 2.0:
+                c *= 2.0
+                r /= 2.0
+                f *= 2.0
+            while c >= r * 2.0:
+                c /= 2.0
+                r *= 2.0
+                f /= 2.0
+            if c + r < 0.95 * s:
+                done = False
+                d[i] *= f
+        if done:
+            break
+
+
+@nb.njit(cache=False, error_model="numpy")
+def _taylor_matrix(A, h, out, tmp, term):
+    """``out = e^{A h}`` by its Taylor series to :data:`DEGREE` (``||A h||`` about 1)."""
+    for i in range(NZ):
+        for j in range(NZ):
+            term[i, j] = 1.0 if i == j else 0.0
+            out[i, j] = term[i, j]
+    for k in range(1, DEGREE + 1):
+        for i in range(NZ):
+            for j in range(NZ):
+                acc = 0.0
+                for q in range(NZ):
+                    acc += A[i, q] * term[q, j]
+                tmp[i, j] = acc * (h / k)
+        for i in range(NZ):
+            for j in range(NZ):
+                term[i, j] = tmp[i, j]
+                out[i, j] += tmp[i, j]
+
+
+@nb.njit(cache=False, error_model="numpy")
+def _propagator_bound(A, d, h, theta):
+    """A bound on ``sup ||D^-1 e^{A s} D||_inf`` over ``0 <= s <= h`` (the moving states):
+    ``sum_k ||(D^-1 A D h)^k|| / k!`` to DEGREE, each power's own norm (far below
+    ``e^theta`` where the modes decay or turn), plus the rest of ``e^theta``'s series."""
+    B = np.empty((NDYN, NDYN))
+    term = np.eye(NDYN)
+    nxt = np.empty((NDYN, NDYN))
+    for i in range(NDYN):
+        for j in range(NDYN):
+            B[i, j] = A[i, j] * d[j] / d[i] * h
+    total = 1.0
+    for k in range(1, DEGREE + 1):
+        worst = 0.0
+        for i in range(NDYN):
+            row = 0.0
+            for j in range(NDYN):
+                acc = 0.0
+                for q in range(NDYN):
+                    acc += B[i, q] * term[q, j]
+                nxt[i, j] = acc / k
+                row += abs(nxt[i, j])
+            worst = max(worst, row)
+        for i in range(NDYN):
+            for j in range(NDYN):
+                term[i, j] = nxt[i, j]
+        total += worst
+    rest = 0.0  # theta^k / k! for k > DEGREE bounds the powers beyond
+    f = 1.0
+    for k in range(1, DEGREE + 30):
+        f *= theta / k
+        if k > DEGREE:
+            rest += f
+    return total * (1.0 + 1e-12) + rest
+
+
+@nb.njit(cache=False, error_model="numpy")
+def build_piece(P, tau, phase, s1, s2, piece, At, Phi, R, Beta, Hs, Es, theta=THETA):
+    """Everything a piece's steps need: its matrix ``At`` and step ``h`` and ``e^{A h}``
+    ``Phi`` (both transposed), and per event the rows ``a A^k`` (k <= DEGREE, the event's
+    Taylor coefficients; ``R[piece, e, :, k]``) and the
+    bounds ``beta_k = ||(a A^(k-1)) D||_1`` of its derivatives (k = 1..3) on the scaled
+    moving state, with ``E >= sup ||D^-1 e^{A s} D||`` over a step."""
+    A = np.empty((NZ, NZ))
+    _piece_matrix(P, tau, phase, s1, s2, A)
+    d = np.empty(NDYN)
+    _balance(A, d)
+    nu = 0.0  # ||D^-1 A D||_inf over the moving states
+    for i in range(NDYN):
+        row = 0.0
+        for j in range(NDYN):
+            row += abs(A[i, j]) * d[j] / d[i]
+        nu = max(nu, row)
+    h = theta / nu if nu > 0.0 else 1.0
+    Hs[piece] = h
+    Es[piece] = _propagator_bound(A, d, h, nu * h)
+    tmp = np.empty((NZ, NZ))
+    term = np.empty((NZ, NZ))
+    step = np.empty((NZ, NZ))
+    _taylor_matrix(A, h, step, tmp, term)
+    # stored transposed (a column of A contiguous), so that a product A z sums along
+    # independent lanes: the kernels' loops vectorise without reordering any sum
+    for i in range(NZ):
+        for j in range(NZ):
+            At[piece, j, i] = A[i, j]
+            Phi[piece, j, i] = step[i, j]
+    kinds = np.empty(N_EV, dtype=np.int64)
+    phase_events(phase, kinds)
+    a = np.empty(NZ)
+    rows = np.empty((DEGREE + 1, NZ))
+    for e in range(N_EV):
+        if kinds[e] < 0:
+            continue
+        _event_row(kinds[e], P, a)
+        for j in range(NZ):
+            rows[0, j] = a[j]
+        for k in range(1, DEGREE + 1):
+            for j in range(NZ):
+                acc = 0.0
+                for q in range(NZ):
+                    acc += rows[k - 1, q] * A[q, j]
+                rows[k, j] = acc
+        for k in range(DEGREE + 1):
+            for j in range(NZ):
+                R[piece, e, j, k] = rows[k, j]
+        # beta_k = ||(a A^(k-1))_dyn D||_1: |g^(k)| <= beta_k ||D^-1 y||, y = the moving part of A z
+        for k in range(1, 4):
+            acc = 0.0
+            for j in range(NDYN):
+                acc += abs(rows[k - 1, j]) * d[j]
+            Beta[piece, e, k] = acc
+        Beta[piece, e, 0] = 0.0
+    for j in range(NDYN):
+        Beta[piece, N_EV, j] = d[j]  # the scales ride along in the last row
+
+
+@nb.njit(cache=False, error_model="numpy")
+def _scaled_rate(AT, z, d, y):
+    """``||D^-1 y||_inf``, ``y`` the moving part of ``A z`` (``AT``: ``A`` transposed)."""
+    for i in range(NZ):
+        y[i] = 0.0
+    for q in range(NZ):
+        zq = z[q]
+        for i in range(NZ):
+            y[i] += AT[q, i] * zq
+    n = 0.0
+    for i in range(NDYN):
+        n = max(n, abs(y[i]) / d[i])
+    return n
+
+
+@nb.njit(cache=False, error_model="numpy")
+def _poly(c, x, out):
+    """``G(x), G'(x), G''(x)`` of ``G = sum c_k x^k`` into ``out``."""
+    p0 = 0.0
+    p1 = 0.0
+    p2 = 0.0
+    for k in range(c.size - 1, -1, -1):
+        p2 = p2 * x + 2.0 * p1
+        p1 = p1 * x + p0
+        p0 = p0 * x + c[k]
+    out[0], out[1], out[2] = p0, p1, p2
+
+
+@nb.njit(cache=False, error_model="numpy")
+def _positive_on(g0, g1, g2, M, margin, length, at_zero):
+    """Whether ``g0 + g1 s + g2 s^2 / 2 - M s^3 / 6 > margin`` for every ``s`` in
+    ``(0, length]`` (``g0 >= 0``; ``at_zero``: ``g0`` is an event just taken, zero)."""
+    if at_zero:  # divide by s: g1 + g2 s / 2 - M s^2 / 6 > 0 (concave: its ends decide)
+        return g1 > margin and g1 + 0.5 * g2 * length - M * length * length / 6.0 > margin / length
+    if not g0 > margin:
+        return False
+    L = length
+    if not g0 + g1 * L + 0.5 * g2 * L * L - M * L * L * L / 6.0 > margin:
+        return False
+    # interior minimum: L'(s) = g1 + g2 s - M s^2 / 2 = 0
+    if M > 0.0:
+        disc = g2 * g2 + 2.0 * M * g1
+        if disc >= 0.0:
+            sq = np.sqrt(disc)
+            for s in ((g2 - sq) / M, (g2 + sq) / M):
+                if 0.0 < s < L and not g0 + g1 * s + 0.5 * g2 * s * s - M * s * s * s / 6.0 > margin:
+                    return False
+    elif g2 > 0.0:
+        s = -g1 / g2
+        if 0.0 < s < L and not g0 + 0.5 * g1 * s > margin:
+            return False
+    elif g2 < 0.0:
+        pass  # concave: the ends decide
+    return True
+
+
+@nb.njit(cache=False, error_model="numpy")
+def _first_zero(c, side, M, margin, length, at_zero, t_scale):
+    """The first ``s`` in ``(0, length]`` where ``side * G(s)`` reaches 0, NaN if none:
+    ``G`` the event's Taylor polynomial over the step, ``M`` the bound on ``|g'''|``.
+
+    Intervals are examined left first; one is dismissed when the cubic lower bound
+    (:func:`_positive_on`) shows ``side * g > 0`` on it, and a crossing is taken from one
+    where ``side * g`` changes sign and provably decreases throughout, then refined by
+    safeguarded Newton steps to round-off. The bound cannot skip a crossing: it holds
+    for the exact ``g``, less the polynomial's round-off (``margin``)."""
+    sa = np.empty(64)
+    sb = np.empty(64)
+    n = 1
+    sa[0], sb[0] = 0.0, length
+    ga = np.empty(3)
+    gb = np.empty(3)
+    resolution = 4.0 * _EPS * t_scale  # the time's round-off, in the step's variable
+    while n > 0:
+        n -= 1
+        a, b = sa[n], sb[n]
+        _poly(c, a, ga)
+        g0, g1, g2 = side * ga[0], side * ga[1], side * ga[2]
+        zero_start = at_zero and a == 0.0
+        if zero_start:
+            g0 = 0.0
+        span = b - a
+        if _positive_on(max(g0, 0.0), g1, g2, M, margin, span, zero_start):
+            continue
+        _poly(c, b, gb)
+        gend = side * gb[0]
+        # a decreasing crossing: side g' < 0 throughout [a, b]
+        slope_max = g1 + abs(g2) * span + 0.5 * M * span * span
+        if gend <= 0.0 and (g0 > 0.0 or zero_start) and slope_max < 0.0:
+            return _refine(c, side, a, b)
+        if span <= resolution or n >= 62:
+            if gend <= 0.0:
+                return _refine(c, side, a, b) if g0 > 0.0 else b
+            continue  # a graze within round-off: no crossing
+        mid = 0.5 * (a + b)
+        # right half below, left half on top: it is taken first
+        sa[n], sb[n] = mid, b
+        sa[n + 1], sb[n + 1] = a, mid
+        n += 2
+    return np.nan
+
+
+@nb.njit(cache=False, error_model="numpy")
+def _refine(c, side, a, b):
+    """The zero of ``G`` in ``[a, b]`` (``side G(a) > 0 >= side G(b)``, one zero): Newton's
+    steps, bisection where they would leave the bracket, until the bracket is round-off.
+    Returns its right end: the state there has crossed (to round-off)."""
+    out = np.empty(3)
+    x = 0.5 * (a + b)
+    for _ in range(200):
+        _poly(c, x, out)
+        f = side * out[0]
+        if f > 0.0:
+            a = x
+        else:
+            b = x
+            if f == 0.0:
+                break
+        if b - a <= 2.0 * _EPS * b:
+            break
+        df = side * out[1]
+        x_new = x - f / df if df != 0.0 else 0.5 * (a + b)
+        if not (a < x_new < b):
+            x_new = 0.5 * (a + b)
+        if x_new in (a, b):
+            break
+        x = x_new
+    return b
+
+
+@nb.njit(cache=False, error_model="numpy")
+def _taylor_state(AT, z, s, out, tmp):
+    """``out = e^{A s} z`` by the Taylor series (``s <= h``; ``AT``: ``A`` transposed),
+    summed until a term is below 1e-18 of the sum in every component."""
+    term = np.empty(NZ)
+    for j in range(NZ):
+        out[j] = z[j]
+        term[j] = z[j]
+    for k in range(1, DEGREE + 1):
+        f = s / k
+        for i in range(NZ):
+            tmp[i] = 0.0
+        for q in range(NZ):
+            tq = term[q] * f
+            for i in range(NZ):
+                tmp[i] += AT[q, i] * tq
+        small = True
+        for i in range(NZ):
+            term[i] = tmp[i]
+            out[i] += tmp[i]
+            if abs(tmp[i]) > 1e-18 * abs(out[i]):
+                small = False
+        if small:
+            break
+
+
+#: at most this many steps between two events (a segment that needs more fails: solver)
+MAX_EXACT_STEPS = 100_000
+ADVANCE_LIMIT, ADVANCE_FAILED = -1, -2
+#: the counters of a run's work (``stats``): full steps, steps cut at a time limit, event tests
+#: dismissed by the first-order bound, by the cubic bound, polynomial searches, events
+ST_STEP, ST_PARTIAL, ST_FAR, ST_CUBIC, ST_SEARCH, ST_EVENT = range(6)
+N_STATS = 6
+
+
+@nb.njit(cache=False, error_model="numpy")
+def advance(z, t, t_limit, piece, kinds, armed, sides, just, At, Phi, R, Beta, Hs, Es, coef, work, stats):
+    """Propagate ``z`` from ``t`` in ``piece`` to its first armed event or to ``t_limit``.
+
+    ``kinds``: the phase's events; ``armed[e]``: whether event ``e`` counts; ``sides[e]``:
+    the sign of its function now (+1 or -1); ``just``: the slot of the event just taken
+    (its function is zero at the start), or -1. Returns ``(slot, t_event)``, ``z`` the
+    state there; ``slot`` :data:`ADVANCE_LIMIT` at ``t_limit``, :data:`ADVANCE_FAILED`
+    for a non-finite state or more than :data:`MAX_EXACT_STEPS` steps."""
+    AT = At[piece]
+    PT = Phi[piece]
+    h = Hs[piece]
+    E = Es[piece]
+    d = Beta[piece, N_EV]
+    znew = work[0]
+    tmp = work[1]
+    y = work[2]
+    first = True
+    for _step in range(MAX_EXACT_STEPS):
+        length = h
+        last = False
+        if t + h >= t_limit:
+            length = t_limit - t
+            last = True
+        Ny = _scaled_rate(AT, z, d, y)
+        if not np.isfinite(Ny):
+            return ADVANCE_FAILED, t
+        best = np.inf
+        slot = -1
+        for e in range(N_EV):
+            if kinds[e] < 0 or not armed[e]:
+                continue
+            at_zero = first and just == e
+            side = sides[e]
+            RT = R[piece, e]
+            g0 = 0.0
+            size = 0.0
+            for j in range(NZ):
+                term = RT[j, 0] * z[j]
+                g0 += term
+                size += abs(term)
+            slope = Beta[piece, e, 1] * E * Ny  # |g'| <= slope over the step
+            margin = 64.0 * _EPS * size
+            # far from zero: the first-order bound dismisses the step
+            if not at_zero and side * g0 - slope * length > margin:
+                stats[ST_FAR] += 1
+                continue
+            # near: the cubic bound, in x = s / length
+            g1 = 0.0
+            g2 = 0.0
+            for j in range(NZ):
+                g1 += RT[j, 1] * z[j]
+                g2 += RT[j, 2] * z[j]
+            g1 *= length
+            g2 *= length * length
+            M = Beta[piece, e, 3] * E * Ny * length * length * length  # bounds the third derivative in x
+            # round-off of G, and its truncation (below 1e-17 of its first-order change at THETA)
+            margin += 64.0 * _EPS * (abs(g1) + 0.5 * abs(g2)) + 1e-15 * slope * length
+            g0s = 0.0 if at_zero else max(side * g0, 0.0)
+            if _positive_on(g0s, side * g1, side * g2, M, margin, 1.0, at_zero):
+                stats[ST_CUBIC] += 1
+                continue
+            stats[ST_SEARCH] += 1
+            # the event's Taylor polynomial over this step, and its first zero there
+            for k in range(DEGREE + 1):
+                coef[k] = 0.0
+            for j in range(NZ):
+                zj = z[j]
+                for k in range(DEGREE + 1):
+                    coef[k] += RT[j, k] * zj
+            fact = 1.0
+            for k in range(1, DEGREE + 1):
+                fact *= length / k
+                coef[k] *= fact
+                margin += 64.0 * _EPS * abs(coef[k])
+            # the terms that cannot move G by a thousandth of its round-off are left out
+            deg = DEGREE
+            while deg > 3 and abs(coef[deg]) <= 1e-3 * margin:
+                deg -= 1
+            root = _first_zero(coef[: deg + 1], side, M, margin, 1.0, at_zero, (t + length) / length)
+            if not np.isnan(root) and root < best:
+                best = root
+                slot = e
+        if slot >= 0:
+            stats[ST_EVENT] += 1
+            _taylor_state(AT, z, best * length, znew, tmp)
+            for j in range(NZ):
+                z[j] = znew[j]
+            return slot, t + best * length
+        if last:
+            stats[ST_PARTIAL] += 1
+            _taylor_state(AT, z, length, znew, tmp)
+            for j in range(NZ):
+                z[j] = znew[j]
+            return ADVANCE_LIMIT, t_limit
+        for i in range(NZ):
+            znew[i] = 0.0
+        for q in range(NZ):
+            zq = z[q]
+            for i in range(NZ):
+                znew[i] += PT[q, i] * zq
+        for j in range(NZ):
+            z[j] = znew[j]
+        t = t + h
+        stats[ST_STEP] += 1
+        first = False
+    return ADVANCE_FAILED, t
+
+
+@nb.njit(cache=False, error_model="numpy")
+def _init_sides(z, piece, kinds, R, sides):
+    """Each event's side from its function's sign; a neuron's from the piece's pattern."""
+    for e in range(N_EV):
+        if kinds[e] < 0:
+            continue
+        if kinds[e] == EV_U1:
+            sides[e] = 1.0 if (piece & 2) else -1.0
+        elif kinds[e] == EV_U2:
+            sides[e] = 1.0 if (piece & 1) else -1.0
+        else:
+            g = 0.0
+            for j in range(NZ):
+                g += R[piece, e, j, 0] * z[j]
+            sides[e] = 1.0 if g >= 0.0 else -1.0
+
+
+@nb.njit(cache=False, error_model="numpy")
+def pattern_piece(phase, z):
+    """The piece of ``phase`` for the neurons' signs in ``z`` (``y_i = max(0, u_i)``)."""
+    return 4 * phase + (2 if z[U1] > 0.0 else 0) + (1 if z[U2] > 0.0 else 0)
+
+
+@nb.njit(cache=False, error_model="numpy")
+def _ensure(P, tau, theta, piece, built, At, Phi, R, Beta, Hs, Es):
+    if not built[piece]:
+        phase = piece // 4
+        build_piece(P, tau, phase, float((piece >> 1) & 1), float(piece & 1), piece, At, Phi, R, Beta, Hs, Es, theta)
+        built[piece] = True
+
+
+SEG_EVENT, SEG_LIMIT, SEG_FAILED = 0, 1, 2
+
+
+@nb.njit(cache=False, error_model="numpy")
+def segment(z, t, t_limit, phase, armed_mask, just_kind, P, tau, theta, built, At, Phi, R, Beta, Hs, Es, stats):
+    """One phase from ``t``: through the neurons' switches to the first armed event of
+    ``phase`` (``armed_mask``: a bit per slot; the switches are always armed) or to
+    ``t_limit``. ``just_kind``: the event that started the phase (its function is zero
+    now), or -1. Returns ``(code, t_end, kind)``: :data:`SEG_EVENT` and the event's kind,
+    :data:`SEG_LIMIT` at ``t_limit``, or :data:`SEG_FAILED`."""
+    kinds = np.empty(N_EV, dtype=np.int64)
+    phase_events(phase, kinds)
+    armed = np.zeros(N_EV, dtype=np.bool_)
+    sides = np.ones(N_EV)
+    coef = np.empty(DEGREE + 1)
+    work = np.empty((4, NZ))
+    just = -1
+    for e in range(N_EV):
+        if kinds[e] == EV_U1 or kinds[e] == EV_U2:
+            armed[e] = True
+        elif kinds[e] >= 0:
+            armed[e] = (armed_mask >> e) & 1 == 1
+        if just_kind >= 0 and kinds[e] == just_kind:
+            just = e
+    piece = pattern_piece(phase, z)
+    _ensure(P, tau, theta, piece, built, At, Phi, R, Beta, Hs, Es)
+    _init_sides(z, piece, kinds, R, sides)
+    if just >= 0:
+        # the function that started the phase is zero now, on its way to the other side
+        sides[just] = 1.0 if kinds[just] == EV_CONTACT else -1.0
+    for _switch in range(MAX_EXACT_STEPS):
+        slot, t_new = advance(
+            z, t, t_limit, piece, kinds, armed, sides, just, At, Phi, R, Beta, Hs, Es, coef, work, stats
+        )
+        t = t_new
+        if slot == ADVANCE_FAILED:
+            return SEG_FAILED, t, -1
+        if slot == ADVANCE_LIMIT:
+            return SEG_LIMIT, t, -1
+        kind = kinds[slot]
+        if kind not in (EV_U1, EV_U2):
+            # contact and apex fire downward, separation upward; the other way is silent
+            downward = sides[slot] > 0.0
+            if downward == (kind != EV_SEPARATION):
+                return SEG_EVENT, t, kind
+            sides[slot] = -sides[slot]
+            just = slot
+            continue
+        # a neuron switches: y_i = max(0, u_i) changes the piece; u_i is zero here
+        z[U1 if kind == EV_U1 else U2] = 0.0
+        piece ^= 2 if kind == EV_U1 else 1
+        _ensure(P, tau, theta, piece, built, At, Phi, R, Beta, Hs, Es)
+        sides[slot] = -sides[slot]
+        just = slot
+    return SEG_FAILED, t, -1
+
+
+@nb.njit(cache=False, error_model="numpy")
+def _fail(status, k, n_bounces, code):
+    for q in range(k, n_bounces):
+        status[q] = code
+
+
+@nb.njit(cache=False, error_model="numpy")
+def run_one(
+    y0,
+    c0,
+    tau0,
+    P,
+    n_bounces,
+    t0,
+    start_at_apex,
+    deadline,
+    settle,
+    theta,
+    built,
+    At,
+    Phi,
+    R,
+    Beta,
+    Hs,
+    Es,
+    apex,
+    status,
+    tonic,
+    taus,
+    t_end,
+    t_apex,
+    apex_state,
+    stop,
+    stats,
+):
+    """One run, exactly: the same model, events, laws, statuses and outputs as the
+    compiled DOP853's ``kernels._run_one`` (``y0``: ``x_b, v_b`` and the generator's 8
+    states). ``built`` and the piece arrays: the run's pieces (see :func:`build_piece`),
+    shared by the runs of one parameter set under the fixed period law, else the run's
+    own (rebuilt when an apex changes ``tau``)."""
+    z = np.empty(NZ)
+    c, tau = c0, tau0
+    t = t0
+    for j in range(10):
+        z[j] = y0[j]
+    z[CC] = c
+    z[ONE] = 1.0
+    x_r = z[XU] + z[P8]
+    v_r = z[VU] + z[Q9]
+    first = True
+    for k in range(n_bounces):
+        # ---- end of contact k (at an apex start the state is already the flight's)
+        if k > 0 or not start_at_apex:
+            z[P8] = x_r - z[XU]
+            z[Q9] = v_r - z[VU]
+        tonic[k] = c
+        taus[k] = tau
+        t_end[k] = t
+        code = _contact_end_code(z, U1, c, tau, z[VB], P, first, start_at_apex, k)
+        if code != OK:
+            _fail(status, k, n_bounces, code)
+            return
+        t_stop = t + MAX_FLIGHT
+        if start_at_apex and k == 0 and np.isfinite(deadline):
+            t_stop = deadline
+        # ---- flight: contact (slot 0) always, the apex (slot 1) once
+        mask = 1 if (start_at_apex and k == 0) else 3
+        # after a separation the contact's function is zero (after a fixed contact time
+        # it has its sign: the ball may still press on the racket)
+        just = EV_CONTACT if (not first and P[FIX] < 0.5) else -1
+        first = False
+        touched = False
+        while not touched:
+            res, t_hit, kind = segment(
+                z, t, t_stop, FLIGHT_PHASE, mask, just, P, tau, theta, built, At, Phi, R, Beta, Hs, Es, stats
+            )
+            t = t_hit
+            if res != SEG_EVENT:
+                _fail(status, k, n_bounces, SOLVER if res == SEG_FAILED else FLIGHT)
+                return
+            if kind == EV_CONTACT:
+                touched = True
+            else:
+                apex[k] = z[XB]
+                t_apex[k] = t
+                c = c + P[LG] * (P[HP] - z[XB])
+                tau_new = _tau_law(tau, z[XB], P)
+                z[VB] = 0.0  # the apex: v_b is zero here
+                z[CC] = c
+                for j in range(10):
+                    apex_state[k, j] = z[j]
+                apex_state[k, 10] = c
+                apex_state[k, 11] = tau_new
+                if tau_new != tau:
+                    tau = tau_new
+                    for q in range(N_PIECES):
+                        built[q] = False  # the run's own pieces (never a shared set's)
+                mask = 1
+                just = EV_APEX
+                if settle[0] > 0.0:
+                    bound = _settled_bound(
+                        apex, apex_state, k, n_bounces, P[HP], settle[0], int(settle[1]), int(settle[2]), settle[3]
+                    )
+                    if bound >= 0.0:
+                        stop[0] = k
+                        stop[1] = bound
+                        return
+        # ---- contact: absolute x_r, v_r in the slots of e, e'
+        z[P8] = z[XU] + z[P8]
+        z[Q9] = z[VU] + z[Q9]
+        if P[FIX] > 0.5:
+            res, t_hit, kind = segment(
+                z, t, t + P[TC], CONTACT_PHASE, 0, -1, P, tau, theta, built, At, Phi, R, Beta, Hs, Es, stats
+            )
+            ok = res == SEG_LIMIT
+        else:
+            res, t_hit, kind = segment(
+                z,
+                t,
+                t + MAX_CONTACT_FACTOR * P[TC],
+                CONTACT_PHASE,
+                1,
+                EV_SEPARATION,
+                P,
+                tau,
+                theta,
+                built,
+                At,
+                Phi,
+                R,
+                Beta,
+                Hs,
+                Es,
+                stats,
+            )
+            ok = res == SEG_EVENT
+        if not ok:
+            _fail(status, k, n_bounces, SOLVER if res == SEG_FAILED else NO_SEP)
+            return
+        t = t_hit
+        x_r, v_r = z[P8], z[Q9]
+
+
+def new_pieces(count=1):
+    """Empty piece arrays for ``count`` parameter sets: ``(built, At, Phi, R, Beta, Hs, Es)``."""
+    return (
+        np.zeros((count, N_PIECES), dtype=np.bool_),
+        np.zeros((count, N_PIECES, NZ, NZ)),
+        np.zeros((count, N_PIECES, NZ, NZ)),
+        np.zeros((count, N_PIECES, N_EV, NZ, DEGREE + 1)),
+        np.zeros((count, N_PIECES, N_EV + 1, NDYN)),
+        np.zeros((count, N_PIECES)),
+        np.zeros((count, N_PIECES)),
+    )
+
+
+@nb.njit(cache=False, parallel=True, error_model="numpy")
+def run_batch(
+    Y0,
+    C0,
+    T0,
+    P,
+    n_bounces,
+    t0,
+    start_at_apex,
+    deadline,
+    settle,
+    theta,
+    group,
+    pieces_built,
+    At,
+    Phi,
+    R,
+    Beta,
+    Hs,
+    Es,
+    apex,
+    status,
+    tonic,
+    taus,
+    t_end,
+    t_apex,
+    apex_state,
+    stop,
+    stats,
+):
+    """Runs ``i`` of :func:`run_one`; ``group[i] >= 0``: the index of its shared, prebuilt
+    pieces (the fixed period law), -1: its own pieces, built as needed."""
+    N = Y0.shape[0]
+    for i in nb.prange(N):
+        gi = group[i]
+        if gi >= 0:
+            run_one(
+                Y0[i],
+                C0[i],
+                T0[i],
+                P[i],
+                n_bounces,
+                t0[i],
+                start_at_apex,
+                deadline[i],
+                settle,
+                theta,
+                pieces_built[gi],
+                At[gi],
+                Phi[gi],
+                R[gi],
+                Beta[gi],
+                Hs[gi],
+                Es[gi],
+                apex[i],
+                status[i],
+                tonic[i],
+                taus[i],
+                t_end[i],
+                t_apex[i],
+                apex_state[i],
+                stop[i],
+                stats[i],
+            )
+        else:
+            built = np.zeros(N_PIECES, dtype=np.bool_)
+            a = np.zeros((N_PIECES, NZ, NZ))
+            ph = np.zeros((N_PIECES, NZ, NZ))
+            r = np.zeros((N_PIECES, N_EV, NZ, DEGREE + 1))
+            b = np.zeros((N_PIECES, N_EV + 1, NDYN))
+            hs = np.zeros(N_PIECES)
+            es = np.zeros(N_PIECES)
+            run_one(
+                Y0[i],
+                C0[i],
+                T0[i],
+                P[i],
+                n_bounces,
+                t0[i],
+                start_at_apex,
+                deadline[i],
+                settle,
+                theta,
+                built,
+                a,
+                ph,
+                r,
+                b,
+                hs,
+                es,
+                apex[i],
+                status[i],
+                tonic[i],
+                taus[i],
+                t_end[i],
+                t_apex[i],
+                apex_state[i],
+                stop[i],
+                stats[i],
+            )
+
+
+@nb.njit(cache=False, parallel=True, error_model="numpy")
+def build_groups(P, tau, theta, built, At, Phi, R, Beta, Hs, Es):
+    """Every flight and contact piece of each parameter set ``P[g]`` at ``tau[g]``."""
+    for g in nb.prange(P.shape[0]):
+        for piece in range(8):
+            build_piece(
+                P[g],
+                tau[g],
+                piece // 4,
+                float((piece >> 1) & 1),
+                float(piece & 1),
+                piece,
+                At[g],
+                Phi[g],
+                R[g],
+                Beta[g],
+                Hs[g],
+                Es[g],
+                theta,
+            )
+            built[g, piece] = True
+
+
+def simulate_exact(
+    states, tonic, tau, params, n_bounces, *, start_at_apex=False, t0=0.0, deadline=None, settle=None, theta=THETA
+):
+    """:func:`bbstudy.engines.fast.loop.simulate_fast` on the exact engine (no tolerances;
+    ``theta``: the steps' size, :data:`THETA`). The result has ``stats`` too: per run, the
+    counters of :data:`ST_STEP` and the others."""
+    from bbstudy.engines.fast.loop import batch_arrays, batch_runs
+
+    b = batch_arrays(states, tonic, tau, params, n_bounces, t0=t0, deadline=deadline, settle=settle)
+    P, T0 = b.P, b.T0
+    # runs of one parameter set and tau under the fixed law share their pieces
+    fixed = P[:, PL] == 0.0
+    key = np.ascontiguousarray(np.concatenate([P, T0[:, None]], axis=1)[fixed])
+    rows = key.view(np.dtype((np.void, key.dtype.itemsize * key.shape[1]))).ravel()
+    _, first_row, inverse = np.unique(rows, return_index=True, return_inverse=True)
+    group = np.full(b.N, -1, dtype=np.int64)
+    group[fixed] = inverse.ravel()
+    pieces = new_pieces(max(first_row.size, 1))
+    if first_row.size:
+        at = np.flatnonzero(fixed)[first_row]
+        build_groups(P[at], T0[at], float(theta), *pieces)
+    stats = np.zeros((b.N, N_STATS), dtype=np.int64)
+    run_batch(
+        b.Y0,
+        b.C0,
+        T0,
+        P,
+        b.n,
+        b.t_start,
+        bool(start_at_apex),
+        b.t_limit,
+        b.rule,
+        float(theta),
+        group,
+        *pieces,
+        b.apex,
+        b.status,
+        b.tonic,
+        b.tau,
+        b.t_end,
+        b.t_apex,
+        b.apex_state,
+        b.stop,
+        stats,
+    )
+    return batch_runs(b, stats=stats)

@@ -1,0 +1,253 @@
+"""The exact engine of the Matsuoka loop (bbstudy.engines.fast.exact): its pieces against
+the model's right-hand sides and scipy's matrix exponential, its event search on crossings
+made to be close, and its runs against the compiled DOP853 at a tight tolerance."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from bbstudy.config import load_config
+from bbstudy.engines.fast import exact as ex
+from bbstudy.engines.fast import kernels as kn
+from bbstudy.engines.fast import loop
+from bbstudy.model.matsuoka import params_from_config
+
+pytestmark = pytest.mark.numba
+
+K_LOW, K_HIGH = 25.0, 1025.0
+
+
+def _setup(overrides=(), arm_stiffness=K_LOW, ball_mass=None):
+    cfg = load_config(overrides=list(overrides))
+    mp, impact = params_from_config(cfg, arm_stiffness=arm_stiffness, ball_mass=ball_mass)
+    contact_end = cfg["simulation"]["contact_end"]
+    return mp, impact, loop.param_row(mp, impact, contact_end)
+
+
+def _built(P, tau):
+    _built_flags, At, Phi, R, Beta, Hs, Es = (a[0] for a in ex.new_pieces(1))
+    for piece in range(ex.N_PIECES):
+        ex.build_piece(P, tau, piece // 4, float((piece >> 1) & 1), float(piece & 1), piece, At, Phi, R, Beta, Hs, Es)
+    return At, Phi, R, Beta, Hs, Es
+
+
+@pytest.mark.parametrize("schedule", ["contact", "always"])
+@pytest.mark.parametrize("arm_stiffness", [K_LOW, K_HIGH])
+def test_each_piece_is_the_model_s_right_hand_side(schedule, arm_stiffness):
+    """A piece's matrix times the augmented state is the reference's derivative (the
+    compiled DOP853's right-hand sides, which tests/engines/test_fast.py holds to scipy's)
+    at random states whose neurons have the piece's signs: flight, contact, warm-up."""
+    _mp, _impact, P = _setup(
+        [f"matsuoka.arm.stiffness_schedule={schedule}", "matsuoka.coupling.gain=0.3"], arm_stiffness
+    )
+    tau, c = 0.07, 0.65
+    At = _built(P, tau)[0]
+    rng = np.random.default_rng(3)
+    out = np.empty(12)
+    for piece in range(ex.N_PIECES):
+        phase, s1, s2 = piece // 4, (piece >> 1) & 1, piece & 1
+        for _ in range(5):
+            z = rng.normal(size=12)
+            z[ex.U1] = abs(z[ex.U1]) * (1 if s1 else -1)
+            z[ex.U2] = abs(z[ex.U2]) * (1 if s2 else -1)
+            z[ex.CC], z[ex.ONE] = c, 1.0
+            dz = At[piece].T @ z  # stored transposed
+            if phase == ex.FLIGHT_PHASE:
+                kn._rhs(z[:10].copy(), kn.FLIGHT_PHASE, c, tau, P, out)
+                np.testing.assert_allclose(dz[:10], out[:10], rtol=1e-13, atol=1e-12)
+            elif phase == ex.WARMUP_PHASE:
+                y = z[2:10].copy()
+                kn._rhs(y, kn.WARMUP_PHASE, c, tau, P, out)
+                np.testing.assert_allclose(dz[2:10], out[:8], rtol=1e-13, atol=1e-12)
+                assert dz[0] == dz[1] == 0.0
+            else:
+                # the compiled DOP853's contact layout: x_b, x_r, v_b, v_r, then u1..e'
+                y = np.concatenate([[z[ex.XB], z[ex.P8], z[ex.VB], z[ex.Q9]], z[2:8], [0.0, 0.0]])
+                kn._rhs(y, kn.CONTACT_PHASE, c, tau, P, out)
+                mine = np.concatenate([[dz[ex.XB], dz[ex.P8], dz[ex.VB], dz[ex.Q9]], dz[2:8]])
+                np.testing.assert_allclose(mine, out[:10], rtol=1e-13, atol=1e-10)
+            assert dz[ex.CC] == dz[ex.ONE] == 0.0
+
+
+@pytest.mark.parametrize("arm_stiffness", [K_LOW, K_HIGH])
+@pytest.mark.parametrize("ball_mass", [0.01, 0.3])
+def test_each_step_is_the_matrix_exponential(arm_stiffness, ball_mass):
+    """``e^{A h}`` of every piece against scipy's expm (Pade, scaling and squaring), and the
+    propagator bound above the norm of ``e^{A s}`` at sampled ``s`` of the step."""
+    _mp, _impact, P = _setup((), arm_stiffness, ball_mass)
+    At, Phi, _R, Beta, Hs, Es = _built(P, 0.07)
+    for piece in range(ex.N_PIECES):
+        ref = scipy.linalg.expm(At[piece].T * Hs[piece])
+        np.testing.assert_allclose(Phi[piece].T, ref, rtol=0, atol=1e-14 * np.abs(ref).max())
+        d = Beta[piece, ex.N_EV]
+        for s in np.linspace(0, Hs[piece], 9):
+            e = scipy.linalg.expm(At[piece].T * s)[:10, :10]
+            assert np.abs(e * d[None, :] / d[:, None]).sum(axis=1).max() <= Es[piece]
+
+
+def _poly(roots_shift, delta, sign=-1.0):
+    """Coefficients of ``(x - shift)^2 + sign delta^2``, degree DEGREE."""
+    c = np.zeros(ex.DEGREE + 1)
+    c[0], c[1], c[2] = roots_shift**2 + sign * delta**2, -2.0 * roots_shift, 1.0
+    return c
+
+
+@pytest.mark.parametrize("delta", [1e-2, 1e-4, 1e-6])
+def test_the_search_finds_the_first_of_two_close_crossings(delta):
+    """``g = (x - 0.5)^2 - delta^2`` dips below zero for ``2 delta`` only: the first zero,
+    ``0.5 - delta``, is found to round-off (the bound on g''' is exact: 0); without the
+    dip (``+ delta^2``) there is none."""
+    c = _poly(0.5, delta)
+    root = ex._first_zero(c, 1.0, 0.0, 64 * ex._EPS * np.abs(c).sum(), 1.0, False, 1.0)
+    assert root == pytest.approx(0.5 - delta, rel=0, abs=4e-16 / delta)
+    c = _poly(0.5, delta, sign=+1.0)
+    assert np.isnan(ex._first_zero(c, 1.0, 0.0, 64 * ex._EPS * np.abs(c).sum(), 1.0, False, 1.0))
+
+
+def test_the_bound_on_the_third_derivative_is_what_finds_a_hidden_crossing():
+    """``g = 0.1 - 0.2 x^3``: its value, slope and curvature at 0 say nothing of the zero
+    at ``x = 0.5^(1/3)``; with the true bound ``|g'''| <= 1.2`` the search finds it,
+    and with the bound understated (0) it would skip it, the failure the bound exists for."""
+    c = np.zeros(ex.DEGREE + 1)
+    c[0], c[3] = 0.1, -0.2
+    margin = 64 * ex._EPS * 0.3
+    assert ex._first_zero(c, 1.0, 1.2, margin, 1.0, False, 1.0) == pytest.approx(0.5 ** (1 / 3), rel=1e-15)
+    assert np.isnan(ex._first_zero(c, 1.0, 0.0, margin, 1.0, False, 1.0))
+
+
+def test_random_polynomials_are_searched_without_skipping():
+    """On random low-degree polynomials with their exact third-derivative bound, the first
+    zero found is the first sign change a fine scan sees (or none when it sees none)."""
+    rng = np.random.default_rng(5)
+    xs = np.linspace(0.0, 1.0, 200_001)
+    for _ in range(200):
+        c = np.zeros(ex.DEGREE + 1)
+        c[:5] = rng.normal(size=5) * np.array([0.3, 1, 1, 1, 1])
+        c[0] = abs(c[0]) + 1e-3
+        M = 6 * abs(c[3]) + 24 * abs(c[4])  # |g'''| on [0, 1]
+        root = ex._first_zero(c, 1.0, M, 64 * ex._EPS * np.abs(c).sum(), 1.0, False, 1.0)
+        g = np.polyval(c[:5][::-1], xs)
+        below = np.flatnonzero(g <= 0)
+        if below.size == 0:
+            assert np.isnan(root)
+        else:
+            assert xs[below[0] - 1] <= root <= xs[below[0]] + 1e-12
+
+
+def _release(mp, impact, n, seed):
+    rng = np.random.default_rng(seed)
+    x0 = 0.5 + rng.uniform(-0.1, 0.1, n)
+    v0 = rng.uniform(-0.5, 0.5, n)
+    return loop.release_states(mp, impact, x0, v0)
+
+
+def _sensitive(Y0, c0, tau0, P, n_bounces, t0, exact):
+    """Per run, whether it is sensitive (its verdict or an apex moves by more than 1e-6 m
+    when the release height moves by 1e-12 m either way) and its largest apex change
+    then [m], measured on the exact engine."""
+    flag = np.zeros(Y0.shape[0], dtype=bool)
+    response = np.zeros(Y0.shape[0])
+    for shift in (1e-12, -1e-12):
+        Y = Y0.copy()
+        Y[:, 0] += shift
+        moved = ex.simulate_exact(Y, c0, tau0, P, n_bounces, t0=t0)
+        flag |= (moved.status != exact.status).any(axis=1)
+        response = np.maximum(response, _apart(moved.apex, exact.apex).max(axis=1))
+    return flag | (response > 1e-6), response
+
+
+def _apart(a, b):
+    """``|a - b|``, 0 where both are NaN (no apex in either), inf where one is."""
+    d = np.abs(a - b)
+    return np.where(np.isnan(a) & np.isnan(b), 0.0, np.where(np.isnan(a) | np.isnan(b), np.inf, d))
+
+
+CASES = {
+    "default": ((), K_LOW),
+    "k_high": ((), K_HIGH),
+    "filtered": (("matsuoka.laws.period_law=filtered",), K_LOW),
+    "naive": (("matsuoka.laws.period_law=naive",), K_LOW),
+    "always": (("matsuoka.arm.stiffness_schedule=always",), K_HIGH),
+    "contact_fixed": (("simulation.contact_end=fixed",), K_LOW),
+    "coupled": (("matsuoka.coupling.gain=0.3",), K_LOW),
+}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_runs_agree_with_the_compiled_dop853_as_it_converges(case):
+    """20 random releases, 60 bounces, every period law, schedule, contact end and a strong
+    coupling. On the runs that are not sensitive (a 1e-12 m change of the release moves
+    no verdict and no apex by 1e-6 m):
+
+    * the exact engine with half its step gives the same apexes to 1e-10 m, or, on a run
+      that amplifies round-off, to what a 1e-12 m change of its release does (another
+      step sequence, the same solution);
+    * every status is DOP853's at rtol = atol = 1e-13, 5e-14 and 3e-14;
+    * every apex is within 1e-8 m of DOP853's at 1e-13 plus twice DOP853's own spread
+      over those tolerances: where the loop amplifies DOP853's local errors (the ``always``
+      schedule at K_high, the filtered law) DOP853 itself moves by more than 1e-8 m
+      between 1e-13 and 3e-14, and the exact engine must lie where it is heading."""
+    overrides, kr = CASES[case]
+    mp, impact, P = _setup(overrides, kr)
+    Y0, c0, tau0 = _release(mp, impact, 20, seed=11)
+    got = ex.simulate_exact(Y0, c0, tau0, P, 60, t0=mp.warmup)
+    halved = ex.simulate_exact(Y0, c0, tau0, P, 60, t0=mp.warmup, theta=ex.THETA / 2)
+    refs = [loop.simulate_fast(Y0, c0, tau0, P, 60, rtol=tol, atol=tol, t0=mp.warmup) for tol in (1e-13, 5e-14, 3e-14)]
+    sensitive, response = _sensitive(Y0, c0, tau0, P, 60, mp.warmup, got)
+    calm = ~sensitive
+    assert calm.sum() >= 10, calm.sum()
+    np.testing.assert_array_equal(halved.status[calm], got.status[calm])
+    steps = _apart(halved.apex[calm], got.apex[calm]).max(axis=1)
+    assert (steps <= 1e-10 + response[calm]).all(), (steps, response[calm])
+    for ref in refs:
+        np.testing.assert_array_equal(got.status[calm], ref.status[calm])
+    coarse = refs[0].apex[calm]
+    spread = np.max([_apart(coarse, r.apex[calm]) for r in refs[1:]], axis=0)
+    d = _apart(got.apex[calm], coarse)
+    off = d > 1e-8 + 2.0 * spread
+    assert not off.any(), (d[off], spread[off])
+    for name in ("tonic", "tau", "t", "t_apex"):
+        a, b = getattr(got, name)[calm], getattr(refs[-1], name)[calm]
+        np.testing.assert_allclose(a, b, rtol=1e-6, atol=1e-9, err_msg=name)
+
+
+def test_the_first_bounces_converge_to_the_exact_engine():
+    """DOP853's error against the exact engine on the first five apexes and their times
+    (before the loop amplifies anything) shrinks with every decade of its tolerance from
+    1e-8 to 1e-12, and at 1e-13 is below 1e-10: its global error at its floor (the
+    convergence table of the docs, as a test)."""
+    mp, impact, P = _setup()
+    Y0, c0, tau0 = _release(mp, impact, 10, seed=4)
+    got = ex.simulate_exact(Y0, c0, tau0, P, 5, t0=mp.warmup)
+    errors = []
+    for tol in (1e-8, 1e-9, 1e-10, 1e-11, 1e-12, 1e-13):
+        ref = loop.simulate_fast(Y0, c0, tau0, P, 5, rtol=tol, atol=tol, t0=mp.warmup)
+        np.testing.assert_array_equal(ref.status, got.status)
+        errors.append(max(_apart(ref.apex, got.apex).max(), _apart(ref.t_apex, got.t_apex).max()))
+    assert all(b < a for a, b in itertools.pairwise(errors)), errors
+    assert errors[-1] < 1e-10, errors
+
+
+def test_a_run_s_bits_do_not_depend_on_its_batch():
+    """The same run alone, twice, and among runs of other parameters: the same bits."""
+    mp, impact, P = _setup()
+    mp2, impact2, P2 = _setup((), K_HIGH, 0.2)
+    Y0, c0, tau0 = _release(mp, impact, 4, seed=2)
+    Y1, c1, tau1 = _release(mp2, impact2, 4, seed=3)
+    alone = ex.simulate_exact(Y0[:1], c0, tau0, P, 30, t0=mp.warmup)
+    again = ex.simulate_exact(Y0[:1], c0, tau0, P, 30, t0=mp.warmup)
+    mixed = ex.simulate_exact(
+        np.concatenate([Y1, Y0]),
+        np.r_[[c1] * 4, [c0] * 4],
+        np.r_[[tau1] * 4, [tau0] * 4],
+        np.concatenate([np.tile(P2, (4, 1)), np.tile(P, (4, 1))]),
+        30,
+        t0=mp.warmup,
+    )
+    for name in ("apex", "t_apex", "apex_state", "status"):
+        np.testing.assert_array_equal(getattr(again, name), getattr(alone, name))
+        np.testing.assert_array_equal(getattr(mixed, name)[4:5], getattr(alone, name))
