@@ -102,10 +102,10 @@ def test_the_search_finds_the_first_of_two_close_crossings(delta):
     ``0.5 - delta``, is found to round-off (the bound on g''' is exact: 0); without the
     dip (``+ delta^2``) there is none."""
     c = _poly(0.5, delta)
-    root = ex._first_zero(c, 1.0, 0.0, 64 * ex._EPS * np.abs(c).sum(), 1.0, False, 1.0)
+    root = ex._first_zero(c, 1.0, 0.0, 64 * ex._EPS * np.abs(c).sum(), 1.0, 1.0)
     assert root == pytest.approx(0.5 - delta, rel=0, abs=4e-16 / delta)
     c = _poly(0.5, delta, sign=+1.0)
-    assert np.isnan(ex._first_zero(c, 1.0, 0.0, 64 * ex._EPS * np.abs(c).sum(), 1.0, False, 1.0))
+    assert np.isnan(ex._first_zero(c, 1.0, 0.0, 64 * ex._EPS * np.abs(c).sum(), 1.0, 1.0))
 
 
 def test_the_bound_on_the_third_derivative_is_what_finds_a_hidden_crossing():
@@ -115,8 +115,8 @@ def test_the_bound_on_the_third_derivative_is_what_finds_a_hidden_crossing():
     c = np.zeros(ex.DEGREE + 1)
     c[0], c[3] = 0.1, -0.2
     margin = 64 * ex._EPS * 0.3
-    assert ex._first_zero(c, 1.0, 1.2, margin, 1.0, False, 1.0) == pytest.approx(0.5 ** (1 / 3), rel=1e-15)
-    assert np.isnan(ex._first_zero(c, 1.0, 0.0, margin, 1.0, False, 1.0))
+    assert ex._first_zero(c, 1.0, 1.2, margin, 1.0, 1.0) == pytest.approx(0.5 ** (1 / 3), rel=1e-15)
+    assert np.isnan(ex._first_zero(c, 1.0, 0.0, margin, 1.0, 1.0))
 
 
 def test_random_polynomials_are_searched_without_skipping():
@@ -129,7 +129,7 @@ def test_random_polynomials_are_searched_without_skipping():
         c[:5] = rng.normal(size=5) * np.array([0.3, 1, 1, 1, 1])
         c[0] = abs(c[0]) + 1e-3
         M = 6 * abs(c[3]) + 24 * abs(c[4])  # |g'''| on [0, 1]
-        root = ex._first_zero(c, 1.0, M, 64 * ex._EPS * np.abs(c).sum(), 1.0, False, 1.0)
+        root = ex._first_zero(c, 1.0, M, 64 * ex._EPS * np.abs(c).sum(), 1.0, 1.0)
         g = np.polyval(c[:5][::-1], xs)
         below = np.flatnonzero(g <= 0)
         if below.size == 0:
@@ -251,3 +251,27 @@ def test_a_run_s_bits_do_not_depend_on_its_batch():
     for name in ("apex", "t_apex", "apex_state", "status"):
         np.testing.assert_array_equal(getattr(again, name), getattr(alone, name))
         np.testing.assert_array_equal(getattr(mixed, name)[4:5], getattr(alone, name))
+
+
+@pytest.mark.parametrize(("tau_ratio", "beta", "w"), [(2.187646591532477, 2.5, 2.5), (2.5, 2.5, 2.5), (3.5, 2.0, 2.6)])
+def test_the_cpg_s_constants_are_measure_cpg_s(tau_ratio, beta, w):
+    """The CPG alone on the exact engine (its crossings of zeta exact, its amplitude on
+    the reference's sampling grid of the last period) against the reference measurement
+    on scipy's DOP853 (bbstudy.model.matsuoka.measure_cpg): period and amplitude to 1e-10."""
+    from bbstudy.model.matsuoka import cpg_constants
+
+    period, amplitude = ex.cpg_constants_exact(tau_ratio, beta, w)
+    ref_period, ref_amplitude = cpg_constants(tau_ratio, beta, w)
+    assert period == pytest.approx(ref_period, rel=1e-10)
+    assert amplitude == pytest.approx(ref_amplitude, rel=1e-10)
+
+
+def test_a_cpg_that_cannot_oscillate_has_no_rhythm():
+    """Outside ``1 + tau/tau' < w < 1 + beta`` (here w = 1.2 at tau'/tau = 2.5) the
+    neurons settle: no rhythm, as the reference says."""
+    from bbstudy.model.matsuoka import cpg_constants
+
+    got = ex.cpg_constants_exact(2.5, 2.5, 1.2)
+    ref = cpg_constants(2.5, 2.5, 1.2)
+    assert np.isnan(got[0]) and np.isnan(ref[0])
+    assert got[1] == ref[1] or (np.isnan(got[1]) and np.isnan(ref[1]))

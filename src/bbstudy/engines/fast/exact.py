@@ -66,7 +66,7 @@ FLIGHT_PHASE, CONTACT_PHASE, WARMUP_PHASE = 0, 1, 2
 N_PIECES = 12
 
 #: events: their linear functions of the state, per phase (at most 4)
-EV_CONTACT, EV_APEX, EV_U1, EV_U2, EV_SEPARATION, EV_TIME = 0, 1, 2, 3, 4, 5
+EV_CONTACT, EV_APEX, EV_U1, EV_U2, EV_SEPARATION, EV_ZETA = 0, 1, 2, 3, 4, 5
 N_EV = 4
 
 #: Taylor degree of a step (its remainder below 1e-17 of the state at THETA)
@@ -140,8 +140,8 @@ def _piece_matrix(P, tau, phase, s1, s2, A):
 
 
 @nb.njit(cache=False, error_model="numpy")
-def _event_row(kind, P, a):
-    """The event's linear function ``g = a . z``."""
+def _event_row(kind, P, s1, s2, a):
+    """The event's linear function ``g = a . z`` (in the piece with ``y_i = s_i u_i``)."""
     for j in range(NZ):
         a[j] = 0.0
     if kind == EV_CONTACT:  # x_b - r - (x_u + e), downward
@@ -154,6 +154,8 @@ def _event_row(kind, P, a):
         a[U2] = 1.0
     elif kind == EV_SEPARATION:  # x_b - x_r - r, upward
         a[XB], a[P8], a[ONE] = 1.0, -1.0, -P[R_]
+    elif kind == EV_ZETA:  # zeta = y1 - y2, upward (the CPG's measurement)
+        a[U1], a[U2] = s1, -s2
 
 
 @nb.njit(cache=False, error_model="numpy")
@@ -166,7 +168,7 @@ def phase_events(phase, out):
     elif phase == CONTACT_PHASE:
         out[0], out[1], out[2] = EV_SEPARATION, EV_U1, EV_U2
     else:
-        out[0], out[1] = EV_U1, EV_U2
+        out[0], out[1], out[2] = EV_U1, EV_U2, EV_ZETA
 
 
 @nb.njit(cache=False, error_model="numpy")
@@ -297,7 +299,7 @@ def build_piece(P, tau, phase, s1, s2, piece, At, Phi, R, Beta, Hs, Es, theta=TH
     for e in range(N_EV):
         if kinds[e] < 0:
             continue
-        _event_row(kinds[e], P, a)
+        _event_row(kinds[e], P, s1, s2, a)
         for j in range(NZ):
             rows[0, j] = a[j]
         for k in range(1, DEGREE + 1):
@@ -349,43 +351,40 @@ def _poly(c, x, out):
 
 
 @nb.njit(cache=False, error_model="numpy")
-def _positive_on(g0, g1, g2, M, margin, length, at_zero):
-    """Whether ``g0 + g1 s + g2 s^2 / 2 - M s^3 / 6 > margin`` for every ``s`` in
-    ``(0, length]`` (``g0 >= 0``; ``at_zero``: ``g0`` is an event just taken, zero)."""
-    if at_zero:  # divide by s: g1 + g2 s / 2 - M s^2 / 6 > 0 (concave: its ends decide)
-        return g1 > margin and g1 + 0.5 * g2 * length - M * length * length / 6.0 > margin / length
-    if not g0 > margin:
+def _stays_above(g0, g1, g2, M, floor, span):
+    """Whether ``g0 + g1 s + g2 s^2 / 2 - M s^3 / 6 > floor`` for every ``s`` in
+    ``[0, span]`` (its value at both ends and at its interior critical points)."""
+    if not g0 > floor:
         return False
-    L = length
-    if not g0 + g1 * L + 0.5 * g2 * L * L - M * L * L * L / 6.0 > margin:
+    if not g0 + span * (g1 + span * (0.5 * g2 - span * M / 6.0)) > floor:
         return False
-    # interior minimum: L'(s) = g1 + g2 s - M s^2 / 2 = 0
+    # interior critical points: g1 + g2 s - M s^2 / 2 = 0
     if M > 0.0:
         disc = g2 * g2 + 2.0 * M * g1
         if disc >= 0.0:
             sq = np.sqrt(disc)
             for s in ((g2 - sq) / M, (g2 + sq) / M):
-                if 0.0 < s < L and not g0 + g1 * s + 0.5 * g2 * s * s - M * s * s * s / 6.0 > margin:
+                if 0.0 < s < span and not g0 + s * (g1 + s * (0.5 * g2 - s * M / 6.0)) > floor:
                     return False
     elif g2 > 0.0:
         s = -g1 / g2
-        if 0.0 < s < L and not g0 + 0.5 * g1 * s > margin:
+        if 0.0 < s < span and not g0 + 0.5 * g1 * s > floor:
             return False
-    elif g2 < 0.0:
-        pass  # concave: the ends decide
     return True
 
 
 @nb.njit(cache=False, error_model="numpy")
-def _first_zero(c, side, M, margin, length, at_zero, t_scale):
-    """The first ``s`` in ``(0, length]`` where ``side * G(s)`` reaches 0, NaN if none:
-    ``G`` the event's Taylor polynomial over the step, ``M`` the bound on ``|g'''|``.
+def _first_zero(c, side, M, margin, length, t_scale):
+    """The first ``x`` in ``(0, length]`` where ``side * G`` crosses zero and goes on below
+    ``-margin`` (past its round-off), NaN if it does not: ``G`` the event's Taylor
+    polynomial over the step, ``M`` the bound on the magnitude of its third derivative.
 
     Intervals are examined left first; one is dismissed when the cubic lower bound
-    (:func:`_positive_on`) shows ``side * g > 0`` on it, and a crossing is taken from one
-    where ``side * g`` changes sign and provably decreases throughout, then refined by
-    safeguarded Newton steps to round-off. The bound cannot skip a crossing: it holds
-    for the exact ``g``, less the polynomial's round-off (``margin``)."""
+    (:func:`_stays_above`) keeps ``side * g`` above ``-margin`` on it, and a crossing is
+    taken from one where ``side * g`` ends below ``-margin`` and provably decreases
+    throughout, then refined by safeguarded Newton steps to round-off. The bound holds
+    for the exact ``g``, so no crossing that goes past round-off is skipped; a function
+    that only grazes zero within round-off (or settles on it) has none."""
     sa = np.empty(64)
     sb = np.empty(64)
     n = 1
@@ -398,22 +397,19 @@ def _first_zero(c, side, M, margin, length, at_zero, t_scale):
         a, b = sa[n], sb[n]
         _poly(c, a, ga)
         g0, g1, g2 = side * ga[0], side * ga[1], side * ga[2]
-        zero_start = at_zero and a == 0.0
-        if zero_start:
-            g0 = 0.0
         span = b - a
-        if _positive_on(max(g0, 0.0), g1, g2, M, margin, span, zero_start):
+        if _stays_above(g0, g1, g2, M, -margin, span):
             continue
         _poly(c, b, gb)
         gend = side * gb[0]
-        # a decreasing crossing: side g' < 0 throughout [a, b]
+        # a crossing past round-off, side g' < 0 throughout [a, b]: the one zero there
         slope_max = g1 + abs(g2) * span + 0.5 * M * span * span
-        if gend <= 0.0 and (g0 > 0.0 or zero_start) and slope_max < 0.0:
+        if gend <= -margin and slope_max < 0.0:
             return _refine(c, side, a, b)
         if span <= resolution or n >= 62:
-            if gend <= 0.0:
+            if gend <= -margin:
                 return _refine(c, side, a, b) if g0 > 0.0 else b
-            continue  # a graze within round-off: no crossing
+            continue  # nothing past round-off here
         mid = 0.5 * (a + b)
         # right half below, left half on top: it is taken first
         sa[n], sb[n] = mid, b
@@ -517,7 +513,8 @@ def advance(z, t, t_limit, piece, kinds, armed, sides, just, At, Phi, R, Beta, H
         for e in range(N_EV):
             if kinds[e] < 0 or not armed[e]:
                 continue
-            at_zero = first and just == e
+            if kinds[e] == EV_ZETA and piece & 3 == 0:
+                continue  # both neurons off: zeta is zero throughout
             side = sides[e]
             RT = R[piece, e]
             g0 = 0.0
@@ -526,10 +523,12 @@ def advance(z, t, t_limit, piece, kinds, armed, sides, just, At, Phi, R, Beta, H
                 term = RT[j, 0] * z[j]
                 g0 += term
                 size += abs(term)
+            if first and just == e:
+                g0 = 0.0  # the event just taken: its function is zero here, to round-off
             slope = Beta[piece, e, 1] * E * Ny  # |g'| <= slope over the step
             margin = 64.0 * _EPS * size
             # far from zero: the first-order bound dismisses the step
-            if not at_zero and side * g0 - slope * length > margin:
+            if side * g0 - slope * length > -margin:
                 stats[ST_FAR] += 1
                 continue
             # near: the cubic bound, in x = s / length
@@ -543,8 +542,7 @@ def advance(z, t, t_limit, piece, kinds, armed, sides, just, At, Phi, R, Beta, H
             M = Beta[piece, e, 3] * E * Ny * length * length * length  # bounds the third derivative in x
             # round-off of G, and its truncation (below 1e-17 of its first-order change at THETA)
             margin += 64.0 * _EPS * (abs(g1) + 0.5 * abs(g2)) + 1e-15 * slope * length
-            g0s = 0.0 if at_zero else max(side * g0, 0.0)
-            if _positive_on(g0s, side * g1, side * g2, M, margin, 1.0, at_zero):
+            if _stays_above(side * g0, side * g1, side * g2, M, -margin, 1.0):
                 stats[ST_CUBIC] += 1
                 continue
             stats[ST_SEARCH] += 1
@@ -564,7 +562,9 @@ def advance(z, t, t_limit, piece, kinds, armed, sides, just, At, Phi, R, Beta, H
             deg = DEGREE
             while deg > 3 and abs(coef[deg]) <= 1e-3 * margin:
                 deg -= 1
-            root = _first_zero(coef[: deg + 1], side, M, margin, 1.0, at_zero, (t + length) / length)
+            if first and just == e:
+                coef[0] = 0.0
+            root = _first_zero(coef[: deg + 1], side, M, margin, 1.0, (t + length) / length)
             if not np.isnan(root) and root < best:
                 best = root
                 slot = e
@@ -654,7 +654,7 @@ def segment(z, t, t_limit, phase, armed_mask, just_kind, P, tau, theta, built, A
     _init_sides(z, piece, kinds, R, sides)
     if just >= 0:
         # the function that started the phase is zero now, on its way to the other side
-        sides[just] = 1.0 if kinds[just] == EV_CONTACT else -1.0
+        sides[just] = 1.0 if kinds[just] in (EV_CONTACT, EV_ZETA) else -1.0
     for _switch in range(MAX_EXACT_STEPS):
         slot, t_new = advance(
             z, t, t_limit, piece, kinds, armed, sides, just, At, Phi, R, Beta, Hs, Es, coef, work, stats
@@ -668,17 +668,30 @@ def segment(z, t, t_limit, phase, armed_mask, just_kind, P, tau, theta, built, A
         if kind not in (EV_U1, EV_U2):
             # contact and apex fire downward, separation upward; the other way is silent
             downward = sides[slot] > 0.0
-            if downward == (kind != EV_SEPARATION):
+            if downward == (kind not in (EV_SEPARATION, EV_ZETA)):
                 return SEG_EVENT, t, kind
             sides[slot] = -sides[slot]
             just = slot
             continue
         # a neuron switches: y_i = max(0, u_i) changes the piece; u_i is zero here
         z[U1 if kind == EV_U1 else U2] = 0.0
+        left = piece
         piece ^= 2 if kind == EV_U1 else 1
         _ensure(P, tau, theta, piece, built, At, Phi, R, Beta, Hs, Es)
         sides[slot] = -sides[slot]
         just = slot
+        for e in range(N_EV):
+            # zeta's function changes with the piece; leaving (0, 0) it starts from zero
+            if kinds[e] == EV_ZETA and armed[e] and piece & 3 != 0:
+                g = 0.0
+                g1 = 0.0
+                for j in range(NZ):
+                    g += R[piece, e, j, 0] * z[j]
+                    g1 += R[piece, e, j, 1] * z[j]
+                new = (1.0 if g > 0.0 else -1.0) if g != 0.0 else (1.0 if g1 > 0.0 else -1.0)
+                if left & 3 == 0 and sides[e] < 0.0 < new:
+                    return SEG_EVENT, t, EV_ZETA  # zeta rises from its zero stretch
+                sides[e] = new
     return SEG_FAILED, t, -1
 
 
@@ -1009,3 +1022,124 @@ def simulate_exact(
         stats,
     )
     return batch_runs(b, stats=stats)
+
+
+@nb.njit(cache=False, error_model="numpy")
+def cpg_measure(z, P, t_settle, t_end, crossings, states, samples, zs):
+    """The CPG alone (the warm-up's pieces at ``tau = c = 1``) from ``z`` at t = 0: its
+    upward zero crossings of zeta in ``(t_settle, t_end]`` into ``crossings`` (and the
+    states there), then zeta at ``samples`` points of the last full period into ``zs``.
+    Returns the number of crossings, -1 on failure."""
+    built, At, Phi, R, Beta, Hs, Es = _own_pieces()
+    stats = np.zeros(N_STATS, dtype=np.int64)
+    zeta_slot = 4  # mask bit of EV_ZETA, the warm-up's third event
+    code, t, _ = segment(z, 0.0, t_settle, WARMUP_PHASE, 0, -1, P, 1.0, THETA, built, At, Phi, R, Beta, Hs, Es, stats)
+    if code != SEG_LIMIT:
+        return -1
+    k = 0
+    just = -1
+    while k < crossings.size:
+        code, t, _ = segment(
+            z, t, t_end, WARMUP_PHASE, zeta_slot, just, P, 1.0, THETA, built, At, Phi, R, Beta, Hs, Es, stats
+        )
+        if code == SEG_FAILED:
+            return -1
+        if code == SEG_LIMIT:
+            break
+        crossings[k] = t
+        for j in range(4):
+            states[k, j] = z[U1 + j]
+        k += 1
+        just = EV_ZETA
+    if k < 3:
+        return k
+    # zeta on the sampling grid of the last full period, from the crossing that starts it
+    for j in range(NZ):
+        z[j] = 0.0
+    for j in range(4):
+        z[U1 + j] = states[k - 2, j]
+    z[CC], z[ONE] = 1.0, 1.0
+    ts = np.linspace(crossings[k - 2], crossings[k - 1], samples)
+    zs[0] = max(z[U1], 0.0) - max(z[U2], 0.0)
+    for i in range(1, samples):
+        code, _t, _ = segment(
+            z, ts[i - 1], ts[i], WARMUP_PHASE, 0, -1, P, 1.0, THETA, built, At, Phi, R, Beta, Hs, Es, stats
+        )
+        if code != SEG_LIMIT:
+            return -1
+        zs[i] = max(z[U1], 0.0) - max(z[U2], 0.0)
+    return k
+
+
+@nb.njit(cache=False, error_model="numpy")
+def cpg_sample(z, P, ts, zs):
+    """zeta of the CPG alone (``tau = c = 1``) from ``z`` at t = 0 at the times ``ts``;
+    returns 0, or -1 on failure."""
+    built, At, Phi, R, Beta, Hs, Es = _own_pieces()
+    stats = np.zeros(N_STATS, dtype=np.int64)
+    t = 0.0
+    for i in range(ts.size):
+        if ts[i] > t:
+            code, t, _ = segment(
+                z, t, ts[i], WARMUP_PHASE, 0, -1, P, 1.0, THETA, built, At, Phi, R, Beta, Hs, Es, stats
+            )
+            if code != SEG_LIMIT:
+                return -1
+        zs[i] = max(z[U1], 0.0) - max(z[U2], 0.0)
+    return 0
+
+
+@nb.njit(cache=False, error_model="numpy")
+def _own_pieces():
+    return (
+        np.zeros(N_PIECES, dtype=np.bool_),
+        np.zeros((N_PIECES, NZ, NZ)),
+        np.zeros((N_PIECES, NZ, NZ)),
+        np.zeros((N_PIECES, N_EV, NZ, DEGREE + 1)),
+        np.zeros((N_PIECES, N_EV + 1, NDYN)),
+        np.zeros(N_PIECES),
+        np.zeros(N_PIECES),
+    )
+
+
+def cpg_constants_exact(tau_ratio: float, beta: float, w: float) -> tuple[float, float]:
+    """:func:`bbstudy.engines.fast.loop.cpg_constants_fast` on the exact engine: the same
+    measurement (:data:`bbstudy.model.matsuoka.CPG_MEASUREMENT`: start, settling time,
+    crossings of zeta, the amplitude on the sampling grid of the last period), the
+    crossings exact instead of located on a DOP853 solution."""
+    from bbstudy.engines.fast.kernels import _P, PARAM_NAMES
+    from bbstudy.model.matsuoka import CPG_MEASUREMENT
+
+    m = CPG_MEASUREMENT
+    nominal = m["nominal_period"]
+    p = np.zeros(len(PARAM_NAMES))
+    # the CPG alone: the generator's arm and deviation inert (a unit racket, no springs)
+    p[_P["g"]], p[_P["target"]], p[_P["m_r"]] = 1.0, 1.0, 1.0
+    p[_P["tau_ratio"]], p[_P["beta"]], p[_P["w"]] = float(tau_ratio), float(beta), float(w)
+    z = np.zeros(NZ)
+    z[U1 : U1 + 4] = m["initial"]
+    z[CC], z[ONE] = 1.0, 1.0
+    crossings = np.empty(4 * m["periods"])
+    states = np.empty((crossings.size, 4))
+    zs = np.empty(m["samples"])
+    k = cpg_measure(
+        z, p, m["settle"] * nominal, (m["settle"] + m["periods"]) * nominal, crossings, states, m["samples"], zs
+    )
+    if 0 <= k < 3:
+        # no rhythm to time: the reference's coarse look over the window says why (its
+        # amplitude below the floor: no oscillation, (nan, 0); else too few crossings)
+        ts = np.linspace(m["settle"] * nominal, (m["settle"] + m["periods"]) * nominal, 200 * m["periods"] + 1)
+        coarse = np.empty(ts.size)
+        z[:] = 0.0
+        z[U1 : U1 + 4] = m["initial"]
+        z[CC], z[ONE] = 1.0, 1.0
+        if cpg_sample(z, p, ts, coarse) < 0:
+            return np.nan, np.nan
+        amplitude = float(0.5 * (coarse.max() - coarse.min()))
+        return np.nan, (0.0 if amplitude < m["min_amplitude"] else amplitude)
+    if k < 3:
+        return np.nan, np.nan
+    amplitude = float(0.5 * (zs.max() - zs.min()))
+    if not amplitude >= m["min_amplitude"]:
+        return np.nan, 0.0 if np.isfinite(amplitude) else np.nan
+    return float(np.mean(np.diff(crossings[:k]))), amplitude
