@@ -3,7 +3,7 @@
 Run by hand (``.venv/bin/python benchmarks/early_stop.py [--replicate 0] [--set KEY=VALUE
 ...]``): every run of the default Fig. 7 grid (one replicate, the grid only) three times
 on the fast engine: to the end (``success.bounces``); stopped by the history rule alone
-(``simulate_fast``'s ``settle``: ``bbstudy.engines.fast.loop.SETTLE_WINDOW`` and
+(``simulate_fast``'s ``settle``: ``bbstudy.engines.fast.batch.SETTLE_WINDOW`` and
 ``SETTLE_RATIO``, not exact); and stopped only where certified
 (``bbstudy.analysis.early_stop.certified_runs``, what ``matsuoka.stability_region.
 stop_settled`` runs). Prints how many verdicts differ from the full runs', the bounces

@@ -488,7 +488,7 @@ def test_bad_input_of_the_study_commands(tmp_path, argv, key, value):
             ["simulate", "--model", "matsuoka", "--engine", "map", "--bounces", "3", "--out", "OUT/m.parquet"],
             "--engine",
             "'map'",
-            "must be one of 'ode', 'fast'",
+            "must be one of 'ode', 'fast', 'exact'",
         ),
         (
             ["simulate", "--model", "matsuoka", "--engine", "fast", "--bounces", "0", "--out", "OUT/m.parquet"],

@@ -49,7 +49,7 @@ def test_every_engine_of_the_registry_is_an_engine_of_the_cli(tmp_path):
                     ]
                 )
                 assert (args.model, args.engine, args.contact_end) == (model, engine, end)
-    assert registry.ALL_ENGINES == ("map", "ode", "fast")
+    assert registry.ALL_ENGINES == ("map", "ode", "fast", "exact")
 
 
 def test_every_stage_is_exported_by_name():

@@ -275,3 +275,23 @@ def test_a_cpg_that_cannot_oscillate_has_no_rhythm():
     ref = cpg_constants(2.5, 2.5, 1.2)
     assert np.isnan(got[0]) and np.isnan(ref[0])
     assert got[1] == ref[1] or (np.isnan(got[1]) and np.isnan(ref[1]))
+
+
+def test_the_command_line_simulates_on_the_exact_engine(tmp_path):
+    """``bbstudy simulate --model matsuoka --engine exact``: the exact engine's bounces, K_low
+    and K_high, the same statuses as the compiled DOP853's and apexes within 1e-7 m."""
+    import pandas as pd
+
+    from bbstudy import cli
+
+    tables = {}
+    for engine in ("exact", "fast"):
+        out = tmp_path / f"{engine}.parquet"
+        argv = ["simulate", "--model", "matsuoka", "--engine", engine, "--bounces", "8", "--quiet", "--out", str(out)]
+        assert cli.main(argv) == 0
+        tables[engine] = pd.read_parquet(out)
+    exact, fast = tables["exact"], tables["fast"]
+    assert set(exact["engine"]) == {"exact"}
+    assert set(exact["stiffness_level"]) == {"low", "high"}
+    np.testing.assert_array_equal(exact["status"], fast["status"])
+    np.testing.assert_allclose(exact["apex"], fast["apex"], rtol=0, atol=1e-7)

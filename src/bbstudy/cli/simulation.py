@@ -96,8 +96,8 @@ def _run_simulate(args: argparse.Namespace) -> int:
     if args.starts is not None:
         starts = parse_starts(args.starts, cfg) if model == "sinus" else parse_releases(args.starts)
     distinct_outputs([("--out", args.out), ("--mcap", args.mcap)])
-    if args.mcap is not None and engine == "fast":
-        raise UsageError("--mcap", str(args.mcap), "needs --engine ode (the fast engine keeps no trajectory)")
+    if args.mcap is not None and engine in ("fast", "exact"):
+        raise UsageError("--mcap", str(args.mcap), f"needs --engine ode (the {engine} engine keeps no trajectory)")
     if model == "matsuoka":
         print(
             f"simulate matsuoka: {engine} engine, {args.bounces} bounces, K_low and K_high", file=sys.stderr, flush=True

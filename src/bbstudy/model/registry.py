@@ -14,11 +14,11 @@ __all__ = ["ALL_ENGINES", "CONTACT_ENDS", "ENGINES", "MODELS", "engines_of"]
 MODELS: tuple[str, ...] = ("sinus", "matsuoka")
 
 #: The engines each model runs on. sinus: ``map`` (the discretized map, MODEL 5) or
-#: ``ode`` (DOP853 with event location); matsuoka: ``ode`` (DOP853 reference) or ``fast``
-#: (the numba integrator).
+#: ``ode`` (DOP853 with event location); matsuoka: ``ode`` (DOP853 reference), ``fast``
+#: (the compiled DOP853) or ``exact`` (piecewise-affine propagation, compiled).
 ENGINES: dict[str, tuple[str, ...]] = {
     "sinus": ("map", "ode"),
-    "matsuoka": ("ode", "fast"),
+    "matsuoka": ("ode", "fast", "exact"),
 }
 
 #: Every engine name, in order of first appearance in :data:`ENGINES`.

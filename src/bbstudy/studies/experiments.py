@@ -262,8 +262,8 @@ def matsuoka_runs(cfg, bounces=None, releases=None, levels=None, log=False, engi
         default ``{'low': K_low, 'high': K_high}``.
     log : bool
         Dense trajectories at ``simulation.sample_rate`` (engine ``ode`` only).
-    engine : {'ode', 'fast'}
-        The DOP853 reference simulator or the fast integrator.
+    engine : {'ode', 'fast', 'exact'}
+        The DOP853 reference simulator, the compiled DOP853 or the exact engine.
     """
 
     n = int(bounces or cfg["success"]["bounces"])
@@ -295,11 +295,19 @@ def matsuoka_runs(cfg, bounces=None, releases=None, levels=None, log=False, engi
                     rows = pd.concat([rows, tail], ignore_index=True)
                 if log:
                     trajectories.append({"run_id": run_id, **run.trajectory})
-            elif engine == "fast":
-                from bbstudy.engines.fast import run_starts  # lazy: numba is slow to import; only this engine needs it
+            elif engine in ("fast", "exact"):
+                from bbstudy.engines.fast import run_starts  # lazy: numba is slow to import; only these engines need it
 
                 r = run_starts(
-                    mp, impact, [x0], [v0], n, contact_end=sim["contact_end"], rtol=sim["rtol"], atol=sim["atol"]
+                    mp,
+                    impact,
+                    [x0],
+                    [v0],
+                    n,
+                    contact_end=sim["contact_end"],
+                    rtol=sim["rtol"],
+                    atol=sim["atol"],
+                    engine=engine,
                 )
                 rows = pd.DataFrame(
                     {

@@ -4,7 +4,8 @@ The same model, DOP853 tableau, step control, events and failure codes as the
 reference (:func:`bbstudy.engines.ode.simulate_matsuoka` on
 :func:`bbstudy.engines.ode.simulate_continuous`), one independent run per row
 (``prange``), with per-run parameters. :mod:`.kernels` holds the compiled kernels,
-:mod:`.loop` the Python entry points, :mod:`.warmup` what compiles them ahead of use.
+:mod:`.exact` the exact engine's, :mod:`.batch` a batch's arrays, :mod:`.loop` the Python
+entry points, :mod:`.warmup` what compiles them ahead of use.
 :mod:`.map_loop` runs the simplified model's map (:mod:`bbstudy.engines.map`) on a
 compiled kernel too.
 
@@ -27,9 +28,9 @@ os.environ["NUMBA_CACHE_DIR"] = str(CACHE_DIR)  # numba reads it once, when firs
 if "numba" in sys.modules:  # imported before bbstudy: its config was read without ours
     sys.modules["numba"].core.config.CACHE_DIR = str(CACHE_DIR)
 
+from bbstudy.engines.fast.batch import FastRuns  # noqa: E402  # after NUMBA_CACHE_DIR is set
 from bbstudy.engines.fast.kernels import NY, PARAM_NAMES  # noqa: E402  # after NUMBA_CACHE_DIR is set
 from bbstudy.engines.fast.loop import (  # noqa: E402  # after NUMBA_CACHE_DIR is set
-    FastRuns,
     cpg_constants_fast,
     param_row,
     release_states,

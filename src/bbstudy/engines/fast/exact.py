@@ -17,6 +17,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from bbstudy.engines.fast.batch import batch_arrays, batch_runs
 from bbstudy.engines.fast.kernels import (
     ALW,
     BETA,
@@ -982,8 +983,6 @@ def simulate_exact(
     """:func:`bbstudy.engines.fast.loop.simulate_fast` on the exact engine (no tolerances;
     ``theta``: the steps' size, :data:`THETA`). The result has ``stats`` too: per run, the
     counters of :data:`ST_STEP` and the others."""
-    from bbstudy.engines.fast.loop import batch_arrays, batch_runs
-
     b = batch_arrays(states, tonic, tau, params, n_bounces, t0=t0, deadline=deadline, settle=settle)
     P, T0 = b.P, b.T0
     # runs of one parameter set and tau under the fixed law share their pieces

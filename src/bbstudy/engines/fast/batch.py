@@ -1,0 +1,92 @@
+"""A batch of Matsuoka-loop runs as the compiled engines take and give it: the inputs as
+fresh C arrays, the empty outputs, and the :class:`FastRuns` they become (no numba here).
+"""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+
+from bbstudy.engines.fast.kernels import NY, PARAM_NAMES
+
+__all__ = ["SETTLE_RATIO", "SETTLE_WINDOW", "FastRuns", "batch_arrays", "batch_runs"]
+
+#: The early stop of :func:`simulate_fast` (``settle``): blocks of SETTLE_WINDOW apexes,
+#: the largest state change of a block at most SETTLE_RATIO times the previous block's
+#: (kernels._settled_bound). On a sample of Fig. 7 runs the window hardly matters (2-6
+#: stop the same runs, at bounce ~22 of 60) and 1 stopped a run that then failed. Not
+#: exact: on the whole default grid (benchmarks/early_stop.py) 23 of 35 400 verdicts
+#: differ from the full runs', runs that contract for a while and then drift off a slowly
+#: unstable orbit; an exact stop needs that orbit's stability (its Jacobian), not the
+#: run's history. So the Fig. 7 sweep leaves it off (matsuoka.stability_region.stop_settled).
+SETTLE_WINDOW = 4
+SETTLE_RATIO = 0.9
+
+
+class FastRuns:
+    """Per-run, per-bounce arrays from :func:`simulate_fast` (shape ``(N, n_bounces)``).
+
+    ``apex`` [m], ``status`` codes, ``tonic`` and ``tau`` [s] in force from each end of
+    contact, ``t`` [s] of each end of contact (from the release), ``t_apex`` [s] of each
+    apex, ``apex_state`` ``(N, n, NY + 2)``: the state at each apex after the laws, then
+    ``c`` and ``tau``;
+    ``stopped`` ``(N,)``: the bounce after whose apex a run stopped early, -1 if it did
+    not, and ``settled`` ``(N,)`` [m]: the bound on every later apex's distance from the
+    target then (NaN if it did not stop; ``settle`` of :func:`simulate_fast`).
+    """
+
+    def __init__(self, **arrays):
+        self.__dict__.update(arrays)
+
+
+def batch_arrays(states, tonic, tau, params, n_bounces, *, t0=0.0, deadline=None, settle=None):
+    """A batch's inputs and its empty outputs for a kernel of the loop (the arguments of
+    :func:`simulate_fast`), as one namespace."""
+    # Fresh writable C arrays, never views: numba types a read-only array (a broadcast
+    # scalar, a single run's row) apart from a writable one, so views would compile and
+    # cache a second signature of the kernel for some calls (warmup.warm_up compiles one).
+    Y0 = np.array(np.atleast_2d(states), dtype=float, order="C")
+    N = Y0.shape[0]
+    n = int(n_bounces)
+    rule = np.zeros(4)  # tolerance 0: no early stop
+    if settle is not None:
+        tolerance, judged = settle
+        rule[:] = float(tolerance), float(judged), float(SETTLE_WINDOW), float(SETTLE_RATIO)
+    stop = np.empty((N, 2))
+    stop[:, 0], stop[:, 1] = -1.0, np.nan
+    return SimpleNamespace(
+        Y0=Y0,
+        N=N,
+        n=n,
+        C0=np.array(np.broadcast_to(np.asarray(tonic, float), (N,)), order="C"),
+        T0=np.array(np.broadcast_to(np.asarray(tau, float), (N,)), order="C"),
+        P=np.array(np.broadcast_to(np.atleast_2d(params), (N, len(PARAM_NAMES))), dtype=float, order="C"),
+        t_start=np.array(np.broadcast_to(np.asarray(t0, float), (N,)), order="C"),
+        t_limit=np.array(np.broadcast_to(np.asarray(np.nan if deadline is None else deadline, float), (N,)), order="C"),
+        rule=rule,
+        apex=np.full((N, n), np.nan),
+        status=np.zeros((N, n), dtype=np.int64),
+        tonic=np.full((N, n), np.nan),
+        tau=np.full((N, n), np.nan),
+        t_end=np.full((N, n), np.nan),
+        t_apex=np.full((N, n), np.nan),
+        apex_state=np.full((N, n, NY + 2), np.nan),
+        stop=stop,
+    )
+
+
+def batch_runs(b, **extra):
+    """The :class:`FastRuns` of a batch the kernel has filled (``extra``: more arrays)."""
+    return FastRuns(
+        apex=b.apex,
+        status=b.status.astype(np.int16),
+        tonic=b.tonic,
+        tau=b.tau,
+        t=b.t_end,
+        t_apex=b.t_apex,
+        apex_state=b.apex_state,
+        stopped=b.stop[:, 0].astype(np.int64),
+        settled=b.stop[:, 1],
+        **extra,
+    )
