@@ -295,3 +295,28 @@ def test_the_command_line_simulates_on_the_exact_engine(tmp_path):
     assert set(exact["stiffness_level"]) == {"low", "high"}
     np.testing.assert_array_equal(exact["status"], fast["status"])
     np.testing.assert_allclose(exact["apex"], fast["apex"], rtol=0, atol=1e-7)
+
+
+@pytest.mark.parametrize(("arm_stiffness", "target_height"), [(K_LOW, 0.3), (K_LOW, 1.0), (K_HIGH, 2.5)])
+def test_the_exact_warm_up_is_an_independent_solution_s(arm_stiffness, target_height):
+    """The 5 s warm-up of CPG and arm on the exact engine against Radau at rtol 1e-13
+    (an implicit method, nothing shared): within 5e-12 (measured: 9e-13; the compiled
+    DOP853 at WARMUP_TOL lands 3.5e-12 to 4.4e-11 from it)."""
+    from scipy.integrate import solve_ivp
+
+    from bbstudy.model.matsuoka import N_STATES, MatsuokaRacket, generator_rhs, matsuoka_parameters
+    from bbstudy.model.parameters import impact_parameters
+
+    cfg = load_config()
+    mp = matsuoka_parameters(cfg, target_height=target_height)
+    impact = impact_parameters(cfg, arm_stiffness=arm_stiffness)
+    ref = MatsuokaRacket(mp, impact, states=np.zeros(N_STATES))
+    s0 = np.zeros(N_STATES)
+    s0[:4] = np.asarray(mp.initial_cpg) * ref.tonic
+
+    def rhs(t, s):
+        return generator_rhs(s, ref.tonic, ref.tau, 0.0, mp, impact)[0]
+
+    radau = solve_ivp(rhs, (0.0, mp.warmup), s0, method="Radau", rtol=1e-13, atol=1e-14).y[:, -1]
+    got = loop.warmup_states(mp, impact, ref.tonic, ref.tau, engine="exact")
+    assert np.abs(got - radau).max() < 5e-12, np.abs(got - radau).max()

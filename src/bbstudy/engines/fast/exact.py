@@ -1142,3 +1142,18 @@ def cpg_constants_exact(tau_ratio: float, beta: float, w: float) -> tuple[float,
     if not amplitude >= m["min_amplitude"]:
         return np.nan, 0.0 if np.isfinite(amplitude) else np.nan
     return float(np.mean(np.diff(crossings[:k]))), amplitude
+
+
+@nb.njit(cache=False, error_model="numpy")
+def warm_generator(s0, c, tau, P, duration, out):
+    """The warm-up (``MatsuokaRacket.warmup_states``) exactly: the generator alone from
+    ``s0`` (its 8 states) for ``duration`` [s], the ball at rest; NaN states on failure."""
+    built, At, Phi, R, Beta, Hs, Es = _own_pieces()
+    stats = np.zeros(N_STATS, dtype=np.int64)
+    z = np.zeros(NZ)
+    for j in range(8):
+        z[U1 + j] = s0[j]
+    z[CC], z[ONE] = c, 1.0
+    code, _t, _ = segment(z, 0.0, duration, WARMUP_PHASE, 0, -1, P, tau, THETA, built, At, Phi, R, Beta, Hs, Es, stats)
+    for j in range(8):
+        out[j] = z[U1 + j] if code == SEG_LIMIT else np.nan

@@ -184,10 +184,11 @@ def _warm(mp, m_r, c_r, k_r, g, r, T_c):
     return warmup_states(mp, impact, tonic, tau), tonic, tau
 
 
-def warmup_states(mp: MatsuokaParameters, impact, tonic: float, tau: float) -> np.ndarray:
+def warmup_states(mp: MatsuokaParameters, impact, tonic: float, tau: float, engine: str = "fast") -> np.ndarray:
     """Generator states after ``mp.warmup`` seconds of the CPG and arm alone, from
     ``initial_cpg * c_0``: :meth:`bbstudy.model.matsuoka.MatsuokaRacket.warmup_states` on
-    the compiled DOP853 (rtol = atol = :data:`WARMUP_TOL`; NaN states when it fails).
+    the compiled DOP853 (``engine`` ``fast``: rtol = atol = :data:`WARMUP_TOL`) or the
+    exact engine (``exact``); NaN states when it fails.
 
     ``impact`` needs the racket's fields only (``racket_mass``, ``arm_damping``,
     ``arm_stiffness``, ``gravity``).
@@ -209,7 +210,13 @@ def warmup_states(mp: MatsuokaParameters, impact, tonic: float, tau: float) -> n
         ball_damping=1.0,
     )
     out = np.empty(N_STATES)
-    _warm_generator(s0, float(tonic), float(tau), param_row(mp, racket), float(mp.warmup), WARMUP_TOL, WARMUP_TOL, out)
+    row = param_row(mp, racket)
+    if engine == "exact":
+        from bbstudy.engines.fast.exact import warm_generator
+
+        warm_generator(s0, float(tonic), float(tau), row, float(mp.warmup), out)
+    else:
+        _warm_generator(s0, float(tonic), float(tau), row, float(mp.warmup), WARMUP_TOL, WARMUP_TOL, out)
     return out
 
 
