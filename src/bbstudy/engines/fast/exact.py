@@ -268,7 +268,7 @@ def build_piece(P, tau, phase, s1, s2, piece, At, Phi, R, Beta, Hs, Es, theta=TH
     """Everything a piece's steps need: its matrix ``At`` and step ``h`` and ``e^{A h}``
     ``Phi`` (both transposed), and per event the rows ``a A^k`` (k <= DEGREE, the event's
     Taylor coefficients; ``R[piece, e, :, k]``) and the
-    bounds ``beta_k = ||(a A^(k-1)) D||_1`` of its derivatives (k = 1..3) on the scaled
+    bounds ``beta_k = ||(a A^(k-1)) D||_1`` of its derivatives (k = 1..4) on the scaled
     moving state, with ``E >= sup ||D^-1 e^{A s} D||`` over a step."""
     A = np.empty((NZ, NZ))
     _piece_matrix(P, tau, phase, s1, s2, A)
@@ -313,7 +313,7 @@ def build_piece(P, tau, phase, s1, s2, piece, At, Phi, R, Beta, Hs, Es, theta=TH
             for j in range(NZ):
                 R[piece, e, j, k] = rows[k, j]
         # beta_k = ||(a A^(k-1))_dyn D||_1: |g^(k)| <= beta_k ||D^-1 y||, y = the moving part of A z
-        for k in range(1, 4):
+        for k in range(1, 5):
             acc = 0.0
             for j in range(NDYN):
                 acc += abs(rows[k - 1, j]) * d[j]
@@ -532,15 +532,22 @@ def advance(z, t, t_limit, piece, kinds, armed, sides, just, At, Phi, R, Beta, H
             if side * g0 - slope * length > -margin:
                 stats[ST_FAR] += 1
                 continue
-            # near: the cubic bound, in x = s / length
             g1 = 0.0
             g2 = 0.0
+            g3 = 0.0
             for j in range(NZ):
                 g1 += RT[j, 1] * z[j]
                 g2 += RT[j, 2] * z[j]
+                g3 += RT[j, 3] * z[j]
+            # or the slope now and a bound on the curvature over the step
+            if side * g0 - length * (abs(g1) + 0.5 * length * Beta[piece, e, 2] * E * Ny) > -margin:
+                stats[ST_FAR] += 1
+                continue
+            # near: the cubic bound, in x = s / length
             g1 *= length
             g2 *= length * length
-            M = Beta[piece, e, 3] * E * Ny * length * length * length  # bounds the third derivative in x
+            # the third derivative over the step: its value now and a bound on the fourth's
+            M = min(Beta[piece, e, 3] * E * Ny, abs(g3) + length * Beta[piece, e, 4] * E * Ny) * length**3
             # round-off of G, and its truncation (below 1e-17 of its first-order change at THETA)
             margin += 64.0 * _EPS * (abs(g1) + 0.5 * abs(g2)) + 1e-15 * slope * length
             if _stays_above(side * g0, side * g1, side * g2, M, -margin, 1.0):
