@@ -83,7 +83,7 @@ sensitivity:            # Optuna study (paper IV.A.2): which parameters move the
   direction: minimize   # minimise the spectral radius at the fixed point
   search_space:         # uniform unless log: true; units as in the sections above
     gain: {low: 0.0, high: 0.3}                   # [-] lambda
-    arm_stiffness: {low: 25.0, high: 2000.0}      # [N/m] (issue 6: 25 to 2000)
+    arm_stiffness: {low: 25.0, high: 2000.0}      # [N/m] (25 to 2000)
     ball_mass: {low: 0.01, high: 0.2}             # [kg]
     contact_time: {low: 0.02, high: 0.03}         # [s] paper: 20-30 ms
     quality_factor: {low: 2.0, high: 20.0}        # [-]
@@ -113,16 +113,16 @@ perturbation:           # Fig. 6 (MODEL 7): ball mass times factor from an impac
 stability_region:       # Fig. 8: highest target height reached by at least one start
   ball_mass: {start: 0.01, stop: 0.3, num: 30}   # [kg] one shard per group of masses
   target_height: {start: 0.1, stop: 3.0, num: 59}  # [m] heights tried
-  extension: {ceiling: 1000.0, step: 5.0}  # [m] above the grid top while a region succeeds there (issue 14): coarse steps, then the grid's spacing; the light balls' limits lie near 400 m
+  extension: {ceiling: 1000.0, step: 5.0}  # [m] above the grid top while a region succeeds there: coarse steps, then the grid's spacing; the light balls' limits lie near 400 m
   shards: 4             # [-] Snakemake jobs the masses are split into (results do not depend on it)
 
-uncertainty:            # Monte Carlo replicates of the random starts (regions, limit cases; issue 14)
+uncertainty:            # Monte Carlo replicates of the random starts (regions, limit cases)
   replicates: 5         # [-] independent replicates, each with its own derived seed
   confidence: 0.95      # [-] two-sided level of the Student-t (over replicates) and Wilson intervals
 
-boundaries:             # issue 17: where the fixed point first loses stability along the gain lambda, by continuation
+boundaries:             # where the fixed point first loses stability along the gain lambda, by continuation
   gain: {low: 0.001, high: 2.0, scan: 400}   # [-] lambda searched in [low, high]; scan: points of the scans that start a curve and check it is the first loss
-  arm_stiffness: {start: 25.0, stop: 2000.0, num: 60}   # [N/m] (k_r, lambda) curve at the configured ball (issue 6's range)
+  arm_stiffness: {start: 25.0, stop: 2000.0, num: 60}   # [N/m] (k_r, lambda) curve at the configured ball (the sensitivity study's range)
   contact_time: {start: 0.02, stop: 0.03, num: 21}      # [s] (T_c, lambda) curve; paper: 20-30 ms
   quality_factor: {start: 2.0, stop: 20.0, num: 37}     # [-] (Q, lambda) curve; the sensitivity study's range
   check: {distances: [0.001, 0.004]}   # [-] lambda = lambda_c (1 + d): where the map is iterated past the boundary to check its Lyapunov coefficient
@@ -168,7 +168,7 @@ matsuoka:
     #     the 40 training starts 0.900 -> 0.975, over 40 fresh validation starts 0.800 -> 0.900
     #     (report table results/<run>/matsuoka/calibration_report.parquet).
     # That was with scipy's warm-up and CPG constants in the fast engine. Rerun with both
-    # compiled (issue 15: compiled warm-up, cpg_constants_fast for each trial's tau ratio;
+    # compiled (compiled warm-up, cpg_constants_fast for each trial's tau ratio;
     # the report's tables keep the reference constants) the search returns these values again,
     # to the last digit, with the same success rates; between the two changes (compiled
     # warm-up, scipy's constants) it had ended elsewhere, lower (training 0.950, validation
@@ -227,17 +227,17 @@ matsuoka:
     target_heights: [0.3, 1.0, 1.5, 2.0, 2.5]  # [m] besides control.target_height: where the
                           # multipliers are set against the Monte Carlo region (Fig. 7)
 
-claims:                 # thresholds that turn each claim's metric into a verdict (issues 8, 14; the rules
+claims:                 # thresholds that turn each claim's metric into a verdict (the rules
                         # are declared in bbstudy.claims.specs); fixed before the numbers were computed,
                         # never tuned to make a claim pass
   min_grid_points: 4                  # [count] fewest grid points (or ball masses) a grid metric may decide on
   region_definition: paper            # highest height of a region: paper (one start succeeds) or robust (contiguous band)
-  c1_fixed_tolerance: 1.0e-7          # [m] map vs fixed-contact simulator, amplitude (issue 2's check)
+  c1_fixed_tolerance: 1.0e-7          # [m] map vs fixed-contact simulator, amplitude (claim C1's check)
   c1_separation_apex_tolerance: 0.02  # [m] "minor differences": within the study's own 2 cm success band
   c2_min_amplitude_drop: 0.0          # [m] A*(K_low) - A*(K_high) at the default point: "smaller" is > 0
   c2_min_share: 0.9                   # [-] share of grid points with A(K_high) < A(K_low)
   c2_partial_share: 0.5               # [-] partly: a majority of the grid points
-  c3_zero_tolerance: 1.0e-12          # [-] |zero eigenvalue| (issue 3's check; the paper prints 1e-15)
+  c3_zero_tolerance: 1.0e-12          # [-] |zero eigenvalue| (claim C3's check; the paper prints 1e-15)
   c3_min_complex_share: 1.0           # [-] share of fixed points with a complex-conjugate pair: the paper says always
   c3_partial_complex_share: 0.5       # [-] partly: the pair at most points
   c4_evaluator: fanova                # Optuna's default importance evaluator (the paper names none); PED-ANOVA is the robustness check
@@ -250,14 +250,14 @@ claims:                 # thresholds that turn each claim's metric into a verdic
   c6_min_share: 0.5                   # [-] share of light-ball points where rho_high > rho_low
   c6_max_heavy_share: 0.5             # [-] the same share for heavier balls must stay below this ("below 20 g" only)
   c7_min_limit_cases: 1               # [count] "limit cases exist": strict limit cases per replicate (mean)
-  c7_min_band: 0.0                    # [-] lambda_c(K_high) - lambda_c(K_low) must be positive at some mass for a limit case to exist at all (issue 17; logic, not a tuned value)
+  c7_min_band: 0.0                    # [-] lambda_c(K_high) - lambda_c(K_low) must be positive at some mass for a limit case to exist at all (logic, not a tuned value)
   c8_simplified_gain: 0.30            # [m] "more than 30 cm" (simplified model)
   c8_matsuoka_gain: 0.05              # [m] "about 10 cm" (Matsuoka), at least half of it
   c8_partial_gain: 0.0                # [m] partly: high stiffness reaches higher at all (gain above this)
   c9_min_difference: 0.0              # [m] simplified minus Matsuoka mean highest height, per stiffness: "lower" is > 0
   what_if: true                       # run the what-if checks of the disagreeing claims
 
-readings:               # MODEL 9 (issue 16): named readings of the paper, each a mapping of dotted config
+readings:               # MODEL 9: named readings of the paper, each a mapping of dotted config
                         # keys to values over this config (like --set; not run, seed or readings).
                         # `bbstudy readings --list`; `--reading NAME` on the commands
   default: {}
@@ -281,5 +281,5 @@ readings:               # MODEL 9 (issue 16): named readings of the paper, each 
   damping_proportional_perturb_down: {arm.damping_rule: proportional, perturbation.factor: 0.75}
   damping_proportional_cap_velocity_2m: {arm.damping_rule: proportional, actuator.limit: velocity, actuator.max: {needed_at_height: 2.0}}
 
-readings_stage:         # the readings stage (issue 16): each reading's claims, their matrix and findings
+readings_stage:         # the readings stage: each reading's claims, their matrix and findings
   include: all          # all (the configured readings, in order) or a list of reading names
