@@ -924,13 +924,7 @@ def run_batch(
                 stats[i],
             )
         else:
-            built = np.zeros(N_PIECES, dtype=np.bool_)
-            a = np.zeros((N_PIECES, NZ, NZ))
-            ph = np.zeros((N_PIECES, NZ, NZ))
-            r = np.zeros((N_PIECES, N_EV, NZ, DEGREE + 1))
-            b = np.zeros((N_PIECES, N_EV + 1, NDYN))
-            hs = np.zeros(N_PIECES)
-            es = np.zeros(N_PIECES)
+            built, a, ph, r, b, hs, es = _own_pieces()
             run_one(
                 Y0[i],
                 C0[i],
