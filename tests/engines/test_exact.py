@@ -102,10 +102,10 @@ def test_the_search_finds_the_first_of_two_close_crossings(delta):
     ``0.5 - delta``, is found to round-off (the bound on g''' is exact: 0); without the
     dip (``+ delta^2``) there is none."""
     c = _poly(0.5, delta)
-    root = ex._first_zero(c, 1.0, 0.0, 64 * ex._EPS * np.abs(c).sum(), 1.0, 1.0)
+    root = ex._first_zero(c, 1.0, 0.0, 64 * ex._EPS * np.abs(c).sum(), 1.0, 1.0, ex.new_work())
     assert root == pytest.approx(0.5 - delta, rel=0, abs=4e-16 / delta)
     c = _poly(0.5, delta, sign=+1.0)
-    assert np.isnan(ex._first_zero(c, 1.0, 0.0, 64 * ex._EPS * np.abs(c).sum(), 1.0, 1.0))
+    assert np.isnan(ex._first_zero(c, 1.0, 0.0, 64 * ex._EPS * np.abs(c).sum(), 1.0, 1.0, ex.new_work()))
 
 
 def test_the_bound_on_the_third_derivative_is_what_finds_a_hidden_crossing():
@@ -115,8 +115,8 @@ def test_the_bound_on_the_third_derivative_is_what_finds_a_hidden_crossing():
     c = np.zeros(ex.DEGREE + 1)
     c[0], c[3] = 0.1, -0.2
     margin = 64 * ex._EPS * 0.3
-    assert ex._first_zero(c, 1.0, 1.2, margin, 1.0, 1.0) == pytest.approx(0.5 ** (1 / 3), rel=1e-15)
-    assert np.isnan(ex._first_zero(c, 1.0, 0.0, margin, 1.0, 1.0))
+    assert ex._first_zero(c, 1.0, 1.2, margin, 1.0, 1.0, ex.new_work()) == pytest.approx(0.5 ** (1 / 3), rel=1e-15)
+    assert np.isnan(ex._first_zero(c, 1.0, 0.0, margin, 1.0, 1.0, ex.new_work()))
 
 
 def test_random_polynomials_are_searched_without_skipping():
@@ -129,7 +129,7 @@ def test_random_polynomials_are_searched_without_skipping():
         c[:5] = rng.normal(size=5) * np.array([0.3, 1, 1, 1, 1])
         c[0] = abs(c[0]) + 1e-3
         M = 6 * abs(c[3]) + 24 * abs(c[4])  # |g'''| on [0, 1]
-        root = ex._first_zero(c, 1.0, M, 64 * ex._EPS * np.abs(c).sum(), 1.0, 1.0)
+        root = ex._first_zero(c, 1.0, M, 64 * ex._EPS * np.abs(c).sum(), 1.0, 1.0, ex.new_work())
         g = np.polyval(c[:5][::-1], xs)
         below = np.flatnonzero(g <= 0)
         if below.size == 0:

@@ -75,6 +75,13 @@ DEGREE = 18
 #: [-] a piece's step h makes ||D^-1 A D|| h = THETA (D: the piece's balancing scale)
 THETA = 1.0
 
+#: rows of a run's scratch (:func:`new_work`): the propagated state, a product, the rate,
+#: a Taylor term, the search's interval ends, an event's polynomial (then its values at
+#: 32.., 35.. and Newton's at 40..), the phase's event kinds, which are armed, their
+#: sides, and the events' values and first derivatives at a step's start
+W_STATE, W_TMP, W_RATE, W_TERM, W_LEFT, W_RIGHT, W_POLY, W_KINDS, W_ARMED, W_SIDES, W_EVENTS = range(11)
+N_WORK_ROWS, WORK_WIDTH = 11, 64
+
 _EPS = float(np.finfo(float).eps)
 
 
@@ -267,7 +274,8 @@ def _propagator_bound(A, d, h, theta):
 def build_piece(P, tau, phase, s1, s2, piece, At, Phi, R, Beta, Hs, Es, theta=THETA):
     """Everything a piece's steps need: its matrix ``At`` and step ``h`` and ``e^{A h}``
     ``Phi`` (both transposed), and per event the rows ``a A^k`` (k <= DEGREE, the event's
-    Taylor coefficients; ``R[piece, e, :, k]``) and the
+    Taylor coefficients; ``R[piece, :, k * N_EV + e]``: events last, so that one pass over the
+    state gives every event's first derivatives in independent lanes) and the
     bounds ``beta_k = ||(a A^(k-1)) D||_1`` of its derivatives (k = 1..4) on the scaled
     moving state, with ``E >= sup ||D^-1 e^{A s} D||`` over a step."""
     A = np.empty((NZ, NZ))
@@ -299,6 +307,9 @@ def build_piece(P, tau, phase, s1, s2, piece, At, Phi, R, Beta, Hs, Es, theta=TH
     rows = np.empty((DEGREE + 1, NZ))
     for e in range(N_EV):
         if kinds[e] < 0:
+            for j in range(NZ):
+                for k in range(DEGREE + 1):
+                    R[piece, j, k * N_EV + e] = 0.0
             continue
         _event_row(kinds[e], P, s1, s2, a)
         for j in range(NZ):
@@ -311,7 +322,7 @@ def build_piece(P, tau, phase, s1, s2, piece, At, Phi, R, Beta, Hs, Es, theta=TH
                 rows[k, j] = acc
         for k in range(DEGREE + 1):
             for j in range(NZ):
-                R[piece, e, j, k] = rows[k, j]
+                R[piece, j, k * N_EV + e] = rows[k, j]
         # beta_k = ||(a A^(k-1))_dyn D||_1: |g^(k)| <= beta_k ||D^-1 y||, y = the moving part of A z
         for k in range(1, 5):
             acc = 0.0
@@ -375,7 +386,7 @@ def _stays_above(g0, g1, g2, M, floor, span):
 
 
 @nb.njit(cache=False, error_model="numpy")
-def _first_zero(c, side, M, margin, length, t_scale):
+def _first_zero(c, side, M, margin, length, t_scale, work):
     """The first ``x`` in ``(0, length]`` where ``side * G`` crosses zero and goes on below
     ``-margin`` (past its round-off), NaN if it does not: ``G`` the event's Taylor
     polynomial over the step, ``M`` the bound on the magnitude of its third derivative.
@@ -385,13 +396,14 @@ def _first_zero(c, side, M, margin, length, t_scale):
     taken from one where ``side * g`` ends below ``-margin`` and provably decreases
     throughout, then refined by safeguarded Newton steps to round-off. The bound holds
     for the exact ``g``, so no crossing that goes past round-off is skipped; a function
-    that only grazes zero within round-off (or settles on it) has none."""
-    sa = np.empty(64)
-    sb = np.empty(64)
+    that only grazes zero within round-off (or settles on it) has none. ``work``: the
+    scratch of :func:`new_work`."""
+    sa = work[W_LEFT]
+    sb = work[W_RIGHT]
     n = 1
     sa[0], sb[0] = 0.0, length
-    ga = np.empty(3)
-    gb = np.empty(3)
+    ga = work[W_POLY, 32:35]
+    gb = work[W_POLY, 35:38]
     resolution = 4.0 * _EPS * t_scale  # the time's round-off, in the step's variable
     while n > 0:
         n -= 1
@@ -406,10 +418,10 @@ def _first_zero(c, side, M, margin, length, t_scale):
         # a crossing past round-off, side g' < 0 throughout [a, b]: the one zero there
         slope_max = g1 + abs(g2) * span + 0.5 * M * span * span
         if gend <= -margin and slope_max < 0.0:
-            return _refine(c, side, a, b)
+            return _refine(c, side, a, b, work[W_POLY, 40:43])
         if span <= resolution or n >= 62:
             if gend <= -margin:
-                return _refine(c, side, a, b) if g0 > 0.0 else b
+                return _refine(c, side, a, b, work[W_POLY, 40:43]) if g0 > 0.0 else b
             continue  # nothing past round-off here
         mid = 0.5 * (a + b)
         # right half below, left half on top: it is taken first
@@ -420,11 +432,11 @@ def _first_zero(c, side, M, margin, length, t_scale):
 
 
 @nb.njit(cache=False, error_model="numpy")
-def _refine(c, side, a, b):
+def _refine(c, side, a, b, out):
     """The zero of ``G`` in ``[a, b]`` (``side G(a) > 0 >= side G(b)``, one zero): Newton's
     steps, bisection where they would leave the bracket, until the bracket is round-off.
-    Returns its right end: the state there has crossed (to round-off)."""
-    out = np.empty(3)
+    Returns its right end: the state there has crossed (to round-off). ``out``: three
+    floats of scratch."""
     x = 0.5 * (a + b)
     for _ in range(200):
         _poly(c, x, out)
@@ -448,10 +460,12 @@ def _refine(c, side, a, b):
 
 
 @nb.njit(cache=False, error_model="numpy")
-def _taylor_state(AT, z, s, out, tmp):
+def _taylor_state(AT, z, s, d, out, tmp, term):
     """``out = e^{A s} z`` by the Taylor series (``s <= h``; ``AT``: ``A`` transposed),
-    summed until a term is below 1e-18 of the sum in every component."""
-    term = np.empty(NZ)
+    summed until a term is below 1e-18 of the sum in the scaled norm ``||D^-1 .||_inf``
+    (``d``: the piece's balancing scales; a norm-wise test, as a component that is zero
+    at an event would otherwise hold the sum to the last term; ``tmp``, ``term``:
+    scratch)."""
     for j in range(NZ):
         out[j] = z[j]
         term[j] = z[j]
@@ -463,13 +477,15 @@ def _taylor_state(AT, z, s, out, tmp):
             tq = term[q] * f
             for i in range(NZ):
                 tmp[i] += AT[q, i] * tq
-        small = True
         for i in range(NZ):
             term[i] = tmp[i]
             out[i] += tmp[i]
-            if abs(tmp[i]) > 1e-18 * abs(out[i]):
-                small = False
-        if small:
+        size = 0.0
+        norm = 0.0
+        for i in range(NDYN):
+            size = max(size, abs(tmp[i]) / d[i])
+            norm = max(norm, abs(out[i]) / d[i])
+        if size <= 1e-18 * norm:
             break
 
 
@@ -483,7 +499,7 @@ N_STATS = 6
 
 
 @nb.njit(cache=False, error_model="numpy")
-def advance(z, t, t_limit, piece, kinds, armed, sides, just, At, Phi, R, Beta, Hs, Es, coef, work, stats):
+def advance(z, t, t_limit, piece, kinds, armed, sides, just, At, Phi, R, Beta, Hs, Es, work, stats):
     """Propagate ``z`` from ``t`` in ``piece`` to its first armed event or to ``t_limit``.
 
     ``kinds``: the phase's events; ``armed[e]``: whether event ``e`` counts; ``sides[e]``:
@@ -496,9 +512,14 @@ def advance(z, t, t_limit, piece, kinds, armed, sides, just, At, Phi, R, Beta, H
     h = Hs[piece]
     E = Es[piece]
     d = Beta[piece, N_EV]
-    znew = work[0]
-    tmp = work[1]
-    y = work[2]
+    znew = work[W_STATE, :NZ]
+    tmp = work[W_TMP, :NZ]
+    y = work[W_RATE, :NZ]
+    taylor_term = work[W_TERM, :NZ]
+    coef = work[W_POLY, : DEGREE + 1]
+    # g_e and its first three derivatives now (lane 4 k + e), and |terms| of g_e (16 + e)
+    lanes = work[W_EVENTS, : 4 * N_EV + N_EV]
+    RP = R[piece]
     first = True
     for _step in range(MAX_EXACT_STEPS):
         length = h
@@ -509,21 +530,24 @@ def advance(z, t, t_limit, piece, kinds, armed, sides, just, At, Phi, R, Beta, H
         Ny = _scaled_rate(AT, z, d, y)
         if not np.isfinite(Ny):
             return ADVANCE_FAILED, t
+        for m in range(5 * N_EV):
+            lanes[m] = 0.0
+        for j in range(NZ):
+            zj = z[j]
+            for m in range(4 * N_EV):
+                lanes[m] += RP[j, m] * zj
+            for e in range(N_EV):
+                lanes[4 * N_EV + e] += abs(RP[j, e] * zj)
         best = np.inf
         slot = -1
         for e in range(N_EV):
-            if kinds[e] < 0 or not armed[e]:
+            if kinds[e] < 0 or not armed[e] > 0.0:
                 continue
             if kinds[e] == EV_ZETA and piece & 3 == 0:
                 continue  # both neurons off: zeta is zero throughout
             side = sides[e]
-            RT = R[piece, e]
-            g0 = 0.0
-            size = 0.0
-            for j in range(NZ):
-                term = RT[j, 0] * z[j]
-                g0 += term
-                size += abs(term)
+            g0 = lanes[e]
+            size = lanes[4 * N_EV + e]
             if first and just == e:
                 g0 = 0.0  # the event just taken: its function is zero here, to round-off
             slope = Beta[piece, e, 1] * E * Ny  # |g'| <= slope over the step
@@ -532,13 +556,9 @@ def advance(z, t, t_limit, piece, kinds, armed, sides, just, At, Phi, R, Beta, H
             if side * g0 - slope * length > -margin:
                 stats[ST_FAR] += 1
                 continue
-            g1 = 0.0
-            g2 = 0.0
-            g3 = 0.0
-            for j in range(NZ):
-                g1 += RT[j, 1] * z[j]
-                g2 += RT[j, 2] * z[j]
-                g3 += RT[j, 3] * z[j]
+            g1 = lanes[N_EV + e]
+            g2 = lanes[2 * N_EV + e]
+            g3 = lanes[3 * N_EV + e]
             # or the slope now and a bound on the curvature over the step
             if side * g0 - length * (abs(g1) + 0.5 * length * Beta[piece, e, 2] * E * Ny) > -margin:
                 stats[ST_FAR] += 1
@@ -560,7 +580,7 @@ def advance(z, t, t_limit, piece, kinds, armed, sides, just, At, Phi, R, Beta, H
             for j in range(NZ):
                 zj = z[j]
                 for k in range(DEGREE + 1):
-                    coef[k] += RT[j, k] * zj
+                    coef[k] += RP[j, k * N_EV + e] * zj
             fact = 1.0
             for k in range(1, DEGREE + 1):
                 fact *= length / k
@@ -572,19 +592,19 @@ def advance(z, t, t_limit, piece, kinds, armed, sides, just, At, Phi, R, Beta, H
                 deg -= 1
             if first and just == e:
                 coef[0] = 0.0
-            root = _first_zero(coef[: deg + 1], side, M, margin, 1.0, (t + length) / length)
+            root = _first_zero(coef[: deg + 1], side, M, margin, 1.0, (t + length) / length, work)
             if not np.isnan(root) and root < best:
                 best = root
                 slot = e
         if slot >= 0:
             stats[ST_EVENT] += 1
-            _taylor_state(AT, z, best * length, znew, tmp)
+            _taylor_state(AT, z, best * length, d, znew, tmp, taylor_term)
             for j in range(NZ):
                 z[j] = znew[j]
             return slot, t + best * length
         if last:
             stats[ST_PARTIAL] += 1
-            _taylor_state(AT, z, length, znew, tmp)
+            _taylor_state(AT, z, length, d, znew, tmp, taylor_term)
             for j in range(NZ):
                 z[j] = znew[j]
             return ADVANCE_LIMIT, t_limit
@@ -615,7 +635,7 @@ def _init_sides(z, piece, kinds, R, sides):
         else:
             g = 0.0
             for j in range(NZ):
-                g += R[piece, e, j, 0] * z[j]
+                g += R[piece, j, e] * z[j]
             sides[e] = 1.0 if g >= 0.0 else -1.0
 
 
@@ -637,24 +657,25 @@ SEG_EVENT, SEG_LIMIT, SEG_FAILED = 0, 1, 2
 
 
 @nb.njit(cache=False, error_model="numpy")
-def segment(z, t, t_limit, phase, armed_mask, just_kind, P, tau, theta, built, At, Phi, R, Beta, Hs, Es, stats):
+def segment(z, t, t_limit, phase, armed_mask, just_kind, P, tau, theta, built, At, Phi, R, Beta, Hs, Es, stats, work):
     """One phase from ``t``: through the neurons' switches to the first armed event of
     ``phase`` (``armed_mask``: a bit per slot; the switches are always armed) or to
     ``t_limit``. ``just_kind``: the event that started the phase (its function is zero
     now), or -1. Returns ``(code, t_end, kind)``: :data:`SEG_EVENT` and the event's kind,
-    :data:`SEG_LIMIT` at ``t_limit``, or :data:`SEG_FAILED`."""
-    kinds = np.empty(N_EV, dtype=np.int64)
+    :data:`SEG_LIMIT` at ``t_limit``, or :data:`SEG_FAILED`. ``work``: the scratch of
+    :func:`new_work` (allocated once a run: a segment is too short to pay for its own)."""
+    kinds = work[W_KINDS, :N_EV]  # event kinds, held as floats in the scratch
     phase_events(phase, kinds)
-    armed = np.zeros(N_EV, dtype=np.bool_)
-    sides = np.ones(N_EV)
-    coef = np.empty(DEGREE + 1)
-    work = np.empty((4, NZ))
+    armed = work[W_ARMED, :N_EV]
+    sides = work[W_SIDES, :N_EV]
     just = -1
     for e in range(N_EV):
+        armed[e] = 0.0
+        sides[e] = 1.0
         if kinds[e] == EV_U1 or kinds[e] == EV_U2:
-            armed[e] = True
+            armed[e] = 1.0
         elif kinds[e] >= 0:
-            armed[e] = (armed_mask >> e) & 1 == 1
+            armed[e] = float((armed_mask >> e) & 1)
         if just_kind >= 0 and kinds[e] == just_kind:
             just = e
     piece = pattern_piece(phase, z)
@@ -662,17 +683,15 @@ def segment(z, t, t_limit, phase, armed_mask, just_kind, P, tau, theta, built, A
     _init_sides(z, piece, kinds, R, sides)
     if just >= 0:
         # the function that started the phase is zero now, on its way to the other side
-        sides[just] = 1.0 if kinds[just] in (EV_CONTACT, EV_ZETA) else -1.0
+        sides[just] = 1.0 if kinds[just] == EV_CONTACT or kinds[just] == EV_ZETA else -1.0
     for _switch in range(MAX_EXACT_STEPS):
-        slot, t_new = advance(
-            z, t, t_limit, piece, kinds, armed, sides, just, At, Phi, R, Beta, Hs, Es, coef, work, stats
-        )
+        slot, t_new = advance(z, t, t_limit, piece, kinds, armed, sides, just, At, Phi, R, Beta, Hs, Es, work, stats)
         t = t_new
         if slot == ADVANCE_FAILED:
             return SEG_FAILED, t, -1
         if slot == ADVANCE_LIMIT:
             return SEG_LIMIT, t, -1
-        kind = kinds[slot]
+        kind = int(kinds[slot])
         if kind not in (EV_U1, EV_U2):
             # contact and apex fire downward, separation upward; the other way is silent
             downward = sides[slot] > 0.0
@@ -690,17 +709,23 @@ def segment(z, t, t_limit, phase, armed_mask, just_kind, P, tau, theta, built, A
         just = slot
         for e in range(N_EV):
             # zeta's function changes with the piece; leaving (0, 0) it starts from zero
-            if kinds[e] == EV_ZETA and armed[e] and piece & 3 != 0:
+            if kinds[e] == EV_ZETA and armed[e] > 0.0 and piece & 3 != 0:
                 g = 0.0
                 g1 = 0.0
                 for j in range(NZ):
-                    g += R[piece, e, j, 0] * z[j]
-                    g1 += R[piece, e, j, 1] * z[j]
+                    g += R[piece, j, e] * z[j]
+                    g1 += R[piece, j, N_EV + e] * z[j]
                 new = (1.0 if g > 0.0 else -1.0) if g != 0.0 else (1.0 if g1 > 0.0 else -1.0)
                 if left & 3 == 0 and sides[e] < 0.0 < new:
                     return SEG_EVENT, t, EV_ZETA  # zeta rises from its zero stretch
                 sides[e] = new
     return SEG_FAILED, t, -1
+
+
+@nb.njit(cache=False, error_model="numpy")
+def new_work():
+    """A run's scratch for :func:`segment` and what it calls (rows ``W_*``)."""
+    return np.zeros((N_WORK_ROWS, WORK_WIDTH))
 
 
 @nb.njit(cache=False, error_model="numpy")
@@ -744,6 +769,7 @@ def run_one(
     shared by the runs of one parameter set under the fixed period law, else the run's
     own (rebuilt when an apex changes ``tau``)."""
     z = np.empty(NZ)
+    work = new_work()
     c, tau = c0, tau0
     t = t0
     for j in range(10):
@@ -777,7 +803,7 @@ def run_one(
         touched = False
         while not touched:
             res, t_hit, kind = segment(
-                z, t, t_stop, FLIGHT_PHASE, mask, just, P, tau, theta, built, At, Phi, R, Beta, Hs, Es, stats
+                z, t, t_stop, FLIGHT_PHASE, mask, just, P, tau, theta, built, At, Phi, R, Beta, Hs, Es, stats, work
             )
             t = t_hit
             if res != SEG_EVENT:
@@ -815,7 +841,7 @@ def run_one(
         z[Q9] = z[VU] + z[Q9]
         if P[FIX] > 0.5:
             res, t_hit, kind = segment(
-                z, t, t + P[TC], CONTACT_PHASE, 0, -1, P, tau, theta, built, At, Phi, R, Beta, Hs, Es, stats
+                z, t, t + P[TC], CONTACT_PHASE, 0, -1, P, tau, theta, built, At, Phi, R, Beta, Hs, Es, stats, work
             )
             ok = res == SEG_LIMIT
         else:
@@ -837,6 +863,7 @@ def run_one(
                 Hs,
                 Es,
                 stats,
+                work,
             )
             ok = res == SEG_EVENT
         if not ok:
@@ -852,7 +879,7 @@ def new_pieces(count=1):
         np.zeros((count, N_PIECES), dtype=np.bool_),
         np.zeros((count, N_PIECES, NZ, NZ)),
         np.zeros((count, N_PIECES, NZ, NZ)),
-        np.zeros((count, N_PIECES, N_EV, NZ, DEGREE + 1)),
+        np.zeros((count, N_PIECES, NZ, (DEGREE + 1) * N_EV)),
         np.zeros((count, N_PIECES, N_EV + 1, NDYN)),
         np.zeros((count, N_PIECES)),
         np.zeros((count, N_PIECES)),
@@ -1032,15 +1059,18 @@ def cpg_measure(z, P, t_settle, t_end, crossings, states, samples, zs):
     Returns the number of crossings, -1 on failure."""
     built, At, Phi, R, Beta, Hs, Es = _own_pieces()
     stats = np.zeros(N_STATS, dtype=np.int64)
+    work = new_work()
     zeta_slot = 4  # mask bit of EV_ZETA, the warm-up's third event
-    code, t, _ = segment(z, 0.0, t_settle, WARMUP_PHASE, 0, -1, P, 1.0, THETA, built, At, Phi, R, Beta, Hs, Es, stats)
+    code, t, _ = segment(
+        z, 0.0, t_settle, WARMUP_PHASE, 0, -1, P, 1.0, THETA, built, At, Phi, R, Beta, Hs, Es, stats, work
+    )
     if code != SEG_LIMIT:
         return -1
     k = 0
     just = -1
     while k < crossings.size:
         code, t, _ = segment(
-            z, t, t_end, WARMUP_PHASE, zeta_slot, just, P, 1.0, THETA, built, At, Phi, R, Beta, Hs, Es, stats
+            z, t, t_end, WARMUP_PHASE, zeta_slot, just, P, 1.0, THETA, built, At, Phi, R, Beta, Hs, Es, stats, work
         )
         if code == SEG_FAILED:
             return -1
@@ -1063,7 +1093,7 @@ def cpg_measure(z, P, t_settle, t_end, crossings, states, samples, zs):
     zs[0] = max(z[U1], 0.0) - max(z[U2], 0.0)
     for i in range(1, samples):
         code, _t, _ = segment(
-            z, ts[i - 1], ts[i], WARMUP_PHASE, 0, -1, P, 1.0, THETA, built, At, Phi, R, Beta, Hs, Es, stats
+            z, ts[i - 1], ts[i], WARMUP_PHASE, 0, -1, P, 1.0, THETA, built, At, Phi, R, Beta, Hs, Es, stats, work
         )
         if code != SEG_LIMIT:
             return -1
@@ -1077,11 +1107,12 @@ def cpg_sample(z, P, ts, zs):
     returns 0, or -1 on failure."""
     built, At, Phi, R, Beta, Hs, Es = _own_pieces()
     stats = np.zeros(N_STATS, dtype=np.int64)
+    work = new_work()
     t = 0.0
     for i in range(ts.size):
         if ts[i] > t:
             code, t, _ = segment(
-                z, t, ts[i], WARMUP_PHASE, 0, -1, P, 1.0, THETA, built, At, Phi, R, Beta, Hs, Es, stats
+                z, t, ts[i], WARMUP_PHASE, 0, -1, P, 1.0, THETA, built, At, Phi, R, Beta, Hs, Es, stats, work
             )
             if code != SEG_LIMIT:
                 return -1
@@ -1095,7 +1126,7 @@ def _own_pieces():
         np.zeros(N_PIECES, dtype=np.bool_),
         np.zeros((N_PIECES, NZ, NZ)),
         np.zeros((N_PIECES, NZ, NZ)),
-        np.zeros((N_PIECES, N_EV, NZ, DEGREE + 1)),
+        np.zeros((N_PIECES, NZ, (DEGREE + 1) * N_EV)),
         np.zeros((N_PIECES, N_EV + 1, NDYN)),
         np.zeros(N_PIECES),
         np.zeros(N_PIECES),
@@ -1151,10 +1182,13 @@ def warm_generator(s0, c, tau, P, duration, out):
     ``s0`` (its 8 states) for ``duration`` [s], the ball at rest; NaN states on failure."""
     built, At, Phi, R, Beta, Hs, Es = _own_pieces()
     stats = np.zeros(N_STATS, dtype=np.int64)
+    work = new_work()
     z = np.zeros(NZ)
     for j in range(8):
         z[U1 + j] = s0[j]
     z[CC], z[ONE] = c, 1.0
-    code, _t, _ = segment(z, 0.0, duration, WARMUP_PHASE, 0, -1, P, tau, THETA, built, At, Phi, R, Beta, Hs, Es, stats)
+    code, _t, _ = segment(
+        z, 0.0, duration, WARMUP_PHASE, 0, -1, P, tau, THETA, built, At, Phi, R, Beta, Hs, Es, stats, work
+    )
     for j in range(8):
         out[j] = z[U1 + j] if code == SEG_LIMIT else np.nan
