@@ -264,7 +264,7 @@ def test_the_check_measures_the_adopted_values_as_the_search_did():
     cfg = _small_calibration_cfg(law_gain={"low": 0.1, "high": 0.4}, tonic_input={"low": 0.5, "high": 0.9})
     cfg["matsuoka"]["calibration"]["starts"] = 4
     stale = check_calibration(cfg)  # the small config's heights are not the calibrated ones
-    assert not stale.physics_current.any() and (stale.calibrated_for == "0a3d69b77f2a").all()
+    assert not stale.physics_current.any() and (stale.calibrated_for == "c84448a39806").all()
     best, report, _ = calibrate(cfg)
     adopted = merge_config(cfg, calibrated_fragment(best, cfg))
     check = check_calibration(adopted)
@@ -284,30 +284,55 @@ def test_the_check_measures_the_adopted_values_as_the_search_did():
 
 @pytest.mark.numba
 @pytest.mark.slow
-def test_the_default_search_finds_the_configured_values():
-    """config.yaml says its Matsuoka values are what the default calibration finds: the
-    search (80 trials, ~20 s) returns them, with their fingerprint. A change of the engine
-    or model that moves the search fails here: rerun `make calibrate` and decide.
-
-    Floats to the last 4 ulp, not to the bit: the TPE sampler's suggestions go through
-    numpy's exp and log, whose SIMD code differs between CPUs (on an AMD EPYC without
-    AVX-512, lambda came out 1 ulp from the value found where config.yaml was written,
-    from the same trial, with the same success rates)."""
-    from bbstudy.config import merge_config
-    from bbstudy.studies.calibration import calibrate, calibrated_fragment
+def test_the_default_search_keeps_the_configured_values():
+    """The default search (80 trials, ~20 s) on the config's engine, against config.yaml's
+    values: they succeed at 0.975 (validation 0.900) where the search's best succeeds at
+    0.950 (0.825), inside their Wilson intervals, so the decision is to keep them, and
+    their fingerprint is this physics'. A change of the engine or model that moves either
+    fails here: rerun `make calibrate` and decide (config.yaml records the decision)."""
+    from bbstudy.config.calibration import calibration_current
+    from bbstudy.studies.calibration import calibrate
 
     cfg = _cfg()
-    best, report, _ = calibrate(cfg)
-    found = merge_config(cfg, calibrated_fragment(best, cfg))
-
-    def same(a, b):
-        if isinstance(a, dict):
-            return a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
-        if isinstance(a, float) and isinstance(b, float):
-            return abs(a - b) <= 4 * np.spacing(max(abs(a), abs(b)))
-        return a == b
-
-    assert same(found, cfg)
+    assert calibration_current(cfg)
+    _, report, _ = calibrate(cfg)
     w = report.starts
-    assert (report.success_rate_after * w).sum() / w.sum() == pytest.approx(0.975)
-    assert (report.validation_success_rate_after * w).sum() / w.sum() == pytest.approx(0.9)
+
+    def rate(column):
+        return (report[column] * w).sum() / w.sum()
+
+    assert rate("success_rate_configured") == pytest.approx(0.975)
+    assert rate("validation_success_rate_configured") == pytest.approx(0.9)
+    assert rate("success_rate_after") == pytest.approx(0.95)
+    assert rate("validation_success_rate_after") == pytest.approx(0.825)
+    assert (report.decision == "keep").all()
+
+
+def _decision_report(configured, after, validation_configured=None, validation_after=None, starts=40):
+    """A one-height calibration report with these success counts out of ``starts``."""
+    return pd.DataFrame(
+        {
+            "target_height": [0.5],
+            "starts": [starts],
+            "success_rate_configured": [configured / starts],
+            "success_rate_after": [after / starts],
+            "validation_success_rate_configured": [(validation_configured or configured) / starts],
+            "validation_success_rate_after": [(validation_after or after) / starts],
+        }
+    )
+
+
+@pytest.mark.parametrize(
+    ("counts", "decision"),
+    [
+        ((30, 31), "keep"),  # one start more: chance
+        ((30, 38), "adopt"),  # 0.95 above the interval of 30/40 ([0.60, 0.86])
+        ((38, 30), "keep"),  # worse beyond chance: never adopted
+        ((30, 38, 30, 20), "keep"),  # better on training, worse on validation
+        ((30, 31, 30, 38), "adopt"),  # better beyond chance on validation, the same on training
+    ],
+)
+def test_the_calibration_adopts_only_what_is_better_beyond_chance(counts, decision):
+    from bbstudy.studies.calibration import calibration_decision
+
+    assert calibration_decision(_decision_report(*counts)) == decision

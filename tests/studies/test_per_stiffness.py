@@ -141,9 +141,10 @@ def test_k_high_s_values_go_stale_with_k_high():
 
 @pytest.mark.numba
 @pytest.mark.slow
-def test_the_search_at_k_high_finds_the_configured_values():
-    """config.yaml's high_stiffness is what the search finds at K_high (80 trials, ~30 s);
-    floats to 4 ulp as in tests/studies/test_matsuoka_studies.py."""
+def test_the_search_at_k_high_keeps_the_configured_values():
+    """The search at K_high (80 trials, ~30 s) against config.yaml's high_stiffness: they
+    succeed at 0.550 (validation 0.550), as the search's best does: kept; their
+    fingerprint is this physics' at K_high."""
     from bbstudy.studies.calibration import calibrate, calibrated_fragment
 
     cfg = load_config(overrides=ON)
@@ -151,15 +152,13 @@ def test_the_search_at_k_high_finds_the_configured_values():
     high, report, _ = calibrate(cfg, level="high")
     configured = dict(cfg["matsuoka"]["calibration"]["high_stiffness"])
     assert high.keys() == configured.keys() - {"calibrated_for"}
-    for k, v in high.items():
-        if isinstance(v, float):
-            assert abs(v - configured[k]) <= 4 * np.spacing(abs(v)), k
-        else:
-            assert v == configured[k], k
     assert high != low  # another arm, other values
     w = report.starts
+    assert (report.success_rate_configured * w).sum() / w.sum() == pytest.approx(0.55)
+    assert (report.validation_success_rate_configured * w).sum() / w.sum() == pytest.approx(0.55)
     assert (report.success_rate_after * w).sum() / w.sum() == pytest.approx(0.55)
     assert (report.validation_success_rate_after * w).sum() / w.sum() == pytest.approx(0.55)
+    assert (report.decision == "keep").all()
     fragment = calibrated_fragment({}, cfg, high)["matsuoka"]["calibration"]["high_stiffness"]
     assert fragment["calibrated_for"] == configured["calibrated_for"]  # the fingerprint it was found for
 

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bbstudy.analysis.floquet import apex_to_apex, section_of
-from bbstudy.engines.fast import NY, PARAM_NAMES, FastRuns, simulate_fast
+from bbstudy.engines.fast import NY, PARAM_NAMES, FastRuns, simulate_loop
 from bbstudy.engines.fast.kernels import MAX_FLIGHT
 
 #: relative central-difference step of the apex map's Jacobian, floor :data:`SCALE_FLOOR`
@@ -59,7 +59,7 @@ class Orbits:
     found: np.ndarray
 
 
-def _jacobians(Z, tau, P, dynamic, rtol, atol):
+def _jacobians(Z, tau, P, dynamic, rtol, atol, engine):
     """``P(z)`` and its central-difference Jacobian at each row of ``Z`` ``(C, n)``: one
     batch of ``C (2 n + 1)`` maps. Returns ``(P(z), J, ok)``."""
     C, n = Z.shape
@@ -69,31 +69,31 @@ def _jacobians(Z, tau, P, dynamic, rtol, atol):
     W[:, 1 + j, j] += h
     W[:, 1 + n + j, j] -= h
     out, ok = apex_to_apex(
-        W.reshape(-1, n), np.repeat(tau, 2 * n + 1), np.repeat(P, 2 * n + 1, axis=0), dynamic, rtol, atol
+        W.reshape(-1, n), np.repeat(tau, 2 * n + 1), np.repeat(P, 2 * n + 1, axis=0), dynamic, rtol, atol, engine
     )
     out, ok = out.reshape(C, 2 * n + 1, n), ok.reshape(C, 2 * n + 1).all(axis=1)
     J = np.swapaxes((out[:, 1 : n + 1] - out[:, n + 1 :]) / (2 * h)[:, :, None], 1, 2)
     return out[:, 0], J, ok & np.isfinite(J).all(axis=(1, 2))
 
 
-def periodic_orbits(seeds, tau, P, dynamic, rtol, atol):
+def periodic_orbits(seeds, tau, P, dynamic, rtol, atol, engine="fast"):
     """Newton on ``P(z) = z`` for ``C`` cases at once from ``seeds`` ``(C, n)``: the
     Jacobian at the seed, :data:`NEWTON_STEPS` quasi-Newton steps with it, the Jacobian
     again at the result (the one the bound uses) and a last Newton step."""
     n = seeds.shape[1]
     z = seeds.copy()
-    Pz, J, ok = _jacobians(z, tau, P, dynamic, rtol, atol)
+    Pz, J, ok = _jacobians(z, tau, P, dynamic, rtol, atol, engine)
     f = Pz - z
     with np.errstate(all="ignore"):
         for again in (True, False):
             A = np.where(ok[:, None, None], J - np.eye(n), np.eye(n))
             for _ in range(NEWTON_STEPS if again else 1):
                 z = z - _solve_each(A, f)
-                Pz, good = apex_to_apex(z, tau, P, dynamic, rtol, atol)
+                Pz, good = apex_to_apex(z, tau, P, dynamic, rtol, atol, engine)
                 f = Pz - z
                 ok &= good
             if again:
-                _, J, good = _jacobians(z, tau, P, dynamic, rtol, atol)
+                _, J, good = _jacobians(z, tau, P, dynamic, rtol, atol, engine)
                 ok &= good
     found = ok & (np.abs(f).max(axis=1) <= NEWTON_TOL)
     return Orbits(z=z, residual=f, jacobian=J, scale=np.maximum(np.abs(z), SCALE_FLOOR), found=found)
@@ -192,9 +192,9 @@ def _horizon_bound(orbits, case, before, at, horizon, H, norms):
     return apex, distance
 
 
-def certified_runs(Y0, C0, T0, P, n_bounces, *, rtol, atol, t0, tolerance, judged, case):
-    """:func:`~bbstudy.engines.fast.simulate_fast` with a run stopped early only where
-    certified: the same verdicts as the full-length runs.
+def certified_runs(Y0, C0, T0, P, n_bounces, *, rtol, atol, t0, tolerance, judged, case, engine="fast"):
+    """:func:`~bbstudy.engines.fast.simulate_loop` on ``engine`` with a run stopped early
+    only where certified: the same verdicts as the full-length runs.
 
     The history rule of ``simulate_fast``'s ``settle`` proposes stops; each case's
     orbit (``case`` ``(N,)``: runs of one parameter row) is found by Newton from its
@@ -217,7 +217,7 @@ def certified_runs(Y0, C0, T0, P, n_bounces, *, rtol, atol, t0, tolerance, judge
     """
     N = len(Y0)
     t0 = np.broadcast_to(np.asarray(t0, float), (N,))
-    runs = simulate_fast(Y0, C0, T0, P, n_bounces, rtol=rtol, atol=atol, t0=t0, settle=(tolerance, judged))
+    runs = simulate_loop(engine, Y0, C0, T0, P, n_bounces, rtol=rtol, atol=atol, t0=t0, settle=(tolerance, judged))
     out = {name: getattr(runs, name).copy() for name in ("apex", "status", "tonic", "tau", "t", "t_apex", "apex_state")}
     stopped, settled = np.full(N, -1), np.full(N, np.nan)
     pending = np.flatnonzero(runs.stopped >= 0)
@@ -234,7 +234,7 @@ def certified_runs(Y0, C0, T0, P, n_bounces, *, rtol, atol, t0, tolerance, judge
             if not sel.size:
                 continue
             z = section_of(runs.apex_state[sel, k[sel]], dyn)
-            orbit = periodic_orbits(z, runs.apex_state[sel, k[sel], NY + 1], P[sel], dyn, rtol, atol)
+            orbit = periodic_orbits(z, runs.apex_state[sel, k[sel], NY + 1], P[sel], dyn, rtol, atol, engine)
             orbits[dyn] = (orbit, power_norms(orbit, n_bounces))
             info["cases"] += int(sel.size)
             info["orbits"] += int(orbit.found.sum())
@@ -259,7 +259,7 @@ def certified_runs(Y0, C0, T0, P, n_bounces, *, rtol, atol, t0, tolerance, judge
         done = np.zeros(pending.size, bool)
         for d in np.unique(step):
             r = pending[step == d]
-            _resume(out, r, k[r], int(d), P, rtol, atol)
+            _resume(out, r, k[r], int(d), P, rtol, atol, engine)
             info["resumed"] += int(r.size)
             failed = out["status"][r, k[r] + d] != 0
             done[step == d] = failed | (k[r] + d >= n_bounces - 1)
@@ -304,10 +304,11 @@ def _certify(out, orbits, orbit_of, dyn_run, runs, k, P, n_bounces, tolerance, j
     return result
 
 
-def _resume(out, runs, k, d, P, rtol, atol):
+def _resume(out, runs, k, d, P, rtol, atol, engine):
     """Go on with ``runs`` from their apex ``k`` for ``d`` apexes (rows ``k .. k + d``)."""
     a = out["apex_state"][runs, k]
-    more = simulate_fast(
+    more = simulate_loop(
+        engine,
         a[:, :NY].copy(),
         a[:, NY],
         a[:, NY + 1],

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bbstudy.engines.fast import NY, param_row, release_states, simulate_fast
+from bbstudy.engines.fast import NY, param_row, release_states, simulate_loop
 from bbstudy.model import status as st
 
 #: section coordinates (tau appended when dynamic)
@@ -35,16 +35,17 @@ def section_of(apex_state, dynamic):
     return np.concatenate([z, a[..., NY + 1 :]], axis=-1) if dynamic else z
 
 
-def apex_to_apex(Z, tau, P, dynamic, rtol, atol):
-    """The apex-to-apex map of section states ``Z`` ``(N, n)``; ``P`` one parameter row or
-    one per state, ``tau`` (N,) when not ``dynamic``. Returns the next apexes' section
-    states ``(N, n)`` and whether each map succeeded."""
+def apex_to_apex(Z, tau, P, dynamic, rtol, atol, engine="fast"):
+    """The apex-to-apex map of section states ``Z`` ``(N, n)`` on ``engine``
+    (:func:`~bbstudy.engines.fast.simulate_loop`); ``P`` one parameter row or one per
+    state, ``tau`` (N,) when not ``dynamic``. Returns the next apexes' section states
+    ``(N, n)`` and whether each map succeeded."""
     Z = np.atleast_2d(Z)
     Y = np.zeros((Z.shape[0], NY))
     Y[:, 0] = Z[:, 0]
     Y[:, 2:] = Z[:, 1 : NY - 1]
     taus = Z[:, NY] if dynamic else tau
-    runs = simulate_fast(Y, Z[:, NY - 1], taus, P, 2, rtol=rtol, atol=atol, start_at_apex=True)
+    runs = simulate_loop(engine, Y, Z[:, NY - 1], taus, P, 2, rtol=rtol, atol=atol, start_at_apex=True)
     out = section_of(runs.apex_state[:, 1], dynamic)
     return out, (runs.status[:, -1] == st.OK) & np.isfinite(out).all(axis=1)
 
@@ -52,8 +53,8 @@ def apex_to_apex(Z, tau, P, dynamic, rtol, atol):
 class ApexMap:
     """The apex-to-apex map of one parameter set, batched over section states."""
 
-    def __init__(self, mp, impact, contact_end="separation", rtol=1e-13, atol=1e-13, tau=None):
-        self.mp, self.impact = mp, impact
+    def __init__(self, mp, impact, contact_end="separation", rtol=1e-13, atol=1e-13, tau=None, engine="fast"):
+        self.mp, self.impact, self.engine = mp, impact, engine
         self.P = param_row(mp, impact, contact_end)
         self.rtol, self.atol = rtol, atol
         self.tau_fixed = tau
@@ -61,13 +62,13 @@ class ApexMap:
     def __call__(self, Z):
         N = np.atleast_2d(Z).shape[0]
         tau = None if _dynamic_tau(self.mp) else np.full(N, self.tau_fixed)
-        return apex_to_apex(Z, tau, self.P, _dynamic_tau(self.mp), self.rtol, self.atol)
+        return apex_to_apex(Z, tau, self.P, _dynamic_tau(self.mp), self.rtol, self.atol, self.engine)
 
 
-def orbit_guess(mp, impact, x_b0, v_b0, bounces, contact_end="separation"):
+def orbit_guess(mp, impact, x_b0, v_b0, bounces, contact_end="separation", engine="fast"):
     """Section state at the last apex after ``bounces`` bounces from a release, and tau."""
-    Y0, c0, tau0 = release_states(mp, impact, [x_b0], [v_b0])
-    runs = simulate_fast(Y0, c0, tau0, param_row(mp, impact, contact_end), bounces, t0=mp.warmup)
+    Y0, c0, tau0 = release_states(mp, impact, [x_b0], [v_b0], engine)
+    runs = simulate_loop(engine, Y0, c0, tau0, param_row(mp, impact, contact_end), bounces, t0=mp.warmup)
     if runs.status[0, -1] != st.OK:
         return None, np.nan, runs
     a = runs.apex_state[0, -1]
@@ -143,20 +144,23 @@ def multipliers(pmap, z, fd_step):
     return ev[np.argsort(-np.abs(ev), kind="stable")], J
 
 
-def floquet_analysis(mp, impact, x_b0, v_b0, fd_step=1e-5, tol=1e-9, warmup_bounces=60, contact_end="separation"):
-    """Periodic orbit and multipliers of one parameter set.
+def floquet_analysis(
+    mp, impact, x_b0, v_b0, fd_step=1e-5, tol=1e-9, warmup_bounces=60, contact_end="separation", engine="fast"
+):
+    """Periodic orbit and multipliers of one parameter set, on ``engine``
+    (:func:`~bbstudy.engines.fast.simulate_loop`).
 
     Returns a dict: ``found``, ``reason``, ``z`` (section state), ``names``, ``residual``,
     ``iterations``, ``multipliers``, ``multipliers_half`` (step halved), ``step_difference``
     (max |difference| of the sorted multipliers), ``spectral_radius``, ``stable``,
     ``period`` [s] (the orbit's apex-to-apex time).
     """
-    z0, tau, runs = orbit_guess(mp, impact, x_b0, v_b0, warmup_bounces, contact_end)
+    z0, tau, runs = orbit_guess(mp, impact, x_b0, v_b0, warmup_bounces, contact_end, engine)
     out = {"found": False, "reason": "", "names": section_names(mp)}
     if z0 is None:
         out["reason"] = "warmup_failed:" + st.name(runs.status[0, -1])
         return out
-    pmap = ApexMap(mp, impact, contact_end, tau=tau)
+    pmap = ApexMap(mp, impact, contact_end, tau=tau, engine=engine)
     z, res, it, conv = periodic_point(pmap, z0, fd_step, tol)
     out.update(z=z, residual=res, iterations=it)
     if not conv:

@@ -154,6 +154,33 @@ def calibration_section(report):
         ),
         "",
         *_rates_table(report, columns),
+        *_decision_lines(report),
+    ]
+
+
+def _decision_lines(report):
+    """What the search's result means for the values in force (``decision``), if recorded."""
+    if "decision" not in report or "success_rate_configured" not in report:
+        return []
+    w = report.starts
+    rates = [
+        float((report[c] * w).sum() / w.sum())
+        for c in ("success_rate_configured", "validation_success_rate_configured")
+    ]
+    verdict = {
+        "keep": "the search's values are not better beyond chance: keep the values in force",
+        "adopt": "the search's values are better beyond chance: adopt them",
+    }
+    lines = []
+    for level, part in (
+        report.groupby("stiffness_level", sort=False) if "stiffness_level" in report else [(None, report)]
+    ):
+        where = f" at K_{level}" if level else ""
+        lines.append(f"Decision{where}: {verdict[str(part.decision.iloc[0])]}.")
+    return [
+        f"The values in force succeed at {rates[0]:.3f} (validation {rates[1]:.3f}) on the same starts. "
+        + " ".join(lines),
+        "",
     ]
 
 

@@ -68,7 +68,13 @@ def _run_calibrate(args: argparse.Namespace) -> int:
     print(text, end="")
     before = float((report.success_rate_before * report.starts).sum() / report.starts.sum())
     after = float((report.success_rate_after * report.starts).sum() / report.starts.sum())
-    print(f"success rate over the calibration heights: {before:.3f} before, {after:.3f} after", file=sys.stderr)
+    configured = float((report.success_rate_configured * report.starts).sum() / report.starts.sum())
+    print(
+        f"success rate over the calibration heights: {before:.3f} before, {after:.3f} after, "
+        f"{configured:.3f} with the values in force: {report.decision.iloc[0]} "
+        "(adopt only when better beyond the Wilson interval of the values in force)",
+        file=sys.stderr,
+    )
     return 0
 
 

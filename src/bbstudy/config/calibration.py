@@ -39,6 +39,7 @@ CALIBRATION_PHYSICS = (
     ("impact",),
     ("success",),
     ("simulation", "contact_end"),
+    ("matsuoka", "engine"),
     ("matsuoka", "cpg"),
     ("matsuoka", "arm"),
     ("matsuoka", "laws"),

@@ -131,6 +131,9 @@ boundaries:             # where the fixed point first loses stability along the 
 # Matsuoka closed loop (paper Fig. 1, 7; MODEL 8). zeta (the CPG output) and the tonic
 # input c are dimensionless; G converts zeta to metres.
 matsuoka:
+  engine: exact           # the loop's engine in the Monte Carlo stages (Fig. 7, readings, calibration, Floquet):
+                          # exact (piecewise-affine propagation, no tolerances; docs: the exact engine) |
+                          # fast (the compiled DOP853 at simulation.rtol / atol). Warm-up on the same engine
   cpg:                    # Matsuoka's two neurons with adaptation (MODEL 8)
     tau_ratio: 2.187646591532477  # [-] tau'/tau; calibrated (MODEL 8 prototype 2.5); period/tau re-measured for it
     beta: 2.5             # [-] adaptation strength; MODEL 8
@@ -169,13 +172,17 @@ matsuoka:
     #     (report table results/<run>/matsuoka/calibration_report.parquet).
     # That was with scipy's warm-up and CPG constants in the fast engine. Rerun with both
     # compiled (compiled warm-up, cpg_constants_fast for each trial's tau ratio;
-    # the report's tables keep the reference constants) the search returns these values again,
-    # to the last digit, with the same success rates; between the two changes (compiled
-    # warm-up, scipy's constants) it had ended elsewhere, lower (training 0.950, validation
-    # 0.825); tests/studies/test_matsuoka_studies.py holds it to that. The rebuild checks the
+    # the report's tables keep the reference constants) the search returned these values again,
+    # to the last digit, with the same success rates.
+    # On the exact engine (matsuoka.engine: exact, 2026-12-25) these values succeed at the same
+    # rates (training 0.975, validation 0.900); the search there ends elsewhere, lower (training
+    # 0.950, validation 0.825), inside the Wilson intervals of the values in force, so they are
+    # kept (bbstudy.studies.calibration.calibration_decision: adopt only what is better beyond
+    # chance) and calibrated_for names the exact engine's physics. tests/studies/
+    # test_matsuoka_studies.py holds both results. The rebuild checks the
     # values in force (matsuoka/calibration_check). To adopt a result, copy
     # results/<run>/matsuoka/calibrated_values.yaml here (`make calibrate` writes it).
-    calibrated_for: 0a3d69b77f2a  # fingerprint of the physics the values above were calibrated for
+    calibrated_for: c84448a39806  # fingerprint of the physics the values above were calibrated for
                           # (bbstudy.config.calibration). The rebuild checks them (matsuoka/calibration_check);
                           # a config whose physics differs reruns the search too (rule matsuoka_calibration)
     per_stiffness: false  # MODEL 9 item 6: false (one calibration, at K_low: section 8) | true (K_high runs on
@@ -183,8 +190,10 @@ matsuoka:
     high_stiffness:       # the values the search finds at K_high (2026-12-24, 754092a: calibrate(cfg, level="high"),
                           # as `make calibrate` with per_stiffness: true; sampler seed derived_seed(cfg, ..., "high");
                           # 30 s). Success over the 40 training starts 0.525 -> 0.550, over the 40 validation
-                          # starts 0.550 -> 0.550: no value in the ranges below serves h_p = 0.3 or 0.4 m at K_high
-      calibrated_for: a801777341c9  # the physics and K_high they were calibrated for (calibration_fingerprint(cfg, "high"))
+                          # starts 0.550 -> 0.550: no value in the ranges below serves h_p = 0.3 or 0.4 m at K_high.
+                          # On the exact engine (2026-12-25) they succeed at the same rates, and the search there
+                          # finds others with 0.550 (0.550): not better, kept (calibration_decision)
+      calibrated_for: 93c6da483bd5  # the physics and K_high they were calibrated for (calibration_fingerprint(cfg, "high"))
       arm_gain: 0.9499352975710487
       tonic_input: 0.6207700655956018
       law_gain: 0.27000278332231514

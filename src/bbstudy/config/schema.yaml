@@ -254,8 +254,9 @@ properties:
     type: object
     additionalProperties: false
     description: Matsuoka closed loop (paper Fig. 1, 7; MODEL 8)
-    required: [cpg, arm, laws, coupling, start, calibration, stability_region, floquet]
+    required: [engine, cpg, arm, laws, coupling, start, calibration, stability_region, floquet]
     properties:
+      engine: {enum: [exact, fast], description: "engine of the loop's Monte Carlo stages: exact or the compiled DOP853"}
       cpg:
         type: object
         additionalProperties: false

@@ -14,9 +14,10 @@ import pandas as pd
 
 from bbstudy.analysis.early_stop import certified_runs
 from bbstudy.analysis.success import judge
+from bbstudy.analysis.uncertainty import wilson_interval
 from bbstudy.config import derived_seed
 from bbstudy.config.calibration import CALIBRATED_KEYS, calibration_current, calibration_fingerprint
-from bbstudy.engines.fast import cpg_constants_fast, param_row, release_states, simulate_fast
+from bbstudy.engines.fast import cpg_constants_on, param_row, release_states, simulate_loop
 from bbstudy.model.matsuoka import LEVELS, matsuoka_impact, matsuoka_parameters
 from bbstudy.studies.grids import random_releases, stiffness_levels
 from bbstudy.studies.sensitivity import optuna_quiet
@@ -25,13 +26,14 @@ log = logging.getLogger(__name__)
 
 
 def batch_inputs(cfg, cases):
-    """The arrays :func:`~bbstudy.engines.fast.simulate_fast` takes for several
+    """The arrays :func:`~bbstudy.engines.fast.simulate_loop` takes for several
     ``(mp, impact, x_b0 array, v_b0 array)`` cases: ``(states, tonic, tau, params, t0,
-    case_index)``, one row per start."""
+    case_index)``, one row per start, warmed up on the config's ``matsuoka.engine``."""
     contact_end = cfg["simulation"]["contact_end"]
+    engine = cfg["matsuoka"]["engine"]
     Y, C, T, P, idx, W = [], [], [], [], [], []
     for i, (mp, impact, x0, v0) in enumerate(cases):
-        y0, c0, t0 = release_states(mp, impact, x0, v0)
+        y0, c0, t0 = release_states(mp, impact, x0, v0, engine)
         W.append(np.full(len(y0), mp.warmup))
         Y.append(y0)
         C.append(np.full(len(y0), c0))
@@ -42,7 +44,8 @@ def batch_inputs(cfg, cases):
 
 
 def batch_runs(cfg, cases, n_bounces=None, settle=False):
-    """Fast runs of several ``(mp, impact, x_b0 array, v_b0 array)`` cases in one batch.
+    """Runs of several ``(mp, impact, x_b0 array, v_b0 array)`` cases in one batch, on the
+    config's ``matsuoka.engine`` (:func:`~bbstudy.engines.fast.simulate_loop`).
 
     ``settle``: stop each run once its success is certified
     (:func:`bbstudy.analysis.early_stop.certified_runs`, with the config's success
@@ -52,6 +55,7 @@ def batch_runs(cfg, cases, n_bounces=None, settle=False):
     n = int(n_bounces or cfg["success"]["bounces"])
     Y0, C0, T0, P0, W0, case = batch_inputs(cfg, cases)
     rtol, atol = cfg["simulation"]["rtol"], cfg["simulation"]["atol"]
+    engine = cfg["matsuoka"]["engine"]
     if settle:
         succ = cfg["success"]
         runs, _ = certified_runs(
@@ -66,9 +70,10 @@ def batch_runs(cfg, cases, n_bounces=None, settle=False):
             tolerance=succ["tolerance"],
             judged=succ["judged"],
             case=case,
+            engine=engine,
         )
     else:
-        runs = simulate_fast(Y0, C0, T0, P0, n, rtol=rtol, atol=atol, t0=W0)
+        runs = simulate_loop(engine, Y0, C0, T0, P0, n, rtol=rtol, atol=atol, t0=W0)
     return runs, case
 
 
@@ -117,7 +122,9 @@ def calibrate(cfg, progress=None, level="low"):
     best : dict
         Calibrated values by search-space name.
     report : DataFrame
-        Per target height: success rate ``before`` (config values) and ``after``.
+        Per target height: success rate ``before`` (the prototype values), ``after`` (the
+        search's) and ``configured`` (the values in force), on the training starts and
+        (``validation_...``) on fresh ones; ``decision``: :func:`calibration_decision`.
     trials : DataFrame
         Every trial: parameters, score.
     """
@@ -220,9 +227,10 @@ def _calibrate(cfg, progress, level):
     def objective(trial):
         values = {k: suggest(trial, k, b) for k, b in space.items()}
         try:
-            # a trial's new tau'/tau: the CPG's constants measured compiled (the reference's
-            # method, ~100x faster, the same to ~1e-10); the report's tables use the reference
-            mp = parameters_with(cfg, values, cpg_constants_fast)
+            # a trial's new tau'/tau: the CPG's constants measured on the loop's engine (the
+            # reference's measurement, ~100x faster, the same to ~1e-10); the report's
+            # tables use the reference
+            mp = parameters_with(cfg, values, cpg_constants_on(cfg["matsuoka"]["engine"]))
         except ValueError as exc:  # e.g. a CPG that cannot oscillate: the trial fails, with why
             trial.set_user_attr("failure_reason", str(exc))
             raise
@@ -252,24 +260,34 @@ def _calibrate(cfg, progress, level):
         reasons = sorted({t.user_attrs.get("failure_reason", "error") for t in study.trials})
         raise ValueError(f"no calibration trial completed: {'; '.join(reasons)}")
     best = dict(study.best_params)
-    chosen = parameters_with(cfg, best)
-    before = success_table(cfg, base, heights, int(cal["starts"]), arm_stiffness=k)
-    after = success_table(cfg, chosen, heights, int(cal["starts"]), arm_stiffness=k)
-    # validation on fresh starts (another seed label): not the starts the optimiser saw
-    before_v = success_table(cfg, base, heights, int(cal["starts"]), arm_stiffness=k, label="matsuoka_validation")
-    after_v = success_table(cfg, chosen, heights, int(cal["starts"]), arm_stiffness=k, label="matsuoka_validation")
-    report = pd.DataFrame(
-        {
-            "target_height": before.target_height,
-            "starts": before.starts,
-            "success_rate_before": before.success_rate,
-            "success_rate_after": after.success_rate,
-            "validation_success_rate_before": before_v.success_rate,
-            "validation_success_rate_after": after_v.success_rate,
-        }
-    )
+    sets = {"before": base, "after": parameters_with(cfg, best), "configured": matsuoka_parameters(cfg, level=level)}
+    report = pd.DataFrame({"target_height": heights, "starts": int(cal["starts"])})
+    for name, mp in sets.items():
+        # validation on fresh starts (another seed label): not the starts the optimiser saw
+        for prefix, label in (("", "matsuoka_calibration"), ("validation_", "matsuoka_validation")):
+            table = success_table(cfg, mp, heights, int(cal["starts"]), arm_stiffness=k, label=label)
+            report[f"{prefix}success_rate_{name}"] = table.success_rate.to_numpy()
+    report["decision"] = calibration_decision(report)
     trials = study.trials_dataframe(attrs=("number", "state", "value", "params", "user_attrs"))
     return best, report, trials
+
+
+def calibration_decision(report, confidence=0.95):
+    """``adopt`` the search's values (``after``) over the values in force (``configured``)
+    only when they are better beyond chance: their pooled success rate over the training
+    starts or over the validation starts lies above the Wilson interval (``confidence``)
+    of the values in force there, and neither lies below it; else ``keep``.
+
+    ``report``: the per-height table of :func:`calibrate` (``starts`` and the success
+    rates ``[validation_]success_rate_{after,configured}``)."""
+    starts = int(report.starts.sum())
+    sides = []
+    for prefix in ("", "validation_"):
+        configured = round(float((report[f"{prefix}success_rate_configured"] * report.starts).sum()))
+        found = float((report[f"{prefix}success_rate_after"] * report.starts).sum()) / starts
+        low, high = wilson_interval(configured, starts, confidence)
+        sides.append(1 if found > high else -1 if found < low else 0)
+    return "adopt" if max(sides) > 0 and min(sides) >= 0 else "keep"
 
 
 def calibrated_fragment(best, cfg, high=None):

@@ -73,6 +73,7 @@ def floquet_table(cfg, progress=None):
                 fq["newton_tol"],
                 fq["warmup_bounces"],
                 cfg["simulation"]["contact_end"],
+                cfg["matsuoka"]["engine"],
             )
             if r["found"]:
                 break

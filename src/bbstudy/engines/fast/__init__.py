@@ -31,23 +31,29 @@ if "numba" in sys.modules:  # imported before bbstudy: its config was read witho
 from bbstudy.engines.fast.batch import FastRuns  # noqa: E402  # after NUMBA_CACHE_DIR is set
 from bbstudy.engines.fast.kernels import NY, PARAM_NAMES  # noqa: E402  # after NUMBA_CACHE_DIR is set
 from bbstudy.engines.fast.loop import (  # noqa: E402  # after NUMBA_CACHE_DIR is set
+    MATSUOKA_ENGINES,
     cpg_constants_fast,
+    cpg_constants_on,
     param_row,
     release_states,
     run_starts,
     simulate_fast,
+    simulate_loop,
 )
 from bbstudy.engines.fast.map_loop import simulate_map_compiled  # noqa: E402  # after NUMBA_CACHE_DIR is set
 
 __all__ = [
     "CACHE_DIR",
+    "MATSUOKA_ENGINES",
     "NY",
     "PARAM_NAMES",
     "FastRuns",
     "cpg_constants_fast",
+    "cpg_constants_on",
     "param_row",
     "release_states",
     "run_starts",
     "simulate_fast",
+    "simulate_loop",
     "simulate_map_compiled",
 ]

@@ -14,6 +14,8 @@ from __future__ import annotations
 # freeze its constants, and numba's cache checks only a kernel's own file, so a cached
 # copy could outlive an edit there; they are compiled per process until the warm-up's
 # fingerprint covers every module a kernel reads.
+import functools
+
 import numba as nb
 import numpy as np
 
@@ -1133,6 +1135,7 @@ def _own_pieces():
     )
 
 
+@functools.lru_cache(maxsize=256)
 def cpg_constants_exact(tau_ratio: float, beta: float, w: float) -> tuple[float, float]:
     """:func:`bbstudy.engines.fast.loop.cpg_constants_fast` on the exact engine: the same
     measurement (:data:`bbstudy.model.matsuoka.CPG_MEASUREMENT`: start, settling time,

@@ -145,14 +145,21 @@ def simulate_fast(
     return batch_runs(b)
 
 
-def release_states(mp, impact, x_b0, v_b0):
+#: the engines of the Matsuoka loop's batches (config ``matsuoka.engine``): the exact
+#: engine (:mod:`.exact`, no tolerances) and the compiled DOP853 (at rtol, atol)
+MATSUOKA_ENGINES = ("exact", "fast")
+
+
+def release_states(mp, impact, x_b0, v_b0, engine="fast"):
     """Start states of runs released at ``(x_b0, v_b0)`` after the warm-up: ``(Y0, c0, tau0)``.
 
-    The warm-up (ball-free, deterministic) is integrated once by the compiled DOP853
-    (:func:`warmup_states`: the reference's method at :data:`WARMUP_TOL`, its states
-    ~1e-9 from the reference's) and shared by every start of the same parameters.
+    The warm-up (ball-free, deterministic) is integrated once (:func:`warmup_states` on
+    ``engine``: the compiled DOP853 at :data:`WARMUP_TOL`, its states ~1e-9 from the
+    reference's, or the exact engine, ~1e-12 from Radau's) and shared by every start of
+    the same parameters.
     """
     s, c0, tau0 = _warm(
+        engine,
         mp,
         float(impact.racket_mass),
         float(impact.arm_damping),
@@ -169,7 +176,7 @@ def release_states(mp, impact, x_b0, v_b0):
 
 
 @functools.lru_cache(maxsize=4096)
-def _warm(mp, m_r, c_r, k_r, g, r, T_c):
+def _warm(engine, mp, m_r, c_r, k_r, g, r, T_c):
     """The ball-free warm-up depends on these only (cached across ball masses)."""
     impact = SimpleNamespace(
         racket_mass=m_r,
@@ -181,7 +188,7 @@ def _warm(mp, m_r, c_r, k_r, g, r, T_c):
     )
     # the controller's start, as the reference's MatsuokaRacket sets it
     tonic, tau = float(mp.tonic_input), initial_tau(mp, impact)
-    return warmup_states(mp, impact, tonic, tau), tonic, tau
+    return warmup_states(mp, impact, tonic, tau, engine), tonic, tau
 
 
 def warmup_states(mp: MatsuokaParameters, impact, tonic: float, tau: float, engine: str = "fast") -> np.ndarray:
@@ -211,6 +218,7 @@ def warmup_states(mp: MatsuokaParameters, impact, tonic: float, tau: float, engi
     )
     out = np.empty(N_STATES)
     row = param_row(mp, racket)
+    _check_engine(engine)
     if engine == "exact":
         from bbstudy.engines.fast.exact import warm_generator
 
@@ -220,17 +228,41 @@ def warmup_states(mp: MatsuokaParameters, impact, tonic: float, tau: float, engi
     return out
 
 
-def run_starts(mp, impact, x_b0, v_b0, n_bounces, contact_end="separation", rtol=1e-12, atol=1e-12, engine="fast"):
-    """Runs of one parameter set from several releases ``(x_b0[i], v_b0[i])`` on the
-    compiled DOP853 (``engine`` ``fast``, at ``rtol``, ``atol``) or the exact engine
-    (``exact``: no tolerances)."""
-    Y0, c0, tau0 = release_states(mp, impact, x_b0, v_b0)
-    P = param_row(mp, impact, contact_end)
+def _check_engine(engine):
+    if engine not in MATSUOKA_ENGINES:
+        raise ValueError(f"engine {engine!r} is not one of {MATSUOKA_ENGINES}")
+
+
+def simulate_loop(engine, states, tonic, tau, params, n_bounces, *, rtol=1e-12, atol=1e-12, **options):
+    """:func:`simulate_fast` (``engine`` ``fast``, at ``rtol``, ``atol``) or
+    :func:`bbstudy.engines.fast.exact.simulate_exact` (``exact``: no tolerances) with
+    the same arguments and result; ``options`` those of :func:`simulate_fast` after
+    ``atol``."""
+    _check_engine(engine)
     if engine == "exact":
         from bbstudy.engines.fast.exact import simulate_exact
 
-        return simulate_exact(Y0, c0, tau0, P, n_bounces, t0=mp.warmup)
-    return simulate_fast(Y0, c0, tau0, P, n_bounces, rtol=rtol, atol=atol, t0=mp.warmup)
+        return simulate_exact(states, tonic, tau, params, n_bounces, **options)
+    return simulate_fast(states, tonic, tau, params, n_bounces, rtol=rtol, atol=atol, **options)
+
+
+def run_starts(mp, impact, x_b0, v_b0, n_bounces, contact_end="separation", rtol=1e-12, atol=1e-12, engine="fast"):
+    """Runs of one parameter set from several releases ``(x_b0[i], v_b0[i])`` on
+    ``engine`` (:func:`simulate_loop`), warmed up on it too."""
+    Y0, c0, tau0 = release_states(mp, impact, x_b0, v_b0, engine)
+    P = param_row(mp, impact, contact_end)
+    return simulate_loop(engine, Y0, c0, tau0, P, n_bounces, rtol=rtol, atol=atol, t0=mp.warmup)
+
+
+def cpg_constants_on(engine):
+    """The CPG measurement of ``engine``: :func:`cpg_constants_fast` or
+    :func:`bbstudy.engines.fast.exact.cpg_constants_exact` (both cached)."""
+    _check_engine(engine)
+    if engine == "exact":
+        from bbstudy.engines.fast.exact import cpg_constants_exact
+
+        return cpg_constants_exact
+    return cpg_constants_fast
 
 
 @functools.lru_cache(maxsize=256)
