@@ -6,7 +6,7 @@ CORES  ?= 2
 RUN    ?= default
 CONFIG ?= config.yaml
 
-.PHONY: paper calibrate test test-fast smoke lint lock bench bench-rebuild clean
+.PHONY: paper calibrate test test-fast smoke lint lock bench bench-rebuild clean clean-cache
 
 # The environment: the runtime lock for `make paper`, the development lock beside it
 # for the tests; each is rebuilt when its lock or the package metadata changes. Every
@@ -114,3 +114,9 @@ lock:
 
 clean:
 	rm -rf results/*/ .snakemake
+
+# numba's cache of the DAG keeps a folder per fingerprint of the kernels' sources
+# (bbstudy.io.paths.numba_cache_dir): earlier ones pile up as the sources change. This
+# removes them all and the warm-up's stamp; the next run compiles the kernels once.
+clean-cache:
+	rm -rf results/cache/numba results/cache/numba_warmup.json

@@ -162,7 +162,7 @@ def test_numba_caches_in_the_user_cache_folder(installed, empty):
     work, cache, env = empty
     before = numba_files(ROOT / "src")
     info = json.loads(run([str(installed / "python"), "-c", ONE_KERNEL], cwd=work, env=env).stdout)
-    assert Path(info["cache_dir"]) == cache / "bbstudy" / "numba"
+    assert Path(info["cache_dir"]).parent == cache / "bbstudy" / "numba"  # its fingerprint's folder there
     assert (info["hits"], info["misses"]) == (0, 1)  # compiled
     assert numba_files(cache / "bbstudy" / "numba")
     assert not numba_files(installed.parent)  # nothing beside the installed package

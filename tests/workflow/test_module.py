@@ -134,7 +134,7 @@ def test_module_caches_numba_in_its_own_results(runs):
     nothing went beside the source."""
     cache = runs["user"] / "results" / "cache"
     stamp = json.loads((cache / "numba_warmup.json").read_text())
-    assert Path(stamp["cache_dir"]) == cache / "numba"
+    assert Path(stamp["cache_base"]) == cache / "numba" == Path(stamp["cache_dir"]).parent
     assert Path(stamp["source"]).is_relative_to(runs["source"] / "src")
     assert stamp["loaded"] is True
     assert not list((runs["source"] / "src").rglob("*.nb[ic]"))

@@ -8,13 +8,17 @@ cache: ``$BBSTUDY_CACHE_DIR`` if set; else, in the Snakemake DAG, ``results/cach
 (the Snakefile sets ``BBSTUDY_CACHE_DIR`` to it for its jobs); else, for the ``bbstudy``
 command, the user's cache folder ``$XDG_CACHE_HOME/bbstudy`` or ``~/.cache/bbstudy``
 (:func:`user_cache_dir`; ``--cache`` of a command names another). numba's own
-``NUMBA_CACHE_DIR`` wins for the compiled kernels (:func:`numba_cache_dir`).
+``NUMBA_CACHE_DIR`` wins for the compiled kernels, which go into a subfolder per
+fingerprint of their sources (:func:`numba_cache_dir`).
 """
 
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
+
+from bbstudy.io.kernel_sources import kernel_fingerprint
 
 #: the results root (relative to where Snakemake or the CLI runs)
 RESULTS = Path("results")
@@ -41,11 +45,30 @@ def user_cache_dir(kind: str | None = None) -> Path:
     return base if kind is None else base / kind
 
 
-def numba_cache_dir() -> Path:
-    """Where numba caches the compiled kernels: ``$NUMBA_CACHE_DIR`` (numba's own
-    setting), else ``numba/`` of :func:`user_cache_dir`."""
+#: the name of numba's cache folder for one fingerprint of the kernels' sources
+_KEYED = re.compile(r"kernels-[0-9a-f]{16}")
+
+
+def numba_cache_base() -> Path:
+    """The folder of numba's caches: ``$NUMBA_CACHE_DIR`` (numba's own setting), else
+    ``numba/`` of :func:`user_cache_dir` (absolute). A ``NUMBA_CACHE_DIR`` that already
+    names a fingerprint's folder (a process that imported :mod:`bbstudy.engines.fast`
+    sets it so for numba, and its child processes inherit it) stands for its parent."""
     explicit = os.environ.get("NUMBA_CACHE_DIR")
-    return Path(explicit).expanduser().absolute() if explicit else user_cache_dir("numba")
+    if not explicit:
+        return user_cache_dir("numba")
+    base = Path(explicit).expanduser().absolute()
+    return base.parent if _KEYED.fullmatch(base.name) else base
+
+
+def numba_cache_dir() -> Path:
+    """Where numba caches the compiled kernels: the folder ``kernels-<hash>`` of
+    :func:`numba_cache_base`, ``<hash>`` the first 16 hex digits of the
+    :func:`~bbstudy.io.kernel_sources.kernel_fingerprint`. numba checks a cached kernel
+    against its own file only; this folder changes with any module whose values a kernel
+    can read, so an edit there never meets machine code compiled before it. Folders of
+    earlier fingerprints stay until deleted (``make clean-cache``)."""
+    return numba_cache_base() / f"kernels-{kernel_fingerprint()['sha256'][:16]}"
 
 
 #: table or log name -> path relative to the run folder

@@ -21,15 +21,17 @@ def numba_warmup(cache: str, kernels: Mapping[str, str], stamp: PathLike) -> dic
     """Compile every kernel of :mod:`bbstudy.engines.fast` into ``cache`` (or find it
     there) and write the ``stamp`` the numba rules wait for.
 
-    ``cache`` is the folder the Snakefile gave the jobs as ``NUMBA_CACHE_DIR`` and
-    ``kernels`` the :func:`~bbstudy.engines.fast.warmup.kernels_fingerprint` it read (the
-    rule reruns when either changes). The stamp (JSON) records what compiled, and the two
-    as the rule gave them (``params``: the Snakefile compares its own with them).
+    ``cache`` is the folder the Snakefile gave the jobs as ``NUMBA_CACHE_DIR`` (numba
+    caches in its subfolder for the kernels' fingerprint,
+    :func:`bbstudy.io.paths.numba_cache_dir`) and ``kernels`` the keys of
+    :func:`~bbstudy.engines.fast.warmup.kernels_fingerprint` it read (the rule reruns when
+    either changes). The stamp (JSON) records what compiled, and the two as the rule gave
+    them (``params``: the Snakefile compares its own with them).
     """
     from bbstudy.engines.fast.warmup import warm_up  # numba: only this stage's group loads it
 
     info = warm_up()
-    if Path(info["cache_dir"]).resolve() != Path(cache).resolve():
+    if Path(info["cache_base"]).resolve() != Path(cache).resolve():
         raise RuntimeError(
             f"numba caches in {info['cache_dir']}, not in {cache}: NUMBA_CACHE_DIR did not reach the job"
         )

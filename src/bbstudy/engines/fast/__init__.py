@@ -10,9 +10,11 @@ entry points, :mod:`.warmup` what compiles them ahead of use.
 compiled kernel too.
 
 numba caches the compiled kernels in :data:`CACHE_DIR`
-(:func:`bbstudy.io.paths.numba_cache_dir`: ``$NUMBA_CACHE_DIR``, else ``numba/`` of the
-bbstudy cache folder), never beside the source: it is set here, before numba is first
-imported (and in numba's config if something imported numba earlier).
+(:func:`bbstudy.io.paths.numba_cache_dir`: a folder per fingerprint of every module the
+kernels read, in ``$NUMBA_CACHE_DIR``, else in ``numba/`` of the bbstudy cache folder),
+never beside the source: it is set here, before numba is first imported (and in numba's
+config if something imported numba earlier). So every kernel can be cached: an edit of a
+module a kernel reads, in any file, moves the cache to a new folder.
 
 Design notes: ``docs/design.md``, section ``bbstudy.engines.fast``.
 """

@@ -11,14 +11,15 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import importlib.metadata
 import time
 from pathlib import Path
 from typing import Any
 
-import numba
 import numpy as np
 
 from bbstudy.engines.fast import CACHE_DIR, NY, PARAM_NAMES, kernels, simulate_fast, simulate_map_compiled
+from bbstudy.io.kernel_sources import kernel_fingerprint
 from bbstudy.model.parameters import ControlParameters, ImpactParameters
 
 __all__ = ["kernels_fingerprint", "warm_up"]
@@ -27,14 +28,18 @@ __all__ = ["kernels_fingerprint", "warm_up"]
 _UNIT_IMPACT = ImpactParameters(*([1.0] * 9))
 
 
-def kernels_fingerprint(path: str | Path | None = None) -> dict[str, str]:
-    """What numba's cache of the kernels depends on: numba's version and the kernels'
-    source file (path and sha256); ``path`` default this package's ``kernels.py``."""
+def kernels_fingerprint(path: str | Path | None = None) -> dict[str, Any]:
+    """What numba's cache of the kernels depends on: ``fingerprint``, every module the
+    kernels read and the versions of the packages they import
+    (:func:`bbstudy.io.kernel_sources.kernel_fingerprint`, which names the cache folder);
+    and, as the Snakefile reads them for the warm-up rule, numba's version and the path
+    and sha256 of ``kernels.py`` (``path``, default this package's)."""
     source = Path(kernels.__file__ if path is None else path).resolve()
     return {
-        "numba": numba.__version__,
+        "numba": importlib.metadata.version("numba"),
         "source": str(source),
         "sha256": hashlib.sha256(source.read_bytes()).hexdigest(),
+        "fingerprint": kernel_fingerprint(),
     }
 
 
@@ -48,7 +53,8 @@ def warm_up() -> dict[str, Any]:
     Returns
     -------
     info : dict
-        ``cache_dir``, the :func:`kernels_fingerprint`, the compiled ``signatures``,
+        ``cache_dir`` (numba's folder for this fingerprint), ``cache_base`` (the folder
+        it is in), the :func:`kernels_fingerprint`, the compiled ``signatures``,
         ``loaded`` (True when the cache already held them) and ``seconds``.
     """
     t0 = time.perf_counter()
@@ -83,6 +89,7 @@ def warm_up() -> dict[str, Any]:
     misses = sum(sum(k.stats.cache_misses.values()) for k in compiled)
     return {
         "cache_dir": str(CACHE_DIR),
+        "cache_base": str(CACHE_DIR.parent),
         **kernels_fingerprint(),
         "signatures": [str(sig) for k in compiled for sig in k.signatures],
         "loaded": bool(hits) and not misses,
