@@ -53,7 +53,7 @@ def smoke_checkout(smoke_session):
 def compiled_kernels(tmp_path_factory):
     """Every kernel of bbstudy.engines.fast compiled into this session's numba cache (or
     loaded from it), once, before the first test marked ``numba``: under a lock that
-    both workers share, so that one compiles (about 40 s on an empty cache) and the
+    both workers share, so that one compiles (about 80 s on an empty cache) and the
     other then loads, as do the commands the tests start, instead of each compiling the
     kernels it runs, side by side."""
     import fcntl  # POSIX, as the DAG tests' /proc

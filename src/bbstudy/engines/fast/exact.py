@@ -10,10 +10,9 @@ The design, the bound it rests on and the checks: ``docs/design.md``, section
 
 from __future__ import annotations
 
-# cache=False throughout: these kernels call kernels.py's (_tau_law, _settled_bound) and
-# freeze its constants, and numba's cache checks only a kernel's own file, so a cached
-# copy could outlive an edit there; they are compiled per process until the warm-up's
-# fingerprint covers every module a kernel reads.
+# Cached although these kernels call kernels.py's (_tau_law, _settled_bound) and freeze
+# other modules' constants, which numba's own check of a cached kernel (its file) misses:
+# numba's cache folder is keyed on every module a kernel reads (bbstudy.io.kernel_sources).
 import numba as nb
 import numpy as np
 
@@ -78,7 +77,7 @@ THETA = 1.0
 _EPS = float(np.finfo(float).eps)
 
 
-@nb.njit(cache=False, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def _piece_matrix(P, tau, phase, s1, s2, A):
     """The augmented matrix ``A`` (12 x 12) of ``phase`` with ``y_i = s_i u_i``."""
     for i in range(NZ):
@@ -140,7 +139,7 @@ def _piece_matrix(P, tau, phase, s1, s2, A):
         A[Q9, Q9] = -P[CR] / P[MR]
 
 
-@nb.njit(cache=False, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def _event_row(kind, P, s1, s2, a):
     """The event's linear function ``g = a . z`` (in the piece with ``y_i = s_i u_i``)."""
     for j in range(NZ):
@@ -159,7 +158,7 @@ def _event_row(kind, P, s1, s2, a):
         a[U1], a[U2] = s1, -s2
 
 
-@nb.njit(cache=False, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def phase_events(phase, out):
     """The event kinds of ``phase`` into ``out`` (-1: none)."""
     for i in range(N_EV):
@@ -172,7 +171,7 @@ def phase_events(phase, out):
         out[0], out[1], out[2] = EV_U1, EV_U2, EV_ZETA
 
 
-@nb.njit(cache=False, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def _balance(A, d):
     """Powers-of-two scales ``d`` of the moving states such that ``D^-1 A D`` has rows and
     columns of similar size (Parlett and Reinsch's balancing; states without a row or a
@@ -207,7 +206,7 @@ def _balance(A, d):
             break
 
 
-@nb.njit(cache=False, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def _taylor_matrix(A, h, out, tmp, term):
     """``out = e^{A h}`` by its Taylor series to :data:`DEGREE` (``||A h||`` about 1)."""
     for i in range(NZ):
@@ -227,7 +226,7 @@ def _taylor_matrix(A, h, out, tmp, term):
                 out[i, j] += tmp[i, j]
 
 
-@nb.njit(cache=False, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def _propagator_bound(A, d, h, theta):
     """A bound on ``sup ||D^-1 e^{A s} D||_inf`` over ``0 <= s <= h`` (the moving states):
     ``sum_k ||(D^-1 A D h)^k|| / k!`` to DEGREE, each power's own norm (far below
@@ -263,7 +262,7 @@ def _propagator_bound(A, d, h, theta):
     return total * (1.0 + 1e-12) + rest
 
 
-@nb.njit(cache=False, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def build_piece(P, tau, phase, s1, s2, piece, At, Phi, R, Beta, Hs, Es, theta=THETA):
     """Everything a piece's steps need: its matrix ``At`` and step ``h`` and ``e^{A h}``
     ``Phi`` (both transposed), and per event the rows ``a A^k`` (k <= DEGREE, the event's
@@ -323,7 +322,7 @@ def build_piece(P, tau, phase, s1, s2, piece, At, Phi, R, Beta, Hs, Es, theta=TH
         Beta[piece, N_EV, j] = d[j]  # the scales ride along in the last row
 
 
-@nb.njit(cache=False, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def _scaled_rate(AT, z, d, y):
     """``||D^-1 y||_inf``, ``y`` the moving part of ``A z`` (``AT``: ``A`` transposed)."""
     for i in range(NZ):
@@ -338,7 +337,7 @@ def _scaled_rate(AT, z, d, y):
     return n
 
 
-@nb.njit(cache=False, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def _poly(c, x, out):
     """``G(x), G'(x), G''(x)`` of ``G = sum c_k x^k`` into ``out``."""
     p0 = 0.0
@@ -351,7 +350,7 @@ def _poly(c, x, out):
     out[0], out[1], out[2] = p0, p1, p2
 
 
-@nb.njit(cache=False, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def _stays_above(g0, g1, g2, M, floor, span):
     """Whether ``g0 + g1 s + g2 s^2 / 2 - M s^3 / 6 > floor`` for every ``s`` in
     ``[0, span]`` (its value at both ends and at its interior critical points)."""
@@ -374,7 +373,7 @@ def _stays_above(g0, g1, g2, M, floor, span):
     return True
 
 
-@nb.njit(cache=False, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def _first_zero(c, side, M, margin, length, t_scale):
     """The first ``x`` in ``(0, length]`` where ``side * G`` crosses zero and goes on below
     ``-margin`` (past its round-off), NaN if it does not: ``G`` the event's Taylor
@@ -419,7 +418,7 @@ def _first_zero(c, side, M, margin, length, t_scale):
     return np.nan
 
 
-@nb.njit(cache=False, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def _refine(c, side, a, b):
     """The zero of ``G`` in ``[a, b]`` (``side G(a) > 0 >= side G(b)``, one zero): Newton's
     steps, bisection where they would leave the bracket, until the bracket is round-off.
@@ -447,7 +446,7 @@ def _refine(c, side, a, b):
     return b
 
 
-@nb.njit(cache=False, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def _taylor_state(AT, z, s, out, tmp):
     """``out = e^{A s} z`` by the Taylor series (``s <= h``; ``AT``: ``A`` transposed),
     summed until a term is below 1e-18 of the sum in every component."""
@@ -482,7 +481,7 @@ ST_STEP, ST_PARTIAL, ST_FAR, ST_CUBIC, ST_SEARCH, ST_EVENT = range(6)
 N_STATS = 6
 
 
-@nb.njit(cache=False, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def advance(z, t, t_limit, piece, kinds, armed, sides, just, At, Phi, R, Beta, Hs, Es, coef, work, stats):
     """Propagate ``z`` from ``t`` in ``piece`` to its first armed event or to ``t_limit``.
 
@@ -602,7 +601,7 @@ def advance(z, t, t_limit, piece, kinds, armed, sides, just, At, Phi, R, Beta, H
     return ADVANCE_FAILED, t
 
 
-@nb.njit(cache=False, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def _init_sides(z, piece, kinds, R, sides):
     """Each event's side from its function's sign; a neuron's from the piece's pattern."""
     for e in range(N_EV):
@@ -619,13 +618,13 @@ def _init_sides(z, piece, kinds, R, sides):
             sides[e] = 1.0 if g >= 0.0 else -1.0
 
 
-@nb.njit(cache=False, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def pattern_piece(phase, z):
     """The piece of ``phase`` for the neurons' signs in ``z`` (``y_i = max(0, u_i)``)."""
     return 4 * phase + (2 if z[U1] > 0.0 else 0) + (1 if z[U2] > 0.0 else 0)
 
 
-@nb.njit(cache=False, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def _ensure(P, tau, theta, piece, built, At, Phi, R, Beta, Hs, Es):
     if not built[piece]:
         phase = piece // 4
@@ -636,7 +635,7 @@ def _ensure(P, tau, theta, piece, built, At, Phi, R, Beta, Hs, Es):
 SEG_EVENT, SEG_LIMIT, SEG_FAILED = 0, 1, 2
 
 
-@nb.njit(cache=False, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def segment(z, t, t_limit, phase, armed_mask, just_kind, P, tau, theta, built, At, Phi, R, Beta, Hs, Es, stats):
     """One phase from ``t``: through the neurons' switches to the first armed event of
     ``phase`` (``armed_mask``: a bit per slot; the switches are always armed) or to
@@ -703,13 +702,13 @@ def segment(z, t, t_limit, phase, armed_mask, just_kind, P, tau, theta, built, A
     return SEG_FAILED, t, -1
 
 
-@nb.njit(cache=False, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def _fail(status, k, n_bounces, code):
     for q in range(k, n_bounces):
         status[q] = code
 
 
-@nb.njit(cache=False, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def run_one(
     y0,
     c0,
@@ -859,7 +858,7 @@ def new_pieces(count=1):
     )
 
 
-@nb.njit(cache=False, parallel=True, error_model="numpy")
+@nb.njit(cache=True, parallel=True, error_model="numpy")
 def run_batch(
     Y0,
     C0,
@@ -955,7 +954,7 @@ def run_batch(
             )
 
 
-@nb.njit(cache=False, parallel=True, error_model="numpy")
+@nb.njit(cache=True, parallel=True, error_model="numpy")
 def build_groups(P, tau, theta, built, At, Phi, R, Beta, Hs, Es):
     """Every flight and contact piece of each parameter set ``P[g]`` at ``tau[g]``."""
     for g in nb.prange(P.shape[0]):
@@ -1024,7 +1023,7 @@ def simulate_exact(
     return batch_runs(b, stats=stats)
 
 
-@nb.njit(cache=False, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def cpg_measure(z, P, t_settle, t_end, crossings, states, samples, zs):
     """The CPG alone (the warm-up's pieces at ``tau = c = 1``) from ``z`` at t = 0: its
     upward zero crossings of zeta in ``(t_settle, t_end]`` into ``crossings`` (and the
@@ -1071,7 +1070,7 @@ def cpg_measure(z, P, t_settle, t_end, crossings, states, samples, zs):
     return k
 
 
-@nb.njit(cache=False, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def cpg_sample(z, P, ts, zs):
     """zeta of the CPG alone (``tau = c = 1``) from ``z`` at t = 0 at the times ``ts``;
     returns 0, or -1 on failure."""
@@ -1089,7 +1088,7 @@ def cpg_sample(z, P, ts, zs):
     return 0
 
 
-@nb.njit(cache=False, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def _own_pieces():
     return (
         np.zeros(N_PIECES, dtype=np.bool_),
@@ -1145,7 +1144,7 @@ def cpg_constants_exact(tau_ratio: float, beta: float, w: float) -> tuple[float,
     return float(np.mean(np.diff(crossings[:k]))), amplitude
 
 
-@nb.njit(cache=False, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def warm_generator(s0, c, tau, P, duration, out):
     """The warm-up (``MatsuokaRacket.warmup_states``) exactly: the generator alone from
     ``s0`` (its 8 states) for ``duration`` [s], the ball at rest; NaN states on failure."""

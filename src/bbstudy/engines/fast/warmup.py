@@ -2,9 +2,10 @@
 
 Jobs that start together on an empty cache would each compile the same kernels (tens of
 seconds each); after :func:`warm_up` they all load the cached machine code. Every call of
-the kernels goes through :func:`bbstudy.engines.fast.simulate_fast` or
-:func:`bbstudy.engines.fast.simulate_map_compiled`, which hand them one argument signature
-each, so compiling them for an empty batch compiles what every run uses.
+the kernels goes through :func:`bbstudy.engines.fast.simulate_fast`,
+:func:`bbstudy.engines.fast.simulate_map_compiled` or the exact engine's entry points,
+which hand them one argument signature each, so compiling them for an empty batch
+compiles what every run uses.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from bbstudy.engines.fast import CACHE_DIR, NY, PARAM_NAMES, kernels, simulate_fast, simulate_map_compiled
+from bbstudy.engines.fast import CACHE_DIR, NY, PARAM_NAMES, exact, kernels, simulate_fast, simulate_map_compiled
 from bbstudy.io.kernel_sources import kernel_fingerprint
 from bbstudy.model.parameters import ControlParameters, ImpactParameters
 
@@ -45,10 +46,13 @@ def kernels_fingerprint(path: str | Path | None = None) -> dict[str, Any]:
 
 def warm_up() -> dict[str, Any]:
     """Compile (or load from the cache) every kernel for the signature of
-    :func:`~bbstudy.engines.fast.simulate_fast` and of
-    :func:`~bbstudy.engines.fast.simulate_map_compiled`, on empty batches, and the kernels of
-    :func:`~bbstudy.engines.fast.loop.warmup_states` and
-    :func:`~bbstudy.engines.fast.cpg_constants_fast` over no time (nothing runs).
+    :func:`~bbstudy.engines.fast.simulate_fast`, of
+    :func:`~bbstudy.engines.fast.simulate_map_compiled` and of
+    :func:`~bbstudy.engines.fast.exact.simulate_exact`, on empty batches, and the kernels
+    of :func:`~bbstudy.engines.fast.loop.warmup_states`,
+    :func:`~bbstudy.engines.fast.cpg_constants_fast` and
+    :func:`~bbstudy.engines.fast.exact.cpg_constants_exact` (either engine) over no time
+    (nothing runs).
 
     Returns
     -------
@@ -77,6 +81,14 @@ def warm_up() -> dict[str, Any]:
             impact,
             ControlParameters(gain=0.0, target_height=0.0),
         )
+    # the exact engine: its batch (an empty one builds no shared pieces: those too, for no
+    # parameter set), and its warm-up and CPG measurement with their callers' argument
+    # types, over no time
+    exact.simulate_exact(np.zeros((0, NY)), np.zeros(0), np.zeros(0), np.zeros((0, len(PARAM_NAMES))), 1)
+    exact.build_groups(np.zeros((0, len(PARAM_NAMES))), np.zeros(0), exact.THETA, *exact.new_pieces(1))
+    exact.warm_generator(np.zeros(NY - 2), 1.0, 1.0, p, 0.0, np.empty(NY - 2))
+    exact.cpg_measure(np.zeros(exact.NZ), p, 0.0, 0.0, np.empty(0), np.empty((0, 4)), 1, np.empty(1))
+    exact.cpg_sample(np.zeros(exact.NZ), p, np.empty(0), np.empty(0))
     compiled = (
         kernels._run_batch,
         kernels._warm_generator,
@@ -84,6 +96,11 @@ def warm_up() -> dict[str, Any]:
         kernels._cpg_zeta,
         kernels._map_batch,
         kernels._persist_map_batch,
+        exact.run_batch,
+        exact.build_groups,
+        exact.warm_generator,
+        exact.cpg_measure,
+        exact.cpg_sample,
     )
     hits = sum(sum(k.stats.cache_hits.values()) for k in compiled)
     misses = sum(sum(k.stats.cache_misses.values()) for k in compiled)
