@@ -82,7 +82,7 @@ def test_a_run_resumed_from_a_recorded_apex_is_the_same_run():
     including runs that fail after the apex (0.3 kg at K_high, 1.8 m: c drops below 0
     at an apex; the failure belongs to the next end of contact, as in the full run)."""
     from bbstudy.engines.fast import NY, simulate_fast
-    from bbstudy.engines.fast.kernels import MAX_FLIGHT
+    from bbstudy.engines.fast.loop_law import MAX_FLIGHT
     from bbstudy.studies.calibration import batch_inputs
 
     cfg = load_config()

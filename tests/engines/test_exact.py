@@ -11,8 +11,8 @@ import pytest
 import scipy.linalg
 
 from bbstudy.config import load_config
+from bbstudy.engines.fast import dop853 as kn
 from bbstudy.engines.fast import exact as ex
-from bbstudy.engines.fast import kernels as kn
 from bbstudy.engines.fast import loop
 from bbstudy.model.matsuoka import params_from_config
 

@@ -137,7 +137,7 @@ def test_fast_integrator_matches_dop853_reference_on_20_random_starts():
 
 
 def _bound(apex, states, k, n, target=0.5, tol=0.02, judged=10, window=4, ratio=0.9):
-    from bbstudy.engines.fast.kernels import _settled_bound
+    from bbstudy.engines.fast.loop_law import _settled_bound
 
     return _settled_bound(apex, states, k, n, target, tol, judged, window, ratio)
 
@@ -192,7 +192,7 @@ def test_the_sparse_stage_sums_are_the_full_sums_bit_for_bit(stage):
     is the full ascending sum over q < s of K[q] A[s, q], zeros included, to the bit."""
     from scipy.integrate._ivp import dop853_coefficients as dop
 
-    from bbstudy.engines.fast import kernels
+    from bbstudy.engines.fast import dop853
 
     rng = np.random.default_rng(stage)
     n = 12
@@ -201,7 +201,7 @@ def test_the_sparse_stage_sums_are_the_full_sums_bit_for_bit(stage):
     for q in range(stage):  # scipy's order, every term
         full = full + K[q] * dop.A[stage, q]
     out = np.empty(n)
-    kernels._stage_sum(K, stage, n, out)
+    dop853._stage_sum(K, stage, n, out)
     assert out.tobytes() == full.tobytes()
 
 
@@ -210,7 +210,7 @@ def test_the_sparse_error_norm_is_the_full_norm_bit_for_bit():
     every stage in order (the per-component sums, then the norm, as in the kernel)."""
     from scipy.integrate._ivp import dop853_coefficients as dop
 
-    from bbstudy.engines.fast import kernels
+    from bbstudy.engines.fast import dop853
 
     rng = np.random.default_rng(3)
     n, h, rtol, atol = 10, 1.3e-3, 1e-12, 1e-12
@@ -228,5 +228,5 @@ def test_the_sparse_error_norm_is_the_full_norm_bit_for_bit():
         e5 += x5 * x5
         e3 += x3 * x3
     full = abs(h) * e5 / np.sqrt((e5 + 0.01 * e3) * n)
-    got = kernels._err_norm(y, ynew, K, h, n, rtol, atol, np.empty(n), np.empty(n))
+    got = dop853._err_norm(y, ynew, K, h, n, rtol, atol, np.empty(n), np.empty(n))
     assert got == full

@@ -39,9 +39,9 @@ if sys.argv[1] == "pinned":  # numba's folder as before it was keyed on the fing
     import bbstudy.io.paths as paths
     paths.numba_cache_dir = paths.numba_cache_base
 import bbstudy
-from bbstudy.engines.fast import CACHE_DIR, PARAM_NAMES, kernels
+from bbstudy.engines.fast import CACHE_DIR, PARAM_NAMES, loop_law
 from bbstudy.model import status
-kernel = kernels._contact_end_code
+kernel = loop_law._contact_end_code
 code = kernel(np.full(8, np.nan), 0, 1.0, 1.0, 1.0, np.ones(len(PARAM_NAMES)), True, False, 0)
 print(json.dumps({
     "package": bbstudy.__file__, "cache_dir": str(CACHE_DIR), "code": int(code),
@@ -106,4 +106,14 @@ def test_every_bbstudy_global_of_a_kernel_module_comes_from_a_fingerprinted_modu
             if isinstance(origin, str) and origin.split(".")[0] == "bbstudy":
                 seen.add(origin)
                 assert origin in modules, f"{name} reads {origin}, which the fingerprint misses"
-    assert {"bbstudy.model.status", "bbstudy.engines.fast.kernels"} <= seen  # st, and exact's imports
+    assert {"bbstudy.model.status", "bbstudy.engines.fast.loop_law"} <= seen  # st, and the engines' imports
+
+
+def test_the_former_kernels_module_forwards_to_the_split_ones():
+    from bbstudy.engines.fast import dop853, kernels, loop_law, map_kernels
+    from bbstudy.engines.fast.kernels import _settled_bound
+
+    assert _settled_bound is loop_law._settled_bound and kernels.PARAM_NAMES is loop_law.PARAM_NAMES
+    assert kernels._run_batch is dop853._run_batch and kernels._map_batch is map_kernels._map_batch
+    with pytest.raises(AttributeError, match="no attribute 'nothing'"):
+        _ = kernels.nothing

@@ -95,7 +95,12 @@ def test_an_import_of_a_missing_module_is_an_error_not_a_gap(package):
 def test_the_package_s_kernel_modules_are_found():
     modules, others = ks.kernel_sources()
     found = ks.kernel_modules()
-    assert {"bbstudy.engines.fast.kernels", "bbstudy.engines.fast.exact"} <= set(found)
+    assert set(found) == {
+        "bbstudy.engines.fast.dop853",
+        "bbstudy.engines.fast.exact",
+        "bbstudy.engines.fast.loop_law",
+        "bbstudy.engines.fast.map_kernels",
+    }
     for name in found:
         assert "numba" in ks.module_imports(name)[1]
     # the constants of the issue: ode's contact limit, the status codes, the state count

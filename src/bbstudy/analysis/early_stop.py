@@ -12,7 +12,7 @@ import numpy as np
 
 from bbstudy.analysis.floquet import apex_to_apex, section_of
 from bbstudy.engines.fast import NY, PARAM_NAMES, FastRuns, simulate_fast
-from bbstudy.engines.fast.kernels import MAX_FLIGHT
+from bbstudy.engines.fast.loop_law import MAX_FLIGHT
 
 #: relative central-difference step of the apex map's Jacobian, floor :data:`SCALE_FLOOR`
 #: (as :mod:`bbstudy.analysis.floquet`: map noise ~1e-12 / 1e-6)

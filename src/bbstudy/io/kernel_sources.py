@@ -22,7 +22,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-__all__ = ["PACKAGE", "kernel_fingerprint", "kernel_modules", "kernel_sources", "module_imports"]
+__all__ = ["PACKAGE", "kernel_fingerprint", "kernel_modules", "kernel_sources", "module_file", "module_imports"]
 
 #: the folder of the package whose kernels are fingerprinted (this module's own)
 PACKAGE = Path(__file__).resolve().parents[1]

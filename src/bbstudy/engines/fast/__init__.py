@@ -3,11 +3,12 @@
 The same model, DOP853 tableau, step control, events and failure codes as the
 reference (:func:`bbstudy.engines.ode.simulate_matsuoka` on
 :func:`bbstudy.engines.ode.simulate_continuous`), one independent run per row
-(``prange``), with per-run parameters. :mod:`.kernels` holds the compiled kernels,
+(``prange``), with per-run parameters. :mod:`.loop_law` holds the parameter row and the
+laws both engines of the loop share, :mod:`.dop853` the compiled DOP853's kernels,
 :mod:`.exact` the exact engine's, :mod:`.batch` a batch's arrays, :mod:`.loop` the Python
-entry points, :mod:`.warmup` what compiles them ahead of use.
-:mod:`.map_loop` runs the simplified model's map (:mod:`bbstudy.engines.map`) on a
-compiled kernel too.
+entry points, :mod:`.warmup` what compiles them ahead of use. :mod:`.map_loop` runs the
+simplified model's map (:mod:`bbstudy.engines.map`) on compiled kernels too
+(:mod:`.map_kernels`).
 
 numba caches the compiled kernels in :data:`CACHE_DIR`
 (:func:`bbstudy.io.paths.numba_cache_dir`: a folder per fingerprint of every module the
@@ -31,7 +32,6 @@ if "numba" in sys.modules:  # imported before bbstudy: its config was read witho
     sys.modules["numba"].core.config.CACHE_DIR = str(CACHE_DIR)
 
 from bbstudy.engines.fast.batch import FastRuns  # noqa: E402  # after NUMBA_CACHE_DIR is set
-from bbstudy.engines.fast.kernels import NY, PARAM_NAMES  # noqa: E402  # after NUMBA_CACHE_DIR is set
 from bbstudy.engines.fast.loop import (  # noqa: E402  # after NUMBA_CACHE_DIR is set
     cpg_constants_fast,
     param_row,
@@ -39,6 +39,7 @@ from bbstudy.engines.fast.loop import (  # noqa: E402  # after NUMBA_CACHE_DIR i
     run_starts,
     simulate_fast,
 )
+from bbstudy.engines.fast.loop_law import NY, PARAM_NAMES  # noqa: E402  # after NUMBA_CACHE_DIR is set
 from bbstudy.engines.fast.map_loop import simulate_map_compiled  # noqa: E402  # after NUMBA_CACHE_DIR is set
 
 __all__ = [

@@ -8,13 +8,13 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from bbstudy.engines.fast.kernels import NY, PARAM_NAMES
+from bbstudy.engines.fast.loop_law import NY, PARAM_NAMES
 
 __all__ = ["SETTLE_RATIO", "SETTLE_WINDOW", "FastRuns", "batch_arrays", "batch_runs"]
 
 #: The early stop of :func:`simulate_fast` (``settle``): blocks of SETTLE_WINDOW apexes,
 #: the largest state change of a block at most SETTLE_RATIO times the previous block's
-#: (kernels._settled_bound). On a sample of Fig. 7 runs the window hardly matters (2-6
+#: (loop_law._settled_bound). On a sample of Fig. 7 runs the window hardly matters (2-6
 #: stop the same runs, at bounce ~22 of 60) and 1 stopped a run that then failed. Not
 #: exact: on the whole default grid (benchmarks/early_stop.py) 23 of 35 400 verdicts
 #: differ from the full runs', runs that contract for a while and then drift off a slowly

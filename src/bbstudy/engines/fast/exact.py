@@ -10,14 +10,14 @@ The design, the bound it rests on and the checks: ``docs/design.md``, section
 
 from __future__ import annotations
 
-# Cached although these kernels call kernels.py's (_tau_law, _settled_bound) and freeze
+# Cached although these kernels call loop_law's (_tau_law, _settled_bound) and freeze
 # other modules' constants, which numba's own check of a cached kernel (its file) misses:
 # numba's cache folder is keyed on every module a kernel reads (bbstudy.io.kernel_sources).
 import numba as nb
 import numpy as np
 
 from bbstudy.engines.fast.batch import batch_arrays, batch_runs
-from bbstudy.engines.fast.kernels import (
+from bbstudy.engines.fast.loop_law import (
     ALW,
     BETA,
     CB,
@@ -738,7 +738,7 @@ def run_one(
     stats,
 ):
     """One run, exactly: the same model, events, laws, statuses and outputs as the
-    compiled DOP853's ``kernels._run_one`` (``y0``: ``x_b, v_b`` and the generator's 8
+    compiled DOP853's ``dop853._run_one`` (``y0``: ``x_b, v_b`` and the generator's 8
     states). ``built`` and the piece arrays: the run's pieces (see :func:`build_piece`),
     shared by the runs of one parameter set under the fixed period law, else the run's
     own (rebuilt when an apex changes ``tau``)."""
@@ -1106,7 +1106,7 @@ def cpg_constants_exact(tau_ratio: float, beta: float, w: float) -> tuple[float,
     measurement (:data:`bbstudy.model.matsuoka.CPG_MEASUREMENT`: start, settling time,
     crossings of zeta, the amplitude on the sampling grid of the last period), the
     crossings exact instead of located on a DOP853 solution."""
-    from bbstudy.engines.fast.kernels import _P, PARAM_NAMES
+    from bbstudy.engines.fast.loop_law import _P, PARAM_NAMES
     from bbstudy.model.matsuoka import CPG_MEASUREMENT
 
     m = CPG_MEASUREMENT

@@ -1,4 +1,4 @@
-"""Batched runs of the Matsuoka closed loop on the compiled kernels (:mod:`.kernels`):
+"""Batched runs of the Matsuoka closed loop on the compiled kernels (:mod:`.dop853`):
 parameter rows, release states after the warm-up, and the per-bounce results.
 """
 
@@ -10,17 +10,8 @@ from types import SimpleNamespace
 import numpy as np
 
 from bbstudy.engines.fast.batch import batch_arrays, batch_runs
-from bbstudy.engines.fast.kernels import (
-    _EPS,
-    _LAW_CODES,
-    _P,
-    NY,
-    PARAM_NAMES,
-    _cpg_crossings,
-    _cpg_zeta,
-    _run_batch,
-    _warm_generator,
-)
+from bbstudy.engines.fast.dop853 import _EPS, _cpg_crossings, _cpg_zeta, _run_batch, _warm_generator
+from bbstudy.engines.fast.loop_law import _LAW_CODES, _P, NY, PARAM_NAMES
 from bbstudy.model import integration
 from bbstudy.model.contact import contact_defined
 from bbstudy.model.matsuoka import CPG_MEASUREMENT, N_STATES, MatsuokaParameters, initial_tau
@@ -116,7 +107,7 @@ def simulate_fast(
         ``tolerance`` [m] of the target (``params``' target) if its apex-to-apex map
         keeps contracting as it did over the last 2 x :data:`SETTLE_WINDOW` apexes, and
         the apexes of the last ``judged`` bounces so far are within it
-        (``kernels._settled_bound``): its success is then decided. Later apexes stay NaN,
+        (``loop_law._settled_bound``): its success is then decided. Later apexes stay NaN,
         their status OK; ``stopped`` and ``settled`` of the result say where and how close.
     """
     b = batch_arrays(states, tonic, tau, params, n_bounces, t0=t0, deadline=deadline, settle=settle)

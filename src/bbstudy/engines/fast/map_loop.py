@@ -1,11 +1,11 @@
-"""The simplified model's batched map on a compiled kernel (:func:`.kernels._map_batch`).
+"""The simplified model's batched map on a compiled kernel (:func:`.map_kernels._map_batch`).
 
 The same cycle, laws, contact propagator and status logic as
 :func:`bbstudy.engines.map.simulate_map` (the numpy reference, kept for checking), one
 run per row (``prange``). The contact's mode decomposition stays in numpy
 (:func:`bbstudy.model.contact.contact_modes`), once per distinct parameter set. Under
 ``racket.flight: persist`` (MODEL 9 item 1) the batch runs on its own kernel
-(:func:`.kernels._persist_map_batch`), the reset kernel keeping its bits and signature.
+(:func:`.map_kernels._persist_map_batch`), the reset kernel keeping its bits and signature.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from dataclasses import fields
 
 import numpy as np
 
-from bbstudy.engines.fast.kernels import MAP_FIELDS, PERSIST_MAP_FIELDS, _map_batch, _persist_map_batch
+from bbstudy.engines.fast.map_kernels import MAP_FIELDS, PERSIST_MAP_FIELDS, _map_batch, _persist_map_batch
 from bbstudy.engines.map import DIVERGENCE_BOUND, MapRun
 from bbstudy.model.contact import contact_modes
 from bbstudy.model.flight import racket_flight

@@ -19,7 +19,16 @@ from typing import Any
 
 import numpy as np
 
-from bbstudy.engines.fast import CACHE_DIR, NY, PARAM_NAMES, exact, kernels, simulate_fast, simulate_map_compiled
+from bbstudy.engines.fast import (
+    CACHE_DIR,
+    NY,
+    PARAM_NAMES,
+    dop853,
+    exact,
+    map_kernels,
+    simulate_fast,
+    simulate_map_compiled,
+)
 from bbstudy.io.kernel_sources import kernel_fingerprint
 from bbstudy.model.parameters import ControlParameters, ImpactParameters
 
@@ -34,8 +43,9 @@ def kernels_fingerprint(path: str | Path | None = None) -> dict[str, Any]:
     kernels read and the versions of the packages they import
     (:func:`bbstudy.io.kernel_sources.kernel_fingerprint`, which names the cache folder);
     and, as the Snakefile reads them for the warm-up rule, numba's version and the path
-    and sha256 of ``kernels.py`` (``path``, default this package's)."""
-    source = Path(kernels.__file__ if path is None else path).resolve()
+    and sha256 of ``kernels.py`` (``path``, default this package's; the kernels' former
+    module, which the rule still hashes)."""
+    source = Path(Path(__file__).with_name("kernels.py") if path is None else path).resolve()
     return {
         "numba": importlib.metadata.version("numba"),
         "source": str(source),
@@ -64,11 +74,11 @@ def warm_up() -> dict[str, Any]:
     t0 = time.perf_counter()
     simulate_fast(np.zeros((0, NY)), np.zeros(0), np.zeros(0), np.zeros((0, len(PARAM_NAMES))), 1)
     # the warm-up kernel, with the argument types of loop.warmup_states, over no time
-    kernels._warm_generator(np.zeros(NY - 2), 1.0, 1.0, np.zeros(len(PARAM_NAMES)), 0.0, 1e-12, 1e-12, np.empty(NY - 2))
+    dop853._warm_generator(np.zeros(NY - 2), 1.0, 1.0, np.zeros(len(PARAM_NAMES)), 0.0, 1e-12, 1e-12, np.empty(NY - 2))
     # the CPG measurement of loop.cpg_constants_fast, with its argument types, over no time
     p = np.ones(len(PARAM_NAMES))
-    kernels._cpg_crossings(np.zeros(4), p, 0.0, 0.0, 0.0, 1e-11, 1e-12, np.empty(0), np.empty((0, 4)))
-    kernels._cpg_zeta(np.zeros(4), np.zeros(1), p, 1e-11, 1e-12, np.empty(1))
+    dop853._cpg_crossings(np.zeros(4), p, 0.0, 0.0, 0.0, 1e-11, 1e-12, np.empty(0), np.empty((0, 4)))
+    dop853._cpg_zeta(np.zeros(4), np.zeros(1), p, 1e-11, 1e-12, np.empty(1))
     # the map's kernels (reset, persist), through their entry point (one signature each),
     # on an empty batch
     for impact in (_UNIT_IMPACT, dataclasses.replace(_UNIT_IMPACT, racket_flight="persist", flight_stiffness=1.0)):
@@ -90,12 +100,12 @@ def warm_up() -> dict[str, Any]:
     exact.cpg_measure(np.zeros(exact.NZ), p, 0.0, 0.0, np.empty(0), np.empty((0, 4)), 1, np.empty(1))
     exact.cpg_sample(np.zeros(exact.NZ), p, np.empty(0), np.empty(0))
     compiled = (
-        kernels._run_batch,
-        kernels._warm_generator,
-        kernels._cpg_crossings,
-        kernels._cpg_zeta,
-        kernels._map_batch,
-        kernels._persist_map_batch,
+        dop853._run_batch,
+        dop853._warm_generator,
+        dop853._cpg_crossings,
+        dop853._cpg_zeta,
+        map_kernels._map_batch,
+        map_kernels._persist_map_batch,
         exact.run_batch,
         exact.build_groups,
         exact.warm_generator,

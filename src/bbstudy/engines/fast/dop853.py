@@ -1,0 +1,680 @@
+"""The Matsuoka loop on a compiled DOP853 (engine ``fast``): the loop's right-hand sides,
+scipy's DOP853 (its tableau, error norm, step control, dense output, brentq on events),
+and the kernels of a batch of runs, of the warm-up and of the CPG's measurement. The
+parameter row and the laws shared with the exact engine: :mod:`.loop_law`.
+
+Every kernel has ``error_model="numpy"``: a float division by zero gives ``inf``/NaN, as
+in scipy and numpy, which the step control then rejects (the run fails with reason
+``solver``), instead of a ``ZeroDivisionError`` that escapes the ``prange`` loop as a
+``SystemError`` (``gravity = 1e308``).
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+from scipy.integrate._ivp import dop853_coefficients as _dop
+
+from bbstudy.engines.fast.loop_law import (
+    ALW,
+    BETA,
+    CB,
+    CR,
+    FIX,
+    FLIGHT,
+    G_,
+    GAIN,
+    HP,
+    KAP,
+    KB,
+    KF,
+    KR,
+    LG,
+    MAX_FLIGHT,
+    MB,
+    MR,
+    MS,
+    NO_SEP,
+    OK,
+    R_,
+    SOLVER,
+    TC,
+    TR,
+    W_,
+    _contact_end_code,
+    _settled_bound,
+    _tau_law,
+)
+from bbstudy.engines.ode import MAX_CONTACT_FACTOR
+from bbstudy.model.matsuoka import N_STATES
+
+_NS = _dop.N_STAGES
+_B = np.ascontiguousarray(_dop.B)
+_E3 = np.ascontiguousarray(_dop.E3)
+_E5 = np.ascontiguousarray(_dop.E5)
+
+_EPS = float(np.finfo(float).eps)
+_NSE = _dop.N_STAGES_EXTENDED
+_AF = np.ascontiguousarray(_dop.A)  # 16 x 16, rows 13..15 are the dense-output stages
+_D = np.ascontiguousarray(_dop.D)  # 4 x 16
+_NF = _dop.INTERPOLATOR_POWER  # 7
+
+
+def _nonzero_columns(rows):
+    """Per row, the columns of its nonzero coefficients (ascending, padded with -1), and
+    their count: the kernels sum only those terms, in scipy's order. A zero coefficient
+    adds an exact zero to a finite sum, so skipping it changes no bit."""
+    rows = np.atleast_2d(rows)
+    idx = np.full(rows.shape, -1, dtype=np.int64)
+    cnt = np.zeros(rows.shape[0], dtype=np.int64)
+    for i, row in enumerate(rows):
+        nz = np.flatnonzero(row)
+        idx[i, : nz.size] = nz
+        cnt[i] = nz.size
+    return idx, cnt
+
+
+# stage s sums K[q] A[s, q] over q < s only (the tableau is strictly lower triangular)
+_A_IDX, _A_CNT = _nonzero_columns(np.tril(_AF, -1))
+(_B_IDX,), (_B_CNT,) = _nonzero_columns(_B)
+(_E5_IDX,), (_E5_CNT,) = _nonzero_columns(_E5)
+(_E3_IDX,), (_E3_CNT,) = _nonzero_columns(_E3)
+_D_IDX, _D_CNT = _nonzero_columns(_D)
+
+# phases (state layouts of the reference simulator)
+FLIGHT_PHASE, CONTACT_PHASE, WARMUP_PHASE = 0, 1, 2  # warm-up: the generator alone, ball at rest
+CPG_PHASE = 3  # the CPG's four neurons alone (bbstudy.model.matsuoka.cpg_alone), for its constants
+# events: contact start (flight, down), apex (flight, down), separation (contact, up),
+# zeta = max(u1, 0) - max(u2, 0) crossing zero upwards (CPG phase)
+EV_CONTACT, EV_APEX, EV_SEPARATION, EV_ZETA_UP = 0, 1, 2, 3
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _cpg(s, o, c, tau, v_b, P, out, q):
+    """CPG derivatives (bbstudy.model.matsuoka.cpg_rhs) of s[o:o+4] into out[q:q+4]; returns zeta."""
+    u1, u2, v1, v2 = s[o], s[o + 1], s[o + 2], s[o + 3]
+    s1 = P[KAP] * v_b / np.sqrt(2.0 * P[G_] * P[HP])
+    y1 = max(0.0, u1)
+    y2 = max(0.0, u2)
+    taup = P[TR] * tau
+    out[q] = (c - u1 - P[BETA] * v1 - P[W_] * y2 + s1) / tau
+    out[q + 1] = (c - u2 - P[BETA] * v2 - P[W_] * y1 - s1) / tau
+    out[q + 2] = (-v1 + y1) / taup
+    out[q + 3] = (-v2 + y2) / taup
+    return y1 - y2
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _gen(s, o, c, tau, v_b, P, out, q):
+    """Generator derivatives (bbstudy.model.matsuoka.generator_rhs) of s = y[o:o+8] into out[q:q+8]."""
+    zeta = _cpg(s, o, c, tau, v_b, P, out, q)
+    x_u, v_u, e, ed = s[o + 4], s[o + 5], s[o + 6], s[o + 7]
+    out[q + 4] = v_u
+    a_u = (P[KF] * (P[GAIN] * zeta - x_u) - P[CR] * v_u) / P[MR]
+    out[q + 5] = a_u
+    k = P[KR] if P[ALW] > 0.5 else P[KF]
+    out[q + 6] = ed
+    out[q + 7] = (-k * e - P[CR] * ed) / P[MR]
+    return a_u
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _rhs(y, phase, c, tau, P, out):
+    """The reference's right-hand sides: flight (x_b, v_b, s), contact (x_b, x_r, v_b, v_r, s)
+    and the warm-up (s alone, with the ball's velocity 0: MatsuokaRacket.warmup_states)."""
+    if phase == FLIGHT_PHASE:
+        out[0] = y[1]
+        out[1] = -P[G_]
+        _gen(y, 2, c, tau, y[1], P, out, 2)
+    elif phase == WARMUP_PHASE:
+        _gen(y, 0, c, tau, 0.0, P, out, 0)
+    elif phase == CPG_PHASE:
+        _cpg(y, 0, c, tau, 0.0, P, out, 0)
+    else:
+        x_b, x_r, v_b, v_r = y[0], y[1], y[2], y[3]
+        a_u = _gen(y, 4, c, tau, v_b, P, out, 4)
+        x_u, v_u = y[8], y[9]
+        F = P[KB] * (x_b - x_r - P[R_]) + P[CB] * (v_b - v_r)
+        out[0] = v_b
+        out[1] = v_r
+        out[2] = -P[G_] - F / P[MB]
+        out[3] = a_u + (P[KR] * (x_u - x_r) + P[CR] * (v_u - v_r) + F) / P[MR]
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _event(kind, y, P):
+    if kind == EV_APEX:
+        return y[1]
+    if kind == EV_CONTACT:
+        return y[0] - P[R_] - (y[6] + y[8])
+    if kind == EV_ZETA_UP:
+        return max(y[0], 0.0) - max(y[1], 0.0)
+    return y[0] - y[1] - P[R_]
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _rms(x, n):
+    acc = 0.0
+    for j in range(n):
+        acc += x[j] * x[j]
+    return np.sqrt(acc) / np.sqrt(n)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _initial_step(y0, f0, n, phase, c, tau, P, interval, rtol, atol, tmp, f1):
+    """scipy.integrate._ivp.common.select_initial_step (order 7, no max step)."""
+    sc = np.empty(n)
+    for j in range(n):
+        sc[j] = atol + abs(y0[j]) * rtol
+        tmp[j] = y0[j] / sc[j]
+    d0 = _rms(tmp, n)
+    for j in range(n):
+        tmp[j] = f0[j] / sc[j]
+    d1 = _rms(tmp, n)
+    if d0 < 1e-5 or d1 < 1e-5:  # noqa: SIM108  # numba kernel: kept statement for statement with scipy's
+        h0 = 1e-6
+    else:
+        h0 = 0.01 * d0 / d1
+    h0 = min(h0, interval)
+    for j in range(n):
+        tmp[j] = y0[j] + h0 * f0[j]
+    _rhs(tmp, phase, c, tau, P, f1)
+    for j in range(n):
+        tmp[j] = (f1[j] - f0[j]) / sc[j]
+    d2 = _rms(tmp, n) / h0
+    if d1 <= 1e-15 and d2 <= 1e-15:  # noqa: SIM108  # numba kernel: kept statement for statement with scipy's
+        h1 = max(1e-6, h0 * 1e-3)
+    else:
+        h1 = (0.01 / max(d1, d2)) ** (1.0 / 8.0)
+    return min(100.0 * h0, h1, interval)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _weighted_sum(K, idx, cnt, coef, n, out):
+    """out[j] = sum over the ``cnt`` rows q in ``idx`` of K[q, j] coef[q], q ascending: for
+    every j the sum scipy's dot over all rows forms, term by term, without its zero terms
+    (the loop over j innermost runs along K's rows)."""
+    for j in range(n):
+        out[j] = 0.0
+    for i in range(cnt):
+        q = idx[i]
+        a = coef[q]
+        for j in range(n):
+            out[j] += K[q, j] * a
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _stage_sum(K, s, n, out):
+    """out[j] = sum over q < s of K[q, j] A[s, q] (stage ``s``'s increment over h)."""
+    _weighted_sum(K, _A_IDX[s], _A_CNT[s], _AF[s], n, out)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _rk_step(y, f, h, n, phase, c, tau, P, K, ynew, fnew, tmp):
+    """scipy's rk_step with the DOP853 tableau; K rows 0..12 are the stages."""
+    for j in range(n):
+        K[0, j] = f[j]
+    for s in range(1, _NS):
+        _stage_sum(K, s, n, tmp)
+        for j in range(n):
+            tmp[j] = y[j] + tmp[j] * h
+        _rhs(tmp, phase, c, tau, P, K[s])
+    _weighted_sum(K, _B_IDX, _B_CNT, _B, n, ynew)
+    for j in range(n):
+        ynew[j] = y[j] + h * ynew[j]
+    _rhs(ynew, phase, c, tau, P, fnew)
+    for j in range(n):
+        K[_NS, j] = fnew[j]
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _err_norm(y, ynew, K, h, n, rtol, atol, a5, a3):
+    """scipy's DOP853 error norm; ``a5``, ``a3``: work arrays of length ``n``."""
+    _weighted_sum(K, _E5_IDX, _E5_CNT, _E5, n, a5)
+    _weighted_sum(K, _E3_IDX, _E3_CNT, _E3, n, a3)
+    e5 = 0.0
+    e3 = 0.0
+    for j in range(n):
+        sc = atol + max(abs(y[j]), abs(ynew[j])) * rtol
+        x5 = a5[j] / sc
+        x3 = a3[j] / sc
+        e5 += x5 * x5
+        e3 += x3 * x3
+    if e5 == 0.0 and e3 == 0.0:
+        return 0.0
+    return abs(h) * e5 / np.sqrt((e5 + 0.01 * e3) * n)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _dense(t_old, h, y_old, y, f, n, phase, c, tau, P, K, F, tmp):
+    """DOP853 dense output coefficients F (scipy's _dense_output_impl)."""
+    for s in range(_NS + 1, _NSE):
+        _stage_sum(K, s, n, tmp)
+        for j in range(n):
+            tmp[j] = y_old[j] + tmp[j] * h
+        _rhs(tmp, phase, c, tau, P, K[s])
+    for j in range(n):
+        dy = y[j] - y_old[j]
+        F[0, j] = dy
+        F[1, j] = h * K[0, j] - dy
+        F[2, j] = 2.0 * dy - h * (f[j] + K[0, j])
+    for r in range(_NF - 3):
+        _weighted_sum(K, _D_IDX[r], _D_CNT[r], _D[r], n, tmp)
+        for j in range(n):
+            F[3 + r, j] = h * tmp[j]
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _interp(t, t_old, h, y_old, F, n, out):
+    x = (t - t_old) / h
+    for j in range(n):
+        out[j] = 0.0
+    for i in range(_NF):
+        row = _NF - 1 - i
+        for j in range(n):
+            out[j] += F[row, j]
+            if i % 2 == 0:
+                out[j] *= x
+            else:
+                out[j] *= 1.0 - x
+    for j in range(n):
+        out[j] += y_old[j]
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _brentq(kind, xa, xb, t_old, h, y_old, F, n, P, tmp):
+    """scipy's brentq (xtol = rtol = 4 eps, 100 iterations) on event(sol(t))."""
+    xtol = 4.0 * _EPS
+    rtol = 4.0 * _EPS
+    xpre, xcur = xa, xb
+    xblk, fblk, spre, scur = 0.0, 0.0, 0.0, 0.0
+    _interp(xpre, t_old, h, y_old, F, n, tmp)
+    fpre = _event(kind, tmp, P)
+    _interp(xcur, t_old, h, y_old, F, n, tmp)
+    fcur = _event(kind, tmp, P)
+    if fpre == 0.0:
+        return xpre
+    if fcur == 0.0:
+        return xcur
+    for _ in range(100):
+        if fpre != 0.0 and fcur != 0.0 and (np.signbit(fpre) != np.signbit(fcur)):
+            xblk = xpre
+            fblk = fpre
+            spre = xcur - xpre
+            scur = spre
+        if abs(fblk) < abs(fcur):
+            xpre = xcur
+            xcur = xblk
+            xblk = xpre
+            fpre = fcur
+            fcur = fblk
+            fblk = fpre
+        delta = (xtol + rtol * abs(xcur)) / 2.0
+        sbis = (xblk - xcur) / 2.0
+        if fcur == 0.0 or abs(sbis) < delta:
+            return xcur
+        if abs(spre) > delta and abs(fcur) < abs(fpre):
+            if xpre == xblk:
+                stry = -fcur * (xcur - xpre) / (fcur - fpre)
+            else:
+                dpre = (fpre - fcur) / (xpre - xcur)
+                dblk = (fblk - fcur) / (xblk - xcur)
+                stry = -fcur * (fblk * dblk - fpre * dpre) / (dblk * dpre * (fblk - fpre))
+            if 2.0 * abs(stry) < min(abs(spre), 3.0 * abs(sbis) - delta):
+                spre = scur
+                scur = stry
+            else:
+                spre = sbis
+                scur = sbis
+        else:
+            spre = sbis
+            scur = sbis
+        xpre = xcur
+        fpre = fcur
+        if abs(scur) > delta:
+            xcur += scur
+        else:
+            xcur += delta if sbis > 0 else -delta
+        _interp(xcur, t_old, h, y_old, F, n, tmp)
+        fcur = _event(kind, tmp, P)
+    return xcur
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _segment(t0, y0, n, phase, c, tau, P, t_bound, ev0, ev1, rtol, atol, yout):
+    """One solve_ivp(DOP853) call of the reference with up to two terminal events.
+
+    ``ev0``/``ev1``: event kinds in the reference's order (-1 = none). Returns
+    ``(code, t_end, kind)``: code 0 = terminal event ``kind`` at ``t_end`` (state
+    interpolated, as scipy does), 1 = reached ``t_bound`` (state of the last step),
+    2 = step size too small / non-finite, or more than ``P[MS]`` accepted steps (the
+    reference's :class:`bbstudy.model.integration.BoundedDOP853`).
+    """
+    y = np.empty(n)
+    for j in range(n):
+        y[j] = y0[j]
+    f = np.empty(n)
+    ynew = np.empty(n)
+    fnew = np.empty(n)
+    tmp = np.empty(n)
+    f1 = np.empty(n)
+    y_old = np.empty(n)
+    a5 = np.empty(n)
+    a3 = np.empty(n)
+    K = np.empty((_NSE, n))
+    F = np.empty((_NF, n))
+    _rhs(y, phase, c, tau, P, f)
+    t = t0
+    h_abs = _initial_step(y, f, n, phase, c, tau, P, abs(t_bound - t0), rtol, atol, tmp, f1)
+    dir0 = 1.0 if ev0 >= EV_SEPARATION else -1.0  # separation and zeta cross upwards, the others down
+    dir1 = -1.0
+    g0 = _event(ev0, y, P) if ev0 >= 0 else 0.0
+    g1 = _event(ev1, y, P) if ev1 >= 0 else 0.0
+    steps = 0
+    while True:
+        if steps >= P[MS]:
+            return 2, t, -1
+        steps += 1
+        min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
+        h_abs = max(h_abs, min_step)
+        rejected = False
+        while True:
+            if h_abs < min_step:
+                return 2, t, -1
+            h = h_abs
+            t_new = t + h
+            if t_new - t_bound > 0:
+                t_new = t_bound
+            h = t_new - t
+            h_abs = abs(h)
+            _rk_step(y, f, h, n, phase, c, tau, P, K, ynew, fnew, tmp)
+            err = _err_norm(y, ynew, K, h, n, rtol, atol, a5, a3)
+            if not np.isfinite(err):
+                return 2, t, -1
+            if err < 1.0:
+                if err == 0.0:  # noqa: SIM108  # numba kernel: kept statement for statement with scipy's
+                    factor = 10.0
+                else:
+                    factor = min(10.0, 0.9 * err ** (-1.0 / 8.0))
+                if rejected:
+                    factor = min(1.0, factor)
+                h_abs *= factor
+                break
+            h_abs *= max(0.2, 0.9 * err ** (-1.0 / 8.0))
+            rejected = True
+        t_old = t
+        for j in range(n):
+            y_old[j] = y[j]
+            y[j] = ynew[j]
+            f[j] = fnew[j]
+        t = t_new
+        finished = t - t_bound >= 0
+        # events (scipy's find_active_events, then the earliest terminal root)
+        a0 = False
+        a1 = False
+        if ev0 >= 0:
+            n0 = _event(ev0, y, P)
+            a0 = ((g0 <= 0 and n0 >= 0) and dir0 > 0) or ((g0 >= 0 and n0 <= 0) and dir0 < 0)
+            g0n = n0
+        if ev1 >= 0:
+            n1 = _event(ev1, y, P)
+            a1 = (g1 >= 0 and n1 <= 0) and dir1 < 0
+            g1n = n1
+        if a0 or a1:
+            _dense(t_old, h, y_old, y, f, n, phase, c, tau, P, K, F, tmp)
+            r0 = np.inf
+            r1 = np.inf
+            if a0:
+                r0 = _brentq(ev0, t_old, t, t_old, h, y_old, F, n, P, tmp)
+            if a1:
+                r1 = _brentq(ev1, t_old, t, t_old, h, y_old, F, n, P, tmp)
+            if r0 <= r1:
+                root, kind = r0, ev0
+            else:
+                root, kind = r1, ev1
+            _interp(root, t_old, h, y_old, F, n, yout)
+            return 0, root, kind
+        if ev0 >= 0:
+            g0 = g0n
+        if ev1 >= 0:
+            g1 = g1n
+        if finished:
+            for j in range(n):
+                yout[j] = y[j]
+            return 1, t, -1
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _run_one(
+    y0,
+    c0,
+    tau0,
+    P,
+    n_bounces,
+    t0,
+    rtol,
+    atol,
+    start_at_apex,
+    deadline,
+    settle,
+    apex,
+    status,
+    tonic,
+    taus,
+    t_end,
+    t_apex,
+    apex_state,
+    stop,
+):
+    """One run, step for step the reference (simulate_continuous + MatsuokaRacket).
+
+    ``start_at_apex``: ``y0, c0, tau0`` are a run's state at an apex after the laws, at
+    time ``t0``, and ``deadline`` (NaN: ``t0 + MAX_FLIGHT``) that flight's end; the run then
+    goes on exactly as the run it was recorded from (the flight restarts its integration
+    at every apex), row 0 being the rest of that flight and its contact.
+    ``settle``: (tolerance [m], judged, window, ratio); tolerance > 0 stops the run at the
+    first apex whose :func:`_settled_bound` holds, with ``stop`` = (that apex's bounce,
+    the bound); later apexes stay NaN.
+    """
+    yf = np.empty(10)
+    yc = np.empty(12)
+    out = np.empty(12)
+    c, tau = c0, tau0
+    t = t0
+    x_b, v_b = y0[0], y0[1]
+    s = np.empty(8)
+    for j in range(8):
+        s[j] = y0[2 + j]
+    x_r = s[4] + s[6]
+    v_r = s[5] + s[7]
+    first = True
+    for k in range(n_bounces):
+        # ---- end of contact k: MatsuokaRacket.on_contact_end (at an apex start the state
+        # is already the flight's; (a + b) - a would move its last bits)
+        if k > 0 or not start_at_apex:
+            s[6] = x_r - s[4]
+            s[7] = v_r - s[5]
+        tonic[k] = c
+        taus[k] = tau
+        t_end[k] = t
+        code = _contact_end_code(s, 0, c, tau, v_b, P, first, start_at_apex, k)
+        first = False
+        if code != OK:
+            for q in range(k, n_bounces):
+                status[q] = code
+            return
+        # ---- flight: to the apex (laws there), then to the contact start
+        t_stop = t + MAX_FLIGHT
+        if start_at_apex and k == 0 and np.isfinite(deadline):
+            t_stop = deadline
+        yf[0] = x_b
+        yf[1] = v_b
+        for j in range(8):
+            yf[2 + j] = s[j]
+        ev1 = -1 if (start_at_apex and k == 0) else EV_APEX
+        touched = False
+        while not touched:
+            res, t_hit, kind = _segment(t, yf, 10, FLIGHT_PHASE, c, tau, P, t_stop, EV_CONTACT, ev1, rtol, atol, out)
+            if res != 0:
+                for q in range(k, n_bounces):
+                    status[q] = SOLVER if res == 2 else FLIGHT
+                return
+            for j in range(10):
+                yf[j] = out[j]
+            t = t_hit
+            if kind == EV_CONTACT:
+                touched = True
+            else:
+                apex[k] = yf[0]
+                t_apex[k] = t
+                c = c + P[LG] * (P[HP] - yf[0])
+                tau = _tau_law(tau, yf[0], P)
+                for j in range(10):
+                    apex_state[k, j] = yf[j]
+                apex_state[k, 10] = c
+                apex_state[k, 11] = tau
+                ev1 = -1
+                if settle[0] > 0.0:
+                    bound = _settled_bound(
+                        apex, apex_state, k, n_bounces, P[HP], settle[0], int(settle[1]), int(settle[2]), settle[3]
+                    )
+                    if bound >= 0.0:
+                        stop[0] = k
+                        stop[1] = bound
+                        return
+        x_b, v_b = yf[0], yf[1]
+        for j in range(8):
+            s[j] = yf[2 + j]
+        x_r = s[4] + s[6]
+        v_r = s[5] + s[7]
+        # ---- contact: absolute x_r about the reference
+        yc[0], yc[1], yc[2], yc[3] = x_b, x_r, v_b, v_r
+        for j in range(8):
+            yc[4 + j] = s[j]
+        if P[FIX] > 0.5:
+            res, t_hit, kind = _segment(t, yc, 12, CONTACT_PHASE, c, tau, P, t + P[TC], -1, -1, rtol, atol, out)
+            ok = res == 1
+        else:
+            res, t_hit, kind = _segment(
+                t, yc, 12, CONTACT_PHASE, c, tau, P, t + MAX_CONTACT_FACTOR * P[TC], EV_SEPARATION, -1, rtol, atol, out
+            )
+            ok = res == 0
+        if not ok:
+            for q in range(k, n_bounces):
+                status[q] = SOLVER if res == 2 else NO_SEP
+            return
+        t = t_hit
+        x_b, x_r, v_b, v_r = out[0], out[1], out[2], out[3]
+        for j in range(8):
+            s[j] = out[4 + j]
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _warm_generator(s0, c, tau, P, duration, rtol, atol, out):
+    """The reference's warm-up (MatsuokaRacket.warmup_states): one DOP853 solve of the
+    generator alone from ``s0`` over ``duration`` [s]; NaN states when it fails."""
+    res, _t_end, _kind = _segment(0.0, s0, N_STATES, WARMUP_PHASE, c, tau, P, duration, -1, -1, rtol, atol, out)
+    if res != 1:
+        for j in range(N_STATES):
+            out[j] = np.nan
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _cpg_crossings(s0, P, t_settle, t_end, skip, rtol, atol, crossings, states):
+    """Upward zero crossings of zeta of the CPG alone (tau = c = 1) in ``(t_settle, t_end]``:
+    DOP853 from ``s0`` at t = 0, then from each crossing (brentq on the dense output)
+    ``skip`` without events (no crossing found twice) and on to the next. Fills
+    ``crossings`` and the states there ``states``; returns their number, -1 on failure."""
+    y = np.empty(4)
+    out = np.empty(4)
+    res, t, _ = _segment(0.0, s0, 4, CPG_PHASE, 1.0, 1.0, P, t_settle, -1, -1, rtol, atol, out)
+    if res != 1:
+        return -1
+    for j in range(4):
+        y[j] = out[j]
+    k = 0
+    while k < crossings.size:
+        res, t_hit, _ = _segment(t, y, 4, CPG_PHASE, 1.0, 1.0, P, t_end, EV_ZETA_UP, -1, rtol, atol, out)
+        if res == 2:
+            return -1
+        if res == 1:
+            return k
+        crossings[k] = t_hit
+        for j in range(4):
+            states[k, j] = out[j]
+            y[j] = out[j]
+        k += 1
+        res, t, _ = _segment(t_hit, y, 4, CPG_PHASE, 1.0, 1.0, P, min(t_hit + skip, t_end), -1, -1, rtol, atol, out)
+        if res != 1:
+            return -1
+        for j in range(4):
+            y[j] = out[j]
+        if t >= t_end:
+            return k
+    return k
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _cpg_zeta(s0, ts, P, rtol, atol, zs):
+    """zeta of the CPG alone (tau = c = 1) at the times ``ts`` from ``s0`` at ``ts[0]``:
+    one DOP853 segment to each next time (steps far below the tolerances' size)."""
+    y = np.empty(4)
+    out = np.empty(4)
+    for j in range(4):
+        y[j] = s0[j]
+    zs[0] = max(y[0], 0.0) - max(y[1], 0.0)
+    for i in range(1, ts.size):
+        res, _t, _ = _segment(ts[i - 1], y, 4, CPG_PHASE, 1.0, 1.0, P, ts[i], -1, -1, rtol, atol, out)
+        if res != 1:
+            zs[i] = np.nan
+            return
+        for j in range(4):
+            y[j] = out[j]
+        zs[i] = max(y[0], 0.0) - max(y[1], 0.0)
+
+
+@nb.njit(cache=True, parallel=True, error_model="numpy")
+def _run_batch(
+    Y0,
+    C0,
+    T0,
+    P,
+    n_bounces,
+    t0,
+    rtol,
+    atol,
+    start_at_apex,
+    deadline,
+    settle,
+    apex,
+    status,
+    tonic,
+    taus,
+    t_end,
+    t_apex,
+    apex_state,
+    stop,
+):
+    N = Y0.shape[0]
+    for i in nb.prange(N):
+        _run_one(
+            Y0[i],
+            C0[i],
+            T0[i],
+            P[i],
+            n_bounces,
+            t0[i],
+            rtol,
+            atol,
+            start_at_apex,
+            deadline[i],
+            settle,
+            apex[i],
+            status[i],
+            tonic[i],
+            taus[i],
+            t_end[i],
+            t_apex[i],
+            apex_state[i],
+            stop[i],
+        )

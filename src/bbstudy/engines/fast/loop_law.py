@@ -1,0 +1,143 @@
+"""The Matsuoka loop's parameter row, and what every engine of the loop decides alike,
+whatever integrates it: the period law at an apex (:func:`_tau_law`), the status at an
+end of contact (:func:`_contact_end_code`) and the certified settling bound
+(:func:`_settled_bound`). The compiled DOP853 (:mod:`.dop853`) and the exact engine
+(:mod:`.exact`) call these kernels.
+
+The reference's step limit (:data:`bbstudy.model.integration.MAX_STEPS`) comes in the
+parameter row (``max_steps``), at run time, as the reference reads it at each call. Every
+kernel has ``error_model="numpy"``, as in :mod:`.dop853`.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from bbstudy.model import status as st
+from bbstudy.model.matsuoka import N_STATES
+
+#: full state: ball (x_b, v_b) then the generator's 8 states
+NY = 2 + N_STATES
+
+# parameter vector layout (one row per run)
+PARAM_NAMES = (
+    "g",
+    "r",
+    "m_b",
+    "k_b",
+    "c_b",
+    "m_r",
+    "k_r",
+    "c_r",
+    "T_c",
+    "tau_ratio",
+    "beta",
+    "w",
+    "period_ratio",
+    "G",
+    "K_filter",
+    "schedule_always",
+    "law_gain",
+    "period_law",
+    "period_filter",
+    "rate_limit",
+    "coupling_gain",
+    "target",
+    "contact_fixed",
+    "max_steps",  # bbstudy.model.integration.MAX_STEPS: a run-time value, so the cache never holds a stale one
+    "contact_defined",  # 1.0 when bbstudy.model.contact.contact_defined, else the run fails (diverged)
+)
+_P = {n: i for i, n in enumerate(PARAM_NAMES)}
+(G_, R_, MB, KB, CB, MR, KR, CR, TC, TR, BETA, W_, PR, GAIN, KF, ALW, LG, PL, PF, RL, KAP, HP, FIX, MS, CD) = range(
+    len(PARAM_NAMES)
+)
+_LAW_CODES = {"fixed": 0, "filtered": 1, "naive": 2}
+
+OK, NOT_RISING, DIVERGED, FLIGHT, NO_SEP, SOLVER = (
+    st.OK,
+    st.NOT_RISING,
+    st.DIVERGED,
+    st.FLIGHT,
+    st.NO_SEPARATION,
+    st.SOLVER,
+)
+MAX_FLIGHT = 4.0  # [s] the reference's t_stop without a planned flight: 3 * 1 + 1
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _tau_law(tau, apex, P):
+    law = int(P[PL])
+    if law == 0:
+        return tau
+    rise = apex - P[R_]
+    rise = max(rise, 0.0)
+    goal = (2.0 * np.sqrt(2.0 * rise / P[G_]) + P[TC]) / P[PR]
+    if law == 2:
+        return goal
+    stp = P[PF] * (goal - tau)
+    lim = P[RL] * tau
+    if stp > lim:
+        stp = lim
+    elif stp < -lim:
+        stp = -lim
+    return tau + stp
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _settled_bound(apex, apex_state, k, n_bounces, target, tol, judged, window, ratio):
+    """Whether every apex after apex ``k`` stays within ``tol`` of ``target``, if the
+    apex-to-apex map keeps contracting as over the last ``2 window`` apexes.
+
+    With d_i = max_j |z_i - z_(i-1)| over the state at each apex (ball, generator, c,
+    tau), M the largest d of the last ``window`` apexes and M' of the ``window`` before:
+    if r = M / M' <= ``ratio`` and each later block of ``window`` apexes contracts by r
+    too, every later apex lies within e + window M r / (1 - r) of apex k, e = |h_k - h_p|.
+    Returns that bound when it is at most ``tol`` and the judged apexes so far are all
+    within ``tol``; else -1. NaN anywhere (a flight without an apex) gives -1.
+    """
+    if k < 2 * window:
+        return -1.0
+    big = 0.0
+    prev = 0.0
+    for i in range(k - 2 * window + 1, k + 1):
+        d = 0.0
+        for j in range(apex_state.shape[1]):
+            dj = abs(apex_state[i, j] - apex_state[i - 1, j])
+            if not np.isfinite(dj):
+                return -1.0
+            d = max(d, dj)
+        if i > k - window:
+            big = max(big, d)
+        else:
+            prev = max(prev, d)
+    if not prev > 0.0:
+        return -1.0
+    r = big / prev
+    if not r <= ratio:
+        return -1.0
+    for i in range(max(n_bounces - judged, 0), k + 1):
+        if not abs(apex[i] - target) <= tol:
+            return -1.0
+    bound = abs(apex[k] - target) + window * big * r / (1.0 - r)
+    return bound if bound <= tol else -1.0
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _contact_end_code(s, o, c, tau, v_b, P, first, start_at_apex, k):
+    """The status at the end of contact ``k`` (MatsuokaRacket.on_contact_end), the
+    generator's 8 states at ``s[o:o+8]``; every engine of the loop asks this."""
+    finite_s = True
+    for j in range(8):
+        if not np.isfinite(s[o + j]):
+            finite_s = False
+    finite = finite_s and np.isfinite(c) and np.isfinite(tau)
+    if first and not start_at_apex and not finite_s:
+        return SOLVER  # the release state is the warm-up's: its integration failed
+    if (k > 0 or not start_at_apex) and (not finite or c <= 0.0 or tau <= 0.0):
+        return DIVERGED  # checked at an end of contact: not at an apex start (see above)
+    if (not first) and v_b <= 0.0:
+        return NOT_RISING
+    if P[CD] < 0.5:
+        return DIVERGED  # the contact dynamics overflow: the reference fails it here too
+    return OK
