@@ -148,9 +148,9 @@ def test_missing_config_is_one_line_and_exit_2(installed, empty):
 ONE_KERNEL = """
 import json
 import numpy as np
-from bbstudy.engines.fast import CACHE_DIR, PARAM_NAMES, kernels
-kernels._cpg_zeta(np.zeros(4), np.zeros(1), np.ones(len(PARAM_NAMES)), 1e-11, 1e-12, np.empty(1))
-stats = kernels._cpg_zeta.stats
+from bbstudy.engines.fast import CACHE_DIR, PARAM_NAMES, dop853
+dop853._cpg_zeta(np.zeros(4), np.zeros(1), np.ones(len(PARAM_NAMES)), 1e-11, 1e-12, np.empty(1))
+stats = dop853._cpg_zeta.stats
 print(json.dumps({"cache_dir": str(CACHE_DIR), "hits": sum(stats.cache_hits.values()),
                   "misses": sum(stats.cache_misses.values())}))
 """
@@ -162,7 +162,7 @@ def test_numba_caches_in_the_user_cache_folder(installed, empty):
     work, cache, env = empty
     before = numba_files(ROOT / "src")
     info = json.loads(run([str(installed / "python"), "-c", ONE_KERNEL], cwd=work, env=env).stdout)
-    assert Path(info["cache_dir"]) == cache / "bbstudy" / "numba"
+    assert Path(info["cache_dir"]).parent == cache / "bbstudy" / "numba"  # its fingerprint's folder there
     assert (info["hits"], info["misses"]) == (0, 1)  # compiled
     assert numba_files(cache / "bbstudy" / "numba")
     assert not numba_files(installed.parent)  # nothing beside the installed package

@@ -2,23 +2,34 @@
 
 Jobs that start together on an empty cache would each compile the same kernels (tens of
 seconds each); after :func:`warm_up` they all load the cached machine code. Every call of
-the kernels goes through :func:`bbstudy.engines.fast.simulate_fast` or
-:func:`bbstudy.engines.fast.simulate_map_compiled`, which hand them one argument signature
-each, so compiling them for an empty batch compiles what every run uses.
+the kernels goes through :func:`bbstudy.engines.fast.simulate_fast`,
+:func:`bbstudy.engines.fast.simulate_map_compiled` or the exact engine's entry points,
+which hand them one argument signature each, so compiling them for an empty batch
+compiles what every run uses.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import hashlib
+import importlib.metadata
 import time
 from pathlib import Path
 from typing import Any
 
-import numba
 import numpy as np
 
-from bbstudy.engines.fast import CACHE_DIR, NY, PARAM_NAMES, kernels, simulate_fast, simulate_map_compiled
+from bbstudy.engines.fast import (
+    CACHE_DIR,
+    NY,
+    PARAM_NAMES,
+    dop853,
+    exact,
+    map_kernels,
+    simulate_fast,
+    simulate_map_compiled,
+)
+from bbstudy.io.kernel_sources import kernel_fingerprint
 from bbstudy.model.parameters import ControlParameters, ImpactParameters
 
 __all__ = ["kernels_fingerprint", "warm_up"]
@@ -27,38 +38,47 @@ __all__ = ["kernels_fingerprint", "warm_up"]
 _UNIT_IMPACT = ImpactParameters(*([1.0] * 9))
 
 
-def kernels_fingerprint(path: str | Path | None = None) -> dict[str, str]:
-    """What numba's cache of the kernels depends on: numba's version and the kernels'
-    source file (path and sha256); ``path`` default this package's ``kernels.py``."""
-    source = Path(kernels.__file__ if path is None else path).resolve()
+def kernels_fingerprint(path: str | Path | None = None) -> dict[str, Any]:
+    """What numba's cache of the kernels depends on: ``fingerprint``, every module the
+    kernels read and the versions of the packages they import
+    (:func:`bbstudy.io.kernel_sources.kernel_fingerprint`, which names the cache folder);
+    and, as the Snakefile reads them for the warm-up rule, numba's version and the path
+    and sha256 of ``kernels.py`` (``path``, default this package's; the kernels' former
+    module, which the rule still hashes)."""
+    source = Path(Path(__file__).with_name("kernels.py") if path is None else path).resolve()
     return {
-        "numba": numba.__version__,
+        "numba": importlib.metadata.version("numba"),
         "source": str(source),
         "sha256": hashlib.sha256(source.read_bytes()).hexdigest(),
+        "fingerprint": kernel_fingerprint(),
     }
 
 
 def warm_up() -> dict[str, Any]:
     """Compile (or load from the cache) every kernel for the signature of
-    :func:`~bbstudy.engines.fast.simulate_fast` and of
-    :func:`~bbstudy.engines.fast.simulate_map_compiled`, on empty batches, and the kernels of
-    :func:`~bbstudy.engines.fast.loop.warmup_states` and
-    :func:`~bbstudy.engines.fast.cpg_constants_fast` over no time (nothing runs).
+    :func:`~bbstudy.engines.fast.simulate_fast`, of
+    :func:`~bbstudy.engines.fast.simulate_map_compiled` and of
+    :func:`~bbstudy.engines.fast.exact.simulate_exact`, on empty batches, and the kernels
+    of :func:`~bbstudy.engines.fast.loop.warmup_states`,
+    :func:`~bbstudy.engines.fast.cpg_constants_fast` and
+    :func:`~bbstudy.engines.fast.exact.cpg_constants_exact` (either engine) over no time
+    (nothing runs).
 
     Returns
     -------
     info : dict
-        ``cache_dir``, the :func:`kernels_fingerprint`, the compiled ``signatures``,
+        ``cache_dir`` (numba's folder for this fingerprint), ``cache_base`` (the folder
+        it is in), the :func:`kernels_fingerprint`, the compiled ``signatures``,
         ``loaded`` (True when the cache already held them) and ``seconds``.
     """
     t0 = time.perf_counter()
     simulate_fast(np.zeros((0, NY)), np.zeros(0), np.zeros(0), np.zeros((0, len(PARAM_NAMES))), 1)
     # the warm-up kernel, with the argument types of loop.warmup_states, over no time
-    kernels._warm_generator(np.zeros(NY - 2), 1.0, 1.0, np.zeros(len(PARAM_NAMES)), 0.0, 1e-12, 1e-12, np.empty(NY - 2))
+    dop853._warm_generator(np.zeros(NY - 2), 1.0, 1.0, np.zeros(len(PARAM_NAMES)), 0.0, 1e-12, 1e-12, np.empty(NY - 2))
     # the CPG measurement of loop.cpg_constants_fast, with its argument types, over no time
     p = np.ones(len(PARAM_NAMES))
-    kernels._cpg_crossings(np.zeros(4), p, 0.0, 0.0, 0.0, 1e-11, 1e-12, np.empty(0), np.empty((0, 4)))
-    kernels._cpg_zeta(np.zeros(4), np.zeros(1), p, 1e-11, 1e-12, np.empty(1))
+    dop853._cpg_crossings(np.zeros(4), p, 0.0, 0.0, 0.0, 1e-11, 1e-12, np.empty(0), np.empty((0, 4)))
+    dop853._cpg_zeta(np.zeros(4), np.zeros(1), p, 1e-11, 1e-12, np.empty(1))
     # the map's kernels (reset, persist), through their entry point (one signature each),
     # on an empty batch
     for impact in (_UNIT_IMPACT, dataclasses.replace(_UNIT_IMPACT, racket_flight="persist", flight_stiffness=1.0)):
@@ -71,18 +91,32 @@ def warm_up() -> dict[str, Any]:
             impact,
             ControlParameters(gain=0.0, target_height=0.0),
         )
+    # the exact engine: its batch (an empty one builds no shared pieces: those too, for no
+    # parameter set), and its warm-up and CPG measurement with their callers' argument
+    # types, over no time
+    exact.simulate_exact(np.zeros((0, NY)), np.zeros(0), np.zeros(0), np.zeros((0, len(PARAM_NAMES))), 1)
+    exact.build_groups(np.zeros((0, len(PARAM_NAMES))), np.zeros(0), exact.THETA, *exact.new_pieces(1))
+    exact.warm_generator(np.zeros(NY - 2), 1.0, 1.0, p, 0.0, np.empty(NY - 2))
+    exact.cpg_measure(np.zeros(exact.NZ), p, 0.0, 0.0, np.empty(0), np.empty((0, 4)), 1, np.empty(1))
+    exact.cpg_sample(np.zeros(exact.NZ), p, np.empty(0), np.empty(0))
     compiled = (
-        kernels._run_batch,
-        kernels._warm_generator,
-        kernels._cpg_crossings,
-        kernels._cpg_zeta,
-        kernels._map_batch,
-        kernels._persist_map_batch,
+        dop853._run_batch,
+        dop853._warm_generator,
+        dop853._cpg_crossings,
+        dop853._cpg_zeta,
+        map_kernels._map_batch,
+        map_kernels._persist_map_batch,
+        exact.run_batch,
+        exact.build_groups,
+        exact.warm_generator,
+        exact.cpg_measure,
+        exact.cpg_sample,
     )
     hits = sum(sum(k.stats.cache_hits.values()) for k in compiled)
     misses = sum(sum(k.stats.cache_misses.values()) for k in compiled)
     return {
         "cache_dir": str(CACHE_DIR),
+        "cache_base": str(CACHE_DIR.parent),
         **kernels_fingerprint(),
         "signatures": [str(sig) for k in compiled for sig in k.signatures],
         "loaded": bool(hits) and not misses,
