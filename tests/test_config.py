@@ -207,6 +207,12 @@ BAD = [
         "sideways",
         "must be one of 'separation', 'fixed' (end of contact in the continuous simulator)",
     ),
+    (
+        "matsuoka.engine=scipy",
+        "matsuoka.engine",
+        "scipy",
+        "must be one of 'exact', 'fast' (engine of the loop's Monte Carlo stages: exact or the compiled DOP853)",
+    ),
     ("fig3.bounces=2.5", "fig3.bounces", 2.5, "must be an integer (bounces per run [-])"),
     ("fig3.bounces=0", "fig3.bounces", 0, "must be >= 1 (bounces per run [-])"),
     # stricter than Draft 2020-12, where 3.0 is an integer: code expects an int

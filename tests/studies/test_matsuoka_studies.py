@@ -336,3 +336,29 @@ def test_the_calibration_adopts_only_what_is_better_beyond_chance(counts, decisi
     from bbstudy.studies.calibration import calibration_decision
 
     assert calibration_decision(_decision_report(*counts)) == decision
+
+
+@pytest.mark.numba
+@pytest.mark.parametrize("engine", ["exact", "fast"])
+def test_the_monte_carlo_runs_on_the_configured_engine(engine, monkeypatch):
+    """``matsuoka.engine`` picks the engine of a batch and of its warm-up; both give the
+    nominal releases the same statuses and apexes within 1e-6 m (these runs are not
+    sensitive: the default ball at h_p = 0.5 m)."""
+    import bbstudy.engines.fast.loop as loop
+    from bbstudy.studies.calibration import batch_runs
+
+    cfg = load_config(overrides=[f"matsuoka.engine={engine}"])
+    mp, impact = params_from_config(cfg)
+    x0, v0 = np.array([0.5, 0.45, 0.55]), np.array([0.0, 0.2, -0.2])
+    warmed = []
+    warm = loop.warmup_states
+    monkeypatch.setattr(loop, "warmup_states", lambda *a: warmed.append(a[-1]) or warm(*a))
+    loop._warm.cache_clear()
+    runs, _ = batch_runs(cfg, [(mp, impact, x0, v0)], n_bounces=20)
+    assert warmed == [engine]
+    assert hasattr(runs, "stats") == (engine == "exact")  # the exact engine's work counters
+    other = load_config(overrides=[f"matsuoka.engine={'fast' if engine == 'exact' else 'exact'}"])
+    loop._warm.cache_clear()
+    ref, _ = batch_runs(other, [(mp, impact, x0, v0)], n_bounces=20)
+    np.testing.assert_array_equal(runs.status, ref.status)
+    np.testing.assert_allclose(runs.apex, ref.apex, rtol=0, atol=1e-6)
