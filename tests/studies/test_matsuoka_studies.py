@@ -344,7 +344,7 @@ def test_the_monte_carlo_runs_on_the_configured_engine(engine, monkeypatch):
     """``matsuoka.engine`` picks the engine of a batch and of its warm-up; both give the
     nominal releases the same statuses and apexes within 1e-6 m (these runs are not
     sensitive: the default ball at h_p = 0.5 m)."""
-    import bbstudy.engines.fast.loop as loop
+    from bbstudy.engines.fast import loop
     from bbstudy.studies.calibration import batch_runs
 
     cfg = load_config(overrides=[f"matsuoka.engine={engine}"])
