@@ -31,6 +31,7 @@ parser.add_argument("--threads", type=int, default=2)
 parser.add_argument("--masses", type=int, default=0, help="the first N grid masses only (0: all)")
 parser.add_argument("--sample", type=int, default=400, help="agreeing runs tested for sensitivity")
 parser.add_argument("--out", default="results/engine_equivalence")
+parser.add_argument("--explain", action="store_true", help="classify the saved differing runs the nudge misses")
 args = parser.parse_args()
 os.environ["NUMBA_NUM_THREADS"] = str(args.threads)
 
@@ -127,7 +128,114 @@ def sensitivity(cfg, rows, apex):
     return out, shift
 
 
+def explain(cfg, rows):
+    """For differing runs the nudge does not show sensitive: the verdict of the exact engine
+    with half its step, from the compiled DOP853's warm-up, and of the compiled DOP853 at
+    1e-13 and 3e-14 (each a column, the run's outcome)."""
+    from dataclasses import replace
+
+    from bbstudy.engines.fast import param_row, release_states, simulate_fast
+    from bbstudy.engines.fast.exact import simulate_exact
+    from bbstudy.model.matsuoka import matsuoka_impact, matsuoka_parameters
+
+    succ = cfg["success"]
+    n = int(succ["bounces"])
+    levels = {float(cfg["study"]["stiffness_low"]): "low", float(cfg["study"]["stiffness_high"]): "high"}
+    base = {lv: matsuoka_parameters(cfg, level=lv) for lv in set(levels.values())}
+    out = {
+        k: np.empty(len(rows), object)
+        for k in ("exact_half_step", "exact_from_fast_warmup", "fast_1e-13", "fast_3e-14")
+    }
+    for (m, k, h), group in rows.groupby(["ball_mass", "stiffness", "target_height"], sort=False):
+        mp = replace(base[levels[float(k)]], target_height=float(h))
+        impact = matsuoka_impact(cfg, arm_stiffness=float(k), ball_mass=float(m))
+        idx = group.index.to_numpy()
+        x0, v0 = group.x_b0.to_numpy(), group.v_b0.to_numpy()
+        P = param_row(mp, impact, cfg["simulation"]["contact_end"])
+        Yx, cx, tx = release_states(mp, impact, x0, v0, "exact")
+        Yf, cf, tf = release_states(mp, impact, x0, v0, "fast")
+        runs = {
+            "exact_half_step": simulate_exact(Yx, cx, tx, P, n, t0=mp.warmup, theta=0.5),
+            "exact_from_fast_warmup": simulate_exact(Yf, cf, tf, P, n, t0=mp.warmup),
+            "fast_1e-13": simulate_fast(Yf, cf, tf, P, n, rtol=1e-13, atol=1e-13, t0=mp.warmup),
+            "fast_3e-14": simulate_fast(Yf, cf, tf, P, n, rtol=3e-14, atol=3e-14, t0=mp.warmup),
+        }
+        for name, r in runs.items():
+            out[name][idx] = judge(r.apex, r.status, np.full(len(idx), float(h)), succ["judged"], succ["tolerance"])[0]
+    return pd.DataFrame(out, index=rows.index)
+
+
+#: [m] a gap open (in contact) or closed (in flight) by more than this is a missed crossing
+GAP_MISS = 1e-6
+
+
+def missed_crossing(cfg, row):
+    """The largest gap on the wrong side of its phase [m] in the reference's trajectory
+    (scipy's DOP853 at 1e-13 from the exact engine's warm-up, sampled at 20 kHz): the
+    gap ``x_b - x_r - r`` open in contact or closed in flight (a crossing the step-end
+    sign test missed)."""
+    from dataclasses import replace
+
+    from bbstudy.engines.fast import release_states
+    from bbstudy.engines.ode import simulate_matsuoka
+    from bbstudy.model.matsuoka import matsuoka_impact, matsuoka_parameters
+
+    level = "low" if float(row.stiffness) == float(cfg["study"]["stiffness_low"]) else "high"
+    mp = replace(matsuoka_parameters(cfg, level=level), target_height=float(row.target_height))
+    impact = matsuoka_impact(cfg, arm_stiffness=float(row.stiffness), ball_mass=float(row.ball_mass))
+    Y, _, _ = release_states(mp, impact, [row.x_b0], [row.v_b0], "exact")
+    run, _ = simulate_matsuoka(
+        mp,
+        impact,
+        row.x_b0,
+        row.v_b0,
+        int(cfg["success"]["bounces"]),
+        rtol=1e-13,
+        atol=1e-13,
+        states=Y[0, 2:],
+        sample_rate=20000,
+    )
+    tr = run.trajectory
+    gap = np.asarray(tr["x_b"]) - np.asarray(tr["x_r"]) - impact.ball_radius
+    contact = np.asarray(tr["in_contact"], bool)
+    return float(max(np.max(gap[contact], initial=0.0), np.max(-gap[~contact], initial=0.0)))
+
+
+def explain_saved(folder):
+    """Classify the saved differing runs the nudge does not show sensitive (``--explain``)."""
+    cfg = load_config(overrides=["matsuoka.engine=exact"])
+    runs = pd.read_parquet(folder / "runs.parquet")
+    rows = runs[runs.verdict_differs & (runs.sensitive != True)].reset_index(drop=True)  # noqa: E712
+    verdicts = explain(cfg, rows)
+    table = pd.concat([rows, verdicts], axis=1)
+    same_half = table.exact_half_step == table.outcome_exact
+    by_warmup = same_half & (table.exact_from_fast_warmup == table.outcome_fast)
+    by_tolerance = (
+        same_half
+        & ~by_warmup
+        & ((table["fast_1e-13"] == table.outcome_exact) | (table["fast_3e-14"] == table.outcome_exact))
+    )
+    table["explained_by"] = np.select(
+        [~same_half, by_warmup, by_tolerance], ["exact_step", "warmup_state", "dop853_tolerance"], "unexplained"
+    )
+    # the rest: does scipy's DOP853 (the reference, from the exact engine's warm-up) miss a
+    # crossing of the contact's gap within one step (a ball in contact while the gap is
+    # open, or in flight while it is closed)?
+    rest = table.index[table.explained_by == "unexplained"]
+    table.loc[rest, "reference_missed_gap"] = [missed_crossing(cfg, table.loc[i]) for i in rest]
+    table.loc[rest[table.loc[rest, "reference_missed_gap"] > GAP_MISS].tolist(), "explained_by"] = (
+        "dop853_missed_crossing"
+    )
+    print(f"{len(table)} differing runs not shown sensitive by the nudge:")
+    print(table.explained_by.value_counts().to_string())
+    table.to_parquet(folder / "explained.parquet")
+    return table
+
+
 def main():
+    if args.explain:
+        explain_saved(Path(args.out))
+        return
     base = load_config()
     masses = linear_grid(base["matsuoka"]["stability_region"]["ball_mass"])
     if args.masses:
