@@ -957,10 +957,10 @@ def run_batch(
         )
 
 
-@nb.njit(cache=True, parallel=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def build_groups(P, tau, theta, built, At, Phi, R, Beta, Hs, Es):
     """Every flight and contact piece of each parameter set ``P[g]`` at ``tau[g]``."""
-    for g in nb.prange(P.shape[0]):
+    for g in range(P.shape[0]):  # microseconds a group: not worth a parallel kernel's compile
         for piece in range(8):
             build_piece(
                 P[g],
