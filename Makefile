@@ -35,19 +35,9 @@ CHECK     := $(BIN)/python -m bbstudy.config
 UNLOCK    := $(BIN)/python -m bbstudy.io.snakemake_lock --
 LOCAL     := --workflow-profile workflow/profiles/default --cores $(CORES)
 
-# Once a run has compiled the kernels, the numba warm-up runs alone first: its stamp is
-# up to date (nothing to do, a few seconds) or it reruns because the kernels, numba or
-# the cache folder changed. In a run that reruns it, Snakemake builds nothing after it
-# (the other rules take its stamp as ancient() input; snakemake issue 4166), and would
-# end, exit 0, with the targets missing. Without a stamp (a fresh clone) it runs beside
-# the first jobs of the DAG. The stamp's path is bbstudy.io.paths.NUMBA_WARMUP (the
-# same whatever BBSTUDY_CACHE_DIR says).
-WARM_UP = test ! -f results/cache/numba_warmup.json ||
-
 paper: $(VENV)/.installed
 	$(CHECK) $(CONFIG)
 	$(UNLOCK) $(SNAKEMAKE)
-	$(WARM_UP) $(SNAKEMAKE) $(LOCAL) numba_warmup
 	$(SNAKEMAKE) $(LOCAL)
 	$(SNAKEMAKE) --report results/$(RUN)/report.html
 
@@ -58,7 +48,6 @@ paper: $(VENV)/.installed
 calibrate: $(VENV)/.installed
 	$(CHECK) $(CONFIG)
 	$(UNLOCK) $(SNAKEMAKE)
-	$(WARM_UP) $(SNAKEMAKE) $(LOCAL) numba_warmup
 	$(SNAKEMAKE) $(LOCAL) matsuoka_calibration
 
 # On $(CORES) workers (pytest-xdist): the tests that share the smoke DAG, and those of
@@ -77,7 +66,6 @@ SMOKE := $(BIN)/snakemake --configfile config.yaml tests/smoke.yaml $(if $(SET),
 smoke: $(VENV)/.installed
 	$(CHECK) config.yaml tests/smoke.yaml
 	$(UNLOCK) $(SMOKE)
-	$(WARM_UP) $(SMOKE) $(LOCAL) numba_warmup
 	$(SMOKE) $(LOCAL)
 
 lint: $(VENV)/.installed-dev

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -88,3 +89,27 @@ def run_snakemake(workdir: Path, *args: str) -> subprocess.CompletedProcess:
 def run_smoke(workdir: Path) -> subprocess.CompletedProcess:
     """The smoke DAG in ``workdir`` (a copy of the repository)."""
     return run_snakemake(workdir, *SMOKE_ARGS)
+
+
+#: the line a job's numba warm-up writes to its log (bbstudy.stages.compiled.warm_up_numba)
+WARM_UP_LINE = re.compile(
+    r"^INFO bbstudy\.stages\.compiled: numba kernels (compiled|loaded) in .* the lock (\S+)\)$", re.MULTILINE
+)
+
+
+def job_stage(log: Path, stages) -> str:
+    """The stage of a job's log file ``<rule>.log`` or ``<rule>_<wildcard>.log``: the longest
+    of ``stages`` it names."""
+    return max((s for s in stages if log.stem == s or log.stem.startswith(s + "_")), key=len, default="")
+
+
+def numba_warm_ups(logs: Path) -> dict[str, tuple[str, str]]:
+    """What the numba warm-up of each job did whose log (under ``logs``, a run's ``logs/``)
+    holds one: ``compiled`` or ``loaded``, and the lock file it took."""
+    found = {}
+    for log in sorted(logs.glob("*.log")):
+        lines = WARM_UP_LINE.findall(log.read_text())
+        if lines:
+            assert len(lines) == 1, f"{log}: {len(lines)} warm-ups"
+            found[log.name] = lines[0]
+    return found

@@ -5,7 +5,6 @@ an uninterrupted run."""
 from __future__ import annotations
 
 import hashlib
-import json
 import os
 import shutil
 import signal
@@ -19,7 +18,7 @@ from bbstudy.io import snakemake_lock
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import watched  # tests/watched.py: subprocesses under a hang guard
-from checkout import copy_repo_on_session_package, session_env  # tests/checkout.py, beside postgres.py
+from checkout import copy_repo_on_session_package, numba_warm_ups, session_env  # tests/checkout.py
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -200,5 +199,7 @@ def test_make_smoke_killed_twice_finishes_with_the_same_tables(smoke_checkout, t
     assert tables(out) == expected
     assert not list(out.rglob(".*tmp-*")), "stale temporary files were left"
     assert not snakemake_lock.lock_files(workdir)
-    # the warm-up loaded the session's kernels: no run compiled them again
-    assert json.loads((workdir / "results" / "cache" / "numba_warmup.json").read_text())["loaded"] is True
+    # every warm-up loaded the session's kernels from the one cache: no run compiled them again
+    warm_ups = numba_warm_ups(out / "logs")
+    assert warm_ups and {kind for kind, _ in warm_ups.values()} == {"loaded"}, warm_ups
+    assert all(Path(lock).is_relative_to(workdir.parent / "cache" / "numba") for _, lock in warm_ups.values())

@@ -144,7 +144,7 @@ def test_missing_config_is_one_line_and_exit_2(installed, empty):
 
 #: compile (or load) one kernel, the smallest (under a second): every kernel caches in
 #: the one folder that bbstudy.engines.fast gives numba on import; the DAG's and the
-#: module's tests compile them all (rule numba_warmup)
+#: module's tests compile them all (the warm-up of their first numba job)
 ONE_KERNEL = """
 import json
 import numpy as np

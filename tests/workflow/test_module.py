@@ -3,7 +3,7 @@
 under a prefix): the smoke DAG runs through to the report in that folder, with that
 folder's own config, and writes the same bytes (tables, MCAP logs, Markdown) as the same
 config run in the repository: the determinism check of the DAG (two runs in two folders).
-The module run finds the numba kernels in its own results' cache, a copy of the
+The module run's numba jobs find the kernels in its own results' cache, a copy of the
 session run's (the same source files: numba's cache applies), instead of compiling them
 again; the session's run compiled them from an empty cache.
 
@@ -16,7 +16,6 @@ Snakefile), whatever the environment has installed.
 from __future__ import annotations
 
 import hashlib
-import json
 import shutil
 import sys
 from pathlib import Path
@@ -28,7 +27,7 @@ from bbstudy.config import merge_config
 from bbstudy.io.tables import read_table
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from checkout import run_snakemake  # tests/checkout.py, beside postgres.py
+from checkout import numba_warm_ups, run_snakemake  # tests/checkout.py, beside postgres.py
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -129,12 +128,11 @@ def test_module_writes_the_bytes_of_the_same_config_run_in_the_repository(runs):
 
 @pytest.mark.dag
 def test_module_caches_numba_in_its_own_results(runs):
-    """The warm-up found the kernels of the workflow's own package in the user's
-    results/cache/numba (the copy the fixture put there), before the numba rules ran;
-    nothing went beside the source."""
-    cache = runs["user"] / "results" / "cache"
-    stamp = json.loads((cache / "numba_warmup.json").read_text())
-    assert Path(stamp["cache_dir"]) == cache / "numba"
-    assert Path(stamp["source"]).is_relative_to(runs["source"] / "src")
-    assert stamp["loaded"] is True
+    """Every numba job of the module run found the kernels of the workflow's own package in
+    the user's results/cache/numba (the copy the fixture put there: numba keys its cache
+    on the source file's path) and took its lock there; nothing went beside the source."""
+    warm_ups = numba_warm_ups(runs["user"] / "results" / runs["run"] / "logs")
+    assert warm_ups and {kind for kind, _ in warm_ups.values()} == {"loaded"}, warm_ups
+    cache = runs["user"] / "results" / "cache" / "numba"
+    assert all(Path(lock).is_relative_to(cache) for _, lock in warm_ups.values())
     assert not list((runs["source"] / "src").rglob("*.nb[ic]"))

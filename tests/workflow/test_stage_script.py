@@ -86,19 +86,6 @@ def test_the_config_only_with_a_stage_slice():
     inspect.signature(stages.fig8_figure).bind(**kwargs)
 
 
-def test_an_ordering_input_is_not_passed_to_the_stage():
-    """The numba warm-up's stamp orders the numba jobs; their stages do not take it."""
-    smk = job(
-        "matsuoka_floquet",
-        params=[("stage", {"seed": 1})],
-        inputs=[("numba_warmup", "results/cache/numba_warmup.json")],
-        outputs=[("summary", "s.parquet"), ("eigen", "e.parquet")],
-    )
-    kwargs = stage_arguments(smk)
-    assert "numba_warmup" not in kwargs
-    inspect.signature(stages.matsuoka_floquet).bind(**kwargs)
-
-
 @pytest.mark.parametrize(
     ("rule", "stage"),
     [
@@ -130,7 +117,6 @@ def test_an_unnamed_entry_is_refused():
         stage_arguments(smk)
 
 
-@pytest.mark.dag  # snakemake --list-rules
 @pytest.mark.dag  # snakemake --list-rules
 def test_every_rule_has_its_stage_and_the_one_script():
     rules = subprocess.run(

@@ -45,11 +45,12 @@ from bbstudy.io.paths import OUTPUTS
 from bbstudy.io.provenance import VERSIONED_PACKAGES
 from bbstudy.io.tables import column_units, read_table
 from bbstudy.io.units import is_physical, missing_units
+from bbstudy.stages import COMPILED, STAGES
 from bbstudy.stages.common import resolved
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import watched  # tests/watched.py: subprocesses under a hang guard
-from checkout import copy_repo_on_session_package, session_env  # tests/checkout.py
+from checkout import copy_repo_on_session_package, job_stage, numba_warm_ups, session_env  # tests/checkout.py
 
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
@@ -135,7 +136,7 @@ READING_VERDICTS = {"reading_claims", "readings_matrix", "readings_matrix_figure
 READINGS = {"reading_tables"} | READING_VERDICTS
 ALWAYS = {"report", "all"}
 SIMPLIFIED = FIG3 | EIGEN | BOUNDARIES | PHASE_PLANE | PERTURBATION | STABILITY | SENSITIVITY  # every physics stage
-NOT_PLANNED = {"symbolic_jacobian", "numba_warmup"}  # depend on no config value (shared by every run)
+NOT_PLANNED = {"symbolic_jacobian"}  # depends on no config value (shared by every run)
 WHAT_IF = {
     # a physics constant: every stage, never the symbolic Jacobian
     "impact={contact_time: 0.02}": SIMPLIFIED | MATSUOKA | VERSUS | CLAIMS | ALWAYS,
@@ -634,6 +635,42 @@ def test_smoke_run_end_to_end(smoke_run):
 
 
 @pytest.mark.dag
+def test_the_smoke_run_compiled_the_kernels_once(smoke_run):
+    """Every job of a stage that runs the compiled kernels (bbstudy.stages.COMPILED) warmed
+    numba's cache up before its stage, under the one lock in the run's numba cache, and
+    no other job did. The session's run started on an empty cache: one job compiled the
+    kernels, every other loaded them, those that started beside it after waiting."""
+    workdir, _, _ = smoke_run
+    logs = workdir / "results" / "smoke" / "logs"
+    warm_ups = numba_warm_ups(logs)
+    assert set(warm_ups) == {log.name for log in logs.glob("*.log") if job_stage(log, STAGES) in COMPILED}
+    assert len(warm_ups) >= len(COMPILED)  # the shards and readings are several jobs
+    assert sorted(kind for kind, _ in warm_ups.values()) == ["compiled"] + ["loaded"] * (len(warm_ups) - 1)
+    (lock,) = {lock for _, lock in warm_ups.values()}
+    assert Path(lock).is_relative_to(workdir / "results" / "cache" / "numba")
+
+
+@pytest.mark.dag
+def test_deleting_the_cache_and_a_figure_reruns_that_figure_alone(smoke_run, tmp_path):
+    """In a copy of the session's complete smoke run, with the numba cache (results/cache)
+    and Fig. 7 deleted: the run plans and runs Fig. 7's stage and the report that shows
+    it, nothing else (no numba stage: the cache is no rule's input, and no stamp stands
+    for it), and then has nothing to do."""
+    workdir = tmp_path / "copy"
+    shutil.copytree(smoke_run[0], workdir, symlinks=True)  # mtimes kept: the run is up to date
+    shutil.rmtree(workdir / "results" / "cache")
+    figure = workdir / "results" / "smoke" / "figures" / "fig7.png"
+    figure.unlink()
+    plan = snakemake(workdir, *SMOKE, *LOCAL, "-n")
+    assert planned_rules(plan.stdout + plan.stderr) == {"fig7_figure", "report", "all"}
+    done = snakemake(workdir, *SMOKE, *LOCAL)
+    assert finished_rules(done.stdout + done.stderr) == ["fig7_figure", "report", "all"]
+    assert figure.is_file()
+    again = snakemake(workdir, *SMOKE, *LOCAL, "-n")
+    assert planned_rules(again.stdout + again.stderr) == set()
+
+
+@pytest.mark.dag
 def test_html_report(smoke_run, tmp_path):
     """`snakemake --report` (as `make paper` runs it) after a completed run; the file
     outside the shared run's results, which are read, never written."""
@@ -698,9 +735,8 @@ def test_a_reading_of_the_matsuoka_loop_runs_its_own_jobs(smoke_run, tmp_path):
     K_high's calibration, and K_high's are not. Its claims judge that table.
 
     It runs in a copy of the session's smoke run (results, Snakemake's records, the
-    numba cache) on the session's package, so the warm-up's param, the cache folder, has
-    changed: the warm-up reruns, alone first (the Makefile), since in a run with it
-    Snakemake would build nothing after it (test_snakemake_builds_nothing_after_...)."""
+    numba cache) on the session's package, so the reading's job loads the kernels the
+    session's run compiled (numba keys its cache on the source file's path)."""
     session, _, _ = smoke_run
     workdir = copy_repo_on_session_package(tmp_path / "copy")
     (workdir / ".venv").symlink_to(ROOT / ".venv")  # the tests' environment, not a new one
@@ -722,11 +758,10 @@ def test_a_reading_of_the_matsuoka_loop_runs_its_own_jobs(smoke_run, tmp_path):
     )
     log = done.stdout + done.stderr
     assert done.returncode == 0, log[-6000:]
-    # said by the warm-up's run, not by the run after it (the stamp then holds its params)
-    assert log.count("bbstudy: rule numba_warmup reruns") == 1, log[-6000:]
     ran = finished_rules(log)
     reading = ["reading_tables", "reading_claims", "readings_matrix", "readings_matrix_figure", "report", "all"]
-    assert ran == ["numba_warmup", *reading], log[-6000:]
+    assert ran == reading, log[-6000:]
+    assert numba_warm_ups(out / "logs")["reading_tables_matsuoka_per_stiffness.log"][0] == "loaded"
     assert {name: tree_state(out / "readings" / name) for name in names[:-1]} == others
     assert tree_state(out / "matsuoka") == main_tables
 
@@ -748,40 +783,6 @@ def test_a_reading_of_the_matsuoka_loop_runs_its_own_jobs(smoke_run, tmp_path):
     assert not rows(table, True).equals(rows(main, True))
     claims = read_table(folder / "claims.parquet")[0]
     assert (claims.recomputed == "matsuoka_highest").all()
-
-
-@pytest.mark.dag
-def test_snakemake_builds_nothing_after_a_rerun_producer_of_an_ancient_input(tmp_path):
-    """The Snakemake behaviour the Makefile works around (snakemake issue 4166): when the
-    job that makes an ``ancient()`` input reruns (here its params changed, as the numba
-    warm-up's do when the kernels, numba or the cache folder change), the run ends, exit
-    0, after it, and a missing target that takes the input is built only by the next
-    run. If this test fails, Snakemake has changed: the Makefile's warm-up step and the
-    Snakefile's notice can go."""
-    (tmp_path / "Snakefile").write_text(
-        "rule all:\n"
-        '    input: "b1.txt", "b2.txt"\n'
-        "rule stamp:\n"
-        '    output: "stamp.txt"\n'
-        '    params: version=config.get("version", 1)\n'
-        '    shell: "echo {params.version} > {output}"\n'
-        "rule b:\n"
-        '    input: ancient("stamp.txt")\n'
-        '    output: "{x}.txt"\n'
-        '    wildcard_constraints: x="b[0-9]"\n'
-        '    shell: "cp {input} {output}"\n'
-    )
-
-    def run(*args):
-        done = snakemake(tmp_path, "--cores", "1", *args)
-        return finished_rules(done.stderr)
-
-    assert sorted(run()) == ["all", "b", "b", "stamp"]
-    (tmp_path / "b2.txt").unlink()
-    assert run("--config", "version=2") == ["stamp"]
-    assert not (tmp_path / "b2.txt").exists()
-    assert run("--config", "version=2") == ["b", "all"]
-    assert (tmp_path / "b2.txt").exists()
 
 
 @pytest.mark.dag
@@ -888,8 +889,8 @@ def test_the_rebuild_searches_for_calibrated_values_only_for_new_physics(fresh_c
     default = plan()
     assert "matsuoka_calibration_check" in default and "matsuoka_calibration" not in default
     assert {"matsuoka_calibration_check", "matsuoka_calibration"} <= plan("--config", "impact={contact_time: 0.02}")
-    # `make calibrate`'s target: the search alone (and the kernels it needs, unless cached)
-    assert plan("matsuoka_calibration") - {"numba_warmup"} == {"matsuoka_calibration"}
+    # `make calibrate`'s target: the search alone
+    assert plan("matsuoka_calibration") == {"matsuoka_calibration"}
 
 
 def _group_alive(pgid: int) -> bool:

@@ -2,12 +2,8 @@
 # (bbstudy.io.paths, the one registry the claims and findings use too), the caches, the
 # config slices each stage depends on, the lists of final products that `rule all` and
 # the reports take, and the one script of every rule.
-import hashlib
-import importlib.metadata
-import json
 import os
 import sys
-from pathlib import Path
 
 # The rules run the package of this workflow's own source tree (src/ beside workflow/),
 # wherever it lives: a checkout, or a module used from another folder. It goes first on
@@ -23,7 +19,6 @@ if os.path.isfile(os.path.join(SOURCE, "bbstudy", "__init__.py")):
     if SOURCE not in _paths:
         os.environ.update(PYTHONPATH=os.pathsep.join(filter(None, [SOURCE, *_paths])))
 
-import bbstudy
 from bbstudy.config import ConfigError
 from bbstudy.config.calibration import calibration_current
 from bbstudy.config.stages import PHYSICS_KEYS, stage_slice
@@ -34,7 +29,6 @@ from bbstudy.config.workflow_entry import (
 from bbstudy.io.paths import (
     CACHE_DIR,
     FIGURES,
-    NUMBA_WARMUP,
     OUTPUTS,
     SYMBOLIC_DIR,
     SYMBOLIC_POINTER,
@@ -65,47 +59,15 @@ POINTER = (
 )  # its pointer file, output of rule symbolic_jacobian
 
 # Caches of the jobs (bbstudy.io.paths): $BBSTUDY_CACHE_DIR if set, else results/cache/
-# (shared by every run). numba compiles the fast engine's kernels into numba/ there
-# (the jobs' NUMBA_CACHE_DIR) once, in rule numba_warmup; every rule that runs them waits
-# for its stamp (an ordering input, bbstudy.io.rule_log), so jobs starting together load
-# the machine code instead of each compiling it.
+# (shared by every run). numba compiles the fast engine's kernels into numba/ there (the
+# jobs' NUMBA_CACHE_DIR): a job that runs them warms the cache up first, under a file lock
+# in it (bbstudy.stages.compiled, for the stages of bbstudy.stages.COMPILED), so jobs
+# starting together compile them once and then load the machine code. No rule and no
+# stamp file: the cache is no input of any rule, so neither a new kernel nor a deleted
+# cache folder reruns anything.
 CACHE = os.path.abspath(os.environ.get("BBSTUDY_CACHE_DIR") or CACHE_DIR)
-NUMBA_CACHE = os.path.join(CACHE, "numba")
 # set for the jobs, not read from them (so no `envvars:`)
-os.environ.update(BBSTUDY_CACHE_DIR=CACHE, NUMBA_CACHE_DIR=NUMBA_CACHE)
-NUMBA_STAMP = NUMBA_WARMUP.as_posix()
-# What the numba cache depends on (bbstudy.engines.fast.warmup.kernels_fingerprint, read
-# here without importing numba): the rule reruns when the kernels or numba change.
-_KERNELS = Path(bbstudy.__file__).resolve().parent / "engines" / "fast" / "kernels.py"
-KERNELS = {
-    "numba": importlib.metadata.version("numba"),
-    "source": str(_KERNELS),
-    "sha256": hashlib.sha256(_KERNELS.read_bytes()).hexdigest(),
-}
-
-
-def _warm_up_stale():
-    """Whether the warm-up's stamp holds other params than rule numba_warmup now gets
-    (matsuoka.smk: the cache folder, the kernels' fingerprint): then the rule reruns."""
-    try:
-        recorded = json.loads(Path(NUMBA_STAMP).read_text()).get("params")
-    except (OSError, ValueError, AttributeError):
-        return False
-    return recorded is not None and recorded != {
-        "cache": NUMBA_CACHE,
-        "kernels": KERNELS,
-    }
-
-
-# In a run that reruns the warm-up, Snakemake builds nothing after it (the numba rules
-# take its stamp as ancient() input; snakemake issue 4166): `make` runs it alone first.
-if _warm_up_stale():
-    print(
-        "bbstudy: rule numba_warmup reruns (the kernels, numba or the cache folder changed); "
-        "Snakemake builds nothing after it in the same run: run the target numba_warmup alone "
-        "first (make paper, smoke and calibrate do)",
-        file=sys.stderr,
-    )
+os.environ.update(BBSTUDY_CACHE_DIR=CACHE, NUMBA_CACHE_DIR=os.path.join(CACHE, "numba"))
 
 # The one script of every rule. It calls bbstudy.stages.<rule name> with the named
 # params, inputs, outputs and wildcards of the rule (workflow/scripts/stage.py).

@@ -42,31 +42,7 @@ FINAL_TABLES += [
 ]
 
 
-# Compiles the fast engine's kernels into the jobs' numba cache (common.smk) once, before
-# the rules that run them start (first: they wait for it); depends on no config value
-# (shared by every run, like the symbolic Jacobian) but on the kernels' source and
-# numba's version (params).
-rule numba_warmup:
-    output:
-        stamp=NUMBA_STAMP,
-    log:
-        f"{CACHE_DIR.as_posix()}/numba_warmup.log",
-    benchmark:
-        f"{CACHE_DIR.as_posix()}/numba_warmup.tsv"
-    priority: 10
-    conda:
-        "../envs/bbstudy.yaml"
-    params:
-        cache=NUMBA_CACHE,
-        kernels=KERNELS,
-    script:
-        STAGE_SCRIPT
-
-
 rule matsuoka_calibration:
-    input:
-        # waits for the compiled kernels; ancient: a rerun of the warm-up reruns nothing else
-        numba_warmup=ancient(NUMBA_STAMP),
     output:
         report=out("matsuoka_calibration_report"),
         trials=out("matsuoka_calibration_trials"),
@@ -84,8 +60,6 @@ rule matsuoka_calibration:
 
 
 rule matsuoka_calibration_check:
-    input:
-        numba_warmup=ancient(NUMBA_STAMP),
     output:
         check=out("matsuoka_calibration_check"),
     log:
@@ -101,8 +75,6 @@ rule matsuoka_calibration_check:
 
 
 rule matsuoka_stability_shard:
-    input:
-        numba_warmup=ancient(NUMBA_STAMP),
     output:
         region=out("matsuoka_shard"),
     log:
@@ -188,8 +160,6 @@ rule fig7_vs_fig8_figure:
 
 
 rule matsuoka_floquet:
-    input:
-        numba_warmup=ancient(NUMBA_STAMP),
     output:
         summary=out("matsuoka_floquet"),
         eigen=out("matsuoka_floquet_multipliers"),

@@ -59,9 +59,6 @@ rule fig6_figure:
 
 # Scattered by ball mass: each shard is one job (one core locally, one node on a cluster).
 rule stability_region_shard:
-    input:
-        # the compiled map: waits for the kernels; ancient: a rerun of the warm-up reruns nothing else
-        numba_warmup=ancient(NUMBA_STAMP),
     output:
         region=out("stability_shard"),
     log:

@@ -47,7 +47,6 @@ wildcard_constraints:
 rule reading_tables:
     input:
         pointer=POINTER,
-        numba_warmup=ancient(NUMBA_STAMP),
     output:
         tables=directory(out("reading_tables")),
     log:

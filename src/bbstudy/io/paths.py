@@ -21,10 +21,9 @@ RESULTS = Path("results")
 #: the symbolic Jacobian's cache of the DAG, shared by every run (it depends on no config value)
 SYMBOLIC_DIR = RESULTS / "symbolic"
 SYMBOLIC_POINTER = SYMBOLIC_DIR / "current.json"
-#: the DAG's other caches, shared by every run: numba's (``numba/``) and the stamp of the
-#: rule that fills it (``numba_warmup`` compiles every kernel once, before the jobs that run them)
+#: the DAG's other caches, shared by every run: numba's (``numba/``, which the first job
+#: that runs the compiled kernels fills: bbstudy.stages.compiled)
 CACHE_DIR = RESULTS / "cache"
-NUMBA_WARMUP = CACHE_DIR / "numba_warmup.json"
 
 
 def user_cache_dir(kind: str | None = None) -> Path:

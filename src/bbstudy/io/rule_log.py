@@ -17,11 +17,7 @@ from typing import Any
 
 from bbstudy.io import progress
 
-__all__ = ["ORDERING_INPUTS", "logged", "stage_arguments", "stage_name", "use_threads"]
-
-#: Inputs that only order jobs, not files a stage reads: a rule waits for them, its stage
-#: does not receive them (``numba_warmup``: the stamp of the rule that fills numba's cache).
-ORDERING_INPUTS = frozenset({"numba_warmup"})
+__all__ = ["logged", "stage_arguments", "stage_name", "use_threads"]
 
 
 def _is_range(value: Any) -> bool:
@@ -41,10 +37,10 @@ def _named(items: Any, what: str, rule: str, paths: bool) -> dict[str, Any]:
 
 
 def stage_arguments(smk: Any) -> dict[str, Any]:
-    """The keyword arguments of the rule's stage: the named ``params``, ``input`` (but
-    :data:`ORDERING_INPUTS`), ``output`` and ``wildcards`` of the rule, and, when the
-    params name a ``stage`` slice of the config, the whole config as ``config`` (the
-    convention of :mod:`bbstudy.stages`).
+    """The keyword arguments of the rule's stage: the named ``params``, ``input``,
+    ``output`` and ``wildcards`` of the rule, and, when the params name a ``stage`` slice
+    of the config, the whole config as ``config`` (the convention of
+    :mod:`bbstudy.stages`).
 
     Parameters
     ----------
@@ -65,8 +61,6 @@ def stage_arguments(smk: Any) -> dict[str, Any]:
     ]
     for what, items, paths in parts:
         for name, value in _named(items, what, smk.rule, paths).items():
-            if what == "input" and name in ORDERING_INPUTS:
-                continue
             if name in kwargs or name == "config":
                 raise TypeError(f"rule {smk.rule}: {what} {name!r} is named like another argument of its stage")
             kwargs[name] = value

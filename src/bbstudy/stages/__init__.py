@@ -68,11 +68,24 @@ STAGES: dict[str, str] = {
         ),
         "results": ("claims", "claims_readme", "claims_what_ifs", "compare", "report", "runs"),
         "inspection": ("inspect", "UnreadableFile"),
-        "compiled": ("numba_warmup",),
         "readings": ("reading_tables", "reading_claims", "readings_matrix"),
     }.items()
     for name in names
 }
+
+#: the stages that run the fast engine's compiled kernels: their jobs warm numba's cache up
+#: first (bbstudy.stages.compiled.warm_up_numba, called by workflow/scripts/stage.py), so
+#: that jobs starting together on an empty cache compile the kernels once
+COMPILED = frozenset(
+    {
+        "matsuoka_calibration",
+        "matsuoka_calibration_check",
+        "matsuoka_floquet",
+        "matsuoka_stability_shard",
+        "reading_tables",
+        "stability_region_shard",
+    }
+)
 
 __all__ = tuple(sorted(STAGES))  # the same names in the same order, in a form ruff reads (PLE0605)
 

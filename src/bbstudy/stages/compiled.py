@@ -1,48 +1,71 @@
-"""The numba warm-up: the fast engine's kernels compiled into the DAG's numba cache
-once, before the jobs that run them (rule ``numba_warmup``)."""
+"""The numba warm-up of a job that runs the fast engine's compiled kernels (a stage of
+:data:`bbstudy.stages.COMPILED`): every kernel compiled into numba's cache, or loaded
+from it, before the stage starts, under a file lock in that cache folder, so that jobs
+starting together on an empty cache compile the kernels once. The first job to take the
+lock compiles them (tens of seconds); the others wait for it, then load the machine code.
+
+The lock is ``fcntl.flock`` (POSIX: Linux and macOS, where the DAG runs; the standard
+library, no dependency). On a cluster the cache folder is on a file system the nodes
+share, and flock must work there (NFS does; Lustre needs its ``flock`` mount option).
+Where it does not, the job says so in its log and warms up without the lock: the results
+are the same, only jobs starting together may compile side by side.
+"""
 
 from __future__ import annotations
 
-import json
+import fcntl
 import logging
-from collections.abc import Mapping
-from pathlib import Path
+import time
+from collections.abc import Callable, Mapping
 from typing import Any
 
-from bbstudy.io.atomic import atomic_output
-from bbstudy.stages.common import PathLike
+from bbstudy.io.paths import numba_cache_dir
 
-__all__ = ["numba_warmup"]
+__all__ = ["WARMUP_LOCK", "warm_up_numba"]
+
+#: the lock file's name, in the numba cache folder (bbstudy.io.paths.numba_cache_dir)
+WARMUP_LOCK = ".warmup.lock"
 
 _log = logging.getLogger("bbstudy.stages.compiled")
 
 
-def numba_warmup(cache: str, kernels: Mapping[str, str], stamp: PathLike) -> dict[str, Any]:
-    """Compile every kernel of :mod:`bbstudy.engines.fast` into ``cache`` (or find it
-    there) and write the ``stamp`` the numba rules wait for.
+def warm_up_numba(warm_up: Callable[[], Mapping[str, Any]] | None = None) -> dict[str, Any]:
+    """Compile every kernel of :mod:`bbstudy.engines.fast` into numba's cache, or load
+    them from it, holding the lock :data:`WARMUP_LOCK` of that folder meanwhile.
 
-    ``cache`` is the folder the Snakefile gave the jobs as ``NUMBA_CACHE_DIR`` and
-    ``kernels`` the :func:`~bbstudy.engines.fast.warmup.kernels_fingerprint` it read (the
-    rule reruns when either changes). The stamp (JSON) records what compiled, and the two
-    as the rule gave them (``params``: the Snakefile compares its own with them).
+    Call it before the job imports the fast engine: the folder is
+    :func:`bbstudy.io.paths.numba_cache_dir` as the engine reads it on import (the job's
+    ``NUMBA_CACHE_DIR``). ``warm_up``: what compiles, default
+    :func:`bbstudy.engines.fast.warmup.warm_up` (a test gives another).
+
+    Returns
+    -------
+    info : dict
+        What ``warm_up`` returned, with ``lock`` (the lock file's path, or None when the
+        file system refused the lock) and ``waited`` [s], the time spent waiting for
+        another job's warm-up.
     """
-    from bbstudy.engines.fast.warmup import warm_up  # numba: only this stage's group loads it
-
-    info = warm_up()
-    if Path(info["cache_dir"]).resolve() != Path(cache).resolve():
-        raise RuntimeError(
-            f"numba caches in {info['cache_dir']}, not in {cache}: NUMBA_CACHE_DIR did not reach the job"
-        )
-    seen = {key: info[key] for key in kernels}
-    if seen != dict(kernels):
-        _log.warning("the job's kernels %s differ from the Snakefile's %s", seen, dict(kernels))
+    folder = numba_cache_dir()  # before the engine's import, which reads the same setting
+    folder.mkdir(parents=True, exist_ok=True)
+    if warm_up is None:
+        # numba's import (a second) outside the lock: jobs starting together import side by side
+        from bbstudy.engines.fast.warmup import warm_up
+    path = folder / WARMUP_LOCK
+    start = time.monotonic()
+    with path.open("a") as lock:  # closing the file releases the lock
+        try:
+            fcntl.flock(lock.fileno(), fcntl.LOCK_EX)
+        except OSError as error:  # a file system without flock (ENOLCK, EOPNOTSUPP, ...)
+            _log.warning("numba warm-up without a lock: %s refuses flock (%s)", path, error)
+            path = None
+        waited = time.monotonic() - start
+        info = {**warm_up(), "lock": None if path is None else str(path), "waited": round(waited, 3)}
+    loaded = info.get("loaded")
     _log.info(
-        "%s %d kernel signature(s) in %.1f s",
-        "loaded" if info["loaded"] else "compiled",
-        len(info["signatures"]),
-        info["seconds"],
+        "numba kernels %s in %.1f s (%.1f s waiting for the lock %s)",
+        "warmed up" if loaded is None else "loaded" if loaded else "compiled",
+        float(info.get("seconds", float("nan"))),
+        waited,
+        path,
     )
-    info = {**info, "params": {"cache": cache, "kernels": dict(kernels)}}
-    with atomic_output(stamp) as tmp:
-        tmp.write_text(json.dumps(info, indent=1, sort_keys=True) + "\n")
     return info

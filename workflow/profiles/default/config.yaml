@@ -4,7 +4,7 @@
 # by itself: name it.) Per-rule values were measured on the default config
 # (results/<run>/benchmarks/*.tsv: max_rss [MB], s); the limits leave headroom.
 # numba's cache of every job: $BBSTUDY_CACHE_DIR/numba or results/cache/numba (set by
-# the Snakefile, filled once by rule numba_warmup).
+# the Snakefile, filled by the first job that runs the compiled kernels, under a lock).
 cores: 2
 printshellcmds: true
 rerun-incomplete: true
@@ -41,7 +41,6 @@ set-threads:
   matsuoka_stability_shard: 1
   matsuoka_trajectories: 1
   matsuoka_vs_simplified: 1
-  numba_warmup: 1
   perturbation_study: 1
   phase_plane: 1
   reading_claims: 1
@@ -60,6 +59,10 @@ set-threads:
   stability_region_merge: 1
   stability_region_shard: 1
   theory_vs_simulation: 1
+# The first job on an empty numba cache that runs the compiled kernels (a numba shard,
+# the calibration, its check, the Floquet stage, a reading's tables) compiles them
+# first: 30-50 s and about 410 MB at the peak (2026-12-25); the others wait for it, then
+# load them in 0.3 s. The limits of those rules leave room for it.
 set-resources:
   symbolic_jacobian:  # 1-2 s, sympy (results/symbolic/symbolic_jacobian.tsv)
     mem_mb: 1000
@@ -130,9 +133,6 @@ set-resources:
   matsuoka_vs_simplified:  # 3 s, 297 MB
     mem_mb: 600
     runtime: 5
-  numba_warmup:  # 12-20 s, compiles the numba kernels once (results/cache/numba_warmup.tsv)
-    mem_mb: 1000
-    runtime: 10
   perturbation_study:  # 5 s, 301 MB
     mem_mb: 700
     runtime: 5

@@ -4,9 +4,10 @@
 # cluster. Per-rule values: the local measurements (results/<run>/benchmarks/) with
 # headroom; runtime in minutes.
 # Caches: the Snakefile points every job's NUMBA_CACHE_DIR at one folder,
-# $BBSTUDY_CACHE_DIR/numba if that is exported, else results/cache/numba, which rule
-# numba_warmup fills once before the numba jobs start; it must be on a file system the
-# nodes share.
+# $BBSTUDY_CACHE_DIR/numba if that is exported, else results/cache/numba, which the
+# first job that runs the compiled kernels fills while the others wait on a file lock
+# there (bbstudy.stages.compiled): it must be on a file system the nodes share, with
+# working flock (NFS; Lustre mounted with -o flock).
 executor: slurm
 jobs: 50
 max-jobs-per-second: 5
@@ -45,7 +46,6 @@ set-threads:
   matsuoka_stability_shard: 1
   matsuoka_trajectories: 1
   matsuoka_vs_simplified: 1
-  numba_warmup: 1
   perturbation_study: 1
   phase_plane: 1
   reading_claims: 1
@@ -64,6 +64,10 @@ set-threads:
   stability_region_merge: 1
   stability_region_shard: 1
   theory_vs_simulation: 1
+# The first job on an empty numba cache that runs the compiled kernels (a numba shard,
+# the calibration, its check, the Floquet stage, a reading's tables) compiles them
+# first: 30-50 s and about 410 MB at the peak (2026-12-25); the others wait for it, then
+# load them in 0.3 s. The limits of those rules leave room for it.
 set-resources:
   symbolic_jacobian:  # 1-2 s, sympy (results/symbolic/symbolic_jacobian.tsv)
     mem_mb: 2000
@@ -117,7 +121,7 @@ set-resources:
     mem_mb: 1100
     runtime: 22
   matsuoka_calibration_check:  # ~2 s (2 x 2 x 40 runs; not yet measured by profile_resources)
-    mem_mb: 700
+    mem_mb: 1000
     runtime: 5
   matsuoka_floquet:  # 11 s, 335 MB
     mem_mb: 1100
@@ -134,9 +138,6 @@ set-resources:
   matsuoka_vs_simplified:  # 3 s, 297 MB
     mem_mb: 1000
     runtime: 10
-  numba_warmup:  # 12-20 s, compiles the numba kernels once (results/cache/numba_warmup.tsv)
-    mem_mb: 2000
-    runtime: 15
   perturbation_study:  # 5 s, 301 MB
     mem_mb: 1000
     runtime: 10
