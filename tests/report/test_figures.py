@@ -32,7 +32,7 @@ from bbstudy.report.figures.sensitivity import (
     draw_partial_dependence,
     draw_slices,
 )
-from bbstudy.studies.montecarlo import compare_regions, highest_heights, success_fractions
+from bbstudy.studies.region_summaries import compare_regions, highest_heights, success_fractions
 from bbstudy.studies.sensitivity import (
     EVALUATORS,
     LABELS,

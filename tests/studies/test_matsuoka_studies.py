@@ -122,7 +122,7 @@ def test_floquet_multipliers_inside_unit_circle_where_the_simulation_succeeds():
 
 
 def test_floquet_against_monte_carlo_takes_the_nearest_grid_point():
-    from bbstudy.studies.floquet import floquet_against_monte_carlo
+    from bbstudy.studies.region_summaries import floquet_against_monte_carlo
 
     summary = pd.DataFrame(
         {
@@ -153,7 +153,7 @@ def test_floquet_against_monte_carlo_takes_the_nearest_grid_point():
 
 
 def test_floquet_against_monte_carlo_pools_the_replicates():
-    from bbstudy.studies.floquet import floquet_against_monte_carlo
+    from bbstudy.studies.region_summaries import floquet_against_monte_carlo
 
     summary = pd.DataFrame(
         {

@@ -230,7 +230,7 @@ def _hand_region(success_by_height, heights=(0.2, 0.4, 0.6, 0.8)):
 
 
 def test_robust_and_paper_highest_heights_and_censoring_on_a_hand_made_region():
-    from bbstudy.studies.montecarlo import highest_heights
+    from bbstudy.studies.region_summaries import highest_heights
 
     region = _hand_region(
         [
@@ -263,7 +263,7 @@ def test_robust_and_paper_highest_heights_and_censoring_on_a_hand_made_region():
 
 def test_success_fraction_pools_the_replicates_with_a_wilson_interval():
     from bbstudy.analysis.uncertainty import wilson_interval
-    from bbstudy.studies.montecarlo import success_fractions
+    from bbstudy.studies.region_summaries import success_fractions
 
     table = success_fractions(_hand_region([[1, 1, 0, 1], [1, 0, 0, 0]]))
     assert list(table.starts) == [8] * 4 and list(table.successes) == [4, 2, 0, 2]

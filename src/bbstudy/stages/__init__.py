@@ -26,9 +26,7 @@ STAGES: dict[str, str] = {
         "regions": (
             "perturbation_study",
             "stability_region_shard",
-            "stability_region_merge",
             "matsuoka_stability_shard",
-            "matsuoka_stability_merge",
             "stability_region",
             "region_highest",
             "theory_vs_simulation",
@@ -43,10 +41,14 @@ STAGES: dict[str, str] = {
         "matsuoka": (
             "matsuoka_calibration",
             "matsuoka_calibration_check",
-            "matsuoka_vs_simplified",
             "matsuoka_floquet",
-            "floquet_vs_monte_carlo",
             "matsuoka_trajectories",
+        ),
+        "merges": (
+            "stability_region_merge",
+            "matsuoka_stability_merge",
+            "matsuoka_vs_simplified",
+            "floquet_vs_monte_carlo",
         ),
         "figures": (
             "fig3_figure",
@@ -84,6 +86,20 @@ COMPILED = frozenset(
         "matsuoka_stability_shard",
         "reading_tables",
         "stability_region_shard",
+    }
+)
+
+#: the stages that draw figures, or merge, join and judge other stages' tables, and
+#: compute nothing new: their jobs import neither numba, sympy nor scipy's integrators
+#: (a second of a job's start-up), only pandas, pyarrow and matplotlib
+#: (tests/workflow/test_job_imports.py holds every figure and merge rule to it)
+LIGHT = frozenset(
+    {
+        *(name for name, module in STAGES.items() if module in ("figures", "sensitivity_figures", "merges")),
+        "claims",
+        "reading_claims",
+        "readings_matrix",
+        "report",
     }
 )
 

@@ -1,6 +1,6 @@
-"""The Matsuoka closed loop (paper Fig. 1, 7; MODEL 8): calibration, Floquet multipliers,
-logged runs and the comparison of its stability region with the simplified model's.
-(The region itself: :mod:`bbstudy.stages.regions`.)"""
+"""The Matsuoka closed loop (paper Fig. 1, 7; MODEL 8): calibration, Floquet multipliers
+and logged runs. (The region itself: :mod:`bbstudy.stages.regions`; its comparison with
+the simplified model's and with the multipliers: :mod:`bbstudy.stages.merges`.)"""
 
 from __future__ import annotations
 
@@ -13,20 +13,17 @@ import yaml
 
 from bbstudy.io.mcap_log import write_trajectories_mcap
 from bbstudy.io.progress import progress
-from bbstudy.io.tables import read_table, write_table
+from bbstudy.io.tables import write_table
 from bbstudy.stages.common import PathLike, atomic_outputs, provenance, resolved
 from bbstudy.studies.calibration import calibrate, calibrated_fragment, check_calibration, sampler_seed
 from bbstudy.studies.experiments import matsuoka_runs
-from bbstudy.studies.floquet import floquet_against_monte_carlo, floquet_table
-from bbstudy.studies.montecarlo import compare_regions
+from bbstudy.studies.floquet import floquet_table
 
 __all__ = [
-    "floquet_vs_monte_carlo",
     "matsuoka_calibration",
     "matsuoka_calibration_check",
     "matsuoka_floquet",
     "matsuoka_trajectories",
-    "matsuoka_vs_simplified",
 ]
 
 
@@ -86,16 +83,6 @@ def matsuoka_calibration_check(
     return table
 
 
-def matsuoka_vs_simplified(highest: PathLike, simplified: PathLike, comparison: PathLike, summary: PathLike) -> None:
-    """Fig. 7 against Fig. 8: highest heights of both models side by side, and per model
-    the K_high minus K_low gain (claims C8, C9)."""
-    matsuoka, prov = read_table(highest)
-    joined, gains = compare_regions(matsuoka, read_table(simplified)[0])
-    cfg = prov["bbstudy.config"]
-    write_table(joined, comparison, cfg, extra=provenance("matsuoka_vs_simplified"))
-    write_table(gains, summary, cfg, extra=provenance("matsuoka_vs_simplified"))
-
-
 def matsuoka_floquet(
     stage: Mapping | None,
     config: Mapping,
@@ -119,17 +106,6 @@ def matsuoka_floquet(
         if eigen_tmp is not None:
             write_table(eigen_table, eigen_tmp, cfg, extra=extra)
     return summary_table, eigen_table
-
-
-def floquet_vs_monte_carlo(summary: PathLike, region: PathLike, table: PathLike) -> None:
-    """Whether the Floquet multipliers predict the Monte Carlo region of Fig. 7."""
-    floquet, prov = read_table(summary)
-    write_table(
-        floquet_against_monte_carlo(floquet, read_table(region)[0]),
-        table,
-        prov["bbstudy.config"],
-        extra=provenance("floquet_vs_monte_carlo"),
-    )
 
 
 def matsuoka_trajectories(stage: Mapping, config: Mapping, bounces: PathLike, mcap: PathLike) -> None:

@@ -1,5 +1,6 @@
 """Perturbations (Fig. 6) and the Monte Carlo stability regions of both racket models
 (Fig. 8: sinus, Fig. 7: matsuoka), sharded by ball mass, and theory against simulation.
+(The shards' merge: :mod:`bbstudy.stages.merges`.)
 
 Seeds: every region table records the root ``seed`` of the config, whichever front end
 wrote it (a shard, the merge or ``bbstudy stability-region``). The random starts of ball
@@ -22,27 +23,26 @@ from bbstudy.io.progress import progress
 from bbstudy.io.tables import read_table, write_table
 from bbstudy.model.registry import MODELS
 from bbstudy.stages.common import PathLike, provenance, resolved
+from bbstudy.stages.merges import REGION_STAGE
 from bbstudy.stages.symbolic import symbolic_map
 from bbstudy.studies import montecarlo
 from bbstudy.studies.grids import linear_grid
 from bbstudy.studies.perturbation import limit_cases, perturbed_runs
 
 __all__ = [
-    "matsuoka_stability_merge",
     "matsuoka_stability_shard",
     "perturbation_study",
     "region_highest",
     "shard_masses",
     "stability_region",
-    "stability_region_merge",
     "stability_region_shard",
     "theory_vs_simulation",
 ]
 
 # Per racket model: the config section of its grid, its sweep and its stage name.
 _REGIONS: dict[str, tuple[tuple[str, ...], Callable, str]] = {
-    "sinus": (("stability_region",), montecarlo.stability_region, "stability_region"),
-    "matsuoka": (("matsuoka", "stability_region"), montecarlo.matsuoka_stability_region, "matsuoka_stability"),
+    "sinus": (("stability_region",), montecarlo.stability_region, REGION_STAGE["sinus"]),
+    "matsuoka": (("matsuoka", "stability_region"), montecarlo.matsuoka_stability_region, REGION_STAGE["matsuoka"]),
 }
 assert tuple(_REGIONS) == MODELS, "a stability region for every racket model of bbstudy.model.registry"
 
@@ -104,28 +104,6 @@ def _shard(model: str, stage: Mapping, config: Mapping, shards: int, shard: str 
     write_table(table, region, cfg, seed=cfg["seed"], extra=provenance(name, shard=f"{shard}/{shards}"))
 
 
-def _merge(
-    model: str,
-    stage: Mapping,
-    config: Mapping,
-    shards: Sequence[PathLike],
-    region: PathLike,
-    highest: PathLike,
-    success: PathLike | None = None,
-) -> None:
-    name = _REGIONS[model][2]
-    cfg = resolved(config, stage)
-    table = pd.concat([read_table(p)[0] for p in shards], ignore_index=True)
-    keys = ["ball_mass", "stiffness_level", "replicate", "target_height"]
-    table = table.sort_values(keys, kind="stable").reset_index(drop=True)
-    extra = provenance(name, replicates=montecarlo.replicates(cfg))
-    write_table(table, region, cfg, seed=cfg["seed"], extra=extra)
-    write_table(montecarlo.highest_heights(table), highest, cfg, seed=cfg["seed"], extra=extra)
-    if success is not None:
-        fractions = montecarlo.success_fractions(table, cfg["uncertainty"]["confidence"])
-        write_table(fractions, success, cfg, seed=cfg["seed"], extra=extra)
-
-
 def stability_region_shard(stage: Mapping, config: Mapping, shards: int, shard: str | int, region: PathLike) -> None:
     """One shard of the simplified model's Monte Carlo region (Fig. 8): a subset of the ball masses."""
     _shard("sinus", stage, config, shards, shard, region)
@@ -134,32 +112,6 @@ def stability_region_shard(stage: Mapping, config: Mapping, shards: int, shard: 
 def matsuoka_stability_shard(stage: Mapping, config: Mapping, shards: int, shard: str | int, region: PathLike) -> None:
     """One shard of the Matsuoka loop's Monte Carlo region (Fig. 7): a subset of the ball masses."""
     _shard("matsuoka", stage, config, shards, shard, region)
-
-
-def stability_region_merge(
-    stage: Mapping,
-    config: Mapping,
-    shards: Sequence[PathLike],
-    region: PathLike,
-    highest: PathLike,
-    success: PathLike | None = None,
-) -> None:
-    """Merge the Fig. 8 shards, with the highest heights and the success fractions; the
-    result does not depend on the number of shards."""
-    _merge("sinus", stage, config, shards, region, highest, success)
-
-
-def matsuoka_stability_merge(
-    stage: Mapping,
-    config: Mapping,
-    shards: Sequence[PathLike],
-    region: PathLike,
-    highest: PathLike,
-    success: PathLike | None = None,
-) -> None:
-    """Merge the Fig. 7 shards, with the highest heights and the success fractions; the
-    result does not depend on the number of shards."""
-    _merge("matsuoka", stage, config, shards, region, highest, success)
 
 
 def region_highest(config: Mapping, highest: PathLike, *, model: str, first_success: bool) -> pd.DataFrame:
@@ -182,7 +134,7 @@ def stability_region(
     """The Monte Carlo region of one ball mass, either racket model (``bbstudy stability-region``).
 
     The rows are those of ``ball_mass`` in the sharded stages' tables (same seeds, see
-    the module docstring). Returns the highest heights (:func:`bbstudy.studies.montecarlo.highest_heights`).
+    the module docstring). Returns the highest heights (:func:`bbstudy.studies.region_summaries.highest_heights`).
     """
     name = _REGIONS[model][2]
     table, highest = _sweep(config, model, [ball_mass], f"{name} (ball masses)")

@@ -1,5 +1,5 @@
-"""Floquet multipliers of the Matsuoka loop along target heights, against the simplified map and the
-Monte Carlo region."""
+"""Floquet multipliers of the Matsuoka loop along target heights, against the simplified map.
+(Against the Monte Carlo region: :func:`bbstudy.studies.region_summaries.floquet_against_monte_carlo`.)"""
 
 from __future__ import annotations
 
@@ -127,55 +127,3 @@ def floquet_table(cfg, progress=None):
         if progress:
             progress(i + 1, len(cases))
     return pd.DataFrame(summary), pd.DataFrame(eig)
-
-
-def floquet_against_monte_carlo(summary, region):
-    """Do the multipliers predict the Monte Carlo region (Fig. 7)?
-
-    For each Floquet row (stiffness level, target height), the Monte Carlo result of the
-    Matsuoka region at the grid ball mass nearest the Floquet ball mass and the grid
-    target height nearest the Floquet one, the starts of every replicate pooled:
-    ``mc_success`` is True when at least one random start succeeded there. The orbit
-    "predicts" the region when it exists and is stable exactly where the Monte Carlo
-    finds success (``agree``).
-
-    Parameters
-    ----------
-    summary : DataFrame
-        :func:`floquet_table`'s summary.
-    region : DataFrame
-        :func:`bbstudy.studies.montecarlo.stability_region`'s region table.
-
-    Returns
-    -------
-    DataFrame
-        One row per Floquet row, with ``mc_ball_mass``, ``mc_target_height``,
-        ``mc_successes``, ``mc_starts``, ``mc_success``, ``floquet_stable`` and ``agree``.
-    """
-    rows = []
-    masses = np.unique(region.ball_mass.to_numpy(float))
-    for _, r in summary.iterrows():
-        m = masses[np.argmin(np.abs(masses - r.ball_mass))]
-        g = region[(region.ball_mass == m) & (region.stiffness_level == r.stiffness_level)]
-        hs = g.target_height.to_numpy(float)
-        h = hs[int(np.argmin(np.abs(hs - r.target_height)))]
-        # every replicate's starts at that height, pooled
-        near = g[g.target_height == h][["successes", "starts"]].sum()
-        stable = bool(r.found and r.stable)
-        rows.append(
-            {
-                "stiffness_level": r.stiffness_level,
-                "stiffness": r.stiffness,
-                "target_height": r.target_height,
-                "found": bool(r.found),
-                "spectral_radius": r.spectral_radius,
-                "floquet_stable": stable,
-                "mc_ball_mass": float(m),
-                "mc_target_height": float(h),
-                "mc_successes": int(near.successes),
-                "mc_starts": int(near.starts),
-                "mc_success": bool(near.successes > 0),
-                "agree": stable == bool(near.successes > 0),
-            }
-        )
-    return pd.DataFrame(rows)

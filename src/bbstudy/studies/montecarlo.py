@@ -15,7 +15,6 @@ import pandas as pd
 from bbstudy.analysis.eigen import analyse
 from bbstudy.analysis.fixed_point import solve_along
 from bbstudy.analysis.success import OUTCOMES, judge
-from bbstudy.analysis.uncertainty import wilson_interval
 from bbstudy.engines.fast import simulate_map_compiled
 from bbstudy.engines.map import start_state
 from bbstudy.model.matsuoka import matsuoka_impact, matsuoka_parameters
@@ -32,13 +31,9 @@ from bbstudy.studies.grids import (
     random_releases,
     stiffness_levels,
 )
+from bbstudy.studies.region_summaries import highest_heights, replicates
 
 log = logging.getLogger(__name__)
-
-
-def replicates(cfg):
-    """Number of Monte Carlo replicates of the random starts (``uncertainty.replicates``)."""
-    return int(cfg["uncertainty"]["replicates"])
 
 
 def _replicate_phases(cfg, ball_mass, reps=None):
@@ -289,93 +284,6 @@ def _count(mass, level, stiffness, heights, replicate, outcome):
     return counts
 
 
-#: the two definitions of the highest reachable height (issue 14)
-DEFINITIONS = ("paper", "robust")
-
-
-def highest_heights(region):
-    """Highest reachable target height per ball mass, stiffness level, definition and replicate.
-
-    Definitions (column ``definition``):
-
-    ``paper``
-        the highest height where at least one start of the replicate succeeds (the paper's
-        Fig. 7/8; isolated successes above a failed band count);
-    ``robust``
-        the top of the contiguous band of successful heights that starts at the lowest
-        successful height (NaN if none succeeds): isolated successes above a failed height
-        do not count. The band starts where the system first succeeds, not at the grid's
-        lowest height, because a loop may be unable to bounce very low (the Matsuoka arm
-        at 0.1 m) and still hold a band above it.
-
-    ``censored`` is True when that height is the top of the height grid: the true limit
-    lies above the grid and the value is only a lower bound.
-
-    Returns
-    -------
-    DataFrame
-        ``ball_mass, stiffness_level, definition, replicate, stiffness, highest_height``
-        [m] (NaN if none), ``heights_succeeded`` (paper: heights with a success; robust:
-        heights in the band), ``heights_tried``, ``censored``.
-    """
-    rows = []
-    keys = ["ball_mass", "stiffness_level", "replicate"]
-    for (m, level, r), group in region.groupby(keys, sort=True):
-        g = group.sort_values("target_height", kind="stable")
-        h = g.target_height.to_numpy(float)
-        ok = g.success.to_numpy(bool)
-        # the band: from the first success up to the height below the next failure
-        first = int(np.argmax(ok))
-        band = 0 if not ok.any() else int(np.argmin(ok[first:])) if not ok[first:].all() else ok.size - first
-        for definition, n, top in (
-            ("paper", int(ok.sum()), h[ok].max() if ok.any() else np.nan),
-            ("robust", band, h[first + band - 1] if band else np.nan),
-        ):
-            rows.append(
-                {
-                    "ball_mass": m,
-                    "stiffness_level": level,
-                    "definition": definition,
-                    "replicate": int(r),
-                    "stiffness": g.stiffness.iloc[0],
-                    "highest_height": top,
-                    "heights_succeeded": n,
-                    "heights_tried": len(g),
-                    "censored": bool(np.isfinite(top) and top >= h.max()),
-                }
-            )
-    out = pd.DataFrame(rows)
-    out = out.sort_values(["ball_mass", "stiffness_level", "definition", "replicate"], kind="stable")
-    return out.reset_index(drop=True)
-
-
-def success_fractions(region, confidence=0.95):
-    """Share of starts that succeed per (ball_mass, stiffness_level, target_height), pooled
-    over the replicates, with its Wilson interval (:func:`bbstudy.analysis.uncertainty.wilson_interval`).
-
-    Returns
-    -------
-    DataFrame
-        ``ball_mass, stiffness_level, target_height, stiffness, replicates, starts,
-        successes, success_fraction, success_fraction_low, success_fraction_high``.
-    """
-    keys = ["ball_mass", "stiffness_level", "target_height"]
-    out = (
-        region.groupby(keys, sort=True)
-        .agg(
-            stiffness=("stiffness", "first"),
-            replicates=("replicate", "nunique"),
-            starts=("starts", "sum"),
-            successes=("successes", "sum"),
-        )
-        .reset_index()
-    )
-    out["success_fraction"] = out.successes / out.starts
-    low, high = wilson_interval(out.successes.to_numpy(), out.starts.to_numpy(), confidence)
-    out["success_fraction_low"], out["success_fraction_high"] = low, high
-    return out
-
-
 def theory_against_simulation(cfg, region, eigen_table):
     """Fixed-point spectral radius next to the Monte Carlo verdict, on the same grid.
 
@@ -531,52 +439,3 @@ def matsuoka_stability_region(cfg, ball_masses, progress=None, first_success=Fal
     levels = list(stiffness_levels(cfg).items())
     # one coarse height per batch: a Matsuoka run costs far more than the batch overhead
     return region_tables(ball_masses, simulate, levels, heights, section["extension"], progress, chunk=1)
-
-
-def _paper_means(highest):
-    """The paper definition's highest height, mean over replicates; censored if any replicate is."""
-    paper = highest[highest.definition == "paper"]
-    return (
-        paper.groupby(["ball_mass", "stiffness_level"], sort=True)
-        .agg(highest_height=("highest_height", "mean"), censored=("censored", "any"))
-        .reset_index()
-    )
-
-
-def compare_regions(matsuoka, simplified):
-    """Per ball mass and stiffness level: highest height of both models and the K_high gain.
-
-    Both tables are :func:`highest_heights` tables; the paper definition is compared, as
-    the mean over replicates (``top_*``: any replicate censored).
-
-    Returns one row per (ball_mass, model) with ``highest_matsuoka``, ``highest_simplified``
-    [m], and a summary DataFrame with the mean high-minus-low difference of each model
-    (the paper: about +10 cm Matsuoka, more than +30 cm simplified).
-    """
-    keys = ["ball_mass", "stiffness_level"]
-    a = _paper_means(matsuoka).rename(columns={"highest_height": "highest_matsuoka", "censored": "top_matsuoka"})
-    b = _paper_means(simplified[simplified.stiffness_level.isin(["low", "high"])]).rename(
-        columns={"highest_height": "highest_simplified", "censored": "top_simplified"}
-    )
-    for df in (a, b):
-        df["ball_mass"] = df["ball_mass"].round(12)
-    joined = a.merge(b, on=keys, how="outer").sort_values(keys, kind="stable").reset_index(drop=True)
-    rows = []
-    for name, col in (("matsuoka", "highest_matsuoka"), ("simplified", "highest_simplified")):
-        # pivot, not pivot_table: a reshape that keeps the NaN masses and fails on duplicates, no aggregation
-        piv = joined.pivot(index="ball_mass", columns="stiffness_level", values=col)  # noqa: PD010  # see above
-        if {"low", "high"} <= set(piv.columns):
-            d = (piv["high"] - piv["low"]).to_numpy(float)
-            rows.append(
-                {
-                    "system": name,
-                    "masses": int(np.isfinite(d).sum()),
-                    "mean_high_minus_low": float(np.nanmean(d)) if np.isfinite(d).any() else np.nan,
-                    "masses_high_higher": int((d > 0).sum()),
-                    "masses_equal": int((d == 0).sum()),
-                    "masses_low_higher": int((d < 0).sum()),
-                    "mean_highest_low": float(np.nanmean(piv["low"])),
-                    "mean_highest_high": float(np.nanmean(piv["high"])),
-                }
-            )
-    return joined, pd.DataFrame(rows)

@@ -2,7 +2,7 @@
 
 Drawn from cached tables only: the Matsuoka ``highest`` and success-fraction tables
 (:func:`bbstudy.studies.montecarlo.stability_region`), its comparison with the simplified
-model's (:func:`bbstudy.studies.montecarlo.compare_regions`) and the Floquet multipliers
+model's (:func:`bbstudy.studies.region_summaries.compare_regions`) and the Floquet multipliers
 (:func:`bbstudy.studies.floquet.floquet_table`).
 """
 

@@ -28,10 +28,10 @@ def draw_stability_region(highest, success, title, confidence=0.95, definition="
     Parameters
     ----------
     highest : DataFrame
-        :func:`bbstudy.studies.montecarlo.highest_heights` (``definition``, ``replicate``,
+        :func:`bbstudy.studies.region_summaries.highest_heights` (``definition``, ``replicate``,
         ``censored``, ...); a ``restitution`` level is drawn as a grey line on every panel.
     success : DataFrame
-        :func:`bbstudy.studies.montecarlo.success_fractions`.
+        :func:`bbstudy.studies.region_summaries.success_fractions`.
     title : str
         The figure's title.
     confidence : float

@@ -9,133 +9,91 @@ repaired, and which processes hold it), :mod:`.workers` (trial budget, workers, 
 :mod:`.importance` (fANOVA, PED-ANOVA), :mod:`.dependence` (partial dependence, grid),
 :mod:`.export`.
 
+Every name below is exported here and imports its submodule on first use (PEP 562
+module ``__getattr__``), so a job that needs only the search space and the labels (a
+sensitivity figure: :mod:`.space`, Optuna) does not import the objective's fixed points
+and symbolic map (sympy).
+
 Design notes: ``docs/design.md``, section ``bbstudy.studies.sensitivity``.
 """
 
-from bbstudy.studies.sensitivity.dependence import (
-    GRID_POINTS,
-    PD_BINS,
-    PD_PARAMETERS,
-    PD_POINTS,
-    PD_SAMPLES,
-    dependence_ranges,
-    grid_table,
-    partial_dependence_table,
-    uniform_samples,
-)
-from bbstudy.studies.sensitivity.export import TABLE_FILES, export_tables, provenance_extra
-from bbstudy.studies.sensitivity.importance import (
-    EVALUATORS,
-    evaluator_settings,
-    fanova_seed,
-    importance_ratio_table,
-    importance_table,
-)
-from bbstudy.studies.sensitivity.journal import (
-    JournalDamaged,
-    JournalInUse,
-    JournalUse,
-    check_journal,
-    move_damaged_tail,
-)
-from bbstudy.studies.sensitivity.objective import (
-    FAILURE_ATTR,
-    TrialFailed,
-    evaluate_batch,
-    evaluate_parameters,
-    make_objective,
-)
-from bbstudy.studies.sensitivity.space import (
-    CONFIG_KEYS,
-    LABELS,
-    OBJECTIVE_VERSION,
-    PARAMETERS,
-    default_values,
-    make_sampler,
-    physical_parameters,
-    sampler_seed,
-    search_space,
-    study_name,
-    study_slice,
-)
-from bbstudy.studies.sensitivity.storage import (
-    JOURNAL_FILE,
-    METRIC_NAME,
-    StorageError,
-    StorageSpec,
-    fail_running,
-    open_storage,
-    open_study,
-    optuna_quiet,
-    parse_storage,
-)
-from bbstudy.studies.sensitivity.workers import (
-    LOST_REASON,
-    WORKER_ATTR,
-    Budget,
-    budget,
-    load_trials,
-    run_study,
-    run_worker,
-    study_from_trials,
-    trials_tables,
-)
+from __future__ import annotations
 
-__all__ = [
-    "CONFIG_KEYS",
-    "EVALUATORS",
-    "FAILURE_ATTR",
-    "GRID_POINTS",
-    "JOURNAL_FILE",
-    "LABELS",
-    "LOST_REASON",
-    "METRIC_NAME",
-    "OBJECTIVE_VERSION",
-    "PARAMETERS",
-    "PD_BINS",
-    "PD_PARAMETERS",
-    "PD_POINTS",
-    "PD_SAMPLES",
-    "TABLE_FILES",
-    "WORKER_ATTR",
-    "Budget",
-    "JournalDamaged",
-    "JournalInUse",
-    "JournalUse",
-    "StorageError",
-    "StorageSpec",
-    "TrialFailed",
-    "budget",
-    "check_journal",
-    "default_values",
-    "dependence_ranges",
-    "evaluate_batch",
-    "evaluate_parameters",
-    "evaluator_settings",
-    "export_tables",
-    "fail_running",
-    "fanova_seed",
-    "grid_table",
-    "importance_ratio_table",
-    "importance_table",
-    "load_trials",
-    "make_objective",
-    "make_sampler",
-    "move_damaged_tail",
-    "open_storage",
-    "open_study",
-    "optuna_quiet",
-    "parse_storage",
-    "partial_dependence_table",
-    "physical_parameters",
-    "provenance_extra",
-    "run_study",
-    "run_worker",
-    "sampler_seed",
-    "search_space",
-    "study_from_trials",
-    "study_name",
-    "study_slice",
-    "trials_tables",
-    "uniform_samples",
-]
+import importlib
+from typing import Any
+
+#: exported name -> its submodule (bbstudy.studies.sensitivity.<module>)
+_EXPORTS: dict[str, str] = {
+    name: module
+    for module, names in {
+        "dependence": (
+            "GRID_POINTS",
+            "PD_BINS",
+            "PD_POINTS",
+            "PD_SAMPLES",
+            "dependence_ranges",
+            "grid_table",
+            "partial_dependence_table",
+            "uniform_samples",
+        ),
+        "export": ("TABLE_FILES", "export_tables", "provenance_extra"),
+        "importance": ("evaluator_settings", "fanova_seed", "importance_ratio_table", "importance_table"),
+        "journal": ("JournalDamaged", "JournalInUse", "JournalUse", "check_journal", "move_damaged_tail"),
+        "objective": ("FAILURE_ATTR", "TrialFailed", "evaluate_batch", "evaluate_parameters", "make_objective"),
+        "space": (
+            "CONFIG_KEYS",
+            "EVALUATORS",
+            "LABELS",
+            "OBJECTIVE_VERSION",
+            "PARAMETERS",
+            "PD_PARAMETERS",
+            "default_values",
+            "make_sampler",
+            "physical_parameters",
+            "sampler_seed",
+            "search_space",
+            "study_name",
+            "study_slice",
+        ),
+        "storage": (
+            "JOURNAL_FILE",
+            "METRIC_NAME",
+            "StorageError",
+            "StorageSpec",
+            "fail_running",
+            "open_storage",
+            "open_study",
+            "optuna_quiet",
+            "parse_storage",
+        ),
+        "workers": (
+            "LOST_REASON",
+            "WORKER_ATTR",
+            "Budget",
+            "budget",
+            "load_trials",
+            "run_study",
+            "run_worker",
+            "study_from_trials",
+            "trials_tables",
+        ),
+    }.items()
+    for name in names
+}
+_SUBMODULES = frozenset(_EXPORTS.values())
+
+__all__ = tuple(sorted(_EXPORTS))  # in a form ruff reads (PLE0605)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _SUBMODULES:  # ``sens.workers``: the submodule itself
+        return importlib.import_module(f"{__name__}.{name}")
+    if name not in _EXPORTS:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{_EXPORTS[name]}"), name)
+    globals()[name] = value  # from now on a plain attribute
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__, *_SUBMODULES})

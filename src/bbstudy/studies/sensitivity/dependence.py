@@ -11,10 +11,8 @@ import pandas as pd
 
 from bbstudy.config import derived_seed
 from bbstudy.studies.sensitivity.objective import evaluate_batch
-from bbstudy.studies.sensitivity.space import PARAMETERS, search_space
+from bbstudy.studies.sensitivity.space import PARAMETERS, PD_PARAMETERS, search_space
 
-#: parameters of the partial-dependence table and of the grid (the paper's question)
-PD_PARAMETERS = ("gain", "arm_stiffness")
 PD_POINTS = 41  #: grid points of the 1-D sweeps
 PD_SAMPLES = 200  #: uniform samples of the other parameters per grid point
 PD_BINS = 10  #: bins of the trial means

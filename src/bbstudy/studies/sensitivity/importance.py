@@ -11,12 +11,10 @@ import optuna
 import pandas as pd
 
 from bbstudy.config import derived_seed
-from bbstudy.studies.sensitivity.space import PARAMETERS
+from bbstudy.studies.sensitivity.space import EVALUATORS, PARAMETERS
 from bbstudy.studies.sensitivity.storage import optuna_quiet
 from bbstudy.studies.sensitivity.workers import study_from_trials
 
-#: the two importance evaluators, in table order
-EVALUATORS = ("fanova", "ped_anova")
 FANOVA_SETTINGS = {"n_trees": 64, "max_depth": 64}
 PED_ANOVA_SETTINGS = {"target_quantile": 0.1, "region_quantile": 1.0, "evaluate_on_local": True}
 

@@ -49,6 +49,13 @@ LABELS = {
     "arm_damping": r"arm damping $c_r$ [N s/m]",
 }
 
+#: parameters of the partial-dependence table and of the grid (the paper's question;
+#: here, not in .dependence, for the figures: bbstudy.report.figures.sensitivity)
+PD_PARAMETERS = ("gain", "arm_stiffness")
+
+#: the two importance evaluators, in table order (.importance; here for the figures too)
+EVALUATORS = ("fanova", "ped_anova")
+
 #: bump when the objective's meaning changes (a new study name, old studies untouched)
 OBJECTIVE_VERSION = 1
 
