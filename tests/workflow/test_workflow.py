@@ -45,7 +45,7 @@ from bbstudy.io.paths import OUTPUTS
 from bbstudy.io.provenance import VERSIONED_PACKAGES
 from bbstudy.io.tables import column_units, read_table
 from bbstudy.io.units import is_physical, missing_units
-from bbstudy.stages import COMPILED, STAGES
+from bbstudy.stages import COMPILED, LIGHT, STAGES
 from bbstudy.stages.common import resolved
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -651,11 +651,12 @@ def test_the_smoke_run_compiled_the_kernels_once(smoke_run):
 
 
 @pytest.mark.dag
-def test_deleting_the_cache_and_a_figure_reruns_that_figure_alone(smoke_run, tmp_path):
+def test_deleting_the_cache_reruns_only_what_else_was_deleted(smoke_run, tmp_path):
     """In a copy of the session's complete smoke run, with the numba cache (results/cache)
-    and Fig. 7 deleted: the run plans and runs Fig. 7's stage and the report that shows
-    it, nothing else (no numba stage: the cache is no rule's input, and no stamp stands
-    for it), and then has nothing to do."""
+    deleted: deleting Fig. 7 too plans and runs Fig. 7's stage and the report that shows
+    it, nothing else, and then there is nothing to do; deleting the Floquet stage's table
+    plans that numba stage and the light jobs downstream of it, no other numba stage.
+    (When a stamp of the warm-up stood for the cache, the second reran every numba stage.)"""
     workdir = tmp_path / "copy"
     shutil.copytree(smoke_run[0], workdir, symlinks=True)  # mtimes kept: the run is up to date
     shutil.rmtree(workdir / "results" / "cache")
@@ -668,6 +669,12 @@ def test_deleting_the_cache_and_a_figure_reruns_that_figure_alone(smoke_run, tmp
     assert figure.is_file()
     again = snakemake(workdir, *SMOKE, *LOCAL, "-n")
     assert planned_rules(again.stdout + again.stderr) == set()
+    # a dry run only: the real one would compile the kernels again in that stage's job
+    (workdir / "results" / "smoke" / OUTPUTS["matsuoka_floquet"]).unlink()
+    floquet = snakemake(workdir, *SMOKE, *LOCAL, "-n")
+    plan = planned_rules(floquet.stdout + floquet.stderr)
+    assert plan & COMPILED == {"matsuoka_floquet"}
+    assert "floquet_figure" in plan and plan - {"matsuoka_floquet", "all"} <= LIGHT, plan
 
 
 @pytest.mark.dag
