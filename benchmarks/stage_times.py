@@ -19,13 +19,14 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def stage_seconds(run, root=ROOT, shared=False, since=None):
     """Wall seconds per rule of ``root/results/RUN`` (shards summed) and the job count;
-    ``shared``: with the rules whose outputs every run shares (the numba warm-up, the
-    symbolic Jacobian: ``results/cache``, ``results/symbolic``); ``since``: only the jobs
-    whose benchmark file was written after that time (``time.time()``: a rerun's jobs)."""
+    ``shared``: with the rule whose outputs every run shares (the symbolic Jacobian,
+    ``results/symbolic``; the numba kernels compile inside the first job that runs them);
+    ``since``: only the jobs whose benchmark file was written after that time
+    (``time.time()``: a rerun's jobs)."""
     times, jobs = defaultdict(float), defaultdict(int)
     folders = [root / "results" / run / "benchmarks"]
     if shared:
-        folders += [root / "results" / "cache", root / "results" / "symbolic"]
+        folders += [root / "results" / "symbolic"]
     for tsv in sorted(t for folder in folders for t in folder.glob("*.tsv")):
         if since is not None and tsv.stat().st_mtime < since:
             continue
