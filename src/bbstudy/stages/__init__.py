@@ -91,8 +91,8 @@ COMPILED = frozenset(
 
 #: the stages that draw figures, or merge, join and judge other stages' tables, and
 #: compute nothing new: their jobs import neither numba, sympy nor scipy's integrators
-#: (a second of a job's start-up), only pandas, pyarrow and matplotlib
-#: (tests/workflow/test_job_imports.py holds every figure and merge rule to it)
+#: (half a second and more of a job's start-up), only pandas, pyarrow, matplotlib and
+#: the like (tests/workflow/test_job_imports.py holds every figure and merge rule to it)
 LIGHT = frozenset(
     {
         *(name for name, module in STAGES.items() if module in ("figures", "sensitivity_figures", "merges")),

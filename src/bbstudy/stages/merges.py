@@ -2,9 +2,9 @@
 of both models' stability regions merged (Fig. 8: sinus, Fig. 7: matsuoka), the two
 regions side by side, the Floquet multipliers against the Matsuoka region.
 
-Their jobs import pandas and :mod:`bbstudy.studies.region_summaries`, not the simulations
-(numba, sympy, scipy's integrators: a second of each job's start-up), as the figure
-stages do (:data:`bbstudy.stages.LIGHT`).
+Their jobs import pandas and :mod:`bbstudy.studies.region_summaries`, not the
+simulations (numba, sympy, scipy's integrators: half a second and more of each job's
+start-up), as the figure stages do (:data:`bbstudy.stages.LIGHT`).
 """
 
 from __future__ import annotations
