@@ -106,6 +106,6 @@ clean:
 
 # numba's cache of the DAG keeps a folder per fingerprint of the kernels' sources
 # (bbstudy.io.paths.numba_cache_dir): earlier ones pile up as the sources change. This
-# removes them all and the warm-up's stamp; the next run compiles the kernels once.
+# removes them all; the next run compiles the kernels once.
 clean-cache:
-	rm -rf results/cache/numba results/cache/numba_warmup.json
+	rm -rf results/cache/numba

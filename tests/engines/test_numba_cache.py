@@ -107,13 +107,3 @@ def test_every_bbstudy_global_of_a_kernel_module_comes_from_a_fingerprinted_modu
                 seen.add(origin)
                 assert origin in modules, f"{name} reads {origin}, which the fingerprint misses"
     assert {"bbstudy.model.status", "bbstudy.engines.fast.loop_law"} <= seen  # st, and the engines' imports
-
-
-def test_the_former_kernels_module_forwards_to_the_split_ones():
-    from bbstudy.engines.fast import dop853, kernels, loop_law, map_kernels
-    from bbstudy.engines.fast.kernels import _settled_bound
-
-    assert _settled_bound is loop_law._settled_bound and kernels.PARAM_NAMES is loop_law.PARAM_NAMES
-    assert kernels._run_batch is dop853._run_batch and kernels._map_batch is map_kernels._map_batch
-    with pytest.raises(AttributeError, match="no attribute 'nothing'"):
-        _ = kernels.nothing

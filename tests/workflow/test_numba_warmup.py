@@ -104,3 +104,89 @@ def test_a_second_job_waits_for_the_first_ones_warm_up(tmp_path):
     infos = [json.loads((tmp_path / f"{name}.json").read_text()) for name in ("first", "second")]
     assert [info["lock"] for info in infos] == [str(lock)] * 2
     assert [info["loaded"] for info in infos] == [False, True]  # what the fake warm-ups returned
+
+
+#: a job's warm-up of one kernel group (``argv[3]``), the first holding it until ``gate``
+GROUP_JOB = """
+import json, sys, time
+from pathlib import Path
+from bbstudy.stages.compiled import warm_up_numba
+
+folder, name, group = Path(sys.argv[1]), sys.argv[2], sys.argv[3]
+
+def fake_warm_up(groups):
+    (folder / f"{name}.in").write_text(json.dumps(sorted(p.name for p in folder.iterdir())))
+    while name == "first" and not (folder / "gate").exists():
+        time.sleep(0.01)
+    (folder / f"{name}.out").touch()
+    return {"loaded": False, "seconds": 0.0, "groups_seen": list(groups)}
+
+print(json.dumps(warm_up_numba(fake_warm_up, groups=[group])))
+"""
+
+
+@pytest.mark.parametrize(("second_group", "waits"), [("exact", False), ("map", True)])
+def test_jobs_of_different_kernel_groups_warm_up_side_by_side(tmp_path, second_group, waits):
+    """A job warming up the map's kernels does not hold up one that needs the exact
+    engine's (each group has its own lock); one that needs the map's too waits."""
+    cache, seen = tmp_path / "cache", tmp_path / "seen"
+    seen.mkdir()
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "src"), "NUMBA_CACHE_DIR": str(cache)}
+    env.pop("BBSTUDY_CACHE_DIR", None)
+
+    def start(name, group):
+        with (tmp_path / f"{name}.json").open("w") as out, (tmp_path / f"{name}.err").open("w") as err:
+            return subprocess.Popen(
+                [sys.executable, "-c", GROUP_JOB, str(seen), name, group],
+                env=env,
+                stdout=out,
+                stderr=err,
+                start_new_session=True,
+            )
+
+    first = start("first", "map")
+    second = None
+    try:
+        watched.wait_until((seen / "first.in").exists, first, watch=[seen], what="the first warm-up to start")
+        second = start("second", second_group)
+        lock = next(iter(cache.rglob(".warmup-map.lock")))
+
+        def waits_or_entered() -> bool:
+            return blocked_on_flock(second.pid, lock) or (seen / "second.in").exists()
+
+        watched.wait_until(waits_or_entered, second, watch=[seen], what="the second warm-up to wait or start")
+        entered_before_gate = (seen / "second.in").exists()
+        (seen / "gate").touch()
+        for proc in (first, second):
+            watched.wait(proc, watch=[seen, tmp_path / "first.err", tmp_path / "second.err"])
+    finally:
+        (seen / "gate").touch()
+        for proc in (first, second):
+            if proc is not None and proc.poll() is None:
+                proc.kill()
+                proc.wait()
+    for name, proc in (("first", first), ("second", second)):
+        assert proc.returncode == 0, (tmp_path / f"{name}.err").read_text()
+    assert entered_before_gate != waits
+    info = json.loads((tmp_path / "second.json").read_text())
+    assert info["groups"][second_group]["groups_seen"] == [second_group]
+    assert info["groups"][second_group]["lock"].endswith(f".warmup-{second_group}.lock")
+
+
+@pytest.mark.parametrize(("engine", "loop"), [("exact", "exact"), ("fast", "dop853")])
+def test_a_stage_warms_up_the_kernels_it_runs(engine, loop):
+    from bbstudy.engines.fast.warmup import KERNEL_GROUPS
+    from bbstudy.stages import COMPILED, kernel_groups
+
+    config = {"matsuoka": {"engine": engine}}
+    assert kernel_groups("stability_region_shard", config) == ("map",)
+    assert kernel_groups("matsuoka_stability_shard", config) == (loop,)
+    assert kernel_groups("reading_tables", config) == ("map", loop)
+    assert all(set(kernel_groups(stage, config)) <= set(KERNEL_GROUPS) for stage in COMPILED)
+
+
+def test_an_unknown_kernel_group_is_refused():
+    from bbstudy.engines.fast.warmup import warm_up
+
+    with pytest.raises(ValueError, match=r"kernel groups \['scipy'\] are not among"):
+        warm_up(("scipy",))

@@ -17,5 +17,5 @@ with logged(snakemake.log[0]):  # noqa: F821
         # numba's cache folder as the engine reads it then
         from bbstudy.stages.compiled import warm_up_numba
 
-        warm_up_numba()
+        warm_up_numba(groups=bbstudy.stages.kernel_groups(name, snakemake.config))  # noqa: F821
     getattr(bbstudy.stages, name)(**stage_arguments(snakemake))  # noqa: F821

@@ -75,19 +75,31 @@ STAGES: dict[str, str] = {
     for name in names
 }
 
-#: the stages that run the fast engine's compiled kernels: their jobs warm numba's cache up
-#: first (bbstudy.stages.compiled.warm_up_numba, called by workflow/scripts/stage.py), so
-#: that jobs starting together on an empty cache compile the kernels once
-COMPILED = frozenset(
-    {
-        "matsuoka_calibration",
-        "matsuoka_calibration_check",
-        "matsuoka_floquet",
-        "matsuoka_stability_shard",
-        "reading_tables",
-        "stability_region_shard",
-    }
-)
+#: the stages that run the fast engine's compiled kernels, and the kernel groups each runs
+#: (bbstudy.engines.fast.warmup.KERNEL_GROUPS; ``loop``: the Matsuoka loop's engine of the
+#: config, see kernel_groups): their jobs warm numba's cache up first
+#: (bbstudy.stages.compiled.warm_up_numba, called by workflow/scripts/stage.py), so that
+#: jobs starting together on an empty cache compile each group once
+COMPILED_KERNELS: dict[str, tuple[str, ...]] = {
+    "matsuoka_calibration": ("loop",),
+    "matsuoka_calibration_check": ("loop",),
+    "matsuoka_floquet": ("loop",),
+    "matsuoka_stability_shard": ("loop",),
+    "reading_tables": ("map", "loop"),
+    "stability_region_shard": ("map",),
+}
+COMPILED = frozenset(COMPILED_KERNELS)
+
+#: the kernel group of each engine of the Matsuoka loop (config ``matsuoka.engine``)
+_LOOP_GROUP = {"exact": "exact", "fast": "dop853"}
+
+
+def kernel_groups(stage: str, config: Any) -> tuple[str, ...]:
+    """The kernel groups a job of ``stage`` runs under ``config``: those of
+    :data:`COMPILED_KERNELS`, ``loop`` the group of ``matsuoka.engine``."""
+    engine = _LOOP_GROUP[config["matsuoka"]["engine"]]
+    return tuple(engine if group == "loop" else group for group in COMPILED_KERNELS[stage])
+
 
 #: the stages that draw figures, or merge, join and judge other stages' tables, and
 #: compute nothing new: their jobs import neither numba, sympy nor scipy's integrators

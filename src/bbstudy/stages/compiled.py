@@ -16,7 +16,8 @@ from __future__ import annotations
 import fcntl
 import logging
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 from bbstudy.io.paths import numba_cache_dir
@@ -29,43 +30,65 @@ WARMUP_LOCK = ".warmup.lock"
 _log = logging.getLogger("bbstudy.stages.compiled")
 
 
-def warm_up_numba(warm_up: Callable[[], Mapping[str, Any]] | None = None) -> dict[str, Any]:
-    """Compile every kernel of :mod:`bbstudy.engines.fast` into numba's cache, or load
-    them from it, holding the lock :data:`WARMUP_LOCK` of that folder meanwhile.
+def warm_up_numba(
+    warm_up: Callable[..., Mapping[str, Any]] | None = None, groups: Sequence[str] | None = None
+) -> dict[str, Any]:
+    """Compile kernels of :mod:`bbstudy.engines.fast` into numba's cache, or load them
+    from it, each group under its own lock in that folder: ``groups`` (of
+    :data:`bbstudy.engines.fast.warmup.KERNEL_GROUPS`, a stage's
+    :func:`bbstudy.stages.kernel_groups`) one after the other, each under
+    ``.warmup-<group>.lock``, so that two jobs needing different groups compile side by
+    side; ``None``: every kernel, under :data:`WARMUP_LOCK`.
 
     Call it before the job imports the fast engine: the folder is
     :func:`bbstudy.io.paths.numba_cache_dir` as the engine reads it on import (the job's
     ``NUMBA_CACHE_DIR``). ``warm_up``: what compiles, default
-    :func:`bbstudy.engines.fast.warmup.warm_up` (a test gives another).
+    :func:`bbstudy.engines.fast.warmup.warm_up` (a test gives another; it takes the
+    groups as its argument when ``groups`` is given).
 
     Returns
     -------
     info : dict
         What ``warm_up`` returned, with ``lock`` (the lock file's path, or None when the
         file system refused the lock) and ``waited`` [s], the time spent waiting for
-        another job's warm-up.
+        another job's warm-up; with ``groups``, ``groups``: that per group, ``loaded``
+        (all loaded) and ``seconds``, ``waited`` summed.
     """
     folder = numba_cache_dir()  # before the engine's import, which reads the same setting
     folder.mkdir(parents=True, exist_ok=True)
     if warm_up is None:
         # numba's import (a second) outside the lock: jobs starting together import side by side
         from bbstudy.engines.fast.warmup import warm_up
-    path = folder / WARMUP_LOCK
+    if groups is None:
+        return _locked(folder / WARMUP_LOCK, warm_up, "numba kernels")
+    infos = {g: _locked(folder / f".warmup-{g}.lock", lambda g=g: warm_up((g,)), f"numba kernels {g}") for g in groups}
+    return {
+        "groups": infos,
+        "loaded": all(bool(i.get("loaded")) for i in infos.values()),
+        "seconds": round(sum(float(i.get("seconds", 0.0)) for i in infos.values()), 3),
+        "waited": round(sum(i["waited"] for i in infos.values()), 3),
+    }
+
+
+def _locked(path: Path, warm_up: Callable[[], Mapping[str, Any]], what: str) -> dict[str, Any]:
+    """``warm_up()`` holding the flock on ``path``; its info, ``lock`` and ``waited``."""
     start = time.monotonic()
+    lock_path: Path | None = path
     with path.open("a") as lock:  # closing the file releases the lock
         try:
             fcntl.flock(lock.fileno(), fcntl.LOCK_EX)
         except OSError as error:  # a file system without flock (ENOLCK, EOPNOTSUPP, ...)
             _log.warning("numba warm-up without a lock: %s refuses flock (%s)", path, error)
-            path = None
+            lock_path = None
         waited = time.monotonic() - start
-        info = {**warm_up(), "lock": None if path is None else str(path), "waited": round(waited, 3)}
+        info = {**warm_up(), "lock": None if lock_path is None else str(lock_path), "waited": round(waited, 3)}
     loaded = info.get("loaded")
     _log.info(
-        "numba kernels %s in %.1f s (%.1f s waiting for the lock %s)",
+        "%s %s in %.1f s (%.1f s waiting for the lock %s)",
+        what,
         "warmed up" if loaded is None else "loaded" if loaded else "compiled",
         float(info.get("seconds", float("nan"))),
         waited,
-        path,
+        lock_path,
     )
     return info
