@@ -93,7 +93,7 @@ def run_smoke(workdir: Path) -> subprocess.CompletedProcess:
 
 #: the line a job's numba warm-up writes to its log (bbstudy.stages.compiled.warm_up_numba)
 WARM_UP_LINE = re.compile(
-    r"^INFO bbstudy\.stages\.compiled: numba kernels (compiled|loaded) in .* the lock (\S+)\)$", re.MULTILINE
+    r"^INFO bbstudy\.stages\.compiled: numba kernels (\w+) (compiled|loaded) in .* the lock (\S+)\)$", re.MULTILINE
 )
 
 
@@ -103,13 +103,13 @@ def job_stage(log: Path, stages) -> str:
     return max((s for s in stages if log.stem == s or log.stem.startswith(s + "_")), key=len, default="")
 
 
-def numba_warm_ups(logs: Path) -> dict[str, tuple[str, str]]:
+def numba_warm_ups(logs: Path) -> dict[tuple[str, str], tuple[str, str]]:
     """What the numba warm-up of each job did whose log (under ``logs``, a run's ``logs/``)
-    holds one: ``compiled`` or ``loaded``, and the lock file it took."""
+    holds one, per kernel group: ``(log name, group) -> (compiled or loaded, the lock
+    file it took)``."""
     found = {}
     for log in sorted(logs.glob("*.log")):
-        lines = WARM_UP_LINE.findall(log.read_text())
-        if lines:
-            assert len(lines) == 1, f"{log}: {len(lines)} warm-ups"
-            found[log.name] = lines[0]
+        for group, kind, lock in WARM_UP_LINE.findall(log.read_text()):
+            assert (log.name, group) not in found, f"{log}: two warm-ups of {group}"
+            found[log.name, group] = (kind, lock)
     return found

@@ -637,17 +637,26 @@ def test_smoke_run_end_to_end(smoke_run):
 @pytest.mark.dag
 def test_the_smoke_run_compiled_the_kernels_once(smoke_run):
     """Every job of a stage that runs the compiled kernels (bbstudy.stages.COMPILED) warmed
-    numba's cache up before its stage, under the one lock in the run's numba cache, and
-    no other job did. The session's run started on an empty cache: one job compiled the
-    kernels, every other loaded them, those that started beside it after waiting."""
+    numba's cache up before its stage, each kernel group it runs under that group's lock
+    in the run's numba cache, and no other job did. The session's run started on an empty
+    cache: of each group one job compiled the kernels, every other loaded them, those
+    that started beside it after waiting; the DOP853 kernels, which the exact engine's
+    DAG never runs, were never compiled."""
     workdir, _, _ = smoke_run
     logs = workdir / "results" / "smoke" / "logs"
     warm_ups = numba_warm_ups(logs)
-    assert set(warm_ups) == {log.name for log in logs.glob("*.log") if job_stage(log, STAGES) in COMPILED}
+    assert {log for log, _ in warm_ups} == {
+        log.name for log in logs.glob("*.log") if job_stage(log, STAGES) in COMPILED
+    }
     assert len(warm_ups) >= len(COMPILED)  # the shards and readings are several jobs
-    assert sorted(kind for kind, _ in warm_ups.values()) == ["compiled"] + ["loaded"] * (len(warm_ups) - 1)
-    (lock,) = {lock for _, lock in warm_ups.values()}
-    assert Path(lock).is_relative_to(workdir / "results" / "cache" / "numba")
+    groups = {group for _, group in warm_ups}
+    assert groups == {"map", "exact"}
+    for group in groups:
+        kinds = sorted(kind for (_, g), (kind, _) in warm_ups.items() if g == group)
+        assert kinds == ["compiled"] + ["loaded"] * (len(kinds) - 1), group
+        (lock,) = {lock for (_, g), (_, lock) in warm_ups.items() if g == group}
+        assert Path(lock).is_relative_to(workdir / "results" / "cache" / "numba")
+        assert Path(lock).name == f".warmup-{group}.lock"
 
 
 @pytest.mark.dag
@@ -768,7 +777,12 @@ def test_a_reading_of_the_matsuoka_loop_runs_its_own_jobs(smoke_run, tmp_path):
     ran = finished_rules(log)
     reading = ["reading_tables", "reading_claims", "readings_matrix", "readings_matrix_figure", "report", "all"]
     assert ran == reading, log[-6000:]
-    assert numba_warm_ups(out / "logs")["reading_tables_matsuoka_per_stiffness.log"][0] == "loaded"
+    warmed = [
+        kind
+        for (log, _), (kind, _) in numba_warm_ups(out / "logs").items()
+        if log == "reading_tables_matsuoka_per_stiffness.log"
+    ]
+    assert warmed and set(warmed) == {"loaded"}
     assert {name: tree_state(out / "readings" / name) for name in names[:-1]} == others
     assert tree_state(out / "matsuoka") == main_tables
 
