@@ -179,9 +179,6 @@ UNITS: dict[str, tuple[str, str]] = {
     "validation_success_rate_configured": _u("1", "the same on the validation starts, configured values"),
     "success_rate_configured_high": _u("1", "the same at K_high with its own values (per_stiffness)"),
     "validation_success_rate_configured_high": _u("1", "the same on the validation starts, K_high's values at K_high"),
-    "decision": _u(
-        "", "keep the values in force, or adopt the search's (better beyond the Wilson interval of the values in force)"
-    ),
     "value": _u("1", "objective of the trial (success rate, ties broken by the remaining error)"),
     "params_arm_gain": _u("m", "G, arm rest position per unit CPG output"),
     "params_coupling_gain": _u("1", "visual coupling gain"),
