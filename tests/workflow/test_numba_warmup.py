@@ -60,25 +60,28 @@ def blocked_on_flock(pid: int, path: Path) -> bool:
     return False
 
 
+def start_job(tmp_path: Path, script: str, *args) -> subprocess.Popen:
+    """``script`` with ``args`` in a fresh interpreter, numba's cache in ``tmp_path/cache``,
+    its output in ``tmp_path/<args[1]>.json`` and ``.err`` (files: the hang guard reads a
+    pipe once, and each process is watched twice)."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "src"), "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    env.pop("BBSTUDY_CACHE_DIR", None)
+    name = args[1]
+    with (tmp_path / f"{name}.json").open("w") as out, (tmp_path / f"{name}.err").open("w") as err:
+        return subprocess.Popen(
+            [sys.executable, "-c", script, *map(str, args)], env=env, stdout=out, stderr=err, start_new_session=True
+        )
+
+
 @pytest.mark.skipif(not Path("/proc/locks").exists(), reason="reads /proc/locks (Linux)")
 def test_a_second_job_waits_for_the_first_ones_warm_up(tmp_path):
     cache, seen = tmp_path / "cache", tmp_path / "seen"
     seen.mkdir()
-    env = {**os.environ, "PYTHONPATH": str(ROOT / "src"), "NUMBA_CACHE_DIR": str(cache)}
-    env.pop("BBSTUDY_CACHE_DIR", None)
-
-    def start(name: str) -> subprocess.Popen:
-        # output to files: the hang guard reads a pipe once, and each process is watched twice
-        with (tmp_path / f"{name}.json").open("w") as out, (tmp_path / f"{name}.err").open("w") as err:
-            return subprocess.Popen(
-                [sys.executable, "-c", JOB, str(seen), name], env=env, stdout=out, stderr=err, start_new_session=True
-            )
-
-    first = start("first")
+    first = start_job(tmp_path, JOB, seen, "first")
     second = None
     try:
         watched.wait_until((seen / "first.in").exists, first, watch=[seen], what="the first warm-up to start")
-        second = start("second")
+        second = start_job(tmp_path, JOB, seen, "second")
         lock = next(iter(cache.rglob(".warmup.lock")))  # in numba's cache folder, wherever it puts it
         blocked = []
 
@@ -125,30 +128,18 @@ print(json.dumps(warm_up_numba(fake_warm_up, groups=[group])))
 """
 
 
+@pytest.mark.skipif(not Path("/proc/locks").exists(), reason="reads /proc/locks (Linux)")
 @pytest.mark.parametrize(("second_group", "waits"), [("exact", False), ("map", True)])
 def test_jobs_of_different_kernel_groups_warm_up_side_by_side(tmp_path, second_group, waits):
     """A job warming up the map's kernels does not hold up one that needs the exact
     engine's (each group has its own lock); one that needs the map's too waits."""
     cache, seen = tmp_path / "cache", tmp_path / "seen"
     seen.mkdir()
-    env = {**os.environ, "PYTHONPATH": str(ROOT / "src"), "NUMBA_CACHE_DIR": str(cache)}
-    env.pop("BBSTUDY_CACHE_DIR", None)
-
-    def start(name, group):
-        with (tmp_path / f"{name}.json").open("w") as out, (tmp_path / f"{name}.err").open("w") as err:
-            return subprocess.Popen(
-                [sys.executable, "-c", GROUP_JOB, str(seen), name, group],
-                env=env,
-                stdout=out,
-                stderr=err,
-                start_new_session=True,
-            )
-
-    first = start("first", "map")
+    first = start_job(tmp_path, GROUP_JOB, seen, "first", "map")
     second = None
     try:
         watched.wait_until((seen / "first.in").exists, first, watch=[seen], what="the first warm-up to start")
-        second = start("second", second_group)
+        second = start_job(tmp_path, GROUP_JOB, seen, "second", second_group)
         lock = next(iter(cache.rglob(".warmup-map.lock")))
 
         def waits_or_entered() -> bool:

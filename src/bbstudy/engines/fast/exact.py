@@ -25,6 +25,7 @@ from bbstudy.engines.fast.loop_law import (
     CB,
     CR,
     FIX,
+    FLIGHT,
     G_,
     GAIN,
     HP,
@@ -36,8 +37,11 @@ from bbstudy.engines.fast.loop_law import (
     MAX_FLIGHT,
     MB,
     MR,
+    NO_SEP,
+    OK,
     PL,
     R_,
+    SOLVER,
     TC,
     TR,
     W_,
@@ -46,16 +50,6 @@ from bbstudy.engines.fast.loop_law import (
     _tau_law,
 )
 from bbstudy.engines.ode import MAX_CONTACT_FACTOR
-from bbstudy.model import status as st
-
-OK, NOT_RISING, DIVERGED, FLIGHT, NO_SEP, SOLVER = (
-    st.OK,
-    st.NOT_RISING,
-    st.DIVERGED,
-    st.FLIGHT,
-    st.NO_SEPARATION,
-    st.SOLVER,
-)
 
 #: augmented state: ball, CPG, reference filter, then (e, e') in flight or (x_r, v_r) in
 #: contact, the tonic input c and the constant 1
