@@ -72,7 +72,7 @@ lint: $(VENV)/.installed-dev
 	$(BIN)/snakemake --lint
 	$(BIN)/snakefmt --check Snakefile workflow/rules
 
-# A full rebuild in a scratch copy, cold and warm caches: the README's stage table, then the
+# A full rebuild in a scratch copy, cold and warm caches: docs/speed.md's stage table, then the
 # import time of every rule's job.
 bench-rebuild: $(VENV)/.installed
 	$(BIN)/python benchmarks/rebuild.py --cores $(CORES)

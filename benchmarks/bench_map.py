@@ -3,7 +3,7 @@ numpy (:func:`bbstudy.engines.map.simulate_map`) and compiled
 (:func:`bbstudy.engines.fast.simulate_map_compiled`).
 
 Run by hand (``make bench`` or ``.venv/bin/python benchmarks/bench_map.py``); the
-README's speed table is this script's output. Pins numpy and BLAS to one thread and the
+The speed table of docs/speed.md is this script's output. Pins numpy and BLAS to one thread and the
 compiled map to one numba thread, so the numbers are per core; the compiled map's last
 row runs on two threads.
 """

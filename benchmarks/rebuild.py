@@ -10,12 +10,12 @@ is never touched) and runs the default DAG there twice on ``--cores`` cores,
    the compiled kernels; ``results/symbolic``: the Jacobian),
 
 3. *what-if* (with ``--what-if KEY=VALUE``, repeatable): the warm run again with those
-   values changed too, so that only the stages that depend on them rerun (the README's
+   values changed too, so that only the stages that depend on them rerun (docs/usage.md's
    what-if, ``--what-if impact.contact_time=0.02``),
 
 (``--cold-only``: step 1 alone, and the what-if after it),
 
-then prints the README's stage table: wall seconds per rule from Snakemake's
+then prints docs/speed.md's stage table: wall seconds per rule from Snakemake's
 ``benchmark:`` files (shards summed, their count in brackets) and each DAG's wall time.
 ``--set`` overrides go to Snakemake as ``--config`` (e.g. ``uncertainty='{replicates: 1}'``
 is ``--set uncertainty.replicates=1``).

@@ -1,4 +1,4 @@
-"""Wall time per stage of finished runs, as the README's Markdown table.
+"""Wall time per stage of finished runs, as docs/speed.md's Markdown table.
 
 Run by hand after ``make paper`` and ``make smoke`` (``.venv/bin/python
 benchmarks/stage_times.py default smoke``): reads Snakemake's ``benchmark:`` files

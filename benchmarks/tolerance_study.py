@@ -7,7 +7,7 @@ replicate, 60 bounces, the grid only, not the heights above it) on the fast engi
 rtol = atol = each tolerance, then against the first (the reference): how many verdicts
 (outcomes, :func:`bbstudy.analysis.success.judge`) change, and how far the apex heights
 of runs that succeed in both move, over every bounce. Prints a Markdown table (the
-README's) and the seconds each tolerance took.
+docs/speed.md's) and the seconds each tolerance took.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-# Stability boundaries by continuation (issue 17): where, and how, the fixed point of the
+# Stability boundaries by continuation: where, and how, the fixed point of the
 # reduced map first loses stability along the gain.
 
 FINAL_FIGURES.append(

@@ -1,4 +1,4 @@
-# The claims report (issues 8, 14): every claim of the paper, its metric and verdict by
+# The claims report: every claim of the paper, its metric and verdict by
 # the declared rules of bbstudy.claims.specs. Reads the run's cached tables: those of
 # TABLE_PATHS this DAG produces (an input function, evaluated once every stage file is
 # included). The what-if checks have their own rule, so a threshold change reruns only

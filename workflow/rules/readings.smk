@@ -1,4 +1,4 @@
-# The readings study (issue 16; MODEL 9): per reading one job computes the claim tables it
+# The readings study (MODEL 9): per reading one job computes the claim tables it
 # changes (a cluster runs the readings side by side) and one judges its claims, by the
 # main claims' rules; then the matrix of verdicts, its figure and its findings. A reading
 # reuses every table of the main run whose config it leaves alone

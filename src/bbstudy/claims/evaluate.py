@@ -1,4 +1,4 @@
-"""Every claim's verdict from a run's tables, by the declared specs (issue 14)."""
+"""Every claim's verdict from a run's tables, by the declared specs."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Declared verdict rules and the one engine that applies them (issue 14).
+"""Declared verdict rules and the one engine that applies them.
 
 A claim is a tuple of :class:`Check`: each measures one number from the run's tables
 (:class:`Measurement`) and compares it with thresholds named in ``config.yaml``

@@ -1,10 +1,10 @@
-"""The claims of the paper as data: one :class:`~bbstudy.claims.rules.ClaimSpec` each (issue 14).
+"""The claims of the paper as data: one :class:`~bbstudy.claims.rules.ClaimSpec` each.
 
 Every metric is a short pure function of the run's tables (named as in
 :data:`bbstudy.io.paths.OUTPUTS`) and returns a
 :class:`~bbstudy.claims.rules.Measurement`; every threshold is named here and lives in
 ``config.yaml`` (section ``claims``). :data:`CLAIMS` is the one registry: the claims
-table, ``claims.md``, the report and the README all render from it.
+table, ``claims.md``, the report and docs/results.md all render from it.
 """
 
 from __future__ import annotations
@@ -221,7 +221,7 @@ BOUNDARY_COLUMNS = ("curve", "reason", "stiffness_level", "parameter_value", "ga
 
 def boundary_band(curves):
     """``lambda_c(K_high) - lambda_c(K_low)`` per target height and ball mass of the
-    boundary curves (issue 17): where positive, gains between the two boundaries keep
+    boundary curves: where positive, gains between the two boundaries keep
     K_high stable and K_low not, the only place a limit case of C7 can sit."""
     m = curves[(curves.curve == "ball_mass") & (curves.reason == "ok")]
     wide = m.pivot(index=["base_target_height", "parameter_value"], columns="stiffness_level", values="gain_critical")  # noqa: PD010

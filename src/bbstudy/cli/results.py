@@ -1,4 +1,4 @@
-"""Commands on runs' outputs: ``claims`` (and the README), ``runs``, ``compare``, ``inspect``."""
+"""Commands on runs' outputs: ``claims`` (and docs/results.md), ``runs``, ``compare``, ``inspect``."""
 
 from __future__ import annotations
 
@@ -45,10 +45,11 @@ def _add_claims(p: argparse.ArgumentParser) -> None:
     _add_results_option(p)
     p.add_argument(
         "--readme",
-        metavar="README.md",
+        metavar="FILE.md",
         default=None,
         type=existing_file(),
-        help="also regenerate the README's claims section (between its markers)",
+        help="also regenerate the claims, findings and readings sections of FILE.md (between their markers; "
+        "the repository's: docs/results.md)",
     )
 
 
@@ -206,7 +207,10 @@ def _run_inspect(args: argparse.Namespace) -> int:
 
 COMMANDS: tuple[Command, ...] = (
     Command(
-        "claims", "check every claim of the paper on a run's tables (and update the README)", _add_claims, _run_claims
+        "claims",
+        "check every claim of the paper on a run's tables (and update docs/results.md)",
+        _add_claims,
+        _run_claims,
     ),
     Command(
         "compare", "what-if runs side by side: each claim's metric and verdict per run", _add_compare, _run_compare

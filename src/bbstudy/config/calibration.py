@@ -1,5 +1,5 @@
 """What the Matsuoka calibration depends on: the keys it writes and the fingerprint of the
-physics it was calibrated for (``matsuoka.calibration.calibrated_for``; issue 15).
+physics it was calibrated for (``matsuoka.calibration.calibrated_for``).
 
 Design notes: ``docs/design.md``, section ``bbstudy.config.calibration``.
 """

@@ -31,7 +31,7 @@ $defs:
     type: object
     additionalProperties: false
     required: [ceiling, step]
-    description: heights above the grid top while a region still succeeds there (issue 14)
+    description: heights above the grid top while a region still succeeds there
     properties:
       ceiling: {type: number, exclusiveMinimum: 0, maximum: 10000, description: "highest height ever tried [m]; at or below the grid top: no extension"}
       step: {type: number, exclusiveMinimum: 0, description: "spacing of the coarse scan above the grid top [m]"}
@@ -157,7 +157,7 @@ properties:
     type: object
     additionalProperties: false
     required: [gain, arm_stiffness, contact_time, quality_factor, check]
-    description: the first loss of stability along the gain by continuation (issue 17)
+    description: the first loss of stability along the gain by continuation
     properties:
       gain:
         type: object
@@ -245,7 +245,7 @@ properties:
   uncertainty:
     type: object
     additionalProperties: false
-    description: Monte Carlo replicates of the random starts and the level of their intervals (issue 14)
+    description: Monte Carlo replicates of the random starts and the level of their intervals
     required: [replicates, confidence]
     properties:
       replicates: {type: integer, minimum: 1, maximum: 1000, description: "independent replicates of the random starts [-]"}
@@ -419,7 +419,7 @@ properties:
     type: object
     additionalProperties: false
     required: [include]
-    description: "the readings stage (issue 16): every reading's claims, the matrix of verdicts"
+    description: "the readings stage: every reading's claims, the matrix of verdicts"
     properties:
       include:
         description: "the readings it runs: all (every configured reading, in config order) or a list of their names"

@@ -1,6 +1,6 @@
 """The config each stage reads, once: the rules pass these slices through ``params:`` (so a
 change reruns exactly the stages that read it), and the readings stage reuses a table of
-the main run wherever a reading leaves its slice alone (issue 16).
+the main run wherever a reading leaves its slice alone.
 
 Design notes: ``docs/design.md``, section ``bbstudy.config.stages, bbstudy.stages.readings,
 bbstudy.claims.readings``.

@@ -100,7 +100,7 @@ UNITS: dict[str, tuple[str, str]] = {
     "step_halving_difference": _u("1", "largest change of a multiplier when the step is halved"),
     "releases_tried": _u("count", "releases tried to find the periodic orbit"),
     "newton_iterations": _u("count", "Newton iterations"),
-    # --- stability boundaries (issue 17)
+    # --- stability boundaries
     "parameter_value": _u(
         MIXED,
         "value of the curve's parameter (column parameter: ball_mass kg, arm_stiffness N/m, "
@@ -147,7 +147,7 @@ UNITS: dict[str, tuple[str, str]] = {
     "mc_starts": _u("count", "Monte Carlo starts"),
     "points": _u("count", "grid points"),
     "highest_height": _u("m", "highest target height reached (column definition says which: paper or robust)"),
-    # --- Monte Carlo replicates and intervals (issue 14)
+    # --- Monte Carlo replicates and intervals
     "replicates": _u("count", "independent Monte Carlo replicates of the random starts pooled or averaged"),
     "success_fraction": _u("1", "share of the starts that succeeded, pooled over the replicates"),
     "success_fraction_low": _u("1", "lower bound of the Wilson interval of success_fraction (uncertainty.confidence)"),
@@ -207,7 +207,7 @@ UNITS: dict[str, tuple[str, str]] = {
     # --- claims table
     "interval_low": _u(MIXED, "lower end of the metric's interval over replicates, in the unit of column metric"),
     "interval_high": _u(MIXED, "upper end of the metric's interval over replicates, in the unit of column metric"),
-    # --- readings study (issue 16)
+    # --- readings study
     "metric_value": _u(MIXED, "value of the check named in column check, in the unit its metric states"),
 }
 

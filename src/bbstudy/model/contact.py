@@ -285,7 +285,7 @@ def contact_propagator(modes, z0, amplitude, omega, duration, phase=0.0):
     # back NaN or inf, without a warning; the engines classify it
     with np.errstate(all="ignore"):
         # the products with W and V as explicit sums over j in a fixed order, not BLAS or
-        # einsum (issue 15: faster for the map), so a row gets the same bits whether its
+        # einsum (faster for the map), so a row gets the same bits whether its
         # modes are the batch's one set or its own row of a batch (no FMA, no blocking)
         q0 = _matvec(W, z0)
         eT = np.exp(mu * T)

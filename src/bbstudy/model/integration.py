@@ -1,4 +1,4 @@
-"""The one integrator of the continuous models, DOP853 with a step limit (issue 13).
+"""The one integrator of the continuous models, DOP853 with a step limit.
 
 Every numerical integration of the package (the continuous simulator's flights and
 contacts, the Matsuoka warm-up, the CPG measurement) goes through :func:`integrate`:

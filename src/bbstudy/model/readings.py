@@ -62,7 +62,7 @@ SCOPE: dict[str, tuple[str, ...]] = {
 
 #: option (config key) -> value -> the sentence or equation of the paper that value goes
 #: against (MODEL 9 quotes them); a value missing here contradicts no sentence (the paper
-#: is silent, or the value is the paper's own). Findings name them (issue 16 item 5).
+#: is silent, or the value is the paper's own). Findings name them.
 CONTRADICTS: dict[str, dict[object, str]] = {
     "arm.damping_rule": dict.fromkeys(
         ("damping_ratio", "proportional"),

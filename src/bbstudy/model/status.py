@@ -1,7 +1,7 @@
 """Status codes of a bounce, shared by the map, the simulators and the sweeps.
 
 A failed row keeps its first failure code; it is never dropped from a table. Numerical
-extremes that pass the config's validation (issue 13) fail rows with these codes too,
+extremes that pass the config's validation fail rows with these codes too,
 never with an exception: parameters whose contact dynamics overflow
 (:func:`bbstudy.model.contact.contact_defined`) are ``diverged`` from the first row in
 every engine; an integration segment that needs more than

@@ -2,7 +2,7 @@
 data stages (the config they were computed with comes from the tables' provenance):
 with :mod:`bbstudy.stages.sensitivity_figures`, the only stage modules that import
 matplotlib (through :mod:`bbstudy.report.figures`). Each figure job imports only
-this module's dependencies (matplotlib, pandas), not the studies' (issue 15)."""
+this module's dependencies (matplotlib, pandas), not the studies'."""
 
 from __future__ import annotations
 
@@ -49,7 +49,7 @@ def fig5_figure(sweep: PathLike, png: PathLike, pdf: PathLike) -> None:
 
 
 def stability_boundaries_figure(curves: PathLike, png: PathLike, pdf: PathLike) -> None:
-    """The stability boundaries figure from the cached curves (issue 17)."""
+    """The stability boundaries figure from the cached curves."""
     table, prov = read_table(curves)
     cfg = prov["bbstudy.config"]
     save_figure(draw_stability_boundaries(table, cfg["eigen_sweep"]["gains"], cfg["perturbation"]), [png, pdf])
@@ -64,7 +64,7 @@ def fig6_figure(runs: PathLike, png: PathLike, pdf: PathLike) -> None:
 
 
 def _confidence(prov) -> float:
-    """The run's interval level (tables from before issue 14 have none: 0.95)."""
+    """The run's interval level (tables of older versions have none: 0.95)."""
     return float(prov["bbstudy.config"].get("uncertainty", {}).get("confidence", 0.95))
 
 
@@ -107,5 +107,5 @@ def floquet_figure(eigen: PathLike, summary: PathLike, png: PathLike, pdf: PathL
 
 
 def readings_matrix_figure(matrix: PathLike, png: PathLike, pdf: PathLike) -> None:
-    """The readings matrix figure from its cached table (issue 16)."""
+    """The readings matrix figure from its cached table."""
     save_figure(draw_readings_matrix(read_table(matrix)[0]), [png, pdf])

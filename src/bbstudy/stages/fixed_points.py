@@ -136,7 +136,7 @@ def boundary_curves(
     cache: PathLike | None = None,
     command: str | None = None,
 ) -> pd.DataFrame:
-    """The stability boundaries (issue 17): every curve of :func:`bbstudy.studies.
+    """The stability boundaries: every curve of :func:`bbstudy.studies.
     boundaries.boundary_curves` with the symbolic Jacobian, and the check of their
     Lyapunov coefficients by iterating the map (optional for the CLI). Returns the curves."""
     cfg = resolved(config, stage)

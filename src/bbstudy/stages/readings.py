@@ -1,4 +1,4 @@
-"""The readings stage (issue 16): per reading, the claim tables it changes and its claims;
+"""The readings stage: per reading, the claim tables it changes and its claims;
 then the matrix of verdicts and its findings.
 
 Design notes: ``docs/design.md``, section ``bbstudy.config.stages, bbstudy.stages.readings,

@@ -1,4 +1,4 @@
-"""The claims of the paper (issue 8), the README's generated sections, what-if runs side by
+"""The claims of the paper, the generated sections of docs/results.md, what-if runs side by
 side, and the run's Markdown report."""
 
 from __future__ import annotations
@@ -94,8 +94,8 @@ def claims_what_ifs(
 
 
 def claims_readme(claims: PathLike, run: PathLike, readme: PathLike) -> None:
-    """Rewrite the README's generated sections: the claims (from the ``claims`` Markdown
-    of :func:`claims`) and, when the README has their markers, the findings of the run
+    """Rewrite the generated sections of docs/results.md: the claims (from the ``claims`` Markdown
+    of :func:`claims`) and, when it has their markers, the findings of the run
     folder ``run`` and its readings study's findings (when it has them)."""
     text = update_readme(Path(readme).read_text(), Path(claims).read_text())
     if FINDINGS_START in text and FINDINGS_END in text:

@@ -1,4 +1,4 @@
-"""Stability boundaries of the simplified model (issue 17): the curves lambda_c(m_b),
+"""Stability boundaries of the simplified model: the curves lambda_c(m_b),
 lambda_c(k_r), lambda_c(T_c), lambda_c(Q) of the first loss of stability along the gain,
 their type and how the stability is lost (Lyapunov coefficient, checked by iterating
 the map past the boundary)."""
@@ -158,7 +158,7 @@ def _curve(cfg, family, base, along_name, along, curve, level, stiffness):
 
 
 def boundary_curves(cfg: Mapping, jacobian: Callable | None = None) -> pd.DataFrame:
-    """Every boundary curve of the config (issue 17), one row per point.
+    """Every boundary curve of the config, one row per point.
 
     ``ball_mass`` curves: eigen_sweep's masses, each stiffness level and target height;
     the side curves (``boundaries.arm_stiffness``, ``contact_time``, ``quality_factor``):

@@ -120,7 +120,7 @@ def limit_cases(cfg):
           judged bounces after; ``diverged_low`` (strict): K_low settled before, and
           afterwards its error grows or the ball is lost (:func:`error_grows`);
         * ``returned_high_lenient``, ``diverged_low_lenient``: the definition before
-          issue 14 -- K_high succeeds, K_low does not (whatever happened before);
+          K_high succeeds, K_low does not (whatever happened before);
         * ``limit_case_strict`` (both strict flags) and ``limit_case_lenient`` (both
           lenient flags, i.e. ``case == 'high_returns_low_diverges'``);
 

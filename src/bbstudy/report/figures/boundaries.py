@@ -1,4 +1,4 @@
-"""The stability boundaries (issue 17): lambda_c against ball mass and against the
+"""The stability boundaries: lambda_c against ball mass and against the
 other curves' parameters, for K_low and K_high."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The readings matrix (issue 16): rows readings, columns claims, the verdict's colour
+"""The readings matrix: rows readings, columns claims, the verdict's colour
 and the cell's metric."""
 
 from __future__ import annotations
