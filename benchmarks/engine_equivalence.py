@@ -97,21 +97,26 @@ def run_table(cfg, runs_made):
     return table[first].reset_index(drop=True), apex[first.to_numpy()]
 
 
+def case_of(cfg, ball_mass, stiffness, target_height):
+    """The Matsuoka parameters and impact of a run of the sweep: the level's calibrated
+    values at ``target_height``, the impact at ``stiffness`` and ``ball_mass``."""
+    from dataclasses import replace
+
+    from bbstudy.model.matsuoka import matsuoka_impact, matsuoka_parameters
+
+    level = "low" if float(stiffness) == float(cfg["study"]["stiffness_low"]) else "high"
+    mp = replace(matsuoka_parameters(cfg, level=level), target_height=float(target_height))
+    return mp, matsuoka_impact(cfg, arm_stiffness=float(stiffness), ball_mass=float(ball_mass))
+
+
 def sensitivity(cfg, rows, apex):
     """Per run of ``rows`` (exact engine): whether the verdict changes or an apex moves by
     more than :data:`APEX_SHIFT` when ``x_b0`` moves by +-:data:`NUDGE`."""
-    from bbstudy.model.matsuoka import matsuoka_impact, matsuoka_parameters
-
     succ = cfg["success"]
-    levels = {float(cfg["study"]["stiffness_low"]): "low", float(cfg["study"]["stiffness_high"]): "high"}
-    base = {lv: matsuoka_parameters(cfg, level=lv) for lv in set(levels.values())}
     out = np.zeros(len(rows), bool)
     shift = np.zeros(len(rows))
-    from dataclasses import replace
-
     for (m, k, h), group in rows.groupby(["ball_mass", "stiffness", "target_height"], sort=False):
-        mp = replace(base[levels[float(k)]], target_height=float(h))
-        impact = matsuoka_impact(cfg, arm_stiffness=float(k), ball_mass=float(m))
+        mp, impact = case_of(cfg, m, k, h)
         idx = group.index.to_numpy()
         x0, v0 = group.x_b0.to_numpy(), group.v_b0.to_numpy()
         cases = [(mp, impact, x0 + d, v0) for d in (NUDGE, -NUDGE)]
@@ -132,23 +137,17 @@ def explain(cfg, rows):
     """For differing runs the nudge does not show sensitive: the verdict of the exact engine
     with half its step, from the compiled DOP853's warm-up, and of the compiled DOP853 at
     1e-13 and 3e-14 (each a column, the run's outcome)."""
-    from dataclasses import replace
-
     from bbstudy.engines.fast import param_row, release_states, simulate_fast
     from bbstudy.engines.fast.exact import simulate_exact
-    from bbstudy.model.matsuoka import matsuoka_impact, matsuoka_parameters
 
     succ = cfg["success"]
     n = int(succ["bounces"])
-    levels = {float(cfg["study"]["stiffness_low"]): "low", float(cfg["study"]["stiffness_high"]): "high"}
-    base = {lv: matsuoka_parameters(cfg, level=lv) for lv in set(levels.values())}
     out = {
         k: np.empty(len(rows), object)
         for k in ("exact_half_step", "exact_from_fast_warmup", "fast_1e-13", "fast_3e-14")
     }
     for (m, k, h), group in rows.groupby(["ball_mass", "stiffness", "target_height"], sort=False):
-        mp = replace(base[levels[float(k)]], target_height=float(h))
-        impact = matsuoka_impact(cfg, arm_stiffness=float(k), ball_mass=float(m))
+        mp, impact = case_of(cfg, m, k, h)
         idx = group.index.to_numpy()
         x0, v0 = group.x_b0.to_numpy(), group.v_b0.to_numpy()
         P = param_row(mp, impact, cfg["simulation"]["contact_end"])
@@ -174,15 +173,10 @@ def missed_crossing(cfg, row):
     (scipy's DOP853 at 1e-13 from the exact engine's warm-up, sampled at 20 kHz): the
     gap ``x_b - x_r - r`` open in contact or closed in flight (a crossing the step-end
     sign test missed)."""
-    from dataclasses import replace
-
     from bbstudy.engines.fast import release_states
     from bbstudy.engines.ode import simulate_matsuoka
-    from bbstudy.model.matsuoka import matsuoka_impact, matsuoka_parameters
 
-    level = "low" if float(row.stiffness) == float(cfg["study"]["stiffness_low"]) else "high"
-    mp = replace(matsuoka_parameters(cfg, level=level), target_height=float(row.target_height))
-    impact = matsuoka_impact(cfg, arm_stiffness=float(row.stiffness), ball_mass=float(row.ball_mass))
+    mp, impact = case_of(cfg, row.ball_mass, row.stiffness, row.target_height)
     Y, _, _ = release_states(mp, impact, [row.x_b0], [row.v_b0], "exact")
     run, _ = simulate_matsuoka(
         mp,

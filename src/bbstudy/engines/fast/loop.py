@@ -208,20 +208,30 @@ def warmup_states(mp: MatsuokaParameters, impact, tonic: float, tau: float, engi
         ball_damping=1.0,
     )
     out = np.empty(N_STATES)
-    row = param_row(mp, racket)
-    _check_engine(engine)
-    if engine == "exact":
-        from bbstudy.engines.fast.exact import warm_generator
-
-        warm_generator(s0, float(tonic), float(tau), row, float(mp.warmup), out)
-    else:
-        _warm_generator(s0, float(tonic), float(tau), row, float(mp.warmup), WARMUP_TOL, WARMUP_TOL, out)
+    _engine(engine).warm(s0, float(tonic), float(tau), param_row(mp, racket), float(mp.warmup), out)
     return out
 
 
-def _check_engine(engine):
+def _engine(engine):
+    """What ``engine`` of :data:`MATSUOKA_ENGINES` runs: ``simulate`` (the arguments of
+    :func:`simulate_fast`), ``warm`` (those of ``exact.warm_generator``) and
+    ``cpg_constants`` (those of :func:`cpg_constants_fast`)."""
     if engine not in MATSUOKA_ENGINES:
         raise ValueError(f"engine {engine!r} is not one of {MATSUOKA_ENGINES}")
+    if engine == "fast":
+        return SimpleNamespace(
+            simulate=simulate_fast,
+            warm=lambda s0, c, tau, P, duration, out: _warm_generator(
+                s0, c, tau, P, duration, WARMUP_TOL, WARMUP_TOL, out
+            ),
+            cpg_constants=cpg_constants_fast,
+        )
+    from bbstudy.engines.fast import exact  # the exact engine: its module only where it runs
+
+    def simulate(states, tonic, tau, params, n_bounces, *, rtol=None, atol=None, **options):
+        return exact.simulate_exact(states, tonic, tau, params, n_bounces, **options)  # no tolerances
+
+    return SimpleNamespace(simulate=simulate, warm=exact.warm_generator, cpg_constants=exact.cpg_constants_exact)
 
 
 def simulate_loop(engine, states, tonic, tau, params, n_bounces, *, rtol=1e-12, atol=1e-12, **options):
@@ -229,12 +239,7 @@ def simulate_loop(engine, states, tonic, tau, params, n_bounces, *, rtol=1e-12, 
     :func:`bbstudy.engines.fast.exact.simulate_exact` (``exact``: no tolerances) with
     the same arguments and result; ``options`` those of :func:`simulate_fast` after
     ``atol``."""
-    _check_engine(engine)
-    if engine == "exact":
-        from bbstudy.engines.fast.exact import simulate_exact
-
-        return simulate_exact(states, tonic, tau, params, n_bounces, **options)
-    return simulate_fast(states, tonic, tau, params, n_bounces, rtol=rtol, atol=atol, **options)
+    return _engine(engine).simulate(states, tonic, tau, params, n_bounces, rtol=rtol, atol=atol, **options)
 
 
 def run_starts(mp, impact, x_b0, v_b0, n_bounces, contact_end="separation", rtol=1e-12, atol=1e-12, engine="fast"):
@@ -248,12 +253,7 @@ def run_starts(mp, impact, x_b0, v_b0, n_bounces, contact_end="separation", rtol
 def cpg_constants_on(engine):
     """The CPG measurement of ``engine``: :func:`cpg_constants_fast` or
     :func:`bbstudy.engines.fast.exact.cpg_constants_exact` (both cached)."""
-    _check_engine(engine)
-    if engine == "exact":
-        from bbstudy.engines.fast.exact import cpg_constants_exact
-
-        return cpg_constants_exact
-    return cpg_constants_fast
+    return _engine(engine).cpg_constants
 
 
 @functools.lru_cache(maxsize=256)
