@@ -1,8 +1,10 @@
-"""Mutation tests of the declared claim rules (issue 14): fast, synthetic tables, no DAG.
+"""Mutation tests of the declared claim rules: fast, synthetic tables, no DAG.
 
-For every claim and every threshold of its rules, a table just inside and one just outside
-flip the verdict; a missing table, a NaN metric, a censored region and a too small sample
-give ``not_testable``; an interval across a threshold gives ``inconclusive``.
+For every claim and every threshold of its deciding rules, a table just inside and one
+just outside flip the verdict; a missing table, a NaN metric, a censored region, a too
+small sample and a grid that did not converge give ``not_testable``; an interval across a
+threshold gives ``inconclusive``; a one-sided bound decides only when every value beyond
+it gives the same verdict; a diagnostic never moves a verdict.
 """
 
 from __future__ import annotations
@@ -62,15 +64,17 @@ def differences(fixed=0.0, separation=0.0):
     }
 
 
-def sweep(ratios=None, smaller=None, complex_share=1.0, zero=1e-15, masses=None):
+def sweep(ratios=None, smaller=None, complex_share=1.0, zero=1e-15, masses=None, converged=1.0):
     """An eigen sweep of N points per stiffness: ``ratios`` (rho_high - rho_low)/rho_low per
-    point, the share ``smaller`` of A*(K_high) < A*(K_low), the share with a complex pair."""
+    point, the share ``smaller`` of A*(K_high) < A*(K_low), the share with a complex pair,
+    the share ``converged`` of the points whose fixed point converged (the last ones fail)."""
     masses = np.linspace(0.005, 0.2, N) if masses is None else masses
     ratios = np.full(N, -0.1) if ratios is None else np.asarray(ratios, float)
     k_small = N if smaller is None else round(smaller * N)
     k_complex = round(complex_share * N)
     idx = np.arange(N)
-    base = {"ball_mass": masses, "gain": 0.1, "target_height": 0.5, "converged": True, "ev3_abs": zero}
+    ok = idx < round(converged * N)
+    base = {"ball_mass": masses, "gain": 0.1, "target_height": 0.5, "converged": ok, "ev3_abs": zero}
     pair = idx < k_complex
     labels = {
         "ev0_label": np.where(pair, "complex", "real"),
@@ -151,7 +155,9 @@ def boundary_curves(band=0.01, masses=20):
     return pd.concat(frames, ignore_index=True)
 
 
-def limit_cases(per_replicate=(1, 1), points=20, settled=True, lenient=3, band=0.01):
+def limit_cases(per_replicate=(1, 1, 0), points=20, settled=True, lenient=3, band=0.01):
+    """A limit-case grid of ``points`` points, one run per point and replicate; replicate
+    ``r`` has a strict case at its first ``per_replicate[r]`` points."""
     frames = []
     for rep, k in enumerate(per_replicate):
         hit = np.arange(points) < k
@@ -159,6 +165,8 @@ def limit_cases(per_replicate=(1, 1), points=20, settled=True, lenient=3, band=0
             pd.DataFrame(
                 {
                     "gain": np.linspace(0.05, 0.2, points),
+                    "target_height": 0.5,
+                    "ball_mass": 0.05,
                     "replicate": rep,
                     "settled_high": settled,
                     "settled_low": True,
@@ -172,17 +180,18 @@ def limit_cases(per_replicate=(1, 1), points=20, settled=True, lenient=3, band=0
     return {"limit_cases": pd.concat(frames, ignore_index=True), "boundary_curves": boundary_curves(band)}
 
 
-def highest(gain_per_replicate, base=1.0, masses=5, censored_low=False, censored_high=False):
-    """A highest-height table: K_low at ``base``, K_high ``gain`` higher, per replicate."""
+def highest(gain_per_replicate, base=1.0, masses=5, censored_low=False, censored_high=False, beyond=0.0):
+    """A highest-height table: K_low at ``base``, K_high ``gain`` higher, per replicate,
+    within the grid (``highest_in_grid``); ``censored_*``: that stiffness at the grid's
+    top. On every height tried (``highest_height``) K_high reaches ``beyond`` higher still."""
     rows = []
     for rep, gain in enumerate(gain_per_replicate):
         for m in np.linspace(0.02, 0.2, masses):
             for definition in ("paper", "robust"):
-                rows.append((m, "low", definition, rep, base, censored_low))
-                rows.append((m, "high", definition, rep, base + gain, censored_high))
-    return pd.DataFrame(
-        rows, columns=["ball_mass", "stiffness_level", "definition", "replicate", "highest_height", "censored"]
-    )
+                rows.append((m, "low", definition, rep, base, censored_low, base, censored_low))
+                rows.append((m, "high", definition, rep, base + gain + beyond, False, base + gain, censored_high))
+    columns = ["ball_mass", "stiffness_level", "definition", "replicate", "highest_height", "censored"]
+    return pd.DataFrame(rows, columns=[*columns, "highest_in_grid", "censored_in_grid"])
 
 
 def c8(simplified=(0.4, 0.4), matsuoka=(0.1, 0.1), **kw):
@@ -190,13 +199,14 @@ def c8(simplified=(0.4, 0.4), matsuoka=(0.1, 0.1), **kw):
 
 
 def c9(low=(0.5, 0.5), high=(0.5, 0.5), censored=False):
-    """Simplified at 2 m; the Matsuoka loop ``low``/``high`` below it per replicate."""
+    """Simplified at 2 m; the Matsuoka loop ``low``/``high`` below it per replicate, within
+    the grid; ``censored``: the simplified regions at the grid's top."""
     s = highest([0.0] * len(low), base=2.0)
     m = highest([0.0] * len(low), base=2.0)
     for rep, (dl, dh) in enumerate(zip(low, high, strict=True)):
-        m.loc[(m.replicate == rep) & (m.stiffness_level == "low"), "highest_height"] = 2.0 - dl
-        m.loc[(m.replicate == rep) & (m.stiffness_level == "high"), "highest_height"] = 2.0 - dh
-    s["censored"] = censored
+        for level, d in (("low", dl), ("high", dh)):
+            m.loc[(m.replicate == rep) & (m.stiffness_level == level), ["highest_height", "highest_in_grid"]] = 2.0 - d
+    s["censored_in_grid"] = censored
     return {"stability_highest": s, "matsuoka_highest": m}
 
 
@@ -209,7 +219,7 @@ FLIPS = {
         differences(separation=0.02),
         differences(separation=0.0201),
         REPRODUCED,
-        PARTLY,
+        NOT_REPRODUCED,  # the fixed-contact check verifies the code: it cannot earn partly alone
     ),
     ("C2", "c2_min_amplitude_drop"): (c2(drop=1e-6, smaller=0.0), c2(drop=0.0, smaller=0.0), PARTLY, NOT_REPRODUCED),
     ("C2", "c2_min_share"): (c2(smaller=0.9), c2(smaller=0.899), REPRODUCED, PARTLY),
@@ -229,8 +239,9 @@ FLIPS = {
     ("C5", "c5_min_share"): (c5_share(0.5), c5_share(0.499), REPRODUCED, PARTLY),
     ("C6", "c6_min_share"): (c6(light=0.5), c6(light=0.498), REPRODUCED, NOT_REPRODUCED),
     ("C6", "c6_max_heavy_share"): (c6(heavy=0.498), c6(heavy=0.5), REPRODUCED, PARTLY),
-    ("C7", "c7_min_limit_cases"): (limit_cases((1, 1)), limit_cases((0, 0)), REPRODUCED, NOT_REPRODUCED),
-    ("C7", "c7_min_band"): (limit_cases(band=1e-6), limit_cases(band=0.0), REPRODUCED, PARTLY),
+    # a strict case at one point in 2 of 3 replicates (a majority), in 1 of 2 (not a majority)
+    ("C7", "c7_majority_share"): (limit_cases((1, 1, 0)), limit_cases((1, 0)), REPRODUCED, PARTLY),
+    ("C7", "c7_partial_share"): (limit_cases((1, 0, 0)), limit_cases((0, 0, 0)), PARTLY, NOT_REPRODUCED),
     ("C8", "c8_simplified_gain"): (c8(simplified=(0.3, 0.3)), c8(simplified=(0.29, 0.29)), REPRODUCED, PARTLY),
     ("C8", "c8_matsuoka_gain"): (c8(matsuoka=(0.05, 0.05)), c8(matsuoka=(0.049, 0.049)), REPRODUCED, PARTLY),
     ("C8", "c8_partial_gain"): (
@@ -244,7 +255,7 @@ FLIPS = {
 
 
 def _rule_thresholds(spec):
-    return {t for c in spec.checks for t in c.rule.thresholds()}
+    return {t for c in spec.deciding for t in c.rule.thresholds()}
 
 
 @pytest.mark.parametrize("spec", CLAIMS, ids=lambda s: s.id)
@@ -265,7 +276,7 @@ def test_the_flip_follows_the_threshold_in_the_config(key, th):
     """Moving the threshold to the outside value moves the verdict with it."""
     _, outside, want_in, _ = FLIPS[key]
     name = key[1]
-    check, rule = next((c, r) for c in BY_ID[key[0]].checks for r in _chain(c.rule) if r.threshold == name)
+    check, rule = next((c, r) for c in BY_ID[key[0]].deciding for r in _chain(c.rule) if r.threshold == name)
     x = check.metric(outside, th, interval).value
     tiny = 1e-9 * max(abs(x), 1.0)
     moved = dict(th)
@@ -303,8 +314,8 @@ NAN_COLUMN = {
     "C4": ("sensitivity_importances", "importance"),
     "C5": ("eigen_sweep", "spectral_radius"),
     "C6": ("eigen_sweep", "spectral_radius"),
-    "C8": ("stability_highest", "highest_height"),
-    "C9": ("matsuoka_highest", "highest_height"),
+    "C8": ("stability_highest", "highest_in_grid"),
+    "C9": ("matsuoka_highest", "highest_in_grid"),
 }
 
 
@@ -314,7 +325,11 @@ def test_passing_tables_reproduce(spec, th):
     assert row["verdict"] == REPRODUCED, row["reason"]
 
 
-@pytest.mark.parametrize(("claim", "table"), [(s.id, t) for s in CLAIMS for t in s.tables], ids=str)
+@pytest.mark.parametrize(
+    ("claim", "table"),
+    [(s.id, t) for s in CLAIMS for t in dict.fromkeys(t for c in s.deciding for t in c.tables)],
+    ids=str,
+)
 def test_a_missing_table_is_not_testable(claim, table, th):
     tables = {k: v for k, v in PASSING[claim].items() if k != table}
     row = verdict(claim, tables, th)
@@ -364,39 +379,57 @@ def test_c2_without_the_eigen_sweep_is_not_testable(th):
 # ---------------------------------------------------- censored and small samples
 
 
-def test_c8_simplified_regions_at_the_grid_top_are_censored_not_zero(th):
+def test_c1_the_fixed_contact_check_alone_earns_nothing(th):
+    """The fixed-contact check compares the model with itself (code verification): with
+    the separation check failing the claim is not reproduced, never partly."""
+    row = verdict("C1", differences(fixed=0.0, separation=1.0), th)
+    assert row["verdict"] == NOT_REPRODUCED, row["reason"]
+
+
+def test_c8_is_judged_within_the_grid_and_the_extension_is_a_diagnostic(th):
+    # both regions at the grid's top: no gain within the paper's range, whatever lies above
     tables = c8(simplified=(0.0, 0.0), censored_low=True, censored_high=True)
+    tables["stability_highest"] = highest((0.0, 0.0), censored_low=True, censored_high=True, beyond=3.0)
     row = verdict("C8", tables, th)
-    assert row["verdict"] == NOT_TESTABLE and "censored" in row["reason"]
+    assert row["verdict"] == NOT_REPRODUCED, row["reason"]
+    assert "simplified_extension (diagnostic): 3 " in row["reason"] and "passes" in row["reason"]
 
 
 @pytest.mark.parametrize("side", ["censored_low", "censored_high"])
-def test_c8_one_censored_region_makes_the_gain_only_a_bound(side, th):
-    # a gain that would pass, but one region reached the top of its heights at every mass
-    tables = c8(simplified=(0.4, 0.4), **{side: True})
-    assert verdict("C8", c8(simplified=(0.4, 0.4)), th)["verdict"] == REPRODUCED
-    row = verdict("C8", tables, th)
-    assert row["verdict"] == NOT_TESTABLE and "censored" in row["reason"]
+def test_c8_a_region_at_the_grid_top_counts_as_reaching_it(side, th):
+    row = verdict("C8", c8(simplified=(0.4, 0.4), **{side: True}), th)
+    assert row["verdict"] == REPRODUCED, row["reason"]
+    assert "a region at the top of the grid at 10 of 10" in row["reason"]
 
 
-@pytest.mark.parametrize("level", ["low", "high"])
-def test_c9_compares_only_uncensored_masses(level, th):
-    tables = c9(censored=True)  # the simplified model at the top of its grid everywhere
-    row = verdict("C9", tables, th)
-    assert row["verdict"] == NOT_TESTABLE and "0 of 10" in row["reason"]
-    # one mass uncensored is below min_grid_points
-    s = tables["stability_highest"]
-    s.loc[s.ball_mass == s.ball_mass.min(), "censored"] = False
-    assert verdict("C9", tables, th)["verdict"] == NOT_TESTABLE
+def test_c8_one_failing_half_refutes_the_claim(th):
+    """Either gain's interval wholly at or below 0 makes C8 not reproduced (the other
+    half passing does not make it partly)."""
+    row = verdict("C8", c8(simplified=(0.4, 0.4), matsuoka=(-0.12, -0.13)), th)
+    assert row["verdict"] == NOT_REPRODUCED, row["reason"]
+    # a half that is partly (positive, below its threshold) leaves it partly
+    assert verdict("C8", c8(simplified=(0.4, 0.4), matsuoka=(0.02, 0.02)), th)["verdict"] == PARTLY
 
 
-@pytest.mark.parametrize("side", ["stability_highest", "matsuoka_highest"])
-def test_c9_one_censored_pair_of_either_model_is_not_dropped(side, th):
+def test_c9_a_simplified_region_at_the_grid_top_is_a_bound_in_the_claims_favour(th):
+    # the simplified regions at the top, the Matsuoka ones 0.5 m lower: at least 0.5
+    row = verdict("C9", c9(censored=True), th)
+    assert row["verdict"] == REPRODUCED and "at least 0.5" in row["reason"], row["reason"]
+    # a bound below the threshold does not decide: the true difference may be larger
+    row = verdict("C9", c9(low=(-0.5, -0.5), high=(-0.5, -0.5), censored=True), th)
+    assert row["verdict"] == NOT_TESTABLE and "bound that does not decide" in row["reason"]
+
+
+def test_c9_a_matsuoka_region_at_the_grid_top_is_a_bound_against_the_claim(th):
     tables = c9()
     assert verdict("C9", tables, th)["verdict"] == REPRODUCED
-    # one mass of one replicate at the top of its heights: a bound, maybe against the claim
-    t = tables[side]
-    t.loc[(t.ball_mass == t.ball_mass.max()) & (t.replicate == 0), "censored"] = True
+    m = tables["matsuoka_highest"]
+    m.loc[(m.ball_mass == m.ball_mass.max()) & (m.replicate == 0), "censored_in_grid"] = True
+    row = verdict("C9", tables, th)
+    assert row["verdict"] == NOT_TESTABLE and "at most" in row["reason"]
+    # one-sided pairs of both kinds (or both at the top) leave it censored
+    s = tables["stability_highest"]
+    s.loc[(s.ball_mass == s.ball_mass.min()) & (s.replicate == 1), "censored_in_grid"] = True
     row = verdict("C9", tables, th)
     assert row["verdict"] == NOT_TESTABLE and "censored" in row["reason"]
 
@@ -408,19 +441,104 @@ def test_a_sample_below_the_minimum_is_not_testable(claim, th):
     assert row["verdict"] == NOT_TESTABLE and "min_grid_points" in row["reason"]
 
 
-def test_c7_is_strict_and_reports_lenient(th):
-    row = verdict("C7", limit_cases((1, 1), settled=False, lenient=4), th)
-    assert row["verdict"] == NOT_REPRODUCED and "lenient 4" in row["value"]
+#: grid claim -> tables of a sweep of which only ``converged`` converged
+GRID = {
+    "C2": lambda converged: {"phase_plane_fixed_points": fixed_points(), "eigen_sweep": sweep(converged=converged)},
+    "C3": lambda converged: {"eigen_sweep": sweep(converged=converged)},
+    "C5": lambda converged: {"eigen_sweep": sweep(converged=converged)},
+    "C6": lambda converged: c6() | {"eigen_sweep": c6()["eigen_sweep"].assign(converged=_converged_share(converged))},
+}
+
+
+def _converged_share(share):
+    """Every ``1 / (1 - share)``-th point failed (or only every ``1 / share``-th converged),
+    spread over the light and heavy balls alike."""
+    idx = np.arange(N)
+    ok = idx % round(1 / (1 - share)) != 0 if share >= 0.5 else idx % round(1 / share) == 0
+    return np.r_[ok, ok]
+
+
+@pytest.mark.parametrize("claim", sorted(GRID))
+def test_a_grid_that_did_not_converge_is_not_testable(claim, th):
+    """Below min_converged_share of the declared grid a grid check decides nothing (the
+    points that did not converge are counted, not dropped)."""
+    assert verdict(claim, GRID[claim](0.9), th)["verdict"] == REPRODUCED
+    row = verdict(claim, GRID[claim](0.05), th)
+    assert row["verdict"] == NOT_TESTABLE and "min_converged_share" in row["reason"], row["reason"]
+
+
+def test_c3_always_fails_on_any_converged_point_that_breaks_it(th):
+    tables = c3()
+    tables["eigen_sweep"].loc[0, "ev3_abs"] = 1e-6
+    assert verdict("C3", tables, th)["verdict"] == NOT_REPRODUCED
+
+
+def test_c7_is_decided_by_the_strict_cases_per_point(th):
+    row = verdict("C7", limit_cases((1, 1, 0), settled=False, lenient=4), th)
+    assert row["verdict"] == NOT_REPRODUCED and "lenient cases 12" in row["value"]
+    # the rate of strict cases gets a Wilson interval
+    row = verdict("C7", limit_cases((1, 1, 0)), th)
+    assert "strict cases in 2 of 60" in row["value"] and "(Wilson)" in row["value"]
+    # cases spread over different points: none in a majority of replicates at one point
+    spread = limit_cases((1, 1, 0))
+    lc = spread["limit_cases"]
+    second = lc.replicate == 1
+    for column in ("returned_high", "diverged_low"):
+        lc.loc[second, column] = np.roll(lc.loc[second, column].to_numpy(), 1)
+    assert verdict("C7", spread, th)["verdict"] == PARTLY
     assert verdict("C7", limit_cases((1, 1), points=3), th)["verdict"] == NOT_TESTABLE
     old = {"limit_cases": pd.DataFrame({"case": ["high_returns_low_diverges"]}), "boundary_curves": boundary_curves()}
     assert verdict("C7", old, th)["verdict"] == NOT_TESTABLE
+
+
+def test_c7_the_boundary_band_is_a_diagnostic(th):
+    """A NaN or negative band never vetoes the strict cases found by simulation."""
+    for band in (-1.0, np.nan):
+        tables = limit_cases((1, 1, 0), band=band)
+        row = verdict("C7", tables, th)
+        assert row["verdict"] == REPRODUCED, row["reason"]
+        assert "band (diagnostic)" in row["reason"]
+
+
+def test_c7_a_mass_never_stable_at_k_low_is_a_positive_band(th):
+    from bbstudy.claims.specs import boundary_band
+
+    curves = boundary_curves(band=-0.01, masses=4)
+    low = curves.stiffness_level == "low"
+    curves.loc[low & (curves.parameter_value == curves.parameter_value.max()), ["reason", "gain_critical"]] = [
+        "never_stable",
+        np.nan,
+    ]
+    band = boundary_band(curves).set_index("parameter_value").band
+    top = curves.parameter_value.max()
+    assert band[top] > 0 and (band.drop(top) < 0).all()
+
+
+def test_diagnostic_checks_never_move_a_verdict(th):
+    """Every diagnostic of every claim: the verdict of its passing tables stays when the
+    diagnostic's rule would fail (its thresholds set out of reach)."""
+    for spec in CLAIMS:
+        diagnostics = [c for c in spec.checks if not c.decides]
+        if not diagnostics:
+            continue
+        out_of_reach = dict(th)
+        for c in diagnostics:
+            for name in c.rule.thresholds():
+                if not any(name in d.thresholds() for d in spec.deciding):
+                    out_of_reach[name] = 1e300
+        assert verdict(spec.id, PASSING[spec.id], out_of_reach)["verdict"] == REPRODUCED, spec.id
+
+
+def test_one_replicate_says_it_has_no_interval(th):
+    row = verdict("C8", c8(simplified=(0.4,), matsuoka=(0.1,)), th)
+    assert "1 replicate: no interval" in row["value"]
+    assert np.isnan(row["interval_low"])
 
 
 # ------------------------------------------------------------------- intervals
 
 #: Monte Carlo claim -> tables whose replicates straddle a threshold
 STRADDLE = {
-    "C7": limit_cases((0, 2)),
     "C8": c8(simplified=(0.2, 0.4)),
     "C9": c9(low=(-0.1, 0.3), high=(-0.1, 0.3)),
 }
@@ -433,10 +551,17 @@ def test_an_interval_across_a_threshold_is_inconclusive(claim, th):
     assert row["interval_low"] < row["interval_high"]
 
 
-@pytest.mark.parametrize("spec", [s for s in CLAIMS if any(c.monte_carlo for c in s.checks)], ids=lambda s: s.id)
-def test_monte_carlo_claims_carry_an_interval(spec, th):
-    row = verdict(spec.id, STRADDLE[spec.id], th)
+@pytest.mark.parametrize("claim", sorted(STRADDLE))
+def test_monte_carlo_claims_carry_an_interval(claim, th):
+    row = verdict(claim, STRADDLE[claim], th)
     assert np.isfinite(row["interval_low"]) and np.isfinite(row["interval_high"])
+
+
+def test_every_monte_carlo_claim_is_tested_for_its_interval():
+    """C7 decides on a count over replicates per grid point (its Wilson interval is in its
+    text, tested above); every other Monte Carlo claim has a straddle case."""
+    monte_carlo = {s.id for s in CLAIMS if any(c.monte_carlo for c in s.deciding)}
+    assert monte_carlo - {"C7"} == set(STRADDLE)
 
 
 def test_non_monte_carlo_claims_have_nan_intervals(th):

@@ -10,6 +10,7 @@ import pytest
 import bbstudy
 from bbstudy.claims.evaluate import evaluate_claims
 from bbstudy.claims.verdicts import (
+    NOT_REPRODUCED,
     NOT_TESTABLE,
     PARTLY,
     README_END,
@@ -85,7 +86,8 @@ def test_thresholds_come_from_the_config(default_config):
     )
     assert _verdict(evaluate_claims({"fig3_differences": diffs}, default_config), "C1") == REPRODUCED
     strict = merge_config(default_config, {"claims": {"c1_separation_apex_tolerance": 0.01}})
-    assert _verdict(evaluate_claims({"fig3_differences": diffs}, strict), "C1") == PARTLY
+    # the fixed-contact check passing alone earns nothing: it verifies the code
+    assert _verdict(evaluate_claims({"fig3_differences": diffs}, strict), "C1") == NOT_REPRODUCED
 
 
 def test_what_if_checks_run_in_their_own_table(small_cfg, sweep, symbolic_map):

@@ -27,6 +27,8 @@ _DISAGREE = (PARTLY, NOT_REPRODUCED)
 
 # what one check can say of its number, ordered from worst to best
 FAIL, PART, PASS = 0, 1, 2
+#: a one-sided measurement: none, the true value at least (lower) or at most (upper) it
+BOUNDS = ("", "lower", "upper")
 _LEVEL_NAMES = {FAIL: "fails", PART: "partly", PASS: "passes"}
 
 #: rule kind -> (symbol, comparison of a value with the threshold's value)
@@ -55,8 +57,11 @@ class Measurement:
     ``value`` in the unit of the check; ``interval_low``/``interval_high`` the interval
     over Monte Carlo replicates (NaN when the metric is not Monte Carlo, or has one
     replicate); ``n`` the sample the value stands on (grid points, masses, runs);
-    ``censored`` when the true value lies beyond what the grid can show; ``note`` more
-    words on the number; ``missing`` why it could not be measured (a missing column).
+    ``censored`` when the true value lies beyond what the grid can show, in a direction
+    not known; ``bound`` when it is known: ``lower`` (the true value is at least
+    ``value``) or ``upper`` (at most); ``coverage`` the share of the declared grid the
+    value stands on (converged points; NaN where it does not apply); ``note`` more words
+    on the number; ``missing`` why it could not be measured (a missing column).
     """
 
     value: float
@@ -66,16 +71,25 @@ class Measurement:
     censored: bool = False
     note: str = ""
     missing: str = ""
+    bound: str = ""
+    coverage: float = math.nan
+
+    def __post_init__(self):
+        if self.bound not in BOUNDS:
+            raise ValueError(f"bound {self.bound!r} is not one of {BOUNDS}")
 
     @property
     def has_interval(self) -> bool:
         return bool(np.isfinite(self.interval_low) and np.isfinite(self.interval_high))
 
     def text(self) -> str:
-        out = fmt(self.value)
+        out = ("at least " if self.bound == "lower" else "at most " if self.bound == "upper" else "") + fmt(self.value)
         if self.has_interval:
             out += f" [{fmt(self.interval_low)}, {fmt(self.interval_high)}]"
-        out += f" (n = {self.n})"
+        out += f" (n = {self.n}"
+        if np.isfinite(self.coverage):
+            out += f", {fmt(self.coverage)} of the grid converged"
+        out += ")"
         return out + (f", {self.note}" if self.note else "")
 
 
@@ -101,6 +115,17 @@ class Rule:
     def levels(self) -> tuple[int, ...]:
         """Every level this rule can give."""
         return (FAIL, PART, PASS) if self.partly is not None else (FAIL, PASS)
+
+    def levels_over(self, low: float, high: float, th: Mapping) -> tuple[int, ...]:
+        """Every level the rule gives to some ``x`` in ``[low, high]`` (``high`` may be
+        ``inf``, ``low`` ``-inf``): its levels change only at its thresholds, so the ends
+        and each threshold inside, with its neighbours, are every case."""
+        points = [low, high]
+        for name in self.thresholds():
+            for t in np.atleast_1d(np.asarray(th[name], float)):
+                if low <= t <= high:
+                    points += [t, np.nextafter(t, -np.inf), np.nextafter(t, np.inf)]
+        return tuple(sorted({self.level(float(np.clip(x, low, high)), th) for x in points}))
 
     def thresholds(self) -> tuple[str, ...]:
         return (self.threshold, *(() if self.partly is None else self.partly.thresholds()))
@@ -139,7 +164,10 @@ class Check:
     """One measured number of a claim and the rule that judges it.
 
     ``tables`` are the names (:data:`bbstudy.io.paths.OUTPUTS`) the metric reads;
-    ``min_n`` names the threshold of the smallest sample it may decide on.
+    ``min_n`` names the threshold of the smallest sample it may decide on, and
+    ``min_coverage`` that of the smallest share of the declared grid (the measurement's
+    ``coverage``). A check that does not ``decide`` is a diagnostic: measured, judged and
+    shown, never part of the verdict.
     """
 
     name: str
@@ -149,16 +177,20 @@ class Check:
     tables: tuple[str, ...]
     min_n: str | None = None
     monte_carlo: bool = False
+    min_coverage: str | None = None
+    decides: bool = True
 
     def thresholds(self) -> tuple[str, ...]:
-        return self.rule.thresholds() + ((self.min_n,) if self.min_n else ())
+        guards = tuple(g for g in (self.min_n, self.min_coverage) if g)
+        return self.rule.thresholds() + guards
 
 
 @dataclass(frozen=True)
 class ClaimSpec:
     """One claim of the paper, declared: what it says, what measures it, how it is judged.
 
-    Reproduced when every check passes; partly when a check is partly, or when one of
+    Reproduced when every deciding check passes; not reproduced when one fails and
+    ``refuted_by_any_fail``; else partly when a check is partly, or when one of
     ``partly_when`` passes; else not reproduced. ``explanation`` is the most likely
     reason when it is not reproduced; ``what_if`` names its what-if check.
     """
@@ -171,6 +203,11 @@ class ClaimSpec:
     explanation: str = ""
     what_if: str | None = None
     figures: str = ""
+    refuted_by_any_fail: bool = False
+
+    @property
+    def deciding(self) -> tuple[Check, ...]:
+        return tuple(c for c in self.checks if c.decides)
 
     @property
     def tables(self) -> tuple[str, ...]:
@@ -185,17 +222,23 @@ class ClaimSpec:
         return "; ".join(f"{c.name}: {c.description}" for c in self.checks)
 
     def rule_text(self) -> str:
-        rules = "; ".join(f"{c.name} {c.rule.describe()}" for c in self.checks)
+        rules = "; ".join(f"{c.name} {c.rule.describe()}" for c in self.deciding)
         partly = " or ".join(f"{n} passes" for n in self.partly_when)
+        refuted = "not reproduced if one fails, " if self.refuted_by_any_fail else ""
+        diagnostics = ", ".join(c.name for c in self.checks if not c.decides)
         return (
-            f"{rules}; reproduced if every check passes, partly if one is partly"
+            f"{rules}; reproduced if every check passes, {refuted}partly if one is partly"
             + (f" or {partly}" if partly else "")
             + "; inconclusive if an interval straddles a threshold"
+            + (f"; diagnostic, not deciding: {diagnostics}" if diagnostics else "")
         )
 
     def combine(self, levels: Mapping[str, int]) -> str:
+        """The verdict from the levels of the deciding checks, by name."""
         if all(v == PASS for v in levels.values()):
             return REPRODUCED
+        if self.refuted_by_any_fail and any(v == FAIL for v in levels.values()):
+            return NOT_REPRODUCED
         if any(v == PART for v in levels.values()) or any(levels[n] == PASS for n in self.partly_when):
             return PARTLY
         return NOT_REPRODUCED
@@ -214,8 +257,9 @@ class Outcome:
 def judge_check(
     check: Check, tables: Mapping, th: Mapping, interval: Callable, unavailable: Mapping | None = None
 ) -> Outcome:
-    """One check: not testable (missing, NaN, censored, too small; or reading only tables
-    of ``unavailable``, table name -> why), inconclusive or decided."""
+    """One check: not testable (missing, NaN, censored, too small, too little of its grid
+    converged, a bound that does not decide; or reading only tables of ``unavailable``,
+    table name -> why), inconclusive (its interval straddles a threshold) or decided."""
     every = check.rule.levels()
     unavailable = unavailable or {}
     if check.tables and all(t in unavailable for t in check.tables):
@@ -234,13 +278,26 @@ def judge_check(
         return Outcome(m, every, NOT_TESTABLE, f"{m.text()}: the metric is not a number")
     if check.min_n is not None and m.n < th[check.min_n]:
         return Outcome(m, every, NOT_TESTABLE, f"{m.text()}: n below {check.min_n} = {fmt(th[check.min_n])}")
+    if check.min_coverage is not None and not m.coverage >= th[check.min_coverage]:
+        return Outcome(
+            m, every, NOT_TESTABLE, f"{m.text()}: below {check.min_coverage} = {fmt(th[check.min_coverage])}"
+        )
     level = check.rule.level(m.value, th)
     rule = f"{check.rule.describe()} ({_threshold_values(check.rule.thresholds(), th)})"
+    low, high = m.value, m.value
     if m.has_interval:
-        ends = sorted({check.rule.level(m.interval_low, th), check.rule.level(m.interval_high, th), level})
-        if len(ends) > 1:
-            span = tuple(v for v in every if ends[0] <= v <= ends[-1])
+        low, high = min(m.interval_low, m.value), max(m.interval_high, m.value)
+        span = check.rule.levels_over(low, high, th)
+        if len(span) > 1:
             return Outcome(m, span, INCONCLUSIVE, f"{m.text()}: the interval straddles {rule}")
+    if m.bound:
+        # a one-sided value: every level the true value could take, up to the bound's side
+        low, high = (low, np.inf) if m.bound == "lower" else (-np.inf, high)
+        reach = check.rule.levels_over(low, high, th)
+        if len(reach) > 1:
+            return Outcome(m, reach, NOT_TESTABLE, f"{m.text()}: a bound that does not decide {rule}")
+        level = reach[0]
+        return Outcome(m, (level,), "decided", f"{m.text()} {_LEVEL_NAMES[level]} {rule} whatever lies beyond it")
     return Outcome(m, (level,), "decided", f"{m.text()} {_LEVEL_NAMES[level]} {rule}")
 
 
@@ -256,21 +313,23 @@ def judge(
     A check that cannot decide (not testable, or inconclusive) takes every level it
     could have: the claim's verdict is the one they all give, else ``not_testable``
     (when a check is not testable) or ``inconclusive``. A missing input can therefore
-    never give ``reproduced``.
+    never give ``reproduced``. Diagnostic checks are judged and shown in the reason,
+    and never move the verdict.
     """
     outcomes = {c.name: judge_check(c, tables, th, interval, unavailable) for c in spec.checks}
+    deciding = {c.name: outcomes[c.name] for c in spec.deciding}
     verdicts = {
-        spec.combine(dict(zip(outcomes, combo, strict=True)))
-        for combo in itertools.product(*(o.levels for o in outcomes.values()))
+        spec.combine(dict(zip(deciding, combo, strict=True)))
+        for combo in itertools.product(*(o.levels for o in deciding.values()))
     }
-    undecided = [o.status for o in outcomes.values() if o.status != "decided"]
+    undecided = [o.status for o in deciding.values() if o.status != "decided"]
     undecided_verdict = NOT_TESTABLE if NOT_TESTABLE in undecided else INCONCLUSIVE
     verdict = verdicts.pop() if len(verdicts) == 1 else undecided_verdict
-    reason = "; ".join(f"{name}: {o.why}" for name, o in outcomes.items())
+    reason = "; ".join(f"{name}{'' if name in deciding else ' (diagnostic)'}: {o.why}" for name, o in outcomes.items())
     if undecided and verdict not in (NOT_TESTABLE, INCONCLUSIVE):
         reason += f"; {verdict} whatever the undecided check(s) would give"
     primary = next(
-        (o.measurement for o in outcomes.values() if o.measurement is not None and o.measurement.has_interval),
+        (o.measurement for o in deciding.values() if o.measurement is not None and o.measurement.has_interval),
         None,
     )
     return {

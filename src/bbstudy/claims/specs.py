@@ -16,6 +16,7 @@ from dataclasses import replace
 import numpy as np
 import pandas as pd
 
+from bbstudy.analysis.uncertainty import wilson_interval
 from bbstudy.claims.rules import (
     Check,
     ClaimSpec,
@@ -48,7 +49,8 @@ def _replicated(df, per_replicate, interval, note=""):
         return Measurement(NAN, n=0, note=note)
     values = np.array([v for v, _ in results], float)
     n = int(min(k for _, k in results))
-    note = f"{len(values)} replicate(s)" + (f", {note}" if note else "")
+    count = "1 replicate: no interval" if len(values) == 1 else f"{len(values)} replicate(s)"
+    note = count + (f", {note}" if note else "")
     if len(values) == 1 or not np.isfinite(values).all():
         return Measurement(float(values.mean()), n=n, note=note)
     mean, low, high = interval(values)
@@ -97,9 +99,22 @@ def _paired(sweep, column):
     return pd.concat({"low": lo, "high": hi}, axis=1, join="inner")
 
 
+def _grid_points(sweep) -> int:
+    """The declared grid's points in an eigen sweep (every point has a row at each
+    stiffness, converged or not)."""
+    return len(sweep[_GRID].drop_duplicates())
+
+
+def paired_coverage(sweep, paired) -> float:
+    """Share of the grid's points converged at both stiffnesses (``paired``: :func:`_paired`)."""
+    total = _grid_points(sweep)
+    return len(paired) / total if total else NAN
+
+
 def _share_smaller_amplitude(t, th, interval):
-    p = _paired(t["eigen_sweep"], "A")
-    return Measurement(float((p.high < p.low).mean()) if len(p) else NAN, n=len(p))
+    sweep = t["eigen_sweep"]
+    p = _paired(sweep, "A")
+    return Measurement(float((p.high < p.low).mean()) if len(p) else NAN, n=len(p), coverage=paired_coverage(sweep, p))
 
 
 # ------------------------------------------------------------------ C3: IV.A.1
@@ -111,20 +126,27 @@ def _eigenvalue_count(sweep):
     return 1 + max((int(m.group(1)) for m in found if m), default=3)
 
 
+def _converged(sweep):
+    """The converged rows of an eigen sweep and their share of all its rows."""
+    ok = sweep[sweep.converged]
+    return ok, (len(ok) / len(sweep) if len(sweep) else NAN)
+
+
 def _zero_eigenvalue(t, th, interval):
-    ok = t["eigen_sweep"][t["eigen_sweep"].converged]
+    # "always": the largest over every converged point, so one that breaks it fails the check
+    ok, coverage = _converged(t["eigen_sweep"])
     smallest = f"ev{_eigenvalue_count(ok) - 1}_abs"  # sorted by decreasing modulus
-    return Measurement(float(ok[smallest].max(skipna=False)) if len(ok) else NAN, n=len(ok))
+    return Measurement(float(ok[smallest].max(skipna=False)) if len(ok) else NAN, n=len(ok), coverage=coverage)
 
 
 def _complex_share(t, th, interval):
     """One complex pair among the nonzero eigenvalues (with one real for the paper's 4x4
     map; with three under persist, whose map has six states)."""
-    ok = t["eigen_sweep"][t["eigen_sweep"].converged]
+    ok, coverage = _converged(t["eigen_sweep"])
     n = _eigenvalue_count(ok)
     pair = (ok[[f"ev{i}_label" for i in range(n - 1)]] == "complex").sum(axis=1) == 2
     note = "else three reals" if n == 4 else "else reals only, or two pairs"
-    return Measurement(float(pair.mean()) if len(ok) else NAN, n=len(ok), note=note)
+    return Measurement(float(pair.mean()) if len(ok) else NAN, n=len(ok), note=note, coverage=coverage)
 
 
 # ------------------------------------------------------------- C4: IV.A.2 Optuna
@@ -170,24 +192,36 @@ def _share(mask, r):
     return float(mask.mean()) if len(r) and not r.isna().any() else NAN
 
 
+def _ratio_coverage(sweep, r) -> float:
+    total = _grid_points(sweep)
+    return len(r) / total if total else NAN
+
+
 def _median_ratio(t, th, interval):
-    r = stiffness_ratio(t["eigen_sweep"]).ratio
+    sweep = t["eigen_sweep"]
+    r = stiffness_ratio(sweep).ratio
     return Measurement(
-        float(r.median(skipna=False)) if len(r) else NAN, n=len(r), note=f"share smaller {fmt(_share(r < 0, r))}"
+        float(r.median(skipna=False)) if len(r) else NAN,
+        n=len(r),
+        note=f"share smaller {fmt(_share(r < 0, r))}",
+        coverage=_ratio_coverage(sweep, r),
     )
 
 
 def _share_in_band(t, th, interval):
-    r = stiffness_ratio(t["eigen_sweep"]).ratio
+    sweep = t["eigen_sweep"]
+    r = stiffness_ratio(sweep).ratio
     lo, hi = th["c5_band"]
-    return Measurement(_share((r >= lo) & (r <= hi), r), n=len(r))
+    return Measurement(_share((r >= lo) & (r <= hi), r), n=len(r), coverage=_ratio_coverage(sweep, r))
 
 
 def _share_destabilised(light):
     def metric(t, th, interval):
-        r = stiffness_ratio(t["eigen_sweep"])
+        sweep = t["eigen_sweep"]
+        r = stiffness_ratio(sweep)
         part = r[(r.ball_mass < th["c6_mass_limit"]) == light].ratio
-        return Measurement(_share(part > 0, part), n=len(part))
+        side = sweep[(sweep.ball_mass < th["c6_mass_limit"]) == light]
+        return Measurement(_share(part > 0, part), n=len(part), coverage=_ratio_coverage(side, part))
 
     return metric
 
@@ -205,15 +239,31 @@ LIMIT_CASE_COLUMNS = (
 )
 
 
+#: a point of the limit-case grid (one start per point and replicate)
+LIMIT_CASE_POINT = ["gain", "target_height", "ball_mass"]
+
+
 def _limit_cases(t, th, interval):
+    """The largest share of replicates with a strict limit case at one grid point: above
+    one half, a majority of replicates shows it at that point; above 0, some replicate."""
     lc = t["limit_cases"]
-    if (why := _lacks(lc, LIMIT_CASE_COLUMNS, "limit_cases")) != "":
+    if (why := _lacks(lc, (*LIMIT_CASE_COLUMNS, *LIMIT_CASE_POINT), "limit_cases")) != "":
         return Measurement(NAN, missing=why)
     strict = lc.settled_high & lc.settled_low & lc.returned_high & lc.diverged_low
     lenient = lc.returned_high_lenient & lc.diverged_low_lenient
-    per_rep = lc.assign(strict=strict, lenient=lenient).groupby("replicate")
-    note = f"lenient {fmt(float(per_rep.lenient.sum().mean()))} (mean over replicates)"
-    return _replicated(lc.assign(strict=strict), lambda g: (float(g.strict.sum()), len(g)), interval, note)
+    replicates = int(lc.replicate.nunique())
+    if not len(lc) or not replicates:
+        return Measurement(NAN, n=0)
+    share = lc.assign(strict=strict).groupby(LIMIT_CASE_POINT).strict.sum() / replicates
+    cases, runs = int(strict.sum()), len(lc)
+    low, high = wilson_interval(cases, runs, getattr(interval, "confidence", 0.95))
+    count = "1 replicate: no interval" if replicates == 1 else f"{replicates} replicates"
+    note = (
+        f"{count}; strict cases in {cases} of {runs} (point, replicate) runs, rate {fmt(cases / runs)} "
+        f"[{fmt(float(low))}, {fmt(float(high))}] (Wilson); {int((share > 0.5).sum())} point(s) with one in a "
+        f"majority of replicates, {int((share > 0).sum())} in some; lenient cases {int(lenient.sum())}"
+    )
+    return Measurement(float(share.max()), n=len(share), note=note)
 
 
 BOUNDARY_COLUMNS = ("curve", "reason", "stiffness_level", "parameter_value", "gain_critical", "base_target_height")
@@ -222,12 +272,24 @@ BOUNDARY_COLUMNS = ("curve", "reason", "stiffness_level", "parameter_value", "ga
 def boundary_band(curves):
     """``lambda_c(K_high) - lambda_c(K_low)`` per target height and ball mass of the
     boundary curves: where positive, gains between the two boundaries keep
-    K_high stable and K_low not, the only place a limit case of C7 can sit."""
-    m = curves[(curves.curve == "ball_mass") & (curves.reason == "ok")]
-    wide = m.pivot(index=["base_target_height", "parameter_value"], columns="stiffness_level", values="gain_critical")  # noqa: PD010
-    if not {"low", "high"} <= set(wide.columns):
-        return pd.DataFrame(columns=["base_target_height", "parameter_value", "band"])
-    return (wide["high"] - wide["low"]).rename("band").reset_index()
+    K_high stable and K_low not, the only place a limit case of C7 can sit.
+
+    A mass where one arm is stable at no gain of the scan (``never_stable``) while the
+    other has a boundary counts as a band of that boundary's width (the other arm's
+    lambda_c taken as 0): positive when K_low is the one never stable. Any other pair
+    without two boundaries has no band (NaN)."""
+    m = curves[curves.curve == "ball_mass"]
+    keys = ["base_target_height", "parameter_value"]
+    gain = m.pivot(index=keys, columns="stiffness_level", values="gain_critical")  # noqa: PD010
+    reason = m.pivot(index=keys, columns="stiffness_level", values="reason")  # noqa: PD010
+    if not {"low", "high"} <= set(gain.columns):
+        return pd.DataFrame(columns=[*keys, "band"])
+    ok = reason == "ok"
+    never = reason == "never_stable"
+    band = (gain["high"] - gain["low"]).where(ok["high"] & ok["low"])
+    band = band.where(~(never["low"] & ok["high"]), gain["high"])
+    band = band.where(~(never["high"] & ok["low"]), -gain["low"])
+    return band.rename("band").reset_index()
 
 
 def _boundary_band(t, th, interval):
@@ -237,10 +299,14 @@ def _boundary_band(t, th, interval):
     band = boundary_band(curves).band
     if not len(band):
         return Measurement(NAN, n=0)
+    known = band.dropna()
     return Measurement(
-        float(band.max(skipna=False)),
-        n=len(band),
-        note=f"K_high's higher at {fmt(float((band > 0).mean()))} of the masses; median {fmt(float(band.median()))}",
+        float(known.max()) if len(known) else NAN,
+        n=len(known),
+        note=(
+            f"K_high's higher at {int((known > 0).sum())} of {len(band)} (height, mass) points, "
+            f"{len(band) - len(known)} without a band"
+        ),
     )
 
 
@@ -258,53 +324,69 @@ def _highest(t, name, th):
     return df.assign(ball_mass=df.ball_mass.round(12)), ""
 
 
-def _stiffness_gain(name):
+def _stiffness_gain(name, *, within_grid=True):
+    """Mean over ball masses of highest height(K_high) - highest height(K_low), per
+    replicate. ``within_grid``: on the configured height grid, the paper's range (a
+    region still succeeding at the grid's top counts as reaching the top); else on
+    every height tried, the extension above the grid included (a region at the top of
+    those is a bound in a direction the difference does not know: censored)."""
+    height, censored = ("highest_in_grid", "censored_in_grid") if within_grid else ("highest_height", "censored")
+
     def metric(t, th, interval):
         df, why = _highest(t, name, th)
         if why:
             return Measurement(NAN, missing=why)
+        if (why := _lacks(df, [height, censored], name)) != "":
+            return Measurement(NAN, missing=why)
         # pivot, not pivot_table: it keeps a NaN height (never averaged away) and refuses duplicates
-        wide = df.pivot(  # noqa: PD010
-            index=["replicate", "ball_mass"], columns="stiffness_level", values=["highest_height", "censored"]
-        )
+        wide = df.pivot(index=["replicate", "ball_mass"], columns="stiffness_level", values=[height, censored])  # noqa: PD010
         if not len(wide) or wide.columns.get_level_values(1).nunique() < 2:
             return Measurement(NAN, n=0)
-        # a region at the top of the heights tried has no limit, only a bound: the
-        # difference is then a bound too (0 by construction when both are)
-        either = wide["censored"]["low"].astype(bool) | wide["censored"]["high"].astype(bool)
-        gain = (wide["highest_height"]["high"] - wide["highest_height"]["low"]).rename("gain").reset_index()
-        m = _replicated(gain, lambda g: (float(g.gain.mean(skipna=False)), len(g)), interval, th["region_definition"])
-        if either.any():
-            note = (
-                f"{m.note}; a region reaches the top of its heights at {int(either.sum())} (mass, replicate) point(s)"
-            )
-            return replace(m, censored=True, note=note)
+        either = wide[censored]["low"].astype(bool) | wide[censored]["high"].astype(bool)
+        gain = (wide[height]["high"] - wide[height]["low"]).rename("gain").reset_index()
+        at_top = f"a region at the top of the {'grid' if within_grid else 'heights tried'} at {int(either.sum())}"
+        note = f"{th['region_definition']}; {at_top} of {len(wide)} (mass, replicate) points"
+        m = _replicated(gain, lambda g: (float(g.gain.mean(skipna=False)), len(g)), interval, note)
+        if either.any() and not within_grid:
+            return replace(m, censored=True)
         return m
 
     return metric
 
 
 def _matsuoka_lower(level):
+    """Mean over (mass, replicate) pairs of the simplified model's highest height within
+    the grid minus the Matsuoka loop's, at one stiffness. A pair where the simplified
+    region reaches the grid's top is a lower bound of its difference (in the claim's
+    favour); where the Matsuoka one does, an upper bound. One-sided pairs of one kind
+    make the mean that bound; both kinds, or a pair at the top in both, leave it censored."""
+
     def metric(t, th, interval):
         s, why_s = _highest(t, "stability_highest", th)
         m, why_m = _highest(t, "matsuoka_highest", th)
         if why_s or why_m:
             return Measurement(NAN, missing=why_s or why_m)
+        if (why := _lacks(s, ["highest_in_grid", "censored_in_grid"], "stability_highest")) or (
+            why := _lacks(m, ["highest_in_grid", "censored_in_grid"], "matsuoka_highest")
+        ):
+            return Measurement(NAN, missing=why)
         keys = ["replicate", "ball_mass"]
-        # like with like: the same masses and replicates, neither at the top of its grid
         both = s[s.stiffness_level == level].merge(
             m[m.stiffness_level == level], on=keys, suffixes=("_s", "_m"), how="inner"
         )
-        kept = both[~both.censored_s.astype(bool) & ~both.censored_m.astype(bool)]
-        note = f"{len(kept)} of {len(both)} (mass, replicate) pairs uncensored in both"
-        if not len(kept):
-            return Measurement(NAN, n=0, censored=len(both) > 0, note=note)
-        diff = kept.assign(d=kept.highest_height_s - kept.highest_height_m)
-        m = _replicated(diff, lambda g: (float(g.d.mean(skipna=False)), len(g)), interval, note)
-        if len(kept) < len(both):
-            # a censored pair is a bound that may speak against the claim: never dropped
-            return replace(m, censored=True)
-        return m
+        top_s, top_m = both.censored_in_grid_s.astype(bool), both.censored_in_grid_m.astype(bool)
+        lower, upper, neither = int((top_s & ~top_m).sum()), int((~top_s & top_m).sum()), int((top_s & top_m).sum())
+        note = (
+            f"{len(both)} (mass, replicate) pairs; at the grid's top: the simplified region alone at {lower}, "
+            f"the Matsuoka one alone at {upper}, both at {neither}"
+        )
+        if not len(both):
+            return Measurement(NAN, n=0, note=note)
+        diff = both.assign(d=both.highest_in_grid_s - both.highest_in_grid_m)
+        out = _replicated(diff, lambda g: (float(g.d.mean(skipna=False)), len(g)), interval, note)
+        if neither or (lower and upper):
+            return replace(out, censored=True)
+        return replace(out, bound="lower" if lower else "upper" if upper else "")
 
     return metric
 
@@ -325,7 +407,7 @@ CLAIMS: tuple[ClaimSpec, ...] = (
         (
             Check(
                 "fixed",
-                "max |A_cont - A_map| with fixed contact [m]",
+                "max |A_cont - A_map| with fixed contact, a verification of the code (the same model twice) [m]",
                 _max_difference(True, "max_amplitude_difference"),
                 at_most("c1_fixed_tolerance"),
                 ("fig3_differences",),
@@ -338,7 +420,6 @@ CLAIMS: tuple[ClaimSpec, ...] = (
                 ("fig3_differences",),
             ),
         ),
-        partly_when=("fixed",),
         explanation=(
             "the map ends every contact after exactly T_c while the continuous system ends it at separation "
             "(MODEL 4); the difference is that of the contact-end rule"
@@ -364,6 +445,7 @@ CLAIMS: tuple[ClaimSpec, ...] = (
                 at_least("c2_min_share", partly=at_least("c2_partial_share")),
                 ("eigen_sweep",),
                 min_n="min_grid_points",
+                min_coverage="min_converged_share",
             ),
         ),
         partly_when=("default", "grid"),
@@ -382,6 +464,7 @@ CLAIMS: tuple[ClaimSpec, ...] = (
                 at_most("c3_zero_tolerance"),
                 ("eigen_sweep",),
                 min_n="min_grid_points",
+                min_coverage="min_converged_share",
             ),
             Check(
                 "complex_pair",
@@ -390,6 +473,7 @@ CLAIMS: tuple[ClaimSpec, ...] = (
                 at_least("c3_min_complex_share", partly=at_least("c3_partial_complex_share")),
                 ("eigen_sweep",),
                 min_n="min_grid_points",
+                min_coverage="min_converged_share",
             ),
         ),
         partly_when=("zero",),
@@ -432,6 +516,7 @@ CLAIMS: tuple[ClaimSpec, ...] = (
                 within_band("c5_band", partly=below("c5_partial_median")),
                 ("eigen_sweep",),
                 min_n="min_grid_points",
+                min_coverage="min_converged_share",
             ),
             Check(
                 "band_share",
@@ -440,6 +525,7 @@ CLAIMS: tuple[ClaimSpec, ...] = (
                 at_least("c5_min_share"),
                 ("eigen_sweep",),
                 min_n="min_grid_points",
+                min_coverage="min_converged_share",
             ),
         ),
         partly_when=("median",),
@@ -459,6 +545,7 @@ CLAIMS: tuple[ClaimSpec, ...] = (
                 at_least("c6_min_share"),
                 ("eigen_sweep",),
                 min_n="min_grid_points",
+                min_coverage="min_converged_share",
             ),
             Check(
                 "heavy",
@@ -467,6 +554,7 @@ CLAIMS: tuple[ClaimSpec, ...] = (
                 below("c6_max_heavy_share"),
                 ("eigen_sweep",),
                 min_n="min_grid_points",
+                min_coverage="min_converged_share",
             ),
         ),
         partly_when=("light",),
@@ -487,10 +575,10 @@ CLAIMS: tuple[ClaimSpec, ...] = (
         (
             Check(
                 "strict",
-                "grid points where both arms settled before the perturbation, then K_high returns within "
-                "tolerance and K_low diverges or is lost [count]",
+                "largest share of replicates, at one grid point, with a strict limit case: both arms settled "
+                "before the perturbation, then K_high returns within tolerance and K_low diverges or is lost [1]",
                 _limit_cases,
-                at_least("c7_min_limit_cases"),
+                above("c7_majority_share", partly=above("c7_partial_share")),
                 ("limit_cases",),
                 min_n="min_grid_points",
                 monte_carlo=True,
@@ -502,10 +590,9 @@ CLAIMS: tuple[ClaimSpec, ...] = (
                 _boundary_band,
                 above("c7_min_band"),
                 ("boundary_curves",),
-                min_n="min_grid_points",
+                decides=False,
             ),
         ),
-        partly_when=("strict",),
         explanation=(
             "the stiffness hardly moves the perturbed system's stability boundary in lambda (C5), so limit "
             "cases can only exist in the narrow band of gains between the two boundaries, and only if K_high's "
@@ -521,7 +608,8 @@ CLAIMS: tuple[ClaimSpec, ...] = (
         (
             Check(
                 "simplified",
-                "mean over ball masses of highest height(K_high) - highest height(K_low), simplified [m]",
+                "mean over ball masses of highest height(K_high) - highest height(K_low) within the height "
+                "grid (the paper's range), simplified [m]",
                 _stiffness_gain("stability_highest"),
                 at_least("c8_simplified_gain", partly=above("c8_partial_gain")),
                 ("stability_highest",),
@@ -537,8 +625,17 @@ CLAIMS: tuple[ClaimSpec, ...] = (
                 min_n="min_grid_points",
                 monte_carlo=True,
             ),
+            Check(
+                "simplified_extension",
+                "the simplified gain on every height tried, the extension above the grid included [m]",
+                _stiffness_gain("stability_highest", within_grid=False),
+                at_least("c8_simplified_gain", partly=above("c8_partial_gain")),
+                ("stability_highest",),
+                monte_carlo=True,
+                decides=False,
+            ),
         ),
-        partly_when=("simplified", "matsuoka"),
+        refuted_by_any_fail=True,
         explanation=(
             "within the height grid (the paper's range) both simplified regions succeed everywhere, and the "
             "simplified gain is found only above them (stability_region.extension): the model has no actuator "

@@ -240,6 +240,7 @@ claims:                 # thresholds that turn each claim's metric into a verdic
                         # are declared in bbstudy.claims.specs); fixed before the numbers were computed,
                         # never tuned to make a claim pass
   min_grid_points: 4                  # [count] fewest grid points (or ball masses) a grid metric may decide on
+  min_converged_share: 0.9            # [-] a grid metric decides only where this share of the declared eigen grid converged
   region_definition: paper            # highest height of a region: paper (one start succeeds) or robust (contiguous band)
   c1_fixed_tolerance: 1.0e-7          # [m] map vs fixed-contact simulator, amplitude (claim C1's check)
   c1_separation_apex_tolerance: 0.02  # [m] "minor differences": within the study's own 2 cm success band
@@ -258,7 +259,8 @@ claims:                 # thresholds that turn each claim's metric into a verdic
   c6_mass_limit: 0.02                 # [kg] "ball masses below about 20 g"
   c6_min_share: 0.5                   # [-] share of light-ball points where rho_high > rho_low
   c6_max_heavy_share: 0.5             # [-] the same share for heavier balls must stay below this ("below 20 g" only)
-  c7_min_limit_cases: 1               # [count] "limit cases exist": strict limit cases per replicate (mean)
+  c7_majority_share: 0.5              # [-] "limit cases exist": one grid point shows a strict case in a majority of replicates
+  c7_partial_share: 0.0               # [-] partly: one shows it in some replicate
   c7_min_band: 0.0                    # [-] lambda_c(K_high) - lambda_c(K_low) must be positive at some mass for a limit case to exist at all (logic, not a tuned value)
   c8_simplified_gain: 0.30            # [m] "more than 30 cm" (simplified model)
   c8_matsuoka_gain: 0.05              # [m] "about 10 cm" (Matsuoka), at least half of it

@@ -376,13 +376,14 @@ properties:
   claims:
     type: object
     additionalProperties: false
-    required: [min_grid_points, region_definition, c1_fixed_tolerance, c1_separation_apex_tolerance,
+    required: [min_grid_points, min_converged_share, region_definition, c1_fixed_tolerance, c1_separation_apex_tolerance,
                c2_min_amplitude_drop, c2_min_share, c2_partial_share, c3_zero_tolerance, c3_min_complex_share,
                c3_partial_complex_share, c4_evaluator, c4_min_ratio, c4_partial_ratio, c5_band, c5_min_share,
-               c5_partial_median, c6_mass_limit, c6_min_share, c6_max_heavy_share, c7_min_limit_cases, c7_min_band,
+               c5_partial_median, c6_mass_limit, c6_min_share, c6_max_heavy_share, c7_majority_share, c7_partial_share, c7_min_band,
                c8_simplified_gain, c8_matsuoka_gain, c8_partial_gain, c9_min_difference, what_if]
     properties:
       min_grid_points: {type: integer, minimum: 1, maximum: 1000000, description: "fewest grid points or ball masses a grid metric decides on [count]"}
+      min_converged_share: {type: number, minimum: 0, maximum: 1, description: "smallest share of the declared eigen grid whose fixed points converged for a grid metric to decide [1]"}
       region_definition: {enum: [paper, robust], description: "highest height of a stability region: paper (one start succeeds) or robust (contiguous band from the lowest height)"}
       c1_fixed_tolerance: {$ref: "#/$defs/positive", description: "map vs fixed-contact simulator, max amplitude difference [m]"}
       c1_separation_apex_tolerance: {$ref: "#/$defs/positive", description: "map vs separation simulator, max apex difference [m]"}
@@ -401,7 +402,8 @@ properties:
       c6_mass_limit: {$ref: "#/$defs/positive", description: "light ball limit [kg]"}
       c6_min_share: {type: number, minimum: 0, maximum: 1, description: "share of light-ball points with rho_high > rho_low [1]"}
       c6_max_heavy_share: {type: number, minimum: 0, maximum: 1, description: "that share for heavier balls stays below this [1]"}
-      c7_min_limit_cases: {$ref: "#/$defs/nonnegative", description: "strict limit cases per replicate, mean [count]"}
+      c7_majority_share: {type: number, minimum: 0, maximum: 1, description: "a grid point shows strict limit cases in more than this share of the replicates: reproduced (a majority: 0.5) [1]"}
+      c7_partial_share: {type: number, minimum: 0, maximum: 1, description: "partly: in more than this share (some replicate: 0) [1]"}
       c7_min_band: {type: number, description: "lambda_c(K_high) - lambda_c(K_low) at some mass must exceed this [-]"}
       c8_simplified_gain: {type: number, description: "highest height gain of K_high, simplified model [m]"}
       c8_matsuoka_gain: {type: number, description: "highest height gain of K_high, Matsuoka loop [m]"}

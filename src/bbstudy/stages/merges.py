@@ -15,6 +15,7 @@ import pandas as pd
 
 from bbstudy.io.tables import read_table, write_table
 from bbstudy.stages.common import PathLike, provenance, resolved
+from bbstudy.studies.grids import linear_grid
 from bbstudy.studies.region_summaries import (
     compare_regions,
     floquet_against_monte_carlo,
@@ -51,7 +52,10 @@ def _merge(
     table = table.sort_values(keys, kind="stable").reset_index(drop=True)
     extra = provenance(REGION_STAGE[model], replicates=replicates(cfg))
     write_table(table, region, cfg, seed=cfg["seed"], extra=extra)
-    write_table(highest_heights(table), highest, cfg, seed=cfg["seed"], extra=extra)
+    # the claims judge the heights within the configured grid (highest_in_grid)
+    section = cfg["stability_region"] if model == "sinus" else cfg["matsuoka"]["stability_region"]
+    grid_top = float(linear_grid(section["target_height"]).max())
+    write_table(highest_heights(table, grid_top), highest, cfg, seed=cfg["seed"], extra=extra)
     if success is not None:
         fractions = success_fractions(table, cfg["uncertainty"]["confidence"])
         write_table(fractions, success, cfg, seed=cfg["seed"], extra=extra)

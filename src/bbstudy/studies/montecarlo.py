@@ -240,7 +240,7 @@ def region_tables(ball_masses, simulate, levels, heights, extension=None, progre
     region = pd.concat(rows, ignore_index=True)
     region = region.sort_values(["ball_mass", "stiffness_level", "replicate", "target_height"], kind="stable")
     region = region.reset_index(drop=True)
-    return region, highest_heights(region)
+    return region, highest_heights(region, float(heights.max()))
 
 
 def _succeeding_at(counts, height):

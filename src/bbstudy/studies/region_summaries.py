@@ -25,7 +25,18 @@ def replicates(cfg):
 DEFINITIONS = ("paper", "robust")
 
 
-def highest_heights(region):
+def _tops(h, ok):
+    """Definition -> (heights counted, highest height or NaN) of sorted heights ``h``
+    with their outcomes ``ok`` (:func:`highest_heights`)."""
+    if not ok.any():
+        return {"paper": (0, np.nan), "robust": (0, np.nan)}
+    # the band: from the first success up to the height below the next failure
+    first = int(np.argmax(ok))
+    band = int(np.argmin(ok[first:])) if not ok[first:].all() else ok.size - first
+    return {"paper": (int(ok.sum()), float(h[ok].max())), "robust": (band, float(h[first + band - 1]))}
+
+
+def highest_heights(region, grid_top=None):
     """Highest reachable target height per ball mass, stiffness level, definition and replicate.
 
     Definitions (column ``definition``):
@@ -43,12 +54,17 @@ def highest_heights(region):
     ``censored`` is True when that height is the top of the height grid: the true limit
     lies above the grid and the value is only a lower bound.
 
+    ``highest_in_grid`` and ``censored_in_grid`` are the same within the configured grid
+    (heights up to ``grid_top`` [m]; None: every height of the region), whatever the
+    extension above it found: the paper's height range, where the claims are judged.
+
     Returns
     -------
     DataFrame
         ``ball_mass, stiffness_level, definition, replicate, stiffness, highest_height``
         [m] (NaN if none), ``heights_succeeded`` (paper: heights with a success; robust:
-        heights in the band), ``heights_tried``, ``censored``.
+        heights in the band), ``heights_tried``, ``censored``, ``highest_in_grid`` [m],
+        ``censored_in_grid``.
     """
     rows = []
     keys = ["ball_mass", "stiffness_level", "replicate"]
@@ -56,13 +72,10 @@ def highest_heights(region):
         g = group.sort_values("target_height", kind="stable")
         h = g.target_height.to_numpy(float)
         ok = g.success.to_numpy(bool)
-        # the band: from the first success up to the height below the next failure
-        first = int(np.argmax(ok))
-        band = 0 if not ok.any() else int(np.argmin(ok[first:])) if not ok[first:].all() else ok.size - first
-        for definition, n, top in (
-            ("paper", int(ok.sum()), h[ok].max() if ok.any() else np.nan),
-            ("robust", band, h[first + band - 1] if band else np.nan),
-        ):
+        inside = h <= (h.max() if grid_top is None else grid_top + 1e-9)
+        every, grid = _tops(h, ok), _tops(h[inside], ok[inside])
+        for definition in DEFINITIONS:
+            (n, top), (_, top_in) = every[definition], grid[definition]
             rows.append(
                 {
                     "ball_mass": m,
@@ -74,6 +87,8 @@ def highest_heights(region):
                     "heights_succeeded": n,
                     "heights_tried": len(g),
                     "censored": bool(np.isfinite(top) and top >= h.max()),
+                    "highest_in_grid": top_in,
+                    "censored_in_grid": bool(inside.any() and np.isfinite(top_in) and top_in >= h[inside].max()),
                 }
             )
     out = pd.DataFrame(rows)
