@@ -18,7 +18,7 @@ is never touched) and runs the default DAG there twice on ``--cores`` cores,
 then prints docs/speed.md's stage table: wall seconds per rule from Snakemake's
 ``benchmark:`` files (shards summed, their count in brackets) and each DAG's wall time.
 ``--set`` overrides go to Snakemake as ``--config`` (e.g. ``uncertainty='{replicates: 1}'``
-is ``--set uncertainty.replicates=1``).
+is ``--set uncertainty.replicates=2``; the claims refuse one replicate).
 
 Then the import table: per rule, what its job imports before the stage runs
 (Snakemake's script preamble, then workflow/scripts/stage.py's imports and the stage's

@@ -67,5 +67,6 @@ boundaries:
   check: {distances: [0.002, 0.008]}  # farther past the boundary than the default: the orbit settles sooner
 
 readings_stage:
-  # 4 readings, a small matrix: none reruns the Matsuoka loop (the tests run the smoke DAG often)
+  # 4 readings, a small matrix; damping_proportional reaches the Matsuoka loop (its own
+  # calibration search, 3 trials here), the others only the simplified model
   include: [default, damping_proportional, perturb_down, cap_velocity_2m]

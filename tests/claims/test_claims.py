@@ -294,3 +294,17 @@ def test_claims_stage_reads_tables_only_and_writes_every_column(tmp_path, defaul
     row = written.set_index("claim")
     assert row.loc["C1", "verdict"] == REPRODUCED and row.loc["C4", "what_if"] == "what-if: nothing"
     assert "| C1 (III.A.2, Fig. 3) |" in text and (tmp_path / "claims.md").read_text() == text
+
+
+def test_the_dag_refuses_claims_on_one_replicate(default_config):
+    """The Snakemake entry's check (the DAG always judges the claims) names the key, the
+    value and where it came from; two replicates pass."""
+    from bbstudy.config import ConfigError
+    from bbstudy.config.workflow_entry import check_workflow_config
+
+    one = merge_config(default_config, {"uncertainty": {"replicates": 1}})
+    with pytest.raises(ConfigError) as info:
+        check_workflow_config(one, {"uncertainty": {"replicates": 1}}, [])
+    assert (info.value.key, info.value.value, info.value.source) == ("uncertainty.replicates", 1, "--config")
+    assert "at least 2 for the claims" in info.value.allowed
+    check_workflow_config(merge_config(default_config, {"uncertainty": {"replicates": 2}}), {}, [])

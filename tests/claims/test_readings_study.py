@@ -1,5 +1,5 @@
-"""The readings study (issue 16): which tables a reading computes, what it reruns on, the
-matrix and its findings, the stage's all-or-none output."""
+"""The readings study: which tables a reading computes, what it reruns on, which it
+inherits, the matrix and its findings, the stage's all-or-none output."""
 
 from __future__ import annotations
 
@@ -14,6 +14,7 @@ import pytest
 
 from bbstudy.claims.readings import (
     MATRIX_COLUMNS,
+    inherited_tables,
     primary_measurement,
     reading_claims_table,
     readings_findings,
@@ -35,6 +36,7 @@ from bbstudy.model.readings import CONTRADICTS, contradicted_sentences
 
 ROOT = Path(__file__).resolve().parents[2]
 SIMPLIFIED = tuple(t for t in READING_TABLES if t != "matsuoka_highest")
+TH = load_config()["claims"]
 
 
 @pytest.fixture(scope="module")
@@ -60,8 +62,13 @@ def test_the_reading_tables_are_the_claims_tables():
     ("overrides", "expected"),
     [
         ({}, ()),
-        # the simplified model's option: every table but the Matsuoka loop's (MODEL 9)
-        ({"arm.damping_rule": "damping_ratio"}, SIMPLIFIED),
+        # an arm option: every table, the Matsuoka loop's too (its arm in contact is the same arm)
+        ({"arm.damping_rule": "damping_ratio"}, tuple(READING_TABLES)),
+        ({"arm.law": "anchored"}, tuple(READING_TABLES)),
+        # the simplified model's racket in flight: every table but the Matsuoka loop's
+        ({"racket.flight": "persist", "racket.flight_stiffness": "low"}, SIMPLIFIED),
+        # and its Matsuoka counterpart, the loop's stiffness in flight
+        ({"matsuoka.arm.stiffness_schedule": "always"}, ("matsuoka_highest",)),
         # a ball property both models read
         ({"ball.quality_factor": 2.0}, tuple(READING_TABLES)),
         # the perturbation: Fig. 6's limit cases and the boundaries' perturbed masses only
@@ -78,12 +85,14 @@ def test_a_reading_recomputes_the_tables_whose_config_it_changes(cfg, overrides,
 
 
 def test_the_matsuoka_slices_leave_out_what_the_loop_does_not_read(cfg):
-    """Mutation check of the ignored keys: the arm damping rule is in the Matsuoka rules'
-    section ``arm`` but not in their slice, while the arm damping itself is."""
+    """Mutation check of the ignored keys (the options registry's NOT_MATSUOKA): the
+    racket's flight and the actuator cap are in the Matsuoka rules' sections but not in
+    their slice, while the arm's options are."""
     sliced = stage_slice(cfg, "matsuoka_stability_shard")
-    assert "damping_rule" not in sliced["arm"] and "damping_ratio" not in sliced["arm"]
-    assert sliced["arm"]["damping"] == cfg["arm"]["damping"]
-    assert "damping_rule" in stage_slice(cfg, "stability_region_shard")["arm"]
+    assert "flight" not in sliced["racket"] and "flight_stiffness" not in sliced["racket"]
+    assert sliced["actuator"] == {}
+    assert sliced["arm"]["damping_rule"] == cfg["arm"]["damping_rule"] and sliced["arm"]["law"] == cfg["arm"]["law"]
+    assert "flight" in stage_slice(cfg, "stability_region_shard")["racket"]
     _, reading = with_reading(cfg, **{"arm.damping": 4.0})
     assert reading_slice(reading, "matsuoka_highest") != reading_slice(cfg, "matsuoka_highest")
 
@@ -153,7 +162,7 @@ def test_the_cell_shows_the_check_with_an_interval():
     assert primary_measurement(spec, {}, {"t": 0.0}, None) == ("plain", None)
 
 
-def _claims(reading, verdicts, recomputed=""):
+def _claims(reading, verdicts, recomputed="", inherited=False):
     return pd.DataFrame(
         {
             "reading": reading,
@@ -167,6 +176,7 @@ def _claims(reading, verdicts, recomputed=""):
             "reason": "why",
             "value": "text",
             "recomputed": recomputed,
+            "inherited": inherited,
         }
     )
 
@@ -181,25 +191,53 @@ def test_the_findings_name_the_readings_of_each_claim_and_the_best_reading():
     matrix = readings_matrix(tables, overrides)
     assert list(matrix.columns) == list(MATRIX_COLUMNS)
     assert len(matrix) == 9 and list(dict.fromkeys(matrix.reading)) == ["default", "damping_ratio", "q_low"]
-    text = readings_findings(matrix)
+    text = readings_findings(matrix, TH)
     assert "| C1 | `default`, `damping_ratio` | none | 0 of 3 | `q_low` |" in text
     assert "| C2 | `damping_ratio` | none | 2 of 3 | none |" in text
     assert "| C3 | none | `damping_ratio` | 1 of 3 | `q_low` |" in text
     assert "- Claims no listed reading reproduces: `C3` (1 of 3)." in text
-    assert "- The most claims reproduced: `damping_ratio`, each the same 2 of 3: `C1`, `C2`." in text
+    # why, in one sentence with its number (the cells' values are 0, 1, 2 per claim)
+    assert "  - C3: its main check measures 2 to 2 over 3 reading(s), 2 under `default`." in text
+    assert "- The most claims reproduced (inherited cells not counted): `damping_ratio`, each the same 2 of 3" in text
     assert f"  - `damping_ratio` go(es) against {CONTRADICTS['arm.damping_rule']['damping_ratio']}." in text
     assert "no sentence" not in text
-    assert '| `damping_ratio` | `{"arm.damping_rule": "damping_ratio"}` | 2 | 1 | 0 | 0 | 0 | eigen_sweep |' in text
+    assert '| `damping_ratio` | `{"arm.damping_rule": "damping_ratio"}` | 2 | 1 | 0 | 0 | 0 | 0 | eigen_sweep |' in text
+
+
+def test_inherited_cells_are_marked_and_never_count_as_reproducing():
+    """A verdict resting on the main run's tables alone is the main run's: marked, and
+    not a reading that reproduces the claim (a mutation: counting it would make
+    ``cap`` the best reading and C2 reproduced by a reading)."""
+    tables = [
+        _claims("default", ["reproduced", "not_reproduced"]),
+        _claims("cap", ["reproduced", "reproduced"], "eigen_sweep", inherited=[False, True]),
+    ]
+    text = readings_findings(readings_matrix(tables, {"default": {}, "cap": {"actuator.limit": "velocity"}}), TH)
+    assert "| C2 | `cap` † | none | 1 of 2 | none |" in text
+    assert "- Claims no listed reading reproduces: `C2` (1 of 2)." in text
+    assert "`default`, `cap`, each the same 1 of 2: `C1`." in text
+    assert "- `cap`: C1 reproduced (main 0); C2 reproduced † (main 1)." in text
+
+
+def test_a_reading_inherits_the_tables_it_does_not_change(cfg):
+    cap = {"actuator.limit": "velocity", "actuator.max": 1.2}
+    inherited = inherited_tables(cap, SIMPLIFIED)
+    assert list(inherited) == ["matsuoka_highest"]
+    assert "actuator.limit: the Matsuoka loop commands the tonic input c" in inherited["matsuoka_highest"]
+    assert inherited_tables({}, ()) == {}  # the default reading's tables are its own
+    assert set(inherited_tables({"fig3.bounces": 7}, ("fig3_differences",))) == set(READING_TABLES) - {
+        "fig3_differences"
+    }
 
 
 def test_tied_readings_are_all_named():
     tables = [_claims("a", ["reproduced", "not_reproduced"]), _claims("b", ["not_reproduced", "reproduced"])]
-    text = readings_findings(readings_matrix(tables, {"a": {}, "b": {}}))
-    assert "- The most claims reproduced: `a` (`C1`); `b` (`C2`), 1 of 2 each." in text
+    text = readings_findings(readings_matrix(tables, {"a": {}, "b": {}}), TH)
+    assert "- The most claims reproduced (inherited cells not counted): `a` (`C1`); `b` (`C2`), 1 of 2 each." in text
     assert "  - `a`, `b` go(es) against no sentence of the paper (MODEL 9)." in text
     # the same claims: named once
     same = [_claims("a", ["reproduced", "partly"]), _claims("b", ["reproduced", "not_reproduced"])]
-    assert "`a`, `b`, each the same 1 of 2: `C1`." in readings_findings(readings_matrix(same, {"a": {}, "b": {}}))
+    assert "`a`, `b`, each the same 1 of 2: `C1`." in readings_findings(readings_matrix(same, {"a": {}, "b": {}}), TH)
 
 
 def test_contradicted_sentences():
@@ -257,6 +295,7 @@ def test_a_reading_of_the_matsuoka_loop_has_the_main_stages_highest_heights(smal
         reading_tables,
         shard_masses,
     )
+    from bbstudy.stages.readings import within_grid
     from bbstudy.studies.montecarlo import matsuoka_stability_region
 
     cfg, tmp = small
@@ -267,14 +306,15 @@ def test_a_reading_of_the_matsuoka_loop_has_the_main_stages_highest_heights(smal
     assert written == ["matsuoka/highest.parquet"]  # no region or success table of partial counts
     reading, meta = read_table(tmp / "tables" / "matsuoka" / "highest.parquet")
     assert "first_success" in json.dumps(meta)
-    rcfg = apply_reading(cfg, "per_k")
+    # the main stages on the reading's config, within the grid (a reading runs no extension)
+    rcfg = within_grid(apply_reading(cfg, "per_k"))
     matsuoka_stability_shard(None, rcfg, shards=1, shard=0, region=tmp / "shard.parquet")
     matsuoka_stability_merge(
         None, rcfg, shards=[tmp / "shard.parquet"], region=tmp / "r.parquet", highest=tmp / "h.parquet"
     )
     pd.testing.assert_frame_equal(reading, read_table(tmp / "h.parquet")[0])
     # and the reading changed the table: K_high's rows are not the main config's
-    _, main = matsuoka_stability_region(cfg, shard_masses(cfg, 0, 1, "matsuoka"), first_success=True)
+    _, main = matsuoka_stability_region(within_grid(cfg), shard_masses(cfg, 0, 1, "matsuoka"), first_success=True)
     high = reading.stiffness_level == "high"
     pd.testing.assert_frame_equal(reading[~high], main[~high])
     assert not reading[high].equals(main[high])
@@ -333,16 +373,16 @@ def test_the_readme_block_takes_the_run_s_readings_findings(tmp_path):
     assert f"{READINGS_START}\nthe matrix says\n{READINGS_END}" in readme.read_text()
 
 
-def test_a_check_on_tables_a_reading_cannot_test_is_not_testable_and_a_comparison_stands():
-    from bbstudy.claims.rules import judge_check
+def test_no_cell_is_barred_a_reading_s_inherited_tables_decide(cfg):
+    """A reading whose options leave the Matsuoka loop alone still has C9 decided, on the
+    main run's Matsuoka table beside its own simplified one; a claim on tables it did not
+    recompute at all is the main run's verdict, marked inherited."""
+    from tests.claims.test_claim_rules import c5, c9
 
-    frames = {"a": pd.DataFrame(), "b": pd.DataFrame()}
-    barred = {"b": "the reading's actuator.limit does not reach the matsuoka model"}
-    only_b = Check("b_only", "d", _measured(1.0), above("t"), ("b",))
-    both = Check("both", "d", _measured(1.0), above("t"), ("a", "b"))
-    out = judge_check(only_b, frames, {"t": 0.0}, None, barred)
-    assert (out.status, out.why) == ("not_testable", barred["b"])
-    assert judge_check(both, frames, {"t": 0.0}, None, barred).status == "decided"
-    assert judge_check(only_b, frames, {"t": 0.0}, None).status == "decided"  # without the bar
-    spec = ClaimSpec("CX", "s", "statement", (only_b, both))
-    assert primary_measurement(spec, frames, {"t": 0.0}, None, barred)[0] == "both"
+    cap = validate_config(merge_config(cfg, {"readings": {"cap": {"actuator.limit": "velocity", "actuator.max": 1.2}}}))
+    table = reading_claims_table(c9(), cap, "cap", SIMPLIFIED).set_index("claim")
+    assert table.loc["C9", "verdict"] == "reproduced" and not table.loc["C9", "inherited"]
+    fig3 = validate_config(merge_config(cfg, {"readings": {"fig3": {"fig3.bounces": 7}}}))
+    table = reading_claims_table(c5([-0.1] * 1000), fig3, "fig3", ("fig3_differences",)).set_index("claim")
+    assert table.loc["C5", "verdict"] == "reproduced" and table.loc["C5", "inherited"]
+    assert not table.loc["C1", "inherited"]

@@ -592,3 +592,18 @@ def test_bad_input_of_compare(tmp_path, argv, value, allowed):
     proc = run([*argv, "--results", str(tmp_path)], cwd=tmp_path)
     assert_one_line_error(proc, "RUN", value, allowed)
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.cli
+def test_claims_on_one_replicate_are_refused(tmp_path):
+    """A Monte Carlo check needs an interval over replicates: `bbstudy claims` refuses a
+    config of one replicate in one line, exit 2, and writes nothing."""
+    run_dir = tmp_path / "results" / "one" / "fig3"
+    run_dir.mkdir(parents=True)
+    pd.DataFrame(
+        {"contact_end": ["fixed"], "max_amplitude_difference": [0.0], "max_apex_difference": [0.0]}
+    ).to_parquet(run_dir / "differences.parquet")
+    args = ["claims", "--run", "one", "--results", str(tmp_path / "results"), "--set", "uncertainty.replicates=1"]
+    proc = run(args, tmp_path)
+    assert_one_line_error(proc, "uncertainty.replicates", "1", "must be at least 2 for the claims")
+    assert not (tmp_path / "results" / "one" / "claims").exists()

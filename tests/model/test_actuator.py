@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from bbstudy.analysis.fixed_point import solve_fixed_points
-from bbstudy.claims.readings import out_of_scope
+from bbstudy.claims.readings import inherited_tables
 from bbstudy.config import ConfigError, load_config
 from bbstudy.engines.map import reduced_map, simulate_map, start_state
 from bbstudy.engines.ode import simulate_continuous
@@ -219,12 +219,12 @@ def test_a_height_without_a_fixed_point_has_no_cap():
     assert "K_low has no fixed point at h_p = 0.01 m" in info.value.allowed
 
 
-def test_the_matsuoka_claims_are_not_a_test_of_a_simplified_model_option():
-    barred = out_of_scope({"actuator.limit": "velocity", "actuator.max": 1.2}, ())
-    assert list(barred) == ["matsuoka_highest"]
-    assert "actuator.limit = velocity does not reach the matsuoka model" in barred["matsuoka_highest"]
-    assert list(out_of_scope({"arm.damping_rule": "proportional"}, ())) == ["matsuoka_highest"]
-    assert out_of_scope({"ball.quality_factor": 2.0}, ("matsuoka_highest",)) == {}
-    assert out_of_scope({"perturbation.factor": 0.75}, ()) == {}  # no model option: the tables stand
-    # with another override that reaches the loop, its recomputed table tests the reading
-    assert out_of_scope({"actuator.limit": "amplitude", "ball.quality_factor": 2.0}, ("matsuoka_highest",)) == {}
+def test_the_matsuoka_table_of_an_actuator_cap_is_inherited_and_says_why():
+    """The cap does not reach the Matsuoka loop (the options registry says why): a reading
+    of it takes the loop's table from the main run, marked, never barred."""
+    inherited = inherited_tables({"actuator.limit": "velocity", "actuator.max": 1.2}, ())
+    assert "the Matsuoka loop commands the tonic input c" in inherited["matsuoka_highest"]
+    # with another override that reaches the loop, its recomputed table is the reading's
+    assert "matsuoka_highest" not in inherited_tables(
+        {"actuator.limit": "amplitude", "ball.quality_factor": 2.0}, ("matsuoka_highest",)
+    )

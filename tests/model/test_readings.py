@@ -34,6 +34,44 @@ def test_the_schema_lists_the_registrys_values():
         assert value is next(iter(values)) or value == next(iter(values)), f"{key}: the default is the first value"
 
 
+def test_every_option_value_names_its_implementation_and_its_models():
+    """The registry is the one place of an option: each value's function exists, each
+    model an option leaves out is explained, and the derived lists are its values."""
+    import importlib
+
+    from bbstudy.model.ball import BALL_STIFFNESS_RULES
+    from bbstudy.model.contact import ARM_LAWS
+    from bbstudy.model.flight import RACKET_FLIGHTS
+    from bbstudy.model.matsuoka import SCHEDULES
+
+    for v in readings.OPTION_VALUES:
+        module, _, name = v.implements.rpartition(".")
+        assert callable(getattr(importlib.import_module(module), name)), v.implements
+        assert set(v.models) <= set(readings.MODELS) and v.models, v
+    for option, models in readings.SCOPE.items():
+        left_out = set(readings.MODELS) - set(models)
+        assert set(readings.UNREACHED.get(option, {})) == left_out, option
+    assert set(readings.UNREACHED) <= set(readings.OPTIONS)
+    assert tuple(readings.OPTIONS["arm.law"]) == ARM_LAWS
+    assert tuple(readings.OPTIONS["racket.flight"]) == RACKET_FLIGHTS
+    assert tuple(readings.OPTIONS["impact.ball_stiffness_rule"]) == BALL_STIFFNESS_RULES
+    assert tuple(readings.OPTIONS["matsuoka.arm.stiffness_schedule"]) == SCHEDULES
+
+
+def test_what_the_matsuoka_loop_leaves_out_comes_from_the_registry():
+    """The options that do not reach the loop and the keys they own, not the physics
+    every model reads (a mutation: a key read by every model, such as arm.stiffness,
+    among them would keep the loop's stages from rerunning when it changes)."""
+    from bbstudy.config.calibration import NOT_MATSUOKA
+    from bbstudy.config.stages import stage_slice
+
+    assert readings.NOT_MATSUOKA == ("racket.flight", "racket.flight_stiffness", "actuator.limit", "actuator.max")
+    assert tuple(tuple(k.split(".")) for k in readings.NOT_MATSUOKA) == NOT_MATSUOKA
+    assert readings.matsuoka_pins() == {"racket_flight": "reset"}
+    sliced = stage_slice(load_config(), "matsuoka_stability_shard")
+    assert "stiffness" in sliced["arm"] and "stiffness_low" in sliced["study"]
+
+
 @pytest.mark.parametrize(
     ("rule", "k_r", "expected"),
     [

@@ -748,6 +748,7 @@ def test_readings_matrix_colours_each_cell_by_its_verdict_and_shows_its_value():
             "check": "main",
             "metric_value": np.arange(10, dtype=float) + 0.5,
             "verdict": verdicts + verdicts[::-1],
+            "inherited": [False] * 9 + [True],
         }
     )
     fig = rendered(draw_readings_matrix(matrix))
@@ -759,8 +760,8 @@ def test_readings_matrix_colours_each_cell_by_its_verdict_and_shows_its_value():
     assert [t.get_text() for t in ax.get_yticklabels()] == ["default", "q_low"]
     assert [t.get_text() for t in ax.get_xticklabels()] == ["C1", "C2", "C3", "C4", "C5"]
     cells = sorted(t.get_text() for t in ax.texts)
-    assert cells == sorted(f"main\n{v + 0.5:g}" for v in range(10))
-    assert [t.get_text() for t in ax.get_legend().get_texts()] == verdicts
+    assert cells == sorted(f"main\n{v + 0.5:g}" + (" †" if v == 9 else "") for v in range(10))
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == [*verdicts, "† the main run's tables (inherited)"]
 
 
 def test_save_figure_writes_png_and_pdf_reproducibly(tmp_path):

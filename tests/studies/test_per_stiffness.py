@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from bbstudy.claims.readings import out_of_scope
+from bbstudy.claims.readings import inherited_tables
 from bbstudy.config import ConfigError, load_config, merge_config, validate_config
 from bbstudy.config.readings import apply_reading
 from bbstudy.config.stages import recomputed_tables
@@ -171,8 +171,8 @@ def test_the_reading_reaches_only_the_matsuoka_loop():
     reading = apply_reading(main, "matsuoka_per_stiffness")
     tables = recomputed_tables(main, reading)
     assert tables and all(t.startswith("matsuoka") for t in tables), tables
-    barred = out_of_scope({"matsuoka.calibration.per_stiffness": True}, tables)
-    assert "stability_highest" in barred and not any(t.startswith("matsuoka") for t in barred)
+    inherited = inherited_tables({"matsuoka.calibration.per_stiffness": True}, tables)
+    assert "stability_highest" in inherited and not any(t.startswith("matsuoka") for t in inherited)
 
 
 def test_per_stiffness_without_the_k_high_values_is_a_config_error():

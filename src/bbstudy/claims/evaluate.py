@@ -40,7 +40,6 @@ def evaluate_claims(
     cfg: Mapping,
     what_ifs: pd.DataFrame | None = None,
     interval: Callable | None = None,
-    unavailable: Mapping[str, str] | None = None,
 ) -> pd.DataFrame:
     """Every claim's row, from a run's tables.
 
@@ -57,10 +56,6 @@ def evaluate_claims(
     interval : callable, optional
         ``values -> (mean, low, high)`` over replicates; default
         :func:`replicate_interval_of` the config.
-    unavailable : dict, optional
-        Table name -> why it cannot test this run's claims (a reading's option that does
-        not reach the model of that table): the checks that read only such tables are
-        ``not_testable`` with that reason.
 
     Returns
     -------
@@ -72,7 +67,7 @@ def evaluate_claims(
     texts = {} if what_ifs is None else dict(zip(what_ifs.claim, what_ifs.what_if, strict=True))
     rows = []
     for spec in CLAIMS:
-        row = judge(spec, tables, th, interval, unavailable)
+        row = judge(spec, tables, th, interval)
         if row["verdict"] != REPRODUCED and spec.what_if in texts:
             row["what_if"] = texts[spec.what_if]
         rows.append(row)

@@ -282,7 +282,7 @@ def boundaries_section(curves, check, tolerance):
     crit = ", ".join(f"{k}: {v}" for k, v in mass.criticality.value_counts().sort_index().items())
     switches = int((curves.reason == "switch").sum())
     missing = curves[~curves.reason.isin(["ok", "switch"])]
-    band = boundary_band(curves).band  # the metric of C7's band check
+    band = boundary_band(curves).band  # C7's band diagnostic
     higher = float((band > 0).mean()) if len(band) else np.nan
     lines = [
         (

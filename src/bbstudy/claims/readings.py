@@ -11,20 +11,21 @@ import json
 import math
 from collections.abc import Mapping, Sequence
 
+import numpy as np
 import pandas as pd
 
 from bbstudy.claims.evaluate import evaluate_claims, replicate_interval_of
 from bbstudy.claims.rules import INCONCLUSIVE, NOT_REPRODUCED, NOT_TESTABLE, PARTLY, REPRODUCED, Measurement, fmt
-from bbstudy.claims.specs import CLAIMS
+from bbstudy.claims.specs import BY_ID, CLAIMS
 from bbstudy.config.stages import READING_TABLES
-from bbstudy.model.readings import SCOPE, contradicted_sentences
+from bbstudy.model.readings import UNREACHED, contradicted_sentences
 
 __all__ = [
     "MATRIX_COLUMNS",
     "MODEL_OF",
     "READINGS_END",
     "READINGS_START",
-    "out_of_scope",
+    "inherited_tables",
     "primary_measurement",
     "reading_claims_table",
     "readings_findings",
@@ -45,6 +46,7 @@ MATRIX_COLUMNS = (
     "value_text",
     "overrides",
     "recomputed",
+    "inherited",
 )
 
 #: the verdicts in the findings' order
@@ -58,51 +60,55 @@ READINGS_END = "<!-- readings:end -->"
 MODEL_OF = {table: "matsuoka" if table.startswith("matsuoka_") else "simplified" for table in READING_TABLES}
 
 
-def out_of_scope(overrides: Mapping, recomputed: Sequence[str]) -> dict[str, str]:
-    """The claim tables a reading cannot test: those of a model that one of its options
-    does not reach (:data:`bbstudy.model.readings.SCOPE`) and that it therefore left as the
-    main run's, table name -> why. A check that reads only such tables is ``not_testable``
-    (the Matsuoka loop's stiffness gain says nothing of an actuator cap);
-    one that compares them with a table the reading changed (C9) stands."""
+def inherited_tables(overrides: Mapping, recomputed: Sequence[str]) -> dict[str, str]:
+    """The claim tables a reading takes from the main run: those it does not recompute
+    because its overrides leave their config alone (the same bytes), table name -> why,
+    naming the options that do not reach that table's model
+    (:data:`bbstudy.model.readings.UNREACHED`). Nothing for a reading without overrides:
+    its tables are the main run's by definition."""
+    if not overrides:
+        return {}
     out = {}
-    for table, model in MODEL_OF.items():
-        missed = [key for key in overrides if model not in SCOPE.get(key, (model,))]
-        if missed and table not in recomputed:
-            keys = ", ".join(f"{k} = {overrides[k]}" for k in missed)
-            out[table] = (
-                f"the reading's {keys} does not reach the {model} model (MODEL 9), whose {table} "
-                "would be the main run's: not a test of this reading"
-            )
+    for table in READING_TABLES:
+        if table in recomputed:
+            continue
+        model = MODEL_OF[table]
+        why = [f"{key}: {UNREACHED[key][model]}" for key in overrides if model in UNREACHED.get(key, {})]
+        reason = "; ".join(why)
+        out[table] = "the main run's (the reading leaves its config alone" + (f"; {reason}" if reason else "") + ")"
     return out
 
 
-def primary_measurement(
-    spec, tables: Mapping, th: Mapping, interval, barred: Mapping | None = None
-) -> tuple[str, Measurement | None]:
-    """The check a matrix cell shows and what it measured: the first check with an
-    interval over replicates (the one whose interval the claims table shows), else the
-    first check whose tables exist (and are not all ``barred``, :func:`out_of_scope`);
-    ``(name of the first check, None)`` when none can be measured."""
-    barred = barred or {}
+def primary_measurement(spec, tables: Mapping, th: Mapping, interval) -> tuple[str, Measurement | None]:
+    """The check a matrix cell shows and what it measured: the first deciding check with
+    an interval over replicates (the one whose interval the claims table shows), else the
+    first deciding check whose tables exist; ``(name of the first check, None)`` when
+    none can be measured."""
     measured = [
         (check.name, check.metric(tables, th, interval))
-        for check in spec.checks
-        if all(tables.get(t) is not None for t in check.tables) and not all(t in barred for t in check.tables)
+        for check in spec.deciding
+        if all(tables.get(t) is not None for t in check.tables)
     ]
     for name, m in measured:
         if m.has_interval:
             return name, m
-    return measured[0] if measured else (spec.checks[0].name, None)
+    return measured[0] if measured else (spec.deciding[0].name, None)
+
+
+def rests_on_inherited(spec, inherited: Mapping) -> bool:
+    """Whether every table the deciding checks of ``spec`` read is inherited."""
+    tables = {t for c in spec.deciding for t in c.tables}
+    return bool(tables) and tables <= set(inherited)
 
 
 def reading_claims_table(
     tables: Mapping[str, pd.DataFrame], cfg: Mapping, reading: str, recomputed: Sequence[str]
 ) -> pd.DataFrame:
     """Every claim under one reading: the claims table of :func:`~bbstudy.claims.evaluate.
-    evaluate_claims` (the same specs, thresholds and intervals as the main claims; a check
-    on a table of :func:`out_of_scope` is ``not_testable``) with the reading's name, the
-    cell's check and its value (``check``, ``metric_value``, :func:`primary_measurement`)
-    and the tables the reading computed.
+    evaluate_claims` (the same specs, thresholds and intervals as the main claims) with
+    the reading's name, the cell's check and its value (``check``, ``metric_value``,
+    :func:`primary_measurement`), the tables the reading computed, and whether the verdict
+    rests on the main run's tables alone (``inherited``, :func:`inherited_tables`).
 
     Parameters
     ----------
@@ -116,14 +122,15 @@ def reading_claims_table(
     recomputed : list of str
         The tables it computed itself (:func:`bbstudy.config.stages.recomputed_tables`).
     """
-    barred = out_of_scope(cfg["readings"][reading] or {}, recomputed)
-    table = evaluate_claims(tables, cfg, unavailable=barred)
+    inherited = inherited_tables(cfg["readings"][reading] or {}, recomputed)
+    table = evaluate_claims(tables, cfg)
     interval = replicate_interval_of(cfg)
-    cells = [primary_measurement(spec, tables, cfg["claims"], interval, barred) for spec in CLAIMS]
+    cells = [primary_measurement(spec, tables, cfg["claims"], interval) for spec in CLAIMS]
     table.insert(0, "reading", reading)
     table["check"] = [name for name, _ in cells]
     table["metric_value"] = [m.value if m is not None and not m.missing else math.nan for _, m in cells]
     table["recomputed"] = ", ".join(recomputed)
+    table["inherited"] = [rests_on_inherited(spec, inherited) for spec in CLAIMS]
     return table
 
 
@@ -161,28 +168,55 @@ def readings_matrix(claims: Sequence[pd.DataFrame], overrides: Mapping[str, Mapp
                     "value_text": r.value,
                     "overrides": json.dumps(dict(overrides[r.reading] or {})),
                     "recomputed": r.recomputed,
+                    "inherited": bool(r.inherited),
                 }
             )
     return pd.DataFrame(rows, columns=list(MATRIX_COLUMNS))
 
 
-def _names(items) -> str:
-    return ", ".join(f"`{i}`" for i in items) if len(items) else "none"
+def _names(items, inherited=()) -> str:
+    """Reading names as Markdown, those whose cell is inherited marked with a dagger."""
+    if not len(items):
+        return "none"
+    return ", ".join(f"`{i}`" + (" †" if i in inherited else "") for i in items)
 
 
-def readings_findings(matrix: pd.DataFrame) -> str:
-    """What the matrix says, as Markdown: for each claim the readings
-    under which it is reproduced (and partly); the claims no listed reading reproduces;
-    the reading that reproduces the most claims and the paper's sentences it goes
-    against (:data:`bbstudy.model.readings.CONTRADICTS`); one line per reading."""
+def _why_never(claim: str, cells: pd.DataFrame, th: Mapping) -> str:
+    """One sentence, backed by a number, on why no reading reproduces ``claim``: the
+    range of its cell's number over the readings that computed it, against its rule."""
+    spec = BY_ID[claim]
+    own = cells[~cells.inherited.astype(bool)]
+    check = own.check.mode().iloc[0] if len(own) else spec.deciding[0].name
+    values = own[own.check == check].metric_value.astype(float)
+    values = values[np.isfinite(values)]
+    default = cells[cells.reading == "default"].metric_value.astype(float)
+    span = f"{fmt(values.min())} to {fmt(values.max())} over {len(values)} reading(s)" if len(values) else "no number"
+    at_default = f", {fmt(float(default.iloc[0]))} under `default`" if len(default) else ""
+    rule = next((c.rule for c in spec.deciding if c.name == check), None)
+    if rule is None:
+        return f"its {check} check measures {span}{at_default}"
+    thresholds = ", ".join(f"{n} = {fmt(th[n])}" for n in rule.thresholds())
+    return f"its {check} check measures {span}{at_default}, against {rule.describe()} ({thresholds})"
+
+
+def readings_findings(matrix: pd.DataFrame, th: Mapping) -> str:
+    """What the matrix says, as Markdown: for each claim the readings under which it is
+    reproduced (and partly), a cell that rests on the main run's tables alone marked; the
+    claims no reading reproduces and, for each, why in one sentence with its number; the
+    reading that reproduces the most claims (inherited cells not counted) and the
+    paper's sentences it goes against (:data:`bbstudy.model.readings.CONTRADICTS`); one
+    line per reading. ``th``: the config's ``claims`` thresholds."""
     readings = list(dict.fromkeys(matrix.reading))
     claims = list(dict.fromkeys(matrix.claim))
-    verdict = matrix.set_index(["reading", "claim"]).verdict
+    indexed = matrix.set_index(["reading", "claim"])
+    verdict, inherited = indexed.verdict, indexed.inherited.astype(bool)
     lines = [
         (
             f"Every claim judged under {len(readings)} readings of the paper (MODEL 9; config `readings`), "
             "with the same rules, thresholds and intervals as the claims above (`readings/matrix.parquet`, "
-            "figure `figures/readings_matrix.png`)."
+            "figure `figures/readings_matrix.png`). A reading marked † computed none of the tables that claim "
+            "reads (its options leave that model alone): its verdict is the main run's, and it does not count "
+            "as a reading that reproduces the claim."
         ),
         "",
         "| claim | reproduced under | partly under | not reproduced under | undecided under |",
@@ -191,42 +225,46 @@ def readings_findings(matrix: pd.DataFrame) -> str:
     never = []
     for claim in claims:
         by = {v: [r for r in readings if verdict[r, claim] == v] for v in _ORDER}
+        marked = [r for r in readings if inherited[r, claim]]
         undecided = by[INCONCLUSIVE] + by[NOT_TESTABLE]
         lines.append(
-            f"| {claim} | {_names(by[REPRODUCED])} | {_names(by[PARTLY])} | {len(by[NOT_REPRODUCED])} of "
-            f"{len(readings)} | {_names(undecided)} |"
+            f"| {claim} | {_names(by[REPRODUCED], marked)} | {_names(by[PARTLY], marked)} | "
+            f"{len(by[NOT_REPRODUCED])} of {len(readings)} | {_names(undecided, marked)} |"
         )
-        if not by[REPRODUCED]:
+        if not [r for r in by[REPRODUCED] if not inherited[r, claim]]:
             never.append(claim)
-    count = {r: int(sum(verdict[r, c] == REPRODUCED for c in claims)) for r in readings}
+    count = {r: int(sum(verdict[r, c] == REPRODUCED and not inherited[r, c] for c in claims)) for r in readings}
     best = max(count.values(), default=0)
     leaders = [r for r in readings if count[r] == best]
-    lines += [
-        "",
-        f"- Claims no listed reading reproduces: {_names(never)} ({len(never)} of {len(claims)}).",
-    ]
+    lines += ["", f"- Claims no listed reading reproduces: {_names(never)} ({len(never)} of {len(claims)})."]
+    for claim in never:
+        lines.append(f"  - {claim}: {_why_never(claim, matrix[matrix.claim == claim], th)}.")
     overrides = matrix.groupby("reading", sort=False).overrides.first()
-    sets = {r: tuple(c for c in claims if verdict[r, c] == REPRODUCED) for r in leaders}
+    sets = {r: tuple(c for c in claims if verdict[r, c] == REPRODUCED and not inherited[r, c]) for r in leaders}
     if len(set(sets.values())) == 1:
         which = f"{_names(leaders)}, each the same {best} of {len(claims)}: {_names(sets[leaders[0]])}"
     else:
         which = "; ".join(f"`{r}` ({_names(sets[r])})" for r in leaders) + f", {best} of {len(claims)} each"
-    lines.append(f"- The most claims reproduced: {which}.")
+    lines.append(f"- The most claims reproduced (inherited cells not counted): {which}.")
     against = {r: contradicted_sentences(json.loads(overrides[r])) for r in leaders}
     for sentence in dict.fromkeys(s for r in leaders for s in against[r]):
         lines.append(f"  - {_names([r for r in leaders if sentence in against[r]])} go(es) against {sentence}.")
     silent = [r for r in leaders if not against[r]]
     if silent:
         lines.append(f"  - {_names(silent)} go(es) against no sentence of the paper (MODEL 9).")
-    header = "| reading | overrides | " + " | ".join(_ORDER) + " | tables it computed |"
-    lines += ["", header, "|---|---|" + "---:|" * len(_ORDER) + "---|"]
+    header = "| reading | overrides | " + " | ".join(_ORDER) + " | inherited | tables it computed |"
+    lines += ["", header, "|---|---|" + "---:|" * (len(_ORDER) + 1) + "---|"]
     for r in readings:
         counts = [int(sum(verdict[r, c] == v for c in claims)) for v in _ORDER]
+        held = int(sum(inherited[r, c] for c in claims))
         computed = matrix[matrix.reading == r].recomputed.iloc[0] or "none (the main run's tables)"
-        lines.append(f"| `{r}` | `{overrides[r]}` | " + " | ".join(map(str, counts)) + f" | {computed} |")
+        lines.append(f"| `{r}` | `{overrides[r]}` | " + " | ".join(map(str, counts)) + f" | {held} | {computed} |")
     lines.append("")
     for r in readings:
         cells = matrix[matrix.reading == r]
-        text = "; ".join(f"{c.claim} {c.verdict} ({c.check} {fmt(c.metric_value)})" for c in cells.itertuples())
+        text = "; ".join(
+            f"{c.claim} {c.verdict}{' †' if c.inherited else ''} ({c.check} {fmt(c.metric_value)})"
+            for c in cells.itertuples()
+        )
         lines.append(f"- `{r}`: {text}.")
     return "\n".join(lines) + "\n"

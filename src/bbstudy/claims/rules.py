@@ -254,16 +254,11 @@ class Outcome:
     why: str
 
 
-def judge_check(
-    check: Check, tables: Mapping, th: Mapping, interval: Callable, unavailable: Mapping | None = None
-) -> Outcome:
+def judge_check(check: Check, tables: Mapping, th: Mapping, interval: Callable) -> Outcome:
     """One check: not testable (missing, NaN, censored, too small, too little of its grid
-    converged, a bound that does not decide; or reading only tables of ``unavailable``,
-    table name -> why), inconclusive (its interval straddles a threshold) or decided."""
+    converged, a bound that does not decide), inconclusive (its interval straddles a
+    threshold) or decided."""
     every = check.rule.levels()
-    unavailable = unavailable or {}
-    if check.tables and all(t in unavailable for t in check.tables):
-        return Outcome(None, every, NOT_TESTABLE, "; ".join(unavailable[t] for t in check.tables))
     absent = [t for t in check.tables if tables.get(t) is None]
     if absent:
         return Outcome(None, every, NOT_TESTABLE, f"no table {' or '.join(absent)} in this run")
@@ -305,9 +300,7 @@ def _threshold_values(names, th) -> str:
     return ", ".join(f"{n} = {fmt(th[n])}" for n in names)
 
 
-def judge(
-    spec: ClaimSpec, tables: Mapping, th: Mapping, interval: Callable, unavailable: Mapping | None = None
-) -> dict:
+def judge(spec: ClaimSpec, tables: Mapping, th: Mapping, interval: Callable) -> dict:
     """The verdict of one claim and every field of its row in the claims table.
 
     A check that cannot decide (not testable, or inconclusive) takes every level it
@@ -316,7 +309,7 @@ def judge(
     never give ``reproduced``. Diagnostic checks are judged and shown in the reason,
     and never move the verdict.
     """
-    outcomes = {c.name: judge_check(c, tables, th, interval, unavailable) for c in spec.checks}
+    outcomes = {c.name: judge_check(c, tables, th, interval) for c in spec.checks}
     deciding = {c.name: outcomes[c.name] for c in spec.deciding}
     verdicts = {
         spec.combine(dict(zip(deciding, combo, strict=True)))

@@ -637,12 +637,13 @@ CLAIMS: tuple[ClaimSpec, ...] = (
         ),
         refuted_by_any_fail=True,
         explanation=(
-            "within the height grid (the paper's range) both simplified regions succeed everywhere, and the "
-            "simplified gain is found only above them (stability_region.extension): the model has no actuator "
-            "or energy limit (MODEL 5) and its fixed point stays stable at every height (what-if below), so "
-            "its regions end where the random starts, whose amplitude starts.amplitude does not follow the "
-            "target, leave the basin of a fixed amplitude that grows with the target; the Matsuoka loop was "
-            "calibrated at K_low only (MODEL 8)"
+            "within the height grid (the paper's range, where C8 is judged) both simplified regions reach "
+            "its top at every mass, so the simplified model shows no gain there; above the grid "
+            "(stability_region.extension, a diagnostic) the regions end where the random starts, whose "
+            "amplitude starts.amplitude does not follow the target, leave the basin of a fixed amplitude that "
+            "grows with the target, not at an energy limit: the model has none (MODEL 5) and its fixed point "
+            "stays stable at every height (what-if below); the Matsuoka loop is calibrated at K_low only "
+            "(MODEL 8; the reading matsuoka_per_stiffness calibrates each stiffness)"
         ),
         what_if="C8",
         figures="Fig. 7, Fig. 8",

@@ -21,6 +21,7 @@ from bbstudy.cli.options import (
     resolve_config,
     run_name,
 )
+from bbstudy.config.stages import check_claims_replicates
 from bbstudy.io import paths
 from bbstudy.io.paths import RESULTS
 from bbstudy.report.runs import RUN_COLUMNS, VERDICT_MARKS
@@ -68,6 +69,7 @@ def _run_claims(args: argparse.Namespace) -> int:
     if not tables:
         raise UsageError("--run", args.run, f"no tables under {run_dir}")
     cfg = {**resolve_config(args), "run": args.run}
+    check_claims_replicates(cfg)
     table, markdown = (paths.output(name, args.run, args.results) for name in ("claims_table", "claims_markdown"))
     made = not table.parent.exists()
     table.parent.mkdir(exist_ok=True)

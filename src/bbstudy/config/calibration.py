@@ -11,6 +11,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from bbstudy.config import config_hash
+from bbstudy.model import readings
 
 __all__ = ["CALIBRATED_KEYS", "CALIBRATION_PHYSICS", "calibration_current", "calibration_fingerprint"]
 
@@ -51,15 +52,9 @@ CALIBRATION_PHYSICS = (
     ("matsuoka", "calibration", "target_heights"),
 )
 
-#: Values in those sections that the Matsuoka loop does not read (MODEL 9: the readings'
-#: options reach it only where MODEL 9 says so; ``bbstudy.model.matsuoka.matsuoka_impact``)
-NOT_MATSUOKA = (
-    ("arm", "damping_rule"),
-    ("arm", "damping_ratio"),
-    ("arm", "law"),
-    ("racket", "flight"),
-    ("racket", "flight_stiffness"),
-)
+#: Key paths the Matsuoka loop does not read: the options that do not reach it, and the
+#: keys they own (:data:`bbstudy.model.readings.NOT_MATSUOKA`, from the options registry)
+NOT_MATSUOKA = tuple(tuple(key.split(".")) for key in readings.NOT_MATSUOKA)
 
 #: hex digits kept of the SHA-256 (48 bits: a collision needs ~1e7 configs)
 DIGITS = 12
@@ -96,8 +91,10 @@ def calibration_fingerprint(cfg: Mapping, level: str = "low") -> str:
     picked = {".".join(path): copy.deepcopy(_get(cfg, path)) for path in CALIBRATION_PHYSICS}
     for section, key in CALIBRATED_KEYS.values():
         picked[f"matsuoka.{section}"].pop(key, None)
-    for section, key in NOT_MATSUOKA:
-        picked[section].pop(key, None)
+    for *section, key in NOT_MATSUOKA:
+        node = picked.get(".".join(section))  # a section the fingerprint does not hold: nothing to drop
+        if node is not None:
+            node.pop(key, None)
     if level == "high":
         picked["study.stiffness_high"] = cfg["study"]["stiffness_high"]
     elif level != "low":

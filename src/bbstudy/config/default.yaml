@@ -274,8 +274,10 @@ readings:               # MODEL 9: named readings of the paper, each a mapping o
   default: {}
   damping_ratio: {arm.damping_rule: damping_ratio}          # c_r = 2 zeta sqrt(k_r m_r), zeta 0.5
   damping_proportional: {arm.damping_rule: proportional}    # c_r = c_r0 k_r / K_low
-  persist_arm: {racket.flight: persist, racket.flight_stiffness: arm}   # the deviation carried, k_f = k_r
-  persist_low: {racket.flight: persist, racket.flight_stiffness: low}   # the deviation carried, k_f = K_low
+  # the deviation carried, k_f = k_r; the Matsuoka loop's counterpart: k_r in flight too
+  persist_arm: {racket.flight: persist, racket.flight_stiffness: arm, matsuoka.arm.stiffness_schedule: always}
+  # the deviation carried, k_f = K_low: what the Matsuoka loop does already (its table the main run's)
+  persist_low: {racket.flight: persist, racket.flight_stiffness: low}
   anchored: {arm.law: anchored}                             # the arm's spring to its mean position, no feed-forward
   printed: {arm.law: printed}                               # eq. (5)'s signs as printed
   modal: {impact.ball_stiffness_rule: modal}                # k_b from the contact's half period (MODEL 2)

@@ -13,12 +13,14 @@ from collections.abc import Mapping
 from typing import Any
 
 from bbstudy.config.calibration import NOT_MATSUOKA
+from bbstudy.config.errors import ConfigError
 from bbstudy.config.readings import apply_reading
 
 __all__ = [
     "PHYSICS_KEYS",
     "READING_TABLES",
     "STAGE_KEYS",
+    "check_claims_replicates",
     "reading_dependencies",
     "reading_slice",
     "recomputed_tables",
@@ -53,11 +55,10 @@ STAGE_KEYS: dict[str, tuple[str, ...]] = {
     "claims": ("claims", "uncertainty"),
 }
 
-#: rule -> key paths inside its sections that its stage does not read (MODEL 9: the
-#: readings' options reach the Matsuoka loop only where MODEL 9 says so; the actuator
-#: limit is the simplified model's, item 4)
+#: rule -> key paths inside its sections that its stage does not read: the options the
+#: Matsuoka loop's stages leave out (the options registry, bbstudy.model.readings)
 _IGNORED: dict[str, tuple[tuple[str, ...], ...]] = {
-    rule: (*NOT_MATSUOKA, ("actuator",)) for rule in STAGE_KEYS if rule.startswith("matsuoka_")
+    rule: NOT_MATSUOKA for rule in STAGE_KEYS if rule.startswith("matsuoka_")
 }
 
 #: table a claim reads -> the rules that make it, in order (the readings stage runs them)
@@ -71,6 +72,24 @@ READING_TABLES: dict[str, tuple[str, ...]] = {
     "stability_highest": ("stability_region_shard", "stability_region_merge"),
     "matsuoka_highest": ("matsuoka_stability_shard", "matsuoka_stability_merge"),
 }
+
+
+#: the fewest Monte Carlo replicates the claims stage judges on (an interval needs two)
+MIN_CLAIMS_REPLICATES = 2
+
+
+def check_claims_replicates(cfg: Mapping) -> None:
+    """Refuse a config whose claims would stand on one replicate: a Monte Carlo check
+    needs an interval over replicates (``uncertainty.replicates`` at least
+    :data:`MIN_CLAIMS_REPLICATES`). Raises :class:`~bbstudy.config.errors.ConfigError`."""
+    value = cfg["uncertainty"]["replicates"]
+    if value < MIN_CLAIMS_REPLICATES:
+        raise ConfigError(
+            "uncertainty.replicates",
+            value,
+            f"must be at least {MIN_CLAIMS_REPLICATES} for the claims: a Monte Carlo check needs an interval over "
+            "replicates (one replicate has none)",
+        )
 
 
 def stage_slice(cfg: Mapping, rule: str) -> dict[str, Any]:

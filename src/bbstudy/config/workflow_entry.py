@@ -97,10 +97,14 @@ def check_workflow_config(
     Raises
     ------
     ConfigError
-        As :func:`bbstudy.config.validate_config`, with its ``source``.
+        As :func:`bbstudy.config.validate_config` and
+        :func:`bbstudy.config.stages.check_claims_replicates`, with its ``source``.
     """
+    from bbstudy.config.stages import check_claims_replicates  # the DAG always judges the claims
+
     try:
         validate_config(config, schema)
+        check_claims_replicates(config)
     except ConfigError as error:
         source = _source_of(error.key, command_line, configfiles)
         raise ConfigError(error.key, error.value, error.allowed, source=source) from None

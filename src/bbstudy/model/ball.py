@@ -7,7 +7,10 @@ from __future__ import annotations
 
 import numpy as np
 
-BALL_STIFFNESS_RULES = ("paper", "modal")
+from bbstudy.model.readings import option_values
+
+#: ``impact.ball_stiffness_rule`` (MODEL 2), the default first
+BALL_STIFFNESS_RULES = option_values("impact.ball_stiffness_rule")
 
 
 def contact_frequency(contact_time):

@@ -10,6 +10,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from bbstudy.model.readings import option_values
+
 #: index of the ball's and the racket's velocity in the relative state (where the
 #: reference forcing enters)
 _YDOT, _EDOT = 2, 3
@@ -18,7 +20,7 @@ _YDOT, _EDOT = 2, 3
 #: ``impedance`` ``m_r a_r = m_r a_u + k_r (x_u - x_r) + c_r (v_u - v_r) + F`` (MODEL 3),
 #: ``anchored`` ``m_r a_r = -k_r x_r + c_r (v_u - v_r) + F``, ``printed`` (eq. (5) as
 #: printed) ``m_r a_r = k_r x_r + c_r (v_r - v_u) + F``
-ARM_LAWS = ("impedance", "anchored", "printed")
+ARM_LAWS = option_values("arm.law")
 
 
 def arm_law_terms(p):

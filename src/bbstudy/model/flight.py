@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from bbstudy.model.readings import option_values
+
 __all__ = [
     "CONTACT_START_ITERATIONS",
     "FLIGHT_STIFFNESS_RULES",
@@ -21,7 +23,7 @@ __all__ = [
 
 #: ``racket.flight``, the default first: ``reset`` (MODEL 5 step 5: re-phased through the
 #: racket's position, the deviation dropped), ``persist`` (the deviation carries over)
-RACKET_FLIGHTS = ("reset", "persist")
+RACKET_FLIGHTS = option_values("racket.flight")
 
 #: ``racket.flight_stiffness`` under ``persist``: the arm's stiffness in flight ``k_f`` is
 #: the studied ``k_r`` (``arm``) or ``K_low`` (``low``, as the Matsuoka loop's schedule)

@@ -14,9 +14,10 @@ from scipy.optimize import brentq
 from bbstudy.model import status as st
 from bbstudy.model.integration import MAX_STEPS_CPG, integrate
 from bbstudy.model.parameters import impact_parameters
+from bbstudy.model.readings import matsuoka_pins, option_values
 
 PERIOD_LAWS = ("fixed", "filtered", "naive")
-SCHEDULES = ("contact", "always")
+SCHEDULES = option_values("matsuoka.arm.stiffness_schedule")
 
 #: generator state layout
 STATE_NAMES = ("u1", "u2", "v1", "v2", "x_u", "v_u", "e", "e_dot")
@@ -429,12 +430,11 @@ def params_from_config(cfg, arm_stiffness=None, ball_mass=None, level="low", **r
 
 
 def matsuoka_impact(cfg, **replacements):
-    """The Matsuoka loop's :class:`~bbstudy.model.parameters.ImpactParameters`: the arm
-    damping ``arm.damping`` whatever ``arm.damping_rule``, the impedance law whatever
-    ``arm.law``, the racket reset in flight whatever ``racket.flight`` (MODEL 9: the
-    readings' options reach the Matsuoka loop only where MODEL 9 says so, and its items
-    1 to 3 do not; its arm carries its own deviation, section 8)."""
-    return impact_parameters(cfg, damping_rule="fixed", arm_law="impedance", racket_flight="reset", **replacements)
+    """The Matsuoka loop's :class:`~bbstudy.model.parameters.ImpactParameters`: the
+    config's, with the options that do not reach the loop at their defaults
+    (:func:`bbstudy.model.readings.matsuoka_pins`: the racket reset in flight whatever
+    ``racket.flight``, as the loop's arm carries its own deviation, section 8)."""
+    return impact_parameters(cfg, **(matsuoka_pins() | replacements))
 
 
 # ------------------------------------------------------------------ bounce tables

@@ -7,16 +7,20 @@ bbstudy.claims.readings``.
 
 from __future__ import annotations
 
+import copy
 import json
 import shutil
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import pandas as pd
+import yaml
 
 from bbstudy.claims.readings import reading_claims_table, readings_findings
 from bbstudy.claims.readings import readings_matrix as matrix_table
 from bbstudy.claims.specs import SOURCE_TABLES
+from bbstudy.config import merge_config
+from bbstudy.config.calibration import calibration_current
 from bbstudy.config.readings import apply_reading, reading_overrides
 from bbstudy.config.stages import READING_TABLES, recomputed_tables
 from bbstudy.io.atomic import atomic_output
@@ -30,9 +34,35 @@ __all__ = ["RECOMPUTED_FILE", "reading_claims", "reading_tables", "readings_matr
 RECOMPUTED_FILE = "recomputed.json"
 
 
-def _producers(cfg: Mapping, folder: Path, pointer: PathLike) -> dict[str, Callable[[], None]]:
+def within_grid(cfg: Mapping) -> dict:
+    """``cfg`` without the regions' extension above their height grids: the claims judge
+    the highest heights within the grid (``highest_in_grid``), the extension is a
+    diagnostic of the main run's (its figure and its claims table), not a reading's."""
+    out = copy.deepcopy(dict(cfg))
+    out["stability_region"]["extension"] = None
+    out["matsuoka"]["stability_region"]["extension"] = None
+    return out
+
+
+def calibrated_for_itself(cfg: Mapping, path: Callable[..., Path]) -> tuple[dict, bool]:
+    """``cfg`` with the Matsuoka loop calibrated for its own physics: the configured
+    values where they were calibrated for it (:func:`bbstudy.config.calibration.
+    calibration_current`), else the calibration search's (the main DAG's search, its
+    report and values written into the reading's folder). Returns the config and whether
+    the search ran."""
+    if calibration_current(cfg):
+        return dict(cfg), False
+    from bbstudy.stages.matsuoka import matsuoka_calibration  # a reading job loads what it runs
+
+    report, values = path("matsuoka_calibration_report"), path("matsuoka_calibrated_values")
+    _, _, text = matsuoka_calibration(None, cfg, report, values=values)
+    return merge_config(cfg, yaml.safe_load(text)), True
+
+
+def _producers(cfg: Mapping, folder: Path, pointer: PathLike, info: dict) -> dict[str, Callable[[], None]]:
     """Table name -> how the reading computes it into ``folder``: the main run's stages,
-    called with the reading's config (so the same code makes the same bytes)."""
+    called with the reading's config (so the same code makes the same bytes); ``info``
+    collects what the reading's record (:data:`RECOMPUTED_FILE`) says of them."""
     # imported here: a reading job loads only the studies it runs
     from bbstudy.stages import (
         boundary_curves,
@@ -49,6 +79,11 @@ def _producers(cfg: Mapping, folder: Path, pointer: PathLike) -> dict[str, Calla
         out = folder / OUTPUTS[name].format(**wildcards)
         out.parent.mkdir(parents=True, exist_ok=True)
         return out
+
+    def matsuoka_highest():
+        loop, searched = calibrated_for_itself(cfg, path)
+        info["matsuoka_calibration"] = "searched for this reading's physics" if searched else "the configured values"
+        region_highest(within_grid(loop), path("matsuoka_highest"), model="matsuoka", first_success=True)
 
     def sensitivity():
         trials = path("sensitivity_trials")
@@ -72,12 +107,15 @@ def _producers(cfg: Mapping, folder: Path, pointer: PathLike) -> dict[str, Calla
         "sensitivity_importances": sensitivity,
         "limit_cases": lambda: perturbation_study(None, cfg, cases=path("limit_cases")),
         "boundary_curves": lambda: boundary_curves(None, cfg, pointer, curves=path("boundary_curves")),
-        # A reading's claims read the regions' highest heights alone. The Matsuoka loop's
-        # cells run their starts only until the first success (the merged shards' table,
-        # in half the time: benchmarks/first_success.py); on the compiled map the rounds
-        # of that search cost what the runs they save do, so Fig. 8's runs every start.
-        "stability_highest": lambda: region_highest(cfg, path("stability_highest"), model="sinus", first_success=False),
-        "matsuoka_highest": lambda: region_highest(cfg, path("matsuoka_highest"), model="matsuoka", first_success=True),
+        # A reading's claims read the regions' highest heights within the grid alone. The
+        # Matsuoka loop's cells run their starts only until the first success (the merged
+        # shards' table, in half the time: benchmarks/first_success.py); on the compiled
+        # map the rounds of that search cost what the runs they save do, so Fig. 8's runs
+        # every start.
+        "stability_highest": lambda: region_highest(
+            within_grid(cfg), path("stability_highest"), model="sinus", first_success=False
+        ),
+        "matsuoka_highest": matsuoka_highest,
     }
 
 
@@ -113,7 +151,8 @@ def reading_tables(stage: Mapping | None, config: Mapping, reading: str, pointer
     shutil.rmtree(target, ignore_errors=True)
     target.mkdir(parents=True)
     try:
-        producers = _producers(cfg, target, pointer)
+        notes: dict = {}
+        producers = _producers(cfg, target, pointer, notes)
         for name in todo:
             producers[name]()
         info = {
@@ -121,6 +160,7 @@ def reading_tables(stage: Mapping | None, config: Mapping, reading: str, pointer
             "overrides": reading_overrides(config, reading),
             "recomputed": list(todo),
             "reused": [t for t in READING_TABLES if t not in todo],
+            **notes,
         }
         with atomic_output(target / RECOMPUTED_FILE) as tmp:
             Path(tmp).write_text(json.dumps(info, indent=2) + "\n")
@@ -164,5 +204,5 @@ def readings_matrix(
     out = matrix_table([read_table(path)[0] for path in claims], cfg["readings"])
     write_table(out, matrix, cfg, extra=provenance("readings_matrix"))
     with atomic_output(findings) as tmp:
-        Path(tmp).write_text(readings_findings(out))
+        Path(tmp).write_text(readings_findings(out, cfg["claims"]))
     return out

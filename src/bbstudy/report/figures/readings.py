@@ -23,7 +23,8 @@ VERDICT_COLOURS = {
 def draw_readings_matrix(matrix):
     """The matrix of ``readings/matrix.parquet``: one row per reading (config order), one
     column per claim, each cell coloured by its verdict and labelled with its check's
-    value (``check`` over ``metric_value``)."""
+    value (``check`` over ``metric_value``), a dagger where the verdict rests on the main
+    run's tables alone (``inherited``)."""
     readings = list(dict.fromkeys(matrix.reading))
     claims = list(dict.fromkeys(matrix.claim))
     cell = matrix.set_index(["reading", "claim"])
@@ -35,7 +36,9 @@ def draw_readings_matrix(matrix):
     ax.imshow(codes, cmap=colours, vmin=-0.5, vmax=len(order) - 0.5, aspect="auto")
     for i, r in enumerate(readings):
         for j, c in enumerate(claims):
-            ax.text(j, i, f"{cell.check[r, c]}\n{fmt(cell.metric_value[r, c])}", ha="center", va="center", fontsize=6)
+            held = "inherited" in cell.columns and bool(cell.inherited[r, c])
+            label = f"{cell.check[r, c]}\n{fmt(cell.metric_value[r, c])}" + (" †" if held else "")
+            ax.text(j, i, label, ha="center", va="center", fontsize=6)
     ax.set_xticks(range(len(claims)), claims)
     ax.set_yticks(range(len(readings)), readings)
     ax.set_xticks(np.arange(len(claims) + 1) - 0.5, minor=True)
@@ -48,5 +51,6 @@ def draw_readings_matrix(matrix):
     ax.xaxis.tick_top()
     ax.set_title("Claims of the paper under each reading (MODEL 9)", pad=22)
     handles = [Patch(facecolor=colour, edgecolor="0.4", label=v) for v, colour in VERDICT_COLOURS.items()]
+    handles.append(Patch(facecolor="white", edgecolor="white", label="† the main run's tables (inherited)"))
     outside_legend(ax, handles=handles, title="verdict")
     return fig
