@@ -67,5 +67,6 @@ boundaries:
   check: {distances: [0.002, 0.008]}  # farther past the boundary than the default: the orbit settles sooner
 
 readings_stage:
-  # 4 readings, a small matrix: none reruns the Matsuoka loop (the tests run the smoke DAG often)
-  include: [default, damping_proportional, perturb_down, cap_velocity_2m]
+  # 4 readings, a small matrix: none reruns the Matsuoka loop (the tests run the smoke DAG often;
+  # the damping rules and arm laws reach it, MODEL 9 items 2 and 3)
+  include: [default, persist_low, perturb_down, cap_velocity_2m]

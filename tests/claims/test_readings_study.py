@@ -61,7 +61,9 @@ def test_the_reading_tables_are_the_claims_tables():
     [
         ({}, ()),
         # the simplified model's option: every table but the Matsuoka loop's (MODEL 9)
-        ({"arm.damping_rule": "damping_ratio"}, SIMPLIFIED),
+        ({"racket.flight": "persist"}, SIMPLIFIED),
+        # the arm's damping rule: both models' arm (MODEL 9 item 2), every table
+        ({"arm.damping_rule": "damping_ratio"}, tuple(READING_TABLES)),
         # a ball property both models read
         ({"ball.quality_factor": 2.0}, tuple(READING_TABLES)),
         # the perturbation: Fig. 6's limit cases and the boundaries' perturbed masses only
@@ -78,12 +80,14 @@ def test_a_reading_recomputes_the_tables_whose_config_it_changes(cfg, overrides,
 
 
 def test_the_matsuoka_slices_leave_out_what_the_loop_does_not_read(cfg):
-    """Mutation check of the ignored keys: the arm damping rule is in the Matsuoka rules'
-    section ``arm`` but not in their slice, while the arm damping itself is."""
+    """Mutation check of the ignored keys: the racket in flight is in the Matsuoka rules'
+    section ``racket`` but not in their slice, while the racket's mass is; the arm's
+    damping rule and law reach the loop (MODEL 9 items 2 and 3), so they are in it."""
     sliced = stage_slice(cfg, "matsuoka_stability_shard")
-    assert "damping_rule" not in sliced["arm"] and "damping_ratio" not in sliced["arm"]
-    assert sliced["arm"]["damping"] == cfg["arm"]["damping"]
-    assert "damping_rule" in stage_slice(cfg, "stability_region_shard")["arm"]
+    assert "flight" not in sliced["racket"] and "flight_stiffness" not in sliced["racket"]
+    assert sliced["racket"]["mass"] == cfg["racket"]["mass"]
+    assert "flight" in stage_slice(cfg, "stability_region_shard")["racket"]
+    assert {"damping", "damping_rule", "damping_ratio", "law"} <= set(sliced["arm"])
     _, reading = with_reading(cfg, **{"arm.damping": 4.0})
     assert reading_slice(reading, "matsuoka_highest") != reading_slice(cfg, "matsuoka_highest")
 

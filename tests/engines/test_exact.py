@@ -20,6 +20,19 @@ pytestmark = pytest.mark.numba
 
 K_LOW, K_HIGH = 25.0, 1025.0
 
+#: the arm's options (MODEL 9 items 2 and 3): each law with the fixed damping, each damping
+#: rule with the impedance law
+ARM_OPTIONS = {
+    "impedance": (),
+    "anchored": ("arm.law=anchored",),
+    "printed": ("arm.law=printed",),
+    "damping_ratio": ("arm.damping_rule=damping_ratio",),
+    "proportional": ("arm.damping_rule=proportional",),
+}
+#: a filter stiffness other than K_low and the schedule ``always``: under a damping rule the
+#: filter's, the flight's and the contact's dampers then all differ from arm.damping
+EVERY_DAMPER = ("matsuoka.arm.filter_stiffness=50.0", "matsuoka.arm.stiffness_schedule=always")
+
 
 def _setup(overrides=(), arm_stiffness=K_LOW, ball_mass=None):
     cfg = load_config(overrides=list(overrides))
@@ -70,6 +83,51 @@ def test_each_piece_is_the_model_s_right_hand_side(schedule, arm_stiffness):
                 kn._rhs(y, kn.CONTACT_PHASE, c, tau, P, out)
                 mine = np.concatenate([[dz[ex.XB], dz[ex.P8], dz[ex.VB], dz[ex.Q9]], dz[2:8]])
                 np.testing.assert_allclose(mine, out[:10], rtol=1e-13, atol=1e-10)
+            assert dz[ex.CC] == dz[ex.ONE] == 0.0
+
+
+@pytest.mark.parametrize("schedule", ["contact", "always"])
+@pytest.mark.parametrize("option", list(ARM_OPTIONS))
+def test_each_piece_is_contact_rhs_and_the_generator_s_under_each_arm_option(option, schedule):
+    """A piece's matrix times the augmented state is the derivative that independent code
+    gives: the model's generator (``generator_rhs``: the filter's damper, the flight's
+    deviation) and in contact ``contact_rhs`` (the arm law, the contact's damper), for each
+    arm law and damping rule (MODEL 9 items 2 and 3). At K_high with a filter stiffness of
+    50 N/m, so that under a rule the filter's, the flight's and the contact's dampers differ."""
+    from bbstudy.model.contact import contact_rhs
+    from bbstudy.model.matsuoka import generator_rhs
+
+    overrides = [*ARM_OPTIONS[option], EVERY_DAMPER[0], f"matsuoka.arm.stiffness_schedule={schedule}"]
+    mp, impact, P = _setup([*overrides, "matsuoka.coupling.gain=0.3"], K_HIGH)
+    row = dict(zip(loop.PARAM_NAMES, P, strict=True))
+    if option in ("damping_ratio", "proportional"):  # three dampers, the contact's its own
+        assert row["c_r"] != row["c_r_contact"] and row["c_r"] != 5.0
+        assert row["c_r_flight"] == (row["c_r"] if schedule == "contact" else row["c_r_contact"])
+    tau, c = 0.07, 0.65
+    At = _built(P, tau)[0]
+    rng = np.random.default_rng(4)
+    for piece in range(ex.N_PIECES):
+        phase, s1, s2 = piece // 4, (piece >> 1) & 1, piece & 1
+        for _ in range(5):
+            z = rng.normal(size=12)
+            z[ex.U1] = abs(z[ex.U1]) * (1 if s1 else -1)
+            z[ex.U2] = abs(z[ex.U2]) * (1 if s2 else -1)
+            z[ex.CC], z[ex.ONE] = c, 1.0
+            dz = At[piece].T @ z  # stored transposed
+            s = z[ex.U1 : ex.Q9 + 1]  # u1, u2, v1, v2, x_u, v_u and (e, e') or (x_r, v_r)
+            v_b = 0.0 if phase == ex.WARMUP_PHASE else z[ex.VB]
+            ds, x_u, v_u, a_u = generator_rhs(s, c, tau, v_b, mp, impact)
+            if phase == ex.CONTACT_PHASE:
+                X = np.array([z[ex.XB], z[ex.P8], z[ex.VB], z[ex.Q9]])
+                want = np.concatenate([contact_rhs(impact, X, x_u, v_u, a_u), ds[:6]])
+                got = np.concatenate([dz[[ex.XB, ex.P8, ex.VB, ex.Q9]], dz[ex.U1 : ex.VU + 1]])
+                np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-10)
+            else:
+                np.testing.assert_allclose(dz[ex.U1 : ex.Q9 + 1], ds, rtol=1e-13, atol=1e-12)
+                if phase == ex.FLIGHT_PHASE:
+                    assert dz[ex.XB] == z[ex.VB] and dz[ex.VB] == -impact.gravity
+                else:
+                    assert dz[ex.XB] == dz[ex.VB] == 0.0
             assert dz[ex.CC] == dz[ex.ONE] == 0.0
 
 
@@ -174,6 +232,16 @@ CASES = {
     "always": (("matsuoka.arm.stiffness_schedule=always",), K_HIGH),
     "contact_fixed": (("simulation.contact_end=fixed",), K_LOW),
     "coupled": (("matsuoka.coupling.gain=0.3",), K_LOW),
+    # the arm's options; at K_low the damping rules give the default's row (see below). Not
+    # the anchored law at K_high: over 60 bounces its runs that nearly drop the ball amplify
+    # DOP853's error past its tolerances here (its tonic moves by 3e-4 from 1e-13 to 3e-14,
+    # and is 4e-8 from the exact engine's at 2e-14); the three engines' test below has it
+    "anchored": (ARM_OPTIONS["anchored"], K_LOW),
+    "printed": (ARM_OPTIONS["printed"], K_LOW),
+    "printed_k_high": (ARM_OPTIONS["printed"], K_HIGH),
+    "damping_ratio_k_high": (ARM_OPTIONS["damping_ratio"], K_HIGH),
+    "proportional_k_high": (ARM_OPTIONS["proportional"], K_HIGH),
+    "proportional_every_damper": ((*ARM_OPTIONS["proportional"], *EVERY_DAMPER), K_HIGH),
 }
 
 
@@ -213,6 +281,74 @@ def test_runs_agree_with_the_compiled_dop853_as_it_converges(case):
     for name in ("tonic", "tau", "t", "t_apex"):
         a, b = getattr(got, name)[calm], getattr(refs[-1], name)[calm]
         np.testing.assert_allclose(a, b, rtol=1e-6, atol=1e-9, err_msg=name)
+
+
+def test_at_k_low_the_damping_rules_give_the_fixed_damping():
+    """``damping_ratio`` (0.5) and ``proportional`` give 5 N s/m at K_low = the filter
+    stiffness, as ``arm.damping`` is: their rows are the default's there (so the default's
+    case above is theirs), and differ at K_high."""
+    default = _setup((), K_LOW)[2]
+    for rule in ("damping_ratio", "proportional"):
+        assert _setup(ARM_OPTIONS[rule], K_LOW)[2].tobytes() == default.tobytes()
+        assert _setup(ARM_OPTIONS[rule], K_HIGH)[2].tobytes() != _setup((), K_HIGH)[2].tobytes()
+
+
+@pytest.mark.parametrize(
+    ("option", "arm_stiffness"),
+    [
+        ("anchored", K_LOW),
+        ("anchored", K_HIGH),
+        ("printed", K_LOW),
+        ("printed", K_HIGH),
+        ("damping_ratio", K_HIGH),
+        ("proportional", K_HIGH),
+    ],
+)
+def test_each_arm_option_changes_the_loop(option, arm_stiffness):
+    """The arm's law and damping rule reach the loop: from the same releases its apexes or
+    statuses move (by more than 1 mm) from the default's (a test that fails if an engine
+    ignored the option)."""
+    runs = []
+    for overrides in ((), ARM_OPTIONS[option]):
+        mp, impact, P = _setup(overrides, arm_stiffness)
+        Y0, c0, tau0 = _release(mp, impact, 6, seed=11)
+        runs.append(ex.simulate_exact(Y0, c0, tau0, P, 20, t0=mp.warmup))
+    base, other = runs
+    moved = (other.status != base.status).any(axis=1) | (_apart(other.apex, base.apex) > 1e-3).any(axis=1)
+    assert moved.sum() >= 3, moved
+
+
+@pytest.mark.parametrize("arm_stiffness", [K_LOW, K_HIGH])
+@pytest.mark.parametrize("option", list(ARM_OPTIONS))
+def test_the_three_engines_agree_under_each_arm_option(option, arm_stiffness):
+    """Each arm law and damping rule (MODEL 9 items 2 and 3) in the three engines of the
+    loop, 20 bounces from the same releases: on the runs that are not sensitive (above),
+    the exact engine against the compiled DOP853 as in the runs above (the same statuses
+    at rtol = atol = 1e-13, 5e-14, 3e-14; apexes within 1e-8 m plus twice DOP853's own
+    spread), and three of them on scipy's reference (``simulate_matsuoka``: the generator
+    and ``contact_rhs`` with the option) at 1e-13 against the compiled DOP853 as in
+    tests/engines/test_fast.py (the same statuses, apexes within 1e-6 m)."""
+    from bbstudy.engines.ode import apex_series, simulate_matsuoka
+
+    n = 20
+    mp, impact, P = _setup(ARM_OPTIONS[option], arm_stiffness)
+    Y0, c0, tau0 = _release(mp, impact, 8, seed=11)
+    got = ex.simulate_exact(Y0, c0, tau0, P, n, t0=mp.warmup)
+    refs = [loop.simulate_fast(Y0, c0, tau0, P, n, rtol=tol, atol=tol, t0=mp.warmup) for tol in (1e-13, 5e-14, 3e-14)]
+    sensitive, _ = _sensitive(Y0, c0, tau0, P, n, mp.warmup, got)
+    calm = np.flatnonzero(~sensitive)
+    assert calm.size >= 4, calm
+    for ref in refs:
+        np.testing.assert_array_equal(got.status[calm], ref.status[calm])
+    coarse = refs[0].apex[calm]
+    spread = np.max([_apart(coarse, r.apex[calm]) for r in refs[1:]], axis=0)
+    d = _apart(got.apex[calm], coarse)
+    assert not (d > 1e-8 + 2.0 * spread).any(), (d, spread)
+    for i in calm[:3]:
+        run, _ = simulate_matsuoka(mp, impact, Y0[i, 0], Y0[i, 1], n, rtol=1e-13, atol=1e-13, states=Y0[i, 2:])
+        apex, status = apex_series(run, n)
+        np.testing.assert_array_equal(status, refs[0].status[i])
+        assert _apart(apex, refs[0].apex[i]).max() < 1e-6, (i, _apart(apex, refs[0].apex[i]))
 
 
 def test_the_first_bounces_converge_to_the_exact_engine():

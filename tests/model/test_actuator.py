@@ -223,7 +223,8 @@ def test_the_matsuoka_claims_are_not_a_test_of_a_simplified_model_option():
     barred = out_of_scope({"actuator.limit": "velocity", "actuator.max": 1.2}, ())
     assert list(barred) == ["matsuoka_highest"]
     assert "actuator.limit = velocity does not reach the matsuoka model" in barred["matsuoka_highest"]
-    assert list(out_of_scope({"arm.damping_rule": "proportional"}, ())) == ["matsuoka_highest"]
+    assert list(out_of_scope({"racket.flight": "persist"}, ())) == ["matsuoka_highest"]
+    assert out_of_scope({"arm.damping_rule": "proportional"}, ()) == {}  # both models' arm (MODEL 9 item 2)
     assert out_of_scope({"ball.quality_factor": 2.0}, ("matsuoka_highest",)) == {}
     assert out_of_scope({"perturbation.factor": 0.75}, ()) == {}  # no model option: the tables stand
     # with another override that reaches the loop, its recomputed table tests the reading

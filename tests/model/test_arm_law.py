@@ -13,6 +13,7 @@ from scipy.integrate import solve_ivp
 
 from bbstudy.analysis.fixed_point import solve_fixed_points
 from bbstudy.config import ConfigError, load_config
+from bbstudy.config.calibration import calibration_current
 from bbstudy.config.stages import stage_slice
 from bbstudy.engines.map import reduced_map, simulate_map, start_state
 from bbstudy.model import readings
@@ -222,11 +223,13 @@ def test_fixed_points_of_each_law_are_fixed_points_of_its_map(law):
 # ------------------------------------------------------- scope and config errors
 
 
-def test_the_matsuoka_loop_keeps_the_impedance_law():
-    assert matsuoka_impact(law_config("printed")).arm_law == "impedance"
-    for rule in ("matsuoka_stability_shard", "matsuoka_calibration", "matsuoka_trajectories"):
-        assert "law" not in stage_slice(law_config("printed"), rule).get("arm", {})
-    assert stage_slice(law_config("printed"), "eigen_sweep")["arm"]["law"] == "printed"
+def test_the_matsuoka_loop_takes_the_arm_law():
+    """The same arm in contact (MODEL 9 item 3): the loop's impact parameters carry the
+    law, its stages read it and its calibration is not current under another law."""
+    assert matsuoka_impact(law_config("printed")).arm_law == "printed"
+    for rule in ("matsuoka_stability_shard", "matsuoka_calibration", "matsuoka_trajectories", "eigen_sweep"):
+        assert stage_slice(law_config("printed"), rule)["arm"]["law"] == "printed"
+    assert calibration_current(load_config()) and not calibration_current(law_config("anchored"))
 
 
 @pytest.mark.parametrize("bad", ["admittance", "Impedance", "1", "null"])

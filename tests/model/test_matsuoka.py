@@ -130,3 +130,52 @@ def test_racket_is_reference_plus_deviation_against_undecomposed_arm():
     dev = tr["cpg"]["deviation"]
     fl = ~tr["in_contact"] & np.isfinite(dev)
     assert np.max(np.abs(tr["x_r"][fl] - (tr["x_u"][fl] + dev[fl]))) < 1e-12
+
+
+# ------------------------------------------- the arm's options (MODEL 9 items 2 and 3)
+
+
+@pytest.mark.parametrize("schedule", ["contact", "always"])
+@pytest.mark.parametrize("level", ["stiffness_low", "stiffness_high"])
+def test_the_default_row_has_one_arm_damping_and_the_impedance_law(level, schedule):
+    """Under ``fixed`` and ``impedance`` (the defaults) the filter's, the flight's and the
+    contact's dampers are ``arm.damping`` itself, and the law's code is the impedance's."""
+    from bbstudy.engines.fast import PARAM_NAMES, param_row
+    from bbstudy.engines.fast.loop_law import IMPEDANCE
+
+    cfg = load_config(overrides=[f"matsuoka.arm.stiffness_schedule={schedule}"])
+    assert (cfg["arm"]["damping_rule"], cfg["arm"]["law"]) == ("fixed", "impedance")
+    mp, impact = params_from_config(cfg, arm_stiffness=cfg["study"][level])
+    row = dict(zip(PARAM_NAMES, param_row(mp, impact), strict=True))
+    assert row["c_r"] == row["c_r_flight"] == row["c_r_contact"] == cfg["arm"]["damping"]
+    assert mp.filter_damping == impact.arm_damping == cfg["arm"]["damping"]
+    assert row["arm_law"] == IMPEDANCE == 0
+
+
+@pytest.mark.parametrize(
+    ("overrides", "dampers"),
+    [
+        ([], (5.0, 5.0, 5.0)),
+        (["arm.damping_rule=proportional"], (10.0, 10.0, 205.0)),  # c_r0 k / K_low at 50 and 1025 N/m
+        (["arm.damping_rule=proportional", "matsuoka.arm.stiffness_schedule=always"], (10.0, 205.0, 205.0)),
+        (["arm.damping_rule=damping_ratio"], (np.sqrt(50.0), np.sqrt(50.0), np.sqrt(1025.0))),  # 2 zeta sqrt(k m_r)
+    ],
+)
+def test_the_damping_rule_is_applied_at_each_stiffness_of_the_arm(overrides, dampers):
+    """The rule (MODEL 9 item 2) at the stiffness of each place the arm's damping enters:
+    the reference filter at K_filter, the deviation in flight at its stiffness (K_filter
+    under the schedule ``contact``, k_r under ``always``), the contact at k_r; the
+    generator's equations and the parameter row use them, the law in contact is
+    ``arm.law`` (item 3)."""
+    from bbstudy.engines.fast import PARAM_NAMES, param_row
+    from bbstudy.model.matsuoka import generator_rhs
+
+    cfg = load_config(overrides=[*overrides, "matsuoka.arm.filter_stiffness=50.0", "arm.law=anchored"])
+    mp, impact = params_from_config(cfg, arm_stiffness=1025.0)
+    row = dict(zip(PARAM_NAMES, param_row(mp, impact), strict=True))
+    np.testing.assert_allclose([row["c_r"], row["c_r_flight"], row["c_r_contact"]], dampers, rtol=1e-15)
+    assert impact.arm_law == "anchored" and row["arm_law"] == 1
+    # generator_rhs: x_u'' by the filter's damper, e'' by the flight's (x_u = e = 0, zeta = 0)
+    s = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 1.0])
+    ds = generator_rhs(s, 1.0, 0.1, 0.0, mp, impact)[0]
+    np.testing.assert_allclose(-ds[[5, 7]] * impact.racket_mass, dampers[:2], rtol=1e-15)

@@ -57,14 +57,15 @@ def test_arm_damping_refuses_an_unknown_rule_and_a_missing_value():
 
 
 @pytest.mark.parametrize("rule", RULES)
-def test_impact_parameters_follow_the_rule_and_the_matsuoka_loop_does_not(rule):
+def test_impact_parameters_follow_the_rule_and_so_does_the_matsuoka_loop(rule):
     cfg = load_config(overrides=[f"arm.damping_rule={rule}"])
     k = np.array([25.0, 200.0, 1025.0])
     p = impact_parameters(cfg, arm_stiffness=k)
     expected = readings.arm_damping(rule, 5.0, k, damping_ratio=0.5, racket_mass=1.0, stiffness_low=25.0)
     np.testing.assert_array_equal(np.broadcast_to(p.arm_damping, k.shape), np.broadcast_to(expected, k.shape))
-    assert matsuoka_impact(cfg, arm_stiffness=1025.0).arm_damping == 5.0  # MODEL 9 names no Matsuoka damping rule
-    assert calibration_current(cfg), "the rule is no physics of the Matsuoka loop: its calibration stays current"
+    # the same arm in contact (MODEL 9 item 2): the loop's contact damping is the rule's at k_r
+    assert matsuoka_impact(cfg, arm_stiffness=1025.0).arm_damping == np.broadcast_to(expected, k.shape)[-1]
+    assert calibration_current(cfg) == (rule == "fixed"), "the rule is physics of the Matsuoka loop too"
 
 
 def test_the_default_rule_is_the_configured_damping_itself():

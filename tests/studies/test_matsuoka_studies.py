@@ -264,7 +264,7 @@ def test_the_check_measures_the_adopted_values_as_the_search_did():
     cfg = _small_calibration_cfg(law_gain={"low": 0.1, "high": 0.4}, tonic_input={"low": 0.5, "high": 0.9})
     cfg["matsuoka"]["calibration"]["starts"] = 4
     stale = check_calibration(cfg)  # the small config's heights are not the calibrated ones
-    assert not stale.physics_current.any() and (stale.calibrated_for == "c84448a39806").all()
+    assert not stale.physics_current.any() and (stale.calibrated_for == "a80be164cf16").all()
     best, report, _ = calibrate(cfg)
     adopted = merge_config(cfg, calibrated_fragment(best, cfg))
     check = check_calibration(adopted)

@@ -130,7 +130,7 @@ MATSUOKA_RANDOM = {
 MATSUOKA_REGION = {"matsuoka_stability_shard", "matsuoka_stability_merge", "fig7_figure", "floquet_vs_monte_carlo"}
 CLAIMS = {"claims"}  # reads a table of every stage: downstream of each of them
 # The readings study (issue 16): a reading computes the claim tables whose config it
-# changes (the smoke run's damping_proportional and q_low read nearly every section) and
+# changes (the smoke run's persist_low and q_low read nearly every section) and
 # judges its claims on those and the main run's; the matrix gathers them.
 READING_VERDICTS = {"reading_claims", "readings_matrix", "readings_matrix_figure"}
 READINGS = {"reading_tables"} | READING_VERDICTS

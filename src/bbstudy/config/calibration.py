@@ -51,12 +51,11 @@ CALIBRATION_PHYSICS = (
     ("matsuoka", "calibration", "target_heights"),
 )
 
-#: Values in those sections that the Matsuoka loop does not read (MODEL 9: the readings'
-#: options reach it only where MODEL 9 says so; ``bbstudy.model.matsuoka.matsuoka_impact``)
+#: Values in those sections that the Matsuoka loop does not read: the simplified model's
+#: racket in flight (MODEL 9 item 1; the loop's arm carries its own deviation, section 8,
+#: ``bbstudy.model.matsuoka.matsuoka_impact``). The arm's damping rule and law in contact
+#: (items 2 and 3) reach the loop: they are in.
 NOT_MATSUOKA = (
-    ("arm", "damping_rule"),
-    ("arm", "damping_ratio"),
-    ("arm", "law"),
     ("racket", "flight"),
     ("racket", "flight_stiffness"),
 )

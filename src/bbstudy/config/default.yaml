@@ -27,10 +27,10 @@ racket:
 arm:
   stiffness: 25.0       # [N/m] arm stiffness at impact k_r; paper K_low (ref. [9])
   damping: 5.0          # [N s/m] c_r; assumed (MODEL 1): damping ratio 0.5 at K_low
-  damping_rule: fixed   # MODEL 9 item 2, the simplified model's arm: fixed (c_r = damping) |
+  damping_rule: fixed   # MODEL 9 item 2, the arm of both models: fixed (c_r = damping) |
                         # damping_ratio (c_r = 2 damping_ratio sqrt(k_r m_r)) | proportional (c_r = damping k_r / K_low)
   damping_ratio: 0.5    # [-] zeta of the damping_ratio rule (5 N s/m at K_low)
-  law: impedance        # MODEL 9 item 3, the simplified model's arm in contact: impedance (MODEL 3) |
+  law: impedance        # MODEL 9 item 3, the arm of both models in contact: impedance (MODEL 3) |
                         # anchored (spring to the mean position, no feed-forward) | printed (eq. 5's signs as printed)
 
 impact:
@@ -144,7 +144,7 @@ matsuoka:
     warmup: 5.0           # [s] CPG and arm run alone before the ball is released; MODEL 8 prototype
   arm:
     gain: 1.230367854490883  # [m] G, rest position of the arm spring = G zeta; calibrated (prototype 1.0)
-    filter_stiffness: 25.0  # [N/m] spring of the reference filter x_u; K_low (paper ref. [9]); damper = arm.damping
+    filter_stiffness: 25.0  # [N/m] spring of the reference filter x_u; K_low (paper ref. [9]); damper: arm.damping_rule here
     stiffness_schedule: contact   # contact: k_r during contact, K_low in flight | always: k_r throughout (MODEL 8)
   laws:
     tonic_input: 0.6502986968431468  # [-] c_0, initial tonic input; calibrated (MODEL 8 prototype 0.7)
@@ -182,9 +182,11 @@ matsuoka:
     # test_matsuoka_studies.py holds both results. The rebuild checks the
     # values in force (matsuoka/calibration_check). To adopt a result, copy
     # results/<run>/matsuoka/calibrated_values.yaml here (`make calibrate` writes it).
-    calibrated_for: c84448a39806  # fingerprint of the physics the values above were calibrated for
+    calibrated_for: a80be164cf16  # fingerprint of the physics the values above were calibrated for
                           # (bbstudy.config.calibration). The rebuild checks them (matsuoka/calibration_check);
-                          # a config whose physics differs reruns the search too (rule matsuoka_calibration)
+                          # a config whose physics differs reruns the search too (rule matsuoka_calibration).
+                          # Recomputed when arm.damping_rule and arm.law joined the loop's physics: the
+                          # default's (fixed, impedance) gives the same numbers to the bit, the values stand
     per_stiffness: false  # MODEL 9 item 6: false (one calibration, at K_low: section 8) | true (K_high runs on
                           # high_stiffness below, calibrated at K_high by this same search)
     high_stiffness:       # the values the search finds at K_high (2026-12-24, 754092a: calibrate(cfg, level="high"),
@@ -193,7 +195,7 @@ matsuoka:
                           # starts 0.550 -> 0.550: no value in the ranges below serves h_p = 0.3 or 0.4 m at K_high.
                           # On the exact engine (2026-12-25) they succeed at the same rates, and the search there
                           # finds others with 0.550 (0.550): not better, kept (calibration_decision)
-      calibrated_for: 93c6da483bd5  # the physics and K_high they were calibrated for (calibration_fingerprint(cfg, "high"))
+      calibrated_for: 5493aa24c40a  # the physics and K_high they were calibrated for (calibration_fingerprint(cfg, "high"))
       arm_gain: 0.9499352975710487
       tonic_input: 0.6207700655956018
       law_gain: 0.27000278332231514

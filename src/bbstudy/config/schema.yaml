@@ -74,9 +74,9 @@ properties:
     properties:
       stiffness: {$ref: "#/$defs/positive", description: "arm stiffness at impact k_r [N/m]"}
       damping: {$ref: "#/$defs/nonnegative", description: "arm damping c_r [N s/m]"}
-      damping_rule: {enum: [fixed, damping_ratio, proportional], description: "the arm damping from k_r (MODEL 9 item 2)"}
+      damping_rule: {enum: [fixed, damping_ratio, proportional], description: "the arm damping from its stiffness (MODEL 9 item 2; the Matsuoka loop's at k_r in contact, at its filter's and flight's stiffness elsewhere)"}
       damping_ratio: {$ref: "#/$defs/nonnegative", description: "zeta of the damping_ratio rule [-]"}
-      law: {enum: [impedance, anchored, printed], description: "the arm's law in contact (MODEL 9 item 3)"}
+      law: {enum: [impedance, anchored, printed], description: "the arm's law in contact (MODEL 9 item 3), in both models"}
   impact:
     type: object
     additionalProperties: false
@@ -273,7 +273,7 @@ properties:
         required: [gain, filter_stiffness, stiffness_schedule]
         properties:
           gain: {$ref: "#/$defs/positive", description: "G: arm rest position = G zeta [m]"}
-          filter_stiffness: {$ref: "#/$defs/positive", description: "spring of the reference filter (K_low) [N/m]"}
+          filter_stiffness: {$ref: "#/$defs/positive", description: "spring of the reference filter (K_low) [N/m]; its damper is arm.damping_rule at this stiffness"}
           stiffness_schedule: {enum: [contact, always], description: "k_r during contact only, or throughout"}
       laws:
         type: object

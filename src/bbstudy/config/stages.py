@@ -53,9 +53,9 @@ STAGE_KEYS: dict[str, tuple[str, ...]] = {
     "claims": ("claims", "uncertainty"),
 }
 
-#: rule -> key paths inside its sections that its stage does not read (MODEL 9: the
-#: readings' options reach the Matsuoka loop only where MODEL 9 says so; the actuator
-#: limit is the simplified model's, item 4)
+#: rule -> key paths inside its sections that its stage does not read (the Matsuoka
+#: loop's: the simplified model's racket in flight, MODEL 9 item 1, and actuator limit,
+#: item 4)
 _IGNORED: dict[str, tuple[tuple[str, ...], ...]] = {
     rule: (*NOT_MATSUOKA, ("actuator",)) for rule in STAGE_KEYS if rule.startswith("matsuoka_")
 }

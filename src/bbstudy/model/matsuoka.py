@@ -13,7 +13,7 @@ from scipy.optimize import brentq
 
 from bbstudy.model import status as st
 from bbstudy.model.integration import MAX_STEPS_CPG, integrate
-from bbstudy.model.parameters import impact_parameters
+from bbstudy.model.parameters import configured_arm_damping, impact_parameters
 
 PERIOD_LAWS = ("fixed", "filtered", "naive")
 SCHEDULES = ("contact", "always")
@@ -157,6 +157,9 @@ class MatsuokaParameters:
         ``G`` [m].
     filter_stiffness : float
         ``K_low`` of the reference filter [N/m].
+    filter_damping : float
+        The reference filter's damper [N s/m]: ``arm.damping_rule`` at ``filter_stiffness``
+        (MODEL 9 item 2; ``arm.damping`` under ``fixed``).
     schedule : {'contact', 'always'}
     tonic_input : float
         ``c_0`` [-].
@@ -180,6 +183,7 @@ class MatsuokaParameters:
     warmup: float
     arm_gain: float
     filter_stiffness: float
+    filter_damping: float
     schedule: str
     tonic_input: float
     law_gain: float
@@ -203,7 +207,9 @@ def matsuoka_parameters(cfg, constants=None, *, level="low", **replacements):
     on the one calibration (section 8). ``replacements`` override fields
     (``target_height``, ``law_gain``, ``tau_ratio``, ...); ``period_ratio`` and
     ``amplitude_ratio`` are measured for the CPG constants in force, by
-    ``constants(tau_ratio, beta, w)`` (default :func:`cpg_constants`, the reference).
+    ``constants(tau_ratio, beta, w)`` (default :func:`cpg_constants`, the reference), and
+    ``filter_damping`` is the damping rule's at the filter stiffness in force
+    (:func:`bbstudy.model.parameters.configured_arm_damping`) unless it is replaced too.
     """
     if level not in LEVELS:
         raise ValueError(f"level {level!r} is not one of {LEVELS}")
@@ -232,6 +238,8 @@ def matsuoka_parameters(cfg, constants=None, *, level="low", **replacements):
         values = {k: v for k, v in calibration["high_stiffness"].items() if k != "calibrated_for"}
         fields.update({k: (v if isinstance(v, str) else float(v)) for k, v in values.items()})
     fields.update(replacements)
+    if "filter_damping" not in replacements:
+        fields["filter_damping"] = float(configured_arm_damping(cfg, fields["filter_stiffness"]))
     if not oscillates(fields["tau_ratio"], fields["beta"], fields["w"]):
         # no rhythm: the period (and with it tau_0) is undefined and the loop cannot run
         raise ValueError(
@@ -275,20 +283,32 @@ def coupling_input(v_b, mp, impact):
     return mp.coupling_gain * v_b / np.sqrt(2.0 * impact.gravity * mp.target_height)
 
 
+def flight_arm(mp, impact):
+    """``(k, c)``: the stiffness [N/m] and damping [N s/m] the deviation ``e`` relaxes
+    under in flight (MODEL 8): the filter's ``K_low`` and its damping under the schedule
+    ``contact``, the studied ``k_r`` and the contact's damping (``impact.arm_damping``,
+    the damping rule at ``k_r``) under ``always``."""
+    if mp.schedule == "contact":
+        return mp.filter_stiffness, mp.filter_damping
+    return impact.arm_stiffness, impact.arm_damping
+
+
 def generator_rhs(s, c, tau, v_b, mp, impact):
     """Derivatives of the generator states ``(u1, u2, v1, v2, x_u, v_u, e, e')``.
 
-    ``s`` has shape (8, ...) (arrays vectorise). The deviation follows the flight law
-    (in contact the simulator uses the absolute racket and re-initialises ``e``).
+    ``s`` has shape (8, ...) (arrays vectorise). The reference filter's damper is
+    ``mp.filter_damping``; the deviation follows the flight law (:func:`flight_arm`; in
+    contact the simulator uses the absolute racket, by ``impact.arm_law`` with the
+    contact's damping ``impact.arm_damping``, and re-initialises ``e``).
     Returns ``(ds, x_u, v_u, a_u)``.
     """
     u1, u2, v1, v2, x_u, v_u, e, ed = s
     s1 = coupling_input(v_b, mp, impact)
     (du1, du2, dv1, dv2), zeta = cpg_rhs(u1, u2, v1, v2, c, tau, mp.tau_ratio, mp.beta, mp.w, s1, -s1)
-    m_r, c_r = impact.racket_mass, impact.arm_damping
-    a_u = (mp.filter_stiffness * (mp.arm_gain * zeta - x_u) - c_r * v_u) / m_r
-    k = mp.filter_stiffness if mp.schedule == "contact" else impact.arm_stiffness
-    a_e = (-k * e - c_r * ed) / m_r
+    m_r = impact.racket_mass
+    a_u = (mp.filter_stiffness * (mp.arm_gain * zeta - x_u) - mp.filter_damping * v_u) / m_r
+    k, c_e = flight_arm(mp, impact)
+    a_e = (-k * e - c_e * ed) / m_r
     return np.array([du1, du2, dv1, dv2, v_u, a_u, ed, a_e]), x_u, v_u, a_u
 
 
@@ -429,12 +449,12 @@ def params_from_config(cfg, arm_stiffness=None, ball_mass=None, level="low", **r
 
 
 def matsuoka_impact(cfg, **replacements):
-    """The Matsuoka loop's :class:`~bbstudy.model.parameters.ImpactParameters`: the arm
-    damping ``arm.damping`` whatever ``arm.damping_rule``, the impedance law whatever
-    ``arm.law``, the racket reset in flight whatever ``racket.flight`` (MODEL 9: the
-    readings' options reach the Matsuoka loop only where MODEL 9 says so, and its items
-    1 to 3 do not; its arm carries its own deviation, section 8)."""
-    return impact_parameters(cfg, damping_rule="fixed", arm_law="impedance", racket_flight="reset", **replacements)
+    """The Matsuoka loop's :class:`~bbstudy.model.parameters.ImpactParameters`: the arm's
+    contact damping by ``arm.damping_rule`` at the studied ``k_r`` and its law in contact
+    ``arm.law`` (MODEL 9 items 2 and 3: the same arm in contact), the racket reset in
+    flight whatever ``racket.flight`` (item 1 is the simplified model's: the loop's arm
+    carries its own deviation, section 8)."""
+    return impact_parameters(cfg, racket_flight="reset", **replacements)
 
 
 # ------------------------------------------------------------------ bounce tables

@@ -160,9 +160,9 @@ def impact_parameters(
         Replace ``impact.ball_stiffness_rule``.
     damping_rule : str, optional
         Replace ``arm.damping_rule`` (:func:`bbstudy.model.readings.arm_damping`: the arm
-        damping ``c_r`` from ``k_r``); the Matsuoka loop passes ``fixed``.
+        damping ``c_r`` from ``k_r``).
     arm_law : str, optional
-        Replace ``arm.law`` (MODEL 9 item 3); the Matsuoka loop passes ``impedance``.
+        Replace ``arm.law`` (MODEL 9 item 3).
     racket_flight : str, optional
         Replace ``racket.flight`` (MODEL 9 item 1); the Matsuoka loop passes ``reset``
         (its arm carries its own deviation, section 8).

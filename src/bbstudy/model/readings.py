@@ -23,13 +23,14 @@ OPTIONS: dict[str, dict[object, tuple[str, ...]]] = {
         "arm": ("arm.stiffness",),
         "low": ("study.stiffness_low",),
     },
-    # MODEL 9 item 2: the arm's damping in contact, from the studied stiffness k_r
+    # MODEL 9 item 2: the arm's damping from its stiffness (the studied k_r in contact; in the
+    # Matsuoka loop also at the reference filter's and the flight's stiffness)
     "arm.damping_rule": {
         "fixed": ("arm.damping",),
         "damping_ratio": ("arm.damping_ratio", "racket.mass"),
         "proportional": ("arm.damping", "study.stiffness_low"),
     },
-    # MODEL 9 item 3: the arm's law in contact (bbstudy.model.contact.arm_law_terms)
+    # MODEL 9 item 3: the arm's law in contact (bbstudy.model.contact.arm_law_terms), both models
     "arm.law": {
         "impedance": (),
         "anchored": (),
@@ -54,8 +55,7 @@ OPTIONS: dict[str, dict[object, tuple[str, ...]]] = {
 SCOPE: dict[str, tuple[str, ...]] = {
     "racket.flight": ("simplified",),  # item 1 does not name the Matsuoka loop, whose arm is section 8's
     "racket.flight_stiffness": ("simplified",),
-    "arm.damping_rule": ("simplified",),  # item 2 does not name the Matsuoka loop
-    "arm.law": ("simplified",),  # item 3 neither: the Matsuoka loop's arm is section 8's
+    # arm.damping_rule and arm.law (items 2 and 3) reach both: the same arm in contact
     "matsuoka.calibration.per_stiffness": ("matsuoka",),
     "actuator.limit": ("simplified",),  # item 4: "simplified model"
 }

@@ -17,9 +17,10 @@ from bbstudy.studies.grids import linear_grid, random_releases, stiffness_levels
 
 def simplified_eigenvalues(cfg, arm_stiffness, ball_mass, target_height, gain=None):
     """Reduced-map eigenvalues of the simplified model (MODEL 5) at the same point, with the
-    Matsuoka loop's physics (:func:`bbstudy.model.matsuoka.matsuoka_impact`: MODEL 9's
-    simplified-only options left at their defaults, no actuator cap), which is all the
-    Floquet stage's config slice holds (``bbstudy.config.stages``)."""
+    Matsuoka loop's physics (:func:`bbstudy.model.matsuoka.matsuoka_impact`: the arm's
+    damping rule and law in force, MODEL 9's simplified-only options left at their
+    defaults, the racket reset and no actuator cap), which is all the Floquet stage's
+    config slice holds (``bbstudy.config.stages``)."""
 
     p = matsuoka_impact(cfg, arm_stiffness=arm_stiffness, ball_mass=ball_mass)
     gain = cfg["control"]["gain"] if gain is None else gain

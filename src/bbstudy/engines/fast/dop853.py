@@ -16,10 +16,14 @@ import numpy as np
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
 from bbstudy.engines.fast.loop_law import (
+    AL,
     ALW,
+    ANCHORED,
     BETA,
     CB,
     CR,
+    CRC,
+    CRF,
     FIX,
     FLIGHT,
     G_,
@@ -36,6 +40,7 @@ from bbstudy.engines.fast.loop_law import (
     MS,
     NO_SEP,
     OK,
+    PRINTED,
     R_,
     SOLVER,
     TC,
@@ -114,7 +119,7 @@ def _gen(s, o, c, tau, v_b, P, out, q):
     out[q + 5] = a_u
     k = P[KR] if P[ALW] > 0.5 else P[KF]
     out[q + 6] = ed
-    out[q + 7] = (-k * e - P[CR] * ed) / P[MR]
+    out[q + 7] = (-k * e - P[CRF] * ed) / P[MR]
     return a_u
 
 
@@ -138,7 +143,14 @@ def _rhs(y, phase, c, tau, P, out):
         out[0] = v_b
         out[1] = v_r
         out[2] = -P[G_] - F / P[MB]
-        out[3] = a_u + (P[KR] * (x_u - x_r) + P[CR] * (v_u - v_r) + F) / P[MR]
+        # the arm law (bbstudy.model.contact.contact_rhs), c_r the contact's damper
+        law = int(P[AL])
+        if law == ANCHORED:
+            out[3] = (-P[KR] * x_r + P[CRC] * (v_u - v_r) + F) / P[MR]
+        elif law == PRINTED:
+            out[3] = (P[KR] * x_r + P[CRC] * (v_r - v_u) + F) / P[MR]
+        else:
+            out[3] = a_u + (P[KR] * (x_u - x_r) + P[CRC] * (v_u - v_r) + F) / P[MR]
 
 
 @nb.njit(cache=True, error_model="numpy")

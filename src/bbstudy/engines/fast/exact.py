@@ -20,10 +20,14 @@ import numpy as np
 
 from bbstudy.engines.fast.batch import batch_arrays, batch_runs
 from bbstudy.engines.fast.loop_law import (
+    AL,
     ALW,
+    ANCHORED,
     BETA,
     CB,
     CR,
+    CRC,
+    CRF,
     FIX,
     FLIGHT,
     G_,
@@ -40,6 +44,7 @@ from bbstudy.engines.fast.loop_law import (
     NO_SEP,
     OK,
     PL,
+    PRINTED,
     R_,
     SOLVER,
     TC,
@@ -105,7 +110,7 @@ def _piece_matrix(P, tau, phase, s1, s2, A):
     A[V1, U1] = s1 / taup
     A[V2, V2] = -1.0 / taup
     A[V2, U2] = s2 / taup
-    # reference filter: m_r x_u'' = K_f (G zeta - x_u) - c_r x_u', zeta = y1 - y2
+    # reference filter: m_r x_u'' = K_f (G zeta - x_u) - c_f x_u', zeta = y1 - y2 (c_f: its damper)
     A[XU, VU] = 1.0
     A[VU, U1] = P[KF] * P[GAIN] * s1 / P[MR]
     A[VU, U2] = -P[KF] * P[GAIN] * s2 / P[MR]
@@ -121,13 +126,22 @@ def _piece_matrix(P, tau, phase, s1, s2, A):
         A[VB, Q9] = cb / mb
         A[VB, ONE] = -P[G_] + kb * P[R_] / mb
         A[P8, Q9] = 1.0
-        # v_r' = a_u + (k_r (x_u - x_r) + c_r (v_u - v_r) + F) / m_r
-        for j in range(NZ):
-            A[Q9, j] = A[VU, j]
-        A[Q9, XU] += P[KR] / mr
-        A[Q9, VU] += P[CR] / mr
-        A[Q9, P8] += -P[KR] / mr - kb / mr
-        A[Q9, Q9] += -P[CR] / mr - cb / mr
+        # the arm law (bbstudy.model.contact.contact_rhs), c_r the contact's damper
+        law = int(P[AL])
+        sign = 1.0 if law == ANCHORED else (-1.0 if law == PRINTED else 0.0)
+        if sign == 0.0:
+            # impedance: v_r' = a_u + (k_r (x_u - x_r) + c_r (v_u - v_r) + F) / m_r
+            for j in range(NZ):
+                A[Q9, j] = A[VU, j]
+            A[Q9, XU] += P[KR] / mr
+            A[Q9, VU] += P[CRC] / mr
+            A[Q9, P8] += -P[KR] / mr - kb / mr
+            A[Q9, Q9] += -P[CRC] / mr - cb / mr
+        else:
+            # anchored: v_r' = (-k_r x_r + c_r (v_u - v_r) + F) / m_r; printed: the arm's signs flipped
+            A[Q9, VU] = sign * P[CRC] / mr
+            A[Q9, P8] = -sign * P[KR] / mr - kb / mr
+            A[Q9, Q9] = -sign * P[CRC] / mr - cb / mr
         A[Q9, XB] += kb / mr
         A[Q9, VB] += cb / mr
         A[Q9, ONE] += -kb * P[R_] / mr
@@ -135,11 +149,11 @@ def _piece_matrix(P, tau, phase, s1, s2, A):
         if phase == FLIGHT_PHASE:
             A[XB, VB] = 1.0
             A[VB, ONE] = -P[G_]
-        # deviation e = x_r - x_u: m_r e'' = -k e - c_r e'
+        # deviation e = x_r - x_u: m_r e'' = -k e - c e' (k, c: bbstudy.model.matsuoka.flight_arm)
         k = P[KR] if P[ALW] > 0.5 else P[KF]
         A[P8, Q9] = 1.0
         A[Q9, P8] = -k / P[MR]
-        A[Q9, Q9] = -P[CR] / P[MR]
+        A[Q9, Q9] = -P[CRF] / P[MR]
 
 
 @nb.njit(cache=True, error_model="numpy")

@@ -11,10 +11,10 @@ import numpy as np
 
 from bbstudy.engines.fast.batch import batch_arrays, batch_runs
 from bbstudy.engines.fast.dop853 import _EPS, _cpg_crossings, _cpg_zeta, _run_batch, _warm_generator
-from bbstudy.engines.fast.loop_law import _LAW_CODES, _P, NY, PARAM_NAMES
+from bbstudy.engines.fast.loop_law import _ARM_LAW_CODES, _LAW_CODES, _P, NY, PARAM_NAMES
 from bbstudy.model import integration
 from bbstudy.model.contact import contact_defined
-from bbstudy.model.matsuoka import CPG_MEASUREMENT, N_STATES, MatsuokaParameters, initial_tau
+from bbstudy.model.matsuoka import CPG_MEASUREMENT, N_STATES, MatsuokaParameters, flight_arm, initial_tau
 from bbstudy.model.parameters import ImpactParameters
 
 #: rtol = atol of the compiled warm-up. The reference warms up at 1e-12, but the 5 s
@@ -30,6 +30,10 @@ WARMUP_TOL = 1e-13
 def param_row(mp: MatsuokaParameters, impact, contact_end="separation"):
     """Parameter vector of one run.
 
+    The arm's damper where it enters (MODEL 9 item 2, the damping rule at each place's
+    stiffness): ``c_r`` the reference filter's (``mp.filter_damping``), ``c_r_flight`` the
+    deviation's in flight (:func:`bbstudy.model.matsuoka.flight_arm`), ``c_r_contact`` the
+    contact's (``impact.arm_damping``); ``arm_law`` the code of ``impact.arm_law`` (item 3).
     Besides the physics, the reference's limits: ``max_steps``
     (:data:`bbstudy.model.integration.MAX_STEPS`, steps per segment) and
     ``contact_defined`` (:func:`bbstudy.model.contact.contact_defined`, 1 or 0).
@@ -43,7 +47,10 @@ def param_row(mp: MatsuokaParameters, impact, contact_end="separation"):
         "c_b": impact.ball_damping,
         "m_r": impact.racket_mass,
         "k_r": impact.arm_stiffness,
-        "c_r": impact.arm_damping,
+        "c_r": mp.filter_damping,
+        "c_r_flight": flight_arm(mp, impact)[1],
+        "c_r_contact": impact.arm_damping,
+        "arm_law": _ARM_LAW_CODES[impact.arm_law],
         "T_c": impact.contact_time,
         "tau_ratio": mp.tau_ratio,
         "beta": mp.beta,
@@ -188,15 +195,15 @@ def warmup_states(mp: MatsuokaParameters, impact, tonic: float, tau: float, engi
     the compiled DOP853 (``engine`` ``fast``: rtol = atol = :data:`WARMUP_TOL`) or the
     exact engine (``exact``); NaN states when it fails.
 
-    ``impact`` needs the racket's fields only (``racket_mass``, ``arm_damping``,
-    ``arm_stiffness``, ``gravity``).
+    ``impact`` needs the racket's fields only (``racket_mass``, ``arm_damping`` and
+    ``arm_stiffness``: the deviation's in flight under the schedule ``always``, ``gravity``).
     """
     s0 = np.zeros(N_STATES)
     s0[:4] = np.asarray(mp.initial_cpg, float) * tonic
     if mp.warmup <= 0:
         return s0
     # the parameter row with an inert ball: the warm-up's right-hand side never reads it
-    racket = ImpactParameters(  # the Matsuoka loop's arm law, impedance (matsuoka_impact)
+    racket = ImpactParameters(  # no contact in the warm-up: the arm law is not read
         gravity=impact.gravity,
         racket_mass=impact.racket_mass,
         arm_stiffness=impact.arm_stiffness,

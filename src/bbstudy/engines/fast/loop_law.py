@@ -15,6 +15,7 @@ import numba as nb
 import numpy as np
 
 from bbstudy.model import status as st
+from bbstudy.model.contact import ARM_LAWS
 from bbstudy.model.matsuoka import N_STATES
 
 #: full state: ball (x_b, v_b) then the generator's 8 states
@@ -29,7 +30,10 @@ PARAM_NAMES = (
     "c_b",
     "m_r",
     "k_r",
-    "c_r",
+    "c_r",  # the reference filter's damper (MatsuokaParameters.filter_damping)
+    "c_r_flight",  # the deviation's damper in flight (bbstudy.model.matsuoka.flight_arm)
+    "c_r_contact",  # the arm's damper in contact (ImpactParameters.arm_damping: the rule at k_r)
+    "arm_law",  # the arm's law in contact, a code of _ARM_LAW_CODES (ImpactParameters.arm_law)
     "T_c",
     "tau_ratio",
     "beta",
@@ -49,10 +53,40 @@ PARAM_NAMES = (
     "contact_defined",  # 1.0 when bbstudy.model.contact.contact_defined, else the run fails (diverged)
 )
 _P = {n: i for i, n in enumerate(PARAM_NAMES)}
-(G_, R_, MB, KB, CB, MR, KR, CR, TC, TR, BETA, W_, PR, GAIN, KF, ALW, LG, PL, PF, RL, KAP, HP, FIX, MS, CD) = range(
-    len(PARAM_NAMES)
-)
+(
+    G_,
+    R_,
+    MB,
+    KB,
+    CB,
+    MR,
+    KR,
+    CR,
+    CRF,
+    CRC,
+    AL,
+    TC,
+    TR,
+    BETA,
+    W_,
+    PR,
+    GAIN,
+    KF,
+    ALW,
+    LG,
+    PL,
+    PF,
+    RL,
+    KAP,
+    HP,
+    FIX,
+    MS,
+    CD,
+) = range(len(PARAM_NAMES))
 _LAW_CODES = {"fixed": 0, "filtered": 1, "naive": 2}
+#: the arm's laws in contact (bbstudy.model.contact.ARM_LAWS, MODEL 9 item 3) as codes
+_ARM_LAW_CODES = {law: i for i, law in enumerate(ARM_LAWS)}
+IMPEDANCE, ANCHORED, PRINTED = (_ARM_LAW_CODES[law] for law in ("impedance", "anchored", "printed"))
 
 OK, NOT_RISING, DIVERGED, FLIGHT, NO_SEP, SOLVER = (
     st.OK,
