@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+import yaml
 
 from bbstudy.claims.readings import (
     MATRIX_COLUMNS,
@@ -303,21 +304,25 @@ def test_a_reading_of_the_matsuoka_loop_has_the_main_stages_highest_heights(smal
     reading_tables(None, cfg, "per_k", None, tables=tmp / "tables")
     assert json.loads((tmp / "tables" / "recomputed.json").read_text())["recomputed"] == ["matsuoka_highest"]
     written = sorted(p.relative_to(tmp / "tables").as_posix() for p in (tmp / "tables").rglob("*.parquet"))
-    assert written == ["matsuoka/highest.parquet"]  # no region or success table of partial counts
+    # no region or success table of partial counts; the smoke config's calibration is not
+    # the default physics', so the reading searched its own (its report beside the table)
+    assert written == ["matsuoka/calibration_report.parquet", "matsuoka/highest.parquet"]
+    record = json.loads((tmp / "tables" / "recomputed.json").read_text())
+    assert record["matsuoka_calibration"] == "searched for this reading's physics"
     reading, meta = read_table(tmp / "tables" / "matsuoka" / "highest.parquet")
     assert "first_success" in json.dumps(meta)
-    # the main stages on the reading's config, within the grid (a reading runs no extension)
-    rcfg = within_grid(apply_reading(cfg, "per_k"))
+    # the main stages on the reading's config with the values it calibrated, within the
+    # grid (a reading runs no extension)
+    values = yaml.safe_load((tmp / "tables" / "matsuoka" / "calibrated_values.yaml").read_text())
+    rcfg = within_grid(merge_config(apply_reading(cfg, "per_k"), values))
     matsuoka_stability_shard(None, rcfg, shards=1, shard=0, region=tmp / "shard.parquet")
     matsuoka_stability_merge(
         None, rcfg, shards=[tmp / "shard.parquet"], region=tmp / "r.parquet", highest=tmp / "h.parquet"
     )
     pd.testing.assert_frame_equal(reading, read_table(tmp / "h.parquet")[0])
-    # and the reading changed the table: K_high's rows are not the main config's
+    # and the reading changed the table: it is not the main config's
     _, main = matsuoka_stability_region(within_grid(cfg), shard_masses(cfg, 0, 1, "matsuoka"), first_success=True)
-    high = reading.stiffness_level == "high"
-    pd.testing.assert_frame_equal(reading[~high], main[~high])
-    assert not reading[high].equals(main[high])
+    assert not reading.equals(main)
     claims = reading_claims(None, cfg, "per_k", tables=tmp / "tables", claims=tmp / "claims.parquet")
     assert (claims.recomputed.str.contains("matsuoka_highest")).any()
 

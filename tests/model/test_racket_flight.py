@@ -358,13 +358,16 @@ def test_the_readings_build_persist_parameters_for_the_simplified_model_only(rea
     np.testing.assert_array_equal(
         swept.flight_stiffness, [300.0] if reading == "persist_arm" else cfg["study"]["stiffness_low"]
     )
-    # the Matsuoka loop's arm carries its own deviation (MODEL 8): reset, its slices untouched
+    # the Matsuoka loop's arm carries its own deviation (MODEL 8): reset, and racket.flight
+    # out of its slices; persist_arm also sets the loop's counterpart, k_r in flight
     assert matsuoka_impact(cfg).racket_flight == "reset"
+    counterpart = reading == "persist_arm"
+    assert cfg["matsuoka"]["arm"]["stiffness_schedule"] == ("always" if counterpart else "contact")
     for rule in ("matsuoka_stability_shard", "matsuoka_calibration"):
-        assert stage_slice(cfg, rule) == stage_slice(load_config(), rule)
+        assert (stage_slice(cfg, rule) == stage_slice(load_config(), rule)) is not counterpart
     assert stage_slice(cfg, "eigen_sweep")["racket"]["flight"] == "persist"
-    assert calibration_fingerprint(cfg) == calibration_fingerprint(load_config())
-    assert "matsuoka_highest" not in recomputed_tables(load_config(), cfg)
+    assert (calibration_fingerprint(cfg) == calibration_fingerprint(load_config())) is not counterpart
+    assert ("matsuoka_highest" in recomputed_tables(load_config(), cfg)) is counterpart
     assert "eigen_sweep" in recomputed_tables(load_config(), cfg)
 
 

@@ -27,6 +27,7 @@ from bbstudy.io.atomic import atomic_output
 from bbstudy.io.paths import OUTPUTS
 from bbstudy.io.tables import read_table, write_table
 from bbstudy.stages.common import PathLike, provenance, resolved
+from bbstudy.studies.grids import linear_grid
 
 __all__ = ["RECOMPUTED_FILE", "reading_claims", "reading_tables", "readings_matrix"]
 
@@ -39,8 +40,9 @@ def within_grid(cfg: Mapping) -> dict:
     the highest heights within the grid (``highest_in_grid``), the extension is a
     diagnostic of the main run's (its figure and its claims table), not a reading's."""
     out = copy.deepcopy(dict(cfg))
-    out["stability_region"]["extension"] = None
-    out["matsuoka"]["stability_region"]["extension"] = None
+    for section in (out["stability_region"], out["matsuoka"]["stability_region"]):
+        # a ceiling at the grid's top: no extension (and a config that stays valid)
+        section["extension"]["ceiling"] = float(linear_grid(section["target_height"]).max())
     return out
 
 
