@@ -37,8 +37,9 @@ uncertainty:
   replicates: 2
 
 sensitivity:
-  trials: 30
+  trials: 20
   startup_trials: 8
+  studies: 5  # claims.c4_min_studies: fewer studies leave C4 not testable
 
 claims:
   what_if: false  # the what-if checks rerun stages in-process (8 s); the verdicts stay

@@ -7,6 +7,8 @@ give ``not_testable``; an interval across a threshold gives ``inconclusive``.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -102,11 +104,21 @@ def c3(zero=1e-15, share=1.0):
     return {"eigen_sweep": sweep(zero=zero, complex_share=share)}
 
 
-def importances(ratio, evaluator="fanova"):
+def importances(ratio, evaluator="fanova", studies=8, ped_anova=1.5):
+    """The importance table of ``studies`` independent studies: ``ratio`` (one number:
+    every study's; a sequence: one per study) for ``evaluator``, ``ped_anova`` for PED-ANOVA.
+
+    8 studies by default (at least claims.c4_min_studies): the mean of 8 equal ratios is
+    that ratio exactly (numpy's pairwise sum), so equal ratios give a zero-width interval
+    and a threshold at the value flips the verdict exactly, without a rounding spread.
+    """
+    ratios = np.broadcast_to(np.asarray(ratio, float), (studies,)) if np.ndim(ratio) == 0 else np.asarray(ratio)
+    peds = np.broadcast_to(np.asarray(ped_anova, float), ratios.shape)
     rows = []
-    for ev, r in ((evaluator, ratio), ("ped_anova", 1.5)):
-        rows += [(ev, "gain", r / (1 + r)), (ev, "arm_stiffness", 1 / (1 + r))]
-    imp = pd.DataFrame(rows, columns=["evaluator", "parameter", "importance"])
+    for study, (r, ped) in enumerate(zip(ratios, peds, strict=True)):
+        for ev, q in ((evaluator, r), ("ped_anova", ped)):
+            rows += [(study, ev, "gain", q / (1 + q)), (study, ev, "arm_stiffness", 1 / (1 + q))]
+    imp = pd.DataFrame(rows, columns=["study", "evaluator", "parameter", "importance"])
     return {"sensitivity_importances": imp.assign(n_complete=200)}
 
 
@@ -344,6 +356,9 @@ def test_c4_nan_or_zero_stiffness_importance_is_not_testable_never_inf(th):
 def test_c4_decides_on_fanova_and_reports_ped_anova(th):
     row = verdict("C4", importances(20.0), th)
     assert row["verdict"] == REPRODUCED and "ped_anova 1.5" in row["value"]
+    # PED-ANOVA's mean over the studies is in the note, and does not decide
+    row = verdict("C4", importances(20.0, studies=5, ped_anova=(0.5, 1.0, 1.5, 2.0, 2.5)), th)
+    assert row["verdict"] == REPRODUCED and "robustness check, not deciding: ped_anova 1.5 (mean" in row["value"]
     imp = importances(20.0)["sensitivity_importances"]
     ped = imp[imp.evaluator == "ped_anova"]  # fanova absent: the primary metric is missing
     assert verdict("C4", {"sensitivity_importances": ped}, th)["verdict"] == NOT_TESTABLE
@@ -420,6 +435,7 @@ def test_c7_is_strict_and_reports_lenient(th):
 
 #: Monte Carlo claim -> tables whose replicates straddle a threshold
 STRADDLE = {
+    "C4": importances((7.0, 9.0, 11.0, 13.0, 15.0)),  # mean 11 >= c4_min_ratio, interval across it
     "C7": limit_cases((0, 2)),
     "C8": c8(simplified=(0.2, 0.4)),
     "C9": c9(low=(-0.1, 0.3), high=(-0.1, 0.3)),
@@ -468,3 +484,92 @@ def test_a_threshold_change_moves_the_table(cfg):
     strict = merge_config(cfg, {"claims": {"c1_fixed_tolerance": 1e-8}})
     table = evaluate_claims(differences(fixed=5e-8), strict, interval=interval)
     assert table.set_index("claim").loc["C1", "verdict"] == NOT_REPRODUCED
+
+
+# ------------------------------------------------ C4: decided over independent studies
+
+
+def test_c4_ratios_of_the_studies_straddling_the_threshold_are_inconclusive(th):
+    row = verdict("C4", STRADDLE["C4"], th)
+    assert row["verdict"] == INCONCLUSIVE and "straddles" in row["reason"] and "c4_min_ratio" in row["reason"]
+    mean, low, high = replicate_interval([7.0, 9.0, 11.0, 13.0, 15.0], 0.95)
+    assert row["value"].startswith("importance_ratio: 11 [") and (row["interval_low"], row["interval_high"]) == (
+        low,
+        high,
+    )
+    assert low < th["c4_min_ratio"] < high and mean == pytest.approx(11.0)
+
+
+def test_c4_ratios_all_well_above_the_threshold_reproduce(th):
+    row = verdict("C4", importances((20.0, 22.0, 25.0, 30.0, 21.0)), th)
+    assert row["verdict"] == REPRODUCED, row["reason"]
+    assert th["c4_min_ratio"] < row["interval_low"] < row["interval_high"]
+    assert "mean of 5 studies (20, 22, 25, 30, 21)" in row["value"] and "(n = 5)" in row["value"]
+
+
+def test_c4_all_below_the_partial_ratio_is_not_reproduced(th):
+    row = verdict("C4", importances((1.0, 1.2, 1.1, 0.9, 1.3)), th)
+    assert row["verdict"] == NOT_REPRODUCED, row["reason"]
+
+
+def test_c4_with_fewer_studies_than_c4_min_studies_is_not_testable(th):
+    row = verdict("C4", importances((20.0, 22.0, 25.0, 30.0)), th)
+    assert row["verdict"] == NOT_TESTABLE
+    assert "n below c4_min_studies = 5" in row["reason"] and "c4_min_studies" in row["thresholds"]
+    assert verdict("C4", importances(20.0, studies=1), th)["verdict"] == NOT_TESTABLE
+    assert verdict("C4", importances(20.0, studies=5), {**th, "c4_min_studies": 6})["verdict"] == NOT_TESTABLE
+
+
+def test_c4_a_nan_ratio_in_one_study_is_not_a_number_never_skipped(th):
+    tables = importances((20.0, 22.0, 25.0, 30.0, 21.0, 24.0))  # six studies: five would still decide
+    imp = tables["sensitivity_importances"]
+    imp.loc[(imp.study == 3) & (imp.evaluator == "fanova") & (imp.parameter == "gain"), "importance"] = np.nan
+    row = verdict("C4", tables, th)
+    assert row["verdict"] == NOT_TESTABLE and "not a number" in row["reason"], row["reason"]
+    # a study whose primary evaluator is missing is a NaN too, not a smaller sample
+    gone = imp[~((imp.study == 3) & (imp.evaluator == "fanova"))]
+    row = verdict("C4", {"sensitivity_importances": gone}, th)
+    assert row["verdict"] == NOT_TESTABLE and "not a number" in row["reason"], row["reason"]
+
+
+def test_c4_without_the_study_column_is_not_testable(th):
+    old = importances(20.0, studies=1)["sensitivity_importances"].drop(columns="study")
+    row = verdict("C4", {"sensitivity_importances": old}, th)
+    assert row["verdict"] == NOT_TESTABLE and "lacks column(s) study" in row["reason"]
+
+
+def _c4_mutated(metric):
+    """C4 with its one check's metric replaced by ``metric(original, tables, th, interval)``."""
+    spec = BY_ID["C4"]
+    (check,) = spec.checks
+    mutated = replace(check, metric=lambda t, th, interval: metric(check.metric, t, th, interval))
+    return replace(spec, checks=(mutated,))
+
+
+def _without_interval(original, t, th, interval):
+    m = original(t, th, interval)
+    return replace(m, interval_low=np.nan, interval_high=np.nan)
+
+
+def _study_0_five_times(original, t, th, interval):
+    """One study's importances relabelled as five studies: no independent spread."""
+    imp = t["sensitivity_importances"]
+    first = imp[imp.study == 0]
+    copies = pd.concat([first.assign(study=s) for s in range(5)], ignore_index=True)
+    return original({**t, "sensitivity_importances": copies}, th, interval)
+
+
+@pytest.mark.parametrize(
+    ("mutation", "decided"),
+    [(_without_interval, REPRODUCED), (_study_0_five_times, PARTLY)],
+    ids=["without the interval", "one study"],
+)
+def test_c4_mutation_the_interval_over_the_studies_decides(monkeypatch, th, mutation, decided):
+    """The straddling studies are inconclusive; the same metric without the interval, or
+    on one study alone, decides them: the interval over independent studies is what
+    keeps the verdict open."""
+    assert verdict("C4", STRADDLE["C4"], th)["verdict"] == INCONCLUSIVE
+    monkeypatch.setitem(BY_ID, "C4", _c4_mutated(mutation))
+    row = verdict("C4", STRADDLE["C4"], th)
+    assert row["verdict"] == decided, row["reason"]
+    assert row["verdict"] != INCONCLUSIVE

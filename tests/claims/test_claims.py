@@ -63,13 +63,15 @@ def test_c5_verdict_crosses_its_threshold_when_the_table_does(small_cfg, sweep):
 
 
 def test_c4_decides_on_the_configured_evaluator(default_config):
-    imp = pd.DataFrame(
+    one = pd.DataFrame(
         {
             "evaluator": ["fanova", "fanova", "ped_anova", "ped_anova"],
             "parameter": ["gain", "arm_stiffness"] * 2,
             "importance": [0.5, 0.1, 0.4, 0.01],
         }
     )
+    studies = default_config["sensitivity"]["studies"]
+    imp = pd.concat([one.assign(study=s) for s in range(studies)], ignore_index=True)
     assert _verdict(evaluate_claims({"sensitivity_importances": imp}, default_config), "C4") == PARTLY
     ped = merge_config(default_config, {"claims": {"c4_evaluator": "ped_anova"}})
     assert _verdict(evaluate_claims({"sensitivity_importances": imp}, ped), "C4") == REPRODUCED
@@ -161,6 +163,26 @@ def test_findings_are_generated_from_the_run_tables(tmp_path, default_config):
         replace_block(readme, FINDINGS_START, FINDINGS_END, text)
         == f"head\n{FINDINGS_START}\n{text}{FINDINGS_END}\ntail\n"
     )
+
+
+def test_findings_average_the_independent_sensitivity_studies():
+    from bbstudy.claims.findings import sensitivity_section
+    from bbstudy.studies.sensitivity import importance_ratio_table
+
+    rows = []
+    for study, (gain, stiffness) in enumerate([(0.8, 0.1), (0.6, 0.3)]):
+        for ev in ("fanova", "ped_anova"):
+            rows += [
+                {"study": study, "evaluator": ev, "parameter": "gain", "importance": gain},
+                {"study": study, "evaluator": ev, "parameter": "arm_stiffness", "importance": stiffness},
+                {"study": study, "evaluator": ev, "parameter": "ball_mass", "importance": 1 - gain - stiffness},
+            ]
+    imp = pd.DataFrame(rows).assign(importance_raw=lambda d: d.importance, n_complete=30)
+    imp["rank"] = imp.groupby(["study", "evaluator"]).importance.rank(ascending=False).astype(int)
+    text = "\n".join(sensitivity_section(imp, importance_ratio_table(imp)))
+    assert "(Optuna, 2 independent studies of 30 complete trials at most;" in text
+    assert "| gain | 0.700 (1) | 0.700 (1) |" in text  # the mean over the studies, ranked by it
+    assert "fanova 5 (per study 8, 2)" in text and "(means over the 2 studies)" in text
 
 
 def _check_table(current, fingerprint="aaaaaaaaaaaa", calibrated_for="bbbbbbbbbbbb"):

@@ -41,7 +41,9 @@ import watched  # tests/watched.py: subprocesses under a hang guard
 JournalFileBackend = optuna.storages.journal.JournalFileBackend
 
 N = 8
-OVERRIDES = ["sensitivity.startup_trials=4"]
+# two independent studies in the one journal (sensitivity.studies): each run here runs both
+STUDIES = 2
+OVERRIDES = ["sensitivity.startup_trials=4", f"sensitivity.studies={STUDIES}"]
 
 # The real command line (bbstudy.cli.main) with an objective that hangs in its n-th trial,
 # to be killed there: its trial stays RUNNING.
@@ -134,6 +136,11 @@ def parquet_files(folder):
     return sorted(p.name for p in Path(folder).glob("*.parquet"))
 
 
+def numbers_by_study(table):
+    """The trial numbers of each study of a trials table, sorted, in study order."""
+    return [sorted(g.number) for _, g in table.groupby("study", sort=True)]
+
+
 # ------------------------------------------------------------------ a killed run
 
 
@@ -157,7 +164,7 @@ def test_a_plain_rerun_after_kill_9_completes_and_writes_the_tables(tmp_path, ca
     assert "not exported" not in done.stdout
     assert parquet_files(out) == sorted(sens.TABLE_FILES.values())
     table = read_table(out / "trials.parquet")[0]
-    assert table.number.tolist() == [0, 1, *range(3, N + 1)] and set(table.state) == {"COMPLETE"}
+    assert numbers_by_study(table) == [[0, 1, *range(3, N + 1)], list(range(N))] and set(table.state) == {"COMPLETE"}
     trials = journal_trials(out)
     assert trials[2].state == TrialState.FAIL and retried(trials[3]) == 2 and trials[3].params == trials[2].params
 
@@ -195,7 +202,8 @@ def test_a_live_runs_trial_is_never_taken_for_a_lost_one(tmp_path, cache_dir, ca
     assert captured.err.startswith(f"bbstudy: journal {journal}: line ") and captured.err.count("\n") == 1
     assert (out / "journal.log.damaged-1").read_bytes() == b"not json\n"
     table = read_table(out / "trials.parquet")[0]
-    assert len(table) == N and set(table.state) == {"COMPLETE"} and 1 not in set(table.number)
+    assert len(table) == STUDIES * N and set(table.state) == {"COMPLETE"}
+    assert 1 not in set(table[table.study == 0].number)  # the live run's study: its trial 1 was retried
 
 
 @pytest.mark.cli
@@ -216,7 +224,7 @@ def test_a_killed_writers_dangling_append_lock_is_broken(tmp_path, cache_dir):
         check=False,
     )
     assert done.returncode == 0, done.stderr
-    assert not lock.is_symlink() and len(read_table(out / "trials.parquet")[0]) == N
+    assert not lock.is_symlink() and len(read_table(out / "trials.parquet")[0]) == STUDIES * N
 
 
 def test_an_old_append_lock_is_broken_at_once_and_a_fresh_one_waits(tmp_path):
@@ -256,7 +264,7 @@ def test_an_old_append_lock_is_broken_at_once_and_a_fresh_one_waits(tmp_path):
 
 @pytest.fixture(scope="module")
 def intact(tmp_path_factory, cache_dir):
-    """The bytes of the journal of a finished N-trial study."""
+    """The bytes of the journal of finished N-trial studies."""
     out = tmp_path_factory.mktemp("intact")
     assert main(args(out, cache_dir)) == 0
     data = (out / "journal.log").read_bytes()
@@ -363,7 +371,7 @@ def test_resume_keeps_the_intact_lines_and_completes(tmp_path, cache_dir, intact
     assert journal.read_bytes().startswith(damaged[:cut])
     assert sens.check_journal(journal) is None
     table = read_table(out / "trials.parquet")[0]
-    assert sorted(table.number) == list(range(N)) and set(table.state) == {"COMPLETE"}
+    assert numbers_by_study(table) == [list(range(N))] * STUDIES and set(table.state) == {"COMPLETE"}
 
 
 def test_resume_moves_each_damage_to_a_new_file_and_leaves_an_intact_journal(tmp_path, cache_dir, intact, capsys):
@@ -381,7 +389,7 @@ def test_resume_moves_each_damage_to_a_new_file_and_leaves_an_intact_journal(tmp
     assert main(args(out, cache_dir, "--resume")) == 0  # intact: nothing moved, nothing said
     assert journal.read_bytes().startswith(before) and not (out / "journal.log.damaged-3").exists()
     assert capsys.readouterr().err == ""
-    assert len(read_table(out / "trials.parquet")[0]) == N
+    assert len(read_table(out / "trials.parquet")[0]) == STUDIES * N
 
 
 def test_the_journal_is_never_appended_to_after_a_cut_line(tmp_path, intact):

@@ -13,6 +13,7 @@ import pandas as pd
 import pytest
 from matplotlib.collections import PathCollection, QuadMesh
 from matplotlib.colors import to_rgba
+from matplotlib.container import ErrorbarContainer
 from matplotlib.contour import ContourSet
 from matplotlib.patches import Rectangle
 
@@ -592,6 +593,40 @@ def test_importances_without_completed_trials_says_so():
     ax = rendered(draw_importances(empty, importance_ratio_table(empty))).axes[0]
     assert not ax.axison
     assert "fewer than 2 completed trials" in ax.texts[0].get_text()
+
+
+def test_importances_of_several_studies_are_their_means_with_the_range():
+    one, two = importances(), importances(n_complete=38)
+    two["importance"] = two.importance * np.where(two.parameter == "gain", 0.5, 1.0)
+    imp = pd.concat([one.assign(study=0), two.assign(study=1)], ignore_index=True)
+    ax = rendered(draw_importances(imp, importance_ratio_table(imp))).axes[0]
+    assert len(ax.patches) == len(EVALUATORS) * len(PARAMETERS)  # one bar per evaluator and parameter
+    means = imp[imp.evaluator == "fanova"].groupby("parameter").importance.mean().sort_values(ascending=False)
+    widths = sorted((p.get_width() for p in ax.patches[: len(PARAMETERS)]), reverse=True)
+    np.testing.assert_allclose(widths, means)
+    # whiskers, one set per evaluator: the smallest to the largest study's importance
+    whiskers = [c for c in ax.containers if isinstance(c, ErrorbarContainer)]
+    assert len(whiskers) == len(EVALUATORS)
+    (segments,) = whiskers[0].lines[2]
+    lows, highs = (imp[imp.evaluator == "fanova"].groupby("parameter").importance.agg(a) for a in ("min", "max"))
+    ends = sorted(tuple(np.round(seg[:, 0], 12)) for seg in segments.get_segments())
+    assert ends == sorted((round(lows[p], 12), round(highs[p], 12)) for p in PARAMETERS)
+    text = " ".join(t.get_text() for t in ax.texts)
+    assert "mean (range) over 2 studies" in text and "fANOVA: 1.88 (1.25 to 2.5)" in text
+    assert "(2 studies of 38 to 40 completed trials)" in ax.get_title()
+
+
+@pytest.mark.parametrize("draw", ["slices", "contour"])
+def test_slices_and_contour_show_study_0_of_several(cfg, draw):
+    tr = pd.concat([trials(cfg).assign(study=0), trials(cfg, n=12, seed=1).assign(study=1)], ignore_index=True)
+    if draw == "slices":
+        fig = rendered(draw_slices(tr, cfg))
+        assert "27 completed, 3 failed trials, study 0 of 2" in fig.get_suptitle()
+        (scatter,) = [c for c in fig.axes[0].collections if isinstance(c, PathCollection)]
+        assert len(scatter.get_offsets()) == 27
+    else:
+        fig = rendered(draw_contour(tr, grid(cfg), cfg))
+        assert fig.axes[0].get_title().startswith("27 completed trials, study 0 of 2")
 
 
 def trials(cfg, n=30, failed=(3, 11, 17), seed=0):

@@ -1,6 +1,6 @@
-"""The Optuna sensitivity study (paper IV.A.2): objective, failed trials, storage,
-workers, the trial budget, killed workers, reproducibility, importances, partial
-dependence, figures and the CLI.
+"""The Optuna sensitivity studies (paper IV.A.2): objective, failed trials, storage,
+workers, the trial budget, killed workers, reproducibility, independent studies,
+importances, partial dependence, figures and the CLI.
 
 The PostgreSQL tests (marked ``postgres``) start a real server (Debian's ``postgresql``
 package, installed by the fixture if missing), run two worker processes against one
@@ -33,6 +33,7 @@ from bbstudy.io.provenance import mask_url_password
 from bbstudy.io.tables import read_table, write_table
 from bbstudy.model.ball import modal_forbidden_window
 from bbstudy.model.parameters import control_parameters, impact_parameters
+from bbstudy.stages.common import resolved
 from bbstudy.studies import sensitivity as sens
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -183,8 +184,11 @@ def test_study_name_follows_the_relevant_config_slice():
     assert base == f"bbstudy-sensitivity default {config_hash(sens.study_slice(config()))[:16]}"
     other_run = sens.study_name(config("run=tc20"))
     assert other_run != base and other_run.split()[-1] == base.split()[-1]
-    # the budget and the defaults of searched parameters do not change the trials
+    # the budget, the number of studies and the defaults of searched parameters do not change the trials
     assert sens.study_name(config("sensitivity.trials=50")) == base
+    assert sens.study_name(config("sensitivity.studies=9")) == base == sens.study_name(config(), 0)
+    # every study its own name, beside study 0's
+    assert sens.study_name(config(), 3) == f"{base} study 3"
     assert sens.study_name(config("control.gain=0.2", "arm.stiffness=30.0")) == base
     # everything the trials depend on does
     for change in (
@@ -203,6 +207,31 @@ def test_worker_seeds_derive_from_the_config():
     assert sens.sampler_seed(cfg) == derived_seed(cfg, "sensitivity")
     seeds = {sens.sampler_seed(cfg, i) for i in range(4)}
     assert len(seeds) == 4
+
+
+def test_every_study_has_its_own_seeds_and_study_0_keeps_the_one_study_seeds():
+    cfg = config()
+    # study 0: the seeds of the one study there was before sensitivity.studies
+    assert sens.sampler_seed(cfg, 0, 0) == derived_seed(cfg, "sensitivity")
+    assert sens.sampler_seed(cfg, 2, 0) == derived_seed(cfg, "sensitivity", "worker", 2)
+    assert sens.fanova_seed(cfg, 0) == sens.fanova_seed(cfg) == derived_seed(cfg, "sensitivity", "fanova")
+    # study s > 0: the study's index among the labels
+    assert sens.sampler_seed(cfg, 0, 3) == derived_seed(cfg, "sensitivity", "study", 3)
+    assert sens.sampler_seed(cfg, 1, 3) == derived_seed(cfg, "sensitivity", "study", 3, "worker", 1)
+    assert sens.fanova_seed(cfg, 3) == derived_seed(cfg, "sensitivity", "study", 3, "fanova")
+    samplers = {sens.sampler_seed(cfg, w, s) for w in range(3) for s in range(5)}
+    forests = {sens.fanova_seed(cfg, s) for s in range(5)}
+    assert len(samplers) == 15 and len(forests) == 5 and not samplers & forests
+    # recorded: every study's fANOVA seed
+    assert sens.evaluator_settings(cfg)["fanova"]["seeds"] == [sens.fanova_seed(cfg, s) for s in range(5)]
+    assert sens.n_studies(cfg) == cfg["sensitivity"]["studies"] == 5
+
+
+def test_the_smoke_run_has_enough_studies_for_claim_c4():
+    root = Path(__file__).resolve().parents[2]
+    smoke = load_config([root / "config.yaml", root / "tests" / "smoke.yaml"])
+    assert smoke["sensitivity"]["studies"] >= smoke["claims"]["c4_min_studies"]
+    assert load_config()["sensitivity"]["studies"] >= load_config()["claims"]["c4_min_studies"]
 
 
 # ---------------------------------------------------------------------- objective
@@ -428,8 +457,13 @@ def test_figures_from_the_cached_tables(small_study, tmp_path):
 
 
 def test_pipeline_stages_write_reproducible_tables(tmp_path, symbolic_map, monkeypatch):
+    """Two independent studies in one journal: each its own derived seeds and trials, a
+    ``study`` column in every table, the same bytes on a rerun."""
     full = config()
-    stage = {"seed": full["seed"], "sensitivity": {**full["sensitivity"], "trials": 15, "startup_trials": 5}}
+    stage = {
+        "seed": full["seed"],
+        "sensitivity": {**full["sensitivity"], "trials": 15, "startup_trials": 5, "studies": 2},
+    }
     pointer = tmp_path / "pointer.json"
     pipeline.symbolic_jacobian(symbolic_map.path.parent, pointer)
     outs = []
@@ -443,9 +477,40 @@ def test_pipeline_stages_write_reproducible_tables(tmp_path, symbolic_map, monke
     for f in ("trials.parquet", "importances.parquet", "ratio.parquet"):
         assert (outs[0] / f).read_bytes() == (outs[1] / f).read_bytes(), f
     trials, prov = read_table(outs[0] / "trials.parquet")
-    assert len(trials) == 15 and prov["bbstudy.stage"] == "sensitivity_study"
+    assert len(trials) == 2 * 15 and prov["bbstudy.stage"] == "sensitivity_study"
     assert not {"datetime_start", "datetime_complete", "duration"} & set(trials.columns)
     assert all(isinstance(c, str) for c in trials.columns)
+    # the study column: 15 trials each, numbered from 0 in each study
+    assert trials.columns[0] == "study" and trials.study.dtype == np.int64
+    assert trials.study.tolist() == [0] * 15 + [1] * 15
+    assert trials.number.tolist() == [*range(15), *range(15)]
+    # other derived seeds, other trials
+    zero, one = (trials[trials.study == s].reset_index(drop=True) for s in (0, 1))
+    assert not np.allclose(zero[list(sens.PARAMETERS)], one[list(sens.PARAMETERS)])
+    cfg = resolved(full, stage)
+    assert json.loads(prov["bbstudy.sampler_seeds"]) == [sens.sampler_seed(cfg, 0, s) for s in (0, 1)]
+    assert json.loads(prov["bbstudy.study_names"]) == [sens.study_name(cfg, s) for s in (0, 1)]
+    # study 0 is the one study there was before: the same trials as a one-study stage
+    single = tmp_path / "single"
+    single.mkdir()
+    monkeypatch.chdir(single)
+    one_study = {**stage, "sensitivity": {**stage["sensitivity"], "studies": 1}}
+    pipeline.sensitivity_study(one_study, full, pointer, "journal.log", "trials.parquet")
+    alone = read_table(single / "trials.parquet")[0]
+    assert alone.drop(columns="study").equals(zero.drop(columns="study"))
+    # the journal holds both studies, each under its own name
+    storage = optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(str(outs[0] / "journal.log")))
+    names = sorted(s.study_name for s in optuna.get_all_study_summaries(storage))
+    assert names == sorted(sens.study_name(cfg, s) for s in (0, 1))
+    # the importances and the ratio per study, each study's fANOVA its own seed
+    imp, imp_prov = read_table(outs[0] / "importances.parquet")
+    ratio = read_table(outs[0] / "ratio.parquet")[0]
+    assert imp.columns[0] == "study" and sorted(set(imp.study)) == [0, 1]
+    assert (imp.groupby(["study", "evaluator"]).size() == len(sens.PARAMETERS)).all()
+    assert list(zip(ratio.study, ratio.evaluator, strict=True)) == [(s, e) for s in (0, 1) for e in sens.EVALUATORS]
+    assert json.loads(imp_prov["bbstudy.evaluators"])["fanova"]["seeds"] == [sens.fanova_seed(cfg, s) for s in (0, 1)]
+    again = sens.importance_table(zero, cfg)
+    assert again.importance.tolist() == imp[imp.study == 0].importance.tolist()
 
 
 # ------------------------------------------------------------------ CLI and workers
@@ -455,31 +520,30 @@ def test_pipeline_stages_write_reproducible_tables(tmp_path, symbolic_map, monke
 @pytest.mark.slow  # two worker processes, each importing the package and the symbolic map
 def test_cli_two_workers_on_the_journal(tmp_path, cache_dir):
     out = tmp_path / "out"
-    done = cli(
-        ["--trials", "40", "--workers", "2", "--out-dir", str(out), "--cache", str(cache_dir), "--set", SMALL[0]],
-        cwd=tmp_path,
-    )
+    args = ["--trials", "40", "--workers", "2", "--out-dir", str(out), "--cache", str(cache_dir)]
+    done = cli([*args, "--set", SMALL[0], "--set", "sensitivity.studies=2"], cwd=tmp_path)
     assert done.returncode == 0, done.stderr
-    # stderr is not a terminal: the first and the last progress line (with the ETA), a few between
+    # stderr is not a terminal: the first and the last progress line (with the ETA), a few between;
+    # the count is over both studies
     lines = progress_lines(done.stderr)
     assert 2 <= len(lines) <= 10, lines
-    assert lines[0].startswith("sensitivity: 0/40 (0%) [00:00<") and lines[-1].startswith("sensitivity: 40/40 (100%) [")
+    assert lines[0].startswith("sensitivity: 0/80 (0%) [00:00<") and lines[-1].startswith("sensitivity: 80/80 (100%) [")
     assert "trials/s" in done.stdout and "importance(gain) / importance(arm_stiffness)" in done.stdout
-    # exactly the budget in the tables: the first 40 trials by number
+    # exactly the budget in the tables: the first 40 trials by number of each study
     trials = read_table(out / "trials.parquet")[0]
-    assert sorted(trials.number) == list(range(40))
+    assert trials.groupby("study").number.apply(sorted).tolist() == [list(range(40))] * 2
     assert set(trials.state) <= {"COMPLETE", "FAIL"}
     assert set(trials.worker) <= {0, 1}  # which worker ran which trial is the scheduler's business
     timing = read_table(out / "trials_timing.parquet")[0]
-    assert len(timing) == 40 and timing.datetime_start.notna().all()
+    assert len(timing) == 80 and timing.datetime_start.notna().all() and set(timing.study) == {0, 1}
     for name in sens.TABLE_FILES.values():
         assert (out / name).is_file(), name
-    # both workers shared one study; a worker that had started a trial as the other
+    # both workers shared each study; a worker that had started a trial as the other
     # filled the budget finished it (at most workers - 1 = 1 past the budget)
     storage = optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(str(out / "journal.log")))
-    (study,) = optuna.get_all_study_summaries(storage)
-    assert 40 <= study.n_trials <= 41
-    assert "study: bbstudy-sensitivity default " in done.stdout
+    studies = optuna.get_all_study_summaries(storage)
+    assert len(studies) == 2 and all(40 <= study.n_trials <= 41 for study in studies)
+    assert "study 0: bbstudy-sensitivity default " in done.stdout and "study 1: " in done.stdout
 
 
 @pytest.mark.postgres
@@ -487,7 +551,7 @@ def test_cli_two_workers_on_the_journal(tmp_path, cache_dir):
 def test_postgres_two_worker_processes_one_study(postgres, tmp_path, cache_dir):
     n = 60
     url = postgres.url
-    overrides = ["--set", SMALL[0], "--set", "run=pgtest"]
+    overrides = ["--set", SMALL[0], "--set", "run=pgtest", "--set", "sensitivity.studies=2"]
     procs = [
         subprocess.Popen(
             [
@@ -517,28 +581,30 @@ def test_postgres_two_worker_processes_one_study(postgres, tmp_path, cache_dir):
     outputs = watched.communicate(*procs)
     for p, (_stdout, stderr) in zip(procs, outputs, strict=True):
         assert p.returncode == 0, stderr
-    cfg = config(SMALL[0], "run=pgtest")
+    cfg = config(SMALL[0], "run=pgtest", "sensitivity.studies=2")
+    for index in (0, 1):  # both machines ran both studies, one after the other
+        one = optuna.load_study(study_name=sens.study_name(cfg, index), storage=url)
+        trials = one.get_trials(deepcopy=False)
+        numbers = [t.number for t in trials]
+        assert sorted(numbers) == list(range(len(numbers)))  # every trial once
+        assert n <= len(numbers) <= n + 1  # the budget, and at most workers - 1 more
+        assert {t.state for t in trials} <= {TrialState.COMPLETE, TrialState.FAIL}  # the study completed
+        assert {t.user_attrs[sens.WORKER_ATTR] for t in trials} <= {0, 1}
+        assert one.metric_names == ["spectral_radius"]
     study = optuna.load_study(study_name=sens.study_name(cfg), storage=url)
-    trials = study.get_trials(deepcopy=False)
-    numbers = [t.number for t in trials]
-    assert sorted(numbers) == list(range(len(numbers)))  # every trial once
-    assert n <= len(numbers) <= n + 1  # the budget, and at most workers - 1 more
-    assert {t.state for t in trials} <= {TrialState.COMPLETE, TrialState.FAIL}  # the study completed
-    assert {t.user_attrs[sens.WORKER_ATTR] for t in trials} <= {0, 1}
-    assert study.metric_names == ["spectral_radius"]
     # the tables were exported by the worker that finished last (or by both)
     exported = [tmp_path / f"worker{i}" / "trials.parquet" for i in (0, 1)]
     assert any(p.is_file() for p in exported)
     for path in filter(Path.is_file, exported):
         table, prov = read_table(path)
-        assert sorted(table.number) == list(range(n))
+        assert table.groupby("study").number.apply(sorted).tolist() == [list(range(n))] * 2
         assert prov["bbstudy.storage"] == mask_url_password(url)
     # the password is in no output file, no captured stdout or stderr
     secret = postgres.password
     for stdout, stderr in outputs:
         assert secret not in stdout and secret not in stderr
         assert "***@127.0.0.1" in stdout  # the masked storage is what is printed
-        assert f"study: {study.study_name} in " in stdout  # both workers on the one study
+        assert f"study 0: {study.study_name}\n" in stdout  # both workers on the same studies
     for path in tmp_path.rglob("*"):
         if path.is_file():
             assert secret.encode() not in path.read_bytes(), path
@@ -571,9 +637,12 @@ def test_journal_rerun_fails_a_killed_workers_trial_and_completes(tmp_path, cach
     """The journal has no heartbeat: the trial of a killed worker stays RUNNING. Once no
     other process holds the journal, a plain rerun of the CLI, and of the stage, fails
     it, runs its parameters again and exports the budget."""
-    n, overrides = 15, ["sensitivity.trials=15", "sensitivity.startup_trials=5"]
+    n, overrides = 15, ["sensitivity.trials=15", "sensitivity.startup_trials=5", "sensitivity.studies=2"]
     full = config()
-    stage = {"seed": full["seed"], "sensitivity": {**full["sensitivity"], "trials": n, "startup_trials": 5}}
+    stage = {
+        "seed": full["seed"],
+        "sensitivity": {**full["sensitivity"], "trials": n, "startup_trials": 5, "studies": 2},
+    }
     cfg = config(*overrides)
     # the CLI, without --fail-running
     cli_dir = tmp_path / "cli"
@@ -582,10 +651,12 @@ def test_journal_rerun_fails_a_killed_workers_trial_and_completes(tmp_path, cach
     args = ["sensitivity", "--out-dir", str(cli_dir), "--cache", str(cache_dir), *(f"--set={o}" for o in overrides)]
     assert main(args) == 0
     out = capsys.readouterr().out
-    assert f"trials: {n} of {n} ({n} complete, 0 failed, 0 running)" in out
+    assert out.count(f"trials: {n} of {n} ({n} complete, 0 failed, 0 running)") == 2  # both studies
     assert "failed and queued again (left running by a killed worker): trials [2]" in out
     table = read_table(cli_dir / "trials.parquet")[0]
-    assert table.number.tolist() == [0, 1, *range(3, n + 1)] and set(table.state) == {"COMPLETE"}
+    assert set(table.state) == {"COMPLETE"}
+    assert table[table.study == 0].number.tolist() == [0, 1, *range(3, n + 1)]  # the killed worker's study
+    assert table[table.study == 1].number.tolist() == list(range(n))
     # the retry, queued before any new trial, is the next one
     assert [retried_trial_number(t) for t in sens.load_trials(cfg, spec, n)][2:4] == [2, None]
     storage = optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(spec.location))
@@ -610,11 +681,11 @@ def test_cli_quiet_silences_progress_only(tmp_path, cache_dir, capsys, monkeypat
     args = ["sensitivity", "--trials", "4", "--out-dir", str(tmp_path), "--cache", str(cache_dir), "--set", SMALL[0]]
     assert main([*args, "--quiet"]) == 0
     quiet = capsys.readouterr()
-    assert quiet.err == "" and "trials: 4 of 4" in quiet.out
-    assert main(args) == 0  # the finished study: no trial runs, the progress says so and the tables are exported
+    assert quiet.err == "" and quiet.out.count("trials: 4 of 4") == 5  # sensitivity.studies
+    assert main(args) == 0  # the finished studies: no trial runs, the progress says so and the tables are exported
     loud = capsys.readouterr()
     lines = progress_lines(loud.err)
-    assert len(lines) == 1 and lines[0].startswith("sensitivity: 4/4 (100%) [00:00<"), loud.err
+    assert len(lines) == 1 and lines[0].startswith("sensitivity: 20/20 (100%) [00:00<"), loud.err
     assert "sensitivity: exporting the tables" in loud.err and loud.out.count("\n") == quiet.out.count("\n")
 
 

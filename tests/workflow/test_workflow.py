@@ -419,7 +419,9 @@ def check_stages(out: Path, cfg: dict) -> None:
     assert {"low", "high"} <= set(region.stiffness_level)
 
     trials, _ = read_table(out / "sensitivity" / "trials.parquet")
-    assert len(trials) == cfg["sensitivity"]["trials"]
+    studies = cfg["sensitivity"]["studies"]
+    assert len(trials) == cfg["sensitivity"]["trials"] * studies
+    assert sorted(set(trials.study)) == list(range(studies)) and studies >= cfg["claims"]["c4_min_studies"]
     done = trials[trials.state == "COMPLETE"]
     assert len(done) > 0 and np.isfinite(done.spectral_radius).all()
     assert (trials[trials.state != "COMPLETE"].failure_reason.astype(str) != "").all()

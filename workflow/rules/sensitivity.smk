@@ -1,24 +1,28 @@
-# Optuna sensitivity study (paper IV.A.2): which parameters move the largest eigenvalue.
-# One sequential, seeded study (reproducible); the journal is Optuna's file storage. The
+# Optuna sensitivity studies (paper IV.A.2): which parameters move the largest eigenvalue.
+# sensitivity.studies independent, sequential, seeded studies (reproducible; claim C4 is
+# decided over them), all in one journal (Optuna's file storage, a study per name). The
 # trials' timing (not reproducible) stays in the journal, so every Parquet file here is
 # the same bytes on every rerun.
 
 FINAL_FIGURES += [
     (
         fig("sensitivity_importances"),
-        "Sensitivity: importance of each parameter for the spectral radius at the fixed point, fANOVA and PED-ANOVA",
+        "Sensitivity: importance of each parameter for the spectral radius at the fixed point, fANOVA and "
+        "PED-ANOVA, mean over the independent studies (whiskers: smallest and largest study)",
     ),
     (
         fig("sensitivity_slices"),
-        "Sensitivity: spectral radius of every Optuna trial against each searched parameter",
+        "Sensitivity: spectral radius of every Optuna trial of study 0 against each searched parameter",
     ),
     (
         fig("sensitivity_contour"),
-        "Sensitivity: spectral radius over lambda and arm stiffness, from the trials and on a grid at the defaults",
+        "Sensitivity: spectral radius over lambda and arm stiffness, from study 0's trials and on a grid at the "
+        "defaults",
     ),
     (
         fig("sensitivity_partial_dependence"),
-        "Sensitivity: dependence of the spectral radius on lambda and on the arm stiffness",
+        "Sensitivity: dependence of the spectral radius on lambda and on the arm stiffness (trial bins over "
+        "every study)",
     ),
 ]
 FINAL_TABLES += [

@@ -39,15 +39,23 @@ def _md_table(header, rows):
 
 
 def sensitivity_section(importances, ratio):
-    """The importance table and the lambda / stiffness ratio."""
-    piv = importances.pivot(index="parameter", columns="evaluator", values="importance")
-    ranks = importances.pivot(index="parameter", columns="evaluator", values="rank")
+    """The importance table and the lambda / stiffness ratio: means over the independent
+    studies (column ``study``; a table without it is one study), ranked by the mean."""
+    importances = importances if "study" in importances.columns else importances.assign(study=0)
+    ratio = ratio if "study" in ratio.columns else ratio.assign(study=0)
+    n_studies = int(importances.study.nunique())
+    piv = importances.groupby(["parameter", "evaluator"]).importance.mean().unstack("evaluator")
+    ranks = piv.rank(ascending=False, method="min")
     order = piv.mean(axis=1).sort_values(ascending=False).index
     n = int(importances.n_complete.max())
+    studies = (
+        f"{n_studies} independent studies of {n} complete trials at most" if n_studies > 1 else f"{n} complete trials"
+    )
+    mean = f" (means over the {n_studies} studies)" if n_studies > 1 else ""
     lines = [
         (
-            f"**Which parameters move the largest eigenvalue** (Optuna, {n} complete trials; "
-            "`sensitivity/importances.parquet`, normalised importances, rank in brackets):"
+            f"**Which parameters move the largest eigenvalue** (Optuna, {studies}; "
+            f"`sensitivity/importances.parquet`, normalised importances{mean}, rank in brackets):"
         ),
         "",
     ]
@@ -55,12 +63,17 @@ def sensitivity_section(importances, ratio):
     lines += _md_table(
         ["parameter", *evals], [[p, *(f"{piv.loc[p, e]:.3f} ({int(ranks.loc[p, e])})" for e in evals)] for p in order]
     )
-    parts = [f"{r.evaluator} {r.ratio:.3g}" for r in ratio.itertuples()]
+    parts = []
+    for e in evals:
+        per = ratio[ratio.evaluator == e].sort_values("study").ratio
+        if len(per):
+            each = f" (per study {', '.join(f'{r:.3g}' for r in per)})" if len(per) > 1 else ""
+            parts.append(f"{e} {per.mean():.3g}{each}")
     top = ", ".join(f"{e}: {ranks[e].idxmin()}" for e in evals)
-    above = [r.evaluator for r in ratio.itertuples() if r.rank_gain < r.rank_arm_stiffness]
+    above = [e for e in evals if ranks.loc["gain", e] < ranks.loc["arm_stiffness", e]]
     lines += [
         "",
-        "Importance of lambda over that of the arm stiffness: "
+        f"Importance of lambda over that of the arm stiffness{mean}: "
         + ", ".join(parts)
         + f". Ranked first: {top}. "
         + (
@@ -69,7 +82,7 @@ def sensitivity_section(importances, ratio):
             else "lambda does not outrank the arm stiffness"
         )
         + " (claim C4 for the verdict). "
-        "The study runs sequentially with a seeded TPE sampler and is bitwise reproducible; "
+        "Each study runs sequentially with its own seeded TPE sampler and is bitwise reproducible; "
         "with several workers (`--workers`, or machines sharing PostgreSQL) it is not: which "
         "trials a worker's sampler has seen depends on the order in which the others finish.",
         "",

@@ -131,29 +131,44 @@ def _complex_share(t, th, interval):
 
 
 def _importance_ratios(imp):
-    """importance(lambda) / importance(arm stiffness) per evaluator; NaN where one is
-    missing, NaN or the stiffness's is not positive (never inf)."""
+    """importance(lambda) / importance(arm stiffness) per evaluator and study
+    (``{evaluator: {study: ratio}}``); NaN where one is missing, NaN or the stiffness's
+    is not positive (never inf)."""
     out = {}
-    for ev, g in imp.groupby("evaluator"):
+    for (ev, study), g in imp.groupby(["evaluator", "study"], sort=True):
         s = g.groupby("parameter").importance.first()
         gain, stiff = float(s.get("gain", NAN)), float(s.get("arm_stiffness", NAN))
-        out[ev] = gain / stiff if np.isfinite(gain) and np.isfinite(stiff) and stiff > 0 else NAN
+        ratio = gain / stiff if np.isfinite(gain) and np.isfinite(stiff) and stiff > 0 else NAN
+        out.setdefault(ev, {})[int(study)] = ratio
     return out
 
 
 def _importance_ratio(t, th, interval):
+    """The primary evaluator's ratio per study: their mean, with the interval over the
+    studies; ``n`` is the number of studies. A NaN ratio (or a study without the
+    primary evaluator) makes the mean NaN, never skipped."""
     imp = t["sensitivity_importances"]
-    if (why := _lacks(imp, ["evaluator", "parameter", "importance"], "sensitivity_importances")) != "":
+    if (why := _lacks(imp, ["study", "evaluator", "parameter", "importance"], "sensitivity_importances")) != "":
         return Measurement(NAN, missing=why)
     ratios = _importance_ratios(imp)
     primary = th["c4_evaluator"]
-    n = int(imp.n_complete.max()) if "n_complete" in imp and len(imp) else len(imp)
-    others = ", ".join(f"{ev} {fmt(r)}" for ev, r in sorted(ratios.items()) if ev != primary)
-    return Measurement(
-        ratios.get(primary, NAN),
-        n=n,
-        note=f"{primary}" + (f"; robustness check, not deciding: {others}" if others else ""),
+    studies = sorted(int(s) for s in imp.study.unique())
+    values = np.array([ratios.get(primary, {}).get(s, NAN) for s in studies], float)
+
+    def mean(ev):
+        per = [ratios[ev].get(s, NAN) for s in studies]
+        return float(np.mean(per)) if per else NAN
+
+    others = ", ".join(f"{ev} {fmt(mean(ev))}" for ev in sorted(ratios) if ev != primary)
+    note = f"{primary}, mean of {len(studies)} studies ({', '.join(fmt(v) for v in values)})" + (
+        f"; robustness check, not deciding: {others} (mean over the studies)" if others else ""
     )
+    if len(values) == 0 or not np.isfinite(values).all():
+        return Measurement(NAN, n=len(values), note=note)
+    if len(values) == 1:
+        return Measurement(float(values[0]), n=1, note=note)
+    value, low, high = interval(values)
+    return Measurement(float(value), float(low), float(high), n=len(values), note=note)
 
 
 # ----------------------------------------------------------- C5, C6: eigen grid
@@ -406,10 +421,13 @@ CLAIMS: tuple[ClaimSpec, ...] = (
         (
             Check(
                 "importance_ratio",
-                "importance(lambda) / importance(arm stiffness), Optuna's default evaluator (fANOVA) [1]",
+                "importance(lambda) / importance(arm stiffness), Optuna's default evaluator (fANOVA), mean over "
+                "the independent studies [1]",
                 _importance_ratio,
                 at_least("c4_min_ratio", partly=at_least("c4_partial_ratio")),
                 ("sensitivity_importances",),
+                min_n="c4_min_studies",
+                monte_carlo=True,
             ),
         ),
         explanation=(

@@ -1,5 +1,6 @@
-"""The ``sensitivity`` command: the Optuna study (paper IV.A.2) on a journal file or a
-PostgreSQL storage shared by workers on several machines, and its tables."""
+"""The ``sensitivity`` command: the Optuna studies (paper IV.A.2; ``sensitivity.studies``
+of them) on a journal file or a PostgreSQL storage shared by workers on several machines,
+and their tables."""
 
 from __future__ import annotations
 
@@ -32,9 +33,10 @@ def _add_sensitivity(p: argparse.ArgumentParser) -> None:
         metavar="N",
         default=None,
         type=integer(1, schema_maximum("sensitivity", "trials")),
-        help="the study's total number of trials (default sensitivity.trials); each worker stops once "
-        "the study has N (K workers may start up to K - 1 more, which the tables leave out: they hold "
-        "the first N), so rerunning a finished study runs none and only exports",
+        help="each study's total number of trials (default sensitivity.trials; the number of studies is "
+        "sensitivity.studies); each worker stops a study once it has N and goes on to the next (K workers "
+        "may start up to K - 1 more, which the tables leave out: they hold the first N of each), so "
+        "rerunning finished studies runs none and only exports",
     )
     p.add_argument(
         "--storage",
@@ -50,16 +52,16 @@ def _add_sensitivity(p: argparse.ArgumentParser) -> None:
         metavar="K",
         default=1,
         type=integer(1, 256),
-        help="worker processes on this machine, all on the same storage (default 1: sequential, "
-        "reproducible; K > 1 is not bitwise reproducible)",
+        help="worker processes on this machine, all on the same storage, each running every study's "
+        "trials in turn (default 1: sequential, reproducible; K > 1 is not bitwise reproducible)",
     )
     p.add_argument(
         "--worker-index",
         metavar="I",
         default=0,
         type=integer(0, 2**31 - 1),
-        help="index of this machine's first worker, which seeds its sampler (default 0; on several "
-        "machines give each its own range, e.g. 0 and 2 with --workers 2)",
+        help="index of this machine's first worker, which seeds its sampler in every study (default 0; on "
+        "several machines give each its own range, e.g. 0 and 2 with --workers 2)",
     )
     p.add_argument(
         "--fail-running",
@@ -170,18 +172,19 @@ def _run_sensitivity(args: argparse.Namespace) -> int:
             print(mask_url_password(f"bbstudy: error: --storage: {sens.storage.one_line(exc)}"), file=sys.stderr)
             return 1
         raise
-    print(f"study: {report.study_name} in {report.storage}")
-    print(
-        f"trials: {report.total} of {n_trials} ({report.complete} complete, {report.failed} failed, "
-        f"{report.running} running)"
-    )
-    if report.failed_running:
-        print(f"failed and queued again (left running by a killed worker): trials {report.failed_running}")
-    if report.retried or report.beyond:
+    print(f"storage: {report.storage}, {len(report.studies)} studies")
+    for one in report.studies:
+        print(f"study {one.study}: {one.study_name}")
         print(
-            f"not in the tables: {report.retried} trial(s) failed because their worker was lost (each run again), "
-            f"{report.beyond} started past the budget by parallel workers"
+            f"  trials: {one.total} of {n_trials} ({one.complete} complete, {one.failed} failed, {one.running} running)"
         )
+        if one.failed_running:
+            print(f"  failed and queued again (left running by a killed worker): trials {one.failed_running}")
+        if one.retried or one.beyond:
+            print(
+                f"  not in the tables: {one.retried} trial(s) failed because their worker was lost (each run "
+                f"again), {one.beyond} started past the budget by parallel workers"
+            )
     print(
         f"this run: {report.evaluated} trials in {report.seconds:.2f} s = {report.trials_per_second:.1f} trials/s "
         f"with {args.workers} worker(s); objective {report.objective_ms:.2f} ms/trial (fixed point + Jacobian)"
@@ -207,17 +210,28 @@ def _run_sensitivity(args: argparse.Namespace) -> int:
     if len(done):
         best = done.loc[done.spectral_radius.idxmin()]
         values = ", ".join(f"{p}={best[p]:.4g}" for p in sens.PARAMETERS)
-        print(f"best: spectral radius {best.spectral_radius:.4f} (trial {int(best.number)}) at {values}")
+        print(
+            f"best: spectral radius {best.spectral_radius:.4f} (study {int(best.study)}, trial "
+            f"{int(best.number)}) at {values}"
+        )
     importances = read_table(paths["importances"])[0]
+    n_studies = importances.study.nunique()
     for name in sens.EVALUATORS:
-        sub = importances[importances.evaluator == name].sort_values("rank")
+        sub = importances[importances.evaluator == name].groupby("parameter", sort=False).importance.mean()
         if len(sub):
-            print(f"importance {name}: " + ", ".join(f"{r.parameter} {r.importance:.3f}" for r in sub.itertuples()))
+            print(
+                f"importance {name} (mean over {n_studies} studies): "
+                + ", ".join(f"{p} {v:.3f}" for p, v in sub.sort_values(ascending=False).items())
+            )
     ratio = read_table(paths["ratio"])[0]
     if len(ratio):
         print(
-            "importance(gain) / importance(arm_stiffness): "
-            + ", ".join(f"{r.evaluator} {r.ratio:.3g}" for r in ratio.itertuples())
+            "importance(gain) / importance(arm_stiffness) per study: "
+            + "; ".join(
+                f"{name} " + ", ".join(f"{r:.3g}" for r in ratio[ratio.evaluator == name].ratio)
+                for name in sens.EVALUATORS
+                if (ratio.evaluator == name).any()
+            )
         )
     ranges = sens.dependence_ranges(read_table(paths["partial_dependence"])[0])
     for method in ("uniform_average", "sweep_at_defaults", "trial_bins"):

@@ -78,7 +78,8 @@ phase_plane:            # Fig. 4: map trajectories in (A_k, v_b(k)) converging t
     - {amplitude: 0.08, phase: 0.30, ball_velocity: 3.3}
 
 sensitivity:            # Optuna study (paper IV.A.2): which parameters move the largest eigenvalue
-  trials: 300           # [-] sequential TPE trials of the default study
+  trials: 300           # [-] sequential TPE trials of each study
+  studies: 5            # [-] independent studies, each with its own derived seeds (C4 is decided over them)
   startup_trials: 30    # [-] random trials before TPE takes over
   direction: minimize   # minimise the spectral radius at the fixed point
   search_space:         # uniform unless log: true; units as in the sections above
@@ -252,6 +253,7 @@ claims:                 # thresholds that turn each claim's metric into a verdic
   c4_evaluator: fanova                # Optuna's default importance evaluator (the paper names none); PED-ANOVA is the robustness check
   c4_min_ratio: 10.0                  # [-] "far more": importance(lambda) / importance(stiffness)
   c4_partial_ratio: 2.0               # [-] partly reproduced above this ratio
+  c4_min_studies: 5                   # [count] fewest independent sensitivity studies (sensitivity.studies) C4 may decide on
   c5_band: [-0.15, -0.05]             # [-] (rho_high - rho_low) / rho_low, the paper's 5-15 % smaller
   c5_min_share: 0.5                   # [-] share of grid points inside the band
   c5_partial_median: 0.0              # [-] partly: median below this (high stiffness helps, less than the paper says)

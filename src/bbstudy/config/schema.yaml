@@ -187,9 +187,10 @@ properties:
   sensitivity:
     type: object
     additionalProperties: false
-    required: [trials, startup_trials, direction, search_space]
+    required: [trials, studies, startup_trials, direction, search_space]
     properties:
-      trials: {type: integer, minimum: 1, maximum: 1000000, description: "Optuna trials [-]"}
+      trials: {type: integer, minimum: 1, maximum: 1000000, description: "Optuna trials of each study [-]"}
+      studies: {type: integer, minimum: 1, maximum: 1000, description: "independent Optuna studies, each with its own derived sampler and fANOVA seeds; claim C4 is decided over them [-]"}
       startup_trials: {type: integer, minimum: 0, maximum: 1000000, description: "random trials before TPE [-]"}
       direction: {enum: [minimize], description: "optimisation direction of the spectral radius"}
       search_space:
@@ -378,9 +379,9 @@ properties:
     additionalProperties: false
     required: [min_grid_points, region_definition, c1_fixed_tolerance, c1_separation_apex_tolerance,
                c2_min_amplitude_drop, c2_min_share, c2_partial_share, c3_zero_tolerance, c3_min_complex_share,
-               c3_partial_complex_share, c4_evaluator, c4_min_ratio, c4_partial_ratio, c5_band, c5_min_share,
-               c5_partial_median, c6_mass_limit, c6_min_share, c6_max_heavy_share, c7_min_limit_cases, c7_min_band,
-               c8_simplified_gain, c8_matsuoka_gain, c8_partial_gain, c9_min_difference, what_if]
+               c3_partial_complex_share, c4_evaluator, c4_min_ratio, c4_partial_ratio, c4_min_studies, c5_band,
+               c5_min_share, c5_partial_median, c6_mass_limit, c6_min_share, c6_max_heavy_share, c7_min_limit_cases,
+               c7_min_band, c8_simplified_gain, c8_matsuoka_gain, c8_partial_gain, c9_min_difference, what_if]
     properties:
       min_grid_points: {type: integer, minimum: 1, maximum: 1000000, description: "fewest grid points or ball masses a grid metric decides on [count]"}
       region_definition: {enum: [paper, robust], description: "highest height of a stability region: paper (one start succeeds) or robust (contiguous band from the lowest height)"}
@@ -395,6 +396,7 @@ properties:
       c4_evaluator: {enum: [fanova, ped_anova], description: "importance evaluator that decides C4 (Optuna's default: fanova)"}
       c4_min_ratio: {$ref: "#/$defs/positive", description: "importance(lambda) / importance(arm stiffness), reproduced [1]"}
       c4_partial_ratio: {$ref: "#/$defs/positive", description: "the same ratio, partly [1]"}
+      c4_min_studies: {type: integer, minimum: 1, maximum: 1000, description: "fewest independent sensitivity studies C4 decides on [count]"}
       c5_band: {type: array, minItems: 2, maxItems: 2, items: {type: number}, description: "band of (rho_high - rho_low)/rho_low [1]"}
       c5_min_share: {type: number, minimum: 0, maximum: 1, description: "share of grid points inside c5_band [1]"}
       c5_partial_median: {type: number, description: "partly: median of (rho_high - rho_low)/rho_low below this [1]"}

@@ -219,6 +219,7 @@ NON_PHYSICAL: dict[str, str] = {
     "replicate": "index of the Monte Carlo replicate of the random starts (0 keeps the one-replicate seed)",
     "index": "index of the multiplier",
     "number": "Optuna trial number",
+    "study": "index of the independent Optuna sensitivity study (0 keeps the one-study seeds)",
     "worker": "worker that ran the trial",
     "rank": "rank of the importance (1 = most important)",
     "rank_gain": "rank of lambda's importance",

@@ -1,4 +1,4 @@
-"""The Optuna sensitivity study (paper IV.A.2): which parameters move the largest eigenvalue."""
+"""The Optuna sensitivity studies (paper IV.A.2): which parameters move the largest eigenvalue."""
 
 from __future__ import annotations
 
@@ -25,7 +25,8 @@ _log = logging.getLogger("bbstudy.studies.sensitivity")
 
 
 def sensitivity_study(stage: Mapping, config: Mapping, pointer: PathLike, journal: PathLike, trials: PathLike) -> None:
-    """The Optuna study (one worker, seeded TPE: reproducible), its journal and trials.
+    """The ``sensitivity.studies`` Optuna studies (one worker, seeded TPE: reproducible),
+    their journal (one file, a study per name) and trials (column ``study``).
 
     ``trials`` holds the values, the same bytes on every rerun; the start and end time
     of each trial, which no rerun reproduces, stay in the journal only (the CLI also
@@ -41,25 +42,31 @@ def sensitivity_study(stage: Mapping, config: Mapping, pointer: PathLike, journa
     n_trials = int(cfg["sensitivity"]["trials"])
     spec = sens.StorageSpec("journal", str(journal))
     with progress("sensitivity", "trial") as update:
-        report = sens.run_study(
+        run = sens.run_studies(
             cfg, spec, n_trials, cache_dir=symbolic_cache_dir(pointer), progress=update, sole_process=True
         )
-    if report.failed_running:
-        _log.info("trials %s were left running by a killed run: failed, and queued again", report.failed_running)
-    if not report.finished:
-        raise RuntimeError(
-            f"sensitivity study {report.study_name}: {report.total} of {n_trials} trials, {report.running} running"
-        )
+    for report in run.studies:
+        if report.failed_running:
+            _log.info(
+                "study %d: trials %s were left running by a killed run: failed, and queued again",
+                report.study,
+                report.failed_running,
+            )
+        if not report.finished:
+            raise RuntimeError(
+                f"sensitivity study {report.study_name}: {report.total} of {n_trials} trials, {report.running} running"
+            )
     _log.info(
-        "%d trials in %.2f s = %.1f trials/s; objective %.2f ms/trial; %d complete, %d failed",
-        report.evaluated,
-        report.seconds,
-        report.trials_per_second,
-        report.objective_ms,
-        report.complete,
-        report.failed,
+        "%d studies, %d trials in %.2f s = %.1f trials/s; objective %.2f ms/trial; %d complete, %d failed",
+        len(run.studies),
+        run.evaluated,
+        run.seconds,
+        run.trials_per_second,
+        run.objective_ms,
+        sum(r.complete for r in run.studies),
+        sum(r.failed for r in run.studies),
     )
-    table, _ = sens.trials_tables(sens.load_trials(cfg, spec, n_trials))
+    table, _ = sens.trials_tables(sens.load_studies(cfg, spec, n_trials))
     extra = sens.provenance_extra(cfg, "sensitivity_study", spec, n_trials=n_trials, workers=1)
     write_table(table, trials, cfg, seed=sens.sampler_seed(cfg), extra=extra)
 
@@ -67,7 +74,8 @@ def sensitivity_study(stage: Mapping, config: Mapping, pointer: PathLike, journa
 def sensitivity_importances(
     stage: Mapping, config: Mapping, trials: PathLike, importances: PathLike, ratio: PathLike
 ) -> None:
-    """fANOVA and PED-ANOVA importances from the cached trials, and the lambda/stiffness ratio."""
+    """fANOVA and PED-ANOVA importances from the cached trials, and the lambda/stiffness
+    ratio, per study (each study's fANOVA its own seed)."""
     cfg = resolved(config, stage)
     imp = sens.importance_table(read_table(trials)[0], cfg)
     extra = sens.provenance_extra(cfg, "sensitivity_importances", evaluators=sens.evaluator_settings(cfg))
@@ -106,27 +114,29 @@ def sensitivity(
     fail_running: bool = False,
     command: str | None = None,
 ) -> tuple[Any, dict[str, Path] | None]:
-    """A study of ``trials`` trials on ``storage`` by ``workers`` processes, and, once it
-    has them all, every table of :data:`bbstudy.studies.sensitivity.TABLE_FILES` in
-    ``out_dir`` (``bbstudy sensitivity``; the storage is checked and connected by then).
+    """The config's ``sensitivity.studies`` studies of ``trials`` trials each on
+    ``storage`` by ``workers`` processes (each runs every study's trials, one study after
+    the other), and, once they have them all, every table of
+    :data:`bbstudy.studies.sensitivity.TABLE_FILES` in ``out_dir`` (``bbstudy
+    sensitivity``; the storage is checked and connected by then).
 
     ``fail_running``: first fail (and queue again) every trial left ``RUNNING``, whoever
     holds the journal; without it, only the trials of killed workers
-    (:func:`bbstudy.studies.sensitivity.run_study`). The tables hold the first ``trials``
-    trials by number (:class:`bbstudy.studies.sensitivity.Budget`).
+    (:func:`bbstudy.studies.sensitivity.run_studies`). The tables hold the first
+    ``trials`` trials of each study by number (:class:`bbstudy.studies.sensitivity.Budget`).
 
     Returns
     -------
-    report : StudyReport
-        Of :func:`bbstudy.studies.sensitivity.run_study`.
+    report : StudiesReport
+        Of :func:`bbstudy.studies.sensitivity.run_studies`.
     paths : dict or None
         Table name to path; None while trials (of other workers, or of lost ones) are
-        still running.
+        still running in any study.
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     with progress("sensitivity", "trial") as update:
-        report = sens.run_study(
+        report = sens.run_studies(
             config,
             storage,
             trials,
@@ -142,7 +152,7 @@ def sensitivity(
     extra = {**({} if command is None else {"command": command}), "n_trials": trials, "workers": workers}
     paths = sens.export_tables(
         config,
-        sens.load_trials(config, storage, trials),
+        sens.load_studies(config, storage, trials),
         out_dir,
         symbolic_map(cache=cache),
         spec=storage,

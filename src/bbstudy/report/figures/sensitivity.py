@@ -1,9 +1,11 @@
 """Figures of the sensitivity study (paper IV.A.2), drawn from its cached tables only.
 
-``draw_importances`` (bar chart, both evaluators), ``draw_slices`` (spectral radius
-against each searched parameter), ``draw_contour`` (lambda against stiffness: the trials
-and a grid at the config defaults) and ``draw_partial_dependence`` (the spectral radius
-along lambda and along the stiffness).
+``draw_importances`` (bar chart, both evaluators: the mean over the studies, whiskers
+from the smallest to the largest study's), ``draw_slices`` (spectral radius against each
+searched parameter, study 0's trials), ``draw_contour`` (lambda against stiffness: study
+0's trials and a grid at the config defaults) and ``draw_partial_dependence`` (the
+spectral radius along lambda and along the stiffness; its trial bins average every
+study's trials). A table without a ``study`` column is one study.
 """
 
 from __future__ import annotations
@@ -32,8 +34,22 @@ def _fmt_ratio(r):
     return "inf" if np.isinf(r) else f"{r:.3g}"
 
 
+def _with_study(table):
+    """``table`` with a ``study`` column (0 where it has none)."""
+    return table if "study" in table.columns else table.assign(study=0)
+
+
+def _first_study(trials):
+    """Study 0's trials, and the words the title adds when there are several studies."""
+    trials = _with_study(trials)
+    n = trials.study.nunique()
+    return trials[trials.study == 0], (f", study 0 of {n}" if n > 1 else "")
+
+
 def draw_importances(importances, ratio):
-    """Normalised importances per parameter, fANOVA and PED-ANOVA side by side.
+    """Normalised importances per parameter, fANOVA and PED-ANOVA side by side: with
+    several studies the mean over them, whiskers from the smallest to the largest
+    study's importance, and the ratio's mean and range.
 
     Parameters
     ----------
@@ -43,37 +59,61 @@ def draw_importances(importances, ratio):
         :func:`bbstudy.studies.sensitivity.importance_ratio_table`.
     """
     fig, ax = new_figure(figsize=(6.4, 4.4))
-    if importances.empty:
+    importances, ratio = _with_study(importances), _with_study(ratio)
+    if importances.empty or importances.importance.isna().all():
         ax.text(
             0.5, 0.5, "no importances: fewer than 2 completed trials", ha="center", va="center", transform=ax.transAxes
         )
         ax.set_axis_off()
         return fig
-    first = importances[importances.evaluator == EVALUATORS[0]].set_index("parameter").importance
+    n_studies = importances.study.nunique()
+    stats = importances.groupby(["evaluator", "parameter"]).importance.agg(["mean", "min", "max"])
+    first = stats.loc[EVALUATORS[0], "mean"] if EVALUATORS[0] in stats.index else {}
     order = sorted(PARAMETERS, key=lambda p: -float(first.get(p, 0.0)))
     y = np.arange(len(order))
     h = 0.8 / len(EVALUATORS)
     for i, name in enumerate(EVALUATORS):
-        sub = importances[importances.evaluator == name].set_index("parameter")
-        if sub.empty:
+        if name not in stats.index:
             continue
-        vals = [float(sub.importance.get(p, np.nan)) for p in order]
+        sub = stats.loc[name].reindex(order)
+        vals = sub["mean"].to_numpy(float)
+        spread = None
+        if n_studies > 1:  # whiskers: the smallest and the largest study's importance
+            spread = np.vstack([vals - sub["min"].to_numpy(float), sub["max"].to_numpy(float) - vals])
         ax.barh(
             y + (i - (len(EVALUATORS) - 1) / 2) * h,
             vals,
             height=h,
+            xerr=spread,
+            error_kw={"ecolor": "0.25", "elinewidth": 0.8, "capsize": 2},
             color=EVALUATOR_COLOURS[name],
             label=EVALUATOR_LABELS[name],
         )
     ax.set_yticks(y, [LABELS[p] for p in order])
     ax.invert_yaxis()
     ax.set_xlabel("importance for the spectral radius (normalised per evaluator) [-]")
-    n = int(importances.n_complete.iloc[0])
-    ax.set_title(f"Which parameters move the largest eigenvalue ({n} completed trials)")
-    if len(ratio):
-        text = "importance($\\lambda$) / importance($k_r$):\n" + "\n".join(
-            f"{EVALUATOR_LABELS[r.evaluator]}: {_fmt_ratio(r.ratio)}" for r in ratio.itertuples()
+    lo, hi = int(importances.n_complete.min()), int(importances.n_complete.max())
+    if n_studies > 1:
+        trials = f"{lo}" if lo == hi else f"{lo} to {hi}"
+        ax.set_title(
+            f"Which parameters move the largest eigenvalue\n({n_studies} studies of {trials} completed trials)"
         )
+    else:
+        ax.set_title(f"Which parameters move the largest eigenvalue ({hi} completed trials)")
+    if len(ratio):
+        lines = []
+        for name in EVALUATORS:
+            r = ratio[ratio.evaluator == name].ratio.to_numpy(float)
+            if not r.size:
+                continue
+            text = f"{EVALUATOR_LABELS[name]}: {_fmt_ratio(float(np.mean(r)))}"
+            if r.size > 1:
+                text += f" ({_fmt_ratio(float(np.min(r)))} to {_fmt_ratio(float(np.max(r)))})"
+            lines.append(text)
+        head = "importance($\\lambda$) / importance($k_r$)" + (
+            f",\nmean (range) over {n_studies} studies:" if n_studies > 1 else ":"
+        )
+        text = head + "\n" + "\n".join(lines)
         ax.text(
             1.02,
             0.0,
@@ -89,7 +129,8 @@ def draw_importances(importances, ratio):
 
 
 def draw_slices(trials, cfg):
-    """Spectral radius against each searched parameter, one panel each (Optuna's slice plot).
+    """Spectral radius against each searched parameter, one panel each (Optuna's slice
+    plot), of study 0's trials.
 
     Parameters
     ----------
@@ -98,6 +139,7 @@ def draw_slices(trials, cfg):
     cfg : dict
         The config of the study (the table's provenance), for the search ranges.
     """
+    trials, of_study = _first_study(trials)
     space = search_space(cfg)
     fig, axes = new_figure(2, 4, figsize=(12.0, 6.0), sharey=True, layout="constrained")
     done = trials[trials.state == "COMPLETE"]
@@ -126,18 +168,20 @@ def draw_slices(trials, cfg):
         fig.legend(*axes.flat[0].get_legend_handles_labels(), loc="outside right upper", fontsize=7)
     fig.suptitle(
         f"Spectral radius at the fixed point against each parameter ({len(done)} completed, "
-        f"{len(failed)} failed trials)"
+        f"{len(failed)} failed trials{of_study})"
     )
     return fig
 
 
 def draw_contour(trials, grid, cfg):
-    """lambda against stiffness: the completed trials (left), a grid at the defaults (right).
+    """lambda against stiffness: study 0's completed trials (left), a grid at the defaults
+    (right).
 
     The trials vary every other parameter too, so the left panel is a projection
     (as Optuna's contour plot); the right one holds the others at the config values.
     The bold line is the stability boundary, spectral radius 1.
     """
+    trials, of_study = _first_study(trials)
     space = search_space(cfg)
     fig, (ax_t, ax_g) = new_figure(1, 2, figsize=(11.0, 4.8), sharey=True, layout="constrained")
     done = trials[trials.state == "COMPLETE"]
@@ -156,7 +200,7 @@ def draw_contour(trials, grid, cfg):
         except (ValueError, RuntimeError):  # degenerate triangulation (few or collinear trials)
             cs = None
     ax_t.plot(done.arm_stiffness, done.gain, ".", color="k", ms=2, alpha=0.5)
-    ax_t.set_title(f"{len(done)} completed trials (other parameters vary)", fontsize=9)
+    ax_t.set_title(f"{len(done)} completed trials{of_study} (other parameters vary)", fontsize=9)
     g = np.unique(grid.gain.to_numpy(float))
     k = np.unique(grid.arm_stiffness.to_numpy(float))
     Z = grid.sort_values(["gain", "arm_stiffness"]).spectral_radius.to_numpy(float).reshape(len(g), len(k))
@@ -180,7 +224,8 @@ def draw_contour(trials, grid, cfg):
 
 
 def draw_partial_dependence(pd_table, cfg):
-    """Spectral radius along lambda and along the stiffness, three estimates each.
+    """Spectral radius along lambda and along the stiffness, three estimates each (the
+    trial bins average the trials of every study).
 
     Parameters
     ----------

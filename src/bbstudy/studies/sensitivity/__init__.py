@@ -2,12 +2,13 @@
 
 The paper says the gain ``lambda`` matters "far more" for the stability of the
 simplified model than the arm stiffness, checked with Optuna; this package repeats the
-check. Submodules: :mod:`.space` (search space, study name, sampler), :mod:`.objective`
-(spectral radius at the fixed point, eqs. 13-14), :mod:`.storage` (journal file or
-PostgreSQL with heartbeats, the study), :mod:`.journal` (the journal file checked,
-repaired, and which processes hold it), :mod:`.workers` (trial budget, workers, tables),
-:mod:`.importance` (fANOVA, PED-ANOVA), :mod:`.dependence` (partial dependence, grid),
-:mod:`.export`.
+check, in ``sensitivity.studies`` independent studies (each its own seeds), so that the
+claim is judged on the spread over studies, not on one. Submodules: :mod:`.space`
+(search space, study names, samplers), :mod:`.objective` (spectral radius at the fixed
+point, eqs. 13-14), :mod:`.storage` (journal file or PostgreSQL with heartbeats, the
+studies), :mod:`.journal` (the journal file checked, repaired, and which processes
+hold it), :mod:`.workers` (trial budget, workers, tables), :mod:`.importance` (fANOVA,
+PED-ANOVA), :mod:`.dependence` (partial dependence, grid), :mod:`.export`.
 
 Every name below is exported here and imports its submodule on first use (PEP 562
 module ``__getattr__``), so a job that needs only the search space and the labels (a
@@ -37,7 +38,14 @@ _EXPORTS: dict[str, str] = {
             "uniform_samples",
         ),
         "export": ("TABLE_FILES", "export_tables", "provenance_extra"),
-        "importance": ("evaluator_settings", "fanova_seed", "importance_ratio_table", "importance_table"),
+        "importance": (
+            "IMPORTANCE_COLUMNS",
+            "RATIO_COLUMNS",
+            "evaluator_settings",
+            "fanova_seed",
+            "importance_ratio_table",
+            "importance_table",
+        ),
         "journal": ("JournalDamaged", "JournalInUse", "JournalUse", "check_journal", "move_damaged_tail"),
         "objective": ("FAILURE_ATTR", "TrialFailed", "evaluate_batch", "evaluate_parameters", "make_objective"),
         "space": (
@@ -49,9 +57,11 @@ _EXPORTS: dict[str, str] = {
             "PD_PARAMETERS",
             "default_values",
             "make_sampler",
+            "n_studies",
             "physical_parameters",
             "sampler_seed",
             "search_space",
+            "study_labels",
             "study_name",
             "study_slice",
         ),
@@ -70,8 +80,11 @@ _EXPORTS: dict[str, str] = {
             "LOST_REASON",
             "WORKER_ATTR",
             "Budget",
+            "StudiesReport",
             "budget",
+            "load_studies",
             "load_trials",
+            "run_studies",
             "run_study",
             "run_worker",
             "study_from_trials",

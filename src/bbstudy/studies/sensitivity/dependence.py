@@ -78,8 +78,8 @@ def partial_dependence_table(
         ``derived_seed(cfg, "sensitivity", "partial_dependence")``, common draws for every
         point).
     ``trial_bins``
-        Means over the completed trials in ``bins`` equal bins of the parameter (biased
-        towards where the sampler looked).
+        Means over the completed trials (of every study in ``trials``) in ``bins`` equal
+        bins of the parameter (biased towards where the samplers looked).
 
     Returns
     -------

@@ -1,4 +1,4 @@
-"""Export of a finished sensitivity study: every table, with its provenance."""
+"""Export of finished sensitivity studies: every table, with its provenance."""
 
 from __future__ import annotations
 
@@ -22,7 +22,13 @@ from bbstudy.studies.sensitivity.importance import (
     importance_ratio_table,
     importance_table,
 )
-from bbstudy.studies.sensitivity.space import OBJECTIVE_VERSION, sampler_seed, sampler_settings, study_name
+from bbstudy.studies.sensitivity.space import (
+    OBJECTIVE_VERSION,
+    n_studies,
+    sampler_seed,
+    sampler_settings,
+    study_name,
+)
 from bbstudy.studies.sensitivity.storage import StorageSpec
 from bbstudy.studies.sensitivity.workers import trials_tables
 
@@ -35,11 +41,16 @@ TABLE_FILES = {
 
 
 def provenance_extra(cfg: Mapping, stage: str, spec: StorageSpec | None = None, **more) -> dict:
-    """Provenance entries of a sensitivity table (the storage masked)."""
+    """Provenance entries of a sensitivity table (the storage masked): study 0's name and
+    sampler, and every study's name and sampler seed (worker 0's), in study order."""
+    studies = range(n_studies(cfg))
     extra = {
         "stage": stage,
         "study_name": study_name(cfg),
         "sampler": sampler_settings(cfg),
+        "studies": len(studies),
+        "study_names": [study_name(cfg, s) for s in studies],
+        "sampler_seeds": [sampler_seed(cfg, 0, s) for s in studies],
         "objective_version": OBJECTIVE_VERSION,
     }
     if spec is not None:
@@ -60,7 +71,12 @@ def export_tables(
     samples: int = PD_SAMPLES,
     grid_points: int = GRID_POINTS,
 ) -> dict[str, Path]:
-    """Write every table of :data:`TABLE_FILES` for a finished study into ``out_dir``."""
+    """Write every table of :data:`TABLE_FILES` for finished studies into ``out_dir``.
+
+    ``trials_list``: the trials of every study (:func:`~bbstudy.studies.sensitivity.
+    workers.load_studies`), or of study 0 alone (a list). The partial dependence's trial
+    bins average over the trials of every study.
+    """
     out_dir = Path(out_dir)
     paths = {k: out_dir / v for k, v in TABLE_FILES.items()}
     trials, timing = trials_tables(trials_list)

@@ -62,6 +62,9 @@ OBJECTIVE_VERSION = 1
 #: the study name's first word (``bbstudy-sensitivity <run> <hash>``)
 STUDY_PREFIX = "bbstudy-sensitivity"
 
+#: sensitivity settings that do not change any trial (left out of :func:`study_slice`)
+_NOT_IN_SLICE = ("trials", "studies")
+
 
 def search_space(cfg: Mapping) -> dict:
     """The Optuna distributions of ``sensitivity.search_space``.
@@ -97,52 +100,73 @@ def study_slice(cfg: Mapping) -> dict:
     """The config values the trials depend on (hashed into the study name).
 
     The physics sections without the searched parameters (their values come from the
-    sampler), the root seed, and the sensitivity settings without ``trials`` (the
-    budget does not change trial ``k``; a larger budget extends the same study).
+    sampler), the root seed, and the sensitivity settings without ``trials`` and
+    ``studies`` (the budget does not change trial ``k``, nor the number of studies study
+    ``s``; a larger budget extends the same studies, more studies add to them).
     """
     out: dict[str, Any] = {"objective_version": OBJECTIVE_VERSION, "seed": cfg["seed"], "gravity": cfg["gravity"]}
     for section in ("ball", "racket", "arm", "impact", "control"):
         out[section] = copy.deepcopy(dict(cfg[section]))
     for section, key in CONFIG_KEYS.values():
         out[section].pop(key, None)
-    out["sensitivity"] = {k: copy.deepcopy(v) for k, v in cfg["sensitivity"].items() if k != "trials"}
+    out["sensitivity"] = {k: copy.deepcopy(v) for k, v in cfg["sensitivity"].items() if k not in _NOT_IN_SLICE}
     return out
 
 
-def study_name(cfg: Mapping) -> str:
-    """``bbstudy-sensitivity <run> <first 16 hex digits of the hash of study_slice(cfg)>``.
+def n_studies(cfg: Mapping) -> int:
+    """``sensitivity.studies``: how many independent studies the stage runs (1 when the
+    key is absent, as in a table written before it existed)."""
+    return int(cfg["sensitivity"].get("studies", 1))
+
+
+def study_name(cfg: Mapping, study: int = 0) -> str:
+    """``bbstudy-sensitivity <run> <first 16 hex digits of the hash of study_slice(cfg)>``,
+    and `` study <s>`` after it for study ``s > 0``.
 
     The run says whose study it is (in optuna-dashboard, on a shared database); the
-    hash keeps two config slices apart, whatever their runs are called.
+    hash keeps two config slices apart, whatever their runs are called. Study 0 keeps
+    the name of the one study the stage ran before there were several.
     """
-    return f"{STUDY_PREFIX} {cfg['run']} {config_hash(study_slice(cfg))[:16]}"
+    base = f"{STUDY_PREFIX} {cfg['run']} {config_hash(study_slice(cfg))[:16]}"
+    return base if int(study) == 0 else f"{base} study {int(study)}"
 
 
-def sampler_seed(cfg: Mapping, worker_index: int = 0) -> int:
-    """Seed of a worker's TPE sampler: ``derived_seed(cfg, "sensitivity")`` for worker 0.
+def study_labels(study: int = 0) -> tuple:
+    """The :func:`~bbstudy.config.derived_seed` labels of a study's seeds after
+    ``"sensitivity"``: none for study 0 (the seeds of the one study there was before),
+    ``("study", s)`` for study ``s > 0``."""
+    return () if int(study) == 0 else ("study", int(study))
 
-    Worker ``i > 0`` gets ``derived_seed(cfg, "sensitivity", "worker", i)``, so parallel
-    workers do not draw the same random start-up trials.
+
+def sampler_seed(cfg: Mapping, worker_index: int = 0, study: int = 0) -> int:
+    """Seed of a worker's TPE sampler in study ``study``.
+
+    Study 0: ``derived_seed(cfg, "sensitivity")`` for worker 0 and
+    ``derived_seed(cfg, "sensitivity", "worker", i)`` for worker ``i > 0``, so parallel
+    workers do not draw the same random start-up trials. Study ``s > 0``: the same with
+    ``"study", s`` after ``"sensitivity"`` (:func:`study_labels`), so every study draws
+    its own trials.
     """
+    labels = ("sensitivity", *study_labels(study))
     if worker_index == 0:
-        return derived_seed(cfg, "sensitivity")
-    return derived_seed(cfg, "sensitivity", "worker", int(worker_index))
+        return derived_seed(cfg, *labels)
+    return derived_seed(cfg, *labels, "worker", int(worker_index))
 
 
-def sampler_settings(cfg: Mapping, worker_index: int = 0) -> dict:
+def sampler_settings(cfg: Mapping, worker_index: int = 0, study: int = 0) -> dict:
     """The TPE sampler's settings, all explicit (recorded in the provenance)."""
     return {
         "name": "TPESampler",
-        "seed": sampler_seed(cfg, worker_index),
+        "seed": sampler_seed(cfg, worker_index, study),
         "n_startup_trials": int(cfg["sensitivity"]["startup_trials"]),
         "multivariate": True,
         "constant_liar": True,
     }
 
 
-def make_sampler(cfg: Mapping, worker_index: int = 0):
-    """The seeded TPE sampler of a worker (:func:`sampler_settings`)."""
-    s = sampler_settings(cfg, worker_index)
+def make_sampler(cfg: Mapping, worker_index: int = 0, study: int = 0):
+    """The seeded TPE sampler of a worker in a study (:func:`sampler_settings`)."""
+    s = sampler_settings(cfg, worker_index, study)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
         return optuna.samplers.TPESampler(

@@ -222,19 +222,22 @@ def optuna_quiet(level: int = optuna.logging.WARNING) -> Iterator[None]:
         optuna.logging.set_verbosity(before)
 
 
-def open_study(cfg: Mapping, storage, worker_index: int = 0):
-    """Create or load the config's study in a storage, with a worker's sampler.
+def open_study(cfg: Mapping, storage, worker_index: int = 0, study: int = 0):
+    """Create or load the config's study number ``study`` in a storage, with a worker's
+    sampler (every study of a config lives in the same storage, under its own name:
+    :func:`~bbstudy.studies.sensitivity.space.study_name`).
 
     A new study gets its metric name (:data:`METRIC_NAME`, which optuna-dashboard and
     ``trials_dataframe`` show instead of "Objective 0") and user attributes saying what
     it computes; a study of the same name created for another config slice is refused.
     """
-    name = study_name(cfg)
+    index = int(study)
+    name = study_name(cfg, index)
     with optuna_quiet():
         study = optuna.create_study(
             study_name=name,
             storage=storage,
-            sampler=make_sampler(cfg, worker_index),
+            sampler=make_sampler(cfg, worker_index, index),
             direction=cfg["sensitivity"]["direction"],
             load_if_exists=True,
         )
@@ -252,6 +255,7 @@ def open_study(cfg: Mapping, storage, worker_index: int = 0):
             "below 1 the bouncing is stable",
         )
         study.set_user_attr("bbstudy_run", str(cfg["run"]))
+        study.set_user_attr("bbstudy_study_index", index)
     elif recorded != current:
         raise RuntimeError(f"study {name} was created for another config slice")
     with _experimental_ok("metric_names", "set_metric_names"):

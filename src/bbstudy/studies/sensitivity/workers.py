@@ -1,5 +1,12 @@
-"""Workers of the sensitivity study (one process or several, on one storage), the trial
+"""Workers of the sensitivity studies (one process or several, on one storage), the trial
 budget they share, and the trials as tables.
+
+A run holds ``sensitivity.studies`` independent studies, each under its own name in the
+same storage (one journal file, or one database) with its own seeds
+(:func:`~bbstudy.studies.sensitivity.space.sampler_seed`). Every worker runs every
+study's trials, one study after the other in index order (:func:`run_studies`): the
+workers of one run share each study's budget as they share the one study of a run with
+``studies: 1``, and a worker on another machine (PostgreSQL) does the same.
 """
 
 from __future__ import annotations
@@ -22,7 +29,7 @@ from bbstudy.io.paths import SYMBOLIC_DIR
 from bbstudy.io.provenance import mask_url_password, register_url_secrets
 from bbstudy.studies.sensitivity.journal import JournalUse, break_stale_optuna_lock
 from bbstudy.studies.sensitivity.objective import FAILURE_ATTR, TrialFailed, evaluate_parameters, make_objective
-from bbstudy.studies.sensitivity.space import PARAMETERS, default_values, search_space
+from bbstudy.studies.sensitivity.space import PARAMETERS, default_values, n_studies, search_space
 from bbstudy.studies.sensitivity.storage import (
     StorageSpec,
     fail_running,
@@ -99,6 +106,7 @@ class WorkerReport:
     """What one worker did."""
 
     worker_index: int
+    study: int = 0  #: the study it ran trials of
     evaluated: int = 0
     complete: int = 0
     failed: int = 0
@@ -112,11 +120,13 @@ def run_worker(
     n_trials: int,
     *,
     worker_index: int = 0,
+    study: int = 0,
     cache_dir=None,
     progress: Callable[[int, int], None] | None = None,
     use: JournalUse | None = None,
 ) -> WorkerReport:
-    """Run trials (``study.optimize``) until the study's :class:`Budget` of ``n_trials`` is full.
+    """Run trials (``study.optimize``) of study ``study`` until its :class:`Budget` of
+    ``n_trials`` is full.
 
     After each trial the worker counts the study's trials (all workers') and stops once
     ``n_trials`` count and no retry is queued among them, as Optuna's
@@ -134,6 +144,9 @@ def run_worker(
     worker_index : int
         Seeds the sampler (:func:`sampler_seed`); recorded as the ``worker`` user
         attribute of each trial.
+    study : int
+        Which of the config's studies (its name and, with ``worker_index``, its
+        sampler's seed).
     cache_dir : path-like
         Symbolic Jacobian cache (:func:`bbstudy.analysis.symbolic.generate`).
     progress : callable, optional
@@ -145,7 +158,7 @@ def run_worker(
         of a killed worker.
     """
     sym = generate(cache_dir if cache_dir is not None else SYMBOLIC_DIR)
-    report = WorkerReport(worker_index=int(worker_index))
+    report = WorkerReport(worker_index=int(worker_index), study=int(study))
     t0 = time.perf_counter()
     # ERROR: Optuna's two warnings per trial failed by TrialFailed are off too (the reason
     # is the trial's failure_reason, the count is in the report)
@@ -153,15 +166,15 @@ def run_worker(
         with contextlib.ExitStack() as held:
             if use is None and spec.kind == "journal":
                 use = held.enter_context(JournalUse(spec.location))
-            return _run_trials(cfg, spec, n_trials, worker_index, sym, report, progress)
+            return _run_trials(cfg, spec, n_trials, worker_index, int(study), sym, report, progress)
     finally:
         report.seconds = time.perf_counter() - t0
 
 
-def _run_trials(cfg, spec, n_trials, worker_index, sym, report, progress) -> WorkerReport:
+def _run_trials(cfg, spec, n_trials, worker_index, index, sym, report, progress) -> WorkerReport:
     """The body of :func:`run_worker`."""
     with open_storage(spec) as storage, optuna_quiet(optuna.logging.ERROR):
-        study = open_study(cfg, storage, worker_index)
+        study = open_study(cfg, storage, worker_index, index)
         objective = make_objective(cfg, sym)
         with contextlib.suppress(TrialFailed):  # warm-up (imports, caches): not in the timing
             evaluate_parameters(cfg, default_values(cfg), sym)
@@ -197,18 +210,25 @@ def _run_trials(cfg, spec, n_trials, worker_index, sym, report, progress) -> Wor
     return report
 
 
-def _worker_main(cfg, spec, n_trials, worker_index, cache_dir, queue):  # pragma: no cover - in a child
+def _worker_main(cfg, spec, n_trials, worker_index, cache_dir, queue, studies):  # pragma: no cover - in a child
+    """A worker process: every study of ``studies`` in turn, one report each."""
     register_url_secrets(spec.location)  # the URL's password is a secret in this process too
     try:
-        report = run_worker(cfg, spec, n_trials, worker_index=worker_index, cache_dir=cache_dir)
+        with contextlib.ExitStack() as held:  # one hold of the journal for all the studies
+            use = held.enter_context(JournalUse(spec.location)) if spec.kind == "journal" else None
+            for study in studies:
+                report = run_worker(
+                    cfg, spec, n_trials, worker_index=worker_index, study=study, cache_dir=cache_dir, use=use
+                )
+                queue.put(dataclasses.asdict(report))
     except Exception as exc:  # noqa: BLE001 - one masked line instead of a traceback that may quote the URL
         raise SystemExit(mask_url_password(f"sensitivity worker {worker_index}: {type(exc).__name__}: {exc}")) from None
-    queue.put(dataclasses.asdict(report))
 
 
 @dataclasses.dataclass
 class StudyReport:
-    """A run of :func:`run_study`: this run's work and the study's state afterwards.
+    """One study of a run of :func:`run_studies`: this run's work on it and its state
+    afterwards.
 
     ``total``, ``complete``, ``failed`` and ``running`` (running or queued) count the
     first ``n_trials`` trials of the :class:`Budget`; ``beyond`` the trials past it,
@@ -237,6 +257,8 @@ class StudyReport:
     shared: bool | None = None
     #: journal: whether its file system has ``flock`` (None: an RDB)
     lock_supported: bool | None = None
+    #: which of the config's studies
+    study: int = 0
 
     @property
     def finished(self) -> bool:
@@ -252,24 +274,89 @@ class StudyReport:
         return 1e3 * self.objective_seconds / self.evaluated if self.evaluated else float("nan")
 
 
-def _run_processes(cfg, spec, n_trials, workers, worker_index, cache_dir, study, progress) -> list:
+@dataclasses.dataclass
+class StudiesReport:
+    """A run of :func:`run_studies`: one :class:`StudyReport` per study (in index order)
+    and the run's totals; ``seconds`` is the run's wall time."""
+
+    studies: list
+    storage: str  # masked
+    n_trials: int  #: per study
+    workers: int
+    seconds: float
+    lock_supported: bool | None = None
+
+    @property
+    def finished(self) -> bool:
+        """Every study has all its trials and none is still running."""
+        return all(r.finished for r in self.studies)
+
+    @property
+    def evaluated(self) -> int:
+        return sum(r.evaluated for r in self.studies)
+
+    @property
+    def running(self) -> int:
+        return sum(r.running for r in self.studies)
+
+    @property
+    def objective_seconds(self) -> float:
+        return sum(r.objective_seconds for r in self.studies)
+
+    @property
+    def trials_per_second(self) -> float:
+        return self.evaluated / self.seconds if self.seconds > 0 else float("nan")
+
+    @property
+    def objective_ms(self) -> float:
+        return 1e3 * self.objective_seconds / self.evaluated if self.evaluated else float("nan")
+
+
+class _Tracker:
+    """One ``progress(done, total)`` over the studies of a run: the finished trials of
+    all of them, out of ``n_trials`` each (first called with those already done)."""
+
+    def __init__(self, progress, n_trials: int, done: Mapping[int, int]):
+        self.progress, self.n_trials, self.done = progress, int(n_trials), dict(done)
+        self.total = self.n_trials * len(self.done)
+        self.report()
+
+    def report(self) -> None:
+        if self.progress is not None:
+            self.progress(sum(self.done.values()), self.total)
+
+    def of(self, study: int) -> Callable[[int, int], None]:
+        """The callback of one study's worker (:func:`run_worker`)."""
+
+        def update(done: int, _n_trials: int) -> None:
+            self.done[study] = int(done)
+            self.report()
+
+        return update
+
+    def follow(self, opened: Mapping) -> None:
+        """Count every study's finished trials again (while worker processes run)."""
+        for index, study in opened.items():
+            self.done[index] = budget(study.get_trials(deepcopy=False), self.n_trials).done
+        self.report()
+
+
+def _run_processes(cfg, spec, n_trials, workers, worker_index, cache_dir, studies, follow) -> list:
     """``workers`` worker processes (``spawn``; the storage URL goes to each through a
-    pipe, never on a command line); this process follows the study for the progress."""
+    pipe, never on a command line), each running the trials of every study of ``studies``
+    in turn; this process follows the studies (``follow()``) for the progress."""
     ctx = multiprocessing.get_context("spawn")
     queue = ctx.Queue()
     procs = [
         ctx.Process(
             target=_worker_main,
             name=f"bbstudy-sensitivity-worker-{worker_index + i}",
-            args=(dict(cfg), spec, n_trials, worker_index + i, str(cache_dir), queue),
+            args=(dict(cfg), spec, n_trials, worker_index + i, str(cache_dir), queue, list(studies)),
         )
         for i in range(workers)
     ]
     reports = []
-
-    def follow():
-        if progress is not None:
-            progress(budget(study.get_trials(deepcopy=False), n_trials).done, n_trials)
+    expected = workers * len(studies)
 
     follow()
     try:
@@ -287,7 +374,7 @@ def _run_processes(cfg, spec, n_trials, workers, worker_index, cache_dir, study,
             if proc.is_alive():
                 proc.terminate()
         raise
-    while len(reports) < workers:
+    while len(reports) < expected:
         try:
             reports.append(WorkerReport(**queue.get(timeout=1.0)))
         except Exception:  # noqa: BLE001 - a worker that died reports nothing
@@ -304,6 +391,7 @@ def run_study(
     spec: StorageSpec,
     n_trials: int,
     *,
+    study: int = 0,
     workers: int = 1,
     worker_index: int = 0,
     cache_dir=None,
@@ -311,16 +399,53 @@ def run_study(
     fail_running_trials: bool = False,
     sole_process: bool = False,
 ) -> StudyReport:
-    """Run the study with ``workers`` local processes (1: in this process).
+    """One study of the config (``study``, default 0) by :func:`run_studies`; its
+    report, with the run's wall time as ``seconds``."""
+    run = run_studies(
+        cfg,
+        spec,
+        n_trials,
+        studies=[study],
+        workers=workers,
+        worker_index=worker_index,
+        cache_dir=cache_dir,
+        progress=progress,
+        fail_running_trials=fail_running_trials,
+        sole_process=sole_process,
+    )
+    return dataclasses.replace(run.studies[0], seconds=run.seconds)
 
-    With several workers each is a separate process seeded by its index ``worker_index +
-    i``; this process follows the study for the ``progress(done, n_trials)``.
+
+def run_studies(
+    cfg: Mapping,
+    spec: StorageSpec,
+    n_trials: int,
+    *,
+    studies=None,
+    workers: int = 1,
+    worker_index: int = 0,
+    cache_dir=None,
+    progress: Callable[[int, int], None] | None = None,
+    fail_running_trials: bool = False,
+    sole_process: bool = False,
+) -> StudiesReport:
+    """Run the config's studies (``studies``: their indices, by default all
+    ``sensitivity.studies`` of them), ``n_trials`` each, with ``workers`` local processes
+    (1: in this process).
+
+    The studies are created first, in index order, then every worker runs them one
+    after the other: all of study 0's trials, then study 1's, and so on (a worker stops a
+    study once its :class:`Budget` is full, so workers that share a storage share every
+    study's budget). With several workers each is a separate process seeded by its index
+    ``worker_index + i`` and the study (:func:`~bbstudy.studies.sensitivity.space.
+    sampler_seed`); this process follows the studies for the ``progress(done, total)``,
+    summed over them (``total`` = ``n_trials`` times the studies).
 
     Trials whose worker was killed: on an RDB, those whose heartbeat stopped are failed
     and queued again (by every worker). On the journal file, which has no heartbeat,
     every process running trials holds the file (:class:`JournalUse`): when this one
     holds it alone, before its workers start and again after they are done, every trial
-    still ``RUNNING`` is a killed worker's and is failed and queued again
+    still ``RUNNING`` in any study is a killed worker's and is failed and queued again
     (:func:`~bbstudy.studies.sensitivity.storage.fail_running`), and their retries run.
     A killed writer's append lock is broken then too, instead of after Optuna's 30 s.
 
@@ -329,20 +454,27 @@ def run_study(
     ``flock``). ``sole_process``: the caller is the journal's only process (the
     Snakemake stage), so without ``flock`` the running trials are failed too.
     """
+    indices = list(range(n_studies(cfg))) if studies is None else [int(s) for s in studies]
     cache_dir = Path(cache_dir) if cache_dir is not None else SYMBOLIC_DIR
     generate(cache_dir)  # once here; the workers load the verified artifact
     t0 = time.perf_counter()
     reports: list[WorkerReport] = []
-    lost: list[int] = []
-    shared = None
+    lost: dict[int, list[int]] = {s: [] for s in indices}
+    shared: dict[int, bool | None] = dict.fromkeys(indices)
     with contextlib.ExitStack() as held:
         use = held.enter_context(JournalUse(spec.location)) if spec.kind == "journal" else None
         if use is not None:
             use.when_alone(lambda: break_stale_optuna_lock(spec.location))
         storage = held.enter_context(open_storage(spec))
-        study = open_study(cfg, storage, worker_index)  # created once, before any worker
+        # created once, in index order, before any worker
+        opened = {s: open_study(cfg, storage, worker_index, s) for s in indices}
 
-        def recover() -> list[int]:
+        def states() -> dict[int, Budget]:
+            return {s: budget(opened[s].get_trials(deepcopy=False), n_trials) for s in indices}
+
+        tracker = _Tracker(progress, n_trials, {s: b.done for s, b in states().items()})
+
+        def recover(study) -> list[int]:
             """The running trials of killed workers, failed and queued again."""
             failed = fail_running(study, spec.max_retry) if fail_running_trials else []
             if use is None:  # an RDB: by heartbeat
@@ -353,95 +485,140 @@ def run_study(
                 failed = use.when_alone(lambda: fail_running(study, spec.max_retry)) or []
             return failed
 
-        lost += recover()
+        for s in indices:
+            lost[s] += recover(opened[s])
         for _round in range(_MAX_ROUNDS):
             if workers == 1:
-                reports.append(
-                    run_worker(
-                        cfg,
-                        spec,
-                        n_trials,
-                        worker_index=worker_index,
-                        cache_dir=cache_dir,
-                        progress=progress,
-                        use=use,
+                for s in indices:
+                    reports.append(
+                        run_worker(
+                            cfg,
+                            spec,
+                            n_trials,
+                            worker_index=worker_index,
+                            study=s,
+                            cache_dir=cache_dir,
+                            progress=tracker.of(s),
+                            use=use,
+                        )
                     )
-                )
             else:
-                reports += _run_processes(cfg, spec, n_trials, workers, worker_index, cache_dir, study, progress)
-            state = budget(study.get_trials(deepcopy=False), n_trials)
-            if state.finished or use is None or not any(t.state == TrialState.RUNNING for t in state.first):
+                reports += _run_processes(
+                    cfg, spec, n_trials, workers, worker_index, cache_dir, indices, lambda: tracker.follow(opened)
+                )
+            now = states()
+            stuck = [
+                s for s in indices if not now[s].finished and any(t.state == TrialState.RUNNING for t in now[s].first)
+            ]
+            if not stuck or use is None:
                 break
-            more = use.when_alone(lambda: fail_running(study, spec.max_retry))  # workers killed meanwhile
+            more = use.when_alone(  # workers killed meanwhile
+                lambda stuck=stuck: {s: fail_running(opened[s], spec.max_retry) for s in stuck}
+            )
             if more is None:  # other processes hold the journal: their running trials are live
-                shared = True if use.supported else None
+                for s in stuck:
+                    shared[s] = True if use.supported else None
                 break
-            if not more:  # they finished meanwhile
-                state = budget(study.get_trials(deepcopy=False), n_trials)
+            if not any(more.values()):  # they finished meanwhile
                 break
-            lost += more
-    states = [t.state for t in state.first]
-    return StudyReport(
-        study_name=study.study_name,
+            for s, numbers in more.items():
+                lost[s] += numbers
+        final = states()
+        names = {s: opened[s].study_name for s in indices}
+    per_study = []
+    for s in indices:
+        mine = [r for r in reports if r.study == s]
+        states_s = [t.state for t in final[s].first]
+        per_study.append(
+            StudyReport(
+                study_name=names[s],
+                storage=spec.describe(),
+                n_trials=n_trials,
+                workers=workers,
+                total=len(states_s),
+                complete=states_s.count(TrialState.COMPLETE),
+                failed=states_s.count(TrialState.FAIL),
+                running=states_s.count(TrialState.RUNNING) + states_s.count(TrialState.WAITING),
+                evaluated=sum(r.evaluated for r in mine),
+                # one worker: its time on the study; several: the slowest one's
+                seconds=sum(r.seconds for r in mine) if workers == 1 else max((r.seconds for r in mine), default=0.0),
+                objective_seconds=sum(r.objective_seconds for r in mine),
+                worker_reports=mine,
+                beyond=final[s].beyond,
+                retried=final[s].retried,
+                failed_running=lost[s],
+                shared=shared[s],
+                lock_supported=None if use is None else use.supported,
+                study=s,
+            )
+        )
+    return StudiesReport(
+        studies=per_study,
         storage=spec.describe(),
         n_trials=n_trials,
         workers=workers,
-        total=len(states),
-        complete=states.count(TrialState.COMPLETE),
-        failed=states.count(TrialState.FAIL),
-        running=states.count(TrialState.RUNNING) + states.count(TrialState.WAITING),
-        evaluated=sum(r.evaluated for r in reports),
         seconds=time.perf_counter() - t0,
-        objective_seconds=sum(r.objective_seconds for r in reports),
-        worker_reports=reports,
-        beyond=state.beyond,
-        retried=state.retried,
-        failed_running=lost,
-        shared=shared,
         lock_supported=None if use is None else use.supported,
     )
 
 
-def load_trials(cfg: Mapping, spec: StorageSpec, n_trials: int | None = None) -> list:
-    """The trials of the config's study that the tables hold: the first ``n_trials`` of
-    its :class:`Budget` (all counted trials when None), in number order."""
+def load_trials(cfg: Mapping, spec: StorageSpec, n_trials: int | None = None, study: int = 0) -> list:
+    """The trials of the config's study ``study`` that the tables hold: the first
+    ``n_trials`` of its :class:`Budget` (all counted trials when None), in number order."""
+    return load_studies(cfg, spec, n_trials, [study])[int(study)]
+
+
+def load_studies(cfg: Mapping, spec: StorageSpec, n_trials: int | None = None, studies=None) -> dict[int, list]:
+    """:func:`load_trials` of every study of ``studies`` (by default all
+    ``sensitivity.studies``): study index -> its trials, for :func:`trials_tables`."""
+    indices = list(range(n_studies(cfg))) if studies is None else [int(s) for s in studies]
+    out = {}
     with open_storage(spec) as storage:
-        trials = open_study(cfg, storage).get_trials(deepcopy=True)
-    counted = budget(trials, len(trials))
-    return counted.first if n_trials is None else list(counted.counted[: int(n_trials)])
+        for s in indices:
+            trials = open_study(cfg, storage, study=s).get_trials(deepcopy=True)
+            counted = budget(trials, len(trials))
+            out[s] = counted.first if n_trials is None else list(counted.counted[: int(n_trials)])
+    return out
 
 
 # --------------------------------------------------------------------------- tables
 
 
-def trials_tables(trials) -> tuple[pd.DataFrame, pd.DataFrame]:
+def trials_tables(trials, study: int = 0) -> tuple[pd.DataFrame, pd.DataFrame]:
     """The trials as two tables: deterministic values, and the timing.
 
     Parameters
     ----------
-    trials : optuna.Study or list of FrozenTrial
-        A study: all its trials (:func:`load_trials` gives those of its budget).
+    trials : optuna.Study, list of FrozenTrial, or mapping of int to list of FrozenTrial
+        A study: all its trials (:func:`load_trials` gives those of its budget); a list:
+        the trials of study ``study``; a mapping (:func:`load_studies`): the trials of
+        each study, the tables one after the other in study order.
+    study : int
+        The ``study`` column of a study's or a list's trials.
 
     Returns
     -------
     trials : DataFrame
-        ``number``, ``state``, ``spectral_radius`` (NaN for a FAIL trial), one column
+        ``study``, ``number``, ``state``, ``spectral_radius`` (NaN for a FAIL trial), one column
         per parameter, ``stable`` (radius < 1), ``failure_reason`` (None when
         complete; :data:`LOST_REASON` for a trial failed from outside its objective),
-        ``worker``; sorted by number. Same trials, same bytes.
+        ``worker``; sorted by study and number. Same trials, same bytes.
     timing : DataFrame
-        ``number``, ``worker``, ``datetime_start``, ``datetime_complete`` (ISO 8601
+        ``study``, ``number``, ``worker``, ``datetime_start``, ``datetime_complete`` (ISO 8601
         strings), ``duration_seconds``: not reproducible, kept apart.
     """
+    if isinstance(trials, Mapping):
+        parts = [trials_tables(trials[s], s) for s in sorted(trials)] or [trials_tables([])]
+        return tuple(pd.concat(tables, ignore_index=True) for tables in zip(*parts, strict=True))
     if isinstance(trials, optuna.Study):
         trials = trials.get_trials(deepcopy=False)
     # Study.trials_dataframe's columns, from a study without metric names (which would
     # rename "value" after them); add_trials numbers the trials afresh, so the numbers
     # are the trials' own (a lost trial left out leaves a gap)
     with optuna_quiet():
-        study = optuna.create_study(storage=optuna.storages.InMemoryStorage())
-        study.add_trials(trials)
-    df = study.trials_dataframe(
+        holder = optuna.create_study(storage=optuna.storages.InMemoryStorage())
+        holder.add_trials(trials)
+    df = holder.trials_dataframe(
         attrs=("number", "value", "datetime_start", "datetime_complete", "duration", "params", "user_attrs", "state"),
         multi_index=False,
     )
@@ -452,7 +629,13 @@ def trials_tables(trials) -> tuple[pd.DataFrame, pd.DataFrame]:
     def col(name, default=None):
         return df[name] if name in df.columns else pd.Series([default] * n, index=df.index, dtype=object)
 
-    out = pd.DataFrame({"number": col("number").astype("int64"), "state": col("state").astype(str)})
+    out = pd.DataFrame(
+        {
+            "study": pd.Series([int(study)] * n, index=df.index, dtype="int64"),
+            "number": col("number").astype("int64"),
+            "state": col("state").astype(str),
+        }
+    )
     out["spectral_radius"] = pd.to_numeric(col("value", np.nan), errors="coerce").astype("float64")
     for name in PARAMETERS:
         out[name] = pd.to_numeric(col(f"params_{name}", np.nan), errors="coerce").astype("float64")
@@ -474,6 +657,7 @@ def trials_tables(trials) -> tuple[pd.DataFrame, pd.DataFrame]:
     timing = (
         pd.DataFrame(
             {
+                "study": pd.Series([int(study)] * n, index=df.index, dtype="int64"),
                 "number": col("number").astype("int64"),
                 "worker": workers.astype("Int64"),
                 "datetime_start": iso(col("datetime_start")),
@@ -489,7 +673,8 @@ def trials_tables(trials) -> tuple[pd.DataFrame, pd.DataFrame]:
 
 
 def study_from_trials(trials: pd.DataFrame, cfg: Mapping):
-    """An in-memory study holding the trials of a :func:`trials_tables` table.
+    """An in-memory study holding the trials of a :func:`trials_tables` table (of one
+    study: select its rows by the ``study`` column first).
 
     So that the importances are computed from the cached table alone, exactly as from
     the original study (same parameters, values and states).
