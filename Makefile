@@ -85,7 +85,7 @@ bench: $(VENV)/.installed
 	$(BIN)/python benchmarks/bench_matsuoka.py
 
 # Re-pin after changing dependencies in pyproject.toml: the runtime lock (the package and
-# its cluster extra), then the test and dev extras under its pins (requirements/split.py
+# its cluster extra), then the test, docs and dev extras under its pins (requirements/split.py
 # keeps in dev.txt only what runtime.txt lacks). Existing pins are kept; delete a line
 # to upgrade that package.
 LOCKTOOL := /tmp/bbstudy-lock/bin/pip-compile --quiet --generate-hashes --allow-unsafe \
@@ -97,7 +97,7 @@ lock:
 	$(LOCKTOOL) --extra cluster -o requirements/runtime.txt pyproject.toml
 	cp requirements/runtime.txt /tmp/bbstudy-lock/full.txt
 	cat requirements/dev.txt >> /tmp/bbstudy-lock/full.txt
-	$(LOCKTOOL) --extra cluster --extra test --extra dev -c requirements/runtime.txt \
+	$(LOCKTOOL) --extra cluster --extra test --extra docs --extra dev -c requirements/runtime.txt \
 		-o /tmp/bbstudy-lock/full.txt pyproject.toml
 	$(PYTHON) requirements/split.py requirements/runtime.txt /tmp/bbstudy-lock/full.txt requirements/dev.txt
 

@@ -1,7 +1,7 @@
 """Write the lock files of ``make lock`` from pip-compile's output.
 
 ``runtime.txt`` is pip-compile's lock of the package and its ``cluster`` extra; the full
-lock adds the ``test`` and ``dev`` extras under the runtime pins (``-c runtime.txt``).
+lock adds the ``test``, ``docs`` and ``dev`` extras under the runtime pins (``-c runtime.txt``).
 ``dev.txt`` gets the packages of the full lock that the runtime one lacks, so that
 ``pip install --require-hashes -r runtime.txt -r dev.txt`` installs each package once.
 Both get a header in place of pip-compile's, and lose the ``-c`` lines of their "via".
@@ -49,7 +49,7 @@ def main(runtime: str, full: str, dev: str) -> None:
     )
     Path(dev).write_text(
         HEADER.format(
-            what="Development lock: the test and dev extras beyond the runtime lock", dev=" -r requirements/dev.txt"
+            what="Development lock: the test, docs and dev extras beyond the runtime lock", dev=" -r requirements/dev.txt"
         )
         + "".join(line for name, lines in full_blocks.items() if name not in runtime_blocks for line in lines)
     )
