@@ -6,7 +6,7 @@ CORES  ?= 2
 RUN    ?= default
 CONFIG ?= config.yaml
 
-.PHONY: paper calibrate test test-fast smoke lint lock bench bench-rebuild clean clean-cache
+.PHONY: paper calibrate test test-fast smoke lint docs lock bench bench-rebuild clean clean-cache
 
 # The environment: the runtime lock for `make paper`, the development lock beside it
 # for the tests; each is rebuilt when its lock or the package metadata changes. Every
@@ -55,10 +55,10 @@ calibrate: $(VENV)/.installed
 test: $(VENV)/.installed-dev
 	$(BIN)/python -m pytest -n $(CORES) --dist loadgroup
 
-# The quick suite: no Snakemake, PostgreSQL, numba kernels, console-script subprocesses
-# or slow tests (under a minute). `make test` runs them all.
+# The quick suite: no Snakemake, PostgreSQL, numba kernels, console-script subprocesses,
+# docs build or slow tests (under a minute). `make test` runs them all.
 test-fast: $(VENV)/.installed-dev
-	$(BIN)/python -m pytest -m "not dag and not postgres and not numba and not cli and not slow"
+	$(BIN)/python -m pytest -m "not dag and not postgres and not numba and not cli and not slow and not docs"
 
 # The small config of the tests (results/smoke/), in well under a minute.
 SMOKE := $(BIN)/snakemake --configfile config.yaml tests/smoke.yaml $(if $(SET),--config $(SET))
@@ -71,6 +71,13 @@ smoke: $(VENV)/.installed
 lint: $(VENV)/.installed-dev
 	$(BIN)/snakemake --lint
 	$(BIN)/snakefmt --check Snakefile workflow/rules
+
+# The documentation site (docs/conf.py) under results/docs/, warnings as errors; its
+# gallery (docs/examples/) runs at every build. tests/test_docs.py runs the same build.
+DOCS_BUILD := $(BIN)/sphinx-build -W --keep-going -q -b html -d results/docs/.doctrees docs results/docs
+
+docs: $(VENV)/.installed-dev
+	$(DOCS_BUILD)
 
 # A full rebuild in a scratch copy, cold and warm caches: docs/speed.md's stage table, then the
 # import time of every rule's job.

@@ -1,6 +1,6 @@
 # bbstudy configuration: every physical and numerical parameter, with its unit and
-# where its value comes from (paper = the study in shared/paper.md; MODEL = the model
-# contract MODEL.md; assumed = our choice, with the reason).
+# where its value comes from (paper = the reproduced study; MODEL = the model as this
+# project fixes it, docs/model.md, by section; assumed = our choice, with the reason).
 # Validated by the schema src/bbstudy/config/schema.yaml (Snakefile and package alike).
 # Both ship inside the package: this file is src/bbstudy/config/default.yaml, and
 # config.yaml and workflow/schemas/config.schema.yaml are links to the two.
@@ -164,7 +164,7 @@ matsuoka:
     velocity_spread: 0.5  # [m/s] v_b0 uniform in nominal +- spread; assumed
     count: 10             # [-] N starts per (ball mass, stiffness, target height)
   calibration:            # Optuna TPE over the free parameters (bbstudy calibrate; Snakemake rule matsuoka_calibration)
-    # How the values above were obtained (2026-12-13, this procedure, seed 20240613):
+    # How the values above were obtained (this procedure, seed 20240613):
     #  1. a wide search (arm_gain 0.3-3, tonic_input 0.2-1.5, law_gain 0.02-1, period_filter 0-1,
     #     tau_ratio 1.5-4, coupling_gain 0-1, period_law fixed|filtered; 80 trials) found nothing
     #     better than the prototype below (36 of 40 training starts);
@@ -175,7 +175,7 @@ matsuoka:
     # compiled (compiled warm-up, cpg_constants_fast for each trial's tau ratio;
     # the report's tables keep the reference constants) the search returned these values again,
     # to the last digit, with the same success rates.
-    # On the exact engine (matsuoka.engine: exact, 2026-12-25) these values succeed at the same
+    # On the exact engine (matsuoka.engine: exact) these values succeed at the same
     # rates (training 0.975, validation 0.900); the search there ends elsewhere, lower (training
     # 0.950, validation 0.825), inside the Wilson intervals of the values in force, so they are
     # kept (bbstudy.studies.calibration.calibration_decision: adopt only what is better beyond
@@ -190,11 +190,11 @@ matsuoka:
                           # default's (fixed, impedance) gives the same numbers to the bit, the values stand
     per_stiffness: false  # MODEL 9 item 6: false (one calibration, at K_low: section 8) | true (K_high runs on
                           # high_stiffness below, calibrated at K_high by this same search)
-    high_stiffness:       # the values the search finds at K_high (2026-12-24, 754092a: calibrate(cfg, level="high"),
+    high_stiffness:       # the values the search finds at K_high (calibrate(cfg, level="high"),
                           # as `make calibrate` with per_stiffness: true; sampler seed derived_seed(cfg, ..., "high");
                           # 30 s). Success over the 40 training starts 0.525 -> 0.550, over the 40 validation
                           # starts 0.550 -> 0.550: no value in the ranges below serves h_p = 0.3 or 0.4 m at K_high.
-                          # On the exact engine (2026-12-25) they succeed at the same rates, and the search there
+                          # On the exact engine they succeed at the same rates, and the search there
                           # finds others with 0.550 (0.550): not better, kept (calibration_decision)
       calibrated_for: 5493aa24c40a  # the physics and K_high they were calibrated for (calibration_fingerprint(cfg, "high"))
       arm_gain: 0.9499352975710487
