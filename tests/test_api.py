@@ -22,6 +22,12 @@ ROOT = Path(__file__).resolve().parents[1]
 VERDICTS = {"reproduced", "partly", "not_reproduced", "inconclusive", "not_testable"}
 
 
+@pytest.fixture(scope="module")
+def cache(symbolic_map):
+    """The session's symbolic cache (conftest.symbolic_map), not the user's."""
+    return symbolic_map.path.parent
+
+
 def api_page_names() -> list[str]:
     """The names of the autosummary table of docs/api.md."""
     text = (ROOT / "docs" / "api.md").read_text(encoding="utf-8")
@@ -95,9 +101,9 @@ def test_simulate_the_matsuoka_loop_exactly():
     assert (table.engine == "exact").all()
 
 
-def test_fixed_point_and_its_eigenvalues():
-    low = bbstudy.fixed_point(bbstudy.load_config())
-    high = bbstudy.fixed_point(bbstudy.load_config(overrides=["arm.stiffness=1025"]))
+def test_fixed_point_and_its_eigenvalues(cache):
+    low = bbstudy.fixed_point(bbstudy.load_config(), cache=cache)
+    high = bbstudy.fixed_point(bbstudy.load_config(overrides=["arm.stiffness=1025"]), cache=cache)
     for fp in (low, high):
         assert fp["found"] and fp["reason"] == "ok"
         assert {"A", "phi", "dt", "v_b", "eigenvalues", "spectral_radius", "stable"} <= set(fp)
@@ -106,16 +112,16 @@ def test_fixed_point_and_its_eigenvalues():
     assert high["A"] < low["A"]  # claim C2 at the default point
 
 
-def test_eigen_sweep_on_a_small_grid():
+def test_eigen_sweep_on_a_small_grid(cache):
     cfg = bbstudy.load_config(overrides=["eigen_sweep.ball_mass.num=3", "eigen_sweep.gains=[0.05]"])
-    sweep = bbstudy.eigen_sweep(cfg)
+    sweep = bbstudy.eigen_sweep(cfg, cache=cache)
     assert len(sweep) == 3 * 2  # ball masses x (K_low, K_high)
     assert {"ball_mass", "stiffness_level", "stiffness", "A", "V", "spectral_radius", "ev0_re"} <= set(sweep.columns)
     assert sweep.converged.all()
 
 
-def test_boundary():
-    out = bbstudy.boundary(bbstudy.load_config())
+def test_boundary(cache):
+    out = bbstudy.boundary(bbstudy.load_config(), cache=cache)
     assert out["found"] and out["type"] in {"neimark_sacker", "flip", "fold"}
     assert 0 < out["gain_critical"] < 1
 
@@ -132,9 +138,9 @@ def test_stability_region_of_one_ball_mass():
         bbstudy.stability_region(cfg, 0.05, model="ode")
 
 
-def test_judge_claims_on_a_run_with_one_table(tmp_path):
+def test_judge_claims_on_a_run_with_one_table(tmp_path, cache):
     cfg = bbstudy.load_config(overrides=["eigen_sweep.ball_mass.num=4"])
-    sweep = bbstudy.eigen_sweep(cfg)
+    sweep = bbstudy.eigen_sweep(cfg, cache=cache)
     (tmp_path / "eigen").mkdir()
     write_table(sweep, tmp_path / "eigen" / "sweep.parquet", cfg)
     claims = bbstudy.judge_claims(tmp_path)

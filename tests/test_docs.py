@@ -18,7 +18,8 @@ import bbstudy
 
 ROOT = Path(__file__).resolve().parents[1]
 
-pytestmark = pytest.mark.docs
+# numba too: the gallery runs the compiled engines, after conftest's one warm-up of them
+pytestmark = [pytest.mark.docs, pytest.mark.numba]
 
 
 def makefile_build_command() -> list[str]:
