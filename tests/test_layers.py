@@ -1,6 +1,6 @@
 """The package's layers hold: ``lint-imports`` keeps the contracts of ``pyproject.toml``.
 
-``[tool.importlinter]``: cli > stages > report > claims > studies > analysis > engines >
+``[tool.importlinter]``: api | cli (side by side) > stages > report > claims > studies > analysis > engines >
 io > config > model, the physics (model) free of I/O, plotting and compilation, the numpy
 map (engines.map, the compiled map's reference) free of numba, and
 matplotlib only in the report. A second test shows that the contracts can fail: in a copy
