@@ -435,6 +435,18 @@ def test_c9_a_simplified_region_at_the_grid_top_is_a_bound_in_the_claims_favour(
     assert row["verdict"] == NOT_TESTABLE and "bound that does not decide" in row["reason"]
 
 
+def test_c9_a_pair_at_the_grid_top_in_both_models_is_a_tie(th):
+    """Within the paper's range neither reaches lower there: the pair counts 0, and the
+    simplified-alone pairs still make the mean a lower bound that decides."""
+    tables = c9(low=(0.5, 0.5, 0.5), high=(0.5, 0.5, 0.5), censored=True)
+    m = tables["matsuoka_highest"]
+    tie = m.ball_mass == m.ball_mass.max()
+    m.loc[tie, ["highest_in_grid", "censored_in_grid"]] = [2.0, True]
+    row = verdict("C9", tables, th)
+    assert row["verdict"] == REPRODUCED and "both at 3 (ties)" in row["reason"], row["reason"]
+    assert "at least 0.4 " in row["reason"]  # (4 x 0.5 + 0) / 5 in every replicate
+
+
 def test_c9_a_matsuoka_region_at_the_grid_top_is_a_bound_against_the_claim(th):
     tables = c9()
     assert verdict("C9", tables, th)["verdict"] == REPRODUCED
@@ -442,7 +454,7 @@ def test_c9_a_matsuoka_region_at_the_grid_top_is_a_bound_against_the_claim(th):
     m.loc[(m.ball_mass == m.ball_mass.max()) & (m.replicate == 0), "censored_in_grid"] = True
     row = verdict("C9", tables, th)
     assert row["verdict"] == NOT_TESTABLE and "at most" in row["reason"]
-    # one-sided pairs of both kinds (or both at the top) leave it censored
+    # one-sided pairs of both kinds leave it censored
     s = tables["stability_highest"]
     s.loc[(s.ball_mass == s.ball_mass.min()) & (s.replicate == 1), "censored_in_grid"] = True
     row = verdict("C9", tables, th)

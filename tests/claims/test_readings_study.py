@@ -161,6 +161,9 @@ def test_the_cell_shows_the_check_with_an_interval():
     assert (name, m.value) == ("monte_carlo", 2.0)
     # without its table: the first check, unmeasured
     assert primary_measurement(spec, {}, {"t": 0.0}, None) == ("plain", None)
+    # a check that does not pass is the cell's number: what keeps the claim from passing
+    assert primary_measurement(spec, {"a": pd.DataFrame()}, {"t": 1.0}, None)[0] == "plain"
+    assert primary_measurement(spec, {"a": pd.DataFrame()}, {"t": 3.0}, None)[0] == "monte_carlo"
 
 
 def _claims(reading, verdicts, recomputed="", inherited=False):

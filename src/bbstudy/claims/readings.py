@@ -15,7 +15,17 @@ import numpy as np
 import pandas as pd
 
 from bbstudy.claims.evaluate import evaluate_claims, replicate_interval_of
-from bbstudy.claims.rules import INCONCLUSIVE, NOT_REPRODUCED, NOT_TESTABLE, PARTLY, REPRODUCED, Measurement, fmt
+from bbstudy.claims.rules import (
+    INCONCLUSIVE,
+    NOT_REPRODUCED,
+    NOT_TESTABLE,
+    PARTLY,
+    PASS,
+    REPRODUCED,
+    Measurement,
+    fmt,
+    judge_check,
+)
 from bbstudy.claims.specs import BY_ID, CLAIMS
 from bbstudy.config.stages import READING_TABLES
 from bbstudy.model.readings import UNREACHED, contradicted_sentences
@@ -80,19 +90,23 @@ def inherited_tables(overrides: Mapping, recomputed: Sequence[str]) -> dict[str,
 
 
 def primary_measurement(spec, tables: Mapping, th: Mapping, interval) -> tuple[str, Measurement | None]:
-    """The check a matrix cell shows and what it measured: the first deciding check with
-    an interval over replicates (the one whose interval the claims table shows), else the
-    first deciding check whose tables exist; ``(name of the first check, None)`` when
-    none can be measured."""
-    measured = [
-        (check.name, check.metric(tables, th, interval))
+    """The check a matrix cell shows and what it measured: of the deciding checks whose
+    tables exist, those that do not pass come first (the number that keeps the claim from
+    being reproduced), and among them (or among all, when every one passes) the first
+    with an interval over replicates, else the first; ``(name of the first check,
+    None)`` when none can be measured."""
+    judged = [
+        (check.name, judge_check(check, tables, th, interval))
         for check in spec.deciding
         if all(tables.get(t) is not None for t in check.tables)
     ]
-    for name, m in measured:
-        if m.has_interval:
-            return name, m
-    return measured[0] if measured else (spec.deciding[0].name, None)
+    judged = [(name, o) for name, o in judged if o.measurement is not None]
+    short = [(name, o) for name, o in judged if o.levels != (PASS,)]
+    for group in (short, judged):
+        if group:
+            name, o = next(((n, o) for n, o in group if o.measurement.has_interval), group[0])
+            return name, o.measurement
+    return spec.deciding[0].name, None
 
 
 def rests_on_inherited(spec, inherited: Mapping) -> bool:

@@ -372,9 +372,10 @@ def _stiffness_gain(name, *, within_grid=True):
 def _matsuoka_lower(level):
     """Mean over (mass, replicate) pairs of the simplified model's highest height within
     the grid minus the Matsuoka loop's, at one stiffness. A pair where the simplified
-    region reaches the grid's top is a lower bound of its difference (in the claim's
-    favour); where the Matsuoka one does, an upper bound. One-sided pairs of one kind
-    make the mean that bound; both kinds, or a pair at the top in both, leave it censored."""
+    region alone reaches the grid's top is a lower bound of its difference (in the
+    claim's favour); where the Matsuoka one alone does, an upper bound. A pair at the top
+    in both is a tie within the paper's range (0: neither reaches lower there). One-sided
+    pairs of one kind make the mean that bound; both kinds leave it censored."""
 
     def metric(t, th, interval):
         s, why_s = _highest(t, "stability_highest", th)
@@ -390,16 +391,16 @@ def _matsuoka_lower(level):
             m[m.stiffness_level == level], on=keys, suffixes=("_s", "_m"), how="inner"
         )
         top_s, top_m = both.censored_in_grid_s.astype(bool), both.censored_in_grid_m.astype(bool)
-        lower, upper, neither = int((top_s & ~top_m).sum()), int((~top_s & top_m).sum()), int((top_s & top_m).sum())
+        lower, upper, ties = int((top_s & ~top_m).sum()), int((~top_s & top_m).sum()), int((top_s & top_m).sum())
         note = (
             f"{len(both)} (mass, replicate) pairs; at the grid's top: the simplified region alone at {lower}, "
-            f"the Matsuoka one alone at {upper}, both at {neither}"
+            f"the Matsuoka one alone at {upper}, both at {ties} (ties)"
         )
         if not len(both):
             return Measurement(NAN, n=0, note=note)
-        diff = both.assign(d=both.highest_in_grid_s - both.highest_in_grid_m)
+        diff = both.assign(d=(both.highest_in_grid_s - both.highest_in_grid_m).where(~(top_s & top_m), 0.0))
         out = _replicated(diff, lambda g: (float(g.d.mean(skipna=False)), len(g)), interval, note)
-        if neither or (lower and upper):
+        if lower and upper:
             return replace(out, censored=True)
         return replace(out, bound="lower" if lower else "upper" if upper else "")
 
