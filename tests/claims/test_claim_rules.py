@@ -203,7 +203,8 @@ def highest(gain_per_replicate, base=1.0, masses=5, censored_low=False, censored
                 rows.append((m, "low", definition, rep, base, censored_low, base, censored_low))
                 rows.append((m, "high", definition, rep, base + gain + beyond, False, base + gain, censored_high))
     columns = ["ball_mass", "stiffness_level", "definition", "replicate", "highest_height", "censored"]
-    return pd.DataFrame(rows, columns=[*columns, "highest_in_grid", "censored_in_grid"])
+    table = pd.DataFrame(rows, columns=[*columns, "highest_in_grid", "censored_in_grid"])
+    return table.assign(lowest_in_grid=0.1)
 
 
 def c8(simplified=(0.4, 0.4), matsuoka=(0.1, 0.1), **kw):
@@ -327,7 +328,6 @@ NAN_COLUMN = {
     "C5": ("eigen_sweep", "spectral_radius"),
     "C6": ("eigen_sweep", "spectral_radius"),
     "C8": ("stability_highest", "highest_in_grid"),
-    "C9": ("matsuoka_highest", "highest_in_grid"),
 }
 
 
@@ -430,9 +430,9 @@ def test_c9_a_simplified_region_at_the_grid_top_is_a_bound_in_the_claims_favour(
     # the simplified regions at the top, the Matsuoka ones 0.5 m lower: at least 0.5
     row = verdict("C9", c9(censored=True), th)
     assert row["verdict"] == REPRODUCED and "at least 0.5" in row["reason"], row["reason"]
-    # a bound below the threshold does not decide: the true difference may be larger
+    # a bound below the threshold decides within the grid only: beyond it the difference may grow
     row = verdict("C9", c9(low=(-0.5, -0.5), high=(-0.5, -0.5), censored=True), th)
-    assert row["verdict"] == NOT_TESTABLE and "bound that does not decide" in row["reason"]
+    assert row["verdict"] == NOT_REPRODUCED and "within the grid (beyond it the bound" in row["reason"]
 
 
 def test_c9_a_pair_at_the_grid_top_in_both_models_is_a_tie(th):
@@ -443,7 +443,7 @@ def test_c9_a_pair_at_the_grid_top_in_both_models_is_a_tie(th):
     tie = m.ball_mass == m.ball_mass.max()
     m.loc[tie, ["highest_in_grid", "censored_in_grid"]] = [2.0, True]
     row = verdict("C9", tables, th)
-    assert row["verdict"] == REPRODUCED and "both at 3 (ties)" in row["reason"], row["reason"]
+    assert row["verdict"] == REPRODUCED and "ties at 3" in row["reason"], row["reason"]
     assert "at least 0.4 " in row["reason"]  # (4 x 0.5 + 0) / 5 in every replicate
 
 
@@ -453,12 +453,27 @@ def test_c9_a_matsuoka_region_at_the_grid_top_is_a_bound_against_the_claim(th):
     m = tables["matsuoka_highest"]
     m.loc[(m.ball_mass == m.ball_mass.max()) & (m.replicate == 0), "censored_in_grid"] = True
     row = verdict("C9", tables, th)
-    assert row["verdict"] == NOT_TESTABLE and "at most" in row["reason"]
-    # one-sided pairs of both kinds leave it censored
+    assert row["verdict"] == REPRODUCED and "at most" in row["reason"] and "within the grid (beyond" in row["reason"]
+    # one-sided pairs of both kinds: no bound, the verdict within the grid
     s = tables["stability_highest"]
     s.loc[(s.ball_mass == s.ball_mass.min()) & (s.replicate == 1), "censored_in_grid"] = True
     row = verdict("C9", tables, th)
-    assert row["verdict"] == NOT_TESTABLE and "censored" in row["reason"]
+    assert row["verdict"] == REPRODUCED and "beyond the grid undetermined (both kinds)" in row["reason"]
+
+
+def test_c9_a_matsuoka_region_that_succeeds_nowhere_reaches_lower(th):
+    """No success in the grid: at most its lowest height, so the simplified model's lead
+    there can only grow beyond the grid (in the claim's favour), never NaN."""
+    tables = c9(low=(0.5, 0.5, 0.5), high=(0.5, 0.5, 0.5))
+    m = tables["matsuoka_highest"]
+    m.loc[m.ball_mass == m.ball_mass.max(), "highest_in_grid"] = np.nan
+    row = verdict("C9", tables, th)
+    assert row["verdict"] == REPRODUCED and "beyond the grid only growing at 3" in row["reason"], row["reason"]
+    assert "at least 0.78 " in row["reason"]  # (4 x 0.5 + (2 - 0.1)) / 5
+    # no height of either model anywhere: not a number
+    for t in tables.values():
+        t[["highest_in_grid", "lowest_in_grid"]] = np.nan
+    assert verdict("C9", tables, th)["verdict"] == NOT_TESTABLE
 
 
 @pytest.mark.parametrize("claim", ["C2", "C3", "C5", "C6", "C7", "C8", "C9"])

@@ -58,8 +58,9 @@ class Measurement:
     over Monte Carlo replicates (NaN when the metric is not Monte Carlo, or has one
     replicate); ``n`` the sample the value stands on (grid points, masses, runs);
     ``censored`` when the true value lies beyond what the grid can show, in a direction
-    not known; ``bound`` when it is known: ``lower`` (the true value is at least
-    ``value``) or ``upper`` (at most); ``coverage`` the share of the declared grid the
+    not known; ``bound`` when the value is exact within the grid and known to be one-sided
+    beyond it: ``lower`` (the true value is at least ``value``) or ``upper`` (at most);
+    ``coverage`` the share of the declared grid the
     value stands on (converged points; NaN where it does not apply); ``note`` more words
     on the number; ``missing`` why it could not be measured (a missing column).
     """
@@ -256,8 +257,8 @@ class Outcome:
 
 def judge_check(check: Check, tables: Mapping, th: Mapping, interval: Callable) -> Outcome:
     """One check: not testable (missing, NaN, censored, too small, too little of its grid
-    converged, a bound that does not decide), inconclusive (its interval straddles a
-    threshold) or decided."""
+    converged), inconclusive (its interval straddles a threshold) or decided (a bound
+    says whether the level holds beyond the grid too)."""
     every = check.rule.levels()
     absent = [t for t in check.tables if tables.get(t) is None]
     if absent:
@@ -286,13 +287,15 @@ def judge_check(check: Check, tables: Mapping, th: Mapping, interval: Callable) 
         if len(span) > 1:
             return Outcome(m, span, INCONCLUSIVE, f"{m.text()}: the interval straddles {rule}")
     if m.bound:
-        # a one-sided value: every level the true value could take, up to the bound's side
+        # exact within the grid; beyond it the true value lies on the bound's side: the
+        # verdict holds beyond the grid when every value there gives the same level
         low, high = (low, np.inf) if m.bound == "lower" else (-np.inf, high)
-        reach = check.rule.levels_over(low, high, th)
-        if len(reach) > 1:
-            return Outcome(m, reach, NOT_TESTABLE, f"{m.text()}: a bound that does not decide {rule}")
-        level = reach[0]
-        return Outcome(m, (level,), "decided", f"{m.text()} {_LEVEL_NAMES[level]} {rule} whatever lies beyond it")
+        beyond = (
+            "whatever lies beyond the grid"
+            if len(check.rule.levels_over(low, high, th)) == 1
+            else ("within the grid (beyond it the bound does not decide)")
+        )
+        return Outcome(m, (level,), "decided", f"{m.text()} {_LEVEL_NAMES[level]} {rule} {beyond}")
     return Outcome(m, (level,), "decided", f"{m.text()} {_LEVEL_NAMES[level]} {rule}")
 
 

@@ -371,19 +371,22 @@ def _stiffness_gain(name, *, within_grid=True):
 
 def _matsuoka_lower(level):
     """Mean over (mass, replicate) pairs of the simplified model's highest height within
-    the grid minus the Matsuoka loop's, at one stiffness. A pair where the simplified
-    region alone reaches the grid's top is a lower bound of its difference (in the
-    claim's favour); where the Matsuoka one alone does, an upper bound. A pair at the top
-    in both is a tie within the paper's range (0: neither reaches lower there). One-sided
-    pairs of one kind make the mean that bound; both kinds leave it censored."""
+    the grid (the paper's range) minus the Matsuoka loop's, at one stiffness. Within the
+    grid a region at its top reaches the top, and one that succeeds nowhere reaches no
+    more than the grid's lowest height; a pair at the top in both is a tie (0). Beyond the
+    grid a pair where the simplified region alone is at the top, or the Matsuoka one alone
+    succeeds nowhere, can only grow (in the claim's favour: a lower bound), and the
+    opposite pairs only shrink (an upper bound): pairs of one kind make the mean that
+    bound, both kinds none (the verdict then holds within the grid only)."""
 
     def metric(t, th, interval):
         s, why_s = _highest(t, "stability_highest", th)
         m, why_m = _highest(t, "matsuoka_highest", th)
         if why_s or why_m:
             return Measurement(NAN, missing=why_s or why_m)
-        if (why := _lacks(s, ["highest_in_grid", "censored_in_grid"], "stability_highest")) or (
-            why := _lacks(m, ["highest_in_grid", "censored_in_grid"], "matsuoka_highest")
+        grid_columns = ["highest_in_grid", "lowest_in_grid", "censored_in_grid"]
+        if (why := _lacks(s, grid_columns, "stability_highest")) or (
+            why := _lacks(m, grid_columns, "matsuoka_highest")
         ):
             return Measurement(NAN, missing=why)
         keys = ["replicate", "ball_mass"]
@@ -391,18 +394,25 @@ def _matsuoka_lower(level):
             m[m.stiffness_level == level], on=keys, suffixes=("_s", "_m"), how="inner"
         )
         top_s, top_m = both.censored_in_grid_s.astype(bool), both.censored_in_grid_m.astype(bool)
-        lower, upper, ties = int((top_s & ~top_m).sum()), int((~top_s & top_m).sum()), int((top_s & top_m).sum())
+        none_s, none_m = both.highest_in_grid_s.isna(), both.highest_in_grid_m.isna()
+        h_s = both.highest_in_grid_s.where(~none_s, both.lowest_in_grid_s)
+        h_m = both.highest_in_grid_m.where(~none_m, both.lowest_in_grid_m)
+        # a tie: both at the top, or both with no success in a grid that has heights
+        ties = (top_s & top_m) | (none_s & none_m & h_s.notna() & h_m.notna())
+        favour = ((top_s & ~top_m) | (none_m & ~none_s)) & ~ties
+        against = ((top_m & ~top_s) | (none_s & ~none_m)) & ~ties
         note = (
-            f"{len(both)} (mass, replicate) pairs; at the grid's top: the simplified region alone at {lower}, "
-            f"the Matsuoka one alone at {upper}, both at {ties} (ties)"
+            f"{len(both)} (mass, replicate) pairs; beyond the grid only growing at {int(favour.sum())} (the "
+            f"simplified region alone at the top, or the Matsuoka one succeeding nowhere), only shrinking at "
+            f"{int(against.sum())}, ties at {int(ties.sum())}"
         )
         if not len(both):
             return Measurement(NAN, n=0, note=note)
-        diff = both.assign(d=(both.highest_in_grid_s - both.highest_in_grid_m).where(~(top_s & top_m), 0.0))
+        diff = both.assign(d=(h_s - h_m).where(~ties, 0.0))
         out = _replicated(diff, lambda g: (float(g.d.mean(skipna=False)), len(g)), interval, note)
-        if lower and upper:
-            return replace(out, censored=True)
-        return replace(out, bound="lower" if lower else "upper" if upper else "")
+        if favour.any() and against.any():
+            return replace(out, note=f"{out.note}; beyond the grid undetermined (both kinds)")
+        return replace(out, bound="lower" if favour.any() else "upper" if against.any() else "")
 
     return metric
 

@@ -147,6 +147,7 @@ UNITS: dict[str, tuple[str, str]] = {
     "mc_starts": _u("count", "Monte Carlo starts"),
     "points": _u("count", "grid points"),
     "highest_height": _u("m", "highest target height reached (column definition says which: paper or robust)"),
+    "lowest_in_grid": _u("m", "the lowest target height of the configured height grid"),
     "highest_in_grid": _u("m", "highest_height within the configured height grid (the claims judge this)"),
     # --- Monte Carlo replicates and intervals
     "replicates": _u("count", "independent Monte Carlo replicates of the random starts pooled or averaged"),

@@ -64,7 +64,7 @@ def highest_heights(region, grid_top=None):
         ``ball_mass, stiffness_level, definition, replicate, stiffness, highest_height``
         [m] (NaN if none), ``heights_succeeded`` (paper: heights with a success; robust:
         heights in the band), ``heights_tried``, ``censored``, ``highest_in_grid`` [m],
-        ``censored_in_grid``.
+        ``lowest_in_grid`` [m] (the grid's lowest height), ``censored_in_grid``.
     """
     rows = []
     keys = ["ball_mass", "stiffness_level", "replicate"]
@@ -88,6 +88,7 @@ def highest_heights(region, grid_top=None):
                     "heights_tried": len(g),
                     "censored": bool(np.isfinite(top) and top >= h.max()),
                     "highest_in_grid": top_in,
+                    "lowest_in_grid": float(h[inside].min()) if inside.any() else np.nan,
                     "censored_in_grid": bool(inside.any() and np.isfinite(top_in) and top_in >= h[inside].max()),
                 }
             )
