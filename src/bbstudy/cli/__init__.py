@@ -13,7 +13,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from bbstudy import __version__
-from bbstudy.cli import matsuoka, readings, results, sensitivity, simulation
+from bbstudy.cli import matsuoka, nearest, readings, results, sensitivity, simulation
 from bbstudy.cli.options import PART_LIMIT, PROG, Command, Parser, UsageError, printable, report, shorten
 from bbstudy.config import ConfigError
 from bbstudy.io.provenance import mask_url_password
@@ -31,6 +31,7 @@ COMMANDS: tuple[Command, ...] = (
     *sensitivity.COMMANDS,
     *results.COMMANDS,
     *readings.COMMANDS,
+    *nearest.COMMANDS,
 )
 
 

@@ -272,6 +272,105 @@ claims:                 # thresholds that turn each claim's metric into a verdic
   c9_min_difference: 0.0              # [m] simplified minus Matsuoka mean highest height, per stiffness: "lower" is > 0
   what_if: true                       # run the what-if checks of the disagreeing claims
 
+nearest:                # the nearest model that reproduces each cheap claim (bbstudy nearest; docs/design.md,
+                        # bbstudy.studies.nearest): an Optuna search of the claims' margins against the distance
+                        # from this config, per claim and for all together. The ranges are what a reader could
+                        # defend for a human arm and a ball, not what the paper states
+  trials: 300           # [-] trials of each search (the configured model is trial 0)
+  startup_trials: 40    # [-] random trials before TPE takes over
+  seed_label: nearest   # trial k of the search for target T samples with derived_seed(cfg, seed_label, T, k):
+                        # a resumed search draws the trials an uninterrupted one draws
+  journal: journal.log  # Optuna's journal file of the searches, in results/<run>/nearest/
+  claims: [C2, C3, C5, C6, C7]   # the cheap claims searched, each alone and all together (C7: its boundary
+                        # band, a necessary condition for its Monte Carlo limit cases)
+  weights: {stated: 4.0, assumed: 1.0, reading: 1.0}   # [-] cost of a full range's change (or of a changed
+                        # option) by status: a value the paper states costs four times an assumed one
+  dimensions:           # key: dotted config key; status: stated (paper) | assumed (MODEL) | reading (an option);
+                        # low/high on scale log (positive physical values) or linear; or values (an option's);
+                        # grid: the eigen grid's axis that follows the key (scaled by value / configured value)
+    - key: racket.mass
+      status: stated
+      low: 0.3
+      high: 3.0
+      scale: log
+      source: "[kg] paper II.B: fixed to 1 kg 'for simplicity's sake'; the forearm, hand and racket as a mass at the hand lie within about 0.3-3 kg"
+    - key: impact.contact_time
+      status: stated
+      low: 0.01
+      high: 0.05
+      scale: log
+      source: "[s] paper II.B: 20-30 ms from human experiments (ref. [14]); searched from half the shortest to 5/3 of the longest"
+    - key: study.stiffness_low
+      status: stated
+      low: 10.0
+      high: 200.0
+      scale: log
+      source: "[N/m] paper IV.A.1: K_low = 25 N/m from ref. [9]; a relaxed arm's endpoint stiffness, tens to a few hundred N/m"
+    - key: study.stiffness_high
+      status: stated
+      low: 300.0
+      high: 2000.0
+      scale: log
+      source: "[N/m] paper IV.A.1: K_high = 1025 N/m; 'the human arm endpoint stiffness on one axis can go up to 2000 N/m' (ref. [5])"
+    - key: arm.damping
+      status: assumed
+      low: 1.0
+      high: 20.0
+      scale: log
+      source: "[N s/m] MODEL 1: 5 N s/m assumed (damping ratio 0.5 at K_low); 1-20 N s/m, ratio 0.1-2 at K_low, the sensitivity study's range"
+    - key: ball.quality_factor
+      status: assumed
+      low: 2.0
+      high: 20.0
+      scale: log
+      source: "[-] MODEL 1: Q = 5.48 assumed (restitution 0.75, a tennis ball); 2-20, restitution about 0.45-0.92, the sensitivity study's range"
+    - key: eigen_sweep.ball_mass.start
+      status: assumed
+      low: 0.002
+      high: 0.015
+      scale: log
+      source: "[kg] MODEL 1: the ball masses of Fig. 5 are assumed (5-300 g); the lightest kept below C6's 20 g"
+    - key: eigen_sweep.ball_mass.stop
+      status: assumed
+      low: 0.1
+      high: 0.6
+      scale: log
+      source: "[kg] MODEL 1: the heaviest ball of Fig. 5 is assumed (300 g); up to 600 g, heavier than a handball"
+    - key: control.gain
+      status: assumed
+      low: 0.0125
+      high: 0.2
+      scale: log
+      grid: eigen_sweep.gains
+      source: "[-] MODEL 1: lambda = 0.05 assumed, swept in Fig. 5 with unprinted values; the grid's gains follow it (0.005-0.8 at the ends)"
+    - key: control.target_height
+      status: assumed
+      low: 0.3
+      high: 1.5
+      scale: log
+      grid: eigen_sweep.target_heights
+      source: "[m] MODEL 1: h_p = 0.5 m assumed; 0.3-1.5 m, the sensitivity study's range; the grid's heights follow it"
+    - key: arm.damping_rule
+      status: reading
+      values: [fixed, damping_ratio, proportional]
+      source: "MODEL 9 item 2: the arm damping from the stiffness it acts with"
+    - key: arm.law
+      status: reading
+      values: [impedance, anchored, printed]
+      source: "MODEL 9 item 3: the arm's law in contact"
+    - key: impact.ball_stiffness_rule
+      status: reading
+      values: [paper, modal]
+      source: "MODEL 2: the ball stiffness, eq. (3) as printed or the contact's half period"
+    - key: racket.flight
+      status: reading
+      values: [reset, persist]
+      source: "MODEL 9 item 1: the simplified model's racket in flight"
+    - key: perturbation.factor
+      status: reading
+      values: [1.25, 0.75]
+      source: "MODEL 9 item 5: Fig. 6's mass perturbation, up or down (the paper gives no sign); moves C7's Monte Carlo cases, no cheap margin"
+
 readings:               # MODEL 9: named readings of the paper, each a mapping of dotted config
                         # keys to values over this config (like --set; not run, seed or readings).
                         # `bbstudy readings --list`; `--reading NAME` on the commands

@@ -7,7 +7,7 @@ description: >
   bbstudy.config.
 type: object
 additionalProperties: false
-required: [run, seed, gravity, ball, racket, arm, impact, control, actuator, study, restitution, simulation, fig3, eigen_sweep, phase_plane, sensitivity, success, starts, perturbation, stability_region, uncertainty, boundaries, matsuoka, claims, readings, readings_stage]
+required: [run, seed, gravity, ball, racket, arm, impact, control, actuator, study, restitution, simulation, fig3, eigen_sweep, phase_plane, sensitivity, success, starts, perturbation, stability_region, uncertainty, boundaries, matsuoka, claims, nearest, readings, readings_stage]
 $defs:
   positive: {type: number, exclusiveMinimum: 0}
   nonnegative: {type: number, minimum: 0}
@@ -413,6 +413,52 @@ properties:
       c8_partial_gain: {type: number, description: "partly: a gain above this [m]"}
       c9_min_difference: {$ref: "#/$defs/nonnegative", description: "simplified minus Matsuoka mean highest height must exceed this [m]"}
       what_if: {type: boolean, description: "run the what-if checks"}
+  nearest:
+    type: object
+    additionalProperties: false
+    required: [trials, startup_trials, seed_label, journal, claims, weights, dimensions]
+    description: "the nearest model that reproduces each cheap claim: an Optuna search of the claims' margins against the distance from this config (bbstudy nearest)"
+    properties:
+      trials: {type: integer, minimum: 1, maximum: 1000000, description: "Optuna trials of each search, the configured model first [-]"}
+      startup_trials: {type: integer, minimum: 0, maximum: 1000000, description: "random trials before TPE [-]"}
+      seed_label: {type: string, pattern: "^[a-z][a-z0-9_]*$", maxLength: 64, description: "label after the root seed of every trial's sampler seed, derived_seed(cfg, seed_label, target, trial) [-]"}
+      journal: {type: string, pattern: "^[A-Za-z0-9][A-Za-z0-9_.-]*[.]log$", maxLength: 128, description: "file name of the searches' Optuna journal in results/<run>/nearest/ [-]"}
+      claims:
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items: {enum: [C2, C3, C5, C6, C7]}
+        description: "the cheap claims searched, each alone and all together [-]"
+      weights:
+        type: object
+        additionalProperties: false
+        required: [stated, assumed, reading]
+        description: "cost of a dimension's change over its whole range (a changed option: 1) by its status [-]"
+        properties:
+          stated: {$ref: "#/$defs/nonnegative", description: "a value the paper states [-]"}
+          assumed: {$ref: "#/$defs/nonnegative", description: "a value the model contract assumes [-]"}
+          reading: {$ref: "#/$defs/nonnegative", description: "a reading's option (MODEL 9) [-]"}
+      dimensions:
+        type: array
+        minItems: 1
+        description: "the searched config keys: a plausible range on a scale, or a categorical option's values"
+        items:
+          type: object
+          additionalProperties: false
+          required: [key, status, source]
+          properties:
+            key: {type: string, pattern: "^[a-z_][a-z0-9_]*([.][a-z_][a-z0-9_]*)+$", maxLength: 200, description: "dotted config key [-]"}
+            status: {enum: [stated, assumed, reading], description: "stated by the paper, assumed by the model contract, or a reading's option"}
+            low: {type: number, description: "lowest plausible value [the key's unit]"}
+            high: {type: number, description: "highest plausible value [the key's unit]"}
+            scale: {enum: [log, linear], description: "the scale the distance and the sampler use (log: positive physical values)"}
+            values:
+              type: array
+              minItems: 2
+              items: {type: [string, number, boolean]}
+              description: "a categorical option's values (of the options registry, bbstudy.model.readings) [the key's unit]"
+            grid: {type: string, pattern: "^[a-z_][a-z0-9_]*([.][a-z_][a-z0-9_]*)+$", maxLength: 200, description: "the eigen grid's axis (a list) scaled by value / configured value [-]"}
+            source: {type: string, minLength: 1, maxLength: 400, description: "where the value and the range come from, its unit first"}
   readings:
     type: object
     description: "named readings of the paper (MODEL 9): each a mapping of dotted config keys to values, applied like --set"

@@ -115,6 +115,11 @@ OUTPUTS: dict[str, str] = {
     "reading_claims": "readings/{reading}/claims.parquet",
     "readings_matrix": "readings/matrix.parquet",
     "readings_findings": "readings/findings.md",
+    "nearest_trials": "nearest/trials.parquet",
+    "nearest_pareto": "nearest/pareto.parquet",
+    "nearest_table": "nearest/nearest.parquet",
+    "nearest_single": "nearest/single.parquet",
+    "nearest_findings": "nearest/findings.md",
     "claims_what_ifs": "claims/what_ifs.parquet",
     "claims_table": "claims/claims.parquet",
     "claims_markdown": "claims/claims.md",
@@ -139,6 +144,7 @@ FIGURES: dict[str, str] = {
         "sensitivity_contour",
         "sensitivity_partial_dependence",
         "readings_matrix",
+        "nearest",
     )
 }
 

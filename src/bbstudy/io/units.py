@@ -210,6 +210,26 @@ UNITS: dict[str, tuple[str, str]] = {
     "interval_high": _u(MIXED, "upper end of the metric's interval over replicates, in the unit of column metric"),
     # --- readings study
     "metric_value": _u(MIXED, "value of the check named in column check, in the unit its metric states"),
+    # --- nearest model (bbstudy.studies.nearest, bbstudy.claims.nearest); a dimension's column is its dotted key
+    "model_distance": _u("1", "weighted L1 distance from the configured model: each change over its range, by status"),
+    "margin": _u("1", "the target's margin: the worst normalised margin of its claims, positive when reproduced"),
+    "best_margin": _u("1", "the highest margin of the target over the scan"),
+    "claims_reproduced": _u("count", "searched claims with a positive margin"),
+    "stated_changed": _u("count", "values the paper states that the set changes"),
+    "limiting_importance": _u("1", "fANOVA importance of the limiting dimension for the target's margin"),
+    "dimension_value": _u(MIXED, "value of the dimension named in column key, in that key's unit (NaN: an option)"),
+    "configured_value": _u(MIXED, "configured value of the dimension named in column key, in that key's unit"),
+    "racket.mass": _u("kg", "racket (arm) mass m_r"),
+    "impact.contact_time": _u("s", "contact time T_c"),
+    "study.stiffness_low": _u("N/m", "K_low"),
+    "study.stiffness_high": _u("N/m", "K_high"),
+    "arm.damping": _u("N s/m", "arm damping c_r (c_r0 of the damping rule)"),
+    "ball.quality_factor": _u("1", "ball quality factor Q"),
+    "eigen_sweep.ball_mass.start": _u("kg", "lightest ball mass of the eigen grid"),
+    "eigen_sweep.ball_mass.stop": _u("kg", "heaviest ball mass of the eigen grid"),
+    "control.gain": _u("1", "gain lambda (the eigen grid's gains scaled with it)"),
+    "control.target_height": _u("m", "target height h_p (the eigen grid's heights scaled with it)"),
+    "perturbation.factor": _u("1", "Fig. 6's ball mass factor"),
 }
 
 #: numeric columns that are labels, not quantities: name -> description
@@ -226,6 +246,7 @@ NON_PHYSICAL: dict[str, str] = {
     "rank_gain": "rank of lambda's importance",
     "rank_arm_stiffness": "rank of the arm stiffness's importance",
     "status": "status code (bbstudy.model.status; the reason column names it)",
+    "trial": "Optuna trial number the set was found from (column trial_target names its search)",
 }
 
 # Families of columns, one per eigenvalue i of the reduced map's Jacobian.
@@ -233,6 +254,7 @@ _PATTERNS: tuple[tuple[re.Pattern[str], str, str], ...] = (
     (re.compile(r"ev(\d+)_(re|im|abs)"), "1", "eigenvalue {0}: {1}"),
     (re.compile(r"branch(\d+)_(re|im)"), "1", "eigenvalue branch {0} followed along the sweep: {1}"),
     (re.compile(r"p(\d+)_(A|phi|dt|v_b|e|e_rate)"), "1", "participation factor of state {1} in eigenvalue {0}"),
+    (re.compile(r"margin_(C\d+)"), "1", "normalised margin of claim {0}: positive when it is reproduced"),
 )
 
 

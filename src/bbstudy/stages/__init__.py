@@ -61,6 +61,7 @@ STAGES: dict[str, str] = {
             "fig8_figure",
             "floquet_figure",
             "readings_matrix_figure",
+            "nearest_figure",
         ),
         "sensitivity_figures": (
             "sensitivity_importances_figure",
@@ -71,6 +72,7 @@ STAGES: dict[str, str] = {
         "results": ("claims", "claims_readme", "claims_what_ifs", "compare", "report", "runs"),
         "inspection": ("inspect", "UnreadableFile"),
         "readings": ("reading_tables", "reading_claims", "readings_matrix"),
+        "nearest_study": ("nearest", "nearest_search", "nearest_study_journal"),
     }.items()
     for name in names
 }

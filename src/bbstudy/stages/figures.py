@@ -15,6 +15,7 @@ from bbstudy.report.figures.fig5 import draw_fig5
 from bbstudy.report.figures.fig6 import draw_fig6
 from bbstudy.report.figures.fig7 import draw_comparison, draw_fig7, draw_floquet
 from bbstudy.report.figures.fig8 import draw_stability_region
+from bbstudy.report.figures.nearest import draw_nearest
 from bbstudy.report.figures.readings import draw_readings_matrix
 from bbstudy.stages.common import PathLike
 
@@ -27,6 +28,7 @@ __all__ = [
     "fig7_vs_fig8_figure",
     "fig8_figure",
     "floquet_figure",
+    "nearest_figure",
     "readings_matrix_figure",
     "stability_boundaries_figure",
 ]
@@ -109,3 +111,8 @@ def floquet_figure(eigen: PathLike, summary: PathLike, png: PathLike, pdf: PathL
 def readings_matrix_figure(matrix: PathLike, png: PathLike, pdf: PathLike) -> None:
     """The readings matrix figure from its cached table."""
     save_figure(draw_readings_matrix(read_table(matrix)[0]), [png, pdf])
+
+
+def nearest_figure(pareto: PathLike, table: PathLike, png: PathLike, pdf: PathLike) -> None:
+    """The nearest model's figure from its cached tables (Pareto points, nearest sets)."""
+    save_figure(draw_nearest(read_table(pareto)[0], read_table(table)[0]), [png, pdf])

@@ -1,0 +1,1 @@
+"""The nearest parameters that reproduce each cheap claim (placeholder docstring)."""
