@@ -30,6 +30,7 @@ include: "workflow/rules/matsuoka.smk"
 include: "workflow/rules/montecarlo.smk"
 include: "workflow/rules/sensitivity.smk"
 include: "workflow/rules/readings.smk"
+include: "workflow/rules/nearest.smk"
 include: "workflow/rules/report.smk"
 
 

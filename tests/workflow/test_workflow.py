@@ -137,6 +137,7 @@ READINGS = {"reading_tables"} | READING_VERDICTS
 ALWAYS = {"report", "all"}
 SIMPLIFIED = FIG3 | EIGEN | BOUNDARIES | PHASE_PLANE | PERTURBATION | STABILITY | SENSITIVITY  # every physics stage
 NOT_PLANNED = {"symbolic_jacobian"}  # depends on no config value (shared by every run)
+NOT_YET_FINAL = {"nearest", "nearest_figure"}  # rules no final product needs yet (the nearest model)
 WHAT_IF = {
     # a physics constant: every stage, never the symbolic Jacobian
     "impact={contact_time: 0.02}": SIMPLIFIED | MATSUOKA | VERSUS | CLAIMS | ALWAYS,
@@ -713,7 +714,7 @@ def test_what_if_table_knows_every_rule(smoke_run):
     """A new stage must be added to the expected sets of WHAT_IF."""
     workdir, _, _ = smoke_run
     rules = set(snakemake(workdir, *SMOKE, "--list-rules").stdout.split())
-    known = set().union(*WHAT_IF.values()) | NOT_PLANNED
+    known = set().union(*WHAT_IF.values()) | NOT_PLANNED | NOT_YET_FINAL
     assert rules == known, f"unknown: {sorted(rules - known)}, gone: {sorted(known - rules)}"
 
 

@@ -53,6 +53,8 @@ STAGE_KEYS: dict[str, tuple[str, ...]] = {
     "matsuoka_floquet": ("seed", *_MATSUOKA),
     "matsuoka_trajectories": _MATSUOKA,
     "claims": ("claims", "uncertainty"),
+    # the nearest model: the cheap tables' sections, the thresholds, its search (seeded)
+    "nearest": ("seed", *PHYSICS_KEYS, "eigen_sweep", "boundaries", "perturbation", "claims", "nearest"),
 }
 
 #: rule -> key paths inside its sections that its stage does not read: the options the
