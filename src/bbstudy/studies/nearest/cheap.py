@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 
 from bbstudy.analysis.eigen import PERSIST_STATE_NAMES, STATE_NAMES, classify_eigenvalues
-from bbstudy.analysis.fixed_point import solve_fixed_points
+from bbstudy.analysis.fixed_point import solve_fixed_points, solve_fixed_points_two_pass
 from bbstudy.model.parameters import control_parameters, impact_parameters
 from bbstudy.studies.grids import linear_grid, stiffness_levels
 
@@ -260,7 +260,8 @@ def cheap_grid(cfg: Mapping, sym, *, band: bool = True, band_scan: int | None = 
     H, M = len(heights), len(masses)
     p = impact_parameters(cfg, ball_mass=m, arm_stiffness=k)
     c = control_parameters(cfg, target_height=h)
-    fp = _continued(solve_fixed_points(p, c), p, c, H, M)
+    # two passes: the rows that converge in a few iterations first, the slow ones alone
+    fp = _continued(solve_fixed_points_two_pass(p, c), p, c, H, M)
     n = fp.state.shape[-1]
     grid = slice(0, 2 * H * M)
     state = fp.state[grid]
@@ -318,23 +319,23 @@ CONTINUATION_PASSES = 8
 def _continued(fp, p, c, H, M):
     """The grid's fixed points the default guess missed, started again from the nearest
     mass's fixed point at the same stiffness and height (a pass over every such row at
-    once, repeated while it finds more): what the eigen sweep's continuation along the
-    mass finds, without its 60 sequential solves."""
+    once, repeated while it finds more, each row started from a given mass once): what
+    the eigen sweep's continuation along the mass finds, without its 60 sequential
+    solves."""
     grid = 2 * H * M
+    tried = np.full(grid, -1)  # the source each row was last started from
+    index = np.arange(M)
     for _ in range(CONTINUATION_PASSES):
         ok = fp.converged[:grid].reshape(2 * H, M)
-        todo = ~ok & ok.any(axis=1, keepdims=True)
-        if not todo.any():
-            return fp
-        index = np.arange(M)
         # the nearest converged mass of each row's (level, height) line
         distance = np.where(ok[:, None, :], np.abs(index[None, :, None] - index[None, None, :]), M + 1)
-        nearest = distance.argmin(axis=2)  # (2H, M)
-        rows = np.flatnonzero(todo.ravel())
-        line = rows // M
-        source = line * M + nearest.ravel()[rows]
-        guess = fp.state[source][:, [1, 3]]
-        retry = solve_fixed_points(_rows(p, rows), _rows(c, rows), guess=guess)
+        source = (np.arange(2 * H)[:, None] * M + distance.argmin(axis=2)).ravel()
+        todo = (~ok & ok.any(axis=1, keepdims=True)).ravel() & (source != tried)
+        if not todo.any():
+            return fp
+        rows = np.flatnonzero(todo)
+        tried[rows] = source[rows]
+        retry = solve_fixed_points(_rows(p, rows), _rows(c, rows), guess=fp.state[source[rows]][:, [1, 3]])
         take = rows[retry.converged]
         if not take.size:
             return fp
