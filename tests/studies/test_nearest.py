@@ -431,3 +431,22 @@ def _nested(overrides):
             node = node.setdefault(part, {})
         node[parts[-1]] = value
     return out
+
+
+def test_the_stage_writes_its_tables_with_units_and_the_figure(cfg, tmp_path, symbolic_map):
+    """The stage and the figure's, on a small search (every column has its unit: a
+    missing one is a warning, an error here)."""
+    from bbstudy import stages
+    from bbstudy.io.tables import read_table
+
+    small = _small(cfg, _dims(cfg, "racket.mass", "arm.law"), trials=5, startup=3, claims=["C6"])
+    pointer = tmp_path / "pointer.json"
+    stages.symbolic_jacobian(symbolic_map.path.parent, pointer)
+    out = {n: tmp_path / f"{n}.parquet" for n in ("trials", "pareto", "table", "single")}
+    stages.nearest(None, small, pointer, tmp_path / "journal.log", **out, findings=tmp_path / "findings.md")
+    table, prov = read_table(out["table"])
+    assert table.target.tolist() == ["C6", "all"] and prov["bbstudy.stage"] == "nearest"
+    assert len(read_table(out["trials"])[0]) == 10  # two searches of 5
+    assert "**C6**" in (tmp_path / "findings.md").read_text()
+    stages.nearest_figure(out["pareto"], out["table"], tmp_path / "nearest.png", tmp_path / "nearest.pdf")
+    assert (tmp_path / "nearest.png").stat().st_size > 0

@@ -87,6 +87,7 @@ NEAREST_COLUMNS = (
     "limiting",
     "limiting_importance",
     "limiting_direction",
+    "limiting_claim",
 )
 
 #: words for the dimensions of the default search: label, unit shown, factor to it
@@ -174,27 +175,36 @@ def _target_margin(margins: Mapping[str, float], claims: Sequence[str]) -> float
 def polish(
     cfg: Mapping, values: Mapping[str, Any], claims: Sequence[str], evaluate: Callable
 ) -> tuple[dict, dict[str, float]]:
-    """A reproducing parameter set made as near as it stays reproducing.
+    """A parameter set made as near as it stays as good.
 
-    First each change, the costliest first, is undone where the target (the worst of
-    ``claims``) stays reproduced without it; then each remaining continuous change is
-    moved back towards the configured value by :data:`POLISH_BISECTIONS` bisections on
-    its scale, to where the target still is reproduced. Deterministic. Returns the
-    values and their margins (``evaluate``'s)."""
+    A reproducing set: each change, the costliest first, is undone where the target (the
+    worst of ``claims``) stays reproduced without it; then each remaining continuous
+    change is moved back towards the configured value by :data:`POLISH_BISECTIONS`
+    bisections on its scale, to where the target still is reproduced. A set that does not
+    reproduce the target (the best margin reached): each change is undone where the
+    target's margin does not fall without it, so that what is left is what the margin
+    needs. Deterministic. Returns the values and their margins (``evaluate``'s)."""
     dims = {d.key: d for d in dimensions(cfg)}
     reference = reference_values(cfg, dims.values())
     weights = cfg["nearest"]["weights"]
     x = dict(values)
     best = evaluate(x)
-    if _target_margin(best, claims) <= 0:
-        return x, best
+    floor = min(_target_margin(best, claims), 0.0)  # a reproducing set must stay above 0
 
     def attempt(y):
         try:
             m = evaluate(y)
         except ValueError:
             return None
-        return m if _target_margin(m, claims) > 0 else None
+        ok = _target_margin(m, claims) > 0 if floor == 0.0 else _target_margin(m, claims) >= floor
+        return m if ok else None
+
+    if floor < 0:
+        for change in changes(x, reference, dims.values(), weights):
+            y = {**x, change["key"]: reference[change["key"]]}
+            if (m := attempt(y)) is not None:
+                x, best = y, m
+        return x, best
 
     for change in changes(x, reference, dims.values(), weights):
         y = {**x, change["key"]: reference[change["key"]]}
@@ -278,6 +288,8 @@ def _importance(cfg: Mapping, trials: Sequence, target: str) -> tuple[str, float
         return key, float(value), f"highest mean margin at {key} = {best}"
     rank = pd.Series([d.position(float(p)) for p in params]).rank()
     rho = float(np.corrcoef(rank, pd.Series(margins).rank())[0, 1])
+    if not abs(rho) >= 0.1:
+        return key, float(value), f"no monotone trend with {key} (rank correlation {rho:+.2f})"
     return key, float(value), f"the margin {'rises' if rho > 0 else 'falls'} with {key} (rank correlation {rho:+.2f})"
 
 
@@ -311,6 +323,7 @@ def nearest_table(
             "limiting": "",
             "limiting_importance": math.nan,
             "limiting_direction": "",
+            "limiting_claim": "",
         }
         if len(reproducing):
             pick = reproducing.sort_values(["model_distance", "target", "number"], kind="stable").iloc[0]
@@ -319,7 +332,7 @@ def nearest_table(
             pick = (
                 table.assign(_m=m).sort_values(["_m", "model_distance"], ascending=[False, True], kind="stable").iloc[0]
             )
-            values = _values_of(pick, dims)
+            values, _ = polish(cfg, _values_of(pick, dims), claims, evaluate)
             row["limiting"], row["limiting_importance"], row["limiting_direction"] = _importance(
                 cfg, trials[target], target
             )
@@ -327,6 +340,8 @@ def nearest_table(
             continue
         judged = judge_values(cfg, values, sym, searched)
         moved = changes(values, reference, dims, weights)
+        if _target_margin(judged["margins"], claims) <= 0:  # the claim the set still misses most
+            row["limiting_claim"] = min(claims, key=lambda c: (judged["margins"][c], c))
         row |= {
             "reproduced": bool(_target_margin(judged["margins"], claims) > 0),
             "model_distance": judged["distance"],
@@ -386,7 +401,8 @@ def single_table(cfg: Mapping, sym, *, evaluate: Callable | None = None) -> pd.D
     ``dimension_value`` and ``option`` (the reproducing value nearest the configured
     one, or that of the best margin: a number, or an option's value), the same of the
     configured value (``configured_value``, ``configured_option``), ``side`` (``below``
-    or ``above`` the configured value, or ``option``), ``to_the_end`` (every scanned
+    or ``above`` the configured value, ``option``, or ``configured``: the configured
+    model reproduces it already), ``to_the_end`` (every scanned
     value beyond it reproduces too), ``model_distance``, ``margin`` (at the value) and
     ``best_margin`` (over the scan)."""
     dims = dimensions(cfg)
@@ -448,20 +464,32 @@ def _single_row(d, target, claims, scanned, base, reference, weights, margins_at
             "margin": best,
             "best_margin": best,
         }
+    if tm(base) > 0:  # the configured model reproduces it already
+        value = _split(d, r)
+        return row | {
+            "reproduced": True,
+            "dimension_value": value[0],
+            "option": value[1],
+            "side": "configured",
+            "to_the_end": False,
+            "model_distance": 0.0,
+            "margin": tm(base),
+            "best_margin": max(best, tm(base)),
+        }
     v, m = min(found, key=lambda vm: d.step(vm[0], r))
     side, to_end = "option", True
     if not d.categorical:
         side = "below" if v < r else "above"
         to_end = all(tm(mm) > 0 for vv, mm in scanned if (vv <= v if side == "below" else vv >= v))
-        if tm(base) <= 0:  # refine towards the configured value
-            lo, hi = d.position(float(r)), d.position(float(v))
-            for _ in range(POLISH_BISECTIONS):
-                mid = 0.5 * (lo + hi)
-                mm = margins_at(d.key, d.at(mid))
-                if mm is not None and tm(mm) > 0:
-                    v, m, hi = d.at(mid), mm, mid
-                else:
-                    lo = mid
+        # refine towards the configured value (which does not reproduce it)
+        lo, hi = d.position(float(r)), d.position(float(v))
+        for _ in range(POLISH_BISECTIONS):
+            mid = 0.5 * (lo + hi)
+            mm = margins_at(d.key, d.at(mid))
+            if mm is not None and tm(mm) > 0:
+                v, m, hi = d.at(mid), mm, mid
+            else:
+                lo = mid
     value = _split(d, v)
     return row | {
         "reproduced": True,
@@ -487,11 +515,11 @@ def _single_words(row) -> str:
     if row.side not in ("below", "above"):
         value = row.option or _g(row.dimension_value)
         configured = row.configured_option or _g(row.configured_value)
-        return f"{row.key} = {value} (configured: {configured})"
+        return f"`{row.key}: {value}` (configured: {configured})"
     unit = f" {unit}" if unit else ""
     value, ref = factor * float(row.dimension_value), factor * float(row.configured_value)
-    direction = ("below" if row.side == "below" else "above") if row.to_the_end else "near"
-    return f"a {label} {direction} {value:.3g}{unit} (configured: {ref:.3g}{unit})"
+    direction = row.side if row.to_the_end else f"{row.side}, not at every value beyond it,"
+    return f"the {label} {direction} {value:.3g}{unit} (configured: {ref:.3g}{unit})"
 
 
 def nearest_findings(nearest: pd.DataFrame, single: pd.DataFrame | None = None, cfg: Mapping | None = None) -> str:
@@ -510,33 +538,41 @@ def nearest_findings(nearest: pd.DataFrame, single: pd.DataFrame | None = None, 
     ]
     for row in nearest.itertuples(index=False):
         name = "all the cheap claims together" if row.target == ALL else row.target
-        proxy = " (by its boundary band: a necessary condition; its limit cases are Monte Carlo)" if row.proxy else ""
+        proxy = (
+            " (C7 by its boundary band: a necessary condition; its limit cases are Monte Carlo)" if row.proxy else ""
+        )
+        alone = None
+        if single is not None and len(single):
+            alone = single[(single.target == row.target) & single.reproduced & (single.side != "configured")]
+        if row.reproduced and row.model_distance == 0:
+            lines.append(f"- **{name}**{proxy}: reproduced by the configured model itself (margin {_g(row.margin)}).")
+            continue
         if row.reproduced:
             stated = (
-                f"; the paper's stated values it changes: {row.stated_changes}"
+                f"; of the paper's stated values it changes {row.stated_changes}"
                 if row.stated_changes
-                else ("; it changes no value the paper states")
+                else "; it changes no value the paper states"
             )
             changed = row.changes or "no change"
             text = f"- **{name}**{proxy}: reproduced at distance {_g(row.model_distance)} with {changed}{stated}."
         else:
+            where = row.changes or "the configured model"
+            misses = f", still missing {row.limiting_claim} most" if row.limiting_claim and row.target == ALL else ""
             limit = (
-                f" The margin moves most with `{row.limiting}` (importance {_g(row.limiting_importance, 2)}: "
-                f"{row.limiting_direction})."
+                f" Over the search the margin moves most with `{row.limiting}` (fANOVA importance "
+                f"{_g(row.limiting_importance, 2)}; {row.limiting_direction})."
                 if row.limiting
                 else ""
             )
-            where = row.changes or "the configured model"
             text = (
-                f"- **{name}**{proxy}: no parameter set within the ranges reproduces it; the best margin reached is "
-                f"{_g(row.margin)} (at distance {_g(row.model_distance)}: {where}).{limit}"
+                f"- **{name}**{proxy}: no parameter set within the ranges reproduces it. The best margin reached is "
+                f"{_g(row.margin)}{misses}, with {where}.{limit}"
             )
-        if single is not None and len(single):
-            alone = single[(single.target == row.target) & single.reproduced]
+        if alone is not None:
             if len(alone):
                 words = [_single_words(r) for r in alone.sort_values("model_distance").itertuples(index=False)]
-                text += f" Alone, {row.target if row.target != ALL else 'they'} would need " + ", or ".join(words)
-                text += "."
+                subject = row.target if row.target != ALL else "they"
+                text += f" One parameter alone would do it: {subject} needs " + ", or ".join(words) + "."
             else:
                 text += " No single parameter within its range does it alone."
         lines.append(text)

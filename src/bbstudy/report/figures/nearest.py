@@ -25,7 +25,9 @@ def draw_nearest(pareto, nearest):
         ``target``, ``model_distance``, ``claims_reproduced``).
     nearest : DataFrame
         ``nearest/nearest.parquet``: each target's nearest reproducing set (``reproduced``,
-        ``model_distance`` and the ``margin_<claim>`` columns), marked and labelled.
+        ``model_distance`` and the ``margin_<claim>`` columns), marked and labelled; with
+        the Pareto points, they make the staircase of the most claims reproduced within
+        each distance.
     """
     fig, ax = new_figure(figsize=(7.2, 4.2))
     n_claims = len(_margins(pareto))
@@ -42,10 +44,14 @@ def draw_nearest(pareto, nearest):
             edgecolors=f"C{i}",
             label=f"Pareto points of the search for {target}",
         )
-    if len(pareto):
-        order = pareto.sort_values("model_distance")
-        best = np.maximum.accumulate(order.claims_reproduced.to_numpy())
-        ax.step(order.model_distance, best, where="post", color="k", lw=1.0, label="most claims within the distance")
+    found = nearest[nearest.reproduced]
+    counts = [int(sum(getattr(row, c) > 0 for c in _margins(nearest))) for row in found.itertuples(index=False)]
+    distance = np.r_[pareto.model_distance.to_numpy(float), found.model_distance.to_numpy(float)]
+    reproduced = np.r_[pareto.claims_reproduced.to_numpy(float), np.asarray(counts, float)]
+    if len(distance):
+        order = np.argsort(distance, kind="stable")
+        best = np.maximum.accumulate(reproduced[order])
+        ax.step(distance[order], best, where="post", color="k", lw=1.0, label="most claims within the distance")
         paper = pareto[pareto.model_distance == 0]
         if len(paper):
             ax.scatter(
@@ -58,12 +64,11 @@ def draw_nearest(pareto, nearest):
                 zorder=5,
                 label="the configured model (the paper's point)",
             )
-    for row in nearest[nearest.reproduced].itertuples(index=False):
-        count = int(sum(getattr(row, c) > 0 for c in _margins(nearest)))
+    for k, (row, count) in enumerate(zip(found.itertuples(index=False), counts, strict=True)):
         ax.annotate(
             f"nearest {row.target}",
             (row.model_distance, count),
-            xytext=(4, 6),
+            xytext=(4, 6 + 9 * (k % 3)),  # staggered: nearby sets keep their labels apart
             textcoords="offset points",
             fontsize=7,
             arrowprops={"arrowstyle": "-", "lw": 0.5},
