@@ -59,7 +59,6 @@ __all__ = [
     "nearest_table",
     "pareto_table",
     "polish",
-    "reproduced_at_reference",
     "row_values",
     "single_table",
 ]
@@ -577,16 +576,6 @@ def nearest_findings(nearest: pd.DataFrame, single: pd.DataFrame | None = None, 
                 text += " No single parameter within its range does it alone."
         lines.append(text)
     return "\n".join(lines) + "\n"
-
-
-def reproduced_at_reference(cfg: Mapping, trials: Mapping[str, Sequence]) -> dict[str, bool]:
-    """Whether each searched claim has a positive margin at trial 0 (the configured model)."""
-    table = trials_table(cfg, trials)
-    zero = table[(table.number == 0) & (table.state == "COMPLETE")]
-    if not len(zero):
-        return {}
-    row = zero.iloc[0]
-    return {c: bool(row[margin_attr(c)] > 0) for c in _searched(cfg)}
 
 
 def row_values(cfg: Mapping, row) -> dict[str, Any]:
