@@ -183,3 +183,14 @@ def test_a_table_records_its_provenance(installed, empty, tmp_path):
     shown = run([str(installed / "bbstudy"), "inspect", str(out)], cwd=work, env=env).stdout
     assert re.search(r"^git_commit: none$", shown, re.MULTILINE), shown
     assert list(work.iterdir()) == []
+
+
+def test_the_public_api_in_an_installed_wheel(installed, empty):
+    """The README's Python API line, in the installed wheel's environment, from an empty
+    folder: a fixed point of the packaged default config."""
+    work, _, env = empty
+    code = "import bbstudy; r = bbstudy.fixed_point(bbstudy.load_config()); print(r['found'], r['spectral_radius'])"
+    done = run([str(installed / "python"), "-c", code], cwd=work, env=env)
+    found, rho = done.stdout.split()
+    assert found == "True" and 0.0 < float(rho) < 1.0
+    assert list(work.iterdir()) == []
