@@ -47,6 +47,7 @@ from bbstudy.io.tables import column_units, read_table
 from bbstudy.io.units import is_physical, missing_units
 from bbstudy.stages import COMPILED, LIGHT, STAGES
 from bbstudy.stages.common import resolved
+from bbstudy.stages.readings import within_grid
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import watched  # tests/watched.py: subprocesses under a hang guard
@@ -516,6 +517,13 @@ def check_outputs(workdir: Path, run: str = "smoke") -> list[dict]:
         # a reading's tables and claims carry the config under that reading
         reading = re.match(rf"results/{run}/readings/([a-z0-9_]+)/", name)
         expected = resolved(apply_reading(cfg, reading.group(1)), None) if reading else cfg
+        if reading and name.endswith("/highest.parquet"):
+            # a reading's regions stop at the grid's top, and its Matsuoka loop runs on the
+            # values it calibrated for its physics where it had to search them
+            values = workdir / f"results/{run}/readings/{reading.group(1)}/tables/matsuoka/calibrated_values.yaml"
+            if "/matsuoka/" in name and values.is_file():
+                expected = merge_config(expected, yaml.safe_load(values.read_text()))
+            expected = within_grid(expected)
         if path.suffix == ".parquet":
             _, prov = read_table(path)
             check_provenance(prov, expected, name)
