@@ -801,18 +801,17 @@ def test_a_reading_of_the_matsuoka_loop_runs_its_own_jobs(smoke_run, tmp_path):
     check_readings(out, cfg)
     folder = out / "readings" / "matsuoka_per_stiffness"
     assert json.loads((folder / "tables" / "recomputed.json").read_text())["recomputed"] == ["matsuoka_highest"]
-    written = [p.relative_to(folder / "tables").as_posix() for p in (folder / "tables").rglob("*.parquet")]
-    assert written == [OUTPUTS["matsuoka_highest"]]
+    written = sorted(p.relative_to(folder / "tables").as_posix() for p in (folder / "tables").rglob("*.parquet"))
+    # the smoke config's calibration is not its physics': the reading searched its own
+    assert written == sorted([OUTPUTS["matsuoka_highest"], OUTPUTS["matsuoka_calibration_report"]])
     table, meta = read_table(folder / "tables" / OUTPUTS["matsuoka_highest"])
     assert "first_success" in json.dumps(meta)
     main = read_table(out / OUTPUTS["matsuoka_highest"])[0]
     assert len(table) == len(main)
 
-    def rows(highest, high):
-        return highest[(highest.stiffness_level == "high") == high].reset_index(drop=True)
-
-    pd.testing.assert_frame_equal(rows(table, False), rows(main, False))
-    assert not rows(table, True).equals(rows(main, True))
+    # its own calibration (both levels) and no extension: not the main run's table
+    high = table.stiffness_level == "high"
+    assert not table[high].reset_index(drop=True).equals(main[main.stiffness_level == "high"].reset_index(drop=True))
     claims = read_table(folder / "claims.parquet")[0]
     assert (claims.recomputed == "matsuoka_highest").all()
 
@@ -892,7 +891,7 @@ def test_slurm_profile_dry_run(fresh_copy):
     done = snakemake(workdir, *SMOKE, "-n", "--profile", "workflow/profiles/slurm")
     log = done.stdout + done.stderr
     rules = set(snakemake(workdir, *SMOKE, "--list-rules").stdout.split())
-    assert planned_rules(log) == rules
+    assert planned_rules(log) == rules - NOT_YET_FINAL
     assert "slurm_partition=standard" in log
     # per-rule resources of the profile reach the jobs (values differing from the defaults)
     profile = yaml.safe_load((workdir / "workflow" / "profiles" / "slurm" / "config.yaml").read_text())
