@@ -394,3 +394,26 @@ def test_no_cell_is_barred_a_reading_s_inherited_tables_decide(cfg):
     table = reading_claims_table(c5([-0.1] * 1000), fig3, "fig3", ("fig3_differences",)).set_index("claim")
     assert table.loc["C5", "verdict"] == "reproduced" and table.loc["C5", "inherited"]
     assert not table.loc["C1", "inherited"]
+
+
+def test_the_readme_summary_is_the_head_of_the_findings(tmp_path):
+    """The README's readings block is the findings' claims table and the claims no reading
+    reproduces, up to the most-claims line; a file without its markers keeps its text."""
+    from bbstudy.claims.readings import SUMMARY_END, SUMMARY_START, readings_summary
+    from bbstudy.claims.verdicts import README_END, README_START
+    from bbstudy.stages import claims_readme
+
+    findings = (
+        "intro\n\n| claim | x |\n\n- Claims no listed reading reproduces: `C3`.\n- The most claims reproduced: `a`.\n"
+    )
+    assert readings_summary(findings) == "intro\n\n| claim | x |\n\n- Claims no listed reading reproduces: `C3`.\n"
+    run = tmp_path / "run"
+    (run / "readings").mkdir(parents=True)
+    (run / "readings" / "findings.md").write_text(findings)
+    (tmp_path / "claims.md").write_text("claims\n")
+    readme = tmp_path / "README.md"
+    readme.write_text(f"{README_START}\nx\n{README_END}\n{SUMMARY_START}\nold\n{SUMMARY_END}\n")
+    claims_readme(tmp_path / "claims.md", run, readme)
+    assert readme.read_text() == (
+        f"{README_START}\nclaims\n{README_END}\n{SUMMARY_START}\n{readings_summary(findings)}{SUMMARY_END}\n"
+    )

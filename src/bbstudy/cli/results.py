@@ -47,10 +47,11 @@ def _add_claims(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--readme",
         metavar="FILE.md",
+        action="append",
         default=None,
         type=existing_file(),
         help="also regenerate the claims, findings and readings sections of FILE.md (between their markers; "
-        "the repository's: docs/results.md)",
+        "the repository's: docs/results.md and README.md); repeat for several files",
     )
 
 
@@ -61,10 +62,10 @@ def _run_claims(args: argparse.Namespace) -> int:
     run_dir = paths.run_dir(args.run, args.results)
     if not run_dir.is_dir():
         raise UsageError("--run", args.run, f"no run folder {run_dir}")
-    if args.readme is not None:
-        text = args.readme.read_text()
+    for readme in args.readme or ():
+        text = readme.read_text()
         if README_START not in text or README_END not in text:
-            raise UsageError("--readme", str(args.readme), "has no claims markers")
+            raise UsageError("--readme", str(readme), "has no claims markers")
     tables = {name: run_dir / rel for name, rel in TABLE_PATHS.items() if (run_dir / rel).is_file()}
     if not tables:
         raise UsageError("--run", args.run, f"no tables under {run_dir}")
@@ -81,8 +82,8 @@ def _run_claims(args: argparse.Namespace) -> int:
                 table.parent.rmdir()
         raise
     print(text)
-    if args.readme is not None:
-        stages.claims_readme(markdown, run_dir, args.readme)
+    for readme in args.readme or ():
+        stages.claims_readme(markdown, run_dir, readme)
     return 0
 
 

@@ -11,7 +11,7 @@ import pandas as pd
 
 from bbstudy.claims.evaluate import evaluate_claims
 from bbstudy.claims.findings import FINDINGS_END, FINDINGS_START, compare_runs, findings_markdown, replace_block
-from bbstudy.claims.readings import READINGS_END, READINGS_START
+from bbstudy.claims.readings import READINGS_END, READINGS_START, SUMMARY_END, SUMMARY_START, readings_summary
 from bbstudy.claims.verdicts import claims_markdown, update_readme
 from bbstudy.config import config_hash
 from bbstudy.io.atomic import atomic_output
@@ -94,15 +94,18 @@ def claims_what_ifs(
 
 
 def claims_readme(claims: PathLike, run: PathLike, readme: PathLike) -> None:
-    """Rewrite the generated sections of docs/results.md: the claims (from the ``claims`` Markdown
-    of :func:`claims`) and, when it has their markers, the findings of the run
-    folder ``run`` and its readings study's findings (when it has them)."""
+    """Rewrite the generated sections of a Markdown file (docs/results.md, README.md): the
+    claims (from the ``claims`` Markdown of :func:`claims`) and, when it has their
+    markers, the findings of the run folder ``run``, its readings study's findings and
+    their summary (when it has them)."""
     text = update_readme(Path(readme).read_text(), Path(claims).read_text())
     if FINDINGS_START in text and FINDINGS_END in text:
         text = replace_block(text, FINDINGS_START, FINDINGS_END, findings_markdown(run))
     readings = Path(run) / OUTPUTS["readings_findings"]
     if READINGS_START in text and READINGS_END in text and readings.is_file():
         text = replace_block(text, READINGS_START, READINGS_END, readings.read_text())
+    if SUMMARY_START in text and SUMMARY_END in text and readings.is_file():
+        text = replace_block(text, SUMMARY_START, SUMMARY_END, readings_summary(readings.read_text()))
     with atomic_output(readme) as tmp:
         Path(tmp).write_text(text)
 
