@@ -70,6 +70,7 @@ dependencies:
       - pyarrow==26.0.1
       - pydantic==2.14.4
       - pydantic-core==2.50.5
+      - pygments==2.21.1
       - pyparsing==3.3.3
       - python-dateutil==4.0.0
       - pyyaml==6.0.4

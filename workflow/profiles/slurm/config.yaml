@@ -45,6 +45,8 @@ set-threads:
   matsuoka_stability_merge: 1
   matsuoka_stability_shard: 1
   matsuoka_trajectories: 1
+  nearest: 1
+  nearest_figure: 1
   matsuoka_vs_simplified: 1
   perturbation_study: 1
   phase_plane: 1
@@ -156,6 +158,12 @@ set-resources:
   readings_matrix_figure:  # 3 s, 203 MB
     mem_mb: 700
     runtime: 5
+  nearest:  # the nearest-model search (not measured by profile_resources yet; the CLI's took 51 s)
+    mem_mb: 1500
+    runtime: 15
+  nearest_figure:  # not measured yet, as the other figures
+    mem_mb: 1000
+    runtime: 10
   report:  # 2 s, 245 MB
     mem_mb: 1000
     runtime: 10
