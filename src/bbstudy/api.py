@@ -25,18 +25,9 @@ from typing import Any
 
 import pandas as pd
 
-__all__ = [
-    "boundary",
-    "eigen_sweep",
-    "fixed_point",
-    "judge_claims",
-    "load_config",
-    "read_table",
-    "readings",
-    "simulate",
-    "stability_region",
-    "units",
-]
+from bbstudy import __all__ as _PUBLIC  # the one list of the public names (the package's __init__)
+
+__all__ = list(_PUBLIC)
 
 PathLike = str | os.PathLike
 

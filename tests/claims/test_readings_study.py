@@ -359,16 +359,22 @@ def test_claims_refuse_tables_of_another_config(small):
     assert not (tmp / "claims.parquet").exists()
 
 
+def _run_with_findings(tmp_path, findings):
+    """A run folder whose readings stage wrote ``findings``, a claims Markdown beside it,
+    and the path of the README to regenerate."""
+    run = tmp_path / "run"
+    (run / "readings").mkdir(parents=True)
+    (run / "readings" / "findings.md").write_text(findings)
+    (tmp_path / "claims.md").write_text("claims\n")
+    return run, tmp_path / "README.md"
+
+
 def test_the_readme_block_takes_the_run_s_readings_findings(tmp_path):
     from bbstudy.claims.readings import READINGS_END, READINGS_START
     from bbstudy.claims.verdicts import README_END, README_START
     from bbstudy.stages import claims_readme
 
-    run = tmp_path / "run"
-    (run / "readings").mkdir(parents=True)
-    (run / "readings" / "findings.md").write_text("the matrix says\n")
-    (tmp_path / "claims.md").write_text("claims\n")
-    readme = tmp_path / "README.md"
+    run, readme = _run_with_findings(tmp_path, "the matrix says\n")
     readme.write_text(f"a\n{README_START}\nx\n{README_END}\nb\n{READINGS_START}\nold\n{READINGS_END}\nc\n")
     claims_readme(tmp_path / "claims.md", run, readme)
     assert readme.read_text() == (
@@ -398,7 +404,7 @@ def test_no_cell_is_barred_a_reading_s_inherited_tables_decide(cfg):
 
 def test_the_readme_summary_is_the_head_of_the_findings(tmp_path):
     """The README's readings block is the findings' claims table and the claims no reading
-    reproduces, up to the most-claims line; a file without its markers keeps its text."""
+    reproduces, up to the most-claims line."""
     from bbstudy.claims.readings import SUMMARY_END, SUMMARY_START, readings_summary
     from bbstudy.claims.verdicts import README_END, README_START
     from bbstudy.stages import claims_readme
@@ -407,11 +413,7 @@ def test_the_readme_summary_is_the_head_of_the_findings(tmp_path):
         "intro\n\n| claim | x |\n\n- Claims no listed reading reproduces: `C3`.\n- The most claims reproduced: `a`.\n"
     )
     assert readings_summary(findings) == "intro\n\n| claim | x |\n\n- Claims no listed reading reproduces: `C3`.\n"
-    run = tmp_path / "run"
-    (run / "readings").mkdir(parents=True)
-    (run / "readings" / "findings.md").write_text(findings)
-    (tmp_path / "claims.md").write_text("claims\n")
-    readme = tmp_path / "README.md"
+    run, readme = _run_with_findings(tmp_path, findings)
     readme.write_text(f"{README_START}\nx\n{README_END}\n{SUMMARY_START}\nold\n{SUMMARY_END}\n")
     claims_readme(tmp_path / "claims.md", run, readme)
     assert readme.read_text() == (

@@ -48,6 +48,20 @@ def _built(P, tau):
     return At, Phi, R, Beta, Hs, Es
 
 
+def _piece_states(seed, c, per_piece=5):
+    """``(piece, phase, z)``: random augmented states whose neurons have each piece's
+    signs, ``c`` the tonic input."""
+    rng = np.random.default_rng(seed)
+    for piece in range(ex.N_PIECES):
+        s1, s2 = (piece >> 1) & 1, piece & 1
+        for _ in range(per_piece):
+            z = rng.normal(size=12)
+            z[ex.U1] = abs(z[ex.U1]) * (1 if s1 else -1)
+            z[ex.U2] = abs(z[ex.U2]) * (1 if s2 else -1)
+            z[ex.CC], z[ex.ONE] = c, 1.0
+            yield piece, piece // 4, z
+
+
 @pytest.mark.parametrize("schedule", ["contact", "always"])
 @pytest.mark.parametrize("arm_stiffness", [K_LOW, K_HIGH])
 def test_each_piece_is_the_model_s_right_hand_side(schedule, arm_stiffness):
@@ -59,31 +73,24 @@ def test_each_piece_is_the_model_s_right_hand_side(schedule, arm_stiffness):
     )
     tau, c = 0.07, 0.65
     At = _built(P, tau)[0]
-    rng = np.random.default_rng(3)
     out = np.empty(12)
-    for piece in range(ex.N_PIECES):
-        phase, s1, s2 = piece // 4, (piece >> 1) & 1, piece & 1
-        for _ in range(5):
-            z = rng.normal(size=12)
-            z[ex.U1] = abs(z[ex.U1]) * (1 if s1 else -1)
-            z[ex.U2] = abs(z[ex.U2]) * (1 if s2 else -1)
-            z[ex.CC], z[ex.ONE] = c, 1.0
-            dz = At[piece].T @ z  # stored transposed
-            if phase == ex.FLIGHT_PHASE:
-                kn._rhs(z[:10].copy(), kn.FLIGHT_PHASE, c, tau, P, out)
-                np.testing.assert_allclose(dz[:10], out[:10], rtol=1e-13, atol=1e-12)
-            elif phase == ex.WARMUP_PHASE:
-                y = z[2:10].copy()
-                kn._rhs(y, kn.WARMUP_PHASE, c, tau, P, out)
-                np.testing.assert_allclose(dz[2:10], out[:8], rtol=1e-13, atol=1e-12)
-                assert dz[0] == dz[1] == 0.0
-            else:
-                # the compiled DOP853's contact layout: x_b, x_r, v_b, v_r, then u1..e'
-                y = np.concatenate([[z[ex.XB], z[ex.P8], z[ex.VB], z[ex.Q9]], z[2:8], [0.0, 0.0]])
-                kn._rhs(y, kn.CONTACT_PHASE, c, tau, P, out)
-                mine = np.concatenate([[dz[ex.XB], dz[ex.P8], dz[ex.VB], dz[ex.Q9]], dz[2:8]])
-                np.testing.assert_allclose(mine, out[:10], rtol=1e-13, atol=1e-10)
-            assert dz[ex.CC] == dz[ex.ONE] == 0.0
+    for piece, phase, z in _piece_states(3, c):
+        dz = At[piece].T @ z  # stored transposed
+        if phase == ex.FLIGHT_PHASE:
+            kn._rhs(z[:10].copy(), kn.FLIGHT_PHASE, c, tau, P, out)
+            np.testing.assert_allclose(dz[:10], out[:10], rtol=1e-13, atol=1e-12)
+        elif phase == ex.WARMUP_PHASE:
+            y = z[2:10].copy()
+            kn._rhs(y, kn.WARMUP_PHASE, c, tau, P, out)
+            np.testing.assert_allclose(dz[2:10], out[:8], rtol=1e-13, atol=1e-12)
+            assert dz[0] == dz[1] == 0.0
+        else:
+            # the compiled DOP853's contact layout: x_b, x_r, v_b, v_r, then u1..e'
+            y = np.concatenate([[z[ex.XB], z[ex.P8], z[ex.VB], z[ex.Q9]], z[2:8], [0.0, 0.0]])
+            kn._rhs(y, kn.CONTACT_PHASE, c, tau, P, out)
+            mine = np.concatenate([[dz[ex.XB], dz[ex.P8], dz[ex.VB], dz[ex.Q9]], dz[2:8]])
+            np.testing.assert_allclose(mine, out[:10], rtol=1e-13, atol=1e-10)
+        assert dz[ex.CC] == dz[ex.ONE] == 0.0
 
 
 @pytest.mark.parametrize("schedule", ["contact", "always"])
@@ -105,30 +112,23 @@ def test_each_piece_is_contact_rhs_and_the_generator_s_under_each_arm_option(opt
         assert row["c_r_flight"] == (row["c_r"] if schedule == "contact" else row["c_r_contact"])
     tau, c = 0.07, 0.65
     At = _built(P, tau)[0]
-    rng = np.random.default_rng(4)
-    for piece in range(ex.N_PIECES):
-        phase, s1, s2 = piece // 4, (piece >> 1) & 1, piece & 1
-        for _ in range(5):
-            z = rng.normal(size=12)
-            z[ex.U1] = abs(z[ex.U1]) * (1 if s1 else -1)
-            z[ex.U2] = abs(z[ex.U2]) * (1 if s2 else -1)
-            z[ex.CC], z[ex.ONE] = c, 1.0
-            dz = At[piece].T @ z  # stored transposed
-            s = z[ex.U1 : ex.Q9 + 1]  # u1, u2, v1, v2, x_u, v_u and (e, e') or (x_r, v_r)
-            v_b = 0.0 if phase == ex.WARMUP_PHASE else z[ex.VB]
-            ds, x_u, v_u, a_u = generator_rhs(s, c, tau, v_b, mp, impact)
-            if phase == ex.CONTACT_PHASE:
-                X = np.array([z[ex.XB], z[ex.P8], z[ex.VB], z[ex.Q9]])
-                want = np.concatenate([contact_rhs(impact, X, x_u, v_u, a_u), ds[:6]])
-                got = np.concatenate([dz[[ex.XB, ex.P8, ex.VB, ex.Q9]], dz[ex.U1 : ex.VU + 1]])
-                np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-10)
+    for piece, phase, z in _piece_states(4, c):
+        dz = At[piece].T @ z  # stored transposed
+        s = z[ex.U1 : ex.Q9 + 1]  # u1, u2, v1, v2, x_u, v_u and (e, e') or (x_r, v_r)
+        v_b = 0.0 if phase == ex.WARMUP_PHASE else z[ex.VB]
+        ds, x_u, v_u, a_u = generator_rhs(s, c, tau, v_b, mp, impact)
+        if phase == ex.CONTACT_PHASE:
+            X = np.array([z[ex.XB], z[ex.P8], z[ex.VB], z[ex.Q9]])
+            want = np.concatenate([contact_rhs(impact, X, x_u, v_u, a_u), ds[:6]])
+            got = np.concatenate([dz[[ex.XB, ex.P8, ex.VB, ex.Q9]], dz[ex.U1 : ex.VU + 1]])
+            np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-10)
+        else:
+            np.testing.assert_allclose(dz[ex.U1 : ex.Q9 + 1], ds, rtol=1e-13, atol=1e-12)
+            if phase == ex.FLIGHT_PHASE:
+                assert dz[ex.XB] == z[ex.VB] and dz[ex.VB] == -impact.gravity
             else:
-                np.testing.assert_allclose(dz[ex.U1 : ex.Q9 + 1], ds, rtol=1e-13, atol=1e-12)
-                if phase == ex.FLIGHT_PHASE:
-                    assert dz[ex.XB] == z[ex.VB] and dz[ex.VB] == -impact.gravity
-                else:
-                    assert dz[ex.XB] == dz[ex.VB] == 0.0
-            assert dz[ex.CC] == dz[ex.ONE] == 0.0
+                assert dz[ex.XB] == dz[ex.VB] == 0.0
+        assert dz[ex.CC] == dz[ex.ONE] == 0.0
 
 
 @pytest.mark.parametrize("arm_stiffness", [K_LOW, K_HIGH])

@@ -451,30 +451,24 @@ def _single_row(d, target, claims, scanned, base, reference, weights, margins_at
     row = {"target": target, "key": d.key, "status": d.status}
     row |= {"configured_value": configured[0], "configured_option": configured[1]}
     best = tm(best_m) if best_m is not None else math.nan
+
+    def answer(reproduced, v, side, to_end, margin, best_margin):
+        value = _split(d, v)
+        return row | {
+            "reproduced": reproduced,
+            "dimension_value": value[0],
+            "option": value[1],
+            "side": side,
+            "to_the_end": bool(to_end),
+            "model_distance": weights[d.status] * d.step(v, r),
+            "margin": margin,
+            "best_margin": best_margin,
+        }
+
     if not found:
-        value = _split(d, best_v)
-        return row | {
-            "reproduced": False,
-            "dimension_value": value[0],
-            "option": value[1],
-            "side": "",
-            "to_the_end": False,
-            "model_distance": weights[d.status] * d.step(best_v, r),
-            "margin": best,
-            "best_margin": best,
-        }
+        return answer(False, best_v, "", False, best, best)
     if tm(base) > 0:  # the configured model reproduces it already
-        value = _split(d, r)
-        return row | {
-            "reproduced": True,
-            "dimension_value": value[0],
-            "option": value[1],
-            "side": "configured",
-            "to_the_end": False,
-            "model_distance": 0.0,
-            "margin": tm(base),
-            "best_margin": max(best, tm(base)),
-        }
+        return answer(True, r, "configured", False, tm(base), max(best, tm(base)))
     v, m = min(found, key=lambda vm: d.step(vm[0], r))
     side, to_end = "option", True
     if not d.categorical:
@@ -489,17 +483,7 @@ def _single_row(d, target, claims, scanned, base, reference, weights, margins_at
                 v, m, hi = d.at(mid), mm, mid
             else:
                 lo = mid
-    value = _split(d, v)
-    return row | {
-        "reproduced": True,
-        "dimension_value": value[0],
-        "option": value[1],
-        "side": side,
-        "to_the_end": bool(to_end),
-        "model_distance": weights[d.status] * d.step(v, r),
-        "margin": tm(m),
-        "best_margin": best,
-    }
+    return answer(True, v, side, to_end, tm(m), best)
 
 
 # ------------------------------------------------------------------------ findings

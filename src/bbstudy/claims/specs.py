@@ -105,16 +105,17 @@ def _grid_points(sweep) -> int:
     return len(sweep[_GRID].drop_duplicates())
 
 
-def paired_coverage(sweep, paired) -> float:
-    """Share of the grid's points converged at both stiffnesses (``paired``: :func:`_paired`)."""
+def _coverage(sweep, rows) -> float:
+    """Share of the grid's points of ``sweep`` that ``rows`` stand on (the points
+    converged at both stiffnesses: :func:`_paired`, :func:`stiffness_ratio`)."""
     total = _grid_points(sweep)
-    return len(paired) / total if total else NAN
+    return len(rows) / total if total else NAN
 
 
 def _share_smaller_amplitude(t, th, interval):
     sweep = t["eigen_sweep"]
     p = _paired(sweep, "A")
-    return Measurement(float((p.high < p.low).mean()) if len(p) else NAN, n=len(p), coverage=paired_coverage(sweep, p))
+    return Measurement(float((p.high < p.low).mean()) if len(p) else NAN, n=len(p), coverage=_coverage(sweep, p))
 
 
 # ------------------------------------------------------------------ C3: IV.A.1
@@ -207,11 +208,6 @@ def _share(mask, r):
     return float(mask.mean()) if len(r) and not r.isna().any() else NAN
 
 
-def _ratio_coverage(sweep, r) -> float:
-    total = _grid_points(sweep)
-    return len(r) / total if total else NAN
-
-
 def _median_ratio(t, th, interval):
     sweep = t["eigen_sweep"]
     r = stiffness_ratio(sweep).ratio
@@ -219,7 +215,7 @@ def _median_ratio(t, th, interval):
         float(r.median(skipna=False)) if len(r) else NAN,
         n=len(r),
         note=f"share smaller {fmt(_share(r < 0, r))}",
-        coverage=_ratio_coverage(sweep, r),
+        coverage=_coverage(sweep, r),
     )
 
 
@@ -227,7 +223,7 @@ def _share_in_band(t, th, interval):
     sweep = t["eigen_sweep"]
     r = stiffness_ratio(sweep).ratio
     lo, hi = th["c5_band"]
-    return Measurement(_share((r >= lo) & (r <= hi), r), n=len(r), coverage=_ratio_coverage(sweep, r))
+    return Measurement(_share((r >= lo) & (r <= hi), r), n=len(r), coverage=_coverage(sweep, r))
 
 
 def _share_destabilised(light):
@@ -236,7 +232,7 @@ def _share_destabilised(light):
         r = stiffness_ratio(sweep)
         part = r[(r.ball_mass < th["c6_mass_limit"]) == light].ratio
         side = sweep[(sweep.ball_mass < th["c6_mass_limit"]) == light]
-        return Measurement(_share(part > 0, part), n=len(part), coverage=_ratio_coverage(side, part))
+        return Measurement(_share(part > 0, part), n=len(part), coverage=_coverage(side, part))
 
     return metric
 

@@ -7,7 +7,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 from pathlib import Path
 
 from bbstudy import stages
@@ -21,6 +20,7 @@ from bbstudy.cli.options import (
     printable,
     resolve_config,
     schema_maximum,
+    writable_out_dir,
 )
 
 __all__ = ["CHEAP_CLAIMS", "COMMANDS"]
@@ -59,17 +59,6 @@ def _add_nearest(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print the answer as one JSON object")
 
 
-def _writable(out_dir: Path) -> Path:
-    if out_dir.exists() and not out_dir.is_dir():
-        raise UsageError("--out-dir", str(out_dir), "is not a directory")
-    existing = out_dir.absolute()
-    while not existing.exists():
-        existing = existing.parent
-    if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
-        raise UsageError("--out-dir", str(out_dir), f"directory {str(existing)!r} is not writable")
-    return out_dir
-
-
 def _jsonable(value):
     if isinstance(value, float) and not math.isfinite(value):
         return None
@@ -87,7 +76,7 @@ def _run_nearest(args: argparse.Namespace) -> int:
     claims = list(dict.fromkeys(args.claims or ["all"]))
     if "all" in claims:
         claims = list(cfg["nearest"]["claims"])
-    out_dir = _writable(args.out_dir) if args.out_dir is not None else None
+    out_dir = writable_out_dir(args.out_dir) if args.out_dir is not None else None
     path = stages.nearest_study_journal(cfg, out_dir)
     damage = journal.check_journal(path)
     if damage is not None:

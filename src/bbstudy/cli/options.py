@@ -245,6 +245,19 @@ def positive_number(text: str) -> float:
     return value
 
 
+def writable_out_dir(out_dir: Path) -> Path:
+    """``--out-dir`` as given, when it is a folder (or can become one) that can be
+    written: else a :class:`UsageError` naming the folder that cannot."""
+    if out_dir.exists() and not out_dir.is_dir():
+        raise UsageError("--out-dir", str(out_dir), "is not a directory")
+    existing = out_dir.absolute()
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
+        raise UsageError("--out-dir", str(out_dir), f"directory {str(existing)!r} is not writable")
+    return out_dir
+
+
 def _quoted(path: Path) -> str:
     """A path inside an ``allowed`` text: quoted and cut (the value itself is cut by repr)."""
     return repr(shorten(str(path)))

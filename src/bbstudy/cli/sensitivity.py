@@ -5,7 +5,6 @@ and their tables."""
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 
@@ -18,6 +17,7 @@ from bbstudy.cli.options import (
     integer,
     resolve_config,
     schema_maximum,
+    writable_out_dir,
 )
 from bbstudy.io.paths import output
 from bbstudy.io.provenance import mask_url_password
@@ -88,17 +88,6 @@ def _add_sensitivity(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _writable_out_dir(out_dir: Path) -> Path:
-    if out_dir.exists() and not out_dir.is_dir():
-        raise UsageError("--out-dir", str(out_dir), "is not a directory")
-    existing = out_dir.absolute()
-    while not existing.exists():
-        existing = existing.parent
-    if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
-        raise UsageError("--out-dir", str(out_dir), f"directory {str(existing)!r} is not writable")
-    return out_dir
-
-
 _RESUME_HINT = (
     "rerun with --resume to keep its intact lines (the rest is moved beside it, to journal.log.damaged-<n>), "
     "or remove it to start the study afresh"
@@ -140,7 +129,7 @@ def _run_sensitivity(args: argparse.Namespace) -> int:
     cfg = resolve_config(args)
     sens.search_space(cfg)  # ConfigError for a range the schema cannot reject
     n_trials = int(cfg["sensitivity"]["trials"]) if args.trials is None else args.trials
-    out_dir = _writable_out_dir(args.out_dir or output("sensitivity_trials", cfg["run"]).parent)
+    out_dir = writable_out_dir(args.out_dir or output("sensitivity_trials", cfg["run"]).parent)
     try:
         spec = sens.parse_storage(args.storage, out_dir)
         if spec.kind == "rdb" and args.resume:
