@@ -11,7 +11,7 @@ fig3:
     - {amplitude: 0.03, phase: 0.20, ball_velocity: 2.6}
 
 eigen_sweep:
-  ball_mass: {start: 0.02, stop: 0.1, num: 5}
+  ball_mass: {start: 0.01, stop: 0.1, num: 5}  # start within nearest's range of it
   gains: [0.05, 0.1]
   target_heights: [0.5]
 
@@ -66,6 +66,13 @@ boundaries:
   contact_time: {start: 0.02, stop: 0.03, num: 3}
   quality_factor: {start: 2.0, stop: 20.0, num: 3}
   check: {distances: [0.002, 0.008]}  # farther past the boundary than the default: the orbit settles sooner
+
+nearest:
+  # one claim (one search, no all-together), a short search: C7's boundary band, whose
+  # nearest set the readings stage then judges by its Monte Carlo limit cases
+  trials: 16
+  startup_trials: 8
+  claims: [C7]
 
 readings_stage:
   # 4 readings, a small matrix: none reruns the Matsuoka loop (the tests run the smoke DAG often;

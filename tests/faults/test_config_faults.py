@@ -200,6 +200,11 @@ SNAKEMAKE_CASES = [
         ["--config", "readings_stage={include: [default, nope]}"],
         "readings_stage.include.1 = 'nope': must name a configured reading: default,",
     ),
+    # the nearest model's generated readings own the names nearest_<target>
+    (
+        ["--config", "readings={nearest_c5: {ball.mass: 0.06}}"],
+        "readings.nearest_c5 = {'ball.mass': 0.06}: a name starting nearest_ belongs to the nearest model's",
+    ),
     (["--configfile", "bad.yaml"], "config error in bad.yaml: ball.mass = -1: must be > 0"),
     (["--configfile", "tests/smoke.yaml", "nan.yaml"], "config error in nan.yaml: ball.mass = nan: must be finite"),
 ]
@@ -225,6 +230,21 @@ def test_a_dry_run_of_a_good_config_plans(workflow_copy):
     done = snakemake_dry_run(workflow_copy, "--configfile", "tests/smoke.yaml")
     assert done.returncode == 0, done.stderr[-2000:]
     assert "rule all" in done.stdout or "all" in done.stdout
+
+
+@pytest.mark.dag
+def test_a_reading_named_nearest_is_fine_without_the_generated_readings(workflow_copy):
+    """The name is the generated readings' only when they join the matrix."""
+    done = snakemake_dry_run(
+        workflow_copy,
+        "--configfile",
+        "tests/smoke.yaml",
+        "--config",
+        "readings={nearest_c5: {ball.mass: 0.06}}",
+        "readings_stage={include: [default, nearest_c5], nearest: false}",
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "reading_tables_nearest_c5" in done.stdout or "nearest_c5" in done.stdout
 
 
 @pytest.mark.parametrize(

@@ -295,10 +295,13 @@ def _dims(cfg, *keys):
     return [d for d in cfg["nearest"]["dimensions"] if d["key"] in keys]
 
 
-def test_a_synthetic_threshold_along_one_dimension_is_found(cfg, tmp_path):
+@pytest.mark.parametrize("keep", [0.0, 0.02])
+def test_a_synthetic_threshold_along_one_dimension_is_found(cfg, tmp_path, keep):
     """The margin needs a racket below 0.6 kg and nothing else: the search and its
-    polish find 0.6 kg, every other dimension at its configured value."""
-    small = _small(cfg, _dims(cfg, "racket.mass", "arm.damping", "ball.quality_factor", "arm.law"), trials=40)
+    polish find 0.6 kg, less what keeps the margin at ``nearest.keep_margin``, every
+    other dimension at its configured value."""
+    dims = _dims(cfg, "racket.mass", "arm.damping", "ball.quality_factor", "arm.law")
+    small = _small(cfg, dims, trials=40, keep_margin=keep)
 
     def evaluate(values):
         m = (0.6 - values["racket.mass"]) / 0.6
@@ -311,7 +314,8 @@ def test_a_synthetic_threshold_along_one_dimension_is_found(cfg, tmp_path):
     assert table.number.tolist() == list(range(40)) and table.model_distance.iloc[0] == 0.0  # trial 0: the model
     found = table[table.margin > 0].sort_values("model_distance").iloc[0]
     values, margins = near.polish(small, near.row_values(small, found), ("C5",), evaluate)
-    assert values["racket.mass"] == pytest.approx(0.6, rel=2e-3) and margins["C5"] > 0
+    assert values["racket.mass"] == pytest.approx(0.6 * (1 - keep), rel=2e-3)
+    assert margins["C5"] > 0 and margins["C5"] >= keep
     for key in ("arm.damping", "ball.quality_factor", "arm.law"):
         assert values[key] == space.get_key(small, key)
 
@@ -331,7 +335,8 @@ def test_a_physical_threshold_the_configured_model_misses_is_found(cfg, tmp_path
     dimensions, moves it; the search finds the mass at which the drop is 2 mm (by an
     independent bisection on the fixed points), the other dimensions unchanged."""
     dims = _dims(cfg, "racket.mass", "perturbation.factor", "eigen_sweep.ball_mass.stop")
-    small = _small(cfg, dims, trials=30, claims=["C2"])
+    # keep_margin 0: the answer on the threshold itself, as the bisection finds it
+    small = _small(cfg, dims, trials=30, claims=["C2"], keep_margin=0.0)
     small = validate_config(merge_config(small, {"claims": {"c2_min_amplitude_drop": 0.002}}))
     assert _independent_drop(small, 1.0) < 0.002  # the configured model misses it
     lo, hi = 0.3, 1.0
@@ -439,14 +444,17 @@ def test_the_stage_writes_its_tables_with_units_and_the_figure(cfg, tmp_path, sy
     from bbstudy import stages
     from bbstudy.io.tables import read_table
 
-    small = _small(cfg, _dims(cfg, "racket.mass", "arm.law"), trials=5, startup=3, claims=["C6"])
+    small = _small(cfg, _dims(cfg, "racket.mass", "arm.law"), trials=5, startup=3, claims=["C6", "C7"])
     pointer = tmp_path / "pointer.json"
     stages.symbolic_jacobian(symbolic_map.path.parent, pointer)
     out = {n: tmp_path / f"{n}.parquet" for n in ("trials", "pareto", "table", "single")}
-    stages.nearest(None, small, pointer, tmp_path / "journal.log", **out, findings=tmp_path / "findings.md")
+    stages.nearest(None, small, pointer, tmp_path / "journal.log", **out, readings=tmp_path / "readings.json")
     table, prov = read_table(out["table"])
-    assert table.target.tolist() == ["C6", "all"] and prov["bbstudy.stage"] == "nearest"
-    assert len(read_table(out["trials"])[0]) == 10  # two searches of 5
+    assert table.target.tolist() == ["C6", "C7", "all"] and prov["bbstudy.stage"] == "nearest"
+    assert len(read_table(out["trials"])[0]) == 15  # three searches of 5
+    generated = stages.read_nearest_readings(tmp_path / "readings.json")
+    assert generated == readings.nearest_readings(table)
+    stages.nearest_findings(None, small, out["table"], out["single"], tmp_path / "findings.md")
     assert "**C6**" in (tmp_path / "findings.md").read_text()
     stages.nearest_figure(out["pareto"], out["table"], tmp_path / "nearest.png", tmp_path / "nearest.pdf")
     assert (tmp_path / "nearest.png").stat().st_size > 0

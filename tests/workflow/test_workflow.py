@@ -138,7 +138,11 @@ READINGS = {"reading_tables"} | READING_VERDICTS
 ALWAYS = {"report", "all"}
 SIMPLIFIED = FIG3 | EIGEN | BOUNDARIES | PHASE_PLANE | PERTURBATION | STABILITY | SENSITIVITY  # every physics stage
 NOT_PLANNED = {"symbolic_jacobian"}  # depends on no config value (shared by every run)
-NOT_YET_FINAL = {"nearest", "nearest_figure"}  # rules no final product needs yet (the nearest model)
+# The nearest model: its search reads the physics, the eigen grid, the boundaries, the
+# perturbation, the claims' thresholds and the root seed; its findings also read the
+# readings matrix, which judges its sets as generated readings.
+NEAREST = {"nearest", "nearest_findings", "nearest_figure"}
+NEAREST_SECTIONS = ("impact", "actuator", "racket", "eigen_sweep", "seed", "claims")
 WHAT_IF = {
     # a physics constant: every stage, never the symbolic Jacobian
     "impact={contact_time: 0.02}": SIMPLIFIED | MATSUOKA | VERSUS | CLAIMS | ALWAYS,
@@ -181,6 +185,8 @@ WHAT_IF = {
     else v
     for k, v in WHAT_IF.items()
 }
+WHAT_IF = {k: v | NEAREST if k.split("=")[0] in NEAREST_SECTIONS else v for k, v in WHAT_IF.items()}
+WHAT_IF = {k: v | {"nearest_findings"} if "readings_matrix" in v else v for k, v in WHAT_IF.items()}
 
 
 # ------------------------------------------------------------------------- helpers
@@ -722,7 +728,7 @@ def test_what_if_table_knows_every_rule(smoke_run):
     """A new stage must be added to the expected sets of WHAT_IF."""
     workdir, _, _ = smoke_run
     rules = set(snakemake(workdir, *SMOKE, "--list-rules").stdout.split())
-    known = set().union(*WHAT_IF.values()) | NOT_PLANNED | NOT_YET_FINAL
+    known = set().union(*WHAT_IF.values()) | NOT_PLANNED
     assert rules == known, f"unknown: {sorted(rules - known)}, gone: {sorted(known - rules)}"
 
 
@@ -891,7 +897,7 @@ def test_slurm_profile_dry_run(fresh_copy):
     done = snakemake(workdir, *SMOKE, "-n", "--profile", "workflow/profiles/slurm")
     log = done.stdout + done.stderr
     rules = set(snakemake(workdir, *SMOKE, "--list-rules").stdout.split())
-    assert planned_rules(log) == rules - NOT_YET_FINAL
+    assert planned_rules(log) == rules
     assert "slurm_partition=standard" in log
     # per-rule resources of the profile reach the jobs (values differing from the defaults)
     profile = yaml.safe_load((workdir / "workflow" / "profiles" / "slurm" / "config.yaml").read_text())

@@ -5,29 +5,76 @@
 # (bbstudy.config.stages), so it reruns only when its own overrides or the config of the
 # tables it computes change. Every configured reading is checked here, before anything is
 # planned.
+#
+# With readings_stage.nearest, the nearest model's sets join them as generated readings
+# nearest_<target> (bbstudy.studies.nearest.readings): the checkpoint nearest writes their
+# overrides, and the input and params functions below read them once it has run (a rule
+# whose params read a checkpoint names its file as an input too).
 from bbstudy.config.readings import apply_reading, included_readings, reading_names
 from bbstudy.config.stages import (
     READING_TABLES,
     reading_dependencies,
     recomputed_tables,
 )
+from bbstudy.stages import read_nearest_readings
+from bbstudy.studies.nearest.readings import PREFIX as NEAREST_PREFIX
 
 try:
     for _name in reading_names(config):  # every configured reading, included or not
         apply_reading(config, _name)
     READINGS = included_readings(config)
-    READING_STAGES = {name: reading_dependencies(config, name) for name in READINGS}
-    REUSED_TABLES = {
-        name: [
-            t
-            for t in READING_TABLES
-            if t not in recomputed_tables(config, apply_reading(config, name))
-        ]
-        for name in READINGS
-    }
+    CONFIRM_NEAREST = bool(READINGS) and config["readings_stage"]["nearest"]
+    for _name in reading_names(config) if CONFIRM_NEAREST else ():
+        if _name.startswith(NEAREST_PREFIX):
+            raise ConfigError(
+                f"readings.{_name}",
+                config["readings"][_name],
+                f"a name starting {NEAREST_PREFIX} belongs to the nearest model's generated readings "
+                "(readings_stage.nearest: true); rename it",
+            )
 except ConfigError as _error:
     print(_error, file=sys.stderr)
     sys.exit(2)
+
+
+def generated_readings():
+    """The nearest sets' readings (nearest_<target> -> overrides), once the checkpoint
+    nearest has written them; none without readings_stage.nearest."""
+    if not CONFIRM_NEAREST:
+        return {}
+    return read_nearest_readings(checkpoints.nearest.get().output.readings)
+
+
+def generated_input(wildcards):
+    """The checkpoint's readings file, as an input of a generated reading's jobs (their
+    params read it). Ancient: the search rewrites it whenever it reruns, and a reading
+    reruns only when its own overrides (its params) change, as a configured one does."""
+    if wildcards.reading in READINGS:
+        return {}
+    return {"generated": ancient(checkpoints.nearest.get().output.readings)}
+
+
+def with_generated(cfg):
+    """`cfg` with the generated readings in its section readings."""
+    return {**cfg, "readings": {**cfg["readings"], **generated_readings()}}
+
+
+def reading_stage(wildcards):
+    """The config slice a reading depends on (bbstudy.config.stages.reading_dependencies)."""
+    name = wildcards.reading
+    return reading_dependencies(
+        config if name in READINGS else with_generated(config), name
+    )
+
+
+def reused_tables(wildcards):
+    """The main run's claim tables the reading leaves alone (those this DAG makes)."""
+    name = wildcards.reading
+    cfg = config if name in READINGS else with_generated(config)
+    computed = recomputed_tables(cfg, apply_reading(cfg, name))
+    kept = {t: OUTPUTS[t] for t in READING_TABLES if t not in computed}
+    return produced_tables(kept)(wildcards)
+
 
 if READINGS:
     FINAL_FIGURES.append(
@@ -41,11 +88,15 @@ if READINGS:
 
 
 wildcard_constraints:
-    reading="|".join(READINGS) or "(?!)",
+    reading="|".join(
+        [*READINGS, *([NEAREST_PREFIX + "[a-z0-9_]+"] if CONFIRM_NEAREST else [])]
+    )
+    or "(?!)",
 
 
 rule reading_tables:
     input:
+        unpack(generated_input),
         pointer=POINTER,
     output:
         tables=directory(out("reading_tables")),
@@ -56,19 +107,15 @@ rule reading_tables:
     conda:
         "../envs/bbstudy.yaml"
     params:
-        stage=lambda wildcards: READING_STAGES[wildcards.reading],
+        stage=reading_stage,
     script:
         STAGE_SCRIPT
 
 
 rule reading_claims:
     input:
-        # the main run's claim tables the reading leaves alone (those this DAG makes)
-        unpack(
-            lambda wildcards: produced_tables(
-                {name: OUTPUTS[name] for name in REUSED_TABLES[wildcards.reading]}
-            )(wildcards)
-        ),
+        unpack(reused_tables),
+        unpack(generated_input),
         tables=out("reading_tables"),
     output:
         claims=out("reading_claims"),
@@ -80,14 +127,30 @@ rule reading_claims:
         "../envs/bbstudy.yaml"
     params:
         stage=lambda wildcards: stage_config("claims", "uncertainty")
-        | {"readings": {wildcards.reading: config["readings"][wildcards.reading]}},
+        | {
+            "readings": {
+                wildcards.reading: reading_stage(wildcards)["readings"][
+                    wildcards.reading
+                ]
+            }
+        },
     script:
         STAGE_SCRIPT
 
 
 rule readings_matrix:
     input:
+        # the configured readings' apart from the generated ones': while the checkpoint
+        # is to (re)run, a dry run still plans the configured readings' jobs
         claims=expand(out("reading_claims"), reading=READINGS),
+        generated_claims=lambda wildcards: expand(
+            out("reading_claims"), reading=generated_readings()
+        ),
+        generated=lambda wildcards: (
+            [ancient(checkpoints.nearest.get().output.readings)]
+            if CONFIRM_NEAREST
+            else []
+        ),
     output:
         matrix=out("readings_matrix"),
         findings=out("readings_findings"),
@@ -99,8 +162,9 @@ rule readings_matrix:
         "../envs/bbstudy.yaml"
     params:
         # the included readings' overrides only: another reading's change reruns nothing here
-        stage={
-            "readings": {name: config["readings"][name] for name in READINGS},
+        stage=lambda wildcards: {
+            "readings": {name: config["readings"][name] for name in READINGS}
+            | generated_readings(),
             "readings_stage": config["readings_stage"],
         },
     script:

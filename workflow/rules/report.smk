@@ -15,6 +15,7 @@ rule report:
         tables=lambda wildcards: FINAL_TABLES,
         claims=out("claims_markdown"),
         readings=lambda wildcards: READINGS_FINDINGS,
+        nearest=lambda wildcards: NEAREST_FINDINGS,
     output:
         markdown=report(
             out("report"), caption="../report/report_md.rst", category="Summary"

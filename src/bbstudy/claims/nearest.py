@@ -30,6 +30,7 @@ from bbstudy.claims.specs import BY_ID
 from bbstudy.config import derived_seed, validate_config
 from bbstudy.config.errors import ConfigError
 from bbstudy.studies.nearest.cheap import cheap_grid
+from bbstudy.studies.nearest.readings import nearest_reading_name
 from bbstudy.studies.nearest.search import (
     ALL,
     margin_attr,
@@ -47,6 +48,7 @@ from bbstudy.studies.nearest.space import (
     reference_values,
     trial_problem,
 )
+from bbstudy.studies.sensitivity.storage import optuna_quiet
 
 __all__ = [
     "NEAREST_COLUMNS",
@@ -179,7 +181,12 @@ def polish(
     A reproducing set: each change, the costliest first, is undone where the target (the
     worst of ``claims``) stays reproduced without it; then each remaining continuous
     change is moved back towards the configured value by :data:`POLISH_BISECTIONS`
-    bisections on its scale, to where the target still is reproduced. A set that does not
+    bisections on its scale, to where the target still is reproduced, and a change that
+    has become unnecessary is undone. Reproduced here
+    means a margin of at least ``nearest.keep_margin`` (or the set's own, if smaller),
+    not merely above 0: the readings stage judges the answer again on tables it
+    recomputes, and an answer on the threshold itself would turn on their last digit.
+    A set that does not
     reproduce the target (the best margin reached): each change is undone where the
     target's margin does not fall without it, so that what is left is what the margin
     needs. Deterministic. Returns the values and their margins (``evaluate``'s)."""
@@ -188,17 +195,19 @@ def polish(
     weights = cfg["nearest"]["weights"]
     x = dict(values)
     best = evaluate(x)
-    floor = min(_target_margin(best, claims), 0.0)  # a reproducing set must stay above 0
+    start = _target_margin(best, claims)
+    keep = min(float(cfg["nearest"]["keep_margin"]), start)  # a reproducing set keeps this much
 
     def attempt(y):
         try:
             m = evaluate(y)
         except ValueError:
             return None
-        ok = _target_margin(m, claims) > 0 if floor == 0.0 else _target_margin(m, claims) >= floor
+        margin = _target_margin(m, claims)
+        ok = margin >= keep and margin > 0 if start > 0 else margin >= start
         return m if ok else None
 
-    if floor < 0:
+    if start <= 0:
         for change in changes(x, reference, dims.values(), weights):
             y = {**x, change["key"]: reference[change["key"]]}
             if (m := attempt(y)) is not None:
@@ -221,6 +230,12 @@ def polish(
                 x, best, hi = y, m, mid
             else:
                 lo = mid
+    # a change the others' moving back made unnecessary (one bisection step from the
+    # configured value, say) is undone
+    for change in changes(x, reference, dims.values(), weights):
+        y = {**x, change["key"]: reference[change["key"]]}
+        if (m := attempt(y)) is not None:
+            x, best = y, m
     return x, best
 
 
@@ -266,15 +281,17 @@ def _importance(cfg: Mapping, trials: Sequence, target: str) -> tuple[str, float
     done = [t for t in trials if t.state == optuna.trial.TrialState.COMPLETE]
     if len(done) < 4:
         return "", math.nan, ""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-        study = optuna.create_study(directions=["maximize", "minimize"], storage=optuna.storages.InMemoryStorage())
-        study.add_trials(done)
-        evaluator = optuna.importance.FanovaImportanceEvaluator(seed=derived_seed(cfg, "nearest", target, "fanova"))
-        try:
+    try:
+        with optuna_quiet(), warnings.catch_warnings():  # no line for the in-memory study
+            warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+            storage = optuna.storages.InMemoryStorage()
+            study = optuna.create_study(directions=["maximize", "minimize"], storage=storage)
+            study.add_trials(done)
+            seed = derived_seed(cfg, "nearest", target, "fanova")
+            evaluator = optuna.importance.FanovaImportanceEvaluator(seed=seed)
             imp = optuna.importance.get_param_importances(study, evaluator=evaluator, target=_margin_of)
-        except (RuntimeError, ValueError):
-            return "", math.nan, ""
+    except (RuntimeError, ValueError):
+        return "", math.nan, ""
     if not imp:
         return "", math.nan, ""
     key, value = max(imp.items(), key=lambda kv: (kv[1], kv[0]))
@@ -505,11 +522,43 @@ def _single_words(row) -> str:
     return f"the {label} {direction} {value:.3g}{unit} (configured: {ref:.3g}{unit})"
 
 
-def nearest_findings(nearest: pd.DataFrame, single: pd.DataFrame | None = None, cfg: Mapping | None = None) -> str:
+def _confirmation(row, claims: Sequence[str], matrix: pd.DataFrame) -> str:
+    """What the readings stage says of a target's nearest set (its reading's rows of the
+    readings ``matrix``): the target's own claims, confirmed or not, and every claim's
+    verdict, the Monte Carlo ones first."""
+    name = nearest_reading_name(row.target)
+    cells = matrix[matrix.reading == name]
+    if not len(cells):
+        return f" The readings stage did not judge it (no reading `{name}` in its matrix)."
+    verdict = {c: v.replace("_", " ") for c, v in zip(cells.claim, cells.verdict, strict=True)}
+    reason = dict(zip(cells.claim, cells.reason, strict=True))
+    missed = [c for c in claims if verdict.get(c) != "reproduced"]
+    monte_carlo = [c for c in verdict if c in BY_ID and any(ch.monte_carlo for ch in BY_ID[c].deciding)]
+    rest = [c for c in verdict if c not in monte_carlo]
+    others = ", ".join(f"{c} {verdict[c]}" for c in [*monte_carlo, *rest] if c not in claims)
+    n = sum(v == "reproduced" for v in verdict.values())
+    text = f" Judged by the whole pipeline as the reading `{name}` (every claim, its Monte Carlo runs included): "
+    if missed:
+        # the reason's first clause: its check's number (the matrix holds the rest)
+        why = "; ".join(f"{c} {verdict.get(c, 'not judged')} ({reason.get(c, 'no row').split(';')[0]})" for c in missed)
+        text += f"**not confirmed**: {why}."
+    else:
+        text += f"confirmed, {' and '.join(claims)} reproduced."
+    return text + f" Under it {n} of {len(verdict)} claims are reproduced ({others})."
+
+
+def nearest_findings(
+    nearest: pd.DataFrame,
+    single: pd.DataFrame | None = None,
+    cfg: Mapping | None = None,
+    matrix: pd.DataFrame | None = None,
+) -> str:
     """The findings of the search in words, Markdown: per target, whether a model within
     the declared ranges reproduces it, at what distance and by which changes, and which
     single parameter would do alone (``single``: :func:`single_table`); where none does,
-    the best margin and what moves it most."""
+    the best margin and what moves it most; and, with the readings ``matrix`` that judged
+    the nearest sets as readings (``nearest_<target>``), whether the whole pipeline
+    confirms each."""
     lines = [
         "**Which model would the paper's claims need?** The nearest parameters within the declared plausible "
         "ranges (config `nearest.dimensions`) under which each cheap claim is reproduced, by the claims' own "
@@ -558,6 +607,8 @@ def nearest_findings(nearest: pd.DataFrame, single: pd.DataFrame | None = None, 
                 text += f" One parameter alone would do it: {subject} needs " + ", or ".join(words) + "."
             else:
                 text += " No single parameter within its range does it alone."
+        if matrix is not None and row.reproduced:
+            text += _confirmation(row, str(row.claims).split("+"), matrix)
         lines.append(text)
     return "\n".join(lines) + "\n"
 

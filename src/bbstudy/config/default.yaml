@@ -281,6 +281,8 @@ nearest:                # the nearest model that reproduces each cheap claim (bb
   seed_label: nearest   # trial k of the search for target T samples with derived_seed(cfg, seed_label, T, k):
                         # a resumed search draws the trials an uninterrupted one draws
   journal: journal.log  # Optuna's journal file of the searches, in results/<run>/nearest/
+  keep_margin: 0.02     # [-] the margin a polished answer keeps (or its search's, if smaller): an answer on the
+                        # threshold itself would turn on the last digit of a recomputed table
   claims: [C2, C3, C5, C6, C7]   # the cheap claims searched, each alone and all together (C7: its boundary
                         # band, a necessary condition for its Monte Carlo limit cases)
   weights: {stated: 4.0, assumed: 1.0, reading: 1.0}   # [-] cost of a full range's change (or of a changed
@@ -399,3 +401,5 @@ readings:               # MODEL 9: named readings of the paper, each a mapping o
 
 readings_stage:         # the readings stage: each reading's claims, their matrix and findings
   include: all          # all (the configured readings, in order) or a list of reading names
+  nearest: true         # the nearest model's sets join the matrix as generated readings nearest_<target>
+                        # (its every claim judged, the Monte Carlo ones included)

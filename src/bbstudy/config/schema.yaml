@@ -416,13 +416,14 @@ properties:
   nearest:
     type: object
     additionalProperties: false
-    required: [trials, startup_trials, seed_label, journal, claims, weights, dimensions]
+    required: [trials, startup_trials, seed_label, journal, keep_margin, claims, weights, dimensions]
     description: "the nearest model that reproduces each cheap claim: an Optuna search of the claims' margins against the distance from this config (bbstudy nearest)"
     properties:
       trials: {type: integer, minimum: 1, maximum: 1000000, description: "Optuna trials of each search, the configured model first [-]"}
       startup_trials: {type: integer, minimum: 0, maximum: 1000000, description: "random trials before TPE [-]"}
       seed_label: {type: string, pattern: "^[a-z][a-z0-9_]*$", maxLength: 64, description: "label after the root seed of every trial's sampler seed, derived_seed(cfg, seed_label, target, trial) [-]"}
       journal: {type: string, pattern: "^[A-Za-z0-9][A-Za-z0-9_.-]*[.]log$", maxLength: 128, description: "file name of the searches' Optuna journal in results/<run>/nearest/ [-]"}
+      keep_margin: {type: number, minimum: 0, maximum: 1, description: "the margin a polished answer keeps, or its search's if smaller (normalised, bbstudy.claims.margins) [-]"}
       claims:
         type: array
         minItems: 1
@@ -469,7 +470,7 @@ properties:
   readings_stage:
     type: object
     additionalProperties: false
-    required: [include]
+    required: [include, nearest]
     description: "the readings stage: every reading's claims, the matrix of verdicts"
     properties:
       include:
@@ -477,3 +478,4 @@ properties:
         oneOf:
           - {const: all}
           - {type: array, minItems: 1, uniqueItems: true, items: {type: string, pattern: "^[a-z][a-z0-9_]*$", maxLength: 64}}
+      nearest: {type: boolean, description: "the nearest model's reproducing sets join the matrix as generated readings nearest_<target>"}

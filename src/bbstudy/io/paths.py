@@ -119,6 +119,7 @@ OUTPUTS: dict[str, str] = {
     "nearest_pareto": "nearest/pareto.parquet",
     "nearest_table": "nearest/nearest.parquet",
     "nearest_single": "nearest/single.parquet",
+    "nearest_readings": "nearest/readings.json",
     "nearest_findings": "nearest/findings.md",
     "claims_what_ifs": "claims/what_ifs.parquet",
     "claims_table": "claims/claims.parquet",

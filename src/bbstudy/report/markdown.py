@@ -79,6 +79,7 @@ def render_report(
     cfg: Mapping,
     claims_markdown: str | os.PathLike | None = None,
     readings_markdown: str | os.PathLike | None = None,
+    nearest_markdown: str | os.PathLike | None = None,
 ) -> str:
     """The Markdown text of a run's report.
 
@@ -96,9 +97,10 @@ def render_report(
     cfg : mapping
         The run's resolved configuration; its :func:`bbstudy.config.config_hash` is
         the run's config hash, against which each table's own is compared.
-    claims_markdown, readings_markdown : path-like, optional
-        The claims section (``claims/claims.md``) and the readings study's findings
-        (``readings/findings.md``), when the run has them.
+    claims_markdown, readings_markdown, nearest_markdown : path-like, optional
+        The claims section (``claims/claims.md``), the readings study's findings
+        (``readings/findings.md``) and the nearest model's (``nearest/findings.md``),
+        when the run has them.
 
     Returns
     -------
@@ -134,6 +136,11 @@ def render_report(
     if readings_markdown is not None:
         lines += ["## Readings of the paper", ""]
         lines += Path(readings_markdown).read_text(encoding="utf-8").rstrip("\n").split("\n")
+        lines.append("")
+
+    if nearest_markdown is not None:
+        lines += ["## The nearest model that reproduces each claim", ""]
+        lines += Path(nearest_markdown).read_text(encoding="utf-8").rstrip("\n").split("\n")
         lines.append("")
 
     lines += ["## Beyond the claims", ""]
@@ -195,12 +202,13 @@ def write_report(
     cfg: Mapping,
     claims_markdown: str | os.PathLike | None = None,
     readings_markdown: str | os.PathLike | None = None,
+    nearest_markdown: str | os.PathLike | None = None,
 ) -> None:
     """Write :func:`render_report` to ``report_path`` atomically.
 
     Parameters are those of :func:`render_report`.
     """
-    text = render_report(report_path, figures, tables, run, cfg, claims_markdown, readings_markdown)
+    text = render_report(report_path, figures, tables, run, cfg, claims_markdown, readings_markdown, nearest_markdown)
     with atomic_output(report_path) as tmp:
         Path(tmp).write_text(text, encoding="utf-8")
     _log.info("wrote %s: %d figure(s), %d table(s)", report_path, len(figures), len(tables))

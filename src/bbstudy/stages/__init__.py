@@ -72,7 +72,13 @@ STAGES: dict[str, str] = {
         "results": ("claims", "claims_readme", "claims_what_ifs", "compare", "report", "runs"),
         "inspection": ("inspect", "UnreadableFile"),
         "readings": ("reading_tables", "reading_claims", "readings_matrix"),
-        "nearest_study": ("nearest", "nearest_search", "nearest_study_journal"),
+        "nearest_study": (
+            "nearest",
+            "nearest_findings",
+            "nearest_search",
+            "nearest_study_journal",
+            "read_nearest_readings",
+        ),
     }.items()
     for name in names
 }

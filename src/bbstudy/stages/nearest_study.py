@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import re
 import time
 from collections.abc import Mapping, Sequence
@@ -15,13 +16,14 @@ from bbstudy.config.errors import ConfigError
 from bbstudy.io.atomic import atomic_output
 from bbstudy.io.paths import output
 from bbstudy.io.progress import progress
-from bbstudy.io.tables import write_table
+from bbstudy.io.tables import read_table, write_table
 from bbstudy.stages.common import PathLike, provenance, resolved
 from bbstudy.stages.symbolic import symbolic_map
 from bbstudy.studies.nearest import search
+from bbstudy.studies.nearest.readings import PREFIX, nearest_readings
 from bbstudy.studies.nearest.space import dimensions
 
-__all__ = ["nearest", "nearest_search", "nearest_study_journal"]
+__all__ = ["nearest", "nearest_findings", "nearest_search", "nearest_study_journal", "read_nearest_readings"]
 
 #: a dimension's unit from its ``source``'s leading ``[unit]`` (``[-]``: dimensionless)
 _UNIT = re.compile(r"^\[([^\]]+)\]")
@@ -78,21 +80,53 @@ def nearest(
     pareto: PathLike,
     table: PathLike,
     single: PathLike,
-    findings: PathLike,
+    readings: PathLike,
 ) -> None:
     """Every search of ``nearest.claims`` (each claim alone, then all together) on the
     journal, resumed where it stopped, and their tables: every trial, the Pareto points,
     the nearest reproducing set of each target (polished, judged again by the claims'
-    rules), each dimension alone, and the findings in words (Markdown)."""
+    rules), each dimension alone; and the readings those sets make (``readings``, JSON:
+    ``nearest_<target>`` -> dotted overrides, :func:`bbstudy.studies.nearest.readings.
+    nearest_readings`), for the readings stage to judge with every claim."""
     cfg = resolved(config, stage)
     _check_claims(cfg)
     sym = symbolic_map(pointer)
     targets = search.targets(cfg)
     _run(cfg, journal, targets, sym, None, "nearest")
-    _export(cfg, journal, targets, sym, trials, pareto, table, single, findings, stage="nearest")
+    _export(cfg, journal, targets, sym, trials, pareto, table, single, readings, stage="nearest")
 
 
-def _export(cfg, journal, targets, sym, trials, pareto, table, single, findings, *, stage, command=None):
+def read_nearest_readings(path: PathLike) -> dict[str, dict[str, object]]:
+    """The readings file of :func:`nearest` (``nearest_<target>`` -> dotted overrides).
+
+    Raises ``ValueError`` for a file that is not such a mapping."""
+    data = json.loads(Path(path).read_text(encoding="utf-8"))
+    if not isinstance(data, dict) or not all(
+        isinstance(k, str) and k.startswith(PREFIX) and isinstance(v, dict) for k, v in data.items()
+    ):
+        raise ValueError(f"{path}: not a mapping of {PREFIX}<target> readings to their overrides")
+    return data
+
+
+def nearest_findings(
+    stage: Mapping | None,
+    config: Mapping,
+    table: PathLike,
+    single: PathLike,
+    findings: PathLike,
+    matrix: PathLike | None = None,
+) -> None:
+    """The nearest model's findings in words (Markdown, :func:`bbstudy.claims.nearest.
+    nearest_findings`) from its tables and, when the readings stage judged the nearest
+    sets (``matrix``, the readings matrix), what the whole pipeline says of each."""
+    cfg = resolved(config, stage)
+    judged = read_table(matrix)[0] if matrix is not None else None
+    text = near.nearest_findings(read_table(table)[0], read_table(single)[0], cfg, judged)
+    with atomic_output(findings) as tmp:
+        Path(tmp).write_text(text, encoding="utf-8")
+
+
+def _export(cfg, journal, targets, sym, trials, pareto, table, single, readings, *, stage, command=None):
     n_trials = int(cfg["nearest"]["trials"])
     loaded = {t: search.load_trials(cfg, journal, t, n_trials) for t in targets}
     evaluate = near.evaluator(cfg, sym)
@@ -113,8 +147,8 @@ def _export(cfg, journal, targets, sym, trials, pareto, table, single, findings,
     write_table(nearest_rows, table, cfg, extra=extra, units=units)
     singles = near.single_table(cfg, sym, evaluate=evaluate)
     write_table(singles, single, cfg, extra=extra)
-    with atomic_output(findings) as tmp:
-        Path(tmp).write_text(near.nearest_findings(nearest_rows, singles, cfg), encoding="utf-8")
+    with atomic_output(readings) as tmp:
+        Path(tmp).write_text(json.dumps(nearest_readings(nearest_rows), indent=2) + "\n", encoding="utf-8")
 
 
 def nearest_search(

@@ -128,7 +128,14 @@ def _reading(stage: Mapping | None, config: Mapping, reading: str) -> tuple[dict
     return main, cfg, recomputed_tables(main, cfg)
 
 
-def reading_tables(stage: Mapping | None, config: Mapping, reading: str, pointer: PathLike, tables: PathLike) -> None:
+def reading_tables(
+    stage: Mapping | None,
+    config: Mapping,
+    reading: str,
+    pointer: PathLike,
+    tables: PathLike,
+    generated: PathLike | None = None,
+) -> None:
     """The claim tables the reading ``reading`` changes (:func:`bbstudy.config.stages.
     recomputed_tables`), computed under it into the folder ``tables`` (the paths of
     :data:`bbstudy.io.paths.OUTPUTS`), with :data:`RECOMPUTED_FILE` last; all or none: a
@@ -144,8 +151,11 @@ def reading_tables(stage: Mapping | None, config: Mapping, reading: str, pointer
         The symbolic Jacobian's pointer file.
     tables : path-like
         The output folder.
+    generated : path-like, optional
+        The nearest model's readings file, for a generated reading (``nearest_<target>``);
+        the DAG's input only: its overrides come in ``stage``, as a configured reading's.
     """
-    _, cfg, todo = _reading(stage, config, reading)
+    main, cfg, todo = _reading(stage, config, reading)
     # computed in place (a table's provenance names the files beside it, such as the
     # Optuna journal, by their final paths); RECOMPUTED_FILE, written last, marks the
     # folder complete, and a failure removes the folder
@@ -159,7 +169,7 @@ def reading_tables(stage: Mapping | None, config: Mapping, reading: str, pointer
             producers[name]()
         info = {
             "reading": reading,
-            "overrides": reading_overrides(config, reading),
+            "overrides": reading_overrides(main, reading),
             "recomputed": list(todo),
             "reused": [t for t in READING_TABLES if t not in todo],
             **notes,
@@ -172,12 +182,19 @@ def reading_tables(stage: Mapping | None, config: Mapping, reading: str, pointer
 
 
 def reading_claims(
-    stage: Mapping | None, config: Mapping, reading: str, tables: PathLike, claims: PathLike, **main: PathLike
+    stage: Mapping | None,
+    config: Mapping,
+    reading: str,
+    tables: PathLike,
+    claims: PathLike,
+    generated: PathLike | None = None,
+    **main: PathLike,
 ) -> pd.DataFrame:
     """Every claim under the reading ``reading``: on the tables it computed (the folder
     ``tables`` of :func:`reading_tables`) and the main run's for the others (``main``,
     by name; a table neither has makes its checks ``not_testable``). Writes ``claims``
-    (:func:`bbstudy.claims.readings.reading_claims_table`) and returns it."""
+    (:func:`bbstudy.claims.readings.reading_claims_table`) and returns it. ``generated``:
+    as for :func:`reading_tables`."""
     _, cfg, todo = _reading(stage, config, reading)
     marker = Path(tables) / RECOMPUTED_FILE
     if not marker.is_file():
@@ -198,13 +215,25 @@ def reading_claims(
 
 
 def readings_matrix(
-    stage: Mapping | None, config: Mapping, claims: Sequence[PathLike], matrix: PathLike, findings: PathLike
+    stage: Mapping | None,
+    config: Mapping,
+    claims: Sequence[PathLike],
+    matrix: PathLike,
+    findings: PathLike,
+    generated_claims: Sequence[PathLike] = (),
+    generated: Sequence[PathLike] = (),
 ) -> pd.DataFrame:
     """The matrix of every reading's claims (``claims``, one table per reading in the
-    order of ``readings_stage.include``) and its findings as Markdown (``findings``)."""
+    order of ``readings_stage.include``, then ``generated_claims``, the nearest model's
+    generated readings') and its findings as Markdown (``findings``). ``generated``: the
+    nearest model's readings file, the DAG's input only (their overrides come in
+    ``stage``)."""
     cfg = resolved(config, stage)
-    out = matrix_table([read_table(path)[0] for path in claims], cfg["readings"])
-    write_table(out, matrix, cfg, extra=provenance("readings_matrix"))
+    out = matrix_table([read_table(path)[0] for path in [*claims, *generated_claims]], cfg["readings"])
+    # the run's config: the generated readings are the nearest model's output, not config
+    main = resolved(config, {k: v for k, v in (stage or {}).items() if k != "readings"})
+    generated = {k: v for k, v in cfg["readings"].items() if k not in main["readings"]}
+    write_table(out, matrix, main, extra=provenance("readings_matrix", generated_readings=generated))
     with atomic_output(findings) as tmp:
         Path(tmp).write_text(readings_findings(out, cfg["claims"]))
     return out

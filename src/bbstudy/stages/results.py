@@ -10,7 +10,15 @@ from pathlib import Path
 import pandas as pd
 
 from bbstudy.claims.evaluate import evaluate_claims
-from bbstudy.claims.findings import FINDINGS_END, FINDINGS_START, compare_runs, findings_markdown, replace_block
+from bbstudy.claims.findings import (
+    FINDINGS_END,
+    FINDINGS_START,
+    NEAREST_END,
+    NEAREST_START,
+    compare_runs,
+    findings_markdown,
+    replace_block,
+)
 from bbstudy.claims.readings import READINGS_END, READINGS_START, SUMMARY_END, SUMMARY_START, readings_summary
 from bbstudy.claims.verdicts import claims_markdown, update_readme
 from bbstudy.config import config_hash
@@ -96,7 +104,7 @@ def claims_what_ifs(
 def claims_readme(claims: PathLike, run: PathLike, readme: PathLike) -> None:
     """Rewrite the generated sections of a Markdown file (docs/results.md, README.md): the
     claims (from the ``claims`` Markdown of :func:`claims`) and, when it has their
-    markers, the findings of the run folder ``run``, its readings study's findings and
+    markers, the findings of the run folder ``run``, its nearest model's, its readings study's findings and
     their summary (when it has them)."""
     text = update_readme(Path(readme).read_text(), Path(claims).read_text())
     if FINDINGS_START in text and FINDINGS_END in text:
@@ -106,6 +114,9 @@ def claims_readme(claims: PathLike, run: PathLike, readme: PathLike) -> None:
         text = replace_block(text, READINGS_START, READINGS_END, readings.read_text())
     if SUMMARY_START in text and SUMMARY_END in text and readings.is_file():
         text = replace_block(text, SUMMARY_START, SUMMARY_END, readings_summary(readings.read_text()))
+    nearest = Path(run) / OUTPUTS["nearest_findings"]
+    if NEAREST_START in text and NEAREST_END in text and nearest.is_file():
+        text = replace_block(text, NEAREST_START, NEAREST_END, nearest.read_text())
     with atomic_output(readme) as tmp:
         Path(tmp).write_text(text)
 
@@ -125,19 +136,31 @@ def report(
     claims: PathLike,
     markdown: PathLike,
     readings: Sequence[PathLike] = (),
+    nearest: Sequence[PathLike] = (),
 ) -> None:
     """The run's Markdown report (:func:`bbstudy.report.markdown.write_report`).
 
     ``stage`` is the whole config (the report's hash is the run's); ``figures`` the PNGs
     (inputs), ``captions`` their ``(png, caption)`` pairs in report order; ``readings``
-    the readings study's findings, when the run has them (one path or none).
+    the readings study's findings and ``nearest`` the nearest model's, when the run has
+    them (one path or none each).
     """
     missing = {os.fspath(p) for p in figures} - {os.fspath(png) for png, _ in captions}
     if missing:
         raise ValueError(f"figures without a caption: {sorted(missing)}")
-    if len(readings) > 1:
-        raise ValueError(f"one readings findings file or none, not {list(readings)}")
-    write_report(markdown, captions, tables, stage["run"], stage, claims, readings[0] if readings else None)
+    for name, given in (("readings", readings), ("nearest", nearest)):
+        if len(given) > 1:
+            raise ValueError(f"one {name} findings file or none, not {list(given)}")
+    write_report(
+        markdown,
+        captions,
+        tables,
+        stage["run"],
+        stage,
+        claims,
+        readings[0] if readings else None,
+        nearest[0] if nearest else None,
+    )
 
 
 def runs(config: Mapping | None, results: PathLike) -> pd.DataFrame:

@@ -47,6 +47,7 @@ set-threads:
   matsuoka_trajectories: 1
   nearest: 1
   nearest_figure: 1
+  nearest_findings: 1
   matsuoka_vs_simplified: 1
   perturbation_study: 1
   phase_plane: 1
@@ -161,6 +162,9 @@ set-resources:
   nearest:  # the nearest-model search (not measured by profile_resources yet; the CLI's took 51 s)
     mem_mb: 1500
     runtime: 15
+  nearest_findings:  # reads two tables and the readings matrix
+    mem_mb: 700
+    runtime: 5
   nearest_figure:  # not measured yet, as the other figures
     mem_mb: 1000
     runtime: 10

@@ -34,9 +34,10 @@ def nearest_reading(row: Mapping[str, Any] | pd.Series) -> dict[str, object]:
     return {str(k): v for k, v in overrides.items()}
 
 
-def nearest_readings(table: pd.DataFrame, *, reproduced_only: bool = True) -> dict[str, dict[str, object]]:
-    """Every row's reading (:func:`nearest_reading_name` -> overrides), in the table's
-    order; ``reproduced_only``: only the targets a set reproduces (the others hold the
-    best margin reached, not an answer)."""
-    rows = table[table.reproduced] if reproduced_only else table
+def nearest_readings(table: pd.DataFrame) -> dict[str, dict[str, object]]:
+    """The readings the nearest sets make (:func:`nearest_reading_name` -> overrides), in
+    the table's order: every target a set reproduces by changing the configured model
+    (a target the configured model reproduces needs no reading: the main claims judge
+    it; a target none reproduces holds the best margin reached, not an answer)."""
+    rows = table[table.reproduced.astype(bool) & (table.model_distance > 0)]
     return {nearest_reading_name(r["target"]): nearest_reading(r) for _, r in rows.iterrows()}

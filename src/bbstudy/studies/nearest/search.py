@@ -93,8 +93,10 @@ def margin_attr(claim: str) -> str:
 
 
 def targets(cfg: Mapping) -> tuple[str, ...]:
-    """The searches of a config: each of ``nearest.claims`` alone, then all together."""
-    return (*cfg["nearest"]["claims"], ALL)
+    """The searches of a config: each of ``nearest.claims`` alone, then all together
+    (when there are several)."""
+    claims = tuple(cfg["nearest"]["claims"])
+    return (*claims, ALL) if len(claims) > 1 else claims
 
 
 def target_claims(cfg: Mapping, target: str) -> tuple[str, ...]:
