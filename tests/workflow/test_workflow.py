@@ -38,7 +38,7 @@ import yaml
 
 from bbstudy.claims.rules import VERDICTS
 from bbstudy.config import config_hash, load_schema, merge_config, validate_config
-from bbstudy.config.readings import apply_reading, included_readings
+from bbstudy.config.readings import apply_reading, included_readings, reading_overrides
 from bbstudy.config.stages import READING_TABLES, recomputed_tables
 from bbstudy.io.mcap_log import read_mcap_summary
 from bbstudy.io.paths import OUTPUTS
@@ -47,7 +47,7 @@ from bbstudy.io.tables import column_units, read_table
 from bbstudy.io.units import is_physical, missing_units
 from bbstudy.stages import COMPILED, LIGHT, STAGES
 from bbstudy.stages.common import resolved
-from bbstudy.stages.readings import within_grid
+from bbstudy.stages.readings import RECOMPUTED_FILE, within_grid
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import watched  # tests/watched.py: subprocesses under a hang guard
@@ -176,15 +176,10 @@ WHAT_IF = {
 WHAT_IF_SECTIONS = ("impact", "actuator", "racket", "eigen_sweep", "restitution", "sensitivity", "seed")
 WHAT_IF = {k: v | {"claims_what_ifs"} if k.split("=")[0] in WHAT_IF_SECTIONS else v for k, v in WHAT_IF.items()}
 # every physics or Monte Carlo section is read by a reading's tables (the claims' thresholds
-# and the readings' own overrides are above)
-# (the smoke run's readings compute no Matsuoka table: a Matsuoka-only change reruns their
-# verdicts, on the main run's new table, not their tables)
-WHAT_IF = {
-    k: v | (READING_VERDICTS if k.startswith("matsuoka=") else READINGS)
-    if k.split("=")[0] not in ("claims", "readings")
-    else v
-    for k, v in WHAT_IF.items()
-}
+# and the readings' own overrides are above). The smoke run's configured readings compute
+# no Matsuoka table, but the nearest model's generated one does (its set changes the arm's
+# law, which reaches the loop): a Matsuoka-only change reruns its tables too.
+WHAT_IF = {k: v | READINGS if k.split("=")[0] not in ("claims", "readings") else v for k, v in WHAT_IF.items()}
 WHAT_IF = {k: v | NEAREST if k.split("=")[0] in NEAREST_SECTIONS else v for k, v in WHAT_IF.items()}
 WHAT_IF = {k: v | {"nearest_findings"} if "readings_matrix" in v else v for k, v in WHAT_IF.items()}
 
@@ -503,6 +498,10 @@ def check_outputs(workdir: Path, run: str = "smoke") -> list[dict]:
     asks for (sizes, finite values, residuals, verdicts) and the report what it should."""
     cfg = smoke_config(workdir, run)
     out = workdir / "results" / run
+    # the nearest model's sets, judged as generated readings nearest_<target>
+    generated = json.loads((out / "nearest" / "readings.json").read_text())
+    assert generated, "the smoke run's nearest search reproduces C7's band: its set is a reading"
+    with_generated = {**cfg, "readings": {**cfg["readings"], **generated}}
     rows = summary(workdir, "--config", f"run={run}")
     files = {r["output_file"] for r in rows}
     for rel in CORE_PRODUCTS:
@@ -522,7 +521,10 @@ def check_outputs(workdir: Path, run: str = "smoke") -> list[dict]:
         path = workdir / name
         # a reading's tables and claims carry the config under that reading
         reading = re.match(rf"results/{run}/readings/([a-z0-9_]+)/", name)
-        expected = resolved(apply_reading(cfg, reading.group(1)), None) if reading else cfg
+        expected = cfg
+        if reading:  # a generated reading's overrides are the nearest model's, not the config's
+            base = cfg if reading.group(1) in cfg["readings"] else with_generated
+            expected = resolved(apply_reading(base, reading.group(1)), None)
         if reading and name.endswith("/highest.parquet"):
             # a reading's regions stop at the grid's top, and its Matsuoka loop runs on the
             # values it calibrated for its physics where it had to search them
@@ -562,12 +564,22 @@ def check_readings(out: Path, cfg: dict) -> None:
             # the main run's tables, the main run's rules: the main run's verdicts
             same = ["claim", "verdict", "value", "interval_low", "interval_high", "reason"]
             pd.testing.assert_frame_equal(claims[same], main_claims[same])
+    # the nearest model's sets, judged after the configured readings under their own names
+    generated = json.loads((out / "nearest" / "readings.json").read_text())
+    with_generated = {**cfg, "readings": {**cfg["readings"], **generated}}
+    for name in generated:
+        info = json.loads((out / "readings" / name / "tables" / RECOMPUTED_FILE).read_text())
+        assert info["overrides"] == reading_overrides(with_generated, name), name
+    judged = [*names, *generated]
     matrix = read_table(out / "readings" / "matrix.parquet")[0]
-    assert list(dict.fromkeys(matrix.reading)) == list(names)
-    assert len(matrix) == len(names) * len(main_claims)
+    assert list(dict.fromkeys(matrix.reading)) == judged
+    assert len(matrix) == len(judged) * len(main_claims)
     assert set(matrix.verdict) <= set(VERDICTS)
     findings = (out / "readings" / "findings.md").read_text()
-    assert f"under {len(names)} readings" in findings
+    assert f"under {len(judged)} readings" in findings
+    nearest = (out / "nearest" / "findings.md").read_text()
+    for name in generated:
+        assert f"as the reading `{name}`" in nearest, name
     assert (out / "figures" / "readings_matrix.png").stat().st_size > 0
     assert "## Readings of the paper\n\n" + findings.strip() in (out / "report.md").read_text()
 
@@ -793,7 +805,8 @@ def test_a_reading_of_the_matsuoka_loop_runs_its_own_jobs(smoke_run, tmp_path):
     assert done.returncode == 0, log[-6000:]
     ran = finished_rules(log)
     reading = ["reading_tables", "reading_claims", "readings_matrix", "readings_matrix_figure", "report", "all"]
-    assert ran == reading, log[-6000:]
+    # and the nearest model's findings, which say what the new matrix says of its sets
+    assert sorted(ran) == sorted([*reading, "nearest_findings"]), log[-6000:]
     warmed = [
         kind
         for (log, _), (kind, _) in numba_warm_ups(out / "logs").items()

@@ -130,3 +130,54 @@ def produced_tables(relative_paths):
 def output_folder(name):
     """A params function: the folder of the output `name` (a cache next to it)."""
     return lambda wildcards, output: os.path.dirname(output[name])
+
+
+# The readings stage's per-reading inputs and params (readings.smk). A generated reading
+# (the nearest model's set, nearest_<target>) takes its overrides from the checkpoint
+# nearest's readings file; a configured one from the config.
+from bbstudy.config.readings import apply_reading
+from bbstudy.config.stages import (
+    READING_TABLES,
+    reading_dependencies,
+    recomputed_tables,
+)
+from bbstudy.stages import read_nearest_readings
+
+
+def generated_readings():
+    """The nearest sets' readings (nearest_<target> -> overrides), once the checkpoint
+    nearest has written them; none without readings_stage.nearest."""
+    if not CONFIRM_NEAREST:
+        return {}
+    return read_nearest_readings(checkpoints.nearest.get().output.readings)
+
+
+def generated_input(wildcards):
+    """The checkpoint's readings file, as an input of a generated reading's jobs (their
+    params read it). Ancient: the search rewrites it whenever it reruns, and a reading
+    reruns only when its own overrides (its params) change, as a configured one does."""
+    if wildcards.reading in READINGS:
+        return {}
+    return {"generated": ancient(checkpoints.nearest.get().output.readings)}
+
+
+def with_generated(cfg):
+    """`cfg` with the generated readings in its section readings."""
+    return {**cfg, "readings": {**cfg["readings"], **generated_readings()}}
+
+
+def reading_stage(wildcards):
+    """The config slice a reading depends on (bbstudy.config.stages.reading_dependencies)."""
+    name = wildcards.reading
+    return reading_dependencies(
+        config if name in READINGS else with_generated(config), name
+    )
+
+
+def reused_tables(wildcards):
+    """The main run's claim tables the reading leaves alone (those this DAG makes)."""
+    name = wildcards.reading
+    cfg = config if name in READINGS else with_generated(config)
+    computed = recomputed_tables(cfg, apply_reading(cfg, name))
+    kept = {t: OUTPUTS[t] for t in READING_TABLES if t not in computed}
+    return produced_tables(kept)(wildcards)

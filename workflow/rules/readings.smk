@@ -8,15 +8,9 @@
 #
 # With readings_stage.nearest, the nearest model's sets join them as generated readings
 # nearest_<target> (bbstudy.studies.nearest.readings): the checkpoint nearest writes their
-# overrides, and the input and params functions below read them once it has run (a rule
-# whose params read a checkpoint names its file as an input too).
+# overrides, and the input and params functions of common.smk read them once it has run
+# (a rule whose params read a checkpoint names its file as an input too).
 from bbstudy.config.readings import apply_reading, included_readings, reading_names
-from bbstudy.config.stages import (
-    READING_TABLES,
-    reading_dependencies,
-    recomputed_tables,
-)
-from bbstudy.stages import read_nearest_readings
 from bbstudy.studies.nearest.readings import PREFIX as NEAREST_PREFIX
 
 try:
@@ -37,45 +31,6 @@ except ConfigError as _error:
     sys.exit(2)
 
 
-def generated_readings():
-    """The nearest sets' readings (nearest_<target> -> overrides), once the checkpoint
-    nearest has written them; none without readings_stage.nearest."""
-    if not CONFIRM_NEAREST:
-        return {}
-    return read_nearest_readings(checkpoints.nearest.get().output.readings)
-
-
-def generated_input(wildcards):
-    """The checkpoint's readings file, as an input of a generated reading's jobs (their
-    params read it). Ancient: the search rewrites it whenever it reruns, and a reading
-    reruns only when its own overrides (its params) change, as a configured one does."""
-    if wildcards.reading in READINGS:
-        return {}
-    return {"generated": ancient(checkpoints.nearest.get().output.readings)}
-
-
-def with_generated(cfg):
-    """`cfg` with the generated readings in its section readings."""
-    return {**cfg, "readings": {**cfg["readings"], **generated_readings()}}
-
-
-def reading_stage(wildcards):
-    """The config slice a reading depends on (bbstudy.config.stages.reading_dependencies)."""
-    name = wildcards.reading
-    return reading_dependencies(
-        config if name in READINGS else with_generated(config), name
-    )
-
-
-def reused_tables(wildcards):
-    """The main run's claim tables the reading leaves alone (those this DAG makes)."""
-    name = wildcards.reading
-    cfg = config if name in READINGS else with_generated(config)
-    computed = recomputed_tables(cfg, apply_reading(cfg, name))
-    kept = {t: OUTPUTS[t] for t in READING_TABLES if t not in computed}
-    return produced_tables(kept)(wildcards)
-
-
 if READINGS:
     FINAL_FIGURES.append(
         (
@@ -89,7 +44,7 @@ if READINGS:
 
 wildcard_constraints:
     reading="|".join(
-        [*READINGS, *([NEAREST_PREFIX + "[a-z0-9_]+"] if CONFIRM_NEAREST else [])]
+        [*READINGS, *([f"{NEAREST_PREFIX}[a-z0-9_]+"] if CONFIRM_NEAREST else [])]
     )
     or "(?!)",
 
