@@ -1,7 +1,8 @@
 """The package's layers hold: ``lint-imports`` keeps the contracts of ``pyproject.toml``.
 
 ``[tool.importlinter]``: api | cli (side by side) > stages > report > claims > studies > analysis > engines >
-io > config > model, the physics (model) free of I/O, plotting and compilation, the numpy
+io > config > model, the command line through the stages (it imports only stages, config
+and io), the physics (model) free of I/O, plotting and compilation, the numpy
 map (engines.map, the compiled map's reference) free of numba, and
 matplotlib only in the report. A second test shows that the contracts can fail: in a copy
 of the package with one forbidden import added, ``lint-imports`` reports exactly it.
@@ -55,6 +56,18 @@ def test_import_contracts_are_kept():
         ("model/contact.py", "import pandas", "physics (model)", "bbstudy.model.contact -> pandas"),
         ("analysis/success.py", "import matplotlib", "Only the report draws", "bbstudy.analysis.success -> matplotlib"),
         ("engines/map.py", "import numba", "The numpy map stays numpy", "bbstudy.engines.map -> numba"),
+        (
+            "cli/readings.py",
+            "from bbstudy.studies import grids",
+            "The command line calls",
+            "bbstudy.cli.readings -> bbstudy.studies",
+        ),
+        (
+            "cli/results.py",
+            "import bbstudy.report.runs",
+            "The command line calls",
+            "bbstudy.cli.results -> bbstudy.report",
+        ),
     ],
     ids=[
         "model-imports-cli",
@@ -63,6 +76,8 @@ def test_import_contracts_are_kept():
         "model-imports-pandas",
         "analysis-plots",
         "map-imports-numba",
+        "cli-imports-studies",
+        "cli-imports-report",
     ],
 )
 def test_a_forbidden_import_breaks_a_contract(tmp_path, module, line, contract, report):

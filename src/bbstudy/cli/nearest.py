@@ -12,7 +12,6 @@ from pathlib import Path
 from bbstudy import stages
 from bbstudy.cli.options import (
     Command,
-    UsageError,
     add_cache_option,
     add_config_options,
     choice,
@@ -70,17 +69,11 @@ def _jsonable(value):
 
 
 def _run_nearest(args: argparse.Namespace) -> int:
-    from bbstudy.studies.sensitivity import journal  # optuna: only for this command
-
     cfg = resolve_config(args)
     claims = list(dict.fromkeys(args.claims or ["all"]))
     if "all" in claims:
         claims = list(cfg["nearest"]["claims"])
     out_dir = writable_out_dir(args.out_dir) if args.out_dir is not None else None
-    path = stages.nearest_study_journal(cfg, out_dir)
-    damage = journal.check_journal(path)
-    if damage is not None:
-        raise UsageError("journal", str(path), f"{damage.what()}; remove it to start the search afresh")
     answer = stages.nearest_search(cfg, claims, cache=args.cache, trials=args.trials, out_dir=out_dir)
     if args.json:
         print(json.dumps(_jsonable(answer), allow_nan=False))

@@ -24,7 +24,6 @@ from bbstudy.cli.options import (
 from bbstudy.config.stages import check_claims_replicates
 from bbstudy.io import paths
 from bbstudy.io.paths import RESULTS
-from bbstudy.report.runs import RUN_COLUMNS, VERDICT_MARKS
 
 __all__ = ["COMMANDS"]
 
@@ -57,7 +56,7 @@ def _add_claims(p: argparse.ArgumentParser) -> None:
 
 def _run_claims(args: argparse.Namespace) -> int:
     # slow import (pandas, numpy: ~0.4 s), which --help and a usage error of another command do not need
-    from bbstudy.claims.verdicts import README_END, README_START, TABLE_PATHS
+    from bbstudy.stages.results import README_END, README_START, TABLE_PATHS
 
     run_dir = paths.run_dir(args.run, args.results)
     if not run_dir.is_dir():
@@ -136,6 +135,8 @@ def _differences_summary(keys: list[str] | None) -> str:
 
 
 def _run_runs(args: argparse.Namespace) -> int:
+    from bbstudy.stages.results import RUN_COLUMNS, VERDICT_MARKS
+
     index = stages.runs(resolve_config(args), args.results)
     if args.json:
         print(json.dumps(index.to_dict(orient="records"), sort_keys=True))

@@ -11,7 +11,6 @@ from pathlib import Path
 from bbstudy import stages
 from bbstudy.cli.options import (
     Command,
-    UsageError,
     add_cache_option,
     add_config_options,
     integer,
@@ -20,7 +19,6 @@ from bbstudy.cli.options import (
     writable_out_dir,
 )
 from bbstudy.io.paths import output
-from bbstudy.io.provenance import mask_url_password
 
 __all__ = ["COMMANDS"]
 
@@ -88,60 +86,17 @@ def _add_sensitivity(p: argparse.ArgumentParser) -> None:
     )
 
 
-_RESUME_HINT = (
-    "rerun with --resume to keep its intact lines (the rest is moved beside it, to journal.log.damaged-<n>), "
-    "or remove it to start the study afresh"
-)
-
-
-def _check_journal(path: Path, resume: bool) -> None:
-    """A damaged journal: an error (the file untouched), or with ``resume`` its damaged
-    tail moved aside (one line on stderr)."""
-    from bbstudy.studies.sensitivity import journal
-
-    try:
-        if not resume:
-            damage = journal.check_journal(path)
-            if damage is not None:
-                raise UsageError("journal", str(path), f"{damage.what()}; {_RESUME_HINT}")
-            return
-        moved = journal.move_damaged_tail(path)
-    except journal.JournalInUse:
-        raise UsageError(
-            "--resume", str(path), "the journal is held by other running processes; stop them first"
-        ) from None
-    if moved is not None:
-        print(f"bbstudy: {moved.describe()}", file=sys.stderr)
-
-
-def _from_the_database(exc: BaseException) -> bool:
-    """An error of SQLAlchemy or the PostgreSQL driver (whose text may name the server)."""
-    module = type(exc).__module__ or ""
-    return module.split(".")[0] in ("sqlalchemy", "psycopg2")
-
-
 def _run_sensitivity(args: argparse.Namespace) -> int:
     # slow imports (optuna, pandas: ~0.7 s), which --help and a usage error of another command do not need
-    from bbstudy.io.tables import read_table
-    from bbstudy.studies import sensitivity as sens
+    from bbstudy.stages import optuna_study
 
     # Every input is checked here, before anything is computed or written.
     cfg = resolve_config(args)
-    sens.search_space(cfg)  # ConfigError for a range the schema cannot reject
     n_trials = int(cfg["sensitivity"]["trials"]) if args.trials is None else args.trials
     out_dir = writable_out_dir(args.out_dir or output("sensitivity_trials", cfg["run"]).parent)
-    try:
-        spec = sens.parse_storage(args.storage, out_dir)
-        if spec.kind == "rdb" and args.resume:
-            raise UsageError("--resume", True, "applies to the journal file only (without --storage)")
-        if spec.kind == "rdb":  # connect (and create Optuna's tables) before computing anything
-            with sens.open_storage(spec):
-                pass
-    except sens.StorageError as exc:
-        raise UsageError("--storage", mask_url_password(str(args.storage)), str(exc)) from None
-    if spec.kind == "journal":
-        _check_journal(Path(spec.location), args.resume)
-
+    spec, moved = optuna_study.sensitivity_storage(cfg, args.storage, out_dir, resume=args.resume)
+    if moved is not None:
+        print(f"bbstudy: {moved}", file=sys.stderr)
     try:
         report, paths = stages.sensitivity(
             cfg,
@@ -154,83 +109,14 @@ def _run_sensitivity(args: argparse.Namespace) -> int:
             fail_running=args.fail_running,
             command="sensitivity",
         )
-    except sens.JournalDamaged as exc:  # damaged while the study ran (by another process)
-        raise UsageError("journal", str(exc.path), f"{exc.what()}; {_RESUME_HINT}") from None
     except Exception as exc:
-        if spec.kind == "rdb" and _from_the_database(exc):  # a connection lost under way: a fault, not a bug
-            print(mask_url_password(f"bbstudy: error: --storage: {sens.storage.one_line(exc)}"), file=sys.stderr)
-            return 1
-        raise
-    print(f"storage: {report.storage}, {len(report.studies)} studies")
-    for one in report.studies:
-        print(f"study {one.study}: {one.study_name}")
-        print(
-            f"  trials: {one.total} of {n_trials} ({one.complete} complete, {one.failed} failed, {one.running} running)"
-        )
-        if one.failed_running:
-            print(f"  failed and queued again (left running by a killed worker): trials {one.failed_running}")
-        if one.retried or one.beyond:
-            print(
-                f"  not in the tables: {one.retried} trial(s) failed because their worker was lost (each run "
-                f"again), {one.beyond} started past the budget by parallel workers"
-            )
-    print(
-        f"this run: {report.evaluated} trials in {report.seconds:.2f} s = {report.trials_per_second:.1f} trials/s "
-        f"with {args.workers} worker(s); objective {report.objective_ms:.2f} ms/trial (fixed point + Jacobian)"
-    )
-    if paths is None:
-        if spec.kind == "rdb":
-            lost = (
-                f"on PostgreSQL they are failed and run again once they miss their heartbeat for {spec.grace_period} s"
-            )
-        elif report.lock_supported:
-            lost = (
-                "on the journal file they are failed and run again by the first run that finds no other process on it"
-            )
-        else:
-            lost = "this file system has no flock: rerun with --fail-running when no other worker is running"
-        print(
-            f"not exported: {report.running} trial(s) still running in other workers; rerun this command when they "
-            f"are done (it runs no new trial) to export the tables. Trials of a killed worker: {lost}"
-        )
-        return 0
-    trials = read_table(paths["trials"])[0]
-    done = trials[trials.state == "COMPLETE"]
-    if len(done):
-        best = done.loc[done.spectral_radius.idxmin()]
-        values = ", ".join(f"{p}={best[p]:.4g}" for p in sens.PARAMETERS)
-        print(
-            f"best: spectral radius {best.spectral_radius:.4f} (study {int(best.study)}, trial "
-            f"{int(best.number)}) at {values}"
-        )
-    importances = read_table(paths["importances"])[0]
-    n_studies = importances.study.nunique()
-    for name in sens.EVALUATORS:
-        sub = importances[importances.evaluator == name].groupby("parameter", sort=False).importance.mean()
-        if len(sub):
-            print(
-                f"importance {name} (mean over {n_studies} studies): "
-                + ", ".join(f"{p} {v:.3f}" for p, v in sub.sort_values(ascending=False).items())
-            )
-    ratio = read_table(paths["ratio"])[0]
-    if len(ratio):
-        print(
-            "importance(gain) / importance(arm_stiffness) per study: "
-            + "; ".join(
-                f"{name} " + ", ".join(f"{r:.3g}" for r in ratio[ratio.evaluator == name].ratio)
-                for name in sens.EVALUATORS
-                if (ratio.evaluator == name).any()
-            )
-        )
-    ranges = sens.dependence_ranges(read_table(paths["partial_dependence"])[0])
-    for method in ("uniform_average", "sweep_at_defaults", "trial_bins"):
-        sub = ranges[ranges.method == method]
-        if len(sub):
-            print(
-                f"spectral radius range along each parameter ({method}): "
-                + ", ".join(f"{r.parameter} {r.range:.4f}" for r in sub.itertuples())
-            )
-    print("tables: " + ", ".join(str(p) for p in paths.values()))
+        line = optuna_study.database_fault(spec, exc)
+        if line is None:
+            raise
+        print(f"bbstudy: error: {line}", file=sys.stderr)
+        return 1
+    for line in optuna_study.sensitivity_summary(report, paths, spec=spec, trials=n_trials, workers=args.workers):
+        print(line)
     return 0
 
 

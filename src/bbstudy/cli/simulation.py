@@ -26,7 +26,7 @@ from bbstudy.cli.options import (
     schema_maximum,
 )
 from bbstudy.config import validate_config
-from bbstudy.model.registry import ALL_ENGINES, CONTACT_ENDS, ENGINES, MODELS
+from bbstudy.stages.catalog import ALL_ENGINES, CONTACT_ENDS, ENGINES, MODELS
 
 __all__ = ["COMMANDS"]
 

@@ -22,6 +22,7 @@ from bbstudy.stages.symbolic import symbolic_map
 from bbstudy.studies.nearest import search
 from bbstudy.studies.nearest.readings import PREFIX, nearest_readings
 from bbstudy.studies.nearest.space import dimensions
+from bbstudy.studies.sensitivity.journal import check_journal
 
 __all__ = ["nearest", "nearest_findings", "nearest_search", "nearest_study_journal", "read_nearest_readings"]
 
@@ -164,6 +165,12 @@ def nearest_search(
     stopped; its nearest reproducing set (or the best margin reached), judged again by
     the claims' rules on the recomputed cheap tables. Writes the journal only.
 
+    Raises
+    ------
+    ConfigError
+        A claim without a cheap margin, a search space the schema cannot reject, or a
+        damaged journal (key ``journal``: remove it to start afresh).
+
     Returns
     -------
     dict
@@ -185,6 +192,9 @@ def nearest_search(
     dimensions(cfg)  # ConfigError for a search space the schema cannot reject
     n_trials = int(cfg["nearest"]["trials"] if trials is None else trials)
     journal = nearest_study_journal(cfg, out_dir)
+    damage = check_journal(journal)
+    if damage is not None:
+        raise ConfigError("journal", str(journal), f"{damage.what()}; remove it to start the search afresh")
     sym = symbolic_map(cache=cache)
     t0 = time.perf_counter()
     report = _run(cfg, journal, [target], sym, n_trials, f"nearest {target}")[target]

@@ -8,18 +8,31 @@ from pathlib import Path
 from typing import Any
 
 from bbstudy.config import derived_seed
+from bbstudy.config.errors import ConfigError
 from bbstudy.io.progress import note, progress
+from bbstudy.io.provenance import mask_url_password
 from bbstudy.io.tables import read_table, write_table
+from bbstudy.report.summaries import sensitivity_summary_lines, sensitivity_unexported_lines
 from bbstudy.stages.common import PathLike, resolved
 from bbstudy.stages.symbolic import symbolic_cache_dir, symbolic_map
 from bbstudy.studies import sensitivity as sens
 
 __all__ = [
+    "RESUME_HINT",
+    "database_fault",
     "sensitivity",
     "sensitivity_importances",
     "sensitivity_partial_dependence",
+    "sensitivity_storage",
     "sensitivity_study",
+    "sensitivity_summary",
 ]
+
+#: what to do with a damaged journal, said with its damage
+RESUME_HINT = (
+    "rerun with --resume to keep its intact lines (the rest is moved beside it, to journal.log.damaged-<n>), "
+    "or remove it to start the study afresh"
+)
 
 _log = logging.getLogger("bbstudy.studies.sensitivity")
 
@@ -135,17 +148,20 @@ def sensitivity(
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    with progress("sensitivity", "trial") as update:
-        report = sens.run_studies(
-            config,
-            storage,
-            trials,
-            workers=workers,
-            worker_index=worker_index,
-            cache_dir=cache,
-            progress=update,
-            fail_running_trials=fail_running,
-        )
+    try:
+        with progress("sensitivity", "trial") as update:
+            report = sens.run_studies(
+                config,
+                storage,
+                trials,
+                workers=workers,
+                worker_index=worker_index,
+                cache_dir=cache,
+                progress=update,
+                fail_running_trials=fail_running,
+            )
+    except sens.JournalDamaged as exc:  # damaged while the study ran (by another process)
+        raise ConfigError("journal", str(exc.path), f"{exc.what()}; {RESUME_HINT}") from None
     if not report.finished:
         return report, None
     note("sensitivity: exporting the tables (importances, partial dependence)")
@@ -159,3 +175,87 @@ def sensitivity(
         extra=extra,
     )
     return report, paths
+
+
+def sensitivity_storage(
+    config: Mapping, storage: str | None, out_dir: PathLike, *, resume: bool = False
+) -> tuple[sens.StorageSpec, str | None]:
+    """The storage of :func:`sensitivity`, checked before anything is computed: the
+    search space (a range the schema cannot reject), the URL (``storage``; None: the
+    journal file in ``out_dir``) parsed and, for PostgreSQL, connected (Optuna's tables
+    created); a journal file checked, or with ``resume`` its damaged tail moved aside.
+
+    Returns the storage and, when a damaged tail was moved, the line that says so.
+
+    Raises
+    ------
+    ConfigError
+        Named ``--storage`` (a bad URL, an unreachable server; the password masked),
+        ``--resume`` (with PostgreSQL, or a journal other processes hold) or ``journal``
+        (a damaged journal without ``resume``).
+    """
+    sens.search_space(config)
+    try:
+        spec = sens.parse_storage(storage, out_dir)
+        if spec.kind == "rdb" and resume:
+            raise ConfigError("--resume", True, "applies to the journal file only (without --storage)")
+        if spec.kind == "rdb":
+            with sens.open_storage(spec):
+                pass
+    except sens.StorageError as exc:
+        raise ConfigError("--storage", mask_url_password(str(storage)), str(exc)) from None
+    if spec.kind != "journal":
+        return spec, None
+    path = Path(spec.location)
+    try:
+        if not resume:
+            damage = sens.check_journal(path)
+            if damage is not None:
+                raise ConfigError("journal", str(path), f"{damage.what()}; {RESUME_HINT}")
+            return spec, None
+        moved = sens.move_damaged_tail(path)
+    except sens.JournalInUse:
+        raise ConfigError(
+            "--resume", str(path), "the journal is held by other running processes; stop them first"
+        ) from None
+    return spec, None if moved is None else moved.describe()
+
+
+def database_fault(spec: sens.StorageSpec, exc: BaseException) -> str | None:
+    """The one line for an error of the database while the study ran (a connection lost
+    under way: a fault of the environment, not a bug), or None for any other error."""
+    module = (type(exc).__module__ or "").split(".")[0]
+    if spec.kind != "rdb" or module not in ("sqlalchemy", "psycopg2"):
+        return None
+    return mask_url_password(f"--storage: {sens.storage.one_line(exc)}")
+
+
+def sensitivity_summary(
+    report: Any, paths: Mapping[str, Path] | None, *, spec: sens.StorageSpec, trials: int, workers: int
+) -> list[str]:
+    """What ``bbstudy sensitivity`` says when done (:mod:`bbstudy.report.summaries`):
+    from the run's report and, once exported, its tables (``paths`` of :func:`sensitivity`)."""
+    if paths is None:
+        if spec.kind == "rdb":
+            lost = (
+                f"on PostgreSQL they are failed and run again once they miss their heartbeat for {spec.grace_period} s"
+            )
+        elif report.lock_supported:
+            lost = (
+                "on the journal file they are failed and run again by the first run that finds no other process on it"
+            )
+        else:
+            lost = "this file system has no flock: rerun with --fail-running when no other worker is running"
+        return sensitivity_unexported_lines(report, trials, workers, lost)
+    return sensitivity_summary_lines(
+        report,
+        trials,
+        workers,
+        trials=read_table(paths["trials"])[0],
+        importances=read_table(paths["importances"])[0],
+        ratio=read_table(paths["ratio"])[0],
+        ranges=sens.dependence_ranges(read_table(paths["partial_dependence"])[0]),
+        parameters=sens.PARAMETERS,
+        evaluators=sens.EVALUATORS,
+        paths=[str(p) for p in paths.values()],
+    )

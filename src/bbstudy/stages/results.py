@@ -20,17 +20,29 @@ from bbstudy.claims.findings import (
     replace_block,
 )
 from bbstudy.claims.readings import READINGS_END, READINGS_START, SUMMARY_END, SUMMARY_START, readings_summary
-from bbstudy.claims.verdicts import claims_markdown, update_readme
+from bbstudy.claims.verdicts import README_END, README_START, TABLE_PATHS, claims_markdown, update_readme
 from bbstudy.config import config_hash
 from bbstudy.io.atomic import atomic_output
 from bbstudy.io.paths import OUTPUTS
 from bbstudy.io.provenance import git_info
 from bbstudy.io.tables import read_table, write_table
 from bbstudy.report.markdown import write_report
-from bbstudy.report.runs import run_index
+from bbstudy.report.runs import RUN_COLUMNS, VERDICT_MARKS, run_index
 from bbstudy.stages.common import PathLike, provenance, resolved
 
-__all__ = ["claims", "claims_readme", "claims_what_ifs", "compare", "report", "runs"]
+__all__ = [
+    "README_END",
+    "README_START",
+    "RUN_COLUMNS",
+    "TABLE_PATHS",
+    "VERDICT_MARKS",
+    "claims",
+    "claims_readme",
+    "claims_what_ifs",
+    "compare",
+    "report",
+    "runs",
+]
 
 
 def claims(
