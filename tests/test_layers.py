@@ -2,7 +2,8 @@
 
 ``[tool.importlinter]``: api | cli (side by side) > stages > report > claims > studies > analysis > engines >
 io > config > model, the command line through the stages (it imports only stages, config
-and io), the physics (model) free of I/O, plotting and compilation, the numpy
+and io), the claims reading tables (no simulation, solver or study of their own), the
+physics (model) free of I/O, plotting and compilation, the numpy
 map (engines.map, the compiled map's reference) free of numba, and
 matplotlib only in the report. A second test shows that the contracts can fail: in a copy
 of the package with one forbidden import added, ``lint-imports`` reports exactly it.
@@ -68,6 +69,12 @@ def test_import_contracts_are_kept():
             "The command line calls",
             "bbstudy.cli.results -> bbstudy.report",
         ),
+        (
+            "claims/verdicts.py",
+            "from bbstudy.studies import whatifs",
+            "The claims read tables",
+            "bbstudy.claims.verdicts -> bbstudy.studies.whatifs",
+        ),
     ],
     ids=[
         "model-imports-cli",
@@ -78,6 +85,7 @@ def test_import_contracts_are_kept():
         "map-imports-numba",
         "cli-imports-studies",
         "cli-imports-report",
+        "claims-run-a-study",
     ],
 )
 def test_a_forbidden_import_breaks_a_contract(tmp_path, module, line, contract, report):

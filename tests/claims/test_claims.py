@@ -93,7 +93,7 @@ def test_thresholds_come_from_the_config(default_config):
 
 
 def test_what_if_checks_run_in_their_own_table(small_cfg, sweep, symbolic_map):
-    from bbstudy.claims.whatifs import what_if_checks
+    from bbstudy.studies.whatifs import what_if_checks
 
     text = what_if_checks(small_cfg, symbolic_map.jacobian)("C5")
     assert "modal" in text and "arm.damping" in text
@@ -238,7 +238,7 @@ def test_findings_show_the_calibration_check_and_only_a_search_for_this_physics(
 
 
 def test_c4_what_if_reruns_the_study_with_q_pinned(default_config, symbolic_map):
-    from bbstudy.claims.whatifs import what_if_checks
+    from bbstudy.studies.whatifs import what_if_checks
 
     cfg = merge_config(default_config, {"sensitivity": {"trials": 24, "startup_trials": 8}})
     cache = symbolic_map.path.parent
@@ -268,7 +268,7 @@ def test_compare_runs_side_by_side(tmp_path, default_config):
 
 
 def test_what_if_table_is_empty_when_switched_off(default_config):
-    from bbstudy.claims.whatifs import what_if_table
+    from bbstudy.studies.whatifs import what_if_table
 
     off = merge_config(default_config, {"claims": {"what_if": False}})
     table = what_if_table(off, jacobian=None)

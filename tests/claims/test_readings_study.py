@@ -126,7 +126,7 @@ def test_every_rule_passes_the_slice_of_its_own_stage():
     for path in sorted((ROOT / "workflow" / "rules").glob("*.smk")):
         rule = None
         for line in path.read_text().splitlines():
-            if m := re.match(r"rule (\w+):", line):
+            if m := re.match(r"(?:rule|checkpoint) (\w+):", line):
                 rule = m.group(1)
             if m := re.search(r'rule_config\("(\w+)"\)', line):
                 assert m.group(1) == rule, f"{path.name}: rule {rule} passes the slice of {m.group(1)}"

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bbstudy.io.paths import OUTPUTS
+from bbstudy.io.text import number
 
 REPRODUCED, PARTLY, NOT_REPRODUCED = "reproduced", "partly", "not_reproduced"
 INCONCLUSIVE, NOT_TESTABLE = "inconclusive", "not_testable"
@@ -41,13 +42,8 @@ RULE_KINDS: dict[str, tuple[str, Callable[[float, object], bool]]] = {
 }
 
 
-def fmt(x, digits: int = 3) -> str:
-    """A number for the claims text (``nan`` for a missing or non-finite one)."""
-    if x is None or (isinstance(x, (float, np.floating)) and not np.isfinite(x)):
-        return "nan"
-    if isinstance(x, (float, np.floating)):
-        return f"{x:.{digits}g}"
-    return str(x)
+#: a number for the claims text (``nan`` for a missing or non-finite one)
+fmt = number
 
 
 @dataclass(frozen=True)

@@ -28,9 +28,10 @@ from bbstudy.claims.rules import (
     fmt,
     within_band,
 )
+from bbstudy.studies.sweep_tables import GRID, paired_at_stiffnesses, stiffness_ratio
 
 NAN = math.nan
-_GRID = ["ball_mass", "gain", "target_height"]
+_GRID = GRID
 
 
 def _lacks(df, columns, name) -> str:
@@ -91,12 +92,7 @@ def _amplitude_drop(t, th, interval):
     )
 
 
-def _paired(sweep, column):
-    """``column`` at K_low and K_high on the converged points of the eigen sweep, side by side."""
-    ok = sweep[sweep.converged]
-    lo = ok[ok.stiffness_level == "low"].set_index(_GRID)[column]
-    hi = ok[ok.stiffness_level == "high"].set_index(_GRID)[column]
-    return pd.concat({"low": lo, "high": hi}, axis=1, join="inner")
+_paired = paired_at_stiffnesses
 
 
 def _grid_points(sweep) -> int:
@@ -195,12 +191,6 @@ def _importance_ratio(t, th, interval):
 
 
 # ----------------------------------------------------------- C5, C6: eigen grid
-
-
-def stiffness_ratio(sweep):
-    """``(rho_high - rho_low) / rho_low`` per converged point of an eigen sweep (NaN kept)."""
-    p = _paired(sweep, "spectral_radius")
-    return ((p.high - p.low) / p.low).rename("ratio").reset_index()
 
 
 def _share(mask, r):

@@ -92,7 +92,7 @@ def claims_what_ifs(
     *,
     command: str | None = None,
 ) -> pd.DataFrame:
-    """The what-if checks behind the claims (:func:`bbstudy.claims.whatifs.what_if_table`),
+    """The what-if checks behind the claims (:func:`bbstudy.studies.whatifs.what_if_table`),
     cached in their own table so that the verdicts rerun without them.
 
     Parameters
@@ -103,8 +103,8 @@ def claims_what_ifs(
         The output: ``claim, what_if``.
     """
     # imported here: the what-ifs load the studies (Optuna, sympy), which the verdicts do not need
-    from bbstudy.claims.whatifs import what_if_table
     from bbstudy.stages.symbolic import symbolic_cache_dir, symbolic_map
+    from bbstudy.studies.whatifs import what_if_table
 
     cfg = resolved(config, stage)
     sym = symbolic_map(pointer)

@@ -1,7 +1,8 @@
 """What-if checks behind the claims: small computations that test a disagreement's reason.
 
-They run in their own cached rule (``claims_what_ifs``, :func:`what_if_table`), so that
-changing a verdict threshold reruns only the verdicts.
+A study: they recompute physics, so they live here and run in their own cached rule
+(``claims_what_ifs``, :func:`what_if_table`), and the claims, which read tables only,
+read their table; changing a verdict threshold reruns only the verdicts.
 """
 
 from __future__ import annotations
@@ -15,9 +16,8 @@ import pandas as pd
 from bbstudy.analysis.eigen import analyse
 from bbstudy.analysis.fixed_point import solve_fixed_points
 from bbstudy.analysis.success import judge
-from bbstudy.claims.rules import fmt as _fmt
-from bbstudy.claims.specs import WHAT_IF_THRESHOLDS, stiffness_ratio
 from bbstudy.config import merge_config, validate_config
+from bbstudy.io.text import number as _fmt
 from bbstudy.model.parameters import (
     control_parameters,
     impact_parameters,
@@ -25,11 +25,12 @@ from bbstudy.model.parameters import (
 from bbstudy.studies import sensitivity as sens
 from bbstudy.studies.grids import linear_grid
 from bbstudy.studies.perturbation import perturbed_runs
+from bbstudy.studies.sweep_tables import stiffness_ratio
 from bbstudy.studies.sweeps import eigen_sweep_table
 
 #: the claims that have a what-if check
 WHAT_IF_CLAIMS = ("C4", "C5", "C6", "C7", "C8")
-__all__ = ["WHAT_IF_CLAIMS", "WHAT_IF_THRESHOLDS", "limit_case_band_summary", "what_if_checks", "what_if_table"]
+__all__ = ["WHAT_IF_CLAIMS", "limit_case_band_summary", "what_if_checks", "what_if_table"]
 
 
 def what_if_checks(cfg, jacobian, cache_dir=None):
