@@ -93,3 +93,62 @@ def test_user_facing_text_speaks_of_the_software():
 )
 def test_the_text_check_finds_a_hit(text):
     assert offending({"x": f"some text, {text}."})
+
+
+#: the most lines a function of the package may span (its signature and docstring included)
+MAX_FUNCTION_LINES = 80
+#: the functions still longer, each with why it is not split yet: the list only shrinks (a
+#: function split below the limit must leave it, a new long one fails)
+LONG_FUNCTIONS = {
+    # numba kernels: a split adds a call per step or event until the parameter rows are
+    # named records
+    "bbstudy/engines/fast/dop853.py:_segment": "numba kernel",
+    "bbstudy/engines/fast/dop853.py:_run_one": "numba kernel",
+    "bbstudy/engines/fast/exact.py:advance": "numba kernel",
+    "bbstudy/engines/fast/exact.py:run_one": "numba kernel",
+    "bbstudy/engines/fast/map_kernels.py:_persist_map_row": "numba kernel, a twin of _map_row to merge",
+    # the symbolic generator's per-variant code, to go with one map per state size
+    "bbstudy/analysis/symbolic/derive.py:build_persist_expressions": "symbolic variants",
+    "bbstudy/analysis/symbolic/derive.py:_emit_module": "symbolic variants",
+    # phases to name
+    "bbstudy/engines/ode.py:simulate_continuous": "the reference simulator's contact and flight phases",
+    "bbstudy/engines/fast/map_loop.py:simulate_map_compiled": "argument packing for the kernels",
+    "bbstudy/config/validation.py:_check_cross_fields": "one block per cross-field rule",
+    "bbstudy/io/mcap_log.py:write_trajectories_mcap": "one block per channel",
+    "bbstudy/report/figures/fig8.py:draw_stability_region": "one block per panel",
+    "bbstudy/studies/experiments.py:matsuoka_runs": "runs and their log",
+    "bbstudy/studies/floquet.py:floquet_table": "orbit, multipliers, rows",
+    "bbstudy/studies/sensitivity/workers.py:run_studies": "workers, budget and report",
+    "bbstudy/studies/sensitivity/workers.py:trials_tables": "trials and their parameters",
+    "bbstudy/studies/sweeps.py:eigen_sweep_table": "continuation and rows",
+}
+
+
+def _long_functions(root: Path) -> dict[str, int]:
+    out = {}
+    for path in sorted(root.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                lines = node.end_lineno - node.lineno + 1
+                if lines > MAX_FUNCTION_LINES:
+                    out[f"{path.relative_to(root.parent).as_posix()}:{node.name}"] = lines
+    return out
+
+
+def test_no_function_grows_past_the_limit():
+    """A function longer than MAX_FUNCTION_LINES is one of LONG_FUNCTIONS (which only
+    shrinks): a new one is split where the split names a real step."""
+    found = _long_functions(ROOT / "src" / "bbstudy")
+    new = sorted(set(found) - set(LONG_FUNCTIONS))
+    assert not new, f"functions over {MAX_FUNCTION_LINES} lines: {', '.join(f'{k} ({found[k]})' for k in new)}"
+    done = sorted(set(LONG_FUNCTIONS) - set(found))
+    assert not done, f"no longer over {MAX_FUNCTION_LINES} lines, remove from LONG_FUNCTIONS: {', '.join(done)}"
+
+
+def test_the_length_check_finds_a_long_function(tmp_path):
+    package = tmp_path / "bbstudy"
+    package.mkdir()
+    body = "\n".join(f"    x{i} = {i}" for i in range(MAX_FUNCTION_LINES))
+    (package / "long.py").write_text(f"def long():\n{body}\n")
+    (package / "short.py").write_text("def short():\n    return 1\n")
+    assert _long_functions(package) == {"bbstudy/long.py:long": MAX_FUNCTION_LINES + 1}

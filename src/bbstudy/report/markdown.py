@@ -110,7 +110,25 @@ def render_report(
     base = Path(report_path).parent
     run_hash = config_hash(cfg)
     summaries = [summarize_table(t) for t in tables]
+    lines = _header_lines(run, run_hash, summaries, len(figures))
+    for title, path in (
+        ("Claims of the paper", claims_markdown),
+        ("Readings of the paper", readings_markdown),
+        ("The nearest model that reproduces each claim", nearest_markdown),
+    ):
+        if path is not None:
+            lines += _section(title, Path(path).read_text(encoding="utf-8"))
+    lines += _section("Beyond the claims", findings_markdown(base))
+    lines += _figure_lines(figures, base)
+    lines += _computed_lines(summaries, base, run_hash, cfg)
+    lines += ["## Configuration", "", "```yaml"]
+    lines += yaml.safe_dump(dict(cfg), sort_keys=False, default_flow_style=None, width=100).rstrip("\n").split("\n")
+    lines += ["```", ""]
+    return "\n".join(lines)
 
+
+def _header_lines(run: str, run_hash: str, summaries: Sequence[Mapping[str, Any]], n_figures: int) -> list[str]:
+    """The report's title and what produced it: run, config hash, code, libraries."""
     lines = [f"# bbstudy report: run `{run}`", ""]
     lines += [
         f"- Run name: `{run}` (outputs in `results/{run}/`)",
@@ -125,73 +143,63 @@ def render_report(
         versions = ", ".join(f"{k} {v}" for k, v in sorted(first["versions"].items()))
         if versions:
             lines.append(f"- Libraries: {versions}")
-    lines.append(f"- {len(figures)} figure(s), {len(summaries)} table(s)")
+    lines.append(f"- {n_figures} figure(s), {len(summaries)} table(s)")
     lines.append("")
+    return lines
 
-    if claims_markdown is not None:
-        lines += ["## Claims of the paper", ""]
-        lines += Path(claims_markdown).read_text(encoding="utf-8").rstrip("\n").split("\n")
-        lines.append("")
 
-    if readings_markdown is not None:
-        lines += ["## Readings of the paper", ""]
-        lines += Path(readings_markdown).read_text(encoding="utf-8").rstrip("\n").split("\n")
-        lines.append("")
+def _section(title: str, text: str) -> list[str]:
+    """A section of Markdown written by a stage (the claims, the findings)."""
+    return [f"## {title}", "", *text.rstrip("\n").split("\n"), ""]
 
-    if nearest_markdown is not None:
-        lines += ["## The nearest model that reproduces each claim", ""]
-        lines += Path(nearest_markdown).read_text(encoding="utf-8").rstrip("\n").split("\n")
-        lines.append("")
 
-    lines += ["## Beyond the claims", ""]
-    lines += findings_markdown(base).rstrip("\n").split("\n")
-    lines.append("")
-
-    lines += ["## Figures", ""]
+def _figure_lines(figures: Sequence[Sequence[str]], base: Path) -> list[str]:
+    """Every figure with its caption and its files (PNG, PDF beside it)."""
+    lines = ["## Figures", ""]
     for png, caption in figures:
         png_rel = _relative(png, base)
         pdf_rel = _relative(str(png)[: -len(".png")] + ".pdf", base) if str(png).endswith(".png") else None
         lines += [f"### {_one_line(caption)}", "", f"![{_md_escape(caption)}]({png_rel})", ""]
         lines.append(f"Files: [`{png_rel}`]({png_rel})" + (f", [`{pdf_rel}`]({pdf_rel})" if pdf_rel else ""))
         lines.append("")
+    return lines
 
-    lines += ["## What was computed", ""]
-    if summaries:
+
+def _computed_lines(summaries: Sequence[Mapping[str, Any]], base: Path, run_hash: str, cfg: Mapping) -> list[str]:
+    """Every table: its stage, size, seed and config hash, those computed with another
+    config (and what differs), and each table's columns."""
+    lines = ["## What was computed", ""]
+    if not summaries:
+        return [*lines, "No tables.", ""]
+    lines += [
+        "| table | stage | rows | columns | seed | config hash |",
+        "|---|---|---:|---:|---|---|",
+    ]
+    for s in summaries:
+        rel = _relative(s["path"], base)
+        mark = "" if s["config_hash"] == run_hash else " (differs)"
+        lines.append(
+            f"| [`{rel}`]({rel}) | {_md_escape(s['stage'])} | {s['rows']} | {len(s['columns'])} "
+            f"| {_md_escape(s['seed'])} | `{s['config_hash'][:SHORT_HASH]}`{mark} |"
+        )
+    lines.append("")
+    stale = [s for s in summaries if s["config_hash"] != run_hash]
+    if stale:
         lines += [
-            "| table | stage | rows | columns | seed | config hash |",
-            "|---|---|---:|---:|---|---|",
+            "Tables marked *differs* were computed with a config other than the run's: their",
+            "stage depends on none of the keys that changed since, so they were not recomputed.",
+            "",
         ]
-        for s in summaries:
-            rel = _relative(s["path"], base)
-            mark = "" if s["config_hash"] == run_hash else " (differs)"
-            lines.append(
-                f"| [`{rel}`]({rel}) | {_md_escape(s['stage'])} | {s['rows']} | {len(s['columns'])} "
-                f"| {_md_escape(s['seed'])} | `{s['config_hash'][:SHORT_HASH]}`{mark} |"
-            )
+        for s in stale:
+            keys = ", ".join(f"`{k}`" for k in config_differences(s["config"], cfg)) or "(none)"
+            lines.append(f"- `{_relative(s['path'], base)}`: differs in {keys}")
         lines.append("")
-        stale = [s for s in summaries if s["config_hash"] != run_hash]
-        if stale:
-            lines += [
-                "Tables marked *differs* were computed with a config other than the run's: their",
-                "stage depends on none of the keys that changed since, so they were not recomputed.",
-                "",
-            ]
-            for s in stale:
-                keys = ", ".join(f"`{k}`" for k in config_differences(s["config"], cfg)) or "(none)"
-                lines.append(f"- `{_relative(s['path'], base)}`: differs in {keys}")
-            lines.append("")
-        lines += ["Columns:", ""]
-        for s in summaries:
-            cols = ", ".join(f"`{c}`" for c in s["columns"])
-            lines.append(f"- `{_relative(s['path'], base)}`: {cols}")
-        lines.append("")
-    else:
-        lines += ["No tables.", ""]
-
-    lines += ["## Configuration", "", "```yaml"]
-    lines += yaml.safe_dump(dict(cfg), sort_keys=False, default_flow_style=None, width=100).rstrip("\n").split("\n")
-    lines += ["```", ""]
-    return "\n".join(lines)
+    lines += ["Columns:", ""]
+    for s in summaries:
+        cols = ", ".join(f"`{c}`" for c in s["columns"])
+        lines.append(f"- `{_relative(s['path'], base)}`: {cols}")
+    lines.append("")
+    return lines
 
 
 def write_report(

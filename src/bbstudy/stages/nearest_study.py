@@ -191,10 +191,7 @@ def nearest_search(
     cfg = _scoped(config, target)
     dimensions(cfg)  # ConfigError for a search space the schema cannot reject
     n_trials = int(cfg["nearest"]["trials"] if trials is None else trials)
-    journal = nearest_study_journal(cfg, out_dir)
-    damage = check_journal(journal)
-    if damage is not None:
-        raise ConfigError("journal", str(journal), f"{damage.what()}; remove it to start the search afresh")
+    journal = _intact_journal(nearest_study_journal(cfg, out_dir))
     sym = symbolic_map(cache=cache)
     t0 = time.perf_counter()
     report = _run(cfg, journal, [target], sym, n_trials, f"nearest {target}")[target]
@@ -233,6 +230,14 @@ def nearest_search(
         "seconds": time.perf_counter() - t0,
         "evaluation_ms": near.finite_or_none(report.evaluation_ms),
     }
+
+
+def _intact_journal(journal: Path) -> Path:
+    """``journal``, or a :class:`ConfigError` naming it when it is damaged."""
+    damage = check_journal(journal)
+    if damage is not None:
+        raise ConfigError("journal", str(journal), f"{damage.what()}; remove it to start the search afresh")
+    return journal
 
 
 def _with_targets(cfg: Mapping, target: str) -> tuple[str, ...]:

@@ -33,95 +33,106 @@ WHAT_IF_CLAIMS = ("C4", "C5", "C6", "C7", "C8")
 __all__ = ["WHAT_IF_CLAIMS", "limit_case_band_summary", "what_if_checks", "what_if_table"]
 
 
+def _variant_ratios(cfg, jacobian):
+    """Stiffness ratios of the eigen sweep under the what-if variants (an invalid
+    variant's error text in place of its ratios)."""
+    variants = {}
+    for label, change in (
+        ("ball_stiffness_rule: modal", {"impact": {"ball_stiffness_rule": "modal"}}),
+        ("arm.damping = 1 N s/m", {"arm": {"damping": 1.0}}),
+    ):
+        try:
+            variant = validate_config(merge_config(cfg, change))
+        except Exception as exc:  # noqa: BLE001 - an invalid variant is reported, not raised
+            variants[label] = str(exc)
+            continue
+        variants[label] = stiffness_ratio(eigen_sweep_table(variant, jacobian=jacobian)).dropna()
+    return variants
+
+
+def _c5_variants(cfg, variants):
+    lo_b, hi_b = cfg["claims"]["c5_band"]
+    out = []
+    for label, r in variants.items():
+        if isinstance(r, str):
+            out.append(f"{label}: not run ({r})")
+            continue
+        x = r.ratio
+        out.append(
+            f"{label}: median {_fmt(float(x.median()))}, share in the band "
+            f"{_fmt(float(((x >= lo_b) & (x <= hi_b)).mean()))}, share smaller {_fmt(float((x < 0).mean()))}"
+        )
+    return "what-if eigen sweeps: " + "; ".join(out)
+
+
+def _c6_variants(cfg, variants):
+    limit = cfg["claims"]["c6_mass_limit"]
+    out = []
+    for label, r in variants.items():
+        if isinstance(r, str):
+            out.append(f"{label}: not run ({r})")
+            continue
+        light, heavy = r[r.ball_mass < limit], r[r.ball_mass >= limit]
+        out.append(
+            f"{label}: share destabilised {_fmt(float((light.ratio > 0).mean()))} (light) against "
+            f"{_fmt(float((heavy.ratio > 0).mean()))} (heavier)"
+        )
+    return "what-if eigen sweeps: " + "; ".join(out)
+
+
+def _c8_scale(cfg, jacobian):
+    heights = np.array([0.3, 1.0, 3.0, 10.0])
+    parts = []
+    for level, k in (("low", cfg["study"]["stiffness_low"]), ("high", cfg["study"]["stiffness_high"])):
+        p = impact_parameters(cfg, arm_stiffness=np.full(heights.shape, k))
+        c = control_parameters(cfg, target_height=heights)
+        fp = solve_fixed_points(p, c)
+        rho = analyse(jacobian(fp.state, p, c))["spectral_radius"]
+        parts.append(
+            f"{level}: rho = {', '.join(_fmt(x) for x in rho)} and A* = "
+            f"{', '.join(_fmt(x) for x in fp.state[:, 0])} m at h_p = 0.3, 1, 3, 10 m"
+        )
+    return "what-if: the fixed point's stability across target heights, " + "; ".join(parts)
+
+
+def _c4_fixed_q(cfg, cache_dir, spread=0.01):
+    """The same Optuna study with the assumed Q (MODEL 1) pinned to +-1 %."""
+    q = float(cfg["ball"]["quality_factor"])
+    band = {"low": q * (1 - spread), "high": q * (1 + spread), "log": False}
+    variant = validate_config(merge_config(cfg, {"sensitivity": {"search_space": {"quality_factor": band}}}))
+    n = int(variant["sensitivity"]["trials"])
+    with tempfile.TemporaryDirectory() as tmp, sens.optuna_quiet():
+        spec = sens.StorageSpec("journal", str(Path(tmp) / sens.JOURNAL_FILE))
+        sens.run_study(variant, spec, n, cache_dir=cache_dir)
+        trials, _ = sens.trials_tables(sens.load_trials(variant, spec))
+    ratio = sens.importance_ratio_table(sens.importance_table(trials, variant))
+    return f"the same {n}-trial study with Q pinned to {_fmt(q)} +- {spread:.0%}: importance ratio " + ", ".join(
+        f"{r.evaluator} {_fmt(r.ratio)} (lambda rank {int(r.rank_gain)}, stiffness rank {int(r.rank_arm_stiffness)})"
+        for r in ratio.itertuples()
+    )
+
+
 def what_if_checks(cfg, jacobian, cache_dir=None):
     """The what-if computations behind the disagreeing claims, by name.
 
     ``cache_dir`` is the symbolic artifact's cache root (for the C4 study rerun).
-    Returns a function ``check(name) -> str`` (a one-sentence result), evaluated lazily.
+    Returns a function ``check(name) -> str`` (a one-sentence result), evaluated lazily;
+    the variants' eigen sweeps, which C5 and C6 share, are computed once.
     """
-
     variants = {}
 
-    def variant_ratios():
-        """Stiffness ratios of the eigen sweep under the what-if variants (computed once)."""
+    def shared_variants():
         if not variants:
-            for label, change in (
-                ("ball_stiffness_rule: modal", {"impact": {"ball_stiffness_rule": "modal"}}),
-                ("arm.damping = 1 N s/m", {"arm": {"damping": 1.0}}),
-            ):
-                try:
-                    variant = validate_config(merge_config(cfg, change))
-                except Exception as exc:  # noqa: BLE001 - an invalid variant is reported, not raised
-                    variants[label] = str(exc)
-                    continue
-                variants[label] = stiffness_ratio(eigen_sweep_table(variant, jacobian=jacobian)).dropna()
+            variants.update(_variant_ratios(cfg, jacobian))
         return variants
 
-    def c5_variants():
-        lo_b, hi_b = cfg["claims"]["c5_band"]
-        out = []
-        for label, r in variant_ratios().items():
-            if isinstance(r, str):
-                out.append(f"{label}: not run ({r})")
-                continue
-            x = r.ratio
-            out.append(
-                f"{label}: median {_fmt(float(x.median()))}, share in the band "
-                f"{_fmt(float(((x >= lo_b) & (x <= hi_b)).mean()))}, share smaller {_fmt(float((x < 0).mean()))}"
-            )
-        return "what-if eigen sweeps: " + "; ".join(out)
-
-    def c6_variants():
-        limit = cfg["claims"]["c6_mass_limit"]
-        out = []
-        for label, r in variant_ratios().items():
-            if isinstance(r, str):
-                out.append(f"{label}: not run ({r})")
-                continue
-            light, heavy = r[r.ball_mass < limit], r[r.ball_mass >= limit]
-            out.append(
-                f"{label}: share destabilised {_fmt(float((light.ratio > 0).mean()))} (light) against "
-                f"{_fmt(float((heavy.ratio > 0).mean()))} (heavier)"
-            )
-        return "what-if eigen sweeps: " + "; ".join(out)
-
-    def c7_band():
-        return limit_case_band_summary(cfg, jacobian)
-
-    def c8_scale():
-
-        heights = np.array([0.3, 1.0, 3.0, 10.0])
-        parts = []
-        for level, k in (("low", cfg["study"]["stiffness_low"]), ("high", cfg["study"]["stiffness_high"])):
-            p = impact_parameters(cfg, arm_stiffness=np.full(heights.shape, k))
-            c = control_parameters(cfg, target_height=heights)
-            fp = solve_fixed_points(p, c)
-            rho = analyse(jacobian(fp.state, p, c))["spectral_radius"]
-            parts.append(
-                f"{level}: rho = {', '.join(_fmt(x) for x in rho)} and A* = "
-                f"{', '.join(_fmt(x) for x in fp.state[:, 0])} m at h_p = 0.3, 1, 3, 10 m"
-            )
-        return "what-if: the fixed point's stability across target heights, " + "; ".join(parts)
-
-    def c4_fixed_q(spread=0.01):
-        """The same Optuna study with the assumed Q (MODEL 1) pinned to +-1 %."""
-
-        q = float(cfg["ball"]["quality_factor"])
-        band = {"low": q * (1 - spread), "high": q * (1 + spread), "log": False}
-        variant = validate_config(merge_config(cfg, {"sensitivity": {"search_space": {"quality_factor": band}}}))
-        n = int(variant["sensitivity"]["trials"])
-        with tempfile.TemporaryDirectory() as tmp, sens.optuna_quiet():
-            spec = sens.StorageSpec("journal", str(Path(tmp) / sens.JOURNAL_FILE))
-            sens.run_study(variant, spec, n, cache_dir=cache_dir)
-            trials, _ = sens.trials_tables(sens.load_trials(variant, spec))
-        ratio = sens.importance_ratio_table(sens.importance_table(trials, variant))
-        return f"the same {n}-trial study with Q pinned to {_fmt(q)} +- {spread:.0%}: importance ratio " + ", ".join(
-            f"{r.evaluator} {_fmt(r.ratio)} (lambda rank {int(r.rank_gain)}, stiffness rank "
-            f"{int(r.rank_arm_stiffness)})"
-            for r in ratio.itertuples()
-        )
-
-    table = {"C4": c4_fixed_q, "C5": c5_variants, "C6": c6_variants, "C7": c7_band, "C8": c8_scale}
+    table = {
+        "C4": lambda: _c4_fixed_q(cfg, cache_dir),
+        "C5": lambda: _c5_variants(cfg, shared_variants()),
+        "C6": lambda: _c6_variants(cfg, shared_variants()),
+        "C7": lambda: limit_case_band_summary(cfg, jacobian),
+        "C8": lambda: _c8_scale(cfg, jacobian),
+    }
 
     def check(name):
         return table[name.upper()]()
