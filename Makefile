@@ -25,14 +25,14 @@ $(VENV)/.installed-dev: $(VENV)/.installed requirements/dev.txt
 # The DAG (workflow/profiles/default: cores, per-rule resources, progress), then
 # Snakemake's HTML report beside results/$(RUN)/report.md. First the config files are
 # checked (one line on a bad one; Snakemake reads them before the Snakefile's own check)
-# and a lock left by a killed run is removed (bbstudy.io.snakemake_lock), so a plain
+# and a lock left by a killed run is removed (bbstudy.workflow.snakemake_lock), so a plain
 # rerun after a kill just goes on.
 # SET: more config values for paper, calibrate and smoke, in Snakemake's --config syntax,
 # quoted as the shell needs: make paper RUN=tc20 SET="impact='{contact_time: 0.02}'"
 SET ?=
 SNAKEMAKE := $(BIN)/snakemake --configfile $(CONFIG) --config run=$(RUN) $(SET)
 CHECK     := $(BIN)/python -m bbstudy.config
-UNLOCK    := $(BIN)/python -m bbstudy.io.snakemake_lock --
+UNLOCK    := $(BIN)/python -m bbstudy.workflow.snakemake_lock --
 LOCAL     := --workflow-profile workflow/profiles/default --cores $(CORES)
 
 paper: $(VENV)/.installed

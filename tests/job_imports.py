@@ -1,6 +1,6 @@
 """What a rule's job imports before its stage runs, in a fresh interpreter: Snakemake's
 script preamble, then what ``workflow/scripts/stage.py`` imports before it calls the
-stage (``bbstudy.stages``, ``bbstudy.io.rule_log`` and the stage's module). The modules
+stage (``bbstudy.stages``, ``bbstudy.workflow.rule_log`` and the stage's module). The modules
 (tests/workflow/test_job_imports.py) and the seconds (benchmarks/rebuild.py)."""
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from snakemake.logging import logger
 from snakemake.iocontainers import Snakemake
 t1 = time.perf_counter()
 import bbstudy.stages
-from bbstudy.io.rule_log import logged, stage_arguments, stage_name, use_threads
+from bbstudy.workflow.rule_log import logged, stage_arguments, stage_name, use_threads
 getattr(bbstudy.stages, stage_name(sys.argv[1], bbstudy.stages.__all__))
 t2 = time.perf_counter()
 print(json.dumps({"preamble": t1 - t0, "stage": t2 - t1, "modules": sorted(sys.modules)}))

@@ -1,6 +1,6 @@
 """The package's layers hold: ``lint-imports`` keeps the contracts of ``pyproject.toml``.
 
-``[tool.importlinter]``: api | cli (side by side) > stages > report > claims > studies > analysis > engines >
+``[tool.importlinter]``: api | cli | workflow (side by side) > stages > report > claims > studies > analysis > engines >
 io > config > model, the command line through the stages (it imports only stages, config
 and io), the claims reading tables (no simulation, solver or study of their own), the
 physics (model) free of I/O, plotting and compilation, the numpy
@@ -75,6 +75,7 @@ def test_import_contracts_are_kept():
             "The claims read tables",
             "bbstudy.claims.verdicts -> bbstudy.studies.whatifs",
         ),
+        ("io/paths.py", "import snakemake", "io holds file formats", "bbstudy.io.paths -> snakemake"),
     ],
     ids=[
         "model-imports-cli",
@@ -86,6 +87,7 @@ def test_import_contracts_are_kept():
         "cli-imports-studies",
         "cli-imports-report",
         "claims-run-a-study",
+        "io-imports-snakemake",
     ],
 )
 def test_a_forbidden_import_breaks_a_contract(tmp_path, module, line, contract, report):

@@ -322,7 +322,7 @@ def test_the_dag_refuses_claims_on_one_replicate(default_config):
     """The Snakemake entry's check (the DAG always judges the claims) names the key, the
     value and where it came from; two replicates pass."""
     from bbstudy.config import ConfigError
-    from bbstudy.config.workflow_entry import check_workflow_config
+    from bbstudy.workflow.entry import check_workflow_config
 
     one = merge_config(default_config, {"uncertainty": {"replicates": 1}})
     with pytest.raises(ConfigError) as info:

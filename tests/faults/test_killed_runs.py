@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from bbstudy.io import snakemake_lock
+from bbstudy.workflow import snakemake_lock
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import watched  # tests/watched.py: subprocesses under a hang guard

@@ -10,7 +10,7 @@ import re
 import pytest
 
 from bbstudy.io import progress
-from bbstudy.io.rule_log import logged
+from bbstudy.workflow.rule_log import logged
 
 LINE = re.compile(r"^(?P<label>.+): (?P<done>\d+)/(?P<total>\d+) \(\d+%\) \[\d\d:\d\d<(\d\d:\d\d|\?), .+/s\]$")
 

@@ -1,5 +1,5 @@
 """The one script of every rule (workflow/scripts/stage.py): the keyword arguments it
-passes to ``bbstudy.stages.<rule name>`` (bbstudy.io.rule_log.stage_arguments), and that
+passes to ``bbstudy.stages.<rule name>`` (bbstudy.workflow.rule_log.stage_arguments), and that
 every rule of the DAG has its stage."""
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import pytest
 from snakemake.iocontainers import InputFiles, OutputFiles, Params, Wildcards
 
 from bbstudy import stages
-from bbstudy.io.rule_log import stage_arguments, stage_name
+from bbstudy.workflow.rule_log import stage_arguments, stage_name
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -22,7 +22,7 @@ if os.path.isfile(os.path.join(SOURCE, "bbstudy", "__init__.py")):
 from bbstudy.config import ConfigError
 from bbstudy.config.calibration import calibration_current
 from bbstudy.config.stages import PHYSICS_KEYS, stage_slice
-from bbstudy.config.workflow_entry import (
+from bbstudy.workflow.entry import (
     check_workflow_config,
     typed_command_line_config,
 )

@@ -7,7 +7,7 @@ Under a module's prefix (``use rule * from bbstudy as bbstudy_*``) the rule name
 with its stage's."""
 
 import bbstudy.stages
-from bbstudy.io.rule_log import logged, stage_arguments, stage_name, use_threads
+from bbstudy.workflow.rule_log import logged, stage_arguments, stage_name, use_threads
 
 use_threads(snakemake.threads)  # noqa: F821 - injected by Snakemake
 with logged(snakemake.log[0]):  # noqa: F821

@@ -8,7 +8,7 @@ once for the process:
 * on a terminal (the CLI): a tqdm bar on stderr, redrawn in place, with rate and ETA;
 * stderr that is not a terminal (a pipe, a file): one line per :data:`LINE_INTERVAL`
   seconds, the first and the last always;
-* inside :func:`to_log` (``bbstudy.io.rule_log.logged``: a Snakemake job): the same lines
+* inside :func:`to_log` (``bbstudy.workflow.rule_log.logged``: a Snakemake job): the same lines
   as INFO records of the ``bbstudy.progress`` logger, so into the rule's log file;
 * :func:`set_enabled` ``(False)`` (the CLI's ``--quiet``): nothing.
 
@@ -59,7 +59,7 @@ def enabled() -> bool:
 @contextlib.contextmanager
 def to_log(logger: str = LOGGER, interval: float = LINE_INTERVAL) -> Iterator[None]:
     """Within the block, progress goes to ``logger`` as INFO lines, one per ``interval``
-    seconds (a Snakemake rule's log: :func:`bbstudy.io.rule_log.logged`), not to stderr."""
+    seconds (a Snakemake rule's log: :func:`bbstudy.workflow.rule_log.logged`), not to stderr."""
     before = dataclasses.replace(_sink)
     _sink.log, _sink.interval = logging.getLogger(logger), float(interval)
     try:

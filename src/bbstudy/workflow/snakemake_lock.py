@@ -4,7 +4,7 @@ Snakemake locks a working directory (``.snakemake/locks/``) while it runs and re
 the lock when it ends; a run killed with SIGKILL (or a lost terminal, or power) leaves
 the lock, and the next run stops with a ``LockException`` until someone runs
 ``snakemake --unlock``. ``make paper`` and ``make smoke`` call
-``python -m bbstudy.io.snakemake_lock -- <snakemake command>`` first: if a lock is
+``python -m bbstudy.workflow.snakemake_lock -- <snakemake command>`` first: if a lock is
 present and no Snakemake process on this machine works in the directory, the lock is
 stale and that command with ``--unlock`` removes it.
 
@@ -82,7 +82,7 @@ def _say(line: str) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m bbstudy.io.snakemake_lock [--] SNAKEMAKE_COMMAND...``: unlock if stale.
+    """``python -m bbstudy.workflow.snakemake_lock [--] SNAKEMAKE_COMMAND...``: unlock if stale.
 
     The command is the run's own Snakemake command line (same Snakefile, directory and
     config), run with ``--unlock`` added. Returns 0 unless that unlock fails.
@@ -91,7 +91,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if argv[:1] == ["--"]:
         argv = argv[1:]
     if not argv:
-        _say("usage: python -m bbstudy.io.snakemake_lock [--] snakemake [options]")
+        _say("usage: python -m bbstudy.workflow.snakemake_lock [--] snakemake [options]")
         return 2
     state = stale_lock(".")
     if state is None:
