@@ -20,17 +20,29 @@ from bbstudy.claims.findings import (
     replace_block,
 )
 from bbstudy.claims.readings import READINGS_END, READINGS_START, SUMMARY_END, SUMMARY_START, readings_summary
-from bbstudy.claims.verdicts import claims_markdown, update_readme
+from bbstudy.claims.verdicts import README_END, README_START, TABLE_PATHS, claims_markdown, update_readme
 from bbstudy.config import config_hash
 from bbstudy.io.atomic import atomic_output
 from bbstudy.io.paths import OUTPUTS
 from bbstudy.io.provenance import git_info
 from bbstudy.io.tables import read_table, write_table
 from bbstudy.report.markdown import write_report
-from bbstudy.report.runs import run_index
+from bbstudy.report.runs import RUN_COLUMNS, VERDICT_MARKS, run_index
 from bbstudy.stages.common import PathLike, provenance, resolved
 
-__all__ = ["claims", "claims_readme", "claims_what_ifs", "compare", "report", "runs"]
+__all__ = [
+    "README_END",
+    "README_START",
+    "RUN_COLUMNS",
+    "TABLE_PATHS",
+    "VERDICT_MARKS",
+    "claims",
+    "claims_readme",
+    "claims_what_ifs",
+    "compare",
+    "report",
+    "runs",
+]
 
 
 def claims(
@@ -80,7 +92,7 @@ def claims_what_ifs(
     *,
     command: str | None = None,
 ) -> pd.DataFrame:
-    """The what-if checks behind the claims (:func:`bbstudy.claims.whatifs.what_if_table`),
+    """The what-if checks behind the claims (:func:`bbstudy.studies.whatifs.what_if_table`),
     cached in their own table so that the verdicts rerun without them.
 
     Parameters
@@ -91,8 +103,8 @@ def claims_what_ifs(
         The output: ``claim, what_if``.
     """
     # imported here: the what-ifs load the studies (Optuna, sympy), which the verdicts do not need
-    from bbstudy.claims.whatifs import what_if_table
     from bbstudy.stages.symbolic import symbolic_cache_dir, symbolic_map
+    from bbstudy.studies.whatifs import what_if_table
 
     cfg = resolved(config, stage)
     sym = symbolic_map(pointer)
