@@ -29,7 +29,7 @@ from bbstudy.config import (
 )
 from bbstudy.model.ball import modal_forbidden_window
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")
