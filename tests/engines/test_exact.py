@@ -5,6 +5,8 @@ made to be close, and its runs against the compiled DOP853 at a tight tolerance.
 from __future__ import annotations
 
 import itertools
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,11 +16,16 @@ from bbstudy.config import load_config
 from bbstudy.engines.fast import dop853 as kn
 from bbstudy.engines.fast import exact as ex
 from bbstudy.engines.fast import loop
-from bbstudy.model.matsuoka import params_from_config
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from loop_cases import K_HIGH, K_LOW  # tests/engines/loop_cases.py: the loop's runs and their checks
+from loop_cases import apart as _apart
+from loop_cases import release as _release
+from loop_cases import sensitive as _sensitive
+from loop_cases import setup as _setup
 
 pytestmark = pytest.mark.numba
 
-K_LOW, K_HIGH = 25.0, 1025.0
 
 #: the arm's options (MODEL 9 items 2 and 3): each law with the fixed damping, each damping
 #: rule with the impedance law
@@ -32,13 +39,6 @@ ARM_OPTIONS = {
 #: a filter stiffness other than K_low and the schedule ``always``: under a damping rule the
 #: filter's, the flight's and the contact's dampers then all differ from arm.damping
 EVERY_DAMPER = ("matsuoka.arm.filter_stiffness=50.0", "matsuoka.arm.stiffness_schedule=always")
-
-
-def _setup(overrides=(), arm_stiffness=K_LOW, ball_mass=None):
-    cfg = load_config(overrides=list(overrides))
-    mp, impact = params_from_config(cfg, arm_stiffness=arm_stiffness, ball_mass=ball_mass)
-    contact_end = cfg["simulation"]["contact_end"]
-    return mp, impact, loop.param_row(mp, impact, contact_end)
 
 
 def _built(P, tau):
@@ -196,34 +196,6 @@ def test_random_polynomials_are_searched_without_skipping():
             assert xs[below[0] - 1] <= root <= xs[below[0]] + 1e-12
 
 
-def _release(mp, impact, n, seed):
-    rng = np.random.default_rng(seed)
-    x0 = 0.5 + rng.uniform(-0.1, 0.1, n)
-    v0 = rng.uniform(-0.5, 0.5, n)
-    return loop.release_states(mp, impact, x0, v0)
-
-
-def _sensitive(Y0, c0, tau0, P, n_bounces, t0, exact):
-    """Per run, whether it is sensitive (its verdict or an apex moves by more than 1e-6 m
-    when the release height moves by 1e-12 m either way) and its largest apex change
-    then [m], measured on the exact engine."""
-    flag = np.zeros(Y0.shape[0], dtype=bool)
-    response = np.zeros(Y0.shape[0])
-    for shift in (1e-12, -1e-12):
-        Y = Y0.copy()
-        Y[:, 0] += shift
-        moved = ex.simulate_exact(Y, c0, tau0, P, n_bounces, t0=t0)
-        flag |= (moved.status != exact.status).any(axis=1)
-        response = np.maximum(response, _apart(moved.apex, exact.apex).max(axis=1))
-    return flag | (response > 1e-6), response
-
-
-def _apart(a, b):
-    """``|a - b|``, 0 where both are NaN (no apex in either), inf where one is."""
-    d = np.abs(a - b)
-    return np.where(np.isnan(a) & np.isnan(b), 0.0, np.where(np.isnan(a) | np.isnan(b), np.inf, d))
-
-
 CASES = {
     "default": ((), K_LOW),
     "k_high": ((), K_HIGH),
@@ -318,37 +290,7 @@ def test_each_arm_option_changes_the_loop(option, arm_stiffness):
     assert moved.sum() >= 3, moved
 
 
-@pytest.mark.parametrize("arm_stiffness", [K_LOW, K_HIGH])
-@pytest.mark.parametrize("option", list(ARM_OPTIONS))
-def test_the_three_engines_agree_under_each_arm_option(option, arm_stiffness):
-    """Each arm law and damping rule (MODEL 9 items 2 and 3) in the three engines of the
-    loop, 20 bounces from the same releases: on the runs that are not sensitive (above),
-    the exact engine against the compiled DOP853 as in the runs above (the same statuses
-    at rtol = atol = 1e-13, 5e-14, 3e-14; apexes within 1e-8 m plus twice DOP853's own
-    spread), and three of them on scipy's reference (``simulate_matsuoka``: the generator
-    and ``contact_rhs`` with the option) at 1e-13 against the compiled DOP853 as in
-    tests/engines/test_fast.py (the same statuses, apexes within 1e-6 m)."""
-    from bbstudy.engines.ode import apex_series, simulate_matsuoka
-
-    n = 20
-    mp, impact, P = _setup(ARM_OPTIONS[option], arm_stiffness)
-    Y0, c0, tau0 = _release(mp, impact, 8, seed=11)
-    got = ex.simulate_exact(Y0, c0, tau0, P, n, t0=mp.warmup)
-    refs = [loop.simulate_fast(Y0, c0, tau0, P, n, rtol=tol, atol=tol, t0=mp.warmup) for tol in (1e-13, 5e-14, 3e-14)]
-    sensitive, _ = _sensitive(Y0, c0, tau0, P, n, mp.warmup, got)
-    calm = np.flatnonzero(~sensitive)
-    assert calm.size >= 4, calm
-    for ref in refs:
-        np.testing.assert_array_equal(got.status[calm], ref.status[calm])
-    coarse = refs[0].apex[calm]
-    spread = np.max([_apart(coarse, r.apex[calm]) for r in refs[1:]], axis=0)
-    d = _apart(got.apex[calm], coarse)
-    assert not (d > 1e-8 + 2.0 * spread).any(), (d, spread)
-    for i in calm[:3]:
-        run, _ = simulate_matsuoka(mp, impact, Y0[i, 0], Y0[i, 1], n, rtol=1e-13, atol=1e-13, states=Y0[i, 2:])
-        apex, status = apex_series(run, n)
-        np.testing.assert_array_equal(status, refs[0].status[i])
-        assert _apart(apex, refs[0].apex[i]).max() < 1e-6, (i, _apart(apex, refs[0].apex[i]))
+# the three engines under every option value: tests/engines/test_conformance.py
 
 
 def test_the_first_bounces_converge_to_the_exact_engine():
