@@ -228,6 +228,21 @@ def check_config(cfg: Mapping, schema: dict) -> None:
 
 
 def _check_cross_fields(cfg: Mapping, schema: dict) -> None:
+    """The rules between fields the schema cannot state, in this order (the first broken
+    one is the error)."""
+    for check in (
+        _check_calibration,
+        _check_stiffness_order,
+        _check_orderings,
+        _check_actuator,
+        _check_readings_include,
+        _check_cpg,
+        _check_modal_window,
+    ):
+        check(cfg, schema)
+
+
+def _check_calibration(cfg: Mapping, schema: dict) -> None:
     calibration = cfg["matsuoka"]["calibration"]
     if calibration["per_stiffness"] and calibration.get("high_stiffness") is None:
         raise ConfigError(
@@ -235,6 +250,9 @@ def _check_cross_fields(cfg: Mapping, schema: dict) -> None:
             None,
             "per_stiffness: true needs the values calibrated at K_high (`make calibrate` writes them)",
         )
+
+
+def _check_stiffness_order(cfg: Mapping, schema: dict) -> None:
     low, high = cfg["study"]["stiffness_low"], cfg["study"]["stiffness_high"]
     if not low < high:
         raise ConfigError(
@@ -244,6 +262,10 @@ def _check_cross_fields(cfg: Mapping, schema: dict) -> None:
                 schema, ["study", "stiffness_low"], f"must be < study.stiffness_high = {_fmt_bound(high)}"
             ),
         )
+
+
+def _orderings(cfg: Mapping) -> list[tuple[list, list, str]]:
+    """Every pair of values one of which must not exceed the other: ``(path, other, op)``."""
     orderings = [
         (["success", "judged"], ["success", "bounces"], "<="),
         (["perturbation", "impact"], ["perturbation", "bounces"], "<"),
@@ -272,7 +294,11 @@ def _check_cross_fields(cfg: Mapping, schema: dict) -> None:
         for name, spec in specs.items():
             if isinstance(spec, Mapping) and {"low", "high"} <= set(spec):
                 orderings.append(([*section, name, "low"], [*section, name, "high"], "<"))
-    for path, other, op in orderings:
+    return orderings
+
+
+def _check_orderings(cfg: Mapping, schema: dict) -> None:
+    for path, other, op in _orderings(cfg):
         try:
             a, b = _value_at(cfg, path), _value_at(cfg, other)
         except (KeyError, IndexError, TypeError):
@@ -281,17 +307,26 @@ def _check_cross_fields(cfg: Mapping, schema: dict) -> None:
             raise ConfigError(
                 _dotted(path), a, _with_description(schema, path, f"must be {op} {_dotted(other)} = {_fmt_bound(b)}")
             )
+
+
+def _check_actuator(cfg: Mapping, schema: dict) -> None:
     actuator = cfg.get("actuator")
     if actuator is not None and actuator["limit"] != "none" and actuator["max"] is None:
         path = ["actuator", "max"]
         allowed = f"must be a number > 0 or {{needed_at_height: h}} with actuator.limit = {actuator['limit']}"
         raise ConfigError(_dotted(path), None, _with_description(schema, path, allowed))
+
+
+def _check_readings_include(cfg: Mapping, schema: dict) -> None:
     include = cfg.get("readings_stage", {}).get("include", "all")
     for i, name in enumerate([] if include == "all" else include):
         if name not in (cfg.get("readings") or {}):
             path = ["readings_stage", "include", i]
             allowed = f"must name a configured reading: {', '.join(cfg.get('readings') or {}) or 'none'}"
             raise ConfigError(_dotted(path), name, allowed)
+
+
+def _check_cpg(cfg: Mapping, schema: dict) -> None:
     cpg = cfg.get("matsuoka", {}).get("cpg")
     if cpg is not None:
         # Matsuoka's oscillation condition (MODEL 8): outside it the CPG settles to rest,
@@ -303,6 +338,9 @@ def _check_cross_fields(cfg: Mapping, schema: dict) -> None:
                 f"{w_high:.6g} (Matsuoka's oscillation condition, MODEL 8)"
             )
             raise ConfigError("matsuoka.cpg.w", cpg["w"], _with_description(schema, ["matsuoka", "cpg", "w"], allowed))
+
+
+def _check_modal_window(cfg: Mapping, schema: dict) -> None:
     if cfg["impact"]["ball_stiffness_rule"] == "modal":
         # Imported here: reading a config file needs neither the physics nor numpy (the
         # CLI starts without them, about 50 ms); only the modal rule needs the window.
