@@ -119,7 +119,6 @@ LONG_FUNCTIONS = {
     "bbstudy/studies/floquet.py:floquet_table": "orbit, multipliers, rows",
     "bbstudy/studies/sensitivity/workers.py:run_studies": "workers, budget and report",
     "bbstudy/studies/sensitivity/workers.py:trials_tables": "trials and their parameters",
-    "bbstudy/studies/sweeps.py:eigen_sweep_table": "continuation and rows",
 }
 
 

@@ -54,74 +54,76 @@ def eigen_sweep_table(cfg, jacobian=None):
     masses = linear_grid(es["ball_mass"])
     levels = stiffness_levels(cfg)
     heights = np.asarray(es["target_heights"], float)
-    gains = np.asarray(es["gains"], float)
     # batch over (stiffness, height), continuation over mass
-    K_lab, K_val, H = [], [], []
-    for label, k in levels.items():
-        for h in heights:
-            K_lab.append(label)
-            K_val.append(k)
-            H.append(h)
-    K_val, H = np.array(K_val), np.array(H)
+    K_lab = [label for label in levels for _ in heights]
+    K_val = np.array([levels[label] for label in K_lab], float)
+    H = np.tile(heights, len(levels))
     steps_p = [impact_parameters(cfg, ball_mass=np.full(K_val.shape, m), arm_stiffness=K_val) for m in masses]
     steps_c = [control_parameters(cfg, target_height=H) for _ in masses]
     fps = solve_along(steps_p, steps_c)
     frames = []
-    for gain in gains:
+    for gain in np.asarray(es["gains"], float):
         rows = []
         for m, p, fp in zip(masses, steps_p, fps, strict=True):
             c = control_parameters(cfg, gain=np.full(H.shape, gain), target_height=H)
-            J = jacobian(fp.state, p, c)
-            a = analyse(J)
-            row = pd.DataFrame(
-                {
-                    "ball_mass": m,
-                    "stiffness_level": K_lab,
-                    "stiffness": K_val,
-                    "target_height": H,
-                    "gain": gain,
-                    "A": fp.state[:, 0],
-                    "phi": fp.state[:, 1],
-                    "dt": fp.state[:, 2],
-                    "V": fp.state[:, 3],
-                    **_deviation_columns(fp.state),
-                    "residual": fp.residual,
-                    "converged": fp.converged,
-                    "reason": fp.reason.astype(str),
-                    "spectral_radius": a["spectral_radius"],
-                    "stable": a["stable"] & fp.converged,
-                }
-            )
-            names = _state_names(fp.state)
-            for i in range(len(names)):
-                row[f"ev{i}_re"] = a["eigenvalues"][:, i].real
-                row[f"ev{i}_im"] = a["eigenvalues"][:, i].imag
-                row[f"ev{i}_abs"] = np.abs(a["eigenvalues"][:, i])
-                row[f"ev{i}_label"] = a["labels"][:, i].astype(str)
-                row[f"ev{i}_dominant"] = a["dominant_state"][:, i].astype(str)
-                for j, s in enumerate(names):
-                    row[f"p{i}_{s}"] = a["participation"][:, i, j]
-            rows.append((row, a))
-        # follow branches along mass for each (stiffness, height) column of the batch
-        table = pd.concat([r for r, _ in rows], ignore_index=True)
-        for b in range(len(names)):
-            table[f"branch{b}_re"] = np.nan
-            table[f"branch{b}_im"] = np.nan
-        n = len(H)
-        for j in range(n):
-            ev = np.array([a["eigenvalues"][j] for _, a in rows])
-            R = np.array([a["right"][j] for _, a in rows])
-            order = follow_branches(ev, R)
-            idx = np.arange(len(masses)) * n + j
-            for b in range(len(names)):
-                vals = ev[np.arange(len(masses)), order[:, b]]
-                table.loc[idx, f"branch{b}_re"] = vals.real
-                table.loc[idx, f"branch{b}_im"] = vals.imag
-        frames.append(table)
+            a = analyse(jacobian(fp.state, p, c))
+            point = {"ball_mass": m, "stiffness_level": K_lab, "stiffness": K_val, "target_height": H, "gain": gain}
+            rows.append((_eigen_rows(point, fp, a), a))
+        frames.append(_with_branches(rows, len(masses), len(H)))
     out = pd.concat(frames, ignore_index=True)
     return out.sort_values(["gain", "stiffness_level", "target_height", "ball_mass"], kind="stable").reset_index(
         drop=True
     )
+
+
+def _eigen_rows(point, fp, a):
+    """The rows of one grid mass at one gain: the point, its fixed point and residual, and
+    each eigenvalue with its label, dominant state and participation factors."""
+    row = pd.DataFrame(
+        {
+            **point,
+            "A": fp.state[:, 0],
+            "phi": fp.state[:, 1],
+            "dt": fp.state[:, 2],
+            "V": fp.state[:, 3],
+            **_deviation_columns(fp.state),
+            "residual": fp.residual,
+            "converged": fp.converged,
+            "reason": fp.reason.astype(str),
+            "spectral_radius": a["spectral_radius"],
+            "stable": a["stable"] & fp.converged,
+        }
+    )
+    names = _state_names(fp.state)
+    for i in range(len(names)):
+        row[f"ev{i}_re"] = a["eigenvalues"][:, i].real
+        row[f"ev{i}_im"] = a["eigenvalues"][:, i].imag
+        row[f"ev{i}_abs"] = np.abs(a["eigenvalues"][:, i])
+        row[f"ev{i}_label"] = a["labels"][:, i].astype(str)
+        row[f"ev{i}_dominant"] = a["dominant_state"][:, i].astype(str)
+        for j, s in enumerate(names):
+            row[f"p{i}_{s}"] = a["participation"][:, i, j]
+    return row
+
+
+def _with_branches(rows, n_masses, n_columns):
+    """The rows of one gain with each eigenvalue's branch (``branch{b}_re/im``), followed
+    along ball mass by eigenvector continuity in each (stiffness, height) column."""
+    table = pd.concat([r for r, _ in rows], ignore_index=True)
+    n_states = rows[0][1]["eigenvalues"].shape[1]
+    for b in range(n_states):
+        table[f"branch{b}_re"] = np.nan
+        table[f"branch{b}_im"] = np.nan
+    for j in range(n_columns):
+        ev = np.array([a["eigenvalues"][j] for _, a in rows])
+        R = np.array([a["right"][j] for _, a in rows])
+        order = follow_branches(ev, R)
+        idx = np.arange(n_masses) * n_columns + j
+        for b in range(n_states):
+            vals = ev[np.arange(n_masses), order[:, b]]
+            table.loc[idx, f"branch{b}_re"] = vals.real
+            table.loc[idx, f"branch{b}_im"] = vals.imag
+    return table
 
 
 def _state_names(state):
