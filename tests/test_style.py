@@ -116,7 +116,6 @@ LONG_FUNCTIONS = {
     "bbstudy/io/mcap_log.py:write_trajectories_mcap": "one block per channel",
     "bbstudy/report/figures/fig8.py:draw_stability_region": "one block per panel",
     "bbstudy/studies/experiments.py:matsuoka_runs": "runs and their log",
-    "bbstudy/studies/floquet.py:floquet_table": "orbit, multipliers, rows",
     "bbstudy/studies/sensitivity/workers.py:run_studies": "workers, budget and report",
     "bbstudy/studies/sensitivity/workers.py:trials_tables": "trials and their parameters",
 }
