@@ -270,61 +270,61 @@ def matsuoka_runs(cfg, bounces=None, releases=None, levels=None, log=False, engi
     start = cfg["matsuoka"]["start"]
     releases = releases or [(start["ball_height"], start["ball_velocity"])]
     levels = levels or stiffness_levels(cfg)
-    sim = cfg["simulation"]
+    if engine not in ("ode", "fast", "exact"):
+        raise ValueError(f"engine {engine!r} is not one of {ENGINES['matsuoka']}")
     frames, trajectories = [], []
     for level, k in levels.items():
         mp, impact = params_from_config(cfg, arm_stiffness=k, level=level)
         for i, (x0, v0) in enumerate(releases):
             run_id = f"matsuoka_{engine}_{level}_start{i}"
             if engine == "ode":
-                run, _ = simulate_matsuoka(
-                    mp,
-                    impact,
-                    float(x0),
-                    float(v0),
-                    n,
-                    contact_end=sim["contact_end"],
-                    rtol=sim["rtol"],
-                    atol=sim["atol"],
-                    sample_rate=sim["sample_rate"] if log else None,
-                )
-                rows = pd.DataFrame(run.bounces)
-                missing = n - len(rows)
-                if missing:
-                    tail = pd.DataFrame({"k": np.arange(len(rows), n), "status": int(rows["status"].iloc[-1])})
-                    rows = pd.concat([rows, tail], ignore_index=True)
-                if log:
-                    trajectories.append({"run_id": run_id, **run.trajectory})
-            elif engine in ("fast", "exact"):
-                from bbstudy.engines.fast import run_starts  # lazy: numba is slow to import; only these engines need it
-
-                r = run_starts(
-                    mp,
-                    impact,
-                    [x0],
-                    [v0],
-                    n,
-                    contact_end=sim["contact_end"],
-                    rtol=sim["rtol"],
-                    atol=sim["atol"],
-                    engine=engine,
-                )
-                rows = pd.DataFrame(
-                    {
-                        "k": np.arange(n),
-                        "t": r.t[0],
-                        "tonic": r.tonic[0],
-                        "tau": r.tau[0],
-                        "apex": r.apex[0],
-                        "status": r.status[0],
-                    }
-                )
-                rows["omega"] = 2 * np.pi / (mp.period_ratio * rows["tau"])
+                rows, trajectory = _reference_rows(cfg, mp, impact, float(x0), float(v0), n, log)
+                if trajectory is not None:
+                    trajectories.append({"run_id": run_id, **trajectory})
             else:
-                raise ValueError(f"engine {engine!r} is not one of {ENGINES['matsuoka']}")
+                rows = _compiled_rows(cfg, mp, impact, x0, v0, n, engine)
             rows["run_id"], rows["engine"], rows["stiffness_level"] = run_id, engine, level
             rows["arm_stiffness"], rows["start"], rows["x_b0"], rows["v_b0"] = float(k), i, float(x0), float(v0)
             rows["status"] = rows["status"].astype(np.int16)
             rows["reason"] = rows["status"].map(st.NAMES)
             frames.append(rows.reindex(columns=MATSUOKA_BOUNCE_COLUMNS))
     return pd.concat(frames, ignore_index=True), trajectories
+
+
+def _reference_rows(cfg, mp, impact, x0, v0, n, log):
+    """One run of the DOP853 reference simulator: its bounce rows (a run that stopped
+    early keeps its failure code in the rows it did not reach) and its trajectory (with
+    ``log``, else None)."""
+    sim = cfg["simulation"]
+    run, _ = simulate_matsuoka(
+        mp,
+        impact,
+        x0,
+        v0,
+        n,
+        contact_end=sim["contact_end"],
+        rtol=sim["rtol"],
+        atol=sim["atol"],
+        sample_rate=sim["sample_rate"] if log else None,
+    )
+    rows = pd.DataFrame(run.bounces)
+    missing = n - len(rows)
+    if missing:
+        tail = pd.DataFrame({"k": np.arange(len(rows), n), "status": int(rows["status"].iloc[-1])})
+        rows = pd.concat([rows, tail], ignore_index=True)
+    return rows, run.trajectory if log else None
+
+
+def _compiled_rows(cfg, mp, impact, x0, v0, n, engine):
+    """One run of the compiled DOP853 or the exact engine: its bounce rows."""
+    from bbstudy.engines.fast import run_starts  # lazy: numba is slow to import; only these engines need it
+
+    sim = cfg["simulation"]
+    r = run_starts(
+        mp, impact, [x0], [v0], n, contact_end=sim["contact_end"], rtol=sim["rtol"], atol=sim["atol"], engine=engine
+    )
+    rows = pd.DataFrame(
+        {"k": np.arange(n), "t": r.t[0], "tonic": r.tonic[0], "tau": r.tau[0], "apex": r.apex[0], "status": r.status[0]}
+    )
+    rows["omega"] = 2 * np.pi / (mp.period_ratio * rows["tau"])
+    return rows
