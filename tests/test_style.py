@@ -116,7 +116,6 @@ LONG_FUNCTIONS = {
     "bbstudy/io/mcap_log.py:write_trajectories_mcap": "one block per channel",
     "bbstudy/report/figures/fig8.py:draw_stability_region": "one block per panel",
     "bbstudy/studies/sensitivity/workers.py:run_studies": "workers, budget and report",
-    "bbstudy/studies/sensitivity/workers.py:trials_tables": "trials and their parameters",
 }
 
 

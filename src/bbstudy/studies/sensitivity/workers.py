@@ -612,9 +612,14 @@ def trials_tables(trials, study: int = 0) -> tuple[pd.DataFrame, pd.DataFrame]:
         return tuple(pd.concat(tables, ignore_index=True) for tables in zip(*parts, strict=True))
     if isinstance(trials, optuna.Study):
         trials = trials.get_trials(deepcopy=False)
-    # Study.trials_dataframe's columns, from a study without metric names (which would
-    # rename "value" after them); add_trials numbers the trials afresh, so the numbers
-    # are the trials' own (a lost trial left out leaves a gap)
+    df = _trials_frame(trials)
+    return _values_table(df, study), _timing_table(df, study)
+
+
+def _trials_frame(trials) -> pd.DataFrame:
+    """Study.trials_dataframe's columns, from a study without metric names (which would
+    rename "value" after them); add_trials numbers the trials afresh, so the numbers are
+    the trials' own (a lost trial left out leaves a gap)."""
     with optuna_quiet():
         holder = optuna.create_study(storage=optuna.storages.InMemoryStorage())
         holder.add_trials(trials)
@@ -624,52 +629,65 @@ def trials_tables(trials, study: int = 0) -> tuple[pd.DataFrame, pd.DataFrame]:
     )
     if len(df):
         df["number"] = [t.number for t in trials]
+    return df
+
+
+def _column(df: pd.DataFrame, name: str, default=None) -> pd.Series:
+    """A column of the trials' frame, or ``default`` throughout (no trial set it)."""
+    return df[name] if name in df.columns else pd.Series([default] * len(df), index=df.index, dtype=object)
+
+
+def _values_table(df: pd.DataFrame, study: int) -> pd.DataFrame:
+    """The deterministic table of :func:`trials_tables`."""
     n = len(df)
-
-    def col(name, default=None):
-        return df[name] if name in df.columns else pd.Series([default] * n, index=df.index, dtype=object)
-
     out = pd.DataFrame(
         {
             "study": pd.Series([int(study)] * n, index=df.index, dtype="int64"),
-            "number": col("number").astype("int64"),
-            "state": col("state").astype(str),
+            "number": _column(df, "number").astype("int64"),
+            "state": _column(df, "state").astype(str),
         }
     )
-    out["spectral_radius"] = pd.to_numeric(col("value", np.nan), errors="coerce").astype("float64")
+    out["spectral_radius"] = pd.to_numeric(_column(df, "value", np.nan), errors="coerce").astype("float64")
     for name in PARAMETERS:
-        out[name] = pd.to_numeric(col(f"params_{name}", np.nan), errors="coerce").astype("float64")
+        out[name] = pd.to_numeric(_column(df, f"params_{name}", np.nan), errors="coerce").astype("float64")
     out["stable"] = (out["state"] == "COMPLETE") & (out["spectral_radius"] < 1.0)
-    reasons = col(f"user_attrs_{FAILURE_ATTR}")
+    reasons = _column(df, f"user_attrs_{FAILURE_ATTR}")
     out["failure_reason"] = [
         (LOST_REASON if state == "FAIL" else None)
         if (r is None or (isinstance(r, float) and math.isnan(r)))
         else str(r)
         for state, r in zip(out["state"], reasons, strict=True)
     ]
-    workers = pd.to_numeric(col(f"user_attrs_{WORKER_ATTR}", np.nan), errors="coerce")
-    out["worker"] = workers.astype("Int64")
-    out = out.sort_values("number", kind="stable").reset_index(drop=True)
+    out["worker"] = pd.to_numeric(_column(df, f"user_attrs_{WORKER_ATTR}", np.nan), errors="coerce").astype("Int64")
+    return out.sort_values("number", kind="stable").reset_index(drop=True)
+
+
+def _timing_table(df: pd.DataFrame, study: int) -> pd.DataFrame:
+    """The timing table of :func:`trials_tables` (not reproducible, kept apart)."""
 
     def iso(series):
         return [None if pd.isna(v) else pd.Timestamp(v).isoformat() for v in series]
 
+    n = len(df)
+    workers = pd.to_numeric(_column(df, f"user_attrs_{WORKER_ATTR}", np.nan), errors="coerce")
     timing = (
         pd.DataFrame(
             {
                 "study": pd.Series([int(study)] * n, index=df.index, dtype="int64"),
-                "number": col("number").astype("int64"),
+                "number": _column(df, "number").astype("int64"),
                 "worker": workers.astype("Int64"),
-                "datetime_start": iso(col("datetime_start")),
-                "datetime_complete": iso(col("datetime_complete")),
-                "duration_seconds": [None if pd.isna(v) else pd.Timedelta(v).total_seconds() for v in col("duration")],
+                "datetime_start": iso(_column(df, "datetime_start")),
+                "datetime_complete": iso(_column(df, "datetime_complete")),
+                "duration_seconds": [
+                    None if pd.isna(v) else pd.Timedelta(v).total_seconds() for v in _column(df, "duration")
+                ],
             }
         )
         .sort_values("number", kind="stable")
         .reset_index(drop=True)
     )
     timing["duration_seconds"] = timing["duration_seconds"].astype("float64")
-    return out, timing
+    return timing
 
 
 def study_from_trials(trials: pd.DataFrame, cfg: Mapping):
