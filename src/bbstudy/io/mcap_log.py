@@ -468,6 +468,14 @@ def write_trajectories_mcap(
     events, cpg, scene), sample.
     """
     radius = _ball_radius(cfg)
+    schemas, channels, streams = _encoded_runs(trajectories, radius)  # checked before the file is opened
+    _write_streams(path, provenance_metadata(cfg, seed, extra), schemas, channels, streams)
+
+
+def _encoded_runs(trajectories, radius):
+    """Every run's channels encoded and checked: the schemas in first-use order, the
+    channels ``(topic, schema index, encoding, metadata)`` and each channel's messages
+    ``(log time [ns], data)``."""
     schemas: list[tuple[str, str, bytes]] = []  # (name, encoding, data), registered in first-use order
     channels: list[tuple[str, int, str, dict[str, str]]] = []  # (topic, schema index, encoding, metadata)
     streams: list[list[tuple[int, bytes]]] = []
@@ -486,7 +494,6 @@ def write_trajectories_mcap(
         channels.append((topic, index, encoding, metadata))
         streams.append(stream)
 
-    # Everything is encoded and checked before the file is opened.
     offset = 0
     previous_scene: list | None = None
     for traj in trajectories:
@@ -506,8 +513,12 @@ def write_trajectories_mcap(
         previous_scene = scene
         end = offset + _run_end_ns(t, events_in, run_id)
         offset = -(-(end + RUN_GAP_NS) // _SECOND) * _SECOND  # whole seconds, at least the gap after the end
-    provenance = provenance_metadata(cfg, seed, extra)
+    return schemas, channels, streams
 
+
+def _write_streams(path, provenance, schemas, channels, streams) -> None:
+    """The MCAP file, atomically: provenance, schemas, channels, and every message in one
+    nondecreasing log-time order (ties: the earlier stream first)."""
     with atomic_output(path) as tmp, tmp.open("wb") as fh:
         writer = Writer(fh, chunk_size=_CHUNK_SIZE, compression=CompressionType.ZSTD)
         writer.start(profile="", library=_LIBRARY)
