@@ -113,7 +113,6 @@ LONG_FUNCTIONS = {
     # phases to name
     "bbstudy/engines/ode.py:simulate_continuous": "the reference simulator's contact and flight phases",
     "bbstudy/engines/fast/map_loop.py:simulate_map_compiled": "argument packing for the kernels",
-    "bbstudy/report/figures/fig8.py:draw_stability_region": "one block per panel",
     "bbstudy/studies/sensitivity/workers.py:run_studies": "workers, budget and report",
 }
 

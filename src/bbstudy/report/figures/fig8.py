@@ -52,13 +52,7 @@ def draw_stability_region(highest, success, title, confidence=0.95, definition="
     fig, axes = new_figure(1, len(levels), figsize=(4.2 * len(levels) + 2.0, 4.2), sharey=True, squeeze=False)
     axes = axes[0]
     masses = np.unique(success.ball_mass.to_numpy(float))
-    # the heat map: the heights every ball mass tried (the grid); the heights above it
-    # (stability_region.extension) differ per mass and replicate, and show as markers
-    drawn = success[success.stiffness_level.isin(levels)]
-    tried_by = drawn.groupby("target_height").size()
-    heights = np.sort(tried_by.index[tried_by.to_numpy() == masses.size * len(levels)].to_numpy(float))
-    if grid_top is not None:
-        heights = heights[heights <= grid_top + 1e-9]
+    heights = _grid_heights(success, levels, masses, grid_top)
     xe, ye = _edges(masses), _edges(heights)
     baseline = summary[summary.stiffness_level == "restitution"]
     # the axis holds the upper ends of the intervals, not only the means
@@ -78,39 +72,7 @@ def draw_stability_region(highest, success, title, confidence=0.95, definition="
             .to_numpy(float)
         )
         mesh = ax.pcolormesh(xe, ye, grid, cmap="Greys", vmin=0.0, vmax=1.0, shading="flat", alpha=0.6)
-        g = summary[summary.stiffness_level == level]
-        y = g.highest_height_mean.to_numpy(float)
-        # a highest height lies in the height grid: the bars are clipped to the drawn range
-        # (with 2 replicates the t interval can reach far below 0)
-        low = np.clip(g.highest_height_low.to_numpy(float), bottom_edge, top_edge)
-        high = np.clip(g.highest_height_high.to_numpy(float), bottom_edge, top_edge)
-        err = np.vstack([y - low, high - y])
-        col = STIFFNESS_COLOURS[level]
-        ax.errorbar(
-            g.ball_mass,
-            y,
-            yerr=np.where(np.isfinite(err), err, 0.0),
-            fmt=_MARKERS[level],
-            color=col,
-            mfc="none",
-            capsize=2,
-            label=f"K = {g.stiffness.iloc[0]:g} N/m ({level}), mean of {int(g.replicates.max())} replicates",
-        )
-        if len(baseline):
-            ax.plot(
-                baseline.ball_mass, baseline.highest_height_mean, "-", color="grey", label="instantaneous restitution"
-            )
-        top = g[g.censored_replicates > 0]
-        if len(top):
-            ax.plot(
-                top.ball_mass,
-                top.highest_height_mean,
-                "^",
-                color="k",
-                ms=3,
-                ls="none",
-                label="a replicate succeeded at the highest height tried (limit is higher)",
-            )
+        _draw_highest(ax, summary[summary.stiffness_level == level], level, baseline, (bottom_edge, top_edge))
         ax.set_xlim(xe[0], xe[-1])
         if log:
             ax.set_yscale("log")
@@ -122,6 +84,57 @@ def draw_stability_region(highest, success, title, confidence=0.95, definition="
     if mesh is not None:
         cbar = fig.colorbar(mesh, ax=list(axes), location="bottom", shrink=0.6, pad=0.18)
         cbar.set_label("success fraction of the starts [1], pooled over the replicates")
+    _shared_legend(axes)
+    return fig
+
+
+def _grid_heights(success, levels, masses, grid_top):
+    """The heat map's heights: those every ball mass tried (the grid), up to
+    ``grid_top``; the heights above it (stability_region.extension) differ per mass and
+    replicate, and show as markers."""
+    drawn = success[success.stiffness_level.isin(levels)]
+    tried_by = drawn.groupby("target_height").size()
+    heights = np.sort(tried_by.index[tried_by.to_numpy() == masses.size * len(levels)].to_numpy(float))
+    if grid_top is not None:
+        heights = heights[heights <= grid_top + 1e-9]
+    return heights
+
+
+def _draw_highest(ax, g, level, baseline, limits):
+    """One level's highest heights with their intervals (clipped to the drawn range:
+    with 2 replicates a t interval can reach far below 0), the restitution baseline and
+    the censored ones."""
+    y = g.highest_height_mean.to_numpy(float)
+    low = np.clip(g.highest_height_low.to_numpy(float), *limits)
+    high = np.clip(g.highest_height_high.to_numpy(float), *limits)
+    err = np.vstack([y - low, high - y])
+    ax.errorbar(
+        g.ball_mass,
+        y,
+        yerr=np.where(np.isfinite(err), err, 0.0),
+        fmt=_MARKERS[level],
+        color=STIFFNESS_COLOURS[level],
+        mfc="none",
+        capsize=2,
+        label=f"K = {g.stiffness.iloc[0]:g} N/m ({level}), mean of {int(g.replicates.max())} replicates",
+    )
+    if len(baseline):
+        ax.plot(baseline.ball_mass, baseline.highest_height_mean, "-", color="grey", label="instantaneous restitution")
+    top = g[g.censored_replicates > 0]
+    if len(top):
+        ax.plot(
+            top.ball_mass,
+            top.highest_height_mean,
+            "^",
+            color="k",
+            ms=3,
+            ls="none",
+            label="a replicate succeeded at the highest height tried (limit is higher)",
+        )
+
+
+def _shared_legend(axes):
+    """One legend beside the last panel, each label once."""
     handles, labels = [], []
     for ax in axes:
         for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
@@ -129,4 +142,3 @@ def draw_stability_region(highest, success, title, confidence=0.95, definition="
                 handles.append(h)
                 labels.append(lab)
     outside_legend(axes[-1], handles=handles, labels=labels, fontsize=7)
-    return fig
