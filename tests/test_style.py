@@ -112,7 +112,6 @@ LONG_FUNCTIONS = {
     "bbstudy/analysis/symbolic/derive.py:_emit_module": "symbolic variants",
     # phases to name
     "bbstudy/engines/ode.py:simulate_continuous": "the reference simulator's contact and flight phases",
-    "bbstudy/engines/fast/map_loop.py:simulate_map_compiled": "argument packing for the kernels",
     "bbstudy/studies/sensitivity/workers.py:run_studies": "workers, budget and report",
 }
 

@@ -101,64 +101,59 @@ def simulate_map_compiled(amplitude, x_b, v_b, x_r, n_bounces, params, control, 
     if schedule is not None:
         raise NotImplementedError("simulate_map_compiled runs one parameter set per run: use simulate_map")
     persist = racket_flight(params) == "persist"  # MODEL 9 item 1: its own kernel
-    # Fresh writable C arrays of fixed dtypes, never views: numba types a read-only or
-    # strided array apart, and would compile a second signature (warmup.warm_up compiles one).
-    A = np.array(amplitude, float, ndmin=1).ravel()
-    N, K = A.shape[0], int(n_bounces)
-    A0 = np.array(A, dtype=np.float64, order="C")
-    xb0, vb0, xr0 = (
-        np.array(np.broadcast_to(np.asarray(a, float), (N,)), np.float64, order="C") for a in (x_b, v_b, x_r)
-    )
+    starts = _start_arrays(amplitude, x_b, v_b, x_r)
+    N, K = starts[0].shape[0], int(n_bounces)
     sets, index = map_parameter_sets(params, N)
-    modes = contact_modes(sets)
     names = _KERNEL_PARAMS + (_PERSIST_PARAMS if persist else ())
     P = np.array(np.stack([getattr(sets, name) for name in names], axis=-1), np.float64, order="C")
-    ctrl = np.empty((N, 4))
-    ctrl[:, 0] = np.broadcast_to(np.asarray(control.gain, float), (N,))
-    ctrl[:, 1] = np.broadcast_to(np.asarray(control.target_height, float), (N,))
+    fields_out = PERSIST_MAP_FIELDS if persist else MAP_FIELDS
+    out = np.empty((len(fields_out), N, K))
+    status = np.empty((N, K), dtype=np.int8)
+    (_persist_map_batch if persist else _map_batch)(
+        *starts,
+        index,
+        P,
+        _control_rows(control, N),
+        *_mode_arrays(contact_modes(sets)),
+        float(DIVERGENCE_BOUND),
+        out,
+        status,
+    )
+    return MapRun(status=status, **{name: out[f] for f, name in enumerate(fields_out)})
+
+
+def _start_arrays(amplitude, x_b, v_b, x_r):
+    """``(A, x_b, v_b, x_r)`` at the end of contact 0 as fresh writable C arrays of
+    float64, never views: numba types a read-only or strided array apart, and would
+    compile a second signature (warmup.warm_up compiles one)."""
+    A = np.array(np.array(amplitude, float, ndmin=1).ravel(), dtype=np.float64, order="C")
+    rest = (np.array(np.broadcast_to(np.asarray(a, float), A.shape), np.float64, order="C") for a in (x_b, v_b, x_r))
+    return (A, *rest)
+
+
+def _control_rows(control, n):
+    """The kernels' control rows: gain, target height, amplitude cap, velocity cap."""
+    ctrl = np.empty((n, 4))
+    ctrl[:, 0] = np.broadcast_to(np.asarray(control.gain, float), (n,))
+    ctrl[:, 1] = np.broadcast_to(np.asarray(control.target_height, float), (n,))
     ctrl[:, 2] = control.amplitude_cap
     ctrl[:, 3] = control.velocity_cap
+    return ctrl
+
+
+def _mode_arrays(modes):
+    """The contact's modes per parameter set, as the kernels take them: eigenvalues,
+    eigenvectors, inverse, constant and forcing weights, whether the arm law forces the
+    racket (bbstudy.model.contact.arm_law_terms: none for the impedance law) with its
+    weights and spring, and which sets are valid."""
     mu, V, W, cw, fw = (
         np.array(a, np.complex128, order="C")
-        for a in (
-            modes.eigenvalues,
-            modes.eigenvectors,
-            modes.inverse,
-            modes.constant_weights,
-            modes.forcing_weights,
-        )
+        for a in (modes.eigenvalues, modes.eigenvectors, modes.inverse, modes.constant_weights, modes.forcing_weights)
     )
-    valid = np.array(modes.valid, np.bool_, order="C")
-    # the arm law's reference forcing on the racket (bbstudy.model.contact.arm_law_terms):
-    # its weights and spring per set; none for the impedance law (racket_forced False)
     racket_forced = modes.racket_weights is not None
     rw = np.zeros_like(fw)
     rs = np.zeros(fw.shape[0])
     if racket_forced:
         rw[:] = modes.racket_weights
         rs[:] = modes.racket_spring
-    fields_out = PERSIST_MAP_FIELDS if persist else MAP_FIELDS
-    out = np.empty((len(fields_out), N, K))
-    status = np.empty((N, K), dtype=np.int8)
-    (_persist_map_batch if persist else _map_batch)(
-        A0,
-        xb0,
-        vb0,
-        xr0,
-        index,
-        P,
-        ctrl,
-        mu,
-        V,
-        W,
-        cw,
-        fw,
-        racket_forced,
-        rw,
-        rs,
-        valid,
-        float(DIVERGENCE_BOUND),
-        out,
-        status,
-    )
-    return MapRun(status=status, **{name: out[f] for f, name in enumerate(fields_out)})
+    return mu, V, W, cw, fw, racket_forced, rw, rs, np.array(modes.valid, np.bool_, order="C")
