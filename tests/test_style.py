@@ -111,7 +111,8 @@ LONG_FUNCTIONS = {
     "bbstudy/analysis/symbolic/derive.py:build_persist_expressions": "symbolic variants",
     "bbstudy/analysis/symbolic/derive.py:_emit_module": "symbolic variants",
     # phases to name
-    "bbstudy/engines/ode.py:simulate_continuous": "the reference simulator's contact and flight phases",
+    "bbstudy/engines/ode.py:simulate_continuous": "its docstring (the run's contract) and the bounce loop, "
+    "whose flight and contact are named steps",
     "bbstudy/studies/sensitivity/workers.py:run_studies": "workers, budget and report",
 }
 

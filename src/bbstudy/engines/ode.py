@@ -121,7 +121,7 @@ def simulate_continuous(
     """
     if contact_end not in CONTACT_ENDS:
         raise ValueError(f"contact_end {contact_end!r} is not one of {CONTACT_ENDS}")
-    g, r, T_c = params.gravity, params.ball_radius, params.contact_time
+    g, r = params.gravity, params.ball_radius
     s = np.asarray(generator.initial_states(), float)
     rec = _Recorder(sample_rate) if sample_rate else None
     run = ContinuousRun()
@@ -162,50 +162,12 @@ def simulate_continuous(
             break
 
         # ---- flight: ball ballistic, racket on its reference
-        def flight_rhs(tt, y):
-            return np.concatenate(([y[1], -g], generator.derivatives(tt, y[2:], (y[0], y[1]))))
-
-        def contact_start(tt, y):
-            return y[0] - r - racket_in_flight(tt, y[2:])[0]
-
-        def apex_event(tt, y):
-            return y[1]
-
-        contact_start.terminal, contact_start.direction = True, -1
-        apex_event.terminal, apex_event.direction = True, -1
-        planned = row.get("flight_planned", np.nan)
-        t_stop = t + 3.0 * (planned if np.isfinite(planned) else 1.0) + 1.0
-        # Integrate to the apex (the generator's law may change its states there), then
-        # on to the contact start.
-        y = np.concatenate(([x_b, v_b], s))
-        t_seg, events, touched = t, (contact_start, apex_event), False
-        while not touched:
-            sol = integrate(flight_rhs, (t_seg, t_stop), y, events=events, dense_output=rec is not None, **solver)
-            if sol.status != 1:
-                row["status"] = st.SOLVER if sol.status == -1 else st.FLIGHT
-                break
-            touched = sol.t_events[0].size > 0
-            t_hit = float(sol.t_events[0][0] if touched else sol.t_events[1][0])
-            y = (sol.y_events[0][0] if touched else sol.y_events[1][0]).copy()
+        code, t_c, y = _flight(generator, racket_in_flight, (g, r), (t, x_b, v_b, s), row, k, rec, solver)
+        if code != st.OK:
+            row["status"] = code
             if rec is not None:
-                ts = rec.grid(t_seg, t_hit)
-                if ts.size:
-                    Y = sol.sol(ts)
-                    kin = np.array([generator.kinematics(tt, Y[2:, i]) for i, tt in enumerate(ts)]).T
-                    rac = np.array([racket_in_flight(tt, Y[2:, i]) for i, tt in enumerate(ts)]).T
-                    rec.add(ts, Y[0], Y[1], rac[0], rac[1], kin[0], kin[1], np.zeros(ts.size))
-            if not touched:
-                row["apex"] = float(y[0])
-                y[2:] = generator.on_apex(t_hit, row["apex"], y[2:])
-                if rec is not None:
-                    rec.event(t_hit, "apex", k, height=row["apex"])
-                events = (contact_start,)
-            t_seg = t_hit
-        if row["status"] != st.OK:
-            if rec is not None:
-                rec.event(t_seg, "failure", k, reason=st.name(row["status"]))
+                rec.event(t_c, "failure", k, reason=st.name(code))
             break
-        t_c = t_hit
         row["flight"] = t_c - t
         s = y[2:]
         x_b, v_b = float(y[0]), float(y[1])
@@ -214,45 +176,14 @@ def simulate_continuous(
             rec.event(t_c, "contact_start", k + 1, x_b=x_b, v_b=v_b, x_r=x_r, v_r=v_r)
 
         # ---- contact: coupled spring-dampers about the reference
-        def contact_ode(tt, y):
-            x_u, v_u, a_u = generator.kinematics(tt, y[4:])
-            return np.concatenate(
-                (contact_rhs(params, y[:4], x_u, v_u, a_u), generator.derivatives(tt, y[4:], (y[0], y[2])))
-            )
-
-        def separation(tt, y):
-            return y[0] - y[1] - r
-
-        separation.terminal, separation.direction = True, 1
         y0 = np.concatenate(([x_b, x_r, v_b, v_r], s))
-        if contact_end == "fixed":
-            sol = integrate(contact_ode, (t_c, t_c + T_c), y0, dense_output=rec is not None, **solver)
-            ok = sol.status == 0
-            t_end, y_end = float(sol.t[-1]), sol.y[:, -1]
-        else:
-            sol = integrate(
-                contact_ode,
-                (t_c, t_c + MAX_CONTACT_FACTOR * T_c),
-                y0,
-                events=separation,
-                dense_output=rec is not None,
-                **solver,
-            )
-            ok = sol.status == 1 and sol.t_events[0].size > 0
-            if ok:
-                t_end, y_end = float(sol.t_events[0][0]), sol.y_events[0][0]
-        if not ok:
-            row["status"] = st.SOLVER if sol.status == -1 else st.NO_SEPARATION
+        code, t_end, y_end = _contact(params, generator, contact_end, t_c, y0, rec, solver)
+        if code != st.OK:
+            row["status"] = code
             if rec is not None:
-                rec.event(sol.t[-1], "failure", k, reason=st.name(row["status"]))
+                rec.event(t_end, "failure", k, reason=st.name(code))
             break
         row["contact_duration"] = t_end - t_c
-        if rec is not None:
-            ts = rec.grid(t_c, t_end)
-            if ts.size:
-                Y = sol.sol(ts)
-                kin = np.array([generator.kinematics(tt, Y[4:, i]) for i, tt in enumerate(ts)]).T
-                rec.add(ts, Y[0], Y[2], Y[1], Y[3], kin[0], kin[1], np.ones(ts.size))
         t = t_end
         x_b, x_r, v_b, v_r = map(float, y_end[:4])
         s = y_end[4:]
@@ -260,6 +191,96 @@ def simulate_continuous(
     if rec is not None:
         run.trajectory = rec.result()
     return run
+
+
+def _flight(generator, racket_in_flight, constants, start, row, k, rec, solver):
+    """The flight after contact ``k``, from ``start = (t, x_b, v_b, s)``: to the apex (the
+    generator's law may change its states there: ``row["apex"]``), then on to the contact
+    start. Returns ``(status, t, y)``: the contact start and ``(x_b, v_b, *states)`` there,
+    or a failure's status and the start of the segment that failed."""
+    g, r = constants
+    t, x_b, v_b, s = start
+
+    def flight_rhs(tt, y):
+        return np.concatenate(([y[1], -g], generator.derivatives(tt, y[2:], (y[0], y[1]))))
+
+    def contact_start(tt, y):
+        return y[0] - r - racket_in_flight(tt, y[2:])[0]
+
+    def apex_event(tt, y):
+        return y[1]
+
+    contact_start.terminal, contact_start.direction = True, -1
+    apex_event.terminal, apex_event.direction = True, -1
+    planned = row.get("flight_planned", np.nan)
+    t_stop = t + 3.0 * (planned if np.isfinite(planned) else 1.0) + 1.0
+    y = np.concatenate(([x_b, v_b], s))
+    t_seg, events, touched = t, (contact_start, apex_event), False
+    while not touched:
+        sol = integrate(flight_rhs, (t_seg, t_stop), y, events=events, dense_output=rec is not None, **solver)
+        if sol.status != 1:
+            return (st.SOLVER if sol.status == -1 else st.FLIGHT), t_seg, None
+        touched = sol.t_events[0].size > 0
+        t_hit = float(sol.t_events[0][0] if touched else sol.t_events[1][0])
+        y = (sol.y_events[0][0] if touched else sol.y_events[1][0]).copy()
+        if rec is not None:
+            ts = rec.grid(t_seg, t_hit)
+            if ts.size:
+                Y = sol.sol(ts)
+                kin = np.array([generator.kinematics(tt, Y[2:, i]) for i, tt in enumerate(ts)]).T
+                rac = np.array([racket_in_flight(tt, Y[2:, i]) for i, tt in enumerate(ts)]).T
+                rec.add(ts, Y[0], Y[1], rac[0], rac[1], kin[0], kin[1], np.zeros(ts.size))
+        if not touched:
+            row["apex"] = float(y[0])
+            y[2:] = generator.on_apex(t_hit, row["apex"], y[2:])
+            if rec is not None:
+                rec.event(t_hit, "apex", k, height=row["apex"])
+            events = (contact_start,)
+        t_seg = t_hit
+    return st.OK, t_hit, y
+
+
+def _contact(params, generator, contact_end, t_c, y0, rec, solver):
+    """The contact from ``t_c`` and ``y0 = (x_b, x_r, v_b, v_r, *states)``: for the fixed
+    contact time, or to the separation. Returns ``(status, t, y)`` at its end (a failure's
+    status and the last time integrated)."""
+    r, T_c = params.ball_radius, params.contact_time
+
+    def contact_ode(tt, y):
+        x_u, v_u, a_u = generator.kinematics(tt, y[4:])
+        return np.concatenate(
+            (contact_rhs(params, y[:4], x_u, v_u, a_u), generator.derivatives(tt, y[4:], (y[0], y[2])))
+        )
+
+    def separation(tt, y):
+        return y[0] - y[1] - r
+
+    separation.terminal, separation.direction = True, 1
+    if contact_end == "fixed":
+        sol = integrate(contact_ode, (t_c, t_c + T_c), y0, dense_output=rec is not None, **solver)
+        ok = sol.status == 0
+        t_end, y_end = float(sol.t[-1]), sol.y[:, -1]
+    else:
+        sol = integrate(
+            contact_ode,
+            (t_c, t_c + MAX_CONTACT_FACTOR * T_c),
+            y0,
+            events=separation,
+            dense_output=rec is not None,
+            **solver,
+        )
+        ok = sol.status == 1 and sol.t_events[0].size > 0
+        if ok:
+            t_end, y_end = float(sol.t_events[0][0]), sol.y_events[0][0]
+    if not ok:
+        return (st.SOLVER if sol.status == -1 else st.NO_SEPARATION), sol.t[-1], None
+    if rec is not None:
+        ts = rec.grid(t_c, t_end)
+        if ts.size:
+            Y = sol.sol(ts)
+            kin = np.array([generator.kinematics(tt, Y[4:, i]) for i, tt in enumerate(ts)]).T
+            rec.add(ts, Y[0], Y[2], Y[1], Y[3], kin[0], kin[1], np.ones(ts.size))
+    return st.OK, t_end, y_end
 
 
 def simulate_matsuoka(
