@@ -110,6 +110,17 @@ def map_bounce_table(cfg, starts, bounces, gain=None, arm_stiffness=None):
     return frame[BOUNCE_COLUMNS]
 
 
+def _padded_rows(bounces, n):
+    """A continuous run's bounce rows, ``n`` of them: a run that stopped early keeps its
+    failure code in the rows it did not reach."""
+    rows = pd.DataFrame(bounces)
+    missing = n - len(rows)
+    if missing:
+        tail = pd.DataFrame({"k": np.arange(len(rows), n), "status": int(rows["status"].iloc[-1])})
+        rows = pd.concat([rows, tail], ignore_index=True)
+    return rows
+
+
 def ode_bounce_table(cfg, starts, bounces, gain=None, arm_stiffness=None, contact_end=None, log=False):
     """Bounce table of the continuous DOP853 simulator, one run per start.
 
@@ -138,12 +149,7 @@ def ode_bounce_table(cfg, starts, bounces, gain=None, arm_stiffness=None, contac
             atol=sim["atol"],
             sample_rate=sim["sample_rate"] if log else None,
         )
-        rows = pd.DataFrame(run.bounces)
-        # a run that stopped early keeps its failure code in the rows it did not reach
-        missing = bounces - len(rows)
-        if missing:
-            tail = pd.DataFrame({"k": np.arange(len(rows), bounces), "status": int(rows["status"].iloc[-1])})
-            rows = pd.concat([rows, tail], ignore_index=True)
+        rows = _padded_rows(run.bounces, bounces)
         run_id = _run_id(c.gain, i, "ode")
         rows["run_id"], rows["engine"], rows["contact_end"] = run_id, "ode", contact_end
         rows["gain"], rows["start"] = float(c.gain), i
@@ -292,9 +298,8 @@ def matsuoka_runs(cfg, bounces=None, releases=None, levels=None, log=False, engi
 
 
 def _reference_rows(cfg, mp, impact, x0, v0, n, log):
-    """One run of the DOP853 reference simulator: its bounce rows (a run that stopped
-    early keeps its failure code in the rows it did not reach) and its trajectory (with
-    ``log``, else None)."""
+    """One run of the DOP853 reference simulator: its bounce rows (:func:`_padded_rows`)
+    and its trajectory (with ``log``, else None)."""
     sim = cfg["simulation"]
     run, _ = simulate_matsuoka(
         mp,
@@ -307,12 +312,7 @@ def _reference_rows(cfg, mp, impact, x0, v0, n, log):
         atol=sim["atol"],
         sample_rate=sim["sample_rate"] if log else None,
     )
-    rows = pd.DataFrame(run.bounces)
-    missing = n - len(rows)
-    if missing:
-        tail = pd.DataFrame({"k": np.arange(len(rows), n), "status": int(rows["status"].iloc[-1])})
-        rows = pd.concat([rows, tail], ignore_index=True)
-    return rows, run.trajectory if log else None
+    return _padded_rows(run.bounces, n), run.trajectory if log else None
 
 
 def _compiled_rows(cfg, mp, impact, x0, v0, n, engine):
