@@ -2,6 +2,7 @@
 # (bbstudy.io.paths, the one registry the claims and findings use too), the caches, the
 # config slices each stage depends on, the lists of final products that `rule all` and
 # the reports take, and the one script of every rule.
+import json
 import os
 import sys
 
@@ -161,23 +162,36 @@ def generated_input(wildcards):
     return {"generated": ancient(checkpoints.nearest.get().output.readings)}
 
 
-def with_generated(cfg):
-    """`cfg` with the generated readings in its section readings."""
-    return {**cfg, "readings": {**cfg["readings"], **generated_readings()}}
+def reading_config(name):
+    """The config whose section readings holds the reading `name` (a generated one's
+    overrides added to it)."""
+    if name in READINGS:
+        return config
+    return {**config, "readings": {**config["readings"], **generated_readings()}}
+
+
+_READING_PLANS = {}
+
+
+def reading_plan(name):
+    """The reading's config slice (bbstudy.config.stages.reading_dependencies) and the
+    claim tables it leaves to the main run, worked out once per reading and overrides
+    (its jobs' input and params functions ask for them several times)."""
+    cfg = reading_config(name)
+    key = (name, json.dumps(cfg["readings"][name], sort_keys=True))
+    if key not in _READING_PLANS:
+        computed = recomputed_tables(cfg, apply_reading(cfg, name))
+        reused = [t for t in READING_TABLES if t not in computed]
+        _READING_PLANS[key] = (reading_dependencies(cfg, name), reused)
+    return _READING_PLANS[key]
 
 
 def reading_stage(wildcards):
-    """The config slice a reading depends on (bbstudy.config.stages.reading_dependencies)."""
-    name = wildcards.reading
-    return reading_dependencies(
-        config if name in READINGS else with_generated(config), name
-    )
+    """The config slice a reading depends on (its params: stage)."""
+    return reading_plan(wildcards.reading)[0]
 
 
 def reused_tables(wildcards):
     """The main run's claim tables the reading leaves alone (those this DAG makes)."""
-    name = wildcards.reading
-    cfg = config if name in READINGS else with_generated(config)
-    computed = recomputed_tables(cfg, apply_reading(cfg, name))
-    kept = {t: OUTPUTS[t] for t in READING_TABLES if t not in computed}
+    kept = {t: OUTPUTS[t] for t in reading_plan(wildcards.reading)[1]}
     return produced_tables(kept)(wildcards)

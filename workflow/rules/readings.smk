@@ -84,7 +84,7 @@ rule reading_claims:
         stage=lambda wildcards: stage_config("claims", "uncertainty")
         | {
             "readings": {
-                wildcards.reading: reading_stage(wildcards)["readings"][
+                wildcards.reading: reading_config(wildcards.reading)["readings"][
                     wildcards.reading
                 ]
             }

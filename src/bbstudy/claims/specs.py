@@ -31,7 +31,6 @@ from bbstudy.claims.rules import (
 from bbstudy.studies.sweep_tables import GRID, paired_at_stiffnesses, stiffness_ratio
 
 NAN = math.nan
-_GRID = GRID
 
 
 def _lacks(df, columns, name) -> str:
@@ -92,25 +91,22 @@ def _amplitude_drop(t, th, interval):
     )
 
 
-_paired = paired_at_stiffnesses
-
-
 def _grid_points(sweep) -> int:
     """The declared grid's points in an eigen sweep (every point has a row at each
     stiffness, converged or not)."""
-    return len(sweep[_GRID].drop_duplicates())
+    return len(sweep[GRID].drop_duplicates())
 
 
 def _coverage(sweep, rows) -> float:
     """Share of the grid's points of ``sweep`` that ``rows`` stand on (the points
-    converged at both stiffnesses: :func:`_paired`, :func:`stiffness_ratio`)."""
+    converged at both stiffnesses: ``paired_at_stiffnesses``, ``stiffness_ratio``)."""
     total = _grid_points(sweep)
     return len(rows) / total if total else NAN
 
 
 def _share_smaller_amplitude(t, th, interval):
     sweep = t["eigen_sweep"]
-    p = _paired(sweep, "A")
+    p = paired_at_stiffnesses(sweep, "A")
     return Measurement(float((p.high < p.low).mean()) if len(p) else NAN, n=len(p), coverage=_coverage(sweep, p))
 
 

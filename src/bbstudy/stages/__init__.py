@@ -77,8 +77,8 @@ STAGES: dict[str, str] = {
             "nearest_findings",
             "nearest_search",
             "nearest_study_journal",
-            "read_nearest_readings",
         ),
+        "generated_readings": ("read_nearest_readings",),
     }.items()
     for name in names
 }

@@ -20,11 +20,11 @@ from bbstudy.io.tables import read_table, write_table
 from bbstudy.stages.common import PathLike, provenance, resolved
 from bbstudy.stages.symbolic import symbolic_map
 from bbstudy.studies.nearest import search
-from bbstudy.studies.nearest.readings import PREFIX, nearest_readings
+from bbstudy.studies.nearest.readings import nearest_readings
 from bbstudy.studies.nearest.space import dimensions
 from bbstudy.studies.sensitivity.journal import check_journal
 
-__all__ = ["nearest", "nearest_findings", "nearest_search", "nearest_study_journal", "read_nearest_readings"]
+__all__ = ["nearest", "nearest_findings", "nearest_search", "nearest_study_journal"]
 
 #: a dimension's unit from its ``source``'s leading ``[unit]`` (``[-]``: dimensionless)
 _UNIT = re.compile(r"^\[([^\]]+)\]")
@@ -95,18 +95,6 @@ def nearest(
     targets = search.targets(cfg)
     _run(cfg, journal, targets, sym, None, "nearest")
     _export(cfg, journal, targets, sym, trials, pareto, table, single, readings, stage="nearest")
-
-
-def read_nearest_readings(path: PathLike) -> dict[str, dict[str, object]]:
-    """The readings file of :func:`nearest` (``nearest_<target>`` -> dotted overrides).
-
-    Raises ``ValueError`` for a file that is not such a mapping."""
-    data = json.loads(Path(path).read_text(encoding="utf-8"))
-    if not isinstance(data, dict) or not all(
-        isinstance(k, str) and k.startswith(PREFIX) and isinstance(v, dict) for k, v in data.items()
-    ):
-        raise ValueError(f"{path}: not a mapping of {PREFIX}<target> readings to their overrides")
-    return data
 
 
 def nearest_findings(

@@ -7,9 +7,10 @@ from __future__ import annotations
 import json
 import re
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import pandas as pd
+if TYPE_CHECKING:  # the Snakefile reads PREFIX at parse time: no pandas for it
+    import pandas as pd
 
 __all__ = ["PREFIX", "nearest_reading", "nearest_reading_name", "nearest_readings"]
 
