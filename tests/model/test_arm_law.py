@@ -20,11 +20,13 @@ from bbstudy.model import readings
 from bbstudy.model import status as st
 from bbstudy.model.contact import (
     ARM_LAWS,
-    arm_law_terms,
+    ArmLaw,
+    arm_law,
     contact_modes,
     contact_propagator,
     contact_propagator_expm,
     contact_rhs,
+    racket_forcing,
 )
 from bbstudy.model.matsuoka import matsuoka_impact
 from bbstudy.model.parameters import control_parameters, impact_parameters
@@ -53,19 +55,48 @@ def test_the_laws_are_the_registry_s():
     assert ARM_LAWS[0] == "impedance" == load_config()["arm"]["law"]
 
 
-def test_arm_law_terms():
+#: each arm law as MODEL 9 item 3 writes it, the racket's acceleration in absolute
+#: coordinates: ``(k_r, c_r, m_r, x_r, v_r, x_u, v_u, a_u, F) -> a_r``. A law added to the
+#: registry needs its entry here (the next test), and every test below then reaches it.
+WRITTEN_LAWS = {
+    "impedance": lambda k, c, m, x_r, v_r, x_u, v_u, a_u, F: a_u + (k * (x_u - x_r) + c * (v_u - v_r) + F) / m,
+    "anchored": lambda k, c, m, x_r, v_r, x_u, v_u, a_u, F: (-k * x_r + c * (v_u - v_r) + F) / m,
+    "printed": lambda k, c, m, x_r, v_r, x_u, v_u, a_u, F: (k * x_r + c * (v_r - v_u) + F) / m,
+}
+
+
+def test_every_law_of_the_registry_is_written_here():
+    assert set(ARM_LAWS) == set(WRITTEN_LAWS)
+
+
+@pytest.mark.parametrize("law", ARM_LAWS)
+def test_the_law_s_coefficients_are_its_written_equation(law):
+    """contact_rhs (the coefficients of bbstudy.model.contact.arm_law) against the law as
+    written, at random states: every engine reads the law through the same coefficients."""
+    rng = np.random.default_rng(3)
+    p = impact_parameters(law_config(law), arm_stiffness=rng.uniform(25.0, 1025.0, 50))
+    X = rng.normal(size=(4, 50))
+    x_u, v_u, a_u = rng.normal(size=(3, 50))
+    F = p.ball_stiffness * (X[0] - X[1] - p.ball_radius) + p.ball_damping * (X[2] - X[3])
+    written = WRITTEN_LAWS[law](p.arm_stiffness, p.arm_damping, p.racket_mass, X[1], X[3], x_u, v_u, a_u, F)
+    np.testing.assert_allclose(contact_rhs(p, X, x_u, v_u, a_u)[3], written, rtol=1e-13, atol=1e-12)
+
+
+def test_racket_forcing():
     p = impact_parameters(load_config(), arm_stiffness=100.0)
-    assert arm_law_terms(p) == (1.0, None)
+    assert arm_law("impedance") == ArmLaw(feedforward=1.0, reference=1.0, spring=1.0, damper=1.0)
+    inertia, spring, forced = racket_forcing(p)
+    assert (inertia, float(spring), forced) == (0.0, 0.0, False)
     # the impedance law adds no term anywhere: its modes carry none (the default's bits)
     modes = contact_modes(p)
     assert modes.racket_weights is None and modes.racket_spring is None
-    sign, spring = arm_law_terms(impact_parameters(law_config("anchored"), arm_stiffness=100.0))
-    assert sign == 1.0 and spring == pytest.approx(-100.0)  # k_r / m_r with m_r = 1 kg
-    sign, spring = arm_law_terms(impact_parameters(law_config("printed"), arm_stiffness=100.0))
-    assert sign == -1.0 and spring == pytest.approx(100.0)
+    inertia, spring, forced = racket_forcing(impact_parameters(law_config("anchored"), arm_stiffness=100.0))
+    assert inertia == 1.0 and forced and spring == pytest.approx(-100.0)  # k_r / m_r with m_r = 1 kg
+    inertia, spring, forced = racket_forcing(impact_parameters(law_config("printed"), arm_stiffness=100.0))
+    assert inertia == 1.0 and forced and spring == pytest.approx(100.0)
     bad = impact_parameters(load_config(), arm_stiffness=100.0, arm_law="admittance")
     with pytest.raises(ValueError, match=r"arm.law 'admittance' is not one of \('impedance', 'anchored', 'printed'\)"):
-        arm_law_terms(bad)
+        racket_forcing(bad)
     with pytest.raises(ValueError, match="admittance"):
         contact_rhs(bad, np.zeros(4), 0.0, 0.0, 0.0)
 
@@ -76,8 +107,8 @@ def test_arm_law_terms():
 @pytest.mark.parametrize("law", ARM_LAWS)
 def test_the_closed_form_contact_is_the_matrix_exponential_s(law):
     """Two solutions of the same linear contact, the modal closed form and the augmented
-    matrix exponential (both from arm_law_terms: the law itself is checked against the
-    absolute equations in the next test)."""
+    matrix exponential (both from the law's coefficients: the law itself is checked against
+    its written equation above)."""
     p, z0, A, w, phase = _batch(law)
     modal = contact_propagator(contact_modes(p), z0, A, w, p.contact_time, phase)
     expm = contact_propagator_expm(p, z0, A, w, p.contact_time, phase)
@@ -89,7 +120,7 @@ def test_the_closed_form_contact_is_the_matrix_exponential_s(law):
 @pytest.mark.parametrize("law", ARM_LAWS)
 def test_the_closed_form_contact_solves_the_absolute_equations(law):
     """The relative-coordinate closed form against DOP853 on the absolute equations of
-    MODEL 9 item 3 as written there (bbstudy.model.contact.contact_rhs), the reference
+    MODEL 9 item 3 (contact_rhs, checked against the written law above), the reference
     ``x_u = A sin(w t + phase)``: a sign wrong in either shows here."""
     p, z0, A, w, phase = _batch(law, n=6)
     modal = contact_propagator(contact_modes(p), z0, A, w, p.contact_time, phase)

@@ -139,9 +139,8 @@ def test_racket_is_reference_plus_deviation_against_undecomposed_arm():
 @pytest.mark.parametrize("level", ["stiffness_low", "stiffness_high"])
 def test_the_default_row_has_one_arm_damping_and_the_impedance_law(level, schedule):
     """Under ``fixed`` and ``impedance`` (the defaults) the filter's, the flight's and the
-    contact's dampers are ``arm.damping`` itself, and the law's code is the impedance's."""
+    contact's dampers are ``arm.damping`` itself, and the law's coefficients the impedance's."""
     from bbstudy.engines.fast import PARAM_NAMES, param_row
-    from bbstudy.engines.fast.loop_law import IMPEDANCE
 
     cfg = load_config(overrides=[f"matsuoka.arm.stiffness_schedule={schedule}"])
     assert (cfg["arm"]["damping_rule"], cfg["arm"]["law"]) == ("fixed", "impedance")
@@ -149,7 +148,8 @@ def test_the_default_row_has_one_arm_damping_and_the_impedance_law(level, schedu
     row = dict(zip(PARAM_NAMES, param_row(mp, impact), strict=True))
     assert row["c_r"] == row["c_r_flight"] == row["c_r_contact"] == cfg["arm"]["damping"]
     assert mp.filter_damping == impact.arm_damping == cfg["arm"]["damping"]
-    assert row["arm_law"] == IMPEDANCE == 0
+    law = [row[f"arm_{name}"] for name in ("feedforward", "reference", "spring", "damper")]
+    assert law == [1.0, 1.0, 1.0, 1.0]
 
 
 @pytest.mark.parametrize(
@@ -174,7 +174,8 @@ def test_the_damping_rule_is_applied_at_each_stiffness_of_the_arm(overrides, dam
     mp, impact = params_from_config(cfg, arm_stiffness=1025.0)
     row = dict(zip(PARAM_NAMES, param_row(mp, impact), strict=True))
     np.testing.assert_allclose([row["c_r"], row["c_r_flight"], row["c_r_contact"]], dampers, rtol=1e-15)
-    assert impact.arm_law == "anchored" and row["arm_law"] == 1
+    law = [row[f"arm_{name}"] for name in ("feedforward", "reference", "spring", "damper")]
+    assert impact.arm_law == "anchored" and law == [0.0, 0.0, 1.0, 1.0]
     # generator_rhs: x_u'' by the filter's damper, e'' by the flight's (x_u = e = 0, zeta = 0)
     s = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 1.0])
     ds = generator_rhs(s, 1.0, 0.1, 0.0, mp, impact)[0]

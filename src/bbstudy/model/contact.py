@@ -16,41 +16,73 @@ from bbstudy.model.readings import option_values
 #: reference forcing enters)
 _YDOT, _EDOT = 2, 3
 
-#: the arm's laws in contact (MODEL 9 item 3; ``arm.law``), the default first:
-#: ``impedance`` ``m_r a_r = m_r a_u + k_r (x_u - x_r) + c_r (v_u - v_r) + F`` (MODEL 3),
-#: ``anchored`` ``m_r a_r = -k_r x_r + c_r (v_u - v_r) + F``, ``printed`` (eq. (5) as
-#: printed) ``m_r a_r = k_r x_r + c_r (v_r - v_u) + F``
+#: the arm's laws in contact (MODEL 9 item 3; ``arm.law``), the default first
 ARM_LAWS = option_values("arm.law")
 
 
-def arm_law_terms(p):
-    """The arm law's terms in the racket's relative equation, ``e = x_r - x_u``:
-    ``m_r e'' = -sign (k_r e + c_r e') + F + m_r (spring x_u - a_u)``, with ``x_u`` the
-    reference.
+@dataclass(frozen=True)
+class ArmLaw:
+    """An arm law in contact as the coefficients of one linear form, the racket's
+    ``m_r a_r = F + feedforward m_r a_u + k_r (reference x_u - spring x_r)
+    + damper c_r (v_u - v_r)``, with ``x_u`` the reference and ``F`` the ball's tension.
+    Every engine reads a law through these four numbers [-]."""
+
+    feedforward: float
+    reference: float
+    spring: float
+    damper: float
+
+
+def arm_law(law):
+    """The coefficients of the arm law ``law`` (MODEL 9 item 3), the one place a law is
+    written: ``impedance`` ``m_r a_r = m_r a_u + k_r (x_u - x_r) + c_r (v_u - v_r) + F``
+    (MODEL 3), ``anchored`` ``m_r a_r = -k_r x_r + c_r (v_u - v_r) + F``, ``printed``
+    (eq. (5) as printed) ``m_r a_r = k_r x_r + c_r (v_r - v_u) + F``.
+
+    Parameters
+    ----------
+    law : str
+        One of :data:`ARM_LAWS`.
+
+    Returns
+    -------
+    ArmLaw
+    """
+    coefficients = {
+        "impedance": ArmLaw(feedforward=1.0, reference=1.0, spring=1.0, damper=1.0),
+        "anchored": ArmLaw(feedforward=0.0, reference=0.0, spring=1.0, damper=1.0),
+        "printed": ArmLaw(feedforward=0.0, reference=0.0, spring=-1.0, damper=-1.0),
+    }
+    if law not in ARM_LAWS or law not in coefficients:
+        raise ValueError(f"arm.law {law!r} is not one of {ARM_LAWS}")
+    return coefficients[law]
+
+
+def racket_forcing(p):
+    """The reference's forcing on the racket's relative equation, ``e = x_r - x_u``, under
+    the arm law of ``p``: ``m_r e'' = -(spring k_r e + damper c_r e') + F
+    + m_r (inertia omega^2 + stiffness) x_u`` for the sinusoid ``a_u = -omega^2 x_u``.
 
     Parameters
     ----------
     p : ImpactParameters
-        ``arm_law`` one of :data:`ARM_LAWS`.
 
     Returns
     -------
-    sign : float
-        ``1`` (impedance, anchored: the spring and damper pull ``e`` back) or ``-1``
-        (printed: they push it away).
-    spring : float or ndarray or None
-        [1/s^2] ``-k_r / m_r`` (anchored: the spring pulls to the mean position, not to
-        the reference), ``k_r / m_r`` (printed); ``None`` for impedance, whose feed-forward
-        ``m_r a_u`` and spring about ``x_u`` leave the reference out of ``e``'s equation.
+    inertia : float
+        [-] ``1 - feedforward``: the reference's acceleration the law does not feed forward.
+    stiffness : float or ndarray
+        [1/s^2] ``(reference - spring) k_r / m_r``.
+    forced : bool
+        Whether the law forces the racket at all (the impedance law does not: its
+        feed-forward and spring about ``x_u`` leave the reference out of ``e``'s equation).
     """
-    law = p.arm_law
-    if law not in ARM_LAWS:
-        raise ValueError(f"arm.law {law!r} is not one of {ARM_LAWS}")
-    if law == "impedance":
-        return 1.0, None
+    law = arm_law(p.arm_law)
     with np.errstate(all="ignore"):  # extreme parameters overflow: see contact_defined
         ratio = np.asarray(p.arm_stiffness, float) / np.asarray(p.racket_mass, float)
-    return (1.0, -ratio) if law == "anchored" else (-1.0, ratio)
+        stiffness = (law.reference - law.spring) * ratio
+    inertia = 1.0 - law.feedforward
+    return inertia, stiffness, bool(inertia != 0.0 or law.reference != law.spring)
 
 
 def contact_matrix(p):
@@ -70,9 +102,8 @@ def contact_matrix(p):
     k_b, c_b = np.asarray(p.ball_stiffness, float), np.asarray(p.ball_damping, float)
     k_r, c_r = np.asarray(p.arm_stiffness, float), np.asarray(p.arm_damping, float)
     shape = np.broadcast(m_b, m_r, k_b, c_b, k_r, c_r).shape
-    sign, _ = arm_law_terms(p)
-    if sign != 1.0:  # the printed law's spring and damper (the default's bits untouched)
-        k_r, c_r = -k_r, -c_r
+    law = arm_law(p.arm_law)
+    k_r, c_r = law.spring * k_r, law.damper * c_r  # the law's signs (1.0 x: the default's bits)
     M = np.zeros((*shape, 4, 4))
     M[..., 0, 2] = 1.0
     M[..., 1, 3] = 1.0
@@ -150,10 +181,12 @@ class ContactModes:
         decomposition succeeded with finite results; every other field is NaN where not.
     racket_weights : ndarray, shape S + (4,), complex, or None
         ``V^-1 e_4`` (modal coordinates of the reference forcing on the racket), whose
-        forcing is ``(omega^2 + racket_spring) x_u``; ``None`` for the impedance law,
-        which has none (:func:`arm_law_terms`).
+        forcing is ``(racket_inertia omega^2 + racket_spring) x_u``; ``None`` where the
+        arm law has none (:func:`racket_forcing`: the impedance law).
     racket_spring : float or ndarray or None
-        [1/s^2] the law's ``spring`` (:func:`arm_law_terms`).
+        [1/s^2] the law's ``stiffness`` (:func:`racket_forcing`).
+    racket_inertia : float
+        [-] the law's ``inertia`` (:func:`racket_forcing`).
     """
 
     eigenvalues: np.ndarray
@@ -164,6 +197,7 @@ class ContactModes:
     valid: np.ndarray
     racket_weights: np.ndarray | None = None
     racket_spring: np.ndarray | float | None = None
+    racket_inertia: float = 0.0
 
 
 def eig_with_inverse(M):
@@ -228,7 +262,7 @@ def contact_modes(p):
         mu, V, W, cw = (
             np.where(valid.reshape(shape + (1,) * (a.ndim - len(shape))), a, np.nan) for a in (mu, V, W, cw)
         )
-    _, spring = arm_law_terms(p)
+    inertia, spring, forced = racket_forcing(p)
     return ContactModes(
         eigenvalues=mu,
         eigenvectors=V,
@@ -236,8 +270,9 @@ def contact_modes(p):
         constant_weights=cw,
         forcing_weights=W[..., :, _YDOT],
         valid=valid,
-        racket_weights=None if spring is None else W[..., :, _EDOT],
-        racket_spring=spring,
+        racket_weights=W[..., :, _EDOT] if forced else None,
+        racket_spring=spring if forced else None,
+        racket_inertia=inertia,
     )
 
 
@@ -304,7 +339,7 @@ def contact_propagator(modes, z0, amplitude, omega, duration, phase=0.0):
         q = eT * q0 + modes.constant_weights * T * _expm1_over_x(mu * T) + modes.forcing_weights * (w * w * A) * forcing
         if modes.racket_weights is not None:  # the arm law's reference forcing on the racket
             spring = np.asarray(modes.racket_spring, float)[..., None]
-            q = q + modes.racket_weights * ((w * w + spring) * A) * forcing
+            q = q + modes.racket_weights * ((modes.racket_inertia * w * w + spring) * A) * forcing
         return _matvec(V, q).real
 
 
@@ -312,9 +347,9 @@ def contact_propagator_expm(p, z0, amplitude, omega, duration, phase=0.0):
     """Exact relative state after a contact, by the augmented matrix exponential.
 
     The augmented state ``(z, 1, sin(omega t + theta), cos(omega t + theta))`` is linear
-    time-invariant with matrix ``[[M, b, omega^2 A e_3 + (omega^2 + spring) A e_4, 0], [0],
-    [0, 0, 0, omega], [0, 0, -omega, 0]]`` (the racket's term by the arm law,
-    :func:`arm_law_terms`; none for impedance); its exponential gives the state at ``T`` (MODEL.md 3). Slower
+    time-invariant with matrix ``[[M, b, omega^2 A e_3 + (inertia omega^2 + stiffness) A e_4, 0],
+    [0], [0, 0, 0, omega], [0, 0, -omega, 0]]`` (the racket's term by the arm law,
+    :func:`racket_forcing`; none for impedance); its exponential gives the state at ``T`` (MODEL.md 3). Slower
     than :func:`contact_propagator`; kept as the independent reference.
 
     Parameters and returns as :func:`contact_propagator`, with ``p`` the
@@ -329,15 +364,15 @@ def contact_propagator_expm(p, z0, amplitude, omega, duration, phase=0.0):
     th = np.asarray(phase, float)
     M = contact_matrix(p)
     b = contact_constant_forcing(p)
-    _, spring = arm_law_terms(p)
+    inertia, spring, forced = racket_forcing(p)
     shape = np.broadcast_shapes(z0.shape[:-1], A.shape, w.shape, T.shape, th.shape, M.shape[:-2], b.shape[:-1])
     G = np.zeros((*shape, 7, 7))
     with np.errstate(all="ignore"):
         G[..., :4, :4] = M
         G[..., :4, 4] = b
         G[..., _YDOT, 5] = w * w * A
-        if spring is not None:
-            G[..., _EDOT, 5] = (w * w + spring) * A
+        if forced:
+            G[..., _EDOT, 5] = (inertia * w * w + spring) * A
         G[..., 5, 6] = w
         G[..., 6, 5] = -w
         xi0 = np.zeros((*shape, 7))
@@ -360,7 +395,7 @@ def contact_force(p, x_b, x_r, v_b, v_r):
 
 def contact_rhs(p, X, x_u, v_u, a_u):
     """Absolute-coordinate contact dynamics, eqs. (4)-(5) as read in MODEL.md 3, the
-    racket's by the arm law (:data:`ARM_LAWS`).
+    racket's by the arm law (:func:`arm_law`).
 
     Parameters
     ----------
@@ -377,13 +412,7 @@ def contact_rhs(p, X, x_u, v_u, a_u):
     x_b, x_r, v_b, v_r = X
     F = contact_force(p, x_b, x_r, v_b, v_r)
     a_b = -p.gravity - F / p.ball_mass
-    law = p.arm_law
-    if law == "impedance":
-        a_r = a_u + (p.arm_stiffness * (x_u - x_r) + p.arm_damping * (v_u - v_r) + F) / p.racket_mass
-    elif law == "anchored":
-        a_r = (-p.arm_stiffness * x_r + p.arm_damping * (v_u - v_r) + F) / p.racket_mass
-    elif law == "printed":
-        a_r = (p.arm_stiffness * x_r + p.arm_damping * (v_r - v_u) + F) / p.racket_mass
-    else:
-        raise ValueError(f"arm.law {law!r} is not one of {ARM_LAWS}")
+    law = arm_law(p.arm_law)
+    arm = p.arm_stiffness * (law.reference * x_u - law.spring * x_r) + law.damper * p.arm_damping * (v_u - v_r)
+    a_r = law.feedforward * a_u + (arm + F) / p.racket_mass
     return np.array([v_b, v_r, a_b, a_r])

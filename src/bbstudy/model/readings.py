@@ -110,7 +110,7 @@ OPTION_VALUES: tuple[OptionValue, ...] = (
     ),
     # MODEL 9 item 3: the arm's law in contact
     *(
-        OptionValue("arm.law", law, "bbstudy.model.contact.arm_law_terms", parameter="arm_law")
+        OptionValue("arm.law", law, "bbstudy.model.contact.arm_law", parameter="arm_law")
         for law in ("impedance", "anchored", "printed")
     ),
     # MODEL 2: the ball's stiffness

@@ -16,9 +16,11 @@ import numpy as np
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
 from bbstudy.engines.fast.loop_law import (
-    AL,
+    ADMP,
+    AFF,
     ALW,
-    ANCHORED,
+    AREF,
+    ASPR,
     BETA,
     CB,
     CR,
@@ -40,7 +42,6 @@ from bbstudy.engines.fast.loop_law import (
     MS,
     NO_SEP,
     OK,
-    PRINTED,
     R_,
     SOLVER,
     TC,
@@ -143,14 +144,9 @@ def _rhs(y, phase, c, tau, P, out):
         out[0] = v_b
         out[1] = v_r
         out[2] = -P[G_] - F / P[MB]
-        # the arm law (bbstudy.model.contact.contact_rhs), c_r the contact's damper
-        law = int(P[AL])
-        if law == ANCHORED:
-            out[3] = (-P[KR] * x_r + P[CRC] * (v_u - v_r) + F) / P[MR]
-        elif law == PRINTED:
-            out[3] = (P[KR] * x_r + P[CRC] * (v_r - v_u) + F) / P[MR]
-        else:
-            out[3] = a_u + (P[KR] * (x_u - x_r) + P[CRC] * (v_u - v_r) + F) / P[MR]
+        # the arm law's coefficients (bbstudy.model.contact.contact_rhs), c_r the contact's damper
+        arm = P[KR] * (P[AREF] * x_u - P[ASPR] * x_r) + P[ADMP] * P[CRC] * (v_u - v_r)
+        out[3] = P[AFF] * a_u + (arm + F) / P[MR]
 
 
 @nb.njit(cache=True, error_model="numpy")

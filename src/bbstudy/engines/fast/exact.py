@@ -20,9 +20,11 @@ import numpy as np
 
 from bbstudy.engines.fast.batch import batch_arrays, batch_runs
 from bbstudy.engines.fast.loop_law import (
-    AL,
+    ADMP,
+    AFF,
     ALW,
-    ANCHORED,
+    AREF,
+    ASPR,
     BETA,
     CB,
     CR,
@@ -44,7 +46,6 @@ from bbstudy.engines.fast.loop_law import (
     NO_SEP,
     OK,
     PL,
-    PRINTED,
     R_,
     SOLVER,
     TC,
@@ -126,22 +127,16 @@ def _piece_matrix(P, tau, phase, s1, s2, A):
         A[VB, Q9] = cb / mb
         A[VB, ONE] = -P[G_] + kb * P[R_] / mb
         A[P8, Q9] = 1.0
-        # the arm law (bbstudy.model.contact.contact_rhs), c_r the contact's damper
-        law = int(P[AL])
-        sign = 1.0 if law == ANCHORED else (-1.0 if law == PRINTED else 0.0)
-        if sign == 0.0:
-            # impedance: v_r' = a_u + (k_r (x_u - x_r) + c_r (v_u - v_r) + F) / m_r
+        # the arm law's coefficients (bbstudy.model.contact.contact_rhs), c_r the contact's
+        # damper: v_r' = ff a_u + (k_r (ref x_u - spr x_r) + dmp c_r (v_u - v_r) + F) / m_r
+        if P[AFF] != 0.0:  # a_u's row, fed forward
             for j in range(NZ):
-                A[Q9, j] = A[VU, j]
-            A[Q9, XU] += P[KR] / mr
-            A[Q9, VU] += P[CRC] / mr
-            A[Q9, P8] += -P[KR] / mr - kb / mr
-            A[Q9, Q9] += -P[CRC] / mr - cb / mr
-        else:
-            # anchored: v_r' = (-k_r x_r + c_r (v_u - v_r) + F) / m_r; printed: the arm's signs flipped
-            A[Q9, VU] = sign * P[CRC] / mr
-            A[Q9, P8] = -sign * P[KR] / mr - kb / mr
-            A[Q9, Q9] = -sign * P[CRC] / mr - cb / mr
+                A[Q9, j] = P[AFF] * A[VU, j]
+        if P[AREF] != 0.0:
+            A[Q9, XU] += P[AREF] * P[KR] / mr
+        A[Q9, VU] += P[ADMP] * P[CRC] / mr
+        A[Q9, P8] += -P[ASPR] * P[KR] / mr - kb / mr
+        A[Q9, Q9] += -P[ADMP] * P[CRC] / mr - cb / mr
         A[Q9, XB] += kb / mr
         A[Q9, VB] += cb / mr
         A[Q9, ONE] += -kb * P[R_] / mr

@@ -11,9 +11,9 @@ import numpy as np
 
 from bbstudy.engines.fast.batch import batch_arrays, batch_runs
 from bbstudy.engines.fast.dop853 import _EPS, _cpg_crossings, _cpg_zeta, _run_batch, _warm_generator
-from bbstudy.engines.fast.loop_law import _ARM_LAW_CODES, _LAW_CODES, _P, NY, PARAM_NAMES
+from bbstudy.engines.fast.loop_law import _LAW_CODES, _P, NY, PARAM_NAMES
 from bbstudy.model import integration
-from bbstudy.model.contact import contact_defined
+from bbstudy.model.contact import arm_law, contact_defined
 from bbstudy.model.matsuoka import CPG_MEASUREMENT, N_STATES, MatsuokaParameters, flight_arm, initial_tau
 from bbstudy.model.parameters import ImpactParameters
 
@@ -33,7 +33,8 @@ def param_row(mp: MatsuokaParameters, impact, contact_end="separation"):
     The arm's damper where it enters (MODEL 9 item 2, the damping rule at each place's
     stiffness): ``c_r`` the reference filter's (``mp.filter_damping``), ``c_r_flight`` the
     deviation's in flight (:func:`bbstudy.model.matsuoka.flight_arm`), ``c_r_contact`` the
-    contact's (``impact.arm_damping``); ``arm_law`` the code of ``impact.arm_law`` (item 3).
+    contact's (``impact.arm_damping``); ``arm_*`` the coefficients of ``impact.arm_law``
+    (item 3, :func:`bbstudy.model.contact.arm_law`).
     Besides the physics, the reference's limits: ``max_steps``
     (:data:`bbstudy.model.integration.MAX_STEPS`, steps per segment) and
     ``contact_defined`` (:func:`bbstudy.model.contact.contact_defined`, 1 or 0).
@@ -50,7 +51,7 @@ def param_row(mp: MatsuokaParameters, impact, contact_end="separation"):
         "c_r": mp.filter_damping,
         "c_r_flight": flight_arm(mp, impact)[1],
         "c_r_contact": impact.arm_damping,
-        "arm_law": _ARM_LAW_CODES[impact.arm_law],
+        **{f"arm_{name}": value for name, value in vars(arm_law(impact.arm_law)).items()},
         "T_c": impact.contact_time,
         "tau_ratio": mp.tau_ratio,
         "beta": mp.beta,

@@ -15,7 +15,6 @@ import numba as nb
 import numpy as np
 
 from bbstudy.model import status as st
-from bbstudy.model.contact import ARM_LAWS
 from bbstudy.model.matsuoka import N_STATES
 
 #: full state: ball (x_b, v_b) then the generator's 8 states
@@ -33,7 +32,13 @@ PARAM_NAMES = (
     "c_r",  # the reference filter's damper (MatsuokaParameters.filter_damping)
     "c_r_flight",  # the deviation's damper in flight (bbstudy.model.matsuoka.flight_arm)
     "c_r_contact",  # the arm's damper in contact (ImpactParameters.arm_damping: the rule at k_r)
-    "arm_law",  # the arm's law in contact, a code of _ARM_LAW_CODES (ImpactParameters.arm_law)
+    # the arm's law in contact (bbstudy.model.contact.arm_law of ImpactParameters.arm_law):
+    # m_r a_r = F + arm_feedforward m_r a_u + k_r (arm_reference x_u - arm_spring x_r)
+    #           + arm_damper c_r_contact (v_u - v_r)
+    "arm_feedforward",
+    "arm_reference",
+    "arm_spring",
+    "arm_damper",
     "T_c",
     "tau_ratio",
     "beta",
@@ -64,7 +69,10 @@ _P = {n: i for i, n in enumerate(PARAM_NAMES)}
     CR,
     CRF,
     CRC,
-    AL,
+    AFF,
+    AREF,
+    ASPR,
+    ADMP,
     TC,
     TR,
     BETA,
@@ -84,9 +92,6 @@ _P = {n: i for i, n in enumerate(PARAM_NAMES)}
     CD,
 ) = range(len(PARAM_NAMES))
 _LAW_CODES = {"fixed": 0, "filtered": 1, "naive": 2}
-#: the arm's laws in contact (bbstudy.model.contact.ARM_LAWS, MODEL 9 item 3) as codes
-_ARM_LAW_CODES = {law: i for i, law in enumerate(ARM_LAWS)}
-IMPEDANCE, ANCHORED, PRINTED = (_ARM_LAW_CODES[law] for law in ("impedance", "anchored", "printed"))
 
 OK, NOT_RISING, DIVERGED, FLIGHT, NO_SEP, SOLVER = (
     st.OK,

@@ -1,6 +1,6 @@
 """The simplified model's map, compiled: the cycle of :mod:`bbstudy.engines.map`
-(``simulate_map`` without a schedule), one run per row, under ``reset`` (:func:`_map_batch`)
-and ``persist`` (:func:`_persist_map_batch`); :mod:`.map_loop` calls them.
+(``simulate_map`` without a schedule), one run per row, under either racket in flight
+(one kernel, :func:`_map_batch`); :mod:`.map_loop` calls it.
 
 The complex operations are written as numpy evaluates them (a product of two complex
 numbers with FMA, as numpy's SIMD loop; a quotient by numpy's Smith division, which
@@ -10,6 +10,8 @@ on this CPU, and a row's bits never depend on its batch. Every kernel has
 """
 
 from __future__ import annotations
+
+from collections import namedtuple
 
 import numba as nb
 import numpy as np
@@ -86,82 +88,15 @@ def _expm1_over_x(x):
     return _cdiv(em1, x)
 
 
-@nb.njit(cache=True, error_model="numpy")
-def _map_row(
-    A, xb, vb, xr, r, g, T, gain, target, acap, vcap, valid, mu, V, W, eT, ct, fw, forced, rw, rs, bound, out, status
-):
-    """Iterate one run of the map (:func:`bbstudy.engines.map.simulate_map`) into ``out``
-    ``(9, K)`` and ``status`` ``(K,)``; ``eT``, ``ct`` the contact's parameter-only factors,
-    ``acap``, ``vcap`` the actuator's caps (``inf``: none); ``forced``: the arm law forces
-    the racket by the reference, weights ``rw``, spring ``rs`` (ContactModes.racket_*)."""
-    K = status.shape[0]
-    vr = np.nan
-    for k in range(K):
-        # eqs. (7)-(8) and classify_cycle, first failure wins
-        ratio = xr / A
-        phase = np.arcsin(ratio) if abs(ratio) <= 1.0 else np.nan
-        disc = vb * vb + 2.0 * g * (xb - r)
-        flight = (vb + np.sqrt(disc)) / g
-        if not (disc >= 0.0 and flight > 0.0):
-            flight = np.nan
-        code = OK
-        if not (np.isfinite(A) and np.isfinite(vb)) or A <= 0 or abs(vb) > bound:
-            code = DIVERGED
-        elif np.isnan(phase):
-            code = PHASE
-        elif vb <= 0:
-            code = NOT_RISING
-        elif not flight > 0:
-            code = FLIGHT
-        elif not valid:  # _undefined_contact
-            code = DIVERGED
-        if code != OK:  # sticky: the rest of the run is NaN
-            for j in range(k, K):
-                status[j] = code
-                for f in range(out.shape[0]):
-                    out[f, j] = np.nan
-            return
-        # contact_cycle: the laws, then contact k + 1 from phase 2 pi
-        omega = (_TWO_PI - phase) / flight
-        apex = xb + vb * vb / (2.0 * g)
-        # eq. (1) under the actuator's caps (bbstudy.model.control.saturated)
-        A_next = _minimum(A + gain * (target - apex), acap)
-        if np.isfinite(vcap):
-            A_next = _minimum(A_next, vcap / omega)
-        v_in = vb - g * flight
-        z0 = (r, 0.0, v_in - A * omega, 0.0)
-        s, c = np.sin(omega * T), np.cos(omega * T)
-        wwA = omega * omega * A
-        z_0 = z_1 = z_2 = z_3 = 0.0  # the relative state at the contact's end
-        for m in range(4):
-            q0 = W[m, 0] * z0[0]  # (V^-1 z0)_m, j ascending as bbstudy.model.contact._matvec
-            for j in range(1, 4):
-                q0 = q0 + W[m, j] * z0[j]
-            forcing = _cdiv(omega * eT[m] - mu[m] * s - omega * c, _cmul(mu[m], mu[m]) + omega * omega)
-            q = _cmul(eT[m], q0) + ct[m] + _cmul(fw[m] * wwA, forcing)
-            if forced:  # as contact_propagator: the arm law's term, after the ball's
-                q = q + _cmul(rw[m] * ((omega * omega + rs) * A), forcing)
-            # the real part of V q, mode m's term (m ascending, as _matvec)
-            z_0 += _fma(V[0, m].real, q.real, -(V[0, m].imag * q.imag))
-            z_1 += _fma(V[1, m].real, q.real, -(V[1, m].imag * q.imag))
-            z_2 += _fma(V[2, m].real, q.real, -(V[2, m].imag * q.imag))
-            z_3 += _fma(V[3, m].real, q.real, -(V[3, m].imag * q.imag))
-        out[0, k], out[1, k], out[2, k], out[3, k], out[4, k] = A, phase, flight, omega, apex
-        out[5, k], out[6, k], out[7, k], out[8, k] = xb, xr, vb, vr
-        status[k] = OK
-        x_u, v_u = A * s, A * omega * c
-        A, xb, xr, vb, vr = A_next, x_u + z_0, x_u + z_1, v_u + z_2, v_u + z_3
-
-
 @nb.njit(cache=True, parallel=True, error_model="numpy")
-def _contact_factors(P, mu, cw):
-    """The propagator's parameter-only factors per set (``P[u, 2]`` its contact time):
+def _contact_factors(contact_time, mu, cw):
+    """The propagator's parameter-only factors per set ``u`` of contact time ``T[u]``:
     ``e^{mu T}`` and the constant forcing's term, ``(U, 4)`` each."""
-    U = P.shape[0]
+    U = contact_time.shape[0]
     eT = np.empty((U, 4), dtype=np.complex128)
     ct = np.empty((U, 4), dtype=np.complex128)
     for u in nb.prange(U):
-        T = P[u, 2]
+        T = contact_time[u]
         for m in range(4):
             mT = mu[u, m] * T
             eT[u, m] = _cexp(mT)
@@ -169,49 +104,10 @@ def _contact_factors(P, mu, cw):
     return eT, ct
 
 
-@nb.njit(cache=True, parallel=True, error_model="numpy")
-def _map_batch(A0, xb0, vb0, xr0, index, P, ctrl, mu, V, W, cw, fw, forced, rw, rs, valid, bound, out, status):
-    """Runs ``i`` of the map with the parameter set ``index[i]`` (rows of ``P``: ``r, g, T``
-    and of the modes), ``ctrl[i]`` the gain, target height and the actuator's amplitude and
-    velocity caps; ``forced``, ``rw``, ``rs`` the arm law's racket forcing (``_map_row``);
-    ``out`` ``(9, N, K)``."""
-    N = A0.shape[0]
-    eT, ct = _contact_factors(P, mu, cw)
-    for i in nb.prange(N):
-        u = index[i]
-        _map_row(
-            A0[i],
-            xb0[i],
-            vb0[i],
-            xr0[i],
-            P[u, 0],
-            P[u, 1],
-            P[u, 2],
-            ctrl[i, 0],
-            ctrl[i, 1],
-            ctrl[i, 2],
-            ctrl[i, 3],
-            valid[u],
-            mu[u],
-            V[u],
-            W[u],
-            eT[u],
-            ct[u],
-            fw[u],
-            forced,
-            rw[u],
-            rs[u],
-            bound,
-            out[:, i],
-            status[i],
-        )
-
-
-# The persist cycle (MODEL 9 item 1, bbstudy.engines.map._persistent_contact): the deviation
+# Under persist (MODEL 9 item 1, bbstudy.engines.map._persistent_contact) the deviation
 # relaxes in flight, the contact starts where the ball meets x_u + e (Newton from dt), the
-# reference at the phase it has reached. Its own kernel, so the reset kernel keeps its bits
-# and its one signature; the same operations as numpy's where they matter (the contact), the
-# scalar relaxation and Newton as bbstudy.model.flight (agreement to round-off is tested).
+# reference at the phase it has reached: the scalar relaxation and Newton as
+# bbstudy.model.flight (agreement to round-off is tested).
 
 #: the persist map's output fields: the reset map's, then the deviation, its rate and the
 #: flight's measured length (bbstudy.engines.map.PERSIST_ONLY)
@@ -268,38 +164,96 @@ def _contact_start(height, vb, A, phase, omega, e0, r0, g, k, c, m, guess):
     return np.nan
 
 
+#: a batch's runs as the kernel reads them, one entry per run ``i``: the state at the end
+#: of contact 0 (``A`` [m], ``x_b`` [m], ``v_b`` [m/s], ``x_r`` [m]), its parameter set
+#: (a row of :data:`MapSets`), the amplitude law's gain [-] and target height [m], and the
+#: actuator's amplitude [m] and velocity [m/s] caps (``inf``: none)
+MapRuns = namedtuple(
+    "MapRuns", ("amplitude", "x_b", "v_b", "x_r", "set_index", "gain", "target", "amplitude_cap", "velocity_cap")
+)
+
+#: a batch's distinct parameter sets as the kernel reads them, one entry per set ``u``:
+#: ``r`` [m], ``g`` [m/s^2], ``T`` [s]; the arm in flight under ``persist``, ``k_f``
+#: [N/m], ``c_r`` [N s/m], ``m_r`` [kg]; whether the contact is defined; its modes
+#: (bbstudy.model.contact.ContactModes: ``mu``, ``V``, ``V^-1``, forcing weights ``fw``),
+#: the propagator's parameter-only factors ``e^{mu T}`` and ``ct`` (:func:`_contact_factors`),
+#: and the arm law's forcing on the racket, weights ``rw``, ``inertia`` [-] and ``spring``
+#: [1/s^2] (bbstudy.model.contact.racket_forcing; zero weights where the law has none)
+MapSets = namedtuple(
+    "MapSets",
+    (
+        "radius",
+        "gravity",
+        "contact_time",
+        "flight_stiffness",
+        "flight_damping",
+        "racket_mass",
+        "valid",
+        "mu",
+        "V",
+        "W",
+        "eT",
+        "ct",
+        "fw",
+        "rw",
+        "inertia",
+        "spring",
+    ),
+)
+
+
 @nb.njit(cache=True, error_model="numpy")
-def _persist_map_row(
-    A,
-    xb,
-    vb,
-    xr,
-    r,
-    g,
-    T,
-    kf,
-    cr,
-    mr,
-    gain,
-    target,
-    acap,
-    vcap,
-    valid,
-    mu,
-    V,
-    W,
-    eT,
-    ct,
-    fw,
-    forced,
-    rw,
-    rs,
-    bound,
-    out,
-    status,
-):
-    """One run of the persist map into ``out`` ``(12, K)`` (:data:`PERSIST_MAP_FIELDS`) and
-    ``status``; arguments as :func:`_map_row`, with ``kf, cr, mr`` the arm in flight."""
+def _cycle_status(A, phase, flight, vb, bound):
+    """``classify_cycle`` of a row's cycle (first failure wins)."""
+    if not (np.isfinite(A) and np.isfinite(vb)) or A <= 0 or abs(vb) > bound:
+        return DIVERGED
+    if np.isnan(phase):
+        return PHASE
+    if vb <= 0:
+        return NOT_RISING
+    if not flight > 0:
+        return FLIGHT
+    return OK
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _contact_end(sets, u, A, omega, theta, z0):
+    """The relative state at the end of contact ``k + 1`` (``contact_propagator``) from
+    ``z0`` at its start, the reference at phase ``theta`` then."""
+    mu, V, W, eT, T = sets.mu[u], sets.V[u], sets.W[u], sets.eT[u], sets.contact_time[u]
+    s, c = np.sin(omega * T), np.cos(omega * T)
+    cth, sth = np.cos(theta), np.sin(theta)
+    wwA = omega * omega * A
+    racket = (sets.inertia[u] * omega * omega + sets.spring[u]) * A
+    z_0 = z_1 = z_2 = z_3 = 0.0
+    for m in range(4):
+        q0 = W[m, 0] * z0[0]  # (V^-1 z0)_m, j ascending as bbstudy.model.contact._matvec
+        for j in range(1, 4):
+            q0 = q0 + W[m, j] * z0[j]
+        forcing = omega * eT[m] - mu[m] * s - omega * c
+        if theta != 0.0:  # as contact_propagator: a contact at phase 0 has no I_cos term
+            forcing = cth * forcing + sth * (_cmul(mu[m], eT[m]) - mu[m] * c + omega * s)
+        forcing = _cdiv(forcing, _cmul(mu[m], mu[m]) + omega * omega)
+        q = _cmul(eT[m], q0) + sets.ct[u, m] + _cmul(sets.fw[u, m] * wwA, forcing)
+        if racket != 0.0:  # the arm law's term, after the ball's (none: the impedance law)
+            q = q + _cmul(sets.rw[u, m] * racket, forcing)
+        # the real part of V q, mode m's term (m ascending, as _matvec)
+        z_0 += _fma(V[0, m].real, q.real, -(V[0, m].imag * q.imag))
+        z_1 += _fma(V[1, m].real, q.real, -(V[1, m].imag * q.imag))
+        z_2 += _fma(V[2, m].real, q.real, -(V[2, m].imag * q.imag))
+        z_3 += _fma(V[3, m].real, q.real, -(V[3, m].imag * q.imag))
+    return z_0, z_1, z_2, z_3
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _map_row(runs, i, sets, persist, bound, out, status):
+    """Iterate run ``i`` of the map (:func:`bbstudy.engines.map.simulate_map`) into ``out``
+    ``(9, K)`` (``(12, K)`` under ``persist``: :data:`PERSIST_MAP_FIELDS`) and ``status``
+    ``(K,)``; ``persist`` the racket's flight (MODEL 9 item 1), else ``reset``."""
+    u = runs.set_index[i]
+    r, g = sets.radius[u], sets.gravity[u]
+    kf, cr, mr = sets.flight_stiffness[u], sets.flight_damping[u], sets.racket_mass[u]
+    A, xb, vb, xr = runs.amplitude[i], runs.x_b[i], runs.v_b[i], runs.x_r[i]
     K = status.shape[0]
     vr, e, ed = np.nan, 0.0, 0.0  # the racket on its reference at the first release
     for k in range(K):
@@ -309,96 +263,47 @@ def _persist_map_row(
         flight = (vb + np.sqrt(disc)) / g
         if not (disc >= 0.0 and flight > 0.0):
             flight = np.nan
-        code = OK
-        if not (np.isfinite(A) and np.isfinite(vb)) or A <= 0 or abs(vb) > bound:
-            code = DIVERGED
-        elif np.isnan(phase):
-            code = PHASE
-        elif vb <= 0:
-            code = NOT_RISING
-        elif not flight > 0:
-            code = FLIGHT
+        code = _cycle_status(A, phase, flight, vb, bound)
         omega = (_TWO_PI - phase) / flight
-        t_c = np.nan
-        if code == OK:
+        t_c = flight  # reset: the contact starts at phase 2 pi
+        if code == OK and persist:
             t_c = _contact_start(xb - r, vb, A, phase, omega, e, ed, g, kf, cr, mr, flight)
-            if np.isnan(t_c):
-                code = FLIGHT
-            elif not valid:
-                code = DIVERGED
-        if code != OK:
+        if code == OK and np.isnan(t_c):
+            code = FLIGHT
+        elif code == OK and not sets.valid[u]:  # _undefined_contact
+            code = DIVERGED
+        if code != OK:  # sticky: the rest of the run is NaN
             for j in range(k, K):
                 status[j] = code
                 for f in range(out.shape[0]):
                     out[f, j] = np.nan
             return
+        # contact_cycle: the laws, then contact k + 1
         apex = xb + vb * vb / (2.0 * g)
-        A_next = _minimum(A + gain * (target - apex), acap)
-        if np.isfinite(vcap):
-            A_next = _minimum(A_next, vcap / omega)
-        e_c, r_c = _deviation(e, ed, t_c, kf, cr, mr)
-        theta = phase + omega * t_c - _TWO_PI
+        # eq. (1) under the actuator's caps (bbstudy.model.control.saturated)
+        A_next = _minimum(A + runs.gain[i] * (runs.target[i] - apex), runs.amplitude_cap[i])
+        if np.isfinite(runs.velocity_cap[i]):
+            A_next = _minimum(A_next, runs.velocity_cap[i] / omega)
+        theta, e_c, r_c = 0.0, 0.0, 0.0
+        if persist:
+            e_c, r_c = _deviation(e, ed, t_c, kf, cr, mr)
+            theta = phase + omega * t_c - _TWO_PI
         z0 = (r + e_c, e_c, vb - g * t_c - A * omega * np.cos(theta), r_c)
-        s, c = np.sin(omega * T), np.cos(omega * T)
-        cth, sth = np.cos(theta), np.sin(theta)
-        wwA = omega * omega * A
-        z_0 = z_1 = z_2 = z_3 = 0.0
-        for m in range(4):
-            q0 = W[m, 0] * z0[0]
-            for j in range(1, 4):
-                q0 = q0 + W[m, j] * z0[j]
-            i_sin = omega * eT[m] - mu[m] * s - omega * c
-            i_cos = _cmul(mu[m], eT[m]) - mu[m] * c + omega * s
-            forcing = _cdiv(cth * i_sin + sth * i_cos, _cmul(mu[m], mu[m]) + omega * omega)
-            q = _cmul(eT[m], q0) + ct[m] + _cmul(fw[m] * wwA, forcing)
-            if forced:
-                q = q + _cmul(rw[m] * ((omega * omega + rs) * A), forcing)
-            z_0 += _fma(V[0, m].real, q.real, -(V[0, m].imag * q.imag))
-            z_1 += _fma(V[1, m].real, q.real, -(V[1, m].imag * q.imag))
-            z_2 += _fma(V[2, m].real, q.real, -(V[2, m].imag * q.imag))
-            z_3 += _fma(V[3, m].real, q.real, -(V[3, m].imag * q.imag))
+        z_0, z_1, z_2, z_3 = _contact_end(sets, u, A, omega, theta, z0)
         out[0, k], out[1, k], out[2, k], out[3, k], out[4, k] = A, phase, flight, omega, apex
         out[5, k], out[6, k], out[7, k], out[8, k] = xb, xr, vb, vr
-        out[9, k], out[10, k], out[11, k] = e, ed, t_c
         status[k] = OK
-        x_u, v_u = A * np.sin(omega * T + theta), A * omega * np.cos(omega * T + theta)
-        A, xb, xr, vb, vr, e, ed = A_next, x_u + z_0, x_u + z_1, v_u + z_2, v_u + z_3, z_1, z_3
+        if persist:
+            out[9, k], out[10, k], out[11, k] = e, ed, t_c
+            e, ed = z_1, z_3
+        wT = omega * sets.contact_time[u] + theta
+        x_u, v_u = A * np.sin(wT), A * omega * np.cos(wT)
+        A, xb, xr, vb, vr = A_next, x_u + z_0, x_u + z_1, v_u + z_2, v_u + z_3
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
-def _persist_map_batch(A0, xb0, vb0, xr0, index, P, ctrl, mu, V, W, cw, fw, forced, rw, rs, valid, bound, out, status):
-    """:func:`_map_batch` of the persist map: ``P`` rows ``r, g, T, k_f, c_r, m_r``,
-    ``out`` ``(12, N, K)``."""
-    N = A0.shape[0]
-    eT, ct = _contact_factors(P, mu, cw)
-    for i in nb.prange(N):
-        u = index[i]
-        _persist_map_row(
-            A0[i],
-            xb0[i],
-            vb0[i],
-            xr0[i],
-            P[u, 0],
-            P[u, 1],
-            P[u, 2],
-            P[u, 3],
-            P[u, 4],
-            P[u, 5],
-            ctrl[i, 0],
-            ctrl[i, 1],
-            ctrl[i, 2],
-            ctrl[i, 3],
-            valid[u],
-            mu[u],
-            V[u],
-            W[u],
-            eT[u],
-            ct[u],
-            fw[u],
-            forced,
-            rw[u],
-            rs[u],
-            bound,
-            out[:, i],
-            status[i],
-        )
+def _map_batch(runs, sets, persist, bound, out, status):
+    """Every run of :data:`MapRuns` ``runs`` (``prange``) with its parameter set of
+    :data:`MapSets` ``sets`` (:func:`_map_row`); ``out`` ``(9 or 12, N, K)``."""
+    for i in nb.prange(runs.amplitude.shape[0]):
+        _map_row(runs, i, sets, persist, bound, out[:, i], status[i])

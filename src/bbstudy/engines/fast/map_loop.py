@@ -3,9 +3,9 @@
 The same cycle, laws, contact propagator and status logic as
 :func:`bbstudy.engines.map.simulate_map` (the numpy reference, kept for checking), one
 run per row (``prange``). The contact's mode decomposition stays in numpy
-(:func:`bbstudy.model.contact.contact_modes`), once per distinct parameter set. Under
-``racket.flight: persist`` (MODEL 9 item 1) the batch runs on its own kernel
-(:func:`.map_kernels._persist_map_batch`), the reset kernel keeping its bits and signature.
+(:func:`bbstudy.model.contact.contact_modes`), once per distinct parameter set. The
+kernel reads a batch through two named tuples built here (:func:`map_runs`,
+:func:`map_sets`).
 """
 
 from __future__ import annotations
@@ -14,21 +14,33 @@ from dataclasses import fields
 
 import numpy as np
 
-from bbstudy.engines.fast.map_kernels import MAP_FIELDS, PERSIST_MAP_FIELDS, _map_batch, _persist_map_batch
+from bbstudy.engines.fast.map_kernels import (
+    MAP_FIELDS,
+    PERSIST_MAP_FIELDS,
+    MapRuns,
+    MapSets,
+    _contact_factors,
+    _map_batch,
+)
 from bbstudy.engines.map import DIVERGENCE_BOUND, MapRun
 from bbstudy.model.contact import contact_modes
 from bbstudy.model.flight import racket_flight
 from bbstudy.model.parameters import ImpactParameters
 
-__all__ = ["map_parameter_sets", "simulate_map_compiled"]
+__all__ = ["map_parameter_sets", "map_runs", "map_sets", "simulate_map_compiled"]
 
 #: the fields of ImpactParameters that name a model variant for a whole batch
 _BATCH_NAMES = ("arm_law", "racket_flight")
 
-#: the parameter table's columns read by the kernel (rows of P), besides the modes
-_KERNEL_PARAMS = ("ball_radius", "gravity", "contact_time")
-#: and by the persist kernel after them: the arm in flight (MODEL 9 item 1)
-_PERSIST_PARAMS = ("flight_stiffness", "arm_damping", "racket_mass")
+#: the fields of MapSets taken from the parameter sets as they are
+_SET_FIELDS = {
+    "radius": "ball_radius",
+    "gravity": "gravity",
+    "contact_time": "contact_time",
+    "flight_stiffness": "flight_stiffness",
+    "flight_damping": "arm_damping",
+    "racket_mass": "racket_mass",
+}
 
 
 def map_parameter_sets(params, n):
@@ -100,60 +112,70 @@ def simulate_map_compiled(amplitude, x_b, v_b, x_r, n_bounces, params, control, 
     """
     if schedule is not None:
         raise NotImplementedError("simulate_map_compiled runs one parameter set per run: use simulate_map")
-    persist = racket_flight(params) == "persist"  # MODEL 9 item 1: its own kernel
-    starts = _start_arrays(amplitude, x_b, v_b, x_r)
-    N, K = starts[0].shape[0], int(n_bounces)
+    persist = racket_flight(params) == "persist"  # MODEL 9 item 1
+    runs = map_runs(amplitude, x_b, v_b, x_r, control)
+    N, K = runs.amplitude.shape[0], int(n_bounces)
     sets, index = map_parameter_sets(params, N)
-    names = _KERNEL_PARAMS + (_PERSIST_PARAMS if persist else ())
-    P = np.array(np.stack([getattr(sets, name) for name in names], axis=-1), np.float64, order="C")
+    runs = runs._replace(set_index=index)
     fields_out = PERSIST_MAP_FIELDS if persist else MAP_FIELDS
     out = np.empty((len(fields_out), N, K))
     status = np.empty((N, K), dtype=np.int8)
-    (_persist_map_batch if persist else _map_batch)(
-        *starts,
-        index,
-        P,
-        _control_rows(control, N),
-        *_mode_arrays(contact_modes(sets)),
-        float(DIVERGENCE_BOUND),
-        out,
-        status,
-    )
+    _map_batch(runs, map_sets(sets), persist, float(DIVERGENCE_BOUND), out, status)
     return MapRun(status=status, **{name: out[f] for f, name in enumerate(fields_out)})
 
 
-def _start_arrays(amplitude, x_b, v_b, x_r):
-    """``(A, x_b, v_b, x_r)`` at the end of contact 0 as fresh writable C arrays of
-    float64, never views: numba types a read-only or strided array apart, and would
-    compile a second signature (warmup.warm_up compiles one)."""
+def map_runs(amplitude, x_b, v_b, x_r, control, set_index=None):
+    """The kernel's :data:`~.map_kernels.MapRuns` of a batch: the state at the end of
+    contact 0 (as fresh writable C arrays of float64, never views: numba types a read-only
+    or strided array apart, and would compile a second signature), each run's parameter
+    set (``set_index``, zeros when omitted) and its control (``gain`` [-],
+    ``target_height`` [m], the actuator's caps, bbstudy.model.control.ControlParameters)."""
     A = np.array(np.array(amplitude, float, ndmin=1).ravel(), dtype=np.float64, order="C")
-    rest = (np.array(np.broadcast_to(np.asarray(a, float), A.shape), np.float64, order="C") for a in (x_b, v_b, x_r))
-    return (A, *rest)
+    n = A.shape[0]
+
+    def column(value):
+        return np.array(np.broadcast_to(np.asarray(value, float), (n,)), np.float64, order="C")
+
+    return MapRuns(
+        amplitude=A,
+        x_b=column(x_b),
+        v_b=column(v_b),
+        x_r=column(x_r),
+        set_index=np.zeros(n, np.int64) if set_index is None else np.asarray(set_index, np.int64),
+        gain=column(control.gain),
+        target=column(control.target_height),
+        amplitude_cap=column(control.amplitude_cap),
+        velocity_cap=column(control.velocity_cap),
+    )
 
 
-def _control_rows(control, n):
-    """The kernels' control rows: gain, target height, amplitude cap, velocity cap."""
-    ctrl = np.empty((n, 4))
-    ctrl[:, 0] = np.broadcast_to(np.asarray(control.gain, float), (n,))
-    ctrl[:, 1] = np.broadcast_to(np.asarray(control.target_height, float), (n,))
-    ctrl[:, 2] = control.amplitude_cap
-    ctrl[:, 3] = control.velocity_cap
-    return ctrl
-
-
-def _mode_arrays(modes):
-    """The contact's modes per parameter set, as the kernels take them: eigenvalues,
-    eigenvectors, inverse, constant and forcing weights, whether the arm law forces the
-    racket (bbstudy.model.contact.arm_law_terms: none for the impedance law) with its
-    weights and spring, and which sets are valid."""
+def map_sets(sets):
+    """The kernel's :data:`~.map_kernels.MapSets` of the parameter sets ``sets``
+    (ImpactParameters of fields ``(U,)``, :func:`map_parameter_sets`): their numbers, the
+    contact's modes and factors, and the arm law's forcing on the racket (zero weights
+    where the law has none, bbstudy.model.contact.racket_forcing)."""
+    modes = contact_modes(sets)
     mu, V, W, cw, fw = (
         np.array(a, np.complex128, order="C")
         for a in (modes.eigenvalues, modes.eigenvectors, modes.inverse, modes.constant_weights, modes.forcing_weights)
     )
-    racket_forced = modes.racket_weights is not None
-    rw = np.zeros_like(fw)
-    rs = np.zeros(fw.shape[0])
-    if racket_forced:
+    U = fw.shape[0]
+    rw, spring = np.zeros_like(fw), np.zeros(U)
+    if modes.racket_weights is not None:
         rw[:] = modes.racket_weights
-        rs[:] = modes.racket_spring
-    return mu, V, W, cw, fw, racket_forced, rw, rs, np.array(modes.valid, np.bool_, order="C")
+        spring[:] = modes.racket_spring
+    numbers = {name: np.array(getattr(sets, source), np.float64, order="C") for name, source in _SET_FIELDS.items()}
+    eT, ct = _contact_factors(numbers["contact_time"], mu, cw)
+    return MapSets(
+        **numbers,
+        valid=np.array(modes.valid, np.bool_, order="C"),
+        mu=mu,
+        V=V,
+        W=W,
+        eT=eT,
+        ct=ct,
+        fw=fw,
+        rw=rw,
+        inertia=np.full(U, float(modes.racket_inertia)),
+        spring=spring,
+    )

@@ -49,8 +49,8 @@ def _warm_dop853():
 
 
 def _warm_map():
-    """The simplified model's map kernels (reset, persist), through their entry point (one
-    signature each), on an empty batch."""
+    """The simplified model's map kernel through its entry point, on an empty batch under
+    each racket in flight (reset, persist: one signature)."""
     for impact in (_UNIT_IMPACT, dataclasses.replace(_UNIT_IMPACT, racket_flight="persist", flight_stiffness=1.0)):
         simulate_map_compiled(
             np.zeros(0),
@@ -61,7 +61,7 @@ def _warm_map():
             impact,
             ControlParameters(gain=0.0, target_height=0.0),
         )
-    return (map_kernels._map_batch, map_kernels._persist_map_batch)
+    return (map_kernels._map_batch,)
 
 
 def _warm_exact():
