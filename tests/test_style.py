@@ -106,9 +106,6 @@ LONG_FUNCTIONS = {
     "bbstudy/engines/fast/dop853.py:_run_one": "numba kernel",
     "bbstudy/engines/fast/exact.py:advance": "numba kernel",
     "bbstudy/engines/fast/exact.py:run_one": "numba kernel",
-    # the symbolic generator's per-variant code, to go with one map per state size
-    "bbstudy/analysis/symbolic/derive.py:build_persist_expressions": "symbolic variants",
-    "bbstudy/analysis/symbolic/derive.py:_emit_module": "symbolic variants",
     # phases to name
     "bbstudy/engines/ode.py:simulate_continuous": "its docstring (the run's contract) and the bounce loop, "
     "whose flight and contact are named steps",

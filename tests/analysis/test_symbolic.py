@@ -344,3 +344,41 @@ def test_force_regenerates_a_valid_artifact(sym, tmp_path, emitted):
     assert symbolic.load_symbolic_map(root).regenerated is False
     leftovers = [f.name for f in directory.iterdir() if ".tmp-" in f.name]
     assert leftovers == []
+
+
+# --- one map and one Jacobian per state size ----------------------------------------------
+
+
+def test_the_module_holds_one_map_and_one_jacobian_per_state_size(sym):
+    """The structural options are arguments: no function per arm law or actuator limit."""
+    functions = {name for name in vars(sym.module) if callable(getattr(sym.module, name)) and not name.startswith("_")}
+    per_size = {"reduced_map", "jacobian", "map_and_jacobian", "end_of_contact"}
+    capped = {"capped", "capped_slope", "capped_omega_slope"}
+    assert functions == per_size | {f"{name}_persist" for name in per_size} | capped
+
+
+@pytest.mark.parametrize("limit", ["amplitude", "velocity"])
+def test_the_capped_command_differentiates_as_min(sym, limit):
+    """The generated module's cap and its two slopes against sympy's own ``Min`` and its
+    derivatives, on both sides of the kink and on it (Heaviside 1/2)."""
+    x, w, cap = sympy.symbols("x omega cap", positive=True)
+    bound = cap if limit == "amplitude" else cap / w
+    reference = sympy.Min(x, bound)
+    code = symbolic.derive.LIMITS.index(limit)
+    rng = np.random.default_rng(4)
+    xs, ws, caps = rng.uniform(0.01, 0.2, 50), rng.uniform(4.0, 12.0, 50), rng.uniform(0.02, 0.8, 50)
+    xs[:5] = (caps if limit == "amplitude" else caps / ws)[:5]  # on the kink
+    for name, expr in (
+        ("capped", reference),
+        ("capped_slope", sympy.diff(reference, x)),
+        ("capped_omega_slope", sympy.diff(reference, w)),
+    ):
+        f = sympy.lambdify(
+            (x, w, cap), expr, modules=[{"Heaviside": lambda a, h=0.5: np.heaviside(a, float(h))}, "numpy"]
+        )
+        expected = np.broadcast_to(f(xs, ws, caps), xs.shape)
+        got = np.broadcast_to(getattr(sym.module, name)(xs, ws, code, caps), xs.shape)
+        np.testing.assert_allclose(got, expected, rtol=1e-15, atol=0, err_msg=name)
+    # without a limit the command is the law's own
+    assert sym.module.capped(xs, ws, 0, caps) is xs
+    assert sym.module.capped_slope(xs, ws, 0, caps) == 1.0 and sym.module.capped_omega_slope(xs, ws, 0, caps) == 0.0

@@ -25,11 +25,14 @@ import sympy as sp  # not lazy: a cache hit needs sympy's version too (structure
 from sympy.codegen.cfunctions import expm1
 
 from bbstudy.analysis.symbolic.derive import (
+    LIMITS,
     MODULE_FILE,
     STRUCTURE_VERSION,
     _emit_module,
+    capped,
+    capped_omega_slope,
+    capped_slope,
     structure_hash,
-    variant_suffix,
 )
 from bbstudy.engines.map import classify_cycle
 from bbstudy.io.atomic import atomic_output
@@ -244,6 +247,13 @@ def _arguments(state, params, control, modes):
     def real(x):
         return np.asarray(x, float)
 
+    # the reference's modal weights with the arm law's forcing on the racket (MODEL 9 item
+    # 3, derive._contact_end): of omega^2 A the ball's plus inertia times the racket's, of A
+    # the racket's times its spring
+    fw, fr = modes.forcing_weights, np.zeros_like(modes.forcing_weights)
+    if modes.racket_weights is not None:
+        fw = fw + modes.racket_inertia * modes.racket_weights
+        fr = real(modes.racket_spring)[..., None] * modes.racket_weights
     args = (
         *(state[..., i] for i in range(n)),
         real(params.gravity),
@@ -255,21 +265,15 @@ def _arguments(state, params, control, modes):
         modes.eigenvectors,
         modes.inverse,
         modes.constant_weights,
-        modes.forcing_weights,
+        fw,
+        fr,
     )
-    # the persist variant takes the contact's start and the relaxation after fw (MODEL 9
-    # item 1) and the arm law's spring with its switch; the arm law's variant its spring
-    # after fw (item 3); the actuator limit's its cap last (item 4)
-    racket_forced = modes.racket_weights is not None
-    if persist:
-        args = (*args, *_contact_start_arguments(state, params), real(modes.racket_spring if racket_forced else 0.0))
-        args = (*args, real(1.0 if racket_forced else 0.0))
-    elif racket_forced:
-        args = (*args, real(modes.racket_spring))
+    if persist:  # the contact's start and the relaxation after fr (MODEL 9 item 1)
+        args = (*args, *_contact_start_arguments(state, params))
+    # the actuator's limit (item 4), last (derive.OPTION_ARGUMENTS)
     limit = control.limit
-    if limit != "none":
-        args = (*args, float(control.amplitude_cap if limit == "amplitude" else control.velocity_cap))
-    return state, args, variant_suffix(racket_forced, limit, persist)
+    cap = control.velocity_cap if limit == "velocity" else control.amplitude_cap
+    return state, (*args, LIMITS.index(limit), float(cap)), "_persist" if persist else ""
 
 
 def _contact_start_arguments(state, params):
@@ -323,8 +327,8 @@ class SymbolicMap:
     # raw complex evaluation -----------------------------------------------------------
 
     def _function(self, name, variant):
-        """The generated function ``name`` of a variant (its suffix,
-        :func:`bbstudy.analysis.symbolic.derive.variant_suffix`)."""
+        """The generated function ``name`` of a state size (``variant`` its suffix:
+        ``_persist`` for 6 states, else none)."""
         return getattr(self.module, name + variant)
 
     def map_complex(self, state, params, control, modes=None):
@@ -350,7 +354,7 @@ class SymbolicMap:
         x_u1 = eoc[..., 3].real if n == 6 else x_r1
         code = classify_cycle(phi, dt, A, v)
         if n == 6:
-            tc = args[n + 10]  # the first of derive.PERSIST_ARGUMENTS, after fw
+            tc = args[n + 11]  # the first of derive.PERSIST_ARGUMENTS, after fr
             code = np.where((code == st.OK) & np.isnan(tc), st.FLIGHT, code)
         next_code = classify_cycle(racket_phase(x_u1, A1), flight_time(x_r1, v1, g), A1, v1)
         return np.where(code != st.OK, code, next_code).astype(np.int8)
@@ -428,7 +432,9 @@ class SymbolicMap:
         serial = json.loads(data)
 
         def parse(text):  # srepr text written by this module and verified above
-            return sp.parse_expr(text, local_dict={"expm1": expm1}, transformations=(), evaluate=False)
+            functions = {"expm1": expm1, "capped": capped, "capped_slope": capped_slope}
+            functions["capped_omega_slope"] = capped_omega_slope
+            return sp.parse_expr(text, local_dict=functions, transformations=(), evaluate=False)
 
         return {
             "map": sp.Matrix([parse(s) for s in serial["map"]]),

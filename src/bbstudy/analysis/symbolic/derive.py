@@ -19,7 +19,7 @@ from sympy.printing.numpy import NumPyPrinter
 
 #: bump to force regeneration when the generated text changes for a reason the hashed
 #: source does not show (e.g. a helper outside the hashed functions)
-STRUCTURE_VERSION = "1"
+STRUCTURE_VERSION = "2"
 
 MODULE_FILE = "reduced_map_generated.py"
 
@@ -30,11 +30,22 @@ STATE_NAMES = ("A", "phi", "dt", "v")
 #: ``e`` [m] and its rate ``ed`` [m/s] at the end of contact join it
 PERSIST_STATE_NAMES = (*STATE_NAMES, "e", "ed")
 
-#: the arguments a ``persist`` variant takes after ``fw``, computed numerically for its
+#: the arguments the ``persist`` functions take after ``fw``, computed numerically for its
 #: state (:func:`bbstudy.model.flight.contact_start_time`, :func:`~bbstudy.model.flight.
 #: relaxation`): the contact's start ``tc`` [s], ``Ec`` [-] and ``Es`` [s] at ``tc``, and
 #: the relaxation's ``gam`` [1/s] and ``dd`` [1/s^2]
 PERSIST_ARGUMENTS = ("tc", "Ec", "Es", "gam", "dd")
+
+#: the arguments every function takes last, the structural options as numbers: the
+#: actuator's limit (MODEL 9 item 4), its code in :data:`LIMITS` and its ``cap`` [m or
+#: m/s] (read only under a limit). The arm law (item 3) enters through the reference's
+#: modal weights ``fw`` (of ``omega^2 A``) and ``fr`` (of ``A``), which carry its forcing
+#: on the racket (:func:`_contact_end`)
+OPTION_ARGUMENTS = ("limit", "cap")
+
+#: the actuator limits (MODEL 9 item 4) by their code, the ``limit`` argument: ``none``,
+#: ``A' = min(A + lam (hp - apex), cap)``, ``min(..., cap / omega)``
+LIMITS = ("none", "amplitude", "velocity")
 
 
 def _symbols():
@@ -47,8 +58,9 @@ def _symbols():
     physical : tuple of Symbol
         ``g, r, T, lam, hp`` (real): gravity, ball radius, contact time, gain, target.
     modal : dict
-        ``mu, V1, V2, V3, W0, W1, W2, W3, cw, fw``: lists of 4 complex symbols (no
-        assumptions): eigenvalues, rows 1 to 3 of ``V``, columns of ``V^-1``, weights.
+        ``mu, V1, V2, V3, W0, W1, W2, W3, cw, fw, fr``: lists of 4 complex symbols (no
+        assumptions): eigenvalues, rows 1 to 3 of ``V``, columns of ``V^-1``, weights
+        (of the constant forcing; of the reference's, in ``omega^2 A`` and in ``A``).
     reads : dict
         symbol name -> ``(argument, index)`` for the unpacking lines of the module.
     """
@@ -75,54 +87,95 @@ def _symbols():
     family("W3", "Vinv", lambda i: (i, 3))
     family("cw", "cw", lambda i: (i,))
     family("fw", "fw", lambda i: (i,))
+    family("fr", "fr", lambda i: (i,))
     return state, physical, modal, reads
 
 
-#: the actuator limits the generated module has a variant for (MODEL 9 item 4): ``none``
-#: as ever; ``amplitude``, ``velocity`` with one more argument, ``cap`` [m or m/s]
-LIMITS = ("none", "amplitude", "velocity")
+class capped(sp.Function):
+    """The amplitude law's command under the actuator limit of code ``limit``
+    (:data:`LIMITS`), ``capped(x, omega, limit, cap)``: ``x``, ``min(x, cap)`` or
+    ``min(x, cap / omega)``. Its derivatives are ``min``'s (a Heaviside step, 1/2 on the
+    kink, as sympy differentiates ``Min``), in ``x`` and in ``omega``; the generated
+    module defines the three as numpy functions (:data:`_CAPPED_SOURCE`)."""
+
+    nargs = 4
+
+    def fdiff(self, argindex=1):
+        if argindex == 1:
+            return capped_slope(*self.args)
+        if argindex == 2:
+            return capped_omega_slope(*self.args)
+        return sp.Integer(0)  # the limit's code and cap are not differentiated
 
 
-def variant_suffix(racket_forced, limit, persist=False):
-    """The generated functions' name suffix of a variant: ``_persist`` where the racket
-    carries its deviation through the flight (MODEL 9 item 1: 6 states, and the
-    arguments :data:`PERSIST_ARGUMENTS` after ``fw``), ``_racket`` where the arm law
-    forces the racket by the reference (MODEL 9 item 3, ``anchored`` and ``printed``:
-    one more argument, ``ks`` [1/s^2], :func:`bbstudy.model.contact.arm_law_terms`'s
-    ``spring``; under ``persist`` always, with ``kon``, 1 where the law forces the racket
-    and 0 where not), then ``_<limit>`` under an actuator limit."""
-    if persist:  # one variant for every arm law: ks and its switch kon are arguments
-        return "_persist" + ("" if limit == "none" else f"_{limit}")
-    return ("_racket" if racket_forced else "") + ("" if limit == "none" else f"_{limit}")
+class capped_slope(sp.Function):
+    """``d capped / d x``."""
+
+    nargs = 4
 
 
-#: the variants of the generated module: (persist, racket_forced, limit); a ``persist``
-#: variant serves every arm law (``racket_forced`` None)
-VARIANTS = (
-    *((False, forced, limit) for forced in (False, True) for limit in LIMITS),
-    *((True, None, limit) for limit in LIMITS),
-)
+class capped_omega_slope(sp.Function):
+    """``d capped / d omega``."""
+
+    nargs = 4
 
 
-def _capped(A_next, omega, limit):
-    """The amplitude law's command under the actuator ``limit`` (:data:`LIMITS`)."""
-    if limit not in LIMITS:
-        raise ValueError(f"limit {limit!r} is not one of {LIMITS}")
-    cap = sp.Symbol("cap", positive=True)
-    if limit == "amplitude":
-        return sp.Min(A_next, cap)
-    if limit == "velocity":
-        return sp.Min(A_next, cap / omega)
-    return A_next
+#: the numpy definitions of :class:`capped` and its derivatives in the generated module
+_CAPPED_SOURCE = """
+def capped(x, omega, limit, cap):
+    if limit == 0:
+        return x
+    return numpy.minimum(x, cap if limit == 1 else cap / omega)
 
 
-def build_expressions(limit="none", racket_forced=False):
-    """The reduced map and its Jacobian as sympy expressions, under the actuator limit
-    ``limit`` (:data:`LIMITS`): ``A' = min(A + lam (hp - apex), cap)`` or
-    ``min(..., cap / omega)``; ``cap`` is a positive symbol, ``min``'s derivative sympy's
-    (a Heaviside step, 1/2 on the kink). ``racket_forced``: the contact's reference
-    forcing on the racket, ``(omega^2 + ks) x_u`` in modal weights ``V^-1 e_4``
-    (:func:`bbstudy.model.contact.contact_propagator`); ``ks`` a real symbol.
+def capped_slope(x, omega, limit, cap):
+    if limit == 0:
+        return 1.0
+    return numpy.heaviside((cap if limit == 1 else cap / omega) - x, 0.5)
+
+
+def capped_omega_slope(x, omega, limit, cap):
+    if limit != 2:
+        return 0.0
+    return numpy.heaviside(x - cap / omega, 0.5) * (-cap / omega**2)
+"""
+
+
+def _option_symbols():
+    """The symbols of :data:`OPTION_ARGUMENTS` (``limit`` an integer, ``cap`` positive)."""
+    return sp.Symbol("limit", integer=True), sp.Symbol("cap", positive=True)
+
+
+def _contact_end(m, A, omega, T, z0, theta):
+    """The relative state ``(z1, z2, z3)`` (``e``, ``y'``, ``e'``) at the end of a contact
+    of length ``T`` from ``z0`` (its entries at ``V^-1`` columns 0 to 3), the reference
+    ``A sin(omega t + theta)``, in the modal closed form of
+    :func:`bbstudy.model.contact.contact_propagator`. The reference forces the ball and,
+    by the arm law, the racket, ``omega^2 A e_3 + (inertia omega^2 + spring) A e_4``
+    (:func:`bbstudy.model.contact.racket_forcing`): in modal weights
+    ``fw = V^-1 (e_3 + inertia e_4)`` of ``omega^2 A`` and ``fr = spring V^-1 e_4`` of
+    ``A`` (``fw`` the ball's alone and ``fr`` zero under the impedance law)."""
+    s, c = sp.sin(omega * T), sp.cos(omega * T)
+    z1 = z2 = z3 = sp.Integer(0)
+    for i in range(4):
+        mu = m["mu"][i]
+        E = sp.exp(mu * T)
+        q0 = sum((m[f"W{j}"][i] * z0[j] for j in range(4)), sp.Integer(0))
+        i_sin = omega * E - mu * s - omega * c
+        i_cos = mu * E - mu * c + omega * s
+        forcing = (sp.cos(theta) * i_sin + sp.sin(theta) * i_cos) / (mu**2 + omega**2)  # theta 0: i_sin only
+        q = E * q0 + m["cw"][i] * T * expm1(mu * T) / (mu * T) + (m["fw"][i] * omega**2 + m["fr"][i]) * A * forcing
+        z1 += m["V1"][i] * q
+        z2 += m["V2"][i] * q
+        z3 += m["V3"][i] * q
+    return z1, z2, z3
+
+
+def build_expressions():
+    """The reduced map and its Jacobian as sympy expressions, with the structural options
+    as arguments: the amplitude law's command ``capped(A + lam (hp - apex), omega, limit,
+    cap)`` (:class:`capped`, :data:`OPTION_ARGUMENTS`), the arm law's forcing on the
+    racket in the reference's modal weights ``fw`` and ``fr`` (:func:`_contact_end`).
 
     Returns
     -------
@@ -135,30 +188,18 @@ def build_expressions(limit="none", racket_forced=False):
     state = state[:4]
     A, phi, dt, v = state
     g, r, T, lam, hp = physical
+    limit, cap = _option_symbols()
 
     # flight k and the amplitude law (discrete_map.contact_cycle, control.*)
     x_r = A * sp.sin(phi)
     omega = (2 * sp.pi - phi) / dt
     apex = x_r + r + v**2 / (2 * g)
-    A_next = _capped(A + lam * (hp - apex), omega, limit)
-    # contact k+1 from z0 = (r, 0, v - g dt - A omega, 0) (contact.contact_propagator,
-    # phase 0): q0 = Vinv z0, only columns 0 and 2 of Vinv meet a nonzero entry of z0
-    u = v - g * dt - A * omega
-    s, c = sp.sin(omega * T), sp.cos(omega * T)
-    ks = sp.Symbol("ks", real=True)
-    z1 = z2 = sp.Integer(0)
-    for i in range(4):
-        mu = m["mu"][i]
-        E = sp.exp(mu * T)
-        q0 = m["W0"][i] * r + m["W2"][i] * u
-        i_sin = (omega * E - mu * s - omega * c) / (mu**2 + omega**2)
-        q = E * q0 + m["cw"][i] * T * expm1(mu * T) / (mu * T) + m["fw"][i] * (omega**2 * A) * i_sin
-        if racket_forced:
-            q += m["W3"][i] * ((omega**2 + ks) * A) * i_sin
-        z1 += m["V1"][i] * q
-        z2 += m["V2"][i] * q
-    x_r_next = A * s + z1
-    v_next = A * omega * c + z2
+    A_next = capped(A + lam * (hp - apex), omega, limit, cap)
+    # contact k+1 from z0 = (r, 0, v - g dt - A omega, 0), phase 0 (contact.contact_propagator)
+    z0 = (r, sp.Integer(0), v - g * dt - A * omega, sp.Integer(0))
+    z1, z2, _ = _contact_end(m, A, omega, T, z0, sp.Integer(0))
+    x_r_next = A * sp.sin(omega * T) + z1
+    v_next = A * omega * sp.cos(omega * T) + z2
     # re-phasing, eq. (7), and the flight time in reduced coordinates, eq. (8)
     phi_next = sp.asin(x_r_next / A_next)
     dt_next = (v_next + sp.sqrt(v_next**2 + 2 * g * x_r_next)) / g
@@ -173,7 +214,7 @@ def build_expressions(limit="none", racket_forced=False):
     }
 
 
-def build_persist_expressions(limit="none", racket_forced=None):
+def build_persist_expressions():
     """:func:`build_expressions` under ``racket.flight: persist`` (MODEL 9 item 1): the map
     ``(A, phi, dt, v, e, ed) -> (A', phi', dt', v', e', ed')`` of
     :func:`bbstudy.engines.map.reduced_map` and its 6x6 Jacobian.
@@ -184,15 +225,13 @@ def build_persist_expressions(limit="none", racket_forced=None):
     from the implicit function theorem, ``d tc / d s = -(dG/ds) / (dG/d tc)``. The
     relaxation ``e(t) = e Ec(t) + (ed + gam e) Es(t)`` enters through the symbols ``Ec``,
     ``Es`` (their values at ``tc``) and the rates ``Ec' = -dd Es - gam Ec``,
-    ``Es' = Ec - gam Es`` (:func:`bbstudy.model.flight.relaxation`). The arm law's
-    forcing on the racket is ``kon (omega^2 + ks) x_u`` (``kon`` 0 for the impedance law,
-    1 for the others): one variant per actuator limit serves every law
-    (``racket_forced`` is unused).
+    ``Es' = Ec - gam Es`` (:func:`bbstudy.model.flight.relaxation`).
 
     The map and its derivatives are written in five intermediate quantities (the
     ``definitions``: ``omega``, the reference's phase at contact start, the deviation,
     its rate and the ball's relative velocity then), and the chain rule runs through
-    them: differentiating the expanded map takes sympy minutes, this a second.
+    them (:func:`_implicit_jacobian`): differentiating the expanded map takes sympy
+    minutes, this a second.
 
     Returns
     -------
@@ -206,7 +245,7 @@ def build_persist_expressions(limit="none", racket_forced=None):
     A, phi, dt, v, e0, r0 = state
     g, r, T, lam, hp = physical
     tc, Ec, Es, gam, dd = sp.symbols(" ".join(PERSIST_ARGUMENTS), real=True)
-    ks, kon = sp.symbols("ks kon", real=True)
+    limit, cap = _option_symbols()
     w, th, ec, rc, u = sp.symbols("omega_c theta_c e_c ed_c u_c", real=True)
 
     # flight k: the reference through its own position, the racket at x_u + e (eq. 12);
@@ -222,20 +261,9 @@ def build_persist_expressions(limit="none", racket_forced=None):
         (u, v - g * tc - A * w * sp.cos(th)),
     ]
     apex = x_r + r + v**2 / (2 * g)
-    A_next = _capped(A + lam * (hp - apex), w, limit)
+    A_next = capped(A + lam * (hp - apex), w, limit, cap)
     gap = x_r + v * tc - g * tc**2 / 2 - A * sp.sin(th) - ec
-    s, c = sp.sin(w * T), sp.cos(w * T)
-    z1 = z2 = z3 = sp.Integer(0)
-    for i in range(4):
-        mu = m["mu"][i]
-        E = sp.exp(mu * T)
-        q0 = m["W0"][i] * (r + ec) + m["W1"][i] * ec + m["W2"][i] * u + m["W3"][i] * rc
-        forcing = (sp.cos(th) * (w * E - mu * s - w * c) + sp.sin(th) * (mu * E - mu * c + w * s)) / (mu**2 + w**2)
-        q = E * q0 + m["cw"][i] * T * expm1(mu * T) / (mu * T) + m["fw"][i] * (w**2 * A) * forcing
-        q += kon * m["W3"][i] * ((w**2 + ks) * A) * forcing
-        z1 += m["V1"][i] * q
-        z2 += m["V2"][i] * q
-        z3 += m["V3"][i] * q
+    z1, z2, z3 = _contact_end(m, A, w, T, (r + ec, ec, u, rc), th)
     x_u_next = A * sp.sin(w * T + th)
     x_r_next = x_u_next + z1
     v_next = A * w * sp.cos(w * T + th) + z2
@@ -243,10 +271,24 @@ def build_persist_expressions(limit="none", racket_forced=None):
     phi_next = sp.asin(x_u_next / A_next)
     dt_next = (v_next + sp.sqrt(v_next**2 + 2 * g * x_r_next)) / g
     f = [A_next, phi_next, dt_next, v_next, z1, z3]
+    rates = {tc: sp.Integer(1), Ec: -dd * Es - gam * Ec, Es: Ec - gam * Es}
+    return {
+        "state": state,
+        "map": sp.Matrix(f),
+        "jacobian": _implicit_jacobian(f, state, definitions, gap, rates),
+        "end_of_contact": sp.Matrix([A_next, x_r_next, v_next, x_u_next]),
+        "definitions": definitions,
+        "reads": reads,
+    }
 
-    # the chain rule: d/ds of an intermediate (through tc too), then of each output
-    def d_dtc_direct(expr):  # through tc itself and through Ec(tc), Es(tc)
-        return sp.diff(expr, tc) + sp.diff(expr, Ec) * (-dd * Es - gam * Ec) + sp.diff(expr, Es) * (Ec - gam * Es)
+
+def _implicit_jacobian(f, state, definitions, gap, rates):
+    """``d f_i / d s_j`` through the intermediates of ``definitions`` and the implicit
+    contact start ``tc``, the root of ``gap``: ``rates`` maps ``tc`` and each quantity
+    evaluated at ``tc`` to its rate ``d / d tc``."""
+
+    def d_dtc_direct(expr):  # through tc itself and through what is evaluated at tc
+        return sum((sp.diff(expr, sym) * rate for sym, rate in rates.items()), sp.Integer(0))
 
     total = {}  # intermediate -> (d/ds_j for j, d/dtc), in intermediates and earlier ones
 
@@ -269,14 +311,7 @@ def build_persist_expressions(limit="none", racket_forced=None):
     for fi in f:
         ds, dtc = derivatives(fi)
         rows.append([a + dtc * b for a, b in zip(ds, dtc_ds, strict=True)])
-    return {
-        "state": state,
-        "map": sp.Matrix(f),
-        "jacobian": sp.Matrix(rows),
-        "end_of_contact": sp.Matrix([A_next, x_r_next, v_next, x_u_next]),
-        "definitions": definitions,
-        "reads": reads,
-    }
+    return sp.Matrix(rows)
 
 
 def _make_printer():
@@ -289,6 +324,11 @@ def _make_printer():
             for arg in rest:
                 out = f"numpy.minimum({out}, {self._print(arg)})"
             return out
+
+        def _print_capped(self, expr):  # the generated module's own functions (_CAPPED_SOURCE)
+            return f"{type(expr).__name__}({', '.join(self._print(a) for a in expr.args)})"
+
+        _print_capped_slope = _print_capped_omega_slope = _print_capped
 
         def _print_Pow(self, expr, rational=False):
             base, e = expr.base, expr.exp
@@ -311,24 +351,20 @@ def _make_printer():
     return _Printer({"fully_qualified_modules": True, "allow_unknown_functions": False})
 
 
-def _emit_function(
-    name, exprs, shape, reads, printer, doc, capped=False, racket_forced=False, persist=False, definitions=()
-):
+def _emit_function(name, exprs, shape, reads, printer, doc, persist=False, definitions=()):
     """Source text of one vectorised function of the generated module (CSE'd); a
     ``persist`` one takes the deviation's two states after ``v`` and
-    :data:`PERSIST_ARGUMENTS` after ``fw``, a ``racket_forced`` one the arm law's ``ks``
-    then, a ``capped`` one the actuator's ``cap`` last."""
+    :data:`PERSIST_ARGUMENTS` after ``fr``; every one :data:`OPTION_ARGUMENTS` last."""
     flat = list(exprs)
     replacements, reduced = sp.cse(flat, symbols=sp.numbered_symbols("t"), order="canonical")
     used = set().union(*(e.free_symbols for e in flat), *(e.free_symbols for _, e in definitions))
     states = ", ".join(PERSIST_STATE_NAMES if persist else STATE_NAMES)
-    extra = ", " + ", ".join((*PERSIST_ARGUMENTS, "ks", "kon")) if persist else (", ks" if racket_forced else "")
-    extra += ", cap" if capped else ""
+    extra = ", ".join((*(PERSIST_ARGUMENTS if persist else ()), *OPTION_ARGUMENTS))
     lines = [
-        f"def {name}({states}, g, r, T, lam, hp, mu, V, Vinv, cw, fw{extra}):",
+        f"def {name}({states}, g, r, T, lam, hp, mu, V, Vinv, cw, fw, fr, {extra}):",
         f'    """{doc}"""',
     ]
-    for argument in ("mu", "V", "Vinv", "cw", "fw"):
+    for argument in ("mu", "V", "Vinv", "cw", "fw", "fr"):
         lines.append(f"    {argument} = numpy.asarray({argument})")
     for sym_name in sorted(n for n in reads if any(s.name == n for s in used)):
         argument, index = reads[sym_name]
@@ -340,28 +376,28 @@ def _emit_function(
     return "\n".join(lines) + "\n"
 
 
-def _emit_module(structure_hash):
-    """Text of the generated module and of the srepr serialisation of the expressions."""
-    state_names = [s.name for s in _symbols()[0]]  # the expressions come per variant, below
-    assert tuple(state_names) == PERSIST_STATE_NAMES
-    printer = _make_printer()
-    args_doc = (
-        "State arrays A [m], phi [rad], dt [s], v [m/s] of shape (N,) (or scalars); g, r, T, lam, "
-        "hp real, broadcastable; mu, cw, fw shape (4,) or (N, 4) and V, Vinv (4, 4) or (N, 4, 4), "
-        "complex (bbstudy.model.contact.contact_modes). Complex128 result; take the real part."
-    )
-    header = f'''"""Generated by bbstudy.analysis.symbolic -- do not edit (regenerated when its sha256 changes).
+_ARGUMENTS_DOC = (
+    "State arrays A [m], phi [rad], dt [s], v [m/s] of shape (N,) (or scalars); g, r, T, lam, "
+    "hp real, broadcastable; mu, cw, fw, fr shape (4,) or (N, 4) and V, Vinv (4, 4) or (N, 4, 4), "
+    "complex (bbstudy.model.contact.contact_modes; fw, fr the reference's weights with the arm "
+    "law's racket forcing); limit the actuator limit's code in LIMITS, cap [m or m/s] its cap. "
+    "Complex128 result; take the real part."
+)
 
-Reduced map of the ball-bouncing task and its Jacobian, paper eqs. (12)-(13).
-Structure hash {structure_hash}; sympy {sp.__version__}.
+_HEADER = '''"""Generated by bbstudy.analysis.symbolic -- do not edit (regenerated when its sha256 changes).
+
+Reduced map of the ball-bouncing task and its Jacobian, paper eqs. (12)-(13): one map and
+one Jacobian per state size, the structural options as arguments.
+Structure hash {structure_hash}; sympy {sympy_version}.
 """
 
 import numpy
 
 STRUCTURE_HASH = {structure_hash!r}
-SYMPY_VERSION = {sp.__version__!r}
-STATE_NAMES = {STATE_NAMES!r}
-PERSIST_STATE_NAMES = {PERSIST_STATE_NAMES!r}
+SYMPY_VERSION = {sympy_version!r}
+STATE_NAMES = {state_names!r}
+PERSIST_STATE_NAMES = {persist_state_names!r}
+LIMITS = {limits!r}
 
 
 def _pack(outs, shape):
@@ -370,90 +406,90 @@ def _pack(outs, shape):
     return numpy.stack(arrays, axis=-1).reshape(batch + shape)
 
 '''
-    blocks, serial_limits, serial_forced, serial_persist = [], {}, {}, {}
-    for persist, racket_forced, limit in VARIANTS:
-        ex = (build_persist_expressions if persist else build_expressions)(limit, racket_forced)
-        suffix, capped = variant_suffix(racket_forced, limit, persist), limit != "none"
-        n = len(ex["state"])
-        note = (
-            " Racket in flight persist: e [m], ed [m/s] after v; tc, Ec, Es, gam, dd, ks, kon after fw."
-            if persist
-            else ""
+
+
+def _state_size_functions(ex, persist, printer):
+    """The source of the four functions of one state size: the map, the Jacobian, both,
+    and the state at the end of the next contact."""
+    n = len(ex["state"])
+    names = PERSIST_STATE_NAMES if persist else STATE_NAMES
+    suffix = "_persist" if persist else ""
+    note = " Racket in flight persist: e [m], ed [m/s] after v; tc, Ec, Es, gam, dd after fr." if persist else ""
+    m, J, eoc = ex["map"], ex["jacobian"], ex["end_of_contact"]
+    jac_flat = [J[i, j] for i in range(n) for j in range(n)]
+    primed = ", ".join(f"{x}'" for x in names)
+    eoc_names = "A', x_r', v_b'" + (", x_u'" if persist else "")
+    functions = (
+        ("reduced_map", list(m), (n,), f"({primed}) of the reduced map, shape (N, {n}). "),
+        ("jacobian", jac_flat, (n, n), f"Jacobian d({primed})/d({', '.join(names)}), shape (N, {n}, {n}). "),
+        (
+            "map_and_jacobian",
+            list(m) + jac_flat,
+            (n + n * n,),
+            f"Map (first {n}) and row-major Jacobian (last {n * n}), shape (N, {n + n * n}). ",
+        ),
+        (
+            "end_of_contact",
+            list(eoc),
+            (len(eoc),),
+            f"({eoc_names}) at the end of the next contact, shape (N, {len(eoc)}). ",
+        ),
+    )
+    definitions = ex.get("definitions", ())
+    return [
+        _emit_function(
+            name + suffix, exprs, shape, ex["reads"], printer, doc + _ARGUMENTS_DOC + note, persist, definitions
         )
-        note += " Arm law forcing the racket: ks [1/s^2] after fw." if racket_forced else ""
-        note += f" Actuator limit {limit}: cap [m or m/s] last." if capped else ""
-        m, J, eoc = ex["map"], ex["jacobian"], ex["end_of_contact"]
-        jac_flat = [J[i, j] for i in range(n) for j in range(n)]
-        names = ", ".join(f"{x}'" for x in (PERSIST_STATE_NAMES if persist else STATE_NAMES))
-        eoc_names = "A', x_r', v_b'" + (", x_u'" if persist else "")
-        inputs = ", ".join(PERSIST_STATE_NAMES if persist else STATE_NAMES)
-        for name, exprs, shape, doc in (
-            ("reduced_map", list(m), (n,), f"({names}) of the reduced map, shape (N, {n}). "),
-            ("jacobian", jac_flat, (n, n), f"Jacobian d({names})/d({inputs}), shape (N, {n}, {n}). "),
-            (
-                "map_and_jacobian",
-                list(m) + jac_flat,
-                (n + n * n,),
-                f"Map (first {n}) and row-major Jacobian (last {n * n}), shape (N, {n + n * n}). ",
-            ),
-            (
-                "end_of_contact",
-                list(eoc),
-                (len(eoc),),
-                f"({eoc_names}) at the end of the next contact, shape (N, {len(eoc)}). ",
-            ),
-        ):
-            blocks.append(
-                _emit_function(
-                    name + suffix,
-                    exprs,
-                    shape,
-                    ex["reads"],
-                    printer,
-                    doc + args_doc + note,
-                    capped,
-                    racket_forced,
-                    persist,
-                    ex.get("definitions", ()),
-                )
-            )
-        serial = {"map": [sp.srepr(e) for e in m], "end_of_contact": [sp.srepr(e) for e in eoc]}
-        if persist:
-            # the Jacobian's chain-rule text would be megabytes: the module holds it, the
-            # tests compare it with central differences of the map
-            serial["definitions"] = [[sym.name, sp.srepr(e)] for sym, e in ex["definitions"]]
-            serial_persist[suffix] = serial
-            continue
-        if not racket_forced and limit == "none":  # the one SymbolicMap.expressions() reads back
-            # (the other variants' Jacobians are in the module; srepr of each took a third
-            # of the generation, for text nothing reads)
-            serial["jacobian"] = [[sp.srepr(J[i, j]) for j in range(n)] for i in range(n)]
-        (serial_forced if racket_forced else serial_limits)[limit] = serial
-    m, J, eoc = (serial_limits["none"][k] for k in ("map", "jacobian", "end_of_contact"))
+        for name, exprs, shape, doc in functions
+    ]
+
+
+def _emit_module(structure_hash):
+    """Text of the generated module and of the srepr serialisation of the expressions."""
+    assert tuple(s.name for s in _symbols()[0]) == PERSIST_STATE_NAMES
+    printer = _make_printer()
+    reset, persist = build_expressions(), build_persist_expressions()
+    header = _HEADER.format(
+        structure_hash=structure_hash,
+        sympy_version=sp.__version__,
+        state_names=STATE_NAMES,
+        persist_state_names=PERSIST_STATE_NAMES,
+        limits=LIMITS,
+    )
+    blocks = [_CAPPED_SOURCE.strip() + "\n", *_state_size_functions(reset, False, printer)]
+    blocks += _state_size_functions(persist, True, printer)
     module_text = header + "\n\n".join(blocks)
     compile(module_text, MODULE_FILE, "exec")  # fail here, not at import, on a printer bug
+    n = len(reset["state"])
     serial = {
         "structure_hash": structure_hash,
         "sympy_version": sp.__version__,
         "state": list(STATE_NAMES),
-        "map": m,
-        "jacobian": J,
-        "end_of_contact": eoc,
-        "limits": {k: v for k, v in serial_limits.items() if k != "none"},
-        "racket_forced": serial_forced,
-        "persist": serial_persist,
+        "map": [sp.srepr(e) for e in reset["map"]],
+        "jacobian": [[sp.srepr(reset["jacobian"][i, j]) for j in range(n)] for i in range(n)],
+        "end_of_contact": [sp.srepr(e) for e in reset["end_of_contact"]],
+        # the persist Jacobian's chain-rule text would be megabytes: the module holds it,
+        # the tests compare it with central differences of the map
+        "persist": {
+            "map": [sp.srepr(e) for e in persist["map"]],
+            "end_of_contact": [sp.srepr(e) for e in persist["end_of_contact"]],
+            "definitions": [[sym.name, sp.srepr(e)] for sym, e in persist["definitions"]],
+        },
     }
     return module_text, json.dumps(serial, indent=1) + "\n"
 
 
 _GENERATORS = (
     _symbols,
-    variant_suffix,
-    _capped,
+    capped,
+    _option_symbols,
+    _contact_end,
     build_expressions,
     build_persist_expressions,
+    _implicit_jacobian,
     _make_printer,
     _emit_function,
+    _state_size_functions,
     _emit_module,
 )
 
