@@ -106,10 +106,6 @@ LONG_FUNCTIONS = {
     "bbstudy/engines/fast/dop853.py:_run_one": "numba kernel",
     "bbstudy/engines/fast/exact.py:advance": "numba kernel",
     "bbstudy/engines/fast/exact.py:run_one": "numba kernel",
-    # phases to name
-    "bbstudy/engines/ode.py:simulate_continuous": "its docstring (the run's contract) and the bounce loop, "
-    "whose flight and contact are named steps",
-    "bbstudy/studies/sensitivity/workers.py:run_studies": "workers, budget and report",
 }
 
 

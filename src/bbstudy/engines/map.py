@@ -82,24 +82,25 @@ def contact_cycle(amplitude, phase, flight, x_b, v_b, params, control, modes=Non
     apex = apex_height(x_b, v_b, g)
     # eq. (1) under the actuator's caps (MODEL 9 item 4), omega_k the cycle's frequency
     amplitude_next = saturated(amplitude_law(amplitude, apex, control.gain, control.target_height), omega, control)
-    if racket_flight(params) == "persist":
-        return _persistent_contact(
-            amplitude, phase, flight, omega, apex, amplitude_next, x_b, v_b, params, modes, deviation
-        )
-    # Contact k+1 starts at phase 2 pi: x_u = 0, v_u = A omega; the racket is on its
-    # reference (e = e' = 0) and the ball's bottom touches it (y = r).
-    v_in = v_b - g * flight
-    v_u0 = amplitude * omega
-    z0 = np.stack(np.broadcast_arrays(r, 0.0, v_in - v_u0, 0.0), axis=-1)
-    z = contact_propagator(modes, z0, amplitude, omega, T)
-    x_u = amplitude * np.sin(omega * T)
-    v_u = amplitude * omega * np.cos(omega * T)
-    return _cycle_result(omega, apex, amplitude_next, x_u, v_u, z)
-
-
-def _cycle_result(omega, apex, amplitude_next, x_u, v_u, z, **persist):
-    """The cycle's :class:`CycleResult`: the absolute state from the reference ``(x_u, v_u)``
-    and the relative state ``z`` at the end of the contact."""
+    # contact k+1 starts where the ball's bottom meets the racket, y = x_b - x_u = r + e:
+    # under reset at phase 2 pi, the racket on its reference (e = e' = 0); under persist
+    # (MODEL 9 item 1) the deviation relaxes in flight (bbstudy.model.flight.
+    # relaxed_deviation) and the contact starts where the ball meets x_u + e
+    # (contact_start_time, from the period law's dt), the reference at the phase it has
+    # reached then
+    persist = racket_flight(params) == "persist"
+    t_c, e, rate, theta = flight, 0.0, 0.0, 0.0
+    if persist:
+        e0, rate0 = (np.zeros(np.shape(amplitude)),) * 2 if deviation is None else deviation
+        arm = (params.flight_stiffness, params.arm_damping, params.racket_mass)
+        t_c = contact_start_time(x_b - r, v_b, amplitude, phase, omega, e0, rate0, g, *arm, guess=flight)
+        e, rate = relaxed_deviation(e0, rate0, t_c, *arm)
+        theta = phase + omega * t_c - 2.0 * np.pi
+    v_u0 = amplitude * omega * np.cos(theta)
+    z0 = np.stack(np.broadcast_arrays(r + e, e, v_b - g * t_c - v_u0, rate), axis=-1)
+    z = contact_propagator(modes, z0, amplitude, omega, T, phase=theta)
+    x_u = amplitude * np.sin(omega * T + theta)
+    v_u = amplitude * omega * np.cos(omega * T + theta)
     return CycleResult(
         omega=omega,
         apex=apex,
@@ -108,29 +109,7 @@ def _cycle_result(omega, apex, amplitude_next, x_u, v_u, z, **persist):
         x_r=x_u + z[..., 1],
         v_b=v_u + z[..., 2],
         v_r=v_u + z[..., 3],
-        **persist,
-    )
-
-
-def _persistent_contact(amplitude, phase, flight, omega, apex, amplitude_next, x_b, v_b, params, modes, deviation):
-    """:func:`contact_cycle` under ``persist`` (MODEL 9 item 1): the deviation relaxes in
-    flight (:func:`bbstudy.model.flight.relaxed_deviation`), contact ``k + 1`` starts when
-    the ball's bottom meets ``x_u + e`` (:func:`bbstudy.model.flight.contact_start_time`,
-    from the period law's ``dt``), with the reference at the phase it has reached then."""
-    g, r, T = params.gravity, params.ball_radius, params.contact_time
-    e0, rate0 = (np.zeros(np.shape(amplitude)), np.zeros(np.shape(amplitude))) if deviation is None else deviation
-    arm = (params.flight_stiffness, params.arm_damping, params.racket_mass)
-    t_c = contact_start_time(x_b - r, v_b, amplitude, phase, omega, e0, rate0, g, *arm, guess=flight)
-    e, rate = relaxed_deviation(e0, rate0, t_c, *arm)
-    theta = phase + omega * t_c - 2.0 * np.pi  # the reference's phase at contact start
-    v_u0 = amplitude * omega * np.cos(theta)
-    # the ball's bottom on the racket: y = x_b - x_u = r + e
-    z0 = np.stack(np.broadcast_arrays(r + e, e, v_b - g * t_c - v_u0, rate), axis=-1)
-    z = contact_propagator(modes, z0, amplitude, omega, T, phase=theta)
-    x_u = amplitude * np.sin(omega * T + theta)
-    v_u = amplitude * omega * np.cos(omega * T + theta)
-    return _cycle_result(
-        omega, apex, amplitude_next, x_u, v_u, z, deviation=z[..., 1], deviation_rate=z[..., 3], contact_start=t_c
+        **({"deviation": z[..., 1], "deviation_rate": z[..., 3], "contact_start": t_c} if persist else {}),
     )
 
 

@@ -121,76 +121,81 @@ def simulate_continuous(
     """
     if contact_end not in CONTACT_ENDS:
         raise ValueError(f"contact_end {contact_end!r} is not one of {CONTACT_ENDS}")
-    g, r = params.gravity, params.ball_radius
     s = np.asarray(generator.initial_states(), float)
     rec = _Recorder(sample_rate) if sample_rate else None
     run = ContinuousRun()
     t = float(t0)
-    x_b, v_b = map(float, ball)
-    x_r, v_r = map(float, racket)
+    (x_b, v_b), (x_r, v_r) = map(float, ball), map(float, racket)
     solver = {"rtol": rtol, "atol": atol}
     # parameters that overflow the contact (m_b = 1e308, T_c = 1e-308) fail the run before
     # it is integrated, as the map fails it (engines.map), instead of NaN derivatives
     contact_ok = bool(np.all(contact_defined(params)))
-    # In flight the racket is on its reference (MODEL 3) unless the generator models the
-    # arm's deviation there too (the Matsuoka arm: x_r = x_u + e).
-    racket_in_flight = getattr(generator, "racket_in_flight", None) or (lambda tt, ss: generator.kinematics(tt, ss)[:2])
+    racket_in_flight = _racket_in_flight(generator)
 
     for k in range(int(n_bounces)):
         s, code = generator.on_contact_end(t, (x_b, v_b), (x_r, v_r), s)
         if code == st.OK and not contact_ok:
             code = st.DIVERGED
-        row = {
-            "k": k,
-            "t": t,
-            **generator.log(),
-            "flight": np.nan,
-            "apex": np.nan,
-            "x_b": x_b,
-            "x_r": x_r,
-            "v_b": v_b,
-            "v_r": v_r,
-            "contact_duration": np.nan,
-            "status": code,
-        }
+        row = _contact_end_row(k, t, generator, (x_b, x_r, v_b, v_r), code, rec)
         run.bounces.append(row)
-        if rec is not None:
-            rec.event(t, "contact_end", k, x_b=x_b, v_b=v_b, x_r=x_r, v_r=v_r)
-        if code != st.OK:
-            if rec is not None:
-                rec.event(t, "failure", k, reason=st.name(code))
-            break
-
-        # ---- flight: ball ballistic, racket on its reference
-        code, t_c, y = _flight(generator, racket_in_flight, (g, r), (t, x_b, v_b, s), row, k, rec, solver)
+        t_failed = t
+        if code == st.OK:
+            code, t_failed, end = _cycle(
+                params, generator, racket_in_flight, contact_end, (t, x_b, v_b, s), row, k, rec, solver
+            )
         if code != st.OK:
             row["status"] = code
             if rec is not None:
-                rec.event(t_c, "failure", k, reason=st.name(code))
+                rec.event(t_failed, "failure", k, reason=st.name(code))
             break
-        row["flight"] = t_c - t
-        s = y[2:]
-        x_b, v_b = float(y[0]), float(y[1])
-        x_r, v_r = map(float, racket_in_flight(t_c, s))
-        if rec is not None:
-            rec.event(t_c, "contact_start", k + 1, x_b=x_b, v_b=v_b, x_r=x_r, v_r=v_r)
-
-        # ---- contact: coupled spring-dampers about the reference
-        y0 = np.concatenate(([x_b, x_r, v_b, v_r], s))
-        code, t_end, y_end = _contact(params, generator, contact_end, t_c, y0, rec, solver)
-        if code != st.OK:
-            row["status"] = code
-            if rec is not None:
-                rec.event(t_end, "failure", k, reason=st.name(code))
-            break
-        row["contact_duration"] = t_end - t_c
-        t = t_end
-        x_b, x_r, v_b, v_r = map(float, y_end[:4])
-        s = y_end[4:]
+        t, (x_b, x_r, v_b, v_r), s = end
 
     if rec is not None:
         run.trajectory = rec.result()
     return run
+
+
+def _racket_in_flight(generator):
+    """The racket's ``(x_r, v_r)`` in flight: on its reference (MODEL 3) unless the
+    generator models the arm's deviation there too (the Matsuoka arm: x_r = x_u + e)."""
+    return getattr(generator, "racket_in_flight", None) or (lambda tt, ss: generator.kinematics(tt, ss)[:2])
+
+
+def _contact_end_row(k, t, generator, state, code, rec):
+    """The bounce row of the end of contact ``k``, ``state = (x_b, x_r, v_b, v_r)``, with
+    its status ``code`` (its flight and contact filled by :func:`_cycle`), recorded."""
+    x_b, x_r, v_b, v_r = state
+    row = {"k": k, "t": t, **generator.log(), "flight": np.nan, "apex": np.nan}
+    row.update(x_b=x_b, x_r=x_r, v_b=v_b, v_r=v_r, contact_duration=np.nan, status=code)
+    if rec is not None:
+        rec.event(t, "contact_end", k, x_b=x_b, v_b=v_b, x_r=x_r, v_r=v_r)
+    return row
+
+
+def _cycle(params, generator, racket_in_flight, contact_end, start, row, k, rec, solver):
+    """Flight ``k`` (the ball ballistic, the racket on its reference) and contact ``k + 1``
+    (the coupled spring-dampers about the reference) from the end of contact ``k``,
+    ``start = (t, x_b, v_b, s)``; fills ``row``'s flight and contact duration.
+
+    Returns ``(code, t, end)``: the status, the time of the failure or of the contact's
+    end, and ``end = (t_end, (x_b, x_r, v_b, v_r), s)`` (None on a failure)."""
+    code, t_c, y = _flight(
+        generator, racket_in_flight, (params.gravity, params.ball_radius), start, row, k, rec, solver
+    )
+    if code != st.OK:
+        return code, t_c, None
+    row["flight"] = t_c - start[0]
+    s = y[2:]
+    x_b, v_b = float(y[0]), float(y[1])
+    x_r, v_r = map(float, racket_in_flight(t_c, s))
+    if rec is not None:
+        rec.event(t_c, "contact_start", k + 1, x_b=x_b, v_b=v_b, x_r=x_r, v_r=v_r)
+    y0 = np.concatenate(([x_b, x_r, v_b, v_r], s))
+    code, t_end, y_end = _contact(params, generator, contact_end, t_c, y0, rec, solver)
+    if code != st.OK:
+        return code, t_end, None
+    row["contact_duration"] = t_end - t_c
+    return code, t_end, (t_end, tuple(map(float, y_end[:4])), y_end[4:])
 
 
 def _flight(generator, racket_in_flight, constants, start, row, k, rec, solver):

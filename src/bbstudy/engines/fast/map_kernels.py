@@ -104,7 +104,7 @@ def _contact_factors(contact_time, mu, cw):
     return eT, ct
 
 
-# Under persist (MODEL 9 item 1, bbstudy.engines.map._persistent_contact) the deviation
+# Under persist (MODEL 9 item 1, bbstudy.engines.map.contact_cycle) the deviation
 # relaxes in flight, the contact starts where the ball meets x_u + e (Newton from dt), the
 # reference at the phase it has reached: the scalar relaxation and Newton as
 # bbstudy.model.flight (agreement to round-off is tested).

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import functools
 import math
 import multiprocessing
 import time
@@ -462,103 +463,117 @@ def run_studies(
     lost: dict[int, list[int]] = {s: [] for s in indices}
     shared: dict[int, bool | None] = dict.fromkeys(indices)
     with contextlib.ExitStack() as held:
-        use = held.enter_context(JournalUse(spec.location)) if spec.kind == "journal" else None
-        if use is not None:
-            use.when_alone(lambda: break_stale_optuna_lock(spec.location))
-        storage = held.enter_context(open_storage(spec))
-        # created once, in index order, before any worker
-        opened = {s: open_study(cfg, storage, worker_index, s) for s in indices}
-
-        def states() -> dict[int, Budget]:
-            return {s: budget(opened[s].get_trials(deepcopy=False), n_trials) for s in indices}
-
-        tracker = _Tracker(progress, n_trials, {s: b.done for s, b in states().items()})
-
-        def recover(study) -> list[int]:
-            """The running trials of killed workers, failed and queued again."""
-            failed = fail_running(study, spec.max_retry) if fail_running_trials else []
-            if use is None:  # an RDB: by heartbeat
-                fail_stale(study)
-            elif not failed and sole_process and not use.supported:
-                failed = fail_running(study, spec.max_retry)
-            elif not failed:
-                failed = use.when_alone(lambda: fail_running(study, spec.max_retry)) or []
-            return failed
-
+        use, opened = _open_studies(held, cfg, spec, worker_index, indices)
+        tracker = _Tracker(progress, n_trials, {s: b.done for s, b in _budgets(opened, n_trials).items()})
         for s in indices:
-            lost[s] += recover(opened[s])
+            lost[s] += _recover_running(opened[s], spec, use, fail_running_trials, sole_process)
+        run = functools.partial(
+            run_worker, cfg, spec, n_trials, worker_index=worker_index, cache_dir=cache_dir, use=use
+        )
         for _round in range(_MAX_ROUNDS):
             if workers == 1:
-                for s in indices:
-                    reports.append(
-                        run_worker(
-                            cfg,
-                            spec,
-                            n_trials,
-                            worker_index=worker_index,
-                            study=s,
-                            cache_dir=cache_dir,
-                            progress=tracker.of(s),
-                            use=use,
-                        )
-                    )
+                reports += [run(study=s, progress=tracker.of(s)) for s in indices]
             else:
                 reports += _run_processes(
                     cfg, spec, n_trials, workers, worker_index, cache_dir, indices, lambda: tracker.follow(opened)
                 )
-            now = states()
-            stuck = [
-                s for s in indices if not now[s].finished and any(t.state == TrialState.RUNNING for t in now[s].first)
-            ]
-            if not stuck or use is None:
+            if not _requeue_killed(opened, spec, use, n_trials, lost, shared):
                 break
-            more = use.when_alone(  # workers killed meanwhile
-                lambda stuck=stuck: {s: fail_running(opened[s], spec.max_retry) for s in stuck}
-            )
-            if more is None:  # other processes hold the journal: their running trials are live
-                for s in stuck:
-                    shared[s] = True if use.supported else None
-                break
-            if not any(more.values()):  # they finished meanwhile
-                break
-            for s, numbers in more.items():
-                lost[s] += numbers
-        final = states()
+        final = _budgets(opened, n_trials)
         names = {s: opened[s].study_name for s in indices}
-    per_study = []
-    for s in indices:
-        mine = [r for r in reports if r.study == s]
-        states_s = [t.state for t in final[s].first]
-        per_study.append(
-            StudyReport(
-                study_name=names[s],
-                storage=spec.describe(),
-                n_trials=n_trials,
-                workers=workers,
-                total=len(states_s),
-                complete=states_s.count(TrialState.COMPLETE),
-                failed=states_s.count(TrialState.FAIL),
-                running=states_s.count(TrialState.RUNNING) + states_s.count(TrialState.WAITING),
-                evaluated=sum(r.evaluated for r in mine),
-                # one worker: its time on the study; several: the slowest one's
-                seconds=sum(r.seconds for r in mine) if workers == 1 else max((r.seconds for r in mine), default=0.0),
-                objective_seconds=sum(r.objective_seconds for r in mine),
-                worker_reports=mine,
-                beyond=final[s].beyond,
-                retried=final[s].retried,
-                failed_running=lost[s],
-                shared=shared[s],
-                lock_supported=None if use is None else use.supported,
-                study=s,
-            )
-        )
+    lock_supported = None if use is None else use.supported
+    common = {"spec": spec, "n_trials": n_trials, "workers": workers, "lock_supported": lock_supported}
+    per_study = [
+        _study_report(s, names[s], final[s], [r for r in reports if r.study == s], lost[s], shared[s], **common)
+        for s in indices
+    ]
     return StudiesReport(
         studies=per_study,
         storage=spec.describe(),
         n_trials=n_trials,
         workers=workers,
         seconds=time.perf_counter() - t0,
-        lock_supported=None if use is None else use.supported,
+        lock_supported=lock_supported,
+    )
+
+
+def _open_studies(held: contextlib.ExitStack, cfg: Mapping, spec: StorageSpec, worker_index: int, indices):
+    """The journal's :class:`JournalUse` (None on an RDB; a killed writer's append lock
+    broken if this process holds it alone) and the studies ``indices``, created once, in
+    index order, before any worker; both held open by ``held``."""
+    use = held.enter_context(JournalUse(spec.location)) if spec.kind == "journal" else None
+    if use is not None:
+        use.when_alone(lambda: break_stale_optuna_lock(spec.location))
+    storage = held.enter_context(open_storage(spec))
+    return use, {s: open_study(cfg, storage, worker_index, s) for s in indices}
+
+
+def _budgets(opened: Mapping[int, optuna.Study], n_trials: int) -> dict[int, Budget]:
+    """The :class:`Budget` of each opened study, as its storage holds it now."""
+    return {s: budget(study.get_trials(deepcopy=False), n_trials) for s, study in opened.items()}
+
+
+def _recover_running(study, spec: StorageSpec, use, fail_running_trials: bool, sole_process: bool) -> list[int]:
+    """The running trials of killed workers, failed and queued again (:func:`run_studies`):
+    on an RDB by heartbeat, on the journal when this process holds it alone (or always,
+    ``fail_running_trials``, or as its sole process without ``flock``)."""
+    failed = fail_running(study, spec.max_retry) if fail_running_trials else []
+    if use is None:  # an RDB: by heartbeat
+        fail_stale(study)
+    elif not failed and sole_process and not use.supported:
+        failed = fail_running(study, spec.max_retry)
+    elif not failed:
+        failed = use.when_alone(lambda: fail_running(study, spec.max_retry)) or []
+    return failed
+
+
+def _requeue_killed(opened, spec: StorageSpec, use, n_trials: int, lost, shared) -> bool:
+    """After a round of workers on the journal: fail and queue again the trials still
+    running in an unfinished study when this process holds the journal alone (their
+    workers were killed meanwhile; the numbers go to ``lost``), and say whether another
+    round should run them. Where other processes hold the journal, their running trials
+    are live: ``shared`` records it and no round follows."""
+    now = _budgets(opened, n_trials)
+    stuck = [s for s in opened if not now[s].finished and any(t.state == TrialState.RUNNING for t in now[s].first)]
+    if not stuck or use is None:
+        return False
+    more = use.when_alone(lambda: {s: fail_running(opened[s], spec.max_retry) for s in stuck})
+    if more is None:
+        for s in stuck:
+            shared[s] = True if use.supported else None
+        return False
+    if not any(more.values()):  # they finished meanwhile
+        return False
+    for s, numbers in more.items():
+        lost[s] += numbers
+    return True
+
+
+def _study_report(s, name, final: Budget, mine, failed_running, shared, **fields) -> StudyReport:
+    """One study's :class:`StudyReport` from its final budget, its workers' reports
+    ``mine``, the trials of killed workers it queued again and whether other processes
+    shared its journal; ``fields`` the run's ``spec``, ``n_trials``, ``workers`` and
+    ``lock_supported``."""
+    spec, workers = fields.pop("spec"), fields["workers"]
+    states = [t.state for t in final.first]
+    return StudyReport(
+        study_name=name,
+        storage=spec.describe(),
+        total=len(states),
+        complete=states.count(TrialState.COMPLETE),
+        failed=states.count(TrialState.FAIL),
+        running=states.count(TrialState.RUNNING) + states.count(TrialState.WAITING),
+        evaluated=sum(r.evaluated for r in mine),
+        # one worker: its time on the study; several: the slowest one's
+        seconds=sum(r.seconds for r in mine) if workers == 1 else max((r.seconds for r in mine), default=0.0),
+        objective_seconds=sum(r.objective_seconds for r in mine),
+        worker_reports=mine,
+        beyond=final.beyond,
+        retried=final.retried,
+        study=s,
+        failed_running=failed_running,
+        shared=shared,
+        **fields,
     )
 
 
