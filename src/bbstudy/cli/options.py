@@ -142,7 +142,8 @@ class Parser(argparse.ArgumentParser):
 
     def __init__(self, *args: Any, **kwargs: Any):
         kwargs.setdefault("allow_abbrev", False)
-        super().__init__(*args, exit_on_error=False, **kwargs)
+        kwargs["exit_on_error"] = False  # a caller's own exit_on_error would be given twice
+        super().__init__(*args, **kwargs)
         self.commands: tuple[str, ...] = ()
         self._argv: list[str] = []
 
@@ -173,10 +174,10 @@ class Parser(argparse.ArgumentParser):
 
     def _usage_error(self, err: argparse.ArgumentError) -> UsageError:
         bad = err.__context__
-        if isinstance(bad, BadValue):
-            return UsageError(err.argument_name, bad.value, bad.allowed)
         if err.argument_name is None:  # not about one argument (Python 3.12+: a missing one)
             return self._message_error(err.message)
+        if isinstance(bad, BadValue):
+            return UsageError(err.argument_name, bad.value, bad.allowed)
         if self.commands and err.argument_name == "COMMAND":  # the subcommand, not one of self.commands
             given = next((a for a in self._argv if not a.startswith("-")), MISSING)
             return UsageError("COMMAND", given, "must be one of " + ", ".join(map(repr, self.commands)))

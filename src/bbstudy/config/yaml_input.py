@@ -31,7 +31,6 @@ class _BoundedLoader(yaml.SafeLoader):
     """SafeLoader that refuses aliases and duplicate or long keys, and bounds depth."""
 
     source = "<string>"
-    prefix: list[str]
 
     def compose_node(self, parent, index):
         if self.check_event(yaml.AliasEvent):

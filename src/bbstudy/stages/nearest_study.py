@@ -54,7 +54,7 @@ def _check_claims(cfg: Mapping) -> None:
             raise ConfigError(f"nearest.claims.{i}", claim, f"must be a claim with a cheap margin: {', '.join(known)}")
 
 
-def _run(cfg, journal, targets, sym, n_trials, label) -> dict[str, list]:
+def _run(cfg, journal, targets, sym, n_trials, label) -> dict[str, search.SearchReport]:
     evaluate = near.evaluator(cfg, sym)
     reports = {}
     with progress(label, "trial") as update:
