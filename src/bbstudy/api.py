@@ -19,7 +19,7 @@ Examples
 from __future__ import annotations
 
 import os
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -29,7 +29,9 @@ from bbstudy import __all__ as _PUBLIC  # the one list of the public names (the 
 
 __all__ = list(_PUBLIC)
 
-PathLike = str | os.PathLike
+PathLike = str | os.PathLike[str]
+#: a configuration, as :func:`load_config` returns it (any mapping of the same keys)
+Config = Mapping[str, Any]
 
 
 def _symbolic_cache(cache: PathLike | None) -> Path:
@@ -39,7 +41,7 @@ def _symbolic_cache(cache: PathLike | None) -> Path:
     return Path(cache) if cache is not None else user_cache_dir("symbolic")
 
 
-def _computed(config: Mapping) -> Mapping:
+def _computed(config: Config) -> Config:
     """The config a stage computes with (:func:`bbstudy.stages.common.resolved`): validated,
     an actuator cap ``{needed_at_height: h}`` turned into its number."""
     from bbstudy.stages.common import resolved
@@ -52,7 +54,7 @@ def load_config(
     overrides: Iterable[str] = (),
     *,
     reading: str | None = None,
-) -> dict:
+) -> dict[str, Any]:
     """Read, override and validate a configuration, as every ``bbstudy`` command does.
 
     Parameters
@@ -89,7 +91,7 @@ def load_config(
     return dict(validate_config(apply_overrides(apply_reading(_load(path), reading), overrides)))
 
 
-def readings(config: Mapping) -> pd.DataFrame:
+def readings(config: Config) -> pd.DataFrame:
     """The readings of the paper the config names (MODEL 9), each validated.
 
     Parameters
@@ -121,12 +123,12 @@ def readings(config: Mapping) -> pd.DataFrame:
 
 
 def simulate(
-    config: Mapping,
+    config: Config,
     *,
     model: str = "sinus",
     engine: str | None = None,
     bounces: int = 50,
-    starts: Sequence | None = None,
+    starts: Sequence[Mapping[str, float] | Sequence[float]] | None = None,
 ) -> pd.DataFrame:
     """Bounce sequences of one racket model and engine (the ``bbstudy simulate`` command,
     without its files).
@@ -194,7 +196,7 @@ def simulate(
     return table
 
 
-def fixed_point(config: Mapping, *, cache: PathLike | None = None) -> dict[str, Any]:
+def fixed_point(config: Config, *, cache: PathLike | None = None) -> dict[str, Any]:
     """The fixed point of the reduced map (eq. 14, MODEL 5) at the config's values and the
     eigenvalues of its Jacobian (eq. 13), as ``bbstudy fixed-point --json`` prints it.
 
@@ -223,7 +225,7 @@ def fixed_point(config: Mapping, *, cache: PathLike | None = None) -> dict[str, 
     return stages.fixed_point(_computed(config), cache=_symbolic_cache(cache))
 
 
-def eigen_sweep(config: Mapping, *, cache: PathLike | None = None) -> pd.DataFrame:
+def eigen_sweep(config: Config, *, cache: PathLike | None = None) -> pd.DataFrame:
     """Fixed points and eigenvalues on the config's ``eigen_sweep`` grid (the data of
     Fig. 5; the ``eigen_sweep`` stage without its file).
 
@@ -254,7 +256,7 @@ def eigen_sweep(config: Mapping, *, cache: PathLike | None = None) -> pd.DataFra
     return eigen_sweep_table(_computed(config), jacobian=symbolic_map(cache=_symbolic_cache(cache)).jacobian)
 
 
-def boundary(config: Mapping, *, cache: PathLike | None = None) -> dict[str, Any]:
+def boundary(config: Config, *, cache: PathLike | None = None) -> dict[str, Any]:
     """Where the fixed point first loses stability as the gain lambda grows, at the
     config's ball, stiffness and target (``bbstudy boundary --json``).
 
@@ -280,7 +282,7 @@ def boundary(config: Mapping, *, cache: PathLike | None = None) -> dict[str, Any
     return stages.boundary(_computed(config), cache=_symbolic_cache(cache))
 
 
-def stability_region(config: Mapping, ball_mass: float, *, model: str = "sinus") -> tuple[pd.DataFrame, pd.DataFrame]:
+def stability_region(config: Config, ball_mass: float, *, model: str = "sinus") -> tuple[pd.DataFrame, pd.DataFrame]:
     """The Monte Carlo stability region of one ball mass (MODEL 7; a row of Fig. 8 for the
     simplified model, of Fig. 7 for the Matsuoka loop; ``bbstudy stability-region``).
 
@@ -314,13 +316,16 @@ def stability_region(config: Mapping, ball_mass: float, *, model: str = "sinus")
     """
     from bbstudy.studies import montecarlo
 
-    sweep = {"sinus": montecarlo.stability_region, "matsuoka": montecarlo.matsuoka_stability_region}
+    sweep: dict[str, Callable[..., tuple[pd.DataFrame, pd.DataFrame]]] = {
+        "sinus": montecarlo.stability_region,
+        "matsuoka": montecarlo.matsuoka_stability_region,
+    }
     if model not in sweep:
         raise ValueError(f"model {model!r} is not one of {tuple(sweep)}")
     return sweep[model](_computed(config), [float(ball_mass)])
 
 
-def judge_claims(run: PathLike, config: Mapping | None = None) -> pd.DataFrame:
+def judge_claims(run: PathLike, config: Config | None = None) -> pd.DataFrame:
     """Every claim of the paper (C1-C9) judged on a run's tables, by the declared rules
     (the ``claims`` stage, without its files).
 
