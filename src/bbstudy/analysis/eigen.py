@@ -123,7 +123,8 @@ def follow_branches(eigenvalues, right):
     """
     S, n = eigenvalues.shape
     order = np.zeros((S, n), dtype=int)
-    prev = prev_ev = None
+    prev: np.ndarray | None = None  # the previous step's eigenvectors and eigenvalues, in branch order
+    prev_ev: np.ndarray | None = None
     for s in range(S):
         ev, R = eigenvalues[s], right[s]
         if not np.isfinite(ev).all():
@@ -131,7 +132,7 @@ def follow_branches(eigenvalues, right):
             continue
         with np.errstate(all="ignore"):
             Rn = R / np.linalg.norm(R, axis=0, keepdims=True)
-            if prev is not None:
+            if prev is not None and prev_ev is not None:
                 cos = np.abs(prev.conj().T @ Rn)  # [branch, candidate]
                 # ties (a conjugate pair shares |cos|) are broken by eigenvalue closeness
                 closeness = -np.abs(prev_ev[:, None] - ev[None, :]) * 1e-6

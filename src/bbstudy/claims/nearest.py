@@ -253,7 +253,7 @@ def _values_of(row, dims: Sequence[Dimension]) -> dict[str, Any]:
     for d in dims:
         v = row[d.key]
         if d.categorical:  # the configured value itself (1.25, not numpy's float64(1.25))
-            out[d.key] = next((c for c in d.choices if c == v), v)
+            out[d.key] = next((c for c in d.options if c == v), v)
         else:
             out[d.key] = float(v)
     return out
@@ -299,8 +299,8 @@ def _importance(cfg: Mapping, trials: Sequence, target: str) -> tuple[str, float
     params = [t.params[key] for t in done]
     d = next(d for d in dimensions(cfg) if d.key == key)
     if d.categorical:
-        means = {v: float(np.mean(margins[[p == v for p in params]])) for v in d.choices if v in params}
-        best = max(means, key=means.get)
+        means = {v: float(np.mean(margins[[p == v for p in params]])) for v in d.options if v in params}
+        best = max(means, key=lambda v: means[v])
         return key, float(value), f"highest mean margin at {key} = {best}"
     rank = pd.Series([d.position(float(p)) for p in params]).rank()
     rho = float(np.corrcoef(rank, pd.Series(margins).rank())[0, 1])
@@ -382,7 +382,7 @@ def nearest_table(
 def _typed(table: pd.DataFrame, dims: Sequence[Dimension]) -> pd.DataFrame:
     for d in dims:
         if d.key in table.columns:
-            numeric = not d.categorical or all(isinstance(v, float) for v in d.choices)
+            numeric = not d.categorical or all(isinstance(v, float) for v in d.options)
             table[d.key] = table[d.key].astype(float if numeric else object)
     return table
 
@@ -437,7 +437,7 @@ def single_table(cfg: Mapping, sym, *, evaluate: Callable | None = None) -> pd.D
     base = evaluate(dict(reference))
     for d in dims:
         if d.categorical:
-            candidates = [v for v in d.choices if v != reference[d.key]]
+            candidates = [v for v in d.options if v != reference[d.key]]
         else:
             candidates = [d.at(float(p)) for p in np.linspace(0.0, 1.0, SINGLE_POINTS)]
         scanned = [(v, margins_at(d.key, v)) for v in candidates]
@@ -568,6 +568,7 @@ def nearest_findings(
         + ", a changed option 1):",
         "",
     ]
+    row: Any  # a row of the nearest table: its fields are the columns
     for row in nearest.itertuples(index=False):
         name = "all the cheap claims together" if row.target == ALL else row.target
         proxy = (

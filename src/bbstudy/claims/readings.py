@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -114,12 +115,12 @@ def primary_measurement(spec, tables: Mapping, th: Mapping, interval) -> tuple[s
         for check in spec.deciding
         if all(tables.get(t) is not None for t in check.tables)
     ]
-    judged = [(name, o) for name, o in judged if o.measurement is not None]
-    short = [(name, o) for name, o in judged if o.levels != (PASS,)]
-    for group in (short, judged):
+    measured = [(name, o.levels, o.measurement) for name, o in judged if o.measurement is not None]
+    short = [(name, m) for name, levels, m in measured if levels != (PASS,)]
+    every = [(name, m) for name, _, m in measured]
+    for group in (short, every):
         if group:
-            name, o = next(((n, o) for n, o in group if o.measurement.has_interval), group[0])
-            return name, o.measurement
+            return next(((n, m) for n, m in group if m.has_interval), group[0])
     return spec.deciding[0].name, None
 
 
@@ -180,6 +181,7 @@ def readings_matrix(claims: Sequence[pd.DataFrame], overrides: Mapping[str, Mapp
         ``check`` of the claim), ``value_text`` every check's measurement.
     """
     rows = []
+    r: Any  # a row of a claims table: its fields are the columns
     for table in claims:
         for r in table.itertuples():
             rows.append(

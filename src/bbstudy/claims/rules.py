@@ -14,6 +14,7 @@ import itertools
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -33,7 +34,7 @@ BOUNDS = ("", "lower", "upper")
 _LEVEL_NAMES = {FAIL: "fails", PART: "partly", PASS: "passes"}
 
 #: rule kind -> (symbol, comparison of a value with the threshold's value)
-RULE_KINDS: dict[str, tuple[str, Callable[[float, object], bool]]] = {
+RULE_KINDS: dict[str, tuple[str, Callable[[float, Any], bool]]] = {  # threshold: a number or a band (low, high)
     "at_least": (">=", lambda x, t: x >= t),
     "above": (">", lambda x, t: x > t),
     "at_most": ("<=", lambda x, t: x <= t),
@@ -152,8 +153,9 @@ def within_band(threshold: str, partly: Rule | None = None) -> Rule:
     return Rule("within_band", threshold, partly)
 
 
-#: a metric: (tables by name, the ``claims`` thresholds, interval over replicates) -> Measurement
-Metric = Callable[[Mapping, Mapping, Callable], Measurement]
+#: a metric: (tables by name, the ``claims`` thresholds, interval over replicates) -> Measurement;
+#: the interval is None where only the checks that are not Monte Carlo are measured (margins.py)
+Metric = Callable[[Mapping, Mapping, Callable | None], Measurement]
 
 
 @dataclass(frozen=True)
@@ -251,7 +253,7 @@ class Outcome:
     why: str
 
 
-def judge_check(check: Check, tables: Mapping, th: Mapping, interval: Callable) -> Outcome:
+def judge_check(check: Check, tables: Mapping, th: Mapping, interval: Callable | None) -> Outcome:
     """One check: not testable (missing, NaN, censored, too small, too little of its grid
     converged), inconclusive (its interval straddles a threshold) or decided (a bound
     says whether the level holds beyond the grid too)."""
@@ -299,7 +301,7 @@ def _threshold_values(names, th) -> str:
     return ", ".join(f"{n} = {fmt(th[n])}" for n in names)
 
 
-def judge(spec: ClaimSpec, tables: Mapping, th: Mapping, interval: Callable) -> dict:
+def judge(spec: ClaimSpec, tables: Mapping, th: Mapping, interval: Callable | None) -> dict:
     """The verdict of one claim and every field of its row in the claims table.
 
     A check that cannot decide (not testable, or inconclusive) takes every level it

@@ -149,7 +149,7 @@ def _importance_ratios(imp):
     """importance(lambda) / importance(arm stiffness) per evaluator and study
     (``{evaluator: {study: ratio}}``); NaN where one is missing, NaN or the stiffness's
     is not positive (never inf)."""
-    out = {}
+    out: dict[str, dict[int, float]] = {}
     for (ev, study), g in imp.groupby(["evaluator", "study"], sort=True):
         s = g.groupby("parameter").importance.first()
         gain, stiff = float(s.get("gain", NAN)), float(s.get("arm_stiffness", NAN))

@@ -22,7 +22,7 @@ import os
 import re
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import jsonschema
 import yaml
@@ -30,6 +30,9 @@ import yaml
 from bbstudy.config.errors import MISSING, ConfigError, _allowed_keys
 from bbstudy.config.validation import check_config
 from bbstudy.config.yaml_input import load_yaml_file, load_yaml_text
+
+#: a config validated and handed back as it came (a dict stays a dict)
+_Config = TypeVar("_Config", bound=Mapping)
 
 
 def _packaged(name: str) -> Path:
@@ -245,7 +248,7 @@ def apply_overrides(cfg: Mapping, overrides: Iterable[str]) -> dict:
     return out
 
 
-def validate_config(cfg: Mapping, schema: dict | None = None) -> Mapping:
+def validate_config(cfg: _Config, schema: dict | None = None) -> _Config:
     """Validate a configuration against the schema and the cross-field rules.
 
     Parameters

@@ -91,8 +91,8 @@ def calibration_fingerprint(cfg: Mapping, level: str = "low") -> str:
     picked = {".".join(path): copy.deepcopy(_get(cfg, path)) for path in CALIBRATION_PHYSICS}
     for section, key in CALIBRATED_KEYS.values():
         picked[f"matsuoka.{section}"].pop(key, None)
-    for *section, key in NOT_MATSUOKA:
-        node = picked.get(".".join(section))  # a section the fingerprint does not hold: nothing to drop
+    for *parents, key in NOT_MATSUOKA:
+        node = picked.get(".".join(parents))  # a section the fingerprint does not hold: nothing to drop
         if node is not None:
             node.pop(key, None)
     if level == "high":

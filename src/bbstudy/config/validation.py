@@ -103,8 +103,9 @@ def _fmt_bound(value: Any) -> str:
 def _candidates(error: jsonschema.ValidationError, root: dict) -> list[tuple[list, str, ConfigError]]:
     """ConfigErrors (with their instance path and keyword) for one schema error."""
     path = list(error.absolute_path)
-    kw = error.validator
-    val = error.validator_value
+    # the schema keyword and its value: set on every error that validation raises
+    kw = str(error.validator)
+    val: Any = error.validator_value
     if kw == "additionalProperties" and isinstance(error.instance, dict):
         parent = _resolve_ref(root, error.schema) if isinstance(error.schema, dict) else {}
         known = parent.get("properties", {})

@@ -61,7 +61,7 @@ def module_imports(name: str, package: Path = PACKAGE) -> tuple[set[str], set[st
     tree = ast.parse(path.read_bytes(), filename=str(path))
     own, others = set(), set()
 
-    def add(target: str, where: ast.AST) -> None:
+    def add(target: str, where: ast.stmt) -> None:
         top = target.partition(".")[0]
         if top != package.name:
             others.add(top)
@@ -120,7 +120,10 @@ def kernel_sources(package: Path = PACKAGE) -> tuple[dict[str, Path], set[str]]:
         name = todo.pop()
         if name in modules:
             continue
-        modules[name] = module_file(name, package)
+        path = module_file(name, package)
+        if path is None:
+            raise ValueError(f"no module {name} in {package}")
+        modules[name] = path
         own, more = module_imports(name, package)
         todo.extend(own - modules.keys())
         others |= more

@@ -44,8 +44,10 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
+from foxglove_schemas_protobuf.CubePrimitive_pb2 import CubePrimitive
 from foxglove_schemas_protobuf.SceneEntityDeletion_pb2 import SceneEntityDeletion
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+from foxglove_schemas_protobuf.SpherePrimitive_pb2 import SpherePrimitive
 from google.protobuf import descriptor_pb2, descriptor_pool, json_format, message_factory
 from mcap.reader import make_reader
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
@@ -282,6 +284,7 @@ def _scene_update(ns: int, heights: Mapping[str, float], radius: float) -> Scene
         _set_time(entity.timestamp, ns)
         entity.frame_id = SCENE_FRAME
         entity.id = name
+        shape: SpherePrimitive | CubePrimitive  # the same pose, size and color fields
         if name == "ball":
             shape, size, centre = entity.spheres.add(), (2 * radius,) * 3, z
         else:  # a box whose top face is at the racket (reference) position
@@ -562,6 +565,8 @@ def read_mcap_summary(path: str | os.PathLike) -> dict[str, Any]:
         metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
         counts: dict[str, int] = {}
         channels: dict[int, Any] = {}
+        start: int | None  # [ns] None in a file without messages
+        end: int | None
         if summary is not None and summary.statistics is not None:
             stats = summary.statistics
             channels = dict(summary.channels)

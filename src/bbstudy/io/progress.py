@@ -115,7 +115,7 @@ class _Progress:
     def _open(self, done: int, total: int) -> Any:
         from tqdm import tqdm  # ~30 ms; only where a loop reports
 
-        common = {"desc": self.label, "unit": self.unit, "total": total, "initial": done, "miniters": 1}
+        common: dict[str, Any] = {"desc": self.label, "unit": self.unit, "total": total, "initial": done, "miniters": 1}
         self.lines = not (_sink.log is None and sys.stderr.isatty())
         if not self.lines:
             return tqdm(file=sys.stderr, mininterval=BAR_INTERVAL, dynamic_ncols=True, leave=True, **common)

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy.optimize import brentq
@@ -53,7 +54,7 @@ def oscillates(tau_ratio, beta, w):
 #: periods of 12 tau, then the crossings over ``periods`` more; the amplitude on
 #: ``samples`` points of the last period; DOP853 at ``rtol``, ``atol``; no rhythm when
 #: the amplitude is below ``min_amplitude``.
-CPG_MEASUREMENT = {
+CPG_MEASUREMENT: dict[str, Any] = {
     "initial": (0.1, 0.0, 0.0, 0.0),
     "nominal_period": 12.0,
     "settle": 40,
@@ -80,7 +81,8 @@ def cpg_alone(
     steps); returns the dense solution (``status`` -1 if it failed)."""
 
     def rhs(t, y):
-        d, _ = cpg_rhs(*y, c, tau, tau_ratio, beta, w)
+        u1, u2, v1, v2 = y
+        d, _ = cpg_rhs(u1, u2, v1, v2, c, tau, tau_ratio, beta, w)
         return d
 
     return integrate(
@@ -216,7 +218,7 @@ def matsuoka_parameters(cfg, constants=None, *, level="low", **replacements):
         raise ValueError(f"level {level!r} is not one of {LEVELS}")
     m = cfg["matsuoka"]
     cp, arm, laws = m["cpg"], m["arm"], m["laws"]
-    fields = {
+    fields: dict[str, Any] = {
         "tau_ratio": float(cp["tau_ratio"]),
         "beta": float(cp["beta"]),
         "w": float(cp["w"]),

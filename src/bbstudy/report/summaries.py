@@ -68,7 +68,7 @@ def sensitivity_summary_lines(
     lines = [*_study_lines(report, n_trials), _speed_line(report, workers)]
     done = trials[trials.state == "COMPLETE"]
     if len(done):
-        best = done.loc[done.spectral_radius.idxmin()]
+        best = done.iloc[done.spectral_radius.argmin()]  # the position of the lowest (NaN skipped, as idxmin)
         values = ", ".join(f"{p}={best[p]:.4g}" for p in parameters)
         lines.append(
             f"best: spectral radius {best.spectral_radius:.4f} (study {int(best.study)}, trial "
@@ -92,11 +92,11 @@ def sensitivity_summary_lines(
             )
         )
     for method in ("uniform_average", "sweep_at_defaults", "trial_bins"):
-        sub = ranges[ranges.method == method]
-        if len(sub):
+        rows = ranges[ranges.method == method]
+        if len(rows):
             lines.append(
                 f"spectral radius range along each parameter ({method}): "
-                + ", ".join(f"{r.parameter} {r.range:.4f}" for r in sub.itertuples())
+                + ", ".join(f"{r.parameter} {r.range:.4f}" for r in rows.itertuples())
             )
     lines.append("tables: " + ", ".join(paths))
     return lines

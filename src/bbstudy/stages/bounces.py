@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Mapping, Sequence
+from typing import Any
 
 import pandas as pd
 
+from bbstudy.io.atomic import atomic_output
 from bbstudy.io.mcap_log import write_trajectories_mcap
 from bbstudy.io.tables import write_table
 from bbstudy.model.registry import engines_of
@@ -64,6 +66,7 @@ def simulate(
         raise ValueError(f"engine {engine!r} is not one of {engines_of(model)} (model {model!r})")
     contact_end = config["simulation"]["contact_end"]
     log = mcap is not None
+    run: dict[str, Any]  # the starts or releases, for the provenance
     if model == "sinus":
         starts = copy.deepcopy(list(config["fig3"]["starts"])) if starts is None else list(starts)
         result = experiments.simulate(
@@ -78,7 +81,7 @@ def simulate(
         )
         run = {"releases": releases}
     extra = provenance("simulate", command, model=model, engine=engine, bounces=bounces, **run, contact_end=contact_end)
-    with atomic_outputs(table, mcap) as (table_tmp, mcap_tmp):
+    with atomic_output(table) as table_tmp, atomic_outputs(mcap) as (mcap_tmp,):  # both files or neither
         write_table(bounce_table, table_tmp, config, seed=None, extra=extra)
         if mcap_tmp is not None:
             write_trajectories_mcap(mcap_tmp, trajectories, config, seed=None, extra=extra)

@@ -14,6 +14,7 @@ are the same, only jobs starting together may compile side by side.
 from __future__ import annotations
 
 import fcntl
+import functools
 import logging
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -58,10 +59,14 @@ def warm_up_numba(
     folder.mkdir(parents=True, exist_ok=True)
     if warm_up is None:
         # numba's import (a second) outside the lock: jobs starting together import side by side
-        from bbstudy.engines.fast.warmup import warm_up
+        from bbstudy.engines.fast.warmup import warm_up as compile_kernels
+
+        warm_up = compile_kernels
     if groups is None:
         return _locked(folder / WARMUP_LOCK, warm_up, "numba kernels")
-    infos = {g: _locked(folder / f".warmup-{g}.lock", lambda g=g: warm_up((g,)), f"numba kernels {g}") for g in groups}
+    infos = {
+        g: _locked(folder / f".warmup-{g}.lock", functools.partial(warm_up, (g,)), f"numba kernels {g}") for g in groups
+    }
     return {
         "groups": infos,
         "loaded": all(bool(i.get("loaded")) for i in infos.values()),

@@ -11,6 +11,7 @@ from typing import Any
 import pandas as pd
 import yaml
 
+from bbstudy.io.atomic import atomic_output
 from bbstudy.io.mcap_log import write_trajectories_mcap
 from bbstudy.io.progress import progress
 from bbstudy.io.tables import write_table
@@ -61,7 +62,7 @@ def matsuoka_calibration(
     extra = provenance("matsuoka_calibration", command, calibrated=best, **({"calibrated_high": high} if high else {}))
     seed = sampler_seed(cfg)  # the sampler's (K_low's; K_high's is sampler_seed(cfg, "high"))
     text = yaml.safe_dump(calibrated_fragment(best, cfg, high), sort_keys=True)
-    with atomic_outputs(report, trials, values) as (report_tmp, trials_tmp, values_tmp):
+    with atomic_output(report) as report_tmp, atomic_outputs(trials, values) as (trials_tmp, values_tmp):  # all or none
         write_table(table, report_tmp, cfg, seed=seed, extra=extra)
         if trials_tmp is not None:
             write_table(trial_table, trials_tmp, cfg, seed=seed, extra=extra)

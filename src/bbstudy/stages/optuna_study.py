@@ -227,7 +227,9 @@ def database_fault(spec: sens.StorageSpec, exc: BaseException) -> str | None:
     module = (type(exc).__module__ or "").split(".")[0]
     if spec.kind != "rdb" or module not in ("sqlalchemy", "psycopg2"):
         return None
-    return mask_url_password(f"--storage: {sens.storage.one_line(exc)}")
+    from bbstudy.studies.sensitivity.storage import one_line
+
+    return mask_url_password(f"--storage: {one_line(exc)}")
 
 
 def sensitivity_summary(

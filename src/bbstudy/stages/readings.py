@@ -121,7 +121,7 @@ def _producers(cfg: Mapping, folder: Path, pointer: PathLike, info: dict) -> dic
     }
 
 
-def _reading(stage: Mapping | None, config: Mapping, reading: str) -> tuple[dict, dict, tuple[str, ...]]:
+def _reading(stage: Mapping | None, config: Mapping, reading: str) -> tuple[Mapping, Mapping, tuple[str, ...]]:
     # both resolved: a computed cap is a number in every table the reading writes
     main = resolved(config, stage)
     cfg = resolved(apply_reading(main, reading), None)
@@ -232,8 +232,8 @@ def readings_matrix(
     out = matrix_table([read_table(path)[0] for path in [*claims, *generated_claims]], cfg["readings"])
     # the run's config: the generated readings are the nearest model's output, not config
     main = resolved(config, {k: v for k, v in (stage or {}).items() if k != "readings"})
-    generated = {k: v for k, v in cfg["readings"].items() if k not in main["readings"]}
-    write_table(out, matrix, main, extra=provenance("readings_matrix", generated_readings=generated))
+    generated_readings = {k: v for k, v in cfg["readings"].items() if k not in main["readings"]}
+    write_table(out, matrix, main, extra=provenance("readings_matrix", generated_readings=generated_readings))
     with atomic_output(findings) as tmp:
         Path(tmp).write_text(readings_findings(out, cfg["claims"]))
     return out

@@ -90,7 +90,9 @@ def shard_masses(cfg: Mapping, shard: int, shards: int, model: str = "sinus") ->
     return linear_grid(grid["ball_mass"])[shard::shards]
 
 
-def _sweep(cfg: Mapping, model: str, masses: Sequence[float], label: str) -> tuple[pd.DataFrame, pd.DataFrame]:
+def _sweep(
+    cfg: Mapping, model: str, masses: Sequence[float] | np.ndarray, label: str
+) -> tuple[pd.DataFrame, pd.DataFrame]:
     _, sweep, _ = _REGIONS[model]
     # a unit: the runs of one ball mass at one stiffness level (every height and start)
     with progress(label, "batch") as update:

@@ -22,6 +22,8 @@ def symbolic_map(pointer: PathLike | None = None, cache: PathLike | None = None)
     From the ``pointer`` file of rule ``symbolic_jacobian`` (what the rules pass) or from
     the cache directory ``cache`` (the CLI's ``--cache``): exactly one of the two.
     """
-    if (pointer is None) == (cache is None):
-        raise TypeError("give exactly one of pointer (a pointer file) and cache (a cache directory)")
-    return generate(symbolic_cache_dir(pointer) if cache is None else cache)
+    if pointer is not None and cache is None:
+        return generate(symbolic_cache_dir(pointer))
+    if pointer is None and cache is not None:
+        return generate(cache)
+    raise TypeError("give exactly one of pointer (a pointer file) and cache (a cache directory)")

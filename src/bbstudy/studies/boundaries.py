@@ -6,6 +6,7 @@ the map past the boundary)."""
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
+from typing import cast
 
 import numpy as np
 import pandas as pd
@@ -264,6 +265,7 @@ def criticality_check(cfg: Mapping, table: pd.DataFrame, jacobian: Callable | No
     rows = []
     curves = table[(table.curve == "ball_mass") & (table.reason == "ok") & (table.type == NEIMARK_SACKER)]
     for (level, h), grp in curves.groupby(["stiffness_level", "base_target_height"], sort=True):
+        height = float(cast(float, h))  # a group's key (to pandas-stubs a Hashable): its target height
         r = grp.iloc[int(np.argmin(np.abs(grp.parameter_value.to_numpy() - base0["ball_mass"][0])))]
         p = {
             **base0,
@@ -281,8 +283,8 @@ def criticality_check(cfg: Mapping, table: pd.DataFrame, jacobian: Callable | No
             kick=KICK,
             window=500,
             max_windows=200,
-            escape=float(h),
-            observable=apex_error(cfg, float(h)),
+            escape=height,
+            observable=apex_error(cfg, height),
         )
         radius, q = invariant_circle_radius(family, x, p, "gain", r.gain_critical, distances)
         grad = np.array([np.sin(x[1]), x[0] * np.cos(x[1]), 0.0, x[3] / g])  # d h_a / d (A, phi, dt, v_b)

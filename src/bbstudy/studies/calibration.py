@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 import optuna
@@ -294,7 +295,7 @@ def calibrated_fragment(best, cfg, high=None):
     """The calibrated values as a nested ``matsuoka`` dict (to merge into the config),
     with ``calibration.calibrated_for``, the fingerprint of the physics of ``cfg``; and
     ``high``, the values calibrated at K_high, as ``calibration.high_stiffness``."""
-    out = {"calibration": {"calibrated_for": calibration_fingerprint(cfg)}}
+    out: dict[str, dict[str, Any]] = {"calibration": {"calibrated_for": calibration_fingerprint(cfg)}}
     for k, v in best.items():
         sec, key = CALIBRATED_KEYS[k]
         out.setdefault(sec, {})[key] = v if isinstance(v, str) else float(v)

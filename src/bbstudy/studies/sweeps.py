@@ -232,7 +232,7 @@ def eigen_attribution_table(sweep):
     dom = (
         long[long.state == STATE_NAMES[0]]
         .groupby(["stiffness_level", "label"])["dominant"]
-        .agg(lambda d: d.value_counts().sort_index().idxmax())
+        .agg(lambda d: str(d.value_counts().sort_index().idxmax()))  # a state's name
         .rename("most_often_dominant")
     )
     return grouped.join(dom, on=["stiffness_level", "label"])

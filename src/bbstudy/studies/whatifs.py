@@ -36,7 +36,7 @@ __all__ = ["WHAT_IF_CLAIMS", "limit_case_band_summary", "what_if_checks", "what_
 def _variant_ratios(cfg, jacobian):
     """Stiffness ratios of the eigen sweep under the what-if variants (an invalid
     variant's error text in place of its ratios)."""
-    variants = {}
+    variants: dict[str, pd.DataFrame | str] = {}
     for label, change in (
         ("ball_stiffness_rule: modal", {"impact": {"ball_stiffness_rule": "modal"}}),
         ("arm.damping = 1 N s/m", {"arm": {"damping": 1.0}}),
@@ -119,7 +119,7 @@ def what_if_checks(cfg, jacobian, cache_dir=None):
     Returns a function ``check(name) -> str`` (a one-sentence result), evaluated lazily;
     the variants' eigen sweeps, which C5 and C6 share, are computed once.
     """
-    variants = {}
+    variants: dict[str, pd.DataFrame | str] = {}
 
     def shared_variants():
         if not variants:

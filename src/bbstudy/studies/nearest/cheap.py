@@ -162,7 +162,7 @@ class CheapGrid:
     def boundary_curves(self) -> pd.DataFrame | None:
         """The ball-mass curves of the first loss along the gain (the columns the boundary
         band reads); None when the band was not computed."""
-        if self.gain_critical is None:
+        if self.gain_critical is None or self.band_reason is None:  # computed together
             return None
         ix = np.indices(self.gain_critical.shape).reshape(3, -1)
         return pd.DataFrame(

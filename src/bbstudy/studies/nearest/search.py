@@ -144,9 +144,7 @@ def make_sampler(cfg: Mapping, target: str, k: int):
 def distributions(dims: Sequence[Dimension]) -> dict:
     """Optuna's distribution of every dimension, in order."""
     return {
-        d.key: CategoricalDistribution(d.choices)
-        if d.categorical
-        else FloatDistribution(d.low, d.high, log=d.scale == "log")
+        d.key: CategoricalDistribution(d.options) if d.categorical else FloatDistribution(*d.ends, log=d.scale == "log")
         for d in dims
     }
 
@@ -341,7 +339,7 @@ def trials_table(cfg: Mapping, trials: Mapping[str, Sequence]) -> pd.DataFrame:
     columns += [d.key for d in dims] + ["failure_reason"]
     table = pd.DataFrame(rows, columns=columns)
     for d in dims:
-        if not d.categorical or all(isinstance(v, float) for v in d.choices):
+        if not d.categorical or all(isinstance(v, float) for v in d.options):
             table[d.key] = table[d.key].astype(float)
         else:
             table[d.key] = table[d.key].astype(object)

@@ -19,7 +19,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 from bbstudy.config import ConfigError, merge_config, validate_config
@@ -62,17 +62,33 @@ class Dimension:
     def categorical(self) -> bool:
         return self.choices is not None
 
+    @property
+    def options(self) -> tuple:
+        """The values of a categorical dimension (``ValueError`` for a continuous one)."""
+        if self.choices is None:
+            raise ValueError(f"{self.key} is a continuous dimension: it has no values to choose from")
+        return self.choices
+
+    @property
+    def ends(self) -> tuple[float, float]:
+        """``(low, high)`` of a continuous dimension (``ValueError`` for a categorical one)."""
+        if self.low is None or self.high is None:
+            raise ValueError(f"{self.key} is a categorical dimension: it has no low and high")
+        return self.low, self.high
+
     def position(self, value: float) -> float:
         """``value`` on the dimension's scale, 0 at ``low`` and 1 at ``high``."""
+        low, high = self.ends
         if self.scale == "log":
-            return (math.log(value) - math.log(self.low)) / (math.log(self.high) - math.log(self.low))
-        return (value - self.low) / (self.high - self.low)
+            return (math.log(value) - math.log(low)) / (math.log(high) - math.log(low))
+        return (value - low) / (high - low)
 
     def at(self, position: float) -> float:
         """The value at ``position`` on the scale (the inverse of :meth:`position`)."""
+        low, high = self.ends
         if self.scale == "log":
-            return math.exp(math.log(self.low) + position * (math.log(self.high) - math.log(self.low)))
-        return self.low + position * (self.high - self.low)
+            return math.exp(math.log(low) + position * (math.log(high) - math.log(low)))
+        return low + position * (high - low)
 
     def step(self, value, reference) -> float:
         """The unweighted distance of ``value`` from ``reference``: the change on the
@@ -196,7 +212,7 @@ def _valid_with(cfg, key, value, where, dim: Dimension | None = None) -> None:
         raise ConfigError(where, value, f"{key} = {value!r} is not a valid config: {error.detail()}") from None
 
 
-def reference_values(cfg: Mapping, dims: Sequence[Dimension]) -> dict[str, Any]:
+def reference_values(cfg: Mapping, dims: Iterable[Dimension]) -> dict[str, Any]:
     """The configured value of every dimension (the paper's point, distance 0)."""
     return {d.key: get_key(cfg, d.key) for d in dims}
 
@@ -240,7 +256,7 @@ def distance(
 
 
 def changes(
-    values: Mapping[str, Any], reference: Mapping[str, Any], dims: Sequence[Dimension], weights: Mapping[str, float]
+    values: Mapping[str, Any], reference: Mapping[str, Any], dims: Iterable[Dimension], weights: Mapping[str, float]
 ) -> list[dict[str, Any]]:
     """Every changed dimension: ``key``, ``status``, ``reference``, ``value``, its
     ``relative`` change (value / reference - 1; None for a categorical or a zero

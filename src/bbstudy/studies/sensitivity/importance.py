@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Mapping
+from typing import Any, cast
 
 import optuna
 import pandas as pd
@@ -16,8 +17,8 @@ from bbstudy.studies.sensitivity.space import EVALUATORS, PARAMETERS, n_studies,
 from bbstudy.studies.sensitivity.storage import optuna_quiet
 from bbstudy.studies.sensitivity.workers import study_from_trials
 
-FANOVA_SETTINGS = {"n_trees": 64, "max_depth": 64}
-PED_ANOVA_SETTINGS = {"target_quantile": 0.1, "region_quantile": 1.0, "evaluate_on_local": True}
+FANOVA_SETTINGS: dict[str, Any] = {"n_trees": 64, "max_depth": 64}
+PED_ANOVA_SETTINGS: dict[str, Any] = {"target_quantile": 0.1, "region_quantile": 1.0, "evaluate_on_local": True}
 
 
 #: the columns of :func:`importance_table`
@@ -80,10 +81,11 @@ def importance_table(trials: pd.DataFrame, cfg: Mapping) -> pd.DataFrame:
     """
     if "study" not in trials.columns:
         trials = trials.assign(study=0)
-    parts = [_study_importances(int(s), g, cfg) for s, g in trials.groupby("study", sort=True)]
+    # a group's key is the study's number (to pandas-stubs any scalar)
+    parts = [_study_importances(int(cast(int, s)), g, cfg) for s, g in trials.groupby("study", sort=True)]
     rows = [row for part in parts for row in part]
     if not rows:
-        types = ["int64", str, str, float, float, "int64", "int64"]
+        types: list[Any] = ["int64", str, str, float, float, "int64", "int64"]
         return pd.DataFrame({c: pd.Series(dtype=t) for c, t in zip(IMPORTANCE_COLUMNS, types, strict=True)})
     return pd.DataFrame(rows, columns=list(IMPORTANCE_COLUMNS))
 

@@ -31,7 +31,7 @@ import errno
 import json
 import os
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Generator, Iterator
 from pathlib import Path
 from typing import Any, Self, TypeVar
 
@@ -42,7 +42,7 @@ from optuna.trial import TrialState
 try:  # POSIX
     import fcntl
 except ImportError:  # pragma: no cover - Windows: no flock, nothing is known about other processes
-    fcntl = None
+    fcntl = None  # type: ignore[assignment]  # the module's name holds None where there is none
 
 _T = TypeVar("_T")
 
@@ -101,7 +101,8 @@ class JournalDamaged(ValueError):
 
 
 def _op_name(log: dict) -> str:
-    return _OPERATIONS.get(log.get("op_code"), ("?",))[0]
+    op = log.get("op_code")
+    return _OPERATIONS[op][0] if op in _OPERATIONS else "?"
 
 
 def _check_log(log: Any) -> str | None:
@@ -305,7 +306,7 @@ class GuardedJournalBackend(JournalFileBackend):
         self._guard_lock = JournalFileSymlinkLock(file_path)
         super().__init__(file_path, lock_obj=self._guard_lock)
 
-    def read_logs(self, log_number_from: int) -> Iterator[dict[str, Any]]:
+    def read_logs(self, log_number_from: int) -> Generator[dict[str, Any], None, None]:
         """Optuna's reading; a line damaged while the study runs raises :class:`JournalDamaged`."""
         try:
             yield from super().read_logs(log_number_from)

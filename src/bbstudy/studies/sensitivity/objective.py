@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -129,25 +129,32 @@ def evaluate_batch(cfg: Mapping, values: Mapping[str, Any], sym) -> pd.DataFrame
     return table
 
 
-def make_objective(cfg: Mapping, sym) -> Callable:
+class Objective:
+    """An Optuna objective (a callable of the trial) that keeps ``evaluation_seconds``:
+    the time spent in :func:`evaluate_parameters` only (not the sampler, not the storage)."""
+
+    def __init__(self, cfg: Mapping, sym: Any):
+        self.cfg, self.sym = cfg, sym
+        self.space = search_space(cfg)
+        self.evaluation_seconds = 0.0
+
+    def __call__(self, trial: Any) -> float:
+        values = {name: trial.suggest_float(name, d.low, d.high, log=d.log) for name, d in self.space.items()}
+        t0 = time.perf_counter()
+        try:
+            return evaluate_parameters(self.cfg, values, self.sym)["spectral_radius"]
+        except TrialFailed as exc:
+            trial.set_user_attr(FAILURE_ATTR, exc.reason)
+            raise
+        finally:
+            self.evaluation_seconds += time.perf_counter() - t0
+
+
+def make_objective(cfg: Mapping, sym: Any) -> Objective:
     """An Optuna objective: suggests :data:`PARAMETERS` and returns the spectral radius.
 
     A failed evaluation sets the trial's ``failure_reason`` user attribute and raises
     :class:`TrialFailed`: with ``study.optimize(objective, catch=(TrialFailed,))`` the
     trial is recorded as ``FAIL``; :func:`~bbstudy.studies.sensitivity.workers.run_worker` tells ``FAIL`` itself.
     """
-    space = search_space(cfg)
-
-    def objective(trial):
-        values = {name: trial.suggest_float(name, d.low, d.high, log=d.log) for name, d in space.items()}
-        t0 = time.perf_counter()
-        try:
-            return evaluate_parameters(cfg, values, sym)["spectral_radius"]
-        except TrialFailed as exc:
-            trial.set_user_attr(FAILURE_ATTR, exc.reason)
-            raise
-        finally:
-            objective.evaluation_seconds += time.perf_counter() - t0
-
-    objective.evaluation_seconds = 0.0  # time in evaluate_parameters only (not the sampler, not the storage)
-    return objective
+    return Objective(cfg, sym)

@@ -234,34 +234,34 @@ def open_study(cfg: Mapping, storage, worker_index: int = 0, study: int = 0):
     index = int(study)
     name = study_name(cfg, index)
     with optuna_quiet():
-        study = optuna.create_study(
+        opened = optuna.create_study(
             study_name=name,
             storage=storage,
             sampler=make_sampler(cfg, worker_index, index),
             direction=cfg["sensitivity"]["direction"],
             load_if_exists=True,
         )
-    recorded = study.user_attrs.get("bbstudy_study_slice")
+    recorded = opened.user_attrs.get("bbstudy_study_slice")
     current = study_slice(cfg)
     if recorded is None:
-        study.set_user_attr("bbstudy_study_slice", current)
-        study.set_user_attr(
+        opened.set_user_attr("bbstudy_study_slice", current)
+        opened.set_user_attr(
             "bbstudy_objective",
             "spectral radius of the reduced map's symbolic Jacobian at its fixed point (paper eqs. 13-14, MODEL.md 5)",
         )
-        study.set_user_attr(
+        opened.set_user_attr(
             "bbstudy_metric",
             f"{METRIC_NAME}: largest eigenvalue modulus [-], {cfg['sensitivity']['direction']}d; "
             "below 1 the bouncing is stable",
         )
-        study.set_user_attr("bbstudy_run", str(cfg["run"]))
-        study.set_user_attr("bbstudy_study_index", index)
+        opened.set_user_attr("bbstudy_run", str(cfg["run"]))
+        opened.set_user_attr("bbstudy_study_index", index)
     elif recorded != current:
         raise RuntimeError(f"study {name} was created for another config slice")
     with _experimental_ok("metric_names", "set_metric_names"):
-        if study.metric_names is None:
-            study.set_metric_names([METRIC_NAME])
-    return study
+        if opened.metric_names is None:
+            opened.set_metric_names([METRIC_NAME])
+    return opened
 
 
 def fail_running(study, max_retry: int = MAX_RETRY) -> list[int]:
