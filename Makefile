@@ -68,9 +68,16 @@ smoke: $(VENV)/.installed
 	$(UNLOCK) $(SMOKE)
 	$(SMOKE) $(LOCAL)
 
+# The Snakefile and its rules; ruff over the trees of tests/test_style.py; the layer
+# contracts (tests/test_layers.py); the static types (tests/test_types.py). Each reads its
+# configuration from pyproject.toml.
 lint: $(VENV)/.installed-dev
 	$(BIN)/snakemake --lint
 	$(BIN)/snakefmt --check Snakefile workflow/rules
+	$(BIN)/ruff check src tests benchmarks workflow/scripts docs
+	$(BIN)/ruff format --check src tests benchmarks workflow/scripts docs
+	$(BIN)/lint-imports
+	$(BIN)/mypy
 
 # The documentation site (docs/conf.py) under results/docs/, warnings as errors; its
 # gallery (docs/examples/) runs at every build. tests/test_docs.py runs the same build.
