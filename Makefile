@@ -22,6 +22,17 @@ $(VENV)/.installed-dev: $(VENV)/.installed requirements/dev.txt
 	$(BIN)/python -m pip install --quiet --require-hashes -r requirements/runtime.txt -r requirements/dev.txt
 	touch $@
 
+# make's variables reach the commands as data: each one shell word, never expanded by make
+# ($(value ...); and unexported, as make expands what it puts in a recipe's environment)
+# nor by the shell (single quotes). bbstudy.workflow.make_targets splits SET as the shell
+# splits words and runs nothing in it.
+unexport RUN CONFIG SET CORES
+define newline
+
+
+endef
+as_data = '$(subst $(newline), ,$(subst ','\'',$(value $(1))))'
+
 # The DAG (workflow/profiles/default: cores, per-rule resources, progress), then
 # Snakemake's HTML report beside results/$(RUN)/report.md. First the config files are
 # checked (one line on a bad one; Snakemake reads them before the Snakefile's own check)
@@ -30,43 +41,33 @@ $(VENV)/.installed-dev: $(VENV)/.installed requirements/dev.txt
 # SET: more config values for paper, calibrate and smoke, in Snakemake's --config syntax,
 # quoted as the shell needs: make paper RUN=tc20 SET="impact='{contact_time: 0.02}'"
 SET ?=
-SNAKEMAKE := $(BIN)/snakemake --configfile $(CONFIG) --config run=$(RUN) $(SET)
-CHECK     := $(BIN)/python -m bbstudy.config
-UNLOCK    := $(BIN)/python -m bbstudy.workflow.snakemake_lock --
-LOCAL     := --workflow-profile workflow/profiles/default --cores $(CORES)
+TARGET = $(BIN)/python -m bbstudy.workflow.make_targets --config=$(call as_data,CONFIG) \
+	--run=$(call as_data,RUN) --set=$(call as_data,SET) --cores=$(call as_data,CORES)
 
 paper: $(VENV)/.installed
-	$(CHECK) $(CONFIG)
-	$(UNLOCK) $(SNAKEMAKE)
-	$(SNAKEMAKE) $(LOCAL)
-	$(SNAKEMAKE) --report results/$(RUN)/report.html
+	$(TARGET) paper
 
 # The Matsuoka calibration search (MODEL 8, rule matsuoka_calibration) for $(CONFIG):
 # writes results/$(RUN)/matsuoka/calibrated_values.yaml, the values to adopt (with the
 # physics fingerprint they hold) into the config. `make paper` only checks the
 # configured values, and runs the search itself only when their physics is stale.
 calibrate: $(VENV)/.installed
-	$(CHECK) $(CONFIG)
-	$(UNLOCK) $(SNAKEMAKE)
-	$(SNAKEMAKE) $(LOCAL) matsuoka_calibration
+	$(TARGET) calibrate
 
 # On $(CORES) workers (pytest-xdist): the tests that share the smoke DAG, and those of
 # PostgreSQL, each keep to one worker (tests/conftest.py).
 test: $(VENV)/.installed-dev
-	$(BIN)/python -m pytest -n $(CORES) --dist loadgroup
+	$(BIN)/python -m pytest -n $(call as_data,CORES) --dist loadgroup
 
 # The quick suite: no Snakemake, PostgreSQL, numba kernels, console-script subprocesses,
 # docs build or slow tests (under a minute). `make test` runs them all.
 test-fast: $(VENV)/.installed-dev
 	$(BIN)/python -m pytest -m "not dag and not postgres and not numba and not cli and not slow and not docs"
 
-# The small config of the tests (results/smoke/), in well under a minute.
-SMOKE := $(BIN)/snakemake --configfile config.yaml tests/smoke.yaml $(if $(SET),--config $(SET))
-
+# The small config of the tests (config.yaml and tests/smoke.yaml, results/smoke/), in
+# well under a minute.
 smoke: $(VENV)/.installed
-	$(CHECK) config.yaml tests/smoke.yaml
-	$(UNLOCK) $(SMOKE)
-	$(SMOKE) $(LOCAL)
+	$(TARGET) smoke
 
 # The Snakefile and its rules; ruff over the trees of tests/test_style.py; the layer
 # contracts (tests/test_layers.py); the static types (tests/test_types.py). Each reads its
@@ -89,7 +90,7 @@ docs: $(VENV)/.installed-dev
 # A full rebuild in a scratch copy, cold and warm caches: docs/speed.md's stage table, then the
 # import time of every rule's job.
 bench-rebuild: $(VENV)/.installed
-	$(BIN)/python benchmarks/rebuild.py --cores $(CORES)
+	$(BIN)/python benchmarks/rebuild.py --cores $(call as_data,CORES)
 
 bench: $(VENV)/.installed
 	$(BIN)/python benchmarks/bench_map.py

@@ -5,7 +5,9 @@ Design notes: ``docs/design.md``, section ``bbstudy.engines.ode``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -45,7 +47,9 @@ class _Recorder:
     def __init__(self, sample_rate):
         self.dt = None if not sample_rate else 1.0 / float(sample_rate)
         self.next_index = 0
-        self.columns = {k: [] for k in ("t", "x_b", "v_b", "x_r", "v_r", "x_u", "v_u", "in_contact")}
+        self.columns: dict[str, list[np.ndarray]] = {
+            k: [] for k in ("t", "x_b", "v_b", "x_r", "v_r", "x_u", "v_u", "in_contact")
+        }
         self.events = []
 
     def add(self, t, x_b, v_b, x_r, v_r, x_u, v_u, contact):
@@ -68,9 +72,9 @@ class _Recorder:
         out = {k: (np.concatenate(v) if v else np.zeros(0)) for k, v in self.columns.items()}
         out["in_contact"] = out["in_contact"].astype(bool)
         order = np.argsort(out["t"], kind="stable")
-        out = {k: v[order] for k, v in out.items()}
-        out["events"] = self.events
-        return out
+        result: dict[str, Any] = {k: v[order] for k, v in out.items()}
+        result["events"] = self.events
+        return result
 
 
 def simulate_continuous(
@@ -155,6 +159,11 @@ def simulate_continuous(
     return run
 
 
+def _terminal(event: Any, direction: int) -> None:
+    """Make ``event`` one of ``solve_ivp``'s terminal events, crossing in ``direction``."""
+    event.terminal, event.direction = True, direction
+
+
 def _racket_in_flight(generator):
     """The racket's ``(x_r, v_r)`` in flight: on its reference (MODEL 3) unless the
     generator models the arm's deviation there too (the Matsuoka arm: x_r = x_u + e)."""
@@ -215,12 +224,13 @@ def _flight(generator, racket_in_flight, constants, start, row, k, rec, solver):
     def apex_event(tt, y):
         return y[1]
 
-    contact_start.terminal, contact_start.direction = True, -1
-    apex_event.terminal, apex_event.direction = True, -1
+    _terminal(contact_start, -1)
+    _terminal(apex_event, -1)
     planned = row.get("flight_planned", np.nan)
     t_stop = t + 3.0 * (planned if np.isfinite(planned) else 1.0) + 1.0
     y = np.concatenate(([x_b, v_b], s))
-    t_seg, events, touched = t, (contact_start, apex_event), False
+    events: tuple[Callable, ...] = (contact_start, apex_event)
+    t_seg, touched = t, False
     while not touched:
         sol = integrate(flight_rhs, (t_seg, t_stop), y, events=events, dense_output=rec is not None, **solver)
         if sol.status != 1:
@@ -260,7 +270,7 @@ def _contact(params, generator, contact_end, t_c, y0, rec, solver):
     def separation(tt, y):
         return y[0] - y[1] - r
 
-    separation.terminal, separation.direction = True, 1
+    _terminal(separation, 1)
     if contact_end == "fixed":
         sol = integrate(contact_ode, (t_c, t_c + T_c), y0, dense_output=rec is not None, **solver)
         ok = sol.status == 0

@@ -19,6 +19,7 @@ import sys
 import time
 import warnings
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 import sympy as sp  # not lazy: a cache hit needs sympy's version too (structure hash, manifest)
@@ -74,7 +75,7 @@ class _VerifiedLoader(importlib.machinery.SourceFileLoader):
         return compile(data, self.path, "exec", dont_inherit=True)
 
 
-_MODULES = {}  # (module path, sha256) -> module, so a verified load is compiled once
+_MODULES: dict[tuple[str, str], ModuleType] = {}  # (module path, sha256) -> module, so a verified load is compiled once
 
 
 def _import_module(path, sha256, structure_hash):
@@ -84,6 +85,8 @@ def _import_module(path, sha256, structure_hash):
     name = f"bbstudy._symbolic_generated_{structure_hash[:16]}"
     loader = _VerifiedLoader(name, str(path), sha256)
     spec = importlib.util.spec_from_file_location(name, str(path), loader=loader)
+    if spec is None:
+        raise _CacheInvalid(f"{path}: not importable")
     module = importlib.util.module_from_spec(spec)
     try:
         loader.exec_module(module)

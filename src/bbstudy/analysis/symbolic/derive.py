@@ -290,7 +290,8 @@ def _implicit_jacobian(f, state, definitions, gap, rates):
     def d_dtc_direct(expr):  # through tc itself and through what is evaluated at tc
         return sum((sp.diff(expr, sym) * rate for sym, rate in rates.items()), sp.Integer(0))
 
-    total = {}  # intermediate -> (d/ds_j for j, d/dtc), in intermediates and earlier ones
+    # intermediate -> (d/ds_j for j, d/dtc), in intermediates and earlier ones
+    total: dict[sp.Symbol, tuple[list, sp.Expr]] = {}
 
     def derivatives(expr):
         """``(d expr / d s_j for j, d expr / d tc)`` with the intermediates' own chains."""

@@ -12,6 +12,8 @@ on this CPU, and a row's bits never depend on its batch. Every kernel has
 from __future__ import annotations
 
 from collections import namedtuple
+from collections.abc import Callable
+from typing import cast
 
 import numba as nb
 import numpy as np
@@ -28,8 +30,7 @@ MAP_FIELDS = ("amplitude", "phase", "flight", "omega", "apex", "x_b", "x_r", "v_
 _TWO_PI = 2.0 * np.pi
 
 
-@intrinsic
-def _fma(typingctx, a, b, c):
+def _fma_intrinsic(typingctx, a, b, c):
     """``a * b + c`` rounded once (LLVM's ``fma``: the CPU's instruction where it has one)."""
     sig = nb.float64(nb.float64, nb.float64, nb.float64)
 
@@ -38,6 +39,10 @@ def _fma(typingctx, a, b, c):
         return builder.call(builder.module.declare_intrinsic("llvm.fma", [d], ir.FunctionType(d, [d, d, d])), args)
 
     return sig, codegen
+
+
+# typed for the checker as what the kernels call: a function of three floats
+_fma = cast(Callable[[float, float, float], float], intrinsic(_fma_intrinsic))
 
 
 @nb.njit(cache=True, error_model="numpy")

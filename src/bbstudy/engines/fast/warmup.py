@@ -33,7 +33,17 @@ from bbstudy.model.parameters import ControlParameters, ImpactParameters
 __all__ = ["KERNEL_GROUPS", "kernels_fingerprint", "warm_up"]
 
 #: any parameter set: the map's kernel has one signature whatever the numbers
-_UNIT_IMPACT = ImpactParameters(*([1.0] * 9))
+_UNIT_IMPACT = ImpactParameters(
+    ball_mass=1.0,
+    ball_radius=1.0,
+    ball_stiffness=1.0,
+    ball_damping=1.0,
+    racket_mass=1.0,
+    arm_stiffness=1.0,
+    arm_damping=1.0,
+    contact_time=1.0,
+    gravity=1.0,
+)
 
 
 def _warm_dop853():

@@ -19,6 +19,7 @@ import multiprocessing
 import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import optuna
@@ -720,6 +721,7 @@ def study_from_trials(trials: pd.DataFrame, cfg: Mapping):
             sampler=optuna.samplers.RandomSampler(seed=0),
         )
         frozen = []
+        row: Any  # a named tuple of the table's columns
         for row in trials.sort_values("number").itertuples(index=False):
             params = {name: float(getattr(row, name)) for name in PARAMETERS}
             if row.state == "COMPLETE":
