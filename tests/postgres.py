@@ -148,30 +148,43 @@ class PostgresServer:
     def _start(self) -> None:
         for attempt in range(3):  # the free port may be taken between the check and the start
             self.port = free_port()
-            opts = (
-                f"-p {self.port} -k {self.root} -c listen_addresses=127.0.0.1 -c fsync=off "
-                "-c synchronous_commit=off -c full_page_writes=off"
-            )
             try:
-                self._run(
-                    self.bindir / "pg_ctl",
-                    "-D",
-                    self.data,
-                    "-l",
-                    self.logfile,
-                    "-o",
-                    opts,
-                    "-w",
-                    "-t",
-                    str(START_TIMEOUT),
-                    "start",
-                )
-                self.started = True
+                self._pg_ctl_start()
                 return
             except RuntimeError:
                 if attempt == 2:
                     raise
                 time.sleep(0.5)
+
+    def _pg_ctl_start(self) -> None:
+        opts = (
+            f"-p {self.port} -k {self.root} -c listen_addresses=127.0.0.1 -c fsync=off "
+            "-c synchronous_commit=off -c full_page_writes=off"
+        )
+        self._run(
+            self.bindir / "pg_ctl",
+            "-D",
+            self.data,
+            "-l",
+            self.logfile,
+            "-o",
+            opts,
+            "-w",
+            "-t",
+            str(START_TIMEOUT),
+            "start",
+        )
+        self.started = True
+
+    def halt(self) -> None:
+        """Stop the server as an outage does (immediate shutdown: connections cut, no
+        checkpoint), keeping its data for :meth:`restart`."""
+        self._run(self.bindir / "pg_ctl", "-D", self.data, "-m", "immediate", "-w", "stop")
+        self.started = False
+
+    def restart(self) -> None:
+        """Start a halted server again, on its port (its URL unchanged)."""
+        self._pg_ctl_start()
 
     def _create_role_and_database(self) -> None:
         import psycopg2

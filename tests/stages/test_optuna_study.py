@@ -59,9 +59,21 @@ def test_only_a_database_error_on_the_database_is_a_fault():
     journal = StorageSpec("journal", "journal.log")
     _DriverError.__module__ = "sqlalchemy.exc"
     line = optuna_study.database_fault(rdb, _DriverError("server closed the connection"))
-    assert line == "--storage: _DriverError: server closed the connection"
+    assert line == (
+        "--storage: the database was lost (_DriverError: server closed the connection); "
+        + optuna_study.database_hint(rdb)
+    )
     assert optuna_study.database_fault(journal, _DriverError("x")) is None
     assert optuna_study.database_fault(rdb, ValueError("a bug")) is None
+    # Optuna's trial loop raises UnboundLocalError from its finally, the lost database
+    # its context: the database's error is found along the chain
+    loop_error = UnboundLocalError("cannot access local variable 'updated_state'")
+    loop_error.__context__ = _DriverError("terminating connection due to administrator command")
+    line = optuna_study.database_fault(rdb, loop_error)
+    assert line is not None and "the database was lost (_DriverError: terminating connection" in line
+    bug = ValueError("a bug")
+    bug.__context__ = ValueError("another")
+    assert optuna_study.database_fault(rdb, bug) is None
 
 
 def _report(**more):

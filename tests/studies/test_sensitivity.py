@@ -9,6 +9,7 @@ study and kill a worker in the middle of a trial.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import math
@@ -608,6 +609,83 @@ def test_postgres_two_worker_processes_one_study(postgres, tmp_path, cache_dir):
     for path in tmp_path.rglob("*"):
         if path.is_file():
             assert secret.encode() not in path.read_bytes(), path
+
+
+def _sensitivity_command(url, trials, out_dir, cache_dir, *overrides):
+    return [
+        *(sys.executable, "-m", "bbstudy", "sensitivity", "--storage", url, "--trials", str(trials)),
+        *("--out-dir", str(out_dir), "--cache", str(cache_dir)),
+        *(item for o in overrides for item in ("--set", o)),
+    ]
+
+
+def _complete_trials(server) -> int:
+    import psycopg2
+
+    with contextlib.closing(psycopg2.connect(server.url)) as conn, conn.cursor() as cur:
+        cur.execute("SELECT count(*) FROM trials WHERE state = 'COMPLETE'")
+        return int(cur.fetchone()[0])
+
+
+@pytest.mark.postgres
+@pytest.mark.slow
+def test_postgres_stopped_mid_study_is_one_line_and_the_rerun_goes_on(tmp_path, cache_dir):
+    """The database lost while the study runs (an immediate shutdown of the server after
+    some trials): ``bbstudy sensitivity`` says so in one line naming the storage and what
+    to do, exit 2, no traceback, the password nowhere; once the server is back, the same
+    command (with --fail-running: the trial cut off runs again at once, not after its
+    heartbeat's grace period) goes on from the completed trials and exports the tables."""
+    server = PostgresServer()
+    try:
+        overrides = (SMALL[0], "run=pgdown")
+        out = tmp_path / "out"
+        command = _sensitivity_command(server.url, 100_000, out, cache_dir, *overrides)
+        log, err = tmp_path / "stdout.log", tmp_path / "stderr.log"
+        with log.open("w") as stdout, err.open("w") as stderr_file:  # files: a full pipe would stall it
+            proc = subprocess.Popen(command, cwd=tmp_path, stdout=stdout, stderr=stderr_file, text=True)
+        try:
+            ready = lambda: _table_ready(server) and _complete_trials(server) >= 12  # noqa: E731
+            watched.wait_until(ready, proc, watch=[log, err, server.root], what="the first trials")
+            done_before = _complete_trials(server)
+            server.halt()
+            proc.wait(timeout=120)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+        stderr = err.read_text()
+        assert proc.returncode == 2, stderr
+        said = [line for line in stderr.splitlines() if not line.startswith("sensitivity: ")]  # not progress
+        assert len(said) == 1 and "Traceback" not in stderr, stderr
+        assert said[0].startswith("bbstudy: error: --storage: the database was lost ("), stderr
+        assert "rerun the same command once it is back" in stderr and "--fail-running" in stderr
+        assert server.password not in stderr
+        server.restart()
+        budget = done_before + 8
+        rerun = watched.run(  # its one process: the trial cut off is failed and run again at once
+            [*_sensitivity_command(server.url, budget, out, cache_dir, *overrides), "--fail-running"],
+            cwd=tmp_path,
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+        assert rerun.returncode == 0, rerun.stderr
+        assert (out / "trials.parquet").is_file(), rerun.stdout + rerun.stderr
+        table, _ = read_table(out / "trials.parquet")
+        assert len(table) >= budget and (table.state == "COMPLETE").sum() >= done_before
+    finally:
+        server.stop()
+
+
+def _table_ready(server) -> bool:
+    """Whether Optuna has made its tables (the study's first moments)."""
+    import psycopg2
+
+    try:
+        with contextlib.closing(psycopg2.connect(server.url)) as conn, conn.cursor() as cur:
+            cur.execute("SELECT to_regclass('trials') IS NOT NULL")
+            return bool(cur.fetchone()[0])
+    except psycopg2.Error:
+        return False
 
 
 @pytest.mark.postgres

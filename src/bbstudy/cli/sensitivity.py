@@ -114,7 +114,7 @@ def _run_sensitivity(args: argparse.Namespace) -> int:
         if line is None:
             raise
         print(f"bbstudy: error: {line}", file=sys.stderr)
-        return 1
+        return 2
     for line in optuna_study.sensitivity_summary(report, paths, spec=spec, trials=n_trials, workers=args.workers):
         print(line)
     return 0

@@ -20,6 +20,7 @@ from bbstudy.studies import sensitivity as sens
 __all__ = [
     "RESUME_HINT",
     "database_fault",
+    "database_hint",
     "sensitivity",
     "sensitivity_importances",
     "sensitivity_partial_dependence",
@@ -223,13 +224,32 @@ def sensitivity_storage(
 
 def database_fault(spec: sens.StorageSpec, exc: BaseException) -> str | None:
     """The one line for an error of the database while the study ran (a connection lost
-    under way: a fault of the environment, not a bug), or None for any other error."""
-    module = (type(exc).__module__ or "").split(".")[0]
-    if spec.kind != "rdb" or module not in ("sqlalchemy", "psycopg2"):
-        return None
-    from bbstudy.studies.sensitivity.storage import one_line
+    under way: a fault of the environment, not a bug), or None for any other error.
 
-    return mask_url_password(f"--storage: {one_line(exc)}")
+    The database's error may be the cause or the context of the one raised: Optuna's
+    trial loop, asking the lost database for the trial it failed to update, raises an
+    ``UnboundLocalError`` of its own from the ``finally`` that follows."""
+    if spec.kind != "rdb":
+        return None
+    seen: set[int] = set()
+    error: BaseException | None = exc
+    while error is not None and id(error) not in seen:
+        seen.add(id(error))
+        if (type(error).__module__ or "").split(".")[0] in ("sqlalchemy", "psycopg2"):
+            from bbstudy.studies.sensitivity.storage import one_line
+
+            return mask_url_password(f"--storage: the database was lost ({one_line(error)}); {database_hint(spec)}")
+        error = error.__cause__ or error.__context__
+    return None
+
+
+def database_hint(spec: sens.StorageSpec) -> str:
+    """What to do after the database was lost mid-study."""
+    return (
+        "rerun the same command once it is back: the study goes on from its completed trials, and the trials "
+        f"cut off run again when their heartbeat is {spec.grace_period} s old, or at once with --fail-running "
+        "if no other worker runs"
+    )
 
 
 def sensitivity_summary(
