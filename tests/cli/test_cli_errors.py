@@ -112,6 +112,13 @@ CASES = [
     ),
     ("unknown-option", ["--colour", "red"], "--colour", "'--colour red'", "unrecognized"),
     (
+        "reading-twice",
+        ["--reading", "default", "--reading", "persist_arm"],
+        "--reading",
+        "'persist_arm'",
+        "is given twice (first 'default'): give one",
+    ),
+    (
         "missing-config",
         ["--config", "/nonexistent/bbstudy.yaml"],
         "--config",

@@ -273,3 +273,72 @@ def test_the_makefile_config_check_passes_the_smoke_config():
         check=False,
     )
     assert done.returncode == 0 and done.stderr == ""
+
+
+# ------------------------------------------------------------------ readings at load
+
+#: a reading's overrides, each wrong as a config file may have it, and what the error says
+BAD_READINGS = [
+    ("{nosuch.key: 1}", "readings.bad.nosuch.key = 1: unknown key"),
+    ("{arm.stiffness: high}", "readings.bad.arm.stiffness = 'high': must be a number"),
+    ("{arm.stiffness: null}", "readings.bad.arm.stiffness = None: must be a number"),
+    ("{arm.stiffness: .inf}", "readings.bad.arm.stiffness = inf: must be finite"),
+    ("{run: other}", "readings.bad.run = 'other': a reading may not change run, seed, readings"),
+    ("{seed: 3}", "readings.bad.seed = 3: a reading may not change"),
+    ("{readings.default: {}}", "readings.bad.readings.default = {}: a reading may not change"),
+    ("{arm: {law: admittance}}", "readings.bad.arm.law = 'admittance'"),
+    ("null", "readings.bad = None: must be a mapping"),
+]
+
+
+def _config_with_reading(tmp_path: Path, reading: str) -> Path:
+    text = (ROOT / "config.yaml").read_text()
+    assert "  default: {}\n" in text
+    path = tmp_path / "bad.yaml"
+    path.write_text(text.replace("  default: {}\n", f"  default: {{}}\n  bad: {reading}\n", 1))
+    return path
+
+
+@pytest.mark.parametrize(("reading", "expected"), BAD_READINGS)
+def test_a_bad_reading_is_refused_at_load(tmp_path, reading, expected):
+    """Every command loads the config: a reading is checked there, not only where it is
+    applied (--reading, the readings stage)."""
+    with pytest.raises(ConfigError) as caught:
+        load_config([_config_with_reading(tmp_path, reading)])
+    assert expected in str(caught.value)
+
+
+def test_a_good_reading_loads_and_its_cross_field_rules_wait_for_its_application(tmp_path):
+    """A reading whose value is valid alone but breaks a rule between fields (the modal
+    rule's stiffness window) is checked where it is applied, as before."""
+    cfg = load_config([_config_with_reading(tmp_path, "{arm: {stiffness: 300}}")])
+    assert cfg["readings"]["bad"] == {"arm": {"stiffness": 300}}
+
+
+@pytest.mark.cli
+def test_a_command_without_reading_refuses_a_bad_reading_in_one_line(tmp_path):
+    path = _config_with_reading(tmp_path, "{arm.stiffness: high}")
+    done = watched.run(
+        [str(Path(sys.executable).with_name("bbstudy")), "fixed-point", "--config", str(path)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.count("\n") == 1 and "readings.bad.arm.stiffness = 'high'" in done.stderr
+
+
+@pytest.mark.parametrize("count", [101, 5000])
+def test_too_many_readings_are_refused_in_one_short_line(tmp_path, count):
+    """A reading reruns the claims' tables and the DAG plans each: the section holds at
+    most 100, and the error's line stays short however many were given."""
+    text = (ROOT / "config.yaml").read_text()
+    extra = "".join(f"  r{i}: {{arm.stiffness: {100 + i}}}\n" for i in range(count))
+    path = tmp_path / "many.yaml"
+    path.write_text(text.replace("  default: {}\n", "  default: {}\n" + extra, 1))
+    with pytest.raises(ConfigError) as caught:
+        load_config([path])
+    line = str(caught.value)
+    configured = len(load_config()["readings"])
+    assert f"must have at most 100 entries, not {count + configured}" in line
+    assert "\n" not in line and len(line) < 1000

@@ -344,6 +344,22 @@ def run_name(text: str) -> str:
     return text
 
 
+class _Once(argparse.Action):
+    """An option given at most once: a second one is a :class:`UsageError` naming both
+    values (``--reading a --reading b`` would otherwise apply ``b`` alone)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        before = getattr(namespace, self.dest, None)
+        if before is not None:
+            raise UsageError(
+                option_string or self.dest,
+                values,
+                f"is given twice (first {before!r}): give one; a combination is a reading of its own "
+                "in the config's readings section",
+            )
+        setattr(namespace, self.dest, values)
+
+
 def reading_name(text: str) -> str:
     """Type: a reading's name, as the schema's ``readings`` allows (which readings exist
     is the config's: :func:`bbstudy.config.readings.reading_overrides` checks that)."""
@@ -387,6 +403,7 @@ def add_config_options(parser: argparse.ArgumentParser) -> None:
         metavar="NAME",
         default=None,
         type=reading_name,
+        action=_Once,
         help="apply the configured reading NAME (config section readings, `bbstudy readings --list`) "
         "before the --set overrides",
     )

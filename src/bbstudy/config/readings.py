@@ -1,10 +1,11 @@
 """Named readings of the paper (config section ``readings``, MODEL 9): each a mapping of
 dotted config keys to values, applied over the config like ``--set``.
 
-A config's validation checks the section's form (names, keys); a reading's values are
-checked where it is applied (:func:`apply_reading`: ``--reading``, ``bbstudy readings``),
-as one reading's cross-field rule (the modal rule's stiffness window) may not hold for
-a config that is itself valid.
+A config's validation checks every reading at load: its keys, the values the schema
+allows there, none of :data:`FORBIDDEN`. The rules between fields are checked where a
+reading is applied (:func:`apply_reading`: ``--reading``, ``bbstudy readings``), as one
+reading's cross-field rule (the modal rule's stiffness window) may not hold for a config
+that is itself valid.
 """
 
 from __future__ import annotations

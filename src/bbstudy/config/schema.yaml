@@ -462,7 +462,8 @@ properties:
             source: {type: string, minLength: 1, maxLength: 400, description: "where the value and the range come from, its unit first"}
   readings:
     type: object
-    description: "named readings of the paper (MODEL 9): each a mapping of dotted config keys to values, applied like --set"
+    description: "named readings of the paper (MODEL 9): each a mapping of dotted config keys to values, applied like --set; at most 100, as each reruns the claims' tables (minutes) and the DAG plans every one"
+    maxProperties: 100
     propertyNames: {pattern: "^[a-z][a-z0-9_]*$", maxLength: 64}
     additionalProperties:
       type: object

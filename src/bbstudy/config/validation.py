@@ -40,6 +40,7 @@ _KEYWORD_RANK = {
     "pattern": 4,
     "minItems": 5,
     "maxItems": 5,
+    "maxProperties": 5,
     "maxLength": 4,
 }
 
@@ -148,8 +149,10 @@ def _candidates(error: jsonschema.ValidationError, root: dict) -> list[tuple[lis
         allowed = f"must be a list of at least {val} item(s)"
     elif kw == "maxItems":
         allowed = f"must be a list of at most {val} item(s)"
-    else:  # a keyword the schema may gain later: jsonschema's own words
-        allowed = error.message
+    elif kw == "maxProperties":
+        allowed = f"must have at most {val} entries, not {len(error.instance)}"
+    else:  # a keyword the schema may gain later: jsonschema's own words (which may hold the value)
+        allowed = error.message if len(error.message) <= 200 else error.message[:200] + "..."
     return [(path, kw, ConfigError(_dotted(path), error.instance, _with_description(root, path, allowed)))]
 
 
@@ -237,6 +240,7 @@ def _check_cross_fields(cfg: Mapping, schema: dict) -> None:
         _check_orderings,
         _check_actuator,
         _check_readings_include,
+        _check_readings,
         _check_cpg,
         _check_modal_window,
     ):
@@ -325,6 +329,32 @@ def _check_readings_include(cfg: Mapping, schema: dict) -> None:
             path = ["readings_stage", "include", i]
             allowed = f"must name a configured reading: {', '.join(cfg.get('readings') or {}) or 'none'}"
             raise ConfigError(_dotted(path), name, allowed)
+
+
+def _check_readings(cfg: Mapping, schema: dict) -> None:
+    """Each reading's overrides, at every load: keys the config has, none a reading may
+    not change (:data:`bbstudy.config.readings.FORBIDDEN`), values the schema allows at
+    their keys. The rules between fields are checked where a reading is applied
+    (:func:`bbstudy.config.readings.apply_reading`): a reading's values may break one
+    only together with another reading's, or the config's own."""
+    readings = cfg.get("readings") or {}
+    if not readings:
+        return
+    from bbstudy.config import apply_overrides  # this module is loaded by bbstudy.config
+    from bbstudy.config.readings import reading_overrides
+
+    for name, reading in readings.items():
+        overrides = reading_overrides(cfg, name)
+        sections = sorted({str(key).split(".")[0] for key in reading})
+        known = all(k in cfg for k in sections)  # else the whole config, for the error's allowed keys
+        try:
+            applied = apply_overrides({k: cfg[k] for k in sections} if known else cfg, overrides)
+        except ConfigError as error:
+            raise ConfigError(f"readings.{name}.{error.key}", error.value, error.allowed) from None
+        touched = {**schema, "properties": {k: schema["properties"][k] for k in sections}, "required": []}
+        error = _first_error({k: applied[k] for k in sections}, touched)
+        if error is not None:
+            raise ConfigError(f"readings.{name}.{error.key}", error.value, error.allowed)
 
 
 def _check_cpg(cfg: Mapping, schema: dict) -> None:
