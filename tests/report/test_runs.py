@@ -109,3 +109,33 @@ def test_cli_runs_json_and_compare_take_the_index(tmp_path, base):
     )
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1
     assert "RUN = 'nosuch': is not a run under results (runs: default" in bad.stderr
+
+
+def test_an_unreadable_run_folder_is_named_not_dropped(tmp_path, base, monkeypatch):
+    """A folder the OS refuses to list (simulated: the tests run as root, who reads any
+    folder) is no row, and the index names it with the OS's reason."""
+    _make_run(tmp_path, "good", base, ["reproduced"])
+    (tmp_path / "locked").mkdir()
+    real = os.scandir
+
+    def scandir(path="."):
+        if Path(path).name == "locked":
+            raise PermissionError(13, "Permission denied", str(path))
+        return real(path)
+
+    monkeypatch.setattr(os, "scandir", scandir)
+    index = run_index(tmp_path, base)
+    assert list(index.run) == ["good"]
+    assert index.attrs["unreadable"] == [((tmp_path / "locked").as_posix(), "Permission denied")]
+
+
+@pytest.mark.cli
+@pytest.mark.parametrize(("given", "allowed"), [("nosuch", "no such folder"), ("a_file", "is a file, not a folder")])
+@pytest.mark.parametrize("command", [["runs"], ["compare", "a", "b"]])
+def test_a_results_folder_that_is_not_one_is_one_line(tmp_path, given, allowed, command):
+    (tmp_path / "a_file").write_text("x")
+    done = subprocess.run(
+        [str(BBSTUDY), *command, "--results", given], cwd=tmp_path, capture_output=True, text=True, check=False
+    )
+    assert done.returncode == 2 and done.stderr.count("\n") == 1, done.stderr
+    assert f"--results = '{given}': {allowed}" in done.stderr

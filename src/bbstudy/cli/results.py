@@ -5,7 +5,9 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import sys
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
 import yaml
@@ -100,7 +102,7 @@ def _add_compare(p: argparse.ArgumentParser) -> None:
 def _run_compare(args: argparse.Namespace) -> int:
     if len(args.runs) < 2:
         raise UsageError("RUN", " ".join(args.runs), "give at least two run names to compare")
-    index = stages.runs(None, args.results)  # the same index as `bbstudy runs`
+    index = _run_index(None, args.results)  # the same index as `bbstudy runs`
     known = set(index.run)
     for name in args.runs:
         if name not in known:
@@ -134,10 +136,27 @@ def _differences_summary(keys: list[str] | None) -> str:
     )
 
 
+def _results_folder(results: str) -> None:
+    """Refuse a ``--results`` that is not a folder (it would list no runs, as if empty)."""
+    path = Path(results)
+    if not path.is_dir():
+        allowed = "is a file, not a folder" if path.exists() else "no such folder"
+        raise UsageError("--results", str(results), f"{allowed}: give the folder the runs write into (default {RESULTS})")
+
+
+def _run_index(config, results: str):
+    """The runs under ``results``, each unreadable run folder named on stderr."""
+    _results_folder(results)
+    index = stages.runs(config, results)
+    for path, reason in index.attrs.get("unreadable", []):
+        print(f"bbstudy: {path}: left out, it cannot be read ({reason})", file=sys.stderr)
+    return index
+
+
 def _run_runs(args: argparse.Namespace) -> int:
     from bbstudy.stages.results import RUN_COLUMNS, VERDICT_MARKS
 
-    index = stages.runs(resolve_config(args), args.results)
+    index = _run_index(resolve_config(args), args.results)
     if args.json:
         print(json.dumps(index.to_dict(orient="records"), sort_keys=True))
         return 0

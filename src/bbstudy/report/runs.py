@@ -92,12 +92,17 @@ def run_index(results: str | os.PathLike = RESULTS, base_config: Mapping | None 
         run's ``report.md``, the DAG's last product, exists and no output is newer than it.
         ``differs_from_base`` lists the dotted config keys in which the run's config (from
         its claims table's provenance, else from its newest table's) differs from
-        ``base_config`` (None: no readable provenance).
+        ``base_config`` (None: no readable provenance). A folder that cannot be listed is
+        no row: ``attrs["unreadable"]`` names each, ``(path, reason)``.
     """
-    rows, claims = [], set()
+    rows, claims, unreadable = [], set(), []
     root = Path(results)
     for run_dir in sorted(p for p in root.iterdir() if p.is_dir()) if root.is_dir() else []:
         if run_dir.name in _NOT_RUNS or run_dir.name.startswith("."):
+            continue
+        reason = _unreadable(run_dir)
+        if reason is not None:
+            unreadable.append((run_dir.as_posix(), reason))
             continue
         files = _outputs(run_dir)
         if not files:
@@ -126,4 +131,16 @@ def run_index(results: str | os.PathLike = RESULTS, base_config: Mapping | None 
             }
         )
     columns = [*RUN_COLUMNS, *sorted(claims, key=lambda c: (len(c), c))]
-    return pd.DataFrame(rows, columns=columns).fillna(dict.fromkeys(claims, ""))
+    index = pd.DataFrame(rows, columns=columns).fillna(dict.fromkeys(claims, ""))
+    index.attrs["unreadable"] = unreadable
+    return index
+
+
+def _unreadable(run_dir: Path) -> str | None:
+    """Why the folder ``run_dir`` cannot be listed (its OS error), or None."""
+    try:
+        with os.scandir(run_dir) as entries:
+            next(entries, None)
+    except OSError as exc:
+        return exc.strerror or type(exc).__name__
+    return None
