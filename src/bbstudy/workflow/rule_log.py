@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 import contextlib
+import errno
 import logging
 import os
 import sys
@@ -17,7 +18,7 @@ from typing import Any
 
 from bbstudy.io import progress
 
-__all__ = ["logged", "stage_arguments", "stage_name", "use_threads"]
+__all__ = ["environment_fault_line", "logged", "stage_arguments", "stage_name", "use_threads"]
 
 
 def _is_range(value: Any) -> bool:
@@ -96,6 +97,11 @@ def logged(path: str) -> Iterator[None]:
     try:
         with progress.to_log():
             yield
+    except OSError as exc:  # a fault of the environment (a full disk, a lost mount): one line
+        with contextlib.suppress(OSError), Path(path).open("a") as fh:  # the log's disk may be the full one
+            traceback.print_exc(file=fh)
+        sys.stderr.write(environment_fault_line(exc) + "\n")
+        raise SystemExit(1) from None
     except BaseException:
         with Path(path).open("a") as fh:
             traceback.print_exc(file=fh)
@@ -104,6 +110,24 @@ def logged(path: str) -> Iterator[None]:
     finally:
         root.removeHandler(handler)
         handler.close()
+
+
+#: errors that say a device ran out: of space, or of the user's quota
+_OUT_OF_SPACE = (errno.ENOSPC, errno.EDQUOT)
+
+
+def environment_fault_line(exc: OSError) -> str:
+    """``bbstudy: error: <path>: <the OS's reason>`` for an ``OSError`` of a job; a full
+    device (``ENOSPC``, ``EDQUOT``, also as pyarrow words it) says what to do."""
+    reason = os.strerror(exc.errno) if exc.errno else " ".join(str(exc).split())
+    full = exc.errno in _OUT_OF_SPACE or "No space left on device" in str(exc)
+    if full and not exc.errno:
+        reason = os.strerror(errno.ENOSPC)
+    names = [os.fspath(f) for f in (exc.filename, exc.filename2) if f is not None]
+    line = f"bbstudy: error: {' -> '.join(names) + ': ' if names else ''}{reason}"
+    if full:
+        line += " (the outputs written before are intact: free space there and rerun)"
+    return line
 
 
 def use_threads(threads: int) -> None:
