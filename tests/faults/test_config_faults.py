@@ -207,6 +207,9 @@ SNAKEMAKE_CASES = [
     ),
     (["--configfile", "bad.yaml"], "config error in bad.yaml: ball.mass = -1: must be > 0"),
     (["--configfile", "tests/smoke.yaml", "nan.yaml"], "config error in nan.yaml: ball.mass = nan: must be finite"),
+    # a key twice, which Snakemake's YAML reader takes (the last wins): the Snakefile reads
+    # its config files as the CLI does
+    (["--configfile", "dup.yaml"], "dup.yaml': is not allowed: it repeats the key 'mass' (first at line 2)"),
 ]
 
 
@@ -215,6 +218,7 @@ SNAKEMAKE_CASES = [
 def test_a_dry_run_with_a_bad_value_fails_in_one_line(workflow_copy, args, expected):
     (workflow_copy / "bad.yaml").write_text("ball:\n  mass: -1\n")
     (workflow_copy / "nan.yaml").write_text("ball:\n  mass: .nan\n")
+    (workflow_copy / "dup.yaml").write_text("ball:\n  mass: 0.1\n  mass: 0.2\n")
     done = snakemake_dry_run(workflow_copy, *args)
     assert done.returncode == 2, done.stderr[-2000:]
     lines = error_lines(done.stderr)

@@ -39,8 +39,10 @@ from bbstudy.io.paths import (
 # The CLI's full validation (schema and cross-field rules) before anything is planned,
 # with nested `--config key='{a: 0.1}'` values read as YAML first (Snakemake reads them
 # as strings). A bad value stops here: one line naming its source, key, value and what
-# is allowed, exit code 2. (An unreadable `--configfile` Snakemake reads itself, before
-# this file; `make` checks those first, see the Makefile.)
+# is allowed, exit code 2. The config files are read again as the CLI reads them (a key
+# twice, which Snakemake's reader takes). (A missing, binary or non-YAML `--configfile`, or
+# a list, Snakemake refuses itself, before this file, in its own words; `make` checks
+# those first.)
 _CLI_FILES = [str(f) for f in workflow.config_settings.configfiles]
 _CONFIG_FILES = [f for f in map(str, workflow.configfiles) if f not in _CLI_FILES]
 try:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 from bbstudy.config import _NUMBER_RE, validate_config
@@ -97,11 +98,17 @@ def check_workflow_config(
     Raises
     ------
     ConfigError
-        As :func:`bbstudy.config.validate_config` and
+        A config file the CLI would refuse (a key twice in a mapping, which Snakemake's
+        YAML reader takes; a missing, binary or non-YAML file, a list at the top, which
+        Snakemake refuses itself before the Snakefile runs); then as
+        :func:`bbstudy.config.validate_config` and
         :func:`bbstudy.config.stages.check_claims_replicates`, with its ``source``.
     """
+    from bbstudy.config import _read_yaml_mapping
     from bbstudy.config.stages import check_claims_replicates  # the DAG always judges the claims
 
+    for path in configfiles:  # as the CLI reads them: a key twice, say, which Snakemake takes
+        _read_yaml_mapping(Path(path))
     try:
         validate_config(config, schema)
         check_claims_replicates(config)
