@@ -73,7 +73,8 @@ def test_cache_that_is_a_regular_file_is_bad_input(tmp_path, capsys, given, allo
     assert files_under(tmp_path) == ["afile"] and (tmp_path / "afile").read_text() == "not a cache"
 
 
-def test_read_only_cache_is_one_line_and_exit_1(tmp_path, capsys, monkeypatch):
+def test_read_only_cache_is_one_line_and_exit_2(tmp_path, capsys, monkeypatch):
+    """A path the user chose that cannot be written is bad input: what to do, exit 2."""
     cache = tmp_path / "ro"
     cache.mkdir()
     cache.chmod(0o555)
@@ -92,9 +93,62 @@ def test_read_only_cache_is_one_line_and_exit_1(tmp_path, capsys, monkeypatch):
         cache.chmod(0o755)
     captured = capsys.readouterr()
     line = one_line(captured.err)
-    assert code == 1
-    assert line.startswith(f"bbstudy: error: {cache}") and line.endswith(": Permission denied"), line
+    assert code == 2
+    assert line.startswith(f"bbstudy: error: {cache}"), line
+    assert line.endswith(": Permission denied (it cannot be written here: give a writable path, or make it writable)")
     assert captured.out == "" and list(cache.iterdir()) == []
+
+
+@pytest.fixture
+def read_only_folder(tmp_path):
+    """A read-only file system (a tmpfs mounted ro: root too is refused there)."""
+    folder = tmp_path / "ro"
+    folder.mkdir()
+    command = ["mount", "-t", "tmpfs", "-o", "ro,size=64k", "tmpfs", str(folder)]
+    done = subprocess.run(command, capture_output=True, check=False)
+    if done.returncode != 0:
+        pytest.skip(f"this machine cannot mount a tmpfs here: {done.stderr.decode().strip()}")
+    try:
+        yield folder
+    finally:
+        subprocess.run(["umount", "--lazy", str(folder)], check=False)
+
+
+def test_a_cache_on_a_read_only_file_system_is_one_line_and_exit_2(read_only_folder, capsys):
+    code = cli.main(["fixed-point", "--json", "--cache", str(read_only_folder)])
+    line = one_line(capsys.readouterr().err)
+    assert code == 2
+    assert line.startswith(f"bbstudy: error: {read_only_folder}/") and "Read-only file system (it cannot be" in line
+
+
+def test_a_folder_where_the_symbolic_module_goes_is_one_line_and_exit_2(tmp_path, capsys):
+    from bbstudy.analysis.symbolic import MODULE_FILE, structure_hash
+
+    blocked = tmp_path / "cache" / structure_hash() / MODULE_FILE
+    blocked.mkdir(parents=True)
+    code = cli.main(["fixed-point", "--json", "--cache", str(tmp_path / "cache")])
+    line = one_line(capsys.readouterr().err)
+    assert code == 2, line
+    assert f"{blocked}: Is a directory (a folder stands where a file is written" in line, line
+    assert blocked.is_dir()
+
+
+@pytest.mark.cli
+def test_a_folder_where_the_journal_goes_is_one_line_and_exit_2(tmp_path):
+    (tmp_path / "out" / "journal.log").mkdir(parents=True)
+    bbstudy = str(Path(sys.executable).with_name("bbstudy"))
+    done = watched.run(
+        [bbstudy, "sensitivity", "--trials", "2", "--out-dir", "out"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert done.returncode == 2, done.stderr
+    assert done.stderr == (
+        "bbstudy: error: out/journal.log: Is a directory (a folder stands where a file is written: "
+        "remove or rename it, or give another path)\n"
+    )
 
 
 # ------------------------------------------------------------------------ floquet
@@ -293,7 +347,10 @@ def test_out_on_a_full_disk_is_one_line_and_leaves_nothing(tmp_path, capsys, mon
     code = cli.main(simulate_argv(out, "--mcap", str(tmp_path / "out.mcap")))
     captured = capsys.readouterr()
     assert code == 1
-    assert one_line(captured.err) == f"bbstudy: error: {out}: No space left on device"
+    assert one_line(captured.err) == (
+        f"bbstudy: error: {out}: No space left on device "
+        "(the outputs written before are intact: free space there and rerun)"
+    )
     assert captured.out == "" and files_under(tmp_path) == []
 
 
@@ -411,12 +468,13 @@ def test_an_option_followed_by_an_option_still_misses_its_value(tmp_path, capsys
 )
 def test_long_values_are_cut_in_the_error_line(tmp_path, capsys, monkeypatch, argv):
     monkeypatch.chdir(tmp_path)
+    (tmp_path / "results").mkdir()  # compare's folder of runs, which it refuses when missing
     code = cli.main(argv)
     line = one_line(capsys.readouterr().err)
     assert code == 2, line
     assert line.startswith("bbstudy: error: ") and len(line) <= 500, line
     assert "..." in line
-    assert files_under(tmp_path) == []
+    assert files_under(tmp_path) == ["results"]  # as it was
 
 
 def test_control_characters_in_an_error_line_are_escaped(tmp_path, capsys):
@@ -433,8 +491,11 @@ def test_os_error_is_one_line_naming_the_path(tmp_path, capsys, monkeypatch):
         raise PermissionError(errno.EACCES, "Permission denied", "/data/runs/x.parquet")
 
     monkeypatch.setattr(experiments, "simulate", denied)
-    assert cli.main(simulate_argv(tmp_path / "out.parquet")) == 1
-    assert one_line(capsys.readouterr().err) == "bbstudy: error: /data/runs/x.parquet: Permission denied"
+    assert cli.main(simulate_argv(tmp_path / "out.parquet")) == 2  # a path the user chose: bad input
+    assert one_line(capsys.readouterr().err) == (
+        "bbstudy: error: /data/runs/x.parquet: Permission denied "
+        "(it cannot be written here: give a writable path, or make it writable)"
+    )
     assert files_under(tmp_path) == []
 
 

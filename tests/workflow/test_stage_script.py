@@ -157,7 +157,7 @@ def full_disk(tmp_path):
             fh.write(b"\0" * (512 * 1024))
         yield mount
     finally:
-        subprocess.run(["umount", str(mount)], check=False)
+        subprocess.run(["umount", "--lazy", str(mount)], check=False)  # a writer that failed may hold a file open
 
 
 def test_a_job_on_a_full_disk_says_so_in_one_line(full_disk, tmp_path, capsys):
@@ -178,7 +178,7 @@ def test_a_job_on_a_full_disk_says_so_in_one_line(full_disk, tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1, err
     assert err[0].startswith(f"bbstudy: error: {target}: No space left on device"), err
-    assert "free space there and rerun" in err[0]
+    assert "the outputs written before are intact: free space there and rerun" in err[0]
     assert "Traceback" in log.read_text()
     assert not target.exists() and [p.name for p in target.parent.iterdir()] == []
 

@@ -16,6 +16,7 @@ from bbstudy import __version__
 from bbstudy.cli import matsuoka, nearest, readings, results, sensitivity, simulation
 from bbstudy.cli.options import PART_LIMIT, PROG, Command, Parser, UsageError, printable, report, shorten
 from bbstudy.config import ConfigError
+from bbstudy.io.os_errors import PATH_ERRORS, os_error_hint
 from bbstudy.io.provenance import mask_url_password
 from bbstudy.io.tables import UnreadableTable
 
@@ -58,7 +59,8 @@ def _os_error_line(exc: OSError) -> str:
     reason = os.strerror(exc.errno) if exc.errno else (exc.strerror or type(exc).__name__)
     names = [shorten(os.fspath(f)) for f in (exc.filename, exc.filename2) if f is not None]
     text = f"{' -> '.join(names)}: {reason}" if names else (" ".join(str(exc).split()) or reason)
-    return printable(f"{PROG}: error: {shorten(text, 2 * PART_LIMIT)}")
+    hint = os_error_hint(exc)
+    return printable(f"{PROG}: error: {shorten(text, 2 * PART_LIMIT)}" + (f" ({hint})" if hint else ""))
 
 
 def _internal_error_line(exc: BaseException) -> str:
@@ -90,9 +92,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     Returns
     -------
     code : int
-        0 on success; 2 on bad input (a :class:`~bbstudy.config.ConfigError`, or an input
-        table that cannot be read); 1 on a fault of the environment (an ``OSError``: disk
-        full, permission denied) or an internal error; 130 on Ctrl-C. Each after one line
+        0 on success; 2 on bad input (a :class:`~bbstudy.config.ConfigError`, an input
+        table that cannot be read, or an ``OSError`` of a path the user chose: a folder
+        where a file goes, a read-only place, :data:`bbstudy.io.os_errors.PATH_ERRORS`);
+        1 on a fault of the environment (another ``OSError``: a full disk) or an internal
+        error; 130 on Ctrl-C. Each after one line
         on stderr; with ``BBSTUDY_DEBUG=1`` all but bad command-line input raise instead
         (the traceback). Outputs are written atomically, so none is left by a failure.
     """
@@ -119,7 +123,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if _debug():
             raise
         print(mask_url_password(_os_error_line(exc)), file=sys.stderr)
-        return 1
+        return 2 if exc.errno in PATH_ERRORS else 1
     except Exception as exc:
         if _debug():
             raise

@@ -141,7 +141,9 @@ def _results_folder(results: str) -> None:
     path = Path(results)
     if not path.is_dir():
         allowed = "is a file, not a folder" if path.exists() else "no such folder"
-        raise UsageError("--results", str(results), f"{allowed}: give the folder the runs write into (default {RESULTS})")
+        raise UsageError(
+            "--results", str(results), f"{allowed}: give the folder the runs write into (default {RESULTS})"
+        )
 
 
 def _run_index(config, results: str):

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from bbstudy.io import progress
+from bbstudy.io.os_errors import os_error_hint
 
 __all__ = ["environment_fault_line", "logged", "stage_arguments", "stage_name", "use_threads"]
 
@@ -112,22 +113,17 @@ def logged(path: str) -> Iterator[None]:
         handler.close()
 
 
-#: errors that say a device ran out: of space, or of the user's quota
-_OUT_OF_SPACE = (errno.ENOSPC, errno.EDQUOT)
-
-
 def environment_fault_line(exc: OSError) -> str:
-    """``bbstudy: error: <path>: <the OS's reason>`` for an ``OSError`` of a job; a full
-    device (``ENOSPC``, ``EDQUOT``, also as pyarrow words it) says what to do."""
+    """``bbstudy: error: <path>: <the OS's reason>`` for an ``OSError`` of a job, and what
+    to do where the package can say (:func:`bbstudy.io.os_errors.os_error_hint`: a full
+    device, a folder where a file goes, a read-only place)."""
+    hint = os_error_hint(exc)
     reason = os.strerror(exc.errno) if exc.errno else " ".join(str(exc).split())
-    full = exc.errno in _OUT_OF_SPACE or "No space left on device" in str(exc)
-    if full and not exc.errno:
+    if not exc.errno and hint is not None:  # pyarrow's words for a full device
         reason = os.strerror(errno.ENOSPC)
     names = [os.fspath(f) for f in (exc.filename, exc.filename2) if f is not None]
     line = f"bbstudy: error: {' -> '.join(names) + ': ' if names else ''}{reason}"
-    if full:
-        line += " (the outputs written before are intact: free space there and rerun)"
-    return line
+    return f"{line} ({hint})" if hint else line
 
 
 def use_threads(threads: int) -> None:
