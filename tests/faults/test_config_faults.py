@@ -346,3 +346,43 @@ def test_too_many_readings_are_refused_in_one_short_line(tmp_path, count):
     configured = len(load_config()["readings"])
     assert f"must have at most 100 entries, not {count + configured}" in line
     assert "\n" not in line and len(line) < 1000
+
+
+# ------------------------------------------------------------- a damaged stamp
+
+
+@pytest.mark.parametrize("text", ["{not json", "[]", '{"path": 3}', "\x00\x01", ""])
+def test_a_damaged_symbolic_pointer_is_stale(tmp_path, capsys, text):
+    """The pointer of rule symbolic_jacobian (a JSON stamp) when damaged: removed, so
+    Snakemake writes it again instead of taking it for done."""
+    from bbstudy.workflow.entry import discard_damaged_pointer
+
+    pointer = tmp_path / "current.json"
+    pointer.write_text(text)
+    assert discard_damaged_pointer(pointer) and not pointer.exists()
+    assert (
+        capsys.readouterr().err == f"bbstudy: {pointer} was damaged; removed, rule symbolic_jacobian writes it again\n"
+    )
+
+
+def test_a_whole_symbolic_pointer_stays(tmp_path):
+    from bbstudy.workflow.entry import discard_damaged_pointer
+
+    pointer = tmp_path / "current.json"
+    pointer.write_text('{"path": "results/symbolic/abc", "structure_hash": "abc", "regenerated": false}')
+    assert not discard_damaged_pointer(pointer) and pointer.exists()
+    assert not discard_damaged_pointer(tmp_path / "missing.json")
+
+
+@pytest.mark.dag
+def test_a_dry_run_over_a_damaged_pointer_plans_its_rule_again(workflow_copy):
+    pointer = workflow_copy / "results" / "symbolic" / "current.json"
+    pointer.parent.mkdir(parents=True)
+    pointer.write_text("{not json")
+    try:
+        done = snakemake_dry_run(workflow_copy, "--configfile", "tests/smoke.yaml")
+        assert done.returncode == 0, done.stderr[-2000:]
+        assert "results/symbolic/current.json was damaged; removed" in done.stderr
+        assert "symbolic_jacobian" in done.stdout and not pointer.exists()
+    finally:
+        shutil.rmtree(workflow_copy / "results", ignore_errors=True)

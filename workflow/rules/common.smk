@@ -25,6 +25,7 @@ from bbstudy.config.calibration import calibration_current
 from bbstudy.config.stages import PHYSICS_KEYS, stage_slice
 from bbstudy.workflow.entry import (
     check_workflow_config,
+    discard_damaged_pointer,
     typed_command_line_config,
 )
 from bbstudy.io.paths import (
@@ -60,6 +61,7 @@ SYMBOLIC = SYMBOLIC_DIR.as_posix()  # the symbolic Jacobian's cache, shared by e
 POINTER = (
     SYMBOLIC_POINTER.as_posix()
 )  # its pointer file, output of rule symbolic_jacobian
+discard_damaged_pointer(POINTER)  # a damaged stamp is stale, not done
 
 # Caches of the jobs (bbstudy.io.paths): $BBSTUDY_CACHE_DIR if set, else results/cache/
 # (shared by every run). numba compiles the fast engine's kernels into numba/ there (the

@@ -21,6 +21,7 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from bbstudy.io.numba_cache import discard_damaged_entries
 from bbstudy.io.paths import numba_cache_dir
 
 __all__ = ["WARMUP_LOCK", "warm_up_numba"]
@@ -57,6 +58,7 @@ def warm_up_numba(
     """
     folder = numba_cache_dir()  # before the engine's import, which reads the same setting
     folder.mkdir(parents=True, exist_ok=True)
+    discard_damaged_entries(folder)  # a damaged entry would fail every job that loads it
     if warm_up is None:
         # numba's import (a second) outside the lock: jobs starting together import side by side
         from bbstudy.engines.fast.warmup import warm_up as compile_kernels

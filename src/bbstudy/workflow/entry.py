@@ -8,7 +8,9 @@ and names in the error the source of the offending value.
 
 from __future__ import annotations
 
+import json
 import os
+import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -115,3 +117,27 @@ def check_workflow_config(
     except ConfigError as error:
         source = _source_of(error.key, command_line, configfiles)
         raise ConfigError(error.key, error.value, error.allowed, source=source) from None
+
+
+def discard_damaged_pointer(path: str | os.PathLike) -> bool:
+    """Remove the symbolic Jacobian's pointer file (the output of rule
+    ``symbolic_jacobian``, a JSON stamp naming the artifact) when it is not what the rule
+    writes: unreadable, not JSON, or without the artifact's ``path`` and
+    ``structure_hash``. Snakemake would take a damaged one for done ("Nothing to be
+    done") and every rule that reads it would fail; removed, the rule writes it again.
+    Says so in one line on stderr. Returns whether it removed the file."""
+    pointer = Path(path)
+    if not pointer.is_file():
+        return False
+    try:
+        data = json.loads(pointer.read_text())
+        whole = (
+            isinstance(data, dict) and isinstance(data.get("path"), str) and isinstance(data.get("structure_hash"), str)
+        )
+    except (OSError, UnicodeDecodeError, ValueError):
+        whole = False
+    if whole:
+        return False
+    pointer.unlink()
+    sys.stderr.write(f"bbstudy: {pointer} was damaged; removed, rule symbolic_jacobian writes it again\n")
+    return True
