@@ -34,6 +34,20 @@ def test_the_schema_lists_the_registrys_values():
         assert value is next(iter(values)) or value == next(iter(values)), f"{key}: the default is the first value"
 
 
+def test_the_schema_file_leaves_the_options_values_to_the_registry():
+    """A new option value is written in the registry alone: the schema file lists none."""
+    import yaml
+
+    from bbstudy.config import SCHEMA_PATH
+
+    raw = yaml.safe_load(SCHEMA_PATH.read_text())
+    for key in readings.OPTIONS:
+        node = raw
+        for part in key.split("."):
+            node = node["properties"][part]
+        assert "enum" not in node, key
+
+
 def test_every_option_value_names_its_implementation_and_its_models():
     """The registry is the one place of an option: each value's function exists, each
     model an option leaves out is explained, and the derived lists are its values."""
@@ -166,21 +180,19 @@ def test_the_default_readings_are_valid_configs():
     ],
 )
 def test_a_bad_reading_is_named_with_its_key(override, message):
-    cfg = load_config(overrides=[override])  # the section's form is valid
-    name = override.split(".")[1].split("=")[0]
+    """At the config's load, for every command (and so before any is applied)."""
     with pytest.raises(ConfigError, match=re.escape(message)):
-        apply_reading(cfg, name)
+        load_config(overrides=[override])
 
 
 @pytest.mark.parametrize("key", ["seed", "run", "readings.default"])
 def test_a_reading_may_not_change_the_run_the_seed_or_the_readings(tmp_path, key):
     mine = tmp_path / "mine.yaml"
     mine.write_text(yaml.safe_dump({"readings": {"mine": {key: 3}}}))
-    cfg = load_config([DEFAULT_CONFIG_PATH, mine])
     with pytest.raises(
         ConfigError, match=re.escape(f"readings.mine.{key} = 3: a reading may not change run, seed, readings")
     ):
-        apply_reading(cfg, "mine")
+        load_config([DEFAULT_CONFIG_PATH, mine])
 
 
 def test_an_unknown_reading_is_named_with_the_configured_ones():

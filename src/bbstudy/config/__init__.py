@@ -70,8 +70,22 @@ __all__ = [
 def _load_schema_cached(path: str) -> dict:
     with Path(path).open(encoding="utf-8") as fh:
         schema = yaml.safe_load(fh)
+    _option_enums(schema)
     jsonschema.Draft202012Validator.check_schema(schema)
     return schema
+
+
+def _option_enums(schema: dict) -> None:
+    """Each model option's allowed values from the one registry of them
+    (:data:`bbstudy.model.readings.OPTIONS`), not from the schema file: a new value is
+    written in the registry alone."""
+    from bbstudy.model.readings import OPTIONS
+
+    for key, values in OPTIONS.items():
+        node = schema
+        for part in key.split("."):
+            node = node["properties"][part]
+        node["enum"] = list(values)
 
 
 def load_schema(path: str | os.PathLike | None = None) -> dict:

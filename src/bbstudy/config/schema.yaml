@@ -1,9 +1,11 @@
 $schema: "https://json-schema.org/draft/2020-12/schema"
 title: bbstudy configuration
 description: >
-  Every physical and numerical parameter of the study, SI units. Used by the Snakefile
-  (snakemake.utils.validate) and by the package (bbstudy.config). Cross-field rules that
-  a schema cannot say (the modal rule's forbidden stiffness window) are checked in
+  Every physical and numerical parameter of the study, SI units. Read by the package
+  (bbstudy.config), for the CLI and the Snakefile alike. The model options' values
+  (racket.flight, arm.law, ...) are not listed here: bbstudy.config fills each one's enum
+  from the one registry of them (bbstudy.model.readings.OPTION_VALUES). Cross-field rules
+  that a schema cannot say (the modal rule's forbidden stiffness window) are checked in
   bbstudy.config.
 type: object
 additionalProperties: false
@@ -65,8 +67,8 @@ properties:
     required: [mass, flight, flight_stiffness]
     properties:
       mass: {$ref: "#/$defs/positive", description: "racket (arm) mass m_r [kg]"}
-      flight: {enum: [reset, persist], description: "the simplified model's racket in flight (MODEL 9 item 1)"}
-      flight_stiffness: {enum: [arm, low], description: "persist's arm stiffness in flight k_f (MODEL 9 item 1)"}
+      flight: {description: "the simplified model's racket in flight (MODEL 9 item 1)"}
+      flight_stiffness: {description: "persist's arm stiffness in flight k_f (MODEL 9 item 1)"}
   arm:
     type: object
     additionalProperties: false
@@ -74,16 +76,16 @@ properties:
     properties:
       stiffness: {$ref: "#/$defs/positive", description: "arm stiffness at impact k_r [N/m]"}
       damping: {$ref: "#/$defs/nonnegative", description: "arm damping c_r [N s/m]"}
-      damping_rule: {enum: [fixed, damping_ratio, proportional], description: "the arm damping from its stiffness (MODEL 9 item 2; the Matsuoka loop's at k_r in contact, at its filter's and flight's stiffness elsewhere)"}
+      damping_rule: {description: "the arm damping from its stiffness (MODEL 9 item 2; the Matsuoka loop's at k_r in contact, at its filter's and flight's stiffness elsewhere)"}
       damping_ratio: {$ref: "#/$defs/nonnegative", description: "zeta of the damping_ratio rule [-]"}
-      law: {enum: [impedance, anchored, printed], description: "the arm's law in contact (MODEL 9 item 3), in both models"}
+      law: {description: "the arm's law in contact (MODEL 9 item 3), in both models"}
   impact:
     type: object
     additionalProperties: false
     required: [contact_time, ball_stiffness_rule]
     properties:
       contact_time: {$ref: "#/$defs/positive", description: "contact time T_c [s]"}
-      ball_stiffness_rule: {enum: [paper, modal], description: "rule for k_b (MODEL 2)"}
+      ball_stiffness_rule: {description: "rule for k_b (MODEL 2)"}
   control:
     type: object
     additionalProperties: false
@@ -97,7 +99,7 @@ properties:
     required: [limit, max]
     description: "a cap on the simplified model's amplitude command (MODEL 9 item 4)"
     properties:
-      limit: {enum: [none, amplitude, velocity], description: "the actuator limit (MODEL 9 item 4)"}
+      limit: {description: "the actuator limit (MODEL 9 item 4)"}
       max:
         description: "the cap [m or m/s], or {needed_at_height: h}: the amplitude (or peak racket velocity) K_low needs at this ball for h_p = h [m]; null with limit none"
         oneOf:
@@ -275,7 +277,7 @@ properties:
         properties:
           gain: {$ref: "#/$defs/positive", description: "G: arm rest position = G zeta [m]"}
           filter_stiffness: {$ref: "#/$defs/positive", description: "spring of the reference filter (K_low) [N/m]; its damper is arm.damping_rule at this stiffness"}
-          stiffness_schedule: {enum: [contact, always], description: "k_r during contact only, or throughout"}
+          stiffness_schedule: {description: "k_r during contact only, or throughout"}
       laws:
         type: object
         additionalProperties: false
@@ -312,7 +314,7 @@ properties:
           target_heights: {type: array, minItems: 1, items: {$ref: "#/$defs/positive"}, description: "heights the loop must serve [m]"}
           starts: {type: integer, minimum: 1, maximum: 100000, description: "random starts per height [-]"}
           calibrated_for: {type: string, pattern: "^[0-9a-f]{12}$", description: "fingerprint of the physics the configured values were calibrated for (bbstudy.config.calibration); absent: never calibrated"}
-          per_stiffness: {enum: [false, true], description: "K_high runs on its own calibrated values, high_stiffness (MODEL 9 item 6)"}
+          per_stiffness: {description: "K_high runs on its own calibrated values, high_stiffness (MODEL 9 item 6)"}
           high_stiffness:
             type: object
             additionalProperties: false
