@@ -207,7 +207,7 @@ MapSets = namedtuple(
 )
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", inline="always")  # a step of _map_row: no call per cycle
 def _cycle_status(A, phase, flight, vb, bound):
     """``classify_cycle`` of a row's cycle (first failure wins)."""
     if not (np.isfinite(A) and np.isfinite(vb)) or A <= 0 or abs(vb) > bound:
@@ -221,15 +221,17 @@ def _cycle_status(A, phase, flight, vb, bound):
     return OK
 
 
-@nb.njit(cache=True, error_model="numpy")
-def _contact_end(sets, u, A, omega, theta, z0):
+@nb.njit(cache=True, error_model="numpy", inline="always")  # a step of _map_row: no call per cycle
+def _contact_end(modes, A, omega, theta, s, c, racket, z0):
     """The relative state at the end of contact ``k + 1`` (``contact_propagator``) from
-    ``z0`` at its start, the reference at phase ``theta`` then."""
-    mu, V, W, eT, T = sets.mu[u], sets.V[u], sets.W[u], sets.eT[u], sets.contact_time[u]
-    s, c = np.sin(omega * T), np.cos(omega * T)
-    cth, sth = np.cos(theta), np.sin(theta)
+    ``z0`` at its start, the reference at phase ``theta`` then; ``modes`` the set's
+    ``(mu, V, W, eT, ct, fw, rw)`` (:data:`MapSets`), ``s, c`` the sine and cosine of
+    ``omega T``, ``racket`` the arm law's forcing on the racket per ``x_u`` [m/s^2]."""
+    mu, V, W, eT, ct, fw, rw = modes
+    cth, sth = 1.0, 0.0
+    if theta != 0.0:
+        cth, sth = np.cos(theta), np.sin(theta)
     wwA = omega * omega * A
-    racket = (sets.inertia[u] * omega * omega + sets.spring[u]) * A
     z_0 = z_1 = z_2 = z_3 = 0.0
     for m in range(4):
         q0 = W[m, 0] * z0[0]  # (V^-1 z0)_m, j ascending as bbstudy.model.contact._matvec
@@ -239,9 +241,9 @@ def _contact_end(sets, u, A, omega, theta, z0):
         if theta != 0.0:  # as contact_propagator: a contact at phase 0 has no I_cos term
             forcing = cth * forcing + sth * (_cmul(mu[m], eT[m]) - mu[m] * c + omega * s)
         forcing = _cdiv(forcing, _cmul(mu[m], mu[m]) + omega * omega)
-        q = _cmul(eT[m], q0) + sets.ct[u, m] + _cmul(sets.fw[u, m] * wwA, forcing)
+        q = _cmul(eT[m], q0) + ct[m] + _cmul(fw[m] * wwA, forcing)
         if racket != 0.0:  # the arm law's term, after the ball's (none: the impedance law)
-            q = q + _cmul(sets.rw[u, m] * racket, forcing)
+            q = q + _cmul(rw[m] * racket, forcing)
         # the real part of V q, mode m's term (m ascending, as _matvec)
         z_0 += _fma(V[0, m].real, q.real, -(V[0, m].imag * q.imag))
         z_1 += _fma(V[1, m].real, q.real, -(V[1, m].imag * q.imag))
@@ -256,7 +258,9 @@ def _map_row(runs, i, sets, persist, bound, out, status):
     ``(9, K)`` (``(12, K)`` under ``persist``: :data:`PERSIST_MAP_FIELDS`) and ``status``
     ``(K,)``; ``persist`` the racket's flight (MODEL 9 item 1), else ``reset``."""
     u = runs.set_index[i]
-    r, g = sets.radius[u], sets.gravity[u]
+    r, g, T = sets.radius[u], sets.gravity[u], sets.contact_time[u]
+    modes = (sets.mu[u], sets.V[u], sets.W[u], sets.eT[u], sets.ct[u], sets.fw[u], sets.rw[u])
+    inertia, spring = sets.inertia[u], sets.spring[u]
     kf, cr, mr = sets.flight_stiffness[u], sets.flight_damping[u], sets.racket_mass[u]
     A, xb, vb, xr = runs.amplitude[i], runs.x_b[i], runs.v_b[i], runs.x_r[i]
     K = status.shape[0]
@@ -289,20 +293,22 @@ def _map_row(runs, i, sets, persist, bound, out, status):
         A_next = _minimum(A + runs.gain[i] * (runs.target[i] - apex), runs.amplitude_cap[i])
         if np.isfinite(runs.velocity_cap[i]):
             A_next = _minimum(A_next, runs.velocity_cap[i] / omega)
-        theta, e_c, r_c = 0.0, 0.0, 0.0
-        if persist:
+        s, c = np.sin(omega * T), np.cos(omega * T)
+        theta, e_c, r_c, v_u0, x_u, v_u = 0.0, 0.0, 0.0, A * omega, A * s, A * omega * c
+        if persist:  # the reference at the phase it has reached when the contact starts
             e_c, r_c = _deviation(e, ed, t_c, kf, cr, mr)
             theta = phase + omega * t_c - _TWO_PI
-        z0 = (r + e_c, e_c, vb - g * t_c - A * omega * np.cos(theta), r_c)
-        z_0, z_1, z_2, z_3 = _contact_end(sets, u, A, omega, theta, z0)
+            v_u0 = A * omega * np.cos(theta)
+            x_u, v_u = A * np.sin(omega * T + theta), A * omega * np.cos(omega * T + theta)
+        z0 = (r + e_c, e_c, vb - g * t_c - v_u0, r_c)
+        racket = (inertia * omega * omega + spring) * A
+        z_0, z_1, z_2, z_3 = _contact_end(modes, A, omega, theta, s, c, racket, z0)
         out[0, k], out[1, k], out[2, k], out[3, k], out[4, k] = A, phase, flight, omega, apex
         out[5, k], out[6, k], out[7, k], out[8, k] = xb, xr, vb, vr
         status[k] = OK
         if persist:
             out[9, k], out[10, k], out[11, k] = e, ed, t_c
             e, ed = z_1, z_3
-        wT = omega * sets.contact_time[u] + theta
-        x_u, v_u = A * np.sin(wT), A * omega * np.cos(wT)
         A, xb, xr, vb, vr = A_next, x_u + z_0, x_u + z_1, v_u + z_2, v_u + z_3
 
 
