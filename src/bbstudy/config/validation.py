@@ -150,7 +150,9 @@ def _candidates(error: jsonschema.ValidationError, root: dict) -> list[tuple[lis
     elif kw == "maxItems":
         allowed = f"must be a list of at most {val} item(s)"
     elif kw == "maxProperties":
-        allowed = f"must have at most {val} entries, not {len(error.instance)}"
+        allowed = (
+            f"must have at most {val} entries, not {len(error.instance) if isinstance(error.instance, dict) else '?'}"
+        )
     else:  # a keyword the schema may gain later: jsonschema's own words (which may hold the value)
         allowed = error.message if len(error.message) <= 200 else error.message[:200] + "..."
     return [(path, kw, ConfigError(_dotted(path), error.instance, _with_description(root, path, allowed)))]
@@ -352,9 +354,9 @@ def _check_readings(cfg: Mapping, schema: dict) -> None:
         except ConfigError as error:
             raise ConfigError(f"readings.{name}.{error.key}", error.value, error.allowed) from None
         touched = {**schema, "properties": {k: schema["properties"][k] for k in sections}, "required": []}
-        error = _first_error({k: applied[k] for k in sections}, touched)
-        if error is not None:
-            raise ConfigError(f"readings.{name}.{error.key}", error.value, error.allowed)
+        found = _first_error({k: applied[k] for k in sections}, touched)
+        if found is not None:
+            raise ConfigError(f"readings.{name}.{found.key}", found.value, found.allowed)
 
 
 def _check_cpg(cfg: Mapping, schema: dict) -> None:
