@@ -322,7 +322,7 @@ def test_a_run_s_bits_do_not_depend_on_its_batch():
         np.concatenate([Y1, Y0]),
         np.r_[[c1] * 4, [c0] * 4],
         np.r_[[tau1] * 4, [tau0] * 4],
-        np.concatenate([np.tile(P2, (4, 1)), np.tile(P, (4, 1))]),
+        np.concatenate([np.tile(P2, 4), np.tile(P, 4)]),  # four records of each
         30,
         t0=mp.warmup,
     )

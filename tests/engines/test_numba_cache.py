@@ -39,10 +39,10 @@ if sys.argv[1] == "pinned":  # numba's folder as before it was keyed on the fing
     import bbstudy.io.paths as paths
     paths.numba_cache_dir = paths.numba_cache_base
 import bbstudy
-from bbstudy.engines.fast import CACHE_DIR, PARAM_NAMES, loop_law
+from bbstudy.engines.fast import CACHE_DIR, loop_law
 from bbstudy.model import status
 kernel = loop_law._contact_end_code
-code = kernel(np.full(8, np.nan), 0, 1.0, 1.0, 1.0, np.ones(len(PARAM_NAMES)), True, False, 0)
+code = kernel(np.full(8, np.nan), 0, 1.0, 1.0, 1.0, loop_law.param_record(fill=1.0), True, False, 0)
 print(json.dumps({
     "package": bbstudy.__file__, "cache_dir": str(CACHE_DIR), "code": int(code),
     "SOLVER": status.SOLVER, "hits": sum(kernel.stats.cache_hits.values()),

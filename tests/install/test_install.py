@@ -148,8 +148,8 @@ def test_missing_config_is_one_line_and_exit_2(installed, empty):
 ONE_KERNEL = """
 import json
 import numpy as np
-from bbstudy.engines.fast import CACHE_DIR, PARAM_NAMES, dop853
-dop853._cpg_zeta(np.zeros(4), np.zeros(1), np.ones(len(PARAM_NAMES)), 1e-11, 1e-12, np.empty(1))
+from bbstudy.engines.fast import CACHE_DIR, dop853, param_record
+dop853._cpg_zeta(np.zeros(4), np.zeros(1), param_record(fill=1.0), 1e-11, 1e-12, np.empty(1))
 stats = dop853._cpg_zeta.stats
 print(json.dumps({"cache_dir": str(CACHE_DIR), "hits": sum(stats.cache_hits.values()),
                   "misses": sum(stats.cache_misses.values())}))

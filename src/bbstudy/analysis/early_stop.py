@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bbstudy.analysis.floquet import apex_to_apex, section_of
-from bbstudy.engines.fast import NY, PARAM_NAMES, FastRuns, simulate_loop
+from bbstudy.engines.fast import NY, FastRuns, simulate_loop
 from bbstudy.engines.fast.loop_law import MAX_FLIGHT
 
 #: relative central-difference step of the apex map's Jacobian, floor :data:`SCALE_FLOOR`
@@ -34,13 +34,11 @@ ROUNDS = 6
 #: no numerical failure can end the run; and the linearisation is measured there
 MAX_DEVIATION = 1e-2
 
-_PERIOD_LAW = PARAM_NAMES.index("period_law")
-_TARGET = PARAM_NAMES.index("target")
-
 
 def dynamic_tau(P):
-    """Whether the period law updates ``tau`` (every law but ``fixed``), per parameter row."""
-    return np.asarray(P, float)[..., _PERIOD_LAW] != 0.0
+    """Whether the period law updates ``tau`` (every law but ``fixed``), per parameter
+    record (:func:`~bbstudy.engines.fast.param_row`)."""
+    return np.asarray(P)["period_law"] != 0.0
 
 
 @dataclass(frozen=True)
@@ -285,7 +283,7 @@ def _certify(out, orbits, orbit_of, dyn_run, runs, k, P, n_bounces, tolerance, j
         at = section_of(out["apex_state"][r, stop], dyn)
         before = section_of(out["apex_state"][r, stop - 1], dyn)
         apex, distance = horizon_bound(orbit, o, before, at, horizon, norms)
-        target = P[r, _TARGET]
+        target = P["target"][r]
         offset = np.abs(orbit.z[o, 0] - target)
         rows = np.arange(out["apex"].shape[1])[None, :]
         judged_rows = (rows >= n_bounces - judged) & (rows <= stop[:, None])

@@ -38,9 +38,9 @@ def batch_inputs(cfg, cases):
         Y.append(y0)
         C.append(np.full(len(y0), c0))
         T.append(np.full(len(y0), t0))
-        P.append(np.tile(param_row(mp, impact, contact_end), (len(y0), 1)))
+        P.append(np.tile(param_row(mp, impact, contact_end), len(y0)))  # one record per start
         idx.append(np.full(len(y0), i))
-    return np.vstack(Y), np.concatenate(C), np.concatenate(T), np.vstack(P), np.concatenate(W), np.concatenate(idx)
+    return np.vstack(Y), np.concatenate(C), np.concatenate(T), np.concatenate(P), np.concatenate(W), np.concatenate(idx)
 
 
 def batch_runs(cfg, cases, n_bounces=None, settle=False):

@@ -3,10 +3,11 @@
 The same model, DOP853 tableau, step control, events and failure codes as the
 reference (:func:`bbstudy.engines.ode.simulate_matsuoka` on
 :func:`bbstudy.engines.ode.simulate_continuous`), one independent run per row
-(``prange``), with per-run parameters. :mod:`.loop_law` holds the parameter row and the
-laws both engines of the loop share, :mod:`.dop853` the compiled DOP853's kernels,
-:mod:`.exact` the exact engine's, :mod:`.batch` a batch's arrays, :mod:`.loop` the Python
-entry points, :mod:`.warmup` what compiles them ahead of use. :mod:`.map_loop` runs the
+(``prange``), with per-run parameters. :mod:`.loop_law` holds the parameter record (a
+field per parameter, which the kernels read by name) and the laws both engines of the
+loop share, :mod:`.dop853` the compiled DOP853's kernels, :mod:`.exact` the exact
+engine's, :mod:`.batch` a batch's arrays, :mod:`.loop` the Python entry points,
+:mod:`.warmup` what compiles them ahead of use. :mod:`.map_loop` runs the
 simplified model's map (:mod:`bbstudy.engines.map`) on compiled kernels too
 (:mod:`.map_kernels`).
 
@@ -42,17 +43,19 @@ from bbstudy.engines.fast.loop import (  # noqa: E402  # after NUMBA_CACHE_DIR i
     simulate_fast,
     simulate_loop,
 )
-from bbstudy.engines.fast.loop_law import NY, PARAM_NAMES  # noqa: E402  # after NUMBA_CACHE_DIR is set
+from bbstudy.engines.fast.loop_law import NY, PARAM_DTYPE, PARAM_NAMES, param_record  # noqa: E402  # after NUMBA_CACHE_DIR is set
 from bbstudy.engines.fast.map_loop import simulate_map_compiled  # noqa: E402  # after NUMBA_CACHE_DIR is set
 
 __all__ = [
     "CACHE_DIR",
     "MATSUOKA_ENGINES",
     "NY",
+    "PARAM_DTYPE",
     "PARAM_NAMES",
     "FastRuns",
     "cpg_constants_fast",
     "cpg_constants_on",
+    "param_record",
     "param_row",
     "release_states",
     "run_starts",

@@ -8,9 +8,9 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from bbstudy.engines.fast.loop_law import NY, PARAM_NAMES
+from bbstudy.engines.fast.loop_law import NY, PARAM_DTYPE
 
-__all__ = ["SETTLE_RATIO", "SETTLE_WINDOW", "FastRuns", "batch_arrays", "batch_runs"]
+__all__ = ["SETTLE_RATIO", "SETTLE_WINDOW", "FastRuns", "batch_arrays", "batch_runs", "param_table"]
 
 #: The early stop of :func:`simulate_fast` (``settle``): blocks of SETTLE_WINDOW apexes,
 #: the largest state change of a block at most SETTLE_RATIO times the previous block's
@@ -40,6 +40,18 @@ class FastRuns:
         self.__dict__.update(arrays)
 
 
+def param_table(params, N):
+    """The parameter records of ``N`` runs as the kernels take them: a fresh C array of
+    :data:`~.loop_law.PARAM_DTYPE` itself (whatever equivalent dtype ``params`` has), from
+    one record (:func:`~.loop.param_row`) for every run or ``N`` of them."""
+    params = np.asarray(params)
+    if params.dtype.names != PARAM_DTYPE.names or params.ndim > 1:
+        raise TypeError(f"parameters are a PARAM_DTYPE record (param_row) or a 1-d array of them, not {params.dtype}")
+    table = np.empty(N, PARAM_DTYPE)
+    table[...] = np.broadcast_to(params, (N,))  # field by field, into the one layout
+    return table
+
+
 def batch_arrays(states, tonic, tau, params, n_bounces, *, t0=0.0, deadline=None, settle=None):
     """A batch's inputs and its empty outputs for a kernel of the loop (the arguments of
     :func:`simulate_fast`), as one namespace."""
@@ -61,7 +73,7 @@ def batch_arrays(states, tonic, tau, params, n_bounces, *, t0=0.0, deadline=None
         n=n,
         C0=np.array(np.broadcast_to(np.asarray(tonic, float), (N,)), order="C"),
         T0=np.array(np.broadcast_to(np.asarray(tau, float), (N,)), order="C"),
-        P=np.array(np.broadcast_to(np.atleast_2d(params), (N, len(PARAM_NAMES))), dtype=float, order="C"),
+        P=param_table(params, N),
         t_start=np.array(np.broadcast_to(np.asarray(t0, float), (N,)), order="C"),
         t_limit=np.array(np.broadcast_to(np.asarray(np.nan if deadline is None else deadline, float), (N,)), order="C"),
         rule=rule,

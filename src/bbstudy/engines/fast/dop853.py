@@ -16,37 +16,11 @@ import numpy as np
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
 from bbstudy.engines.fast.loop_law import (
-    ADMP,
-    AFF,
-    ALW,
-    AREF,
-    ASPR,
-    BETA,
-    CB,
-    CR,
-    CRC,
-    CRF,
-    FIX,
     FLIGHT,
-    G_,
-    GAIN,
-    HP,
-    KAP,
-    KB,
-    KF,
-    KR,
-    LG,
     MAX_FLIGHT,
-    MB,
-    MR,
-    MS,
     NO_SEP,
     OK,
-    R_,
     SOLVER,
-    TC,
-    TR,
-    W_,
     _contact_end_code,
     _settled_bound,
     _tau_law,
@@ -99,12 +73,12 @@ EV_CONTACT, EV_APEX, EV_SEPARATION, EV_ZETA_UP = 0, 1, 2, 3
 def _cpg(s, o, c, tau, v_b, P, out, q):
     """CPG derivatives (bbstudy.model.matsuoka.cpg_rhs) of s[o:o+4] into out[q:q+4]; returns zeta."""
     u1, u2, v1, v2 = s[o], s[o + 1], s[o + 2], s[o + 3]
-    s1 = P[KAP] * v_b / np.sqrt(2.0 * P[G_] * P[HP])
+    s1 = P.coupling_gain * v_b / np.sqrt(2.0 * P.g * P.target)
     y1 = max(0.0, u1)
     y2 = max(0.0, u2)
-    taup = P[TR] * tau
-    out[q] = (c - u1 - P[BETA] * v1 - P[W_] * y2 + s1) / tau
-    out[q + 1] = (c - u2 - P[BETA] * v2 - P[W_] * y1 - s1) / tau
+    taup = P.tau_ratio * tau
+    out[q] = (c - u1 - P.beta * v1 - P.w * y2 + s1) / tau
+    out[q + 1] = (c - u2 - P.beta * v2 - P.w * y1 - s1) / tau
     out[q + 2] = (-v1 + y1) / taup
     out[q + 3] = (-v2 + y2) / taup
     return y1 - y2
@@ -116,11 +90,11 @@ def _gen(s, o, c, tau, v_b, P, out, q):
     zeta = _cpg(s, o, c, tau, v_b, P, out, q)
     x_u, v_u, e, ed = s[o + 4], s[o + 5], s[o + 6], s[o + 7]
     out[q + 4] = v_u
-    a_u = (P[KF] * (P[GAIN] * zeta - x_u) - P[CR] * v_u) / P[MR]
+    a_u = (P.K_filter * (P.G * zeta - x_u) - P.c_r * v_u) / P.m_r
     out[q + 5] = a_u
-    k = P[KR] if P[ALW] > 0.5 else P[KF]
+    k = P.k_r if P.schedule_always > 0.5 else P.K_filter
     out[q + 6] = ed
-    out[q + 7] = (-k * e - P[CRF] * ed) / P[MR]
+    out[q + 7] = (-k * e - P.c_r_flight * ed) / P.m_r
     return a_u
 
 
@@ -130,7 +104,7 @@ def _rhs(y, phase, c, tau, P, out):
     and the warm-up (s alone, with the ball's velocity 0: MatsuokaRacket.warmup_states)."""
     if phase == FLIGHT_PHASE:
         out[0] = y[1]
-        out[1] = -P[G_]
+        out[1] = -P.g
         _gen(y, 2, c, tau, y[1], P, out, 2)
     elif phase == WARMUP_PHASE:
         _gen(y, 0, c, tau, 0.0, P, out, 0)
@@ -140,13 +114,13 @@ def _rhs(y, phase, c, tau, P, out):
         x_b, x_r, v_b, v_r = y[0], y[1], y[2], y[3]
         a_u = _gen(y, 4, c, tau, v_b, P, out, 4)
         x_u, v_u = y[8], y[9]
-        F = P[KB] * (x_b - x_r - P[R_]) + P[CB] * (v_b - v_r)
+        F = P.k_b * (x_b - x_r - P.r) + P.c_b * (v_b - v_r)
         out[0] = v_b
         out[1] = v_r
-        out[2] = -P[G_] - F / P[MB]
+        out[2] = -P.g - F / P.m_b
         # the arm law's coefficients (bbstudy.model.contact.contact_rhs), c_r the contact's damper
-        arm = P[KR] * (P[AREF] * x_u - P[ASPR] * x_r) + P[ADMP] * P[CRC] * (v_u - v_r)
-        out[3] = P[AFF] * a_u + (arm + F) / P[MR]
+        arm = P.k_r * (P.arm_reference * x_u - P.arm_spring * x_r) + P.arm_damper * P.c_r_contact * (v_u - v_r)
+        out[3] = P.arm_feedforward * a_u + (arm + F) / P.m_r
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -154,10 +128,10 @@ def _event(kind, y, P):
     if kind == EV_APEX:
         return y[1]
     if kind == EV_CONTACT:
-        return y[0] - P[R_] - (y[6] + y[8])
+        return y[0] - P.r - (y[6] + y[8])
     if kind == EV_ZETA_UP:
         return max(y[0], 0.0) - max(y[1], 0.0)
-    return y[0] - y[1] - P[R_]
+    return y[0] - y[1] - P.r
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -355,7 +329,7 @@ def _segment(t0, y0, n, phase, c, tau, P, t_bound, ev0, ev1, rtol, atol, yout):
     ``ev0``/``ev1``: event kinds in the reference's order (-1 = none). Returns
     ``(code, t_end, kind)``: code 0 = terminal event ``kind`` at ``t_end`` (state
     interpolated, as scipy does), 1 = reached ``t_bound`` (state of the last step),
-    2 = step size too small / non-finite, or more than ``P[MS]`` accepted steps (the
+    2 = step size too small / non-finite, or more than ``P.max_steps`` accepted steps (the
     reference's :class:`bbstudy.model.integration.BoundedDOP853`).
     """
     y = np.empty(n)
@@ -380,7 +354,7 @@ def _segment(t0, y0, n, phase, c, tau, P, t_bound, ev0, ev1, rtol, atol, yout):
     g1 = _event(ev1, y, P) if ev1 >= 0 else 0.0
     steps = 0
     while True:
-        if steps >= P[MS]:
+        if steps >= P.max_steps:
             return 2, t, -1
         steps += 1
         min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
@@ -535,7 +509,7 @@ def _run_one(
             else:
                 apex[k] = yf[0]
                 t_apex[k] = t
-                c = c + P[LG] * (P[HP] - yf[0])
+                c = c + P.law_gain * (P.target - yf[0])
                 tau = _tau_law(tau, yf[0], P)
                 for j in range(10):
                     apex_state[k, j] = yf[j]
@@ -544,7 +518,7 @@ def _run_one(
                 ev1 = -1
                 if settle[0] > 0.0:
                     bound = _settled_bound(
-                        apex, apex_state, k, n_bounces, P[HP], settle[0], int(settle[1]), int(settle[2]), settle[3]
+                        apex, apex_state, k, n_bounces, P.target, settle[0], int(settle[1]), int(settle[2]), settle[3]
                     )
                     if bound >= 0.0:
                         stop[0] = k
@@ -559,12 +533,12 @@ def _run_one(
         yc[0], yc[1], yc[2], yc[3] = x_b, x_r, v_b, v_r
         for j in range(8):
             yc[4 + j] = s[j]
-        if P[FIX] > 0.5:
-            res, t_hit, kind = _segment(t, yc, 12, CONTACT_PHASE, c, tau, P, t + P[TC], -1, -1, rtol, atol, out)
+        if P.contact_fixed > 0.5:
+            res, t_hit, kind = _segment(t, yc, 12, CONTACT_PHASE, c, tau, P, t + P.T_c, -1, -1, rtol, atol, out)
             ok = res == 1
         else:
             res, t_hit, kind = _segment(
-                t, yc, 12, CONTACT_PHASE, c, tau, P, t + MAX_CONTACT_FACTOR * P[TC], EV_SEPARATION, -1, rtol, atol, out
+                t, yc, 12, CONTACT_PHASE, c, tau, P, t + MAX_CONTACT_FACTOR * P.T_c, EV_SEPARATION, -1, rtol, atol, out
             )
             ok = res == 0
         if not ok:

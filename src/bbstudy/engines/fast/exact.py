@@ -20,40 +20,16 @@ import numpy as np
 
 from bbstudy.engines.fast.batch import batch_arrays, batch_runs
 from bbstudy.engines.fast.loop_law import (
-    ADMP,
-    AFF,
-    ALW,
-    AREF,
-    ASPR,
-    BETA,
-    CB,
-    CR,
-    CRC,
-    CRF,
-    FIX,
     FLIGHT,
-    G_,
-    GAIN,
-    HP,
-    KAP,
-    KB,
-    KF,
-    KR,
-    LG,
     MAX_FLIGHT,
-    MB,
-    MR,
     NO_SEP,
     OK,
-    PL,
-    R_,
+    PARAM_NAMES,
     SOLVER,
-    TC,
-    TR,
-    W_,
     _contact_end_code,
     _settled_bound,
     _tau_law,
+    param_record,
 )
 from bbstudy.engines.ode import MAX_CONTACT_FACTOR
 
@@ -92,20 +68,20 @@ def _piece_matrix(P, tau, phase, s1, s2, A):
     for i in range(NZ):
         for j in range(NZ):
             A[i, j] = 0.0
-    taup = P[TR] * tau
-    kap = P[KAP] / np.sqrt(2.0 * P[G_] * P[HP])
+    taup = P.tau_ratio * tau
+    kap = P.coupling_gain / np.sqrt(2.0 * P.g * P.target)
     if phase == WARMUP_PHASE:
         kap = 0.0  # the ball at rest
     # CPG: tau u1' = c - u1 - beta v1 - w y2 + kap v_b, tau' v1' = -v1 + y1
     A[U1, CC] = 1.0 / tau
     A[U1, U1] = -1.0 / tau
-    A[U1, V1] = -P[BETA] / tau
-    A[U1, U2] = -P[W_] * s2 / tau
+    A[U1, V1] = -P.beta / tau
+    A[U1, U2] = -P.w * s2 / tau
     A[U1, VB] = kap / tau
     A[U2, CC] = 1.0 / tau
     A[U2, U2] = -1.0 / tau
-    A[U2, V2] = -P[BETA] / tau
-    A[U2, U1] = -P[W_] * s1 / tau
+    A[U2, V2] = -P.beta / tau
+    A[U2, U1] = -P.w * s1 / tau
     A[U2, VB] = -kap / tau
     A[V1, V1] = -1.0 / taup
     A[V1, U1] = s1 / taup
@@ -113,42 +89,42 @@ def _piece_matrix(P, tau, phase, s1, s2, A):
     A[V2, U2] = s2 / taup
     # reference filter: m_r x_u'' = K_f (G zeta - x_u) - c_f x_u', zeta = y1 - y2 (c_f: its damper)
     A[XU, VU] = 1.0
-    A[VU, U1] = P[KF] * P[GAIN] * s1 / P[MR]
-    A[VU, U2] = -P[KF] * P[GAIN] * s2 / P[MR]
-    A[VU, XU] = -P[KF] / P[MR]
-    A[VU, VU] = -P[CR] / P[MR]
+    A[VU, U1] = P.K_filter * P.G * s1 / P.m_r
+    A[VU, U2] = -P.K_filter * P.G * s2 / P.m_r
+    A[VU, XU] = -P.K_filter / P.m_r
+    A[VU, VU] = -P.c_r / P.m_r
     if phase == CONTACT_PHASE:
         # ball and racket (absolute x_r), F = k_b (x_b - x_r - r) + c_b (v_b - v_r)
-        kb, cb, mb, mr = P[KB], P[CB], P[MB], P[MR]
+        kb, cb, mb, mr = P.k_b, P.c_b, P.m_b, P.m_r
         A[XB, VB] = 1.0
         A[VB, XB] = -kb / mb
         A[VB, P8] = kb / mb
         A[VB, VB] = -cb / mb
         A[VB, Q9] = cb / mb
-        A[VB, ONE] = -P[G_] + kb * P[R_] / mb
+        A[VB, ONE] = -P.g + kb * P.r / mb
         A[P8, Q9] = 1.0
         # the arm law's coefficients (bbstudy.model.contact.contact_rhs), c_r the contact's
         # damper: v_r' = ff a_u + (k_r (ref x_u - spr x_r) + dmp c_r (v_u - v_r) + F) / m_r
-        if P[AFF] != 0.0:  # a_u's row, fed forward
+        if P.arm_feedforward != 0.0:  # a_u's row, fed forward
             for j in range(NZ):
-                A[Q9, j] = P[AFF] * A[VU, j]
-        if P[AREF] != 0.0:
-            A[Q9, XU] += P[AREF] * P[KR] / mr
-        A[Q9, VU] += P[ADMP] * P[CRC] / mr
-        A[Q9, P8] += -P[ASPR] * P[KR] / mr - kb / mr
-        A[Q9, Q9] += -P[ADMP] * P[CRC] / mr - cb / mr
+                A[Q9, j] = P.arm_feedforward * A[VU, j]
+        if P.arm_reference != 0.0:
+            A[Q9, XU] += P.arm_reference * P.k_r / mr
+        A[Q9, VU] += P.arm_damper * P.c_r_contact / mr
+        A[Q9, P8] += -P.arm_spring * P.k_r / mr - kb / mr
+        A[Q9, Q9] += -P.arm_damper * P.c_r_contact / mr - cb / mr
         A[Q9, XB] += kb / mr
         A[Q9, VB] += cb / mr
-        A[Q9, ONE] += -kb * P[R_] / mr
+        A[Q9, ONE] += -kb * P.r / mr
     else:
         if phase == FLIGHT_PHASE:
             A[XB, VB] = 1.0
-            A[VB, ONE] = -P[G_]
+            A[VB, ONE] = -P.g
         # deviation e = x_r - x_u: m_r e'' = -k e - c e' (k, c: bbstudy.model.matsuoka.flight_arm)
-        k = P[KR] if P[ALW] > 0.5 else P[KF]
+        k = P.k_r if P.schedule_always > 0.5 else P.K_filter
         A[P8, Q9] = 1.0
-        A[Q9, P8] = -k / P[MR]
-        A[Q9, Q9] = -P[CRF] / P[MR]
+        A[Q9, P8] = -k / P.m_r
+        A[Q9, Q9] = -P.c_r_flight / P.m_r
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -157,7 +133,7 @@ def _event_row(kind, P, s1, s2, a):
     for j in range(NZ):
         a[j] = 0.0
     if kind == EV_CONTACT:  # x_b - r - (x_u + e), downward
-        a[XB], a[ONE], a[XU], a[P8] = 1.0, -P[R_], -1.0, -1.0
+        a[XB], a[ONE], a[XU], a[P8] = 1.0, -P.r, -1.0, -1.0
     elif kind == EV_APEX:
         a[VB] = 1.0
     elif kind == EV_U1:
@@ -165,7 +141,7 @@ def _event_row(kind, P, s1, s2, a):
     elif kind == EV_U2:
         a[U2] = 1.0
     elif kind == EV_SEPARATION:  # x_b - x_r - r, upward
-        a[XB], a[P8], a[ONE] = 1.0, -1.0, -P[R_]
+        a[XB], a[P8], a[ONE] = 1.0, -1.0, -P.r
     elif kind == EV_ZETA:  # zeta = y1 - y2, upward (the CPG's measurement)
         a[U1], a[U2] = s1, -s2
 
@@ -802,7 +778,7 @@ def run_one(
         mask = 1 if (start_at_apex and k == 0) else 3
         # after a separation the contact's function is zero (after a fixed contact time
         # it has its sign: the ball may still press on the racket)
-        just = EV_CONTACT if (not first and P[FIX] < 0.5) else -1
+        just = EV_CONTACT if (not first and P.contact_fixed < 0.5) else -1
         first = False
         touched = False
         while not touched:
@@ -818,7 +794,7 @@ def run_one(
             else:
                 apex[k] = z[XB]
                 t_apex[k] = t
-                c = c + P[LG] * (P[HP] - z[XB])
+                c = c + P.law_gain * (P.target - z[XB])
                 tau_new = _tau_law(tau, z[XB], P)
                 z[VB] = 0.0  # the apex: v_b is zero here
                 z[CC] = c
@@ -834,7 +810,7 @@ def run_one(
                 just = EV_APEX
                 if settle[0] > 0.0:
                     bound = _settled_bound(
-                        apex, apex_state, k, n_bounces, P[HP], settle[0], int(settle[1]), int(settle[2]), settle[3]
+                        apex, apex_state, k, n_bounces, P.target, settle[0], int(settle[1]), int(settle[2]), settle[3]
                     )
                     if bound >= 0.0:
                         stop[0] = k
@@ -843,16 +819,16 @@ def run_one(
         # ---- contact: absolute x_r, v_r in the slots of e, e'
         z[P8] = z[XU] + z[P8]
         z[Q9] = z[VU] + z[Q9]
-        if P[FIX] > 0.5:
+        if P.contact_fixed > 0.5:
             res, t_hit, kind = segment(
-                z, t, t + P[TC], CONTACT_PHASE, 0, -1, P, tau, theta, built, At, Phi, R, Beta, Hs, Es, stats, work
+                z, t, t + P.T_c, CONTACT_PHASE, 0, -1, P, tau, theta, built, At, Phi, R, Beta, Hs, Es, stats, work
             )
             ok = res == SEG_LIMIT
         else:
             res, t_hit, kind = segment(
                 z,
                 t,
-                t + MAX_CONTACT_FACTOR * P[TC],
+                t + MAX_CONTACT_FACTOR * P.T_c,
                 CONTACT_PHASE,
                 1,
                 EV_SEPARATION,
@@ -992,8 +968,9 @@ def simulate_exact(
     b = batch_arrays(states, tonic, tau, params, n_bounces, t0=t0, deadline=deadline, settle=settle)
     P, T0 = b.P, b.T0
     # runs of one parameter set and tau under the fixed law share their pieces
-    fixed = P[:, PL] == 0.0
-    key = np.ascontiguousarray(np.concatenate([P, T0[:, None]], axis=1)[fixed])
+    fixed = P["period_law"] == 0.0
+    values = P.view(np.float64).reshape(b.N, len(PARAM_NAMES))  # a record's fields, in order
+    key = np.ascontiguousarray(np.concatenate([values, T0[:, None]], axis=1)[fixed])
     rows = key.view(np.dtype((np.void, key.dtype.itemsize * key.shape[1]))).ravel()
     _, first_row, inverse = np.unique(rows, return_index=True, return_inverse=True)
     group = np.full(b.N, -1, dtype=np.int64)
@@ -1117,15 +1094,12 @@ def cpg_constants_exact(tau_ratio: float, beta: float, w: float) -> tuple[float,
     measurement (:data:`bbstudy.model.matsuoka.CPG_MEASUREMENT`: start, settling time,
     crossings of zeta, the amplitude on the sampling grid of the last period), the
     crossings exact instead of located on a DOP853 solution."""
-    from bbstudy.engines.fast.loop_law import _P, PARAM_NAMES
     from bbstudy.model.matsuoka import CPG_MEASUREMENT
 
     m = CPG_MEASUREMENT
     nominal = m["nominal_period"]
-    p = np.zeros(len(PARAM_NAMES))
     # the CPG alone: the generator's arm and deviation inert (a unit racket, no springs)
-    p[_P["g"]], p[_P["target"]], p[_P["m_r"]] = 1.0, 1.0, 1.0
-    p[_P["tau_ratio"]], p[_P["beta"]], p[_P["w"]] = float(tau_ratio), float(beta), float(w)
+    p = param_record(g=1.0, target=1.0, m_r=1.0, tau_ratio=tau_ratio, beta=beta, w=w)
     z = np.zeros(NZ)
     z[U1 : U1 + 4] = m["initial"]
     z[CC], z[ONE] = 1.0, 1.0

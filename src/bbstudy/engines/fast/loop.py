@@ -11,7 +11,7 @@ import numpy as np
 
 from bbstudy.engines.fast.batch import batch_arrays, batch_runs
 from bbstudy.engines.fast.dop853 import _EPS, _cpg_crossings, _cpg_zeta, _run_batch, _warm_generator
-from bbstudy.engines.fast.loop_law import _LAW_CODES, _P, NY, PARAM_NAMES
+from bbstudy.engines.fast.loop_law import _LAW_CODES, NY, param_record
 from bbstudy.model import integration
 from bbstudy.model.contact import arm_law, contact_defined
 from bbstudy.model.matsuoka import CPG_MEASUREMENT, N_STATES, MatsuokaParameters, flight_arm, initial_tau
@@ -28,7 +28,8 @@ WARMUP_TOL = 1e-13
 
 
 def param_row(mp: MatsuokaParameters, impact, contact_end="separation"):
-    """Parameter vector of one run.
+    """The parameters of one run: a record of :data:`~.loop_law.PARAM_DTYPE`, a field per
+    name of :data:`~.loop_law.PARAM_NAMES` (``row["k_r"]``; the kernels read ``P.k_r``).
 
     The arm's damper where it enters (MODEL 9 item 2, the damping rule at each place's
     stiffness): ``c_r`` the reference filter's (``mp.filter_damping``), ``c_r_flight`` the
@@ -39,7 +40,6 @@ def param_row(mp: MatsuokaParameters, impact, contact_end="separation"):
     (:data:`bbstudy.model.integration.MAX_STEPS`, steps per segment) and
     ``contact_defined`` (:func:`bbstudy.model.contact.contact_defined`, 1 or 0).
     """
-    p = np.zeros(len(PARAM_NAMES))
     vals = {
         "g": impact.gravity,
         "r": impact.ball_radius,
@@ -70,9 +70,7 @@ def param_row(mp: MatsuokaParameters, impact, contact_end="separation"):
         "max_steps": float(integration.MAX_STEPS),  # read at each call, as the reference does
         "contact_defined": float(bool(np.all(contact_defined(impact)))),
     }
-    for k, v in vals.items():
-        p[_P[k]] = float(v)
-    return p
+    return param_record(**vals)
 
 
 def simulate_fast(
@@ -97,8 +95,9 @@ def simulate_fast(
         ``x_b, v_b`` and the 8 generator states at the release (or at an apex).
     tonic, tau : (N,)
         Controller state at the start.
-    params : (N, len(PARAM_NAMES))
-        From :func:`param_row`.
+    params : record or (N,) records
+        From :func:`param_row` (a record of :data:`~.loop_law.PARAM_DTYPE`): one for
+        every run or one per run.
     n_bounces : int
     start_at_apex : bool
         The start is an apex whose law already ran (no apex event in the first flight).
@@ -276,10 +275,9 @@ def cpg_constants_fast(tau_ratio: float, beta: float, w: float) -> tuple[float, 
     """
     m = CPG_MEASUREMENT
     nominal = m["nominal_period"]
-    p = np.zeros(len(PARAM_NAMES))
-    p[_P["g"]], p[_P["target"]] = 1.0, 1.0  # the coupling term's scale: off (gain 0), finite
-    p[_P["tau_ratio"]], p[_P["beta"]], p[_P["w"]] = float(tau_ratio), float(beta), float(w)
-    p[_P["max_steps"]] = float(integration.MAX_STEPS_CPG)
+    p = param_record(  # g and target: the coupling term's scale, off (gain 0) and finite
+        g=1.0, target=1.0, tau_ratio=tau_ratio, beta=beta, w=w, max_steps=integration.MAX_STEPS_CPG
+    )
     s0 = np.array(m["initial"], dtype=float)
     t_end = (m["settle"] + m["periods"]) * nominal
     crossings = np.empty(4 * m["periods"])

@@ -1,12 +1,14 @@
-"""The Matsuoka loop's parameter row, and what every engine of the loop decides alike,
+"""The Matsuoka loop's parameter record, and what every engine of the loop decides alike,
 whatever integrates it: the period law at an apex (:func:`_tau_law`), the status at an
 end of contact (:func:`_contact_end_code`) and the certified settling bound
 (:func:`_settled_bound`). The compiled DOP853 (:mod:`.dop853`) and the exact engine
 (:mod:`.exact`) call these kernels.
 
-The reference's step limit (:data:`bbstudy.model.integration.MAX_STEPS`) comes in the
-parameter row (``max_steps``), at run time, as the reference reads it at each call. Every
-kernel has ``error_model="numpy"``, as in :mod:`.dop853`.
+A run's parameters are one record of :data:`PARAM_DTYPE` (fields :data:`PARAM_NAMES`),
+which every kernel reads by name (``P.k_r``). The reference's step limit
+(:data:`bbstudy.model.integration.MAX_STEPS`) comes in the record (``max_steps``), at run
+time, as the reference reads it at each call. Every kernel has ``error_model="numpy"``,
+as in :mod:`.dop853`.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from bbstudy.model.matsuoka import N_STATES
 #: full state: ball (x_b, v_b) then the generator's 8 states
 NY = 2 + N_STATES
 
-# parameter vector layout (one row per run)
+#: the fields of a run's parameter record (:data:`PARAM_DTYPE`), in their order
 PARAM_NAMES = (
     "g",
     "r",
@@ -57,41 +59,25 @@ PARAM_NAMES = (
     "max_steps",  # bbstudy.model.integration.MAX_STEPS: a run-time value, so the cache never holds a stale one
     "contact_defined",  # 1.0 when bbstudy.model.contact.contact_defined, else the run fails (diverged)
 )
-_P = {n: i for i, n in enumerate(PARAM_NAMES)}
-(
-    G_,
-    R_,
-    MB,
-    KB,
-    CB,
-    MR,
-    KR,
-    CR,
-    CRF,
-    CRC,
-    AFF,
-    AREF,
-    ASPR,
-    ADMP,
-    TC,
-    TR,
-    BETA,
-    W_,
-    PR,
-    GAIN,
-    KF,
-    ALW,
-    LG,
-    PL,
-    PF,
-    RL,
-    KAP,
-    HP,
-    FIX,
-    MS,
-    CD,
-) = range(len(PARAM_NAMES))
+#: a run's parameters: a record with a float64 field per name of PARAM_NAMES, which the
+#: kernels read by name (``P.k_r``). Aligned, and the one dtype every row is built with
+#: (:func:`param_record`, the batches' tables), so that numba types every row alike and
+#: compiles one signature per kernel.
+PARAM_DTYPE = np.dtype([(name, np.float64) for name in PARAM_NAMES], align=True)
 _LAW_CODES = {"fixed": 0, "filtered": 1, "naive": 2}
+
+
+def param_record(fill=0.0, **values):
+    """One run's parameters: a record of :data:`PARAM_DTYPE` (a ``numpy.void`` that numba
+    reads by field), the fields ``values`` name set and every other field ``fill``."""
+    unknown = sorted(set(values) - set(PARAM_NAMES))
+    if unknown:
+        raise KeyError(f"no parameter fields {unknown}: the fields are PARAM_NAMES")
+    row = np.full((), fill, PARAM_DTYPE)[()]
+    for name, value in values.items():
+        row[name] = float(value)
+    return row
+
 
 OK, NOT_RISING, DIVERGED, FLIGHT, NO_SEP, SOLVER = (
     st.OK,
@@ -106,16 +92,16 @@ MAX_FLIGHT = 4.0  # [s] the reference's t_stop without a planned flight: 3 * 1 +
 
 @nb.njit(cache=True, error_model="numpy")
 def _tau_law(tau, apex, P):
-    law = int(P[PL])
+    law = int(P.period_law)
     if law == 0:
         return tau
-    rise = apex - P[R_]
+    rise = apex - P.r
     rise = max(rise, 0.0)
-    goal = (2.0 * np.sqrt(2.0 * rise / P[G_]) + P[TC]) / P[PR]
+    goal = (2.0 * np.sqrt(2.0 * rise / P.g) + P.T_c) / P.period_ratio
     if law == 2:
         return goal
-    stp = P[PF] * (goal - tau)
-    lim = P[RL] * tau
+    stp = P.period_filter * (goal - tau)
+    lim = P.rate_limit * tau
     if stp > lim:
         stp = lim
     elif stp < -lim:
@@ -177,6 +163,6 @@ def _contact_end_code(s, o, c, tau, v_b, P, first, start_at_apex, k):
         return DIVERGED  # checked at an end of contact: not at an apex start (see above)
     if (not first) and v_b <= 0.0:
         return NOT_RISING
-    if P[CD] < 0.5:
+    if P.contact_defined < 0.5:
         return DIVERGED  # the contact dynamics overflow: the reference fails it here too
     return OK

@@ -20,13 +20,13 @@ import numpy as np
 from bbstudy.engines.fast import (
     CACHE_DIR,
     NY,
-    PARAM_NAMES,
     dop853,
     exact,
     map_kernels,
     simulate_fast,
     simulate_map_compiled,
 )
+from bbstudy.engines.fast.loop_law import PARAM_DTYPE, param_record
 from bbstudy.io.kernel_sources import kernel_fingerprint
 from bbstudy.model.parameters import ControlParameters, ImpactParameters
 
@@ -38,11 +38,11 @@ _UNIT_IMPACT = ImpactParameters(*([1.0] * 9))
 
 def _warm_dop853():
     """The Matsuoka loop on the compiled DOP853: its batch, warm-up and CPG measurement."""
-    simulate_fast(np.zeros((0, NY)), np.zeros(0), np.zeros(0), np.zeros((0, len(PARAM_NAMES))), 1)
+    simulate_fast(np.zeros((0, NY)), np.zeros(0), np.zeros(0), np.zeros(0, PARAM_DTYPE), 1)
     # the warm-up kernel, with the argument types of loop.warmup_states, over no time
-    dop853._warm_generator(np.zeros(NY - 2), 1.0, 1.0, np.zeros(len(PARAM_NAMES)), 0.0, 1e-12, 1e-12, np.empty(NY - 2))
+    dop853._warm_generator(np.zeros(NY - 2), 1.0, 1.0, param_record(), 0.0, 1e-12, 1e-12, np.empty(NY - 2))
     # the CPG measurement of loop.cpg_constants_fast, with its argument types, over no time
-    p = np.ones(len(PARAM_NAMES))
+    p = param_record(fill=1.0)
     dop853._cpg_crossings(np.zeros(4), p, 0.0, 0.0, 0.0, 1e-11, 1e-12, np.empty(0), np.empty((0, 4)))
     dop853._cpg_zeta(np.zeros(4), np.zeros(1), p, 1e-11, 1e-12, np.empty(1))
     return (dop853._run_batch, dop853._warm_generator, dop853._cpg_crossings, dop853._cpg_zeta)
@@ -68,9 +68,9 @@ def _warm_exact():
     """The exact engine: its batch (an empty one builds no shared pieces: those too, for
     no parameter set), and its warm-up and CPG measurement with their callers' argument
     types, over no time."""
-    p = np.ones(len(PARAM_NAMES))
-    exact.simulate_exact(np.zeros((0, NY)), np.zeros(0), np.zeros(0), np.zeros((0, len(PARAM_NAMES))), 1)
-    exact.build_groups(np.zeros((0, len(PARAM_NAMES))), np.zeros(0), exact.THETA, *exact.new_pieces(1))
+    p = param_record(fill=1.0)
+    exact.simulate_exact(np.zeros((0, NY)), np.zeros(0), np.zeros(0), np.zeros(0, PARAM_DTYPE), 1)
+    exact.build_groups(np.zeros(0, PARAM_DTYPE), np.zeros(0), exact.THETA, *exact.new_pieces(1))
     exact.warm_generator(np.zeros(NY - 2), 1.0, 1.0, p, 0.0, np.empty(NY - 2))
     exact.cpg_measure(np.zeros(exact.NZ), p, 0.0, 0.0, np.empty(0), np.empty((0, 4)), 1, np.empty(1))
     exact.cpg_sample(np.zeros(exact.NZ), p, np.empty(0), np.empty(0))
