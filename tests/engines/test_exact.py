@@ -106,7 +106,7 @@ def test_each_piece_is_contact_rhs_and_the_generator_s_under_each_arm_option(opt
 
     overrides = [*ARM_OPTIONS[option], EVERY_DAMPER[0], f"matsuoka.arm.stiffness_schedule={schedule}"]
     mp, impact, P = _setup([*overrides, "matsuoka.coupling.gain=0.3"], K_HIGH)
-    row = dict(zip(loop.PARAM_NAMES, P, strict=True))
+    row = P  # a record: its fields by name
     if option in ("damping_ratio", "proportional"):  # three dampers, the contact's its own
         assert row["c_r"] != row["c_r_contact"] and row["c_r"] != 5.0
         assert row["c_r_flight"] == (row["c_r"] if schedule == "contact" else row["c_r_contact"])
