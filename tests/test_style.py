@@ -100,12 +100,6 @@ MAX_FUNCTION_LINES = 80
 #: the functions still longer, each with why it is not split yet: the list only shrinks (a
 #: function split below the limit must leave it, a new long one fails)
 LONG_FUNCTIONS = {
-    # numba kernels: a split adds a call per step or event until the parameter rows are
-    # named records
-    "bbstudy/engines/fast/dop853.py:_segment": "numba kernel",
-    "bbstudy/engines/fast/dop853.py:_run_one": "numba kernel",
-    "bbstudy/engines/fast/exact.py:advance": "numba kernel",
-    "bbstudy/engines/fast/exact.py:run_one": "numba kernel",
     # the symbolic generator's per-variant code, to go with one map per state size
     "bbstudy/analysis/symbolic/derive.py:build_persist_expressions": "symbolic variants",
     "bbstudy/analysis/symbolic/derive.py:_emit_module": "symbolic variants",

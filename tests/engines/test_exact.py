@@ -42,10 +42,10 @@ EVERY_DAMPER = ("matsuoka.arm.filter_stiffness=50.0", "matsuoka.arm.stiffness_sc
 
 
 def _built(P, tau):
-    _built_flags, At, Phi, R, Beta, Hs, Es = (a[0] for a in ex.new_pieces(1))
+    pieces = ex.new_pieces(1)[0]  # a record per piece
     for piece in range(ex.N_PIECES):
-        ex.build_piece(P, tau, piece // 4, float((piece >> 1) & 1), float(piece & 1), piece, At, Phi, R, Beta, Hs, Es)
-    return At, Phi, R, Beta, Hs, Es
+        ex.build_piece(P, tau, piece, pieces)
+    return tuple(pieces[name] for name in ("At", "Phi", "R", "Beta", "h", "E"))
 
 
 def _piece_states(seed, c, per_piece=5):

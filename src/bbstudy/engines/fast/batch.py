@@ -8,7 +8,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from bbstudy.engines.fast.loop_law import NY, PARAM_DTYPE
+from bbstudy.engines.fast.loop_law import NY, PARAM_DTYPE, LoopRows, LoopRules, LoopStarts
 
 __all__ = ["SETTLE_RATIO", "SETTLE_WINDOW", "FastRuns", "batch_arrays", "batch_runs", "param_table"]
 
@@ -52,9 +52,11 @@ def param_table(params, N):
     return table
 
 
-def batch_arrays(states, tonic, tau, params, n_bounces, *, t0=0.0, deadline=None, settle=None):
+def batch_arrays(states, tonic, tau, params, n_bounces, *, start_at_apex=False, t0=0.0, deadline=None, settle=None):
     """A batch's inputs and its empty outputs for a kernel of the loop (the arguments of
-    :func:`simulate_fast`), as one namespace."""
+    :func:`simulate_fast`), as one namespace: ``N`` runs, the kernels' ``starts``
+    (:data:`~.loop_law.LoopStarts`), ``rules`` (:data:`~.loop_law.LoopRules`) and
+    ``rows`` (:data:`~.loop_law.LoopRows`)."""
     # Fresh writable C arrays, never views: numba types a read-only array (a broadcast
     # scalar, a single run's row) apart from a writable one, so views would compile and
     # cache a second signature of the kernel for some calls (warmup.warm_up compiles one).
@@ -67,16 +69,19 @@ def batch_arrays(states, tonic, tau, params, n_bounces, *, t0=0.0, deadline=None
         rule[:] = float(tolerance), float(judged), float(SETTLE_WINDOW), float(SETTLE_RATIO)
     stop = np.empty((N, 2))
     stop[:, 0], stop[:, 1] = -1.0, np.nan
-    return SimpleNamespace(
-        Y0=Y0,
-        N=N,
-        n=n,
-        C0=np.array(np.broadcast_to(np.asarray(tonic, float), (N,)), order="C"),
-        T0=np.array(np.broadcast_to(np.asarray(tau, float), (N,)), order="C"),
-        P=param_table(params, N),
-        t_start=np.array(np.broadcast_to(np.asarray(t0, float), (N,)), order="C"),
-        t_limit=np.array(np.broadcast_to(np.asarray(np.nan if deadline is None else deadline, float), (N,)), order="C"),
-        rule=rule,
+
+    def column(value):
+        return np.array(np.broadcast_to(np.asarray(value, float), (N,)), order="C")
+
+    starts = LoopStarts(
+        y0=Y0,
+        c0=column(tonic),
+        tau0=column(tau),
+        params=param_table(params, N),
+        t0=column(t0),
+        deadline=column(np.nan if deadline is None else deadline),
+    )
+    rows = LoopRows(
         apex=np.full((N, n), np.nan),
         status=np.zeros((N, n), dtype=np.int64),
         tonic=np.full((N, n), np.nan),
@@ -86,19 +91,21 @@ def batch_arrays(states, tonic, tau, params, n_bounces, *, t0=0.0, deadline=None
         apex_state=np.full((N, n, NY + 2), np.nan),
         stop=stop,
     )
+    return SimpleNamespace(N=N, starts=starts, rules=LoopRules(n, bool(start_at_apex), rule), rows=rows)
 
 
 def batch_runs(b, **extra):
     """The :class:`FastRuns` of a batch the kernel has filled (``extra``: more arrays)."""
+    r = b.rows
     return FastRuns(
-        apex=b.apex,
-        status=b.status.astype(np.int16),
-        tonic=b.tonic,
-        tau=b.tau,
-        t=b.t_end,
-        t_apex=b.t_apex,
-        apex_state=b.apex_state,
-        stopped=b.stop[:, 0].astype(np.int64),
-        settled=b.stop[:, 1],
+        apex=r.apex,
+        status=r.status.astype(np.int16),
+        tonic=r.tonic,
+        tau=r.tau,
+        t=r.t_end,
+        t_apex=r.t_apex,
+        apex_state=r.apex_state,
+        stopped=r.stop[:, 0].astype(np.int64),
+        settled=r.stop[:, 1],
         **extra,
     )

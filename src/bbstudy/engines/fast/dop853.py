@@ -11,19 +11,24 @@ in scipy and numpy, which the step control then rejects (the run fails with reas
 
 from __future__ import annotations
 
+from collections import namedtuple
+
 import numba as nb
 import numpy as np
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
 from bbstudy.engines.fast.loop_law import (
     FLIGHT,
-    MAX_FLIGHT,
     NO_SEP,
     OK,
+    SETTLED,
     SOLVER,
-    _contact_end_code,
-    _settled_bound,
-    _tau_law,
+    LoopStarts,
+    _at_apex,
+    _contact_end,
+    _fail,
+    _flight_end,
+    _run_rows,
 )
 from bbstudy.engines.ode import MAX_CONTACT_FACTOR
 from bbstudy.model.matsuoka import N_STATES
@@ -67,6 +72,24 @@ CPG_PHASE = 3  # the CPG's four neurons alone (bbstudy.model.matsuoka.cpg_alone)
 # events: contact start (flight, down), apex (flight, down), separation (contact, up),
 # zeta = max(u1, 0) - max(u2, 0) crossing zero upwards (CPG phase)
 EV_CONTACT, EV_APEX, EV_SEPARATION, EV_ZETA_UP = 0, 1, 2, 3
+
+#: one solve's right-hand side and tolerances: the tonic input ``c``, the period ``tau``,
+#: the parameter record ``P``, ``rtol`` and ``atol``
+Solve = namedtuple("Solve", ("c", "tau", "P", "rtol", "atol"))
+#: the largest state of a solve (the contact's)
+N_MAX = 12
+#: a solve's arrays, one record (in an array of one, :func:`_segment`): the state ``y`` and its derivative
+#: ``f``, a step's new state and derivative, scratch (``tmp``, ``f1``), the state before
+#: the last step, the error estimates' components (``a5``, ``a3``), the stages ``K`` (rows
+#: 0..12, then the dense output's 13..15) and the dense output's coefficients ``F``, each
+#: of N_MAX states, of which a solve uses its ``n``. The kernels read a record's arrays
+#: without the atomic reference counts that a tuple's arrays and an array's row views
+#: cost on every read (a quarter of a bounce's time when a step read them from a tuple).
+SEGMENT_DTYPE = np.dtype(
+    [(name, np.float64, (N_MAX,)) for name in ("y", "f", "ynew", "fnew", "tmp", "f1", "y_old", "a5", "a3")]
+    + [("K", np.float64, (_NSE, N_MAX)), ("F", np.float64, (_NF, N_MAX))],
+    align=True,
+)
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -143,11 +166,14 @@ def _rms(x, n):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _initial_step(y0, f0, n, phase, c, tau, P, interval, rtol, atol, tmp, f1):
-    """scipy.integrate._ivp.common.select_initial_step (order 7, no max step)."""
+def _initial_step(interval, n, phase, s, work):
+    """scipy.integrate._ivp.common.select_initial_step (order 7, no max step) from ``y``,
+    ``f`` of ``work`` (the solve's record, :data:`SEGMENT_DTYPE`, in an array of one)."""
+    w = work[0]
+    y0, f0, tmp, f1 = w.y, w.f, w.tmp, w.f1
     sc = np.empty(n)
     for j in range(n):
-        sc[j] = atol + abs(y0[j]) * rtol
+        sc[j] = s.atol + abs(y0[j]) * s.rtol
         tmp[j] = y0[j] / sc[j]
     d0 = _rms(tmp, n)
     for j in range(n):
@@ -160,7 +186,7 @@ def _initial_step(y0, f0, n, phase, c, tau, P, interval, rtol, atol, tmp, f1):
     h0 = min(h0, interval)
     for j in range(n):
         tmp[j] = y0[j] + h0 * f0[j]
-    _rhs(tmp, phase, c, tau, P, f1)
+    _rhs(tmp, phase, s.c, s.tau, s.P, f1)
     for j in range(n):
         tmp[j] = (f1[j] - f0[j]) / sc[j]
     d2 = _rms(tmp, n) / h0
@@ -192,19 +218,22 @@ def _stage_sum(K, s, n, out):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _rk_step(y, f, h, n, phase, c, tau, P, K, ynew, fnew, tmp):
-    """scipy's rk_step with the DOP853 tableau; K rows 0..12 are the stages."""
+def _rk_step(h, n, phase, s, work):
+    """scipy's rk_step with the DOP853 tableau from ``y``, ``f`` of ``work`` into ``ynew``,
+    ``fnew``; ``K`` rows 0..12 are the stages."""
+    w = work[0]
+    y, K, ynew, fnew, tmp = w.y, w.K, w.ynew, w.fnew, w.tmp
     for j in range(n):
-        K[0, j] = f[j]
-    for s in range(1, _NS):
-        _stage_sum(K, s, n, tmp)
+        K[0, j] = w.f[j]
+    for st in range(1, _NS):
+        _stage_sum(K, st, n, tmp)
         for j in range(n):
             tmp[j] = y[j] + tmp[j] * h
-        _rhs(tmp, phase, c, tau, P, K[s])
+        _rhs(tmp, phase, s.c, s.tau, s.P, K[st])
     _weighted_sum(K, _B_IDX, _B_CNT, _B, n, ynew)
     for j in range(n):
         ynew[j] = y[j] + h * ynew[j]
-    _rhs(ynew, phase, c, tau, P, fnew)
+    _rhs(ynew, phase, s.c, s.tau, s.P, fnew)
     for j in range(n):
         K[_NS, j] = fnew[j]
 
@@ -228,13 +257,16 @@ def _err_norm(y, ynew, K, h, n, rtol, atol, a5, a3):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _dense(t_old, h, y_old, y, f, n, phase, c, tau, P, K, F, tmp):
-    """DOP853 dense output coefficients F (scipy's _dense_output_impl)."""
-    for s in range(_NS + 1, _NSE):
-        _stage_sum(K, s, n, tmp)
+def _dense(t_old, h, n, phase, s, work):
+    """DOP853 dense output coefficients ``F`` of ``work``, of the step from its ``y_old`` at
+    ``t_old`` to its ``y`` (scipy's _dense_output_impl)."""
+    w = work[0]
+    y_old, y, f, K, F, tmp = w.y_old, w.y, w.f, w.K, w.F, w.tmp
+    for st in range(_NS + 1, _NSE):
+        _stage_sum(K, st, n, tmp)
         for j in range(n):
             tmp[j] = y_old[j] + tmp[j] * h
-        _rhs(tmp, phase, c, tau, P, K[s])
+        _rhs(tmp, phase, s.c, s.tau, s.P, K[st])
     for j in range(n):
         dy = y[j] - y_old[j]
         F[0, j] = dy
@@ -264,8 +296,11 @@ def _interp(t, t_old, h, y_old, F, n, out):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _brentq(kind, xa, xb, t_old, h, y_old, F, n, P, tmp):
-    """scipy's brentq (xtol = rtol = 4 eps, 100 iterations) on event(sol(t))."""
+def _brentq(kind, xa, xb, t_old, h, n, P, work):
+    """scipy's brentq (xtol = rtol = 4 eps, 100 iterations) on event(sol(t)), ``sol`` the
+    dense output of the step from ``t_old`` (:func:`_dense`)."""
+    w = work[0]
+    y_old, F, tmp = w.y_old, w.F, w.tmp
     xtol = 4.0 * _EPS
     rtol = 4.0 * _EPS
     xpre, xcur = xa, xb
@@ -323,33 +358,76 @@ def _brentq(kind, xa, xb, t_old, h, y_old, F, n, P, tmp):
 
 
 @nb.njit(cache=True, error_model="numpy")
+def _step(t, h_abs, t_bound, n, phase, s, work):
+    """One accepted step from ``y`` of ``work`` at ``t`` (scipy's _step_impl): the step
+    ``h_abs`` cut until the error norm is below 1, into ``ynew`` and ``fnew``. Returns
+    ``(ok, t_new, h, h_abs)``, ``h_abs`` the next step's size; not ``ok`` when the step
+    falls below the smallest or the norm is not finite."""
+    w = work[0]
+    min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
+    h_abs = max(h_abs, min_step)
+    rejected = False
+    while True:
+        if h_abs < min_step:
+            return False, t, 0.0, h_abs
+        h = h_abs
+        t_new = t + h
+        if t_new - t_bound > 0:
+            t_new = t_bound
+        h = t_new - t
+        h_abs = abs(h)
+        _rk_step(h, n, phase, s, work)
+        err = _err_norm(w.y, w.ynew, w.K, h, n, s.rtol, s.atol, w.a5, w.a3)
+        if not np.isfinite(err):
+            return False, t, h, h_abs
+        if err < 1.0:
+            if err == 0.0:  # noqa: SIM108  # numba kernel: kept statement for statement with scipy's
+                factor = 10.0
+            else:
+                factor = min(10.0, 0.9 * err ** (-1.0 / 8.0))
+            if rejected:
+                factor = min(1.0, factor)
+            return True, t_new, h, h_abs * factor
+        h_abs *= max(0.2, 0.9 * err ** (-1.0 / 8.0))
+        rejected = True
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _crossed(g_old, g_new, direction):
+    """Whether an event's function crossed zero in ``direction`` over a step (scipy's
+    find_active_events)."""
+    return ((g_old <= 0 and g_new >= 0) and direction > 0) or ((g_old >= 0 and g_new <= 0) and direction < 0)
+
+
+@nb.njit(cache=True, error_model="numpy")
 def _segment(t0, y0, n, phase, c, tau, P, t_bound, ev0, ev1, rtol, atol, yout):
     """One solve_ivp(DOP853) call of the reference with up to two terminal events.
 
-    ``ev0``/``ev1``: event kinds in the reference's order (-1 = none). Returns
-    ``(code, t_end, kind)``: code 0 = terminal event ``kind`` at ``t_end`` (state
-    interpolated, as scipy does), 1 = reached ``t_bound`` (state of the last step),
-    2 = step size too small / non-finite, or more than ``P.max_steps`` accepted steps (the
-    reference's :class:`bbstudy.model.integration.BoundedDOP853`).
+    ``ev0``/``ev1``: event kinds in the reference's order (-1 = none; ``ev1`` crosses
+    downward). Returns ``(code, t_end, kind)``: code 0 = terminal event ``kind`` at
+    ``t_end`` (state interpolated, as scipy does), 1 = reached ``t_bound`` (state of the
+    last step), 2 = step size too small / non-finite, or more than ``P.max_steps``
+    accepted steps (the reference's :class:`bbstudy.model.integration.BoundedDOP853`).
     """
-    y = np.empty(n)
+    # the solve's record, in an array that the integration takes as an argument: so it
+    # lives as long as the views of the record do (numba frees an array after its last use)
+    work = np.empty(1, SEGMENT_DTYPE)
+    return _integrate(t0, y0, n, phase, Solve(c, tau, P, rtol, atol), t_bound, ev0, ev1, yout, work)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _integrate(t0, y0, n, phase, s, t_bound, ev0, ev1, yout, work):
+    """The steps of :func:`_segment` in its ``work`` (:data:`SEGMENT_DTYPE`): from ``y0``
+    at ``t0`` to the first terminal event or ``t_bound`` (its arguments and result)."""
+    P = s.P
+    w = work[0]
+    y, f, ynew, fnew, y_old = w.y, w.f, w.ynew, w.fnew, w.y_old
     for j in range(n):
         y[j] = y0[j]
-    f = np.empty(n)
-    ynew = np.empty(n)
-    fnew = np.empty(n)
-    tmp = np.empty(n)
-    f1 = np.empty(n)
-    y_old = np.empty(n)
-    a5 = np.empty(n)
-    a3 = np.empty(n)
-    K = np.empty((_NSE, n))
-    F = np.empty((_NF, n))
-    _rhs(y, phase, c, tau, P, f)
+    _rhs(y, phase, s.c, s.tau, P, f)
     t = t0
-    h_abs = _initial_step(y, f, n, phase, c, tau, P, abs(t_bound - t0), rtol, atol, tmp, f1)
+    h_abs = _initial_step(abs(t_bound - t0), n, phase, s, work)
     dir0 = 1.0 if ev0 >= EV_SEPARATION else -1.0  # separation and zeta cross upwards, the others down
-    dir1 = -1.0
     g0 = _event(ev0, y, P) if ev0 >= 0 else 0.0
     g1 = _event(ev1, y, P) if ev1 >= 0 else 0.0
     steps = 0
@@ -357,198 +435,136 @@ def _segment(t0, y0, n, phase, c, tau, P, t_bound, ev0, ev1, rtol, atol, yout):
         if steps >= P.max_steps:
             return 2, t, -1
         steps += 1
-        min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
-        h_abs = max(h_abs, min_step)
-        rejected = False
-        while True:
-            if h_abs < min_step:
-                return 2, t, -1
-            h = h_abs
-            t_new = t + h
-            if t_new - t_bound > 0:
-                t_new = t_bound
-            h = t_new - t
-            h_abs = abs(h)
-            _rk_step(y, f, h, n, phase, c, tau, P, K, ynew, fnew, tmp)
-            err = _err_norm(y, ynew, K, h, n, rtol, atol, a5, a3)
-            if not np.isfinite(err):
-                return 2, t, -1
-            if err < 1.0:
-                if err == 0.0:  # noqa: SIM108  # numba kernel: kept statement for statement with scipy's
-                    factor = 10.0
-                else:
-                    factor = min(10.0, 0.9 * err ** (-1.0 / 8.0))
-                if rejected:
-                    factor = min(1.0, factor)
-                h_abs *= factor
-                break
-            h_abs *= max(0.2, 0.9 * err ** (-1.0 / 8.0))
-            rejected = True
+        ok, t_new, h, h_abs = _step(t, h_abs, t_bound, n, phase, s, work)
+        if not ok:
+            return 2, t, -1
         t_old = t
         for j in range(n):
             y_old[j] = y[j]
             y[j] = ynew[j]
             f[j] = fnew[j]
         t = t_new
-        finished = t - t_bound >= 0
         # events (scipy's find_active_events, then the earliest terminal root)
         a0 = False
         a1 = False
         if ev0 >= 0:
-            n0 = _event(ev0, y, P)
-            a0 = ((g0 <= 0 and n0 >= 0) and dir0 > 0) or ((g0 >= 0 and n0 <= 0) and dir0 < 0)
-            g0n = n0
+            g = _event(ev0, y, P)
+            a0 = _crossed(g0, g, dir0)
+            g0 = g
         if ev1 >= 0:
-            n1 = _event(ev1, y, P)
-            a1 = (g1 >= 0 and n1 <= 0) and dir1 < 0
-            g1n = n1
+            g = _event(ev1, y, P)
+            a1 = _crossed(g1, g, -1.0)
+            g1 = g
         if a0 or a1:
-            _dense(t_old, h, y_old, y, f, n, phase, c, tau, P, K, F, tmp)
-            r0 = np.inf
-            r1 = np.inf
-            if a0:
-                r0 = _brentq(ev0, t_old, t, t_old, h, y_old, F, n, P, tmp)
-            if a1:
-                r1 = _brentq(ev1, t_old, t, t_old, h, y_old, F, n, P, tmp)
-            if r0 <= r1:
-                root, kind = r0, ev0
-            else:
-                root, kind = r1, ev1
-            _interp(root, t_old, h, y_old, F, n, yout)
+            _dense(t_old, h, n, phase, s, work)
+            r0 = _brentq(ev0, t_old, t, t_old, h, n, P, work) if a0 else np.inf
+            r1 = _brentq(ev1, t_old, t, t_old, h, n, P, work) if a1 else np.inf
+            root, kind = (r0, ev0) if r0 <= r1 else (r1, ev1)
+            _interp(root, t_old, h, y_old, w.F, n, yout)
             return 0, root, kind
-        if ev0 >= 0:
-            g0 = g0n
-        if ev1 >= 0:
-            g1 = g1n
-        if finished:
+        if t - t_bound >= 0:
             for j in range(n):
                 yout[j] = y[j]
             return 1, t, -1
 
 
-@nb.njit(cache=True, error_model="numpy")
-def _run_one(
-    y0,
-    c0,
-    tau0,
-    P,
-    n_bounces,
-    t0,
-    rtol,
-    atol,
-    start_at_apex,
-    deadline,
-    settle,
-    apex,
-    status,
-    tonic,
-    taus,
-    t_end,
-    t_apex,
-    apex_state,
-    stop,
-):
-    """One run, step for step the reference (simulate_continuous + MatsuokaRacket).
+#: what a run's flights and contacts share: its parameter record, the batch's rules
+#: (:data:`~.loop_law.LoopRules`), the tolerances, its rows (:data:`~.loop_law.LoopRows`)
+#: and a segment's end state
+Run = namedtuple("Run", ("P", "rules", "rtol", "atol", "rows", "out"))
 
-    ``start_at_apex``: ``y0, c0, tau0`` are a run's state at an apex after the laws, at
-    time ``t0``, and ``deadline`` (NaN: ``t0 + MAX_FLIGHT``) that flight's end; the run then
+
+@nb.njit(cache=True, error_model="numpy")
+def _run_one(start, rules, rtol, atol, rows):
+    """One run, step for step the reference (simulate_continuous + MatsuokaRacket), from
+    ``start`` (:data:`~.loop_law.LoopStarts`) into ``rows`` (:data:`~.loop_law.LoopRows`).
+
+    ``rules.start_at_apex``: the start is a run's state at an apex after the laws, at time
+    ``t0``, and ``deadline`` (NaN: ``t0 + MAX_FLIGHT``) that flight's end; the run then
     goes on exactly as the run it was recorded from (the flight restarts its integration
     at every apex), row 0 being the rest of that flight and its contact.
-    ``settle``: (tolerance [m], judged, window, ratio); tolerance > 0 stops the run at the
-    first apex whose :func:`_settled_bound` holds, with ``stop`` = (that apex's bounce,
-    the bound); later apexes stay NaN.
+    ``rules.settle``: (tolerance [m], judged, window, ratio); tolerance > 0 stops the run at
+    the first apex whose :func:`~.loop_law._settled_bound` holds, with ``stop`` = (that
+    apex's bounce, the bound); later apexes stay NaN.
     """
-    yf = np.empty(10)
-    yc = np.empty(12)
-    out = np.empty(12)
-    c, tau = c0, tau0
-    t = t0
-    x_b, v_b = y0[0], y0[1]
-    s = np.empty(8)
-    for j in range(8):
-        s[j] = y0[2 + j]
-    x_r = s[4] + s[6]
-    v_r = s[5] + s[7]
-    first = True
-    for k in range(n_bounces):
+    run = Run(start.params, rules, rtol, atol, rows, np.empty(12))
+    y = np.empty(10)  # x_b, v_b and the generator's 8 states (the arm's: x_u, v_u, e, e')
+    for j in range(10):
+        y[j] = start.y0[j]
+    c, tau, t = start.c0, start.tau0, start.t0
+    x_r = y[6] + y[8]
+    v_r = y[7] + y[9]
+    for k in range(rules.n_bounces):
         # ---- end of contact k: MatsuokaRacket.on_contact_end (at an apex start the state
         # is already the flight's; (a + b) - a would move its last bits)
-        if k > 0 or not start_at_apex:
-            s[6] = x_r - s[4]
-            s[7] = v_r - s[5]
-        tonic[k] = c
-        taus[k] = tau
-        t_end[k] = t
-        code = _contact_end_code(s, 0, c, tau, v_b, P, first, start_at_apex, k)
-        first = False
+        if k > 0 or not rules.start_at_apex:
+            y[8] = x_r - y[6]
+            y[9] = v_r - y[7]
+        code = _contact_end(rows, rules, k, t, y, c, tau, run.P)
+        if code == OK:
+            code, t, c, tau = _flight(run, k, y, t, _flight_end(rules, k, t, start.deadline), c, tau)
+        if code == OK:
+            code, t, x_r, v_r = _contact(run, y, t, c, tau)
         if code != OK:
-            for q in range(k, n_bounces):
-                status[q] = code
+            if code != SETTLED:
+                _fail(rows.status, k, rules.n_bounces, code)
             return
-        # ---- flight: to the apex (laws there), then to the contact start
-        t_stop = t + MAX_FLIGHT
-        if start_at_apex and k == 0 and np.isfinite(deadline):
-            t_stop = deadline
-        yf[0] = x_b
-        yf[1] = v_b
-        for j in range(8):
-            yf[2 + j] = s[j]
-        ev1 = -1 if (start_at_apex and k == 0) else EV_APEX
-        touched = False
-        while not touched:
-            res, t_hit, kind = _segment(t, yf, 10, FLIGHT_PHASE, c, tau, P, t_stop, EV_CONTACT, ev1, rtol, atol, out)
-            if res != 0:
-                for q in range(k, n_bounces):
-                    status[q] = SOLVER if res == 2 else FLIGHT
-                return
-            for j in range(10):
-                yf[j] = out[j]
-            t = t_hit
-            if kind == EV_CONTACT:
-                touched = True
-            else:
-                apex[k] = yf[0]
-                t_apex[k] = t
-                c = c + P.law_gain * (P.target - yf[0])
-                tau = _tau_law(tau, yf[0], P)
-                for j in range(10):
-                    apex_state[k, j] = yf[j]
-                apex_state[k, 10] = c
-                apex_state[k, 11] = tau
-                ev1 = -1
-                if settle[0] > 0.0:
-                    bound = _settled_bound(
-                        apex, apex_state, k, n_bounces, P.target, settle[0], int(settle[1]), int(settle[2]), settle[3]
-                    )
-                    if bound >= 0.0:
-                        stop[0] = k
-                        stop[1] = bound
-                        return
-        x_b, v_b = yf[0], yf[1]
-        for j in range(8):
-            s[j] = yf[2 + j]
-        x_r = s[4] + s[6]
-        v_r = s[5] + s[7]
-        # ---- contact: absolute x_r about the reference
-        yc[0], yc[1], yc[2], yc[3] = x_b, x_r, v_b, v_r
-        for j in range(8):
-            yc[4 + j] = s[j]
-        if P.contact_fixed > 0.5:
-            res, t_hit, kind = _segment(t, yc, 12, CONTACT_PHASE, c, tau, P, t + P.T_c, -1, -1, rtol, atol, out)
-            ok = res == 1
-        else:
-            res, t_hit, kind = _segment(
-                t, yc, 12, CONTACT_PHASE, c, tau, P, t + MAX_CONTACT_FACTOR * P.T_c, EV_SEPARATION, -1, rtol, atol, out
-            )
-            ok = res == 0
-        if not ok:
-            for q in range(k, n_bounces):
-                status[q] = SOLVER if res == 2 else NO_SEP
-            return
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _flight(run, k, y, t, t_stop, c, tau):
+    """Flight ``k`` from ``y`` at ``t``: to the apex, where the laws run and the apex is
+    recorded (:func:`~.loop_law._at_apex`; none in the first flight of an apex start), then
+    to the contact's start, ``y`` the state there. Returns ``(code, t, c, tau)``: code OK,
+    :data:`~.loop_law.SETTLED` when the early stop ends the run at the apex, or the
+    failure's status (``SOLVER``, ``FLIGHT``: no contact before ``t_stop``)."""
+    out = run.out
+    ev1 = -1 if (run.rules.start_at_apex and k == 0) else EV_APEX
+    while True:
+        res, t_hit, kind = _segment(
+            t, y, 10, FLIGHT_PHASE, c, tau, run.P, t_stop, EV_CONTACT, ev1, run.rtol, run.atol, out
+        )
+        if res != 0:
+            return (SOLVER if res == 2 else FLIGHT), t, c, tau
+        for j in range(10):
+            y[j] = out[j]
         t = t_hit
-        x_b, x_r, v_b, v_r = out[0], out[1], out[2], out[3]
-        for j in range(8):
-            s[j] = out[4 + j]
+        if kind == EV_CONTACT:
+            return OK, t, c, tau
+        c, tau, settled = _at_apex(run.rows, run.rules, k, t, y, c, tau, run.P)
+        if settled:
+            return SETTLED, t, c, tau
+        ev1 = -1
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _contact(run, y, t, c, tau):
+    """The contact from ``y`` (the flight's state at its start) at ``t``, the racket
+    absolute (``x_r`` about the reference): to the separation, or for ``T_c`` under
+    ``contact_fixed``. Returns ``(code, t, x_r, v_r)``, ``y`` the ball's and the
+    generator's states at its end: code OK, or ``SOLVER``, ``NO_SEP``."""
+    P, out = run.P, run.out
+    x_r = y[6] + y[8]
+    v_r = y[7] + y[9]
+    yc = np.empty(12)
+    yc[0], yc[1], yc[2], yc[3] = y[0], x_r, y[1], v_r
+    for j in range(8):
+        yc[4 + j] = y[2 + j]
+    if P.contact_fixed > 0.5:
+        res, t_hit, _ = _segment(t, yc, 12, CONTACT_PHASE, c, tau, P, t + P.T_c, -1, -1, run.rtol, run.atol, out)
+        ok = res == 1
+    else:
+        t_bound = t + MAX_CONTACT_FACTOR * P.T_c
+        res, t_hit, _ = _segment(
+            t, yc, 12, CONTACT_PHASE, c, tau, P, t_bound, EV_SEPARATION, -1, run.rtol, run.atol, out
+        )
+        ok = res == 0
+    if not ok:
+        return (SOLVER if res == 2 else NO_SEP), t, x_r, v_r
+    y[0], y[1] = out[0], out[2]
+    for j in range(8):
+        y[2 + j] = out[4 + j]
+    return OK, t_hit, out[1], out[3]
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -616,47 +632,11 @@ def _cpg_zeta(s0, ts, P, rtol, atol, zs):
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
-def _run_batch(
-    Y0,
-    C0,
-    T0,
-    P,
-    n_bounces,
-    t0,
-    rtol,
-    atol,
-    start_at_apex,
-    deadline,
-    settle,
-    apex,
-    status,
-    tonic,
-    taus,
-    t_end,
-    t_apex,
-    apex_state,
-    stop,
-):
-    N = Y0.shape[0]
-    for i in nb.prange(N):
-        _run_one(
-            Y0[i],
-            C0[i],
-            T0[i],
-            P[i],
-            n_bounces,
-            t0[i],
-            rtol,
-            atol,
-            start_at_apex,
-            deadline[i],
-            settle,
-            apex[i],
-            status[i],
-            tonic[i],
-            taus[i],
-            t_end[i],
-            t_apex[i],
-            apex_state[i],
-            stop[i],
+def _run_batch(starts, rules, rtol, atol, rows):
+    """The runs of a batch (:func:`~.batch.batch_arrays`' ``starts``, ``rules`` and
+    ``rows``), each :func:`_run_one` of its entries."""
+    for i in nb.prange(starts.y0.shape[0]):
+        start = LoopStarts(
+            starts.y0[i], starts.c0[i], starts.tau0[i], starts.params[i], starts.t0[i], starts.deadline[i]
         )
+        _run_one(start, rules, rtol, atol, _run_rows(rows, i))

@@ -14,6 +14,7 @@ from __future__ import annotations
 # other modules' constants, which numba's own check of a cached kernel (its file) misses:
 # numba's cache folder is keyed on every module a kernel reads (bbstudy.io.kernel_sources).
 import functools
+from collections import namedtuple
 
 import numba as nb
 import numpy as np
@@ -21,14 +22,17 @@ import numpy as np
 from bbstudy.engines.fast.batch import batch_arrays, batch_runs
 from bbstudy.engines.fast.loop_law import (
     FLIGHT,
-    MAX_FLIGHT,
     NO_SEP,
     OK,
     PARAM_NAMES,
+    SETTLED,
     SOLVER,
-    _contact_end_code,
-    _settled_bound,
-    _tau_law,
+    LoopStarts,
+    _at_apex,
+    _contact_end,
+    _fail,
+    _flight_end,
+    _run_rows,
     param_record,
 )
 from bbstudy.engines.ode import MAX_CONTACT_FACTOR
@@ -60,6 +64,37 @@ W_STATE, W_TMP, W_RATE, W_TERM, W_LEFT, W_RIGHT, W_POLY, W_KINDS, W_ARMED, W_SID
 N_WORK_ROWS, WORK_WIDTH = 11, 64
 
 _EPS = float(np.finfo(float).eps)
+
+#: a piece (:func:`build_piece`), one record: its matrix ``At`` and its step's ``e^{A h}``
+#: ``Phi`` (both transposed), the events' Taylor rows ``R``, their derivatives' bounds
+#: ``Beta`` (the balancing scales in its last row), the step ``h``, the propagator's bound
+#: ``E``, and whether it is built. A parameter set's pieces are an array of N_PIECES of them
+#: (:func:`new_pieces`, a batch's per group; :func:`_own_pieces`): a kernel reads a
+#: record's fields without the reference counts an array's views and a tuple's arrays cost.
+PIECE_DTYPE = np.dtype(
+    [
+        ("At", np.float64, (NZ, NZ)),
+        ("Phi", np.float64, (NZ, NZ)),
+        ("R", np.float64, (NZ, (DEGREE + 1) * N_EV)),
+        ("Beta", np.float64, (N_EV + 1, NDYN)),
+        ("h", np.float64),
+        ("E", np.float64),
+        ("built", np.bool_),
+    ],
+    align=True,
+)
+#: what a run's segments share: its parameter record ``P``, the steps' size ``theta``, its
+#: pieces (records of :data:`PIECE_DTYPE`), its counters ``stats`` (``ST_*``) and its
+#: scratch ``work`` (:func:`new_work`)
+Solver = namedtuple("Solver", ("P", "theta", "pieces", "stats", "work"))
+#: what a run's flights and contacts share: its :data:`Solver`, the batch's rules
+#: (:data:`~.loop_law.LoopRules`) and its rows (:data:`~.loop_law.LoopRows`)
+Run = namedtuple("Run", ("solver", "rules", "rows"))
+#: a phase's events (rows of the scratch): their kinds, which are armed, their sides
+Events = namedtuple("Events", ("kinds", "armed", "sides"))
+#: one step of :func:`advance`: its start ``t``, its ``length`` and the scaled rate
+#: ``||D^-1 (A z)_dyn||_inf`` of the moving states there
+Step = namedtuple("Step", ("t", "length", "rate"))
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -251,13 +286,12 @@ def _propagator_bound(A, d, h, theta):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def build_piece(P, tau, phase, s1, s2, piece, At, Phi, R, Beta, Hs, Es, theta=THETA):
-    """Everything a piece's steps need: its matrix ``At`` and step ``h`` and ``e^{A h}``
-    ``Phi`` (both transposed), and per event the rows ``a A^k`` (k <= DEGREE, the event's
-    Taylor coefficients; ``R[piece, :, k * N_EV + e]``: events last, so that one pass over the
-    state gives every event's first derivatives in independent lanes) and the
-    bounds ``beta_k = ||(a A^(k-1)) D||_1`` of its derivatives (k = 1..4) on the scaled
-    moving state, with ``E >= sup ||D^-1 e^{A s} D||`` over a step."""
+def build_piece(P, tau, piece, pieces, theta=THETA):
+    """Everything the steps of ``piece`` (phase ``piece // 4``, the neurons' signs its low
+    bits) need, into its record of ``pieces`` (:data:`PIECE_DTYPE`): its matrix ``At`` and
+    step ``h`` and ``e^{A h}`` ``Phi`` (both transposed), the events' rows
+    (:func:`_event_rows`), with ``E >= sup ||D^-1 e^{A s} D||`` over a step."""
+    phase, s1, s2 = piece // 4, float((piece >> 1) & 1), float(piece & 1)
     A = np.empty((NZ, NZ))
     _piece_matrix(P, tau, phase, s1, s2, A)
     d = np.empty(NDYN)
@@ -269,18 +303,31 @@ def build_piece(P, tau, phase, s1, s2, piece, At, Phi, R, Beta, Hs, Es, theta=TH
             row += abs(A[i, j]) * d[j] / d[i]
         nu = max(nu, row)
     h = theta / nu if nu > 0.0 else 1.0
-    Hs[piece] = h
-    Es[piece] = _propagator_bound(A, d, h, nu * h)
+    pc = pieces[piece]
+    pc.h = h
+    pc.E = _propagator_bound(A, d, h, nu * h)
     tmp = np.empty((NZ, NZ))
     term = np.empty((NZ, NZ))
     step = np.empty((NZ, NZ))
     _taylor_matrix(A, h, step, tmp, term)
     # stored transposed (a column of A contiguous), so that a product A z sums along
     # independent lanes: the kernels' loops vectorise without reordering any sum
+    At, Phi = pc.At, pc.Phi
     for i in range(NZ):
         for j in range(NZ):
-            At[piece, j, i] = A[i, j]
-            Phi[piece, j, i] = step[i, j]
+            At[j, i] = A[i, j]
+            Phi[j, i] = step[i, j]
+    _event_rows(P, phase, s1, s2, A, d, pc)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _event_rows(P, phase, s1, s2, A, d, pc):
+    """Per event of ``phase`` the rows ``a A^k`` (k <= DEGREE, the event's Taylor
+    coefficients; ``pc.R[:, k * N_EV + e]``: events last, so that one pass over the
+    state gives every event's first derivatives in independent lanes) and the bounds
+    ``beta_k = ||(a A^(k-1)) D||_1`` of its derivatives (k = 1..4) on the scaled moving
+    state (``d``: the balancing scales, which ride along in ``Beta``'s last row)."""
+    R, Beta = pc.R, pc.Beta
     kinds = np.empty(N_EV, dtype=np.int64)
     phase_events(phase, kinds)
     a = np.empty(NZ)
@@ -289,7 +336,7 @@ def build_piece(P, tau, phase, s1, s2, piece, At, Phi, R, Beta, Hs, Es, theta=TH
         if kinds[e] < 0:
             for j in range(NZ):
                 for k in range(DEGREE + 1):
-                    R[piece, j, k * N_EV + e] = 0.0
+                    R[j, k * N_EV + e] = 0.0
             continue
         _event_row(kinds[e], P, s1, s2, a)
         for j in range(NZ):
@@ -302,16 +349,16 @@ def build_piece(P, tau, phase, s1, s2, piece, At, Phi, R, Beta, Hs, Es, theta=TH
                 rows[k, j] = acc
         for k in range(DEGREE + 1):
             for j in range(NZ):
-                R[piece, j, k * N_EV + e] = rows[k, j]
+                R[j, k * N_EV + e] = rows[k, j]
         # beta_k = ||(a A^(k-1))_dyn D||_1: |g^(k)| <= beta_k ||D^-1 y||, y = the moving part of A z
         for k in range(1, 5):
             acc = 0.0
             for j in range(NDYN):
                 acc += abs(rows[k - 1, j]) * d[j]
-            Beta[piece, e, k] = acc
-        Beta[piece, e, 0] = 0.0
+            Beta[e, k] = acc
+        Beta[e, 0] = 0.0
     for j in range(NDYN):
-        Beta[piece, N_EV, j] = d[j]  # the scales ride along in the last row
+        Beta[N_EV, j] = d[j]  # the scales ride along in the last row
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -479,27 +526,21 @@ N_STATS = 6
 
 
 @nb.njit(cache=True, error_model="numpy")
-def advance(z, t, t_limit, piece, kinds, armed, sides, just, At, Phi, R, Beta, Hs, Es, work, stats):
+def advance(z, t, t_limit, piece, ev, just, solver):
     """Propagate ``z`` from ``t`` in ``piece`` to its first armed event or to ``t_limit``.
 
-    ``kinds``: the phase's events; ``armed[e]``: whether event ``e`` counts; ``sides[e]``:
-    the sign of its function now (+1 or -1); ``just``: the slot of the event just taken
-    (its function is zero at the start), or -1. Returns ``(slot, t_event)``, ``z`` the
-    state there; ``slot`` :data:`ADVANCE_LIMIT` at ``t_limit``, :data:`ADVANCE_FAILED`
-    for a non-finite state or more than :data:`MAX_EXACT_STEPS` steps."""
-    AT = At[piece]
-    PT = Phi[piece]
-    h = Hs[piece]
-    E = Es[piece]
-    d = Beta[piece, N_EV]
-    znew = work[W_STATE, :NZ]
-    tmp = work[W_TMP, :NZ]
-    y = work[W_RATE, :NZ]
-    taylor_term = work[W_TERM, :NZ]
-    coef = work[W_POLY, : DEGREE + 1]
+    ``ev``: the phase's :data:`Events` (``armed[e]``: whether event ``e`` counts;
+    ``sides[e]``: the sign of its function now, +1 or -1); ``just``: the slot of the event
+    just taken (its function is zero at the start), or -1. Returns ``(slot, t_event)``,
+    ``z`` the state there; ``slot`` :data:`ADVANCE_LIMIT` at ``t_limit``,
+    :data:`ADVANCE_FAILED` for a non-finite state or more than :data:`MAX_EXACT_STEPS` steps."""
+    pc, work, stats = solver.pieces[piece], solver.work, solver.stats
+    AT, PT, RP, B, h, E = pc.At, pc.Phi, pc.R, pc.Beta, pc.h, pc.E
+    d = B[N_EV]
+    kinds, armed, sides = ev.kinds, ev.armed, ev.sides
+    znew, y = work[W_STATE, :NZ], work[W_RATE, :NZ]
     # g_e and its first three derivatives now (lane 4 k + e), and |terms| of g_e (16 + e)
     lanes = work[W_EVENTS, : 4 * N_EV + N_EV]
-    RP = R[piece]
     first = True
     for _step in range(MAX_EXACT_STEPS):
         length = h
@@ -510,14 +551,8 @@ def advance(z, t, t_limit, piece, kinds, armed, sides, just, At, Phi, R, Beta, H
         Ny = _scaled_rate(AT, z, d, y)
         if not np.isfinite(Ny):
             return ADVANCE_FAILED, t
-        for m in range(5 * N_EV):
-            lanes[m] = 0.0
-        for j in range(NZ):
-            zj = z[j]
-            for m in range(4 * N_EV):
-                lanes[m] += RP[j, m] * zj
-            for e in range(N_EV):
-                lanes[4 * N_EV + e] += abs(RP[j, e] * zj)
+        _event_lanes(RP, z, lanes)
+        step = Step(t, length, Ny)
         best = np.inf
         slot = -1
         for e in range(N_EV):
@@ -525,86 +560,131 @@ def advance(z, t, t_limit, piece, kinds, armed, sides, just, At, Phi, R, Beta, H
                 continue
             if kinds[e] == EV_ZETA and piece & 3 == 0:
                 continue  # both neurons off: zeta is zero throughout
-            side = sides[e]
-            g0 = lanes[e]
-            size = lanes[4 * N_EV + e]
-            if first and just == e:
-                g0 = 0.0  # the event just taken: its function is zero here, to round-off
-            slope = Beta[piece, e, 1] * E * Ny  # |g'| <= slope over the step
-            margin = 64.0 * _EPS * size
-            # far from zero: the first-order bound dismisses the step
-            if side * g0 - slope * length > -margin:
-                stats[ST_FAR] += 1
-                continue
-            g1 = lanes[N_EV + e]
-            g2 = lanes[2 * N_EV + e]
-            g3 = lanes[3 * N_EV + e]
-            # or the slope now and a bound on the curvature over the step
-            if side * g0 - length * (abs(g1) + 0.5 * length * Beta[piece, e, 2] * E * Ny) > -margin:
-                stats[ST_FAR] += 1
-                continue
-            # near: the cubic bound, in x = s / length
-            g1 *= length
-            g2 *= length * length
-            # the third derivative over the step: its value now and a bound on the fourth's
-            M = min(Beta[piece, e, 3] * E * Ny, abs(g3) + length * Beta[piece, e, 4] * E * Ny) * length**3
-            # round-off of G, and its truncation (below 1e-17 of its first-order change at THETA)
-            margin += 64.0 * _EPS * (abs(g1) + 0.5 * abs(g2)) + 1e-15 * slope * length
-            if _stays_above(side * g0, side * g1, side * g2, M, -margin, 1.0):
-                stats[ST_CUBIC] += 1
-                continue
-            stats[ST_SEARCH] += 1
-            # the event's Taylor polynomial over this step, and its first zero there
-            for k in range(DEGREE + 1):
-                coef[k] = 0.0
-            for j in range(NZ):
-                zj = z[j]
-                for k in range(DEGREE + 1):
-                    coef[k] += RP[j, k * N_EV + e] * zj
-            fact = 1.0
-            for k in range(1, DEGREE + 1):
-                fact *= length / k
-                coef[k] *= fact
-                margin += 64.0 * _EPS * abs(coef[k])
-            # the terms that cannot move G by a thousandth of its round-off are left out
-            deg = DEGREE
-            while deg > 3 and abs(coef[deg]) <= 1e-3 * margin:
-                deg -= 1
-            if first and just == e:
-                coef[0] = 0.0
-            root = _first_zero(coef[: deg + 1], side, M, margin, 1.0, (t + length) / length, work)
-            if not np.isnan(root) and root < best:
-                best = root
-                slot = e
+            zero = first and just == e  # the event just taken: its function is zero here, to round-off
+            verdict, M, margin = _bound(e, 0.0 if zero else lanes[e], sides[e], lanes, B, E, step)
+            stats[verdict] += 1
+            if verdict == ST_SEARCH:
+                root = _search(RP, e, z, sides[e], M, margin, zero, step, work)
+                if not np.isnan(root) and root < best:
+                    best = root
+                    slot = e
         if slot >= 0:
             stats[ST_EVENT] += 1
-            _taylor_state(AT, z, best * length, d, znew, tmp, taylor_term)
-            for j in range(NZ):
-                z[j] = znew[j]
+            _move(AT, z, best * length, d, work)
             return slot, t + best * length
         if last:
             stats[ST_PARTIAL] += 1
-            _taylor_state(AT, z, length, d, znew, tmp, taylor_term)
-            for j in range(NZ):
-                z[j] = znew[j]
+            _move(AT, z, length, d, work)
             return ADVANCE_LIMIT, t_limit
-        for i in range(NZ):
-            znew[i] = 0.0
-        for q in range(NZ):
-            zq = z[q]
-            for i in range(NZ):
-                znew[i] += PT[q, i] * zq
-        for j in range(NZ):
-            z[j] = znew[j]
+        _full_step(PT, z, znew)
         t = t + h
         stats[ST_STEP] += 1
         first = False
     return ADVANCE_FAILED, t
 
 
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def _event_lanes(RP, z, lanes):
+    """Each event's function and its first three derivatives at ``z`` (lane ``4 k + e``),
+    and the sum of the magnitudes of its terms (lane ``16 + e``, its round-off's scale)."""
+    for m in range(5 * N_EV):
+        lanes[m] = 0.0
+    for j in range(NZ):
+        zj = z[j]
+        for m in range(4 * N_EV):
+            lanes[m] += RP[j, m] * zj
+        for e in range(N_EV):
+            lanes[4 * N_EV + e] += abs(RP[j, e] * zj)
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def _bound(e, g0, side, lanes, B, E, step):
+    """Whether event ``e``'s function ``g`` (``g0`` now, on ``side``) may reach zero over
+    ``step``: :data:`ST_FAR` when the first-order bound, or the slope now with a bound on
+    the curvature, keeps it away; :data:`ST_CUBIC` when the cubic bound in x = s / length
+    does (:func:`_stays_above`); else :data:`ST_SEARCH`. Returns ``(verdict, M, margin)``,
+    ``M`` the bound on the third derivative over the step and ``margin`` the round-off
+    and truncation of ``g``'s polynomial, both in x. ``B``: the piece's ``Beta``, ``E``
+    its propagator's bound."""
+    length, Ny = step.length, step.rate
+    size = lanes[4 * N_EV + e]
+    slope = B[e, 1] * E * Ny  # |g'| <= slope over the step
+    margin = 64.0 * _EPS * size
+    # far from zero: the first-order bound dismisses the step
+    if side * g0 - slope * length > -margin:
+        return ST_FAR, 0.0, margin
+    g1 = lanes[N_EV + e]
+    g2 = lanes[2 * N_EV + e]
+    g3 = lanes[3 * N_EV + e]
+    # or the slope now and a bound on the curvature over the step
+    if side * g0 - length * (abs(g1) + 0.5 * length * B[e, 2] * E * Ny) > -margin:
+        return ST_FAR, 0.0, margin
+    # near: the cubic bound, in x = s / length
+    g1 *= length
+    g2 *= length * length
+    # the third derivative over the step: its value now and a bound on the fourth's
+    M = min(B[e, 3] * E * Ny, abs(g3) + length * B[e, 4] * E * Ny) * length**3
+    # round-off of G, and its truncation (below 1e-17 of its first-order change at THETA)
+    margin += 64.0 * _EPS * (abs(g1) + 0.5 * abs(g2)) + 1e-15 * slope * length
+    if _stays_above(side * g0, side * g1, side * g2, M, -margin, 1.0):
+        return ST_CUBIC, M, margin
+    return ST_SEARCH, M, margin
+
+
 @nb.njit(cache=True, error_model="numpy")
-def _init_sides(z, piece, kinds, R, sides):
-    """Each event's side from its function's sign; a neuron's from the piece's pattern."""
+def _search(RP, e, z, side, M, margin, zero, step, work):
+    """The first zero of event ``e``'s Taylor polynomial over ``step`` (in x = s / length,
+    :func:`_first_zero`; NaN if none), ``M`` and ``margin`` from :func:`_bound`; ``zero``:
+    its function is zero at the start (the event just taken)."""
+    length = step.length
+    coef = work[W_POLY, : DEGREE + 1]
+    for k in range(DEGREE + 1):
+        coef[k] = 0.0
+    for j in range(NZ):
+        zj = z[j]
+        for k in range(DEGREE + 1):
+            coef[k] += RP[j, k * N_EV + e] * zj
+    fact = 1.0
+    for k in range(1, DEGREE + 1):
+        fact *= length / k
+        coef[k] *= fact
+        margin += 64.0 * _EPS * abs(coef[k])
+    # the terms that cannot move G by a thousandth of its round-off are left out
+    deg = DEGREE
+    while deg > 3 and abs(coef[deg]) <= 1e-3 * margin:
+        deg -= 1
+    if zero:
+        coef[0] = 0.0
+    return _first_zero(coef[: deg + 1], side, M, margin, 1.0, (step.t + length) / length, work)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _move(AT, z, s, d, work):
+    """``z = e^{A s} z`` by the Taylor series (:func:`_taylor_state`), to an event or a
+    time limit within the step."""
+    znew = work[W_STATE, :NZ]
+    _taylor_state(AT, z, s, d, znew, work[W_TMP, :NZ], work[W_TERM, :NZ])
+    for j in range(NZ):
+        z[j] = znew[j]
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def _full_step(PT, z, znew):
+    """``z = e^{A h} z``: a full step by the piece's propagator (``PT``, transposed)."""
+    for i in range(NZ):
+        znew[i] = 0.0
+    for q in range(NZ):
+        zq = z[q]
+        for i in range(NZ):
+            znew[i] += PT[q, i] * zq
+    for j in range(NZ):
+        z[j] = znew[j]
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _init_sides(z, piece, kinds, RP, sides):
+    """Each event's side from its function's sign (``RP``: the piece's rows); a neuron's
+    from the piece's pattern."""
     for e in range(N_EV):
         if kinds[e] < 0:
             continue
@@ -615,7 +695,7 @@ def _init_sides(z, piece, kinds, R, sides):
         else:
             g = 0.0
             for j in range(NZ):
-                g += R[piece, j, e] * z[j]
+                g += RP[j, e] * z[j]
             sides[e] = 1.0 if g >= 0.0 else -1.0
 
 
@@ -626,28 +706,65 @@ def pattern_piece(phase, z):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _ensure(P, tau, theta, piece, built, At, Phi, R, Beta, Hs, Es):
-    if not built[piece]:
-        phase = piece // 4
-        build_piece(P, tau, phase, float((piece >> 1) & 1), float(piece & 1), piece, At, Phi, R, Beta, Hs, Es, theta)
-        built[piece] = True
+def _ensure(solver, tau, piece):
+    """``piece`` of the run's pieces, built now if it is not yet."""
+    pieces = solver.pieces
+    if not pieces[piece].built:
+        build_piece(solver.P, tau, piece, pieces, solver.theta)
+        pieces[piece].built = True
 
 
 SEG_EVENT, SEG_LIMIT, SEG_FAILED = 0, 1, 2
 
 
 @nb.njit(cache=True, error_model="numpy")
-def segment(z, t, t_limit, phase, armed_mask, just_kind, P, tau, theta, built, At, Phi, R, Beta, Hs, Es, stats, work):
+def segment(z, t, t_limit, phase, armed_mask, just_kind, tau, solver):
     """One phase from ``t``: through the neurons' switches to the first armed event of
     ``phase`` (``armed_mask``: a bit per slot; the switches are always armed) or to
     ``t_limit``. ``just_kind``: the event that started the phase (its function is zero
     now), or -1. Returns ``(code, t_end, kind)``: :data:`SEG_EVENT` and the event's kind,
-    :data:`SEG_LIMIT` at ``t_limit``, or :data:`SEG_FAILED`. ``work``: the scratch of
-    :func:`new_work` (allocated once a run: a segment is too short to pay for its own)."""
-    kinds = work[W_KINDS, :N_EV]  # event kinds, held as floats in the scratch
+    :data:`SEG_LIMIT` at ``t_limit``, or :data:`SEG_FAILED`. ``solver``: the run's
+    :data:`Solver` (its scratch allocated once a run: a segment is too short to pay for
+    its own)."""
+    work = solver.work
+    ev = Events(work[W_KINDS, :N_EV], work[W_ARMED, :N_EV], work[W_SIDES, :N_EV])  # kinds held as floats
+    just = _arm(phase, armed_mask, just_kind, ev)
+    piece = pattern_piece(phase, z)
+    _ensure(solver, tau, piece)
+    _init_sides(z, piece, ev.kinds, solver.pieces[piece].R, ev.sides)
+    if just >= 0:
+        # the function that started the phase is zero now, on its way to the other side
+        ev.sides[just] = 1.0 if ev.kinds[just] == EV_CONTACT or ev.kinds[just] == EV_ZETA else -1.0
+    for _n in range(MAX_EXACT_STEPS):  # switches
+        slot, t_new = advance(z, t, t_limit, piece, ev, just, solver)
+        t = t_new
+        if slot == ADVANCE_FAILED:
+            return SEG_FAILED, t, -1
+        if slot == ADVANCE_LIMIT:
+            return SEG_LIMIT, t, -1
+        kind = int(ev.kinds[slot])
+        if kind not in (EV_U1, EV_U2):
+            # contact and apex fire downward, separation upward; the other way is silent
+            downward = ev.sides[slot] > 0.0
+            if downward == (kind not in (EV_SEPARATION, EV_ZETA)):
+                return SEG_EVENT, t, kind
+            ev.sides[slot] = -ev.sides[slot]
+            just = slot
+            continue
+        piece, rises = _switch(z, piece, kind, slot, ev, tau, solver)
+        just = slot
+        if rises:
+            return SEG_EVENT, t, EV_ZETA  # zeta rises from its zero stretch
+    return SEG_FAILED, t, -1
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _arm(phase, armed_mask, just_kind, ev):
+    """The events of ``phase`` into ``ev`` (:func:`phase_events`): the neurons' switches
+    always armed, the others by their bit of ``armed_mask``, every side +1. Returns the
+    slot of ``just_kind``, or -1."""
+    kinds, armed, sides = ev.kinds, ev.armed, ev.sides
     phase_events(phase, kinds)
-    armed = work[W_ARMED, :N_EV]
-    sides = work[W_SIDES, :N_EV]
     just = -1
     for e in range(N_EV):
         armed[e] = 0.0
@@ -658,48 +775,35 @@ def segment(z, t, t_limit, phase, armed_mask, just_kind, P, tau, theta, built, A
             armed[e] = float((armed_mask >> e) & 1)
         if just_kind >= 0 and kinds[e] == just_kind:
             just = e
-    piece = pattern_piece(phase, z)
-    _ensure(P, tau, theta, piece, built, At, Phi, R, Beta, Hs, Es)
-    _init_sides(z, piece, kinds, R, sides)
-    if just >= 0:
-        # the function that started the phase is zero now, on its way to the other side
-        sides[just] = 1.0 if kinds[just] == EV_CONTACT or kinds[just] == EV_ZETA else -1.0
-    for _switch in range(MAX_EXACT_STEPS):
-        slot, t_new = advance(z, t, t_limit, piece, kinds, armed, sides, just, At, Phi, R, Beta, Hs, Es, work, stats)
-        t = t_new
-        if slot == ADVANCE_FAILED:
-            return SEG_FAILED, t, -1
-        if slot == ADVANCE_LIMIT:
-            return SEG_LIMIT, t, -1
-        kind = int(kinds[slot])
-        if kind not in (EV_U1, EV_U2):
-            # contact and apex fire downward, separation upward; the other way is silent
-            downward = sides[slot] > 0.0
-            if downward == (kind not in (EV_SEPARATION, EV_ZETA)):
-                return SEG_EVENT, t, kind
-            sides[slot] = -sides[slot]
-            just = slot
-            continue
-        # a neuron switches: y_i = max(0, u_i) changes the piece; u_i is zero here
-        z[U1 if kind == EV_U1 else U2] = 0.0
-        left = piece
-        piece ^= 2 if kind == EV_U1 else 1
-        _ensure(P, tau, theta, piece, built, At, Phi, R, Beta, Hs, Es)
-        sides[slot] = -sides[slot]
-        just = slot
-        for e in range(N_EV):
-            # zeta's function changes with the piece; leaving (0, 0) it starts from zero
-            if kinds[e] == EV_ZETA and armed[e] > 0.0 and piece & 3 != 0:
-                g = 0.0
-                g1 = 0.0
-                for j in range(NZ):
-                    g += R[piece, j, e] * z[j]
-                    g1 += R[piece, j, N_EV + e] * z[j]
-                new = (1.0 if g > 0.0 else -1.0) if g != 0.0 else (1.0 if g1 > 0.0 else -1.0)
-                if left & 3 == 0 and sides[e] < 0.0 < new:
-                    return SEG_EVENT, t, EV_ZETA  # zeta rises from its zero stretch
-                sides[e] = new
-    return SEG_FAILED, t, -1
+    return just
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _switch(z, piece, kind, slot, ev, tau, solver):
+    """A neuron switches (event ``slot`` of ``kind`` EV_U1 or EV_U2): ``y_i = max(0, u_i)``
+    changes the piece (built if new), ``u_i`` is zero here, the switch's side flips, and
+    zeta's function, armed, takes the new piece's side. Returns ``(piece, rises)``:
+    ``rises`` when zeta leaves its zero stretch upward (the pattern was (0, 0))."""
+    z[U1 if kind == EV_U1 else U2] = 0.0
+    left = piece
+    piece ^= 2 if kind == EV_U1 else 1
+    _ensure(solver, tau, piece)
+    kinds, armed, sides = ev.kinds, ev.armed, ev.sides
+    RP = solver.pieces[piece].R
+    sides[slot] = -sides[slot]
+    for e in range(N_EV):
+        # zeta's function changes with the piece; leaving (0, 0) it starts from zero
+        if kinds[e] == EV_ZETA and armed[e] > 0.0 and piece & 3 != 0:
+            g = 0.0
+            g1 = 0.0
+            for j in range(NZ):
+                g += RP[j, e] * z[j]
+                g1 += RP[j, N_EV + e] * z[j]
+            new = (1.0 if g > 0.0 else -1.0) if g != 0.0 else (1.0 if g1 > 0.0 else -1.0)
+            if left & 3 == 0 and sides[e] < 0.0 < new:
+                return piece, True
+            sides[e] = new
+    return piece, False
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -709,254 +813,120 @@ def new_work():
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _fail(status, k, n_bounces, code):
-    for q in range(k, n_bounces):
-        status[q] = code
-
-
-@nb.njit(cache=True, error_model="numpy")
-def run_one(
-    y0,
-    c0,
-    tau0,
-    P,
-    n_bounces,
-    t0,
-    start_at_apex,
-    deadline,
-    settle,
-    theta,
-    built,
-    At,
-    Phi,
-    R,
-    Beta,
-    Hs,
-    Es,
-    apex,
-    status,
-    tonic,
-    taus,
-    t_end,
-    t_apex,
-    apex_state,
-    stop,
-    stats,
-):
+def run_one(start, rules, theta, pieces, rows, stats):
     """One run, exactly: the same model, events, laws, statuses and outputs as the
-    compiled DOP853's ``dop853._run_one`` (``y0``: ``x_b, v_b`` and the generator's 8
-    states). ``built`` and the piece arrays: the run's pieces (see :func:`build_piece`),
-    shared by the runs of one parameter set under the fixed period law, else the run's
-    own (rebuilt when an apex changes ``tau``)."""
+    compiled DOP853's ``dop853._run_one``, from ``start`` (:data:`~.loop_law.LoopStarts`;
+    ``y0``: ``x_b, v_b`` and the generator's 8 states) into ``rows``
+    (:data:`~.loop_law.LoopRows`). ``pieces``: the run's pieces (:data:`PIECE_DTYPE`,
+    :func:`build_piece`), shared by the runs of one parameter set under the fixed period
+    law, else the run's own (rebuilt when an apex changes ``tau``)."""
+    P = start.params
+    solver = Solver(P, theta, pieces, stats, new_work())
+    run = Run(solver, rules, rows)
     z = np.empty(NZ)
-    work = new_work()
-    c, tau = c0, tau0
-    t = t0
+    c, tau, t = start.c0, start.tau0, start.t0
     for j in range(10):
-        z[j] = y0[j]
+        z[j] = start.y0[j]
     z[CC] = c
     z[ONE] = 1.0
     x_r = z[XU] + z[P8]
     v_r = z[VU] + z[Q9]
-    first = True
-    for k in range(n_bounces):
+    for k in range(rules.n_bounces):
         # ---- end of contact k (at an apex start the state is already the flight's)
-        if k > 0 or not start_at_apex:
+        if k > 0 or not rules.start_at_apex:
             z[P8] = x_r - z[XU]
             z[Q9] = v_r - z[VU]
-        tonic[k] = c
-        taus[k] = tau
-        t_end[k] = t
-        code = _contact_end_code(z, U1, c, tau, z[VB], P, first, start_at_apex, k)
+        code = _contact_end(rows, rules, k, t, z, c, tau, P)
+        if code == OK:
+            code, t, c, tau = _flight(run, k, z, t, _flight_end(rules, k, t, start.deadline), c, tau)
+        if code == OK:
+            code, t = _contact(solver, z, t, tau)
+            x_r, v_r = z[P8], z[Q9]
         if code != OK:
-            _fail(status, k, n_bounces, code)
+            if code != SETTLED:
+                _fail(rows.status, k, rules.n_bounces, code)
             return
-        t_stop = t + MAX_FLIGHT
-        if start_at_apex and k == 0 and np.isfinite(deadline):
-            t_stop = deadline
-        # ---- flight: contact (slot 0) always, the apex (slot 1) once
-        mask = 1 if (start_at_apex and k == 0) else 3
-        # after a separation the contact's function is zero (after a fixed contact time
-        # it has its sign: the ball may still press on the racket)
-        just = EV_CONTACT if (not first and P.contact_fixed < 0.5) else -1
-        first = False
-        touched = False
-        while not touched:
-            res, t_hit, kind = segment(
-                z, t, t_stop, FLIGHT_PHASE, mask, just, P, tau, theta, built, At, Phi, R, Beta, Hs, Es, stats, work
-            )
-            t = t_hit
-            if res != SEG_EVENT:
-                _fail(status, k, n_bounces, SOLVER if res == SEG_FAILED else FLIGHT)
-                return
-            if kind == EV_CONTACT:
-                touched = True
-            else:
-                apex[k] = z[XB]
-                t_apex[k] = t
-                c = c + P.law_gain * (P.target - z[XB])
-                tau_new = _tau_law(tau, z[XB], P)
-                z[VB] = 0.0  # the apex: v_b is zero here
-                z[CC] = c
-                for j in range(10):
-                    apex_state[k, j] = z[j]
-                apex_state[k, 10] = c
-                apex_state[k, 11] = tau_new
-                if tau_new != tau:
-                    tau = tau_new
-                    for q in range(N_PIECES):
-                        built[q] = False  # the run's own pieces (never a shared set's)
-                mask = 1
-                just = EV_APEX
-                if settle[0] > 0.0:
-                    bound = _settled_bound(
-                        apex, apex_state, k, n_bounces, P.target, settle[0], int(settle[1]), int(settle[2]), settle[3]
-                    )
-                    if bound >= 0.0:
-                        stop[0] = k
-                        stop[1] = bound
-                        return
-        # ---- contact: absolute x_r, v_r in the slots of e, e'
-        z[P8] = z[XU] + z[P8]
-        z[Q9] = z[VU] + z[Q9]
-        if P.contact_fixed > 0.5:
-            res, t_hit, kind = segment(
-                z, t, t + P.T_c, CONTACT_PHASE, 0, -1, P, tau, theta, built, At, Phi, R, Beta, Hs, Es, stats, work
-            )
-            ok = res == SEG_LIMIT
-        else:
-            res, t_hit, kind = segment(
-                z,
-                t,
-                t + MAX_CONTACT_FACTOR * P.T_c,
-                CONTACT_PHASE,
-                1,
-                EV_SEPARATION,
-                P,
-                tau,
-                theta,
-                built,
-                At,
-                Phi,
-                R,
-                Beta,
-                Hs,
-                Es,
-                stats,
-                work,
-            )
-            ok = res == SEG_EVENT
-        if not ok:
-            _fail(status, k, n_bounces, SOLVER if res == SEG_FAILED else NO_SEP)
-            return
-        t = t_hit
-        x_r, v_r = z[P8], z[Q9]
-
-
-def new_pieces(count=1):
-    """Empty piece arrays for ``count`` parameter sets: ``(built, At, Phi, R, Beta, Hs, Es)``."""
-    return (
-        np.zeros((count, N_PIECES), dtype=np.bool_),
-        np.zeros((count, N_PIECES, NZ, NZ)),
-        np.zeros((count, N_PIECES, NZ, NZ)),
-        np.zeros((count, N_PIECES, NZ, (DEGREE + 1) * N_EV)),
-        np.zeros((count, N_PIECES, N_EV + 1, NDYN)),
-        np.zeros((count, N_PIECES)),
-        np.zeros((count, N_PIECES)),
-    )
-
-
-@nb.njit(cache=True, parallel=True, error_model="numpy")
-def run_batch(
-    Y0,
-    C0,
-    T0,
-    P,
-    n_bounces,
-    t0,
-    start_at_apex,
-    deadline,
-    settle,
-    theta,
-    group,
-    pieces_built,
-    At,
-    Phi,
-    R,
-    Beta,
-    Hs,
-    Es,
-    apex,
-    status,
-    tonic,
-    taus,
-    t_end,
-    t_apex,
-    apex_state,
-    stop,
-    stats,
-):
-    """Runs ``i`` of :func:`run_one`; ``group[i] >= 0``: the index of its shared, prebuilt
-    pieces (the fixed period law), -1: its own pieces, built as needed."""
-    N = Y0.shape[0]
-    for i in nb.prange(N):
-        gi = group[i]
-        if gi >= 0:
-            built, a, ph, r, b, hs, es = pieces_built[gi], At[gi], Phi[gi], R[gi], Beta[gi], Hs[gi], Es[gi]
-        else:
-            built, a, ph, r, b, hs, es = _own_pieces()
-        # one call site: the kernel compiles (and inlines) run_one once
-        run_one(
-            Y0[i],
-            C0[i],
-            T0[i],
-            P[i],
-            n_bounces,
-            t0[i],
-            start_at_apex,
-            deadline[i],
-            settle,
-            theta,
-            built,
-            a,
-            ph,
-            r,
-            b,
-            hs,
-            es,
-            apex[i],
-            status[i],
-            tonic[i],
-            taus[i],
-            t_end[i],
-            t_apex[i],
-            apex_state[i],
-            stop[i],
-            stats[i],
-        )
 
 
 @nb.njit(cache=True, error_model="numpy")
-def build_groups(P, tau, theta, built, At, Phi, R, Beta, Hs, Es):
+def _flight(run, k, z, t, t_stop, c, tau):
+    """Flight ``k`` from ``z`` at ``t``: to the apex (slot 1, once; none in the first
+    flight of an apex start), where the laws run and the apex is recorded
+    (:func:`~.loop_law._at_apex`; a new ``tau`` rebuilds the run's own pieces), then to
+    the contact (slot 0), ``z`` the state there. Returns ``(code, t, c, tau)``: code OK,
+    :data:`~.loop_law.SETTLED` when the early stop ends the run at the apex, or the
+    failure's status (``SOLVER``, ``FLIGHT``: no contact before ``t_stop``)."""
+    solver = run.solver
+    mask = 1 if (run.rules.start_at_apex and k == 0) else 3
+    # after a separation the contact's function is zero (after a fixed contact time
+    # it has its sign: the ball may still press on the racket)
+    just = EV_CONTACT if (k > 0 and solver.P.contact_fixed < 0.5) else -1
+    while True:
+        res, t, kind = segment(z, t, t_stop, FLIGHT_PHASE, mask, just, tau, solver)
+        if res != SEG_EVENT:
+            return (SOLVER if res == SEG_FAILED else FLIGHT), t, c, tau
+        if kind == EV_CONTACT:
+            return OK, t, c, tau
+        z[VB] = 0.0  # the apex: v_b is zero here
+        c, tau_new, settled = _at_apex(run.rows, run.rules, k, t, z, c, tau, solver.P)
+        z[CC] = c
+        if tau_new != tau:
+            tau = tau_new
+            pieces = solver.pieces
+            for q in range(N_PIECES):
+                pieces[q].built = False  # the run's own pieces (never a shared set's)
+        if settled:
+            return SETTLED, t, c, tau
+        mask = 1
+        just = EV_APEX
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _contact(solver, z, t, tau):
+    """The contact from ``z`` at ``t``, the racket absolute (``x_r``, ``v_r`` in the slots of
+    ``e``, ``e'``): to the separation, or for ``T_c`` under ``contact_fixed``. Returns
+    ``(code, t)``, ``z`` the state at its end: code OK, or ``SOLVER``, ``NO_SEP``."""
+    P = solver.P
+    z[P8] = z[XU] + z[P8]
+    z[Q9] = z[VU] + z[Q9]
+    if P.contact_fixed > 0.5:
+        res, t_hit, _ = segment(z, t, t + P.T_c, CONTACT_PHASE, 0, -1, tau, solver)
+        ok = res == SEG_LIMIT
+    else:
+        res, t_hit, _ = segment(z, t, t + MAX_CONTACT_FACTOR * P.T_c, CONTACT_PHASE, 1, EV_SEPARATION, tau, solver)
+        ok = res == SEG_EVENT
+    if not ok:
+        return (SOLVER if res == SEG_FAILED else NO_SEP), t
+    return OK, t_hit
+
+
+def new_pieces(count=1):
+    """Empty pieces (:data:`PIECE_DTYPE`) for ``count`` parameter sets: ``(count, N_PIECES)``."""
+    return np.zeros((count, N_PIECES), PIECE_DTYPE)
+
+
+@nb.njit(cache=True, parallel=True, error_model="numpy")
+def run_batch(starts, rules, theta, group, shared, rows, stats):
+    """Runs ``i`` of :func:`run_one` (:func:`~.batch.batch_arrays`' ``starts``, ``rules``
+    and ``rows``); ``group[i] >= 0``: the index of its shared, prebuilt pieces in
+    ``shared`` (the fixed period law), -1: its own pieces, built as needed."""
+    for i in nb.prange(starts.y0.shape[0]):
+        gi = group[i]
+        pieces = shared[gi] if gi >= 0 else _own_pieces()
+        start = LoopStarts(
+            starts.y0[i], starts.c0[i], starts.tau0[i], starts.params[i], starts.t0[i], starts.deadline[i]
+        )
+        # one call site: the kernel compiles (and inlines) run_one once
+        run_one(start, rules, theta, pieces, _run_rows(rows, i), stats[i])
+
+
+@nb.njit(cache=True, error_model="numpy")
+def build_groups(P, tau, theta, pieces):
     """Every flight and contact piece of each parameter set ``P[g]`` at ``tau[g]``."""
     for g in range(P.shape[0]):  # microseconds a group: not worth a parallel kernel's compile
         for piece in range(8):
-            build_piece(
-                P[g],
-                tau[g],
-                piece // 4,
-                float((piece >> 1) & 1),
-                float(piece & 1),
-                piece,
-                At[g],
-                Phi[g],
-                R[g],
-                Beta[g],
-                Hs[g],
-                Es[g],
-                theta,
-            )
-            built[g, piece] = True
+            build_piece(P[g], tau[g], piece, pieces[g], theta)
+            pieces[g, piece].built = True
 
 
 def simulate_exact(
@@ -965,8 +935,10 @@ def simulate_exact(
     """:func:`bbstudy.engines.fast.loop.simulate_fast` on the exact engine (no tolerances;
     ``theta``: the steps' size, :data:`THETA`). The result has ``stats`` too: per run, the
     counters of :data:`ST_STEP` and the others."""
-    b = batch_arrays(states, tonic, tau, params, n_bounces, t0=t0, deadline=deadline, settle=settle)
-    P, T0 = b.P, b.T0
+    b = batch_arrays(
+        states, tonic, tau, params, n_bounces, start_at_apex=start_at_apex, t0=t0, deadline=deadline, settle=settle
+    )
+    P, T0 = b.starts.params, b.starts.tau0
     # runs of one parameter set and tau under the fixed law share their pieces
     fixed = P["period_law"] == 0.0
     values = P.view(np.float64).reshape(b.N, len(PARAM_NAMES))  # a record's fields, in order
@@ -978,31 +950,9 @@ def simulate_exact(
     pieces = new_pieces(max(first_row.size, 1))
     if first_row.size:
         at = np.flatnonzero(fixed)[first_row]
-        build_groups(P[at], T0[at], float(theta), *pieces)
+        build_groups(P[at], T0[at], float(theta), pieces)
     stats = np.zeros((b.N, N_STATS), dtype=np.int64)
-    run_batch(
-        b.Y0,
-        b.C0,
-        T0,
-        P,
-        b.n,
-        b.t_start,
-        bool(start_at_apex),
-        b.t_limit,
-        b.rule,
-        float(theta),
-        group,
-        *pieces,
-        b.apex,
-        b.status,
-        b.tonic,
-        b.tau,
-        b.t_end,
-        b.t_apex,
-        b.apex_state,
-        b.stop,
-        stats,
-    )
+    run_batch(b.starts, b.rules, float(theta), group, pieces, b.rows, stats)
     return batch_runs(b, stats=stats)
 
 
@@ -1012,21 +962,15 @@ def cpg_measure(z, P, t_settle, t_end, crossings, states, samples, zs):
     upward zero crossings of zeta in ``(t_settle, t_end]`` into ``crossings`` (and the
     states there), then zeta at ``samples`` points of the last full period into ``zs``.
     Returns the number of crossings, -1 on failure."""
-    built, At, Phi, R, Beta, Hs, Es = _own_pieces()
-    stats = np.zeros(N_STATS, dtype=np.int64)
-    work = new_work()
+    solver = Solver(P, THETA, _own_pieces(), np.zeros(N_STATS, dtype=np.int64), new_work())
     zeta_slot = 4  # mask bit of EV_ZETA, the warm-up's third event
-    code, t, _ = segment(
-        z, 0.0, t_settle, WARMUP_PHASE, 0, -1, P, 1.0, THETA, built, At, Phi, R, Beta, Hs, Es, stats, work
-    )
+    code, t, _ = segment(z, 0.0, t_settle, WARMUP_PHASE, 0, -1, 1.0, solver)
     if code != SEG_LIMIT:
         return -1
     k = 0
     just = -1
     while k < crossings.size:
-        code, t, _ = segment(
-            z, t, t_end, WARMUP_PHASE, zeta_slot, just, P, 1.0, THETA, built, At, Phi, R, Beta, Hs, Es, stats, work
-        )
+        code, t, _ = segment(z, t, t_end, WARMUP_PHASE, zeta_slot, just, 1.0, solver)
         if code == SEG_FAILED:
             return -1
         if code == SEG_LIMIT:
@@ -1047,9 +991,7 @@ def cpg_measure(z, P, t_settle, t_end, crossings, states, samples, zs):
     ts = np.linspace(crossings[k - 2], crossings[k - 1], samples)
     zs[0] = max(z[U1], 0.0) - max(z[U2], 0.0)
     for i in range(1, samples):
-        code, _t, _ = segment(
-            z, ts[i - 1], ts[i], WARMUP_PHASE, 0, -1, P, 1.0, THETA, built, At, Phi, R, Beta, Hs, Es, stats, work
-        )
+        code, _t, _ = segment(z, ts[i - 1], ts[i], WARMUP_PHASE, 0, -1, 1.0, solver)
         if code != SEG_LIMIT:
             return -1
         zs[i] = max(z[U1], 0.0) - max(z[U2], 0.0)
@@ -1060,15 +1002,11 @@ def cpg_measure(z, P, t_settle, t_end, crossings, states, samples, zs):
 def cpg_sample(z, P, ts, zs):
     """zeta of the CPG alone (``tau = c = 1``) from ``z`` at t = 0 at the times ``ts``;
     returns 0, or -1 on failure."""
-    built, At, Phi, R, Beta, Hs, Es = _own_pieces()
-    stats = np.zeros(N_STATS, dtype=np.int64)
-    work = new_work()
+    solver = Solver(P, THETA, _own_pieces(), np.zeros(N_STATS, dtype=np.int64), new_work())
     t = 0.0
     for i in range(ts.size):
         if ts[i] > t:
-            code, t, _ = segment(
-                z, t, ts[i], WARMUP_PHASE, 0, -1, P, 1.0, THETA, built, At, Phi, R, Beta, Hs, Es, stats, work
-            )
+            code, t, _ = segment(z, t, ts[i], WARMUP_PHASE, 0, -1, 1.0, solver)
             if code != SEG_LIMIT:
                 return -1
         zs[i] = max(z[U1], 0.0) - max(z[U2], 0.0)
@@ -1077,15 +1015,8 @@ def cpg_sample(z, P, ts, zs):
 
 @nb.njit(cache=True, error_model="numpy")
 def _own_pieces():
-    return (
-        np.zeros(N_PIECES, dtype=np.bool_),
-        np.zeros((N_PIECES, NZ, NZ)),
-        np.zeros((N_PIECES, NZ, NZ)),
-        np.zeros((N_PIECES, NZ, (DEGREE + 1) * N_EV)),
-        np.zeros((N_PIECES, N_EV + 1, NDYN)),
-        np.zeros(N_PIECES),
-        np.zeros(N_PIECES),
-    )
+    """A run's own pieces (:data:`PIECE_DTYPE`, one parameter set), none built."""
+    return np.zeros(N_PIECES, PIECE_DTYPE)
 
 
 @functools.lru_cache(maxsize=256)
@@ -1133,15 +1064,11 @@ def cpg_constants_exact(tau_ratio: float, beta: float, w: float) -> tuple[float,
 def warm_generator(s0, c, tau, P, duration, out):
     """The warm-up (``MatsuokaRacket.warmup_states``) exactly: the generator alone from
     ``s0`` (its 8 states) for ``duration`` [s], the ball at rest; NaN states on failure."""
-    built, At, Phi, R, Beta, Hs, Es = _own_pieces()
-    stats = np.zeros(N_STATS, dtype=np.int64)
-    work = new_work()
+    solver = Solver(P, THETA, _own_pieces(), np.zeros(N_STATS, dtype=np.int64), new_work())
     z = np.zeros(NZ)
     for j in range(8):
         z[U1 + j] = s0[j]
     z[CC], z[ONE] = c, 1.0
-    code, _t, _ = segment(
-        z, 0.0, duration, WARMUP_PHASE, 0, -1, P, tau, THETA, built, At, Phi, R, Beta, Hs, Es, stats, work
-    )
+    code, _t, _ = segment(z, 0.0, duration, WARMUP_PHASE, 0, -1, tau, solver)
     for j in range(8):
         out[j] = z[U1 + j] if code == SEG_LIMIT else np.nan

@@ -117,29 +117,11 @@ def simulate_fast(
         (``loop_law._settled_bound``): its success is then decided. Later apexes stay NaN,
         their status OK; ``stopped`` and ``settled`` of the result say where and how close.
     """
-    b = batch_arrays(states, tonic, tau, params, n_bounces, t0=t0, deadline=deadline, settle=settle)
-    rtol = max(float(rtol), 100 * _EPS)  # as scipy's validate_tol
-    _run_batch(
-        b.Y0,
-        b.C0,
-        b.T0,
-        b.P,
-        b.n,
-        b.t_start,
-        rtol,
-        float(atol),
-        bool(start_at_apex),
-        b.t_limit,
-        b.rule,
-        b.apex,
-        b.status,
-        b.tonic,
-        b.tau,
-        b.t_end,
-        b.t_apex,
-        b.apex_state,
-        b.stop,
+    b = batch_arrays(
+        states, tonic, tau, params, n_bounces, start_at_apex=start_at_apex, t0=t0, deadline=deadline, settle=settle
     )
+    rtol = max(float(rtol), 100 * _EPS)  # as scipy's validate_tol
+    _run_batch(b.starts, b.rules, rtol, float(atol), b.rows)
     return batch_runs(b)
 
 

@@ -1,7 +1,10 @@
-"""The Matsuoka loop's parameter record, and what every engine of the loop decides alike,
-whatever integrates it: the period law at an apex (:func:`_tau_law`), the status at an
-end of contact (:func:`_contact_end_code`) and the certified settling bound
-(:func:`_settled_bound`). The compiled DOP853 (:mod:`.dop853`) and the exact engine
+"""The Matsuoka loop's parameter record, a batch's starts, rows and rules as its kernels
+read them (:data:`LoopStarts`, :data:`LoopRows`, :data:`LoopRules`), and what every engine
+of the loop decides and records alike, whatever integrates it: an end of contact (its
+record and status, :func:`_contact_end`), a flight's time limit (:func:`_flight_end`), an
+apex (the laws there, :func:`_tau_law`, its record and the early stop's certified
+settling bound, :func:`_at_apex`, :func:`_settled_bound`) and a failure
+(:func:`_fail`). The compiled DOP853 (:mod:`.dop853`) and the exact engine
 (:mod:`.exact`) call these kernels.
 
 A run's parameters are one record of :data:`PARAM_DTYPE` (fields :data:`PARAM_NAMES`),
@@ -12,6 +15,8 @@ as in :mod:`.dop853`.
 """
 
 from __future__ import annotations
+
+from collections import namedtuple
 
 import numba as nb
 import numpy as np
@@ -88,6 +93,40 @@ OK, NOT_RISING, DIVERGED, FLIGHT, NO_SEP, SOLVER = (
     st.SOLVER,
 )
 MAX_FLIGHT = 4.0  # [s] the reference's t_stop without a planned flight: 3 * 1 + 1
+#: not a status: what a run's step returns when the early stop ends the run at an apex
+SETTLED = -1
+
+#: a batch's starts as the loop's kernels read them, one entry per run ``i`` (or one run's,
+#: which a batch's kernel builds in its loop: numba returns no record inside a tuple): the
+#: state ``y0`` (``x_b, v_b`` and the generator's 8 states), the tonic input ``c0`` and
+#: period ``tau0`` in force, the parameter record ``params`` (:data:`PARAM_DTYPE`), the
+#: time ``t0`` [s] and the first flight's end ``deadline`` [s] (NaN: ``t0 + MAX_FLIGHT``;
+#: bbstudy.engines.fast.simulate_fast's arguments)
+LoopStarts = namedtuple("LoopStarts", ("y0", "c0", "tau0", "params", "t0", "deadline"))
+#: a batch's outputs, one entry per run ``i`` (one run's: :func:`_run_rows`), a row per
+#: bounce: the apex [m], the status, the tonic input and period in force from the end of
+#: contact, its time [s], the apex's time [s] and state (``NY`` states after the laws,
+#: then ``c`` and ``tau``), and where the early stop ended the run (bounce, bound)
+LoopRows = namedtuple("LoopRows", ("apex", "status", "tonic", "tau", "t_end", "t_apex", "apex_state", "stop"))
+#: what every run of a batch follows: its bounces, whether it starts at an apex whose laws
+#: ran, and the early stop ``settle`` (tolerance [m], judged, window, ratio; tolerance 0:
+#: none; :func:`_settled_bound`)
+LoopRules = namedtuple("LoopRules", ("n_bounces", "start_at_apex", "settle"))
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _run_rows(rows, i):
+    """Run ``i``'s rows of a batch's :data:`LoopRows`."""
+    return LoopRows(
+        rows.apex[i],
+        rows.status[i],
+        rows.tonic[i],
+        rows.tau[i],
+        rows.t_end[i],
+        rows.t_apex[i],
+        rows.apex_state[i],
+        rows.stop[i],
+    )
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -166,3 +205,62 @@ def _contact_end_code(s, o, c, tau, v_b, P, first, start_at_apex, k):
     if P.contact_defined < 0.5:
         return DIVERGED  # the contact dynamics overflow: the reference fails it here too
     return OK
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _contact_end(rows, rules, k, t, y, c, tau, P):
+    """The end of contact ``k`` at ``t`` (the release for ``k = 0``), ``y`` the state then
+    (``x_b, v_b`` and the generator's 8 states): its record in ``rows`` (the tonic input and
+    period in force, the time) and its status (:func:`_contact_end_code`)."""
+    rows.tonic[k] = c
+    rows.tau[k] = tau
+    rows.t_end[k] = t
+    return _contact_end_code(y, 2, c, tau, y[1], P, k == 0, rules.start_at_apex, k)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _flight_end(rules, k, t, deadline):
+    """The time limit of flight ``k`` from ``t``: ``MAX_FLIGHT`` later, or at an apex start
+    the recorded flight's own (``deadline``, when finite)."""
+    if rules.start_at_apex and k == 0 and np.isfinite(deadline):
+        return deadline
+    return t + MAX_FLIGHT
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _at_apex(rows, rules, k, t, y, c, tau, P):
+    """Apex ``k`` at ``t``, ``y`` the state there (``x_b, v_b`` and the generator's 8
+    states): the laws (the tonic input's, the period's :func:`_tau_law`), the apex's record
+    in ``rows`` (height, time, the state then ``c`` and ``tau`` after the laws) and the
+    early stop (:func:`_settles`). Returns ``(c, tau, settled)``."""
+    rows.apex[k] = y[0]
+    rows.t_apex[k] = t
+    c = c + P.law_gain * (P.target - y[0])
+    tau = _tau_law(tau, y[0], P)
+    for j in range(NY):
+        rows.apex_state[k, j] = y[j]
+    rows.apex_state[k, NY] = c
+    rows.apex_state[k, NY + 1] = tau
+    return c, tau, _settles(rows, rules, k, P)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _settles(rows, rules, k, P):
+    """Whether the early stop (``rules.settle``) ends the run at apex ``k``: its bound
+    (:func:`_settled_bound`) holds; then ``rows.stop`` is (``k``, the bound)."""
+    settle = rules.settle
+    if settle[0] > 0.0:
+        tol, judged, window, ratio = settle[0], int(settle[1]), int(settle[2]), settle[3]
+        bound = _settled_bound(rows.apex, rows.apex_state, k, rules.n_bounces, P.target, tol, judged, window, ratio)
+        if bound >= 0.0:
+            rows.stop[0] = k
+            rows.stop[1] = bound
+            return True
+    return False
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _fail(status, k, n_bounces, code):
+    """A run that fails at bounce ``k`` with ``code``: that bounce's status and every later one."""
+    for q in range(k, n_bounces):
+        status[q] = code

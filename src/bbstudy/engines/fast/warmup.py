@@ -70,7 +70,7 @@ def _warm_exact():
     types, over no time."""
     p = param_record(fill=1.0)
     exact.simulate_exact(np.zeros((0, NY)), np.zeros(0), np.zeros(0), np.zeros(0, PARAM_DTYPE), 1)
-    exact.build_groups(np.zeros(0, PARAM_DTYPE), np.zeros(0), exact.THETA, *exact.new_pieces(1))
+    exact.build_groups(np.zeros(0, PARAM_DTYPE), np.zeros(0), exact.THETA, exact.new_pieces(1))
     exact.warm_generator(np.zeros(NY - 2), 1.0, 1.0, p, 0.0, np.empty(NY - 2))
     exact.cpg_measure(np.zeros(exact.NZ), p, 0.0, 0.0, np.empty(0), np.empty((0, 4)), 1, np.empty(1))
     exact.cpg_sample(np.zeros(exact.NZ), p, np.empty(0), np.empty(0))
