@@ -99,8 +99,7 @@ def test_the_text_check_finds_a_hit(text):
 MAX_FUNCTION_LINES = 80
 #: the functions still longer, each with why it is not split yet: the list only shrinks (a
 #: function split below the limit must leave it, a new long one fails)
-LONG_FUNCTIONS = {
-}
+LONG_FUNCTIONS = {}
 
 
 def _long_functions(root: Path) -> dict[str, int]:

@@ -28,7 +28,7 @@ import jsonschema
 import yaml
 
 from bbstudy.config.errors import MISSING, ConfigError, _allowed_keys
-from bbstudy.config.validation import check_config
+from bbstudy.config.validation import check_config, first_error
 from bbstudy.config.yaml_input import load_yaml_file, load_yaml_text
 
 #: a config validated and handed back as it came (a dict stays a dict)
@@ -49,6 +49,7 @@ DEFAULT_CONFIG_PATH = Path(os.environ.get("BBSTUDY_CONFIG") or _packaged("defaul
 __all__ = [
     "DEFAULT_CONFIG_PATH",
     "MISSING",
+    "READING_FORBIDDEN",
     "SCHEMA_PATH",
     "ConfigError",
     "apply_overrides",
@@ -59,6 +60,7 @@ __all__ = [
     "load_config",
     "load_schema",
     "merge_config",
+    "reading_overrides",
     "validate_config",
 ]
 
@@ -288,7 +290,57 @@ def validate_config(cfg: _Config, schema: dict | None = None) -> _Config:
     if schema is None:
         schema = _load_schema_cached(str(SCHEMA_PATH))
     check_config(cfg, schema)
+    _check_readings(cfg, schema)
     return cfg
+
+
+#: keys a reading may not change: the run's name and seed (every reading of a run draws
+#: the same random starts, so their verdicts differ by the model alone) and the readings
+READING_FORBIDDEN = ("run", "seed", "readings", "readings_stage")
+
+
+def reading_overrides(cfg: Mapping, name: str) -> list[str]:
+    """The reading ``name`` of ``cfg`` as ``KEY=VALUE`` overrides (values as JSON, which
+    YAML reads).
+
+    Raises
+    ------
+    ConfigError
+        ``--reading`` not one of the configured readings, or a reading that changes a
+        :data:`READING_FORBIDDEN` key.
+    """
+    readings = cfg.get("readings") or {}
+    if name not in readings:
+        raise ConfigError("--reading", name, f"must be one of the configured readings: {', '.join(readings) or 'none'}")
+    out = []
+    for key, value in (readings[name] or {}).items():
+        if str(key).split(".")[0] in READING_FORBIDDEN:
+            raise ConfigError(
+                f"readings.{name}.{key}", value, f"a reading may not change {', '.join(READING_FORBIDDEN)}"
+            )
+        out.append(f"{key}={json.dumps(value)}")
+    return out
+
+
+def _check_readings(cfg: Mapping, schema: dict) -> None:
+    """Each reading's overrides, at every load: keys the config has, none a reading may
+    not change (:data:`READING_FORBIDDEN`), values the schema allows at their keys. The
+    rules between fields are checked where a reading is applied
+    (:func:`bbstudy.config.readings.apply_reading`): a reading's values may break one
+    only together with another reading's, or the config's own."""
+    readings = cfg.get("readings") or {}
+    for name, reading in readings.items():
+        overrides = reading_overrides(cfg, name)
+        sections = sorted({str(key).split(".")[0] for key in reading})
+        known = all(k in cfg for k in sections)  # else the whole config, for the error's allowed keys
+        try:
+            applied = apply_overrides({k: cfg[k] for k in sections} if known else cfg, overrides)
+        except ConfigError as error:
+            raise ConfigError(f"readings.{name}.{error.key}", error.value, error.allowed) from None
+        touched = {**schema, "properties": {k: schema["properties"][k] for k in sections}, "required": []}
+        found = first_error({k: applied[k] for k in sections}, touched)
+        if found is not None:
+            raise ConfigError(f"readings.{name}.{found.key}", found.value, found.allowed)
 
 
 # ------------------------------------------------------------------ hashing, seeds

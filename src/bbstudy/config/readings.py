@@ -10,17 +10,15 @@ that is itself valid.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping
 
-from bbstudy.config import apply_overrides, validate_config
+from bbstudy.config import READING_FORBIDDEN, apply_overrides, reading_overrides, validate_config
 from bbstudy.config.errors import ConfigError
 
 __all__ = ["FORBIDDEN", "apply_reading", "included_readings", "reading_names", "reading_overrides"]
 
-#: keys a reading may not change: the run's name and seed (every reading of a run draws
-#: the same random starts, so their verdicts differ by the model alone) and the readings
-FORBIDDEN = ("run", "seed", "readings", "readings_stage")
+#: keys a reading may not change (:data:`bbstudy.config.READING_FORBIDDEN`)
+FORBIDDEN = READING_FORBIDDEN
 
 
 def reading_names(cfg: Mapping) -> tuple[str, ...]:
@@ -33,26 +31,6 @@ def included_readings(cfg: Mapping) -> tuple[str, ...]:
     configured ones in config order, or a list of their names)."""
     include = cfg.get("readings_stage", {}).get("include", "all")
     return reading_names(cfg) if include == "all" else tuple(include)
-
-
-def reading_overrides(cfg: Mapping, name: str) -> list[str]:
-    """The reading ``name`` as ``KEY=VALUE`` overrides (values as JSON, which YAML reads).
-
-    Raises
-    ------
-    ConfigError
-        ``--reading`` not one of the configured readings, or a reading that changes a
-        :data:`FORBIDDEN` key.
-    """
-    readings = cfg.get("readings") or {}
-    if name not in readings:
-        raise ConfigError("--reading", name, f"must be one of the configured readings: {', '.join(readings) or 'none'}")
-    out = []
-    for key, value in (readings[name] or {}).items():
-        if str(key).split(".")[0] in FORBIDDEN:
-            raise ConfigError(f"readings.{name}.{key}", value, f"a reading may not change {', '.join(FORBIDDEN)}")
-        out.append(f"{key}={json.dumps(value)}")
-    return out
 
 
 def apply_reading(cfg: Mapping, name: str) -> dict:

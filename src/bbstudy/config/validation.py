@@ -199,7 +199,7 @@ _Validator = jsonschema.validators.extend(
 )
 
 
-def _first_error(cfg: Mapping, schema: dict) -> ConfigError | None:
+def first_error(cfg: Mapping, schema: dict) -> ConfigError | None:
     validator = _Validator(schema)
     found: list[tuple[tuple, ConfigError]] = []
     for error in validator.iter_errors(cfg):
@@ -227,7 +227,7 @@ def check_config(cfg: Mapping, schema: dict) -> None:
     rules above (:func:`bbstudy.config.validate_config` says which problem is first)."""
     if not isinstance(cfg, Mapping):
         raise ConfigError("(config)", cfg, "must be a mapping of keys to values")
-    error = _first_error(cfg, schema)
+    error = first_error(cfg, schema)
     if error is not None:
         raise error
     _check_cross_fields(cfg, schema)
@@ -242,7 +242,6 @@ def _check_cross_fields(cfg: Mapping, schema: dict) -> None:
         _check_orderings,
         _check_actuator,
         _check_readings_include,
-        _check_readings,
         _check_cpg,
         _check_modal_window,
     ):
@@ -331,32 +330,6 @@ def _check_readings_include(cfg: Mapping, schema: dict) -> None:
             path = ["readings_stage", "include", i]
             allowed = f"must name a configured reading: {', '.join(cfg.get('readings') or {}) or 'none'}"
             raise ConfigError(_dotted(path), name, allowed)
-
-
-def _check_readings(cfg: Mapping, schema: dict) -> None:
-    """Each reading's overrides, at every load: keys the config has, none a reading may
-    not change (:data:`bbstudy.config.readings.FORBIDDEN`), values the schema allows at
-    their keys. The rules between fields are checked where a reading is applied
-    (:func:`bbstudy.config.readings.apply_reading`): a reading's values may break one
-    only together with another reading's, or the config's own."""
-    readings = cfg.get("readings") or {}
-    if not readings:
-        return
-    from bbstudy.config import apply_overrides  # this module is loaded by bbstudy.config
-    from bbstudy.config.readings import reading_overrides
-
-    for name, reading in readings.items():
-        overrides = reading_overrides(cfg, name)
-        sections = sorted({str(key).split(".")[0] for key in reading})
-        known = all(k in cfg for k in sections)  # else the whole config, for the error's allowed keys
-        try:
-            applied = apply_overrides({k: cfg[k] for k in sections} if known else cfg, overrides)
-        except ConfigError as error:
-            raise ConfigError(f"readings.{name}.{error.key}", error.value, error.allowed) from None
-        touched = {**schema, "properties": {k: schema["properties"][k] for k in sections}, "required": []}
-        found = _first_error({k: applied[k] for k in sections}, touched)
-        if found is not None:
-            raise ConfigError(f"readings.{name}.{found.key}", found.value, found.allowed)
 
 
 def _check_cpg(cfg: Mapping, schema: dict) -> None:
