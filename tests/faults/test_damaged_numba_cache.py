@@ -80,3 +80,17 @@ def test_the_warm_up_of_a_job_checks_its_folder(tmp_path, monkeypatch):
     damaged.write_bytes(b"\x80\x05garbage")
     info = warm_up_numba(warm_up=lambda: {"loaded": True})
     assert info["loaded"] and not damaged.exists()
+
+
+@pytest.mark.numba
+def test_the_fast_engine_checks_its_folder_on_import(tmp_path):
+    """The CLI's path (no job's warm-up): the engine's import removes the damage first."""
+    code = (
+        "from bbstudy.io.paths import numba_cache_dir; d = numba_cache_dir() / 'bbstudy'; d.mkdir(parents=True); "
+        "(d / 'k-1.py311.nbi').write_bytes(b'garbage'); import bbstudy.engines.fast as f; "
+        "print((f.CACHE_DIR / 'bbstudy' / 'k-1.py311.nbi').exists())"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"} | {"BBSTUDY_CACHE_DIR": str(tmp_path)}
+    done = watched.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "False" and "held 1 damaged file(s); removed" in done.stderr

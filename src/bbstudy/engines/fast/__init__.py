@@ -24,11 +24,13 @@ Design notes: ``docs/design.md``, section ``bbstudy.engines.fast``.
 import os
 import sys
 
+from bbstudy.io.numba_cache import discard_damaged_entries
 from bbstudy.io.paths import numba_cache_dir
 
 #: numba's cache folder for the kernels of this package (absolute)
 CACHE_DIR = numba_cache_dir()
 os.environ["NUMBA_CACHE_DIR"] = str(CACHE_DIR)  # numba reads it once, when first imported
+discard_damaged_entries(CACHE_DIR)  # a damaged entry fails every load of its kernel: compile it again
 if "numba" in sys.modules:  # imported before bbstudy: its config was read without ours
     sys.modules["numba"].core.config.CACHE_DIR = str(CACHE_DIR)
 
