@@ -33,6 +33,7 @@ from bbstudy.studies import experiments
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import watched  # tests/watched.py: subprocesses under a hang guard
+from tmpfs import mounted_tmpfs  # tests/tmpfs.py
 
 BBSTUDY = Path(sys.executable).with_name("bbstudy")
 LONG = "x" * 100_000
@@ -102,16 +103,8 @@ def test_read_only_cache_is_one_line_and_exit_2(tmp_path, capsys, monkeypatch):
 @pytest.fixture
 def read_only_folder(tmp_path):
     """A read-only file system (a tmpfs mounted ro: root too is refused there)."""
-    folder = tmp_path / "ro"
-    folder.mkdir()
-    command = ["mount", "-t", "tmpfs", "-o", "ro,size=64k", "tmpfs", str(folder)]
-    done = subprocess.run(command, capture_output=True, check=False)
-    if done.returncode != 0:
-        pytest.skip(f"this machine cannot mount a tmpfs here: {done.stderr.decode().strip()}")
-    try:
+    with mounted_tmpfs(tmp_path / "ro", "ro,size=64k") as folder:
         yield folder
-    finally:
-        subprocess.run(["umount", "--lazy", str(folder)], check=False)
 
 
 def test_a_cache_on_a_read_only_file_system_is_one_line_and_exit_2(read_only_folder, capsys):

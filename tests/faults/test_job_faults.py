@@ -4,27 +4,22 @@ rule's log (bbstudy.workflow.rule_log.logged, the one stage script's wrapper).""
 from __future__ import annotations
 
 import contextlib
-import subprocess
+import sys
+from pathlib import Path
 
 import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from tmpfs import mounted_tmpfs  # tests/tmpfs.py
 
 
 @pytest.fixture
 def full_disk(tmp_path):
-    """A 256 KiB tmpfs, filled up (root's mount, as the tests and CI here run)."""
-    mount = tmp_path / "disk"
-    mount.mkdir()
-    command = ["mount", "-t", "tmpfs", "-o", "size=256k", "tmpfs", str(mount)]
-    done = subprocess.run(command, capture_output=True, check=False)
-    if done.returncode != 0:
-        pytest.skip(f"this machine cannot mount a tmpfs here: {done.stderr.decode().strip()}")
-    try:
-        filler = mount / "filler"
-        with filler.open("wb") as fh, contextlib.suppress(OSError):
+    """A 256 KiB tmpfs, filled up."""
+    with mounted_tmpfs(tmp_path / "disk", "size=256k") as mount:
+        with (mount / "filler").open("wb") as fh, contextlib.suppress(OSError):
             fh.write(b"\0" * (512 * 1024))
         yield mount
-    finally:
-        subprocess.run(["umount", "--lazy", str(mount)], check=False)  # a writer that failed may hold a file open
 
 
 def test_a_job_on_a_full_disk_says_so_in_one_line(full_disk, tmp_path, capsys):
