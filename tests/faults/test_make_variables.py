@@ -4,6 +4,7 @@ that cannot be used is refused in one line, exit 2, before Snakemake starts."""
 
 from __future__ import annotations
 
+import re
 import shutil
 import subprocess
 import sys
@@ -46,7 +47,9 @@ def makefile_dir(tmp_path):
 
 
 def _make(work: Path, target: str, **variables: str) -> subprocess.CompletedProcess:
-    env = clean_env() | {"PYTHONPATH": str(ROOT / "src")}
+    # a make of its own, not a sub-make of `make test` (whose MAKEFLAGS and level it would take)
+    outer = ("MAKEFLAGS", "MFLAGS", "MAKELEVEL", "MAKEOVERRIDES", "MAKE_TERMOUT", "MAKE_TERMERR")
+    env = {k: v for k, v in clean_env().items() if k not in outer} | {"PYTHONPATH": str(ROOT / "src")}
     args = [f"{name}={value}" for name, value in variables.items()]
     return subprocess.run(
         ["make", "-s", "-o", ".venv/.installed", target, *args],
@@ -62,7 +65,7 @@ def _make(work: Path, target: str, **variables: str) -> subprocess.CompletedProc
 def _refused(done: subprocess.CompletedProcess, planted: Path) -> None:
     assert not planted.exists(), f"an injected command ran: {planted}"
     assert done.returncode == 2, (done.returncode, done.stdout, done.stderr)
-    ours = [line for line in done.stderr.splitlines() if not line.startswith("make:")]
+    ours = [line for line in done.stderr.splitlines() if not re.match(r"make(\[\d+\])?: ", line)]
     assert len(ours) == 1, done.stderr
     assert "Traceback" not in done.stderr
 
