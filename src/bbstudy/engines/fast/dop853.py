@@ -78,13 +78,14 @@ EV_CONTACT, EV_APEX, EV_SEPARATION, EV_ZETA_UP = 0, 1, 2, 3
 Solve = namedtuple("Solve", ("c", "tau", "P", "rtol", "atol"))
 #: the largest state of a solve (the contact's)
 N_MAX = 12
-#: a solve's arrays, one record (in an array of one, :func:`_segment`): the state ``y`` and its derivative
-#: ``f``, a step's new state and derivative, scratch (``tmp``, ``f1``), the state before
-#: the last step, the error estimates' components (``a5``, ``a3``), the stages ``K`` (rows
-#: 0..12, then the dense output's 13..15) and the dense output's coefficients ``F``, each
-#: of N_MAX states, of which a solve uses its ``n``. The kernels read a record's arrays
-#: without the atomic reference counts that a tuple's arrays and an array's row views
-#: cost on every read (a quarter of a bounce's time when a step read them from a tuple).
+#: a solve's arrays, one record (in an array of one, :func:`_segment`): the state ``y``
+#: and its derivative ``f``, a step's new state and derivative, scratch (``tmp``, ``f1``),
+#: the state before the last step, the error estimates' components (``a5``, ``a3``), the
+#: stages ``K`` (rows 0..12, then the dense output's 13..15) and the dense output's
+#: coefficients ``F``, each of N_MAX states, of which a solve uses its ``n``. The kernels
+#: read a record's arrays without the atomic reference counts that a tuple's arrays and an
+#: array's row views cost on every read (a quarter of a bounce's time when a step read
+#: them from a tuple).
 SEGMENT_DTYPE = np.dtype(
     [(name, np.float64, (N_MAX,)) for name in ("y", "f", "ynew", "fnew", "tmp", "f1", "y_old", "a5", "a3")]
     + [("K", np.float64, (_NSE, N_MAX)), ("F", np.float64, (_NF, N_MAX))],

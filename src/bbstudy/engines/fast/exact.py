@@ -10,7 +10,7 @@ The design, the bound it rests on and the checks: ``docs/design.md``, section
 
 from __future__ import annotations
 
-# Cached although these kernels call loop_law's (_tau_law, _settled_bound) and freeze
+# Cached although these kernels call loop_law's (_contact_end, _at_apex, ...) and freeze
 # other modules' constants, which numba's own check of a cached kernel (its file) misses:
 # numba's cache folder is keyed on every module a kernel reads (bbstudy.io.kernel_sources).
 import functools
