@@ -56,12 +56,23 @@ DEGREE = 18
 #: [-] a piece's step h makes ||D^-1 A D|| h = THETA (D: the piece's balancing scale)
 THETA = 1.0
 
-#: rows of a run's scratch (:func:`new_work`): the propagated state, a product, the rate,
-#: a Taylor term, the search's interval ends, an event's polynomial (then its values at
-#: 32.., 35.. and Newton's at 40..), the phase's event kinds, which are armed, their
-#: sides, and the events' values and first derivatives at a step's start
-W_STATE, W_TMP, W_RATE, W_TERM, W_LEFT, W_RIGHT, W_POLY, W_KINDS, W_ARMED, W_SIDES, W_EVENTS = range(11)
-N_WORK_ROWS, WORK_WIDTH = 11, 64
+#: a run's scratch, one record (in an array of one, :func:`new_work`): the propagated state
+#: ``state``, a product ``tmp``, the rate, a Taylor term, the search's interval ends (a
+#: stack of up to WORK_WIDTH), an event's polynomial ``poly`` and its values at the ends
+#: of an interval (``ga``, ``gb``) and Newton's (``newton``), the phase's event kinds (as
+#: floats), which are armed, their sides, and the events' values and first derivatives at
+#: a step's start (``lanes``). The kernels read a record's arrays without the atomic
+#: reference counts an array's row views cost.
+WORK_WIDTH = 64
+WORK_DTYPE = np.dtype(
+    [(name, np.float64, (NZ,)) for name in ("state", "tmp", "rate", "term")]
+    + [("left", np.float64, (WORK_WIDTH,)), ("right", np.float64, (WORK_WIDTH,))]
+    + [("poly", np.float64, (DEGREE + 1,)), ("ga", np.float64, (3,)), ("gb", np.float64, (3,))]
+    + [("newton", np.float64, (3,))]
+    + [(name, np.float64, (N_EV,)) for name in ("kinds", "armed", "sides")]
+    + [("lanes", np.float64, (5 * N_EV,))],
+    align=True,
+)
 
 _EPS = float(np.finfo(float).eps)
 
@@ -85,13 +96,11 @@ PIECE_DTYPE = np.dtype(
 )
 #: what a run's segments share: its parameter record ``P``, the steps' size ``theta``, its
 #: pieces (records of :data:`PIECE_DTYPE`), its counters ``stats`` (``ST_*``) and its
-#: scratch ``work`` (:func:`new_work`)
+#: scratch ``work`` (:data:`WORK_DTYPE`, :func:`new_work`)
 Solver = namedtuple("Solver", ("P", "theta", "pieces", "stats", "work"))
 #: what a run's flights and contacts share: its :data:`Solver`, the batch's rules
 #: (:data:`~.loop_law.LoopRules`) and its rows (:data:`~.loop_law.LoopRows`)
 Run = namedtuple("Run", ("solver", "rules", "rows"))
-#: a phase's events (rows of the scratch): their kinds, which are armed, their sides
-Events = namedtuple("Events", ("kinds", "armed", "sides"))
 #: one step of :func:`advance`: its start ``t``, its ``length`` and the scaled rate
 #: ``||D^-1 (A z)_dyn||_inf`` of the moving states there
 Step = namedtuple("Step", ("t", "length", "rate"))
@@ -425,12 +434,13 @@ def _first_zero(c, side, M, margin, length, t_scale, work):
     for the exact ``g``, so no crossing that goes past round-off is skipped; a function
     that only grazes zero within round-off (or settles on it) has none. ``work``: the
     scratch of :func:`new_work`."""
-    sa = work[W_LEFT]
-    sb = work[W_RIGHT]
+    w = work[0]
+    sa = w.left
+    sb = w.right
     n = 1
     sa[0], sb[0] = 0.0, length
-    ga = work[W_POLY, 32:35]
-    gb = work[W_POLY, 35:38]
+    ga = w.ga
+    gb = w.gb
     resolution = 4.0 * _EPS * t_scale  # the time's round-off, in the step's variable
     while n > 0:
         n -= 1
@@ -445,10 +455,10 @@ def _first_zero(c, side, M, margin, length, t_scale, work):
         # a crossing past round-off, side g' < 0 throughout [a, b]: the one zero there
         slope_max = g1 + abs(g2) * span + 0.5 * M * span * span
         if gend <= -margin and slope_max < 0.0:
-            return _refine(c, side, a, b, work[W_POLY, 40:43])
+            return _refine(c, side, a, b, w.newton)
         if span <= resolution or n >= 62:
             if gend <= -margin:
-                return _refine(c, side, a, b, work[W_POLY, 40:43]) if g0 > 0.0 else b
+                return _refine(c, side, a, b, w.newton) if g0 > 0.0 else b
             continue  # nothing past round-off here
         mid = 0.5 * (a + b)
         # right half below, left half on top: it is taken first
@@ -526,21 +536,22 @@ N_STATS = 6
 
 
 @nb.njit(cache=True, error_model="numpy")
-def advance(z, t, t_limit, piece, ev, just, solver):
+def advance(z, t, t_limit, piece, just, solver):
     """Propagate ``z`` from ``t`` in ``piece`` to its first armed event or to ``t_limit``.
 
-    ``ev``: the phase's :data:`Events` (``armed[e]``: whether event ``e`` counts;
-    ``sides[e]``: the sign of its function now, +1 or -1); ``just``: the slot of the event
-    just taken (its function is zero at the start), or -1. Returns ``(slot, t_event)``,
-    ``z`` the state there; ``slot`` :data:`ADVANCE_LIMIT` at ``t_limit``,
+    The phase's events are in the scratch (``kinds``; ``armed[e]``: whether event ``e``
+    counts; ``sides[e]``: the sign of its function now, +1 or -1); ``just``: the slot of the
+    event just taken (its function is zero at the start), or -1. Returns ``(slot,
+    t_event)``, ``z`` the state there; ``slot`` :data:`ADVANCE_LIMIT` at ``t_limit``,
     :data:`ADVANCE_FAILED` for a non-finite state or more than :data:`MAX_EXACT_STEPS` steps."""
     pc, work, stats = solver.pieces[piece], solver.work, solver.stats
     AT, PT, RP, B, h, E = pc.At, pc.Phi, pc.R, pc.Beta, pc.h, pc.E
     d = B[N_EV]
-    kinds, armed, sides = ev.kinds, ev.armed, ev.sides
-    znew, y = work[W_STATE, :NZ], work[W_RATE, :NZ]
+    w = work[0]
+    kinds, armed, sides = w.kinds, w.armed, w.sides
+    znew, y = w.state, w.rate
     # g_e and its first three derivatives now (lane 4 k + e), and |terms| of g_e (16 + e)
-    lanes = work[W_EVENTS, : 4 * N_EV + N_EV]
+    lanes = w.lanes
     first = True
     for _step in range(MAX_EXACT_STEPS):
         length = h
@@ -637,7 +648,7 @@ def _search(RP, e, z, side, M, margin, zero, step, work):
     :func:`_first_zero`; NaN if none), ``M`` and ``margin`` from :func:`_bound`; ``zero``:
     its function is zero at the start (the event just taken)."""
     length = step.length
-    coef = work[W_POLY, : DEGREE + 1]
+    coef = work[0].poly
     for k in range(DEGREE + 1):
         coef[k] = 0.0
     for j in range(NZ):
@@ -662,8 +673,9 @@ def _search(RP, e, z, side, M, margin, zero, step, work):
 def _move(AT, z, s, d, work):
     """``z = e^{A s} z`` by the Taylor series (:func:`_taylor_state`), to an event or a
     time limit within the step."""
-    znew = work[W_STATE, :NZ]
-    _taylor_state(AT, z, s, d, znew, work[W_TMP, :NZ], work[W_TERM, :NZ])
+    w = work[0]
+    znew = w.state
+    _taylor_state(AT, z, s, d, znew, w.tmp, w.term)
     for j in range(NZ):
         z[j] = znew[j]
 
@@ -727,31 +739,32 @@ def segment(z, t, t_limit, phase, armed_mask, just_kind, tau, solver):
     :data:`Solver` (its scratch allocated once a run: a segment is too short to pay for
     its own)."""
     work = solver.work
-    ev = Events(work[W_KINDS, :N_EV], work[W_ARMED, :N_EV], work[W_SIDES, :N_EV])  # kinds held as floats
-    just = _arm(phase, armed_mask, just_kind, ev)
+    w = work[0]
+    kinds, sides = w.kinds, w.sides  # the kinds held as floats
+    just = _arm(phase, armed_mask, just_kind, w)
     piece = pattern_piece(phase, z)
     _ensure(solver, tau, piece)
-    _init_sides(z, piece, ev.kinds, solver.pieces[piece].R, ev.sides)
+    _init_sides(z, piece, kinds, solver.pieces[piece].R, sides)
     if just >= 0:
         # the function that started the phase is zero now, on its way to the other side
-        ev.sides[just] = 1.0 if ev.kinds[just] == EV_CONTACT or ev.kinds[just] == EV_ZETA else -1.0
+        sides[just] = 1.0 if kinds[just] == EV_CONTACT or kinds[just] == EV_ZETA else -1.0
     for _n in range(MAX_EXACT_STEPS):  # switches
-        slot, t_new = advance(z, t, t_limit, piece, ev, just, solver)
+        slot, t_new = advance(z, t, t_limit, piece, just, solver)
         t = t_new
         if slot == ADVANCE_FAILED:
             return SEG_FAILED, t, -1
         if slot == ADVANCE_LIMIT:
             return SEG_LIMIT, t, -1
-        kind = int(ev.kinds[slot])
+        kind = int(kinds[slot])
         if kind not in (EV_U1, EV_U2):
             # contact and apex fire downward, separation upward; the other way is silent
-            downward = ev.sides[slot] > 0.0
+            downward = sides[slot] > 0.0
             if downward == (kind not in (EV_SEPARATION, EV_ZETA)):
                 return SEG_EVENT, t, kind
-            ev.sides[slot] = -ev.sides[slot]
+            sides[slot] = -sides[slot]
             just = slot
             continue
-        piece, rises = _switch(z, piece, kind, slot, ev, tau, solver)
+        piece, rises = _switch(z, piece, kind, slot, tau, solver)
         just = slot
         if rises:
             return SEG_EVENT, t, EV_ZETA  # zeta rises from its zero stretch
@@ -759,11 +772,11 @@ def segment(z, t, t_limit, phase, armed_mask, just_kind, tau, solver):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _arm(phase, armed_mask, just_kind, ev):
-    """The events of ``phase`` into ``ev`` (:func:`phase_events`): the neurons' switches
-    always armed, the others by their bit of ``armed_mask``, every side +1. Returns the
-    slot of ``just_kind``, or -1."""
-    kinds, armed, sides = ev.kinds, ev.armed, ev.sides
+def _arm(phase, armed_mask, just_kind, w):
+    """The events of ``phase`` into the scratch ``w`` (:func:`phase_events`): the neurons'
+    switches always armed, the others by their bit of ``armed_mask``, every side +1.
+    Returns the slot of ``just_kind``, or -1."""
+    kinds, armed, sides = w.kinds, w.armed, w.sides
     phase_events(phase, kinds)
     just = -1
     for e in range(N_EV):
@@ -779,7 +792,7 @@ def _arm(phase, armed_mask, just_kind, ev):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _switch(z, piece, kind, slot, ev, tau, solver):
+def _switch(z, piece, kind, slot, tau, solver):
     """A neuron switches (event ``slot`` of ``kind`` EV_U1 or EV_U2): ``y_i = max(0, u_i)``
     changes the piece (built if new), ``u_i`` is zero here, the switch's side flips, and
     zeta's function, armed, takes the new piece's side. Returns ``(piece, rises)``:
@@ -788,7 +801,8 @@ def _switch(z, piece, kind, slot, ev, tau, solver):
     left = piece
     piece ^= 2 if kind == EV_U1 else 1
     _ensure(solver, tau, piece)
-    kinds, armed, sides = ev.kinds, ev.armed, ev.sides
+    w = solver.work[0]
+    kinds, armed, sides = w.kinds, w.armed, w.sides
     RP = solver.pieces[piece].R
     sides[slot] = -sides[slot]
     for e in range(N_EV):
@@ -808,8 +822,9 @@ def _switch(z, piece, kind, slot, ev, tau, solver):
 
 @nb.njit(cache=True, error_model="numpy")
 def new_work():
-    """A run's scratch for :func:`segment` and what it calls (rows ``W_*``)."""
-    return np.zeros((N_WORK_ROWS, WORK_WIDTH))
+    """A run's scratch for :func:`segment` and what it calls (:data:`WORK_DTYPE`, in an
+    array of one: a kernel holding it keeps the record alive)."""
+    return np.zeros(1, WORK_DTYPE)
 
 
 @nb.njit(cache=True, error_model="numpy")
